@@ -1,0 +1,300 @@
+//! Typed errors of the core. Every bad input maps to one variant; nothing in
+//! the core panics on input it is given.
+
+use core::fmt;
+
+/// Which per-beam or per-donut table a [`RigError`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum AngleTable {
+    /// Beam elevation (altitude) angles.
+    Elevation,
+    /// Beam azimuth offsets.
+    AzimuthOffset,
+    /// Per-beam destaggering column shifts.
+    ColumnShift,
+    /// Motor angles, one per donut.
+    Motor,
+}
+
+impl fmt::Display for AngleTable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            AngleTable::Elevation => "beam elevation angles",
+            AngleTable::AzimuthOffset => "beam azimuth offsets",
+            AngleTable::ColumnShift => "beam column shifts",
+            AngleTable::Motor => "motor angles",
+        })
+    }
+}
+
+/// Why a rig description was rejected.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum RigError {
+    /// The beam count is not a power of two.
+    BeamsNotPowerOfTwo {
+        /// The rejected beam count.
+        beams: u32,
+    },
+    /// The beam count is outside 8..=128.
+    BeamsOutOfRange {
+        /// The rejected beam count.
+        beams: u32,
+    },
+    /// The column count is not a power of two.
+    ColumnsNotPowerOfTwo {
+        /// The rejected column count.
+        columns: u32,
+    },
+    /// The column count is outside 256..=8192.
+    ColumnsOutOfRange {
+        /// The rejected column count.
+        columns: u32,
+    },
+    /// The donut count (number of motor angles) is outside 1..=64.
+    DonutsOutOfRange {
+        /// The rejected donut count.
+        donuts: usize,
+    },
+    /// A table has the wrong number of entries.
+    WrongCount {
+        /// Which table.
+        table: AngleTable,
+        /// Entries the rig needs.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// An angle is NaN or infinite.
+    NonFiniteAngle {
+        /// Which table.
+        table: AngleTable,
+        /// Index of the bad entry.
+        index: usize,
+    },
+    /// A beam elevation is not strictly inside (-90°, 90°).
+    ElevationOutOfRange {
+        /// Beam index.
+        index: usize,
+    },
+    /// Beam elevations are not strictly monotonic (all decreasing or all
+    /// increasing), so the grid has no consistent orientation.
+    ElevationNotMonotonic {
+        /// First beam index that breaks the order.
+        index: usize,
+    },
+    /// A beam azimuth offset is outside [-180°, 180°].
+    AzimuthOffsetOutOfRange {
+        /// Beam index.
+        index: usize,
+    },
+    /// A destaggering column shift's magnitude is not below the column count.
+    ColumnShiftOutOfRange {
+        /// Beam index.
+        beam: usize,
+        /// The rejected shift.
+        shift: i32,
+    },
+    /// The beam-origin offset is NaN, infinite, negative or not below 1 m.
+    BeamOriginOffsetInvalid,
+    /// The valid range window is empty, starts at 0 or exceeds 20 bits.
+    RangeLimitsInvalid {
+        /// Minimum valid range in mm.
+        min_mm: u32,
+        /// Maximum valid range in mm.
+        max_mm: u32,
+    },
+    /// The mounting matrix is not a proper rotation (orthonormal, det +1).
+    MountingNotRotation,
+}
+
+impl fmt::Display for RigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            RigError::BeamsNotPowerOfTwo { beams } => {
+                write!(f, "beam count {beams} is not a power of two")
+            }
+            RigError::BeamsOutOfRange { beams } => {
+                write!(f, "beam count {beams} is outside 8..=128")
+            }
+            RigError::ColumnsNotPowerOfTwo { columns } => {
+                write!(f, "column count {columns} is not a power of two")
+            }
+            RigError::ColumnsOutOfRange { columns } => {
+                write!(f, "column count {columns} is outside 256..=8192")
+            }
+            RigError::DonutsOutOfRange { donuts } => {
+                write!(f, "donut count {donuts} is outside 1..=64")
+            }
+            RigError::WrongCount {
+                table,
+                expected,
+                got,
+            } => {
+                write!(f, "{table}: expected {expected} entries, got {got}")
+            }
+            RigError::NonFiniteAngle { table, index } => {
+                write!(f, "{table}: entry {index} is not a finite number")
+            }
+            RigError::ElevationOutOfRange { index } => {
+                write!(f, "beam elevation {index} is not inside (-90°, 90°)")
+            }
+            RigError::ElevationNotMonotonic { index } => write!(
+                f,
+                "beam elevations are not strictly monotonic (breaks at beam {index})"
+            ),
+            RigError::AzimuthOffsetOutOfRange { index } => {
+                write!(f, "beam azimuth offset {index} is outside [-180°, 180°]")
+            }
+            RigError::ColumnShiftOutOfRange { beam, shift } => write!(
+                f,
+                "column shift {shift} of beam {beam} is not smaller than the column count"
+            ),
+            RigError::BeamOriginOffsetInvalid => {
+                f.write_str("beam-origin offset must be finite and in [0, 1000) mm")
+            }
+            RigError::RangeLimitsInvalid { min_mm, max_mm } => write!(
+                f,
+                "valid range window [{min_mm}, {max_mm}] mm must satisfy 1 <= min <= max <= 1048575"
+            ),
+            RigError::MountingNotRotation => {
+                f.write_str("mounting matrix is not a proper rotation (orthonormal, det +1)")
+            }
+        }
+    }
+}
+
+/// Which caller buffer an error is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Buffer {
+    /// Per-point directions of a plan.
+    Directions,
+    /// Per-point origins of a plan.
+    Origins,
+    /// Per-point keep mask of a plan.
+    KeepMask,
+    /// Per-cell candidate-triangle bits of a plan.
+    CellTriangles,
+    /// Seam candidate triangles of a plan.
+    SeamTriangles,
+    /// Range frame (input).
+    Ranges,
+    /// Per-point vertex index scratch of a frame.
+    VertexOfPoint,
+    /// Output vertices of a frame.
+    Vertices,
+    /// Output triangles of a frame.
+    Triangles,
+}
+
+impl fmt::Display for Buffer {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Buffer::Directions => "directions",
+            Buffer::Origins => "origins",
+            Buffer::KeepMask => "keep mask",
+            Buffer::CellTriangles => "cell triangles",
+            Buffer::SeamTriangles => "seam triangles",
+            Buffer::Ranges => "ranges",
+            Buffer::VertexOfPoint => "vertex-of-point scratch",
+            Buffer::Vertices => "vertices",
+            Buffer::Triangles => "triangles",
+        })
+    }
+}
+
+/// Why a plan could not be built or viewed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// The rig is invalid.
+    Rig(RigError),
+    /// A caller buffer has the wrong length.
+    BufferLength {
+        /// Which buffer.
+        buffer: Buffer,
+        /// Length needed.
+        needed: usize,
+        /// Length given.
+        got: usize,
+    },
+}
+
+impl From<RigError> for PlanError {
+    fn from(e: RigError) -> Self {
+        PlanError::Rig(e)
+    }
+}
+
+impl fmt::Display for PlanError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlanError::Rig(e) => write!(f, "invalid rig: {e}"),
+            PlanError::BufferLength {
+                buffer,
+                needed,
+                got,
+            } => {
+                write!(
+                    f,
+                    "{buffer} buffer has {got} entries, the plan needs {needed}"
+                )
+            }
+        }
+    }
+}
+
+/// Why a frame could not be executed (or a synthetic frame generated).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum ExecuteError {
+    /// A buffer has the wrong length (input) or is too small (output).
+    BufferLength {
+        /// Which buffer.
+        buffer: Buffer,
+        /// Length needed (exact for inputs, minimum for outputs).
+        needed: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// A range exceeds the sensor's 20-bit millimetre field: the caller did
+    /// not mask the raw word (`& 0xFFFFF`) or the data is corrupt.
+    RangeTooLarge {
+        /// Point id of the offending range.
+        point: u32,
+        /// The value given.
+        value: u32,
+    },
+    /// A synthetic scene needs a range the sensor cannot report.
+    SceneOutOfReach {
+        /// Point id whose ray misses or reaches too far.
+        point: u32,
+    },
+    /// A synthetic scene parameter (such as a sphere radius) is not usable.
+    SceneInvalid,
+}
+
+impl fmt::Display for ExecuteError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            ExecuteError::BufferLength { buffer, needed, got } => {
+                write!(f, "{buffer} buffer has {got} entries, {needed} needed")
+            }
+            ExecuteError::RangeTooLarge { point, value } => write!(
+                f,
+                "range {value} of point {point} exceeds the 20-bit range field (mask raw words with 0xFFFFF)"
+            ),
+            ExecuteError::SceneOutOfReach { point } => write!(
+                f,
+                "synthetic scene: the ray of point {point} does not hit the surface within the 20-bit range field"
+            ),
+            ExecuteError::SceneInvalid => f.write_str("synthetic scene parameters are invalid"),
+        }
+    }
+}
+
+impl core::error::Error for RigError {}
+impl core::error::Error for PlanError {}
+impl core::error::Error for ExecuteError {}

@@ -1,0 +1,543 @@
+//! Plan compilation: everything a frame needs that depends only on the rig.
+//!
+//! A plan holds, per point id, the world-frame direction (scaled per mm of
+//! range) and the beam origin, the keep mask of overlap removal, and the
+//! candidate triangles: two bits per grid cell for the coarse mesh and an
+//! explicit list of seam triangles (filled by the fine mesh; empty until it
+//! lands). Executing a frame is then pure streaming over these tables.
+//!
+//! All buffers are the caller's; [`PlanSizes::for_rig`] says how long each
+//! must be. Building uses `libm` trigonometry in `f64`; the stored tables are
+//! `f32`, so every backend reads exactly the same numbers.
+//!
+//! ## Overlap removal (thesis Algorithm 2, generalised)
+//! Donut `k` covers the band of directions `d` whose elevation above its spin
+//! plane, `asin(d · a_k)` with `a_k` the donut's spin axis, lies within the
+//! beams' elevation span `[e_min, e_max]`. A point of donut `i` is redundant
+//! iff its direction lies in the band of any earlier donut `k < i`; donut 0
+//! keeps everything. The test uses directions only (no unit-sphere planes),
+//! so it holds for any range. `asin` is monotonic, so the plan compares
+//! `d · a_k` with `sin e_min` and `sin e_max` instead.
+//!
+//! ## Coarse mesh (thesis Algorithm 3)
+//! Cell `(donut, u, b)` of the destaggered grid has corners
+//! `v0 = (u, b)`, `v1 = (u+1, b)`, `v2 = (u+1, b+1)`, `v3 = (u, b+1)`
+//! (columns wrap) and two candidate triangles `(v0, v1, v2)` and
+//! `(v0, v2, v3)`, wound counter-clockwise seen from outside. A candidate is
+//! kept in the plan only where all three corners are kept points.
+
+use glam::{DMat3, DVec3};
+use heapless::Vec;
+
+use crate::error::{Buffer, PlanError, RigError};
+use crate::index::{GridShape, PointId};
+use crate::rig::{Rig, MAX_BEAMS};
+
+/// Cell bit: the lower candidate triangle `(v0, v1, v2)` is in the plan.
+pub const CELL_LOWER: u8 = 1;
+/// Cell bit: the upper candidate triangle `(v0, v2, v3)` is in the plan.
+pub const CELL_UPPER: u8 = 2;
+/// Marker in a point → vertex table for a point that produced no vertex.
+pub const NO_VERTEX: u32 = u32::MAX;
+
+/// Lengths of every buffer a plan for one rig needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PlanSizes {
+    /// Entries of the per-point tables (directions, origins, keep mask).
+    pub points: usize,
+    /// Entries of the per-cell candidate table (one per point id; the cells
+    /// of the last beam row are always empty).
+    pub cells: usize,
+    /// Capacity the seam candidate list needs.
+    pub seam_candidates: usize,
+}
+
+impl PlanSizes {
+    /// Sizes for `rig`, after validating it.
+    pub fn for_rig(rig: &Rig) -> Result<Self, RigError> {
+        let shape = rig.validate()?;
+        Ok(Self::for_shape(shape))
+    }
+
+    fn for_shape(shape: GridShape) -> Self {
+        let points = shape.points() as usize;
+        PlanSizes {
+            points,
+            cells: points,
+            seam_candidates: 0,
+        }
+    }
+
+    /// Bytes of all plan tables together.
+    pub fn bytes(&self) -> usize {
+        self.points * (12 + 12 + 1) + self.cells + self.seam_candidates * 12
+    }
+}
+
+/// The caller's buffers a plan is built into; lengths from [`PlanSizes`].
+#[derive(Debug)]
+pub struct PlanStorage<'a> {
+    /// Per point: world direction divided by 1000, so that
+    /// `xyz_m = range_mm · direction + origin`.
+    pub direction: &'a mut [[f32; 3]],
+    /// Per point: world position of the beam origin, metres.
+    pub origin: &'a mut [[f32; 3]],
+    /// Per point: 1 if kept, 0 if removed as overlap.
+    pub keep: &'a mut [u8],
+    /// Per cell: [`CELL_LOWER`] | [`CELL_UPPER`] bits of candidates.
+    pub cell_triangles: &'a mut [u8],
+    /// Seam candidate triangles (point ids, counter-clockwise from outside);
+    /// at least [`PlanSizes::seam_candidates`] entries.
+    pub seam_triangles: &'a mut [[PointId; 3]],
+}
+
+/// Everything about a built plan that is not a big table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanHeader {
+    shape: GridShape,
+    /// Per beam: `(-shift) & mask`, so that raw column = `(u + unshift) & mask`.
+    unshift: Vec<u32, MAX_BEAMS>,
+    flip_winding: bool,
+    min_range_mm: u32,
+    max_range_mm: u32,
+    points_kept: u32,
+    coarse_candidates: u32,
+    seam_candidates: u32,
+}
+
+impl PlanHeader {
+    /// Grid shape of the rig.
+    pub fn shape(&self) -> GridShape {
+        self.shape
+    }
+    /// Smallest valid range, mm.
+    pub fn min_range_mm(&self) -> u32 {
+        self.min_range_mm
+    }
+    /// Largest valid range, mm.
+    pub fn max_range_mm(&self) -> u32 {
+        self.max_range_mm
+    }
+    /// Points that survive overlap removal (the most vertices a frame gives).
+    pub fn points_kept(&self) -> u32 {
+        self.points_kept
+    }
+    /// Points removed as overlap.
+    pub fn points_removed(&self) -> u32 {
+        self.shape.points() - self.points_kept
+    }
+    /// Coarse candidate triangles in the plan.
+    pub fn coarse_candidates(&self) -> u32 {
+        self.coarse_candidates
+    }
+    /// Seam candidate triangles in the plan.
+    pub fn seam_candidates(&self) -> u32 {
+        self.seam_candidates
+    }
+    /// The most triangles a frame can give.
+    pub fn max_triangles(&self) -> u32 {
+        self.coarse_candidates + self.seam_candidates
+    }
+    /// Whether the grid's natural order is clockwise from outside, so the
+    /// cell triangles are emitted with their last two corners swapped.
+    pub fn flip_winding(&self) -> bool {
+        self.flip_winding
+    }
+    /// Raw column of destaggered column `u` of `beam` (integer ops only).
+    pub fn raw_column(&self, u: u32, beam: u32) -> u32 {
+        self.shape
+            .wrap_column(u.wrapping_add(self.unshift[beam as usize]))
+    }
+    /// Corner point ids `[v0, v1, v2, v3]` of cell `cell` (its id is the
+    /// point id of its destaggered `(donut, u, b)`, `b < beams - 1`).
+    pub fn cell_corners(&self, cell: u32) -> [PointId; 4] {
+        let s = self.shape;
+        let d = s.donut_of(cell);
+        let u = s.column_of(cell);
+        let b = s.beam_of(cell);
+        let u1 = u.wrapping_add(1);
+        [
+            s.point_id(d, self.raw_column(u, b), b),
+            s.point_id(d, self.raw_column(u1, b), b),
+            s.point_id(d, self.raw_column(u1, b + 1), b + 1),
+            s.point_id(d, self.raw_column(u, b + 1), b + 1),
+        ]
+    }
+    /// The lower (`upper == false`) or upper candidate triangle of a cell,
+    /// wound counter-clockwise seen from outside.
+    pub fn cell_triangle(&self, cell: u32, upper: bool) -> [PointId; 3] {
+        let [v0, v1, v2, v3] = self.cell_corners(cell);
+        match (upper, self.flip_winding) {
+            (false, false) => [v0, v1, v2],
+            (false, true) => [v0, v2, v1],
+            (true, false) => [v0, v2, v3],
+            (true, true) => [v0, v3, v2],
+        }
+    }
+}
+
+/// A built plan: its header and read-only views of its tables.
+#[derive(Clone, Copy, Debug)]
+pub struct PlanRef<'a> {
+    /// Header of the plan.
+    pub header: &'a PlanHeader,
+    /// Per-point direction per mm.
+    pub direction: &'a [[f32; 3]],
+    /// Per-point beam origin, metres.
+    pub origin: &'a [[f32; 3]],
+    /// Per-point keep mask.
+    pub keep: &'a [u8],
+    /// Per-cell candidate bits.
+    pub cell_triangles: &'a [u8],
+    /// Seam candidates (exactly `header.seam_candidates()` entries).
+    pub seam_triangles: &'a [[PointId; 3]],
+}
+
+impl<'a> PlanRef<'a> {
+    /// Views tables built by [`build_plan`] for `header`, checking lengths.
+    pub fn new(
+        header: &'a PlanHeader,
+        direction: &'a [[f32; 3]],
+        origin: &'a [[f32; 3]],
+        keep: &'a [u8],
+        cell_triangles: &'a [u8],
+        seam_triangles: &'a [[PointId; 3]],
+    ) -> Result<Self, PlanError> {
+        let sizes = PlanSizes::for_shape(header.shape);
+        check_len(Buffer::Directions, sizes.points, direction.len())?;
+        check_len(Buffer::Origins, sizes.points, origin.len())?;
+        check_len(Buffer::KeepMask, sizes.points, keep.len())?;
+        check_len(Buffer::CellTriangles, sizes.cells, cell_triangles.len())?;
+        check_len(
+            Buffer::SeamTriangles,
+            header.seam_candidates as usize,
+            seam_triangles.len(),
+        )?;
+        Ok(PlanRef {
+            header,
+            direction,
+            origin,
+            keep,
+            cell_triangles,
+            seam_triangles,
+        })
+    }
+}
+
+fn check_len(buffer: Buffer, needed: usize, got: usize) -> Result<(), PlanError> {
+    if needed == got {
+        Ok(())
+    } else {
+        Err(PlanError::BufferLength {
+            buffer,
+            needed,
+            got,
+        })
+    }
+}
+
+/// Per-beam constants of the sensor-frame ray model.
+#[derive(Clone, Copy)]
+struct BeamTrig {
+    sin_elev: f64,
+    cos_elev: f64,
+    azimuth_rad: f64,
+}
+
+/// The sensor-frame ray model of a rig (Ouster's XYZ formulas).
+pub(crate) struct SensorModel {
+    beams: Vec<BeamTrig, MAX_BEAMS>,
+    columns: u32,
+    beam_origin_mm: f64,
+}
+
+impl SensorModel {
+    pub(crate) fn new(rig: &Rig) -> Self {
+        let mut beams = Vec::new();
+        for (e, a) in rig.elevation_deg.iter().zip(rig.azimuth_offset_deg.iter()) {
+            let (sin_elev, cos_elev) = libm::sincos(e.to_radians());
+            let _ = beams.push(BeamTrig {
+                sin_elev,
+                cos_elev,
+                azimuth_rad: -a.to_radians(),
+            });
+        }
+        SensorModel {
+            beams,
+            columns: rig.columns,
+            beam_origin_mm: rig.beam_origin_offset_mm,
+        }
+    }
+
+    /// Encoder angle of a raw column: `2π − 2π c / W`.
+    fn encoder_angle(&self, column: u32) -> f64 {
+        core::f64::consts::TAU
+            - core::f64::consts::TAU * f64::from(column) / f64::from(self.columns)
+    }
+
+    /// Unit direction and beam origin (mm) of raw `(column, beam)` in the
+    /// sensor frame: `xyz = range · dir + origin`.
+    pub(crate) fn ray(&self, column: u32, beam: u32) -> (DVec3, DVec3) {
+        let t = self.beams[beam as usize];
+        let theta_e = self.encoder_angle(column);
+        let (s, c) = libm::sincos(theta_e + t.azimuth_rad);
+        let dir = DVec3::new(c * t.cos_elev, s * t.cos_elev, t.sin_elev);
+        let (se, ce) = libm::sincos(theta_e);
+        let n = self.beam_origin_mm;
+        let origin = DVec3::new(ce * n - dir.x * n, se * n - dir.y * n, -dir.z * n);
+        (dir, origin)
+    }
+}
+
+/// Sensor-to-world rotation of every donut: `Rz(motor_k) · mounting`.
+pub(crate) fn donut_rotations(rig: &Rig) -> Vec<DMat3, { crate::rig::MAX_DONUTS }> {
+    let m = rig.mounting.to_mat3();
+    let mut out = Vec::new();
+    for &deg in &rig.motor_deg {
+        let _ = out.push(DMat3::from_rotation_z(deg.to_radians()) * m);
+    }
+    out
+}
+
+fn to_f32(v: DVec3) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Builds the plan of `rig` into `storage`.
+pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, PlanError> {
+    let shape = rig.validate()?;
+    let sizes = PlanSizes::for_shape(shape);
+    check_len(Buffer::Directions, sizes.points, storage.direction.len())?;
+    check_len(Buffer::Origins, sizes.points, storage.origin.len())?;
+    check_len(Buffer::KeepMask, sizes.points, storage.keep.len())?;
+    check_len(
+        Buffer::CellTriangles,
+        sizes.cells,
+        storage.cell_triangles.len(),
+    )?;
+    if storage.seam_triangles.len() < sizes.seam_candidates {
+        return Err(PlanError::BufferLength {
+            buffer: Buffer::SeamTriangles,
+            needed: sizes.seam_candidates,
+            got: storage.seam_triangles.len(),
+        });
+    }
+
+    let model = SensorModel::new(rig);
+    let rotations = donut_rotations(rig);
+    let mut axes: Vec<DVec3, { crate::rig::MAX_DONUTS }> = Vec::new();
+    for r in &rotations {
+        // The sensor spins about its own z axis.
+        let _ = axes.push(*r * DVec3::Z);
+    }
+    let (e_min, e_max) = rig.elevation_span_deg();
+    let band_lo = libm::sin(e_min.to_radians());
+    let band_hi = libm::sin(e_max.to_radians());
+
+    // Directions, origins and the keep mask in one pass over (column, beam),
+    // rotating each sensor-frame ray into every donut.
+    let mut points_kept = 0u32;
+    for c in 0..shape.columns() {
+        for b in 0..shape.beams() {
+            let (dir, origin) = model.ray(c, b);
+            for (d, rot) in rotations.iter().enumerate() {
+                let id = shape.point_id(d as u32, c, b) as usize;
+                let world = *rot * dir;
+                storage.direction[id] = to_f32(world * 1e-3);
+                storage.origin[id] = to_f32(*rot * origin * 1e-3);
+                let redundant = axes[..d].iter().any(|a| {
+                    let s = world.dot(*a);
+                    s >= band_lo && s <= band_hi
+                });
+                storage.keep[id] = u8::from(!redundant);
+                points_kept += u32::from(!redundant);
+            }
+        }
+    }
+
+    let mut header = PlanHeader {
+        shape,
+        unshift: Vec::new(),
+        flip_winding: false,
+        min_range_mm: rig.min_range_mm,
+        max_range_mm: rig.max_range_mm,
+        points_kept,
+        coarse_candidates: 0,
+        seam_candidates: 0,
+    };
+    for &shift in &rig.column_shift {
+        let _ = header
+            .unshift
+            .push(shape.wrap_column((shift as u32).wrapping_neg()));
+    }
+    header.flip_winding = grid_is_clockwise(&header, &model, &rotations);
+
+    // Coarse candidates: a triangle whose three corners are all kept.
+    let mut coarse = 0u32;
+    let last_beam = shape.beams() - 1;
+    for cell in 0..shape.points() {
+        let mut bits = 0u8;
+        if shape.beam_of(cell) != last_beam {
+            let [v0, v1, v2, v3] = header.cell_corners(cell);
+            let k = |v: PointId| storage.keep[v as usize] != 0;
+            if k(v0) && k(v2) {
+                if k(v1) {
+                    bits |= CELL_LOWER;
+                }
+                if k(v3) {
+                    bits |= CELL_UPPER;
+                }
+            }
+        }
+        coarse += u32::from(bits & CELL_LOWER) + u32::from(bits >> 1);
+        storage.cell_triangles[cell as usize] = bits;
+    }
+    header.coarse_candidates = coarse;
+    Ok(header)
+}
+
+/// Whether `(v0, v1, v2)` of the first cell faces inward, i.e. the grid's
+/// natural corner order is clockwise seen from outside. All cells share the
+/// handedness of the grid, so one cell decides for the whole rig.
+fn grid_is_clockwise(header: &PlanHeader, model: &SensorModel, rotations: &[DMat3]) -> bool {
+    let s = header.shape;
+    let corner = |id: PointId| {
+        let (dir, _) = model.ray(s.column_of(id), s.beam_of(id));
+        rotations[0] * dir
+    };
+    let [v0, v1, v2, _] = header.cell_corners(0);
+    let (p0, p1, p2) = (corner(v0), corner(v1), corner(v2));
+    let normal = (p1 - p0).cross(p2 - p0);
+    normal.dot(p0 + p1 + p2) < 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Owned {
+        direction: [[f32; 3]; 3 * 8 * 256],
+        origin: [[f32; 3]; 3 * 8 * 256],
+        keep: [u8; 3 * 8 * 256],
+        cells: [u8; 3 * 8 * 256],
+    }
+
+    fn small_rig() -> Rig {
+        Rig::thesis(8, 256, 3, 33.0).unwrap()
+    }
+
+    fn build(rig: &Rig, o: &mut Owned) -> Result<PlanHeader, PlanError> {
+        build_plan(
+            rig,
+            PlanStorage {
+                direction: &mut o.direction,
+                origin: &mut o.origin,
+                keep: &mut o.keep,
+                cell_triangles: &mut o.cells,
+                seam_triangles: &mut [],
+            },
+        )
+    }
+
+    fn owned() -> Owned {
+        Owned {
+            direction: [[0.0; 3]; 3 * 8 * 256],
+            origin: [[0.0; 3]; 3 * 8 * 256],
+            keep: [0; 3 * 8 * 256],
+            cells: [0; 3 * 8 * 256],
+        }
+    }
+
+    #[test]
+    fn sizes_follow_the_rig() {
+        let s = PlanSizes::for_rig(&small_rig()).unwrap();
+        assert_eq!(s.points, 3 * 8 * 256);
+        assert_eq!(s.cells, s.points);
+        assert_eq!(s.bytes(), s.points * 26);
+    }
+
+    #[test]
+    fn wrong_buffers_are_reported() {
+        let rig = small_rig();
+        let mut o = owned();
+        let err = build_plan(
+            &rig,
+            PlanStorage {
+                direction: &mut o.direction[..10],
+                origin: &mut o.origin,
+                keep: &mut o.keep,
+                cell_triangles: &mut o.cells,
+                seam_triangles: &mut [],
+            },
+        );
+        assert_eq!(
+            err,
+            Err(PlanError::BufferLength {
+                buffer: Buffer::Directions,
+                needed: 6144,
+                got: 10
+            })
+        );
+        let mut bad = rig.clone();
+        bad.columns = 300;
+        assert_eq!(
+            build(&bad, &mut o),
+            Err(PlanError::Rig(RigError::ColumnsNotPowerOfTwo {
+                columns: 300
+            }))
+        );
+    }
+
+    #[test]
+    fn donut_zero_keeps_everything_and_directions_are_unit() {
+        let rig = small_rig();
+        let mut o = owned();
+        let h = build(&rig, &mut o).unwrap();
+        let ppd = h.shape().points_per_donut() as usize;
+        assert!(o.keep[..ppd].iter().all(|&k| k == 1));
+        assert!(h.points_removed() > 0);
+        for d in &o.direction {
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1000.0;
+            assert!((n - 1.0).abs() < 1e-5, "norm {n}");
+        }
+        assert!(o.origin.iter().all(|o| *o == [0.0; 3]));
+        // Every candidate is backed by kept corners.
+        for cell in 0..h.shape().points() {
+            for (bit, upper) in [(CELL_LOWER, false), (CELL_UPPER, true)] {
+                if o.cells[cell as usize] & bit != 0 {
+                    for v in h.cell_triangle(cell, upper) {
+                        assert_eq!(o.keep[v as usize], 1);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn thesis_spin_axis_is_motor_x() {
+        // With the thesis mounting, beam elevation e gives world x = sin e on
+        // donut 0, matching thesis Algorithm 1.1.
+        let rig = small_rig();
+        let mut o = owned();
+        let h = build(&rig, &mut o).unwrap();
+        for b in 0..8 {
+            let id = h.shape().point_id(0, 17, b) as usize;
+            let expect = libm::sin(rig.elevation_deg[b as usize].to_radians()) as f32 * 1e-3;
+            assert!((o.direction[id][0] - expect).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn destagger_shift_moves_neighbours() {
+        let mut rig = small_rig();
+        rig.column_shift[1] = 5;
+        let mut o = owned();
+        let h = build(&rig, &mut o).unwrap();
+        // Destaggered column 10 of beam 1 is raw column 5.
+        assert_eq!(h.raw_column(10, 1), 5);
+        assert_eq!(h.raw_column(2, 1), 256 - 3);
+        let [v0, _, _, v3] = h.cell_corners(h.shape().point_id(0, 10, 0));
+        assert_eq!(v0, h.shape().point_id(0, 10, 0));
+        assert_eq!(v3, h.shape().point_id(0, 5, 1));
+    }
+}

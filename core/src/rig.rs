@@ -1,0 +1,482 @@
+//! The rig model: one LiDAR (beams × columns, per-beam angles) on a motor
+//! that turns it between donuts.
+//!
+//! Frames: the sensor frame is Ouster's (x forward, z up, columns sweeping
+//! clockwise seen from +z). The [`Mounting`] rotates it into the motor frame,
+//! whose z axis is the motor axis; donut `k` is then rotated about that axis
+//! by `motor_deg[k]`. The thesis mounts the sensor on its side
+//! (X_L → −Z, Y_L → Y, Z_L → X), so it spins about a horizontal axis.
+
+use heapless::Vec;
+
+use crate::error::{AngleTable, RigError};
+use crate::index::GridShape;
+
+/// Fewest beams a rig may have.
+pub const MIN_BEAMS: usize = 8;
+/// Most beams a rig may have.
+pub const MAX_BEAMS: usize = 128;
+/// Fewest columns per donut.
+pub const MIN_COLUMNS: u32 = 256;
+/// Most columns per donut.
+pub const MAX_COLUMNS: u32 = 8192;
+/// Most donuts (motor positions) per frame.
+pub const MAX_DONUTS: usize = 64;
+/// Largest range the sensor reports: its range field has 20 bits (mm).
+pub const MAX_RANGE_MM: u32 = 0x000F_FFFF;
+
+/// The thesis's 16 beam elevations (thesis Figure 18), degrees, top to bottom.
+pub const THESIS_ELEVATIONS_16_DEG: [f64; 16] = [
+    15.38, 13.24, 11.13, 9.03, 6.94, 4.88, 2.79, 0.71, -1.45, -3.45, -5.52, -7.60, -9.70, -11.79,
+    -13.91, -16.06,
+];
+/// The thesis's motor step between donuts, degrees.
+pub const THESIS_MOTOR_STEP_DEG: f64 = 33.537;
+/// The thesis's donut count.
+pub const THESIS_DONUTS: u32 = 6;
+
+/// Rotation from the sensor frame into the motor frame, row-major.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mounting {
+    /// Rows of the 3×3 rotation matrix: `motor = rows · sensor`.
+    pub rows: [[f64; 3]; 3],
+}
+
+impl Mounting {
+    /// The thesis's axis change X_L → −Z, Y_L → Y, Z_L → X: the sensor spins
+    /// about the horizontal motor-frame X axis, the motor turns about Z.
+    pub const THESIS: Mounting = Mounting {
+        rows: [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]],
+    };
+    /// No rotation: the sensor's own frame is the motor frame.
+    pub const IDENTITY: Mounting = Mounting {
+        rows: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    };
+
+    pub(crate) fn to_mat3(self) -> glam::DMat3 {
+        glam::DMat3::from_cols_array_2d(&self.rows).transpose()
+    }
+
+    fn is_rotation(&self) -> bool {
+        let m = self.to_mat3();
+        if !m.is_finite() {
+            return false;
+        }
+        let should_be_identity = m.transpose() * m;
+        should_be_identity.abs_diff_eq(glam::DMat3::IDENTITY, 1e-9)
+            && (m.determinant() - 1.0).abs() < 1e-9
+    }
+}
+
+impl Default for Mounting {
+    fn default() -> Self {
+        Mounting::THESIS
+    }
+}
+
+/// A complete description of the scanning rig; validate with
+/// [`Rig::validate`] (plan compilation does it too).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rig {
+    /// Beams per column (power of two, 8..=128).
+    pub beams: u32,
+    /// Columns per donut (power of two, 256..=8192).
+    pub columns: u32,
+    /// Elevation (altitude) angle of every beam, degrees, strictly monotonic.
+    pub elevation_deg: Vec<f64, MAX_BEAMS>,
+    /// Azimuth offset of every beam, degrees (Ouster `beam_azimuth_angles`).
+    pub azimuth_offset_deg: Vec<f64, MAX_BEAMS>,
+    /// Destaggering shift of every beam, in columns: raw column `c` of beam
+    /// `b` sits at column `c + column_shift[b]` of the destaggered image
+    /// (Ouster `pixel_shift_by_row`). Grid neighbours are taken there.
+    pub column_shift: Vec<i32, MAX_BEAMS>,
+    /// Motor angle of every donut, degrees; its length is the donut count.
+    pub motor_deg: Vec<f64, MAX_DONUTS>,
+    /// Sensor-to-motor-frame rotation.
+    pub mounting: Mounting,
+    /// Distance from the lidar origin to the beam origin, mm (12.163 on gen1
+    /// OS1 units, 0 for the thesis's ideal sensor).
+    pub beam_origin_offset_mm: f64,
+    /// Smallest valid range, mm (at least 1: 0 means "no return").
+    pub min_range_mm: u32,
+    /// Largest valid range, mm (at most [`MAX_RANGE_MM`]).
+    pub max_range_mm: u32,
+}
+
+fn copy_table<const N: usize, T: Copy>(
+    table: AngleTable,
+    values: &[T],
+) -> Result<Vec<T, N>, RigError> {
+    Vec::from_slice(values).map_err(|()| RigError::WrongCount {
+        table,
+        expected: N,
+        got: values.len(),
+    })
+}
+
+impl Rig {
+    /// A rig from explicit tables, with the thesis mounting, no beam-origin
+    /// offset, no destaggering and the full valid range window; validated.
+    pub fn new(
+        beams: u32,
+        columns: u32,
+        elevation_deg: &[f64],
+        azimuth_offset_deg: &[f64],
+        motor_deg: &[f64],
+    ) -> Result<Self, RigError> {
+        let elevation_deg = copy_table(AngleTable::Elevation, elevation_deg)?;
+        let azimuth_offset_deg = copy_table(AngleTable::AzimuthOffset, azimuth_offset_deg)?;
+        let motor_deg =
+            copy_table::<MAX_DONUTS, f64>(AngleTable::Motor, motor_deg).map_err(|_| {
+                RigError::DonutsOutOfRange {
+                    donuts: motor_deg.len(),
+                }
+            })?;
+        let mut column_shift = Vec::new();
+        for _ in 0..azimuth_offset_deg.len() {
+            // Cannot overflow: the azimuth table has at most MAX_BEAMS entries.
+            let _ = column_shift.push(0);
+        }
+        let rig = Rig {
+            beams,
+            columns,
+            elevation_deg,
+            azimuth_offset_deg,
+            column_shift,
+            motor_deg,
+            mounting: Mounting::THESIS,
+            beam_origin_offset_mm: 0.0,
+            min_range_mm: 1,
+            max_range_mm: MAX_RANGE_MM,
+        };
+        rig.validate()?;
+        Ok(rig)
+    }
+
+    /// The thesis rig: `beams` elevations of thesis Figure 18 for 16 beams,
+    /// `linspace(15.38°, −16.06°, beams)` otherwise; azimuth offsets 0;
+    /// `donuts` motor angles `step_deg` apart starting at 0.
+    pub fn thesis(beams: u32, columns: u32, donuts: u32, step_deg: f64) -> Result<Self, RigError> {
+        let n = beams as usize;
+        if !(MIN_BEAMS..=MAX_BEAMS).contains(&n) {
+            // Let the shape check give the precise error.
+            GridShape::new(beams, columns, donuts)?;
+            return Err(RigError::BeamsOutOfRange { beams });
+        }
+        if donuts == 0 || donuts as usize > MAX_DONUTS {
+            return Err(RigError::DonutsOutOfRange {
+                donuts: donuts as usize,
+            });
+        }
+        let mut elevation = [0.0f64; MAX_BEAMS];
+        thesis_elevations_into(&mut elevation[..n]);
+        let azimuth = [0.0f64; MAX_BEAMS];
+        let mut motor = [0.0f64; MAX_DONUTS];
+        for (k, m) in motor.iter_mut().take(donuts as usize).enumerate() {
+            *m = k as f64 * step_deg;
+        }
+        Rig::new(
+            beams,
+            columns,
+            &elevation[..n],
+            &azimuth[..n],
+            &motor[..donuts as usize],
+        )
+    }
+
+    /// The thesis's default 6-donut rig with its 33.537° step.
+    pub fn thesis_default(beams: u32, columns: u32) -> Result<Self, RigError> {
+        Rig::thesis(beams, columns, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG)
+    }
+
+    /// Number of donuts (motor angles).
+    pub fn donuts(&self) -> u32 {
+        self.motor_deg.len() as u32
+    }
+
+    /// Fills `column_shift` from the azimuth offsets: the shift that moves
+    /// each beam's raw column onto the column whose encoder angle matches its
+    /// true azimuth (`round(offset · columns / 360)`). Use metadata's
+    /// `pixel_shift_by_row` instead where the sensor provides it.
+    pub fn derive_column_shift_from_azimuths(&mut self) {
+        self.column_shift.clear();
+        for &az in &self.azimuth_offset_deg {
+            let shift = libm::round(az * f64::from(self.columns) / 360.0);
+            let shift = if shift.is_finite() { shift as i32 } else { 0 };
+            let _ = self.column_shift.push(shift);
+        }
+    }
+
+    /// The grid shape, after checking counts and powers of two.
+    pub fn shape(&self) -> Result<GridShape, RigError> {
+        GridShape::new(self.beams, self.columns, self.motor_deg.len() as u32)
+    }
+
+    /// Checks every field; the first problem found is returned.
+    pub fn validate(&self) -> Result<GridShape, RigError> {
+        let shape = self.shape()?;
+        let beams = self.beams as usize;
+        for (table, got) in [
+            (AngleTable::Elevation, self.elevation_deg.len()),
+            (AngleTable::AzimuthOffset, self.azimuth_offset_deg.len()),
+            (AngleTable::ColumnShift, self.column_shift.len()),
+        ] {
+            if got != beams {
+                return Err(RigError::WrongCount {
+                    table,
+                    expected: beams,
+                    got,
+                });
+            }
+        }
+        for (table, values) in [
+            (AngleTable::Elevation, &self.elevation_deg[..]),
+            (AngleTable::AzimuthOffset, &self.azimuth_offset_deg[..]),
+            (AngleTable::Motor, &self.motor_deg[..]),
+        ] {
+            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+                return Err(RigError::NonFiniteAngle { table, index });
+            }
+        }
+        if let Some(index) = self.elevation_deg.iter().position(|e| e.abs() >= 90.0) {
+            return Err(RigError::ElevationOutOfRange { index });
+        }
+        let e = &self.elevation_deg;
+        let descending = e[1] < e[0];
+        for i in 1..beams {
+            let ok = if descending {
+                e[i] < e[i - 1]
+            } else {
+                e[i] > e[i - 1]
+            };
+            if !ok {
+                return Err(RigError::ElevationNotMonotonic { index: i });
+            }
+        }
+        if let Some(index) = self.azimuth_offset_deg.iter().position(|a| a.abs() > 180.0) {
+            return Err(RigError::AzimuthOffsetOutOfRange { index });
+        }
+        for (beam, &shift) in self.column_shift.iter().enumerate() {
+            if shift.unsigned_abs() >= self.columns {
+                return Err(RigError::ColumnShiftOutOfRange { beam, shift });
+            }
+        }
+        let n = self.beam_origin_offset_mm;
+        if !n.is_finite() || !(0.0..1000.0).contains(&n) {
+            return Err(RigError::BeamOriginOffsetInvalid);
+        }
+        if self.min_range_mm == 0
+            || self.min_range_mm > self.max_range_mm
+            || self.max_range_mm > MAX_RANGE_MM
+        {
+            return Err(RigError::RangeLimitsInvalid {
+                min_mm: self.min_range_mm,
+                max_mm: self.max_range_mm,
+            });
+        }
+        if !self.mounting.is_rotation() {
+            return Err(RigError::MountingNotRotation);
+        }
+        Ok(shape)
+    }
+
+    /// Smallest and largest beam elevation, degrees.
+    pub fn elevation_span_deg(&self) -> (f64, f64) {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for &e in &self.elevation_deg {
+            lo = lo.min(e);
+            hi = hi.max(e);
+        }
+        (lo, hi)
+    }
+}
+
+/// Writes the thesis elevations for `out.len()` beams: the Figure 18 table
+/// for 16 beams, `linspace(15.38, −16.06, n)` otherwise.
+pub fn thesis_elevations_into(out: &mut [f64]) {
+    let n = out.len();
+    if n == THESIS_ELEVATIONS_16_DEG.len() {
+        out.copy_from_slice(&THESIS_ELEVATIONS_16_DEG);
+        return;
+    }
+    let (top, bottom) = (15.38, -16.06);
+    for (i, e) in out.iter_mut().enumerate() {
+        *e = if n == 1 {
+            top
+        } else {
+            top + (bottom - top) * (i as f64) / ((n - 1) as f64)
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rig() -> Rig {
+        Rig::thesis_default(16, 1024).unwrap()
+    }
+
+    #[test]
+    fn thesis_rig_is_valid() {
+        let r = rig();
+        assert_eq!(r.donuts(), 6);
+        assert_eq!(r.elevation_deg[0], 15.38);
+        assert_eq!(r.elevation_deg[15], -16.06);
+        assert!((r.motor_deg[5] - 5.0 * 33.537).abs() < 1e-12);
+        let r64 = Rig::thesis_default(64, 4096).unwrap();
+        assert_eq!(r64.elevation_deg[0], 15.38);
+        assert!((r64.elevation_deg[63] + 16.06).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_bad_field_has_its_error() {
+        let mut r = rig();
+        r.elevation_deg[3] = f64::NAN;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::NonFiniteAngle {
+                table: AngleTable::Elevation,
+                index: 3
+            })
+        );
+        let mut r = rig();
+        r.azimuth_offset_deg[2] = f64::INFINITY;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::NonFiniteAngle {
+                table: AngleTable::AzimuthOffset,
+                index: 2
+            })
+        );
+        let mut r = rig();
+        r.motor_deg[1] = f64::NEG_INFINITY;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::NonFiniteAngle {
+                table: AngleTable::Motor,
+                index: 1
+            })
+        );
+        let mut r = rig();
+        r.elevation_deg.pop();
+        assert_eq!(
+            r.validate(),
+            Err(RigError::WrongCount {
+                table: AngleTable::Elevation,
+                expected: 16,
+                got: 15
+            })
+        );
+        let mut r = rig();
+        r.column_shift.pop();
+        assert!(matches!(
+            r.validate(),
+            Err(RigError::WrongCount {
+                table: AngleTable::ColumnShift,
+                ..
+            })
+        ));
+        let mut r = rig();
+        r.elevation_deg[0] = 90.0;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::ElevationOutOfRange { index: 0 })
+        );
+        let mut r = rig();
+        r.elevation_deg[5] = r.elevation_deg[4];
+        assert_eq!(
+            r.validate(),
+            Err(RigError::ElevationNotMonotonic { index: 5 })
+        );
+        let mut r = rig();
+        r.azimuth_offset_deg[7] = 181.0;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::AzimuthOffsetOutOfRange { index: 7 })
+        );
+        let mut r = rig();
+        r.column_shift[4] = -1024;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::ColumnShiftOutOfRange {
+                beam: 4,
+                shift: -1024
+            })
+        );
+        for bad in [f64::NAN, -1.0, 1000.0] {
+            let mut r = rig();
+            r.beam_origin_offset_mm = bad;
+            assert_eq!(r.validate(), Err(RigError::BeamOriginOffsetInvalid));
+        }
+        for (min_mm, max_mm) in [(0, 100), (200, 100), (1, MAX_RANGE_MM + 1)] {
+            let mut r = rig();
+            r.min_range_mm = min_mm;
+            r.max_range_mm = max_mm;
+            assert_eq!(
+                r.validate(),
+                Err(RigError::RangeLimitsInvalid { min_mm, max_mm })
+            );
+        }
+        let mut r = rig();
+        r.mounting.rows[0][0] = 2.0;
+        assert_eq!(r.validate(), Err(RigError::MountingNotRotation));
+        let mut r = rig();
+        // A reflection is orthonormal but not a rotation.
+        r.mounting = Mounting {
+            rows: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]],
+        };
+        assert_eq!(r.validate(), Err(RigError::MountingNotRotation));
+        let mut r = rig();
+        r.beams = 12;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::BeamsNotPowerOfTwo { beams: 12 })
+        );
+        let mut r = rig();
+        r.motor_deg.clear();
+        assert_eq!(r.validate(), Err(RigError::DonutsOutOfRange { donuts: 0 }));
+    }
+
+    #[test]
+    fn constructors_reject_oversized_tables() {
+        let too_many = [0.0; 65];
+        assert_eq!(
+            Rig::new(16, 1024, &[0.0; 16], &[0.0; 16], &too_many),
+            Err(RigError::DonutsOutOfRange { donuts: 65 })
+        );
+        assert_eq!(
+            Rig::new(16, 1024, &[0.0; 129], &[0.0; 16], &[0.0]),
+            Err(RigError::WrongCount {
+                table: AngleTable::Elevation,
+                expected: 128,
+                got: 129
+            })
+        );
+        assert_eq!(
+            Rig::thesis(16, 1024, 0, 30.0),
+            Err(RigError::DonutsOutOfRange { donuts: 0 })
+        );
+        assert_eq!(
+            Rig::thesis(3, 1024, 6, 30.0),
+            Err(RigError::BeamsNotPowerOfTwo { beams: 3 })
+        );
+        assert_eq!(
+            Rig::thesis(256, 1024, 6, 30.0),
+            Err(RigError::BeamsOutOfRange { beams: 256 })
+        );
+    }
+
+    #[test]
+    fn derived_shift_follows_azimuth_offsets() {
+        let mut r = rig();
+        r.azimuth_offset_deg[0] = 3.164;
+        r.azimuth_offset_deg[1] = -1.05;
+        r.derive_column_shift_from_azimuths();
+        assert_eq!(r.column_shift[0], 9); // 3.164 * 1024 / 360 = 9.0
+        assert_eq!(r.column_shift[1], -3);
+        assert_eq!(r.column_shift[2], 0);
+        r.validate().unwrap();
+    }
+}

@@ -1,0 +1,154 @@
+//! The thesis's synthetic sphere (Algorithm 1) as a frame of ranges.
+//!
+//! Every ray of the rig is intersected with a sphere of the given radius
+//! centred on the lidar origin (which lies on the motor axis), and the range
+//! rounded to whole millimetres, as the sensor reports it. With no
+//! beam-origin offset every range equals the radius.
+
+use crate::error::{Buffer, ExecuteError, RigError};
+use crate::plan::SensorModel;
+use crate::rig::{Rig, MAX_RANGE_MM};
+
+/// Fills `ranges` (laid out `[donut][column][beam]`, one per point id) with
+/// the synthetic sphere of `radius_mm`.
+pub fn synthetic_sphere_ranges(
+    rig: &Rig,
+    radius_mm: f64,
+    ranges: &mut [u32],
+) -> Result<(), SphereError> {
+    let shape = rig.validate()?;
+    let needed = shape.points() as usize;
+    if ranges.len() != needed {
+        return Err(SphereError::Execute(ExecuteError::BufferLength {
+            buffer: Buffer::Ranges,
+            needed,
+            got: ranges.len(),
+        }));
+    }
+    if !radius_mm.is_finite() || radius_mm <= 0.0 {
+        return Err(SphereError::Execute(ExecuteError::SceneInvalid));
+    }
+    let model = SensorModel::new(rig);
+    let ppd = shape.points_per_donut() as usize;
+    let (first, rest) = ranges.split_at_mut(ppd);
+    for c in 0..shape.columns() {
+        for b in 0..shape.beams() {
+            let (dir, origin) = model.ray(c, b);
+            // |origin + t·dir| = R, dir is unit: t = −o·d + sqrt((o·d)² − |o|² + R²).
+            let od = origin.dot(dir);
+            let disc = od * od - origin.length_squared() + radius_mm * radius_mm;
+            let id = shape.point_id(0, c, b);
+            if disc < 0.0 {
+                return Err(SphereError::Execute(ExecuteError::SceneOutOfReach {
+                    point: id,
+                }));
+            }
+            let t = libm::round(-od + libm::sqrt(disc));
+            if !(1.0..=f64::from(MAX_RANGE_MM)).contains(&t) {
+                return Err(SphereError::Execute(ExecuteError::SceneOutOfReach {
+                    point: id,
+                }));
+            }
+            first[id as usize] = t as u32;
+        }
+    }
+    // The sphere is centred on the motor axis, so every donut sees the same ranges.
+    for donut in rest.chunks_exact_mut(ppd) {
+        donut.copy_from_slice(first);
+    }
+    Ok(())
+}
+
+/// Why a synthetic sphere could not be generated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum SphereError {
+    /// The rig is invalid.
+    Rig(RigError),
+    /// The buffer or the scene is unusable.
+    Execute(ExecuteError),
+}
+
+impl From<RigError> for SphereError {
+    fn from(e: RigError) -> Self {
+        SphereError::Rig(e)
+    }
+}
+
+impl core::fmt::Display for SphereError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            SphereError::Rig(e) => write!(f, "invalid rig: {e}"),
+            SphereError::Execute(e) => e.fmt(f),
+        }
+    }
+}
+
+impl core::error::Error for SphereError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ideal_sphere_has_constant_range() {
+        let rig = Rig::thesis(8, 256, 2, 30.0).unwrap();
+        let mut r = [0u32; 2 * 8 * 256];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut r).unwrap();
+        assert!(r.iter().all(|&x| x == 1000));
+    }
+
+    #[test]
+    fn beam_origin_offset_is_accounted_for() {
+        // Steep beams, where the offset changes ranges by millimetres.
+        let elev = [45.0, 30.0, 15.0, 0.0, -15.0, -30.0, -45.0, -60.0];
+        let mut rig = Rig::new(8, 256, &elev, &[0.0; 8], &[0.0]).unwrap();
+        rig.beam_origin_offset_mm = 12.163;
+        let mut r = [0u32; 8 * 256];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut r).unwrap();
+        // The point is origin + range · dir; it must lie on the sphere to
+        // within the 0.5 mm rounding of the range.
+        let model = SensorModel::new(&rig);
+        let mut differs = false;
+        for c in 0..256 {
+            for b in 0..8 {
+                let (dir, origin) = model.ray(c, b);
+                let range = r[(c * 8 + b) as usize];
+                differs |= range != 1000;
+                let p = origin + dir * f64::from(range);
+                assert!((p.length() - 1000.0).abs() <= 0.5 + 1e-9);
+            }
+        }
+        assert!(differs, "the offset must change some ranges");
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        let rig = Rig::thesis(8, 256, 1, 30.0).unwrap();
+        let mut r = [0u32; 8 * 256];
+        assert_eq!(
+            synthetic_sphere_ranges(&rig, 1000.0, &mut r[..5]),
+            Err(SphereError::Execute(ExecuteError::BufferLength {
+                buffer: Buffer::Ranges,
+                needed: 2048,
+                got: 5
+            }))
+        );
+        for radius in [0.0, -1.0, f64::NAN] {
+            assert_eq!(
+                synthetic_sphere_ranges(&rig, radius, &mut r),
+                Err(SphereError::Execute(ExecuteError::SceneInvalid))
+            );
+        }
+        assert!(matches!(
+            synthetic_sphere_ranges(&rig, 2.0e6, &mut r),
+            Err(SphereError::Execute(ExecuteError::SceneOutOfReach { .. }))
+        ));
+        let mut bad = rig.clone();
+        bad.beams = 9;
+        assert!(matches!(
+            synthetic_sphere_ranges(&bad, 1000.0, &mut r),
+            Err(SphereError::Rig(RigError::BeamsNotPowerOfTwo { beams: 9 }))
+        ));
+    }
+}

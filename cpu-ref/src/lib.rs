@@ -1,0 +1,436 @@
+//! # oramg-cpu-ref
+//!
+//! The scalar CPU reference backend: executes a compiled plan on one frame of
+//! ranges. The loops are plain and sequential and mirror the GPU kernels one
+//! to one — per point: classify the range, compute XYZ with one multiply and
+//! one add per axis ([`oramg_core::frame::point_xyz`]), assign the next
+//! vertex index; per candidate triangle: emit it, remapped, iff its three
+//! points produced vertices. Compaction is in sequential order, so outputs
+//! are deterministic and comparable byte for byte.
+//!
+//! [`execute_into`] works in caller buffers and allocates nothing;
+//! [`OwnedPlan`] and [`Executor`] own their buffers, allocated once.
+
+use oramg_core::error::{Buffer, ExecuteError, PlanError};
+use oramg_core::frame::{classify_range, point_xyz, RangeClass};
+use oramg_core::plan::{build_plan, PlanHeader, PlanRef, PlanSizes, PlanStorage};
+use oramg_core::plan::{CELL_LOWER, CELL_UPPER, NO_VERTEX};
+use oramg_core::rig::{Rig, MAX_RANGE_MM};
+
+/// Counts of one executed frame, per stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameCounts {
+    /// Points in the frame (all donuts).
+    pub points_total: u32,
+    /// Points removed by the plan as overlap.
+    pub points_removed: u32,
+    /// Kept points with range 0 (no return).
+    pub points_missing: u32,
+    /// Kept points with a range outside the rig's valid window.
+    pub points_out_of_range: u32,
+    /// Vertices emitted.
+    pub vertices: u32,
+    /// Coarse candidate triangles in the plan.
+    pub coarse_candidates: u32,
+    /// Coarse triangles emitted.
+    pub triangles_coarse: u32,
+    /// Seam candidate triangles in the plan.
+    pub seam_candidates: u32,
+    /// Seam triangles emitted.
+    pub triangles_seam: u32,
+    /// Candidates dropped because a corner produced no vertex.
+    pub triangles_dropped_missing_vertex: u32,
+}
+
+impl FrameCounts {
+    /// All triangles emitted.
+    pub fn triangles(&self) -> u32 {
+        self.triangles_coarse + self.triangles_seam
+    }
+}
+
+/// Caller buffers one frame is executed into.
+#[derive(Debug)]
+pub struct FrameBuffers<'a> {
+    /// Scratch, one per point: vertex index or [`NO_VERTEX`].
+    pub vertex_of_point: &'a mut [u32],
+    /// Output vertices, at least `points_kept` entries.
+    pub vertices: &'a mut [[f32; 3]],
+    /// Output triangles, at least `max_triangles` entries.
+    pub triangles: &'a mut [[u32; 3]],
+}
+
+fn need(buffer: Buffer, needed: usize, got: usize, exact: bool) -> Result<(), ExecuteError> {
+    if got == needed || (!exact && got > needed) {
+        Ok(())
+    } else {
+        Err(ExecuteError::BufferLength {
+            buffer,
+            needed,
+            got,
+        })
+    }
+}
+
+/// Stage 1: ranges → vertices. Fills `vertex_of_point` and `vertices`,
+/// returns the point counts. Fails before writing anything if a range has
+/// more than 20 bits.
+pub fn execute_points(
+    plan: &PlanRef<'_>,
+    ranges: &[u32],
+    out: &mut FrameBuffers<'_>,
+) -> Result<FrameCounts, ExecuteError> {
+    let h = plan.header;
+    let points = h.shape().points() as usize;
+    need(Buffer::Ranges, points, ranges.len(), true)?;
+    need(
+        Buffer::VertexOfPoint,
+        points,
+        out.vertex_of_point.len(),
+        true,
+    )?;
+    need(
+        Buffer::Vertices,
+        h.points_kept() as usize,
+        out.vertices.len(),
+        false,
+    )?;
+    need(
+        Buffer::Triangles,
+        h.max_triangles() as usize,
+        out.triangles.len(),
+        false,
+    )?;
+    if let Some(p) = ranges.iter().position(|&r| r > MAX_RANGE_MM) {
+        return Err(ExecuteError::RangeTooLarge {
+            point: p as u32,
+            value: ranges[p],
+        });
+    }
+    let (min, max) = (h.min_range_mm(), h.max_range_mm());
+    let mut counts = FrameCounts {
+        points_total: points as u32,
+        points_removed: h.points_removed(),
+        coarse_candidates: h.coarse_candidates(),
+        seam_candidates: h.seam_candidates(),
+        ..FrameCounts::default()
+    };
+    let mut next = 0u32;
+    for p in 0..points {
+        let mut vertex = NO_VERTEX;
+        if plan.keep[p] != 0 {
+            match classify_range(ranges[p], min, max) {
+                RangeClass::Valid => {
+                    out.vertices[next as usize] =
+                        point_xyz(ranges[p], plan.direction[p], plan.origin[p]);
+                    vertex = next;
+                    next += 1;
+                }
+                RangeClass::Missing => counts.points_missing += 1,
+                RangeClass::OutOfRange => counts.points_out_of_range += 1,
+            }
+        }
+        out.vertex_of_point[p] = vertex;
+    }
+    counts.vertices = next;
+    Ok(counts)
+}
+
+/// Stage 2: candidate triangles → compacted, remapped triangles (coarse in
+/// cell order, lower before upper, then seams in plan order). Needs the
+/// `vertex_of_point` table of stage 1; updates `counts`.
+pub fn execute_triangles(plan: &PlanRef<'_>, out: &mut FrameBuffers<'_>, counts: &mut FrameCounts) {
+    let h = plan.header;
+    let vop = &*out.vertex_of_point;
+    let mut next = 0usize;
+    let mut emit = |tri: [u32; 3], triangles: &mut [[u32; 3]]| -> bool {
+        let mapped = [
+            vop[tri[0] as usize],
+            vop[tri[1] as usize],
+            vop[tri[2] as usize],
+        ];
+        let ok = mapped[0] != NO_VERTEX && mapped[1] != NO_VERTEX && mapped[2] != NO_VERTEX;
+        if ok {
+            triangles[next] = mapped;
+            next += 1;
+        }
+        ok
+    };
+    let mut coarse = 0u32;
+    for (cell, &bits) in plan.cell_triangles.iter().enumerate() {
+        if bits == 0 {
+            continue;
+        }
+        for (bit, upper) in [(CELL_LOWER, false), (CELL_UPPER, true)] {
+            if bits & bit != 0 && emit(h.cell_triangle(cell as u32, upper), out.triangles) {
+                coarse += 1;
+            }
+        }
+    }
+    let mut seam = 0u32;
+    for tri in plan.seam_triangles {
+        if emit(*tri, out.triangles) {
+            seam += 1;
+        }
+    }
+    counts.triangles_coarse = coarse;
+    counts.triangles_seam = seam;
+    counts.triangles_dropped_missing_vertex = h.max_triangles() - coarse - seam;
+}
+
+/// Executes one frame: [`execute_points`] then [`execute_triangles`].
+/// Allocates nothing.
+pub fn execute_into(
+    plan: &PlanRef<'_>,
+    ranges: &[u32],
+    out: &mut FrameBuffers<'_>,
+) -> Result<FrameCounts, ExecuteError> {
+    let mut counts = execute_points(plan, ranges, out)?;
+    execute_triangles(plan, out, &mut counts);
+    Ok(counts)
+}
+
+/// A plan whose tables live in `Vec`s.
+#[derive(Clone, Debug)]
+pub struct OwnedPlan {
+    header: PlanHeader,
+    direction: Vec<[f32; 3]>,
+    origin: Vec<[f32; 3]>,
+    keep: Vec<u8>,
+    cell_triangles: Vec<u8>,
+    seam_triangles: Vec<[u32; 3]>,
+}
+
+impl OwnedPlan {
+    /// Allocates the tables [`PlanSizes::for_rig`] asks for and builds the plan.
+    pub fn build(rig: &Rig) -> Result<Self, PlanError> {
+        let sizes = PlanSizes::for_rig(rig)?;
+        let mut direction = vec![[0.0f32; 3]; sizes.points];
+        let mut origin = vec![[0.0f32; 3]; sizes.points];
+        let mut keep = vec![0u8; sizes.points];
+        let mut cell_triangles = vec![0u8; sizes.cells];
+        let mut seam_triangles = vec![[0u32; 3]; sizes.seam_candidates];
+        let header = build_plan(
+            rig,
+            PlanStorage {
+                direction: &mut direction,
+                origin: &mut origin,
+                keep: &mut keep,
+                cell_triangles: &mut cell_triangles,
+                seam_triangles: &mut seam_triangles,
+            },
+        )?;
+        seam_triangles.truncate(header.seam_candidates() as usize);
+        Ok(OwnedPlan {
+            header,
+            direction,
+            origin,
+            keep,
+            cell_triangles,
+            seam_triangles,
+        })
+    }
+
+    /// The plan's header.
+    pub fn header(&self) -> &PlanHeader {
+        &self.header
+    }
+
+    /// A borrowed view for execution.
+    pub fn view(&self) -> PlanRef<'_> {
+        PlanRef {
+            header: &self.header,
+            direction: &self.direction,
+            origin: &self.origin,
+            keep: &self.keep,
+            cell_triangles: &self.cell_triangles,
+            seam_triangles: &self.seam_triangles,
+        }
+    }
+}
+
+/// Output buffers sized once for a plan; executing frames into them
+/// allocates nothing.
+#[derive(Clone, Debug)]
+pub struct Executor {
+    vertex_of_point: Vec<u32>,
+    vertices: Vec<[f32; 3]>,
+    triangles: Vec<[u32; 3]>,
+    counts: FrameCounts,
+}
+
+impl Executor {
+    /// Buffers for the largest frame `plan` can give.
+    pub fn new(plan: &PlanHeader) -> Self {
+        Executor {
+            vertex_of_point: vec![NO_VERTEX; plan.shape().points() as usize],
+            vertices: vec![[0.0; 3]; plan.points_kept() as usize],
+            triangles: vec![[0; 3]; plan.max_triangles() as usize],
+            counts: FrameCounts::default(),
+        }
+    }
+
+    fn buffers(&mut self) -> FrameBuffers<'_> {
+        FrameBuffers {
+            vertex_of_point: &mut self.vertex_of_point,
+            vertices: &mut self.vertices,
+            triangles: &mut self.triangles,
+        }
+    }
+
+    /// Runs stage 1 only (see [`execute_points`]).
+    pub fn points(
+        &mut self,
+        plan: &PlanRef<'_>,
+        ranges: &[u32],
+    ) -> Result<FrameCounts, ExecuteError> {
+        let counts = execute_points(plan, ranges, &mut self.buffers())?;
+        self.counts = counts;
+        Ok(counts)
+    }
+
+    /// Runs stage 2 after [`Executor::points`] (see [`execute_triangles`]).
+    pub fn triangles(&mut self, plan: &PlanRef<'_>) -> FrameCounts {
+        let mut counts = self.counts;
+        execute_triangles(plan, &mut self.buffers(), &mut counts);
+        self.counts = counts;
+        counts
+    }
+
+    /// Executes a whole frame.
+    pub fn execute(
+        &mut self,
+        plan: &PlanRef<'_>,
+        ranges: &[u32],
+    ) -> Result<FrameCounts, ExecuteError> {
+        self.points(plan, ranges)?;
+        Ok(self.triangles(plan))
+    }
+
+    /// Vertices of the last frame.
+    pub fn vertices(&self) -> &[[f32; 3]] {
+        &self.vertices[..self.counts.vertices as usize]
+    }
+
+    /// Triangles of the last frame.
+    pub fn triangles_out(&self) -> &[[u32; 3]] {
+        &self.triangles[..self.counts.triangles() as usize]
+    }
+
+    /// Counts of the last frame.
+    pub fn counts(&self) -> FrameCounts {
+        self.counts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use oramg_core::sphere::synthetic_sphere_ranges;
+
+    fn setup() -> (Rig, OwnedPlan, Vec<u32>) {
+        let rig = Rig::thesis(8, 256, 3, 40.0).unwrap();
+        let plan = OwnedPlan::build(&rig).unwrap();
+        let mut ranges = vec![0; plan.header().shape().points() as usize];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
+        (rig, plan, ranges)
+    }
+
+    #[test]
+    fn full_sphere_emits_every_candidate() {
+        let (_, plan, ranges) = setup();
+        let mut ex = Executor::new(plan.header());
+        let c = ex.execute(&plan.view(), &ranges).unwrap();
+        assert_eq!(c.vertices, plan.header().points_kept());
+        assert_eq!(c.triangles_coarse, plan.header().coarse_candidates());
+        assert_eq!(c.triangles_dropped_missing_vertex, 0);
+        assert_eq!(c.points_missing + c.points_out_of_range, 0);
+        for v in ex.vertices() {
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            assert!((n - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn missing_and_out_of_range_points_drop_their_triangles() {
+        let (mut rig, _, mut ranges) = setup();
+        rig.min_range_mm = 500;
+        rig.max_range_mm = 1500;
+        let plan = OwnedPlan::build(&rig).unwrap();
+        ranges[0] = 0; // missing; donut 0 keeps everything
+        ranges[9] = 2000; // out of range
+        ranges[10] = 100; // out of range
+        let mut ex = Executor::new(plan.header());
+        let c = ex.execute(&plan.view(), &ranges).unwrap();
+        assert_eq!(c.points_missing, 1);
+        assert_eq!(c.points_out_of_range, 2);
+        assert_eq!(c.vertices, plan.header().points_kept() - 3);
+        assert!(c.triangles_dropped_missing_vertex > 0);
+        assert_eq!(
+            c.triangles() + c.triangles_dropped_missing_vertex,
+            plan.header().max_triangles()
+        );
+        // Triangle indices stay in range after remapping.
+        assert!(ex
+            .triangles_out()
+            .iter()
+            .all(|t| t.iter().all(|&i| i < c.vertices)));
+    }
+
+    #[test]
+    fn bad_frames_are_typed_errors() {
+        let (_, plan, mut ranges) = setup();
+        let mut ex = Executor::new(plan.header());
+        assert_eq!(
+            ex.execute(&plan.view(), &ranges[1..]),
+            Err(ExecuteError::BufferLength {
+                buffer: Buffer::Ranges,
+                needed: ranges.len(),
+                got: ranges.len() - 1
+            })
+        );
+        ranges[77] = 0x0010_0000;
+        assert_eq!(
+            ex.execute(&plan.view(), &ranges),
+            Err(ExecuteError::RangeTooLarge {
+                point: 77,
+                value: 0x0010_0000
+            })
+        );
+        let mut small = vec![[0.0f32; 3]; 3];
+        let mut vop = vec![0u32; ranges.len()];
+        let mut tris = vec![[0u32; 3]; 1];
+        ranges[77] = 1000;
+        let err = execute_into(
+            &plan.view(),
+            &ranges,
+            &mut FrameBuffers {
+                vertex_of_point: &mut vop,
+                vertices: &mut small,
+                triangles: &mut tris,
+            },
+        );
+        assert!(matches!(
+            err,
+            Err(ExecuteError::BufferLength {
+                buffer: Buffer::Vertices,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn output_is_deterministic_and_matches_formula() {
+        let (_, plan, ranges) = setup();
+        let view = plan.view();
+        let mut a = Executor::new(plan.header());
+        let mut b = Executor::new(plan.header());
+        a.execute(&view, &ranges).unwrap();
+        b.execute(&view, &ranges).unwrap();
+        assert_eq!(a.vertices(), b.vertices());
+        assert_eq!(a.triangles_out(), b.triangles_out());
+        // Vertex 0 is point 0 (donut 0 keeps everything).
+        let expect = point_xyz(ranges[0], view.direction[0], view.origin[0]);
+        assert_eq!(a.vertices()[0], expect);
+    }
+}

@@ -1,0 +1,14 @@
+//! # oramg
+//!
+//! Overlap removal and mesh generation for a 360° LiDAR turned by a motor:
+//! the facade over [`oramg_core`] (rig, plan, index math) and
+//! [`oramg_cpu_ref`] (the CPU reference backend), plus the std-side tools the
+//! `oramg` command line uses: PLY I/O, mesh statistics and a small JSON
+//! reader/writer.
+
+pub use oramg_core as core;
+pub use oramg_cpu_ref as cpu_ref;
+
+pub mod json;
+pub mod mesh;
+pub mod ply;
