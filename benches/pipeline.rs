@@ -1,1 +1,56 @@
-fn main() {}
+//! Criterion benches: plan build and frame execution (CPU reference) on the
+//! nine thesis configurations (16/32/64 beams × 1024/2048/4096 columns,
+//! 6 donuts, 33.537°), on one core.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use oramg_core::rig::Rig;
+use oramg_core::sphere::synthetic_sphere_ranges;
+use oramg_cpu_ref::{Executor, OwnedPlan};
+
+const CONFIGS: [(u32, u32); 9] = [
+    (16, 1024),
+    (16, 2048),
+    (16, 4096),
+    (32, 1024),
+    (32, 2048),
+    (32, 4096),
+    (64, 1024),
+    (64, 2048),
+    (64, 4096),
+];
+
+fn plan_build(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plan_build");
+    g.sample_size(20);
+    for (beams, columns) in CONFIGS {
+        let rig = Rig::thesis_default(beams, columns).unwrap();
+        g.throughput(Throughput::Elements(u64::from(beams * columns * 6)));
+        g.bench_function(
+            BenchmarkId::from_parameter(format!("{beams}x{columns}x6")),
+            |b| b.iter(|| OwnedPlan::build(&rig).unwrap()),
+        );
+    }
+    g.finish();
+}
+
+fn execute(c: &mut Criterion) {
+    let mut g = c.benchmark_group("execute");
+    g.sample_size(30);
+    for (beams, columns) in CONFIGS {
+        let rig = Rig::thesis_default(beams, columns).unwrap();
+        let plan = OwnedPlan::build(&rig).unwrap();
+        let mut ranges = vec![0; plan.header().shape().points() as usize];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
+        let view = plan.view();
+        let mut ex = Executor::new(plan.header());
+        g.throughput(Throughput::Elements(ranges.len() as u64));
+        g.bench_function(
+            BenchmarkId::from_parameter(format!("{beams}x{columns}x6")),
+            |b| b.iter(|| ex.execute(&view, &ranges).unwrap().triangles()),
+        );
+    }
+    g.finish();
+}
+
+criterion_group!(benches, plan_build, execute);
+criterion_main!(benches);

@@ -11,4 +11,6 @@ pub use oramg_cpu_ref as cpu_ref;
 
 pub mod json;
 pub mod mesh;
+pub mod pipeline;
 pub mod ply;
+pub mod rigfile;

@@ -1,1 +1,370 @@
-//! json
+//! Mesh statistics: topology (edges, boundary and non-manifold edges,
+//! orientation conflicts, Euler characteristic), geometry (area, enclosed
+//! volume, solid angle seen from the origin, facing) and triangle quality.
+
+use std::fmt;
+
+/// Why statistics could not be computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum MeshError {
+    /// A triangle refers to a vertex that does not exist.
+    IndexOutOfRange {
+        /// Triangle number.
+        triangle: usize,
+        /// The bad index.
+        index: u32,
+        /// Number of vertices.
+        vertices: usize,
+    },
+}
+
+impl fmt::Display for MeshError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MeshError::IndexOutOfRange {
+                triangle,
+                index,
+                vertices,
+            } => write!(
+                f,
+                "triangle {triangle} refers to vertex {index}, but the mesh has {vertices} vertices"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for MeshError {}
+
+/// Percentiles of the smallest interior angle of each triangle, degrees.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AngleQuality {
+    /// Triangles measured.
+    pub triangles: usize,
+    /// 1st percentile of the per-triangle minimum angle.
+    pub p1_deg: f64,
+    /// Median of the per-triangle minimum angle.
+    pub median_deg: f64,
+}
+
+/// Statistics of a triangle mesh.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MeshStats {
+    /// Vertices in the buffer.
+    pub vertices: usize,
+    /// Vertices used by at least one triangle.
+    pub referenced_vertices: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Distinct undirected edges.
+    pub edges: usize,
+    /// Edges used by exactly one triangle.
+    pub boundary_edges: usize,
+    /// Edges used by more than two triangles.
+    pub nonmanifold_edges: usize,
+    /// Edges used by two triangles in the same direction (neighbours wound
+    /// oppositely).
+    pub orientation_conflicts: usize,
+    /// Triangles with a repeated index or zero area.
+    pub degenerate_triangles: usize,
+    /// Triangles that repeat another one's vertex set.
+    pub duplicate_triangles: usize,
+    /// Triangles whose normal points towards the origin (the scanner), i.e.
+    /// `normal · centroid <= 0`.
+    pub inward_triangles: usize,
+    /// Euler characteristic `V − E + F` over referenced vertices.
+    pub euler: i64,
+    /// Every edge in exactly two triangles, used once in each direction.
+    pub closed: bool,
+    /// Total area, m².
+    pub area_m2: f64,
+    /// Signed enclosed volume (divergence theorem), m³; meaningful when closed.
+    pub volume_m3: f64,
+    /// Sum of the signed solid angles of all triangles seen from the origin,
+    /// steradians: 4π for a surface that wraps the origin exactly once.
+    pub solid_angle_sr: f64,
+    /// Minimum-angle quality.
+    pub min_angle: AngleQuality,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+fn widen(v: [f32; 3]) -> [f64; 3] {
+    [f64::from(v[0]), f64::from(v[1]), f64::from(v[2])]
+}
+
+/// Smallest interior angle of a triangle, degrees (0 for a degenerate one).
+pub fn min_angle_deg(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> f64 {
+    let (a, b, c) = (widen(a), widen(b), widen(c));
+    let angle = |p: [f64; 3], q: [f64; 3], r: [f64; 3]| {
+        let (u, v) = (sub(q, p), sub(r, p));
+        let (nu, nv) = (norm(u), norm(v));
+        if nu == 0.0 || nv == 0.0 {
+            return 0.0;
+        }
+        (dot(u, v) / (nu * nv)).clamp(-1.0, 1.0).acos().to_degrees()
+    };
+    angle(a, b, c).min(angle(b, c, a)).min(angle(c, a, b))
+}
+
+/// Minimum-angle percentiles over a set of triangles.
+pub fn angle_quality(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> AngleQuality {
+    let mut mins: Vec<f64> = triangles
+        .iter()
+        .map(|t| {
+            min_angle_deg(
+                vertices[t[0] as usize],
+                vertices[t[1] as usize],
+                vertices[t[2] as usize],
+            )
+        })
+        .collect();
+    if mins.is_empty() {
+        return AngleQuality::default();
+    }
+    mins.sort_unstable_by(f64::total_cmp);
+    let pick = |q: f64| mins[((mins.len() - 1) as f64 * q).round() as usize];
+    AngleQuality {
+        triangles: mins.len(),
+        p1_deg: pick(0.01),
+        median_deg: pick(0.5),
+    }
+}
+
+/// Computes all statistics of a mesh.
+pub fn mesh_stats(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<MeshStats, MeshError> {
+    for (triangle, t) in triangles.iter().enumerate() {
+        if let Some(&index) = t.iter().find(|&&i| i as usize >= vertices.len()) {
+            return Err(MeshError::IndexOutOfRange {
+                triangle,
+                index,
+                vertices: vertices.len(),
+            });
+        }
+    }
+    let mut s = MeshStats {
+        vertices: vertices.len(),
+        triangles: triangles.len(),
+        ..MeshStats::default()
+    };
+
+    // Edges: (undirected key, forward flag), sorted so uses group together.
+    let mut edges: Vec<(u64, bool)> = Vec::with_capacity(triangles.len() * 3);
+    let mut referenced = vec![false; vertices.len()];
+    let mut sorted_sets: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            referenced[a as usize] = true;
+            if a != b {
+                let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+                edges.push((key, a < b));
+            }
+        }
+        let mut set = *t;
+        set.sort_unstable();
+        sorted_sets.push(set);
+
+        let (p0, p1, p2) = (
+            widen(vertices[t[0] as usize]),
+            widen(vertices[t[1] as usize]),
+            widen(vertices[t[2] as usize]),
+        );
+        let n = cross(sub(p1, p0), sub(p2, p0));
+        let twice_area = norm(n);
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || twice_area == 0.0 {
+            s.degenerate_triangles += 1;
+        }
+        s.area_m2 += twice_area / 2.0;
+        let triple = dot(p0, cross(p1, p2));
+        s.volume_m3 += triple / 6.0;
+        let centroid = [
+            (p0[0] + p1[0] + p2[0]) / 3.0,
+            (p0[1] + p1[1] + p2[1]) / 3.0,
+            (p0[2] + p1[2] + p2[2]) / 3.0,
+        ];
+        if dot(n, centroid) <= 0.0 {
+            s.inward_triangles += 1;
+        }
+        // Van Oosterom–Strackee signed solid angle.
+        let (l0, l1, l2) = (norm(p0), norm(p1), norm(p2));
+        let den = l0 * l1 * l2 + dot(p0, p1) * l2 + dot(p0, p2) * l1 + dot(p1, p2) * l0;
+        s.solid_angle_sr += 2.0 * triple.atan2(den);
+    }
+    edges.sort_unstable();
+    let mut i = 0;
+    while i < edges.len() {
+        let key = edges[i].0;
+        let mut j = i;
+        let mut forward = 0usize;
+        while j < edges.len() && edges[j].0 == key {
+            forward += usize::from(edges[j].1);
+            j += 1;
+        }
+        let uses = j - i;
+        s.edges += 1;
+        match uses {
+            1 => s.boundary_edges += 1,
+            2 if forward != 1 => s.orientation_conflicts += 1,
+            2 => {}
+            _ => s.nonmanifold_edges += 1,
+        }
+        i = j;
+    }
+    sorted_sets.sort_unstable();
+    s.duplicate_triangles = sorted_sets.windows(2).filter(|w| w[0] == w[1]).count();
+    s.referenced_vertices = referenced.iter().filter(|&&r| r).count();
+    s.euler = s.referenced_vertices as i64 - s.edges as i64 + s.triangles as i64;
+    s.closed = !triangles.is_empty()
+        && s.boundary_edges == 0
+        && s.nonmanifold_edges == 0
+        && s.orientation_conflicts == 0;
+    s.min_angle = angle_quality(vertices, triangles);
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit octahedron, wound counter-clockwise from outside.
+    fn octahedron() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let v = vec![
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ];
+        let t = vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ];
+        (v, t)
+    }
+
+    #[test]
+    fn closed_octahedron() {
+        let (v, t) = octahedron();
+        let s = mesh_stats(&v, &t).unwrap();
+        assert!(s.closed);
+        assert_eq!(s.edges, 12);
+        assert_eq!(s.euler, 2);
+        assert_eq!(s.inward_triangles, 0);
+        assert!((s.volume_m3 - 4.0 / 3.0).abs() < 1e-12);
+        assert!((s.solid_angle_sr - 4.0 * std::f64::consts::PI).abs() < 1e-9);
+        assert!((s.area_m2 - 8.0 * 3f64.sqrt() / 2.0).abs() < 1e-9);
+        assert!((s.min_angle.median_deg - 60.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn detects_defects() {
+        let (v, mut t) = octahedron();
+        t.pop();
+        let s = mesh_stats(&v, &t).unwrap();
+        assert!(!s.closed);
+        assert_eq!(s.boundary_edges, 3);
+
+        let (v, mut t) = octahedron();
+        t[0] = [0, 4, 2]; // flipped
+        let s = mesh_stats(&v, &t).unwrap();
+        assert_eq!(s.orientation_conflicts, 3);
+        assert_eq!(s.inward_triangles, 1);
+
+        let (v, mut t) = octahedron();
+        t.push([0, 2, 4]);
+        let s = mesh_stats(&v, &t).unwrap();
+        assert_eq!(s.duplicate_triangles, 1);
+        assert_eq!(s.nonmanifold_edges, 3);
+
+        let (v, mut t) = octahedron();
+        t.push([0, 0, 1]);
+        assert_eq!(mesh_stats(&v, &t).unwrap().degenerate_triangles, 1);
+
+        let (v, mut t) = octahedron();
+        t.push([0, 1, 6]);
+        assert_eq!(
+            mesh_stats(&v, &t),
+            Err(MeshError::IndexOutOfRange {
+                triangle: 8,
+                index: 6,
+                vertices: 6
+            })
+        );
+    }
+}
+
+impl MeshStats {
+    /// Adds every statistic as members of a JSON object.
+    pub fn write_json(&self, w: &mut crate::json::ObjectWriter) {
+        w.int("vertices", self.vertices as i64)
+            .int("referenced_vertices", self.referenced_vertices as i64)
+            .int("triangles", self.triangles as i64)
+            .int("edges", self.edges as i64)
+            .int("boundary_edges", self.boundary_edges as i64)
+            .int("nonmanifold_edges", self.nonmanifold_edges as i64)
+            .int("orientation_conflicts", self.orientation_conflicts as i64)
+            .int("degenerate_triangles", self.degenerate_triangles as i64)
+            .int("duplicate_triangles", self.duplicate_triangles as i64)
+            .int("inward_triangles", self.inward_triangles as i64)
+            .int("euler", self.euler)
+            .bool("closed", self.closed)
+            .num("area_m2", self.area_m2)
+            .num("volume_m3", self.volume_m3)
+            .num("solid_angle_sr", self.solid_angle_sr)
+            .num("min_angle_p1_deg", self.min_angle.p1_deg)
+            .num("min_angle_median_deg", self.min_angle.median_deg);
+    }
+
+    /// A human-readable multi-line summary.
+    pub fn summary(&self) -> String {
+        format!(
+            "  vertices              {} ({} referenced)\n  triangles             {}\n  \
+             edges                 {}\n  boundary edges        {}\n  non-manifold edges    {}\n  \
+             orientation conflicts {}\n  degenerate / duplicate {} / {}\n  \
+             inward-facing         {}\n  Euler characteristic  {}\n  closed                {}\n  \
+             area                  {:.6} m²\n  enclosed volume       {:.6} m³\n  \
+             solid angle           {:.6} sr (4π = {:.6})\n  \
+             min angle             p1 {:.2}°, median {:.2}°\n",
+            self.vertices,
+            self.referenced_vertices,
+            self.triangles,
+            self.edges,
+            self.boundary_edges,
+            self.nonmanifold_edges,
+            self.orientation_conflicts,
+            self.degenerate_triangles,
+            self.duplicate_triangles,
+            self.inward_triangles,
+            self.euler,
+            self.closed,
+            self.area_m2,
+            self.volume_m3,
+            self.solid_angle_sr,
+            4.0 * std::f64::consts::PI,
+            self.min_angle.p1_deg,
+            self.min_angle.median_deg
+        )
+    }
+}

@@ -1,0 +1,109 @@
+//! The synthetic-sphere pipeline shared by the `oramg sphere` command, the
+//! tests and the benches: rig → plan → sphere frame → mesh → statistics,
+//! with the time of every stage.
+
+use std::time::Instant;
+
+use oramg_core::rig::Rig;
+use oramg_core::sphere::{synthetic_sphere_ranges, SphereError};
+use oramg_core::{ExecuteError, PlanError};
+use oramg_cpu_ref::{Executor, FrameCounts, OwnedPlan};
+
+use crate::mesh::{mesh_stats, MeshError, MeshStats};
+
+/// Milliseconds spent in each stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    /// Plan compilation (directions, keep mask, candidates).
+    pub plan_ms: f64,
+    /// Synthetic sphere generation (Algorithm 1).
+    pub sphere_ms: f64,
+    /// Frame stage 1: ranges → vertices.
+    pub points_ms: f64,
+    /// Frame stage 2: candidates → triangles.
+    pub triangles_ms: f64,
+    /// Mesh statistics.
+    pub stats_ms: f64,
+}
+
+/// Why a pipeline run failed.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// The rig or plan buffers were rejected.
+    Plan(PlanError),
+    /// The synthetic scene could not be generated.
+    Sphere(SphereError),
+    /// The frame was rejected.
+    Execute(ExecuteError),
+    /// The mesh is inconsistent (a bug if it happens).
+    Mesh(MeshError),
+}
+
+impl std::fmt::Display for PipelineError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PipelineError::Plan(e) => e.fmt(f),
+            PipelineError::Sphere(e) => e.fmt(f),
+            PipelineError::Execute(e) => e.fmt(f),
+            PipelineError::Mesh(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for PipelineError {}
+
+/// Result of meshing the synthetic sphere.
+#[derive(Debug)]
+pub struct SphereRun {
+    /// The compiled plan.
+    pub plan: OwnedPlan,
+    /// The executor holding the mesh.
+    pub executor: Executor,
+    /// Per-stage counts of the frame.
+    pub counts: FrameCounts,
+    /// Statistics of the mesh.
+    pub stats: MeshStats,
+    /// Per-stage times.
+    pub times: StageTimes,
+}
+
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
+}
+
+/// Meshes the synthetic sphere of `radius_mm` scanned by `rig`.
+pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<SphereRun, PipelineError> {
+    let mut times = StageTimes::default();
+    let t = Instant::now();
+    let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
+    times.plan_ms = ms(t);
+
+    let t = Instant::now();
+    let mut ranges = vec![0u32; plan.header().shape().points() as usize];
+    synthetic_sphere_ranges(rig, radius_mm, &mut ranges).map_err(PipelineError::Sphere)?;
+    times.sphere_ms = ms(t);
+
+    let view = plan.view();
+    let mut executor = Executor::new(plan.header());
+    let t = Instant::now();
+    executor
+        .points(&view, &ranges)
+        .map_err(PipelineError::Execute)?;
+    times.points_ms = ms(t);
+    let t = Instant::now();
+    let counts = executor.triangles(&view);
+    times.triangles_ms = ms(t);
+
+    let t = Instant::now();
+    let stats =
+        mesh_stats(executor.vertices(), executor.triangles_out()).map_err(PipelineError::Mesh)?;
+    times.stats_ms = ms(t);
+    Ok(SphereRun {
+        plan,
+        executor,
+        counts,
+        stats,
+        times,
+    })
+}
