@@ -52,5 +52,10 @@ fn execute(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plan_build, execute);
-criterion_main!(benches);
+// The macros expand to undocumented public items.
+mod group {
+    #![allow(missing_docs)]
+    use super::*;
+    criterion_group!(benches, plan_build, execute);
+}
+criterion_main!(group::benches);

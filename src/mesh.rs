@@ -237,6 +237,60 @@ pub fn mesh_stats(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<MeshS
     Ok(s)
 }
 
+impl MeshStats {
+    /// Adds every statistic as members of a JSON object.
+    pub fn write_json(&self, w: &mut crate::json::ObjectWriter) {
+        w.int("vertices", self.vertices as i64)
+            .int("referenced_vertices", self.referenced_vertices as i64)
+            .int("triangles", self.triangles as i64)
+            .int("edges", self.edges as i64)
+            .int("boundary_edges", self.boundary_edges as i64)
+            .int("nonmanifold_edges", self.nonmanifold_edges as i64)
+            .int("orientation_conflicts", self.orientation_conflicts as i64)
+            .int("degenerate_triangles", self.degenerate_triangles as i64)
+            .int("duplicate_triangles", self.duplicate_triangles as i64)
+            .int("inward_triangles", self.inward_triangles as i64)
+            .int("euler", self.euler)
+            .bool("closed", self.closed)
+            .num("area_m2", self.area_m2)
+            .num("volume_m3", self.volume_m3)
+            .num("solid_angle_sr", self.solid_angle_sr)
+            .num("min_angle_p1_deg", self.min_angle.p1_deg)
+            .num("min_angle_median_deg", self.min_angle.median_deg);
+    }
+
+    /// A human-readable multi-line summary.
+    pub fn summary(&self) -> String {
+        format!(
+            "  vertices              {} ({} referenced)\n  triangles             {}\n  \
+             edges                 {}\n  boundary edges        {}\n  non-manifold edges    {}\n  \
+             orientation conflicts {}\n  degenerate / duplicate {} / {}\n  \
+             inward-facing         {}\n  Euler characteristic  {}\n  closed                {}\n  \
+             area                  {:.6} m²\n  enclosed volume       {:.6} m³\n  \
+             solid angle           {:.6} sr (4π = {:.6})\n  \
+             min angle             p1 {:.2}°, median {:.2}°\n",
+            self.vertices,
+            self.referenced_vertices,
+            self.triangles,
+            self.edges,
+            self.boundary_edges,
+            self.nonmanifold_edges,
+            self.orientation_conflicts,
+            self.degenerate_triangles,
+            self.duplicate_triangles,
+            self.inward_triangles,
+            self.euler,
+            self.closed,
+            self.area_m2,
+            self.volume_m3,
+            self.solid_angle_sr,
+            4.0 * std::f64::consts::PI,
+            self.min_angle.p1_deg,
+            self.min_angle.median_deg
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -312,59 +366,5 @@ mod tests {
                 vertices: 6
             })
         );
-    }
-}
-
-impl MeshStats {
-    /// Adds every statistic as members of a JSON object.
-    pub fn write_json(&self, w: &mut crate::json::ObjectWriter) {
-        w.int("vertices", self.vertices as i64)
-            .int("referenced_vertices", self.referenced_vertices as i64)
-            .int("triangles", self.triangles as i64)
-            .int("edges", self.edges as i64)
-            .int("boundary_edges", self.boundary_edges as i64)
-            .int("nonmanifold_edges", self.nonmanifold_edges as i64)
-            .int("orientation_conflicts", self.orientation_conflicts as i64)
-            .int("degenerate_triangles", self.degenerate_triangles as i64)
-            .int("duplicate_triangles", self.duplicate_triangles as i64)
-            .int("inward_triangles", self.inward_triangles as i64)
-            .int("euler", self.euler)
-            .bool("closed", self.closed)
-            .num("area_m2", self.area_m2)
-            .num("volume_m3", self.volume_m3)
-            .num("solid_angle_sr", self.solid_angle_sr)
-            .num("min_angle_p1_deg", self.min_angle.p1_deg)
-            .num("min_angle_median_deg", self.min_angle.median_deg);
-    }
-
-    /// A human-readable multi-line summary.
-    pub fn summary(&self) -> String {
-        format!(
-            "  vertices              {} ({} referenced)\n  triangles             {}\n  \
-             edges                 {}\n  boundary edges        {}\n  non-manifold edges    {}\n  \
-             orientation conflicts {}\n  degenerate / duplicate {} / {}\n  \
-             inward-facing         {}\n  Euler characteristic  {}\n  closed                {}\n  \
-             area                  {:.6} m²\n  enclosed volume       {:.6} m³\n  \
-             solid angle           {:.6} sr (4π = {:.6})\n  \
-             min angle             p1 {:.2}°, median {:.2}°\n",
-            self.vertices,
-            self.referenced_vertices,
-            self.triangles,
-            self.edges,
-            self.boundary_edges,
-            self.nonmanifold_edges,
-            self.orientation_conflicts,
-            self.degenerate_triangles,
-            self.duplicate_triangles,
-            self.inward_triangles,
-            self.euler,
-            self.closed,
-            self.area_m2,
-            self.volume_m3,
-            self.solid_angle_sr,
-            4.0 * std::f64::consts::PI,
-            self.min_angle.p1_deg,
-            self.min_angle.median_deg
-        )
     }
 }

@@ -331,15 +331,19 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
                             return Err(PlyError::Body(format!("bad list length {n}")));
                         }
                         let mut tri = [0u32; 3];
-                        for i in 0..n as usize {
+                        for slot in 0..n as usize {
                             let v = body.value(*item_ty)?;
-                            if wanted {
-                                if !(0.0..=f64::from(u32::MAX)).contains(&v) || v.fract() != 0.0 {
-                                    return Err(PlyError::Body(format!(
-                                        "face {row}: bad vertex index {v}"
-                                    )));
-                                }
-                                tri[i] = v as u32;
+                            if !wanted {
+                                continue; // other lists are read past, not kept
+                            }
+                            if !(0.0..=f64::from(u32::MAX)).contains(&v) || v.fract() != 0.0 {
+                                return Err(PlyError::Body(format!(
+                                    "face {row}: bad vertex index {v}"
+                                )));
+                            }
+                            // `wanted` implies n == 3, so `slot` is in bounds.
+                            if let Some(t) = tri.get_mut(slot) {
+                                *t = v as u32;
                             }
                         }
                         if wanted {

@@ -143,6 +143,11 @@ impl PlanHeader {
     pub fn flip_winding(&self) -> bool {
         self.flip_winding
     }
+    /// Per beam: the column offset that maps a destaggered column to its raw
+    /// column, `(-shift) & (columns - 1)`.
+    pub fn column_unshift(&self) -> &[u32] {
+        &self.unshift
+    }
     /// Raw column of destaggered column `u` of `beam` (integer ops only).
     pub fn raw_column(&self, u: u32, beam: u32) -> u32 {
         self.shape

@@ -101,11 +101,15 @@ pub fn execute_points(
         out.triangles.len(),
         false,
     )?;
-    if let Some(p) = ranges.iter().position(|&r| r > MAX_RANGE_MM) {
-        return Err(ExecuteError::RangeTooLarge {
-            point: p as u32,
-            value: ranges[p],
-        });
+    // One branch-free pass finds out whether any range is too wide; only
+    // then is the culprit searched for.
+    if ranges.iter().fold(0u32, |acc, &r| acc | r) > MAX_RANGE_MM {
+        if let Some(p) = ranges.iter().position(|&r| r > MAX_RANGE_MM) {
+            return Err(ExecuteError::RangeTooLarge {
+                point: p as u32,
+                value: ranges[p],
+            });
+        }
     }
     let (min, max) = (h.min_range_mm(), h.max_range_mm());
     let mut counts = FrameCounts {
@@ -116,13 +120,18 @@ pub fn execute_points(
         ..FrameCounts::default()
     };
     let mut next = 0u32;
-    for p in 0..points {
+    let inputs = ranges
+        .iter()
+        .zip(plan.keep)
+        .zip(plan.direction.iter().zip(plan.origin));
+    for (((&range, &keep), (&direction, &origin)), vertex_of_point) in
+        inputs.zip(out.vertex_of_point.iter_mut())
+    {
         let mut vertex = NO_VERTEX;
-        if plan.keep[p] != 0 {
-            match classify_range(ranges[p], min, max) {
+        if keep != 0 {
+            match classify_range(range, min, max) {
                 RangeClass::Valid => {
-                    out.vertices[next as usize] =
-                        point_xyz(ranges[p], plan.direction[p], plan.origin[p]);
+                    out.vertices[next as usize] = point_xyz(range, direction, origin);
                     vertex = next;
                     next += 1;
                 }
@@ -130,7 +139,7 @@ pub fn execute_points(
                 RangeClass::OutOfRange => counts.points_out_of_range += 1,
             }
         }
-        out.vertex_of_point[p] = vertex;
+        *vertex_of_point = vertex;
     }
     counts.vertices = next;
     Ok(counts)
@@ -139,43 +148,70 @@ pub fn execute_points(
 /// Stage 2: candidate triangles → compacted, remapped triangles (coarse in
 /// cell order, lower before upper, then seams in plan order). Needs the
 /// `vertex_of_point` table of stage 1; updates `counts`.
+///
+/// The cell loop is [`PlanHeader::cell_triangle`] unrolled by donut, column
+/// and beam so that the per-beam column offsets and row slices are fetched
+/// once; a test checks it emits exactly what `cell_triangle` defines.
 pub fn execute_triangles(plan: &PlanRef<'_>, out: &mut FrameBuffers<'_>, counts: &mut FrameCounts) {
     let h = plan.header;
-    let vop = &*out.vertex_of_point;
+    let shape = h.shape();
+    let vop_all = &*out.vertex_of_point;
+    let triangles = &mut *out.triangles;
+    let bb = shape.beam_bits();
+    let mask = shape.column_mask();
+    let beams = shape.beams() as usize;
+    let ppd = shape.points_per_donut() as usize;
+    let unshift = h.column_unshift();
+    let flip = h.flip_winding();
     let mut next = 0usize;
-    let mut emit = |tri: [u32; 3], triangles: &mut [[u32; 3]]| -> bool {
-        let mapped = [
-            vop[tri[0] as usize],
-            vop[tri[1] as usize],
-            vop[tri[2] as usize],
-        ];
-        let ok = mapped[0] != NO_VERTEX && mapped[1] != NO_VERTEX && mapped[2] != NO_VERTEX;
-        if ok {
-            triangles[next] = mapped;
-            next += 1;
-        }
-        ok
-    };
-    let mut coarse = 0u32;
-    for (cell, &bits) in plan.cell_triangles.iter().enumerate() {
-        if bits == 0 {
-            continue;
-        }
-        for (bit, upper) in [(CELL_LOWER, false), (CELL_UPPER, true)] {
-            if bits & bit != 0 && emit(h.cell_triangle(cell as u32, upper), out.triangles) {
-                coarse += 1;
+    for (cells, vop) in plan
+        .cell_triangles
+        .chunks_exact(ppd)
+        .zip(vop_all.chunks_exact(ppd))
+    {
+        for u in 0..shape.columns() {
+            let u1 = (u + 1) & mask;
+            let row = &cells[(u as usize) << bb..((u as usize) + 1) << bb];
+            for b in 0..beams - 1 {
+                let bits = row[b];
+                if bits == 0 {
+                    continue;
+                }
+                let (s0, s1) = (unshift[b], unshift[b + 1]);
+                let at = |column: u32, beam: usize| vop[((column & mask) as usize) << bb | beam];
+                let m0 = at(u.wrapping_add(s0), b);
+                let m1 = at(u1.wrapping_add(s0), b);
+                let m2 = at(u1.wrapping_add(s1), b + 1);
+                let m3 = at(u.wrapping_add(s1), b + 1);
+                if m0 == NO_VERTEX || m2 == NO_VERTEX {
+                    continue;
+                }
+                if bits & CELL_LOWER != 0 && m1 != NO_VERTEX {
+                    triangles[next] = if flip { [m0, m2, m1] } else { [m0, m1, m2] };
+                    next += 1;
+                }
+                if bits & CELL_UPPER != 0 && m3 != NO_VERTEX {
+                    triangles[next] = if flip { [m0, m3, m2] } else { [m0, m2, m3] };
+                    next += 1;
+                }
             }
         }
     }
-    let mut seam = 0u32;
+    let coarse = next as u32;
     for tri in plan.seam_triangles {
-        if emit(*tri, out.triangles) {
-            seam += 1;
+        let mapped = [
+            vop_all[tri[0] as usize],
+            vop_all[tri[1] as usize],
+            vop_all[tri[2] as usize],
+        ];
+        if mapped.iter().all(|&m| m != NO_VERTEX) {
+            triangles[next] = mapped;
+            next += 1;
         }
     }
     counts.triangles_coarse = coarse;
-    counts.triangles_seam = seam;
-    counts.triangles_dropped_missing_vertex = h.max_triangles() - coarse - seam;
+    counts.triangles_seam = next as u32 - coarse;
+    counts.triangles_dropped_missing_vertex = h.max_triangles() - next as u32;
 }
 
 /// Executes one frame: [`execute_points`] then [`execute_triangles`].
@@ -375,6 +411,45 @@ mod tests {
             .triangles_out()
             .iter()
             .all(|t| t.iter().all(|&i| i < c.vertices)));
+    }
+
+    /// The plain definition of stage 2: every cell's candidates through
+    /// `PlanHeader::cell_triangle`, in cell order.
+    fn naive_triangles(plan: &PlanRef<'_>, vop: &[u32]) -> Vec<[u32; 3]> {
+        let mut out = Vec::new();
+        for (cell, &bits) in plan.cell_triangles.iter().enumerate() {
+            for (bit, upper) in [(CELL_LOWER, false), (CELL_UPPER, true)] {
+                if bits & bit != 0 {
+                    let t = plan.header.cell_triangle(cell as u32, upper);
+                    let m = t.map(|v| vop[v as usize]);
+                    if m.iter().all(|&x| x != NO_VERTEX) {
+                        out.push(m);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn unrolled_cell_loop_matches_its_definition() {
+        let mut rig = Rig::thesis(8, 256, 3, 40.0).unwrap();
+        for (b, s) in rig.column_shift.iter_mut().enumerate() {
+            *s = [3, -2, 0, 7, -5, 1, 0, 4][b];
+        }
+        let plan = OwnedPlan::build(&rig).unwrap();
+        let mut ranges = vec![0; plan.header().shape().points() as usize];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
+        for (i, r) in ranges.iter_mut().enumerate() {
+            if i % 17 == 3 {
+                *r = 0;
+            }
+        }
+        let mut ex = Executor::new(plan.header());
+        ex.execute(&plan.view(), &ranges).unwrap();
+        let naive = naive_triangles(&plan.view(), &ex.vertex_of_point);
+        assert!(!naive.is_empty());
+        assert_eq!(ex.triangles_out(), &naive[..]);
     }
 
     #[test]

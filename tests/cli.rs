@@ -1,0 +1,236 @@
+//! The `oramg` command line end to end: `sphere` and `stats`, JSON output,
+//! PLY files, real beam tables, and clear errors for bad input.
+
+mod common;
+
+use common::{oramg, ouster_data_dir, scratch};
+use oramg::json::{parse, Value};
+
+fn num(v: &Value, key: &str) -> f64 {
+    v.get(key)
+        .and_then(Value::as_f64)
+        .unwrap_or_else(|| panic!("JSON lacks number '{key}'"))
+}
+
+#[test]
+fn sphere_json_has_every_field_and_stats_agree() {
+    let dir = scratch("sphere-json");
+    let ply = dir.join("s.ply");
+    let (code, out, err) = oramg(&["sphere", "--json", "-o", ply.to_str().unwrap()]);
+    assert_eq!(code, 0, "stderr: {err}");
+    let v = parse(out.trim()).expect("stdout is one JSON object");
+    for key in [
+        "points_total",
+        "points_removed",
+        "points_kept",
+        "triangles_coarse",
+        "triangles_fine",
+        "triangles_total",
+        "boundary_edges",
+        "nonmanifold_edges",
+        "euler",
+    ] {
+        num(&v, key);
+    }
+    assert_eq!(v.get("closed"), Some(&Value::Bool(false)));
+    assert_eq!(num(&v, "points_total"), 98304.0);
+    assert_eq!(
+        num(&v, "points_removed") + num(&v, "points_kept"),
+        num(&v, "points_total")
+    );
+    assert_eq!(
+        num(&v, "triangles_coarse") + num(&v, "triangles_fine"),
+        num(&v, "triangles_total")
+    );
+    let timings = v.get("timings_ms").expect("timings_ms");
+    for stage in ["plan", "sphere", "points", "triangles", "stats", "write"] {
+        assert!(num(timings, stage) >= 0.0);
+    }
+
+    // `oramg stats` on the written file reports the same mesh.
+    let (code, out, err) = oramg(&["stats", ply.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "stderr: {err}");
+    let s = parse(out.trim()).unwrap();
+    assert_eq!(num(&s, "triangles"), num(&v, "triangles_total"));
+    assert_eq!(num(&s, "vertices"), num(&v, "points_kept"));
+    assert_eq!(num(&s, "boundary_edges"), num(&v, "boundary_edges"));
+    assert_eq!(num(&s, "euler"), num(&v, "euler"));
+    assert_eq!(num(&s, "inward_triangles"), 0.0);
+}
+
+#[test]
+fn ascii_and_binary_files_hold_the_same_mesh() {
+    let dir = scratch("ascii");
+    let bin = dir.join("b.ply");
+    let asc = dir.join("a.ply");
+    let args = [
+        "sphere",
+        "--beams",
+        "32",
+        "--columns",
+        "512",
+        "--donuts",
+        "5",
+        "--step-deg",
+        "36",
+    ];
+    let mut with_bin = args.to_vec();
+    with_bin.extend(["-o", bin.to_str().unwrap()]);
+    let mut with_asc = args.to_vec();
+    with_asc.extend(["--ascii", "-o", asc.to_str().unwrap()]);
+    assert_eq!(oramg(&with_bin).0, 0);
+    assert_eq!(oramg(&with_asc).0, 0);
+    let text = std::fs::read_to_string(&asc).unwrap();
+    assert!(text.starts_with("ply\nformat ascii 1.0\n"));
+    let a = oramg::ply::read_ply(text.as_bytes()).unwrap();
+    let b =
+        oramg::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&bin).unwrap())).unwrap();
+    assert_eq!(a.triangles, b.triangles);
+    assert_eq!(a.vertices.len(), b.vertices.len());
+    for (p, q) in a.vertices.iter().zip(&b.vertices) {
+        // ASCII prints the shortest round-tripping decimal of each f32.
+        assert_eq!(p, q);
+    }
+}
+
+#[test]
+fn human_output_names_the_counts() {
+    let dir = scratch("human");
+    let ply = dir.join("h.ply");
+    let (code, out, _) = oramg(&["sphere", "-o", ply.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(out.contains("98304 total"), "{out}");
+    assert!(out.contains("removed as overlap"), "{out}");
+    assert!(out.contains("wrote"), "{out}");
+}
+
+#[test]
+fn real_beam_tables_mesh_cleanly() {
+    let data = ouster_data_dir();
+    let dir = scratch("real");
+    for (file, beams) in [
+        ("2_1_2_os1-991913000010-64_legacy.json", 64.0),
+        ("1_14_beta_os1-991937000062-16A0_legacy.json", 16.0),
+        ("2_1_2_os1-991913000010-64.json", 64.0),
+    ] {
+        let ply = dir.join("r.ply");
+        let meta = data.join(file);
+        let (code, out, err) = oramg(&[
+            "sphere",
+            "--json",
+            "--elevations",
+            meta.to_str().unwrap(),
+            "-o",
+            ply.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{file}: {err}");
+        let v = parse(out.trim()).unwrap();
+        assert_eq!(num(&v, "beams"), beams, "{file}");
+        assert_eq!(num(&v, "nonmanifold_edges"), 0.0, "{file}");
+        assert_eq!(num(&v, "orientation_conflicts"), 0.0, "{file}");
+        assert_eq!(num(&v, "inward_triangles"), 0.0, "{file}");
+        let pct = num(&v, "points_removed") / num(&v, "points_total");
+        assert!((0.35..0.45).contains(&pct), "{file}: removed {pct}");
+    }
+}
+
+#[test]
+fn bad_arguments_are_usage_errors() {
+    for args in [
+        vec![],
+        vec!["frobnicate"],
+        vec!["sphere", "--beams"],
+        vec!["sphere", "--beams", "many"],
+        vec!["sphere", "--wat"],
+        vec!["stats"],
+        vec!["stats", "a.ply", "b.ply"],
+        vec!["sphere", "--step-deg", "inf"],
+    ] {
+        let (code, _, err) = oramg(&args);
+        assert_eq!(code, 2, "{args:?} should be a usage error");
+        assert!(err.contains("USAGE"), "{args:?}: {err}");
+    }
+    let (code, out, _) = oramg(&["--help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("oramg sphere"));
+}
+
+#[test]
+fn bad_rigs_and_files_are_clear_failures() {
+    let dir = scratch("bad");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["sphere".into(), "--beams".into(), "12".into()],
+            "not a power of two",
+        ),
+        (
+            vec!["sphere".into(), "--columns".into(), "16384".into()],
+            "outside 256..=8192",
+        ),
+        (
+            vec!["sphere".into(), "--donuts".into(), "0".into()],
+            "donut count 0",
+        ),
+        (
+            vec!["sphere".into(), "--radius-mm".into(), "-5".into()],
+            "synthetic scene",
+        ),
+        (
+            vec![
+                "sphere".into(),
+                "--elevations".into(),
+                dir.join("missing.json").display().to_string(),
+            ],
+            "cannot read",
+        ),
+        (
+            vec![
+                "stats".into(),
+                dir.join("missing.ply").display().to_string(),
+            ],
+            "cannot open",
+        ),
+    ];
+    for (args, needle) in cases {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, err) = oramg(&refs);
+        assert_eq!(code, 1, "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let flat = dir.join("flat.json");
+    std::fs::write(&flat, "[1, 2, 2, 3, 4, 5, 6, 7]").unwrap();
+    let (code, _, err) = oramg(&["sphere", "--elevations", flat.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("not strictly monotonic"), "{err}");
+    let mismatch = dir.join("eight.json");
+    std::fs::write(&mismatch, "[8, 6, 4, 2, 0, -2, -4, -6]").unwrap();
+    let (code, _, err) = oramg(&[
+        "sphere",
+        "--beams",
+        "16",
+        "--elevations",
+        mismatch.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("lists 8 elevations"), "{err}");
+    let junk = dir.join("junk.ply");
+    std::fs::write(
+        &junk,
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n",
+    )
+    .unwrap();
+    let (code, _, err) = oramg(&["stats", junk.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("lacks x, y or z"), "{err}");
+    let out_of_range = dir.join("oor.ply");
+    std::fs::write(
+        &out_of_range,
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n\
+         element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n3 0 1 2\n",
+    )
+    .unwrap();
+    let (code, _, err) = oramg(&["stats", out_of_range.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("refers to vertex 1"), "{err}");
+}

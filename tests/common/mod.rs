@@ -1,0 +1,54 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+/// The nine thesis configurations, beams-major (the order of thesis Table 7).
+pub const THESIS_CONFIGS: [(u32, u32); 9] = [
+    (16, 1024),
+    (16, 2048),
+    (16, 4096),
+    (32, 1024),
+    (32, 2048),
+    (32, 4096),
+    (64, 1024),
+    (64, 2048),
+    (64, 4096),
+];
+
+/// Folder of the shared Ouster recordings: `$ORAMG_DATA_DIR/ouster` or
+/// `../shared/data/ouster` beside the repository. Panics with a plain
+/// message when absent: these tests never skip silently.
+pub fn ouster_data_dir() -> PathBuf {
+    let base = std::env::var_os("ORAMG_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    let dir = base.join("ouster");
+    assert!(
+        dir.is_dir(),
+        "the shared Ouster data is absent: expected {} (set ORAMG_DATA_DIR to the folder holding 'ouster/')",
+        dir.display()
+    );
+    dir
+}
+
+/// Runs the `oramg` binary, returning (exit code, stdout, stderr).
+pub fn oramg(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args(args)
+        .output()
+        .expect("the oramg binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A fresh scratch directory for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("oramg-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
