@@ -32,7 +32,11 @@ fn sphere_json_has_every_field_and_stats_agree() {
     ] {
         num(&v, key);
     }
-    assert_eq!(v.get("closed"), Some(&Value::Bool(false)));
+    assert_eq!(v.get("closed"), Some(&Value::Bool(true)));
+    assert_eq!(
+        num(&v, "triangles_total"),
+        2.0 * num(&v, "points_kept") - 4.0
+    );
     assert_eq!(num(&v, "points_total"), 98304.0);
     assert_eq!(
         num(&v, "points_removed") + num(&v, "points_kept"),
@@ -129,6 +133,12 @@ fn real_beam_tables_mesh_cleanly() {
         assert_eq!(num(&v, "nonmanifold_edges"), 0.0, "{file}");
         assert_eq!(num(&v, "orientation_conflicts"), 0.0, "{file}");
         assert_eq!(num(&v, "inward_triangles"), 0.0, "{file}");
+        assert_eq!(v.get("closed"), Some(&Value::Bool(true)), "{file}");
+        assert_eq!(
+            num(&v, "triangles_total"),
+            2.0 * num(&v, "points_kept") - 4.0,
+            "{file}"
+        );
         let pct = num(&v, "points_removed") / num(&v, "points_total");
         assert!((0.35..0.45).contains(&pct), "{file}: removed {pct}");
     }

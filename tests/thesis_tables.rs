@@ -74,14 +74,8 @@ fn nine_configurations_match_tables_4_and_5_and_are_clean() {
         // The full sphere frame has every kept point valid.
         assert_eq!(run.counts.vertices, h.points_kept(), "{label}");
         assert_eq!(run.counts.triangles_dropped_missing_vertex, 0, "{label}");
-        // The coarse mesh covers most of the sphere but leaves seams open.
-        assert!(!s.closed && s.boundary_edges > 0, "{label}");
-        assert!(
-            s.solid_angle_sr > 0.9 * 4.0 * std::f64::consts::PI
-                && s.solid_angle_sr < 4.0 * std::f64::consts::PI,
-            "{label}: solid angle {}",
-            s.solid_angle_sr
-        );
+        // With the seams stitched the sphere closes exactly (see tests/fine_mesh.rs).
+        assert!(s.closed, "{label}");
     }
 }
 
@@ -119,7 +113,9 @@ fn no_kept_point_of_a_later_donut_lies_in_an_earlier_band() {
             let a = rig.motor_deg[k as usize].to_radians();
             let s = d[0] * a.cos() + d[1] * a.sin();
             let e = s.clamp(-1.0, 1.0).asin().to_degrees();
-            e < lo - 1e-4 || e > hi + 1e-4
+            // The plan widens bands by the edge-row sagitta, (2π/W)²/8
+            // (about 0.001° at 512 columns).
+            e < lo - 5e-3 || e > hi + 5e-3
         });
         let kept = view.keep[id as usize] != 0;
         if inside_earlier {

@@ -220,6 +220,14 @@ pub enum PlanError {
         /// Length given.
         got: usize,
     },
+    /// The fine mesh could not be built.
+    Seam(SeamError),
+}
+
+impl From<SeamError> for PlanError {
+    fn from(e: SeamError) -> Self {
+        PlanError::Seam(e)
+    }
 }
 
 impl From<RigError> for PlanError {
@@ -232,6 +240,7 @@ impl fmt::Display for PlanError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             PlanError::Rig(e) => write!(f, "invalid rig: {e}"),
+            PlanError::Seam(e) => e.fmt(f),
             PlanError::BufferLength {
                 buffer,
                 needed,
@@ -295,6 +304,48 @@ impl fmt::Display for ExecuteError {
     }
 }
 
+/// Why the fine mesh (seam stitching) could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SeamError {
+    /// A scratch or output buffer is too small.
+    ScratchTooSmall,
+    /// The reference donut's band does not straddle its spin plane
+    /// (elevations must span both signs), so the seams cannot be charted.
+    BandDoesNotStraddleSpinPlane,
+    /// Two gap points project onto the same chart position.
+    DuplicatePoint,
+    /// A coarse boundary edge passes exactly through another gap point.
+    ConstraintThroughVertex,
+    /// Two coarse boundary edges cross.
+    ConstraintsCross,
+    /// The coarse boundaries do not separate gap from mesh consistently.
+    RegionsInconsistent,
+    /// An internal invariant failed (a bug: please report the rig).
+    Internal,
+}
+
+impl fmt::Display for SeamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SeamError::ScratchTooSmall => "fine mesh: a scratch or output buffer is too small",
+            SeamError::BandDoesNotStraddleSpinPlane => {
+                "fine mesh: beam elevations must include both positive and negative angles"
+            }
+            SeamError::DuplicatePoint => "fine mesh: two gap points coincide",
+            SeamError::ConstraintThroughVertex => {
+                "fine mesh: a coarse boundary edge passes through another point"
+            }
+            SeamError::ConstraintsCross => "fine mesh: two coarse boundary edges cross",
+            SeamError::RegionsInconsistent => {
+                "fine mesh: coarse boundaries do not enclose the gaps consistently"
+            }
+            SeamError::Internal => "fine mesh: internal invariant failed (please report the rig)",
+        })
+    }
+}
+
+impl core::error::Error for SeamError {}
 impl core::error::Error for RigError {}
 impl core::error::Error for PlanError {}
 impl core::error::Error for ExecuteError {}

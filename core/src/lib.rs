@@ -22,14 +22,16 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod cdt;
 pub mod error;
+pub mod fine;
 pub mod frame;
 pub mod index;
 pub mod plan;
 pub mod rig;
 pub mod sphere;
 
-pub use error::{ExecuteError, PlanError, RigError};
+pub use error::{ExecuteError, PlanError, RigError, SeamError};
 pub use index::{GridShape, PointId};
 pub use plan::{PlanHeader, PlanRef, PlanSizes, PlanStorage};
 pub use rig::{Mounting, Rig};

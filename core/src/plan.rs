@@ -3,8 +3,9 @@
 //! A plan holds, per point id, the world-frame direction (scaled per mm of
 //! range) and the beam origin, the keep mask of overlap removal, and the
 //! candidate triangles: two bits per grid cell for the coarse mesh and an
-//! explicit list of seam triangles (filled by the fine mesh; empty until it
-//! lands). Executing a frame is then pure streaming over these tables.
+//! explicit list of seam triangles, built by [`crate::fine::build_seams`]
+//! after this module's [`build_plan`]. Executing a frame is then pure
+//! streaming over these tables.
 //!
 //! All buffers are the caller's; [`PlanSizes::for_rig`] says how long each
 //! must be. Building uses `libm` trigonometry in `f64`; the stored tables are
@@ -17,7 +18,10 @@
 //! iff its direction lies in the band of any earlier donut `k < i`; donut 0
 //! keeps everything. The test uses directions only (no unit-sphere planes),
 //! so it holds for any range. `asin` is monotonic, so the plan compares
-//! `d · a_k` with `sin e_min` and `sin e_max` instead.
+//! `d · a_k` with `sin e_min` and `sin e_max` instead, each widened by the
+//! sagitta `(2π/W)²/8` of the band's edge-row chords (+1e-6): a kept point
+//! closer than that to an earlier band's edge would lie under that band's
+//! edge triangles, and no stitching could then close the surface.
 //!
 //! ## Coarse mesh (thesis Algorithm 3)
 //! Cell `(donut, u, b)` of the destaggered grid has corners
@@ -48,8 +52,6 @@ pub struct PlanSizes {
     /// Entries of the per-cell candidate table (one per point id; the cells
     /// of the last beam row are always empty).
     pub cells: usize,
-    /// Capacity the seam candidate list needs.
-    pub seam_candidates: usize,
 }
 
 impl PlanSizes {
@@ -64,13 +66,13 @@ impl PlanSizes {
         PlanSizes {
             points,
             cells: points,
-            seam_candidates: 0,
         }
     }
 
-    /// Bytes of all plan tables together.
+    /// Bytes of the per-point and per-cell tables (the seam list is sized
+    /// after the coarse stage, by [`crate::fine::SeamSizes`]).
     pub fn bytes(&self) -> usize {
-        self.points * (12 + 12 + 1) + self.cells + self.seam_candidates * 12
+        self.points * (12 + 12 + 1) + self.cells
     }
 }
 
@@ -86,9 +88,6 @@ pub struct PlanStorage<'a> {
     pub keep: &'a mut [u8],
     /// Per cell: [`CELL_LOWER`] | [`CELL_UPPER`] bits of candidates.
     pub cell_triangles: &'a mut [u8],
-    /// Seam candidate triangles (point ids, counter-clockwise from outside);
-    /// at least [`PlanSizes::seam_candidates`] entries.
-    pub seam_triangles: &'a mut [[PointId; 3]],
 }
 
 /// Everything about a built plan that is not a big table.
@@ -103,9 +102,18 @@ pub struct PlanHeader {
     points_kept: u32,
     coarse_candidates: u32,
     seam_candidates: u32,
+    gap_points: u32,
 }
 
 impl PlanHeader {
+    /// Points on the seams: coarse boundary corners and kept points that no
+    /// coarse triangle uses. They size the fine-mesh buffers.
+    pub fn gap_points(&self) -> u32 {
+        self.gap_points
+    }
+    pub(crate) fn set_seam_candidates(&mut self, n: u32) {
+        self.seam_candidates = n;
+    }
     /// Grid shape of the rig.
     pub fn shape(&self) -> GridShape {
         self.shape
@@ -320,13 +328,6 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
         sizes.cells,
         storage.cell_triangles.len(),
     )?;
-    if storage.seam_triangles.len() < sizes.seam_candidates {
-        return Err(PlanError::BufferLength {
-            buffer: Buffer::SeamTriangles,
-            needed: sizes.seam_candidates,
-            got: storage.seam_triangles.len(),
-        });
-    }
 
     let model = SensorModel::new(rig);
     let rotations = donut_rotations(rig);
@@ -336,8 +337,14 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
         let _ = axes.push(*r * DVec3::Z);
     }
     let (e_min, e_max) = rig.elevation_span_deg();
-    let band_lo = libm::sin(e_min.to_radians());
-    let band_hi = libm::sin(e_max.to_radians());
+    // The band is widened by the sagitta of its edge rows: a coarse triangle
+    // along an edge row is a chord that bulges up to (2π/W)²/8 beyond the
+    // row's circle, so no kept point of a later donut may sit closer than
+    // that (plus f32 rounding) to the edge, or it would fall under it.
+    let column_step = core::f64::consts::TAU / f64::from(rig.columns);
+    let margin = column_step * column_step / 8.0 + 1e-6;
+    let band_lo = libm::sin(e_min.to_radians()) - margin;
+    let band_hi = libm::sin(e_max.to_radians()) + margin;
 
     // Directions, origins and the keep mask in one pass over (column, beam),
     // rotating each sensor-frame ray into every donut.
@@ -369,6 +376,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
         points_kept,
         coarse_candidates: 0,
         seam_candidates: 0,
+        gap_points: 0,
     };
     for &shift in &rig.column_shift {
         let _ = header
@@ -398,6 +406,8 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
         storage.cell_triangles[cell as usize] = bits;
     }
     header.coarse_candidates = coarse;
+    header.gap_points =
+        crate::fine::count_gap_points(&header, storage.keep, storage.cell_triangles)?;
     Ok(header)
 }
 
@@ -439,7 +449,6 @@ mod tests {
                 origin: &mut o.origin,
                 keep: &mut o.keep,
                 cell_triangles: &mut o.cells,
-                seam_triangles: &mut [],
             },
         )
     }
@@ -472,7 +481,6 @@ mod tests {
                 origin: &mut o.origin,
                 keep: &mut o.keep,
                 cell_triangles: &mut o.cells,
-                seam_triangles: &mut [],
             },
         );
         assert_eq!(

@@ -11,7 +11,9 @@
 //! [`execute_into`] works in caller buffers and allocates nothing;
 //! [`OwnedPlan`] and [`Executor`] own their buffers, allocated once.
 
+use oramg_core::cdt::CdtTriangle;
 use oramg_core::error::{Buffer, ExecuteError, PlanError};
+use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
 use oramg_core::frame::{classify_range, point_xyz, RangeClass};
 use oramg_core::plan::{build_plan, PlanHeader, PlanRef, PlanSizes, PlanStorage};
 use oramg_core::plan::{CELL_LOWER, CELL_UPPER, NO_VERTEX};
@@ -238,22 +240,40 @@ pub struct OwnedPlan {
 }
 
 impl OwnedPlan {
-    /// Allocates the tables [`PlanSizes::for_rig`] asks for and builds the plan.
+    /// Allocates the tables [`PlanSizes::for_rig`] asks for and builds the
+    /// plan: coarse stage, then the fine mesh with the scratch
+    /// [`SeamSizes::for_header`] asks for (freed before returning).
     pub fn build(rig: &Rig) -> Result<Self, PlanError> {
         let sizes = PlanSizes::for_rig(rig)?;
         let mut direction = vec![[0.0f32; 3]; sizes.points];
         let mut origin = vec![[0.0f32; 3]; sizes.points];
         let mut keep = vec![0u8; sizes.points];
         let mut cell_triangles = vec![0u8; sizes.cells];
-        let mut seam_triangles = vec![[0u32; 3]; sizes.seam_candidates];
-        let header = build_plan(
+        let mut header = build_plan(
             rig,
             PlanStorage {
                 direction: &mut direction,
                 origin: &mut origin,
                 keep: &mut keep,
                 cell_triangles: &mut cell_triangles,
-                seam_triangles: &mut seam_triangles,
+            },
+        )?;
+        let seam_sizes = SeamSizes::for_header(&header);
+        let mut seam_triangles = vec![[0u32; 3]; seam_sizes.seam_triangles];
+        build_seams(
+            rig,
+            &mut header,
+            &direction,
+            &mut keep,
+            &cell_triangles,
+            SeamStorage {
+                gap_ids: &mut vec![0; seam_sizes.gap_points],
+                order: &mut vec![0; seam_sizes.gap_points],
+                chart: &mut vec![[0; 2]; seam_sizes.chart_points],
+                triangles: &mut vec![CdtTriangle::default(); seam_sizes.cdt_triangles],
+                vertex_triangle: &mut vec![0; seam_sizes.chart_points],
+                stack: &mut vec![0; seam_sizes.stack],
+                seams: &mut seam_triangles,
             },
         )?;
         seam_triangles.truncate(header.seam_candidates() as usize);

@@ -28,7 +28,6 @@ pub extern "C" fn oramg_nostd_probe() -> u32 {
         origin: &mut origin,
         keep: &mut keep,
         cell_triangles: &mut cells,
-        seam_triangles: &mut [],
     };
     match build_plan(&rig, storage) {
         Ok(h) => h.points_kept(),

@@ -1,0 +1,666 @@
+//! A constrained Delaunay triangulation in the plane, in caller buffers,
+//! with exact integer predicates.
+//!
+//! The fine mesh uses it to fill the gaps between coarse-mesh pieces: gap
+//! points are inserted (incremental Delaunay with Lawson flips), the coarse
+//! boundary edges are forced in as constraints (Sloan's flip algorithm),
+//! Delaunay is restored around them, and every triangle is classified as gap
+//! or hole by flooding from the two sides of the constraints.
+//!
+//! Coordinates are integers of at most 2^26 in magnitude, so orientation
+//! and in-circle determinants are evaluated exactly in `i128`; there are no
+//! rounding decisions and no epsilons. Walks are randomised with a fixed
+//! seed, so results are deterministic.
+
+use crate::error::SeamError;
+
+/// "No triangle" / "no vertex" marker.
+pub const NONE: u32 = u32::MAX;
+/// Largest coordinate magnitude of an input point.
+pub const MAX_COORD: i64 = 1 << 26;
+const SUPER: i64 = 1 << 28;
+
+/// One triangle: vertices counter-clockwise; `n[i]` is the neighbour across
+/// the edge opposite `v[i]`, i.e. edge `(v[i+1], v[i+2])`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CdtTriangle {
+    /// Vertices, counter-clockwise.
+    pub v: [u32; 3],
+    /// Neighbours opposite each vertex.
+    pub n: [u32; 3],
+    /// Bit `i` set: the edge opposite `v[i]` is a constraint.
+    pub constrained: u8,
+    /// Classification: 0 unknown, [`GAP`] or [`HOLE`].
+    pub class: u8,
+}
+
+/// Triangle class: inside the region to fill.
+pub const GAP: u8 = 1;
+/// Triangle class: outside it (a coarse piece, or beyond the outer loop).
+pub const HOLE: u8 = 2;
+
+/// Scratch lengths for `points` input points.
+pub const fn triangles_needed(points: usize) -> usize {
+    2 * (points + 3)
+}
+/// Stack length for `points` input points.
+pub const fn stack_needed(points: usize) -> usize {
+    6 * (points + 3) + 64
+}
+
+/// The triangulation under construction.
+pub struct Cdt<'a> {
+    pts: &'a mut [[i64; 2]],
+    tris: &'a mut [CdtTriangle],
+    vertex_tri: &'a mut [u32],
+    stack: &'a mut [u32],
+    n: usize,
+    len: usize,
+    rng: u32,
+    last: u32,
+    seeds: usize,
+}
+
+#[inline]
+fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i128 {
+    let (abx, aby) = (i128::from(b[0] - a[0]), i128::from(b[1] - a[1]));
+    let (acx, acy) = (i128::from(c[0] - a[0]), i128::from(c[1] - a[1]));
+    abx * acy - aby * acx
+}
+
+/// Positive iff `d` is strictly inside the circumcircle of CCW `a, b, c`.
+#[inline]
+fn incircle(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i128 {
+    let (adx, ady) = (i128::from(a[0] - d[0]), i128::from(a[1] - d[1]));
+    let (bdx, bdy) = (i128::from(b[0] - d[0]), i128::from(b[1] - d[1]));
+    let (cdx, cdy) = (i128::from(c[0] - d[0]), i128::from(c[1] - d[1]));
+    let al = adx * adx + ady * ady;
+    let bl = bdx * bdx + bdy * bdy;
+    let cl = cdx * cdx + cdy * cdy;
+    al * (bdx * cdy - cdx * bdy) + bl * (cdx * ady - adx * cdy) + cl * (adx * bdy - bdx * ady)
+}
+
+const fn next(i: usize) -> usize {
+    if i == 2 {
+        0
+    } else {
+        i + 1
+    }
+}
+const fn prev(i: usize) -> usize {
+    if i == 0 {
+        2
+    } else {
+        i - 1
+    }
+}
+
+impl<'a> Cdt<'a> {
+    /// Starts a triangulation of the first `n` entries of `pts`, whose last
+    /// three entries (`pts[n..n + 3]`) this call fills with a super-triangle.
+    pub fn new(
+        pts: &'a mut [[i64; 2]],
+        n: usize,
+        tris: &'a mut [CdtTriangle],
+        vertex_tri: &'a mut [u32],
+        stack: &'a mut [u32],
+    ) -> Result<Self, SeamError> {
+        if pts.len() < n + 3
+            || tris.len() < triangles_needed(n)
+            || vertex_tri.len() < n + 3
+            || stack.len() < stack_needed(n)
+        {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        if pts[..n]
+            .iter()
+            .any(|p| p[0].abs() > MAX_COORD || p[1].abs() > MAX_COORD)
+        {
+            return Err(SeamError::Internal);
+        }
+        pts[n] = [-SUPER, -SUPER];
+        pts[n + 1] = [SUPER, -SUPER];
+        pts[n + 2] = [0, SUPER];
+        let s = n as u32;
+        tris[0] = CdtTriangle {
+            v: [s, s + 1, s + 2],
+            n: [NONE; 3],
+            constrained: 0,
+            class: 0,
+        };
+        for vt in vertex_tri.iter_mut().take(n) {
+            *vt = NONE;
+        }
+        vertex_tri[n] = 0;
+        vertex_tri[n + 1] = 0;
+        vertex_tri[n + 2] = 0;
+        Ok(Cdt {
+            pts,
+            tris,
+            vertex_tri,
+            stack,
+            n,
+            len: 1,
+            rng: 0x9E37_79B9,
+            last: 0,
+            seeds: 0,
+        })
+    }
+
+    /// Triangles built so far (including those touching the super-triangle).
+    pub fn triangles(&self) -> &[CdtTriangle] {
+        &self.tris[..self.len]
+    }
+
+    /// Whether vertex `v` is one of the super-triangle's.
+    pub fn is_super(&self, v: u32) -> bool {
+        v as usize >= self.n
+    }
+
+    fn random(&mut self) -> u32 {
+        // xorshift32: deterministic, cheap.
+        let mut x = self.rng;
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        self.rng = x;
+        x
+    }
+
+    fn p(&self, v: u32) -> [i64; 2] {
+        self.pts[v as usize]
+    }
+
+    fn set_neighbor(&mut self, t: u32, old: u32, new: u32) {
+        if t == NONE {
+            return;
+        }
+        let tri = &mut self.tris[t as usize];
+        for k in 0..3 {
+            if tri.n[k] == old {
+                tri.n[k] = new;
+                return;
+            }
+        }
+    }
+
+    fn touch(&mut self, t: u32) {
+        let v = self.tris[t as usize].v;
+        for x in v {
+            self.vertex_tri[x as usize] = t;
+        }
+    }
+
+    fn alloc(&mut self) -> Result<u32, SeamError> {
+        if self.len >= self.tris.len() {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        self.len += 1;
+        Ok((self.len - 1) as u32)
+    }
+
+    /// Finds the triangle containing `q`: `(t, on_edge)` where `on_edge` is
+    /// the index of the edge `q` lies on, if any.
+    fn locate(&mut self, q: [i64; 2]) -> Result<(u32, Option<usize>), SeamError> {
+        let mut t = self.last;
+        let mut steps = 0usize;
+        'walk: loop {
+            steps += 1;
+            if steps > 4 * self.len + 64 {
+                return Err(SeamError::Internal);
+            }
+            let tri = self.tris[t as usize];
+            let start = (self.random() % 3) as usize;
+            let mut zero = None;
+            let mut zeros = 0;
+            for k in 0..3 {
+                let i = (start + k) % 3;
+                let a = self.p(tri.v[next(i)]);
+                let b = self.p(tri.v[prev(i)]);
+                let o = orient(a, b, q);
+                if o < 0 {
+                    if tri.n[i] == NONE {
+                        return Err(SeamError::Internal);
+                    }
+                    t = tri.n[i];
+                    continue 'walk;
+                }
+                if o == 0 {
+                    zero = Some(i);
+                    zeros += 1;
+                }
+            }
+            if zeros >= 2 {
+                return Err(SeamError::DuplicatePoint);
+            }
+            return Ok((t, zero));
+        }
+    }
+
+    fn push(&mut self, sp: &mut usize, value: u32) -> Result<(), SeamError> {
+        if *sp >= self.stack.len() {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        self.stack[*sp] = value;
+        *sp += 1;
+        Ok(())
+    }
+
+    /// Flips the edge opposite `v[i]` of triangle `t`. `t = (p, a, b)` and
+    /// its neighbour `u = (q, b, a)` become `(p, a, q)` and `(p, q, b)`.
+    fn flip(&mut self, t: u32, i: usize) -> u32 {
+        let tt = self.tris[t as usize];
+        let u = tt.n[i];
+        let uu = self.tris[u as usize];
+        let j = (0..3).find(|&j| uu.n[j] == t).unwrap_or(0);
+        let (p, a, b) = (tt.v[i], tt.v[next(i)], tt.v[prev(i)]);
+        let q = uu.v[j];
+        let bit = |tri: &CdtTriangle, k: usize| (tri.constrained >> k) & 1;
+        let (n_pa, c_pa) = (tt.n[prev(i)], bit(&tt, prev(i)));
+        let (n_bp, c_bp) = (tt.n[next(i)], bit(&tt, next(i)));
+        let (n_aq, c_aq) = (uu.n[next(j)], bit(&uu, next(j)));
+        let (n_qb, c_qb) = (uu.n[prev(j)], bit(&uu, prev(j)));
+        self.tris[t as usize] = CdtTriangle {
+            v: [p, a, q],
+            n: [n_aq, u, n_pa],
+            constrained: c_aq | (c_pa << 2),
+            class: 0,
+        };
+        self.tris[u as usize] = CdtTriangle {
+            v: [p, q, b],
+            n: [n_qb, n_bp, t],
+            constrained: c_qb | (c_bp << 1),
+            class: 0,
+        };
+        self.set_neighbor(n_aq, u, t);
+        self.set_neighbor(n_bp, t, u);
+        self.touch(t);
+        self.touch(u);
+        u
+    }
+
+    /// Lawson flips from the stacked (triangle, edge) pairs until every
+    /// unconstrained edge is locally Delaunay.
+    fn legalize(&mut self, mut sp: usize) -> Result<(), SeamError> {
+        let mut budget = 64 * (self.len + 16);
+        while sp > 0 {
+            budget -= 1;
+            if budget == 0 {
+                return Err(SeamError::Internal);
+            }
+            sp -= 1;
+            let code = self.stack[sp];
+            let (t, i) = (code / 3, (code % 3) as usize);
+            let tri = self.tris[t as usize];
+            let u = tri.n[i];
+            if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                continue;
+            }
+            let uu = self.tris[u as usize];
+            let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
+                return Err(SeamError::Internal);
+            };
+            let q = self.p(uu.v[j]);
+            let [a, b, c] = tri.v.map(|v| self.p(v));
+            if incircle(a, b, c, q) > 0 {
+                // After the flip t = (p, a, q), u = (p, q, b): re-check
+                // the four outer edges of the quadrilateral.
+                let u2 = self.flip(t, i);
+                self.push(&mut sp, t * 3)?;
+                self.push(&mut sp, t * 3 + 2)?;
+                self.push(&mut sp, u2 * 3)?;
+                self.push(&mut sp, u2 * 3 + 1)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Inserts input point `v` (0-based, `< n`).
+    pub fn insert(&mut self, v: u32) -> Result<(), SeamError> {
+        let q = self.p(v);
+        let (t, on_edge) = self.locate(q)?;
+        let mut sp = 0usize;
+        match on_edge {
+            None => {
+                let tri = self.tris[t as usize];
+                let [a, b, c] = tri.v;
+                let t1 = self.alloc()?;
+                let t2 = self.alloc()?;
+                let c0 = |k: usize| (tri.constrained >> k) & 1;
+                // t = (v, b, c), t1 = (v, c, a), t2 = (v, a, b).
+                self.tris[t as usize] = CdtTriangle {
+                    v: [v, b, c],
+                    n: [tri.n[0], t1, t2],
+                    constrained: c0(0),
+                    class: 0,
+                };
+                self.tris[t1 as usize] = CdtTriangle {
+                    v: [v, c, a],
+                    n: [tri.n[1], t2, t],
+                    constrained: c0(1),
+                    class: 0,
+                };
+                self.tris[t2 as usize] = CdtTriangle {
+                    v: [v, a, b],
+                    n: [tri.n[2], t, t1],
+                    constrained: c0(2),
+                    class: 0,
+                };
+                self.set_neighbor(tri.n[1], t, t1);
+                self.set_neighbor(tri.n[2], t, t2);
+                for x in [t, t1, t2] {
+                    self.touch(x);
+                    self.push(&mut sp, x * 3)?;
+                }
+            }
+            Some(i) => {
+                // q on the edge opposite v[i] of t: split t and its neighbour.
+                let tri = self.tris[t as usize];
+                let u = tri.n[i];
+                if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                    return Err(SeamError::Internal);
+                }
+                let uu = self.tris[u as usize];
+                let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
+                    return Err(SeamError::Internal);
+                };
+                let (p, a, b) = (tri.v[i], tri.v[next(i)], tri.v[prev(i)]);
+                let r = uu.v[j];
+                let n_pa = tri.n[prev(i)];
+                let n_bp = tri.n[next(i)];
+                let n_ar = uu.n[next(j)];
+                let n_rb = uu.n[prev(j)];
+                let bit = |tri: &CdtTriangle, k: usize| (tri.constrained >> k) & 1;
+                let (c_pa, c_bp) = (bit(&tri, prev(i)), bit(&tri, next(i)));
+                let (c_ar, c_rb) = (bit(&uu, next(j)), bit(&uu, prev(j)));
+                let t1 = self.alloc()?;
+                let u1 = self.alloc()?;
+                // t = (v, p, a), t1 = (v, b, p), u = (v, a, r), u1 = (v, r, b).
+                self.tris[t as usize] = CdtTriangle {
+                    v: [v, p, a],
+                    n: [n_pa, u, t1],
+                    constrained: c_pa,
+                    class: 0,
+                };
+                self.tris[t1 as usize] = CdtTriangle {
+                    v: [v, b, p],
+                    n: [n_bp, t, u1],
+                    constrained: c_bp,
+                    class: 0,
+                };
+                self.tris[u as usize] = CdtTriangle {
+                    v: [v, a, r],
+                    n: [n_ar, u1, t],
+                    constrained: c_ar,
+                    class: 0,
+                };
+                self.tris[u1 as usize] = CdtTriangle {
+                    v: [v, r, b],
+                    n: [n_rb, t1, u],
+                    constrained: c_rb,
+                    class: 0,
+                };
+                self.set_neighbor(n_bp, t, t1);
+                self.set_neighbor(n_rb, u, u1);
+                for x in [t, t1, u, u1] {
+                    self.touch(x);
+                    self.push(&mut sp, x * 3)?;
+                }
+            }
+        }
+        self.last = t;
+        self.legalize(sp)
+    }
+
+    /// The triangle around `a` holding the directed edge `a → b`, with the
+    /// index of `a` in it.
+    fn find_edge(&self, a: u32, b: u32) -> Option<(u32, usize)> {
+        let start = self.vertex_tri[a as usize];
+        if start == NONE {
+            return None;
+        }
+        let mut t = start;
+        for _ in 0..(self.len + 1) {
+            let tri = &self.tris[t as usize];
+            let k = (0..3).find(|&k| tri.v[k] == a)?;
+            if tri.v[next(k)] == b {
+                return Some((t, k));
+            }
+            // Rotate clockwise around a: across edge (a, v[k+1]).
+            t = tri.n[prev(k)];
+            if t == NONE || t == start {
+                return None;
+            }
+        }
+        None
+    }
+
+    /// Forces the segment `a → b` into the triangulation as a constraint
+    /// (Sloan's algorithm: flip crossed edges, queued, until none is left).
+    pub fn constrain(&mut self, a: u32, b: u32) -> Result<(), SeamError> {
+        if let Some((t, k)) = self.find_edge(a, b) {
+            self.mark(t, prev(k));
+            return Ok(());
+        }
+        let (pa, pb) = (self.p(a), self.p(b));
+        // The triangle around a whose opposite edge the segment crosses.
+        let start = self.vertex_tri[a as usize];
+        let mut t = start;
+        let mut first = None;
+        for _ in 0..(self.len + 1) {
+            let tri = self.tris[t as usize];
+            let Some(k) = (0..3).find(|&k| tri.v[k] == a) else {
+                return Err(SeamError::Internal);
+            };
+            let (x, y) = (tri.v[next(k)], tri.v[prev(k)]);
+            for w in [x, y] {
+                if orient(pa, pb, self.p(w)) == 0 && between(pa, pb, self.p(w)) {
+                    return Err(SeamError::ConstraintThroughVertex);
+                }
+            }
+            if orient(pa, pb, self.p(x)) < 0 && orient(pa, pb, self.p(y)) > 0 {
+                first = Some((x, y));
+                break;
+            }
+            t = tri.n[prev(k)];
+            if t == NONE || t == start {
+                break;
+            }
+        }
+        let Some((mut r, mut l)) = first else {
+            return Err(SeamError::Internal);
+        };
+        // Queue every crossed edge as (right, left) vertex pairs, walking
+        // along the segment from a to b.
+        let cap = self.stack.len() / 2;
+        let (mut head, mut count) = (0usize, 0usize);
+        let mut steps = 0usize;
+        loop {
+            let (tq, k) = self.find_edge(l, r).ok_or(SeamError::Internal)?;
+            let tri = self.tris[tq as usize];
+            if (tri.constrained >> prev(k)) & 1 != 0 {
+                return Err(SeamError::ConstraintsCross);
+            }
+            self.enqueue(head, &mut count, cap, r, l)?;
+            let q = tri.v[prev(k)];
+            if q == b {
+                break;
+            }
+            let o = orient(pa, pb, self.p(q));
+            if o == 0 {
+                return Err(SeamError::ConstraintThroughVertex);
+            }
+            if o > 0 {
+                l = q;
+            } else {
+                r = q;
+            }
+            steps += 1;
+            if steps > self.len {
+                return Err(SeamError::Internal);
+            }
+        }
+        let mut budget = 64 * (count + 16) * (count + 16);
+        while count > 0 {
+            budget -= 1;
+            if budget == 0 {
+                return Err(SeamError::Internal);
+            }
+            let (r, l) = (self.stack[2 * head], self.stack[2 * head + 1]);
+            head = (head + 1) % cap;
+            count -= 1;
+            let Some((t, k)) = self.find_edge(r, l) else {
+                return Err(SeamError::Internal);
+            };
+            let i = prev(k);
+            let tri = self.tris[t as usize];
+            let u = tri.n[i];
+            if u == NONE {
+                return Err(SeamError::Internal);
+            }
+            let uu = self.tris[u as usize];
+            let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
+                return Err(SeamError::Internal);
+            };
+            let (p, q) = (tri.v[i], uu.v[j]);
+            let (pp, pq) = (self.p(p), self.p(q));
+            // t = (p, r, l), u = (q, l, r): convex iff pq separates r and l.
+            let convex = orient(pp, pq, self.p(r)) < 0 && orient(pp, pq, self.p(l)) > 0;
+            if !convex {
+                self.enqueue(head, &mut count, cap, r, l)?;
+                continue;
+            }
+            self.flip(t, i);
+            let crosses = p != a
+                && p != b
+                && q != a
+                && q != b
+                && (orient(pa, pb, pp) > 0) != (orient(pa, pb, pq) > 0)
+                && orient(pa, pb, pp) != 0
+                && orient(pa, pb, pq) != 0;
+            if crosses {
+                // Keep (right, left) order relative to a → b.
+                let (nr, nl) = if orient(pa, pb, pp) < 0 {
+                    (p, q)
+                } else {
+                    (q, p)
+                };
+                self.enqueue(head, &mut count, cap, nr, nl)?;
+            }
+        }
+        match self.find_edge(a, b) {
+            Some((t, k)) => {
+                self.mark(t, prev(k));
+                Ok(())
+            }
+            None => Err(SeamError::Internal),
+        }
+    }
+
+    fn enqueue(
+        &mut self,
+        head: usize,
+        count: &mut usize,
+        cap: usize,
+        r: u32,
+        l: u32,
+    ) -> Result<(), SeamError> {
+        if *count >= cap {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        let slot = (head + *count) % cap;
+        self.stack[2 * slot] = r;
+        self.stack[2 * slot + 1] = l;
+        *count += 1;
+        Ok(())
+    }
+
+    fn mark(&mut self, t: u32, i: usize) {
+        self.tris[t as usize].constrained |= 1 << i;
+        let u = self.tris[t as usize].n[i];
+        if u != NONE {
+            if let Some(j) = (0..3).find(|&j| self.tris[u as usize].n[j] == t) {
+                self.tris[u as usize].constrained |= 1 << j;
+            }
+        }
+    }
+
+    /// Restores the Delaunay property of every unconstrained edge.
+    pub fn restore_delaunay(&mut self) -> Result<(), SeamError> {
+        let mut sp = 0usize;
+        for t in 0..self.len as u32 {
+            for i in 0..3u32 {
+                if sp >= self.stack.len() / 2 {
+                    self.legalize(sp)?;
+                    sp = 0;
+                }
+                self.stack[sp] = t * 3 + i;
+                sp += 1;
+            }
+        }
+        self.legalize(sp)
+    }
+
+    /// Starts classification: every triangle unknown.
+    pub fn begin_classify(&mut self) {
+        for t in self.tris[..self.len].iter_mut() {
+            t.class = 0;
+        }
+        self.seeds = 0;
+    }
+
+    /// Seeds the two sides of the directed constraint `a → b`: the triangle
+    /// on its left is a [`HOLE`], the one on its right a [`GAP`].
+    pub fn seed(&mut self, a: u32, b: u32) -> Result<(), SeamError> {
+        let (Some((left, _)), Some((right, _))) = (self.find_edge(a, b), self.find_edge(b, a))
+        else {
+            return Err(SeamError::Internal);
+        };
+        let mut sp = self.seeds;
+        for (t, class) in [(left, HOLE), (right, GAP)] {
+            let c = self.tris[t as usize].class;
+            if c == 0 {
+                self.tris[t as usize].class = class;
+                self.push(&mut sp, t)?;
+            } else if c != class {
+                return Err(SeamError::RegionsInconsistent);
+            }
+        }
+        self.seeds = sp;
+        Ok(())
+    }
+
+    /// Floods the seeded classes across unconstrained edges.
+    pub fn finish_classify(&mut self) -> Result<(), SeamError> {
+        let mut sp = self.seeds;
+        while sp > 0 {
+            sp -= 1;
+            let t = self.stack[sp];
+            let tri = self.tris[t as usize];
+            for i in 0..3 {
+                let u = tri.n[i];
+                if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                    continue;
+                }
+                let uc = self.tris[u as usize].class;
+                if uc == 0 {
+                    self.tris[u as usize].class = tri.class;
+                    self.push(&mut sp, u)?;
+                } else if uc != tri.class {
+                    return Err(SeamError::RegionsInconsistent);
+                }
+            }
+        }
+        self.seeds = 0;
+        Ok(())
+    }
+}
+
+/// Whether `x`, collinear with segment `ab`, lies strictly inside it.
+fn between(a: [i64; 2], b: [i64; 2], x: [i64; 2]) -> bool {
+    let ab = [i128::from(b[0] - a[0]), i128::from(b[1] - a[1])];
+    let ax = [i128::from(x[0] - a[0]), i128::from(x[1] - a[1])];
+    let d = ab[0] * ax[0] + ab[1] * ax[1];
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    d > 0 && d < len2
+}
