@@ -147,21 +147,10 @@ fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
             )));
         }
     }
-    let azimuths = angles
-        .azimuth_offset_deg
-        .clone()
-        .unwrap_or_else(|| vec![0.0; beams]);
     let motor: Vec<f64> = (0..o.donuts).map(|k| f64::from(k) * o.step_deg).collect();
-    let mut rig = Rig::new(
-        beams as u32,
-        o.columns,
-        &angles.elevation_deg,
-        &azimuths,
-        &motor,
-    )
-    .map_err(|e| failed(format!("{}: {e}", path.display())))?;
-    rig.derive_column_shift_from_azimuths();
-    rig.validate().map_err(failed)?;
+    let rig = angles
+        .rig(o.columns, &motor)
+        .map_err(|e| failed(format!("{}: {e}", path.display())))?;
     Ok(rig)
 }
 

@@ -13,6 +13,31 @@ pub struct BeamAngles {
     pub azimuth_offset_deg: Option<Vec<f64>>,
 }
 
+impl BeamAngles {
+    /// A rig with these beams (thesis mounting) on `columns` columns and the
+    /// given motor angles; without azimuth offsets in the file they are 0,
+    /// with them the destaggering shift is derived from them.
+    pub fn rig(
+        &self,
+        columns: u32,
+        motor_deg: &[f64],
+    ) -> Result<oramg_core::Rig, oramg_core::RigError> {
+        let beams = self.elevation_deg.len();
+        let zeros = vec![0.0; beams];
+        let azimuths = self.azimuth_offset_deg.as_deref().unwrap_or(&zeros);
+        let mut rig = oramg_core::Rig::new(
+            beams as u32,
+            columns,
+            &self.elevation_deg,
+            azimuths,
+            motor_deg,
+        )?;
+        rig.derive_column_shift_from_azimuths();
+        rig.validate()?;
+        Ok(rig)
+    }
+}
+
 fn numbers(v: &Value, what: &str) -> Result<Vec<f64>, String> {
     v.as_f64_vec()
         .ok_or_else(|| format!("'{what}' must be an array of numbers"))

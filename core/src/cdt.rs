@@ -38,6 +38,9 @@ pub struct CdtTriangle {
 pub const GAP: u8 = 1;
 /// Triangle class: outside it (a coarse piece, or beyond the outer loop).
 pub const HOLE: u8 = 2;
+/// Triangle flag before classification: changed by a flip since the last
+/// [`Cdt::clear_dirty`].
+const DIRTY: u8 = 3;
 
 /// Scratch lengths for `points` input points.
 pub const fn triangles_needed(points: usize) -> usize {
@@ -61,23 +64,52 @@ pub struct Cdt<'a> {
     seeds: usize,
 }
 
+/// Twice the signed area of `a, b, c`: positive iff counter-clockwise.
+/// Exact: coordinate differences are below 2^30, so products fit in `i64`.
 #[inline]
-fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i128 {
-    let (abx, aby) = (i128::from(b[0] - a[0]), i128::from(b[1] - a[1]));
-    let (acx, acy) = (i128::from(c[0] - a[0]), i128::from(c[1] - a[1]));
-    abx * acy - aby * acx
+fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i64 {
+    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
 }
 
-/// Positive iff `d` is strictly inside the circumcircle of CCW `a, b, c`.
+/// Sign of the in-circle determinant: 1 iff `d` is strictly inside the
+/// circumcircle of counter-clockwise `a, b, c`. A floating-point filter
+/// (Shewchuk's static bound; the differences are exact in `f64`) decides
+/// almost every case; the rest is evaluated exactly in `i128`.
 #[inline]
-fn incircle(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i128 {
+fn incircle(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i32 {
+    let f = |v: i64| v as f64;
+    let (adx, ady) = (f(a[0] - d[0]), f(a[1] - d[1]));
+    let (bdx, bdy) = (f(b[0] - d[0]), f(b[1] - d[1]));
+    let (cdx, cdy) = (f(c[0] - d[0]), f(c[1] - d[1]));
+    let (bc, cb) = (bdx * cdy, cdx * bdy);
+    let (ca, ac) = (cdx * ady, adx * cdy);
+    let (ab, ba) = (adx * bdy, bdx * ady);
+    let al = adx * adx + ady * ady;
+    let bl = bdx * bdx + bdy * bdy;
+    let cl = cdx * cdx + cdy * cdy;
+    let det = al * (bc - cb) + bl * (ca - ac) + cl * (ab - ba);
+    let permanent =
+        (bc.abs() + cb.abs()) * al + (ca.abs() + ac.abs()) * bl + (ab.abs() + ba.abs()) * cl;
+    let bound = (10.0 + 96.0 * f64::EPSILON / 2.0) * (f64::EPSILON / 2.0) * permanent;
+    if det > bound {
+        return 1;
+    }
+    if -det > bound {
+        return -1;
+    }
+    incircle_exact(a, b, c, d)
+}
+
+fn incircle_exact(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i32 {
     let (adx, ady) = (i128::from(a[0] - d[0]), i128::from(a[1] - d[1]));
     let (bdx, bdy) = (i128::from(b[0] - d[0]), i128::from(b[1] - d[1]));
     let (cdx, cdy) = (i128::from(c[0] - d[0]), i128::from(c[1] - d[1]));
     let al = adx * adx + ady * ady;
     let bl = bdx * bdx + bdy * bdy;
     let cl = cdx * cdx + cdy * cdy;
-    al * (bdx * cdy - cdx * bdy) + bl * (cdx * ady - adx * cdy) + cl * (adx * bdy - bdx * ady)
+    let det =
+        al * (bdx * cdy - cdx * bdy) + bl * (cdx * ady - adx * cdy) + cl * (adx * bdy - bdx * ady);
+    (det > 0) as i32 - (det < 0) as i32
 }
 
 const fn next(i: usize) -> usize {
@@ -276,6 +308,8 @@ impl<'a> Cdt<'a> {
         self.set_neighbor(n_bp, t, u);
         self.touch(t);
         self.touch(u);
+        self.tris[t as usize].class = DIRTY;
+        self.tris[u as usize].class = DIRTY;
         u
     }
 
@@ -585,10 +619,23 @@ impl<'a> Cdt<'a> {
         }
     }
 
-    /// Restores the Delaunay property of every unconstrained edge.
+    /// Forgets which triangles flips changed.
+    pub fn clear_dirty(&mut self) {
+        for t in self.tris[..self.len].iter_mut() {
+            t.class = 0;
+        }
+    }
+
+    /// Restores the Delaunay property of every unconstrained edge of the
+    /// triangles flipped since [`Cdt::clear_dirty`] (where constraint
+    /// recovery left non-Delaunay edges).
     pub fn restore_delaunay(&mut self) -> Result<(), SeamError> {
         let mut sp = 0usize;
         for t in 0..self.len as u32 {
+            if self.tris[t as usize].class != DIRTY {
+                continue;
+            }
+            self.tris[t as usize].class = 0;
             for i in 0..3u32 {
                 if sp >= self.stack.len() / 2 {
                     self.legalize(sp)?;
@@ -658,8 +705,8 @@ impl<'a> Cdt<'a> {
 
 /// Whether `x`, collinear with segment `ab`, lies strictly inside it.
 fn between(a: [i64; 2], b: [i64; 2], x: [i64; 2]) -> bool {
-    let ab = [i128::from(b[0] - a[0]), i128::from(b[1] - a[1])];
-    let ax = [i128::from(x[0] - a[0]), i128::from(x[1] - a[1])];
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ax = [x[0] - a[0], x[1] - a[1]];
     let d = ab[0] * ax[0] + ab[1] * ax[1];
     let len2 = ab[0] * ab[0] + ab[1] * ab[1];
     d > 0 && d < len2

@@ -28,9 +28,6 @@ use crate::index::PointId;
 use crate::plan::{PlanHeader, CELL_LOWER, CELL_UPPER};
 use crate::rig::Rig;
 
-/// Keep-mask bit used while building: the point is a corner of some coarse
-/// candidate triangle.
-const REFERENCED: u8 = 2;
 /// Keep-mask bit used while building: the point is a gap point.
 const GAP_POINT: u8 = 4;
 
@@ -83,30 +80,47 @@ pub fn for_each_boundary_edge(
     Ok(())
 }
 
-/// Marks gap points in `keep` (bit [`GAP_POINT`]) and returns their count.
-fn mark_gap_points(h: &PlanHeader, keep: &mut [u8], cells: &[u8]) -> Result<u32, SeamError> {
-    for (cell, &bits) in cells.iter().enumerate() {
-        for (bit, upper) in [(CELL_LOWER, false), (CELL_UPPER, true)] {
-            if bits & bit != 0 {
-                for v in h.cell_triangle(cell as u32, upper) {
-                    keep[v as usize] |= REFERENCED;
-                }
-            }
-        }
-    }
+/// Whether point `id` is a corner of some coarse candidate: it is `v0` of
+/// cell `(u, b)`, `v1` of `(u−1, b)` (lower), `v2` of `(u−1, b−1)` and `v3`
+/// of `(u, b−1)` (upper), `u` its destaggered column.
+pub fn is_referenced(h: &PlanHeader, cells: &[u8], id: PointId) -> bool {
+    let s = h.shape();
+    let (d, c, b) = (s.donut_of(id), s.column_of(id), s.beam_of(id));
+    let u = c.wrapping_sub(h.column_unshift()[b as usize]);
+    let at = |u: u32, b: u32| cells[s.point_id(d, u, b) as usize];
+    let prev_u = u.wrapping_sub(1);
+    at(u, b) != 0
+        || at(prev_u, b) & CELL_LOWER != 0
+        || (b > 0 && (at(prev_u, b - 1) != 0 || at(u, b - 1) & CELL_UPPER != 0))
+}
+
+/// Marks gap points in `keep` (bit [`GAP_POINT`]), optionally storing the
+/// boundary edges; returns (gap points, boundary edges).
+fn mark_gap_points(
+    h: &PlanHeader,
+    keep: &mut [u8],
+    cells: &[u8],
+    mut edges: Option<&mut [[u32; 2]]>,
+) -> Result<(u32, u32), SeamError> {
+    let mut count = 0usize;
     for_each_boundary_edge(h, cells, |a, b| {
         keep[a as usize] |= GAP_POINT;
         keep[b as usize] |= GAP_POINT;
+        if let Some(e) = edges.as_deref_mut() {
+            *e.get_mut(count).ok_or(SeamError::ScratchTooSmall)? = [a, b];
+        }
+        count += 1;
         Ok(())
     })?;
-    let mut count = 0;
-    for k in keep.iter_mut() {
-        if *k == 1 {
-            *k |= GAP_POINT; // kept, but no coarse triangle uses it
+    let mut gap = 0u32;
+    for (id, k) in keep.iter_mut().enumerate() {
+        // Kept, not on a boundary and in no coarse triangle: a lone point.
+        if *k == 1 && !is_referenced(h, cells, id as u32) {
+            *k |= GAP_POINT;
         }
-        count += u32::from(*k & GAP_POINT != 0);
+        gap += u32::from(*k & GAP_POINT != 0);
     }
-    Ok(count)
+    Ok((gap, count as u32))
 }
 
 fn clear_marks(keep: &mut [u8]) {
@@ -115,13 +129,14 @@ fn clear_marks(keep: &mut [u8]) {
     }
 }
 
-/// Counts the gap points of a plan whose coarse candidates are built.
+/// Counts the gap points and boundary edges of a plan whose coarse
+/// candidates are built.
 pub(crate) fn count_gap_points(
     h: &PlanHeader,
     keep: &mut [u8],
     cells: &[u8],
-) -> Result<u32, SeamError> {
-    let n = mark_gap_points(h, keep, cells);
+) -> Result<(u32, u32), SeamError> {
+    let n = mark_gap_points(h, keep, cells, None);
     clear_marks(keep);
     n
 }
@@ -129,8 +144,10 @@ pub(crate) fn count_gap_points(
 /// Lengths of the scratch and output buffers of [`build_seams`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SeamSizes {
-    /// Gap points (entries of `gap_ids` and `order`).
+    /// Gap points (entries of `gap_ids`, `cap_ids`, `gap_local`, `order`).
     pub gap_points: usize,
+    /// Coarse boundary edges (entries of `edges`).
+    pub boundary_edges: usize,
     /// Chart points (entries of `chart` and `vertex_triangle`).
     pub chart_points: usize,
     /// Triangulation triangles.
@@ -147,6 +164,7 @@ impl SeamSizes {
         let n = h.gap_points() as usize;
         SeamSizes {
             gap_points: n,
+            boundary_edges: h.boundary_edges() as usize,
             chart_points: n + 3,
             cdt_triangles: cdt::triangles_needed(n),
             stack: cdt::stack_needed(n),
@@ -156,7 +174,8 @@ impl SeamSizes {
 
     /// Bytes of all scratch buffers together (the seams excluded).
     pub fn scratch_bytes(&self) -> usize {
-        self.gap_points * 8
+        self.gap_points * 20
+            + self.boundary_edges * 8
             + self.chart_points * (16 + 4)
             + self.cdt_triangles * core::mem::size_of::<CdtTriangle>()
             + self.stack * 4
@@ -166,10 +185,16 @@ impl SeamSizes {
 /// Caller buffers for [`build_seams`]; lengths from [`SeamSizes`].
 #[derive(Debug)]
 pub struct SeamStorage<'a> {
-    /// Point ids of one cap's gap points.
+    /// Gap point ids in id order.
     pub gap_ids: &'a mut [u32],
-    /// Insertion order.
-    pub order: &'a mut [u32],
+    /// Gap point ids grouped by cap (north cap first), id order within.
+    pub cap_ids: &'a mut [u32],
+    /// Per gap point (as in `gap_ids`): its index in `cap_ids`.
+    pub gap_local: &'a mut [u32],
+    /// Insertion order (sort keys with the index in the low 26 bits).
+    pub order: &'a mut [u64],
+    /// Coarse boundary edges, as indices into `cap_ids`.
+    pub edges: &'a mut [[u32; 2]],
     /// Chart coordinates.
     pub chart: &'a mut [[i64; 2]],
     /// Triangulation.
@@ -215,15 +240,22 @@ pub fn build_seams(
     let sizes = SeamSizes::for_header(header);
     let SeamStorage {
         gap_ids,
+        cap_ids,
+        gap_local,
         order,
+        edges,
         chart,
         triangles,
         vertex_triangle,
         stack,
         seams,
     } = storage;
-    if gap_ids.len() < sizes.gap_points
-        || order.len() < sizes.gap_points
+    let n = sizes.gap_points;
+    if gap_ids.len() < n
+        || cap_ids.len() < n
+        || gap_local.len() < n
+        || order.len() < n
+        || edges.len() < sizes.boundary_edges
         || chart.len() < sizes.chart_points
         || triangles.len() < sizes.cdt_triangles
         || vertex_triangle.len() < sizes.chart_points
@@ -236,55 +268,89 @@ pub fn build_seams(
     if !(e_min < 0.0 && e_max > 0.0) {
         return Err(SeamError::BandDoesNotStraddleSpinPlane.into());
     }
-    let marked = mark_gap_points(header, keep, cells);
-    let result = marked.and_then(|_| {
-        let axis0 = crate::plan::donut_rotations(rig)[0] * DVec3::Z;
-        let mid = (libm::sin(e_min.to_radians()) + libm::sin(e_max.to_radians())) / 2.0;
-        let mut written = 0usize;
-        for sign in [1.0f64, -1.0] {
-            let centre = axis0 * sign;
-            let in_cap = |id: usize| (unit(direction[id]).dot(axis0) - mid) * sign > 0.0;
-            // Gap points of this cap, in point-id order.
-            let mut m = 0usize;
-            for (id, &k) in keep.iter().enumerate() {
-                if k & GAP_POINT != 0 && in_cap(id) {
-                    gap_ids[m] = id as u32;
-                    m += 1;
-                }
+    let axis0 = crate::plan::donut_rotations(rig)[0] * DVec3::Z;
+    let mid = (libm::sin(e_min.to_radians()) + libm::sin(e_max.to_radians())) / 2.0;
+    let north = |id: u32| unit(direction[id as usize]).dot(axis0) > mid;
+
+    // Gap points and boundary edges; the marks are cleared at once.
+    let marked = mark_gap_points(header, keep, cells, Some(&mut edges[..]));
+    let mut count = 0usize;
+    if marked.is_ok() {
+        for (id, &k) in keep.iter().enumerate() {
+            if k & GAP_POINT != 0 && count < n {
+                gap_ids[count] = id as u32;
+                count += 1;
             }
-            if m == 0 {
-                continue;
-            }
-            written += triangulate_cap(
-                header,
-                cells,
-                direction,
-                centre,
-                &gap_ids[..m],
-                order,
-                chart,
-                triangles,
-                vertex_triangle,
-                stack,
-                &mut seams[written..],
-            )?;
         }
-        Ok(written)
-    });
+    }
     clear_marks(keep);
-    let written = result?;
+    let (_, edge_count) = marked?;
+    if count != n {
+        return Err(SeamError::Internal.into());
+    }
+    // Group by cap: north first, id order within each.
+    let mut north_count = 0usize;
+    for pass_north in [true, false] {
+        let mut k = if pass_north { 0 } else { north_count };
+        for (i, &id) in gap_ids[..n].iter().enumerate() {
+            if north(id) == pass_north {
+                cap_ids[k] = id;
+                gap_local[i] = k as u32;
+                k += 1;
+            }
+        }
+        if pass_north {
+            north_count = k;
+        }
+    }
+    let local = |id: u32| -> Result<u32, SeamError> {
+        let i = gap_ids[..n]
+            .binary_search(&id)
+            .map_err(|_| SeamError::Internal)?;
+        Ok(gap_local[i])
+    };
+    for e in edges[..edge_count as usize].iter_mut() {
+        let (a, b) = (local(e[0])?, local(e[1])?);
+        if (a < north_count as u32) != (b < north_count as u32) {
+            return Err(SeamError::RegionsInconsistent.into());
+        }
+        *e = [a, b];
+    }
+    let edges = &edges[..edge_count as usize];
+    let mut written = 0usize;
+    for (lo, hi, sign) in [(0, north_count, 1.0f64), (north_count, n, -1.0)] {
+        if lo == hi {
+            continue;
+        }
+        written += triangulate_cap(
+            direction,
+            axis0 * sign,
+            &cap_ids[lo..hi],
+            lo as u32,
+            edges,
+            order,
+            chart,
+            triangles,
+            vertex_triangle,
+            stack,
+            &mut seams[written..],
+        )?;
+    }
     header.set_seam_candidates(written as u32);
     Ok(written as u32)
 }
 
+/// Triangulates the gap of one cap: `ids` are its points (`cap_ids[lo..]`),
+/// `edges` all boundary edges as `cap_ids` indices (those of this cap are
+/// used, shifted by `lo`).
 #[allow(clippy::too_many_arguments)]
 fn triangulate_cap(
-    header: &PlanHeader,
-    cells: &[u8],
     direction: &[[f32; 3]],
     centre: DVec3,
     ids: &[u32],
-    order: &mut [u32],
+    lo: u32,
+    edges: &[[u32; 2]],
+    order: &mut [u64],
     chart: &mut [[i64; 2]],
     triangles: &mut [CdtTriangle],
     vertex_triangle: &mut [u32],
@@ -302,48 +368,58 @@ fn triangulate_cap(
     let e2 = centre.cross(e1);
     // Gnomonic coordinates, then the scale that fills the integer range.
     let mut extent = 0.0f64;
-    for &id in ids {
+    for (k, &id) in ids.iter().enumerate() {
         let d = unit(direction[id as usize]);
         let h = d.dot(centre);
         if h < 0.01 {
             return Err(SeamError::BandDoesNotStraddleSpinPlane);
         }
-        extent = extent.max((d.dot(e1) / h).abs()).max((d.dot(e2) / h).abs());
+        let (x, y) = (d.dot(e1) / h, d.dot(e2) / h);
+        extent = extent.max(x.abs()).max(y.abs());
+        // Park the float chart in the integer slots' bits for a moment.
+        chart[k] = [x.to_bits() as i64, y.to_bits() as i64];
     }
     let scale = (MAX_COORD - 2) as f64 / extent.max(1e-12);
-    for (k, &id) in ids.iter().enumerate() {
-        let d = unit(direction[id as usize]);
-        let h = d.dot(centre);
-        chart[k] = [
-            libm::round(d.dot(e1) / h * scale) as i64,
-            libm::round(d.dot(e2) / h * scale) as i64,
-        ];
+    for c in chart[..m].iter_mut() {
+        let (x, y) = (f64::from_bits(c[0] as u64), f64::from_bits(c[1] as u64));
+        *c = [libm::round(x * scale) as i64, libm::round(y * scale) as i64];
     }
+    // Biased randomised insertion order (BRIO): rounds of geometrically
+    // growing size, Morton order within a round (plain Morton order on these
+    // long point chains costs several times more flips). Key and index are
+    // packed into one u64: round (5 bits), Morton prefix (33), index (26).
     for (k, o) in order.iter_mut().take(m).enumerate() {
-        *o = k as u32;
+        let p = chart[k];
+        let mut h = (k as u32).wrapping_mul(0x9E37_79B9) ^ 0x85EB_CA6B;
+        h ^= h >> 15;
+        h = h.wrapping_mul(0x2C1B_3C6D);
+        h ^= h >> 12;
+        let round = u64::from(31 - h.leading_zeros().min(31));
+        let z = morton((p[0] + MAX_COORD) as u32, (p[1] + MAX_COORD) as u32) >> 21;
+        *o = (round << 59) | (z << 26) | k as u64;
     }
-    let key = |k: &u32| {
-        let p = chart[*k as usize];
-        morton((p[0] + MAX_COORD) as u32, (p[1] + MAX_COORD) as u32)
-    };
-    order[..m].sort_unstable_by_key(key);
+    order[..m].sort_unstable();
 
     let mut cdt = Cdt::new(chart, m, triangles, vertex_triangle, stack)?;
     for &k in order[..m].iter() {
-        cdt.insert(k)?;
+        cdt.insert((k & 0x03FF_FFFF) as u32)?;
     }
-    let local = |id: PointId| ids.binary_search(&id).map(|k| k as u32);
-    for_each_boundary_edge(header, cells, |a, b| match (local(a), local(b)) {
-        (Ok(la), Ok(lb)) => cdt.constrain(la, lb),
-        (Err(_), Err(_)) => Ok(()), // the other cap's edge
-        _ => Err(SeamError::RegionsInconsistent),
-    })?;
+    cdt.clear_dirty();
+    let hi = lo + m as u32;
+    let mine = || {
+        edges
+            .iter()
+            .filter(move |e| e[0] >= lo && e[0] < hi)
+            .map(move |e| (e[0] - lo, e[1] - lo))
+    };
+    for (a, b) in mine() {
+        cdt.constrain(a, b)?;
+    }
     cdt.restore_delaunay()?;
     cdt.begin_classify();
-    for_each_boundary_edge(header, cells, |a, b| match (local(a), local(b)) {
-        (Ok(la), Ok(lb)) => cdt.seed(la, lb),
-        _ => Ok(()),
-    })?;
+    for (a, b) in mine() {
+        cdt.seed(a, b)?;
+    }
     cdt.finish_classify()?;
     let mut written = 0usize;
     for t in cdt.triangles() {
@@ -360,4 +436,18 @@ fn triangulate_cap(
         written += 1;
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morton_interleaves() {
+        assert_eq!(morton(0, 0), 0);
+        assert_eq!(morton(1, 0), 1);
+        assert_eq!(morton(0, 1), 2);
+        assert_eq!(morton(3, 3), 15);
+        assert_eq!(morton(u32::MAX, 0), 0x5555_5555_5555_5555);
+    }
 }

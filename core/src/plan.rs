@@ -103,9 +103,15 @@ pub struct PlanHeader {
     coarse_candidates: u32,
     seam_candidates: u32,
     gap_points: u32,
+    boundary_edges: u32,
 }
 
 impl PlanHeader {
+    /// Directed boundary edges of the coarse mesh (they size the fine-mesh
+    /// scratch).
+    pub fn boundary_edges(&self) -> u32 {
+        self.boundary_edges
+    }
     /// Points on the seams: coarse boundary corners and kept points that no
     /// coarse triangle uses. They size the fine-mesh buffers.
     pub fn gap_points(&self) -> u32 {
@@ -377,6 +383,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
         coarse_candidates: 0,
         seam_candidates: 0,
         gap_points: 0,
+        boundary_edges: 0,
     };
     for &shift in &rig.column_shift {
         let _ = header
@@ -406,8 +413,10 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
         storage.cell_triangles[cell as usize] = bits;
     }
     header.coarse_candidates = coarse;
-    header.gap_points =
+    let (gap_points, boundary_edges) =
         crate::fine::count_gap_points(&header, storage.keep, storage.cell_triangles)?;
+    header.gap_points = gap_points;
+    header.boundary_edges = boundary_edges;
     Ok(header)
 }
 

@@ -268,7 +268,10 @@ impl OwnedPlan {
             &cell_triangles,
             SeamStorage {
                 gap_ids: &mut vec![0; seam_sizes.gap_points],
-                order: &mut vec![0; seam_sizes.gap_points],
+                cap_ids: &mut vec![0; seam_sizes.gap_points],
+                gap_local: &mut vec![0; seam_sizes.gap_points],
+                order: &mut vec![0u64; seam_sizes.gap_points],
+                edges: &mut vec![[0; 2]; seam_sizes.boundary_edges],
                 chart: &mut vec![[0; 2]; seam_sizes.chart_points],
                 triangles: &mut vec![CdtTriangle::default(); seam_sizes.cdt_triangles],
                 vertex_triangle: &mut vec![0; seam_sizes.chart_points],

@@ -1,0 +1,202 @@
+//! The fine mesh closes the synthetic sphere: one closed, consistently
+//! oriented 2-manifold with Euler characteristic 2, `2 × kept − 4`
+//! triangles, no degenerate, duplicate or inward triangle, and solid angles
+//! summing to 4π — on the thesis configurations, other donut counts, real
+//! Ouster beam tables and a seeded family of random rigs.
+
+mod common;
+
+use common::{ouster_data_dir, THESIS_CONFIGS};
+use oramg::pipeline::{run_sphere, SphereRun};
+use oramg::rigfile::beam_angles_from_json;
+use oramg_core::rig::Rig;
+
+const FOUR_PI: f64 = 4.0 * std::f64::consts::PI;
+
+/// Thesis Table 6 (fine-mesh triangles), beams-major like Table 7.
+const TABLE6_FINE: [u32; 9] = [
+    10036, 19943, 39757, 10195, 20114, 39970, 10530, 20456, 40348,
+];
+
+/// Every property of a closed sphere mesh; returns a description of the
+/// first one violated.
+fn check_closed(run: &SphereRun) -> Result<(), String> {
+    let s = &run.stats;
+    let kept = run.plan.header().points_kept() as usize;
+    let checks: [(bool, &str); 10] = [
+        (s.nonmanifold_edges == 0, "non-manifold edges"),
+        (s.orientation_conflicts == 0, "orientation conflicts"),
+        (s.degenerate_triangles == 0, "degenerate triangles"),
+        (s.duplicate_triangles == 0, "duplicate triangles"),
+        (s.inward_triangles == 0, "inward-facing triangles"),
+        (s.boundary_edges == 0, "boundary edges"),
+        (s.euler == 2, "Euler characteristic is not 2"),
+        (s.triangles == 2 * kept - 4, "triangles != 2 * kept - 4"),
+        (s.referenced_vertices == kept, "unreferenced vertices"),
+        (
+            (s.solid_angle_sr - FOUR_PI).abs() < 1e-6,
+            "solid angle is not 4π",
+        ),
+    ];
+    for (ok, what) in checks {
+        if !ok {
+            return Err(format!("{what}: {s:?}"));
+        }
+    }
+    Ok(())
+}
+
+/// The defects that must never occur, closed or not.
+fn check_sound(run: &SphereRun) -> Result<(), String> {
+    let s = &run.stats;
+    if s.nonmanifold_edges
+        + s.orientation_conflicts
+        + s.degenerate_triangles
+        + s.duplicate_triangles
+        + s.inward_triangles
+        > 0
+    {
+        return Err(format!("unsound mesh: {s:?}"));
+    }
+    Ok(())
+}
+
+#[test]
+fn nine_thesis_configurations_close() {
+    for (i, &(beams, columns)) in THESIS_CONFIGS.iter().enumerate() {
+        let rig = Rig::thesis_default(beams, columns).unwrap();
+        let run = run_sphere(&rig, 1000.0).unwrap();
+        let label = format!("{beams}x{columns}x6");
+        check_closed(&run).unwrap_or_else(|e| panic!("{label}: {e}"));
+        // Our seam count lands within 1 % of the thesis's fine-mesh count.
+        let fine = f64::from(run.counts.triangles_seam);
+        let thesis = f64::from(TABLE6_FINE[i]);
+        assert!(
+            (fine - thesis).abs() < 0.01 * thesis,
+            "{label}: {fine} vs {thesis}"
+        );
+        assert_eq!(run.counts.triangles_dropped_missing_vertex, 0, "{label}");
+    }
+}
+
+#[test]
+fn seven_and_eight_donuts_close() {
+    for donuts in [7u32, 8] {
+        for columns in [1024u32, 2048] {
+            let rig = Rig::thesis(16, columns, donuts, 201.222 / f64::from(donuts)).unwrap();
+            let run = run_sphere(&rig, 1000.0).unwrap();
+            check_closed(&run).unwrap_or_else(|e| panic!("16x{columns}x{donuts}: {e}"));
+        }
+    }
+}
+
+#[test]
+fn real_os1_beam_tables_close() {
+    let data = ouster_data_dir();
+    for file in [
+        "1_14_beta_os1-991937000062-16A0_legacy.json",
+        "2_1_2_os1-991913000010-64_legacy.json",
+        "2_1_2_os1-991913000010-64.json",
+    ] {
+        let text = std::fs::read_to_string(data.join(file)).unwrap();
+        let angles = beam_angles_from_json(&text).unwrap();
+        assert!(
+            angles.azimuth_offset_deg.is_some(),
+            "{file} has azimuth offsets"
+        );
+        let motor: Vec<f64> = (0..6).map(|k| f64::from(k) * 33.537).collect();
+        let rig = angles.rig(1024, &motor).unwrap();
+        let run = run_sphere(&rig, 1000.0).unwrap_or_else(|e| panic!("{file}: {e}"));
+        check_closed(&run).unwrap_or_else(|e| panic!("{file}: {e}"));
+    }
+}
+
+/// xorshift64*: a tiny seeded generator, so the family is reproducible.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+    fn pick<T: Copy>(&mut self, items: &[T]) -> T {
+        items[(self.next() % items.len() as u64) as usize]
+    }
+}
+
+/// A random rig: beams 16/32/64, columns 512–2048, 5–10 donuts with a step
+/// between 0.6 and 1.1 vertical fields of view and at least 180° in all,
+/// jittered elevations and azimuth offsets.
+fn random_rig(rng: &mut Rng) -> (Rig, String) {
+    let beams = rng.pick(&[16u32, 32, 64]);
+    let columns = rng.pick(&[512u32, 1024, 2048]);
+    let top = rng.uniform(12.0, 22.0);
+    let bottom = -rng.uniform(12.0, 22.0);
+    let spacing = (top - bottom) / f64::from(beams - 1);
+    let mut elevations: Vec<f64> = (0..beams)
+        .map(|b| top - spacing * f64::from(b) + rng.uniform(-0.3, 0.3) * spacing)
+        .collect();
+    elevations[0] = top;
+    elevations[beams as usize - 1] = bottom;
+    let common = rng.uniform(-3.5, 3.5);
+    let azimuths: Vec<f64> = (0..beams)
+        .map(|_| common + rng.uniform(-0.4, 0.4))
+        .collect();
+    let vfov = top - bottom;
+    // D · s >= 180 with s in [0.6, 1.1] · VFoV.
+    let (donuts, step) = loop {
+        let donuts = 5 + (rng.next() % 6) as u32;
+        let lo = (0.6 * vfov).max(180.0 / f64::from(donuts));
+        let hi = 1.1 * vfov;
+        if lo <= hi {
+            break (donuts, rng.uniform(lo, hi));
+        }
+    };
+    let motor: Vec<f64> = (0..donuts).map(|k| f64::from(k) * step).collect();
+    let mut rig = Rig::new(beams, columns, &elevations, &azimuths, &motor).unwrap();
+    rig.derive_column_shift_from_azimuths();
+    let label = format!(
+        "beams {beams}, columns {columns}, donuts {donuts}, step {step:.3}°, elevations {top:.3}..{bottom:.3}°, azimuth ~{common:.3}°"
+    );
+    (rig, label)
+}
+
+#[test]
+fn random_rigs_are_sound_and_close() {
+    let mut rng = Rng(0x0DDB_1A5E_5BAD_5EED);
+    let total = 200;
+    let mut open = Vec::new();
+    for i in 0..total {
+        let (rig, label) = random_rig(&mut rng);
+        let run = match run_sphere(&rig, 1000.0) {
+            Ok(run) => run,
+            Err(e) => {
+                open.push(format!("#{i} ({label}): plan failed: {e}"));
+                continue;
+            }
+        };
+        check_sound(&run).unwrap_or_else(|e| panic!("#{i} ({label}): {e}"));
+        if let Err(e) = check_closed(&run) {
+            open.push(format!("#{i} ({label}): {e}"));
+        }
+    }
+    println!(
+        "random rigs: {} of {total} close ({:.1} %)",
+        total - open.len(),
+        100.0 * (total - open.len()) as f64 / total as f64
+    );
+    for line in &open {
+        println!("  does not close: {line}");
+    }
+    assert!(
+        open.is_empty(),
+        "{} of {total} random rigs do not close:\n{}",
+        open.len(),
+        open.join("\n")
+    );
+}
