@@ -469,10 +469,13 @@ mod tests {
             }
         }
         let mut ex = Executor::new(plan.header());
-        ex.execute(&plan.view(), &ranges).unwrap();
+        let counts = ex.execute(&plan.view(), &ranges).unwrap();
         let naive = naive_triangles(&plan.view(), &ex.vertex_of_point);
         assert!(!naive.is_empty());
-        assert_eq!(ex.triangles_out(), &naive[..]);
+        // Coarse triangles come first, then seams.
+        let coarse = counts.triangles_coarse as usize;
+        assert_eq!(&ex.triangles_out()[..coarse], &naive[..]);
+        assert!(counts.triangles_seam > 0);
     }
 
     #[test]
