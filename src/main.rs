@@ -166,6 +166,7 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
         o.format,
         run.executor.vertices(),
         run.executor.triangles_out(),
+        run.counts.triangles_coarse as usize,
     )
     .map_err(|e| failed(format!("writing {}: {e}", o.output.display())))?;
     let write_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -198,7 +199,10 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
             .int(
                 "triangles_dropped_missing_vertex",
                 i64::from(c.triangles_dropped_missing_vertex),
-            );
+            )
+            .int("seam_one_donut", run.seams_by_donuts[0] as i64)
+            .int("seam_two_donut", run.seams_by_donuts[1] as i64)
+            .int("seam_three_donut", run.seams_by_donuts[2] as i64);
         s.write_json(&mut w);
         w.str("output", &o.output.display().to_string())
             .raw("timings_ms", &timings.finish());
@@ -219,10 +223,13 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
             run.plan.header().points_kept()
         );
         println!(
-            "triangles: {} coarse + {} fine = {}",
+            "triangles: {} coarse + {} fine = {} (seams spanning 1/2/3 donuts: {}/{}/{})",
             c.triangles_coarse,
             c.triangles_seam,
-            c.triangles()
+            c.triangles(),
+            run.seams_by_donuts[0],
+            run.seams_by_donuts[1],
+            run.seams_by_donuts[2]
         );
         print!("{}", s.summary());
         println!(
@@ -252,8 +259,11 @@ fn cmd_stats(args: &mut Args) -> CliResult<()> {
         File::open(&path).map_err(|e| failed(format!("cannot open {}: {e}", path.display())))?;
     let mesh =
         read_ply(BufReader::new(file)).map_err(|e| failed(format!("{}: {e}", path.display())))?;
-    let s = mesh_stats(&mesh.vertices, &mesh.triangles)
+    let mut s = mesh_stats(&mesh.vertices, &mesh.triangles)
         .map_err(|e| failed(format!("{}: {e}", path.display())))?;
+    if let Some(seam) = &mesh.seam {
+        s = s.with_kinds(&mesh.vertices, &mesh.triangles, |k| seam[k]);
+    }
     if json {
         let mut w = ObjectWriter::new();
         w.str("file", &path.display().to_string());

@@ -83,8 +83,12 @@ pub struct MeshStats {
     /// Sum of the signed solid angles of all triangles seen from the origin,
     /// steradians: 4π for a surface that wraps the origin exactly once.
     pub solid_angle_sr: f64,
-    /// Minimum-angle quality.
+    /// Minimum-angle quality of all triangles.
     pub min_angle: AngleQuality,
+    /// Minimum-angle quality of the coarse triangles, where known.
+    pub min_angle_coarse: Option<AngleQuality>,
+    /// Minimum-angle quality of the seam (fine-mesh) triangles, where known.
+    pub min_angle_seam: Option<AngleQuality>,
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -238,6 +242,27 @@ pub fn mesh_stats(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<MeshS
 }
 
 impl MeshStats {
+    /// Adds the quality of coarse and seam triangles separately;
+    /// `is_seam(k)` tells whether triangle `k` is a seam triangle.
+    pub fn with_kinds(
+        mut self,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        is_seam: impl Fn(usize) -> bool,
+    ) -> Self {
+        let (mut coarse, mut seam) = (Vec::new(), Vec::new());
+        for (k, t) in triangles.iter().enumerate() {
+            if is_seam(k) {
+                seam.push(*t);
+            } else {
+                coarse.push(*t);
+            }
+        }
+        self.min_angle_coarse = Some(angle_quality(vertices, &coarse));
+        self.min_angle_seam = Some(angle_quality(vertices, &seam));
+        self
+    }
+
     /// Adds every statistic as members of a JSON object.
     pub fn write_json(&self, w: &mut crate::json::ObjectWriter) {
         w.int("vertices", self.vertices as i64)
@@ -257,37 +282,60 @@ impl MeshStats {
             .num("solid_angle_sr", self.solid_angle_sr)
             .num("min_angle_p1_deg", self.min_angle.p1_deg)
             .num("min_angle_median_deg", self.min_angle.median_deg);
+        for (name, q) in [
+            ("coarse", self.min_angle_coarse),
+            ("seam", self.min_angle_seam),
+        ] {
+            if let Some(q) = q {
+                w.int(&format!("triangles_{name}_measured"), q.triangles as i64)
+                    .num(&format!("min_angle_{name}_p1_deg"), q.p1_deg)
+                    .num(&format!("min_angle_{name}_median_deg"), q.median_deg);
+            }
+        }
     }
 
     /// A human-readable multi-line summary.
     pub fn summary(&self) -> String {
-        format!(
-            "  vertices              {} ({} referenced)\n  triangles             {}\n  \
+        let mut kinds = String::new();
+        for (name, q) in [
+            ("coarse", self.min_angle_coarse),
+            ("seam", self.min_angle_seam),
+        ] {
+            if let Some(q) = q {
+                kinds.push_str(&format!(
+                    "  min angle ({name:6})   p1 {:.2}°, median {:.2}° over {} triangles\n",
+                    q.p1_deg, q.median_deg, q.triangles
+                ));
+            }
+        }
+        kinds
+            + &format!(
+                "  vertices              {} ({} referenced)\n  triangles             {}\n  \
              edges                 {}\n  boundary edges        {}\n  non-manifold edges    {}\n  \
              orientation conflicts {}\n  degenerate / duplicate {} / {}\n  \
              inward-facing         {}\n  Euler characteristic  {}\n  closed                {}\n  \
              area                  {:.6} m²\n  enclosed volume       {:.6} m³\n  \
              solid angle           {:.6} sr (4π = {:.6})\n  \
              min angle             p1 {:.2}°, median {:.2}°\n",
-            self.vertices,
-            self.referenced_vertices,
-            self.triangles,
-            self.edges,
-            self.boundary_edges,
-            self.nonmanifold_edges,
-            self.orientation_conflicts,
-            self.degenerate_triangles,
-            self.duplicate_triangles,
-            self.inward_triangles,
-            self.euler,
-            self.closed,
-            self.area_m2,
-            self.volume_m3,
-            self.solid_angle_sr,
-            4.0 * std::f64::consts::PI,
-            self.min_angle.p1_deg,
-            self.min_angle.median_deg
-        )
+                self.vertices,
+                self.referenced_vertices,
+                self.triangles,
+                self.edges,
+                self.boundary_edges,
+                self.nonmanifold_edges,
+                self.orientation_conflicts,
+                self.degenerate_triangles,
+                self.duplicate_triangles,
+                self.inward_triangles,
+                self.euler,
+                self.closed,
+                self.area_m2,
+                self.volume_m3,
+                self.solid_angle_sr,
+                4.0 * std::f64::consts::PI,
+                self.min_angle.p1_deg,
+                self.min_angle.median_deg
+            )
     }
 }
 

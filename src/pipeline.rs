@@ -66,6 +66,10 @@ pub struct SphereRun {
     pub stats: MeshStats,
     /// Per-stage times.
     pub times: StageTimes,
+    /// Seam candidates of the plan by the number of distinct donuts among
+    /// their corners: `[1, 2, 3]` (thesis terms: two-donut fills and
+    /// tripivots have 2, three-donut fills 3).
+    pub seams_by_donuts: [usize; 3],
 }
 
 fn ms(since: Instant) -> f64 {
@@ -96,14 +100,26 @@ pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<SphereRun, PipelineError>
     times.triangles_ms = ms(t);
 
     let t = Instant::now();
-    let stats =
-        mesh_stats(executor.vertices(), executor.triangles_out()).map_err(PipelineError::Mesh)?;
+    let first_seam = counts.triangles_coarse as usize;
+    let stats = mesh_stats(executor.vertices(), executor.triangles_out())
+        .map_err(PipelineError::Mesh)?
+        .with_kinds(executor.vertices(), executor.triangles_out(), |k| {
+            k >= first_seam
+        });
     times.stats_ms = ms(t);
+    let shape = plan.header().shape();
+    let mut seams_by_donuts = [0usize; 3];
+    for tri in view.seam_triangles {
+        let [a, b, c] = tri.map(|v| shape.donut_of(v));
+        let distinct = 1 + usize::from(b != a) + usize::from(c != a && c != b);
+        seams_by_donuts[distinct - 1] += 1;
+    }
     Ok(SphereRun {
         plan,
         executor,
         counts,
         stats,
         times,
+        seams_by_donuts,
     })
 }

@@ -60,6 +60,30 @@ fn sphere_json_has_every_field_and_stats_agree() {
     assert_eq!(num(&s, "boundary_edges"), num(&v, "boundary_edges"));
     assert_eq!(num(&s, "euler"), num(&v, "euler"));
     assert_eq!(num(&s, "inward_triangles"), 0.0);
+    // The PLY's seam flags let `stats` report coarse and seam quality apart.
+    assert_eq!(
+        num(&s, "triangles_seam_measured"),
+        num(&v, "triangles_fine")
+    );
+    assert_eq!(
+        num(&s, "triangles_coarse_measured"),
+        num(&v, "triangles_coarse")
+    );
+    for key in [
+        "min_angle_coarse_p1_deg",
+        "min_angle_coarse_median_deg",
+        "min_angle_seam_p1_deg",
+        "min_angle_seam_median_deg",
+    ] {
+        assert_eq!(num(&s, key), num(&v, key), "{key}");
+        assert!(num(&s, key) > 0.0 && num(&s, key) < 60.0, "{key}");
+    }
+    // Seam triangles by the donuts they join add up to the fine count.
+    assert_eq!(
+        num(&v, "seam_one_donut") + num(&v, "seam_two_donut") + num(&v, "seam_three_donut"),
+        num(&v, "triangles_fine")
+    );
+    assert!(num(&v, "seam_three_donut") > 0.0);
 }
 
 #[test]

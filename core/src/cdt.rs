@@ -315,7 +315,7 @@ impl<'a> Cdt<'a> {
 
     /// Lawson flips from the stacked (triangle, edge) pairs until every
     /// unconstrained edge is locally Delaunay.
-    fn legalize(&mut self, mut sp: usize) -> Result<(), SeamError> {
+    fn legalize(&mut self, mut sp: usize, all_edges: bool) -> Result<(), SeamError> {
         let mut budget = 64 * (self.len + 16);
         while sp > 0 {
             budget -= 1;
@@ -337,13 +337,17 @@ impl<'a> Cdt<'a> {
             let q = self.p(uu.v[j]);
             let [a, b, c] = tri.v.map(|v| self.p(v));
             if incircle(a, b, c, q) > 0 {
-                // After the flip t = (p, a, q), u = (p, q, b): re-check
-                // the four outer edges of the quadrilateral.
+                // After the flip t = (p, a, q), u = (p, q, b): re-check the
+                // two outer edges facing away from p, and in restore mode
+                // also the two through p (after an insertion those are
+                // Delaunay already: p is the new point).
                 let u2 = self.flip(t, i);
                 self.push(&mut sp, t * 3)?;
-                self.push(&mut sp, t * 3 + 2)?;
                 self.push(&mut sp, u2 * 3)?;
-                self.push(&mut sp, u2 * 3 + 1)?;
+                if all_edges {
+                    self.push(&mut sp, t * 3 + 2)?;
+                    self.push(&mut sp, u2 * 3 + 1)?;
+                }
             }
         }
         Ok(())
@@ -443,7 +447,7 @@ impl<'a> Cdt<'a> {
             }
         }
         self.last = t;
-        self.legalize(sp)
+        self.legalize(sp, false)
     }
 
     /// The triangle around `a` holding the directed edge `a → b`, with the
@@ -638,14 +642,14 @@ impl<'a> Cdt<'a> {
             self.tris[t as usize].class = 0;
             for i in 0..3u32 {
                 if sp >= self.stack.len() / 2 {
-                    self.legalize(sp)?;
+                    self.legalize(sp, true)?;
                     sp = 0;
                 }
                 self.stack[sp] = t * 3 + i;
                 sp += 1;
             }
         }
-        self.legalize(sp)
+        self.legalize(sp, true)
     }
 
     /// Starts classification: every triangle unknown.
