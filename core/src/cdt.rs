@@ -28,7 +28,8 @@ pub struct CdtTriangle {
     pub v: [u32; 3],
     /// Neighbours opposite each vertex.
     pub n: [u32; 3],
-    /// Bit `i` set: the edge opposite `v[i]` is a constraint.
+    /// Bit `i` set: the edge opposite `v[i]` is a constraint; bit `i + 3`
+    /// set as well: this triangle lies on the constraint's left (hole) side.
     pub constrained: u8,
     /// Classification: 0 unknown, [`GAP`] or [`HOLE`].
     pub class: u8,
@@ -110,6 +111,12 @@ fn incircle_exact(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i32 {
     let det =
         al * (bdx * cdy - cdx * bdy) + bl * (cdx * ady - adx * cdy) + cl * (adx * bdy - bdx * ady);
     (det > 0) as i32 - (det < 0) as i32
+}
+
+/// The constraint and side flags of edge `k` of `tri`, moved to edge 0.
+#[inline]
+fn flags(tri: &CdtTriangle, k: usize) -> u8 {
+    ((tri.constrained >> k) & 1) | (((tri.constrained >> (k + 3)) & 1) << 3)
 }
 
 const fn next(i: usize) -> usize {
@@ -233,8 +240,8 @@ impl<'a> Cdt<'a> {
 
     /// Finds the triangle containing `q`: `(t, on_edge)` where `on_edge` is
     /// the index of the edge `q` lies on, if any.
-    fn locate(&mut self, q: [i64; 2]) -> Result<(u32, Option<usize>), SeamError> {
-        let mut t = self.last;
+    fn locate(&mut self, q: [i64; 2], start: u32) -> Result<(u32, Option<usize>), SeamError> {
+        let mut t = start;
         let mut steps = 0usize;
         'walk: loop {
             steps += 1;
@@ -287,11 +294,10 @@ impl<'a> Cdt<'a> {
         let j = (0..3).find(|&j| uu.n[j] == t).unwrap_or(0);
         let (p, a, b) = (tt.v[i], tt.v[next(i)], tt.v[prev(i)]);
         let q = uu.v[j];
-        let bit = |tri: &CdtTriangle, k: usize| (tri.constrained >> k) & 1;
-        let (n_pa, c_pa) = (tt.n[prev(i)], bit(&tt, prev(i)));
-        let (n_bp, c_bp) = (tt.n[next(i)], bit(&tt, next(i)));
-        let (n_aq, c_aq) = (uu.n[next(j)], bit(&uu, next(j)));
-        let (n_qb, c_qb) = (uu.n[prev(j)], bit(&uu, prev(j)));
+        let (n_pa, c_pa) = (tt.n[prev(i)], flags(&tt, prev(i)));
+        let (n_bp, c_bp) = (tt.n[next(i)], flags(&tt, next(i)));
+        let (n_aq, c_aq) = (uu.n[next(j)], flags(&uu, next(j)));
+        let (n_qb, c_qb) = (uu.n[prev(j)], flags(&uu, prev(j)));
         self.tris[t as usize] = CdtTriangle {
             v: [p, a, q],
             n: [n_aq, u, n_pa],
@@ -356,7 +362,7 @@ impl<'a> Cdt<'a> {
     /// Inserts input point `v` (0-based, `< n`).
     pub fn insert(&mut self, v: u32) -> Result<(), SeamError> {
         let q = self.p(v);
-        let (t, on_edge) = self.locate(q)?;
+        let (t, on_edge) = self.locate(q, self.last)?;
         let mut sp = 0usize;
         match on_edge {
             None => {
@@ -364,7 +370,7 @@ impl<'a> Cdt<'a> {
                 let [a, b, c] = tri.v;
                 let t1 = self.alloc()?;
                 let t2 = self.alloc()?;
-                let c0 = |k: usize| (tri.constrained >> k) & 1;
+                let c0 = |k: usize| flags(&tri, k);
                 // t = (v, b, c), t1 = (v, c, a), t2 = (v, a, b).
                 self.tris[t as usize] = CdtTriangle {
                     v: [v, b, c],
@@ -408,9 +414,8 @@ impl<'a> Cdt<'a> {
                 let n_bp = tri.n[next(i)];
                 let n_ar = uu.n[next(j)];
                 let n_rb = uu.n[prev(j)];
-                let bit = |tri: &CdtTriangle, k: usize| (tri.constrained >> k) & 1;
-                let (c_pa, c_bp) = (bit(&tri, prev(i)), bit(&tri, next(i)));
-                let (c_ar, c_rb) = (bit(&uu, next(j)), bit(&uu, prev(j)));
+                let (c_pa, c_bp) = (flags(&tri, prev(i)), flags(&tri, next(i)));
+                let (c_ar, c_rb) = (flags(&uu, next(j)), flags(&uu, prev(j)));
                 let t1 = self.alloc()?;
                 let u1 = self.alloc()?;
                 // t = (v, p, a), t1 = (v, b, p), u = (v, a, r), u1 = (v, r, b).
@@ -613,8 +618,10 @@ impl<'a> Cdt<'a> {
         Ok(())
     }
 
+    /// Marks the edge opposite `v[i]` of `t` as a constraint whose left
+    /// (hole) side is `t`.
     fn mark(&mut self, t: u32, i: usize) {
-        self.tris[t as usize].constrained |= 1 << i;
+        self.tris[t as usize].constrained |= (1 << i) | (1 << (i + 3));
         let u = self.tris[t as usize].n[i];
         if u != NONE {
             if let Some(j) = (0..3).find(|&j| self.tris[u as usize].n[j] == t) {
@@ -660,21 +667,30 @@ impl<'a> Cdt<'a> {
         self.seeds = 0;
     }
 
-    /// Seeds the two sides of the directed constraint `a → b`: the triangle
-    /// on its left is a [`HOLE`], the one on its right a [`GAP`].
-    pub fn seed(&mut self, a: u32, b: u32) -> Result<(), SeamError> {
-        let (Some((left, _)), Some((right, _))) = (self.find_edge(a, b), self.find_edge(b, a))
-        else {
-            return Err(SeamError::Internal);
-        };
+    /// Seeds every triangle next to a constraint: [`HOLE`] on the
+    /// constraint's left side, [`GAP`] on its right.
+    pub fn seed_from_constraints(&mut self) -> Result<(), SeamError> {
         let mut sp = self.seeds;
-        for (t, class) in [(left, HOLE), (right, GAP)] {
-            let c = self.tris[t as usize].class;
-            if c == 0 {
+        for t in 0..self.len as u32 {
+            let tri = self.tris[t as usize];
+            let mut class = 0u8;
+            for i in 0..3 {
+                if (tri.constrained >> i) & 1 == 0 {
+                    continue;
+                }
+                let side = if (tri.constrained >> (i + 3)) & 1 != 0 {
+                    HOLE
+                } else {
+                    GAP
+                };
+                if class != 0 && class != side {
+                    return Err(SeamError::RegionsInconsistent);
+                }
+                class = side;
+            }
+            if class != 0 {
                 self.tris[t as usize].class = class;
                 self.push(&mut sp, t)?;
-            } else if c != class {
-                return Err(SeamError::RegionsInconsistent);
             }
         }
         self.seeds = sp;

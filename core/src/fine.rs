@@ -51,28 +51,35 @@ pub fn for_each_boundary_edge(
                 if here == 0 {
                     continue;
                 }
-                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, b));
-                if here & CELL_LOWER != 0 {
-                    if b == 0 || bits(d, u, b - 1) & CELL_UPPER == 0 {
-                        emit(v0, v1)?;
-                    }
-                    if bits(d, u.wrapping_add(1), b) & CELL_UPPER == 0 {
-                        emit(v1, v2)?;
-                    }
-                    if here & CELL_UPPER == 0 {
-                        emit(v2, v0)?;
-                    }
+                let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
+                // Which of the six edges have no partner triangle; interior
+                // cells (the vast majority) have none and cost no corners.
+                let bottom = lower && (b == 0 || bits(d, u, b - 1) & CELL_UPPER == 0);
+                let right = lower && bits(d, u.wrapping_add(1), b) & CELL_UPPER == 0;
+                let top = upper && (b + 2 >= beams || bits(d, u, b + 1) & CELL_LOWER == 0);
+                let left = upper && bits(d, u.wrapping_sub(1), b) & CELL_LOWER == 0;
+                let diagonal = lower != upper;
+                if !(bottom || right || top || left || diagonal) {
+                    continue;
                 }
-                if here & CELL_UPPER != 0 {
-                    if here & CELL_LOWER == 0 {
-                        emit(v0, v2)?;
-                    }
-                    if b + 2 >= beams || bits(d, u, b + 1) & CELL_LOWER == 0 {
-                        emit(v2, v3)?;
-                    }
-                    if bits(d, u.wrapping_sub(1), b) & CELL_LOWER == 0 {
-                        emit(v3, v0)?;
-                    }
+                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, b));
+                if bottom {
+                    emit(v0, v1)?;
+                }
+                if right {
+                    emit(v1, v2)?;
+                }
+                if lower && diagonal {
+                    emit(v2, v0)?;
+                }
+                if upper && diagonal {
+                    emit(v0, v2)?;
+                }
+                if top {
+                    emit(v2, v3)?;
+                }
+                if left {
+                    emit(v3, v0)?;
                 }
             }
         }
@@ -417,9 +424,7 @@ fn triangulate_cap(
     }
     cdt.restore_delaunay()?;
     cdt.begin_classify();
-    for (a, b) in mine() {
-        cdt.seed(a, b)?;
-    }
+    cdt.seed_from_constraints()?;
     cdt.finish_classify()?;
     let mut written = 0usize;
     for t in cdt.triangles() {

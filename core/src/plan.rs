@@ -260,7 +260,9 @@ fn check_len(buffer: Buffer, needed: usize, got: usize) -> Result<(), PlanError>
 struct BeamTrig {
     sin_elev: f64,
     cos_elev: f64,
-    azimuth_rad: f64,
+    /// sin and cos of the azimuth angle `−offset`.
+    sin_az: f64,
+    cos_az: f64,
 }
 
 /// The sensor-frame ray model of a rig (Ouster's XYZ formulas).
@@ -275,10 +277,12 @@ impl SensorModel {
         let mut beams = Vec::new();
         for (e, a) in rig.elevation_deg.iter().zip(rig.azimuth_offset_deg.iter()) {
             let (sin_elev, cos_elev) = libm::sincos(e.to_radians());
+            let (sin_az, cos_az) = libm::sincos(-a.to_radians());
             let _ = beams.push(BeamTrig {
                 sin_elev,
                 cos_elev,
-                azimuth_rad: -a.to_radians(),
+                sin_az,
+                cos_az,
             });
         }
         SensorModel {
@@ -288,20 +292,26 @@ impl SensorModel {
         }
     }
 
-    /// Encoder angle of a raw column: `2π − 2π c / W`.
-    fn encoder_angle(&self, column: u32) -> f64 {
-        core::f64::consts::TAU
-            - core::f64::consts::TAU * f64::from(column) / f64::from(self.columns)
+    /// sin and cos of a raw column's encoder angle `2π − 2π c / W`.
+    pub(crate) fn column_trig(&self, column: u32) -> (f64, f64) {
+        let tau = core::f64::consts::TAU;
+        libm::sincos(tau - tau * f64::from(column) / f64::from(self.columns))
     }
 
     /// Unit direction and beam origin (mm) of raw `(column, beam)` in the
     /// sensor frame: `xyz = range · dir + origin`.
     pub(crate) fn ray(&self, column: u32, beam: u32) -> (DVec3, DVec3) {
+        self.ray_with(self.column_trig(column), beam)
+    }
+
+    /// [`SensorModel::ray`] with the column's `(sin, cos)` precomputed; the
+    /// beam's azimuth offset is added by the angle-sum identities, so a plan
+    /// needs `W + B` sine/cosine pairs instead of `W · B`.
+    pub(crate) fn ray_with(&self, (se, ce): (f64, f64), beam: u32) -> (DVec3, DVec3) {
         let t = self.beams[beam as usize];
-        let theta_e = self.encoder_angle(column);
-        let (s, c) = libm::sincos(theta_e + t.azimuth_rad);
+        let s = se * t.cos_az + ce * t.sin_az;
+        let c = ce * t.cos_az - se * t.sin_az;
         let dir = DVec3::new(c * t.cos_elev, s * t.cos_elev, t.sin_elev);
-        let (se, ce) = libm::sincos(theta_e);
         let n = self.beam_origin_mm;
         let origin = DVec3::new(ce * n - dir.x * n, se * n - dir.y * n, -dir.z * n);
         (dir, origin)
@@ -356,8 +366,9 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     // rotating each sensor-frame ray into every donut.
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
+        let column_trig = model.column_trig(c);
         for b in 0..shape.beams() {
-            let (dir, origin) = model.ray(c, b);
+            let (dir, origin) = model.ray_with(column_trig, b);
             for (d, rot) in rotations.iter().enumerate() {
                 let id = shape.point_id(d as u32, c, b) as usize;
                 let world = *rot * dir;
