@@ -200,3 +200,114 @@ fn random_rigs_are_sound_and_close() {
         open.join("\n")
     );
 }
+
+/// Brute force over all coarse candidates: the boundary edges are exactly
+/// the directed candidate edges whose reverse no candidate has, and the
+/// referenced points exactly the candidates' corners.
+#[test]
+fn boundary_edges_and_references_match_brute_force() {
+    use std::collections::HashSet;
+
+    use oramg_core::fine::{for_each_boundary_edge, is_referenced};
+    use oramg_core::plan::{CELL_LOWER, CELL_UPPER};
+
+    let mut rig = Rig::thesis(16, 512, 6, 33.537).unwrap();
+    for (b, s) in rig.column_shift.iter_mut().enumerate() {
+        *s = [2, -1, 0, 3, -2, 1, 0, 1, -3, 2, 0, -1, 1, 0, 2, -2][b];
+    }
+    let plan = oramg_cpu_ref::OwnedPlan::build(&rig).unwrap();
+    let view = plan.view();
+    let h = plan.header();
+    let mut directed = HashSet::new();
+    let mut corners = HashSet::new();
+    for (cell, &bits) in view.cell_triangles.iter().enumerate() {
+        for (bit, upper) in [(CELL_LOWER, false), (CELL_UPPER, true)] {
+            if bits & bit != 0 {
+                let t = h.cell_triangle(cell as u32, upper);
+                for k in 0..3 {
+                    directed.insert((t[k], t[(k + 1) % 3]));
+                    corners.insert(t[k]);
+                }
+            }
+        }
+    }
+    let expected: HashSet<_> = directed
+        .iter()
+        .copied()
+        .filter(|&(a, b)| !directed.contains(&(b, a)))
+        .collect();
+    let mut found = HashSet::new();
+    for_each_boundary_edge(h, view.cell_triangles, |a, b| {
+        assert!(found.insert((a, b)), "edge reported twice");
+        Ok(())
+    })
+    .unwrap();
+    assert!(!expected.is_empty());
+    assert_eq!(found, expected);
+    for id in 0..h.shape().points() {
+        assert_eq!(
+            is_referenced(h, view.cell_triangles, id),
+            corners.contains(&id),
+            "point {id}"
+        );
+    }
+}
+
+#[test]
+fn fine_mesh_errors_are_typed() {
+    use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
+    use oramg_core::plan::{build_plan, PlanSizes, PlanStorage};
+    use oramg_core::{PlanError, SeamError};
+
+    // All beams above the spin plane: donut 0's caps are not charts.
+    let elevations: Vec<f64> = (0..16).map(|b| 30.0 - f64::from(b)).collect();
+    let motor: Vec<f64> = (0..6).map(|k| f64::from(k) * 33.537).collect();
+    let rig = Rig::new(16, 512, &elevations, &[0.0; 16], &motor).unwrap();
+    assert!(matches!(
+        oramg_cpu_ref::OwnedPlan::build(&rig),
+        Err(PlanError::Seam(SeamError::BandDoesNotStraddleSpinPlane))
+    ));
+
+    // Scratch smaller than SeamSizes asks for.
+    let rig = Rig::thesis(16, 512, 6, 33.537).unwrap();
+    let sizes = PlanSizes::for_rig(&rig).unwrap();
+    let mut direction = vec![[0.0f32; 3]; sizes.points];
+    let mut origin = vec![[0.0f32; 3]; sizes.points];
+    let mut keep = vec![0u8; sizes.points];
+    let mut cells = vec![0u8; sizes.cells];
+    let mut header = build_plan(
+        &rig,
+        PlanStorage {
+            direction: &mut direction,
+            origin: &mut origin,
+            keep: &mut keep,
+            cell_triangles: &mut cells,
+        },
+    )
+    .unwrap();
+    let s = SeamSizes::for_header(&header);
+    assert!(s.gap_points > 0 && s.boundary_edges > 0);
+    let keep_before = keep.clone();
+    let err = build_seams(
+        &rig,
+        &mut header,
+        &direction,
+        &mut keep,
+        &cells,
+        SeamStorage {
+            gap_ids: &mut vec![0; s.gap_points],
+            cap_ids: &mut vec![0; s.gap_points],
+            gap_local: &mut vec![0; s.gap_points],
+            order: &mut vec![0; s.gap_points],
+            edges: &mut vec![[0; 2]; s.boundary_edges],
+            chart: &mut vec![[0; 2]; s.chart_points],
+            triangles: &mut vec![Default::default(); s.cdt_triangles],
+            vertex_triangle: &mut vec![0; s.chart_points],
+            stack: &mut vec![0; s.stack],
+            seams: &mut vec![[0; 3]; s.seam_triangles - 1],
+        },
+    );
+    assert_eq!(err, Err(PlanError::Seam(SeamError::ScratchTooSmall)));
+    assert_eq!(keep, keep_before, "the keep mask is left as it was");
+    assert_eq!(header.seam_candidates(), 0);
+}

@@ -731,3 +731,212 @@ fn between(a: [i64; 2], b: [i64; 2], x: [i64; 2]) -> bool {
     let len2 = ab[0] * ab[0] + ab[1] * ab[1];
     d > 0 && d < len2
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Scratch {
+        pts: [[i64; 2]; 403],
+        tris: [CdtTriangle; 812],
+        vt: [u32; 403],
+        stack: [u32; 6 * 403 + 64],
+    }
+
+    fn scratch() -> Scratch {
+        Scratch {
+            pts: [[0; 2]; 403],
+            tris: [CdtTriangle::default(); 812],
+            vt: [0; 403],
+            stack: [0; 6 * 403 + 64],
+        }
+    }
+
+    fn lcg(s: &mut u64) -> i64 {
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*s >> 33) % 2001) as i64 - 1000
+    }
+
+    /// Every triangle is CCW and its neighbours point back across the same
+    /// edge.
+    fn check_valid(c: &Cdt<'_>) {
+        for (t, tri) in c.triangles().iter().enumerate() {
+            let [a, b, d] = tri.v.map(|v| c.p(v));
+            assert!(orient(a, b, d) > 0, "triangle {t} is not CCW");
+            for i in 0..3 {
+                let u = tri.n[i];
+                if u == NONE {
+                    continue;
+                }
+                let (x, y) = (tri.v[next(i)], tri.v[prev(i)]);
+                let uu = c.triangles()[u as usize];
+                let j = (0..3).find(|&j| uu.n[j] == t as u32).expect("back pointer");
+                assert_eq!((uu.v[next(j)], uu.v[prev(j)]), (y, x), "shared edge");
+                assert_eq!((tri.constrained >> i) & 1, (uu.constrained >> j) & 1);
+            }
+        }
+    }
+
+    #[test]
+    fn predicates_are_exact() {
+        assert!(orient([0, 0], [1, 0], [0, 1]) > 0);
+        assert_eq!(orient([0, 0], [2, 2], [5, 5]), 0);
+        let big = MAX_COORD;
+        assert!(orient([-big, -big], [big, -big], [big, big]) > 0);
+        // Cocircular: the unit square's corners.
+        assert_eq!(incircle([0, 0], [10, 0], [10, 10], [0, 10]), 0);
+        assert_eq!(incircle([0, 0], [10, 0], [10, 10], [5, 5]), 1);
+        assert_eq!(incircle([0, 0], [10, 0], [10, 10], [50, 50]), -1);
+        // Near-degenerate large coordinates: the filter defers to exact.
+        let (a, b, c) = ([-big, 0], [big, 0], [0, big]);
+        assert_eq!(incircle(a, b, c, [0, -big]), 0);
+        assert_eq!(incircle(a, b, c, [0, -big + 1]), 1);
+        assert_eq!(incircle(a, b, c, [0, -big - 1]), -1);
+        assert_eq!(
+            incircle(a, b, c, [3, -big + 7]),
+            incircle_exact(a, b, c, [3, -big + 7])
+        );
+    }
+
+    #[test]
+    fn random_points_triangulate_validly_and_delaunay() {
+        let mut s = scratch();
+        let mut seed = 7u64;
+        let n = 400;
+        for p in s.pts.iter_mut().take(n) {
+            *p = [lcg(&mut seed) * 1000, lcg(&mut seed) * 1000];
+        }
+        // Duplicates would be an error: make coordinates unique by index.
+        for (k, p) in s.pts.iter_mut().take(n).enumerate() {
+            p[0] += k as i64;
+        }
+        let mut c = Cdt::new(&mut s.pts, n, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
+        for v in 0..n as u32 {
+            c.insert(v).unwrap();
+        }
+        // n points + 3 super vertices, all interior but the super ones:
+        // F = 2V − 5 for a triangulated triangle.
+        assert_eq!(c.triangles().len(), 2 * (n + 3) - 5);
+        check_valid(&c);
+        for (t, tri) in c.triangles().iter().enumerate() {
+            for i in 0..3 {
+                let u = tri.n[i];
+                if u == NONE {
+                    continue;
+                }
+                let uu = c.triangles()[u as usize];
+                let j = (0..3).find(|&j| uu.n[j] == t as u32).unwrap();
+                let [a, b, d] = tri.v.map(|v| c.p(v));
+                assert!(incircle(a, b, d, c.p(uu.v[j])) <= 0, "non-Delaunay edge");
+            }
+        }
+    }
+
+    #[test]
+    fn constraints_are_forced_in_and_sides_classified() {
+        // A square ring: outer square CCW (region on its left is the ring),
+        // inner square CW; plus a grid of points that make the constraints
+        // cross many Delaunay edges.
+        let mut s = scratch();
+        let mut pts = [[0i64; 2]; 40];
+        let ring = [
+            [-100, -100],
+            [100, -100],
+            [100, 100],
+            [-100, 100],
+            [-30, -30],
+            [-30, 30],
+            [30, 30],
+            [30, -30],
+        ];
+        pts[..8].copy_from_slice(&ring);
+        let mut k = 8;
+        for x in [-60i64, 0, 60] {
+            for y in [-80i64, -50, 50, 80] {
+                pts[k] = [x + 1, y + 3];
+                k += 1;
+            }
+        }
+        let n = k;
+        s.pts[..n].copy_from_slice(&pts[..n]);
+        let mut c = Cdt::new(&mut s.pts, n, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
+        for v in 0..n as u32 {
+            c.insert(v).unwrap();
+        }
+        // Directed so that the ring (the region to keep) is on the right:
+        // outer square clockwise, inner square counter-clockwise.
+        let edges = [
+            (0, 3),
+            (3, 2),
+            (2, 1),
+            (1, 0),
+            (4, 7),
+            (7, 6),
+            (6, 5),
+            (5, 4),
+        ];
+        for (a, b) in edges {
+            c.constrain(a, b).unwrap();
+        }
+        check_valid(&c);
+        for (a, b) in edges {
+            let (t, k) = c.find_edge(a, b).expect("constraint present");
+            assert_eq!((c.triangles()[t as usize].constrained >> prev(k)) & 1, 1);
+        }
+        c.restore_delaunay().unwrap();
+        c.begin_classify();
+        c.seed_from_constraints().unwrap();
+        c.finish_classify().unwrap();
+        check_valid(&c);
+        // Gap triangles tile the ring exactly: area 200² − 60², in units of
+        // twice the area.
+        let mut twice_area = 0i64;
+        for tri in c.triangles() {
+            assert_ne!(tri.class, 0);
+            if tri.class == GAP {
+                assert!(tri.v.iter().all(|&v| !c.is_super(v)));
+                let [a, b, d] = tri.v.map(|v| c.p(v));
+                twice_area += orient(a, b, d);
+            }
+        }
+        assert_eq!(twice_area, 2 * (200 * 200 - 60 * 60));
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        let mut s = scratch();
+        s.pts[0] = [5, 5];
+        s.pts[1] = [5, 5];
+        let mut c = Cdt::new(&mut s.pts, 2, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
+        c.insert(0).unwrap();
+        assert_eq!(c.insert(1), Err(SeamError::DuplicatePoint));
+        let mut s = scratch();
+        assert!(matches!(
+            Cdt::new(&mut s.pts, 401, &mut s.tris, &mut s.vt, &mut s.stack),
+            Err(SeamError::ScratchTooSmall)
+        ));
+        let mut s = scratch();
+        s.pts[0] = [MAX_COORD + 1, 0];
+        assert!(Cdt::new(&mut s.pts, 1, &mut s.tris, &mut s.vt, &mut s.stack).is_err());
+        // A constraint through another point.
+        let mut s = scratch();
+        s.pts[..3].copy_from_slice(&[[0, 0], [10, 0], [20, 0]]);
+        s.pts[3] = [5, 9];
+        let mut c = Cdt::new(&mut s.pts, 4, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
+        for v in 0..4 {
+            c.insert(v).unwrap();
+        }
+        assert_eq!(c.constrain(0, 2), Err(SeamError::ConstraintThroughVertex));
+        // Crossing constraints.
+        let mut s = scratch();
+        s.pts[..4].copy_from_slice(&[[0, 0], [10, 10], [0, 10], [10, 0]]);
+        let mut c = Cdt::new(&mut s.pts, 4, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
+        for v in 0..4 {
+            c.insert(v).unwrap();
+        }
+        c.constrain(0, 1).unwrap();
+        assert_eq!(c.constrain(2, 3), Err(SeamError::ConstraintsCross));
+    }
+}
