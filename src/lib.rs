@@ -11,6 +11,8 @@ pub use oramg_cpu_ref as cpu_ref;
 
 pub mod json;
 pub mod mesh;
+pub mod ouster;
+pub mod pcap;
 pub mod pipeline;
 pub mod ply;
 pub mod rigfile;

@@ -96,7 +96,9 @@ pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<SphereRun, PipelineError>
         .map_err(PipelineError::Execute)?;
     times.points_ms = ms(t);
     let t = Instant::now();
-    let counts = executor.triangles(&view);
+    let counts = executor
+        .triangles(&view, &ranges)
+        .map_err(PipelineError::Execute)?;
     times.triangles_ms = ms(t);
 
     let t = Instant::now();

@@ -107,6 +107,13 @@ pub enum RigError {
     },
     /// The mounting matrix is not a proper rotation (orthonormal, det +1).
     MountingNotRotation,
+    /// The depth-discontinuity ratio is neither 0 (off) nor at least 1000‰.
+    RangeRatioInvalid {
+        /// The rejected ratio, ‰.
+        permille: u32,
+    },
+    /// The seam edge limit is not an angle in (0°, 180°].
+    SeamEdgeLimitInvalid,
 }
 
 impl fmt::Display for RigError {
@@ -160,6 +167,13 @@ impl fmt::Display for RigError {
             ),
             RigError::MountingNotRotation => {
                 f.write_str("mounting matrix is not a proper rotation (orthonormal, det +1)")
+            }
+            RigError::RangeRatioInvalid { permille } => write!(
+                f,
+                "depth-discontinuity ratio {permille}‰ must be 0 (off) or at least 1000‰"
+            ),
+            RigError::SeamEdgeLimitInvalid => {
+                f.write_str("seam edge limit must be an angle in (0°, 180°]")
             }
         }
     }

@@ -324,6 +324,8 @@ pub fn build_seams(
         *e = [a, b];
     }
     let edges = &edges[..edge_count as usize];
+    let min_cos = libm::cos(rig.max_seam_edge_deg.to_radians());
+    let mut dropped = 0u32;
     let mut written = 0usize;
     for (lo, hi, sign) in [(0, north_count, 1.0f64), (north_count, n, -1.0)] {
         if lo == hi {
@@ -341,9 +343,12 @@ pub fn build_seams(
             vertex_triangle,
             stack,
             &mut seams[written..],
+            min_cos,
+            &mut dropped,
         )?;
     }
     header.set_seam_candidates(written as u32);
+    header.set_seams_dropped_long(dropped);
     Ok(written as u32)
 }
 
@@ -363,6 +368,8 @@ fn triangulate_cap(
     vertex_triangle: &mut [u32],
     stack: &mut [u32],
     seams: &mut [[PointId; 3]],
+    min_cos: f64,
+    dropped: &mut u32,
 ) -> Result<usize, SeamError> {
     let m = ids.len();
     // Chart basis (e1, e2, centre) right-handed: chart CCW = CCW from outside.
@@ -437,7 +444,13 @@ fn triangulate_cap(
         if written >= seams.len() {
             return Err(SeamError::ScratchTooSmall);
         }
-        seams[written] = t.v.map(|v| ids[v as usize]);
+        let tri = t.v.map(|v| ids[v as usize]);
+        let d = tri.map(|v| unit(direction[v as usize]));
+        if d[0].dot(d[1]) < min_cos || d[1].dot(d[2]) < min_cos || d[2].dot(d[0]) < min_cos {
+            *dropped += 1;
+            continue;
+        }
+        seams[written] = tri;
         written += 1;
     }
     Ok(written)

@@ -27,6 +27,7 @@ pub mod error;
 pub mod fine;
 pub mod frame;
 pub mod index;
+pub mod packet;
 pub mod plan;
 pub mod rig;
 pub mod sphere;

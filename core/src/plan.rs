@@ -104,9 +104,22 @@ pub struct PlanHeader {
     seam_candidates: u32,
     gap_points: u32,
     boundary_edges: u32,
+    max_range_ratio_permille: u32,
+    seams_dropped_long: u32,
 }
 
 impl PlanHeader {
+    /// The depth-discontinuity ratio, ‰ (0: off).
+    pub fn max_range_ratio_permille(&self) -> u32 {
+        self.max_range_ratio_permille
+    }
+    /// Seam triangles left out of the plan for an edge over the rig's limit.
+    pub fn seams_dropped_long(&self) -> u32 {
+        self.seams_dropped_long
+    }
+    pub(crate) fn set_seams_dropped_long(&mut self, n: u32) {
+        self.seams_dropped_long = n;
+    }
     /// Directed boundary edges of the coarse mesh (they size the fine-mesh
     /// scratch).
     pub fn boundary_edges(&self) -> u32 {
@@ -395,6 +408,8 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
         seam_candidates: 0,
         gap_points: 0,
         boundary_edges: 0,
+        max_range_ratio_permille: rig.max_range_ratio_permille,
+        seams_dropped_long: 0,
     };
     for &shift in &rig.column_shift {
         let _ = header

@@ -101,7 +101,21 @@ pub struct Rig {
     pub min_range_mm: u32,
     /// Largest valid range, mm (at most [`MAX_RANGE_MM`]).
     pub max_range_mm: u32,
+    /// Depth-discontinuity test: a triangle is dropped in a frame when its
+    /// largest range exceeds its smallest by more than this factor, in
+    /// thousandths (1500 = 1.5); 0 turns the test off. Such a triangle
+    /// spans an occlusion edge (a foreground object against the wall).
+    pub max_range_ratio_permille: u32,
+    /// Seam triangles with an edge longer than this angle, degrees, are left
+    /// out of the plan: they would span a region no donut scanned (with a
+    /// single donut, its polar caps).
+    pub max_seam_edge_deg: f64,
 }
+
+/// Default of [`Rig::max_range_ratio_permille`].
+pub const DEFAULT_MAX_RANGE_RATIO_PERMILLE: u32 = 1500;
+/// Default of [`Rig::max_seam_edge_deg`].
+pub const DEFAULT_MAX_SEAM_EDGE_DEG: f64 = 12.0;
 
 fn copy_table<const N: usize, T: Copy>(
     table: AngleTable,
@@ -148,6 +162,8 @@ impl Rig {
             beam_origin_offset_mm: 0.0,
             min_range_mm: 1,
             max_range_mm: MAX_RANGE_MM,
+            max_range_ratio_permille: DEFAULT_MAX_RANGE_RATIO_PERMILLE,
+            max_seam_edge_deg: DEFAULT_MAX_SEAM_EDGE_DEG,
         };
         rig.validate()?;
         Ok(rig)
@@ -273,6 +289,15 @@ impl Rig {
                 min_mm: self.min_range_mm,
                 max_mm: self.max_range_mm,
             });
+        }
+        if self.max_range_ratio_permille != 0 && self.max_range_ratio_permille < 1000 {
+            return Err(RigError::RangeRatioInvalid {
+                permille: self.max_range_ratio_permille,
+            });
+        }
+        let edge = self.max_seam_edge_deg;
+        if !(edge.is_finite() && edge > 0.0 && edge <= 180.0) {
+            return Err(RigError::SeamEdgeLimitInvalid);
         }
         if !self.mounting.is_rotation() {
             return Err(RigError::MountingNotRotation);
@@ -418,6 +443,19 @@ mod tests {
                 r.validate(),
                 Err(RigError::RangeLimitsInvalid { min_mm, max_mm })
             );
+        }
+        let mut r = rig();
+        r.max_range_ratio_permille = 999;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::RangeRatioInvalid { permille: 999 })
+        );
+        r.max_range_ratio_permille = 0;
+        r.validate().unwrap();
+        for bad in [0.0, -1.0, 181.0, f64::NAN] {
+            let mut r = rig();
+            r.max_seam_edge_deg = bad;
+            assert_eq!(r.validate(), Err(RigError::SeamEdgeLimitInvalid));
         }
         let mut r = rig();
         r.mounting.rows[0][0] = 2.0;

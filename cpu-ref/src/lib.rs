@@ -42,6 +42,8 @@ pub struct FrameCounts {
     pub triangles_seam: u32,
     /// Candidates dropped because a corner produced no vertex.
     pub triangles_dropped_missing_vertex: u32,
+    /// Candidates dropped by the depth-discontinuity (range-ratio) test.
+    pub triangles_dropped_discontinuity: u32,
 }
 
 impl FrameCounts {
@@ -147,16 +149,46 @@ pub fn execute_points(
     Ok(counts)
 }
 
+/// Whether a triangle with ranges `r` (all valid) spans a depth
+/// discontinuity: `max · 1000 > min · ratio‰` (integers only).
+#[inline(always)]
+pub fn spans_discontinuity(r: [u32; 3], ratio_permille: u32) -> bool {
+    let hi = r[0].max(r[1]).max(r[2]);
+    let lo = r[0].min(r[1]).min(r[2]);
+    ratio_permille != 0 && u64::from(hi) * 1000 > u64::from(lo) * u64::from(ratio_permille)
+}
+
 /// Stage 2: candidate triangles → compacted, remapped triangles (coarse in
-/// cell order, lower before upper, then seams in plan order). Needs the
-/// `vertex_of_point` table of stage 1; updates `counts`.
+/// cell order, lower before upper, then seams in plan order). A candidate
+/// is emitted when its three points produced vertices and it spans no depth
+/// discontinuity. Needs the `vertex_of_point` table of stage 1 and the same
+/// `ranges`; updates `counts`.
 ///
 /// The cell loop is [`PlanHeader::cell_triangle`] unrolled by donut, column
 /// and beam so that the per-beam column offsets and row slices are fetched
 /// once; a test checks it emits exactly what `cell_triangle` defines.
-pub fn execute_triangles(plan: &PlanRef<'_>, out: &mut FrameBuffers<'_>, counts: &mut FrameCounts) {
+pub fn execute_triangles(
+    plan: &PlanRef<'_>,
+    ranges: &[u32],
+    out: &mut FrameBuffers<'_>,
+    counts: &mut FrameCounts,
+) -> Result<(), ExecuteError> {
     let h = plan.header;
     let shape = h.shape();
+    let points = shape.points() as usize;
+    need(Buffer::Ranges, points, ranges.len(), true)?;
+    need(
+        Buffer::VertexOfPoint,
+        points,
+        out.vertex_of_point.len(),
+        true,
+    )?;
+    need(
+        Buffer::Triangles,
+        h.max_triangles() as usize,
+        out.triangles.len(),
+        false,
+    )?;
     let vop_all = &*out.vertex_of_point;
     let triangles = &mut *out.triangles;
     let bb = shape.beam_bits();
@@ -165,11 +197,14 @@ pub fn execute_triangles(plan: &PlanRef<'_>, out: &mut FrameBuffers<'_>, counts:
     let ppd = shape.points_per_donut() as usize;
     let unshift = h.column_unshift();
     let flip = h.flip_winding();
+    let ratio = h.max_range_ratio_permille();
     let mut next = 0usize;
-    for (cells, vop) in plan
+    let mut discontinuous = 0u32;
+    for ((cells, vop), rng) in plan
         .cell_triangles
         .chunks_exact(ppd)
         .zip(vop_all.chunks_exact(ppd))
+        .zip(ranges.chunks_exact(ppd))
     {
         for u in 0..shape.columns() {
             let u1 = (u + 1) & mask;
@@ -180,40 +215,52 @@ pub fn execute_triangles(plan: &PlanRef<'_>, out: &mut FrameBuffers<'_>, counts:
                     continue;
                 }
                 let (s0, s1) = (unshift[b], unshift[b + 1]);
-                let at = |column: u32, beam: usize| vop[((column & mask) as usize) << bb | beam];
-                let m0 = at(u.wrapping_add(s0), b);
-                let m1 = at(u1.wrapping_add(s0), b);
-                let m2 = at(u1.wrapping_add(s1), b + 1);
-                let m3 = at(u.wrapping_add(s1), b + 1);
+                let at = |column: u32, beam: usize| ((column & mask) as usize) << bb | beam;
+                let i0 = at(u.wrapping_add(s0), b);
+                let i1 = at(u1.wrapping_add(s0), b);
+                let i2 = at(u1.wrapping_add(s1), b + 1);
+                let i3 = at(u.wrapping_add(s1), b + 1);
+                let (m0, m1, m2, m3) = (vop[i0], vop[i1], vop[i2], vop[i3]);
                 if m0 == NO_VERTEX || m2 == NO_VERTEX {
                     continue;
                 }
                 if bits & CELL_LOWER != 0 && m1 != NO_VERTEX {
-                    triangles[next] = if flip { [m0, m2, m1] } else { [m0, m1, m2] };
-                    next += 1;
+                    if spans_discontinuity([rng[i0], rng[i1], rng[i2]], ratio) {
+                        discontinuous += 1;
+                    } else {
+                        triangles[next] = if flip { [m0, m2, m1] } else { [m0, m1, m2] };
+                        next += 1;
+                    }
                 }
                 if bits & CELL_UPPER != 0 && m3 != NO_VERTEX {
-                    triangles[next] = if flip { [m0, m3, m2] } else { [m0, m2, m3] };
-                    next += 1;
+                    if spans_discontinuity([rng[i0], rng[i2], rng[i3]], ratio) {
+                        discontinuous += 1;
+                    } else {
+                        triangles[next] = if flip { [m0, m3, m2] } else { [m0, m2, m3] };
+                        next += 1;
+                    }
                 }
             }
         }
     }
     let coarse = next as u32;
     for tri in plan.seam_triangles {
-        let mapped = [
-            vop_all[tri[0] as usize],
-            vop_all[tri[1] as usize],
-            vop_all[tri[2] as usize],
-        ];
-        if mapped.iter().all(|&m| m != NO_VERTEX) {
-            triangles[next] = mapped;
-            next += 1;
+        let mapped = tri.map(|p| vop_all[p as usize]);
+        if mapped.contains(&NO_VERTEX) {
+            continue;
         }
+        if spans_discontinuity(tri.map(|p| ranges[p as usize]), ratio) {
+            discontinuous += 1;
+            continue;
+        }
+        triangles[next] = mapped;
+        next += 1;
     }
     counts.triangles_coarse = coarse;
     counts.triangles_seam = next as u32 - coarse;
-    counts.triangles_dropped_missing_vertex = h.max_triangles() - next as u32;
+    counts.triangles_dropped_discontinuity = discontinuous;
+    counts.triangles_dropped_missing_vertex = h.max_triangles() - next as u32 - discontinuous;
+    Ok(())
 }
 
 /// Executes one frame: [`execute_points`] then [`execute_triangles`].
@@ -224,7 +271,7 @@ pub fn execute_into(
     out: &mut FrameBuffers<'_>,
 ) -> Result<FrameCounts, ExecuteError> {
     let mut counts = execute_points(plan, ranges, out)?;
-    execute_triangles(plan, out, &mut counts);
+    execute_triangles(plan, ranges, out, &mut counts)?;
     Ok(counts)
 }
 
@@ -348,12 +395,17 @@ impl Executor {
         Ok(counts)
     }
 
-    /// Runs stage 2 after [`Executor::points`] (see [`execute_triangles`]).
-    pub fn triangles(&mut self, plan: &PlanRef<'_>) -> FrameCounts {
+    /// Runs stage 2 after [`Executor::points`] on the same ranges (see
+    /// [`execute_triangles`]).
+    pub fn triangles(
+        &mut self,
+        plan: &PlanRef<'_>,
+        ranges: &[u32],
+    ) -> Result<FrameCounts, ExecuteError> {
         let mut counts = self.counts;
-        execute_triangles(plan, &mut self.buffers(), &mut counts);
+        execute_triangles(plan, ranges, &mut self.buffers(), &mut counts)?;
         self.counts = counts;
-        counts
+        Ok(counts)
     }
 
     /// Executes a whole frame.
@@ -363,7 +415,7 @@ impl Executor {
         ranges: &[u32],
     ) -> Result<FrameCounts, ExecuteError> {
         self.points(plan, ranges)?;
-        Ok(self.triangles(plan))
+        self.triangles(plan, ranges)
     }
 
     /// Vertices of the last frame.
@@ -476,6 +528,24 @@ mod tests {
         let coarse = counts.triangles_coarse as usize;
         assert_eq!(&ex.triangles_out()[..coarse], &naive[..]);
         assert!(counts.triangles_seam > 0);
+    }
+
+    #[test]
+    fn depth_discontinuities_drop_triangles() {
+        assert!(!spans_discontinuity([1000, 1000, 1499], 1500));
+        assert!(!spans_discontinuity([1000, 1000, 1500], 1500));
+        assert!(spans_discontinuity([1000, 1000, 1501], 1500));
+        assert!(!spans_discontinuity([1, 1, 1_000_000], 0));
+        let (_, plan, mut ranges) = setup();
+        let mut ex = Executor::new(plan.header());
+        let all = ex.execute(&plan.view(), &ranges).unwrap().triangles();
+        // A far point in donut 0: its up-to-six triangles span a jump.
+        let shape = plan.header().shape();
+        ranges[shape.point_id(0, 100, 3) as usize] = 5000;
+        let c = ex.execute(&plan.view(), &ranges).unwrap();
+        assert_eq!(c.triangles_dropped_discontinuity, 6);
+        assert_eq!(c.triangles(), all - 6);
+        assert_eq!(c.triangles_dropped_missing_vertex, 0);
     }
 
     #[test]
