@@ -16,3 +16,4 @@ pub mod pcap;
 pub mod pipeline;
 pub mod ply;
 pub mod rigfile;
+pub mod scan;

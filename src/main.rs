@@ -8,9 +8,12 @@ use std::time::Instant;
 
 use oramg::json::ObjectWriter;
 use oramg::mesh::mesh_stats;
-use oramg::pipeline::run_sphere;
-use oramg::ply::{read_ply, write_ply, PlyFormat};
+use oramg::ouster::SensorInfo;
+use oramg::pcap::read_udp;
+use oramg::pipeline::{run_rig, run_sphere};
+use oramg::ply::{read_ply, write_ply, PlyFormat, VertexExtras};
 use oramg::rigfile::beam_angles_from_json;
+use oramg::scan::frames_from_datagrams;
 use oramg_core::rig::{Rig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
 
 const USAGE: &str = "\
@@ -23,6 +26,15 @@ USAGE:
       Builds the plan of the thesis rig, meshes its synthetic sphere and writes
       the mesh (default sphere.ply). Defaults: 16 beams, 1024 columns,
       6 donuts, 33.537° motor step, thesis elevations, radius 1000 mm.
+  oramg mesh --metadata M.json --pcap F.pcap [--donuts N]
+             [--step-deg F | --motor-deg a,b,…] [-o FILE.ply] [--ascii]
+             [--json] [--vertex-ids] [--max-range-ratio F]
+             [--min-range-mm N] [--max-range-mm N]
+      Meshes an Ouster recording: consecutive complete frames become donuts
+      at the motor angles (default: every complete frame, 33.537° apart).
+      Writes reflectivity per vertex, and donut/column/beam with --vertex-ids.
+      --max-range-ratio: drop triangles whose ranges differ by more than this
+      factor (default 1.5; 0 turns the test off).
   oramg stats FILE.ply [--json]
       Prints mesh statistics of a PLY file.
   oramg help | --help       This text.
@@ -167,6 +179,7 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
         run.executor.vertices(),
         run.executor.triangles_out(),
         run.counts.triangles_coarse as usize,
+        &VertexExtras::default(),
     )
     .map_err(|e| failed(format!("writing {}: {e}", o.output.display())))?;
     let write_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -241,6 +254,264 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
     Ok(())
 }
 
+struct MeshOptions {
+    metadata: PathBuf,
+    pcap: PathBuf,
+    donuts: Option<u32>,
+    step_deg: f64,
+    motor_deg: Option<Vec<f64>>,
+    output: PathBuf,
+    format: PlyFormat,
+    json: bool,
+    vertex_ids: bool,
+    max_range_ratio: Option<f64>,
+    min_range_mm: Option<u32>,
+    max_range_mm: Option<u32>,
+}
+
+fn parse_mesh(args: &mut Args) -> CliResult<MeshOptions> {
+    let (mut metadata, mut pcap) = (None, None);
+    let mut o = MeshOptions {
+        metadata: PathBuf::new(),
+        pcap: PathBuf::new(),
+        donuts: None,
+        step_deg: THESIS_MOTOR_STEP_DEG,
+        motor_deg: None,
+        output: PathBuf::from("mesh.ply"),
+        format: PlyFormat::BinaryLittleEndian,
+        json: false,
+        vertex_ids: false,
+        max_range_ratio: None,
+        min_range_mm: None,
+        max_range_mm: None,
+    };
+    while let Some(flag) = args.next() {
+        match flag.as_str() {
+            "--metadata" => metadata = Some(PathBuf::from(args.value(&flag)?)),
+            "--pcap" => pcap = Some(PathBuf::from(args.value(&flag)?)),
+            "--donuts" => o.donuts = Some(args.parsed(&flag)?),
+            "--step-deg" => o.step_deg = args.parsed(&flag)?,
+            "--motor-deg" => {
+                let v = args.value(&flag)?;
+                let angles: Result<Vec<f64>, _> = v.split(',').map(|a| a.trim().parse()).collect();
+                match angles {
+                    Ok(a) if !a.is_empty() => o.motor_deg = Some(a),
+                    _ => return usage(format!("--motor-deg: '{v}' is not a list of angles")),
+                }
+            }
+            "-o" | "--output" => o.output = PathBuf::from(args.value(&flag)?),
+            "--ascii" => o.format = PlyFormat::Ascii,
+            "--json" => o.json = true,
+            "--vertex-ids" => o.vertex_ids = true,
+            "--max-range-ratio" => o.max_range_ratio = Some(args.parsed(&flag)?),
+            "--min-range-mm" => o.min_range_mm = Some(args.parsed(&flag)?),
+            "--max-range-mm" => o.max_range_mm = Some(args.parsed(&flag)?),
+            other => return usage(format!("mesh: unknown argument '{other}'")),
+        }
+    }
+    o.metadata = metadata.ok_or(CliError::Usage("mesh needs --metadata".into()))?;
+    o.pcap = pcap.ok_or(CliError::Usage("mesh needs --pcap".into()))?;
+    if o.motor_deg.is_some() && o.donuts.is_some() {
+        return usage("give --donuts with --step-deg, or --motor-deg alone");
+    }
+    if o.max_range_ratio
+        .is_some_and(|r| !(r == 0.0 || (1.0..=4000.0).contains(&r)))
+    {
+        return usage("--max-range-ratio must be 0 (off) or a factor of at least 1");
+    }
+    Ok(o)
+}
+
+fn cmd_mesh(args: &mut Args) -> CliResult<()> {
+    let o = parse_mesh(args)?;
+    let started = Instant::now();
+    let text = std::fs::read_to_string(&o.metadata)
+        .map_err(|e| failed(format!("cannot read {}: {e}", o.metadata.display())))?;
+    let info = SensorInfo::from_json(&text)
+        .map_err(|e| failed(format!("{}: {e}", o.metadata.display())))?;
+    let file = File::open(&o.pcap)
+        .map_err(|e| failed(format!("cannot open {}: {e}", o.pcap.display())))?;
+    let (datagrams, pcap_stats) =
+        read_udp(BufReader::new(file)).map_err(|e| failed(format!("{}: {e}", o.pcap.display())))?;
+    let read_ms = started.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
+    let show_progress = datagrams.len() > 20_000 && !o.json;
+    let (frames, scan) = frames_from_datagrams(&info, &datagrams, |done, total| {
+        if show_progress {
+            eprint!("\rassembling frames: {:3}%", 100 * done / total.max(1));
+            if done == total {
+                eprintln!();
+            }
+        }
+    })
+    .map_err(failed)?;
+    let assemble_ms = t.elapsed().as_secs_f64() * 1e3;
+    let complete: Vec<_> = frames
+        .iter()
+        .filter(|f| f.columns_received == info.columns)
+        .collect();
+    let motor = match (&o.motor_deg, o.donuts) {
+        (Some(m), _) => m.clone(),
+        (None, Some(d)) => (0..d).map(|k| f64::from(k) * o.step_deg).collect(),
+        (None, None) => (0..complete.len().max(1))
+            .map(|k| k as f64 * o.step_deg)
+            .collect(),
+    };
+    if complete.len() < motor.len() {
+        return Err(failed(format!(
+            "{} holds {} complete frame(s) of {} ({} columns each); {} donut(s) were asked for",
+            o.pcap.display(),
+            complete.len(),
+            frames.len(),
+            info.columns,
+            motor.len()
+        )));
+    }
+    let mut rig = info.rig(&motor).map_err(|e| failed(format!("rig: {e}")))?;
+    if let Some(r) = o.max_range_ratio {
+        rig.max_range_ratio_permille = (r * 1000.0).round() as u32;
+    }
+    if let Some(v) = o.min_range_mm {
+        rig.min_range_mm = v;
+    }
+    if let Some(v) = o.max_range_mm {
+        rig.max_range_mm = v;
+    }
+    rig.validate().map_err(|e| failed(format!("rig: {e}")))?;
+    let ppd = info.columns as usize * info.beams() as usize;
+    let mut ranges = Vec::with_capacity(ppd * motor.len());
+    let mut reflectivity = Vec::with_capacity(ppd * motor.len());
+    for f in complete.iter().take(motor.len()) {
+        ranges.extend_from_slice(&f.ranges);
+        reflectivity.extend_from_slice(&f.reflectivity);
+    }
+    let run = run_rig(&rig, &ranges).map_err(failed)?;
+    let shape = run.plan.header().shape();
+    let vertices = run.executor.vertices();
+    let mut vertex_reflectivity = vec![0u16; vertices.len()];
+    let mut ids = vec![(0u8, 0u16, 0u8); vertices.len()];
+    for (p, &v) in run.executor.vertex_of_point().iter().enumerate() {
+        if v != oramg_core::plan::NO_VERTEX {
+            vertex_reflectivity[v as usize] = reflectivity[p];
+            let p = p as u32;
+            ids[v as usize] = (
+                shape.donut_of(p) as u8,
+                shape.column_of(p) as u16,
+                shape.beam_of(p) as u8,
+            );
+        }
+    }
+    let t = Instant::now();
+    let out = File::create(&o.output)
+        .map_err(|e| failed(format!("cannot create {}: {e}", o.output.display())))?;
+    write_ply(
+        BufWriter::new(out),
+        o.format,
+        vertices,
+        run.executor.triangles_out(),
+        run.counts.triangles_coarse as usize,
+        &VertexExtras {
+            reflectivity: Some(&vertex_reflectivity),
+            ids: o.vertex_ids.then_some(&ids[..]),
+        },
+    )
+    .map_err(|e| failed(format!("writing {}: {e}", o.output.display())))?;
+    let write_ms = t.elapsed().as_secs_f64() * 1e3;
+    let c = run.counts;
+    let a = scan.assembler;
+    if o.json {
+        let mut timings = ObjectWriter::new();
+        timings
+            .num("read", read_ms)
+            .num("assemble", assemble_ms)
+            .num("plan", run.times.plan_ms)
+            .num("points", run.times.points_ms)
+            .num("triangles", run.times.triangles_ms)
+            .num("stats", run.times.stats_ms)
+            .num("write", write_ms);
+        let mut w = ObjectWriter::new();
+        w.str("sensor", info.prod_line.as_deref().unwrap_or("unknown"))
+            .int("beams", i64::from(rig.beams))
+            .int("columns", i64::from(rig.columns))
+            .int("donuts", i64::from(rig.donuts()))
+            .int("pcap_records", pcap_stats.records as i64)
+            .int("pcap_datagrams", pcap_stats.datagrams as i64)
+            .int("pcap_reassembled", pcap_stats.reassembled as i64)
+            .int("datagrams_other_port", scan.datagrams_other_port as i64)
+            .int("packets", i64::from(a.packets))
+            .int("packets_rejected", i64::from(a.packets_rejected))
+            .int("columns_placed", i64::from(a.columns_placed))
+            .int("columns_bad_status", i64::from(a.columns_bad_status))
+            .int(
+                "columns_bad_measurement_id",
+                i64::from(a.columns_bad_measurement_id),
+            )
+            .int("columns_duplicate", i64::from(a.columns_duplicate))
+            .int("columns_out_of_order", i64::from(a.columns_out_of_order))
+            .int(
+                "columns_encoder_mismatch",
+                i64::from(a.columns_encoder_mismatch),
+            )
+            .int("frame_id_jumps", i64::from(a.frame_id_jumps))
+            .int("frames", i64::from(scan.frames))
+            .int("frames_complete", i64::from(scan.frames_complete))
+            .int("points_total", i64::from(c.points_total))
+            .int("points_removed", i64::from(c.points_removed))
+            .int("points_kept", i64::from(run.plan.header().points_kept()))
+            .int("points_missing", i64::from(c.points_missing))
+            .int("points_out_of_range", i64::from(c.points_out_of_range))
+            .int("triangles_coarse", i64::from(c.triangles_coarse))
+            .int("triangles_fine", i64::from(c.triangles_seam))
+            .int("triangles_total", i64::from(c.triangles()))
+            .int(
+                "triangles_dropped_missing_vertex",
+                i64::from(c.triangles_dropped_missing_vertex),
+            )
+            .int(
+                "triangles_dropped_discontinuity",
+                i64::from(c.triangles_dropped_discontinuity),
+            )
+            .int(
+                "seams_dropped_long",
+                i64::from(run.plan.header().seams_dropped_long()),
+            );
+        run.stats.write_json(&mut w);
+        w.str("output", &o.output.display().to_string())
+            .raw("timings_ms", &timings.finish());
+        println!("{}", w.finish());
+    } else {
+        println!(
+            "{}: {} beams × {} columns, {} of {} frame(s) complete, {} donut(s)",
+            info.prod_line.as_deref().unwrap_or("sensor"),
+            rig.beams,
+            rig.columns,
+            scan.frames_complete,
+            scan.frames,
+            rig.donuts()
+        );
+        println!(
+            "packets: {} taken, {} rejected; columns: {} placed, {} bad status, {} bad id, {} duplicate",
+            a.packets, a.packets_rejected, a.columns_placed, a.columns_bad_status,
+            a.columns_bad_measurement_id, a.columns_duplicate
+        );
+        println!(
+            "points: {} total, {} removed as overlap, {} missing, {} out of range, {} vertices",
+            c.points_total, c.points_removed, c.points_missing, c.points_out_of_range, c.vertices
+        );
+        println!(
+            "triangles: {} coarse + {} fine = {}; dropped: {} missing vertex, {} depth discontinuity",
+            c.triangles_coarse,
+            c.triangles_seam,
+            c.triangles(),
+            c.triangles_dropped_missing_vertex,
+            c.triangles_dropped_discontinuity
+        );
+        print!("{}", run.stats.summary());
+        println!("wrote {}", o.output.display());
+    }
+    Ok(())
+}
+
 fn cmd_stats(args: &mut Args) -> CliResult<()> {
     let mut path = None;
     let mut json = false;
@@ -281,6 +552,7 @@ fn run() -> CliResult<()> {
     match args.next().as_deref() {
         Some("sphere") => cmd_sphere(&mut args),
         Some("stats") => cmd_stats(&mut args),
+        Some("mesh") => cmd_mesh(&mut args),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");
             Ok(())

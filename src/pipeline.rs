@@ -53,9 +53,9 @@ impl std::fmt::Display for PipelineError {
 
 impl std::error::Error for PipelineError {}
 
-/// Result of meshing the synthetic sphere.
+/// Result of meshing one frame.
 #[derive(Debug)]
-pub struct SphereRun {
+pub struct MeshRun {
     /// The compiled plan.
     pub plan: OwnedPlan,
     /// The executor holding the mesh.
@@ -77,27 +77,44 @@ fn ms(since: Instant) -> f64 {
 }
 
 /// Meshes the synthetic sphere of `radius_mm` scanned by `rig`.
-pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<SphereRun, PipelineError> {
-    let mut times = StageTimes::default();
+pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<MeshRun, PipelineError> {
     let t = Instant::now();
     let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
-    times.plan_ms = ms(t);
+    let plan_ms = ms(t);
 
     let t = Instant::now();
     let mut ranges = vec![0u32; plan.header().shape().points() as usize];
     synthetic_sphere_ranges(rig, radius_mm, &mut ranges).map_err(PipelineError::Sphere)?;
-    times.sphere_ms = ms(t);
+    let sphere_ms = ms(t);
+    let mut run = run_frame(plan, &ranges)?;
+    run.times.plan_ms = plan_ms;
+    run.times.sphere_ms = sphere_ms;
+    Ok(run)
+}
 
+/// Builds the plan of `rig` and meshes one frame of `ranges` with it.
+pub fn run_rig(rig: &Rig, ranges: &[u32]) -> Result<MeshRun, PipelineError> {
+    let t = Instant::now();
+    let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
+    let plan_ms = ms(t);
+    let mut run = run_frame(plan, ranges)?;
+    run.times.plan_ms = plan_ms;
+    Ok(run)
+}
+
+/// Meshes one frame of `ranges` with a built plan.
+pub fn run_frame(plan: OwnedPlan, ranges: &[u32]) -> Result<MeshRun, PipelineError> {
+    let mut times = StageTimes::default();
     let view = plan.view();
     let mut executor = Executor::new(plan.header());
     let t = Instant::now();
     executor
-        .points(&view, &ranges)
+        .points(&view, ranges)
         .map_err(PipelineError::Execute)?;
     times.points_ms = ms(t);
     let t = Instant::now();
     let counts = executor
-        .triangles(&view, &ranges)
+        .triangles(&view, ranges)
         .map_err(PipelineError::Execute)?;
     times.triangles_ms = ms(t);
 
@@ -116,7 +133,7 @@ pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<SphereRun, PipelineError>
         let distinct = 1 + usize::from(b != a) + usize::from(c != a && c != b);
         seams_by_donuts[distinct - 1] += 1;
     }
-    Ok(SphereRun {
+    Ok(MeshRun {
         plan,
         executor,
         counts,

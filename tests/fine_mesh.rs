@@ -7,7 +7,7 @@
 mod common;
 
 use common::{ouster_data_dir, THESIS_CONFIGS};
-use oramg::pipeline::{run_sphere, SphereRun};
+use oramg::pipeline::{run_sphere, MeshRun};
 use oramg::rigfile::beam_angles_from_json;
 use oramg_core::rig::Rig;
 
@@ -20,7 +20,7 @@ const TABLE6_FINE: [u32; 9] = [
 
 /// Every property of a closed sphere mesh; returns a description of the
 /// first one violated.
-fn check_closed(run: &SphereRun) -> Result<(), String> {
+fn check_closed(run: &MeshRun) -> Result<(), String> {
     let s = &run.stats;
     let kept = run.plan.header().points_kept() as usize;
     let checks: [(bool, &str); 10] = [
@@ -47,7 +47,7 @@ fn check_closed(run: &SphereRun) -> Result<(), String> {
 }
 
 /// The defects that must never occur, closed or not.
-fn check_sound(run: &SphereRun) -> Result<(), String> {
+fn check_sound(run: &MeshRun) -> Result<(), String> {
     let s = &run.stats;
     if s.nonmanifold_edges
         + s.orientation_conflicts

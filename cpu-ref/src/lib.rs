@@ -428,6 +428,11 @@ impl Executor {
         &self.triangles[..self.counts.triangles() as usize]
     }
 
+    /// The last frame's vertex index of every point ([`NO_VERTEX`] for none).
+    pub fn vertex_of_point(&self) -> &[u32] {
+        &self.vertex_of_point
+    }
+
     /// Counts of the last frame.
     pub fn counts(&self) -> FrameCounts {
         self.counts
