@@ -1,0 +1,224 @@
+//! Real Ouster recordings and metadata (../shared/data/ouster): metadata in
+//! both forms, packet assembly into complete frames, corrupted copies made
+//! here, and `oramg mesh` end to end.
+
+mod common;
+
+use common::{oramg, ouster_data_dir, scratch};
+use oramg::json::{parse, Value};
+use oramg::ouster::{SensorInfo, UdpProfile};
+use oramg::pcap::{parse_udp, write_udp_pcap, Datagram};
+use oramg::scan::frames_from_datagrams;
+
+fn info(file: &str) -> SensorInfo {
+    let text = std::fs::read_to_string(ouster_data_dir().join(file)).unwrap();
+    SensorInfo::from_json(&text).unwrap_or_else(|e| panic!("{file}: {e}"))
+}
+
+fn datagrams(file: &str) -> Vec<Datagram> {
+    let bytes = std::fs::read(ouster_data_dir().join(file)).unwrap();
+    parse_udp(&bytes).unwrap().0
+}
+
+#[test]
+fn every_metadata_file_parses() {
+    // (file, beams, columns, Hz, pixels, channel offset, stride, shift of beam 0, 4, origin mm, port, profile)
+    let cases = [
+        ("1_12_os1-991937000062-16A0_legacy.json", 16, 1024, 10, 64, 3, 4, 0, 0, 12.163, 7502, UdpProfile::Legacy),
+        ("1_13_os1-991937000062-16A0_legacy.json", 16, 1024, 10, 64, 3, 4, 0, 0, 12.163, 7502, UdpProfile::Legacy),
+        ("1_14_beta_os1-991937000062-16A0_legacy.json", 16, 1024, 10, 16, 0, 1, 0, 0, 12.163, 7502, UdpProfile::Legacy),
+        ("2_1_2_os1-991913000010-64.json", 64, 1024, 10, 64, 0, 1, 19, 19, 12.163, 7502, UdpProfile::Legacy),
+        ("2_1_2_os1-991913000010-64_legacy.json", 64, 1024, 10, 64, 0, 1, 19, 19, 12.163, 7502, UdpProfile::Legacy),
+        ("OS-1-32-G_v2.1.1_1024x10.json", 32, 1024, 10, 32, 0, 1, 0, 8, 15.806, 7502, UdpProfile::Legacy),
+        ("OS-1-64_sensor_config_reduced.json", 64, 1024, 10, 64, 0, 1, 18, 18, 12.163, 7502, UdpProfile::Legacy),
+        ("OS-2-32-U0_v2.0.0_1024x10.json", 32, 1024, 20, 32, 0, 1, 0, 0, 13.762, 7502, UdpProfile::Legacy),
+        ("meta.json", 16, 1024, 10, 16, 0, 1, 3, 3, 12.163, 34843, UdpProfile::Rng19Rfl8Sig16Nir16),
+        ("meta1.json", 16, 1024, 10, 16, 0, 1, 3, 3, 12.163, 7502, UdpProfile::Rng19Rfl8Sig16Nir16),
+    ];
+    for (file, beams, columns, hz, pixels, offset, stride, s0, s4, origin, port, profile) in cases {
+        let i = info(file);
+        assert_eq!(i.beams(), beams, "{file}");
+        assert_eq!(i.columns, columns, "{file}");
+        assert_eq!(i.frequency_hz, hz, "{file}");
+        assert_eq!(i.pixels_per_column, pixels, "{file}");
+        assert_eq!((i.channel_offset, i.channel_stride), (offset, stride), "{file}");
+        assert_eq!(i.pixel_shift_by_row[0], s0, "{file}");
+        assert_eq!(i.pixel_shift_by_row[4], s4, "{file}");
+        assert!((i.beam_origin_offset_mm - origin).abs() < 1e-9, "{file}");
+        assert_eq!(i.udp_port_lidar, port, "{file}");
+        assert_eq!(i.profile, profile, "{file}");
+        // Every table makes a valid rig.
+        i.rig(&[0.0, 33.537]).unwrap_or_else(|e| panic!("{file}: {e}"));
+    }
+    // The old 64-entry OS1-16 tables pick the unit's 16 real beams: the same
+    // angles the fw 1.14 metadata lists.
+    let old = info("1_12_os1-991937000062-16A0_legacy.json");
+    let new = info("1_14_beta_os1-991937000062-16A0_legacy.json");
+    assert_eq!(old.elevation_deg, new.elevation_deg);
+    assert_eq!(info("1_13_os1-991937000062-16A0_legacy.json").elevation_deg, new.elevation_deg);
+    // Both forms of the same OS1-64 agree.
+    let nested = info("2_1_2_os1-991913000010-64.json");
+    let flat = info("2_1_2_os1-991913000010-64_legacy.json");
+    assert_eq!(nested.elevation_deg, flat.elevation_deg);
+    assert_eq!(nested.azimuth_deg, flat.azimuth_deg);
+    assert_eq!(nested.pixel_shift_by_row, flat.pixel_shift_by_row);
+}
+
+#[test]
+fn bad_metadata_is_explained() {
+    use oramg::ouster::MetadataError;
+    let bad = |text: &str| SensorInfo::from_json(text).unwrap_err();
+    assert!(matches!(bad("{"), MetadataError::Json(_)));
+    assert_eq!(bad("{}"), MetadataError::Missing("beam_altitude_angles"));
+    assert_eq!(
+        bad(r#"{"beam_altitude_angles": [1, 0], "lidar_mode": "1024x10"}"#),
+        MetadataError::Missing("beam_azimuth_angles")
+    );
+    let e = bad(r#"{"beam_altitude_angles": [1, 0], "beam_azimuth_angles": [0], "lidar_mode": "1024x10"}"#);
+    assert!(e.to_string().contains("1 entries but 2"), "{e}");
+    let e = bad(r#"{"beam_altitude_angles": [1], "beam_azimuth_angles": [0], "lidar_mode": "fast"}"#);
+    assert!(e.to_string().contains("not COLUMNSxHZ"), "{e}");
+    let e = bad(r#"{"beam_altitude_angles": [1, 0, -1], "beam_azimuth_angles": [0, 0, 0], "lidar_mode": "1024x10"}"#);
+    assert!(e.to_string().contains("pixels_per_column"), "{e}");
+    let e = bad(r#"{"beam_altitude_angles": [1], "beam_azimuth_angles": [0], "lidar_mode": "1024x10", "data_format": {"columns_per_frame": 2048}}"#);
+    assert!(e.to_string().contains("disagrees"), "{e}");
+}
+
+#[test]
+fn recordings_assemble_into_complete_frames() {
+    for (pcap, meta) in [
+        ("OS-1-64_1024x10_fw20.pcap", "OS-1-64_sensor_config_reduced.json"),
+        ("OS-1-32-G_v2.1.1_1024x10.pcap", "OS-1-32-G_v2.1.1_1024x10.json"),
+        ("OS-2-32-U0_v2.0.0_1024x10.pcap", "OS-2-32-U0_v2.0.0_1024x10.json"),
+    ] {
+        let i = info(meta);
+        let d = datagrams(pcap);
+        let (frames, stats) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+        assert_eq!(frames.len(), 1, "{pcap}");
+        assert_eq!(stats.frames_complete, 1, "{pcap}");
+        assert_eq!(stats.assembler.packets, 64, "{pcap}");
+        assert_eq!(stats.assembler.columns_placed, 1024, "{pcap}");
+        assert_eq!(stats.assembler.packets_rejected, 0, "{pcap}");
+        assert_eq!(stats.assembler.columns_bad_status, 0, "{pcap}");
+        assert_eq!(stats.assembler.columns_encoder_mismatch, 0, "{pcap}");
+        let f = &frames[0];
+        assert_eq!(f.columns_received, 1024);
+        let returns = f.ranges.iter().filter(|&&r| r != 0).count();
+        assert!(returns > f.ranges.len() / 5, "{pcap}: {returns} returns");
+        assert!(f.ranges.iter().all(|&r| r <= 0xFFFFF));
+    }
+    // The OS1-64 recording also carries 11 IMU packets on port 7503.
+    let i = info("OS-1-64_sensor_config_reduced.json");
+    let (_, stats) = frames_from_datagrams(&i, &datagrams("OS-1-64_1024x10_fw20.pcap"), |_, _| {}).unwrap();
+    assert_eq!(stats.datagrams_other_port, 11);
+    assert_eq!(
+        frames_from_datagrams(&info("meta.json"), &[], |_, _| {}).unwrap_err(),
+        oramg::scan::ScanError::UnsupportedProfile(UdpProfile::Rng19Rfl8Sig16Nir16)
+    );
+}
+
+#[test]
+fn corrupted_copies_are_counted_not_fatal() {
+    let i = info("OS-1-32-G_v2.1.1_1024x10.json");
+    let good: Vec<Datagram> = datagrams("OS-1-32-G_v2.1.1_1024x10.pcap")
+        .into_iter()
+        .filter(|d| d.dst_port == 7502)
+        .collect();
+    let (clean, _) = frames_from_datagrams(&i, &good, |_, _| {}).unwrap();
+
+    // Truncated packet: rejected, its 16 columns missing.
+    let mut d = good.clone();
+    d[5].payload.truncate(1000);
+    let (frames, s) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+    assert_eq!(s.assembler.packets_rejected, 1);
+    assert_eq!(frames[0].columns_received, 1024 - 16);
+
+    // Bit-flipped status of one column: that column is dropped and stays empty.
+    let mut d = good.clone();
+    let status_at = 16 + 12 * 32; // first column block's status word
+    d[7].payload[status_at] ^= 0x01;
+    let (frames, s) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+    assert_eq!(s.assembler.columns_bad_status, 1);
+    assert_eq!(frames[0].columns_received, 1023);
+    let m = 7 * 16; // measurement id of that column
+    assert!(frames[0].ranges[m * 32..(m + 1) * 32].iter().all(|&r| r == 0));
+
+    // Shuffled order: the same image, out-of-order columns counted.
+    let mut d = good.clone();
+    d.reverse();
+    let (frames, s) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+    assert_eq!(frames[0].ranges, clean[0].ranges);
+    assert!(s.assembler.columns_out_of_order > 0);
+
+    // Duplicated packets are dropped column by column.
+    let mut d = good.clone();
+    d.insert(10, good[3].clone());
+    let (frames, s) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+    assert_eq!(s.assembler.columns_duplicate, 16);
+    assert_eq!(frames[0].ranges, clean[0].ranges);
+
+    // Re-fragmented at a 1500-byte MTU, the recording reads the same.
+    let payloads: Vec<Vec<u8>> = good.iter().map(|d| d.payload.clone()).collect();
+    let pcap = write_udp_pcap(&payloads, 7502, 1500);
+    let (again, pstats) = parse_udp(&pcap).unwrap();
+    assert_eq!(pstats.reassembled, 64);
+    let (frames, _) = frames_from_datagrams(&i, &again, |_, _| {}).unwrap();
+    assert_eq!(frames[0].ranges, clean[0].ranges);
+}
+
+#[test]
+fn oramg_mesh_meshes_each_recording() {
+    let data = ouster_data_dir();
+    let dir = scratch("mesh");
+    for (pcap, meta, beams) in [
+        ("OS-1-64_1024x10_fw20.pcap", "OS-1-64_sensor_config_reduced.json", 64.0),
+        ("OS-1-32-G_v2.1.1_1024x10.pcap", "OS-1-32-G_v2.1.1_1024x10.json", 32.0),
+        ("OS-2-32-U0_v2.0.0_1024x10.pcap", "OS-2-32-U0_v2.0.0_1024x10.json", 32.0),
+    ] {
+        let ply = dir.join("m.ply");
+        let (code, out, err) = oramg(&[
+            "mesh",
+            "--json",
+            "--vertex-ids",
+            "--metadata",
+            data.join(meta).to_str().unwrap(),
+            "--pcap",
+            data.join(pcap).to_str().unwrap(),
+            "-o",
+            ply.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{pcap}: {err}");
+        let v = parse(out.trim()).unwrap();
+        let num = |k: &str| v.get(k).and_then(Value::as_f64).unwrap_or_else(|| panic!("{k}"));
+        assert_eq!(num("beams"), beams);
+        assert_eq!(num("frames_complete"), 1.0);
+        assert!(num("triangles_total") > 10_000.0, "{pcap}");
+        assert_eq!(num("nonmanifold_edges"), 0.0, "{pcap}");
+        assert_eq!(num("orientation_conflicts"), 0.0, "{pcap}");
+        assert_eq!(
+            num("points_kept"),
+            num("vertices") + num("points_missing") + num("points_out_of_range")
+        );
+        let header = std::fs::read(&ply).unwrap();
+        let text = String::from_utf8_lossy(&header[..600]);
+        assert!(text.contains("property ushort reflectivity"));
+        assert!(text.contains("property uchar donut"));
+        let mesh = oramg::ply::read_ply(&header[..]).unwrap();
+        assert_eq!(mesh.vertices.len() as f64, num("vertices"));
+    }
+    // Asking for more donuts than the recording has is a clear error.
+    let (code, _, err) = oramg(&[
+        "mesh",
+        "--metadata",
+        data.join("OS-1-32-G_v2.1.1_1024x10.json").to_str().unwrap(),
+        "--pcap",
+        data.join("OS-1-32-G_v2.1.1_1024x10.pcap").to_str().unwrap(),
+        "--donuts",
+        "6",
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("1 complete frame(s)"), "{err}");
+    let (code, _, err) = oramg(&["mesh", "--pcap", "x.pcap"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--metadata"), "{err}");
+}
