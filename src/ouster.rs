@@ -82,6 +82,10 @@ impl std::error::Error for MetadataError {}
 
 /// The SDK's beam-origin offset for gen1 OS1 units whose metadata lacks it.
 pub const DEFAULT_BEAM_ORIGIN_MM: f64 = 12.163;
+/// The SDK's `lidar_to_sensor_transform` when the metadata lacks it.
+pub const DEFAULT_LIDAR_TO_SENSOR: [f64; 16] = [
+    -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 36.18, 0.0, 0.0, 0.0, 1.0,
+];
 /// The lidar port when the metadata does not name one.
 pub const DEFAULT_LIDAR_PORT: u16 = 7502;
 
@@ -245,11 +249,9 @@ impl SensorInfo {
                     format!("{} numbers, not 16", m.len()),
                 ))
             }
-            None => {
-                for i in 0..4 {
-                    lidar_to_sensor[i * 5] = 1.0;
-                }
-            }
+            // The SDK's default for gen1 OS1 units: x and y flipped, lidar
+            // origin 36.18 mm above the sensor origin.
+            None => lidar_to_sensor = DEFAULT_LIDAR_TO_SENSOR,
         }
         Ok(SensorInfo {
             prod_line,

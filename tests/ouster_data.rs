@@ -24,16 +24,146 @@ fn datagrams(file: &str) -> Vec<Datagram> {
 fn every_metadata_file_parses() {
     // (file, beams, columns, Hz, pixels, channel offset, stride, shift of beam 0, 4, origin mm, port, profile)
     let cases = [
-        ("1_12_os1-991937000062-16A0_legacy.json", 16, 1024, 10, 64, 3, 4, 0, 0, 12.163, 7502, UdpProfile::Legacy),
-        ("1_13_os1-991937000062-16A0_legacy.json", 16, 1024, 10, 64, 3, 4, 0, 0, 12.163, 7502, UdpProfile::Legacy),
-        ("1_14_beta_os1-991937000062-16A0_legacy.json", 16, 1024, 10, 16, 0, 1, 0, 0, 12.163, 7502, UdpProfile::Legacy),
-        ("2_1_2_os1-991913000010-64.json", 64, 1024, 10, 64, 0, 1, 19, 19, 12.163, 7502, UdpProfile::Legacy),
-        ("2_1_2_os1-991913000010-64_legacy.json", 64, 1024, 10, 64, 0, 1, 19, 19, 12.163, 7502, UdpProfile::Legacy),
-        ("OS-1-32-G_v2.1.1_1024x10.json", 32, 1024, 10, 32, 0, 1, 0, 8, 15.806, 7502, UdpProfile::Legacy),
-        ("OS-1-64_sensor_config_reduced.json", 64, 1024, 10, 64, 0, 1, 18, 18, 12.163, 7502, UdpProfile::Legacy),
-        ("OS-2-32-U0_v2.0.0_1024x10.json", 32, 1024, 20, 32, 0, 1, 0, 0, 13.762, 7502, UdpProfile::Legacy),
-        ("meta.json", 16, 1024, 10, 16, 0, 1, 3, 3, 12.163, 34843, UdpProfile::Rng19Rfl8Sig16Nir16),
-        ("meta1.json", 16, 1024, 10, 16, 0, 1, 3, 3, 12.163, 7502, UdpProfile::Rng19Rfl8Sig16Nir16),
+        (
+            "1_12_os1-991937000062-16A0_legacy.json",
+            16,
+            1024,
+            10,
+            64,
+            3,
+            4,
+            0,
+            0,
+            12.163,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "1_13_os1-991937000062-16A0_legacy.json",
+            16,
+            1024,
+            10,
+            64,
+            3,
+            4,
+            0,
+            0,
+            12.163,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "1_14_beta_os1-991937000062-16A0_legacy.json",
+            16,
+            1024,
+            10,
+            16,
+            0,
+            1,
+            0,
+            0,
+            12.163,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "2_1_2_os1-991913000010-64.json",
+            64,
+            1024,
+            10,
+            64,
+            0,
+            1,
+            19,
+            19,
+            12.163,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "2_1_2_os1-991913000010-64_legacy.json",
+            64,
+            1024,
+            10,
+            64,
+            0,
+            1,
+            19,
+            19,
+            12.163,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "OS-1-32-G_v2.1.1_1024x10.json",
+            32,
+            1024,
+            10,
+            32,
+            0,
+            1,
+            0,
+            8,
+            15.806,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "OS-1-64_sensor_config_reduced.json",
+            64,
+            1024,
+            10,
+            64,
+            0,
+            1,
+            18,
+            18,
+            12.163,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "OS-2-32-U0_v2.0.0_1024x10.json",
+            32,
+            1024,
+            20,
+            32,
+            0,
+            1,
+            0,
+            0,
+            13.762,
+            7502,
+            UdpProfile::Legacy,
+        ),
+        (
+            "meta.json",
+            16,
+            1024,
+            10,
+            16,
+            0,
+            1,
+            3,
+            3,
+            12.163,
+            34843,
+            UdpProfile::Rng19Rfl8Sig16Nir16,
+        ),
+        (
+            "meta1.json",
+            16,
+            1024,
+            10,
+            16,
+            0,
+            1,
+            3,
+            3,
+            12.163,
+            7502,
+            UdpProfile::Rng19Rfl8Sig16Nir16,
+        ),
     ];
     for (file, beams, columns, hz, pixels, offset, stride, s0, s4, origin, port, profile) in cases {
         let i = info(file);
@@ -41,21 +171,29 @@ fn every_metadata_file_parses() {
         assert_eq!(i.columns, columns, "{file}");
         assert_eq!(i.frequency_hz, hz, "{file}");
         assert_eq!(i.pixels_per_column, pixels, "{file}");
-        assert_eq!((i.channel_offset, i.channel_stride), (offset, stride), "{file}");
+        assert_eq!(
+            (i.channel_offset, i.channel_stride),
+            (offset, stride),
+            "{file}"
+        );
         assert_eq!(i.pixel_shift_by_row[0], s0, "{file}");
         assert_eq!(i.pixel_shift_by_row[4], s4, "{file}");
         assert!((i.beam_origin_offset_mm - origin).abs() < 1e-9, "{file}");
         assert_eq!(i.udp_port_lidar, port, "{file}");
         assert_eq!(i.profile, profile, "{file}");
         // Every table makes a valid rig.
-        i.rig(&[0.0, 33.537]).unwrap_or_else(|e| panic!("{file}: {e}"));
+        i.rig(&[0.0, 33.537])
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
     }
     // The old 64-entry OS1-16 tables pick the unit's 16 real beams: the same
     // angles the fw 1.14 metadata lists.
     let old = info("1_12_os1-991937000062-16A0_legacy.json");
     let new = info("1_14_beta_os1-991937000062-16A0_legacy.json");
     assert_eq!(old.elevation_deg, new.elevation_deg);
-    assert_eq!(info("1_13_os1-991937000062-16A0_legacy.json").elevation_deg, new.elevation_deg);
+    assert_eq!(
+        info("1_13_os1-991937000062-16A0_legacy.json").elevation_deg,
+        new.elevation_deg
+    );
     // Both forms of the same OS1-64 agree.
     let nested = info("2_1_2_os1-991913000010-64.json");
     let flat = info("2_1_2_os1-991913000010-64_legacy.json");
@@ -74,22 +212,38 @@ fn bad_metadata_is_explained() {
         bad(r#"{"beam_altitude_angles": [1, 0], "lidar_mode": "1024x10"}"#),
         MetadataError::Missing("beam_azimuth_angles")
     );
-    let e = bad(r#"{"beam_altitude_angles": [1, 0], "beam_azimuth_angles": [0], "lidar_mode": "1024x10"}"#);
+    let e = bad(
+        r#"{"beam_altitude_angles": [1, 0], "beam_azimuth_angles": [0], "lidar_mode": "1024x10"}"#,
+    );
     assert!(e.to_string().contains("1 entries but 2"), "{e}");
-    let e = bad(r#"{"beam_altitude_angles": [1], "beam_azimuth_angles": [0], "lidar_mode": "fast"}"#);
+    let e =
+        bad(r#"{"beam_altitude_angles": [1], "beam_azimuth_angles": [0], "lidar_mode": "fast"}"#);
     assert!(e.to_string().contains("not COLUMNSxHZ"), "{e}");
-    let e = bad(r#"{"beam_altitude_angles": [1, 0, -1], "beam_azimuth_angles": [0, 0, 0], "lidar_mode": "1024x10"}"#);
+    let e = bad(
+        r#"{"beam_altitude_angles": [1, 0, -1], "beam_azimuth_angles": [0, 0, 0], "lidar_mode": "1024x10"}"#,
+    );
     assert!(e.to_string().contains("pixels_per_column"), "{e}");
-    let e = bad(r#"{"beam_altitude_angles": [1], "beam_azimuth_angles": [0], "lidar_mode": "1024x10", "data_format": {"columns_per_frame": 2048}}"#);
+    let e = bad(
+        r#"{"beam_altitude_angles": [1], "beam_azimuth_angles": [0], "lidar_mode": "1024x10", "data_format": {"columns_per_frame": 2048}}"#,
+    );
     assert!(e.to_string().contains("disagrees"), "{e}");
 }
 
 #[test]
 fn recordings_assemble_into_complete_frames() {
     for (pcap, meta) in [
-        ("OS-1-64_1024x10_fw20.pcap", "OS-1-64_sensor_config_reduced.json"),
-        ("OS-1-32-G_v2.1.1_1024x10.pcap", "OS-1-32-G_v2.1.1_1024x10.json"),
-        ("OS-2-32-U0_v2.0.0_1024x10.pcap", "OS-2-32-U0_v2.0.0_1024x10.json"),
+        (
+            "OS-1-64_1024x10_fw20.pcap",
+            "OS-1-64_sensor_config_reduced.json",
+        ),
+        (
+            "OS-1-32-G_v2.1.1_1024x10.pcap",
+            "OS-1-32-G_v2.1.1_1024x10.json",
+        ),
+        (
+            "OS-2-32-U0_v2.0.0_1024x10.pcap",
+            "OS-2-32-U0_v2.0.0_1024x10.json",
+        ),
     ] {
         let i = info(meta);
         let d = datagrams(pcap);
@@ -109,7 +263,8 @@ fn recordings_assemble_into_complete_frames() {
     }
     // The OS1-64 recording also carries 11 IMU packets on port 7503.
     let i = info("OS-1-64_sensor_config_reduced.json");
-    let (_, stats) = frames_from_datagrams(&i, &datagrams("OS-1-64_1024x10_fw20.pcap"), |_, _| {}).unwrap();
+    let (_, stats) =
+        frames_from_datagrams(&i, &datagrams("OS-1-64_1024x10_fw20.pcap"), |_, _| {}).unwrap();
     assert_eq!(stats.datagrams_other_port, 11);
     assert_eq!(
         frames_from_datagrams(&info("meta.json"), &[], |_, _| {}).unwrap_err(),
@@ -141,7 +296,9 @@ fn corrupted_copies_are_counted_not_fatal() {
     assert_eq!(s.assembler.columns_bad_status, 1);
     assert_eq!(frames[0].columns_received, 1023);
     let m = 7 * 16; // measurement id of that column
-    assert!(frames[0].ranges[m * 32..(m + 1) * 32].iter().all(|&r| r == 0));
+    assert!(frames[0].ranges[m * 32..(m + 1) * 32]
+        .iter()
+        .all(|&r| r == 0));
 
     // Shuffled order: the same image, out-of-order columns counted.
     let mut d = good.clone();
@@ -171,9 +328,21 @@ fn oramg_mesh_meshes_each_recording() {
     let data = ouster_data_dir();
     let dir = scratch("mesh");
     for (pcap, meta, beams) in [
-        ("OS-1-64_1024x10_fw20.pcap", "OS-1-64_sensor_config_reduced.json", 64.0),
-        ("OS-1-32-G_v2.1.1_1024x10.pcap", "OS-1-32-G_v2.1.1_1024x10.json", 32.0),
-        ("OS-2-32-U0_v2.0.0_1024x10.pcap", "OS-2-32-U0_v2.0.0_1024x10.json", 32.0),
+        (
+            "OS-1-64_1024x10_fw20.pcap",
+            "OS-1-64_sensor_config_reduced.json",
+            64.0,
+        ),
+        (
+            "OS-1-32-G_v2.1.1_1024x10.pcap",
+            "OS-1-32-G_v2.1.1_1024x10.json",
+            32.0,
+        ),
+        (
+            "OS-2-32-U0_v2.0.0_1024x10.pcap",
+            "OS-2-32-U0_v2.0.0_1024x10.json",
+            32.0,
+        ),
     ] {
         let ply = dir.join("m.ply");
         let (code, out, err) = oramg(&[
@@ -189,7 +358,11 @@ fn oramg_mesh_meshes_each_recording() {
         ]);
         assert_eq!(code, 0, "{pcap}: {err}");
         let v = parse(out.trim()).unwrap();
-        let num = |k: &str| v.get(k).and_then(Value::as_f64).unwrap_or_else(|| panic!("{k}"));
+        let num = |k: &str| {
+            v.get(k)
+                .and_then(Value::as_f64)
+                .unwrap_or_else(|| panic!("{k}"))
+        };
         assert_eq!(num("beams"), beams);
         assert_eq!(num("frames_complete"), 1.0);
         assert!(num("triangles_total") > 10_000.0, "{pcap}");
@@ -221,4 +394,73 @@ fn oramg_mesh_meshes_each_recording() {
     let (code, _, err) = oramg(&["mesh", "--pcap", "x.pcap"]);
     assert_eq!(code, 2);
     assert!(err.contains("--metadata"), "{err}");
+}
+
+/// Our XYZ against the Ouster SDK's on 200 sampled pixels of each real
+/// recording (expected values in tests/data/sdk_xyz.json, made by
+/// tests/data/make_sdk_xyz.py): every point within 1e-4 m.
+#[test]
+fn xyz_matches_the_ouster_sdk() {
+    use oramg_core::frame::point_xyz;
+    use oramg_core::rig::Mounting;
+
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/sdk_xyz.json"
+    ))
+    .unwrap();
+    let doc = parse(&text).unwrap();
+    let cases = doc.get("cases").and_then(Value::as_array).unwrap();
+    assert_eq!(cases.len(), 3);
+    for case in cases {
+        let s = |k: &str| match case.get(k) {
+            Some(Value::String(s)) => s.clone(),
+            _ => panic!("{k}"),
+        };
+        let i = info(&s("metadata"));
+        let (frames, _) = frames_from_datagrams(&i, &datagrams(&s("pcap")), |_, _| {}).unwrap();
+        // Lidar frame: no mounting, one donut at 0°.
+        let rig = i.rig_mounted(&[0.0], Mounting::IDENTITY).unwrap();
+        let plan = oramg_cpu_ref::OwnedPlan::build(&rig).unwrap();
+        let view = plan.view();
+        let shape = plan.header().shape();
+        let m = case
+            .get("lidar_to_sensor_transform")
+            .unwrap()
+            .as_f64_vec()
+            .unwrap();
+        let samples = case.get("samples").and_then(Value::as_array).unwrap();
+        assert_eq!(samples.len(), 200);
+        let mut worst = 0.0f64;
+        for sample in samples {
+            let n = |k: &str| sample.get(k).and_then(Value::as_f64).unwrap();
+            let (beam, column, range) =
+                (n("beam") as u32, n("column") as u32, n("range_mm") as u32);
+            let id = shape.point_id(0, column, beam) as usize;
+            // The assembler put the same range at the same pixel.
+            assert_eq!(
+                frames[0].ranges[id],
+                range,
+                "{}: range at ({column}, {beam})",
+                s("pcap")
+            );
+            let p = point_xyz(range, view.direction[id], view.origin[id]).map(f64::from);
+            let sensor = [0, 1, 2].map(|r| {
+                m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3] / 1000.0
+            });
+            let expect = sample.get("xyz_m").unwrap().as_f64_vec().unwrap();
+            for a in 0..3 {
+                worst = worst.max((sensor[a] - expect[a]).abs());
+            }
+        }
+        assert!(
+            worst < 1e-4,
+            "{}: worst XYZ difference {worst} m",
+            s("pcap")
+        );
+        println!(
+            "{}: worst XYZ difference to the SDK {worst:.2e} m",
+            s("pcap")
+        );
+    }
 }
