@@ -9,6 +9,8 @@
 pub use oramg_core as core;
 pub use oramg_cpu_ref as cpu_ref;
 
+pub mod demo;
+pub mod gallery;
 pub mod json;
 pub mod mesh;
 pub mod ouster;

@@ -20,6 +20,10 @@ const USAGE: &str = "\
 oramg — overlap removal and mesh generation for a motor-turned 360° LiDAR
 
 USAGE:
+  oramg demo [-o FILE.ply] [--json] [--noise-mm F] [--seed N]
+      Simulates an underground gallery scanned by the thesis rig (OS1-16,
+      1024 columns, 6 donuts), encodes it as legacy Ouster packets, meshes it
+      and compares the mesh with the ground truth. Writes gallery.ply.
   oramg sphere [--beams N] [--columns N] [--donuts N] [--step-deg F]
                [--elevations thesis|FILE.json] [--radius-mm F]
                [-o FILE.ply] [--ascii] [--json]
@@ -512,6 +516,138 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
     Ok(())
 }
 
+fn cmd_demo(args: &mut Args) -> CliResult<()> {
+    let mut config = oramg::gallery::GalleryConfig::default();
+    let mut output = PathBuf::from("gallery.ply");
+    let mut json = false;
+    while let Some(flag) = args.next() {
+        match flag.as_str() {
+            "-o" | "--output" => output = PathBuf::from(args.value(&flag)?),
+            "--json" => json = true,
+            "--noise-mm" => config.noise_mm = args.parsed(&flag)?,
+            "--seed" => config.seed = args.parsed(&flag)?,
+            other => return usage(format!("demo: unknown argument '{other}'")),
+        }
+    }
+    if !(config.noise_mm.is_finite() && (0.0..=1000.0).contains(&config.noise_mm)) {
+        return usage("--noise-mm must be between 0 and 1000");
+    }
+    if !json {
+        eprintln!("simulating the gallery (6 donuts × 16 beams × 1024 columns) …");
+    }
+    let run = oramg::demo::run_demo(&config).map_err(failed)?;
+    let t = Instant::now();
+    let file = File::create(&output)
+        .map_err(|e| failed(format!("cannot create {}: {e}", output.display())))?;
+    let m = &run.mesh;
+    write_ply(
+        BufWriter::new(file),
+        PlyFormat::BinaryLittleEndian,
+        m.executor.vertices(),
+        m.executor.triangles_out(),
+        m.counts.triangles_coarse as usize,
+        &VertexExtras {
+            reflectivity: Some(&run.reflectivity),
+            ids: None,
+        },
+    )
+    .map_err(|e| failed(format!("writing {}: {e}", output.display())))?;
+    let write_ms = t.elapsed().as_secs_f64() * 1e3;
+    let (c, g, tm) = (m.counts, run.truth, run.times);
+    if json {
+        let mut timings = ObjectWriter::new();
+        timings
+            .num("simulate", tm.simulate_ms)
+            .num("encode", tm.encode_ms)
+            .num("assemble", tm.assemble_ms)
+            .num("plan", m.times.plan_ms)
+            .num("points", m.times.points_ms)
+            .num("triangles", m.times.triangles_ms)
+            .num("stats", m.times.stats_ms)
+            .num("compare", tm.compare_ms)
+            .num("write", write_ms);
+        let mut w = ObjectWriter::new();
+        w.num("noise_mm", config.noise_mm)
+            .int("packets", run.packets as i64)
+            .int("columns_placed", i64::from(run.assembler.columns_placed))
+            .int("wet_rays", i64::from(run.wet_rays))
+            .int("base_rays", i64::from(run.base_rays))
+            .int("points_total", i64::from(c.points_total))
+            .int("points_removed", i64::from(c.points_removed))
+            .int("points_missing", i64::from(c.points_missing))
+            .int("points_out_of_range", i64::from(c.points_out_of_range))
+            .int("triangles_coarse", i64::from(c.triangles_coarse))
+            .int("triangles_fine", i64::from(c.triangles_seam))
+            .int("triangles_total", i64::from(c.triangles()))
+            .int(
+                "triangles_dropped_missing_vertex",
+                i64::from(c.triangles_dropped_missing_vertex),
+            )
+            .int(
+                "triangles_dropped_discontinuity",
+                i64::from(c.triangles_dropped_discontinuity),
+            )
+            .num("median_vertex_error_m", g.median_vertex_error_m)
+            .num("p95_vertex_error_m", g.p95_vertex_error_m)
+            .int(
+                "triangles_over_edge_bound",
+                g.triangles_over_edge_bound as i64,
+            )
+            .num("max_edge_per_range", g.max_edge_per_range)
+            .num("edge_bound_per_range", g.edge_bound_per_range)
+            .num("completeness_5cm", g.completeness)
+            .int("completeness_samples", g.completeness_samples as i64);
+        m.stats.write_json(&mut w);
+        w.str("output", &output.display().to_string())
+            .raw("timings_ms", &timings.finish());
+        println!("{}", w.finish());
+    } else {
+        println!(
+            "gallery: {} packets, {} columns; {} rays on wet patches, {} blocked by the motor base",
+            run.packets, run.assembler.columns_placed, run.wet_rays, run.base_rays
+        );
+        println!(
+            "points: {} total, {} removed as overlap, {} missing, {} out of range, {} vertices",
+            c.points_total, c.points_removed, c.points_missing, c.points_out_of_range, c.vertices
+        );
+        println!(
+            "triangles: {} coarse + {} fine = {}; dropped: {} missing vertex, {} depth discontinuity",
+            c.triangles_coarse,
+            c.triangles_seam,
+            c.triangles(),
+            c.triangles_dropped_missing_vertex,
+            c.triangles_dropped_discontinuity
+        );
+        println!(
+            "ground truth: median vertex error {:.1} mm (noise {:.1} mm), p95 {:.1} mm; completeness (5 cm) {:.1}%; \
+             longest edge {:.3} × range (bound {:.3})",
+            g.median_vertex_error_m * 1e3,
+            config.noise_mm,
+            g.p95_vertex_error_m * 1e3,
+            g.completeness * 100.0,
+            g.max_edge_per_range,
+            g.edge_bound_per_range
+        );
+        println!(
+            "surface: area {:.2} m², {} boundary edges, {} non-manifold edges",
+            m.stats.area_m2, m.stats.boundary_edges, m.stats.nonmanifold_edges
+        );
+        println!(
+            "times: simulate {:.1} ms, encode {:.1} ms, assemble {:.2} ms, plan {:.2} ms, points {:.3} ms, triangles {:.3} ms, compare {:.1} ms, write {:.1} ms",
+            tm.simulate_ms,
+            tm.encode_ms,
+            tm.assemble_ms,
+            m.times.plan_ms,
+            m.times.points_ms,
+            m.times.triangles_ms,
+            tm.compare_ms,
+            write_ms
+        );
+        println!("wrote {}", output.display());
+    }
+    Ok(())
+}
+
 fn cmd_stats(args: &mut Args) -> CliResult<()> {
     let mut path = None;
     let mut json = false;
@@ -553,6 +689,7 @@ fn run() -> CliResult<()> {
         Some("sphere") => cmd_sphere(&mut args),
         Some("stats") => cmd_stats(&mut args),
         Some("mesh") => cmd_mesh(&mut args),
+        Some("demo") => cmd_demo(&mut args),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");
             Ok(())

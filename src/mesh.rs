@@ -339,6 +339,107 @@ impl MeshStats {
     }
 }
 
+/// Closest point of triangle `abc` to `p` (Ericson, Real-Time Collision
+/// Detection, 5.1.5), in f64.
+fn closest_on_triangle(p: [f64; 3], a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
+    let add =
+        |x: [f64; 3], y: [f64; 3], s: f64| [x[0] + s * y[0], x[1] + s * y[1], x[2] + s * y[2]];
+    let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
+    let (d1, d2) = (dot(ab, ap), dot(ac, ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = sub(p, b);
+    let (d3, d4) = (dot(ab, bp), dot(ac, bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return add(a, ab, d1 / (d1 - d3));
+    }
+    let cp = sub(p, c);
+    let (d5, d6) = (dot(ab, cp), dot(ac, cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return add(a, ac, d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return add(b, sub(c, b), (d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    add(add(a, ab, v), ac, w)
+}
+
+/// A uniform-grid index of a mesh's triangles for point-to-mesh distances.
+pub struct MeshIndex<'a> {
+    vertices: &'a [[f32; 3]],
+    triangles: &'a [[u32; 3]],
+    cell: f64,
+    cells: std::collections::HashMap<(i32, i32, i32), Vec<u32>>,
+}
+
+impl<'a> MeshIndex<'a> {
+    /// Indexes `triangles` in cubes of `cell` metres.
+    pub fn new(vertices: &'a [[f32; 3]], triangles: &'a [[u32; 3]], cell: f64) -> Self {
+        let mut cells: std::collections::HashMap<(i32, i32, i32), Vec<u32>> =
+            std::collections::HashMap::new();
+        let key = |v: f64| (v / cell).floor() as i32;
+        for (k, t) in triangles.iter().enumerate() {
+            let p = t.map(|i| widen(vertices[i as usize]));
+            let lo = [0, 1, 2].map(|a| key(p[0][a].min(p[1][a]).min(p[2][a])));
+            let hi = [0, 1, 2].map(|a| key(p[0][a].max(p[1][a]).max(p[2][a])));
+            if (0..3).any(|a| hi[a] - lo[a] > 64) {
+                continue; // absurdly large triangles are not indexed
+            }
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        cells.entry((x, y, z)).or_default().push(k as u32);
+                    }
+                }
+            }
+        }
+        MeshIndex {
+            vertices,
+            triangles,
+            cell,
+            cells,
+        }
+    }
+
+    /// Distance from `p` to the nearest triangle, if one is within `cell`.
+    pub fn distance(&self, p: [f64; 3]) -> Option<f64> {
+        let key = |v: f64| (v / self.cell).floor() as i32;
+        let c = [key(p[0]), key(p[1]), key(p[2])];
+        let mut best: Option<f64> = None;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let Some(list) = self.cells.get(&(c[0] + dx, c[1] + dy, c[2] + dz)) else {
+                        continue;
+                    };
+                    for &t in list {
+                        let v =
+                            self.triangles[t as usize].map(|i| widen(self.vertices[i as usize]));
+                        let q = closest_on_triangle(p, v[0], v[1], v[2]);
+                        let d = norm(sub(p, q));
+                        if best.is_none_or(|b| d < b) {
+                            best = Some(d);
+                        }
+                    }
+                }
+            }
+        }
+        best.filter(|&d| d <= self.cell)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -364,6 +465,19 @@ mod tests {
             [0, 3, 5],
         ];
         (v, t)
+    }
+
+    #[test]
+    fn point_to_mesh_distance() {
+        let (v, t) = octahedron();
+        let index = MeshIndex::new(&v, &t, 1.0);
+        // The face (1,0,0),(0,1,0),(0,0,1) is at distance 1/√3 from the origin.
+        let d = index.distance([0.0, 0.0, 0.0]).unwrap();
+        assert!((d - 1.0 / 3f64.sqrt()).abs() < 1e-9);
+        // Just outside a vertex.
+        let d = index.distance([1.5, 0.0, 0.0]).unwrap();
+        assert!((d - 0.5).abs() < 1e-9);
+        assert_eq!(index.distance([9.0, 9.0, 9.0]), None);
     }
 
     #[test]

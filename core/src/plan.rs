@@ -341,6 +341,30 @@ pub(crate) fn donut_rotations(rig: &Rig) -> Vec<DMat3, { crate::rig::MAX_DONUTS 
     out
 }
 
+/// Calls `f(id, direction, origin_mm)` for every point of `rig` with its
+/// world-frame unit direction and beam origin (mm), in `f64`: the ray model
+/// plans are built from, for simulators and checks.
+pub fn for_each_world_ray(
+    rig: &Rig,
+    mut f: impl FnMut(PointId, [f64; 3], [f64; 3]),
+) -> Result<(), RigError> {
+    let shape = rig.validate()?;
+    let model = SensorModel::new(rig);
+    let rotations = donut_rotations(rig);
+    for c in 0..shape.columns() {
+        let trig = model.column_trig(c);
+        for b in 0..shape.beams() {
+            let (dir, origin) = model.ray_with(trig, b);
+            for (d, rot) in rotations.iter().enumerate() {
+                let w = *rot * dir;
+                let o = *rot * origin;
+                f(shape.point_id(d as u32, c, b), w.to_array(), o.to_array());
+            }
+        }
+    }
+    Ok(())
+}
+
 fn to_f32(v: DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }

@@ -1,0 +1,225 @@
+//! A procedural underground gallery with known ground truth, scanned by a
+//! simulated rig and encoded as real legacy Ouster packets: the input of
+//! `oramg demo` and of the end-to-end tests.
+//!
+//! The scene (world frame, Z up, lidar origin at the motor axis, 1.3 m above
+//! the floor): a main drift along X (4 m wide, walls and floor rough), a
+//! side drift branching off along +Y, a pillar, and the end walls. Wet
+//! patches on the walls return nothing, and the motor base blocks a cone
+//! straight down. Ranges get Gaussian noise and are rounded to mm.
+
+use oramg_core::packet::{column_bytes, packet_bytes, STATUS_VALID};
+use oramg_core::rig::Rig;
+
+/// Parameters of the simulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GalleryConfig {
+    /// Range noise standard deviation, mm.
+    pub noise_mm: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Half-angle of the cone straight down blocked by the motor base, degrees.
+    pub base_cone_deg: f64,
+}
+
+impl Default for GalleryConfig {
+    fn default() -> Self {
+        GalleryConfig {
+            noise_mm: 8.0,
+            seed: 2026,
+            base_cone_deg: 30.0,
+        }
+    }
+}
+
+/// Wet patches (centre, radius), metres: hits within return nothing.
+const WET: [([f64; 3], f64); 5] = [
+    ([6.0, -2.0, 0.2], 0.6),
+    ([-7.0, 2.0, -0.4], 0.5),
+    ([1.0, 2.0, 1.0], 0.4),
+    ([-2.0, -1.0, -1.3], 0.5),
+    ([4.0, 7.0, 0.0], 0.6),
+];
+
+fn rough(a: f64, b: f64, phase: f64) -> f64 {
+    0.5 * (1.3 * a + 0.7 * b + phase).sin()
+        + 0.3 * (3.1 * a - 2.3 * b + 2.0 * phase).sin()
+        + 0.2 * (7.7 * a + 5.1 * b + 3.0 * phase).sin()
+}
+
+/// Signed distance to the rock, positive in free space (approximately
+/// Euclidean: the roughness is gentle).
+pub fn free_space_distance(p: [f64; 3]) -> f64 {
+    let [x, y, z] = p;
+    let floor = -1.3 + 0.05 * rough(x, y, 0.4);
+    let ceiling = 2.1 + 0.06 * rough(x, y, 1.7) - 0.15 * (y / 2.0) * (y / 2.0);
+    let half_width = 2.0 + 0.08 * rough(x, z, 2.9);
+    let main = (half_width - y.abs())
+        .min(z - floor)
+        .min(ceiling - z)
+        .min(12.0 - x.abs());
+    let drift_half = 1.5 + 0.06 * rough(y, z, 4.1);
+    let drift_ceiling = 1.9 + 0.05 * rough(x, y, 5.3);
+    let drift = (drift_half - (x - 4.0).abs())
+        .min(z - floor)
+        .min(drift_ceiling - z)
+        .min(10.0 - y)
+        .min(y + 1.0);
+    let pillar = ((x + 4.0).powi(2) + (y - 0.6).powi(2)).sqrt() - 0.5;
+    main.max(drift).min(pillar)
+}
+
+/// Distance from `p` to the rock surface (first-order: SDF over its
+/// gradient's length).
+pub fn distance_to_surface(p: [f64; 3]) -> f64 {
+    let h = 1e-4;
+    let d = free_space_distance(p);
+    let g = [0, 1, 2].map(|a| {
+        let mut q = p;
+        q[a] += h;
+        (free_space_distance(q) - d) / h
+    });
+    let n = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    (d / n.max(1e-6)).abs()
+}
+
+/// Casts a ray from `o` along unit `d`; the distance to the first hit, if
+/// any within 40 m.
+pub fn cast(o: [f64; 3], d: [f64; 3]) -> Option<f64> {
+    let at = |t: f64| [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
+    let mut t = 0.0;
+    for _ in 0..400 {
+        let s = free_space_distance(at(t));
+        if s < 1e-4 {
+            // Refine by bisection between the last two steps.
+            let (mut lo, mut hi) = ((t - 0.5).max(0.0), t);
+            if free_space_distance(at(lo)) <= 0.0 {
+                return Some(t);
+            }
+            for _ in 0..40 {
+                let mid = 0.5 * (lo + hi);
+                if free_space_distance(at(mid)) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return Some(0.5 * (lo + hi));
+        }
+        t += (0.7 * s).max(1e-4);
+        if t > 40.0 {
+            return None;
+        }
+    }
+    None
+}
+
+/// xorshift64* with Box–Muller: reproducible noise.
+struct Noise(u64);
+
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn gaussian(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// A simulated scan: per donut, ranges and reflectivity `[column][beam]`.
+#[derive(Clone, Debug)]
+pub struct GalleryScan {
+    /// Ranges of all donuts, `[donut][column][beam]`, mm (0: no return).
+    pub ranges: Vec<u32>,
+    /// Noise-free ranges (0 where the ray missed or was blanked), mm.
+    pub true_ranges_mm: Vec<f64>,
+    /// Reflectivity, same layout.
+    pub reflectivity: Vec<u16>,
+    /// Rays that returned nothing: wet patches.
+    pub wet: u32,
+    /// Rays blocked by the motor base.
+    pub base: u32,
+}
+
+/// Scans the gallery with `rig` (its mounting and motor angles place each
+/// beam; its ray model is Ouster's, beam-origin offset included).
+pub fn scan(rig: &Rig, config: &GalleryConfig) -> Result<GalleryScan, oramg_core::RigError> {
+    let shape = rig.validate()?;
+    let n = shape.points() as usize;
+    let mut rays = vec![([0.0; 3], [0.0; 3]); n];
+    oramg_core::plan::for_each_world_ray(rig, |id, d, o| rays[id as usize] = (d, o))?;
+    let mut noise = Noise(config.seed | 1);
+    let mut out = GalleryScan {
+        ranges: vec![0; n],
+        true_ranges_mm: vec![0.0; n],
+        reflectivity: vec![0; n],
+        wet: 0,
+        base: 0,
+    };
+    let base_cos = config.base_cone_deg.to_radians().cos();
+    for (p, (dir, origin_mm)) in rays.into_iter().enumerate() {
+        if -dir[2] > base_cos {
+            out.base += 1;
+            continue;
+        }
+        // Ouster's model: xyz = range · dir + origin, origin in mm.
+        let o = origin_mm.map(|v| v / 1000.0);
+        let Some(t) = cast(o, dir) else {
+            continue;
+        };
+        let hit = [o[0] + t * dir[0], o[1] + t * dir[1], o[2] + t * dir[2]];
+        if WET.iter().any(|(c, r)| {
+            (hit[0] - c[0]).powi(2) + (hit[1] - c[1]).powi(2) + (hit[2] - c[2]).powi(2) < r * r
+        }) {
+            out.wet += 1;
+            continue;
+        }
+        let range_mm = t * 1000.0;
+        let noisy = (range_mm + config.noise_mm * noise.gaussian()).round();
+        out.true_ranges_mm[p] = range_mm;
+        out.ranges[p] = noisy.clamp(1.0, 1_048_575.0) as u32;
+        let shade = 60.0 + 40.0 * rough(hit[0], hit[1] + hit[2], 0.9) + 5.0 * noise.gaussian();
+        out.reflectivity[p] = shade.clamp(0.0, 65535.0) as u16;
+    }
+    Ok(out)
+}
+
+/// Encodes one donut's image as legacy packets (16 pixels per column when
+/// the rig has 16 beams, etc.) of frame `frame_id`.
+pub fn encode_packets(
+    ranges: &[u32],
+    reflectivity: &[u16],
+    columns: u32,
+    beams: u32,
+    frame_id: u16,
+) -> Vec<Vec<u8>> {
+    let pixels = beams as usize;
+    let ticks = 90_112 / columns;
+    let mut packets = Vec::new();
+    for first in (0..columns).step_by(16) {
+        let mut b = vec![0u8; packet_bytes(pixels)];
+        for k in 0..16u32 {
+            let m = first + k;
+            let at = k as usize * column_bytes(pixels);
+            let ts = 1_000_000_000u64 + u64::from(frame_id) * 100_000_000 + u64::from(m) * 97_656;
+            b[at..at + 8].copy_from_slice(&ts.to_le_bytes());
+            b[at + 8..at + 10].copy_from_slice(&(m as u16).to_le_bytes());
+            b[at + 10..at + 12].copy_from_slice(&frame_id.to_le_bytes());
+            b[at + 12..at + 16].copy_from_slice(&(m * ticks).to_le_bytes());
+            for px in 0..pixels {
+                let i = (m as usize) * pixels + px;
+                let o = at + 16 + 12 * px;
+                b[o..o + 4].copy_from_slice(&ranges[i].to_le_bytes());
+                b[o + 4..o + 6].copy_from_slice(&reflectivity[i].to_le_bytes());
+            }
+            let st = at + 16 + 12 * pixels;
+            b[st..st + 4].copy_from_slice(&STATUS_VALID.to_le_bytes());
+        }
+        packets.push(b);
+    }
+    packets
+}
