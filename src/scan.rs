@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use oramg_core::packet::{AssemblerError, AssemblerStats, DonutAssembler, Push};
+use oramg_core::packet::{AssemblerError, AssemblerStats, DonutAssembler, Profile, Push};
 
 use crate::ouster::{SensorInfo, UdpProfile};
 use crate::pcap::Datagram;
@@ -38,8 +38,6 @@ pub struct ScanStats {
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum ScanError {
-    /// The UDP profile is not supported yet.
-    UnsupportedProfile(UdpProfile),
     /// The sensor description does not fit the assembler.
     Assembler(AssemblerError),
 }
@@ -47,9 +45,6 @@ pub enum ScanError {
 impl fmt::Display for ScanError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ScanError::UnsupportedProfile(p) => {
-                write!(f, "lidar UDP profile {p:?} is not supported (only LEGACY)")
-            }
             ScanError::Assembler(e) => e.fmt(f),
         }
     }
@@ -64,9 +59,10 @@ pub fn frames_from_datagrams(
     datagrams: &[Datagram],
     mut progress: impl FnMut(usize, usize),
 ) -> Result<(Vec<RangeFrame>, ScanStats), ScanError> {
-    if info.profile != UdpProfile::Legacy {
-        return Err(ScanError::UnsupportedProfile(info.profile));
-    }
+    let profile = match info.profile {
+        UdpProfile::Legacy => Profile::Legacy,
+        UdpProfile::Rng19Rfl8Sig16Nir16 => Profile::Rng19Rfl8Sig16Nir16,
+    };
     let n = info.columns as usize * info.beams() as usize;
     let mut ranges = vec![0u32; n];
     let mut reflectivity = vec![0u16; n];
@@ -81,7 +77,8 @@ pub fn frames_from_datagrams(
         info.channel_offset,
         info.channel_stride,
     )
-    .map_err(ScanError::Assembler)?;
+    .map_err(ScanError::Assembler)?
+    .with_profile(profile);
     let mut frames = Vec::new();
     let mut stats = ScanStats::default();
     let take = |a: &DonutAssembler<'_>, frames: &mut Vec<RangeFrame>| {

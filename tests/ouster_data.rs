@@ -266,10 +266,40 @@ fn recordings_assemble_into_complete_frames() {
     let (_, stats) =
         frames_from_datagrams(&i, &datagrams("OS-1-64_1024x10_fw20.pcap"), |_, _| {}).unwrap();
     assert_eq!(stats.datagrams_other_port, 11);
-    assert_eq!(
-        frames_from_datagrams(&info("meta.json"), &[], |_, _| {}).unwrap_err(),
-        oramg::scan::ScanError::UnsupportedProfile(UdpProfile::Rng19Rfl8Sig16Nir16)
-    );
+}
+
+/// The RNG19_RFL8_SIG16_NIR16 metadata (no recording ships with it) reads
+/// packets of that profile: a frame synthesised here assembles completely.
+#[test]
+fn rng19_profile_frames_assemble() {
+    use oramg_core::packet::Profile;
+    let i = info("meta1.json");
+    assert_eq!(i.profile, UdpProfile::Rng19Rfl8Sig16Nir16);
+    let profile = Profile::Rng19Rfl8Sig16Nir16;
+    let mut datagrams = Vec::new();
+    for first in (0..1024u16).step_by(16) {
+        let mut b = vec![0u8; profile.packet_bytes(16)];
+        b[2..4].copy_from_slice(&9u16.to_le_bytes());
+        for c in 0..16u16 {
+            let at = 32 + usize::from(c) * profile.column_bytes(16);
+            b[at + 8..at + 10].copy_from_slice(&(first + c).to_le_bytes());
+            b[at + 10..at + 12].copy_from_slice(&1u16.to_le_bytes());
+            for p in 0..16 {
+                let px = at + 12 + 12 * p;
+                b[px..px + 4].copy_from_slice(&(5000 + u32::from(first + c)).to_le_bytes());
+            }
+        }
+        datagrams.push(Datagram {
+            timestamp_ns: 0,
+            src_port: 7502,
+            dst_port: i.udp_port_lidar,
+            payload: b,
+        });
+    }
+    let (frames, stats) = frames_from_datagrams(&i, &datagrams, |_, _| {}).unwrap();
+    assert_eq!(stats.frames_complete, 1);
+    assert_eq!(frames[0].frame_id, 9);
+    assert_eq!(frames[0].ranges[700 * 16 + 3], 5700);
 }
 
 #[test]

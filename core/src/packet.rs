@@ -7,6 +7,12 @@
 //! 20 valid bits, reflectivity u16, signal u16, ambient u16, 2 unused) and a
 //! 4-byte status (`0xFFFF_FFFF` = valid). `N` is 16, 32, 64 or 128.
 //!
+//! Profile `RNG19_RFL8_SIG16_NIR16` (firmware 2.x and later): a 32-byte
+//! packet header (frame_id u16 at byte 2) and footer around 16 columns of a
+//! 12-byte header (timestamp u64, measurement_id u16, status u16 with bit 0
+//! = valid) and `N` pixels of 12 bytes (range: 19 bits, mm; reflectivity
+//! u8 at +4; signal u16 at +6; near-infrared u16 at +8).
+//!
 //! Nothing here panics on bad input: a view is created only after its length
 //! checks, and every packet-level problem the assembler meets is counted in
 //! [`AssemblerStats`].
@@ -27,6 +33,44 @@ pub const STATUS_VALID: u32 = 0xFFFF_FFFF;
 pub const RANGE_MASK: u32 = 0x000F_FFFF;
 /// Encoder ticks per turn of an OS1.
 pub const ENCODER_TICKS_PER_TURN: u32 = 90_112;
+
+/// The lidar packet profile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Profile {
+    /// The legacy profile.
+    Legacy,
+    /// `RNG19_RFL8_SIG16_NIR16`.
+    Rng19Rfl8Sig16Nir16,
+}
+
+impl Profile {
+    const fn packet_header(self) -> usize {
+        match self {
+            Profile::Legacy => 0,
+            Profile::Rng19Rfl8Sig16Nir16 => 32,
+        }
+    }
+    const fn column_header(self) -> usize {
+        match self {
+            Profile::Legacy => COLUMN_HEADER_BYTES,
+            Profile::Rng19Rfl8Sig16Nir16 => 12,
+        }
+    }
+    const fn status_bytes(self) -> usize {
+        match self {
+            Profile::Legacy => STATUS_BYTES,
+            Profile::Rng19Rfl8Sig16Nir16 => 0,
+        }
+    }
+    /// Bytes of one column block with `pixels` pixels.
+    pub const fn column_bytes(self, pixels: usize) -> usize {
+        self.column_header() + PIXEL_BYTES * pixels + self.status_bytes()
+    }
+    /// Bytes of a packet of 16 columns with `pixels` pixels each.
+    pub const fn packet_bytes(self, pixels: usize) -> usize {
+        2 * self.packet_header() + COLUMNS_PER_PACKET * self.column_bytes(pixels)
+    }
+}
 
 /// Why bytes are not a packet of the expected format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -62,14 +106,14 @@ impl fmt::Display for PacketError {
 
 impl core::error::Error for PacketError {}
 
-/// Bytes of one column block with `pixels` pixels.
+/// Bytes of one legacy column block with `pixels` pixels.
 pub const fn column_bytes(pixels: usize) -> usize {
-    COLUMN_HEADER_BYTES + PIXEL_BYTES * pixels + STATUS_BYTES
+    Profile::Legacy.column_bytes(pixels)
 }
 
 /// Bytes of a legacy packet with `pixels` pixels per column.
 pub const fn packet_bytes(pixels: usize) -> usize {
-    COLUMNS_PER_PACKET * column_bytes(pixels)
+    Profile::Legacy.packet_bytes(pixels)
 }
 
 fn u16_at(b: &[u8], at: usize) -> u16 {
@@ -79,27 +123,45 @@ fn u32_at(b: &[u8], at: usize) -> u32 {
     u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
 }
 
-/// A checked view of one legacy lidar packet.
+/// A checked view of one lidar packet.
 #[derive(Clone, Copy, Debug)]
-pub struct LegacyPacket<'a> {
+pub struct LidarPacket<'a> {
     bytes: &'a [u8],
     pixels: usize,
+    profile: Profile,
 }
 
-impl<'a> LegacyPacket<'a> {
-    /// Checks `bytes` against the format with `pixels` pixels per column.
+/// The legacy-profile view (see [`LidarPacket`]).
+pub type LegacyPacket<'a> = LidarPacket<'a>;
+
+impl<'a> LidarPacket<'a> {
+    /// Checks `bytes` against the legacy format with `pixels` pixels per
+    /// column.
     pub fn new_checked(bytes: &'a [u8], pixels: usize) -> Result<Self, PacketError> {
+        Self::new_checked_profile(bytes, pixels, Profile::Legacy)
+    }
+
+    /// Checks `bytes` against `profile` with `pixels` pixels per column.
+    pub fn new_checked_profile(
+        bytes: &'a [u8],
+        pixels: usize,
+        profile: Profile,
+    ) -> Result<Self, PacketError> {
         if !matches!(pixels, 16 | 32 | 64 | 128) {
             return Err(PacketError::UnsupportedPixelsPerColumn { pixels });
         }
-        let expected = packet_bytes(pixels);
+        let expected = profile.packet_bytes(pixels);
         if bytes.len() != expected {
             return Err(PacketError::WrongLength {
                 expected,
                 got: bytes.len(),
             });
         }
-        Ok(LegacyPacket { bytes, pixels })
+        Ok(LidarPacket {
+            bytes,
+            pixels,
+            profile,
+        })
     }
 
     /// Pixels per column.
@@ -107,13 +169,24 @@ impl<'a> LegacyPacket<'a> {
         self.pixels
     }
 
+    /// The packet's profile.
+    pub fn profile(&self) -> Profile {
+        self.profile
+    }
+
     /// Column block `i` (`i < 16`; larger indices wrap into range).
     pub fn column(&self, i: usize) -> Column<'a> {
-        let size = column_bytes(self.pixels);
-        let at = (i % COLUMNS_PER_PACKET) * size;
+        let size = self.profile.column_bytes(self.pixels);
+        let at = self.profile.packet_header() + (i % COLUMNS_PER_PACKET) * size;
+        let packet_frame = match self.profile {
+            Profile::Legacy => None,
+            Profile::Rng19Rfl8Sig16Nir16 => Some(u16_at(self.bytes, 2)),
+        };
         Column {
             bytes: &self.bytes[at..at + size],
             pixels: self.pixels,
+            profile: self.profile,
+            packet_frame,
         }
     }
 
@@ -128,6 +201,8 @@ impl<'a> LegacyPacket<'a> {
 pub struct Column<'a> {
     bytes: &'a [u8],
     pixels: usize,
+    profile: Profile,
+    packet_frame: Option<u16>,
 }
 
 impl Column<'_> {
@@ -139,42 +214,60 @@ impl Column<'_> {
     pub fn measurement_id(&self) -> u16 {
         u16_at(self.bytes, 8)
     }
-    /// Frame counter.
+    /// Frame counter (from the packet header in the RNG19 profile).
     pub fn frame_id(&self) -> u16 {
-        u16_at(self.bytes, 10)
+        self.packet_frame.unwrap_or_else(|| u16_at(self.bytes, 10))
     }
-    /// Encoder count (90112 per turn).
-    pub fn encoder_count(&self) -> u32 {
-        u32_at(self.bytes, 12)
+    /// Encoder count (90112 per turn); the RNG19 profile has none.
+    pub fn encoder_count(&self) -> Option<u32> {
+        match self.profile {
+            Profile::Legacy => Some(u32_at(self.bytes, 12)),
+            Profile::Rng19Rfl8Sig16Nir16 => None,
+        }
     }
-    /// Status word.
+    /// Status word (legacy: 32 bits after the pixels; RNG19: 16 bits in the
+    /// header).
     pub fn status(&self) -> u32 {
-        u32_at(self.bytes, COLUMN_HEADER_BYTES + PIXEL_BYTES * self.pixels)
+        match self.profile {
+            Profile::Legacy => u32_at(self.bytes, COLUMN_HEADER_BYTES + PIXEL_BYTES * self.pixels),
+            Profile::Rng19Rfl8Sig16Nir16 => u32::from(u16_at(self.bytes, 10)),
+        }
     }
     /// Whether the status marks the column valid.
     pub fn is_valid(&self) -> bool {
-        self.status() == STATUS_VALID
+        match self.profile {
+            Profile::Legacy => self.status() == STATUS_VALID,
+            Profile::Rng19Rfl8Sig16Nir16 => self.status() & 1 != 0,
+        }
     }
     /// Pixels in the column.
     pub fn pixels(&self) -> usize {
         self.pixels
     }
     fn pixel(&self, p: usize) -> usize {
-        COLUMN_HEADER_BYTES + PIXEL_BYTES * (p % self.pixels)
+        self.profile.column_header() + PIXEL_BYTES * (p % self.pixels)
     }
-    /// Range of pixel `p`, mm (masked to 20 bits; 0 = no return).
+    /// Range of pixel `p`, mm (masked to 20 bits, 19 in RNG19; 0 = no
+    /// return).
     pub fn range_mm(&self, p: usize) -> u32 {
-        u32_at(self.bytes, self.pixel(p)) & RANGE_MASK
+        let mask = match self.profile {
+            Profile::Legacy => RANGE_MASK,
+            Profile::Rng19Rfl8Sig16Nir16 => 0x0007_FFFF,
+        };
+        u32_at(self.bytes, self.pixel(p)) & mask
     }
-    /// Reflectivity of pixel `p` (16 bits in legacy data).
+    /// Reflectivity of pixel `p` (16 bits in legacy data, 8 in RNG19).
     pub fn reflectivity(&self, p: usize) -> u16 {
-        u16_at(self.bytes, self.pixel(p) + 4)
+        match self.profile {
+            Profile::Legacy => u16_at(self.bytes, self.pixel(p) + 4),
+            Profile::Rng19Rfl8Sig16Nir16 => u16::from(self.bytes[self.pixel(p) + 4]),
+        }
     }
     /// Signal photons of pixel `p`.
     pub fn signal(&self, p: usize) -> u16 {
         u16_at(self.bytes, self.pixel(p) + 6)
     }
-    /// Ambient (noise) photons of pixel `p`.
+    /// Ambient (legacy) or near-infrared (RNG19) photons of pixel `p`.
     pub fn ambient(&self, p: usize) -> u16 {
         u16_at(self.bytes, self.pixel(p) + 8)
     }
@@ -231,6 +324,7 @@ pub struct DonutAssembler<'a> {
     columns: u32,
     beams: u32,
     pixels: usize,
+    profile: Profile,
     channel_offset: usize,
     channel_stride: usize,
     frame: Option<u16>,
@@ -307,6 +401,7 @@ impl<'a> DonutAssembler<'a> {
             columns,
             beams,
             pixels,
+            profile: Profile::Legacy,
             channel_offset,
             channel_stride,
             frame: None,
@@ -324,6 +419,12 @@ impl<'a> DonutAssembler<'a> {
         self.received.fill(0);
         self.last_column = None;
         self.columns_in_frame = 0;
+    }
+
+    /// Reads packets of `profile` instead of legacy ones.
+    pub fn with_profile(mut self, profile: Profile) -> Self {
+        self.profile = profile;
+        self
     }
 
     /// Empties the image for the next frame (stats are kept).
@@ -365,7 +466,7 @@ impl<'a> DonutAssembler<'a> {
     /// Offers one packet. Columns of the current frame are placed by
     /// measurement_id; see [`Push`].
     pub fn push(&mut self, bytes: &[u8]) -> Push {
-        let packet = match LegacyPacket::new_checked(bytes, self.pixels) {
+        let packet = match LidarPacket::new_checked_profile(bytes, self.pixels, self.profile) {
             Ok(p) => p,
             Err(e) => {
                 self.stats.packets += 1;
@@ -418,7 +519,9 @@ impl<'a> DonutAssembler<'a> {
                 }
             }
             if ENCODER_TICKS_PER_TURN % self.columns == 0
-                && col.encoder_count() != u32::from(m) * ticks_per_column
+                && col
+                    .encoder_count()
+                    .is_some_and(|e| e != u32::from(m) * ticks_per_column)
             {
                 self.stats.columns_encoder_mismatch += 1;
             }
@@ -491,7 +594,7 @@ mod tests {
         let c = v.column(2);
         assert_eq!(c.measurement_id(), 34);
         assert_eq!(c.frame_id(), 3);
-        assert_eq!(c.encoder_count(), 34 * 352);
+        assert_eq!(c.encoder_count(), Some(34 * 352));
         assert!(c.is_valid());
         // The range is masked to 20 bits.
         assert_eq!(c.range_mm(5), 3405);
@@ -558,6 +661,39 @@ mod tests {
         // A frame_id jump is counted.
         assert!(matches!(a.push(&packet(5, 32)), Push::NewFrame { .. }));
         assert_eq!(a.stats().frame_id_jumps, 1);
+    }
+
+    #[test]
+    fn rng19_packets_are_read() {
+        let profile = Profile::Rng19Rfl8Sig16Nir16;
+        assert_eq!(profile.packet_bytes(16), 64 + 16 * (12 + 12 * 16));
+        let mut b = [0u8; 64 + 16 * (12 + 12 * 16)];
+        b[2..4].copy_from_slice(&77u16.to_le_bytes()); // frame_id
+        for c in 0..16 {
+            let at = 32 + c * profile.column_bytes(16);
+            b[at + 8..at + 10].copy_from_slice(&(c as u16 + 32).to_le_bytes());
+            b[at + 10..at + 12].copy_from_slice(&u16::from(c != 5).to_le_bytes());
+            for p in 0..16 {
+                let px = at + 12 + 12 * p;
+                let r = 0xFFF8_0000 | (1000 * c as u32 + p as u32);
+                b[px..px + 4].copy_from_slice(&r.to_le_bytes());
+                b[px + 4] = 200;
+            }
+        }
+        let v = LidarPacket::new_checked_profile(&b, 16, profile).unwrap();
+        let c = v.column(3);
+        assert_eq!((c.measurement_id(), c.frame_id()), (35, 77));
+        assert_eq!(c.range_mm(4), 3004); // 19 bits
+        assert_eq!(c.reflectivity(4), 200);
+        assert_eq!(c.encoder_count(), None);
+        assert!(!v.column(5).is_valid());
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let mut a = assembler(&mut r, &mut f, &mut m).with_profile(profile);
+        assert_eq!(a.push(&b), Push::Taken);
+        assert_eq!(a.frame_id(), Some(77));
+        assert_eq!(a.columns_received(), 15);
+        assert_eq!(a.stats().columns_bad_status, 1);
+        assert!(matches!(a.push(&b[..100]), Push::Rejected(_)));
     }
 
     #[test]
