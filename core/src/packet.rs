@@ -296,6 +296,16 @@ pub struct AssemblerStats {
     pub frame_id_jumps: u32,
 }
 
+/// The progress of a [`DonutAssembler`] besides its buffers, so that one can
+/// be suspended and resumed over the same buffers (e.g. across C calls).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct AssemblerState {
+    frame: Option<u16>,
+    last_column: Option<u16>,
+    columns_in_frame: u32,
+    stats: AssemblerStats,
+}
+
 /// What [`DonutAssembler::push`] did with a packet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Push {
@@ -419,6 +429,64 @@ impl<'a> DonutAssembler<'a> {
         self.received.fill(0);
         self.last_column = None;
         self.columns_in_frame = 0;
+    }
+
+    /// Resumes an assembler over buffers it filled before, with the state
+    /// [`DonutAssembler::state`] returned; the buffers are not cleared.
+    #[allow(clippy::too_many_arguments)]
+    pub fn resume(
+        ranges: &'a mut [u32],
+        reflectivity: &'a mut [u16],
+        received: &'a mut [u32],
+        columns: u32,
+        beams: u32,
+        pixels: usize,
+        channel_offset: usize,
+        channel_stride: usize,
+        state: AssemblerState,
+    ) -> Result<Self, AssemblerError> {
+        // Validate through `new` on empty copies of the shapes, then rebuild
+        // without clearing.
+        if !matches!(pixels, 16 | 32 | 64 | 128) {
+            return Err(AssemblerError::Format(PacketError::UnsupportedPixelsPerColumn { pixels }));
+        }
+        let n = columns as usize * beams as usize;
+        if beams == 0
+            || columns == 0
+            || ranges.len() != n
+            || reflectivity.len() != n
+            || received.len() != (columns as usize).div_ceil(32)
+        {
+            return Err(AssemblerError::BufferLength);
+        }
+        if channel_stride == 0 || channel_offset + channel_stride * (beams as usize - 1) >= pixels {
+            return Err(AssemblerError::ChannelMap);
+        }
+        Ok(DonutAssembler {
+            ranges,
+            reflectivity,
+            received,
+            columns,
+            beams,
+            pixels,
+            profile: Profile::Legacy,
+            channel_offset,
+            channel_stride,
+            frame: state.frame,
+            last_column: state.last_column,
+            columns_in_frame: state.columns_in_frame,
+            stats: state.stats,
+        })
+    }
+
+    /// The state to [`DonutAssembler::resume`] from later.
+    pub fn state(&self) -> AssemblerState {
+        AssemblerState {
+            frame: self.frame,
+            last_column: self.last_column,
+            columns_in_frame: self.columns_in_frame,
+            stats: self.stats,
+        }
     }
 
     /// Reads packets of `profile` instead of legacy ones.
@@ -624,8 +692,17 @@ mod tests {
         a.start_frame();
         assert_eq!(a.push(&packet(10, 0)), Push::Taken);
         assert_eq!(a.columns_received(), 16);
+        // Suspend and resume over the same buffers.
+        let state = a.state();
+        drop(a);
+        let mut a =
+            DonutAssembler::resume(&mut r, &mut f, &mut m, 256, 16, 16, 0, 1, state).unwrap();
+        assert_eq!(a.columns_received(), 16);
+        assert_eq!(a.push(&packet(10, 16)), Push::Taken);
+        assert_eq!(a.columns_received(), 32);
+        assert_eq!(a.ranges()[3 * 16], 300);
         let s = a.stats();
-        assert_eq!(s.columns_placed, 16 * 17);
+        assert_eq!(s.columns_placed, 16 * 18);
         assert_eq!(s.frame_id_jumps, 0);
         // Encoder 352 ticks per column matches 256 columns.
         assert_eq!(s.columns_encoder_mismatch, 0);
