@@ -306,6 +306,13 @@ pub struct AssemblerState {
     stats: AssemblerStats,
 }
 
+impl AssemblerState {
+    /// The counts accumulated so far.
+    pub fn stats(&self) -> AssemblerStats {
+        self.stats
+    }
+}
+
 /// What [`DonutAssembler::push`] did with a packet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Push {
@@ -448,7 +455,9 @@ impl<'a> DonutAssembler<'a> {
         // Validate through `new` on empty copies of the shapes, then rebuild
         // without clearing.
         if !matches!(pixels, 16 | 32 | 64 | 128) {
-            return Err(AssemblerError::Format(PacketError::UnsupportedPixelsPerColumn { pixels }));
+            return Err(AssemblerError::Format(
+                PacketError::UnsupportedPixelsPerColumn { pixels },
+            ));
         }
         let n = columns as usize * beams as usize;
         if beams == 0
@@ -694,7 +703,7 @@ mod tests {
         assert_eq!(a.columns_received(), 16);
         // Suspend and resume over the same buffers.
         let state = a.state();
-        drop(a);
+        let _ = a;
         let mut a =
             DonutAssembler::resume(&mut r, &mut f, &mut m, 256, 16, 16, 0, 1, state).unwrap();
         assert_eq!(a.columns_received(), 16);

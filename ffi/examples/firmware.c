@@ -1,0 +1,201 @@
+/*
+ * firmware.c — how firmware uses liboramg: plan once at start-up, then mesh
+ * frames fed donut by donut as legacy lidar packets, with no allocation per
+ * frame. Also exercises every error code. Usage: firmware [frames]
+ *
+ * The packets are simulated: the thesis rig (OS1-16, 1024 columns, 6 donuts
+ * 33.537° apart) inside a sphere of radius 1 m, so every range is 1000 mm
+ * and the mesh must close: triangles == 2 * vertices - 4.
+ */
+#include "oramg.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define BEAMS 16
+#define COLUMNS 1024
+#define DONUTS 6
+#define PACKET_BYTES (16 * (16 + 12 * BEAMS + 4))
+
+static int failures = 0;
+
+static void check(int ok, const char *what) {
+    if (!ok) {
+        printf("FAILED: %s\n", what);
+        failures++;
+    }
+}
+
+static void expect(oramg_status got, oramg_status want, const char *what) {
+    if (got != want) {
+        printf("FAILED: %s: got %d (%s), want %d (%s)\n", what, (int)got, oramg_status_str(got),
+               (int)want, oramg_status_str(want));
+        failures++;
+    } else {
+        printf("ok %-5d %-44s %s\n", (int)want, what, oramg_status_str(want));
+    }
+}
+
+static void *aligned(size_t bytes) {
+    size_t rounded = (bytes + ORAMG_ALIGN - 1) / ORAMG_ALIGN * ORAMG_ALIGN;
+    return aligned_alloc(ORAMG_ALIGN, rounded ? rounded : ORAMG_ALIGN);
+}
+
+static void put32(uint8_t *p, uint32_t v) { memcpy(p, &v, 4); }
+static void put16(uint8_t *p, uint16_t v) { memcpy(p, &v, 2); }
+
+/* One legacy packet: 16 columns starting at `first`, every range 1000 mm. */
+static void make_packet(uint8_t *packet, uint16_t frame_id, uint16_t first) {
+    memset(packet, 0, PACKET_BYTES);
+    for (int c = 0; c < 16; c++) {
+        uint8_t *col = packet + c * (16 + 12 * BEAMS + 4);
+        uint16_t m = (uint16_t)(first + c);
+        put16(col + 8, m);
+        put16(col + 10, frame_id);
+        put32(col + 12, (uint32_t)m * 88u);
+        for (int p = 0; p < BEAMS; p++) {
+            put32(col + 16 + 12 * p, 1000u);
+            put16(col + 16 + 12 * p + 4, 100);
+        }
+        put32(col + 16 + 12 * BEAMS, 0xFFFFFFFFu);
+    }
+}
+
+int main(int argc, char **argv) {
+    int frames = argc > 1 ? atoi(argv[1]) : 2;
+    printf("liboramg %u.%u.%u\n", oramg_version() >> 16, (oramg_version() >> 8) & 0xff,
+           oramg_version() & 0xff);
+    check(oramg_version() == ((ORAMG_VERSION_MAJOR << 16) | (ORAMG_VERSION_MINOR << 8) |
+                              ORAMG_VERSION_PATCH), "version matches the header");
+
+    /* --- start-up: the plan --- */
+    double elevation[BEAMS], motor[DONUTS];
+    oramg_rig rig;
+    expect(oramg_thesis_rig(BEAMS, COLUMNS, DONUTS, 33.537, elevation, motor, &rig), ORAMG_OK,
+           "thesis rig");
+    size_t plan_bytes = 0, scratch_bytes = 0, seam_bytes = 0, frame_bytes = 0;
+    expect(oramg_plan_bytes(&rig, &plan_bytes), ORAMG_OK, "plan size query");
+    void *plan_mem = aligned(plan_bytes);
+    oramg_plan *plan = NULL;
+    expect(oramg_plan_begin(&rig, plan_mem, plan_bytes - 1, &plan), ORAMG_E_BUFFER_TOO_SMALL,
+           "plan memory one byte short");
+    check(oramg_needed_size() == plan_bytes, "needed size reported");
+    expect(oramg_plan_begin(&rig, (char *)plan_mem + 1, plan_bytes, &plan), ORAMG_E_MISALIGNED,
+           "misaligned plan memory");
+    expect(oramg_plan_begin(&rig, plan_mem, plan_bytes, &plan), ORAMG_OK, "plan coarse stage");
+    expect(oramg_frame_bytes(plan, &frame_bytes), ORAMG_E_STATE, "frame of an unfinished plan");
+    expect(oramg_plan_fine_bytes(plan, &scratch_bytes, &seam_bytes), ORAMG_OK, "fine mesh sizes");
+    void *scratch = aligned(scratch_bytes);
+    void *seams = aligned(seam_bytes);
+    expect(oramg_plan_finish(plan, scratch, scratch_bytes, seams, seam_bytes), ORAMG_OK,
+           "plan fine stage");
+    expect(oramg_plan_finish(plan, scratch, scratch_bytes, seams, seam_bytes), ORAMG_E_STATE,
+           "finishing twice");
+    free(scratch); /* only needed while finishing */
+
+    uint32_t max_vertices = 0, max_triangles = 0;
+    expect(oramg_mesh_limits(plan, &max_vertices, &max_triangles), ORAMG_OK, "mesh limits");
+    expect(oramg_frame_bytes(plan, &frame_bytes), ORAMG_OK, "frame size query");
+    void *frame_mem = aligned(frame_bytes);
+    oramg_frame *frame = NULL;
+    expect(oramg_frame_init(plan, frame_mem, frame_bytes, &frame), ORAMG_OK, "frame init");
+    float *vertices = malloc(sizeof(float) * 3 * max_vertices);
+    uint32_t *triangles = malloc(sizeof(uint32_t) * 3 * max_triangles);
+    uint8_t packet[PACKET_BYTES];
+
+    /* --- the acquisition loop: no allocation below --- */
+    oramg_counts counts;
+    for (int f = 0; f < frames; f++) {
+        expect(oramg_frame_reset(frame), ORAMG_OK, "frame reset");
+        for (uint32_t d = 0; d < DONUTS; d++) {
+            for (uint16_t first = 0; first < COLUMNS; first += 16) {
+                make_packet(packet, (uint16_t)(f * DONUTS + d), first);
+                oramg_status s = oramg_frame_push_packet(frame, d, packet, sizeof packet);
+                if (s != ORAMG_OK) {
+                    expect(s, ORAMG_OK, "push packet");
+                }
+            }
+        }
+        expect(oramg_frame_mesh(frame, vertices, max_vertices, triangles, max_triangles, &counts),
+               ORAMG_OK, "mesh frame");
+        uint32_t total = counts.triangles_coarse + counts.triangles_seam;
+        printf("frame %d: %u vertices, %u coarse + %u seam = %u triangles, %u columns\n", f,
+               counts.vertices, counts.triangles_coarse, counts.triangles_seam, total,
+               counts.columns_placed);
+        check(total == 2 * counts.vertices - 4, "full sphere closes: triangles == 2 * vertices - 4");
+        check(counts.vertices == max_vertices, "every kept point is a vertex");
+        check(counts.columns_placed == DONUTS * COLUMNS, "every column placed");
+        for (uint32_t t = 0; t < 3 * total; t++) {
+            if (triangles[t] >= counts.vertices) {
+                check(0, "triangle index in range");
+                break;
+            }
+        }
+    }
+
+    /* --- every other error code --- */
+    expect(oramg_plan_bytes(NULL, &plan_bytes), ORAMG_E_NULL, "NULL rig");
+    expect(oramg_frame_mesh(frame, NULL, 0, triangles, max_triangles, &counts), ORAMG_E_NULL,
+           "NULL vertex buffer");
+    expect(oramg_frame_mesh(frame, vertices, max_vertices - 1, triangles, max_triangles, &counts),
+           ORAMG_E_BUFFER_TOO_SMALL, "vertex capacity one short");
+    check(oramg_needed_size() == max_vertices, "needed vertex capacity reported");
+    oramg_rig bad = rig;
+    bad.beams = 12;
+    expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "12 beams");
+    bad = rig;
+    bad.min_range_mm = 0;
+    expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "zero minimum range");
+    expect(oramg_frame_push_packet(frame, 0, packet, 100), ORAMG_E_BAD_PACKET, "truncated packet");
+    expect(oramg_frame_push_packet(frame, 99, packet, sizeof packet), ORAMG_E_BAD_ARGUMENT,
+           "donut out of range");
+    make_packet(packet, 4242, 0);
+    expect(oramg_frame_push_packet(frame, 0, packet, sizeof packet), ORAMG_E_STATE,
+           "packet of another frame before reset");
+    static uint32_t ranges[COLUMNS * BEAMS];
+    for (int i = 0; i < COLUMNS * BEAMS; i++) ranges[i] = 1000;
+    ranges[7] = 0x100000; /* 21 bits */
+    expect(oramg_frame_set_ranges(frame, 1, ranges, COLUMNS * BEAMS), ORAMG_E_BAD_RANGE,
+           "range over 20 bits");
+    ranges[7] = 1000;
+    expect(oramg_frame_set_ranges(frame, 1, ranges, COLUMNS * BEAMS), ORAMG_OK, "set ranges");
+    expect(oramg_frame_set_ranges(frame, 1, ranges, 5), ORAMG_E_BAD_ARGUMENT, "wrong range count");
+
+    /* A rig whose beams all look up: its caps cannot be stitched. */
+    double up[BEAMS];
+    for (int b = 0; b < BEAMS; b++) up[b] = 30.0 - b;
+    oramg_rig sky = rig;
+    sky.elevation_deg = up;
+    size_t sky_bytes = 0, sky_scratch = 0, sky_seams = 0;
+    expect(oramg_plan_bytes(&sky, &sky_bytes), ORAMG_OK, "sky rig size");
+    void *sky_mem = aligned(sky_bytes);
+    oramg_plan *sky_plan = NULL;
+    expect(oramg_plan_begin(&sky, sky_mem, sky_bytes, &sky_plan), ORAMG_OK, "sky rig coarse");
+    expect(oramg_plan_fine_bytes(sky_plan, &sky_scratch, &sky_seams), ORAMG_OK, "sky fine sizes");
+    void *sky_scratch_mem = aligned(sky_scratch), *sky_seam_mem = aligned(sky_seams);
+    expect(oramg_plan_finish(sky_plan, sky_scratch_mem, sky_scratch, sky_seam_mem, sky_seams),
+           ORAMG_E_FINE_MESH, "sky rig cannot be stitched");
+    free(sky_scratch_mem);
+    free(sky_seam_mem);
+    free(sky_mem);
+
+    static _Alignas(16) unsigned char junk[256];
+    expect(oramg_frame_reset((oramg_frame *)junk), ORAMG_E_STATE, "memory that holds no frame");
+    expect(oramg_frame_reset((oramg_frame *)(junk + 4)), ORAMG_E_MISALIGNED, "misaligned handle");
+    check(strcmp(oramg_status_str(ORAMG_E_PANIC), "internal panic (a bug; please report)") == 0,
+          "panic status has a text");
+    check(strcmp(oramg_status_str((oramg_status)4242), "unknown status") == 0, "unknown status");
+
+    free(vertices);
+    free(triangles);
+    free(frame_mem);
+    free(seams);
+    free(plan_mem);
+    if (failures) {
+        printf("firmware: %d check(s) failed\n", failures);
+        return 1;
+    }
+    printf("firmware: all checks passed\n");
+    return 0;
+}
