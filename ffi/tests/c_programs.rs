@@ -4,25 +4,34 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The static library Cargo built for these tests (next to `deps/`).
+/// Builds `liboramg.a` (Cargo does not build a staticlib-only library for
+/// integration tests) into this test's target directory and returns it.
 fn static_lib() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let deps = exe.parent().unwrap();
-    let profile = deps.parent().unwrap();
-    let direct = profile.join("liboramg.a");
-    if direct.exists() {
-        return direct;
-    }
-    let mut found: Vec<PathBuf> = std::fs::read_dir(deps)
-        .unwrap()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            let n = p.file_name().unwrap().to_string_lossy();
-            n.starts_with("liboramg-") && n.ends_with(".a")
+    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let exe = std::env::current_exe().unwrap();
+            // target/<profile>/deps/<test> → target
+            let target = exe.parent().unwrap().parent().unwrap().parent().unwrap();
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+            let status = Command::new(cargo)
+                .args([
+                    "build",
+                    "--quiet",
+                    "-p",
+                    "oramg-ffi",
+                    "--lib",
+                    "--target-dir",
+                ])
+                .arg(target)
+                .status()
+                .expect("cargo runs");
+            assert!(status.success(), "building liboramg.a failed");
+            let lib = target.join("debug/liboramg.a");
+            assert!(lib.exists(), "{} missing", lib.display());
+            lib
         })
-        .collect();
-    found.sort_by_key(|p| std::fs::metadata(p).and_then(|m| m.modified()).ok());
-    found.pop().expect("liboramg.a was not built")
+        .clone()
 }
 
 fn compile(source: &str, cpp: bool) -> PathBuf {
