@@ -11,6 +11,8 @@ pub use oramg_cpu_ref as cpu_ref;
 
 pub mod demo;
 pub mod gallery;
+#[cfg(feature = "cuda")]
+pub mod gpu;
 pub mod json;
 pub mod mesh;
 pub mod ouster;
@@ -18,4 +20,5 @@ pub mod pcap;
 pub mod pipeline;
 pub mod ply;
 pub mod rigfile;
+pub mod rigs;
 pub mod scan;

@@ -39,6 +39,12 @@ USAGE:
       Writes reflectivity per vertex, and donut/column/beam with --vertex-ids.
       --max-range-ratio: drop triangles whose ranges differ by more than this
       factor (default 1.5; 0 turns the test off).
+  oramg verify --backend cuda [--data DIR] [--random N]
+      Compares GPU and CPU outputs byte for byte (nine thesis configurations,
+      random rigs, gallery frames, and the recordings in DIR) and prints a
+      PASS/FAIL line per case (needs a build with --features cuda).
+  oramg bench --backend cuda|cpu [--runs N] [--json]
+      Times the nine thesis configurations per stage.
   oramg stats FILE.ply [--json]
       Prints mesh statistics of a PLY file.
   oramg help | --help       This text.
@@ -648,6 +654,142 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
     Ok(())
 }
 
+fn backend_arg(args: &mut Args) -> CliResult<(String, Vec<String>)> {
+    let mut backend = String::from("cuda");
+    let mut rest = Vec::new();
+    while let Some(a) = args.next() {
+        if a == "--backend" {
+            backend = args.value("--backend")?;
+        } else {
+            rest.push(a);
+        }
+    }
+    if !matches!(backend.as_str(), "cuda" | "cpu" | "auto") {
+        return usage(format!(
+            "--backend must be cuda, cpu or auto, not '{backend}'"
+        ));
+    }
+    Ok((backend, rest))
+}
+
+#[cfg(not(feature = "cuda"))]
+fn cmd_verify(args: &mut Args) -> CliResult<()> {
+    let _ = backend_arg(args)?;
+    Err(failed(
+        "this oramg was built without the CUDA backend (rebuild with --features cuda)",
+    ))
+}
+
+#[cfg(feature = "cuda")]
+fn cmd_verify(args: &mut Args) -> CliResult<()> {
+    let (backend, rest) = backend_arg(args)?;
+    if backend == "cpu" {
+        return usage("verify compares the GPU with the CPU: use --backend cuda");
+    }
+    let mut rest = Args::new(rest.into_iter());
+    let (mut data, mut random) = (None, 20usize);
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--data" => data = Some(PathBuf::from(rest.value("--data")?)),
+            "--random" => random = rest.parsed("--random")?,
+            other => return usage(format!("verify: unknown argument '{other}'")),
+        }
+    }
+    let verdicts = oramg::gpu::verify_all(data.as_deref(), random);
+    let failed_cases = verdicts.iter().filter(|v| !v.pass).count();
+    for v in &verdicts {
+        println!(
+            "{} {}: {}",
+            if v.pass { "PASS" } else { "FAIL" },
+            v.case,
+            v.detail
+        );
+    }
+    println!(
+        "{} passed, {} failed",
+        verdicts.len() - failed_cases,
+        failed_cases
+    );
+    if failed_cases > 0 {
+        return Err(failed(format!("{failed_cases} case(s) differ")));
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "cuda"))]
+fn cmd_bench(args: &mut Args) -> CliResult<()> {
+    let _ = backend_arg(args)?;
+    Err(failed(
+        "this oramg was built without the CUDA backend (rebuild with --features cuda); \
+         for the CPU reference run `cargo bench --bench pipeline`",
+    ))
+}
+
+#[cfg(feature = "cuda")]
+fn cmd_bench(args: &mut Args) -> CliResult<()> {
+    let (_backend, rest) = backend_arg(args)?;
+    let mut rest = Args::new(rest.into_iter());
+    let (mut runs, mut json) = (100usize, false);
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--runs" => runs = rest.parsed("--runs")?,
+            "--json" => json = true,
+            other => return usage(format!("bench: unknown argument '{other}'")),
+        }
+    }
+    let (device, rows) = oramg::gpu::bench(runs.max(3)).map_err(failed)?;
+    if json {
+        let mut items = Vec::new();
+        for (i, r) in rows.iter().enumerate() {
+            let mut w = ObjectWriter::new();
+            w.int("beams", i64::from(r.beams))
+                .int("columns", i64::from(r.columns))
+                .num("upload_ms", f64::from(r.device.upload_ms))
+                .num("xyz_ms", f64::from(r.device.xyz_ms))
+                .num("triangles_ms", f64::from(r.device.triangles_ms))
+                .num("compaction_ms", f64::from(r.device.compaction_ms))
+                .num("download_ms", f64::from(r.device.download_ms))
+                .num("resident_ms", f64::from(r.device.resident_ms))
+                .num("end_to_end_ms", r.end_to_end_ms)
+                .num("cpu_ms", r.cpu_ms)
+                .num("thesis_rtx2070_ms", oramg::gpu::THESIS_RTX2070_MS[i])
+                .int("device_bytes", r.device_bytes as i64);
+            items.push(w.finish());
+        }
+        let mut w = ObjectWriter::new();
+        w.str("device", &device)
+            .raw("rows", &format!("[{}]", items.join(",")));
+        println!("{}", w.finish());
+        return Ok(());
+    }
+    println!("device: {device}; medians of {runs} frames; times in ms");
+    println!(
+        "| config | upload | XYZ | triangles | compaction | download | resident frame | end to end | CPU ref | thesis RTX 2070 | speed-up (resident) | device MiB |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (i, r) in rows.iter().enumerate() {
+        let d = r.device;
+        let thesis = oramg::gpu::THESIS_RTX2070_MS[i];
+        println!(
+            "| {}×{}×6 | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.0}× | {:.1} |",
+            r.beams,
+            r.columns,
+            d.upload_ms,
+            d.xyz_ms,
+            d.triangles_ms,
+            d.compaction_ms,
+            d.download_ms,
+            d.resident_ms,
+            r.end_to_end_ms,
+            r.cpu_ms,
+            thesis,
+            thesis / f64::from(d.resident_ms).max(1e-6),
+            r.device_bytes as f64 / (1 << 20) as f64
+        );
+    }
+    Ok(())
+}
+
 fn cmd_stats(args: &mut Args) -> CliResult<()> {
     let mut path = None;
     let mut json = false;
@@ -690,6 +832,8 @@ fn run() -> CliResult<()> {
         Some("stats") => cmd_stats(&mut args),
         Some("mesh") => cmd_mesh(&mut args),
         Some("demo") => cmd_demo(&mut args),
+        Some("verify") => cmd_verify(&mut args),
+        Some("bench") => cmd_bench(&mut args),
         Some("help" | "--help" | "-h") => {
             print!("{USAGE}");
             Ok(())

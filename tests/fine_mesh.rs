@@ -9,6 +9,7 @@ mod common;
 use common::{ouster_data_dir, THESIS_CONFIGS};
 use oramg::pipeline::{run_sphere, MeshRun};
 use oramg::rigfile::beam_angles_from_json;
+use oramg::rigs::{random_rig, Rng};
 use oramg_core::rig::Rig;
 
 const FOUR_PI: f64 = 4.0 * std::f64::consts::PI;
@@ -109,61 +110,6 @@ fn real_os1_beam_tables_close() {
         let run = run_sphere(&rig, 1000.0).unwrap_or_else(|e| panic!("{file}: {e}"));
         check_closed(&run).unwrap_or_else(|e| panic!("{file}: {e}"));
     }
-}
-
-/// xorshift64*: a tiny seeded generator, so the family is reproducible.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    fn pick<T: Copy>(&mut self, items: &[T]) -> T {
-        items[(self.next() % items.len() as u64) as usize]
-    }
-}
-
-/// A random rig: beams 16/32/64, columns 512–2048, 5–10 donuts with a step
-/// between 0.6 and 1.1 vertical fields of view and at least 180° in all,
-/// jittered elevations and azimuth offsets.
-fn random_rig(rng: &mut Rng) -> (Rig, String) {
-    let beams = rng.pick(&[16u32, 32, 64]);
-    let columns = rng.pick(&[512u32, 1024, 2048]);
-    let top = rng.uniform(12.0, 22.0);
-    let bottom = -rng.uniform(12.0, 22.0);
-    let spacing = (top - bottom) / f64::from(beams - 1);
-    let mut elevations: Vec<f64> = (0..beams)
-        .map(|b| top - spacing * f64::from(b) + rng.uniform(-0.3, 0.3) * spacing)
-        .collect();
-    elevations[0] = top;
-    elevations[beams as usize - 1] = bottom;
-    let common = rng.uniform(-3.5, 3.5);
-    let azimuths: Vec<f64> = (0..beams)
-        .map(|_| common + rng.uniform(-0.4, 0.4))
-        .collect();
-    let vfov = top - bottom;
-    // D · s >= 180 with s in [0.6, 1.1] · VFoV.
-    let (donuts, step) = loop {
-        let donuts = 5 + (rng.next() % 6) as u32;
-        let lo = (0.6 * vfov).max(180.0 / f64::from(donuts));
-        let hi = 1.1 * vfov;
-        if lo <= hi {
-            break (donuts, rng.uniform(lo, hi));
-        }
-    };
-    let motor: Vec<f64> = (0..donuts).map(|k| f64::from(k) * step).collect();
-    let mut rig = Rig::new(beams, columns, &elevations, &azimuths, &motor).unwrap();
-    rig.derive_column_shift_from_azimuths();
-    let label = format!(
-        "beams {beams}, columns {columns}, donuts {donuts}, step {step:.3}°, elevations {top:.3}..{bottom:.3}°, azimuth ~{common:.3}°"
-    );
-    (rig, label)
 }
 
 #[test]

@@ -1,5 +1,46 @@
-//! oramg-cuda: the CUDA backend (kernels compiled to PTX by nvcc, loaded
-//! through cust). Not built yet: this crate reserves the workspace slot and
-//! re-exports the core so the layout is in place. Its own issue fills it.
+//! # oramg-cuda
+//!
+//! The CUDA backend: the per-frame kernels of `kernels/oramg.cu` mirror the
+//! CPU reference (`oramg-cpu-ref`) one to one, and compact vertices and
+//! triangles with order-preserving prefix sums, so the buffers come out
+//! byte-identical. With the `cuda` feature, `build.rs` compiles the kernels
+//! to PTX with nvcc (`--fmad=false`) and [`CudaExecutor`] runs them through
+//! cust; without it this crate only reports that CUDA is not built in.
+//!
+//! The kernels' argument struct is shared with the `.cu` file through
+//! `kernels/oramg_kernels.h`; its Rust side (`kernel_args`) is bindgen
+//! output, committed and checked in CI.
 
-pub use oramg_core as core;
+#[rustfmt::skip]
+mod kernel_args;
+
+pub use kernel_args::OramgFrameShape;
+
+#[cfg(feature = "cuda")]
+mod gpu;
+
+#[cfg(feature = "cuda")]
+pub use gpu::{CudaError, CudaExecutor, DeviceTimes, GpuFrame};
+
+/// Whether this build contains the CUDA backend.
+pub const fn built_with_cuda() -> bool {
+    cfg!(feature = "cuda")
+}
+
+/// The kernel argument struct of a plan.
+pub fn frame_shape(plan: &oramg_core::PlanRef<'_>) -> OramgFrameShape {
+    let h = plan.header;
+    let s = h.shape();
+    OramgFrameShape {
+        beam_bits: s.beam_bits(),
+        column_bits: s.column_bits(),
+        donuts: s.donuts(),
+        points: s.points(),
+        min_range_mm: h.min_range_mm(),
+        max_range_mm: h.max_range_mm(),
+        max_range_ratio_permille: h.max_range_ratio_permille(),
+        flip_winding: u32::from(h.flip_winding()),
+        seams: h.seam_candidates(),
+        candidates: 2 * s.points() + h.seam_candidates(),
+    }
+}

@@ -1,0 +1,286 @@
+//! `oramg verify` and `oramg bench` on the CUDA backend (feature `cuda`):
+//! GPU outputs compared byte for byte with the CPU reference, and per-stage
+//! device times in the shape of thesis Table 7.
+
+use std::time::Instant;
+
+use oramg_core::rig::Rig;
+use oramg_core::sphere::synthetic_sphere_ranges;
+use oramg_cpu_ref::{Executor, OwnedPlan};
+use oramg_cuda::{CudaExecutor, DeviceTimes};
+
+/// One verification case's outcome.
+#[derive(Clone, Debug)]
+pub struct Verdict {
+    /// What was run.
+    pub case: String,
+    /// Byte-identical vertices, triangles and counts.
+    pub pass: bool,
+    /// What differed, if anything.
+    pub detail: String,
+}
+
+fn bytes<T: Copy>(v: &[T]) -> Vec<u8> {
+    // Compare exact bit patterns: f32 through to_bits, u32 as is.
+    let size = std::mem::size_of_val(v);
+    let mut out = Vec::with_capacity(size);
+    for x in v {
+        let p = x as *const T as *const u8;
+        // SAFETY: reads the bytes of a live Copy value of plain numbers.
+        out.extend_from_slice(unsafe { std::slice::from_raw_parts(p, std::mem::size_of::<T>()) });
+    }
+    out
+}
+
+/// Runs one frame on both backends and compares.
+pub fn verify_frame(case: &str, rig: &Rig, ranges: &[u32]) -> Verdict {
+    let fail = |detail: String| Verdict {
+        case: case.to_owned(),
+        pass: false,
+        detail,
+    };
+    let plan = match OwnedPlan::build(rig) {
+        Ok(p) => p,
+        Err(e) => return fail(format!("plan: {e}")),
+    };
+    let view = plan.view();
+    let mut cpu = Executor::new(plan.header());
+    let c = match cpu.execute(&view, ranges) {
+        Ok(c) => c,
+        Err(e) => return fail(format!("CPU: {e}")),
+    };
+    let gpu = CudaExecutor::new(&view).and_then(|mut g| g.execute(ranges));
+    let g = match gpu {
+        Ok(g) => g,
+        Err(e) => return fail(e.to_string()),
+    };
+    let mut problems = Vec::new();
+    if bytes(cpu.vertices()) != bytes(&g.vertices) {
+        let first = cpu
+            .vertices()
+            .iter()
+            .zip(&g.vertices)
+            .position(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits));
+        problems.push(format!(
+            "vertices differ ({} CPU, {} GPU, first at {first:?})",
+            cpu.vertices().len(),
+            g.vertices.len()
+        ));
+    }
+    if bytes(cpu.triangles_out()) != bytes(&g.triangles) {
+        problems.push(format!(
+            "triangles differ ({} CPU, {} GPU)",
+            cpu.triangles_out().len(),
+            g.triangles.len()
+        ));
+    }
+    if (
+        c.points_missing,
+        c.points_out_of_range,
+        c.triangles_dropped_discontinuity,
+    ) != (
+        g.points_missing,
+        g.points_out_of_range,
+        g.triangles_dropped_discontinuity,
+    ) {
+        problems.push("counts differ".into());
+    }
+    Verdict {
+        case: case.to_owned(),
+        pass: problems.is_empty(),
+        detail: if problems.is_empty() {
+            format!(
+                "{} vertices, {} triangles byte-identical",
+                g.vertices.len(),
+                g.triangles.len()
+            )
+        } else {
+            problems.join("; ")
+        },
+    }
+}
+
+/// The nine thesis configurations, beams-major.
+pub const THESIS_CONFIGS: [(u32, u32); 9] = [
+    (16, 1024),
+    (16, 2048),
+    (16, 4096),
+    (32, 1024),
+    (32, 2048),
+    (32, 4096),
+    (64, 1024),
+    (64, 2048),
+    (64, 4096),
+];
+
+/// Thesis Table 7 total times on the RTX 2070, ms, beams-major (64×4096
+/// from the text: 21.7 ms).
+pub const THESIS_RTX2070_MS: [f64; 9] = [
+    1.630545, 3.478869, 6.255273, 3.013435, 6.385485, 12.101261, 5.649737, 11.546504, 21.7,
+];
+
+/// Every verification case: the nine configurations, seeded random rigs
+/// (with noisy, partly missing frames), gallery frames and, if `data` is
+/// given, the real recordings.
+pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict> {
+    let mut out = Progress(Vec::new());
+    for (b, c) in THESIS_CONFIGS {
+        let rig = Rig::thesis_default(b, c).expect("thesis rig");
+        let mut ranges = vec![0; (b * c * 6) as usize];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).expect("sphere");
+        out.push(verify_frame(&format!("sphere {b}x{c}x6"), &rig, &ranges));
+    }
+    let mut rng = crate::rigs::Rng(0x005E_ED0F_0EA1);
+    for k in 0..random {
+        let (rig, label) = crate::rigs::random_rig(&mut rng);
+        let mut ranges = vec![0; rig.shape().expect("valid").points() as usize];
+        synthetic_sphere_ranges(&rig, 3000.0, &mut ranges).expect("sphere");
+        // Noise, dropouts and a few far outliers exercise every test.
+        for r in ranges.iter_mut() {
+            let x = rng.next_u64();
+            *r = match x % 50 {
+                0 => 0,
+                1 => *r * 2,
+                _ => (i64::from(*r) + (x >> 32) as i64 % 21 - 10).max(1) as u32,
+            };
+        }
+        out.push(verify_frame(
+            &format!("random #{k} ({label})"),
+            &rig,
+            &ranges,
+        ));
+    }
+    for seed in [1u64, 2] {
+        let rig = crate::demo::demo_rig();
+        let config = crate::gallery::GalleryConfig {
+            seed,
+            ..Default::default()
+        };
+        let scan = crate::gallery::scan(&rig, &config).expect("gallery");
+        out.push(verify_frame(
+            &format!("gallery seed {seed}"),
+            &rig,
+            &scan.ranges,
+        ));
+    }
+    if let Some(dir) = data {
+        for (pcap, meta) in [
+            (
+                "OS-1-64_1024x10_fw20.pcap",
+                "OS-1-64_sensor_config_reduced.json",
+            ),
+            (
+                "OS-1-32-G_v2.1.1_1024x10.pcap",
+                "OS-1-32-G_v2.1.1_1024x10.json",
+            ),
+            (
+                "OS-2-32-U0_v2.0.0_1024x10.pcap",
+                "OS-2-32-U0_v2.0.0_1024x10.json",
+            ),
+        ] {
+            let case = format!("recording {pcap}");
+            let loaded = (|| -> Result<(Rig, Vec<u32>), String> {
+                let text = std::fs::read_to_string(dir.join(meta)).map_err(|e| e.to_string())?;
+                let info =
+                    crate::ouster::SensorInfo::from_json(&text).map_err(|e| e.to_string())?;
+                let bytes = std::fs::read(dir.join(pcap)).map_err(|e| e.to_string())?;
+                let (d, _) = crate::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
+                let (frames, _) = crate::scan::frames_from_datagrams(&info, &d, |_, _| {})
+                    .map_err(|e| e.to_string())?;
+                let rig = info.rig(&[0.0]).map_err(|e| e.to_string())?;
+                Ok((rig, frames.first().ok_or("no frame")?.ranges.clone()))
+            })();
+            match loaded {
+                Ok((rig, ranges)) => out.push(verify_frame(&case, &rig, &ranges)),
+                Err(e) => out.push(Verdict {
+                    case,
+                    pass: false,
+                    detail: e,
+                }),
+            }
+        }
+    }
+    out.0
+}
+
+/// Collects verdicts and reports each on stderr as it comes.
+struct Progress(Vec<Verdict>);
+
+impl Progress {
+    fn push(&mut self, v: Verdict) {
+        eprintln!("{} {}", if v.pass { "pass" } else { "FAIL" }, v.case);
+        self.0.push(v);
+    }
+}
+
+/// One bench row: medians over `runs` frames.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BenchRow {
+    /// Beams.
+    pub beams: u32,
+    /// Columns.
+    pub columns: u32,
+    /// Median device times.
+    pub device: DeviceTimes,
+    /// Median wall time of a whole frame (upload to download), ms.
+    pub end_to_end_ms: f64,
+    /// Median CPU-reference frame time, ms.
+    pub cpu_ms: f64,
+    /// Device memory held, bytes.
+    pub device_bytes: usize,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Benchmarks the nine configurations on the GPU (and the CPU reference).
+pub fn bench(runs: usize) -> Result<(String, Vec<BenchRow>), String> {
+    let mut rows = Vec::new();
+    let mut name = String::new();
+    for (b, c) in THESIS_CONFIGS {
+        let rig = Rig::thesis_default(b, c).map_err(|e| e.to_string())?;
+        let plan = OwnedPlan::build(&rig).map_err(|e| e.to_string())?;
+        let view = plan.view();
+        let mut ranges = vec![0; (b * c * 6) as usize];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).map_err(|e| e.to_string())?;
+        let mut gpu = CudaExecutor::new(&view).map_err(|e| e.to_string())?;
+        name = gpu.device_name().to_owned();
+        let _ = gpu.execute(&ranges).map_err(|e| e.to_string())?; // warm-up
+        let mut samples: Vec<DeviceTimes> = Vec::new();
+        let mut wall = Vec::new();
+        for _ in 0..runs {
+            let t = Instant::now();
+            let f = gpu.execute(&ranges).map_err(|e| e.to_string())?;
+            wall.push(t.elapsed().as_secs_f64() * 1e3);
+            samples.push(f.times);
+        }
+        let m = |f: fn(&DeviceTimes) -> f32| {
+            median(samples.iter().map(|s| f64::from(f(s))).collect()) as f32
+        };
+        let mut cpu = Executor::new(plan.header());
+        let mut cpu_ms = Vec::new();
+        for _ in 0..runs.min(20) {
+            let t = Instant::now();
+            cpu.execute(&view, &ranges).map_err(|e| e.to_string())?;
+            cpu_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        rows.push(BenchRow {
+            beams: b,
+            columns: c,
+            device: DeviceTimes {
+                upload_ms: m(|s| s.upload_ms),
+                xyz_ms: m(|s| s.xyz_ms),
+                triangles_ms: m(|s| s.triangles_ms),
+                compaction_ms: m(|s| s.compaction_ms),
+                download_ms: m(|s| s.download_ms),
+                resident_ms: m(|s| s.resident_ms),
+            },
+            end_to_end_ms: median(wall),
+            cpu_ms: median(cpu_ms),
+            device_bytes: gpu.device_bytes(),
+        });
+    }
+    Ok((name, rows))
+}
