@@ -14,35 +14,12 @@ __device__ __forceinline__ uint32_t point_id(const OramgFrameShape &s, uint32_t 
     return (d << (s.beam_bits + s.column_bits)) | ((c & ((1u << s.column_bits) - 1u)) << s.beam_bits) | b;
 }
 
-// counters: [0] missing, [1] out of range, [2] ranges over 20 bits,
-//           [3] triangles dropped by the discontinuity test.
-extern "C" __global__ void oramg_points_flag(const uint32_t *ranges, const uint8_t *keep,
-                                             OramgFrameShape s, uint32_t *flag, uint32_t *counters) {
-    uint32_t p = blockIdx.x * blockDim.x + threadIdx.x;
-    if (p >= s.points) return;
-    uint32_t r = ranges[p];
-    uint32_t f = 0;
-    if (r > RANGE_FIELD) atomicAdd(&counters[2], 1u);
-    if (keep[p] != 0) {
-        if (r == 0) {
-            atomicAdd(&counters[0], 1u);
-        } else if (r < s.min_range_mm || r > s.max_range_mm) {
-            atomicAdd(&counters[1], 1u);
-        } else {
-            f = 1;
-        }
-    }
-    flag[p] = f;
-}
-
-// Exclusive scan of `in` within blocks of ORAMG_BLOCK elements (Hillis–
-// Steele in shared memory); the block's total goes to block_sums.
-extern "C" __global__ void oramg_scan_block(const uint32_t *in, uint32_t *out, uint32_t *block_sums,
-                                            uint32_t n) {
+// Exclusive scan of one value per thread within the block (Hillis–Steele
+// in shared memory); returns this thread's exclusive prefix and writes the
+// block's total to block_sums.
+__device__ __forceinline__ uint32_t block_exclusive_scan(uint32_t v, uint32_t *block_sums) {
     __shared__ uint32_t buf[2][ORAMG_BLOCK];
     uint32_t t = threadIdx.x;
-    uint32_t i = blockIdx.x * ORAMG_BLOCK + t;
-    uint32_t v = i < n ? in[i] : 0u;
     int cur = 0;
     buf[0][t] = v;
     __syncthreads();
@@ -54,8 +31,44 @@ extern "C" __global__ void oramg_scan_block(const uint32_t *in, uint32_t *out, u
         __syncthreads();
     }
     uint32_t inclusive = buf[cur][t];
-    if (i < n) out[i] = inclusive - v;
     if (t == ORAMG_BLOCK - 1) block_sums[blockIdx.x] = inclusive;
+    return inclusive - v;
+}
+
+// counters: [0] missing, [1] out of range, [2] ranges over 20 bits,
+//           [3] triangles dropped by the discontinuity test.
+// Point flags (kept and valid range) and their block-level exclusive scan.
+extern "C" __global__ void oramg_points_flag(const uint32_t *ranges, const uint8_t *keep,
+                                             OramgFrameShape s, uint32_t *flag, uint32_t *offset,
+                                             uint32_t *block_sums, uint32_t *counters) {
+    uint32_t p = blockIdx.x * blockDim.x + threadIdx.x;
+    uint32_t f = 0;
+    if (p < s.points) {
+        uint32_t r = ranges[p];
+        if (r > RANGE_FIELD) atomicAdd(&counters[2], 1u);
+        if (keep[p] != 0) {
+            if (r == 0) {
+                atomicAdd(&counters[0], 1u);
+            } else if (r < s.min_range_mm || r > s.max_range_mm) {
+                atomicAdd(&counters[1], 1u);
+            } else {
+                f = 1;
+            }
+        }
+        flag[p] = f;
+    }
+    uint32_t e = block_exclusive_scan(f, block_sums);
+    if (p < s.points) offset[p] = e;
+}
+
+// Exclusive scan of `in` within blocks of ORAMG_BLOCK elements; the block's
+// total goes to block_sums (the upper levels of a scan).
+extern "C" __global__ void oramg_scan_block(const uint32_t *in, uint32_t *out, uint32_t *block_sums,
+                                            uint32_t n) {
+    uint32_t i = blockIdx.x * ORAMG_BLOCK + threadIdx.x;
+    uint32_t v = i < n ? in[i] : 0u;
+    uint32_t e = block_exclusive_scan(v, block_sums);
+    if (i < n) out[i] = e;
 }
 
 // Adds each block's offset (the exclusive scan of the block sums).
@@ -64,17 +77,19 @@ extern "C" __global__ void oramg_scan_add(uint32_t *out, const uint32_t *block_o
     if (i < n) out[i] += block_offsets[blockIdx.x];
 }
 
+// Vertices: the block-local offset plus the block's (scanned) offset.
 extern "C" __global__ void oramg_points_write(const uint32_t *ranges, const float *direction,
                                               const float *origin, const uint32_t *flag,
-                                              const uint32_t *offset, OramgFrameShape s,
-                                              uint32_t *vertex_of_point, float *vertices) {
+                                              const uint32_t *offset, const uint32_t *block_offsets,
+                                              OramgFrameShape s, uint32_t *vertex_of_point,
+                                              float *vertices) {
     uint32_t p = blockIdx.x * blockDim.x + threadIdx.x;
     if (p >= s.points) return;
     if (flag[p] == 0) {
         vertex_of_point[p] = ORAMG_NO_VERTEX;
         return;
     }
-    uint32_t v = offset[p];
+    uint32_t v = offset[p] + block_offsets[blockIdx.x];
     vertex_of_point[p] = v;
     float r = (float)ranges[p];  // exact: at most 20 bits
     for (int a = 0; a < 3; a++) {
@@ -121,15 +136,17 @@ __device__ __forceinline__ bool candidate(const OramgFrameShape &s, const uint8_
     return true;
 }
 
+// Triangle flags (candidate, three vertices, no discontinuity) and their
+// block-level exclusive scan.
 extern "C" __global__ void oramg_triangles_flag(const uint8_t *cells, const uint32_t *unshift,
                                                 const uint32_t *seams, const uint32_t *vertex_of_point,
                                                 const uint32_t *ranges, OramgFrameShape s,
-                                                uint32_t *flag, uint32_t *counters) {
+                                                uint32_t *flag, uint32_t *offset,
+                                                uint32_t *block_sums, uint32_t *counters) {
     uint32_t c = blockIdx.x * blockDim.x + threadIdx.x;
-    if (c >= s.candidates) return;
     uint32_t tri[3];
     uint32_t f = 0;
-    if (candidate(s, cells, unshift, seams, c, tri)) {
+    if (c < s.candidates && candidate(s, cells, unshift, seams, c, tri)) {
         if (vertex_of_point[tri[0]] != ORAMG_NO_VERTEX && vertex_of_point[tri[1]] != ORAMG_NO_VERTEX &&
             vertex_of_point[tri[2]] != ORAMG_NO_VERTEX) {
             if (discontinuous(ranges[tri[0]], ranges[tri[1]], ranges[tri[2]], s.max_range_ratio_permille)) {
@@ -139,17 +156,20 @@ extern "C" __global__ void oramg_triangles_flag(const uint8_t *cells, const uint
             }
         }
     }
-    flag[c] = f;
+    if (c < s.candidates) flag[c] = f;
+    uint32_t e = block_exclusive_scan(f, block_sums);
+    if (c < s.candidates) offset[c] = e;
 }
 
 extern "C" __global__ void oramg_triangles_write(const uint8_t *cells, const uint32_t *unshift,
                                                  const uint32_t *seams, const uint32_t *vertex_of_point,
                                                  const uint32_t *flag, const uint32_t *offset,
-                                                 OramgFrameShape s, uint32_t *triangles) {
+                                                 const uint32_t *block_offsets, OramgFrameShape s,
+                                                 uint32_t *triangles) {
     uint32_t c = blockIdx.x * blockDim.x + threadIdx.x;
     if (c >= s.candidates || flag[c] == 0) return;
     uint32_t tri[3];
     candidate(s, cells, unshift, seams, c, tri);
-    uint32_t o = offset[c];
+    uint32_t o = offset[c] + block_offsets[blockIdx.x];
     for (int k = 0; k < 3; k++) triangles[3 * o + k] = vertex_of_point[tri[k]];
 }

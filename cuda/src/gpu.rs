@@ -205,50 +205,51 @@ impl CudaExecutor {
             + self.seams.len() * 4
     }
 
-    fn scan(
-        &self,
-        input: &DeviceBuffer<u32>,
-        output: &DeviceBuffer<u32>,
-        scan: &Scan,
-    ) -> Result<(), CudaError> {
+    /// The upper levels of a scan whose level 0 (block-local offsets and
+    /// block sums) a fused kernel wrote: afterwards `levels[0].2` holds each
+    /// level-0 block's offset, which the write kernels add.
+    fn scan_upper(&self, scan: &Scan) -> Result<(), CudaError> {
         let module = &self.module;
         let stream = &self.stream;
-        let mut src = input.as_device_ptr();
-        let mut dst = output.as_device_ptr();
-        for (n, sums, _) in &scan.levels {
+        for k in 1..scan.levels.len() {
+            let (n, sums, _) = &scan.levels[k];
+            let (src, dst) = (&scan.levels[k - 1].1, &scan.levels[k - 1].2);
             let blocks = n.div_ceil(ORAMG_BLOCK);
-            // SAFETY: buffers hold n (and `blocks`) u32s, as the kernel reads.
+            // SAFETY: level k scans the n block sums of level k − 1 into
+            // that level's offsets; `sums` has one entry per block.
             unsafe {
                 launch!(module.oramg_scan_block<<<blocks, ORAMG_BLOCK, 0, stream>>>(
-                    src, dst, sums.as_device_ptr(), *n
+                    src.as_device_ptr(), dst.as_device_ptr(), sums.as_device_ptr(), *n
                 ))
                 .at("scan")?;
             }
-            src = sums.as_device_ptr();
-            dst = scan
-                .levels
-                .iter()
-                .find(|l| l.1.as_device_ptr() == sums.as_device_ptr())
-                .map(|l| l.2.as_device_ptr())
-                .unwrap_or(dst);
         }
-        // Add the block offsets back down the levels.
-        for k in (0..scan.levels.len().saturating_sub(1)).rev() {
-            let (n, _, _) = &scan.levels[k];
+        for k in (1..scan.levels.len().saturating_sub(1)).rev() {
+            let (n, _, offsets) = &scan.levels[k];
+            let target = &scan.levels[k - 1].2;
             let blocks = n.div_ceil(ORAMG_BLOCK);
-            let target = if k == 0 {
-                output.as_device_ptr()
-            } else {
-                scan.levels[k - 1].2.as_device_ptr()
-            };
-            let offsets = scan.levels[k].2.as_device_ptr();
             // SAFETY: `target` holds n u32s and `offsets` one per block.
             unsafe {
-                launch!(module.oramg_scan_add<<<blocks, ORAMG_BLOCK, 0, stream>>>(target, offsets, *n))
-                    .at("scan offsets")?;
+                launch!(module.oramg_scan_add<<<blocks, ORAMG_BLOCK, 0, stream>>>(
+                    target.as_device_ptr(), offsets.as_device_ptr(), *n
+                ))
+                .at("scan offsets")?;
             }
         }
         Ok(())
+    }
+
+    /// Elements flagged in a scan: the last level-0 block's offset plus its sum.
+    fn scan_total(scan: &Scan) -> Result<u32, CudaError> {
+        let (n, sums, offsets) = &scan.levels[0];
+        let last = (n.div_ceil(ORAMG_BLOCK) - 1) as usize;
+        let (mut o, mut t) = ([0u32], [0u32]);
+        offsets
+            .index(last)
+            .copy_to(&mut o[..])
+            .at("reading totals")?;
+        sums.index(last).copy_to(&mut t[..]).at("reading totals")?;
+        Ok(o[0] + t[0])
     }
 
     /// Meshes one frame of `ranges` (`[donut][column][beam]`, mm).
@@ -273,20 +274,22 @@ impl CudaExecutor {
         e1.record(stream).at("event")?;
         let blocks = |n: u32| n.div_ceil(ORAMG_BLOCK);
         // SAFETY: every buffer was sized from the plan for what the kernels
-        // index (points, candidates, kept vertices, max triangles).
+        // index (points, candidates, kept vertices, max triangles, blocks).
         unsafe {
             launch!(module.oramg_points_flag<<<blocks(p), ORAMG_BLOCK, 0, stream>>>(
                 self.ranges.as_device_ptr(), self.keep.as_device_ptr(), s,
-                self.point_flag.as_device_ptr(), self.counters.as_device_ptr()
+                self.point_flag.as_device_ptr(), self.point_offset.as_device_ptr(),
+                self.point_scan.levels[0].1.as_device_ptr(), self.counters.as_device_ptr()
             ))
             .at("point flags")?;
         }
-        self.scan(&self.point_flag, &self.point_offset, &self.point_scan)?;
+        self.scan_upper(&self.point_scan)?;
         // SAFETY: as above.
         unsafe {
             launch!(module.oramg_points_write<<<blocks(p), ORAMG_BLOCK, 0, stream>>>(
                 self.ranges.as_device_ptr(), self.direction.as_device_ptr(), self.origin.as_device_ptr(),
-                self.point_flag.as_device_ptr(), self.point_offset.as_device_ptr(), s,
+                self.point_flag.as_device_ptr(), self.point_offset.as_device_ptr(),
+                self.point_scan.levels[0].2.as_device_ptr(), s,
                 self.vertex_of_point.as_device_ptr(), self.vertices.as_device_ptr()
             ))
             .at("vertices")?;
@@ -297,38 +300,27 @@ impl CudaExecutor {
             launch!(module.oramg_triangles_flag<<<blocks(s.candidates), ORAMG_BLOCK, 0, stream>>>(
                 self.cells.as_device_ptr(), self.unshift.as_device_ptr(), self.seams.as_device_ptr(),
                 self.vertex_of_point.as_device_ptr(), self.ranges.as_device_ptr(), s,
-                self.tri_flag.as_device_ptr(), self.counters.as_device_ptr()
+                self.tri_flag.as_device_ptr(), self.tri_offset.as_device_ptr(),
+                self.tri_scan.levels[0].1.as_device_ptr(), self.counters.as_device_ptr()
             ))
             .at("triangle flags")?;
         }
         e3.record(stream).at("event")?;
-        self.scan(&self.tri_flag, &self.tri_offset, &self.tri_scan)?;
+        self.scan_upper(&self.tri_scan)?;
         // SAFETY: as above.
         unsafe {
             launch!(module.oramg_triangles_write<<<blocks(s.candidates), ORAMG_BLOCK, 0, stream>>>(
                 self.cells.as_device_ptr(), self.unshift.as_device_ptr(), self.seams.as_device_ptr(),
                 self.vertex_of_point.as_device_ptr(), self.tri_flag.as_device_ptr(),
-                self.tri_offset.as_device_ptr(), s, self.triangles.as_device_ptr()
+                self.tri_offset.as_device_ptr(), self.tri_scan.levels[0].2.as_device_ptr(), s,
+                self.triangles.as_device_ptr()
             ))
             .at("triangles")?;
         }
         e4.record(stream).at("event")?;
         stream.synchronize().at("running the kernels")?;
-        // Totals: last offset + last flag.
-        let last = |offset: &DeviceBuffer<u32>,
-                    flag: &DeviceBuffer<u32>,
-                    n: usize|
-         -> Result<u32, CudaError> {
-            let (mut o, mut f) = ([0u32], [0u32]);
-            offset
-                .index(n - 1)
-                .copy_to(&mut o[..])
-                .at("reading totals")?;
-            flag.index(n - 1).copy_to(&mut f[..]).at("reading totals")?;
-            Ok(o[0] + f[0])
-        };
-        let nv = last(&self.point_offset, &self.point_flag, p as usize)? as usize;
-        let nt = last(&self.tri_offset, &self.tri_flag, s.candidates as usize)? as usize;
+        let nv = Self::scan_total(&self.point_scan)? as usize;
+        let nt = Self::scan_total(&self.tri_scan)? as usize;
         let mut counters = [0u32; 4];
         self.counters
             .copy_to(&mut counters[..])
