@@ -6,7 +6,7 @@ use std::fmt;
 use cust::context::legacy::{Context, ContextFlags};
 use cust::device::Device;
 use cust::event::{Event, EventFlags};
-use cust::memory::{CopyDestination, DeviceBuffer, DeviceCopy};
+use cust::memory::{AsyncCopyDestination, CopyDestination, DeviceBuffer, DeviceCopy, LockedBuffer};
 use cust::module::Module;
 use cust::stream::{Stream, StreamFlags};
 use cust::{launch, CudaFlags};
@@ -131,6 +131,10 @@ pub struct CudaExecutor {
     counters: DeviceBuffer<u32>,
     point_scan: Scan,
     tri_scan: Scan,
+    host_ranges: LockedBuffer<u32>,
+    host_vertices: LockedBuffer<f32>,
+    host_triangles: LockedBuffer<u32>,
+    host_small: LockedBuffer<u32>,
     device_name: String,
     // Last: fields drop in order, and everything above lives in this context.
     _context: Context,
@@ -182,6 +186,18 @@ impl CudaExecutor {
             counters: DeviceBuffer::zeroed(4).at("allocating counters")?,
             point_scan: Scan::new(shape.points)?,
             tri_scan: Scan::new(shape.candidates)?,
+            host_ranges: LockedBuffer::new(&0u32, p).at("pinning host ranges")?,
+            host_vertices: LockedBuffer::new(
+                &0f32,
+                3 * (plan.header.points_kept() as usize).max(1),
+            )
+            .at("pinning host vertices")?,
+            host_triangles: LockedBuffer::new(
+                &0u32,
+                3 * (plan.header.max_triangles() as usize).max(1),
+            )
+            .at("pinning host triangles")?,
+            host_small: LockedBuffer::new(&0u32, 8).at("pinning host counters")?,
             module,
             stream,
             _context: context,
@@ -239,17 +255,28 @@ impl CudaExecutor {
         Ok(())
     }
 
-    /// Elements flagged in a scan: the last level-0 block's offset plus its sum.
-    fn scan_total(scan: &Scan) -> Result<u32, CudaError> {
+    /// Queues copies of the last level-0 block's offset and sum (whose
+    /// total is the scan's count) into `host_small[at..at + 2]`.
+    fn queue_total(&mut self, tri: bool, at: usize) -> Result<(), CudaError> {
+        let scan = if tri {
+            &self.tri_scan
+        } else {
+            &self.point_scan
+        };
         let (n, sums, offsets) = &scan.levels[0];
         let last = (n.div_ceil(ORAMG_BLOCK) - 1) as usize;
-        let (mut o, mut t) = ([0u32], [0u32]);
-        offsets
-            .index(last)
-            .copy_to(&mut o[..])
-            .at("reading totals")?;
-        sums.index(last).copy_to(&mut t[..]).at("reading totals")?;
-        Ok(o[0] + t[0])
+        // SAFETY: host_small is pinned and outlives the copies (the stream
+        // is synchronised before it is read).
+        unsafe {
+            offsets
+                .index(last..last + 1)
+                .async_copy_to(&mut self.host_small[at..at + 1], &self.stream)
+                .at("reading totals")?;
+            sums.index(last..last + 1)
+                .async_copy_to(&mut self.host_small[at + 1..at + 2], &self.stream)
+                .at("reading totals")?;
+        }
+        Ok(())
     }
 
     /// Meshes one frame of `ranges` (`[donut][column][beam]`, mm).
@@ -266,8 +293,14 @@ impl CudaExecutor {
         let (e0, e1, e2, e3, e4, e5) = (ev()?, ev()?, ev()?, ev()?, ev()?, ev()?);
         let stream = &self.stream;
         let module = &self.module;
+        self.host_ranges.copy_from_slice(ranges);
         e0.record(stream).at("event")?;
-        self.ranges.copy_from(ranges).at("uploading ranges")?;
+        // SAFETY: pinned source, unchanged until the stream synchronises.
+        unsafe {
+            self.ranges
+                .async_copy_from(&*self.host_ranges, stream)
+                .at("uploading ranges")?;
+        }
         self.counters
             .copy_from(&[0u32; 4][..])
             .at("clearing counters")?;
@@ -318,35 +351,41 @@ impl CudaExecutor {
             .at("triangles")?;
         }
         e4.record(stream).at("event")?;
-        stream.synchronize().at("running the kernels")?;
-        let nv = Self::scan_total(&self.point_scan)? as usize;
-        let nt = Self::scan_total(&self.tri_scan)? as usize;
-        let mut counters = [0u32; 4];
-        self.counters
-            .copy_to(&mut counters[..])
-            .at("reading counters")?;
+        self.queue_total(false, 0)?;
+        self.queue_total(true, 2)?;
+        // SAFETY: pinned destination, read after the synchronisation below.
+        unsafe {
+            self.counters
+                .async_copy_to(&mut self.host_small[4..8], &self.stream)
+                .at("reading counters")?;
+        }
+        self.stream.synchronize().at("running the kernels")?;
+        let small: Vec<u32> = self.host_small.to_vec();
+        let nv = (small[0] + small[1]) as usize;
+        let nt = (small[2] + small[3]) as usize;
+        let counters = [small[4], small[5], small[6], small[7]];
+        let stream = &self.stream;
         if counters[2] > 0 {
             return Err(CudaError {
                 step: "checking ranges (a range exceeds 20 bits)",
                 error: cust::error::CudaError::InvalidValue,
             });
         }
-        let mut v = vec![0f32; 3 * nv];
-        let mut t = vec![0u32; 3 * nt];
-        if nv > 0 {
+        // SAFETY: pinned destinations, read after the stream synchronises.
+        unsafe {
             self.vertices
                 .index(..3 * nv)
-                .copy_to(&mut v[..])
+                .async_copy_to(&mut self.host_vertices[..3 * nv], stream)
                 .at("downloading vertices")?;
-        }
-        if nt > 0 {
             self.triangles
                 .index(..3 * nt)
-                .copy_to(&mut t[..])
+                .async_copy_to(&mut self.host_triangles[..3 * nt], stream)
                 .at("downloading triangles")?;
         }
         e5.record(stream).at("event")?;
         e5.synchronize().at("event")?;
+        let v = &self.host_vertices[..3 * nv];
+        let t = &self.host_triangles[..3 * nt];
         let ms = |a: &Event, b: &Event| b.elapsed_time_f32(a).unwrap_or(0.0);
         let times = DeviceTimes {
             upload_ms: ms(&e0, &e1),
