@@ -6,21 +6,9 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use oramg_core::plan::{build_plan, PlanSizes, PlanStorage};
-use oramg_core::rig::Rig;
+use oramg_core::rig::{Rig, THESIS_CONFIGS as CONFIGS};
 use oramg_core::sphere::synthetic_sphere_ranges;
 use oramg_cpu_ref::{Executor, OwnedPlan};
-
-const CONFIGS: [(u32, u32); 9] = [
-    (16, 1024),
-    (16, 2048),
-    (16, 4096),
-    (32, 1024),
-    (32, 2048),
-    (32, 4096),
-    (64, 1024),
-    (64, 2048),
-    (64, 4096),
-];
 
 fn plan_coarse(c: &mut Criterion) {
     let mut g = c.benchmark_group("plan_coarse");

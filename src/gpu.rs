@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use oramg_core::rig::Rig;
+pub use oramg_core::rig::THESIS_CONFIGS;
 use oramg_core::sphere::synthetic_sphere_ranges;
 use oramg_cpu_ref::{Executor, OwnedPlan};
 use oramg_cuda::{CudaExecutor, DeviceTimes};
@@ -99,19 +100,6 @@ pub fn verify_frame(case: &str, rig: &Rig, ranges: &[u32]) -> Verdict {
         },
     }
 }
-
-/// The nine thesis configurations, beams-major.
-pub const THESIS_CONFIGS: [(u32, u32); 9] = [
-    (16, 1024),
-    (16, 2048),
-    (16, 4096),
-    (32, 1024),
-    (32, 2048),
-    (32, 4096),
-    (64, 1024),
-    (64, 2048),
-    (64, 4096),
-];
 
 /// Thesis Table 7 total times on the RTX 2070, ms, beams-major (64×4096
 /// from the text: 21.7 ms).

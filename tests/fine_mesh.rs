@@ -6,11 +6,12 @@
 
 mod common;
 
-use common::{ouster_data_dir, THESIS_CONFIGS};
+use common::ouster_data_dir;
 use oramg::pipeline::{run_sphere, MeshRun};
 use oramg::rigfile::beam_angles_from_json;
 use oramg::rigs::{random_rig, Rng};
 use oramg_core::rig::Rig;
+use oramg_core::rig::THESIS_CONFIGS;
 
 const FOUR_PI: f64 = 4.0 * std::f64::consts::PI;
 

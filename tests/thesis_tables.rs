@@ -9,9 +9,9 @@
 
 mod common;
 
-use common::THESIS_CONFIGS;
 use oramg::pipeline::run_sphere;
 use oramg_core::rig::Rig;
+use oramg_core::rig::THESIS_CONFIGS;
 
 /// Thesis Table 4, points removed, by (beams, columns).
 const TABLE4_REMOVED: [((u32, u32), u32); 9] = [

@@ -394,38 +394,17 @@ impl<'a> DonutAssembler<'a> {
         channel_offset: usize,
         channel_stride: usize,
     ) -> Result<Self, AssemblerError> {
-        if !matches!(pixels, 16 | 32 | 64 | 128) {
-            return Err(AssemblerError::Format(
-                PacketError::UnsupportedPixelsPerColumn { pixels },
-            ));
-        }
-        let n = columns as usize * beams as usize;
-        if beams == 0
-            || columns == 0
-            || ranges.len() != n
-            || reflectivity.len() != n
-            || received.len() != (columns as usize).div_ceil(32)
-        {
-            return Err(AssemblerError::BufferLength);
-        }
-        if channel_stride == 0 || channel_offset + channel_stride * (beams as usize - 1) >= pixels {
-            return Err(AssemblerError::ChannelMap);
-        }
-        let mut a = DonutAssembler {
+        let mut a = Self::resume(
             ranges,
             reflectivity,
             received,
             columns,
             beams,
             pixels,
-            profile: Profile::Legacy,
             channel_offset,
             channel_stride,
-            frame: None,
-            last_column: None,
-            columns_in_frame: 0,
-            stats: AssemblerStats::default(),
-        };
+            AssemblerState::default(),
+        )?;
         a.clear();
         Ok(a)
     }
@@ -452,8 +431,6 @@ impl<'a> DonutAssembler<'a> {
         channel_stride: usize,
         state: AssemblerState,
     ) -> Result<Self, AssemblerError> {
-        // Validate through `new` on empty copies of the shapes, then rebuild
-        // without clearing.
         if !matches!(pixels, 16 | 32 | 64 | 128) {
             return Err(AssemblerError::Format(
                 PacketError::UnsupportedPixelsPerColumn { pixels },

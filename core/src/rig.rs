@@ -34,6 +34,19 @@ pub const THESIS_ELEVATIONS_16_DEG: [f64; 16] = [
 pub const THESIS_MOTOR_STEP_DEG: f64 = 33.537;
 /// The thesis's donut count.
 pub const THESIS_DONUTS: u32 = 6;
+/// The nine (beams, columns) configurations of the thesis's Table 7, in its
+/// beams-major order.
+pub const THESIS_CONFIGS: [(u32, u32); 9] = [
+    (16, 1024),
+    (16, 2048),
+    (16, 4096),
+    (32, 1024),
+    (32, 2048),
+    (32, 4096),
+    (64, 1024),
+    (64, 2048),
+    (64, 4096),
+];
 
 /// Rotation from the sensor frame into the motor frame, row-major.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -3,19 +3,6 @@
 
 use std::path::PathBuf;
 
-/// The nine thesis configurations, beams-major (the order of thesis Table 7).
-pub const THESIS_CONFIGS: [(u32, u32); 9] = [
-    (16, 1024),
-    (16, 2048),
-    (16, 4096),
-    (32, 1024),
-    (32, 2048),
-    (32, 4096),
-    (64, 1024),
-    (64, 2048),
-    (64, 4096),
-];
-
 /// Folder of the shared Ouster recordings: `$ORAMG_DATA_DIR/ouster` or
 /// `../shared/data/ouster` beside the repository. Panics with a plain
 /// message when absent: these tests never skip silently.
