@@ -8,7 +8,7 @@ use oramg_core::rig::Rig;
 
 use crate::gallery::{self, GalleryConfig};
 use crate::mesh::MeshIndex;
-use crate::pipeline::{run_rig, MeshRun, PipelineError};
+use crate::pipeline::{run_rig_on, Backend, MeshRun, PipelineError};
 
 /// Bound of the depth-discontinuity check, as a fraction of a triangle's
 /// smallest corner range: a triangle that passes the rig's range-ratio test
@@ -91,11 +91,15 @@ fn ms(t: Instant) -> f64 {
 
 /// Runs the whole demo on [`demo_rig`].
 pub fn run_demo(config: &GalleryConfig) -> Result<DemoRun, PipelineError> {
-    run_demo_on(demo_rig(), config)
+    run_demo_on(demo_rig(), config, Backend::Cpu)
 }
 
-/// Runs the whole demo on another rig.
-pub fn run_demo_on(rig: Rig, config: &GalleryConfig) -> Result<DemoRun, PipelineError> {
+/// Runs the whole demo on another rig and meshes on `backend`.
+pub fn run_demo_on(
+    rig: Rig,
+    config: &GalleryConfig,
+    backend: Backend,
+) -> Result<DemoRun, PipelineError> {
     let mut times = DemoTimes::default();
     let t = Instant::now();
     let scan = gallery::scan(&rig, config).map_err(|e| PipelineError::Plan(e.into()))?;
@@ -150,7 +154,7 @@ pub fn run_demo_on(rig: Rig, config: &GalleryConfig) -> Result<DemoRun, Pipeline
     }
     times.assemble_ms = ms(t);
 
-    let mesh = run_rig(&rig, &ranges)?;
+    let mesh = run_rig_on(&rig, &ranges, backend)?;
     let t = Instant::now();
     let truth = compare(&mesh, config, edge_bound_per_range(&rig));
     times.compare_ms = ms(t);

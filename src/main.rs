@@ -10,7 +10,7 @@ use oramg::json::ObjectWriter;
 use oramg::mesh::mesh_stats;
 use oramg::ouster::SensorInfo;
 use oramg::pcap::read_udp;
-use oramg::pipeline::{run_rig, run_sphere};
+use oramg::pipeline::{run_rig_on, run_sphere_on, Backend};
 use oramg::ply::{read_ply, write_ply, PlyFormat, VertexExtras};
 use oramg::rigfile::beam_angles_from_json;
 use oramg::scan::frames_from_datagrams;
@@ -20,20 +20,20 @@ const USAGE: &str = "\
 oramg — overlap removal and mesh generation for a motor-turned 360° LiDAR
 
 USAGE:
-  oramg demo [-o FILE.ply] [--json] [--noise-mm F] [--seed N]
+  oramg demo [-o FILE.ply] [--json] [--noise-mm F] [--seed N] [--backend B]
       Simulates an underground gallery scanned by the thesis rig (OS1-16,
       1024 columns, 6 donuts), encodes it as legacy Ouster packets, meshes it
       and compares the mesh with the ground truth. Writes gallery.ply.
   oramg sphere [--beams N] [--columns N] [--donuts N] [--step-deg F]
                [--elevations thesis|FILE.json] [--radius-mm F]
-               [-o FILE.ply] [--ascii] [--json]
+               [-o FILE.ply] [--ascii] [--json] [--backend B]
       Builds the plan of the thesis rig, meshes its synthetic sphere and writes
       the mesh (default sphere.ply). Defaults: 16 beams, 1024 columns,
       6 donuts, 33.537° motor step, thesis elevations, radius 1000 mm.
   oramg mesh --metadata M.json --pcap F.pcap [--donuts N]
              [--step-deg F | --motor-deg a,b,…] [-o FILE.ply] [--ascii]
              [--json] [--vertex-ids] [--max-range-ratio F]
-             [--min-range-mm N] [--max-range-mm N]
+             [--min-range-mm N] [--max-range-mm N] [--backend B]
       Meshes an Ouster recording: consecutive complete frames become donuts
       at the motor angles (default: every complete frame, 33.537° apart).
       Writes reflectivity per vertex, and donut/column/beam with --vertex-ids.
@@ -47,6 +47,8 @@ USAGE:
       Times the nine thesis configurations per stage.
   oramg stats FILE.ply [--json]
       Prints mesh statistics of a PLY file.
+  --backend cpu|cuda|auto   Where frames are meshed (default cpu; auto falls
+                            back to the CPU and says so).
   oramg help | --help       This text.
   oramg --version           The version.
 ";
@@ -115,6 +117,7 @@ struct SphereOptions {
     output: PathBuf,
     format: PlyFormat,
     json: bool,
+    backend: Backend,
 }
 
 fn parse_sphere(args: &mut Args) -> CliResult<SphereOptions> {
@@ -128,6 +131,7 @@ fn parse_sphere(args: &mut Args) -> CliResult<SphereOptions> {
         output: PathBuf::from("sphere.ply"),
         format: PlyFormat::BinaryLittleEndian,
         json: false,
+        backend: Backend::Cpu,
     };
     while let Some(flag) = args.next() {
         match flag.as_str() {
@@ -143,6 +147,7 @@ fn parse_sphere(args: &mut Args) -> CliResult<SphereOptions> {
             "-o" | "--output" => o.output = PathBuf::from(args.value(&flag)?),
             "--ascii" => o.format = PlyFormat::Ascii,
             "--json" => o.json = true,
+            "--backend" => o.backend = parse_backend(args)?,
             other => return usage(format!("sphere: unknown argument '{other}'")),
         }
     }
@@ -176,10 +181,15 @@ fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
     Ok(rig)
 }
 
+fn parse_backend(args: &mut Args) -> CliResult<Backend> {
+    let v = args.value("--backend")?;
+    v.parse().map_err(CliError::Usage)
+}
+
 fn cmd_sphere(args: &mut Args) -> CliResult<()> {
     let o = parse_sphere(args)?;
     let rig = sphere_rig(&o)?;
-    let run = run_sphere(&rig, o.radius_mm).map_err(failed)?;
+    let run = run_sphere_on(&rig, o.radius_mm, o.backend).map_err(failed)?;
     let t = Instant::now();
     let file = File::create(&o.output)
         .map_err(|e| failed(format!("cannot create {}: {e}", o.output.display())))?;
@@ -207,7 +217,8 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
             .num("stats", tm.stats_ms)
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
-        w.int("beams", i64::from(rig.beams))
+        w.str("backend", run.backend)
+            .int("beams", i64::from(rig.beams))
             .int("columns", i64::from(rig.columns))
             .int("donuts", i64::from(rig.donuts()))
             .num("step_deg", o.step_deg)
@@ -277,6 +288,7 @@ struct MeshOptions {
     max_range_ratio: Option<f64>,
     min_range_mm: Option<u32>,
     max_range_mm: Option<u32>,
+    backend: Backend,
 }
 
 fn parse_mesh(args: &mut Args) -> CliResult<MeshOptions> {
@@ -294,6 +306,7 @@ fn parse_mesh(args: &mut Args) -> CliResult<MeshOptions> {
         max_range_ratio: None,
         min_range_mm: None,
         max_range_mm: None,
+        backend: Backend::Cpu,
     };
     while let Some(flag) = args.next() {
         match flag.as_str() {
@@ -316,6 +329,7 @@ fn parse_mesh(args: &mut Args) -> CliResult<MeshOptions> {
             "--max-range-ratio" => o.max_range_ratio = Some(args.parsed(&flag)?),
             "--min-range-mm" => o.min_range_mm = Some(args.parsed(&flag)?),
             "--max-range-mm" => o.max_range_mm = Some(args.parsed(&flag)?),
+            "--backend" => o.backend = parse_backend(args)?,
             other => return usage(format!("mesh: unknown argument '{other}'")),
         }
     }
@@ -395,7 +409,7 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
         ranges.extend_from_slice(&f.ranges);
         reflectivity.extend_from_slice(&f.reflectivity);
     }
-    let run = run_rig(&rig, &ranges).map_err(failed)?;
+    let run = run_rig_on(&rig, &ranges, o.backend).map_err(failed)?;
     let shape = run.plan.header().shape();
     let vertices = run.executor.vertices();
     let mut vertex_reflectivity = vec![0u16; vertices.len()];
@@ -440,7 +454,8 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
             .num("stats", run.times.stats_ms)
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
-        w.str("sensor", info.prod_line.as_deref().unwrap_or("unknown"))
+        w.str("backend", run.backend)
+            .str("sensor", info.prod_line.as_deref().unwrap_or("unknown"))
             .int("beams", i64::from(rig.beams))
             .int("columns", i64::from(rig.columns))
             .int("donuts", i64::from(rig.donuts()))
@@ -526,10 +541,12 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
     let mut config = oramg::gallery::GalleryConfig::default();
     let mut output = PathBuf::from("gallery.ply");
     let mut json = false;
+    let mut backend = Backend::Cpu;
     while let Some(flag) = args.next() {
         match flag.as_str() {
             "-o" | "--output" => output = PathBuf::from(args.value(&flag)?),
             "--json" => json = true,
+            "--backend" => backend = parse_backend(args)?,
             "--noise-mm" => config.noise_mm = args.parsed(&flag)?,
             "--seed" => config.seed = args.parsed(&flag)?,
             other => return usage(format!("demo: unknown argument '{other}'")),
@@ -541,7 +558,8 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
     if !json {
         eprintln!("simulating the gallery (6 donuts × 16 beams × 1024 columns) …");
     }
-    let run = oramg::demo::run_demo(&config).map_err(failed)?;
+    let run =
+        oramg::demo::run_demo_on(oramg::demo::demo_rig(), &config, backend).map_err(failed)?;
     let t = Instant::now();
     let file = File::create(&output)
         .map_err(|e| failed(format!("cannot create {}: {e}", output.display())))?;
@@ -573,7 +591,8 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
             .num("compare", tm.compare_ms)
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
-        w.num("noise_mm", config.noise_mm)
+        w.str("backend", run.mesh.backend)
+            .num("noise_mm", config.noise_mm)
             .int("packets", run.packets as i64)
             .int("columns_placed", i64::from(run.assembler.columns_placed))
             .int("wet_rays", i64::from(run.wet_rays))

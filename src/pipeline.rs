@@ -38,6 +38,8 @@ pub enum PipelineError {
     Execute(ExecuteError),
     /// The mesh is inconsistent (a bug if it happens).
     Mesh(MeshError),
+    /// The requested backend failed or is not built in.
+    Backend(String),
 }
 
 impl std::fmt::Display for PipelineError {
@@ -47,19 +49,66 @@ impl std::fmt::Display for PipelineError {
             PipelineError::Sphere(e) => e.fmt(f),
             PipelineError::Execute(e) => e.fmt(f),
             PipelineError::Mesh(e) => e.fmt(f),
+            PipelineError::Backend(e) => f.write_str(e),
         }
     }
 }
 
 impl std::error::Error for PipelineError {}
 
+/// Which backend meshes a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// The scalar CPU reference.
+    Cpu,
+    /// The CUDA backend; an error if it is not available.
+    Cuda,
+    /// CUDA if available, else the CPU (and a note on stderr saying so).
+    Auto,
+}
+
+impl std::str::FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "cpu" => Ok(Backend::Cpu),
+            "cuda" => Ok(Backend::Cuda),
+            "auto" => Ok(Backend::Auto),
+            other => Err(format!("backend must be cpu, cuda or auto, not '{other}'")),
+        }
+    }
+}
+
+/// A frame's mesh, whichever backend made it.
+#[derive(Clone, Debug, Default)]
+pub struct FrameMesh {
+    vertices: Vec<[f32; 3]>,
+    triangles: Vec<[u32; 3]>,
+    vertex_of_point: Vec<u32>,
+}
+
+impl FrameMesh {
+    /// Vertices, in point-id order.
+    pub fn vertices(&self) -> &[[f32; 3]] {
+        &self.vertices
+    }
+    /// Triangles (coarse first, then seams).
+    pub fn triangles_out(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+    /// The vertex index of every point (`NO_VERTEX` for none).
+    pub fn vertex_of_point(&self) -> &[u32] {
+        &self.vertex_of_point
+    }
+}
+
 /// Result of meshing one frame.
 #[derive(Debug)]
 pub struct MeshRun {
     /// The compiled plan.
     pub plan: OwnedPlan,
-    /// The executor holding the mesh.
-    pub executor: Executor,
+    /// The mesh.
+    pub executor: FrameMesh,
     /// Per-stage counts of the frame.
     pub counts: FrameCounts,
     /// Statistics of the mesh.
@@ -70,14 +119,25 @@ pub struct MeshRun {
     /// their corners: `[1, 2, 3]` (thesis terms: two-donut fills and
     /// tripivots have 2, three-donut fills 3).
     pub seams_by_donuts: [usize; 3],
+    /// The backend that made the mesh: `"cpu"` or `"cuda"`.
+    pub backend: &'static str,
 }
 
 fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1e3
 }
 
-/// Meshes the synthetic sphere of `radius_mm` scanned by `rig`.
+/// Meshes the synthetic sphere of `radius_mm` scanned by `rig` on the CPU.
 pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<MeshRun, PipelineError> {
+    run_sphere_on(rig, radius_mm, Backend::Cpu)
+}
+
+/// Meshes the synthetic sphere on `backend`.
+pub fn run_sphere_on(
+    rig: &Rig,
+    radius_mm: f64,
+    backend: Backend,
+) -> Result<MeshRun, PipelineError> {
     let t = Instant::now();
     let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
     let plan_ms = ms(t);
@@ -86,25 +146,32 @@ pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<MeshRun, PipelineError> {
     let mut ranges = vec![0u32; plan.header().shape().points() as usize];
     synthetic_sphere_ranges(rig, radius_mm, &mut ranges).map_err(PipelineError::Sphere)?;
     let sphere_ms = ms(t);
-    let mut run = run_frame(plan, &ranges)?;
+    let mut run = run_frame(plan, &ranges, backend)?;
     run.times.plan_ms = plan_ms;
     run.times.sphere_ms = sphere_ms;
     Ok(run)
 }
 
-/// Builds the plan of `rig` and meshes one frame of `ranges` with it.
+/// Builds the plan of `rig` and meshes one frame of `ranges` on the CPU.
 pub fn run_rig(rig: &Rig, ranges: &[u32]) -> Result<MeshRun, PipelineError> {
+    run_rig_on(rig, ranges, Backend::Cpu)
+}
+
+/// Builds the plan of `rig` and meshes one frame of `ranges` on `backend`.
+pub fn run_rig_on(rig: &Rig, ranges: &[u32], backend: Backend) -> Result<MeshRun, PipelineError> {
     let t = Instant::now();
     let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
     let plan_ms = ms(t);
-    let mut run = run_frame(plan, ranges)?;
+    let mut run = run_frame(plan, ranges, backend)?;
     run.times.plan_ms = plan_ms;
     Ok(run)
 }
 
-/// Meshes one frame of `ranges` with a built plan.
-pub fn run_frame(plan: OwnedPlan, ranges: &[u32]) -> Result<MeshRun, PipelineError> {
-    let mut times = StageTimes::default();
+fn cpu_frame(
+    plan: &OwnedPlan,
+    ranges: &[u32],
+    times: &mut StageTimes,
+) -> Result<(FrameMesh, FrameCounts), PipelineError> {
     let view = plan.view();
     let mut executor = Executor::new(plan.header());
     let t = Instant::now();
@@ -117,28 +184,125 @@ pub fn run_frame(plan: OwnedPlan, ranges: &[u32]) -> Result<MeshRun, PipelineErr
         .triangles(&view, ranges)
         .map_err(PipelineError::Execute)?;
     times.triangles_ms = ms(t);
+    Ok((
+        FrameMesh {
+            vertices: executor.vertices().to_vec(),
+            triangles: executor.triangles_out().to_vec(),
+            vertex_of_point: executor.vertex_of_point().to_vec(),
+        },
+        counts,
+    ))
+}
 
+#[cfg(feature = "cuda")]
+fn gpu_frame(
+    plan: &OwnedPlan,
+    ranges: &[u32],
+    times: &mut StageTimes,
+) -> Result<(FrameMesh, FrameCounts), String> {
+    use oramg_core::frame::{classify_range, RangeClass};
+    let view = plan.view();
+    let h = plan.header();
+    let mut gpu = oramg_cuda::CudaExecutor::new(&view).map_err(|e| e.to_string())?;
+    let g = gpu.execute(ranges).map_err(|e| e.to_string())?;
+    times.points_ms = f64::from(g.times.xyz_ms);
+    times.triangles_ms = f64::from(g.times.triangles_ms + g.times.compaction_ms);
+    // The point → vertex map, as the kernels numbered the vertices.
+    let mut next = 0u32;
+    let vertex_of_point = ranges
+        .iter()
+        .zip(view.keep)
+        .map(|(&r, &k)| {
+            let valid = k != 0
+                && classify_range(r, h.min_range_mm(), h.max_range_mm()) == RangeClass::Valid;
+            if valid {
+                next += 1;
+                next - 1
+            } else {
+                oramg_core::plan::NO_VERTEX
+            }
+        })
+        .collect();
+    let total = g.triangles.len() as u32;
+    let counts = FrameCounts {
+        points_total: h.shape().points(),
+        points_removed: h.points_removed(),
+        points_missing: g.points_missing,
+        points_out_of_range: g.points_out_of_range,
+        vertices: g.vertices.len() as u32,
+        coarse_candidates: h.coarse_candidates(),
+        triangles_coarse: g.triangles_coarse,
+        seam_candidates: h.seam_candidates(),
+        triangles_seam: total - g.triangles_coarse,
+        triangles_dropped_missing_vertex: h.max_triangles()
+            - total
+            - g.triangles_dropped_discontinuity,
+        triangles_dropped_discontinuity: g.triangles_dropped_discontinuity,
+    };
+    Ok((
+        FrameMesh {
+            vertices: g.vertices,
+            triangles: g.triangles,
+            vertex_of_point,
+        },
+        counts,
+    ))
+}
+
+#[cfg(not(feature = "cuda"))]
+fn gpu_frame(
+    _plan: &OwnedPlan,
+    _ranges: &[u32],
+    _times: &mut StageTimes,
+) -> Result<(FrameMesh, FrameCounts), String> {
+    Err("this oramg was built without the CUDA backend (rebuild with --features cuda)".into())
+}
+
+/// Meshes one frame of `ranges` with a built plan on `backend`.
+pub fn run_frame(
+    plan: OwnedPlan,
+    ranges: &[u32],
+    backend: Backend,
+) -> Result<MeshRun, PipelineError> {
+    let mut times = StageTimes::default();
+    let (mesh, counts, used) = match backend {
+        Backend::Cpu => {
+            let (m, c) = cpu_frame(&plan, ranges, &mut times)?;
+            (m, c, "cpu")
+        }
+        Backend::Cuda => {
+            let (m, c) = gpu_frame(&plan, ranges, &mut times).map_err(PipelineError::Backend)?;
+            (m, c, "cuda")
+        }
+        Backend::Auto => match gpu_frame(&plan, ranges, &mut times) {
+            Ok((m, c)) => (m, c, "cuda"),
+            Err(e) => {
+                eprintln!("oramg: CUDA is not available ({e}); running on the CPU");
+                let (m, c) = cpu_frame(&plan, ranges, &mut times)?;
+                (m, c, "cpu")
+            }
+        },
+    };
     let t = Instant::now();
     let first_seam = counts.triangles_coarse as usize;
-    let stats = mesh_stats(executor.vertices(), executor.triangles_out())
+    let stats = mesh_stats(mesh.vertices(), mesh.triangles_out())
         .map_err(PipelineError::Mesh)?
-        .with_kinds(executor.vertices(), executor.triangles_out(), |k| {
-            k >= first_seam
-        });
+        .with_kinds(mesh.vertices(), mesh.triangles_out(), |k| k >= first_seam);
     times.stats_ms = ms(t);
     let shape = plan.header().shape();
     let mut seams_by_donuts = [0usize; 3];
-    for tri in view.seam_triangles {
+    for tri in plan.view().seam_triangles {
         let [a, b, c] = tri.map(|v| shape.donut_of(v));
         let distinct = 1 + usize::from(b != a) + usize::from(c != a && c != b);
         seams_by_donuts[distinct - 1] += 1;
     }
     Ok(MeshRun {
         plan,
-        executor,
+        executor: mesh,
         counts,
         stats,
         times,
         seams_by_donuts,
+        backend: used,
     })
 }

@@ -64,7 +64,12 @@ fn gallery_mesh_matches_the_ground_truth() {
 fn without_the_discontinuity_test_triangles_cross_occlusions() {
     let mut rig = oramg::demo::demo_rig();
     rig.max_range_ratio_permille = 0;
-    let run = oramg::demo::run_demo_on(rig, &GalleryConfig::default()).unwrap();
+    let run = oramg::demo::run_demo_on(
+        rig,
+        &GalleryConfig::default(),
+        oramg::pipeline::Backend::Cpu,
+    )
+    .unwrap();
     assert_eq!(run.mesh.counts.triangles_dropped_discontinuity, 0);
     // The same bound as with the test on (ratio 1.5, seam limit 12°).
     let bound = oramg::demo::edge_bound_per_range(&oramg::demo::demo_rig());

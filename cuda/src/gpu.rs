@@ -77,6 +77,8 @@ pub struct GpuFrame {
     pub points_out_of_range: u32,
     /// Triangles dropped by the depth-discontinuity test.
     pub triangles_dropped_discontinuity: u32,
+    /// Coarse triangles (they come first; the rest are seam triangles).
+    pub triangles_coarse: u32,
     /// Device times.
     pub times: DeviceTimes,
 }
@@ -197,7 +199,7 @@ impl CudaExecutor {
                 3 * (plan.header.max_triangles() as usize).max(1),
             )
             .at("pinning host triangles")?,
-            host_small: LockedBuffer::new(&0u32, 8).at("pinning host counters")?,
+            host_small: LockedBuffer::new(&0u32, 10).at("pinning host counters")?,
             module,
             stream,
             _context: context,
@@ -359,6 +361,23 @@ impl CudaExecutor {
                 .async_copy_to(&mut self.host_small[4..8], &self.stream)
                 .at("reading counters")?;
         }
+        // The compacted index of the first seam slot = coarse triangles.
+        let first_seam = 2 * p as usize;
+        if (s.seams as usize) > 0 {
+            let block = first_seam / ORAMG_BLOCK as usize;
+            // SAFETY: as above; both slots exist because seams > 0.
+            unsafe {
+                self.tri_offset
+                    .index(first_seam..first_seam + 1)
+                    .async_copy_to(&mut self.host_small[8..9], &self.stream)
+                    .at("reading the coarse count")?;
+                self.tri_scan.levels[0]
+                    .2
+                    .index(block..block + 1)
+                    .async_copy_to(&mut self.host_small[9..10], &self.stream)
+                    .at("reading the coarse count")?;
+            }
+        }
         self.stream.synchronize().at("running the kernels")?;
         let small: Vec<u32> = self.host_small.to_vec();
         let nv = (small[0] + small[1]) as usize;
@@ -401,6 +420,11 @@ impl CudaExecutor {
             points_missing: counters[0],
             points_out_of_range: counters[1],
             triangles_dropped_discontinuity: counters[3],
+            triangles_coarse: if s.seams > 0 {
+                small[8] + small[9]
+            } else {
+                nt as u32
+            },
             times,
         })
     }
