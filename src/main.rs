@@ -181,6 +181,30 @@ fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
     Ok(rig)
 }
 
+/// The per-frame counts every meshing command reports.
+fn write_counts(w: &mut ObjectWriter, run: &oramg::pipeline::MeshRun) {
+    let c = run.counts;
+    let h = run.plan.header();
+    w.str("backend", run.backend)
+        .int("points_total", i64::from(c.points_total))
+        .int("points_removed", i64::from(c.points_removed))
+        .int("points_kept", i64::from(h.points_kept()))
+        .int("points_missing", i64::from(c.points_missing))
+        .int("points_out_of_range", i64::from(c.points_out_of_range))
+        .int("triangles_coarse", i64::from(c.triangles_coarse))
+        .int("triangles_fine", i64::from(c.triangles_seam))
+        .int("triangles_total", i64::from(c.triangles()))
+        .int(
+            "triangles_dropped_missing_vertex",
+            i64::from(c.triangles_dropped_missing_vertex),
+        )
+        .int(
+            "triangles_dropped_discontinuity",
+            i64::from(c.triangles_dropped_discontinuity),
+        )
+        .int("seams_dropped_long", i64::from(h.seams_dropped_long()));
+}
+
 fn parse_backend(args: &mut Args) -> CliResult<Backend> {
     let v = args.value("--backend")?;
     v.parse().map_err(CliError::Usage)
@@ -217,24 +241,12 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
             .num("stats", tm.stats_ms)
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
-        w.str("backend", run.backend)
-            .int("beams", i64::from(rig.beams))
+        w.int("beams", i64::from(rig.beams))
             .int("columns", i64::from(rig.columns))
             .int("donuts", i64::from(rig.donuts()))
-            .num("step_deg", o.step_deg)
-            .int("points_total", i64::from(c.points_total))
-            .int("points_removed", i64::from(c.points_removed))
-            .int("points_kept", i64::from(run.plan.header().points_kept()))
-            .int("points_missing", i64::from(c.points_missing))
-            .int("points_out_of_range", i64::from(c.points_out_of_range))
-            .int("triangles_coarse", i64::from(c.triangles_coarse))
-            .int("triangles_fine", i64::from(c.triangles_seam))
-            .int("triangles_total", i64::from(c.triangles()))
-            .int(
-                "triangles_dropped_missing_vertex",
-                i64::from(c.triangles_dropped_missing_vertex),
-            )
-            .int("seam_one_donut", run.seams_by_donuts[0] as i64)
+            .num("step_deg", o.step_deg);
+        write_counts(&mut w, &run);
+        w.int("seam_one_donut", run.seams_by_donuts[0] as i64)
             .int("seam_two_donut", run.seams_by_donuts[1] as i64)
             .int("seam_three_donut", run.seams_by_donuts[2] as i64);
         s.write_json(&mut w);
@@ -454,8 +466,7 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
             .num("stats", run.times.stats_ms)
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
-        w.str("backend", run.backend)
-            .str("sensor", info.prod_line.as_deref().unwrap_or("unknown"))
+        w.str("sensor", info.prod_line.as_deref().unwrap_or("unknown"))
             .int("beams", i64::from(rig.beams))
             .int("columns", i64::from(rig.columns))
             .int("donuts", i64::from(rig.donuts()))
@@ -479,27 +490,8 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
             )
             .int("frame_id_jumps", i64::from(a.frame_id_jumps))
             .int("frames", i64::from(scan.frames))
-            .int("frames_complete", i64::from(scan.frames_complete))
-            .int("points_total", i64::from(c.points_total))
-            .int("points_removed", i64::from(c.points_removed))
-            .int("points_kept", i64::from(run.plan.header().points_kept()))
-            .int("points_missing", i64::from(c.points_missing))
-            .int("points_out_of_range", i64::from(c.points_out_of_range))
-            .int("triangles_coarse", i64::from(c.triangles_coarse))
-            .int("triangles_fine", i64::from(c.triangles_seam))
-            .int("triangles_total", i64::from(c.triangles()))
-            .int(
-                "triangles_dropped_missing_vertex",
-                i64::from(c.triangles_dropped_missing_vertex),
-            )
-            .int(
-                "triangles_dropped_discontinuity",
-                i64::from(c.triangles_dropped_discontinuity),
-            )
-            .int(
-                "seams_dropped_long",
-                i64::from(run.plan.header().seams_dropped_long()),
-            );
+            .int("frames_complete", i64::from(scan.frames_complete));
+        write_counts(&mut w, &run);
         run.stats.write_json(&mut w);
         w.str("output", &o.output.display().to_string())
             .raw("timings_ms", &timings.finish());
@@ -591,28 +583,13 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
             .num("compare", tm.compare_ms)
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
-        w.str("backend", run.mesh.backend)
-            .num("noise_mm", config.noise_mm)
+        w.num("noise_mm", config.noise_mm)
             .int("packets", run.packets as i64)
             .int("columns_placed", i64::from(run.assembler.columns_placed))
             .int("wet_rays", i64::from(run.wet_rays))
-            .int("base_rays", i64::from(run.base_rays))
-            .int("points_total", i64::from(c.points_total))
-            .int("points_removed", i64::from(c.points_removed))
-            .int("points_missing", i64::from(c.points_missing))
-            .int("points_out_of_range", i64::from(c.points_out_of_range))
-            .int("triangles_coarse", i64::from(c.triangles_coarse))
-            .int("triangles_fine", i64::from(c.triangles_seam))
-            .int("triangles_total", i64::from(c.triangles()))
-            .int(
-                "triangles_dropped_missing_vertex",
-                i64::from(c.triangles_dropped_missing_vertex),
-            )
-            .int(
-                "triangles_dropped_discontinuity",
-                i64::from(c.triangles_dropped_discontinuity),
-            )
-            .num("median_vertex_error_m", g.median_vertex_error_m)
+            .int("base_rays", i64::from(run.base_rays));
+        write_counts(&mut w, m);
+        w.num("median_vertex_error_m", g.median_vertex_error_m)
             .num("p95_vertex_error_m", g.p95_vertex_error_m)
             .int(
                 "triangles_over_edge_bound",
