@@ -258,3 +258,16 @@ fn fine_mesh_errors_are_typed() {
     assert_eq!(keep, keep_before, "the keep mask is left as it was");
     assert_eq!(header.seam_candidates(), 0);
 }
+
+/// With one donut there is nothing to stitch: its polar caps are unscanned,
+/// and the fine mesh must not invent a surface over them.
+#[test]
+fn single_donut_caps_are_not_filled() {
+    let rig = Rig::thesis(16, 1024, 1, 0.0).unwrap();
+    let run = run_sphere(&rig, 1000.0).unwrap();
+    assert_eq!(run.plan.header().seam_candidates(), 0);
+    assert_eq!(run.counts.triangles_coarse, 2 * 1024 * 15);
+    // The band alone: two boundary loops of 1024 edges each.
+    assert_eq!(run.stats.boundary_edges, 2 * 1024);
+    check_sound(&run).unwrap();
+}

@@ -697,6 +697,79 @@ impl<'a> Cdt<'a> {
         Ok(())
     }
 
+    /// Turns every connected region of [`GAP`] triangles whose real
+    /// vertices all have the same `source` (e.g. all from one donut) into
+    /// [`HOLE`]s: such a region lies between the rims of a single piece and
+    /// nothing else — an unscanned area, not a seam. Returns the triangles
+    /// turned.
+    pub fn drop_single_source_regions(
+        &mut self,
+        source: impl Fn(u32) -> u32,
+    ) -> Result<usize, SeamError> {
+        const SEEN: u8 = 4;
+        let len = self.len;
+        if self.stack.len() < 2 * len {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        let mut dropped = 0;
+        for start in 0..len as u32 {
+            if self.tris[start as usize].class != GAP {
+                continue;
+            }
+            // The region's triangles go to stack[len..], the DFS to stack[..len].
+            let (mut sp, mut members) = (0usize, 0usize);
+            self.tris[start as usize].class = SEEN;
+            self.stack[sp] = start;
+            sp += 1;
+            let mut first: Option<u32> = None;
+            let mut mixed = false;
+            while sp > 0 {
+                sp -= 1;
+                let t = self.stack[sp];
+                self.stack[len + members] = t;
+                members += 1;
+                let tri = self.tris[t as usize];
+                for &v in &tri.v {
+                    if self.is_super(v) {
+                        continue;
+                    }
+                    let src = source(v);
+                    match first {
+                        None => first = Some(src),
+                        Some(f) if f != src => mixed = true,
+                        _ => {}
+                    }
+                }
+                for i in 0..3 {
+                    let u = tri.n[i];
+                    if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                        continue;
+                    }
+                    if self.tris[u as usize].class == GAP {
+                        self.tris[u as usize].class = SEEN;
+                        self.stack[sp] = u;
+                        sp += 1;
+                    }
+                }
+            }
+            let class = if mixed { SEEN } else { HOLE };
+            if !mixed {
+                dropped += members;
+            }
+            for k in 0..members {
+                let t = self.stack[len + k];
+                self.tris[t as usize].class = class;
+            }
+        }
+        // Regions kept as seams were marked SEEN while visited; restore GAP.
+        for t in self.tris[..len].iter_mut() {
+            if t.class == SEEN {
+                t.class = GAP;
+            }
+        }
+        Ok(dropped)
+    }
+
     /// Floods the seeded classes across unconstrained edges.
     pub fn finish_classify(&mut self) -> Result<(), SeamError> {
         let mut sp = self.seeds;

@@ -345,6 +345,7 @@ pub fn build_seams(
             &mut seams[written..],
             min_cos,
             &mut dropped,
+            header.shape().beam_bits() + header.shape().column_bits(),
         )?;
     }
     header.set_seam_candidates(written as u32);
@@ -370,6 +371,7 @@ fn triangulate_cap(
     seams: &mut [[PointId; 3]],
     min_cos: f64,
     dropped: &mut u32,
+    donut_shift: u32,
 ) -> Result<usize, SeamError> {
     let m = ids.len();
     // Chart basis (e1, e2, centre) right-handed: chart CCW = CCW from outside.
@@ -433,6 +435,9 @@ fn triangulate_cap(
     cdt.begin_classify();
     cdt.seed_from_constraints()?;
     cdt.finish_classify()?;
+    // A gap region bounded by one donut's pieces alone is unscanned space
+    // (with a single donut: its polar caps), not a seam.
+    cdt.drop_single_source_regions(|v| ids[v as usize] >> donut_shift)?;
     let mut written = 0usize;
     for t in cdt.triangles() {
         if t.class != GAP {
