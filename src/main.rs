@@ -181,6 +181,22 @@ fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
     Ok(rig)
 }
 
+/// The per-frame point and triangle lines of `mesh` and `demo`.
+fn print_counts(c: &oramg_cpu_ref::FrameCounts) {
+    println!(
+        "points: {} total, {} removed as overlap, {} missing, {} out of range, {} vertices",
+        c.points_total, c.points_removed, c.points_missing, c.points_out_of_range, c.vertices
+    );
+    println!(
+        "triangles: {} coarse + {} fine = {}; dropped: {} missing vertex, {} depth discontinuity",
+        c.triangles_coarse,
+        c.triangles_seam,
+        c.triangles(),
+        c.triangles_dropped_missing_vertex,
+        c.triangles_dropped_discontinuity
+    );
+}
+
 /// The per-frame counts every meshing command reports.
 fn write_counts(w: &mut ObjectWriter, run: &oramg::pipeline::MeshRun) {
     let c = run.counts;
@@ -511,18 +527,7 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
             a.packets, a.packets_rejected, a.columns_placed, a.columns_bad_status,
             a.columns_bad_measurement_id, a.columns_duplicate
         );
-        println!(
-            "points: {} total, {} removed as overlap, {} missing, {} out of range, {} vertices",
-            c.points_total, c.points_removed, c.points_missing, c.points_out_of_range, c.vertices
-        );
-        println!(
-            "triangles: {} coarse + {} fine = {}; dropped: {} missing vertex, {} depth discontinuity",
-            c.triangles_coarse,
-            c.triangles_seam,
-            c.triangles(),
-            c.triangles_dropped_missing_vertex,
-            c.triangles_dropped_discontinuity
-        );
+        print_counts(&c);
         print!("{}", run.stats.summary());
         println!("wrote {}", o.output.display());
     }
@@ -608,18 +613,7 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
             "gallery: {} packets, {} columns; {} rays on wet patches, {} blocked by the motor base",
             run.packets, run.assembler.columns_placed, run.wet_rays, run.base_rays
         );
-        println!(
-            "points: {} total, {} removed as overlap, {} missing, {} out of range, {} vertices",
-            c.points_total, c.points_removed, c.points_missing, c.points_out_of_range, c.vertices
-        );
-        println!(
-            "triangles: {} coarse + {} fine = {}; dropped: {} missing vertex, {} depth discontinuity",
-            c.triangles_coarse,
-            c.triangles_seam,
-            c.triangles(),
-            c.triangles_dropped_missing_vertex,
-            c.triangles_dropped_discontinuity
-        );
+        print_counts(&c);
         println!(
             "ground truth: median vertex error {:.1} mm (noise {:.1} mm), p95 {:.1} mm; completeness (5 cm) {:.1}%; \
              longest edge {:.3} × range (bound {:.3})",

@@ -76,14 +76,12 @@ fn need(buffer: Buffer, needed: usize, got: usize, exact: bool) -> Result<(), Ex
     }
 }
 
-/// Stage 1: ranges → vertices. Fills `vertex_of_point` and `vertices`,
-/// returns the point counts. Fails before writing anything if a range has
-/// more than 20 bits.
-pub fn execute_points(
+/// Checks the frame's input and every output buffer against the plan.
+fn check_frame(
     plan: &PlanRef<'_>,
     ranges: &[u32],
-    out: &mut FrameBuffers<'_>,
-) -> Result<FrameCounts, ExecuteError> {
+    out: &FrameBuffers<'_>,
+) -> Result<(), ExecuteError> {
     let h = plan.header;
     let points = h.shape().points() as usize;
     need(Buffer::Ranges, points, ranges.len(), true)?;
@@ -104,7 +102,20 @@ pub fn execute_points(
         h.max_triangles() as usize,
         out.triangles.len(),
         false,
-    )?;
+    )
+}
+
+/// Stage 1: ranges → vertices. Fills `vertex_of_point` and `vertices`,
+/// returns the point counts. Fails before writing anything if a range has
+/// more than 20 bits.
+pub fn execute_points(
+    plan: &PlanRef<'_>,
+    ranges: &[u32],
+    out: &mut FrameBuffers<'_>,
+) -> Result<FrameCounts, ExecuteError> {
+    let h = plan.header;
+    let points = h.shape().points() as usize;
+    check_frame(plan, ranges, out)?;
     // One branch-free pass finds out whether any range is too wide; only
     // then is the culprit searched for.
     if ranges.iter().fold(0u32, |acc, &r| acc | r) > MAX_RANGE_MM {
@@ -175,20 +186,7 @@ pub fn execute_triangles(
 ) -> Result<(), ExecuteError> {
     let h = plan.header;
     let shape = h.shape();
-    let points = shape.points() as usize;
-    need(Buffer::Ranges, points, ranges.len(), true)?;
-    need(
-        Buffer::VertexOfPoint,
-        points,
-        out.vertex_of_point.len(),
-        true,
-    )?;
-    need(
-        Buffer::Triangles,
-        h.max_triangles() as usize,
-        out.triangles.len(),
-        false,
-    )?;
+    check_frame(plan, ranges, out)?;
     let vop_all = &*out.vertex_of_point;
     let triangles = &mut *out.triangles;
     let bb = shape.beam_bits();
