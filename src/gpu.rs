@@ -33,7 +33,10 @@ fn bytes<T: Copy>(v: &[T]) -> Vec<u8> {
     out
 }
 
-/// Runs one frame on both backends and compares.
+/// Runs one frame on both backends and compares: the GPU meshes it twice
+/// on one executor, as a whole frame and streamed donut by donut, and both
+/// must equal the CPU reference byte for byte (vertices, triangles, the
+/// point → vertex map and the counts).
 pub fn verify_frame(case: &str, rig: &Rig, ranges: &[u32]) -> Verdict {
     let fail = |detail: String| Verdict {
         case: case.to_owned(),
@@ -50,55 +53,92 @@ pub fn verify_frame(case: &str, rig: &Rig, ranges: &[u32]) -> Verdict {
         Ok(c) => c,
         Err(e) => return fail(format!("CPU: {e}")),
     };
-    let gpu = CudaExecutor::new(&view).and_then(|mut g| g.execute(ranges));
-    let g = match gpu {
+    let mut gpu = match CudaExecutor::new(&view) {
         Ok(g) => g,
         Err(e) => return fail(e.to_string()),
     };
     let mut problems = Vec::new();
-    if bytes(cpu.vertices()) != bytes(&g.vertices) {
-        let first = cpu
-            .vertices()
-            .iter()
-            .zip(&g.vertices)
-            .position(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits));
-        problems.push(format!(
-            "vertices differ ({} CPU, {} GPU, first at {first:?})",
-            cpu.vertices().len(),
-            g.vertices.len()
-        ));
-    }
-    if bytes(cpu.triangles_out()) != bytes(&g.triangles) {
-        problems.push(format!(
-            "triangles differ ({} CPU, {} GPU)",
-            cpu.triangles_out().len(),
-            g.triangles.len()
-        ));
-    }
-    if (
-        c.points_missing,
-        c.points_out_of_range,
-        c.triangles_dropped_discontinuity,
-    ) != (
-        g.points_missing,
-        g.points_out_of_range,
-        g.triangles_dropped_discontinuity,
-    ) {
-        problems.push("counts differ".into());
+    for streamed in [false, true] {
+        let how = if streamed { "streamed" } else { "whole frame" };
+        let run = if streamed {
+            stream_frame(&mut gpu, ranges).map(|f| f.to_owned_frame())
+        } else {
+            gpu.execute(ranges)
+        };
+        let g = match run {
+            Ok(g) => g,
+            Err(e) => return fail(format!("{how}: {e}")),
+        };
+        if bytes(cpu.vertices()) != bytes(&g.vertices) {
+            let first = cpu
+                .vertices()
+                .iter()
+                .zip(&g.vertices)
+                .position(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits));
+            problems.push(format!(
+                "{how}: vertices differ ({} CPU, {} GPU, first at {first:?})",
+                cpu.vertices().len(),
+                g.vertices.len()
+            ));
+        }
+        if bytes(cpu.triangles_out()) != bytes(&g.triangles) {
+            problems.push(format!(
+                "{how}: triangles differ ({} CPU, {} GPU)",
+                cpu.triangles_out().len(),
+                g.triangles.len()
+            ));
+        }
+        match gpu.vertex_of_point() {
+            Ok(v) if v == cpu.vertex_of_point() => {}
+            Ok(_) => problems.push(format!("{how}: vertex maps differ")),
+            Err(e) => problems.push(format!("{how}: {e}")),
+        }
+        if (
+            c.points_missing,
+            c.points_out_of_range,
+            c.triangles_dropped_discontinuity,
+            c.triangles_coarse,
+        ) != (
+            g.points_missing,
+            g.points_out_of_range,
+            g.triangles_dropped_discontinuity,
+            g.triangles_coarse,
+        ) {
+            problems.push(format!("{how}: counts differ"));
+        }
     }
     Verdict {
         case: case.to_owned(),
         pass: problems.is_empty(),
         detail: if problems.is_empty() {
             format!(
-                "{} vertices, {} triangles byte-identical",
-                g.vertices.len(),
-                g.triangles.len()
+                "{} vertices, {} triangles byte-identical (whole and streamed)",
+                cpu.vertices().len(),
+                cpu.triangles_out().len()
             )
         } else {
             problems.join("; ")
         },
     }
+}
+
+/// Meshes a frame donut by donut, as packets would complete them.
+pub fn stream_frame<'a>(
+    gpu: &'a mut CudaExecutor,
+    ranges: &[u32],
+) -> Result<oramg_cuda::GpuFrameRef<'a>, oramg_cuda::CudaError> {
+    let ppd = gpu.points_per_donut() as usize;
+    if ranges.len() != ppd * gpu.donuts() as usize {
+        return Err(oramg_cuda::CudaError::FrameLength {
+            needed: ppd * gpu.donuts() as usize,
+            got: ranges.len(),
+        });
+    }
+    gpu.begin_frame()?;
+    for (d, donut) in ranges.chunks_exact(ppd).enumerate() {
+        gpu.submit_donut(d as u32, donut)?;
+    }
+    gpu.finish_frame()
 }
 
 /// Thesis Table 7 total times on the RTX 2070, ms, beams-major (64×4096
@@ -208,14 +248,32 @@ pub struct BenchRow {
     pub beams: u32,
     /// Columns.
     pub columns: u32,
-    /// Median device times.
+    /// Median device times of whole frames.
     pub device: DeviceTimes,
+    /// Median latency of streamed frames from the start of the last
+    /// donut's upload to the mesh complete on the device, ms.
+    pub last_donut_ms: f64,
     /// Median wall time of a whole frame (upload to download), ms.
     pub end_to_end_ms: f64,
     /// Median CPU-reference frame time, ms.
     pub cpu_ms: f64,
     /// Device memory held, bytes.
     pub device_bytes: usize,
+    /// Upload bandwidth achieved, as a fraction of the measured
+    /// host → device copy bandwidth.
+    pub upload_fraction: f64,
+    /// Bytes the kernels must move per resident frame over its time, as a
+    /// fraction of the measured device → device copy bandwidth.
+    pub resident_fraction: f64,
+}
+
+/// Measured copy bandwidths of the device, GB/s.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Bandwidth {
+    /// Pinned host → device.
+    pub host_to_device: f64,
+    /// Device → device (bytes read plus written).
+    pub device_to_device: f64,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -223,26 +281,55 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Benchmarks the nine configurations on the GPU (and the CPU reference).
-pub fn bench(runs: usize) -> Result<(String, Vec<BenchRow>), String> {
+/// Benchmarks the nine configurations on the GPU (and the CPU reference):
+/// whole frames (per-stage times), streamed frames (the last donut's
+/// latency) and the device's copy bandwidth.
+pub fn bench(runs: usize) -> Result<(String, Bandwidth, Vec<BenchRow>), String> {
     let mut rows = Vec::new();
     let mut name = String::new();
+    let mut bw = Bandwidth::default();
+    let e = |e: oramg_cuda::CudaError| e.to_string();
     for (b, c) in THESIS_CONFIGS {
         let rig = Rig::thesis_default(b, c).map_err(|e| e.to_string())?;
         let plan = OwnedPlan::build(&rig).map_err(|e| e.to_string())?;
         let view = plan.view();
         let mut ranges = vec![0; (b * c * 6) as usize];
         synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).map_err(|e| e.to_string())?;
-        let mut gpu = CudaExecutor::new(&view).map_err(|e| e.to_string())?;
-        name = gpu.device_name().to_owned();
-        let _ = gpu.execute(&ranges).map_err(|e| e.to_string())?; // warm-up
+        let mut gpu = CudaExecutor::new(&view).map_err(e)?;
+        if name.is_empty() {
+            name = gpu.device_name().to_owned();
+            let (h2d, d2d) = gpu.copy_bandwidth_gbps(64 << 20).map_err(e)?;
+            bw = Bandwidth {
+                host_to_device: h2d,
+                device_to_device: d2d,
+            };
+        }
+        let (nv, nt) = {
+            let f = gpu.execute_ref(&ranges).map_err(e)?; // warm-up
+            (f.vertices.len(), f.triangles.len())
+        };
         let mut samples: Vec<DeviceTimes> = Vec::new();
         let mut wall = Vec::new();
         for _ in 0..runs {
             let t = Instant::now();
-            let f = gpu.execute(&ranges).map_err(|e| e.to_string())?;
+            let f = gpu.execute_ref(&ranges).map_err(e)?;
             wall.push(t.elapsed().as_secs_f64() * 1e3);
             samples.push(f.times);
+        }
+        let ppd = gpu.points_per_donut() as usize;
+        let donuts = gpu.donuts() as usize;
+        let mut last = Vec::new();
+        for _ in 0..runs {
+            gpu.begin_frame().map_err(e)?;
+            for (d, donut) in ranges.chunks_exact(ppd).enumerate() {
+                if d + 1 == donuts {
+                    // The last donut arrives after the others are done.
+                    gpu.wait_idle().map_err(e)?;
+                }
+                gpu.submit_donut(d as u32, donut).map_err(e)?;
+            }
+            let f = gpu.finish_frame().map_err(e)?;
+            last.push(f64::from(f.times.last_donut_ms));
         }
         let m = |f: fn(&DeviceTimes) -> f32| {
             median(samples.iter().map(|s| f64::from(f(s))).collect()) as f32
@@ -254,21 +341,27 @@ pub fn bench(runs: usize) -> Result<(String, Vec<BenchRow>), String> {
             cpu.execute(&view, &ranges).map_err(|e| e.to_string())?;
             cpu_ms.push(t.elapsed().as_secs_f64() * 1e3);
         }
+        let device = DeviceTimes {
+            upload_ms: m(|s| s.upload_ms),
+            xyz_ms: m(|s| s.xyz_ms),
+            triangles_ms: m(|s| s.triangles_ms),
+            download_ms: m(|s| s.download_ms),
+            resident_ms: m(|s| s.resident_ms),
+            last_donut_ms: 0.0,
+        };
+        let gbps = |bytes: usize, ms: f32| bytes as f64 / 1e9 / (f64::from(ms).max(1e-6) / 1e3);
         rows.push(BenchRow {
             beams: b,
             columns: c,
-            device: DeviceTimes {
-                upload_ms: m(|s| s.upload_ms),
-                xyz_ms: m(|s| s.xyz_ms),
-                triangles_ms: m(|s| s.triangles_ms),
-                compaction_ms: m(|s| s.compaction_ms),
-                download_ms: m(|s| s.download_ms),
-                resident_ms: m(|s| s.resident_ms),
-            },
+            device,
+            last_donut_ms: median(last),
             end_to_end_ms: median(wall),
             cpu_ms: median(cpu_ms),
             device_bytes: gpu.device_bytes(),
+            upload_fraction: gbps(4 * ranges.len(), device.upload_ms) / bw.host_to_device,
+            resident_fraction: gbps(gpu.frame_bytes(nv, nt), device.resident_ms)
+                / bw.device_to_device,
         });
     }
-    Ok((name, rows))
+    Ok((name, bw, rows))
 }

@@ -727,7 +727,7 @@ fn cmd_bench(args: &mut Args) -> CliResult<()> {
             other => return usage(format!("bench: unknown argument '{other}'")),
         }
     }
-    let (device, rows) = oramg::gpu::bench(runs.max(3)).map_err(failed)?;
+    let (device, bw, rows) = oramg::gpu::bench(runs.max(3)).map_err(failed)?;
     if json {
         let mut items = Vec::new();
         for (i, r) in rows.iter().enumerate() {
@@ -737,43 +737,56 @@ fn cmd_bench(args: &mut Args) -> CliResult<()> {
                 .num("upload_ms", f64::from(r.device.upload_ms))
                 .num("xyz_ms", f64::from(r.device.xyz_ms))
                 .num("triangles_ms", f64::from(r.device.triangles_ms))
-                .num("compaction_ms", f64::from(r.device.compaction_ms))
                 .num("download_ms", f64::from(r.device.download_ms))
                 .num("resident_ms", f64::from(r.device.resident_ms))
+                .num("last_donut_ms", r.last_donut_ms)
                 .num("end_to_end_ms", r.end_to_end_ms)
                 .num("cpu_ms", r.cpu_ms)
                 .num("thesis_rtx2070_ms", oramg::gpu::THESIS_RTX2070_MS[i])
-                .int("device_bytes", r.device_bytes as i64);
+                .int("device_bytes", r.device_bytes as i64)
+                .num("upload_bandwidth_fraction", r.upload_fraction)
+                .num("resident_bandwidth_fraction", r.resident_fraction);
             items.push(w.finish());
         }
         let mut w = ObjectWriter::new();
         w.str("device", &device)
+            .num("host_to_device_gbps", bw.host_to_device)
+            .num("device_to_device_gbps", bw.device_to_device)
             .raw("rows", &format!("[{}]", items.join(",")));
         println!("{}", w.finish());
         return Ok(());
     }
-    println!("device: {device}; medians of {runs} frames; times in ms");
     println!(
-        "| config | upload | XYZ | triangles | compaction | download | resident frame | end to end | CPU ref | thesis RTX 2070 | speed-up (resident) | device MiB |"
+        "device: {device}; medians of {runs} frames; times in ms; measured copy bandwidth \
+         {:.1} GB/s host→device (pinned), {:.0} GB/s device→device (read + write)",
+        bw.host_to_device, bw.device_to_device
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "XYZ and triangles are fused kernels (test, scan, compaction); resident frame = both."
+    );
+    println!(
+        "| config | upload | XYZ | triangles | download | resident frame | last donut → mesh | end to end | CPU ref | thesis RTX 2070 | speed-up (resident) | upload % BW | resident % BW | device MiB |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (i, r) in rows.iter().enumerate() {
         let d = r.device;
         let thesis = oramg::gpu::THESIS_RTX2070_MS[i];
         println!(
-            "| {}×{}×6 | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.0}× | {:.1} |",
+            "| {}×{}×6 | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.0}× | {:.0} % | {:.0} % | {:.1} |",
             r.beams,
             r.columns,
             d.upload_ms,
             d.xyz_ms,
             d.triangles_ms,
-            d.compaction_ms,
             d.download_ms,
             d.resident_ms,
+            r.last_donut_ms,
             r.end_to_end_ms,
             r.cpu_ms,
             thesis,
             thesis / f64::from(d.resident_ms).max(1e-6),
+            100.0 * r.upload_fraction,
+            100.0 * r.resident_fraction,
             r.device_bytes as f64 / (1 << 20) as f64
         );
     }

@@ -200,29 +200,14 @@ fn gpu_frame(
     ranges: &[u32],
     times: &mut StageTimes,
 ) -> Result<(FrameMesh, FrameCounts), String> {
-    use oramg_core::frame::{classify_range, RangeClass};
     let view = plan.view();
     let h = plan.header();
     let mut gpu = oramg_cuda::CudaExecutor::new(&view).map_err(|e| e.to_string())?;
     let g = gpu.execute(ranges).map_err(|e| e.to_string())?;
     times.points_ms = f64::from(g.times.xyz_ms);
-    times.triangles_ms = f64::from(g.times.triangles_ms + g.times.compaction_ms);
-    // The point → vertex map, as the kernels numbered the vertices.
-    let mut next = 0u32;
-    let vertex_of_point = ranges
-        .iter()
-        .zip(view.keep)
-        .map(|(&r, &k)| {
-            let valid = k != 0
-                && classify_range(r, h.min_range_mm(), h.max_range_mm()) == RangeClass::Valid;
-            if valid {
-                next += 1;
-                next - 1
-            } else {
-                oramg_core::plan::NO_VERTEX
-            }
-        })
-        .collect();
+    times.triangles_ms = f64::from(g.times.triangles_ms);
+    // The point → vertex map as the kernels wrote it.
+    let vertex_of_point = gpu.vertex_of_point().map_err(|e| e.to_string())?;
     let total = g.triangles.len() as u32;
     let counts = FrameCounts {
         points_total: h.shape().points(),

@@ -35,6 +35,78 @@ fn cuda_backend_meshes_like_the_cpu_with_the_same_counts() {
     }
 }
 
+#[cfg(feature = "cuda")]
+#[test]
+fn gpu_errors_are_typed_and_frames_stay_independent() {
+    use oramg_cpu_ref::{Executor, OwnedPlan};
+    use oramg_cuda::{CudaError, CudaExecutor};
+    let rig = oramg_core::rig::Rig::thesis_default(16, 1024).unwrap();
+    let plan = OwnedPlan::build(&rig).unwrap();
+    let view = plan.view();
+    let mut gpu = CudaExecutor::new(&view).unwrap();
+    let mut ranges = vec![0; (16 * 1024 * 6) as usize];
+    oramg_core::sphere::synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
+    let ppd = gpu.points_per_donut() as usize;
+    assert!(matches!(
+        gpu.execute(&ranges[1..]),
+        Err(CudaError::FrameLength { .. })
+    ));
+    // Donuts out of order, a short donut, an unfinished frame.
+    gpu.begin_frame().unwrap();
+    assert!(matches!(
+        gpu.submit_donut(1, &ranges[..ppd]),
+        Err(CudaError::DonutOrder {
+            expected: 0,
+            got: 1
+        })
+    ));
+    assert!(matches!(
+        gpu.submit_donut(0, &ranges[..ppd - 1]),
+        Err(CudaError::FrameLength { .. })
+    ));
+    gpu.submit_donut(0, &ranges[..ppd]).unwrap();
+    assert!(matches!(
+        gpu.finish_frame(),
+        Err(CudaError::FrameIncomplete {
+            submitted: 1,
+            donuts: 6
+        })
+    ));
+    // A range over 20 bits: the same point and value as the CPU reports.
+    let mut wide = ranges.clone();
+    wide[12345] = 1 << 21;
+    let mut cpu = Executor::new(plan.header());
+    let cpu_err = cpu.execute(&view, &wide).unwrap_err().to_string();
+    match gpu.execute(&wide) {
+        Err(CudaError::RangeTooLarge { point, value }) => {
+            assert_eq!((point, value), (12345, 1 << 21));
+            assert!(cpu_err.contains("12345"), "{cpu_err}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // After the abandoned and failed frames, a frame with dropouts counts
+    // only its own events, whole or streamed.
+    let mut holes = ranges.clone();
+    for r in holes.iter_mut().step_by(7) {
+        *r = 0;
+    }
+    let c = cpu.execute(&view, &holes).unwrap();
+    for streamed in [false, true] {
+        let g = if streamed {
+            oramg::gpu::stream_frame(&mut gpu, &holes)
+                .unwrap()
+                .to_owned_frame()
+        } else {
+            gpu.execute(&holes).unwrap()
+        };
+        assert_eq!(g.points_missing, c.points_missing, "streamed {streamed}");
+        assert_eq!(g.vertices, cpu.vertices());
+        assert_eq!(g.triangles, cpu.triangles_out());
+        assert_eq!(g.triangles_coarse, c.triangles_coarse);
+    }
+    assert!(gpu.device_bytes() > 0);
+}
+
 #[cfg(not(feature = "cuda"))]
 #[test]
 fn without_cuda_the_backends_say_so() {

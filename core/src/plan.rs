@@ -410,7 +410,10 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
                 let id = shape.point_id(d as u32, c, b) as usize;
                 let world = *rot * dir;
                 storage.direction[id] = to_f32(world * 1e-3);
-                storage.origin[id] = to_f32(*rot * origin * 1e-3);
+                // `+ 0.0` turns −0.0 into +0.0: a rig without beam-origin
+                // offsets then has an all-(+0.0) origin table, which a
+                // backend may replace by the constant without changing a bit.
+                storage.origin[id] = to_f32(*rot * origin * 1e-3).map(|x| x + 0.0);
                 let redundant = axes[..d].iter().any(|a| {
                     let s = world.dot(*a);
                     s >= band_lo && s <= band_hi
@@ -572,7 +575,9 @@ mod tests {
             let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1000.0;
             assert!((n - 1.0).abs() < 1e-5, "norm {n}");
         }
-        assert!(o.origin.iter().all(|o| *o == [0.0; 3]));
+        // Without beam-origin offsets every origin is +0.0, bit for bit
+        // (backends may then add the constant instead of the table).
+        assert!(o.origin.iter().flatten().all(|x| x.to_bits() == 0));
         // Every candidate is backed by kept corners.
         for cell in 0..h.shape().points() {
             for (bit, upper) in [(CELL_LOWER, false), (CELL_UPPER, true)] {

@@ -1,11 +1,26 @@
 // oramg.cu — per-frame kernels of oramg, one to one with the CPU reference
 // (oramg-cpu-ref): the same integer tests and the same f32 operations in
 // the same order (__fmul_rn then __fadd_rn: never fused; compiled with
-// --fmad=false as well), and order-preserving compaction by prefix sums, so
-// vertex and triangle buffers come out byte-identical.
+// --fmad=false as well), and order-preserving compaction, so vertex and
+// triangle buffers come out byte-identical.
+//
+// Two kernels, each a single-pass scan with decoupled look-back: a block
+// takes the next tile in launch order from a ticket dispenser, flags its
+// items, scans them in the block, publishes its count, adds up its
+// predecessors' published counts (or their inclusive prefix, as soon as one
+// has it), publishes its own inclusive prefix and writes its items
+// compacted. Tiles are numbered across launches, so a frame can be run in
+// one launch per kernel or donut by donut (streaming): a later launch's
+// first tile looks back into the earlier launch's finished tiles.
 #include "oramg_kernels.h"
 
 #define RANGE_FIELD 0x000FFFFFu
+
+// Tile status words: high 32 bits = epoch << 2 | flag, low 32 bits = value.
+// The epoch is the frame number (never 0), so a word from an earlier frame
+// reads as "not yet published" and nothing is cleared per frame.
+#define FLAG_AGGREGATE 1u
+#define FLAG_PREFIX 2u
 
 __device__ __forceinline__ uint32_t column_of(const OramgFrameShape &s, uint32_t id) {
     return (id >> s.beam_bits) & ((1u << s.column_bits) - 1u);
@@ -14,86 +29,132 @@ __device__ __forceinline__ uint32_t point_id(const OramgFrameShape &s, uint32_t 
     return (d << (s.beam_bits + s.column_bits)) | ((c & ((1u << s.column_bits) - 1u)) << s.beam_bits) | b;
 }
 
-// Exclusive scan of one value per thread within the block (Hillis–Steele
-// in shared memory); returns this thread's exclusive prefix and writes the
-// block's total to block_sums.
-__device__ __forceinline__ uint32_t block_exclusive_scan(uint32_t v, uint32_t *block_sums) {
-    __shared__ uint32_t buf[2][ORAMG_BLOCK];
-    uint32_t t = threadIdx.x;
-    int cur = 0;
-    buf[0][t] = v;
+// Takes this block's tile from the dispenser `ticket`: blocks get tiles in
+// the order they start, so every predecessor of a tile is running or done
+// and the look-back cannot wait on a block that is not scheduled. The
+// block that takes the launch's last ticket resets the dispenser (every
+// other block has already taken its ticket).
+__device__ __forceinline__ uint32_t take_tile(uint32_t *ticket, uint32_t first_tile) {
+    __shared__ uint32_t tile;
+    if (threadIdx.x == 0) {
+        uint32_t t = atomicAdd(ticket, 1u);
+        if (t == gridDim.x - 1) atomicExch(ticket, 0u);
+        tile = first_tile + t;
+    }
     __syncthreads();
-    for (uint32_t step = 1; step < ORAMG_BLOCK; step <<= 1) {
-        uint32_t x = buf[cur][t];
-        if (t >= step) x += buf[cur][t - step];
-        buf[1 - cur][t] = x;
-        cur = 1 - cur;
-        __syncthreads();
-    }
-    uint32_t inclusive = buf[cur][t];
-    if (t == ORAMG_BLOCK - 1) block_sums[blockIdx.x] = inclusive;
-    return inclusive - v;
+    return tile;
 }
 
-// counters: [0] missing, [1] out of range, [2] ranges over 20 bits,
-//           [3] triangles dropped by the discontinuity test.
-// Point flags (kept and valid range) and their block-level exclusive scan.
-extern "C" __global__ void oramg_points_flag(const uint32_t *ranges, const uint8_t *keep,
-                                             OramgFrameShape s, uint32_t *flag, uint32_t *offset,
-                                             uint32_t *block_sums, uint32_t *counters) {
-    uint32_t p = blockIdx.x * blockDim.x + threadIdx.x;
-    uint32_t f = 0;
-    if (p < s.points) {
-        uint32_t r = ranges[p];
-        if (r > RANGE_FIELD) atomicAdd(&counters[2], 1u);
-        if (keep[p] != 0) {
-            if (r == 0) {
-                atomicAdd(&counters[0], 1u);
-            } else if (r < s.min_range_mm || r > s.max_range_mm) {
-                atomicAdd(&counters[1], 1u);
-            } else {
-                f = 1;
-            }
+// Exclusive scan of one value per thread within the block (warp shuffles,
+// then the warp totals); `total` gets the block's sum.
+__device__ __forceinline__ uint32_t block_exclusive_scan(uint32_t v, uint32_t *total) {
+    __shared__ uint32_t warp_sums[ORAMG_BLOCK / 32];
+    uint32_t lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+    uint32_t x = v;
+    for (uint32_t o = 1; o < 32; o <<= 1) {
+        uint32_t y = __shfl_up_sync(0xFFFFFFFFu, x, o);
+        if (lane >= o) x += y;
+    }
+    if (lane == 31) warp_sums[warp] = x;
+    __syncthreads();
+    if (warp == 0) {
+        uint32_t w = lane < ORAMG_BLOCK / 32 ? warp_sums[lane] : 0u;
+        for (uint32_t o = 1; o < 32; o <<= 1) {
+            uint32_t y = __shfl_up_sync(0xFFFFFFFFu, w, o);
+            if (lane >= o) w += y;
         }
-        flag[p] = f;
+        if (lane < ORAMG_BLOCK / 32) warp_sums[lane] = w;
     }
-    uint32_t e = block_exclusive_scan(f, block_sums);
-    if (p < s.points) offset[p] = e;
+    __syncthreads();
+    *total = warp_sums[ORAMG_BLOCK / 32 - 1];
+    return x - v + (warp > 0 ? warp_sums[warp - 1] : 0u);
 }
 
-// Exclusive scan of `in` within blocks of ORAMG_BLOCK elements; the block's
-// total goes to block_sums (the upper levels of a scan).
-extern "C" __global__ void oramg_scan_block(const uint32_t *in, uint32_t *out, uint32_t *block_sums,
-                                            uint32_t n) {
-    uint32_t i = blockIdx.x * ORAMG_BLOCK + threadIdx.x;
-    uint32_t v = i < n ? in[i] : 0u;
-    uint32_t e = block_exclusive_scan(v, block_sums);
-    if (i < n) out[i] = e;
+__device__ __forceinline__ void publish(unsigned long long *status, uint32_t tile, uint32_t epoch,
+                                        uint32_t flag, uint32_t value) {
+    unsigned long long w = ((unsigned long long)((epoch << 2) | flag) << 32) | value;
+    *(volatile unsigned long long *)&status[tile] = w;
 }
 
-// Adds each block's offset (the exclusive scan of the block sums).
-extern "C" __global__ void oramg_scan_add(uint32_t *out, const uint32_t *block_offsets, uint32_t n) {
-    uint32_t i = blockIdx.x * ORAMG_BLOCK + threadIdx.x;
-    if (i < n) out[i] += block_offsets[blockIdx.x];
+// The decoupled look-back: returns the sum of all items before `tile` in
+// the chain (tile 0 starts it) and publishes this tile's inclusive prefix.
+// Run by every thread of the block; thread 0 does the work.
+__device__ __forceinline__ uint32_t tile_offset(unsigned long long *status, uint32_t tile,
+                                                uint32_t epoch, uint32_t count) {
+    __shared__ uint32_t offset;
+    if (threadIdx.x == 0) {
+        uint32_t before = 0;
+        if (tile == 0) {
+            publish(status, 0, epoch, FLAG_PREFIX, count);
+        } else {
+            publish(status, tile, epoch, FLAG_AGGREGATE, count);
+            uint32_t j = tile - 1;
+            for (;;) {
+                unsigned long long w = *(volatile unsigned long long *)&status[j];
+                uint32_t hi = (uint32_t)(w >> 32);
+                if ((hi >> 2) != epoch || (hi & 3u) == 0) continue;  // not yet published
+                before += (uint32_t)w;
+                if ((hi & 3u) == FLAG_PREFIX) break;
+                j--;  // tile 0 always publishes a prefix, so j stays >= 0
+            }
+            publish(status, tile, epoch, FLAG_PREFIX, before + count);
+        }
+        offset = before;
+    }
+    __syncthreads();
+    return offset;
 }
 
-// Vertices: the block-local offset plus the block's (scanned) offset.
-extern "C" __global__ void oramg_points_write(const uint32_t *ranges, const float *direction,
-                                              const float *origin, const uint32_t *flag,
-                                              const uint32_t *offset, const uint32_t *block_offsets,
-                                              OramgFrameShape s, uint32_t *vertex_of_point,
-                                              float *vertices) {
-    uint32_t p = blockIdx.x * blockDim.x + threadIdx.x;
-    if (p >= s.points) return;
-    if (flag[p] == 0) {
-        vertex_of_point[p] = ORAMG_NO_VERTEX;
+// The tile's block adds its counter events (one atomic per block).
+__device__ __forceinline__ void count(uint32_t *state, uint32_t which, bool event) {
+    uint32_t n = __syncthreads_count(event);
+    if (threadIdx.x == 0 && n != 0) atomicAdd(&state[which], n);
+}
+
+// Vertices of the kept points of tiles [first_tile, first_tile + gridDim.x):
+// classify the range, compact the valid ones in kept order (= point order),
+// compute XYZ, write the point → vertex map. Also counts the ranges wider
+// than 20 bits among points [range_begin, range_end), which the host turns
+// into an error as the CPU reference does.
+extern "C" __global__ void oramg_points(const uint32_t *ranges, const uint32_t *kept_point,
+                                        const float *direction, const float *origin,
+                                        const OramgTile *tiles, OramgFrameShape s,
+                                        uint32_t first_tile, uint32_t epoch, uint32_t range_begin,
+                                        uint32_t range_end, unsigned long long *status,
+                                        uint32_t *state, uint32_t *vertex_of_point, float *vertices) {
+    uint32_t tile = take_tile(&state[ORAMG_STATE_POINT_TICKET], first_tile);
+    OramgTile t = tiles[tile];
+    uint32_t k = t.begin + threadIdx.x;
+    bool live = k < t.end;
+    uint32_t id = live ? kept_point[k] : 0u;
+    uint32_t r = live ? ranges[id] : 0u;
+    bool missing = live && r == 0;
+    bool outside = live && r != 0 && (r < s.min_range_mm || r > s.max_range_mm);
+    uint32_t valid = live && !missing && !outside ? 1u : 0u;
+
+    bool wide = false;
+    uint32_t stride = gridDim.x * ORAMG_BLOCK;
+    for (uint32_t i = range_begin + (tile - first_tile) * ORAMG_BLOCK + threadIdx.x; i < range_end; i += stride)
+        wide |= ranges[i] > RANGE_FIELD;
+    count(state, ORAMG_STATE_TOO_WIDE, wide);
+    count(state, ORAMG_STATE_MISSING, missing);
+    count(state, ORAMG_STATE_OUT_OF_RANGE, outside);
+
+    uint32_t total;
+    uint32_t local = block_exclusive_scan(valid, &total);
+    uint32_t before = tile_offset(status, tile, epoch, total);
+    if (threadIdx.x == 0 && t.last) state[ORAMG_STATE_TOTALS + t.segment] = before + total;
+    if (!live) return;
+    if (!valid) {
+        vertex_of_point[id] = ORAMG_NO_VERTEX;
         return;
     }
-    uint32_t v = offset[p] + block_offsets[blockIdx.x];
-    vertex_of_point[p] = v;
-    float r = (float)ranges[p];  // exact: at most 20 bits
+    uint32_t v = before + local;
+    vertex_of_point[id] = v;
+    float rf = (float)r;  // exact: at most 20 bits
     for (int a = 0; a < 3; a++) {
-        vertices[3 * v + a] = __fadd_rn(__fmul_rn(r, direction[3 * p + a]), origin[3 * p + a]);
+        float o = s.has_origins ? origin[3 * k + a] : 0.0f;
+        vertices[3 * v + a] = __fadd_rn(__fmul_rn(rf, direction[3 * k + a]), o);
     }
 }
 
@@ -136,40 +197,38 @@ __device__ __forceinline__ bool candidate(const OramgFrameShape &s, const uint8_
     return true;
 }
 
-// Triangle flags (candidate, three vertices, no discontinuity) and their
-// block-level exclusive scan.
-extern "C" __global__ void oramg_triangles_flag(const uint8_t *cells, const uint32_t *unshift,
-                                                const uint32_t *seams, const uint32_t *vertex_of_point,
-                                                const uint32_t *ranges, OramgFrameShape s,
-                                                uint32_t *flag, uint32_t *offset,
-                                                uint32_t *block_sums, uint32_t *counters) {
-    uint32_t c = blockIdx.x * blockDim.x + threadIdx.x;
+// Triangles of the candidate slots of tiles [first_tile, first_tile +
+// gridDim.x): a candidate is emitted, remapped to vertex indices, when its
+// three points have vertices and it spans no depth discontinuity;
+// compacted in slot order.
+extern "C" __global__ void oramg_triangles(const uint8_t *cells, const uint32_t *unshift,
+                                           const uint32_t *seams, const uint32_t *vertex_of_point,
+                                           const uint32_t *ranges, const OramgTile *tiles,
+                                           OramgFrameShape s, uint32_t first_tile, uint32_t epoch,
+                                           unsigned long long *status, uint32_t *state,
+                                           uint32_t *triangles) {
+    uint32_t tile = take_tile(&state[ORAMG_STATE_TRIANGLE_TICKET], first_tile);
+    OramgTile t = tiles[tile];
+    uint32_t c = t.begin + threadIdx.x;
     uint32_t tri[3];
-    uint32_t f = 0;
-    if (c < s.candidates && candidate(s, cells, unshift, seams, c, tri)) {
-        if (vertex_of_point[tri[0]] != ORAMG_NO_VERTEX && vertex_of_point[tri[1]] != ORAMG_NO_VERTEX &&
-            vertex_of_point[tri[2]] != ORAMG_NO_VERTEX) {
-            if (discontinuous(ranges[tri[0]], ranges[tri[1]], ranges[tri[2]], s.max_range_ratio_permille)) {
-                atomicAdd(&counters[3], 1u);
-            } else {
-                f = 1;
-            }
+    uint32_t vtx[3] = {0, 0, 0};
+    uint32_t valid = 0;
+    bool dropped = false;
+    if (c < t.end && candidate(s, cells, unshift, seams, c, tri)) {
+        vtx[0] = vertex_of_point[tri[0]];
+        vtx[1] = vertex_of_point[tri[1]];
+        vtx[2] = vertex_of_point[tri[2]];
+        if (vtx[0] != ORAMG_NO_VERTEX && vtx[1] != ORAMG_NO_VERTEX && vtx[2] != ORAMG_NO_VERTEX) {
+            dropped = discontinuous(ranges[tri[0]], ranges[tri[1]], ranges[tri[2]], s.max_range_ratio_permille);
+            valid = dropped ? 0u : 1u;
         }
     }
-    if (c < s.candidates) flag[c] = f;
-    uint32_t e = block_exclusive_scan(f, block_sums);
-    if (c < s.candidates) offset[c] = e;
-}
-
-extern "C" __global__ void oramg_triangles_write(const uint8_t *cells, const uint32_t *unshift,
-                                                 const uint32_t *seams, const uint32_t *vertex_of_point,
-                                                 const uint32_t *flag, const uint32_t *offset,
-                                                 const uint32_t *block_offsets, OramgFrameShape s,
-                                                 uint32_t *triangles) {
-    uint32_t c = blockIdx.x * blockDim.x + threadIdx.x;
-    if (c >= s.candidates || flag[c] == 0) return;
-    uint32_t tri[3];
-    candidate(s, cells, unshift, seams, c, tri);
-    uint32_t o = offset[c] + block_offsets[blockIdx.x];
-    for (int k = 0; k < 3; k++) triangles[3 * o + k] = vertex_of_point[tri[k]];
+    count(state, ORAMG_STATE_DISCONTINUOUS, dropped);
+    uint32_t total;
+    uint32_t local = block_exclusive_scan(valid, &total);
+    uint32_t before = tile_offset(status, tile, epoch, total);
+    if (threadIdx.x == 0 && t.last) state[ORAMG_STATE_TOTALS + t.segment] = before + total;
+    if (!valid) return;
+    uint32_t o = before + local;
+    for (int k = 0; k < 3; k++) triangles[3 * o + k] = vtx[k];
 }

@@ -1,11 +1,13 @@
 //! The cust host side: device buffers sized once from the plan, one stream,
-//! the kernels launched in order, CUDA events around every stage.
+//! two kernels per frame (or two per donut when streaming), CUDA events
+//! around every stage, and nothing allocated or cleared per frame.
 
 use std::fmt;
 
 use cust::context::legacy::{Context, ContextFlags};
 use cust::device::Device;
 use cust::event::{Event, EventFlags};
+use cust::memory::bytemuck::Zeroable;
 use cust::memory::{AsyncCopyDestination, CopyDestination, DeviceBuffer, DeviceCopy, LockedBuffer};
 use cust::module::Module;
 use cust::stream::{Stream, StreamFlags};
@@ -13,25 +15,85 @@ use cust::{launch, CudaFlags};
 
 use oramg_core::PlanRef;
 
-use crate::kernel_args::{OramgFrameShape, ORAMG_BLOCK};
+use crate::kernel_args::{
+    OramgFrameShape, OramgTile, ORAMG_BLOCK, ORAMG_STATE_DISCONTINUOUS, ORAMG_STATE_MISSING,
+    ORAMG_STATE_OUT_OF_RANGE, ORAMG_STATE_TOO_WIDE, ORAMG_STATE_TOTALS,
+};
 
-// SAFETY: a plain #[repr(C)] struct of u32s, valid for any bit pattern.
+// SAFETY: plain #[repr(C)] structs of u32s, valid for any bit pattern.
 unsafe impl DeviceCopy for OramgFrameShape {}
+// SAFETY: as above.
+unsafe impl DeviceCopy for OramgTile {}
+// SAFETY: all-zero u32s are a valid (empty) tile.
+unsafe impl Zeroable for OramgTile {}
 
 static PTX: &str = include_str!(concat!(env!("OUT_DIR"), "/oramg.ptx"));
 
-/// A CUDA failure, with the step that failed.
+/// Largest 20-bit range (the CPU reference rejects wider ones).
+const MAX_RANGE_MM: u32 = 0x000F_FFFF;
+/// Epochs are 30 bits wide in the tile status words.
+const EPOCH_LIMIT: u32 = 1 << 30;
+
+/// What went wrong on the GPU path.
 #[derive(Debug)]
-pub struct CudaError {
-    /// What was being done.
-    pub step: &'static str,
-    /// The driver's error.
-    pub error: cust::error::CudaError,
+#[non_exhaustive]
+pub enum CudaError {
+    /// A CUDA driver call failed.
+    Driver {
+        /// What was being done.
+        step: &'static str,
+        /// The driver's error.
+        error: cust::error::CudaError,
+    },
+    /// A frame or donut of the wrong size.
+    FrameLength {
+        /// Ranges expected.
+        needed: usize,
+        /// Ranges given.
+        got: usize,
+    },
+    /// A range wider than 20 bits (as the CPU reference reports it).
+    RangeTooLarge {
+        /// The first such point.
+        point: u32,
+        /// Its value.
+        value: u32,
+    },
+    /// Donuts must be submitted in order 0, 1, …, one frame at a time.
+    DonutOrder {
+        /// The donut expected next.
+        expected: u32,
+        /// The donut given.
+        got: u32,
+    },
+    /// The frame was finished before all its donuts were submitted.
+    FrameIncomplete {
+        /// Donuts submitted.
+        submitted: u32,
+        /// Donuts of the plan.
+        donuts: u32,
+    },
 }
 
 impl fmt::Display for CudaError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "CUDA: {}: {}", self.step, self.error)
+        match self {
+            CudaError::Driver { step, error } => write!(f, "CUDA: {step}: {error}"),
+            CudaError::FrameLength { needed, got } => {
+                write!(f, "CUDA: the frame needs {needed} ranges, got {got}")
+            }
+            CudaError::RangeTooLarge { point, value } => write!(
+                f,
+                "CUDA: range {value} of point {point} exceeds the 20-bit range field"
+            ),
+            CudaError::DonutOrder { expected, got } => {
+                write!(f, "CUDA: donut {got} submitted, expected donut {expected}")
+            }
+            CudaError::FrameIncomplete { submitted, donuts } => write!(
+                f,
+                "CUDA: frame finished after {submitted} of {donuts} donuts"
+            ),
+        }
     }
 }
 
@@ -43,28 +105,56 @@ trait Step<T> {
 
 impl<T> Step<T> for cust::error::CudaResult<T> {
     fn at(self, step: &'static str) -> Result<T, CudaError> {
-        self.map_err(|error| CudaError { step, error })
+        self.map_err(|error| CudaError::Driver { step, error })
     }
 }
 
 /// Device times of one frame, ms (CUDA events).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DeviceTimes {
-    /// Ranges host → device.
+    /// Ranges host → device (the whole frame; 0 when streamed by donut).
     pub upload_ms: f32,
-    /// Point flags, their scan and the XYZ of the vertices.
+    /// Point kernel: range tests, XYZ and vertex compaction (fused).
     pub xyz_ms: f32,
-    /// Triangle validity flags.
+    /// Triangle kernel: candidate validity and triangle compaction (fused).
     pub triangles_ms: f32,
-    /// Triangle scan and compaction.
-    pub compaction_ms: f32,
-    /// Vertices and triangles device → host.
+    /// Counts, vertices and triangles device → host.
     pub download_ms: f32,
     /// Everything on the device, ranges resident → mesh resident.
     pub resident_ms: f32,
+    /// Streamed frames: from the start of the last donut's upload to the
+    /// mesh being complete on the device (0 for whole frames).
+    pub last_donut_ms: f32,
 }
 
-/// A meshed frame as the GPU produced it.
+/// Counts of one frame as the GPU produced them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GpuCounts {
+    /// Kept points with range 0.
+    pub points_missing: u32,
+    /// Kept points outside the valid window.
+    pub points_out_of_range: u32,
+    /// Triangles dropped by the depth-discontinuity test.
+    pub triangles_dropped_discontinuity: u32,
+    /// Coarse triangles (they come first; the rest are seam triangles).
+    pub triangles_coarse: u32,
+}
+
+/// A meshed frame, borrowed from the executor's pinned host buffers (no
+/// allocation); valid until the next frame.
+#[derive(Clone, Copy, Debug)]
+pub struct GpuFrameRef<'a> {
+    /// Vertices, as the CPU reference lays them out.
+    pub vertices: &'a [[f32; 3]],
+    /// Triangles.
+    pub triangles: &'a [[u32; 3]],
+    /// Counts.
+    pub counts: GpuCounts,
+    /// Device times.
+    pub times: DeviceTimes,
+}
+
+/// A meshed frame as the GPU produced it, owned.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct GpuFrame {
     /// Vertices, as the CPU reference lays them out.
@@ -83,60 +173,133 @@ pub struct GpuFrame {
     pub times: DeviceTimes,
 }
 
-/// Prefix-sum levels: for n elements, blocks of ORAMG_BLOCK; the block sums
-/// are scanned the same way until one block remains.
-struct Scan {
-    levels: Vec<(u32, DeviceBuffer<u32>, DeviceBuffer<u32>)>,
-}
-
-impl Scan {
-    fn new(mut n: u32) -> Result<Self, CudaError> {
-        let mut levels = Vec::new();
-        loop {
-            let blocks = n.div_ceil(ORAMG_BLOCK);
-            levels.push((
-                n,
-                DeviceBuffer::zeroed(blocks as usize).at("scan buffers")?,
-                DeviceBuffer::zeroed(blocks as usize).at("scan buffers")?,
-            ));
-            if blocks <= 1 {
-                break;
-            }
-            n = blocks;
+impl GpuFrameRef<'_> {
+    /// An owned copy.
+    pub fn to_owned_frame(&self) -> GpuFrame {
+        GpuFrame {
+            vertices: self.vertices.to_vec(),
+            triangles: self.triangles.to_vec(),
+            points_missing: self.counts.points_missing,
+            points_out_of_range: self.counts.points_out_of_range,
+            triangles_dropped_discontinuity: self.counts.triangles_dropped_discontinuity,
+            triangles_coarse: self.counts.triangles_coarse,
+            times: self.times,
         }
-        Ok(Scan { levels })
     }
 }
 
+/// The tiles of one scan chain, and where each segment's tiles start.
+struct Tiles {
+    tiles: Vec<OramgTile>,
+    /// First tile of each segment, plus the total at the end.
+    first: Vec<u32>,
+}
+
+impl Tiles {
+    /// Tiles of at most ORAMG_BLOCK items over consecutive segments given
+    /// by their item ranges; an empty segment still gets one (empty) tile
+    /// so that its running total is written.
+    fn new(segments: impl Iterator<Item = (u32, u32)>, first_segment: u32) -> Self {
+        let mut tiles = Vec::new();
+        let mut first = Vec::new();
+        for (s, (begin, end)) in segments.enumerate() {
+            first.push(tiles.len() as u32);
+            let mut b = begin;
+            loop {
+                let e = end.min(b.saturating_add(ORAMG_BLOCK));
+                tiles.push(OramgTile {
+                    begin: b,
+                    end: e,
+                    segment: first_segment + s as u32,
+                    last: u32::from(e == end),
+                });
+                if e == end {
+                    break;
+                }
+                b = e;
+            }
+        }
+        first.push(tiles.len() as u32);
+        Tiles { tiles, first }
+    }
+}
+
+/// Counts bytes as buffers are allocated.
+struct Allocator(usize);
+
+impl Allocator {
+    fn zeroed<T: DeviceCopy + Zeroable>(
+        &mut self,
+        n: usize,
+        what: &'static str,
+    ) -> Result<DeviceBuffer<T>, CudaError> {
+        let n = n.max(1);
+        self.0 += n * std::mem::size_of::<T>();
+        DeviceBuffer::zeroed(n).at(what)
+    }
+
+    fn upload<T: DeviceCopy + Zeroable>(
+        &mut self,
+        data: &[T],
+        what: &'static str,
+    ) -> Result<DeviceBuffer<T>, CudaError> {
+        if data.is_empty() {
+            return self.zeroed(1, what);
+        }
+        self.0 += std::mem::size_of_val(data);
+        DeviceBuffer::from_slice(data).at(what)
+    }
+}
+
+/// The events of a frame, created once.
+struct Events {
+    start: Event,
+    uploaded: Event,
+    points: Event,
+    triangles: Event,
+    downloaded: Event,
+    last_start: Event,
+}
+
 /// Runs a plan's frames on the GPU. Device buffers are allocated once, in
-/// [`CudaExecutor::new`]; a frame allocates only the host vectors it
-/// returns.
+/// [`CudaExecutor::new`]; a frame allocates nothing (see
+/// [`CudaExecutor::execute_ref`] and the streaming calls
+/// [`CudaExecutor::begin_frame`], [`CudaExecutor::submit_donut`],
+/// [`CudaExecutor::finish_frame`]).
 pub struct CudaExecutor {
     module: Module,
     stream: Stream,
     shape: OramgFrameShape,
-    kept: u32,
+    points_per_donut: u32,
+    point_tiles: Tiles,
+    slot_tiles: Tiles,
     ranges: DeviceBuffer<u32>,
-    keep: DeviceBuffer<u8>,
-    direction: DeviceBuffer<f32>,
-    origin: DeviceBuffer<f32>,
+    kept_point: DeviceBuffer<u32>,
+    direction: DeviceBuffer<[f32; 3]>,
+    origin: DeviceBuffer<[f32; 3]>,
     cells: DeviceBuffer<u8>,
     unshift: DeviceBuffer<u32>,
-    seams: DeviceBuffer<u32>,
-    point_flag: DeviceBuffer<u32>,
-    point_offset: DeviceBuffer<u32>,
+    seams: DeviceBuffer<[u32; 3]>,
+    point_tile_table: DeviceBuffer<OramgTile>,
+    slot_tile_table: DeviceBuffer<OramgTile>,
+    point_status: DeviceBuffer<u64>,
+    slot_status: DeviceBuffer<u64>,
+    state: DeviceBuffer<u32>,
     vertex_of_point: DeviceBuffer<u32>,
-    vertices: DeviceBuffer<f32>,
-    tri_flag: DeviceBuffer<u32>,
-    tri_offset: DeviceBuffer<u32>,
-    triangles: DeviceBuffer<u32>,
-    counters: DeviceBuffer<u32>,
-    point_scan: Scan,
-    tri_scan: Scan,
+    vertices: DeviceBuffer<[f32; 3]>,
+    triangles: DeviceBuffer<[u32; 3]>,
     host_ranges: LockedBuffer<u32>,
-    host_vertices: LockedBuffer<f32>,
-    host_triangles: LockedBuffer<u32>,
-    host_small: LockedBuffer<u32>,
+    host_vertices: LockedBuffer<[f32; 3]>,
+    host_triangles: LockedBuffer<[u32; 3]>,
+    host_state: LockedBuffer<u32>,
+    /// The counters at the end of the last frame (they only grow).
+    counters_before: [u32; 4],
+    epoch: u32,
+    /// Donuts submitted to the frame in flight; None when no frame is.
+    submitted: Option<u32>,
+    streamed: bool,
+    events: Events,
+    device_bytes: usize,
     device_name: String,
     // Last: fields drop in order, and everything above lives in this context.
     _context: Context,
@@ -153,58 +316,111 @@ impl CudaExecutor {
             Context::create_and_push(ContextFlags::SCHED_AUTO, device).at("creating a context")?;
         let module = Module::from_ptx(PTX, &[]).at("loading the PTX")?;
         let stream = Stream::new(StreamFlags::NON_BLOCKING, None).at("creating a stream")?;
+        let h = plan.header;
+        let grid = h.shape();
+        let p = grid.points() as usize;
+        let ppd = grid.points_per_donut();
+        let donuts = grid.donuts();
+
+        // Kept points only: their ids, directions and (if any) origins.
+        let kept_point: Vec<u32> = (0..grid.points())
+            .filter(|&id| plan.keep[id as usize] != 0)
+            .collect();
+        let direction: Vec<[f32; 3]> = kept_point
+            .iter()
+            .map(|&id| plan.direction[id as usize])
+            .collect();
         let shape = crate::frame_shape(plan);
-        let p = shape.points as usize;
-        let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-        let seams: Vec<u32> = plan.seam_triangles.iter().flatten().copied().collect();
-        let mut unshift = plan.header.column_unshift().to_vec();
+        let has_origins = shape.has_origins != 0;
+        let origin: Vec<[f32; 3]> = if has_origins {
+            kept_point
+                .iter()
+                .map(|&id| plan.origin[id as usize])
+                .collect()
+        } else {
+            Vec::new()
+        };
+
+        // Point segments: each donut's kept points; slot segments: each
+        // donut's coarse slots, then the seams.
+        let mut kept_start = vec![0u32; donuts as usize + 1];
+        for &id in &kept_point {
+            kept_start[(id / ppd) as usize + 1] += 1;
+        }
+        for d in 0..donuts as usize {
+            kept_start[d + 1] += kept_start[d];
+        }
+        let point_tiles = Tiles::new(
+            (0..donuts as usize).map(|d| (kept_start[d], kept_start[d + 1])),
+            0,
+        );
+        let slot_tiles = Tiles::new(
+            (0..donuts)
+                .map(|d| (2 * d * ppd, 2 * (d + 1) * ppd))
+                .chain(std::iter::once((
+                    2 * grid.points(),
+                    2 * grid.points() + h.seam_candidates(),
+                ))),
+            donuts,
+        );
+        let mut unshift = h.column_unshift().to_vec();
         unshift.push(0); // the kernels read unshift[b + 1] only for b < beams - 1
-        let c = shape.candidates as usize;
-        Ok(CudaExecutor {
+        let state_words = ORAMG_STATE_TOTALS as usize + 2 * donuts as usize + 1;
+        let kept = kept_point.len();
+        let max_tri = h.max_triangles() as usize;
+
+        let mut a = Allocator(0);
+        let mut vertex_of_point = a.zeroed::<u32>(p, "allocating the vertex map")?;
+        // Removed points never get a vertex; the kernels never write them.
+        vertex_of_point
+            .set_32(crate::kernel_args::ORAMG_NO_VERTEX)
+            .at("clearing the vertex map")?;
+        let seams: Vec<[u32; 3]> = plan.seam_triangles.to_vec();
+        let executor = CudaExecutor {
             shape,
-            kept: plan.header.points_kept(),
-            ranges: DeviceBuffer::zeroed(p).at("allocating ranges")?,
-            keep: DeviceBuffer::from_slice(plan.keep).at("uploading the keep mask")?,
-            direction: DeviceBuffer::from_slice(&flat(plan.direction))
-                .at("uploading directions")?,
-            origin: DeviceBuffer::from_slice(&flat(plan.origin)).at("uploading origins")?,
-            cells: DeviceBuffer::from_slice(plan.cell_triangles).at("uploading cells")?,
-            unshift: DeviceBuffer::from_slice(&unshift).at("uploading column shifts")?,
-            seams: DeviceBuffer::from_slice(if seams.is_empty() {
-                &[0u32; 3][..]
-            } else {
-                &seams
-            })
-            .at("uploading seams")?,
-            point_flag: DeviceBuffer::zeroed(p).at("allocating point flags")?,
-            point_offset: DeviceBuffer::zeroed(p).at("allocating point offsets")?,
-            vertex_of_point: DeviceBuffer::zeroed(p).at("allocating the vertex map")?,
-            vertices: DeviceBuffer::zeroed(3 * (plan.header.points_kept() as usize).max(1))
-                .at("allocating vertices")?,
-            tri_flag: DeviceBuffer::zeroed(c).at("allocating triangle flags")?,
-            tri_offset: DeviceBuffer::zeroed(c).at("allocating triangle offsets")?,
-            triangles: DeviceBuffer::zeroed(3 * (plan.header.max_triangles() as usize).max(1))
-                .at("allocating triangles")?,
-            counters: DeviceBuffer::zeroed(4).at("allocating counters")?,
-            point_scan: Scan::new(shape.points)?,
-            tri_scan: Scan::new(shape.candidates)?,
-            host_ranges: LockedBuffer::new(&0u32, p).at("pinning host ranges")?,
-            host_vertices: LockedBuffer::new(
-                &0f32,
-                3 * (plan.header.points_kept() as usize).max(1),
-            )
-            .at("pinning host vertices")?,
-            host_triangles: LockedBuffer::new(
-                &0u32,
-                3 * (plan.header.max_triangles() as usize).max(1),
-            )
-            .at("pinning host triangles")?,
-            host_small: LockedBuffer::new(&0u32, 10).at("pinning host counters")?,
+            points_per_donut: ppd,
+            ranges: a.zeroed(p, "allocating ranges")?,
+            kept_point: a.upload(&kept_point, "uploading kept points")?,
+            direction: a.upload(&direction, "uploading directions")?,
+            origin: a.upload(&origin, "uploading origins")?,
+            cells: a.upload(plan.cell_triangles, "uploading cells")?,
+            unshift: a.upload(&unshift, "uploading column shifts")?,
+            seams: a.upload(&seams, "uploading seams")?,
+            point_tile_table: a.upload(&point_tiles.tiles, "uploading tiles")?,
+            slot_tile_table: a.upload(&slot_tiles.tiles, "uploading tiles")?,
+            point_status: a.zeroed(point_tiles.tiles.len(), "allocating tile status")?,
+            slot_status: a.zeroed(slot_tiles.tiles.len(), "allocating tile status")?,
+            state: a.zeroed(state_words, "allocating state")?,
+            vertex_of_point,
+            vertices: a.zeroed(kept, "allocating vertices")?,
+            triangles: a.zeroed(max_tri, "allocating triangles")?,
+            host_ranges: LockedBuffer::new(&0u32, p.max(1)).at("pinning host ranges")?,
+            host_vertices: LockedBuffer::new(&[0f32; 3], kept.max(1))
+                .at("pinning host vertices")?,
+            host_triangles: LockedBuffer::new(&[0u32; 3], max_tri.max(1))
+                .at("pinning host triangles")?,
+            host_state: LockedBuffer::new(&0u32, state_words).at("pinning host state")?,
+            point_tiles,
+            slot_tiles,
+            counters_before: [0; 4],
+            epoch: 0,
+            submitted: None,
+            streamed: false,
+            events: Events {
+                start: Event::new(EventFlags::DEFAULT).at("creating events")?,
+                uploaded: Event::new(EventFlags::DEFAULT).at("creating events")?,
+                points: Event::new(EventFlags::DEFAULT).at("creating events")?,
+                triangles: Event::new(EventFlags::DEFAULT).at("creating events")?,
+                downloaded: Event::new(EventFlags::DEFAULT).at("creating events")?,
+                last_start: Event::new(EventFlags::DEFAULT).at("creating events")?,
+            },
+            device_bytes: a.0,
             module,
             stream,
             _context: context,
             device_name,
-        })
+        };
+        Ok(executor)
     }
 
     /// The GPU's name.
@@ -212,220 +428,356 @@ impl CudaExecutor {
         &self.device_name
     }
 
-    /// Device memory held, bytes (plan and buffers).
+    /// Device memory held, bytes: plan tables and frame buffers (not the
+    /// CUDA context and module themselves).
     pub fn device_bytes(&self) -> usize {
-        let p = self.shape.points as usize;
-        let c = self.shape.candidates as usize;
-        p * (4 + 1 + 12 + 12 + 1 + 4 * 3)
-            + c * 8
-            + 12 * self.kept as usize
-            + self.triangles.len() * 4
-            + self.seams.len() * 4
+        self.device_bytes
     }
 
-    /// The upper levels of a scan whose level 0 (block-local offsets and
-    /// block sums) a fused kernel wrote: afterwards `levels[0].2` holds each
-    /// level-0 block's offset, which the write kernels add.
-    fn scan_upper(&self, scan: &Scan) -> Result<(), CudaError> {
-        let module = &self.module;
-        let stream = &self.stream;
-        for k in 1..scan.levels.len() {
-            let (n, sums, _) = &scan.levels[k];
-            let (src, dst) = (&scan.levels[k - 1].1, &scan.levels[k - 1].2);
-            let blocks = n.div_ceil(ORAMG_BLOCK);
-            // SAFETY: level k scans the n block sums of level k − 1 into
-            // that level's offsets; `sums` has one entry per block.
-            unsafe {
-                launch!(module.oramg_scan_block<<<blocks, ORAMG_BLOCK, 0, stream>>>(
-                    src.as_device_ptr(), dst.as_device_ptr(), sums.as_device_ptr(), *n
-                ))
-                .at("scan")?;
-            }
+    /// Ranges per donut (what [`CudaExecutor::submit_donut`] takes).
+    pub fn points_per_donut(&self) -> u32 {
+        self.points_per_donut
+    }
+
+    /// Donuts per frame.
+    pub fn donuts(&self) -> u32 {
+        self.shape.donuts
+    }
+
+    /// Starts a frame (streaming). A frame left unfinished is waited for
+    /// and dropped.
+    pub fn begin_frame(&mut self) -> Result<(), CudaError> {
+        if self.submitted.is_some() {
+            // Its counts must not leak into this frame.
+            self.read_state()?;
+            self.counters_before = self.counters();
         }
-        for k in (1..scan.levels.len().saturating_sub(1)).rev() {
-            let (n, _, offsets) = &scan.levels[k];
-            let target = &scan.levels[k - 1].2;
-            let blocks = n.div_ceil(ORAMG_BLOCK);
-            // SAFETY: `target` holds n u32s and `offsets` one per block.
-            unsafe {
-                launch!(module.oramg_scan_add<<<blocks, ORAMG_BLOCK, 0, stream>>>(
-                    target.as_device_ptr(), offsets.as_device_ptr(), *n
-                ))
-                .at("scan offsets")?;
-            }
+        self.epoch += 1;
+        if self.epoch >= EPOCH_LIMIT {
+            self.point_status.set_8(0).at("clearing tile status")?;
+            self.slot_status.set_8(0).at("clearing tile status")?;
+            self.epoch = 1;
         }
+        self.submitted = Some(0);
+        self.streamed = true;
         Ok(())
     }
 
-    /// Queues copies of the last level-0 block's offset and sum (whose
-    /// total is the scan's count) into `host_small[at..at + 2]`.
-    fn queue_total(&mut self, tri: bool, at: usize) -> Result<(), CudaError> {
-        let scan = if tri {
-            &self.tri_scan
-        } else {
-            &self.point_scan
-        };
-        let (n, sums, offsets) = &scan.levels[0];
-        let last = (n.div_ceil(ORAMG_BLOCK) - 1) as usize;
-        // SAFETY: host_small is pinned and outlives the copies (the stream
-        // is synchronised before it is read).
-        unsafe {
-            offsets
-                .index(last..last + 1)
-                .async_copy_to(&mut self.host_small[at..at + 1], &self.stream)
-                .at("reading totals")?;
-            sums.index(last..last + 1)
-                .async_copy_to(&mut self.host_small[at + 1..at + 2], &self.stream)
-                .at("reading totals")?;
-        }
-        Ok(())
-    }
-
-    /// Meshes one frame of `ranges` (`[donut][column][beam]`, mm).
-    pub fn execute(&mut self, ranges: &[u32]) -> Result<GpuFrame, CudaError> {
-        let s = self.shape;
-        let p = s.points;
-        if ranges.len() != p as usize {
-            return Err(CudaError {
-                step: "checking the frame size",
-                error: cust::error::CudaError::InvalidValue,
+    /// Uploads donut `donut` (`[column][beam]` ranges, mm) of the frame in
+    /// flight and queues its work: its vertices, its coarse triangles and,
+    /// after the last donut, the seam triangles. Returns without waiting
+    /// for the GPU. Donuts come in order 0, 1, ….
+    pub fn submit_donut(&mut self, donut: u32, ranges: &[u32]) -> Result<(), CudaError> {
+        let expected = self.submitted.unwrap_or(0);
+        if self.submitted.is_none() || donut != expected || donut >= self.shape.donuts {
+            return Err(CudaError::DonutOrder {
+                expected,
+                got: donut,
             });
         }
-        let ev = || Event::new(EventFlags::DEFAULT).at("creating events");
-        let (e0, e1, e2, e3, e4, e5) = (ev()?, ev()?, ev()?, ev()?, ev()?, ev()?);
-        let stream = &self.stream;
-        let module = &self.module;
-        self.host_ranges.copy_from_slice(ranges);
-        e0.record(stream).at("event")?;
-        // SAFETY: pinned source, unchanged until the stream synchronises.
+        let ppd = self.points_per_donut as usize;
+        if ranges.len() != ppd {
+            return Err(CudaError::FrameLength {
+                needed: ppd,
+                got: ranges.len(),
+            });
+        }
+        let at = donut as usize * ppd;
+        let last = donut + 1 == self.shape.donuts;
+        if last {
+            self.events
+                .last_start
+                .record(&self.stream)
+                .at("recording an event")?;
+        }
+        self.host_ranges[at..at + ppd].copy_from_slice(ranges);
+        // SAFETY: pinned source, unchanged until the frame is finished
+        // (the stream is synchronised then).
         unsafe {
             self.ranges
-                .async_copy_from(&*self.host_ranges, stream)
-                .at("uploading ranges")?;
+                .index(at..at + ppd)
+                .async_copy_from(&self.host_ranges[at..at + ppd], &self.stream)
+                .at("uploading a donut")?;
         }
-        self.counters
-            .copy_from(&[0u32; 4][..])
-            .at("clearing counters")?;
-        e1.record(stream).at("event")?;
-        let blocks = |n: u32| n.div_ceil(ORAMG_BLOCK);
-        // SAFETY: every buffer was sized from the plan for what the kernels
-        // index (points, candidates, kept vertices, max triangles, blocks).
-        unsafe {
-            launch!(module.oramg_points_flag<<<blocks(p), ORAMG_BLOCK, 0, stream>>>(
-                self.ranges.as_device_ptr(), self.keep.as_device_ptr(), s,
-                self.point_flag.as_device_ptr(), self.point_offset.as_device_ptr(),
-                self.point_scan.levels[0].1.as_device_ptr(), self.counters.as_device_ptr()
-            ))
-            .at("point flags")?;
+        let d = donut as usize;
+        self.launch_points(
+            self.point_tiles.first[d],
+            self.point_tiles.first[d + 1],
+            (at as u32, (at + ppd) as u32),
+        )?;
+        let slot_end = if last {
+            self.slot_tiles.first[d + 2]
+        } else {
+            self.slot_tiles.first[d + 1]
+        };
+        self.launch_triangles(self.slot_tiles.first[d], slot_end)?;
+        if last {
+            self.events
+                .triangles
+                .record(&self.stream)
+                .at("recording an event")?;
         }
-        self.scan_upper(&self.point_scan)?;
-        // SAFETY: as above.
-        unsafe {
-            launch!(module.oramg_points_write<<<blocks(p), ORAMG_BLOCK, 0, stream>>>(
-                self.ranges.as_device_ptr(), self.direction.as_device_ptr(), self.origin.as_device_ptr(),
-                self.point_flag.as_device_ptr(), self.point_offset.as_device_ptr(),
-                self.point_scan.levels[0].2.as_device_ptr(), s,
-                self.vertex_of_point.as_device_ptr(), self.vertices.as_device_ptr()
-            ))
-            .at("vertices")?;
-        }
-        e2.record(stream).at("event")?;
-        // SAFETY: as above.
-        unsafe {
-            launch!(module.oramg_triangles_flag<<<blocks(s.candidates), ORAMG_BLOCK, 0, stream>>>(
-                self.cells.as_device_ptr(), self.unshift.as_device_ptr(), self.seams.as_device_ptr(),
-                self.vertex_of_point.as_device_ptr(), self.ranges.as_device_ptr(), s,
-                self.tri_flag.as_device_ptr(), self.tri_offset.as_device_ptr(),
-                self.tri_scan.levels[0].1.as_device_ptr(), self.counters.as_device_ptr()
-            ))
-            .at("triangle flags")?;
-        }
-        e3.record(stream).at("event")?;
-        self.scan_upper(&self.tri_scan)?;
-        // SAFETY: as above.
-        unsafe {
-            launch!(module.oramg_triangles_write<<<blocks(s.candidates), ORAMG_BLOCK, 0, stream>>>(
-                self.cells.as_device_ptr(), self.unshift.as_device_ptr(), self.seams.as_device_ptr(),
-                self.vertex_of_point.as_device_ptr(), self.tri_flag.as_device_ptr(),
-                self.tri_offset.as_device_ptr(), self.tri_scan.levels[0].2.as_device_ptr(), s,
-                self.triangles.as_device_ptr()
-            ))
-            .at("triangles")?;
-        }
-        e4.record(stream).at("event")?;
-        self.queue_total(false, 0)?;
-        self.queue_total(true, 2)?;
-        // SAFETY: pinned destination, read after the synchronisation below.
-        unsafe {
-            self.counters
-                .async_copy_to(&mut self.host_small[4..8], &self.stream)
-                .at("reading counters")?;
-        }
-        // The compacted index of the first seam slot = coarse triangles.
-        let first_seam = 2 * p as usize;
-        if (s.seams as usize) > 0 {
-            let block = first_seam / ORAMG_BLOCK as usize;
-            // SAFETY: as above; both slots exist because seams > 0.
-            unsafe {
-                self.tri_offset
-                    .index(first_seam..first_seam + 1)
-                    .async_copy_to(&mut self.host_small[8..9], &self.stream)
-                    .at("reading the coarse count")?;
-                self.tri_scan.levels[0]
-                    .2
-                    .index(block..block + 1)
-                    .async_copy_to(&mut self.host_small[9..10], &self.stream)
-                    .at("reading the coarse count")?;
-            }
-        }
-        self.stream.synchronize().at("running the kernels")?;
-        let small: Vec<u32> = self.host_small.to_vec();
-        let nv = (small[0] + small[1]) as usize;
-        let nt = (small[2] + small[3]) as usize;
-        let counters = [small[4], small[5], small[6], small[7]];
-        let stream = &self.stream;
-        if counters[2] > 0 {
-            return Err(CudaError {
-                step: "checking ranges (a range exceeds 20 bits)",
-                error: cust::error::CudaError::InvalidValue,
+        self.submitted = Some(donut + 1);
+        Ok(())
+    }
+
+    /// Waits for the frame in flight and downloads its mesh into the
+    /// pinned host buffers.
+    pub fn finish_frame(&mut self) -> Result<GpuFrameRef<'_>, CudaError> {
+        let submitted = self.submitted.unwrap_or(0);
+        if submitted != self.shape.donuts {
+            return Err(CudaError::FrameIncomplete {
+                submitted,
+                donuts: self.shape.donuts,
             });
         }
-        // SAFETY: pinned destinations, read after the stream synchronises.
-        unsafe {
-            self.vertices
-                .index(..3 * nv)
-                .async_copy_to(&mut self.host_vertices[..3 * nv], stream)
-                .at("downloading vertices")?;
-            self.triangles
-                .index(..3 * nt)
-                .async_copy_to(&mut self.host_triangles[..3 * nt], stream)
-                .at("downloading triangles")?;
+        self.read_state()?;
+        self.submitted = None;
+        let now = self.counters();
+        let before = std::mem::replace(&mut self.counters_before, now);
+        let delta = |i: u32| now[i as usize].wrapping_sub(before[i as usize]);
+        if delta(ORAMG_STATE_TOO_WIDE) > 0 {
+            let p = self
+                .host_ranges
+                .iter()
+                .position(|&r| r > MAX_RANGE_MM)
+                .unwrap_or(0);
+            return Err(CudaError::RangeTooLarge {
+                point: p as u32,
+                value: self.host_ranges[p],
+            });
         }
-        e5.record(stream).at("event")?;
-        e5.synchronize().at("event")?;
-        let v = &self.host_vertices[..3 * nv];
-        let t = &self.host_triangles[..3 * nt];
+        let donuts = self.shape.donuts as usize;
+        let total = |segment: usize| self.host_state[ORAMG_STATE_TOTALS as usize + segment];
+        let nv = total(donuts - 1) as usize;
+        let coarse = total(2 * donuts - 1);
+        let nt = total(2 * donuts) as usize;
+        let stream = &self.stream;
+        // SAFETY: pinned destinations, read after the event below.
+        unsafe {
+            if nv > 0 {
+                self.vertices
+                    .index(..nv)
+                    .async_copy_to(&mut self.host_vertices[..nv], stream)
+                    .at("downloading vertices")?;
+            }
+            if nt > 0 {
+                self.triangles
+                    .index(..nt)
+                    .async_copy_to(&mut self.host_triangles[..nt], stream)
+                    .at("downloading triangles")?;
+            }
+        }
+        let ev = &self.events;
+        ev.downloaded.record(stream).at("recording an event")?;
+        ev.downloaded.synchronize().at("downloading the mesh")?;
         let ms = |a: &Event, b: &Event| b.elapsed_time_f32(a).unwrap_or(0.0);
-        let times = DeviceTimes {
-            upload_ms: ms(&e0, &e1),
-            xyz_ms: ms(&e1, &e2),
-            triangles_ms: ms(&e2, &e3),
-            compaction_ms: ms(&e3, &e4),
-            download_ms: ms(&e4, &e5),
-            resident_ms: ms(&e1, &e4),
+        let times = if self.streamed {
+            DeviceTimes {
+                download_ms: ms(&ev.triangles, &ev.downloaded),
+                last_donut_ms: ms(&ev.last_start, &ev.triangles),
+                ..DeviceTimes::default()
+            }
+        } else {
+            DeviceTimes {
+                upload_ms: ms(&ev.start, &ev.uploaded),
+                xyz_ms: ms(&ev.uploaded, &ev.points),
+                triangles_ms: ms(&ev.points, &ev.triangles),
+                download_ms: ms(&ev.triangles, &ev.downloaded),
+                resident_ms: ms(&ev.uploaded, &ev.triangles),
+                last_donut_ms: 0.0,
+            }
         };
-        Ok(GpuFrame {
-            vertices: v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-            triangles: t.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-            points_missing: counters[0],
-            points_out_of_range: counters[1],
-            triangles_dropped_discontinuity: counters[3],
-            triangles_coarse: if s.seams > 0 {
-                small[8] + small[9]
-            } else {
-                nt as u32
+        Ok(GpuFrameRef {
+            vertices: &self.host_vertices[..nv],
+            triangles: &self.host_triangles[..nt],
+            counts: GpuCounts {
+                points_missing: delta(ORAMG_STATE_MISSING),
+                points_out_of_range: delta(ORAMG_STATE_OUT_OF_RANGE),
+                triangles_dropped_discontinuity: delta(ORAMG_STATE_DISCONTINUOUS),
+                triangles_coarse: coarse,
             },
             times,
         })
+    }
+
+    /// Meshes one whole frame of `ranges` (`[donut][column][beam]`, mm):
+    /// one upload, one point launch, one triangle launch, one download.
+    pub fn execute_ref(&mut self, ranges: &[u32]) -> Result<GpuFrameRef<'_>, CudaError> {
+        let p = self.shape.points as usize;
+        if ranges.len() != p {
+            return Err(CudaError::FrameLength {
+                needed: p,
+                got: ranges.len(),
+            });
+        }
+        self.begin_frame()?;
+        self.streamed = false;
+        self.host_ranges.copy_from_slice(ranges);
+        self.events
+            .start
+            .record(&self.stream)
+            .at("recording an event")?;
+        // SAFETY: pinned source, unchanged until the stream synchronises.
+        unsafe {
+            self.ranges
+                .async_copy_from(&*self.host_ranges, &self.stream)
+                .at("uploading ranges")?;
+        }
+        self.events
+            .uploaded
+            .record(&self.stream)
+            .at("recording an event")?;
+        self.launch_resident()?;
+        self.submitted = Some(self.shape.donuts);
+        self.finish_frame()
+    }
+
+    /// [`CudaExecutor::execute_ref`], copied out.
+    pub fn execute(&mut self, ranges: &[u32]) -> Result<GpuFrame, CudaError> {
+        self.execute_ref(ranges).map(|f| f.to_owned_frame())
+    }
+
+    /// Waits until the GPU has done everything queued so far (a streaming
+    /// caller's donuts arrive far apart; benchmarks use this to measure the
+    /// last donut's latency alone).
+    pub fn wait_idle(&self) -> Result<(), CudaError> {
+        self.stream.synchronize().at("waiting for the GPU")
+    }
+
+    /// Measured copy bandwidths, GB/s: host (pinned) → device and device →
+    /// device (counting bytes read plus bytes written), over `bytes`-sized
+    /// copies, best of five. For the benchmark's bandwidth fractions.
+    pub fn copy_bandwidth_gbps(&self, bytes: usize) -> Result<(f64, f64), CudaError> {
+        let n = (bytes / 4).max(1);
+        let host = LockedBuffer::new(&0u32, n).at("pinning a bandwidth buffer")?;
+        let mut a = DeviceBuffer::<u32>::zeroed(n).at("allocating a bandwidth buffer")?;
+        let b = DeviceBuffer::<u32>::zeroed(n).at("allocating a bandwidth buffer")?;
+        let (e0, e1) = (&self.events.start, &self.events.uploaded);
+        let (mut h2d, mut d2d) = (f64::MAX, f64::MAX);
+        for _ in 0..5 {
+            e0.record(&self.stream).at("recording an event")?;
+            // SAFETY: pinned source that outlives the synchronisation below.
+            unsafe {
+                a.async_copy_from(&*host, &self.stream)
+                    .at("timing a copy")?;
+            }
+            e1.record(&self.stream).at("recording an event")?;
+            e1.synchronize().at("timing a copy")?;
+            h2d = h2d.min(f64::from(e1.elapsed_time_f32(e0).at("timing a copy")?));
+            e0.record(&self.stream).at("recording an event")?;
+            // SAFETY: both buffers outlive the synchronisation below.
+            unsafe {
+                a.async_copy_from(&b, &self.stream).at("timing a copy")?;
+            }
+            e1.record(&self.stream).at("recording an event")?;
+            e1.synchronize().at("timing a copy")?;
+            d2d = d2d.min(f64::from(e1.elapsed_time_f32(e0).at("timing a copy")?));
+        }
+        let gb = (4 * n) as f64 / 1e9;
+        Ok((gb / (h2d / 1e3), 2.0 * gb / (d2d / 1e3)))
+    }
+
+    /// Bytes a frame's kernels must move at least (estimate for bandwidth
+    /// fractions): every range read once for the width check, per kept
+    /// point its id, range, direction (and origin) and map entry, the
+    /// vertices written, the cell bits, the seam table, per emitted
+    /// triangle three map entries and three ranges read and its corners
+    /// written.
+    pub fn frame_bytes(&self, vertices: usize, triangles: usize) -> usize {
+        let s = self.shape;
+        let (p, k) = (s.points as usize, s.kept as usize);
+        let origin = if s.has_origins != 0 { 12 } else { 0 };
+        4 * p
+            + k * (4 + 4 + 12 + origin + 4)
+            + 12 * vertices
+            + p
+            + 12 * s.seams as usize
+            + triangles * (12 + 12 + 12)
+    }
+
+    /// The point → vertex map of the last frame, downloaded (for checks).
+    pub fn vertex_of_point(&self) -> Result<Vec<u32>, CudaError> {
+        let mut out = vec![0u32; self.shape.points as usize];
+        self.vertex_of_point
+            .index(..out.len())
+            .copy_to(&mut out[..])
+            .at("downloading the vertex map")?;
+        Ok(out)
+    }
+
+    fn launch_resident(&mut self) -> Result<(), CudaError> {
+        let points = (0, self.shape.points);
+        self.launch_points(0, *self.point_tiles.first.last().unwrap_or(&0), points)?;
+        self.events
+            .points
+            .record(&self.stream)
+            .at("recording an event")?;
+        self.launch_triangles(0, *self.slot_tiles.first.last().unwrap_or(&0))?;
+        self.events
+            .triangles
+            .record(&self.stream)
+            .at("recording an event")
+    }
+
+    fn launch_points(
+        &self,
+        first: u32,
+        end: u32,
+        (range_begin, range_end): (u32, u32),
+    ) -> Result<(), CudaError> {
+        let (module, stream, s) = (&self.module, &self.stream, self.shape);
+        let blocks = end - first;
+        // SAFETY: every buffer was sized from the plan for what the kernel
+        // indexes: tiles [first, end) of the point tile table, kept-point
+        // tables of `kept` entries, points, kept vertices, state words.
+        unsafe {
+            launch!(module.oramg_points<<<blocks, ORAMG_BLOCK, 0, stream>>>(
+                self.ranges.as_device_ptr(), self.kept_point.as_device_ptr(),
+                self.direction.as_device_ptr(), self.origin.as_device_ptr(),
+                self.point_tile_table.as_device_ptr(), s, first, self.epoch,
+                range_begin, range_end, self.point_status.as_device_ptr(),
+                self.state.as_device_ptr(), self.vertex_of_point.as_device_ptr(),
+                self.vertices.as_device_ptr()
+            ))
+            .at("launching the point kernel")
+        }
+    }
+
+    fn launch_triangles(&self, first: u32, end: u32) -> Result<(), CudaError> {
+        let (module, stream, s) = (&self.module, &self.stream, self.shape);
+        let blocks = end - first;
+        // SAFETY: as in launch_points: tiles [first, end) of the slot tile
+        // table, cells, seams, points and max_triangles outputs.
+        unsafe {
+            launch!(module.oramg_triangles<<<blocks, ORAMG_BLOCK, 0, stream>>>(
+                self.cells.as_device_ptr(), self.unshift.as_device_ptr(),
+                self.seams.as_device_ptr(), self.vertex_of_point.as_device_ptr(),
+                self.ranges.as_device_ptr(), self.slot_tile_table.as_device_ptr(), s, first,
+                self.epoch, self.slot_status.as_device_ptr(), self.state.as_device_ptr(),
+                self.triangles.as_device_ptr()
+            ))
+            .at("launching the triangle kernel")
+        }
+    }
+
+    /// Copies the state words to the host and waits for them.
+    fn read_state(&mut self) -> Result<(), CudaError> {
+        // SAFETY: pinned destination, read after the synchronisation.
+        unsafe {
+            self.state
+                .async_copy_to(&mut *self.host_state, &self.stream)
+                .at("reading counts")?;
+        }
+        self.stream.synchronize().at("running the kernels")
+    }
+
+    fn counters(&self) -> [u32; 4] {
+        [
+            self.host_state[ORAMG_STATE_MISSING as usize],
+            self.host_state[ORAMG_STATE_OUT_OF_RANGE as usize],
+            self.host_state[ORAMG_STATE_TOO_WIDE as usize],
+            self.host_state[ORAMG_STATE_DISCONTINUOUS as usize],
+        ]
     }
 }

@@ -7,6 +7,13 @@
 
 pub const ORAMG_NO_VERTEX: u32 = 4294967295;
 pub const ORAMG_BLOCK: u32 = 1024;
+pub const ORAMG_STATE_MISSING: u32 = 0;
+pub const ORAMG_STATE_OUT_OF_RANGE: u32 = 1;
+pub const ORAMG_STATE_TOO_WIDE: u32 = 2;
+pub const ORAMG_STATE_DISCONTINUOUS: u32 = 3;
+pub const ORAMG_STATE_POINT_TICKET: u32 = 4;
+pub const ORAMG_STATE_TRIANGLE_TICKET: u32 = 5;
+pub const ORAMG_STATE_TOTALS: u32 = 6;
 #[doc = " Everything a kernel needs to know about the plan besides its tables."]
 #[repr(C)]
 #[derive(Debug, Default, Copy, Clone)]
@@ -19,6 +26,8 @@ pub struct OramgFrameShape {
     pub donuts: u32,
     #[doc = " Points (donuts << (column_bits + beam_bits))."]
     pub points: u32,
+    #[doc = " Kept points (the entries of the kept-point tables)."]
+    pub kept: u32,
     #[doc = " Smallest valid range, mm."]
     pub min_range_mm: u32,
     #[doc = " Largest valid range, mm."]
@@ -27,6 +36,8 @@ pub struct OramgFrameShape {
     pub max_range_ratio_permille: u32,
     #[doc = " 1 if cell triangles are emitted with their last two corners swapped."]
     pub flip_winding: u32,
+    #[doc = " 1 if the plan has beam origins (a per-kept-point table); 0 if every\n  origin is +0.0, which the kernels then add as a constant."]
+    pub has_origins: u32,
     #[doc = " Seam candidates in the plan."]
     pub seams: u32,
     #[doc = " Candidate slots: 2 * points (two per cell) + seams."]
@@ -34,7 +45,7 @@ pub struct OramgFrameShape {
 }
 #[allow(clippy::unnecessary_operation, clippy::identity_op)]
 const _: () = {
-    ["Size of OramgFrameShape"][::std::mem::size_of::<OramgFrameShape>() - 40usize];
+    ["Size of OramgFrameShape"][::std::mem::size_of::<OramgFrameShape>() - 48usize];
     ["Alignment of OramgFrameShape"][::std::mem::align_of::<OramgFrameShape>() - 4usize];
     ["Offset of field: OramgFrameShape::beam_bits"]
         [::std::mem::offset_of!(OramgFrameShape, beam_bits) - 0usize];
@@ -44,16 +55,42 @@ const _: () = {
         [::std::mem::offset_of!(OramgFrameShape, donuts) - 8usize];
     ["Offset of field: OramgFrameShape::points"]
         [::std::mem::offset_of!(OramgFrameShape, points) - 12usize];
+    ["Offset of field: OramgFrameShape::kept"]
+        [::std::mem::offset_of!(OramgFrameShape, kept) - 16usize];
     ["Offset of field: OramgFrameShape::min_range_mm"]
-        [::std::mem::offset_of!(OramgFrameShape, min_range_mm) - 16usize];
+        [::std::mem::offset_of!(OramgFrameShape, min_range_mm) - 20usize];
     ["Offset of field: OramgFrameShape::max_range_mm"]
-        [::std::mem::offset_of!(OramgFrameShape, max_range_mm) - 20usize];
+        [::std::mem::offset_of!(OramgFrameShape, max_range_mm) - 24usize];
     ["Offset of field: OramgFrameShape::max_range_ratio_permille"]
-        [::std::mem::offset_of!(OramgFrameShape, max_range_ratio_permille) - 24usize];
+        [::std::mem::offset_of!(OramgFrameShape, max_range_ratio_permille) - 28usize];
     ["Offset of field: OramgFrameShape::flip_winding"]
-        [::std::mem::offset_of!(OramgFrameShape, flip_winding) - 28usize];
+        [::std::mem::offset_of!(OramgFrameShape, flip_winding) - 32usize];
+    ["Offset of field: OramgFrameShape::has_origins"]
+        [::std::mem::offset_of!(OramgFrameShape, has_origins) - 36usize];
     ["Offset of field: OramgFrameShape::seams"]
-        [::std::mem::offset_of!(OramgFrameShape, seams) - 32usize];
+        [::std::mem::offset_of!(OramgFrameShape, seams) - 40usize];
     ["Offset of field: OramgFrameShape::candidates"]
-        [::std::mem::offset_of!(OramgFrameShape, candidates) - 36usize];
+        [::std::mem::offset_of!(OramgFrameShape, candidates) - 44usize];
+};
+#[doc = " One tile of a single-pass scan: the items [begin, end) one block\n compacts. Tiles never straddle a segment (a donut's kept points or\n coarse slots, or the seam slots), so a segment can be launched alone."]
+#[repr(C)]
+#[derive(Debug, Default, Copy, Clone)]
+pub struct OramgTile {
+    #[doc = " First item (kept-point index or candidate slot)."]
+    pub begin: u32,
+    #[doc = " One past the last item; end - begin <= ORAMG_BLOCK."]
+    pub end: u32,
+    #[doc = " Where the running total after this tile goes in the state words\n  (ORAMG_STATE_TOTALS + segment), if `last` is 1."]
+    pub segment: u32,
+    #[doc = " 1 for the last tile of its segment."]
+    pub last: u32,
+}
+#[allow(clippy::unnecessary_operation, clippy::identity_op)]
+const _: () = {
+    ["Size of OramgTile"][::std::mem::size_of::<OramgTile>() - 16usize];
+    ["Alignment of OramgTile"][::std::mem::align_of::<OramgTile>() - 4usize];
+    ["Offset of field: OramgTile::begin"][::std::mem::offset_of!(OramgTile, begin) - 0usize];
+    ["Offset of field: OramgTile::end"][::std::mem::offset_of!(OramgTile, end) - 4usize];
+    ["Offset of field: OramgTile::segment"][::std::mem::offset_of!(OramgTile, segment) - 8usize];
+    ["Offset of field: OramgTile::last"][::std::mem::offset_of!(OramgTile, last) - 12usize];
 };

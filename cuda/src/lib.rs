@@ -14,20 +14,21 @@
 #[rustfmt::skip]
 mod kernel_args;
 
-pub use kernel_args::OramgFrameShape;
+pub use kernel_args::{OramgFrameShape, OramgTile};
 
 #[cfg(feature = "cuda")]
 mod gpu;
 
 #[cfg(feature = "cuda")]
-pub use gpu::{CudaError, CudaExecutor, DeviceTimes, GpuFrame};
+pub use gpu::{CudaError, CudaExecutor, DeviceTimes, GpuCounts, GpuFrame, GpuFrameRef};
 
 /// Whether this build contains the CUDA backend.
 pub const fn built_with_cuda() -> bool {
     cfg!(feature = "cuda")
 }
 
-/// The kernel argument struct of a plan.
+/// The kernel argument struct of a plan (`has_origins` is 0 when every
+/// origin is +0.0, so the kernels add the constant).
 pub fn frame_shape(plan: &oramg_core::PlanRef<'_>) -> OramgFrameShape {
     let h = plan.header;
     let s = h.shape();
@@ -36,10 +37,12 @@ pub fn frame_shape(plan: &oramg_core::PlanRef<'_>) -> OramgFrameShape {
         column_bits: s.column_bits(),
         donuts: s.donuts(),
         points: s.points(),
+        kept: h.points_kept(),
         min_range_mm: h.min_range_mm(),
         max_range_mm: h.max_range_mm(),
         max_range_ratio_permille: h.max_range_ratio_permille(),
         flip_winding: u32::from(h.flip_winding()),
+        has_origins: u32::from(plan.origin.iter().flatten().any(|x| x.to_bits() != 0)),
         seams: h.seam_candidates(),
         candidates: 2 * s.points() + h.seam_candidates(),
     }
