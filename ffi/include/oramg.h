@@ -23,6 +23,15 @@
  * ORAMG_E_BUFFER_TOO_SMALL, oramg_needed_size() tells the size required.
  * No panic crosses this boundary (ORAMG_E_PANIC reports one; please file it).
  *
+ * GPU: with the CUDA backend built in (cargo feature `cuda`), a finished
+ * plan can also be executed on the GPU: oramg_gpu_create() uploads it once;
+ * per frame, oramg_gpu_submit_donut() uploads each donut as soon as its
+ * packets are in (streaming), and oramg_gpu_mesh() returns the mesh,
+ * byte-identical to oramg_frame_mesh(). The GPU object is the one thing the
+ * library allocates itself (host and device memory, at creation only);
+ * oramg_gpu_destroy() frees it. Without the backend these calls return
+ * ORAMG_E_GPU_UNAVAILABLE.
+ *
  * Threads: a plan is read-only once finished and may be shared by any
  * number of threads, each with its own frame. A frame must be used by one
  * thread at a time. oramg_needed_size() is per thread.
@@ -68,6 +77,11 @@ typedef enum oramg_status {
     ORAMG_E_STATE = 1008,
     /** The fine mesh (seam stitching) could not be built for this rig. */
     ORAMG_E_FINE_MESH = 1009,
+    /** This liboramg was built without the CUDA backend. */
+    ORAMG_E_GPU_UNAVAILABLE = 1010,
+    /** A CUDA call failed (no driver, no GPU, out of device memory…);
+     *  oramg_gpu_last_error() tells which and why. */
+    ORAMG_E_GPU = 1011,
     /** The library panicked; nothing was changed. A bug: please report it. */
     ORAMG_E_PANIC = 1099
 } oramg_status;
@@ -216,6 +230,37 @@ oramg_status oramg_frame_mesh(oramg_frame *frame, float *vertices, size_t vertex
 
 /** Empties the frame for the next one. */
 oramg_status oramg_frame_reset(oramg_frame *frame);
+
+/** A GPU executor of a finished plan (allocated by the library). */
+typedef struct oramg_gpu oramg_gpu;
+
+/** 1 if this liboramg has the CUDA backend built in, else 0. */
+int oramg_gpu_built(void);
+
+/** Uploads `plan` to GPU 0 and prepares its device buffers (the only
+ *  allocations; none per frame). The plan must outlive the GPU object.
+ *  On failure `*gpu` is NULL. */
+oramg_status oramg_gpu_create(const oramg_plan *plan, oramg_gpu **gpu);
+
+/** Uploads donut `donut` of `frame` (a frame of the same plan whose packets
+ *  for that donut are complete) and queues its work without waiting.
+ *  Donuts go in order 0, 1, …; the frame's ranges of that donut must not
+ *  change until oramg_gpu_mesh(). */
+oramg_status oramg_gpu_submit_donut(oramg_gpu *gpu, oramg_frame *frame, uint32_t donut);
+
+/** Submits any donuts not yet submitted, waits for the GPU and writes the
+ *  mesh exactly as oramg_frame_mesh() would (same capacities, same bytes,
+ *  same counts). The GPU object is then ready for the next frame. */
+oramg_status oramg_gpu_mesh(oramg_gpu *gpu, oramg_frame *frame, float *vertices,
+                            size_t vertex_capacity, uint32_t *triangles,
+                            size_t triangle_capacity, oramg_counts *counts);
+
+/** What the last ORAMG_E_GPU on this thread was (a static-lifetime empty
+ *  string if none); valid until the next GPU call on this thread. */
+const char *oramg_gpu_last_error(void);
+
+/** Frees a GPU object and its device memory. NULL is ignored. */
+void oramg_gpu_destroy(oramg_gpu *gpu);
 
 #ifdef __cplusplus
 }

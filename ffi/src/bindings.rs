@@ -29,6 +29,10 @@ pub const ORAMG_E_BAD_ARGUMENT: oramg_status = 1007;
 pub const ORAMG_E_STATE: oramg_status = 1008;
 #[doc = " The fine mesh (seam stitching) could not be built for this rig."]
 pub const ORAMG_E_FINE_MESH: oramg_status = 1009;
+#[doc = " This liboramg was built without the CUDA backend."]
+pub const ORAMG_E_GPU_UNAVAILABLE: oramg_status = 1010;
+#[doc = " A CUDA call failed (no driver, no GPU, out of device memory…);\n  oramg_gpu_last_error() tells which and why."]
+pub const ORAMG_E_GPU: oramg_status = 1011;
 #[doc = " The library panicked; nothing was changed. A bug: please report it."]
 pub const ORAMG_E_PANIC: oramg_status = 1099;
 #[doc = " Status codes."]
@@ -288,4 +292,45 @@ unsafe extern "C" {
 unsafe extern "C" {
     #[doc = " Empties the frame for the next one."]
     pub fn oramg_frame_reset(frame: *mut oramg_frame) -> oramg_status;
+}
+#[repr(C)]
+#[derive(Debug, Copy, Clone)]
+pub struct oramg_gpu {
+    _unused: [u8; 0],
+}
+unsafe extern "C" {
+    #[doc = " 1 if this liboramg has the CUDA backend built in, else 0."]
+    pub fn oramg_gpu_built() -> ::std::os::raw::c_int;
+}
+unsafe extern "C" {
+    #[doc = " Uploads `plan` to GPU 0 and prepares its device buffers (the only\n  allocations; none per frame). The plan must outlive the GPU object.\n  On failure `*gpu` is NULL."]
+    pub fn oramg_gpu_create(plan: *const oramg_plan, gpu: *mut *mut oramg_gpu) -> oramg_status;
+}
+unsafe extern "C" {
+    #[doc = " Uploads donut `donut` of `frame` (a frame of the same plan whose packets\n  for that donut are complete) and queues its work without waiting.\n  Donuts go in order 0, 1, …; the frame's ranges of that donut must not\n  change until oramg_gpu_mesh()."]
+    pub fn oramg_gpu_submit_donut(
+        gpu: *mut oramg_gpu,
+        frame: *mut oramg_frame,
+        donut: u32,
+    ) -> oramg_status;
+}
+unsafe extern "C" {
+    #[doc = " Submits any donuts not yet submitted, waits for the GPU and writes the\n  mesh exactly as oramg_frame_mesh() would (same capacities, same bytes,\n  same counts). The GPU object is then ready for the next frame."]
+    pub fn oramg_gpu_mesh(
+        gpu: *mut oramg_gpu,
+        frame: *mut oramg_frame,
+        vertices: *mut f32,
+        vertex_capacity: usize,
+        triangles: *mut u32,
+        triangle_capacity: usize,
+        counts: *mut oramg_counts,
+    ) -> oramg_status;
+}
+unsafe extern "C" {
+    #[doc = " What the last ORAMG_E_GPU on this thread was (a static-lifetime empty\n  string if none); valid until the next GPU call on this thread."]
+    pub fn oramg_gpu_last_error() -> *const ::std::os::raw::c_char;
+}
+unsafe extern "C" {
+    #[doc = " Frees a GPU object and its device memory. NULL is ignored."]
+    pub fn oramg_gpu_destroy(gpu: *mut oramg_gpu);
 }

@@ -8,13 +8,15 @@
 //!
 //! Every export goes through [`boundary`]: panics are caught and reported as
 //! `ORAMG_E_PANIC`, errors become numbered status codes. Objects live in
-//! caller memory; the library allocates nothing.
+//! caller memory; the library allocates nothing, except the GPU executor
+//! (`oramg_gpu_create`, module `gpu`), once, when it is created.
 
 #![allow(clippy::missing_safety_doc)]
 
 // Generated; kept exactly as bindgen writes it so CI can diff it.
 #[rustfmt::skip]
 mod bindings;
+mod gpu;
 
 use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -306,6 +308,8 @@ pub extern "C" fn oramg_status_str(s: oramg_status) -> *const std::ffi::c_char {
         ORAMG_E_BAD_ARGUMENT => b"argument out of range\0",
         ORAMG_E_STATE => b"object not in the state this call needs\0",
         ORAMG_E_FINE_MESH => b"fine mesh could not be built for this rig\0",
+        ORAMG_E_GPU_UNAVAILABLE => b"built without the CUDA backend\0",
+        ORAMG_E_GPU => b"a CUDA call failed (see oramg_gpu_last_error)\0",
         ORAMG_E_PANIC => b"internal panic (a bug; please report)\0",
         _ => b"unknown status\0",
     };
@@ -802,28 +806,18 @@ pub unsafe extern "C" fn oramg_frame_mesh(
     boundary(|| {
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
-        non_null(vertices)?;
-        non_null(triangles)?;
         non_null(counts)?;
-        if (vertices as usize) % 4 != 0 || (triangles as usize) % 4 != 0 {
-            return Err(status(ORAMG_E_MISALIGNED));
-        }
         // SAFETY: the plan is alive per the contract.
         let view = unsafe { plan_view(f.plan)? };
-        let h = view.header;
-        if vertex_capacity < h.points_kept() as usize {
-            return Err(Fail::TooSmall(h.points_kept() as usize));
-        }
-        if triangle_capacity < h.max_triangles() as usize {
-            return Err(Fail::TooSmall(h.max_triangles() as usize));
-        }
-        // SAFETY: non-null, 4-aligned, and per the contract holding the
-        // given capacities of 3-float vertices and 3-index triangles.
+        // SAFETY: forwarded contract.
         let (vertices, triangles) = unsafe {
-            (
-                std::slice::from_raw_parts_mut(vertices as *mut [f32; 3], vertex_capacity),
-                std::slice::from_raw_parts_mut(triangles as *mut [u32; 3], triangle_capacity),
-            )
+            mesh_outputs(
+                view.header,
+                vertices,
+                vertex_capacity,
+                triangles,
+                triangle_capacity,
+            )?
         };
         let c = execute_into(
             &view,
@@ -834,31 +828,72 @@ pub unsafe extern "C" fn oramg_frame_mesh(
                 triangles,
             },
         )?;
-        let (mut rejected, mut placed, mut dropped) = (0, 0, 0);
-        for s in f.obj.states.iter().take(f.plan.rig.donuts() as usize) {
-            let a = s.stats();
-            rejected += a.packets_rejected;
-            placed += a.columns_placed;
-            dropped += a.columns_bad_status + a.columns_bad_measurement_id + a.columns_duplicate;
-        }
-        put(
-            counts,
-            oramg_counts {
-                points_total: c.points_total,
-                points_removed: c.points_removed,
-                points_missing: c.points_missing,
-                points_out_of_range: c.points_out_of_range,
-                vertices: c.vertices,
-                triangles_coarse: c.triangles_coarse,
-                triangles_seam: c.triangles_seam,
-                triangles_dropped_missing_vertex: c.triangles_dropped_missing_vertex,
-                triangles_dropped_discontinuity: c.triangles_dropped_discontinuity,
-                packets_rejected: rejected,
-                columns_placed: placed,
-                columns_dropped: dropped,
-            },
-        )
+        put(counts, c_counts(&f, &c))
     })
+}
+
+/// A caller's vertex and triangle arrays.
+type MeshOutputs<'a> = (&'a mut [[f32; 3]], &'a mut [[u32; 3]]);
+
+/// The caller's vertex and triangle arrays of `oramg_frame_mesh` and
+/// `oramg_gpu_mesh`, checked (non-null, aligned, large enough for any
+/// frame of the plan).
+///
+/// # Safety
+/// Non-null pointers must hold the given capacities of 3-float vertices and
+/// 3-index triangles, unaliased, for `'a`.
+unsafe fn mesh_outputs<'a>(
+    h: &PlanHeader,
+    vertices: *mut f32,
+    vertex_capacity: usize,
+    triangles: *mut u32,
+    triangle_capacity: usize,
+) -> Result<MeshOutputs<'a>, Fail> {
+    non_null(vertices)?;
+    non_null(triangles)?;
+    if (vertices as usize) % 4 != 0 || (triangles as usize) % 4 != 0 {
+        return Err(status(ORAMG_E_MISALIGNED));
+    }
+    if vertex_capacity < h.points_kept() as usize {
+        return Err(Fail::TooSmall(h.points_kept() as usize));
+    }
+    if triangle_capacity < h.max_triangles() as usize {
+        return Err(Fail::TooSmall(h.max_triangles() as usize));
+    }
+    // SAFETY: non-null, 4-aligned, and per the contract holding the given
+    // capacities of 3-float vertices and 3-index triangles.
+    unsafe {
+        Ok((
+            std::slice::from_raw_parts_mut(vertices as *mut [f32; 3], vertex_capacity),
+            std::slice::from_raw_parts_mut(triangles as *mut [u32; 3], triangle_capacity),
+        ))
+    }
+}
+
+/// The C counts of a meshed frame: the executor's, plus the packet
+/// statistics of the frame's donuts.
+fn c_counts(f: &FrameParts<'_>, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts {
+    let (mut rejected, mut placed, mut dropped) = (0, 0, 0);
+    for s in f.obj.states.iter().take(f.plan.rig.donuts() as usize) {
+        let a = s.stats();
+        rejected += a.packets_rejected;
+        placed += a.columns_placed;
+        dropped += a.columns_bad_status + a.columns_bad_measurement_id + a.columns_duplicate;
+    }
+    oramg_counts {
+        points_total: c.points_total,
+        points_removed: c.points_removed,
+        points_missing: c.points_missing,
+        points_out_of_range: c.points_out_of_range,
+        vertices: c.vertices,
+        triangles_coarse: c.triangles_coarse,
+        triangles_seam: c.triangles_seam,
+        triangles_dropped_missing_vertex: c.triangles_dropped_missing_vertex,
+        triangles_dropped_discontinuity: c.triangles_dropped_discontinuity,
+        packets_rejected: rejected,
+        columns_placed: placed,
+        columns_dropped: dropped,
+    }
 }
 
 /// # Safety
@@ -927,4 +962,25 @@ const _: () = {
     ) -> Status; 2] = [bindings::oramg_frame_mesh, oramg_frame_mesh];
     let _: [unsafe extern "C" fn(*mut oramg_frame) -> Status; 2] =
         [bindings::oramg_frame_reset, oramg_frame_reset];
+    let _: [unsafe extern "C" fn() -> std::ffi::c_int; 2] =
+        [bindings::oramg_gpu_built, gpu::oramg_gpu_built];
+    let _: [unsafe extern "C" fn(*const oramg_plan, *mut *mut oramg_gpu) -> Status; 2] =
+        [bindings::oramg_gpu_create, gpu::oramg_gpu_create];
+    let _: [unsafe extern "C" fn(*mut oramg_gpu, *mut oramg_frame, u32) -> Status; 2] = [
+        bindings::oramg_gpu_submit_donut,
+        gpu::oramg_gpu_submit_donut,
+    ];
+    let _: [unsafe extern "C" fn(
+        *mut oramg_gpu,
+        *mut oramg_frame,
+        *mut f32,
+        usize,
+        *mut u32,
+        usize,
+        *mut oramg_counts,
+    ) -> Status; 2] = [bindings::oramg_gpu_mesh, gpu::oramg_gpu_mesh];
+    let _: [unsafe extern "C" fn() -> *const std::ffi::c_char; 2] =
+        [bindings::oramg_gpu_last_error, gpu::oramg_gpu_last_error];
+    let _: [unsafe extern "C" fn(*mut oramg_gpu); 2] =
+        [bindings::oramg_gpu_destroy, gpu::oramg_gpu_destroy];
 };

@@ -90,7 +90,8 @@ fn c_firmware_meshes_a_closed_sphere_and_exercises_every_error() {
         text.contains("59123 vertices, 108214 coarse + 10028 seam = 118242 triangles"),
         "{text}"
     );
-    for code in [1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009] {
+    // This build has no CUDA backend: the GPU calls say so.
+    for code in [1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010] {
         assert!(
             text.contains(&format!("ok {code} ")),
             "error {code} not exercised:\n{text}"

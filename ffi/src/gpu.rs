@@ -1,0 +1,292 @@
+//! The GPU calls of the C API (`oramg_gpu_*`). With the `cuda` feature they
+//! drive `oramg-cuda`'s executor; without it they exist all the same and
+//! answer `ORAMG_E_GPU_UNAVAILABLE`, so one header serves both builds.
+
+use std::cell::RefCell;
+use std::ffi::{c_char, c_int, CString};
+
+use super::bindings::*;
+use super::{boundary, non_null, put, status, Fail};
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+/// Records the text of a GPU failure for `oramg_gpu_last_error`.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+fn gpu_failure(text: String) -> Fail {
+    let text = CString::new(text.replace('\0', " ")).unwrap_or_default();
+    LAST_ERROR.with(|e| *e.borrow_mut() = text);
+    status(ORAMG_E_GPU)
+}
+
+/// See `oramg.h`.
+#[no_mangle]
+pub extern "C" fn oramg_gpu_built() -> c_int {
+    c_int::from(cfg!(feature = "cuda"))
+}
+
+/// See `oramg.h`.
+#[no_mangle]
+pub extern "C" fn oramg_gpu_last_error() -> *const c_char {
+    // The CString lives in this thread's slot until the next failure on
+    // this thread replaces it, as the header says.
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+#[cfg(feature = "cuda")]
+mod backend {
+    use super::*;
+    use crate::{c_counts, frame_parts, mesh_outputs, plan_object, plan_view, PlanObject};
+    use oramg_cuda::{CudaError, CudaExecutor};
+
+    const GPU_MAGIC: u64 = 0x6F72_616D_6767_7075; // "oramggpu"
+
+    /// The object behind an `oramg_gpu` handle.
+    pub struct GpuObject {
+        magic: u64,
+        plan: *const PlanObject,
+        executor: CudaExecutor,
+        /// Donuts of the frame in flight submitted so far.
+        submitted: u32,
+    }
+
+    fn fail(e: CudaError) -> Fail {
+        match e {
+            CudaError::Driver { .. } => gpu_failure(e.to_string()),
+            CudaError::RangeTooLarge { .. } => status(ORAMG_E_BAD_RANGE),
+            CudaError::FrameLength { .. } => status(ORAMG_E_BAD_ARGUMENT),
+            _ => status(ORAMG_E_STATE),
+        }
+    }
+
+    /// # Safety
+    /// `gpu` must be null or a live handle from `oramg_gpu_create`, used by
+    /// one thread at a time.
+    unsafe fn object<'a>(gpu: *mut oramg_gpu) -> Result<&'a mut GpuObject, Fail> {
+        let p = non_null(gpu)? as *mut GpuObject;
+        // SAFETY: per the contract the handle is a live GpuObject.
+        let obj = unsafe { &mut *p };
+        if obj.magic != GPU_MAGIC {
+            return Err(status(ORAMG_E_STATE));
+        }
+        Ok(obj)
+    }
+
+    pub unsafe fn create(plan: *const oramg_plan, out: *mut *mut oramg_gpu) -> Result<(), Fail> {
+        non_null(out)?;
+        // SAFETY: `out` is non-null per the check above.
+        unsafe { *out = std::ptr::null_mut() };
+        // SAFETY: forwarded contract.
+        let obj = unsafe { plan_object(plan)? };
+        if !obj.finished {
+            return Err(status(ORAMG_E_STATE));
+        }
+        // SAFETY: the plan is alive per the contract.
+        let view = unsafe { plan_view(obj)? };
+        let executor = CudaExecutor::new(&view).map_err(fail)?;
+        let gpu = Box::new(GpuObject {
+            magic: GPU_MAGIC,
+            plan: obj,
+            executor,
+            submitted: 0,
+        });
+        put(out, Box::into_raw(gpu).cast())
+    }
+
+    /// Submits donut `donut` of the frame to the GPU.
+    fn submit(g: &mut GpuObject, ranges: &[u32], donut: u32) -> Result<(), Fail> {
+        let ppd = g.executor.points_per_donut() as usize;
+        if donut >= g.executor.donuts() {
+            return Err(status(ORAMG_E_BAD_ARGUMENT));
+        }
+        if donut != g.submitted {
+            return Err(status(ORAMG_E_STATE));
+        }
+        if donut == 0 {
+            g.executor.begin_frame().map_err(fail)?;
+        }
+        let d = donut as usize;
+        g.executor
+            .submit_donut(donut, &ranges[d * ppd..(d + 1) * ppd])
+            .map_err(fail)?;
+        g.submitted += 1;
+        Ok(())
+    }
+
+    pub unsafe fn submit_donut(
+        gpu: *mut oramg_gpu,
+        frame: *mut oramg_frame,
+        donut: u32,
+    ) -> Result<(), Fail> {
+        // SAFETY: forwarded contract.
+        let g = unsafe { object(gpu)? };
+        // SAFETY: forwarded contract.
+        let f = unsafe { frame_parts(frame)? };
+        if !std::ptr::eq(f.plan, g.plan) {
+            return Err(status(ORAMG_E_BAD_ARGUMENT));
+        }
+        submit(g, f.ranges, donut)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn mesh(
+        gpu: *mut oramg_gpu,
+        frame: *mut oramg_frame,
+        vertices: *mut f32,
+        vertex_capacity: usize,
+        triangles: *mut u32,
+        triangle_capacity: usize,
+        counts: *mut oramg_counts,
+    ) -> Result<(), Fail> {
+        // SAFETY: forwarded contract.
+        let g = unsafe { object(gpu)? };
+        // SAFETY: forwarded contract.
+        let f = unsafe { frame_parts(frame)? };
+        if !std::ptr::eq(f.plan, g.plan) {
+            return Err(status(ORAMG_E_BAD_ARGUMENT));
+        }
+        non_null(counts)?;
+        // SAFETY: the plan is alive per the contract.
+        let view = unsafe { plan_view(f.plan)? };
+        let h = view.header;
+        // SAFETY: forwarded contract.
+        let (out_v, out_t) =
+            unsafe { mesh_outputs(h, vertices, vertex_capacity, triangles, triangle_capacity)? };
+        while g.submitted < g.executor.donuts() {
+            submit(g, f.ranges, g.submitted)?;
+        }
+        g.submitted = 0;
+        let frame_out = g.executor.finish_frame().map_err(fail)?;
+        let (nv, nt) = (frame_out.vertices.len(), frame_out.triangles.len());
+        out_v[..nv].copy_from_slice(frame_out.vertices);
+        out_t[..nt].copy_from_slice(frame_out.triangles);
+        let k = frame_out.counts;
+        let c = oramg_cpu_ref::FrameCounts {
+            points_total: h.shape().points(),
+            points_removed: h.points_removed(),
+            points_missing: k.points_missing,
+            points_out_of_range: k.points_out_of_range,
+            vertices: nv as u32,
+            coarse_candidates: h.coarse_candidates(),
+            triangles_coarse: k.triangles_coarse,
+            seam_candidates: h.seam_candidates(),
+            triangles_seam: nt as u32 - k.triangles_coarse,
+            triangles_dropped_missing_vertex: h.max_triangles()
+                - nt as u32
+                - k.triangles_dropped_discontinuity,
+            triangles_dropped_discontinuity: k.triangles_dropped_discontinuity,
+        };
+        put(counts, c_counts(&f, &c))
+    }
+
+    pub unsafe fn destroy(gpu: *mut oramg_gpu) -> Result<(), Fail> {
+        if gpu.is_null() {
+            return Ok(());
+        }
+        // SAFETY: forwarded contract.
+        let g = unsafe { object(gpu)? };
+        g.magic = 0;
+        // SAFETY: the handle came from Box::into_raw in `create` and is
+        // dropped once (its magic is cleared first).
+        drop(unsafe { Box::from_raw(g as *mut GpuObject) });
+        Ok(())
+    }
+}
+
+#[cfg(not(feature = "cuda"))]
+mod backend {
+    use super::*;
+
+    pub unsafe fn create(plan: *const oramg_plan, out: *mut *mut oramg_gpu) -> Result<(), Fail> {
+        non_null(plan)?;
+        put(out, std::ptr::null_mut())?;
+        Err(status(ORAMG_E_GPU_UNAVAILABLE))
+    }
+
+    pub unsafe fn submit_donut(
+        gpu: *mut oramg_gpu,
+        frame: *mut oramg_frame,
+        _donut: u32,
+    ) -> Result<(), Fail> {
+        non_null(gpu)?;
+        non_null(frame)?;
+        Err(status(ORAMG_E_GPU_UNAVAILABLE))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn mesh(
+        gpu: *mut oramg_gpu,
+        frame: *mut oramg_frame,
+        _vertices: *mut f32,
+        _vertex_capacity: usize,
+        _triangles: *mut u32,
+        _triangle_capacity: usize,
+        _counts: *mut oramg_counts,
+    ) -> Result<(), Fail> {
+        non_null(gpu)?;
+        non_null(frame)?;
+        Err(status(ORAMG_E_GPU_UNAVAILABLE))
+    }
+
+    pub unsafe fn destroy(_gpu: *mut oramg_gpu) -> Result<(), Fail> {
+        Ok(())
+    }
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_gpu_create(
+    plan: *const oramg_plan,
+    gpu: *mut *mut oramg_gpu,
+) -> oramg_status {
+    // SAFETY: forwarded contract.
+    boundary(|| unsafe { backend::create(plan, gpu) })
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_gpu_submit_donut(
+    gpu: *mut oramg_gpu,
+    frame: *mut oramg_frame,
+    donut: u32,
+) -> oramg_status {
+    // SAFETY: forwarded contract.
+    boundary(|| unsafe { backend::submit_donut(gpu, frame, donut) })
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_gpu_mesh(
+    gpu: *mut oramg_gpu,
+    frame: *mut oramg_frame,
+    vertices: *mut f32,
+    vertex_capacity: usize,
+    triangles: *mut u32,
+    triangle_capacity: usize,
+    counts: *mut oramg_counts,
+) -> oramg_status {
+    // SAFETY: forwarded contract.
+    boundary(|| unsafe {
+        backend::mesh(
+            gpu,
+            frame,
+            vertices,
+            vertex_capacity,
+            triangles,
+            triangle_capacity,
+            counts,
+        )
+    })
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_gpu_destroy(gpu: *mut oramg_gpu) {
+    // SAFETY: forwarded contract.
+    let _ = boundary(|| unsafe { backend::destroy(gpu) });
+}
