@@ -19,6 +19,7 @@ use crate::kernel_args::{
     OramgFrameShape, OramgTile, ORAMG_BLOCK, ORAMG_STATE_DISCONTINUOUS, ORAMG_STATE_MISSING,
     ORAMG_STATE_OUT_OF_RANGE, ORAMG_STATE_TOO_WIDE, ORAMG_STATE_TOTALS,
 };
+use crate::tiles::Tiles;
 
 // SAFETY: plain #[repr(C)] structs of u32s, valid for any bit pattern.
 unsafe impl DeviceCopy for OramgFrameShape {}
@@ -185,42 +186,6 @@ impl GpuFrameRef<'_> {
             triangles_coarse: self.counts.triangles_coarse,
             times: self.times,
         }
-    }
-}
-
-/// The tiles of one scan chain, and where each segment's tiles start.
-struct Tiles {
-    tiles: Vec<OramgTile>,
-    /// First tile of each segment, plus the total at the end.
-    first: Vec<u32>,
-}
-
-impl Tiles {
-    /// Tiles of at most ORAMG_BLOCK items over consecutive segments given
-    /// by their item ranges; an empty segment still gets one (empty) tile
-    /// so that its running total is written.
-    fn new(segments: impl Iterator<Item = (u32, u32)>, first_segment: u32) -> Self {
-        let mut tiles = Vec::new();
-        let mut first = Vec::new();
-        for (s, (begin, end)) in segments.enumerate() {
-            first.push(tiles.len() as u32);
-            let mut b = begin;
-            loop {
-                let e = end.min(b.saturating_add(ORAMG_BLOCK));
-                tiles.push(OramgTile {
-                    begin: b,
-                    end: e,
-                    segment: first_segment + s as u32,
-                    last: u32::from(e == end),
-                });
-                if e == end {
-                    break;
-                }
-                b = e;
-            }
-        }
-        first.push(tiles.len() as u32);
-        Tiles { tiles, first }
     }
 }
 

@@ -18,6 +18,8 @@ pub use kernel_args::{OramgFrameShape, OramgTile};
 
 #[cfg(feature = "cuda")]
 mod gpu;
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+mod tiles;
 
 #[cfg(feature = "cuda")]
 pub use gpu::{CudaError, CudaExecutor, DeviceTimes, GpuCounts, GpuFrame, GpuFrameRef};
