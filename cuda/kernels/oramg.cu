@@ -105,6 +105,19 @@ __device__ __forceinline__ uint32_t tile_offset(unsigned long long *status, uint
     return offset;
 }
 
+// This item's place in the compacted output (meaningful where `valid` is
+// 1): the block scan plus everything before the tile; the segment's last
+// tile also records the running total.
+__device__ __forceinline__ uint32_t compacted_index(uint32_t valid, unsigned long long *status,
+                                                    uint32_t tile, const OramgTile &t,
+                                                    uint32_t epoch, uint32_t *state) {
+    uint32_t total;
+    uint32_t local = block_exclusive_scan(valid, &total);
+    uint32_t before = tile_offset(status, tile, epoch, total);
+    if (threadIdx.x == 0 && t.last) state[ORAMG_STATE_TOTALS + t.segment] = before + total;
+    return before + local;
+}
+
 // The tile's block adds its counter events (one atomic per block).
 __device__ __forceinline__ void count(uint32_t *state, uint32_t which, bool event) {
     uint32_t n = __syncthreads_count(event);
@@ -140,16 +153,12 @@ extern "C" __global__ void oramg_points(const uint32_t *ranges, const uint32_t *
     count(state, ORAMG_STATE_MISSING, missing);
     count(state, ORAMG_STATE_OUT_OF_RANGE, outside);
 
-    uint32_t total;
-    uint32_t local = block_exclusive_scan(valid, &total);
-    uint32_t before = tile_offset(status, tile, epoch, total);
-    if (threadIdx.x == 0 && t.last) state[ORAMG_STATE_TOTALS + t.segment] = before + total;
+    uint32_t v = compacted_index(valid, status, tile, t, epoch, state);
     if (!live) return;
     if (!valid) {
         vertex_of_point[id] = ORAMG_NO_VERTEX;
         return;
     }
-    uint32_t v = before + local;
     vertex_of_point[id] = v;
     float rf = (float)r;  // exact: at most 20 bits
     for (int a = 0; a < 3; a++) {
@@ -224,11 +233,7 @@ extern "C" __global__ void oramg_triangles(const uint8_t *cells, const uint32_t 
         }
     }
     count(state, ORAMG_STATE_DISCONTINUOUS, dropped);
-    uint32_t total;
-    uint32_t local = block_exclusive_scan(valid, &total);
-    uint32_t before = tile_offset(status, tile, epoch, total);
-    if (threadIdx.x == 0 && t.last) state[ORAMG_STATE_TOTALS + t.segment] = before + total;
+    uint32_t o = compacted_index(valid, status, tile, t, epoch, state);
     if (!valid) return;
-    uint32_t o = before + local;
     for (int k = 0; k < 3; k++) triangles[3 * o + k] = vtx[k];
 }
