@@ -9,8 +9,8 @@
 //!
 //! Coordinates are integers of at most 2^26 in magnitude, so orientation
 //! and in-circle determinants are evaluated exactly in `i128`; there are no
-//! rounding decisions and no epsilons. Walks are randomised with a fixed
-//! seed, so results are deterministic.
+//! rounding decisions and no epsilons. Point location is a deterministic
+//! visibility walk, so results are deterministic.
 
 use crate::error::SeamError;
 
@@ -21,12 +21,14 @@ pub const MAX_COORD: i64 = 1 << 26;
 const SUPER: i64 = 1 << 28;
 
 /// One triangle: vertices counter-clockwise; `n[i]` is the neighbour across
-/// the edge opposite `v[i]`, i.e. edge `(v[i+1], v[i+2])`.
+/// the edge opposite `v[i]`, i.e. edge `(v[i+1], v[i+2])`, packed with the
+/// index of that edge in the neighbour: `u << 2 | j` (see [`link`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct CdtTriangle {
     /// Vertices, counter-clockwise.
     pub v: [u32; 3],
-    /// Neighbours opposite each vertex.
+    /// Neighbours opposite each vertex, packed as [`link`] makes them
+    /// ([`NONE`] on the outer boundary).
     pub n: [u32; 3],
     /// Bit `i` set: the edge opposite `v[i]` is a constraint; bit `i + 3`
     /// set as well: this triangle lies on the constraint's left (hole) side.
@@ -42,6 +44,19 @@ pub const HOLE: u8 = 2;
 /// Triangle flag before classification: changed by a flip since the last
 /// [`Cdt::clear_dirty`].
 const DIRTY: u8 = 3;
+
+/// The packed neighbour link to edge `j` of triangle `t` (`t << 2 | j`):
+/// following a link needs no search for the shared edge.
+#[inline]
+pub const fn link(t: u32, j: usize) -> u32 {
+    (t << 2) | j as u32
+}
+
+/// The triangle and the edge index of a packed neighbour link.
+#[inline]
+pub const fn unlink(code: u32) -> (u32, usize) {
+    (code >> 2, (code & 3) as usize)
+}
 
 /// Scratch lengths for `points` input points.
 pub const fn triangles_needed(points: usize) -> usize {
@@ -60,9 +75,10 @@ pub struct Cdt<'a> {
     stack: &'a mut [u32],
     n: usize,
     len: usize,
-    rng: u32,
     last: u32,
     seeds: usize,
+    /// Whether `vertex_tri` is up to date (insertions do not maintain it).
+    vertex_map: bool,
 }
 
 /// Twice the signed area of `a, b, c`: positive iff counter-clockwise.
@@ -180,9 +196,9 @@ impl<'a> Cdt<'a> {
             stack,
             n,
             len: 1,
-            rng: 0x9E37_79B9,
             last: 0,
             seeds: 0,
+            vertex_map: true,
         })
     }
 
@@ -196,38 +212,30 @@ impl<'a> Cdt<'a> {
         v as usize >= self.n
     }
 
-    fn random(&mut self) -> u32 {
-        // xorshift32: deterministic, cheap.
-        let mut x = self.rng;
-        x ^= x << 13;
-        x ^= x >> 17;
-        x ^= x << 5;
-        self.rng = x;
-        x
-    }
-
     fn p(&self, v: u32) -> [i64; 2] {
         self.pts[v as usize]
     }
 
-    fn set_neighbor(&mut self, t: u32, old: u32, new: u32) {
-        if t == NONE {
-            return;
-        }
-        let tri = &mut self.tris[t as usize];
-        for k in 0..3 {
-            if tri.n[k] == old {
-                tri.n[k] = new;
-                return;
-            }
+    /// Points the edge behind link `code` (if any) back at `new`.
+    #[inline]
+    fn relink(&mut self, code: u32, new: u32) {
+        if code != NONE {
+            let (t, j) = unlink(code);
+            self.tris[t as usize].n[j] = new;
         }
     }
 
-    fn touch(&mut self, t: u32) {
-        let v = self.tris[t as usize].v;
-        for x in v {
-            self.vertex_tri[x as usize] = t;
+    /// Makes `vertex_tri` valid again after insertions.
+    fn ensure_vertex_map(&mut self) {
+        if self.vertex_map {
+            return;
         }
+        for (t, tri) in self.tris[..self.len].iter().enumerate() {
+            for &x in &tri.v {
+                self.vertex_tri[x as usize] = t as u32;
+            }
+        }
+        self.vertex_map = true;
     }
 
     fn alloc(&mut self) -> Result<u32, SeamError> {
@@ -240,8 +248,13 @@ impl<'a> Cdt<'a> {
 
     /// Finds the triangle containing `q`: `(t, on_edge)` where `on_edge` is
     /// the index of the edge `q` lies on, if any.
+    ///
+    /// A visibility walk: on a Delaunay triangulation (as during insertion)
+    /// it cannot cycle; the step bound turns any surprise into an error.
     fn locate(&mut self, q: [i64; 2], start: u32) -> Result<(u32, Option<usize>), SeamError> {
         let mut t = start;
+        // The edge we entered through: q is strictly on its inner side.
+        let mut from = 3usize;
         let mut steps = 0usize;
         'walk: loop {
             steps += 1;
@@ -249,19 +262,19 @@ impl<'a> Cdt<'a> {
                 return Err(SeamError::Internal);
             }
             let tri = self.tris[t as usize];
-            let start = (self.random() % 3) as usize;
+            let pv = tri.v.map(|v| self.p(v));
             let mut zero = None;
             let mut zeros = 0;
-            for k in 0..3 {
-                let i = (start + k) % 3;
-                let a = self.p(tri.v[next(i)]);
-                let b = self.p(tri.v[prev(i)]);
-                let o = orient(a, b, q);
+            for i in 0..3 {
+                if i == from {
+                    continue;
+                }
+                let o = orient(pv[next(i)], pv[prev(i)], q);
                 if o < 0 {
                     if tri.n[i] == NONE {
                         return Err(SeamError::Internal);
                     }
-                    t = tri.n[i];
+                    (t, from) = unlink(tri.n[i]);
                     continue 'walk;
                 }
                 if o == 0 {
@@ -289,9 +302,8 @@ impl<'a> Cdt<'a> {
     /// its neighbour `u = (q, b, a)` become `(p, a, q)` and `(p, q, b)`.
     fn flip(&mut self, t: u32, i: usize) -> u32 {
         let tt = self.tris[t as usize];
-        let u = tt.n[i];
+        let (u, j) = unlink(tt.n[i]);
         let uu = self.tris[u as usize];
-        let j = (0..3).find(|&j| uu.n[j] == t).unwrap_or(0);
         let (p, a, b) = (tt.v[i], tt.v[next(i)], tt.v[prev(i)]);
         let q = uu.v[j];
         let (n_pa, c_pa) = (tt.n[prev(i)], flags(&tt, prev(i)));
@@ -300,22 +312,23 @@ impl<'a> Cdt<'a> {
         let (n_qb, c_qb) = (uu.n[prev(j)], flags(&uu, prev(j)));
         self.tris[t as usize] = CdtTriangle {
             v: [p, a, q],
-            n: [n_aq, u, n_pa],
+            n: [n_aq, link(u, 2), n_pa],
             constrained: c_aq | (c_pa << 2),
-            class: 0,
+            class: DIRTY,
         };
         self.tris[u as usize] = CdtTriangle {
             v: [p, q, b],
-            n: [n_qb, n_bp, t],
+            n: [n_qb, n_bp, link(t, 1)],
             constrained: c_qb | (c_bp << 1),
-            class: 0,
+            class: DIRTY,
         };
-        self.set_neighbor(n_aq, u, t);
-        self.set_neighbor(n_bp, t, u);
-        self.touch(t);
-        self.touch(u);
-        self.tris[t as usize].class = DIRTY;
-        self.tris[u as usize].class = DIRTY;
+        self.relink(n_aq, link(t, 0));
+        self.relink(n_pa, link(t, 2));
+        self.relink(n_qb, link(u, 0));
+        self.relink(n_bp, link(u, 1));
+        // p and q are in both triangles; a stays in t, b in u.
+        self.vertex_tri[a as usize] = t;
+        self.vertex_tri[b as usize] = u;
         u
     }
 
@@ -330,17 +343,14 @@ impl<'a> Cdt<'a> {
             }
             sp -= 1;
             let code = self.stack[sp];
-            let (t, i) = (code / 3, (code % 3) as usize);
+            let (t, i) = unlink(code);
             let tri = self.tris[t as usize];
-            let u = tri.n[i];
-            if u == NONE || (tri.constrained >> i) & 1 != 0 {
+            let nb = tri.n[i];
+            if nb == NONE || (tri.constrained >> i) & 1 != 0 {
                 continue;
             }
-            let uu = self.tris[u as usize];
-            let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
-                return Err(SeamError::Internal);
-            };
-            let q = self.p(uu.v[j]);
+            let (u, j) = unlink(nb);
+            let q = self.p(self.tris[u as usize].v[j]);
             let [a, b, c] = tri.v.map(|v| self.p(v));
             if incircle(a, b, c, q) > 0 {
                 // After the flip t = (p, a, q), u = (p, q, b): re-check the
@@ -348,11 +358,11 @@ impl<'a> Cdt<'a> {
                 // also the two through p (after an insertion those are
                 // Delaunay already: p is the new point).
                 let u2 = self.flip(t, i);
-                self.push(&mut sp, t * 3)?;
-                self.push(&mut sp, u2 * 3)?;
+                self.push(&mut sp, link(t, 0))?;
+                self.push(&mut sp, link(u2, 0))?;
                 if all_edges {
-                    self.push(&mut sp, t * 3 + 2)?;
-                    self.push(&mut sp, u2 * 3 + 1)?;
+                    self.push(&mut sp, link(t, 2))?;
+                    self.push(&mut sp, link(u2, 1))?;
                 }
             }
         }
@@ -374,40 +384,37 @@ impl<'a> Cdt<'a> {
                 // t = (v, b, c), t1 = (v, c, a), t2 = (v, a, b).
                 self.tris[t as usize] = CdtTriangle {
                     v: [v, b, c],
-                    n: [tri.n[0], t1, t2],
+                    n: [tri.n[0], link(t1, 2), link(t2, 1)],
                     constrained: c0(0),
                     class: 0,
                 };
                 self.tris[t1 as usize] = CdtTriangle {
                     v: [v, c, a],
-                    n: [tri.n[1], t2, t],
+                    n: [tri.n[1], link(t2, 2), link(t, 1)],
                     constrained: c0(1),
                     class: 0,
                 };
                 self.tris[t2 as usize] = CdtTriangle {
                     v: [v, a, b],
-                    n: [tri.n[2], t, t1],
+                    n: [tri.n[2], link(t, 2), link(t1, 1)],
                     constrained: c0(2),
                     class: 0,
                 };
-                self.set_neighbor(tri.n[1], t, t1);
-                self.set_neighbor(tri.n[2], t, t2);
+                // Edge 0 of t still faces tri.n[0].
+                self.relink(tri.n[1], link(t1, 0));
+                self.relink(tri.n[2], link(t2, 0));
                 for x in [t, t1, t2] {
-                    self.touch(x);
-                    self.push(&mut sp, x * 3)?;
+                    self.push(&mut sp, link(x, 0))?;
                 }
             }
             Some(i) => {
                 // q on the edge opposite v[i] of t: split t and its neighbour.
                 let tri = self.tris[t as usize];
-                let u = tri.n[i];
-                if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
                     return Err(SeamError::Internal);
                 }
+                let (u, j) = unlink(tri.n[i]);
                 let uu = self.tris[u as usize];
-                let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
-                    return Err(SeamError::Internal);
-                };
                 let (p, a, b) = (tri.v[i], tri.v[next(i)], tri.v[prev(i)]);
                 let r = uu.v[j];
                 let n_pa = tri.n[prev(i)];
@@ -421,37 +428,39 @@ impl<'a> Cdt<'a> {
                 // t = (v, p, a), t1 = (v, b, p), u = (v, a, r), u1 = (v, r, b).
                 self.tris[t as usize] = CdtTriangle {
                     v: [v, p, a],
-                    n: [n_pa, u, t1],
+                    n: [n_pa, link(u, 2), link(t1, 1)],
                     constrained: c_pa,
                     class: 0,
                 };
                 self.tris[t1 as usize] = CdtTriangle {
                     v: [v, b, p],
-                    n: [n_bp, t, u1],
+                    n: [n_bp, link(t, 2), link(u1, 1)],
                     constrained: c_bp,
                     class: 0,
                 };
                 self.tris[u as usize] = CdtTriangle {
                     v: [v, a, r],
-                    n: [n_ar, u1, t],
+                    n: [n_ar, link(u1, 2), link(t, 1)],
                     constrained: c_ar,
                     class: 0,
                 };
                 self.tris[u1 as usize] = CdtTriangle {
                     v: [v, r, b],
-                    n: [n_rb, t1, u],
+                    n: [n_rb, link(t1, 2), link(u, 1)],
                     constrained: c_rb,
                     class: 0,
                 };
-                self.set_neighbor(n_bp, t, t1);
-                self.set_neighbor(n_rb, u, u1);
+                self.relink(n_pa, link(t, 0));
+                self.relink(n_bp, link(t1, 0));
+                self.relink(n_ar, link(u, 0));
+                self.relink(n_rb, link(u1, 0));
                 for x in [t, t1, u, u1] {
-                    self.touch(x);
-                    self.push(&mut sp, x * 3)?;
+                    self.push(&mut sp, link(x, 0))?;
                 }
             }
         }
         self.last = t;
+        self.vertex_map = false;
         self.legalize(sp, false)
     }
 
@@ -463,15 +472,22 @@ impl<'a> Cdt<'a> {
             return None;
         }
         let mut t = start;
+        let mut k = (0..3).find(|&k| self.tris[t as usize].v[k] == a)?;
         for _ in 0..(self.len + 1) {
             let tri = &self.tris[t as usize];
-            let k = (0..3).find(|&k| tri.v[k] == a)?;
             if tri.v[next(k)] == b {
                 return Some((t, k));
             }
-            // Rotate clockwise around a: across edge (a, v[k+1]).
-            t = tri.n[prev(k)];
-            if t == NONE || t == start {
+            // Rotate clockwise around a: across edge (a, v[k+1]); in the
+            // neighbour that edge is opposite its j, and a is at j − 1.
+            let code = tri.n[prev(k)];
+            if code == NONE {
+                return None;
+            }
+            let j;
+            (t, j) = unlink(code);
+            k = prev(j);
+            if t == start {
                 return None;
             }
         }
@@ -481,6 +497,7 @@ impl<'a> Cdt<'a> {
     /// Forces the segment `a → b` into the triangulation as a constraint
     /// (Sloan's algorithm: flip crossed edges, queued, until none is left).
     pub fn constrain(&mut self, a: u32, b: u32) -> Result<(), SeamError> {
+        self.ensure_vertex_map();
         if let Some((t, k)) = self.find_edge(a, b) {
             self.mark(t, prev(k));
             return Ok(());
@@ -505,8 +522,12 @@ impl<'a> Cdt<'a> {
                 first = Some((x, y));
                 break;
             }
-            t = tri.n[prev(k)];
-            if t == NONE || t == start {
+            let code = tri.n[prev(k)];
+            if code == NONE {
+                break;
+            }
+            t = unlink(code).0;
+            if t == start {
                 break;
             }
         }
@@ -557,14 +578,11 @@ impl<'a> Cdt<'a> {
             };
             let i = prev(k);
             let tri = self.tris[t as usize];
-            let u = tri.n[i];
-            if u == NONE {
+            if tri.n[i] == NONE {
                 return Err(SeamError::Internal);
             }
+            let (u, j) = unlink(tri.n[i]);
             let uu = self.tris[u as usize];
-            let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
-                return Err(SeamError::Internal);
-            };
             let (p, q) = (tri.v[i], uu.v[j]);
             let (pp, pq) = (self.p(p), self.p(q));
             // t = (p, r, l), u = (q, l, r): convex iff pq separates r and l.
@@ -622,11 +640,10 @@ impl<'a> Cdt<'a> {
     /// (hole) side is `t`.
     fn mark(&mut self, t: u32, i: usize) {
         self.tris[t as usize].constrained |= (1 << i) | (1 << (i + 3));
-        let u = self.tris[t as usize].n[i];
-        if u != NONE {
-            if let Some(j) = (0..3).find(|&j| self.tris[u as usize].n[j] == t) {
-                self.tris[u as usize].constrained |= 1 << j;
-            }
+        let code = self.tris[t as usize].n[i];
+        if code != NONE {
+            let (u, j) = unlink(code);
+            self.tris[u as usize].constrained |= 1 << j;
         }
     }
 
@@ -647,12 +664,12 @@ impl<'a> Cdt<'a> {
                 continue;
             }
             self.tris[t as usize].class = 0;
-            for i in 0..3u32 {
+            for i in 0..3 {
                 if sp >= self.stack.len() / 2 {
                     self.legalize(sp, true)?;
                     sp = 0;
                 }
-                self.stack[sp] = t * 3 + i;
+                self.stack[sp] = link(t, i);
                 sp += 1;
             }
         }
@@ -741,10 +758,10 @@ impl<'a> Cdt<'a> {
                     }
                 }
                 for i in 0..3 {
-                    let u = tri.n[i];
-                    if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                    if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
                         continue;
                     }
+                    let u = unlink(tri.n[i]).0;
                     if self.tris[u as usize].class == GAP {
                         self.tris[u as usize].class = SEEN;
                         self.stack[sp] = u;
@@ -778,10 +795,10 @@ impl<'a> Cdt<'a> {
             let t = self.stack[sp];
             let tri = self.tris[t as usize];
             for i in 0..3 {
-                let u = tri.n[i];
-                if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
                     continue;
                 }
+                let u = unlink(tri.n[i]).0;
                 let uc = self.tris[u as usize].class;
                 if uc == 0 {
                     self.tris[u as usize].class = tri.class;
@@ -839,13 +856,13 @@ mod tests {
             let [a, b, d] = tri.v.map(|v| c.p(v));
             assert!(orient(a, b, d) > 0, "triangle {t} is not CCW");
             for i in 0..3 {
-                let u = tri.n[i];
-                if u == NONE {
+                if tri.n[i] == NONE {
                     continue;
                 }
                 let (x, y) = (tri.v[next(i)], tri.v[prev(i)]);
+                let (u, j) = unlink(tri.n[i]);
                 let uu = c.triangles()[u as usize];
-                let j = (0..3).find(|&j| uu.n[j] == t as u32).expect("back pointer");
+                assert_eq!(uu.n[j], link(t as u32, i), "back pointer");
                 assert_eq!((uu.v[next(j)], uu.v[prev(j)]), (y, x), "shared edge");
                 assert_eq!((tri.constrained >> i) & 1, (uu.constrained >> j) & 1);
             }
@@ -895,12 +912,12 @@ mod tests {
         check_valid(&c);
         for (t, tri) in c.triangles().iter().enumerate() {
             for i in 0..3 {
-                let u = tri.n[i];
-                if u == NONE {
+                if tri.n[i] == NONE {
                     continue;
                 }
+                let (u, j) = unlink(tri.n[i]);
                 let uu = c.triangles()[u as usize];
-                let j = (0..3).find(|&j| uu.n[j] == t as u32).unwrap();
+                assert_eq!(uu.n[j], link(t as u32, i));
                 let [a, b, d] = tri.v.map(|v| c.p(v));
                 assert!(incircle(a, b, d, c.p(uu.v[j])) <= 0, "non-Delaunay edge");
             }
