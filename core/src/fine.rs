@@ -30,6 +30,8 @@ use crate::rig::Rig;
 
 /// Keep-mask bit used while building: the point is a gap point.
 const GAP_POINT: u8 = 4;
+/// Keep-mask bit used while building: the gap point is in the north cap.
+const NORTH: u8 = 8;
 
 /// Calls `f(a, b)` for every directed coarse boundary edge `a → b` (coarse
 /// triangle on its left seen from outside, gap on its right).
@@ -39,30 +41,55 @@ pub fn for_each_boundary_edge(
     mut f: impl FnMut(PointId, PointId) -> Result<(), SeamError>,
 ) -> Result<(), SeamError> {
     let s = h.shape();
-    let beams = s.beams();
-    let mask = s.column_mask();
-    let bits = |d: u32, u: u32, b: u32| cells[s.point_id(d, u & mask, b) as usize];
+    let beams = s.beams() as usize;
+    let columns = s.columns();
     let flip = h.flip_winding();
     let mut emit = |x: PointId, y: PointId| if flip { f(y, x) } else { f(x, y) };
+    if cells.len() < s.points() as usize {
+        return Err(SeamError::ScratchTooSmall);
+    }
+    // Cells are indexed like point ids: one column of `beams` cells after
+    // another; the last beam row holds no cell.
+    let column = |d: u32, u: u32| {
+        let at = s.point_id(d, u, 0) as usize;
+        &cells[at..at + beams - 1]
+    };
+    let full = |c: &[u8]| c.iter().all(|&x| x == CELL_LOWER | CELL_UPPER);
     for d in 0..s.donuts() {
-        for u in 0..s.columns() {
-            for b in 0..beams - 1 {
-                let here = bits(d, u, b);
+        let mut prev_full = full(column(d, columns - 1));
+        let mut here_full = full(column(d, 0));
+        for u in 0..columns {
+            let (left_col, here_col, right_col) = (
+                column(d, u.wrapping_sub(1)),
+                column(d, u),
+                column(d, u.wrapping_add(1)),
+            );
+            let next_full = full(right_col);
+            // Inside a run of full columns only the band's two edge rows
+            // can have boundary edges.
+            let interior = prev_full && here_full && next_full;
+            (prev_full, here_full) = (here_full, next_full);
+            let rows = if interior { beams - 2 } else { 1 };
+            let mut b = 0usize;
+            while b < beams - 1 {
+                let here = here_col[b];
+                let at = b;
+                b += if b == 0 { rows } else { 1 };
                 if here == 0 {
                     continue;
                 }
                 let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
                 // Which of the six edges have no partner triangle; interior
                 // cells (the vast majority) have none and cost no corners.
-                let bottom = lower && (b == 0 || bits(d, u, b - 1) & CELL_UPPER == 0);
-                let right = lower && bits(d, u.wrapping_add(1), b) & CELL_UPPER == 0;
-                let top = upper && (b + 2 >= beams || bits(d, u, b + 1) & CELL_LOWER == 0);
-                let left = upper && bits(d, u.wrapping_sub(1), b) & CELL_LOWER == 0;
+                let bottom = lower && (at == 0 || here_col[at - 1] & CELL_UPPER == 0);
+                let right = lower && right_col[at] & CELL_UPPER == 0;
+                let top = upper && (at + 2 >= beams || here_col[at + 1] & CELL_LOWER == 0);
+                let left = upper && left_col[at] & CELL_LOWER == 0;
                 let diagonal = lower != upper;
                 if !(bottom || right || top || left || diagonal) {
                     continue;
                 }
-                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, b));
+                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, at as u32));
                 if bottom {
                     emit(v0, v1)?;
                 }
@@ -110,22 +137,57 @@ fn mark_gap_points(
     mut edges: Option<&mut [[u32; 2]]>,
 ) -> Result<(u32, u32), SeamError> {
     let mut count = 0usize;
+    let mut gap = 0u32;
+    let s = h.shape();
+    if keep.len() < s.points() as usize || cells.len() < s.points() as usize {
+        return Err(SeamError::ScratchTooSmall);
+    }
     for_each_boundary_edge(h, cells, |a, b| {
-        keep[a as usize] |= GAP_POINT;
-        keep[b as usize] |= GAP_POINT;
+        for x in [a, b] {
+            let k = &mut keep[x as usize];
+            gap += u32::from(*k & GAP_POINT == 0);
+            *k |= GAP_POINT;
+        }
         if let Some(e) = edges.as_deref_mut() {
             *e.get_mut(count).ok_or(SeamError::ScratchTooSmall)? = [a, b];
         }
         count += 1;
         Ok(())
     })?;
-    let mut gap = 0u32;
-    for (id, k) in keep.iter_mut().enumerate() {
-        // Kept, not on a boundary and in no coarse triangle: a lone point.
-        if *k == 1 && !is_referenced(h, cells, id as u32) {
-            *k |= GAP_POINT;
+    // Lone points: kept, not on a boundary and in no coarse triangle. Walk
+    // the cells by destaggered column; point (u, b) is `v0` of cell (u, b),
+    // `v1` of (u−1, b) (lower), `v2` of (u−1, b−1) and `v3` of (u, b−1)
+    // (upper). A column whose cells are all full references all its points.
+    let beams = s.beams() as usize;
+    let unshift = h.column_unshift();
+    let column = |d: u32, u: u32| {
+        let at = s.point_id(d, u, 0) as usize;
+        &cells[at..at + beams]
+    };
+    for d in 0..s.donuts() {
+        for u in 0..s.columns() {
+            let (here, left) = (column(d, u), column(d, u.wrapping_sub(1)));
+            if here[..beams - 1]
+                .iter()
+                .all(|&x| x == CELL_LOWER | CELL_UPPER)
+            {
+                continue;
+            }
+            for b in 0..beams {
+                let referenced = here[b] != 0
+                    || left[b] & CELL_LOWER != 0
+                    || (b > 0 && (left[b - 1] != 0 || here[b - 1] & CELL_UPPER != 0));
+                if referenced {
+                    continue;
+                }
+                let id = s.point_id(d, u.wrapping_add(unshift[b]), b as u32);
+                let k = &mut keep[id as usize];
+                if *k == 1 {
+                    *k |= GAP_POINT;
+                    gap += 1;
+                }
+            }
         }
-        gap += u32::from(*k & GAP_POINT != 0);
     }
     Ok((gap, count as u32))
 }
@@ -229,6 +291,45 @@ fn morton(x: u32, y: u32) -> u64 {
     spread(x) | (spread(y) << 1)
 }
 
+/// The index of `id` in the sorted `ids`, searched by doubling steps from
+/// `*hint` (then updated to the result): O(log distance).
+fn search_near(ids: &[u32], id: u32, hint: &mut usize) -> Option<usize> {
+    let h = (*hint).min(ids.len().checked_sub(1)?);
+    let (lo, hi) = if ids[h] <= id {
+        // Gallop right: find the first step whose entry exceeds id.
+        let mut step = 1usize;
+        let mut lo = h;
+        loop {
+            let probe = h + step;
+            if probe >= ids.len() {
+                break (lo, ids.len());
+            }
+            if ids[probe] > id {
+                break (lo, probe);
+            }
+            lo = probe;
+            step *= 2;
+        }
+    } else {
+        let mut step = 1usize;
+        let mut hi = h;
+        loop {
+            if step > h {
+                break (0, hi);
+            }
+            let probe = h - step;
+            if ids[probe] <= id {
+                break (probe, hi);
+            }
+            hi = probe;
+            step *= 2;
+        }
+    };
+    let i = lo + ids[lo..hi].binary_search(&id).ok()?;
+    *hint = i;
+    Some(i)
+}
+
 fn unit(d: [f32; 3]) -> DVec3 {
     DVec3::new(f64::from(d[0]), f64::from(d[1]), f64::from(d[2])).normalize()
 }
@@ -279,41 +380,42 @@ pub fn build_seams(
     let mid = (libm::sin(e_min.to_radians()) + libm::sin(e_max.to_radians())) / 2.0;
     let north = |id: u32| unit(direction[id as usize]).dot(axis0) > mid;
 
-    // Gap points and boundary edges; the marks are cleared at once.
+    // Gap points (with their cap) and boundary edges; the marks are cleared
+    // at once.
     let marked = mark_gap_points(header, keep, cells, Some(&mut edges[..]));
     let mut count = 0usize;
+    let mut north_count = 0usize;
     if marked.is_ok() {
-        for (id, &k) in keep.iter().enumerate() {
-            if k & GAP_POINT != 0 && count < n {
+        for (id, k) in keep.iter_mut().enumerate() {
+            if *k & GAP_POINT != 0 && count < n {
                 gap_ids[count] = id as u32;
                 count += 1;
+                if north(id as u32) {
+                    *k |= NORTH;
+                    north_count += 1;
+                }
             }
         }
+    }
+    // Group by cap: north first, id order within each.
+    let mut next = [0usize, north_count];
+    for (i, &id) in gap_ids[..count].iter().enumerate() {
+        let slot = &mut next[usize::from(keep[id as usize] & NORTH == 0)];
+        cap_ids[*slot] = id;
+        gap_local[i] = *slot as u32;
+        *slot += 1;
     }
     clear_marks(keep);
     let (_, edge_count) = marked?;
     if count != n {
         return Err(SeamError::Internal.into());
     }
-    // Group by cap: north first, id order within each.
-    let mut north_count = 0usize;
-    for pass_north in [true, false] {
-        let mut k = if pass_north { 0 } else { north_count };
-        for (i, &id) in gap_ids[..n].iter().enumerate() {
-            if north(id) == pass_north {
-                cap_ids[k] = id;
-                gap_local[i] = k as u32;
-                k += 1;
-            }
-        }
-        if pass_north {
-            north_count = k;
-        }
-    }
-    let local = |id: u32| -> Result<u32, SeamError> {
-        let i = gap_ids[..n]
-            .binary_search(&id)
-            .map_err(|_| SeamError::Internal)?;
+    // Edges come in cell order, close to id order: search for each corner
+    // outwards from the previous one's position.
+    let mut hint = 0usize;
+    let ids = &gap_ids[..n];
+    let mut local = |id: u32| -> Result<u32, SeamError> {
+        let i = search_near(ids, id, &mut hint).ok_or(SeamError::Internal)?;
         Ok(gap_local[i])
     };
     for e in edges[..edge_count as usize].iter_mut() {

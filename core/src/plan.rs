@@ -176,12 +176,14 @@ impl PlanHeader {
         &self.unshift
     }
     /// Raw column of destaggered column `u` of `beam` (integer ops only).
+    #[inline]
     pub fn raw_column(&self, u: u32, beam: u32) -> u32 {
         self.shape
             .wrap_column(u.wrapping_add(self.unshift[beam as usize]))
     }
     /// Corner point ids `[v0, v1, v2, v3]` of cell `cell` (its id is the
     /// point id of its destaggered `(donut, u, b)`, `b < beams - 1`).
+    #[inline]
     pub fn cell_corners(&self, cell: u32) -> [PointId; 4] {
         let s = self.shape;
         let d = s.donut_of(cell);
