@@ -300,7 +300,9 @@ impl<'a> Cdt<'a> {
 
     /// Flips the edge opposite `v[i]` of triangle `t`. `t = (p, a, b)` and
     /// its neighbour `u = (q, b, a)` become `(p, a, q)` and `(p, q, b)`.
-    fn flip(&mut self, t: u32, i: usize) -> u32 {
+    /// Both triangles get class `class` ([`DIRTY`] where a flip may leave a
+    /// non-Delaunay edge for [`Cdt::restore_delaunay`]).
+    fn flip(&mut self, t: u32, i: usize, class: u8) -> u32 {
         let tt = self.tris[t as usize];
         let (u, j) = unlink(tt.n[i]);
         let uu = self.tris[u as usize];
@@ -314,13 +316,13 @@ impl<'a> Cdt<'a> {
             v: [p, a, q],
             n: [n_aq, link(u, 2), n_pa],
             constrained: c_aq | (c_pa << 2),
-            class: DIRTY,
+            class,
         };
         self.tris[u as usize] = CdtTriangle {
             v: [p, q, b],
             n: [n_qb, n_bp, link(t, 1)],
             constrained: c_qb | (c_bp << 1),
-            class: DIRTY,
+            class,
         };
         self.relink(n_aq, link(t, 0));
         self.relink(n_pa, link(t, 2));
@@ -357,7 +359,8 @@ impl<'a> Cdt<'a> {
                 // two outer edges facing away from p, and in restore mode
                 // also the two through p (after an insertion those are
                 // Delaunay already: p is the new point).
-                let u2 = self.flip(t, i);
+                // Insertion flips keep the triangulation Delaunay.
+                let u2 = self.flip(t, i, if all_edges { DIRTY } else { 0 });
                 self.push(&mut sp, link(t, 0))?;
                 self.push(&mut sp, link(u2, 0))?;
                 if all_edges {
@@ -494,6 +497,51 @@ impl<'a> Cdt<'a> {
         None
     }
 
+    /// Forces every segment `a → b` of `edges` in as a constraint. Those
+    /// that are edges already (most, for short boundary edges) are marked in
+    /// one pass over the triangles; the others go through
+    /// [`Cdt::constrain`]. `out` is scratch of at least `n` entries.
+    pub fn constrain_all(
+        &mut self,
+        edges: impl Iterator<Item = (u32, u32)> + Clone,
+        out: &mut [u64],
+    ) -> Result<(), SeamError> {
+        const FOUND: u64 = 1 << 32;
+        let n = self.n;
+        if out.len() < n {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        let out = &mut out[..n];
+        out.fill(u64::from(NONE));
+        // One outgoing constraint per vertex is looked up in the pass; a
+        // vertex with several leaves the rest to `constrain`.
+        for (a, b) in edges.clone() {
+            if a as usize >= n || b as usize >= n {
+                return Err(SeamError::Internal);
+            }
+            if out[a as usize] == u64::from(NONE) {
+                out[a as usize] = u64::from(b);
+            }
+        }
+        for t in 0..self.len as u32 {
+            let v = self.tris[t as usize].v;
+            for i in 0..3 {
+                let (x, y) = (v[next(i)] as usize, v[prev(i)]);
+                // The directed edge x → y of t: t is on its left.
+                if x < n && out[x] == u64::from(y) {
+                    out[x] |= FOUND;
+                    self.mark(t, i);
+                }
+            }
+        }
+        for (a, b) in edges {
+            if out[a as usize] != (u64::from(b) | FOUND) {
+                self.constrain(a, b)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Forces the segment `a → b` into the triangulation as a constraint
     /// (Sloan's algorithm: flip crossed edges, queued, until none is left).
     pub fn constrain(&mut self, a: u32, b: u32) -> Result<(), SeamError> {
@@ -591,7 +639,7 @@ impl<'a> Cdt<'a> {
                 self.enqueue(head, &mut count, cap, r, l)?;
                 continue;
             }
-            self.flip(t, i);
+            self.flip(t, i, DIRTY);
             let crosses = p != a
                 && p != b
                 && q != a
@@ -647,7 +695,7 @@ impl<'a> Cdt<'a> {
         }
     }
 
-    /// Forgets which triangles flips changed.
+    /// Forgets which triangles flips changed (insertions mark none).
     pub fn clear_dirty(&mut self) {
         for t in self.tris[..self.len].iter_mut() {
             t.class = 0;
@@ -712,6 +760,97 @@ impl<'a> Cdt<'a> {
         }
         self.seeds = sp;
         Ok(())
+    }
+
+    /// Classifies every triangle in one go — what [`Cdt::begin_classify`],
+    /// [`Cdt::seed_from_constraints`], [`Cdt::finish_classify`] and
+    /// [`Cdt::drop_single_source_regions`] do in turn, with one flood per
+    /// gap region: triangles on a constraint's right seed [`GAP`], on its
+    /// left [`HOLE`]; each gap region floods across unconstrained edges and
+    /// stays [`GAP`] if its real vertices have several `source`s, else turns
+    /// [`HOLE`]. Triangles no gap region reaches are left unclassified (0)
+    /// or [`HOLE`]. A gap region that reaches a hole seed is an error, as in
+    /// [`Cdt::finish_classify`]. Returns the triangles turned.
+    pub fn classify_gap_regions(
+        &mut self,
+        source: impl Fn(u32) -> u32,
+    ) -> Result<usize, SeamError> {
+        const SEED: u8 = 4;
+        let len = self.len;
+        if self.stack.len() < 2 * len {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        for tri in self.tris[..len].iter_mut() {
+            let c = tri.constrained;
+            let (edges, left) = (c & 7, (c >> 3) & 7);
+            tri.class = if edges == 0 {
+                0
+            } else if left == 0 {
+                SEED
+            } else if left == edges {
+                HOLE
+            } else {
+                // Gap on one constraint's side, hole on another's.
+                return Err(SeamError::RegionsInconsistent);
+            };
+        }
+        let mut dropped = 0;
+        for start in 0..len as u32 {
+            if self.tris[start as usize].class != SEED {
+                continue;
+            }
+            // The region's triangles go to stack[len..], the DFS to stack[..len].
+            let (mut sp, mut members) = (0usize, 0usize);
+            self.tris[start as usize].class = GAP;
+            self.stack[0] = start;
+            sp += 1;
+            let mut first: Option<u32> = None;
+            let mut mixed = false;
+            while sp > 0 {
+                sp -= 1;
+                let t = self.stack[sp];
+                self.stack[len + members] = t;
+                members += 1;
+                let tri = self.tris[t as usize];
+                for &v in &tri.v {
+                    if self.is_super(v) {
+                        continue;
+                    }
+                    let src = source(v);
+                    match first {
+                        None => first = Some(src),
+                        Some(f) if f != src => mixed = true,
+                        _ => {}
+                    }
+                }
+                for i in 0..3 {
+                    if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
+                        continue;
+                    }
+                    let u = unlink(tri.n[i]).0 as usize;
+                    match self.tris[u].class {
+                        GAP => {}
+                        HOLE => return Err(SeamError::RegionsInconsistent),
+                        _ => {
+                            self.tris[u].class = GAP;
+                            if sp >= len {
+                                return Err(SeamError::ScratchTooSmall);
+                            }
+                            self.stack[sp] = u as u32;
+                            sp += 1;
+                        }
+                    }
+                }
+            }
+            if !mixed {
+                dropped += members;
+                for k in 0..members {
+                    let t = self.stack[len + k];
+                    self.tris[t as usize].class = HOLE;
+                }
+            }
+        }
+        Ok(dropped)
     }
 
     /// Turns every connected region of [`GAP`] triangles whose real
@@ -992,6 +1131,35 @@ mod tests {
             }
         }
         assert_eq!(twice_area, 2 * (200 * 200 - 60 * 60));
+        let mut stepwise = [([0u32; 3], 0u8); 812];
+        let len = c.triangles().len();
+        for (k, t) in c.triangles().iter().enumerate() {
+            stepwise[k] = (t.v, t.class);
+        }
+
+        // The same with all constraints at once and the one-flood
+        // classification: the same triangles and gap.
+        let mut s = scratch();
+        s.pts[..n].copy_from_slice(&pts[..n]);
+        let mut out = [0u64; 40];
+        let mut c = Cdt::new(&mut s.pts, n, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
+        for v in 0..n as u32 {
+            c.insert(v).unwrap();
+        }
+        c.constrain_all(edges.iter().copied(), &mut out).unwrap();
+        check_valid(&c);
+        c.restore_delaunay().unwrap();
+        // Sources: the outer square's corners and the rest differ (mixed).
+        assert_eq!(c.classify_gap_regions(|v| u32::from(v < 4)).unwrap(), 0);
+        assert_eq!(c.triangles().len(), len);
+        for (a, b) in stepwise.iter().zip(c.triangles()) {
+            assert_eq!(a.0, b.v);
+            assert_eq!(a.1 == GAP, b.class == GAP);
+        }
+        // One source only: the whole ring is dropped.
+        let gap = c.triangles().iter().filter(|t| t.class == GAP).count();
+        assert_eq!(c.classify_gap_regions(|_| 7).unwrap(), gap);
+        assert!(c.triangles().iter().all(|t| t.class != GAP));
     }
 
     #[test]

@@ -54,7 +54,7 @@ pub fn for_each_boundary_edge(
         let at = s.point_id(d, u, 0) as usize;
         &cells[at..at + beams - 1]
     };
-    let full = |c: &[u8]| c.iter().all(|&x| x == CELL_LOWER | CELL_UPPER);
+    let full = |c: &[u8]| is_full(c);
     for d in 0..s.donuts() {
         let mut prev_full = full(column(d, columns - 1));
         let mut here_full = full(column(d, 0));
@@ -66,9 +66,12 @@ pub fn for_each_boundary_edge(
             );
             let next_full = full(right_col);
             // Inside a run of full columns only the band's two edge rows
-            // can have boundary edges.
+            // can have boundary edges; an empty column has no edge at all.
             let interior = prev_full && here_full && next_full;
             (prev_full, here_full) = (here_full, next_full);
+            if is_empty(here_col) {
+                continue;
+            }
             let rows = if interior { beams - 2 } else { 1 };
             let mut b = 0usize;
             while b < beams - 1 {
@@ -112,6 +115,17 @@ pub fn for_each_boundary_edge(
         }
     }
     Ok(())
+}
+
+/// Whether every cell of `c` holds both candidates (branch-free, so the
+/// compiler can vectorise it).
+fn is_full(c: &[u8]) -> bool {
+    c.iter().fold(CELL_LOWER | CELL_UPPER, |a, &x| a & x) == CELL_LOWER | CELL_UPPER
+}
+
+/// Whether no cell of `c` holds a candidate.
+fn is_empty(c: &[u8]) -> bool {
+    c.iter().fold(0, |a, &x| a | x) == 0
 }
 
 /// Whether point `id` is a corner of some coarse candidate: it is `v0` of
@@ -167,10 +181,7 @@ fn mark_gap_points(
     for d in 0..s.donuts() {
         for u in 0..s.columns() {
             let (here, left) = (column(d, u), column(d, u.wrapping_sub(1)));
-            if here[..beams - 1]
-                .iter()
-                .all(|&x| x == CELL_LOWER | CELL_UPPER)
-            {
+            if is_full(&here[..beams - 1]) {
                 continue;
             }
             for b in 0..beams {
@@ -522,7 +533,6 @@ fn triangulate_cap(
     for &k in order[..m].iter() {
         cdt.insert((k & 0x03FF_FFFF) as u32)?;
     }
-    cdt.clear_dirty();
     let hi = lo + m as u32;
     let mine = || {
         edges
@@ -530,16 +540,11 @@ fn triangulate_cap(
             .filter(move |e| e[0] >= lo && e[0] < hi)
             .map(move |e| (e[0] - lo, e[1] - lo))
     };
-    for (a, b) in mine() {
-        cdt.constrain(a, b)?;
-    }
+    cdt.constrain_all(mine(), order)?;
     cdt.restore_delaunay()?;
-    cdt.begin_classify();
-    cdt.seed_from_constraints()?;
-    cdt.finish_classify()?;
     // A gap region bounded by one donut's pieces alone is unscanned space
     // (with a single donut: its polar caps), not a seam.
-    cdt.drop_single_source_regions(|v| ids[v as usize] >> donut_shift)?;
+    cdt.classify_gap_regions(|v| ids[v as usize] >> donut_shift)?;
     let mut written = 0usize;
     for t in cdt.triangles() {
         if t.class != GAP {
