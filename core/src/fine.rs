@@ -42,74 +42,83 @@ pub fn for_each_boundary_edge(
 ) -> Result<(), SeamError> {
     let s = h.shape();
     let beams = s.beams() as usize;
-    let columns = s.columns();
     let flip = h.flip_winding();
     let mut emit = |x: PointId, y: PointId| if flip { f(y, x) } else { f(x, y) };
     if cells.len() < s.points() as usize {
         return Err(SeamError::ScratchTooSmall);
     }
     // Cells are indexed like point ids: one column of `beams` cells after
-    // another; the last beam row holds no cell.
+    // another. Eight cells at a time, one byte lane each, flag the cells
+    // with an edge that has no partner triangle (the last beam row holds
+    // no cell and is masked off); only those cells are looked at.
+    let words = beams / 8;
     let column = |d: u32, u: u32| {
         let at = s.point_id(d, u, 0) as usize;
-        &cells[at..at + beams - 1]
+        &cells[at..at + beams]
     };
-    let full = |c: &[u8]| is_full(c);
     for d in 0..s.donuts() {
-        let mut prev_full = full(column(d, columns - 1));
-        let mut here_full = full(column(d, 0));
-        for u in 0..columns {
+        for u in 0..s.columns() {
             let (left_col, here_col, right_col) = (
                 column(d, u.wrapping_sub(1)),
                 column(d, u),
                 column(d, u.wrapping_add(1)),
             );
-            let next_full = full(right_col);
-            // Inside a run of full columns only the band's two edge rows
-            // can have boundary edges; an empty column has no edge at all.
-            let interior = prev_full && here_full && next_full;
-            (prev_full, here_full) = (here_full, next_full);
-            if is_empty(here_col) {
-                continue;
-            }
-            let rows = if interior { beams - 2 } else { 1 };
-            let mut b = 0usize;
-            while b < beams - 1 {
-                let here = here_col[b];
-                let at = b;
-                b += if b == 0 { rows } else { 1 };
-                if here == 0 {
+            let here_w = |k: usize| {
+                if k >= words {
+                    return 0;
+                }
+                let w = lanes(here_col, k);
+                if k + 1 == words {
+                    w & (u64::MAX >> 8)
+                } else {
+                    w
+                }
+            };
+            for k in 0..words {
+                let w = here_w(k);
+                if w == 0 {
                     continue;
                 }
-                let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
-                // Which of the six edges have no partner triangle; interior
-                // cells (the vast majority) have none and cost no corners.
-                let bottom = lower && (at == 0 || here_col[at - 1] & CELL_UPPER == 0);
-                let right = lower && right_col[at] & CELL_UPPER == 0;
-                let top = upper && (at + 2 >= beams || here_col[at + 1] & CELL_LOWER == 0);
-                let left = upper && left_col[at] & CELL_LOWER == 0;
-                let diagonal = lower != upper;
-                if !(bottom || right || top || left || diagonal) {
-                    continue;
-                }
-                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, at as u32));
-                if bottom {
-                    emit(v0, v1)?;
-                }
-                if right {
-                    emit(v1, v2)?;
-                }
-                if lower && diagonal {
-                    emit(v2, v0)?;
-                }
-                if upper && diagonal {
-                    emit(v0, v2)?;
-                }
-                if top {
-                    emit(v2, v3)?;
-                }
-                if left {
-                    emit(v3, v0)?;
+                let (lower, upper) = (w & ONES, (w >> 1) & ONES);
+                let prev = if k == 0 { 0 } else { here_w(k - 1) };
+                let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
+                let lower_above = ((lower >> 8) | ((here_w(k + 1) & ONES) << 56)) & ONES;
+                let upper_right = (lanes(right_col, k) >> 1) & ONES;
+                let lower_left = lanes(left_col, k) & ONES;
+                let mut open = (lower & !upper_below)
+                    | (lower & !upper_right)
+                    | (upper & !lower_above)
+                    | (upper & !lower_left)
+                    | (lower ^ upper);
+                while open != 0 {
+                    let at = 8 * k + (open.trailing_zeros() / 8) as usize;
+                    open &= open - 1;
+                    let here = here_col[at];
+                    let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
+                    let bottom = lower && (at == 0 || here_col[at - 1] & CELL_UPPER == 0);
+                    let right = lower && right_col[at] & CELL_UPPER == 0;
+                    let top = upper && (at + 2 >= beams || here_col[at + 1] & CELL_LOWER == 0);
+                    let left = upper && left_col[at] & CELL_LOWER == 0;
+                    let diagonal = lower != upper;
+                    let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, at as u32));
+                    if bottom {
+                        emit(v0, v1)?;
+                    }
+                    if right {
+                        emit(v1, v2)?;
+                    }
+                    if lower && diagonal {
+                        emit(v2, v0)?;
+                    }
+                    if upper && diagonal {
+                        emit(v0, v2)?;
+                    }
+                    if top {
+                        emit(v2, v3)?;
+                    }
+                    if left {
+                        emit(v3, v0)?;
+                    }
                 }
             }
         }
@@ -117,15 +126,22 @@ pub fn for_each_boundary_edge(
     Ok(())
 }
 
-/// Whether every cell of `c` holds both candidates (branch-free, so the
-/// compiler can vectorise it).
-fn is_full(c: &[u8]) -> bool {
-    c.iter().fold(CELL_LOWER | CELL_UPPER, |a, &x| a & x) == CELL_LOWER | CELL_UPPER
+/// Byte lane `j` of this word holds bit 0 of some per-cell flag.
+const ONES: u64 = 0x0101_0101_0101_0101;
+
+/// Cells `8k .. 8k + 8` of a column as little-endian byte lanes.
+fn lanes(column: &[u8], k: usize) -> u64 {
+    let mut b = [0u8; 8];
+    b.copy_from_slice(&column[8 * k..8 * k + 8]);
+    u64::from_le_bytes(b)
 }
 
-/// Whether no cell of `c` holds a candidate.
-fn is_empty(c: &[u8]) -> bool {
-    c.iter().fold(0, |a, &x| a | x) == 0
+/// Per byte lane: 1 where the byte is nonzero.
+fn nonzero(w: u64) -> u64 {
+    let mut t = w | (w >> 4);
+    t |= t >> 2;
+    t |= t >> 1;
+    t & ONES
 }
 
 /// Whether point `id` is a corner of some coarse candidate: it is `v0` of
@@ -171,7 +187,7 @@ fn mark_gap_points(
     // Lone points: kept, not on a boundary and in no coarse triangle. Walk
     // the cells by destaggered column; point (u, b) is `v0` of cell (u, b),
     // `v1` of (u−1, b) (lower), `v2` of (u−1, b−1) and `v3` of (u, b−1)
-    // (upper). A column whose cells are all full references all its points.
+    // (upper): eight points at a time, one byte lane each.
     let beams = s.beams() as usize;
     let unshift = h.column_unshift();
     let column = |d: u32, u: u32| {
@@ -181,21 +197,25 @@ fn mark_gap_points(
     for d in 0..s.donuts() {
         for u in 0..s.columns() {
             let (here, left) = (column(d, u), column(d, u.wrapping_sub(1)));
-            if is_full(&here[..beams - 1]) {
-                continue;
-            }
-            for b in 0..beams {
-                let referenced = here[b] != 0
-                    || left[b] & CELL_LOWER != 0
-                    || (b > 0 && (left[b - 1] != 0 || here[b - 1] & CELL_UPPER != 0));
-                if referenced {
-                    continue;
-                }
-                let id = s.point_id(d, u.wrapping_add(unshift[b]), b as u32);
-                let k = &mut keep[id as usize];
-                if *k == 1 {
-                    *k |= GAP_POINT;
-                    gap += 1;
+            let (mut here_prev, mut left_prev) = (0u64, 0u64);
+            for k in 0..beams / 8 {
+                let (hw, lw) = (lanes(here, k), lanes(left, k));
+                // Lanes of the cells one beam lower (0 below beam 0).
+                let here_below = (hw << 8) | (here_prev >> 56);
+                let left_below = (lw << 8) | (left_prev >> 56);
+                (here_prev, left_prev) = (hw, lw);
+                let referenced =
+                    nonzero(hw) | (lw & ONES) | nonzero(left_below) | ((here_below >> 1) & ONES);
+                let mut lone = !referenced & ONES;
+                while lone != 0 {
+                    let b = 8 * k + (lone.trailing_zeros() / 8) as usize;
+                    lone &= lone - 1;
+                    let id = s.point_id(d, u.wrapping_add(unshift[b]), b as u32);
+                    let k = &mut keep[id as usize];
+                    if *k == 1 {
+                        *k |= GAP_POINT;
+                        gap += 1;
+                    }
                 }
             }
         }
@@ -339,6 +359,50 @@ fn search_near(ids: &[u32], id: u32, hint: &mut usize) -> Option<usize> {
     let i = lo + ids[lo..hi].binary_search(&id).ok()?;
     *hint = i;
     Some(i)
+}
+
+/// Sorts `keys` whose low 26 bits are their own index, so already sorted
+/// there: a stable least-significant-digit radix sort of the upper 38 bits,
+/// in four passes, through `scratch` (two entries per key).
+fn radix_sort(keys: &mut [u64], scratch: &mut [u32]) -> Result<(), SeamError> {
+    let m = keys.len();
+    if scratch.len() < 2 * m {
+        return Err(SeamError::ScratchTooSmall);
+    }
+    let scratch = &mut scratch[..2 * m];
+    let pair = |p: &[u32]| u64::from(p[0]) | (u64::from(p[1]) << 32);
+    // Bucket starts of one digit, counted over `keys`.
+    let starts = |keys: &mut dyn Iterator<Item = u64>, shift: u32| {
+        let mut count = [0u32; 1024];
+        for k in keys {
+            count[((k >> shift) & 1023) as usize] += 1;
+        }
+        let mut sum = 0u32;
+        for c in count.iter_mut() {
+            (*c, sum) = (sum, sum + *c);
+        }
+        count
+    };
+    for shift in [26u32, 46] {
+        // keys → scratch on this digit, scratch → keys on the next.
+        let mut next = starts(&mut keys.iter().copied(), shift);
+        for &k in keys.iter() {
+            let slot = &mut next[((k >> shift) & 1023) as usize];
+            let to = 2 * *slot as usize;
+            *slot += 1;
+            scratch[to] = k as u32;
+            scratch[to + 1] = (k >> 32) as u32;
+        }
+        let shift = shift + 10;
+        let mut next = starts(&mut scratch.chunks_exact(2).map(pair), shift);
+        for p in scratch.chunks_exact(2) {
+            let k = pair(p);
+            let slot = &mut next[((k >> shift) & 1023) as usize];
+            keys[*slot as usize] = k;
+            *slot += 1;
+        }
+    }
+    Ok(())
 }
 
 fn unit(d: [f32; 3]) -> DVec3 {
@@ -527,7 +591,7 @@ fn triangulate_cap(
         let z = morton((p[0] + MAX_COORD) as u32, (p[1] + MAX_COORD) as u32) >> 21;
         *o = (round << 59) | (z << 26) | k as u64;
     }
-    order[..m].sort_unstable();
+    radix_sort(&mut order[..m], stack)?;
 
     let mut cdt = Cdt::new(chart, m, triangles, vertex_triangle, stack)?;
     for &k in order[..m].iter() {
@@ -571,6 +635,28 @@ fn triangulate_cap(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn radix_sort_matches_a_comparison_sort() {
+        let mut keys = [0u64; 600];
+        let mut x = 0x1234_5678_9abc_def0u64;
+        for (k, key) in keys.iter_mut().enumerate() {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            // Few distinct high parts, so that ties are common.
+            *key = ((x % 37) << 59) | (((x >> 8) % 5) << 26) | k as u64;
+        }
+        let mut expected = keys;
+        expected.sort_unstable();
+        let mut scratch = [0u32; 1200];
+        radix_sort(&mut keys, &mut scratch).unwrap();
+        assert_eq!(keys, expected);
+        assert_eq!(
+            radix_sort(&mut keys, &mut scratch[..10]),
+            Err(SeamError::ScratchTooSmall)
+        );
+    }
 
     #[test]
     fn morton_interleaves() {

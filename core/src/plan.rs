@@ -445,24 +445,33 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     header.flip_winding = grid_is_clockwise(&header, &model, &rotations);
 
     // Coarse candidates: a triangle whose three corners are all kept.
+    // Cell (d, u, b) has corners in raw columns u + unshift[b] (v0),
+    // u + 1 + unshift[b] (v1), u + 1 + unshift[b + 1] (v2) and
+    // u + unshift[b + 1] (v3), as `PlanHeader::cell_corners` says.
     let mut coarse = 0u32;
-    let last_beam = shape.beams() - 1;
-    for cell in 0..shape.points() {
-        let mut bits = 0u8;
-        if shape.beam_of(cell) != last_beam {
-            let [v0, v1, v2, v3] = header.cell_corners(cell);
-            let k = |v: PointId| storage.keep[v as usize] != 0;
-            if k(v0) && k(v2) {
-                if k(v1) {
-                    bits |= CELL_LOWER;
+    let beams = shape.beams() as usize;
+    let (keep, cells) = (&*storage.keep, &mut *storage.cell_triangles);
+    for d in 0..shape.donuts() {
+        for u in 0..shape.columns() {
+            let at = shape.point_id(d, u, 0) as usize;
+            let column = &mut cells[at..at + beams];
+            let corner = |b: usize, du: u32| {
+                let c = u.wrapping_add(du).wrapping_add(header.unshift[b]);
+                keep[shape.point_id(d, c, b as u32) as usize] != 0
+            };
+            let (mut k0, mut k1) = (corner(0, 0), corner(0, 1));
+            for (b, cell) in column[..beams - 1].iter_mut().enumerate() {
+                let (k3, k2) = (corner(b + 1, 0), corner(b + 1, 1));
+                let mut bits = 0u8;
+                if k0 && k2 {
+                    bits = (u8::from(k1) * CELL_LOWER) | (u8::from(k3) * CELL_UPPER);
                 }
-                if k(v3) {
-                    bits |= CELL_UPPER;
-                }
+                coarse += u32::from(k0 && k2) * (u32::from(k1) + u32::from(k3));
+                *cell = bits;
+                (k0, k1) = (k3, k2);
             }
+            column[beams - 1] = 0;
         }
-        coarse += u32::from(bits & CELL_LOWER) + u32::from(bits >> 1);
-        storage.cell_triangles[cell as usize] = bits;
     }
     header.coarse_candidates = coarse;
     let (gap_points, boundary_edges) =
