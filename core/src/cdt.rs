@@ -217,6 +217,11 @@ impl<'a> Cdt<'a> {
         v as usize >= self.n
     }
 
+    /// The coordinates of vertex `v`.
+    pub fn point(&self, v: u32) -> [i64; 2] {
+        self.pts[v as usize]
+    }
+
     fn p(&self, v: u32) -> [i64; 2] {
         self.pts[v as usize]
     }

@@ -609,6 +609,19 @@ fn triangulate_cap(
     // A gap region bounded by one donut's pieces alone is unscanned space
     // (with a single donut: its polar caps), not a seam.
     cdt.classify_gap_regions(|v| ids[v as usize] >> donut_shift)?;
+    // Edge length test, with a shortcut: for chart points P, Q (unscaled)
+    // the angle θ between their directions has sin θ ≤ |P − Q|, and θ is
+    // acute where 1 + P·Q > 0. An edge that is certainly shorter than the
+    // limit by a margin far above any rounding (chart quantisation
+    // included) needs no unit vectors; the others take the exact test.
+    let sin_max = libm::sqrt((1.0 - min_cos * min_cos).max(0.0));
+    let reach = sin_max * (1.0 - 1e-2) * scale - 1.5;
+    let short_enough = |p: [i64; 2], q: [i64; 2]| {
+        let (dx, dy) = ((p[0] - q[0]) as f64, (p[1] - q[1]) as f64);
+        let dot = p[0] as f64 * q[0] as f64 + p[1] as f64 * q[1] as f64;
+        dx * dx + dy * dy < reach * reach && dot > -0.99 * scale * scale
+    };
+    let shortcut = min_cos > 0.0 && sin_max > 1e-4 && reach > 0.0;
     let mut written = 0usize;
     for t in cdt.triangles() {
         if t.class != GAP {
@@ -621,6 +634,16 @@ fn triangulate_cap(
             return Err(SeamError::ScratchTooSmall);
         }
         let tri = t.v.map(|v| ids[v as usize]);
+        let c = t.v.map(|v| cdt.point(v));
+        if shortcut
+            && short_enough(c[0], c[1])
+            && short_enough(c[1], c[2])
+            && short_enough(c[2], c[0])
+        {
+            seams[written] = tri;
+            written += 1;
+            continue;
+        }
         let d = tri.map(|v| unit(direction[v as usize]));
         if d[0].dot(d[1]) < min_cos || d[1].dot(d[2]) < min_cos || d[2].dot(d[0]) < min_cos {
             *dropped += 1;

@@ -403,6 +403,9 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
 
     // Directions, origins and the keep mask in one pass over (column, beam),
     // rotating each sensor-frame ray into every donut.
+    // With no beam-origin offset every beam starts at the sensor centre:
+    // the origin table is exactly zero and needs no rotation.
+    let centred = rig.beam_origin_offset_mm == 0.0;
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -412,7 +415,11 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
                 let id = shape.point_id(d as u32, c, b) as usize;
                 let world = *rot * dir;
                 storage.direction[id] = to_f32(world * 1e-3);
-                storage.origin[id] = to_f32(*rot * origin * 1e-3);
+                storage.origin[id] = if centred {
+                    [0.0; 3]
+                } else {
+                    to_f32(*rot * origin * 1e-3)
+                };
                 let redundant = axes[..d].iter().any(|a| {
                     let s = world.dot(*a);
                     s >= band_lo && s <= band_hi
