@@ -24,16 +24,15 @@ const SUPER: i64 = 1 << 28;
 /// the edge opposite `v[i]`, i.e. edge `(v[i+1], v[i+2])`, packed with the
 /// index of that edge in the neighbour: `u << 2 | j` (see [`link`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+// One triangle per half cache line: a triangle never straddles two lines
+// (worth about a fifth of the whole plan build).
+#[repr(align(32))]
 pub struct CdtTriangle {
     /// Vertices, counter-clockwise.
     pub v: [u32; 3],
     /// Neighbours opposite each vertex, packed as [`link`] makes them
     /// ([`NONE`] on the outer boundary).
     pub n: [u32; 3],
-    /// The neighbours' vertices across each edge (`apex[i]` faces `v[i]`
-    /// across edge `i`; [`NONE`] on the outer boundary): the in-circle test
-    /// of an edge needs no load of the neighbour.
-    pub apex: [u32; 3],
     /// Bit `i` set: the edge opposite `v[i]` is a constraint; bit `i + 3`
     /// set as well: this triangle lies on the constraint's left (hole) side.
     pub constrained: u8,
@@ -184,7 +183,6 @@ impl<'a> Cdt<'a> {
         tris[0] = CdtTriangle {
             v: [s, s + 1, s + 2],
             n: [NONE; 3],
-            apex: [NONE; 3],
             constrained: 0,
             class: 0,
         };
@@ -228,13 +226,10 @@ impl<'a> Cdt<'a> {
 
     /// Points the edge behind link `code` (if any) back at `new`.
     #[inline]
-    /// `apex` is the vertex of `new`'s triangle opposite the shared edge.
-    fn relink(&mut self, code: u32, new: u32, apex: u32) {
+    fn relink(&mut self, code: u32, new: u32) {
         if code != NONE {
             let (t, j) = unlink(code);
-            let tri = &mut self.tris[t as usize];
-            tri.n[j] = new;
-            tri.apex[j] = apex;
+            self.tris[t as usize].n[j] = new;
         }
     }
 
@@ -328,21 +323,19 @@ impl<'a> Cdt<'a> {
         self.tris[t as usize] = CdtTriangle {
             v: [p, a, q],
             n: [n_aq, link(u, 2), n_pa],
-            apex: [uu.apex[next(j)], b, tt.apex[prev(i)]],
             constrained: c_aq | (c_pa << 2),
             class,
         };
         self.tris[u as usize] = CdtTriangle {
             v: [p, q, b],
             n: [n_qb, n_bp, link(t, 1)],
-            apex: [uu.apex[prev(j)], tt.apex[next(i)], a],
             constrained: c_qb | (c_bp << 1),
             class,
         };
-        self.relink(n_aq, link(t, 0), p);
-        self.relink(n_pa, link(t, 2), q);
-        self.relink(n_qb, link(u, 0), p);
-        self.relink(n_bp, link(u, 1), q);
+        self.relink(n_aq, link(t, 0));
+        self.relink(n_pa, link(t, 2));
+        self.relink(n_qb, link(u, 0));
+        self.relink(n_bp, link(u, 1));
         // p and q are in both triangles; a stays in t, b in u.
         self.vertex_tri[a as usize] = t;
         self.vertex_tri[b as usize] = u;
@@ -366,7 +359,8 @@ impl<'a> Cdt<'a> {
             if nb == NONE || (tri.constrained >> i) & 1 != 0 {
                 continue;
             }
-            let q = self.p(tri.apex[i]);
+            let (u, j) = unlink(nb);
+            let q = self.p(self.tris[u as usize].v[j]);
             let [a, b, c] = tri.v.map(|v| self.p(v));
             if incircle(a, b, c, q) > 0 {
                 // After the flip t = (p, a, q), u = (p, q, b): re-check the
@@ -402,28 +396,24 @@ impl<'a> Cdt<'a> {
                 self.tris[t as usize] = CdtTriangle {
                     v: [v, b, c],
                     n: [tri.n[0], link(t1, 2), link(t2, 1)],
-                    apex: [tri.apex[0], a, a],
                     constrained: c0(0),
                     class: 0,
                 };
                 self.tris[t1 as usize] = CdtTriangle {
                     v: [v, c, a],
                     n: [tri.n[1], link(t2, 2), link(t, 1)],
-                    apex: [tri.apex[1], b, b],
                     constrained: c0(1),
                     class: 0,
                 };
                 self.tris[t2 as usize] = CdtTriangle {
                     v: [v, a, b],
                     n: [tri.n[2], link(t, 2), link(t1, 1)],
-                    apex: [tri.apex[2], c, c],
                     constrained: c0(2),
                     class: 0,
                 };
-                // Edge 0 of t still faces tri.n[0] (now across from v).
-                self.relink(tri.n[0], link(t, 0), v);
-                self.relink(tri.n[1], link(t1, 0), v);
-                self.relink(tri.n[2], link(t2, 0), v);
+                // Edge 0 of t still faces tri.n[0].
+                self.relink(tri.n[1], link(t1, 0));
+                self.relink(tri.n[2], link(t2, 0));
                 for x in [t, t1, t2] {
                     self.push(&mut sp, link(x, 0))?;
                 }
@@ -450,35 +440,31 @@ impl<'a> Cdt<'a> {
                 self.tris[t as usize] = CdtTriangle {
                     v: [v, p, a],
                     n: [n_pa, link(u, 2), link(t1, 1)],
-                    apex: [tri.apex[prev(i)], r, b],
                     constrained: c_pa,
                     class: 0,
                 };
                 self.tris[t1 as usize] = CdtTriangle {
                     v: [v, b, p],
                     n: [n_bp, link(t, 2), link(u1, 1)],
-                    apex: [tri.apex[next(i)], a, r],
                     constrained: c_bp,
                     class: 0,
                 };
                 self.tris[u as usize] = CdtTriangle {
                     v: [v, a, r],
                     n: [n_ar, link(u1, 2), link(t, 1)],
-                    apex: [uu.apex[next(j)], b, p],
                     constrained: c_ar,
                     class: 0,
                 };
                 self.tris[u1 as usize] = CdtTriangle {
                     v: [v, r, b],
                     n: [n_rb, link(t1, 2), link(u, 1)],
-                    apex: [uu.apex[prev(j)], p, a],
                     constrained: c_rb,
                     class: 0,
                 };
-                self.relink(n_pa, link(t, 0), v);
-                self.relink(n_bp, link(t1, 0), v);
-                self.relink(n_ar, link(u, 0), v);
-                self.relink(n_rb, link(u1, 0), v);
+                self.relink(n_pa, link(t, 0));
+                self.relink(n_bp, link(t1, 0));
+                self.relink(n_ar, link(u, 0));
+                self.relink(n_rb, link(u1, 0));
                 for x in [t, t1, u, u1] {
                     self.push(&mut sp, link(x, 0))?;
                 }
@@ -1024,8 +1010,6 @@ mod tests {
                 let (u, j) = unlink(tri.n[i]);
                 let uu = c.triangles()[u as usize];
                 assert_eq!(uu.n[j], link(t as u32, i), "back pointer");
-                assert_eq!(tri.apex[i], uu.v[j], "apex");
-                assert_eq!(uu.apex[j], tri.v[i], "apex back");
                 assert_eq!((uu.v[next(j)], uu.v[prev(j)]), (y, x), "shared edge");
                 assert_eq!((tri.constrained >> i) & 1, (uu.constrained >> j) & 1);
             }

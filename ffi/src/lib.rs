@@ -441,7 +441,8 @@ fn scratch_parts(s: &SeamSizes) -> [usize; 9] {
         8 * s.gap_points,
         8 * s.boundary_edges,
         16 * s.chart_points,
-        size_of::<CdtTriangle>() * s.cdt_triangles,
+        // Room to align the triangles beyond ORAMG_ALIGN.
+        size_of::<CdtTriangle>() * s.cdt_triangles + align_of::<CdtTriangle>(),
         4 * s.chart_points,
         4 * s.stack,
     ]
@@ -505,6 +506,9 @@ pub unsafe extern "C" fn oramg_plan_finish(
             at[k] = off;
             off += round_up(b);
         }
+        // The triangles need more alignment than ORAMG_ALIGN: their part has
+        // room to start at the next multiple of it.
+        at[6] += (base as usize + at[6]).wrapping_neg() % align_of::<CdtTriangle>();
         // SAFETY: each part is a disjoint, aligned, initialised range of the
         // scratch block, sized by SeamSizes.
         let storage = unsafe {
