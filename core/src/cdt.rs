@@ -18,7 +18,7 @@ use crate::error::SeamError;
 pub const NONE: u32 = u32::MAX;
 /// Largest coordinate magnitude of an input point.
 pub const MAX_COORD: i64 = 1 << 26;
-const SUPER: i64 = 1 << 28;
+const SUPER: i32 = 1 << 28;
 
 /// One triangle: vertices counter-clockwise; `n[i]` is the neighbour across
 /// the edge opposite `v[i]`, i.e. edge `(v[i+1], v[i+2])`, packed with the
@@ -72,7 +72,7 @@ pub const fn stack_needed(points: usize) -> usize {
 
 /// The triangulation under construction.
 pub struct Cdt<'a> {
-    pts: &'a mut [[i64; 2]],
+    pts: &'a mut [[i32; 2]],
     tris: &'a mut [CdtTriangle],
     vertex_tri: &'a mut [u32],
     stack: &'a mut [u32],
@@ -157,7 +157,7 @@ impl<'a> Cdt<'a> {
     /// Starts a triangulation of the first `n` entries of `pts`, whose last
     /// three entries (`pts[n..n + 3]`) this call fills with a super-triangle.
     pub fn new(
-        pts: &'a mut [[i64; 2]],
+        pts: &'a mut [[i32; 2]],
         n: usize,
         tris: &'a mut [CdtTriangle],
         vertex_tri: &'a mut [u32],
@@ -172,7 +172,7 @@ impl<'a> Cdt<'a> {
         }
         if pts[..n]
             .iter()
-            .any(|p| p[0].abs() > MAX_COORD || p[1].abs() > MAX_COORD)
+            .any(|p| i64::from(p[0]).abs() > MAX_COORD || i64::from(p[1]).abs() > MAX_COORD)
         {
             return Err(SeamError::Internal);
         }
@@ -217,11 +217,13 @@ impl<'a> Cdt<'a> {
 
     /// The coordinates of vertex `v`.
     pub fn point(&self, v: u32) -> [i64; 2] {
-        self.pts[v as usize]
+        self.p(v)
     }
 
+    #[inline]
     fn p(&self, v: u32) -> [i64; 2] {
-        self.pts[v as usize]
+        let q = self.pts[v as usize];
+        [i64::from(q[0]), i64::from(q[1])]
     }
 
     /// Points the edge behind link `code` (if any) back at `new`.
@@ -974,7 +976,7 @@ mod tests {
     use super::*;
 
     struct Scratch {
-        pts: [[i64; 2]; 403],
+        pts: [[i32; 2]; 403],
         tris: [CdtTriangle; 812],
         vt: [u32; 403],
         stack: [u32; 6 * 403 + 64],
@@ -1043,11 +1045,14 @@ mod tests {
         let mut seed = 7u64;
         let n = 400;
         for p in s.pts.iter_mut().take(n) {
-            *p = [lcg(&mut seed) * 1000, lcg(&mut seed) * 1000];
+            *p = [
+                (lcg(&mut seed) * 1000) as i32,
+                (lcg(&mut seed) * 1000) as i32,
+            ];
         }
         // Duplicates would be an error: make coordinates unique by index.
         for (k, p) in s.pts.iter_mut().take(n).enumerate() {
-            p[0] += k as i64;
+            p[0] += k as i32;
         }
         let mut c = Cdt::new(&mut s.pts, n, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
         for v in 0..n as u32 {
@@ -1077,7 +1082,7 @@ mod tests {
         // inner square CW; plus a grid of points that make the constraints
         // cross many Delaunay edges.
         let mut s = scratch();
-        let mut pts = [[0i64; 2]; 40];
+        let mut pts = [[0i32; 2]; 40];
         let ring = [
             [-100, -100],
             [100, -100],
@@ -1090,8 +1095,8 @@ mod tests {
         ];
         pts[..8].copy_from_slice(&ring);
         let mut k = 8;
-        for x in [-60i64, 0, 60] {
-            for y in [-80i64, -50, 50, 80] {
+        for x in [-60i32, 0, 60] {
+            for y in [-80i32, -50, 50, 80] {
                 pts[k] = [x + 1, y + 3];
                 k += 1;
             }
@@ -1184,7 +1189,7 @@ mod tests {
             Err(SeamError::ScratchTooSmall)
         ));
         let mut s = scratch();
-        s.pts[0] = [MAX_COORD + 1, 0];
+        s.pts[0] = [MAX_COORD as i32 + 1, 0];
         assert!(Cdt::new(&mut s.pts, 1, &mut s.tris, &mut s.vt, &mut s.stack).is_err());
         // A constraint through another point.
         let mut s = scratch();

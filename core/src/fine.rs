@@ -276,7 +276,7 @@ impl SeamSizes {
     pub fn scratch_bytes(&self) -> usize {
         self.gap_points * 20
             + self.boundary_edges * 8
-            + self.chart_points * (16 + 4)
+            + self.chart_points * (8 + 4)
             + self.cdt_triangles * core::mem::size_of::<CdtTriangle>()
             + self.stack * 4
     }
@@ -296,7 +296,7 @@ pub struct SeamStorage<'a> {
     /// Coarse boundary edges, as indices into `cap_ids`.
     pub edges: &'a mut [[u32; 2]],
     /// Chart coordinates.
-    pub chart: &'a mut [[i64; 2]],
+    pub chart: &'a mut [[i32; 2]],
     /// Triangulation.
     pub triangles: &'a mut [CdtTriangle],
     /// One triangle per chart vertex.
@@ -541,7 +541,7 @@ fn triangulate_cap(
     lo: u32,
     edges: &[[u32; 2]],
     order: &mut [u64],
-    chart: &mut [[i64; 2]],
+    chart: &mut [[i32; 2]],
     triangles: &mut [CdtTriangle],
     vertex_triangle: &mut [u32],
     stack: &mut [u32],
@@ -569,13 +569,17 @@ fn triangulate_cap(
         }
         let (x, y) = (d.dot(e1) / h, d.dot(e2) / h);
         extent = extent.max(x.abs()).max(y.abs());
-        // Park the float chart in the integer slots' bits for a moment.
-        chart[k] = [x.to_bits() as i64, y.to_bits() as i64];
+        // Park the float chart in the order and stack slots for a moment.
+        order[k] = x.to_bits();
+        let y = y.to_bits();
+        (stack[2 * k], stack[2 * k + 1]) = (y as u32, (y >> 32) as u32);
     }
     let scale = (MAX_COORD - 2) as f64 / extent.max(1e-12);
-    for c in chart[..m].iter_mut() {
-        let (x, y) = (f64::from_bits(c[0] as u64), f64::from_bits(c[1] as u64));
-        *c = [libm::round(x * scale) as i64, libm::round(y * scale) as i64];
+    for (k, c) in chart[..m].iter_mut().enumerate() {
+        let x = f64::from_bits(order[k]);
+        let y = f64::from_bits(u64::from(stack[2 * k]) | (u64::from(stack[2 * k + 1]) << 32));
+        // |coordinate| < 2^26: exact in i32.
+        *c = [libm::round(x * scale) as i32, libm::round(y * scale) as i32];
     }
     // Biased randomised insertion order (BRIO): rounds of geometrically
     // growing size, Morton order within a round (plain Morton order on these
@@ -588,7 +592,10 @@ fn triangulate_cap(
         h = h.wrapping_mul(0x2C1B_3C6D);
         h ^= h >> 12;
         let round = u64::from(31 - h.leading_zeros().min(31));
-        let z = morton((p[0] + MAX_COORD) as u32, (p[1] + MAX_COORD) as u32) >> 21;
+        let z = morton(
+            (i64::from(p[0]) + MAX_COORD) as u32,
+            (i64::from(p[1]) + MAX_COORD) as u32,
+        ) >> 21;
         *o = (round << 59) | (z << 26) | k as u64;
     }
     radix_sort(&mut order[..m], stack)?;

@@ -440,7 +440,7 @@ fn scratch_parts(s: &SeamSizes) -> [usize; 9] {
         4 * s.gap_points,
         8 * s.gap_points,
         8 * s.boundary_edges,
-        16 * s.chart_points,
+        8 * s.chart_points,
         // Room to align the triangles beyond ORAMG_ALIGN.
         size_of::<CdtTriangle>() * s.cdt_triangles + align_of::<CdtTriangle>(),
         4 * s.chart_points,
