@@ -822,8 +822,9 @@ impl<'a> Cdt<'a> {
                 self.stack[len + members] = t;
                 members += 1;
                 let tri = self.tris[t as usize];
+                // Once mixed, the sources no longer matter.
                 for &v in &tri.v {
-                    if self.is_super(v) {
+                    if mixed || self.is_super(v) {
                         continue;
                     }
                     let src = source(v);

@@ -190,10 +190,9 @@ fn mark_gap_points(
     // (upper): eight points at a time, one byte lane each.
     let beams = s.beams() as usize;
     let unshift = h.column_unshift();
-    let column = |d: u32, u: u32| {
-        let at = s.point_id(d, u, 0) as usize;
-        &cells[at..at + beams]
-    };
+    let unstaggered = unshift.iter().all(|&x| x == 0);
+    let at = |d: u32, u: u32| s.point_id(d, u, 0) as usize;
+    let column = |d: u32, u: u32| &cells[at(d, u)..at(d, u) + beams];
     for d in 0..s.donuts() {
         for u in 0..s.columns() {
             let (here, left) = (column(d, u), column(d, u.wrapping_sub(1)));
@@ -207,6 +206,12 @@ fn mark_gap_points(
                 let referenced =
                     nonzero(hw) | (lw & ONES) | nonzero(left_below) | ((here_below >> 1) & ONES);
                 let mut lone = !referenced & ONES;
+                if unstaggered && lone != 0 {
+                    // Points in cell order: only lanes whose keep byte is
+                    // exactly 1 (kept, not yet a gap point) can be lone.
+                    let kw = lanes(&keep[at(d, u)..], k);
+                    lone &= !nonzero(kw ^ ONES) & ONES;
+                }
                 while lone != 0 {
                     let b = 8 * k + (lone.trailing_zeros() / 8) as usize;
                     lone &= lone - 1;
