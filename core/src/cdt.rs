@@ -92,34 +92,30 @@ fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i64 {
 }
 
 /// Sign of the in-circle determinant: 1 iff `d` is strictly inside the
-/// circumcircle of counter-clockwise `a, b, c`. A floating-point filter
-/// (Shewchuk's static bound; the differences are exact in `f64`) decides
-/// almost every case; the rest is evaluated exactly in `i128`.
+/// circumcircle of counter-clockwise `a, b, c`. Exact and branch-free:
+/// every coordinate (super-triangle included) is at most 2^28 in
+/// magnitude, so differences are at most 2^29, the squared lengths and
+/// 2×2 minors at most 2^59 (`i64`), and only the three final products need
+/// a widening multiply into `i128` (at most 3 · 2^118).
 #[inline]
 fn incircle(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i32 {
-    let f = |v: i64| v as f64;
-    let (adx, ady) = (f(a[0] - d[0]), f(a[1] - d[1]));
-    let (bdx, bdy) = (f(b[0] - d[0]), f(b[1] - d[1]));
-    let (cdx, cdy) = (f(c[0] - d[0]), f(c[1] - d[1]));
-    let (bc, cb) = (bdx * cdy, cdx * bdy);
-    let (ca, ac) = (cdx * ady, adx * cdy);
-    let (ab, ba) = (adx * bdy, bdx * ady);
+    let (adx, ady) = (a[0] - d[0], a[1] - d[1]);
+    let (bdx, bdy) = (b[0] - d[0], b[1] - d[1]);
+    let (cdx, cdy) = (c[0] - d[0], c[1] - d[1]);
     let al = adx * adx + ady * ady;
     let bl = bdx * bdx + bdy * bdy;
     let cl = cdx * cdx + cdy * cdy;
-    let det = al * (bc - cb) + bl * (ca - ac) + cl * (ab - ba);
-    let permanent =
-        (bc.abs() + cb.abs()) * al + (ca.abs() + ac.abs()) * bl + (ab.abs() + ba.abs()) * cl;
-    let bound = (10.0 + 96.0 * f64::EPSILON / 2.0) * (f64::EPSILON / 2.0) * permanent;
-    if det > bound {
-        return 1;
-    }
-    if -det > bound {
-        return -1;
-    }
-    incircle_exact(a, b, c, d)
+    let bc = bdx * cdy - cdx * bdy;
+    let ca = cdx * ady - adx * cdy;
+    let ab = adx * bdy - bdx * ady;
+    let wide = |x: i64, y: i64| i128::from(x) * i128::from(y);
+    let det = wide(al, bc) + wide(bl, ca) + wide(cl, ab);
+    (det > 0) as i32 - (det < 0) as i32
 }
 
+/// [`incircle`] evaluated wholly in `i128`: the reference it is tested
+/// against.
+#[cfg(test)]
 fn incircle_exact(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i32 {
     let (adx, ady) = (i128::from(a[0] - d[0]), i128::from(a[1] - d[1]));
     let (bdx, bdy) = (i128::from(b[0] - d[0]), i128::from(b[1] - d[1]));
@@ -1038,6 +1034,29 @@ mod tests {
             incircle(a, b, c, [3, -big + 7]),
             incircle_exact(a, b, c, [3, -big + 7])
         );
+    }
+
+    #[test]
+    fn incircle_matches_the_i128_reference_up_to_the_super_triangle() {
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut coord = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            // Extremes (±2^28, the super-triangle's) and everything between.
+            match x % 4 {
+                0 => i64::from(SUPER),
+                1 => -i64::from(SUPER),
+                _ => (x >> 8) as i64 % (i64::from(SUPER) + 1),
+            }
+        };
+        for _ in 0..20_000 {
+            let p: [[i64; 2]; 4] = core::array::from_fn(|_| [coord(), coord()]);
+            assert_eq!(
+                incircle(p[0], p[1], p[2], p[3]),
+                incircle_exact(p[0], p[1], p[2], p[3])
+            );
+        }
     }
 
     #[test]
