@@ -308,6 +308,7 @@ impl<'a> Cdt<'a> {
     /// its neighbour `u = (q, b, a)` become `(p, a, q)` and `(p, q, b)`.
     /// Both triangles get class `class` ([`DIRTY`] where a flip may leave a
     /// non-Delaunay edge for [`Cdt::restore_delaunay`]).
+    #[inline(always)]
     fn flip(&mut self, t: u32, i: usize, class: u8) -> u32 {
         let tt = self.tris[t as usize];
         let (u, j) = unlink(tt.n[i]);
