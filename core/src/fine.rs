@@ -410,6 +410,14 @@ fn radix_sort(keys: &mut [u64], scratch: &mut [u32]) -> Result<(), SeamError> {
     Ok(())
 }
 
+/// `libm::round` (half away from zero) for `|v| < 2^31`, exactly, without
+/// its bit manipulation: the truncation and the remainder are exact.
+fn round(v: f64) -> i32 {
+    let t = v as i32;
+    let frac = v - f64::from(t);
+    t + i32::from(frac >= 0.5) - i32::from(frac <= -0.5)
+}
+
 fn unit(d: [f32; 3]) -> DVec3 {
     DVec3::new(f64::from(d[0]), f64::from(d[1]), f64::from(d[2])).normalize()
 }
@@ -584,7 +592,7 @@ fn triangulate_cap(
         let x = f64::from_bits(order[k]);
         let y = f64::from_bits(u64::from(stack[2 * k]) | (u64::from(stack[2 * k + 1]) << 32));
         // |coordinate| < 2^26: exact in i32.
-        *c = [libm::round(x * scale) as i32, libm::round(y * scale) as i32];
+        *c = [round(x * scale), round(y * scale)];
     }
     // Biased randomised insertion order (BRIO): rounds of geometrically
     // growing size, Morton order within a round (plain Morton order on these
@@ -691,6 +699,33 @@ mod tests {
             radix_sort(&mut keys, &mut scratch[..10]),
             Err(SeamError::ScratchTooSmall)
         );
+    }
+
+    #[test]
+    fn round_matches_libm() {
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut probes = [0.0f64; 64];
+        for (k, p) in probes.iter_mut().enumerate() {
+            *p = [
+                0.5,
+                -0.5,
+                1.5,
+                -2.5,
+                0.49999999999999994,
+                -0.49999999999999994,
+            ][k % 6]
+                + (k / 6) as f64;
+        }
+        for &v in probes.iter().chain(&[0.0, -0.0, 67108862.5, -67108862.5]) {
+            assert_eq!(round(v), libm::round(v) as i32, "{v}");
+        }
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 67_108_864.0;
+            assert_eq!(round(v), libm::round(v) as i32, "{v}");
+        }
     }
 
     #[test]
