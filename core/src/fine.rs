@@ -236,14 +236,81 @@ fn clear_marks(keep: &mut [u8]) {
 
 /// Counts the gap points and boundary edges of a plan whose coarse
 /// candidates are built.
-pub(crate) fn count_gap_points(
-    h: &PlanHeader,
-    keep: &mut [u8],
-    cells: &[u8],
-) -> Result<(u32, u32), SeamError> {
-    let n = mark_gap_points(h, keep, cells, None);
-    clear_marks(keep);
-    n
+///
+/// Counted without marking: a kept point is *not* a gap point exactly when
+/// all six grid triangles around it are candidates (then every edge at it
+/// has both its triangles; otherwise, going round it, some present triangle
+/// meets a missing one or the band's edge row across a boundary edge — or
+/// none is present and it is a lone point). Removed points have no
+/// triangle, so gap points = kept points − points with a full fan. The
+/// boundary edges are counted with the flags of [`for_each_boundary_edge`].
+pub(crate) fn count_gap_points(h: &PlanHeader, cells: &[u8]) -> Result<(u32, u32), SeamError> {
+    let s = h.shape();
+    let beams = s.beams() as usize;
+    let words = beams / 8;
+    if cells.len() < s.points() as usize {
+        return Err(SeamError::ScratchTooSmall);
+    }
+    let column = |d: u32, u: u32| {
+        let at = s.point_id(d, u, 0) as usize;
+        &cells[at..at + beams]
+    };
+    let full = |w: u64| w & (w >> 1) & ONES;
+    let (mut edges, mut full_fans) = (0u32, 0u32);
+    for d in 0..s.donuts() {
+        for u in 0..s.columns() {
+            let (left_col, here_col, right_col) = (
+                column(d, u.wrapping_sub(1)),
+                column(d, u),
+                column(d, u.wrapping_add(1)),
+            );
+            // The cells of this column as lanes, the last beam row masked.
+            let here_w = |k: usize| {
+                if k >= words {
+                    return 0;
+                }
+                let w = lanes(here_col, k);
+                if k + 1 == words {
+                    w & (u64::MAX >> 8)
+                } else {
+                    w
+                }
+            };
+            let mut left_prev = 0u64;
+            for k in 0..words {
+                let (w, lw) = (here_w(k), lanes(left_col, k));
+                let prev = if k == 0 { 0 } else { here_w(k - 1) };
+                let left_below = (lw << 8) | (left_prev >> 56);
+                left_prev = lw;
+                // Point (u, b): cells (u, b) and (u − 1, b − 1) full, the
+                // lower of (u − 1, b) and the upper of (u, b − 1); never on
+                // the band's edge rows (lane 0 of word 0 sees no cell
+                // below, the last row no full cell).
+                let here_below = (w << 8) | (prev >> 56);
+                full_fans +=
+                    (full(w) & (lw & ONES) & full(left_below) & ((here_below >> 1) & ONES))
+                        .count_ones();
+                if w == 0 {
+                    continue;
+                }
+                let (lower, upper) = (w & ONES, (w >> 1) & ONES);
+                let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
+                let lower_above = ((lower >> 8) | ((here_w(k + 1) & ONES) << 56)) & ONES;
+                let upper_right = (lanes(right_col, k) >> 1) & ONES;
+                let lower_left = lw & ONES;
+                edges += (lower & !upper_below).count_ones()
+                    + (lower & !upper_right).count_ones()
+                    + (upper & !lower_above).count_ones()
+                    + (upper & !lower_left).count_ones()
+                    + (lower ^ upper).count_ones();
+            }
+        }
+    }
+    let gap = h
+        .points_kept()
+        .checked_sub(full_fans)
+        .ok_or(SeamError::Internal)?;
+    Ok((gap, edges))
 }
 
 /// Lengths of the scratch and output buffers of [`build_seams`].

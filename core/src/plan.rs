@@ -482,7 +482,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     }
     header.coarse_candidates = coarse;
     let (gap_points, boundary_edges) =
-        crate::fine::count_gap_points(&header, storage.keep, storage.cell_triangles)?;
+        crate::fine::count_gap_points(&header, storage.cell_triangles)?;
     header.gap_points = gap_points;
     header.boundary_edges = boundary_edges;
     Ok(header)
