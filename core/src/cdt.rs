@@ -335,9 +335,12 @@ impl<'a> Cdt<'a> {
         self.relink(n_pa, link(t, 2));
         self.relink(n_qb, link(u, 0));
         self.relink(n_bp, link(u, 1));
-        // p and q are in both triangles; a stays in t, b in u.
-        self.vertex_tri[a as usize] = t;
-        self.vertex_tri[b as usize] = u;
+        // p and q are in both triangles; a stays in t, b in u. (During
+        // insertions the map is rebuilt afterwards instead.)
+        if self.vertex_map {
+            self.vertex_tri[a as usize] = t;
+            self.vertex_tri[b as usize] = u;
+        }
         u
     }
 
@@ -574,7 +577,7 @@ impl<'a> Cdt<'a> {
                 }
             }
             if orient(pa, pb, self.p(x)) < 0 && orient(pa, pb, self.p(y)) > 0 {
-                first = Some((x, y));
+                first = Some((x, y, t, k));
                 break;
             }
             let code = tri.n[prev(k)];
@@ -586,22 +589,28 @@ impl<'a> Cdt<'a> {
                 break;
             }
         }
-        let Some((mut r, mut l)) = first else {
+        let Some((mut r, mut l, mut cur, mut e)) = first else {
             return Err(SeamError::Internal);
         };
         // Queue every crossed edge as (right, left) vertex pairs, walking
-        // along the segment from a to b.
+        // along the segment from a to b: edge `e` of triangle `cur` is the
+        // crossed edge r–l, the triangle beyond it the next one.
         let cap = self.stack.len() / 2;
         let (mut head, mut count) = (0usize, 0usize);
         let mut steps = 0usize;
         loop {
-            let (tq, k) = self.find_edge(l, r).ok_or(SeamError::Internal)?;
+            let code = self.tris[cur as usize].n[e];
+            if code == NONE {
+                return Err(SeamError::Internal);
+            }
+            // Beyond the edge: tq = (q, l, r) with the edge opposite q.
+            let (tq, j) = unlink(code);
             let tri = self.tris[tq as usize];
-            if (tri.constrained >> prev(k)) & 1 != 0 {
+            if (tri.constrained >> j) & 1 != 0 {
                 return Err(SeamError::ConstraintsCross);
             }
             self.enqueue(head, &mut count, cap, r, l)?;
-            let q = tri.v[prev(k)];
+            let q = tri.v[j];
             if q == b {
                 break;
             }
@@ -609,10 +618,13 @@ impl<'a> Cdt<'a> {
             if o == 0 {
                 return Err(SeamError::ConstraintThroughVertex);
             }
+            // The next crossed edge is q–r (opposite l) or l–q (opposite r).
             if o > 0 {
                 l = q;
+                (cur, e) = (tq, next(j));
             } else {
                 r = q;
+                (cur, e) = (tq, prev(j));
             }
             steps += 1;
             if steps > self.len {
