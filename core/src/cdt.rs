@@ -7,10 +7,11 @@
 //! Delaunay is restored around them, and every triangle is classified as gap
 //! or hole by flooding from the two sides of the constraints.
 //!
-//! Coordinates are integers of at most 2^26 in magnitude, so orientation
-//! and in-circle determinants are evaluated exactly in `i128`; there are no
-//! rounding decisions and no epsilons. Point location is a deterministic
-//! visibility walk, so results are deterministic.
+//! Coordinates are integers of at most 2^26 in magnitude (2^28 for the
+//! super-triangle), so orientation determinants are exact in `i64` and
+//! in-circle determinants in `i64` with a widening `i128` final sum; there
+//! are no rounding decisions and no epsilons. Point location is a
+//! deterministic visibility walk, so results are deterministic.
 
 use crate::error::SeamError;
 
