@@ -829,8 +829,11 @@ impl<'a> Cdt<'a> {
             while sp > 0 {
                 sp -= 1;
                 let t = self.stack[sp];
-                self.stack[len + members] = t;
-                members += 1;
+                // Only a region that stays single-source is revisited.
+                if !mixed {
+                    self.stack[len + members] = t;
+                    members += 1;
+                }
                 let tri = self.tris[t as usize];
                 // Once mixed, the sources no longer matter.
                 for &v in &tri.v {

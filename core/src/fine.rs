@@ -703,10 +703,13 @@ fn triangulate_cap(
     // included) needs no unit vectors; the others take the exact test.
     let sin_max = libm::sqrt((1.0 - min_cos * min_cos).max(0.0));
     let reach = sin_max * (1.0 - 1e-2) * scale - 1.5;
+    // In integers (|coordinate| < 2^26: squares and dot products are exact
+    // in i64), rounded towards the safe side.
+    let reach2 = (reach * reach) as i64 - 1;
+    let min_dot = (-0.99 * scale * scale) as i64 + 1;
     let short_enough = |p: [i64; 2], q: [i64; 2]| {
-        let (dx, dy) = ((p[0] - q[0]) as f64, (p[1] - q[1]) as f64);
-        let dot = p[0] as f64 * q[0] as f64 + p[1] as f64 * q[1] as f64;
-        dx * dx + dy * dy < reach * reach && dot > -0.99 * scale * scale
+        let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+        dx * dx + dy * dy < reach2 && p[0] * q[0] + p[1] * q[1] > min_dot
     };
     let shortcut = min_cos > 0.0 && sin_max > 1e-4 && reach > 0.0;
     let mut written = 0usize;
