@@ -458,9 +458,40 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     let mut coarse = 0u32;
     let beams = shape.beams() as usize;
     let (keep, cells) = (&*storage.keep, &mut *storage.cell_triangles);
+    let unstaggered = header.unshift.iter().all(|&x| x == 0);
     for d in 0..shape.donuts() {
         for u in 0..shape.columns() {
             let at = shape.point_id(d, u, 0) as usize;
+            if unstaggered {
+                // Corners in the same and the next column, same beams: the
+                // cells of eight beams at a time, one byte lane each (keep
+                // bytes are 0 or 1 here).
+                let next = shape.point_id(d, u.wrapping_add(1), 0) as usize;
+                let word = |at: usize, k: usize| {
+                    let mut b = [0u8; 8];
+                    b.copy_from_slice(&keep[at + 8 * k..at + 8 * k + 8]);
+                    u64::from_le_bytes(b)
+                };
+                let words = beams / 8;
+                for k in 0..words {
+                    let (k0, k1) = (word(at, k), word(next, k));
+                    let (n0, n1) = if k + 1 < words {
+                        (word(at, k + 1), word(next, k + 1))
+                    } else {
+                        (0, 0)
+                    };
+                    // Lane b: the corners of beam b + 1 (v3, v2).
+                    let (k3, k2) = ((k0 >> 8) | (n0 << 56), (k1 >> 8) | (n1 << 56));
+                    let base = k0 & k2;
+                    let (lower, upper) = (base & k1, base & k3);
+                    coarse += lower.count_ones() + upper.count_ones();
+                    let bits = (lower * u64::from(CELL_LOWER)) | (upper * u64::from(CELL_UPPER));
+                    cells[at + 8 * k..at + 8 * k + 8].copy_from_slice(&bits.to_le_bytes());
+                }
+                // The last beam row holds no cell.
+                cells[at + beams - 1] = 0;
+                continue;
+            }
             let column = &mut cells[at..at + beams];
             let corner = |b: usize, du: u32| {
                 let c = u.wrapping_add(du).wrapping_add(header.unshift[b]);
