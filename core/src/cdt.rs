@@ -7,10 +7,11 @@
 //! Delaunay is restored around them, and every triangle is classified as gap
 //! or hole by flooding from the two sides of the constraints.
 //!
-//! Coordinates are integers of at most 2^26 in magnitude, so orientation
-//! and in-circle determinants are evaluated exactly in `i128`; there are no
-//! rounding decisions and no epsilons. Walks are randomised with a fixed
-//! seed, so results are deterministic.
+//! Coordinates are integers of at most 2^26 in magnitude (2^28 for the
+//! super-triangle), so orientation determinants are exact in `i64` and
+//! in-circle determinants in `i64` with a widening `i128` final sum; there
+//! are no rounding decisions and no epsilons. Point location is a
+//! deterministic visibility walk, so results are deterministic.
 
 use crate::error::SeamError;
 
@@ -18,15 +19,20 @@ use crate::error::SeamError;
 pub const NONE: u32 = u32::MAX;
 /// Largest coordinate magnitude of an input point.
 pub const MAX_COORD: i64 = 1 << 26;
-const SUPER: i64 = 1 << 28;
+const SUPER: i32 = 1 << 28;
 
 /// One triangle: vertices counter-clockwise; `n[i]` is the neighbour across
-/// the edge opposite `v[i]`, i.e. edge `(v[i+1], v[i+2])`.
+/// the edge opposite `v[i]`, i.e. edge `(v[i+1], v[i+2])`, packed with the
+/// index of that edge in the neighbour: `u << 2 | j` (see [`link`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+// One triangle per half cache line: a triangle never straddles two lines
+// (worth about a fifth of the whole plan build).
+#[repr(align(32))]
 pub struct CdtTriangle {
     /// Vertices, counter-clockwise.
     pub v: [u32; 3],
-    /// Neighbours opposite each vertex.
+    /// Neighbours opposite each vertex, packed as [`link`] makes them
+    /// ([`NONE`] on the outer boundary).
     pub n: [u32; 3],
     /// Bit `i` set: the edge opposite `v[i]` is a constraint; bit `i + 3`
     /// set as well: this triangle lies on the constraint's left (hole) side.
@@ -43,6 +49,19 @@ pub const HOLE: u8 = 2;
 /// [`Cdt::clear_dirty`].
 const DIRTY: u8 = 3;
 
+/// The packed neighbour link to edge `j` of triangle `t` (`t << 2 | j`):
+/// following a link needs no search for the shared edge.
+#[inline]
+pub const fn link(t: u32, j: usize) -> u32 {
+    (t << 2) | j as u32
+}
+
+/// The triangle and the edge index of a packed neighbour link.
+#[inline]
+pub const fn unlink(code: u32) -> (u32, usize) {
+    (code >> 2, (code & 3) as usize)
+}
+
 /// Scratch lengths for `points` input points.
 pub const fn triangles_needed(points: usize) -> usize {
     2 * (points + 3)
@@ -54,15 +73,16 @@ pub const fn stack_needed(points: usize) -> usize {
 
 /// The triangulation under construction.
 pub struct Cdt<'a> {
-    pts: &'a mut [[i64; 2]],
+    pts: &'a mut [[i32; 2]],
     tris: &'a mut [CdtTriangle],
     vertex_tri: &'a mut [u32],
     stack: &'a mut [u32],
     n: usize,
     len: usize,
-    rng: u32,
     last: u32,
     seeds: usize,
+    /// Whether `vertex_tri` is up to date (insertions do not maintain it).
+    vertex_map: bool,
 }
 
 /// Twice the signed area of `a, b, c`: positive iff counter-clockwise.
@@ -73,34 +93,30 @@ fn orient(a: [i64; 2], b: [i64; 2], c: [i64; 2]) -> i64 {
 }
 
 /// Sign of the in-circle determinant: 1 iff `d` is strictly inside the
-/// circumcircle of counter-clockwise `a, b, c`. A floating-point filter
-/// (Shewchuk's static bound; the differences are exact in `f64`) decides
-/// almost every case; the rest is evaluated exactly in `i128`.
+/// circumcircle of counter-clockwise `a, b, c`. Exact and branch-free:
+/// every coordinate (super-triangle included) is at most 2^28 in
+/// magnitude, so differences are at most 2^29, the squared lengths and
+/// 2×2 minors at most 2^59 (`i64`), and only the three final products need
+/// a widening multiply into `i128` (at most 3 · 2^118).
 #[inline]
 fn incircle(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i32 {
-    let f = |v: i64| v as f64;
-    let (adx, ady) = (f(a[0] - d[0]), f(a[1] - d[1]));
-    let (bdx, bdy) = (f(b[0] - d[0]), f(b[1] - d[1]));
-    let (cdx, cdy) = (f(c[0] - d[0]), f(c[1] - d[1]));
-    let (bc, cb) = (bdx * cdy, cdx * bdy);
-    let (ca, ac) = (cdx * ady, adx * cdy);
-    let (ab, ba) = (adx * bdy, bdx * ady);
+    let (adx, ady) = (a[0] - d[0], a[1] - d[1]);
+    let (bdx, bdy) = (b[0] - d[0], b[1] - d[1]);
+    let (cdx, cdy) = (c[0] - d[0], c[1] - d[1]);
     let al = adx * adx + ady * ady;
     let bl = bdx * bdx + bdy * bdy;
     let cl = cdx * cdx + cdy * cdy;
-    let det = al * (bc - cb) + bl * (ca - ac) + cl * (ab - ba);
-    let permanent =
-        (bc.abs() + cb.abs()) * al + (ca.abs() + ac.abs()) * bl + (ab.abs() + ba.abs()) * cl;
-    let bound = (10.0 + 96.0 * f64::EPSILON / 2.0) * (f64::EPSILON / 2.0) * permanent;
-    if det > bound {
-        return 1;
-    }
-    if -det > bound {
-        return -1;
-    }
-    incircle_exact(a, b, c, d)
+    let bc = bdx * cdy - cdx * bdy;
+    let ca = cdx * ady - adx * cdy;
+    let ab = adx * bdy - bdx * ady;
+    let wide = |x: i64, y: i64| i128::from(x) * i128::from(y);
+    let det = wide(al, bc) + wide(bl, ca) + wide(cl, ab);
+    (det > 0) as i32 - (det < 0) as i32
 }
 
+/// [`incircle`] evaluated wholly in `i128`: the reference it is tested
+/// against.
+#[cfg(test)]
 fn incircle_exact(a: [i64; 2], b: [i64; 2], c: [i64; 2], d: [i64; 2]) -> i32 {
     let (adx, ady) = (i128::from(a[0] - d[0]), i128::from(a[1] - d[1]));
     let (bdx, bdy) = (i128::from(b[0] - d[0]), i128::from(b[1] - d[1]));
@@ -138,7 +154,7 @@ impl<'a> Cdt<'a> {
     /// Starts a triangulation of the first `n` entries of `pts`, whose last
     /// three entries (`pts[n..n + 3]`) this call fills with a super-triangle.
     pub fn new(
-        pts: &'a mut [[i64; 2]],
+        pts: &'a mut [[i32; 2]],
         n: usize,
         tris: &'a mut [CdtTriangle],
         vertex_tri: &'a mut [u32],
@@ -153,7 +169,7 @@ impl<'a> Cdt<'a> {
         }
         if pts[..n]
             .iter()
-            .any(|p| p[0].abs() > MAX_COORD || p[1].abs() > MAX_COORD)
+            .any(|p| i64::from(p[0]).abs() > MAX_COORD || i64::from(p[1]).abs() > MAX_COORD)
         {
             return Err(SeamError::Internal);
         }
@@ -180,9 +196,9 @@ impl<'a> Cdt<'a> {
             stack,
             n,
             len: 1,
-            rng: 0x9E37_79B9,
             last: 0,
             seeds: 0,
+            vertex_map: true,
         })
     }
 
@@ -196,38 +212,37 @@ impl<'a> Cdt<'a> {
         v as usize >= self.n
     }
 
-    fn random(&mut self) -> u32 {
-        // xorshift32: deterministic, cheap.
-        let mut x = self.rng;
-        x ^= x << 13;
-        x ^= x >> 17;
-        x ^= x << 5;
-        self.rng = x;
-        x
+    /// The coordinates of vertex `v`.
+    pub fn point(&self, v: u32) -> [i64; 2] {
+        self.p(v)
     }
 
+    #[inline]
     fn p(&self, v: u32) -> [i64; 2] {
-        self.pts[v as usize]
+        let q = self.pts[v as usize];
+        [i64::from(q[0]), i64::from(q[1])]
     }
 
-    fn set_neighbor(&mut self, t: u32, old: u32, new: u32) {
-        if t == NONE {
+    /// Points the edge behind link `code` (if any) back at `new`.
+    #[inline]
+    fn relink(&mut self, code: u32, new: u32) {
+        if code != NONE {
+            let (t, j) = unlink(code);
+            self.tris[t as usize].n[j] = new;
+        }
+    }
+
+    /// Makes `vertex_tri` valid again after insertions.
+    fn ensure_vertex_map(&mut self) {
+        if self.vertex_map {
             return;
         }
-        let tri = &mut self.tris[t as usize];
-        for k in 0..3 {
-            if tri.n[k] == old {
-                tri.n[k] = new;
-                return;
+        for (t, tri) in self.tris[..self.len].iter().enumerate() {
+            for &x in &tri.v {
+                self.vertex_tri[x as usize] = t as u32;
             }
         }
-    }
-
-    fn touch(&mut self, t: u32) {
-        let v = self.tris[t as usize].v;
-        for x in v {
-            self.vertex_tri[x as usize] = t;
-        }
+        self.vertex_map = true;
     }
 
     fn alloc(&mut self) -> Result<u32, SeamError> {
@@ -240,8 +255,13 @@ impl<'a> Cdt<'a> {
 
     /// Finds the triangle containing `q`: `(t, on_edge)` where `on_edge` is
     /// the index of the edge `q` lies on, if any.
+    ///
+    /// A visibility walk: on a Delaunay triangulation (as during insertion)
+    /// it cannot cycle; the step bound turns any surprise into an error.
     fn locate(&mut self, q: [i64; 2], start: u32) -> Result<(u32, Option<usize>), SeamError> {
         let mut t = start;
+        // The edge we entered through: q is strictly on its inner side.
+        let mut from = 3usize;
         let mut steps = 0usize;
         'walk: loop {
             steps += 1;
@@ -249,19 +269,19 @@ impl<'a> Cdt<'a> {
                 return Err(SeamError::Internal);
             }
             let tri = self.tris[t as usize];
-            let start = (self.random() % 3) as usize;
+            let pv = tri.v.map(|v| self.p(v));
             let mut zero = None;
             let mut zeros = 0;
-            for k in 0..3 {
-                let i = (start + k) % 3;
-                let a = self.p(tri.v[next(i)]);
-                let b = self.p(tri.v[prev(i)]);
-                let o = orient(a, b, q);
+            for i in 0..3 {
+                if i == from {
+                    continue;
+                }
+                let o = orient(pv[next(i)], pv[prev(i)], q);
                 if o < 0 {
                     if tri.n[i] == NONE {
                         return Err(SeamError::Internal);
                     }
-                    t = tri.n[i];
+                    (t, from) = unlink(tri.n[i]);
                     continue 'walk;
                 }
                 if o == 0 {
@@ -287,11 +307,13 @@ impl<'a> Cdt<'a> {
 
     /// Flips the edge opposite `v[i]` of triangle `t`. `t = (p, a, b)` and
     /// its neighbour `u = (q, b, a)` become `(p, a, q)` and `(p, q, b)`.
-    fn flip(&mut self, t: u32, i: usize) -> u32 {
+    /// Both triangles get class `class` ([`DIRTY`] where a flip may leave a
+    /// non-Delaunay edge for [`Cdt::restore_delaunay`]).
+    #[inline(always)]
+    fn flip(&mut self, t: u32, i: usize, class: u8) -> u32 {
         let tt = self.tris[t as usize];
-        let u = tt.n[i];
+        let (u, j) = unlink(tt.n[i]);
         let uu = self.tris[u as usize];
-        let j = (0..3).find(|&j| uu.n[j] == t).unwrap_or(0);
         let (p, a, b) = (tt.v[i], tt.v[next(i)], tt.v[prev(i)]);
         let q = uu.v[j];
         let (n_pa, c_pa) = (tt.n[prev(i)], flags(&tt, prev(i)));
@@ -300,22 +322,26 @@ impl<'a> Cdt<'a> {
         let (n_qb, c_qb) = (uu.n[prev(j)], flags(&uu, prev(j)));
         self.tris[t as usize] = CdtTriangle {
             v: [p, a, q],
-            n: [n_aq, u, n_pa],
+            n: [n_aq, link(u, 2), n_pa],
             constrained: c_aq | (c_pa << 2),
-            class: 0,
+            class,
         };
         self.tris[u as usize] = CdtTriangle {
             v: [p, q, b],
-            n: [n_qb, n_bp, t],
+            n: [n_qb, n_bp, link(t, 1)],
             constrained: c_qb | (c_bp << 1),
-            class: 0,
+            class,
         };
-        self.set_neighbor(n_aq, u, t);
-        self.set_neighbor(n_bp, t, u);
-        self.touch(t);
-        self.touch(u);
-        self.tris[t as usize].class = DIRTY;
-        self.tris[u as usize].class = DIRTY;
+        self.relink(n_aq, link(t, 0));
+        self.relink(n_pa, link(t, 2));
+        self.relink(n_qb, link(u, 0));
+        self.relink(n_bp, link(u, 1));
+        // p and q are in both triangles; a stays in t, b in u. (During
+        // insertions the map is rebuilt afterwards instead.)
+        if self.vertex_map {
+            self.vertex_tri[a as usize] = t;
+            self.vertex_tri[b as usize] = u;
+        }
         u
     }
 
@@ -330,29 +356,27 @@ impl<'a> Cdt<'a> {
             }
             sp -= 1;
             let code = self.stack[sp];
-            let (t, i) = (code / 3, (code % 3) as usize);
+            let (t, i) = unlink(code);
             let tri = self.tris[t as usize];
-            let u = tri.n[i];
-            if u == NONE || (tri.constrained >> i) & 1 != 0 {
+            let nb = tri.n[i];
+            if nb == NONE || (tri.constrained >> i) & 1 != 0 {
                 continue;
             }
-            let uu = self.tris[u as usize];
-            let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
-                return Err(SeamError::Internal);
-            };
-            let q = self.p(uu.v[j]);
+            let (u, j) = unlink(nb);
+            let q = self.p(self.tris[u as usize].v[j]);
             let [a, b, c] = tri.v.map(|v| self.p(v));
             if incircle(a, b, c, q) > 0 {
                 // After the flip t = (p, a, q), u = (p, q, b): re-check the
                 // two outer edges facing away from p, and in restore mode
                 // also the two through p (after an insertion those are
                 // Delaunay already: p is the new point).
-                let u2 = self.flip(t, i);
-                self.push(&mut sp, t * 3)?;
-                self.push(&mut sp, u2 * 3)?;
+                // Insertion flips keep the triangulation Delaunay.
+                let u2 = self.flip(t, i, if all_edges { DIRTY } else { 0 });
+                self.push(&mut sp, link(t, 0))?;
+                self.push(&mut sp, link(u2, 0))?;
                 if all_edges {
-                    self.push(&mut sp, t * 3 + 2)?;
-                    self.push(&mut sp, u2 * 3 + 1)?;
+                    self.push(&mut sp, link(t, 2))?;
+                    self.push(&mut sp, link(u2, 1))?;
                 }
             }
         }
@@ -374,40 +398,37 @@ impl<'a> Cdt<'a> {
                 // t = (v, b, c), t1 = (v, c, a), t2 = (v, a, b).
                 self.tris[t as usize] = CdtTriangle {
                     v: [v, b, c],
-                    n: [tri.n[0], t1, t2],
+                    n: [tri.n[0], link(t1, 2), link(t2, 1)],
                     constrained: c0(0),
                     class: 0,
                 };
                 self.tris[t1 as usize] = CdtTriangle {
                     v: [v, c, a],
-                    n: [tri.n[1], t2, t],
+                    n: [tri.n[1], link(t2, 2), link(t, 1)],
                     constrained: c0(1),
                     class: 0,
                 };
                 self.tris[t2 as usize] = CdtTriangle {
                     v: [v, a, b],
-                    n: [tri.n[2], t, t1],
+                    n: [tri.n[2], link(t, 2), link(t1, 1)],
                     constrained: c0(2),
                     class: 0,
                 };
-                self.set_neighbor(tri.n[1], t, t1);
-                self.set_neighbor(tri.n[2], t, t2);
+                // Edge 0 of t still faces tri.n[0].
+                self.relink(tri.n[1], link(t1, 0));
+                self.relink(tri.n[2], link(t2, 0));
                 for x in [t, t1, t2] {
-                    self.touch(x);
-                    self.push(&mut sp, x * 3)?;
+                    self.push(&mut sp, link(x, 0))?;
                 }
             }
             Some(i) => {
                 // q on the edge opposite v[i] of t: split t and its neighbour.
                 let tri = self.tris[t as usize];
-                let u = tri.n[i];
-                if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
                     return Err(SeamError::Internal);
                 }
+                let (u, j) = unlink(tri.n[i]);
                 let uu = self.tris[u as usize];
-                let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
-                    return Err(SeamError::Internal);
-                };
                 let (p, a, b) = (tri.v[i], tri.v[next(i)], tri.v[prev(i)]);
                 let r = uu.v[j];
                 let n_pa = tri.n[prev(i)];
@@ -421,37 +442,39 @@ impl<'a> Cdt<'a> {
                 // t = (v, p, a), t1 = (v, b, p), u = (v, a, r), u1 = (v, r, b).
                 self.tris[t as usize] = CdtTriangle {
                     v: [v, p, a],
-                    n: [n_pa, u, t1],
+                    n: [n_pa, link(u, 2), link(t1, 1)],
                     constrained: c_pa,
                     class: 0,
                 };
                 self.tris[t1 as usize] = CdtTriangle {
                     v: [v, b, p],
-                    n: [n_bp, t, u1],
+                    n: [n_bp, link(t, 2), link(u1, 1)],
                     constrained: c_bp,
                     class: 0,
                 };
                 self.tris[u as usize] = CdtTriangle {
                     v: [v, a, r],
-                    n: [n_ar, u1, t],
+                    n: [n_ar, link(u1, 2), link(t, 1)],
                     constrained: c_ar,
                     class: 0,
                 };
                 self.tris[u1 as usize] = CdtTriangle {
                     v: [v, r, b],
-                    n: [n_rb, t1, u],
+                    n: [n_rb, link(t1, 2), link(u, 1)],
                     constrained: c_rb,
                     class: 0,
                 };
-                self.set_neighbor(n_bp, t, t1);
-                self.set_neighbor(n_rb, u, u1);
+                self.relink(n_pa, link(t, 0));
+                self.relink(n_bp, link(t1, 0));
+                self.relink(n_ar, link(u, 0));
+                self.relink(n_rb, link(u1, 0));
                 for x in [t, t1, u, u1] {
-                    self.touch(x);
-                    self.push(&mut sp, x * 3)?;
+                    self.push(&mut sp, link(x, 0))?;
                 }
             }
         }
         self.last = t;
+        self.vertex_map = false;
         self.legalize(sp, false)
     }
 
@@ -463,24 +486,77 @@ impl<'a> Cdt<'a> {
             return None;
         }
         let mut t = start;
+        let mut k = (0..3).find(|&k| self.tris[t as usize].v[k] == a)?;
         for _ in 0..(self.len + 1) {
             let tri = &self.tris[t as usize];
-            let k = (0..3).find(|&k| tri.v[k] == a)?;
             if tri.v[next(k)] == b {
                 return Some((t, k));
             }
-            // Rotate clockwise around a: across edge (a, v[k+1]).
-            t = tri.n[prev(k)];
-            if t == NONE || t == start {
+            // Rotate clockwise around a: across edge (a, v[k+1]); in the
+            // neighbour that edge is opposite its j, and a is at j − 1.
+            let code = tri.n[prev(k)];
+            if code == NONE {
+                return None;
+            }
+            let j;
+            (t, j) = unlink(code);
+            k = prev(j);
+            if t == start {
                 return None;
             }
         }
         None
     }
 
+    /// Forces every segment `a → b` of `edges` in as a constraint. Those
+    /// that are edges already (most, for short boundary edges) are marked in
+    /// one pass over the triangles; the others go through
+    /// [`Cdt::constrain`]. `out` is scratch of at least `n` entries.
+    pub fn constrain_all(
+        &mut self,
+        edges: impl Iterator<Item = (u32, u32)> + Clone,
+        out: &mut [u64],
+    ) -> Result<(), SeamError> {
+        const FOUND: u64 = 1 << 32;
+        let n = self.n;
+        if out.len() < n {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        let out = &mut out[..n];
+        out.fill(u64::from(NONE));
+        // One outgoing constraint per vertex is looked up in the pass; a
+        // vertex with several leaves the rest to `constrain`.
+        for (a, b) in edges.clone() {
+            if a as usize >= n || b as usize >= n {
+                return Err(SeamError::Internal);
+            }
+            if out[a as usize] == u64::from(NONE) {
+                out[a as usize] = u64::from(b);
+            }
+        }
+        for t in 0..self.len as u32 {
+            let v = self.tris[t as usize].v;
+            for i in 0..3 {
+                let (x, y) = (v[next(i)] as usize, v[prev(i)]);
+                // The directed edge x → y of t: t is on its left.
+                if x < n && out[x] == u64::from(y) {
+                    out[x] |= FOUND;
+                    self.mark(t, i);
+                }
+            }
+        }
+        for (a, b) in edges {
+            if out[a as usize] != (u64::from(b) | FOUND) {
+                self.constrain(a, b)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Forces the segment `a → b` into the triangulation as a constraint
     /// (Sloan's algorithm: flip crossed edges, queued, until none is left).
     pub fn constrain(&mut self, a: u32, b: u32) -> Result<(), SeamError> {
+        self.ensure_vertex_map();
         if let Some((t, k)) = self.find_edge(a, b) {
             self.mark(t, prev(k));
             return Ok(());
@@ -502,30 +578,40 @@ impl<'a> Cdt<'a> {
                 }
             }
             if orient(pa, pb, self.p(x)) < 0 && orient(pa, pb, self.p(y)) > 0 {
-                first = Some((x, y));
+                first = Some((x, y, t, k));
                 break;
             }
-            t = tri.n[prev(k)];
-            if t == NONE || t == start {
+            let code = tri.n[prev(k)];
+            if code == NONE {
+                break;
+            }
+            t = unlink(code).0;
+            if t == start {
                 break;
             }
         }
-        let Some((mut r, mut l)) = first else {
+        let Some((mut r, mut l, mut cur, mut e)) = first else {
             return Err(SeamError::Internal);
         };
         // Queue every crossed edge as (right, left) vertex pairs, walking
-        // along the segment from a to b.
+        // along the segment from a to b: edge `e` of triangle `cur` is the
+        // crossed edge r–l, the triangle beyond it the next one.
         let cap = self.stack.len() / 2;
         let (mut head, mut count) = (0usize, 0usize);
         let mut steps = 0usize;
         loop {
-            let (tq, k) = self.find_edge(l, r).ok_or(SeamError::Internal)?;
+            let code = self.tris[cur as usize].n[e];
+            if code == NONE {
+                return Err(SeamError::Internal);
+            }
+            // Beyond the edge: tq = (q, l, r) with the edge opposite q.
+            let (tq, j) = unlink(code);
             let tri = self.tris[tq as usize];
-            if (tri.constrained >> prev(k)) & 1 != 0 {
+            if (tri.constrained >> j) & 1 != 0 {
                 return Err(SeamError::ConstraintsCross);
             }
             self.enqueue(head, &mut count, cap, r, l)?;
-            let q = tri.v[prev(k)];
+            let q = tri.v[j];
             if q == b {
                 break;
             }
@@ -533,10 +619,13 @@ impl<'a> Cdt<'a> {
             if o == 0 {
                 return Err(SeamError::ConstraintThroughVertex);
             }
+            // The next crossed edge is q–r (opposite l) or l–q (opposite r).
             if o > 0 {
                 l = q;
+                (cur, e) = (tq, next(j));
             } else {
                 r = q;
+                (cur, e) = (tq, prev(j));
             }
             steps += 1;
             if steps > self.len {
@@ -557,14 +646,11 @@ impl<'a> Cdt<'a> {
             };
             let i = prev(k);
             let tri = self.tris[t as usize];
-            let u = tri.n[i];
-            if u == NONE {
+            if tri.n[i] == NONE {
                 return Err(SeamError::Internal);
             }
+            let (u, j) = unlink(tri.n[i]);
             let uu = self.tris[u as usize];
-            let Some(j) = (0..3).find(|&j| uu.n[j] == t) else {
-                return Err(SeamError::Internal);
-            };
             let (p, q) = (tri.v[i], uu.v[j]);
             let (pp, pq) = (self.p(p), self.p(q));
             // t = (p, r, l), u = (q, l, r): convex iff pq separates r and l.
@@ -573,7 +659,7 @@ impl<'a> Cdt<'a> {
                 self.enqueue(head, &mut count, cap, r, l)?;
                 continue;
             }
-            self.flip(t, i);
+            self.flip(t, i, DIRTY);
             let crosses = p != a
                 && p != b
                 && q != a
@@ -622,15 +708,14 @@ impl<'a> Cdt<'a> {
     /// (hole) side is `t`.
     fn mark(&mut self, t: u32, i: usize) {
         self.tris[t as usize].constrained |= (1 << i) | (1 << (i + 3));
-        let u = self.tris[t as usize].n[i];
-        if u != NONE {
-            if let Some(j) = (0..3).find(|&j| self.tris[u as usize].n[j] == t) {
-                self.tris[u as usize].constrained |= 1 << j;
-            }
+        let code = self.tris[t as usize].n[i];
+        if code != NONE {
+            let (u, j) = unlink(code);
+            self.tris[u as usize].constrained |= 1 << j;
         }
     }
 
-    /// Forgets which triangles flips changed.
+    /// Forgets which triangles flips changed (insertions mark none).
     pub fn clear_dirty(&mut self) {
         for t in self.tris[..self.len].iter_mut() {
             t.class = 0;
@@ -647,12 +732,12 @@ impl<'a> Cdt<'a> {
                 continue;
             }
             self.tris[t as usize].class = 0;
-            for i in 0..3u32 {
+            for i in 0..3 {
                 if sp >= self.stack.len() / 2 {
                     self.legalize(sp, true)?;
                     sp = 0;
                 }
-                self.stack[sp] = t * 3 + i;
+                self.stack[sp] = link(t, i);
                 sp += 1;
             }
         }
@@ -695,6 +780,101 @@ impl<'a> Cdt<'a> {
         }
         self.seeds = sp;
         Ok(())
+    }
+
+    /// Classifies every triangle in one go — what [`Cdt::begin_classify`],
+    /// [`Cdt::seed_from_constraints`], [`Cdt::finish_classify`] and
+    /// [`Cdt::drop_single_source_regions`] do in turn, with one flood per
+    /// gap region: triangles on a constraint's right seed [`GAP`], on its
+    /// left [`HOLE`]; each gap region floods across unconstrained edges and
+    /// stays [`GAP`] if its real vertices have several `source`s, else turns
+    /// [`HOLE`]. Triangles no gap region reaches are left unclassified (0)
+    /// or [`HOLE`]. A gap region that reaches a hole seed is an error, as in
+    /// [`Cdt::finish_classify`]. Returns the triangles turned.
+    pub fn classify_gap_regions(
+        &mut self,
+        source: impl Fn(u32) -> u32,
+    ) -> Result<usize, SeamError> {
+        const SEED: u8 = 4;
+        let len = self.len;
+        if self.stack.len() < 2 * len {
+            return Err(SeamError::ScratchTooSmall);
+        }
+        for tri in self.tris[..len].iter_mut() {
+            let c = tri.constrained;
+            let (edges, left) = (c & 7, (c >> 3) & 7);
+            tri.class = if edges == 0 {
+                0
+            } else if left == 0 {
+                SEED
+            } else if left == edges {
+                HOLE
+            } else {
+                // Gap on one constraint's side, hole on another's.
+                return Err(SeamError::RegionsInconsistent);
+            };
+        }
+        let mut dropped = 0;
+        for start in 0..len as u32 {
+            if self.tris[start as usize].class != SEED {
+                continue;
+            }
+            // The region's triangles go to stack[len..], the DFS to stack[..len].
+            let (mut sp, mut members) = (0usize, 0usize);
+            self.tris[start as usize].class = GAP;
+            self.stack[0] = start;
+            sp += 1;
+            let mut first: Option<u32> = None;
+            let mut mixed = false;
+            while sp > 0 {
+                sp -= 1;
+                let t = self.stack[sp];
+                // Only a region that stays single-source is revisited.
+                if !mixed {
+                    self.stack[len + members] = t;
+                    members += 1;
+                }
+                let tri = self.tris[t as usize];
+                // Once mixed, the sources no longer matter.
+                for &v in &tri.v {
+                    if mixed || self.is_super(v) {
+                        continue;
+                    }
+                    let src = source(v);
+                    match first {
+                        None => first = Some(src),
+                        Some(f) if f != src => mixed = true,
+                        _ => {}
+                    }
+                }
+                for i in 0..3 {
+                    if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
+                        continue;
+                    }
+                    let u = unlink(tri.n[i]).0 as usize;
+                    match self.tris[u].class {
+                        GAP => {}
+                        HOLE => return Err(SeamError::RegionsInconsistent),
+                        _ => {
+                            self.tris[u].class = GAP;
+                            if sp >= len {
+                                return Err(SeamError::ScratchTooSmall);
+                            }
+                            self.stack[sp] = u as u32;
+                            sp += 1;
+                        }
+                    }
+                }
+            }
+            if !mixed {
+                dropped += members;
+                for k in 0..members {
+                    let t = self.stack[len + k];
+                    self.tris[t as usize].class = HOLE;
+                }
+            }
+        }
+        Ok(dropped)
     }
 
     /// Turns every connected region of [`GAP`] triangles whose real
@@ -741,10 +921,10 @@ impl<'a> Cdt<'a> {
                     }
                 }
                 for i in 0..3 {
-                    let u = tri.n[i];
-                    if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                    if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
                         continue;
                     }
+                    let u = unlink(tri.n[i]).0;
                     if self.tris[u as usize].class == GAP {
                         self.tris[u as usize].class = SEEN;
                         self.stack[sp] = u;
@@ -778,10 +958,10 @@ impl<'a> Cdt<'a> {
             let t = self.stack[sp];
             let tri = self.tris[t as usize];
             for i in 0..3 {
-                let u = tri.n[i];
-                if u == NONE || (tri.constrained >> i) & 1 != 0 {
+                if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
                     continue;
                 }
+                let u = unlink(tri.n[i]).0;
                 let uc = self.tris[u as usize].class;
                 if uc == 0 {
                     self.tris[u as usize].class = tri.class;
@@ -810,7 +990,7 @@ mod tests {
     use super::*;
 
     struct Scratch {
-        pts: [[i64; 2]; 403],
+        pts: [[i32; 2]; 403],
         tris: [CdtTriangle; 812],
         vt: [u32; 403],
         stack: [u32; 6 * 403 + 64],
@@ -839,13 +1019,13 @@ mod tests {
             let [a, b, d] = tri.v.map(|v| c.p(v));
             assert!(orient(a, b, d) > 0, "triangle {t} is not CCW");
             for i in 0..3 {
-                let u = tri.n[i];
-                if u == NONE {
+                if tri.n[i] == NONE {
                     continue;
                 }
                 let (x, y) = (tri.v[next(i)], tri.v[prev(i)]);
+                let (u, j) = unlink(tri.n[i]);
                 let uu = c.triangles()[u as usize];
-                let j = (0..3).find(|&j| uu.n[j] == t as u32).expect("back pointer");
+                assert_eq!(uu.n[j], link(t as u32, i), "back pointer");
                 assert_eq!((uu.v[next(j)], uu.v[prev(j)]), (y, x), "shared edge");
                 assert_eq!((tri.constrained >> i) & 1, (uu.constrained >> j) & 1);
             }
@@ -874,16 +1054,42 @@ mod tests {
     }
 
     #[test]
+    fn incircle_matches_the_i128_reference_up_to_the_super_triangle() {
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut coord = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            // Extremes (±2^28, the super-triangle's) and everything between.
+            match x % 4 {
+                0 => i64::from(SUPER),
+                1 => -i64::from(SUPER),
+                _ => (x >> 8) as i64 % (i64::from(SUPER) + 1),
+            }
+        };
+        for _ in 0..20_000 {
+            let p: [[i64; 2]; 4] = core::array::from_fn(|_| [coord(), coord()]);
+            assert_eq!(
+                incircle(p[0], p[1], p[2], p[3]),
+                incircle_exact(p[0], p[1], p[2], p[3])
+            );
+        }
+    }
+
+    #[test]
     fn random_points_triangulate_validly_and_delaunay() {
         let mut s = scratch();
         let mut seed = 7u64;
         let n = 400;
         for p in s.pts.iter_mut().take(n) {
-            *p = [lcg(&mut seed) * 1000, lcg(&mut seed) * 1000];
+            *p = [
+                (lcg(&mut seed) * 1000) as i32,
+                (lcg(&mut seed) * 1000) as i32,
+            ];
         }
         // Duplicates would be an error: make coordinates unique by index.
         for (k, p) in s.pts.iter_mut().take(n).enumerate() {
-            p[0] += k as i64;
+            p[0] += k as i32;
         }
         let mut c = Cdt::new(&mut s.pts, n, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
         for v in 0..n as u32 {
@@ -895,12 +1101,12 @@ mod tests {
         check_valid(&c);
         for (t, tri) in c.triangles().iter().enumerate() {
             for i in 0..3 {
-                let u = tri.n[i];
-                if u == NONE {
+                if tri.n[i] == NONE {
                     continue;
                 }
+                let (u, j) = unlink(tri.n[i]);
                 let uu = c.triangles()[u as usize];
-                let j = (0..3).find(|&j| uu.n[j] == t as u32).unwrap();
+                assert_eq!(uu.n[j], link(t as u32, i));
                 let [a, b, d] = tri.v.map(|v| c.p(v));
                 assert!(incircle(a, b, d, c.p(uu.v[j])) <= 0, "non-Delaunay edge");
             }
@@ -913,7 +1119,7 @@ mod tests {
         // inner square CW; plus a grid of points that make the constraints
         // cross many Delaunay edges.
         let mut s = scratch();
-        let mut pts = [[0i64; 2]; 40];
+        let mut pts = [[0i32; 2]; 40];
         let ring = [
             [-100, -100],
             [100, -100],
@@ -926,8 +1132,8 @@ mod tests {
         ];
         pts[..8].copy_from_slice(&ring);
         let mut k = 8;
-        for x in [-60i64, 0, 60] {
-            for y in [-80i64, -50, 50, 80] {
+        for x in [-60i32, 0, 60] {
+            for y in [-80i32, -50, 50, 80] {
                 pts[k] = [x + 1, y + 3];
                 k += 1;
             }
@@ -975,6 +1181,35 @@ mod tests {
             }
         }
         assert_eq!(twice_area, 2 * (200 * 200 - 60 * 60));
+        let mut stepwise = [([0u32; 3], 0u8); 812];
+        let len = c.triangles().len();
+        for (k, t) in c.triangles().iter().enumerate() {
+            stepwise[k] = (t.v, t.class);
+        }
+
+        // The same with all constraints at once and the one-flood
+        // classification: the same triangles and gap.
+        let mut s = scratch();
+        s.pts[..n].copy_from_slice(&pts[..n]);
+        let mut out = [0u64; 40];
+        let mut c = Cdt::new(&mut s.pts, n, &mut s.tris, &mut s.vt, &mut s.stack).unwrap();
+        for v in 0..n as u32 {
+            c.insert(v).unwrap();
+        }
+        c.constrain_all(edges.iter().copied(), &mut out).unwrap();
+        check_valid(&c);
+        c.restore_delaunay().unwrap();
+        // Sources: the outer square's corners and the rest differ (mixed).
+        assert_eq!(c.classify_gap_regions(|v| u32::from(v < 4)).unwrap(), 0);
+        assert_eq!(c.triangles().len(), len);
+        for (a, b) in stepwise.iter().zip(c.triangles()) {
+            assert_eq!(a.0, b.v);
+            assert_eq!(a.1 == GAP, b.class == GAP);
+        }
+        // One source only: the whole ring is dropped.
+        let gap = c.triangles().iter().filter(|t| t.class == GAP).count();
+        assert_eq!(c.classify_gap_regions(|_| 7).unwrap(), gap);
+        assert!(c.triangles().iter().all(|t| t.class != GAP));
     }
 
     #[test]
@@ -991,7 +1226,7 @@ mod tests {
             Err(SeamError::ScratchTooSmall)
         ));
         let mut s = scratch();
-        s.pts[0] = [MAX_COORD + 1, 0];
+        s.pts[0] = [MAX_COORD as i32 + 1, 0];
         assert!(Cdt::new(&mut s.pts, 1, &mut s.tris, &mut s.vt, &mut s.stack).is_err());
         // A constraint through another point.
         let mut s = scratch();

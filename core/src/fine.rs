@@ -30,6 +30,8 @@ use crate::rig::Rig;
 
 /// Keep-mask bit used while building: the point is a gap point.
 const GAP_POINT: u8 = 4;
+/// Keep-mask bit used while building: the gap point is in the north cap.
+const NORTH: u8 = 8;
 
 /// Calls `f(a, b)` for every directed coarse boundary edge `a → b` (coarse
 /// triangle on its left seen from outside, gap on its right).
@@ -39,52 +41,107 @@ pub fn for_each_boundary_edge(
     mut f: impl FnMut(PointId, PointId) -> Result<(), SeamError>,
 ) -> Result<(), SeamError> {
     let s = h.shape();
-    let beams = s.beams();
-    let mask = s.column_mask();
-    let bits = |d: u32, u: u32, b: u32| cells[s.point_id(d, u & mask, b) as usize];
+    let beams = s.beams() as usize;
     let flip = h.flip_winding();
     let mut emit = |x: PointId, y: PointId| if flip { f(y, x) } else { f(x, y) };
+    if cells.len() < s.points() as usize {
+        return Err(SeamError::ScratchTooSmall);
+    }
+    // Cells are indexed like point ids: one column of `beams` cells after
+    // another. Eight cells at a time, one byte lane each, flag the cells
+    // with an edge that has no partner triangle (the last beam row holds
+    // no cell and is masked off); only those cells are looked at.
+    let words = beams / 8;
+    let column = |d: u32, u: u32| {
+        let at = s.point_id(d, u, 0) as usize;
+        &cells[at..at + beams]
+    };
     for d in 0..s.donuts() {
         for u in 0..s.columns() {
-            for b in 0..beams - 1 {
-                let here = bits(d, u, b);
-                if here == 0 {
+            let (left_col, here_col, right_col) = (
+                column(d, u.wrapping_sub(1)),
+                column(d, u),
+                column(d, u.wrapping_add(1)),
+            );
+            let here_w = |k: usize| {
+                if k >= words {
+                    return 0;
+                }
+                let w = lanes(here_col, k);
+                if k + 1 == words {
+                    w & (u64::MAX >> 8)
+                } else {
+                    w
+                }
+            };
+            for k in 0..words {
+                let w = here_w(k);
+                if w == 0 {
                     continue;
                 }
-                let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
-                // Which of the six edges have no partner triangle; interior
-                // cells (the vast majority) have none and cost no corners.
-                let bottom = lower && (b == 0 || bits(d, u, b - 1) & CELL_UPPER == 0);
-                let right = lower && bits(d, u.wrapping_add(1), b) & CELL_UPPER == 0;
-                let top = upper && (b + 2 >= beams || bits(d, u, b + 1) & CELL_LOWER == 0);
-                let left = upper && bits(d, u.wrapping_sub(1), b) & CELL_LOWER == 0;
-                let diagonal = lower != upper;
-                if !(bottom || right || top || left || diagonal) {
-                    continue;
-                }
-                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, b));
-                if bottom {
-                    emit(v0, v1)?;
-                }
-                if right {
-                    emit(v1, v2)?;
-                }
-                if lower && diagonal {
-                    emit(v2, v0)?;
-                }
-                if upper && diagonal {
-                    emit(v0, v2)?;
-                }
-                if top {
-                    emit(v2, v3)?;
-                }
-                if left {
-                    emit(v3, v0)?;
+                let (lower, upper) = (w & ONES, (w >> 1) & ONES);
+                let prev = if k == 0 { 0 } else { here_w(k - 1) };
+                let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
+                let lower_above = ((lower >> 8) | ((here_w(k + 1) & ONES) << 56)) & ONES;
+                let upper_right = (lanes(right_col, k) >> 1) & ONES;
+                let lower_left = lanes(left_col, k) & ONES;
+                let mut open = (lower & !upper_below)
+                    | (lower & !upper_right)
+                    | (upper & !lower_above)
+                    | (upper & !lower_left)
+                    | (lower ^ upper);
+                while open != 0 {
+                    let at = 8 * k + (open.trailing_zeros() / 8) as usize;
+                    open &= open - 1;
+                    let here = here_col[at];
+                    let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
+                    let bottom = lower && (at == 0 || here_col[at - 1] & CELL_UPPER == 0);
+                    let right = lower && right_col[at] & CELL_UPPER == 0;
+                    let top = upper && (at + 2 >= beams || here_col[at + 1] & CELL_LOWER == 0);
+                    let left = upper && left_col[at] & CELL_LOWER == 0;
+                    let diagonal = lower != upper;
+                    let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, at as u32));
+                    if bottom {
+                        emit(v0, v1)?;
+                    }
+                    if right {
+                        emit(v1, v2)?;
+                    }
+                    if lower && diagonal {
+                        emit(v2, v0)?;
+                    }
+                    if upper && diagonal {
+                        emit(v0, v2)?;
+                    }
+                    if top {
+                        emit(v2, v3)?;
+                    }
+                    if left {
+                        emit(v3, v0)?;
+                    }
                 }
             }
         }
     }
     Ok(())
+}
+
+/// Byte lane `j` of this word holds bit 0 of some per-cell flag.
+const ONES: u64 = 0x0101_0101_0101_0101;
+
+/// Cells `8k .. 8k + 8` of a column as little-endian byte lanes.
+fn lanes(column: &[u8], k: usize) -> u64 {
+    let mut b = [0u8; 8];
+    b.copy_from_slice(&column[8 * k..8 * k + 8]);
+    u64::from_le_bytes(b)
+}
+
+/// Per byte lane: 1 where the byte is nonzero.
+fn nonzero(w: u64) -> u64 {
+    let mut t = w | (w >> 4);
+    t |= t >> 2;
+    t |= t >> 1;
+    t & ONES
 }
 
 /// Whether point `id` is a corner of some coarse candidate: it is `v0` of
@@ -110,22 +167,63 @@ fn mark_gap_points(
     mut edges: Option<&mut [[u32; 2]]>,
 ) -> Result<(u32, u32), SeamError> {
     let mut count = 0usize;
+    let mut gap = 0u32;
+    let s = h.shape();
+    if keep.len() < s.points() as usize || cells.len() < s.points() as usize {
+        return Err(SeamError::ScratchTooSmall);
+    }
     for_each_boundary_edge(h, cells, |a, b| {
-        keep[a as usize] |= GAP_POINT;
-        keep[b as usize] |= GAP_POINT;
+        for x in [a, b] {
+            let k = &mut keep[x as usize];
+            gap += u32::from(*k & GAP_POINT == 0);
+            *k |= GAP_POINT;
+        }
         if let Some(e) = edges.as_deref_mut() {
             *e.get_mut(count).ok_or(SeamError::ScratchTooSmall)? = [a, b];
         }
         count += 1;
         Ok(())
     })?;
-    let mut gap = 0u32;
-    for (id, k) in keep.iter_mut().enumerate() {
-        // Kept, not on a boundary and in no coarse triangle: a lone point.
-        if *k == 1 && !is_referenced(h, cells, id as u32) {
-            *k |= GAP_POINT;
+    // Lone points: kept, not on a boundary and in no coarse triangle. Walk
+    // the cells by destaggered column; point (u, b) is `v0` of cell (u, b),
+    // `v1` of (u−1, b) (lower), `v2` of (u−1, b−1) and `v3` of (u, b−1)
+    // (upper): eight points at a time, one byte lane each.
+    let beams = s.beams() as usize;
+    let unshift = h.column_unshift();
+    let unstaggered = unshift.iter().all(|&x| x == 0);
+    let at = |d: u32, u: u32| s.point_id(d, u, 0) as usize;
+    let column = |d: u32, u: u32| &cells[at(d, u)..at(d, u) + beams];
+    for d in 0..s.donuts() {
+        for u in 0..s.columns() {
+            let (here, left) = (column(d, u), column(d, u.wrapping_sub(1)));
+            let (mut here_prev, mut left_prev) = (0u64, 0u64);
+            for k in 0..beams / 8 {
+                let (hw, lw) = (lanes(here, k), lanes(left, k));
+                // Lanes of the cells one beam lower (0 below beam 0).
+                let here_below = (hw << 8) | (here_prev >> 56);
+                let left_below = (lw << 8) | (left_prev >> 56);
+                (here_prev, left_prev) = (hw, lw);
+                let referenced =
+                    nonzero(hw) | (lw & ONES) | nonzero(left_below) | ((here_below >> 1) & ONES);
+                let mut lone = !referenced & ONES;
+                if unstaggered && lone != 0 {
+                    // Points in cell order: only lanes whose keep byte is
+                    // exactly 1 (kept, not yet a gap point) can be lone.
+                    let kw = lanes(&keep[at(d, u)..], k);
+                    lone &= !nonzero(kw ^ ONES) & ONES;
+                }
+                while lone != 0 {
+                    let b = 8 * k + (lone.trailing_zeros() / 8) as usize;
+                    lone &= lone - 1;
+                    let id = s.point_id(d, u.wrapping_add(unshift[b]), b as u32);
+                    let k = &mut keep[id as usize];
+                    if *k == 1 {
+                        *k |= GAP_POINT;
+                        gap += 1;
+                    }
+                }
+            }
         }
-        gap += u32::from(*k & GAP_POINT != 0);
     }
     Ok((gap, count as u32))
 }
@@ -138,14 +236,81 @@ fn clear_marks(keep: &mut [u8]) {
 
 /// Counts the gap points and boundary edges of a plan whose coarse
 /// candidates are built.
-pub(crate) fn count_gap_points(
-    h: &PlanHeader,
-    keep: &mut [u8],
-    cells: &[u8],
-) -> Result<(u32, u32), SeamError> {
-    let n = mark_gap_points(h, keep, cells, None);
-    clear_marks(keep);
-    n
+///
+/// Counted without marking: a kept point is *not* a gap point exactly when
+/// all six grid triangles around it are candidates (then every edge at it
+/// has both its triangles; otherwise, going round it, some present triangle
+/// meets a missing one or the band's edge row across a boundary edge — or
+/// none is present and it is a lone point). Removed points have no
+/// triangle, so gap points = kept points − points with a full fan. The
+/// boundary edges are counted with the flags of [`for_each_boundary_edge`].
+pub(crate) fn count_gap_points(h: &PlanHeader, cells: &[u8]) -> Result<(u32, u32), SeamError> {
+    let s = h.shape();
+    let beams = s.beams() as usize;
+    let words = beams / 8;
+    if cells.len() < s.points() as usize {
+        return Err(SeamError::ScratchTooSmall);
+    }
+    let column = |d: u32, u: u32| {
+        let at = s.point_id(d, u, 0) as usize;
+        &cells[at..at + beams]
+    };
+    let full = |w: u64| w & (w >> 1) & ONES;
+    let (mut edges, mut full_fans) = (0u32, 0u32);
+    for d in 0..s.donuts() {
+        for u in 0..s.columns() {
+            let (left_col, here_col, right_col) = (
+                column(d, u.wrapping_sub(1)),
+                column(d, u),
+                column(d, u.wrapping_add(1)),
+            );
+            // The cells of this column as lanes, the last beam row masked.
+            let here_w = |k: usize| {
+                if k >= words {
+                    return 0;
+                }
+                let w = lanes(here_col, k);
+                if k + 1 == words {
+                    w & (u64::MAX >> 8)
+                } else {
+                    w
+                }
+            };
+            let mut left_prev = 0u64;
+            for k in 0..words {
+                let (w, lw) = (here_w(k), lanes(left_col, k));
+                let prev = if k == 0 { 0 } else { here_w(k - 1) };
+                let left_below = (lw << 8) | (left_prev >> 56);
+                left_prev = lw;
+                // Point (u, b): cells (u, b) and (u − 1, b − 1) full, the
+                // lower of (u − 1, b) and the upper of (u, b − 1); never on
+                // the band's edge rows (lane 0 of word 0 sees no cell
+                // below, the last row no full cell).
+                let here_below = (w << 8) | (prev >> 56);
+                full_fans +=
+                    (full(w) & (lw & ONES) & full(left_below) & ((here_below >> 1) & ONES))
+                        .count_ones();
+                if w == 0 {
+                    continue;
+                }
+                let (lower, upper) = (w & ONES, (w >> 1) & ONES);
+                let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
+                let lower_above = ((lower >> 8) | ((here_w(k + 1) & ONES) << 56)) & ONES;
+                let upper_right = (lanes(right_col, k) >> 1) & ONES;
+                let lower_left = lw & ONES;
+                edges += (lower & !upper_below).count_ones()
+                    + (lower & !upper_right).count_ones()
+                    + (upper & !lower_above).count_ones()
+                    + (upper & !lower_left).count_ones()
+                    + (lower ^ upper).count_ones();
+            }
+        }
+    }
+    let gap = h
+        .points_kept()
+        .checked_sub(full_fans)
+        .ok_or(SeamError::Internal)?;
+    Ok((gap, edges))
 }
 
 /// Lengths of the scratch and output buffers of [`build_seams`].
@@ -183,7 +348,7 @@ impl SeamSizes {
     pub fn scratch_bytes(&self) -> usize {
         self.gap_points * 20
             + self.boundary_edges * 8
-            + self.chart_points * (16 + 4)
+            + self.chart_points * (8 + 4)
             + self.cdt_triangles * core::mem::size_of::<CdtTriangle>()
             + self.stack * 4
     }
@@ -203,7 +368,7 @@ pub struct SeamStorage<'a> {
     /// Coarse boundary edges, as indices into `cap_ids`.
     pub edges: &'a mut [[u32; 2]],
     /// Chart coordinates.
-    pub chart: &'a mut [[i64; 2]],
+    pub chart: &'a mut [[i32; 2]],
     /// Triangulation.
     pub triangles: &'a mut [CdtTriangle],
     /// One triangle per chart vertex.
@@ -227,6 +392,97 @@ fn morton(x: u32, y: u32) -> u64 {
         v
     }
     spread(x) | (spread(y) << 1)
+}
+
+/// The index of `id` in the sorted `ids`, searched by doubling steps from
+/// `*hint` (then updated to the result): O(log distance).
+fn search_near(ids: &[u32], id: u32, hint: &mut usize) -> Option<usize> {
+    let h = (*hint).min(ids.len().checked_sub(1)?);
+    let (lo, hi) = if ids[h] <= id {
+        // Gallop right: find the first step whose entry exceeds id.
+        let mut step = 1usize;
+        let mut lo = h;
+        loop {
+            let probe = h + step;
+            if probe >= ids.len() {
+                break (lo, ids.len());
+            }
+            if ids[probe] > id {
+                break (lo, probe);
+            }
+            lo = probe;
+            step *= 2;
+        }
+    } else {
+        let mut step = 1usize;
+        let mut hi = h;
+        loop {
+            if step > h {
+                break (0, hi);
+            }
+            let probe = h - step;
+            if ids[probe] <= id {
+                break (probe, hi);
+            }
+            hi = probe;
+            step *= 2;
+        }
+    };
+    let i = lo + ids[lo..hi].binary_search(&id).ok()?;
+    *hint = i;
+    Some(i)
+}
+
+/// Sorts `keys` whose low 26 bits are their own index, so already sorted
+/// there: a stable least-significant-digit radix sort of the upper 38 bits,
+/// in four passes, through `scratch` (two entries per key).
+fn radix_sort(keys: &mut [u64], scratch: &mut [u32]) -> Result<(), SeamError> {
+    let m = keys.len();
+    if scratch.len() < 2 * m {
+        return Err(SeamError::ScratchTooSmall);
+    }
+    let scratch = &mut scratch[..2 * m];
+    let pair = |p: &[u32]| u64::from(p[0]) | (u64::from(p[1]) << 32);
+    // Bucket starts of one digit, counted over `keys`.
+    let starts = |keys: &mut dyn Iterator<Item = u64>, shift: u32| {
+        let mut count = [0u32; 1024];
+        for k in keys {
+            count[((k >> shift) & 1023) as usize] += 1;
+        }
+        let mut sum = 0u32;
+        for c in count.iter_mut() {
+            (*c, sum) = (sum, sum + *c);
+        }
+        count
+    };
+    for shift in [26u32, 46] {
+        // keys → scratch on this digit, scratch → keys on the next.
+        let mut next = starts(&mut keys.iter().copied(), shift);
+        for &k in keys.iter() {
+            let slot = &mut next[((k >> shift) & 1023) as usize];
+            let to = 2 * *slot as usize;
+            *slot += 1;
+            scratch[to] = k as u32;
+            scratch[to + 1] = (k >> 32) as u32;
+        }
+        let shift = shift + 10;
+        let mut next = starts(&mut scratch.chunks_exact(2).map(pair), shift);
+        for p in scratch.chunks_exact(2) {
+            let k = pair(p);
+            let slot = &mut next[((k >> shift) & 1023) as usize];
+            keys[*slot as usize] = k;
+            *slot += 1;
+        }
+    }
+    Ok(())
+}
+
+/// `libm::round` (half away from zero) for `|v| < 2^31`, exactly, without
+/// its bit manipulation: the truncation and the remainder are exact.
+fn round(v: f64) -> i32 {
+    let t = v as i32;
+    let frac = v - f64::from(t);
+    t + i32::from(frac >= 0.5) - i32::from(frac <= -0.5)
 }
 
 fn unit(d: [f32; 3]) -> DVec3 {
@@ -279,41 +535,42 @@ pub fn build_seams(
     let mid = (libm::sin(e_min.to_radians()) + libm::sin(e_max.to_radians())) / 2.0;
     let north = |id: u32| unit(direction[id as usize]).dot(axis0) > mid;
 
-    // Gap points and boundary edges; the marks are cleared at once.
+    // Gap points (with their cap) and boundary edges; the marks are cleared
+    // at once.
     let marked = mark_gap_points(header, keep, cells, Some(&mut edges[..]));
     let mut count = 0usize;
+    let mut north_count = 0usize;
     if marked.is_ok() {
-        for (id, &k) in keep.iter().enumerate() {
-            if k & GAP_POINT != 0 && count < n {
+        for (id, k) in keep.iter_mut().enumerate() {
+            if *k & GAP_POINT != 0 && count < n {
                 gap_ids[count] = id as u32;
                 count += 1;
+                if north(id as u32) {
+                    *k |= NORTH;
+                    north_count += 1;
+                }
             }
         }
+    }
+    // Group by cap: north first, id order within each.
+    let mut next = [0usize, north_count];
+    for (i, &id) in gap_ids[..count].iter().enumerate() {
+        let slot = &mut next[usize::from(keep[id as usize] & NORTH == 0)];
+        cap_ids[*slot] = id;
+        gap_local[i] = *slot as u32;
+        *slot += 1;
     }
     clear_marks(keep);
     let (_, edge_count) = marked?;
     if count != n {
         return Err(SeamError::Internal.into());
     }
-    // Group by cap: north first, id order within each.
-    let mut north_count = 0usize;
-    for pass_north in [true, false] {
-        let mut k = if pass_north { 0 } else { north_count };
-        for (i, &id) in gap_ids[..n].iter().enumerate() {
-            if north(id) == pass_north {
-                cap_ids[k] = id;
-                gap_local[i] = k as u32;
-                k += 1;
-            }
-        }
-        if pass_north {
-            north_count = k;
-        }
-    }
-    let local = |id: u32| -> Result<u32, SeamError> {
-        let i = gap_ids[..n]
-            .binary_search(&id)
-            .map_err(|_| SeamError::Internal)?;
+    // Edges come in cell order, close to id order: search for each corner
+    // outwards from the previous one's position.
+    let mut hint = 0usize;
+    let ids = &gap_ids[..n];
+    let mut local = |id: u32| -> Result<u32, SeamError> {
+        let i = search_near(ids, id, &mut hint).ok_or(SeamError::Internal)?;
         Ok(gap_local[i])
     };
     for e in edges[..edge_count as usize].iter_mut() {
@@ -364,7 +621,7 @@ fn triangulate_cap(
     lo: u32,
     edges: &[[u32; 2]],
     order: &mut [u64],
-    chart: &mut [[i64; 2]],
+    chart: &mut [[i32; 2]],
     triangles: &mut [CdtTriangle],
     vertex_triangle: &mut [u32],
     stack: &mut [u32],
@@ -392,13 +649,17 @@ fn triangulate_cap(
         }
         let (x, y) = (d.dot(e1) / h, d.dot(e2) / h);
         extent = extent.max(x.abs()).max(y.abs());
-        // Park the float chart in the integer slots' bits for a moment.
-        chart[k] = [x.to_bits() as i64, y.to_bits() as i64];
+        // Park the float chart in the order and stack slots for a moment.
+        order[k] = x.to_bits();
+        let y = y.to_bits();
+        (stack[2 * k], stack[2 * k + 1]) = (y as u32, (y >> 32) as u32);
     }
     let scale = (MAX_COORD - 2) as f64 / extent.max(1e-12);
-    for c in chart[..m].iter_mut() {
-        let (x, y) = (f64::from_bits(c[0] as u64), f64::from_bits(c[1] as u64));
-        *c = [libm::round(x * scale) as i64, libm::round(y * scale) as i64];
+    for (k, c) in chart[..m].iter_mut().enumerate() {
+        let x = f64::from_bits(order[k]);
+        let y = f64::from_bits(u64::from(stack[2 * k]) | (u64::from(stack[2 * k + 1]) << 32));
+        // |coordinate| < 2^26: exact in i32.
+        *c = [round(x * scale), round(y * scale)];
     }
     // Biased randomised insertion order (BRIO): rounds of geometrically
     // growing size, Morton order within a round (plain Morton order on these
@@ -411,16 +672,18 @@ fn triangulate_cap(
         h = h.wrapping_mul(0x2C1B_3C6D);
         h ^= h >> 12;
         let round = u64::from(31 - h.leading_zeros().min(31));
-        let z = morton((p[0] + MAX_COORD) as u32, (p[1] + MAX_COORD) as u32) >> 21;
+        let z = morton(
+            (i64::from(p[0]) + MAX_COORD) as u32,
+            (i64::from(p[1]) + MAX_COORD) as u32,
+        ) >> 21;
         *o = (round << 59) | (z << 26) | k as u64;
     }
-    order[..m].sort_unstable();
+    radix_sort(&mut order[..m], stack)?;
 
     let mut cdt = Cdt::new(chart, m, triangles, vertex_triangle, stack)?;
     for &k in order[..m].iter() {
         cdt.insert((k & 0x03FF_FFFF) as u32)?;
     }
-    cdt.clear_dirty();
     let hi = lo + m as u32;
     let mine = || {
         edges
@@ -428,16 +691,27 @@ fn triangulate_cap(
             .filter(move |e| e[0] >= lo && e[0] < hi)
             .map(move |e| (e[0] - lo, e[1] - lo))
     };
-    for (a, b) in mine() {
-        cdt.constrain(a, b)?;
-    }
+    cdt.constrain_all(mine(), order)?;
     cdt.restore_delaunay()?;
-    cdt.begin_classify();
-    cdt.seed_from_constraints()?;
-    cdt.finish_classify()?;
     // A gap region bounded by one donut's pieces alone is unscanned space
     // (with a single donut: its polar caps), not a seam.
-    cdt.drop_single_source_regions(|v| ids[v as usize] >> donut_shift)?;
+    cdt.classify_gap_regions(|v| ids[v as usize] >> donut_shift)?;
+    // Edge length test, with a shortcut: for chart points P, Q (unscaled)
+    // the angle θ between their directions has sin θ ≤ |P − Q|, and θ is
+    // acute where 1 + P·Q > 0. An edge that is certainly shorter than the
+    // limit by a margin far above any rounding (chart quantisation
+    // included) needs no unit vectors; the others take the exact test.
+    let sin_max = libm::sqrt((1.0 - min_cos * min_cos).max(0.0));
+    let reach = sin_max * (1.0 - 1e-2) * scale - 1.5;
+    // In integers (|coordinate| < 2^26: squares and dot products are exact
+    // in i64), rounded towards the safe side.
+    let reach2 = (reach * reach) as i64 - 1;
+    let min_dot = (-0.99 * scale * scale) as i64 + 1;
+    let short_enough = |p: [i64; 2], q: [i64; 2]| {
+        let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+        dx * dx + dy * dy < reach2 && p[0] * q[0] + p[1] * q[1] > min_dot
+    };
+    let shortcut = min_cos > 0.0 && sin_max > 1e-4 && reach > 0.0;
     let mut written = 0usize;
     for t in cdt.triangles() {
         if t.class != GAP {
@@ -450,6 +724,16 @@ fn triangulate_cap(
             return Err(SeamError::ScratchTooSmall);
         }
         let tri = t.v.map(|v| ids[v as usize]);
+        let c = t.v.map(|v| cdt.point(v));
+        if shortcut
+            && short_enough(c[0], c[1])
+            && short_enough(c[1], c[2])
+            && short_enough(c[2], c[0])
+        {
+            seams[written] = tri;
+            written += 1;
+            continue;
+        }
         let d = tri.map(|v| unit(direction[v as usize]));
         if d[0].dot(d[1]) < min_cos || d[1].dot(d[2]) < min_cos || d[2].dot(d[0]) < min_cos {
             *dropped += 1;
@@ -464,6 +748,55 @@ fn triangulate_cap(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn radix_sort_matches_a_comparison_sort() {
+        let mut keys = [0u64; 600];
+        let mut x = 0x1234_5678_9abc_def0u64;
+        for (k, key) in keys.iter_mut().enumerate() {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            // Few distinct high parts, so that ties are common.
+            *key = ((x % 37) << 59) | (((x >> 8) % 5) << 26) | k as u64;
+        }
+        let mut expected = keys;
+        expected.sort_unstable();
+        let mut scratch = [0u32; 1200];
+        radix_sort(&mut keys, &mut scratch).unwrap();
+        assert_eq!(keys, expected);
+        assert_eq!(
+            radix_sort(&mut keys, &mut scratch[..10]),
+            Err(SeamError::ScratchTooSmall)
+        );
+    }
+
+    #[test]
+    fn round_matches_libm() {
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut probes = [0.0f64; 64];
+        for (k, p) in probes.iter_mut().enumerate() {
+            *p = [
+                0.5,
+                -0.5,
+                1.5,
+                -2.5,
+                0.49999999999999994,
+                -0.49999999999999994,
+            ][k % 6]
+                + (k / 6) as f64;
+        }
+        for &v in probes.iter().chain(&[0.0, -0.0, 67108862.5, -67108862.5]) {
+            assert_eq!(round(v), libm::round(v) as i32, "{v}");
+        }
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 67_108_864.0;
+            assert_eq!(round(v), libm::round(v) as i32, "{v}");
+        }
+    }
 
     #[test]
     fn morton_interleaves() {

@@ -176,12 +176,14 @@ impl PlanHeader {
         &self.unshift
     }
     /// Raw column of destaggered column `u` of `beam` (integer ops only).
+    #[inline]
     pub fn raw_column(&self, u: u32, beam: u32) -> u32 {
         self.shape
             .wrap_column(u.wrapping_add(self.unshift[beam as usize]))
     }
     /// Corner point ids `[v0, v1, v2, v3]` of cell `cell` (its id is the
     /// point id of its destaggered `(donut, u, b)`, `b < beams - 1`).
+    #[inline]
     pub fn cell_corners(&self, cell: u32) -> [PointId; 4] {
         let s = self.shape;
         let d = s.donut_of(cell);
@@ -401,6 +403,9 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
 
     // Directions, origins and the keep mask in one pass over (column, beam),
     // rotating each sensor-frame ray into every donut.
+    // With no beam-origin offset every beam starts at the sensor centre:
+    // the origin table is exactly zero and needs no rotation.
+    let centred = rig.beam_origin_offset_mm == 0.0;
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -411,9 +416,13 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
                 let world = *rot * dir;
                 storage.direction[id] = to_f32(world * 1e-3);
                 // `+ 0.0` turns −0.0 into +0.0: a rig without beam-origin
-                // offsets then has an all-(+0.0) origin table, which a
-                // backend may replace by the constant without changing a bit.
-                storage.origin[id] = to_f32(*rot * origin * 1e-3).map(|x| x + 0.0);
+                // offsets has an all-(+0.0) origin table, which a backend
+                // may replace by the constant without changing a bit.
+                storage.origin[id] = if centred {
+                    [0.0; 3]
+                } else {
+                    to_f32(*rot * origin * 1e-3).map(|x| x + 0.0)
+                };
                 let redundant = axes[..d].iter().any(|a| {
                     let s = world.dot(*a);
                     s >= band_lo && s <= band_hi
@@ -446,28 +455,68 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     header.flip_winding = grid_is_clockwise(&header, &model, &rotations);
 
     // Coarse candidates: a triangle whose three corners are all kept.
+    // Cell (d, u, b) has corners in raw columns u + unshift[b] (v0),
+    // u + 1 + unshift[b] (v1), u + 1 + unshift[b + 1] (v2) and
+    // u + unshift[b + 1] (v3), as `PlanHeader::cell_corners` says.
     let mut coarse = 0u32;
-    let last_beam = shape.beams() - 1;
-    for cell in 0..shape.points() {
-        let mut bits = 0u8;
-        if shape.beam_of(cell) != last_beam {
-            let [v0, v1, v2, v3] = header.cell_corners(cell);
-            let k = |v: PointId| storage.keep[v as usize] != 0;
-            if k(v0) && k(v2) {
-                if k(v1) {
-                    bits |= CELL_LOWER;
+    let beams = shape.beams() as usize;
+    let (keep, cells) = (&*storage.keep, &mut *storage.cell_triangles);
+    let unstaggered = header.unshift.iter().all(|&x| x == 0);
+    for d in 0..shape.donuts() {
+        for u in 0..shape.columns() {
+            let at = shape.point_id(d, u, 0) as usize;
+            if unstaggered {
+                // Corners in the same and the next column, same beams: the
+                // cells of eight beams at a time, one byte lane each (keep
+                // bytes are 0 or 1 here).
+                let next = shape.point_id(d, u.wrapping_add(1), 0) as usize;
+                let word = |at: usize, k: usize| {
+                    let mut b = [0u8; 8];
+                    b.copy_from_slice(&keep[at + 8 * k..at + 8 * k + 8]);
+                    u64::from_le_bytes(b)
+                };
+                let words = beams / 8;
+                for k in 0..words {
+                    let (k0, k1) = (word(at, k), word(next, k));
+                    let (n0, n1) = if k + 1 < words {
+                        (word(at, k + 1), word(next, k + 1))
+                    } else {
+                        (0, 0)
+                    };
+                    // Lane b: the corners of beam b + 1 (v3, v2).
+                    let (k3, k2) = ((k0 >> 8) | (n0 << 56), (k1 >> 8) | (n1 << 56));
+                    let base = k0 & k2;
+                    let (lower, upper) = (base & k1, base & k3);
+                    coarse += lower.count_ones() + upper.count_ones();
+                    let bits = (lower * u64::from(CELL_LOWER)) | (upper * u64::from(CELL_UPPER));
+                    cells[at + 8 * k..at + 8 * k + 8].copy_from_slice(&bits.to_le_bytes());
                 }
-                if k(v3) {
-                    bits |= CELL_UPPER;
-                }
+                // The last beam row holds no cell.
+                cells[at + beams - 1] = 0;
+                continue;
             }
+            let column = &mut cells[at..at + beams];
+            let corner = |b: usize, du: u32| {
+                let c = u.wrapping_add(du).wrapping_add(header.unshift[b]);
+                keep[shape.point_id(d, c, b as u32) as usize] != 0
+            };
+            let (mut k0, mut k1) = (corner(0, 0), corner(0, 1));
+            for (b, cell) in column[..beams - 1].iter_mut().enumerate() {
+                let (k3, k2) = (corner(b + 1, 0), corner(b + 1, 1));
+                let mut bits = 0u8;
+                if k0 && k2 {
+                    bits = (u8::from(k1) * CELL_LOWER) | (u8::from(k3) * CELL_UPPER);
+                }
+                coarse += u32::from(k0 && k2) * (u32::from(k1) + u32::from(k3));
+                *cell = bits;
+                (k0, k1) = (k3, k2);
+            }
+            column[beams - 1] = 0;
         }
-        coarse += u32::from(bits & CELL_LOWER) + u32::from(bits >> 1);
-        storage.cell_triangles[cell as usize] = bits;
     }
     header.coarse_candidates = coarse;
     let (gap_points, boundary_edges) =
-        crate::fine::count_gap_points(&header, storage.keep, storage.cell_triangles)?;
+        crate::fine::count_gap_points(&header, storage.cell_triangles)?;
     header.gap_points = gap_points;
     header.boundary_edges = boundary_edges;
     Ok(header)
