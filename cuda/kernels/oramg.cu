@@ -80,7 +80,7 @@ __device__ __forceinline__ void publish(unsigned long long *status, uint32_t til
 // the chain (tile 0 starts it) and publishes this tile's inclusive prefix.
 // Run by every thread of the block; thread 0 does the work.
 __device__ __forceinline__ uint32_t tile_offset(unsigned long long *status, uint32_t tile,
-                                                uint32_t epoch, uint32_t count) {
+                                                uint32_t epoch, uint32_t count, uint32_t *state) {
     __shared__ uint32_t offset;
     if (threadIdx.x == 0) {
         uint32_t before = 0;
@@ -89,10 +89,18 @@ __device__ __forceinline__ uint32_t tile_offset(unsigned long long *status, uint
         } else {
             publish(status, tile, epoch, FLAG_AGGREGATE, count);
             uint32_t j = tile - 1;
+            uint32_t polls = 0;
             for (;;) {
                 unsigned long long w = *(volatile unsigned long long *)&status[j];
                 uint32_t hi = (uint32_t)(w >> 32);
-                if ((hi >> 2) != epoch || (hi & 3u) == 0) continue;  // not yet published
+                if ((hi >> 2) != epoch || (hi & 3u) == 0) {  // not yet published
+                    // Predecessors always publish; should one never do so,
+                    // give up and flag it rather than hang the GPU.
+                    if (++polls < ORAMG_LOOKBACK_LIMIT) continue;
+                    atomicAdd(&state[ORAMG_STATE_STALLED], 1u);
+                    break;
+                }
+                polls = 0;
                 before += (uint32_t)w;
                 if ((hi & 3u) == FLAG_PREFIX) break;
                 j--;  // tile 0 always publishes a prefix, so j stays >= 0
@@ -113,7 +121,7 @@ __device__ __forceinline__ uint32_t compacted_index(uint32_t valid, unsigned lon
                                                     uint32_t epoch, uint32_t *state) {
     uint32_t total;
     uint32_t local = block_exclusive_scan(valid, &total);
-    uint32_t before = tile_offset(status, tile, epoch, total);
+    uint32_t before = tile_offset(status, tile, epoch, total, state);
     if (threadIdx.x == 0 && t.last) state[ORAMG_STATE_TOTALS + t.segment] = before + total;
     return before + local;
 }

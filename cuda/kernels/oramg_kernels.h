@@ -59,7 +59,7 @@ typedef struct OramgTile {
 /** Threads per block of every kernel and items per tile (a multiple of 32). */
 #define ORAMG_BLOCK 1024
 
-/* The state words (uint32_t) the kernels keep between launches. The four
+/* The state words (uint32_t) the kernels keep between launches. The
  * counters only ever grow (wrapping): the host takes each frame's counts as
  * differences, so nothing is cleared per frame. */
 /** Counter: kept points with range 0. */
@@ -74,7 +74,12 @@ typedef struct OramgTile {
 #define ORAMG_STATE_POINT_TICKET 4
 /** Ticket dispenser of the triangle launches. */
 #define ORAMG_STATE_TRIANGLE_TICKET 5
+/** Counter: look-backs that gave up waiting for a predecessor tile (never
+ *  expected; the host then reports an error instead of hanging). */
+#define ORAMG_STATE_STALLED 6
 /** First running total: one per point segment, then one per slot segment. */
-#define ORAMG_STATE_TOTALS 6
+#define ORAMG_STATE_TOTALS 7
+/** Polls of a predecessor's status word before a look-back gives up. */
+#define ORAMG_LOOKBACK_LIMIT (1u << 26)
 
 #endif

@@ -17,7 +17,7 @@ use oramg_core::PlanRef;
 
 use crate::kernel_args::{
     OramgFrameShape, OramgTile, ORAMG_BLOCK, ORAMG_STATE_DISCONTINUOUS, ORAMG_STATE_MISSING,
-    ORAMG_STATE_OUT_OF_RANGE, ORAMG_STATE_TOO_WIDE, ORAMG_STATE_TOTALS,
+    ORAMG_STATE_OUT_OF_RANGE, ORAMG_STATE_STALLED, ORAMG_STATE_TOO_WIDE, ORAMG_STATE_TOTALS,
 };
 use crate::tiles::Tiles;
 
@@ -67,6 +67,12 @@ pub enum CudaError {
         /// The donut given.
         got: u32,
     },
+    /// A scan tile waited too long for its predecessor (a kernel fault that
+    /// should never happen; the frame's output is not trustworthy).
+    Stalled {
+        /// Tiles that gave up.
+        tiles: u32,
+    },
     /// The frame was finished before all its donuts were submitted.
     FrameIncomplete {
         /// Donuts submitted.
@@ -90,6 +96,11 @@ impl fmt::Display for CudaError {
             CudaError::DonutOrder { expected, got } => {
                 write!(f, "CUDA: donut {got} submitted, expected donut {expected}")
             }
+            CudaError::Stalled { tiles } => write!(
+                f,
+                "CUDA: {tiles} scan tile(s) gave up waiting for their predecessor; \
+                 the frame was dropped (please report this with the GPU model)"
+            ),
             CudaError::FrameIncomplete { submitted, donuts } => write!(
                 f,
                 "CUDA: frame finished after {submitted} of {donuts} donuts"
@@ -257,8 +268,9 @@ pub struct CudaExecutor {
     host_vertices: LockedBuffer<[f32; 3]>,
     host_triangles: LockedBuffer<[u32; 3]>,
     host_state: LockedBuffer<u32>,
-    /// The counters at the end of the last frame (they only grow).
-    counters_before: [u32; 4],
+    /// The state words before the totals (counters and the ticket
+    /// dispensers) at the end of the last frame; the counters only grow.
+    counters_before: [u32; ORAMG_STATE_TOTALS as usize],
     epoch: u32,
     /// Donuts submitted to the frame in flight; None when no frame is.
     submitted: Option<u32>,
@@ -367,7 +379,7 @@ impl CudaExecutor {
             host_state: LockedBuffer::new(&0u32, state_words).at("pinning host state")?,
             point_tiles,
             slot_tiles,
-            counters_before: [0; 4],
+            counters_before: [0; ORAMG_STATE_TOTALS as usize],
             epoch: 0,
             submitted: None,
             streamed: false,
@@ -501,6 +513,11 @@ impl CudaExecutor {
         let now = self.counters();
         let before = std::mem::replace(&mut self.counters_before, now);
         let delta = |i: u32| now[i as usize].wrapping_sub(before[i as usize]);
+        if delta(ORAMG_STATE_STALLED) > 0 {
+            return Err(CudaError::Stalled {
+                tiles: delta(ORAMG_STATE_STALLED),
+            });
+        }
         if delta(ORAMG_STATE_TOO_WIDE) > 0 {
             let p = self
                 .host_ranges
@@ -737,12 +754,10 @@ impl CudaExecutor {
         self.stream.synchronize().at("running the kernels")
     }
 
-    fn counters(&self) -> [u32; 4] {
-        [
-            self.host_state[ORAMG_STATE_MISSING as usize],
-            self.host_state[ORAMG_STATE_OUT_OF_RANGE as usize],
-            self.host_state[ORAMG_STATE_TOO_WIDE as usize],
-            self.host_state[ORAMG_STATE_DISCONTINUOUS as usize],
-        ]
+    /// The state words before the totals, indexed by ORAMG_STATE_*.
+    fn counters(&self) -> [u32; ORAMG_STATE_TOTALS as usize] {
+        let mut c = [0; ORAMG_STATE_TOTALS as usize];
+        c.copy_from_slice(&self.host_state[..ORAMG_STATE_TOTALS as usize]);
+        c
     }
 }

@@ -53,7 +53,7 @@ mod backend {
 
     fn fail(e: CudaError) -> Fail {
         match e {
-            CudaError::Driver { .. } => gpu_failure(e.to_string()),
+            CudaError::Driver { .. } | CudaError::Stalled { .. } => gpu_failure(e.to_string()),
             CudaError::RangeTooLarge { .. } => status(ORAMG_E_BAD_RANGE),
             CudaError::FrameLength { .. } => status(ORAMG_E_BAD_ARGUMENT),
             _ => status(ORAMG_E_STATE),
