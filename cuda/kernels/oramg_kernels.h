@@ -80,6 +80,6 @@ typedef struct OramgTile {
 /** First running total: one per point segment, then one per slot segment. */
 #define ORAMG_STATE_TOTALS 7
 /** Polls of a predecessor's status word before a look-back gives up. */
-#define ORAMG_LOOKBACK_LIMIT (1u << 26)
+#define ORAMG_LOOKBACK_LIMIT (1u << 22)
 
 #endif

@@ -15,7 +15,7 @@ pub const ORAMG_STATE_POINT_TICKET: u32 = 4;
 pub const ORAMG_STATE_TRIANGLE_TICKET: u32 = 5;
 pub const ORAMG_STATE_STALLED: u32 = 6;
 pub const ORAMG_STATE_TOTALS: u32 = 7;
-pub const ORAMG_LOOKBACK_LIMIT: u32 = 67108864;
+pub const ORAMG_LOOKBACK_LIMIT: u32 = 4194304;
 #[doc = " Everything a kernel needs to know about the plan besides its tables."]
 #[repr(C)]
 #[derive(Debug, Default, Copy, Clone)]
