@@ -141,11 +141,8 @@ pub fn stream_frame<'a>(
     gpu.finish_frame()
 }
 
-/// Thesis Table 7 total times on the RTX 2070, ms, beams-major (64×4096
-/// from the text: 21.7 ms).
-pub const THESIS_RTX2070_MS: [f64; 9] = [
-    1.630545, 3.478869, 6.255273, 3.013435, 6.385485, 12.101261, 5.649737, 11.546504, 21.7,
-];
+use crate::bench::median;
+pub use crate::bench::THESIS_RTX2070_MS;
 
 /// Every verification case: the nine configurations, seeded random rigs
 /// (with noisy, partly missing frames), gallery frames and, if `data` is
@@ -274,11 +271,6 @@ pub struct Bandwidth {
     pub host_to_device: f64,
     /// Device → device (bytes read plus written).
     pub device_to_device: f64,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// Benchmarks the nine configurations on the GPU (and the CPU reference):

@@ -9,6 +9,7 @@
 pub use oramg_core as core;
 pub use oramg_cpu_ref as cpu_ref;
 
+pub mod bench;
 pub mod demo;
 pub mod gallery;
 #[cfg(feature = "cuda")]

@@ -43,8 +43,10 @@ USAGE:
       Compares GPU and CPU outputs byte for byte (nine thesis configurations,
       random rigs, gallery frames, and the recordings in DIR) and prints a
       PASS/FAIL line per case (needs a build with --features cuda).
-  oramg bench --backend cuda|cpu [--runs N] [--json]
-      Times the nine thesis configurations per stage.
+  oramg bench --backend cuda|cpu|auto [--runs N] [--json]
+      Times the nine thesis configurations: on the GPU per stage (whole and
+      streamed frames, device memory, bandwidth; needs --features cuda), on
+      the CPU the plan build and a frame; both beside the thesis RTX 2070.
   oramg stats FILE.ply [--json]
       Prints mesh statistics of a PLY file.
   --backend cpu|cuda|auto   Where frames are meshed (default cpu; auto falls
@@ -706,27 +708,84 @@ fn cmd_verify(args: &mut Args) -> CliResult<()> {
     Ok(())
 }
 
-#[cfg(not(feature = "cuda"))]
 fn cmd_bench(args: &mut Args) -> CliResult<()> {
-    let _ = backend_arg(args)?;
-    Err(failed(
-        "this oramg was built without the CUDA backend (rebuild with --features cuda); \
-         for the CPU reference run `cargo bench --bench pipeline`",
-    ))
-}
-
-#[cfg(feature = "cuda")]
-fn cmd_bench(args: &mut Args) -> CliResult<()> {
-    let (_backend, rest) = backend_arg(args)?;
+    let (backend, rest) = backend_arg(args)?;
     let mut rest = Args::new(rest.into_iter());
-    let (mut runs, mut json) = (100usize, false);
+    let (mut runs, mut json) = (None, false);
     while let Some(a) = rest.next() {
         match a.as_str() {
-            "--runs" => runs = rest.parsed("--runs")?,
+            "--runs" => runs = Some(rest.parsed::<usize>("--runs")?),
             "--json" => json = true,
             other => return usage(format!("bench: unknown argument '{other}'")),
         }
     }
+    match backend.as_str() {
+        "cpu" => cpu_bench(runs.unwrap_or(20), json),
+        "cuda" => gpu_bench(runs.unwrap_or(100), json),
+        _ if oramg_cuda::built_with_cuda() => gpu_bench(runs.unwrap_or(100), json),
+        _ => {
+            eprintln!("bench: this oramg has no CUDA backend; running on the CPU");
+            cpu_bench(runs.unwrap_or(20), json)
+        }
+    }
+}
+
+/// The CPU reference table: plan build and frame per configuration.
+fn cpu_bench(runs: usize, json: bool) -> CliResult<()> {
+    let rows = oramg::bench::bench_cpu(runs).map_err(failed)?;
+    let thesis = oramg::bench::THESIS_RTX2070_MS;
+    if json {
+        let mut items = Vec::new();
+        for (r, t) in rows.iter().zip(thesis) {
+            let mut w = ObjectWriter::new();
+            w.int("beams", i64::from(r.beams))
+                .int("columns", i64::from(r.columns))
+                .num("plan_ms", r.plan_ms)
+                .num("frame_ms", r.frame_ms)
+                .int("vertices", i64::from(r.vertices))
+                .int("triangles", i64::from(r.triangles))
+                .num("thesis_rtx2070_ms", t);
+            items.push(w.finish());
+        }
+        let mut w = ObjectWriter::new();
+        w.str("backend", "cpu")
+            .int("runs", runs as i64)
+            .raw("rows", &format!("[{}]", items.join(",")));
+        println!("{}", w.finish());
+        return Ok(());
+    }
+    println!("CPU reference, one thread; medians of {runs} runs; times in ms");
+    println!(
+        "| config | plan build (with fine mesh) | frame | vertices | triangles | thesis RTX 2070 | thesis ÷ frame |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for (r, t) in rows.iter().zip(thesis) {
+        println!(
+            "| {}×{}×6 | {:.3} | {:.3} | {} | {} | {:.3} | {:.2}× |",
+            r.beams,
+            r.columns,
+            r.plan_ms,
+            r.frame_ms,
+            r.vertices,
+            r.triangles,
+            t,
+            t / r.frame_ms.max(1e-9)
+        );
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "cuda"))]
+fn gpu_bench(_runs: usize, _json: bool) -> CliResult<()> {
+    Err(failed(
+        "this oramg was built without the CUDA backend (rebuild with --features cuda); \
+         for the CPU reference use --backend cpu",
+    ))
+}
+
+/// The GPU table in the shape of thesis Table 7.
+#[cfg(feature = "cuda")]
+fn gpu_bench(runs: usize, json: bool) -> CliResult<()> {
     let (device, bw, rows) = oramg::gpu::bench(runs.max(3)).map_err(failed)?;
     if json {
         let mut items = Vec::new();

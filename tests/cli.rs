@@ -268,3 +268,25 @@ fn bad_rigs_and_files_are_clear_failures() {
     assert_eq!(code, 1);
     assert!(err.contains("refers to vertex 1"), "{err}");
 }
+
+#[test]
+fn cpu_bench_prints_every_configuration() {
+    let (code, out, err) = common::oramg(&["bench", "--backend", "cpu", "--runs", "2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v = parse(out.trim()).expect("stdout is one JSON object");
+    let rows = v.get("rows").and_then(Value::as_array).expect("rows");
+    assert_eq!(rows.len(), 9);
+    let field = |r: &Value, k: &str| r.get(k).and_then(Value::as_f64).expect(k);
+    for (r, (beams, columns)) in rows.iter().zip(oramg_core::rig::THESIS_CONFIGS) {
+        assert_eq!(field(r, "beams"), f64::from(beams));
+        assert_eq!(field(r, "columns"), f64::from(columns));
+        assert!(field(r, "plan_ms") > 0.0 && field(r, "frame_ms") > 0.0);
+        // The full sphere closes in every configuration.
+        assert_eq!(field(r, "triangles"), 2.0 * field(r, "vertices") - 4.0);
+        assert!(field(r, "thesis_rtx2070_ms") > 1.0);
+    }
+    // Progress on stderr, one line per configuration.
+    assert_eq!(err.lines().filter(|l| l.starts_with("bench ")).count(), 9);
+    let (code, _, err) = common::oramg(&["bench", "--backend", "cpu", "--runs", "x"]);
+    assert_eq!(code, 2, "{err}");
+}
