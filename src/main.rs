@@ -722,7 +722,13 @@ fn cmd_bench(args: &mut Args) -> CliResult<()> {
     match backend.as_str() {
         "cpu" => cpu_bench(runs.unwrap_or(20), json),
         "cuda" => gpu_bench(runs.unwrap_or(100), json),
-        _ if oramg_cuda::built_with_cuda() => gpu_bench(runs.unwrap_or(100), json),
+        _ if oramg_cuda::built_with_cuda() => match gpu_bench(runs.unwrap_or(100), json) {
+            Err(CliError::Failed(why)) => {
+                eprintln!("bench: no usable GPU ({why}); running on the CPU");
+                cpu_bench(runs.unwrap_or(20), json)
+            }
+            other => other,
+        },
         _ => {
             eprintln!("bench: this oramg has no CUDA backend; running on the CPU");
             cpu_bench(runs.unwrap_or(20), json)
