@@ -783,9 +783,10 @@ impl<'a> Cdt<'a> {
     }
 
     /// Classifies every triangle in one go — what [`Cdt::begin_classify`],
-    /// [`Cdt::seed_from_constraints`], [`Cdt::finish_classify`] and
-    /// [`Cdt::drop_single_source_regions`] do in turn, with one flood per
-    /// gap region: triangles on a constraint's right seed [`GAP`], on its
+    /// [`Cdt::seed_from_constraints`] and [`Cdt::finish_classify`] do in
+    /// turn, plus dropping single-source regions (a gap region whose real
+    /// vertices all come from one donut lies between the rims of one piece:
+    /// unscanned space, not a seam), with one flood per gap region: triangles on a constraint's right seed [`GAP`], on its
     /// left [`HOLE`]; each gap region floods across unconstrained edges and
     /// stays [`GAP`] if its real vertices have several `source`s, else turns
     /// [`HOLE`]. Triangles no gap region reaches are left unclassified (0)
@@ -872,79 +873,6 @@ impl<'a> Cdt<'a> {
                     let t = self.stack[len + k];
                     self.tris[t as usize].class = HOLE;
                 }
-            }
-        }
-        Ok(dropped)
-    }
-
-    /// Turns every connected region of [`GAP`] triangles whose real
-    /// vertices all have the same `source` (e.g. all from one donut) into
-    /// [`HOLE`]s: such a region lies between the rims of a single piece and
-    /// nothing else — an unscanned area, not a seam. Returns the triangles
-    /// turned.
-    pub fn drop_single_source_regions(
-        &mut self,
-        source: impl Fn(u32) -> u32,
-    ) -> Result<usize, SeamError> {
-        const SEEN: u8 = 4;
-        let len = self.len;
-        if self.stack.len() < 2 * len {
-            return Err(SeamError::ScratchTooSmall);
-        }
-        let mut dropped = 0;
-        for start in 0..len as u32 {
-            if self.tris[start as usize].class != GAP {
-                continue;
-            }
-            // The region's triangles go to stack[len..], the DFS to stack[..len].
-            let (mut sp, mut members) = (0usize, 0usize);
-            self.tris[start as usize].class = SEEN;
-            self.stack[sp] = start;
-            sp += 1;
-            let mut first: Option<u32> = None;
-            let mut mixed = false;
-            while sp > 0 {
-                sp -= 1;
-                let t = self.stack[sp];
-                self.stack[len + members] = t;
-                members += 1;
-                let tri = self.tris[t as usize];
-                for &v in &tri.v {
-                    if self.is_super(v) {
-                        continue;
-                    }
-                    let src = source(v);
-                    match first {
-                        None => first = Some(src),
-                        Some(f) if f != src => mixed = true,
-                        _ => {}
-                    }
-                }
-                for i in 0..3 {
-                    if tri.n[i] == NONE || (tri.constrained >> i) & 1 != 0 {
-                        continue;
-                    }
-                    let u = unlink(tri.n[i]).0;
-                    if self.tris[u as usize].class == GAP {
-                        self.tris[u as usize].class = SEEN;
-                        self.stack[sp] = u;
-                        sp += 1;
-                    }
-                }
-            }
-            let class = if mixed { SEEN } else { HOLE };
-            if !mixed {
-                dropped += members;
-            }
-            for k in 0..members {
-                let t = self.stack[len + k];
-                self.tris[t as usize].class = class;
-            }
-        }
-        // Regions kept as seams were marked SEEN while visited; restore GAP.
-        for t in self.tris[..len].iter_mut() {
-            if t.class == SEEN {
-                t.class = GAP;
             }
         }
         Ok(dropped)

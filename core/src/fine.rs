@@ -44,83 +44,127 @@ pub fn for_each_boundary_edge(
     let beams = s.beams() as usize;
     let flip = h.flip_winding();
     let mut emit = |x: PointId, y: PointId| if flip { f(y, x) } else { f(x, y) };
+    // Eight cells at a time, one byte lane each, flag the cells with an
+    // edge that has no partner triangle; only those cells are looked at.
+    for_each_column(h, cells, |d, u, c| {
+        let (left_col, here_col, right_col) = (c.left, c.here, c.right);
+        for k in 0..c.words {
+            let w = c.here(k);
+            if w == 0 {
+                continue;
+            }
+            let [a, b, t, l, diagonal] = c.open_edges(k, w);
+            let mut open = a | b | t | l | diagonal;
+            while open != 0 {
+                let at = 8 * k + (open.trailing_zeros() / 8) as usize;
+                open &= open - 1;
+                let here = here_col[at];
+                let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
+                let bottom = lower && (at == 0 || here_col[at - 1] & CELL_UPPER == 0);
+                let right = lower && right_col[at] & CELL_UPPER == 0;
+                let top = upper && (at + 2 >= beams || here_col[at + 1] & CELL_LOWER == 0);
+                let left = upper && left_col[at] & CELL_LOWER == 0;
+                let diagonal = lower != upper;
+                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, at as u32));
+                if bottom {
+                    emit(v0, v1)?;
+                }
+                if right {
+                    emit(v1, v2)?;
+                }
+                if lower && diagonal {
+                    emit(v2, v0)?;
+                }
+                if upper && diagonal {
+                    emit(v0, v2)?;
+                }
+                if top {
+                    emit(v2, v3)?;
+                }
+                if left {
+                    emit(v3, v0)?;
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
+/// A column of cells (indexed like point ids: `beams` cells per column)
+/// and its two neighbours, read eight cells at a time as byte lanes.
+struct CellColumns<'a> {
+    left: &'a [u8],
+    here: &'a [u8],
+    right: &'a [u8],
+    /// Words of eight cells per column.
+    words: usize,
+}
+
+impl CellColumns<'_> {
+    /// Word `k` of this column, the last beam row (which holds no cell)
+    /// masked off; 0 past the end.
+    #[inline(always)]
+    fn here(&self, k: usize) -> u64 {
+        if k >= self.words {
+            return 0;
+        }
+        let w = lanes(self.here, k);
+        if k + 1 == self.words {
+            w & (u64::MAX >> 8)
+        } else {
+            w
+        }
+    }
+
+    /// Per lane of word `k` (bit 0; `w` is `self.here(k)`), the cells with
+    /// a bottom, right, top, left or diagonal edge that has no partner
+    /// triangle.
+    #[inline(always)]
+    fn open_edges(&self, k: usize, w: u64) -> [u64; 5] {
+        let prev = if k == 0 { 0 } else { self.here(k - 1) };
+        let (lower, upper) = (w & ONES, (w >> 1) & ONES);
+        let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
+        let lower_above = ((lower >> 8) | ((self.here(k + 1) & ONES) << 56)) & ONES;
+        let upper_right = (lanes(self.right, k) >> 1) & ONES;
+        let lower_left = lanes(self.left, k) & ONES;
+        [
+            lower & !upper_below,
+            lower & !upper_right,
+            upper & !lower_above,
+            upper & !lower_left,
+            lower ^ upper,
+        ]
+    }
+}
+
+/// Calls `f(donut, column, cells)` for every cell column of the plan.
+#[inline(always)]
+fn for_each_column(
+    h: &PlanHeader,
+    cells: &[u8],
+    mut f: impl FnMut(u32, u32, CellColumns<'_>) -> Result<(), SeamError>,
+) -> Result<(), SeamError> {
+    let s = h.shape();
+    let beams = s.beams() as usize;
     if cells.len() < s.points() as usize {
         return Err(SeamError::ScratchTooSmall);
     }
-    // Cells are indexed like point ids: one column of `beams` cells after
-    // another. Eight cells at a time, one byte lane each, flag the cells
-    // with an edge that has no partner triangle (the last beam row holds
-    // no cell and is masked off); only those cells are looked at.
-    let words = beams / 8;
     let column = |d: u32, u: u32| {
         let at = s.point_id(d, u, 0) as usize;
         &cells[at..at + beams]
     };
     for d in 0..s.donuts() {
         for u in 0..s.columns() {
-            let (left_col, here_col, right_col) = (
-                column(d, u.wrapping_sub(1)),
-                column(d, u),
-                column(d, u.wrapping_add(1)),
-            );
-            let here_w = |k: usize| {
-                if k >= words {
-                    return 0;
-                }
-                let w = lanes(here_col, k);
-                if k + 1 == words {
-                    w & (u64::MAX >> 8)
-                } else {
-                    w
-                }
-            };
-            for k in 0..words {
-                let w = here_w(k);
-                if w == 0 {
-                    continue;
-                }
-                let (lower, upper) = (w & ONES, (w >> 1) & ONES);
-                let prev = if k == 0 { 0 } else { here_w(k - 1) };
-                let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
-                let lower_above = ((lower >> 8) | ((here_w(k + 1) & ONES) << 56)) & ONES;
-                let upper_right = (lanes(right_col, k) >> 1) & ONES;
-                let lower_left = lanes(left_col, k) & ONES;
-                let mut open = (lower & !upper_below)
-                    | (lower & !upper_right)
-                    | (upper & !lower_above)
-                    | (upper & !lower_left)
-                    | (lower ^ upper);
-                while open != 0 {
-                    let at = 8 * k + (open.trailing_zeros() / 8) as usize;
-                    open &= open - 1;
-                    let here = here_col[at];
-                    let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
-                    let bottom = lower && (at == 0 || here_col[at - 1] & CELL_UPPER == 0);
-                    let right = lower && right_col[at] & CELL_UPPER == 0;
-                    let top = upper && (at + 2 >= beams || here_col[at + 1] & CELL_LOWER == 0);
-                    let left = upper && left_col[at] & CELL_LOWER == 0;
-                    let diagonal = lower != upper;
-                    let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, at as u32));
-                    if bottom {
-                        emit(v0, v1)?;
-                    }
-                    if right {
-                        emit(v1, v2)?;
-                    }
-                    if lower && diagonal {
-                        emit(v2, v0)?;
-                    }
-                    if upper && diagonal {
-                        emit(v0, v2)?;
-                    }
-                    if top {
-                        emit(v2, v3)?;
-                    }
-                    if left {
-                        emit(v3, v0)?;
-                    }
-                }
-            }
+            f(
+                d,
+                u,
+                CellColumns {
+                    left: column(d, u.wrapping_sub(1)),
+                    here: column(d, u),
+                    right: column(d, u.wrapping_add(1)),
+                    words: beams / 8,
+                },
+            )?;
         }
     }
     Ok(())
@@ -245,67 +289,32 @@ fn clear_marks(keep: &mut [u8]) {
 /// triangle, so gap points = kept points − points with a full fan. The
 /// boundary edges are counted with the flags of [`for_each_boundary_edge`].
 pub(crate) fn count_gap_points(h: &PlanHeader, cells: &[u8]) -> Result<(u32, u32), SeamError> {
-    let s = h.shape();
-    let beams = s.beams() as usize;
-    let words = beams / 8;
-    if cells.len() < s.points() as usize {
-        return Err(SeamError::ScratchTooSmall);
-    }
-    let column = |d: u32, u: u32| {
-        let at = s.point_id(d, u, 0) as usize;
-        &cells[at..at + beams]
-    };
     let full = |w: u64| w & (w >> 1) & ONES;
     let (mut edges, mut full_fans) = (0u32, 0u32);
-    for d in 0..s.donuts() {
-        for u in 0..s.columns() {
-            let (left_col, here_col, right_col) = (
-                column(d, u.wrapping_sub(1)),
-                column(d, u),
-                column(d, u.wrapping_add(1)),
-            );
-            // The cells of this column as lanes, the last beam row masked.
-            let here_w = |k: usize| {
-                if k >= words {
-                    return 0;
-                }
-                let w = lanes(here_col, k);
-                if k + 1 == words {
-                    w & (u64::MAX >> 8)
-                } else {
-                    w
-                }
-            };
-            let mut left_prev = 0u64;
-            for k in 0..words {
-                let (w, lw) = (here_w(k), lanes(left_col, k));
-                let prev = if k == 0 { 0 } else { here_w(k - 1) };
-                let left_below = (lw << 8) | (left_prev >> 56);
-                left_prev = lw;
-                // Point (u, b): cells (u, b) and (u − 1, b − 1) full, the
-                // lower of (u − 1, b) and the upper of (u, b − 1); never on
-                // the band's edge rows (lane 0 of word 0 sees no cell
-                // below, the last row no full cell).
-                let here_below = (w << 8) | (prev >> 56);
-                full_fans +=
-                    (full(w) & (lw & ONES) & full(left_below) & ((here_below >> 1) & ONES))
-                        .count_ones();
-                if w == 0 {
-                    continue;
-                }
-                let (lower, upper) = (w & ONES, (w >> 1) & ONES);
-                let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
-                let lower_above = ((lower >> 8) | ((here_w(k + 1) & ONES) << 56)) & ONES;
-                let upper_right = (lanes(right_col, k) >> 1) & ONES;
-                let lower_left = lw & ONES;
-                edges += (lower & !upper_below).count_ones()
-                    + (lower & !upper_right).count_ones()
-                    + (upper & !lower_above).count_ones()
-                    + (upper & !lower_left).count_ones()
-                    + (lower ^ upper).count_ones();
+    for_each_column(h, cells, |_, _, c| {
+        let mut left_prev = 0u64;
+        for k in 0..c.words {
+            let (w, lw) = (c.here(k), lanes(c.left, k));
+            let prev = if k == 0 { 0 } else { c.here(k - 1) };
+            let left_below = (lw << 8) | (left_prev >> 56);
+            left_prev = lw;
+            // Point (u, b): cells (u, b) and (u − 1, b − 1) full, the
+            // lower of (u − 1, b) and the upper of (u, b − 1); never on
+            // the band's edge rows (lane 0 of word 0 sees no cell below,
+            // the last row no full cell).
+            let here_below = (w << 8) | (prev >> 56);
+            full_fans += (full(w) & (lw & ONES) & full(left_below) & ((here_below >> 1) & ONES))
+                .count_ones();
+            if w != 0 {
+                edges += c
+                    .open_edges(k, w)
+                    .iter()
+                    .map(|m| m.count_ones())
+                    .sum::<u32>();
             }
         }
-    }
+        Ok(())
+    })?;
     let gap = h
         .points_kept()
         .checked_sub(full_fans)
