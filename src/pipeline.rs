@@ -208,22 +208,7 @@ fn gpu_frame(
     times.triangles_ms = f64::from(g.times.triangles_ms);
     // The point → vertex map as the kernels wrote it.
     let vertex_of_point = gpu.vertex_of_point().map_err(|e| e.to_string())?;
-    let total = g.triangles.len() as u32;
-    let counts = FrameCounts {
-        points_total: h.shape().points(),
-        points_removed: h.points_removed(),
-        points_missing: g.points_missing,
-        points_out_of_range: g.points_out_of_range,
-        vertices: g.vertices.len() as u32,
-        coarse_candidates: h.coarse_candidates(),
-        triangles_coarse: g.triangles_coarse,
-        seam_candidates: h.seam_candidates(),
-        triangles_seam: total - g.triangles_coarse,
-        triangles_dropped_missing_vertex: h.max_triangles()
-            - total
-            - g.triangles_dropped_discontinuity,
-        triangles_dropped_discontinuity: g.triangles_dropped_discontinuity,
-    };
+    let counts = g.frame_counts(h);
     Ok((
         FrameMesh {
             vertices: g.vertices,

@@ -152,6 +152,34 @@ pub struct GpuCounts {
     pub triangles_coarse: u32,
 }
 
+impl GpuCounts {
+    /// The CPU reference's counts of a frame with these GPU counts and
+    /// `vertices` and `triangles` emitted, for plan `h` (candidates are
+    /// emitted, or dropped for a missing vertex or a discontinuity).
+    pub fn frame_counts(
+        &self,
+        h: &oramg_core::PlanHeader,
+        vertices: u32,
+        triangles: u32,
+    ) -> oramg_cpu_ref::FrameCounts {
+        oramg_cpu_ref::FrameCounts {
+            points_total: h.shape().points(),
+            points_removed: h.points_removed(),
+            points_missing: self.points_missing,
+            points_out_of_range: self.points_out_of_range,
+            vertices,
+            coarse_candidates: h.coarse_candidates(),
+            triangles_coarse: self.triangles_coarse,
+            seam_candidates: h.seam_candidates(),
+            triangles_seam: triangles - self.triangles_coarse,
+            triangles_dropped_missing_vertex: h.max_triangles()
+                - triangles
+                - self.triangles_dropped_discontinuity,
+            triangles_dropped_discontinuity: self.triangles_dropped_discontinuity,
+        }
+    }
+}
+
 /// A meshed frame, borrowed from the executor's pinned host buffers (no
 /// allocation); valid until the next frame.
 #[derive(Clone, Copy, Debug)]
@@ -183,6 +211,20 @@ pub struct GpuFrame {
     pub triangles_coarse: u32,
     /// Device times.
     pub times: DeviceTimes,
+}
+
+impl GpuFrame {
+    /// The CPU reference's counts of this frame (see
+    /// [`GpuCounts::frame_counts`]).
+    pub fn frame_counts(&self, h: &oramg_core::PlanHeader) -> oramg_cpu_ref::FrameCounts {
+        GpuCounts {
+            points_missing: self.points_missing,
+            points_out_of_range: self.points_out_of_range,
+            triangles_dropped_discontinuity: self.triangles_dropped_discontinuity,
+            triangles_coarse: self.triangles_coarse,
+        }
+        .frame_counts(h, self.vertices.len() as u32, self.triangles.len() as u32)
+    }
 }
 
 impl GpuFrameRef<'_> {

@@ -161,22 +161,7 @@ mod backend {
         let (nv, nt) = (frame_out.vertices.len(), frame_out.triangles.len());
         out_v[..nv].copy_from_slice(frame_out.vertices);
         out_t[..nt].copy_from_slice(frame_out.triangles);
-        let k = frame_out.counts;
-        let c = oramg_cpu_ref::FrameCounts {
-            points_total: h.shape().points(),
-            points_removed: h.points_removed(),
-            points_missing: k.points_missing,
-            points_out_of_range: k.points_out_of_range,
-            vertices: nv as u32,
-            coarse_candidates: h.coarse_candidates(),
-            triangles_coarse: k.triangles_coarse,
-            seam_candidates: h.seam_candidates(),
-            triangles_seam: nt as u32 - k.triangles_coarse,
-            triangles_dropped_missing_vertex: h.max_triangles()
-                - nt as u32
-                - k.triangles_dropped_discontinuity,
-            triangles_dropped_discontinuity: k.triangles_dropped_discontinuity,
-        };
+        let c = frame_out.counts.frame_counts(h, nv as u32, nt as u32);
         put(counts, c_counts(&f, &c))
     }
 
