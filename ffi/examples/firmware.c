@@ -136,6 +136,9 @@ int main(int argc, char **argv) {
 
     /* --- the last frame again on the GPU, if this liboramg has one --- */
     oramg_gpu *gpu = NULL;
+    expect(oramg_gpu_create(NULL, &gpu), ORAMG_E_NULL, "GPU of a NULL plan");
+    expect(oramg_gpu_mesh(NULL, frame, vertices, max_vertices, triangles, max_triangles, &counts),
+           ORAMG_E_NULL, "GPU mesh without a GPU object");
     oramg_status gs = oramg_gpu_create(plan, &gpu);
     if (oramg_gpu_built()) {
         if (gs != ORAMG_OK) {
