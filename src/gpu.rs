@@ -189,20 +189,7 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
         ));
     }
     if let Some(dir) = data {
-        for (pcap, meta) in [
-            (
-                "OS-1-64_1024x10_fw20.pcap",
-                "OS-1-64_sensor_config_reduced.json",
-            ),
-            (
-                "OS-1-32-G_v2.1.1_1024x10.pcap",
-                "OS-1-32-G_v2.1.1_1024x10.json",
-            ),
-            (
-                "OS-2-32-U0_v2.0.0_1024x10.pcap",
-                "OS-2-32-U0_v2.0.0_1024x10.json",
-            ),
-        ] {
+        for (pcap, meta) in crate::ouster::SHARED_RECORDINGS {
             let case = format!("recording {pcap}");
             let loaded = (|| -> Result<(Rig, Vec<u32>), String> {
                 let text = std::fs::read_to_string(dir.join(meta)).map_err(|e| e.to_string())?;

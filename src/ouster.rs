@@ -9,6 +9,24 @@ use oramg_core::RigError;
 
 use crate::json::{self, Value};
 
+/// The shared Ouster recordings (in `../shared/data/ouster`, see its
+/// `SOURCES.md`) that `oramg verify` and the tests mesh: pcap file, then
+/// its metadata file.
+pub const SHARED_RECORDINGS: [(&str, &str); 3] = [
+    (
+        "OS-1-64_1024x10_fw20.pcap",
+        "OS-1-64_sensor_config_reduced.json",
+    ),
+    (
+        "OS-1-32-G_v2.1.1_1024x10.pcap",
+        "OS-1-32-G_v2.1.1_1024x10.json",
+    ),
+    (
+        "OS-2-32-U0_v2.0.0_1024x10.pcap",
+        "OS-2-32-U0_v2.0.0_1024x10.json",
+    ),
+];
+
 /// The lidar UDP profile.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum UdpProfile {

@@ -6,7 +6,7 @@ mod common;
 
 use common::{oramg, ouster_data_dir, scratch};
 use oramg::json::{parse, Value};
-use oramg::ouster::{SensorInfo, UdpProfile};
+use oramg::ouster::{SensorInfo, UdpProfile, SHARED_RECORDINGS};
 use oramg::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::frames_from_datagrams;
 
@@ -231,20 +231,7 @@ fn bad_metadata_is_explained() {
 
 #[test]
 fn recordings_assemble_into_complete_frames() {
-    for (pcap, meta) in [
-        (
-            "OS-1-64_1024x10_fw20.pcap",
-            "OS-1-64_sensor_config_reduced.json",
-        ),
-        (
-            "OS-1-32-G_v2.1.1_1024x10.pcap",
-            "OS-1-32-G_v2.1.1_1024x10.json",
-        ),
-        (
-            "OS-2-32-U0_v2.0.0_1024x10.pcap",
-            "OS-2-32-U0_v2.0.0_1024x10.json",
-        ),
-    ] {
+    for (pcap, meta) in SHARED_RECORDINGS {
         let i = info(meta);
         let d = datagrams(pcap);
         let (frames, stats) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
@@ -357,23 +344,7 @@ fn corrupted_copies_are_counted_not_fatal() {
 fn oramg_mesh_meshes_each_recording() {
     let data = ouster_data_dir();
     let dir = scratch("mesh");
-    for (pcap, meta, beams) in [
-        (
-            "OS-1-64_1024x10_fw20.pcap",
-            "OS-1-64_sensor_config_reduced.json",
-            64.0,
-        ),
-        (
-            "OS-1-32-G_v2.1.1_1024x10.pcap",
-            "OS-1-32-G_v2.1.1_1024x10.json",
-            32.0,
-        ),
-        (
-            "OS-2-32-U0_v2.0.0_1024x10.pcap",
-            "OS-2-32-U0_v2.0.0_1024x10.json",
-            32.0,
-        ),
-    ] {
+    for ((pcap, meta), beams) in SHARED_RECORDINGS.into_iter().zip([64.0, 32.0, 32.0]) {
         let ply = dir.join("m.ply");
         let (code, out, err) = oramg(&[
             "mesh",
