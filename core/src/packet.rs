@@ -35,9 +35,10 @@ pub const RANGE_MASK: u32 = 0x000F_FFFF;
 pub const ENCODER_TICKS_PER_TURN: u32 = 90_112;
 
 /// The lidar packet profile.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Profile {
     /// The legacy profile.
+    #[default]
     Legacy,
     /// `RNG19_RFL8_SIG16_NIR16`.
     Rng19Rfl8Sig16Nir16,
@@ -296,10 +297,12 @@ pub struct AssemblerStats {
     pub frame_id_jumps: u32,
 }
 
-/// The progress of a [`DonutAssembler`] besides its buffers, so that one can
-/// be suspended and resumed over the same buffers (e.g. across C calls).
+/// The packet profile and progress of a [`DonutAssembler`] besides its
+/// buffers, so that one can be suspended and resumed over the same buffers
+/// (e.g. across C calls).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct AssemblerState {
+    profile: Profile,
     frame: Option<u16>,
     last_column: Option<u16>,
     columns_in_frame: u32,
@@ -455,7 +458,7 @@ impl<'a> DonutAssembler<'a> {
             columns,
             beams,
             pixels,
-            profile: Profile::Legacy,
+            profile: state.profile,
             channel_offset,
             channel_stride,
             frame: state.frame,
@@ -468,6 +471,7 @@ impl<'a> DonutAssembler<'a> {
     /// The state to [`DonutAssembler::resume`] from later.
     pub fn state(&self) -> AssemblerState {
         AssemblerState {
+            profile: self.profile,
             frame: self.frame,
             last_column: self.last_column,
             columns_in_frame: self.columns_in_frame,
@@ -757,6 +761,14 @@ mod tests {
         assert_eq!(a.columns_received(), 15);
         assert_eq!(a.stats().columns_bad_status, 1);
         assert!(matches!(a.push(&b[..100]), Push::Rejected(_)));
+        // Suspended and resumed, it still reads this profile.
+        let state = a.state();
+        let _ = a;
+        let mut a =
+            DonutAssembler::resume(&mut r, &mut f, &mut m, 256, 16, 16, 0, 1, state).unwrap();
+        assert_eq!(a.push(&b), Push::Taken);
+        assert_eq!(a.stats().columns_bad_status, 2);
+        assert_eq!(a.stats().packets_rejected, 1);
     }
 
     #[test]
