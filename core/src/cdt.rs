@@ -45,8 +45,8 @@ pub struct CdtTriangle {
 pub const GAP: u8 = 1;
 /// Triangle class: outside it (a coarse piece, or beyond the outer loop).
 pub const HOLE: u8 = 2;
-/// Triangle flag before classification: changed by a flip since the last
-/// [`Cdt::clear_dirty`].
+/// Triangle flag before classification: changed by a flip during constraint
+/// recovery (insertions mark none), so [`Cdt::restore_delaunay`] revisits it.
 const DIRTY: u8 = 3;
 
 /// The packed neighbour link to edge `j` of triangle `t` (`t << 2 | j`):
@@ -80,6 +80,8 @@ pub struct Cdt<'a> {
     n: usize,
     len: usize,
     last: u32,
+    /// Seeds pushed by the step-by-step classification (tests only).
+    #[cfg(test)]
     seeds: usize,
     /// Whether `vertex_tri` is up to date (insertions do not maintain it).
     vertex_map: bool,
@@ -197,6 +199,7 @@ impl<'a> Cdt<'a> {
             n,
             len: 1,
             last: 0,
+            #[cfg(test)]
             seeds: 0,
             vertex_map: true,
         })
@@ -715,16 +718,9 @@ impl<'a> Cdt<'a> {
         }
     }
 
-    /// Forgets which triangles flips changed (insertions mark none).
-    pub fn clear_dirty(&mut self) {
-        for t in self.tris[..self.len].iter_mut() {
-            t.class = 0;
-        }
-    }
-
     /// Restores the Delaunay property of every unconstrained edge of the
-    /// triangles flipped since [`Cdt::clear_dirty`] (where constraint
-    /// recovery left non-Delaunay edges).
+    /// triangles that constraint recovery flipped (where it left
+    /// non-Delaunay edges).
     pub fn restore_delaunay(&mut self) -> Result<(), SeamError> {
         let mut sp = 0usize;
         for t in 0..self.len as u32 {
@@ -744,6 +740,7 @@ impl<'a> Cdt<'a> {
         self.legalize(sp, true)
     }
 
+    #[cfg(test)] // the step-by-step reference of classify_gap_regions
     /// Starts classification: every triangle unknown.
     pub fn begin_classify(&mut self) {
         for t in self.tris[..self.len].iter_mut() {
@@ -752,6 +749,7 @@ impl<'a> Cdt<'a> {
         self.seeds = 0;
     }
 
+    #[cfg(test)] // the step-by-step reference of classify_gap_regions
     /// Seeds every triangle next to a constraint: [`HOLE`] on the
     /// constraint's left side, [`GAP`] on its right.
     pub fn seed_from_constraints(&mut self) -> Result<(), SeamError> {
@@ -782,16 +780,17 @@ impl<'a> Cdt<'a> {
         Ok(())
     }
 
-    /// Classifies every triangle in one go — what [`Cdt::begin_classify`],
-    /// [`Cdt::seed_from_constraints`] and [`Cdt::finish_classify`] do in
-    /// turn, plus dropping single-source regions (a gap region whose real
-    /// vertices all come from one donut lies between the rims of one piece:
-    /// unscanned space, not a seam), with one flood per gap region: triangles on a constraint's right seed [`GAP`], on its
-    /// left [`HOLE`]; each gap region floods across unconstrained edges and
-    /// stays [`GAP`] if its real vertices have several `source`s, else turns
-    /// [`HOLE`]. Triangles no gap region reaches are left unclassified (0)
-    /// or [`HOLE`]. A gap region that reaches a hole seed is an error, as in
-    /// [`Cdt::finish_classify`]. Returns the triangles turned.
+    /// Classifies every triangle in one go (seed from the constraints, then
+    /// flood; the tests check it against those steps done one by one), and
+    /// drops single-source regions (a gap region whose real vertices all
+    /// come from one donut lies between the rims of one piece: unscanned
+    /// space, not a seam), with one flood per gap region: triangles on a
+    /// constraint's right seed [`GAP`], on its left [`HOLE`]; each gap
+    /// region floods across unconstrained edges and stays [`GAP`] if its
+    /// real vertices have several `source`s, else turns [`HOLE`]. Triangles
+    /// no gap region reaches are left unclassified (0) or [`HOLE`]. A gap
+    /// region that reaches a hole seed is an error
+    /// ([`SeamError::RegionsInconsistent`]). Returns the triangles turned.
     pub fn classify_gap_regions(
         &mut self,
         source: impl Fn(u32) -> u32,
@@ -878,6 +877,7 @@ impl<'a> Cdt<'a> {
         Ok(dropped)
     }
 
+    #[cfg(test)] // the step-by-step reference of classify_gap_regions
     /// Floods the seeded classes across unconstrained edges.
     pub fn finish_classify(&mut self) -> Result<(), SeamError> {
         let mut sp = self.seeds;

@@ -24,7 +24,7 @@ use glam::DVec3;
 
 use crate::cdt::{self, Cdt, CdtTriangle, GAP, MAX_COORD};
 use crate::error::{PlanError, SeamError};
-use crate::index::PointId;
+use crate::index::{GridShape, PointId};
 use crate::plan::{PlanHeader, CELL_LOWER, CELL_UPPER};
 use crate::rig::Rig;
 
@@ -174,10 +174,17 @@ fn for_each_column(
 const ONES: u64 = 0x0101_0101_0101_0101;
 
 /// Cells `8k .. 8k + 8` of a column as little-endian byte lanes.
-fn lanes(column: &[u8], k: usize) -> u64 {
+pub(crate) fn lanes(column: &[u8], k: usize) -> u64 {
     let mut b = [0u8; 8];
     b.copy_from_slice(&column[8 * k..8 * k + 8]);
     u64::from_le_bytes(b)
+}
+
+/// The lanes of the cells one beam lower: word `w` shifted up a lane, with
+/// the top lane of the word before (`prev`; 0 below beam 0).
+#[inline(always)]
+fn below(w: u64, prev: u64) -> u64 {
+    (w << 8) | (prev >> 56)
 }
 
 /// Per byte lane: 1 where the byte is nonzero.
@@ -232,43 +239,36 @@ fn mark_gap_points(
     // the cells by destaggered column; point (u, b) is `v0` of cell (u, b),
     // `v1` of (u−1, b) (lower), `v2` of (u−1, b−1) and `v3` of (u, b−1)
     // (upper): eight points at a time, one byte lane each.
-    let beams = s.beams() as usize;
     let unshift = h.column_unshift();
     let unstaggered = unshift.iter().all(|&x| x == 0);
-    let at = |d: u32, u: u32| s.point_id(d, u, 0) as usize;
-    let column = |d: u32, u: u32| &cells[at(d, u)..at(d, u) + beams];
-    for d in 0..s.donuts() {
-        for u in 0..s.columns() {
-            let (here, left) = (column(d, u), column(d, u.wrapping_sub(1)));
-            let (mut here_prev, mut left_prev) = (0u64, 0u64);
-            for k in 0..beams / 8 {
-                let (hw, lw) = (lanes(here, k), lanes(left, k));
-                // Lanes of the cells one beam lower (0 below beam 0).
-                let here_below = (hw << 8) | (here_prev >> 56);
-                let left_below = (lw << 8) | (left_prev >> 56);
-                (here_prev, left_prev) = (hw, lw);
-                let referenced =
-                    nonzero(hw) | (lw & ONES) | nonzero(left_below) | ((here_below >> 1) & ONES);
-                let mut lone = !referenced & ONES;
-                if unstaggered && lone != 0 {
-                    // Points in cell order: only lanes whose keep byte is
-                    // exactly 1 (kept, not yet a gap point) can be lone.
-                    let kw = lanes(&keep[at(d, u)..], k);
-                    lone &= !nonzero(kw ^ ONES) & ONES;
-                }
-                while lone != 0 {
-                    let b = 8 * k + (lone.trailing_zeros() / 8) as usize;
-                    lone &= lone - 1;
-                    let id = s.point_id(d, u.wrapping_add(unshift[b]), b as u32);
-                    let k = &mut keep[id as usize];
-                    if *k == 1 {
-                        *k |= GAP_POINT;
-                        gap += 1;
-                    }
+    for_each_column(h, cells, |d, u, c| {
+        let (mut here_prev, mut left_prev) = (0u64, 0u64);
+        for k in 0..c.words {
+            let (hw, lw) = (lanes(c.here, k), lanes(c.left, k));
+            let (here_below, left_below) = (below(hw, here_prev), below(lw, left_prev));
+            (here_prev, left_prev) = (hw, lw);
+            let referenced =
+                nonzero(hw) | (lw & ONES) | nonzero(left_below) | ((here_below >> 1) & ONES);
+            let mut lone = !referenced & ONES;
+            if unstaggered && lone != 0 {
+                // Points in cell order: only lanes whose keep byte is
+                // exactly 1 (kept, not yet a gap point) can be lone.
+                let kw = lanes(&keep[s.point_id(d, u, 0) as usize..], k);
+                lone &= !nonzero(kw ^ ONES) & ONES;
+            }
+            while lone != 0 {
+                let b = 8 * k + (lone.trailing_zeros() / 8) as usize;
+                lone &= lone - 1;
+                let id = s.point_id(d, u.wrapping_add(unshift[b]), b as u32);
+                let k = &mut keep[id as usize];
+                if *k == 1 {
+                    *k |= GAP_POINT;
+                    gap += 1;
                 }
             }
         }
-    }
+        Ok(())
+    })?;
     Ok((gap, count as u32))
 }
 
@@ -296,13 +296,13 @@ pub(crate) fn count_gap_points(h: &PlanHeader, cells: &[u8]) -> Result<(u32, u32
         for k in 0..c.words {
             let (w, lw) = (c.here(k), lanes(c.left, k));
             let prev = if k == 0 { 0 } else { c.here(k - 1) };
-            let left_below = (lw << 8) | (left_prev >> 56);
+            let left_below = below(lw, left_prev);
             left_prev = lw;
             // Point (u, b): cells (u, b) and (u − 1, b − 1) full, the
             // lower of (u − 1, b) and the upper of (u, b − 1); never on
             // the band's edge rows (lane 0 of word 0 sees no cell below,
             // the last row no full cell).
-            let here_below = (w << 8) | (prev >> 56);
+            let here_below = below(w, prev);
             full_fans += (full(w) & (lw & ONES) & full(left_below) & ((here_below >> 1) & ONES))
                 .count_ones();
             if w != 0 {
@@ -611,7 +611,7 @@ pub fn build_seams(
             &mut seams[written..],
             min_cos,
             &mut dropped,
-            header.shape().beam_bits() + header.shape().column_bits(),
+            header.shape(),
         )?;
     }
     header.set_seam_candidates(written as u32);
@@ -637,7 +637,7 @@ fn triangulate_cap(
     seams: &mut [[PointId; 3]],
     min_cos: f64,
     dropped: &mut u32,
-    donut_shift: u32,
+    shape: GridShape,
 ) -> Result<usize, SeamError> {
     let m = ids.len();
     // Chart basis (e1, e2, centre) right-handed: chart CCW = CCW from outside.
@@ -704,7 +704,7 @@ fn triangulate_cap(
     cdt.restore_delaunay()?;
     // A gap region bounded by one donut's pieces alone is unscanned space
     // (with a single donut: its polar caps), not a seam.
-    cdt.classify_gap_regions(|v| ids[v as usize] >> donut_shift)?;
+    cdt.classify_gap_regions(|v| shape.donut_of(ids[v as usize]))?;
     // Edge length test, with a shortcut: for chart points P, Q (unscaled)
     // the angle θ between their directions has sin θ ≤ |P − Q|, and θ is
     // acute where 1 + P·Q > 0. An edge that is certainly shorter than the

@@ -470,11 +470,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
                 // cells of eight beams at a time, one byte lane each (keep
                 // bytes are 0 or 1 here).
                 let next = shape.point_id(d, u.wrapping_add(1), 0) as usize;
-                let word = |at: usize, k: usize| {
-                    let mut b = [0u8; 8];
-                    b.copy_from_slice(&keep[at + 8 * k..at + 8 * k + 8]);
-                    u64::from_le_bytes(b)
-                };
+                let word = |at: usize, k: usize| crate::fine::lanes(&keep[at..], k);
                 let words = beams / 8;
                 for k in 0..words {
                     let (k0, k1) = (word(at, k), word(next, k));
