@@ -434,11 +434,7 @@ impl<'a> DonutAssembler<'a> {
         channel_stride: usize,
         state: AssemblerState,
     ) -> Result<Self, AssemblerError> {
-        if !matches!(pixels, 16 | 32 | 64 | 128) {
-            return Err(AssemblerError::Format(
-                PacketError::UnsupportedPixelsPerColumn { pixels },
-            ));
-        }
+        Self::check_format(beams, pixels, channel_offset, channel_stride)?;
         let n = columns as usize * beams as usize;
         if beams == 0
             || columns == 0
@@ -447,9 +443,6 @@ impl<'a> DonutAssembler<'a> {
             || received.len() != (columns as usize).div_ceil(32)
         {
             return Err(AssemblerError::BufferLength);
-        }
-        if channel_stride == 0 || channel_offset + channel_stride * (beams as usize - 1) >= pixels {
-            return Err(AssemblerError::ChannelMap);
         }
         Ok(DonutAssembler {
             ranges,
@@ -466,6 +459,27 @@ impl<'a> DonutAssembler<'a> {
             columns_in_frame: state.columns_in_frame,
             stats: state.stats,
         })
+    }
+
+    /// Checks a packet format as [`DonutAssembler::new`] does: `pixels` per
+    /// column is 16, 32, 64 or 128, and beam `beams − 1` maps to a channel
+    /// below it.
+    pub fn check_format(
+        beams: u32,
+        pixels: usize,
+        channel_offset: usize,
+        channel_stride: usize,
+    ) -> Result<(), AssemblerError> {
+        if !matches!(pixels, 16 | 32 | 64 | 128) {
+            return Err(AssemblerError::Format(
+                PacketError::UnsupportedPixelsPerColumn { pixels },
+            ));
+        }
+        let last = (beams as usize).saturating_sub(1);
+        if channel_stride == 0 || channel_offset + channel_stride * last >= pixels {
+            return Err(AssemblerError::ChannelMap);
+        }
+        Ok(())
     }
 
     /// The state to [`DonutAssembler::resume`] from later.
