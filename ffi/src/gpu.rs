@@ -30,14 +30,17 @@ pub extern "C" fn oramg_gpu_built() -> c_int {
 #[no_mangle]
 pub extern "C" fn oramg_gpu_last_error() -> *const c_char {
     // The CString lives in this thread's slot until the next failure on
-    // this thread replaces it, as the header says.
-    LAST_ERROR.with(|e| e.borrow().as_ptr())
+    // this thread replaces it, as the header says; while the thread is
+    // being torn down, an empty text.
+    LAST_ERROR
+        .try_with(|e| e.borrow().as_ptr())
+        .unwrap_or(c"".as_ptr())
 }
 
 #[cfg(feature = "cuda")]
 mod backend {
     use super::*;
-    use crate::{c_counts, frame_parts, mesh_outputs, plan_object, plan_view, PlanObject};
+    use crate::{c_counts, finished_plan, frame_parts, mesh_outputs, plan_view, PlanObject};
     use oramg_cuda::{CudaError, CudaExecutor};
 
     const GPU_MAGIC: u64 = 0x6F72_616D_6767_7075; // "oramggpu"
@@ -65,7 +68,10 @@ mod backend {
     /// one thread at a time.
     unsafe fn object<'a>(gpu: *mut oramg_gpu) -> Result<&'a mut GpuObject, Fail> {
         let p = non_null(gpu)? as *mut GpuObject;
-        // SAFETY: per the contract the handle is a live GpuObject.
+        if !p.is_aligned() {
+            return Err(status(ORAMG_E_MISALIGNED));
+        }
+        // SAFETY: aligned, and per the contract a live GpuObject.
         let obj = unsafe { &mut *p };
         if obj.magic != GPU_MAGIC {
             return Err(status(ORAMG_E_STATE));
@@ -78,10 +84,7 @@ mod backend {
         // SAFETY: `out` is non-null per the check above.
         unsafe { *out = std::ptr::null_mut() };
         // SAFETY: forwarded contract.
-        let obj = unsafe { plan_object(plan)? };
-        if !obj.finished {
-            return Err(status(ORAMG_E_STATE));
-        }
+        let obj = unsafe { finished_plan(plan)? };
         // SAFETY: the plan is alive per the contract.
         let view = unsafe { plan_view(obj)? };
         let executor = CudaExecutor::new(&view).map_err(fail)?;
@@ -147,9 +150,8 @@ mod backend {
             return Err(status(ORAMG_E_BAD_ARGUMENT));
         }
         non_null(counts)?;
-        // SAFETY: the plan is alive per the contract.
-        let view = unsafe { plan_view(f.plan)? };
-        let h = view.header;
+        // A frame exists only for a finished plan.
+        let h = &f.plan.header;
         // SAFETY: forwarded contract.
         let (out_v, out_t) =
             unsafe { mesh_outputs(h, vertices, vertex_capacity, triangles, triangle_capacity)? };

@@ -6,8 +6,11 @@
 //! committed; CI regenerates and diffs it), and every exported function is
 //! checked against the generated declaration at compile time.
 //!
-//! Every export goes through [`boundary`]: panics are caught and reported as
-//! `ORAMG_E_PANIC`, errors become numbered status codes. Objects live in
+//! Every export that returns a status goes through [`boundary`]: panics are
+//! caught and reported as `ORAMG_E_PANIC`, errors become numbered status
+//! codes. The few that return a plain value (`oramg_version`,
+//! `oramg_status_str`, `oramg_needed_size`, `oramg_gpu_built`,
+//! `oramg_gpu_last_error`) do nothing that can panic. Objects live in
 //! caller memory; the library allocates nothing, except the GPU executor
 //! (`oramg_gpu_create`, module `gpu`), once, when it is created.
 
@@ -171,11 +174,8 @@ unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fail> {
             r.channel_stride as usize
         },
     };
-    if !matches!(format.pixels, 16 | 32 | 64 | 128)
-        || format.offset + format.stride * (b - 1) >= format.pixels
-    {
-        return Err(status(ORAMG_E_INVALID_RIG));
-    }
+    DonutAssembler::check_format(r.beams, format.pixels, format.offset, format.stride)
+        .map_err(|_| status(ORAMG_E_INVALID_RIG))?;
     Ok((rig, format))
 }
 
@@ -241,7 +241,22 @@ unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fai
     Ok(obj)
 }
 
-/// Directions, origins, keep mask and cell candidates of a plan.
+/// The finished plan behind a handle, checked (`ORAMG_E_STATE` if it is not
+/// finished yet).
+///
+/// # Safety
+/// As [`plan_object`].
+unsafe fn finished_plan<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fail> {
+    // SAFETY: forwarded contract.
+    let obj = unsafe { plan_object(plan)? };
+    if !obj.finished {
+        return Err(status(ORAMG_E_STATE));
+    }
+    Ok(obj)
+}
+
+/// Directions, origins, keep mask and cell candidates of a plan being
+/// built.
 type PlanTables<'a> = (
     &'a mut [[f32; 3]],
     &'a mut [[f32; 3]],
@@ -249,17 +264,17 @@ type PlanTables<'a> = (
     &'a mut [u8],
 );
 
-/// The tables of a plan object.
+/// The tables of the plan block at `base` with `points` points, to build
+/// them (a finished plan is read through [`plan_view`] only).
 ///
 /// # Safety
-/// `obj` must be a PlanObject in plan memory laid out by [`PlanLayout`].
-unsafe fn plan_tables<'a>(obj: *const PlanObject) -> PlanTables<'a> {
-    // SAFETY: the caller guarantees `obj` heads a plan block.
-    let points = unsafe { (*obj).points };
+/// `base` must be a plan block laid out by [`PlanLayout`] for `points`,
+/// initialised, and not read or written through anything else while the
+/// slices live.
+unsafe fn plan_tables<'a>(base: *mut u8, points: usize) -> PlanTables<'a> {
     let l = PlanLayout::new(points);
-    let base = obj as *mut u8;
-    // SAFETY: the block is `l.total` bytes long, initialised by
-    // oramg_plan_begin, and the four ranges are disjoint and aligned.
+    // SAFETY: the block is `l.total` bytes long and initialised, the four
+    // ranges are disjoint and aligned, and nothing else uses them.
     unsafe {
         (
             std::slice::from_raw_parts_mut(base.add(l.direction) as *mut [f32; 3], points),
@@ -319,7 +334,8 @@ pub extern "C" fn oramg_status_str(s: oramg_status) -> *const std::ffi::c_char {
 /// See `oramg.h`.
 #[no_mangle]
 pub extern "C" fn oramg_needed_size() -> usize {
-    NEEDED.with(Cell::get)
+    // 0 while the thread is being torn down (its slot is gone).
+    NEEDED.try_with(Cell::get).unwrap_or(0)
 }
 
 /// # Safety
@@ -405,11 +421,9 @@ pub unsafe extern "C" fn oramg_plan_begin(
         // makes every table byte initialised before slices are formed.
         unsafe { std::ptr::write_bytes(base, 0, layout.total) };
         let obj = base as *mut PlanObject;
-        // SAFETY: the tables lie after the object inside the block.
-        let (direction, origin, keep, cells) = unsafe {
-            (*obj.cast::<PlanObject>()).points = points;
-            plan_tables(obj)
-        };
+        // SAFETY: the block is laid out for `points` and zeroed; the
+        // handle is not out yet, so nothing else uses it.
+        let (direction, origin, keep, cells) = unsafe { plan_tables(base, points) };
         let header = build_plan(
             &rig,
             PlanStorage {
@@ -539,8 +553,10 @@ pub unsafe extern "C" fn oramg_plan_finish(
             }
         };
         let seam_ptr = storage.seams.as_ptr();
-        // SAFETY: the plan tables live in the plan block.
-        let (direction, _, keep, cells) = unsafe { plan_tables(obj) };
+        // SAFETY: the plan tables live in the plan block, which is not
+        // shared while it is being finished (the header's rules); `o` covers
+        // only the object before them.
+        let (direction, _, keep, cells) = unsafe { plan_tables(obj.cast(), o.points) };
         let n = build_seams(&o.rig, &mut o.header, direction, keep, cells, storage)?;
         o.seams = seam_ptr;
         o.seams_len = n as usize;
@@ -557,8 +573,19 @@ unsafe fn plan_view(obj: &PlanObject) -> Result<PlanRef<'_>, Fail> {
     if !obj.finished {
         return Err(status(ORAMG_E_STATE));
     }
-    // SAFETY: the plan block and seam block are alive per the contract.
-    let (direction, origin, keep, cells) = unsafe { plan_tables(obj) };
+    let (points, l) = (obj.points, PlanLayout::new(obj.points));
+    let base = (obj as *const PlanObject).cast::<u8>();
+    // SAFETY: the plan block (`l.total` bytes, initialised by
+    // oramg_plan_begin) is alive per the contract; a finished plan is only
+    // read, so shared slices may overlap between threads.
+    let (direction, origin, keep, cells) = unsafe {
+        (
+            std::slice::from_raw_parts(base.add(l.direction).cast::<[f32; 3]>(), points),
+            std::slice::from_raw_parts(base.add(l.origin).cast::<[f32; 3]>(), points),
+            std::slice::from_raw_parts(base.add(l.keep), points),
+            std::slice::from_raw_parts(base.add(l.cells), points),
+        )
+    };
     // SAFETY: seams was set by oramg_plan_finish to `seams_len` entries.
     let seams = unsafe { std::slice::from_raw_parts(obj.seams, obj.seams_len) };
     Ok(PlanRef::new(
@@ -581,10 +608,7 @@ pub unsafe extern "C" fn oramg_mesh_limits(
 ) -> oramg_status {
     boundary(|| {
         // SAFETY: forwarded contract.
-        let obj = unsafe { plan_object(plan)? };
-        if !obj.finished {
-            return Err(status(ORAMG_E_STATE));
-        }
+        let obj = unsafe { finished_plan(plan)? };
         put(max_vertices, obj.header.points_kept())?;
         put(max_triangles, obj.header.max_triangles())
     })
@@ -635,10 +659,7 @@ pub unsafe extern "C" fn oramg_frame_bytes(
 ) -> oramg_status {
     boundary(|| {
         // SAFETY: forwarded contract.
-        let obj = unsafe { plan_object(plan)? };
-        if !obj.finished {
-            return Err(status(ORAMG_E_STATE));
-        }
+        let obj = unsafe { finished_plan(plan)? };
         put(bytes, FrameLayout::new(obj).total)
     })
 }
@@ -655,10 +676,7 @@ pub unsafe extern "C" fn oramg_frame_init(
     boundary(|| {
         non_null(frame)?;
         // SAFETY: forwarded contract.
-        let obj = unsafe { plan_object(plan)? };
-        if !obj.finished {
-            return Err(status(ORAMG_E_STATE));
-        }
+        let obj = unsafe { finished_plan(plan)? };
         let layout = FrameLayout::new(obj);
         let base = memory as *mut u8;
         block(base, bytes, layout.total)?;
