@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use oramg_core::rig::Rig;
-pub use oramg_core::rig::THESIS_CONFIGS;
+use oramg_core::rig::THESIS_CONFIGS;
 use oramg_core::sphere::synthetic_sphere_ranges;
 use oramg_cpu_ref::{Executor, OwnedPlan};
 use oramg_cuda::{CudaExecutor, DeviceTimes};
@@ -19,18 +19,6 @@ pub struct Verdict {
     pub pass: bool,
     /// What differed, if anything.
     pub detail: String,
-}
-
-fn bytes<T: Copy>(v: &[T]) -> Vec<u8> {
-    // Compare exact bit patterns: f32 through to_bits, u32 as is.
-    let size = std::mem::size_of_val(v);
-    let mut out = Vec::with_capacity(size);
-    for x in v {
-        let p = x as *const T as *const u8;
-        // SAFETY: reads the bytes of a live Copy value of plain numbers.
-        out.extend_from_slice(unsafe { std::slice::from_raw_parts(p, std::mem::size_of::<T>()) });
-    }
-    out
 }
 
 /// Runs one frame on both backends and compares: the GPU meshes it twice
@@ -69,19 +57,20 @@ pub fn verify_frame(case: &str, rig: &Rig, ranges: &[u32]) -> Verdict {
             Ok(g) => g,
             Err(e) => return fail(format!("{how}: {e}")),
         };
-        if bytes(cpu.vertices()) != bytes(&g.vertices) {
-            let first = cpu
-                .vertices()
-                .iter()
-                .zip(&g.vertices)
-                .position(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits));
+        // Exact bit patterns: f32 through to_bits (−0.0 ≠ +0.0), u32 as is.
+        let first = cpu
+            .vertices()
+            .iter()
+            .zip(&g.vertices)
+            .position(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits));
+        if first.is_some() || cpu.vertices().len() != g.vertices.len() {
             problems.push(format!(
                 "{how}: vertices differ ({} CPU, {} GPU, first at {first:?})",
                 cpu.vertices().len(),
                 g.vertices.len()
             ));
         }
-        if bytes(cpu.triangles_out()) != bytes(&g.triangles) {
+        if cpu.triangles_out() != &g.triangles[..] {
             problems.push(format!(
                 "{how}: triangles differ ({} CPU, {} GPU)",
                 cpu.triangles_out().len(),
@@ -93,17 +82,7 @@ pub fn verify_frame(case: &str, rig: &Rig, ranges: &[u32]) -> Verdict {
             Ok(_) => problems.push(format!("{how}: vertex maps differ")),
             Err(e) => problems.push(format!("{how}: {e}")),
         }
-        if (
-            c.points_missing,
-            c.points_out_of_range,
-            c.triangles_dropped_discontinuity,
-            c.triangles_coarse,
-        ) != (
-            g.points_missing,
-            g.points_out_of_range,
-            g.triangles_dropped_discontinuity,
-            g.triangles_coarse,
-        ) {
+        if g.frame_counts(plan.header()) != c {
             problems.push(format!("{how}: counts differ"));
         }
     }
@@ -142,7 +121,6 @@ pub fn stream_frame<'a>(
 }
 
 use crate::bench::median;
-pub use crate::bench::THESIS_RTX2070_MS;
 
 /// Every verification case: the nine configurations, seeded random rigs
 /// (with noisy, partly missing frames), gallery frames and, if `data` is

@@ -13,6 +13,7 @@ use cust::module::Module;
 use cust::stream::{Stream, StreamFlags};
 use cust::{launch, CudaFlags};
 
+use oramg_core::rig::MAX_RANGE_MM;
 use oramg_core::PlanRef;
 
 use crate::kernel_args::{
@@ -30,8 +31,6 @@ unsafe impl Zeroable for OramgTile {}
 
 static PTX: &str = include_str!(concat!(env!("OUT_DIR"), "/oramg.ptx"));
 
-/// Largest 20-bit range (the CPU reference rejects wider ones).
-const MAX_RANGE_MM: u32 = 0x000F_FFFF;
 /// Epochs are 30 bits wide in the tile status words.
 const EPOCH_LIMIT: u32 = 1 << 30;
 
@@ -171,10 +170,13 @@ impl GpuCounts {
             coarse_candidates: h.coarse_candidates(),
             triangles_coarse: self.triangles_coarse,
             seam_candidates: h.seam_candidates(),
-            triangles_seam: triangles - self.triangles_coarse,
-            triangles_dropped_missing_vertex: h.max_triangles()
-                - triangles
-                - self.triangles_dropped_discontinuity,
+            // Wrapping: counts from a faulty device must not panic here
+            // (they then differ from the CPU's, which is what gets reported).
+            triangles_seam: triangles.wrapping_sub(self.triangles_coarse),
+            triangles_dropped_missing_vertex: h
+                .max_triangles()
+                .wrapping_sub(triangles)
+                .wrapping_sub(self.triangles_dropped_discontinuity),
             triangles_dropped_discontinuity: self.triangles_dropped_discontinuity,
         }
     }
@@ -394,7 +396,6 @@ impl CudaExecutor {
         vertex_of_point
             .set_32(crate::kernel_args::ORAMG_NO_VERTEX)
             .at("clearing the vertex map")?;
-        let seams: Vec<[u32; 3]> = plan.seam_triangles.to_vec();
         let executor = CudaExecutor {
             shape,
             points_per_donut: ppd,
@@ -404,7 +405,7 @@ impl CudaExecutor {
             origin: a.upload(&origin, "uploading origins")?,
             cells: a.upload(plan.cell_triangles, "uploading cells")?,
             unshift: a.upload(&unshift, "uploading column shifts")?,
-            seams: a.upload(&seams, "uploading seams")?,
+            seams: a.upload(plan.seam_triangles, "uploading seams")?,
             point_tile_table: a.upload(&point_tiles.tiles, "uploading tiles")?,
             slot_tile_table: a.upload(&slot_tiles.tiles, "uploading tiles")?,
             point_status: a.zeroed(point_tiles.tiles.len(), "allocating tile status")?,
