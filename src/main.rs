@@ -646,20 +646,17 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
     Ok(())
 }
 
-fn backend_arg(args: &mut Args) -> CliResult<(String, Vec<String>)> {
-    let mut backend = String::from("cuda");
+/// `--backend` (default `cuda`) and the other arguments, for verify and
+/// bench.
+fn backend_arg(args: &mut Args) -> CliResult<(Backend, Vec<String>)> {
+    let mut backend = Backend::Cuda;
     let mut rest = Vec::new();
     while let Some(a) = args.next() {
         if a == "--backend" {
-            backend = args.value("--backend")?;
+            backend = parse_backend(args)?;
         } else {
             rest.push(a);
         }
-    }
-    if !matches!(backend.as_str(), "cuda" | "cpu" | "auto") {
-        return usage(format!(
-            "--backend must be cuda, cpu or auto, not '{backend}'"
-        ));
     }
     Ok((backend, rest))
 }
@@ -675,7 +672,7 @@ fn cmd_verify(args: &mut Args) -> CliResult<()> {
 #[cfg(feature = "cuda")]
 fn cmd_verify(args: &mut Args) -> CliResult<()> {
     let (backend, rest) = backend_arg(args)?;
-    if backend == "cpu" {
+    if backend == Backend::Cpu {
         return usage("verify compares the GPU with the CPU: use --backend cuda");
     }
     let mut rest = Args::new(rest.into_iter());
@@ -719,17 +716,19 @@ fn cmd_bench(args: &mut Args) -> CliResult<()> {
             other => return usage(format!("bench: unknown argument '{other}'")),
         }
     }
-    match backend.as_str() {
-        "cpu" => cpu_bench(runs.unwrap_or(20), json),
-        "cuda" => gpu_bench(runs.unwrap_or(100), json),
-        _ if oramg_cuda::built_with_cuda() => match gpu_bench(runs.unwrap_or(100), json) {
-            Err(CliError::Failed(why)) => {
-                eprintln!("bench: no usable GPU ({why}); running on the CPU");
-                cpu_bench(runs.unwrap_or(20), json)
+    match backend {
+        Backend::Cpu => cpu_bench(runs.unwrap_or(20), json),
+        Backend::Cuda => gpu_bench(runs.unwrap_or(100), json),
+        Backend::Auto if oramg_cuda::built_with_cuda() => {
+            match gpu_bench(runs.unwrap_or(100), json) {
+                Err(CliError::Failed(why)) => {
+                    eprintln!("bench: no usable GPU ({why}); running on the CPU");
+                    cpu_bench(runs.unwrap_or(20), json)
+                }
+                other => other,
             }
-            other => other,
-        },
-        _ => {
+        }
+        Backend::Auto => {
             eprintln!("bench: this oramg has no CUDA backend; running on the CPU");
             cpu_bench(runs.unwrap_or(20), json)
         }
@@ -807,7 +806,7 @@ fn gpu_bench(runs: usize, json: bool) -> CliResult<()> {
                 .num("last_donut_ms", r.last_donut_ms)
                 .num("end_to_end_ms", r.end_to_end_ms)
                 .num("cpu_ms", r.cpu_ms)
-                .num("thesis_rtx2070_ms", oramg::gpu::THESIS_RTX2070_MS[i])
+                .num("thesis_rtx2070_ms", oramg::bench::THESIS_RTX2070_MS[i])
                 .int("device_bytes", r.device_bytes as i64)
                 .num("upload_bandwidth_fraction", r.upload_fraction)
                 .num("resident_bandwidth_fraction", r.resident_fraction);
@@ -835,7 +834,7 @@ fn gpu_bench(runs: usize, json: bool) -> CliResult<()> {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (i, r) in rows.iter().enumerate() {
         let d = r.device;
-        let thesis = oramg::gpu::THESIS_RTX2070_MS[i];
+        let thesis = oramg::bench::THESIS_RTX2070_MS[i];
         println!(
             "| {}×{}×6 | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.0}× | {:.0} % | {:.0} % | {:.1} |",
             r.beams,
