@@ -353,13 +353,31 @@ impl SeamSizes {
         }
     }
 
+    /// Bytes of each scratch buffer, in [`SeamStorage`] field order (the
+    /// seams excluded).
+    pub fn scratch_parts(&self) -> [usize; 9] {
+        use core::mem::size_of;
+        [
+            size_of::<u32>() * self.gap_points,
+            size_of::<u32>() * self.gap_points,
+            size_of::<u32>() * self.gap_points,
+            size_of::<u64>() * self.gap_points,
+            size_of::<[u32; 2]>() * self.boundary_edges,
+            size_of::<[i32; 2]>() * self.chart_points,
+            size_of::<CdtTriangle>() * self.cdt_triangles,
+            size_of::<u32>() * self.chart_points,
+            size_of::<u32>() * self.stack,
+        ]
+    }
+
     /// Bytes of all scratch buffers together (the seams excluded).
     pub fn scratch_bytes(&self) -> usize {
-        self.gap_points * 20
-            + self.boundary_edges * 8
-            + self.chart_points * (8 + 4)
-            + self.cdt_triangles * core::mem::size_of::<CdtTriangle>()
-            + self.stack * 4
+        self.scratch_parts().iter().sum()
+    }
+
+    /// Bytes of the seam triangle buffer.
+    pub fn seam_bytes(&self) -> usize {
+        core::mem::size_of::<[PointId; 3]>() * self.seam_triangles
     }
 }
 

@@ -450,20 +450,19 @@ pub unsafe extern "C" fn oramg_plan_begin(
     })
 }
 
-/// Bytes of each fine-mesh scratch buffer, in `SeamStorage` order.
-fn scratch_parts(s: &SeamSizes) -> [usize; 9] {
-    [
-        4 * s.gap_points,
-        4 * s.gap_points,
-        4 * s.gap_points,
-        8 * s.gap_points,
-        8 * s.boundary_edges,
-        8 * s.chart_points,
-        // Room to align the triangles beyond ORAMG_ALIGN.
-        size_of::<CdtTriangle>() * s.cdt_triangles + align_of::<CdtTriangle>(),
-        4 * s.chart_points,
-        4 * s.stack,
-    ]
+/// Where each fine-mesh scratch buffer starts (in `SeamStorage` order, each
+/// at a multiple of ORAMG_ALIGN) and the bytes of the whole block.
+fn scratch_layout(s: &SeamSizes) -> ([usize; 9], usize) {
+    let mut parts = s.scratch_parts();
+    // Room to align the triangles beyond ORAMG_ALIGN.
+    parts[6] += align_of::<CdtTriangle>();
+    let mut at = [0usize; 9];
+    let mut total = 0;
+    for (k, &b) in parts.iter().enumerate() {
+        at[k] = total;
+        total += round_up(b);
+    }
+    (at, total)
 }
 
 /// # Safety
@@ -478,11 +477,8 @@ pub unsafe extern "C" fn oramg_plan_fine_bytes(
         // SAFETY: forwarded contract.
         let obj = unsafe { plan_object(plan)? };
         let s = SeamSizes::for_header(&obj.header);
-        put(
-            scratch_bytes,
-            scratch_parts(&s).iter().map(|&b| round_up(b)).sum(),
-        )?;
-        put(seam_bytes, round_up(12 * s.seam_triangles))
+        put(scratch_bytes, scratch_layout(&s).1)?;
+        put(seam_bytes, round_up(s.seam_bytes()))
     })
 }
 
@@ -507,23 +503,12 @@ pub unsafe extern "C" fn oramg_plan_finish(
             return Err(status(ORAMG_E_STATE));
         }
         let sizes = SeamSizes::for_header(&o.header);
-        let parts = scratch_parts(&sizes);
-        let scratch_total: usize = parts.iter().map(|&b| round_up(b)).sum();
+        let (mut at, scratch_total) = scratch_layout(&sizes);
         block(scratch as *mut u8, scratch_bytes, scratch_total)?;
-        block(
-            seams as *mut u8,
-            seam_bytes,
-            round_up(12 * sizes.seam_triangles),
-        )?;
+        block(seams as *mut u8, seam_bytes, round_up(sizes.seam_bytes()))?;
         let base = scratch as *mut u8;
         // SAFETY: zero the scratch so every slice below is initialised.
         unsafe { std::ptr::write_bytes(base, 0, scratch_total) };
-        let mut at = [0usize; 9];
-        let mut off = 0;
-        for (k, &b) in parts.iter().enumerate() {
-            at[k] = off;
-            off += round_up(b);
-        }
         // The triangles need more alignment than ORAMG_ALIGN: their part has
         // room to start at the next multiple of it.
         at[6] += (base as usize + at[6]).wrapping_neg() % align_of::<CdtTriangle>();
@@ -547,7 +532,7 @@ pub unsafe extern "C" fn oramg_plan_finish(
                 ),
                 stack: std::slice::from_raw_parts_mut(base.add(at[8]).cast(), sizes.stack),
                 seams: {
-                    std::ptr::write_bytes(seams as *mut u8, 0, 12 * sizes.seam_triangles);
+                    std::ptr::write_bytes(seams as *mut u8, 0, sizes.seam_bytes());
                     std::slice::from_raw_parts_mut(seams.cast(), sizes.seam_triangles)
                 },
             }
