@@ -33,8 +33,6 @@ typedef struct OramgFrameShape {
     uint32_t has_origins;
     /** Seam candidates in the plan. */
     uint32_t seams;
-    /** Candidate slots: 2 * points (two per cell) + seams. */
-    uint32_t candidates;
 } OramgFrameShape;
 
 /**

@@ -42,12 +42,10 @@ pub struct OramgFrameShape {
     pub has_origins: u32,
     #[doc = " Seam candidates in the plan."]
     pub seams: u32,
-    #[doc = " Candidate slots: 2 * points (two per cell) + seams."]
-    pub candidates: u32,
 }
 #[allow(clippy::unnecessary_operation, clippy::identity_op)]
 const _: () = {
-    ["Size of OramgFrameShape"][::std::mem::size_of::<OramgFrameShape>() - 48usize];
+    ["Size of OramgFrameShape"][::std::mem::size_of::<OramgFrameShape>() - 44usize];
     ["Alignment of OramgFrameShape"][::std::mem::align_of::<OramgFrameShape>() - 4usize];
     ["Offset of field: OramgFrameShape::beam_bits"]
         [::std::mem::offset_of!(OramgFrameShape, beam_bits) - 0usize];
@@ -71,8 +69,6 @@ const _: () = {
         [::std::mem::offset_of!(OramgFrameShape, has_origins) - 36usize];
     ["Offset of field: OramgFrameShape::seams"]
         [::std::mem::offset_of!(OramgFrameShape, seams) - 40usize];
-    ["Offset of field: OramgFrameShape::candidates"]
-        [::std::mem::offset_of!(OramgFrameShape, candidates) - 44usize];
 };
 #[doc = " One tile of a single-pass scan: the items [begin, end) one block\n compacts. Tiles never straddle a segment (a donut's kept points or\n coarse slots, or the seam slots), so a segment can be launched alone."]
 #[repr(C)]

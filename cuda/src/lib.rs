@@ -46,6 +46,5 @@ pub fn frame_shape(plan: &oramg_core::PlanRef<'_>) -> OramgFrameShape {
         flip_winding: u32::from(h.flip_winding()),
         has_origins: u32::from(plan.origin.iter().flatten().any(|x| x.to_bits() != 0)),
         seams: h.seam_candidates(),
-        candidates: 2 * s.points() + h.seam_candidates(),
     }
 }
