@@ -191,6 +191,14 @@ int main(int argc, char **argv) {
     bad = rig;
     bad.min_range_mm = 0;
     expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "zero minimum range");
+    bad = rig;
+    bad.pixels_per_column = 48;
+    expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "48 pixels per column");
+    bad = rig;
+    bad.pixels_per_column = 64;
+    bad.channel_offset = 3;
+    bad.channel_stride = 5; /* beam 15 would be channel 78 */
+    expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "channel map past the packet");
     expect(oramg_frame_push_packet(frame, 0, packet, 100), ORAMG_E_BAD_PACKET, "truncated packet");
     expect(oramg_frame_push_packet(frame, 99, packet, sizeof packet), ORAMG_E_BAD_ARGUMENT,
            "donut out of range");
