@@ -18,10 +18,21 @@
  *      starts the next frame. No call allocates, so frames run in a loop
  *      without touching the heap.
  *
- * Errors: every function returns an oramg_status; ORAMG_OK is 0, errors are
- * numbered from 1001 so they never collide with errno values. After
- * ORAMG_E_BUFFER_TOO_SMALL, oramg_needed_size() tells the size required.
- * No panic crosses this boundary (ORAMG_E_PANIC reports one; please file it).
+ * Errors: every function that can fail returns an oramg_status (a
+ * uint32_t); ORAMG_OK is 0, errors are numbered from 1001 so they never
+ * collide with errno values. Each function's comment lists the statuses it
+ * can return and what its out-parameters hold after a failure.
+ * oramg_error_message() turns a status into text that says exactly what
+ * was wrong (which call, which field of the rig and which index, which
+ * buffer and the size it needs); after ORAMG_E_BUFFER_TOO_SMALL,
+ * oramg_needed_size() also tells the size required. Both are per thread and
+ * allocate nothing. No panic crosses this boundary (ORAMG_E_PANIC reports
+ * one; please file it).
+ *
+ * Pointers: inputs and out-parameters need only the alignment C gives their
+ * type; memory blocks need ORAMG_ALIGN, output arrays alignof(float) /
+ * alignof(uint32_t) (checked: ORAMG_E_MISALIGNED). Out-parameters are
+ * written only on success unless a function says otherwise.
  *
  * GPU: with the CUDA backend built in (cargo feature `cuda`), a finished
  * plan can also be executed on the GPU: oramg_gpu_create() uploads it once;
@@ -34,7 +45,8 @@
  *
  * Threads: a plan is read-only once finished and may be shared by any
  * number of threads, each with its own frame. A frame must be used by one
- * thread at a time. oramg_needed_size() is per thread.
+ * thread at a time. oramg_needed_size() and oramg_error_message() are per
+ * thread.
  */
 #ifndef ORAMG_H
 #define ORAMG_H
@@ -51,49 +63,126 @@ extern "C" {
 #define ORAMG_VERSION_MINOR 1
 #define ORAMG_VERSION_PATCH 0
 
-/** Alignment, in bytes, of every memory block passed to the library. */
+/** Alignment, in bytes, of every memory block passed to the library (plan,
+ *  seam, scratch and frame memory). Output arrays need less: see
+ *  oramg_frame_mesh(). */
 #define ORAMG_ALIGN 16
 
-/** Status codes. */
-typedef enum oramg_status {
-    /** Success. */
-    ORAMG_OK = 0,
-    /** A required pointer argument is NULL. */
-    ORAMG_E_NULL = 1001,
-    /** A buffer is too small; oramg_needed_size() tells the size needed. */
-    ORAMG_E_BUFFER_TOO_SMALL = 1002,
-    /** The rig description is invalid (counts, angles, limits). */
-    ORAMG_E_INVALID_RIG = 1003,
-    /** A memory block is not aligned to ORAMG_ALIGN. */
-    ORAMG_E_MISALIGNED = 1004,
-    /** A lidar packet has the wrong length for the plan's format. */
-    ORAMG_E_BAD_PACKET = 1005,
-    /** A range exceeds the sensor's 20-bit millimetre field. */
-    ORAMG_E_BAD_RANGE = 1006,
-    /** An argument is out of range (e.g. a donut index). */
-    ORAMG_E_BAD_ARGUMENT = 1007,
-    /** The object is not in the state this call needs (e.g. an unfinished
-     *  plan, or memory that does not hold an oramg object). */
-    ORAMG_E_STATE = 1008,
-    /** The fine mesh (seam stitching) could not be built for this rig. */
-    ORAMG_E_FINE_MESH = 1009,
-    /** This liboramg was built without the CUDA backend. */
-    ORAMG_E_GPU_UNAVAILABLE = 1010,
-    /** A CUDA call failed (no driver, no GPU, out of device memory…);
-     *  oramg_gpu_last_error() tells which and why. */
-    ORAMG_E_GPU = 1011,
-    /** The library panicked; nothing was changed. A bug: please report it. */
-    ORAMG_E_PANIC = 1099
-} oramg_status;
+/* --- Grid limits (the same numbers the library checks; a rig outside them
+ *     is ORAMG_E_INVALID_RIG). --- */
+/** Fewest beams per column (beams must also be a power of two). */
+#define ORAMG_MIN_BEAMS 8u
+/** Most beams per column. */
+#define ORAMG_MAX_BEAMS 128u
+/** Fewest columns per donut (columns must also be a power of two). */
+#define ORAMG_MIN_COLUMNS 256u
+/** Most columns per donut. */
+#define ORAMG_MAX_COLUMNS 8192u
+/** Fewest donuts (motor positions) per frame. */
+#define ORAMG_MIN_DONUTS 1u
+/** Most donuts (motor positions) per frame. */
+#define ORAMG_MAX_DONUTS 64u
+/** Largest range, mm: the sensor's range field has 20 bits. */
+#define ORAMG_MAX_RANGE_MM 1048575u
+/** Column blocks in every lidar packet, in both profiles. */
+#define ORAMG_COLUMNS_PER_PACKET 16u
 
-/** Description of a rig: one LiDAR on a motor. All angles in degrees. */
+/* --- Lidar packet profiles (oramg_rig.packet_profile). --- */
+/** Ouster's legacy packets: 16 columns of a 16-byte header, 12-byte pixels
+ *  and a 4-byte status; 16 * (16 + 12 * pixels + 4) bytes. The default
+ *  (0). */
+#define ORAMG_PROFILE_LEGACY 0u
+/** Ouster's RNG19_RFL8_SIG16_NIR16 (firmware 2.x and later): a 32-byte
+ *  packet header (frame_id at byte 2) and a 32-byte footer around 16
+ *  columns of a 12-byte header (status bit 0 = valid) and 12-byte pixels
+ *  (19-bit range); 64 + 16 * (12 + 12 * pixels) bytes. */
+#define ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 1u
+
+/**
+ * Status of every call that can fail: ORAMG_OK (0) or one of the error
+ * codes below, numbered from 1001 so they never collide with errno values.
+ * A fixed 32-bit type, not an enum (whose size the compiler picks), so the
+ * ABI does not depend on compiler flags.
+ */
+typedef uint32_t oramg_status;
+
+/** Success. */
+#define ORAMG_OK 0u
+/** A required pointer argument is NULL. */
+#define ORAMG_E_NULL 1001u
+/** A buffer is too small; oramg_needed_size() tells the size needed (bytes
+ *  for memory blocks, vertices or triangles for mesh arrays), and
+ *  oramg_error_message() names the buffer. */
+#define ORAMG_E_BUFFER_TOO_SMALL 1002u
+/** The rig description is invalid (counts, angles, limits, packet format);
+ *  oramg_error_message() names the field and the index, see oramg_rig. */
+#define ORAMG_E_INVALID_RIG 1003u
+/** A memory block, handle or output array is not aligned as required. */
+#define ORAMG_E_MISALIGNED 1004u
+/** A lidar packet has the wrong length for the plan's packet format. */
+#define ORAMG_E_BAD_PACKET 1005u
+/** A range exceeds ORAMG_MAX_RANGE_MM (the sensor's 20-bit field). */
+#define ORAMG_E_BAD_RANGE 1006u
+/** An argument is out of range (e.g. a donut index or a count). */
+#define ORAMG_E_BAD_ARGUMENT 1007u
+/** The object is not in the state this call needs (e.g. an unfinished
+ *  plan, memory that does not hold an oramg object, or a packet of another
+ *  frame while one is being assembled). */
+#define ORAMG_E_STATE 1008u
+/** The fine mesh (seam stitching) could not be built for this rig. */
+#define ORAMG_E_FINE_MESH 1009u
+/** This liboramg was built without the CUDA backend. */
+#define ORAMG_E_GPU_UNAVAILABLE 1010u
+/** A CUDA call failed (no driver, no GPU, out of device memory...);
+ *  oramg_error_message() (or oramg_gpu_last_error()) tells which and why. */
+#define ORAMG_E_GPU 1011u
+/** A field marked "reserved, set to 0" is not 0 (e.g. a caller built for
+ *  a newer header); oramg_error_message() names it. */
+#define ORAMG_E_RESERVED 1012u
+/** The library panicked (a bug: please report it, with the message from
+ *  oramg_error_message()). The objects the call was given are then in an
+ *  unspecified state; nothing else was changed. */
+#define ORAMG_E_PANIC 1099u
+
+/** Bytes of a buffer that always holds the whole text of
+ *  oramg_error_message(), terminating NUL included. */
+#define ORAMG_MESSAGE_BYTES 256u
+
+/**
+ * Description of a rig: one LiDAR on a motor. All angles in degrees.
+ *
+ * The library copies what it needs: the tables may be changed or freed as
+ * soon as oramg_plan_bytes() or oramg_plan_begin() returns (no plan keeps a
+ * pointer to them). The struct and its tables need no particular
+ * alignment beyond what C gives them.
+ *
+ * A rig that fails a check gives ORAMG_E_INVALID_RIG (ORAMG_E_RESERVED for
+ * a reserved field, ORAMG_E_NULL for a required table that is NULL), and
+ * oramg_error_message() names the first bad field, with the index of the
+ * entry in its table, the value and the rule, for example
+ * "rig.elevation_deg[5]: -91 is not strictly inside (-90, 90)". The checks,
+ * in order: reserved[i] == 0; packet_profile is a known profile;
+ * beams, columns, donuts within the grid limits and powers of two where
+ * stated; every elevation_deg[i], azimuth_offset_deg[i], motor_deg[i]
+ * finite; elevation_deg[i] strictly inside (-90, 90) and strictly
+ * monotonic (the message names the first entry that breaks the order);
+ * azimuth_offset_deg[i] in [-180, 180]; |column_shift[i]| < columns;
+ * beam_origin_offset_mm in [0, 1000); 1 <= min_range_mm <= max_range_mm <=
+ * ORAMG_MAX_RANGE_MM; max_range_ratio_permille 0 or >= 1000;
+ * max_seam_edge_deg in (0, 180]; pixels_per_column 16, 32, 64 or 128;
+ * channel_offset + channel_stride * (beams - 1) < pixels_per_column.
+ */
 typedef struct oramg_rig {
-    /** Beams per column: a power of two in 8..128. */
+    /** Beams per column: a power of two in ORAMG_MIN_BEAMS..ORAMG_MAX_BEAMS. */
     uint32_t beams;
-    /** Columns per donut: a power of two in 256..8192. */
+    /** Columns per donut: a power of two in
+     *  ORAMG_MIN_COLUMNS..ORAMG_MAX_COLUMNS. */
     uint32_t columns;
-    /** Donuts (motor positions): 1..64. */
+    /** Donuts (motor positions): ORAMG_MIN_DONUTS..ORAMG_MAX_DONUTS. */
     uint32_t donuts;
+    /** Format of the packets oramg_frame_push_packet() takes:
+     *  ORAMG_PROFILE_LEGACY (0) or ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16. */
+    uint32_t packet_profile;
     /** Pixels per column in the lidar packets (16, 32, 64 or 128); 0 means
      *  `beams`. */
     uint32_t pixels_per_column;
@@ -104,14 +193,14 @@ typedef struct oramg_rig {
     uint32_t channel_stride;
     /** Smallest valid range, mm (at least 1). */
     uint32_t min_range_mm;
-    /** Largest valid range, mm (at most 1048575). */
+    /** Largest valid range, mm (at most ORAMG_MAX_RANGE_MM). */
     uint32_t max_range_mm;
     /** Depth-discontinuity test: drop a triangle whose largest range exceeds
      *  its smallest by more than this factor, in thousandths (1500 = 1.5);
      *  0 turns the test off. */
     uint32_t max_range_ratio_permille;
-    /** Reserved, set to 0. */
-    uint32_t reserved;
+    /** Reserved, set to 0 (checked: ORAMG_E_RESERVED). */
+    uint32_t reserved[2];
     /** Lidar origin to beam origin, mm (12.163 on gen1 OS1 units). */
     double beam_origin_offset_mm;
     /** Seam triangles with a longer edge (degrees) are left out. */
@@ -127,7 +216,16 @@ typedef struct oramg_rig {
     const double *motor_deg;
 } oramg_rig;
 
-/** What one frame gave. */
+/**
+ * What one frame gave. The packet counters cover every
+ * oramg_frame_push_packet() call with valid arguments since the frame was
+ * initialised or reset, so nothing is lost silently: every such packet is
+ * taken, rejected or refused as another frame's
+ * (packets_taken + packets_rejected + packets_other_frame), and every
+ * column of a taken packet is placed or dropped
+ * (columns_placed + columns_dropped == ORAMG_COLUMNS_PER_PACKET *
+ * packets_taken).
+ */
 typedef struct oramg_counts {
     /** Points in the frame (donuts × columns × beams). */
     uint32_t points_total;
@@ -147,13 +245,22 @@ typedef struct oramg_counts {
     uint32_t triangles_dropped_missing_vertex;
     /** Candidate triangles dropped by the depth-discontinuity test. */
     uint32_t triangles_dropped_discontinuity;
-    /** Packets rejected since the last reset (wrong length). */
+    /** Packets rejected for their length (ORAMG_E_BAD_PACKET). */
     uint32_t packets_rejected;
-    /** Columns placed since the last reset. */
+    /** Columns placed into the frame. */
     uint32_t columns_placed;
-    /** Columns dropped since the last reset (bad status or measurement id,
-     *  duplicates, other frame). */
+    /** Columns of taken packets that were not placed: status not valid,
+     *  measurement_id not below `columns`, a column already received, or a
+     *  frame_id other than the one being assembled (legacy columns each
+     *  carry their own). */
     uint32_t columns_dropped;
+    /** Packets taken (their columns placed or dropped). */
+    uint32_t packets_taken;
+    /** Packets refused with ORAMG_E_STATE because they belong to another
+     *  frame than the one their donut is assembling: not taken, their
+     *  columns are in no other counter. Mesh or reset, then push them
+     *  again. */
+    uint32_t packets_other_frame;
 } oramg_counts;
 
 /** A compiled plan (lives in caller memory). */
@@ -161,74 +268,213 @@ typedef struct oramg_plan oramg_plan;
 /** A frame being assembled and meshed (lives in caller memory). */
 typedef struct oramg_frame oramg_frame;
 
+/*
+ * In the lists below, "NULL" is ORAMG_E_NULL for a required pointer that is
+ * NULL, "handle" is ORAMG_E_MISALIGNED for a plan, frame or GPU handle that
+ * is not aligned as its object and ORAMG_E_STATE for one that does not
+ * point to such an object, and ORAMG_E_PANIC may come from any call.
+ */
+
 /** The library version: (major << 16) | (minor << 8) | patch. */
 uint32_t oramg_version(void);
 
-/** A static, human-readable description of a status code. */
+/** A static, human-readable description of a status code (generic: for
+ *  the details of the last failure, oramg_error_message()). Never NULL. */
 const char *oramg_status_str(oramg_status status);
 
+/**
+ * Writes the text of `status` into `buf` (`len` bytes), NUL-terminated.
+ *
+ * If `status` is what the last call on this thread that returns an
+ * oramg_status returned (this function aside), the text tells what went
+ * wrong in that call: it starts with the function's name, then names the
+ * argument or rig field (and the table index), the value and the rule it
+ * broke, or the buffer and the size it needs, e.g.
+ * "oramg_plan_begin: rig.elevation_deg[5]: -91 is not strictly inside
+ * (-90, 90)". Otherwise (a success since, another status, an unknown code)
+ * it is the generic text of oramg_status_str(). The text is at most
+ * ORAMG_MESSAGE_BYTES - 1 bytes, UTF-8. Allocates nothing; changes neither
+ * the thread's last failure nor oramg_needed_size().
+ *
+ * `written` (may be NULL) receives the length of the whole text, NUL not
+ * included (as snprintf returns), on ORAMG_OK and ORAMG_E_BUFFER_TOO_SMALL.
+ *
+ * Returns ORAMG_OK when the whole text fit; ORAMG_E_BUFFER_TOO_SMALL when
+ * `len` <= the text's length (then `buf`, if `len` > 0, holds as much of
+ * the text as fits, cut at a UTF-8 character boundary and NUL-terminated;
+ * `buf` may be NULL with `len` 0 to ask for the length only); ORAMG_E_NULL
+ * when `buf` is NULL and `len` > 0 (nothing written, `*written` untouched).
+ */
+oramg_status oramg_error_message(oramg_status status, char *buf, size_t len, size_t *written);
+
 /** What the last ORAMG_E_BUFFER_TOO_SMALL on this thread asked for: bytes
- *  for memory blocks, vertices or triangles for oramg_frame_mesh capacities. */
+ *  for memory blocks, vertices or triangles for mesh capacities (not
+ *  changed by oramg_error_message(), which reports its own size through
+ *  `written`). 0 if none yet. */
 size_t oramg_needed_size(void);
 
 /**
  * Fills `rig` with the thesis rig: `beams` beams (the thesis's 16
  * elevations, or 15.38°..−16.06° evenly for other counts), `columns`
- * columns, `donuts` donuts `step_deg` apart, no offsets, ranges 1 mm..max.
+ * columns, `donuts` donuts `step_deg` apart, no offsets, ranges 1 mm..max,
+ * the legacy packet profile, reserved fields 0.
  * `elevation_storage` (beams values) and `motor_storage` (donuts values)
  * receive the tables `rig` then points to.
+ *
+ * Returns ORAMG_OK; NULL (any pointer); ORAMG_E_INVALID_RIG (beams,
+ * columns or donuts outside the grid limits or not powers of two, or a
+ * step_deg that gives a non-finite motor angle; the message names it).
+ * On failure `*rig` and both storages are untouched.
  */
 oramg_status oramg_thesis_rig(uint32_t beams, uint32_t columns, uint32_t donuts,
                               double step_deg, double *elevation_storage,
                               double *motor_storage, oramg_rig *rig);
 
-/** Bytes of plan memory `rig` needs. */
+/**
+ * Validates `rig` and gives the bytes of plan memory it needs.
+ *
+ * Returns ORAMG_OK; NULL (`rig`, `bytes`, `rig->elevation_deg`,
+ * `rig->motor_deg`); ORAMG_E_RESERVED; ORAMG_E_INVALID_RIG (see oramg_rig).
+ * On failure `*bytes` is untouched.
+ */
 oramg_status oramg_plan_bytes(const oramg_rig *rig, size_t *bytes);
 
-/** Validates `rig` and builds the first stage of its plan (directions,
- *  overlap removal, coarse mesh) into `memory`. */
+/**
+ * Validates `rig` and builds the first stage of its plan (directions,
+ * overlap removal, coarse mesh) into `memory` (ORAMG_ALIGN-aligned, at
+ * least oramg_plan_bytes() bytes; it holds the plan and must stay valid and
+ * unmoved while the plan is used). The rig's tables are copied: they may be
+ * freed as soon as this returns.
+ *
+ * Returns ORAMG_OK; NULL (`rig`, its required tables, `memory`, `plan`);
+ * ORAMG_E_RESERVED; ORAMG_E_INVALID_RIG; ORAMG_E_MISALIGNED (`memory`);
+ * ORAMG_E_BUFFER_TOO_SMALL (`bytes`; oramg_needed_size() gives the bytes).
+ * On failure `*plan` is untouched, and so is `memory`: it is written only
+ * after every check has passed.
+ */
 oramg_status oramg_plan_begin(const oramg_rig *rig, void *memory, size_t bytes,
                               oramg_plan **plan);
 
-/** Bytes the fine mesh needs: `scratch_bytes` only during oramg_plan_finish,
- *  `seam_bytes` for as long as the plan is used. */
+/**
+ * Bytes the fine mesh needs: `scratch_bytes` only during
+ * oramg_plan_finish(), `seam_bytes` for as long as the plan is used.
+ *
+ * Returns ORAMG_OK; NULL (any pointer); handle. On failure both outputs
+ * are untouched.
+ */
 oramg_status oramg_plan_fine_bytes(const oramg_plan *plan, size_t *scratch_bytes,
                                    size_t *seam_bytes);
 
-/** Builds the fine mesh (seam stitching) and completes the plan. */
+/**
+ * Builds the fine mesh (seam stitching) and completes the plan. `scratch`
+ * may be reused once this returns; `seams` holds part of the plan and must
+ * stay valid and unmoved while the plan is used. Both ORAMG_ALIGN-aligned.
+ *
+ * Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is
+ * finished already, or an earlier finish failed); ORAMG_E_MISALIGNED
+ * (`scratch` or `seams`); ORAMG_E_BUFFER_TOO_SMALL (`scratch_bytes` or
+ * `seam_bytes`, the message says which; oramg_needed_size() gives the
+ * bytes); ORAMG_E_FINE_MESH (the seams of this rig cannot be stitched; the
+ * message says why).
+ * After ORAMG_E_NULL, handle errors, ORAMG_E_STATE, ORAMG_E_MISALIGNED and
+ * ORAMG_E_BUFFER_TOO_SMALL nothing was written and the call may be
+ * repeated; after ORAMG_E_FINE_MESH the contents of `scratch` and `seams`
+ * are unspecified and the plan can never be finished (every later call
+ * that needs a finished plan returns ORAMG_E_STATE): begin a new one.
+ */
 oramg_status oramg_plan_finish(oramg_plan *plan, void *scratch, size_t scratch_bytes,
                                void *seams, size_t seam_bytes);
 
-/** The most vertices and triangles a frame of this plan can give. */
+/**
+ * The most vertices and triangles a frame of this plan can give: the
+ * capacities oramg_frame_mesh() needs.
+ *
+ * Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is
+ * not finished). On failure both outputs are untouched.
+ */
 oramg_status oramg_mesh_limits(const oramg_plan *plan, uint32_t *max_vertices,
                                uint32_t *max_triangles);
 
-/** Bytes of frame memory for a finished plan. */
+/**
+ * Bytes of frame memory for a finished plan.
+ *
+ * Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is
+ * not finished). On failure `*bytes` is untouched.
+ */
 oramg_status oramg_frame_bytes(const oramg_plan *plan, size_t *bytes);
 
-/** Builds an empty frame of a finished plan into `memory`. The plan must
- *  outlive the frame. */
+/**
+ * Builds an empty frame of a finished plan into `memory`
+ * (ORAMG_ALIGN-aligned, at least oramg_frame_bytes() bytes). The plan must
+ * outlive the frame.
+ *
+ * Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is
+ * not finished); ORAMG_E_MISALIGNED (`memory`); ORAMG_E_BUFFER_TOO_SMALL
+ * (`bytes`; oramg_needed_size() gives the bytes). On failure `*frame` and
+ * `memory` are untouched.
+ */
 oramg_status oramg_frame_init(const oramg_plan *plan, void *memory, size_t bytes,
                               oramg_frame **frame);
 
-/** Feeds one legacy lidar packet of donut `donut`. Columns are placed by
- *  measurement_id; invalid columns are dropped and counted. */
+/**
+ * Feeds one lidar packet of donut `donut`, in the rig's packet_profile
+ * (`bytes` must be that profile's packet length for pixels_per_column).
+ * Columns are placed by measurement_id; the frame of a donut is the
+ * frame_id of its first taken packet; invalid columns are dropped and
+ * counted (see oramg_counts). `packet` needs no alignment.
+ *
+ * Returns ORAMG_OK (taken: counted in packets_taken); NULL (`frame`,
+ * `packet`); handle; ORAMG_E_BAD_ARGUMENT (`donut` >= donuts; not counted);
+ * ORAMG_E_BAD_PACKET (wrong length: counted in packets_rejected);
+ * ORAMG_E_STATE (the packet belongs to another frame than the one this
+ * donut is assembling: not taken, counted in packets_other_frame; mesh or
+ * reset the frame, then push it again). On failure the frame's data is
+ * unchanged; only the counters named change.
+ */
 oramg_status oramg_frame_push_packet(oramg_frame *frame, uint32_t donut,
                                      const uint8_t *packet, size_t bytes);
 
-/** Sets donut `donut` from a ready range image, `columns * beams` values in
- *  millimetres laid out [column][beam] (raw, staggered columns). */
+/**
+ * Sets donut `donut` from a ready range image, `columns * beams` values in
+ * millimetres laid out [column][beam] (raw, staggered columns). `ranges`
+ * needs no alignment beyond C's for uint32_t.
+ *
+ * Returns ORAMG_OK; NULL (`frame`, `ranges`); handle; ORAMG_E_BAD_ARGUMENT
+ * (`donut` >= donuts, or `count` != columns * beams); ORAMG_E_BAD_RANGE (a
+ * value above ORAMG_MAX_RANGE_MM; the message gives its index). On failure
+ * the frame is unchanged.
+ */
 oramg_status oramg_frame_set_ranges(oramg_frame *frame, uint32_t donut,
                                     const uint32_t *ranges, size_t count);
 
-/** Meshes the frame: vertices as x, y, z floats (metres), triangles as
- *  three vertex indices each, counter-clockwise seen from outside; the
- *  capacities count vertices and triangles (not floats or indices). */
+/**
+ * Meshes the frame: vertices as x, y, z floats (metres), triangles as
+ * three vertex indices each, counter-clockwise seen from outside; the
+ * capacities count vertices and triangles (not floats or indices) and must
+ * be at least oramg_mesh_limits()'s. `vertices` must be aligned to
+ * alignof(float) and `triangles` to alignof(uint32_t) (4 bytes; checked),
+ * and the two arrays must not overlap (checked). The frame is not changed:
+ * mesh it again or reset it.
+ *
+ * Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_MISALIGNED
+ * (`vertices`, `triangles`); ORAMG_E_BUFFER_TOO_SMALL (`vertex_capacity`
+ * or `triangle_capacity`, the message says which; oramg_needed_size() gives
+ * the count); ORAMG_E_BAD_ARGUMENT (the arrays overlap); ORAMG_E_BAD_RANGE
+ * (a range above the 20-bit field, which the frame's own checks keep out).
+ * On failure `*counts` is untouched; the arrays are written only once every
+ * check has passed (so only after ORAMG_E_BAD_RANGE or ORAMG_E_PANIC are
+ * their contents unspecified).
+ */
 oramg_status oramg_frame_mesh(oramg_frame *frame, float *vertices, size_t vertex_capacity,
                               uint32_t *triangles, size_t triangle_capacity,
                               oramg_counts *counts);
 
-/** Empties the frame for the next one. */
+/**
+ * Empties the frame for the next one: ranges, received columns, frame_ids
+ * and every counter.
+ *
+ * Returns ORAMG_OK; NULL (`frame`); handle. On failure nothing changed.
+ */
 oramg_status oramg_frame_reset(oramg_frame *frame);
 
 /** A GPU executor of a finished plan (allocated by the library). */
@@ -237,29 +483,56 @@ typedef struct oramg_gpu oramg_gpu;
 /** 1 if this liboramg has the CUDA backend built in, else 0. */
 int oramg_gpu_built(void);
 
-/** Uploads `plan` to GPU 0 and prepares its device buffers (the only
- *  allocations; none per frame). The plan must outlive the GPU object.
- *  On failure `*gpu` is NULL. */
+/**
+ * Uploads `plan` to GPU 0 and prepares its device buffers (the only
+ * allocations; none per frame). The plan must outlive the GPU object.
+ *
+ * Returns ORAMG_OK; NULL (`gpu`; `plan`); handle (`plan`); ORAMG_E_STATE
+ * (the plan is not finished); ORAMG_E_GPU (a CUDA call failed; the message
+ * says which); ORAMG_E_GPU_UNAVAILABLE (built without the backend; after
+ * the NULL checks). On failure `*gpu` is NULL (when `gpu` is not NULL).
+ */
 oramg_status oramg_gpu_create(const oramg_plan *plan, oramg_gpu **gpu);
 
-/** Uploads donut `donut` of `frame` (a frame of the same plan whose packets
- *  for that donut are complete) and queues its work without waiting.
- *  Donuts go in order 0, 1, …; the frame's ranges of that donut must not
- *  change until oramg_gpu_mesh(). */
+/**
+ * Uploads donut `donut` of `frame` (a frame of the same plan whose packets
+ * for that donut are complete) and queues its work without waiting.
+ * Donuts go in order 0, 1, …; the frame's ranges of that donut must not
+ * change until oramg_gpu_mesh().
+ *
+ * Returns ORAMG_OK; NULL (`gpu`, `frame`); handle; ORAMG_E_BAD_ARGUMENT
+ * (`donut` >= donuts, or a frame of another plan); ORAMG_E_STATE (`donut`
+ * is not the next one in order); ORAMG_E_BAD_RANGE; ORAMG_E_GPU;
+ * ORAMG_E_GPU_UNAVAILABLE (built without the backend; after the NULL
+ * checks).
+ */
 oramg_status oramg_gpu_submit_donut(oramg_gpu *gpu, oramg_frame *frame, uint32_t donut);
 
-/** Submits any donuts not yet submitted, waits for the GPU and writes the
- *  mesh exactly as oramg_frame_mesh() would (same capacities, same bytes,
- *  same counts). The GPU object is then ready for the next frame. */
+/**
+ * Submits any donuts not yet submitted, waits for the GPU and writes the
+ * mesh exactly as oramg_frame_mesh() would (same capacities and alignment,
+ * same bytes, same counts). The GPU object is then ready for the next
+ * frame.
+ *
+ * Returns what oramg_frame_mesh() returns, and ORAMG_E_BAD_ARGUMENT (a
+ * frame of another plan), ORAMG_E_GPU, ORAMG_E_GPU_UNAVAILABLE (built
+ * without the backend; after the NULL checks of `gpu` and `frame`). On
+ * failure `*counts` is untouched; the arrays are written only after the
+ * GPU finished the frame.
+ */
 oramg_status oramg_gpu_mesh(oramg_gpu *gpu, oramg_frame *frame, float *vertices,
                             size_t vertex_capacity, uint32_t *triangles,
                             size_t triangle_capacity, oramg_counts *counts);
 
 /** What the last ORAMG_E_GPU on this thread was (a static-lifetime empty
- *  string if none); valid until the next GPU call on this thread. */
+ *  string if none); valid until the next GPU call on this thread. The
+ *  same text, after the function name, as oramg_error_message() gives for
+ *  ORAMG_E_GPU right after the failing call. */
 const char *oramg_gpu_last_error(void);
 
-/** Frees a GPU object and its device memory. NULL is ignored. */
+/** Frees a GPU object and its device memory. NULL is ignored; so is a
+ *  pointer that is not a GPU object (nothing is freed). Does not change
+ *  the thread's last failure. */
 void oramg_gpu_destroy(oramg_gpu *gpu);
 
 #ifdef __cplusplus

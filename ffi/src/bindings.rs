@@ -9,44 +9,45 @@ pub const ORAMG_VERSION_MAJOR: u32 = 0;
 pub const ORAMG_VERSION_MINOR: u32 = 1;
 pub const ORAMG_VERSION_PATCH: u32 = 0;
 pub const ORAMG_ALIGN: u32 = 16;
-#[doc = " Success."]
-pub const ORAMG_OK: oramg_status = 0;
-#[doc = " A required pointer argument is NULL."]
-pub const ORAMG_E_NULL: oramg_status = 1001;
-#[doc = " A buffer is too small; oramg_needed_size() tells the size needed."]
-pub const ORAMG_E_BUFFER_TOO_SMALL: oramg_status = 1002;
-#[doc = " The rig description is invalid (counts, angles, limits)."]
-pub const ORAMG_E_INVALID_RIG: oramg_status = 1003;
-#[doc = " A memory block is not aligned to ORAMG_ALIGN."]
-pub const ORAMG_E_MISALIGNED: oramg_status = 1004;
-#[doc = " A lidar packet has the wrong length for the plan's format."]
-pub const ORAMG_E_BAD_PACKET: oramg_status = 1005;
-#[doc = " A range exceeds the sensor's 20-bit millimetre field."]
-pub const ORAMG_E_BAD_RANGE: oramg_status = 1006;
-#[doc = " An argument is out of range (e.g. a donut index)."]
-pub const ORAMG_E_BAD_ARGUMENT: oramg_status = 1007;
-#[doc = " The object is not in the state this call needs (e.g. an unfinished\n  plan, or memory that does not hold an oramg object)."]
-pub const ORAMG_E_STATE: oramg_status = 1008;
-#[doc = " The fine mesh (seam stitching) could not be built for this rig."]
-pub const ORAMG_E_FINE_MESH: oramg_status = 1009;
-#[doc = " This liboramg was built without the CUDA backend."]
-pub const ORAMG_E_GPU_UNAVAILABLE: oramg_status = 1010;
-#[doc = " A CUDA call failed (no driver, no GPU, out of device memory…);\n  oramg_gpu_last_error() tells which and why."]
-pub const ORAMG_E_GPU: oramg_status = 1011;
-#[doc = " The library panicked; nothing was changed. A bug: please report it."]
-pub const ORAMG_E_PANIC: oramg_status = 1099;
-#[doc = " Status codes."]
-pub type oramg_status = ::std::os::raw::c_uint;
-#[doc = " Description of a rig: one LiDAR on a motor. All angles in degrees."]
+pub const ORAMG_MIN_BEAMS: u32 = 8;
+pub const ORAMG_MAX_BEAMS: u32 = 128;
+pub const ORAMG_MIN_COLUMNS: u32 = 256;
+pub const ORAMG_MAX_COLUMNS: u32 = 8192;
+pub const ORAMG_MIN_DONUTS: u32 = 1;
+pub const ORAMG_MAX_DONUTS: u32 = 64;
+pub const ORAMG_MAX_RANGE_MM: u32 = 1048575;
+pub const ORAMG_COLUMNS_PER_PACKET: u32 = 16;
+pub const ORAMG_PROFILE_LEGACY: u32 = 0;
+pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16: u32 = 1;
+pub const ORAMG_OK: u32 = 0;
+pub const ORAMG_E_NULL: u32 = 1001;
+pub const ORAMG_E_BUFFER_TOO_SMALL: u32 = 1002;
+pub const ORAMG_E_INVALID_RIG: u32 = 1003;
+pub const ORAMG_E_MISALIGNED: u32 = 1004;
+pub const ORAMG_E_BAD_PACKET: u32 = 1005;
+pub const ORAMG_E_BAD_RANGE: u32 = 1006;
+pub const ORAMG_E_BAD_ARGUMENT: u32 = 1007;
+pub const ORAMG_E_STATE: u32 = 1008;
+pub const ORAMG_E_FINE_MESH: u32 = 1009;
+pub const ORAMG_E_GPU_UNAVAILABLE: u32 = 1010;
+pub const ORAMG_E_GPU: u32 = 1011;
+pub const ORAMG_E_RESERVED: u32 = 1012;
+pub const ORAMG_E_PANIC: u32 = 1099;
+pub const ORAMG_MESSAGE_BYTES: u32 = 256;
+#[doc = " Status of every call that can fail: ORAMG_OK (0) or one of the error\n codes below, numbered from 1001 so they never collide with errno values.\n A fixed 32-bit type, not an enum (whose size the compiler picks), so the\n ABI does not depend on compiler flags."]
+pub type oramg_status = u32;
+#[doc = " Description of a rig: one LiDAR on a motor. All angles in degrees.\n\n The library copies what it needs: the tables may be changed or freed as\n soon as oramg_plan_bytes() or oramg_plan_begin() returns (no plan keeps a\n pointer to them). The struct and its tables need no particular\n alignment beyond what C gives them.\n\n A rig that fails a check gives ORAMG_E_INVALID_RIG (ORAMG_E_RESERVED for\n a reserved field, ORAMG_E_NULL for a required table that is NULL), and\n oramg_error_message() names the first bad field, with the index of the\n entry in its table, the value and the rule, for example\n \"rig.elevation_deg[5]: -91 is not strictly inside (-90, 90)\". The checks,\n in order: reserved[i] == 0; packet_profile is a known profile;\n beams, columns, donuts within the grid limits and powers of two where\n stated; every elevation_deg[i], azimuth_offset_deg[i], motor_deg[i]\n finite; elevation_deg[i] strictly inside (-90, 90) and strictly\n monotonic (the message names the first entry that breaks the order);\n azimuth_offset_deg[i] in [-180, 180]; |column_shift[i]| < columns;\n beam_origin_offset_mm in [0, 1000); 1 <= min_range_mm <= max_range_mm <=\n ORAMG_MAX_RANGE_MM; max_range_ratio_permille 0 or >= 1000;\n max_seam_edge_deg in (0, 180]; pixels_per_column 16, 32, 64 or 128;\n channel_offset + channel_stride * (beams - 1) < pixels_per_column."]
 #[repr(C)]
 #[derive(Debug, Copy, Clone)]
 pub struct oramg_rig {
-    #[doc = " Beams per column: a power of two in 8..128."]
+    #[doc = " Beams per column: a power of two in ORAMG_MIN_BEAMS..ORAMG_MAX_BEAMS."]
     pub beams: u32,
-    #[doc = " Columns per donut: a power of two in 256..8192."]
+    #[doc = " Columns per donut: a power of two in\n  ORAMG_MIN_COLUMNS..ORAMG_MAX_COLUMNS."]
     pub columns: u32,
-    #[doc = " Donuts (motor positions): 1..64."]
+    #[doc = " Donuts (motor positions): ORAMG_MIN_DONUTS..ORAMG_MAX_DONUTS."]
     pub donuts: u32,
+    #[doc = " Format of the packets oramg_frame_push_packet() takes:\n  ORAMG_PROFILE_LEGACY (0) or ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16."]
+    pub packet_profile: u32,
     #[doc = " Pixels per column in the lidar packets (16, 32, 64 or 128); 0 means\n  `beams`."]
     pub pixels_per_column: u32,
     #[doc = " Beam b is packet pixel channel_offset + channel_stride * b; a stride\n  of 0 means 1 (16-beam units with old 64-channel firmware: 3 and 4)."]
@@ -55,12 +56,12 @@ pub struct oramg_rig {
     pub channel_stride: u32,
     #[doc = " Smallest valid range, mm (at least 1)."]
     pub min_range_mm: u32,
-    #[doc = " Largest valid range, mm (at most 1048575)."]
+    #[doc = " Largest valid range, mm (at most ORAMG_MAX_RANGE_MM)."]
     pub max_range_mm: u32,
     #[doc = " Depth-discontinuity test: drop a triangle whose largest range exceeds\n  its smallest by more than this factor, in thousandths (1500 = 1.5);\n  0 turns the test off."]
     pub max_range_ratio_permille: u32,
-    #[doc = " Reserved, set to 0."]
-    pub reserved: u32,
+    #[doc = " Reserved, set to 0 (checked: ORAMG_E_RESERVED)."]
+    pub reserved: [u32; 2usize],
     #[doc = " Lidar origin to beam origin, mm (12.163 on gen1 OS1 units)."]
     pub beam_origin_offset_mm: f64,
     #[doc = " Seam triangles with a longer edge (degrees) are left out."]
@@ -76,36 +77,38 @@ pub struct oramg_rig {
 }
 #[allow(clippy::unnecessary_operation, clippy::identity_op)]
 const _: () = {
-    ["Size of oramg_rig"][::std::mem::size_of::<oramg_rig>() - 88usize];
+    ["Size of oramg_rig"][::std::mem::size_of::<oramg_rig>() - 96usize];
     ["Alignment of oramg_rig"][::std::mem::align_of::<oramg_rig>() - 8usize];
     ["Offset of field: oramg_rig::beams"][::std::mem::offset_of!(oramg_rig, beams) - 0usize];
     ["Offset of field: oramg_rig::columns"][::std::mem::offset_of!(oramg_rig, columns) - 4usize];
     ["Offset of field: oramg_rig::donuts"][::std::mem::offset_of!(oramg_rig, donuts) - 8usize];
+    ["Offset of field: oramg_rig::packet_profile"]
+        [::std::mem::offset_of!(oramg_rig, packet_profile) - 12usize];
     ["Offset of field: oramg_rig::pixels_per_column"]
-        [::std::mem::offset_of!(oramg_rig, pixels_per_column) - 12usize];
+        [::std::mem::offset_of!(oramg_rig, pixels_per_column) - 16usize];
     ["Offset of field: oramg_rig::channel_offset"]
-        [::std::mem::offset_of!(oramg_rig, channel_offset) - 16usize];
+        [::std::mem::offset_of!(oramg_rig, channel_offset) - 20usize];
     ["Offset of field: oramg_rig::channel_stride"]
-        [::std::mem::offset_of!(oramg_rig, channel_stride) - 20usize];
+        [::std::mem::offset_of!(oramg_rig, channel_stride) - 24usize];
     ["Offset of field: oramg_rig::min_range_mm"]
-        [::std::mem::offset_of!(oramg_rig, min_range_mm) - 24usize];
+        [::std::mem::offset_of!(oramg_rig, min_range_mm) - 28usize];
     ["Offset of field: oramg_rig::max_range_mm"]
-        [::std::mem::offset_of!(oramg_rig, max_range_mm) - 28usize];
+        [::std::mem::offset_of!(oramg_rig, max_range_mm) - 32usize];
     ["Offset of field: oramg_rig::max_range_ratio_permille"]
-        [::std::mem::offset_of!(oramg_rig, max_range_ratio_permille) - 32usize];
-    ["Offset of field: oramg_rig::reserved"][::std::mem::offset_of!(oramg_rig, reserved) - 36usize];
+        [::std::mem::offset_of!(oramg_rig, max_range_ratio_permille) - 36usize];
+    ["Offset of field: oramg_rig::reserved"][::std::mem::offset_of!(oramg_rig, reserved) - 40usize];
     ["Offset of field: oramg_rig::beam_origin_offset_mm"]
-        [::std::mem::offset_of!(oramg_rig, beam_origin_offset_mm) - 40usize];
+        [::std::mem::offset_of!(oramg_rig, beam_origin_offset_mm) - 48usize];
     ["Offset of field: oramg_rig::max_seam_edge_deg"]
-        [::std::mem::offset_of!(oramg_rig, max_seam_edge_deg) - 48usize];
+        [::std::mem::offset_of!(oramg_rig, max_seam_edge_deg) - 56usize];
     ["Offset of field: oramg_rig::elevation_deg"]
-        [::std::mem::offset_of!(oramg_rig, elevation_deg) - 56usize];
+        [::std::mem::offset_of!(oramg_rig, elevation_deg) - 64usize];
     ["Offset of field: oramg_rig::azimuth_offset_deg"]
-        [::std::mem::offset_of!(oramg_rig, azimuth_offset_deg) - 64usize];
+        [::std::mem::offset_of!(oramg_rig, azimuth_offset_deg) - 72usize];
     ["Offset of field: oramg_rig::column_shift"]
-        [::std::mem::offset_of!(oramg_rig, column_shift) - 72usize];
+        [::std::mem::offset_of!(oramg_rig, column_shift) - 80usize];
     ["Offset of field: oramg_rig::motor_deg"]
-        [::std::mem::offset_of!(oramg_rig, motor_deg) - 80usize];
+        [::std::mem::offset_of!(oramg_rig, motor_deg) - 88usize];
 };
 impl Default for oramg_rig {
     fn default() -> Self {
@@ -116,7 +119,7 @@ impl Default for oramg_rig {
         }
     }
 }
-#[doc = " What one frame gave."]
+#[doc = " What one frame gave. The packet counters cover every\n oramg_frame_push_packet() call with valid arguments since the frame was\n initialised or reset, so nothing is lost silently: every such packet is\n taken, rejected or refused as another frame's\n (packets_taken + packets_rejected + packets_other_frame), and every\n column of a taken packet is placed or dropped\n (columns_placed + columns_dropped == ORAMG_COLUMNS_PER_PACKET *\n packets_taken)."]
 #[repr(C)]
 #[derive(Debug, Default, Copy, Clone)]
 pub struct oramg_counts {
@@ -138,16 +141,20 @@ pub struct oramg_counts {
     pub triangles_dropped_missing_vertex: u32,
     #[doc = " Candidate triangles dropped by the depth-discontinuity test."]
     pub triangles_dropped_discontinuity: u32,
-    #[doc = " Packets rejected since the last reset (wrong length)."]
+    #[doc = " Packets rejected for their length (ORAMG_E_BAD_PACKET)."]
     pub packets_rejected: u32,
-    #[doc = " Columns placed since the last reset."]
+    #[doc = " Columns placed into the frame."]
     pub columns_placed: u32,
-    #[doc = " Columns dropped since the last reset (bad status or measurement id,\n  duplicates, other frame)."]
+    #[doc = " Columns of taken packets that were not placed: status not valid,\n  measurement_id not below `columns`, a column already received, or a\n  frame_id other than the one being assembled (legacy columns each\n  carry their own)."]
     pub columns_dropped: u32,
+    #[doc = " Packets taken (their columns placed or dropped)."]
+    pub packets_taken: u32,
+    #[doc = " Packets refused with ORAMG_E_STATE because they belong to another\n  frame than the one their donut is assembling: not taken, their\n  columns are in no other counter. Mesh or reset, then push them\n  again."]
+    pub packets_other_frame: u32,
 }
 #[allow(clippy::unnecessary_operation, clippy::identity_op)]
 const _: () = {
-    ["Size of oramg_counts"][::std::mem::size_of::<oramg_counts>() - 48usize];
+    ["Size of oramg_counts"][::std::mem::size_of::<oramg_counts>() - 56usize];
     ["Alignment of oramg_counts"][::std::mem::align_of::<oramg_counts>() - 4usize];
     ["Offset of field: oramg_counts::points_total"]
         [::std::mem::offset_of!(oramg_counts, points_total) - 0usize];
@@ -173,6 +180,10 @@ const _: () = {
         [::std::mem::offset_of!(oramg_counts, columns_placed) - 40usize];
     ["Offset of field: oramg_counts::columns_dropped"]
         [::std::mem::offset_of!(oramg_counts, columns_dropped) - 44usize];
+    ["Offset of field: oramg_counts::packets_taken"]
+        [::std::mem::offset_of!(oramg_counts, packets_taken) - 48usize];
+    ["Offset of field: oramg_counts::packets_other_frame"]
+        [::std::mem::offset_of!(oramg_counts, packets_other_frame) - 52usize];
 };
 #[repr(C)]
 #[derive(Debug, Copy, Clone)]
@@ -189,15 +200,24 @@ unsafe extern "C" {
     pub fn oramg_version() -> u32;
 }
 unsafe extern "C" {
-    #[doc = " A static, human-readable description of a status code."]
+    #[doc = " A static, human-readable description of a status code (generic: for\n  the details of the last failure, oramg_error_message()). Never NULL."]
     pub fn oramg_status_str(status: oramg_status) -> *const ::std::os::raw::c_char;
 }
 unsafe extern "C" {
-    #[doc = " What the last ORAMG_E_BUFFER_TOO_SMALL on this thread asked for: bytes\n  for memory blocks, vertices or triangles for oramg_frame_mesh capacities."]
+    #[doc = " Writes the text of `status` into `buf` (`len` bytes), NUL-terminated.\n\n If `status` is what the last call on this thread that returns an\n oramg_status returned (this function aside), the text tells what went\n wrong in that call: it starts with the function's name, then names the\n argument or rig field (and the table index), the value and the rule it\n broke, or the buffer and the size it needs, e.g.\n \"oramg_plan_begin: rig.elevation_deg[5]: -91 is not strictly inside\n (-90, 90)\". Otherwise (a success since, another status, an unknown code)\n it is the generic text of oramg_status_str(). The text is at most\n ORAMG_MESSAGE_BYTES - 1 bytes, UTF-8. Allocates nothing; changes neither\n the thread's last failure nor oramg_needed_size().\n\n `written` (may be NULL) receives the length of the whole text, NUL not\n included (as snprintf returns), on ORAMG_OK and ORAMG_E_BUFFER_TOO_SMALL.\n\n Returns ORAMG_OK when the whole text fit; ORAMG_E_BUFFER_TOO_SMALL when\n `len` <= the text's length (then `buf`, if `len` > 0, holds as much of\n the text as fits, cut at a UTF-8 character boundary and NUL-terminated;\n `buf` may be NULL with `len` 0 to ask for the length only); ORAMG_E_NULL\n when `buf` is NULL and `len` > 0 (nothing written, `*written` untouched)."]
+    pub fn oramg_error_message(
+        status: oramg_status,
+        buf: *mut ::std::os::raw::c_char,
+        len: usize,
+        written: *mut usize,
+    ) -> oramg_status;
+}
+unsafe extern "C" {
+    #[doc = " What the last ORAMG_E_BUFFER_TOO_SMALL on this thread asked for: bytes\n  for memory blocks, vertices or triangles for mesh capacities (not\n  changed by oramg_error_message(), which reports its own size through\n  `written`). 0 if none yet."]
     pub fn oramg_needed_size() -> usize;
 }
 unsafe extern "C" {
-    #[doc = " Fills `rig` with the thesis rig: `beams` beams (the thesis's 16\n elevations, or 15.38°..−16.06° evenly for other counts), `columns`\n columns, `donuts` donuts `step_deg` apart, no offsets, ranges 1 mm..max.\n `elevation_storage` (beams values) and `motor_storage` (donuts values)\n receive the tables `rig` then points to."]
+    #[doc = " Fills `rig` with the thesis rig: `beams` beams (the thesis's 16\n elevations, or 15.38°..−16.06° evenly for other counts), `columns`\n columns, `donuts` donuts `step_deg` apart, no offsets, ranges 1 mm..max,\n the legacy packet profile, reserved fields 0.\n `elevation_storage` (beams values) and `motor_storage` (donuts values)\n receive the tables `rig` then points to.\n\n Returns ORAMG_OK; NULL (any pointer); ORAMG_E_INVALID_RIG (beams,\n columns or donuts outside the grid limits or not powers of two, or a\n step_deg that gives a non-finite motor angle; the message names it).\n On failure `*rig` and both storages are untouched."]
     pub fn oramg_thesis_rig(
         beams: u32,
         columns: u32,
@@ -209,11 +229,11 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Bytes of plan memory `rig` needs."]
+    #[doc = " Validates `rig` and gives the bytes of plan memory it needs.\n\n Returns ORAMG_OK; NULL (`rig`, `bytes`, `rig->elevation_deg`,\n `rig->motor_deg`); ORAMG_E_RESERVED; ORAMG_E_INVALID_RIG (see oramg_rig).\n On failure `*bytes` is untouched."]
     pub fn oramg_plan_bytes(rig: *const oramg_rig, bytes: *mut usize) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Validates `rig` and builds the first stage of its plan (directions,\n  overlap removal, coarse mesh) into `memory`."]
+    #[doc = " Validates `rig` and builds the first stage of its plan (directions,\n overlap removal, coarse mesh) into `memory` (ORAMG_ALIGN-aligned, at\n least oramg_plan_bytes() bytes; it holds the plan and must stay valid and\n unmoved while the plan is used). The rig's tables are copied: they may be\n freed as soon as this returns.\n\n Returns ORAMG_OK; NULL (`rig`, its required tables, `memory`, `plan`);\n ORAMG_E_RESERVED; ORAMG_E_INVALID_RIG; ORAMG_E_MISALIGNED (`memory`);\n ORAMG_E_BUFFER_TOO_SMALL (`bytes`; oramg_needed_size() gives the bytes).\n On failure `*plan` is untouched, and so is `memory`: it is written only\n after every check has passed."]
     pub fn oramg_plan_begin(
         rig: *const oramg_rig,
         memory: *mut ::std::os::raw::c_void,
@@ -222,7 +242,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Bytes the fine mesh needs: `scratch_bytes` only during oramg_plan_finish,\n  `seam_bytes` for as long as the plan is used."]
+    #[doc = " Bytes the fine mesh needs: `scratch_bytes` only during\n oramg_plan_finish(), `seam_bytes` for as long as the plan is used.\n\n Returns ORAMG_OK; NULL (any pointer); handle. On failure both outputs\n are untouched."]
     pub fn oramg_plan_fine_bytes(
         plan: *const oramg_plan,
         scratch_bytes: *mut usize,
@@ -230,7 +250,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Builds the fine mesh (seam stitching) and completes the plan."]
+    #[doc = " Builds the fine mesh (seam stitching) and completes the plan. `scratch`\n may be reused once this returns; `seams` holds part of the plan and must\n stay valid and unmoved while the plan is used. Both ORAMG_ALIGN-aligned.\n\n Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is\n finished already, or an earlier finish failed); ORAMG_E_MISALIGNED\n (`scratch` or `seams`); ORAMG_E_BUFFER_TOO_SMALL (`scratch_bytes` or\n `seam_bytes`, the message says which; oramg_needed_size() gives the\n bytes); ORAMG_E_FINE_MESH (the seams of this rig cannot be stitched; the\n message says why).\n After ORAMG_E_NULL, handle errors, ORAMG_E_STATE, ORAMG_E_MISALIGNED and\n ORAMG_E_BUFFER_TOO_SMALL nothing was written and the call may be\n repeated; after ORAMG_E_FINE_MESH the contents of `scratch` and `seams`\n are unspecified and the plan can never be finished (every later call\n that needs a finished plan returns ORAMG_E_STATE): begin a new one."]
     pub fn oramg_plan_finish(
         plan: *mut oramg_plan,
         scratch: *mut ::std::os::raw::c_void,
@@ -240,7 +260,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " The most vertices and triangles a frame of this plan can give."]
+    #[doc = " The most vertices and triangles a frame of this plan can give: the\n capacities oramg_frame_mesh() needs.\n\n Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is\n not finished). On failure both outputs are untouched."]
     pub fn oramg_mesh_limits(
         plan: *const oramg_plan,
         max_vertices: *mut u32,
@@ -248,11 +268,11 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Bytes of frame memory for a finished plan."]
+    #[doc = " Bytes of frame memory for a finished plan.\n\n Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is\n not finished). On failure `*bytes` is untouched."]
     pub fn oramg_frame_bytes(plan: *const oramg_plan, bytes: *mut usize) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Builds an empty frame of a finished plan into `memory`. The plan must\n  outlive the frame."]
+    #[doc = " Builds an empty frame of a finished plan into `memory`\n (ORAMG_ALIGN-aligned, at least oramg_frame_bytes() bytes). The plan must\n outlive the frame.\n\n Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_STATE (the plan is\n not finished); ORAMG_E_MISALIGNED (`memory`); ORAMG_E_BUFFER_TOO_SMALL\n (`bytes`; oramg_needed_size() gives the bytes). On failure `*frame` and\n `memory` are untouched."]
     pub fn oramg_frame_init(
         plan: *const oramg_plan,
         memory: *mut ::std::os::raw::c_void,
@@ -261,7 +281,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Feeds one legacy lidar packet of donut `donut`. Columns are placed by\n  measurement_id; invalid columns are dropped and counted."]
+    #[doc = " Feeds one lidar packet of donut `donut`, in the rig's packet_profile\n (`bytes` must be that profile's packet length for pixels_per_column).\n Columns are placed by measurement_id; the frame of a donut is the\n frame_id of its first taken packet; invalid columns are dropped and\n counted (see oramg_counts). `packet` needs no alignment.\n\n Returns ORAMG_OK (taken: counted in packets_taken); NULL (`frame`,\n `packet`); handle; ORAMG_E_BAD_ARGUMENT (`donut` >= donuts; not counted);\n ORAMG_E_BAD_PACKET (wrong length: counted in packets_rejected);\n ORAMG_E_STATE (the packet belongs to another frame than the one this\n donut is assembling: not taken, counted in packets_other_frame; mesh or\n reset the frame, then push it again). On failure the frame's data is\n unchanged; only the counters named change."]
     pub fn oramg_frame_push_packet(
         frame: *mut oramg_frame,
         donut: u32,
@@ -270,7 +290,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Sets donut `donut` from a ready range image, `columns * beams` values in\n  millimetres laid out [column][beam] (raw, staggered columns)."]
+    #[doc = " Sets donut `donut` from a ready range image, `columns * beams` values in\n millimetres laid out [column][beam] (raw, staggered columns). `ranges`\n needs no alignment beyond C's for uint32_t.\n\n Returns ORAMG_OK; NULL (`frame`, `ranges`); handle; ORAMG_E_BAD_ARGUMENT\n (`donut` >= donuts, or `count` != columns * beams); ORAMG_E_BAD_RANGE (a\n value above ORAMG_MAX_RANGE_MM; the message gives its index). On failure\n the frame is unchanged."]
     pub fn oramg_frame_set_ranges(
         frame: *mut oramg_frame,
         donut: u32,
@@ -279,7 +299,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Meshes the frame: vertices as x, y, z floats (metres), triangles as\n  three vertex indices each, counter-clockwise seen from outside; the\n  capacities count vertices and triangles (not floats or indices)."]
+    #[doc = " Meshes the frame: vertices as x, y, z floats (metres), triangles as\n three vertex indices each, counter-clockwise seen from outside; the\n capacities count vertices and triangles (not floats or indices) and must\n be at least oramg_mesh_limits()'s. `vertices` must be aligned to\n alignof(float) and `triangles` to alignof(uint32_t) (4 bytes; checked),\n and the two arrays must not overlap (checked). The frame is not changed:\n mesh it again or reset it.\n\n Returns ORAMG_OK; NULL (any pointer); handle; ORAMG_E_MISALIGNED\n (`vertices`, `triangles`); ORAMG_E_BUFFER_TOO_SMALL (`vertex_capacity`\n or `triangle_capacity`, the message says which; oramg_needed_size() gives\n the count); ORAMG_E_BAD_ARGUMENT (the arrays overlap); ORAMG_E_BAD_RANGE\n (a range above the 20-bit field, which the frame's own checks keep out).\n On failure `*counts` is untouched; the arrays are written only once every\n check has passed (so only after ORAMG_E_BAD_RANGE or ORAMG_E_PANIC are\n their contents unspecified)."]
     pub fn oramg_frame_mesh(
         frame: *mut oramg_frame,
         vertices: *mut f32,
@@ -290,7 +310,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Empties the frame for the next one."]
+    #[doc = " Empties the frame for the next one: ranges, received columns, frame_ids\n and every counter.\n\n Returns ORAMG_OK; NULL (`frame`); handle. On failure nothing changed."]
     pub fn oramg_frame_reset(frame: *mut oramg_frame) -> oramg_status;
 }
 #[repr(C)]
@@ -303,11 +323,11 @@ unsafe extern "C" {
     pub fn oramg_gpu_built() -> ::std::os::raw::c_int;
 }
 unsafe extern "C" {
-    #[doc = " Uploads `plan` to GPU 0 and prepares its device buffers (the only\n  allocations; none per frame). The plan must outlive the GPU object.\n  On failure `*gpu` is NULL."]
+    #[doc = " Uploads `plan` to GPU 0 and prepares its device buffers (the only\n allocations; none per frame). The plan must outlive the GPU object.\n\n Returns ORAMG_OK; NULL (`gpu`; `plan`); handle (`plan`); ORAMG_E_STATE\n (the plan is not finished); ORAMG_E_GPU (a CUDA call failed; the message\n says which); ORAMG_E_GPU_UNAVAILABLE (built without the backend; after\n the NULL checks). On failure `*gpu` is NULL (when `gpu` is not NULL)."]
     pub fn oramg_gpu_create(plan: *const oramg_plan, gpu: *mut *mut oramg_gpu) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Uploads donut `donut` of `frame` (a frame of the same plan whose packets\n  for that donut are complete) and queues its work without waiting.\n  Donuts go in order 0, 1, …; the frame's ranges of that donut must not\n  change until oramg_gpu_mesh()."]
+    #[doc = " Uploads donut `donut` of `frame` (a frame of the same plan whose packets\n for that donut are complete) and queues its work without waiting.\n Donuts go in order 0, 1, …; the frame's ranges of that donut must not\n change until oramg_gpu_mesh().\n\n Returns ORAMG_OK; NULL (`gpu`, `frame`); handle; ORAMG_E_BAD_ARGUMENT\n (`donut` >= donuts, or a frame of another plan); ORAMG_E_STATE (`donut`\n is not the next one in order); ORAMG_E_BAD_RANGE; ORAMG_E_GPU;\n ORAMG_E_GPU_UNAVAILABLE (built without the backend; after the NULL\n checks)."]
     pub fn oramg_gpu_submit_donut(
         gpu: *mut oramg_gpu,
         frame: *mut oramg_frame,
@@ -315,7 +335,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " Submits any donuts not yet submitted, waits for the GPU and writes the\n  mesh exactly as oramg_frame_mesh() would (same capacities, same bytes,\n  same counts). The GPU object is then ready for the next frame."]
+    #[doc = " Submits any donuts not yet submitted, waits for the GPU and writes the\n mesh exactly as oramg_frame_mesh() would (same capacities and alignment,\n same bytes, same counts). The GPU object is then ready for the next\n frame.\n\n Returns what oramg_frame_mesh() returns, and ORAMG_E_BAD_ARGUMENT (a\n frame of another plan), ORAMG_E_GPU, ORAMG_E_GPU_UNAVAILABLE (built\n without the backend; after the NULL checks of `gpu` and `frame`). On\n failure `*counts` is untouched; the arrays are written only after the\n GPU finished the frame."]
     pub fn oramg_gpu_mesh(
         gpu: *mut oramg_gpu,
         frame: *mut oramg_frame,
@@ -327,10 +347,10 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " What the last ORAMG_E_GPU on this thread was (a static-lifetime empty\n  string if none); valid until the next GPU call on this thread."]
+    #[doc = " What the last ORAMG_E_GPU on this thread was (a static-lifetime empty\n  string if none); valid until the next GPU call on this thread. The\n  same text, after the function name, as oramg_error_message() gives for\n  ORAMG_E_GPU right after the failing call."]
     pub fn oramg_gpu_last_error() -> *const ::std::os::raw::c_char;
 }
 unsafe extern "C" {
-    #[doc = " Frees a GPU object and its device memory. NULL is ignored."]
+    #[doc = " Frees a GPU object and its device memory. NULL is ignored; so is a\n  pointer that is not a GPU object (nothing is freed). Does not change\n  the thread's last failure."]
     pub fn oramg_gpu_destroy(gpu: *mut oramg_gpu);
 }

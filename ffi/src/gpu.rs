@@ -6,18 +6,21 @@ use std::cell::RefCell;
 use std::ffi::{c_char, c_int, CString};
 
 use super::bindings::*;
-use super::{boundary, non_null, put, status, Fail};
+use crate::error::{boundary, fail, quiet, Fail};
+use crate::{non_null, put};
 
 thread_local! {
     static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
 }
 
-/// Records the text of a GPU failure for `oramg_gpu_last_error`.
+/// Records the text of a GPU failure for `oramg_gpu_last_error` (and, as
+/// every failure, for `oramg_error_message`).
 #[cfg_attr(not(feature = "cuda"), allow(dead_code))]
 fn gpu_failure(text: String) -> Fail {
+    let e = fail!(ORAMG_E_GPU, "{text}");
     let text = CString::new(text.replace('\0', " ")).unwrap_or_default();
-    LAST_ERROR.with(|e| *e.borrow_mut() = text);
-    status(ORAMG_E_GPU)
+    let _ = LAST_ERROR.try_with(|e| *e.borrow_mut() = text);
+    e
 }
 
 /// See `oramg.h`.
@@ -57,9 +60,9 @@ mod backend {
     fn fail(e: CudaError) -> Fail {
         match e {
             CudaError::Driver { .. } | CudaError::Stalled { .. } => gpu_failure(e.to_string()),
-            CudaError::RangeTooLarge { .. } => status(ORAMG_E_BAD_RANGE),
-            CudaError::FrameLength { .. } => status(ORAMG_E_BAD_ARGUMENT),
-            _ => status(ORAMG_E_STATE),
+            CudaError::RangeTooLarge { .. } => fail!(ORAMG_E_BAD_RANGE, "{e}"),
+            CudaError::FrameLength { .. } => fail!(ORAMG_E_BAD_ARGUMENT, "{e}"),
+            _ => fail!(ORAMG_E_STATE, "{e}"),
         }
     }
 
@@ -67,22 +70,26 @@ mod backend {
     /// `gpu` must be null or a live handle from `oramg_gpu_create`, used by
     /// one thread at a time.
     unsafe fn object<'a>(gpu: *mut oramg_gpu) -> Result<&'a mut GpuObject, Fail> {
-        let p = non_null(gpu)? as *mut GpuObject;
+        let p = non_null(gpu, "gpu")? as *mut GpuObject;
         if !p.is_aligned() {
-            return Err(status(ORAMG_E_MISALIGNED));
+            return Err(fail!(
+                ORAMG_E_MISALIGNED,
+                "gpu ({p:p}) is not aligned as a GPU object, so it is none"
+            ));
         }
         // SAFETY: aligned, and per the contract a live GpuObject.
         let obj = unsafe { &mut *p };
         if obj.magic != GPU_MAGIC {
-            return Err(status(ORAMG_E_STATE));
+            return Err(fail!(
+                ORAMG_E_STATE,
+                "gpu: the memory at {p:p} holds no GPU object (not from oramg_gpu_create, or destroyed)"
+            ));
         }
         Ok(obj)
     }
 
     pub unsafe fn create(plan: *const oramg_plan, out: *mut *mut oramg_gpu) -> Result<(), Fail> {
-        non_null(out)?;
-        // SAFETY: `out` is non-null per the check above.
-        unsafe { *out = std::ptr::null_mut() };
+        put(out, std::ptr::null_mut(), "gpu")?;
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
         // SAFETY: the plan is alive per the contract.
@@ -94,17 +101,25 @@ mod backend {
             executor,
             submitted: 0,
         });
-        put(out, Box::into_raw(gpu).cast())
+        put(out, Box::into_raw(gpu).cast(), "gpu")
     }
 
     /// Submits donut `donut` of the frame to the GPU.
     fn submit(g: &mut GpuObject, ranges: &[u32], donut: u32) -> Result<(), Fail> {
         let ppd = g.executor.points_per_donut() as usize;
         if donut >= g.executor.donuts() {
-            return Err(status(ORAMG_E_BAD_ARGUMENT));
+            return Err(fail!(
+                ORAMG_E_BAD_ARGUMENT,
+                "donut: {donut} is not below the plan's {} donuts",
+                g.executor.donuts()
+            ));
         }
         if donut != g.submitted {
-            return Err(status(ORAMG_E_STATE));
+            return Err(fail!(
+                ORAMG_E_STATE,
+                "donut: {donut} is out of order: donut {} is next",
+                g.submitted
+            ));
         }
         if donut == 0 {
             g.executor.begin_frame().map_err(fail)?;
@@ -127,7 +142,10 @@ mod backend {
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
         if !std::ptr::eq(f.plan, g.plan) {
-            return Err(status(ORAMG_E_BAD_ARGUMENT));
+            return Err(fail!(
+                ORAMG_E_BAD_ARGUMENT,
+                "frame: a frame of another plan than the GPU object's"
+            ));
         }
         submit(g, f.ranges, donut)
     }
@@ -147,9 +165,12 @@ mod backend {
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
         if !std::ptr::eq(f.plan, g.plan) {
-            return Err(status(ORAMG_E_BAD_ARGUMENT));
+            return Err(fail!(
+                ORAMG_E_BAD_ARGUMENT,
+                "frame: a frame of another plan than the GPU object's"
+            ));
         }
-        non_null(counts)?;
+        non_null(counts, "counts")?;
         // A frame exists only for a finished plan.
         let h = &f.plan.header;
         // SAFETY: forwarded contract.
@@ -164,7 +185,7 @@ mod backend {
         out_v[..nv].copy_from_slice(frame_out.vertices);
         out_t[..nt].copy_from_slice(frame_out.triangles);
         let c = frame_out.counts.frame_counts(h, nv as u32, nt as u32);
-        put(counts, c_counts(&f, &c))
+        put(counts, c_counts(&f, &c), "counts")
     }
 
     pub unsafe fn destroy(gpu: *mut oramg_gpu) -> Result<(), Fail> {
@@ -185,10 +206,17 @@ mod backend {
 mod backend {
     use super::*;
 
+    fn unavailable() -> Fail {
+        fail!(
+            ORAMG_E_GPU_UNAVAILABLE,
+            "this liboramg was built without the CUDA backend (cargo feature `cuda`)"
+        )
+    }
+
     pub unsafe fn create(plan: *const oramg_plan, out: *mut *mut oramg_gpu) -> Result<(), Fail> {
-        non_null(plan)?;
-        put(out, std::ptr::null_mut())?;
-        Err(status(ORAMG_E_GPU_UNAVAILABLE))
+        put(out, std::ptr::null_mut(), "gpu")?;
+        non_null(plan, "plan")?;
+        Err(unavailable())
     }
 
     pub unsafe fn submit_donut(
@@ -196,9 +224,9 @@ mod backend {
         frame: *mut oramg_frame,
         _donut: u32,
     ) -> Result<(), Fail> {
-        non_null(gpu)?;
-        non_null(frame)?;
-        Err(status(ORAMG_E_GPU_UNAVAILABLE))
+        non_null(gpu, "gpu")?;
+        non_null(frame, "frame")?;
+        Err(unavailable())
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -211,9 +239,9 @@ mod backend {
         _triangle_capacity: usize,
         _counts: *mut oramg_counts,
     ) -> Result<(), Fail> {
-        non_null(gpu)?;
-        non_null(frame)?;
-        Err(status(ORAMG_E_GPU_UNAVAILABLE))
+        non_null(gpu, "gpu")?;
+        non_null(frame, "frame")?;
+        Err(unavailable())
     }
 
     pub unsafe fn destroy(_gpu: *mut oramg_gpu) -> Result<(), Fail> {
@@ -229,7 +257,7 @@ pub unsafe extern "C" fn oramg_gpu_create(
     gpu: *mut *mut oramg_gpu,
 ) -> oramg_status {
     // SAFETY: forwarded contract.
-    boundary(|| unsafe { backend::create(plan, gpu) })
+    boundary("oramg_gpu_create", || unsafe { backend::create(plan, gpu) })
 }
 
 /// # Safety
@@ -241,7 +269,9 @@ pub unsafe extern "C" fn oramg_gpu_submit_donut(
     donut: u32,
 ) -> oramg_status {
     // SAFETY: forwarded contract.
-    boundary(|| unsafe { backend::submit_donut(gpu, frame, donut) })
+    boundary("oramg_gpu_submit_donut", || unsafe {
+        backend::submit_donut(gpu, frame, donut)
+    })
 }
 
 /// # Safety
@@ -257,7 +287,7 @@ pub unsafe extern "C" fn oramg_gpu_mesh(
     counts: *mut oramg_counts,
 ) -> oramg_status {
     // SAFETY: forwarded contract.
-    boundary(|| unsafe {
+    boundary("oramg_gpu_mesh", || unsafe {
         backend::mesh(
             gpu,
             frame,
@@ -275,5 +305,6 @@ pub unsafe extern "C" fn oramg_gpu_mesh(
 #[no_mangle]
 pub unsafe extern "C" fn oramg_gpu_destroy(gpu: *mut oramg_gpu) {
     // SAFETY: forwarded contract.
-    let _ = boundary(|| unsafe { backend::destroy(gpu) });
+    // Not recorded: destroying does not change the thread's last failure.
+    quiet(|| unsafe { backend::destroy(gpu) });
 }

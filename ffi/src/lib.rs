@@ -6,11 +6,13 @@
 //! committed; CI regenerates and diffs it), and every exported function is
 //! checked against the generated declaration at compile time.
 //!
-//! Every export that returns a status goes through [`boundary`]: panics are
-//! caught and reported as `ORAMG_E_PANIC`, errors become numbered status
-//! codes. The few that return a plain value (`oramg_version`,
-//! `oramg_status_str`, `oramg_needed_size`, `oramg_gpu_built`,
-//! `oramg_gpu_last_error`) do nothing that can panic. Objects live in
+//! Every export that returns a status goes through [`error::boundary`]:
+//! panics are caught and reported as `ORAMG_E_PANIC`, errors become
+//! numbered status codes, and the failure's text is kept for
+//! `oramg_error_message`. The few that return a plain value
+//! (`oramg_version`, `oramg_status_str`, `oramg_needed_size`,
+//! `oramg_gpu_built`, `oramg_gpu_last_error`) do nothing that can panic;
+//! `oramg_gpu_destroy` goes through [`error::quiet`]. Objects live in
 //! caller memory; the library allocates nothing, except the GPU executor
 //! (`oramg_gpu_create`, module `gpu`), once, when it is created.
 
@@ -19,97 +21,81 @@
 // Generated; kept exactly as bindgen writes it so CI can diff it.
 #[rustfmt::skip]
 mod bindings;
+mod error;
 mod gpu;
-
-use std::cell::Cell;
-use std::panic::{catch_unwind, AssertUnwindSafe};
+mod rig;
 
 use bindings::*;
 pub use bindings::{oramg_counts, oramg_rig, oramg_status};
+pub use error::{oramg_error_message, oramg_needed_size, oramg_status_str};
 
+use error::{boundary, fail, Fail, Outcome};
 use oramg_core::cdt::CdtTriangle;
-use oramg_core::error::{ExecuteError, PlanError, RigError, SeamError};
+use oramg_core::error::{ExecuteError, PlanError, SeamError};
 use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
-use oramg_core::packet::{AssemblerState, DonutAssembler, Push};
+use oramg_core::packet::{AssemblerState, DonutAssembler, Push, COLUMNS_PER_PACKET};
 use oramg_core::plan::{build_plan, PlanHeader, PlanRef, PlanSizes, PlanStorage};
-use oramg_core::rig::{Rig, MAX_BEAMS, MAX_DONUTS};
+use oramg_core::rig::{Rig, MAX_DONUTS, MAX_RANGE_MM};
 use oramg_cpu_ref::{execute_into, FrameBuffers};
+use rig::{rig_fail, rig_from_c, Format, RigFields};
 
 const ALIGN: usize = ORAMG_ALIGN as usize;
 const PLAN_MAGIC: u64 = 0x6F72_616D_6770_6C6E; // "oramgpln"
 const FRAME_MAGIC: u64 = 0x6F72_616D_6766_726D; // "oramgfrm"
 
-thread_local! {
-    static NEEDED: Cell<usize> = const { Cell::new(0) };
-}
-
-/// Why a call failed.
-enum Fail {
-    Status(oramg_status),
-    TooSmall(usize),
-}
-
-type Outcome = Result<(), Fail>;
-
-fn status(s: oramg_status) -> Fail {
-    Fail::Status(s)
-}
-
-impl From<RigError> for Fail {
-    fn from(_: RigError) -> Self {
-        status(ORAMG_E_INVALID_RIG)
-    }
-}
-
-impl From<PlanError> for Fail {
-    fn from(e: PlanError) -> Self {
-        match e {
-            PlanError::Rig(_) => status(ORAMG_E_INVALID_RIG),
-            PlanError::Seam(SeamError::ScratchTooSmall) => status(ORAMG_E_BUFFER_TOO_SMALL),
-            PlanError::Seam(_) => status(ORAMG_E_FINE_MESH),
-            PlanError::BufferLength { needed, .. } => Fail::TooSmall(needed),
-            _ => status(ORAMG_E_STATE),
+/// A plan error met while building a plan whose rig was validated.
+fn plan_fail(e: PlanError, fields: &RigFields<'_>) -> Fail {
+    match e {
+        PlanError::Rig(e) => rig_fail(e, fields),
+        PlanError::Seam(SeamError::ScratchTooSmall) => {
+            fail!(ORAMG_E_BUFFER_TOO_SMALL, "fine mesh: {}", SeamError::ScratchTooSmall)
         }
+        PlanError::Seam(e) => fail!(ORAMG_E_FINE_MESH, "{e}"),
+        PlanError::BufferLength { needed, .. } => Fail::too_small(needed, format_args!("{e}")),
+        other => fail!(ORAMG_E_STATE, "{other}"),
     }
 }
 
-impl From<ExecuteError> for Fail {
-    fn from(e: ExecuteError) -> Self {
-        match e {
-            ExecuteError::RangeTooLarge { .. } => status(ORAMG_E_BAD_RANGE),
-            ExecuteError::BufferLength { needed, .. } => Fail::TooSmall(needed),
-            _ => status(ORAMG_E_BAD_ARGUMENT),
-        }
+/// An execution error of a frame.
+fn execute_fail(e: ExecuteError) -> Fail {
+    match e {
+        ExecuteError::RangeTooLarge { .. } => fail!(ORAMG_E_BAD_RANGE, "{e}"),
+        ExecuteError::BufferLength { needed, .. } => Fail::too_small(needed, format_args!("{e}")),
+        other => fail!(ORAMG_E_BAD_ARGUMENT, "{other}"),
     }
 }
 
-/// The one boundary every export goes through: runs `f`, turns its outcome
-/// into a status code, and stops any panic here.
-fn boundary(f: impl FnOnce() -> Outcome) -> oramg_status {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(())) => ORAMG_OK,
-        Ok(Err(Fail::Status(s))) => s,
-        Ok(Err(Fail::TooSmall(n))) => {
-            NEEDED.with(|c| c.set(n));
-            ORAMG_E_BUFFER_TOO_SMALL
-        }
-        Err(_) => ORAMG_E_PANIC,
-    }
-}
-
-fn non_null<T>(p: *const T) -> Result<*const T, Fail> {
+/// `p`, or `ORAMG_E_NULL` naming it.
+fn non_null<T>(p: *const T, what: &str) -> Result<*const T, Fail> {
     if p.is_null() {
-        Err(status(ORAMG_E_NULL))
+        Err(fail!(ORAMG_E_NULL, "{what} is NULL"))
     } else {
         Ok(p)
     }
 }
 
-fn aligned(p: *const u8) -> Outcome {
+/// `ORAMG_E_MISALIGNED` unless `p` is a multiple of `align`.
+fn aligned(p: *const u8, align: usize, what: &str, rule: &str) -> Outcome {
+    if (p as usize) % align == 0 {
+        Ok(())
+    } else {
+        Err(fail!(
+            ORAMG_E_MISALIGNED,
+            "{what} ({p:p}) is not aligned to {rule} ({align} bytes)"
+        ))
+    }
+}
+
+/// `ORAMG_E_MISALIGNED` unless the handle `what` is aligned as an object
+/// of type `object` (ORAMG_ALIGN).
+fn handle_aligned(p: *const u8, what: &str, object: &str) -> Outcome {
     if (p as usize) % ALIGN == 0 {
         Ok(())
     } else {
-        Err(status(ORAMG_E_MISALIGNED))
+        Err(fail!(
+            ORAMG_E_MISALIGNED,
+            "{what} ({p:p}) is not aligned to ORAMG_ALIGN ({ALIGN} bytes), so it is no {object}"
+        ))
     }
 }
 
@@ -117,81 +103,22 @@ const fn round_up(n: usize) -> usize {
     n.div_ceil(ALIGN) * ALIGN
 }
 
-/// Reads a C rig description.
-///
-/// # Safety
-/// `r` must point to a valid `oramg_rig` whose non-null tables hold at least
-/// `beams` (or `donuts`) values.
-unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fail> {
-    // SAFETY: the caller guarantees `r` points to a valid oramg_rig.
-    let r = unsafe { &*non_null(r)? };
-    if r.beams as usize > MAX_BEAMS
-        || r.beams == 0
-        || r.donuts as usize > MAX_DONUTS
-        || r.donuts == 0
-    {
-        return Err(status(ORAMG_E_INVALID_RIG));
-    }
-    let (b, d) = (r.beams as usize, r.donuts as usize);
-    non_null(r.elevation_deg)?;
-    non_null(r.motor_deg)?;
-    // SAFETY: non-null and, per the caller's contract, `beams` long.
-    let elevation = unsafe { std::slice::from_raw_parts(r.elevation_deg, b) };
-    // SAFETY: as above, `donuts` long.
-    let motor = unsafe { std::slice::from_raw_parts(r.motor_deg, d) };
-    let zeros = [0.0f64; MAX_BEAMS];
-    let azimuth = if r.azimuth_offset_deg.is_null() {
-        &zeros[..b]
-    } else {
-        // SAFETY: non-null and `beams` long per the contract.
-        unsafe { std::slice::from_raw_parts(r.azimuth_offset_deg, b) }
-    };
-    let mut rig = Rig::new(r.beams, r.columns, elevation, azimuth, motor)?;
-    if !r.column_shift.is_null() {
-        // SAFETY: non-null and `beams` long per the contract.
-        let shift = unsafe { std::slice::from_raw_parts(r.column_shift, b) };
-        rig.column_shift.clear();
-        for &s in shift {
-            let _ = rig.column_shift.push(s);
-        }
-    }
-    rig.beam_origin_offset_mm = r.beam_origin_offset_mm;
-    rig.min_range_mm = r.min_range_mm;
-    rig.max_range_mm = r.max_range_mm;
-    rig.max_range_ratio_permille = r.max_range_ratio_permille;
-    rig.max_seam_edge_deg = r.max_seam_edge_deg;
-    rig.validate()?;
-    let format = Format {
-        pixels: if r.pixels_per_column == 0 {
-            b
-        } else {
-            r.pixels_per_column as usize
-        },
-        offset: r.channel_offset as usize,
-        stride: if r.channel_stride == 0 {
-            1
-        } else {
-            r.channel_stride as usize
-        },
-    };
-    DonutAssembler::check_format(r.beams, format.pixels, format.offset, format.stride)
-        .map_err(|_| status(ORAMG_E_INVALID_RIG))?;
-    Ok((rig, format))
-}
-
-/// Packet layout of a plan.
-#[derive(Clone, Copy)]
-struct Format {
-    pixels: usize,
-    offset: usize,
-    stride: usize,
+/// Where a plan is in its life.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// `oramg_plan_begin` done.
+    Begun,
+    /// `oramg_plan_finish` done: the plan is read-only from now on.
+    Finished,
+    /// `oramg_plan_finish` failed after writing: the plan cannot be used.
+    Failed,
 }
 
 /// The plan object at the start of plan memory, followed by its tables.
 #[repr(C, align(16))]
 struct PlanObject {
     magic: u64,
-    finished: bool,
+    stage: Stage,
     rig: Rig,
     header: PlanHeader,
     format: Format,
@@ -231,28 +158,43 @@ impl PlanLayout {
 /// `plan` must be null or a handle from `oramg_plan_begin` whose memory is
 /// alive and not used by another thread mutably.
 unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fail> {
-    let p = non_null(plan)? as *const PlanObject;
-    aligned(p as *const u8)?;
+    let p = non_null(plan, "plan")? as *const PlanObject;
+    handle_aligned(p.cast(), "plan", "oramg_plan")?;
     // SAFETY: per the contract the handle points to a PlanObject we wrote.
     let obj = unsafe { &*p };
     if obj.magic != PLAN_MAGIC {
-        return Err(status(ORAMG_E_STATE));
+        return Err(fail!(
+            ORAMG_E_STATE,
+            "plan: the memory at {p:p} holds no plan (not from oramg_plan_begin, or overwritten)"
+        ));
     }
     Ok(obj)
 }
 
 /// The finished plan behind a handle, checked (`ORAMG_E_STATE` if it is not
-/// finished yet).
+/// finished).
 ///
 /// # Safety
 /// As [`plan_object`].
 unsafe fn finished_plan<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fail> {
     // SAFETY: forwarded contract.
     let obj = unsafe { plan_object(plan)? };
-    if !obj.finished {
-        return Err(status(ORAMG_E_STATE));
-    }
+    check_finished(obj)?;
     Ok(obj)
+}
+
+fn check_finished(obj: &PlanObject) -> Outcome {
+    match obj.stage {
+        Stage::Finished => Ok(()),
+        Stage::Begun => Err(fail!(
+            ORAMG_E_STATE,
+            "plan: not finished yet (call oramg_plan_finish first)"
+        )),
+        Stage::Failed => Err(fail!(
+            ORAMG_E_STATE,
+            "plan: oramg_plan_finish failed on it, so it can never be used; begin a new plan"
+        )),
+    }
 }
 
 /// Directions, origins, keep mask and cell candidates of a plan being
@@ -285,21 +227,26 @@ unsafe fn plan_tables<'a>(base: *mut u8, points: usize) -> PlanTables<'a> {
     }
 }
 
-/// Checks a caller memory block: non-null, aligned, at least `needed` bytes.
-fn block(memory: *mut u8, bytes: usize, needed: usize) -> Outcome {
-    non_null(memory)?;
-    aligned(memory)?;
+/// Checks a caller memory block `name` of `size_name` bytes: non-null,
+/// aligned to ORAMG_ALIGN, at least `needed` bytes.
+fn block(memory: *mut u8, bytes: usize, needed: usize, name: &str, size_name: &str) -> Outcome {
+    non_null(memory, name)?;
+    aligned(memory, ALIGN, name, "ORAMG_ALIGN")?;
     if bytes < needed {
-        return Err(Fail::TooSmall(needed));
+        return Err(Fail::too_small(
+            needed,
+            format_args!("{size_name}: {bytes} bytes given, {needed} needed"),
+        ));
     }
     Ok(())
 }
 
-/// Writes `v` through an out-pointer.
-fn put<T>(out: *mut T, v: T) -> Outcome {
-    non_null(out)?;
-    // SAFETY: non-null; the caller passes a valid, writable out-pointer.
-    unsafe { out.write(v) };
+/// Writes `v` through the out-pointer `name` (which needs no alignment).
+fn put<T>(out: *mut T, v: T, name: &str) -> Outcome {
+    non_null(out, name)?;
+    // SAFETY: non-null; the caller passes a valid, writable out-pointer;
+    // write_unaligned assumes no alignment.
+    unsafe { out.write_unaligned(v) };
     Ok(())
 }
 
@@ -307,35 +254,6 @@ fn put<T>(out: *mut T, v: T) -> Outcome {
 #[no_mangle]
 pub extern "C" fn oramg_version() -> u32 {
     (ORAMG_VERSION_MAJOR << 16) | (ORAMG_VERSION_MINOR << 8) | ORAMG_VERSION_PATCH
-}
-
-/// See `oramg.h`.
-#[no_mangle]
-pub extern "C" fn oramg_status_str(s: oramg_status) -> *const std::ffi::c_char {
-    let text: &'static [u8] = match s {
-        ORAMG_OK => b"ok\0",
-        ORAMG_E_NULL => b"a required pointer is NULL\0",
-        ORAMG_E_BUFFER_TOO_SMALL => b"buffer too small (see oramg_needed_size)\0",
-        ORAMG_E_INVALID_RIG => b"invalid rig description\0",
-        ORAMG_E_MISALIGNED => b"memory not aligned to ORAMG_ALIGN\0",
-        ORAMG_E_BAD_PACKET => b"lidar packet has the wrong length\0",
-        ORAMG_E_BAD_RANGE => b"range exceeds the 20-bit field\0",
-        ORAMG_E_BAD_ARGUMENT => b"argument out of range\0",
-        ORAMG_E_STATE => b"object not in the state this call needs\0",
-        ORAMG_E_FINE_MESH => b"fine mesh could not be built for this rig\0",
-        ORAMG_E_GPU_UNAVAILABLE => b"built without the CUDA backend\0",
-        ORAMG_E_GPU => b"a CUDA call failed (see oramg_gpu_last_error)\0",
-        ORAMG_E_PANIC => b"internal panic (a bug; please report)\0",
-        _ => b"unknown status\0",
-    };
-    text.as_ptr().cast()
-}
-
-/// See `oramg.h`.
-#[no_mangle]
-pub extern "C" fn oramg_needed_size() -> usize {
-    // 0 while the thread is being torn down (its slot is gone).
-    NEEDED.try_with(Cell::get).unwrap_or(0)
 }
 
 /// # Safety
@@ -350,19 +268,40 @@ pub unsafe extern "C" fn oramg_thesis_rig(
     motor_storage: *mut f64,
     rig: *mut oramg_rig,
 ) -> oramg_status {
-    boundary(|| {
-        non_null(elevation_storage)?;
-        non_null(motor_storage)?;
-        non_null(rig)?;
-        let r = Rig::thesis(beams, columns, donuts, step_deg)?;
-        // SAFETY: non-null and, per the contract, `beams` and `donuts` long.
+    boundary("oramg_thesis_rig", || {
+        non_null(elevation_storage, "elevation_storage")?;
+        non_null(motor_storage, "motor_storage")?;
+        non_null(rig, "rig")?;
+        let r = Rig::thesis(beams, columns, donuts, step_deg).map_err(|e| {
+            // The motor angles the thesis rig would have, to quote them.
+            let mut motor = [0.0f64; MAX_DONUTS];
+            for (k, m) in motor.iter_mut().enumerate() {
+                *m = k as f64 * step_deg;
+            }
+            let n = (donuts as usize).min(MAX_DONUTS);
+            let fields = RigFields {
+                prefix: "",
+                elevation: &[],
+                azimuth: &[],
+                motor: &motor[..n],
+                beam_origin_offset_mm: 0.0,
+                max_seam_edge_deg: oramg_core::rig::DEFAULT_MAX_SEAM_EDGE_DEG,
+            };
+            rig_fail(e, &fields)
+        })?;
+        // SAFETY: non-null and, per the contract, `beams` and `donuts` long;
+        // byte copies assume no alignment.
         unsafe {
             std::ptr::copy_nonoverlapping(
-                r.elevation_deg.as_ptr(),
-                elevation_storage,
-                beams as usize,
+                r.elevation_deg.as_ptr().cast::<u8>(),
+                elevation_storage.cast::<u8>(),
+                8 * beams as usize,
             );
-            std::ptr::copy_nonoverlapping(r.motor_deg.as_ptr(), motor_storage, donuts as usize);
+            std::ptr::copy_nonoverlapping(
+                r.motor_deg.as_ptr().cast::<u8>(),
+                motor_storage.cast::<u8>(),
+                8 * donuts as usize,
+            );
         }
         put(
             rig,
@@ -370,6 +309,7 @@ pub unsafe extern "C" fn oramg_thesis_rig(
                 beams,
                 columns,
                 donuts,
+                packet_profile: ORAMG_PROFILE_LEGACY,
                 min_range_mm: r.min_range_mm,
                 max_range_mm: r.max_range_mm,
                 max_range_ratio_permille: r.max_range_ratio_permille,
@@ -379,8 +319,28 @@ pub unsafe extern "C" fn oramg_thesis_rig(
                 motor_deg: motor_storage,
                 ..oramg_rig::default()
             },
+            "rig",
         )
     })
+}
+
+/// The fields of a validated rig, to quote in a later error.
+fn fields_of(rig: &Rig) -> RigFields<'_> {
+    RigFields {
+        prefix: "rig.",
+        elevation: &rig.elevation_deg,
+        azimuth: &rig.azimuth_offset_deg,
+        motor: &rig.motor_deg,
+        beam_origin_offset_mm: rig.beam_origin_offset_mm,
+        max_seam_edge_deg: rig.max_seam_edge_deg,
+    }
+}
+
+/// Points of a validated rig's plan.
+fn plan_points(rig: &Rig) -> Result<usize, Fail> {
+    Ok(PlanSizes::for_rig(rig)
+        .map_err(|e| rig_fail(e, &fields_of(rig)))?
+        .points)
 }
 
 /// # Safety
@@ -390,13 +350,11 @@ pub unsafe extern "C" fn oramg_plan_bytes(
     rig: *const oramg_rig,
     bytes: *mut usize,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_plan_bytes", || {
+        non_null(bytes, "bytes")?;
         // SAFETY: forwarded contract.
         let (rig, _) = unsafe { rig_from_c(rig)? };
-        put(
-            bytes,
-            PlanLayout::new(PlanSizes::for_rig(&rig)?.points).total,
-        )
+        put(bytes, PlanLayout::new(plan_points(&rig)?).total, "bytes")
     })
 }
 
@@ -409,14 +367,16 @@ pub unsafe extern "C" fn oramg_plan_begin(
     bytes: usize,
     plan: *mut *mut oramg_plan,
 ) -> oramg_status {
-    boundary(|| {
-        non_null(plan)?;
-        // SAFETY: forwarded contract.
+    boundary("oramg_plan_begin", || {
+        non_null(plan, "plan")?;
+        // SAFETY: forwarded contract. The rig is copied: nothing keeps a
+        // pointer to the caller's tables.
         let (rig, format) = unsafe { rig_from_c(rig)? };
-        let points = PlanSizes::for_rig(&rig)?.points;
+        let points = plan_points(&rig)?;
         let layout = PlanLayout::new(points);
         let base = memory as *mut u8;
-        block(base, bytes, layout.total)?;
+        block(base, bytes, layout.total, "memory", "bytes")?;
+        // Every check has passed: the block is written from here on.
         // SAFETY: the block is at least layout.total bytes, aligned; zeroing
         // makes every table byte initialised before slices are formed.
         unsafe { std::ptr::write_bytes(base, 0, layout.total) };
@@ -432,12 +392,13 @@ pub unsafe extern "C" fn oramg_plan_begin(
                 keep,
                 cell_triangles: cells,
             },
-        )?;
+        )
+        .map_err(|e| plan_fail(e, &fields_of(&rig)))?;
         // SAFETY: aligned, in bounds; overwrites the zeroed object.
         unsafe {
             obj.write(PlanObject {
                 magic: PLAN_MAGIC,
-                finished: false,
+                stage: Stage::Begun,
                 rig,
                 header,
                 format,
@@ -446,7 +407,7 @@ pub unsafe extern "C" fn oramg_plan_begin(
                 seams_len: 0,
             });
         }
-        put(plan, obj.cast())
+        put(plan, obj.cast(), "plan")
     })
 }
 
@@ -473,12 +434,14 @@ pub unsafe extern "C" fn oramg_plan_fine_bytes(
     scratch_bytes: *mut usize,
     seam_bytes: *mut usize,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_plan_fine_bytes", || {
+        non_null(scratch_bytes, "scratch_bytes")?;
+        non_null(seam_bytes, "seam_bytes")?;
         // SAFETY: forwarded contract.
         let obj = unsafe { plan_object(plan)? };
         let s = SeamSizes::for_header(&obj.header);
-        put(scratch_bytes, scratch_layout(&s).1)?;
-        put(seam_bytes, round_up(s.seam_bytes()))
+        put(scratch_bytes, scratch_layout(&s).1, "scratch_bytes")?;
+        put(seam_bytes, round_up(s.seam_bytes()), "seam_bytes")
     })
 }
 
@@ -492,20 +455,26 @@ pub unsafe extern "C" fn oramg_plan_finish(
     seams: *mut std::ffi::c_void,
     seam_bytes: usize,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_plan_finish", || {
         // SAFETY: forwarded contract; checks the handle.
         unsafe { plan_object(plan)? };
         let obj = plan as *mut PlanObject;
         // SAFETY: the handle points to our PlanObject (checked above) and is
         // not shared while it is being finished (the header's rules).
         let o = unsafe { &mut *obj };
-        if o.finished {
-            return Err(status(ORAMG_E_STATE));
+        match o.stage {
+            Stage::Begun => {}
+            Stage::Finished => return Err(fail!(ORAMG_E_STATE, "plan: finished already")),
+            Stage::Failed => return check_finished(o),
         }
         let sizes = SeamSizes::for_header(&o.header);
         let (mut at, scratch_total) = scratch_layout(&sizes);
-        block(scratch as *mut u8, scratch_bytes, scratch_total)?;
-        block(seams as *mut u8, seam_bytes, round_up(sizes.seam_bytes()))?;
+        let seam_total = round_up(sizes.seam_bytes());
+        block(scratch.cast(), scratch_bytes, scratch_total, "scratch", "scratch_bytes")?;
+        block(seams.cast(), seam_bytes, seam_total, "seams", "seam_bytes")?;
+        // Every check has passed: from here on a failure leaves the plan
+        // unusable (the fine mesh rewrites part of the plan's tables).
+        o.stage = Stage::Failed;
         let base = scratch as *mut u8;
         // SAFETY: zero the scratch so every slice below is initialised.
         unsafe { std::ptr::write_bytes(base, 0, scratch_total) };
@@ -542,10 +511,11 @@ pub unsafe extern "C" fn oramg_plan_finish(
         // shared while it is being finished (the header's rules); `o` covers
         // only the object before them.
         let (direction, _, keep, cells) = unsafe { plan_tables(obj.cast(), o.points) };
-        let n = build_seams(&o.rig, &mut o.header, direction, keep, cells, storage)?;
+        let n = build_seams(&o.rig, &mut o.header, direction, keep, cells, storage)
+            .map_err(|e| plan_fail(e, &fields_of(&o.rig)))?;
         o.seams = seam_ptr;
         o.seams_len = n as usize;
-        o.finished = true;
+        o.stage = Stage::Finished;
         Ok(())
     })
 }
@@ -553,11 +523,9 @@ pub unsafe extern "C" fn oramg_plan_finish(
 /// A finished plan's read-only view.
 ///
 /// # Safety
-/// `obj` must be a finished PlanObject whose blocks are alive.
+/// `obj` must be a PlanObject whose blocks are alive.
 unsafe fn plan_view(obj: &PlanObject) -> Result<PlanRef<'_>, Fail> {
-    if !obj.finished {
-        return Err(status(ORAMG_E_STATE));
-    }
+    check_finished(obj)?;
     let (points, l) = (obj.points, PlanLayout::new(obj.points));
     let base = (obj as *const PlanObject).cast::<u8>();
     // SAFETY: the plan block (`l.total` bytes, initialised by
@@ -573,14 +541,8 @@ unsafe fn plan_view(obj: &PlanObject) -> Result<PlanRef<'_>, Fail> {
     };
     // SAFETY: seams was set by oramg_plan_finish to `seams_len` entries.
     let seams = unsafe { std::slice::from_raw_parts(obj.seams, obj.seams_len) };
-    Ok(PlanRef::new(
-        &obj.header,
-        direction,
-        origin,
-        keep,
-        cells,
-        seams,
-    )?)
+    PlanRef::new(&obj.header, direction, origin, keep, cells, seams)
+        .map_err(|e| plan_fail(e, &fields_of(&obj.rig)))
 }
 
 /// # Safety
@@ -591,11 +553,13 @@ pub unsafe extern "C" fn oramg_mesh_limits(
     max_vertices: *mut u32,
     max_triangles: *mut u32,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_mesh_limits", || {
+        non_null(max_vertices, "max_vertices")?;
+        non_null(max_triangles, "max_triangles")?;
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
-        put(max_vertices, obj.header.points_kept())?;
-        put(max_triangles, obj.header.max_triangles())
+        put(max_vertices, obj.header.points_kept(), "max_vertices")?;
+        put(max_triangles, obj.header.max_triangles(), "max_triangles")
     })
 }
 
@@ -605,6 +569,9 @@ struct FrameObject {
     magic: u64,
     plan: *const PlanObject,
     states: [AssemblerState; MAX_DONUTS],
+    /// Packets refused since the last reset because they belong to another
+    /// frame (the assembler does not count them: it hands them back).
+    packets_other_frame: u32,
 }
 
 struct FrameLayout {
@@ -642,10 +609,11 @@ pub unsafe extern "C" fn oramg_frame_bytes(
     plan: *const oramg_plan,
     bytes: *mut usize,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_frame_bytes", || {
+        non_null(bytes, "bytes")?;
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
-        put(bytes, FrameLayout::new(obj).total)
+        put(bytes, FrameLayout::new(obj).total, "bytes")
     })
 }
 
@@ -658,13 +626,13 @@ pub unsafe extern "C" fn oramg_frame_init(
     bytes: usize,
     frame: *mut *mut oramg_frame,
 ) -> oramg_status {
-    boundary(|| {
-        non_null(frame)?;
+    boundary("oramg_frame_init", || {
+        non_null(frame, "frame")?;
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
         let layout = FrameLayout::new(obj);
         let base = memory as *mut u8;
-        block(base, bytes, layout.total)?;
+        block(base, bytes, layout.total, "memory", "bytes")?;
         // SAFETY: the block is large enough and aligned; zeroed, then the
         // object is written at its start.
         unsafe {
@@ -673,9 +641,10 @@ pub unsafe extern "C" fn oramg_frame_init(
                 magic: FRAME_MAGIC,
                 plan: obj,
                 states: [AssemblerState::default(); MAX_DONUTS],
+                packets_other_frame: 0,
             });
         }
-        put(frame, base.cast())
+        put(frame, base.cast(), "frame")
     })
 }
 
@@ -694,12 +663,15 @@ struct FrameParts<'a> {
 /// `frame` must be null or a handle from `oramg_frame_init` whose memory and
 /// plan are alive and not used by another thread.
 unsafe fn frame_parts<'a>(frame: *mut oramg_frame) -> Result<FrameParts<'a>, Fail> {
-    let p = non_null(frame)? as *mut FrameObject;
-    aligned(p as *const u8)?;
+    let p = non_null(frame, "frame")? as *mut FrameObject;
+    handle_aligned(p.cast(), "frame", "oramg_frame")?;
     // SAFETY: per the contract the handle points to a FrameObject we wrote.
     let obj = unsafe { &mut *p };
     if obj.magic != FRAME_MAGIC {
-        return Err(status(ORAMG_E_STATE));
+        return Err(fail!(
+            ORAMG_E_STATE,
+            "frame: the memory at {p:p} holds no frame (not from oramg_frame_init, or overwritten)"
+        ));
     }
     // SAFETY: the plan outlives the frame per the contract.
     let plan = unsafe { plan_object(obj.plan.cast())? };
@@ -724,6 +696,18 @@ unsafe fn frame_parts<'a>(frame: *mut oramg_frame) -> Result<FrameParts<'a>, Fai
     }
 }
 
+/// `ORAMG_E_BAD_ARGUMENT` unless `donut` is a donut of `rig`.
+fn check_donut(rig: &Rig, donut: u32) -> Outcome {
+    if donut >= rig.donuts() {
+        return Err(fail!(
+            ORAMG_E_BAD_ARGUMENT,
+            "donut: {donut} is not below the rig's {} donuts",
+            rig.donuts()
+        ));
+    }
+    Ok(())
+}
+
 /// # Safety
 /// See `oramg.h`.
 #[no_mangle]
@@ -733,19 +717,21 @@ pub unsafe extern "C" fn oramg_frame_push_packet(
     packet: *const u8,
     bytes: usize,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_frame_push_packet", || {
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
-        non_null(packet)?;
+        non_null(packet, "packet")?;
         let rig = &f.plan.rig;
-        if donut >= rig.donuts() {
-            return Err(status(ORAMG_E_BAD_ARGUMENT));
-        }
-        // SAFETY: non-null and `bytes` long per the contract.
-        let packet = unsafe { std::slice::from_raw_parts(packet, bytes) };
+        check_donut(rig, donut)?;
+        let fmt = f.plan.format;
+        let expected = fmt.profile.packet_bytes(fmt.pixels);
+        // SAFETY: non-null and `bytes` long per the contract. No more than
+        // one byte past the format's length is viewed: any other length is
+        // rejected unread, and the view stays a valid slice whatever
+        // `bytes` says.
+        let view = unsafe { std::slice::from_raw_parts(packet, bytes.min(expected + 1)) };
         let d = donut as usize;
         let ppd = (rig.columns * rig.beams) as usize;
-        let fmt = f.plan.format;
         let mut a = DonutAssembler::resume(
             &mut f.ranges[d * ppd..(d + 1) * ppd],
             &mut f.reflectivity[d * ppd..(d + 1) * ppd],
@@ -757,12 +743,26 @@ pub unsafe extern "C" fn oramg_frame_push_packet(
             fmt.stride,
             f.obj.states[d],
         )
-        .map_err(|_| status(ORAMG_E_STATE))?;
-        let result = match a.push(packet) {
+        .map_err(|e| fail!(ORAMG_E_STATE, "frame: donut {donut} cannot be resumed: {e}"))?
+        .with_profile(fmt.profile);
+        let result = match a.push(view) {
             Push::Taken => Ok(()),
-            Push::Rejected(_) => Err(status(ORAMG_E_BAD_PACKET)),
-            // A packet of another frame: the caller must mesh or reset first.
-            Push::NewFrame { .. } => Err(status(ORAMG_E_STATE)),
+            Push::Rejected(_) => Err(fail!(
+                ORAMG_E_BAD_PACKET,
+                "bytes: {bytes}, but the plan's {} packets of {} pixels per column have \
+                 {expected} (counted in packets_rejected)",
+                fmt.profile_name(),
+                fmt.pixels
+            )),
+            Push::NewFrame { finished, next } => {
+                f.obj.packets_other_frame = f.obj.packets_other_frame.saturating_add(1);
+                Err(fail!(
+                    ORAMG_E_STATE,
+                    "donut {donut}: packet of frame_id {next} while frame_id {finished} is \
+                     being assembled: not taken (counted in packets_other_frame); mesh or \
+                     reset the frame, then push it again"
+                ))
+            }
         };
         f.obj.states[d] = a.state();
         result
@@ -778,22 +778,38 @@ pub unsafe extern "C" fn oramg_frame_set_ranges(
     ranges: *const u32,
     count: usize,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_frame_set_ranges", || {
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
-        non_null(ranges)?;
+        non_null(ranges, "ranges")?;
         let rig = &f.plan.rig;
+        check_donut(rig, donut)?;
         let ppd = (rig.columns * rig.beams) as usize;
-        if donut >= rig.donuts() || count != ppd {
-            return Err(status(ORAMG_E_BAD_ARGUMENT));
+        if count != ppd {
+            return Err(fail!(
+                ORAMG_E_BAD_ARGUMENT,
+                "count: {count}, but a donut has columns * beams = {ppd} ranges"
+            ));
         }
-        // SAFETY: non-null and `count` long per the contract.
-        let src = unsafe { std::slice::from_raw_parts(ranges, count) };
-        if src.iter().any(|&r| r > oramg_core::rig::MAX_RANGE_MM) {
-            return Err(status(ORAMG_E_BAD_RANGE));
+        // Checked whole before anything is copied: a failure leaves the
+        // frame unchanged.
+        for i in 0..count {
+            // SAFETY: `count` values long per the contract; read_unaligned
+            // assumes no alignment.
+            let r = unsafe { ranges.add(i).read_unaligned() };
+            if r > MAX_RANGE_MM {
+                return Err(fail!(
+                    ORAMG_E_BAD_RANGE,
+                    "ranges[{i}]: {r} exceeds {MAX_RANGE_MM} (the 20-bit range field; mask raw \
+                     words with 0xFFFFF)"
+                ));
+            }
         }
         let d = donut as usize;
-        f.ranges[d * ppd..(d + 1) * ppd].copy_from_slice(src);
+        let dst = &mut f.ranges[d * ppd..(d + 1) * ppd];
+        // SAFETY: `count` values on both sides; a byte copy assumes no
+        // alignment of the source, and `copy` allows overlap.
+        unsafe { std::ptr::copy(ranges.cast::<u8>(), dst.as_mut_ptr().cast::<u8>(), 4 * count) };
         f.received[d * f.words..(d + 1) * f.words].fill(u32::MAX);
         Ok(())
     })
@@ -810,10 +826,10 @@ pub unsafe extern "C" fn oramg_frame_mesh(
     triangle_capacity: usize,
     counts: *mut oramg_counts,
 ) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_frame_mesh", || {
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
-        non_null(counts)?;
+        non_null(counts, "counts")?;
         // SAFETY: the plan is alive per the contract.
         let view = unsafe { plan_view(f.plan)? };
         // SAFETY: forwarded contract.
@@ -834,8 +850,9 @@ pub unsafe extern "C" fn oramg_frame_mesh(
                 vertices,
                 triangles,
             },
-        )?;
-        put(counts, c_counts(&f, &c))
+        )
+        .map_err(execute_fail)?;
+        put(counts, c_counts(&f, &c), "counts")
     })
 }
 
@@ -843,12 +860,13 @@ pub unsafe extern "C" fn oramg_frame_mesh(
 type MeshOutputs<'a> = (&'a mut [[f32; 3]], &'a mut [[u32; 3]]);
 
 /// The caller's vertex and triangle arrays of `oramg_frame_mesh` and
-/// `oramg_gpu_mesh`, checked (non-null, aligned, large enough for any
-/// frame of the plan).
+/// `oramg_gpu_mesh`, checked (non-null, 4-aligned, large enough for any
+/// frame of the plan, not overlapping), as slices of exactly the plan's
+/// limits.
 ///
 /// # Safety
 /// Non-null pointers must hold the given capacities of 3-float vertices and
-/// 3-index triangles, unaliased, for `'a`.
+/// 3-index triangles, not aliased by anything else, for `'a`.
 unsafe fn mesh_outputs<'a>(
     h: &PlanHeader,
     vertices: *mut f32,
@@ -856,36 +874,55 @@ unsafe fn mesh_outputs<'a>(
     triangles: *mut u32,
     triangle_capacity: usize,
 ) -> Result<MeshOutputs<'a>, Fail> {
-    non_null(vertices)?;
-    non_null(triangles)?;
-    if (vertices as usize) % 4 != 0 || (triangles as usize) % 4 != 0 {
-        return Err(status(ORAMG_E_MISALIGNED));
+    non_null(vertices, "vertices")?;
+    non_null(triangles, "triangles")?;
+    aligned(vertices.cast(), align_of::<f32>(), "vertices", "alignof(float)")?;
+    aligned(triangles.cast(), align_of::<u32>(), "triangles", "alignof(uint32_t)")?;
+    let (nv, nt) = (h.points_kept() as usize, h.max_triangles() as usize);
+    if vertex_capacity < nv {
+        return Err(Fail::too_small(
+            nv,
+            format_args!("vertex_capacity: {vertex_capacity} vertices given, {nv} needed (oramg_mesh_limits)"),
+        ));
     }
-    if vertex_capacity < h.points_kept() as usize {
-        return Err(Fail::TooSmall(h.points_kept() as usize));
+    if triangle_capacity < nt {
+        return Err(Fail::too_small(
+            nt,
+            format_args!("triangle_capacity: {triangle_capacity} triangles given, {nt} needed (oramg_mesh_limits)"),
+        ));
     }
-    if triangle_capacity < h.max_triangles() as usize {
-        return Err(Fail::TooSmall(h.max_triangles() as usize));
+    let (v0, t0) = (vertices as usize, triangles as usize);
+    let (v1, t1) = (v0 + 12 * nv, t0 + 12 * nt);
+    if v0 < t1 && t0 < v1 {
+        return Err(fail!(
+            ORAMG_E_BAD_ARGUMENT,
+            "vertices ({vertices:p}, {nv} vertices) and triangles ({triangles:p}, {nt} triangles) overlap"
+        ));
     }
-    // SAFETY: non-null, 4-aligned, and per the contract holding the given
-    // capacities of 3-float vertices and 3-index triangles.
+    // SAFETY: non-null, 4-aligned, disjoint, and per the contract holding at
+    // least these many 3-float vertices and 3-index triangles.
     unsafe {
         Ok((
-            std::slice::from_raw_parts_mut(vertices as *mut [f32; 3], vertex_capacity),
-            std::slice::from_raw_parts_mut(triangles as *mut [u32; 3], triangle_capacity),
+            std::slice::from_raw_parts_mut(vertices as *mut [f32; 3], nv),
+            std::slice::from_raw_parts_mut(triangles as *mut [u32; 3], nt),
         ))
     }
 }
 
 /// The C counts of a meshed frame: the executor's, plus the packet
-/// statistics of the frame's donuts.
+/// statistics of the frame's donuts. Every column of a taken packet is
+/// placed or dropped, so the dropped ones are the rest of the taken
+/// packets' columns (whatever the reason the assembler skipped them).
 fn c_counts(f: &FrameParts<'_>, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts {
-    let (mut rejected, mut placed, mut dropped) = (0, 0, 0);
+    let (mut rejected, mut taken, mut placed, mut dropped) = (0u32, 0u32, 0u32, 0u32);
     for s in f.obj.states.iter().take(f.plan.rig.donuts() as usize) {
         let a = s.stats();
-        rejected += a.packets_rejected;
-        placed += a.columns_placed;
-        dropped += a.columns_bad_status + a.columns_bad_measurement_id + a.columns_duplicate;
+        let donut_taken = a.packets.saturating_sub(a.packets_rejected);
+        let columns = donut_taken.saturating_mul(COLUMNS_PER_PACKET as u32);
+        rejected = rejected.saturating_add(a.packets_rejected);
+        taken = taken.saturating_add(donut_taken);
+        placed = placed.saturating_add(a.columns_placed);
+        dropped = dropped.saturating_add(columns.saturating_sub(a.columns_placed));
     }
     oramg_counts {
         points_total: c.points_total,
@@ -900,6 +937,8 @@ fn c_counts(f: &FrameParts<'_>, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts 
         packets_rejected: rejected,
         columns_placed: placed,
         columns_dropped: dropped,
+        packets_taken: taken,
+        packets_other_frame: f.obj.packets_other_frame,
     }
 }
 
@@ -907,13 +946,14 @@ fn c_counts(f: &FrameParts<'_>, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts 
 /// See `oramg.h`.
 #[no_mangle]
 pub unsafe extern "C" fn oramg_frame_reset(frame: *mut oramg_frame) -> oramg_status {
-    boundary(|| {
+    boundary("oramg_frame_reset", || {
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
         f.ranges.fill(0);
         f.reflectivity.fill(0);
         f.received.fill(0);
         f.obj.states = [AssemblerState::default(); MAX_DONUTS];
+        f.obj.packets_other_frame = 0;
         Ok(())
     })
 }
@@ -926,6 +966,8 @@ const _: () = {
     let _: [unsafe extern "C" fn(Status) -> *const std::ffi::c_char; 2] =
         [bindings::oramg_status_str, oramg_status_str];
     let _: [unsafe extern "C" fn() -> usize; 2] = [bindings::oramg_needed_size, oramg_needed_size];
+    let _: [unsafe extern "C" fn(Status, *mut std::ffi::c_char, usize, *mut usize) -> Status; 2] =
+        [bindings::oramg_error_message, oramg_error_message];
     let _: [unsafe extern "C" fn(u32, u32, u32, f64, *mut f64, *mut f64, *mut oramg_rig) -> Status;
         2] = [bindings::oramg_thesis_rig, oramg_thesis_rig];
     let _: [unsafe extern "C" fn(*const oramg_rig, *mut usize) -> Status; 2] =

@@ -1,8 +1,14 @@
-//! Builds the C firmware example and a C++ file against `liboramg.a` with
-//! the C compiler the `cc` crate finds, runs them and checks their output.
+//! Builds the C firmware example, the C contract test (`tests/c/contract.c`)
+//! and a C++ file against `liboramg.a` with the C compiler the `cc` crate
+//! finds, runs them and checks their output; the contract test's RNG19 mesh
+//! is compared with the Rust path's (core's assembler, the CPU reference).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use oramg_core::packet::{DonutAssembler, Profile, Push};
+use oramg_core::rig::Rig;
+use oramg_cpu_ref::{Executor, OwnedPlan};
 
 /// Builds `liboramg.a` (Cargo does not build a staticlib-only library for
 /// integration tests) into this test's target directory and returns it.
@@ -91,7 +97,9 @@ fn c_firmware_meshes_a_closed_sphere_and_exercises_every_error() {
         "{text}"
     );
     // This build has no CUDA backend: the GPU calls say so.
-    for code in [1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010] {
+    for code in [
+        1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1012,
+    ] {
         assert!(
             text.contains(&format!("ok {code} ")),
             "error {code} not exercised:\n{text}"
@@ -108,5 +116,148 @@ fn cpp_includes_the_header_twice_and_calls_it() {
     assert!(out.status.success(), "{text}");
     assert!(text.starts_with("c++: liboramg 256, plan "), "{text}");
     assert!(text.trim_end().ends_with("status ok"), "{text}");
+    let _ = std::fs::remove_file(exe);
+}
+
+/// The scene of `tests/c/contract.c`: the range of beam `b` in column `c`
+/// of donut `d` (the C program computes the same).
+fn scene_range(d: u32, c: u32, b: u32) -> u32 {
+    let k = d * 131 + c * 17 + b * 29;
+    if k % 97 == 0 {
+        0
+    } else {
+        2000 + k % 700
+    }
+}
+
+/// Column `c` of donut `d` is sent invalid (as in the C program).
+fn scene_invalid(d: u32, c: u32) -> bool {
+    c % 64 == 5 + d
+}
+
+/// An RNG19_RFL8_SIG16_NIR16 packet of 16 pixels per column, laid out from
+/// the format description in core's `packet` module.
+fn rng19_packet(d: u32, frame: u16, first: u16) -> Vec<u8> {
+    let profile = Profile::Rng19Rfl8Sig16Nir16;
+    let mut p = vec![0u8; profile.packet_bytes(16)];
+    p[2..4].copy_from_slice(&frame.to_le_bytes());
+    for i in 0..16u16 {
+        let at = 32 + usize::from(i) * profile.column_bytes(16);
+        let m = first + i;
+        p[at + 8..at + 10].copy_from_slice(&m.to_le_bytes());
+        let status = u16::from(!scene_invalid(d, u32::from(m)));
+        p[at + 10..at + 12].copy_from_slice(&status.to_le_bytes());
+        for b in 0..16 {
+            let px = at + 12 + 12 * b;
+            let r = scene_range(d, u32::from(m), b as u32) | 0xFFF8_0000;
+            p[px..px + 4].copy_from_slice(&r.to_le_bytes());
+        }
+    }
+    p
+}
+
+fn words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
+    bytes
+        .chunks_exact(4)
+        .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+}
+
+#[test]
+fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
+    let exe = compile("tests/c/contract.c", false);
+    let mesh_file = exe.with_extension("mesh");
+    let out = Command::new(&exe).arg(&mesh_file).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "contract failed:\n{text}");
+    assert!(text.contains("contract: all checks passed"), "{text}");
+    assert!(!text.contains("FAILED"), "{text}");
+    assert!(
+        text.contains("ok RNG19 packets give the legacy packets' mesh, byte for byte"),
+        "{text}"
+    );
+
+    // The Rust path over the same packets: core's assembler with the RNG19
+    // profile, then the CPU reference executor.
+    let (beams, columns, donuts) = (16u32, 256u32, 6u32);
+    let rig = Rig::thesis(beams, columns, donuts, 33.537).unwrap();
+    let plan = OwnedPlan::build(&rig).unwrap();
+    let ppd = (beams * columns) as usize;
+    let mut ranges = vec![0u32; ppd * donuts as usize];
+    let (mut placed, mut packets) = (0u32, 0u32);
+    for d in 0..donuts {
+        let mut reflectivity = vec![0u16; ppd];
+        let mut received = vec![0u32; columns as usize / 32];
+        let mut a = DonutAssembler::new(
+            &mut ranges[d as usize * ppd..(d as usize + 1) * ppd],
+            &mut reflectivity,
+            &mut received,
+            columns,
+            beams,
+            16,
+            0,
+            1,
+        )
+        .unwrap()
+        .with_profile(Profile::Rng19Rfl8Sig16Nir16);
+        for first in (0..columns as u16).step_by(16) {
+            assert_eq!(a.push(&rng19_packet(d, 7, first)), Push::Taken);
+        }
+        placed += a.stats().columns_placed;
+        packets += a.stats().packets;
+    }
+    let mut executor = Executor::new(plan.header());
+    let counts = executor.execute(&plan.view(), &ranges).unwrap();
+
+    let c = std::fs::read(&mesh_file).unwrap();
+    let c_counts: Vec<u32> = words(&c[..14 * 4]).collect();
+    let [points_total, points_removed, points_missing, points_out_of_range, vertices, triangles_coarse, triangles_seam, dropped_missing, dropped_discontinuity, packets_rejected, columns_placed, columns_dropped, packets_taken, packets_other_frame] =
+        c_counts[..]
+    else {
+        panic!("oramg_counts has 14 fields")
+    };
+    assert_eq!(
+        [
+            points_total,
+            points_removed,
+            points_missing,
+            points_out_of_range,
+            vertices,
+            triangles_coarse,
+            triangles_seam,
+            dropped_missing,
+            dropped_discontinuity,
+        ],
+        [
+            counts.points_total,
+            counts.points_removed,
+            counts.points_missing,
+            counts.points_out_of_range,
+            counts.vertices,
+            counts.triangles_coarse,
+            counts.triangles_seam,
+            counts.triangles_dropped_missing_vertex,
+            counts.triangles_dropped_discontinuity,
+        ]
+    );
+    assert!(counts.vertices > 1000 && counts.points_missing > 0);
+    assert_eq!(
+        (packets_taken, packets_rejected, packets_other_frame),
+        (packets, 0, 0)
+    );
+    assert_eq!(columns_placed, placed);
+    assert_eq!(columns_dropped, 16 * packets - placed);
+    assert_eq!(columns_dropped, donuts * (columns / 64));
+    let nv = vertices as usize;
+    let (vertex_bytes, triangle_bytes) = c[14 * 4..].split_at(12 * nv);
+    let rust_vertices: Vec<u8> = executor
+        .vertices()
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let rust_triangles: Vec<u32> = executor.triangles_out().iter().flatten().copied().collect();
+    assert!(vertex_bytes == rust_vertices, "vertices differ");
+    assert_eq!(words(triangle_bytes).collect::<Vec<_>>(), rust_triangles);
+    let _ = std::fs::remove_file(mesh_file);
     let _ = std::fs::remove_file(exe);
 }

@@ -1,0 +1,285 @@
+//! Reading a C rig description (`oramg_rig`) into the core's [`Rig`] and
+//! the plan's packet [`Format`], with failures that name the C field, the
+//! table index, the value and the rule.
+
+use oramg_core::error::{AngleTable, RigError};
+use oramg_core::packet::{AssemblerError, DonutAssembler, Profile};
+use oramg_core::rig::{Rig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS};
+
+use crate::bindings::*;
+use crate::error::{fail, Fail};
+use crate::non_null;
+
+/// Packet layout of a plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Format {
+    pub(crate) profile: Profile,
+    pub(crate) pixels: usize,
+    pub(crate) offset: usize,
+    pub(crate) stride: usize,
+}
+
+impl Format {
+    /// The profile's name as the header spells it.
+    pub(crate) fn profile_name(&self) -> &'static str {
+        match self.profile {
+            Profile::Legacy => "LEGACY",
+            Profile::Rng19Rfl8Sig16Nir16 => "RNG19_RFL8_SIG16_NIR16",
+        }
+    }
+}
+
+/// The values a rig error is about, to quote them, and the prefix of the
+/// field names (`"rig."` for an `oramg_rig`, empty for the arguments of
+/// `oramg_thesis_rig`).
+pub(crate) struct RigFields<'a> {
+    pub(crate) prefix: &'static str,
+    pub(crate) elevation: &'a [f64],
+    pub(crate) azimuth: &'a [f64],
+    pub(crate) motor: &'a [f64],
+    pub(crate) beam_origin_offset_mm: f64,
+    pub(crate) max_seam_edge_deg: f64,
+}
+
+fn table_name(t: AngleTable) -> &'static str {
+    match t {
+        AngleTable::Elevation => "elevation_deg",
+        AngleTable::AzimuthOffset => "azimuth_offset_deg",
+        AngleTable::ColumnShift => "column_shift",
+        AngleTable::Motor => "motor_deg",
+        _ => "table",
+    }
+}
+
+/// Entry `i` of a table, displayed ("?" if the index is past it); no
+/// allocation.
+struct Entry<'a>(&'a [f64], usize);
+
+impl std::fmt::Display for Entry<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0.get(self.1) {
+            Some(v) => v.fmt(f),
+            None => f.write_str("?"),
+        }
+    }
+}
+
+fn entry(values: &[f64], i: usize) -> Entry<'_> {
+    Entry(values, i)
+}
+
+/// `ORAMG_E_INVALID_RIG` for `e`, naming the field, the index and the value.
+pub(crate) fn rig_fail(e: RigError, f: &RigFields<'_>) -> Fail {
+    let p = f.prefix;
+    let s = ORAMG_E_INVALID_RIG;
+    match e {
+        RigError::BeamsNotPowerOfTwo { beams } => {
+            fail!(s, "{p}beams: {beams} is not a power of two")
+        }
+        RigError::BeamsOutOfRange { beams } => {
+            fail!(s, "{p}beams: {beams} is outside {MIN_BEAMS}..={MAX_BEAMS}")
+        }
+        RigError::ColumnsNotPowerOfTwo { columns } => {
+            fail!(s, "{p}columns: {columns} is not a power of two")
+        }
+        RigError::ColumnsOutOfRange { columns } => {
+            fail!(s, "{p}columns: {columns} is outside {MIN_COLUMNS}..={MAX_COLUMNS}")
+        }
+        RigError::DonutsOutOfRange { donuts } => {
+            fail!(s, "{p}donuts: {donuts} is outside 1..={MAX_DONUTS}")
+        }
+        RigError::WrongCount {
+            table,
+            expected,
+            got,
+        } => fail!(
+            s,
+            "{p}{}: {got} entries, {expected} needed",
+            table_name(table)
+        ),
+        RigError::NonFiniteAngle { table, index } => {
+            let values = match table {
+                AngleTable::Elevation => f.elevation,
+                AngleTable::AzimuthOffset => f.azimuth,
+                _ => f.motor,
+            };
+            fail!(
+                s,
+                "{p}{}[{index}]: {} is not a finite number",
+                table_name(table),
+                entry(values, index)
+            )
+        }
+        RigError::ElevationOutOfRange { index } => fail!(
+            s,
+            "{p}elevation_deg[{index}]: {} is not strictly inside (-90, 90)",
+            entry(f.elevation, index)
+        ),
+        RigError::ElevationNotMonotonic { index } => fail!(
+            s,
+            "{p}elevation_deg[{index}]: {} breaks the strict order of {p}elevation_deg[{}] = {} \
+             (elevations must all decrease or all increase)",
+            entry(f.elevation, index),
+            index.saturating_sub(1),
+            entry(f.elevation, index.saturating_sub(1))
+        ),
+        RigError::AzimuthOffsetOutOfRange { index } => fail!(
+            s,
+            "{p}azimuth_offset_deg[{index}]: {} is outside [-180, 180]",
+            entry(f.azimuth, index)
+        ),
+        RigError::ColumnShiftOutOfRange { beam, shift } => fail!(
+            s,
+            "{p}column_shift[{beam}]: {shift} is not smaller in magnitude than {p}columns"
+        ),
+        RigError::BeamOriginOffsetInvalid => fail!(
+            s,
+            "{p}beam_origin_offset_mm: {} is not a finite number in [0, 1000)",
+            f.beam_origin_offset_mm
+        ),
+        RigError::RangeLimitsInvalid { min_mm, max_mm } => {
+            if min_mm == 0 {
+                fail!(s, "{p}min_range_mm: 0 is below 1 (a range of 0 means no return)")
+            } else if max_mm > MAX_RANGE_MM {
+                fail!(s, "{p}max_range_mm: {max_mm} exceeds {MAX_RANGE_MM} (20 bits)")
+            } else {
+                fail!(s, "{p}min_range_mm: {min_mm} exceeds {p}max_range_mm ({max_mm})")
+            }
+        }
+        RigError::RangeRatioInvalid { permille } => fail!(
+            s,
+            "{p}max_range_ratio_permille: {permille} is neither 0 (off) nor at least 1000"
+        ),
+        RigError::SeamEdgeLimitInvalid => fail!(
+            s,
+            "{p}max_seam_edge_deg: {} is not inside (0, 180]",
+            f.max_seam_edge_deg
+        ),
+        other => fail!(s, "rig: {other}"),
+    }
+}
+
+/// Copies `out.len()` values from `p`, which needs no alignment.
+///
+/// # Safety
+/// `p` must be non-null and readable for `out.len()` values.
+unsafe fn read_table<T: Copy>(p: *const T, out: &mut [T]) {
+    for (i, o) in out.iter_mut().enumerate() {
+        // SAFETY: in bounds per the contract; read_unaligned assumes no
+        // alignment.
+        *o = unsafe { p.add(i).read_unaligned() };
+    }
+}
+
+/// Reads and validates a C rig description. Nothing keeps a pointer into
+/// it: the rig's tables are copied.
+///
+/// # Safety
+/// `r` must be null or point to a readable `oramg_rig` whose non-null
+/// tables hold at least `beams` (or `donuts`) values.
+pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fail> {
+    let r = non_null(r, "rig")?;
+    // SAFETY: non-null and readable per the contract; read_unaligned
+    // assumes no alignment.
+    let r = unsafe { r.read_unaligned() };
+    for (i, &v) in r.reserved.iter().enumerate() {
+        if v != 0 {
+            return Err(fail!(ORAMG_E_RESERVED, "rig.reserved[{i}]: {v} must be 0"));
+        }
+    }
+    let profile = match r.packet_profile {
+        ORAMG_PROFILE_LEGACY => Profile::Legacy,
+        ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 => Profile::Rng19Rfl8Sig16Nir16,
+        other => {
+            return Err(fail!(
+                ORAMG_E_INVALID_RIG,
+                "rig.packet_profile: {other} is neither ORAMG_PROFILE_LEGACY ({ORAMG_PROFILE_LEGACY}) \
+                 nor ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 ({ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16})"
+            ))
+        }
+    };
+    let mut fields = RigFields {
+        prefix: "rig.",
+        elevation: &[],
+        azimuth: &[],
+        motor: &[],
+        beam_origin_offset_mm: r.beam_origin_offset_mm,
+        max_seam_edge_deg: r.max_seam_edge_deg,
+    };
+    // The table lengths must be known before anything is read.
+    if r.beams == 0 || r.beams as usize > MAX_BEAMS {
+        let e = RigError::BeamsOutOfRange { beams: r.beams };
+        return Err(rig_fail(e, &fields));
+    }
+    if r.donuts == 0 || r.donuts as usize > MAX_DONUTS {
+        let e = RigError::DonutsOutOfRange {
+            donuts: r.donuts as usize,
+        };
+        return Err(rig_fail(e, &fields));
+    }
+    let (b, d) = (r.beams as usize, r.donuts as usize);
+    let (mut elevation, mut azimuth) = ([0.0f64; MAX_BEAMS], [0.0f64; MAX_BEAMS]);
+    let (mut shift, mut motor) = ([0i32; MAX_BEAMS], [0.0f64; MAX_DONUTS]);
+    // SAFETY (all four): non-null, and `beams` (or `donuts`) long per the
+    // contract.
+    unsafe {
+        read_table(non_null(r.elevation_deg, "rig.elevation_deg")?, &mut elevation[..b]);
+        read_table(non_null(r.motor_deg, "rig.motor_deg")?, &mut motor[..d]);
+        if !r.azimuth_offset_deg.is_null() {
+            read_table(r.azimuth_offset_deg, &mut azimuth[..b]);
+        }
+        if !r.column_shift.is_null() {
+            read_table(r.column_shift, &mut shift[..b]);
+        }
+    }
+    fields.elevation = &elevation[..b];
+    fields.azimuth = &azimuth[..b];
+    fields.motor = &motor[..d];
+    let mut rig = Rig::new(r.beams, r.columns, &elevation[..b], &azimuth[..b], &motor[..d])
+        .map_err(|e| rig_fail(e, &fields))?;
+    rig.column_shift.clear();
+    for &s in &shift[..b] {
+        // Cannot overflow: at most MAX_BEAMS entries.
+        let _ = rig.column_shift.push(s);
+    }
+    rig.beam_origin_offset_mm = r.beam_origin_offset_mm;
+    rig.min_range_mm = r.min_range_mm;
+    rig.max_range_mm = r.max_range_mm;
+    rig.max_range_ratio_permille = r.max_range_ratio_permille;
+    rig.max_seam_edge_deg = r.max_seam_edge_deg;
+    rig.validate().map_err(|e| rig_fail(e, &fields))?;
+    let format = Format {
+        profile,
+        pixels: if r.pixels_per_column == 0 {
+            b
+        } else {
+            r.pixels_per_column as usize
+        },
+        offset: r.channel_offset as usize,
+        stride: if r.channel_stride == 0 {
+            1
+        } else {
+            r.channel_stride as usize
+        },
+    };
+    DonutAssembler::check_format(r.beams, format.pixels, format.offset, format.stride).map_err(
+        |e| match e {
+            AssemblerError::Format(_) => fail!(
+                ORAMG_E_INVALID_RIG,
+                "rig.pixels_per_column: {} is not 16, 32, 64 or 128",
+                format.pixels
+            ),
+            AssemblerError::ChannelMap => fail!(
+                ORAMG_E_INVALID_RIG,
+                "rig.channel_offset + rig.channel_stride * (rig.beams - 1) = {} + {} * {} \
+                 is not below {} pixels per column",
+                format.offset,
+                format.stride,
+                b - 1,
+                format.pixels
+            ),
+            other => fail!(ORAMG_E_INVALID_RIG, "rig: packet format: {other}"),
+        },
+    )?;
+    Ok((rig, format))
+}
