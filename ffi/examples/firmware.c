@@ -1,11 +1,14 @@
 /*
  * firmware.c — how firmware uses liboramg: plan once at start-up, then mesh
- * frames fed donut by donut as legacy lidar packets, with no allocation per
- * frame. Also exercises every error code. Usage: firmware [frames]
+ * frames fed donut by donut as lidar packets, with no allocation per frame.
+ * Also exercises every error code and prints the library's message for
+ * each. Usage: firmware [frames] [legacy|rng19]
  *
  * The packets are simulated: the thesis rig (OS1-16, 1024 columns, 6 donuts
  * 33.537° apart) inside a sphere of radius 1 m, so every range is 1000 mm
- * and the mesh must close: triangles == 2 * vertices - 4.
+ * and the mesh must close: triangles == 2 * vertices - 4. The sensor sends
+ * legacy packets or, as firmware 2.x does, RNG19_RFL8_SIG16_NIR16 ones: the
+ * rig's packet_profile says which, and the mesh is the same.
  */
 #include "oramg.h"
 
@@ -16,7 +19,8 @@
 #define BEAMS 16
 #define COLUMNS 1024
 #define DONUTS 6
-#define PACKET_BYTES (16 * (16 + 12 * BEAMS + 4))
+#define LEGACY_BYTES (16 * (16 + 12 * BEAMS + 4))
+#define RNG19_BYTES (64 + 16 * (12 + 12 * BEAMS))
 
 static int failures = 0;
 
@@ -27,13 +31,32 @@ static void check(int ok, const char *what) {
     }
 }
 
+/* What went wrong in the last call, in the library's words (a fixed-size
+ * buffer always holds the whole message). */
+static const char *why(oramg_status s) {
+    static char text[ORAMG_MESSAGE_BYTES];
+    oramg_error_message(s, text, sizeof text, NULL);
+    return text;
+}
+
 static void expect(oramg_status got, oramg_status want, const char *what) {
     if (got != want) {
-        printf("FAILED: %s: got %d (%s), want %d (%s)\n", what, (int)got, oramg_status_str(got),
-               (int)want, oramg_status_str(want));
+        printf("FAILED: %s: got %u, want %u (%s): %s\n", what, (unsigned)got, (unsigned)want,
+               oramg_status_str(want), why(got));
         failures++;
+    } else if (got != ORAMG_OK) {
+        printf("ok %-5u %-44s %s\n", (unsigned)want, what, why(got));
     } else {
-        printf("ok %-5d %-44s %s\n", (int)want, what, oramg_status_str(want));
+        printf("ok %-5u %s\n", (unsigned)want, what);
+    }
+}
+
+/* As expect(), and the message must contain `text`. */
+static void expect_why(oramg_status got, oramg_status want, const char *text, const char *what) {
+    expect(got, want, what);
+    if (got == want && !strstr(why(got), text)) {
+        printf("FAILED: %s: the message lacks \"%s\"\n", what, text);
+        failures++;
     }
 }
 
@@ -46,8 +69,8 @@ static void put32(uint8_t *p, uint32_t v) { memcpy(p, &v, 4); }
 static void put16(uint8_t *p, uint16_t v) { memcpy(p, &v, 2); }
 
 /* One legacy packet: 16 columns starting at `first`, every range 1000 mm. */
-static void make_packet(uint8_t *packet, uint16_t frame_id, uint16_t first) {
-    memset(packet, 0, PACKET_BYTES);
+static void legacy_packet(uint8_t *packet, uint16_t frame_id, uint16_t first) {
+    memset(packet, 0, LEGACY_BYTES);
     for (int c = 0; c < 16; c++) {
         uint8_t *col = packet + c * (16 + 12 * BEAMS + 4);
         uint16_t m = (uint16_t)(first + c);
@@ -62,28 +85,58 @@ static void make_packet(uint8_t *packet, uint16_t frame_id, uint16_t first) {
     }
 }
 
+/* The same as an RNG19_RFL8_SIG16_NIR16 packet: a 32-byte header with the
+ * frame_id, 16 columns of a 12-byte header (status bit 0: valid) and
+ * 12-byte pixels (19-bit range), a 32-byte footer. */
+static void rng19_packet(uint8_t *packet, uint16_t frame_id, uint16_t first) {
+    memset(packet, 0, RNG19_BYTES);
+    put16(packet + 2, frame_id);
+    for (int c = 0; c < 16; c++) {
+        uint8_t *col = packet + 32 + c * (12 + 12 * BEAMS);
+        put16(col + 8, (uint16_t)(first + c));
+        put16(col + 10, 1);
+        for (int p = 0; p < BEAMS; p++) {
+            put32(col + 12 + 12 * p, 1000u);
+            col[12 + 12 * p + 4] = 100;
+        }
+    }
+}
+
 int main(int argc, char **argv) {
     int frames = argc > 1 ? atoi(argv[1]) : 2;
+    int rng19 = argc > 2 && strcmp(argv[2], "rng19") == 0;
+    size_t packet_bytes = rng19 ? RNG19_BYTES : LEGACY_BYTES;
     printf("liboramg %u.%u.%u\n", oramg_version() >> 16, (oramg_version() >> 8) & 0xff,
            oramg_version() & 0xff);
     check(oramg_version() == ((ORAMG_VERSION_MAJOR << 16) | (ORAMG_VERSION_MINOR << 8) |
                               ORAMG_VERSION_PATCH), "version matches the header");
 
     /* --- start-up: the plan --- */
-    double elevation[BEAMS], motor[DONUTS];
+    /* The rig's tables, e.g. read from the sensor's metadata: the plan
+     * copies them, so they are freed as soon as oramg_plan_begin returns. */
+    double *elevation = malloc(sizeof(double) * BEAMS), *motor = malloc(sizeof(double) * DONUTS);
     oramg_rig rig;
     expect(oramg_thesis_rig(BEAMS, COLUMNS, DONUTS, 33.537, elevation, motor, &rig), ORAMG_OK,
            "thesis rig");
+    rig.packet_profile = rng19 ? ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 : ORAMG_PROFILE_LEGACY;
     size_t plan_bytes = 0, scratch_bytes = 0, seam_bytes = 0, frame_bytes = 0;
     expect(oramg_plan_bytes(&rig, &plan_bytes), ORAMG_OK, "plan size query");
     void *plan_mem = aligned(plan_bytes);
     oramg_plan *plan = NULL;
-    expect(oramg_plan_begin(&rig, plan_mem, plan_bytes - 1, &plan), ORAMG_E_BUFFER_TOO_SMALL,
-           "plan memory one byte short");
+    expect_why(oramg_plan_begin(&rig, plan_mem, plan_bytes - 1, &plan), ORAMG_E_BUFFER_TOO_SMALL,
+               "bytes given", "plan memory one byte short");
     check(oramg_needed_size() == plan_bytes, "needed size reported");
     expect(oramg_plan_begin(&rig, (char *)plan_mem + 1, plan_bytes, &plan), ORAMG_E_MISALIGNED,
            "misaligned plan memory");
+    oramg_rig bad = rig;
+    bad.reserved[0] = 1;
+    expect_why(oramg_plan_begin(&bad, plan_mem, plan_bytes, &plan), ORAMG_E_RESERVED,
+               "rig.reserved[0]: 1 must be 0", "reserved field not 0");
+    check(plan == NULL, "no plan on failure");
     expect(oramg_plan_begin(&rig, plan_mem, plan_bytes, &plan), ORAMG_OK, "plan coarse stage");
+    free(elevation);
+    free(motor);
+    rig.elevation_deg = rig.motor_deg = NULL; /* gone: the plan has its own copy */
     expect(oramg_frame_bytes(plan, &frame_bytes), ORAMG_E_STATE, "frame of an unfinished plan");
     expect(oramg_plan_fine_bytes(plan, &scratch_bytes, &seam_bytes), ORAMG_OK, "fine mesh sizes");
     void *scratch = aligned(scratch_bytes);
@@ -102,7 +155,7 @@ int main(int argc, char **argv) {
     expect(oramg_frame_init(plan, frame_mem, frame_bytes, &frame), ORAMG_OK, "frame init");
     float *vertices = malloc(sizeof(float) * 3 * max_vertices);
     uint32_t *triangles = malloc(sizeof(uint32_t) * 3 * max_triangles);
-    uint8_t packet[PACKET_BYTES];
+    uint8_t packet[LEGACY_BYTES > RNG19_BYTES ? LEGACY_BYTES : RNG19_BYTES];
 
     /* --- the acquisition loop: no allocation below --- */
     oramg_counts counts;
@@ -110,8 +163,12 @@ int main(int argc, char **argv) {
         expect(oramg_frame_reset(frame), ORAMG_OK, "frame reset");
         for (uint32_t d = 0; d < DONUTS; d++) {
             for (uint16_t first = 0; first < COLUMNS; first += 16) {
-                make_packet(packet, (uint16_t)(f * DONUTS + d), first);
-                oramg_status s = oramg_frame_push_packet(frame, d, packet, sizeof packet);
+                if (rng19) {
+                    rng19_packet(packet, (uint16_t)(f * DONUTS + d), first);
+                } else {
+                    legacy_packet(packet, (uint16_t)(f * DONUTS + d), first);
+                }
+                oramg_status s = oramg_frame_push_packet(frame, d, packet, packet_bytes);
                 if (s != ORAMG_OK) {
                     expect(s, ORAMG_OK, "push packet");
                 }
@@ -126,6 +183,10 @@ int main(int argc, char **argv) {
         check(total == 2 * counts.vertices - 4, "full sphere closes: triangles == 2 * vertices - 4");
         check(counts.vertices == max_vertices, "every kept point is a vertex");
         check(counts.columns_placed == DONUTS * COLUMNS, "every column placed");
+        check(counts.packets_taken == DONUTS * COLUMNS / ORAMG_COLUMNS_PER_PACKET &&
+                  counts.columns_dropped == 0 && counts.packets_rejected == 0 &&
+                  counts.packets_other_frame == 0,
+              "every packet taken, nothing dropped");
         for (uint32_t t = 0; t < 3 * total; t++) {
             if (triangles[t] >= counts.vertices) {
                 check(0, "triangle index in range");
@@ -142,7 +203,7 @@ int main(int argc, char **argv) {
     oramg_status gs = oramg_gpu_create(plan, &gpu);
     if (oramg_gpu_built()) {
         if (gs != ORAMG_OK) {
-            printf("gpu: cannot run here: %s: %s\n", oramg_status_str(gs), oramg_gpu_last_error());
+            printf("gpu: cannot run here: %s\n", why(gs));
         }
         check(gs == ORAMG_OK || gs == ORAMG_E_GPU, "GPU created, or why not reported");
     } else {
@@ -182,15 +243,27 @@ int main(int argc, char **argv) {
     expect(oramg_plan_bytes(NULL, &plan_bytes), ORAMG_E_NULL, "NULL rig");
     expect(oramg_frame_mesh(frame, NULL, 0, triangles, max_triangles, &counts), ORAMG_E_NULL,
            "NULL vertex buffer");
-    expect(oramg_frame_mesh(frame, vertices, max_vertices - 1, triangles, max_triangles, &counts),
-           ORAMG_E_BUFFER_TOO_SMALL, "vertex capacity one short");
+    expect_why(oramg_frame_mesh(frame, vertices, max_vertices - 1, triangles, max_triangles,
+                                &counts),
+               ORAMG_E_BUFFER_TOO_SMALL, "vertex_capacity", "vertex capacity one short");
     check(oramg_needed_size() == max_vertices, "needed vertex capacity reported");
-    oramg_rig bad = rig;
+    expect_why(oramg_frame_mesh(frame, (float *)((char *)vertices + 1), max_vertices, triangles,
+                                max_triangles, &counts),
+               ORAMG_E_MISALIGNED, "alignof(float)", "misaligned vertex array");
+    double elevation2[BEAMS], motor2[DONUTS];
+    expect(oramg_thesis_rig(BEAMS, COLUMNS, DONUTS, 33.537, elevation2, motor2, &rig), ORAMG_OK,
+           "thesis rig again, on the stack");
+    bad = rig;
     bad.beams = 12;
-    expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "12 beams");
+    expect_why(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "rig.beams: 12", "12 beams");
     bad = rig;
     bad.min_range_mm = 0;
-    expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "zero minimum range");
+    expect_why(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "rig.min_range_mm",
+               "zero minimum range");
+    elevation2[5] = -91;
+    expect_why(oramg_plan_bytes(&rig, &plan_bytes), ORAMG_E_INVALID_RIG,
+               "rig.elevation_deg[5]: -91 is not strictly inside (-90, 90)", "beam 5 at -91°");
+    elevation2[5] = 4.88;
     bad = rig;
     bad.pixels_per_column = 48;
     expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "48 pixels per column");
@@ -199,12 +272,26 @@ int main(int argc, char **argv) {
     bad.channel_offset = 3;
     bad.channel_stride = 5; /* beam 15 would be channel 78 */
     expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "channel map past the packet");
-    expect(oramg_frame_push_packet(frame, 0, packet, 100), ORAMG_E_BAD_PACKET, "truncated packet");
-    expect(oramg_frame_push_packet(frame, 99, packet, sizeof packet), ORAMG_E_BAD_ARGUMENT,
+    bad = rig;
+    bad.packet_profile = 2;
+    expect_why(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "rig.packet_profile",
+               "unknown packet profile");
+    expect_why(oramg_frame_push_packet(frame, 0, packet, 100), ORAMG_E_BAD_PACKET,
+               "bytes: 100", "truncated packet");
+    expect(oramg_frame_push_packet(frame, 99, packet, packet_bytes), ORAMG_E_BAD_ARGUMENT,
            "donut out of range");
-    make_packet(packet, 4242, 0);
-    expect(oramg_frame_push_packet(frame, 0, packet, sizeof packet), ORAMG_E_STATE,
+    if (rng19) {
+        rng19_packet(packet, 4242, 0);
+    } else {
+        legacy_packet(packet, 4242, 0);
+    }
+    expect(oramg_frame_push_packet(frame, 0, packet, packet_bytes), ORAMG_E_STATE,
            "packet of another frame before reset");
+    /* Nothing is lost silently: the refused packets are counted. */
+    expect(oramg_frame_mesh(frame, vertices, max_vertices, triangles, max_triangles, &counts),
+           ORAMG_OK, "mesh, counting the refused packets");
+    check(counts.packets_rejected == 1 && counts.packets_other_frame == 1,
+          "one packet rejected, one of another frame");
     static uint32_t ranges[COLUMNS * BEAMS];
     for (int i = 0; i < COLUMNS * BEAMS; i++) ranges[i] = 1000;
     ranges[7] = 0x100000; /* 21 bits */
@@ -238,6 +325,7 @@ int main(int argc, char **argv) {
     check(strcmp(oramg_status_str(ORAMG_E_PANIC), "internal panic (a bug; please report)") == 0,
           "panic status has a text");
     check(strcmp(oramg_status_str((oramg_status)4242), "unknown status") == 0, "unknown status");
+    check(strcmp(why(4242), "unknown status 4242") == 0, "unknown status message");
 
     free(vertices);
     free(triangles);

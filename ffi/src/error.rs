@@ -276,7 +276,10 @@ mod tests {
             "test_call: internal panic: boom 7 (a bug: please report it)"
         );
         // Another status gets the generic text; a success clears the record.
-        assert_eq!(message_of(ORAMG_E_NULL).as_str(), "a required pointer is NULL");
+        assert_eq!(
+            message_of(ORAMG_E_NULL).as_str(),
+            "a required pointer is NULL"
+        );
         assert_eq!(boundary("test_call", || Ok(())), ORAMG_OK);
         assert_eq!(
             message_of(ORAMG_E_PANIC).as_str(),

@@ -40,6 +40,18 @@ use oramg_cpu_ref::{execute_into, FrameBuffers};
 use rig::{rig_fail, rig_from_c, Format, RigFields};
 
 const ALIGN: usize = ORAMG_ALIGN as usize;
+
+// The header's limits are the core's (also asserted by a test, which says
+// which one differs).
+const _: () = {
+    assert!(ORAMG_MIN_BEAMS as usize == oramg_core::rig::MIN_BEAMS);
+    assert!(ORAMG_MAX_BEAMS as usize == oramg_core::rig::MAX_BEAMS);
+    assert!(ORAMG_MIN_COLUMNS == oramg_core::rig::MIN_COLUMNS);
+    assert!(ORAMG_MAX_COLUMNS == oramg_core::rig::MAX_COLUMNS);
+    assert!(ORAMG_MAX_DONUTS as usize == MAX_DONUTS);
+    assert!(ORAMG_MAX_RANGE_MM == MAX_RANGE_MM);
+    assert!(ORAMG_COLUMNS_PER_PACKET as usize == COLUMNS_PER_PACKET);
+};
 const PLAN_MAGIC: u64 = 0x6F72_616D_6770_6C6E; // "oramgpln"
 const FRAME_MAGIC: u64 = 0x6F72_616D_6766_726D; // "oramgfrm"
 
@@ -48,7 +60,11 @@ fn plan_fail(e: PlanError, fields: &RigFields<'_>) -> Fail {
     match e {
         PlanError::Rig(e) => rig_fail(e, fields),
         PlanError::Seam(SeamError::ScratchTooSmall) => {
-            fail!(ORAMG_E_BUFFER_TOO_SMALL, "fine mesh: {}", SeamError::ScratchTooSmall)
+            fail!(
+                ORAMG_E_BUFFER_TOO_SMALL,
+                "fine mesh: {}",
+                SeamError::ScratchTooSmall
+            )
         }
         PlanError::Seam(e) => fail!(ORAMG_E_FINE_MESH, "{e}"),
         PlanError::BufferLength { needed, .. } => Fail::too_small(needed, format_args!("{e}")),
@@ -470,7 +486,13 @@ pub unsafe extern "C" fn oramg_plan_finish(
         let sizes = SeamSizes::for_header(&o.header);
         let (mut at, scratch_total) = scratch_layout(&sizes);
         let seam_total = round_up(sizes.seam_bytes());
-        block(scratch.cast(), scratch_bytes, scratch_total, "scratch", "scratch_bytes")?;
+        block(
+            scratch.cast(),
+            scratch_bytes,
+            scratch_total,
+            "scratch",
+            "scratch_bytes",
+        )?;
         block(seams.cast(), seam_bytes, seam_total, "seams", "seam_bytes")?;
         // Every check has passed: from here on a failure leaves the plan
         // unusable (the fine mesh rewrites part of the plan's tables).
@@ -809,7 +831,13 @@ pub unsafe extern "C" fn oramg_frame_set_ranges(
         let dst = &mut f.ranges[d * ppd..(d + 1) * ppd];
         // SAFETY: `count` values on both sides; a byte copy assumes no
         // alignment of the source, and `copy` allows overlap.
-        unsafe { std::ptr::copy(ranges.cast::<u8>(), dst.as_mut_ptr().cast::<u8>(), 4 * count) };
+        unsafe {
+            std::ptr::copy(
+                ranges.cast::<u8>(),
+                dst.as_mut_ptr().cast::<u8>(),
+                4 * count,
+            )
+        };
         f.received[d * f.words..(d + 1) * f.words].fill(u32::MAX);
         Ok(())
     })
@@ -876,8 +904,18 @@ unsafe fn mesh_outputs<'a>(
 ) -> Result<MeshOutputs<'a>, Fail> {
     non_null(vertices, "vertices")?;
     non_null(triangles, "triangles")?;
-    aligned(vertices.cast(), align_of::<f32>(), "vertices", "alignof(float)")?;
-    aligned(triangles.cast(), align_of::<u32>(), "triangles", "alignof(uint32_t)")?;
+    aligned(
+        vertices.cast(),
+        align_of::<f32>(),
+        "vertices",
+        "alignof(float)",
+    )?;
+    aligned(
+        triangles.cast(),
+        align_of::<u32>(),
+        "triangles",
+        "alignof(uint32_t)",
+    )?;
     let (nv, nt) = (h.points_kept() as usize, h.max_triangles() as usize);
     if vertex_capacity < nv {
         return Err(Fail::too_small(
@@ -1033,3 +1071,148 @@ const _: () = {
     let _: [unsafe extern "C" fn(*mut oramg_gpu); 2] =
         [bindings::oramg_gpu_destroy, gpu::oramg_gpu_destroy];
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use oramg_core::error::{AngleTable, RigError};
+    use oramg_core::packet::Profile;
+    use oramg_core::rig::{MAX_BEAMS, MAX_COLUMNS, MIN_BEAMS, MIN_COLUMNS};
+
+    #[test]
+    fn header_grid_limits_are_the_cores() {
+        assert_eq!(ORAMG_MIN_BEAMS as usize, MIN_BEAMS);
+        assert_eq!(ORAMG_MAX_BEAMS as usize, MAX_BEAMS);
+        assert_eq!(ORAMG_MIN_COLUMNS, MIN_COLUMNS);
+        assert_eq!(ORAMG_MAX_COLUMNS, MAX_COLUMNS);
+        assert_eq!(ORAMG_MAX_DONUTS as usize, MAX_DONUTS);
+        assert_eq!(ORAMG_MAX_RANGE_MM, MAX_RANGE_MM);
+        assert_eq!(ORAMG_COLUMNS_PER_PACKET as usize, COLUMNS_PER_PACKET);
+        // Core has no constant for the fewest donuts: its checks are the
+        // reference.
+        let fewest = ORAMG_MIN_DONUTS;
+        assert!(Rig::thesis(16, 1024, fewest, 30.0).is_ok());
+        assert!(Rig::thesis(16, 1024, fewest - 1, 30.0).is_err());
+        assert!(Rig::thesis(16, 1024, ORAMG_MAX_DONUTS + 1, 1.0).is_err());
+    }
+
+    #[test]
+    fn header_packet_lengths_are_the_cores() {
+        for pixels in [16usize, 32, 64, 128] {
+            // The formulas the header states for each profile.
+            assert_eq!(
+                Profile::Legacy.packet_bytes(pixels),
+                16 * (16 + 12 * pixels + 4)
+            );
+            assert_eq!(
+                Profile::Rng19Rfl8Sig16Nir16.packet_bytes(pixels),
+                64 + 16 * (12 + 12 * pixels)
+            );
+        }
+    }
+
+    #[test]
+    fn every_rig_error_names_its_c_field() {
+        let elevation = [10.0, -91.0];
+        let fields = RigFields {
+            prefix: "rig.",
+            elevation: &elevation,
+            azimuth: &[0.0, 200.0],
+            motor: &[0.0, f64::NAN],
+            beam_origin_offset_mm: -2.0,
+            max_seam_edge_deg: 190.0,
+        };
+        let cases = [
+            (RigError::BeamsNotPowerOfTwo { beams: 12 }, "rig.beams: 12 "),
+            (RigError::BeamsOutOfRange { beams: 4 }, "rig.beams: 4 "),
+            (
+                RigError::ColumnsNotPowerOfTwo { columns: 9 },
+                "rig.columns: 9 ",
+            ),
+            (
+                RigError::ColumnsOutOfRange { columns: 128 },
+                "rig.columns: 128 ",
+            ),
+            (RigError::DonutsOutOfRange { donuts: 0 }, "rig.donuts: 0 "),
+            (
+                RigError::WrongCount {
+                    table: AngleTable::ColumnShift,
+                    expected: 16,
+                    got: 3,
+                },
+                "rig.column_shift: 3 entries, 16 needed",
+            ),
+            (
+                RigError::NonFiniteAngle {
+                    table: AngleTable::Motor,
+                    index: 1,
+                },
+                "rig.motor_deg[1]: NaN ",
+            ),
+            (
+                RigError::ElevationOutOfRange { index: 1 },
+                "rig.elevation_deg[1]: -91 ",
+            ),
+            (
+                RigError::ElevationNotMonotonic { index: 1 },
+                "rig.elevation_deg[1]: -91 breaks the strict order of rig.elevation_deg[0] = 10",
+            ),
+            (
+                RigError::AzimuthOffsetOutOfRange { index: 1 },
+                "rig.azimuth_offset_deg[1]: 200 ",
+            ),
+            (
+                RigError::ColumnShiftOutOfRange {
+                    beam: 3,
+                    shift: 999,
+                },
+                "rig.column_shift[3]: 999 ",
+            ),
+            (
+                RigError::BeamOriginOffsetInvalid,
+                "rig.beam_origin_offset_mm: -2 ",
+            ),
+            (
+                RigError::RangeLimitsInvalid {
+                    min_mm: 0,
+                    max_mm: 10,
+                },
+                "rig.min_range_mm: 0 ",
+            ),
+            (
+                RigError::RangeLimitsInvalid {
+                    min_mm: 1,
+                    max_mm: MAX_RANGE_MM + 1,
+                },
+                "rig.max_range_mm: 1048576 ",
+            ),
+            (
+                RigError::RangeLimitsInvalid {
+                    min_mm: 9,
+                    max_mm: 8,
+                },
+                "rig.min_range_mm: 9 exceeds rig.max_range_mm (8)",
+            ),
+            (
+                RigError::RangeRatioInvalid { permille: 5 },
+                "rig.max_range_ratio_permille: 5 ",
+            ),
+            (
+                RigError::SeamEdgeLimitInvalid,
+                "rig.max_seam_edge_deg: 190 ",
+            ),
+        ];
+        for (e, want) in cases {
+            let f = rig_fail(e, &fields);
+            assert_eq!(f.status, ORAMG_E_INVALID_RIG, "{e:?}");
+            assert!(f.text().starts_with(want), "{e:?}: {:?}", f.text());
+        }
+        // An index past the table quotes no value rather than panicking.
+        let f = rig_fail(RigError::ElevationOutOfRange { index: 7 }, &fields);
+        assert!(
+            f.text().starts_with("rig.elevation_deg[7]: ? "),
+            "{}",
+            f.text()
+        );
+    }
+}

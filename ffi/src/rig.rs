@@ -4,7 +4,9 @@
 
 use oramg_core::error::{AngleTable, RigError};
 use oramg_core::packet::{AssemblerError, DonutAssembler, Profile};
-use oramg_core::rig::{Rig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS};
+use oramg_core::rig::{
+    Rig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS,
+};
 
 use crate::bindings::*;
 use crate::error::{fail, Fail};
@@ -83,7 +85,10 @@ pub(crate) fn rig_fail(e: RigError, f: &RigFields<'_>) -> Fail {
             fail!(s, "{p}columns: {columns} is not a power of two")
         }
         RigError::ColumnsOutOfRange { columns } => {
-            fail!(s, "{p}columns: {columns} is outside {MIN_COLUMNS}..={MAX_COLUMNS}")
+            fail!(
+                s,
+                "{p}columns: {columns} is outside {MIN_COLUMNS}..={MAX_COLUMNS}"
+            )
         }
         RigError::DonutsOutOfRange { donuts } => {
             fail!(s, "{p}donuts: {donuts} is outside 1..={MAX_DONUTS}")
@@ -139,11 +144,20 @@ pub(crate) fn rig_fail(e: RigError, f: &RigFields<'_>) -> Fail {
         ),
         RigError::RangeLimitsInvalid { min_mm, max_mm } => {
             if min_mm == 0 {
-                fail!(s, "{p}min_range_mm: 0 is below 1 (a range of 0 means no return)")
+                fail!(
+                    s,
+                    "{p}min_range_mm: 0 is below 1 (a range of 0 means no return)"
+                )
             } else if max_mm > MAX_RANGE_MM {
-                fail!(s, "{p}max_range_mm: {max_mm} exceeds {MAX_RANGE_MM} (20 bits)")
+                fail!(
+                    s,
+                    "{p}max_range_mm: {max_mm} exceeds {MAX_RANGE_MM} (20 bits)"
+                )
             } else {
-                fail!(s, "{p}min_range_mm: {min_mm} exceeds {p}max_range_mm ({max_mm})")
+                fail!(
+                    s,
+                    "{p}min_range_mm: {min_mm} exceeds {p}max_range_mm ({max_mm})"
+                )
             }
         }
         RigError::RangeRatioInvalid { permille } => fail!(
@@ -190,13 +204,11 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fa
     let profile = match r.packet_profile {
         ORAMG_PROFILE_LEGACY => Profile::Legacy,
         ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 => Profile::Rng19Rfl8Sig16Nir16,
-        other => {
-            return Err(fail!(
-                ORAMG_E_INVALID_RIG,
-                "rig.packet_profile: {other} is neither ORAMG_PROFILE_LEGACY ({ORAMG_PROFILE_LEGACY}) \
+        other => return Err(fail!(
+            ORAMG_E_INVALID_RIG,
+            "rig.packet_profile: {other} is neither ORAMG_PROFILE_LEGACY ({ORAMG_PROFILE_LEGACY}) \
                  nor ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 ({ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16})"
-            ))
-        }
+        )),
     };
     let mut fields = RigFields {
         prefix: "rig.",
@@ -223,7 +235,10 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fa
     // SAFETY (all four): non-null, and `beams` (or `donuts`) long per the
     // contract.
     unsafe {
-        read_table(non_null(r.elevation_deg, "rig.elevation_deg")?, &mut elevation[..b]);
+        read_table(
+            non_null(r.elevation_deg, "rig.elevation_deg")?,
+            &mut elevation[..b],
+        );
         read_table(non_null(r.motor_deg, "rig.motor_deg")?, &mut motor[..d]);
         if !r.azimuth_offset_deg.is_null() {
             read_table(r.azimuth_offset_deg, &mut azimuth[..b]);
@@ -235,8 +250,14 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fa
     fields.elevation = &elevation[..b];
     fields.azimuth = &azimuth[..b];
     fields.motor = &motor[..d];
-    let mut rig = Rig::new(r.beams, r.columns, &elevation[..b], &azimuth[..b], &motor[..d])
-        .map_err(|e| rig_fail(e, &fields))?;
+    let mut rig = Rig::new(
+        r.beams,
+        r.columns,
+        &elevation[..b],
+        &azimuth[..b],
+        &motor[..d],
+    )
+    .map_err(|e| rig_fail(e, &fields))?;
     rig.column_shift.clear();
     for &s in &shift[..b] {
         // Cannot overflow: at most MAX_BEAMS entries.

@@ -105,6 +105,20 @@ fn c_firmware_meshes_a_closed_sphere_and_exercises_every_error() {
             "error {code} not exercised:\n{text}"
         );
     }
+    // The same sensor sending RNG19_RFL8_SIG16_NIR16 packets (the rig's
+    // packet_profile) gives the same mesh and exercises the same errors.
+    let out = Command::new(&exe).args(["1", "rng19"]).output().unwrap();
+    let rng19 = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "firmware rng19 failed:\n{rng19}");
+    assert!(rng19.contains("firmware: all checks passed"), "{rng19}");
+    assert!(
+        rng19.contains("59123 vertices, 108214 coarse + 10028 seam = 118242 triangles"),
+        "{rng19}"
+    );
+    assert!(
+        rng19.contains("RNG19_RFL8_SIG16_NIR16 packets of 16 pixels per column have 3328"),
+        "{rng19}"
+    );
     let _ = std::fs::remove_file(exe);
 }
 
