@@ -161,10 +161,11 @@ typedef uint32_t oramg_status;
  * oramg_error_message() names the first bad field, with the index of the
  * entry in its table, the value and the rule, for example
  * "rig.elevation_deg[5]: -91 is not strictly inside (-90, 90)". The checks,
- * in order: reserved[i] == 0; packet_profile is a known profile;
- * beams, columns, donuts within the grid limits and powers of two where
- * stated; every elevation_deg[i], azimuth_offset_deg[i], motor_deg[i]
- * finite; elevation_deg[i] strictly inside (-90, 90) and strictly
+ * in order: reserved[i] == 0; packet_profile is a known profile; beams in
+ * 1..ORAMG_MAX_BEAMS and donuts within the grid limits (the tables' lengths);
+ * elevation_deg and motor_deg not NULL; beams and columns powers of two
+ * within the grid limits; every elevation_deg[i], azimuth_offset_deg[i],
+ * motor_deg[i] finite; elevation_deg[i] strictly inside (-90, 90) and strictly
  * monotonic (the message names the first entry that breaks the order);
  * azimuth_offset_deg[i] in [-180, 180]; |column_shift[i]| < columns;
  * beam_origin_offset_mm in [0, 1000); 1 <= min_range_mm <= max_range_mm <=
@@ -350,7 +351,8 @@ oramg_status oramg_plan_bytes(const oramg_rig *rig, size_t *bytes);
  * ORAMG_E_RESERVED; ORAMG_E_INVALID_RIG; ORAMG_E_MISALIGNED (`memory`);
  * ORAMG_E_BUFFER_TOO_SMALL (`bytes`; oramg_needed_size() gives the bytes).
  * On failure `*plan` is untouched, and so is `memory`: it is written only
- * after every check has passed.
+ * after every check has passed (after ORAMG_E_PANIC its contents are
+ * unspecified).
  */
 oramg_status oramg_plan_begin(const oramg_rig *rig, void *memory, size_t bytes,
                               oramg_plan **plan);

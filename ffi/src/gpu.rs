@@ -19,7 +19,7 @@ thread_local! {
 fn gpu_failure(text: String) -> Fail {
     let e = fail!(ORAMG_E_GPU, "{text}");
     let text = CString::new(text.replace('\0', " ")).unwrap_or_default();
-    let _ = LAST_ERROR.try_with(|e| *e.borrow_mut() = text);
+    let _ = LAST_ERROR.try_with(|slot| *slot.borrow_mut() = text);
     e
 }
 

@@ -17,6 +17,10 @@
 //! (`oramg_gpu_create`, module `gpu`), once, when it is created.
 
 #![allow(clippy::missing_safety_doc)]
+// A failure carries its text in fixed storage (`error::Fail`, ~290 bytes)
+// because the boundary must not allocate, even on an error path; boxing it
+// would. Only the discriminant is written on success.
+#![allow(clippy::result_large_err)]
 
 // Generated; kept exactly as bindgen writes it so CI can diff it.
 #[rustfmt::skip]

@@ -204,11 +204,13 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fa
     let profile = match r.packet_profile {
         ORAMG_PROFILE_LEGACY => Profile::Legacy,
         ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 => Profile::Rng19Rfl8Sig16Nir16,
-        other => return Err(fail!(
+        other => {
+            return Err(fail!(
             ORAMG_E_INVALID_RIG,
             "rig.packet_profile: {other} is neither ORAMG_PROFILE_LEGACY ({ORAMG_PROFILE_LEGACY}) \
                  nor ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 ({ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16})"
-        )),
+        ))
+        }
     };
     let mut fields = RigFields {
         prefix: "rig.",
@@ -232,8 +234,8 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fa
     let (b, d) = (r.beams as usize, r.donuts as usize);
     let (mut elevation, mut azimuth) = ([0.0f64; MAX_BEAMS], [0.0f64; MAX_BEAMS]);
     let (mut shift, mut motor) = ([0i32; MAX_BEAMS], [0.0f64; MAX_DONUTS]);
-    // SAFETY (all four): non-null, and `beams` (or `donuts`) long per the
-    // contract.
+    // SAFETY: all four tables are non-null (checked, or skipped when NULL)
+    // and `beams` (or `donuts`) long per the contract.
     unsafe {
         read_table(
             non_null(r.elevation_deg, "rig.elevation_deg")?,
