@@ -17,5 +17,15 @@ int main() {
     oramg_status s = oramg_plan_bytes(&rig, &bytes);
     std::printf("c++: liboramg %u, plan %zu bytes, status %s\n", oramg_version(), bytes,
                 oramg_status_str(s));
-    return s == ORAMG_OK && bytes > 0 && std::strcmp(oramg_status_str(ORAMG_OK), "ok") == 0 ? 0 : 1;
+    char text[ORAMG_MESSAGE_BYTES];
+    std::size_t written = 0;
+    rig.reserved[1] = 1;
+    oramg_status r = oramg_plan_bytes(&rig, &bytes);
+    bool why = oramg_error_message(r, text, sizeof text, &written) == ORAMG_OK &&
+               written == std::strlen(text) &&
+               std::strcmp(text, "oramg_plan_bytes: rig.reserved[1]: 1 must be 0") == 0;
+    return s == ORAMG_OK && bytes > 0 && r == ORAMG_E_RESERVED && why &&
+                   std::strcmp(oramg_status_str(ORAMG_OK), "ok") == 0
+               ? 0
+               : 1;
 }
