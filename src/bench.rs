@@ -48,7 +48,9 @@ pub fn bench_cpu(runs: usize) -> Result<Vec<CpuBenchRow>, String> {
     let runs = runs.max(1);
     let mut rows = Vec::new();
     for (beams, columns) in THESIS_CONFIGS {
-        let rig = Rig::thesis_default(beams, columns).map_err(|e| e.to_string())?;
+        let rig = Rig::thesis_default(beams, columns)
+            .and_then(Rig::into_valid)
+            .map_err(|e| e.to_string())?;
         let mut plan_ms = Vec::new();
         let mut plan = None;
         for _ in 0..runs {

@@ -4,7 +4,8 @@
 use std::time::Instant;
 
 use oramg_core::packet::{AssemblerStats, DonutAssembler, Push};
-use oramg_core::rig::Rig;
+use oramg_core::packet::{AssemblerBuffers, PacketFormat, Profile};
+use oramg_core::rig::{Rig, ValidRig};
 
 use crate::gallery::{self, GalleryConfig};
 use crate::mesh::MeshIndex;
@@ -58,7 +59,7 @@ pub struct DemoTimes {
 #[derive(Debug)]
 pub struct DemoRun {
     /// The rig (thesis rig: OS1-16, 1024 columns, 6 donuts).
-    pub rig: Rig,
+    pub rig: ValidRig,
     /// The mesh and its counts.
     pub mesh: MeshRun,
     /// Packets generated.
@@ -94,18 +95,20 @@ pub fn run_demo(config: &GalleryConfig) -> Result<DemoRun, PipelineError> {
     run_demo_on(demo_rig(), config, Backend::Cpu)
 }
 
-/// Runs the whole demo on another rig and meshes on `backend`.
+/// Runs the whole demo on another rig (validated here, once) and meshes on
+/// `backend`.
 pub fn run_demo_on(
     rig: Rig,
     config: &GalleryConfig,
     backend: Backend,
 ) -> Result<DemoRun, PipelineError> {
+    let rig = rig.into_valid().map_err(PipelineError::Rig)?;
     let mut times = DemoTimes::default();
     let t = Instant::now();
-    let scan = gallery::scan(&rig, config).map_err(|e| PipelineError::Plan(e.into()))?;
+    let scan = gallery::scan(&rig, config);
     times.simulate_ms = ms(t);
 
-    let (columns, beams) = (rig.columns, rig.beams);
+    let (columns, beams) = (rig.columns(), rig.beams());
     let ppd = (columns * beams) as usize;
     let t = Instant::now();
     let mut stream = Vec::new();
@@ -129,15 +132,17 @@ pub fn run_demo_on(
     let mut received = vec![0u32; (columns as usize).div_ceil(32)];
     let mut assembler = AssemblerStats::default();
     let mut packets = stream.iter().peekable();
+    // The gallery encodes packed legacy packets, one pixel per beam.
+    let format = PacketFormat::packed(Profile::Legacy, beams as usize)
+        .map_err(|e| PipelineError::Backend(format!("demo packets: {e}")))?;
     for d in 0..rig.donuts() as usize {
-        let (r, f) = (
-            &mut ranges[d * ppd..(d + 1) * ppd],
-            &mut reflectivity[d * ppd..(d + 1) * ppd],
-        );
-        let mut a = DonutAssembler::new(r, f, &mut received, columns, beams, beams as usize, 0, 1)
-            .map_err(|_| {
-                PipelineError::Plan(oramg_core::RigError::BeamsOutOfRange { beams }.into())
-            })?;
+        let buffers = AssemblerBuffers {
+            ranges: &mut ranges[d * ppd..(d + 1) * ppd],
+            reflectivity: &mut reflectivity[d * ppd..(d + 1) * ppd],
+            received: &mut received,
+        };
+        let mut a = DonutAssembler::new(buffers, columns, &format)
+            .map_err(|e| PipelineError::Backend(format!("demo packets: {e}")))?;
         while let Some(p) = packets.peek() {
             if let Push::NewFrame { .. } = a.push(p) {
                 break;
@@ -156,7 +161,7 @@ pub fn run_demo_on(
 
     let mesh = run_rig_on(&rig, &ranges, backend)?;
     let t = Instant::now();
-    let truth = compare(&mesh, config, edge_bound_per_range(&rig));
+    let truth = compare(&mesh, config, edge_bound_per_range(rig.rig()));
     times.compare_ms = ms(t);
     let vertices = mesh.executor.vertices().len();
     let mut vertex_reflectivity = vec![0u16; vertices];

@@ -8,8 +8,8 @@
 //! patches on the walls return nothing, and the motor base blocks a cone
 //! straight down. Ranges get Gaussian noise and are rounded to mm.
 
-use oramg_core::packet::{column_bytes, packet_bytes, STATUS_VALID};
-use oramg_core::rig::Rig;
+use oramg_core::packet::{Profile, COLUMNS_PER_PACKET, STATUS_VALID};
+use oramg_core::rig::ValidRig;
 
 /// Parameters of the simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -147,11 +147,10 @@ pub struct GalleryScan {
 
 /// Scans the gallery with `rig` (its mounting and motor angles place each
 /// beam; its ray model is Ouster's, beam-origin offset included).
-pub fn scan(rig: &Rig, config: &GalleryConfig) -> Result<GalleryScan, oramg_core::RigError> {
-    let shape = rig.validate()?;
-    let n = shape.points() as usize;
+pub fn scan(rig: &ValidRig, config: &GalleryConfig) -> GalleryScan {
+    let n = rig.shape().points() as usize;
     let mut rays = vec![([0.0; 3], [0.0; 3]); n];
-    oramg_core::plan::for_each_world_ray(rig, |id, d, o| rays[id as usize] = (d, o))?;
+    oramg_core::geometry::for_each_world_ray(rig, |id, d, o| rays[id as usize] = (d, o));
     let mut noise = Noise(config.seed | 1);
     let mut out = GalleryScan {
         ranges: vec![0; n],
@@ -185,7 +184,7 @@ pub fn scan(rig: &Rig, config: &GalleryConfig) -> Result<GalleryScan, oramg_core
         let shade = 60.0 + 40.0 * rough(hit[0], hit[1] + hit[2], 0.9) + 5.0 * noise.gaussian();
         out.reflectivity[p] = shade.clamp(0.0, 65535.0) as u16;
     }
-    Ok(out)
+    out
 }
 
 /// Encodes one donut's image as legacy packets (16 pixels per column when
@@ -198,13 +197,17 @@ pub fn encode_packets(
     frame_id: u16,
 ) -> Vec<Vec<u8>> {
     let pixels = beams as usize;
+    // The layout's sizes, not a validated format: a pixel count no sensor
+    // sends still gives packets, which the assembler then rejects.
+    let layout = Profile::Legacy.layout();
+    let column_bytes = layout.column_bytes(pixels);
     let ticks = 90_112 / columns;
     let mut packets = Vec::new();
     for first in (0..columns).step_by(16) {
-        let mut b = vec![0u8; packet_bytes(pixels)];
+        let mut b = vec![0u8; layout.packet_bytes(pixels, COLUMNS_PER_PACKET)];
         for k in 0..16u32 {
             let m = first + k;
-            let at = k as usize * column_bytes(pixels);
+            let at = k as usize * column_bytes;
             let ts = 1_000_000_000u64 + u64::from(frame_id) * 100_000_000 + u64::from(m) * 97_656;
             b[at..at + 8].copy_from_slice(&ts.to_le_bytes());
             b[at + 8..at + 10].copy_from_slice(&(m as u16).to_le_bytes());

@@ -14,7 +14,7 @@ use oramg::pipeline::{run_rig_on, run_sphere_on, Backend};
 use oramg::ply::{read_ply, write_ply, PlyFormat, VertexExtras};
 use oramg::rigfile::beam_angles_from_json;
 use oramg::scan::frames_from_datagrams;
-use oramg_core::rig::{Rig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
+use oramg_core::rig::{Rig, ValidRig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
 
 const USAGE: &str = "\
 oramg — overlap removal and mesh generation for a motor-turned 360° LiDAR
@@ -159,9 +159,11 @@ fn parse_sphere(args: &mut Args) -> CliResult<SphereOptions> {
     Ok(o)
 }
 
-fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
+fn sphere_rig(o: &SphereOptions) -> CliResult<ValidRig> {
     let Some(path) = &o.elevations else {
-        return Rig::thesis(o.beams.unwrap_or(16), o.columns, o.donuts, o.step_deg).map_err(failed);
+        return Rig::thesis(o.beams.unwrap_or(16), o.columns, o.donuts, o.step_deg)
+            .and_then(Rig::into_valid)
+            .map_err(failed);
     };
     let text = std::fs::read_to_string(path)
         .map_err(|e| failed(format!("cannot read {}: {e}", path.display())))?;
@@ -179,6 +181,7 @@ fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
     let motor: Vec<f64> = (0..o.donuts).map(|k| f64::from(k) * o.step_deg).collect();
     let rig = angles
         .rig(o.columns, &motor)
+        .and_then(Rig::into_valid)
         .map_err(|e| failed(format!("{}: {e}", path.display())))?;
     Ok(rig)
 }
@@ -259,8 +262,8 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
             .num("stats", tm.stats_ms)
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
-        w.int("beams", i64::from(rig.beams))
-            .int("columns", i64::from(rig.columns))
+        w.int("beams", i64::from(rig.beams()))
+            .int("columns", i64::from(rig.columns()))
             .int("donuts", i64::from(rig.donuts()))
             .num("step_deg", o.step_deg);
         write_counts(&mut w, &run);
@@ -274,8 +277,8 @@ fn cmd_sphere(args: &mut Args) -> CliResult<()> {
     } else {
         println!(
             "rig: {} beams × {} columns × {} donuts, motor step {}°",
-            rig.beams,
-            rig.columns,
+            rig.beams(),
+            rig.columns(),
             rig.donuts(),
             o.step_deg
         );
@@ -431,7 +434,9 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
     if let Some(v) = o.max_range_mm {
         rig.max_range_mm = v;
     }
-    rig.validate().map_err(|e| failed(format!("rig: {e}")))?;
+    let rig = rig
+        .into_valid()
+        .map_err(|e| failed(format!("rig: {e}")))?;
     let ppd = info.columns as usize * info.beams() as usize;
     let mut ranges = Vec::with_capacity(ppd * motor.len());
     let mut reflectivity = Vec::with_capacity(ppd * motor.len());
@@ -485,8 +490,8 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
             .num("write", write_ms);
         let mut w = ObjectWriter::new();
         w.str("sensor", info.prod_line.as_deref().unwrap_or("unknown"))
-            .int("beams", i64::from(rig.beams))
-            .int("columns", i64::from(rig.columns))
+            .int("beams", i64::from(rig.beams()))
+            .int("columns", i64::from(rig.columns()))
             .int("donuts", i64::from(rig.donuts()))
             .int("pcap_records", pcap_stats.records as i64)
             .int("pcap_datagrams", pcap_stats.datagrams as i64)
@@ -518,8 +523,8 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
         println!(
             "{}: {} beams × {} columns, {} of {} frame(s) complete, {} donut(s)",
             info.prod_line.as_deref().unwrap_or("sensor"),
-            rig.beams,
-            rig.columns,
+            rig.beams(),
+            rig.columns(),
             scan.frames_complete,
             scan.frames,
             rig.donuts()

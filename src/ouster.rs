@@ -4,6 +4,7 @@
 
 use std::fmt;
 
+use oramg_core::packet::{ChannelMap, PacketError, PacketFormat, Profile, COLUMNS_PER_PACKET};
 use oramg_core::rig::{Mounting, Rig};
 use oramg_core::RigError;
 
@@ -26,15 +27,6 @@ pub const SHARED_RECORDINGS: [(&str, &str); 3] = [
         "OS-2-32-U0_v2.0.0_1024x10.json",
     ),
 ];
-
-/// The lidar UDP profile.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum UdpProfile {
-    /// Legacy packets (no header; 16 columns of 16-byte headers).
-    Legacy,
-    /// `RNG19_RFL8_SIG16_NIR16` (packet header and footer).
-    Rng19Rfl8Sig16Nir16,
-}
 
 /// What the metadata says about the sensor.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,7 +56,7 @@ pub struct SensorInfo {
     /// Lidar UDP port.
     pub udp_port_lidar: u16,
     /// Lidar UDP profile.
-    pub profile: UdpProfile,
+    pub profile: Profile,
     /// `lidar_to_sensor_transform`, row-major 4×4, mm.
     pub lidar_to_sensor: [f64; 16],
 }
@@ -246,14 +238,13 @@ impl SensorInfo {
             None => DEFAULT_LIDAR_PORT,
         };
         let profile = match string(find(&sections, "udp_profile_lidar")).as_deref() {
-            None | Some("LEGACY") => UdpProfile::Legacy,
-            Some("RNG19_RFL8_SIG16_NIR16") => UdpProfile::Rng19Rfl8Sig16Nir16,
-            Some(other) => {
-                return Err(invalid(
+            None => Profile::Legacy,
+            Some(name) => Profile::from_name(name).ok_or_else(|| {
+                invalid(
                     "udp_profile_lidar",
-                    format!("profile '{other}' is not supported"),
-                ))
-            }
+                    format!("profile '{name}' is not supported"),
+                )
+            })?,
         };
         let mut lidar_to_sensor = [0.0; 16];
         match numbers(
@@ -294,8 +285,23 @@ impl SensorInfo {
         self.elevation_deg.len() as u32
     }
 
+    /// The packet format of this sensor's lidar packets.
+    pub fn packet_format(&self) -> Result<PacketFormat, PacketError> {
+        PacketFormat::new(
+            self.profile,
+            self.pixels_per_column,
+            COLUMNS_PER_PACKET,
+            ChannelMap {
+                beams: self.beams(),
+                offset: self.channel_offset,
+                stride: self.channel_stride,
+            },
+        )
+    }
+
     /// The rig of this sensor on a motor at `motor_deg` (one angle per
-    /// donut), mounted as in the thesis.
+    /// donut), mounted as in the thesis; not yet validated
+    /// ([`Rig::validate`] it once, after any edits).
     pub fn rig(&self, motor_deg: &[f64]) -> Result<Rig, RigError> {
         self.rig_mounted(motor_deg, Mounting::THESIS)
     }
@@ -315,7 +321,6 @@ impl SensorInfo {
         }
         rig.mounting = mounting;
         rig.beam_origin_offset_mm = self.beam_origin_offset_mm;
-        rig.validate()?;
         Ok(rig)
     }
 }

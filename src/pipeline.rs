@@ -4,9 +4,9 @@
 
 use std::time::Instant;
 
-use oramg_core::rig::Rig;
-use oramg_core::sphere::{synthetic_sphere_ranges, SphereError};
-use oramg_core::{ExecuteError, PlanError};
+use oramg_core::rig::ValidRig;
+use oramg_core::sphere::synthetic_sphere_ranges;
+use oramg_core::{ExecuteError, PlanError, RigError};
 use oramg_cpu_ref::{Executor, FrameCounts, OwnedPlan};
 
 use crate::mesh::{mesh_stats, MeshError, MeshStats};
@@ -30,10 +30,12 @@ pub struct StageTimes {
 #[derive(Debug)]
 #[non_exhaustive]
 pub enum PipelineError {
-    /// The rig or plan buffers were rejected.
+    /// The rig was rejected.
+    Rig(RigError),
+    /// The plan buffers were rejected or the seams could not be built.
     Plan(PlanError),
     /// The synthetic scene could not be generated.
-    Sphere(SphereError),
+    Sphere(ExecuteError),
     /// The frame was rejected.
     Execute(ExecuteError),
     /// The mesh is inconsistent (a bug if it happens).
@@ -45,6 +47,7 @@ pub enum PipelineError {
 impl std::fmt::Display for PipelineError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            PipelineError::Rig(e) => write!(f, "invalid rig: {e}"),
             PipelineError::Plan(e) => e.fmt(f),
             PipelineError::Sphere(e) => e.fmt(f),
             PipelineError::Execute(e) => e.fmt(f),
@@ -128,13 +131,13 @@ fn ms(since: Instant) -> f64 {
 }
 
 /// Meshes the synthetic sphere of `radius_mm` scanned by `rig` on the CPU.
-pub fn run_sphere(rig: &Rig, radius_mm: f64) -> Result<MeshRun, PipelineError> {
+pub fn run_sphere(rig: &ValidRig, radius_mm: f64) -> Result<MeshRun, PipelineError> {
     run_sphere_on(rig, radius_mm, Backend::Cpu)
 }
 
 /// Meshes the synthetic sphere on `backend`.
 pub fn run_sphere_on(
-    rig: &Rig,
+    rig: &ValidRig,
     radius_mm: f64,
     backend: Backend,
 ) -> Result<MeshRun, PipelineError> {
@@ -153,12 +156,12 @@ pub fn run_sphere_on(
 }
 
 /// Builds the plan of `rig` and meshes one frame of `ranges` on the CPU.
-pub fn run_rig(rig: &Rig, ranges: &[u32]) -> Result<MeshRun, PipelineError> {
+pub fn run_rig(rig: &ValidRig, ranges: &[u32]) -> Result<MeshRun, PipelineError> {
     run_rig_on(rig, ranges, Backend::Cpu)
 }
 
 /// Builds the plan of `rig` and meshes one frame of `ranges` on `backend`.
-pub fn run_rig_on(rig: &Rig, ranges: &[u32], backend: Backend) -> Result<MeshRun, PipelineError> {
+pub fn run_rig_on(rig: &ValidRig, ranges: &[u32], backend: Backend) -> Result<MeshRun, PipelineError> {
     let t = Instant::now();
     let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
     let plan_ms = ms(t);

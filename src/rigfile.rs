@@ -16,7 +16,8 @@ pub struct BeamAngles {
 impl BeamAngles {
     /// A rig with these beams (thesis mounting) on `columns` columns and the
     /// given motor angles; without azimuth offsets in the file they are 0,
-    /// with them the destaggering shift is derived from them.
+    /// with them the destaggering shift is derived from them. Not yet
+    /// validated: [`oramg_core::Rig::validate`] it once before use.
     pub fn rig(
         &self,
         columns: u32,
@@ -33,7 +34,6 @@ impl BeamAngles {
             motor_deg,
         )?;
         rig.derive_column_shift_from_azimuths();
-        rig.validate()?;
         Ok(rig)
     }
 }

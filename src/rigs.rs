@@ -1,6 +1,6 @@
 //! Seeded families of rigs for tests, verification and benches.
 
-use oramg_core::rig::Rig;
+use oramg_core::rig::{Rig, ValidRig};
 
 /// xorshift64*: a tiny seeded generator, so families are reproducible.
 #[derive(Clone, Debug)]
@@ -26,8 +26,8 @@ impl Rng {
 
 /// A random rig: beams 16/32/64, columns 512–2048, 5–10 donuts with a step
 /// between 0.6 and 1.1 vertical fields of view and at least 180° in all,
-/// jittered elevations and azimuth offsets; with a description.
-pub fn random_rig(rng: &mut Rng) -> (Rig, String) {
+/// jittered elevations and azimuth offsets; validated, with a description.
+pub fn random_rig(rng: &mut Rng) -> (ValidRig, String) {
     let beams = rng.pick(&[16u32, 32, 64]);
     let columns = rng.pick(&[512u32, 1024, 2048]);
     let top = rng.uniform(12.0, 22.0);
@@ -55,6 +55,9 @@ pub fn random_rig(rng: &mut Rng) -> (Rig, String) {
     let mut rig = Rig::new(beams, columns, &elevations, &azimuths, &motor)
         .expect("the family's parameters are valid");
     rig.derive_column_shift_from_azimuths();
+    let rig = rig
+        .into_valid()
+        .expect("the family's parameters are valid");
     let label = format!(
         "beams {beams}, columns {columns}, donuts {donuts}, step {step:.3}°, elevations {top:.3}..{bottom:.3}°, azimuth ~{common:.3}°"
     );

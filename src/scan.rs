@@ -3,9 +3,9 @@
 
 use std::fmt;
 
-use oramg_core::packet::{AssemblerError, AssemblerStats, DonutAssembler, Profile, Push};
+use oramg_core::packet::{AssemblerBuffers, AssemblerError, AssemblerStats, DonutAssembler, Push};
 
-use crate::ouster::{SensorInfo, UdpProfile};
+use crate::ouster::SensorInfo;
 use crate::pcap::Datagram;
 
 /// One assembled sensor frame.
@@ -59,26 +59,20 @@ pub fn frames_from_datagrams(
     datagrams: &[Datagram],
     mut progress: impl FnMut(usize, usize),
 ) -> Result<(Vec<RangeFrame>, ScanStats), ScanError> {
-    let profile = match info.profile {
-        UdpProfile::Legacy => Profile::Legacy,
-        UdpProfile::Rng19Rfl8Sig16Nir16 => Profile::Rng19Rfl8Sig16Nir16,
-    };
-    let n = info.columns as usize * info.beams() as usize;
+    let format = info
+        .packet_format()
+        .map_err(|e| ScanError::Assembler(e.into()))?;
+    let (n, words) = AssemblerBuffers::sizes(info.columns, &format);
     let mut ranges = vec![0u32; n];
     let mut reflectivity = vec![0u16; n];
-    let mut received = vec![0u32; (info.columns as usize).div_ceil(32)];
-    let mut a = DonutAssembler::new(
-        &mut ranges,
-        &mut reflectivity,
-        &mut received,
-        info.columns,
-        info.beams(),
-        info.pixels_per_column,
-        info.channel_offset,
-        info.channel_stride,
-    )
-    .map_err(ScanError::Assembler)?
-    .with_profile(profile);
+    let mut received = vec![0u32; words];
+    let buffers = AssemblerBuffers {
+        ranges: &mut ranges,
+        reflectivity: &mut reflectivity,
+        received: &mut received,
+    };
+    let mut a =
+        DonutAssembler::new(buffers, info.columns, &format).map_err(ScanError::Assembler)?;
     let mut frames = Vec::new();
     let mut stats = ScanStats::default();
     let take = |a: &DonutAssembler<'_>, frames: &mut Vec<RangeFrame>| {
@@ -92,7 +86,8 @@ pub fn frames_from_datagrams(
         }
     };
     for (k, d) in datagrams.iter().enumerate() {
-        if k % 4096 == 0 {
+        // Every 4096th datagram (a mask, no `%` per packet).
+        if k & 4095 == 0 {
             progress(k, datagrams.len());
         }
         if d.dst_port != info.udp_port_lidar {

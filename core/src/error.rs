@@ -3,6 +3,11 @@
 
 use core::fmt;
 
+use crate::limits::{
+    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS,
+    MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
+};
+
 /// Which per-beam or per-donut table a [`RigError`] is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
@@ -37,7 +42,7 @@ pub enum RigError {
         /// The rejected beam count.
         beams: u32,
     },
-    /// The beam count is outside 8..=128.
+    /// The beam count is outside [`MIN_BEAMS`]..=[`MAX_BEAMS`].
     BeamsOutOfRange {
         /// The rejected beam count.
         beams: u32,
@@ -47,12 +52,13 @@ pub enum RigError {
         /// The rejected column count.
         columns: u32,
     },
-    /// The column count is outside 256..=8192.
+    /// The column count is outside [`MIN_COLUMNS`]..=[`MAX_COLUMNS`].
     ColumnsOutOfRange {
         /// The rejected column count.
         columns: u32,
     },
-    /// The donut count (number of motor angles) is outside 1..=64.
+    /// The donut count (number of motor angles) is outside
+    /// [`MIN_DONUTS`]..=[`MAX_DONUTS`].
     DonutsOutOfRange {
         /// The rejected donut count.
         donuts: usize,
@@ -96,9 +102,11 @@ pub enum RigError {
         /// The rejected shift.
         shift: i32,
     },
-    /// The beam-origin offset is NaN, infinite, negative or not below 1 m.
+    /// The beam-origin offset is NaN, infinite, negative or not below
+    /// [`MAX_BEAM_ORIGIN_OFFSET_MM`].
     BeamOriginOffsetInvalid,
-    /// The valid range window is empty, starts at 0 or exceeds 20 bits.
+    /// The valid range window is empty, starts below [`MIN_RANGE_MM`] or ends
+    /// past [`MAX_RANGE_MM`].
     RangeLimitsInvalid {
         /// Minimum valid range in mm.
         min_mm: u32,
@@ -107,7 +115,8 @@ pub enum RigError {
     },
     /// The mounting matrix is not a proper rotation (orthonormal, det +1).
     MountingNotRotation,
-    /// The depth-discontinuity ratio is neither 0 (off) nor at least 1000‰.
+    /// The depth-discontinuity ratio is neither 0 (off) nor at least
+    /// [`MIN_RANGE_RATIO_PERMILLE`].
     RangeRatioInvalid {
         /// The rejected ratio, ‰.
         permille: u32,
@@ -123,16 +132,19 @@ impl fmt::Display for RigError {
                 write!(f, "beam count {beams} is not a power of two")
             }
             RigError::BeamsOutOfRange { beams } => {
-                write!(f, "beam count {beams} is outside 8..=128")
+                write!(f, "beam count {beams} is outside {MIN_BEAMS}..={MAX_BEAMS}")
             }
             RigError::ColumnsNotPowerOfTwo { columns } => {
                 write!(f, "column count {columns} is not a power of two")
             }
             RigError::ColumnsOutOfRange { columns } => {
-                write!(f, "column count {columns} is outside 256..=8192")
+                write!(
+                    f,
+                    "column count {columns} is outside {MIN_COLUMNS}..={MAX_COLUMNS}"
+                )
             }
             RigError::DonutsOutOfRange { donuts } => {
-                write!(f, "donut count {donuts} is outside 1..=64")
+                write!(f, "donut count {donuts} is outside {MIN_DONUTS}..={MAX_DONUTS}")
             }
             RigError::WrongCount {
                 table,
@@ -159,18 +171,21 @@ impl fmt::Display for RigError {
                 "column shift {shift} of beam {beam} is not smaller than the column count"
             ),
             RigError::BeamOriginOffsetInvalid => {
-                f.write_str("beam-origin offset must be finite and in [0, 1000) mm")
+                write!(
+                f,
+                "beam-origin offset must be finite and in [0, {MAX_BEAM_ORIGIN_OFFSET_MM}) mm"
+            )
             }
             RigError::RangeLimitsInvalid { min_mm, max_mm } => write!(
                 f,
-                "valid range window [{min_mm}, {max_mm}] mm must satisfy 1 <= min <= max <= 1048575"
+                "valid range window [{min_mm}, {max_mm}] mm must satisfy {MIN_RANGE_MM} <= min <= max <= {MAX_RANGE_MM}"
             ),
             RigError::MountingNotRotation => {
                 f.write_str("mounting matrix is not a proper rotation (orthonormal, det +1)")
             }
             RigError::RangeRatioInvalid { permille } => write!(
                 f,
-                "depth-discontinuity ratio {permille}‰ must be 0 (off) or at least 1000‰"
+                "depth-discontinuity ratio {permille}‰ must be 0 (off) or at least {MIN_RANGE_RATIO_PERMILLE}‰"
             ),
             RigError::SeamEdgeLimitInvalid => {
                 f.write_str("seam edge limit must be an angle in (0°, 180°]")
@@ -219,12 +234,11 @@ impl fmt::Display for Buffer {
     }
 }
 
-/// Why a plan could not be built or viewed.
+/// Why a plan could not be built or viewed (the rig itself was validated
+/// before: see [`crate::rig::ValidRig`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum PlanError {
-    /// The rig is invalid.
-    Rig(RigError),
     /// A caller buffer has the wrong length.
     BufferLength {
         /// Which buffer.
@@ -244,16 +258,9 @@ impl From<SeamError> for PlanError {
     }
 }
 
-impl From<RigError> for PlanError {
-    fn from(e: RigError) -> Self {
-        PlanError::Rig(e)
-    }
-}
-
 impl fmt::Display for PlanError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            PlanError::Rig(e) => write!(f, "invalid rig: {e}"),
             PlanError::Seam(e) => e.fmt(f),
             PlanError::BufferLength {
                 buffer,

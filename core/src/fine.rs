@@ -23,196 +23,22 @@
 use glam::DVec3;
 
 use crate::cdt::{self, Cdt, CdtTriangle, GAP, MAX_COORD};
+use crate::cells::{below, for_each_boundary_edge, for_each_column, lanes, nonzero, CellGrid, ONES};
 use crate::error::{PlanError, SeamError};
+use crate::geometry::donut_rotations;
 use crate::index::{GridShape, PointId};
-use crate::plan::{PlanHeader, CELL_LOWER, CELL_UPPER};
-use crate::rig::Rig;
+use crate::plan::PlanHeader;
+use crate::rig::ValidRig;
 
 /// Keep-mask bit used while building: the point is a gap point.
 const GAP_POINT: u8 = 4;
 /// Keep-mask bit used while building: the gap point is in the north cap.
 const NORTH: u8 = 8;
 
-/// Calls `f(a, b)` for every directed coarse boundary edge `a → b` (coarse
-/// triangle on its left seen from outside, gap on its right).
-pub fn for_each_boundary_edge(
-    h: &PlanHeader,
-    cells: &[u8],
-    mut f: impl FnMut(PointId, PointId) -> Result<(), SeamError>,
-) -> Result<(), SeamError> {
-    let s = h.shape();
-    let beams = s.beams() as usize;
-    let flip = h.flip_winding();
-    let mut emit = |x: PointId, y: PointId| if flip { f(y, x) } else { f(x, y) };
-    // Eight cells at a time, one byte lane each, flag the cells with an
-    // edge that has no partner triangle; only those cells are looked at.
-    for_each_column(h, cells, |d, u, c| {
-        let (left_col, here_col, right_col) = (c.left, c.here, c.right);
-        for k in 0..c.words {
-            let w = c.here(k);
-            if w == 0 {
-                continue;
-            }
-            let [a, b, t, l, diagonal] = c.open_edges(k, w);
-            let mut open = a | b | t | l | diagonal;
-            while open != 0 {
-                let at = 8 * k + (open.trailing_zeros() / 8) as usize;
-                open &= open - 1;
-                let here = here_col[at];
-                let (lower, upper) = (here & CELL_LOWER != 0, here & CELL_UPPER != 0);
-                let bottom = lower && (at == 0 || here_col[at - 1] & CELL_UPPER == 0);
-                let right = lower && right_col[at] & CELL_UPPER == 0;
-                let top = upper && (at + 2 >= beams || here_col[at + 1] & CELL_LOWER == 0);
-                let left = upper && left_col[at] & CELL_LOWER == 0;
-                let diagonal = lower != upper;
-                let [v0, v1, v2, v3] = h.cell_corners(s.point_id(d, u, at as u32));
-                if bottom {
-                    emit(v0, v1)?;
-                }
-                if right {
-                    emit(v1, v2)?;
-                }
-                if lower && diagonal {
-                    emit(v2, v0)?;
-                }
-                if upper && diagonal {
-                    emit(v0, v2)?;
-                }
-                if top {
-                    emit(v2, v3)?;
-                }
-                if left {
-                    emit(v3, v0)?;
-                }
-            }
-        }
-        Ok(())
-    })
-}
-
-/// A column of cells (indexed like point ids: `beams` cells per column)
-/// and its two neighbours, read eight cells at a time as byte lanes.
-struct CellColumns<'a> {
-    left: &'a [u8],
-    here: &'a [u8],
-    right: &'a [u8],
-    /// Words of eight cells per column.
-    words: usize,
-}
-
-impl CellColumns<'_> {
-    /// Word `k` of this column, the last beam row (which holds no cell)
-    /// masked off; 0 past the end.
-    #[inline(always)]
-    fn here(&self, k: usize) -> u64 {
-        if k >= self.words {
-            return 0;
-        }
-        let w = lanes(self.here, k);
-        if k + 1 == self.words {
-            w & (u64::MAX >> 8)
-        } else {
-            w
-        }
-    }
-
-    /// Per lane of word `k` (bit 0; `w` is `self.here(k)`), the cells with
-    /// a bottom, right, top, left or diagonal edge that has no partner
-    /// triangle.
-    #[inline(always)]
-    fn open_edges(&self, k: usize, w: u64) -> [u64; 5] {
-        let prev = if k == 0 { 0 } else { self.here(k - 1) };
-        let (lower, upper) = (w & ONES, (w >> 1) & ONES);
-        let upper_below = ((upper << 8) | ((prev >> 1) & ONES) >> 56) & ONES;
-        let lower_above = ((lower >> 8) | ((self.here(k + 1) & ONES) << 56)) & ONES;
-        let upper_right = (lanes(self.right, k) >> 1) & ONES;
-        let lower_left = lanes(self.left, k) & ONES;
-        [
-            lower & !upper_below,
-            lower & !upper_right,
-            upper & !lower_above,
-            upper & !lower_left,
-            lower ^ upper,
-        ]
-    }
-}
-
-/// Calls `f(donut, column, cells)` for every cell column of the plan.
-#[inline(always)]
-fn for_each_column(
-    h: &PlanHeader,
-    cells: &[u8],
-    mut f: impl FnMut(u32, u32, CellColumns<'_>) -> Result<(), SeamError>,
-) -> Result<(), SeamError> {
-    let s = h.shape();
-    let beams = s.beams() as usize;
-    if cells.len() < s.points() as usize {
-        return Err(SeamError::ScratchTooSmall);
-    }
-    let column = |d: u32, u: u32| {
-        let at = s.point_id(d, u, 0) as usize;
-        &cells[at..at + beams]
-    };
-    for d in 0..s.donuts() {
-        for u in 0..s.columns() {
-            f(
-                d,
-                u,
-                CellColumns {
-                    left: column(d, u.wrapping_sub(1)),
-                    here: column(d, u),
-                    right: column(d, u.wrapping_add(1)),
-                    words: beams / 8,
-                },
-            )?;
-        }
-    }
-    Ok(())
-}
-
-/// Byte lane `j` of this word holds bit 0 of some per-cell flag.
-const ONES: u64 = 0x0101_0101_0101_0101;
-
-/// Cells `8k .. 8k + 8` of a column as little-endian byte lanes.
-pub(crate) fn lanes(column: &[u8], k: usize) -> u64 {
-    let mut b = [0u8; 8];
-    b.copy_from_slice(&column[8 * k..8 * k + 8]);
-    u64::from_le_bytes(b)
-}
-
-/// The lanes of the cells one beam lower: word `w` shifted up a lane, with
-/// the top lane of the word before (`prev`; 0 below beam 0).
-#[inline(always)]
-fn below(w: u64, prev: u64) -> u64 {
-    (w << 8) | (prev >> 56)
-}
-
-/// Per byte lane: 1 where the byte is nonzero.
-fn nonzero(w: u64) -> u64 {
-    let mut t = w | (w >> 4);
-    t |= t >> 2;
-    t |= t >> 1;
-    t & ONES
-}
-
-/// Whether point `id` is a corner of some coarse candidate: it is `v0` of
-/// cell `(u, b)`, `v1` of `(u−1, b)` (lower), `v2` of `(u−1, b−1)` and `v3`
-/// of `(u, b−1)` (upper), `u` its destaggered column.
-pub fn is_referenced(h: &PlanHeader, cells: &[u8], id: PointId) -> bool {
-    let s = h.shape();
-    let (d, c, b) = (s.donut_of(id), s.column_of(id), s.beam_of(id));
-    let u = c.wrapping_sub(h.column_unshift()[b as usize]);
-    let at = |u: u32, b: u32| cells[s.point_id(d, u, b) as usize];
-    let prev_u = u.wrapping_sub(1);
-    at(u, b) != 0
-        || at(prev_u, b) & CELL_LOWER != 0
-        || (b > 0 && (at(prev_u, b - 1) != 0 || at(u, b - 1) & CELL_UPPER != 0))
-}
-
 /// Marks gap points in `keep` (bit [`GAP_POINT`]), optionally storing the
 /// boundary edges; returns (gap points, boundary edges).
 fn mark_gap_points(
-    h: &PlanHeader,
+    h: &CellGrid,
     keep: &mut [u8],
     cells: &[u8],
     mut edges: Option<&mut [[u32; 2]]>,
@@ -276,50 +102,6 @@ fn clear_marks(keep: &mut [u8]) {
     for k in keep.iter_mut() {
         *k &= 1;
     }
-}
-
-/// Counts the gap points and boundary edges of a plan whose coarse
-/// candidates are built.
-///
-/// Counted without marking: a kept point is *not* a gap point exactly when
-/// all six grid triangles around it are candidates (then every edge at it
-/// has both its triangles; otherwise, going round it, some present triangle
-/// meets a missing one or the band's edge row across a boundary edge — or
-/// none is present and it is a lone point). Removed points have no
-/// triangle, so gap points = kept points − points with a full fan. The
-/// boundary edges are counted with the flags of [`for_each_boundary_edge`].
-pub(crate) fn count_gap_points(h: &PlanHeader, cells: &[u8]) -> Result<(u32, u32), SeamError> {
-    let full = |w: u64| w & (w >> 1) & ONES;
-    let (mut edges, mut full_fans) = (0u32, 0u32);
-    for_each_column(h, cells, |_, _, c| {
-        let mut left_prev = 0u64;
-        for k in 0..c.words {
-            let (w, lw) = (c.here(k), lanes(c.left, k));
-            let prev = if k == 0 { 0 } else { c.here(k - 1) };
-            let left_below = below(lw, left_prev);
-            left_prev = lw;
-            // Point (u, b): cells (u, b) and (u − 1, b − 1) full, the
-            // lower of (u − 1, b) and the upper of (u, b − 1); never on
-            // the band's edge rows (lane 0 of word 0 sees no cell below,
-            // the last row no full cell).
-            let here_below = below(w, prev);
-            full_fans += (full(w) & (lw & ONES) & full(left_below) & ((here_below >> 1) & ONES))
-                .count_ones();
-            if w != 0 {
-                edges += c
-                    .open_edges(k, w)
-                    .iter()
-                    .map(|m| m.count_ones())
-                    .sum::<u32>();
-            }
-        }
-        Ok(())
-    })?;
-    let gap = h
-        .points_kept()
-        .checked_sub(full_fans)
-        .ok_or(SeamError::Internal)?;
-    Ok((gap, edges))
 }
 
 /// Lengths of the scratch and output buffers of [`build_seams`].
@@ -520,7 +302,7 @@ fn unit(d: [f32; 3]) -> DVec3 {
 /// their count in `header`. `direction`, `keep` and `cells` are the plan's
 /// tables from [`crate::plan::build_plan`]; `keep` is restored on return.
 pub fn build_seams(
-    rig: &Rig,
+    rig: &ValidRig,
     header: &mut PlanHeader,
     direction: &[[f32; 3]],
     keep: &mut [u8],
@@ -558,13 +340,13 @@ pub fn build_seams(
     if !(e_min < 0.0 && e_max > 0.0) {
         return Err(SeamError::BandDoesNotStraddleSpinPlane.into());
     }
-    let axis0 = crate::plan::donut_rotations(rig)[0] * DVec3::Z;
+    let axis0 = donut_rotations(rig)[0] * DVec3::Z;
     let mid = (libm::sin(e_min.to_radians()) + libm::sin(e_max.to_radians())) / 2.0;
     let north = |id: u32| unit(direction[id as usize]).dot(axis0) > mid;
 
     // Gap points (with their cap) and boundary edges; the marks are cleared
     // at once.
-    let marked = mark_gap_points(header, keep, cells, Some(&mut edges[..]));
+    let marked = mark_gap_points(header.cells(), keep, cells, Some(&mut edges[..]));
     let mut count = 0usize;
     let mut north_count = 0usize;
     if marked.is_ok() {
@@ -608,7 +390,7 @@ pub fn build_seams(
         *e = [a, b];
     }
     let edges = &edges[..edge_count as usize];
-    let min_cos = libm::cos(rig.max_seam_edge_deg.to_radians());
+    let min_cos = libm::cos(rig.max_seam_edge_deg().to_radians());
     let mut dropped = 0u32;
     let mut written = 0usize;
     for (lo, hi, sign) in [(0, north_count, 1.0f64), (north_count, n, -1.0)] {

@@ -6,17 +6,11 @@
 //! every backend, and none of the cost of `%` on small GPUs.
 
 use crate::error::RigError;
-use crate::rig::{MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MIN_BEAMS, MIN_COLUMNS};
+use crate::limits::{MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS};
+pub use crate::limits::MAX_POINTS;
 
 /// A packed point id: `(donut, column, beam)` in one `u32`.
 pub type PointId = u32;
-
-/// Largest number of points any valid rig can have (64 × 8192 × 128 = 2^26).
-pub const MAX_POINTS: u64 = (MAX_DONUTS as u64) * (MAX_COLUMNS as u64) * (MAX_BEAMS as u64);
-
-// The limits keep every point id, and the `u32::MAX` "no vertex" sentinel,
-// inside `u32`: checked at compile time so no runtime path can overflow.
-const _: () = assert!(MAX_POINTS < u32::MAX as u64);
 
 /// The shape of the point grid of a rig: beams × columns per donut, donuts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,8 +23,9 @@ pub struct GridShape {
 impl GridShape {
     /// A grid of `beams` × `columns` points per donut and `donuts` donuts.
     ///
-    /// Beams must be a power of two in 8..=128, columns a power of two in
-    /// 256..=8192, donuts in 1..=64.
+    /// Beams must be a power of two in [`MIN_BEAMS`]..=[`MAX_BEAMS`],
+    /// columns a power of two in [`MIN_COLUMNS`]..=[`MAX_COLUMNS`], donuts
+    /// in [`MIN_DONUTS`]..=[`MAX_DONUTS`].
     pub const fn new(beams: u32, columns: u32, donuts: u32) -> Result<Self, RigError> {
         if !beams.is_power_of_two() {
             return Err(RigError::BeamsNotPowerOfTwo { beams });
@@ -44,7 +39,7 @@ impl GridShape {
         if columns < MIN_COLUMNS || columns > MAX_COLUMNS {
             return Err(RigError::ColumnsOutOfRange { columns });
         }
-        if donuts == 0 || donuts > MAX_DONUTS as u32 {
+        if donuts < MIN_DONUTS as u32 || donuts > MAX_DONUTS as u32 {
             return Err(RigError::DonutsOutOfRange {
                 donuts: donuts as usize,
             });

@@ -1,5 +1,11 @@
-//! Zero-copy checked views over Ouster legacy lidar packets, and a per-donut
-//! frame assembler that places columns into a range image.
+//! Zero-copy checked views over Ouster lidar packets, and a per-donut frame
+//! assembler that places columns into a range image.
+//!
+//! A [`PacketFormat`] says everything about the packets of one sensor: the
+//! profile (whose [`ProfileLayout`] names the byte range of every field),
+//! pixels per column, columns per packet and the channel map from beams to
+//! pixels. It is validated once, by [`PacketFormat::new`]; the views and the
+//! assembler take it by reference.
 //!
 //! Legacy packet (no header or footer): 16 column blocks, each a 16-byte
 //! header (timestamp u64 ns, measurement_id u16, frame_id u16,
@@ -15,24 +21,143 @@
 //!
 //! Nothing here panics on bad input: a view is created only after its length
 //! checks, and every packet-level problem the assembler meets is counted in
-//! [`AssemblerStats`].
+//! [`AssemblerStats`]. Per packet there is no division or `%`: pixel and
+//! column indices wrap with power-of-two masks, the received-column mask is
+//! split with shifts, and the encoder step is computed once per assembler.
 
 use core::fmt;
 
-/// Column blocks per legacy packet.
+use crate::limits::MAX_RANGE_MM;
+
+/// Column blocks per packet of every profile this crate reads.
 pub const COLUMNS_PER_PACKET: usize = 16;
-/// Bytes of a column header.
-pub const COLUMN_HEADER_BYTES: usize = 16;
-/// Bytes of one pixel.
+/// Most columns per packet a [`PacketFormat`] may have (a power of two).
+pub const MAX_COLUMNS_PER_PACKET: usize = 64;
+/// Pixels per column a packet may have.
+pub const PIXELS_PER_COLUMN: [usize; 4] = [16, 32, 64, 128];
+/// Bytes of one pixel (every profile read here).
 pub const PIXEL_BYTES: usize = 12;
-/// Bytes of a column's status word.
-pub const STATUS_BYTES: usize = 4;
-/// Status of a valid column.
+/// Status of a valid legacy column.
 pub const STATUS_VALID: u32 = 0xFFFF_FFFF;
-/// The range field's bits (mm).
-pub const RANGE_MASK: u32 = 0x000F_FFFF;
+/// The legacy range field's bits (mm): the rig's [`MAX_RANGE_MM`].
+pub const RANGE_MASK: u32 = MAX_RANGE_MM;
+/// The RNG19 range field's bits (mm).
+pub const RNG19_RANGE_MASK: u32 = 0x0007_FFFF;
 /// Encoder ticks per turn of an OS1.
 pub const ENCODER_TICKS_PER_TURN: u32 = 90_112;
+
+/// Where a field lies: `len` bytes from `offset` within its block (the
+/// packet, a column or a pixel, as the field says).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ByteRange {
+    /// First byte.
+    pub offset: usize,
+    /// Bytes (at most 8).
+    pub len: usize,
+}
+
+impl ByteRange {
+    const fn at(offset: usize, len: usize) -> Self {
+        ByteRange { offset, len }
+    }
+    /// One past the last byte.
+    pub const fn end(self) -> usize {
+        self.offset + self.len
+    }
+}
+
+/// Which block a column-level field is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FieldPlace {
+    /// In the packet header, shared by all its columns.
+    PacketHeader(ByteRange),
+    /// In the column header.
+    ColumnHeader(ByteRange),
+    /// In the column footer, after the pixel block.
+    ColumnFooter(ByteRange),
+}
+
+/// The byte layout of a packet profile: every field by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProfileLayout {
+    /// The packet header, before the first column (empty in legacy).
+    pub packet_header: ByteRange,
+    /// Bytes of the packet footer, after the last column.
+    pub packet_footer_bytes: usize,
+    /// The column header, from the start of a column.
+    pub column_header: ByteRange,
+    /// Bytes of the column footer, after the pixel block.
+    pub column_footer_bytes: usize,
+    /// Timestamp, ns, in the column header.
+    pub timestamp: ByteRange,
+    /// measurement_id (the column index), in the column header.
+    pub measurement_id: ByteRange,
+    /// frame_id.
+    pub frame_id: FieldPlace,
+    /// Encoder count, in the column header, where the profile has one.
+    pub encoder_count: Option<ByteRange>,
+    /// Column status.
+    pub status: FieldPlace,
+    /// A column is valid when all these status bits are set.
+    pub status_valid_bits: u32,
+    /// Range within a pixel (mm, masked with `range_mask`).
+    pub range: ByteRange,
+    /// The range field's bits.
+    pub range_mask: u32,
+    /// Reflectivity within a pixel.
+    pub reflectivity: ByteRange,
+    /// Signal photons within a pixel.
+    pub signal: ByteRange,
+    /// Ambient (legacy) or near-infrared photons within a pixel.
+    pub near_infrared: ByteRange,
+}
+
+impl ProfileLayout {
+    /// Bytes of one column block with `pixels` pixels.
+    pub const fn column_bytes(&self, pixels: usize) -> usize {
+        self.column_header.len + PIXEL_BYTES * pixels + self.column_footer_bytes
+    }
+    /// Bytes of a packet of `columns` columns with `pixels` pixels each.
+    pub const fn packet_bytes(&self, pixels: usize, columns: usize) -> usize {
+        self.packet_header.len + columns * self.column_bytes(pixels) + self.packet_footer_bytes
+    }
+}
+
+const LEGACY_LAYOUT: ProfileLayout = ProfileLayout {
+    packet_header: ByteRange::at(0, 0),
+    packet_footer_bytes: 0,
+    column_header: ByteRange::at(0, 16),
+    column_footer_bytes: 4,
+    timestamp: ByteRange::at(0, 8),
+    measurement_id: ByteRange::at(8, 2),
+    frame_id: FieldPlace::ColumnHeader(ByteRange::at(10, 2)),
+    encoder_count: Some(ByteRange::at(12, 4)),
+    status: FieldPlace::ColumnFooter(ByteRange::at(0, 4)),
+    status_valid_bits: STATUS_VALID,
+    range: ByteRange::at(0, 4),
+    range_mask: RANGE_MASK,
+    reflectivity: ByteRange::at(4, 2),
+    signal: ByteRange::at(6, 2),
+    near_infrared: ByteRange::at(8, 2),
+};
+
+const RNG19_LAYOUT: ProfileLayout = ProfileLayout {
+    packet_header: ByteRange::at(0, 32),
+    packet_footer_bytes: 32,
+    column_header: ByteRange::at(0, 12),
+    column_footer_bytes: 0,
+    timestamp: ByteRange::at(0, 8),
+    measurement_id: ByteRange::at(8, 2),
+    frame_id: FieldPlace::PacketHeader(ByteRange::at(2, 2)),
+    encoder_count: None,
+    status: FieldPlace::ColumnHeader(ByteRange::at(10, 2)),
+    status_valid_bits: 1,
+    range: ByteRange::at(0, 4),
+    range_mask: RNG19_RANGE_MASK,
+    reflectivity: ByteRange::at(4, 1),
+    signal: ByteRange::at(6, 2),
+    near_infrared: ByteRange::at(8, 2),
+};
 
 /// The lidar packet profile.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -45,41 +170,85 @@ pub enum Profile {
 }
 
 impl Profile {
-    const fn packet_header(self) -> usize {
+    /// Every profile this crate reads.
+    pub const ALL: [Profile; 2] = [Profile::Legacy, Profile::Rng19Rfl8Sig16Nir16];
+
+    /// The byte layout of the profile's packets.
+    pub const fn layout(self) -> &'static ProfileLayout {
         match self {
-            Profile::Legacy => 0,
-            Profile::Rng19Rfl8Sig16Nir16 => 32,
+            Profile::Legacy => &LEGACY_LAYOUT,
+            Profile::Rng19Rfl8Sig16Nir16 => &RNG19_LAYOUT,
         }
     }
-    const fn column_header(self) -> usize {
+
+    /// The profile's name in Ouster metadata (`udp_profile_lidar`).
+    pub const fn name(self) -> &'static str {
         match self {
-            Profile::Legacy => COLUMN_HEADER_BYTES,
-            Profile::Rng19Rfl8Sig16Nir16 => 12,
+            Profile::Legacy => "LEGACY",
+            Profile::Rng19Rfl8Sig16Nir16 => "RNG19_RFL8_SIG16_NIR16",
         }
     }
-    const fn status_bytes(self) -> usize {
-        match self {
-            Profile::Legacy => STATUS_BYTES,
-            Profile::Rng19Rfl8Sig16Nir16 => 0,
-        }
-    }
-    /// Bytes of one column block with `pixels` pixels.
-    pub const fn column_bytes(self, pixels: usize) -> usize {
-        self.column_header() + PIXEL_BYTES * pixels + self.status_bytes()
-    }
-    /// Bytes of a packet of 16 columns with `pixels` pixels each.
-    pub const fn packet_bytes(self, pixels: usize) -> usize {
-        2 * self.packet_header() + COLUMNS_PER_PACKET * self.column_bytes(pixels)
+
+    /// The profile of a metadata name, if this crate reads it.
+    pub fn from_name(name: &str) -> Option<Profile> {
+        Profile::ALL.into_iter().find(|p| p.name() == name)
     }
 }
 
-/// Why bytes are not a packet of the expected format.
+impl fmt::Display for Profile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Which packet pixel each beam is read from: beam `b` is pixel
+/// `offset + stride · b`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ChannelMap {
+    /// Beams taken from each column.
+    pub beams: u32,
+    /// Pixel of beam 0.
+    pub offset: usize,
+    /// Pixels from one beam to the next.
+    pub stride: usize,
+}
+
+impl ChannelMap {
+    /// `beams` beams in the first `beams` pixels (offset 0, stride 1).
+    pub const fn packed(beams: u32) -> Self {
+        ChannelMap {
+            beams,
+            offset: 0,
+            stride: 1,
+        }
+    }
+}
+
+/// Why a packet format or a packet was rejected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum PacketError {
-    /// Pixels per column is not 16, 32, 64 or 128.
+    /// Pixels per column is not one of [`PIXELS_PER_COLUMN`].
     UnsupportedPixelsPerColumn {
         /// The value given.
+        pixels: usize,
+    },
+    /// Columns per packet is not a power of two up to
+    /// [`MAX_COLUMNS_PER_PACKET`].
+    UnsupportedColumnsPerPacket {
+        /// The value given.
+        columns: usize,
+    },
+    /// The channel map takes no beam, a stride of 0, or reaches past the
+    /// pixels of a column.
+    ChannelMap {
+        /// Beams of the map.
+        beams: u32,
+        /// Pixel of beam 0.
+        offset: usize,
+        /// Pixel stride.
+        stride: usize,
+        /// Pixels per column.
         pixels: usize,
     },
     /// The byte count does not match the format.
@@ -96,7 +265,20 @@ impl fmt::Display for PacketError {
         match *self {
             PacketError::UnsupportedPixelsPerColumn { pixels } => write!(
                 f,
-                "{pixels} pixels per column is not a legacy format (16, 32, 64 or 128)"
+                "{pixels} pixels per column is not a packet format (one of {PIXELS_PER_COLUMN:?})"
+            ),
+            PacketError::UnsupportedColumnsPerPacket { columns } => write!(
+                f,
+                "{columns} columns per packet is not a power of two in 1..={MAX_COLUMNS_PER_PACKET}"
+            ),
+            PacketError::ChannelMap {
+                beams,
+                offset,
+                stride,
+                pixels,
+            } => write!(
+                f,
+                "channel map of {beams} beams from pixel {offset} every {stride} pixels does not fit {pixels} pixels per column"
             ),
             PacketError::WrongLength { expected, got } => {
                 write!(f, "packet has {got} bytes, the format needs {expected}")
@@ -107,93 +289,184 @@ impl fmt::Display for PacketError {
 
 impl core::error::Error for PacketError {}
 
-/// Bytes of one legacy column block with `pixels` pixels.
-pub const fn column_bytes(pixels: usize) -> usize {
-    Profile::Legacy.column_bytes(pixels)
+/// A validated packet format: profile, pixels per column, columns per
+/// packet and channel map, with the sizes they give.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PacketFormat {
+    profile: Profile,
+    pixels: usize,
+    columns: usize,
+    channels: ChannelMap,
+    column_bytes: usize,
+    packet_bytes: usize,
 }
 
-/// Bytes of a legacy packet with `pixels` pixels per column.
-pub const fn packet_bytes(pixels: usize) -> usize {
-    Profile::Legacy.packet_bytes(pixels)
+impl PacketFormat {
+    /// Checks a format: `pixels_per_column` is one of
+    /// [`PIXELS_PER_COLUMN`], `columns_per_packet` a power of two up to
+    /// [`MAX_COLUMNS_PER_PACKET`], and the channel map takes at least one
+    /// beam, with a nonzero stride, and its last beam's pixel
+    /// `offset + stride · (beams − 1)` exists (computed without overflow:
+    /// any offset and stride are accepted as input).
+    pub fn new(
+        profile: Profile,
+        pixels_per_column: usize,
+        columns_per_packet: usize,
+        channels: ChannelMap,
+    ) -> Result<Self, PacketError> {
+        let pixels = pixels_per_column;
+        if !PIXELS_PER_COLUMN.contains(&pixels) {
+            return Err(PacketError::UnsupportedPixelsPerColumn { pixels });
+        }
+        let columns = columns_per_packet;
+        if !columns.is_power_of_two() || columns > MAX_COLUMNS_PER_PACKET {
+            return Err(PacketError::UnsupportedColumnsPerPacket { columns });
+        }
+        let last_pixel = (channels.beams as usize)
+            .checked_sub(1)
+            .and_then(|last| channels.stride.checked_mul(last))
+            .and_then(|reach| reach.checked_add(channels.offset));
+        if channels.stride == 0 || !last_pixel.is_some_and(|p| p < pixels) {
+            return Err(PacketError::ChannelMap {
+                beams: channels.beams,
+                offset: channels.offset,
+                stride: channels.stride,
+                pixels,
+            });
+        }
+        // Bounded above (128 pixels, 64 columns): no overflow.
+        let layout = profile.layout();
+        Ok(PacketFormat {
+            profile,
+            pixels,
+            columns,
+            channels,
+            column_bytes: layout.column_bytes(pixels),
+            packet_bytes: layout.packet_bytes(pixels, columns),
+        })
+    }
+
+    /// `profile` packets of 16 columns whose every pixel is a beam (the
+    /// packed format of firmware 1.14 and later).
+    pub fn packed(profile: Profile, pixels_per_column: usize) -> Result<Self, PacketError> {
+        let beams = u32::try_from(pixels_per_column).unwrap_or(u32::MAX);
+        Self::new(
+            profile,
+            pixels_per_column,
+            COLUMNS_PER_PACKET,
+            ChannelMap::packed(beams),
+        )
+    }
+
+    /// The profile.
+    pub fn profile(&self) -> Profile {
+        self.profile
+    }
+    /// The profile's byte layout.
+    pub fn layout(&self) -> &'static ProfileLayout {
+        self.profile.layout()
+    }
+    /// Pixels per column.
+    pub fn pixels_per_column(&self) -> usize {
+        self.pixels
+    }
+    /// Columns per packet.
+    pub fn columns_per_packet(&self) -> usize {
+        self.columns
+    }
+    /// The channel map.
+    pub fn channels(&self) -> ChannelMap {
+        self.channels
+    }
+    /// Beams taken from each column.
+    pub fn beams(&self) -> u32 {
+        self.channels.beams
+    }
+    /// The pixel of beam `beam` (`beam < beams`; in range by construction).
+    #[inline]
+    pub fn channel_of_beam(&self, beam: u32) -> usize {
+        self.channels.offset + self.channels.stride * beam as usize
+    }
+    /// Bytes of one column block.
+    pub fn column_bytes(&self) -> usize {
+        self.column_bytes
+    }
+    /// Bytes of one packet.
+    pub fn packet_bytes(&self) -> usize {
+        self.packet_bytes
+    }
+    /// Where column block `i` starts in a packet (`i` wraps into
+    /// `0..columns_per_packet`).
+    #[inline]
+    pub fn column_offset(&self, i: usize) -> usize {
+        self.layout().packet_header.len + (i & (self.columns - 1)) * self.column_bytes
+    }
+    /// Where pixel `p` starts in a column block (`p` wraps into
+    /// `0..pixels_per_column`).
+    #[inline]
+    pub fn pixel_offset(&self, p: usize) -> usize {
+        self.layout().column_header.len + PIXEL_BYTES * (p & (self.pixels - 1))
+    }
+    /// Where the column footer starts in a column block.
+    pub fn column_footer_offset(&self) -> usize {
+        self.layout().column_header.len + PIXEL_BYTES * self.pixels
+    }
 }
 
-fn u16_at(b: &[u8], at: usize) -> u16 {
-    u16::from_le_bytes([b[at], b[at + 1]])
-}
-fn u32_at(b: &[u8], at: usize) -> u32 {
-    u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+/// A little-endian unsigned field of at most 8 bytes.
+#[inline]
+fn field(b: &[u8], at: usize, len: usize) -> u64 {
+    let mut v = 0u64;
+    for (k, &byte) in b[at..at + len].iter().enumerate() {
+        v |= u64::from(byte) << (8 * k);
+    }
+    v
 }
 
 /// A checked view of one lidar packet.
 #[derive(Clone, Copy, Debug)]
 pub struct LidarPacket<'a> {
     bytes: &'a [u8],
-    pixels: usize,
-    profile: Profile,
+    format: &'a PacketFormat,
 }
 
-/// The legacy-profile view (see [`LidarPacket`]).
-pub type LegacyPacket<'a> = LidarPacket<'a>;
-
 impl<'a> LidarPacket<'a> {
-    /// Checks `bytes` against the legacy format with `pixels` pixels per
-    /// column.
-    pub fn new_checked(bytes: &'a [u8], pixels: usize) -> Result<Self, PacketError> {
-        Self::new_checked_profile(bytes, pixels, Profile::Legacy)
-    }
-
-    /// Checks `bytes` against `profile` with `pixels` pixels per column.
-    pub fn new_checked_profile(
-        bytes: &'a [u8],
-        pixels: usize,
-        profile: Profile,
-    ) -> Result<Self, PacketError> {
-        if !matches!(pixels, 16 | 32 | 64 | 128) {
-            return Err(PacketError::UnsupportedPixelsPerColumn { pixels });
-        }
-        let expected = profile.packet_bytes(pixels);
+    /// Checks the length of `bytes` against `format`.
+    pub fn new_checked(bytes: &'a [u8], format: &'a PacketFormat) -> Result<Self, PacketError> {
+        let expected = format.packet_bytes;
         if bytes.len() != expected {
             return Err(PacketError::WrongLength {
                 expected,
                 got: bytes.len(),
             });
         }
-        Ok(LidarPacket {
-            bytes,
-            pixels,
-            profile,
-        })
+        Ok(LidarPacket { bytes, format })
     }
 
-    /// Pixels per column.
-    pub fn pixels(&self) -> usize {
-        self.pixels
+    /// The packet's format.
+    pub fn format(&self) -> &'a PacketFormat {
+        self.format
     }
 
-    /// The packet's profile.
-    pub fn profile(&self) -> Profile {
-        self.profile
-    }
-
-    /// Column block `i` (`i < 16`; larger indices wrap into range).
+    /// Column block `i` (`i < columns_per_packet`; larger indices wrap into
+    /// range).
     pub fn column(&self, i: usize) -> Column<'a> {
-        let size = self.profile.column_bytes(self.pixels);
-        let at = self.profile.packet_header() + (i % COLUMNS_PER_PACKET) * size;
-        let packet_frame = match self.profile {
-            Profile::Legacy => None,
-            Profile::Rng19Rfl8Sig16Nir16 => Some(u16_at(self.bytes, 2)),
+        let f = self.format;
+        let at = f.column_offset(i);
+        let packet_frame = match f.layout().frame_id {
+            FieldPlace::PacketHeader(r) => Some(field(self.bytes, r.offset, r.len) as u16),
+            _ => None,
         };
         Column {
-            bytes: &self.bytes[at..at + size],
-            pixels: self.pixels,
-            profile: self.profile,
+            bytes: &self.bytes[at..at + f.column_bytes],
+            format: f,
             packet_frame,
         }
     }
 
-    /// The 16 column blocks in order.
+    /// The column blocks in order.
     pub fn columns(&self) -> impl Iterator<Item = Column<'a>> + '_ {
-        (0..COLUMNS_PER_PACKET).map(move |i| self.column(i))
+        (0..self.format.columns).map(move |i| self.column(i))
     }
 }
 
@@ -201,76 +474,77 @@ impl<'a> LidarPacket<'a> {
 #[derive(Clone, Copy, Debug)]
 pub struct Column<'a> {
     bytes: &'a [u8],
-    pixels: usize,
-    profile: Profile,
+    format: &'a PacketFormat,
     packet_frame: Option<u16>,
 }
 
 impl Column<'_> {
+    fn place(&self, place: FieldPlace) -> Option<u64> {
+        match place {
+            FieldPlace::PacketHeader(_) => None,
+            FieldPlace::ColumnHeader(r) => Some(field(self.bytes, r.offset, r.len)),
+            FieldPlace::ColumnFooter(r) => {
+                let at = self.format.column_footer_offset() + r.offset;
+                Some(field(self.bytes, at, r.len))
+            }
+        }
+    }
     /// Timestamp, ns.
     pub fn timestamp_ns(&self) -> u64 {
-        u64::from(u32_at(self.bytes, 0)) | (u64::from(u32_at(self.bytes, 4)) << 32)
+        let r = self.format.layout().timestamp;
+        field(self.bytes, r.offset, r.len)
     }
     /// Column index within the frame (0..columns).
     pub fn measurement_id(&self) -> u16 {
-        u16_at(self.bytes, 8)
+        let r = self.format.layout().measurement_id;
+        field(self.bytes, r.offset, r.len) as u16
     }
     /// Frame counter (from the packet header in the RNG19 profile).
     pub fn frame_id(&self) -> u16 {
-        self.packet_frame.unwrap_or_else(|| u16_at(self.bytes, 10))
+        match self.packet_frame {
+            Some(f) => f,
+            None => self.place(self.format.layout().frame_id).unwrap_or(0) as u16,
+        }
     }
     /// Encoder count (90112 per turn); the RNG19 profile has none.
     pub fn encoder_count(&self) -> Option<u32> {
-        match self.profile {
-            Profile::Legacy => Some(u32_at(self.bytes, 12)),
-            Profile::Rng19Rfl8Sig16Nir16 => None,
-        }
+        let r = self.format.layout().encoder_count?;
+        Some(field(self.bytes, r.offset, r.len) as u32)
     }
     /// Status word (legacy: 32 bits after the pixels; RNG19: 16 bits in the
     /// header).
     pub fn status(&self) -> u32 {
-        match self.profile {
-            Profile::Legacy => u32_at(self.bytes, COLUMN_HEADER_BYTES + PIXEL_BYTES * self.pixels),
-            Profile::Rng19Rfl8Sig16Nir16 => u32::from(u16_at(self.bytes, 10)),
-        }
+        self.place(self.format.layout().status).unwrap_or(0) as u32
     }
     /// Whether the status marks the column valid.
     pub fn is_valid(&self) -> bool {
-        match self.profile {
-            Profile::Legacy => self.status() == STATUS_VALID,
-            Profile::Rng19Rfl8Sig16Nir16 => self.status() & 1 != 0,
-        }
+        let bits = self.format.layout().status_valid_bits;
+        self.status() & bits == bits
     }
     /// Pixels in the column.
     pub fn pixels(&self) -> usize {
-        self.pixels
+        self.format.pixels
     }
-    fn pixel(&self, p: usize) -> usize {
-        self.profile.column_header() + PIXEL_BYTES * (p % self.pixels)
+    fn pixel_field(&self, p: usize, r: ByteRange) -> u64 {
+        field(self.bytes, self.format.pixel_offset(p) + r.offset, r.len)
     }
     /// Range of pixel `p`, mm (masked to 20 bits, 19 in RNG19; 0 = no
-    /// return).
+    /// return). `p` wraps into the column's pixels.
     pub fn range_mm(&self, p: usize) -> u32 {
-        let mask = match self.profile {
-            Profile::Legacy => RANGE_MASK,
-            Profile::Rng19Rfl8Sig16Nir16 => 0x0007_FFFF,
-        };
-        u32_at(self.bytes, self.pixel(p)) & mask
+        let l = self.format.layout();
+        self.pixel_field(p, l.range) as u32 & l.range_mask
     }
     /// Reflectivity of pixel `p` (16 bits in legacy data, 8 in RNG19).
     pub fn reflectivity(&self, p: usize) -> u16 {
-        match self.profile {
-            Profile::Legacy => u16_at(self.bytes, self.pixel(p) + 4),
-            Profile::Rng19Rfl8Sig16Nir16 => u16::from(self.bytes[self.pixel(p) + 4]),
-        }
+        self.pixel_field(p, self.format.layout().reflectivity) as u16
     }
     /// Signal photons of pixel `p`.
     pub fn signal(&self, p: usize) -> u16 {
-        u16_at(self.bytes, self.pixel(p) + 6)
+        self.pixel_field(p, self.format.layout().signal) as u16
     }
     /// Ambient (legacy) or near-infrared (RNG19) photons of pixel `p`.
     pub fn ambient(&self, p: usize) -> u16 {
-        u16_at(self.bytes, self.pixel(p) + 8)
+        self.pixel_field(p, self.format.layout().near_infrared) as u16
     }
 }
 
@@ -297,12 +571,10 @@ pub struct AssemblerStats {
     pub frame_id_jumps: u32,
 }
 
-/// The packet profile and progress of a [`DonutAssembler`] besides its
-/// buffers, so that one can be suspended and resumed over the same buffers
-/// (e.g. across C calls).
+/// The progress of a [`DonutAssembler`] besides its buffers, so that one
+/// can be suspended and resumed over the same buffers (e.g. across C calls).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct AssemblerState {
-    profile: Profile,
     frame: Option<u16>,
     last_column: Option<u16>,
     columns_in_frame: u32,
@@ -334,7 +606,31 @@ pub enum Push {
     Rejected(PacketError),
 }
 
-/// Assembles one donut's range image `[column][beam]` from legacy packets,
+/// The caller buffers of a [`DonutAssembler`]: `columns × beams` ranges and
+/// reflectivities (`[column][beam]`) and a `columns / 32`-word (rounded up)
+/// received-column mask; see [`AssemblerBuffers::sizes`].
+#[derive(Debug)]
+pub struct AssemblerBuffers<'a> {
+    /// Ranges, mm.
+    pub ranges: &'a mut [u32],
+    /// Reflectivities.
+    pub reflectivity: &'a mut [u16],
+    /// One bit per column: received in this frame.
+    pub received: &'a mut [u32],
+}
+
+impl AssemblerBuffers<'_> {
+    /// Entries of (`ranges` and `reflectivity`, `received`) for `columns`
+    /// columns of `format`'s beams.
+    pub fn sizes(columns: u32, format: &PacketFormat) -> (usize, usize) {
+        (
+            columns as usize * format.beams() as usize,
+            (columns as usize).div_ceil(32),
+        )
+    }
+}
+
+/// Assembles one donut's range image `[column][beam]` from lidar packets,
 /// in caller buffers.
 #[derive(Debug)]
 pub struct DonutAssembler<'a> {
@@ -342,11 +638,9 @@ pub struct DonutAssembler<'a> {
     reflectivity: &'a mut [u16],
     received: &'a mut [u32],
     columns: u32,
-    beams: u32,
-    pixels: usize,
-    profile: Profile,
-    channel_offset: usize,
-    channel_stride: usize,
+    format: PacketFormat,
+    /// Encoder ticks from one column to the next, where whole.
+    ticks_per_column: Option<u32>,
     frame: Option<u16>,
     last_column: Option<u16>,
     columns_in_frame: u32,
@@ -357,12 +651,17 @@ pub struct DonutAssembler<'a> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum AssemblerError {
-    /// The buffers do not match `columns × beams` (and `columns / 32` words).
+    /// The buffers do not match `columns × beams` (and `columns / 32` words),
+    /// or there are no columns.
     BufferLength,
-    /// The channel map reaches past the pixels of a column.
-    ChannelMap,
-    /// Pixels per column is not a legacy format.
+    /// The packet format is not valid.
     Format(PacketError),
+}
+
+impl From<PacketError> for AssemblerError {
+    fn from(e: PacketError) -> Self {
+        AssemblerError::Format(e)
+    }
 }
 
 impl fmt::Display for AssemblerError {
@@ -371,9 +670,6 @@ impl fmt::Display for AssemblerError {
             AssemblerError::BufferLength => {
                 f.write_str("assembler buffers do not match columns × beams")
             }
-            AssemblerError::ChannelMap => {
-                f.write_str("beam channel map reaches past the pixels of a column")
-            }
             AssemblerError::Format(e) => e.fmt(f),
         }
     }
@@ -381,33 +677,29 @@ impl fmt::Display for AssemblerError {
 
 impl core::error::Error for AssemblerError {}
 
+/// Encoder ticks per column of a `columns`-column frame, where the turn
+/// divides into whole steps (a multiply checks the division, no `%`).
+fn ticks_per_column(columns: u32) -> Option<u32> {
+    let ticks = ENCODER_TICKS_PER_TURN.checked_div(columns)?;
+    (ticks * columns == ENCODER_TICKS_PER_TURN).then_some(ticks)
+}
+
+/// The received-mask word and bit of column `m` (shifts and a mask).
+#[inline]
+fn received_bit(m: u16) -> (usize, u32) {
+    (usize::from(m >> 5), 1u32 << (m & 31))
+}
+
 impl<'a> DonutAssembler<'a> {
-    /// An assembler writing `columns × beams` ranges and reflectivities and a
-    /// `columns / 32`-word received mask. Beam `b` is taken from pixel
-    /// `channel_offset + channel_stride · b` (offset 0, stride 1 for packed
-    /// formats; e.g. stride 4 for 16 beams in old 64-channel packets).
-    #[allow(clippy::too_many_arguments)]
+    /// An assembler of `columns`-column frames of `format` packets into
+    /// `buffers` (cleared). Beam `b` is taken from pixel
+    /// [`PacketFormat::channel_of_beam`].
     pub fn new(
-        ranges: &'a mut [u32],
-        reflectivity: &'a mut [u16],
-        received: &'a mut [u32],
+        buffers: AssemblerBuffers<'a>,
         columns: u32,
-        beams: u32,
-        pixels: usize,
-        channel_offset: usize,
-        channel_stride: usize,
+        format: &PacketFormat,
     ) -> Result<Self, AssemblerError> {
-        let mut a = Self::resume(
-            ranges,
-            reflectivity,
-            received,
-            columns,
-            beams,
-            pixels,
-            channel_offset,
-            channel_stride,
-            AssemblerState::default(),
-        )?;
+        let mut a = Self::resume(buffers, columns, format, AssemblerState::default())?;
         a.clear();
         Ok(a)
     }
@@ -422,25 +714,19 @@ impl<'a> DonutAssembler<'a> {
 
     /// Resumes an assembler over buffers it filled before, with the state
     /// [`DonutAssembler::state`] returned; the buffers are not cleared.
-    #[allow(clippy::too_many_arguments)]
     pub fn resume(
-        ranges: &'a mut [u32],
-        reflectivity: &'a mut [u16],
-        received: &'a mut [u32],
+        buffers: AssemblerBuffers<'a>,
         columns: u32,
-        beams: u32,
-        pixels: usize,
-        channel_offset: usize,
-        channel_stride: usize,
+        format: &PacketFormat,
         state: AssemblerState,
     ) -> Result<Self, AssemblerError> {
-        Self::check_format(beams, pixels, channel_offset, channel_stride)?;
-        let n = columns as usize * beams as usize;
-        if beams == 0
-            || columns == 0
-            || ranges.len() != n
-            || reflectivity.len() != n
-            || received.len() != (columns as usize).div_ceil(32)
+        let (n, words) = AssemblerBuffers::sizes(columns, format);
+        let AssemblerBuffers {
+            ranges,
+            reflectivity,
+            received,
+        } = buffers;
+        if columns == 0 || ranges.len() != n || reflectivity.len() != n || received.len() != words
         {
             return Err(AssemblerError::BufferLength);
         }
@@ -449,11 +735,8 @@ impl<'a> DonutAssembler<'a> {
             reflectivity,
             received,
             columns,
-            beams,
-            pixels,
-            profile: state.profile,
-            channel_offset,
-            channel_stride,
+            format: *format,
+            ticks_per_column: ticks_per_column(columns),
             frame: state.frame,
             last_column: state.last_column,
             columns_in_frame: state.columns_in_frame,
@@ -461,31 +744,9 @@ impl<'a> DonutAssembler<'a> {
         })
     }
 
-    /// Checks a packet format as [`DonutAssembler::new`] does: `pixels` per
-    /// column is 16, 32, 64 or 128, and beam `beams − 1` maps to a channel
-    /// below it.
-    pub fn check_format(
-        beams: u32,
-        pixels: usize,
-        channel_offset: usize,
-        channel_stride: usize,
-    ) -> Result<(), AssemblerError> {
-        if !matches!(pixels, 16 | 32 | 64 | 128) {
-            return Err(AssemblerError::Format(
-                PacketError::UnsupportedPixelsPerColumn { pixels },
-            ));
-        }
-        let last = (beams as usize).saturating_sub(1);
-        if channel_stride == 0 || channel_offset + channel_stride * last >= pixels {
-            return Err(AssemblerError::ChannelMap);
-        }
-        Ok(())
-    }
-
     /// The state to [`DonutAssembler::resume`] from later.
     pub fn state(&self) -> AssemblerState {
         AssemblerState {
-            profile: self.profile,
             frame: self.frame,
             last_column: self.last_column,
             columns_in_frame: self.columns_in_frame,
@@ -493,10 +754,9 @@ impl<'a> DonutAssembler<'a> {
         }
     }
 
-    /// Reads packets of `profile` instead of legacy ones.
-    pub fn with_profile(mut self, profile: Profile) -> Self {
-        self.profile = profile;
-        self
+    /// The packet format read.
+    pub fn format(&self) -> &PacketFormat {
+        &self.format
     }
 
     /// Empties the image for the next frame (stats are kept).
@@ -538,7 +798,8 @@ impl<'a> DonutAssembler<'a> {
     /// Offers one packet. Columns of the current frame are placed by
     /// measurement_id; see [`Push`].
     pub fn push(&mut self, bytes: &[u8]) -> Push {
-        let packet = match LidarPacket::new_checked_profile(bytes, self.pixels, self.profile) {
+        let format = self.format;
+        let packet = match LidarPacket::new_checked(bytes, &format) {
             Ok(p) => p,
             Err(e) => {
                 self.stats.packets += 1;
@@ -561,7 +822,7 @@ impl<'a> DonutAssembler<'a> {
             }
         }
         self.stats.packets += 1;
-        let ticks_per_column = ENCODER_TICKS_PER_TURN / self.columns;
+        let beams = format.beams() as usize;
         for col in packet.columns() {
             if !col.is_valid() {
                 self.stats.columns_bad_status += 1;
@@ -580,7 +841,7 @@ impl<'a> DonutAssembler<'a> {
                 self.stats.columns_bad_measurement_id += 1;
                 continue;
             }
-            let (word, bit) = (usize::from(m) / 32, 1u32 << (m % 32));
+            let (word, bit) = received_bit(m);
             if self.received[word] & bit != 0 {
                 self.stats.columns_duplicate += 1;
                 continue;
@@ -590,20 +851,19 @@ impl<'a> DonutAssembler<'a> {
                     self.stats.columns_out_of_order += 1;
                 }
             }
-            if ENCODER_TICKS_PER_TURN % self.columns == 0
-                && col
-                    .encoder_count()
-                    .is_some_and(|e| e != u32::from(m) * ticks_per_column)
-            {
-                self.stats.columns_encoder_mismatch += 1;
+            if let (Some(step), Some(encoder)) = (self.ticks_per_column, col.encoder_count()) {
+                // m < columns, so m · step < 90112: no overflow.
+                if encoder != u32::from(m) * step {
+                    self.stats.columns_encoder_mismatch += 1;
+                }
             }
             self.received[word] |= bit;
             self.last_column = Some(m);
             self.columns_in_frame += 1;
             self.stats.columns_placed += 1;
-            let base = usize::from(m) * self.beams as usize;
-            for b in 0..self.beams as usize {
-                let p = self.channel_offset + self.channel_stride * b;
+            let base = usize::from(m) * beams;
+            for b in 0..beams {
+                let p = format.channel_of_beam(b as u32);
                 self.ranges[base + b] = col.range_mm(p);
                 self.reflectivity[base + b] = col.reflectivity(p);
             }
@@ -617,13 +877,18 @@ mod tests {
     use super::*;
 
     const N: usize = 16;
-    const SIZE: usize = packet_bytes(N);
+    const SIZE: usize = LEGACY_LAYOUT.packet_bytes(N, COLUMNS_PER_PACKET);
+    const COLUMN: usize = LEGACY_LAYOUT.column_bytes(N);
+
+    fn legacy(pixels: usize) -> PacketFormat {
+        PacketFormat::packed(Profile::Legacy, pixels).unwrap()
+    }
 
     /// A packet of 16 valid columns starting at `first`, range = 1000·col + beam.
     fn packet(frame: u16, first: u16) -> [u8; SIZE] {
         let mut b = [0u8; SIZE];
         for c in 0..16 {
-            let at = c * column_bytes(N);
+            let at = c * COLUMN;
             let m = first + c as u16;
             b[at + 8..at + 10].copy_from_slice(&m.to_le_bytes());
             b[at + 10..at + 12].copy_from_slice(&frame.to_le_bytes());
@@ -642,27 +907,115 @@ mod tests {
 
     #[test]
     fn sizes_match_the_format() {
-        assert_eq!(packet_bytes(16), 3392);
-        assert_eq!(packet_bytes(32), 6464);
-        assert_eq!(packet_bytes(64), 12608);
-        assert_eq!(packet_bytes(128), 24896);
+        let sizes = [16, 32, 64, 128].map(|n| legacy(n).packet_bytes());
+        assert_eq!(sizes, [3392, 6464, 12608, 24896]);
+        let f = legacy(64);
+        assert_eq!(f.column_bytes(), 16 + 12 * 64 + 4);
+        assert_eq!(f.column_offset(3), 3 * f.column_bytes());
+        assert_eq!(f.pixel_offset(2), 16 + 24);
+        assert_eq!(f.column_footer_offset(), 16 + 12 * 64);
+        let r = PacketFormat::packed(Profile::Rng19Rfl8Sig16Nir16, 16).unwrap();
+        assert_eq!(r.packet_bytes(), 64 + 16 * (12 + 12 * 16));
+        assert_eq!(r.column_offset(0), 32);
+    }
+
+    #[test]
+    fn formats_are_validated_without_overflow() {
+        let map = ChannelMap::packed(16);
+        assert_eq!(
+            PacketFormat::new(Profile::Legacy, 24, 16, map),
+            Err(PacketError::UnsupportedPixelsPerColumn { pixels: 24 })
+        );
+        for columns in [0, 3, 12, 128, usize::MAX] {
+            assert_eq!(
+                PacketFormat::new(Profile::Legacy, 16, columns, map),
+                Err(PacketError::UnsupportedColumnsPerPacket { columns })
+            );
+        }
+        let bad = |beams, offset, stride| {
+            PacketFormat::new(
+                Profile::Legacy,
+                64,
+                16,
+                ChannelMap {
+                    beams,
+                    offset,
+                    stride,
+                },
+            )
+        };
+        for (beams, offset, stride) in [
+            (0, 0, 1),
+            (16, 0, 0),
+            (16, 3, 5),
+            (16, 64, 1),
+            (2, usize::MAX, 1),
+            (2, 1, usize::MAX),
+            (u32::MAX, 0, 2),
+            (u32::MAX, usize::MAX, usize::MAX),
+        ] {
+            assert_eq!(
+                bad(beams, offset, stride),
+                Err(PacketError::ChannelMap {
+                    beams,
+                    offset,
+                    stride,
+                    pixels: 64
+                }),
+                "{beams} {offset} {stride}"
+            );
+        }
+        let f = bad(16, 3, 4).unwrap();
+        assert_eq!(f.channel_of_beam(15), 63);
+        // One beam needs no stride room.
+        assert!(bad(1, 63, usize::MAX).is_ok());
+        assert_eq!(Profile::from_name("RNG19_RFL8_SIG16_NIR16"), Some(Profile::Rng19Rfl8Sig16Nir16));
+        assert_eq!(Profile::from_name("LEGACY"), Some(Profile::Legacy));
+        assert_eq!(Profile::from_name("RNG15_RFL8_NIR8"), None);
+    }
+
+    /// The per-packet index arithmetic uses masks and shifts; on the edge
+    /// values it equals the `%` and `/` it replaces.
+    #[test]
+    fn masks_equal_the_remainders_they_replace() {
+        let edges = |n: usize| [0, 1, n - 1, n, n + 1, 2 * n - 1, usize::MAX - 1, usize::MAX];
+        for pixels in PIXELS_PER_COLUMN {
+            let f = legacy(pixels);
+            for p in edges(pixels) {
+                assert_eq!(f.pixel_offset(p), 16 + PIXEL_BYTES * (p % pixels), "{p}");
+            }
+        }
+        for columns in [1, 2, 8, 16, 64] {
+            let f = PacketFormat::new(Profile::Legacy, 16, columns, ChannelMap::packed(16)).unwrap();
+            for i in edges(columns) {
+                assert_eq!(f.column_offset(i), (i % columns) * f.column_bytes(), "{i}");
+            }
+        }
+        for m in [0u16, 1, 31, 32, 33, 63, 64, 8191, u16::MAX - 1, u16::MAX] {
+            let (word, bit) = received_bit(m);
+            assert_eq!(word, usize::from(m) / 32);
+            assert_eq!(bit, 1u32 << (m % 32));
+        }
+        for columns in [0u32, 1, 3, 7, 11, 256, 512, 1000, 1024, 2048, 4096, 8192, 16384, 90_112, 90_113, u32::MAX] {
+            let expected = (columns != 0 && ENCODER_TICKS_PER_TURN % columns == 0)
+                .then(|| ENCODER_TICKS_PER_TURN / columns);
+            assert_eq!(ticks_per_column(columns), expected, "{columns}");
+        }
     }
 
     #[test]
     fn views_are_checked() {
         let p = packet(3, 32);
+        let f = legacy(16);
         assert_eq!(
-            LegacyPacket::new_checked(&p[..100], 16).unwrap_err(),
+            LidarPacket::new_checked(&p[..100], &f).unwrap_err(),
             PacketError::WrongLength {
                 expected: 3392,
                 got: 100
             }
         );
-        assert_eq!(
-            LegacyPacket::new_checked(&p, 24).unwrap_err(),
-            PacketError::UnsupportedPixelsPerColumn { pixels: 24 }
-        );
-        let v = LegacyPacket::new_checked(&p, 16).unwrap();
+        assert!(LidarPacket::new_checked(&p, &legacy(32)).is_err());
+        let v = LidarPacket::new_checked(&p, &f).unwrap();
         let c = v.column(2);
         assert_eq!(c.measurement_id(), 34);
         assert_eq!(c.frame_id(), 3);
@@ -671,10 +1024,25 @@ mod tests {
         // The range is masked to 20 bits.
         assert_eq!(c.range_mm(5), 3405);
         assert_eq!(c.reflectivity(5), 12);
+        // Indices wrap: column 18 is column 2, pixel 21 is pixel 5.
+        assert_eq!(v.column(18).measurement_id(), 34);
+        assert_eq!(c.range_mm(21), 3405);
+    }
+
+    fn buffers<'a>(
+        r: &'a mut [u32],
+        f: &'a mut [u16],
+        m: &'a mut [u32],
+    ) -> AssemblerBuffers<'a> {
+        AssemblerBuffers {
+            ranges: r,
+            reflectivity: f,
+            received: m,
+        }
     }
 
     fn assembler<'a>(r: &'a mut [u32], f: &'a mut [u16], m: &'a mut [u32]) -> DonutAssembler<'a> {
-        DonutAssembler::new(r, f, m, 256, 16, 16, 0, 1).unwrap()
+        DonutAssembler::new(buffers(r, f, m), 256, &legacy(16)).unwrap()
     }
 
     #[test]
@@ -700,7 +1068,8 @@ mod tests {
         let state = a.state();
         let _ = a;
         let mut a =
-            DonutAssembler::resume(&mut r, &mut f, &mut m, 256, 16, 16, 0, 1, state).unwrap();
+            DonutAssembler::resume(buffers(&mut r, &mut f, &mut m), 256, &legacy(16), state)
+                .unwrap();
         assert_eq!(a.columns_received(), 16);
         assert_eq!(a.push(&packet(10, 16)), Push::Taken);
         assert_eq!(a.columns_received(), 32);
@@ -721,9 +1090,9 @@ mod tests {
         let mut bad = packet(1, 16);
         let st = 16 + 12 * N;
         bad[st] = 0; // column 16 invalid
-        let mid = column_bytes(N) + 8;
+        let mid = COLUMN + 8;
         bad[mid..mid + 2].copy_from_slice(&999u16.to_le_bytes()); // column 1: bad id
-        bad[2 * column_bytes(N) + 12] ^= 1; // column 2: encoder off
+        bad[2 * COLUMN + 12] ^= 1; // column 2: encoder off
         assert_eq!(a.push(&bad), Push::Taken);
         assert_eq!(a.push(&good), Push::Taken);
         assert_eq!(a.push(&good), Push::Taken); // duplicates
@@ -747,11 +1116,13 @@ mod tests {
     #[test]
     fn rng19_packets_are_read() {
         let profile = Profile::Rng19Rfl8Sig16Nir16;
-        assert_eq!(profile.packet_bytes(16), 64 + 16 * (12 + 12 * 16));
+        let format = PacketFormat::packed(profile, 16).unwrap();
         let mut b = [0u8; 64 + 16 * (12 + 12 * 16)];
+        assert_eq!(format.packet_bytes(), b.len());
         b[2..4].copy_from_slice(&77u16.to_le_bytes()); // frame_id
         for c in 0..16 {
-            let at = 32 + c * profile.column_bytes(16);
+            let at = format.column_offset(c);
+            assert_eq!(at, 32 + c * (12 + 12 * 16));
             b[at + 8..at + 10].copy_from_slice(&(c as u16 + 32).to_le_bytes());
             b[at + 10..at + 12].copy_from_slice(&u16::from(c != 5).to_le_bytes());
             for p in 0..16 {
@@ -761,7 +1132,7 @@ mod tests {
                 b[px + 4] = 200;
             }
         }
-        let v = LidarPacket::new_checked_profile(&b, 16, profile).unwrap();
+        let v = LidarPacket::new_checked(&b, &format).unwrap();
         let c = v.column(3);
         assert_eq!((c.measurement_id(), c.frame_id()), (35, 77));
         assert_eq!(c.range_mm(4), 3004); // 19 bits
@@ -769,7 +1140,7 @@ mod tests {
         assert_eq!(c.encoder_count(), None);
         assert!(!v.column(5).is_valid());
         let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
-        let mut a = assembler(&mut r, &mut f, &mut m).with_profile(profile);
+        let mut a = DonutAssembler::new(buffers(&mut r, &mut f, &mut m), 256, &format).unwrap();
         assert_eq!(a.push(&b), Push::Taken);
         assert_eq!(a.frame_id(), Some(77));
         assert_eq!(a.columns_received(), 15);
@@ -779,7 +1150,7 @@ mod tests {
         let state = a.state();
         let _ = a;
         let mut a =
-            DonutAssembler::resume(&mut r, &mut f, &mut m, 256, 16, 16, 0, 1, state).unwrap();
+            DonutAssembler::resume(buffers(&mut r, &mut f, &mut m), 256, &format, state).unwrap();
         assert_eq!(a.push(&b), Push::Taken);
         assert_eq!(a.stats().columns_bad_status, 2);
         assert_eq!(a.stats().packets_rejected, 1);
@@ -790,20 +1161,22 @@ mod tests {
         let mut r = [0u32; 256 * 16];
         let mut f = [0u16; 256 * 16];
         let mut m = [0u32; 8];
-        assert_eq!(
-            DonutAssembler::new(&mut r, &mut f, &mut m, 256, 16, 64, 3, 5).unwrap_err(),
-            AssemblerError::ChannelMap
-        );
-        let mut a = DonutAssembler::new(&mut r, &mut f, &mut m, 256, 16, 64, 3, 4).unwrap();
-        let mut b = [0u8; packet_bytes(64)];
+        let map = ChannelMap {
+            beams: 16,
+            offset: 3,
+            stride: 4,
+        };
+        let format = PacketFormat::new(Profile::Legacy, 64, 16, map).unwrap();
+        let mut a = DonutAssembler::new(buffers(&mut r, &mut f, &mut m), 256, &format).unwrap();
+        let mut b = [0u8; LEGACY_LAYOUT.packet_bytes(64, 16)];
         for c in 0..16 {
-            let at = c * column_bytes(64);
+            let at = format.column_offset(c);
             b[at + 8..at + 10].copy_from_slice(&(c as u16).to_le_bytes());
             for p in 0..64 {
-                let px = at + 16 + 12 * p;
+                let px = at + format.pixel_offset(p);
                 b[px..px + 4].copy_from_slice(&(p as u32 + 1).to_le_bytes());
             }
-            let st = at + 16 + 12 * 64;
+            let st = at + format.column_footer_offset();
             b[st..st + 4].copy_from_slice(&STATUS_VALID.to_le_bytes());
         }
         assert_eq!(a.push(&b), Push::Taken);
@@ -812,7 +1185,17 @@ mod tests {
         assert_eq!(a.stats().columns_encoder_mismatch, 15);
         let mut small = [0u32; 10];
         assert_eq!(
-            DonutAssembler::new(&mut small, &mut f, &mut m, 256, 16, 16, 0, 1).unwrap_err(),
+            DonutAssembler::new(buffers(&mut small, &mut f, &mut m), 256, &legacy(16))
+                .unwrap_err(),
+            AssemblerError::BufferLength
+        );
+        assert_eq!(
+            DonutAssembler::new(buffers(&mut r, &mut f, &mut m[..7]), 256, &legacy(16))
+                .unwrap_err(),
+            AssemblerError::BufferLength
+        );
+        assert_eq!(
+            DonutAssembler::new(buffers(&mut [], &mut [], &mut []), 0, &legacy(16)).unwrap_err(),
             AssemblerError::BufferLength
         );
     }

@@ -33,14 +33,12 @@
 use glam::{DMat3, DVec3};
 use heapless::Vec;
 
-use crate::error::{Buffer, PlanError, RigError};
+pub use crate::cells::{CellGrid, CELL_LOWER, CELL_UPPER};
+use crate::error::{Buffer, PlanError};
+use crate::geometry::{donut_rotations, SensorModel};
 use crate::index::{GridShape, PointId};
-use crate::rig::{Rig, MAX_BEAMS};
-
-/// Cell bit: the lower candidate triangle `(v0, v1, v2)` is in the plan.
-pub const CELL_LOWER: u8 = 1;
-/// Cell bit: the upper candidate triangle `(v0, v2, v3)` is in the plan.
-pub const CELL_UPPER: u8 = 2;
+use crate::limits::MAX_DONUTS;
+use crate::rig::ValidRig;
 /// Marker in a point → vertex table for a point that produced no vertex.
 pub const NO_VERTEX: u32 = u32::MAX;
 
@@ -55,13 +53,13 @@ pub struct PlanSizes {
 }
 
 impl PlanSizes {
-    /// Sizes for `rig`, after validating it.
-    pub fn for_rig(rig: &Rig) -> Result<Self, RigError> {
-        let shape = rig.validate()?;
-        Ok(Self::for_shape(shape))
+    /// Sizes for `rig`.
+    pub fn for_rig(rig: &ValidRig) -> Self {
+        Self::for_shape(rig.shape())
     }
 
-    fn for_shape(shape: GridShape) -> Self {
+    /// Sizes for a grid of `shape`.
+    pub fn for_shape(shape: GridShape) -> Self {
         let points = shape.points() as usize;
         PlanSizes {
             points,
@@ -93,10 +91,7 @@ pub struct PlanStorage<'a> {
 /// Everything about a built plan that is not a big table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanHeader {
-    shape: GridShape,
-    /// Per beam: `(-shift) & mask`, so that raw column = `(u + unshift) & mask`.
-    unshift: Vec<u32, MAX_BEAMS>,
-    flip_winding: bool,
+    cells: CellGrid,
     min_range_mm: u32,
     max_range_mm: u32,
     points_kept: u32,
@@ -135,7 +130,11 @@ impl PlanHeader {
     }
     /// Grid shape of the rig.
     pub fn shape(&self) -> GridShape {
-        self.shape
+        self.cells.shape()
+    }
+    /// The cell topology (corners, winding) of the plan.
+    pub fn cells(&self) -> &CellGrid {
+        &self.cells
     }
     /// Smallest valid range, mm.
     pub fn min_range_mm(&self) -> u32 {
@@ -151,7 +150,7 @@ impl PlanHeader {
     }
     /// Points removed as overlap.
     pub fn points_removed(&self) -> u32 {
-        self.shape.points() - self.points_kept
+        self.shape().points() - self.points_kept
     }
     /// Coarse candidate triangles in the plan.
     pub fn coarse_candidates(&self) -> u32 {
@@ -168,45 +167,28 @@ impl PlanHeader {
     /// Whether the grid's natural order is clockwise from outside, so the
     /// cell triangles are emitted with their last two corners swapped.
     pub fn flip_winding(&self) -> bool {
-        self.flip_winding
+        self.cells.flip_winding()
     }
     /// Per beam: the column offset that maps a destaggered column to its raw
     /// column, `(-shift) & (columns - 1)`.
     pub fn column_unshift(&self) -> &[u32] {
-        &self.unshift
+        self.cells.column_unshift()
     }
     /// Raw column of destaggered column `u` of `beam` (integer ops only).
     #[inline]
     pub fn raw_column(&self, u: u32, beam: u32) -> u32 {
-        self.shape
-            .wrap_column(u.wrapping_add(self.unshift[beam as usize]))
+        self.cells.raw_column(u, beam)
     }
-    /// Corner point ids `[v0, v1, v2, v3]` of cell `cell` (its id is the
-    /// point id of its destaggered `(donut, u, b)`, `b < beams - 1`).
+    /// Corner point ids `[v0, v1, v2, v3]` of cell `cell` (see
+    /// [`CellGrid::cell_corners`]).
     #[inline]
     pub fn cell_corners(&self, cell: u32) -> [PointId; 4] {
-        let s = self.shape;
-        let d = s.donut_of(cell);
-        let u = s.column_of(cell);
-        let b = s.beam_of(cell);
-        let u1 = u.wrapping_add(1);
-        [
-            s.point_id(d, self.raw_column(u, b), b),
-            s.point_id(d, self.raw_column(u1, b), b),
-            s.point_id(d, self.raw_column(u1, b + 1), b + 1),
-            s.point_id(d, self.raw_column(u, b + 1), b + 1),
-        ]
+        self.cells.cell_corners(cell)
     }
     /// The lower (`upper == false`) or upper candidate triangle of a cell,
     /// wound counter-clockwise seen from outside.
     pub fn cell_triangle(&self, cell: u32, upper: bool) -> [PointId; 3] {
-        let [v0, v1, v2, v3] = self.cell_corners(cell);
-        match (upper, self.flip_winding) {
-            (false, false) => [v0, v1, v2],
-            (false, true) => [v0, v2, v1],
-            (true, false) => [v0, v2, v3],
-            (true, true) => [v0, v3, v2],
-        }
+        self.cells.cell_triangle(cell, upper)
     }
 }
 
@@ -237,7 +219,7 @@ impl<'a> PlanRef<'a> {
         cell_triangles: &'a [u8],
         seam_triangles: &'a [[PointId; 3]],
     ) -> Result<Self, PlanError> {
-        let sizes = PlanSizes::for_shape(header.shape);
+        let sizes = PlanSizes::for_shape(header.shape());
         check_len(Buffer::Directions, sizes.points, direction.len())?;
         check_len(Buffer::Origins, sizes.points, origin.len())?;
         check_len(Buffer::KeepMask, sizes.points, keep.len())?;
@@ -270,110 +252,13 @@ fn check_len(buffer: Buffer, needed: usize, got: usize) -> Result<(), PlanError>
     }
 }
 
-/// Per-beam constants of the sensor-frame ray model.
-#[derive(Clone, Copy)]
-struct BeamTrig {
-    sin_elev: f64,
-    cos_elev: f64,
-    /// sin and cos of the azimuth angle `−offset`.
-    sin_az: f64,
-    cos_az: f64,
-}
-
-/// The sensor-frame ray model of a rig (Ouster's XYZ formulas).
-pub(crate) struct SensorModel {
-    beams: Vec<BeamTrig, MAX_BEAMS>,
-    columns: u32,
-    beam_origin_mm: f64,
-}
-
-impl SensorModel {
-    pub(crate) fn new(rig: &Rig) -> Self {
-        let mut beams = Vec::new();
-        for (e, a) in rig.elevation_deg.iter().zip(rig.azimuth_offset_deg.iter()) {
-            let (sin_elev, cos_elev) = libm::sincos(e.to_radians());
-            let (sin_az, cos_az) = libm::sincos(-a.to_radians());
-            let _ = beams.push(BeamTrig {
-                sin_elev,
-                cos_elev,
-                sin_az,
-                cos_az,
-            });
-        }
-        SensorModel {
-            beams,
-            columns: rig.columns,
-            beam_origin_mm: rig.beam_origin_offset_mm,
-        }
-    }
-
-    /// sin and cos of a raw column's encoder angle `2π − 2π c / W`.
-    pub(crate) fn column_trig(&self, column: u32) -> (f64, f64) {
-        let tau = core::f64::consts::TAU;
-        libm::sincos(tau - tau * f64::from(column) / f64::from(self.columns))
-    }
-
-    /// Unit direction and beam origin (mm) of raw `(column, beam)` in the
-    /// sensor frame: `xyz = range · dir + origin`.
-    pub(crate) fn ray(&self, column: u32, beam: u32) -> (DVec3, DVec3) {
-        self.ray_with(self.column_trig(column), beam)
-    }
-
-    /// [`SensorModel::ray`] with the column's `(sin, cos)` precomputed; the
-    /// beam's azimuth offset is added by the angle-sum identities, so a plan
-    /// needs `W + B` sine/cosine pairs instead of `W · B`.
-    pub(crate) fn ray_with(&self, (se, ce): (f64, f64), beam: u32) -> (DVec3, DVec3) {
-        let t = self.beams[beam as usize];
-        let s = se * t.cos_az + ce * t.sin_az;
-        let c = ce * t.cos_az - se * t.sin_az;
-        let dir = DVec3::new(c * t.cos_elev, s * t.cos_elev, t.sin_elev);
-        let n = self.beam_origin_mm;
-        let origin = DVec3::new(ce * n - dir.x * n, se * n - dir.y * n, -dir.z * n);
-        (dir, origin)
-    }
-}
-
-/// Sensor-to-world rotation of every donut: `Rz(motor_k) · mounting`.
-pub(crate) fn donut_rotations(rig: &Rig) -> Vec<DMat3, { crate::rig::MAX_DONUTS }> {
-    let m = rig.mounting.to_mat3();
-    let mut out = Vec::new();
-    for &deg in &rig.motor_deg {
-        let _ = out.push(DMat3::from_rotation_z(deg.to_radians()) * m);
-    }
-    out
-}
-
-/// Calls `f(id, direction, origin_mm)` for every point of `rig` with its
-/// world-frame unit direction and beam origin (mm), in `f64`: the ray model
-/// plans are built from, for simulators and checks.
-pub fn for_each_world_ray(
-    rig: &Rig,
-    mut f: impl FnMut(PointId, [f64; 3], [f64; 3]),
-) -> Result<(), RigError> {
-    let shape = rig.validate()?;
-    let model = SensorModel::new(rig);
-    let rotations = donut_rotations(rig);
-    for c in 0..shape.columns() {
-        let trig = model.column_trig(c);
-        for b in 0..shape.beams() {
-            let (dir, origin) = model.ray_with(trig, b);
-            for (d, rot) in rotations.iter().enumerate() {
-                let w = *rot * dir;
-                let o = *rot * origin;
-                f(shape.point_id(d as u32, c, b), w.to_array(), o.to_array());
-            }
-        }
-    }
-    Ok(())
-}
-
 fn to_f32(v: DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
 /// Builds the plan of `rig` into `storage`.
-pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, PlanError> {
-    let shape = rig.validate()?;
+pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader, PlanError> {
+    let shape = rig.shape();
     let sizes = PlanSizes::for_shape(shape);
     check_len(Buffer::Directions, sizes.points, storage.direction.len())?;
     check_len(Buffer::Origins, sizes.points, storage.origin.len())?;
@@ -386,7 +271,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
 
     let model = SensorModel::new(rig);
     let rotations = donut_rotations(rig);
-    let mut axes: Vec<DVec3, { crate::rig::MAX_DONUTS }> = Vec::new();
+    let mut axes: Vec<DVec3, MAX_DONUTS> = Vec::new();
     for r in &rotations {
         // The sensor spins about its own z axis.
         let _ = axes.push(*r * DVec3::Z);
@@ -396,7 +281,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     // along an edge row is a chord that bulges up to (2π/W)²/8 beyond the
     // row's circle, so no kept point of a later donut may sit closer than
     // that (plus f32 rounding) to the edge, or it would fall under it.
-    let column_step = core::f64::consts::TAU / f64::from(rig.columns);
+    let column_step = core::f64::consts::TAU / f64::from(rig.columns());
     let margin = column_step * column_step / 8.0 + 1e-6;
     let band_lo = libm::sin(e_min.to_radians()) - margin;
     let band_hi = libm::sin(e_max.to_radians()) + margin;
@@ -405,7 +290,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     // rotating each sensor-frame ray into every donut.
     // With no beam-origin offset every beam starts at the sensor centre:
     // the origin table is exactly zero and needs no rotation.
-    let centred = rig.beam_origin_offset_mm == 0.0;
+    let centred = rig.beam_origin_offset_mm() == 0.0;
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -434,25 +319,19 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     }
 
     let mut header = PlanHeader {
-        shape,
-        unshift: Vec::new(),
-        flip_winding: false,
-        min_range_mm: rig.min_range_mm,
-        max_range_mm: rig.max_range_mm,
+        cells: CellGrid::new(shape, rig.column_shift(), false),
+        min_range_mm: rig.min_range_mm(),
+        max_range_mm: rig.max_range_mm(),
         points_kept,
         coarse_candidates: 0,
         seam_candidates: 0,
         gap_points: 0,
         boundary_edges: 0,
-        max_range_ratio_permille: rig.max_range_ratio_permille,
+        max_range_ratio_permille: rig.max_range_ratio_permille(),
         seams_dropped_long: 0,
     };
-    for &shift in &rig.column_shift {
-        let _ = header
-            .unshift
-            .push(shape.wrap_column((shift as u32).wrapping_neg()));
-    }
-    header.flip_winding = grid_is_clockwise(&header, &model, &rotations);
+    let flip = grid_is_clockwise(&header.cells, &model, &rotations);
+    header.cells.set_flip_winding(flip);
 
     // Coarse candidates: a triangle whose three corners are all kept.
     // Cell (d, u, b) has corners in raw columns u + unshift[b] (v0),
@@ -461,7 +340,8 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     let mut coarse = 0u32;
     let beams = shape.beams() as usize;
     let (keep, cells) = (&*storage.keep, &mut *storage.cell_triangles);
-    let unstaggered = header.unshift.iter().all(|&x| x == 0);
+    let unshift = header.cells.column_unshift();
+    let unstaggered = unshift.iter().all(|&x| x == 0);
     for d in 0..shape.donuts() {
         for u in 0..shape.columns() {
             let at = shape.point_id(d, u, 0) as usize;
@@ -470,7 +350,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
                 // cells of eight beams at a time, one byte lane each (keep
                 // bytes are 0 or 1 here).
                 let next = shape.point_id(d, u.wrapping_add(1), 0) as usize;
-                let word = |at: usize, k: usize| crate::fine::lanes(&keep[at..], k);
+                let word = |at: usize, k: usize| crate::cells::lanes(&keep[at..], k);
                 let words = beams / 8;
                 for k in 0..words {
                     let (k0, k1) = (word(at, k), word(next, k));
@@ -493,7 +373,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
             }
             let column = &mut cells[at..at + beams];
             let corner = |b: usize, du: u32| {
-                let c = u.wrapping_add(du).wrapping_add(header.unshift[b]);
+                let c = u.wrapping_add(du).wrapping_add(unshift[b]);
                 keep[shape.point_id(d, c, b as u32) as usize] != 0
             };
             let (mut k0, mut k1) = (corner(0, 0), corner(0, 1));
@@ -512,7 +392,7 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
     }
     header.coarse_candidates = coarse;
     let (gap_points, boundary_edges) =
-        crate::fine::count_gap_points(&header, storage.cell_triangles)?;
+        crate::cells::count_gap_points(&header.cells, points_kept, storage.cell_triangles)?;
     header.gap_points = gap_points;
     header.boundary_edges = boundary_edges;
     Ok(header)
@@ -521,13 +401,13 @@ pub fn build_plan(rig: &Rig, storage: PlanStorage<'_>) -> Result<PlanHeader, Pla
 /// Whether `(v0, v1, v2)` of the first cell faces inward, i.e. the grid's
 /// natural corner order is clockwise seen from outside. All cells share the
 /// handedness of the grid, so one cell decides for the whole rig.
-fn grid_is_clockwise(header: &PlanHeader, model: &SensorModel, rotations: &[DMat3]) -> bool {
-    let s = header.shape;
+fn grid_is_clockwise(grid: &CellGrid, model: &SensorModel, rotations: &[DMat3]) -> bool {
+    let s = grid.shape();
     let corner = |id: PointId| {
         let (dir, _) = model.ray(s.column_of(id), s.beam_of(id));
         rotations[0] * dir
     };
-    let [v0, v1, v2, _] = header.cell_corners(0);
+    let [v0, v1, v2, _] = grid.cell_corners(0);
     let (p0, p1, p2) = (corner(v0), corner(v1), corner(v2));
     let normal = (p1 - p0).cross(p2 - p0);
     normal.dot(p0 + p1 + p2) < 0.0
@@ -536,6 +416,7 @@ fn grid_is_clockwise(header: &PlanHeader, model: &SensorModel, rotations: &[DMat
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rig::Rig;
 
     struct Owned {
         direction: [[f32; 3]; 3 * 8 * 256],
@@ -550,7 +431,7 @@ mod tests {
 
     fn build(rig: &Rig, o: &mut Owned) -> Result<PlanHeader, PlanError> {
         build_plan(
-            rig,
+            &rig.validate().unwrap(),
             PlanStorage {
                 direction: &mut o.direction,
                 origin: &mut o.origin,
@@ -571,7 +452,7 @@ mod tests {
 
     #[test]
     fn sizes_follow_the_rig() {
-        let s = PlanSizes::for_rig(&small_rig()).unwrap();
+        let s = PlanSizes::for_rig(&small_rig().validate().unwrap());
         assert_eq!(s.points, 3 * 8 * 256);
         assert_eq!(s.cells, s.points);
         assert_eq!(s.bytes(), s.points * 26);
@@ -579,7 +460,7 @@ mod tests {
 
     #[test]
     fn wrong_buffers_are_reported() {
-        let rig = small_rig();
+        let rig = small_rig().validate().unwrap();
         let mut o = owned();
         let err = build_plan(
             &rig,
@@ -597,14 +478,6 @@ mod tests {
                 needed: 6144,
                 got: 10
             })
-        );
-        let mut bad = rig.clone();
-        bad.columns = 300;
-        assert_eq!(
-            build(&bad, &mut o),
-            Err(PlanError::Rig(RigError::ColumnsNotPowerOfTwo {
-                columns: 300
-            }))
         );
     }
 

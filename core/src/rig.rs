@@ -11,19 +11,10 @@ use heapless::Vec;
 
 use crate::error::{AngleTable, RigError};
 use crate::index::GridShape;
-
-/// Fewest beams a rig may have.
-pub const MIN_BEAMS: usize = 8;
-/// Most beams a rig may have.
-pub const MAX_BEAMS: usize = 128;
-/// Fewest columns per donut.
-pub const MIN_COLUMNS: u32 = 256;
-/// Most columns per donut.
-pub const MAX_COLUMNS: u32 = 8192;
-/// Most donuts (motor positions) per frame.
-pub const MAX_DONUTS: usize = 64;
-/// Largest range the sensor reports: its range field has 20 bits (mm).
-pub const MAX_RANGE_MM: u32 = 0x000F_FFFF;
+pub use crate::limits::{
+    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS,
+    MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
+};
 
 /// The thesis's 16 beam elevations (thesis Figure 18), degrees, top to bottom.
 pub const THESIS_ELEVATIONS_16_DEG: [f64; 16] = [
@@ -87,13 +78,14 @@ impl Default for Mounting {
     }
 }
 
-/// A complete description of the scanning rig; validate with
-/// [`Rig::validate`] (plan compilation does it too).
+/// A complete description of the scanning rig, as plain data: build or edit
+/// it freely, then [`Rig::validate`] it once into a [`ValidRig`], which is
+/// what plan compilation, the synthetic sphere and the size queries take.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rig {
-    /// Beams per column (power of two, 8..=128).
+    /// Beams per column (power of two, [`MIN_BEAMS`]..=[`MAX_BEAMS`]).
     pub beams: u32,
-    /// Columns per donut (power of two, 256..=8192).
+    /// Columns per donut (power of two, [`MIN_COLUMNS`]..=[`MAX_COLUMNS`]).
     pub columns: u32,
     /// Elevation (altitude) angle of every beam, degrees, strictly monotonic.
     pub elevation_deg: Vec<f64, MAX_BEAMS>,
@@ -143,7 +135,8 @@ fn copy_table<const N: usize, T: Copy>(
 
 impl Rig {
     /// A rig from explicit tables, with the thesis mounting, no beam-origin
-    /// offset, no destaggering and the full valid range window; validated.
+    /// offset, no destaggering and the full valid range window. Only tables
+    /// too long to hold are errors here; [`Rig::validate`] checks the rest.
     pub fn new(
         beams: u32,
         columns: u32,
@@ -164,7 +157,7 @@ impl Rig {
             // Cannot overflow: the azimuth table has at most MAX_BEAMS entries.
             let _ = column_shift.push(0);
         }
-        let rig = Rig {
+        Ok(Rig {
             beams,
             columns,
             elevation_deg,
@@ -177,14 +170,14 @@ impl Rig {
             max_range_mm: MAX_RANGE_MM,
             max_range_ratio_permille: DEFAULT_MAX_RANGE_RATIO_PERMILLE,
             max_seam_edge_deg: DEFAULT_MAX_SEAM_EDGE_DEG,
-        };
-        rig.validate()?;
-        Ok(rig)
+        })
     }
 
     /// The thesis rig: `beams` elevations of thesis Figure 18 for 16 beams,
     /// `linspace(15.38°, −16.06°, beams)` otherwise; azimuth offsets 0;
-    /// `donuts` motor angles `step_deg` apart starting at 0.
+    /// `donuts` motor angles `step_deg` apart starting at 0. Beam and donut
+    /// counts the tables cannot hold are errors here; [`Rig::validate`]
+    /// checks the rest.
     pub fn thesis(beams: u32, columns: u32, donuts: u32, step_deg: f64) -> Result<Self, RigError> {
         let n = beams as usize;
         if !(MIN_BEAMS..=MAX_BEAMS).contains(&n) {
@@ -192,7 +185,7 @@ impl Rig {
             GridShape::new(beams, columns, donuts)?;
             return Err(RigError::BeamsOutOfRange { beams });
         }
-        if donuts == 0 || donuts as usize > MAX_DONUTS {
+        if !(MIN_DONUTS..=MAX_DONUTS).contains(&(donuts as usize)) {
             return Err(RigError::DonutsOutOfRange {
                 donuts: donuts as usize,
             });
@@ -236,14 +229,24 @@ impl Rig {
         }
     }
 
-    /// The grid shape, after checking counts and powers of two.
-    pub fn shape(&self) -> Result<GridShape, RigError> {
-        GridShape::new(self.beams, self.columns, self.motor_deg.len() as u32)
+    /// Checks every field once; the first problem found is returned. The
+    /// [`ValidRig`] is a checked copy whose fields can no longer change.
+    pub fn validate(&self) -> Result<ValidRig, RigError> {
+        let shape = self.check()?;
+        Ok(ValidRig {
+            rig: self.clone(),
+            shape,
+        })
     }
 
-    /// Checks every field; the first problem found is returned.
-    pub fn validate(&self) -> Result<GridShape, RigError> {
-        let shape = self.shape()?;
+    /// [`Rig::validate`] without the copy.
+    pub fn into_valid(self) -> Result<ValidRig, RigError> {
+        let shape = self.check()?;
+        Ok(ValidRig { rig: self, shape })
+    }
+
+    fn check(&self) -> Result<GridShape, RigError> {
+        let shape = GridShape::new(self.beams, self.columns, self.motor_deg.len() as u32)?;
         let beams = self.beams as usize;
         for (table, got) in [
             (AngleTable::Elevation, self.elevation_deg.len()),
@@ -291,10 +294,10 @@ impl Rig {
             }
         }
         let n = self.beam_origin_offset_mm;
-        if !n.is_finite() || !(0.0..1000.0).contains(&n) {
+        if !n.is_finite() || !(0.0..MAX_BEAM_ORIGIN_OFFSET_MM).contains(&n) {
             return Err(RigError::BeamOriginOffsetInvalid);
         }
-        if self.min_range_mm == 0
+        if self.min_range_mm < MIN_RANGE_MM
             || self.min_range_mm > self.max_range_mm
             || self.max_range_mm > MAX_RANGE_MM
         {
@@ -303,7 +306,9 @@ impl Rig {
                 max_mm: self.max_range_mm,
             });
         }
-        if self.max_range_ratio_permille != 0 && self.max_range_ratio_permille < 1000 {
+        if self.max_range_ratio_permille != 0
+            && self.max_range_ratio_permille < MIN_RANGE_RATIO_PERMILLE
+        {
             return Err(RigError::RangeRatioInvalid {
                 permille: self.max_range_ratio_permille,
             });
@@ -318,15 +323,104 @@ impl Rig {
         Ok(shape)
     }
 
+}
+
+/// A rig that passed [`Rig::validate`]: its fields are private, so it stays
+/// valid, and everything downstream (plans, seams, the synthetic sphere,
+/// buffer sizes) takes it without checking again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidRig {
+    rig: Rig,
+    shape: GridShape,
+}
+
+impl ValidRig {
+    /// The grid shape (beams × columns per donut, donuts).
+    pub fn shape(&self) -> GridShape {
+        self.shape
+    }
+    /// Beams per column.
+    pub fn beams(&self) -> u32 {
+        self.rig.beams
+    }
+    /// Columns per donut.
+    pub fn columns(&self) -> u32 {
+        self.rig.columns
+    }
+    /// Number of donuts (motor angles).
+    pub fn donuts(&self) -> u32 {
+        self.shape.donuts()
+    }
+    /// Elevation of every beam, degrees (strictly monotonic).
+    pub fn elevation_deg(&self) -> &[f64] {
+        &self.rig.elevation_deg
+    }
+    /// Azimuth offset of every beam, degrees.
+    pub fn azimuth_offset_deg(&self) -> &[f64] {
+        &self.rig.azimuth_offset_deg
+    }
+    /// Destaggering shift of every beam, columns (see [`Rig::column_shift`]).
+    pub fn column_shift(&self) -> &[i32] {
+        &self.rig.column_shift
+    }
+    /// Motor angle of every donut, degrees.
+    pub fn motor_deg(&self) -> &[f64] {
+        &self.rig.motor_deg
+    }
+    /// Sensor-to-motor-frame rotation.
+    pub fn mounting(&self) -> Mounting {
+        self.rig.mounting
+    }
+    /// Lidar origin to beam origin, mm.
+    pub fn beam_origin_offset_mm(&self) -> f64 {
+        self.rig.beam_origin_offset_mm
+    }
+    /// Smallest valid range, mm.
+    pub fn min_range_mm(&self) -> u32 {
+        self.rig.min_range_mm
+    }
+    /// Largest valid range, mm.
+    pub fn max_range_mm(&self) -> u32 {
+        self.rig.max_range_mm
+    }
+    /// The depth-discontinuity ratio, ‰ (0: off).
+    pub fn max_range_ratio_permille(&self) -> u32 {
+        self.rig.max_range_ratio_permille
+    }
+    /// The seam edge limit, degrees.
+    pub fn max_seam_edge_deg(&self) -> f64 {
+        self.rig.max_seam_edge_deg
+    }
     /// Smallest and largest beam elevation, degrees.
     pub fn elevation_span_deg(&self) -> (f64, f64) {
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
-        for &e in &self.elevation_deg {
+        for &e in &self.rig.elevation_deg {
             lo = lo.min(e);
             hi = hi.max(e);
         }
         (lo, hi)
+    }
+    /// The plain description (to copy and edit, then validate again).
+    pub fn rig(&self) -> &Rig {
+        &self.rig
+    }
+    /// The plain description, moved out.
+    pub fn into_rig(self) -> Rig {
+        self.rig
+    }
+}
+
+impl TryFrom<Rig> for ValidRig {
+    type Error = RigError;
+    fn try_from(rig: Rig) -> Result<Self, RigError> {
+        rig.into_valid()
+    }
+}
+
+impl From<ValidRig> for Rig {
+    fn from(rig: ValidRig) -> Self {
+        rig.rig
     }
 }
 
@@ -517,6 +611,65 @@ mod tests {
             Rig::thesis(256, 1024, 6, 30.0),
             Err(RigError::BeamsOutOfRange { beams: 256 })
         );
+    }
+
+    #[test]
+    fn constructors_leave_validation_to_validate() {
+        // A power-of-two error in the columns is found by `validate`, once.
+        let r = Rig::thesis(16, 1000, 6, 30.0).unwrap();
+        assert_eq!(
+            r.validate(),
+            Err(RigError::ColumnsNotPowerOfTwo { columns: 1000 })
+        );
+        let r = Rig::new(16, 1024, &[0.0; 16], &[0.0; 16], &[0.0]).unwrap();
+        assert_eq!(
+            r.validate(),
+            Err(RigError::ElevationNotMonotonic { index: 1 })
+        );
+    }
+
+    #[test]
+    fn a_valid_rig_reads_back_its_description() {
+        let mut r = rig();
+        r.column_shift[3] = -7;
+        r.min_range_mm = 300;
+        r.max_range_ratio_permille = 0;
+        let v = r.validate().unwrap();
+        assert_eq!(v.shape(), GridShape::new(16, 1024, 6).unwrap());
+        assert_eq!((v.beams(), v.columns(), v.donuts()), (16, 1024, 6));
+        assert_eq!(v.elevation_deg(), &r.elevation_deg[..]);
+        assert_eq!(v.azimuth_offset_deg(), &r.azimuth_offset_deg[..]);
+        assert_eq!(v.column_shift()[3], -7);
+        assert_eq!(v.motor_deg(), &r.motor_deg[..]);
+        assert_eq!(v.mounting(), Mounting::THESIS);
+        assert_eq!((v.min_range_mm(), v.max_range_mm()), (300, MAX_RANGE_MM));
+        assert_eq!(v.max_range_ratio_permille(), 0);
+        assert_eq!(v.max_seam_edge_deg(), DEFAULT_MAX_SEAM_EDGE_DEG);
+        assert_eq!(v.beam_origin_offset_mm(), 0.0);
+        assert_eq!(v.elevation_span_deg(), (-16.06, 15.38));
+        assert_eq!(v.rig(), &r);
+        assert_eq!(ValidRig::try_from(r.clone()), Ok(v.clone()));
+        assert_eq!(Rig::from(v), r);
+        let mut bad = r;
+        bad.beams = 12;
+        assert_eq!(
+            ValidRig::try_from(bad),
+            Err(RigError::BeamsNotPowerOfTwo { beams: 12 })
+        );
+    }
+
+    #[test]
+    fn messages_quote_the_limits() {
+        extern crate std;
+        use std::string::ToString;
+        let text = RigError::BeamsOutOfRange { beams: 4 }.to_string();
+        assert!(text.ends_with(&std::format!("{MIN_BEAMS}..={MAX_BEAMS}")), "{text}");
+        let text = RigError::ColumnsOutOfRange { columns: 4 }.to_string();
+        assert!(text.contains(&std::format!("{MIN_COLUMNS}..={MAX_COLUMNS}")), "{text}");
+        let text = RigError::DonutsOutOfRange { donuts: 65 }.to_string();
+        assert!(text.contains(&std::format!("{MIN_DONUTS}..={MAX_DONUTS}")), "{text}");
+        let text = RigError::RangeLimitsInvalid { min_mm: 0, max_mm: 1 }.to_string();
+        assert!(text.contains(&std::format!("<= {MAX_RANGE_MM}")), "{text}");
     }
 
     #[test]

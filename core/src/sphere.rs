@@ -5,28 +5,29 @@
 //! rounded to whole millimetres, as the sensor reports it. With no
 //! beam-origin offset every range equals the radius.
 
-use crate::error::{Buffer, ExecuteError, RigError};
-use crate::plan::SensorModel;
-use crate::rig::{Rig, MAX_RANGE_MM};
+use crate::error::{Buffer, ExecuteError};
+use crate::geometry::SensorModel;
+use crate::limits::{MAX_RANGE_MM, MIN_RANGE_MM};
+use crate::rig::ValidRig;
 
 /// Fills `ranges` (laid out `[donut][column][beam]`, one per point id) with
 /// the synthetic sphere of `radius_mm`.
 pub fn synthetic_sphere_ranges(
-    rig: &Rig,
+    rig: &ValidRig,
     radius_mm: f64,
     ranges: &mut [u32],
-) -> Result<(), SphereError> {
-    let shape = rig.validate()?;
+) -> Result<(), ExecuteError> {
+    let shape = rig.shape();
     let needed = shape.points() as usize;
     if ranges.len() != needed {
-        return Err(SphereError::Execute(ExecuteError::BufferLength {
+        return Err(ExecuteError::BufferLength {
             buffer: Buffer::Ranges,
             needed,
             got: ranges.len(),
-        }));
+        });
     }
     if !radius_mm.is_finite() || radius_mm <= 0.0 {
-        return Err(SphereError::Execute(ExecuteError::SceneInvalid));
+        return Err(ExecuteError::SceneInvalid);
     }
     let model = SensorModel::new(rig);
     let ppd = shape.points_per_donut() as usize;
@@ -39,15 +40,11 @@ pub fn synthetic_sphere_ranges(
             let disc = od * od - origin.length_squared() + radius_mm * radius_mm;
             let id = shape.point_id(0, c, b);
             if disc < 0.0 {
-                return Err(SphereError::Execute(ExecuteError::SceneOutOfReach {
-                    point: id,
-                }));
+                return Err(ExecuteError::SceneOutOfReach { point: id });
             }
             let t = libm::round(-od + libm::sqrt(disc));
-            if !(1.0..=f64::from(MAX_RANGE_MM)).contains(&t) {
-                return Err(SphereError::Execute(ExecuteError::SceneOutOfReach {
-                    point: id,
-                }));
+            if !(f64::from(MIN_RANGE_MM)..=f64::from(MAX_RANGE_MM)).contains(&t) {
+                return Err(ExecuteError::SceneOutOfReach { point: id });
             }
             first[id as usize] = t as u32;
         }
@@ -59,40 +56,14 @@ pub fn synthetic_sphere_ranges(
     Ok(())
 }
 
-/// Why a synthetic sphere could not be generated.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[non_exhaustive]
-pub enum SphereError {
-    /// The rig is invalid.
-    Rig(RigError),
-    /// The buffer or the scene is unusable.
-    Execute(ExecuteError),
-}
-
-impl From<RigError> for SphereError {
-    fn from(e: RigError) -> Self {
-        SphereError::Rig(e)
-    }
-}
-
-impl core::fmt::Display for SphereError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            SphereError::Rig(e) => write!(f, "invalid rig: {e}"),
-            SphereError::Execute(e) => e.fmt(f),
-        }
-    }
-}
-
-impl core::error::Error for SphereError {}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rig::Rig;
 
     #[test]
     fn ideal_sphere_has_constant_range() {
-        let rig = Rig::thesis(8, 256, 2, 30.0).unwrap();
+        let rig = Rig::thesis(8, 256, 2, 30.0).unwrap().validate().unwrap();
         let mut r = [0u32; 2 * 8 * 256];
         synthetic_sphere_ranges(&rig, 1000.0, &mut r).unwrap();
         assert!(r.iter().all(|&x| x == 1000));
@@ -104,6 +75,7 @@ mod tests {
         let elev = [45.0, 30.0, 15.0, 0.0, -15.0, -30.0, -45.0, -60.0];
         let mut rig = Rig::new(8, 256, &elev, &[0.0; 8], &[0.0]).unwrap();
         rig.beam_origin_offset_mm = 12.163;
+        let rig = rig.validate().unwrap();
         let mut r = [0u32; 8 * 256];
         synthetic_sphere_ranges(&rig, 1000.0, &mut r).unwrap();
         // The point is origin + range · dir; it must lie on the sphere to
@@ -124,31 +96,25 @@ mod tests {
 
     #[test]
     fn bad_inputs_are_errors() {
-        let rig = Rig::thesis(8, 256, 1, 30.0).unwrap();
+        let rig = Rig::thesis(8, 256, 1, 30.0).unwrap().validate().unwrap();
         let mut r = [0u32; 8 * 256];
         assert_eq!(
             synthetic_sphere_ranges(&rig, 1000.0, &mut r[..5]),
-            Err(SphereError::Execute(ExecuteError::BufferLength {
+            Err(ExecuteError::BufferLength {
                 buffer: Buffer::Ranges,
                 needed: 2048,
                 got: 5
-            }))
+            })
         );
         for radius in [0.0, -1.0, f64::NAN] {
             assert_eq!(
                 synthetic_sphere_ranges(&rig, radius, &mut r),
-                Err(SphereError::Execute(ExecuteError::SceneInvalid))
+                Err(ExecuteError::SceneInvalid)
             );
         }
         assert!(matches!(
             synthetic_sphere_ranges(&rig, 2.0e6, &mut r),
-            Err(SphereError::Execute(ExecuteError::SceneOutOfReach { .. }))
-        ));
-        let mut bad = rig.clone();
-        bad.beams = 9;
-        assert!(matches!(
-            synthetic_sphere_ranges(&bad, 1000.0, &mut r),
-            Err(SphereError::Rig(RigError::BeamsNotPowerOfTwo { beams: 9 }))
+            Err(ExecuteError::SceneOutOfReach { .. })
         ));
     }
 }

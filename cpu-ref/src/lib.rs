@@ -12,98 +12,13 @@
 //! [`OwnedPlan`] and [`Executor`] own their buffers, allocated once.
 
 use oramg_core::cdt::CdtTriangle;
-use oramg_core::error::{Buffer, ExecuteError, PlanError};
+use oramg_core::error::{ExecuteError, PlanError};
 use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
 use oramg_core::frame::{classify_range, point_xyz, RangeClass};
+pub use oramg_core::frame::{spans_discontinuity, FrameBuffers, FrameCounts, FrameSizes};
 use oramg_core::plan::{build_plan, PlanHeader, PlanRef, PlanSizes, PlanStorage};
 use oramg_core::plan::{CELL_LOWER, CELL_UPPER, NO_VERTEX};
-use oramg_core::rig::{Rig, MAX_RANGE_MM};
-
-/// Counts of one executed frame, per stage.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct FrameCounts {
-    /// Points in the frame (all donuts).
-    pub points_total: u32,
-    /// Points removed by the plan as overlap.
-    pub points_removed: u32,
-    /// Kept points with range 0 (no return).
-    pub points_missing: u32,
-    /// Kept points with a range outside the rig's valid window.
-    pub points_out_of_range: u32,
-    /// Vertices emitted.
-    pub vertices: u32,
-    /// Coarse candidate triangles in the plan.
-    pub coarse_candidates: u32,
-    /// Coarse triangles emitted.
-    pub triangles_coarse: u32,
-    /// Seam candidate triangles in the plan.
-    pub seam_candidates: u32,
-    /// Seam triangles emitted.
-    pub triangles_seam: u32,
-    /// Candidates dropped because a corner produced no vertex.
-    pub triangles_dropped_missing_vertex: u32,
-    /// Candidates dropped by the depth-discontinuity (range-ratio) test.
-    pub triangles_dropped_discontinuity: u32,
-}
-
-impl FrameCounts {
-    /// All triangles emitted.
-    pub fn triangles(&self) -> u32 {
-        self.triangles_coarse + self.triangles_seam
-    }
-}
-
-/// Caller buffers one frame is executed into.
-#[derive(Debug)]
-pub struct FrameBuffers<'a> {
-    /// Scratch, one per point: vertex index or [`NO_VERTEX`].
-    pub vertex_of_point: &'a mut [u32],
-    /// Output vertices, at least `points_kept` entries.
-    pub vertices: &'a mut [[f32; 3]],
-    /// Output triangles, at least `max_triangles` entries.
-    pub triangles: &'a mut [[u32; 3]],
-}
-
-fn need(buffer: Buffer, needed: usize, got: usize, exact: bool) -> Result<(), ExecuteError> {
-    if got == needed || (!exact && got > needed) {
-        Ok(())
-    } else {
-        Err(ExecuteError::BufferLength {
-            buffer,
-            needed,
-            got,
-        })
-    }
-}
-
-/// Checks the frame's input and every output buffer against the plan.
-fn check_frame(
-    plan: &PlanRef<'_>,
-    ranges: &[u32],
-    out: &FrameBuffers<'_>,
-) -> Result<(), ExecuteError> {
-    let h = plan.header;
-    let points = h.shape().points() as usize;
-    need(Buffer::Ranges, points, ranges.len(), true)?;
-    need(
-        Buffer::VertexOfPoint,
-        points,
-        out.vertex_of_point.len(),
-        true,
-    )?;
-    need(
-        Buffer::Vertices,
-        h.points_kept() as usize,
-        out.vertices.len(),
-        false,
-    )?;
-    need(
-        Buffer::Triangles,
-        h.max_triangles() as usize,
-        out.triangles.len(),
-        false,
-    )
-}
+use oramg_core::rig::{ValidRig, MAX_RANGE_MM};
 
 /// Stage 1: ranges → vertices. Fills `vertex_of_point` and `vertices`,
 /// returns the point counts. Fails before writing anything if a range has
@@ -114,8 +29,7 @@ pub fn execute_points(
     out: &mut FrameBuffers<'_>,
 ) -> Result<FrameCounts, ExecuteError> {
     let h = plan.header;
-    let points = h.shape().points() as usize;
-    check_frame(plan, ranges, out)?;
+    out.check(h, ranges)?;
     // One branch-free pass finds out whether any range is too wide; only
     // then is the culprit searched for.
     if ranges.iter().fold(0u32, |acc, &r| acc | r) > MAX_RANGE_MM {
@@ -127,13 +41,7 @@ pub fn execute_points(
         }
     }
     let (min, max) = (h.min_range_mm(), h.max_range_mm());
-    let mut counts = FrameCounts {
-        points_total: points as u32,
-        points_removed: h.points_removed(),
-        coarse_candidates: h.coarse_candidates(),
-        seam_candidates: h.seam_candidates(),
-        ..FrameCounts::default()
-    };
+    let mut counts = FrameCounts::for_plan(h);
     let mut next = 0u32;
     let inputs = ranges
         .iter()
@@ -160,15 +68,6 @@ pub fn execute_points(
     Ok(counts)
 }
 
-/// Whether a triangle with ranges `r` (all valid) spans a depth
-/// discontinuity: `max · 1000 > min · ratio‰` (integers only).
-#[inline(always)]
-pub fn spans_discontinuity(r: [u32; 3], ratio_permille: u32) -> bool {
-    let hi = r[0].max(r[1]).max(r[2]);
-    let lo = r[0].min(r[1]).min(r[2]);
-    ratio_permille != 0 && u64::from(hi) * 1000 > u64::from(lo) * u64::from(ratio_permille)
-}
-
 /// Stage 2: candidate triangles → compacted, remapped triangles (coarse in
 /// cell order, lower before upper, then seams in plan order). A candidate
 /// is emitted when its three points produced vertices and it spans no depth
@@ -186,7 +85,7 @@ pub fn execute_triangles(
 ) -> Result<(), ExecuteError> {
     let h = plan.header;
     let shape = h.shape();
-    check_frame(plan, ranges, out)?;
+    out.check(h, ranges)?;
     let vop_all = &*out.vertex_of_point;
     let triangles = &mut *out.triangles;
     let bb = shape.beam_bits();
@@ -254,10 +153,7 @@ pub fn execute_triangles(
         triangles[next] = mapped;
         next += 1;
     }
-    counts.triangles_coarse = coarse;
-    counts.triangles_seam = next as u32 - coarse;
-    counts.triangles_dropped_discontinuity = discontinuous;
-    counts.triangles_dropped_missing_vertex = h.max_triangles() - next as u32 - discontinuous;
+    counts.record_triangles(coarse, next as u32, discontinuous);
     Ok(())
 }
 
@@ -288,8 +184,8 @@ impl OwnedPlan {
     /// Allocates the tables [`PlanSizes::for_rig`] asks for and builds the
     /// plan: coarse stage, then the fine mesh with the scratch
     /// [`SeamSizes::for_header`] asks for (freed before returning).
-    pub fn build(rig: &Rig) -> Result<Self, PlanError> {
-        let sizes = PlanSizes::for_rig(rig)?;
+    pub fn build(rig: &ValidRig) -> Result<Self, PlanError> {
+        let sizes = PlanSizes::for_rig(rig);
         let mut direction = vec![[0.0f32; 3]; sizes.points];
         let mut origin = vec![[0.0f32; 3]; sizes.points];
         let mut keep = vec![0u8; sizes.points];
@@ -366,10 +262,11 @@ pub struct Executor {
 impl Executor {
     /// Buffers for the largest frame `plan` can give.
     pub fn new(plan: &PlanHeader) -> Self {
+        let sizes = FrameSizes::for_plan(plan);
         Executor {
-            vertex_of_point: vec![NO_VERTEX; plan.shape().points() as usize],
-            vertices: vec![[0.0; 3]; plan.points_kept() as usize],
-            triangles: vec![[0; 3]; plan.max_triangles() as usize],
+            vertex_of_point: vec![NO_VERTEX; sizes.points],
+            vertices: vec![[0.0; 3]; sizes.vertices],
+            triangles: vec![[0; 3]; sizes.triangles],
             counts: FrameCounts::default(),
         }
     }
@@ -440,10 +337,12 @@ impl Executor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use oramg_core::error::Buffer;
+    use oramg_core::rig::Rig;
     use oramg_core::sphere::synthetic_sphere_ranges;
 
-    fn setup() -> (Rig, OwnedPlan, Vec<u32>) {
-        let rig = Rig::thesis(8, 256, 3, 40.0).unwrap();
+    fn setup() -> (ValidRig, OwnedPlan, Vec<u32>) {
+        let rig = Rig::thesis(8, 256, 3, 40.0).unwrap().validate().unwrap();
         let plan = OwnedPlan::build(&rig).unwrap();
         let mut ranges = vec![0; plan.header().shape().points() as usize];
         synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
@@ -467,9 +366,11 @@ mod tests {
 
     #[test]
     fn missing_and_out_of_range_points_drop_their_triangles() {
-        let (mut rig, _, mut ranges) = setup();
+        let (rig, _, mut ranges) = setup();
+        let mut rig = rig.into_rig();
         rig.min_range_mm = 500;
         rig.max_range_mm = 1500;
+        let rig = rig.validate().unwrap();
         let plan = OwnedPlan::build(&rig).unwrap();
         ranges[0] = 0; // missing; donut 0 keeps everything
         ranges[9] = 2000; // out of range
@@ -515,6 +416,7 @@ mod tests {
         for (b, s) in rig.column_shift.iter_mut().enumerate() {
             *s = [3, -2, 0, 7, -5, 1, 0, 4][b];
         }
+        let rig = rig.validate().unwrap();
         let plan = OwnedPlan::build(&rig).unwrap();
         let mut ranges = vec![0; plan.header().shape().points() as usize];
         synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
@@ -535,10 +437,6 @@ mod tests {
 
     #[test]
     fn depth_discontinuities_drop_triangles() {
-        assert!(!spans_discontinuity([1000, 1000, 1499], 1500));
-        assert!(!spans_discontinuity([1000, 1000, 1500], 1500));
-        assert!(spans_discontinuity([1000, 1000, 1501], 1500));
-        assert!(!spans_discontinuity([1, 1, 1_000_000], 0));
         let (_, plan, mut ranges) = setup();
         let mut ex = Executor::new(plan.header());
         let all = ex.execute(&plan.view(), &ranges).unwrap().triangles();

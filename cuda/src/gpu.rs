@@ -13,6 +13,7 @@ use cust::module::Module;
 use cust::stream::{Stream, StreamFlags};
 use cust::{launch, CudaFlags};
 
+use oramg_core::frame::FrameCounts;
 use oramg_core::rig::MAX_RANGE_MM;
 use oramg_core::PlanRef;
 
@@ -152,33 +153,26 @@ pub struct GpuCounts {
 }
 
 impl GpuCounts {
-    /// The CPU reference's counts of a frame with these GPU counts and
-    /// `vertices` and `triangles` emitted, for plan `h` (candidates are
-    /// emitted, or dropped for a missing vertex or a discontinuity).
+    /// The frame's counts (as the CPU reference reports them) with these
+    /// GPU counts and `vertices` and `triangles` emitted, for plan `h`
+    /// (candidates are emitted, or dropped for a missing vertex or a
+    /// discontinuity; see [`FrameCounts::record_triangles`]).
     pub fn frame_counts(
         &self,
         h: &oramg_core::PlanHeader,
         vertices: u32,
         triangles: u32,
-    ) -> oramg_cpu_ref::FrameCounts {
-        oramg_cpu_ref::FrameCounts {
-            points_total: h.shape().points(),
-            points_removed: h.points_removed(),
-            points_missing: self.points_missing,
-            points_out_of_range: self.points_out_of_range,
-            vertices,
-            coarse_candidates: h.coarse_candidates(),
-            triangles_coarse: self.triangles_coarse,
-            seam_candidates: h.seam_candidates(),
-            // Wrapping: counts from a faulty device must not panic here
-            // (they then differ from the CPU's, which is what gets reported).
-            triangles_seam: triangles.wrapping_sub(self.triangles_coarse),
-            triangles_dropped_missing_vertex: h
-                .max_triangles()
-                .wrapping_sub(triangles)
-                .wrapping_sub(self.triangles_dropped_discontinuity),
-            triangles_dropped_discontinuity: self.triangles_dropped_discontinuity,
-        }
+    ) -> FrameCounts {
+        let mut counts = FrameCounts::for_plan(h);
+        counts.points_missing = self.points_missing;
+        counts.points_out_of_range = self.points_out_of_range;
+        counts.vertices = vertices;
+        counts.record_triangles(
+            self.triangles_coarse,
+            triangles,
+            self.triangles_dropped_discontinuity,
+        );
+        counts
     }
 }
 
@@ -218,7 +212,7 @@ pub struct GpuFrame {
 impl GpuFrame {
     /// The CPU reference's counts of this frame (see
     /// [`GpuCounts::frame_counts`]).
-    pub fn frame_counts(&self, h: &oramg_core::PlanHeader) -> oramg_cpu_ref::FrameCounts {
+    pub fn frame_counts(&self, h: &oramg_core::PlanHeader) -> FrameCounts {
         GpuCounts {
             points_missing: self.points_missing,
             points_out_of_range: self.points_out_of_range,

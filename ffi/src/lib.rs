@@ -30,9 +30,12 @@ pub use bindings::{oramg_counts, oramg_rig, oramg_status};
 use oramg_core::cdt::CdtTriangle;
 use oramg_core::error::{ExecuteError, PlanError, RigError, SeamError};
 use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
-use oramg_core::packet::{AssemblerState, DonutAssembler, Push};
+use oramg_core::packet::{
+    AssemblerBuffers, AssemblerState, ChannelMap, DonutAssembler, PacketFormat, Profile, Push,
+    COLUMNS_PER_PACKET,
+};
 use oramg_core::plan::{build_plan, PlanHeader, PlanRef, PlanSizes, PlanStorage};
-use oramg_core::rig::{Rig, MAX_BEAMS, MAX_DONUTS};
+use oramg_core::rig::{Rig, ValidRig, MAX_BEAMS, MAX_DONUTS};
 use oramg_cpu_ref::{execute_into, FrameBuffers};
 
 const ALIGN: usize = ORAMG_ALIGN as usize;
@@ -64,7 +67,6 @@ impl From<RigError> for Fail {
 impl From<PlanError> for Fail {
     fn from(e: PlanError) -> Self {
         match e {
-            PlanError::Rig(_) => status(ORAMG_E_INVALID_RIG),
             PlanError::Seam(SeamError::ScratchTooSmall) => status(ORAMG_E_BUFFER_TOO_SMALL),
             PlanError::Seam(_) => status(ORAMG_E_FINE_MESH),
             PlanError::BufferLength { needed, .. } => Fail::TooSmall(needed),
@@ -122,7 +124,7 @@ const fn round_up(n: usize) -> usize {
 /// # Safety
 /// `r` must point to a valid `oramg_rig` whose non-null tables hold at least
 /// `beams` (or `donuts`) values.
-unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fail> {
+unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, PacketFormat), Fail> {
     // SAFETY: the caller guarantees `r` points to a valid oramg_rig.
     let r = unsafe { &*non_null(r)? };
     if r.beams as usize > MAX_BEAMS
@@ -160,13 +162,14 @@ unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fail> {
     rig.max_range_mm = r.max_range_mm;
     rig.max_range_ratio_permille = r.max_range_ratio_permille;
     rig.max_seam_edge_deg = r.max_seam_edge_deg;
-    rig.validate()?;
-    let format = Format {
-        pixels: if r.pixels_per_column == 0 {
-            b
-        } else {
-            r.pixels_per_column as usize
-        },
+    let rig = rig.into_valid()?;
+    let pixels = if r.pixels_per_column == 0 {
+        b
+    } else {
+        r.pixels_per_column as usize
+    };
+    let channels = ChannelMap {
+        beams: r.beams,
         offset: r.channel_offset as usize,
         stride: if r.channel_stride == 0 {
             1
@@ -174,17 +177,9 @@ unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fail> {
             r.channel_stride as usize
         },
     };
-    DonutAssembler::check_format(r.beams, format.pixels, format.offset, format.stride)
+    let format = PacketFormat::new(Profile::Legacy, pixels, COLUMNS_PER_PACKET, channels)
         .map_err(|_| status(ORAMG_E_INVALID_RIG))?;
     Ok((rig, format))
-}
-
-/// Packet layout of a plan.
-#[derive(Clone, Copy)]
-struct Format {
-    pixels: usize,
-    offset: usize,
-    stride: usize,
 }
 
 /// The plan object at the start of plan memory, followed by its tables.
@@ -192,9 +187,9 @@ struct Format {
 struct PlanObject {
     magic: u64,
     finished: bool,
-    rig: Rig,
+    rig: ValidRig,
     header: PlanHeader,
-    format: Format,
+    format: PacketFormat,
     points: usize,
     seams: *const [u32; 3],
     seams_len: usize,
@@ -354,15 +349,15 @@ pub unsafe extern "C" fn oramg_thesis_rig(
         non_null(elevation_storage)?;
         non_null(motor_storage)?;
         non_null(rig)?;
-        let r = Rig::thesis(beams, columns, donuts, step_deg)?;
+        let r = Rig::thesis(beams, columns, donuts, step_deg)?.into_valid()?;
         // SAFETY: non-null and, per the contract, `beams` and `donuts` long.
         unsafe {
             std::ptr::copy_nonoverlapping(
-                r.elevation_deg.as_ptr(),
+                r.elevation_deg().as_ptr(),
                 elevation_storage,
                 beams as usize,
             );
-            std::ptr::copy_nonoverlapping(r.motor_deg.as_ptr(), motor_storage, donuts as usize);
+            std::ptr::copy_nonoverlapping(r.motor_deg().as_ptr(), motor_storage, donuts as usize);
         }
         put(
             rig,
@@ -370,11 +365,11 @@ pub unsafe extern "C" fn oramg_thesis_rig(
                 beams,
                 columns,
                 donuts,
-                min_range_mm: r.min_range_mm,
-                max_range_mm: r.max_range_mm,
-                max_range_ratio_permille: r.max_range_ratio_permille,
+                min_range_mm: r.min_range_mm(),
+                max_range_mm: r.max_range_mm(),
+                max_range_ratio_permille: r.max_range_ratio_permille(),
                 beam_origin_offset_mm: 0.0,
-                max_seam_edge_deg: r.max_seam_edge_deg,
+                max_seam_edge_deg: r.max_seam_edge_deg(),
                 elevation_deg: elevation_storage,
                 motor_deg: motor_storage,
                 ..oramg_rig::default()
@@ -395,7 +390,7 @@ pub unsafe extern "C" fn oramg_plan_bytes(
         let (rig, _) = unsafe { rig_from_c(rig)? };
         put(
             bytes,
-            PlanLayout::new(PlanSizes::for_rig(&rig)?.points).total,
+            PlanLayout::new(PlanSizes::for_rig(&rig).points).total,
         )
     })
 }
@@ -413,7 +408,7 @@ pub unsafe extern "C" fn oramg_plan_begin(
         non_null(plan)?;
         // SAFETY: forwarded contract.
         let (rig, format) = unsafe { rig_from_c(rig)? };
-        let points = PlanSizes::for_rig(&rig)?.points;
+        let points = PlanSizes::for_rig(&rig).points;
         let layout = PlanLayout::new(points);
         let base = memory as *mut u8;
         block(base, bytes, layout.total)?;
@@ -619,7 +614,7 @@ struct FrameLayout {
 impl FrameLayout {
     fn new(obj: &PlanObject) -> Self {
         let points = obj.points;
-        let words = (obj.rig.columns as usize).div_ceil(32);
+        let words = (obj.rig.columns() as usize).div_ceil(32);
         let ranges = round_up(size_of::<FrameObject>());
         let reflectivity = round_up(ranges + 4 * points);
         let received = round_up(reflectivity + 2 * points);
@@ -744,19 +739,13 @@ pub unsafe extern "C" fn oramg_frame_push_packet(
         // SAFETY: non-null and `bytes` long per the contract.
         let packet = unsafe { std::slice::from_raw_parts(packet, bytes) };
         let d = donut as usize;
-        let ppd = (rig.columns * rig.beams) as usize;
-        let fmt = f.plan.format;
-        let mut a = DonutAssembler::resume(
-            &mut f.ranges[d * ppd..(d + 1) * ppd],
-            &mut f.reflectivity[d * ppd..(d + 1) * ppd],
-            &mut f.received[d * f.words..(d + 1) * f.words],
-            rig.columns,
-            rig.beams,
-            fmt.pixels,
-            fmt.offset,
-            fmt.stride,
-            f.obj.states[d],
-        )
+        let ppd = (rig.columns() * rig.beams()) as usize;
+        let buffers = AssemblerBuffers {
+            ranges: &mut f.ranges[d * ppd..(d + 1) * ppd],
+            reflectivity: &mut f.reflectivity[d * ppd..(d + 1) * ppd],
+            received: &mut f.received[d * f.words..(d + 1) * f.words],
+        };
+        let mut a = DonutAssembler::resume(buffers, rig.columns(), &f.plan.format, f.obj.states[d])
         .map_err(|_| status(ORAMG_E_STATE))?;
         let result = match a.push(packet) {
             Push::Taken => Ok(()),
@@ -783,7 +772,7 @@ pub unsafe extern "C" fn oramg_frame_set_ranges(
         let f = unsafe { frame_parts(frame)? };
         non_null(ranges)?;
         let rig = &f.plan.rig;
-        let ppd = (rig.columns * rig.beams) as usize;
+        let ppd = (rig.columns() * rig.beams()) as usize;
         if donut >= rig.donuts() || count != ppd {
             return Err(status(ORAMG_E_BAD_ARGUMENT));
         }
