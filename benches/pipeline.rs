@@ -14,8 +14,10 @@ fn plan_coarse(c: &mut Criterion) {
     let mut g = c.benchmark_group("plan_coarse");
     g.sample_size(20);
     for (beams, columns) in CONFIGS {
-        let rig = Rig::thesis_default(beams, columns).unwrap();
-        let sizes = PlanSizes::for_rig(&rig).unwrap();
+        let rig = Rig::thesis_default(beams, columns)
+        .and_then(Rig::into_valid)
+        .unwrap();
+        let sizes = PlanSizes::for_rig(&rig);
         let mut direction = vec![[0.0f32; 3]; sizes.points];
         let mut origin = vec![[0.0f32; 3]; sizes.points];
         let mut keep = vec![0u8; sizes.points];
@@ -47,7 +49,9 @@ fn plan_build(c: &mut Criterion) {
     let mut g = c.benchmark_group("plan_build");
     g.sample_size(20);
     for (beams, columns) in CONFIGS {
-        let rig = Rig::thesis_default(beams, columns).unwrap();
+        let rig = Rig::thesis_default(beams, columns)
+        .and_then(Rig::into_valid)
+        .unwrap();
         g.throughput(Throughput::Elements(u64::from(beams * columns * 6)));
         g.bench_function(
             BenchmarkId::from_parameter(format!("{beams}x{columns}x6")),
@@ -61,7 +65,9 @@ fn execute(c: &mut Criterion) {
     let mut g = c.benchmark_group("execute");
     g.sample_size(30);
     for (beams, columns) in CONFIGS {
-        let rig = Rig::thesis_default(beams, columns).unwrap();
+        let rig = Rig::thesis_default(beams, columns)
+        .and_then(Rig::into_valid)
+        .unwrap();
         let plan = OwnedPlan::build(&rig).unwrap();
         let mut ranges = vec![0; plan.header().shape().points() as usize];
         synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();

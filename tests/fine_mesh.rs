@@ -66,7 +66,9 @@ fn check_sound(run: &MeshRun) -> Result<(), String> {
 #[test]
 fn nine_thesis_configurations_close() {
     for (i, &(beams, columns)) in THESIS_CONFIGS.iter().enumerate() {
-        let rig = Rig::thesis_default(beams, columns).unwrap();
+        let rig = Rig::thesis_default(beams, columns)
+        .and_then(Rig::into_valid)
+        .unwrap();
         let run = run_sphere(&rig, 1000.0).unwrap();
         let label = format!("{beams}x{columns}x6");
         check_closed(&run).unwrap_or_else(|e| panic!("{label}: {e}"));
@@ -85,7 +87,9 @@ fn nine_thesis_configurations_close() {
 fn seven_and_eight_donuts_close() {
     for donuts in [7u32, 8] {
         for columns in [1024u32, 2048] {
-            let rig = Rig::thesis(16, columns, donuts, 201.222 / f64::from(donuts)).unwrap();
+            let rig = Rig::thesis(16, columns, donuts, 201.222 / f64::from(donuts))
+        .and_then(Rig::into_valid)
+        .unwrap();
             let run = run_sphere(&rig, 1000.0).unwrap();
             check_closed(&run).unwrap_or_else(|e| panic!("16x{columns}x{donuts}: {e}"));
         }
@@ -107,7 +111,7 @@ fn real_os1_beam_tables_close() {
             "{file} has azimuth offsets"
         );
         let motor: Vec<f64> = (0..6).map(|k| f64::from(k) * 33.537).collect();
-        let rig = angles.rig(1024, &motor).unwrap();
+        let rig = angles.rig(1024, &motor).unwrap().into_valid().unwrap();
         let run = run_sphere(&rig, 1000.0).unwrap_or_else(|e| panic!("{file}: {e}"));
         check_closed(&run).unwrap_or_else(|e| panic!("{file}: {e}"));
     }
@@ -155,13 +159,14 @@ fn random_rigs_are_sound_and_close() {
 fn boundary_edges_and_references_match_brute_force() {
     use std::collections::HashSet;
 
-    use oramg_core::fine::{for_each_boundary_edge, is_referenced};
+    use oramg_core::cells::{for_each_boundary_edge, is_referenced};
     use oramg_core::plan::{CELL_LOWER, CELL_UPPER};
 
     let mut rig = Rig::thesis(16, 512, 6, 33.537).unwrap();
     for (b, s) in rig.column_shift.iter_mut().enumerate() {
         *s = [2, -1, 0, 3, -2, 1, 0, 1, -3, 2, 0, -1, 1, 0, 2, -2][b];
     }
+    let rig = rig.into_valid().unwrap();
     let plan = oramg_cpu_ref::OwnedPlan::build(&rig).unwrap();
     let view = plan.view();
     let h = plan.header();
@@ -184,7 +189,7 @@ fn boundary_edges_and_references_match_brute_force() {
         .filter(|&(a, b)| !directed.contains(&(b, a)))
         .collect();
     let mut found = HashSet::new();
-    for_each_boundary_edge(h, view.cell_triangles, |a, b| {
+    for_each_boundary_edge(h.cells(), view.cell_triangles, |a, b| {
         assert!(found.insert((a, b)), "edge reported twice");
         Ok(())
     })
@@ -193,7 +198,7 @@ fn boundary_edges_and_references_match_brute_force() {
     assert_eq!(found, expected);
     for id in 0..h.shape().points() {
         assert_eq!(
-            is_referenced(h, view.cell_triangles, id),
+            is_referenced(h.cells(), view.cell_triangles, id),
             corners.contains(&id),
             "point {id}"
         );
@@ -209,15 +214,19 @@ fn fine_mesh_errors_are_typed() {
     // All beams above the spin plane: donut 0's caps are not charts.
     let elevations: Vec<f64> = (0..16).map(|b| 30.0 - f64::from(b)).collect();
     let motor: Vec<f64> = (0..6).map(|k| f64::from(k) * 33.537).collect();
-    let rig = Rig::new(16, 512, &elevations, &[0.0; 16], &motor).unwrap();
+    let rig = Rig::new(16, 512, &elevations, &[0.0; 16], &motor)
+        .and_then(Rig::into_valid)
+        .unwrap();
     assert!(matches!(
         oramg_cpu_ref::OwnedPlan::build(&rig),
         Err(PlanError::Seam(SeamError::BandDoesNotStraddleSpinPlane))
     ));
 
     // Scratch smaller than SeamSizes asks for.
-    let rig = Rig::thesis(16, 512, 6, 33.537).unwrap();
-    let sizes = PlanSizes::for_rig(&rig).unwrap();
+    let rig = Rig::thesis(16, 512, 6, 33.537)
+        .and_then(Rig::into_valid)
+        .unwrap();
+    let sizes = PlanSizes::for_rig(&rig);
     let mut direction = vec![[0.0f32; 3]; sizes.points];
     let mut origin = vec![[0.0f32; 3]; sizes.points];
     let mut keep = vec![0u8; sizes.points];
@@ -263,7 +272,9 @@ fn fine_mesh_errors_are_typed() {
 /// and the fine mesh must not invent a surface over them.
 #[test]
 fn single_donut_caps_are_not_filled() {
-    let rig = Rig::thesis(16, 1024, 1, 0.0).unwrap();
+    let rig = Rig::thesis(16, 1024, 1, 0.0)
+        .and_then(Rig::into_valid)
+        .unwrap();
     let run = run_sphere(&rig, 1000.0).unwrap();
     assert_eq!(run.plan.header().seam_candidates(), 0);
     assert_eq!(run.counts.triangles_coarse, 2 * 1024 * 15);

@@ -42,7 +42,9 @@ fn allocations() -> usize {
 
 #[test]
 fn executing_frames_allocates_nothing() {
-    let rig = Rig::thesis_default(16, 1024).unwrap();
+    let rig = Rig::thesis_default(16, 1024)
+        .and_then(Rig::into_valid)
+        .unwrap();
     let plan = OwnedPlan::build(&rig).unwrap();
     let mut ranges = vec![0; plan.header().shape().points() as usize];
     synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();

@@ -6,7 +6,8 @@ mod common;
 
 use common::{oramg, ouster_data_dir, scratch};
 use oramg::json::{parse, Value};
-use oramg::ouster::{SensorInfo, UdpProfile, SHARED_RECORDINGS};
+use oramg::ouster::{SensorInfo, SHARED_RECORDINGS};
+use oramg_core::packet::Profile;
 use oramg::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::frames_from_datagrams;
 
@@ -36,7 +37,7 @@ fn every_metadata_file_parses() {
             0,
             12.163,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "1_13_os1-991937000062-16A0_legacy.json",
@@ -50,7 +51,7 @@ fn every_metadata_file_parses() {
             0,
             12.163,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "1_14_beta_os1-991937000062-16A0_legacy.json",
@@ -64,7 +65,7 @@ fn every_metadata_file_parses() {
             0,
             12.163,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "2_1_2_os1-991913000010-64.json",
@@ -78,7 +79,7 @@ fn every_metadata_file_parses() {
             19,
             12.163,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "2_1_2_os1-991913000010-64_legacy.json",
@@ -92,7 +93,7 @@ fn every_metadata_file_parses() {
             19,
             12.163,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "OS-1-32-G_v2.1.1_1024x10.json",
@@ -106,7 +107,7 @@ fn every_metadata_file_parses() {
             8,
             15.806,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "OS-1-64_sensor_config_reduced.json",
@@ -120,7 +121,7 @@ fn every_metadata_file_parses() {
             18,
             12.163,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "OS-2-32-U0_v2.0.0_1024x10.json",
@@ -134,7 +135,7 @@ fn every_metadata_file_parses() {
             0,
             13.762,
             7502,
-            UdpProfile::Legacy,
+            Profile::Legacy,
         ),
         (
             "meta.json",
@@ -148,7 +149,7 @@ fn every_metadata_file_parses() {
             3,
             12.163,
             34843,
-            UdpProfile::Rng19Rfl8Sig16Nir16,
+            Profile::Rng19Rfl8Sig16Nir16,
         ),
         (
             "meta1.json",
@@ -162,7 +163,7 @@ fn every_metadata_file_parses() {
             3,
             12.163,
             7502,
-            UdpProfile::Rng19Rfl8Sig16Nir16,
+            Profile::Rng19Rfl8Sig16Nir16,
         ),
     ];
     for (file, beams, columns, hz, pixels, offset, stride, s0, s4, origin, port, profile) in cases {
@@ -183,6 +184,7 @@ fn every_metadata_file_parses() {
         assert_eq!(i.profile, profile, "{file}");
         // Every table makes a valid rig.
         i.rig(&[0.0, 33.537])
+            .and_then(|r| r.into_valid())
             .unwrap_or_else(|e| panic!("{file}: {e}"));
     }
     // The old 64-entry OS1-16 tables pick the unit's 16 real beams: the same
@@ -259,16 +261,17 @@ fn recordings_assemble_into_complete_frames() {
 /// packets of that profile: a frame synthesised here assembles completely.
 #[test]
 fn rng19_profile_frames_assemble() {
-    use oramg_core::packet::Profile;
     let i = info("meta1.json");
-    assert_eq!(i.profile, UdpProfile::Rng19Rfl8Sig16Nir16);
-    let profile = Profile::Rng19Rfl8Sig16Nir16;
+    assert_eq!(i.profile, Profile::Rng19Rfl8Sig16Nir16);
+    let format = i.packet_format().unwrap();
+    assert_eq!(format.profile(), Profile::Rng19Rfl8Sig16Nir16);
     let mut datagrams = Vec::new();
     for first in (0..1024u16).step_by(16) {
-        let mut b = vec![0u8; profile.packet_bytes(16)];
+        let mut b = vec![0u8; format.packet_bytes()];
         b[2..4].copy_from_slice(&9u16.to_le_bytes());
         for c in 0..16u16 {
-            let at = 32 + usize::from(c) * profile.column_bytes(16);
+            let at = format.column_offset(usize::from(c));
+            assert_eq!(at, 32 + usize::from(c) * (12 + 12 * 16));
             b[at + 8..at + 10].copy_from_slice(&(first + c).to_le_bytes());
             b[at + 10..at + 12].copy_from_slice(&1u16.to_le_bytes());
             for p in 0..16 {
@@ -421,7 +424,11 @@ fn xyz_matches_the_ouster_sdk() {
         let i = info(&s("metadata"));
         let (frames, _) = frames_from_datagrams(&i, &datagrams(&s("pcap")), |_, _| {}).unwrap();
         // Lidar frame: no mounting, one donut at 0°.
-        let rig = i.rig_mounted(&[0.0], Mounting::IDENTITY).unwrap();
+        let rig = i
+            .rig_mounted(&[0.0], Mounting::IDENTITY)
+            .unwrap()
+            .into_valid()
+            .unwrap();
         let plan = oramg_cpu_ref::OwnedPlan::build(&rig).unwrap();
         let view = plan.view();
         let shape = plan.header().shape();

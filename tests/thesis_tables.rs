@@ -38,7 +38,9 @@ fn within_half_percent(ours: u32, thesis: u32) -> bool {
 #[test]
 fn nine_configurations_match_tables_4_and_5_and_are_clean() {
     for (i, &(beams, columns)) in THESIS_CONFIGS.iter().enumerate() {
-        let rig = Rig::thesis_default(beams, columns).unwrap();
+        let rig = Rig::thesis_default(beams, columns)
+        .and_then(Rig::into_valid)
+        .unwrap();
         let run = run_sphere(&rig, 1000.0).unwrap();
         let h = run.plan.header();
         let removed_thesis = TABLE4_REMOVED
@@ -81,7 +83,9 @@ fn nine_configurations_match_tables_4_and_5_and_are_clean() {
 
 #[test]
 fn every_kept_vertex_lies_on_the_sphere() {
-    let rig = Rig::thesis_default(32, 1024).unwrap();
+    let rig = Rig::thesis_default(32, 1024)
+        .and_then(Rig::into_valid)
+        .unwrap();
     let run = run_sphere(&rig, 2500.0).unwrap();
     for v in run.executor.vertices() {
         let r = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -93,7 +97,9 @@ fn every_kept_vertex_lies_on_the_sphere() {
 fn no_kept_point_of_a_later_donut_lies_in_an_earlier_band() {
     // Overlap removal is defined on directions: check it independently in
     // f64 from the rig (not the plan's own code path) on a small rig.
-    let rig = Rig::thesis(16, 512, 7, 201.222 / 7.0).unwrap();
+    let rig = Rig::thesis(16, 512, 7, 201.222 / 7.0)
+        .and_then(Rig::into_valid)
+        .unwrap();
     let run = run_sphere(&rig, 1000.0).unwrap();
     let view = run.plan.view();
     let shape = run.plan.header().shape();
@@ -102,7 +108,7 @@ fn no_kept_point_of_a_later_donut_lies_in_an_earlier_band() {
         let d = view.direction[id as usize].map(|c| f64::from(c) * 1000.0);
         let donut = shape.donut_of(id);
         let inside_earlier = (0..donut).any(|k| {
-            let a = rig.motor_deg[k as usize].to_radians();
+            let a = rig.motor_deg()[k as usize].to_radians();
             // Thesis mounting: donut k spins about (cos a, sin a, 0).
             let s = d[0] * a.cos() + d[1] * a.sin();
             let e = s.clamp(-1.0, 1.0).asin().to_degrees();
@@ -110,7 +116,7 @@ fn no_kept_point_of_a_later_donut_lies_in_an_earlier_band() {
             e > lo + 1e-4 && e < hi - 1e-4
         });
         let clearly_outside = (0..donut).all(|k| {
-            let a = rig.motor_deg[k as usize].to_radians();
+            let a = rig.motor_deg()[k as usize].to_radians();
             let s = d[0] * a.cos() + d[1] * a.sin();
             let e = s.clamp(-1.0, 1.0).asin().to_degrees();
             // The plan widens bands by the edge-row sagitta, (2π/W)²/8
