@@ -15,8 +15,8 @@ fn plan_coarse(c: &mut Criterion) {
     g.sample_size(20);
     for (beams, columns) in CONFIGS {
         let rig = Rig::thesis_default(beams, columns)
-        .and_then(Rig::into_valid)
-        .unwrap();
+            .and_then(Rig::into_valid)
+            .unwrap();
         let sizes = PlanSizes::for_rig(&rig);
         let mut direction = vec![[0.0f32; 3]; sizes.points];
         let mut origin = vec![[0.0f32; 3]; sizes.points];
@@ -50,8 +50,8 @@ fn plan_build(c: &mut Criterion) {
     g.sample_size(20);
     for (beams, columns) in CONFIGS {
         let rig = Rig::thesis_default(beams, columns)
-        .and_then(Rig::into_valid)
-        .unwrap();
+            .and_then(Rig::into_valid)
+            .unwrap();
         g.throughput(Throughput::Elements(u64::from(beams * columns * 6)));
         g.bench_function(
             BenchmarkId::from_parameter(format!("{beams}x{columns}x6")),
@@ -66,8 +66,8 @@ fn execute(c: &mut Criterion) {
     g.sample_size(30);
     for (beams, columns) in CONFIGS {
         let rig = Rig::thesis_default(beams, columns)
-        .and_then(Rig::into_valid)
-        .unwrap();
+            .and_then(Rig::into_valid)
+            .unwrap();
         let plan = OwnedPlan::build(&rig).unwrap();
         let mut ranges = vec![0; plan.header().shape().points() as usize];
         synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();

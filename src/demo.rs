@@ -3,8 +3,8 @@
 
 use std::time::Instant;
 
-use oramg_core::packet::{AssemblerStats, DonutAssembler, Push};
 use oramg_core::packet::{AssemblerBuffers, PacketFormat, Profile};
+use oramg_core::packet::{AssemblerStats, DonutAssembler, Push};
 use oramg_core::rig::{Rig, ValidRig};
 
 use crate::gallery::{self, GalleryConfig};

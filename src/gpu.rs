@@ -4,8 +4,8 @@
 
 use std::time::Instant;
 
-use oramg_core::rig::Rig;
 use oramg_core::rig::THESIS_CONFIGS;
+use oramg_core::rig::{Rig, ValidRig};
 use oramg_core::sphere::synthetic_sphere_ranges;
 use oramg_cpu_ref::{Executor, OwnedPlan};
 use oramg_cuda::{CudaExecutor, DeviceTimes};
@@ -25,7 +25,7 @@ pub struct Verdict {
 /// on one executor, as a whole frame and streamed donut by donut, and both
 /// must equal the CPU reference byte for byte (vertices, triangles, the
 /// point → vertex map and the counts).
-pub fn verify_frame(case: &str, rig: &Rig, ranges: &[u32]) -> Verdict {
+pub fn verify_frame(case: &str, rig: &ValidRig, ranges: &[u32]) -> Verdict {
     let fail = |detail: String| Verdict {
         case: case.to_owned(),
         pass: false,
@@ -128,7 +128,9 @@ use crate::bench::median;
 pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict> {
     let mut out = Progress(Vec::new());
     for (b, c) in THESIS_CONFIGS {
-        let rig = Rig::thesis_default(b, c).expect("thesis rig");
+        let rig = Rig::thesis_default(b, c)
+            .and_then(Rig::into_valid)
+            .expect("thesis rig");
         let mut ranges = vec![0; (b * c * 6) as usize];
         synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).expect("sphere");
         out.push(verify_frame(&format!("sphere {b}x{c}x6"), &rig, &ranges));
@@ -136,7 +138,7 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
     let mut rng = crate::rigs::Rng(0x005E_ED0F_0EA1);
     for k in 0..random {
         let (rig, label) = crate::rigs::random_rig(&mut rng);
-        let mut ranges = vec![0; rig.shape().expect("valid").points() as usize];
+        let mut ranges = vec![0; rig.shape().points() as usize];
         synthetic_sphere_ranges(&rig, 3000.0, &mut ranges).expect("sphere");
         // Noise, dropouts and a few far outliers exercise every test.
         for r in ranges.iter_mut() {
@@ -154,12 +156,14 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
         ));
     }
     for seed in [1u64, 2] {
-        let rig = crate::demo::demo_rig();
+        let rig = crate::demo::demo_rig()
+            .into_valid()
+            .expect("the demo rig is valid");
         let config = crate::gallery::GalleryConfig {
             seed,
             ..Default::default()
         };
-        let scan = crate::gallery::scan(&rig, &config).expect("gallery");
+        let scan = crate::gallery::scan(&rig, &config);
         out.push(verify_frame(
             &format!("gallery seed {seed}"),
             &rig,
@@ -169,7 +173,7 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
     if let Some(dir) = data {
         for (pcap, meta) in crate::ouster::SHARED_RECORDINGS {
             let case = format!("recording {pcap}");
-            let loaded = (|| -> Result<(Rig, Vec<u32>), String> {
+            let loaded = (|| -> Result<(ValidRig, Vec<u32>), String> {
                 let text = std::fs::read_to_string(dir.join(meta)).map_err(|e| e.to_string())?;
                 let info =
                     crate::ouster::SensorInfo::from_json(&text).map_err(|e| e.to_string())?;
@@ -177,7 +181,10 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
                 let (d, _) = crate::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
                 let (frames, _) = crate::scan::frames_from_datagrams(&info, &d, |_, _| {})
                     .map_err(|e| e.to_string())?;
-                let rig = info.rig(&[0.0]).map_err(|e| e.to_string())?;
+                let rig = info
+                    .rig(&[0.0])
+                    .and_then(Rig::into_valid)
+                    .map_err(|e| e.to_string())?;
                 Ok((rig, frames.first().ok_or("no frame")?.ranges.clone()))
             })();
             match loaded {
@@ -247,7 +254,9 @@ pub fn bench(runs: usize) -> Result<(String, Bandwidth, Vec<BenchRow>), String> 
     let mut bw = Bandwidth::default();
     let e = |e: oramg_cuda::CudaError| e.to_string();
     for (b, c) in THESIS_CONFIGS {
-        let rig = Rig::thesis_default(b, c).map_err(|e| e.to_string())?;
+        let rig = Rig::thesis_default(b, c)
+            .and_then(Rig::into_valid)
+            .map_err(|e| e.to_string())?;
         let plan = OwnedPlan::build(&rig).map_err(|e| e.to_string())?;
         let view = plan.view();
         let mut ranges = vec![0; (b * c * 6) as usize];

@@ -434,9 +434,7 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
     if let Some(v) = o.max_range_mm {
         rig.max_range_mm = v;
     }
-    let rig = rig
-        .into_valid()
-        .map_err(|e| failed(format!("rig: {e}")))?;
+    let rig = rig.into_valid().map_err(|e| failed(format!("rig: {e}")))?;
     let ppd = info.columns as usize * info.beams() as usize;
     let mut ranges = Vec::with_capacity(ppd * motor.len());
     let mut reflectivity = Vec::with_capacity(ppd * motor.len());

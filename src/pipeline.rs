@@ -161,7 +161,11 @@ pub fn run_rig(rig: &ValidRig, ranges: &[u32]) -> Result<MeshRun, PipelineError>
 }
 
 /// Builds the plan of `rig` and meshes one frame of `ranges` on `backend`.
-pub fn run_rig_on(rig: &ValidRig, ranges: &[u32], backend: Backend) -> Result<MeshRun, PipelineError> {
+pub fn run_rig_on(
+    rig: &ValidRig,
+    ranges: &[u32],
+    backend: Backend,
+) -> Result<MeshRun, PipelineError> {
     let t = Instant::now();
     let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
     let plan_ms = ms(t);

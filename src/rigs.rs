@@ -55,9 +55,7 @@ pub fn random_rig(rng: &mut Rng) -> (ValidRig, String) {
     let mut rig = Rig::new(beams, columns, &elevations, &azimuths, &motor)
         .expect("the family's parameters are valid");
     rig.derive_column_shift_from_azimuths();
-    let rig = rig
-        .into_valid()
-        .expect("the family's parameters are valid");
+    let rig = rig.into_valid().expect("the family's parameters are valid");
     let label = format!(
         "beams {beams}, columns {columns}, donuts {donuts}, step {step:.3}°, elevations {top:.3}..{bottom:.3}°, azimuth ~{common:.3}°"
     );

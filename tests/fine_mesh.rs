@@ -67,8 +67,8 @@ fn check_sound(run: &MeshRun) -> Result<(), String> {
 fn nine_thesis_configurations_close() {
     for (i, &(beams, columns)) in THESIS_CONFIGS.iter().enumerate() {
         let rig = Rig::thesis_default(beams, columns)
-        .and_then(Rig::into_valid)
-        .unwrap();
+            .and_then(Rig::into_valid)
+            .unwrap();
         let run = run_sphere(&rig, 1000.0).unwrap();
         let label = format!("{beams}x{columns}x6");
         check_closed(&run).unwrap_or_else(|e| panic!("{label}: {e}"));
@@ -88,8 +88,8 @@ fn seven_and_eight_donuts_close() {
     for donuts in [7u32, 8] {
         for columns in [1024u32, 2048] {
             let rig = Rig::thesis(16, columns, donuts, 201.222 / f64::from(donuts))
-        .and_then(Rig::into_valid)
-        .unwrap();
+                .and_then(Rig::into_valid)
+                .unwrap();
             let run = run_sphere(&rig, 1000.0).unwrap();
             check_closed(&run).unwrap_or_else(|e| panic!("16x{columns}x{donuts}: {e}"));
         }

@@ -21,8 +21,8 @@ fn cuda_backend_meshes_like_the_cpu_with_the_same_counts() {
     use oramg::pipeline::{run_sphere_on, Backend};
     for (b, c) in [(16, 1024), (64, 2048)] {
         let rig = oramg_core::rig::Rig::thesis_default(b, c)
-        .and_then(Rig::into_valid)
-        .unwrap();
+            .and_then(oramg_core::rig::Rig::into_valid)
+            .unwrap();
         let cpu = run_sphere_on(&rig, 1000.0, Backend::Cpu).unwrap();
         let gpu = run_sphere_on(&rig, 1000.0, Backend::Cuda).unwrap();
         assert_eq!(gpu.backend, "cuda");
@@ -43,7 +43,7 @@ fn gpu_errors_are_typed_and_frames_stay_independent() {
     use oramg_cpu_ref::{Executor, OwnedPlan};
     use oramg_cuda::{CudaError, CudaExecutor};
     let rig = oramg_core::rig::Rig::thesis_default(16, 1024)
-        .and_then(Rig::into_valid)
+        .and_then(oramg_core::rig::Rig::into_valid)
         .unwrap();
     let plan = OwnedPlan::build(&rig).unwrap();
     let view = plan.view();

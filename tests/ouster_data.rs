@@ -7,9 +7,9 @@ mod common;
 use common::{oramg, ouster_data_dir, scratch};
 use oramg::json::{parse, Value};
 use oramg::ouster::{SensorInfo, SHARED_RECORDINGS};
-use oramg_core::packet::Profile;
 use oramg::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::frames_from_datagrams;
+use oramg_core::packet::Profile;
 
 fn info(file: &str) -> SensorInfo {
     let text = std::fs::read_to_string(ouster_data_dir().join(file)).unwrap();

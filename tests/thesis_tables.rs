@@ -39,8 +39,8 @@ fn within_half_percent(ours: u32, thesis: u32) -> bool {
 fn nine_configurations_match_tables_4_and_5_and_are_clean() {
     for (i, &(beams, columns)) in THESIS_CONFIGS.iter().enumerate() {
         let rig = Rig::thesis_default(beams, columns)
-        .and_then(Rig::into_valid)
-        .unwrap();
+            .and_then(Rig::into_valid)
+            .unwrap();
         let run = run_sphere(&rig, 1000.0).unwrap();
         let h = run.plan.header();
         let removed_thesis = TABLE4_REMOVED

@@ -273,7 +273,6 @@ pub fn is_referenced(h: &CellGrid, cells: &[u8], id: PointId) -> bool {
         || (b > 0 && (at(prev_u, b - 1) != 0 || at(u, b - 1) & CELL_UPPER != 0))
 }
 
-
 /// Counts the gap points and boundary edges of a plan whose coarse
 /// candidates are built (`points_kept` of them survived overlap removal).
 ///
@@ -320,4 +319,3 @@ pub(crate) fn count_gap_points(
         .ok_or(SeamError::Internal)?;
     Ok((gap, edges))
 }
-

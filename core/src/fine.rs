@@ -23,7 +23,9 @@
 use glam::DVec3;
 
 use crate::cdt::{self, Cdt, CdtTriangle, GAP, MAX_COORD};
-use crate::cells::{below, for_each_boundary_edge, for_each_column, lanes, nonzero, CellGrid, ONES};
+use crate::cells::{
+    below, for_each_boundary_edge, for_each_column, lanes, nonzero, CellGrid, ONES,
+};
 use crate::error::{PlanError, SeamError};
 use crate::geometry::donut_rotations;
 use crate::index::{GridShape, PointId};

@@ -174,7 +174,12 @@ impl FrameBuffers<'_> {
             true,
         )?;
         need(Buffer::Vertices, sizes.vertices, self.vertices.len(), false)?;
-        need(Buffer::Triangles, sizes.triangles, self.triangles.len(), false)
+        need(
+            Buffer::Triangles,
+            sizes.triangles,
+            self.triangles.len(),
+            false,
+        )
     }
 }
 

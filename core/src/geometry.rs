@@ -103,4 +103,3 @@ pub fn for_each_world_ray(rig: &ValidRig, mut f: impl FnMut(PointId, [f64; 3], [
         }
     }
 }
-

@@ -6,8 +6,8 @@
 //! every backend, and none of the cost of `%` on small GPUs.
 
 use crate::error::RigError;
-use crate::limits::{MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS};
 pub use crate::limits::MAX_POINTS;
+use crate::limits::{MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS};
 
 /// A packed point id: `(donut, column, beam)` in one `u32`.
 pub type PointId = u32;

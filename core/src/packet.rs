@@ -326,7 +326,7 @@ impl PacketFormat {
             .checked_sub(1)
             .and_then(|last| channels.stride.checked_mul(last))
             .and_then(|reach| reach.checked_add(channels.offset));
-        if channels.stride == 0 || !last_pixel.is_some_and(|p| p < pixels) {
+        if channels.stride == 0 || last_pixel.is_none_or(|p| p >= pixels) {
             return Err(PacketError::ChannelMap {
                 beams: channels.beams,
                 offset: channels.offset,
@@ -726,8 +726,7 @@ impl<'a> DonutAssembler<'a> {
             reflectivity,
             received,
         } = buffers;
-        if columns == 0 || ranges.len() != n || reflectivity.len() != n || received.len() != words
-        {
+        if columns == 0 || ranges.len() != n || reflectivity.len() != n || received.len() != words {
             return Err(AssemblerError::BufferLength);
         }
         Ok(DonutAssembler {
@@ -969,7 +968,10 @@ mod tests {
         assert_eq!(f.channel_of_beam(15), 63);
         // One beam needs no stride room.
         assert!(bad(1, 63, usize::MAX).is_ok());
-        assert_eq!(Profile::from_name("RNG19_RFL8_SIG16_NIR16"), Some(Profile::Rng19Rfl8Sig16Nir16));
+        assert_eq!(
+            Profile::from_name("RNG19_RFL8_SIG16_NIR16"),
+            Some(Profile::Rng19Rfl8Sig16Nir16)
+        );
         assert_eq!(Profile::from_name("LEGACY"), Some(Profile::Legacy));
         assert_eq!(Profile::from_name("RNG15_RFL8_NIR8"), None);
     }
@@ -986,7 +988,8 @@ mod tests {
             }
         }
         for columns in [1, 2, 8, 16, 64] {
-            let f = PacketFormat::new(Profile::Legacy, 16, columns, ChannelMap::packed(16)).unwrap();
+            let f =
+                PacketFormat::new(Profile::Legacy, 16, columns, ChannelMap::packed(16)).unwrap();
             for i in edges(columns) {
                 assert_eq!(f.column_offset(i), (i % columns) * f.column_bytes(), "{i}");
             }
@@ -996,7 +999,24 @@ mod tests {
             assert_eq!(word, usize::from(m) / 32);
             assert_eq!(bit, 1u32 << (m % 32));
         }
-        for columns in [0u32, 1, 3, 7, 11, 256, 512, 1000, 1024, 2048, 4096, 8192, 16384, 90_112, 90_113, u32::MAX] {
+        for columns in [
+            0u32,
+            1,
+            3,
+            7,
+            11,
+            256,
+            512,
+            1000,
+            1024,
+            2048,
+            4096,
+            8192,
+            16384,
+            90_112,
+            90_113,
+            u32::MAX,
+        ] {
             let expected = (columns != 0 && ENCODER_TICKS_PER_TURN % columns == 0)
                 .then(|| ENCODER_TICKS_PER_TURN / columns);
             assert_eq!(ticks_per_column(columns), expected, "{columns}");
@@ -1029,11 +1049,7 @@ mod tests {
         assert_eq!(c.range_mm(21), 3405);
     }
 
-    fn buffers<'a>(
-        r: &'a mut [u32],
-        f: &'a mut [u16],
-        m: &'a mut [u32],
-    ) -> AssemblerBuffers<'a> {
+    fn buffers<'a>(r: &'a mut [u32], f: &'a mut [u16], m: &'a mut [u32]) -> AssemblerBuffers<'a> {
         AssemblerBuffers {
             ranges: r,
             reflectivity: f,
@@ -1185,8 +1201,7 @@ mod tests {
         assert_eq!(a.stats().columns_encoder_mismatch, 15);
         let mut small = [0u32; 10];
         assert_eq!(
-            DonutAssembler::new(buffers(&mut small, &mut f, &mut m), 256, &legacy(16))
-                .unwrap_err(),
+            DonutAssembler::new(buffers(&mut small, &mut f, &mut m), 256, &legacy(16)).unwrap_err(),
             AssemblerError::BufferLength
         );
         assert_eq!(

@@ -322,7 +322,6 @@ impl Rig {
         }
         Ok(shape)
     }
-
 }
 
 /// A rig that passed [`Rig::validate`]: its fields are private, so it stays
@@ -663,12 +662,25 @@ mod tests {
         extern crate std;
         use std::string::ToString;
         let text = RigError::BeamsOutOfRange { beams: 4 }.to_string();
-        assert!(text.ends_with(&std::format!("{MIN_BEAMS}..={MAX_BEAMS}")), "{text}");
+        assert!(
+            text.ends_with(&std::format!("{MIN_BEAMS}..={MAX_BEAMS}")),
+            "{text}"
+        );
         let text = RigError::ColumnsOutOfRange { columns: 4 }.to_string();
-        assert!(text.contains(&std::format!("{MIN_COLUMNS}..={MAX_COLUMNS}")), "{text}");
+        assert!(
+            text.contains(&std::format!("{MIN_COLUMNS}..={MAX_COLUMNS}")),
+            "{text}"
+        );
         let text = RigError::DonutsOutOfRange { donuts: 65 }.to_string();
-        assert!(text.contains(&std::format!("{MIN_DONUTS}..={MAX_DONUTS}")), "{text}");
-        let text = RigError::RangeLimitsInvalid { min_mm: 0, max_mm: 1 }.to_string();
+        assert!(
+            text.contains(&std::format!("{MIN_DONUTS}..={MAX_DONUTS}")),
+            "{text}"
+        );
+        let text = RigError::RangeLimitsInvalid {
+            min_mm: 0,
+            max_mm: 1,
+        }
+        .to_string();
         assert!(text.contains(&std::format!("<= {MAX_RANGE_MM}")), "{text}");
     }
 

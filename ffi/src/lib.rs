@@ -746,7 +746,7 @@ pub unsafe extern "C" fn oramg_frame_push_packet(
             received: &mut f.received[d * f.words..(d + 1) * f.words],
         };
         let mut a = DonutAssembler::resume(buffers, rig.columns(), &f.plan.format, f.obj.states[d])
-        .map_err(|_| status(ORAMG_E_STATE))?;
+            .map_err(|_| status(ORAMG_E_STATE))?;
         let result = match a.push(packet) {
             Push::Taken => Ok(()),
             Push::Rejected(_) => Err(status(ORAMG_E_BAD_PACKET)),
