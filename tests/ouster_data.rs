@@ -182,6 +182,19 @@ fn every_metadata_file_parses() {
         assert!((i.beam_origin_offset_mm - origin).abs() < 1e-9, "{file}");
         assert_eq!(i.udp_port_lidar, port, "{file}");
         assert_eq!(i.profile, profile, "{file}");
+        // One packet format from the metadata: profile, pixels, channel map.
+        let format = i.packet_format().unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(format.profile(), profile, "{file}");
+        assert_eq!(format.pixels_per_column(), pixels, "{file}");
+        assert_eq!(
+            format.channels(),
+            oramg_core::packet::ChannelMap {
+                beams,
+                offset,
+                stride
+            },
+            "{file}"
+        );
         // Every table makes a valid rig.
         i.rig(&[0.0, 33.537])
             .and_then(|r| r.into_valid())

@@ -166,7 +166,7 @@ impl Rig {
             motor_deg,
             mounting: Mounting::THESIS,
             beam_origin_offset_mm: 0.0,
-            min_range_mm: 1,
+            min_range_mm: MIN_RANGE_MM,
             max_range_mm: MAX_RANGE_MM,
             max_range_ratio_permille: DEFAULT_MAX_RANGE_RATIO_PERMILLE,
             max_seam_edge_deg: DEFAULT_MAX_SEAM_EDGE_DEG,
