@@ -657,31 +657,29 @@ mod tests {
         );
     }
 
+    /// `value` formatted into a fixed buffer (no allocation in core).
+    fn text(value: impl core::fmt::Display) -> heapless::String<160> {
+        use core::fmt::Write;
+        let mut s = heapless::String::new();
+        write!(s, "{value}").unwrap();
+        s
+    }
+
     #[test]
     fn messages_quote_the_limits() {
-        extern crate std;
-        use std::string::ToString;
-        let text = RigError::BeamsOutOfRange { beams: 4 }.to_string();
-        assert!(
-            text.ends_with(&std::format!("{MIN_BEAMS}..={MAX_BEAMS}")),
-            "{text}"
-        );
-        let text = RigError::ColumnsOutOfRange { columns: 4 }.to_string();
-        assert!(
-            text.contains(&std::format!("{MIN_COLUMNS}..={MAX_COLUMNS}")),
-            "{text}"
-        );
-        let text = RigError::DonutsOutOfRange { donuts: 65 }.to_string();
-        assert!(
-            text.contains(&std::format!("{MIN_DONUTS}..={MAX_DONUTS}")),
-            "{text}"
-        );
-        let text = RigError::RangeLimitsInvalid {
+        let beams = text(RigError::BeamsOutOfRange { beams: 4 });
+        assert!(beams.ends_with(text(format_args!("{MIN_BEAMS}..={MAX_BEAMS}")).as_str()));
+        let columns = text(RigError::ColumnsOutOfRange { columns: 4 });
+        assert!(columns.ends_with(text(format_args!("{MIN_COLUMNS}..={MAX_COLUMNS}")).as_str()));
+        let donuts = text(RigError::DonutsOutOfRange { donuts: 65 });
+        assert!(donuts.ends_with(text(format_args!("{MIN_DONUTS}..={MAX_DONUTS}")).as_str()));
+        let window = text(RigError::RangeLimitsInvalid {
             min_mm: 0,
             max_mm: 1,
-        }
-        .to_string();
-        assert!(text.contains(&std::format!("<= {MAX_RANGE_MM}")), "{text}");
+        });
+        assert!(window.ends_with(text(format_args!("<= {MAX_RANGE_MM}")).as_str()));
+        let ratio = text(RigError::RangeRatioInvalid { permille: 5 });
+        assert!(ratio.ends_with(text(format_args!("{MIN_RANGE_RATIO_PERMILLE}‰")).as_str()));
     }
 
     #[test]
