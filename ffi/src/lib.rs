@@ -37,11 +37,13 @@ use error::{boundary, fail, Fail, Outcome};
 use oramg_core::cdt::CdtTriangle;
 use oramg_core::error::{ExecuteError, PlanError, SeamError};
 use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
-use oramg_core::packet::{AssemblerState, DonutAssembler, Push, COLUMNS_PER_PACKET};
+use oramg_core::packet::{
+    AssemblerBuffers, AssemblerState, DonutAssembler, PacketFormat, Push, COLUMNS_PER_PACKET,
+};
 use oramg_core::plan::{build_plan, PlanHeader, PlanRef, PlanSizes, PlanStorage};
-use oramg_core::rig::{Rig, MAX_DONUTS, MAX_RANGE_MM};
+use oramg_core::rig::{Rig, ValidRig, MAX_DONUTS, MAX_RANGE_MM};
 use oramg_cpu_ref::{execute_into, FrameBuffers};
-use rig::{rig_fail, rig_from_c, Format, RigFields};
+use rig::{rig_fail, rig_from_c, RigFields};
 
 const ALIGN: usize = ORAMG_ALIGN as usize;
 
@@ -60,9 +62,8 @@ const PLAN_MAGIC: u64 = 0x6F72_616D_6770_6C6E; // "oramgpln"
 const FRAME_MAGIC: u64 = 0x6F72_616D_6766_726D; // "oramgfrm"
 
 /// A plan error met while building a plan whose rig was validated.
-fn plan_fail(e: PlanError, fields: &RigFields<'_>) -> Fail {
+fn plan_fail(e: PlanError) -> Fail {
     match e {
-        PlanError::Rig(e) => rig_fail(e, fields),
         PlanError::Seam(SeamError::ScratchTooSmall) => {
             fail!(
                 ORAMG_E_BUFFER_TOO_SMALL,
@@ -139,9 +140,9 @@ enum Stage {
 struct PlanObject {
     magic: u64,
     stage: Stage,
-    rig: Rig,
+    rig: ValidRig,
     header: PlanHeader,
-    format: Format,
+    format: PacketFormat,
     points: usize,
     seams: *const [u32; 3],
     seams_len: usize,
@@ -292,33 +293,35 @@ pub unsafe extern "C" fn oramg_thesis_rig(
         non_null(elevation_storage, "elevation_storage")?;
         non_null(motor_storage, "motor_storage")?;
         non_null(rig, "rig")?;
-        let r = Rig::thesis(beams, columns, donuts, step_deg).map_err(|e| {
-            // The motor angles the thesis rig would have, to quote them.
-            let mut motor = [0.0f64; MAX_DONUTS];
-            for (k, m) in motor.iter_mut().enumerate() {
-                *m = k as f64 * step_deg;
-            }
-            let n = (donuts as usize).min(MAX_DONUTS);
-            let fields = RigFields {
-                prefix: "",
-                elevation: &[],
-                azimuth: &[],
-                motor: &motor[..n],
-                beam_origin_offset_mm: 0.0,
-                max_seam_edge_deg: oramg_core::rig::DEFAULT_MAX_SEAM_EDGE_DEG,
-            };
-            rig_fail(e, &fields)
-        })?;
+        let r = Rig::thesis(beams, columns, donuts, step_deg)
+            .and_then(Rig::into_valid)
+            .map_err(|e| {
+                // The motor angles the thesis rig would have, to quote them.
+                let mut motor = [0.0f64; MAX_DONUTS];
+                for (k, m) in motor.iter_mut().enumerate() {
+                    *m = k as f64 * step_deg;
+                }
+                let n = (donuts as usize).min(MAX_DONUTS);
+                let fields = RigFields {
+                    prefix: "",
+                    elevation: &[],
+                    azimuth: &[],
+                    motor: &motor[..n],
+                    beam_origin_offset_mm: 0.0,
+                    max_seam_edge_deg: oramg_core::rig::DEFAULT_MAX_SEAM_EDGE_DEG,
+                };
+                rig_fail(e, &fields)
+            })?;
         // SAFETY: non-null and, per the contract, `beams` and `donuts` long;
         // byte copies assume no alignment.
         unsafe {
             std::ptr::copy_nonoverlapping(
-                r.elevation_deg.as_ptr().cast::<u8>(),
+                r.elevation_deg().as_ptr().cast::<u8>(),
                 elevation_storage.cast::<u8>(),
                 8 * beams as usize,
             );
             std::ptr::copy_nonoverlapping(
-                r.motor_deg.as_ptr().cast::<u8>(),
+                r.motor_deg().as_ptr().cast::<u8>(),
                 motor_storage.cast::<u8>(),
                 8 * donuts as usize,
             );
@@ -330,11 +333,11 @@ pub unsafe extern "C" fn oramg_thesis_rig(
                 columns,
                 donuts,
                 packet_profile: ORAMG_PROFILE_LEGACY,
-                min_range_mm: r.min_range_mm,
-                max_range_mm: r.max_range_mm,
-                max_range_ratio_permille: r.max_range_ratio_permille,
+                min_range_mm: r.min_range_mm(),
+                max_range_mm: r.max_range_mm(),
+                max_range_ratio_permille: r.max_range_ratio_permille(),
                 beam_origin_offset_mm: 0.0,
-                max_seam_edge_deg: r.max_seam_edge_deg,
+                max_seam_edge_deg: r.max_seam_edge_deg(),
                 elevation_deg: elevation_storage,
                 motor_deg: motor_storage,
                 ..oramg_rig::default()
@@ -344,23 +347,9 @@ pub unsafe extern "C" fn oramg_thesis_rig(
     })
 }
 
-/// The fields of a validated rig, to quote in a later error.
-fn fields_of(rig: &Rig) -> RigFields<'_> {
-    RigFields {
-        prefix: "rig.",
-        elevation: &rig.elevation_deg,
-        azimuth: &rig.azimuth_offset_deg,
-        motor: &rig.motor_deg,
-        beam_origin_offset_mm: rig.beam_origin_offset_mm,
-        max_seam_edge_deg: rig.max_seam_edge_deg,
-    }
-}
-
 /// Points of a validated rig's plan.
-fn plan_points(rig: &Rig) -> Result<usize, Fail> {
-    Ok(PlanSizes::for_rig(rig)
-        .map_err(|e| rig_fail(e, &fields_of(rig)))?
-        .points)
+fn plan_points(rig: &ValidRig) -> Result<usize, Fail> {
+    Ok(PlanSizes::for_rig(rig).points)
 }
 
 /// # Safety
@@ -413,7 +402,7 @@ pub unsafe extern "C" fn oramg_plan_begin(
                 cell_triangles: cells,
             },
         )
-        .map_err(|e| plan_fail(e, &fields_of(&rig)))?;
+        .map_err(plan_fail)?;
         // SAFETY: aligned, in bounds; overwrites the zeroed object.
         unsafe {
             obj.write(PlanObject {
@@ -538,7 +527,7 @@ pub unsafe extern "C" fn oramg_plan_finish(
         // only the object before them.
         let (direction, _, keep, cells) = unsafe { plan_tables(obj.cast(), o.points) };
         let n = build_seams(&o.rig, &mut o.header, direction, keep, cells, storage)
-            .map_err(|e| plan_fail(e, &fields_of(&o.rig)))?;
+            .map_err(plan_fail)?;
         o.seams = seam_ptr;
         o.seams_len = n as usize;
         o.stage = Stage::Finished;
@@ -567,8 +556,7 @@ unsafe fn plan_view(obj: &PlanObject) -> Result<PlanRef<'_>, Fail> {
     };
     // SAFETY: seams was set by oramg_plan_finish to `seams_len` entries.
     let seams = unsafe { std::slice::from_raw_parts(obj.seams, obj.seams_len) };
-    PlanRef::new(&obj.header, direction, origin, keep, cells, seams)
-        .map_err(|e| plan_fail(e, &fields_of(&obj.rig)))
+    PlanRef::new(&obj.header, direction, origin, keep, cells, seams).map_err(plan_fail)
 }
 
 /// # Safety
@@ -612,7 +600,7 @@ struct FrameLayout {
 impl FrameLayout {
     fn new(obj: &PlanObject) -> Self {
         let points = obj.points;
-        let words = (obj.rig.columns as usize).div_ceil(32);
+        let words = (obj.rig.columns() as usize).div_ceil(32);
         let ranges = round_up(size_of::<FrameObject>());
         let reflectivity = round_up(ranges + 4 * points);
         let received = round_up(reflectivity + 2 * points);
@@ -723,7 +711,7 @@ unsafe fn frame_parts<'a>(frame: *mut oramg_frame) -> Result<FrameParts<'a>, Fai
 }
 
 /// `ORAMG_E_BAD_ARGUMENT` unless `donut` is a donut of `rig`.
-fn check_donut(rig: &Rig, donut: u32) -> Outcome {
+fn check_donut(rig: &ValidRig, donut: u32) -> Outcome {
     if donut >= rig.donuts() {
         return Err(fail!(
             ORAMG_E_BAD_ARGUMENT,
@@ -750,35 +738,33 @@ pub unsafe extern "C" fn oramg_frame_push_packet(
         let rig = &f.plan.rig;
         check_donut(rig, donut)?;
         let fmt = f.plan.format;
-        let expected = fmt.profile.packet_bytes(fmt.pixels);
+        let expected = fmt.packet_bytes();
         // SAFETY: non-null and `bytes` long per the contract. No more than
         // one byte past the format's length is viewed: any other length is
         // rejected unread, and the view stays a valid slice whatever
         // `bytes` says.
         let view = unsafe { std::slice::from_raw_parts(packet, bytes.min(expected + 1)) };
         let d = donut as usize;
-        let ppd = (rig.columns * rig.beams) as usize;
+        let ppd = (rig.columns() * rig.beams()) as usize;
         let mut a = DonutAssembler::resume(
-            &mut f.ranges[d * ppd..(d + 1) * ppd],
-            &mut f.reflectivity[d * ppd..(d + 1) * ppd],
-            &mut f.received[d * f.words..(d + 1) * f.words],
-            rig.columns,
-            rig.beams,
-            fmt.pixels,
-            fmt.offset,
-            fmt.stride,
+            AssemblerBuffers {
+                ranges: &mut f.ranges[d * ppd..(d + 1) * ppd],
+                reflectivity: &mut f.reflectivity[d * ppd..(d + 1) * ppd],
+                received: &mut f.received[d * f.words..(d + 1) * f.words],
+            },
+            rig.columns(),
+            &fmt,
             f.obj.states[d],
         )
-        .map_err(|e| fail!(ORAMG_E_STATE, "frame: donut {donut} cannot be resumed: {e}"))?
-        .with_profile(fmt.profile);
+        .map_err(|e| fail!(ORAMG_E_STATE, "frame: donut {donut} cannot be resumed: {e}"))?;
         let result = match a.push(view) {
             Push::Taken => Ok(()),
             Push::Rejected(_) => Err(fail!(
                 ORAMG_E_BAD_PACKET,
                 "bytes: {bytes}, but the plan's {} packets of {} pixels per column have \
                  {expected} (counted in packets_rejected)",
-                fmt.profile_name(),
-                fmt.pixels
+                fmt.profile().name(),
+                fmt.pixels_per_column()
             )),
             Push::NewFrame { finished, next } => {
                 f.obj.packets_other_frame = f.obj.packets_other_frame.saturating_add(1);
@@ -810,7 +796,7 @@ pub unsafe extern "C" fn oramg_frame_set_ranges(
         non_null(ranges, "ranges")?;
         let rig = &f.plan.rig;
         check_donut(rig, donut)?;
-        let ppd = (rig.columns * rig.beams) as usize;
+        let ppd = (rig.columns() * rig.beams()) as usize;
         if count != ppd {
             return Err(fail!(
                 ORAMG_E_BAD_ARGUMENT,
@@ -1105,11 +1091,13 @@ mod tests {
         for pixels in [16usize, 32, 64, 128] {
             // The formulas the header states for each profile.
             assert_eq!(
-                Profile::Legacy.packet_bytes(pixels),
+                Profile::Legacy.layout().packet_bytes(pixels, 16),
                 16 * (16 + 12 * pixels + 4)
             );
             assert_eq!(
-                Profile::Rng19Rfl8Sig16Nir16.packet_bytes(pixels),
+                Profile::Rng19Rfl8Sig16Nir16
+                    .layout()
+                    .packet_bytes(pixels, 16),
                 64 + 16 * (12 + 12 * pixels)
             );
         }

@@ -1,35 +1,16 @@
-//! Reading a C rig description (`oramg_rig`) into the core's [`Rig`] and
-//! the plan's packet [`Format`], with failures that name the C field, the
+//! Reading a C rig description (`oramg_rig`) into the core's [`ValidRig`]
+//! and the plan's [`PacketFormat`], with failures that name the C field, the
 //! table index, the value and the rule.
 
 use oramg_core::error::{AngleTable, RigError};
-use oramg_core::packet::{AssemblerError, DonutAssembler, Profile};
+use oramg_core::packet::{ChannelMap, PacketError, PacketFormat, Profile, COLUMNS_PER_PACKET};
 use oramg_core::rig::{
-    Rig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS,
+    Rig, ValidRig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS,
 };
 
 use crate::bindings::*;
 use crate::error::{fail, Fail};
 use crate::non_null;
-
-/// Packet layout of a plan.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct Format {
-    pub(crate) profile: Profile,
-    pub(crate) pixels: usize,
-    pub(crate) offset: usize,
-    pub(crate) stride: usize,
-}
-
-impl Format {
-    /// The profile's name as the header spells it.
-    pub(crate) fn profile_name(&self) -> &'static str {
-        match self.profile {
-            Profile::Legacy => "LEGACY",
-            Profile::Rng19Rfl8Sig16Nir16 => "RNG19_RFL8_SIG16_NIR16",
-        }
-    }
-}
 
 /// The values a rig error is about, to quote them, and the prefix of the
 /// field names (`"rig."` for an `oramg_rig`, empty for the arguments of
@@ -191,7 +172,7 @@ unsafe fn read_table<T: Copy>(p: *const T, out: &mut [T]) {
 /// # Safety
 /// `r` must be null or point to a readable `oramg_rig` whose non-null
 /// tables hold at least `beams` (or `donuts`) values.
-pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fail> {
+pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, PacketFormat), Fail> {
     let r = non_null(r, "rig")?;
     // SAFETY: non-null and readable per the contract; read_unaligned
     // assumes no alignment.
@@ -270,14 +251,14 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fa
     rig.max_range_mm = r.max_range_mm;
     rig.max_range_ratio_permille = r.max_range_ratio_permille;
     rig.max_seam_edge_deg = r.max_seam_edge_deg;
-    rig.validate().map_err(|e| rig_fail(e, &fields))?;
-    let format = Format {
-        profile,
-        pixels: if r.pixels_per_column == 0 {
-            b
-        } else {
-            r.pixels_per_column as usize
-        },
+    let rig = rig.into_valid().map_err(|e| rig_fail(e, &fields))?;
+    let pixels = if r.pixels_per_column == 0 {
+        b
+    } else {
+        r.pixels_per_column as usize
+    };
+    let channels = ChannelMap {
+        beams: r.beams,
         offset: r.channel_offset as usize,
         stride: if r.channel_stride == 0 {
             1
@@ -285,21 +266,17 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(Rig, Format), Fa
             r.channel_stride as usize
         },
     };
-    DonutAssembler::check_format(r.beams, format.pixels, format.offset, format.stride).map_err(
+    let format = PacketFormat::new(profile, pixels, COLUMNS_PER_PACKET, channels).map_err(
         |e| match e {
-            AssemblerError::Format(_) => fail!(
+            PacketError::UnsupportedPixelsPerColumn { pixels } => fail!(
                 ORAMG_E_INVALID_RIG,
-                "rig.pixels_per_column: {} is not 16, 32, 64 or 128",
-                format.pixels
+                "rig.pixels_per_column: {pixels} is not 16, 32, 64 or 128"
             ),
-            AssemblerError::ChannelMap => fail!(
+            PacketError::ChannelMap { offset, stride, pixels, .. } => fail!(
                 ORAMG_E_INVALID_RIG,
-                "rig.channel_offset + rig.channel_stride * (rig.beams - 1) = {} + {} * {} \
-                 is not below {} pixels per column",
-                format.offset,
-                format.stride,
-                b - 1,
-                format.pixels
+                "rig.channel_offset + rig.channel_stride * (rig.beams - 1) = {offset} + {stride} * {} \
+                 is not below {pixels} pixels per column",
+                b - 1
             ),
             other => fail!(ORAMG_E_INVALID_RIG, "rig: packet format: {other}"),
         },

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use oramg_core::packet::{DonutAssembler, Profile, Push};
+use oramg_core::packet::{AssemblerBuffers, DonutAssembler, PacketFormat, Profile, Push};
 use oramg_core::rig::Rig;
 use oramg_cpu_ref::{Executor, OwnedPlan};
 
@@ -153,10 +153,10 @@ fn scene_invalid(d: u32, c: u32) -> bool {
 /// the format description in core's `packet` module.
 fn rng19_packet(d: u32, frame: u16, first: u16) -> Vec<u8> {
     let profile = Profile::Rng19Rfl8Sig16Nir16;
-    let mut p = vec![0u8; profile.packet_bytes(16)];
+    let mut p = vec![0u8; profile.layout().packet_bytes(16, 16)];
     p[2..4].copy_from_slice(&frame.to_le_bytes());
     for i in 0..16u16 {
-        let at = 32 + usize::from(i) * profile.column_bytes(16);
+        let at = 32 + usize::from(i) * profile.layout().column_bytes(16);
         let m = first + i;
         p[at + 8..at + 10].copy_from_slice(&m.to_le_bytes());
         let status = u16::from(!scene_invalid(d, u32::from(m)));
@@ -193,7 +193,10 @@ fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
     // The Rust path over the same packets: core's assembler with the RNG19
     // profile, then the CPU reference executor.
     let (beams, columns, donuts) = (16u32, 256u32, 6u32);
-    let rig = Rig::thesis(beams, columns, donuts, 33.537).unwrap();
+    let rig = Rig::thesis(beams, columns, donuts, 33.537)
+        .and_then(Rig::into_valid)
+        .unwrap();
+    let format = PacketFormat::packed(Profile::Rng19Rfl8Sig16Nir16, 16).unwrap();
     let plan = OwnedPlan::build(&rig).unwrap();
     let ppd = (beams * columns) as usize;
     let mut ranges = vec![0u32; ppd * donuts as usize];
@@ -201,18 +204,12 @@ fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
     for d in 0..donuts {
         let mut reflectivity = vec![0u16; ppd];
         let mut received = vec![0u32; columns as usize / 32];
-        let mut a = DonutAssembler::new(
-            &mut ranges[d as usize * ppd..(d as usize + 1) * ppd],
-            &mut reflectivity,
-            &mut received,
-            columns,
-            beams,
-            16,
-            0,
-            1,
-        )
-        .unwrap()
-        .with_profile(Profile::Rng19Rfl8Sig16Nir16);
+        let buffers = AssemblerBuffers {
+            ranges: &mut ranges[d as usize * ppd..(d as usize + 1) * ppd],
+            reflectivity: &mut reflectivity,
+            received: &mut received,
+        };
+        let mut a = DonutAssembler::new(buffers, columns, &format).unwrap();
         for first in (0..columns as u16).step_by(16) {
             assert_eq!(a.push(&rng19_packet(d, 7, first)), Push::Taken);
         }
