@@ -1,8 +1,8 @@
-//! A small JSON reader and writer: enough for rig and metadata files and for
-//! the tool's `--json` output, without pulling a dependency into the tool.
+//! A small JSON reader for rig and metadata files (the `--json` reports are
+//! written by the binary with serde_json).
 
 use std::collections::BTreeMap;
-use std::fmt::{self, Write as _};
+use std::fmt;
 
 /// A parsed JSON value.
 #[derive(Clone, Debug, PartialEq)]
@@ -242,85 +242,6 @@ pub fn parse(text: &str) -> Result<Value, JsonError> {
     Ok(v)
 }
 
-/// Builds one JSON object, members in insertion order.
-#[derive(Clone, Debug, Default)]
-pub struct ObjectWriter {
-    out: String,
-}
-
-/// Escapes a string as a JSON string literal.
-pub fn quote(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
-}
-
-impl ObjectWriter {
-    /// An empty object.
-    pub fn new() -> Self {
-        Self::default()
-    }
-    fn key(&mut self, key: &str) {
-        self.out.push(if self.out.is_empty() { '{' } else { ',' });
-        self.out.push_str(&quote(key));
-        self.out.push(':');
-    }
-    /// Adds an integer member.
-    pub fn int(&mut self, key: &str, v: i64) -> &mut Self {
-        self.key(key);
-        let _ = write!(self.out, "{v}");
-        self
-    }
-    /// Adds a number member (non-finite numbers become `null`).
-    pub fn num(&mut self, key: &str, v: f64) -> &mut Self {
-        self.key(key);
-        if v.is_finite() {
-            let _ = write!(self.out, "{v}");
-        } else {
-            self.out.push_str("null");
-        }
-        self
-    }
-    /// Adds a boolean member.
-    pub fn bool(&mut self, key: &str, v: bool) -> &mut Self {
-        self.key(key);
-        self.out.push_str(if v { "true" } else { "false" });
-        self
-    }
-    /// Adds a string member.
-    pub fn str(&mut self, key: &str, v: &str) -> &mut Self {
-        self.key(key);
-        self.out.push_str(&quote(v));
-        self
-    }
-    /// Adds a member holding already-encoded JSON.
-    pub fn raw(&mut self, key: &str, json: &str) -> &mut Self {
-        self.key(key);
-        self.out.push_str(json);
-        self
-    }
-    /// The encoded object.
-    pub fn finish(&self) -> String {
-        if self.out.is_empty() {
-            "{}".to_owned()
-        } else {
-            format!("{}}}", self.out)
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -357,25 +278,5 @@ mod tests {
         }
         let deep = "[".repeat(500);
         assert!(parse(&deep).is_err());
-    }
-
-    #[test]
-    fn writes_objects_that_parse_back() {
-        let mut w = ObjectWriter::new();
-        w.int("n", -3)
-            .num("x", 0.5)
-            .num("nan", f64::NAN)
-            .bool("ok", true)
-            .str("s", "a\"b\n")
-            .raw("inner", "{\"k\":1}");
-        let v = parse(&w.finish()).unwrap();
-        assert_eq!(v.get("n").unwrap().as_f64(), Some(-3.0));
-        assert_eq!(v.get("nan"), Some(&Value::Null));
-        assert_eq!(v.get("s"), Some(&Value::String("a\"b\n".into())));
-        assert_eq!(
-            v.get("inner").unwrap().get("k").unwrap().as_f64(),
-            Some(1.0)
-        );
-        assert_eq!(ObjectWriter::new().finish(), "{}");
     }
 }

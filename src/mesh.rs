@@ -263,37 +263,6 @@ impl MeshStats {
         self
     }
 
-    /// Adds every statistic as members of a JSON object.
-    pub fn write_json(&self, w: &mut crate::json::ObjectWriter) {
-        w.int("vertices", self.vertices as i64)
-            .int("referenced_vertices", self.referenced_vertices as i64)
-            .int("triangles", self.triangles as i64)
-            .int("edges", self.edges as i64)
-            .int("boundary_edges", self.boundary_edges as i64)
-            .int("nonmanifold_edges", self.nonmanifold_edges as i64)
-            .int("orientation_conflicts", self.orientation_conflicts as i64)
-            .int("degenerate_triangles", self.degenerate_triangles as i64)
-            .int("duplicate_triangles", self.duplicate_triangles as i64)
-            .int("inward_triangles", self.inward_triangles as i64)
-            .int("euler", self.euler)
-            .bool("closed", self.closed)
-            .num("area_m2", self.area_m2)
-            .num("volume_m3", self.volume_m3)
-            .num("solid_angle_sr", self.solid_angle_sr)
-            .num("min_angle_p1_deg", self.min_angle.p1_deg)
-            .num("min_angle_median_deg", self.min_angle.median_deg);
-        for (name, q) in [
-            ("coarse", self.min_angle_coarse),
-            ("seam", self.min_angle_seam),
-        ] {
-            if let Some(q) = q {
-                w.int(&format!("triangles_{name}_measured"), q.triangles as i64)
-                    .num(&format!("min_angle_{name}_p1_deg"), q.p1_deg)
-                    .num(&format!("min_angle_{name}_median_deg"), q.median_deg);
-            }
-        }
-    }
-
     /// A human-readable multi-line summary.
     pub fn summary(&self) -> String {
         let mut kinds = String::new();

@@ -1,0 +1,394 @@
+//! `oramg bench`: the nine thesis configurations timed on the CPU
+//! reference (plan build and frame) or on the GPU (per stage, feature
+//! `cuda`), beside the thesis's RTX 2070 times.
+
+use std::time::Instant;
+
+use anyhow::{anyhow, Context};
+use clap::Args;
+use oramg_core::rig::{Rig, THESIS_CONFIGS};
+use oramg_core::sphere::synthetic_sphere_ranges;
+use oramg_cpu_ref::{Executor, OwnedPlan};
+use serde::Serialize;
+
+use super::args::BackendChoice;
+use super::output::Stdout;
+use super::progress::{note, Progress};
+use super::report::ms_since;
+
+/// Times the nine thesis configurations.
+///
+/// On the GPU per stage (whole and streamed frames, device memory,
+/// bandwidth; needs a build with --features cuda), on the CPU the plan
+/// build and a frame; both beside the thesis RTX 2070.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Where to time: the GPU, the CPU reference, or the GPU if there is
+    /// one
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cuda)]
+    backend: BackendChoice,
+    /// Runs per configuration [default: 100 on the GPU, 20 on the CPU]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    runs: Option<u32>,
+    /// Print one JSON object instead of a table
+    #[arg(long)]
+    json: bool,
+}
+
+/// Thesis Table 7 total times on the RTX 2070, ms, beams-major (64×4096
+/// from the text: 21.7 ms).
+const THESIS_RTX2070_MS: [f64; 9] = [
+    1.630545, 3.478869, 6.255273, 3.013435, 6.385485, 12.101261, 5.649737, 11.546504, 21.7,
+];
+
+/// The median of `v` (the upper one for even lengths); 0 when empty.
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs `oramg bench`.
+pub fn run(a: &BenchArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let runs = |default: u32| a.runs.unwrap_or(default) as usize;
+    match a.backend {
+        BackendChoice::Cpu => cpu_bench(runs(20), a.json, out),
+        BackendChoice::Cuda => gpu_bench(runs(100), a.json, out),
+        BackendChoice::Auto if oramg_cuda::built_with_cuda() => {
+            gpu_bench(runs(100), a.json, out).or_else(|why| {
+                if super::output::is_stdout_closed(&why) {
+                    return Err(why);
+                }
+                note(&format!(
+                    "bench: no usable GPU ({why:#}); running on the CPU"
+                ));
+                cpu_bench(runs(20), a.json, out)
+            })
+        }
+        BackendChoice::Auto => {
+            note("bench: this oramg has no CUDA backend; running on the CPU");
+            cpu_bench(runs(20), a.json, out)
+        }
+    }
+}
+
+/// One CPU bench row: medians over the runs, ms.
+#[derive(Clone, Copy, Debug, Serialize)]
+struct CpuBenchRow {
+    beams: u32,
+    columns: u32,
+    /// Plan build, fine mesh and allocation included.
+    plan_ms: f64,
+    /// One frame of the synthetic sphere: ranges → compacted mesh.
+    frame_ms: f64,
+    vertices: u32,
+    triangles: u32,
+    thesis_rtx2070_ms: f64,
+}
+
+#[derive(Serialize)]
+struct CpuBenchReport {
+    backend: &'static str,
+    runs: usize,
+    rows: Vec<CpuBenchRow>,
+}
+
+/// Times the CPU reference on the nine configurations, `runs` plan builds
+/// and `runs` frames each (on the calling thread), noting each
+/// configuration on stderr as it finishes.
+fn bench_cpu(runs: usize) -> anyhow::Result<Vec<CpuBenchRow>> {
+    let runs = runs.max(1);
+    let progress = Progress::bar(THESIS_CONFIGS.len() as u64, "bench (CPU)");
+    let mut rows = Vec::new();
+    for ((beams, columns), thesis) in THESIS_CONFIGS.into_iter().zip(THESIS_RTX2070_MS) {
+        let config = || format!("{beams}×{columns}×6");
+        let rig = Rig::thesis_default(beams, columns).with_context(config)?;
+        let mut plan_ms = Vec::new();
+        let mut plan = None;
+        for _ in 0..runs {
+            let t = Instant::now();
+            let p = OwnedPlan::build(&rig).with_context(config)?;
+            plan_ms.push(ms_since(t));
+            plan = Some(p);
+        }
+        let plan = plan.ok_or_else(|| anyhow!("no plan"))?;
+        let view = plan.view();
+        let mut ranges = vec![0; plan.header().shape().points() as usize];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).with_context(config)?;
+        let mut ex = Executor::new(plan.header());
+        let mut frame_ms = Vec::new();
+        let mut counts = None;
+        for _ in 0..runs {
+            let t = Instant::now();
+            let c = ex.execute(&view, &ranges).with_context(config)?;
+            frame_ms.push(ms_since(t));
+            counts = Some(c);
+        }
+        let c = counts.ok_or_else(|| anyhow!("no frame"))?;
+        let row = CpuBenchRow {
+            beams,
+            columns,
+            plan_ms: median(plan_ms),
+            frame_ms: median(frame_ms),
+            vertices: c.vertices,
+            triangles: c.triangles(),
+            thesis_rtx2070_ms: thesis,
+        };
+        progress.note(&format!(
+            "bench {beams}×{columns}×6: plan {:.3} ms, frame {:.3} ms",
+            row.plan_ms, row.frame_ms
+        ));
+        progress.step();
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// The CPU reference table: plan build and frame per configuration.
+fn cpu_bench(runs: usize, json: bool, out: &mut Stdout) -> anyhow::Result<()> {
+    let rows = bench_cpu(runs)?;
+    if json {
+        return out.json(&CpuBenchReport {
+            backend: "cpu",
+            runs,
+            rows,
+        });
+    }
+    writeln!(
+        out,
+        "CPU reference, one thread; medians of {runs} runs; times in ms"
+    )?;
+    writeln!(
+        out,
+        "| config | plan build (with fine mesh) | frame | vertices | triangles | thesis RTX 2070 | thesis ÷ frame |"
+    )?;
+    writeln!(out, "|---|---|---|---|---|---|---|")?;
+    for r in &rows {
+        writeln!(
+            out,
+            "| {}×{}×6 | {:.3} | {:.3} | {} | {} | {:.3} | {:.2}× |",
+            r.beams,
+            r.columns,
+            r.plan_ms,
+            r.frame_ms,
+            r.vertices,
+            r.triangles,
+            r.thesis_rtx2070_ms,
+            r.thesis_rtx2070_ms / r.frame_ms.max(1e-9)
+        )?;
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "cuda"))]
+fn gpu_bench(_runs: usize, _json: bool, _out: &mut Stdout) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "this oramg was built without the CUDA backend (rebuild with --features cuda); \
+         for the CPU reference use --backend cpu"
+    )
+}
+
+#[cfg(feature = "cuda")]
+use gpu::gpu_bench;
+
+/// The GPU table (feature `cuda`).
+#[cfg(feature = "cuda")]
+mod gpu {
+    use std::time::Instant;
+
+    use anyhow::Context;
+    use oramg_core::rig::{Rig, THESIS_CONFIGS};
+    use oramg_core::sphere::synthetic_sphere_ranges;
+    use oramg_cpu_ref::{Executor, OwnedPlan};
+    use oramg_cuda::{CudaExecutor, DeviceTimes};
+    use serde::Serialize;
+
+    use super::{median, ms_since, Progress, Stdout, THESIS_RTX2070_MS};
+
+    /// One GPU bench row: medians over `runs` frames, ms.
+    #[derive(Clone, Copy, Debug, Serialize)]
+    struct GpuBenchRow {
+        beams: u32,
+        columns: u32,
+        /// Median device times of whole frames.
+        upload_ms: f64,
+        xyz_ms: f64,
+        triangles_ms: f64,
+        download_ms: f64,
+        resident_ms: f64,
+        /// Median latency of streamed frames from the start of the last
+        /// donut's upload to the mesh complete on the device.
+        last_donut_ms: f64,
+        /// Median wall time of a whole frame (upload to download).
+        end_to_end_ms: f64,
+        /// Median CPU-reference frame time.
+        cpu_ms: f64,
+        thesis_rtx2070_ms: f64,
+        /// Device memory held, bytes.
+        device_bytes: usize,
+        /// Upload bandwidth achieved, as a fraction of the measured
+        /// host → device copy bandwidth.
+        upload_bandwidth_fraction: f64,
+        /// Bytes the kernels must move per resident frame over its time,
+        /// as a fraction of the measured device → device copy bandwidth.
+        resident_bandwidth_fraction: f64,
+    }
+
+    #[derive(Serialize)]
+    struct GpuBenchReport {
+        device: String,
+        /// Pinned host → device copy bandwidth, GB/s.
+        host_to_device_gbps: f64,
+        /// Device → device (bytes read plus written), GB/s.
+        device_to_device_gbps: f64,
+        rows: Vec<GpuBenchRow>,
+    }
+
+    /// Benchmarks the nine configurations on the GPU (and the CPU
+    /// reference): whole frames (per-stage times), streamed frames (the
+    /// last donut's latency) and the device's copy bandwidth.
+    fn bench(runs: usize) -> anyhow::Result<GpuBenchReport> {
+        let progress = Progress::bar(THESIS_CONFIGS.len() as u64, "bench (GPU)");
+        let mut report = GpuBenchReport {
+            device: String::new(),
+            host_to_device_gbps: 0.0,
+            device_to_device_gbps: 0.0,
+            rows: Vec::new(),
+        };
+        for ((b, c), thesis) in THESIS_CONFIGS.into_iter().zip(THESIS_RTX2070_MS) {
+            let config = || format!("{b}×{c}×6");
+            let rig = Rig::thesis_default(b, c).with_context(config)?;
+            let plan = OwnedPlan::build(&rig).with_context(config)?;
+            let view = plan.view();
+            let mut ranges = vec![0; (b * c * 6) as usize];
+            synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).with_context(config)?;
+            let mut gpu = CudaExecutor::new(&view).with_context(config)?;
+            if report.device.is_empty() {
+                report.device = gpu.device_name().to_owned();
+                let (h2d, d2d) = gpu
+                    .copy_bandwidth_gbps(64 << 20)
+                    .context("measuring the copy bandwidth")?;
+                report.host_to_device_gbps = h2d;
+                report.device_to_device_gbps = d2d;
+            }
+            let (nv, nt) = {
+                let f = gpu.execute_ref(&ranges).with_context(config)?; // warm-up
+                (f.vertices.len(), f.triangles.len())
+            };
+            let mut samples: Vec<DeviceTimes> = Vec::new();
+            let mut wall = Vec::new();
+            for _ in 0..runs {
+                let t = Instant::now();
+                let f = gpu.execute_ref(&ranges).with_context(config)?;
+                wall.push(ms_since(t));
+                samples.push(f.times);
+            }
+            let ppd = gpu.points_per_donut() as usize;
+            let donuts = gpu.donuts() as usize;
+            let mut last = Vec::new();
+            for _ in 0..runs {
+                gpu.begin_frame().with_context(config)?;
+                for (d, donut) in ranges.chunks_exact(ppd).enumerate() {
+                    if d + 1 == donuts {
+                        // The last donut arrives after the others are done.
+                        gpu.wait_idle().with_context(config)?;
+                    }
+                    gpu.submit_donut(d as u32, donut).with_context(config)?;
+                }
+                let f = gpu.finish_frame().with_context(config)?;
+                last.push(f64::from(f.times.last_donut_ms));
+            }
+            let m = |f: fn(&DeviceTimes) -> f32| {
+                median(samples.iter().map(|s| f64::from(f(s))).collect()) as f32
+            };
+            let mut cpu = Executor::new(plan.header());
+            let mut cpu_ms = Vec::new();
+            for _ in 0..runs.min(20) {
+                let t = Instant::now();
+                cpu.execute(&view, &ranges).with_context(config)?;
+                cpu_ms.push(ms_since(t));
+            }
+            let (upload, resident) = (m(|s| s.upload_ms), m(|s| s.resident_ms));
+            let gbps = |bytes: usize, ms: f32| bytes as f64 / 1e9 / (f64::from(ms).max(1e-6) / 1e3);
+            report.rows.push(GpuBenchRow {
+                beams: b,
+                columns: c,
+                upload_ms: f64::from(upload),
+                xyz_ms: f64::from(m(|s| s.xyz_ms)),
+                triangles_ms: f64::from(m(|s| s.triangles_ms)),
+                download_ms: f64::from(m(|s| s.download_ms)),
+                resident_ms: f64::from(resident),
+                last_donut_ms: median(last),
+                end_to_end_ms: median(wall),
+                cpu_ms: median(cpu_ms),
+                thesis_rtx2070_ms: thesis,
+                device_bytes: gpu.device_bytes(),
+                upload_bandwidth_fraction: gbps(4 * ranges.len(), upload)
+                    / report.host_to_device_gbps,
+                resident_bandwidth_fraction: gbps(gpu.frame_bytes(nv, nt), resident)
+                    / report.device_to_device_gbps,
+            });
+            progress.step();
+        }
+        Ok(report)
+    }
+
+    /// The GPU table in the shape of thesis Table 7.
+    pub(super) fn gpu_bench(runs: usize, json: bool, out: &mut Stdout) -> anyhow::Result<()> {
+        let report = bench(runs.max(3))?;
+        if json {
+            return out.json(&report);
+        }
+        writeln!(
+            out,
+            "device: {}; medians of {runs} frames; times in ms; measured copy bandwidth \
+             {:.1} GB/s host→device (pinned), {:.0} GB/s device→device (read + write)",
+            report.device, report.host_to_device_gbps, report.device_to_device_gbps
+        )?;
+        writeln!(
+            out,
+            "XYZ and triangles are fused kernels (test, scan, compaction); resident frame = both."
+        )?;
+        writeln!(
+            out,
+            "| config | upload | XYZ | triangles | download | resident frame | last donut → mesh | end to end | CPU ref | thesis RTX 2070 | speed-up (resident) | upload % BW | resident % BW | device MiB |"
+        )?;
+        writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        for r in &report.rows {
+            writeln!(
+                out,
+                "| {}×{}×6 | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.0}× | {:.0} % | {:.0} % | {:.1} |",
+                r.beams,
+                r.columns,
+                r.upload_ms,
+                r.xyz_ms,
+                r.triangles_ms,
+                r.download_ms,
+                r.resident_ms,
+                r.last_donut_ms,
+                r.end_to_end_ms,
+                r.cpu_ms,
+                r.thesis_rtx2070_ms,
+                r.thesis_rtx2070_ms / r.resident_ms.max(1e-6),
+                100.0 * r.upload_bandwidth_fraction,
+                100.0 * r.resident_bandwidth_fraction,
+                r.device_bytes as f64 / (1 << 20) as f64
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_takes_the_middle() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
+        assert_eq!(median(Vec::new()), 0.0);
+    }
+}

@@ -1,0 +1,179 @@
+//! `oramg demo`: the simulated gallery scanned, encoded as legacy Ouster
+//! packets, meshed and compared with the ground truth.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use oramg::demo::{demo_rig, run_demo_on};
+use oramg::gallery::GalleryConfig;
+use oramg::ply::{write_ply, PlyFormat, VertexExtras};
+use serde::Serialize;
+
+use super::args::{self, BackendChoice};
+use super::output::Stdout;
+use super::progress::Progress;
+use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
+
+/// Simulates a gallery scan, meshes it and checks it against the truth.
+///
+/// Simulates an underground gallery scanned by the thesis rig (OS1-16,
+/// 1024 columns, 6 donuts), encodes it as legacy Ouster packets, meshes it
+/// and compares the mesh with the ground truth. Writes gallery.ply.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// The PLY file to write
+    #[arg(short = 'o', long = "output", value_name = "FILE.ply", default_value = "gallery.ply")]
+    output: PathBuf,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+    /// Range noise (standard deviation), mm, 0..=1000
+    #[arg(long, value_name = "F", default_value_t = GalleryConfig::default().noise_mm, value_parser = args::noise_mm, allow_negative_numbers = true)]
+    noise_mm: f64,
+    /// Seed of the noise
+    #[arg(long, value_name = "N", default_value_t = GalleryConfig::default().seed)]
+    seed: u64,
+    /// Where the frame is meshed
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    backend: BackendChoice,
+}
+
+#[derive(Serialize)]
+struct DemoTimings {
+    simulate: f64,
+    encode: f64,
+    assemble: f64,
+    plan: f64,
+    points: f64,
+    triangles: f64,
+    stats: f64,
+    compare: f64,
+    write: f64,
+}
+
+#[derive(Serialize)]
+struct DemoReport<'a> {
+    noise_mm: f64,
+    packets: usize,
+    columns_placed: u32,
+    wet_rays: u32,
+    base_rays: u32,
+    #[serde(flatten)]
+    counts: CountsReport,
+    median_vertex_error_m: f64,
+    p95_vertex_error_m: f64,
+    triangles_over_edge_bound: usize,
+    max_edge_per_range: f64,
+    edge_bound_per_range: f64,
+    completeness_5cm: f64,
+    completeness_samples: usize,
+    #[serde(flatten)]
+    stats: StatsReport,
+    output: &'a str,
+    timings_ms: DemoTimings,
+}
+
+/// Runs `oramg demo`.
+pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let config = GalleryConfig {
+        noise_mm: a.noise_mm,
+        seed: a.seed,
+        ..GalleryConfig::default()
+    };
+    let what = "simulating the gallery (6 donuts × 16 beams × 1024 columns) …";
+    let working = Progress::spinner(what);
+    if !working.is_drawn() && !a.json {
+        working.note(what);
+    }
+    let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
+    drop(working);
+    let t = Instant::now();
+    let file = File::create(&a.output)
+        .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let m = &run.mesh;
+    write_ply(
+        BufWriter::new(file),
+        PlyFormat::BinaryLittleEndian,
+        m.executor.vertices(),
+        m.executor.triangles_out(),
+        m.counts.triangles_coarse as usize,
+        &VertexExtras {
+            reflectivity: Some(&run.reflectivity),
+            ids: None,
+        },
+    )
+    .with_context(|| format!("writing {}", a.output.display()))?;
+    let write_ms = ms_since(t);
+    let (g, tm) = (run.truth, run.times);
+    if a.json {
+        let output = a.output.display().to_string();
+        return out.json(&DemoReport {
+            noise_mm: config.noise_mm,
+            packets: run.packets,
+            columns_placed: run.assembler.columns_placed,
+            wet_rays: run.wet_rays,
+            base_rays: run.base_rays,
+            counts: CountsReport::of(m),
+            median_vertex_error_m: g.median_vertex_error_m,
+            p95_vertex_error_m: g.p95_vertex_error_m,
+            triangles_over_edge_bound: g.triangles_over_edge_bound,
+            max_edge_per_range: g.max_edge_per_range,
+            edge_bound_per_range: g.edge_bound_per_range,
+            completeness_5cm: g.completeness,
+            completeness_samples: g.completeness_samples,
+            stats: StatsReport::from(&m.stats),
+            output: &output,
+            timings_ms: DemoTimings {
+                simulate: tm.simulate_ms,
+                encode: tm.encode_ms,
+                assemble: tm.assemble_ms,
+                plan: m.times.plan_ms,
+                points: m.times.points_ms,
+                triangles: m.times.triangles_ms,
+                stats: m.times.stats_ms,
+                compare: tm.compare_ms,
+                write: write_ms,
+            },
+        });
+    }
+    writeln!(
+        out,
+        "gallery: {} packets, {} columns; {} rays on wet patches, {} blocked by the motor base",
+        run.packets, run.assembler.columns_placed, run.wet_rays, run.base_rays
+    )?;
+    out.text(&counts_lines(&m.counts))?;
+    writeln!(
+        out,
+        "ground truth: median vertex error {:.1} mm (noise {:.1} mm), p95 {:.1} mm; completeness (5 cm) {:.1}%; \
+         longest edge {:.3} × range (bound {:.3})",
+        g.median_vertex_error_m * 1e3,
+        config.noise_mm,
+        g.p95_vertex_error_m * 1e3,
+        g.completeness * 100.0,
+        g.max_edge_per_range,
+        g.edge_bound_per_range
+    )?;
+    writeln!(
+        out,
+        "surface: area {:.2} m², {} boundary edges, {} non-manifold edges",
+        m.stats.area_m2, m.stats.boundary_edges, m.stats.nonmanifold_edges
+    )?;
+    writeln!(
+        out,
+        "times: simulate {:.1} ms, encode {:.1} ms, assemble {:.2} ms, plan {:.2} ms, points {:.3} ms, triangles {:.3} ms, compare {:.1} ms, write {:.1} ms",
+        tm.simulate_ms,
+        tm.encode_ms,
+        tm.assemble_ms,
+        m.times.plan_ms,
+        m.times.points_ms,
+        m.times.triangles_ms,
+        tm.compare_ms,
+        write_ms
+    )?;
+    writeln!(out, "wrote {}", a.output.display())?;
+    Ok(())
+}

@@ -1,0 +1,279 @@
+//! `oramg mesh`: an Ouster recording (metadata + pcap) meshed, consecutive
+//! complete frames as the donuts.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::Args;
+use oramg::ouster::SensorInfo;
+use oramg::pcap::read_udp;
+use oramg::pipeline::run_rig_on;
+use oramg::ply::{write_ply, PlyFormat, VertexExtras};
+use oramg::scan::frames_from_datagrams;
+use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
+use serde::Serialize;
+
+use super::args::{self, BackendChoice, MotorAngles};
+use super::output::Stdout;
+use super::progress::Progress;
+use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
+
+/// Meshes an Ouster recording.
+///
+/// Consecutive complete frames become donuts at the motor angles (default:
+/// every complete frame, 33.537° apart). Writes reflectivity per vertex,
+/// and donut/column/beam with --vertex-ids.
+#[derive(Debug, Args)]
+pub struct MeshArgs {
+    /// The sensor's metadata JSON (legacy or nested form)
+    #[arg(long, value_name = "M.json")]
+    metadata: PathBuf,
+    /// The recording: a classic pcap of the sensor's UDP packets
+    #[arg(long, value_name = "F.pcap")]
+    pcap: PathBuf,
+    /// Donuts to mesh, 1..=64, --step-deg apart [default: every complete
+    /// frame]
+    #[arg(long, value_name = "N", value_parser = args::donuts, conflicts_with = "motor_deg")]
+    donuts: Option<u32>,
+    /// Motor step between donuts, degrees
+    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
+    step_deg: f64,
+    /// The motor angle of each donut, degrees, comma-separated (as many
+    /// donuts as angles)
+    #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
+    motor_deg: Option<MotorAngles>,
+    /// The PLY file to write
+    #[arg(short = 'o', long = "output", value_name = "FILE.ply", default_value = "mesh.ply")]
+    output: PathBuf,
+    /// Write ASCII PLY instead of binary little-endian
+    #[arg(long)]
+    ascii: bool,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+    /// Add donut, column and beam to every vertex of the PLY
+    #[arg(long)]
+    vertex_ids: bool,
+    /// Drop triangles whose ranges differ by more than this factor; 0 turns
+    /// the test off [default: 1.5]
+    #[arg(long, value_name = "F", value_parser = args::range_ratio, allow_negative_numbers = true)]
+    max_range_ratio: Option<f64>,
+    /// Ranges below this are out of range, mm [default: 1]
+    #[arg(long, value_name = "N", value_parser = args::range_mm)]
+    min_range_mm: Option<u32>,
+    /// Ranges above this are out of range, mm [default: 1048575]
+    #[arg(long, value_name = "N", value_parser = args::range_mm)]
+    max_range_mm: Option<u32>,
+    /// Where the frames are meshed
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    backend: BackendChoice,
+}
+
+#[derive(Serialize)]
+struct MeshTimings {
+    read: f64,
+    assemble: f64,
+    plan: f64,
+    points: f64,
+    triangles: f64,
+    stats: f64,
+    write: f64,
+}
+
+#[derive(Serialize)]
+struct MeshReport<'a> {
+    sensor: &'a str,
+    beams: u32,
+    columns: u32,
+    donuts: u32,
+    pcap_records: u64,
+    pcap_datagrams: u64,
+    pcap_reassembled: u64,
+    datagrams_other_port: u64,
+    packets: u32,
+    packets_rejected: u32,
+    columns_placed: u32,
+    columns_bad_status: u32,
+    columns_bad_measurement_id: u32,
+    columns_duplicate: u32,
+    columns_out_of_order: u32,
+    columns_encoder_mismatch: u32,
+    frame_id_jumps: u32,
+    frames: u32,
+    frames_complete: u32,
+    #[serde(flatten)]
+    counts: CountsReport,
+    #[serde(flatten)]
+    stats: StatsReport,
+    output: &'a str,
+    timings_ms: MeshTimings,
+}
+
+/// Runs `oramg mesh`.
+pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let text = std::fs::read_to_string(&o.metadata)
+        .with_context(|| format!("cannot read metadata {}", o.metadata.display()))?;
+    let info = SensorInfo::from_json(&text)
+        .with_context(|| format!("reading metadata {}", o.metadata.display()))?;
+    let file =
+        File::open(&o.pcap).with_context(|| format!("cannot open {}", o.pcap.display()))?;
+    let reading = Progress::spinner(&format!("reading {}", o.pcap.display()));
+    let (datagrams, pcap_stats) = read_udp(BufReader::new(file))
+        .with_context(|| format!("reading {}", o.pcap.display()))?;
+    drop(reading);
+    let read_ms = ms_since(started);
+
+    let t = Instant::now();
+    let assembling = Progress::bar(datagrams.len() as u64, "assembling frames");
+    let (frames, scan) = frames_from_datagrams(&info, &datagrams, |done, total| {
+        assembling.set(done as u64, total as u64);
+    })
+    .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
+    drop(assembling);
+    let assemble_ms = ms_since(t);
+
+    let complete: Vec<_> = frames
+        .iter()
+        .filter(|f| f.columns_received == info.columns)
+        .collect();
+    let motor = match (&o.motor_deg, o.donuts) {
+        (Some(MotorAngles(m)), _) => m.clone(),
+        (None, Some(d)) => (0..d).map(|k| f64::from(k) * o.step_deg).collect(),
+        (None, None) => (0..complete.len().max(1))
+            .map(|k| k as f64 * o.step_deg)
+            .collect(),
+    };
+    if complete.len() < motor.len() {
+        bail!(
+            "{} holds {} complete frame(s) of {} ({} columns each); {} donut(s) were asked for",
+            o.pcap.display(),
+            complete.len(),
+            frames.len(),
+            info.columns,
+            motor.len()
+        );
+    }
+    let mut rig = info.rig(&motor).context("the rig of the metadata")?;
+    if let Some(r) = o.max_range_ratio {
+        rig.max_range_ratio_permille = (r * 1000.0).round() as u32;
+    }
+    if let Some(v) = o.min_range_mm {
+        rig.min_range_mm = v;
+    }
+    if let Some(v) = o.max_range_mm {
+        rig.max_range_mm = v;
+    }
+    rig.validate().context("the rig with the range limits")?;
+    let ppd = info.columns as usize * info.beams() as usize;
+    let mut ranges = Vec::with_capacity(ppd * motor.len());
+    let mut reflectivity = Vec::with_capacity(ppd * motor.len());
+    for f in complete.iter().take(motor.len()) {
+        ranges.extend_from_slice(&f.ranges);
+        reflectivity.extend_from_slice(&f.reflectivity);
+    }
+    let meshing = Progress::spinner(&format!("meshing {} donut(s)", motor.len()));
+    let run = run_rig_on(&rig, &ranges, o.backend.into()).context("meshing the frames")?;
+    drop(meshing);
+    let shape = run.plan.header().shape();
+    let vertices = run.executor.vertices();
+    let mut vertex_reflectivity = vec![0u16; vertices.len()];
+    let mut ids = vec![(0u8, 0u16, 0u8); vertices.len()];
+    for (p, &v) in run.executor.vertex_of_point().iter().enumerate() {
+        if v != oramg_core::plan::NO_VERTEX {
+            vertex_reflectivity[v as usize] = reflectivity[p];
+            let p = p as u32;
+            ids[v as usize] = (
+                shape.donut_of(p) as u8,
+                shape.column_of(p) as u16,
+                shape.beam_of(p) as u8,
+            );
+        }
+    }
+    let t = Instant::now();
+    let file = File::create(&o.output)
+        .with_context(|| format!("cannot create {}", o.output.display()))?;
+    let format = if o.ascii {
+        PlyFormat::Ascii
+    } else {
+        PlyFormat::BinaryLittleEndian
+    };
+    write_ply(
+        BufWriter::new(file),
+        format,
+        vertices,
+        run.executor.triangles_out(),
+        run.counts.triangles_coarse as usize,
+        &VertexExtras {
+            reflectivity: Some(&vertex_reflectivity),
+            ids: o.vertex_ids.then_some(&ids[..]),
+        },
+    )
+    .with_context(|| format!("writing {}", o.output.display()))?;
+    let write_ms = ms_since(t);
+
+    let a = scan.assembler;
+    if o.json {
+        let output = o.output.display().to_string();
+        return out.json(&MeshReport {
+            sensor: info.prod_line.as_deref().unwrap_or("unknown"),
+            beams: rig.beams,
+            columns: rig.columns,
+            donuts: rig.donuts(),
+            pcap_records: pcap_stats.records,
+            pcap_datagrams: pcap_stats.datagrams,
+            pcap_reassembled: pcap_stats.reassembled,
+            datagrams_other_port: scan.datagrams_other_port,
+            packets: a.packets,
+            packets_rejected: a.packets_rejected,
+            columns_placed: a.columns_placed,
+            columns_bad_status: a.columns_bad_status,
+            columns_bad_measurement_id: a.columns_bad_measurement_id,
+            columns_duplicate: a.columns_duplicate,
+            columns_out_of_order: a.columns_out_of_order,
+            columns_encoder_mismatch: a.columns_encoder_mismatch,
+            frame_id_jumps: a.frame_id_jumps,
+            frames: scan.frames,
+            frames_complete: scan.frames_complete,
+            counts: CountsReport::of(&run),
+            stats: StatsReport::from(&run.stats),
+            output: &output,
+            timings_ms: MeshTimings {
+                read: read_ms,
+                assemble: assemble_ms,
+                plan: run.times.plan_ms,
+                points: run.times.points_ms,
+                triangles: run.times.triangles_ms,
+                stats: run.times.stats_ms,
+                write: write_ms,
+            },
+        });
+    }
+    writeln!(
+        out,
+        "{}: {} beams × {} columns, {} of {} frame(s) complete, {} donut(s)",
+        info.prod_line.as_deref().unwrap_or("sensor"),
+        rig.beams,
+        rig.columns,
+        scan.frames_complete,
+        scan.frames,
+        rig.donuts()
+    )?;
+    writeln!(
+        out,
+        "packets: {} taken, {} rejected; columns: {} placed, {} bad status, {} bad id, {} duplicate",
+        a.packets,
+        a.packets_rejected,
+        a.columns_placed,
+        a.columns_bad_status,
+        a.columns_bad_measurement_id,
+        a.columns_duplicate
+    )?;
+    out.text(&counts_lines(&run.counts))?;
+    out.text(&run.stats.summary())?;
+    writeln!(out, "wrote {}", o.output.display())?;
+    Ok(())
+}

@@ -1,0 +1,90 @@
+//! The `oramg` command line: clap parses the arguments into one struct per
+//! command (one module each), a command writes its report through
+//! [`output::Stdout`] and fails with an [`anyhow::Error`] whose context says
+//! what it was doing.
+//!
+//! Exit codes: 0 on success (and when stdout is closed early, as in
+//! `oramg stats m.ply | head -c1`), 1 when the work fails, 2 for a usage
+//! error (clap's code).
+
+mod args;
+mod bench;
+mod demo;
+mod mesh;
+mod output;
+mod progress;
+mod report;
+mod sphere;
+mod stats;
+mod verify;
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use output::Stdout;
+
+/// Overlap removal and mesh generation for a motor-turned 360° LiDAR.
+#[derive(Debug, Parser)]
+#[command(
+    name = "oramg",
+    version,
+    arg_required_else_help = true,
+    after_help = "\
+Examples:
+  oramg demo                                 simulated gallery → gallery.ply
+  oramg sphere --beams 32 --columns 2048     the thesis sphere → sphere.ply
+  oramg mesh --metadata M.json --pcap F.pcap a recording → mesh.ply
+  oramg stats mesh.ply --json                statistics of a PLY file
+  oramg help mesh                            every flag of one command
+
+Usage errors exit with 2, failures with 1."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    Demo(demo::DemoArgs),
+    Sphere(sphere::SphereArgs),
+    Mesh(mesh::MeshArgs),
+    Verify(verify::VerifyArgs),
+    Bench(bench::BenchArgs),
+    Stats(stats::StatsArgs),
+}
+
+/// Parses the arguments, runs the command and turns the outcome into the
+/// exit code.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version go to stdout, usage errors to stderr; either
+            // may be a closed pipe, which is no reason to fail differently.
+            let _ = e.print();
+            return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+        }
+    };
+    let mut out = Stdout::new();
+    let result = match cli.command {
+        Command::Demo(a) => demo::run(&a, &mut out),
+        Command::Sphere(a) => sphere::run(&a, &mut out),
+        Command::Mesh(a) => mesh::run(&a, &mut out),
+        Command::Verify(a) => verify::run(&a, &mut out),
+        Command::Bench(a) => bench::run(&a, &mut out),
+        Command::Stats(a) => stats::run(&a, &mut out),
+    }
+    .and_then(|()| out.flush());
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        // The reader went away (`| head`): nothing left to tell anyone.
+        Err(e) if output::is_stdout_closed(&e) => ExitCode::SUCCESS,
+        Err(e) => {
+            let _ = writeln!(std::io::stderr(), "oramg: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

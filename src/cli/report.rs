@@ -1,0 +1,133 @@
+//! The members every `--json` report shares: a frame's counts and a mesh's
+//! statistics, flattened into the command's own report struct.
+
+use oramg::mesh::MeshStats;
+use oramg::pipeline::MeshRun;
+use serde::Serialize;
+
+/// The per-frame counts of a meshing command.
+#[derive(Debug, Serialize)]
+pub struct CountsReport {
+    backend: &'static str,
+    points_total: u32,
+    points_removed: u32,
+    points_kept: u32,
+    points_missing: u32,
+    points_out_of_range: u32,
+    triangles_coarse: u32,
+    triangles_fine: u32,
+    triangles_total: u32,
+    triangles_dropped_missing_vertex: u32,
+    triangles_dropped_discontinuity: u32,
+    seams_dropped_long: u32,
+}
+
+impl CountsReport {
+    /// The counts of `run`.
+    pub fn of(run: &MeshRun) -> Self {
+        let c = run.counts;
+        let h = run.plan.header();
+        CountsReport {
+            backend: run.backend,
+            points_total: c.points_total,
+            points_removed: c.points_removed,
+            points_kept: h.points_kept(),
+            points_missing: c.points_missing,
+            points_out_of_range: c.points_out_of_range,
+            triangles_coarse: c.triangles_coarse,
+            triangles_fine: c.triangles_seam,
+            triangles_total: c.triangles(),
+            triangles_dropped_missing_vertex: c.triangles_dropped_missing_vertex,
+            triangles_dropped_discontinuity: c.triangles_dropped_discontinuity,
+            seams_dropped_long: h.seams_dropped_long(),
+        }
+    }
+}
+
+/// Mesh statistics; the coarse and seam quality only where the mesh tells
+/// the kinds apart.
+#[derive(Debug, Serialize)]
+pub struct StatsReport {
+    vertices: usize,
+    referenced_vertices: usize,
+    triangles: usize,
+    edges: usize,
+    boundary_edges: usize,
+    nonmanifold_edges: usize,
+    orientation_conflicts: usize,
+    degenerate_triangles: usize,
+    duplicate_triangles: usize,
+    inward_triangles: usize,
+    euler: i64,
+    closed: bool,
+    area_m2: f64,
+    volume_m3: f64,
+    solid_angle_sr: f64,
+    min_angle_p1_deg: f64,
+    min_angle_median_deg: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    triangles_coarse_measured: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_angle_coarse_p1_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_angle_coarse_median_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    triangles_seam_measured: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_angle_seam_p1_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_angle_seam_median_deg: Option<f64>,
+}
+
+impl From<&MeshStats> for StatsReport {
+    fn from(s: &MeshStats) -> Self {
+        StatsReport {
+            vertices: s.vertices,
+            referenced_vertices: s.referenced_vertices,
+            triangles: s.triangles,
+            edges: s.edges,
+            boundary_edges: s.boundary_edges,
+            nonmanifold_edges: s.nonmanifold_edges,
+            orientation_conflicts: s.orientation_conflicts,
+            degenerate_triangles: s.degenerate_triangles,
+            duplicate_triangles: s.duplicate_triangles,
+            inward_triangles: s.inward_triangles,
+            euler: s.euler,
+            closed: s.closed,
+            area_m2: s.area_m2,
+            volume_m3: s.volume_m3,
+            solid_angle_sr: s.solid_angle_sr,
+            min_angle_p1_deg: s.min_angle.p1_deg,
+            min_angle_median_deg: s.min_angle.median_deg,
+            triangles_coarse_measured: s.min_angle_coarse.map(|q| q.triangles),
+            min_angle_coarse_p1_deg: s.min_angle_coarse.map(|q| q.p1_deg),
+            min_angle_coarse_median_deg: s.min_angle_coarse.map(|q| q.median_deg),
+            triangles_seam_measured: s.min_angle_seam.map(|q| q.triangles),
+            min_angle_seam_p1_deg: s.min_angle_seam.map(|q| q.p1_deg),
+            min_angle_seam_median_deg: s.min_angle_seam.map(|q| q.median_deg),
+        }
+    }
+}
+
+/// The per-frame point and triangle lines of `mesh` and `demo`.
+pub fn counts_lines(c: &oramg_cpu_ref::FrameCounts) -> String {
+    format!(
+        "points: {} total, {} removed as overlap, {} missing, {} out of range, {} vertices\n\
+         triangles: {} coarse + {} fine = {}; dropped: {} missing vertex, {} depth discontinuity\n",
+        c.points_total,
+        c.points_removed,
+        c.points_missing,
+        c.points_out_of_range,
+        c.vertices,
+        c.triangles_coarse,
+        c.triangles_seam,
+        c.triangles(),
+        c.triangles_dropped_missing_vertex,
+        c.triangles_dropped_discontinuity
+    )
+}
+
+/// Milliseconds since `t`.
+pub fn ms_since(t: std::time::Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}

@@ -1,0 +1,59 @@
+//! `oramg stats`: the statistics of a PLY mesh.
+
+use std::fs::File;
+use std::io::BufReader;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use oramg::mesh::mesh_stats;
+use oramg::ply::read_ply;
+use serde::Serialize;
+
+use super::output::Stdout;
+use super::report::StatsReport;
+
+/// Prints the statistics of a PLY mesh.
+///
+/// Topology (edges, boundary and non-manifold edges, orientation
+/// conflicts, Euler characteristic), geometry (area, enclosed volume, solid
+/// angle seen from the origin, facing) and triangle quality, coarse and
+/// seam triangles apart when the file flags them.
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    /// The PLY file (ASCII or binary little-endian)
+    #[arg(value_name = "FILE.ply")]
+    file: PathBuf,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct FileStatsReport<'a> {
+    file: &'a str,
+    #[serde(flatten)]
+    stats: StatsReport,
+}
+
+/// Runs `oramg stats`.
+pub fn run(a: &StatsArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let path = &a.file;
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let mesh =
+        read_ply(BufReader::new(file)).with_context(|| format!("reading {}", path.display()))?;
+    let mut s = mesh_stats(&mesh.vertices, &mesh.triangles)
+        .with_context(|| format!("the mesh of {}", path.display()))?;
+    if let Some(seam) = &mesh.seam {
+        s = s.with_kinds(&mesh.vertices, &mesh.triangles, |k| seam[k]);
+    }
+    let name = path.display().to_string();
+    if a.json {
+        return out.json(&FileStatsReport {
+            file: &name,
+            stats: StatsReport::from(&s),
+        });
+    }
+    writeln!(out, "{name}:")?;
+    out.text(&s.summary())
+}
