@@ -1,15 +1,25 @@
 //! The `oramg` command line end to end: `sphere` and `stats`, JSON output,
-//! PLY files, real beam tables, and clear errors for bad input.
+//! PLY files, real beam tables, clear errors for bad input, and the
+//! behaviour of a Unix tool (help, version, usage errors with exit code 2,
+//! a closed stdout).
 
 mod common;
 
-use common::{oramg, ouster_data_dir, scratch};
-use oramg::json::{parse, Value};
+use common::{oramg, oramg_stdout_closed, ouster_data_dir, scratch};
+use serde_json::Value;
 
 fn num(v: &Value, key: &str) -> f64 {
     v.get(key)
         .and_then(Value::as_f64)
         .unwrap_or_else(|| panic!("JSON lacks number '{key}'"))
+}
+
+/// Stdout as one JSON object.
+fn parse(out: &str) -> Value {
+    let v: Value = serde_json::from_str(out.trim())
+        .unwrap_or_else(|e| panic!("stdout is not one JSON object ({e}): {out}"));
+    assert!(v.is_object(), "{out}");
+    v
 }
 
 #[test]
@@ -18,7 +28,7 @@ fn sphere_json_has_every_field_and_stats_agree() {
     let ply = dir.join("s.ply");
     let (code, out, err) = oramg(&["sphere", "--json", "-o", ply.to_str().unwrap()]);
     assert_eq!(code, 0, "stderr: {err}");
-    let v = parse(out.trim()).expect("stdout is one JSON object");
+    let v = parse(&out);
     for key in [
         "points_total",
         "points_removed",
@@ -54,7 +64,7 @@ fn sphere_json_has_every_field_and_stats_agree() {
     // `oramg stats` on the written file reports the same mesh.
     let (code, out, err) = oramg(&["stats", ply.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "stderr: {err}");
-    let s = parse(out.trim()).unwrap();
+    let s = parse(&out);
     assert_eq!(num(&s, "triangles"), num(&v, "triangles_total"));
     assert_eq!(num(&s, "vertices"), num(&v, "points_kept"));
     assert_eq!(num(&s, "boundary_edges"), num(&v, "boundary_edges"));
@@ -152,7 +162,7 @@ fn real_beam_tables_mesh_cleanly() {
             ply.to_str().unwrap(),
         ]);
         assert_eq!(code, 0, "{file}: {err}");
-        let v = parse(out.trim()).unwrap();
+        let v = parse(&out);
         assert_eq!(num(&v, "beams"), beams, "{file}");
         assert_eq!(num(&v, "nonmanifold_edges"), 0.0, "{file}");
         assert_eq!(num(&v, "orientation_conflicts"), 0.0, "{file}");
@@ -179,14 +189,284 @@ fn bad_arguments_are_usage_errors() {
         vec!["stats"],
         vec!["stats", "a.ply", "b.ply"],
         vec!["sphere", "--step-deg", "inf"],
+        vec!["mesh", "--pcap", "x.pcap"],
+    ] {
+        let (code, out, err) = oramg(&args);
+        assert_eq!(code, 2, "{args:?} should be a usage error");
+        // The usage line, or where to find it.
+        assert!(
+            err.contains("Usage: oramg") || err.contains("try '--help'"),
+            "{args:?}: {err}"
+        );
+        assert!(out.is_empty(), "{args:?}: {out}");
+    }
+}
+
+#[test]
+fn help_and_version_go_to_stdout() {
+    for args in [vec!["--help"], vec!["help"], vec!["-h"]] {
+        let (code, out, err) = oramg(&args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        for cmd in ["demo", "sphere", "mesh", "verify", "bench", "stats"] {
+            assert!(
+                out.contains(&format!("\n  {cmd} ")),
+                "{args:?} lists {cmd}: {out}"
+            );
+        }
+        assert!(out.contains("oramg sphere --beams 32"), "{out}");
+    }
+    // Per-command help names the command's flags and their defaults, the
+    // same through `help CMD`.
+    let (code, out, err) = oramg(&["mesh", "--help"]);
+    assert_eq!(code, 0, "{err}");
+    for flag in [
+        "--metadata <M.json>",
+        "--pcap <F.pcap>",
+        "--donuts <N>",
+        "--step-deg <F>",
+        "--motor-deg <a,b,…>",
+        "-o, --output <FILE.ply>",
+        "--ascii",
+        "--json",
+        "--vertex-ids",
+        "--max-range-ratio <F>",
+        "--min-range-mm <N>",
+        "--max-range-mm <N>",
+        "--backend <BACKEND>",
+        "[default: 33.537]",
+    ] {
+        assert!(out.contains(flag), "mesh --help lacks {flag}: {out}");
+    }
+    let (code, via_help, _) = oramg(&["help", "mesh"]);
+    assert_eq!(code, 0);
+    assert_eq!(via_help, out);
+    let (code, out, _) = oramg(&["sphere", "-h"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("--elevations <thesis|FILE.json>"), "{out}");
+    assert!(out.contains("--radius-mm <F>"), "{out}");
+    for args in [["--version"], ["-V"]] {
+        let (code, out, _) = oramg(&args);
+        assert_eq!(code, 0);
+        assert_eq!(out, format!("oramg {}\n", env!("CARGO_PKG_VERSION")));
+    }
+}
+
+#[test]
+fn typos_get_a_suggestion() {
+    let (code, _, err) = oramg(&["sphere", "--beam", "16"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("unexpected argument '--beam'") && err.contains("'--beams'"),
+        "{err}"
+    );
+    let (code, _, err) = oramg(&["mesh", "--metdata", "m.json", "--pcap", "f.pcap"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("'--metadata'"), "{err}");
+    let (code, _, err) = oramg(&["mseh"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("'mesh'"), "{err}");
+}
+
+#[test]
+fn a_repeated_flag_is_a_usage_error() {
+    for args in [
+        vec!["sphere", "--beams", "16", "--beams", "32"],
+        vec!["sphere", "--beams=16", "--beams=32"],
+        vec!["sphere", "-o", "a.ply", "--output", "b.ply"],
+        vec!["stats", "a.ply", "--json", "--json"],
     ] {
         let (code, _, err) = oramg(&args);
-        assert_eq!(code, 2, "{args:?} should be a usage error");
-        assert!(err.contains("USAGE"), "{args:?}: {err}");
+        assert_eq!(code, 2, "{args:?}");
+        assert!(
+            err.contains("cannot be used multiple times"),
+            "{args:?}: {err}"
+        );
     }
-    let (code, out, _) = oramg(&["--help"]);
-    assert_eq!(code, 0);
-    assert!(out.contains("oramg sphere"));
+}
+
+#[test]
+fn conflicting_flags_are_usage_errors() {
+    for other in [["--step-deg", "30"], ["--donuts", "2"]] {
+        let mut args = vec!["mesh", "--metadata", "m.json", "--pcap", "f.pcap"];
+        args.extend(other);
+        args.extend(["--motor-deg", "0,30"]);
+        let (code, _, err) = oramg(&args);
+        assert_eq!(code, 2, "{args:?}");
+        assert!(err.contains("cannot be used with"), "{args:?}: {err}");
+        assert!(err.contains("--motor-deg"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn out_of_range_values_are_usage_errors() {
+    for (args, needle) in [
+        (vec!["sphere", "--beams", "12"], "power of two in 8..=128"),
+        (vec!["sphere", "--beams", "256"], "power of two in 8..=128"),
+        (
+            vec!["sphere", "--columns", "16384"],
+            "power of two in 256..=8192",
+        ),
+        (
+            vec!["sphere", "--columns", "1000"],
+            "power of two in 256..=8192",
+        ),
+        (vec!["sphere", "--donuts", "0"], "1..=64"),
+        (vec!["sphere", "--donuts", "65"], "1..=64"),
+        (vec!["sphere", "--radius-mm", "-5"], "above 0"),
+        (vec!["sphere", "--radius-mm", "0"], "above 0"),
+        (vec!["sphere", "--radius-mm", "nan"], "above 0"),
+        (vec!["sphere", "--step-deg", "nan"], "finite"),
+        (vec!["demo", "--noise-mm", "-3"], "between 0 and 1000"),
+        (
+            vec![
+                "mesh",
+                "--metadata",
+                "m",
+                "--pcap",
+                "p",
+                "--max-range-ratio",
+                "0.5",
+            ],
+            "0 (off)",
+        ),
+        (
+            vec![
+                "mesh",
+                "--metadata",
+                "m",
+                "--pcap",
+                "p",
+                "--min-range-mm",
+                "0",
+            ],
+            "1..=1048575",
+        ),
+        (
+            vec!["mesh", "--metadata", "m", "--pcap", "p", "--donuts", "99"],
+            "1..=64",
+        ),
+        (
+            vec![
+                "mesh",
+                "--metadata",
+                "m",
+                "--pcap",
+                "p",
+                "--motor-deg",
+                "0,x",
+            ],
+            "list of angles",
+        ),
+        (vec!["bench", "--backend", "cpu", "--runs", "0"], "--runs"),
+        (
+            vec!["verify", "--backend", "cpu"],
+            "possible values: cuda, auto",
+        ),
+    ] {
+        let (code, _, err) = oramg(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains("invalid value"), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    // Negative numbers are values, not flags, where they can be valid.
+    let dir = scratch("negative");
+    let ply = dir.join("n.ply");
+    let (code, out, err) = oramg(&[
+        "sphere",
+        "--step-deg",
+        "-33.537",
+        "--json",
+        "-o",
+        ply.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(num(&parse(&out), "step_deg"), -33.537);
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_success() {
+    let dir = scratch("pipe");
+    let ply = dir.join("s.ply");
+    let ply = ply.to_str().unwrap();
+    // `oramg sphere --json -o s.ply | true`
+    let (code, err) = oramg_stdout_closed(&["sphere", "--json", "-o", ply]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(err, "");
+    // The file was written before the report.
+    assert!(std::fs::metadata(ply).unwrap().len() > 1000);
+    // `oramg stats s.ply | head -c1`, text and JSON.
+    for args in [vec!["stats", ply], vec!["stats", ply, "--json"]] {
+        let (code, err) = oramg_stdout_closed(&args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        assert_eq!(err, "", "{args:?}");
+    }
+    // A failure still says so when nobody reads stdout.
+    let missing = dir.join("missing.ply");
+    let (code, err) = oramg_stdout_closed(&["stats", missing.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("cannot open"), "{err}");
+}
+
+#[test]
+fn failures_say_what_was_being_done_and_why() {
+    let dir = scratch("chain");
+    let meta = dir.join("m.json");
+    let (code, out, err) = oramg(&[
+        "mesh",
+        "--metadata",
+        meta.to_str().unwrap(),
+        "--pcap",
+        "f.pcap",
+    ]);
+    assert_eq!(code, 1);
+    assert!(out.is_empty());
+    assert!(
+        err.starts_with(&format!(
+            "oramg: error: cannot read metadata {}: ",
+            meta.display()
+        )),
+        "{err}"
+    );
+    assert!(err.contains("No such file"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    std::fs::write(&meta, "{\"beam_altitude_angles\": [1, 2}").unwrap();
+    let (code, _, err) = oramg(&[
+        "mesh",
+        "--metadata",
+        meta.to_str().unwrap(),
+        "--pcap",
+        "f.pcap",
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        err.starts_with(&format!(
+            "oramg: error: reading metadata {}: ",
+            meta.display()
+        )),
+        "{err}"
+    );
+}
+
+#[test]
+fn no_progress_output_in_pipes() {
+    let data = ouster_data_dir();
+    let dir = scratch("quiet");
+    let ply = dir.join("m.ply");
+    let (code, out, err) = oramg(&[
+        "mesh",
+        "--metadata",
+        data.join("OS-1-64_sensor_config_reduced.json")
+            .to_str()
+            .unwrap(),
+        "--pcap",
+        data.join("OS-1-64_1024x10_fw20.pcap").to_str().unwrap(),
+        "-o",
+        ply.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote"), "{out}");
+    // stderr is a pipe here: no bar, no carriage returns, nothing at all.
+    assert_eq!(err, "");
 }
 
 #[test]
@@ -194,19 +474,7 @@ fn bad_rigs_and_files_are_clear_failures() {
     let dir = scratch("bad");
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
-            vec!["sphere".into(), "--beams".into(), "12".into()],
-            "not a power of two",
-        ),
-        (
-            vec!["sphere".into(), "--columns".into(), "16384".into()],
-            "outside 256..=8192",
-        ),
-        (
-            vec!["sphere".into(), "--donuts".into(), "0".into()],
-            "donut count 0",
-        ),
-        (
-            vec!["sphere".into(), "--radius-mm".into(), "-5".into()],
+            vec!["sphere".into(), "--radius-mm".into(), "2000000".into()],
             "synthetic scene",
         ),
         (
@@ -273,7 +541,7 @@ fn bad_rigs_and_files_are_clear_failures() {
 fn cpu_bench_prints_every_configuration() {
     let (code, out, err) = common::oramg(&["bench", "--backend", "cpu", "--runs", "2", "--json"]);
     assert_eq!(code, 0, "{err}");
-    let v = parse(out.trim()).expect("stdout is one JSON object");
+    let v = parse(&out);
     let rows = v.get("rows").and_then(Value::as_array).expect("rows");
     assert_eq!(rows.len(), 9);
     let field = |r: &Value, k: &str| r.get(k).and_then(Value::as_f64).expect(k);

@@ -6,7 +6,7 @@ mod common;
 use common::{oramg, scratch};
 use oramg::demo::run_demo;
 use oramg::gallery::GalleryConfig;
-use oramg::json::{parse, Value};
+use serde_json::Value;
 
 #[test]
 fn gallery_mesh_matches_the_ground_truth() {
@@ -101,7 +101,7 @@ fn oramg_demo_runs_and_writes_the_mesh() {
     let ply = dir.join("gallery.ply");
     let (code, out, err) = oramg(&["demo", "--json", "-o", ply.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
-    let v = parse(out.trim()).unwrap();
+    let v: Value = serde_json::from_str(out.trim()).unwrap();
     let num = |k: &str| {
         v.get(k)
             .and_then(Value::as_f64)

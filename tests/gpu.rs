@@ -9,10 +9,30 @@ mod common;
 #[test]
 fn gpu_output_is_byte_identical_to_the_cpu_reference() {
     let data = common::ouster_data_dir();
-    let verdicts = oramg::gpu::verify_all(Some(&data), 8);
-    assert!(verdicts.len() >= 9 + 8 + 2 + 3);
-    let failed: Vec<_> = verdicts.iter().filter(|v| !v.pass).collect();
-    assert!(failed.is_empty(), "{failed:#?}");
+    let (code, out, err) = common::oramg(&[
+        "verify",
+        "--backend",
+        "cuda",
+        "--data",
+        data.to_str().unwrap(),
+        "--random",
+        "8",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    // Nine configurations, 8 random rigs, 2 gallery frames, 3 recordings.
+    let cases = 9 + 8 + 2 + 3;
+    let passed = out.lines().filter(|l| l.starts_with("PASS ")).count();
+    assert_eq!(passed, cases, "{out}");
+    assert!(!out.contains("FAIL"), "{out}");
+    assert!(
+        out.ends_with(&format!("{cases} passed, 0 failed\n")),
+        "{out}"
+    );
+    // One note per case on stderr as it finishes.
+    assert_eq!(
+        err.lines().filter(|l| l.starts_with("pass ")).count(),
+        cases
+    );
 }
 
 #[cfg(feature = "cuda")]
@@ -122,7 +142,7 @@ fn without_cuda_the_backends_say_so() {
     assert!(out.contains("\"backend\":\"cpu\""), "{out}");
     let (code, _, err) = common::oramg(&["sphere", "--backend", "tpu"]);
     assert_eq!(code, 2);
-    assert!(err.contains("cpu, cuda or auto"), "{err}");
+    assert!(err.contains("[possible values: cpu, cuda, auto]"), "{err}");
 }
 
 #[cfg(not(feature = "cuda"))]

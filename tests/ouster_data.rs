@@ -5,10 +5,10 @@
 mod common;
 
 use common::{oramg, ouster_data_dir, scratch};
-use oramg::json::{parse, Value};
 use oramg::ouster::{SensorInfo, UdpProfile, SHARED_RECORDINGS};
 use oramg::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::frames_from_datagrams;
+use serde_json::Value;
 
 fn info(file: &str) -> SensorInfo {
     let text = std::fs::read_to_string(ouster_data_dir().join(file)).unwrap();
@@ -358,7 +358,7 @@ fn oramg_mesh_meshes_each_recording() {
             ply.to_str().unwrap(),
         ]);
         assert_eq!(code, 0, "{pcap}: {err}");
-        let v = parse(out.trim()).unwrap();
+        let v: Value = serde_json::from_str(out.trim()).unwrap();
         let num = |k: &str| {
             v.get(k)
                 .and_then(Value::as_f64)
@@ -397,6 +397,15 @@ fn oramg_mesh_meshes_each_recording() {
     assert!(err.contains("--metadata"), "{err}");
 }
 
+/// The numbers of a JSON array.
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
 /// Our XYZ against the Ouster SDK's on 200 sampled pixels of each real
 /// recording (expected values in tests/data/sdk_xyz.json, made by
 /// tests/data/make_sdk_xyz.py): every point within 1e-4 m.
@@ -410,7 +419,7 @@ fn xyz_matches_the_ouster_sdk() {
         "/tests/data/sdk_xyz.json"
     ))
     .unwrap();
-    let doc = parse(&text).unwrap();
+    let doc: Value = serde_json::from_str(&text).unwrap();
     let cases = doc.get("cases").and_then(Value::as_array).unwrap();
     assert_eq!(cases.len(), 3);
     for case in cases {
@@ -425,11 +434,7 @@ fn xyz_matches_the_ouster_sdk() {
         let plan = oramg_cpu_ref::OwnedPlan::build(&rig).unwrap();
         let view = plan.view();
         let shape = plan.header().shape();
-        let m = case
-            .get("lidar_to_sensor_transform")
-            .unwrap()
-            .as_f64_vec()
-            .unwrap();
+        let m = numbers(&case["lidar_to_sensor_transform"]);
         let samples = case.get("samples").and_then(Value::as_array).unwrap();
         assert_eq!(samples.len(), 200);
         let mut worst = 0.0f64;
@@ -449,7 +454,7 @@ fn xyz_matches_the_ouster_sdk() {
             let sensor = [0, 1, 2].map(|r| {
                 m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3] / 1000.0
             });
-            let expect = sample.get("xyz_m").unwrap().as_f64_vec().unwrap();
+            let expect = numbers(&sample["xyz_m"]);
             for a in 0..3 {
                 worst = worst.max((sensor[a] - expect[a]).abs());
             }

@@ -3,9 +3,7 @@
 
 use clap::ValueEnum;
 use oramg::pipeline::Backend;
-use oramg_core::rig::{
-    MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS,
-};
+use oramg_core::rig::{MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS};
 
 /// Where frames are meshed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

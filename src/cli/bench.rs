@@ -56,8 +56,8 @@ pub fn run(a: &BenchArgs, out: &mut Stdout) -> anyhow::Result<()> {
     match a.backend {
         BackendChoice::Cpu => cpu_bench(runs(20), a.json, out),
         BackendChoice::Cuda => gpu_bench(runs(100), a.json, out),
-        BackendChoice::Auto if oramg_cuda::built_with_cuda() => {
-            gpu_bench(runs(100), a.json, out).or_else(|why| {
+        BackendChoice::Auto if oramg_cuda::built_with_cuda() => gpu_bench(runs(100), a.json, out)
+            .or_else(|why| {
                 if super::output::is_stdout_closed(&why) {
                     return Err(why);
                 }
@@ -65,8 +65,7 @@ pub fn run(a: &BenchArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     "bench: no usable GPU ({why:#}); running on the CPU"
                 ));
                 cpu_bench(runs(20), a.json, out)
-            })
-        }
+            }),
         BackendChoice::Auto => {
             note("bench: this oramg has no CUDA backend; running on the CPU");
             cpu_bench(runs(20), a.json, out)
@@ -355,7 +354,10 @@ mod gpu {
             out,
             "| config | upload | XYZ | triangles | download | resident frame | last donut → mesh | end to end | CPU ref | thesis RTX 2070 | speed-up (resident) | upload % BW | resident % BW | device MiB |"
         )?;
-        writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        writeln!(
+            out,
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        )?;
         for r in &report.rows {
             writeln!(
                 out,

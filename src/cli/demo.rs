@@ -26,7 +26,12 @@ use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
 #[derive(Debug, Args)]
 pub struct DemoArgs {
     /// The PLY file to write
-    #[arg(short = 'o', long = "output", value_name = "FILE.ply", default_value = "gallery.ply")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.ply",
+        default_value = "gallery.ply"
+    )]
     output: PathBuf,
     /// Print one JSON object instead of text
     #[arg(long)]
@@ -92,8 +97,8 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
     drop(working);
     let t = Instant::now();
-    let file = File::create(&a.output)
-        .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let file =
+        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
     let m = &run.mesh;
     write_ply(
         BufWriter::new(file),

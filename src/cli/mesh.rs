@@ -46,7 +46,12 @@ pub struct MeshArgs {
     #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
     motor_deg: Option<MotorAngles>,
     /// The PLY file to write
-    #[arg(short = 'o', long = "output", value_name = "FILE.ply", default_value = "mesh.ply")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.ply",
+        default_value = "mesh.ply"
+    )]
     output: PathBuf,
     /// Write ASCII PLY instead of binary little-endian
     #[arg(long)]
@@ -119,11 +124,10 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         .with_context(|| format!("cannot read metadata {}", o.metadata.display()))?;
     let info = SensorInfo::from_json(&text)
         .with_context(|| format!("reading metadata {}", o.metadata.display()))?;
-    let file =
-        File::open(&o.pcap).with_context(|| format!("cannot open {}", o.pcap.display()))?;
+    let file = File::open(&o.pcap).with_context(|| format!("cannot open {}", o.pcap.display()))?;
     let reading = Progress::spinner(&format!("reading {}", o.pcap.display()));
-    let (datagrams, pcap_stats) = read_udp(BufReader::new(file))
-        .with_context(|| format!("reading {}", o.pcap.display()))?;
+    let (datagrams, pcap_stats) =
+        read_udp(BufReader::new(file)).with_context(|| format!("reading {}", o.pcap.display()))?;
     drop(reading);
     let read_ms = ms_since(started);
 
@@ -194,8 +198,8 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         }
     }
     let t = Instant::now();
-    let file = File::create(&o.output)
-        .with_context(|| format!("cannot create {}", o.output.display()))?;
+    let file =
+        File::create(&o.output).with_context(|| format!("cannot create {}", o.output.display()))?;
     let format = if o.ascii {
         PlyFormat::Ascii
     } else {

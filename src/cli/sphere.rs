@@ -47,7 +47,12 @@ pub struct SphereArgs {
     #[arg(long, value_name = "F", default_value_t = 1000.0, value_parser = args::positive, allow_negative_numbers = true)]
     radius_mm: f64,
     /// The PLY file to write
-    #[arg(short = 'o', long = "output", value_name = "FILE.ply", default_value = "sphere.ply")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.ply",
+        default_value = "sphere.ply"
+    )]
     output: PathBuf,
     /// Write ASCII PLY instead of binary little-endian
     #[arg(long)]
@@ -76,7 +81,10 @@ fn sphere_rig(a: &SphereArgs) -> anyhow::Result<Rig> {
     let beams = angles.elevation_deg.len();
     if let Some(b) = a.beams {
         if b as usize != beams {
-            bail!("--beams {b} but {} lists {beams} elevations", path.display());
+            bail!(
+                "--beams {b} but {} lists {beams} elevations",
+                path.display()
+            );
         }
     }
     let motor: Vec<f64> = (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect();
@@ -117,8 +125,8 @@ pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let rig = sphere_rig(a)?;
     let run = run_sphere_on(&rig, a.radius_mm, a.backend.into()).context("meshing the sphere")?;
     let t = Instant::now();
-    let file = File::create(&a.output)
-        .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let file =
+        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
     let format = if a.ascii {
         PlyFormat::Ascii
     } else {

@@ -175,8 +175,11 @@ mod gpu {
 
     impl Verdicts {
         fn push(&mut self, v: Verdict) {
-            self.progress
-                .note(&format!("{} {}", if v.pass { "pass" } else { "FAIL" }, v.case));
+            self.progress.note(&format!(
+                "{} {}",
+                if v.pass { "pass" } else { "FAIL" },
+                v.case
+            ));
             self.progress.step();
             self.list.push(v);
         }
@@ -264,8 +267,8 @@ mod gpu {
                 let loaded = (|| -> Result<(Rig, Vec<u32>), String> {
                     let text =
                         std::fs::read_to_string(dir.join(meta)).map_err(|e| e.to_string())?;
-                    let info = oramg::ouster::SensorInfo::from_json(&text)
-                        .map_err(|e| e.to_string())?;
+                    let info =
+                        oramg::ouster::SensorInfo::from_json(&text).map_err(|e| e.to_string())?;
                     let bytes = std::fs::read(dir.join(pcap)).map_err(|e| e.to_string())?;
                     let (d, _) = oramg::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
                     let (frames, _) = oramg::scan::frames_from_datagrams(&info, &d, |_, _| {})

@@ -32,6 +32,31 @@ pub fn oramg(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// Runs the `oramg` binary with its stdout already closed by the reader
+/// (as `oramg … | head -c0` would leave it), returning (exit code, stderr).
+/// The read end is dropped right after the start, long before a command
+/// that does real work writes its first byte.
+pub fn oramg_stdout_closed(args: &[&str]) -> (i32, String) {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the oramg binary runs");
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .expect("stderr is piped")
+        .read_to_string(&mut err)
+        .expect("stderr reads");
+    let status = child.wait().expect("oramg ends");
+    (status.code().unwrap_or(-1), err)
+}
+
 /// A fresh scratch directory for one test.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("oramg-test-{}-{name}", std::process::id()));
