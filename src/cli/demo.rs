@@ -89,10 +89,10 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         seed: a.seed,
         ..GalleryConfig::default()
     };
-    let what = "simulating the gallery (6 donuts × 16 beams × 1024 columns) …";
+    let what = "simulating the gallery (6 donuts × 16 beams × 1024 columns)";
     let working = Progress::spinner(what);
     if !working.is_drawn() && !a.json {
-        working.note(what);
+        working.note(&format!("{what} …"));
     }
     let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
     drop(working);
