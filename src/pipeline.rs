@@ -2,6 +2,7 @@
 //! tests and the benches: rig → plan → sphere frame → mesh → statistics,
 //! with the time of every stage.
 
+use std::io::Write as _;
 use std::time::Instant;
 
 use oramg_core::rig::Rig;
@@ -247,7 +248,12 @@ pub fn run_frame(
         Backend::Auto => match gpu_frame(&plan, ranges, &mut times) {
             Ok((m, c)) => (m, c, "cuda"),
             Err(e) => {
-                eprintln!("oramg: CUDA is not available ({e}); running on the CPU");
+                // A note only: a closed stderr is no reason to fail (or to
+                // panic, as `eprintln!` would).
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "oramg: CUDA is not available ({e}); running on the CPU"
+                );
                 let (m, c) = cpu_frame(&plan, ranges, &mut times)?;
                 (m, c, "cpu")
             }
