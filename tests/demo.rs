@@ -101,6 +101,8 @@ fn oramg_demo_runs_and_writes_the_mesh() {
     let ply = dir.join("gallery.ply");
     let (code, out, err) = oramg(&["demo", "--json", "-o", ply.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
+    // stderr is a pipe: no progress bar, and --json leaves out the note.
+    assert_eq!(err, "");
     let v: Value = serde_json::from_str(out.trim()).unwrap();
     let num = |k: &str| {
         v.get(k)
