@@ -167,14 +167,14 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
         ));
     }
     if let Some(dir) = data {
-        for (pcap, meta) in crate::ouster::SHARED_RECORDINGS {
+        for (pcap, meta) in crate::io::metadata::SHARED_RECORDINGS {
             let case = format!("recording {pcap}");
             let loaded = (|| -> Result<(Rig, Vec<u32>), String> {
                 let text = std::fs::read_to_string(dir.join(meta)).map_err(|e| e.to_string())?;
                 let info =
-                    crate::ouster::SensorInfo::from_json(&text).map_err(|e| e.to_string())?;
+                    crate::io::metadata::SensorInfo::from_json(&text).map_err(|e| e.to_string())?;
                 let bytes = std::fs::read(dir.join(pcap)).map_err(|e| e.to_string())?;
-                let (d, _) = crate::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
+                let (d, _) = crate::io::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
                 let (frames, _) = crate::scan::frames_from_datagrams(&info, &d, |_, _| {})
                     .map_err(|e| e.to_string())?;
                 let rig = info.rig(&[0.0]).map_err(|e| e.to_string())?;

@@ -14,12 +14,10 @@ pub mod demo;
 pub mod gallery;
 #[cfg(feature = "cuda")]
 pub mod gpu;
+pub mod io;
 pub mod json;
 pub mod mesh;
-pub mod ouster;
-pub mod pcap;
 pub mod pipeline;
-pub mod ply;
 pub mod rigfile;
 pub mod rigs;
 pub mod scan;

@@ -8,10 +8,10 @@ use std::time::Instant;
 
 use oramg::json::ObjectWriter;
 use oramg::mesh::mesh_stats;
-use oramg::ouster::SensorInfo;
-use oramg::pcap::read_udp;
+use oramg::io::metadata::SensorInfo;
+use oramg::io::pcap::read_udp;
 use oramg::pipeline::{run_rig_on, run_sphere_on, Backend};
-use oramg::ply::{read_ply, write_ply, PlyFormat, VertexExtras};
+use oramg::io::ply::{read_ply, write_ply, PlyFormat, VertexExtras};
 use oramg::rigfile::beam_angles_from_json;
 use oramg::scan::frames_from_datagrams;
 use oramg_core::rig::{Rig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};

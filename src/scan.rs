@@ -5,8 +5,8 @@ use std::fmt;
 
 use oramg_core::packet::{AssemblerError, AssemblerStats, DonutAssembler, Profile, Push};
 
-use crate::ouster::{SensorInfo, UdpProfile};
-use crate::pcap::Datagram;
+use crate::io::metadata::{SensorInfo, UdpProfile};
+use crate::io::pcap::Datagram;
 
 /// One assembled sensor frame.
 #[derive(Clone, Debug, PartialEq)]

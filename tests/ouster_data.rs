@@ -6,8 +6,8 @@ mod common;
 
 use common::{oramg, ouster_data_dir, scratch};
 use oramg::json::{parse, Value};
-use oramg::ouster::{SensorInfo, UdpProfile, SHARED_RECORDINGS};
-use oramg::pcap::{parse_udp, write_udp_pcap, Datagram};
+use oramg::io::metadata::{SensorInfo, UdpProfile, SHARED_RECORDINGS};
+use oramg::io::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::frames_from_datagrams;
 
 fn info(file: &str) -> SensorInfo {
@@ -204,7 +204,7 @@ fn every_metadata_file_parses() {
 
 #[test]
 fn bad_metadata_is_explained() {
-    use oramg::ouster::MetadataError;
+    use oramg::io::metadata::MetadataError;
     let bad = |text: &str| SensorInfo::from_json(text).unwrap_err();
     assert!(matches!(bad("{"), MetadataError::Json(_)));
     assert_eq!(bad("{}"), MetadataError::Missing("beam_altitude_angles"));
@@ -377,7 +377,7 @@ fn oramg_mesh_meshes_each_recording() {
         let text = String::from_utf8_lossy(&header[..600]);
         assert!(text.contains("property ushort reflectivity"));
         assert!(text.contains("property uchar donut"));
-        let mesh = oramg::ply::read_ply(&header[..]).unwrap();
+        let mesh = oramg::io::ply::read_ply(&header[..]).unwrap();
         assert_eq!(mesh.vertices.len() as f64, num("vertices"));
     }
     // Asking for more donuts than the recording has is a clear error.
