@@ -1,61 +1,76 @@
-//! Classic pcap recordings → UDP datagrams: Ethernet (with VLAN tags), Linux
-//! cooked and raw-IPv4 link types, IPv4 with fragment reassembly, UDP.
+//! Packet recordings → UDP datagrams, read as a stream: classic pcap (either
+//! byte order, micro- or nanosecond timestamps) and pcapng, through
+//! [`pcap_file`]; Ethernet (with VLAN tags), Linux cooked (SLL) and raw-IPv4
+//! link types, IPv4 and UDP headers through [`etherparse`]; IPv4 fragment
+//! reassembly here.
 //!
 //! Real 1500-MTU captures of Ouster lidar packets (3392 to 24896 bytes) are
 //! IP-fragmented, so datagrams are reassembled from their fragments in any
-//! order. Every record that is not usable is counted in [`PcapStats`], never
-//! a panic.
+//! order. Reassembly is bounded: at most [`MAX_PENDING_DATAGRAMS`] datagrams
+//! wait for fragments, each of at most [`MAX_FRAGMENTS_PER_DATAGRAM`]
+//! fragments, all of them together holding at most
+//! [`MAX_BUFFERED_FRAGMENT_BYTES`]; past a limit the oldest set is given up
+//! and counted. Its work is linear in the fragment bytes (coverage is kept
+//! as a bitmap of 8-byte blocks, not re-sorted per fragment). Every record
+//! that is not usable is counted in [`PcapStats`], never a panic; a file
+//! that ends inside its last record keeps what came before it.
 
 use std::collections::HashMap;
-use std::fmt;
 use std::io::{self, Read};
 
+use etherparse::{NetSlice, SlicedPacket, TransportSlice, UdpSlice};
+use pcap_file::pcap::PcapReader;
+use pcap_file::pcapng::blocks::interface_description::InterfaceDescriptionOption;
+use pcap_file::pcapng::{Block, PcapNgReader};
+use pcap_file::{DataLink, TsResolution};
+use serde::Serialize;
+
+/// Datagrams that may wait for fragments at once; past it the oldest set is
+/// given up (a lost fragment must not keep its datagram forever).
+pub const MAX_PENDING_DATAGRAMS: usize = 64;
+/// Fragments one datagram may arrive in; a set with more is given up. A
+/// 24896-byte Ouster packet needs 17 at a 1500-byte MTU and 45 at 576.
+pub const MAX_FRAGMENTS_PER_DATAGRAM: usize = 128;
+/// Bytes that all pending fragment sets may hold together (each set holds
+/// at most one 65535-byte datagram).
+pub const MAX_BUFFERED_FRAGMENT_BYTES: usize = 2 << 20;
+
+/// The largest IPv4 datagram payload a fragment may reach (total length is
+/// 16 bits and includes the 20-byte minimum header).
+const MAX_REASSEMBLED_BYTES: usize = 65535 - 20;
+/// The pcapng section header block type, which is also its magic.
+const PCAPNG_MAGIC: u32 = 0x0A0D_0D0A;
+
 /// Why a recording could not be read.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PcapError {
     /// Reading failed.
-    Io(io::Error),
-    /// Not a classic pcap file (pcapng is not supported).
+    #[error("reading the recording: {0}")]
+    Io(#[from] io::Error),
+    /// Neither a classic pcap nor a pcapng file.
+    #[error("not a pcap or pcapng file (first four bytes {magic:#010x})")]
     NotPcap {
-        /// The first four bytes.
+        /// The first four bytes, little-endian.
         magic: u32,
     },
-    /// A link type other than Ethernet, Linux cooked or raw IPv4.
+    /// A classic pcap's link type other than Ethernet, Linux cooked or raw
+    /// IPv4.
+    #[error("pcap link type {0} is not supported (Ethernet, Linux cooked or raw IPv4)")]
     UnsupportedLinkType(u32),
-    /// A record header claims more bytes than the file has.
+    /// The file ends inside its file header (or section header).
+    #[error("the recording ends inside its file header")]
     Truncated,
-}
-
-impl fmt::Display for PcapError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            PcapError::Io(e) => write!(f, "reading pcap: {e}"),
-            PcapError::NotPcap { magic } => write!(
-                f,
-                "not a classic pcap file (magic {magic:#010x}; pcapng is not supported)"
-            ),
-            PcapError::UnsupportedLinkType(t) => write!(
-                f,
-                "pcap link type {t} is not supported (Ethernet, Linux cooked or raw IPv4)"
-            ),
-            PcapError::Truncated => f.write_str("pcap file ends inside a record"),
-        }
-    }
-}
-
-impl std::error::Error for PcapError {}
-
-impl From<io::Error> for PcapError {
-    fn from(e: io::Error) -> Self {
-        PcapError::Io(e)
-    }
+    /// The container is malformed (a bad header field, a packet for an
+    /// interface never described, …).
+    #[error("malformed recording: {0}")]
+    Malformed(#[source] pcap_file::PcapError),
 }
 
 /// Counts of what a recording held.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct PcapStats {
-    /// Records read.
+    /// Packet records read.
     pub records: u64,
     /// Records that are not IPv4 (ARP, IPv6, …).
     pub not_ipv4: u64,
@@ -65,12 +80,21 @@ pub struct PcapStats {
     pub malformed: u64,
     /// Records captured shorter than on the wire (snap length).
     pub truncated: u64,
+    /// Records of a pcapng interface whose link type is not supported.
+    pub other_link_type: u64,
     /// IPv4 fragments seen.
     pub fragments: u64,
     /// Datagrams reassembled from fragments.
     pub reassembled: u64,
-    /// Incomplete fragment sets given up on.
+    /// Incomplete fragment sets given up on (lost fragments, a limit hit, or
+    /// still incomplete at the end of the file).
     pub fragments_dropped: u64,
+    /// Of [`PcapStats::fragments_dropped`], the sets given up because a
+    /// reassembly limit was hit.
+    pub fragments_over_limit: u64,
+    /// Whether the file ended inside a record (that record is lost; the
+    /// ones before it are kept).
+    pub truncated_last_record: bool,
     /// UDP datagrams delivered.
     pub datagrams: u64,
 }
@@ -88,203 +112,520 @@ pub struct Datagram {
     pub payload: Vec<u8>,
 }
 
-#[derive(Default)]
+/// The link layers this reader decodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Link {
+    Ethernet,
+    LinuxCooked,
+    RawIpv4,
+}
+
+impl Link {
+    fn from_datalink(link: DataLink) -> Option<Self> {
+        match link {
+            DataLink::ETHERNET => Some(Link::Ethernet),
+            DataLink::LINUX_SLL => Some(Link::LinuxCooked),
+            DataLink::RAW | DataLink::IPV4 => Some(Link::RawIpv4),
+            _ => None,
+        }
+    }
+}
+
+/// A pcapng interface: its link layer and how its timestamps read as ns.
+#[derive(Clone, Copy, Debug)]
+struct Interface {
+    link: Option<Link>,
+    /// `if_tsresol`: bit 7 clear, 10^-n s per tick; set, 2^-n s.
+    ts_resolution: u8,
+    /// `if_tsoffset`, seconds.
+    ts_offset_s: u64,
+}
+
+impl Interface {
+    fn timestamp_ns(&self, ticks: u64) -> u64 {
+        let ticks = u128::from(ticks);
+        let exponent = u32::from(self.ts_resolution & 0x7F);
+        let ns = if self.ts_resolution & 0x80 == 0 {
+            match exponent {
+                0..=9 => ticks * 10u128.pow(9 - exponent),
+                // At most 10^-127 s per tick: the quotient fits; 10^38 is
+                // the largest power of ten a u128 holds.
+                _ => ticks / 10u128.pow((exponent - 9).min(38)),
+            }
+        } else if exponent < 64 {
+            (ticks * 1_000_000_000) >> exponent
+        } else {
+            0
+        };
+        let offset = u128::from(self.ts_offset_s) * 1_000_000_000;
+        u64::try_from(ns + offset).unwrap_or(u64::MAX)
+    }
+}
+
+type Source<R> = io::Chain<io::Cursor<[u8; 4]>, R>;
+
+enum Container<R: Read> {
+    Pcap {
+        reader: PcapReader<Source<R>>,
+        link: Link,
+        nanos: bool,
+    },
+    PcapNg {
+        reader: PcapNgReader<Source<R>>,
+        interfaces: Vec<Interface>,
+    },
+}
+
+/// Fragments of one datagram being reassembled.
 struct Partial {
     data: Vec<u8>,
-    covered: Vec<(usize, usize)>,
+    /// One bit per 8-byte block of `data` that a fragment has filled.
+    covered: Vec<u64>,
+    blocks_covered: usize,
+    fragments: usize,
+    /// The datagram's length, once its last fragment has arrived.
     total: Option<usize>,
+    /// Record number of its first fragment (the oldest set goes first).
     first_seen: u64,
 }
 
 impl Partial {
-    fn complete(&self) -> bool {
-        let Some(total) = self.total else {
-            return false;
-        };
-        let mut spans = self.covered.clone();
-        spans.sort_unstable();
-        let mut reach = 0;
-        for (s, e) in spans {
-            if s > reach {
+    fn new(first_seen: u64) -> Self {
+        Partial {
+            data: Vec::new(),
+            covered: Vec::new(),
+            blocks_covered: 0,
+            fragments: 0,
+            total: None,
+            first_seen,
+        }
+    }
+
+    /// Copies one fragment in; false when it contradicts the others (data
+    /// past the datagram's end).
+    fn add(&mut self, offset: usize, body: &[u8], last: bool) -> bool {
+        let end = offset + body.len();
+        if let Some(total) = self.total {
+            if end > total || (last && end != total) {
                 return false;
             }
-            reach = reach.max(e);
         }
-        reach >= total
-    }
-}
-
-/// Reads a whole classic pcap recording and returns its UDP datagrams.
-pub fn read_udp<R: Read>(mut input: R) -> Result<(Vec<Datagram>, PcapStats), PcapError> {
-    let mut bytes = Vec::new();
-    input.read_to_end(&mut bytes)?;
-    parse_udp(&bytes)
-}
-
-fn take<'a>(bytes: &'a [u8], at: &mut usize, n: usize) -> Option<&'a [u8]> {
-    let s = bytes.get(*at..at.checked_add(n)?)?;
-    *at += n;
-    Some(s)
-}
-
-/// Parses a classic pcap recording held in memory.
-pub fn parse_udp(bytes: &[u8]) -> Result<(Vec<Datagram>, PcapStats), PcapError> {
-    let mut at = 0;
-    let header = take(bytes, &mut at, 24).ok_or(PcapError::Truncated)?;
-    let magic = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
-    let (little, nanos) = match magic {
-        0xA1B2_C3D4 => (true, false),
-        0xA1B2_3C4D => (true, true),
-        0xD4C3_B2A1 => (false, false),
-        0x4D3C_B2A1 => (false, true),
-        _ => return Err(PcapError::NotPcap { magic }),
-    };
-    let word = |b: &[u8]| {
-        let a = [b[0], b[1], b[2], b[3]];
-        if little {
-            u32::from_le_bytes(a)
-        } else {
-            u32::from_be_bytes(a)
+        if last {
+            if self.data.len() > end {
+                return false;
+            }
+            self.total = Some(end);
         }
-    };
-    let link = word(&header[20..24]);
-    if !matches!(link, 1 | 113 | 101 | 228) {
-        return Err(PcapError::UnsupportedLinkType(link));
-    }
-    let mut stats = PcapStats::default();
-    let mut out = Vec::new();
-    let mut pending: HashMap<(u32, u32, u16), Partial> = HashMap::new();
-    while at < bytes.len() {
-        let rec = take(bytes, &mut at, 16).ok_or(PcapError::Truncated)?;
-        let (sec, frac, incl, orig) = (
-            word(&rec[0..4]),
-            word(&rec[4..8]),
-            word(&rec[8..12]) as usize,
-            word(&rec[12..16]) as usize,
-        );
-        let frame = take(bytes, &mut at, incl).ok_or(PcapError::Truncated)?;
-        stats.records += 1;
-        if incl < orig {
-            stats.truncated += 1;
-            continue;
+        if self.data.len() < end {
+            self.data.resize(end, 0);
         }
-        let ts = u64::from(sec) * 1_000_000_000 + u64::from(frac) * if nanos { 1 } else { 1000 };
-        let ip = match link {
-            1 => ethernet_payload(frame),
-            113 => frame
-                .get(14..)
-                .filter(|_| {
-                    frame.len() >= 16 && u16::from_be_bytes([frame[14], frame[15]]) == 0x0800
-                })
-                .map(|_| &frame[16..]),
-            _ => Some(frame),
-        };
-        let Some(ip) = ip else {
-            stats.not_ipv4 += 1;
-            continue;
-        };
-        ipv4(ip, ts, &mut stats, &mut pending, &mut out);
-        // Give up on fragment sets that wait for long (by record count).
-        if pending.len() > 64 {
-            let oldest = pending
-                .iter()
-                .min_by_key(|(_, p)| p.first_seen)
-                .map(|(k, _)| *k);
-            if let Some(k) = oldest {
-                pending.remove(&k);
-                stats.fragments_dropped += 1;
+        self.data[offset..end].copy_from_slice(body);
+        let blocks = end.div_ceil(8);
+        if self.covered.len() * 64 < blocks {
+            self.covered.resize(blocks.div_ceil(64), 0);
+        }
+        for block in offset / 8..blocks {
+            let (word, bit) = (block / 64, 1u64 << (block % 64));
+            if self.covered[word] & bit == 0 {
+                self.covered[word] |= bit;
+                self.blocks_covered += 1;
             }
         }
+        self.fragments += 1;
+        true
     }
-    stats.fragments_dropped += pending.len() as u64;
-    Ok((out, stats))
+
+    fn complete(&self) -> bool {
+        self.total
+            .is_some_and(|total| self.blocks_covered == total.div_ceil(8))
+    }
 }
 
-fn ethernet_payload(frame: &[u8]) -> Option<&[u8]> {
-    let mut at = 12;
-    loop {
-        let ty = u16::from_be_bytes([*frame.get(at)?, *frame.get(at + 1)?]);
-        match ty {
-            0x8100 | 0x88A8 => at += 4, // VLAN tag
-            0x0800 => return frame.get(at + 2..),
-            _ => return None,
+type FragmentKey = ([u8; 4], [u8; 4], u8, u16);
+
+/// Bounded IPv4 fragment reassembly.
+#[derive(Default)]
+struct Reassembler {
+    pending: HashMap<FragmentKey, Partial>,
+    buffered_bytes: usize,
+}
+
+impl Reassembler {
+    fn drop_set(&mut self, key: &FragmentKey, stats: &mut PcapStats, over_limit: bool) {
+        if let Some(p) = self.pending.remove(key) {
+            self.buffered_bytes -= p.data.len();
+            stats.fragments_dropped += 1;
+            stats.fragments_over_limit += u64::from(over_limit);
         }
     }
+
+    /// Gives up the oldest set other than `keep`; false when there is none.
+    fn drop_oldest(&mut self, keep: &FragmentKey, stats: &mut PcapStats) -> bool {
+        // A scan of at most MAX_PENDING_DATAGRAMS sets: constant per call.
+        let oldest = self
+            .pending
+            .iter()
+            .filter(|(k, _)| *k != keep)
+            .min_by_key(|(_, p)| p.first_seen)
+            .map(|(k, _)| *k);
+        match oldest {
+            Some(k) => {
+                self.drop_set(&k, stats, true);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Takes one fragment; returns the datagram's IP payload once complete.
+    fn push(
+        &mut self,
+        key: FragmentKey,
+        offset: usize,
+        body: &[u8],
+        more: bool,
+        stats: &mut PcapStats,
+    ) -> Option<Vec<u8>> {
+        stats.fragments += 1;
+        let end = offset + body.len();
+        // Every fragment but the last carries a multiple of 8 bytes; none
+        // reaches past the largest datagram.
+        if (more && body.len() % 8 != 0) || end > MAX_REASSEMBLED_BYTES || body.is_empty() {
+            stats.malformed += 1;
+            return None;
+        }
+        let (held, fragments) = self
+            .pending
+            .get(&key)
+            .map_or((0, 0), |p| (p.data.len(), p.fragments));
+        if fragments >= MAX_FRAGMENTS_PER_DATAGRAM {
+            self.drop_set(&key, stats, true);
+            return None;
+        }
+        if fragments == 0
+            && self.pending.len() >= MAX_PENDING_DATAGRAMS
+            && !self.pending.contains_key(&key)
+        {
+            self.drop_oldest(&key, stats);
+        }
+        let grows_by = end.saturating_sub(held);
+        while self.buffered_bytes + grows_by > MAX_BUFFERED_FRAGMENT_BYTES {
+            if !self.drop_oldest(&key, stats) {
+                break;
+            }
+        }
+        let part = self
+            .pending
+            .entry(key)
+            .or_insert_with(|| Partial::new(stats.records));
+        if !part.add(offset, body, !more) {
+            // `add` changed nothing.
+            stats.malformed += 1;
+            self.drop_set(&key, stats, false);
+            return None;
+        }
+        self.buffered_bytes += part.data.len() - held;
+        if !part.complete() {
+            return None;
+        }
+        let done = self.pending.remove(&key)?;
+        self.buffered_bytes -= done.data.len();
+        stats.reassembled += 1;
+        Some(done.data)
+    }
 }
 
-fn ipv4(
-    ip: &[u8],
-    ts: u64,
+/// Reads the UDP datagrams of a recording one at a time, holding only the
+/// current record and pending fragments in memory.
+pub struct UdpReader<R: Read> {
+    container: Container<R>,
+    reassembly: Reassembler,
+    stats: PcapStats,
+    finished: bool,
+}
+
+impl<R: Read> std::fmt::Debug for UdpReader<R> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("UdpReader")
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What one record yielded.
+enum Record {
+    Datagram(Datagram),
+    Nothing,
+    End,
+}
+
+impl<R: Read> UdpReader<R> {
+    /// Reads the file header (classic pcap or pcapng, told by its magic).
+    pub fn new(mut input: R) -> Result<Self, PcapError> {
+        let mut magic = [0u8; 4];
+        let mut got = 0;
+        while got < 4 {
+            match input.read(&mut magic[got..]) {
+                Ok(0) => return Err(PcapError::Truncated),
+                Ok(n) => got += n,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(PcapError::Io(e)),
+            }
+        }
+        let word = u32::from_le_bytes(magic);
+        let source = io::Cursor::new(magic).chain(input);
+        let container = match word {
+            0xA1B2_C3D4 | 0xA1B2_3C4D | 0xD4C3_B2A1 | 0x4D3C_B2A1 => {
+                let reader = PcapReader::new(source).map_err(header_error)?;
+                let header = reader.header();
+                let link = Link::from_datalink(header.datalink)
+                    .ok_or(PcapError::UnsupportedLinkType(u32::from(header.datalink)))?;
+                Container::Pcap {
+                    nanos: header.ts_resolution == TsResolution::NanoSecond,
+                    reader,
+                    link,
+                }
+            }
+            PCAPNG_MAGIC => Container::PcapNg {
+                reader: PcapNgReader::new(source).map_err(header_error)?,
+                interfaces: Vec::new(),
+            },
+            magic => return Err(PcapError::NotPcap { magic }),
+        };
+        Ok(UdpReader {
+            container,
+            reassembly: Reassembler::default(),
+            stats: PcapStats::default(),
+            finished: false,
+        })
+    }
+
+    /// The next UDP datagram; `Ok(None)` at the end of the recording.
+    pub fn next_datagram(&mut self) -> Result<Option<Datagram>, PcapError> {
+        while !self.finished {
+            match self.next_record()? {
+                Record::Datagram(d) => return Ok(Some(d)),
+                Record::Nothing => {}
+                Record::End => {
+                    self.finished = true;
+                    // Sets still waiting will never complete.
+                    self.stats.fragments_dropped += self.reassembly.pending.len() as u64;
+                    self.reassembly = Reassembler::default();
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Counts so far (final once [`UdpReader::next_datagram`] returned
+    /// `Ok(None)`).
+    pub fn stats(&self) -> PcapStats {
+        self.stats
+    }
+
+    fn next_record(&mut self) -> Result<Record, PcapError> {
+        let (link, timestamp_ns, orig_len, data) = match &mut self.container {
+            Container::Pcap {
+                reader,
+                link,
+                nanos,
+            } => {
+                let Some(raw) = reader.next_raw_packet() else {
+                    return Ok(Record::End);
+                };
+                let raw = match raw {
+                    Ok(raw) => raw,
+                    Err(e) => return record_error(e, &mut self.stats),
+                };
+                let frac = u64::from(raw.ts_frac) * if *nanos { 1 } else { 1000 };
+                let ts = u64::from(raw.ts_sec) * 1_000_000_000 + frac;
+                (Some(*link), ts, raw.orig_len, raw.data)
+            }
+            Container::PcapNg { reader, interfaces } => {
+                let Some(block) = reader.next_block() else {
+                    return Ok(Record::End);
+                };
+                let block = match block {
+                    Ok(block) => block,
+                    Err(e) => return record_error(e, &mut self.stats),
+                };
+                let interface = |id: u32| interfaces.get(id as usize).copied();
+                match block {
+                    Block::SectionHeader(_) => {
+                        // Interface numbers restart in each section.
+                        interfaces.clear();
+                        return Ok(Record::Nothing);
+                    }
+                    Block::InterfaceDescription(idb) => {
+                        let mut i = Interface {
+                            link: Link::from_datalink(idb.linktype),
+                            ts_resolution: 6,
+                            ts_offset_s: 0,
+                        };
+                        for option in &idb.options {
+                            match option {
+                                InterfaceDescriptionOption::IfTsResol(r) => i.ts_resolution = *r,
+                                InterfaceDescriptionOption::IfTsOffset(o) => i.ts_offset_s = *o,
+                                _ => {}
+                            }
+                        }
+                        interfaces.push(i);
+                        return Ok(Record::Nothing);
+                    }
+                    Block::EnhancedPacket(epb) => {
+                        let i = interface(epb.interface_id);
+                        // pcap-file reads the raw tick count into a Duration
+                        // as if it were ns; the interface says what a tick is.
+                        let ticks = u64::try_from(epb.timestamp.as_nanos()).unwrap_or(u64::MAX);
+                        let ts = i.map_or(0, |i| i.timestamp_ns(ticks));
+                        (i.and_then(|i| i.link), ts, epb.original_len, epb.data)
+                    }
+                    Block::Packet(pb) => {
+                        let i = interface(u32::from(pb.interface_id));
+                        let ts = i.map_or(0, |i| i.timestamp_ns(pb.timestamp));
+                        (i.and_then(|i| i.link), ts, pb.original_len, pb.data)
+                    }
+                    Block::SimplePacket(spb) => {
+                        // No timestamp; always interface 0.
+                        let i = interface(0);
+                        (i.and_then(|i| i.link), 0, spb.original_len, spb.data)
+                    }
+                    _ => return Ok(Record::Nothing),
+                }
+            }
+        };
+        self.stats.records += 1;
+        let Some(link) = link else {
+            self.stats.other_link_type += 1;
+            return Ok(Record::Nothing);
+        };
+        if (data.len() as u64) < u64::from(orig_len) {
+            self.stats.truncated += 1;
+            return Ok(Record::Nothing);
+        }
+        Ok(
+            match decode(link, &data, timestamp_ns, &mut self.reassembly, &mut self.stats) {
+                Some(d) => Record::Datagram(d),
+                None => Record::Nothing,
+            },
+        )
+    }
+}
+
+impl<R: Read> Iterator for UdpReader<R> {
+    type Item = Result<Datagram, PcapError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_datagram().transpose()
+    }
+}
+
+fn header_error(e: pcap_file::PcapError) -> PcapError {
+    match e {
+        pcap_file::PcapError::IoError(io) if io.kind() == io::ErrorKind::UnexpectedEof => {
+            PcapError::Truncated
+        }
+        pcap_file::PcapError::IoError(io) => PcapError::Io(io),
+        other => PcapError::Malformed(other),
+    }
+}
+
+/// A failed record: the end of the file inside it ends the recording
+/// (counted), anything else is an error.
+fn record_error(e: pcap_file::PcapError, stats: &mut PcapStats) -> Result<Record, PcapError> {
+    match e {
+        pcap_file::PcapError::IoError(io) if io.kind() == io::ErrorKind::UnexpectedEof => {
+            stats.truncated_last_record = true;
+            Ok(Record::End)
+        }
+        pcap_file::PcapError::IoError(io) => Err(PcapError::Io(io)),
+        other => Err(PcapError::Malformed(other)),
+    }
+}
+
+/// One record's link frame → its UDP datagram, if it completes one.
+fn decode(
+    link: Link,
+    frame: &[u8],
+    timestamp_ns: u64,
+    reassembly: &mut Reassembler,
     stats: &mut PcapStats,
-    pending: &mut HashMap<(u32, u32, u16), Partial>,
-    out: &mut Vec<Datagram>,
-) {
-    if ip.len() < 20 || ip[0] >> 4 != 4 {
-        stats.not_ipv4 += 1;
-        return;
-    }
-    let ihl = usize::from(ip[0] & 0x0F) * 4;
-    let total = usize::from(u16::from_be_bytes([ip[2], ip[3]]));
-    if ihl < 20 || total < ihl || total > ip.len() {
+) -> Option<Datagram> {
+    let sliced = match link {
+        Link::Ethernet => SlicedPacket::from_ethernet(frame),
+        Link::LinuxCooked => SlicedPacket::from_linux_sll(frame),
+        Link::RawIpv4 => SlicedPacket::from_ip(frame),
+    };
+    let Ok(packet) = sliced else {
         stats.malformed += 1;
-        return;
-    }
-    if ip[9] != 17 {
+        return None;
+    };
+    let Some(NetSlice::Ipv4(ipv4)) = &packet.net else {
+        stats.not_ipv4 += 1;
+        return None;
+    };
+    let payload = ipv4.payload();
+    if payload.ip_number != etherparse::IpNumber::UDP {
         stats.not_udp += 1;
-        return;
+        return None;
     }
-    let id = u16::from_be_bytes([ip[4], ip[5]]);
-    let flags = u16::from_be_bytes([ip[6], ip[7]]);
-    let more = flags & 0x2000 != 0;
-    let offset = usize::from(flags & 0x1FFF) * 8;
-    let src = u32::from_be_bytes([ip[12], ip[13], ip[14], ip[15]]);
-    let dst = u32::from_be_bytes([ip[16], ip[17], ip[18], ip[19]]);
-    let body = &ip[ihl..total];
-    if !more && offset == 0 {
-        udp(body, ts, stats, out);
-        return;
+    if !payload.fragmented {
+        return match &packet.transport {
+            Some(TransportSlice::Udp(udp)) => Some(datagram(udp, timestamp_ns, stats)),
+            _ => {
+                stats.malformed += 1;
+                None
+            }
+        };
     }
-    stats.fragments += 1;
-    let key = (src, dst, id);
-    let part = pending.entry(key).or_insert_with(|| Partial {
-        first_seen: stats.records,
-        ..Partial::default()
-    });
-    let end = offset + body.len();
-    if part.data.len() < end {
-        part.data.resize(end, 0);
-    }
-    part.data[offset..end].copy_from_slice(body);
-    part.covered.push((offset, end));
-    if !more {
-        part.total = Some(end);
-    }
-    if part.complete() {
-        if let Some(done) = pending.remove(&key) {
-            stats.reassembled += 1;
-            let total = done.total.unwrap_or(done.data.len());
-            udp(&done.data[..total], ts, stats, out);
+    let header = ipv4.header();
+    let key = (
+        header.source(),
+        header.destination(),
+        u8::from(payload.ip_number),
+        header.identification(),
+    );
+    let offset = usize::from(header.fragments_offset().value()) * 8;
+    let whole = reassembly.push(
+        key,
+        offset,
+        payload.payload,
+        header.more_fragments(),
+        stats,
+    )?;
+    match UdpSlice::from_slice(&whole) {
+        Ok(udp) => Some(datagram(&udp, timestamp_ns, stats)),
+        Err(_) => {
+            stats.malformed += 1;
+            None
         }
     }
 }
 
-fn udp(body: &[u8], ts: u64, stats: &mut PcapStats, out: &mut Vec<Datagram>) {
-    if body.len() < 8 {
-        stats.malformed += 1;
-        return;
-    }
-    let len = usize::from(u16::from_be_bytes([body[4], body[5]]));
-    if len < 8 || len > body.len() {
-        stats.malformed += 1;
-        return;
-    }
+fn datagram(udp: &UdpSlice<'_>, timestamp_ns: u64, stats: &mut PcapStats) -> Datagram {
     stats.datagrams += 1;
-    out.push(Datagram {
-        timestamp_ns: ts,
-        src_port: u16::from_be_bytes([body[0], body[1]]),
-        dst_port: u16::from_be_bytes([body[2], body[3]]),
-        payload: body[8..len].to_vec(),
-    });
+    Datagram {
+        timestamp_ns,
+        src_port: udp.source_port(),
+        dst_port: udp.destination_port(),
+        payload: udp.payload().to_vec(),
+    }
+}
+
+/// Reads a whole recording (classic pcap or pcapng) as a stream and returns
+/// its UDP datagrams.
+pub fn read_udp<R: Read>(input: R) -> Result<(Vec<Datagram>, PcapStats), PcapError> {
+    let mut reader = UdpReader::new(input)?;
+    let mut out = Vec::new();
+    while let Some(d) = reader.next_datagram()? {
+        out.push(d);
+    }
+    Ok((out, reader.stats()))
+}
+
+/// [`read_udp`] on a recording held in memory.
+pub fn parse_udp(bytes: &[u8]) -> Result<(Vec<Datagram>, PcapStats), PcapError> {
+    read_udp(bytes)
 }
 
 /// Writes a classic little-endian Ethernet pcap holding one IPv4/UDP
@@ -341,6 +682,19 @@ mod tests {
             .collect()
     }
 
+    /// The records of a classic little-endian pcap written by
+    /// [`write_udp_pcap`], each with its 16-byte record header.
+    fn records(pcap: &[u8]) -> Vec<Vec<u8>> {
+        let mut records = Vec::new();
+        let mut at = 24;
+        while at < pcap.len() {
+            let incl = u32::from_le_bytes(pcap[at + 8..at + 12].try_into().unwrap()) as usize;
+            records.push(pcap[at..at + 16 + incl].to_vec());
+            at += 16 + incl;
+        }
+        records
+    }
+
     #[test]
     fn reassembles_fragments() {
         let p = payloads();
@@ -349,25 +703,18 @@ mod tests {
         assert_eq!(got.len(), 3);
         assert_eq!(got[1].payload, p[1]);
         assert_eq!(got[0].dst_port, 7502);
+        assert_eq!(got[2].timestamp_ns, 2_000_000_000);
         assert_eq!(stats.reassembled, 3);
         assert_eq!(stats.fragments, 3 * 5);
+        assert_eq!(stats.fragments_dropped, 0);
     }
 
     #[test]
     fn reassembles_fragments_out_of_order() {
         let p = payloads();
         let pcap = write_udp_pcap(&p[..1], 7502, 1500);
-        // Split into records and reverse them.
-        let mut records = Vec::new();
-        let mut at = 24;
-        while at < pcap.len() {
-            let incl = u32::from_le_bytes(pcap[at + 8..at + 12].try_into().unwrap()) as usize;
-            records.push(pcap[at..at + 16 + incl].to_vec());
-            at += 16 + incl;
-        }
-        records.reverse();
         let mut shuffled = pcap[..24].to_vec();
-        for r in records {
+        for r in records(&pcap).into_iter().rev() {
             shuffled.extend_from_slice(&r);
         }
         let (got, stats) = parse_udp(&shuffled).unwrap();
@@ -377,14 +724,32 @@ mod tests {
     }
 
     #[test]
+    fn duplicated_fragments_reassemble_once() {
+        let p = payloads();
+        let pcap = write_udp_pcap(&p[..1], 7502, 1500);
+        let recs = records(&pcap);
+        let mut doubled = pcap[..24].to_vec();
+        // The first fragment three times, then the rest.
+        for r in std::iter::repeat_n(&recs[0], 2).chain(&recs) {
+            doubled.extend_from_slice(r);
+        }
+        let (got, stats) = parse_udp(&doubled).unwrap();
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].payload, p[0]);
+        assert_eq!(stats.fragments, recs.len() as u64 + 2);
+    }
+
+    #[test]
     fn bad_files_are_errors_and_bad_records_counted() {
         assert!(matches!(
-            parse_udp(b"\x0a\x0d\x0d\x0a0000000000000000000000"),
+            parse_udp(b"\x0a\x0d\x0d\x0b0000000000000000000000"),
             Err(PcapError::NotPcap { .. })
         ));
-        let mut pcap = write_udp_pcap(&payloads()[..1], 7502, 9000);
-        pcap.truncate(pcap.len() - 10);
-        assert!(matches!(parse_udp(&pcap), Err(PcapError::Truncated)));
+        assert!(matches!(parse_udp(b"\xd4\xc3"), Err(PcapError::Truncated)));
+        assert!(matches!(
+            parse_udp(&write_udp_pcap(&[], 7502, 1500)[..20]),
+            Err(PcapError::Truncated)
+        ));
         let mut pcap = write_udp_pcap(&payloads()[..1], 7502, 9000);
         pcap[20] = 9; // link type
         assert!(matches!(
@@ -393,11 +758,118 @@ mod tests {
         ));
         // A lost fragment: the datagram is dropped and counted.
         let pcap = write_udp_pcap(&payloads()[..1], 7502, 1500);
-        let incl = u32::from_le_bytes(pcap[24 + 8..24 + 12].try_into().unwrap()) as usize;
+        let recs = records(&pcap);
         let mut lossy = pcap[..24].to_vec();
-        lossy.extend_from_slice(&pcap[24 + 16 + incl..]);
+        for r in &recs[1..] {
+            lossy.extend_from_slice(r);
+        }
         let (got, stats) = parse_udp(&lossy).unwrap();
         assert!(got.is_empty());
         assert_eq!(stats.fragments_dropped, 1);
+        assert_eq!(stats.fragments_over_limit, 0);
+    }
+
+    #[test]
+    fn a_cut_last_record_keeps_the_ones_before() {
+        let p = payloads();
+        let mut pcap = write_udp_pcap(&p, 7502, 9000);
+        pcap.truncate(pcap.len() - 10);
+        let (got, stats) = parse_udp(&pcap).unwrap();
+        assert_eq!(got.len(), 2);
+        assert_eq!(got[1].payload, p[1]);
+        assert!(stats.truncated_last_record);
+        assert_eq!(stats.records, 2);
+        // Cut inside the record header too.
+        let whole = write_udp_pcap(&p, 7502, 9000);
+        let cut = whole.len() - records(&whole)[2].len() + 7;
+        let (got, stats) = parse_udp(&whole[..cut]).unwrap();
+        assert_eq!(got.len(), 2);
+        assert!(stats.truncated_last_record);
+        let (_, stats) = parse_udp(&whole).unwrap();
+        assert!(!stats.truncated_last_record);
+    }
+
+    #[test]
+    fn reassembly_stays_within_its_limits() {
+        // Many datagrams whose last fragment never comes: at most
+        // MAX_PENDING_DATAGRAMS wait, the others are given up and counted.
+        let n = 3 * MAX_PENDING_DATAGRAMS;
+        let p: Vec<Vec<u8>> = (0..n).map(|k| vec![k as u8; 6000]).collect();
+        let pcap = write_udp_pcap(&p, 7502, 1500);
+        let recs = records(&pcap);
+        let per = recs.len() / n;
+        let mut lossy = pcap[..24].to_vec();
+        for (k, r) in recs.iter().enumerate() {
+            if k % per != per - 1 {
+                lossy.extend_from_slice(r);
+            }
+        }
+        let (got, stats) = parse_udp(&lossy).unwrap();
+        assert!(got.is_empty());
+        assert_eq!(stats.fragments_dropped, n as u64);
+        assert_eq!(
+            stats.fragments_over_limit,
+            (n - MAX_PENDING_DATAGRAMS) as u64
+        );
+
+        // One datagram in more fragments than allowed (8 bytes each).
+        let pcap = write_udp_pcap(&[vec![7u8; 8 * MAX_FRAGMENTS_PER_DATAGRAM + 100]], 7502, 28);
+        let (got, stats) = parse_udp(&pcap).unwrap();
+        assert!(got.is_empty());
+        assert_eq!(stats.fragments_over_limit, 1);
+
+        // A reassembler fed past its byte limit keeps at most that much.
+        let mut r = Reassembler::default();
+        let mut stats = PcapStats::default();
+        let body = vec![0u8; 60_000];
+        for id in 0..200u16 {
+            assert!(r
+                .push(([1; 4], [2; 4], 17, id), 0, &body, true, &mut stats)
+                .is_none());
+            assert!(r.buffered_bytes <= MAX_BUFFERED_FRAGMENT_BYTES);
+            assert_eq!(
+                r.buffered_bytes,
+                r.pending.values().map(|p| p.data.len()).sum::<usize>()
+            );
+        }
+        // The byte limit, not the set count, bounded it.
+        assert!(r.pending.len() < MAX_PENDING_DATAGRAMS);
+        assert_eq!(
+            stats.fragments_over_limit,
+            200 - r.pending.len() as u64
+        );
+    }
+
+    #[test]
+    fn contradicting_fragments_are_malformed() {
+        let mut r = Reassembler::default();
+        let mut stats = PcapStats::default();
+        let key = ([1; 4], [2; 4], 17, 9);
+        // A non-final fragment whose length is not a multiple of 8.
+        assert!(r.push(key, 0, &[0; 12], true, &mut stats).is_none());
+        assert_eq!(stats.malformed, 1);
+        // A last fragment, then data past its end.
+        assert!(r.push(key, 16, &[0; 8], false, &mut stats).is_none());
+        assert!(r.push(key, 24, &[0; 8], true, &mut stats).is_none());
+        assert_eq!(stats.malformed, 2);
+        assert!(r.pending.is_empty());
+        // Past the largest datagram.
+        assert!(r.push(key, 65528, &[0; 8], false, &mut stats).is_none());
+        assert_eq!(stats.malformed, 3);
+    }
+
+    #[test]
+    fn pcapng_tick_resolutions() {
+        let i = |r, o| Interface {
+            link: None,
+            ts_resolution: r,
+            ts_offset_s: o,
+        };
+        assert_eq!(i(6, 0).timestamp_ns(1_500_000), 1_500_000_000);
+        assert_eq!(i(9, 0).timestamp_ns(42), 42);
+        assert_eq!(i(12, 0).timestamp_ns(42_000), 42);
+        assert_eq!(i(0x80 | 10, 0).timestamp_ns(1024), 1_000_000_000);
+        assert_eq!(i(3, 2).timestamp_ns(1), 2_001_000_000);
+        assert_eq!(i(127, 0).timestamp_ns(u64::MAX), 0);
     }
 }
