@@ -18,6 +18,5 @@ pub mod io;
 pub mod json;
 pub mod mesh;
 pub mod pipeline;
-pub mod rigfile;
 pub mod rigs;
 pub mod scan;

@@ -6,13 +6,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use oramg::io::metadata::{BeamTable, SensorInfo};
+use oramg::io::pcap::read_udp;
+use oramg::io::ply::{read_ply, write_ply, PlyFormat, VertexExtras};
 use oramg::json::ObjectWriter;
 use oramg::mesh::mesh_stats;
-use oramg::io::metadata::SensorInfo;
-use oramg::io::pcap::read_udp;
 use oramg::pipeline::{run_rig_on, run_sphere_on, Backend};
-use oramg::io::ply::{read_ply, write_ply, PlyFormat, VertexExtras};
-use oramg::rigfile::beam_angles_from_json;
 use oramg::scan::frames_from_datagrams;
 use oramg_core::rig::{Rig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
 
@@ -165,9 +164,9 @@ fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
     };
     let text = std::fs::read_to_string(path)
         .map_err(|e| failed(format!("cannot read {}: {e}", path.display())))?;
-    let angles =
-        beam_angles_from_json(&text).map_err(|e| failed(format!("{}: {e}", path.display())))?;
-    let beams = angles.elevation_deg.len();
+    let table =
+        BeamTable::from_json(&text).map_err(|e| failed(format!("{}: {e}", path.display())))?;
+    let beams = table.beams();
     if let Some(b) = o.beams {
         if b as usize != beams {
             return Err(failed(format!(
@@ -177,7 +176,7 @@ fn sphere_rig(o: &SphereOptions) -> CliResult<Rig> {
         }
     }
     let motor: Vec<f64> = (0..o.donuts).map(|k| f64::from(k) * o.step_deg).collect();
-    let rig = angles
+    let rig = table
         .rig(o.columns, &motor)
         .map_err(|e| failed(format!("{}: {e}", path.display())))?;
     Ok(rig)

@@ -111,8 +111,8 @@ fn ascii_and_binary_files_hold_the_same_mesh() {
     let text = std::fs::read_to_string(&asc).unwrap();
     assert!(text.starts_with("ply\nformat ascii 1.0\n"));
     let a = oramg::io::ply::read_ply(text.as_bytes()).unwrap();
-    let b =
-        oramg::io::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&bin).unwrap())).unwrap();
+    let b = oramg::io::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&bin).unwrap()))
+        .unwrap();
     assert_eq!(a.triangles, b.triangles);
     assert_eq!(a.vertices.len(), b.vertices.len());
     for (p, q) in a.vertices.iter().zip(&b.vertices) {

@@ -125,7 +125,8 @@ fn oramg_demo_runs_and_writes_the_mesh() {
         );
     }
     let mesh =
-        oramg::io::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&ply).unwrap())).unwrap();
+        oramg::io::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&ply).unwrap()))
+            .unwrap();
     assert_eq!(mesh.triangles.len() as f64, num("triangles_total"));
     let (code, _, err) = oramg(&["demo", "--noise-mm", "-3"]);
     assert_eq!(code, 2, "{err}");

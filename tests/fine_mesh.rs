@@ -7,8 +7,8 @@
 mod common;
 
 use common::ouster_data_dir;
+use oramg::io::metadata::BeamTable;
 use oramg::pipeline::{run_sphere, MeshRun};
-use oramg::rigfile::beam_angles_from_json;
 use oramg::rigs::{random_rig, Rng};
 use oramg_core::rig::Rig;
 use oramg_core::rig::THESIS_CONFIGS;
@@ -92,6 +92,12 @@ fn seven_and_eight_donuts_close() {
     }
 }
 
+/// The rigs of real sensors, built by the one metadata reader as `sphere
+/// --elevations` and `mesh --metadata` build them: closed, and with the
+/// ideal sensor's beam origin (offset 0) fold-free too. With the real
+/// offset (12.163 mm on these OS1 units) the beams do not start at the
+/// sphere's centre, a few polar slivers fold, and the inward count is
+/// what remains (reported, not required to be 0).
 #[test]
 fn real_os1_beam_tables_close() {
     let data = ouster_data_dir();
@@ -101,15 +107,27 @@ fn real_os1_beam_tables_close() {
         "2_1_2_os1-991913000010-64.json",
     ] {
         let text = std::fs::read_to_string(data.join(file)).unwrap();
-        let angles = beam_angles_from_json(&text).unwrap();
-        assert!(
-            angles.azimuth_offset_deg.is_some(),
-            "{file} has azimuth offsets"
-        );
+        let table = BeamTable::from_json(&text).unwrap();
+        let BeamTable::Sensor(info) = &table else {
+            panic!("{file} is sensor metadata");
+        };
         let motor: Vec<f64> = (0..6).map(|k| f64::from(k) * 33.537).collect();
-        let rig = angles.rig(1024, &motor).unwrap();
+        let rig = table.rig(1024, &motor).unwrap();
+        assert_eq!(rig, info.rig(&motor).unwrap(), "{file}: one rig");
         let run = run_sphere(&rig, 1000.0).unwrap_or_else(|e| panic!("{file}: {e}"));
-        check_closed(&run).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let s = &run.stats;
+        assert!(
+            s.closed && s.boundary_edges == 0 && s.nonmanifold_edges == 0 && s.euler == 2,
+            "{file}: {s:?}"
+        );
+        println!(
+            "{file}: {} of {} triangles fold with the beam-origin offset",
+            s.inward_triangles, s.triangles
+        );
+        let mut ideal = info.as_ref().clone();
+        ideal.beam_origin_offset_mm = 0.0;
+        let run = run_sphere(&ideal.rig(&motor).unwrap(), 1000.0).unwrap();
+        check_closed(&run).unwrap_or_else(|e| panic!("{file} (ideal beam origin): {e}"));
     }
 }
 

@@ -5,9 +5,9 @@
 mod common;
 
 use common::{oramg, ouster_data_dir, scratch};
-use oramg::json::{parse, Value};
 use oramg::io::metadata::{SensorInfo, UdpProfile, SHARED_RECORDINGS};
 use oramg::io::pcap::{parse_udp, write_udp_pcap, Datagram};
+use oramg::json::{parse, Value};
 use oramg::scan::frames_from_datagrams;
 
 fn info(file: &str) -> SensorInfo {
@@ -203,15 +203,43 @@ fn every_metadata_file_parses() {
 }
 
 #[test]
+fn both_forms_of_one_sensor_give_one_rig() {
+    // The same OS1-64 in the nested and the legacy flat form: one sensor
+    // description, one rig, whichever command reads it.
+    let nested = info("2_1_2_os1-991913000010-64.json");
+    let flat = info("2_1_2_os1-991913000010-64_legacy.json");
+    assert_eq!(nested, flat);
+    let motor = [0.0, 33.537, 67.074];
+    let rig = nested.rig(&motor).unwrap();
+    assert_eq!(rig, flat.rig(&motor).unwrap());
+    // `sphere --elevations` reads them through the same reader.
+    for file in [
+        "2_1_2_os1-991913000010-64.json",
+        "2_1_2_os1-991913000010-64_legacy.json",
+    ] {
+        let text = std::fs::read_to_string(ouster_data_dir().join(file)).unwrap();
+        let table = oramg::io::metadata::BeamTable::from_json(&text).unwrap();
+        assert_eq!(table.rig(1024, &motor).unwrap(), rig, "{file}");
+    }
+    // The destaggering is the metadata's pixel_shift_by_row, not one derived
+    // from the azimuth offsets (the second reader's, before).
+    assert_eq!(rig.column_shift[..4], [19, 13, 6, 0]);
+    assert!((rig.beam_origin_offset_mm - 12.163).abs() < 1e-12);
+}
+
+#[test]
 fn bad_metadata_is_explained() {
     use oramg::io::metadata::MetadataError;
     let bad = |text: &str| SensorInfo::from_json(text).unwrap_err();
-    assert!(matches!(bad("{"), MetadataError::Json(_)));
-    assert_eq!(bad("{}"), MetadataError::Missing("beam_altitude_angles"));
-    assert_eq!(
+    assert!(matches!(bad("{"), MetadataError::Json { .. }));
+    assert!(matches!(
+        bad("{}"),
+        MetadataError::Missing("beam_altitude_angles")
+    ));
+    assert!(matches!(
         bad(r#"{"beam_altitude_angles": [1, 0], "lidar_mode": "1024x10"}"#),
         MetadataError::Missing("beam_azimuth_angles")
-    );
+    ));
     let e = bad(
         r#"{"beam_altitude_angles": [1, 0], "beam_azimuth_angles": [0], "lidar_mode": "1024x10"}"#,
     );

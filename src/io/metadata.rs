@@ -1,13 +1,24 @@
 //! Ouster sensor metadata (legacy flat JSON and the newer nested JSON) into
 //! what the pipeline needs: beam angles, packet format, destaggering,
 //! beam-origin offset and UDP port, and from there a [`Rig`].
-
-use std::fmt;
+//!
+//! This is the one metadata reader: `mesh --metadata` and
+//! `sphere --elevations` both go through [`SensorInfo::from_json`] (the
+//! latter through [`BeamTable`], which also takes a bare array of
+//! elevations), so one file gives one rig.
+//!
+//! The JSON is read strictly: [`serde_json`] rejects what RFC 8259 does
+//! (`-016.06`, trailing commas, lone surrogates, numbers beyond `f64`),
+//! [`strict_json`] also rejects a key given twice in any object, and the
+//! typed models ([`LegacyMetadata`], [`NestedMetadata`]) reject a field of
+//! the wrong type, a fraction where an integer is meant, or an integer out
+//! of its type's range, naming the field.
 
 use oramg_core::rig::{Mounting, Rig};
 use oramg_core::RigError;
-
-use crate::json::{self, Value};
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::Deserialize;
+use serde_json::{Map, Number, Value};
 
 /// The shared Ouster recordings (in `../shared/data/ouster`, see its
 /// `SOURCES.md`) that `oramg verify` and the tests mesh: pcap file, then
@@ -36,6 +47,10 @@ pub enum UdpProfile {
     Rng19Rfl8Sig16Nir16,
 }
 
+/// Columns in every lidar packet the packet reader takes
+/// ([`oramg_core::packet::COLUMNS_PER_PACKET`]).
+pub const COLUMNS_PER_PACKET: u32 = oramg_core::packet::COLUMNS_PER_PACKET as u32;
+
 /// What the metadata says about the sensor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SensorInfo {
@@ -51,6 +66,9 @@ pub struct SensorInfo {
     pub columns: u32,
     /// Frames per second.
     pub frequency_hz: u32,
+    /// Columns per lidar packet (always [`COLUMNS_PER_PACKET`]: other
+    /// values are refused).
+    pub columns_per_packet: u32,
     /// Pixels per column in the packets.
     pub pixels_per_column: usize,
     /// Beam `b` is packet pixel `channel_offset + channel_stride · b`.
@@ -70,33 +88,52 @@ pub struct SensorInfo {
 }
 
 /// Why metadata could not be used.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MetadataError {
-    /// The text is not JSON.
-    Json(json::JsonError),
+    /// The text is not strict JSON (a syntax error, a key given twice, a
+    /// lone surrogate, a number beyond `f64`).
+    #[error("metadata: not valid JSON{}: {source}", at(.path))]
+    Json {
+        /// Where in the document, e.g. `beam_intrinsics` (empty at the top).
+        path: String,
+        /// The parser's error (with line and column).
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A field has the wrong type (a string for a number, a fraction for an
+    /// integer, an integer out of range, an array of the wrong length).
+    #[error("metadata: '{field}': {source}")]
+    Type {
+        /// The field's path, e.g. `lidar_data_format.pixels_per_column`.
+        field: String,
+        /// What serde found.
+        #[source]
+        source: serde_json::Error,
+    },
     /// A required field is missing.
+    #[error("metadata: '{0}' is missing")]
     Missing(&'static str),
-    /// A field has the wrong type or an impossible value.
+    /// A field has an impossible value.
+    #[error("metadata: '{field}': {why}")]
     Invalid {
         /// The field.
         field: &'static str,
         /// What is wrong.
         why: String,
     },
+    /// The tables do not make a valid rig.
+    #[error("metadata: the beam tables do not make a valid rig: {0}")]
+    Rig(#[from] RigError),
 }
 
-impl fmt::Display for MetadataError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            MetadataError::Json(e) => write!(f, "metadata: {e}"),
-            MetadataError::Missing(field) => write!(f, "metadata: '{field}' is missing"),
-            MetadataError::Invalid { field, why } => write!(f, "metadata: '{field}': {why}"),
-        }
+fn at(path: &str) -> String {
+    if path.is_empty() || path == "." {
+        String::new()
+    } else {
+        format!(" at '{path}'")
     }
 }
-
-impl std::error::Error for MetadataError {}
 
 /// The SDK's beam-origin offset for gen1 OS1 units whose metadata lacks it.
 pub const DEFAULT_BEAM_ORIGIN_MM: f64 = 12.163;
@@ -107,6 +144,337 @@ pub const DEFAULT_LIDAR_TO_SENSOR: [f64; 16] = [
 /// The lidar port when the metadata does not name one.
 pub const DEFAULT_LIDAR_PORT: u16 = 7502;
 
+/// A JSON value read with duplicate keys refused (serde's derive catches
+/// duplicates of the fields a struct names; this catches them everywhere,
+/// in the parts a model ignores too).
+struct Strict(Value);
+
+impl<'de> Deserialize<'de> for Strict {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(StrictVisitor).map(Strict)
+    }
+}
+
+struct StrictVisitor;
+
+impl<'de> Visitor<'de> for StrictVisitor {
+    type Value = Value;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
+        Ok(Value::Bool(v))
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
+        Ok(Value::Number(v.into()))
+    }
+    fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
+        Ok(Value::Number(v.into()))
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Value, E> {
+        Number::from_f64(v)
+            .map(Value::Number)
+            .ok_or_else(|| E::custom(format!("{v} is not a finite number")))
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Value, E> {
+        Ok(Value::String(v.to_owned()))
+    }
+    fn visit_string<E>(self, v: String) -> Result<Value, E> {
+        Ok(Value::String(v))
+    }
+    fn visit_unit<E>(self) -> Result<Value, E> {
+        Ok(Value::Null)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
+        let mut items = Vec::new();
+        while let Some(Strict(v)) = seq.next_element()? {
+            items.push(v);
+        }
+        Ok(Value::Array(items))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
+        let mut members = Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if members.contains_key(&key) {
+                return Err(de::Error::custom(format!("duplicate key '{key}'")));
+            }
+            let Strict(v) = map.next_value()?;
+            members.insert(key, v);
+        }
+        Ok(Value::Object(members))
+    }
+}
+
+/// Parses strict JSON: RFC 8259 as [`serde_json`] reads it, with no key
+/// given twice in any object.
+pub fn strict_json(text: &str) -> Result<Value, MetadataError> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let json_error = |e: serde_path_to_error::Error<serde_json::Error>| MetadataError::Json {
+        path: e.path().to_string(),
+        source: e.into_inner(),
+    };
+    let Strict(value) = serde_path_to_error::deserialize(&mut de).map_err(json_error)?;
+    de.end().map_err(|source| MetadataError::Json {
+        path: String::new(),
+        source,
+    })?;
+    Ok(value)
+}
+
+/// Deserializes a typed model from a strictly parsed value, naming the
+/// field a type error is in.
+fn typed<T: de::DeserializeOwned>(value: Value) -> Result<T, MetadataError> {
+    serde_path_to_error::deserialize(value).map_err(|e| MetadataError::Type {
+        field: e.path().to_string(),
+        source: e.into_inner(),
+    })
+}
+
+/// `data_format` (legacy) / `lidar_data_format` (nested): the packet and
+/// image layout.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct DataFormat {
+    /// Columns per frame (must agree with `lidar_mode`).
+    pub columns_per_frame: Option<u32>,
+    /// Columns per lidar packet.
+    pub columns_per_packet: Option<u32>,
+    /// Pixels per column in the packets.
+    pub pixels_per_column: Option<u32>,
+    /// Destaggering shift of every row, columns.
+    pub pixel_shift_by_row: Option<Vec<i32>>,
+    /// First and last column sent.
+    pub column_window: Option<[u32; 2]>,
+    /// Lidar UDP profile name.
+    pub udp_profile_lidar: Option<String>,
+    /// Frames per second (nested form, newer firmware).
+    pub fps: Option<u32>,
+}
+
+/// The legacy flat metadata form: everything at the top level but the
+/// optional `data_format`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct LegacyMetadata {
+    /// Elevation of every beam, degrees.
+    pub beam_altitude_angles: Option<Vec<f64>>,
+    /// Azimuth offset of every beam, degrees.
+    pub beam_azimuth_angles: Option<Vec<f64>>,
+    /// `COLUMNSxHZ`, e.g. `1024x10`.
+    pub lidar_mode: Option<String>,
+    /// Lidar origin to beam origin, mm.
+    pub lidar_origin_to_beam_origin_mm: Option<f64>,
+    /// Lidar to sensor frame, row-major 4×4, mm.
+    pub lidar_to_sensor_transform: Option<[f64; 16]>,
+    /// Product line, e.g. `OS-1-64`.
+    pub prod_line: Option<String>,
+    /// Firmware revision.
+    pub build_rev: Option<String>,
+    /// Lidar UDP port (newer legacy files).
+    pub udp_port_lidar: Option<u16>,
+    /// Packet and image layout.
+    pub data_format: Option<DataFormat>,
+}
+
+/// The nested form's `sensor_info`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct SensorInfoSection {
+    /// Product line, e.g. `OS-1-64`.
+    pub prod_line: Option<String>,
+    /// Firmware revision.
+    pub build_rev: Option<String>,
+}
+
+/// The nested form's `beam_intrinsics`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct BeamIntrinsics {
+    /// Elevation of every beam, degrees.
+    pub beam_altitude_angles: Option<Vec<f64>>,
+    /// Azimuth offset of every beam, degrees.
+    pub beam_azimuth_angles: Option<Vec<f64>>,
+    /// Lidar origin to beam origin, mm.
+    pub lidar_origin_to_beam_origin_mm: Option<f64>,
+    /// Beam to lidar frame, row-major 4×4, mm (newer firmware).
+    pub beam_to_lidar_transform: Option<[f64; 16]>,
+}
+
+/// The nested form's `lidar_intrinsics`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct LidarIntrinsics {
+    /// Lidar to sensor frame, row-major 4×4, mm.
+    pub lidar_to_sensor_transform: Option<[f64; 16]>,
+}
+
+/// The nested form's `config_params` (the sensor's configuration).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct ConfigParams {
+    /// `COLUMNSxHZ`, e.g. `1024x10`.
+    pub lidar_mode: Option<String>,
+    /// Lidar UDP port.
+    pub udp_port_lidar: Option<u16>,
+    /// Lidar UDP profile name.
+    pub udp_profile_lidar: Option<String>,
+    /// Columns per lidar packet.
+    pub columns_per_packet: Option<u32>,
+    /// Azimuth range sent, millidegrees.
+    pub azimuth_window: Option<[u32; 2]>,
+}
+
+/// One calibration's state in `calibration_status`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct CalibrationState {
+    /// Whether it is valid.
+    pub valid: Option<bool>,
+    /// When it was made.
+    pub timestamp: Option<String>,
+}
+
+/// The nested form's `calibration_status`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct CalibrationStatus {
+    /// The reflectivity calibration.
+    pub reflectivity: Option<CalibrationState>,
+}
+
+/// The nested metadata form (firmware 2.x and later, SDK 0.2+).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct NestedMetadata {
+    /// Product and firmware.
+    pub sensor_info: Option<SensorInfoSection>,
+    /// Beam angles and origin offset.
+    pub beam_intrinsics: Option<BeamIntrinsics>,
+    /// Lidar frame.
+    pub lidar_intrinsics: Option<LidarIntrinsics>,
+    /// Packet and image layout.
+    pub lidar_data_format: Option<DataFormat>,
+    /// The sensor's configuration.
+    pub config_params: Option<ConfigParams>,
+    /// Calibration state.
+    pub calibration_status: Option<CalibrationStatus>,
+}
+
+/// A metadata document in one of its two forms.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Metadata {
+    /// The flat form.
+    Legacy(Box<LegacyMetadata>),
+    /// The nested form.
+    Nested(Box<NestedMetadata>),
+}
+
+/// The top-level sections that mark the nested form.
+const NESTED_SECTIONS: [&str; 5] = [
+    "sensor_info",
+    "beam_intrinsics",
+    "lidar_intrinsics",
+    "lidar_data_format",
+    "config_params",
+];
+
+impl Metadata {
+    /// Parses metadata JSON strictly into its typed model; a document with
+    /// any of the nested form's sections is nested, one without is legacy.
+    pub fn from_json(text: &str) -> Result<Self, MetadataError> {
+        Self::from_value(strict_json(text)?)
+    }
+
+    fn from_value(doc: Value) -> Result<Self, MetadataError> {
+        let Value::Object(members) = &doc else {
+            return Err(MetadataError::Invalid {
+                field: "(document)",
+                why: "metadata must be a JSON object".into(),
+            });
+        };
+        if NESTED_SECTIONS.iter().any(|s| members.contains_key(*s)) {
+            typed(doc).map(|m| Metadata::Nested(Box::new(m)))
+        } else {
+            typed(doc).map(|m| Metadata::Legacy(Box::new(m)))
+        }
+    }
+
+    /// The fields the pipeline uses, wherever the form keeps them.
+    fn fields(self) -> Fields {
+        match self {
+            Metadata::Legacy(m) => {
+                let m = *m;
+                let f = m.data_format.unwrap_or_default();
+                Fields {
+                    altitude: m.beam_altitude_angles,
+                    azimuth: m.beam_azimuth_angles,
+                    lidar_mode: m.lidar_mode,
+                    prod_line: m.prod_line,
+                    firmware: m.build_rev,
+                    beam_origin_mm: m.lidar_origin_to_beam_origin_mm,
+                    lidar_to_sensor: m.lidar_to_sensor_transform,
+                    udp_port_lidar: m.udp_port_lidar,
+                    profiles: vec![f.udp_profile_lidar],
+                    columns_per_packet: vec![f.columns_per_packet],
+                    columns_per_frame: f.columns_per_frame,
+                    pixels_per_column: f.pixels_per_column,
+                    pixel_shift_by_row: f.pixel_shift_by_row,
+                }
+            }
+            Metadata::Nested(m) => {
+                let m = *m;
+                let beams = m.beam_intrinsics.unwrap_or_default();
+                let format = m.lidar_data_format.unwrap_or_default();
+                let config = m.config_params.unwrap_or_default();
+                let sensor = m.sensor_info.unwrap_or_default();
+                Fields {
+                    altitude: beams.beam_altitude_angles,
+                    azimuth: beams.beam_azimuth_angles,
+                    lidar_mode: config.lidar_mode,
+                    prod_line: sensor.prod_line,
+                    firmware: sensor.build_rev,
+                    beam_origin_mm: beams.lidar_origin_to_beam_origin_mm,
+                    lidar_to_sensor: m.lidar_intrinsics.and_then(|l| l.lidar_to_sensor_transform),
+                    udp_port_lidar: config.udp_port_lidar,
+                    profiles: vec![format.udp_profile_lidar, config.udp_profile_lidar],
+                    columns_per_packet: vec![format.columns_per_packet, config.columns_per_packet],
+                    columns_per_frame: format.columns_per_frame,
+                    pixels_per_column: format.pixels_per_column,
+                    pixel_shift_by_row: format.pixel_shift_by_row,
+                }
+            }
+        }
+    }
+}
+
+/// The pipeline's fields, gathered from either form; where both a format
+/// section and the configuration may say something, every place's value.
+struct Fields {
+    altitude: Option<Vec<f64>>,
+    azimuth: Option<Vec<f64>>,
+    lidar_mode: Option<String>,
+    prod_line: Option<String>,
+    firmware: Option<String>,
+    beam_origin_mm: Option<f64>,
+    lidar_to_sensor: Option<[f64; 16]>,
+    udp_port_lidar: Option<u16>,
+    profiles: Vec<Option<String>>,
+    columns_per_packet: Vec<Option<u32>>,
+    columns_per_frame: Option<u32>,
+    pixels_per_column: Option<u32>,
+    pixel_shift_by_row: Option<Vec<i32>>,
+}
+
 fn invalid(field: &'static str, why: impl Into<String>) -> MetadataError {
     MetadataError::Invalid {
         field,
@@ -114,55 +482,49 @@ fn invalid(field: &'static str, why: impl Into<String>) -> MetadataError {
     }
 }
 
-fn numbers(v: Option<&Value>, field: &'static str) -> Result<Option<Vec<f64>>, MetadataError> {
-    match v {
-        None => Ok(None),
-        Some(v) => v
-            .as_f64_vec()
-            .map(Some)
-            .ok_or_else(|| invalid(field, "expected an array of numbers")),
+/// The one value that every place giving `field` agrees on.
+fn agreed<T: PartialEq + Clone + std::fmt::Debug>(
+    field: &'static str,
+    values: &[Option<T>],
+) -> Result<Option<T>, MetadataError> {
+    let mut found: Option<&T> = None;
+    for v in values.iter().flatten() {
+        match found {
+            Some(f) if f != v => {
+                return Err(invalid(field, format!("{f:?} and {v:?} disagree")));
+            }
+            _ => found = Some(v),
+        }
     }
+    Ok(found.cloned())
 }
 
-fn string(v: Option<&Value>) -> Option<String> {
-    match v {
-        Some(Value::String(s)) => Some(s.clone()),
-        _ => None,
+fn check_angles(field: &'static str, angles: &[f64], limit: f64) -> Result<(), MetadataError> {
+    match angles.iter().position(|a| !(-limit..=limit).contains(a)) {
+        Some(k) => Err(invalid(
+            field,
+            format!("entry {k} is {}°, not within ±{limit}°", angles[k]),
+        )),
+        None => Ok(()),
     }
-}
-
-/// Looks `key` up in the first of `objects` that has it.
-fn find<'a>(objects: &[Option<&'a Value>], key: &str) -> Option<&'a Value> {
-    objects.iter().flatten().find_map(|o| o.get(key))
 }
 
 impl SensorInfo {
-    /// Parses legacy flat or nested metadata JSON.
+    /// Parses legacy flat or nested metadata JSON (strictly: see the module
+    /// documentation).
     pub fn from_json(text: &str) -> Result<Self, MetadataError> {
-        let doc = json::parse(text).map_err(MetadataError::Json)?;
-        if doc.get("beam_altitude_angles").is_none() && doc.get("beam_intrinsics").is_none() {
-            return Err(MetadataError::Missing("beam_altitude_angles"));
-        }
-        // Nested sections first, the flat top level as fallback.
-        let sections = [
-            doc.get("beam_intrinsics"),
-            doc.get("lidar_data_format"),
-            doc.get("config_params"),
-            doc.get("sensor_info"),
-            doc.get("lidar_intrinsics"),
-            doc.get("data_format"),
-            Some(&doc),
-        ];
-        let altitude = numbers(
-            find(&sections, "beam_altitude_angles"),
-            "beam_altitude_angles",
-        )?
-        .ok_or(MetadataError::Missing("beam_altitude_angles"))?;
-        let azimuth = numbers(
-            find(&sections, "beam_azimuth_angles"),
-            "beam_azimuth_angles",
-        )?
-        .ok_or(MetadataError::Missing("beam_azimuth_angles"))?;
+        Self::from_metadata(Metadata::from_json(text)?)
+    }
+
+    /// What a parsed metadata document says about the sensor.
+    pub fn from_metadata(metadata: Metadata) -> Result<Self, MetadataError> {
+        let f = metadata.fields();
+        let altitude = f
+            .altitude
+            .ok_or(MetadataError::Missing("beam_altitude_angles"))?;
+        let azimuth = f
+            .azimuth
+            .ok_or(MetadataError::Missing("beam_azimuth_angles"))?;
         if altitude.len() != azimuth.len() {
             return Err(invalid(
                 "beam_azimuth_angles",
@@ -173,23 +535,39 @@ impl SensorInfo {
                 ),
             ));
         }
-        let mode =
-            string(find(&sections, "lidar_mode")).ok_or(MetadataError::Missing("lidar_mode"))?;
+        check_angles("beam_altitude_angles", &altitude, 90.0)?;
+        check_angles("beam_azimuth_angles", &azimuth, 360.0)?;
+        let mode = f.lidar_mode.ok_or(MetadataError::Missing("lidar_mode"))?;
         let (columns, frequency_hz) = mode
             .split_once('x')
             .and_then(|(c, f)| Some((c.parse::<u32>().ok()?, f.parse::<u32>().ok()?)))
             .ok_or_else(|| invalid("lidar_mode", format!("'{mode}' is not COLUMNSxHZ")))?;
-        if let Some(cpf) = find(&sections, "columns_per_frame").and_then(Value::as_f64) {
-            if cpf as u32 != columns {
+        if let Some(cpf) = f.columns_per_frame {
+            if cpf != columns {
                 return Err(invalid(
                     "columns_per_frame",
                     format!("{cpf} disagrees with lidar_mode {mode}"),
                 ));
             }
         }
-        let prod_line = string(find(&sections, "prod_line"));
-        let firmware = string(find(&sections, "build_rev"));
-        let pixels = match find(&sections, "pixels_per_column").and_then(Value::as_f64) {
+        let columns_per_packet =
+            agreed("columns_per_packet", &f.columns_per_packet)?.unwrap_or(COLUMNS_PER_PACKET);
+        if columns_per_packet != COLUMNS_PER_PACKET {
+            return Err(invalid(
+                "columns_per_packet",
+                format!(
+                    "{columns_per_packet} is not supported (the packet reader takes \
+                     {COLUMNS_PER_PACKET} columns per packet)"
+                ),
+            ));
+        }
+        if columns % columns_per_packet != 0 {
+            return Err(invalid(
+                "columns_per_packet",
+                format!("{columns} columns are not whole packets of {columns_per_packet}"),
+            ));
+        }
+        let pixels = match f.pixels_per_column {
             Some(p) => p as usize,
             None => altitude.len(),
         };
@@ -204,7 +582,7 @@ impl SensorInfo {
         // nonzero entries of the unit's fw 1.13 table, equal to its 1.14
         // 16-beam table).
         let sixteen_in_64 = altitude.len() == 64
-            && prod_line
+            && f.prod_line
                 .as_deref()
                 .is_some_and(|p| p.ends_with("-16") || p.contains("-16-"));
         let (offset, stride, beams) = if sixteen_in_64 {
@@ -219,33 +597,42 @@ impl SensorInfo {
             ));
         }
         let pick = |v: &[f64]| -> Vec<f64> { (0..beams).map(|b| v[offset + stride * b]).collect() };
-        let shift_all: Vec<i32> =
-            match numbers(find(&sections, "pixel_shift_by_row"), "pixel_shift_by_row")? {
-                Some(s) => {
-                    if s.len() != altitude.len() && s.len() != pixels {
-                        return Err(invalid(
-                            "pixel_shift_by_row",
-                            format!("{} entries for {} rows", s.len(), altitude.len()),
-                        ));
-                    }
-                    s.iter().map(|&x| x as i32).collect()
+        let shift_all: Vec<i32> = match f.pixel_shift_by_row {
+            Some(s) => {
+                if s.len() != altitude.len() && s.len() != pixels {
+                    return Err(invalid(
+                        "pixel_shift_by_row",
+                        format!("{} entries for {} rows", s.len(), altitude.len()),
+                    ));
                 }
-                // The gen1 default: {18, 12, 6, 0} repeating at 1024 columns,
-                // proportional to the column count.
-                None => (0..altitude.len())
-                    .map(|r| [3, 2, 1, 0][r % 4] * 6 * columns as i32 / 1024)
-                    .collect(),
-            };
+                if let Some(k) = s.iter().position(|x| x.unsigned_abs() > columns) {
+                    return Err(invalid(
+                        "pixel_shift_by_row",
+                        format!("entry {k} ({}) is more than {columns} columns", s[k]),
+                    ));
+                }
+                s
+            }
+            // The gen1 default: {18, 12, 6, 0} repeating at 1024 columns,
+            // proportional to the column count.
+            None => (0..altitude.len())
+                .map(|r| [3, 2, 1, 0][r % 4] * 6 * columns as i32 / 1024)
+                .collect(),
+        };
         let pixel_shift_by_row = (0..beams).map(|b| shift_all[offset + stride * b]).collect();
-        let beam_origin_offset_mm = find(&sections, "lidar_origin_to_beam_origin_mm")
-            .and_then(Value::as_f64)
-            .unwrap_or(DEFAULT_BEAM_ORIGIN_MM);
-        let udp_port_lidar = match find(&sections, "udp_port_lidar").and_then(Value::as_f64) {
-            Some(p) if (1.0..=65535.0).contains(&p) => p as u16,
-            Some(p) => return Err(invalid("udp_port_lidar", format!("{p} is not a port"))),
+        let beam_origin_offset_mm = f.beam_origin_mm.unwrap_or(DEFAULT_BEAM_ORIGIN_MM);
+        if !(0.0..=1000.0).contains(&beam_origin_offset_mm) {
+            return Err(invalid(
+                "lidar_origin_to_beam_origin_mm",
+                format!("{beam_origin_offset_mm} mm is not within 0..=1000"),
+            ));
+        }
+        let udp_port_lidar = match f.udp_port_lidar {
+            Some(0) => return Err(invalid("udp_port_lidar", "0 is not a port")),
+            Some(p) => p,
             None => DEFAULT_LIDAR_PORT,
         };
-        let profile = match string(find(&sections, "udp_profile_lidar")).as_deref() {
+        let profile = match agreed("udp_profile_lidar", &f.profiles)?.as_deref() {
             None | Some("LEGACY") => UdpProfile::Legacy,
             Some("RNG19_RFL8_SIG16_NIR16") => UdpProfile::Rng19Rfl8Sig16Nir16,
             Some(other) => {
@@ -255,29 +642,17 @@ impl SensorInfo {
                 ))
             }
         };
-        let mut lidar_to_sensor = [0.0; 16];
-        match numbers(
-            find(&sections, "lidar_to_sensor_transform"),
-            "lidar_to_sensor_transform",
-        )? {
-            Some(m) if m.len() == 16 => lidar_to_sensor.copy_from_slice(&m),
-            Some(m) => {
-                return Err(invalid(
-                    "lidar_to_sensor_transform",
-                    format!("{} numbers, not 16", m.len()),
-                ))
-            }
-            // The SDK's default for gen1 OS1 units: x and y flipped, lidar
-            // origin 36.18 mm above the sensor origin.
-            None => lidar_to_sensor = DEFAULT_LIDAR_TO_SENSOR,
-        }
+        // The SDK's default for gen1 OS1 units: x and y flipped, lidar
+        // origin 36.18 mm above the sensor origin.
+        let lidar_to_sensor = f.lidar_to_sensor.unwrap_or(DEFAULT_LIDAR_TO_SENSOR);
         Ok(SensorInfo {
-            prod_line,
-            firmware,
+            prod_line: f.prod_line,
+            firmware: f.firmware,
             elevation_deg: pick(&altitude),
             azimuth_deg: pick(&azimuth),
             columns,
             frequency_hz,
+            columns_per_packet,
             pixels_per_column: pixels,
             channel_offset: offset,
             channel_stride: stride,
@@ -317,5 +692,235 @@ impl SensorInfo {
         rig.beam_origin_offset_mm = self.beam_origin_offset_mm;
         rig.validate()?;
         Ok(rig)
+    }
+}
+
+/// A beam table for `sphere --elevations`: a bare array of elevations, or
+/// sensor metadata (through the same reader as `mesh --metadata`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum BeamTable {
+    /// Elevations only, degrees (azimuth offsets 0, no destaggering, no
+    /// beam-origin offset).
+    Elevations(Vec<f64>),
+    /// A sensor's metadata.
+    Sensor(Box<SensorInfo>),
+}
+
+impl BeamTable {
+    /// Reads a bare JSON array of elevations, or metadata in either form.
+    pub fn from_json(text: &str) -> Result<Self, MetadataError> {
+        let doc = strict_json(text)?;
+        if doc.is_array() {
+            let elevations: Vec<f64> = typed(doc)?;
+            check_angles("elevations", &elevations, 90.0)?;
+            return Ok(BeamTable::Elevations(elevations));
+        }
+        let info = SensorInfo::from_metadata(Metadata::from_value(doc)?)?;
+        Ok(BeamTable::Sensor(Box::new(info)))
+    }
+
+    /// Beams in the table.
+    pub fn beams(&self) -> usize {
+        match self {
+            BeamTable::Elevations(e) => e.len(),
+            BeamTable::Sensor(s) => s.elevation_deg.len(),
+        }
+    }
+
+    /// The rig of these beams (thesis mounting) on `columns` columns and
+    /// the given motor angles; a sensor's rig is exactly
+    /// [`SensorInfo::rig`], so `columns` must be the sensor's.
+    pub fn rig(&self, columns: u32, motor_deg: &[f64]) -> Result<Rig, MetadataError> {
+        match self {
+            BeamTable::Elevations(e) => {
+                let zeros = vec![0.0; e.len()];
+                Ok(Rig::new(e.len() as u32, columns, e, &zeros, motor_deg)?)
+            }
+            BeamTable::Sensor(s) if s.columns != columns => Err(invalid(
+                "lidar_mode",
+                format!(
+                    "the sensor has {} columns, not the {columns} asked for",
+                    s.columns
+                ),
+            )),
+            BeamTable::Sensor(s) => Ok(s.rig(motor_deg)?),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Legacy metadata of a 16-beam sensor, the first elevation given.
+    fn minimal_with(first_elevation: f64) -> String {
+        let mut elevations: Vec<f64> = (0..16).map(|b| 15.0 - 2.0 * f64::from(b)).collect();
+        elevations[0] = first_elevation;
+        format!(
+            r#"{{"beam_altitude_angles": {elevations:?}, "beam_azimuth_angles": {:?}, "lidar_mode": "1024x10", "prod_line": "OS-1-16"}}"#,
+            [1.5; 16]
+        )
+    }
+
+    fn minimal() -> String {
+        minimal_with(15.0)
+    }
+
+    #[test]
+    fn reads_a_minimal_legacy_file() {
+        let i = SensorInfo::from_json(&minimal()).unwrap();
+        assert_eq!(i.elevation_deg[..2], [15.0, 13.0]);
+        assert_eq!(i.columns, 1024);
+        assert_eq!(i.columns_per_packet, 16);
+        assert_eq!(i.pixels_per_column, 16);
+        assert_eq!(i.prod_line.as_deref(), Some("OS-1-16"));
+        // The gen1 default destaggering.
+        assert_eq!(i.pixel_shift_by_row[..4], [18, 12, 6, 0]);
+    }
+
+    #[test]
+    fn rejects_what_json_does_not_allow() {
+        for bad in [
+            r#"{"beam_altitude_angles": [-016.06]}"#,
+            r#"{"beam_altitude_angles": [1,]}"#,
+            r#"{"beam_altitude_angles": [1e999]}"#,
+            r#"{"beam_altitude_angles": [NaN]}"#,
+            r#"{"prod_line": "\ud800"}"#,
+            r#"{"a": 1} x"#,
+            "{'a': 1}",
+        ] {
+            let e = SensorInfo::from_json(bad).unwrap_err();
+            assert!(matches!(e, MetadataError::Json { .. }), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn duplicate_keys_are_errors_everywhere() {
+        // A field the model reads, one it ignores, and one in a section.
+        for (text, key) in [
+            (
+                r#"{"lidar_mode": "1024x10", "lidar_mode": "2048x10"}"#,
+                "lidar_mode",
+            ),
+            (r#"{"hostname": "a", "hostname": "b"}"#, "hostname"),
+            (
+                r#"{"config_params": {"udp_dest": "x", "udp_dest": "y"}}"#,
+                "udp_dest",
+            ),
+            (r#"[{"a": 1, "a": 1}]"#, "a"),
+        ] {
+            let e = strict_json(text).unwrap_err();
+            assert!(
+                e.to_string().contains(&format!("duplicate key '{key}'")),
+                "{text}: {e}"
+            );
+        }
+        let e =
+            strict_json(r#"{"config_params": {"udp_dest": "x", "udp_dest": "y"}}"#).unwrap_err();
+        assert!(e.to_string().contains("at 'config_params'"), "{e}");
+    }
+
+    #[test]
+    fn surrogate_pairs_decode() {
+        let text = minimal().replace("OS-1-16", r"OS-\ud83d\ude00-16");
+        let i = SensorInfo::from_json(&text).unwrap();
+        assert_eq!(i.prod_line.as_deref(), Some("OS-\u{1F600}-16"));
+    }
+
+    #[test]
+    fn integers_and_ranges_are_checked_naming_the_field() {
+        let with = |extra: &str| minimal().replacen('{', &format!("{{{extra}, "), 1);
+        let shifts = |last: i32| {
+            let mut s = [0; 16];
+            s[15] = last;
+            format!(r#""data_format": {{"pixel_shift_by_row": {s:?}}}"#)
+        };
+        for (extra, field) in [
+            (
+                r#""data_format": {"pixels_per_column": 16.5}"#,
+                "data_format.pixels_per_column",
+            ),
+            (
+                shifts(0).replacen(", 0]", ", 2.5]", 1).as_str(),
+                "data_format.pixel_shift_by_row[15]",
+            ),
+            (r#""udp_port_lidar": 70000"#, "udp_port_lidar"),
+            (r#""udp_port_lidar": -1"#, "udp_port_lidar"),
+            (
+                r#""data_format": {"columns_per_packet": "16"}"#,
+                "data_format.columns_per_packet",
+            ),
+            (
+                r#""lidar_to_sensor_transform": [1, 2, 3]"#,
+                "lidar_to_sensor_transform",
+            ),
+        ] {
+            let e = SensorInfo::from_json(&with(extra)).unwrap_err();
+            match &e {
+                MetadataError::Type { field: f, .. } => assert_eq!(f, field, "{extra}"),
+                other => panic!("{extra}: {other}"),
+            }
+        }
+        for (extra, field) in [
+            (r#""udp_port_lidar": 0"#, "udp_port_lidar"),
+            (
+                r#""lidar_origin_to_beam_origin_mm": -3"#,
+                "lidar_origin_to_beam_origin_mm",
+            ),
+            (
+                r#""data_format": {"columns_per_packet": 8}"#,
+                "columns_per_packet",
+            ),
+            (shifts(5000).as_str(), "pixel_shift_by_row"),
+        ] {
+            let e = SensorInfo::from_json(&with(extra)).unwrap_err();
+            match &e {
+                MetadataError::Invalid { field: f, .. } => assert_eq!(*f, field, "{extra}"),
+                other => panic!("{extra}: {other}"),
+            }
+        }
+        let e = SensorInfo::from_json(&minimal_with(-95.0)).unwrap_err();
+        assert!(e.to_string().contains("entry 0 is -95°"), "{e}");
+        // In range again, the same text parses.
+        assert!(SensorInfo::from_json(&with(&shifts(1023))).is_ok());
+    }
+
+    #[test]
+    fn nested_columns_per_packet_must_agree() {
+        let nested = r#"{"beam_intrinsics": {"beam_altitude_angles": [1, 0], "beam_azimuth_angles": [0, 0]},
+            "config_params": {"lidar_mode": "1024x10", "columns_per_packet": 16},
+            "lidar_data_format": {"columns_per_packet": 32, "pixels_per_column": 16}}"#;
+        let e = SensorInfo::from_json(nested).unwrap_err();
+        assert!(e.to_string().contains("32 and 16 disagree"), "{e}");
+        let i = SensorInfo::from_json(&nested.replace("32", "16")).unwrap();
+        assert_eq!(i.columns_per_packet, 16);
+    }
+
+    #[test]
+    fn beam_tables_of_both_kinds() {
+        let t = BeamTable::from_json("[1, 0, -1]").unwrap();
+        assert_eq!(t, BeamTable::Elevations(vec![1.0, 0.0, -1.0]));
+        assert!(matches!(
+            BeamTable::from_json("[1, \"x\"]"),
+            Err(MetadataError::Type { .. })
+        ));
+        assert!(matches!(
+            BeamTable::from_json("[1, 100]"),
+            Err(MetadataError::Invalid { .. })
+        ));
+        // An object is metadata, read in full: a partial one is refused.
+        assert!(matches!(
+            BeamTable::from_json(r#"{"beam_altitude_angles": [2, 1]}"#),
+            Err(MetadataError::Missing("beam_azimuth_angles"))
+        ));
+        let t = BeamTable::from_json(&minimal()).unwrap();
+        assert_eq!(t.beams(), 16);
+        let info = SensorInfo::from_json(&minimal()).unwrap();
+        assert_eq!(
+            t.rig(1024, &[0.0, 30.0]).unwrap(),
+            info.rig(&[0.0, 30.0]).unwrap()
+        );
+        let e = t.rig(2048, &[0.0]).unwrap_err();
+        assert!(e.to_string().contains("1024 columns"), "{e}");
     }
 }

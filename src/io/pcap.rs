@@ -504,7 +504,13 @@ impl<R: Read> UdpReader<R> {
             return Ok(Record::Nothing);
         }
         Ok(
-            match decode(link, &data, timestamp_ns, &mut self.reassembly, &mut self.stats) {
+            match decode(
+                link,
+                &data,
+                timestamp_ns,
+                &mut self.reassembly,
+                &mut self.stats,
+            ) {
                 Some(d) => Record::Datagram(d),
                 None => Record::Nothing,
             },
@@ -586,13 +592,7 @@ fn decode(
         header.identification(),
     );
     let offset = usize::from(header.fragments_offset().value()) * 8;
-    let whole = reassembly.push(
-        key,
-        offset,
-        payload.payload,
-        header.more_fragments(),
-        stats,
-    )?;
+    let whole = reassembly.push(key, offset, payload.payload, header.more_fragments(), stats)?;
     match UdpSlice::from_slice(&whole) {
         Ok(udp) => Some(datagram(&udp, timestamp_ns, stats)),
         Err(_) => {
@@ -834,10 +834,7 @@ mod tests {
         }
         // The byte limit, not the set count, bounded it.
         assert!(r.pending.len() < MAX_PENDING_DATAGRAMS);
-        assert_eq!(
-            stats.fragments_over_limit,
-            200 - r.pending.len() as u64
-        );
+        assert_eq!(stats.fragments_over_limit, 200 - r.pending.len() as u64);
     }
 
     #[test]
