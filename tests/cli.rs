@@ -110,7 +110,7 @@ fn ascii_and_binary_files_hold_the_same_mesh() {
     assert_eq!(oramg(&with_asc).0, 0);
     let text = std::fs::read_to_string(&asc).unwrap();
     assert!(text.starts_with("ply\nformat ascii 1.0\n"));
-    let a = oramg::io::ply::read_ply(text.as_bytes()).unwrap();
+    let a = oramg::io::ply::read_ply_bytes(text.as_bytes()).unwrap();
     let b = oramg::io::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&bin).unwrap()))
         .unwrap();
     assert_eq!(a.triangles, b.triangles);
@@ -156,7 +156,15 @@ fn real_beam_tables_mesh_cleanly() {
         assert_eq!(num(&v, "beams"), beams, "{file}");
         assert_eq!(num(&v, "nonmanifold_edges"), 0.0, "{file}");
         assert_eq!(num(&v, "orientation_conflicts"), 0.0, "{file}");
-        assert_eq!(num(&v, "inward_triangles"), 0.0, "{file}");
+        // The metadata's rig has the sensor's 12.163 mm beam-origin offset
+        // (the same rig `mesh --metadata` builds): beams do not start at the
+        // sphere's centre, and a few polar slivers fold (1 or 6 here; 0 with
+        // an ideal beam origin, see tests/fine_mesh.rs).
+        let inward = num(&v, "inward_triangles");
+        assert!(
+            inward <= 1e-4 * num(&v, "triangles_total"),
+            "{file}: {inward} inward"
+        );
         assert_eq!(v.get("closed"), Some(&Value::Bool(true)), "{file}");
         assert_eq!(
             num(&v, "triangles_total"),

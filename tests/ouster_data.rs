@@ -405,7 +405,7 @@ fn oramg_mesh_meshes_each_recording() {
         let text = String::from_utf8_lossy(&header[..600]);
         assert!(text.contains("property ushort reflectivity"));
         assert!(text.contains("property uchar donut"));
-        let mesh = oramg::io::ply::read_ply(&header[..]).unwrap();
+        let mesh = oramg::io::ply::read_ply_bytes(&header).unwrap();
         assert_eq!(mesh.vertices.len() as f64, num("vertices"));
     }
     // Asking for more donuts than the recording has is a clear error.

@@ -7,8 +7,7 @@
 //! ASCII and binary files of either endianness with any extra scalar
 //! properties and other elements, as long as faces are triangles.
 
-use std::fmt;
-use std::io::{self, BufRead, Write};
+use std::io::{self, BufRead, Seek, SeekFrom, Write};
 
 /// PLY body encoding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -117,33 +116,54 @@ pub fn write_ply<W: Write>(
 }
 
 /// Why a PLY file could not be read.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlyError {
     /// Reading failed.
+    #[error("reading PLY: {0}")]
     Io(io::Error),
     /// The header is malformed or uses something unsupported.
+    #[error("PLY header: {0}")]
     Header(String),
-    /// The body ends early or holds a malformed value.
+    /// An element is declared twice (`vertex` or `face`).
+    #[error("PLY header: element '{0}' is declared twice")]
+    DuplicateElement(String),
+    /// An element has no properties (its rows could not be read).
+    #[error("PLY header: element '{0}' has no properties")]
+    NoProperties(String),
+    /// The header declares more elements than the file's bytes can hold.
+    #[error(
+        "PLY header: {count} '{element}' elements need at least {needed} bytes, \
+         but the body has {available}"
+    )]
+    CountsExceedFile {
+        /// The first element that does not fit.
+        element: String,
+        /// Its declared count.
+        count: u64,
+        /// Bytes the elements up to and including it need at least.
+        needed: u128,
+        /// Bytes after the header.
+        available: u64,
+    },
+    /// The body ends before all declared elements were read.
+    #[error("PLY body: the file ends before all elements were read")]
+    Truncated,
+    /// A vertex coordinate is NaN or infinite.
+    #[error("PLY body: vertex {vertex} has a non-finite coordinate")]
+    NonFiniteCoordinate {
+        /// The vertex.
+        vertex: usize,
+    },
+    /// The body holds a malformed value.
+    #[error("PLY body: {0}")]
     Body(String),
 }
-
-impl fmt::Display for PlyError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            PlyError::Io(e) => write!(f, "reading PLY: {e}"),
-            PlyError::Header(m) => write!(f, "PLY header: {m}"),
-            PlyError::Body(m) => write!(f, "PLY body: {m}"),
-        }
-    }
-}
-
-impl std::error::Error for PlyError {}
 
 impl From<io::Error> for PlyError {
     fn from(e: io::Error) -> Self {
         if e.kind() == io::ErrorKind::UnexpectedEof {
-            PlyError::Body("file ends before all elements were read".into())
+            PlyError::Truncated
         } else {
             PlyError::Io(e)
         }
@@ -195,11 +215,28 @@ enum Property {
 #[derive(Clone, Debug)]
 struct Element {
     name: String,
-    count: usize,
+    count: u64,
     properties: Vec<Property>,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq)]
+impl Element {
+    /// The fewest body bytes one row can take: its scalars and list counts
+    /// in binary (lists may be empty), one value and a line end in ASCII.
+    fn min_row_bytes(&self, encoding: Encoding) -> u128 {
+        match encoding {
+            Encoding::Ascii => 2,
+            Encoding::Little | Encoding::Big => self
+                .properties
+                .iter()
+                .map(|p| match p {
+                    Property::Scalar(_, ty) | Property::List(_, ty, _) => ty.size() as u128,
+                })
+                .sum(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Encoding {
     Ascii,
     Little,
@@ -231,9 +268,7 @@ impl<R: BufRead> Body<'_, R> {
             }
             let mut line = String::new();
             if self.input.read_line(&mut line)? == 0 {
-                return Err(PlyError::Body(
-                    "file ends before all elements were read".into(),
-                ));
+                return Err(PlyError::Truncated);
             }
             self.tokens = line
                 .split_whitespace()
@@ -271,15 +306,30 @@ impl<R: BufRead> Body<'_, R> {
 
 fn header_line<R: BufRead>(input: &mut R) -> Result<String, PlyError> {
     let mut line = String::new();
-    if input.read_line(&mut line)? == 0 {
+    // A header line longer than this is not a PLY header (and must not be
+    // buffered whole).
+    const MAX_HEADER_LINE: u64 = 4096;
+    if io::Read::take(&mut *input, MAX_HEADER_LINE)
+        .read_line(&mut line)
+        .map_err(|e| match e.kind() {
+            io::ErrorKind::InvalidData => PlyError::Header("the header is not text".into()),
+            _ => PlyError::Io(e),
+        })?
+        == 0
+    {
         return Err(PlyError::Header("missing end_header".into()));
+    }
+    if !line.ends_with('\n') && line.len() as u64 == MAX_HEADER_LINE {
+        return Err(PlyError::Header(format!(
+            "a header line is longer than {MAX_HEADER_LINE} bytes"
+        )));
     }
     Ok(line.trim_end_matches(['\r', '\n']).to_owned())
 }
 
-/// Reads a triangle mesh from PLY.
-pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
-    if header_line(&mut input)? != "ply" {
+/// The parsed header: encoding and elements, in file order.
+fn read_header<R: BufRead>(input: &mut R) -> Result<(Encoding, Vec<Element>), PlyError> {
+    if header_line(input)? != "ply" {
         return Err(PlyError::Header(
             "not a PLY file (first line is not 'ply')".into(),
         ));
@@ -287,7 +337,7 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
     loop {
-        let line = header_line(&mut input)?;
+        let line = header_line(input)?;
         let words: Vec<&str> = line.split_whitespace().collect();
         match words.as_slice() {
             ["end_header"] => break,
@@ -300,13 +350,20 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
                     other => return Err(PlyError::Header(format!("unknown format '{other}'"))),
                 })
             }
-            ["element", name, count] => elements.push(Element {
-                name: (*name).to_owned(),
-                count: count
-                    .parse()
-                    .map_err(|_| PlyError::Header(format!("bad element count '{count}'")))?,
-                properties: Vec::new(),
-            }),
+            ["element", name, count] => {
+                // The mesh elements are read into one place each: a second
+                // one would silently merge or replace the first.
+                if matches!(*name, "vertex" | "face") && elements.iter().any(|e| e.name == *name) {
+                    return Err(PlyError::DuplicateElement((*name).to_owned()));
+                }
+                elements.push(Element {
+                    name: (*name).to_owned(),
+                    count: count
+                        .parse()
+                        .map_err(|_| PlyError::Header(format!("bad element count '{count}'")))?,
+                    properties: Vec::new(),
+                })
+            }
             ["property", "list", count_ty, item_ty, name] => {
                 let (Some(c), Some(i)) = (Scalar::parse(count_ty), Scalar::parse(item_ty)) else {
                     return Err(PlyError::Header(format!("unknown type in '{line}'")));
@@ -334,6 +391,54 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
         }
     }
     let encoding = encoding.ok_or_else(|| PlyError::Header("missing format line".into()))?;
+    if let Some(e) = elements
+        .iter()
+        .find(|e| e.properties.is_empty() && e.count > 0)
+    {
+        return Err(PlyError::NoProperties(e.name.clone()));
+    }
+    if let Some(vertex) = elements.iter().find(|e| e.name == "vertex") {
+        for axis in ["x", "y", "z"] {
+            if !vertex
+                .properties
+                .iter()
+                .any(|p| matches!(p, Property::Scalar(n, _) if n == axis))
+            {
+                return Err(PlyError::Header("vertex element lacks x, y or z".into()));
+            }
+        }
+    }
+    Ok((encoding, elements))
+}
+
+/// Checks that the declared elements fit in `available` body bytes, so
+/// nothing is allocated for rows the file cannot hold.
+fn check_counts(encoding: Encoding, elements: &[Element], available: u64) -> Result<(), PlyError> {
+    let mut needed: u128 = 0;
+    for e in elements {
+        needed =
+            needed.saturating_add(u128::from(e.count).saturating_mul(e.min_row_bytes(encoding)));
+        if needed > u128::from(available) {
+            return Err(PlyError::CountsExceedFile {
+                element: e.name.clone(),
+                count: e.count,
+                needed,
+                available,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Reads a triangle mesh from PLY. The element counts are checked against
+/// the file's size before anything is allocated for them (hence `Seek`:
+/// the size is where the end is); see [`read_ply_bytes`] for a buffer.
+pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
+    let (encoding, elements) = read_header(&mut input)?;
+    let body_start = input.stream_position()?;
+    let end = input.seek(SeekFrom::End(0))?;
+    input.seek(SeekFrom::Start(body_start))?;
+    check_counts(encoding, &elements, end.saturating_sub(body_start))?;
     let mut body = Body {
         input: &mut input,
         encoding,
@@ -341,6 +446,9 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
     };
     let mut mesh = PlyMesh::default();
     for element in &elements {
+        // Fits in memory: the count is bounded by the file's size.
+        let count = usize::try_from(element.count)
+            .map_err(|_| PlyError::Header(format!("too many '{}' elements", element.name)))?;
         let xyz: Vec<Option<usize>> = ["x", "y", "z"]
             .iter()
             .map(|axis| {
@@ -350,19 +458,23 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
                     .position(|p| matches!(p, Property::Scalar(n, _) if n == axis))
             })
             .collect();
+        // The header check made sure a vertex element has all three.
         let is_vertex = element.name == "vertex";
-        if is_vertex && xyz.iter().any(Option::is_none) {
-            return Err(PlyError::Header("vertex element lacks x, y or z".into()));
-        }
         let is_face = element.name == "face";
         let seam_property = element
             .properties
             .iter()
             .position(|p| matches!(p, Property::Scalar(n, _) if n == "seam"));
         if is_face && seam_property.is_some() {
-            mesh.seam = Some(Vec::with_capacity(element.count));
+            mesh.seam = Some(Vec::with_capacity(count));
         }
-        for row in 0..element.count {
+        if is_vertex {
+            mesh.vertices.reserve_exact(count);
+        }
+        if is_face {
+            mesh.triangles.reserve_exact(count);
+        }
+        for row in 0..count {
             let mut position = [0f32; 3];
             for (k, property) in element.properties.iter().enumerate() {
                 match property {
@@ -375,7 +487,13 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
                         }
                         if is_vertex {
                             if let Some(axis) = xyz.iter().position(|&p| p == Some(k)) {
-                                position[axis] = v as f32;
+                                // Finite in f64 but beyond f32 is not a
+                                // coordinate either.
+                                let c = v as f32;
+                                if !c.is_finite() {
+                                    return Err(PlyError::NonFiniteCoordinate { vertex: row });
+                                }
+                                position[axis] = c;
                             }
                         }
                     }
@@ -421,6 +539,11 @@ pub fn read_ply<R: BufRead>(mut input: R) -> Result<PlyMesh, PlyError> {
     Ok(mesh)
 }
 
+/// [`read_ply`] on a file held in memory.
+pub fn read_ply_bytes(bytes: &[u8]) -> Result<PlyMesh, PlyError> {
+    read_ply(io::Cursor::new(bytes))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -438,7 +561,7 @@ mod tests {
         for format in [PlyFormat::BinaryLittleEndian, PlyFormat::Ascii] {
             let mut bytes = Vec::new();
             write_ply(&mut bytes, format, &v, &t, 1, &VertexExtras::default()).unwrap();
-            let mesh = read_ply(&bytes[..]).unwrap();
+            let mesh = read_ply_bytes(&bytes).unwrap();
             assert_eq!(mesh.vertices, v);
             assert_eq!(mesh.triangles, t);
             assert_eq!(mesh.seam, Some(vec![false, true]));
@@ -475,7 +598,7 @@ mod tests {
             write_ply(&mut bytes, format, &v, &t, 2, &extras).unwrap();
             let text = String::from_utf8_lossy(&bytes);
             assert!(text.contains("property ushort reflectivity\nproperty uchar donut"));
-            let mesh = read_ply(&bytes[..]).unwrap();
+            let mesh = read_ply_bytes(&bytes).unwrap();
             assert_eq!(mesh.vertices, v);
             assert_eq!(mesh.triangles, t);
         }
@@ -494,7 +617,7 @@ mod tests {
                     property double x\nproperty double y\nelement face 1\n\
                     property list uchar int vertex_index\nend_header\n\
                     3 255 1 2\n0 0 0 0\n1 0 5 5\n3 0 2 1\n";
-        let mesh = read_ply(text.as_bytes()).unwrap();
+        let mesh = read_ply_bytes(text.as_bytes()).unwrap();
         assert_eq!(mesh.vertices[0], [1.0, 2.0, 3.0]);
         assert_eq!(mesh.vertices[2], [5.0, 5.0, 1.0]);
         assert_eq!(mesh.triangles, vec![[0, 2, 1]]);
@@ -503,11 +626,20 @@ mod tests {
 
     #[test]
     fn rejects_bad_files() {
-        assert!(matches!(read_ply(&b"obj\n"[..]), Err(PlyError::Header(_))));
+        assert!(matches!(
+            read_ply_bytes(
+                b"obj
+"
+            ),
+            Err(PlyError::Header(_))
+        ));
         let quad = "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n\
                     property float z\nelement face 1\nproperty list uchar int vertex_indices\n\
                     end_header\n4 0 1 2 3\n";
-        assert!(matches!(read_ply(quad.as_bytes()), Err(PlyError::Body(_))));
+        assert!(matches!(
+            read_ply_bytes(quad.as_bytes()),
+            Err(PlyError::Body(_))
+        ));
         let (v, t) = sample();
         let mut bytes = Vec::new();
         write_ply(
@@ -520,11 +652,148 @@ mod tests {
         )
         .unwrap();
         bytes.truncate(bytes.len() - 5);
-        assert!(matches!(read_ply(&bytes[..]), Err(PlyError::Body(_))));
+        // Still room for the smallest rows (empty lists): read, then short.
+        assert!(matches!(read_ply_bytes(&bytes), Err(PlyError::Truncated)));
+        // Counts that fit the size, values that do not parse to the end.
+        let short = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n\
+                     property float z\nend_header\n0 0 0 1 1\n";
+        assert!(matches!(
+            read_ply_bytes(short.as_bytes()),
+            Err(PlyError::Truncated)
+        ));
         let no_format = "ply\nelement vertex 0\nend_header\n";
         assert!(matches!(
-            read_ply(no_format.as_bytes()),
+            read_ply_bytes(no_format.as_bytes()),
             Err(PlyError::Header(_))
         ));
+    }
+
+    const XYZ: &str = "property float x\nproperty float y\nproperty float z\n";
+
+    #[test]
+    fn headers_lying_about_their_counts_are_refused_before_allocating() {
+        // Binary: 99999999999999 faces of at least 1 + 1 bytes each.
+        let mut bytes = format!(
+            "ply\nformat binary_little_endian 1.0\nelement vertex 1\n{XYZ}element face 99999999999999\n\
+             property list uchar uint vertex_indices\nproperty uchar seam\nend_header\n"
+        )
+        .into_bytes();
+        bytes.extend_from_slice(&[0u8; 12]);
+        match read_ply_bytes(&bytes) {
+            Err(PlyError::CountsExceedFile {
+                element,
+                count,
+                needed,
+                available,
+            }) => {
+                assert_eq!(element, "face");
+                assert_eq!(count, 99_999_999_999_999);
+                assert_eq!(needed, 12 + 2 * 99_999_999_999_999);
+                assert_eq!(available, 12);
+            }
+            other => panic!("{other:?}"),
+        }
+        // A count beyond u64 is a header error, not a wrap-around.
+        let text = format!(
+            "ply\nformat ascii 1.0\nelement vertex 99999999999999999999999\n{XYZ}end_header\n"
+        );
+        assert!(matches!(
+            read_ply_bytes(text.as_bytes()),
+            Err(PlyError::Header(_))
+        ));
+        // ASCII: at least two bytes per row ("0\n"): 3 rows fit 6 bytes, 4 do not.
+        for (rows, fits) in [(3, true), (4, false)] {
+            let text = format!(
+                "ply\nformat ascii 1.0\nelement vertex 0\n{XYZ}element note {rows}\nproperty uchar n\n\
+                 end_header\n1\n2\n3\n"
+            );
+            let got = read_ply_bytes(text.as_bytes());
+            if fits {
+                assert_eq!(got.unwrap().vertices.len(), 0);
+            } else {
+                assert!(
+                    matches!(got, Err(PlyError::CountsExceedFile { .. })),
+                    "{got:?}"
+                );
+            }
+        }
+        // Through a file as the CLI reads it.
+        let dir = std::env::temp_dir().join(format!("oramg-ply-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("lying.ply");
+        std::fs::write(&path, &bytes).unwrap();
+        let file = io::BufReader::new(std::fs::File::open(&path).unwrap());
+        assert!(matches!(
+            read_ply(file),
+            Err(PlyError::CountsExceedFile { .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn malformed_structures_are_typed_errors() {
+        let two_faces = format!(
+            "ply\nformat ascii 1.0\nelement vertex 3\n{XYZ}element face 1\n\
+             property list uchar int vertex_indices\nelement face 1\n\
+             property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 2 1\n"
+        );
+        assert!(matches!(
+            read_ply_bytes(two_faces.as_bytes()),
+            Err(PlyError::DuplicateElement(e)) if e == "face"
+        ));
+        let empty = format!(
+            "ply\nformat binary_little_endian 1.0\nelement vertex 1\n{XYZ}element blob 1000000\nend_header\n"
+        );
+        assert!(matches!(
+            read_ply_bytes(empty.as_bytes()),
+            Err(PlyError::NoProperties(e)) if e == "blob"
+        ));
+        for bad in ["nan", "inf", "-inf", "1e39"] {
+            let text = format!(
+                "ply\nformat ascii 1.0\nelement vertex 2\n{XYZ}end_header\n0 0 0\n1 {bad} 0\n"
+            );
+            assert!(
+                matches!(
+                    read_ply_bytes(text.as_bytes()),
+                    Err(PlyError::NonFiniteCoordinate { vertex: 1 })
+                ),
+                "{bad}"
+            );
+        }
+        let (mut v, t) = sample();
+        v[2][1] = f32::NAN;
+        let mut bytes = Vec::new();
+        write_ply(
+            &mut bytes,
+            PlyFormat::BinaryLittleEndian,
+            &v,
+            &t,
+            2,
+            &VertexExtras::default(),
+        )
+        .unwrap();
+        assert!(matches!(
+            read_ply_bytes(&bytes),
+            Err(PlyError::NonFiniteCoordinate { vertex: 2 })
+        ));
+        let long = format!("ply\ncomment {}\n", "x".repeat(10_000));
+        assert!(matches!(
+            read_ply_bytes(long.as_bytes()),
+            Err(PlyError::Header(_))
+        ));
+    }
+
+    #[test]
+    fn big_endian_files_read() {
+        let mut bytes =
+            format!("ply\nformat binary_big_endian 1.0\nelement vertex 1\n{XYZ}end_header\n")
+                .into_bytes();
+        for c in [1.5f32, -2.0, 0.25] {
+            bytes.extend_from_slice(&c.to_be_bytes());
+        }
+        assert_eq!(
+            read_ply_bytes(&bytes).unwrap().vertices,
+            vec![[1.5, -2.0, 0.25]]
+        );
     }
 }
