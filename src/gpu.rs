@@ -154,12 +154,12 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
         ));
     }
     for seed in [1u64, 2] {
-        let rig = crate::demo::demo_rig();
-        let config = crate::gallery::GalleryConfig {
+        let rig = crate::sim::demo::demo_rig();
+        let config = crate::sim::gallery::GalleryConfig {
             seed,
             ..Default::default()
         };
-        let scan = crate::gallery::scan(&rig, &config).expect("gallery");
+        let scan = crate::sim::gallery::scan(&rig, &config).expect("gallery");
         out.push(verify_frame(
             &format!("gallery seed {seed}"),
             &rig,
@@ -173,8 +173,9 @@ pub fn verify_all(data: Option<&std::path::Path>, random: usize) -> Vec<Verdict>
                 let text = std::fs::read_to_string(dir.join(meta)).map_err(|e| e.to_string())?;
                 let info =
                     crate::io::metadata::SensorInfo::from_json(&text).map_err(|e| e.to_string())?;
-                let bytes = std::fs::read(dir.join(pcap)).map_err(|e| e.to_string())?;
-                let (d, _) = crate::io::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
+                let file = std::fs::File::open(dir.join(pcap)).map_err(|e| e.to_string())?;
+                let (d, _) = crate::io::pcap::read_udp(std::io::BufReader::new(file))
+                    .map_err(|e| e.to_string())?;
                 let (frames, _) = crate::scan::frames_from_datagrams(&info, &d, |_, _| {})
                     .map_err(|e| e.to_string())?;
                 let rig = info.rig(&[0.0]).map_err(|e| e.to_string())?;

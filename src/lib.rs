@@ -11,8 +11,6 @@ pub use oramg_core as core;
 pub use oramg_cpu_ref as cpu_ref;
 
 pub mod bench;
-pub mod demo;
-pub mod gallery;
 #[cfg(feature = "cuda")]
 pub mod gpu;
 pub mod io;
@@ -21,3 +19,4 @@ pub mod mesh;
 pub mod pipeline;
 pub mod rigs;
 pub mod scan;
+pub mod sim;

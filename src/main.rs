@@ -536,7 +536,7 @@ fn cmd_mesh(args: &mut Args) -> CliResult<()> {
 }
 
 fn cmd_demo(args: &mut Args) -> CliResult<()> {
-    let mut config = oramg::gallery::GalleryConfig::default();
+    let mut config = oramg::sim::gallery::GalleryConfig::default();
     let mut output = PathBuf::from("gallery.ply");
     let mut json = false;
     let mut backend = Backend::Cpu;
@@ -556,8 +556,8 @@ fn cmd_demo(args: &mut Args) -> CliResult<()> {
     if !json {
         eprintln!("simulating the gallery (6 donuts × 16 beams × 1024 columns) …");
     }
-    let run =
-        oramg::demo::run_demo_on(oramg::demo::demo_rig(), &config, backend).map_err(failed)?;
+    let run = oramg::sim::demo::run_demo_on(oramg::sim::demo::demo_rig(), &config, backend)
+        .map_err(failed)?;
     let t = Instant::now();
     let file = File::create(&output)
         .map_err(|e| failed(format!("cannot create {}: {e}", output.display())))?;

@@ -4,9 +4,9 @@
 mod common;
 
 use common::{oramg, scratch};
-use oramg::demo::run_demo;
-use oramg::gallery::GalleryConfig;
 use oramg::json::{parse, Value};
+use oramg::sim::demo::run_demo;
+use oramg::sim::gallery::GalleryConfig;
 
 #[test]
 fn gallery_mesh_matches_the_ground_truth() {
@@ -62,9 +62,9 @@ fn gallery_mesh_matches_the_ground_truth() {
 
 #[test]
 fn without_the_discontinuity_test_triangles_cross_occlusions() {
-    let mut rig = oramg::demo::demo_rig();
+    let mut rig = oramg::sim::demo::demo_rig();
     rig.max_range_ratio_permille = 0;
-    let run = oramg::demo::run_demo_on(
+    let run = oramg::sim::demo::run_demo_on(
         rig,
         &GalleryConfig::default(),
         oramg::pipeline::Backend::Cpu,
@@ -72,7 +72,7 @@ fn without_the_discontinuity_test_triangles_cross_occlusions() {
     .unwrap();
     assert_eq!(run.mesh.counts.triangles_dropped_discontinuity, 0);
     // The same bound as with the test on (ratio 1.5, seam limit 12°).
-    let bound = oramg::demo::edge_bound_per_range(&oramg::demo::demo_rig());
+    let bound = oramg::sim::demo::edge_bound_per_range(&oramg::sim::demo::demo_rig());
     assert!(
         run.truth.max_edge_per_range > bound,
         "{}",

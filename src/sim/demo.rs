@@ -6,9 +6,9 @@ use std::time::Instant;
 use oramg_core::packet::{AssemblerStats, DonutAssembler, Push};
 use oramg_core::rig::Rig;
 
-use crate::gallery::{self, GalleryConfig};
 use crate::mesh::MeshIndex;
 use crate::pipeline::{run_rig_on, Backend, MeshRun, PipelineError};
+use crate::sim::gallery::{self, GalleryConfig};
 
 /// Bound of the depth-discontinuity check, as a fraction of a triangle's
 /// smallest corner range: a triangle that passes the rig's range-ratio test
