@@ -95,26 +95,39 @@ fn classic(
     out
 }
 
-/// A pcapng of the Ethernet frames: one section, one interface (with
-/// `if_tsresol` 9 when `nanos`, the 6 default otherwise), enhanced packet
-/// blocks; a name-resolution-free, option-free minimum plus one unknown
-/// block the reader must skip.
-fn pcapng(records: &[Record], order: Order, nanos: bool) -> Vec<u8> {
+/// One pcapng block: type, length, body, length.
+fn block(out: &mut Vec<u8>, order: Order, kind: u32, body: &[u8]) {
+    assert_eq!(body.len() % 4, 0);
+    let len = 12 + body.len() as u32;
+    put32(out, order, kind);
+    put32(out, order, len);
+    out.extend_from_slice(body);
+    put32(out, order, len);
+}
+
+/// An enhanced packet block's body.
+fn epb(order: Order, interface: u32, ticks: u64, frame: &[u8]) -> Vec<u8> {
+    let mut body = Vec::new();
+    put32(&mut body, order, interface);
+    put32(&mut body, order, (ticks >> 32) as u32);
+    put32(&mut body, order, ticks as u32);
+    put32(&mut body, order, frame.len() as u32);
+    put32(&mut body, order, frame.len() as u32);
+    body.extend_from_slice(frame);
+    body.resize(body.len().div_ceil(4) * 4, 0);
+    body
+}
+
+/// A pcapng's section header and interface (with `if_tsresol` 9 when
+/// `nanos`, the 6 default otherwise).
+fn pcapng_head(order: Order, nanos: bool) -> Vec<u8> {
     let mut out = Vec::new();
-    let block = |out: &mut Vec<u8>, kind: u32, body: &[u8]| {
-        assert_eq!(body.len() % 4, 0);
-        let len = 12 + body.len() as u32;
-        put32(out, order, kind);
-        put32(out, order, len);
-        out.extend_from_slice(body);
-        put32(out, order, len);
-    };
     let mut shb = Vec::new();
     put32(&mut shb, order, 0x1A2B_3C4D);
     put16(&mut shb, order, 1);
     put16(&mut shb, order, 0);
     shb.extend_from_slice(&[0xFF; 8]); // section length unknown
-    block(&mut out, 0x0A0D_0D0A, &shb);
+    block(&mut out, order, 0x0A0D_0D0A, &shb);
     let mut idb = Vec::new();
     put16(&mut idb, order, 1); // Ethernet
     put16(&mut idb, order, 0);
@@ -126,24 +139,31 @@ fn pcapng(records: &[Record], order: Order, nanos: bool) -> Vec<u8> {
         put16(&mut idb, order, 0); // opt_endofopt
         put16(&mut idb, order, 0);
     }
-    block(&mut out, 1, &idb);
+    block(&mut out, order, 1, &idb);
+    out
+}
+
+fn ticks(r: &Record, nanos: bool) -> u64 {
+    if nanos {
+        u64::from(r.sec) * 1_000_000_000 + u64::from(r.usec) * 1000
+    } else {
+        u64::from(r.sec) * 1_000_000 + u64::from(r.usec)
+    }
+}
+
+/// A pcapng of the Ethernet frames: one section, one interface, enhanced
+/// packet blocks, and one custom block the reader must pass over.
+fn pcapng(records: &[Record], order: Order, nanos: bool) -> Vec<u8> {
+    let mut out = pcapng_head(order, nanos);
     // A custom block (type 0x00000BAD): not a packet, skipped.
-    block(&mut out, 0x0000_0BAD, &[1, 2, 3, 4]);
+    block(&mut out, order, 0x0000_0BAD, &[1, 2, 3, 4]);
     for r in records {
-        let ticks = if nanos {
-            u64::from(r.sec) * 1_000_000_000 + u64::from(r.usec) * 1000
-        } else {
-            u64::from(r.sec) * 1_000_000 + u64::from(r.usec)
-        };
-        let mut epb = Vec::new();
-        put32(&mut epb, order, 0);
-        put32(&mut epb, order, (ticks >> 32) as u32);
-        put32(&mut epb, order, ticks as u32);
-        put32(&mut epb, order, r.frame.len() as u32);
-        put32(&mut epb, order, r.frame.len() as u32);
-        epb.extend_from_slice(&r.frame);
-        epb.resize(epb.len().div_ceil(4) * 4, 0);
-        block(&mut out, 6, &epb);
+        block(
+            &mut out,
+            order,
+            6,
+            &epb(order, 0, ticks(r, nanos), &r.frame),
+        );
     }
     out
 }
@@ -341,4 +361,32 @@ fn a_real_fragmented_capture_reassembles_in_any_order() {
         p
     };
     assert_eq!(payloads(&got), payloads(&want));
+}
+
+#[test]
+fn malformed_pcapng_blocks_are_counted_and_passed_over() {
+    let original = std::fs::read(ouster_data_dir().join(RECORDING)).unwrap();
+    let records = classic_records(&original);
+    let (want, _) = read_udp(&original[..]).unwrap();
+    let order = Order::Little;
+    let mut ng = pcapng_head(order, false);
+    for (k, r) in records.iter().enumerate() {
+        if k == 10 {
+            // A packet of interface 7, never described.
+            block(&mut ng, order, 6, &epb(order, 7, ticks(r, false), &r.frame));
+            // A packet block whose captured length runs past the block.
+            let mut bad = epb(order, 0, ticks(r, false), &r.frame[..40]);
+            bad[12..16].copy_from_slice(&4000u32.to_le_bytes());
+            block(&mut ng, order, 6, &bad);
+        }
+        block(&mut ng, order, 6, &epb(order, 0, ticks(r, false), &r.frame));
+    }
+    let (got, stats) = read_udp(&ng[..]).unwrap();
+    assert_eq!(got, want);
+    assert_eq!(stats.malformed, 2, "{stats:?}");
+    assert_eq!(stats.records, records.len() as u64 + 2, "{stats:?}");
+    // Not pcapng after all: a section header with a bad byte-order magic.
+    let mut bad = pcapng_head(order, false);
+    bad[8..12].copy_from_slice(&[1, 2, 3, 4]);
+    assert!(read_udp(&bad[..]).is_err());
 }

@@ -18,11 +18,12 @@
 use std::collections::HashMap;
 use std::io::{self, Read};
 
+use byteorder_slice::{BigEndian, LittleEndian};
 use etherparse::{NetSlice, SlicedPacket, TransportSlice, UdpSlice};
 use pcap_file::pcap::PcapReader;
 use pcap_file::pcapng::blocks::interface_description::InterfaceDescriptionOption;
 use pcap_file::pcapng::{Block, PcapNgReader};
-use pcap_file::{DataLink, TsResolution};
+use pcap_file::{DataLink, Endianness, TsResolution};
 use serde::Serialize;
 
 /// Datagrams that may wait for fragments at once; past it the oldest set is
@@ -92,8 +93,9 @@ pub struct PcapStats {
     /// Of [`PcapStats::fragments_dropped`], the sets given up because a
     /// reassembly limit was hit.
     pub fragments_over_limit: u64,
-    /// Whether the file ended inside a record (that record is lost; the
-    /// ones before it are kept).
+    /// Whether the file ended inside a record, or a record claimed more
+    /// bytes than the file holds (that record and the rest are lost; the
+    /// records before it are kept).
     pub truncated_last_record: bool,
     /// UDP datagrams delivered.
     pub datagrams: u64,
@@ -401,9 +403,14 @@ impl<R: Read> UdpReader<R> {
     }
 
     /// The next UDP datagram; `Ok(None)` at the end of the recording.
+    /// An error ends the recording: later calls return `Ok(None)`.
     pub fn next_datagram(&mut self) -> Result<Option<Datagram>, PcapError> {
         while !self.finished {
-            match self.next_record()? {
+            let record = self.next_record();
+            if record.is_err() {
+                self.finished = true;
+            }
+            match record? {
                 Record::Datagram(d) => return Ok(Some(d)),
                 Record::Nothing => {}
                 Record::End => {
@@ -442,20 +449,37 @@ impl<R: Read> UdpReader<R> {
                 (Some(*link), ts, raw.orig_len, raw.data)
             }
             Container::PcapNg { reader, interfaces } => {
-                let Some(block) = reader.next_block() else {
+                // The section's byte order, for every block but a new
+                // section header (which the reader decodes itself).
+                let order = reader.section().endianness;
+                let Some(raw) = reader.next_raw_block() else {
                     return Ok(Record::End);
                 };
-                let block = match block {
-                    Ok(block) => block,
+                let raw = match raw {
+                    Ok(raw) => raw,
                     Err(e) => return record_error(e, &mut self.stats),
                 };
-                let interface = |id: u32| interfaces.get(id as usize).copied();
-                match block {
-                    Block::SectionHeader(_) => {
-                        // Interface numbers restart in each section.
-                        interfaces.clear();
-                        return Ok(Record::Nothing);
-                    }
+                let kind = raw.type_;
+                if kind == PCAPNG_MAGIC {
+                    // Interface numbers restart in each section.
+                    interfaces.clear();
+                    return Ok(Record::Nothing);
+                }
+                // Decoded here, block by block, so that a malformed block
+                // is counted and passed over rather than ending the file.
+                let block = match order {
+                    Endianness::Big => raw.try_into_block::<BigEndian>(),
+                    Endianness::Little => raw.try_into_block::<LittleEndian>(),
+                };
+                // (A malformed section header or interface description ends
+                // the read: pcap-file decodes those itself, as Malformed.)
+                let Ok(block) = block else {
+                    const PACKET_BLOCKS: [u32; 3] = [2, 3, 6];
+                    self.stats.records += u64::from(PACKET_BLOCKS.contains(&kind));
+                    self.stats.malformed += 1;
+                    return Ok(Record::Nothing);
+                };
+                let (interface_id, ticks, orig_len, data) = match block {
                     Block::InterfaceDescription(idb) => {
                         let mut i = Interface {
                             link: Link::from_datalink(idb.linktype),
@@ -472,26 +496,31 @@ impl<R: Read> UdpReader<R> {
                         interfaces.push(i);
                         return Ok(Record::Nothing);
                     }
-                    Block::EnhancedPacket(epb) => {
-                        let i = interface(epb.interface_id);
-                        // pcap-file reads the raw tick count into a Duration
-                        // as if it were ns; the interface says what a tick is.
-                        let ticks = u64::try_from(epb.timestamp.as_nanos()).unwrap_or(u64::MAX);
-                        let ts = i.map_or(0, |i| i.timestamp_ns(ticks));
-                        (i.and_then(|i| i.link), ts, epb.original_len, epb.data)
-                    }
-                    Block::Packet(pb) => {
-                        let i = interface(u32::from(pb.interface_id));
-                        let ts = i.map_or(0, |i| i.timestamp_ns(pb.timestamp));
-                        (i.and_then(|i| i.link), ts, pb.original_len, pb.data)
-                    }
-                    Block::SimplePacket(spb) => {
-                        // No timestamp; always interface 0.
-                        let i = interface(0);
-                        (i.and_then(|i| i.link), 0, spb.original_len, spb.data)
-                    }
+                    // pcap-file reads the raw tick count into a Duration as
+                    // if it were ns; the interface says what a tick is.
+                    Block::EnhancedPacket(epb) => (
+                        epb.interface_id,
+                        u64::try_from(epb.timestamp.as_nanos()).unwrap_or(u64::MAX),
+                        epb.original_len,
+                        epb.data,
+                    ),
+                    Block::Packet(pb) => (
+                        u32::from(pb.interface_id),
+                        pb.timestamp,
+                        pb.original_len,
+                        pb.data,
+                    ),
+                    // No timestamp; always interface 0.
+                    Block::SimplePacket(spb) => (0, 0, spb.original_len, spb.data),
                     _ => return Ok(Record::Nothing),
-                }
+                };
+                let Some(i) = interfaces.get(interface_id as usize) else {
+                    // A packet of an interface never described.
+                    self.stats.records += 1;
+                    self.stats.malformed += 1;
+                    return Ok(Record::Nothing);
+                };
+                (i.link, i.timestamp_ns(ticks), orig_len, data)
             }
         };
         self.stats.records += 1;
