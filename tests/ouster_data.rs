@@ -493,3 +493,81 @@ fn xyz_matches_the_ouster_sdk() {
         );
     }
 }
+
+#[test]
+fn every_shared_metadata_file_fits_the_typed_models() {
+    // The models read every field they name strictly; none of the real
+    // files may trip them, whatever its profile (the SensorInfo step then
+    // refuses the profiles the packet reader does not take, by name).
+    use oramg::io::metadata::{Metadata, MetadataError};
+    let mut files = 0;
+    for entry in std::fs::read_dir(ouster_data_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "json") {
+            continue;
+        }
+        files += 1;
+        let text = std::fs::read_to_string(&path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let form = Metadata::from_json(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let nested = name.starts_with("2_1_2_os1-991913000010-64.json")
+            || ["meta", "crc_test", "same_ports", "windowed"]
+                .iter()
+                .any(|p| name.starts_with(p));
+        assert_eq!(matches!(form, Metadata::Nested(_)), nested, "{name}");
+        match SensorInfo::from_metadata(form) {
+            Ok(_) => {}
+            Err(MetadataError::Invalid {
+                field: "udp_profile_lidar",
+                why,
+            }) => assert!(why.contains("is not supported"), "{name}: {why}"),
+            Err(e) => panic!("{name}: {e}"),
+        }
+    }
+    assert!(files >= 16, "{files} metadata files");
+}
+
+#[test]
+fn both_commands_refuse_the_same_invalid_metadata() {
+    // One reader: `sphere --elevations` and `mesh --metadata` reject a
+    // leading-zero number and a duplicate key alike, saying where.
+    let data = ouster_data_dir();
+    let good = std::fs::read_to_string(data.join("OS-1-32-G_v2.1.1_1024x10.json")).unwrap();
+    let dir = scratch("bad-metadata");
+    let pcap = data.join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let first = good.find("beam_altitude_angles").unwrap();
+    let leading_zero = {
+        let at = first + good[first..].find('[').unwrap() + 1;
+        format!("{}-0{}", &good[..at], good[at..].trim_start_matches('-'))
+    };
+    let duplicate = good.replacen('{', r#"{"lidar_mode": "2048x10", "#, 1);
+    for (name, text, says) in [
+        ("zero.json", leading_zero, "invalid number"),
+        ("twice.json", duplicate, "duplicate key 'lidar_mode'"),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let p = path.to_str().unwrap();
+        let out = dir.join("out.ply");
+        let o = out.to_str().unwrap();
+        for args in [
+            vec!["sphere", "--elevations", p, "-o", o],
+            vec![
+                "mesh",
+                "--metadata",
+                p,
+                "--pcap",
+                pcap.to_str().unwrap(),
+                "-o",
+                o,
+            ],
+        ] {
+            let (code, _, err) = oramg(&args);
+            assert_eq!(code, 1, "{args:?}: {err}");
+            assert!(
+                err.contains("not valid JSON") && err.contains(says),
+                "{args:?}: {err}"
+            );
+        }
+    }
+}

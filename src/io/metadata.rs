@@ -388,6 +388,16 @@ const NESTED_SECTIONS: [&str; 5] = [
     "config_params",
 ];
 
+/// The legacy form's fields that the nested form keeps in its sections.
+const LEGACY_FIELDS: [&str; 6] = [
+    "beam_altitude_angles",
+    "beam_azimuth_angles",
+    "lidar_mode",
+    "data_format",
+    "lidar_origin_to_beam_origin_mm",
+    "lidar_to_sensor_transform",
+];
+
 impl Metadata {
     /// Parses metadata JSON strictly into its typed model; a document with
     /// any of the nested form's sections is nested, one without is legacy.
@@ -403,6 +413,14 @@ impl Metadata {
             });
         };
         if NESTED_SECTIONS.iter().any(|s| members.contains_key(*s)) {
+            // A legacy field beside the nested sections would be ignored
+            // silently (the nested model does not read it): refuse the mix.
+            if let Some(field) = LEGACY_FIELDS.iter().find(|f| members.contains_key(**f)) {
+                return Err(MetadataError::Invalid {
+                    field,
+                    why: "a legacy flat field in a nested-form document".into(),
+                });
+            }
             typed(doc).map(|m| Metadata::Nested(Box::new(m)))
         } else {
             typed(doc).map(|m| Metadata::Legacy(Box::new(m)))
@@ -883,6 +901,31 @@ mod tests {
         assert!(e.to_string().contains("entry 0 is -95°"), "{e}");
         // In range again, the same text parses.
         assert!(SensorInfo::from_json(&with(&shifts(1023))).is_ok());
+    }
+
+    #[test]
+    fn forms_do_not_mix() {
+        let nested = r#"{"lidar_mode": "1024x10", "config_params": {"lidar_mode": "1024x10"}}"#;
+        assert!(matches!(
+            Metadata::from_json(nested),
+            Err(MetadataError::Invalid {
+                field: "lidar_mode",
+                ..
+            })
+        ));
+        let only_nested = r#"{"client_version": "x", "config_params": {"lidar_mode": "1024x10"}}"#;
+        assert!(matches!(
+            Metadata::from_json(only_nested),
+            Ok(Metadata::Nested(_))
+        ));
+        assert!(matches!(
+            Metadata::from_json(&minimal()),
+            Ok(Metadata::Legacy(_))
+        ));
+        assert!(matches!(
+            Metadata::from_json("[1, 2]"),
+            Err(MetadataError::Invalid { .. })
+        ));
     }
 
     #[test]
