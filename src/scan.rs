@@ -5,8 +5,8 @@ use std::fmt;
 
 use oramg_core::packet::{AssemblerBuffers, AssemblerError, AssemblerStats, DonutAssembler, Push};
 
-use crate::ouster::SensorInfo;
-use crate::pcap::Datagram;
+use crate::io::metadata::SensorInfo;
+use crate::io::pcap::Datagram;
 
 /// One assembled sensor frame.
 #[derive(Clone, Debug, PartialEq)]

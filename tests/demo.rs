@@ -4,8 +4,8 @@
 mod common;
 
 use common::{oramg, scratch};
-use oramg::demo::run_demo;
-use oramg::gallery::GalleryConfig;
+use oramg::sim::demo::run_demo;
+use oramg::sim::gallery::GalleryConfig;
 use serde_json::Value;
 
 #[test]
@@ -62,9 +62,9 @@ fn gallery_mesh_matches_the_ground_truth() {
 
 #[test]
 fn without_the_discontinuity_test_triangles_cross_occlusions() {
-    let mut rig = oramg::demo::demo_rig();
+    let mut rig = oramg::sim::demo::demo_rig();
     rig.max_range_ratio_permille = 0;
-    let run = oramg::demo::run_demo_on(
+    let run = oramg::sim::demo::run_demo_on(
         rig,
         &GalleryConfig::default(),
         oramg::pipeline::Backend::Cpu,
@@ -72,7 +72,7 @@ fn without_the_discontinuity_test_triangles_cross_occlusions() {
     .unwrap();
     assert_eq!(run.mesh.counts.triangles_dropped_discontinuity, 0);
     // The same bound as with the test on (ratio 1.5, seam limit 12°).
-    let bound = oramg::demo::edge_bound_per_range(&oramg::demo::demo_rig());
+    let bound = oramg::sim::demo::edge_bound_per_range(&oramg::sim::demo::demo_rig());
     assert!(
         run.truth.max_edge_per_range > bound,
         "{}",
@@ -127,7 +127,8 @@ fn oramg_demo_runs_and_writes_the_mesh() {
         );
     }
     let mesh =
-        oramg::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&ply).unwrap())).unwrap();
+        oramg::io::ply::read_ply(std::io::BufReader::new(std::fs::File::open(&ply).unwrap()))
+            .unwrap();
     assert_eq!(mesh.triangles.len() as f64, num("triangles_total"));
     let (code, _, err) = oramg(&["demo", "--noise-mm", "-3"]);
     assert_eq!(code, 2, "{err}");

@@ -5,8 +5,8 @@
 mod common;
 
 use common::{oramg, ouster_data_dir, scratch};
-use oramg::ouster::{SensorInfo, SHARED_RECORDINGS};
-use oramg::pcap::{parse_udp, write_udp_pcap, Datagram};
+use oramg::io::metadata::{SensorInfo, SHARED_RECORDINGS};
+use oramg::io::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::frames_from_datagrams;
 use oramg_core::packet::Profile;
 use serde_json::Value;
@@ -218,15 +218,43 @@ fn every_metadata_file_parses() {
 }
 
 #[test]
+fn both_forms_of_one_sensor_give_one_rig() {
+    // The same OS1-64 in the nested and the legacy flat form: one sensor
+    // description, one rig, whichever command reads it.
+    let nested = info("2_1_2_os1-991913000010-64.json");
+    let flat = info("2_1_2_os1-991913000010-64_legacy.json");
+    assert_eq!(nested, flat);
+    let motor = [0.0, 33.537, 67.074];
+    let rig = nested.rig(&motor).unwrap();
+    assert_eq!(rig, flat.rig(&motor).unwrap());
+    // `sphere --elevations` reads them through the same reader.
+    for file in [
+        "2_1_2_os1-991913000010-64.json",
+        "2_1_2_os1-991913000010-64_legacy.json",
+    ] {
+        let text = std::fs::read_to_string(ouster_data_dir().join(file)).unwrap();
+        let table = oramg::io::metadata::BeamTable::from_json(&text).unwrap();
+        assert_eq!(table.rig(1024, &motor).unwrap(), rig, "{file}");
+    }
+    // The destaggering is the metadata's pixel_shift_by_row, not one derived
+    // from the azimuth offsets (the second reader's, before).
+    assert_eq!(rig.column_shift[..4], [19, 13, 6, 0]);
+    assert!((rig.beam_origin_offset_mm - 12.163).abs() < 1e-12);
+}
+
+#[test]
 fn bad_metadata_is_explained() {
-    use oramg::ouster::MetadataError;
+    use oramg::io::metadata::MetadataError;
     let bad = |text: &str| SensorInfo::from_json(text).unwrap_err();
-    assert!(matches!(bad("{"), MetadataError::Json(_)));
-    assert_eq!(bad("{}"), MetadataError::Missing("beam_altitude_angles"));
-    assert_eq!(
+    assert!(matches!(bad("{"), MetadataError::Json { .. }));
+    assert!(matches!(
+        bad("{}"),
+        MetadataError::Missing("beam_altitude_angles")
+    ));
+    assert!(matches!(
         bad(r#"{"beam_altitude_angles": [1, 0], "lidar_mode": "1024x10"}"#),
         MetadataError::Missing("beam_azimuth_angles")
-    );
+    ));
     let e = bad(
         r#"{"beam_altitude_angles": [1, 0], "beam_azimuth_angles": [0], "lidar_mode": "1024x10"}"#,
     );
@@ -393,7 +421,7 @@ fn oramg_mesh_meshes_each_recording() {
         let text = String::from_utf8_lossy(&header[..600]);
         assert!(text.contains("property ushort reflectivity"));
         assert!(text.contains("property uchar donut"));
-        let mesh = oramg::ply::read_ply(&header[..]).unwrap();
+        let mesh = oramg::io::ply::read_ply_bytes(&header).unwrap();
         assert_eq!(mesh.vertices.len() as f64, num("vertices"));
     }
     // Asking for more donuts than the recording has is a clear error.
@@ -488,5 +516,83 @@ fn xyz_matches_the_ouster_sdk() {
             "{}: worst XYZ difference to the SDK {worst:.2e} m",
             s("pcap")
         );
+    }
+}
+
+#[test]
+fn every_shared_metadata_file_fits_the_typed_models() {
+    // The models read every field they name strictly; none of the real
+    // files may trip them, whatever its profile (the SensorInfo step then
+    // refuses the profiles the packet reader does not take, by name).
+    use oramg::io::metadata::{Metadata, MetadataError};
+    let mut files = 0;
+    for entry in std::fs::read_dir(ouster_data_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "json") {
+            continue;
+        }
+        files += 1;
+        let text = std::fs::read_to_string(&path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let form = Metadata::from_json(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let nested = name.starts_with("2_1_2_os1-991913000010-64.json")
+            || ["meta", "crc_test", "same_ports", "windowed"]
+                .iter()
+                .any(|p| name.starts_with(p));
+        assert_eq!(matches!(form, Metadata::Nested(_)), nested, "{name}");
+        match SensorInfo::from_metadata(form) {
+            Ok(_) => {}
+            Err(MetadataError::Invalid {
+                field: "udp_profile_lidar",
+                why,
+            }) => assert!(why.contains("is not supported"), "{name}: {why}"),
+            Err(e) => panic!("{name}: {e}"),
+        }
+    }
+    assert!(files >= 16, "{files} metadata files");
+}
+
+#[test]
+fn both_commands_refuse_the_same_invalid_metadata() {
+    // One reader: `sphere --elevations` and `mesh --metadata` reject a
+    // leading-zero number and a duplicate key alike, saying where.
+    let data = ouster_data_dir();
+    let good = std::fs::read_to_string(data.join("OS-1-32-G_v2.1.1_1024x10.json")).unwrap();
+    let dir = scratch("bad-metadata");
+    let pcap = data.join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let first = good.find("beam_altitude_angles").unwrap();
+    let leading_zero = {
+        let at = first + good[first..].find('[').unwrap() + 1;
+        format!("{}-0{}", &good[..at], good[at..].trim_start_matches('-'))
+    };
+    let duplicate = good.replacen('{', r#"{"lidar_mode": "2048x10", "#, 1);
+    for (name, text, says) in [
+        ("zero.json", leading_zero, "invalid number"),
+        ("twice.json", duplicate, "duplicate key 'lidar_mode'"),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let p = path.to_str().unwrap();
+        let out = dir.join("out.ply");
+        let o = out.to_str().unwrap();
+        for args in [
+            vec!["sphere", "--elevations", p, "-o", o],
+            vec![
+                "mesh",
+                "--metadata",
+                p,
+                "--pcap",
+                pcap.to_str().unwrap(),
+                "-o",
+                o,
+            ],
+        ] {
+            let (code, _, err) = oramg(&args);
+            assert_eq!(code, 1, "{args:?}: {err}");
+            assert!(
+                err.contains("not valid JSON") && err.contains(says),
+                "{args:?}: {err}"
+            );
+        }
     }
 }

@@ -8,9 +8,9 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use oramg::demo::{demo_rig, run_demo_on};
-use oramg::gallery::GalleryConfig;
-use oramg::ply::{write_ply, PlyFormat, VertexExtras};
+use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
+use oramg::sim::demo::{demo_rig, run_demo_on};
+use oramg::sim::gallery::GalleryConfig;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice};

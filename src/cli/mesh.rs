@@ -8,10 +8,10 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
-use oramg::ouster::SensorInfo;
-use oramg::pcap::read_udp;
+use oramg::io::metadata::SensorInfo;
+use oramg::io::pcap::read_udp;
+use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::pipeline::run_rig_on;
-use oramg::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::scan::frames_from_datagrams;
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;

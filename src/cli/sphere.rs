@@ -8,9 +8,9 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
+use oramg::io::metadata::BeamTable;
+use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::pipeline::run_sphere_on;
-use oramg::ply::{write_ply, PlyFormat, VertexExtras};
-use oramg::rigfile::beam_angles_from_json;
 use oramg_core::rig::{Rig, ValidRig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
 use serde::Serialize;
 
@@ -76,10 +76,9 @@ fn sphere_rig(a: &SphereArgs) -> anyhow::Result<ValidRig> {
     };
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read elevations {}", path.display()))?;
-    let angles = beam_angles_from_json(&text)
-        .map_err(anyhow::Error::msg)
+    let table = BeamTable::from_json(&text)
         .with_context(|| format!("reading elevations {}", path.display()))?;
-    let beams = angles.elevation_deg.len();
+    let beams = table.beams();
     if let Some(b) = a.beams {
         if b as usize != beams {
             bail!(
@@ -89,9 +88,10 @@ fn sphere_rig(a: &SphereArgs) -> anyhow::Result<ValidRig> {
         }
     }
     let motor: Vec<f64> = (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect();
-    angles
+    table
         .rig(a.columns, &motor)
-        .and_then(Rig::into_valid)
+        .with_context(|| format!("the rig of {}", path.display()))?
+        .into_valid()
         .with_context(|| format!("the rig of {}", path.display()))
 }
 

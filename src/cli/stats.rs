@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
+use oramg::io::ply::read_ply;
 use oramg::mesh::mesh_stats;
-use oramg::ply::read_ply;
 use serde::Serialize;
 
 use super::output::Stdout;

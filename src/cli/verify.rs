@@ -198,7 +198,7 @@ mod gpu {
     /// failed verdict, not a panic.
     pub fn verify_all(data: Option<&Path>, random: usize) -> Vec<Verdict> {
         let recordings = if data.is_some() {
-            oramg::ouster::SHARED_RECORDINGS.len()
+            oramg::io::metadata::SHARED_RECORDINGS.len()
         } else {
             0
         };
@@ -246,30 +246,30 @@ mod gpu {
         }
         for seed in [1u64, 2] {
             let case = format!("gallery seed {seed}");
-            let rig = match oramg::demo::demo_rig().into_valid() {
+            let rig = match oramg::sim::demo::demo_rig().into_valid() {
                 Ok(rig) => rig,
                 Err(e) => {
                     out.fail(case, e.to_string());
                     continue;
                 }
             };
-            let config = oramg::gallery::GalleryConfig {
+            let config = oramg::sim::gallery::GalleryConfig {
                 seed,
                 ..Default::default()
             };
-            let scan = oramg::gallery::scan(&rig, &config);
+            let scan = oramg::sim::gallery::scan(&rig, &config);
             out.push(verify_frame(&case, &rig, &scan.ranges));
         }
         if let Some(dir) = data {
-            for (pcap, meta) in oramg::ouster::SHARED_RECORDINGS {
+            for (pcap, meta) in oramg::io::metadata::SHARED_RECORDINGS {
                 let case = format!("recording {pcap}");
                 let loaded = (|| -> Result<(ValidRig, Vec<u32>), String> {
                     let text =
                         std::fs::read_to_string(dir.join(meta)).map_err(|e| e.to_string())?;
-                    let info =
-                        oramg::ouster::SensorInfo::from_json(&text).map_err(|e| e.to_string())?;
+                    let info = oramg::io::metadata::SensorInfo::from_json(&text)
+                        .map_err(|e| e.to_string())?;
                     let bytes = std::fs::read(dir.join(pcap)).map_err(|e| e.to_string())?;
-                    let (d, _) = oramg::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
+                    let (d, _) = oramg::io::pcap::parse_udp(&bytes).map_err(|e| e.to_string())?;
                     let (frames, _) = oramg::scan::frames_from_datagrams(&info, &d, |_, _| {})
                         .map_err(|e| e.to_string())?;
                     let rig = info
