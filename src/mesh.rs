@@ -2,13 +2,12 @@
 //! orientation conflicts, Euler characteristic), geometry (area, enclosed
 //! volume, solid angle seen from the origin, facing) and triangle quality.
 
-use std::fmt;
-
 /// Why statistics could not be computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum MeshError {
     /// A triangle refers to a vertex that does not exist.
+    #[error("triangle {triangle} refers to vertex {index}, but the mesh has {vertices} vertices")]
     IndexOutOfRange {
         /// Triangle number.
         triangle: usize,
@@ -18,23 +17,6 @@ pub enum MeshError {
         vertices: usize,
     },
 }
-
-impl fmt::Display for MeshError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            MeshError::IndexOutOfRange {
-                triangle,
-                index,
-                vertices,
-            } => write!(
-                f,
-                "triangle {triangle} refers to vertex {index}, but the mesh has {vertices} vertices"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for MeshError {}
 
 /// Percentiles of the smallest interior angle of each triangle, degrees.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

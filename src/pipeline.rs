@@ -28,37 +28,28 @@ pub struct StageTimes {
 }
 
 /// Why a pipeline run failed.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PipelineError {
     /// The rig was rejected.
+    #[error("invalid rig: {0}")]
     Rig(RigError),
     /// The plan buffers were rejected or the seams could not be built.
+    #[error(transparent)]
     Plan(PlanError),
     /// The synthetic scene could not be generated.
+    #[error(transparent)]
     Sphere(ExecuteError),
     /// The frame was rejected.
+    #[error(transparent)]
     Execute(ExecuteError),
     /// The mesh is inconsistent (a bug if it happens).
+    #[error(transparent)]
     Mesh(MeshError),
     /// The requested backend failed or is not built in.
+    #[error("{0}")]
     Backend(String),
 }
-
-impl std::fmt::Display for PipelineError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            PipelineError::Rig(e) => write!(f, "invalid rig: {e}"),
-            PipelineError::Plan(e) => e.fmt(f),
-            PipelineError::Sphere(e) => e.fmt(f),
-            PipelineError::Execute(e) => e.fmt(f),
-            PipelineError::Mesh(e) => e.fmt(f),
-            PipelineError::Backend(e) => f.write_str(e),
-        }
-    }
-}
-
-impl std::error::Error for PipelineError {}
 
 /// Which backend meshes a frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

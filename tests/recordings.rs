@@ -390,3 +390,74 @@ fn malformed_pcapng_blocks_are_counted_and_passed_over() {
     bad[8..12].copy_from_slice(&[1, 2, 3, 4]);
     assert!(read_udp(&bad[..]).is_err());
 }
+
+/// Six frames of the simulated gallery (16 beams × 1024 columns, legacy
+/// packets) written as a fragmented 1500-MTU pcap and streamed datagram by
+/// datagram through [`FrameAssembler`], as `oramg mesh` reads a recording:
+/// every frame comes out complete and equal to the image that was encoded,
+/// and a datagram on another port is counted, not lost.
+#[test]
+fn a_streamed_recording_gives_every_frame_it_holds() {
+    use oramg::io::pcap::{write_udp_pcap, UdpReader};
+    use oramg::scan::FrameAssembler;
+    use oramg::sim::{demo::demo_rig, gallery};
+
+    let text = std::fs::read_to_string(
+        ouster_data_dir().join("1_14_beta_os1-991937000062-16A0_legacy.json"),
+    )
+    .unwrap();
+    let info = SensorInfo::from_json(&text).unwrap();
+    let rig = demo_rig().into_valid().unwrap();
+    assert_eq!((info.beams(), info.columns), (rig.beams(), rig.columns()));
+    let scan = gallery::scan(&rig, &gallery::GalleryConfig::default());
+    let ppd = (rig.beams() * rig.columns()) as usize;
+    let donuts = rig.donuts() as usize;
+    let mut payloads = Vec::new();
+    for d in 0..donuts {
+        let span = d * ppd..(d + 1) * ppd;
+        payloads.extend(gallery::encode_packets(
+            &scan.ranges[span.clone()],
+            &scan.reflectivity[span],
+            rig.columns(),
+            rig.beams(),
+            40 + d as u16,
+        ));
+    }
+    let bytes = write_udp_pcap(&payloads, info.udp_port_lidar, 1500);
+    let mut reader = UdpReader::new(&bytes[..]).unwrap();
+    let mut assembler = FrameAssembler::new(&info).unwrap();
+    let mut frames = Vec::new();
+    let mut datagrams = 0;
+    while let Some(d) = reader.next_datagram().unwrap() {
+        datagrams += 1;
+        frames.extend(assembler.push(&d));
+        if datagrams == 10 {
+            let imu = Datagram {
+                dst_port: info.udp_port_lidar + 1,
+                payload: vec![0; 48],
+                ..d
+            };
+            assert!(assembler.push(&imu).is_none());
+        }
+    }
+    let (last, stats) = assembler.finish();
+    frames.extend(last);
+    assert_eq!(datagrams, payloads.len());
+    assert!(
+        reader.stats().reassembled > 0,
+        "the MTU fragments the packets"
+    );
+    assert_eq!(stats.datagrams_other_port, 1);
+    assert_eq!((stats.frames, stats.frames_complete), (6, 6));
+    assert_eq!(stats.assembler.packets as usize, payloads.len());
+    for (d, f) in frames.iter().enumerate() {
+        assert_eq!(f.frame_id, 40 + d as u16);
+        assert_eq!(f.columns_received, rig.columns());
+        // Ranges as encoded (masked to the 20-bit field, as a sensor's are).
+        let expected: Vec<u32> = scan.ranges[d * ppd..(d + 1) * ppd]
+            .iter()
+            .map(|r| r & 0x000F_FFFF)
+            .collect();
+        assert_eq!(f.ranges, expected, "frame {d}");
+    }
+}

@@ -9,10 +9,10 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
-use oramg::io::pcap::read_udp;
+use oramg::io::pcap::UdpReader;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::pipeline::run_rig_on;
-use oramg::scan::frames_from_datagrams;
+use oramg::scan::FrameAssembler;
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
@@ -125,25 +125,46 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let info = SensorInfo::from_json(&text)
         .with_context(|| format!("reading metadata {}", o.metadata.display()))?;
     let file = File::open(&o.pcap).with_context(|| format!("cannot open {}", o.pcap.display()))?;
-    let reading = Progress::spinner(&format!("reading {}", o.pcap.display()));
-    let (datagrams, pcap_stats) =
-        read_udp(BufReader::new(file)).with_context(|| format!("reading {}", o.pcap.display()))?;
-    drop(reading);
+    let file_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
+    // The recording is streamed: datagrams go to the assembler as they are
+    // read, and only complete frames are kept.
+    let position = std::rc::Rc::new(std::cell::Cell::new(0u64));
+    let counted = CountingRead {
+        inner: BufReader::new(file),
+        position: position.clone(),
+    };
+    let mut reader =
+        UdpReader::new(counted).with_context(|| format!("reading {}", o.pcap.display()))?;
+    let mut assembler = FrameAssembler::new(&info)
+        .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
     let read_ms = ms_since(started);
+    let reading = Progress::bar(file_bytes, &format!("reading {}", o.pcap.display()));
+    let mut complete = Vec::new();
+    let mut assemble = std::time::Duration::ZERO;
+    let mut read = std::time::Duration::ZERO;
+    loop {
+        let t = Instant::now();
+        let next = reader
+            .next_datagram()
+            .with_context(|| format!("reading {}", o.pcap.display()))?;
+        read += t.elapsed();
+        let Some(d) = next else { break };
+        let t = Instant::now();
+        if let Some(f) = assembler.push(&d) {
+            if f.columns_received == info.columns {
+                complete.push(f);
+            }
+        }
+        assemble += t.elapsed();
+        reading.set(position.get(), file_bytes);
+    }
+    let (last, scan) = assembler.finish();
+    complete.extend(last.filter(|f| f.columns_received == info.columns));
+    let pcap_stats = reader.stats();
+    drop(reading);
+    let read_ms = read_ms + read.as_secs_f64() * 1e3;
+    let assemble_ms = assemble.as_secs_f64() * 1e3;
 
-    let t = Instant::now();
-    let assembling = Progress::bar(datagrams.len() as u64, "assembling frames");
-    let (frames, scan) = frames_from_datagrams(&info, &datagrams, |done, total| {
-        assembling.set(done as u64, total as u64);
-    })
-    .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
-    drop(assembling);
-    let assemble_ms = ms_since(t);
-
-    let complete: Vec<_> = frames
-        .iter()
-        .filter(|f| f.columns_received == info.columns)
-        .collect();
     let motor = match (&o.motor_deg, o.donuts) {
         (Some(MotorAngles(m)), _) => m.clone(),
         (None, Some(d)) => (0..d).map(|k| f64::from(k) * o.step_deg).collect(),
@@ -156,7 +177,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             "{} holds {} complete frame(s) of {} ({} columns each); {} donut(s) were asked for",
             o.pcap.display(),
             complete.len(),
-            frames.len(),
+            scan.frames,
             info.columns,
             motor.len()
         );
@@ -280,4 +301,18 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     out.text(&run.stats.summary())?;
     writeln!(out, "wrote {}", o.output.display())?;
     Ok(())
+}
+
+/// A reader that tells how many bytes were read, for the progress bar.
+struct CountingRead<R> {
+    inner: R,
+    position: std::rc::Rc<std::cell::Cell<u64>>,
+}
+
+impl<R: std::io::Read> std::io::Read for CountingRead<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.position.set(self.position.get() + n as u64);
+        Ok(n)
+    }
 }
