@@ -9,6 +9,10 @@
  * and the mesh must close: triangles == 2 * vertices - 4. The sensor sends
  * legacy packets or, as firmware 2.x does, RNG19_RFL8_SIG16_NIR16 ones: the
  * rig's packet_profile says which, and the mesh is the same.
+ *
+ * It prints FNV-1a hashes of the plan's bytes and of each frame's mesh
+ * bytes: CI compares them between the x86_64 build and the aarch64 build run
+ * under qemu-aarch64 (bit identity across architectures).
  */
 #include "oramg.h"
 
@@ -64,6 +68,18 @@ static void *aligned(size_t bytes) {
     size_t rounded = (bytes + ORAMG_ALIGN - 1) / ORAMG_ALIGN * ORAMG_ALIGN;
     return aligned_alloc(ORAMG_ALIGN, rounded ? rounded : ORAMG_ALIGN);
 }
+
+/* 64-bit FNV-1a over `bytes` bytes, continuing from `h`. */
+static uint64_t fnv1a(uint64_t h, const void *data, size_t bytes) {
+    const uint8_t *p = data;
+    for (size_t i = 0; i < bytes; i++) {
+        h = (h ^ p[i]) * 0x100000001b3ull;
+    }
+    return h;
+}
+#define FNV_OFFSET 0xcbf29ce484222325ull
+
+static size_t round_align(size_t n) { return (n + ORAMG_ALIGN - 1) / ORAMG_ALIGN * ORAMG_ALIGN; }
 
 static void put32(uint8_t *p, uint32_t v) { memcpy(p, &v, 4); }
 static void put16(uint8_t *p, uint16_t v) { memcpy(p, &v, 2); }
@@ -146,6 +162,19 @@ int main(int argc, char **argv) {
     expect(oramg_plan_finish(plan, scratch, scratch_bytes, seams, seam_bytes), ORAMG_E_STATE,
            "finishing twice");
     free(scratch); /* only needed while finishing */
+    {
+        /* The plan's data: its tables (directions and origins as float[3],
+         * keep mask and cell candidates as one byte per point), which
+         * oramg_plan_begin lays out at the end of plan memory, each block
+         * rounded to ORAMG_ALIGN, and the seam triangles. The plan object
+         * before the tables holds a pointer, so it is not hashed. */
+        size_t points = (size_t)BEAMS * COLUMNS * DONUTS;
+        size_t tables = 2 * round_align(12 * points) + 2 * round_align(points);
+        uint64_t h = fnv1a(FNV_OFFSET, (const char *)plan_mem + plan_bytes - tables, tables);
+        h = fnv1a(h, seams, seam_bytes);
+        printf("plan fnv1a64 %016llx (%zu table bytes, %zu seam bytes)\n", (unsigned long long)h,
+               tables, seam_bytes);
+    }
 
     uint32_t max_vertices = 0, max_triangles = 0;
     expect(oramg_mesh_limits(plan, &max_vertices, &max_triangles), ORAMG_OK, "mesh limits");
@@ -193,6 +222,10 @@ int main(int argc, char **argv) {
                 break;
             }
         }
+        uint64_t h = fnv1a(FNV_OFFSET, &counts, sizeof counts);
+        h = fnv1a(h, vertices, sizeof(float) * 3 * counts.vertices);
+        h = fnv1a(h, triangles, sizeof(uint32_t) * 3 * total);
+        printf("mesh fnv1a64 %016llx (frame %d)\n", (unsigned long long)h, f);
     }
 
     /* --- the last frame again on the GPU, if this liboramg has one --- */

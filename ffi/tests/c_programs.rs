@@ -96,6 +96,17 @@ fn c_firmware_meshes_a_closed_sphere_and_exercises_every_error() {
         text.contains("59123 vertices, 108214 coarse + 10028 seam = 118242 triangles"),
         "{text}"
     );
+    // The hashes CI compares with the aarch64 build under qemu: one plan
+    // hash, and the same mesh hash for the three identical frames.
+    let hashes = |prefix: &str| -> Vec<String> {
+        text.lines()
+            .filter_map(|l| l.split_once(prefix).map(|(_, h)| h[..16].to_owned()))
+            .collect()
+    };
+    assert_eq!(hashes("plan fnv1a64 ").len(), 1, "{text}");
+    let mesh = hashes("mesh fnv1a64 ");
+    assert_eq!(mesh.len(), 3, "{text}");
+    assert!(mesh.iter().all(|h| *h == mesh[0]), "{text}");
     // This build has no CUDA backend: the GPU calls say so.
     for code in [
         1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1012,
