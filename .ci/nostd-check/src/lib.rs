@@ -1,23 +1,36 @@
-//! Links oramg-core into a `#![no_std]` static library without an allocator.
+//! Links oramg-core into a `#![no_std]` static library without an allocator,
+//! for the host and for bare metal (`thumbv7em-none-eabihf`, Cortex-M4F/M7):
+//! the whole start-up path of a firmware (rig, coarse plan, fine seams,
+//! packet format and assembler) in caller memory.
 #![no_std]
 
 use core::panic::PanicInfo;
+use oramg_core::cdt::{stack_needed, triangles_needed, CdtTriangle};
+use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
 use oramg_core::packet::{AssemblerBuffers, DonutAssembler, PacketFormat, Profile};
 use oramg_core::plan::{build_plan, PlanStorage};
-use oramg_core::rig::Rig;
+use oramg_core::rig::{Rig, THESIS_MOTOR_STEP_DEG};
 
 #[panic_handler]
 fn panic(_: &PanicInfo) -> ! {
     loop {}
 }
 
-const POINTS: usize = 8 * 256;
+const BEAMS: u32 = 8;
+const COLUMNS: u32 = 256;
+const DONUTS: u32 = 3;
+const POINTS: usize = (BEAMS * COLUMNS * DONUTS) as usize;
+/// Capacity of the fine stage's buffers: every point a gap point at most.
+const GAP: usize = POINTS;
 
-/// Builds a small plan entirely in caller (static) memory; returns the kept
-/// point count, or 0 on error.
+/// Builds the plan of an 8-beam, 256-column, 3-donut rig (coarse and fine
+/// stages) entirely in stack memory, then a packet assembler; returns the
+/// plan's seam triangles, or 0 on error (a buffer too small included).
 #[no_mangle]
 pub extern "C" fn oramg_nostd_probe() -> u32 {
-    let Ok(rig) = Rig::thesis(8, 256, 1, 0.0).and_then(Rig::into_valid) else {
+    let Ok(rig) =
+        Rig::thesis(BEAMS, COLUMNS, DONUTS, THESIS_MOTOR_STEP_DEG).and_then(Rig::into_valid)
+    else {
         return 0;
     };
     let mut direction = [[0f32; 3]; POINTS];
@@ -30,24 +43,58 @@ pub extern "C" fn oramg_nostd_probe() -> u32 {
         keep: &mut keep,
         cell_triangles: &mut cells,
     };
-    let kept = match build_plan(&rig, storage) {
-        Ok(h) => h.points_kept(),
-        Err(_) => return 0,
+    let Ok(mut header) = build_plan(&rig, storage) else {
+        return 0;
     };
-    // The packet format and the assembler, in caller memory too.
+    // The fine stage: its buffers are sized after the coarse stage; here
+    // they are carved out of fixed-capacity arrays.
+    let sizes = SeamSizes::for_header(&header);
+    if sizes.gap_points > GAP
+        || sizes.boundary_edges > 2 * GAP
+        || sizes.seam_triangles > 2 * GAP + 12
+    {
+        return 0;
+    }
+    let mut gap_ids = [0u32; GAP];
+    let mut cap_ids = [0u32; GAP];
+    let mut gap_local = [0u32; GAP];
+    let mut order = [0u64; GAP];
+    let mut edges = [[0u32; 2]; 2 * GAP];
+    let mut chart = [[0i32; 2]; GAP + 3];
+    let mut triangles = [CdtTriangle::default(); triangles_needed(GAP)];
+    let mut vertex_triangle = [0u32; GAP + 3];
+    let mut stack = [0u32; stack_needed(GAP)];
+    let mut seams = [[0u32; 3]; 2 * GAP + 12];
+    let storage = SeamStorage {
+        gap_ids: &mut gap_ids[..sizes.gap_points],
+        cap_ids: &mut cap_ids[..sizes.gap_points],
+        gap_local: &mut gap_local[..sizes.gap_points],
+        order: &mut order[..sizes.gap_points],
+        edges: &mut edges[..sizes.boundary_edges],
+        chart: &mut chart[..sizes.chart_points],
+        triangles: &mut triangles[..sizes.cdt_triangles],
+        vertex_triangle: &mut vertex_triangle[..sizes.chart_points],
+        stack: &mut stack[..sizes.stack],
+        seams: &mut seams[..sizes.seam_triangles],
+    };
+    let Ok(seam_triangles) = build_seams(&rig, &mut header, &direction, &mut keep, &cells, storage)
+    else {
+        return 0;
+    };
+    // The packet format and the assembler of one donut, in caller memory too.
     let Ok(format) = PacketFormat::packed(Profile::Legacy, 16) else {
         return 0;
     };
-    let mut ranges = [0u32; 256 * 16];
-    let mut reflectivity = [0u16; 256 * 16];
-    let mut received = [0u32; 8];
+    let mut ranges = [0u32; (COLUMNS * 16) as usize];
+    let mut reflectivity = [0u16; (COLUMNS * 16) as usize];
+    let mut received = [0u32; (COLUMNS / 32) as usize];
     let buffers = AssemblerBuffers {
         ranges: &mut ranges,
         reflectivity: &mut reflectivity,
         received: &mut received,
     };
-    match DonutAssembler::new(buffers, 256, &format) {
-        Ok(_) => kept,
+    match DonutAssembler::new(buffers, COLUMNS, &format) {
+        Ok(_) => seam_triangles,
         Err(_) => 0,
     }
 }
