@@ -24,6 +24,12 @@ mod tiles;
 #[cfg(feature = "cuda")]
 pub use gpu::{CudaError, CudaExecutor, DeviceTimes, GpuCounts, GpuFrame, GpuFrameRef};
 
+/// The virtual architecture and the PTX ISA the embedded kernels declare,
+/// e.g. `("compute_53", "6.0")`: a driver loads the PTX if its CUDA version
+/// reaches that ISA (CUDA 10.2, JetPack 4.6: up to 6.5).
+#[cfg(feature = "cuda")]
+pub const PTX_TARGET: (&str, &str) = (env!("ORAMG_CUDA_PTX_ARCH"), env!("ORAMG_CUDA_PTX_ISA"));
+
 /// Whether this build contains the CUDA backend.
 pub const fn built_with_cuda() -> bool {
     cfg!(feature = "cuda")
