@@ -41,6 +41,28 @@ const THESIS_RTX2070_MS: [f64; 9] = [
     1.630545, 3.478869, 6.255273, 3.013435, 6.385485, 12.101261, 5.649737, 11.546504, 21.7,
 ];
 
+/// Peak DRAM bandwidth of the thesis's Jetson Nano 2GB, GB/s (thesis §4.1).
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+const JETSON_NANO_GBPS: f64 = 25.6;
+/// Peak DRAM bandwidth of the thesis's RTX 2070, GB/s (thesis §4.1).
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+const RTX2070_GBPS: f64 = 448.0;
+/// The thesis's Jetson Nano frame (Table 8, field test, 16×1024 only), ms.
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+const THESIS_NANO_16X1024_MS: f64 = 8.850133;
+
+/// The frame time, ms, implied by moving `bytes` at `gbps` GB/s: an
+/// estimate for a device not at hand, and a lower bound (no launch,
+/// latency or compute costs).
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+fn bandwidth_estimate_ms(bytes: usize, gbps: f64) -> f64 {
+    bytes as f64 / (gbps * 1e9) * 1e3
+}
+
 /// The median of `v` (the upper one for even lengths); 0 when empty.
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
@@ -206,7 +228,10 @@ mod gpu {
     use oramg_cuda::{CudaExecutor, DeviceTimes};
     use serde::Serialize;
 
-    use super::{median, ms_since, Progress, Stdout, THESIS_RTX2070_MS};
+    use super::{
+        bandwidth_estimate_ms, median, ms_since, Progress, Stdout, JETSON_NANO_GBPS, RTX2070_GBPS,
+        THESIS_NANO_16X1024_MS, THESIS_RTX2070_MS,
+    };
 
     /// One GPU bench row: medians over `runs` frames, ms.
     #[derive(Clone, Copy, Debug, Serialize)]
@@ -229,6 +254,17 @@ mod gpu {
         thesis_rtx2070_ms: f64,
         /// Device memory held, bytes.
         device_bytes: usize,
+        /// Bytes the kernels must move per resident frame (the estimates'
+        /// basis).
+        frame_bytes: usize,
+        /// Estimate, not a measurement: `frame_bytes` at the Jetson Nano's
+        /// 25.6 GB/s.
+        estimate_jetson_nano_ms: f64,
+        /// The thesis's Jetson Nano frame (Table 8; 16×1024 only).
+        thesis_jetson_nano_ms: Option<f64>,
+        /// Estimate, not a measurement: `frame_bytes` at the RTX 2070's
+        /// 448 GB/s.
+        estimate_rtx2070_ms: f64,
         /// Upload bandwidth achieved, as a fraction of the measured
         /// host → device copy bandwidth.
         upload_bandwidth_fraction: f64,
@@ -315,6 +351,7 @@ mod gpu {
             }
             let (upload, resident) = (m(|s| s.upload_ms), m(|s| s.resident_ms));
             let gbps = |bytes: usize, ms: f32| bytes as f64 / 1e9 / (f64::from(ms).max(1e-6) / 1e3);
+            let frame_bytes = gpu.frame_bytes(nv, nt);
             report.rows.push(GpuBenchRow {
                 beams: b,
                 columns: c,
@@ -328,9 +365,13 @@ mod gpu {
                 cpu_ms: median(cpu_ms),
                 thesis_rtx2070_ms: thesis,
                 device_bytes: gpu.device_bytes(),
+                frame_bytes,
+                estimate_jetson_nano_ms: bandwidth_estimate_ms(frame_bytes, JETSON_NANO_GBPS),
+                thesis_jetson_nano_ms: ((b, c) == (16, 1024)).then_some(THESIS_NANO_16X1024_MS),
+                estimate_rtx2070_ms: bandwidth_estimate_ms(frame_bytes, RTX2070_GBPS),
                 upload_bandwidth_fraction: gbps(4 * ranges.len(), upload)
                     / report.host_to_device_gbps,
-                resident_bandwidth_fraction: gbps(gpu.frame_bytes(nv, nt), resident)
+                resident_bandwidth_fraction: gbps(frame_bytes, resident)
                     / report.device_to_device_gbps,
             });
             progress.step();
@@ -383,6 +424,34 @@ mod gpu {
                 r.device_bytes as f64 / (1 << 20) as f64
             )?;
         }
+        writeln!(out)?;
+        writeln!(
+            out,
+            "ESTIMATES, not measurements (no Jetson Nano or RTX 2070 here): the bytes the kernels \
+             move per resident frame at each device's peak DRAM bandwidth ({JETSON_NANO_GBPS} GB/s, \
+             {RTX2070_GBPS} GB/s), a lower bound without launch or latency costs; beside the \
+             thesis's measured times (Jetson Nano: Table 8, field test, 16×1024 only)."
+        )?;
+        writeln!(
+            out,
+            "| config | MB moved per frame | estimate Jetson Nano | thesis Jetson Nano | estimate RTX 2070 | thesis RTX 2070 (Table 7) |"
+        )?;
+        writeln!(out, "|---|---|---|---|---|---|")?;
+        for r in &report.rows {
+            let thesis_nano = r
+                .thesis_jetson_nano_ms
+                .map_or_else(|| "–".to_owned(), |ms| format!("{ms:.3}"));
+            writeln!(
+                out,
+                "| {}×{}×6 | {:.1} | {:.3} (est.) | {thesis_nano} | {:.4} (est.) | {:.3} |",
+                r.beams,
+                r.columns,
+                r.frame_bytes as f64 / 1e6,
+                r.estimate_jetson_nano_ms,
+                r.estimate_rtx2070_ms,
+                r.thesis_rtx2070_ms
+            )?;
+        }
         Ok(())
     }
 }
@@ -396,5 +465,14 @@ mod tests {
         assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
         assert_eq!(median(Vec::new()), 0.0);
+    }
+
+    #[test]
+    fn bandwidth_estimate_is_bytes_over_bandwidth() {
+        // 25.6 MB at 25.6 GB/s: 1 ms; at 448 GB/s: 1/17.5 ms.
+        assert!((bandwidth_estimate_ms(25_600_000, JETSON_NANO_GBPS) - 1.0).abs() < 1e-12);
+        let rtx = bandwidth_estimate_ms(25_600_000, RTX2070_GBPS);
+        assert!((rtx - 25.6 / 448.0).abs() < 1e-12, "{rtx}");
+        assert_eq!(bandwidth_estimate_ms(0, RTX2070_GBPS), 0.0);
     }
 }
