@@ -85,7 +85,16 @@ pub enum CudaError {
 impl fmt::Display for CudaError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CudaError::Driver { step, error } => write!(f, "CUDA: {step}: {error}"),
+            CudaError::Driver { step, error } => {
+                // cust's Display asks the driver (cuGetErrorString) and fails
+                // where the driver has no text (a stub libcuda, as on a
+                // machine without the NVIDIA driver): fall back to the name.
+                let mut text = String::new();
+                if fmt::write(&mut text, format_args!("{error}")).is_err() {
+                    text = format!("{error:?} (the driver gives no text for it)");
+                }
+                write!(f, "CUDA: {step}: {text}")
+            }
             CudaError::FrameLength { needed, got } => {
                 write!(f, "CUDA: the frame needs {needed} ranges, got {got}")
             }
