@@ -157,6 +157,10 @@ int main(int argc, char **argv) {
     expect(oramg_plan_fine_bytes(plan, &scratch_bytes, &seam_bytes), ORAMG_OK, "fine mesh sizes");
     void *scratch = aligned(scratch_bytes);
     void *seams = aligned(seam_bytes);
+    /* The library writes the seam list, not the padding after it up to
+     * seam_bytes: zeroed here, so that the plan hash below covers defined
+     * bytes only. */
+    memset(seams, 0, seam_bytes);
     expect(oramg_plan_finish(plan, scratch, scratch_bytes, seams, seam_bytes), ORAMG_OK,
            "plan fine stage");
     expect(oramg_plan_finish(plan, scratch, scratch_bytes, seams, seam_bytes), ORAMG_E_STATE,
