@@ -19,6 +19,20 @@
 //! = valid) and `N` pixels of 12 bytes (range: 19 bits, mm; reflectivity
 //! u8 at +4; signal u16 at +6; near-infrared u16 at +8).
 //!
+//! Profile `RNG15_RFL8_NIR8` (low bandwidth): the same packet header and
+//! footer, 4-byte pixels (range u16 with 15 bits in units of 8 mm at +0,
+//! reflectivity u8 at +2, near-infrared u8 at +3 in units of 16). The dual
+//! return profiles `RNG19_RFL8_SIG16_NIR16_DUAL` (16-byte pixels) and
+//! `RNG15_RFL8_NIR8_DUAL` / `FUSA_RNG15_RFL8_NIR8_DUAL` (8-byte pixels)
+//! carry a second return per pixel; the FUSA profile has the fw 3.x FUSA
+//! packet header (init id at byte 1, frame_id u32 at byte 4, serial number
+//! at byte 11) and no CRC. The standard header's footer ends in a CRC-64
+//! (ECMA-182, reflected, as CRC-64/XZ) of the rest of the packet; firmware
+//! 3.x fills it, older firmware leaves a placeholder, so it is checked only
+//! where the [`PacketFormat`] says so ([`PacketFormat::with_crc_check`]).
+//! Layouts were learnt from the Ouster SDK's published format tables
+//! (`ouster-sdk` 1.0.1's `PacketFormat`), one [`ProfileLayout`] per profile.
+//!
 //! Nothing here panics on bad input: a view is created only after its length
 //! checks, and every packet-level problem the assembler meets is counted in
 //! [`AssemblerStats`]. Per packet there is no division or `%`: pixel and
@@ -35,7 +49,8 @@ pub const COLUMNS_PER_PACKET: usize = 16;
 pub const MAX_COLUMNS_PER_PACKET: usize = 64;
 /// Pixels per column a packet may have.
 pub const PIXELS_PER_COLUMN: [usize; 4] = [16, 32, 64, 128];
-/// Bytes of one pixel (every profile read here).
+/// Bytes of one pixel of the legacy and `RNG19_RFL8_SIG16_NIR16` profiles
+/// (other profiles: [`ProfileLayout::pixel_bytes`]).
 pub const PIXEL_BYTES: usize = 12;
 /// Status of a valid legacy column.
 pub const STATUS_VALID: u32 = 0xFFFF_FFFF;
@@ -43,6 +58,8 @@ pub const STATUS_VALID: u32 = 0xFFFF_FFFF;
 pub const RANGE_MASK: u32 = MAX_RANGE_MM;
 /// The RNG19 range field's bits (mm).
 pub const RNG19_RANGE_MASK: u32 = 0x0007_FFFF;
+/// The RNG15 range field's bits (units of 8 mm).
+pub const RNG15_RANGE_MASK: u32 = 0x7FFF;
 /// Encoder ticks per turn of an OS1.
 pub const ENCODER_TICKS_PER_TURN: u32 = 90_112;
 
@@ -100,22 +117,45 @@ pub struct ProfileLayout {
     pub status: FieldPlace,
     /// A column is valid when all these status bits are set.
     pub status_valid_bits: u32,
-    /// Range within a pixel (mm, masked with `range_mask`).
+    /// Bytes of one pixel.
+    pub pixel_bytes: usize,
+    /// The first return of a pixel.
+    pub first: ReturnLayout,
+    /// The second return of a pixel, in the dual-return profiles.
+    pub second: Option<ReturnLayout>,
+    /// Ambient (legacy) or near-infrared photons within a pixel.
+    pub near_infrared: ByteRange,
+    /// Near-infrared is the field shifted left by this many bits (4 where
+    /// the field counts units of 16, as the SDK decodes it).
+    pub near_infrared_shift: u32,
+    /// The sensor's initialization id, in the packet header.
+    pub init_id: Option<ByteRange>,
+    /// The sensor's serial number, in the packet header.
+    pub serial_number: Option<ByteRange>,
+    /// The CRC-64 of the packet's other bytes, within the packet footer.
+    pub crc: Option<ByteRange>,
+}
+
+/// Where one return's fields lie within a pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReturnLayout {
+    /// Range, masked with `range_mask`, then shifted left by `range_shift`
+    /// bits to mm.
     pub range: ByteRange,
     /// The range field's bits.
     pub range_mask: u32,
-    /// Reflectivity within a pixel.
+    /// Range units are `1 << range_shift` mm (3 in the RNG15 profiles).
+    pub range_shift: u32,
+    /// Reflectivity.
     pub reflectivity: ByteRange,
-    /// Signal photons within a pixel.
-    pub signal: ByteRange,
-    /// Ambient (legacy) or near-infrared photons within a pixel.
-    pub near_infrared: ByteRange,
+    /// Signal photons, where the profile has them.
+    pub signal: Option<ByteRange>,
 }
 
 impl ProfileLayout {
     /// Bytes of one column block with `pixels` pixels.
     pub const fn column_bytes(&self, pixels: usize) -> usize {
-        self.column_header.len + PIXEL_BYTES * pixels + self.column_footer_bytes
+        self.column_header.len + self.pixel_bytes * pixels + self.column_footer_bytes
     }
     /// Bytes of a packet of `columns` columns with `pixels` pixels each.
     pub const fn packet_bytes(&self, pixels: usize, columns: usize) -> usize {
@@ -134,14 +174,26 @@ const LEGACY_LAYOUT: ProfileLayout = ProfileLayout {
     encoder_count: Some(ByteRange::at(12, 4)),
     status: FieldPlace::ColumnFooter(ByteRange::at(0, 4)),
     status_valid_bits: STATUS_VALID,
-    range: ByteRange::at(0, 4),
-    range_mask: RANGE_MASK,
-    reflectivity: ByteRange::at(4, 2),
-    signal: ByteRange::at(6, 2),
+    pixel_bytes: PIXEL_BYTES,
+    first: ReturnLayout {
+        range: ByteRange::at(0, 4),
+        range_mask: RANGE_MASK,
+        range_shift: 0,
+        reflectivity: ByteRange::at(4, 2),
+        signal: Some(ByteRange::at(6, 2)),
+    },
+    second: None,
     near_infrared: ByteRange::at(8, 2),
+    near_infrared_shift: 0,
+    init_id: None,
+    serial_number: None,
+    crc: None,
 };
 
-const RNG19_LAYOUT: ProfileLayout = ProfileLayout {
+/// The packet header and footer of the firmware 2.x/3.x profiles other
+/// than FUSA: packet type u16 at 0, frame_id u16 at 2, init id u24 at 4,
+/// serial number u40 at 7; CRC-64 in the last 8 of the 32 footer bytes.
+const STANDARD_HEADER: ProfileLayout = ProfileLayout {
     packet_header: ByteRange::at(0, 32),
     packet_footer_bytes: 32,
     column_header: ByteRange::at(0, 12),
@@ -152,11 +204,84 @@ const RNG19_LAYOUT: ProfileLayout = ProfileLayout {
     encoder_count: None,
     status: FieldPlace::ColumnHeader(ByteRange::at(10, 2)),
     status_valid_bits: 1,
+    pixel_bytes: PIXEL_BYTES,
+    first: RNG19_FIRST,
+    second: None,
+    near_infrared: ByteRange::at(8, 2),
+    near_infrared_shift: 0,
+    init_id: Some(ByteRange::at(4, 3)),
+    serial_number: Some(ByteRange::at(7, 5)),
+    crc: Some(ByteRange::at(24, 8)),
+};
+
+const RNG19_FIRST: ReturnLayout = ReturnLayout {
     range: ByteRange::at(0, 4),
     range_mask: RNG19_RANGE_MASK,
+    range_shift: 0,
     reflectivity: ByteRange::at(4, 1),
-    signal: ByteRange::at(6, 2),
-    near_infrared: ByteRange::at(8, 2),
+    signal: Some(ByteRange::at(6, 2)),
+};
+
+const RNG19_LAYOUT: ProfileLayout = STANDARD_HEADER;
+
+const RNG15_FIRST: ReturnLayout = ReturnLayout {
+    range: ByteRange::at(0, 2),
+    range_mask: RNG15_RANGE_MASK,
+    range_shift: 3,
+    reflectivity: ByteRange::at(2, 1),
+    signal: None,
+};
+
+const RNG15_LAYOUT: ProfileLayout = ProfileLayout {
+    pixel_bytes: 4,
+    first: RNG15_FIRST,
+    near_infrared: ByteRange::at(3, 1),
+    near_infrared_shift: 4,
+    ..STANDARD_HEADER
+};
+
+const RNG19_DUAL_LAYOUT: ProfileLayout = ProfileLayout {
+    pixel_bytes: 16,
+    first: ReturnLayout {
+        range: ByteRange::at(0, 3),
+        range_mask: RNG19_RANGE_MASK,
+        range_shift: 0,
+        reflectivity: ByteRange::at(3, 1),
+        signal: Some(ByteRange::at(8, 2)),
+    },
+    second: Some(ReturnLayout {
+        range: ByteRange::at(4, 3),
+        range_mask: RNG19_RANGE_MASK,
+        range_shift: 0,
+        reflectivity: ByteRange::at(7, 1),
+        signal: Some(ByteRange::at(10, 2)),
+    }),
+    near_infrared: ByteRange::at(12, 2),
+    ..STANDARD_HEADER
+};
+
+const RNG15_DUAL_LAYOUT: ProfileLayout = ProfileLayout {
+    pixel_bytes: 8,
+    first: RNG15_FIRST,
+    second: Some(ReturnLayout {
+        range: ByteRange::at(4, 2),
+        reflectivity: ByteRange::at(6, 1),
+        ..RNG15_FIRST
+    }),
+    near_infrared: ByteRange::at(3, 1),
+    near_infrared_shift: 4,
+    ..STANDARD_HEADER
+};
+
+/// The fw 3.x FUSA packet header: packet type u8 at 0, init id u24 at 1,
+/// frame_id u32 at 4 (its low 16 bits are the frame_id read here), serial
+/// number u40 at 11; the footer carries no CRC.
+const FUSA_RNG15_DUAL_LAYOUT: ProfileLayout = ProfileLayout {
+    frame_id: FieldPlace::PacketHeader(ByteRange::at(4, 2)),
+    init_id: Some(ByteRange::at(1, 3)),
+    serial_number: Some(ByteRange::at(11, 5)),
+    crc: None,
+    ..RNG15_DUAL_LAYOUT
 };
 
 /// The lidar packet profile.
@@ -167,17 +292,36 @@ pub enum Profile {
     Legacy,
     /// `RNG19_RFL8_SIG16_NIR16`.
     Rng19Rfl8Sig16Nir16,
+    /// `RNG15_RFL8_NIR8` (low bandwidth; range in 8 mm units).
+    Rng15Rfl8Nir8,
+    /// `RNG19_RFL8_SIG16_NIR16_DUAL` (two returns).
+    Rng19Rfl8Sig16Nir16Dual,
+    /// `RNG15_RFL8_NIR8_DUAL` (two returns, low bandwidth).
+    Rng15Rfl8Nir8Dual,
+    /// `FUSA_RNG15_RFL8_NIR8_DUAL` (two returns, FUSA packet header).
+    FusaRng15Rfl8Nir8Dual,
 }
 
 impl Profile {
     /// Every profile this crate reads.
-    pub const ALL: [Profile; 2] = [Profile::Legacy, Profile::Rng19Rfl8Sig16Nir16];
+    pub const ALL: [Profile; 6] = [
+        Profile::Legacy,
+        Profile::Rng19Rfl8Sig16Nir16,
+        Profile::Rng15Rfl8Nir8,
+        Profile::Rng19Rfl8Sig16Nir16Dual,
+        Profile::Rng15Rfl8Nir8Dual,
+        Profile::FusaRng15Rfl8Nir8Dual,
+    ];
 
     /// The byte layout of the profile's packets.
     pub const fn layout(self) -> &'static ProfileLayout {
         match self {
             Profile::Legacy => &LEGACY_LAYOUT,
             Profile::Rng19Rfl8Sig16Nir16 => &RNG19_LAYOUT,
+            Profile::Rng15Rfl8Nir8 => &RNG15_LAYOUT,
+            Profile::Rng19Rfl8Sig16Nir16Dual => &RNG19_DUAL_LAYOUT,
+            Profile::Rng15Rfl8Nir8Dual => &RNG15_DUAL_LAYOUT,
+            Profile::FusaRng15Rfl8Nir8Dual => &FUSA_RNG15_DUAL_LAYOUT,
         }
     }
 
@@ -186,7 +330,16 @@ impl Profile {
         match self {
             Profile::Legacy => "LEGACY",
             Profile::Rng19Rfl8Sig16Nir16 => "RNG19_RFL8_SIG16_NIR16",
+            Profile::Rng15Rfl8Nir8 => "RNG15_RFL8_NIR8",
+            Profile::Rng19Rfl8Sig16Nir16Dual => "RNG19_RFL8_SIG16_NIR16_DUAL",
+            Profile::Rng15Rfl8Nir8Dual => "RNG15_RFL8_NIR8_DUAL",
+            Profile::FusaRng15Rfl8Nir8Dual => "FUSA_RNG15_RFL8_NIR8_DUAL",
         }
+    }
+
+    /// Whether the profile's pixels carry a second return.
+    pub const fn is_dual(self) -> bool {
+        self.layout().second.is_some()
     }
 
     /// The profile of a metadata name, if this crate reads it.
@@ -258,6 +411,13 @@ pub enum PacketError {
         /// Bytes given.
         got: usize,
     },
+    /// The packet's CRC-64 does not match its bytes.
+    BadCrc {
+        /// The CRC of the packet's bytes.
+        computed: u64,
+        /// The CRC the packet carries.
+        carried: u64,
+    },
 }
 
 impl fmt::Display for PacketError {
@@ -283,6 +443,10 @@ impl fmt::Display for PacketError {
             PacketError::WrongLength { expected, got } => {
                 write!(f, "packet has {got} bytes, the format needs {expected}")
             }
+            PacketError::BadCrc { computed, carried } => write!(
+                f,
+                "packet CRC-64 is {carried:#018x}, its bytes give {computed:#018x}"
+            ),
         }
     }
 }
@@ -299,6 +463,7 @@ pub struct PacketFormat {
     channels: ChannelMap,
     column_bytes: usize,
     packet_bytes: usize,
+    check_crc: bool,
 }
 
 impl PacketFormat {
@@ -343,7 +508,22 @@ impl PacketFormat {
             channels,
             column_bytes: layout.column_bytes(pixels),
             packet_bytes: layout.packet_bytes(pixels, columns),
+            check_crc: false,
         })
+    }
+
+    /// The format with the packet CRC checked (`true`) or not. Only
+    /// firmware 3.x fills the CRC (older firmware leaves a placeholder), so
+    /// it is off unless asked for; it has effect only where the profile's
+    /// footer carries one ([`ProfileLayout::crc`]).
+    pub fn with_crc_check(mut self, check: bool) -> Self {
+        self.check_crc = check && self.profile.layout().crc.is_some();
+        self
+    }
+
+    /// Whether packets' CRCs are checked.
+    pub fn checks_crc(&self) -> bool {
+        self.check_crc
     }
 
     /// `profile` packets of 16 columns whose every pixel is a beam (the
@@ -405,11 +585,13 @@ impl PacketFormat {
     /// `0..pixels_per_column`).
     #[inline]
     pub fn pixel_offset(&self, p: usize) -> usize {
-        self.layout().column_header.len + PIXEL_BYTES * (p & (self.pixels - 1))
+        let l = self.layout();
+        l.column_header.len + l.pixel_bytes * (p & (self.pixels - 1))
     }
     /// Where the column footer starts in a column block.
     pub fn column_footer_offset(&self) -> usize {
-        self.layout().column_header.len + PIXEL_BYTES * self.pixels
+        let l = self.layout();
+        l.column_header.len + l.pixel_bytes * self.pixels
     }
 }
 
@@ -446,6 +628,47 @@ impl<'a> LidarPacket<'a> {
     /// The packet's format.
     pub fn format(&self) -> &'a PacketFormat {
         self.format
+    }
+
+    fn header_field(&self, r: Option<ByteRange>) -> Option<u64> {
+        r.map(|r| field(self.bytes, r.offset, r.len))
+    }
+
+    /// The sensor's initialization id, where the profile's header has one.
+    pub fn init_id(&self) -> Option<u32> {
+        self.header_field(self.format.layout().init_id)
+            .map(|v| v as u32)
+    }
+
+    /// The sensor's serial number, where the profile's header has one.
+    pub fn serial_number(&self) -> Option<u64> {
+        self.header_field(self.format.layout().serial_number)
+    }
+
+    /// The CRC-64 the packet carries, where the profile's footer has one.
+    pub fn carried_crc(&self) -> Option<u64> {
+        let r = self.format.layout().crc?;
+        let footer = self.bytes.len() - self.format.layout().packet_footer_bytes;
+        Some(field(self.bytes, footer + r.offset, r.len))
+    }
+
+    /// The CRC-64 of the bytes the carried CRC covers (all but the CRC
+    /// itself), where the profile's footer has one.
+    pub fn computed_crc(&self) -> Option<u64> {
+        let r = self.format.layout().crc?;
+        let footer = self.bytes.len() - self.format.layout().packet_footer_bytes;
+        Some(crc64(&self.bytes[..footer + r.offset]))
+    }
+
+    /// Checks the CRC where the profile carries one: `Err(BadCrc)` when it
+    /// does not match; `Ok` where there is none.
+    pub fn check_crc(&self) -> Result<(), PacketError> {
+        match (self.computed_crc(), self.carried_crc()) {
+            (Some(computed), Some(carried)) if computed != carried => {
+                Err(PacketError::BadCrc { computed, carried })
+            }
+            _ => Ok(()),
+        }
     }
 
     /// Column block `i` (`i < columns_per_packet`; larger indices wrap into
@@ -528,25 +751,84 @@ impl Column<'_> {
     fn pixel_field(&self, p: usize, r: ByteRange) -> u64 {
         field(self.bytes, self.format.pixel_offset(p) + r.offset, r.len)
     }
-    /// Range of pixel `p`, mm (masked to 20 bits, 19 in RNG19; 0 = no
-    /// return). `p` wraps into the column's pixels.
+    fn return_range(&self, p: usize, r: &ReturnLayout) -> u32 {
+        // Masked to at most 20 bits, shifted by at most 3: no overflow.
+        (self.pixel_field(p, r.range) as u32 & r.range_mask) << r.range_shift
+    }
+    /// Range of pixel `p`'s first return, mm (legacy: masked to 20 bits;
+    /// RNG19: 19 bits; RNG15: 15 bits of 8 mm; 0 = no return). `p` wraps
+    /// into the column's pixels.
     pub fn range_mm(&self, p: usize) -> u32 {
-        let l = self.format.layout();
-        self.pixel_field(p, l.range) as u32 & l.range_mask
+        self.return_range(p, &self.format.layout().first)
     }
-    /// Reflectivity of pixel `p` (16 bits in legacy data, 8 in RNG19).
+    /// Reflectivity of pixel `p`'s first return (16 bits in legacy data,
+    /// 8 in the other profiles).
     pub fn reflectivity(&self, p: usize) -> u16 {
-        self.pixel_field(p, self.format.layout().reflectivity) as u16
+        self.pixel_field(p, self.format.layout().first.reflectivity) as u16
     }
-    /// Signal photons of pixel `p`.
-    pub fn signal(&self, p: usize) -> u16 {
-        self.pixel_field(p, self.format.layout().signal) as u16
+    /// Signal photons of pixel `p`'s first return, where the profile has
+    /// them.
+    pub fn signal(&self, p: usize) -> Option<u16> {
+        let r = self.format.layout().first.signal?;
+        Some(self.pixel_field(p, r) as u16)
     }
-    /// Ambient (legacy) or near-infrared (RNG19) photons of pixel `p`.
+    /// Range of pixel `p`'s second return, mm, in the dual-return profiles.
+    pub fn second_range_mm(&self, p: usize) -> Option<u32> {
+        let r = self.format.layout().second.as_ref()?;
+        Some(self.return_range(p, r))
+    }
+    /// Reflectivity of pixel `p`'s second return, in the dual-return
+    /// profiles.
+    pub fn second_reflectivity(&self, p: usize) -> Option<u16> {
+        let r = self.format.layout().second?;
+        Some(self.pixel_field(p, r.reflectivity) as u16)
+    }
+    /// Signal photons of pixel `p`'s second return, where the profile has
+    /// them.
+    pub fn second_signal(&self, p: usize) -> Option<u16> {
+        let r = self.format.layout().second?.signal?;
+        Some(self.pixel_field(p, r) as u16)
+    }
+    /// Ambient (legacy) or near-infrared photons of pixel `p` (RNG15: the
+    /// 8-bit field in units of 16, as the SDK decodes it).
     pub fn ambient(&self, p: usize) -> u16 {
-        self.pixel_field(p, self.format.layout().near_infrared) as u16
+        let l = self.format.layout();
+        (self.pixel_field(p, l.near_infrared) as u16) << l.near_infrared_shift
     }
 }
+
+/// The CRC-64 of the packet CRC (ECMA-182 polynomial, reflected, initial
+/// value and final xor all ones: the parameters known as CRC-64/XZ).
+pub fn crc64(bytes: &[u8]) -> u64 {
+    let mut crc = u64::MAX;
+    for &b in bytes {
+        crc = CRC64_TABLE[((crc ^ u64::from(b)) & 0xFF) as usize] ^ (crc >> 8);
+    }
+    !crc
+}
+
+/// The ECMA-182 polynomial, bit-reversed.
+const CRC64_POLY_REFLECTED: u64 = 0xC96C_5795_D787_0F42;
+
+const CRC64_TABLE: [u64; 256] = {
+    let mut table = [0u64; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = i as u64;
+        let mut k = 0;
+        while k < 8 {
+            c = if c & 1 != 0 {
+                (c >> 1) ^ CRC64_POLY_REFLECTED
+            } else {
+                c >> 1
+            };
+            k += 1;
+        }
+        table[i] = c;
+        i += 1;
+    }
+    table
+};
 
 /// Counts of everything the assembler saw or dropped.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -569,6 +851,12 @@ pub struct AssemblerStats {
     pub columns_encoder_mismatch: u32,
     /// Frame changes whose frame_id was not the previous one plus 1.
     pub frame_id_jumps: u32,
+    /// Packets dropped because their CRC did not match (counted in
+    /// `packets_rejected` too).
+    pub packets_bad_crc: u32,
+    /// Columns outside the sensor's column window (azimuth window): not
+    /// placed, and missing returns rather than losses.
+    pub columns_outside_window: u32,
 }
 
 /// The progress of a [`DonutAssembler`] besides its buffers, so that one
@@ -630,6 +918,55 @@ impl AssemblerBuffers<'_> {
     }
 }
 
+/// The columns an azimuth-windowed sensor sends: `first..=last`, wrapping
+/// past the last column of the frame when `first > last` (as Ouster's
+/// `column_window` does for a window across 0°).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ColumnWindow {
+    /// First column sent.
+    pub first: u16,
+    /// Last column sent (inclusive).
+    pub last: u16,
+}
+
+impl ColumnWindow {
+    /// Whether column `m` lies inside the window.
+    #[inline]
+    pub fn contains(&self, m: u16) -> bool {
+        if self.first <= self.last {
+            self.first <= m && m <= self.last
+        } else {
+            m >= self.first || m <= self.last
+        }
+    }
+
+    /// Columns inside the window of a `columns`-column frame (both ends
+    /// below `columns`).
+    pub fn len(&self, columns: u32) -> u32 {
+        let (first, last) = (u32::from(self.first), u32::from(self.last));
+        if first <= last {
+            last - first + 1
+        } else {
+            columns - first + last + 1
+        }
+    }
+
+    /// Whether the window holds no column (never: it is inclusive).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+}
+
+/// A second-return image `[column][beam]` (ranges, mm, and
+/// reflectivities) for a [`DonutAssembler`] of a dual-return profile.
+#[derive(Debug)]
+pub struct SecondReturnBuffers<'a> {
+    /// Second-return ranges, mm.
+    pub ranges: &'a mut [u32],
+    /// Second-return reflectivities.
+    pub reflectivity: &'a mut [u16],
+}
+
 /// Assembles one donut's range image `[column][beam]` from lidar packets,
 /// in caller buffers.
 #[derive(Debug)]
@@ -637,6 +974,8 @@ pub struct DonutAssembler<'a> {
     ranges: &'a mut [u32],
     reflectivity: &'a mut [u16],
     received: &'a mut [u32],
+    second: Option<SecondReturnBuffers<'a>>,
+    window: Option<ColumnWindow>,
     columns: u32,
     format: PacketFormat,
     /// Encoder ticks from one column to the next, where whole.
@@ -656,6 +995,18 @@ pub enum AssemblerError {
     BufferLength,
     /// The packet format is not valid.
     Format(PacketError),
+    /// A second-return image was given for a profile without one, or its
+    /// buffers do not match `columns × beams`.
+    SecondReturn,
+    /// The column window reaches past the frame's columns.
+    ColumnWindow {
+        /// First column of the window.
+        first: u16,
+        /// Last column of the window.
+        last: u16,
+        /// Columns per frame.
+        columns: u32,
+    },
 }
 
 impl From<PacketError> for AssemblerError {
@@ -671,6 +1022,17 @@ impl fmt::Display for AssemblerError {
                 f.write_str("assembler buffers do not match columns × beams")
             }
             AssemblerError::Format(e) => e.fmt(f),
+            AssemblerError::SecondReturn => f.write_str(
+                "second-return buffers need a dual-return profile and columns × beams entries",
+            ),
+            AssemblerError::ColumnWindow {
+                first,
+                last,
+                columns,
+            } => write!(
+                f,
+                "column window {first}..={last} does not fit {columns} columns"
+            ),
         }
     }
 }
@@ -708,6 +1070,10 @@ impl<'a> DonutAssembler<'a> {
         self.ranges.fill(0);
         self.reflectivity.fill(0);
         self.received.fill(0);
+        if let Some(s) = &mut self.second {
+            s.ranges.fill(0);
+            s.reflectivity.fill(0);
+        }
         self.last_column = None;
         self.columns_in_frame = 0;
     }
@@ -733,6 +1099,8 @@ impl<'a> DonutAssembler<'a> {
             ranges,
             reflectivity,
             received,
+            second: None,
+            window: None,
             columns,
             format: *format,
             ticks_per_column: ticks_per_column(columns),
@@ -741,6 +1109,66 @@ impl<'a> DonutAssembler<'a> {
             columns_in_frame: state.columns_in_frame,
             stats: state.stats,
         })
+    }
+
+    /// Keeps the second return of a dual-return profile in `buffers`
+    /// (`columns × beams` each). Cleared when no frame is being assembled,
+    /// kept as they are (like [`DonutAssembler::resume`]) otherwise.
+    pub fn with_second_return(
+        mut self,
+        buffers: SecondReturnBuffers<'a>,
+    ) -> Result<Self, AssemblerError> {
+        let n = self.ranges.len();
+        if !self.format.profile().is_dual()
+            || buffers.ranges.len() != n
+            || buffers.reflectivity.len() != n
+        {
+            return Err(AssemblerError::SecondReturn);
+        }
+        self.second = Some(buffers);
+        if self.frame.is_none() && self.columns_in_frame == 0 {
+            if let Some(s) = &mut self.second {
+                s.ranges.fill(0);
+                s.reflectivity.fill(0);
+            }
+        }
+        Ok(self)
+    }
+
+    /// Takes only the columns of `window` (a windowed sensor's
+    /// `column_window`): a frame is complete when every column inside it
+    /// arrived; columns outside are counted in
+    /// [`AssemblerStats::columns_outside_window`] and not placed.
+    pub fn with_column_window(mut self, window: ColumnWindow) -> Result<Self, AssemblerError> {
+        if u32::from(window.first) >= self.columns || u32::from(window.last) >= self.columns {
+            return Err(AssemblerError::ColumnWindow {
+                first: window.first,
+                last: window.last,
+                columns: self.columns,
+            });
+        }
+        self.window = Some(window);
+        Ok(self)
+    }
+
+    /// The column window, if any.
+    pub fn column_window(&self) -> Option<ColumnWindow> {
+        self.window
+    }
+
+    /// Columns a complete frame has: the window's, or all.
+    pub fn columns_expected(&self) -> u32 {
+        self.window.map_or(self.columns, |w| w.len(self.columns))
+    }
+
+    /// The second-return range image `[column][beam]`, mm, where kept.
+    pub fn second_ranges(&self) -> Option<&[u32]> {
+        self.second.as_ref().map(|s| &*s.ranges)
+    }
+
+    /// The second-return reflectivity image `[column][beam]`, where kept.
+    pub fn second_reflectivity(&self) -> Option<&[u16]> {
+        self.second.as_ref().map(|s| &*s.reflectivity)
     }
 
     /// The state to [`DonutAssembler::resume`] from later.
@@ -774,9 +1202,10 @@ impl<'a> DonutAssembler<'a> {
         self.columns_in_frame
     }
 
-    /// Whether every column of the current frame arrived.
+    /// Whether every column of the current frame arrived (every column
+    /// inside the column window, where there is one).
     pub fn is_complete(&self) -> bool {
-        self.columns_in_frame == self.columns
+        self.columns_in_frame == self.columns_expected()
     }
 
     /// The range image `[column][beam]`, mm (0 where nothing arrived).
@@ -806,6 +1235,14 @@ impl<'a> DonutAssembler<'a> {
                 return Push::Rejected(e);
             }
         };
+        if format.checks_crc() {
+            if let Err(e) = packet.check_crc() {
+                self.stats.packets += 1;
+                self.stats.packets_rejected += 1;
+                self.stats.packets_bad_crc += 1;
+                return Push::Rejected(e);
+            }
+        }
         // The frame is decided by the first valid column.
         if let (Some(current), Some(first)) = (self.frame, packet.columns().find(|c| c.is_valid()))
         {
@@ -823,6 +1260,12 @@ impl<'a> DonutAssembler<'a> {
         self.stats.packets += 1;
         let beams = format.beams() as usize;
         for col in packet.columns() {
+            if let Some(w) = self.window {
+                if !w.contains(col.measurement_id()) {
+                    self.stats.columns_outside_window += 1;
+                    continue;
+                }
+            }
             if !col.is_valid() {
                 self.stats.columns_bad_status += 1;
                 continue;
@@ -865,6 +1308,13 @@ impl<'a> DonutAssembler<'a> {
                 let p = format.channel_of_beam(b as u32);
                 self.ranges[base + b] = col.range_mm(p);
                 self.reflectivity[base + b] = col.reflectivity(p);
+            }
+            if let Some(s) = &mut self.second {
+                for b in 0..beams {
+                    let p = format.channel_of_beam(b as u32);
+                    s.ranges[base + b] = col.second_range_mm(p).unwrap_or(0);
+                    s.reflectivity[base + b] = col.second_reflectivity(p).unwrap_or(0);
+                }
             }
         }
         Push::Taken
@@ -973,7 +1423,10 @@ mod tests {
             Some(Profile::Rng19Rfl8Sig16Nir16)
         );
         assert_eq!(Profile::from_name("LEGACY"), Some(Profile::Legacy));
-        assert_eq!(Profile::from_name("RNG15_RFL8_NIR8"), None);
+        assert_eq!(
+            Profile::from_name("RNG15_RFL8_NIR8"),
+            Some(Profile::Rng15Rfl8Nir8)
+        );
     }
 
     /// The per-packet index arithmetic uses masks and shifts; on the edge
@@ -985,6 +1438,8 @@ mod tests {
             let f = legacy(pixels);
             for p in edges(pixels) {
                 assert_eq!(f.pixel_offset(p), 16 + PIXEL_BYTES * (p % pixels), "{p}");
+                let g = PacketFormat::packed(Profile::Rng15Rfl8Nir8, pixels).unwrap();
+                assert_eq!(g.pixel_offset(p), 12 + 4 * (p % pixels), "{p}");
             }
         }
         for columns in [1, 2, 8, 16, 64] {
@@ -1212,6 +1667,225 @@ mod tests {
         assert_eq!(
             DonutAssembler::new(buffers(&mut [], &mut [], &mut []), 0, &legacy(16)).unwrap_err(),
             AssemblerError::BufferLength
+        );
+    }
+
+    /// A packet of `profile` (16 pixels, 16 columns from `first`) whose
+    /// every pixel holds raw range `0x7000 | 10·col + pixel` in both
+    /// returns, reflectivity 9 / 5 and near-infrared 0x21; all columns valid.
+    fn profile_packet(profile: Profile, frame: u16, first: u16) -> ([u8; 4352], PacketFormat) {
+        let format = PacketFormat::packed(profile, 16).unwrap();
+        let l = format.layout();
+        let mut b = [0u8; 4352];
+        let put = |b: &mut [u8], at: usize, r: ByteRange, v: u64| {
+            for k in 0..r.len {
+                b[at + r.offset + k] = (v >> (8 * k)) as u8;
+            }
+        };
+        if let FieldPlace::PacketHeader(r) = l.frame_id {
+            put(&mut b, 0, r, u64::from(frame));
+        }
+        put(&mut b, 0, l.init_id.unwrap(), 0xABCDEF);
+        put(&mut b, 0, l.serial_number.unwrap(), 122_247_000_785);
+        for c in 0..16 {
+            let at = format.column_offset(c);
+            put(&mut b, at, l.measurement_id, u64::from(first) + c as u64);
+            if let FieldPlace::ColumnHeader(r) = l.status {
+                put(&mut b, at, r, 1);
+            }
+            for p in 0..16 {
+                let px = at + format.pixel_offset(p);
+                let raw = 0x7000 | (10 * c as u64 + p as u64);
+                put(&mut b, px, l.first.range, raw);
+                put(&mut b, px, l.first.reflectivity, 9);
+                put(&mut b, px, l.near_infrared, 0x21);
+                if let Some(s) = l.second {
+                    put(&mut b, px, s.range, raw + 1);
+                    put(&mut b, px, s.reflectivity, 5);
+                }
+            }
+        }
+        let n = format.packet_bytes();
+        if let Some(r) = l.crc {
+            let footer = n - l.packet_footer_bytes;
+            let crc = crc64(&b[..footer + r.offset]);
+            put(&mut b, footer, r, crc);
+        }
+        (b, format)
+    }
+
+    #[test]
+    fn crc64_is_the_xz_crc() {
+        // The published check value of CRC-64/XZ.
+        assert_eq!(crc64(b"123456789"), 0x995D_C9BB_DF19_39FA);
+        assert_eq!(crc64(b""), 0);
+    }
+
+    #[test]
+    fn every_profile_has_the_sdk_sizes() {
+        // Packet sizes of 16 pixels, 16 columns, as the Ouster SDK's
+        // PacketFormat gives them.
+        let sizes = Profile::ALL.map(|p| PacketFormat::packed(p, 16).unwrap().packet_bytes());
+        assert_eq!(sizes, [3392, 3328, 1280, 4352, 2304, 2304]);
+        let big = PacketFormat::packed(Profile::Rng15Rfl8Nir8, 128).unwrap();
+        assert_eq!(big.packet_bytes(), 8448);
+        let fusa = PacketFormat::packed(Profile::FusaRng15Rfl8Nir8Dual, 128).unwrap();
+        assert_eq!(fusa.packet_bytes(), 16640);
+        for p in Profile::ALL {
+            assert_eq!(Profile::from_name(p.name()), Some(p));
+            assert_eq!(p.is_dual(), p.name().ends_with("_DUAL"), "{p}");
+        }
+        assert_eq!(Profile::from_name("RNG15_RFL8_WIN8"), None);
+    }
+
+    #[test]
+    fn low_bandwidth_and_dual_packets_are_decoded() {
+        for profile in [
+            Profile::Rng15Rfl8Nir8,
+            Profile::Rng19Rfl8Sig16Nir16Dual,
+            Profile::Rng15Rfl8Nir8Dual,
+            Profile::FusaRng15Rfl8Nir8Dual,
+        ] {
+            let (b, format) = profile_packet(profile, 300, 32);
+            let v = LidarPacket::new_checked(&b[..format.packet_bytes()], &format).unwrap();
+            assert_eq!(v.init_id(), Some(0xABCDEF), "{profile}");
+            assert_eq!(v.serial_number(), Some(122_247_000_785), "{profile}");
+            let c = v.column(3);
+            assert_eq!((c.measurement_id(), c.frame_id()), (35, 300), "{profile}");
+            assert!(c.is_valid());
+            let raw = 0x7000 + 34;
+            let rng15 = format.layout().first.range_shift == 3;
+            // RNG15 counts 8 mm units; the RNG19 fields are mm.
+            let mm = if rng15 { raw * 8 } else { raw };
+            assert_eq!(c.range_mm(4), mm, "{profile}");
+            assert_eq!(c.reflectivity(4), 9, "{profile}");
+            assert_eq!(c.ambient(4), if rng15 { 0x210 } else { 0x21 }, "{profile}");
+            assert_eq!(c.signal(4).is_some(), !rng15, "{profile}");
+            if profile.is_dual() {
+                let mm2 = if rng15 { (raw + 1) * 8 } else { raw + 1 };
+                assert_eq!(c.second_range_mm(4), Some(mm2), "{profile}");
+                assert_eq!(c.second_reflectivity(4), Some(5), "{profile}");
+            } else {
+                assert_eq!(c.second_range_mm(4), None);
+            }
+            // The CRC: right where it is carried, absent in the FUSA header.
+            assert_eq!(v.check_crc(), Ok(()));
+            assert_eq!(
+                v.carried_crc().is_some(),
+                profile != Profile::FusaRng15Rfl8Nir8Dual
+            );
+        }
+    }
+
+    #[test]
+    fn a_bad_crc_drops_the_packet_when_checked() {
+        let (mut b, format) = profile_packet(Profile::Rng15Rfl8Nir8, 7, 0);
+        let n = format.packet_bytes();
+        let checked = format.with_crc_check(true);
+        assert!(checked.checks_crc());
+        // The FUSA header has no CRC: nothing to check.
+        let fusa = PacketFormat::packed(Profile::FusaRng15Rfl8Nir8Dual, 16).unwrap();
+        assert!(!fusa.with_crc_check(true).checks_crc());
+        b[100] ^= 0x40;
+        let v = LidarPacket::new_checked(&b[..n], &checked).unwrap();
+        assert!(matches!(v.check_crc(), Err(PacketError::BadCrc { .. })));
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let mut a = DonutAssembler::new(buffers(&mut r, &mut f, &mut m), 256, &checked).unwrap();
+        assert!(matches!(
+            a.push(&b[..n]),
+            Push::Rejected(PacketError::BadCrc { .. })
+        ));
+        assert_eq!(a.stats().packets_bad_crc, 1);
+        assert_eq!(a.stats().packets_rejected, 1);
+        assert_eq!(a.columns_received(), 0);
+        b[100] ^= 0x40;
+        assert_eq!(a.push(&b[..n]), Push::Taken);
+        assert_eq!(a.columns_received(), 16);
+        // Unchecked, the damaged packet is taken.
+        b[100] ^= 0x40;
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let mut a = DonutAssembler::new(buffers(&mut r, &mut f, &mut m), 256, &format).unwrap();
+        assert_eq!(a.push(&b[..n]), Push::Taken);
+        assert_eq!(a.stats().packets_bad_crc, 0);
+    }
+
+    #[test]
+    fn the_second_return_is_kept_in_its_image() {
+        let (b, format) = profile_packet(Profile::Rng19Rfl8Sig16Nir16Dual, 1, 16);
+        let n = format.packet_bytes();
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let (mut r2, mut f2) = ([7u32; 256 * 16], [7u16; 256 * 16]);
+        let a = DonutAssembler::new(buffers(&mut r, &mut f, &mut m), 256, &format).unwrap();
+        let mut a = a
+            .with_second_return(SecondReturnBuffers {
+                ranges: &mut r2,
+                reflectivity: &mut f2,
+            })
+            .unwrap();
+        // Cleared: no frame was being assembled.
+        assert_eq!(a.second_ranges().unwrap()[0], 0);
+        assert_eq!(a.push(&b[..n]), Push::Taken);
+        let at = 17 * 16 + 2; // column 17 (block 1), beam 2
+        assert_eq!(a.ranges()[at], 0x7000 + 12);
+        assert_eq!(a.second_ranges().unwrap()[at], 0x7000 + 13);
+        assert_eq!(a.second_reflectivity().unwrap()[at], 5);
+        // A single-return profile has no second image.
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let (mut r2, mut f2) = ([0u32; 256 * 16], [0u16; 256 * 16]);
+        let a = DonutAssembler::new(buffers(&mut r, &mut f, &mut m), 256, &legacy(16)).unwrap();
+        let second = SecondReturnBuffers {
+            ranges: &mut r2,
+            reflectivity: &mut f2,
+        };
+        assert_eq!(
+            a.with_second_return(second).unwrap_err(),
+            AssemblerError::SecondReturn
+        );
+    }
+
+    #[test]
+    fn a_windowed_frame_is_complete_inside_its_window() {
+        let window = ColumnWindow { first: 1, last: 40 };
+        assert_eq!(window.len(256), 40);
+        let wrapped = ColumnWindow {
+            first: 250,
+            last: 3,
+        };
+        assert_eq!(wrapped.len(256), 10);
+        assert!(wrapped.contains(255) && wrapped.contains(0) && !wrapped.contains(4));
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let a = assembler(&mut r, &mut f, &mut m);
+        let mut a = a.with_column_window(window).unwrap();
+        assert_eq!(a.columns_expected(), 40);
+        for k in 0..2 {
+            assert_eq!(a.push(&packet(4, 16 * k)), Push::Taken);
+            assert!(!a.is_complete());
+        }
+        let mut last = packet(4, 32);
+        // Columns outside the window come with an invalid status.
+        for c in 9..16 {
+            last[c * COLUMN + 16 + 12 * N] = 0;
+        }
+        assert_eq!(a.push(&last), Push::Taken);
+        assert!(a.is_complete());
+        assert_eq!(a.columns_received(), 40);
+        // Column 0 and columns 41..47 are outside: not losses.
+        assert_eq!(a.stats().columns_outside_window, 1 + 7);
+        assert_eq!(a.stats().columns_bad_status, 0);
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let bad = ColumnWindow {
+            first: 0,
+            last: 256,
+        };
+        assert_eq!(
+            assembler(&mut r, &mut f, &mut m)
+                .with_column_window(bad)
+                .unwrap_err(),
+            AssemblerError::ColumnWindow {
+                first: 0,
+                last: 256,
+                columns: 256
+            }
         );
     }
 }
