@@ -2,8 +2,8 @@
 //! sensor frame, assembled by [`oramg_core::packet::DonutAssembler`].
 
 use oramg_core::packet::{
-    AssemblerBuffers, AssemblerError, AssemblerState, AssemblerStats, DonutAssembler, PacketFormat,
-    Push,
+    AssemblerBuffers, AssemblerError, AssemblerState, AssemblerStats, ColumnWindow, DonutAssembler,
+    PacketFormat, Push, SecondReturnBuffers,
 };
 
 use crate::io::metadata::SensorInfo;
@@ -20,6 +20,27 @@ pub struct RangeFrame {
     pub reflectivity: Vec<u16>,
     /// Columns that arrived.
     pub columns_received: u32,
+    /// Columns a complete frame has (those of the column window, if the
+    /// sensor is windowed).
+    pub columns_expected: u32,
+    /// The second return `[column][beam]` of a dual-return profile.
+    pub second: Option<SecondReturn>,
+}
+
+/// A frame's second-return image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SecondReturn {
+    /// Ranges `[column][beam]`, mm (0: no second return).
+    pub ranges: Vec<u32>,
+    /// Reflectivity `[column][beam]`.
+    pub reflectivity: Vec<u16>,
+}
+
+impl RangeFrame {
+    /// Whether every expected column arrived.
+    pub fn is_complete(&self) -> bool {
+        self.columns_received == self.columns_expected
+    }
 }
 
 /// Counts of a recording's frames.
@@ -51,9 +72,13 @@ pub struct FrameAssembler {
     format: PacketFormat,
     columns: u32,
     lidar_port: u16,
+    window: Option<ColumnWindow>,
     ranges: Vec<u32>,
     reflectivity: Vec<u16>,
     received: Vec<u32>,
+    /// Second-return ranges and reflectivities (empty: single return).
+    second_ranges: Vec<u32>,
+    second_reflectivity: Vec<u16>,
     state: AssemblerState,
     stats: ScanStats,
 }
@@ -65,31 +90,51 @@ impl FrameAssembler {
             .packet_format()
             .map_err(|e| ScanError::Assembler(e.into()))?;
         let (n, words) = AssemblerBuffers::sizes(info.columns, &format);
+        let n2 = if format.profile().is_dual() { n } else { 0 };
         let mut a = FrameAssembler {
             format,
             columns: info.columns,
             lidar_port: info.udp_port_lidar,
+            window: info.column_window,
             ranges: vec![0u32; n],
             reflectivity: vec![0u16; n],
             received: vec![0u32; words],
+            second_ranges: vec![0u32; n2],
+            second_reflectivity: vec![0u16; n2],
             state: AssemblerState::default(),
             stats: ScanStats::default(),
         };
-        // Checks the buffers and the format once, and clears the buffers.
-        let columns = a.columns;
-        let format = a.format;
-        a.state = DonutAssembler::new(a.buffers(), columns, &format)
-            .map_err(ScanError::Assembler)?
-            .state();
+        // Checks the buffers, the format and the window once, and clears
+        // the buffers.
+        a.state = a.assembler(None).map_err(ScanError::Assembler)?.state();
         Ok(a)
     }
 
-    fn buffers(&mut self) -> AssemblerBuffers<'_> {
-        AssemblerBuffers {
+    /// The assembler over this one's buffers, resumed from `state` (new
+    /// when `None`), with its second-return image and column window.
+    fn assembler(
+        &mut self,
+        state: Option<AssemblerState>,
+    ) -> Result<DonutAssembler<'_>, AssemblerError> {
+        let buffers = AssemblerBuffers {
             ranges: &mut self.ranges,
             reflectivity: &mut self.reflectivity,
             received: &mut self.received,
+        };
+        let mut a = match state {
+            None => DonutAssembler::new(buffers, self.columns, &self.format)?,
+            Some(s) => DonutAssembler::resume(buffers, self.columns, &self.format, s)?,
+        };
+        if !self.second_ranges.is_empty() {
+            a = a.with_second_return(SecondReturnBuffers {
+                ranges: &mut self.second_ranges,
+                reflectivity: &mut self.second_reflectivity,
+            })?;
         }
+        if let Some(w) = self.window {
+            a = a.with_column_window(w)?;
+        }
+        Ok(a)
     }
 
     /// Takes one datagram; returns the frame it finished, if it starts the
@@ -100,14 +145,9 @@ impl FrameAssembler {
             self.stats.datagrams_other_port += 1;
             return None;
         }
-        let (columns, format, state) = (self.columns, self.format, self.state);
-        let buffers = AssemblerBuffers {
-            ranges: &mut self.ranges,
-            reflectivity: &mut self.reflectivity,
-            received: &mut self.received,
-        };
+        let state = self.state;
         // The buffers and format were checked in `new`: resuming cannot fail.
-        let Ok(mut a) = DonutAssembler::resume(buffers, columns, &format, state) else {
+        let Ok(mut a) = self.assembler(Some(state)) else {
             return None;
         };
         let mut finished = None;
@@ -116,7 +156,8 @@ impl FrameAssembler {
             a.start_frame();
             let _ = a.push(&d.payload);
         }
-        self.state = a.state();
+        let state = a.state();
+        self.state = state;
         if let Some(f) = &finished {
             self.count(f);
         }
@@ -129,12 +170,20 @@ impl FrameAssembler {
             ranges: a.ranges().to_vec(),
             reflectivity: a.reflectivity().to_vec(),
             columns_received: a.columns_received(),
+            columns_expected: a.columns_expected(),
+            second: a
+                .second_ranges()
+                .zip(a.second_reflectivity())
+                .map(|(r, f)| SecondReturn {
+                    ranges: r.to_vec(),
+                    reflectivity: f.to_vec(),
+                }),
         })
     }
 
     fn count(&mut self, f: &RangeFrame) {
         self.stats.frames += 1;
-        if f.columns_received == self.columns {
+        if f.is_complete() {
             self.stats.frames_complete += 1;
         }
     }
@@ -142,15 +191,10 @@ impl FrameAssembler {
     /// Ends the stream: the frame being assembled (if any packet of it
     /// arrived) and the counts.
     pub fn finish(mut self) -> (Option<RangeFrame>, ScanStats) {
-        let (columns, format, state) = (self.columns, self.format, self.state);
-        let buffers = AssemblerBuffers {
-            ranges: &mut self.ranges,
-            reflectivity: &mut self.reflectivity,
-            received: &mut self.received,
-        };
+        let state = self.state;
         let mut last = None;
         let mut assembler = AssemblerStats::default();
-        if let Ok(a) = DonutAssembler::resume(buffers, columns, &format, state) {
+        if let Ok(a) = self.assembler(Some(state)) {
             last = Self::frame_of(&a);
             assembler = a.stats();
         }

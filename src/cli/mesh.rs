@@ -10,9 +10,9 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
-use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
+use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
 use oramg::pipeline::run_rig_on;
-use oramg::scan::FrameAssembler;
+use oramg::scan::{FrameAssembler, RangeFrame};
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
@@ -75,6 +75,53 @@ pub struct MeshArgs {
     /// Where the frames are meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Which return of a dual-return profile to mesh: `both` meshes the
+    /// first and writes the second as a point set and a per-vertex
+    /// `second_range_mm`
+    #[arg(long = "return", value_enum, default_value_t = ReturnChoice::First)]
+    return_choice: ReturnChoice,
+}
+
+/// Which return `oramg mesh` meshes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReturnChoice {
+    /// The first return (the only one of single-return profiles).
+    First,
+    /// The second return (dual-return profiles).
+    Second,
+    /// Per pixel, the return of the higher reflectivity (the first on a
+    /// tie; a return with no range never wins).
+    Strongest,
+    /// The first return meshed, the second kept beside it in the PLY.
+    Both,
+}
+
+/// A frame's ranges and reflectivities for `choice` (the first return's for
+/// `First` and `Both`); `None` where the frame has no second return.
+fn chosen_return(f: &RangeFrame, choice: ReturnChoice) -> Option<(Vec<u32>, Vec<u16>)> {
+    match choice {
+        ReturnChoice::First | ReturnChoice::Both => {
+            Some((f.ranges.clone(), f.reflectivity.clone()))
+        }
+        ReturnChoice::Second => {
+            let s = f.second.as_ref()?;
+            Some((s.ranges.clone(), s.reflectivity.clone()))
+        }
+        ReturnChoice::Strongest => {
+            let s = f.second.as_ref()?;
+            let mut ranges = f.ranges.clone();
+            let mut reflectivity = f.reflectivity.clone();
+            for k in 0..ranges.len() {
+                let second_wins =
+                    s.ranges[k] != 0 && (ranges[k] == 0 || s.reflectivity[k] > reflectivity[k]);
+                if second_wins {
+                    ranges[k] = s.ranges[k];
+                    reflectivity[k] = s.reflectivity[k];
+                }
+            }
+            Some((ranges, reflectivity))
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -107,6 +154,8 @@ struct MeshReport<'a> {
     columns_out_of_order: u32,
     columns_encoder_mismatch: u32,
     frame_id_jumps: u32,
+    packets_bad_crc: u32,
+    columns_outside_window: u32,
     frames: u32,
     frames_complete: u32,
     #[serde(flatten)]
@@ -135,6 +184,14 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     };
     let mut reader =
         UdpReader::new(counted).with_context(|| format!("reading {}", o.pcap.display()))?;
+    if o.return_choice != ReturnChoice::First && !info.profile.is_dual() {
+        bail!(
+            "--return {:?} needs a dual-return profile; {} is {}",
+            o.return_choice,
+            o.metadata.display(),
+            info.profile
+        );
+    }
     let mut assembler = FrameAssembler::new(&info)
         .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
     let read_ms = ms_since(started);
@@ -151,7 +208,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         let Some(d) = next else { break };
         let t = Instant::now();
         if let Some(f) = assembler.push(&d) {
-            if f.columns_received == info.columns {
+            if f.is_complete() {
                 complete.push(f);
             }
         }
@@ -159,7 +216,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         reading.set(position.get(), file_bytes);
     }
     let (last, scan) = assembler.finish();
-    complete.extend(last.filter(|f| f.columns_received == info.columns));
+    complete.extend(last.filter(RangeFrame::is_complete));
     let pcap_stats = reader.stats();
     drop(reading);
     let read_ms = read_ms + read.as_secs_f64() * 1e3;
@@ -196,20 +253,43 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let ppd = info.columns as usize * info.beams() as usize;
     let mut ranges = Vec::with_capacity(ppd * motor.len());
     let mut reflectivity = Vec::with_capacity(ppd * motor.len());
+    let mut second_ranges = Vec::new();
     for f in complete.iter().take(motor.len()) {
-        ranges.extend_from_slice(&f.ranges);
-        reflectivity.extend_from_slice(&f.reflectivity);
+        let (r, fl) = chosen_return(f, o.return_choice)
+            .context("a frame of the dual-return profile has no second return")?;
+        ranges.extend_from_slice(&r);
+        reflectivity.extend_from_slice(&fl);
+        if o.return_choice == ReturnChoice::Both {
+            let s = f
+                .second
+                .as_ref()
+                .context("a frame of the dual-return profile has no second return")?;
+            second_ranges.extend_from_slice(&s.ranges);
+        }
     }
     let meshing = Progress::spinner(&format!("meshing {} donut(s)", motor.len()));
     let run = run_rig_on(&rig, &ranges, o.backend.into()).context("meshing the frames")?;
+    // `both`: the second return's points, placed by the same rig.
+    let second_run = if o.return_choice == ReturnChoice::Both {
+        Some(
+            run_rig_on(&rig, &second_ranges, o.backend.into())
+                .context("placing the second return")?,
+        )
+    } else {
+        None
+    };
     drop(meshing);
     let shape = run.plan.header().shape();
     let vertices = run.executor.vertices();
     let mut vertex_reflectivity = vec![0u16; vertices.len()];
     let mut ids = vec![(0u8, 0u16, 0u8); vertices.len()];
+    let mut vertex_second_range = vec![0u32; vertices.len()];
     for (p, &v) in run.executor.vertex_of_point().iter().enumerate() {
         if v != oramg_core::plan::NO_VERTEX {
             vertex_reflectivity[v as usize] = reflectivity[p];
+            if let Some(&r) = second_ranges.get(p) {
+                vertex_second_range[v as usize] = r;
+            }
             let p = p as u32;
             ids[v as usize] = (
                 shape.donut_of(p) as u8,
@@ -226,7 +306,11 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     } else {
         PlyFormat::BinaryLittleEndian
     };
-    write_ply(
+    let second = second_run.as_ref().map(|s| SecondReturnPly {
+        range_mm: &vertex_second_range,
+        points: s.executor.vertices(),
+    });
+    write_ply_with_second_return(
         BufWriter::new(file),
         format,
         vertices,
@@ -236,6 +320,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             reflectivity: Some(&vertex_reflectivity),
             ids: o.vertex_ids.then_some(&ids[..]),
         },
+        second.as_ref(),
     )
     .with_context(|| format!("writing {}", o.output.display()))?;
     let write_ms = ms_since(t);
@@ -261,6 +346,8 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             columns_out_of_order: a.columns_out_of_order,
             columns_encoder_mismatch: a.columns_encoder_mismatch,
             frame_id_jumps: a.frame_id_jumps,
+            packets_bad_crc: a.packets_bad_crc,
+            columns_outside_window: a.columns_outside_window,
             frames: scan.frames,
             frames_complete: scan.frames_complete,
             counts: CountsReport::of(&run),

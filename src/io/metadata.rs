@@ -14,7 +14,7 @@
 //! the wrong type, a fraction where an integer is meant, or an integer out
 //! of its type's range, naming the field.
 
-use oramg_core::packet::{ChannelMap, PacketError, PacketFormat, Profile};
+use oramg_core::packet::{ChannelMap, ColumnWindow, PacketError, PacketFormat, Profile};
 use oramg_core::rig::{Mounting, Rig};
 use oramg_core::RigError;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
@@ -77,6 +77,17 @@ pub struct SensorInfo {
     pub profile: Profile,
     /// `lidar_to_sensor_transform`, row-major 4×4, mm.
     pub lidar_to_sensor: [f64; 16],
+    /// The firmware image (`image_rev`), if given.
+    pub firmware_image: Option<String>,
+    /// The columns a windowed sensor sends (`column_window`), where they
+    /// are not the whole frame.
+    pub column_window: Option<ColumnWindow>,
+    /// `config_params.azimuth_window`, millidegrees, if given (the
+    /// columns sent are `column_window`'s).
+    pub azimuth_window_mdeg: Option<[u32; 2]>,
+    /// Whether the packets' CRC is checked: firmware 3 and later fill it
+    /// in the profiles whose footer carries one.
+    pub check_crc: bool,
 }
 
 /// Why metadata could not be used.
@@ -265,6 +276,8 @@ pub struct LegacyMetadata {
     pub prod_line: Option<String>,
     /// Firmware revision.
     pub build_rev: Option<String>,
+    /// Firmware image.
+    pub image_rev: Option<String>,
     /// Lidar UDP port (newer legacy files).
     pub udp_port_lidar: Option<u16>,
     /// Packet and image layout.
@@ -280,6 +293,8 @@ pub struct SensorInfoSection {
     pub prod_line: Option<String>,
     /// Firmware revision.
     pub build_rev: Option<String>,
+    /// Firmware image.
+    pub image_rev: Option<String>,
 }
 
 /// The nested form's `beam_intrinsics`.
@@ -431,6 +446,9 @@ impl Metadata {
                     lidar_mode: m.lidar_mode,
                     prod_line: m.prod_line,
                     firmware: m.build_rev,
+                    firmware_image: m.image_rev,
+                    column_window: f.column_window,
+                    azimuth_window: None,
                     beam_origin_mm: m.lidar_origin_to_beam_origin_mm,
                     lidar_to_sensor: m.lidar_to_sensor_transform,
                     udp_port_lidar: m.udp_port_lidar,
@@ -453,6 +471,9 @@ impl Metadata {
                     lidar_mode: config.lidar_mode,
                     prod_line: sensor.prod_line,
                     firmware: sensor.build_rev,
+                    firmware_image: sensor.image_rev,
+                    column_window: format.column_window,
+                    azimuth_window: config.azimuth_window,
                     beam_origin_mm: beams.lidar_origin_to_beam_origin_mm,
                     lidar_to_sensor: m.lidar_intrinsics.and_then(|l| l.lidar_to_sensor_transform),
                     udp_port_lidar: config.udp_port_lidar,
@@ -475,6 +496,9 @@ struct Fields {
     lidar_mode: Option<String>,
     prod_line: Option<String>,
     firmware: Option<String>,
+    firmware_image: Option<String>,
+    column_window: Option<[u32; 2]>,
+    azimuth_window: Option<[u32; 2]>,
     beam_origin_mm: Option<f64>,
     lidar_to_sensor: Option<[f64; 16]>,
     udp_port_lidar: Option<u16>,
@@ -483,6 +507,23 @@ struct Fields {
     columns_per_frame: Option<u32>,
     pixels_per_column: Option<u32>,
     pixel_shift_by_row: Option<Vec<i32>>,
+}
+
+/// The major version of a firmware name such as `v3.1.0` or
+/// `ousteros-image-prod-bootes-v3.2.0-alpha.1+2024`: the number after the
+/// first `v` that a digit follows.
+fn firmware_major(name: Option<&str>) -> Option<u32> {
+    let name = name?;
+    name.match_indices('v').find_map(|(at, _)| {
+        let digits: String = name[at + 1..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit())
+            .collect();
+        let rest = &name[at + 1 + digits.len()..];
+        (!digits.is_empty() && rest.starts_with('.'))
+            .then(|| digits.parse().ok())
+            .flatten()
+    })
 }
 
 fn invalid(field: &'static str, why: impl Into<String>) -> MetadataError {
@@ -651,6 +692,24 @@ impl SensorInfo {
                 )
             })?,
         };
+        let column_window = match f.column_window {
+            None => None,
+            Some([first, last]) if first >= columns || last >= columns => {
+                return Err(invalid(
+                    "column_window",
+                    format!("[{first}, {last}] reaches past {columns} columns"),
+                ));
+            }
+            // The whole frame (or its wrapped equivalent) is no window.
+            Some([first, last]) if last + 1 == first || (first == 0 && last + 1 == columns) => None,
+            Some([first, last]) => Some(ColumnWindow {
+                first: first as u16,
+                last: last as u16,
+            }),
+        };
+        let check_crc = firmware_major(f.firmware_image.as_deref())
+            .or_else(|| firmware_major(f.firmware.as_deref()))
+            .is_some_and(|major| major >= 3);
         // The SDK's default for gen1 OS1 units: x and y flipped, lidar
         // origin 36.18 mm above the sensor origin.
         let lidar_to_sensor = f.lidar_to_sensor.unwrap_or(DEFAULT_LIDAR_TO_SENSOR);
@@ -670,6 +729,10 @@ impl SensorInfo {
             udp_port_lidar,
             profile,
             lidar_to_sensor,
+            firmware_image: f.firmware_image,
+            column_window,
+            azimuth_window_mdeg: f.azimuth_window,
+            check_crc,
         })
     }
 
@@ -678,9 +741,10 @@ impl SensorInfo {
         self.elevation_deg.len() as u32
     }
 
-    /// The packet format of this sensor's lidar packets.
+    /// The packet format of this sensor's lidar packets (CRC checked where
+    /// [`SensorInfo::check_crc`]).
     pub fn packet_format(&self) -> Result<PacketFormat, PacketError> {
-        PacketFormat::new(
+        Ok(PacketFormat::new(
             self.profile,
             self.pixels_per_column,
             self.columns_per_packet as usize,
@@ -689,7 +753,8 @@ impl SensorInfo {
                 offset: self.channel_offset,
                 stride: self.channel_stride,
             },
-        )
+        )?
+        .with_crc_check(self.check_crc))
     }
 
     /// The rig of this sensor on a motor at `motor_deg` (one angle per
