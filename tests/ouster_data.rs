@@ -522,9 +522,9 @@ fn xyz_matches_the_ouster_sdk() {
 #[test]
 fn every_shared_metadata_file_fits_the_typed_models() {
     // The models read every field they name strictly; none of the real
-    // files may trip them, whatever its profile (the SensorInfo step then
-    // refuses the profiles the packet reader does not take, by name).
-    use oramg::io::metadata::{Metadata, MetadataError};
+    // files may trip them, and every file's profile is one the packet
+    // reader takes.
+    use oramg::io::metadata::Metadata;
     let mut files = 0;
     for entry in std::fs::read_dir(ouster_data_dir()).unwrap() {
         let path = entry.unwrap().path();
@@ -540,14 +540,8 @@ fn every_shared_metadata_file_fits_the_typed_models() {
                 .iter()
                 .any(|p| name.starts_with(p));
         assert_eq!(matches!(form, Metadata::Nested(_)), nested, "{name}");
-        match SensorInfo::from_metadata(form) {
-            Ok(_) => {}
-            Err(MetadataError::Invalid {
-                field: "udp_profile_lidar",
-                why,
-            }) => assert!(why.contains("is not supported"), "{name}: {why}"),
-            Err(e) => panic!("{name}: {e}"),
-        }
+        // Every profile of the shared files is read (none is refused).
+        SensorInfo::from_metadata(form).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
     assert!(files >= 16, "{files} metadata files");
 }

@@ -82,8 +82,8 @@ pub struct SensorInfo {
     /// The columns a windowed sensor sends (`column_window`), where they
     /// are not the whole frame.
     pub column_window: Option<ColumnWindow>,
-    /// `config_params.azimuth_window`, millidegrees, if given (the
-    /// columns sent are `column_window`'s).
+    /// `config_params.azimuth_window`, millidegrees, where given and not
+    /// the whole turn (the columns sent are `column_window`'s).
     pub azimuth_window_mdeg: Option<[u32; 2]>,
     /// Whether the packets' CRC is checked: firmware 3 and later fill it
     /// in the profiles whose footer carries one.
@@ -731,7 +731,8 @@ impl SensorInfo {
             lidar_to_sensor,
             firmware_image: f.firmware_image,
             column_window,
-            azimuth_window_mdeg: f.azimuth_window,
+            // The whole turn is no window (so both forms of one sensor agree).
+            azimuth_window_mdeg: f.azimuth_window.filter(|&w| w != [0, 360_000]),
             check_crc,
         })
     }
