@@ -84,7 +84,7 @@ extern "C" {
 #define ORAMG_MAX_DONUTS 64u
 /** Largest range, mm: the sensor's range field has 20 bits. */
 #define ORAMG_MAX_RANGE_MM 1048575u
-/** Column blocks in every lidar packet, in both profiles. */
+/** Column blocks in every lidar packet, in every profile. */
 #define ORAMG_COLUMNS_PER_PACKET 16u
 
 /* --- Lidar packet profiles (oramg_rig.packet_profile). --- */
@@ -97,6 +97,22 @@ extern "C" {
  *  columns of a 12-byte header (status bit 0 = valid) and 12-byte pixels
  *  (19-bit range); 64 + 16 * (12 + 12 * pixels) bytes. */
 #define ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 1u
+/** Ouster's RNG15_RFL8_NIR8 (low bandwidth, firmware 2.x and later): the
+ *  RNG19 packet header, footer and column header, 4-byte pixels (range: 15
+ *  bits in units of 8 mm); 64 + 16 * (12 + 4 * pixels) bytes. The packet
+ *  CRC is not checked. */
+#define ORAMG_PROFILE_RNG15_RFL8_NIR8 2u
+/** Ouster's RNG19_RFL8_SIG16_NIR16_DUAL (two returns): 16-byte pixels;
+ *  64 + 16 * (12 + 16 * pixels) bytes. The first return is meshed. */
+#define ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_DUAL 3u
+/** Ouster's RNG15_RFL8_NIR8_DUAL (two returns, low bandwidth): 8-byte
+ *  pixels; 64 + 16 * (12 + 8 * pixels) bytes. The first return is
+ *  meshed. */
+#define ORAMG_PROFILE_RNG15_RFL8_NIR8_DUAL 4u
+/** Ouster's FUSA_RNG15_RFL8_NIR8_DUAL (firmware 3.x FUSA header: frame_id
+ *  at byte 4): 8-byte pixels; 64 + 16 * (12 + 8 * pixels) bytes. The first
+ *  return is meshed. */
+#define ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL 5u
 
 /**
  * Status of every call that can fail: ORAMG_OK (0) or one of the error
@@ -182,7 +198,7 @@ typedef struct oramg_rig {
     /** Donuts (motor positions): ORAMG_MIN_DONUTS..ORAMG_MAX_DONUTS. */
     uint32_t donuts;
     /** Format of the packets oramg_frame_push_packet() takes:
-     *  ORAMG_PROFILE_LEGACY (0) or ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16. */
+     *  one of the ORAMG_PROFILE_* values (0..=5; 0 = legacy). */
     uint32_t packet_profile;
     /** Pixels per column in the lidar packets (16, 32, 64 or 128); 0 means
      *  `beams`. */

@@ -19,6 +19,10 @@ pub const ORAMG_MAX_RANGE_MM: u32 = 1048575;
 pub const ORAMG_COLUMNS_PER_PACKET: u32 = 16;
 pub const ORAMG_PROFILE_LEGACY: u32 = 0;
 pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16: u32 = 1;
+pub const ORAMG_PROFILE_RNG15_RFL8_NIR8: u32 = 2;
+pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_DUAL: u32 = 3;
+pub const ORAMG_PROFILE_RNG15_RFL8_NIR8_DUAL: u32 = 4;
+pub const ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL: u32 = 5;
 pub const ORAMG_OK: u32 = 0;
 pub const ORAMG_E_NULL: u32 = 1001;
 pub const ORAMG_E_BUFFER_TOO_SMALL: u32 = 1002;
@@ -46,7 +50,7 @@ pub struct oramg_rig {
     pub columns: u32,
     #[doc = " Donuts (motor positions): ORAMG_MIN_DONUTS..ORAMG_MAX_DONUTS."]
     pub donuts: u32,
-    #[doc = " Format of the packets oramg_frame_push_packet() takes:\n  ORAMG_PROFILE_LEGACY (0) or ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16."]
+    #[doc = " Format of the packets oramg_frame_push_packet() takes:\n  one of the ORAMG_PROFILE_* values (0..=5; 0 = legacy)."]
     pub packet_profile: u32,
     #[doc = " Pixels per column in the lidar packets (16, 32, 64 or 128); 0 means\n  `beams`."]
     pub pixels_per_column: u32,

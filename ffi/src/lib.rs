@@ -1100,7 +1100,36 @@ mod tests {
                     .packet_bytes(pixels, 16),
                 64 + 16 * (12 + 12 * pixels)
             );
+            let stated = [
+                (ORAMG_PROFILE_RNG15_RFL8_NIR8, 64 + 16 * (12 + 4 * pixels)),
+                (
+                    ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_DUAL,
+                    64 + 16 * (12 + 16 * pixels),
+                ),
+                (
+                    ORAMG_PROFILE_RNG15_RFL8_NIR8_DUAL,
+                    64 + 16 * (12 + 8 * pixels),
+                ),
+                (
+                    ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL,
+                    64 + 16 * (12 + 8 * pixels),
+                ),
+            ];
+            for (value, bytes) in stated {
+                let profile = crate::rig::profile_of(value).unwrap();
+                assert_eq!(
+                    profile.layout().packet_bytes(pixels, 16),
+                    bytes,
+                    "{profile}"
+                );
+            }
         }
+        // Every value maps to a distinct core profile; the next is refused.
+        let all: Vec<Profile> = (0..=5)
+            .map(|v| crate::rig::profile_of(v).unwrap())
+            .collect();
+        assert_eq!(all, Profile::ALL);
+        assert_eq!(crate::rig::profile_of(6), None);
     }
 
     #[test]

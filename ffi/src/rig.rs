@@ -172,6 +172,19 @@ unsafe fn read_table<T: Copy>(p: *const T, out: &mut [T]) {
 /// # Safety
 /// `r` must be null or point to a readable `oramg_rig` whose non-null
 /// tables hold at least `beams` (or `donuts`) values.
+/// The core profile of an `ORAMG_PROFILE_*` value.
+pub(crate) fn profile_of(value: u32) -> Option<Profile> {
+    Some(match value {
+        ORAMG_PROFILE_LEGACY => Profile::Legacy,
+        ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 => Profile::Rng19Rfl8Sig16Nir16,
+        ORAMG_PROFILE_RNG15_RFL8_NIR8 => Profile::Rng15Rfl8Nir8,
+        ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_DUAL => Profile::Rng19Rfl8Sig16Nir16Dual,
+        ORAMG_PROFILE_RNG15_RFL8_NIR8_DUAL => Profile::Rng15Rfl8Nir8Dual,
+        ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL => Profile::FusaRng15Rfl8Nir8Dual,
+        _ => return None,
+    })
+}
+
 pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, PacketFormat), Fail> {
     let r = non_null(r, "rig")?;
     // SAFETY: non-null and readable per the contract; read_unaligned
@@ -182,17 +195,13 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, Packet
             return Err(fail!(ORAMG_E_RESERVED, "rig.reserved[{i}]: {v} must be 0"));
         }
     }
-    let profile = match r.packet_profile {
-        ORAMG_PROFILE_LEGACY => Profile::Legacy,
-        ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 => Profile::Rng19Rfl8Sig16Nir16,
-        other => {
-            return Err(fail!(
+    let profile = profile_of(r.packet_profile).ok_or_else(|| {
+        fail!(
             ORAMG_E_INVALID_RIG,
-            "rig.packet_profile: {other} is neither ORAMG_PROFILE_LEGACY ({ORAMG_PROFILE_LEGACY}) \
-                 nor ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16 ({ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16})"
-        ))
-        }
-    };
+            "rig.packet_profile: {} is not one of the ORAMG_PROFILE_* values (0..=5)",
+            r.packet_profile
+        )
+    })?;
     let mut fields = RigFields {
         prefix: "rig.",
         elevation: &[],
