@@ -201,7 +201,7 @@ fn every_profile_reads_as_the_ouster_sdk_reads_it() {
         }
         println!(
             "{name}: worst XYZ difference to the SDK, in units of 1e-7·range + 1 µm: \
-             f64 model {worst64:.3}, f32 output {worst32:.3}"
+             f64 model {worst64:.2e}, f32 output {worst32:.2e}"
         );
     }
 }
