@@ -456,3 +456,89 @@ fn mesh_return_choice_on_a_dual_return_recording() {
     assert_eq!(code, 1);
     assert!(err.contains("dual-return"), "{err}");
 }
+
+/// One packet of random bytes per profile, decoded by the Ouster SDK's
+/// PacketFormat (tests/data/sdk_packets.json, made by
+/// tests/data/make_sdk_packets.py): every header and pixel field this crate
+/// reads equals the SDK's, bit for bit, on every profile, including
+/// `RNG15_RFL8_NIR8_DUAL`, which no shared recording carries.
+#[test]
+fn every_layout_decodes_random_packets_as_the_sdk() {
+    use oramg_core::packet::PacketFormat;
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/sdk_packets.json"
+    ))
+    .unwrap();
+    let doc: Value = serde_json::from_str(&text).unwrap();
+    let cases = doc["cases"].as_array().unwrap();
+    let names: Vec<&str> = cases
+        .iter()
+        .map(|c| c["profile"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, Profile::ALL.map(|p| p.name()));
+    for case in cases {
+        let profile = Profile::from_name(case["profile"].as_str().unwrap()).unwrap();
+        let hex = case["bytes_hex"].as_str().unwrap();
+        let bytes: Vec<u8> = (0..hex.len())
+            .step_by(2)
+            .map(|k| u8::from_str_radix(&hex[k..k + 2], 16).unwrap())
+            .collect();
+        let format = PacketFormat::packed(profile, 16).unwrap();
+        let v = LidarPacket::new_checked(&bytes, &format).unwrap();
+        let u = |k: &str| case[k].as_u64().unwrap_or_else(|| panic!("{profile}: {k}"));
+        // The FUSA header's frame_id has 32 bits; frames are told apart by
+        // its low 16.
+        assert_eq!(
+            u64::from(v.column(0).frame_id()),
+            u("frame_id") & 0xFFFF,
+            "{profile}"
+        );
+        let ids = numbers(&case["measurement_id"]);
+        let status = numbers(&case["status"]);
+        for (c, col) in v.columns().enumerate() {
+            assert_eq!(
+                f64::from(col.measurement_id()),
+                ids[c],
+                "{profile} column {c}"
+            );
+            assert_eq!(f64::from(col.status()), status[c], "{profile} column {c}");
+        }
+        if profile != Profile::Legacy {
+            assert_eq!(v.init_id().map(u64::from), Some(u("init_id")), "{profile}");
+            assert_eq!(v.serial_number(), Some(u("serial_number")), "{profile}");
+            // The FUSA header's footer carries no CRC (the SDK reads none).
+            assert_eq!(v.carried_crc(), case["crc_carried"].as_u64(), "{profile}");
+            if v.carried_crc().is_some() {
+                assert_eq!(v.computed_crc(), Some(u("crc_computed")), "{profile}");
+            } else {
+                assert_eq!(v.computed_crc(), None, "{profile}");
+            }
+        }
+        for px in case["pixels"].as_array().unwrap() {
+            let n = |k: &str| px.get(k).and_then(Value::as_u64);
+            let (p, c) = (n("pixel").unwrap() as usize, n("column").unwrap() as usize);
+            let col = v.column(c);
+            let at = format!("{profile} pixel {p} column {c}");
+            assert_eq!(Some(u64::from(col.range_mm(p))), n("range"), "{at}");
+            // Legacy reflectivity keeps the 16 bits firmware 1.x fills; the
+            // SDK decodes the low 8.
+            let refl = u64::from(col.reflectivity(p));
+            let refl = if profile == Profile::Legacy {
+                refl & 0xFF
+            } else {
+                refl
+            };
+            assert_eq!(Some(refl), n("reflectivity"), "{at}");
+            assert_eq!(Some(u64::from(col.ambient(p))), n("near_ir"), "{at}");
+            assert_eq!(col.signal(p).map(u64::from), n("signal"), "{at}");
+            assert_eq!(col.second_range_mm(p).map(u64::from), n("range2"), "{at}");
+            assert_eq!(
+                col.second_reflectivity(p).map(u64::from),
+                n("reflectivity2"),
+                "{at}"
+            );
+            assert_eq!(col.second_signal(p).map(u64::from), n("signal2"), "{at}");
+        }
+    }
+}
