@@ -158,7 +158,11 @@ fn every_profile_reads_as_the_ouster_sdk_reads_it() {
             let v = LidarPacket::new_checked(&packets[k].payload, &format).unwrap();
             let col = v.column(c);
             let pixel = format.channel_of_beam(beam);
-            assert_eq!(f64::from(col.ambient(pixel)), n("near_ir"), "{at}: near_ir");
+            assert_eq!(
+                col.ambient(pixel).map(f64::from),
+                s["near_ir"].as_f64(),
+                "{at}: near_ir"
+            );
             match s.get("signal") {
                 Some(sig) => assert_eq!(col.signal(pixel).map(f64::from), sig.as_f64(), "{at}"),
                 None => assert_eq!(col.signal(pixel), None, "{at}"),
@@ -460,8 +464,8 @@ fn mesh_return_choice_on_a_dual_return_recording() {
 /// One packet of random bytes per profile, decoded by the Ouster SDK's
 /// PacketFormat (tests/data/sdk_packets.json, made by
 /// tests/data/make_sdk_packets.py): every header and pixel field this crate
-/// reads equals the SDK's, bit for bit, on every profile, including
-/// `RNG15_RFL8_NIR8_DUAL`, which no shared recording carries.
+/// reads equals the SDK's, bit for bit, on every profile, including those
+/// no shared recording carries.
 #[test]
 fn every_layout_decodes_random_packets_as_the_sdk() {
     use oramg_core::packet::PacketFormat;
@@ -530,7 +534,7 @@ fn every_layout_decodes_random_packets_as_the_sdk() {
                 refl
             };
             assert_eq!(Some(refl), n("reflectivity"), "{at}");
-            assert_eq!(Some(u64::from(col.ambient(p))), n("near_ir"), "{at}");
+            assert_eq!(col.ambient(p).map(u64::from), n("near_ir"), "{at}");
             assert_eq!(col.signal(p).map(u64::from), n("signal"), "{at}");
             assert_eq!(col.second_range_mm(p).map(u64::from), n("range2"), "{at}");
             assert_eq!(

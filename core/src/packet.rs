@@ -30,8 +30,11 @@
 //! (ECMA-182, reflected, as CRC-64/XZ) of the rest of the packet; firmware
 //! 3.x fills it, older firmware leaves a placeholder, so it is checked only
 //! where the [`PacketFormat`] says so ([`PacketFormat::with_crc_check`]).
-//! Layouts were learnt from the Ouster SDK's published format tables
-//! (`ouster-sdk` 1.0.1's `PacketFormat`), one [`ProfileLayout`] per profile.
+//! The SDK's other lidar profiles (`FIVE_WORD_PIXEL`, the `ZONE16`,
+//! `WIN8` and `RGB16` variants) are read too; their zone masks and colour
+//! are not. Layouts were learnt from the Ouster SDK's published format
+//! tables (`ouster-sdk` 1.0.1's `PacketFormat`), one [`ProfileLayout`] per
+//! profile.
 //!
 //! Nothing here panics on bad input: a view is created only after its length
 //! checks, and every packet-level problem the assembler meets is counted in
@@ -123,8 +126,9 @@ pub struct ProfileLayout {
     pub first: ReturnLayout,
     /// The second return of a pixel, in the dual-return profiles.
     pub second: Option<ReturnLayout>,
-    /// Ambient (legacy) or near-infrared photons within a pixel.
-    pub near_infrared: ByteRange,
+    /// Ambient (legacy) or near-infrared photons within a pixel, where the
+    /// profile has them.
+    pub near_infrared: Option<ByteRange>,
     /// Near-infrared is the field shifted left by this many bits (4 where
     /// the field counts units of 16, as the SDK decodes it).
     pub near_infrared_shift: u32,
@@ -183,7 +187,7 @@ const LEGACY_LAYOUT: ProfileLayout = ProfileLayout {
         signal: Some(ByteRange::at(6, 2)),
     },
     second: None,
-    near_infrared: ByteRange::at(8, 2),
+    near_infrared: Some(ByteRange::at(8, 2)),
     near_infrared_shift: 0,
     init_id: None,
     serial_number: None,
@@ -207,7 +211,7 @@ const STANDARD_HEADER: ProfileLayout = ProfileLayout {
     pixel_bytes: PIXEL_BYTES,
     first: RNG19_FIRST,
     second: None,
-    near_infrared: ByteRange::at(8, 2),
+    near_infrared: Some(ByteRange::at(8, 2)),
     near_infrared_shift: 0,
     init_id: Some(ByteRange::at(4, 3)),
     serial_number: Some(ByteRange::at(7, 5)),
@@ -235,28 +239,16 @@ const RNG15_FIRST: ReturnLayout = ReturnLayout {
 const RNG15_LAYOUT: ProfileLayout = ProfileLayout {
     pixel_bytes: 4,
     first: RNG15_FIRST,
-    near_infrared: ByteRange::at(3, 1),
+    near_infrared: Some(ByteRange::at(3, 1)),
     near_infrared_shift: 4,
     ..STANDARD_HEADER
 };
 
 const RNG19_DUAL_LAYOUT: ProfileLayout = ProfileLayout {
     pixel_bytes: 16,
-    first: ReturnLayout {
-        range: ByteRange::at(0, 3),
-        range_mask: RNG19_RANGE_MASK,
-        range_shift: 0,
-        reflectivity: ByteRange::at(3, 1),
-        signal: Some(ByteRange::at(8, 2)),
-    },
-    second: Some(ReturnLayout {
-        range: ByteRange::at(4, 3),
-        range_mask: RNG19_RANGE_MASK,
-        range_shift: 0,
-        reflectivity: ByteRange::at(7, 1),
-        signal: Some(ByteRange::at(10, 2)),
-    }),
-    near_infrared: ByteRange::at(12, 2),
+    first: RNG19_DUAL_FIRST,
+    second: Some(RNG19_DUAL_SECOND),
+    near_infrared: Some(ByteRange::at(12, 2)),
     ..STANDARD_HEADER
 };
 
@@ -268,9 +260,83 @@ const RNG15_DUAL_LAYOUT: ProfileLayout = ProfileLayout {
         reflectivity: ByteRange::at(6, 1),
         ..RNG15_FIRST
     }),
-    near_infrared: ByteRange::at(3, 1),
+    near_infrared: Some(ByteRange::at(3, 1)),
     near_infrared_shift: 4,
     ..STANDARD_HEADER
+};
+
+/// The dual-return pixel of the RNG19 dual profiles: range 19 bits at 0,
+/// reflectivity at 3, second range at 4, its reflectivity at 7, signal at
+/// 8, second signal at 10.
+const RNG19_DUAL_FIRST: ReturnLayout = ReturnLayout {
+    range: ByteRange::at(0, 3),
+    range_mask: RNG19_RANGE_MASK,
+    range_shift: 0,
+    reflectivity: ByteRange::at(3, 1),
+    signal: Some(ByteRange::at(8, 2)),
+};
+
+const RNG19_DUAL_SECOND: ReturnLayout = ReturnLayout {
+    range: ByteRange::at(4, 3),
+    reflectivity: ByteRange::at(7, 1),
+    signal: Some(ByteRange::at(10, 2)),
+    ..RNG19_DUAL_FIRST
+};
+
+/// `FIVE_WORD_PIXEL`: the RNG19 dual pixel in 20 bytes (near-infrared at
+/// 12; bytes 14..20 unused).
+const FIVE_WORD_LAYOUT: ProfileLayout = ProfileLayout {
+    pixel_bytes: 20,
+    ..RNG19_DUAL_LAYOUT
+};
+
+/// `RNG15_RFL8_NIR8_ZONE16`: the RNG15 pixel and a zone mask (bytes 4..6)
+/// and window byte, 8 bytes.
+const RNG15_ZONE16_LAYOUT: ProfileLayout = ProfileLayout {
+    pixel_bytes: 8,
+    ..RNG15_LAYOUT
+};
+
+/// `RNG19_RFL8_SIG16_NIR16_ZONE16`: the RNG19 pixel with a zone mask in
+/// its last two bytes.
+const RNG19_ZONE16_LAYOUT: ProfileLayout = RNG19_LAYOUT;
+
+/// `RNG15_RFL8_WIN8`: range and reflectivity as RNG15, a window byte
+/// instead of near-infrared.
+const RNG15_WIN8_LAYOUT: ProfileLayout = ProfileLayout {
+    near_infrared: None,
+    near_infrared_shift: 0,
+    ..RNG15_LAYOUT
+};
+
+/// `RNG19_RFL8_SIG16_ZONE16_DUAL`: the RNG19 dual pixel with a zone mask
+/// where near-infrared was.
+const RNG19_ZONE16_DUAL_LAYOUT: ProfileLayout = ProfileLayout {
+    near_infrared: None,
+    ..RNG19_DUAL_LAYOUT
+};
+
+/// `RNG19_RFL8_SIG16_NIR16_RGB16`: range 19 bits at 0, reflectivity at 3,
+/// signal at 4, near-infrared at 6, then red, green, blue u16 at 8..14.
+const RNG19_RGB16_LAYOUT: ProfileLayout = ProfileLayout {
+    pixel_bytes: 16,
+    first: ReturnLayout {
+        range: ByteRange::at(0, 3),
+        range_mask: RNG19_RANGE_MASK,
+        range_shift: 0,
+        reflectivity: ByteRange::at(3, 1),
+        signal: Some(ByteRange::at(4, 2)),
+    },
+    second: None,
+    near_infrared: Some(ByteRange::at(6, 2)),
+    ..STANDARD_HEADER
+};
+
+/// `RNG19_RFL8_SIG16_NIR16_RGB16_DUAL`: the RNG19 dual pixel, then red,
+/// green, blue u16 at 14..20.
+const RNG19_RGB16_DUAL_LAYOUT: ProfileLayout = ProfileLayout {
+    pixel_bytes: 20,
+    ..RNG19_DUAL_LAYOUT
 };
 
 /// The fw 3.x FUSA packet header: packet type u8 at 0, init id u24 at 1,
@@ -300,17 +366,39 @@ pub enum Profile {
     Rng15Rfl8Nir8Dual,
     /// `FUSA_RNG15_RFL8_NIR8_DUAL` (two returns, FUSA packet header).
     FusaRng15Rfl8Nir8Dual,
+    /// `FIVE_WORD_PIXEL` (two returns in 20-byte pixels).
+    FiveWordPixel,
+    /// `RNG15_RFL8_NIR8_ZONE16` (low bandwidth with a zone mask).
+    Rng15Rfl8Nir8Zone16,
+    /// `RNG19_RFL8_SIG16_NIR16_ZONE16` (with a zone mask).
+    Rng19Rfl8Sig16Nir16Zone16,
+    /// `RNG15_RFL8_WIN8` (low bandwidth, no near-infrared).
+    Rng15Rfl8Win8,
+    /// `RNG19_RFL8_SIG16_ZONE16_DUAL` (two returns, a zone mask, no
+    /// near-infrared).
+    Rng19Rfl8Sig16Zone16Dual,
+    /// `RNG19_RFL8_SIG16_NIR16_RGB16` (with colour; the colour is not read).
+    Rng19Rfl8Sig16Nir16Rgb16,
+    /// `RNG19_RFL8_SIG16_NIR16_RGB16_DUAL` (two returns, with colour).
+    Rng19Rfl8Sig16Nir16Rgb16Dual,
 }
 
 impl Profile {
     /// Every profile this crate reads.
-    pub const ALL: [Profile; 6] = [
+    pub const ALL: [Profile; 13] = [
         Profile::Legacy,
         Profile::Rng19Rfl8Sig16Nir16,
         Profile::Rng15Rfl8Nir8,
         Profile::Rng19Rfl8Sig16Nir16Dual,
         Profile::Rng15Rfl8Nir8Dual,
         Profile::FusaRng15Rfl8Nir8Dual,
+        Profile::FiveWordPixel,
+        Profile::Rng15Rfl8Nir8Zone16,
+        Profile::Rng19Rfl8Sig16Nir16Zone16,
+        Profile::Rng15Rfl8Win8,
+        Profile::Rng19Rfl8Sig16Zone16Dual,
+        Profile::Rng19Rfl8Sig16Nir16Rgb16,
+        Profile::Rng19Rfl8Sig16Nir16Rgb16Dual,
     ];
 
     /// The byte layout of the profile's packets.
@@ -322,6 +410,13 @@ impl Profile {
             Profile::Rng19Rfl8Sig16Nir16Dual => &RNG19_DUAL_LAYOUT,
             Profile::Rng15Rfl8Nir8Dual => &RNG15_DUAL_LAYOUT,
             Profile::FusaRng15Rfl8Nir8Dual => &FUSA_RNG15_DUAL_LAYOUT,
+            Profile::FiveWordPixel => &FIVE_WORD_LAYOUT,
+            Profile::Rng15Rfl8Nir8Zone16 => &RNG15_ZONE16_LAYOUT,
+            Profile::Rng19Rfl8Sig16Nir16Zone16 => &RNG19_ZONE16_LAYOUT,
+            Profile::Rng15Rfl8Win8 => &RNG15_WIN8_LAYOUT,
+            Profile::Rng19Rfl8Sig16Zone16Dual => &RNG19_ZONE16_DUAL_LAYOUT,
+            Profile::Rng19Rfl8Sig16Nir16Rgb16 => &RNG19_RGB16_LAYOUT,
+            Profile::Rng19Rfl8Sig16Nir16Rgb16Dual => &RNG19_RGB16_DUAL_LAYOUT,
         }
     }
 
@@ -334,6 +429,13 @@ impl Profile {
             Profile::Rng19Rfl8Sig16Nir16Dual => "RNG19_RFL8_SIG16_NIR16_DUAL",
             Profile::Rng15Rfl8Nir8Dual => "RNG15_RFL8_NIR8_DUAL",
             Profile::FusaRng15Rfl8Nir8Dual => "FUSA_RNG15_RFL8_NIR8_DUAL",
+            Profile::FiveWordPixel => "FIVE_WORD_PIXEL",
+            Profile::Rng15Rfl8Nir8Zone16 => "RNG15_RFL8_NIR8_ZONE16",
+            Profile::Rng19Rfl8Sig16Nir16Zone16 => "RNG19_RFL8_SIG16_NIR16_ZONE16",
+            Profile::Rng15Rfl8Win8 => "RNG15_RFL8_WIN8",
+            Profile::Rng19Rfl8Sig16Zone16Dual => "RNG19_RFL8_SIG16_ZONE16_DUAL",
+            Profile::Rng19Rfl8Sig16Nir16Rgb16 => "RNG19_RFL8_SIG16_NIR16_RGB16",
+            Profile::Rng19Rfl8Sig16Nir16Rgb16Dual => "RNG19_RFL8_SIG16_NIR16_RGB16_DUAL",
         }
     }
 
@@ -789,11 +891,13 @@ impl Column<'_> {
         let r = self.format.layout().second?.signal?;
         Some(self.pixel_field(p, r) as u16)
     }
-    /// Ambient (legacy) or near-infrared photons of pixel `p` (RNG15: the
-    /// 8-bit field in units of 16, as the SDK decodes it).
-    pub fn ambient(&self, p: usize) -> u16 {
+    /// Ambient (legacy) or near-infrared photons of pixel `p`, where the
+    /// profile has them (RNG15: the 8-bit field in units of 16, as the SDK
+    /// decodes it).
+    pub fn ambient(&self, p: usize) -> Option<u16> {
         let l = self.format.layout();
-        (self.pixel_field(p, l.near_infrared) as u16) << l.near_infrared_shift
+        let r = l.near_infrared?;
+        Some((self.pixel_field(p, r) as u16) << l.near_infrared_shift)
     }
 }
 
@@ -1698,7 +1802,7 @@ mod tests {
                 let raw = 0x7000 | (10 * c as u64 + p as u64);
                 put(&mut b, px, l.first.range, raw);
                 put(&mut b, px, l.first.reflectivity, 9);
-                put(&mut b, px, l.near_infrared, 0x21);
+                put(&mut b, px, l.near_infrared.unwrap(), 0x21);
                 if let Some(s) = l.second {
                     put(&mut b, px, s.range, raw + 1);
                     put(&mut b, px, s.reflectivity, 5);
@@ -1726,16 +1830,24 @@ mod tests {
         // Packet sizes of 16 pixels, 16 columns, as the Ouster SDK's
         // PacketFormat gives them.
         let sizes = Profile::ALL.map(|p| PacketFormat::packed(p, 16).unwrap().packet_bytes());
-        assert_eq!(sizes, [3392, 3328, 1280, 4352, 2304, 2304]);
+        assert_eq!(
+            sizes,
+            [3392, 3328, 1280, 4352, 2304, 2304, 5376, 2304, 3328, 1280, 4352, 4352, 5376]
+        );
         let big = PacketFormat::packed(Profile::Rng15Rfl8Nir8, 128).unwrap();
         assert_eq!(big.packet_bytes(), 8448);
         let fusa = PacketFormat::packed(Profile::FusaRng15Rfl8Nir8Dual, 128).unwrap();
         assert_eq!(fusa.packet_bytes(), 16640);
         for p in Profile::ALL {
             assert_eq!(Profile::from_name(p.name()), Some(p));
-            assert_eq!(p.is_dual(), p.name().ends_with("_DUAL"), "{p}");
+            let dual = p.name().ends_with("_DUAL") || p == Profile::FiveWordPixel;
+            assert_eq!(p.is_dual(), dual, "{p}");
         }
-        assert_eq!(Profile::from_name("RNG15_RFL8_WIN8"), None);
+        assert_eq!(
+            Profile::from_name("RNG15_RFL8_WIN8"),
+            Some(Profile::Rng15Rfl8Win8)
+        );
+        assert_eq!(Profile::from_name("RNG15_RFL8_NIR8_DUAL_X"), None);
     }
 
     #[test]
@@ -1759,7 +1871,8 @@ mod tests {
             let mm = if rng15 { raw * 8 } else { raw };
             assert_eq!(c.range_mm(4), mm, "{profile}");
             assert_eq!(c.reflectivity(4), 9, "{profile}");
-            assert_eq!(c.ambient(4), if rng15 { 0x210 } else { 0x21 }, "{profile}");
+            let nir = if rng15 { 0x210 } else { 0x21 };
+            assert_eq!(c.ambient(4), Some(nir), "{profile}");
             assert_eq!(c.signal(4).is_some(), !rng15, "{profile}");
             if profile.is_dual() {
                 let mm2 = if rng15 { (raw + 1) * 8 } else { raw + 1 };

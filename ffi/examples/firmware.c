@@ -273,7 +273,7 @@ int main(int argc, char **argv) {
     bad.channel_stride = 5; /* beam 15 would be channel 78 */
     expect(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "channel map past the packet");
     bad = rig;
-    bad.packet_profile = ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL + 1; /* past the last profile */
+    bad.packet_profile = ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16_DUAL + 1; /* past the last profile */
     expect_why(oramg_plan_bytes(&bad, &plan_bytes), ORAMG_E_INVALID_RIG, "rig.packet_profile",
                "unknown packet profile");
     expect_why(oramg_frame_push_packet(frame, 0, packet, 100), ORAMG_E_BAD_PACKET,

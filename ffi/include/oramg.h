@@ -113,6 +113,28 @@ extern "C" {
  *  at byte 4): 8-byte pixels; 64 + 16 * (12 + 8 * pixels) bytes. The first
  *  return is meshed. */
 #define ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL 5u
+/** Ouster's FIVE_WORD_PIXEL (two returns in 20-byte pixels);
+ *  64 + 16 * (12 + 20 * pixels) bytes. The first return is meshed. */
+#define ORAMG_PROFILE_FIVE_WORD_PIXEL 6u
+/** Ouster's RNG15_RFL8_NIR8_ZONE16 (RNG15 with a zone mask, 8-byte
+ *  pixels); 64 + 16 * (12 + 8 * pixels) bytes. */
+#define ORAMG_PROFILE_RNG15_RFL8_NIR8_ZONE16 7u
+/** Ouster's RNG19_RFL8_SIG16_NIR16_ZONE16 (RNG19 with a zone mask,
+ *  12-byte pixels); 64 + 16 * (12 + 12 * pixels) bytes. */
+#define ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_ZONE16 8u
+/** Ouster's RNG15_RFL8_WIN8 (4-byte pixels, no near-infrared);
+ *  64 + 16 * (12 + 4 * pixels) bytes. */
+#define ORAMG_PROFILE_RNG15_RFL8_WIN8 9u
+/** Ouster's RNG19_RFL8_SIG16_ZONE16_DUAL (two returns, 16-byte pixels);
+ *  64 + 16 * (12 + 16 * pixels) bytes. The first return is meshed. */
+#define ORAMG_PROFILE_RNG19_RFL8_SIG16_ZONE16_DUAL 10u
+/** Ouster's RNG19_RFL8_SIG16_NIR16_RGB16 (16-byte pixels with colour, not
+ *  read); 64 + 16 * (12 + 16 * pixels) bytes. */
+#define ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16 11u
+/** Ouster's RNG19_RFL8_SIG16_NIR16_RGB16_DUAL (two returns, 20-byte pixels
+ *  with colour); 64 + 16 * (12 + 20 * pixels) bytes. The first return is
+ *  meshed. The last profile value. */
+#define ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16_DUAL 12u
 
 /**
  * Status of every call that can fail: ORAMG_OK (0) or one of the error
@@ -198,7 +220,7 @@ typedef struct oramg_rig {
     /** Donuts (motor positions): ORAMG_MIN_DONUTS..ORAMG_MAX_DONUTS. */
     uint32_t donuts;
     /** Format of the packets oramg_frame_push_packet() takes:
-     *  one of the ORAMG_PROFILE_* values (0..=5; 0 = legacy). */
+     *  one of the ORAMG_PROFILE_* values (0..=12; 0 = legacy). */
     uint32_t packet_profile;
     /** Pixels per column in the lidar packets (16, 32, 64 or 128); 0 means
      *  `beams`. */

@@ -23,6 +23,13 @@ pub const ORAMG_PROFILE_RNG15_RFL8_NIR8: u32 = 2;
 pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_DUAL: u32 = 3;
 pub const ORAMG_PROFILE_RNG15_RFL8_NIR8_DUAL: u32 = 4;
 pub const ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL: u32 = 5;
+pub const ORAMG_PROFILE_FIVE_WORD_PIXEL: u32 = 6;
+pub const ORAMG_PROFILE_RNG15_RFL8_NIR8_ZONE16: u32 = 7;
+pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_ZONE16: u32 = 8;
+pub const ORAMG_PROFILE_RNG15_RFL8_WIN8: u32 = 9;
+pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_ZONE16_DUAL: u32 = 10;
+pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16: u32 = 11;
+pub const ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16_DUAL: u32 = 12;
 pub const ORAMG_OK: u32 = 0;
 pub const ORAMG_E_NULL: u32 = 1001;
 pub const ORAMG_E_BUFFER_TOO_SMALL: u32 = 1002;
@@ -50,7 +57,7 @@ pub struct oramg_rig {
     pub columns: u32,
     #[doc = " Donuts (motor positions): ORAMG_MIN_DONUTS..ORAMG_MAX_DONUTS."]
     pub donuts: u32,
-    #[doc = " Format of the packets oramg_frame_push_packet() takes:\n  one of the ORAMG_PROFILE_* values (0..=5; 0 = legacy)."]
+    #[doc = " Format of the packets oramg_frame_push_packet() takes:\n  one of the ORAMG_PROFILE_* values (0..=12; 0 = legacy)."]
     pub packet_profile: u32,
     #[doc = " Pixels per column in the lidar packets (16, 32, 64 or 128); 0 means\n  `beams`."]
     pub pixels_per_column: u32,

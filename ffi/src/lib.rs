@@ -1114,6 +1114,28 @@ mod tests {
                     ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL,
                     64 + 16 * (12 + 8 * pixels),
                 ),
+                (ORAMG_PROFILE_FIVE_WORD_PIXEL, 64 + 16 * (12 + 20 * pixels)),
+                (
+                    ORAMG_PROFILE_RNG15_RFL8_NIR8_ZONE16,
+                    64 + 16 * (12 + 8 * pixels),
+                ),
+                (
+                    ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_ZONE16,
+                    64 + 16 * (12 + 12 * pixels),
+                ),
+                (ORAMG_PROFILE_RNG15_RFL8_WIN8, 64 + 16 * (12 + 4 * pixels)),
+                (
+                    ORAMG_PROFILE_RNG19_RFL8_SIG16_ZONE16_DUAL,
+                    64 + 16 * (12 + 16 * pixels),
+                ),
+                (
+                    ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16,
+                    64 + 16 * (12 + 16 * pixels),
+                ),
+                (
+                    ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16_DUAL,
+                    64 + 16 * (12 + 20 * pixels),
+                ),
             ];
             for (value, bytes) in stated {
                 let profile = crate::rig::profile_of(value).unwrap();
@@ -1125,11 +1147,14 @@ mod tests {
             }
         }
         // Every value maps to a distinct core profile; the next is refused.
-        let all: Vec<Profile> = (0..=5)
+        let all: Vec<Profile> = (0..=ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16_DUAL)
             .map(|v| crate::rig::profile_of(v).unwrap())
             .collect();
         assert_eq!(all, Profile::ALL);
-        assert_eq!(crate::rig::profile_of(6), None);
+        assert_eq!(
+            crate::rig::profile_of(ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16_DUAL + 1),
+            None
+        );
     }
 
     #[test]

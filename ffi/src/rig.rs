@@ -181,6 +181,13 @@ pub(crate) fn profile_of(value: u32) -> Option<Profile> {
         ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_DUAL => Profile::Rng19Rfl8Sig16Nir16Dual,
         ORAMG_PROFILE_RNG15_RFL8_NIR8_DUAL => Profile::Rng15Rfl8Nir8Dual,
         ORAMG_PROFILE_FUSA_RNG15_RFL8_NIR8_DUAL => Profile::FusaRng15Rfl8Nir8Dual,
+        ORAMG_PROFILE_FIVE_WORD_PIXEL => Profile::FiveWordPixel,
+        ORAMG_PROFILE_RNG15_RFL8_NIR8_ZONE16 => Profile::Rng15Rfl8Nir8Zone16,
+        ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_ZONE16 => Profile::Rng19Rfl8Sig16Nir16Zone16,
+        ORAMG_PROFILE_RNG15_RFL8_WIN8 => Profile::Rng15Rfl8Win8,
+        ORAMG_PROFILE_RNG19_RFL8_SIG16_ZONE16_DUAL => Profile::Rng19Rfl8Sig16Zone16Dual,
+        ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16 => Profile::Rng19Rfl8Sig16Nir16Rgb16,
+        ORAMG_PROFILE_RNG19_RFL8_SIG16_NIR16_RGB16_DUAL => Profile::Rng19Rfl8Sig16Nir16Rgb16Dual,
         _ => return None,
     })
 }
@@ -198,7 +205,7 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, Packet
     let profile = profile_of(r.packet_profile).ok_or_else(|| {
         fail!(
             ORAMG_E_INVALID_RIG,
-            "rig.packet_profile: {} is not one of the ORAMG_PROFILE_* values (0..=5)",
+            "rig.packet_profile: {} is not one of the ORAMG_PROFILE_* values (0..=12)",
             r.packet_profile
         )
     })?;

@@ -268,8 +268,8 @@ static void rig_field_messages(const oramg_rig *good) {
              ORAMG_E_INVALID_RIG,
              "rig.channel_offset + rig.channel_stride * (rig.beams - 1) = 3 + 5 * 15 is not below "
              "64 pixels per column");
-    RIG_CASE(r.packet_profile = 7, ORAMG_E_INVALID_RIG,
-             "rig.packet_profile: 7 is not one of the ORAMG_PROFILE_* values (0..=5)");
+    RIG_CASE(r.packet_profile = 13, ORAMG_E_INVALID_RIG,
+             "rig.packet_profile: 13 is not one of the ORAMG_PROFILE_* values (0..=12)");
     RIG_CASE(r.reserved[0] = 1, ORAMG_E_RESERVED, "rig.reserved[0]: 1 must be 0");
     RIG_CASE(r.reserved[1] = 3, ORAMG_E_RESERVED, "rig.reserved[1]: 3 must be 0");
     RIG_CASE(r.elevation_deg = NULL, ORAMG_E_NULL, "rig.elevation_deg is NULL");
