@@ -1,9 +1,11 @@
 //! From recorded UDP datagrams to range frames: one donut's range image per
 //! sensor frame, assembled by [`oramg_core::packet::DonutAssembler`].
 
+use std::collections::BTreeMap;
+
 use oramg_core::packet::{
-    AssemblerBuffers, AssemblerError, AssemblerState, AssemblerStats, DonutAssembler, PacketFormat,
-    Push,
+    AssemblerBuffers, AssemblerError, AssemblerState, AssemblerStats, DonutAssembler, LidarPacket,
+    PacketFormat, Profile, Push, PIXELS_PER_COLUMN,
 };
 
 use crate::io::metadata::SensorInfo;
@@ -22,17 +24,196 @@ pub struct RangeFrame {
     pub columns_received: u32,
 }
 
-/// Counts of a recording's frames.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// Frames whose completeness [`ScanStats::frames_seen`] keeps one by one
+/// (later ones are only counted).
+pub const MAX_FRAMES_LISTED: usize = 4096;
+/// Distinct foreign sensor ids [`ScanStats::other_sensors`] keeps.
+pub const MAX_OTHER_SENSORS: usize = 8;
+
+/// The ids a packet header carries (profiles other than legacy).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
+pub struct SensorIds {
+    /// Initialization id (24 bits).
+    pub init_id: u32,
+    /// Serial number (40 bits).
+    pub prod_sn: u64,
+}
+
+/// One frame seen: its frame_id and how many columns arrived.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct FrameSeen {
+    /// The frame's frame_id.
+    pub frame_id: u16,
+    /// Columns that arrived.
+    pub columns_received: u32,
+}
+
+/// Counts of a recording's frames, and of every datagram that was not
+/// taken and why (for the diagnostics when no frame comes out).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ScanStats {
     /// Packet and column counts from the assembler.
     pub assembler: AssemblerStats,
     /// Datagrams on other ports (IMU, …), ignored.
     pub datagrams_other_port: u64,
+    /// Datagrams on the lidar port whose length is not the metadata's
+    /// packet size (IMU packets sent to one port, another sensor's
+    /// packets, another profile or pixel count), not taken.
+    pub datagrams_wrong_size: u64,
+    /// Packets of the right size whose header names another sensor (its
+    /// serial number, or its initialization id where the metadata gives no
+    /// serial, differs from the metadata's), not taken.
+    pub datagrams_other_sensor: u64,
+    /// Packets taken although their initialization id differs from the
+    /// metadata's while the serial number matches (the same sensor,
+    /// restarted since the metadata was saved).
+    pub packets_init_id_mismatch: u64,
     /// Frames seen.
     pub frames: u32,
     /// Frames with every column.
     pub frames_complete: u32,
+    /// UDP datagrams per destination port.
+    pub datagrams_by_port: BTreeMap<u16, u64>,
+    /// Lengths of the datagrams on the lidar port (all of them), with
+    /// their counts.
+    pub sizes_on_lidar_port: BTreeMap<usize, u64>,
+    /// Datagrams on other ports whose length is that of some lidar packet
+    /// format (a profile and pixel count this reader knows), per port.
+    pub lidar_sized_other_port: BTreeMap<u16, u64>,
+    /// The ids in the headers of right-sized packets that differ from the
+    /// metadata's (at most [`MAX_OTHER_SENSORS`]), with their counts.
+    pub other_sensors: BTreeMap<SensorIds, u64>,
+    /// The first [`MAX_FRAMES_LISTED`] frames in order, with their columns.
+    pub frames_seen: Vec<FrameSeen>,
+}
+
+/// The lidar packet formats (profile, pixels per column; 16 columns per
+/// packet) whose packets are `len` bytes long.
+pub fn lidar_formats_of_size(len: usize) -> Vec<(Profile, usize)> {
+    let mut fits = Vec::new();
+    for profile in Profile::ALL {
+        for pixels in PIXELS_PER_COLUMN {
+            if PacketFormat::packed(profile, pixels).is_ok_and(|f| f.packet_bytes() == len) {
+                fits.push((profile, pixels));
+            }
+        }
+    }
+    fits
+}
+
+fn describe_formats(fits: &[(Profile, usize)]) -> String {
+    if fits.is_empty() {
+        return "no lidar packet format this reader knows".into();
+    }
+    let names: Vec<String> = fits
+        .iter()
+        .map(|(p, n)| format!("{p} with {n} pixels per column"))
+        .collect();
+    names.join(" or ")
+}
+
+impl ScanStats {
+    /// Why no complete frame came out, in sentences built from the counts
+    /// (empty when a frame is complete). `info` is the metadata the
+    /// recording was read with.
+    pub fn diagnose(&self, info: &SensorInfo) -> Vec<String> {
+        let mut why = Vec::new();
+        if self.frames_complete > 0 {
+            return why;
+        }
+        let total: u64 = self.datagrams_by_port.values().sum();
+        if total == 0 {
+            why.push("the recording holds no UDP datagram (IPv4 or IPv6)".into());
+            return why;
+        }
+        let ports: Vec<String> = self
+            .datagrams_by_port
+            .iter()
+            .map(|(port, n)| format!("{n} on port {port}"))
+            .collect();
+        why.push(format!("UDP datagrams: {}", ports.join(", ")));
+        let expected = info.packet_format().map(|f| f.packet_bytes()).unwrap_or(0);
+        let on_port = self
+            .datagrams_by_port
+            .get(&info.udp_port_lidar)
+            .copied()
+            .unwrap_or(0);
+        let right_size = self
+            .sizes_on_lidar_port
+            .get(&expected)
+            .copied()
+            .unwrap_or(0);
+        why.push(format!(
+            "the metadata's lidar port {} got {on_port}; {right_size} of them had the {expected} bytes of a {} packet with {} pixels per column",
+            info.udp_port_lidar, info.profile, info.pixels_per_column
+        ));
+        for (&len, &n) in &self.sizes_on_lidar_port {
+            if len != expected {
+                why.push(format!(
+                    "{n} datagram(s) of {len} bytes on port {}: {}",
+                    info.udp_port_lidar,
+                    describe_formats(&lidar_formats_of_size(len))
+                ));
+            }
+        }
+        for (&port, &n) in &self.lidar_sized_other_port {
+            why.push(format!(
+                "{n} lidar-sized packet(s) on port {port}, not the metadata's port {} (is the metadata from this recording?)",
+                info.udp_port_lidar
+            ));
+        }
+        for (ids, n) in &self.other_sensors {
+            why.push(format!(
+                "{n} packet(s) from sensor serial {} (init_id {}), but the metadata is of serial {} (init_id {}): metadata from another sensor",
+                ids.prod_sn,
+                ids.init_id,
+                info.prod_sn.map_or("not given".into(), |s| s.to_string()),
+                info.init_id.map_or("not given".into(), |s| s.to_string()),
+            ));
+        }
+        if self.packets_init_id_mismatch > 0 {
+            why.push(format!(
+                "{} packet(s) taken whose init_id differs from the metadata's {} (same serial: the sensor restarted)",
+                self.packets_init_id_mismatch,
+                info.init_id.unwrap_or(0)
+            ));
+        }
+        let a = &self.assembler;
+        if a.columns_bad_status > 0 {
+            why.push(format!(
+                "{} column(s) dropped for their status (not valid)",
+                a.columns_bad_status
+            ));
+        }
+        if a.columns_bad_measurement_id > 0 {
+            why.push(format!(
+                "{} column(s) dropped: measurement_id not below the metadata's {} columns",
+                a.columns_bad_measurement_id, info.columns
+            ));
+        }
+        if self.frames == 0 {
+            why.push("no frame was seen: not one packet was taken".into());
+        } else {
+            let listed: Vec<String> = self
+                .frames_seen
+                .iter()
+                .take(8)
+                .map(|f| format!("{} ({} of {})", f.frame_id, f.columns_received, info.columns))
+                .collect();
+            let more = (self.frames as usize).saturating_sub(listed.len());
+            why.push(format!(
+                "{} frame(s) seen, none complete: frame_id (columns) {}{}",
+                self.frames,
+                listed.join(", "),
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        why
+    }
 }
 
 /// Why a recording could not be turned into frames.
@@ -51,6 +232,8 @@ pub struct FrameAssembler {
     format: PacketFormat,
     columns: u32,
     lidar_port: u16,
+    prod_sn: Option<u64>,
+    init_id: Option<u32>,
     ranges: Vec<u32>,
     reflectivity: Vec<u16>,
     received: Vec<u32>,
@@ -69,6 +252,8 @@ impl FrameAssembler {
             format,
             columns: info.columns,
             lidar_port: info.udp_port_lidar,
+            prod_sn: info.prod_sn,
+            init_id: info.init_id,
             ranges: vec![0u32; n],
             reflectivity: vec![0u16; n],
             received: vec![0u32; words],
@@ -93,12 +278,46 @@ impl FrameAssembler {
     }
 
     /// Takes one datagram; returns the frame it finished, if it starts the
-    /// next one. Datagrams on other ports are counted and ignored; bad
-    /// packets are counted by the assembler.
+    /// next one. Datagrams on other ports, of another length than the
+    /// metadata's packets, or whose packet header names another sensor
+    /// are counted and not taken; bad columns are counted by the assembler.
     pub fn push(&mut self, d: &Datagram) -> Option<RangeFrame> {
+        let len = d.payload.len();
+        *self.stats.datagrams_by_port.entry(d.dst_port).or_default() += 1;
         if d.dst_port != self.lidar_port {
             self.stats.datagrams_other_port += 1;
+            if !lidar_formats_of_size(len).is_empty() {
+                *self.stats.lidar_sized_other_port.entry(d.dst_port).or_default() += 1;
+            }
             return None;
+        }
+        *self.stats.sizes_on_lidar_port.entry(len).or_default() += 1;
+        let Ok(packet) = LidarPacket::new_checked(&d.payload, &self.format) else {
+            self.stats.datagrams_wrong_size += 1;
+            return None;
+        };
+        if let (Some(init_id), Some(prod_sn)) = (packet.init_id(), packet.prod_sn()) {
+            let ids = SensorIds { init_id, prod_sn };
+            // The serial decides which sensor a packet is from; the
+            // initialization id only where the metadata gives no serial.
+            let other = match (self.prod_sn, self.init_id) {
+                (Some(sn), _) => sn != prod_sn,
+                (None, Some(id)) => id != init_id,
+                (None, None) => false,
+            };
+            if other {
+                self.stats.datagrams_other_sensor += 1;
+                let known = self.stats.other_sensors.len();
+                if let Some(n) = self.stats.other_sensors.get_mut(&ids) {
+                    *n += 1;
+                } else if known < MAX_OTHER_SENSORS {
+                    self.stats.other_sensors.insert(ids, 1);
+                }
+                return None;
+            }
+            if self.init_id.is_some_and(|id| id != init_id) {
+                self.stats.packets_init_id_mismatch += 1;
+            }
         }
         let (columns, format, state) = (self.columns, self.format, self.state);
         let buffers = AssemblerBuffers {
@@ -134,6 +353,12 @@ impl FrameAssembler {
 
     fn count(&mut self, f: &RangeFrame) {
         self.stats.frames += 1;
+        if self.stats.frames_seen.len() < MAX_FRAMES_LISTED {
+            self.stats.frames_seen.push(FrameSeen {
+                frame_id: f.frame_id,
+                columns_received: f.columns_received,
+            });
+        }
         if f.columns_received == self.columns {
             self.stats.frames_complete += 1;
         }

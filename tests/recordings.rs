@@ -322,8 +322,10 @@ fn snapped_and_foreign_records_are_counted() {
     let bytes = classic(&all, &frames, Order::Little, false, 1);
     let (got, stats) = read_udp(&bytes[..]).unwrap();
     assert_eq!(got.len(), 75);
-    assert_eq!(stats.not_ipv4, 2, "{stats:?}");
-    assert_eq!(stats.not_udp, 1, "{stats:?}");
+    // ARP is not IP; the IPv6 packet (no next header) and GRE are not UDP.
+    assert_eq!(stats.not_ip, 1, "{stats:?}");
+    assert_eq!(stats.ipv6, 1, "{stats:?}");
+    assert_eq!(stats.not_udp, 2, "{stats:?}");
     assert_eq!(stats.malformed, 1, "{stats:?}");
 }
 

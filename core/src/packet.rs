@@ -45,6 +45,12 @@ pub const RANGE_MASK: u32 = MAX_RANGE_MM;
 pub const RNG19_RANGE_MASK: u32 = 0x0007_FFFF;
 /// Encoder ticks per turn of an OS1.
 pub const ENCODER_TICKS_PER_TURN: u32 = 90_112;
+/// The sensor's initialization id (24 bits) in the packet header of every
+/// profile that has one (all but legacy).
+pub const PACKET_HEADER_INIT_ID: ByteRange = ByteRange::at(4, 3);
+/// The sensor's serial number (40 bits) in the packet header of every
+/// profile that has one (all but legacy).
+pub const PACKET_HEADER_PROD_SN: ByteRange = ByteRange::at(7, 5);
 
 /// Where a field lies: `len` bytes from `offset` within its block (the
 /// packet, a column or a pixel, as the field says).
@@ -464,6 +470,22 @@ impl<'a> LidarPacket<'a> {
         }
     }
 
+    /// The sensor's initialization id from the packet header, where the
+    /// profile has one ([`PACKET_HEADER_INIT_ID`]).
+    pub fn init_id(&self) -> Option<u32> {
+        let r = PACKET_HEADER_INIT_ID;
+        (self.format.layout().packet_header.len >= r.end())
+            .then(|| field(self.bytes, r.offset, r.len) as u32)
+    }
+
+    /// The sensor's serial number from the packet header, where the profile
+    /// has one ([`PACKET_HEADER_PROD_SN`]).
+    pub fn prod_sn(&self) -> Option<u64> {
+        let r = PACKET_HEADER_PROD_SN;
+        (self.format.layout().packet_header.len >= r.end())
+            .then(|| field(self.bytes, r.offset, r.len))
+    }
+
     /// The column blocks in order.
     pub fn columns(&self) -> impl Iterator<Item = Column<'a>> + '_ {
         (0..self.format.columns).map(move |i| self.column(i))
@@ -565,10 +587,21 @@ pub struct AssemblerStats {
     pub columns_duplicate: u32,
     /// Columns placed although their measurement_id went backwards.
     pub columns_out_of_order: u32,
-    /// Columns whose encoder count disagrees with their measurement_id.
+    /// Columns whose encoder count disagrees with their measurement_id
+    /// (other than [`AssemblerStats::columns_encoder_zero`]).
     pub columns_encoder_mismatch: u32,
     /// Frame changes whose frame_id was not the previous one plus 1.
     pub frame_id_jumps: u32,
+    /// Columns placed although their status is 0, tolerated as packets
+    /// written by the Ouster SDK are: the packet's first column is valid
+    /// and every other one's status is 0, this column's measurement_id
+    /// follows the first's in step and it has a return. (A sensor's own column outside its azimuth window has status
+    /// 0 and no return, and is not taken.)
+    pub columns_status_tolerated: u32,
+    /// Columns whose encoder count is 0 although their measurement_id is
+    /// not (packets written by the Ouster SDK, firmware without an encoder
+    /// field): placed by measurement_id, as every column is.
+    pub columns_encoder_zero: u32,
 }
 
 /// The progress of a [`DonutAssembler`] besides its buffers, so that one
@@ -682,6 +715,16 @@ impl core::error::Error for AssemblerError {}
 fn ticks_per_column(columns: u32) -> Option<u32> {
     let ticks = ENCODER_TICKS_PER_TURN.checked_div(columns)?;
     (ticks * columns == ENCODER_TICKS_PER_TURN).then_some(ticks)
+}
+
+/// Whether column `i` of a packet whose statuses follow the SDK's pattern
+/// (a valid first column, every other status 0) is taken: its
+/// measurement_id is the first's plus `i`, and one of its beams has a
+/// return (a column the sensor left out has none).
+fn tolerated_status(first: &Column<'_>, col: &Column<'_>, i: usize, format: &PacketFormat) -> bool {
+    i > 0
+        && usize::from(col.measurement_id()) == usize::from(first.measurement_id()) + i
+        && (0..format.beams()).any(|b| col.range_mm(format.channel_of_beam(b)) != 0)
 }
 
 /// The received-mask word and bit of column `m` (shifts and a mask).
@@ -822,15 +865,25 @@ impl<'a> DonutAssembler<'a> {
         }
         self.stats.packets += 1;
         let beams = format.beams() as usize;
-        for col in packet.columns() {
+        let first = packet.column(0);
+        // The SDK's pattern: a valid first column, every other status 0.
+        let status_in_first_only =
+            first.is_valid() && packet.columns().skip(1).all(|c| c.status() == 0);
+        for (i, col) in packet.columns().enumerate() {
+            let mut frame_id = col.frame_id();
             if !col.is_valid() {
-                self.stats.columns_bad_status += 1;
-                continue;
+                if !(status_in_first_only && tolerated_status(&first, &col, i, &format)) {
+                    self.stats.columns_bad_status += 1;
+                    continue;
+                }
+                // Written with the first column's status: its frame too.
+                self.stats.columns_status_tolerated += 1;
+                frame_id = first.frame_id();
             }
             if self.frame.is_none() {
-                self.frame = Some(col.frame_id());
+                self.frame = Some(frame_id);
             }
-            if Some(col.frame_id()) != self.frame {
+            if Some(frame_id) != self.frame {
                 // A column of another frame inside this packet.
                 self.stats.frame_id_jumps += 1;
                 continue;
@@ -852,7 +905,9 @@ impl<'a> DonutAssembler<'a> {
             }
             if let (Some(step), Some(encoder)) = (self.ticks_per_column, col.encoder_count()) {
                 // m < columns, so m · step < 90112: no overflow.
-                if encoder != u32::from(m) * step {
+                if encoder == 0 && m != 0 {
+                    self.stats.columns_encoder_zero += 1;
+                } else if encoder != u32::from(m) * step {
                     self.stats.columns_encoder_mismatch += 1;
                 }
             }
@@ -1129,6 +1184,54 @@ mod tests {
         assert_eq!(a.stats().frame_id_jumps, 1);
     }
 
+    /// Packets as the Ouster SDK writes them: the status word in the first
+    /// column only, encoder counts 0. They assemble by measurement_id and
+    /// what was tolerated is counted; columns a sensor left out (status 0,
+    /// no return) are still not taken.
+    #[test]
+    fn sdk_written_packets_assemble_and_are_counted() {
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let mut a = assembler(&mut r, &mut f, &mut m);
+        for k in 0..16u16 {
+            let mut p = packet(4, 16 * k);
+            for c in 0..16 {
+                let at = c * COLUMN;
+                p[at + 12..at + 16].fill(0); // encoder 0
+                if c > 0 {
+                    let st = at + 16 + 12 * N;
+                    p[st..st + 4].fill(0); // status only in column 0
+                }
+            }
+            assert_eq!(a.push(&p), Push::Taken);
+        }
+        assert!(a.is_complete());
+        assert_eq!(a.ranges()[17 * 16 + 3], 1703);
+        let s = a.stats();
+        assert_eq!(s.columns_status_tolerated, 16 * 15);
+        assert_eq!(s.columns_bad_status, 0);
+        // Column 0 of the frame has encoder 0 rightly.
+        assert_eq!(s.columns_encoder_zero, 16 * 16 - 1);
+        assert_eq!(s.columns_encoder_mismatch, 0);
+
+        // A sensor's packet at the edge of its azimuth window: columns 8..16
+        // with status 0 and no return are left out, not tolerated.
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        let mut a = assembler(&mut r, &mut f, &mut m);
+        let mut p = packet(4, 0);
+        for c in 8..16 {
+            let at = c * COLUMN;
+            p[at + 16..at + 16 + 12 * N + 4].fill(0);
+        }
+        // And one status-0 column whose measurement_id is out of step.
+        let at = 3 * COLUMN;
+        p[at + 16 + 12 * N..at + 20 + 12 * N].fill(0);
+        p[at + 8..at + 10].copy_from_slice(&200u16.to_le_bytes());
+        assert_eq!(a.push(&p), Push::Taken);
+        assert_eq!(a.columns_received(), 7);
+        assert_eq!(a.stats().columns_bad_status, 9);
+        assert_eq!(a.stats().columns_status_tolerated, 0);
+    }
+
     #[test]
     fn rng19_packets_are_read() {
         let profile = Profile::Rng19Rfl8Sig16Nir16;
@@ -1148,7 +1251,15 @@ mod tests {
                 b[px + 4] = 200;
             }
         }
+        b[4..7].copy_from_slice(&[0xFC, 0xDF, 0x52]); // init_id
+        b[7..12].copy_from_slice(&122_150_000_150u64.to_le_bytes()[..5]); // prod_sn
         let v = LidarPacket::new_checked(&b, &format).unwrap();
+        assert_eq!(v.init_id(), Some(5_431_292));
+        assert_eq!(v.prod_sn(), Some(122_150_000_150));
+        let legacy_packet = packet(1, 0);
+        let legacy_format = legacy(16);
+        let legacy_view = LidarPacket::new_checked(&legacy_packet, &legacy_format).unwrap();
+        assert_eq!((legacy_view.init_id(), legacy_view.prod_sn()), (None, None));
         let c = v.column(3);
         assert_eq!((c.measurement_id(), c.frame_id()), (35, 77));
         assert_eq!(c.range_mm(4), 3004); // 19 bits
@@ -1198,7 +1309,9 @@ mod tests {
         assert_eq!(a.push(&b), Push::Taken);
         // Beam 2 is channel 3 + 4·2 = 11, whose range is 12.
         assert_eq!(a.ranges()[2], 12);
-        assert_eq!(a.stats().columns_encoder_mismatch, 15);
+        // Encoder counts left 0: counted as such, not as mismatches.
+        assert_eq!(a.stats().columns_encoder_zero, 15);
+        assert_eq!(a.stats().columns_encoder_mismatch, 0);
         let mut small = [0u32; 10];
         assert_eq!(
             DonutAssembler::new(buffers(&mut small, &mut f, &mut m), 256, &legacy(16)).unwrap_err(),

@@ -31,7 +31,8 @@ pub struct MeshArgs {
     /// The sensor's metadata JSON (legacy or nested form)
     #[arg(long, value_name = "M.json")]
     metadata: PathBuf,
-    /// The recording: a classic pcap of the sensor's UDP packets
+    /// The recording: a pcap or pcapng of the sensor's UDP packets (IPv4 or
+    /// IPv6)
     #[arg(long, value_name = "F.pcap")]
     pcap: PathBuf,
     /// Donuts to mesh, 1..=64, --step-deg apart [default: every complete
@@ -75,6 +76,11 @@ pub struct MeshArgs {
     /// Where the frames are meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Refuse a damaged recording (cut off, a record whose length lies,
+    /// garbage after the last record, records cut by the snap length)
+    /// instead of meshing the complete frames before the damage
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(Serialize)]
@@ -97,7 +103,16 @@ struct MeshReport<'a> {
     pcap_records: u64,
     pcap_datagrams: u64,
     pcap_reassembled: u64,
+    pcap_ipv6: u64,
+    pcap_damage: Option<oramg::io::pcap::Damage>,
+    pcap_damage_offset: Option<u64>,
+    pcap_bytes_lost: u64,
+    pcap_records_length_mismatch: u64,
+    pcap_records_snapped: u64,
     datagrams_other_port: u64,
+    datagrams_wrong_size: u64,
+    datagrams_other_sensor: u64,
+    packets_init_id_mismatch: u64,
     packets: u32,
     packets_rejected: u32,
     columns_placed: u32,
@@ -106,6 +121,8 @@ struct MeshReport<'a> {
     columns_duplicate: u32,
     columns_out_of_order: u32,
     columns_encoder_mismatch: u32,
+    columns_status_tolerated: u32,
+    columns_encoder_zero: u32,
     frame_id_jumps: u32,
     frames: u32,
     frames_complete: u32,
@@ -162,6 +179,13 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     complete.extend(last.filter(|f| f.columns_received == info.columns));
     let pcap_stats = reader.stats();
     drop(reading);
+    if o.strict && pcap_stats.is_damaged() {
+        bail!(
+            "{} is damaged and --strict refuses it: {}",
+            o.pcap.display(),
+            damage_text(&pcap_stats)
+        );
+    }
     let read_ms = read_ms + read.as_secs_f64() * 1e3;
     let assemble_ms = assemble.as_secs_f64() * 1e3;
 
@@ -173,8 +197,13 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             .collect(),
     };
     if complete.len() < motor.len() {
+        let mut why = scan.diagnose(&info);
+        if pcap_stats.is_damaged() {
+            why.push(format!("the recording is damaged: {}", damage_text(&pcap_stats)));
+        }
+        let why: String = why.iter().map(|w| format!("\n  - {w}")).collect();
         bail!(
-            "{} holds {} complete frame(s) of {} ({} columns each); {} donut(s) were asked for",
+            "{} holds {} complete frame(s) of {} ({} columns each); {} donut(s) were asked for{why}",
             o.pcap.display(),
             complete.len(),
             scan.frames,
@@ -241,6 +270,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let write_ms = ms_since(t);
 
     let a = scan.assembler;
+    let damage_line = pcap_stats.is_damaged().then(|| damage_text(&pcap_stats));
     if o.json {
         let output = o.output.display().to_string();
         return out.json(&MeshReport {
@@ -251,7 +281,16 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             pcap_records: pcap_stats.records,
             pcap_datagrams: pcap_stats.datagrams,
             pcap_reassembled: pcap_stats.reassembled,
+            pcap_ipv6: pcap_stats.ipv6,
+            pcap_damage: pcap_stats.damage,
+            pcap_damage_offset: pcap_stats.damage_offset,
+            pcap_bytes_lost: pcap_stats.bytes_lost,
+            pcap_records_length_mismatch: pcap_stats.records_length_mismatch,
+            pcap_records_snapped: pcap_stats.truncated,
             datagrams_other_port: scan.datagrams_other_port,
+            datagrams_wrong_size: scan.datagrams_wrong_size,
+            datagrams_other_sensor: scan.datagrams_other_sensor,
+            packets_init_id_mismatch: scan.packets_init_id_mismatch,
             packets: a.packets,
             packets_rejected: a.packets_rejected,
             columns_placed: a.columns_placed,
@@ -260,6 +299,8 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             columns_duplicate: a.columns_duplicate,
             columns_out_of_order: a.columns_out_of_order,
             columns_encoder_mismatch: a.columns_encoder_mismatch,
+            columns_status_tolerated: a.columns_status_tolerated,
+            columns_encoder_zero: a.columns_encoder_zero,
             frame_id_jumps: a.frame_id_jumps,
             frames: scan.frames,
             frames_complete: scan.frames_complete,
@@ -297,10 +338,53 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         a.columns_bad_measurement_id,
         a.columns_duplicate
     )?;
+    if a.columns_status_tolerated + a.columns_encoder_zero > 0 {
+        writeln!(
+            out,
+            "tolerated: {} column(s) with status 0 in packets whose first column alone is valid (as the Ouster SDK writes them), {} with encoder count 0",
+            a.columns_status_tolerated, a.columns_encoder_zero
+        )?;
+    }
+    if let Some(lost) = &damage_line {
+        writeln!(out, "recording damaged: {lost}")?;
+    }
+    if scan.datagrams_wrong_size + scan.datagrams_other_sensor > 0 {
+        writeln!(
+            out,
+            "not taken on port {}: {} of another length, {} of another sensor",
+            info.udp_port_lidar, scan.datagrams_wrong_size, scan.datagrams_other_sensor
+        )?;
+    }
     out.text(&counts_lines(&run.counts))?;
     out.text(&run.stats.summary())?;
     writeln!(out, "wrote {}", o.output.display())?;
     Ok(())
+}
+
+/// What was lost to damage, in words.
+fn damage_text(s: &oramg::io::pcap::PcapStats) -> String {
+    let mut parts = Vec::new();
+    if let Some(d) = s.damage {
+        parts.push(format!(
+            "{} at byte {}; the {} byte(s) from there to the end were not read (the records before are kept)",
+            d.describe(),
+            s.damage_offset.unwrap_or(0),
+            s.bytes_lost
+        ));
+    }
+    if s.records_length_mismatch > 0 {
+        parts.push(format!(
+            "{} record(s) whose length field disagreed with their packet (read to the packet's end)",
+            s.records_length_mismatch
+        ));
+    }
+    if s.truncated > 0 {
+        parts.push(format!(
+            "{} record(s) cut by the snap length (dropped)",
+            s.truncated
+        ));
+    }
+    parts.join("; ")
 }
 
 /// A reader that tells how many bytes were read, for the progress bar.

@@ -77,6 +77,22 @@ pub struct SensorInfo {
     pub profile: Profile,
     /// `lidar_to_sensor_transform`, row-major 4×4, mm.
     pub lidar_to_sensor: [f64; 16],
+    /// The sensor's serial number (`prod_sn`), if given: packets whose
+    /// header carries another are another sensor's.
+    pub prod_sn: Option<u64>,
+    /// The sensor's initialization id (`initialization_id`), if given.
+    pub init_id: Option<u32>,
+}
+
+/// A serial number as metadata writes it: a string of digits (or, in some
+/// tools' output, a number).
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(untagged)]
+pub enum SerialNumber {
+    /// `"122239000672"`.
+    Text(String),
+    /// `122239000672`.
+    Number(u64),
 }
 
 /// Why metadata could not be used.
@@ -265,6 +281,10 @@ pub struct LegacyMetadata {
     pub prod_line: Option<String>,
     /// Firmware revision.
     pub build_rev: Option<String>,
+    /// Serial number.
+    pub prod_sn: Option<SerialNumber>,
+    /// Initialization id (changes each time the sensor starts).
+    pub initialization_id: Option<u32>,
     /// Lidar UDP port (newer legacy files).
     pub udp_port_lidar: Option<u16>,
     /// Packet and image layout.
@@ -280,6 +300,10 @@ pub struct SensorInfoSection {
     pub prod_line: Option<String>,
     /// Firmware revision.
     pub build_rev: Option<String>,
+    /// Serial number.
+    pub prod_sn: Option<SerialNumber>,
+    /// Initialization id (changes each time the sensor starts).
+    pub initialization_id: Option<u32>,
 }
 
 /// The nested form's `beam_intrinsics`.
@@ -431,6 +455,8 @@ impl Metadata {
                     lidar_mode: m.lidar_mode,
                     prod_line: m.prod_line,
                     firmware: m.build_rev,
+                    prod_sn: m.prod_sn,
+                    init_id: m.initialization_id,
                     beam_origin_mm: m.lidar_origin_to_beam_origin_mm,
                     lidar_to_sensor: m.lidar_to_sensor_transform,
                     udp_port_lidar: m.udp_port_lidar,
@@ -453,6 +479,8 @@ impl Metadata {
                     lidar_mode: config.lidar_mode,
                     prod_line: sensor.prod_line,
                     firmware: sensor.build_rev,
+                    prod_sn: sensor.prod_sn,
+                    init_id: sensor.initialization_id,
                     beam_origin_mm: beams.lidar_origin_to_beam_origin_mm,
                     lidar_to_sensor: m.lidar_intrinsics.and_then(|l| l.lidar_to_sensor_transform),
                     udp_port_lidar: config.udp_port_lidar,
@@ -475,6 +503,8 @@ struct Fields {
     lidar_mode: Option<String>,
     prod_line: Option<String>,
     firmware: Option<String>,
+    prod_sn: Option<SerialNumber>,
+    init_id: Option<u32>,
     beam_origin_mm: Option<f64>,
     lidar_to_sensor: Option<[f64; 16]>,
     udp_port_lidar: Option<u16>,
@@ -654,7 +684,16 @@ impl SensorInfo {
         // The SDK's default for gen1 OS1 units: x and y flipped, lidar
         // origin 36.18 mm above the sensor origin.
         let lidar_to_sensor = f.lidar_to_sensor.unwrap_or(DEFAULT_LIDAR_TO_SENSOR);
+        let prod_sn = match f.prod_sn {
+            None => None,
+            Some(SerialNumber::Number(n)) => Some(n),
+            // An empty or non-numeric serial says nothing to match packets
+            // against (packet headers carry a number).
+            Some(SerialNumber::Text(t)) => t.trim().parse::<u64>().ok(),
+        };
         Ok(SensorInfo {
+            prod_sn,
+            init_id: f.init_id,
             prod_line: f.prod_line,
             firmware: f.firmware,
             elevation_deg: pick(&altitude),

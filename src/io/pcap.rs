@@ -15,15 +15,17 @@
 //! that is not usable is counted in [`PcapStats`], never a panic; a file
 //! that ends inside its last record keeps what came before it.
 
+use std::borrow::Cow;
+use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::io::{self, Read};
+use std::rc::Rc;
 
 use byteorder_slice::{BigEndian, LittleEndian};
-use etherparse::{NetSlice, SlicedPacket, TransportSlice, UdpSlice};
-use pcap_file::pcap::PcapReader;
+use etherparse::{Ipv6ExtensionSlice, NetSlice, SlicedPacket, TransportSlice, UdpSlice};
 use pcap_file::pcapng::blocks::interface_description::InterfaceDescriptionOption;
 use pcap_file::pcapng::{Block, PcapNgReader};
-use pcap_file::{DataLink, Endianness, TsResolution};
+use pcap_file::{DataLink, Endianness};
 use serde::Serialize;
 
 /// Datagrams that may wait for fragments at once; past it the oldest set is
@@ -39,6 +41,9 @@ pub const MAX_BUFFERED_FRAGMENT_BYTES: usize = 2 << 20;
 /// The largest IPv4 datagram payload a fragment may reach (total length is
 /// 16 bits and includes the 20-byte minimum header).
 const MAX_REASSEMBLED_BYTES: usize = 65535 - 20;
+/// The largest IPv6 datagram payload a fragment may reach (payload length
+/// is 16 bits; jumbograms are never fragmented).
+const MAX_REASSEMBLED_V6_BYTES: usize = 65535;
 /// The pcapng section header block type, which is also its magic.
 const PCAPNG_MAGIC: u32 = 0x0A0D_0D0A;
 
@@ -68,14 +73,48 @@ pub enum PcapError {
     Malformed(#[source] pcap_file::PcapError),
 }
 
+/// Where a recording is damaged: reading stops there, the records before
+/// it are kept, and [`PcapStats::bytes_lost`] counts what follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Damage {
+    /// The file ends inside a record (its header or its data): a capture
+    /// cut off while it was written, or a length field claiming more bytes
+    /// than the file holds.
+    CutRecord,
+    /// A classic pcap record header that no capture tool writes: a
+    /// captured length beyond the snap length (and libpcap's largest),
+    /// longer than the packet or too short for a link header, or a
+    /// fraction of a second of a second or more. Garbage after the last
+    /// record, or a length field that lied and could not be resynchronised,
+    /// reads like this.
+    BadRecordHeader,
+    /// A pcapng block whose length fields are inconsistent.
+    BadBlock,
+}
+
+impl Damage {
+    /// What the damage is, in words.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Damage::CutRecord => "the file ends inside a record",
+            Damage::BadRecordHeader => "a record header no capture tool writes (garbage or a lying length)",
+            Damage::BadBlock => "a pcapng block with inconsistent lengths",
+        }
+    }
+}
+
 /// Counts of what a recording held.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct PcapStats {
     /// Packet records read.
     pub records: u64,
-    /// Records that are not IPv4 (ARP, IPv6, …).
-    pub not_ipv4: u64,
-    /// IPv4 packets that are not UDP.
+    /// Records that are neither IPv4 nor IPv6 (ARP, …).
+    pub not_ip: u64,
+    /// IPv6 packets seen (fragments included).
+    pub ipv6: u64,
+    /// IP packets that are not UDP.
     pub not_udp: u64,
     /// Records too short for their headers, or with inconsistent lengths.
     pub malformed: u64,
@@ -83,7 +122,7 @@ pub struct PcapStats {
     pub truncated: u64,
     /// Records of a pcapng interface whose link type is not supported.
     pub other_link_type: u64,
-    /// IPv4 fragments seen.
+    /// IPv4 and IPv6 fragments seen.
     pub fragments: u64,
     /// Datagrams reassembled from fragments.
     pub reassembled: u64,
@@ -97,8 +136,27 @@ pub struct PcapStats {
     /// bytes than the file holds (that record and the rest are lost; the
     /// records before it are kept).
     pub truncated_last_record: bool,
+    /// The damage reading stopped at, if any.
+    pub damage: Option<Damage>,
+    /// The file offset of the damage (the first byte not read as a record).
+    pub damage_offset: Option<u64>,
+    /// Bytes from the damage to the end of the file, not read as records.
+    pub bytes_lost: u64,
+    /// Classic pcap records whose length field disagreed with their packet's
+    /// own length and were read to the packet's end instead (a plausible
+    /// record header, or the end of the file, follows there).
+    pub records_length_mismatch: u64,
     /// UDP datagrams delivered.
     pub datagrams: u64,
+}
+
+impl PcapStats {
+    /// Whether anything in the file was damaged or cut: a damaged tail, a
+    /// record whose length field lied, or a record cut by the snap length
+    /// (what `oramg mesh --strict` refuses).
+    pub fn is_damaged(&self) -> bool {
+        self.damage.is_some() || self.records_length_mismatch > 0 || self.truncated > 0
+    }
 }
 
 /// One UDP datagram.
@@ -119,7 +177,7 @@ pub struct Datagram {
 enum Link {
     Ethernet,
     LinuxCooked,
-    RawIpv4,
+    RawIp,
 }
 
 impl Link {
@@ -127,7 +185,7 @@ impl Link {
         match link {
             DataLink::ETHERNET => Some(Link::Ethernet),
             DataLink::LINUX_SLL => Some(Link::LinuxCooked),
-            DataLink::RAW | DataLink::IPV4 => Some(Link::RawIpv4),
+            DataLink::RAW | DataLink::IPV4 | DataLink::IPV6 => Some(Link::RawIp),
             _ => None,
         }
     }
@@ -164,17 +222,38 @@ impl Interface {
     }
 }
 
-type Source<R> = io::Chain<io::Cursor<[u8; 4]>, R>;
+/// Where the reader's bytes come from: the first bytes (already read to
+/// tell the container) and the rest of the input, shared so that the bytes
+/// after a damaged pcapng block can still be counted.
+type Source<R> = io::Chain<io::Cursor<Vec<u8>>, Shared<R>>;
+
+/// The input, shared between pcap-file's pcapng reader and this reader,
+/// counting the bytes pcap-file pulls.
+struct Shared<R> {
+    input: Rc<RefCell<R>>,
+    pulled: Rc<Cell<u64>>,
+}
+
+impl<R: Read> Read for Shared<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.input.borrow_mut().read(buf)?;
+        self.pulled.set(self.pulled.get() + n as u64);
+        Ok(n)
+    }
+}
 
 enum Container<R: Read> {
-    Pcap {
-        reader: PcapReader<Source<R>>,
-        link: Link,
-        nanos: bool,
-    },
+    Pcap(Box<ClassicReader<R>>),
     PcapNg {
         reader: PcapNgReader<Source<R>>,
         interfaces: Vec<Interface>,
+        /// The input, for counting the bytes after damage.
+        input: Rc<RefCell<R>>,
+        /// Bytes read by pcap-file so far, and the bytes read before it.
+        pulled: Rc<Cell<u64>>,
+        prefix: u64,
+        /// File bytes of the blocks read whole (their length fields).
+        consumed: u64,
     },
 }
 
@@ -243,9 +322,12 @@ impl Partial {
     }
 }
 
-type FragmentKey = ([u8; 4], [u8; 4], u8, u16);
+/// Source and destination (IPv4 ones mapped into IPv6), protocol,
+/// identification.
+type FragmentKey = ([u8; 16], [u8; 16], u8, u32);
 
-/// Bounded IPv4 fragment reassembly.
+/// Bounded IPv4 and IPv6 fragment reassembly (one table, one set of
+/// limits).
 #[derive(Default)]
 struct Reassembler {
     pending: HashMap<FragmentKey, Partial>,
@@ -286,13 +368,14 @@ impl Reassembler {
         offset: usize,
         body: &[u8],
         more: bool,
+        limit: usize,
         stats: &mut PcapStats,
     ) -> Option<Vec<u8>> {
         stats.fragments += 1;
         let end = offset + body.len();
         // Every fragment but the last carries a multiple of 8 bytes; none
-        // reaches past the largest datagram.
-        if (more && body.len() % 8 != 0) || end > MAX_REASSEMBLED_BYTES || body.is_empty() {
+        // reaches past the largest datagram (`limit` bytes).
+        if (more && body.len() % 8 != 0) || end > limit || body.is_empty() {
             stats.malformed += 1;
             return None;
         }
@@ -337,6 +420,241 @@ impl Reassembler {
     }
 }
 
+/// Bytes of a classic pcap file header.
+const PCAP_HEADER_BYTES: usize = 24;
+/// Bytes of a classic pcap record header.
+const RECORD_HEADER_BYTES: usize = 16;
+/// The largest record a classic pcap may hold whatever its snap length
+/// says (libpcap's largest snap length); a record header claiming more is
+/// damage, not a record.
+pub const MAX_RECORD_BYTES: u32 = 262_144;
+/// The smallest record that can hold a link header and an IP header (a raw
+/// IPv4 header): shorter records are damage (a run of zero bytes, say).
+const MIN_RECORD_BYTES: u32 = 14;
+
+/// Byte order of a classic pcap.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Order {
+    Little,
+    Big,
+}
+
+impl Order {
+    fn u32(self, b: &[u8]) -> u32 {
+        let w = [b[0], b[1], b[2], b[3]];
+        match self {
+            Order::Little => u32::from_le_bytes(w),
+            Order::Big => u32::from_be_bytes(w),
+        }
+    }
+}
+
+/// One classic pcap record header.
+#[derive(Clone, Copy, Debug)]
+struct RecordHeader {
+    ts_sec: u32,
+    ts_frac: u32,
+    incl_len: u32,
+    orig_len: u32,
+}
+
+/// A classic pcap read here, record by record, so that a damaged record
+/// (a cut, a length field that lies, garbage after the last record) is
+/// found at its byte offset and what follows it is counted.
+struct ClassicReader<R> {
+    input: R,
+    /// Bytes read but not yet consumed: `buf[start..]`.
+    buf: Vec<u8>,
+    start: usize,
+    /// File offset of `buf[start]`.
+    offset: u64,
+    eof: bool,
+    order: Order,
+    nanos: bool,
+    snaplen: u32,
+    link: Link,
+}
+
+impl<R: Read> ClassicReader<R> {
+    /// Makes at least `n` unconsumed bytes available, if the file has them;
+    /// returns how many are.
+    fn fill(&mut self, n: usize) -> io::Result<usize> {
+        if self.start > 0 && self.start >= self.buf.len() / 2 {
+            self.buf.drain(..self.start);
+            self.start = 0;
+        }
+        while self.buf.len() - self.start < n && !self.eof {
+            let have = self.buf.len();
+            let want = (n - (have - self.start)).max(64 << 10);
+            self.buf.resize(have + want, 0);
+            match self.input.read(&mut self.buf[have..]) {
+                Ok(0) => {
+                    self.buf.truncate(have);
+                    self.eof = true;
+                }
+                Ok(got) => self.buf.truncate(have + got),
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => self.buf.truncate(have),
+                Err(e) => {
+                    self.buf.truncate(have);
+                    return Err(e);
+                }
+            }
+        }
+        Ok(self.buf.len() - self.start)
+    }
+
+    fn available(&self) -> &[u8] {
+        &self.buf[self.start..]
+    }
+
+    fn consume(&mut self, n: usize) {
+        self.start += n;
+        self.offset += n as u64;
+    }
+
+    /// The record header at `at` bytes past the unconsumed start (which
+    /// must be available).
+    fn header_at(&self, at: usize) -> RecordHeader {
+        let b = &self.available()[at..at + RECORD_HEADER_BYTES];
+        RecordHeader {
+            ts_sec: self.order.u32(&b[0..4]),
+            ts_frac: self.order.u32(&b[4..8]),
+            incl_len: self.order.u32(&b[8..12]),
+            orig_len: self.order.u32(&b[12..16]),
+        }
+    }
+
+    /// Whether a record header could have been written by a capture tool:
+    /// a fraction of a second below one second, a captured length within
+    /// the snap length (or libpcap's largest) and no longer than the
+    /// packet, and room for a link header.
+    fn plausible(&self, h: &RecordHeader) -> bool {
+        let second = if self.nanos { 1_000_000_000 } else { 1_000_000 };
+        h.ts_frac < second
+            && h.incl_len >= MIN_RECORD_BYTES
+            && h.incl_len <= self.snaplen.max(MAX_RECORD_BYTES)
+            && h.incl_len <= h.orig_len
+    }
+
+    /// Reads the unconsumed bytes to the end of the file; returns how many
+    /// there were (the bytes lost to damage).
+    fn drain(&mut self) -> u64 {
+        let mut lost = (self.buf.len() - self.start) as u64;
+        self.buf.clear();
+        self.start = 0;
+        if !self.eof {
+            // A read error here only ends the count.
+            lost += io::copy(&mut self.input, &mut io::sink()).unwrap_or(0);
+            self.eof = true;
+        }
+        lost
+    }
+
+    /// The damage at the current offset: the rest of the file is counted
+    /// and the recording ends.
+    fn damaged(&mut self, kind: Damage, stats: &mut PcapStats) -> RawRecord {
+        stats.damage = Some(kind);
+        stats.damage_offset = Some(self.offset);
+        stats.truncated_last_record = kind == Damage::CutRecord;
+        stats.bytes_lost = self.drain();
+        RawRecord::End
+    }
+
+    /// The next record's frame, with its time and on-the-wire length.
+    fn next(&mut self, stats: &mut PcapStats) -> io::Result<RawRecord> {
+        let got = self.fill(RECORD_HEADER_BYTES)?;
+        if got == 0 {
+            return Ok(RawRecord::End);
+        }
+        if got < RECORD_HEADER_BYTES {
+            return Ok(self.damaged(Damage::CutRecord, stats));
+        }
+        let h = self.header_at(0);
+        if !self.plausible(&h) {
+            return Ok(self.damaged(Damage::BadRecordHeader, stats));
+        }
+        let claimed = h.incl_len as usize;
+        let got = self.fill(RECORD_HEADER_BYTES + claimed)? - RECORD_HEADER_BYTES;
+        let mut length = claimed;
+        // The packet's own length (link header plus IP total length) tells
+        // where the record really ends. A record whose length field lies is
+        // read to its packet's end when a plausible record header (or the
+        // end of the file) follows there.
+        if h.incl_len == h.orig_len {
+            let frame = &self.available()[RECORD_HEADER_BYTES..RECORD_HEADER_BYTES + got];
+            if let Some(true_len) = packet_length(self.link, frame) {
+                let consistent = claimed >= true_len && claimed <= true_len.max(60) + 4;
+                if !consistent {
+                    let avail = self.fill(RECORD_HEADER_BYTES + true_len + RECORD_HEADER_BYTES)?;
+                    let next_at = RECORD_HEADER_BYTES + true_len;
+                    let resyncs = if avail >= next_at + RECORD_HEADER_BYTES {
+                        self.plausible(&self.header_at(next_at))
+                    } else {
+                        avail == next_at && self.eof
+                    };
+                    if resyncs {
+                        stats.records_length_mismatch += 1;
+                        length = true_len;
+                    }
+                }
+            }
+        }
+        if length == claimed && got < claimed {
+            return Ok(self.damaged(Damage::CutRecord, stats));
+        }
+        let frac = u64::from(h.ts_frac) * if self.nanos { 1 } else { 1000 };
+        let timestamp_ns = u64::from(h.ts_sec) * 1_000_000_000 + frac;
+        let frame =
+            self.available()[RECORD_HEADER_BYTES..RECORD_HEADER_BYTES + length].to_vec();
+        self.consume(RECORD_HEADER_BYTES + length);
+        // A resynced record is as long as its packet.
+        let orig_len = if length == claimed { h.orig_len } else { length as u32 };
+        Ok(RawRecord::Frame {
+            timestamp_ns,
+            orig_len,
+            frame,
+        })
+    }
+}
+
+/// The bytes a link frame's packet says it spans (link header plus IP
+/// total length), when it is IPv4 or IPv6 and long enough to tell.
+fn packet_length(link: Link, frame: &[u8]) -> Option<usize> {
+    let mut at = match link {
+        Link::Ethernet => 12,
+        Link::LinuxCooked => 14,
+        Link::RawIp => 0,
+    };
+    if link != Link::RawIp {
+        // EtherType (after any VLAN tags) / SLL protocol.
+        let mut kind = u16::from_be_bytes([*frame.get(at)?, *frame.get(at + 1)?]);
+        at += 2;
+        while link == Link::Ethernet && matches!(kind, 0x8100 | 0x88A8) {
+            kind = u16::from_be_bytes([*frame.get(at + 2)?, *frame.get(at + 3)?]);
+            at += 4;
+        }
+        if !matches!(kind, 0x0800 | 0x86DD) {
+            return None;
+        }
+    }
+    let ip = frame.get(at..)?;
+    match ip.first()? >> 4 {
+        4 => Some(at + usize::from(u16::from_be_bytes([*ip.get(2)?, *ip.get(3)?]))),
+        6 => Some(at + 40 + usize::from(u16::from_be_bytes([*ip.get(4)?, *ip.get(5)?]))),
+        _ => None,
+    }
+}
+
+/// What a container yielded.
+enum RawRecord {
+    Frame {
+        timestamp_ns: u64,
+        orig_len: u32,
+        frame: Vec<u8>,
+    },
+    End,
+}
+
 /// Reads the UDP datagrams of a recording one at a time, holding only the
 /// current record and pending fragments in memory.
 pub struct UdpReader<R: Read> {
@@ -361,37 +679,85 @@ enum Record {
     End,
 }
 
+/// Reads up to `buf.len()` bytes; fewer only at the end of the input.
+fn read_full<R: Read>(input: &mut R, buf: &mut [u8]) -> io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match input.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
 impl<R: Read> UdpReader<R> {
     /// Reads the file header (classic pcap or pcapng, told by its magic).
     pub fn new(mut input: R) -> Result<Self, PcapError> {
         let mut magic = [0u8; 4];
-        let mut got = 0;
-        while got < 4 {
-            match input.read(&mut magic[got..]) {
-                Ok(0) => return Err(PcapError::Truncated),
-                Ok(n) => got += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(PcapError::Io(e)),
-            }
+        if read_full(&mut input, &mut magic)? < 4 {
+            return Err(PcapError::Truncated);
         }
         let word = u32::from_le_bytes(magic);
-        let source = io::Cursor::new(magic).chain(input);
         let container = match word {
             0xA1B2_C3D4 | 0xA1B2_3C4D | 0xD4C3_B2A1 | 0x4D3C_B2A1 => {
-                let reader = PcapReader::new(source).map_err(header_error)?;
-                let header = reader.header();
-                let link = Link::from_datalink(header.datalink)
-                    .ok_or(PcapError::UnsupportedLinkType(u32::from(header.datalink)))?;
-                Container::Pcap {
-                    nanos: header.ts_resolution == TsResolution::NanoSecond,
-                    reader,
+                let mut header = [0u8; PCAP_HEADER_BYTES];
+                header[..4].copy_from_slice(&magic);
+                if read_full(&mut input, &mut header[4..])? < PCAP_HEADER_BYTES - 4 {
+                    return Err(PcapError::Truncated);
+                }
+                let order = if matches!(word, 0xA1B2_C3D4 | 0xA1B2_3C4D) {
+                    Order::Little
+                } else {
+                    Order::Big
+                };
+                let nanos = matches!(word, 0xA1B2_3C4D | 0x4D3C_B2A1);
+                // The link type's low 16 bits (the upper ones may carry FCS
+                // information).
+                let linktype = order.u32(&header[20..24]) & 0xFFFF;
+                let link = Link::from_datalink(DataLink::from(linktype))
+                    .ok_or(PcapError::UnsupportedLinkType(linktype))?;
+                Container::Pcap(Box::new(ClassicReader {
+                    input,
+                    buf: Vec::new(),
+                    start: 0,
+                    offset: PCAP_HEADER_BYTES as u64,
+                    eof: false,
+                    order,
+                    nanos,
+                    snaplen: order.u32(&header[16..20]),
                     link,
+                }))
+            }
+            PCAPNG_MAGIC => {
+                // The section header's length, in the byte order its magic
+                // at bytes 8..12 gives.
+                let mut head = [0u8; 12];
+                head[..4].copy_from_slice(&magic);
+                let got = read_full(&mut input, &mut head[4..])?;
+                let len = [head[4], head[5], head[6], head[7]];
+                let shb_len = if head[8..12] == 0x1A2B_3C4Du32.to_le_bytes() {
+                    u32::from_le_bytes(len)
+                } else {
+                    u32::from_be_bytes(len)
+                };
+                let input = Rc::new(RefCell::new(input));
+                let pulled = Rc::new(Cell::new(0));
+                let source = io::Cursor::new(head[..4 + got].to_vec()).chain(Shared {
+                    input: input.clone(),
+                    pulled: pulled.clone(),
+                });
+                Container::PcapNg {
+                    reader: PcapNgReader::new(source).map_err(header_error)?,
+                    interfaces: Vec::new(),
+                    input,
+                    pulled,
+                    prefix: (4 + got) as u64,
+                    consumed: u64::from(shb_len),
                 }
             }
-            PCAPNG_MAGIC => Container::PcapNg {
-                reader: PcapNgReader::new(source).map_err(header_error)?,
-                interfaces: Vec::new(),
-            },
             magic => return Err(PcapError::NotPcap { magic }),
         };
         Ok(UdpReader {
@@ -402,8 +768,9 @@ impl<R: Read> UdpReader<R> {
         })
     }
 
-    /// The next UDP datagram; `Ok(None)` at the end of the recording.
-    /// An error ends the recording: later calls return `Ok(None)`.
+    /// The next UDP datagram; `Ok(None)` at the end of the recording (or at
+    /// damage, which [`PcapStats::damage`] then tells). An error ends the
+    /// recording: later calls return `Ok(None)`.
     pub fn next_datagram(&mut self) -> Result<Option<Datagram>, PcapError> {
         while !self.finished {
             let record = self.next_record();
@@ -432,23 +799,22 @@ impl<R: Read> UdpReader<R> {
 
     fn next_record(&mut self) -> Result<Record, PcapError> {
         let (link, timestamp_ns, orig_len, data) = match &mut self.container {
-            Container::Pcap {
+            Container::Pcap(reader) => match reader.next(&mut self.stats)? {
+                RawRecord::End => return Ok(Record::End),
+                RawRecord::Frame {
+                    timestamp_ns,
+                    orig_len,
+                    frame,
+                } => (Some(reader.link), timestamp_ns, orig_len, Cow::Owned(frame)),
+            },
+            Container::PcapNg {
                 reader,
-                link,
-                nanos,
+                interfaces,
+                input,
+                pulled,
+                prefix,
+                consumed,
             } => {
-                let Some(raw) = reader.next_raw_packet() else {
-                    return Ok(Record::End);
-                };
-                let raw = match raw {
-                    Ok(raw) => raw,
-                    Err(e) => return record_error(e, &mut self.stats),
-                };
-                let frac = u64::from(raw.ts_frac) * if *nanos { 1 } else { 1000 };
-                let ts = u64::from(raw.ts_sec) * 1_000_000_000 + frac;
-                (Some(*link), ts, raw.orig_len, raw.data)
-            }
-            Container::PcapNg { reader, interfaces } => {
                 // The section's byte order, for every block but a new
                 // section header (which the reader decodes itself).
                 let order = reader.section().endianness;
@@ -457,14 +823,37 @@ impl<R: Read> UdpReader<R> {
                 };
                 let raw = match raw {
                     Ok(raw) => raw,
-                    Err(e) => return record_error(e, &mut self.stats),
+                    Err(e) => {
+                        let kind = match e {
+                            pcap_file::PcapError::IoError(io)
+                                if io.kind() != io::ErrorKind::UnexpectedEof =>
+                            {
+                                return Err(PcapError::Io(io))
+                            }
+                            pcap_file::PcapError::IoError(_) => Damage::CutRecord,
+                            _ => Damage::BadBlock,
+                        };
+                        // Everything past the last whole block is lost.
+                        let drained = io::copy(&mut *input.borrow_mut(), &mut io::sink())
+                            .unwrap_or(0);
+                        let total = *prefix + pulled.get() + drained;
+                        let s = &mut self.stats;
+                        s.damage = Some(kind);
+                        s.damage_offset = Some(*consumed);
+                        s.truncated_last_record = kind == Damage::CutRecord;
+                        s.bytes_lost = total.saturating_sub(*consumed);
+                        return Ok(Record::End);
+                    }
                 };
                 let kind = raw.type_;
                 if kind == PCAPNG_MAGIC {
                     // Interface numbers restart in each section.
                     interfaces.clear();
+                    // (The first section header was counted in `new`.)
+                    *consumed += u64::from(raw.initial_len);
                     return Ok(Record::Nothing);
                 }
+                *consumed += u64::from(raw.initial_len);
                 // Decoded here, block by block, so that a malformed block
                 // is counted and passed over rather than ending the file.
                 let block = match order {
@@ -565,19 +954,6 @@ fn header_error(e: pcap_file::PcapError) -> PcapError {
     }
 }
 
-/// A failed record: the end of the file inside it ends the recording
-/// (counted), anything else is an error.
-fn record_error(e: pcap_file::PcapError, stats: &mut PcapStats) -> Result<Record, PcapError> {
-    match e {
-        pcap_file::PcapError::IoError(io) if io.kind() == io::ErrorKind::UnexpectedEof => {
-            stats.truncated_last_record = true;
-            Ok(Record::End)
-        }
-        pcap_file::PcapError::IoError(io) => Err(PcapError::Io(io)),
-        other => Err(PcapError::Malformed(other)),
-    }
-}
-
 /// One record's link frame → its UDP datagram, if it completes one.
 fn decode(
     link: Link,
@@ -589,22 +965,65 @@ fn decode(
     let sliced = match link {
         Link::Ethernet => SlicedPacket::from_ethernet(frame),
         Link::LinuxCooked => SlicedPacket::from_linux_sll(frame),
-        Link::RawIpv4 => SlicedPacket::from_ip(frame),
+        Link::RawIp => SlicedPacket::from_ip(frame),
     };
     let Ok(packet) = sliced else {
         stats.malformed += 1;
         return None;
     };
-    let Some(NetSlice::Ipv4(ipv4)) = &packet.net else {
-        stats.not_ipv4 += 1;
-        return None;
+    // The fragment key (addresses, protocol, identification), offset and
+    // more-fragments flag of a fragmented packet.
+    let (payload, fragment) = match &packet.net {
+        Some(NetSlice::Ipv4(ipv4)) => {
+            let payload = ipv4.payload();
+            let h = ipv4.header();
+            let fragment = payload.fragmented.then(|| {
+                let key = (
+                    v4_mapped(h.source()),
+                    v4_mapped(h.destination()),
+                    u8::from(payload.ip_number),
+                    u32::from(h.identification()),
+                );
+                let offset = usize::from(h.fragments_offset().value()) * 8;
+                (key, offset, h.more_fragments(), MAX_REASSEMBLED_BYTES)
+            });
+            (payload, fragment)
+        }
+        Some(NetSlice::Ipv6(ipv6)) => {
+            stats.ipv6 += 1;
+            let payload = ipv6.payload();
+            let h = ipv6.header();
+            let mut fragment = None;
+            if payload.fragmented {
+                for ext in ipv6.extensions().clone() {
+                    if let Ipv6ExtensionSlice::Fragment(f) = ext {
+                        let key = (
+                            h.source(),
+                            h.destination(),
+                            u8::from(payload.ip_number),
+                            f.identification(),
+                        );
+                        let offset = usize::from(f.fragment_offset().value()) * 8;
+                        fragment = Some((key, offset, f.more_fragments(), MAX_REASSEMBLED_V6_BYTES));
+                    }
+                }
+                if fragment.is_none() {
+                    stats.malformed += 1;
+                    return None;
+                }
+            }
+            (payload, fragment)
+        }
+        _ => {
+            stats.not_ip += 1;
+            return None;
+        }
     };
-    let payload = ipv4.payload();
     if payload.ip_number != etherparse::IpNumber::UDP {
         stats.not_udp += 1;
         return None;
     }
-    if !payload.fragmented {
+    let Some((key, offset, more, limit)) = fragment else {
         return match &packet.transport {
             Some(TransportSlice::Udp(udp)) => Some(datagram(udp, timestamp_ns, stats)),
             _ => {
@@ -612,16 +1031,8 @@ fn decode(
                 None
             }
         };
-    }
-    let header = ipv4.header();
-    let key = (
-        header.source(),
-        header.destination(),
-        u8::from(payload.ip_number),
-        header.identification(),
-    );
-    let offset = usize::from(header.fragments_offset().value()) * 8;
-    let whole = reassembly.push(key, offset, payload.payload, header.more_fragments(), stats)?;
+    };
+    let whole = reassembly.push(key, offset, payload.payload, more, limit, stats)?;
     match UdpSlice::from_slice(&whole) {
         Ok(udp) => Some(datagram(&udp, timestamp_ns, stats)),
         Err(_) => {
@@ -629,6 +1040,16 @@ fn decode(
             None
         }
     }
+}
+
+/// An IPv4 address as an IPv4-mapped IPv6 address (fragment keys of both
+/// versions in one table).
+fn v4_mapped(a: [u8; 4]) -> [u8; 16] {
+    let mut m = [0u8; 16];
+    m[10] = 0xFF;
+    m[11] = 0xFF;
+    m[12..].copy_from_slice(&a);
+    m
 }
 
 fn datagram(udp: &UdpSlice<'_>, timestamp_ns: u64, stats: &mut PcapStats) -> Datagram {
@@ -704,6 +1125,8 @@ pub fn write_udp_pcap(payloads: &[Vec<u8>], dst_port: u16, mtu: usize) -> Vec<u8
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const L: usize = MAX_REASSEMBLED_BYTES;
 
     fn payloads() -> Vec<Vec<u8>> {
         (0..3)
@@ -853,7 +1276,7 @@ mod tests {
         let body = vec![0u8; 60_000];
         for id in 0..200u16 {
             assert!(r
-                .push(([1; 4], [2; 4], 17, id), 0, &body, true, &mut stats)
+                .push(([1; 16], [2; 16], 17, u32::from(id)), 0, &body, true, L, &mut stats)
                 .is_none());
             assert!(r.buffered_bytes <= MAX_BUFFERED_FRAGMENT_BYTES);
             assert_eq!(
@@ -870,17 +1293,17 @@ mod tests {
     fn contradicting_fragments_are_malformed() {
         let mut r = Reassembler::default();
         let mut stats = PcapStats::default();
-        let key = ([1; 4], [2; 4], 17, 9);
+        let key = ([1; 16], [2; 16], 17, 9);
         // A non-final fragment whose length is not a multiple of 8.
-        assert!(r.push(key, 0, &[0; 12], true, &mut stats).is_none());
+        assert!(r.push(key, 0, &[0; 12], true, L, &mut stats).is_none());
         assert_eq!(stats.malformed, 1);
         // A last fragment, then data past its end.
-        assert!(r.push(key, 16, &[0; 8], false, &mut stats).is_none());
-        assert!(r.push(key, 24, &[0; 8], true, &mut stats).is_none());
+        assert!(r.push(key, 16, &[0; 8], false, L, &mut stats).is_none());
+        assert!(r.push(key, 24, &[0; 8], true, L, &mut stats).is_none());
         assert_eq!(stats.malformed, 2);
         assert!(r.pending.is_empty());
         // Past the largest datagram.
-        assert!(r.push(key, 65528, &[0; 8], false, &mut stats).is_none());
+        assert!(r.push(key, 65528, &[0; 8], false, L, &mut stats).is_none());
         assert_eq!(stats.malformed, 3);
     }
 
