@@ -16,6 +16,7 @@ pub mod gpu;
 pub mod io;
 pub mod mesh;
 pub mod pipeline;
+pub mod probe;
 pub mod rigs;
 pub mod scan;
 pub mod sim;

@@ -342,11 +342,13 @@ fn corrupted_copies_are_counted_not_fatal() {
         .collect();
     let (clean, _) = frames_from_datagrams(&i, &good, |_, _| {}).unwrap();
 
-    // Truncated packet: rejected, its 16 columns missing.
+    // Truncated packet: not taken (not this format's length), its 16
+    // columns missing.
     let mut d = good.clone();
     d[5].payload.truncate(1000);
     let (frames, s) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
-    assert_eq!(s.assembler.packets_rejected, 1);
+    assert_eq!(s.datagrams_wrong_size, 1);
+    assert_eq!(s.sizes_on_lidar_port.get(&1000), Some(&1));
     assert_eq!(frames[0].columns_received, 1024 - 16);
 
     // Bit-flipped status of one column: that column is dropped and stays empty.

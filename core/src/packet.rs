@@ -594,9 +594,8 @@ pub struct AssemblerStats {
     pub frame_id_jumps: u32,
     /// Columns placed although their status is 0, tolerated as packets
     /// written by the Ouster SDK are: the packet's first column is valid
-    /// and every other one's status is 0, this column's measurement_id
-    /// follows the first's in step and it has a return. (A sensor's own column outside its azimuth window has status
-    /// 0 and no return, and is not taken.)
+    /// and every other one's status is 0, and this column's measurement_id
+    /// follows the first's in step.
     pub columns_status_tolerated: u32,
     /// Columns whose encoder count is 0 although their measurement_id is
     /// not (packets written by the Ouster SDK, firmware without an encoder
@@ -719,12 +718,12 @@ fn ticks_per_column(columns: u32) -> Option<u32> {
 
 /// Whether column `i` of a packet whose statuses follow the SDK's pattern
 /// (a valid first column, every other status 0) is taken: its
-/// measurement_id is the first's plus `i`, and one of its beams has a
-/// return (a column the sensor left out has none).
-fn tolerated_status(first: &Column<'_>, col: &Column<'_>, i: usize, format: &PacketFormat) -> bool {
-    i > 0
-        && usize::from(col.measurement_id()) == usize::from(first.measurement_id()) + i
-        && (0..format.beams()).any(|b| col.range_mm(format.channel_of_beam(b)) != 0)
+/// measurement_id is the first's plus `i`. (A sensor's packet at the end of
+/// its azimuth window can match the pattern when its first column alone is
+/// inside; the columns outside then hold no returns and are placed as
+/// columns without returns, counted here too.)
+fn tolerated_status(first: &Column<'_>, col: &Column<'_>, i: usize) -> bool {
+    i > 0 && usize::from(col.measurement_id()) == usize::from(first.measurement_id()) + i
 }
 
 /// The received-mask word and bit of column `m` (shifts and a mask).
@@ -872,7 +871,7 @@ impl<'a> DonutAssembler<'a> {
         for (i, col) in packet.columns().enumerate() {
             let mut frame_id = col.frame_id();
             if !col.is_valid() {
-                if !(status_in_first_only && tolerated_status(&first, &col, i, &format)) {
+                if !(status_in_first_only && tolerated_status(&first, &col, i)) {
                     self.stats.columns_bad_status += 1;
                     continue;
                 }

@@ -12,6 +12,7 @@ mod bench;
 mod demo;
 mod mesh;
 mod output;
+mod probe;
 mod progress;
 mod report;
 mod sphere;
@@ -37,6 +38,7 @@ Examples:
   oramg sphere --beams 32 --columns 2048     the thesis sphere → sphere.ply
   oramg mesh --metadata M.json --pcap F.pcap a recording → mesh.ply
   oramg stats mesh.ply --json                statistics of a PLY file
+  oramg probe --pcap F.pcap                  ports, packet sizes, profiles, frames
   oramg help mesh                            every flag of one command
 
 Usage errors exit with 2, failures with 1."
@@ -54,6 +56,7 @@ enum Command {
     Verify(verify::VerifyArgs),
     Bench(bench::BenchArgs),
     Stats(stats::StatsArgs),
+    Probe(probe::ProbeArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -76,6 +79,7 @@ pub fn main() -> ExitCode {
         Command::Verify(a) => verify::run(&a, &mut out),
         Command::Bench(a) => bench::run(&a, &mut out),
         Command::Stats(a) => stats::run(&a, &mut out),
+        Command::Probe(a) => probe::run(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {

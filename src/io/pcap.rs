@@ -85,8 +85,9 @@ pub enum Damage {
     CutRecord,
     /// A classic pcap record header that no capture tool writes: a
     /// captured length beyond the snap length (and libpcap's largest),
-    /// longer than the packet or too short for a link header, or a
-    /// fraction of a second of a second or more. Garbage after the last
+    /// longer than the packet or too short for a link header, a packet
+    /// longer than libpcap's largest, or a
+    /// fraction of a second of one second or more. Garbage after the last
     /// record, or a length field that lied and could not be resynchronised,
     /// reads like this.
     BadRecordHeader,
@@ -425,8 +426,8 @@ const PCAP_HEADER_BYTES: usize = 24;
 /// Bytes of a classic pcap record header.
 const RECORD_HEADER_BYTES: usize = 16;
 /// The largest record a classic pcap may hold whatever its snap length
-/// says (libpcap's largest snap length); a record header claiming more is
-/// damage, not a record.
+/// says (libpcap's largest snap length); a record header claiming more (or
+/// a longer packet on the wire) is damage, not a record.
 pub const MAX_RECORD_BYTES: u32 = 262_144;
 /// The smallest record that can hold a link header and an IP header (a raw
 /// IPv4 header): shorter records are damage (a run of zero bytes, say).
@@ -527,13 +528,15 @@ impl<R: Read> ClassicReader<R> {
     /// Whether a record header could have been written by a capture tool:
     /// a fraction of a second below one second, a captured length within
     /// the snap length (or libpcap's largest) and no longer than the
-    /// packet, and room for a link header.
+    /// packet, a packet no longer than libpcap's largest, and room for a
+    /// link header.
     fn plausible(&self, h: &RecordHeader) -> bool {
         let second = if self.nanos { 1_000_000_000 } else { 1_000_000 };
         h.ts_frac < second
             && h.incl_len >= MIN_RECORD_BYTES
             && h.incl_len <= self.snaplen.max(MAX_RECORD_BYTES)
             && h.incl_len <= h.orig_len
+            && h.orig_len <= MAX_RECORD_BYTES
     }
 
     /// Reads the unconsumed bytes to the end of the file; returns how many
@@ -574,27 +577,35 @@ impl<R: Read> ClassicReader<R> {
             return Ok(self.damaged(Damage::BadRecordHeader, stats));
         }
         let claimed = h.incl_len as usize;
-        let got = self.fill(RECORD_HEADER_BYTES + claimed)? - RECORD_HEADER_BYTES;
+        let avail = self.fill(RECORD_HEADER_BYTES + claimed + RECORD_HEADER_BYTES)?;
+        let got = (avail - RECORD_HEADER_BYTES).min(claimed);
+        // Whether a record ending at `end` is followed by a plausible record
+        // header, or by the end of the file.
+        let next_fits = |r: &Self, end: usize| {
+            if avail >= end + RECORD_HEADER_BYTES {
+                r.plausible(&r.header_at(end))
+            } else {
+                avail == end && r.eof
+            }
+        };
         let mut length = claimed;
-        // The packet's own length (link header plus IP total length) tells
-        // where the record really ends. A record whose length field lies is
-        // read to its packet's end when a plausible record header (or the
-        // end of the file) follows there.
-        if h.incl_len == h.orig_len {
+        // When what follows the claimed length is no record, the packet's
+        // own length (link header plus IP total length) may tell where the
+        // record really ends: a length field that lied is read to its
+        // packet's end when a plausible record header (or the end of the
+        // file) follows there.
+        if h.incl_len == h.orig_len && !next_fits(self, RECORD_HEADER_BYTES + claimed) {
             let frame = &self.available()[RECORD_HEADER_BYTES..RECORD_HEADER_BYTES + got];
-            if let Some(true_len) = packet_length(self.link, frame) {
-                let consistent = claimed >= true_len && claimed <= true_len.max(60) + 4;
-                if !consistent {
-                    let avail = self.fill(RECORD_HEADER_BYTES + true_len + RECORD_HEADER_BYTES)?;
-                    let next_at = RECORD_HEADER_BYTES + true_len;
-                    let resyncs = if avail >= next_at + RECORD_HEADER_BYTES {
-                        self.plausible(&self.header_at(next_at))
-                    } else {
-                        avail == next_at && self.eof
-                    };
-                    if resyncs {
+            if let Some(packet) = packet_length(self.link, frame) {
+                // Ethernet pads frames to 60 bytes.
+                for true_len in [packet, packet.max(60)] {
+                    if true_len != claimed
+                        && true_len <= avail - RECORD_HEADER_BYTES
+                        && next_fits(self, RECORD_HEADER_BYTES + true_len)
+                    {
                         stats.records_length_mismatch += 1;
                         length = true_len;
+                        break;
                     }
                 }
             }

@@ -1,0 +1,325 @@
+//! The inventory of any recording, with or without metadata: UDP ports,
+//! datagram sizes, which lidar packet formats (profile, pixels per column)
+//! each size fits, the sensor ids in the packet headers, and the frames
+//! each port's packets make and how complete they are. With metadata, also
+//! what [`FrameAssembler`] made of the recording and, when no frame is
+//! complete, why ([`ScanStats::diagnose`]). `oramg probe` prints it.
+
+use std::collections::BTreeMap;
+use std::io::Read;
+
+use oramg_core::packet::{LidarPacket, PacketFormat};
+use serde::Serialize;
+
+use crate::io::metadata::SensorInfo;
+use crate::io::pcap::{Datagram, PcapError, PcapStats, UdpReader};
+use crate::scan::{
+    lidar_formats_of_size, FrameAssembler, FrameSeen, ScanStats, SensorIds, MAX_FRAMES_LISTED,
+    MAX_OTHER_SENSORS,
+};
+
+/// Lidar modes (columns per frame) a sensor runs at, smallest first.
+pub const LIDAR_MODE_COLUMNS: [u32; 4] = [512, 1024, 2048, 4096];
+
+/// A packet format a datagram size fits.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct FormatFit {
+    /// The profile's metadata name (`udp_profile_lidar`).
+    pub profile: &'static str,
+    /// Pixels per column.
+    pub pixels_per_column: usize,
+}
+
+/// The datagrams of one size on one port.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct SizeInventory {
+    /// Datagrams of this size.
+    pub datagrams: u64,
+    /// The lidar packet formats of this size (empty: not a lidar packet,
+    /// e.g. the 48-byte IMU packets).
+    pub fits: Vec<FormatFit>,
+    /// The sensor ids in the packet headers (profiles other than legacy),
+    /// at most [`MAX_OTHER_SENSORS`], with their counts.
+    pub sensors: Vec<(SensorIds, u64)>,
+    /// Frames the packets make, read as the first fitting format: the
+    /// first [`MAX_FRAMES_LISTED`] in order.
+    pub frames: Vec<FrameSeen>,
+    /// Frames seen in all.
+    pub frames_total: u64,
+    /// One more than the largest measurement_id seen.
+    pub columns_seen: u32,
+    /// The smallest lidar mode that holds every measurement_id seen.
+    pub columns_per_frame_guess: Option<u32>,
+    /// Frames with [`SizeInventory::columns_per_frame_guess`] columns.
+    pub frames_complete_guess: u64,
+}
+
+/// The datagrams to one UDP port.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct PortInventory {
+    /// Destination port.
+    pub port: u16,
+    /// Datagrams to it.
+    pub datagrams: u64,
+    /// By length, in bytes.
+    pub sizes: BTreeMap<usize, SizeInventory>,
+}
+
+/// What the metadata made of the recording.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct MetadataCheck {
+    /// The metadata's lidar port.
+    pub lidar_port: u16,
+    /// Its profile.
+    pub profile: &'static str,
+    /// Its pixels per column.
+    pub pixels_per_column: usize,
+    /// The length of its lidar packets.
+    pub packet_bytes: usize,
+    /// Its columns per frame.
+    pub columns: u32,
+    /// Its serial number, if given.
+    pub prod_sn: Option<u64>,
+    /// Its initialization id, if given.
+    pub init_id: Option<u32>,
+    /// Packets taken.
+    pub packets: u32,
+    /// Datagrams on the lidar port of another length.
+    pub datagrams_wrong_size: u64,
+    /// Right-sized packets of another sensor.
+    pub datagrams_other_sensor: u64,
+    /// Frames seen.
+    pub frames: u32,
+    /// Frames with every column.
+    pub frames_complete: u32,
+    /// Why no frame is complete (empty when one is).
+    pub diagnosis: Vec<String>,
+}
+
+/// The inventory of a recording.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Inventory {
+    /// What the reader counted (records, IPv6, fragments, damage).
+    pub pcap: PcapStats,
+    /// Every destination port, in port order.
+    pub ports: Vec<PortInventory>,
+    /// With metadata: what it made of the recording.
+    pub metadata: Option<MetadataCheck>,
+}
+
+/// Frames of one (port, size), read as one packet format.
+struct FrameTracker {
+    format: Option<PacketFormat>,
+    frame: Option<u16>,
+    /// One bit per measurement_id (65536).
+    received: Vec<u64>,
+    columns: u32,
+    max_column: Option<u16>,
+}
+
+impl FrameTracker {
+    fn new(format: Option<PacketFormat>) -> Self {
+        FrameTracker {
+            format,
+            frame: None,
+            received: vec![0; 1024],
+            columns: 0,
+            max_column: None,
+        }
+    }
+
+    fn push(&mut self, payload: &[u8], inv: &mut SizeInventory) {
+        let Some(format) = self.format else { return };
+        let Ok(packet) = LidarPacket::new_checked(payload, &format) else {
+            return;
+        };
+        if let (Some(init_id), Some(prod_sn)) = (packet.init_id(), packet.prod_sn()) {
+            let ids = SensorIds { init_id, prod_sn };
+            if let Some(e) = inv.sensors.iter_mut().find(|(i, _)| *i == ids) {
+                e.1 += 1;
+            } else if inv.sensors.len() < MAX_OTHER_SENSORS {
+                inv.sensors.push((ids, 1));
+            }
+        }
+        let first = packet.column(0);
+        // Packets as the SDK writes them carry the status in column 0 only.
+        let first_only = first.is_valid() && packet.columns().skip(1).all(|c| c.status() == 0);
+        let Some(frame_id) = packet.columns().find(|c| c.is_valid()).map(|c| c.frame_id()) else {
+            return;
+        };
+        if self.frame.is_some_and(|f| f != frame_id) {
+            self.finish(inv);
+        }
+        self.frame = Some(frame_id);
+        for col in packet.columns() {
+            if !(col.is_valid() || first_only) {
+                continue;
+            }
+            let m = col.measurement_id();
+            let (word, bit) = (usize::from(m >> 6), 1u64 << (m & 63));
+            if self.received[word] & bit == 0 {
+                self.received[word] |= bit;
+                self.columns += 1;
+                self.max_column = Some(self.max_column.map_or(m, |x| x.max(m)));
+            }
+        }
+    }
+
+    fn finish(&mut self, inv: &mut SizeInventory) {
+        let Some(frame_id) = self.frame.take() else {
+            return;
+        };
+        inv.frames_total += 1;
+        if inv.frames.len() < MAX_FRAMES_LISTED {
+            inv.frames.push(FrameSeen {
+                frame_id,
+                columns_received: self.columns,
+            });
+        }
+        if let Some(m) = self.max_column {
+            inv.columns_seen = inv.columns_seen.max(u32::from(m) + 1);
+        }
+        self.received.fill(0);
+        self.columns = 0;
+        self.max_column = None;
+    }
+}
+
+/// Builds an [`Inventory`] from datagrams given one at a time.
+pub struct Prober {
+    ports: BTreeMap<u16, PortInventory>,
+    trackers: BTreeMap<(u16, usize), FrameTracker>,
+    assembler: Option<(FrameAssembler, SensorInfo)>,
+}
+
+impl std::fmt::Debug for Prober {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Prober")
+            .field("ports", &self.ports.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Prober {
+    /// A prober; with `info`, the recording is also assembled as that
+    /// metadata reads it (an error if the metadata does not make a packet
+    /// format).
+    pub fn new(info: Option<&SensorInfo>) -> Result<Self, crate::scan::ScanError> {
+        let assembler = match info {
+            Some(i) => Some((FrameAssembler::new(i)?, i.clone())),
+            None => None,
+        };
+        Ok(Prober {
+            ports: BTreeMap::new(),
+            trackers: BTreeMap::new(),
+            assembler,
+        })
+    }
+
+    /// Takes one datagram.
+    pub fn push(&mut self, d: &Datagram) {
+        let len = d.payload.len();
+        let port = self.ports.entry(d.dst_port).or_insert_with(|| PortInventory {
+            port: d.dst_port,
+            ..PortInventory::default()
+        });
+        port.datagrams += 1;
+        let inv = port.sizes.entry(len).or_insert_with(|| {
+            let fits = lidar_formats_of_size(len);
+            SizeInventory {
+                fits: fits
+                    .iter()
+                    .map(|(p, n)| FormatFit {
+                        profile: p.name(),
+                        pixels_per_column: *n,
+                    })
+                    .collect(),
+                ..SizeInventory::default()
+            }
+        });
+        inv.datagrams += 1;
+        let tracker = self.trackers.entry((d.dst_port, len)).or_insert_with(|| {
+            let first = lidar_formats_of_size(len).into_iter().next();
+            FrameTracker::new(first.and_then(|(p, n)| PacketFormat::packed(p, n).ok()))
+        });
+        tracker.push(&d.payload, inv);
+        if let Some((a, _)) = &mut self.assembler {
+            // Frames come out of the assembler's counts; the images are
+            // not needed here.
+            let _ = a.push(d);
+        }
+    }
+
+    /// The inventory, with the reader's counts.
+    pub fn finish(mut self, pcap: PcapStats) -> Inventory {
+        for ((port, len), tracker) in &mut self.trackers {
+            if let Some(inv) = self
+                .ports
+                .get_mut(port)
+                .and_then(|p| p.sizes.get_mut(len))
+            {
+                tracker.finish(inv);
+                let guess = LIDAR_MODE_COLUMNS
+                    .into_iter()
+                    .find(|&c| inv.columns_seen > 0 && c >= inv.columns_seen);
+                inv.columns_per_frame_guess = guess;
+                inv.frames_complete_guess = guess.map_or(0, |c| {
+                    inv.frames
+                        .iter()
+                        .filter(|f| f.columns_received == c)
+                        .count() as u64
+                });
+            }
+        }
+        let metadata = self.assembler.map(|(a, info)| {
+            let (_, scan) = a.finish();
+            check(&info, &scan)
+        });
+        Inventory {
+            pcap,
+            ports: self.ports.into_values().collect(),
+            metadata,
+        }
+    }
+}
+
+fn check(info: &SensorInfo, scan: &ScanStats) -> MetadataCheck {
+    MetadataCheck {
+        lidar_port: info.udp_port_lidar,
+        profile: info.profile.name(),
+        pixels_per_column: info.pixels_per_column,
+        packet_bytes: info.packet_format().map_or(0, |f| f.packet_bytes()),
+        columns: info.columns,
+        prod_sn: info.prod_sn,
+        init_id: info.init_id,
+        packets: scan.assembler.packets,
+        datagrams_wrong_size: scan.datagrams_wrong_size,
+        datagrams_other_sensor: scan.datagrams_other_sensor,
+        frames: scan.frames,
+        frames_complete: scan.frames_complete,
+        diagnosis: scan.diagnose(info),
+    }
+}
+
+/// Reads a recording and returns its inventory (with `info`, also what
+/// that metadata makes of it).
+pub fn probe<R: Read>(input: R, info: Option<&SensorInfo>) -> Result<Inventory, ProbeError> {
+    let mut reader = UdpReader::new(input)?;
+    let mut prober = Prober::new(info)?;
+    while let Some(d) = reader.next_datagram()? {
+        prober.push(&d);
+    }
+    Ok(prober.finish(reader.stats()))
+}
+
+/// Why a recording could not be probed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProbeError {
+    /// The recording could not be read.
+    #[error(transparent)]
+    Pcap(#[from] PcapError),
+    /// The metadata does not make a packet format.
+    #[error(transparent)]
+    Scan(#[from] crate::scan::ScanError),
+}
