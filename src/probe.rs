@@ -144,7 +144,11 @@ impl FrameTracker {
         let first = packet.column(0);
         // Packets as the SDK writes them carry the status in column 0 only.
         let first_only = first.is_valid() && packet.columns().skip(1).all(|c| c.status() == 0);
-        let Some(frame_id) = packet.columns().find(|c| c.is_valid()).map(|c| c.frame_id()) else {
+        let Some(frame_id) = packet
+            .columns()
+            .find(|c| c.is_valid())
+            .map(|c| c.frame_id())
+        else {
             return;
         };
         if self.frame.is_some_and(|f| f != frame_id) {
@@ -219,10 +223,13 @@ impl Prober {
     /// Takes one datagram.
     pub fn push(&mut self, d: &Datagram) {
         let len = d.payload.len();
-        let port = self.ports.entry(d.dst_port).or_insert_with(|| PortInventory {
-            port: d.dst_port,
-            ..PortInventory::default()
-        });
+        let port = self
+            .ports
+            .entry(d.dst_port)
+            .or_insert_with(|| PortInventory {
+                port: d.dst_port,
+                ..PortInventory::default()
+            });
         port.datagrams += 1;
         let inv = port.sizes.entry(len).or_insert_with(|| {
             let fits = lidar_formats_of_size(len);
@@ -253,11 +260,7 @@ impl Prober {
     /// The inventory, with the reader's counts.
     pub fn finish(mut self, pcap: PcapStats) -> Inventory {
         for ((port, len), tracker) in &mut self.trackers {
-            if let Some(inv) = self
-                .ports
-                .get_mut(port)
-                .and_then(|p| p.sizes.get_mut(len))
-            {
+            if let Some(inv) = self.ports.get_mut(port).and_then(|p| p.sizes.get_mut(len)) {
                 tracker.finish(inv);
                 let guess = LIDAR_MODE_COLUMNS
                     .into_iter()

@@ -68,6 +68,9 @@ pub struct ScanStats {
     /// metadata's while the serial number matches (the same sensor,
     /// restarted since the metadata was saved).
     pub packets_init_id_mismatch: u64,
+    /// Packets taken whose header carries both ids as 0 (written by a tool
+    /// that leaves them empty): nothing to match against the metadata's.
+    pub packets_without_ids: u64,
     /// Frames seen.
     pub frames: u32,
     /// Frames with every column.
@@ -198,7 +201,12 @@ impl ScanStats {
                 .frames_seen
                 .iter()
                 .take(8)
-                .map(|f| format!("{} ({} of {})", f.frame_id, f.columns_received, info.columns))
+                .map(|f| {
+                    format!(
+                        "{} ({} of {})",
+                        f.frame_id, f.columns_received, info.columns
+                    )
+                })
                 .collect();
             let more = (self.frames as usize).saturating_sub(listed.len());
             why.push(format!(
@@ -287,7 +295,11 @@ impl FrameAssembler {
         if d.dst_port != self.lidar_port {
             self.stats.datagrams_other_port += 1;
             if !lidar_formats_of_size(len).is_empty() {
-                *self.stats.lidar_sized_other_port.entry(d.dst_port).or_default() += 1;
+                *self
+                    .stats
+                    .lidar_sized_other_port
+                    .entry(d.dst_port)
+                    .or_default() += 1;
             }
             return None;
         }
@@ -296,7 +308,12 @@ impl FrameAssembler {
             self.stats.datagrams_wrong_size += 1;
             return None;
         };
-        if let (Some(init_id), Some(prod_sn)) = (packet.init_id(), packet.prod_sn()) {
+        let ids = packet.init_id().zip(packet.prod_sn());
+        if ids == Some((0, 0)) {
+            // Headers left empty (as some writers leave them): no ids to
+            // match, the packet is taken and counted.
+            self.stats.packets_without_ids += 1;
+        } else if let Some((init_id, prod_sn)) = ids {
             let ids = SensorIds { init_id, prod_sn };
             // The serial decides which sensor a packet is from; the
             // initialization id only where the metadata gives no serial.

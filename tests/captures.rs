@@ -117,7 +117,11 @@ fn as_ipv6(records: &[Record], fragmented: bool) -> Vec<Record> {
     for (k, r) in records.iter().enumerate() {
         let mut frames = ipv6_frames(&udp_of(&r.frame), k as u32, fragmented.then_some(1280));
         frames.reverse();
-        out.extend(frames.into_iter().map(|frame| Record { frame, ..r.clone() }));
+        out.extend(
+            frames
+                .into_iter()
+                .map(|frame| Record { frame, ..r.clone() }),
+        );
     }
     out
 }
@@ -155,14 +159,22 @@ fn a_lying_length_field_is_resynchronised_or_ends_the_read_there() {
     let whole = classic(&records);
     let (all, _) = read_udp(&whole[..]).unwrap();
     // Where record 3's header starts, and its length fields.
-    let at = 24 + records[..3].iter().map(|r| 16 + r.frame.len()).sum::<usize>();
+    let at = 24
+        + records[..3]
+            .iter()
+            .map(|r| 16 + r.frame.len())
+            .sum::<usize>();
     let len = records[3].frame.len() as u32;
     for lie in [len + 100, len - 100, len + 1, len - 1, len + 12_650] {
         let mut bad = whole.clone();
         bad[at + 8..at + 12].copy_from_slice(&lie.to_le_bytes());
         bad[at + 12..at + 16].copy_from_slice(&lie.to_le_bytes());
         let (got, stats) = read_udp(&bad[..]).unwrap();
-        assert!(got == all, "length {lie} for {len}: {} datagrams", got.len());
+        assert!(
+            got == all,
+            "length {lie} for {len}: {} datagrams",
+            got.len()
+        );
         assert_eq!(stats.records_length_mismatch, 1, "length {lie}");
         assert_eq!(stats.damage, None, "length {lie}");
     }
@@ -199,7 +211,11 @@ fn garbage_after_the_last_record_is_counted_not_read() {
         (seed >> 24) as u8
     };
     let random: Vec<u8> = (0..1000).map(|_| noise()).collect();
-    for (name, tail) in [("random", random), ("zeros", vec![0u8; 1000]), ("ones", vec![0xFF; 37])] {
+    for (name, tail) in [
+        ("random", random),
+        ("zeros", vec![0u8; 1000]),
+        ("ones", vec![0xFF; 37]),
+    ] {
         let mut bad = whole.clone();
         bad.extend_from_slice(&tail);
         let (got, stats) = read_udp(&bad[..]).unwrap();
@@ -252,7 +268,11 @@ fn ipv6_recordings_read_like_their_ipv4_originals() {
     let (want, _) = read_udp(&original()[..]).unwrap();
     for fragmented in [false, true] {
         let (got, stats) = read_udp(&classic(&as_ipv6(&records, fragmented))[..]).unwrap();
-        assert!(payloads(&got) == payloads(&want), "fragmented {fragmented}: {} datagrams", got.len());
+        assert!(
+            payloads(&got) == payloads(&want),
+            "fragmented {fragmented}: {} datagrams",
+            got.len()
+        );
         assert!(stats.ipv6 >= records.len() as u64);
         if fragmented {
             // 64 lidar packets of 12608 bytes in 1272-byte fragments.
@@ -329,9 +349,15 @@ fn two_sensors_on_one_port_are_told_apart() {
     let bytes = std::fs::read(ouster_data_dir().join("same_ports.pcap")).unwrap();
     let (d, _) = read_udp(&bytes[..]).unwrap();
     let i = info("same_ports.2.json");
-    assert_eq!((i.prod_sn, i.init_id), (Some(122_239_000_672), Some(16_413_612)));
+    assert_eq!(
+        (i.prod_sn, i.init_id),
+        (Some(122_239_000_672), Some(16_413_612))
+    );
     let (frames, scan) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
-    assert_eq!(scan.assembler.packets, 1, "the legacy packet alone is taken");
+    assert_eq!(
+        scan.assembler.packets, 1,
+        "the legacy packet alone is taken"
+    );
     assert_eq!(scan.datagrams_wrong_size, 3);
     assert_eq!(scan.sizes_on_lidar_port.get(&16640), Some(&1));
     assert_eq!(scan.sizes_on_lidar_port.get(&48), Some(&2));
@@ -372,7 +398,10 @@ fn rng19_frame(info: &SensorInfo, init_id: u32, prod_sn: u64) -> Vec<Vec<u8>> {
 #[test]
 fn packets_of_another_serial_are_another_sensors() {
     let i = info("meta1.json");
-    assert_eq!((i.prod_sn, i.init_id), (Some(991_940_000_262), Some(9_342_161)));
+    assert_eq!(
+        (i.prod_sn, i.init_id),
+        (Some(991_940_000_262), Some(9_342_161))
+    );
     let datagrams = |packets: Vec<Vec<u8>>| -> Vec<Datagram> {
         packets
             .into_iter()
@@ -387,7 +416,11 @@ fn packets_of_another_serial_are_another_sensors() {
     // Another sensor's packets, interleaved with this one's.
     let mine = datagrams(rng19_frame(&i, 9_342_161, 991_940_000_262));
     let theirs = datagrams(rng19_frame(&i, 390_073, 122_247_000_785));
-    let mixed: Vec<Datagram> = mine.iter().zip(&theirs).flat_map(|(a, b)| [a.clone(), b.clone()]).collect();
+    let mixed: Vec<Datagram> = mine
+        .iter()
+        .zip(&theirs)
+        .flat_map(|(a, b)| [a.clone(), b.clone()])
+        .collect();
     let (frames, scan) = frames_from_datagrams(&i, &mixed, |_, _| {}).unwrap();
     assert_eq!(scan.frames_complete, 1);
     assert_eq!(frames.len(), 1, "the other sensor's frame is not mixed in");
@@ -400,9 +433,12 @@ fn packets_of_another_serial_are_another_sensors() {
     assert!(why.contains("serial 122247000785"), "{why}");
     assert!(why.contains("metadata from another sensor"), "{why}");
     // The same serial restarted (another init_id): taken, and counted.
-    let (_, scan) =
-        frames_from_datagrams(&i, &datagrams(rng19_frame(&i, 5, 991_940_000_262)), |_, _| {})
-            .unwrap();
+    let (_, scan) = frames_from_datagrams(
+        &i,
+        &datagrams(rng19_frame(&i, 5, 991_940_000_262)),
+        |_, _| {},
+    )
+    .unwrap();
     assert_eq!(scan.frames_complete, 1);
     assert_eq!(scan.packets_init_id_mismatch, 64);
 }
@@ -460,8 +496,16 @@ fn damaged_and_rewritten_recordings_mesh_as_the_original() {
         ("garbage.pcap", garbage, "recording damaged"),
         ("cut.pcap", cut, "the file ends inside a record"),
         ("ipv6.pcap", classic(&as_ipv6(&records, false)), "wrote"),
-        ("ipv6-fragments.pcap", classic(&as_ipv6(&records, true)), "wrote"),
-        ("sdk.pcap", classic(&sdk_written(&records)), "tolerated: 960 column(s)"),
+        (
+            "ipv6-fragments.pcap",
+            classic(&as_ipv6(&records, true)),
+            "wrote",
+        ),
+        (
+            "sdk.pcap",
+            classic(&sdk_written(&records)),
+            "tolerated: 960 column(s)",
+        ),
     ];
     for (name, bytes, says) in cases {
         let pcap = f.write(name, &bytes);
@@ -475,7 +519,10 @@ fn damaged_and_rewritten_recordings_mesh_as_the_original() {
         if damaged {
             assert_eq!(code, 1, "{name}: --strict refuses");
             assert!(err.contains("--strict refuses"), "{name}: {err}");
-            assert!(err.contains("byte(s) from there to the end"), "{name}: {err}");
+            assert!(
+                err.contains("byte(s) from there to the end"),
+                "{name}: {err}"
+            );
         } else {
             assert_eq!(code, 0, "{name}: {err}");
         }
@@ -487,7 +534,10 @@ fn damaged_and_rewritten_recordings_mesh_as_the_original() {
     let v: Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(v["pcap_damage"], "bad_record_header");
     assert_eq!(v["pcap_bytes_lost"], 300);
-    assert_eq!(v["pcap_damage_offset"].as_u64(), Some(original().len() as u64));
+    assert_eq!(
+        v["pcap_damage_offset"].as_u64(),
+        Some(original().len() as u64)
+    );
 }
 
 #[test]
@@ -495,7 +545,10 @@ fn when_no_frame_comes_out_mesh_says_why() {
     let f = Files::new("captures-why");
     let records = records_of(&original());
     let other_port = f.write("port.pcap", &classic(&on_port(&records, 7777)));
-    let ipv6 = f.write("ipv6.pcap", &classic(&as_ipv6(&on_port(&records, 7777), true)));
+    let ipv6 = f.write(
+        "ipv6.pcap",
+        &classic(&as_ipv6(&on_port(&records, 7777), true)),
+    );
     let cases = [
         // Metadata of another sensor (32 pixels per column).
         (
@@ -541,20 +594,30 @@ fn when_no_frame_comes_out_mesh_says_why() {
         assert_eq!(code, 1, "{pcap}: {err}");
         assert!(err.contains("complete frame(s)"), "{err}");
         for s in says {
-            assert!(err.contains(s), "{pcap} with {meta}: wanted '{s}' in\n{err}");
+            assert!(
+                err.contains(s),
+                "{pcap} with {meta}: wanted '{s}' in\n{err}"
+            );
         }
     }
     // Another sensor's serial number in the packet headers.
     let i = info("meta1.json");
     let packets = rng19_frame(&i, 390_073, 122_247_000_785);
-    let theirs = f.write("theirs.pcap", &write_udp_pcap(&packets, i.udp_port_lidar, 1500));
+    let theirs = f.write(
+        "theirs.pcap",
+        &write_udp_pcap(&packets, i.udp_port_lidar, 1500),
+    );
     let (code, _, err) = mesh(&theirs, &data("meta1.json"), &f.path("x.ply"), &[]);
     assert_eq!(code, 1);
     assert!(err.contains("64 packet(s) from sensor serial 122247000785 (init_id 390073), but the metadata is of serial 991940000262"), "{err}");
     // And its own packets mesh.
     let mine = f.write(
         "mine.pcap",
-        &write_udp_pcap(&rng19_frame(&i, 9_342_161, 991_940_000_262), i.udp_port_lidar, 1500),
+        &write_udp_pcap(
+            &rng19_frame(&i, 9_342_161, 991_940_000_262),
+            i.udp_port_lidar,
+            1500,
+        ),
     );
     let (code, _, err) = mesh(&mine, &data("meta1.json"), &f.path("x.ply"), &[]);
     assert_eq!(code, 0, "{err}");
@@ -606,7 +669,10 @@ fn probe_lists_ports_sizes_profiles_and_frames() {
     let pcap = f.write("cut.pcap", &bad);
     let (code, out, _) = oramg(&["probe", "--pcap", &pcap]);
     assert_eq!(code, 0);
-    assert!(out.contains("damaged: the file ends inside a record"), "{out}");
+    assert!(
+        out.contains("damaged: the file ends inside a record"),
+        "{out}"
+    );
     // Not a recording: a clear failure.
     let text = f.write("not.pcap", b"hello, this is no capture");
     let (code, _, err) = oramg(&["probe", "--pcap", &text]);

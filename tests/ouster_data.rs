@@ -329,6 +329,8 @@ fn rng19_profile_frames_assemble() {
     }
     let (frames, stats) = frames_from_datagrams(&i, &datagrams, |_, _| {}).unwrap();
     assert_eq!(stats.frames_complete, 1);
+    // Their headers carry no sensor ids: taken, and counted.
+    assert_eq!(stats.packets_without_ids, 64);
     assert_eq!(frames[0].frame_id, 9);
     assert_eq!(frames[0].ranges[700 * 16 + 3], 5700);
 }

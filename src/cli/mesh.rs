@@ -113,6 +113,7 @@ struct MeshReport<'a> {
     datagrams_wrong_size: u64,
     datagrams_other_sensor: u64,
     packets_init_id_mismatch: u64,
+    packets_without_ids: u64,
     packets: u32,
     packets_rejected: u32,
     columns_placed: u32,
@@ -199,7 +200,10 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     if complete.len() < motor.len() {
         let mut why = scan.diagnose(&info);
         if pcap_stats.is_damaged() {
-            why.push(format!("the recording is damaged: {}", damage_text(&pcap_stats)));
+            why.push(format!(
+                "the recording is damaged: {}",
+                damage_text(&pcap_stats)
+            ));
         }
         let why: String = why.iter().map(|w| format!("\n  - {w}")).collect();
         bail!(
@@ -291,6 +295,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             datagrams_wrong_size: scan.datagrams_wrong_size,
             datagrams_other_sensor: scan.datagrams_other_sensor,
             packets_init_id_mismatch: scan.packets_init_id_mismatch,
+            packets_without_ids: scan.packets_without_ids,
             packets: a.packets,
             packets_rejected: a.packets_rejected,
             columns_placed: a.columns_placed,

@@ -86,7 +86,12 @@ fn text_report(name: &str, inv: &Inventory) -> String {
             let fits: Vec<String> = size
                 .fits
                 .iter()
-                .map(|f| format!("{} with {} pixels per column", f.profile, f.pixels_per_column))
+                .map(|f| {
+                    format!(
+                        "{} with {} pixels per column",
+                        f.profile, f.pixels_per_column
+                    )
+                })
                 .collect();
             let fits = if fits.is_empty() {
                 "not a lidar packet of a profile this reader knows".to_string()

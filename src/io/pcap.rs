@@ -100,7 +100,9 @@ impl Damage {
     pub fn describe(self) -> &'static str {
         match self {
             Damage::CutRecord => "the file ends inside a record",
-            Damage::BadRecordHeader => "a record header no capture tool writes (garbage or a lying length)",
+            Damage::BadRecordHeader => {
+                "a record header no capture tool writes (garbage or a lying length)"
+            }
             Damage::BadBlock => "a pcapng block with inconsistent lengths",
         }
     }
@@ -243,8 +245,10 @@ impl<R: Read> Read for Shared<R> {
     }
 }
 
+// One per recording: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
 enum Container<R: Read> {
-    Pcap(Box<ClassicReader<R>>),
+    Pcap(ClassicReader<R>),
     PcapNg {
         reader: PcapNgReader<Source<R>>,
         interfaces: Vec<Interface>,
@@ -615,11 +619,14 @@ impl<R: Read> ClassicReader<R> {
         }
         let frac = u64::from(h.ts_frac) * if self.nanos { 1 } else { 1000 };
         let timestamp_ns = u64::from(h.ts_sec) * 1_000_000_000 + frac;
-        let frame =
-            self.available()[RECORD_HEADER_BYTES..RECORD_HEADER_BYTES + length].to_vec();
+        let frame = self.available()[RECORD_HEADER_BYTES..RECORD_HEADER_BYTES + length].to_vec();
         self.consume(RECORD_HEADER_BYTES + length);
         // A resynced record is as long as its packet.
-        let orig_len = if length == claimed { h.orig_len } else { length as u32 };
+        let orig_len = if length == claimed {
+            h.orig_len
+        } else {
+            length as u32
+        };
         Ok(RawRecord::Frame {
             timestamp_ns,
             orig_len,
@@ -730,7 +737,7 @@ impl<R: Read> UdpReader<R> {
                 let linktype = order.u32(&header[20..24]) & 0xFFFF;
                 let link = Link::from_datalink(DataLink::from(linktype))
                     .ok_or(PcapError::UnsupportedLinkType(linktype))?;
-                Container::Pcap(Box::new(ClassicReader {
+                Container::Pcap(ClassicReader {
                     input,
                     buf: Vec::new(),
                     start: 0,
@@ -740,7 +747,7 @@ impl<R: Read> UdpReader<R> {
                     nanos,
                     snaplen: order.u32(&header[16..20]),
                     link,
-                }))
+                })
             }
             PCAPNG_MAGIC => {
                 // The section header's length, in the byte order its magic
@@ -845,8 +852,8 @@ impl<R: Read> UdpReader<R> {
                             _ => Damage::BadBlock,
                         };
                         // Everything past the last whole block is lost.
-                        let drained = io::copy(&mut *input.borrow_mut(), &mut io::sink())
-                            .unwrap_or(0);
+                        let drained =
+                            io::copy(&mut *input.borrow_mut(), &mut io::sink()).unwrap_or(0);
                         let total = *prefix + pulled.get() + drained;
                         let s = &mut self.stats;
                         s.damage = Some(kind);
@@ -1015,7 +1022,8 @@ fn decode(
                             f.identification(),
                         );
                         let offset = usize::from(f.fragment_offset().value()) * 8;
-                        fragment = Some((key, offset, f.more_fragments(), MAX_REASSEMBLED_V6_BYTES));
+                        fragment =
+                            Some((key, offset, f.more_fragments(), MAX_REASSEMBLED_V6_BYTES));
                     }
                 }
                 if fragment.is_none() {
@@ -1287,7 +1295,14 @@ mod tests {
         let body = vec![0u8; 60_000];
         for id in 0..200u16 {
             assert!(r
-                .push(([1; 16], [2; 16], 17, u32::from(id)), 0, &body, true, L, &mut stats)
+                .push(
+                    ([1; 16], [2; 16], 17, u32::from(id)),
+                    0,
+                    &body,
+                    true,
+                    L,
+                    &mut stats
+                )
                 .is_none());
             assert!(r.buffered_bytes <= MAX_BUFFERED_FRAGMENT_BYTES);
             assert_eq!(
