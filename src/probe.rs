@@ -326,3 +326,60 @@ pub enum ProbeError {
     #[error(transparent)]
     Scan(#[from] crate::scan::ScanError),
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::pcap::write_udp_pcap;
+    use oramg_core::packet::Profile;
+
+    /// Two frames of 512 columns of legacy 16-pixel packets (statuses in
+    /// the first column only, as the SDK writes them), the second missing
+    /// its last packet, plus IMU-sized datagrams.
+    #[test]
+    fn probe_lists_sizes_formats_and_frames() {
+        let format = PacketFormat::packed(Profile::Legacy, 16).unwrap();
+        let mut payloads = Vec::new();
+        for frame_id in [7u16, 8] {
+            let packets = if frame_id == 7 { 32 } else { 31 };
+            for k in 0..packets {
+                let mut b = vec![0u8; format.packet_bytes()];
+                for c in 0..16 {
+                    let at = format.column_offset(c);
+                    b[at + 8..at + 10].copy_from_slice(&(16 * k + c as u16).to_le_bytes());
+                    b[at + 10..at + 12].copy_from_slice(&frame_id.to_le_bytes());
+                    if c == 0 {
+                        let st = at + format.column_footer_offset();
+                        b[st..st + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+                    }
+                }
+                payloads.push(b);
+            }
+        }
+        let pcap = write_udp_pcap(&payloads, 7502, 1500);
+        let inv = probe(&pcap[..], None).unwrap();
+        assert_eq!(inv.ports.len(), 1);
+        let port = &inv.ports[0];
+        assert_eq!((port.port, port.datagrams), (7502, 63));
+        let size = &port.sizes[&3392];
+        assert_eq!(
+            size.fits,
+            [FormatFit {
+                profile: "LEGACY",
+                pixels_per_column: 16
+            }]
+        );
+        assert_eq!(size.frames_total, 2);
+        assert_eq!(
+            size.frames
+                .iter()
+                .map(|f| f.columns_received)
+                .collect::<Vec<_>>(),
+            [512, 496]
+        );
+        assert_eq!(size.columns_per_frame_guess, Some(512));
+        assert_eq!(size.frames_complete_guess, 1);
+        assert!(inv.metadata.is_none());
+        assert_eq!(inv.pcap.reassembled, 63);
+    }
+}

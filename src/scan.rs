@@ -425,3 +425,124 @@ pub fn frames_from_datagrams(
     progress(datagrams.len(), datagrams.len());
     Ok((frames, stats))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 16-beam, 512-column legacy sensor on port 7502.
+    fn info() -> SensorInfo {
+        let angles: Vec<String> = (0..16).map(|b| format!("{}", b as f64 - 8.0)).collect();
+        let json = format!(
+            r#"{{"beam_altitude_angles": [{a}], "beam_azimuth_angles": [{z}], "lidar_mode": "512x10"}}"#,
+            a = angles.join(","),
+            z = vec!["0"; 16].join(",")
+        );
+        SensorInfo::from_json(&json).unwrap()
+    }
+
+    /// One frame of legacy packets (every status valid).
+    fn frame(info: &SensorInfo, frame_id: u16, port: u16) -> Vec<Datagram> {
+        let format = info.packet_format().unwrap();
+        (0..info.columns as u16)
+            .step_by(16)
+            .map(|first| {
+                let mut b = vec![0u8; format.packet_bytes()];
+                for c in 0..16 {
+                    let at = format.column_offset(c);
+                    let m = first + c as u16;
+                    b[at + 8..at + 10].copy_from_slice(&m.to_le_bytes());
+                    b[at + 10..at + 12].copy_from_slice(&frame_id.to_le_bytes());
+                    for p in 0..16 {
+                        let px = at + format.pixel_offset(p);
+                        b[px..px + 4].copy_from_slice(&(1000 + u32::from(m)).to_le_bytes());
+                    }
+                    let st = at + format.column_footer_offset();
+                    b[st..st + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+                }
+                Datagram {
+                    timestamp_ns: 0,
+                    src_port: 7502,
+                    dst_port: port,
+                    payload: b,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_whole_frame_needs_no_diagnosis() {
+        let i = info();
+        let (frames, stats) = frames_from_datagrams(&i, &frame(&i, 3, 7502), |_, _| {}).unwrap();
+        assert_eq!((frames.len(), stats.frames_complete), (1, 1));
+        assert!(stats.diagnose(&i).is_empty());
+        assert_eq!(
+            stats.frames_seen,
+            [FrameSeen {
+                frame_id: 3,
+                columns_received: 512
+            }]
+        );
+    }
+
+    #[test]
+    fn packets_on_another_port_are_named() {
+        let i = info();
+        let (_, stats) = frames_from_datagrams(&i, &frame(&i, 3, 7777), |_, _| {}).unwrap();
+        assert_eq!(stats.datagrams_other_port, 32);
+        assert_eq!(stats.lidar_sized_other_port.get(&7777), Some(&32));
+        let why = stats.diagnose(&i).join("\n");
+        assert!(why.contains("32 on port 7777"), "{why}");
+        assert!(
+            why.contains("the metadata's lidar port 7502 got 0"),
+            "{why}"
+        );
+        assert!(
+            why.contains("32 lidar-sized packet(s) on port 7777"),
+            "{why}"
+        );
+    }
+
+    #[test]
+    fn packets_of_another_size_are_named_with_the_formats_they_fit() {
+        let i = info();
+        let mut d = frame(&i, 3, 7502);
+        // Half the frame, and packets of a 32-pixel sensor and IMU packets
+        // on the same port.
+        d.truncate(16);
+        let first = d[0].clone();
+        d.extend((0..3).map(|_| Datagram {
+            payload: vec![0; 6464],
+            ..first.clone()
+        }));
+        d.push(Datagram {
+            payload: vec![0; 48],
+            ..first
+        });
+        let (_, stats) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+        assert_eq!(stats.datagrams_wrong_size, 4);
+        assert_eq!(stats.assembler.packets, 16);
+        let why = stats.diagnose(&i).join("\n");
+        assert!(
+            why.contains("3 datagram(s) of 6464 bytes on port 7502: LEGACY with 32 pixels"),
+            "{why}"
+        );
+        assert!(why.contains("48 bytes"), "{why}");
+        assert!(
+            why.contains("1 frame(s) seen, none complete: frame_id (columns) 3 (256 of 512)"),
+            "{why}"
+        );
+        assert_eq!(lidar_formats_of_size(48), []);
+        assert_eq!(lidar_formats_of_size(12608), [(Profile::Legacy, 64)]);
+    }
+
+    #[test]
+    fn an_empty_recording_says_so() {
+        let i = info();
+        let (_, stats) = frames_from_datagrams(&i, &[], |_, _| {}).unwrap();
+        assert_eq!(
+            stats.diagnose(&i),
+            ["the recording holds no UDP datagram (IPv4 or IPv6)"]
+        );
+    }
+}
