@@ -45,12 +45,11 @@ pub const RANGE_MASK: u32 = MAX_RANGE_MM;
 pub const RNG19_RANGE_MASK: u32 = 0x0007_FFFF;
 /// Encoder ticks per turn of an OS1.
 pub const ENCODER_TICKS_PER_TURN: u32 = 90_112;
-/// The sensor's initialization id (24 bits) in the packet header of every
-/// profile that has one (all but legacy).
-pub const PACKET_HEADER_INIT_ID: ByteRange = ByteRange::at(4, 3);
-/// The sensor's serial number (40 bits) in the packet header of every
-/// profile that has one (all but legacy).
-pub const PACKET_HEADER_PROD_SN: ByteRange = ByteRange::at(7, 5);
+/// The sensor's initialization id (24 bits) in the firmware 2.x packet
+/// header (`RNG19_RFL8_SIG16_NIR16` and the other non-FUSA profiles).
+pub const FW2_HEADER_INIT_ID: ByteRange = ByteRange::at(4, 3);
+/// The sensor's serial number (40 bits) in the firmware 2.x packet header.
+pub const FW2_HEADER_PROD_SN: ByteRange = ByteRange::at(7, 5);
 
 /// Where a field lies: `len` bytes from `offset` within its block (the
 /// packet, a column or a pixel, as the field says).
@@ -116,6 +115,12 @@ pub struct ProfileLayout {
     pub signal: ByteRange,
     /// Ambient (legacy) or near-infrared photons within a pixel.
     pub near_infrared: ByteRange,
+    /// The sensor's initialization id in the packet header, where the
+    /// profile carries it.
+    pub init_id: Option<ByteRange>,
+    /// The sensor's serial number in the packet header, where the profile
+    /// carries it.
+    pub prod_sn: Option<ByteRange>,
 }
 
 impl ProfileLayout {
@@ -145,6 +150,8 @@ const LEGACY_LAYOUT: ProfileLayout = ProfileLayout {
     reflectivity: ByteRange::at(4, 2),
     signal: ByteRange::at(6, 2),
     near_infrared: ByteRange::at(8, 2),
+    init_id: None,
+    prod_sn: None,
 };
 
 const RNG19_LAYOUT: ProfileLayout = ProfileLayout {
@@ -163,6 +170,8 @@ const RNG19_LAYOUT: ProfileLayout = ProfileLayout {
     reflectivity: ByteRange::at(4, 1),
     signal: ByteRange::at(6, 2),
     near_infrared: ByteRange::at(8, 2),
+    init_id: Some(FW2_HEADER_INIT_ID),
+    prod_sn: Some(FW2_HEADER_PROD_SN),
 };
 
 /// The lidar packet profile.
@@ -471,19 +480,17 @@ impl<'a> LidarPacket<'a> {
     }
 
     /// The sensor's initialization id from the packet header, where the
-    /// profile has one ([`PACKET_HEADER_INIT_ID`]).
+    /// profile carries it ([`ProfileLayout::init_id`]).
     pub fn init_id(&self) -> Option<u32> {
-        let r = PACKET_HEADER_INIT_ID;
-        (self.format.layout().packet_header.len >= r.end())
-            .then(|| field(self.bytes, r.offset, r.len) as u32)
+        let r = self.format.layout().init_id?;
+        Some(field(self.bytes, r.offset, r.len) as u32)
     }
 
     /// The sensor's serial number from the packet header, where the profile
-    /// has one ([`PACKET_HEADER_PROD_SN`]).
+    /// carries it ([`ProfileLayout::prod_sn`]).
     pub fn prod_sn(&self) -> Option<u64> {
-        let r = PACKET_HEADER_PROD_SN;
-        (self.format.layout().packet_header.len >= r.end())
-            .then(|| field(self.bytes, r.offset, r.len))
+        let r = self.format.layout().prod_sn?;
+        Some(field(self.bytes, r.offset, r.len))
     }
 
     /// The column blocks in order.
@@ -969,6 +976,14 @@ mod tests {
         assert_eq!(f.column_footer_offset(), 16 + 12 * 64);
         let r = PacketFormat::packed(Profile::Rng19Rfl8Sig16Nir16, 16).unwrap();
         assert_eq!(r.packet_bytes(), 64 + 16 * (12 + 12 * 16));
+        // Sensor ids lie inside the packet header of every profile.
+        for p in Profile::ALL {
+            let l = p.layout();
+            for id in [l.init_id, l.prod_sn].into_iter().flatten() {
+                assert!(id.end() <= l.packet_header.end(), "{p}");
+            }
+            assert_eq!(l.init_id.is_some(), l.prod_sn.is_some(), "{p}");
+        }
         assert_eq!(r.column_offset(0), 32);
     }
 
