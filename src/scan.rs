@@ -104,9 +104,18 @@ pub fn lidar_formats_of_size(len: usize) -> Vec<(Profile, usize)> {
     fits
 }
 
-fn describe_formats(fits: &[(Profile, usize)]) -> String {
+/// Bytes of an Ouster IMU packet (every firmware).
+pub const IMU_PACKET_BYTES: usize = 48;
+
+/// The lidar formats a datagram length fits, in words.
+pub fn describe_formats(len: usize) -> String {
+    let fits = lidar_formats_of_size(len);
     if fits.is_empty() {
-        return "no lidar packet format this reader knows".into();
+        return if len == IMU_PACKET_BYTES {
+            "no lidar packet format this reader knows (an IMU packet's size)".into()
+        } else {
+            "no lidar packet format this reader knows".into()
+        };
     }
     let names: Vec<String> = fits
         .iter()
@@ -155,7 +164,7 @@ impl ScanStats {
                 why.push(format!(
                     "{n} datagram(s) of {len} bytes on port {}: {}",
                     info.udp_port_lidar,
-                    describe_formats(&lidar_formats_of_size(len))
+                    describe_formats(len)
                 ));
             }
         }

@@ -11,6 +11,7 @@ use anyhow::Context;
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::probe::{probe, Inventory};
+use oramg::scan::describe_formats;
 
 use super::output::Stdout;
 
@@ -83,21 +84,7 @@ fn text_report(name: &str, inv: &Inventory) -> String {
     for port in &inv.ports {
         let _ = writeln!(s, "port {}: {} datagram(s)", port.port, port.datagrams);
         for (len, size) in &port.sizes {
-            let fits: Vec<String> = size
-                .fits
-                .iter()
-                .map(|f| {
-                    format!(
-                        "{} with {} pixels per column",
-                        f.profile, f.pixels_per_column
-                    )
-                })
-                .collect();
-            let fits = if fits.is_empty() {
-                "not a lidar packet of a profile this reader knows".to_string()
-            } else {
-                fits.join(" or ")
-            };
+            let fits = describe_formats(*len);
             let _ = writeln!(s, "  {len} bytes × {}: {fits}", size.datagrams);
             for (ids, n) in &size.sensors {
                 let _ = writeln!(
