@@ -5,6 +5,7 @@
 //! what [`FrameAssembler`] made of the recording and, when no frame is
 //! complete, why ([`ScanStats::diagnose`]). `oramg probe` prints it.
 
+use std::collections::btree_map::Entry;
 use std::collections::BTreeMap;
 use std::io::Read;
 
@@ -20,6 +21,15 @@ use crate::scan::{
 
 /// Lidar modes (columns per frame) a sensor runs at, smallest first.
 pub const LIDAR_MODE_COLUMNS: [u32; 4] = [512, 1024, 2048, 4096];
+/// Ports the inventory lists one by one; datagrams to further ports are
+/// only counted ([`Inventory::datagrams_unlisted`]), so a hostile file
+/// cannot make it grow without bound.
+pub const MAX_PORTS_LISTED: usize = 256;
+/// Datagram sizes listed per port; further sizes are only counted.
+pub const MAX_SIZES_PER_PORT: usize = 64;
+/// Frames are tracked for measurement_ids below this (the largest lidar
+/// mode); columns with larger ids are not counted into a frame.
+pub const MAX_TRACKED_COLUMNS: usize = 4096;
 
 /// A packet format a datagram size fits.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
@@ -61,7 +71,7 @@ pub struct PortInventory {
     pub port: u16,
     /// Datagrams to it.
     pub datagrams: u64,
-    /// By length, in bytes.
+    /// By length, in bytes (at most [`MAX_SIZES_PER_PORT`]).
     pub sizes: BTreeMap<usize, SizeInventory>,
 }
 
@@ -101,35 +111,39 @@ pub struct MetadataCheck {
 pub struct Inventory {
     /// What the reader counted (records, IPv6, fragments, damage).
     pub pcap: PcapStats,
-    /// Every destination port, in port order.
+    /// Every destination port, in port order (at most
+    /// [`MAX_PORTS_LISTED`]).
     pub ports: Vec<PortInventory>,
+    /// Datagrams to ports or of sizes past [`MAX_PORTS_LISTED`] and
+    /// [`MAX_SIZES_PER_PORT`]: counted, not listed.
+    pub datagrams_unlisted: u64,
     /// With metadata: what it made of the recording.
     pub metadata: Option<MetadataCheck>,
 }
 
 /// Frames of one (port, size), read as one packet format.
 struct FrameTracker {
-    format: Option<PacketFormat>,
+    format: PacketFormat,
     frame: Option<u16>,
-    /// One bit per measurement_id (65536).
+    /// One bit per measurement_id below [`MAX_TRACKED_COLUMNS`].
     received: Vec<u64>,
     columns: u32,
     max_column: Option<u16>,
 }
 
 impl FrameTracker {
-    fn new(format: Option<PacketFormat>) -> Self {
+    fn new(format: PacketFormat) -> Self {
         FrameTracker {
             format,
             frame: None,
-            received: vec![0; 1024],
+            received: vec![0; MAX_TRACKED_COLUMNS / 64],
             columns: 0,
             max_column: None,
         }
     }
 
     fn push(&mut self, payload: &[u8], inv: &mut SizeInventory) {
-        let Some(format) = self.format else { return };
+        let format = self.format;
         let Ok(packet) = LidarPacket::new_checked(payload, &format) else {
             return;
         };
@@ -160,6 +174,9 @@ impl FrameTracker {
                 continue;
             }
             let m = col.measurement_id();
+            if usize::from(m) >= MAX_TRACKED_COLUMNS {
+                continue;
+            }
             let (word, bit) = (usize::from(m >> 6), 1u64 << (m & 63));
             if self.received[word] & bit == 0 {
                 self.received[word] |= bit;
@@ -192,6 +209,7 @@ impl FrameTracker {
 /// Builds an [`Inventory`] from datagrams given one at a time.
 pub struct Prober {
     ports: BTreeMap<u16, PortInventory>,
+    unlisted: u64,
     trackers: BTreeMap<(u16, usize), FrameTracker>,
     assembler: Option<(FrameAssembler, SensorInfo)>,
 }
@@ -215,6 +233,7 @@ impl Prober {
         };
         Ok(Prober {
             ports: BTreeMap::new(),
+            unlisted: 0,
             trackers: BTreeMap::new(),
             assembler,
         })
@@ -222,7 +241,16 @@ impl Prober {
 
     /// Takes one datagram.
     pub fn push(&mut self, d: &Datagram) {
+        if let Some((a, _)) = &mut self.assembler {
+            // Frames come out of the assembler's counts; the images are
+            // not needed here.
+            let _ = a.push(d);
+        }
         let len = d.payload.len();
+        if !self.ports.contains_key(&d.dst_port) && self.ports.len() >= MAX_PORTS_LISTED {
+            self.unlisted += 1;
+            return;
+        }
         let port = self
             .ports
             .entry(d.dst_port)
@@ -231,30 +259,36 @@ impl Prober {
                 ..PortInventory::default()
             });
         port.datagrams += 1;
-        let inv = port.sizes.entry(len).or_insert_with(|| {
-            let fits = lidar_formats_of_size(len);
-            SizeInventory {
-                fits: fits
-                    .iter()
-                    .map(|(p, n)| FormatFit {
-                        profile: p.name(),
-                        pixels_per_column: *n,
-                    })
-                    .collect(),
-                ..SizeInventory::default()
-            }
+        if !port.sizes.contains_key(&len) && port.sizes.len() >= MAX_SIZES_PER_PORT {
+            self.unlisted += 1;
+            return;
+        }
+        let inv = port.sizes.entry(len).or_insert_with(|| SizeInventory {
+            fits: lidar_formats_of_size(len)
+                .iter()
+                .map(|(p, n)| FormatFit {
+                    profile: p.name(),
+                    pixels_per_column: *n,
+                })
+                .collect(),
+            ..SizeInventory::default()
         });
         inv.datagrams += 1;
-        let tracker = self.trackers.entry((d.dst_port, len)).or_insert_with(|| {
-            let first = lidar_formats_of_size(len).into_iter().next();
-            FrameTracker::new(first.and_then(|(p, n)| PacketFormat::packed(p, n).ok()))
-        });
+        // Only sizes of a lidar format are tracked (bounded by the formats
+        // and MAX_PORTS_LISTED).
+        let key = (d.dst_port, len);
+        let tracker = match self.trackers.entry(key) {
+            Entry::Occupied(e) => e.into_mut(),
+            Entry::Vacant(v) => {
+                let format = lidar_formats_of_size(len)
+                    .into_iter()
+                    .next()
+                    .and_then(|(p, n)| PacketFormat::packed(p, n).ok());
+                let Some(format) = format else { return };
+                v.insert(FrameTracker::new(format))
+            }
+        };
         tracker.push(&d.payload, inv);
-        if let Some((a, _)) = &mut self.assembler {
-            // Frames come out of the assembler's counts; the images are
-            // not needed here.
-            let _ = a.push(d);
-        }
     }
 
     /// The inventory, with the reader's counts.
@@ -281,6 +315,7 @@ impl Prober {
         Inventory {
             pcap,
             ports: self.ports.into_values().collect(),
+            datagrams_unlisted: self.unlisted,
             metadata,
         }
     }
@@ -381,5 +416,51 @@ mod tests {
         assert_eq!(size.frames_complete_guess, 1);
         assert!(inv.metadata.is_none());
         assert_eq!(inv.pcap.reassembled, 63);
+        assert_eq!(inv.datagrams_unlisted, 0);
+    }
+
+    /// Datagrams to many ports and of many sizes: the inventory stays
+    /// within its limits and counts the rest.
+    #[test]
+    fn the_inventory_is_bounded() {
+        let mut prober = Prober::new(None).unwrap();
+        let mut n = 0u64;
+        for port in 0..(MAX_PORTS_LISTED as u16 + 10) {
+            for len in 0..3 {
+                prober.push(&Datagram {
+                    timestamp_ns: 0,
+                    src_port: 1,
+                    dst_port: port,
+                    payload: vec![0; len],
+                });
+                n += 1;
+            }
+        }
+        for len in 0..(MAX_SIZES_PER_PORT + 5) {
+            prober.push(&Datagram {
+                timestamp_ns: 0,
+                src_port: 1,
+                dst_port: 0,
+                payload: vec![0; 100 + len],
+            });
+            n += 1;
+        }
+        let inv = prober.finish(PcapStats::default());
+        assert_eq!(inv.ports.len(), MAX_PORTS_LISTED);
+        assert!(inv
+            .ports
+            .iter()
+            .all(|p| p.sizes.len() <= MAX_SIZES_PER_PORT));
+        let listed: u64 = inv
+            .ports
+            .iter()
+            .flat_map(|p| p.sizes.values())
+            .map(|s| s.datagrams)
+            .sum();
+        assert_eq!(listed + inv.datagrams_unlisted, n);
+        assert_eq!(
+            inv.datagrams_unlisted,
+            10 * 3 + (3 + MAX_SIZES_PER_PORT + 5 - MAX_SIZES_PER_PORT) as u64
+        );
     }
 }

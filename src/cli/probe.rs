@@ -123,6 +123,13 @@ fn text_report(name: &str, inv: &Inventory) -> String {
             }
         }
     }
+    if inv.datagrams_unlisted > 0 {
+        let _ = writeln!(
+            s,
+            "{} datagram(s) to further ports or of further sizes: counted, not listed",
+            inv.datagrams_unlisted
+        );
+    }
     if let Some(m) = &inv.metadata {
         let ids = |v: Option<String>| v.unwrap_or_else(|| "not given".into());
         let _ = writeln!(
