@@ -1,9 +1,11 @@
 //! From recorded UDP datagrams to range frames: one donut's range image per
 //! sensor frame, assembled by [`oramg_core::packet::DonutAssembler`].
 
+use std::collections::BTreeMap;
+
 use oramg_core::packet::{
     AssemblerBuffers, AssemblerError, AssemblerState, AssemblerStats, ColumnWindow, DonutAssembler,
-    PacketFormat, Push, SecondReturnBuffers,
+    LidarPacket, PacketFormat, Profile, Push, SecondReturnBuffers, PIXELS_PER_COLUMN,
 };
 
 use crate::io::metadata::SensorInfo;
@@ -43,17 +45,213 @@ impl RangeFrame {
     }
 }
 
-/// Counts of a recording's frames.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// Frames whose completeness [`ScanStats::frames_seen`] keeps one by one
+/// (later ones are only counted).
+pub const MAX_FRAMES_LISTED: usize = 4096;
+/// Distinct foreign sensor ids [`ScanStats::other_sensors`] keeps.
+pub const MAX_OTHER_SENSORS: usize = 8;
+
+/// The ids a packet header carries (profiles other than legacy).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
+pub struct SensorIds {
+    /// Initialization id (24 bits).
+    pub init_id: u32,
+    /// Serial number (40 bits).
+    pub prod_sn: u64,
+}
+
+/// One frame seen: its frame_id and how many columns arrived.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct FrameSeen {
+    /// The frame's frame_id.
+    pub frame_id: u16,
+    /// Columns that arrived.
+    pub columns_received: u32,
+}
+
+/// Counts of a recording's frames, and of every datagram that was not
+/// taken and why (for the diagnostics when no frame comes out).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ScanStats {
     /// Packet and column counts from the assembler.
     pub assembler: AssemblerStats,
     /// Datagrams on other ports (IMU, …), ignored.
     pub datagrams_other_port: u64,
+    /// Datagrams on the lidar port whose length is not the metadata's
+    /// packet size (IMU packets sent to one port, another sensor's
+    /// packets, another profile or pixel count), not taken.
+    pub datagrams_wrong_size: u64,
+    /// Packets of the right size whose header names another sensor (its
+    /// serial number, or its initialization id where the metadata gives no
+    /// serial, differs from the metadata's), not taken.
+    pub datagrams_other_sensor: u64,
+    /// Packets taken although their initialization id differs from the
+    /// metadata's while the serial number matches (the same sensor,
+    /// restarted since the metadata was saved).
+    pub packets_init_id_mismatch: u64,
+    /// Packets taken whose header carries both ids as 0 (written by a tool
+    /// that leaves them empty): nothing to match against the metadata's.
+    pub packets_without_ids: u64,
     /// Frames seen.
     pub frames: u32,
     /// Frames with every column.
     pub frames_complete: u32,
+    /// UDP datagrams per destination port.
+    pub datagrams_by_port: BTreeMap<u16, u64>,
+    /// Lengths of the datagrams on the lidar port (all of them), with
+    /// their counts.
+    pub sizes_on_lidar_port: BTreeMap<usize, u64>,
+    /// Datagrams on other ports whose length is that of some lidar packet
+    /// format (a profile and pixel count this reader knows), per port.
+    pub lidar_sized_other_port: BTreeMap<u16, u64>,
+    /// The ids in the headers of right-sized packets that differ from the
+    /// metadata's (at most [`MAX_OTHER_SENSORS`]), with their counts.
+    pub other_sensors: BTreeMap<SensorIds, u64>,
+    /// The first [`MAX_FRAMES_LISTED`] frames in order, with their columns.
+    pub frames_seen: Vec<FrameSeen>,
+}
+
+/// The lidar packet formats (profile, pixels per column; 16 columns per
+/// packet) whose packets are `len` bytes long.
+pub fn lidar_formats_of_size(len: usize) -> Vec<(Profile, usize)> {
+    let mut fits = Vec::new();
+    for profile in Profile::ALL {
+        for pixels in PIXELS_PER_COLUMN {
+            if PacketFormat::packed(profile, pixels).is_ok_and(|f| f.packet_bytes() == len) {
+                fits.push((profile, pixels));
+            }
+        }
+    }
+    fits
+}
+
+/// Bytes of an Ouster IMU packet (every firmware).
+pub const IMU_PACKET_BYTES: usize = 48;
+
+/// The lidar formats a datagram length fits, in words.
+pub fn describe_formats(len: usize) -> String {
+    let fits = lidar_formats_of_size(len);
+    if fits.is_empty() {
+        return if len == IMU_PACKET_BYTES {
+            "no lidar packet format this reader knows (an IMU packet's size)".into()
+        } else {
+            "no lidar packet format this reader knows".into()
+        };
+    }
+    let names: Vec<String> = fits
+        .iter()
+        .map(|(p, n)| format!("{p} with {n} pixels per column"))
+        .collect();
+    names.join(" or ")
+}
+
+impl ScanStats {
+    /// Why no complete frame came out, in sentences built from the counts
+    /// (empty when a frame is complete). `info` is the metadata the
+    /// recording was read with.
+    pub fn diagnose(&self, info: &SensorInfo) -> Vec<String> {
+        let mut why = Vec::new();
+        if self.frames_complete > 0 {
+            return why;
+        }
+        let total: u64 = self.datagrams_by_port.values().sum();
+        if total == 0 {
+            why.push("the recording holds no UDP datagram (IPv4 or IPv6)".into());
+            return why;
+        }
+        let ports: Vec<String> = self
+            .datagrams_by_port
+            .iter()
+            .map(|(port, n)| format!("{n} on port {port}"))
+            .collect();
+        why.push(format!("UDP datagrams: {}", ports.join(", ")));
+        let expected = info.packet_format().map(|f| f.packet_bytes()).unwrap_or(0);
+        let on_port = self
+            .datagrams_by_port
+            .get(&info.udp_port_lidar)
+            .copied()
+            .unwrap_or(0);
+        let right_size = self
+            .sizes_on_lidar_port
+            .get(&expected)
+            .copied()
+            .unwrap_or(0);
+        why.push(format!(
+            "the metadata's lidar port {} got {on_port}; {right_size} of them had the {expected} bytes of a {} packet with {} pixels per column",
+            info.udp_port_lidar, info.profile, info.pixels_per_column
+        ));
+        for (&len, &n) in &self.sizes_on_lidar_port {
+            if len != expected {
+                why.push(format!(
+                    "{n} datagram(s) of {len} bytes on port {}: {}",
+                    info.udp_port_lidar,
+                    describe_formats(len)
+                ));
+            }
+        }
+        for (&port, &n) in &self.lidar_sized_other_port {
+            why.push(format!(
+                "{n} lidar-sized packet(s) on port {port}, not the metadata's port {} (is the metadata from this recording?)",
+                info.udp_port_lidar
+            ));
+        }
+        for (ids, n) in &self.other_sensors {
+            why.push(format!(
+                "{n} packet(s) from sensor serial {} (init_id {}), but the metadata is of serial {} (init_id {}): metadata from another sensor",
+                ids.prod_sn,
+                ids.init_id,
+                info.prod_sn.map_or("not given".into(), |s| s.to_string()),
+                info.init_id.map_or("not given".into(), |s| s.to_string()),
+            ));
+        }
+        if self.packets_init_id_mismatch > 0 {
+            why.push(format!(
+                "{} packet(s) taken whose init_id differs from the metadata's {} (same serial: the sensor restarted)",
+                self.packets_init_id_mismatch,
+                info.init_id.unwrap_or(0)
+            ));
+        }
+        let a = &self.assembler;
+        if a.columns_bad_status > 0 {
+            why.push(format!(
+                "{} column(s) dropped for their status (not valid)",
+                a.columns_bad_status
+            ));
+        }
+        if a.columns_bad_measurement_id > 0 {
+            why.push(format!(
+                "{} column(s) dropped: measurement_id not below the metadata's {} columns",
+                a.columns_bad_measurement_id, info.columns
+            ));
+        }
+        if self.frames == 0 {
+            why.push("no frame was seen: not one packet was taken".into());
+        } else {
+            let listed: Vec<String> = self
+                .frames_seen
+                .iter()
+                .take(8)
+                .map(|f| {
+                    format!(
+                        "{} ({} of {})",
+                        f.frame_id, f.columns_received, info.columns
+                    )
+                })
+                .collect();
+            let more = (self.frames as usize).saturating_sub(listed.len());
+            why.push(format!(
+                "{} frame(s) seen, none complete: frame_id (columns) {}{}",
+                self.frames,
+                listed.join(", "),
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        why
+    }
 }
 
 /// Why a recording could not be turned into frames.
@@ -73,6 +271,8 @@ pub struct FrameAssembler {
     columns: u32,
     lidar_port: u16,
     window: Option<ColumnWindow>,
+    prod_sn: Option<u64>,
+    init_id: Option<u32>,
     ranges: Vec<u32>,
     reflectivity: Vec<u16>,
     received: Vec<u32>,
@@ -96,6 +296,8 @@ impl FrameAssembler {
             columns: info.columns,
             lidar_port: info.udp_port_lidar,
             window: info.column_window,
+            prod_sn: info.prod_sn,
+            init_id: info.init_id,
             ranges: vec![0u32; n],
             reflectivity: vec![0u16; n],
             received: vec![0u32; words],
@@ -138,12 +340,55 @@ impl FrameAssembler {
     }
 
     /// Takes one datagram; returns the frame it finished, if it starts the
-    /// next one. Datagrams on other ports are counted and ignored; bad
-    /// packets are counted by the assembler.
+    /// next one. Datagrams on other ports, of another length than the
+    /// metadata's packets, or whose packet header names another sensor
+    /// are counted and not taken; bad columns are counted by the assembler.
     pub fn push(&mut self, d: &Datagram) -> Option<RangeFrame> {
+        let len = d.payload.len();
+        *self.stats.datagrams_by_port.entry(d.dst_port).or_default() += 1;
         if d.dst_port != self.lidar_port {
             self.stats.datagrams_other_port += 1;
+            if !lidar_formats_of_size(len).is_empty() {
+                *self
+                    .stats
+                    .lidar_sized_other_port
+                    .entry(d.dst_port)
+                    .or_default() += 1;
+            }
             return None;
+        }
+        *self.stats.sizes_on_lidar_port.entry(len).or_default() += 1;
+        let Ok(packet) = LidarPacket::new_checked(&d.payload, &self.format) else {
+            self.stats.datagrams_wrong_size += 1;
+            return None;
+        };
+        let ids = packet.init_id().zip(packet.serial_number());
+        if ids == Some((0, 0)) {
+            // Headers left empty (as some writers leave them): no ids to
+            // match, the packet is taken and counted.
+            self.stats.packets_without_ids += 1;
+        } else if let Some((init_id, prod_sn)) = ids {
+            let ids = SensorIds { init_id, prod_sn };
+            // The serial decides which sensor a packet is from; the
+            // initialization id only where the metadata gives no serial.
+            let other = match (self.prod_sn, self.init_id) {
+                (Some(sn), _) => sn != prod_sn,
+                (None, Some(id)) => id != init_id,
+                (None, None) => false,
+            };
+            if other {
+                self.stats.datagrams_other_sensor += 1;
+                let known = self.stats.other_sensors.len();
+                if let Some(n) = self.stats.other_sensors.get_mut(&ids) {
+                    *n += 1;
+                } else if known < MAX_OTHER_SENSORS {
+                    self.stats.other_sensors.insert(ids, 1);
+                }
+                return None;
+            }
+            if self.init_id.is_some_and(|id| id != init_id) {
+                self.stats.packets_init_id_mismatch += 1;
+            }
         }
         let state = self.state;
         // The buffers and format were checked in `new`: resuming cannot fail.
@@ -183,6 +428,12 @@ impl FrameAssembler {
 
     fn count(&mut self, f: &RangeFrame) {
         self.stats.frames += 1;
+        if self.stats.frames_seen.len() < MAX_FRAMES_LISTED {
+            self.stats.frames_seen.push(FrameSeen {
+                frame_id: f.frame_id,
+                columns_received: f.columns_received,
+            });
+        }
         if f.is_complete() {
             self.stats.frames_complete += 1;
         }
@@ -226,4 +477,125 @@ pub fn frames_from_datagrams(
     frames.extend(last);
     progress(datagrams.len(), datagrams.len());
     Ok((frames, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 16-beam, 512-column legacy sensor on port 7502.
+    fn info() -> SensorInfo {
+        let angles: Vec<String> = (0..16).map(|b| format!("{}", b as f64 - 8.0)).collect();
+        let json = format!(
+            r#"{{"beam_altitude_angles": [{a}], "beam_azimuth_angles": [{z}], "lidar_mode": "512x10"}}"#,
+            a = angles.join(","),
+            z = vec!["0"; 16].join(",")
+        );
+        SensorInfo::from_json(&json).unwrap()
+    }
+
+    /// One frame of legacy packets (every status valid).
+    fn frame(info: &SensorInfo, frame_id: u16, port: u16) -> Vec<Datagram> {
+        let format = info.packet_format().unwrap();
+        (0..info.columns as u16)
+            .step_by(16)
+            .map(|first| {
+                let mut b = vec![0u8; format.packet_bytes()];
+                for c in 0..16 {
+                    let at = format.column_offset(c);
+                    let m = first + c as u16;
+                    b[at + 8..at + 10].copy_from_slice(&m.to_le_bytes());
+                    b[at + 10..at + 12].copy_from_slice(&frame_id.to_le_bytes());
+                    for p in 0..16 {
+                        let px = at + format.pixel_offset(p);
+                        b[px..px + 4].copy_from_slice(&(1000 + u32::from(m)).to_le_bytes());
+                    }
+                    let st = at + format.column_footer_offset();
+                    b[st..st + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+                }
+                Datagram {
+                    timestamp_ns: 0,
+                    src_port: 7502,
+                    dst_port: port,
+                    payload: b,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_whole_frame_needs_no_diagnosis() {
+        let i = info();
+        let (frames, stats) = frames_from_datagrams(&i, &frame(&i, 3, 7502), |_, _| {}).unwrap();
+        assert_eq!((frames.len(), stats.frames_complete), (1, 1));
+        assert!(stats.diagnose(&i).is_empty());
+        assert_eq!(
+            stats.frames_seen,
+            [FrameSeen {
+                frame_id: 3,
+                columns_received: 512
+            }]
+        );
+    }
+
+    #[test]
+    fn packets_on_another_port_are_named() {
+        let i = info();
+        let (_, stats) = frames_from_datagrams(&i, &frame(&i, 3, 7777), |_, _| {}).unwrap();
+        assert_eq!(stats.datagrams_other_port, 32);
+        assert_eq!(stats.lidar_sized_other_port.get(&7777), Some(&32));
+        let why = stats.diagnose(&i).join("\n");
+        assert!(why.contains("32 on port 7777"), "{why}");
+        assert!(
+            why.contains("the metadata's lidar port 7502 got 0"),
+            "{why}"
+        );
+        assert!(
+            why.contains("32 lidar-sized packet(s) on port 7777"),
+            "{why}"
+        );
+    }
+
+    #[test]
+    fn packets_of_another_size_are_named_with_the_formats_they_fit() {
+        let i = info();
+        let mut d = frame(&i, 3, 7502);
+        // Half the frame, and packets of a 32-pixel sensor and IMU packets
+        // on the same port.
+        d.truncate(16);
+        let first = d[0].clone();
+        d.extend((0..3).map(|_| Datagram {
+            payload: vec![0; 6464],
+            ..first.clone()
+        }));
+        d.push(Datagram {
+            payload: vec![0; 48],
+            ..first
+        });
+        let (_, stats) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+        assert_eq!(stats.datagrams_wrong_size, 4);
+        assert_eq!(stats.assembler.packets, 16);
+        let why = stats.diagnose(&i).join("\n");
+        assert!(
+            why.contains("3 datagram(s) of 6464 bytes on port 7502: LEGACY with 32 pixels"),
+            "{why}"
+        );
+        assert!(why.contains("48 bytes"), "{why}");
+        assert!(
+            why.contains("1 frame(s) seen, none complete: frame_id (columns) 3 (256 of 512)"),
+            "{why}"
+        );
+        assert_eq!(lidar_formats_of_size(48), []);
+        assert_eq!(lidar_formats_of_size(12608), [(Profile::Legacy, 64)]);
+    }
+
+    #[test]
+    fn an_empty_recording_says_so() {
+        let i = info();
+        let (_, stats) = frames_from_datagrams(&i, &[], |_, _| {}).unwrap();
+        assert_eq!(
+            stats.diagnose(&i),
+            ["the recording holds no UDP datagram (IPv4 or IPv6)"]
+        );
+    }
 }

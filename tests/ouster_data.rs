@@ -329,6 +329,8 @@ fn rng19_profile_frames_assemble() {
     }
     let (frames, stats) = frames_from_datagrams(&i, &datagrams, |_, _| {}).unwrap();
     assert_eq!(stats.frames_complete, 1);
+    // Their headers carry no sensor ids: taken, and counted.
+    assert_eq!(stats.packets_without_ids, 64);
     assert_eq!(frames[0].frame_id, 9);
     assert_eq!(frames[0].ranges[700 * 16 + 3], 5700);
 }
@@ -342,11 +344,13 @@ fn corrupted_copies_are_counted_not_fatal() {
         .collect();
     let (clean, _) = frames_from_datagrams(&i, &good, |_, _| {}).unwrap();
 
-    // Truncated packet: rejected, its 16 columns missing.
+    // Truncated packet: not taken (not this format's length), its 16
+    // columns missing.
     let mut d = good.clone();
     d[5].payload.truncate(1000);
     let (frames, s) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
-    assert_eq!(s.assembler.packets_rejected, 1);
+    assert_eq!(s.datagrams_wrong_size, 1);
+    assert_eq!(s.sizes_on_lidar_port.get(&1000), Some(&1));
     assert_eq!(frames[0].columns_received, 1024 - 16);
 
     // Bit-flipped status of one column: that column is dropped and stays empty.

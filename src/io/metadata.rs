@@ -88,6 +88,22 @@ pub struct SensorInfo {
     /// Whether the packets' CRC is checked: firmware 3 and later fill it
     /// in the profiles whose footer carries one.
     pub check_crc: bool,
+    /// The sensor's serial number (`prod_sn`), if given: packets whose
+    /// header carries another are another sensor's.
+    pub prod_sn: Option<u64>,
+    /// The sensor's initialization id (`initialization_id`), if given.
+    pub init_id: Option<u32>,
+}
+
+/// A serial number as metadata writes it: a string of digits (or, in some
+/// tools' output, a number).
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(untagged)]
+pub enum SerialNumber {
+    /// `"122239000672"`.
+    Text(String),
+    /// `122239000672`.
+    Number(u64),
 }
 
 /// Why metadata could not be used.
@@ -278,6 +294,10 @@ pub struct LegacyMetadata {
     pub build_rev: Option<String>,
     /// Firmware image.
     pub image_rev: Option<String>,
+    /// Serial number.
+    pub prod_sn: Option<SerialNumber>,
+    /// Initialization id (changes each time the sensor starts).
+    pub initialization_id: Option<u32>,
     /// Lidar UDP port (newer legacy files).
     pub udp_port_lidar: Option<u16>,
     /// Packet and image layout.
@@ -295,6 +315,10 @@ pub struct SensorInfoSection {
     pub build_rev: Option<String>,
     /// Firmware image.
     pub image_rev: Option<String>,
+    /// Serial number.
+    pub prod_sn: Option<SerialNumber>,
+    /// Initialization id (changes each time the sensor starts).
+    pub initialization_id: Option<u32>,
 }
 
 /// The nested form's `beam_intrinsics`.
@@ -449,6 +473,8 @@ impl Metadata {
                     firmware_image: m.image_rev,
                     column_window: f.column_window,
                     azimuth_window: None,
+                    prod_sn: m.prod_sn,
+                    init_id: m.initialization_id,
                     beam_origin_mm: m.lidar_origin_to_beam_origin_mm,
                     lidar_to_sensor: m.lidar_to_sensor_transform,
                     udp_port_lidar: m.udp_port_lidar,
@@ -474,6 +500,8 @@ impl Metadata {
                     firmware_image: sensor.image_rev,
                     column_window: format.column_window,
                     azimuth_window: config.azimuth_window,
+                    prod_sn: sensor.prod_sn,
+                    init_id: sensor.initialization_id,
                     beam_origin_mm: beams.lidar_origin_to_beam_origin_mm,
                     lidar_to_sensor: m.lidar_intrinsics.and_then(|l| l.lidar_to_sensor_transform),
                     udp_port_lidar: config.udp_port_lidar,
@@ -499,6 +527,8 @@ struct Fields {
     firmware_image: Option<String>,
     column_window: Option<[u32; 2]>,
     azimuth_window: Option<[u32; 2]>,
+    prod_sn: Option<SerialNumber>,
+    init_id: Option<u32>,
     beam_origin_mm: Option<f64>,
     lidar_to_sensor: Option<[f64; 16]>,
     udp_port_lidar: Option<u16>,
@@ -713,7 +743,16 @@ impl SensorInfo {
         // The SDK's default for gen1 OS1 units: x and y flipped, lidar
         // origin 36.18 mm above the sensor origin.
         let lidar_to_sensor = f.lidar_to_sensor.unwrap_or(DEFAULT_LIDAR_TO_SENSOR);
+        let prod_sn = match f.prod_sn {
+            None => None,
+            Some(SerialNumber::Number(n)) => Some(n),
+            // An empty or non-numeric serial says nothing to match packets
+            // against (packet headers carry a number).
+            Some(SerialNumber::Text(t)) => t.trim().parse::<u64>().ok(),
+        };
         Ok(SensorInfo {
+            prod_sn,
+            init_id: f.init_id,
             prod_line: f.prod_line,
             firmware: f.firmware,
             elevation_deg: pick(&altitude),
