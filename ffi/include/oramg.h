@@ -273,7 +273,11 @@ typedef struct oramg_frame oramg_frame;
  * In the lists below, "NULL" is ORAMG_E_NULL for a required pointer that is
  * NULL, "handle" is ORAMG_E_MISALIGNED for a plan, frame or GPU handle that
  * is not aligned as its object and ORAMG_E_STATE for one that does not
- * point to such an object, and ORAMG_E_PANIC may come from any call.
+ * point to such an object, or for a frame or GPU object of an earlier
+ * generation of its plan (each oramg_plan_begin() gives the plan a new
+ * generation: a frame built before its plan's memory was begun again, for
+ * whatever rig, is refused, never written past its memory), and
+ * ORAMG_E_PANIC may come from any call.
  */
 
 /** The library version: (major << 16) | (minor << 8) | patch. */
@@ -311,7 +315,8 @@ oramg_status oramg_error_message(oramg_status status, char *buf, size_t len, siz
 /** What the last ORAMG_E_BUFFER_TOO_SMALL on this thread asked for: bytes
  *  for memory blocks, vertices or triangles for mesh capacities (not
  *  changed by oramg_error_message(), which reports its own size through
- *  `written`). 0 if none yet. */
+ *  `written`). 0 if none yet. Set by every ORAMG_E_BUFFER_TOO_SMALL, so
+ *  never a stale size. */
 size_t oramg_needed_size(void);
 
 /**

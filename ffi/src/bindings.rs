@@ -213,7 +213,7 @@ unsafe extern "C" {
     ) -> oramg_status;
 }
 unsafe extern "C" {
-    #[doc = " What the last ORAMG_E_BUFFER_TOO_SMALL on this thread asked for: bytes\n  for memory blocks, vertices or triangles for mesh capacities (not\n  changed by oramg_error_message(), which reports its own size through\n  `written`). 0 if none yet."]
+    #[doc = " What the last ORAMG_E_BUFFER_TOO_SMALL on this thread asked for: bytes\n  for memory blocks, vertices or triangles for mesh capacities (not\n  changed by oramg_error_message(), which reports its own size through\n  `written`). 0 if none yet. Set by every ORAMG_E_BUFFER_TOO_SMALL, so\n  never a stale size."]
     pub fn oramg_needed_size() -> usize;
 }
 unsafe extern "C" {

@@ -137,8 +137,10 @@ pub(crate) fn boundary(function: &'static str, f: impl FnOnce() -> Outcome) -> o
             ORAMG_OK
         }
         Err(e) => {
-            if let Some(n) = e.needed {
-                let _ = NEEDED.try_with(|c| c.set(n));
+            // Truthful after every failing call: a too-small buffer always
+            // records what it needs (0 if unknown, never a stale size).
+            if e.status == ORAMG_E_BUFFER_TOO_SMALL || e.needed.is_some() {
+                let _ = NEEDED.try_with(|c| c.set(e.needed.unwrap_or(0)));
             }
             let mut text = Text::EMPTY;
             let _ = write!(text, "{function}: {}", e.text.as_str());

@@ -52,6 +52,9 @@ mod backend {
     pub struct GpuObject {
         magic: u64,
         plan: *const PlanObject,
+        /// The plan's generation at creation: a plan begun again since is
+        /// another plan, whatever its address.
+        plan_generation: u64,
         executor: CudaExecutor,
         /// Donuts of the frame in flight submitted so far.
         submitted: u32,
@@ -98,6 +101,7 @@ mod backend {
         let gpu = Box::new(GpuObject {
             magic: GPU_MAGIC,
             plan: obj,
+            plan_generation: obj.generation,
             executor,
             submitted: 0,
         });
@@ -141,7 +145,7 @@ mod backend {
         let g = unsafe { object(gpu)? };
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
-        if !std::ptr::eq(f.plan, g.plan) {
+        if !std::ptr::eq(f.plan, g.plan) || f.plan.generation != g.plan_generation {
             return Err(fail!(
                 ORAMG_E_BAD_ARGUMENT,
                 "frame: a frame of another plan than the GPU object's"
@@ -164,7 +168,7 @@ mod backend {
         let g = unsafe { object(gpu)? };
         // SAFETY: forwarded contract.
         let f = unsafe { frame_parts(frame)? };
-        if !std::ptr::eq(f.plan, g.plan) {
+        if !std::ptr::eq(f.plan, g.plan) || f.plan.generation != g.plan_generation {
             return Err(fail!(
                 ORAMG_E_BAD_ARGUMENT,
                 "frame: a frame of another plan than the GPU object's"

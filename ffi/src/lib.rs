@@ -61,13 +61,29 @@ const _: () = {
 const PLAN_MAGIC: u64 = 0x6F72_616D_6770_6C6E; // "oramgpln"
 const FRAME_MAGIC: u64 = 0x6F72_616D_6766_726D; // "oramgfrm"
 
+/// The generation of the next plan begun (any plan memory, any thread).
+/// Every `oramg_plan_begin` takes a new one, so a frame (or GPU object)
+/// made for a plan whose memory has since been begun again, perhaps for a
+/// bigger rig, is told apart from a frame of the plan now there: its
+/// arrays were sized for the old plan and must not be used with the new.
+static NEXT_PLAN_GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
+/// A fresh plan generation (never 0, never repeated: 2^64 begins).
+fn new_plan_generation() -> u64 {
+    NEXT_PLAN_GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A plan error met while building a plan whose rig was validated.
 fn plan_fail(e: PlanError) -> Fail {
     match e {
+        // The scratch parts are sized by SeamSizes, not by the caller's
+        // bytes: more memory would not help, so this is no
+        // ORAMG_E_BUFFER_TOO_SMALL (which promises a truthful
+        // oramg_needed_size()).
         PlanError::Seam(SeamError::ScratchTooSmall) => {
             fail!(
-                ORAMG_E_BUFFER_TOO_SMALL,
-                "fine mesh: {}",
+                ORAMG_E_FINE_MESH,
+                "fine mesh: {} (the scratch bound of this rig is wrong: a bug, please report it)",
                 SeamError::ScratchTooSmall
             )
         }
@@ -139,6 +155,9 @@ enum Stage {
 #[repr(C, align(16))]
 struct PlanObject {
     magic: u64,
+    /// Which `oramg_plan_begin` wrote this plan (see
+    /// [`NEXT_PLAN_GENERATION`]).
+    generation: u64,
     stage: Stage,
     rig: ValidRig,
     header: PlanHeader,
@@ -407,6 +426,7 @@ pub unsafe extern "C" fn oramg_plan_begin(
         unsafe {
             obj.write(PlanObject {
                 magic: PLAN_MAGIC,
+                generation: new_plan_generation(),
                 stage: Stage::Begun,
                 rig,
                 header,
@@ -582,6 +602,12 @@ pub unsafe extern "C" fn oramg_mesh_limits(
 struct FrameObject {
     magic: u64,
     plan: *const PlanObject,
+    /// The plan's generation when the frame was built: the frame's arrays
+    /// are laid out for that plan only.
+    plan_generation: u64,
+    /// Bytes of frame memory the frame was built in (a second guard: no
+    /// array is ever formed past them).
+    bytes: usize,
     states: [AssemblerState; MAX_DONUTS],
     /// Packets refused since the last reset because they belong to another
     /// frame (the assembler does not count them: it hands them back).
@@ -654,6 +680,8 @@ pub unsafe extern "C" fn oramg_frame_init(
             (base as *mut FrameObject).write(FrameObject {
                 magic: FRAME_MAGIC,
                 plan: obj,
+                plan_generation: obj.generation,
+                bytes: layout.total,
                 states: [AssemblerState::default(); MAX_DONUTS],
                 packets_other_frame: 0,
             });
@@ -689,7 +717,24 @@ unsafe fn frame_parts<'a>(frame: *mut oramg_frame) -> Result<FrameParts<'a>, Fai
     }
     // SAFETY: the plan outlives the frame per the contract.
     let plan = unsafe { plan_object(obj.plan.cast())? };
+    if plan.generation != obj.plan_generation {
+        return Err(fail!(
+            ORAMG_E_STATE,
+            "frame: its plan's memory was begun again (plan generation {} now, the frame is of \
+             generation {}): build a new frame with oramg_frame_init",
+            plan.generation,
+            obj.plan_generation
+        ));
+    }
     let l = FrameLayout::new(plan);
+    if l.total > obj.bytes {
+        return Err(fail!(
+            ORAMG_E_STATE,
+            "frame: its plan now needs {} bytes of frame memory, the frame has {}",
+            l.total,
+            obj.bytes
+        ));
+    }
     let base = p as *mut u8;
     let points = plan.points;
     let donuts = plan.rig.donuts() as usize;

@@ -272,3 +272,34 @@ fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
     let _ = std::fs::remove_file(mesh_file);
     let _ = std::fs::remove_file(exe);
 }
+
+/// Issue 16's C-boundary defects: a frame of a plan whose memory was begun
+/// again (for a bigger rig) is refused, the size queries stay truthful
+/// after every failing call, next-frame packets are counted. CI also runs
+/// this program under AddressSanitizer and UBSan.
+#[test]
+fn c_misuse_is_refused_and_counted() {
+    let exe = compile("tests/c/misuse.c", false);
+    let out = Command::new(&exe).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "misuse failed:\n{text}");
+    assert!(text.contains("misuse: all checks passed"), "{text}");
+    assert!(!text.contains("FAILED"), "{text}");
+    assert!(
+        text.contains("ok 1008 mesh on a stale frame"),
+        "the stale frame must be refused: {text}"
+    );
+    let _ = std::fs::remove_file(exe);
+}
+
+/// One plan, two threads with a frame each, the same mesh every time (CI
+/// also runs it under ThreadSanitizer).
+#[test]
+fn c_two_threads_share_one_plan() {
+    let exe = compile("tests/c/threads.c", false);
+    let out = Command::new(&exe).arg("5").output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "threads failed:\n{text}");
+    assert!(text.contains("threads: all checks passed"), "{text}");
+    let _ = std::fs::remove_file(exe);
+}
