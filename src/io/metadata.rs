@@ -15,7 +15,7 @@
 //! of its type's range, naming the field.
 
 use oramg_core::packet::{ChannelMap, PacketError, PacketFormat, Profile};
-use oramg_core::rig::{Mounting, Rig};
+use oramg_core::rig::{Mounting, Rig, MAX_COLUMNS, MIN_COLUMNS};
 use oramg_core::RigError;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
@@ -552,6 +552,21 @@ impl SensorInfo {
             .split_once('x')
             .and_then(|(c, f)| Some((c.parse::<u32>().ok()?, f.parse::<u32>().ok()?)))
             .ok_or_else(|| invalid("lidar_mode", format!("'{mode}' is not COLUMNSxHZ")))?;
+        // Bounded before anything is sized or multiplied by the column
+        // count (the frame buffers, the default pixel shifts): a rig has
+        // at most MAX_COLUMNS columns, a power of two.
+        if !(MIN_COLUMNS..=MAX_COLUMNS).contains(&columns) || !columns.is_power_of_two() {
+            return Err(invalid(
+                "lidar_mode",
+                format!(
+                    "'{mode}': {columns} columns is not a power of two in \
+                     {MIN_COLUMNS}..={MAX_COLUMNS}"
+                ),
+            ));
+        }
+        if frequency_hz == 0 {
+            return Err(invalid("lidar_mode", format!("'{mode}': 0 Hz")));
+        }
         if let Some(cpf) = f.columns_per_frame {
             if cpf != columns {
                 return Err(invalid(

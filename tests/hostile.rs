@@ -1,0 +1,257 @@
+//! Issue 16's hostile inputs, one regression test each: bad PLY files, bad
+//! metadata, extreme packet formats and fragment floods give clear errors
+//! (or counts) quickly, never a panic, an abort or a runaway allocation.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::{oramg, scratch};
+use oramg::io::metadata::SensorInfo;
+use oramg::io::pcap::{parse_udp, MAX_FRAGMENTS_PER_DATAGRAM, MAX_PENDING_DATAGRAMS};
+use oramg::io::ply::read_ply_bytes;
+use oramg::sim::faults::fragment_flood;
+use oramg_core::packet::{ChannelMap, PacketFormat, Profile};
+
+/// `oramg stats` on `text` fails with exit code 1 (not a panic or an
+/// abort), within `limit`, saying `needle`.
+fn stats_refuses(name: &str, text: &[u8], needle: &str, limit: Duration) {
+    let dir = scratch(name);
+    let path = dir.join("bad.ply");
+    std::fs::write(&path, text).unwrap();
+    let started = Instant::now();
+    let (code, out, err) = oramg(&["stats", path.to_str().unwrap()]);
+    let took = started.elapsed();
+    assert_eq!(code, 1, "{name}: exit {code}, stdout {out}, stderr {err}");
+    assert!(!err.contains("panicked"), "{name}: {err}");
+    assert!(err.contains(needle), "{name}: want '{needle}' in: {err}");
+    assert!(took < limit, "{name}: took {took:?}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+const HEADER: &str =
+    "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+property float z\nelement face 1\nproperty list uchar int vertex_indices\n";
+
+#[test]
+fn a_ply_with_two_face_elements_is_an_error() {
+    let body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    let twice = format!(
+        "{HEADER}element face 1\nproperty list uchar int vertex_indices\nend_header\n{body}3 0 1 2\n"
+    );
+    stats_refuses(
+        "two-faces",
+        twice.as_bytes(),
+        "face",
+        Duration::from_secs(10),
+    );
+    let with_seam = format!(
+        "{HEADER}element face 1\nproperty list uchar int vertex_indices\nproperty uchar seam\n\
+         end_header\n{body}3 0 1 2 1\n"
+    );
+    stats_refuses(
+        "two-faces-seam",
+        with_seam.as_bytes(),
+        "face",
+        Duration::from_secs(10),
+    );
+    assert!(read_ply_bytes(twice.as_bytes()).is_err());
+}
+
+#[test]
+fn a_ply_count_of_1e12_is_refused_before_allocating() {
+    for (name, ply) in [
+        (
+            "count-1e12",
+            "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\n\
+             property float y\nproperty float z\nend_header\n",
+        ),
+        (
+            "faces-1e12",
+            "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n\
+             property float y\nproperty float z\nelement face 1000000000000\n\
+             property list uchar int vertex_indices\nend_header\n",
+        ),
+    ] {
+        stats_refuses(name, ply.as_bytes(), "PLY", Duration::from_secs(10));
+    }
+}
+
+#[test]
+fn an_element_without_properties_and_a_huge_count_returns_at_once() {
+    let ply =
+        format!("{HEADER}element junk 4000000000000\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+    stats_refuses(
+        "no-properties",
+        ply.as_bytes(),
+        "PLY",
+        Duration::from_secs(10),
+    );
+}
+
+#[test]
+fn non_finite_vertex_coordinates_are_errors() {
+    for (name, v) in [
+        ("nan", "nan 0 0"),
+        ("inf", "0 inf 0"),
+        ("neg-inf", "0 0 -inf"),
+    ] {
+        let ply = format!("{HEADER}end_header\n{v}\n1 0 0\n0 1 0\n3 0 1 2\n");
+        stats_refuses(name, ply.as_bytes(), "non-finite", Duration::from_secs(10));
+    }
+    // The same in binary: a NaN float.
+    let mut bin = HEADER.replace("ascii", "binary_little_endian").into_bytes();
+    bin.extend_from_slice(b"end_header\n");
+    for x in [f32::NAN, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        bin.extend_from_slice(&x.to_le_bytes());
+    }
+    bin.push(3);
+    for i in 0..3i32 {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    stats_refuses("nan-binary", &bin, "non-finite", Duration::from_secs(10));
+}
+
+/// A real sensor's metadata with `lidar_mode` (or another field) replaced.
+fn metadata_with(from: &str, to: &str) -> String {
+    let text =
+        std::fs::read_to_string(common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.json"))
+            .unwrap();
+    assert!(text.contains(from), "the metadata lacks {from}");
+    text.replacen(from, to, 1)
+}
+
+#[test]
+fn huge_lidar_modes_are_refused_before_anything_is_sized() {
+    for mode in [
+        "4294967295x10",
+        "4294967280x10",
+        "100000000x10",
+        "134217728x10",
+        "16384x10",
+        "128x10",
+        "1000x10",
+        "1024x0",
+    ] {
+        let text = metadata_with("\"1024x10\"", &format!("\"{mode}\""));
+        let err = SensorInfo::from_json(&text).expect_err(mode).to_string();
+        assert!(err.contains("lidar_mode"), "{mode}: {err}");
+    }
+    // A legacy-form sensor without pixel_shift_by_row: the default shift is
+    // computed from the column count, which must be bounded first.
+    let legacy = std::fs::read_to_string(
+        common::ouster_data_dir().join("1_13_os1-991937000062-16A0_legacy.json"),
+    )
+    .unwrap();
+    let mode = legacy
+        .split("\"lidar_mode\"")
+        .nth(1)
+        .and_then(|rest| rest.split('"').nth(1))
+        .expect("the legacy metadata has a lidar_mode")
+        .to_string();
+    let huge = legacy.replacen(&format!("\"{mode}\""), "\"2147483648x10\"", 1);
+    assert!(!huge.contains("pixel_shift_by_row"));
+    let err = SensorInfo::from_json(&huge).unwrap_err().to_string();
+    assert!(err.contains("lidar_mode"), "{err}");
+
+    // End to end: `oramg mesh` fails at once, not after gigabytes.
+    let dir = scratch("huge-mode");
+    let meta = dir.join("m.json");
+    std::fs::write(&meta, metadata_with("\"1024x10\"", "\"100000000x10\"")).unwrap();
+    let pcap = common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let started = Instant::now();
+    let (code, _, err) = oramg(&[
+        "mesh",
+        "--metadata",
+        meta.to_str().unwrap(),
+        "--pcap",
+        pcap.to_str().unwrap(),
+        "-o",
+        dir.join("o.ply").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("lidar_mode") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(started.elapsed() < Duration::from_secs(10));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_fractional_pixels_per_column_is_an_error() {
+    let text = metadata_with("\"pixels_per_column\": 32", "\"pixels_per_column\": 32.7");
+    let err = SensorInfo::from_json(&text).unwrap_err().to_string();
+    assert!(err.contains("pixels_per_column"), "{err}");
+}
+
+#[test]
+fn extreme_channel_maps_are_refused_without_overflow() {
+    for (offset, stride, beams) in [
+        (usize::MAX, 1, 16),
+        (0, usize::MAX, 16),
+        (usize::MAX, usize::MAX, u32::MAX),
+        (1, usize::MAX / 2 + 1, 3),
+        (0, 0, 16),
+        (0, 1, 0),
+    ] {
+        for profile in [Profile::Legacy, Profile::Rng19Rfl8Sig16Nir16] {
+            let r = PacketFormat::new(
+                profile,
+                128,
+                16,
+                ChannelMap {
+                    beams,
+                    offset,
+                    stride,
+                },
+            );
+            assert!(r.is_err(), "{offset} {stride} {beams}");
+        }
+    }
+}
+
+#[test]
+fn one_fragment_set_that_never_completes_is_linear_and_counted() {
+    let flood = fragment_flood(65536, true);
+    let started = Instant::now();
+    let (datagrams, stats) = parse_udp(&flood).unwrap();
+    let took = started.elapsed();
+    assert!(datagrams.is_empty());
+    assert_eq!(stats.records, 65536);
+    assert_eq!(stats.fragments, 65536);
+    assert_eq!(stats.reassembled, 0);
+    // A set is given up (over the limit) by the fragment after its
+    // MAX_FRAGMENTS_PER_DATAGRAM-th, which goes with it; the last set,
+    // incomplete at the end of the file, is given up too.
+    let per_set = MAX_FRAGMENTS_PER_DATAGRAM as u64 + 1;
+    let over_limit = 65536 / per_set;
+    let last = u64::from(65536 % per_set != 0);
+    assert_eq!(stats.fragments_over_limit, over_limit, "{stats:?}");
+    assert_eq!(stats.fragments_dropped, over_limit + last, "{stats:?}");
+    eprintln!("64 k fragments of one set: {took:?}");
+    // 45 s before the bitmap; 50 ms is the goal on an idle machine (see
+    // the README's reliability section), 2 s leaves room for a loaded one.
+    assert!(took < Duration::from_secs(2), "took {took:?}");
+}
+
+#[test]
+fn a_full_pending_set_evicts_the_oldest_and_counts_it() {
+    let n = 65536;
+    let flood = fragment_flood(n, false);
+    let started = Instant::now();
+    let (datagrams, stats) = parse_udp(&flood).unwrap();
+    let took = started.elapsed();
+    assert!(datagrams.is_empty());
+    assert_eq!(stats.fragments, n as u64);
+    // Every set is given up exactly once: evicted while the pending set
+    // was full, or incomplete at the end.
+    assert_eq!(stats.fragments_dropped, n as u64, "{stats:?}");
+    assert_eq!(
+        stats.fragments_over_limit,
+        (n - MAX_PENDING_DATAGRAMS) as u64,
+        "{stats:?}"
+    );
+    eprintln!("64 k fragments of 64 k sets: {took:?}");
+    assert!(took < Duration::from_secs(2), "took {took:?}");
+}
