@@ -255,3 +255,36 @@ fn a_full_pending_set_evicts_the_oldest_and_counts_it() {
     eprintln!("64 k fragments of 64 k sets: {took:?}");
     assert!(took < Duration::from_secs(2), "took {took:?}");
 }
+
+/// Found by the `ply` fuzz target: a face element whose index list has
+/// another name gave seam flags for triangles that were never read (and
+/// two index lists, two triangles per seam flag).
+#[test]
+fn a_face_element_needs_exactly_one_index_list() {
+    let misnamed = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+        property float z\nelement face 1\nproperty list uchar int vertex_ijdices\n\
+        property uchar seam\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 1\n";
+    stats_refuses(
+        "misnamed-list",
+        misnamed.as_bytes(),
+        "vertex_indices",
+        Duration::from_secs(10),
+    );
+    let twice = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+        property float z\nelement face 1\nproperty list uchar int vertex_indices\n\
+        property list uchar int vertex_index\nproperty uchar seam\nend_header\n0 0 0\n1 0 0\n\
+        0 1 0\n3 0 1 2 3 0 2 1 1\n";
+    stats_refuses(
+        "two-lists",
+        twice.as_bytes(),
+        "vertex_indices",
+        Duration::from_secs(10),
+    );
+    // One list (of either name) still reads, seam flags one per triangle.
+    for name in ["vertex_indices", "vertex_index"] {
+        let ok = misnamed.replace("vertex_ijdices", name);
+        let mesh = read_ply_bytes(ok.as_bytes()).unwrap();
+        assert_eq!(mesh.triangles, vec![[0, 1, 2]]);
+        assert_eq!(mesh.seam, Some(vec![true]));
+    }
+}

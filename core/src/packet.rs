@@ -563,6 +563,13 @@ pub struct AssemblerStats {
     pub columns_bad_measurement_id: u32,
     /// Columns dropped: their column was already received in this frame.
     pub columns_duplicate: u32,
+    /// Columns dropped: their frame_id is not the frame being assembled
+    /// (inside a packet taken for that frame; also a frame_id jump). With
+    /// the four drop counts above, every column of a taken packet is
+    /// counted once: `columns_placed + columns_bad_status +
+    /// columns_bad_measurement_id + columns_duplicate + columns_other_frame
+    /// = columns_per_packet × (packets − packets_rejected)`.
+    pub columns_other_frame: u32,
     /// Columns placed although their measurement_id went backwards.
     pub columns_out_of_order: u32,
     /// Columns whose encoder count disagrees with their measurement_id.
@@ -833,6 +840,7 @@ impl<'a> DonutAssembler<'a> {
             if Some(col.frame_id()) != self.frame {
                 // A column of another frame inside this packet.
                 self.stats.frame_id_jumps += 1;
+                self.stats.columns_other_frame += 1;
                 continue;
             }
             let m = col.measurement_id();

@@ -408,6 +408,22 @@ fn read_header<R: BufRead>(input: &mut R) -> Result<(Encoding, Vec<Element>), Pl
             }
         }
     }
+    if let Some(face) = elements.iter().find(|e| e.name == "face") {
+        // Exactly one index list: a face row is one triangle, and its seam
+        // flag (if any) belongs to that triangle.
+        let lists = face
+            .properties
+            .iter()
+            .filter(|p| {
+                matches!(p, Property::List(n, ..) if n == "vertex_indices" || n == "vertex_index")
+            })
+            .count();
+        if lists != 1 {
+            return Err(PlyError::Header(format!(
+                "face element has {lists} vertex_indices lists, not 1"
+            )));
+        }
+    }
     Ok((encoding, elements))
 }
 

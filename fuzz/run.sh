@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Runs every fuzz target (or those named) for SECONDS each (default 20) on
+# the seeded corpora, with bounded memory and time per input; fails on the
+# first crash, failed invariant, leak, timeout or out-of-memory (the input
+# is left in fuzz/artifacts/TARGET/). Prints each target's executions and
+# coverage. Usage: fuzz/run.sh [SECONDS] [TARGET…]
+set -uo pipefail
+cd "$(dirname "$0")"
+seconds="${1:-20}"; shift || true
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(packets metadata pcap ply plan_frame c_api)
+[ -d corpus/pcap ] || ./seed.sh || exit 1
+cargo +nightly fuzz build -O || exit 1
+mkdir -p logs
+for t in "${targets[@]}"; do
+  mkdir -p "corpus/$t"
+  cargo +nightly fuzz run -O "$t" "corpus/$t" -- \
+    -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10 \
+    -max_len=262144 -print_final_stats=1 >"logs/$t.log" 2>&1
+  rc=$?
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "logs/$t.log")
+  cov=$(grep -oE '(DONE|pulse|REDUCE|NEW) +cov: [0-9]+ ft: [0-9]+' "logs/$t.log" | tail -1 | grep -oE 'cov: [0-9]+ ft: [0-9]+')
+  echo "fuzz $t: ${seconds}s, ${execs:-?} executions, ${cov:-cov ?}, rc $rc"
+  if [ "$rc" -ne 0 ]; then
+    grep -E 'panicked|SUMMARY|ERROR|artifact' "logs/$t.log" | head -20
+    echo "fuzz $t: a finding (see fuzz/logs/$t.log, fuzz/artifacts/$t/)"; exit 1
+  fi
+done

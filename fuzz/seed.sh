@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Seeds fuzz/corpus/<target>/ from ../shared/data (the real recordings and
+# metadata) and from files the repository's tools write; nothing is copied
+# into the repository. Usage: fuzz/seed.sh [DATA_DIR]
+set -euo pipefail
+cd "$(dirname "$0")"
+data="${1:-${ORAMG_DATA_DIR:-../../shared/data}}/ouster"
+[ -d "$data" ] || { echo "seed.sh: $data is absent (set ORAMG_DATA_DIR)"; exit 1; }
+mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api}
+for j in "$data"/*.json; do cp "$j" corpus/metadata/; done
+# Small recordings whole; the first 256 KiB of large ones (a reader must
+# take a cut file too).
+for p in "$data"/*.pcap; do
+  head -c 262144 "$p" > "corpus/pcap/$(basename "$p")"
+done
+# Lidar packets: UDP payloads of the recordings, prefixed with a format
+# choice byte the target reads (see fuzz_targets/packets.rs).
+python3 - "$data" corpus/packets <<'PY'
+import struct, sys, pathlib
+data, out = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
+for pcap in sorted(data.glob("*.pcap")):
+    raw = pcap.read_bytes()[:4 << 20]
+    if raw[:4] != b"\xd4\xc3\xb2\xa1":
+        continue
+    at, payloads = 24, []
+    while at + 16 <= len(raw) and len(payloads) < 8:
+        incl = struct.unpack_from("<I", raw, at + 8)[0]
+        rec = raw[at + 16: at + 16 + incl]
+        at += 16 + incl
+        # Ethernet + IPv4 (unfragmented, first fragment) + UDP
+        if len(rec) > 42 and rec[12:14] == b"\x08\x00" and rec[23] == 17:
+            frag = struct.unpack_from(">H", rec, 20)[0]
+            if frag & 0x3FFF == 0:
+                payloads.append(rec[42:])
+    for k, p in enumerate(payloads):
+        for choice in (0x00, 0x10, 0x20, 0x30, 0x01, 0x11, 0x21, 0x31):
+            (out / f"{pcap.stem}-{k}-{choice:02x}").write_bytes(bytes([choice, 2, 0, 0]) + p)
+PY
+cargo run -q --release --manifest-path ../Cargo.toml -- sphere --beams 16 --columns 256 -o corpus/ply/sphere.ply >/dev/null 2>&1 || true
+cargo run -q --release --manifest-path ../Cargo.toml -- sphere --beams 16 --columns 256 --ascii -o corpus/ply/sphere-ascii.ply >/dev/null 2>&1 || true
+printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nproperty uchar seam\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 1\n' > corpus/ply/tiny.ply
+printf '\x01\x00\x00\x1f\x2c\x0d' > corpus/plan_frame/thesis16
+printf '\x01\x01\x01\x00\x1a\x0d\x00\x00' > corpus/c_api/thesis16
+echo "seeded: $(for t in corpus/*; do printf '%s %s  ' "$(basename "$t")" "$(ls "$t" | wc -l)"; done)"
