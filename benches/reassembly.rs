@@ -27,5 +27,10 @@ fn reassembly(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, reassembly);
-criterion_main!(benches);
+// The macros expand to undocumented public items.
+mod group {
+    #![allow(missing_docs)]
+    use super::*;
+    criterion_group!(benches, reassembly);
+}
+criterion_main!(group::benches);

@@ -83,7 +83,10 @@ fn check_status(s: u32, given: usize) {
     assert!(s == OK || (1001..=1012).contains(&s), "unknown status {s}");
     if s == E_TOO_SMALL {
         let needed = oramg_needed_size();
-        assert!(needed > given, "needed {needed} after {given} was too small");
+        assert!(
+            needed > given,
+            "needed {needed} after {given} was too small"
+        );
     }
     let mut buf = [0 as std::ffi::c_char; 256];
     let mut written = 0usize;
@@ -112,7 +115,15 @@ fn plan(input: &mut Input<'_>, memory: Option<Block>) -> Option<Plan> {
     // SAFETY: storages of ORAMG_MAX_BEAMS / ORAMG_MAX_DONUTS entries, rig
     // writable.
     let s = unsafe {
-        oramg_thesis_rig(beams, columns, donuts, step, elevation.as_mut_ptr(), motor.as_mut_ptr(), rig.as_mut_ptr())
+        oramg_thesis_rig(
+            beams,
+            columns,
+            donuts,
+            step,
+            elevation.as_mut_ptr(),
+            motor.as_mut_ptr(),
+            rig.as_mut_ptr(),
+        )
     };
     check_status(s, 0);
     if s != OK {
@@ -132,11 +143,20 @@ fn plan(input: &mut Input<'_>, memory: Option<Block>) -> Option<Plan> {
     if s != OK {
         return None;
     }
-    let memory = memory.filter(|m| m.layout.size() >= bytes).unwrap_or_else(|| Block::new(bytes + 64));
+    let memory = memory
+        .filter(|m| m.layout.size() >= bytes)
+        .unwrap_or_else(|| Block::new(bytes + 64));
     let given = input.size(bytes).min(memory.layout.size());
     let mut plan: *mut c_void = std::ptr::null_mut();
     // SAFETY: memory holds at least `given` bytes.
-    let s = unsafe { oramg_plan_begin(&rig, memory.void(), given, (&mut plan as *mut *mut c_void).cast()) };
+    let s = unsafe {
+        oramg_plan_begin(
+            &rig,
+            memory.void(),
+            given,
+            (&mut plan as *mut *mut c_void).cast(),
+        )
+    };
     check_status(s, given);
     if s != OK {
         return None;
@@ -149,9 +169,13 @@ fn plan(input: &mut Input<'_>, memory: Option<Block>) -> Option<Plan> {
     let mut finished = false;
     for _ in 0..2 {
         let (sg, mg) = (input.size(scratch_bytes), input.size(seam_bytes));
-        let (scratch, seam_block) = (Block::new(sg.max(scratch_bytes)), Block::new(mg.max(seam_bytes)));
+        let (scratch, seam_block) = (
+            Block::new(sg.max(scratch_bytes)),
+            Block::new(mg.max(seam_bytes)),
+        );
         // SAFETY: both blocks hold at least the sizes given.
-        let s = unsafe { oramg_plan_finish(plan.cast(), scratch.void(), sg, seam_block.void(), mg) };
+        let s =
+            unsafe { oramg_plan_finish(plan.cast(), scratch.void(), sg, seam_block.void(), mg) };
         check_status(s, if sg < scratch_bytes { sg } else { mg });
         if s == E_TOO_SMALL {
             let needed = oramg_needed_size();
@@ -163,7 +187,12 @@ fn plan(input: &mut Input<'_>, memory: Option<Block>) -> Option<Plan> {
         seams = Some(seam_block);
         break;
     }
-    Some(Plan { memory, _seams: seams, plan, finished })
+    Some(Plan {
+        memory,
+        _seams: seams,
+        plan,
+        finished,
+    })
 }
 
 fuzz_target!(|data: &[u8]| {
@@ -180,19 +209,32 @@ fuzz_target!(|data: &[u8]| {
     }
     let mut frame_bytes = 0usize;
     // SAFETY: a finished plan handle.
-    assert_eq!(unsafe { oramg_frame_bytes(p.plan.cast(), &mut frame_bytes) }, OK);
+    assert_eq!(
+        unsafe { oramg_frame_bytes(p.plan.cast(), &mut frame_bytes) },
+        OK
+    );
     let frame_memory = Block::new(frame_bytes);
     let given = input.size(frame_bytes).min(frame_bytes);
     let mut frame: *mut c_void = std::ptr::null_mut();
     // SAFETY: the block holds `given` bytes.
-    let s = unsafe { oramg_frame_init(p.plan.cast(), frame_memory.void(), given, (&mut frame as *mut *mut c_void).cast()) };
+    let s = unsafe {
+        oramg_frame_init(
+            p.plan.cast(),
+            frame_memory.void(),
+            given,
+            (&mut frame as *mut *mut c_void).cast(),
+        )
+    };
     check_status(s, given);
     if s != OK {
         return;
     }
     let (mut max_v, mut max_t) = (0u32, 0u32);
     // SAFETY: a finished plan handle.
-    assert_eq!(unsafe { oramg_mesh_limits(p.plan.cast(), &mut max_v, &mut max_t) }, OK);
+    assert_eq!(
+        unsafe { oramg_mesh_limits(p.plan.cast(), &mut max_v, &mut max_t) },
+        OK
+    );
     let mut vertices = vec![0f32; 3 * max_v as usize + 3];
     let mut triangles = vec![0u32; 3 * max_t as usize + 3];
     let mut ranges = vec![0u32; 1024 * 32 * 4];
@@ -212,7 +254,8 @@ fuzz_target!(|data: &[u8]| {
                 packet[..fill].copy_from_slice(&input.0[..fill]);
                 input.0 = &input.0[fill..];
                 // SAFETY: the packet buffer holds at least `len` bytes.
-                let s = unsafe { oramg_frame_push_packet(frame.cast(), donut, packet.as_ptr(), len) };
+                let s =
+                    unsafe { oramg_frame_push_packet(frame.cast(), donut, packet.as_ptr(), len) };
                 check_status(s, 0);
                 if stale {
                     assert_eq!(s, E_STATE);
@@ -227,9 +270,13 @@ fuzz_target!(|data: &[u8]| {
                     *r = u32::from(input.u16()) << (input.byte() % 6);
                 }
                 // SAFETY: `count` ranges.
-                let s = unsafe { oramg_frame_set_ranges(frame.cast(), donut, ranges.as_ptr(), count) };
+                let s =
+                    unsafe { oramg_frame_set_ranges(frame.cast(), donut, ranges.as_ptr(), count) };
                 check_status(s, 0);
-                assert!(s == OK || s == E_BAD_ARGUMENT || s == E_BAD_RANGE || (stale && s == E_STATE), "set_ranges: {s}");
+                assert!(
+                    s == OK || s == E_BAD_ARGUMENT || s == E_BAD_RANGE || (stale && s == E_STATE),
+                    "set_ranges: {s}"
+                );
             }
             4 | 5 => {
                 let vc = input.size(max_v as usize).min(vertices.len() / 3);
@@ -237,7 +284,14 @@ fuzz_target!(|data: &[u8]| {
                 let mut counts = std::mem::MaybeUninit::<oramg_counts>::zeroed();
                 // SAFETY: capacities within the vectors; counts writable.
                 let s = unsafe {
-                    oramg_frame_mesh(frame.cast(), vertices.as_mut_ptr(), vc, triangles.as_mut_ptr(), tc, counts.as_mut_ptr())
+                    oramg_frame_mesh(
+                        frame.cast(),
+                        vertices.as_mut_ptr(),
+                        vc,
+                        triangles.as_mut_ptr(),
+                        tc,
+                        counts.as_mut_ptr(),
+                    )
                 };
                 check_status(s, if vc < max_v as usize { vc } else { tc });
                 if stale {
@@ -247,13 +301,19 @@ fuzz_target!(|data: &[u8]| {
                 if s == OK {
                     // SAFETY: written on success.
                     let c = unsafe { counts.assume_init() };
-                    assert_eq!(c.packets_taken + c.packets_rejected + c.packets_other_frame, pushed, "{c:?}");
+                    assert_eq!(
+                        c.packets_taken + c.packets_rejected + c.packets_other_frame,
+                        pushed,
+                        "{c:?}"
+                    );
                     assert_eq!(c.columns_placed + c.columns_dropped, 16 * c.packets_taken);
                     assert!(c.vertices <= max_v);
                     assert!(c.triangles_coarse + c.triangles_seam <= max_t);
                     let nt = (c.triangles_coarse + c.triangles_seam) as usize;
                     assert!(triangles[..3 * nt].iter().all(|&i| i < c.vertices));
-                    assert!(vertices[..3 * c.vertices as usize].iter().all(|x| x.is_finite()));
+                    assert!(vertices[..3 * c.vertices as usize]
+                        .iter()
+                        .all(|x| x.is_finite()));
                 } else {
                     assert!(s == E_TOO_SMALL, "mesh: {s}");
                 }

@@ -15,15 +15,23 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(info) = SensorInfo::from_json(text) {
-        assert!((MIN_COLUMNS..=MAX_COLUMNS).contains(&info.columns) && info.columns.is_power_of_two());
+        assert!(
+            (MIN_COLUMNS..=MAX_COLUMNS).contains(&info.columns) && info.columns.is_power_of_two()
+        );
         assert!(info.frequency_hz > 0);
         let beams = info.beams() as usize;
         assert!(beams >= 1 && beams <= MAX_BEAMS && beams <= info.pixels_per_column);
         assert_eq!(info.azimuth_deg.len(), beams);
         assert_eq!(info.pixel_shift_by_row.len(), beams);
-        assert!(info.elevation_deg.iter().chain(&info.azimuth_deg).all(|a| a.is_finite()));
+        assert!(info
+            .elevation_deg
+            .iter()
+            .chain(&info.azimuth_deg)
+            .all(|a| a.is_finite()));
         assert!(info.beam_origin_offset_mm.is_finite());
-        let format = info.packet_format().expect("accepted metadata has a valid format");
+        let format = info
+            .packet_format()
+            .expect("accepted metadata has a valid format");
         assert_eq!(format.beams() as usize, beams);
         FrameAssembler::new(&info).expect("accepted metadata can be assembled");
         // The rig may still be refused (e.g. beams not a power of two), but

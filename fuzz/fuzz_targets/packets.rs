@@ -15,15 +15,24 @@ use oramg_core::packet::{
 use oramg_core::rig::MAX_RANGE_MM;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&[choice, cols, map], mut rest)) = data.split_first_chunk::<3>().map(|(a, r)| (a, r)) else {
+    let Some((&[choice, cols, map], mut rest)) = data.split_first_chunk::<3>().map(|(a, r)| (a, r))
+    else {
         return;
     };
     let profile = Profile::ALL[usize::from(choice) % Profile::ALL.len()];
     let pixels = PIXELS_PER_COLUMN[usize::from(choice >> 4) % PIXELS_PER_COLUMN.len()];
     let channels = if map & 1 == 1 && pixels == 64 {
-        ChannelMap { beams: 16, offset: 3, stride: 4 }
+        ChannelMap {
+            beams: 16,
+            offset: 3,
+            stride: 4,
+        }
     } else {
-        ChannelMap { beams: pixels as u32, offset: 0, stride: 1 }
+        ChannelMap {
+            beams: pixels as u32,
+            offset: 0,
+            stride: 1,
+        }
     };
     // Any column count the assembler takes, small ones most often.
     let columns = [256u32, 512, 1024, 2048, 16, 48, 1, 100][usize::from(cols) % 8];
@@ -31,9 +40,14 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let (n, words) = AssemblerBuffers::sizes(columns, &format);
-    let (mut ranges, mut reflectivity, mut received) = (vec![0u32; n], vec![0u16; n], vec![0u32; words]);
+    let (mut ranges, mut reflectivity, mut received) =
+        (vec![0u32; n], vec![0u16; n], vec![0u32; words]);
     let mut a = DonutAssembler::new(
-        AssemblerBuffers { ranges: &mut ranges, reflectivity: &mut reflectivity, received: &mut received },
+        AssemblerBuffers {
+            ranges: &mut ranges,
+            reflectivity: &mut reflectivity,
+            received: &mut received,
+        },
         columns,
         &format,
     )
@@ -61,7 +75,11 @@ fuzz_target!(|data: &[u8]| {
             }
             Push::NewFrame { finished, next } => {
                 assert_ne!(finished, next);
-                assert_eq!(a.stats().packets, before.packets, "handed back, not counted");
+                assert_eq!(
+                    a.stats().packets,
+                    before.packets,
+                    "handed back, not counted"
+                );
                 handed_back += 1;
                 if ctrl & 0x20 != 0 {
                     a.start_frame();

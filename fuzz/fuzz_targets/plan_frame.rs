@@ -59,21 +59,36 @@ fuzz_target!(|input: &[u8]| {
         let [lo, hi] = [data.get(2 * k).copied(), data.get(2 * k + 1).copied()];
         let raw = u32::from(lo.unwrap_or(0)) | u32::from(hi.unwrap_or(0)) << 8;
         // Some ranges up to the 20-bit limit, most near the scene.
-        *r = if raw & 0x8000 != 0 { (raw * 31) & MAX_RANGE_MM } else { raw };
+        *r = if raw & 0x8000 != 0 {
+            (raw * 31) & MAX_RANGE_MM
+        } else {
+            raw
+        };
     }
     let h = plan.header();
     let mut executor = Executor::new(h);
-    let counts = executor.execute(&plan.view(), &ranges).expect("ranges are within the field");
+    let counts = executor
+        .execute(&plan.view(), &ranges)
+        .expect("ranges are within the field");
     assert_eq!(counts.points_total as usize, points);
     assert_eq!(
-        counts.vertices + counts.points_removed + counts.points_missing + counts.points_out_of_range,
+        counts.vertices
+            + counts.points_removed
+            + counts.points_missing
+            + counts.points_out_of_range,
         counts.points_total,
         "{counts:?}"
     );
     assert!(counts.vertices <= h.points_kept());
-    let (v, t) = (executor.vertices().to_vec(), executor.triangles_out().to_vec());
+    let (v, t) = (
+        executor.vertices().to_vec(),
+        executor.triangles_out().to_vec(),
+    );
     assert_eq!(v.len(), counts.vertices as usize);
-    assert_eq!(t.len(), (counts.triangles_coarse + counts.triangles_seam) as usize);
+    assert_eq!(
+        t.len(),
+        (counts.triangles_coarse + counts.triangles_seam) as usize
+    );
     assert!(t.len() <= h.max_triangles() as usize);
     assert!(v.iter().flatten().all(|x| x.is_finite()));
     assert!(t.iter().flatten().all(|&i| i < counts.vertices));
