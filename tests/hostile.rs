@@ -288,3 +288,33 @@ fn a_face_element_needs_exactly_one_index_list() {
         assert_eq!(mesh.seam, Some(vec![true]));
     }
 }
+
+/// Found by the `ply` fuzz target: a file without a `vertex` element (here
+/// `ve%rtex`) read as a mesh whose faces refer to vertices it lacks.
+#[test]
+fn faces_referring_to_missing_vertices_are_errors() {
+    let no_vertex =
+        "ply\nformat ascii 1.0\nelement ve%rtex 3\nproperty float x\nproperty float y\n\
+        property float z\nelement face 1\nproperty list uchar int vertex_indices\n\
+        property uchar seam\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 1\n";
+    let err = read_ply_bytes(no_vertex.as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("refers to vertex 0, but the file has 0 vertices"),
+        "{err}"
+    );
+    stats_refuses(
+        "no-vertex",
+        no_vertex.as_bytes(),
+        "refers to vertex",
+        Duration::from_secs(10),
+    );
+    // Faces before vertices still read: the check waits for every element.
+    let faces_first =
+        "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n\
+        element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n\
+        3 0 1 2\n0 0 0\n1 0 0\n0 1 0\n";
+    let mesh = read_ply_bytes(faces_first.as_bytes()).unwrap();
+    assert_eq!((mesh.vertices.len(), mesh.triangles.len()), (3, 1));
+}

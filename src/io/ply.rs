@@ -552,6 +552,19 @@ pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
             }
         }
     }
+    // Elements may come in any order: the indices are checked once all
+    // vertices are in, so no accepted mesh refers to a vertex it lacks.
+    let n = mesh.vertices.len();
+    if let Some((k, &i)) = mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .find_map(|(k, t)| t.iter().find(|&&i| i as usize >= n).map(|i| (k, i)))
+    {
+        return Err(PlyError::Body(format!(
+            "face {k} refers to vertex {i}, but the file has {n} vertices"
+        )));
+    }
     Ok(mesh)
 }
 
