@@ -465,6 +465,22 @@ fn read_header<R: BufRead>(input: &mut R) -> Result<(Encoding, Vec<Element>), Pl
             }
         }
     }
+    if let Some(face) = elements.iter().find(|e| e.name == "face") {
+        // Exactly one index list: a face row is one triangle, and its seam
+        // flag (if any) belongs to that triangle.
+        let lists = face
+            .properties
+            .iter()
+            .filter(|p| {
+                matches!(p, Property::List(n, ..) if n == "vertex_indices" || n == "vertex_index")
+            })
+            .count();
+        if lists != 1 {
+            return Err(PlyError::Header(format!(
+                "face element has {lists} vertex_indices lists, not 1"
+            )));
+        }
+    }
     Ok((encoding, elements))
 }
 
@@ -592,6 +608,19 @@ pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
                 mesh.vertices.push(position);
             }
         }
+    }
+    // Elements may come in any order: the indices are checked once all
+    // vertices are in, so no accepted mesh refers to a vertex it lacks.
+    let n = mesh.vertices.len();
+    if let Some((k, &i)) = mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .find_map(|(k, t)| t.iter().find(|&&i| i as usize >= n).map(|i| (k, i)))
+    {
+        return Err(PlyError::Body(format!(
+            "face {k} refers to vertex {i}, but the file has {n} vertices"
+        )));
     }
     Ok(mesh)
 }
