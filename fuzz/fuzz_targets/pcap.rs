@@ -43,9 +43,17 @@ fuzz_target!(|data: &[u8]| {
     assert!(s.records <= data.len() as u64 / 16 + 1);
     let (last, scan) = assembler.finish();
     assert_eq!(scan.datagrams_other_port, delivered - lidar);
-    // Every lidar datagram: counted by the assembler, or handed back as the
-    // first packet of a new frame and pushed again (so counted once).
-    assert_eq!(u64::from(scan.assembler.packets), lidar, "{scan:?}");
+    // Every lidar-port datagram is counted once: refused for its size or
+    // for another sensor's ids, or counted by the assembler (a packet
+    // handed back as the first of a new frame is pushed again, so counted
+    // once).
+    assert_eq!(
+        u64::from(scan.assembler.packets)
+            + u64::from(scan.datagrams_wrong_size)
+            + u64::from(scan.datagrams_other_sensor),
+        lidar,
+        "{scan:?}"
+    );
     assert_eq!(scan.frames, frames + u32::from(last.is_some()));
     assert!(scan.frames_complete <= scan.frames);
 });
