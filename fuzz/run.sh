@@ -3,7 +3,9 @@
 # the seeded corpora, with bounded memory and time per input; fails on the
 # first crash, failed invariant, leak, timeout or out-of-memory (the input
 # is left in fuzz/artifacts/TARGET/). Prints each target's executions and
-# coverage. Usage: fuzz/run.sh [SECONDS] [TARGET…]
+# coverage. Usage: fuzz/run.sh [SECONDS] [TARGET…]. The mutation seed is
+# fixed (ORAMG_FUZZ_SEED, default 1) so a CI run explores the same inputs
+# each time; set another seed for longer exploratory runs.
 set -uo pipefail
 cd "$(dirname "$0")"
 seconds="${1:-20}"; shift || true
@@ -16,7 +18,7 @@ for t in "${targets[@]}"; do
   mkdir -p "corpus/$t"
   cargo +nightly fuzz run -O "$t" "corpus/$t" -- \
     -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10 \
-    -max_len=262144 -print_final_stats=1 >"logs/$t.log" 2>&1
+    -max_len=262144 -print_final_stats=1 -seed="${ORAMG_FUZZ_SEED:-1}" >"logs/$t.log" 2>&1
   rc=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "logs/$t.log")
   cov=$(grep -oE '(DONE|pulse|REDUCE|NEW) +cov: [0-9]+ ft: [0-9]+' "logs/$t.log" | tail -1 | grep -oE 'cov: [0-9]+ ft: [0-9]+')
