@@ -2,6 +2,7 @@
 //! tests and the benches: rig → plan → sphere frame → mesh → statistics,
 //! with the time of every stage.
 
+use oramg_cuda::GpuMemory;
 use std::io::Write as _;
 use std::time::Instant;
 
@@ -74,6 +75,25 @@ impl std::str::FromStr for Backend {
     }
 }
 
+/// A backend and, for CUDA, where its frames live.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Engine {
+    /// Which backend meshes the frame.
+    pub backend: Backend,
+    /// The GPU's frame memory (ignored by the CPU backend).
+    pub gpu_memory: GpuMemory,
+}
+
+impl From<Backend> for Engine {
+    /// `backend` with the GPU memory chosen automatically.
+    fn from(backend: Backend) -> Self {
+        Engine {
+            backend,
+            gpu_memory: GpuMemory::Auto,
+        }
+    }
+}
+
 /// A frame's mesh, whichever backend made it.
 #[derive(Clone, Debug, Default)]
 pub struct FrameMesh {
@@ -127,11 +147,11 @@ pub fn run_sphere(rig: &ValidRig, radius_mm: f64) -> Result<MeshRun, PipelineErr
     run_sphere_on(rig, radius_mm, Backend::Cpu)
 }
 
-/// Meshes the synthetic sphere on `backend`.
+/// Meshes the synthetic sphere on `engine` (a [`Backend`] or an [`Engine`]).
 pub fn run_sphere_on(
     rig: &ValidRig,
     radius_mm: f64,
-    backend: Backend,
+    engine: impl Into<Engine>,
 ) -> Result<MeshRun, PipelineError> {
     let t = Instant::now();
     let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
@@ -141,7 +161,7 @@ pub fn run_sphere_on(
     let mut ranges = vec![0u32; plan.header().shape().points() as usize];
     synthetic_sphere_ranges(rig, radius_mm, &mut ranges).map_err(PipelineError::Sphere)?;
     let sphere_ms = ms(t);
-    let mut run = run_frame(plan, &ranges, backend)?;
+    let mut run = run_frame(plan, &ranges, engine)?;
     run.times.plan_ms = plan_ms;
     run.times.sphere_ms = sphere_ms;
     Ok(run)
@@ -152,16 +172,17 @@ pub fn run_rig(rig: &ValidRig, ranges: &[u32]) -> Result<MeshRun, PipelineError>
     run_rig_on(rig, ranges, Backend::Cpu)
 }
 
-/// Builds the plan of `rig` and meshes one frame of `ranges` on `backend`.
+/// Builds the plan of `rig` and meshes one frame of `ranges` on `engine`
+/// (a [`Backend`] or an [`Engine`]).
 pub fn run_rig_on(
     rig: &ValidRig,
     ranges: &[u32],
-    backend: Backend,
+    engine: impl Into<Engine>,
 ) -> Result<MeshRun, PipelineError> {
     let t = Instant::now();
     let plan = OwnedPlan::build(rig).map_err(PipelineError::Plan)?;
     let plan_ms = ms(t);
-    let mut run = run_frame(plan, ranges, backend)?;
+    let mut run = run_frame(plan, ranges, engine)?;
     run.times.plan_ms = plan_ms;
     Ok(run)
 }
@@ -197,11 +218,13 @@ fn cpu_frame(
 fn gpu_frame(
     plan: &OwnedPlan,
     ranges: &[u32],
+    memory: GpuMemory,
     times: &mut StageTimes,
 ) -> Result<(FrameMesh, FrameCounts), String> {
     let view = plan.view();
     let h = plan.header();
-    let mut gpu = oramg_cuda::CudaExecutor::new(&view).map_err(|e| e.to_string())?;
+    let mut gpu =
+        oramg_cuda::CudaExecutor::with_memory(&view, memory).map_err(|e| e.to_string())?;
     let g = gpu.execute(ranges).map_err(|e| e.to_string())?;
     times.points_ms = f64::from(g.times.xyz_ms);
     times.triangles_ms = f64::from(g.times.triangles_ms);
@@ -222,28 +245,35 @@ fn gpu_frame(
 fn gpu_frame(
     _plan: &OwnedPlan,
     _ranges: &[u32],
+    _memory: GpuMemory,
     _times: &mut StageTimes,
 ) -> Result<(FrameMesh, FrameCounts), String> {
     Err("this oramg was built without the CUDA backend (rebuild with --features cuda)".into())
 }
 
-/// Meshes one frame of `ranges` with a built plan on `backend`.
+/// Meshes one frame of `ranges` with a built plan on `engine` (a
+/// [`Backend`] or an [`Engine`]).
 pub fn run_frame(
     plan: OwnedPlan,
     ranges: &[u32],
-    backend: Backend,
+    engine: impl Into<Engine>,
 ) -> Result<MeshRun, PipelineError> {
     let mut times = StageTimes::default();
+    let Engine {
+        backend,
+        gpu_memory,
+    } = engine.into();
     let (mesh, counts, used) = match backend {
         Backend::Cpu => {
             let (m, c) = cpu_frame(&plan, ranges, &mut times)?;
             (m, c, "cpu")
         }
         Backend::Cuda => {
-            let (m, c) = gpu_frame(&plan, ranges, &mut times).map_err(PipelineError::Backend)?;
+            let (m, c) =
+                gpu_frame(&plan, ranges, gpu_memory, &mut times).map_err(PipelineError::Backend)?;
             (m, c, "cuda")
         }
-        Backend::Auto => match gpu_frame(&plan, ranges, &mut times) {
+        Backend::Auto => match gpu_frame(&plan, ranges, gpu_memory, &mut times) {
             Ok((m, c)) => (m, c, "cuda"),
             Err(e) => {
                 // A note only: a closed stderr is no reason to fail (or to

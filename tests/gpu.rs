@@ -60,6 +60,13 @@ fn cuda_backend_meshes_like_the_cpu_with_the_same_counts() {
 #[cfg(feature = "cuda")]
 #[test]
 fn gpu_errors_are_typed_and_frames_stay_independent() {
+    for memory in [oramg_cuda::GpuMemory::Device, oramg_cuda::GpuMemory::Mapped] {
+        errors_are_typed_in(memory);
+    }
+}
+
+#[cfg(feature = "cuda")]
+fn errors_are_typed_in(memory: oramg_cuda::GpuMemory) {
     use oramg_cpu_ref::{Executor, OwnedPlan};
     use oramg_cuda::{CudaError, CudaExecutor};
     let rig = oramg_core::rig::Rig::thesis_default(16, 1024)
@@ -67,7 +74,8 @@ fn gpu_errors_are_typed_and_frames_stay_independent() {
         .unwrap();
     let plan = OwnedPlan::build(&rig).unwrap();
     let view = plan.view();
-    let mut gpu = CudaExecutor::new(&view).unwrap();
+    let mut gpu = CudaExecutor::with_memory(&view, memory).unwrap();
+    assert_eq!(gpu.memory(), memory);
     let mut ranges = vec![0; (16 * 1024 * 6) as usize];
     oramg_core::sphere::synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
     let ppd = gpu.points_per_donut() as usize;
@@ -129,6 +137,147 @@ fn gpu_errors_are_typed_and_frames_stay_independent() {
         assert_eq!(g.triangles_coarse, c.triangles_coarse);
     }
     assert!(gpu.device_bytes() > 0);
+}
+
+#[cfg(feature = "cuda")]
+#[test]
+fn mapped_memory_meshes_like_device_memory_and_the_cpu() {
+    use oramg::pipeline::{run_sphere_on, Backend, Engine};
+    use oramg_cpu_ref::OwnedPlan;
+    use oramg_cuda::{CudaExecutor, GpuMemory};
+    let rig = oramg_core::rig::Rig::thesis_default(32, 2048)
+        .and_then(oramg_core::rig::Rig::into_valid)
+        .unwrap();
+    let cpu = run_sphere_on(&rig, 1000.0, Backend::Cpu).unwrap();
+    for gpu_memory in [GpuMemory::Device, GpuMemory::Mapped, GpuMemory::Auto] {
+        let engine = Engine {
+            backend: Backend::Cuda,
+            gpu_memory,
+        };
+        let gpu = run_sphere_on(&rig, 1000.0, engine).unwrap();
+        assert_eq!(cpu.counts, gpu.counts, "{gpu_memory:?}");
+        assert_eq!(cpu.executor.vertices(), gpu.executor.vertices());
+        assert_eq!(cpu.executor.triangles_out(), gpu.executor.triangles_out());
+    }
+    // Ranges written straight into the executor's host buffer (where a
+    // packet assembler writes them) mesh like a copied-in frame, and the
+    // buffer is the whole frame.
+    let plan = OwnedPlan::build(&rig).unwrap();
+    let view = plan.view();
+    let mut ranges = vec![0; plan.header().shape().points() as usize];
+    oramg_core::sphere::synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
+    for memory in [GpuMemory::Device, GpuMemory::Mapped] {
+        let mut gpu = CudaExecutor::with_memory(&view, memory).unwrap();
+        let copied = gpu.execute(&ranges).unwrap();
+        let staged = gpu.staged_ranges_mut().unwrap();
+        assert_eq!(staged.len(), ranges.len());
+        staged.copy_from_slice(&ranges);
+        let f = gpu.execute_staged().unwrap().to_owned_frame();
+        assert_eq!(f.vertices, copied.vertices, "{memory:?}");
+        assert_eq!(f.triangles, copied.triangles, "{memory:?}");
+        assert_eq!(copied.vertices, cpu.executor.vertices());
+        // Auto on this GPU: mapped exactly when it is integrated.
+        let auto = CudaExecutor::new(&view).unwrap();
+        let want = if auto.integrated() {
+            GpuMemory::Mapped
+        } else {
+            GpuMemory::Device
+        };
+        assert_eq!(auto.memory(), want);
+    }
+}
+
+#[cfg(feature = "cuda")]
+#[test]
+fn a_stalled_look_back_is_a_typed_error_and_the_executor_recovers() {
+    use oramg_cpu_ref::{Executor, OwnedPlan};
+    use oramg_cuda::{CudaError, CudaExecutor, GpuMemory};
+    let rig = oramg_core::rig::Rig::thesis_default(16, 1024)
+        .and_then(oramg_core::rig::Rig::into_valid)
+        .unwrap();
+    let plan = OwnedPlan::build(&rig).unwrap();
+    let view = plan.view();
+    let mut ranges = vec![0; plan.header().shape().points() as usize];
+    oramg_core::sphere::synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).unwrap();
+    let mut cpu = Executor::new(plan.header());
+    cpu.execute(&view, &ranges).unwrap();
+    for memory in [GpuMemory::Device, GpuMemory::Mapped] {
+        let mut gpu = CudaExecutor::with_memory(&view, memory).unwrap();
+        let t = std::time::Instant::now();
+        match gpu.fault_test_frame_without_donut_zero(&ranges) {
+            Err(CudaError::Stalled { tiles }) => assert!(tiles > 0),
+            other => panic!("{memory:?}: {:?}", other.map(|f| f.vertices.len())),
+        }
+        // The look-back gives up after its poll limit: seconds, not a hang.
+        assert!(t.elapsed().as_secs() < 60, "{:?}", t.elapsed());
+        // The next frames, whole and streamed, are right again.
+        let g = gpu.execute(&ranges).unwrap();
+        assert_eq!(g.vertices, cpu.vertices(), "{memory:?}");
+        assert_eq!(g.triangles, cpu.triangles_out(), "{memory:?}");
+        let s = oramg::gpu::stream_frame(&mut gpu, &ranges).unwrap();
+        assert_eq!(s.triangles, cpu.triangles_out(), "{memory:?}");
+    }
+}
+
+#[cfg(feature = "cuda")]
+#[test]
+fn device_memory_exhaustion_is_a_typed_error_without_leaks() {
+    use oramg_cpu_ref::{Executor, OwnedPlan};
+    use oramg_cuda::{CudaError, CudaExecutor, DeviceMemoryHog};
+    // A large rig: 128 beams × 4096 columns × 16 donuts (8.4 M points).
+    let rig = oramg_core::rig::Rig::thesis(128, 4096, 16, 22.5)
+        .and_then(oramg_core::rig::Rig::into_valid)
+        .unwrap();
+    let plan = OwnedPlan::build(&rig).unwrap();
+    let view = plan.view();
+    // What an executor of this plan takes from the device: its buffers and
+    // its context (module, stacks).
+    let probe = DeviceMemoryHog::leaving(usize::MAX).unwrap();
+    let free_idle = probe.free_bytes().unwrap();
+    let executor = CudaExecutor::new(&view).unwrap();
+    let buffers = executor.device_bytes();
+    let taken = free_idle - probe.free_bytes().unwrap();
+    drop(executor);
+    drop(probe);
+    assert!(taken >= buffers, "{taken} < {buffers}");
+    // Leave less free memory than that, by several margins: each attempt
+    // fails with a typed error, at some step of the build, and gives back
+    // everything it had allocated.
+    let mut mid_build = 0;
+    for leave in [taken - buffers / 2, taken - buffers / 4, taken - buffers / 8] {
+        let hog = DeviceMemoryHog::leaving(leave).unwrap();
+        let free_hogged = hog.free_bytes().unwrap();
+        match CudaExecutor::new(&view) {
+            Err(CudaError::Driver { step, error }) => {
+                let text = format!("{step}: {error:?}");
+                assert!(text.contains("OutOfMemory"), "{text}");
+                if step.starts_with("allocating") || step.starts_with("uploading") {
+                    mid_build += 1;
+                }
+            }
+            Err(other) => panic!("not a driver error: {other}"),
+            Ok(g) => panic!("built with {} bytes free", g.device_bytes()),
+        }
+        let free_after = hog.free_bytes().unwrap();
+        assert!(
+            free_after + (2 << 20) >= free_hogged,
+            "leaked {} bytes",
+            free_hogged - free_after
+        );
+        drop(hog);
+    }
+    assert!(
+        mid_build > 0,
+        "no attempt failed after its first allocation"
+    );
+    // With the memory back, the same plan builds and meshes correctly.
+    let mut ranges = vec![0; plan.header().shape().points() as usize];
+    oramg_core::sphere::synthetic_sphere_ranges(&rig, 5000.0, &mut ranges).unwrap();
+    let mut cpu = Executor::new(plan.header());
+    cpu.execute(&view, &ranges).unwrap();
+    let mut gpu = CudaExecutor::new(&view).unwrap();
+    let g = gpu.execute(&ranges).unwrap();
+    assert_eq!(g.triangles, cpu.triangles_out());
 }
 
 #[cfg(not(feature = "cuda"))]

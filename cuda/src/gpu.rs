@@ -5,10 +5,12 @@
 use std::fmt;
 
 use cust::context::legacy::{Context, ContextFlags};
-use cust::device::Device;
+use cust::device::{Device, DeviceAttribute};
 use cust::event::{Event, EventFlags};
 use cust::memory::bytemuck::Zeroable;
-use cust::memory::{AsyncCopyDestination, CopyDestination, DeviceBuffer, DeviceCopy, LockedBuffer};
+use cust::memory::{
+    AsyncCopyDestination, CopyDestination, DeviceBuffer, DeviceCopy, DevicePointer, LockedBuffer,
+};
 use cust::module::Module;
 use cust::stream::{Stream, StreamFlags};
 use cust::{launch, CudaFlags};
@@ -21,7 +23,9 @@ use crate::kernel_args::{
     OramgFrameShape, OramgTile, ORAMG_BLOCK, ORAMG_STATE_DISCONTINUOUS, ORAMG_STATE_MISSING,
     ORAMG_STATE_OUT_OF_RANGE, ORAMG_STATE_STALLED, ORAMG_STATE_TOO_WIDE, ORAMG_STATE_TOTALS,
 };
+use crate::mapped::MappedBuffer;
 use crate::tiles::Tiles;
+use crate::GpuMemory;
 
 // SAFETY: plain #[repr(C)] structs of u32s, valid for any bit pattern.
 unsafe impl DeviceCopy for OramgFrameShape {}
@@ -45,6 +49,18 @@ pub enum CudaError {
         step: &'static str,
         /// The driver's error.
         error: cust::error::CudaError,
+    },
+    /// A CUDA driver call made directly (not through cust) failed.
+    DriverCall {
+        /// What was being done.
+        step: &'static str,
+        /// The driver's result code.
+        result: cust::sys::cudaError_enum,
+    },
+    /// Mapped memory was asked for on a GPU that cannot map host memory.
+    MappedUnsupported {
+        /// The GPU's name.
+        device: String,
     },
     /// A frame or donut of the wrong size.
     FrameLength {
@@ -95,6 +111,11 @@ impl fmt::Display for CudaError {
                 }
                 write!(f, "CUDA: {step}: {text}")
             }
+            CudaError::DriverCall { step, result } => write!(f, "CUDA: {step}: {result:?}"),
+            CudaError::MappedUnsupported { device } => write!(
+                f,
+                "CUDA: {device} cannot map host memory; use --gpu-memory device"
+            ),
             CudaError::FrameLength { needed, got } => {
                 write!(f, "CUDA: the frame needs {needed} ranges, got {got}")
             }
@@ -120,7 +141,7 @@ impl fmt::Display for CudaError {
 
 impl std::error::Error for CudaError {}
 
-trait Step<T> {
+pub(crate) trait Step<T> {
     fn at(self, step: &'static str) -> Result<T, CudaError>;
 }
 
@@ -274,6 +295,157 @@ impl Allocator {
     }
 }
 
+/// The frame's inputs and outputs on the host side, and where the kernels
+/// find them.
+enum FrameIo {
+    /// Device buffers, with pinned host buffers to copy through.
+    Device {
+        ranges: DeviceBuffer<u32>,
+        vertices: DeviceBuffer<[f32; 3]>,
+        triangles: DeviceBuffer<[u32; 3]>,
+        host_ranges: LockedBuffer<u32>,
+        host_vertices: LockedBuffer<[f32; 3]>,
+        host_triangles: LockedBuffer<[u32; 3]>,
+    },
+    /// Mapped host buffers the kernels read and write in place.
+    Mapped {
+        ranges: MappedBuffer<u32>,
+        vertices: MappedBuffer<[f32; 3]>,
+        triangles: MappedBuffer<[u32; 3]>,
+    },
+}
+
+impl FrameIo {
+    fn new(
+        memory: GpuMemory,
+        a: &mut Allocator,
+        points: usize,
+        kept: usize,
+        max_triangles: usize,
+    ) -> Result<Self, CudaError> {
+        Ok(match memory {
+            GpuMemory::Mapped => FrameIo::Mapped {
+                ranges: MappedBuffer::zeroed(points, "mapping host ranges")?,
+                vertices: MappedBuffer::zeroed(kept, "mapping host vertices")?,
+                triangles: MappedBuffer::zeroed(max_triangles, "mapping host triangles")?,
+            },
+            _ => FrameIo::Device {
+                ranges: a.zeroed(points, "allocating ranges")?,
+                vertices: a.zeroed(kept, "allocating vertices")?,
+                triangles: a.zeroed(max_triangles, "allocating triangles")?,
+                host_ranges: LockedBuffer::new(&0u32, points.max(1)).at("pinning host ranges")?,
+                host_vertices: LockedBuffer::new(&[0f32; 3], kept.max(1))
+                    .at("pinning host vertices")?,
+                host_triangles: LockedBuffer::new(&[0u32; 3], max_triangles.max(1))
+                    .at("pinning host triangles")?,
+            },
+        })
+    }
+
+    /// The host's ranges (what the next frame's kernels read).
+    fn host_ranges(&self) -> &[u32] {
+        match self {
+            FrameIo::Device { host_ranges, .. } => host_ranges,
+            FrameIo::Mapped { ranges, .. } => ranges.as_slice(),
+        }
+    }
+
+    fn host_ranges_mut(&mut self) -> &mut [u32] {
+        match self {
+            FrameIo::Device { host_ranges, .. } => host_ranges,
+            FrameIo::Mapped { ranges, .. } => ranges.as_mut_slice(),
+        }
+    }
+
+    fn host_mesh(&self, nv: usize, nt: usize) -> (&[[f32; 3]], &[[u32; 3]]) {
+        match self {
+            FrameIo::Device {
+                host_vertices,
+                host_triangles,
+                ..
+            } => (&host_vertices[..nv], &host_triangles[..nt]),
+            FrameIo::Mapped {
+                vertices,
+                triangles,
+                ..
+            } => (&vertices.as_slice()[..nv], &triangles.as_slice()[..nt]),
+        }
+    }
+
+    fn ranges_ptr(&self) -> DevicePointer<u32> {
+        match self {
+            FrameIo::Device { ranges, .. } => ranges.as_device_ptr(),
+            FrameIo::Mapped { ranges, .. } => ranges.device_ptr(),
+        }
+    }
+
+    fn vertices_ptr(&self) -> DevicePointer<[f32; 3]> {
+        match self {
+            FrameIo::Device { vertices, .. } => vertices.as_device_ptr(),
+            FrameIo::Mapped { vertices, .. } => vertices.device_ptr(),
+        }
+    }
+
+    fn triangles_ptr(&self) -> DevicePointer<[u32; 3]> {
+        match self {
+            FrameIo::Device { triangles, .. } => triangles.as_device_ptr(),
+            FrameIo::Mapped { triangles, .. } => triangles.device_ptr(),
+        }
+    }
+
+    /// Queues the upload of host ranges `[begin, end)` (nothing to do when
+    /// mapped: the kernels read them where they are).
+    fn upload(&mut self, begin: usize, end: usize, stream: &Stream) -> Result<(), CudaError> {
+        if let FrameIo::Device {
+            ranges,
+            host_ranges,
+            ..
+        } = self
+        {
+            // SAFETY: pinned source, unchanged until the frame is finished
+            // (the stream is synchronised then).
+            unsafe {
+                ranges
+                    .index(begin..end)
+                    .async_copy_from(&host_ranges[begin..end], stream)
+                    .at("uploading ranges")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Queues the download of the first `nv` vertices and `nt` triangles
+    /// (nothing to do when mapped: the kernels wrote them to the host).
+    fn download(&mut self, nv: usize, nt: usize, stream: &Stream) -> Result<(), CudaError> {
+        if let FrameIo::Device {
+            vertices,
+            triangles,
+            host_vertices,
+            host_triangles,
+            ..
+        } = self
+        {
+            // SAFETY: pinned destinations, read after the stream's event
+            // that follows these copies has completed.
+            unsafe {
+                if nv > 0 {
+                    vertices
+                        .index(..nv)
+                        .async_copy_to(&mut host_vertices[..nv], stream)
+                        .at("downloading vertices")?;
+                }
+                if nt > 0 {
+                    triangles
+                        .index(..nt)
+                        .async_copy_to(&mut host_triangles[..nt], stream)
+                        .at("downloading triangles")?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The events of a frame, created once.
 struct Events {
     start: Event,
@@ -296,7 +468,6 @@ pub struct CudaExecutor {
     points_per_donut: u32,
     point_tiles: Tiles,
     slot_tiles: Tiles,
-    ranges: DeviceBuffer<u32>,
     kept_point: DeviceBuffer<u32>,
     direction: DeviceBuffer<[f32; 3]>,
     origin: DeviceBuffer<[f32; 3]>,
@@ -309,11 +480,9 @@ pub struct CudaExecutor {
     slot_status: DeviceBuffer<u64>,
     state: DeviceBuffer<u32>,
     vertex_of_point: DeviceBuffer<u32>,
-    vertices: DeviceBuffer<[f32; 3]>,
-    triangles: DeviceBuffer<[u32; 3]>,
-    host_ranges: LockedBuffer<u32>,
-    host_vertices: LockedBuffer<[f32; 3]>,
-    host_triangles: LockedBuffer<[u32; 3]>,
+    io: FrameIo,
+    memory: GpuMemory,
+    integrated: bool,
     host_state: LockedBuffer<u32>,
     /// The state words before the totals (counters and the ticket
     /// dispensers) at the end of the last frame; the counters only grow.
@@ -331,13 +500,40 @@ pub struct CudaExecutor {
 
 impl CudaExecutor {
     /// Creates a context on device 0 (the legacy way, which the Jetson
-    /// Nano's old driver supports), loads the kernels and uploads the plan.
+    /// Nano's old driver supports), loads the kernels and uploads the plan;
+    /// frame memory as [`GpuMemory::Auto`] chooses.
     pub fn new(plan: &PlanRef<'_>) -> Result<Self, CudaError> {
+        Self::with_memory(plan, GpuMemory::Auto)
+    }
+
+    /// [`CudaExecutor::new`] with the frame memory `memory` (see
+    /// [`CudaExecutor::memory`] for what `Auto` became).
+    pub fn with_memory(plan: &PlanRef<'_>, memory: GpuMemory) -> Result<Self, CudaError> {
         cust::init(CudaFlags::empty()).at("initialising the driver (no NVIDIA driver?)")?;
         let device = Device::get_device(0).at("finding a GPU (none?)")?;
         let device_name = device.name().unwrap_or_else(|_| "unknown GPU".into());
-        let context =
-            Context::create_and_push(ContextFlags::SCHED_AUTO, device).at("creating a context")?;
+        let integrated = device
+            .get_attribute(DeviceAttribute::Integrated)
+            .at("asking whether the GPU is integrated")?
+            != 0;
+        let memory = memory.resolve(integrated);
+        if memory == GpuMemory::Mapped
+            && device
+                .get_attribute(DeviceAttribute::CanMapHostMemory)
+                .at("asking whether the GPU maps host memory")?
+                == 0
+        {
+            return Err(CudaError::MappedUnsupported {
+                device: device_name,
+            });
+        }
+        // MAP_HOST: without unified addressing, host memory is mappable
+        // only in a context created with it.
+        let flags = match memory {
+            GpuMemory::Mapped => ContextFlags::SCHED_AUTO | ContextFlags::MAP_HOST,
+            _ => ContextFlags::SCHED_AUTO,
+        };
+        let context = Context::create_and_push(flags, device).at("creating a context")?;
         let module = Module::from_ptx(PTX, &[]).at("loading the PTX")?;
         let stream = Stream::new(StreamFlags::NON_BLOCKING, None).at("creating a stream")?;
         let h = plan.header;
@@ -402,7 +598,6 @@ impl CudaExecutor {
         let executor = CudaExecutor {
             shape,
             points_per_donut: ppd,
-            ranges: a.zeroed(p, "allocating ranges")?,
             kept_point: a.upload(&kept_point, "uploading kept points")?,
             direction: a.upload(&direction, "uploading directions")?,
             origin: a.upload(&origin, "uploading origins")?,
@@ -415,13 +610,9 @@ impl CudaExecutor {
             slot_status: a.zeroed(slot_tiles.tiles.len(), "allocating tile status")?,
             state: a.zeroed(state_words, "allocating state")?,
             vertex_of_point,
-            vertices: a.zeroed(kept, "allocating vertices")?,
-            triangles: a.zeroed(max_tri, "allocating triangles")?,
-            host_ranges: LockedBuffer::new(&0u32, p.max(1)).at("pinning host ranges")?,
-            host_vertices: LockedBuffer::new(&[0f32; 3], kept.max(1))
-                .at("pinning host vertices")?,
-            host_triangles: LockedBuffer::new(&[0u32; 3], max_tri.max(1))
-                .at("pinning host triangles")?,
+            io: FrameIo::new(memory, &mut a, p, kept, max_tri)?,
+            memory,
+            integrated,
             host_state: LockedBuffer::new(&0u32, state_words).at("pinning host state")?,
             point_tiles,
             slot_tiles,
@@ -449,6 +640,34 @@ impl CudaExecutor {
     /// The GPU's name.
     pub fn device_name(&self) -> &str {
         &self.device_name
+    }
+
+    /// Where frames live: [`GpuMemory::Device`] or [`GpuMemory::Mapped`]
+    /// (never `Auto`).
+    pub fn memory(&self) -> GpuMemory {
+        self.memory
+    }
+
+    /// Whether the GPU shares its memory with the CPU (a Jetson).
+    pub fn integrated(&self) -> bool {
+        self.integrated
+    }
+
+    /// The host buffer of the next frame's ranges (`[donut][column][beam]`,
+    /// mm): fill it (a packet assembler can write straight into it) and call
+    /// [`CudaExecutor::execute_staged`]. Mapped, the kernels read it in
+    /// place; else it is the pinned buffer the upload copies from.
+    ///
+    /// A streamed frame still in flight is waited for (and dropped by the
+    /// next frame), so the kernels never read the buffer while it changes.
+    pub fn staged_ranges_mut(&mut self) -> Result<&mut [u32], CudaError> {
+        if self.submitted.is_some() {
+            self.stream
+                .synchronize()
+                .at("waiting for the frame in flight")?;
+        }
+        let p = self.shape.points as usize;
+        Ok(&mut self.io.host_ranges_mut()[..p])
     }
 
     /// Device memory held, bytes: plan tables and frame buffers (not the
@@ -513,15 +732,8 @@ impl CudaExecutor {
                 .record(&self.stream)
                 .at("recording an event")?;
         }
-        self.host_ranges[at..at + ppd].copy_from_slice(ranges);
-        // SAFETY: pinned source, unchanged until the frame is finished
-        // (the stream is synchronised then).
-        unsafe {
-            self.ranges
-                .index(at..at + ppd)
-                .async_copy_from(&self.host_ranges[at..at + ppd], &self.stream)
-                .at("uploading a donut")?;
-        }
+        self.io.host_ranges_mut()[at..at + ppd].copy_from_slice(ranges);
+        self.io.upload(at, at + ppd, &self.stream)?;
         let d = donut as usize;
         self.launch_points(
             self.point_tiles.first[d],
@@ -565,14 +777,11 @@ impl CudaExecutor {
             });
         }
         if delta(ORAMG_STATE_TOO_WIDE) > 0 {
-            let p = self
-                .host_ranges
-                .iter()
-                .position(|&r| r > MAX_RANGE_MM)
-                .unwrap_or(0);
+            let ranges = self.io.host_ranges();
+            let p = ranges.iter().position(|&r| r > MAX_RANGE_MM).unwrap_or(0);
             return Err(CudaError::RangeTooLarge {
                 point: p as u32,
-                value: self.host_ranges[p],
+                value: ranges[p],
             });
         }
         let donuts = self.shape.donuts as usize;
@@ -581,21 +790,7 @@ impl CudaExecutor {
         let coarse = total(2 * donuts - 1);
         let nt = total(2 * donuts) as usize;
         let stream = &self.stream;
-        // SAFETY: pinned destinations, read after the event below.
-        unsafe {
-            if nv > 0 {
-                self.vertices
-                    .index(..nv)
-                    .async_copy_to(&mut self.host_vertices[..nv], stream)
-                    .at("downloading vertices")?;
-            }
-            if nt > 0 {
-                self.triangles
-                    .index(..nt)
-                    .async_copy_to(&mut self.host_triangles[..nt], stream)
-                    .at("downloading triangles")?;
-            }
-        }
+        self.io.download(nv, nt, stream)?;
         let ev = &self.events;
         ev.downloaded.record(stream).at("recording an event")?;
         ev.downloaded.synchronize().at("downloading the mesh")?;
@@ -616,9 +811,10 @@ impl CudaExecutor {
                 last_donut_ms: 0.0,
             }
         };
+        let (vertices, triangles) = self.io.host_mesh(nv, nt);
         Ok(GpuFrameRef {
-            vertices: &self.host_vertices[..nv],
-            triangles: &self.host_triangles[..nt],
+            vertices,
+            triangles,
             counts: GpuCounts {
                 points_missing: delta(ORAMG_STATE_MISSING),
                 points_out_of_range: delta(ORAMG_STATE_OUT_OF_RANGE),
@@ -639,19 +835,22 @@ impl CudaExecutor {
                 got: ranges.len(),
             });
         }
+        self.staged_ranges_mut()?.copy_from_slice(ranges);
+        self.execute_staged()
+    }
+
+    /// Meshes the frame whose ranges were written into
+    /// [`CudaExecutor::staged_ranges_mut`] (no copy on the host; none at
+    /// all when mapped).
+    pub fn execute_staged(&mut self) -> Result<GpuFrameRef<'_>, CudaError> {
         self.begin_frame()?;
         self.streamed = false;
-        self.host_ranges.copy_from_slice(ranges);
         self.events
             .start
             .record(&self.stream)
             .at("recording an event")?;
-        // SAFETY: pinned source, unchanged until the stream synchronises.
-        unsafe {
-            self.ranges
-                .async_copy_from(&*self.host_ranges, &self.stream)
-                .at("uploading ranges")?;
-        }
+        self.io
+            .upload(0, self.shape.points as usize, &self.stream)?;
         self.events
             .uploaded
             .record(&self.stream)
@@ -664,6 +863,33 @@ impl CudaExecutor {
     /// [`CudaExecutor::execute_ref`], copied out.
     pub fn execute(&mut self, ranges: &[u32]) -> Result<GpuFrame, CudaError> {
         self.execute_ref(ranges).map(|f| f.to_owned_frame())
+    }
+
+    /// Fault injection, for the tests of the stall path only: meshes
+    /// `ranges` (a whole frame) with donut 0 never submitted, so the
+    /// look-backs of donut 1 wait for tiles that do not publish in this
+    /// frame — the fault [`CudaError::Stalled`] reports instead of hanging
+    /// the GPU. Returns what [`CudaExecutor::finish_frame`] returns (it must
+    /// be `Stalled`); the executor stays usable for the next frame.
+    #[doc(hidden)]
+    pub fn fault_test_frame_without_donut_zero(
+        &mut self,
+        ranges: &[u32],
+    ) -> Result<GpuFrameRef<'_>, CudaError> {
+        let ppd = self.points_per_donut as usize;
+        let donuts = self.shape.donuts as usize;
+        if donuts < 2 || ranges.len() != ppd * donuts {
+            return Err(CudaError::FrameLength {
+                needed: ppd * donuts.max(2),
+                got: ranges.len(),
+            });
+        }
+        self.begin_frame()?;
+        self.submitted = Some(1);
+        for (d, donut) in ranges.chunks_exact(ppd).enumerate().skip(1) {
+            self.submit_donut(d as u32, donut)?;
+        }
+        self.finish_frame()
     }
 
     /// Waits until the GPU has done everything queued so far (a streaming
@@ -761,12 +987,12 @@ impl CudaExecutor {
         // tables of `kept` entries, points, kept vertices, state words.
         unsafe {
             launch!(module.oramg_points<<<blocks, ORAMG_BLOCK, 0, stream>>>(
-                self.ranges.as_device_ptr(), self.kept_point.as_device_ptr(),
+                self.io.ranges_ptr(), self.kept_point.as_device_ptr(),
                 self.direction.as_device_ptr(), self.origin.as_device_ptr(),
                 self.point_tile_table.as_device_ptr(), s, first, self.epoch,
                 range_begin, range_end, self.point_status.as_device_ptr(),
                 self.state.as_device_ptr(), self.vertex_of_point.as_device_ptr(),
-                self.vertices.as_device_ptr()
+                self.io.vertices_ptr()
             ))
             .at("launching the point kernel")
         }
@@ -781,9 +1007,9 @@ impl CudaExecutor {
             launch!(module.oramg_triangles<<<blocks, ORAMG_BLOCK, 0, stream>>>(
                 self.cells.as_device_ptr(), self.unshift.as_device_ptr(),
                 self.seams.as_device_ptr(), self.vertex_of_point.as_device_ptr(),
-                self.ranges.as_device_ptr(), self.slot_tile_table.as_device_ptr(), s, first,
+                self.io.ranges_ptr(), self.slot_tile_table.as_device_ptr(), s, first,
                 self.epoch, self.slot_status.as_device_ptr(), self.state.as_device_ptr(),
-                self.triangles.as_device_ptr()
+                self.io.triangles_ptr()
             ))
             .at("launching the triangle kernel")
         }

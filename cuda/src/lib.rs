@@ -17,12 +17,61 @@ mod kernel_args;
 pub use kernel_args::{OramgFrameShape, OramgTile};
 
 #[cfg(feature = "cuda")]
+mod fault;
+#[cfg(feature = "cuda")]
 mod gpu;
+#[cfg(feature = "cuda")]
+mod mapped;
 #[cfg_attr(not(feature = "cuda"), allow(dead_code))]
 mod tiles;
 
 #[cfg(feature = "cuda")]
+#[doc(hidden)]
+pub use fault::DeviceMemoryHog;
+#[cfg(feature = "cuda")]
 pub use gpu::{CudaError, CudaExecutor, DeviceTimes, GpuCounts, GpuFrame, GpuFrameRef};
+
+/// Where a frame's ranges, vertices and triangles live while the kernels
+/// run. Both modes give byte-identical meshes; they differ in who moves the
+/// bytes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum GpuMemory {
+    /// [`GpuMemory::Mapped`] when the GPU reports itself integrated (it
+    /// shares DRAM with the CPU, as on a Jetson), else [`GpuMemory::Device`].
+    #[default]
+    Auto,
+    /// Ranges are copied from pinned host memory into device memory, and
+    /// the mesh back: the fast path on a discrete GPU, whose kernels then
+    /// read and write its own memory only.
+    Device,
+    /// Zero-copy: page-locked host buffers mapped into the device. Ranges
+    /// written on the host are read by the kernels where they lie, and the
+    /// kernels write vertices and triangles straight into host memory, so
+    /// a frame makes no copies. On an integrated GPU host memory *is* the
+    /// GPU's memory and the copies of [`GpuMemory::Device`] are pure
+    /// overhead; on a discrete GPU every access crosses the bus.
+    Mapped,
+}
+
+impl GpuMemory {
+    /// The mode's name as the command line spells it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            GpuMemory::Auto => "auto",
+            GpuMemory::Device => "device",
+            GpuMemory::Mapped => "mapped",
+        }
+    }
+
+    /// The concrete mode for a GPU that is (or is not) `integrated`.
+    pub const fn resolve(self, integrated: bool) -> GpuMemory {
+        match self {
+            GpuMemory::Auto if integrated => GpuMemory::Mapped,
+            GpuMemory::Auto => GpuMemory::Device,
+            other => other,
+        }
+    }
+}
 
 /// The virtual architecture and the PTX ISA the embedded kernels declare,
 /// e.g. `("compute_53", "6.0")`: a driver loads the PTX if its CUDA version

@@ -237,43 +237,56 @@ int main(int argc, char **argv) {
     expect(oramg_gpu_create(NULL, &gpu), ORAMG_E_NULL, "GPU of a NULL plan");
     expect(oramg_gpu_mesh(NULL, frame, vertices, max_vertices, triangles, max_triangles, &counts),
            ORAMG_E_NULL, "GPU mesh without a GPU object");
-    oramg_status gs = oramg_gpu_create(plan, &gpu);
-    if (oramg_gpu_built()) {
-        if (gs != ORAMG_OK) {
-            printf("gpu: cannot run here: %s\n", why(gs));
-        }
-        check(gs == ORAMG_OK || gs == ORAMG_E_GPU, "GPU created, or why not reported");
-    } else {
-        expect(gs, ORAMG_E_GPU_UNAVAILABLE, "GPU calls without the CUDA backend");
-        check(gpu == NULL, "no GPU object");
-    }
-    if (gs == ORAMG_OK) {
-        float *gpu_vertices = malloc(sizeof(float) * 3 * max_vertices);
-        uint32_t *gpu_triangles = malloc(sizeof(uint32_t) * 3 * max_triangles);
-        oramg_counts gpu_counts;
-        expect(oramg_gpu_submit_donut(gpu, frame, 1), ORAMG_E_STATE, "GPU donut out of order");
-        for (int pass = 0; pass < 2; pass++) {
-            /* Pass 0 streams donut by donut; pass 1 lets mesh submit all. */
-            for (uint32_t d = 0; pass == 0 && d < DONUTS; d++) {
-                expect(oramg_gpu_submit_donut(gpu, frame, d), ORAMG_OK, "GPU donut submitted");
+    /* In each frame memory: device buffers with copies, then zero-copy
+     * mapped host memory (a Jetson's default); both must give the CPU's
+     * bytes. */
+    static const oramg_gpu_memory memories[2] = {ORAMG_GPU_MEMORY_DEVICE,
+                                                 ORAMG_GPU_MEMORY_MAPPED};
+    static const char *const memory_names[3] = {"auto", "device", "mapped"};
+    for (int m = 0; m < 2; m++) {
+        oramg_status gs = oramg_gpu_create_with_memory(plan, memories[m], &gpu);
+        if (oramg_gpu_built()) {
+            if (gs != ORAMG_OK) {
+                printf("gpu: cannot run here: %s\n", why(gs));
             }
-            memset(gpu_vertices, 0, sizeof(float) * 3 * max_vertices);
-            expect(oramg_gpu_mesh(gpu, frame, gpu_vertices, max_vertices, gpu_triangles,
-                                  max_triangles, &gpu_counts),
-                   ORAMG_OK, "GPU mesh");
-            uint32_t total = counts.triangles_coarse + counts.triangles_seam;
-            int same = memcmp(&gpu_counts, &counts, sizeof counts) == 0 &&
-                       memcmp(gpu_vertices, vertices, sizeof(float) * 3 * counts.vertices) == 0 &&
-                       memcmp(gpu_triangles, triangles, sizeof(uint32_t) * 3 * total) == 0;
-            check(same, "GPU mesh byte-identical to the CPU's");
-            printf("gpu pass %d: %u vertices, %u triangles, %s\n", pass, gpu_counts.vertices,
-                   gpu_counts.triangles_coarse + gpu_counts.triangles_seam,
-                   same ? "byte-identical" : "DIFFERENT");
+            check(gs == ORAMG_OK || gs == ORAMG_E_GPU, "GPU created, or why not reported");
+        } else {
+            expect(gs, ORAMG_E_GPU_UNAVAILABLE, "GPU calls without the CUDA backend");
+            check(gpu == NULL, "no GPU object");
         }
-        free(gpu_vertices);
-        free(gpu_triangles);
+        if (gs == ORAMG_OK) {
+            oramg_gpu_memory used = 0;
+            expect(oramg_gpu_memory_mode(gpu, &used), ORAMG_OK, "GPU memory mode");
+            check(used == memories[m], "GPU frame memory as asked");
+            float *gpu_vertices = malloc(sizeof(float) * 3 * max_vertices);
+            uint32_t *gpu_triangles = malloc(sizeof(uint32_t) * 3 * max_triangles);
+            oramg_counts gpu_counts;
+            expect(oramg_gpu_submit_donut(gpu, frame, 1), ORAMG_E_STATE, "GPU donut out of order");
+            for (int pass = 0; pass < 2; pass++) {
+                /* Pass 0 streams donut by donut; pass 1 lets mesh submit all. */
+                for (uint32_t d = 0; pass == 0 && d < DONUTS; d++) {
+                    expect(oramg_gpu_submit_donut(gpu, frame, d), ORAMG_OK, "GPU donut submitted");
+                }
+                memset(gpu_vertices, 0, sizeof(float) * 3 * max_vertices);
+                expect(oramg_gpu_mesh(gpu, frame, gpu_vertices, max_vertices, gpu_triangles,
+                                      max_triangles, &gpu_counts),
+                       ORAMG_OK, "GPU mesh");
+                uint32_t total = counts.triangles_coarse + counts.triangles_seam;
+                int same = memcmp(&gpu_counts, &counts, sizeof counts) == 0 &&
+                           memcmp(gpu_vertices, vertices, sizeof(float) * 3 * counts.vertices) == 0 &&
+                           memcmp(gpu_triangles, triangles, sizeof(uint32_t) * 3 * total) == 0;
+                check(same, "GPU mesh byte-identical to the CPU's");
+                printf("gpu pass %d (%s memory): %u vertices, %u triangles, %s\n", pass,
+                       memory_names[used < 3 ? used : 0], gpu_counts.vertices,
+                       gpu_counts.triangles_coarse + gpu_counts.triangles_seam,
+                       same ? "byte-identical" : "DIFFERENT");
+            }
+            free(gpu_vertices);
+            free(gpu_triangles);
+        }
+        oramg_gpu_destroy(gpu);
+        gpu = NULL;
     }
-    oramg_gpu_destroy(gpu);
     oramg_gpu_destroy(NULL);
 
     /* --- every other error code --- */

@@ -539,6 +539,42 @@ int oramg_gpu_built(void);
  */
 oramg_status oramg_gpu_create(const oramg_plan *plan, oramg_gpu **gpu);
 
+/** Where a GPU object keeps its frames. Both give the same bytes. */
+typedef uint32_t oramg_gpu_memory;
+/** Mapped on an integrated GPU (one that shares DRAM with the CPU, as a
+ *  Jetson's does), device memory otherwise; what oramg_gpu_create() uses. */
+#define ORAMG_GPU_MEMORY_AUTO 0u
+/** Device buffers: a donut's ranges are copied to the GPU and the mesh
+ *  back (the fast path on a discrete GPU). */
+#define ORAMG_GPU_MEMORY_DEVICE 1u
+/** Zero-copy: page-locked host memory mapped into the GPU; the kernels
+ *  read the ranges and write the mesh in host memory, no copies (the fast
+ *  path on an integrated GPU). */
+#define ORAMG_GPU_MEMORY_MAPPED 2u
+
+/**
+ * oramg_gpu_create() with the frame memory `memory` (one of
+ * ORAMG_GPU_MEMORY_*).
+ *
+ * Returns what oramg_gpu_create() returns, and ORAMG_E_BAD_ARGUMENT
+ * (`memory` is none of ORAMG_GPU_MEMORY_*; checked after the NULL checks,
+ * before the backend is needed); ORAMG_E_GPU also when MAPPED is asked of a
+ * GPU that cannot map host memory. On failure `*gpu` is NULL (when `gpu`
+ * is not NULL).
+ */
+oramg_status oramg_gpu_create_with_memory(const oramg_plan *plan, oramg_gpu_memory memory,
+                                          oramg_gpu **gpu);
+
+/**
+ * Writes the frame memory `gpu` uses to `*memory`: ORAMG_GPU_MEMORY_DEVICE
+ * or ORAMG_GPU_MEMORY_MAPPED (what AUTO became).
+ *
+ * Returns ORAMG_OK; NULL (`gpu`, `memory`); handle; ORAMG_E_GPU_UNAVAILABLE
+ * (built without the backend; after the NULL checks). On failure
+ * `*memory` is untouched.
+ */
+oramg_status oramg_gpu_memory_mode(const oramg_gpu *gpu, oramg_gpu_memory *memory);
+
 /**
  * Uploads donut `donut` of `frame` (a frame of the same plan whose packets
  * for that donut are complete) and queues its work without waiting.

@@ -45,6 +45,9 @@ pub const ORAMG_E_GPU: u32 = 1011;
 pub const ORAMG_E_RESERVED: u32 = 1012;
 pub const ORAMG_E_PANIC: u32 = 1099;
 pub const ORAMG_MESSAGE_BYTES: u32 = 256;
+pub const ORAMG_GPU_MEMORY_AUTO: u32 = 0;
+pub const ORAMG_GPU_MEMORY_DEVICE: u32 = 1;
+pub const ORAMG_GPU_MEMORY_MAPPED: u32 = 2;
 #[doc = " Status of every call that can fail: ORAMG_OK (0) or one of the error\n codes below, numbered from 1001 so they never collide with errno values.\n A fixed 32-bit type, not an enum (whose size the compiler picks), so the\n ABI does not depend on compiler flags."]
 pub type oramg_status = u32;
 #[doc = " Description of a rig: one LiDAR on a motor. All angles in degrees.\n\n The library copies what it needs: the tables may be changed or freed as\n soon as oramg_plan_bytes() or oramg_plan_begin() returns (no plan keeps a\n pointer to them). The struct and its tables need no particular\n alignment beyond what C gives them.\n\n A rig that fails a check gives ORAMG_E_INVALID_RIG (ORAMG_E_RESERVED for\n a reserved field, ORAMG_E_NULL for a required table that is NULL), and\n oramg_error_message() names the first bad field, with the index of the\n entry in its table, the value and the rule, for example\n \"rig.elevation_deg[5]: -91 is not strictly inside (-90, 90)\". The checks,\n in order: reserved[i] == 0; packet_profile is a known profile; beams in\n 1..ORAMG_MAX_BEAMS and donuts within the grid limits (the tables' lengths);\n elevation_deg and motor_deg not NULL; beams and columns powers of two\n within the grid limits; every elevation_deg[i], azimuth_offset_deg[i],\n motor_deg[i] finite; elevation_deg[i] strictly inside (-90, 90) and strictly\n monotonic (the message names the first entry that breaks the order);\n azimuth_offset_deg[i] in [-180, 180]; |column_shift[i]| < columns;\n beam_origin_offset_mm in [0, 1000); 1 <= min_range_mm <= max_range_mm <=\n ORAMG_MAX_RANGE_MM; max_range_ratio_permille 0 or >= 1000;\n max_seam_edge_deg in (0, 180]; pixels_per_column 16, 32, 64 or 128;\n channel_offset + channel_stride * (beams - 1) < pixels_per_column."]
@@ -336,6 +339,23 @@ unsafe extern "C" {
 unsafe extern "C" {
     #[doc = " Uploads `plan` to GPU 0 and prepares its device buffers (the only\n allocations; none per frame). The plan must outlive the GPU object.\n\n Returns ORAMG_OK; NULL (`gpu`; `plan`); handle (`plan`); ORAMG_E_STATE\n (the plan is not finished); ORAMG_E_GPU (a CUDA call failed; the message\n says which); ORAMG_E_GPU_UNAVAILABLE (built without the backend; after\n the NULL checks). On failure `*gpu` is NULL (when `gpu` is not NULL)."]
     pub fn oramg_gpu_create(plan: *const oramg_plan, gpu: *mut *mut oramg_gpu) -> oramg_status;
+}
+#[doc = " Where a GPU object keeps its frames. Both give the same bytes."]
+pub type oramg_gpu_memory = u32;
+unsafe extern "C" {
+    #[doc = " oramg_gpu_create() with the frame memory `memory` (one of\n ORAMG_GPU_MEMORY_*).\n\n Returns what oramg_gpu_create() returns, and ORAMG_E_BAD_ARGUMENT\n (`memory` is none of ORAMG_GPU_MEMORY_*; checked after the NULL checks,\n before the backend is needed); ORAMG_E_GPU also when MAPPED is asked of a\n GPU that cannot map host memory. On failure `*gpu` is NULL (when `gpu`\n is not NULL)."]
+    pub fn oramg_gpu_create_with_memory(
+        plan: *const oramg_plan,
+        memory: oramg_gpu_memory,
+        gpu: *mut *mut oramg_gpu,
+    ) -> oramg_status;
+}
+unsafe extern "C" {
+    #[doc = " Writes the frame memory `gpu` uses to `*memory`: ORAMG_GPU_MEMORY_DEVICE\n or ORAMG_GPU_MEMORY_MAPPED (what AUTO became).\n\n Returns ORAMG_OK; NULL (`gpu`, `memory`); handle; ORAMG_E_GPU_UNAVAILABLE\n (built without the backend; after the NULL checks). On failure\n `*memory` is untouched."]
+    pub fn oramg_gpu_memory_mode(
+        gpu: *const oramg_gpu,
+        memory: *mut oramg_gpu_memory,
+    ) -> oramg_status;
 }
 unsafe extern "C" {
     #[doc = " Uploads donut `donut` of `frame` (a frame of the same plan whose packets\n for that donut are complete) and queues its work without waiting.\n Donuts go in order 0, 1, …; the frame's ranges of that donut must not\n change until oramg_gpu_mesh().\n\n Returns ORAMG_OK; NULL (`gpu`, `frame`); handle; ORAMG_E_BAD_ARGUMENT\n (`donut` >= donuts, or a frame of another plan); ORAMG_E_STATE (`donut`\n is not the next one in order); ORAMG_E_BAD_RANGE; ORAMG_E_GPU;\n ORAMG_E_GPU_UNAVAILABLE (built without the backend; after the NULL\n checks)."]

@@ -62,7 +62,10 @@ mod backend {
 
     fn fail(e: CudaError) -> Fail {
         match e {
-            CudaError::Driver { .. } | CudaError::Stalled { .. } => gpu_failure(e.to_string()),
+            CudaError::Driver { .. }
+            | CudaError::DriverCall { .. }
+            | CudaError::MappedUnsupported { .. }
+            | CudaError::Stalled { .. } => gpu_failure(e.to_string()),
             CudaError::RangeTooLarge { .. } => fail!(ORAMG_E_BAD_RANGE, "{e}"),
             CudaError::FrameLength { .. } => fail!(ORAMG_E_BAD_ARGUMENT, "{e}"),
             _ => fail!(ORAMG_E_STATE, "{e}"),
@@ -91,13 +94,19 @@ mod backend {
         Ok(obj)
     }
 
-    pub unsafe fn create(plan: *const oramg_plan, out: *mut *mut oramg_gpu) -> Result<(), Fail> {
+    pub unsafe fn create(
+        plan: *const oramg_plan,
+        memory: oramg_gpu_memory,
+        out: *mut *mut oramg_gpu,
+    ) -> Result<(), Fail> {
         put(out, std::ptr::null_mut(), "gpu")?;
+        non_null(plan, "plan")?;
+        let memory = gpu_memory(memory)?;
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
         // SAFETY: the plan is alive per the contract.
         let view = unsafe { plan_view(obj)? };
-        let executor = CudaExecutor::new(&view).map_err(fail)?;
+        let executor = CudaExecutor::with_memory(&view, memory).map_err(fail)?;
         let gpu = Box::new(GpuObject {
             magic: GPU_MAGIC,
             plan: obj,
@@ -192,6 +201,20 @@ mod backend {
         put(counts, c_counts(&f, &c), "counts")
     }
 
+    pub unsafe fn memory_mode(
+        gpu: *const oramg_gpu,
+        memory: *mut oramg_gpu_memory,
+    ) -> Result<(), Fail> {
+        // SAFETY: forwarded contract (the object is only read).
+        let g = unsafe { object(gpu.cast_mut())? };
+        non_null(memory, "memory")?;
+        let mode = match g.executor.memory() {
+            oramg_cuda::GpuMemory::Mapped => ORAMG_GPU_MEMORY_MAPPED,
+            _ => ORAMG_GPU_MEMORY_DEVICE,
+        };
+        put(memory, mode, "memory")
+    }
+
     pub unsafe fn destroy(gpu: *mut oramg_gpu) -> Result<(), Fail> {
         if gpu.is_null() {
             return Ok(());
@@ -217,9 +240,23 @@ mod backend {
         )
     }
 
-    pub unsafe fn create(plan: *const oramg_plan, out: *mut *mut oramg_gpu) -> Result<(), Fail> {
+    pub unsafe fn create(
+        plan: *const oramg_plan,
+        memory: oramg_gpu_memory,
+        out: *mut *mut oramg_gpu,
+    ) -> Result<(), Fail> {
         put(out, std::ptr::null_mut(), "gpu")?;
         non_null(plan, "plan")?;
+        gpu_memory(memory)?;
+        Err(unavailable())
+    }
+
+    pub unsafe fn memory_mode(
+        gpu: *const oramg_gpu,
+        memory: *mut oramg_gpu_memory,
+    ) -> Result<(), Fail> {
+        non_null(gpu, "gpu")?;
+        non_null(memory, "memory")?;
         Err(unavailable())
     }
 
@@ -253,6 +290,21 @@ mod backend {
     }
 }
 
+/// The executor memory of an `oramg_gpu_memory` value.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+fn gpu_memory(memory: oramg_gpu_memory) -> Result<oramg_cuda::GpuMemory, Fail> {
+    use oramg_cuda::GpuMemory;
+    match memory {
+        ORAMG_GPU_MEMORY_AUTO => Ok(GpuMemory::Auto),
+        ORAMG_GPU_MEMORY_DEVICE => Ok(GpuMemory::Device),
+        ORAMG_GPU_MEMORY_MAPPED => Ok(GpuMemory::Mapped),
+        other => Err(fail!(
+            ORAMG_E_BAD_ARGUMENT,
+            "memory: {other} is none of ORAMG_GPU_MEMORY_AUTO (0), _DEVICE (1), _MAPPED (2)"
+        )),
+    }
+}
+
 /// # Safety
 /// See `oramg.h`.
 #[no_mangle]
@@ -261,7 +313,36 @@ pub unsafe extern "C" fn oramg_gpu_create(
     gpu: *mut *mut oramg_gpu,
 ) -> oramg_status {
     // SAFETY: forwarded contract.
-    boundary("oramg_gpu_create", || unsafe { backend::create(plan, gpu) })
+    boundary("oramg_gpu_create", || unsafe {
+        backend::create(plan, ORAMG_GPU_MEMORY_AUTO, gpu)
+    })
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_gpu_create_with_memory(
+    plan: *const oramg_plan,
+    memory: oramg_gpu_memory,
+    gpu: *mut *mut oramg_gpu,
+) -> oramg_status {
+    // SAFETY: forwarded contract.
+    boundary("oramg_gpu_create_with_memory", || unsafe {
+        backend::create(plan, memory, gpu)
+    })
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_gpu_memory_mode(
+    gpu: *const oramg_gpu,
+    memory: *mut oramg_gpu_memory,
+) -> oramg_status {
+    // SAFETY: forwarded contract.
+    boundary("oramg_gpu_memory_mode", || unsafe {
+        backend::memory_mode(gpu, memory)
+    })
 }
 
 /// # Safety

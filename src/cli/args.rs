@@ -2,8 +2,9 @@
 //! a usage error (exit 2) named by clap, before any work starts.
 
 use clap::ValueEnum;
-use oramg::pipeline::Backend;
+use oramg::pipeline::{Backend, Engine};
 use oramg_core::rig::{MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS};
+use oramg_cuda::GpuMemory;
 
 /// Where frames are meshed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -23,6 +24,35 @@ impl From<BackendChoice> for Backend {
             BackendChoice::Cuda => Backend::Cuda,
             BackendChoice::Auto => Backend::Auto,
         }
+    }
+}
+
+/// Where a CUDA frame's ranges and mesh live (`--gpu-memory`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum GpuMemoryChoice {
+    /// Mapped when the GPU is integrated (a Jetson), else device.
+    Auto,
+    /// Device buffers, copied to and from pinned host memory.
+    Device,
+    /// Zero-copy: host memory mapped into the GPU, no copies.
+    Mapped,
+}
+
+impl From<GpuMemoryChoice> for GpuMemory {
+    fn from(m: GpuMemoryChoice) -> Self {
+        match m {
+            GpuMemoryChoice::Auto => GpuMemory::Auto,
+            GpuMemoryChoice::Device => GpuMemory::Device,
+            GpuMemoryChoice::Mapped => GpuMemory::Mapped,
+        }
+    }
+}
+
+/// The engine of `--backend` and `--gpu-memory`.
+pub fn engine(backend: BackendChoice, memory: GpuMemoryChoice) -> Engine {
+    Engine {
+        backend: backend.into(),
+        gpu_memory: memory.into(),
     }
 }
 

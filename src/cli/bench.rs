@@ -222,10 +222,12 @@ mod gpu {
     use std::time::Instant;
 
     use anyhow::Context;
+    use oramg::sim::gallery::encode_packets;
+    use oramg_core::packet::{AssemblerBuffers, ChannelMap, DonutAssembler, PacketFormat, Profile};
     use oramg_core::rig::{Rig, THESIS_CONFIGS};
     use oramg_core::sphere::synthetic_sphere_ranges;
     use oramg_cpu_ref::{Executor, OwnedPlan};
-    use oramg_cuda::{CudaExecutor, DeviceTimes};
+    use oramg_cuda::{CudaExecutor, DeviceTimes, GpuMemory};
     use serde::Serialize;
 
     use super::{
@@ -271,6 +273,77 @@ mod gpu {
         /// Bytes the kernels must move per resident frame over its time,
         /// as a fraction of the measured device → device copy bandwidth.
         resident_bandwidth_fraction: f64,
+        /// Median wall time from a frame's packets in host memory to its
+        /// mesh in host memory (assembly, upload, kernels, download), with
+        /// device buffers and copies.
+        packets_to_mesh_device_ms: f64,
+        /// The same with mapped (zero-copy) host memory: the assembler
+        /// writes ranges where the kernels read them, the kernels write the
+        /// mesh where the host reads it.
+        packets_to_mesh_mapped_ms: f64,
+        /// Whether both modes gave the same mesh, byte for byte.
+        packets_to_mesh_identical: bool,
+    }
+
+    /// The mesh of one end-to-end frame and the median wall time, ms.
+    struct EndToEnd {
+        ms: f64,
+        vertices: Vec<[f32; 3]>,
+        triangles: Vec<[u32; 3]>,
+    }
+
+    /// Times `runs` frames from legacy packets in host memory (`packets`,
+    /// per donut) to the mesh in host memory, on a new executor with
+    /// frame memory `memory`.
+    fn packets_to_mesh(
+        view: &oramg_core::PlanRef<'_>,
+        memory: GpuMemory,
+        packets: &[Vec<Vec<u8>>],
+        format: &PacketFormat,
+        columns: u32,
+        runs: usize,
+    ) -> anyhow::Result<EndToEnd> {
+        let mut gpu = CudaExecutor::with_memory(view, memory)?;
+        let ppd = gpu.points_per_donut() as usize;
+        let (n, words) = AssemblerBuffers::sizes(columns, format);
+        anyhow::ensure!(
+            n == ppd,
+            "a donut of packets is {n} ranges, the plan's {ppd}"
+        );
+        let mut reflectivity = vec![0u16; n];
+        let mut received = vec![0u32; words];
+        let mut wall = Vec::with_capacity(runs);
+        let mut last = None;
+        for run in 0..=runs {
+            let t = Instant::now();
+            let staged = gpu.staged_ranges_mut()?;
+            for (donut, ranges) in packets.iter().zip(staged.chunks_exact_mut(ppd)) {
+                let buffers = AssemblerBuffers {
+                    ranges,
+                    reflectivity: &mut reflectivity,
+                    received: &mut received,
+                };
+                let mut assembler = DonutAssembler::new(buffers, columns, format)?;
+                for p in donut {
+                    assembler.push(p);
+                }
+            }
+            let f = gpu.execute_staged()?;
+            let ms = ms_since(t);
+            // Run 0 warms up (first touch of the buffers, JIT caches).
+            if run > 0 {
+                wall.push(ms);
+            }
+            if run == runs {
+                last = Some((f.vertices.to_vec(), f.triangles.to_vec()));
+            }
+        }
+        let (vertices, triangles) = last.unwrap_or_default();
+        Ok(EndToEnd {
+            ms: median(wall),
+            vertices,
+            triangles,
+        })
     }
 
     #[derive(Serialize)]
@@ -349,9 +422,26 @@ mod gpu {
                 cpu.execute(&view, &ranges).with_context(config)?;
                 cpu_ms.push(ms_since(t));
             }
+            let frame_bytes = gpu.frame_bytes(nv, nt);
+            let device_bytes = gpu.device_bytes();
+            // One executor (and context) at a time.
+            drop(gpu);
+            let columns = c;
+            let format = PacketFormat::new(Profile::Legacy, b as usize, 16, ChannelMap::packed(b))
+                .with_context(config)?;
+            let reflectivity = vec![0u16; (b * c) as usize];
+            let packets: Vec<Vec<Vec<u8>>> = ranges
+                .chunks_exact(ppd)
+                .map(|donut| encode_packets(donut, &reflectivity, c, b, 1))
+                .collect();
+            let e2e = |memory| {
+                packets_to_mesh(&view, memory, &packets, &format, columns, runs)
+                    .with_context(|| format!("{} packets → mesh ({})", config(), memory.name()))
+            };
+            let copied = e2e(GpuMemory::Device)?;
+            let mapped = e2e(GpuMemory::Mapped)?;
             let (upload, resident) = (m(|s| s.upload_ms), m(|s| s.resident_ms));
             let gbps = |bytes: usize, ms: f32| bytes as f64 / 1e9 / (f64::from(ms).max(1e-6) / 1e3);
-            let frame_bytes = gpu.frame_bytes(nv, nt);
             report.rows.push(GpuBenchRow {
                 beams: b,
                 columns: c,
@@ -364,7 +454,7 @@ mod gpu {
                 end_to_end_ms: median(wall),
                 cpu_ms: median(cpu_ms),
                 thesis_rtx2070_ms: thesis,
-                device_bytes: gpu.device_bytes(),
+                device_bytes,
                 frame_bytes,
                 estimate_jetson_nano_ms: bandwidth_estimate_ms(frame_bytes, JETSON_NANO_GBPS),
                 thesis_jetson_nano_ms: ((b, c) == (16, 1024)).then_some(THESIS_NANO_16X1024_MS),
@@ -373,6 +463,11 @@ mod gpu {
                     / report.host_to_device_gbps,
                 resident_bandwidth_fraction: gbps(frame_bytes, resident)
                     / report.device_to_device_gbps,
+                packets_to_mesh_device_ms: copied.ms,
+                packets_to_mesh_mapped_ms: mapped.ms,
+                packets_to_mesh_identical: copied.vertices == mapped.vertices
+                    && copied.triangles == mapped.triangles
+                    && !copied.triangles.is_empty(),
             });
             progress.step();
         }
@@ -422,6 +517,34 @@ mod gpu {
                 100.0 * r.upload_bandwidth_fraction,
                 100.0 * r.resident_bandwidth_fraction,
                 r.device_bytes as f64 / (1 << 20) as f64
+            )?;
+        }
+        writeln!(out)?;
+        writeln!(
+            out,
+            "End to end, legacy packets in host memory → mesh in host memory (wall time: \
+             assembly, copies if any, kernels), medians of {runs} frames, ms; device = device \
+             buffers with pinned copies, mapped = zero-copy host memory mapped into the GPU."
+        )?;
+        writeln!(
+            out,
+            "| config | device (copies) | mapped (zero-copy) | mapped ÷ device | same mesh |"
+        )?;
+        writeln!(out, "|---|---|---|---|---|")?;
+        for r in &report.rows {
+            writeln!(
+                out,
+                "| {}×{}×6 | {:.4} | {:.4} | {:.2} | {} |",
+                r.beams,
+                r.columns,
+                r.packets_to_mesh_device_ms,
+                r.packets_to_mesh_mapped_ms,
+                r.packets_to_mesh_mapped_ms / r.packets_to_mesh_device_ms.max(1e-9),
+                if r.packets_to_mesh_identical {
+                    "yes"
+                } else {
+                    "NO"
+                }
             )?;
         }
         writeln!(out)?;

@@ -13,7 +13,7 @@ use oramg::sim::demo::{demo_rig, run_demo_on};
 use oramg::sim::gallery::GalleryConfig;
 use serde::Serialize;
 
-use super::args::{self, BackendChoice};
+use super::args::{self, BackendChoice, GpuMemoryChoice};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
@@ -45,6 +45,10 @@ pub struct DemoArgs {
     /// Where the frame is meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Where CUDA frames live: `mapped` (zero-copy host memory, the
+    /// default on an integrated GPU such as a Jetson's) or `device`
+    #[arg(long, value_enum, default_value_t = GpuMemoryChoice::Auto)]
+    gpu_memory: GpuMemoryChoice,
 }
 
 #[derive(Serialize)]
@@ -94,7 +98,8 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     if !working.is_drawn() && !a.json {
         working.note(&format!("{what} …"));
     }
-    let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
+    let run = run_demo_on(demo_rig(), &config, args::engine(a.backend, a.gpu_memory))
+        .context("the demo")?;
     drop(working);
     let t = Instant::now();
     let file =

@@ -16,7 +16,7 @@ use oramg::scan::{FrameAssembler, RangeFrame};
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
-use super::args::{self, BackendChoice, MotorAngles};
+use super::args::{self, BackendChoice, GpuMemoryChoice, MotorAngles};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
@@ -76,6 +76,10 @@ pub struct MeshArgs {
     /// Where the frames are meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Where CUDA frames live: `mapped` (zero-copy host memory, the
+    /// default on an integrated GPU such as a Jetson's) or `device`
+    #[arg(long, value_enum, default_value_t = GpuMemoryChoice::Auto)]
+    gpu_memory: GpuMemoryChoice,
     /// Which return of a dual-return profile to mesh: `both` meshes the
     /// first and writes the second as a point set and a per-vertex
     /// `second_range_mm`
@@ -301,11 +305,12 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         }
     }
     let meshing = Progress::spinner(&format!("meshing {} donut(s)", motor.len()));
-    let run = run_rig_on(&rig, &ranges, o.backend.into()).context("meshing the frames")?;
+    let run = run_rig_on(&rig, &ranges, args::engine(o.backend, o.gpu_memory))
+        .context("meshing the frames")?;
     // `both`: the second return's points, placed by the same rig.
     let second_run = if o.return_choice == ReturnChoice::Both {
         Some(
-            run_rig_on(&rig, &second_ranges, o.backend.into())
+            run_rig_on(&rig, &second_ranges, args::engine(o.backend, o.gpu_memory))
                 .context("placing the second return")?,
         )
     } else {

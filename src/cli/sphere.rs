@@ -14,7 +14,7 @@ use oramg::pipeline::run_sphere_on;
 use oramg_core::rig::{Rig, ValidRig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
 use serde::Serialize;
 
-use super::args::{self, BackendChoice, Elevations};
+use super::args::{self, BackendChoice, Elevations, GpuMemoryChoice};
 use super::output::Stdout;
 use super::report::{ms_since, CountsReport, StatsReport};
 
@@ -63,6 +63,10 @@ pub struct SphereArgs {
     /// Where the frame is meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Where CUDA frames live: `mapped` (zero-copy host memory, the
+    /// default on an integrated GPU such as a Jetson's) or `device`
+    #[arg(long, value_enum, default_value_t = GpuMemoryChoice::Auto)]
+    gpu_memory: GpuMemoryChoice,
 }
 
 fn sphere_rig(a: &SphereArgs) -> anyhow::Result<ValidRig> {
@@ -125,7 +129,8 @@ struct SphereReport<'a> {
 /// Runs `oramg sphere`.
 pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let rig = sphere_rig(a)?;
-    let run = run_sphere_on(&rig, a.radius_mm, a.backend.into()).context("meshing the sphere")?;
+    let run = run_sphere_on(&rig, a.radius_mm, args::engine(a.backend, a.gpu_memory))
+        .context("meshing the sphere")?;
     let t = Instant::now();
     let file =
         File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;

@@ -24,6 +24,38 @@ pub struct VerifyArgs {
     /// How many seeded random rigs to verify
     #[arg(long, value_name = "N", default_value_t = 20)]
     random: usize,
+    /// The GPU frame memory to verify: device buffers, mapped (zero-copy)
+    /// host memory, both (every case in each), or auto (what the GPU
+    /// would get by default)
+    #[arg(long, value_enum, default_value_t = VerifyMemory::Both)]
+    gpu_memory: VerifyMemory,
+}
+
+/// The frame memories `verify` runs each case in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum VerifyMemory {
+    /// The GPU's default (mapped when integrated, else device).
+    Auto,
+    /// Device buffers with copies.
+    Device,
+    /// Mapped host memory, no copies.
+    Mapped,
+    /// Each case in device memory and in mapped memory.
+    Both,
+}
+
+impl VerifyMemory {
+    /// The executor memories to run.
+    #[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+    fn modes(self) -> &'static [oramg_cuda::GpuMemory] {
+        use oramg_cuda::GpuMemory;
+        match self {
+            VerifyMemory::Auto => &[GpuMemory::Auto],
+            VerifyMemory::Device => &[GpuMemory::Device],
+            VerifyMemory::Mapped => &[GpuMemory::Mapped],
+            VerifyMemory::Both => &[GpuMemory::Device, GpuMemory::Mapped],
+        }
+    }
 }
 
 /// The backends `verify` compares with the CPU.
@@ -38,7 +70,7 @@ pub enum GpuBackend {
 /// Runs `oramg verify`.
 #[cfg(not(feature = "cuda"))]
 pub fn run(a: &VerifyArgs, _out: &mut Stdout) -> anyhow::Result<()> {
-    let _ = (a.backend, &a.data, a.random);
+    let _ = (a.backend, &a.data, a.random, a.gpu_memory);
     anyhow::bail!("this oramg was built without the CUDA backend (rebuild with --features cuda)")
 }
 
@@ -46,7 +78,7 @@ pub fn run(a: &VerifyArgs, _out: &mut Stdout) -> anyhow::Result<()> {
 #[cfg(feature = "cuda")]
 pub fn run(a: &VerifyArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let _ = a.backend;
-    let verdicts = gpu::verify_all(a.data.as_deref(), a.random);
+    let verdicts = gpu::verify_all(a.data.as_deref(), a.random, a.gpu_memory.modes());
     let failed = verdicts.iter().filter(|v| !v.pass).count();
     for v in &verdicts {
         writeln!(
@@ -72,7 +104,7 @@ mod gpu {
     use oramg_core::rig::{Rig, ValidRig, THESIS_CONFIGS};
     use oramg_core::sphere::synthetic_sphere_ranges;
     use oramg_cpu_ref::{Executor, OwnedPlan};
-    use oramg_cuda::CudaExecutor;
+    use oramg_cuda::{CudaExecutor, GpuMemory};
 
     use crate::cli::progress::Progress;
 
@@ -91,7 +123,7 @@ mod gpu {
     /// twice on one executor, as a whole frame and streamed donut by donut,
     /// and both must equal the CPU reference byte for byte (vertices,
     /// triangles, the point → vertex map and the counts).
-    fn verify_frame(case: &str, rig: &ValidRig, ranges: &[u32]) -> Verdict {
+    fn verify_frame(case: &str, rig: &ValidRig, ranges: &[u32], modes: &[GpuMemory]) -> Verdict {
         let fail = |detail: String| Verdict {
             case: case.to_owned(),
             pass: false,
@@ -107,59 +139,65 @@ mod gpu {
             Ok(c) => c,
             Err(e) => return fail(format!("CPU: {e}")),
         };
-        let mut gpu = match CudaExecutor::new(&view) {
-            Ok(g) => g,
-            Err(e) => return fail(e.to_string()),
-        };
         let mut problems = Vec::new();
-        for streamed in [false, true] {
-            let how = if streamed { "streamed" } else { "whole frame" };
-            let run = if streamed {
-                stream_frame(&mut gpu, ranges).map(|f| f.to_owned_frame())
-            } else {
-                gpu.execute(ranges)
-            };
-            let g = match run {
+        for &memory in modes {
+            let mut gpu = match CudaExecutor::with_memory(&view, memory) {
                 Ok(g) => g,
-                Err(e) => return fail(format!("{how}: {e}")),
+                Err(e) => return fail(format!("{} memory: {e}", memory.name())),
             };
-            // Exact bit patterns: f32 through to_bits (−0.0 ≠ +0.0), u32 as is.
-            let first = cpu
-                .vertices()
-                .iter()
-                .zip(&g.vertices)
-                .position(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits));
-            if first.is_some() || cpu.vertices().len() != g.vertices.len() {
-                problems.push(format!(
-                    "{how}: vertices differ ({} CPU, {} GPU, first at {first:?})",
-                    cpu.vertices().len(),
-                    g.vertices.len()
-                ));
-            }
-            if cpu.triangles_out() != &g.triangles[..] {
-                problems.push(format!(
-                    "{how}: triangles differ ({} CPU, {} GPU)",
-                    cpu.triangles_out().len(),
-                    g.triangles.len()
-                ));
-            }
-            match gpu.vertex_of_point() {
-                Ok(v) if v == cpu.vertex_of_point() => {}
-                Ok(_) => problems.push(format!("{how}: vertex maps differ")),
-                Err(e) => problems.push(format!("{how}: {e}")),
-            }
-            if g.frame_counts(plan.header()) != c {
-                problems.push(format!("{how}: counts differ"));
+            let memory = gpu.memory().name();
+            for streamed in [false, true] {
+                let how = if streamed { "streamed" } else { "whole frame" };
+                let how = format!("{memory} memory, {how}");
+                let run = if streamed {
+                    stream_frame(&mut gpu, ranges).map(|f| f.to_owned_frame())
+                } else {
+                    gpu.execute(ranges)
+                };
+                let g = match run {
+                    Ok(g) => g,
+                    Err(e) => return fail(format!("{how}: {e}")),
+                };
+                // Exact bit patterns: f32 through to_bits (−0.0 ≠ +0.0), u32 as is.
+                let first = cpu
+                    .vertices()
+                    .iter()
+                    .zip(&g.vertices)
+                    .position(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits));
+                if first.is_some() || cpu.vertices().len() != g.vertices.len() {
+                    problems.push(format!(
+                        "{how}: vertices differ ({} CPU, {} GPU, first at {first:?})",
+                        cpu.vertices().len(),
+                        g.vertices.len()
+                    ));
+                }
+                if cpu.triangles_out() != &g.triangles[..] {
+                    problems.push(format!(
+                        "{how}: triangles differ ({} CPU, {} GPU)",
+                        cpu.triangles_out().len(),
+                        g.triangles.len()
+                    ));
+                }
+                match gpu.vertex_of_point() {
+                    Ok(v) if v == cpu.vertex_of_point() => {}
+                    Ok(_) => problems.push(format!("{how}: vertex maps differ")),
+                    Err(e) => problems.push(format!("{how}: {e}")),
+                }
+                if g.frame_counts(plan.header()) != c {
+                    problems.push(format!("{how}: counts differ"));
+                }
             }
         }
+        let memories: Vec<&str> = modes.iter().map(|m| m.name()).collect();
         Verdict {
             case: case.to_owned(),
             pass: problems.is_empty(),
             detail: if problems.is_empty() {
                 format!(
-                    "{} vertices, {} triangles byte-identical (whole and streamed)",
+                    "{} vertices, {} triangles byte-identical (whole and streamed; {} memory)",
                     cpu.vertices().len(),
-                    cpu.triangles_out().len()
+                    cpu.triangles_out().len(),
+                    memories.join(" and ")
                 )
             } else {
                 problems.join("; ")
@@ -196,7 +234,7 @@ mod gpu {
     /// (with noisy, partly missing frames), gallery frames and, if `data` is
     /// given, the real recordings. A case that cannot even be set up is a
     /// failed verdict, not a panic.
-    pub fn verify_all(data: Option<&Path>, random: usize) -> Vec<Verdict> {
+    pub fn verify_all(data: Option<&Path>, random: usize, modes: &[GpuMemory]) -> Vec<Verdict> {
         let recordings = if data.is_some() {
             oramg::io::metadata::SHARED_RECORDINGS.len()
         } else {
@@ -219,7 +257,7 @@ mod gpu {
                     Ok((rig, ranges))
                 });
             match ranges {
-                Ok((rig, ranges)) => out.push(verify_frame(&case, &rig, &ranges)),
+                Ok((rig, ranges)) => out.push(verify_frame(&case, &rig, &ranges, modes)),
                 Err(e) => out.fail(case, e),
             }
         }
@@ -242,7 +280,7 @@ mod gpu {
                     _ => (i64::from(*r) + (x >> 32) as i64 % 21 - 10).max(1) as u32,
                 };
             }
-            out.push(verify_frame(&case, &rig, &ranges));
+            out.push(verify_frame(&case, &rig, &ranges, modes));
         }
         for seed in [1u64, 2] {
             let case = format!("gallery seed {seed}");
@@ -258,7 +296,7 @@ mod gpu {
                 ..Default::default()
             };
             let scan = oramg::sim::gallery::scan(&rig, &config);
-            out.push(verify_frame(&case, &rig, &scan.ranges));
+            out.push(verify_frame(&case, &rig, &scan.ranges, modes));
         }
         if let Some(dir) = data {
             for (pcap, meta) in oramg::io::metadata::SHARED_RECORDINGS {
@@ -279,7 +317,7 @@ mod gpu {
                     Ok((rig, frames.first().ok_or("no frame")?.ranges.clone()))
                 })();
                 match loaded {
-                    Ok((rig, ranges)) => out.push(verify_frame(&case, &rig, &ranges)),
+                    Ok((rig, ranges)) => out.push(verify_frame(&case, &rig, &ranges, modes)),
                     Err(e) => out.fail(case, e),
                 }
             }

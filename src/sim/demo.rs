@@ -8,7 +8,7 @@ use oramg_core::packet::{AssemblerStats, DonutAssembler, Push};
 use oramg_core::rig::{Rig, ValidRig};
 
 use crate::mesh::MeshIndex;
-use crate::pipeline::{run_rig_on, Backend, MeshRun, PipelineError};
+use crate::pipeline::{run_rig_on, Backend, Engine, MeshRun, PipelineError};
 use crate::sim::gallery::{self, GalleryConfig};
 
 /// Bound of the depth-discontinuity check, as a fraction of a triangle's
@@ -96,11 +96,11 @@ pub fn run_demo(config: &GalleryConfig) -> Result<DemoRun, PipelineError> {
 }
 
 /// Runs the whole demo on another rig (validated here, once) and meshes on
-/// `backend`.
+/// `engine` (a [`Backend`] or an [`Engine`]).
 pub fn run_demo_on(
     rig: Rig,
     config: &GalleryConfig,
-    backend: Backend,
+    engine: impl Into<Engine>,
 ) -> Result<DemoRun, PipelineError> {
     let rig = rig.into_valid().map_err(PipelineError::Rig)?;
     let mut times = DemoTimes::default();
@@ -159,7 +159,7 @@ pub fn run_demo_on(
     }
     times.assemble_ms = ms(t);
 
-    let mesh = run_rig_on(&rig, &ranges, backend)?;
+    let mesh = run_rig_on(&rig, &ranges, engine)?;
     let t = Instant::now();
     let truth = compare(&mesh, config, edge_bound_per_range(rig.rig()));
     times.compare_ms = ms(t);

@@ -518,6 +518,23 @@ static void profiles_and_counters(void) {
     check(strstr(message(oramg_gpu_built() ? ORAMG_E_NULL : ORAMG_E_GPU_UNAVAILABLE),
                  "oramg_gpu_create") != NULL,
           "oramg_gpu_destroy leaves the last failure as it was");
+    gpu = (oramg_gpu *)junk;
+    expect(oramg_gpu_create_with_memory(legacy.plan, 7, &gpu), ORAMG_E_BAD_ARGUMENT,
+           "memory: 7 is none of ORAMG_GPU_MEMORY_AUTO (0)", "an unknown GPU memory");
+    check(gpu == NULL, "  *gpu is NULL on failure");
+    expect(oramg_gpu_create_with_memory(NULL, ORAMG_GPU_MEMORY_MAPPED, &gpu), ORAMG_E_NULL,
+           "plan is NULL", "a mapped GPU of a NULL plan");
+    oramg_gpu_memory mode = 99;
+    expect(oramg_gpu_memory_mode(NULL, &mode), ORAMG_E_NULL, "gpu is NULL",
+           "the memory of a NULL GPU");
+    check(mode == 99, "  *memory is untouched on failure");
+    if (!oramg_gpu_built()) {
+        gpu = (oramg_gpu *)junk;
+        expect(oramg_gpu_create_with_memory(legacy.plan, ORAMG_GPU_MEMORY_MAPPED, &gpu),
+               ORAMG_E_GPU_UNAVAILABLE, "built without the CUDA backend",
+               "a mapped GPU without the backend");
+        check(gpu == NULL, "  *gpu is NULL on failure");
+    }
 
     free(a.vertices);
     free(a.triangles);
