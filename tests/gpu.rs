@@ -244,7 +244,11 @@ fn device_memory_exhaustion_is_a_typed_error_without_leaks() {
     // fails with a typed error, at some step of the build, and gives back
     // everything it had allocated.
     let mut mid_build = 0;
-    for leave in [taken - buffers / 2, taken - buffers / 4, taken - buffers / 8] {
+    for leave in [
+        taken - buffers / 2,
+        taken - buffers / 4,
+        taken - buffers / 8,
+    ] {
         let hog = DeviceMemoryHog::leaving(leave).unwrap();
         let free_hogged = hog.free_bytes().unwrap();
         match CudaExecutor::new(&view) {

@@ -24,8 +24,8 @@ impl DeviceMemoryHog {
     pub fn leaving(leave: usize) -> Result<Self, CudaError> {
         cust::init(CudaFlags::empty()).at("initialising the driver")?;
         let device = cust::device::Device::get_device(0).at("finding a GPU")?;
-        let context = Context::create_and_push(ContextFlags::SCHED_AUTO, device)
-            .at("creating a context")?;
+        let context =
+            Context::create_and_push(ContextFlags::SCHED_AUTO, device).at("creating a context")?;
         let (free, _) = cust::memory::mem_get_info().at("asking for free memory")?;
         let bytes = free.saturating_sub(leave).max(1);
         let buffer = DeviceBuffer::zeroed(bytes).at("holding device memory")?;

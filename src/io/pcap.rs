@@ -9,7 +9,8 @@
 //! order. Reassembly is bounded: at most [`MAX_PENDING_DATAGRAMS`] datagrams
 //! wait for fragments, each of at most [`MAX_FRAGMENTS_PER_DATAGRAM`]
 //! fragments, all of them together holding at most
-//! [`MAX_BUFFERED_FRAGMENT_BYTES`]; past a limit the oldest set is given up
+//! [`MAX_BUFFERED_FRAGMENT_BYTES`]; past a limit the oldest set (first begun,
+//! found in constant time through a queue) is given up
 //! and counted. Its work is linear in the fragment bytes (coverage is kept
 //! as a bitmap of 8-byte blocks, not re-sorted per fragment). Every record
 //! that is not usable is counted in [`PcapStats`], never a panic; a file
@@ -17,7 +18,7 @@
 
 use std::borrow::Cow;
 use std::cell::{Cell, RefCell};
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::io::{self, Read};
 use std::rc::Rc;
 
@@ -271,7 +272,8 @@ struct Partial {
     fragments: usize,
     /// The datagram's length, once its last fragment has arrived.
     total: Option<usize>,
-    /// Record number of its first fragment (the oldest set goes first).
+    /// When the set began, in sets begun so far (the oldest set goes
+    /// first; it tells a live queue entry from a stale one).
     first_seen: u64,
 }
 
@@ -336,6 +338,13 @@ type FragmentKey = ([u8; 16], [u8; 16], u8, u32);
 #[derive(Default)]
 struct Reassembler {
     pending: HashMap<FragmentKey, Partial>,
+    /// The sets in the order they began, for eviction oldest first in
+    /// constant time. Entries of sets that completed or were dropped stay
+    /// until they reach the front or the queue is compacted (their
+    /// `first_seen` no longer matches a pending set's).
+    order: VecDeque<(FragmentKey, u64)>,
+    /// Sets begun so far.
+    sets_begun: u64,
     buffered_bytes: usize,
 }
 
@@ -348,22 +357,46 @@ impl Reassembler {
         }
     }
 
+    fn is_live(&self, key: &FragmentKey, began: u64) -> bool {
+        self.pending.get(key).is_some_and(|p| p.first_seen == began)
+    }
+
     /// Gives up the oldest set other than `keep`; false when there is none.
+    /// Amortised constant time: each queue entry is popped once.
     fn drop_oldest(&mut self, keep: &FragmentKey, stats: &mut PcapStats) -> bool {
-        // A scan of at most MAX_PENDING_DATAGRAMS sets: constant per call.
-        let oldest = self
-            .pending
-            .iter()
-            .filter(|(k, _)| *k != keep)
-            .min_by_key(|(_, p)| p.first_seen)
-            .map(|(k, _)| *k);
-        match oldest {
-            Some(k) => {
-                self.drop_set(&k, stats, true);
-                true
+        let mut kept = None;
+        let mut dropped = false;
+        while let Some((key, began)) = self.order.pop_front() {
+            if !self.is_live(&key, began) {
+                continue; // completed or dropped since
             }
-            None => false,
+            if key == *keep {
+                kept = Some((key, began));
+                continue;
+            }
+            self.drop_set(&key, stats, true);
+            dropped = true;
+            break;
         }
+        if let Some(entry) = kept {
+            self.order.push_front(entry);
+        }
+        dropped
+    }
+
+    /// Starts the queue entry of a new set and returns its `first_seen`.
+    fn begin_set(&mut self, key: FragmentKey) -> u64 {
+        // Stale entries are bounded too: past twice the live ones (and the
+        // limit), keep only the live ones, in order (linear, amortised
+        // over the pushes since the last compaction).
+        if self.order.len() >= 2 * (MAX_PENDING_DATAGRAMS + self.pending.len()) {
+            let mut order = std::mem::take(&mut self.order);
+            order.retain(|(k, began)| self.is_live(k, *began));
+            self.order = order;
+        }
+        self.sets_begun += 1;
+        self.order.push_back((key, self.sets_begun));
+        self.sets_begun
     }
 
     /// Takes one fragment; returns the datagram's IP payload once complete.
@@ -404,10 +437,13 @@ impl Reassembler {
                 break;
             }
         }
-        let part = self
-            .pending
-            .entry(key)
-            .or_insert_with(|| Partial::new(stats.records));
+        if !self.pending.contains_key(&key) {
+            let began = self.begin_set(key);
+            self.pending.insert(key, Partial::new(began));
+        }
+        let Some(part) = self.pending.get_mut(&key) else {
+            return None; // inserted just above
+        };
         if !part.add(offset, body, !more) {
             // `add` changed nothing.
             stats.malformed += 1;
@@ -1258,6 +1294,41 @@ mod tests {
         assert!(stats.truncated_last_record);
         let (_, stats) = parse_udp(&whole).unwrap();
         assert!(!stats.truncated_last_record);
+    }
+
+    #[test]
+    fn a_full_pending_set_evicts_the_set_begun_first() {
+        let mut r = Reassembler::default();
+        let mut stats = PcapStats::default();
+        let key = |id: u32| ([1; 16], [2; 16], 17u8, id);
+        let first = [0u8; 8];
+        // Sets 0..64 begin; set 0 gets a second fragment later (eviction
+        // goes by when a set began, not by when it was last touched).
+        for id in 0..MAX_PENDING_DATAGRAMS as u32 {
+            assert!(r.push(key(id), 0, &first, true, L, &mut stats).is_none());
+        }
+        assert!(r.push(key(0), 8, &first, true, L, &mut stats).is_none());
+        // Set 1 completes: its queue entry goes stale, and is skipped.
+        let done = r.push(key(1), 8, &[5u8; 3], false, L, &mut stats);
+        assert_eq!(done.map(|d| d.len()), Some(11));
+        // Two new sets fit one in the free place, then evict set 0, the
+        // oldest live one (set 1 is gone already).
+        for id in [100, 101] {
+            assert!(r.push(key(id), 0, &first, true, L, &mut stats).is_none());
+        }
+        assert_eq!(stats.fragments_over_limit, 1);
+        assert!(!r.pending.contains_key(&key(0)));
+        assert!(r.pending.contains_key(&key(2)) && r.pending.contains_key(&key(101)));
+        // Next evicted: set 2, then 3, … in order, each counted once.
+        for (n, id) in (200..230).enumerate() {
+            assert!(r.push(key(id), 0, &first, true, L, &mut stats).is_none());
+            assert!(!r.pending.contains_key(&key(2 + n as u32)));
+            assert!(r.pending.contains_key(&key(3 + n as u32)));
+        }
+        assert_eq!(stats.fragments_over_limit, 31);
+        assert_eq!(r.pending.len(), MAX_PENDING_DATAGRAMS);
+        // The queue holds no more than twice the live sets and the limit.
+        assert!(r.order.len() <= 2 * (2 * MAX_PENDING_DATAGRAMS) + 1);
     }
 
     #[test]
