@@ -24,6 +24,12 @@ fn gpu_output_is_byte_identical_to_the_cpu_reference() {
     let passed = out.lines().filter(|l| l.starts_with("PASS ")).count();
     assert_eq!(passed, cases, "{out}");
     assert!(!out.contains("FAIL"), "{out}");
+    // By default every case runs in device memory and in mapped memory.
+    let both = out
+        .lines()
+        .filter(|l| l.ends_with("device and mapped memory)"))
+        .count();
+    assert_eq!(both, cases, "{out}");
     assert!(
         out.ends_with(&format!("{cases} passed, 0 failed\n")),
         "{out}"
