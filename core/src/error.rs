@@ -4,8 +4,8 @@
 use core::fmt;
 
 use crate::limits::{
-    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS,
-    MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
+    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_RANGE_MM,
+    MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
 };
 
 /// Which per-beam or per-donut table a [`RigError`] is about.
@@ -123,6 +123,12 @@ pub enum RigError {
     },
     /// The seam edge limit is not an angle in (0°, 180°].
     SeamEdgeLimitInvalid,
+    /// A lever-arm component is NaN, infinite or larger in magnitude than
+    /// [`MAX_LEVER_ARM_MM`].
+    LeverArmInvalid {
+        /// The component: 0 = x, 1 = y, 2 = z (motor frame).
+        axis: usize,
+    },
 }
 
 impl fmt::Display for RigError {
@@ -190,6 +196,11 @@ impl fmt::Display for RigError {
             RigError::SeamEdgeLimitInvalid => {
                 f.write_str("seam edge limit must be an angle in (0°, 180°]")
             }
+            RigError::LeverArmInvalid { axis } => write!(
+                f,
+                "lever arm {}: must be finite and within ±{MAX_LEVER_ARM_MM} mm",
+                ["x", "y", "z"].get(axis).copied().unwrap_or("?")
+            ),
         }
     }
 }

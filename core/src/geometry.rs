@@ -1,8 +1,9 @@
 //! The ray geometry of a rig: Ouster's sensor-frame ray model (beam
 //! elevation and azimuth offset, column encoder angle, beam-origin offset)
 //! and the rotation of each donut into the world frame (mounting, then the
-//! motor angle). Plan compilation, the fine mesh and the synthetic sphere
-//! all take their rays from here.
+//! motor angle), with the lever arm (the sensor origin's place off the
+//! motor axis) turned with the motor. Plan compilation, the fine mesh and
+//! the synthetic sphere all take their rays from here.
 
 use glam::{DMat3, DVec3};
 use heapless::Vec;
@@ -84,20 +85,53 @@ pub(crate) fn donut_rotations(rig: &ValidRig) -> Vec<DMat3, MAX_DONUTS> {
     out
 }
 
+/// The lever arm of every donut in the world frame, mm:
+/// `Rz(motor_k) · lever_arm`; `None` when the rig has none (every origin
+/// then stays exactly what the sensor model gives, bit for bit).
+pub(crate) fn donut_lever_arms(rig: &ValidRig) -> Option<Vec<DVec3, MAX_DONUTS>> {
+    let lever = DVec3::from_array(rig.lever_arm_mm());
+    if lever == DVec3::ZERO {
+        return None;
+    }
+    let mut out = Vec::new();
+    for &deg in rig.motor_deg() {
+        let _ = out.push(DMat3::from_rotation_z(deg.to_radians()) * lever);
+    }
+    Some(out)
+}
+
+/// World-frame beam origin (mm) of donut `donut`: `rotation · origin`, plus
+/// the donut's lever arm where the rig has one.
+#[inline]
+pub(crate) fn world_origin(
+    rotation: &DMat3,
+    levers: Option<&Vec<DVec3, MAX_DONUTS>>,
+    donut: usize,
+    origin: DVec3,
+) -> DVec3 {
+    let o = *rotation * origin;
+    match levers {
+        Some(l) => o + l[donut],
+        None => o,
+    }
+}
+
 /// Calls `f(id, direction, origin_mm)` for every point of `rig` with its
-/// world-frame unit direction and beam origin (mm), in `f64`: the ray model
-/// plans are built from, for simulators and checks.
+/// world-frame unit direction and beam origin (mm, the lever arm
+/// included), in `f64`: the ray model plans are built from, for simulators
+/// and checks.
 pub fn for_each_world_ray(rig: &ValidRig, mut f: impl FnMut(PointId, [f64; 3], [f64; 3])) {
     let shape = rig.shape();
     let model = SensorModel::new(rig);
     let rotations = donut_rotations(rig);
+    let levers = donut_lever_arms(rig);
     for c in 0..shape.columns() {
         let trig = model.column_trig(c);
         for b in 0..shape.beams() {
             let (dir, origin) = model.ray_with(trig, b);
             for (d, rot) in rotations.iter().enumerate() {
                 let w = *rot * dir;
-                let o = *rot * origin;
+                let o = world_origin(rot, levers.as_ref(), d, origin);
                 f(shape.point_id(d as u32, c, b), w.to_array(), o.to_array());
             }
         }

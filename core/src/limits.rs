@@ -22,6 +22,9 @@ pub const MAX_RANGE_MM: u32 = (1 << RANGE_BITS) - 1;
 pub const MIN_RANGE_MM: u32 = 1;
 /// Largest beam-origin offset, mm (exclusive).
 pub const MAX_BEAM_ORIGIN_OFFSET_MM: f64 = 1000.0;
+/// Largest magnitude of each lever-arm component, mm (inclusive): a sensor
+/// bracket, not a boom.
+pub const MAX_LEVER_ARM_MM: f64 = 1000.0;
 /// Smallest nonzero depth-discontinuity ratio, ‰ (0 turns the test off).
 pub const MIN_RANGE_RATIO_PERMILLE: u32 = 1000;
 

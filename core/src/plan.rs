@@ -1,7 +1,8 @@
 //! Plan compilation: everything a frame needs that depends only on the rig.
 //!
 //! A plan holds, per point id, the world-frame direction (scaled per mm of
-//! range) and the beam origin, the keep mask of overlap removal, and the
+//! range) and the beam origin (the rig's lever arm included, see
+//! [`crate::rig`]), the keep mask of overlap removal, and the
 //! candidate triangles: two bits per grid cell for the coarse mesh and an
 //! explicit list of seam triangles, built by [`crate::fine::build_seams`]
 //! after this module's [`build_plan`]. Executing a frame is then pure
@@ -35,7 +36,7 @@ use heapless::Vec;
 
 pub use crate::cells::{CellGrid, CELL_LOWER, CELL_UPPER};
 use crate::error::{Buffer, PlanError};
-use crate::geometry::{donut_rotations, SensorModel};
+use crate::geometry::{donut_lever_arms, donut_rotations, world_origin, SensorModel};
 use crate::index::{GridShape, PointId};
 use crate::limits::MAX_DONUTS;
 use crate::rig::ValidRig;
@@ -288,9 +289,12 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
 
     // Directions, origins and the keep mask in one pass over (column, beam),
     // rotating each sensor-frame ray into every donut.
-    // With no beam-origin offset every beam starts at the sensor centre:
-    // the origin table is exactly zero and needs no rotation.
-    let centred = rig.beam_origin_offset_mm() == 0.0;
+    // With no beam-origin offset and no lever arm every beam starts at the
+    // sensor centre on the motor axis: the origin table is exactly zero and
+    // needs no rotation. Otherwise each (donut, beam) origin is
+    // Rz(motor) · (lever arm + mounting · beam origin), folded in here.
+    let levers = donut_lever_arms(rig);
+    let centred = rig.beam_origin_offset_mm() == 0.0 && levers.is_none();
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -306,7 +310,7 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
                 storage.origin[id] = if centred {
                     [0.0; 3]
                 } else {
-                    to_f32(*rot * origin * 1e-3).map(|x| x + 0.0)
+                    to_f32(world_origin(rot, levers.as_ref(), d, origin) * 1e-3).map(|x| x + 0.0)
                 };
                 let redundant = axes[..d].iter().any(|a| {
                     let s = world.dot(*a);
@@ -503,6 +507,56 @@ mod tests {
                     for v in h.cell_triangle(cell, upper) {
                         assert_eq!(o.keep[v as usize], 1);
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lever_arm_is_folded_into_the_origins() {
+        // origin(donut k, beam) = Rz(motor_k) · (lever + mounting · beam
+        // origin), computed here independently from the rig's numbers.
+        let mut rig = small_rig();
+        rig.lever_arm_mm = [50.0, -20.0, 7.0];
+        rig.beam_origin_offset_mm = 12.163;
+        let mut o = owned();
+        let h = build(&rig, &mut o).unwrap();
+        let mut plain = rig.clone();
+        plain.lever_arm_mm = [0.0; 3];
+        let mut p = owned();
+        let hp = build(&plain, &mut p).unwrap();
+        // Directions, keep mask and candidates do not depend on the lever arm.
+        assert_eq!(h, hp);
+        assert_eq!(o.direction, p.direction);
+        assert_eq!(o.keep, p.keep);
+        assert_eq!(o.cells, p.cells);
+        let n = 12.163;
+        for (c, b) in [(0u32, 0u32), (17, 3), (200, 7)] {
+            let theta = core::f64::consts::TAU * (1.0 - f64::from(c) / 256.0);
+            let e = rig.elevation_deg[b as usize].to_radians();
+            let dir = [theta.cos() * e.cos(), theta.sin() * e.cos(), e.sin()];
+            let sensor = [
+                theta.cos() * n - dir[0] * n,
+                theta.sin() * n - dir[1] * n,
+                -dir[2] * n,
+            ];
+            // Thesis mounting: motor = (z, y, −x) of the sensor frame.
+            let motor = [
+                rig.lever_arm_mm[0] + sensor[2],
+                rig.lever_arm_mm[1] + sensor[1],
+                rig.lever_arm_mm[2] - sensor[0],
+            ];
+            for d in 0..3u32 {
+                let a = rig.motor_deg[d as usize].to_radians();
+                let world = [
+                    a.cos() * motor[0] - a.sin() * motor[1],
+                    a.sin() * motor[0] + a.cos() * motor[1],
+                    motor[2],
+                ];
+                let got = o.origin[h.shape().point_id(d, c, b) as usize];
+                for k in 0..3 {
+                    let err = (f64::from(got[k]) - world[k] * 1e-3).abs();
+                    assert!(err < 1e-7, "donut {d} ({c}, {b}) axis {k}: {err}");
                 }
             }
         }

@@ -6,14 +6,33 @@
 //! whose z axis is the motor axis; donut `k` is then rotated about that axis
 //! by `motor_deg[k]`. The thesis mounts the sensor on its side
 //! (X_L → −Z, Y_L → Y, Z_L → X), so it spins about a horizontal axis.
+//!
+//! ## Lever arm
+//! A real sensor's origin is not on the motor axis: [`Rig::lever_arm_mm`]
+//! is the sensor frame's origin in the motor frame (before the motor turns
+//! it), so a beam origin `o` (sensor frame) of donut `k` lies at
+//! `Rz(motor_k) · (lever_arm + mounting · o)`. The plan folds this into its
+//! origin table: positions are exact at no per-frame cost.
+//!
+//! Overlap removal and the seams stay direction-based about the motor axis
+//! (they use the rays' directions, not their origins). With a lever arm `l`
+//! a point at range `r` is seen from up to `|l|` beside the motor axis, so
+//! its direction from the axis differs from its ray's direction by up to
+//! about `|l| / r` radians: at a band edge two donuts' surfaces are cut at
+//! directions that disagree by that angle, leaving a sliver of overlap or
+//! gap along each seam (50 mm at 5 m: 0.57°, about 1.6 columns of a
+//! 1024-column sensor; at 1 m 2.9°). The fine mesh still joins the seams
+//! by the grid's topology, so the surface stays closed; near the rig (a
+//! range comparable to a few lever arms) seam triangles may fold over.
+//! `oramg sphere --lever-arm-mm` measures it (README, *Lever arm*).
 
 use heapless::Vec;
 
 use crate::error::{AngleTable, RigError};
 use crate::index::GridShape;
 pub use crate::limits::{
-    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS,
-    MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
+    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_RANGE_MM,
+    MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
 };
 
 /// The thesis's 16 beam elevations (thesis Figure 18), degrees, top to bottom.
@@ -102,6 +121,10 @@ pub struct Rig {
     /// Distance from the lidar origin to the beam origin, mm (12.163 on gen1
     /// OS1 units, 0 for the thesis's ideal sensor).
     pub beam_origin_offset_mm: f64,
+    /// The sensor frame's origin in the motor frame, mm (x, y, z; each
+    /// within ±[`MAX_LEVER_ARM_MM`]): where the sensor sits off the motor
+    /// axis. 0 for the thesis's ideal rig. See the module documentation.
+    pub lever_arm_mm: [f64; 3],
     /// Smallest valid range, mm (at least 1: 0 means "no return").
     pub min_range_mm: u32,
     /// Largest valid range, mm (at most [`MAX_RANGE_MM`]).
@@ -166,6 +189,7 @@ impl Rig {
             motor_deg,
             mounting: Mounting::THESIS,
             beam_origin_offset_mm: 0.0,
+            lever_arm_mm: [0.0; 3],
             min_range_mm: MIN_RANGE_MM,
             max_range_mm: MAX_RANGE_MM,
             max_range_ratio_permille: DEFAULT_MAX_RANGE_RATIO_PERMILLE,
@@ -297,6 +321,13 @@ impl Rig {
         if !n.is_finite() || !(0.0..MAX_BEAM_ORIGIN_OFFSET_MM).contains(&n) {
             return Err(RigError::BeamOriginOffsetInvalid);
         }
+        if let Some(axis) = self
+            .lever_arm_mm
+            .iter()
+            .position(|l| !(l.is_finite() && l.abs() <= MAX_LEVER_ARM_MM))
+        {
+            return Err(RigError::LeverArmInvalid { axis });
+        }
         if self.min_range_mm < MIN_RANGE_MM
             || self.min_range_mm > self.max_range_mm
             || self.max_range_mm > MAX_RANGE_MM
@@ -373,6 +404,10 @@ impl ValidRig {
     /// Lidar origin to beam origin, mm.
     pub fn beam_origin_offset_mm(&self) -> f64 {
         self.rig.beam_origin_offset_mm
+    }
+    /// The sensor frame's origin in the motor frame, mm.
+    pub fn lever_arm_mm(&self) -> [f64; 3] {
+        self.rig.lever_arm_mm
     }
     /// Smallest valid range, mm.
     pub fn min_range_mm(&self) -> u32 {
@@ -563,6 +598,14 @@ mod tests {
             r.max_seam_edge_deg = bad;
             assert_eq!(r.validate(), Err(RigError::SeamEdgeLimitInvalid));
         }
+        for (axis, bad) in [(0, f64::NAN), (1, 1000.5), (2, f64::NEG_INFINITY)] {
+            let mut r = rig();
+            r.lever_arm_mm[axis] = bad;
+            assert_eq!(r.validate(), Err(RigError::LeverArmInvalid { axis }));
+        }
+        let mut r = rig();
+        r.lever_arm_mm = [-MAX_LEVER_ARM_MM, 50.0, MAX_LEVER_ARM_MM];
+        assert_eq!(r.validate().unwrap().lever_arm_mm(), r.lever_arm_mm);
         let mut r = rig();
         r.mounting.rows[0][0] = 2.0;
         assert_eq!(r.validate(), Err(RigError::MountingNotRotation));

@@ -1,9 +1,10 @@
 //! The thesis's synthetic sphere (Algorithm 1) as a frame of ranges.
 //!
 //! Every ray of the rig is intersected with a sphere of the given radius
-//! centred on the lidar origin (which lies on the motor axis), and the range
+//! centred on the motor axis at the motor frame's origin, from the ray's
+//! true origin (beam-origin offset and lever arm included), and the range
 //! rounded to whole millimetres, as the sensor reports it. With no
-//! beam-origin offset every range equals the radius.
+//! beam-origin offset and no lever arm every range equals the radius.
 
 use crate::error::{Buffer, ExecuteError};
 use crate::geometry::SensorModel;
@@ -30,11 +31,20 @@ pub fn synthetic_sphere_ranges(
         return Err(ExecuteError::SceneInvalid);
     }
     let model = SensorModel::new(rig);
+    // In the motor frame (the motor's turn about the sphere's centre changes
+    // no range): origin = lever arm + mounting · origin, direction =
+    // mounting · direction. Without a lever arm the sensor frame gives the
+    // same ranges, and is kept so that they stay bit for bit as before.
+    let lever = glam::DVec3::from_array(rig.lever_arm_mm());
+    let mounting = rig.mounting().to_mat3();
     let ppd = shape.points_per_donut() as usize;
     let (first, rest) = ranges.split_at_mut(ppd);
     for c in 0..shape.columns() {
         for b in 0..shape.beams() {
-            let (dir, origin) = model.ray(c, b);
+            let (mut dir, mut origin) = model.ray(c, b);
+            if lever != glam::DVec3::ZERO {
+                (dir, origin) = (mounting * dir, lever + mounting * origin);
+            }
             // |origin + t·dir| = R, dir is unit: t = −o·d + sqrt((o·d)² − |o|² + R²).
             let od = origin.dot(dir);
             let disc = od * od - origin.length_squared() + radius_mm * radius_mm;
@@ -49,7 +59,8 @@ pub fn synthetic_sphere_ranges(
             first[id as usize] = t as u32;
         }
     }
-    // The sphere is centred on the motor axis, so every donut sees the same ranges.
+    // The sphere is centred on the motor axis, so every donut sees the same
+    // ranges (the lever arm turns with the motor).
     for donut in rest.chunks_exact_mut(ppd) {
         donut.copy_from_slice(first);
     }
@@ -92,6 +103,33 @@ mod tests {
             }
         }
         assert!(differs, "the offset must change some ranges");
+    }
+
+    #[test]
+    fn lever_arm_is_accounted_for() {
+        let mut rig = Rig::thesis(8, 256, 3, 60.0).unwrap();
+        rig.lever_arm_mm = [50.0, -20.0, 10.0];
+        rig.beam_origin_offset_mm = 12.163;
+        let rig = rig.validate().unwrap();
+        let mut r = [0u32; 3 * 8 * 256];
+        synthetic_sphere_ranges(&rig, 1000.0, &mut r).unwrap();
+        // Every world point (true origin + range · direction) lies on the
+        // sphere about the motor frame's origin, within the range rounding.
+        let mut spread = (u32::MAX, 0);
+        crate::geometry::for_each_world_ray(&rig, |id, d, o| {
+            let range = r[id as usize];
+            spread = (spread.0.min(range), spread.1.max(range));
+            let p = glam::DVec3::from_array(o) + glam::DVec3::from_array(d) * f64::from(range);
+            assert!(
+                (p.length() - 1000.0).abs() <= 0.5 + 1e-9,
+                "{id}: {}",
+                p.length()
+            );
+        });
+        assert!(
+            spread.1 - spread.0 > 50,
+            "the lever arm must change ranges: {spread:?}"
+        );
     }
 
     #[test]
