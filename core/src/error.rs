@@ -129,6 +129,11 @@ pub enum RigError {
         /// The component: 0 = x, 1 = y, 2 = z (motor frame).
         axis: usize,
     },
+    /// The seam parallax range is outside [`MIN_RANGE_MM`]..=[`MAX_RANGE_MM`].
+    ParallaxRangeInvalid {
+        /// The rejected range, mm.
+        range_mm: u32,
+    },
 }
 
 impl fmt::Display for RigError {
@@ -200,6 +205,10 @@ impl fmt::Display for RigError {
                 f,
                 "lever arm {}: must be finite and within ±{MAX_LEVER_ARM_MM} mm",
                 ["x", "y", "z"].get(axis).copied().unwrap_or("?")
+            ),
+            RigError::ParallaxRangeInvalid { range_mm } => write!(
+                f,
+                "seam parallax range {range_mm} mm is outside {MIN_RANGE_MM}..={MAX_RANGE_MM} mm"
             ),
         }
     }

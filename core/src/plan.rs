@@ -295,6 +295,22 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
     // Rz(motor) · (lever arm + mounting · beam origin), folded in here.
     let levers = donut_lever_arms(rig);
     let centred = rig.beam_origin_offset_mm() == 0.0 && levers.is_none();
+    // With a lever arm, donut i's points seen from the motor axis are
+    // displaced from their rays by up to |l_i| / r, donut k's by |l_k| / r:
+    // their relative parallax is at most |l_i − l_k| / r. At ranges from
+    // the rig's parallax range on, a band widened by twice that keeps the
+    // pieces apart and the seam strips wider than the parallax moves their
+    // corners, so no seam triangle folds over (README, *Lever arm*).
+    let parallax = levers.as_ref().map(|l| {
+        let range = f64::from(rig.seam_parallax_range_mm());
+        let mut widen = [0.0f64; MAX_DONUTS * MAX_DONUTS];
+        for (i, li) in l.iter().enumerate() {
+            for (k, lk) in l.iter().enumerate().take(i) {
+                widen[i * MAX_DONUTS + k] = 2.0 * (*li - *lk).length() / range;
+            }
+        }
+        widen
+    });
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -312,10 +328,17 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
                 } else {
                     to_f32(world_origin(rot, levers.as_ref(), d, origin) * 1e-3).map(|x| x + 0.0)
                 };
-                let redundant = axes[..d].iter().any(|a| {
-                    let s = world.dot(*a);
-                    s >= band_lo && s <= band_hi
-                });
+                let redundant = match &parallax {
+                    None => axes[..d].iter().any(|a| {
+                        let s = world.dot(*a);
+                        s >= band_lo && s <= band_hi
+                    }),
+                    Some(widen) => axes[..d].iter().enumerate().any(|(k, a)| {
+                        let s = world.dot(*a);
+                        let w = widen[d * MAX_DONUTS + k];
+                        s >= band_lo - w && s <= band_hi + w
+                    }),
+                };
                 storage.keep[id] = u8::from(!redundant);
                 points_kept += u32::from(!redundant);
             }
@@ -525,11 +548,13 @@ mod tests {
         plain.lever_arm_mm = [0.0; 3];
         let mut p = owned();
         let hp = build(&plain, &mut p).unwrap();
-        // Directions, keep mask and candidates do not depend on the lever arm.
-        assert_eq!(h, hp);
+        // Directions do not depend on the lever arm; overlap removal widens
+        // the bands for the parallax, so it keeps a subset of the points.
         assert_eq!(o.direction, p.direction);
-        assert_eq!(o.keep, p.keep);
-        assert_eq!(o.cells, p.cells);
+        assert!(o.keep.iter().zip(&p.keep).all(|(&k, &kp)| k <= kp));
+        assert!(h.points_kept() < hp.points_kept());
+        let ppd = h.shape().points_per_donut() as usize;
+        assert_eq!(o.keep[..ppd], p.keep[..ppd], "donut 0 keeps everything");
         let n = 12.163;
         for (c, b) in [(0u32, 0u32), (17, 3), (200, 7)] {
             let theta = core::f64::consts::TAU * (1.0 - f64::from(c) / 256.0);

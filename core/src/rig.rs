@@ -125,6 +125,12 @@ pub struct Rig {
     /// within ±[`MAX_LEVER_ARM_MM`]): where the sensor sits off the motor
     /// axis. 0 for the thesis's ideal rig. See the module documentation.
     pub lever_arm_mm: [f64; 3],
+    /// With a lever arm: the nearest range, mm, the seams are planned for
+    /// (from it on, no seam triangle folds over for the parallax); overlap
+    /// removal widens each earlier donut's band by twice the two donuts'
+    /// parallax at this range. Unused without a lever arm.
+    /// [`MIN_RANGE_MM`]..=[`MAX_RANGE_MM`].
+    pub seam_parallax_range_mm: u32,
     /// Smallest valid range, mm (at least 1: 0 means "no return").
     pub min_range_mm: u32,
     /// Largest valid range, mm (at most [`MAX_RANGE_MM`]).
@@ -142,6 +148,8 @@ pub struct Rig {
 
 /// Default of [`Rig::max_range_ratio_permille`].
 pub const DEFAULT_MAX_RANGE_RATIO_PERMILLE: u32 = 1500;
+/// Default of [`Rig::seam_parallax_range_mm`]: 5 m.
+pub const DEFAULT_SEAM_PARALLAX_RANGE_MM: u32 = 5000;
 /// Default of [`Rig::max_seam_edge_deg`].
 pub const DEFAULT_MAX_SEAM_EDGE_DEG: f64 = 12.0;
 
@@ -190,6 +198,7 @@ impl Rig {
             mounting: Mounting::THESIS,
             beam_origin_offset_mm: 0.0,
             lever_arm_mm: [0.0; 3],
+            seam_parallax_range_mm: DEFAULT_SEAM_PARALLAX_RANGE_MM,
             min_range_mm: MIN_RANGE_MM,
             max_range_mm: MAX_RANGE_MM,
             max_range_ratio_permille: DEFAULT_MAX_RANGE_RATIO_PERMILLE,
@@ -328,6 +337,11 @@ impl Rig {
         {
             return Err(RigError::LeverArmInvalid { axis });
         }
+        if !(MIN_RANGE_MM..=MAX_RANGE_MM).contains(&self.seam_parallax_range_mm) {
+            return Err(RigError::ParallaxRangeInvalid {
+                range_mm: self.seam_parallax_range_mm,
+            });
+        }
         if self.min_range_mm < MIN_RANGE_MM
             || self.min_range_mm > self.max_range_mm
             || self.max_range_mm > MAX_RANGE_MM
@@ -408,6 +422,10 @@ impl ValidRig {
     /// The sensor frame's origin in the motor frame, mm.
     pub fn lever_arm_mm(&self) -> [f64; 3] {
         self.rig.lever_arm_mm
+    }
+    /// The nearest range the seams are planned for with a lever arm, mm.
+    pub fn seam_parallax_range_mm(&self) -> u32 {
+        self.rig.seam_parallax_range_mm
     }
     /// Smallest valid range, mm.
     pub fn min_range_mm(&self) -> u32 {
@@ -602,6 +620,14 @@ mod tests {
             let mut r = rig();
             r.lever_arm_mm[axis] = bad;
             assert_eq!(r.validate(), Err(RigError::LeverArmInvalid { axis }));
+        }
+        for bad in [0, MAX_RANGE_MM + 1] {
+            let mut r = rig();
+            r.seam_parallax_range_mm = bad;
+            assert_eq!(
+                r.validate(),
+                Err(RigError::ParallaxRangeInvalid { range_mm: bad })
+            );
         }
         let mut r = rig();
         r.lever_arm_mm = [-MAX_LEVER_ARM_MM, 50.0, MAX_LEVER_ARM_MM];

@@ -15,6 +15,7 @@ mod output;
 mod probe;
 mod progress;
 mod report;
+mod rigargs;
 mod sphere;
 mod stats;
 mod verify;

@@ -8,8 +8,10 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
+use oramg::coverage::{coverage_from, Coverage};
 use oramg::io::metadata::BeamTable;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
+use oramg::io::rigfile::{MotorSpec, RigFile};
 use oramg::pipeline::run_sphere_on;
 use oramg_core::rig::{Rig, ValidRig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
 use serde::Serialize;
@@ -17,6 +19,7 @@ use serde::Serialize;
 use super::args::{self, BackendChoice, Elevations};
 use super::output::Stdout;
 use super::report::{ms_since, CountsReport, StatsReport};
+use super::rigargs;
 
 /// Meshes the synthetic sphere of a rig and writes the mesh.
 ///
@@ -30,22 +33,38 @@ pub struct SphereArgs {
     /// --elevations lists]
     #[arg(long, value_name = "N", value_parser = args::beams)]
     beams: Option<u32>,
-    /// Columns per donut: a power of two in 256..=8192
-    #[arg(long, value_name = "N", default_value_t = 1024, value_parser = args::columns)]
-    columns: u32,
-    /// Donuts (motor positions), 1..=64
-    #[arg(long, value_name = "N", default_value_t = THESIS_DONUTS, value_parser = args::donuts)]
-    donuts: u32,
-    /// Motor step between donuts, degrees
-    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true)]
-    step_deg: f64,
+    /// Columns per donut: a power of two in 256..=8192 [default: 1024, or
+    /// the rig file's sensor's]
+    #[arg(long, value_name = "N", value_parser = args::columns)]
+    columns: Option<u32>,
+    /// Donuts (motor positions), 1..=64 [default: 6, or the rig file's]
+    #[arg(long, value_name = "N", value_parser = args::donuts)]
+    donuts: Option<u32>,
+    /// Motor step between donuts, degrees [default: 33.537, or the rig
+    /// file's]
+    #[arg(long, value_name = "F", value_parser = args::finite, allow_negative_numbers = true)]
+    step_deg: Option<f64>,
     /// Beam elevations: `thesis`, or a JSON file (an array of degrees, top
-    /// to bottom, or Ouster metadata with beam_altitude_angles)
-    #[arg(long, value_name = "thesis|FILE.json", default_value = "thesis", value_parser = args::elevations)]
-    elevations: Elevations,
-    /// Sphere radius, mm (above 0)
-    #[arg(long, value_name = "F", default_value_t = 1000.0, value_parser = args::positive, allow_negative_numbers = true)]
-    radius_mm: f64,
+    /// to bottom, or Ouster metadata with beam_altitude_angles) [default:
+    /// thesis, or the rig file's metadata]
+    #[arg(long, value_name = "thesis|FILE.json", value_parser = args::elevations)]
+    elevations: Option<Elevations>,
+    /// Sphere radius, mm (above 0) [default: 1000]
+    #[arg(long, value_name = "F", value_parser = args::positive, allow_negative_numbers = true, conflicts_with = "radius")]
+    radius_mm: Option<f64>,
+    /// Sphere radius, metres (above 0): --radius-mm in metres
+    #[arg(long, value_name = "M", value_parser = args::positive, allow_negative_numbers = true)]
+    radius: Option<f64>,
+    /// The sensor origin's place off the motor axis, mm: X (along the motor
+    /// frame's x axis) or X,Y,Z [default: 0, or the rig file's]. The
+    /// sphere is ray-cast from the true origins; the report adds the seam
+    /// gaps and overlaps seen from its centre
+    #[arg(long, value_name = "X[,Y,Z]", value_parser = rigargs::lever_arm, allow_hyphen_values = true)]
+    lever_arm_mm: Option<[f64; 3]>,
+    /// A rig calibration file (rig.toml): sensor metadata, mounting, lever
+    /// arm, motor angles, range window; the flags above beat it
+    #[arg(long, value_name = "FILE")]
+    rig: Option<PathBuf>,
     /// The PLY file to write
     #[arg(
         short = 'o',
@@ -65,16 +84,65 @@ pub struct SphereArgs {
     backend: BackendChoice,
 }
 
-fn sphere_rig(a: &SphereArgs) -> anyhow::Result<ValidRig> {
-    let path = match &a.elevations {
-        Elevations::Thesis => {
-            return Rig::thesis(a.beams.unwrap_or(16), a.columns, a.donuts, a.step_deg)
-                .and_then(Rig::into_valid)
-                .context("the thesis rig");
-        }
-        Elevations::File(path) => path,
+/// The radius asked for, mm.
+fn radius_mm(a: &SphereArgs) -> f64 {
+    match (a.radius_mm, a.radius) {
+        (Some(mm), _) => mm,
+        (None, Some(m)) => m * 1000.0,
+        (None, None) => 1000.0,
+    }
+}
+
+/// The rig of the sphere and its motor step (the first one, for a list).
+fn sphere_rig(a: &SphereArgs) -> anyhow::Result<(ValidRig, f64)> {
+    let file = rigargs::load(a.rig.as_ref())?;
+    let file_motor = file.as_ref().and_then(|f| f.motor.clone());
+    let (file_step, file_count) = match &file_motor {
+        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
+        _ => (None, None),
     };
-    let text = std::fs::read_to_string(path)
+    let motor: Vec<f64> = match (a.donuts, a.step_deg, &file_motor) {
+        (None, None, Some(spec)) => spec.angles_deg(),
+        (donuts, step, _) => {
+            let donuts = donuts.or(file_count).unwrap_or(THESIS_DONUTS);
+            let step = step.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
+            (0..donuts).map(|k| f64::from(k) * step).collect()
+        }
+    };
+    let mut rig = sensor_rig(a, file.as_ref(), &motor)?;
+    if let Some(l) = a.lever_arm_mm {
+        rig.lever_arm_mm = l;
+    }
+    let step = match motor.as_slice() {
+        [first, second, ..] => second - first,
+        _ => a.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG),
+    };
+    Ok((rig.into_valid().context("the sphere's rig")?, step))
+}
+
+/// The rig of the beams asked for (the thesis's, --elevations or the rig
+/// file's sensor) with the rig file's mounting, lever arm and ranges.
+fn sensor_rig(a: &SphereArgs, file: Option<&RigFile>, motor: &[f64]) -> anyhow::Result<Rig> {
+    let path = match (&a.elevations, file.and_then(|f| f.metadata.as_ref())) {
+        (Some(Elevations::File(path)), _) => path.clone(),
+        (None, Some(path)) => path.clone(),
+        (Some(Elevations::Thesis), _) | (None, None) => {
+            let (beams, columns) = (a.beams.unwrap_or(16), a.columns.unwrap_or(1024));
+            let mut rig =
+                Rig::thesis(beams, columns, motor.len() as u32, 0.0).context("the thesis rig")?;
+            // The same angles `Rig::thesis` computes from a step, or the
+            // rig file's list (at most MAX_DONUTS: checked above).
+            rig.motor_deg.clear();
+            for &m in motor {
+                let _ = rig.motor_deg.push(m);
+            }
+            if let Some(f) = file {
+                f.apply(&mut rig);
+            }
+            return Ok(rig);
+        }
+    };
+    let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read elevations {}", path.display()))?;
     let table = BeamTable::from_json(&text)
         .with_context(|| format!("reading elevations {}", path.display()))?;
@@ -87,12 +155,34 @@ fn sphere_rig(a: &SphereArgs) -> anyhow::Result<ValidRig> {
             );
         }
     }
-    let motor: Vec<f64> = (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect();
-    table
-        .rig(a.columns, &motor)
-        .with_context(|| format!("the rig of {}", path.display()))?
-        .into_valid()
-        .with_context(|| format!("the rig of {}", path.display()))
+    let columns = match (&table, a.columns) {
+        (_, Some(c)) => c,
+        // Without --elevations the sensor's own columns.
+        (BeamTable::Sensor(s), None) if a.elevations.is_none() => s.columns,
+        _ => 1024,
+    };
+    match (&table, file) {
+        (BeamTable::Sensor(s), Some(f)) => {
+            if s.columns != columns {
+                bail!(
+                    "{} has {} columns, not the {columns} asked for",
+                    path.display(),
+                    s.columns
+                );
+            }
+            f.sensor_rig(s, motor)
+                .with_context(|| format!("the rig of {}", path.display()))
+        }
+        _ => {
+            let mut rig = table
+                .rig(columns, motor)
+                .with_context(|| format!("the rig of {}", path.display()))?;
+            if let Some(f) = file {
+                f.apply(&mut rig);
+            }
+            Ok(rig)
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -118,14 +208,45 @@ struct SphereReport<'a> {
     seam_three_donut: usize,
     #[serde(flatten)]
     stats: StatsReport,
+    radius_mm: f64,
+    lever_arm_mm: [f64; 3],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seams: Option<SeamReport>,
     output: &'a str,
     timings_ms: SphereTimings,
 }
 
+/// The seam measure of a sphere with a lever arm (see
+/// [`oramg::coverage`]): directions from the centre no triangle covers
+/// (gaps) and those two or more cover (overlaps), as fractions of 4π.
+#[derive(Serialize)]
+struct SeamReport {
+    closed: bool,
+    inward_triangles: usize,
+    gap_fraction: f64,
+    overlap_fraction: f64,
+    winding_errors: usize,
+    directions: usize,
+}
+
+impl SeamReport {
+    fn new(stats: &oramg::mesh::MeshStats, c: &Coverage) -> Self {
+        SeamReport {
+            closed: stats.closed,
+            inward_triangles: stats.inward_triangles,
+            gap_fraction: c.gap_fraction(),
+            overlap_fraction: c.overlap_fraction(),
+            winding_errors: c.winding_errors,
+            directions: c.samples,
+        }
+    }
+}
+
 /// Runs `oramg sphere`.
 pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
-    let rig = sphere_rig(a)?;
-    let run = run_sphere_on(&rig, a.radius_mm, a.backend.into()).context("meshing the sphere")?;
+    let (rig, step_deg) = sphere_rig(a)?;
+    let radius_mm = radius_mm(a);
+    let run = run_sphere_on(&rig, radius_mm, a.backend.into()).context("meshing the sphere")?;
     let t = Instant::now();
     let file =
         File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
@@ -146,18 +267,31 @@ pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let write_ms = ms_since(t);
 
     let (c, s, tm) = (run.counts, run.stats, run.times);
+    // The seam measure, where a lever arm was asked for (it casts a
+    // million rays: not part of the plain sphere's report).
+    let seams = (a.lever_arm_mm.is_some() || rig.lever_arm_mm() != [0.0; 3]).then(|| {
+        let cover = coverage_from(
+            [0.0; 3],
+            run.executor.vertices(),
+            run.executor.triangles_out(),
+        );
+        SeamReport::new(&s, &cover)
+    });
     if a.json {
         let output = a.output.display().to_string();
         return out.json(&SphereReport {
             beams: rig.beams(),
             columns: rig.columns(),
             donuts: rig.donuts(),
-            step_deg: a.step_deg,
+            step_deg,
             counts: CountsReport::of(&run),
             seam_one_donut: run.seams_by_donuts[0],
             seam_two_donut: run.seams_by_donuts[1],
             seam_three_donut: run.seams_by_donuts[2],
             stats: StatsReport::from(&s),
+            radius_mm,
+            lever_arm_mm: rig.lever_arm_mm(),
+            seams,
             output: &output,
             timings_ms: SphereTimings {
                 plan: tm.plan_ms,
@@ -175,7 +309,7 @@ pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
         rig.beams(),
         rig.columns(),
         rig.donuts(),
-        a.step_deg
+        step_deg
     )?;
     writeln!(
         out,
@@ -196,6 +330,22 @@ pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
         run.seams_by_donuts[2]
     )?;
     out.text(&s.summary())?;
+    if let Some(m) = &seams {
+        let l = rig.lever_arm_mm();
+        writeln!(
+            out,
+            "lever arm ({}, {}, {}) mm, radius {radius_mm} mm: closed {}, {} inward-facing; \
+             seen from the centre: gaps {:.4}%, overlaps {:.4}% of the sphere ({} directions)",
+            l[0],
+            l[1],
+            l[2],
+            m.closed,
+            m.inward_triangles,
+            100.0 * m.gap_fraction,
+            100.0 * m.overlap_fraction,
+            m.directions
+        )?;
+    }
     writeln!(
         out,
         "times: plan {:.3} ms, sphere {:.3} ms, points {:.3} ms, triangles {:.3} ms, stats {:.3} ms, write {:.3} ms",
