@@ -11,10 +11,12 @@ use clap::Args;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::sim::demo::{demo_rig, run_demo_on};
 use oramg::sim::gallery::GalleryConfig;
+use oramg_core::rig::Rig;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice};
 use super::output::Stdout;
+use super::rigargs;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
 
@@ -45,6 +47,51 @@ pub struct DemoArgs {
     /// Where the frame is meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// The sensor origin's place off the motor axis, mm: X (along the motor
+    /// frame's x axis) or X,Y,Z [default: 0, or the rig file's]
+    #[arg(long, value_name = "X[,Y,Z]", value_parser = rigargs::lever_arm, allow_hyphen_values = true)]
+    lever_arm_mm: Option<[f64; 3]>,
+    /// A rig calibration file (rig.toml): its sensor metadata (else the
+    /// thesis's OS1-16), mounting, lever arm, motor angles, range window
+    /// and depth-discontinuity ratio replace the demo rig's; the flags above
+    /// beat it
+    #[arg(long, value_name = "FILE")]
+    rig: Option<PathBuf>,
+}
+
+/// The demo rig, or the rig file's rig, with the lever arm flag.
+fn rig_of(a: &DemoArgs) -> anyhow::Result<Rig> {
+    let mut rig = demo_rig();
+    if let Some(file) = rigargs::load(a.rig.as_ref())? {
+        let motor = file
+            .motor_deg()
+            .unwrap_or_else(|| rig.motor_deg.to_vec());
+        rig = match file.sensor_info()? {
+            Some(info) => {
+                let mut r = file.sensor_rig(&info, &motor)?;
+                // The demo's own floor (the motor base is 0.3 m away)
+                // unless the file says otherwise.
+                if file.min_range_mm.is_none() {
+                    r.min_range_mm = rig.min_range_mm;
+                }
+                r
+            }
+            None => {
+                file.apply(&mut rig);
+                rig.motor_deg.clear();
+                for m in motor {
+                    if rig.motor_deg.push(m).is_err() {
+                        anyhow::bail!("more motor angles than a rig holds");
+                    }
+                }
+                rig
+            }
+        };
+    }
+    if let Some(l) = a.lever_arm_mm {
+        rig.lever_arm_mm = l;
+    }
+    Ok(rig)
 }
 
 #[derive(Serialize)]
@@ -89,12 +136,18 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         seed: a.seed,
         ..GalleryConfig::default()
     };
-    let what = "simulating the gallery (6 donuts × 16 beams × 1024 columns)";
-    let working = Progress::spinner(what);
+    let rig = rig_of(a)?;
+    let what = format!(
+        "simulating the gallery ({} donuts × {} beams × {} columns)",
+        rig.donuts(),
+        rig.beams,
+        rig.columns
+    );
+    let working = Progress::spinner(&what);
     if !working.is_drawn() && !a.json {
         working.note(&format!("{what} …"));
     }
-    let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
+    let run = run_demo_on(rig, &config, a.backend.into()).context("the demo")?;
     drop(working);
     let t = Instant::now();
     let file =

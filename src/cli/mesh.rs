@@ -10,6 +10,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
+use oramg::io::rigfile::MotorSpec;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
 use oramg::pipeline::run_rig_on;
 use oramg::scan::{FrameAssembler, RangeFrame};
@@ -19,6 +20,7 @@ use serde::Serialize;
 use super::args::{self, BackendChoice, MotorAngles};
 use super::output::Stdout;
 use super::progress::Progress;
+use super::rigargs;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
 
 /// Meshes an Ouster recording.
@@ -28,9 +30,10 @@ use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
 /// and donut/column/beam with --vertex-ids.
 #[derive(Debug, Args)]
 pub struct MeshArgs {
-    /// The sensor's metadata JSON (legacy or nested form)
-    #[arg(long, value_name = "M.json")]
-    metadata: PathBuf,
+    /// The sensor's metadata JSON (legacy or nested form) [default: the rig
+    /// file's]
+    #[arg(long, value_name = "M.json", required_unless_present = "rig")]
+    metadata: Option<PathBuf>,
     /// The recording: a pcap or pcapng of the sensor's UDP packets (IPv4 or
     /// IPv6)
     #[arg(long, value_name = "F.pcap")]
@@ -39,9 +42,10 @@ pub struct MeshArgs {
     /// frame]
     #[arg(long, value_name = "N", value_parser = args::donuts, conflicts_with = "motor_deg")]
     donuts: Option<u32>,
-    /// Motor step between donuts, degrees
-    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
-    step_deg: f64,
+    /// Motor step between donuts, degrees [default: 33.537, or the rig
+    /// file's]
+    #[arg(long, value_name = "F", value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
+    step_deg: Option<f64>,
     /// The motor angle of each donut, degrees, comma-separated (as many
     /// donuts as angles)
     #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
@@ -86,6 +90,12 @@ pub struct MeshArgs {
     /// instead of meshing the complete frames before the damage
     #[arg(long)]
     strict: bool,
+    /// A rig calibration file (rig.toml): sensor metadata, mounting, lever
+    /// arm, motor angles, range window, depth-discontinuity ratio, and the
+    /// metadata's lidar_to_sensor_transform applied; the flags above beat
+    /// it
+    #[arg(long, value_name = "FILE")]
+    rig: Option<PathBuf>,
 }
 
 /// Which return `oramg mesh` meshes.
@@ -187,10 +197,16 @@ struct MeshReport<'a> {
 /// Runs `oramg mesh`.
 pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let started = Instant::now();
-    let text = std::fs::read_to_string(&o.metadata)
-        .with_context(|| format!("cannot read metadata {}", o.metadata.display()))?;
+    let rig_file = rigargs::load(o.rig.as_ref())?;
+    let metadata = o
+        .metadata
+        .as_deref()
+        .or_else(|| rig_file.as_ref().and_then(|f| f.metadata.as_deref()))
+        .context("no metadata: give --metadata or a rig file that names one")?;
+    let text = std::fs::read_to_string(metadata)
+        .with_context(|| format!("cannot read metadata {}", metadata.display()))?;
     let info = SensorInfo::from_json(&text)
-        .with_context(|| format!("reading metadata {}", o.metadata.display()))?;
+        .with_context(|| format!("reading metadata {}", metadata.display()))?;
     let file = File::open(&o.pcap).with_context(|| format!("cannot open {}", o.pcap.display()))?;
     let file_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
     // The recording is streamed: datagrams go to the assembler as they are
@@ -206,7 +222,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         bail!(
             "--return {:?} needs a dual-return profile; {} is {}",
             o.return_choice,
-            o.metadata.display(),
+            metadata.display(),
             info.profile
         );
     }
@@ -247,11 +263,22 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let read_ms = read_ms + read.as_secs_f64() * 1e3;
     let assemble_ms = assemble.as_secs_f64() * 1e3;
 
-    let motor = match (&o.motor_deg, o.donuts) {
+    // The flags beat the rig file: --motor-deg replaces its angles,
+    // --donuts its count and --step-deg its step.
+    let file_motor = rig_file.as_ref().and_then(|f| f.motor.clone());
+    let (file_step, file_count) = match &file_motor {
+        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
+        _ => (None, None),
+    };
+    let step_deg = o.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
+    let motor = match (&o.motor_deg, o.donuts.or(file_count)) {
         (Some(MotorAngles(m)), _) => m.clone(),
-        (None, Some(d)) => (0..d).map(|k| f64::from(k) * o.step_deg).collect(),
+        (None, _) if o.donuts.is_none() && o.step_deg.is_none() && file_motor.is_some() => {
+            file_motor.as_ref().map(MotorSpec::angles_deg).unwrap_or_default()
+        }
+        (None, Some(d)) => (0..d).map(|k| f64::from(k) * step_deg).collect(),
         (None, None) => (0..complete.len().max(1))
-            .map(|k| k as f64 * o.step_deg)
+            .map(|k| k as f64 * step_deg)
             .collect(),
     };
     if complete.len() < motor.len() {
@@ -272,7 +299,12 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             motor.len()
         );
     }
-    let mut rig = info.rig(&motor).context("the rig of the metadata")?;
+    let mut rig = match &rig_file {
+        Some(f) => f
+            .sensor_rig(&info, &motor)
+            .context("the rig of the rig file and the metadata")?,
+        None => info.rig(&motor).context("the rig of the metadata")?,
+    };
     if let Some(r) = o.max_range_ratio {
         rig.max_range_ratio_permille = (r * 1000.0).round() as u32;
     }

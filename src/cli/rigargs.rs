@@ -2,7 +2,7 @@
 //! (`mesh`, `demo`, `sphere`): the rig file read once, the lever arm
 //! parsed. A command's own flags beat the file.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context;
 use oramg::io::rigfile::RigFile;
@@ -36,11 +36,6 @@ pub fn load(path: Option<&PathBuf>) -> anyhow::Result<Option<RigFile>> {
         RigFile::load(p).with_context(|| format!("reading the rig file {}", p.display()))
     })
     .transpose()
-}
-
-/// The metadata path: the flag's, else the rig file's.
-pub fn metadata_path<'a>(flag: Option<&'a Path>, file: Option<&'a RigFile>) -> Option<&'a Path> {
-    flag.or_else(|| file.and_then(|f| f.metadata.as_deref()))
 }
 
 #[cfg(test)]
