@@ -16,9 +16,9 @@ use serde::Serialize;
 
 use super::args::{self, BackendChoice};
 use super::output::Stdout;
-use super::rigargs;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
+use super::rigargs;
 
 /// Simulates a gallery scan, meshes it and checks it against the truth.
 ///
@@ -63,9 +63,7 @@ pub struct DemoArgs {
 fn rig_of(a: &DemoArgs) -> anyhow::Result<Rig> {
     let mut rig = demo_rig();
     if let Some(file) = rigargs::load(a.rig.as_ref())? {
-        let motor = file
-            .motor_deg()
-            .unwrap_or_else(|| rig.motor_deg.to_vec());
+        let motor = file.motor_deg().unwrap_or_else(|| rig.motor_deg.to_vec());
         rig = match file.sensor_info()? {
             Some(info) => {
                 let mut r = file.sensor_rig(&info, &motor)?;

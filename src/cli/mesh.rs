@@ -10,8 +10,8 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
-use oramg::io::rigfile::MotorSpec;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
+use oramg::io::rigfile::MotorSpec;
 use oramg::pipeline::run_rig_on;
 use oramg::scan::{FrameAssembler, RangeFrame};
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
@@ -20,8 +20,8 @@ use serde::Serialize;
 use super::args::{self, BackendChoice, MotorAngles};
 use super::output::Stdout;
 use super::progress::Progress;
-use super::rigargs;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
+use super::rigargs;
 
 /// Meshes an Ouster recording.
 ///
@@ -274,7 +274,10 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let motor = match (&o.motor_deg, o.donuts.or(file_count)) {
         (Some(MotorAngles(m)), _) => m.clone(),
         (None, _) if o.donuts.is_none() && o.step_deg.is_none() && file_motor.is_some() => {
-            file_motor.as_ref().map(MotorSpec::angles_deg).unwrap_or_default()
+            file_motor
+                .as_ref()
+                .map(MotorSpec::angles_deg)
+                .unwrap_or_default()
         }
         (None, Some(d)) => (0..d).map(|k| f64::from(k) * step_deg).collect(),
         (None, None) => (0..complete.len().max(1))
