@@ -67,7 +67,7 @@ pub fn coverage_from(centre: [f64; 3], vertices: &[[f32; 3]], triangles: &[[u32;
     for t in triangles {
         let p = t.map(|v| DVec3::from_array(vertices[v as usize].map(f64::from)) - c);
         let dirs = p.map(|x| x.normalize_or_zero());
-        if dirs.iter().any(|d| *d == DVec3::ZERO) {
+        if dirs.contains(&DVec3::ZERO) {
             continue;
         }
         // The triangle's cone of directions lies within `radius` of its
@@ -143,7 +143,7 @@ mod tests {
             [0.0, 0.0, -1.0],
         ]
         .map(|p: [f32; 3]| [p[0] + centre[0], p[1] + centre[1], p[2] + centre[2]]);
-        let faces = vec![
+        let faces = [
             [0, 2, 4],
             [2, 1, 4],
             [1, 3, 4],
