@@ -301,16 +301,11 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
     // the rig's parallax range on, a band widened by twice that keeps the
     // pieces apart and the seam strips wider than the parallax moves their
     // corners, so no seam triangle folds over (README, *Lever arm*).
-    let parallax = levers.as_ref().map(|l| {
-        let range = f64::from(rig.seam_parallax_range_mm());
-        let mut widen = [0.0f64; MAX_DONUTS * MAX_DONUTS];
-        for (i, li) in l.iter().enumerate() {
-            for (k, lk) in l.iter().enumerate().take(i) {
-                widen[i * MAX_DONUTS + k] = 2.0 * (*li - *lk).length() / range;
-            }
-        }
-        widen
-    });
+    // (Computed per test rather than tabled: a table of every donut pair
+    // would put 32 KiB on a firmware's stack.)
+    let parallax = levers
+        .as_ref()
+        .map(|l| (l, f64::from(rig.seam_parallax_range_mm())));
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -333,9 +328,9 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
                         let s = world.dot(*a);
                         s >= band_lo && s <= band_hi
                     }),
-                    Some(widen) => axes[..d].iter().enumerate().any(|(k, a)| {
+                    Some((l, range)) => axes[..d].iter().enumerate().any(|(k, a)| {
                         let s = world.dot(*a);
-                        let w = widen[d * MAX_DONUTS + k];
+                        let w = 2.0 * (l[d] - l[k]).length() / range;
                         s >= band_lo - w && s <= band_hi + w
                     }),
                 };

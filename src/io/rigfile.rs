@@ -8,6 +8,7 @@
 //! metadata = "os1-16.json"          # relative to this file
 //! sensor = "os-122239000672.local"  # the sensor's host, for `oramg live`
 //! lever_arm_mm = [50.0, 0.0, 0.0]   # sensor origin in the motor frame, mm
+//! seam_parallax_range_mm = 5000     # seams planned for the parallax from here on
 //! max_range_ratio = 1.5             # 0 turns the test off
 //! lidar_to_sensor = true            # apply the metadata's transform
 //!
@@ -114,6 +115,7 @@ struct RawRigFile {
     metadata: Option<PathBuf>,
     sensor: Option<String>,
     lever_arm_mm: Option<[f64; 3]>,
+    seam_parallax_range_mm: Option<u32>,
     max_range_ratio: Option<f64>,
     lidar_to_sensor: Option<bool>,
     mounting: Option<RawMounting>,
@@ -184,6 +186,9 @@ pub struct RigFile {
     pub mounting: Mounting,
     /// The sensor frame's origin in the motor frame, mm (x, y, z).
     pub lever_arm_mm: [f64; 3],
+    /// The nearest range the seams are planned for with a lever arm, mm
+    /// ([`Rig::seam_parallax_range_mm`]).
+    pub seam_parallax_range_mm: Option<u32>,
     /// The motor angles, if the file gives them.
     pub motor: Option<MotorSpec>,
     /// Smallest valid range, mm.
@@ -349,6 +354,7 @@ impl RigFile {
         for (field, v) in [
             ("range.min_mm", range.min_mm),
             ("range.max_mm", range.max_mm),
+            ("seam_parallax_range_mm", raw.seam_parallax_range_mm),
         ] {
             if let Some(v) = v {
                 if !(MIN_RANGE_MM..=MAX_RANGE_MM).contains(&v) {
@@ -385,6 +391,7 @@ impl RigFile {
             sensor: raw.sensor,
             mounting,
             lever_arm_mm,
+            seam_parallax_range_mm: raw.seam_parallax_range_mm,
             motor,
             min_range_mm: range.min_mm,
             max_range_mm: range.max_mm,
@@ -422,6 +429,9 @@ impl RigFile {
     pub fn apply(&self, rig: &mut Rig) {
         rig.mounting = self.mounting;
         rig.lever_arm_mm = self.lever_arm_mm;
+        if let Some(v) = self.seam_parallax_range_mm {
+            rig.seam_parallax_range_mm = v;
+        }
         if let Some(v) = self.min_range_mm {
             rig.min_range_mm = v;
         }
@@ -545,6 +555,7 @@ mod tests {
             metadata = "sensor.json"
             sensor = "os-1.local"
             lever_arm_mm = [50, -2.5, 0]
+            seam_parallax_range_mm = 3000
             max_range_ratio = 2
             lidar_to_sensor = false
             [mounting]
@@ -560,6 +571,12 @@ mod tests {
         assert_eq!(f.metadata, Some(PathBuf::from("/rigs/sensor.json")));
         assert_eq!(f.sensor.as_deref(), Some("os-1.local"));
         assert_eq!(f.lever_arm_mm, [50.0, -2.5, 0.0]);
+        assert_eq!(f.seam_parallax_range_mm, Some(3000));
+        let mut rig = Rig::thesis_default(16, 1024).unwrap();
+        f.apply(&mut rig);
+        assert_eq!(rig.seam_parallax_range_mm, 3000);
+        assert_eq!(rig.lever_arm_mm, [50.0, -2.5, 0.0]);
+        assert_eq!(rig.max_range_ratio_permille, 2000);
         assert_eq!(f.max_range_ratio_permille, Some(2000));
         assert!(!f.lidar_to_sensor);
         assert_eq!(f.mounting, Mounting::IDENTITY);
@@ -608,6 +625,8 @@ mod tests {
             ("[range]\nmax_mm = 1048576", "range.max_mm"),
             ("[range]\nmin_mm = 500\nmax_mm = 400", "range.max_mm"),
             ("max_range_ratio = 0.5", "max_range_ratio"),
+            ("seam_parallax_range_mm = 0", "seam_parallax_range_mm"),
+            ("seam_parallax_range_mm = -5", "seam_parallax_range_mm"),
             ("max_range_ratio = nan", "max_range_ratio"),
             ("[mounting]\npreset = \"sideways\"", "mounting.preset"),
             (
