@@ -42,8 +42,8 @@ pub struct MeshArgs {
     /// frame]
     #[arg(long, value_name = "N", value_parser = args::donuts, conflicts_with = "motor_deg")]
     donuts: Option<u32>,
-    /// Motor step between donuts, degrees [default: 33.537, or the rig
-    /// file's]
+    /// Motor step between donuts, degrees (without the flag, a rig file's
+    /// step where it gives one) [default: 33.537]
     #[arg(long, value_name = "F", value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
     step_deg: Option<f64>,
     /// The motor angle of each donut, degrees, comma-separated (as many
