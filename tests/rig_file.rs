@@ -9,7 +9,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use common::{oramg, ouster_data_dir, scratch};
 use oramg::io::metadata::SensorInfo;
@@ -387,5 +387,27 @@ fn flags_beat_the_rig_file() {
         err.contains("give --metadata or a rig file that names one"),
         "{err}"
     );
-    let _ = Path::new(mesh);
+
+    // `demo`: the file's motor (4 donuts, 256 packets) and lever arm, the
+    // flag's lever arm beating it; the ground truth still holds.
+    let demo_rig = dir.join("demo.toml");
+    std::fs::write(
+        &demo_rig,
+        "lever_arm_mm = [30, 0, 0]\n[motor]\nstep_deg = 45.0\ncount = 4\n",
+    )
+    .unwrap();
+    let gallery = dir.join("g.ply");
+    let j = json_of(&[
+        "demo",
+        "--rig",
+        demo_rig.to_str().unwrap(),
+        "--lever-arm-mm",
+        "0,40,0",
+        "--json",
+        "-o",
+        gallery.to_str().unwrap(),
+    ]);
+    assert_eq!(j["packets"].as_u64(), Some(4 * 64));
+    assert!(j["median_vertex_error_m"].as_f64().unwrap() < 0.016, "{j}");
+    assert_eq!(j["triangles_over_edge_bound"].as_u64(), Some(0));
 }
