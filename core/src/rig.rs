@@ -15,16 +15,21 @@
 //! origin table: positions are exact at no per-frame cost.
 //!
 //! Overlap removal and the seams stay direction-based about the motor axis
-//! (they use the rays' directions, not their origins). With a lever arm `l`
-//! a point at range `r` is seen from up to `|l|` beside the motor axis, so
-//! its direction from the axis differs from its ray's direction by up to
-//! about `|l| / r` radians: at a band edge two donuts' surfaces are cut at
-//! directions that disagree by that angle, leaving a sliver of overlap or
-//! gap along each seam (50 mm at 5 m: 0.57°, about 1.6 columns of a
-//! 1024-column sensor; at 1 m 2.9°). The fine mesh still joins the seams
-//! by the grid's topology, so the surface stays closed; near the rig (a
-//! range comparable to a few lever arms) seam triangles may fold over.
-//! `oramg sphere --lever-arm-mm` measures it (README, *Lever arm*).
+//! (they use the rays' directions, which a plan knows without ranges). With
+//! a lever arm a point at range `r` is seen from the motor axis displaced
+//! from its ray by up to `|l_k| / r` (its donut's lever arm `l_k`, turned
+//! with the motor), so two donuts' pieces disagree at a seam by up to
+//! `|l_i − l_k| / r` (50 mm across the spin axis, thesis step, 5 m: 0.33°
+//! between neighbours, about one column of a 1024-column sensor). Left
+//! alone, that parallax folds the thin seam strips over. So overlap removal
+//! widens donut `k`'s band, for the points of each later donut `i`, by
+//! `2 |l_i − l_k| / R` with `R` = [`Rig::seam_parallax_range_mm`]: from
+//! `R` on the pieces stay apart and every seam strip is wider than the
+//! parallax moves its corners, so no seam triangle folds over; nearer, the
+//! surface stays closed (the fine mesh joins the seams by the grid's
+//! topology) but seam triangles may fold. Without a lever arm nothing
+//! changes. `oramg sphere --lever-arm-mm` measures it (README, *The lever
+//! arm and its parallax*).
 
 use heapless::Vec;
 
