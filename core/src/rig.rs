@@ -6,14 +6,38 @@
 //! whose z axis is the motor axis; donut `k` is then rotated about that axis
 //! by `motor_deg[k]`. The thesis mounts the sensor on its side
 //! (X_L → −Z, Y_L → Y, Z_L → X), so it spins about a horizontal axis.
+//!
+//! ## Lever arm
+//! A real sensor's origin is not on the motor axis: [`Rig::lever_arm_mm`]
+//! is the sensor frame's origin in the motor frame (before the motor turns
+//! it), so a beam origin `o` (sensor frame) of donut `k` lies at
+//! `Rz(motor_k) · (lever_arm + mounting · o)`. The plan folds this into its
+//! origin table: positions are exact at no per-frame cost.
+//!
+//! Overlap removal and the seams stay direction-based about the motor axis
+//! (they use the rays' directions, which a plan knows without ranges). With
+//! a lever arm a point at range `r` is seen from the motor axis displaced
+//! from its ray by up to `|l_k| / r` (its donut's lever arm `l_k`, turned
+//! with the motor), so two donuts' pieces disagree at a seam by up to
+//! `|l_i − l_k| / r` (50 mm across the spin axis, thesis step, 5 m: 0.33°
+//! between neighbours, about one column of a 1024-column sensor). Left
+//! alone, that parallax folds the thin seam strips over. So overlap removal
+//! widens donut `k`'s band, for the points of each later donut `i`, by
+//! `2 |l_i − l_k| / R` with `R` = [`Rig::seam_parallax_range_mm`]: from
+//! `R` on the pieces stay apart and every seam strip is wider than the
+//! parallax moves its corners, so no seam triangle folds over; nearer, the
+//! surface stays closed (the fine mesh joins the seams by the grid's
+//! topology) but seam triangles may fold. Without a lever arm nothing
+//! changes. `oramg sphere --lever-arm-mm` measures it (README, *The lever
+//! arm and its parallax*).
 
 use heapless::Vec;
 
 use crate::error::{AngleTable, RigError};
 use crate::index::GridShape;
 pub use crate::limits::{
-    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS,
-    MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
+    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_RANGE_MM,
+    MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
 };
 
 /// The thesis's 16 beam elevations (thesis Figure 18), degrees, top to bottom.
@@ -102,6 +126,16 @@ pub struct Rig {
     /// Distance from the lidar origin to the beam origin, mm (12.163 on gen1
     /// OS1 units, 0 for the thesis's ideal sensor).
     pub beam_origin_offset_mm: f64,
+    /// The sensor frame's origin in the motor frame, mm (x, y, z; each
+    /// within ±[`MAX_LEVER_ARM_MM`]): where the sensor sits off the motor
+    /// axis. 0 for the thesis's ideal rig. See the module documentation.
+    pub lever_arm_mm: [f64; 3],
+    /// With a lever arm: the nearest range, mm, the seams are planned for
+    /// (from it on, no seam triangle folds over for the parallax); overlap
+    /// removal widens each earlier donut's band by twice the two donuts'
+    /// parallax at this range. Unused without a lever arm.
+    /// [`MIN_RANGE_MM`]..=[`MAX_RANGE_MM`].
+    pub seam_parallax_range_mm: u32,
     /// Smallest valid range, mm (at least 1: 0 means "no return").
     pub min_range_mm: u32,
     /// Largest valid range, mm (at most [`MAX_RANGE_MM`]).
@@ -119,6 +153,8 @@ pub struct Rig {
 
 /// Default of [`Rig::max_range_ratio_permille`].
 pub const DEFAULT_MAX_RANGE_RATIO_PERMILLE: u32 = 1500;
+/// Default of [`Rig::seam_parallax_range_mm`]: 5 m.
+pub const DEFAULT_SEAM_PARALLAX_RANGE_MM: u32 = 5000;
 /// Default of [`Rig::max_seam_edge_deg`].
 pub const DEFAULT_MAX_SEAM_EDGE_DEG: f64 = 12.0;
 
@@ -166,6 +202,8 @@ impl Rig {
             motor_deg,
             mounting: Mounting::THESIS,
             beam_origin_offset_mm: 0.0,
+            lever_arm_mm: [0.0; 3],
+            seam_parallax_range_mm: DEFAULT_SEAM_PARALLAX_RANGE_MM,
             min_range_mm: MIN_RANGE_MM,
             max_range_mm: MAX_RANGE_MM,
             max_range_ratio_permille: DEFAULT_MAX_RANGE_RATIO_PERMILLE,
@@ -297,6 +335,18 @@ impl Rig {
         if !n.is_finite() || !(0.0..MAX_BEAM_ORIGIN_OFFSET_MM).contains(&n) {
             return Err(RigError::BeamOriginOffsetInvalid);
         }
+        if let Some(axis) = self
+            .lever_arm_mm
+            .iter()
+            .position(|l| !(l.is_finite() && l.abs() <= MAX_LEVER_ARM_MM))
+        {
+            return Err(RigError::LeverArmInvalid { axis });
+        }
+        if !(MIN_RANGE_MM..=MAX_RANGE_MM).contains(&self.seam_parallax_range_mm) {
+            return Err(RigError::ParallaxRangeInvalid {
+                range_mm: self.seam_parallax_range_mm,
+            });
+        }
         if self.min_range_mm < MIN_RANGE_MM
             || self.min_range_mm > self.max_range_mm
             || self.max_range_mm > MAX_RANGE_MM
@@ -373,6 +423,14 @@ impl ValidRig {
     /// Lidar origin to beam origin, mm.
     pub fn beam_origin_offset_mm(&self) -> f64 {
         self.rig.beam_origin_offset_mm
+    }
+    /// The sensor frame's origin in the motor frame, mm.
+    pub fn lever_arm_mm(&self) -> [f64; 3] {
+        self.rig.lever_arm_mm
+    }
+    /// The nearest range the seams are planned for with a lever arm, mm.
+    pub fn seam_parallax_range_mm(&self) -> u32 {
+        self.rig.seam_parallax_range_mm
     }
     /// Smallest valid range, mm.
     pub fn min_range_mm(&self) -> u32 {
@@ -563,6 +621,22 @@ mod tests {
             r.max_seam_edge_deg = bad;
             assert_eq!(r.validate(), Err(RigError::SeamEdgeLimitInvalid));
         }
+        for (axis, bad) in [(0, f64::NAN), (1, 1000.5), (2, f64::NEG_INFINITY)] {
+            let mut r = rig();
+            r.lever_arm_mm[axis] = bad;
+            assert_eq!(r.validate(), Err(RigError::LeverArmInvalid { axis }));
+        }
+        for bad in [0, MAX_RANGE_MM + 1] {
+            let mut r = rig();
+            r.seam_parallax_range_mm = bad;
+            assert_eq!(
+                r.validate(),
+                Err(RigError::ParallaxRangeInvalid { range_mm: bad })
+            );
+        }
+        let mut r = rig();
+        r.lever_arm_mm = [-MAX_LEVER_ARM_MM, 50.0, MAX_LEVER_ARM_MM];
+        assert_eq!(r.validate().unwrap().lever_arm_mm(), r.lever_arm_mm);
         let mut r = rig();
         r.mounting.rows[0][0] = 2.0;
         assert_eq!(r.validate(), Err(RigError::MountingNotRotation));
