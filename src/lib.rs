@@ -20,3 +20,4 @@ pub mod probe;
 pub mod rigs;
 pub mod scan;
 pub mod sim;
+pub mod survey;

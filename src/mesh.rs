@@ -245,6 +245,20 @@ impl MeshStats {
         self
     }
 
+    /// The enclosed volume in words: a number only for a closed mesh (an
+    /// open one's divergence sum depends on where the origin is).
+    pub fn volume_text(&self) -> String {
+        if self.closed {
+            format!("{:.6} m³", self.volume_m3)
+        } else {
+            format!(
+                "none: the mesh is open ({} boundary edges, {} non-manifold edges, {} orientation \
+                 conflicts); `oramg close` makes it watertight",
+                self.boundary_edges, self.nonmanifold_edges, self.orientation_conflicts
+            )
+        }
+    }
+
     /// A human-readable multi-line summary.
     pub fn summary(&self) -> String {
         let mut kinds = String::new();
@@ -265,7 +279,7 @@ impl MeshStats {
              edges                 {}\n  boundary edges        {}\n  non-manifold edges    {}\n  \
              orientation conflicts {}\n  degenerate / duplicate {} / {}\n  \
              inward-facing         {}\n  Euler characteristic  {}\n  closed                {}\n  \
-             area                  {:.6} m²\n  enclosed volume       {:.6} m³\n  \
+             area                  {:.6} m²\n  enclosed volume       {}\n  \
              solid angle           {:.6} sr (4π = {:.6})\n  \
              min angle             p1 {:.2}°, median {:.2}°\n",
                 self.vertices,
@@ -281,7 +295,7 @@ impl MeshStats {
                 self.euler,
                 self.closed,
                 self.area_m2,
-                self.volume_m3,
+                self.volume_text(),
                 self.solid_angle_sr,
                 4.0 * std::f64::consts::PI,
                 self.min_angle.p1_deg,

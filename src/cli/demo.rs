@@ -45,6 +45,13 @@ pub struct DemoArgs {
     /// Where the frame is meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Close the mesh's holes, write the watertight model (faces gain a
+    /// `synthetic` flag) and compare its sections and volume with the
+    /// ground truth
+    #[arg(long)]
+    watertight: bool,
+    #[command(flatten)]
+    close: super::survey::CloseOpts,
 }
 
 #[derive(Serialize)]
@@ -80,6 +87,8 @@ struct DemoReport<'a> {
     stats: StatsReport,
     output: &'a str,
     timings_ms: DemoTimings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    watertight: Option<super::survey::WatertightReport>,
 }
 
 /// Runs `oramg demo`.
@@ -97,21 +106,42 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
     drop(working);
     let t = Instant::now();
-    let file =
-        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
     let m = &run.mesh;
-    write_ply(
-        BufWriter::new(file),
-        PlyFormat::BinaryLittleEndian,
-        m.executor.vertices(),
-        m.executor.triangles_out(),
-        m.counts.triangles_coarse as usize,
-        &VertexExtras {
-            reflectivity: Some(&run.reflectivity),
-            ids: None,
-        },
-    )
-    .with_context(|| format!("writing {}", a.output.display()))?;
+    let mut watertight = None;
+    if a.watertight {
+        let (closed, close_ms) = super::survey::close_timed(
+            m.executor.vertices(),
+            m.executor.triangles_out(),
+            &a.close,
+        )?;
+        let first_seam = m.counts.triangles_coarse as usize;
+        super::survey::write_closed(
+            &a.output,
+            PlyFormat::BinaryLittleEndian,
+            &closed,
+            &|k| k >= first_seam,
+            &|_| false,
+            Some(&run.reflectivity),
+            None,
+        )?;
+        watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+    }
+    if watertight.is_none() {
+        let file = File::create(&a.output)
+            .with_context(|| format!("cannot create {}", a.output.display()))?;
+        write_ply(
+            BufWriter::new(file),
+            PlyFormat::BinaryLittleEndian,
+            m.executor.vertices(),
+            m.executor.triangles_out(),
+            m.counts.triangles_coarse as usize,
+            &VertexExtras {
+                reflectivity: Some(&run.reflectivity),
+                ids: None,
+            },
+        )
+        .with_context(|| format!("writing {}", a.output.display()))?;
+    }
     let write_ms = ms_since(t);
     let (g, tm) = (run.truth, run.times);
     if a.json {
@@ -143,6 +173,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 compare: tm.compare_ms,
                 write: write_ms,
             },
+            watertight,
         });
     }
     writeln!(
@@ -179,6 +210,9 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         tm.compare_ms,
         write_ms
     )?;
+    if let Some(w) = &watertight {
+        out.text(&w.line())?;
+    }
     writeln!(out, "wrote {}", a.output.display())?;
     Ok(())
 }

@@ -86,6 +86,12 @@ pub struct MeshArgs {
     /// instead of meshing the complete frames before the damage
     #[arg(long)]
     strict: bool,
+    /// Close the mesh's holes and write the watertight model (faces gain a
+    /// `synthetic` flag; see `oramg close`)
+    #[arg(long)]
+    watertight: bool,
+    #[command(flatten)]
+    close: super::survey::CloseOpts,
 }
 
 /// Which return `oramg mesh` meshes.
@@ -182,6 +188,8 @@ struct MeshReport<'a> {
     stats: StatsReport,
     output: &'a str,
     timings_ms: MeshTimings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    watertight: Option<super::survey::WatertightReport>,
 }
 
 /// Runs `oramg mesh`.
@@ -331,31 +339,52 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             );
         }
     }
-    let t = Instant::now();
-    let file =
-        File::create(&o.output).with_context(|| format!("cannot create {}", o.output.display()))?;
     let format = if o.ascii {
         PlyFormat::Ascii
     } else {
         PlyFormat::BinaryLittleEndian
     };
+    let mut watertight = None;
+    if o.watertight {
+        if o.return_choice == ReturnChoice::Both {
+            bail!("--watertight writes one surface; it does not take --return both");
+        }
+        let (closed, close_ms) =
+            super::survey::close_timed(vertices, run.executor.triangles_out(), &o.close)?;
+        let first_seam = run.counts.triangles_coarse as usize;
+        super::survey::write_closed(
+            &o.output,
+            format,
+            &closed,
+            &|k| k >= first_seam,
+            &|_| false,
+            Some(&vertex_reflectivity),
+            o.vertex_ids.then_some(&ids[..]),
+        )?;
+        watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+    }
+    let t = Instant::now();
     let second = second_run.as_ref().map(|s| SecondReturnPly {
         range_mm: &vertex_second_range,
         points: s.executor.vertices(),
     });
-    write_ply_with_second_return(
-        BufWriter::new(file),
-        format,
-        vertices,
-        run.executor.triangles_out(),
-        run.counts.triangles_coarse as usize,
-        &VertexExtras {
-            reflectivity: Some(&vertex_reflectivity),
-            ids: o.vertex_ids.then_some(&ids[..]),
-        },
-        second.as_ref(),
-    )
-    .with_context(|| format!("writing {}", o.output.display()))?;
+    if watertight.is_none() {
+        let file = File::create(&o.output)
+            .with_context(|| format!("cannot create {}", o.output.display()))?;
+        write_ply_with_second_return(
+            BufWriter::new(file),
+            format,
+            vertices,
+            run.executor.triangles_out(),
+            run.counts.triangles_coarse as usize,
+            &VertexExtras {
+                reflectivity: Some(&vertex_reflectivity),
+                ids: o.vertex_ids.then_some(&ids[..]),
+            },
+            second.as_ref(),
+        )
+        .with_context(|| format!("writing {}", o.output.display()))?;
+    }
     let write_ms = ms_since(t);
 
     let a = scan.assembler;
@@ -408,6 +437,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 stats: run.times.stats_ms,
                 write: write_ms,
             },
+            watertight,
         });
     }
     writeln!(
@@ -449,6 +479,9 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     out.text(&counts_lines(&run.counts))?;
     out.text(&run.stats.summary())?;
+    if let Some(w) = &watertight {
+        out.text(&w.line())?;
+    }
     writeln!(out, "wrote {}", o.output.display())?;
     Ok(())
 }

@@ -17,6 +17,7 @@ mod progress;
 mod report;
 mod sphere;
 mod stats;
+mod survey;
 mod verify;
 
 use std::io::Write;
@@ -39,6 +40,9 @@ Examples:
   oramg mesh --metadata M.json --pcap F.pcap a recording → mesh.ply
   oramg stats mesh.ply --json                statistics of a PLY file
   oramg probe --pcap F.pcap                  ports, packet sizes, profiles, frames
+  oramg close gallery.ply -o closed.ply      a watertight model (holes closed, caps)
+  oramg section closed.ply --every 0.5       cross-sections (CSV, SVG, DXF)
+  oramg volume closed.ply --from 0 --to 5    volume between two stations
   oramg help mesh                            every flag of one command
 
 Usage errors exit with 2, failures with 1."
@@ -57,6 +61,9 @@ enum Command {
     Bench(bench::BenchArgs),
     Stats(stats::StatsArgs),
     Probe(probe::ProbeArgs),
+    Close(survey::CloseArgs),
+    Section(survey::SectionArgs),
+    Volume(survey::VolumeArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -80,6 +87,9 @@ pub fn main() -> ExitCode {
         Command::Bench(a) => bench::run(&a, &mut out),
         Command::Stats(a) => stats::run(&a, &mut out),
         Command::Probe(a) => probe::run(&a, &mut out),
+        Command::Close(a) => survey::run_close(&a, &mut out),
+        Command::Section(a) => survey::run_section(&a, &mut out),
+        Command::Volume(a) => survey::run_volume(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {

@@ -1,0 +1,514 @@
+//! The survey commands: `oramg close` (watertight model), `oramg volume`
+//! (enclosed volume, or between two stations) and `oramg section`
+//! (cross-sections as CSV, SVG and DXF); and the `--watertight` stage that
+//! `oramg mesh` and `oramg demo` share.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use oramg::io::ply::{read_ply, write_ply_flagged, FaceFlags, PlyFormat, PlyMesh, VertexExtras};
+use oramg::survey::close::{close_mesh, CloseConfig, CloseReport, ClosedMesh};
+use oramg::survey::section::Axis;
+use oramg::survey::volume::{enclosed_volume, volume_between};
+use serde::Serialize;
+
+use super::output::Stdout;
+use super::report::ms_since;
+use oramg::survey::drawings;
+
+/// A positive, finite number.
+fn positive(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("'{text}' is not a number"))?;
+    if !(v.is_finite() && v > 0.0) {
+        return Err("must be a finite number above 0".into());
+    }
+    Ok(v)
+}
+
+/// A finite number.
+fn finite(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("'{text}' is not a number"))?;
+    if !v.is_finite() {
+        return Err("must be a finite number".into());
+    }
+    Ok(v)
+}
+
+/// The hole-closing limits (`oramg close`, `--watertight`).
+#[derive(Debug, Args)]
+pub struct CloseOpts {
+    /// Holes with more boundary edges than this are capped from the sensor
+    /// origin instead of filled
+    #[arg(long, value_name = "N", default_value_t = CloseConfig::default().max_hole_edges)]
+    max_hole_edges: usize,
+    /// Holes wider than this (metres) are capped instead of filled
+    #[arg(long, value_name = "M", default_value_t = CloseConfig::default().max_hole_m, value_parser = positive)]
+    max_hole_m: f64,
+    /// Holes covering more than this solid angle seen from the sensor
+    /// (steradians; the motor base's blind cone is 0.84) are capped
+    /// instead of filled
+    #[arg(long, value_name = "SR", default_value_t = CloseConfig::default().max_hole_sr, value_parser = positive)]
+    max_hole_sr: f64,
+}
+
+impl CloseOpts {
+    /// The limits as the library takes them.
+    pub fn config(&self) -> CloseConfig {
+        CloseConfig {
+            max_hole_edges: self.max_hole_edges,
+            max_hole_m: self.max_hole_m,
+            max_hole_sr: self.max_hole_sr,
+            ..CloseConfig::default()
+        }
+    }
+}
+
+/// What closing did, for the JSON reports.
+#[derive(Debug, Serialize)]
+pub struct WatertightReport {
+    boundary_edges: usize,
+    loops: usize,
+    holes_closed: usize,
+    centroid_fans: usize,
+    caps_added: usize,
+    synthetic_triangles: usize,
+    synthetic_vertices: usize,
+    synthetic_area_m2: f64,
+    cap_area_m2: f64,
+    area_m2: f64,
+    synthetic_share: f64,
+    closed: bool,
+    volume_m3: f64,
+    close_ms: f64,
+}
+
+impl WatertightReport {
+    /// The report of a closed mesh (its closedness checked again, as
+    /// `oramg stats` checks it).
+    pub fn of(c: &ClosedMesh, close_ms: f64) -> Self {
+        let r: CloseReport = c.report;
+        let volume = enclosed_volume(&c.vertices, &c.triangles);
+        WatertightReport {
+            boundary_edges: r.boundary_edges,
+            loops: r.loops,
+            holes_closed: r.holes_closed,
+            centroid_fans: r.centroid_fans,
+            caps_added: r.caps_added,
+            synthetic_triangles: r.synthetic_triangles,
+            synthetic_vertices: r.synthetic_vertices,
+            synthetic_area_m2: r.synthetic_area_m2,
+            cap_area_m2: r.cap_area_m2,
+            area_m2: r.area_m2,
+            synthetic_share: r.synthetic_share(),
+            closed: volume.is_ok(),
+            volume_m3: volume.unwrap_or(f64::NAN),
+            close_ms,
+        }
+    }
+
+    /// One line of text.
+    pub fn line(&self) -> String {
+        format!(
+            "watertight: {} boundary edges in {} loops; {} holes closed ({} centroid fans), {} caps; \
+             {} synthetic triangles, {:.2} m² of {:.2} m² ({:.1}% synthetic, caps {:.2} m²); closed {}; \
+             volume {:.3} m³; {:.2} ms\n",
+            self.boundary_edges,
+            self.loops,
+            self.holes_closed,
+            self.centroid_fans,
+            self.caps_added,
+            self.synthetic_triangles,
+            self.synthetic_area_m2,
+            self.area_m2,
+            self.synthetic_share * 100.0,
+            self.cap_area_m2,
+            self.closed,
+            self.volume_m3,
+            self.close_ms
+        )
+    }
+}
+
+/// Closes a mesh and times it.
+pub fn close_timed(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    opts: &CloseOpts,
+) -> anyhow::Result<(ClosedMesh, f64)> {
+    let t = Instant::now();
+    let closed = close_mesh(vertices, triangles, &opts.config()).context("closing the mesh")?;
+    Ok((closed, ms_since(t)))
+}
+
+/// Writes a closed mesh with `seam` and `synthetic` face flags (the added
+/// triangles, and those `was_synthetic` says were added before); `seam`
+/// and the vertex extras cover the input's triangles and vertices (the
+/// added ones are not seams and get zeros).
+pub fn write_closed(
+    path: &Path,
+    format: PlyFormat,
+    closed: &ClosedMesh,
+    seam: &dyn Fn(usize) -> bool,
+    was_synthetic: &dyn Fn(usize) -> bool,
+    reflectivity: Option<&[u16]>,
+    ids: Option<&[(u8, u16, u8)]>,
+) -> anyhow::Result<()> {
+    let n = closed.vertices.len();
+    let seam: Vec<bool> = (0..closed.triangles.len())
+        .map(|k| k < closed.first_synthetic && seam(k))
+        .collect();
+    let synthetic: Vec<bool> = (0..closed.triangles.len())
+        .map(|k| k >= closed.first_synthetic || was_synthetic(k))
+        .collect();
+    let pad_reflectivity = reflectivity.map(|r| {
+        let mut r = r.to_vec();
+        r.resize(n, 0);
+        r
+    });
+    let pad_ids = ids.map(|i| {
+        let mut i = i.to_vec();
+        i.resize(n, (0, 0, 0));
+        i
+    });
+    let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    write_ply_flagged(
+        BufWriter::new(file),
+        format,
+        &closed.vertices,
+        &closed.triangles,
+        &FaceFlags {
+            seam: &seam,
+            synthetic: &synthetic,
+        },
+        &VertexExtras {
+            reflectivity: pad_reflectivity.as_deref(),
+            ids: pad_ids.as_deref(),
+        },
+    )
+    .with_context(|| format!("writing {}", path.display()))
+}
+
+fn read_mesh(path: &Path) -> anyhow::Result<PlyMesh> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    read_ply(BufReader::new(file)).with_context(|| format!("reading {}", path.display()))
+}
+
+/// Closes the holes of a mesh: a watertight model.
+///
+/// Boundary loops up to the size limits are triangulated as the sensor
+/// (at the origin) saw them; larger openings (the motor base's blind cone,
+/// unscanned space) are capped by a fan from the sensor origin. Every added
+/// triangle is flagged by the `synthetic` face property of the PLY.
+#[derive(Debug, Args)]
+pub struct CloseArgs {
+    /// The PLY mesh to close
+    #[arg(value_name = "MESH.ply")]
+    input: PathBuf,
+    /// The PLY file to write
+    #[arg(short = 'o', long = "output", value_name = "OUT.ply")]
+    output: PathBuf,
+    /// Write ASCII PLY instead of binary little-endian
+    #[arg(long)]
+    ascii: bool,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    limits: CloseOpts,
+}
+
+#[derive(Serialize)]
+struct CloseFileReport<'a> {
+    input: &'a str,
+    output: &'a str,
+    #[serde(flatten)]
+    watertight: WatertightReport,
+}
+
+/// Runs `oramg close`.
+pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let mesh = read_mesh(&a.input)?;
+    let (closed, close_ms) = close_timed(&mesh.vertices, &mesh.triangles, &a.limits)
+        .with_context(|| format!("the mesh of {}", a.input.display()))?;
+    let format = if a.ascii {
+        PlyFormat::Ascii
+    } else {
+        PlyFormat::BinaryLittleEndian
+    };
+    let seam = |k: usize| mesh.seam.as_ref().is_some_and(|s| s[k]);
+    // Triangles that were synthetic already (a model closed again) stay
+    // flagged.
+    let was_synthetic = |k: usize| mesh.synthetic.as_ref().is_some_and(|s| s[k]);
+    write_closed(
+        &a.output,
+        format,
+        &closed,
+        &seam,
+        &was_synthetic,
+        None,
+        None,
+    )?;
+    let report = WatertightReport::of(&closed, close_ms);
+    if a.json {
+        return out.json(&CloseFileReport {
+            input: &a.input.display().to_string(),
+            output: &a.output.display().to_string(),
+            watertight: report,
+        });
+    }
+    out.text(&report.line())?;
+    writeln!(out, "wrote {}", a.output.display())?;
+    Ok(())
+}
+
+/// The enclosed volume of a closed mesh, or between two stations.
+///
+/// Stations are distances along the section axis (`--axis`, as `oramg
+/// section` takes it); the volume between them is the closed model
+/// clipped by the two planes perpendicular to the axis.
+#[derive(Debug, Args)]
+pub struct VolumeArgs {
+    /// The closed PLY mesh (see `oramg close`)
+    #[arg(value_name = "MESH.ply")]
+    input: PathBuf,
+    /// First station, metres along the axis
+    #[arg(long, value_name = "S", value_parser = finite, allow_negative_numbers = true, requires = "to")]
+    from: Option<f64>,
+    /// Last station, metres along the axis
+    #[arg(long, value_name = "S", value_parser = finite, allow_negative_numbers = true, requires = "from")]
+    to: Option<f64>,
+    /// The station axis: auto (principal axis of the vertices), x, y, z
+    #[arg(long, value_name = "AXIS", default_value = "auto")]
+    axis: String,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct VolumeReport<'a> {
+    file: &'a str,
+    volume_m3: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    from_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    to_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    axis: Option<String>,
+}
+
+/// Runs `oramg volume`.
+pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let mesh = read_mesh(&a.input)?;
+    let name = a.input.display().to_string();
+    let (volume, range) = match (a.from, a.to) {
+        (Some(from), Some(to)) => {
+            let axis = resolve_axis(&a.axis, &mesh.vertices)?;
+            let Axis::Straight {
+                direction, origin, ..
+            } = &axis
+            else {
+                anyhow::bail!(
+                    "--from/--to take a straight axis (auto, x, y or z); a centreline's \
+                     planes are not parallel, so the solid between two of them is not a slab"
+                );
+            };
+            let base =
+                direction[0] * origin[0] + direction[1] * origin[1] + direction[2] * origin[2];
+            let v = volume_between(
+                &mesh.vertices,
+                &mesh.triangles,
+                *direction,
+                base + from,
+                base + to,
+            )
+            .with_context(|| format!("the volume of {name} between stations {from} and {to}"))?;
+            (v, Some((from, to, axis.describe())))
+        }
+        _ => (
+            enclosed_volume(&mesh.vertices, &mesh.triangles)
+                .with_context(|| format!("the volume of {name}"))?,
+            None,
+        ),
+    };
+    if a.json {
+        return out.json(&VolumeReport {
+            file: &name,
+            volume_m3: volume,
+            from_m: range.as_ref().map(|r| r.0),
+            to_m: range.as_ref().map(|r| r.1),
+            axis: range.as_ref().map(|r| r.2.clone()),
+        });
+    }
+    match range {
+        Some((from, to, axis)) => writeln!(
+            out,
+            "{name}: {volume:.6} m³ between stations {from} m and {to} m along {axis}"
+        ),
+        None => writeln!(out, "{name}: enclosed volume {volume:.6} m³"),
+    }
+}
+
+/// `--axis`: auto, x, y, z, or a centreline CSV (`x,y,z` per line; a
+/// header line and `#` comments are skipped).
+pub fn resolve_axis(text: &str, vertices: &[[f32; 3]]) -> anyhow::Result<Axis> {
+    Ok(match text {
+        "auto" => Axis::principal(vertices).context("the principal axis")?,
+        "x" => Axis::coordinate(0),
+        "y" => Axis::coordinate(1),
+        "z" => Axis::coordinate(2),
+        path => {
+            let body = std::fs::read_to_string(path).with_context(|| {
+                format!("--axis is neither auto, x, y, z nor a readable centreline CSV: {path}")
+            })?;
+            let mut points = Vec::new();
+            for (n, line) in body.lines().enumerate() {
+                let line = line.trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                let fields: Vec<&str> = line
+                    .split([',', ';', ' ', '\t'])
+                    .filter(|f| !f.is_empty())
+                    .collect();
+                let parsed: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
+                match parsed {
+                    Ok(v) if v.len() == 3 && v.iter().all(|c| c.is_finite()) => {
+                        points.push([v[0], v[1], v[2]])
+                    }
+                    _ if n == 0 => {} // a header line
+                    _ => anyhow::bail!(
+                        "{path} line {}: expected three numbers x,y,z, got '{line}'",
+                        n + 1
+                    ),
+                }
+            }
+            Axis::centreline(&points).with_context(|| format!("the centreline {path}"))?
+        }
+    })
+}
+
+/// Cross-sections of a closed mesh along the gallery.
+///
+/// Slices perpendicular to the axis every --every metres; each station's
+/// closed profiles with area, perimeter, width and height, written as
+/// sections.csv (one row per station and profile), one SVG per station and
+/// overview.svg, and sections.dxf (closed 3D polylines in world
+/// coordinates, one layer per station).
+#[derive(Debug, Args)]
+pub struct SectionArgs {
+    /// The closed PLY mesh (see `oramg close`)
+    #[arg(value_name = "MESH.ply")]
+    input: PathBuf,
+    /// Distance between stations, metres
+    #[arg(long, value_name = "M", value_parser = positive)]
+    every: f64,
+    /// The station axis: auto (principal axis of the vertices), x, y, z, or
+    /// a centreline CSV of x,y,z points
+    #[arg(long, value_name = "AXIS", default_value = "auto")]
+    axis: String,
+    /// The folder to write the CSV, SVG and DXF files into
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "DIR",
+        default_value = "sections"
+    )]
+    output: PathBuf,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct StationReport {
+    station_m: f64,
+    profiles: usize,
+    area_m2: f64,
+    perimeter_m: f64,
+    width_m: f64,
+    height_m: f64,
+}
+
+#[derive(Serialize)]
+struct SectionReport<'a> {
+    file: &'a str,
+    axis: String,
+    every_m: f64,
+    output: &'a str,
+    stations: Vec<StationReport>,
+}
+
+/// Runs `oramg section`.
+pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let mesh = read_mesh(&a.input)?;
+    let name = a.input.display().to_string();
+    let axis = resolve_axis(&a.axis, &mesh.vertices)?;
+    let sections =
+        oramg::survey::section::sections(&mesh.vertices, &mesh.triangles, &axis, a.every)
+            .with_context(|| format!("the sections of {name}"))?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let write = |file: &str, body: String| -> anyhow::Result<()> {
+        let path = a.output.join(file);
+        std::fs::write(&path, body).with_context(|| format!("writing {}", path.display()))
+    };
+    write("sections.csv", drawings::csv(&sections))?;
+    for (k, s) in sections.iter().enumerate() {
+        write(&drawings::station_file(k, s), drawings::station_svg(s))?;
+    }
+    write("overview.svg", drawings::overview_svg(&sections))?;
+    write("sections.dxf", drawings::dxf(&sections))?;
+    let stations: Vec<StationReport> = sections
+        .iter()
+        .map(|s| {
+            let (w, h) = s.extent_m();
+            StationReport {
+                station_m: s.station_m,
+                profiles: s.profiles.len(),
+                area_m2: s.area_m2(),
+                perimeter_m: s.perimeter_m(),
+                width_m: w,
+                height_m: h,
+            }
+        })
+        .collect();
+    if a.json {
+        return out.json(&SectionReport {
+            file: &name,
+            axis: axis.describe(),
+            every_m: a.every,
+            output: &a.output.display().to_string(),
+            stations,
+        });
+    }
+    writeln!(
+        out,
+        "{name}: {} stations every {} m along {}",
+        stations.len(),
+        a.every,
+        axis.describe()
+    )?;
+    for s in &stations {
+        writeln!(
+            out,
+            "  station {:9.3} m: {} profile(s), area {:.4} m², perimeter {:.3} m, width {:.3} m, height {:.3} m",
+            s.station_m, s.profiles, s.area_m2, s.perimeter_m, s.width_m, s.height_m
+        )?;
+    }
+    writeln!(
+        out,
+        "wrote {}/sections.csv, {} station SVGs, overview.svg, sections.dxf",
+        a.output.display(),
+        stations.len()
+    )?;
+    Ok(())
+}

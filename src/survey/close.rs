@@ -1,0 +1,701 @@
+//! Watertight model: the holes of a meshed scan closed after the per-frame
+//! mesher (which stays untouched).
+//!
+//! A scan's mesh is a radial graph seen from the sensor (the origin of its
+//! coordinates): every hole is a region of directions the sensor got no
+//! surface for. So holes are closed *as the sensor sees them*:
+//!
+//! 1. **Boundary loops.** Every directed edge `a→b` without its twin `b→a`
+//!    is a boundary edge; its hole runs `b→a`. The hole edges are chained
+//!    into cycles (the smallest unused outgoing hole edge first, so the
+//!    result is deterministic), and a cycle that passes a vertex twice (two
+//!    holes touching at a corner) is split there into simple loops.
+//! 2. **Small holes** (at most [`CloseConfig::max_hole_edges`] edges,
+//!    [`CloseConfig::max_hole_m`] metres across and
+//!    [`CloseConfig::max_hole_sr`] steradians seen from the sensor) are
+//!    triangulated by ear
+//!    clipping in the gnomonic projection of the loop's directions about
+//!    their mean: the fill is a radial graph over the hole's directions, so
+//!    it neither folds nor crosses itself as seen from the sensor, and its
+//!    triangles are wound like the mesh's (each boundary edge is used once
+//!    in each direction). A diagonal that is already an edge of the mesh
+//!    (or of an earlier fill) is never added; where no ear remains (a loop
+//!    whose projection is not simple), the rest is fanned from a new vertex
+//!    at its centroid, whose spokes are new edges.
+//! 3. **Large openings** (the motor base's blind cone, unscanned space) are
+//!    *capped* by a fan from the sensor origin: the cap's triangles lie
+//!    along the rays that bound the opening, so the closed model is the
+//!    region seen from the sensor with nothing claimed in the directions it
+//!    did not see (each cap has its own apex vertex at the origin, so caps
+//!    that touch never share a spoke).
+//!
+//! Every added triangle is flagged synthetic and comes after the mesh's own
+//! triangles. The result is a closed, consistently oriented 2-manifold in
+//! the sense of [`crate::mesh::mesh_stats`] (every edge in exactly two
+//! triangles, once in each direction).
+//!
+//! A mesh that is not an oriented 2-manifold with boundary to begin with (an
+//! edge in more than two triangles, two triangles using an edge in the same
+//! direction, a triangle with a repeated vertex) has no well-defined holes:
+//! it is refused with a [`CloseError`] naming the first offending edge or
+//! triangle. No repair is attempted: the mesher never makes such meshes.
+
+/// Limits of hole closing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CloseConfig {
+    /// Holes with more boundary edges than this are capped, not filled.
+    pub max_hole_edges: usize,
+    /// Holes wider than this (largest distance between two of their
+    /// vertices, metres) are capped, not filled.
+    pub max_hole_m: f64,
+    /// Holes that cover more than this solid angle seen from the sensor
+    /// (steradians) are capped, not filled: what the sensor did not see
+    /// over a wide cone is not guessed.
+    pub max_hole_sr: f64,
+    /// Where the sensor was (the apex of the caps), metres; the origin of
+    /// the scan's coordinates.
+    pub sensor_origin: [f64; 3],
+}
+
+impl Default for CloseConfig {
+    /// 1024 edges, 12 m and 0.35 sr (a cone of 19° half-angle): every wet
+    /// patch (at most 0.12 sr), occlusion shadow (thin slits in direction,
+    /// up to 9 m long), missing column and missing donut edge of the demo
+    /// gallery is filled; the motor base's blind cone (30° half-angle,
+    /// 0.84 sr) is capped.
+    fn default() -> Self {
+        CloseConfig {
+            max_hole_edges: 1024,
+            max_hole_m: 12.0,
+            max_hole_sr: 0.35,
+            sensor_origin: [0.0; 3],
+        }
+    }
+}
+
+/// Why a mesh could not be closed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CloseError {
+    /// A triangle refers to a vertex that does not exist.
+    #[error("triangle {triangle} refers to vertex {index}, but the mesh has {vertices} vertices")]
+    IndexOutOfRange {
+        /// Triangle number.
+        triangle: usize,
+        /// The bad index.
+        index: u32,
+        /// Number of vertices.
+        vertices: usize,
+    },
+    /// A triangle repeats a vertex.
+    #[error("triangle {triangle} repeats a vertex; the mesh is not a 2-manifold")]
+    DegenerateTriangle {
+        /// Triangle number.
+        triangle: usize,
+    },
+    /// An edge is used twice in the same direction: by more than two
+    /// triangles, or by two that are wound oppositely.
+    #[error(
+        "edge {from}→{to} is used twice in the same direction (a non-manifold edge or an \
+         orientation conflict, see `oramg stats`); such a mesh has no well-defined holes"
+    )]
+    NotManifold {
+        /// First vertex of the edge.
+        from: u32,
+        /// Second vertex of the edge.
+        to: u32,
+    },
+    /// The mesh has more vertices than 32-bit indices can address once the
+    /// added ones are counted.
+    #[error("the closed mesh would need more than 2^32 vertices")]
+    TooManyVertices,
+}
+
+/// What closing did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CloseReport {
+    /// Boundary edges of the input.
+    pub boundary_edges: usize,
+    /// Simple boundary loops found.
+    pub loops: usize,
+    /// Loops filled by triangulation.
+    pub holes_closed: usize,
+    /// Of those, loops (or rests of loops) fanned from a centroid vertex
+    /// because ear clipping found no valid ear.
+    pub centroid_fans: usize,
+    /// Loops capped by a fan from the sensor origin.
+    pub caps_added: usize,
+    /// Triangles added (all flagged synthetic).
+    pub synthetic_triangles: usize,
+    /// Vertices added (centroids and cap apexes).
+    pub synthetic_vertices: usize,
+    /// Area of the added triangles, m².
+    pub synthetic_area_m2: f64,
+    /// Area of the whole closed model, m².
+    pub area_m2: f64,
+    /// Area of the added triangles in caps alone, m².
+    pub cap_area_m2: f64,
+}
+
+impl CloseReport {
+    /// The synthetic share of the closed model's area, 0..=1.
+    pub fn synthetic_share(&self) -> f64 {
+        if self.area_m2 > 0.0 {
+            self.synthetic_area_m2 / self.area_m2
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A closed model: the input's vertices and triangles, then the added ones.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ClosedMesh {
+    /// Vertices: the input's, then the added ones.
+    pub vertices: Vec<[f32; 3]>,
+    /// Triangles: the input's, then the synthetic ones.
+    pub triangles: Vec<[u32; 3]>,
+    /// Triangles from this index on are synthetic.
+    pub first_synthetic: usize,
+    /// What closing did.
+    pub report: CloseReport,
+}
+
+impl ClosedMesh {
+    /// Per triangle: whether it was added.
+    pub fn synthetic_flags(&self) -> Vec<bool> {
+        (0..self.triangles.len())
+            .map(|k| k >= self.first_synthetic)
+            .collect()
+    }
+}
+
+type V3 = [f64; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: V3) -> f64 {
+    dot(a, a).sqrt()
+}
+fn widen(v: [f32; 3]) -> V3 {
+    v.map(f64::from)
+}
+
+/// Outgoing directed edges per vertex, compressed rows: `targets[start[v]
+/// .. start[v + 1]]` are the `b` of every triangle edge `v→b`.
+struct Outgoing {
+    start: Vec<u32>,
+    targets: Vec<u32>,
+}
+
+impl Outgoing {
+    fn build(vertices: usize, triangles: &[[u32; 3]]) -> Self {
+        let mut start = vec![0u32; vertices + 1];
+        for t in triangles {
+            for &a in t {
+                start[a as usize + 1] += 1;
+            }
+        }
+        for v in 0..vertices {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut targets = vec![0u32; triangles.len() * 3];
+        for t in triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                targets[fill[a as usize] as usize] = b;
+                fill[a as usize] += 1;
+            }
+        }
+        Outgoing { start, targets }
+    }
+    fn of(&self, v: u32) -> &[u32] {
+        &self.targets[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+    fn has(&self, a: u32, b: u32) -> bool {
+        self.of(a).contains(&b)
+    }
+    /// An undirected edge `a`–`b` exists.
+    fn edge(&self, a: u32, b: u32) -> bool {
+        self.has(a, b) || self.has(b, a)
+    }
+}
+
+/// Checks that `triangles` form an oriented 2-manifold with boundary and
+/// returns the directed edges without a twin (`a→b` of a triangle with no
+/// `b→a` anywhere), in triangle order, with the outgoing-edge table.
+fn boundary_edges(
+    vertices: usize,
+    triangles: &[[u32; 3]],
+) -> Result<(Vec<(u32, u32)>, Outgoing), CloseError> {
+    for (triangle, t) in triangles.iter().enumerate() {
+        if let Some(&index) = t.iter().find(|&&i| i as usize >= vertices) {
+            return Err(CloseError::IndexOutOfRange {
+                triangle,
+                index,
+                vertices,
+            });
+        }
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            return Err(CloseError::DegenerateTriangle { triangle });
+        }
+    }
+    let out = Outgoing::build(vertices, triangles);
+    // A directed edge twice: non-manifold or wound against its neighbour.
+    for v in 0..vertices as u32 {
+        let targets = out.of(v);
+        for (k, &b) in targets.iter().enumerate() {
+            if targets[k + 1..].contains(&b) {
+                return Err(CloseError::NotManifold { from: v, to: b });
+            }
+        }
+    }
+    let mut boundary = Vec::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if !out.has(b, a) {
+                boundary.push((a, b));
+            }
+        }
+    }
+    Ok((boundary, out))
+}
+
+/// The hole loops: cycles of hole edges (`b→a` for each boundary edge
+/// `a→b`), split into simple loops where a cycle passes a vertex twice.
+fn hole_loops(boundary: &[(u32, u32)]) -> Vec<Vec<u32>> {
+    // Hole edges sorted by their start vertex: `(start, end)`.
+    let mut hole: Vec<(u32, u32)> = boundary.iter().map(|&(a, b)| (b, a)).collect();
+    hole.sort_unstable();
+    let mut used = vec![false; hole.len()];
+    let first_from = |v: u32, hole: &[(u32, u32)]| hole.partition_point(|e| e.0 < v);
+    let mut loops = Vec::new();
+    for seed in 0..hole.len() {
+        if used[seed] {
+            continue;
+        }
+        // Walk one cycle; every vertex has as many hole edges in as out, so
+        // the walk returns to its start.
+        let mut cycle = vec![hole[seed].0];
+        used[seed] = true;
+        let mut at = hole[seed].1;
+        while at != cycle[0] {
+            cycle.push(at);
+            let mut k = first_from(at, &hole);
+            while k < hole.len() && hole[k].0 == at && used[k] {
+                k += 1;
+            }
+            if k >= hole.len() || hole[k].0 != at {
+                // Cannot happen for a manifold mesh's boundary; a dangling
+                // walk is dropped rather than trusted.
+                cycle.clear();
+                break;
+            }
+            used[k] = true;
+            at = hole[k].1;
+        }
+        // Split at repeated vertices: a stack of the walk, where a vertex
+        // seen again closes the loop since its first visit.
+        let mut stack: Vec<u32> = Vec::with_capacity(cycle.len());
+        let mut on_stack: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+        for &v in &cycle {
+            if let Some(&at) = on_stack.get(&v) {
+                let sub: Vec<u32> = stack.drain(at..).collect();
+                for w in &sub {
+                    on_stack.remove(w);
+                }
+                loops.push(sub);
+            }
+            on_stack.insert(v, stack.len());
+            stack.push(v);
+        }
+        if stack.len() >= 3 {
+            loops.push(stack);
+        }
+    }
+    loops.retain(|l| l.len() >= 3);
+    loops
+}
+
+/// The simple hole loops of a mesh, each in hole order (the reverse of the
+/// mesh's boundary edges), after the manifold checks of [`close_mesh`].
+pub fn boundary_loops(
+    vertices: usize,
+    triangles: &[[u32; 3]],
+) -> Result<Vec<Vec<u32>>, CloseError> {
+    let (boundary, _) = boundary_edges(vertices, triangles)?;
+    Ok(hole_loops(&boundary))
+}
+
+/// Closes the holes of a mesh; see the module documentation.
+pub fn close_mesh(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    config: &CloseConfig,
+) -> Result<ClosedMesh, CloseError> {
+    let (boundary, out) = boundary_edges(vertices.len(), triangles)?;
+    let loops = hole_loops(&boundary);
+    let mut closed = ClosedMesh {
+        vertices: vertices.to_vec(),
+        triangles: triangles.to_vec(),
+        first_synthetic: triangles.len(),
+        report: CloseReport {
+            boundary_edges: boundary.len(),
+            loops: loops.len(),
+            ..CloseReport::default()
+        },
+    };
+    let mut added_edges: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
+    for ring in &loops {
+        let positions: Vec<V3> = ring.iter().map(|&v| widen(vertices[v as usize])).collect();
+        let small = ring.len() <= config.max_hole_edges
+            && solid_angle(&positions, config.sensor_origin).abs() <= config.max_hole_sr
+            && diameter(&positions) <= config.max_hole_m;
+        if small {
+            fill_hole(
+                ring,
+                &positions,
+                config,
+                &out,
+                &mut added_edges,
+                &mut closed,
+            )?;
+            closed.report.holes_closed += 1;
+        } else {
+            let apex = push_vertex(&mut closed, config.sensor_origin)?;
+            for k in 0..ring.len() {
+                let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+                closed.triangles.push([a, b, apex]);
+                let (pa, pb) = (positions[k], positions[(k + 1) % ring.len()]);
+                let o = config.sensor_origin;
+                closed.report.cap_area_m2 += norm(cross(sub(pa, o), sub(pb, o))) / 2.0;
+            }
+            closed.report.caps_added += 1;
+        }
+    }
+    let r = &mut closed.report;
+    r.synthetic_triangles = closed.triangles.len() - closed.first_synthetic;
+    r.synthetic_vertices = closed.vertices.len() - vertices.len();
+    for (k, t) in closed.triangles.iter().enumerate() {
+        let p = t.map(|i| widen(closed.vertices[i as usize]));
+        let a = norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0;
+        r.area_m2 += a;
+        if k >= closed.first_synthetic {
+            r.synthetic_area_m2 += a;
+        }
+    }
+    Ok(closed)
+}
+
+/// Largest distance between two points (exact: the loops measured are
+/// at most `max_hole_edges` long).
+fn diameter(p: &[V3]) -> f64 {
+    let mut d2 = 0.0f64;
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let e = sub(p[i], p[j]);
+            d2 = d2.max(dot(e, e));
+        }
+    }
+    d2.sqrt()
+}
+
+/// Signed solid angle of a loop seen from `o`: the fan from its first
+/// vertex, triangle by triangle (Van Oosterom–Strackee).
+fn solid_angle(p: &[V3], o: V3) -> f64 {
+    let mut sum = 0.0;
+    let a = sub(p[0], o);
+    let la = norm(a);
+    for k in 1..p.len().saturating_sub(1) {
+        let (b, c) = (sub(p[k], o), sub(p[k + 1], o));
+        let (lb, lc) = (norm(b), norm(c));
+        let triple = dot(a, cross(b, c));
+        let den = la * lb * lc + dot(a, b) * lc + dot(a, c) * lb + dot(b, c) * la;
+        sum += 2.0 * triple.atan2(den);
+    }
+    sum
+}
+
+fn push_vertex(closed: &mut ClosedMesh, p: V3) -> Result<u32, CloseError> {
+    let index = u32::try_from(closed.vertices.len()).map_err(|_| CloseError::TooManyVertices)?;
+    closed.vertices.push(p.map(|c| c as f32));
+    Ok(index)
+}
+
+/// Ear clipping in the gnomonic projection about the loop's mean
+/// direction; the rest fanned from a centroid vertex when no ear is valid.
+fn fill_hole(
+    ring: &[u32],
+    positions: &[V3],
+    config: &CloseConfig,
+    out: &Outgoing,
+    added: &mut std::collections::HashSet<(u32, u32)>,
+    closed: &mut ClosedMesh,
+) -> Result<(), CloseError> {
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    let o = config.sensor_origin;
+    let dirs: Vec<V3> = positions
+        .iter()
+        .map(|p| {
+            let d = sub(*p, o);
+            let n = norm(d);
+            if n > 0.0 {
+                d.map(|c| c / n)
+            } else {
+                [0.0; 3]
+            }
+        })
+        .collect();
+    let mut mean = [0.0; 3];
+    for d in &dirs {
+        mean = [mean[0] + d[0], mean[1] + d[1], mean[2] + d[2]];
+    }
+    let mean_len = norm(mean);
+    let mut alive: Vec<usize> = (0..ring.len()).collect();
+    // The projection is usable where every direction is well in front.
+    let projectable = mean_len > 1e-9 && {
+        let m = mean.map(|c| c / mean_len);
+        dirs.iter().all(|d| dot(*d, m) > 0.2)
+    };
+    if projectable {
+        let m = mean.map(|c| c / mean_len);
+        let helper = if m[0].abs() < 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let u = {
+            let c = cross(helper, m);
+            let n = norm(c);
+            c.map(|x| x / n)
+        };
+        let v = cross(m, u); // u × v = m
+        let q: Vec<[f64; 2]> = dirs
+            .iter()
+            .map(|d| {
+                let z = dot(*d, m);
+                [dot(*d, u) / z, dot(*d, v) / z]
+            })
+            .collect();
+        let orient = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+            (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        };
+        let mut twice_area = 0.0;
+        for k in 0..q.len() {
+            let (a, b) = (q[k], q[(k + 1) % q.len()]);
+            twice_area += a[0] * b[1] - a[1] * b[0];
+        }
+        let sign = if twice_area >= 0.0 { 1.0 } else { -1.0 };
+        let mut cursor = 0usize;
+        while alive.len() > 3 {
+            let n = alive.len();
+            let mut clipped = false;
+            for step in 0..n {
+                let i = (cursor + step) % n;
+                let (ip, ic, inx) = (alive[(i + n - 1) % n], alive[i], alive[(i + 1) % n]);
+                let (a, b, c) = (q[ip], q[ic], q[inx]);
+                let o2 = orient(a, b, c) * sign;
+                if o2 <= 1e-14 {
+                    continue;
+                }
+                let (vp, vn) = (ring[ip], ring[inx]);
+                if out.edge(vp, vn) || added.contains(&key(vp, vn)) {
+                    continue;
+                }
+                let blocked = alive.iter().any(|&j| {
+                    if j == ip || j == ic || j == inx {
+                        return false;
+                    }
+                    let p = q[j];
+                    orient(a, b, p) * sign >= 0.0
+                        && orient(b, c, p) * sign >= 0.0
+                        && orient(c, a, p) * sign >= 0.0
+                });
+                if blocked {
+                    continue;
+                }
+                closed.triangles.push([vp, ring[ic], vn]);
+                added.insert(key(vp, vn));
+                alive.remove(i);
+                cursor = i % alive.len();
+                clipped = true;
+                break;
+            }
+            if !clipped {
+                break;
+            }
+        }
+        if alive.len() == 3 {
+            let [a, b, c] = [alive[0], alive[1], alive[2]].map(|k| ring[k]);
+            closed.triangles.push([a, b, c]);
+            return Ok(());
+        }
+    }
+    // Fan the rest from its centroid: every spoke is a new edge.
+    let mut centroid = [0.0; 3];
+    for &k in &alive {
+        let p = positions[k];
+        centroid = [centroid[0] + p[0], centroid[1] + p[1], centroid[2] + p[2]];
+    }
+    let centroid = centroid.map(|c| c / alive.len() as f64);
+    let apex = push_vertex(closed, centroid)?;
+    for k in 0..alive.len() {
+        closed
+            .triangles
+            .push([ring[alive[k]], ring[alive[(k + 1) % alive.len()]], apex]);
+    }
+    closed.report.centroid_fans += 1;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::mesh_stats;
+
+    /// A unit octahedron, wound counter-clockwise from outside.
+    fn octahedron() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let v = vec![
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ];
+        let t = vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ];
+        (v, t)
+    }
+
+    #[test]
+    fn a_closed_mesh_is_left_as_it_is() {
+        let (v, t) = octahedron();
+        let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+        assert_eq!(c.triangles, t);
+        assert_eq!(c.report.loops, 0);
+        assert_eq!(c.report.synthetic_share(), 0.0);
+    }
+
+    #[test]
+    fn one_missing_face_is_filled_with_the_right_winding() {
+        let (v, mut t) = octahedron();
+        let removed = t.remove(0);
+        let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+        assert_eq!(c.report.holes_closed, 1);
+        assert_eq!(c.triangles.len(), 8);
+        let got = c.triangles[7];
+        // The same cyclic order as the face removed.
+        let rotations = [
+            removed,
+            [removed[1], removed[2], removed[0]],
+            [removed[2], removed[0], removed[1]],
+        ];
+        assert!(rotations.contains(&got), "{got:?}");
+        let s = mesh_stats(&c.vertices, &c.triangles).unwrap();
+        assert!(s.closed);
+        assert!((s.volume_m3 - 4.0 / 3.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_hemisphere_of_holes_is_capped_or_filled_and_closes() {
+        // Remove the upper four faces: one square loop around +z.
+        let (v, t) = octahedron();
+        let lower: Vec<[u32; 3]> = t[4..].to_vec();
+        for config in [
+            CloseConfig {
+                max_hole_sr: 7.0,
+                ..CloseConfig::default()
+            },
+            CloseConfig {
+                max_hole_edges: 3,
+                ..CloseConfig::default()
+            },
+        ] {
+            let c = close_mesh(&v, &lower, &config).unwrap();
+            let s = mesh_stats(&c.vertices, &c.triangles).unwrap();
+            assert!(s.closed, "{config:?}: {s:?}");
+            assert_eq!(c.report.loops, 1);
+            if config.max_hole_edges == 3 {
+                assert_eq!(c.report.caps_added, 1);
+                // A cap from the origin adds no volume: the lower half.
+                assert!((s.volume_m3 - 2.0 / 3.0).abs() < 1e-6);
+            } else {
+                // The square's corners are all 90° from its mean direction:
+                // no projection, a centroid fan (at the origin: flat).
+                assert_eq!(c.report.holes_closed, 1);
+                assert_eq!(c.report.centroid_fans, 1);
+            }
+        }
+    }
+
+    #[test]
+    fn two_holes_touching_at_a_vertex_are_split() {
+        // Remove two faces sharing only vertex 4's neighbourhood corner:
+        // faces 0 (0,2,4) and 2 (1,3,4) touch at vertex 4 alone.
+        let (v, t) = octahedron();
+        let kept: Vec<[u32; 3]> = t
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != 0 && *k != 2)
+            .map(|(_, t)| *t)
+            .collect();
+        let c = close_mesh(&v, &kept, &CloseConfig::default()).unwrap();
+        assert_eq!(c.report.loops, 2);
+        let s = mesh_stats(&c.vertices, &c.triangles).unwrap();
+        assert!(s.closed, "{s:?}");
+        assert!((s.volume_m3 - 4.0 / 3.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_meshes_are_typed_errors() {
+        let (v, mut t) = octahedron();
+        t.push([0, 2, 4]);
+        assert_eq!(
+            close_mesh(&v, &t, &CloseConfig::default()),
+            Err(CloseError::NotManifold { from: 0, to: 2 })
+        );
+        let (v, mut t) = octahedron();
+        t[0] = [0, 4, 2];
+        assert!(matches!(
+            close_mesh(&v, &t, &CloseConfig::default()),
+            Err(CloseError::NotManifold { .. })
+        ));
+        let (v, mut t) = octahedron();
+        t.push([1, 1, 2]);
+        assert_eq!(
+            close_mesh(&v, &t, &CloseConfig::default()),
+            Err(CloseError::DegenerateTriangle { triangle: 8 })
+        );
+        let (v, mut t) = octahedron();
+        t.push([1, 2, 9]);
+        assert!(matches!(
+            close_mesh(&v, &t, &CloseConfig::default()),
+            Err(CloseError::IndexOutOfRange { index: 9, .. })
+        ));
+        // Nothing at all: nothing to close, no panic.
+        let c = close_mesh(&[], &[], &CloseConfig::default()).unwrap();
+        assert!(c.triangles.is_empty());
+    }
+}

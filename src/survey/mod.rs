@@ -1,0 +1,9 @@
+//! Survey deliverables from a meshed scan: the watertight model
+//! ([`close`]), its enclosed volume and the volume between two stations
+//! ([`volume`]), cross-sections along the gallery ([`section`]) and their
+//! accuracy against the simulated gallery's ground truth ([`truth`]).
+
+pub mod close;
+pub mod drawings;
+pub mod section;
+pub mod volume;

@@ -1,0 +1,572 @@
+//! Cross-sections of a closed model: the planes perpendicular to the
+//! gallery's axis, every `step` metres, cut the model into closed
+//! profiles, each with its area, perimeter, width and height.
+//!
+//! **Axis.** `x`, `y`, `z`, the principal axis of the vertices (the
+//! eigenvector of their covariance with the largest eigenvalue, in f64, by
+//! Jacobi rotations; its sign makes the largest component positive), or a
+//! centreline polyline (station = arc length along it; the plane at a
+//! station is perpendicular to the segment it lies on). Stations of a
+//! straight axis are measured from the sensor origin (`direction · x`).
+//!
+//! **Profiles.** A triangle whose corners lie on both sides of the plane
+//! (a corner exactly on the plane counts as above it, so every crossing is
+//! on an edge's interior or at its upper end and is found once) gives one
+//! segment, from the edge it crosses downwards to the edge it crosses
+//! upwards in its own winding. The triangle across that edge winds it the
+//! other way, so its segment starts where this one ends: in a closed,
+//! consistently oriented mesh the segments chain into closed profiles, each
+//! crossing point computed from its edge alone (the same bits from both
+//! triangles). A profile's signed area (shoelace in the plane's 2D frame)
+//! is positive for an outer boundary and negative for a hole in the
+//! section; a station's area is their sum.
+//!
+//! **Plane frame.** `height` runs along the world's up (Z) projected into
+//! the plane, `width` along `height × normal`; for a vertical axis, width
+//! is X and height is Y.
+
+use crate::survey::volume::{check_closed, VolumeError};
+
+type V3 = [f64; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn add(a: V3, b: V3, s: f64) -> V3 {
+    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: V3) -> f64 {
+    dot(a, a).sqrt()
+}
+fn unit(a: V3) -> Option<V3> {
+    let n = norm(a);
+    (n > 0.0 && n.is_finite()).then(|| a.map(|c| c / n))
+}
+fn widen(v: [f32; 3]) -> V3 {
+    v.map(f64::from)
+}
+
+/// Why sections could not be made.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SectionError {
+    /// The model is not closed, or inconsistent.
+    #[error(transparent)]
+    Volume(#[from] VolumeError),
+    /// The axis could not be defined (no vertices, all in one point, a
+    /// centreline of fewer than two distinct points).
+    #[error("the section axis is undefined: {0}")]
+    Axis(String),
+    /// The step between stations is not a positive finite number.
+    #[error("the station step must be a finite number above 0, not {0}")]
+    BadStep(f64),
+    /// More stations than this would be made.
+    #[error("{0} stations is too many (at most 100000)")]
+    TooManyStations(u64),
+    /// A chain of segments did not close (the mesh is not a closed
+    /// manifold after all).
+    #[error("a section profile at station {0} m does not close")]
+    Broken(f64),
+}
+
+/// The line stations are measured along.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Axis {
+    /// A straight axis: stations `direction · (x − origin)`.
+    Straight {
+        /// Unit direction.
+        direction: V3,
+        /// Where station 0 is.
+        origin: V3,
+        /// How it was chosen (for reports).
+        name: String,
+    },
+    /// A centreline: stations are arc lengths along the polyline.
+    Centreline {
+        /// The polyline's points (consecutive duplicates removed).
+        points: Vec<V3>,
+    },
+}
+
+impl Axis {
+    /// A coordinate axis through the origin (0 = X, 1 = Y, 2 = Z).
+    pub fn coordinate(k: usize) -> Axis {
+        let mut direction = [0.0; 3];
+        direction[k.min(2)] = 1.0;
+        Axis::Straight {
+            direction,
+            origin: [0.0; 3],
+            name: ["x", "y", "z"][k.min(2)].into(),
+        }
+    }
+
+    /// The principal axis of `vertices`, through the origin.
+    pub fn principal(vertices: &[[f32; 3]]) -> Result<Axis, SectionError> {
+        if vertices.is_empty() {
+            return Err(SectionError::Axis("the mesh has no vertices".into()));
+        }
+        let n = vertices.len() as f64;
+        let mut mean = [0.0; 3];
+        for v in vertices {
+            mean = add(mean, widen(*v), 1.0);
+        }
+        let mean = mean.map(|c| c / n);
+        let mut cov = [[0.0f64; 3]; 3];
+        for v in vertices {
+            let d = sub(widen(*v), mean);
+            for (i, row) in cov.iter_mut().enumerate() {
+                for (j, c) in row.iter_mut().enumerate() {
+                    *c += d[i] * d[j];
+                }
+            }
+        }
+        let (values, vectors) = jacobi_eigen(cov);
+        let k = (0..3)
+            .max_by(|&a, &b| values[a].total_cmp(&values[b]))
+            .unwrap_or(0);
+        if values[k] <= 0.0 {
+            return Err(SectionError::Axis(
+                "the vertices do not spread along any direction".into(),
+            ));
+        }
+        let mut d = [vectors[0][k], vectors[1][k], vectors[2][k]];
+        let big = (0..3)
+            .max_by(|&a, &b| d[a].abs().total_cmp(&d[b].abs()))
+            .unwrap_or(0);
+        if d[big] < 0.0 {
+            d = d.map(|c| -c);
+        }
+        let d = unit(d).ok_or_else(|| SectionError::Axis("no principal direction".into()))?;
+        Ok(Axis::Straight {
+            direction: d,
+            origin: [0.0; 3],
+            name: "principal axis of the vertices".into(),
+        })
+    }
+
+    /// A centreline through `points`.
+    pub fn centreline(points: &[V3]) -> Result<Axis, SectionError> {
+        let mut kept: Vec<V3> = Vec::new();
+        for p in points {
+            if p.iter().any(|c| !c.is_finite()) {
+                return Err(SectionError::Axis(
+                    "a centreline point is not finite".into(),
+                ));
+            }
+            if kept.last().is_none_or(|q| norm(sub(*p, *q)) > 0.0) {
+                kept.push(*p);
+            }
+        }
+        if kept.len() < 2 {
+            return Err(SectionError::Axis(
+                "a centreline needs at least two distinct points".into(),
+            ));
+        }
+        Ok(Axis::Centreline { points: kept })
+    }
+
+    /// The station range the vertices cover: `(first, last)` metres.
+    fn extent(&self, vertices: &[[f32; 3]]) -> (f64, f64) {
+        match self {
+            Axis::Straight {
+                direction, origin, ..
+            } => {
+                let mut lo = f64::INFINITY;
+                let mut hi = f64::NEG_INFINITY;
+                for v in vertices {
+                    let s = dot(*direction, sub(widen(*v), *origin));
+                    lo = lo.min(s);
+                    hi = hi.max(s);
+                }
+                (lo, hi)
+            }
+            Axis::Centreline { points } => (0.0, polyline_length(points)),
+        }
+    }
+
+    /// The plane at station `s`: `(unit normal, a point on it)`.
+    pub fn plane_at(&self, s: f64) -> (V3, V3) {
+        match self {
+            Axis::Straight {
+                direction, origin, ..
+            } => (*direction, add(*origin, *direction, s)),
+            Axis::Centreline { points } => {
+                let mut left = s.max(0.0);
+                for w in points.windows(2) {
+                    let seg = sub(w[1], w[0]);
+                    let len = norm(seg);
+                    let d = seg.map(|c| c / len);
+                    if left <= len {
+                        return (d, add(w[0], d, left));
+                    }
+                    left -= len;
+                }
+                // Past the end: the last segment's plane, extended.
+                let n = points.len();
+                let seg = sub(points[n - 1], points[n - 2]);
+                let len = norm(seg);
+                let d = seg.map(|c| c / len);
+                (d, add(points[n - 1], d, left))
+            }
+        }
+    }
+
+    /// In words.
+    pub fn describe(&self) -> String {
+        match self {
+            Axis::Straight {
+                direction, name, ..
+            } => format!(
+                "{name} ({:.4}, {:.4}, {:.4})",
+                direction[0], direction[1], direction[2]
+            ),
+            Axis::Centreline { points } => format!(
+                "a centreline of {} points, {:.3} m long",
+                points.len(),
+                polyline_length(points)
+            ),
+        }
+    }
+}
+
+fn polyline_length(points: &[V3]) -> f64 {
+    points.windows(2).map(|w| norm(sub(w[1], w[0]))).sum()
+}
+
+/// Eigenvalues and eigenvectors (columns) of a symmetric 3×3 matrix by
+/// cyclic Jacobi rotations.
+#[allow(clippy::needless_range_loop)] // rows and columns of one matrix
+fn jacobi_eigen(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _sweep in 0..64 {
+        let off = a[0][1].powi(2) + a[0][2].powi(2) + a[1][2].powi(2);
+        let scale = a[0][0].powi(2) + a[1][1].powi(2) + a[2][2].powi(2);
+        if off <= 1e-30 * scale.max(f64::MIN_POSITIVE) {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            // A ← Jᵀ A J with the rotation in the (p, q) plane.
+            for k in 0..3 {
+                let (akp, akq) = (a[k][p], a[k][q]);
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let (apk, aqk) = (a[p][k], a[q][k]);
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in v.iter_mut() {
+                let (vkp, vkq) = (row[p], row[q]);
+                row[p] = c * vkp - s * vkq;
+                row[q] = s * vkp + c * vkq;
+            }
+        }
+    }
+    ([a[0][0], a[1][1], a[2][2]], v)
+}
+
+/// One closed profile of a section.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    /// The profile's points in the world, in order (closed: the last joins
+    /// the first).
+    pub points: Vec<V3>,
+    /// The same points in the plane's frame: `(width, height)`, metres.
+    pub points_2d: Vec<[f64; 2]>,
+    /// Signed area, m²: positive for an outer boundary, negative for a hole.
+    pub area_m2: f64,
+    /// Length of the profile, m.
+    pub perimeter_m: f64,
+    /// Extent along the plane's width direction, m.
+    pub width_m: f64,
+    /// Extent along the plane's height direction, m.
+    pub height_m: f64,
+}
+
+/// The section at one station.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Section {
+    /// Station, metres along the axis.
+    pub station_m: f64,
+    /// The plane's unit normal.
+    pub normal: V3,
+    /// The plane's point at the station (origin of the 2D frame).
+    pub point: V3,
+    /// Width direction of the 2D frame.
+    pub width_dir: V3,
+    /// Height direction of the 2D frame.
+    pub height_dir: V3,
+    /// The closed profiles, longest first.
+    pub profiles: Vec<Profile>,
+}
+
+impl Section {
+    /// The section's area (sum of the profiles' signed areas), m².
+    pub fn area_m2(&self) -> f64 {
+        self.profiles.iter().map(|p| p.area_m2).sum()
+    }
+    /// The profiles' total length, m.
+    pub fn perimeter_m(&self) -> f64 {
+        self.profiles.iter().map(|p| p.perimeter_m).sum()
+    }
+    /// Width and height of all profiles together, m.
+    pub fn extent_m(&self) -> (f64, f64) {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in &self.profiles {
+            for q in &p.points_2d {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(q[k]);
+                    hi[k] = hi[k].max(q[k]);
+                }
+            }
+        }
+        if lo[0].is_finite() {
+            (hi[0] - lo[0], hi[1] - lo[1])
+        } else {
+            (0.0, 0.0)
+        }
+    }
+}
+
+/// The 2D frame of a plane with unit `normal`: `(width, height)`.
+pub fn plane_frame(normal: V3) -> (V3, V3) {
+    let up = [0.0, 0.0, 1.0];
+    let height = unit(add(up, normal, -dot(up, normal))).unwrap_or([0.0, 1.0, 0.0]);
+    let width = cross(height, normal);
+    (width, height)
+}
+
+/// Cuts the mesh (closed, not checked here) by the plane through `point`
+/// with unit `normal`.
+pub fn cut(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    normal: V3,
+    point: V3,
+    station_m: f64,
+) -> Result<Section, SectionError> {
+    let offset = dot(normal, point);
+    let (width_dir, height_dir) = plane_frame(normal);
+    let above = |v: u32| dot(normal, widen(vertices[v as usize])) - offset >= 0.0;
+    let crossing = |a: u32, b: u32| -> V3 {
+        // From the lower index, so both triangles get the same bits.
+        let (i, j) = (a.min(b), a.max(b));
+        let (pi, pj) = (widen(vertices[i as usize]), widen(vertices[j as usize]));
+        let (di, dj) = (dot(normal, pi) - offset, dot(normal, pj) - offset);
+        // A corner on the plane is the crossing itself, bit for bit.
+        if dj == 0.0 {
+            return pj;
+        }
+        if di == 0.0 {
+            return pi;
+        }
+        let t = di / (di - dj);
+        add(pi, sub(pj, pi), t)
+    };
+    let key = |a: u32, b: u32| (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+    // Segments: (start edge, end edge); start = the edge crossed downwards.
+    let mut segments: Vec<(u64, u64, u32, u32, u32, u32)> = Vec::new();
+    for t in triangles {
+        let up = t.map(above);
+        if up[0] == up[1] && up[1] == up[2] {
+            continue;
+        }
+        let (mut down_edge, mut up_edge) = (None, None);
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            match (up[k], up[(k + 1) % 3]) {
+                (true, false) => down_edge = Some((a, b)),
+                (false, true) => up_edge = Some((a, b)),
+                _ => {}
+            }
+        }
+        if let (Some(d), Some(u)) = (down_edge, up_edge) {
+            segments.push((key(d.0, d.1), key(u.0, u.1), d.0, d.1, u.0, u.1));
+        }
+    }
+    let mut by_start: std::collections::HashMap<u64, usize> =
+        std::collections::HashMap::with_capacity(segments.len());
+    for (k, s) in segments.iter().enumerate() {
+        if by_start.insert(s.0, k).is_some() {
+            return Err(SectionError::Broken(station_m));
+        }
+    }
+    let mut used = vec![false; segments.len()];
+    let mut profiles = Vec::new();
+    for first in 0..segments.len() {
+        if used[first] {
+            continue;
+        }
+        let mut points = Vec::new();
+        let mut k = first;
+        loop {
+            used[k] = true;
+            let s = segments[k];
+            // A plane through a vertex meets it from every edge below it:
+            // the same point, kept once.
+            let q = crossing(s.2, s.3);
+            if points.last() != Some(&q) {
+                points.push(q);
+            }
+            let Some(&next) = by_start.get(&s.1) else {
+                return Err(SectionError::Broken(station_m));
+            };
+            if next == first {
+                break;
+            }
+            if used[next] {
+                return Err(SectionError::Broken(station_m));
+            }
+            k = next;
+        }
+        while points.len() > 1 && points.first() == points.last() {
+            points.pop();
+        }
+        if points.len() < 3 {
+            continue; // a plane touching the model at a point or an edge
+        }
+        let points_2d: Vec<[f64; 2]> = points
+            .iter()
+            .map(|p| {
+                let d = sub(*p, point);
+                [dot(d, width_dir), dot(d, height_dir)]
+            })
+            .collect();
+        let n = points.len();
+        let mut twice_area = 0.0;
+        let mut perimeter = 0.0;
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for i in 0..n {
+            let (a, b) = (points_2d[i], points_2d[(i + 1) % n]);
+            twice_area += a[0] * b[1] - a[1] * b[0];
+            perimeter += norm(sub(points[(i + 1) % n], points[i]));
+            for c in 0..2 {
+                lo[c] = lo[c].min(a[c]);
+                hi[c] = hi[c].max(a[c]);
+            }
+        }
+        profiles.push(Profile {
+            points,
+            points_2d,
+            area_m2: twice_area / 2.0,
+            perimeter_m: perimeter,
+            width_m: hi[0] - lo[0],
+            height_m: hi[1] - lo[1],
+        });
+    }
+    // Outer boundaries (positive area) come out positive with this frame
+    // for an outward-wound model; a model wound inwards gives negative
+    // areas throughout and is turned over here.
+    let total: f64 = profiles.iter().map(|p| p.area_m2).sum();
+    if total < 0.0 {
+        for p in &mut profiles {
+            p.area_m2 = -p.area_m2;
+            p.points.reverse();
+            p.points_2d.reverse();
+        }
+    }
+    profiles.sort_by(|a, b| {
+        b.perimeter_m
+            .total_cmp(&a.perimeter_m)
+            .then(b.area_m2.total_cmp(&a.area_m2))
+    });
+    Ok(Section {
+        station_m,
+        normal,
+        point,
+        width_dir,
+        height_dir,
+        profiles,
+    })
+}
+
+/// Sections every `step` metres along `axis`, at the multiples of `step`
+/// within the stations the model spans (a station on the model's very end
+/// cuts nothing and is left out).
+pub fn sections(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    axis: &Axis,
+    step: f64,
+) -> Result<Vec<Section>, SectionError> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(SectionError::BadStep(step));
+    }
+    check_closed(vertices, triangles)?;
+    let (lo, hi) = axis.extent(vertices);
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Err(SectionError::Axis("the mesh has no vertices".into()));
+    }
+    let first = (lo / step).floor() as i64 + 1;
+    let last = (hi / step).ceil() as i64 - 1;
+    let count = (last - first + 1).max(0) as u64;
+    if count > 100_000 {
+        return Err(SectionError::TooManyStations(count));
+    }
+    let mut out = Vec::new();
+    for k in first..=last {
+        let s = k as f64 * step;
+        let (normal, point) = axis.plane_at(s);
+        let section = cut(vertices, triangles, normal, point, s)?;
+        if !section.profiles.is_empty() {
+            out.push(section);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jacobi_finds_the_long_axis() {
+        // Points spread along (1, 1, 0)/√2 with a little spread across.
+        let v: Vec<[f32; 3]> = (0..200)
+            .map(|k| {
+                let t = k as f32 * 0.1 - 10.0;
+                let j = ((k * 7919) % 13) as f32 * 0.01;
+                [t + j, t - j, j]
+            })
+            .collect();
+        let Axis::Straight { direction, .. } = Axis::principal(&v).unwrap() else {
+            panic!("a straight axis")
+        };
+        let s = 0.5f64.sqrt();
+        assert!((direction[0] - s).abs() < 1e-3 && (direction[1] - s).abs() < 1e-3);
+        assert!(direction[2].abs() < 1e-3);
+        assert!(Axis::principal(&[]).is_err());
+        assert!(Axis::principal(&[[1.0, 2.0, 3.0]; 4]).is_err());
+    }
+
+    #[test]
+    fn a_centreline_places_planes_by_arc_length() {
+        let axis = Axis::centreline(&[[0.0; 3], [2.0, 0.0, 0.0], [2.0, 3.0, 0.0]]).unwrap();
+        let (n, p) = axis.plane_at(1.0);
+        assert_eq!((n, p), ([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]));
+        let (n, p) = axis.plane_at(4.0);
+        assert_eq!((n, p), ([0.0, 1.0, 0.0], [2.0, 2.0, 0.0]));
+        assert!(Axis::centreline(&[[1.0; 3], [1.0; 3]]).is_err());
+    }
+}

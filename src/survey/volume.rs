@@ -1,0 +1,211 @@
+//! Enclosed volume of a closed model, and the volume between two stations.
+//!
+//! The volume of a closed, consistently oriented surface is the sum of the
+//! signed volumes of the tetrahedra each triangle spans with one reference
+//! point (divergence theorem), in f64. The part of the solid on one side of
+//! a plane is the same sum over the triangles clipped to that side, taken
+//! about a reference point *on the plane*: the cut face the clipping opens
+//! lies in the plane, so its tetrahedra are flat and add nothing, and need
+//! not be built. The volume between two stations is the difference of two
+//! such half-space volumes.
+
+use crate::mesh::{mesh_stats, MeshError};
+
+/// Why a volume could not be computed.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum VolumeError {
+    /// The mesh is not closed: its volume is not defined.
+    #[error(
+        "the mesh is open ({boundary_edges} boundary edges, {nonmanifold_edges} non-manifold \
+         edges, {orientation_conflicts} orientation conflicts): it encloses no volume; close it \
+         first (`oramg close`)"
+    )]
+    Open {
+        /// Edges used by one triangle.
+        boundary_edges: usize,
+        /// Edges used by more than two triangles.
+        nonmanifold_edges: usize,
+        /// Edges used twice in the same direction.
+        orientation_conflicts: usize,
+    },
+    /// The mesh is inconsistent.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// The stations are not finite or `from` is after `to`.
+    #[error("the stations must be finite and --from ({from}) at most --to ({to})")]
+    BadStations {
+        /// First station.
+        from: f64,
+        /// Last station.
+        to: f64,
+    },
+}
+
+type V3 = [f64; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn widen(v: [f32; 3]) -> V3 {
+    v.map(f64::from)
+}
+
+/// Checks that the mesh is closed (as `oramg stats` tells it).
+pub fn check_closed(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<(), VolumeError> {
+    let s = mesh_stats(vertices, triangles)?;
+    if s.closed {
+        Ok(())
+    } else {
+        Err(VolumeError::Open {
+            boundary_edges: s.boundary_edges,
+            nonmanifold_edges: s.nonmanifold_edges,
+            orientation_conflicts: s.orientation_conflicts,
+        })
+    }
+}
+
+/// The signed tetrahedron sum about the mean vertex (no closedness check;
+/// the indices must be valid).
+pub fn signed_volume(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> f64 {
+    // About a point near the mesh, so the terms stay small.
+    let mut c = [0.0; 3];
+    for v in vertices {
+        c = [
+            c[0] + f64::from(v[0]),
+            c[1] + f64::from(v[1]),
+            c[2] + f64::from(v[2]),
+        ];
+    }
+    let n = vertices.len().max(1) as f64;
+    let c = c.map(|x| x / n);
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, d] = t.map(|i| sub(widen(vertices[i as usize]), c));
+            dot(a, cross(b, d)) / 6.0
+        })
+        .sum()
+}
+
+/// The enclosed volume of a closed mesh, m³.
+pub fn enclosed_volume(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<f64, VolumeError> {
+    check_closed(vertices, triangles)?;
+    Ok(signed_volume(vertices, triangles))
+}
+
+/// The volume of the solid on the side `normal · x >= offset` of a plane
+/// (`normal` a unit vector); the mesh must be closed (not checked here).
+pub fn volume_above(vertices: &[[f32; 3]], triangles: &[[u32; 3]], normal: V3, offset: f64) -> f64 {
+    let o = normal.map(|c| c * offset);
+    let mut sum = 0.0;
+    for t in triangles {
+        let p = t.map(|i| sub(widen(vertices[i as usize]), o));
+        let d = p.map(|q| dot(q, normal));
+        // Sutherland–Hodgman against one plane: at most four corners.
+        let mut poly: [V3; 4] = [[0.0; 3]; 4];
+        let mut n = 0;
+        for k in 0..3 {
+            let (a, b) = (p[k], p[(k + 1) % 3]);
+            let (da, db) = (d[k], d[(k + 1) % 3]);
+            if da >= 0.0 {
+                poly[n] = a;
+                n += 1;
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                let s = da / (da - db);
+                poly[n] = [
+                    a[0] + s * (b[0] - a[0]),
+                    a[1] + s * (b[1] - a[1]),
+                    a[2] + s * (b[2] - a[2]),
+                ];
+                n += 1;
+            }
+        }
+        for k in 1..n.saturating_sub(1) {
+            sum += dot(poly[0], cross(poly[k], poly[k + 1])) / 6.0;
+        }
+    }
+    sum
+}
+
+/// The volume of a closed mesh between the planes `normal · x = from` and
+/// `normal · x = to` (`normal` a unit vector, `from <= to`), m³.
+pub fn volume_between(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    normal: V3,
+    from: f64,
+    to: f64,
+) -> Result<f64, VolumeError> {
+    if !(from.is_finite() && to.is_finite()) || from > to {
+        return Err(VolumeError::BadStations { from, to });
+    }
+    check_closed(vertices, triangles)?;
+    Ok(volume_above(vertices, triangles, normal, from)
+        - volume_above(vertices, triangles, normal, to))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unit cube [0,1]³, wound outwards.
+    fn cube() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let v: Vec<[f32; 3]> = (0..8)
+            .map(|k| [(k & 1) as f32, ((k >> 1) & 1) as f32, ((k >> 2) & 1) as f32])
+            .collect();
+        let quads = [
+            [0, 2, 3, 1], // z = 0, facing −z
+            [4, 5, 7, 6], // z = 1
+            [0, 1, 5, 4], // y = 0
+            [2, 6, 7, 3], // y = 1
+            [0, 4, 6, 2], // x = 0
+            [1, 3, 7, 5], // x = 1
+        ];
+        let t = quads
+            .iter()
+            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+            .collect();
+        (v, t)
+    }
+
+    #[test]
+    fn the_cube_and_its_slabs() {
+        let (v, t) = cube();
+        assert!((enclosed_volume(&v, &t).unwrap() - 1.0).abs() < 1e-12);
+        let s = 0.5f64.sqrt();
+        for (normal, from, to, want) in [
+            ([1.0, 0.0, 0.0], 0.25, 0.75, 0.5),
+            ([0.0, 0.0, 1.0], -3.0, 0.1, 0.1),
+            ([0.0, 1.0, 0.0], 2.0, 3.0, 0.0),
+            // Diagonal: the slab 0 ≤ (x + y)/√2 ≤ 1/√2 is half the cube.
+            ([s, s, 0.0], 0.0, s, 0.5),
+        ] {
+            let got = volume_between(&v, &t, normal, from, to).unwrap();
+            assert!((got - want).abs() < 1e-9, "{normal:?}: {got} vs {want}");
+        }
+        assert!(matches!(
+            volume_between(&v, &t, [1.0, 0.0, 0.0], 1.0, 0.0),
+            Err(VolumeError::BadStations { .. })
+        ));
+        let open: Vec<[u32; 3]> = t[1..].to_vec();
+        assert!(matches!(
+            enclosed_volume(&v, &open),
+            Err(VolumeError::Open {
+                boundary_edges: 3,
+                ..
+            })
+        ));
+    }
+}

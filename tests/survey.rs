@@ -1,0 +1,300 @@
+//! Survey deliverables: the watertight model on every kind of hole the demo
+//! makes, sections of an analytic solid, the volume of the closed thesis
+//! sphere, and the commands through the binary.
+
+mod common;
+
+use oramg::mesh::mesh_stats;
+use oramg::pipeline::{run_rig, run_sphere};
+use oramg::sim::demo::demo_rig;
+use oramg::sim::gallery::{self, GalleryConfig};
+use oramg::survey::close::{close_mesh, CloseConfig, ClosedMesh};
+use oramg::survey::section::{sections, Axis};
+use oramg::survey::volume::{enclosed_volume, signed_volume, volume_between};
+use std::f64::consts::PI;
+
+fn assert_closed_oriented(c: &ClosedMesh, what: &str) {
+    let s = mesh_stats(&c.vertices, &c.triangles).unwrap();
+    assert!(
+        s.closed
+            && s.boundary_edges == 0
+            && s.nonmanifold_edges == 0
+            && s.orientation_conflicts == 0,
+        "{what}: {s:?}"
+    );
+    // One connected surface without handles.
+    assert_eq!(s.euler, 2, "{what}");
+    assert_eq!(
+        c.report.synthetic_triangles,
+        c.triangles.len() - c.first_synthetic
+    );
+    assert!(
+        c.report.synthetic_area_m2 > 0.0 && c.report.synthetic_share() < 0.5,
+        "{what}"
+    );
+}
+
+/// The demo scan with holes of every kind the demo makes: wet patches and
+/// the motor base's blind cone (always), plus a missing column and a
+/// missing donut edge (the donut's last beam, next to the seams).
+#[test]
+fn every_kind_of_demo_hole_closes_to_an_oriented_manifold() {
+    let rig = demo_rig().into_valid().unwrap();
+    let scan = gallery::scan(&rig, &GalleryConfig::default());
+    assert!(scan.wet > 0 && scan.base > 0);
+    let (beams, columns) = (rig.beams() as usize, rig.columns() as usize);
+    let ppd = beams * columns;
+    let mut missing_column = scan.ranges.clone();
+    for b in 0..beams {
+        missing_column[2 * ppd + 300 * beams + b] = 0; // donut 2, column 300
+    }
+    let mut missing_edge = scan.ranges.clone();
+    for c in 0..columns {
+        missing_edge[3 * ppd + c * beams + beams - 1] = 0; // donut 3, last beam
+    }
+    let mut loops_seen = Vec::new();
+    for (what, ranges) in [
+        ("wet patches and blind cone", &scan.ranges),
+        ("a missing column", &missing_column),
+        ("a missing donut edge", &missing_edge),
+    ] {
+        let run = run_rig(&rig, ranges).unwrap();
+        let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
+        assert!(mesh_stats(v, t).unwrap().boundary_edges > 0);
+        let c = close_mesh(v, t, &CloseConfig::default()).unwrap();
+        assert_closed_oriented(&c, what);
+        // The blind cone is capped, every other hole filled.
+        assert_eq!(c.report.caps_added, 1, "{what}");
+        assert_eq!(c.report.holes_closed + 1, c.report.loops, "{what}");
+        // The input is kept as it was, in front.
+        assert_eq!(&c.triangles[..t.len()], t);
+        assert_eq!(&c.vertices[..v.len()], v);
+        loops_seen.push(c.report.loops);
+    }
+    // Each extra defect opened at least one more hole or grew one.
+    assert!(loops_seen[1] >= loops_seen[0] && loops_seen[2] >= loops_seen[0]);
+    // The same input closes to the same bits.
+    let run = run_rig(&rig, &missing_edge).unwrap();
+    let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
+    let a = close_mesh(v, t, &CloseConfig::default()).unwrap();
+    let b = close_mesh(v, t, &CloseConfig::default()).unwrap();
+    assert_eq!(a, b);
+}
+
+/// A closed cylinder of radius `r` along X from `x0` to `x1`: `sides`
+/// facets around, `rings` rings, wound outwards.
+fn cylinder(r: f64, x0: f64, x1: f64, sides: u32, rings: u32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let mut v = Vec::new();
+    for i in 0..rings {
+        let x = x0 + (x1 - x0) * f64::from(i) / f64::from(rings - 1);
+        for k in 0..sides {
+            let a = 2.0 * PI * f64::from(k) / f64::from(sides);
+            v.push([x as f32, (r * a.cos()) as f32, (r * a.sin()) as f32]);
+        }
+    }
+    let at = |i: u32, k: u32| i * sides + k % sides;
+    let mut t = Vec::new();
+    for i in 0..rings - 1 {
+        for k in 0..sides {
+            // Outward: (x, angle) counter-clockwise seen from outside.
+            t.push([at(i, k), at(i, k + 1), at(i + 1, k + 1)]);
+            t.push([at(i, k), at(i + 1, k + 1), at(i + 1, k)]);
+        }
+    }
+    let c0 = v.len() as u32;
+    v.push([x0 as f32, 0.0, 0.0]);
+    let c1 = v.len() as u32;
+    v.push([x1 as f32, 0.0, 0.0]);
+    for k in 0..sides {
+        t.push([c0, at(0, k + 1), at(0, k)]);
+        t.push([c1, at(rings - 1, k), at(rings - 1, k + 1)]);
+    }
+    (v, t)
+}
+
+#[test]
+fn sections_of_a_cylinder_are_within_a_tenth_of_a_percent() {
+    let (r, sides) = (1.5, 512);
+    let (v, t) = cylinder(r, -5.0, 5.0, sides, 41);
+    let s = mesh_stats(&v, &t).unwrap();
+    assert!(s.closed, "{s:?}");
+    let polygon = f64::from(sides) / 2.0 * r * r * (2.0 * PI / f64::from(sides)).sin();
+    let circle = PI * r * r;
+    for axis in [Axis::coordinate(0), Axis::principal(&v).unwrap()] {
+        let cuts = sections(&v, &t, &axis, 0.5).unwrap();
+        // Stations −4.5 … 4.5 (the end caps at ±5 are left out).
+        assert_eq!(cuts.len(), 19, "{axis:?}");
+        for c in &cuts {
+            assert_eq!(c.profiles.len(), 1);
+            let a = c.area_m2();
+            assert!((a - polygon).abs() / polygon < 1e-5, "{a} vs {polygon}");
+            assert!((a - circle).abs() / circle < 1e-3, "{a} vs {circle}");
+            let p = c.perimeter_m();
+            assert!((p - 2.0 * PI * r).abs() / (2.0 * PI * r) < 1e-3, "{p}");
+            let (w, h) = c.extent_m();
+            assert!(
+                (w - 2.0 * r).abs() < 1e-3 && (h - 2.0 * r).abs() < 1e-3,
+                "{w} {h}"
+            );
+        }
+    }
+    // Volume of the prism between two stations: the polygon's area × length.
+    let slab = volume_between(&v, &t, [1.0, 0.0, 0.0], -2.0, 3.0).unwrap();
+    assert!(
+        (slab - 5.0 * polygon).abs() / (5.0 * polygon) < 1e-5,
+        "{slab}"
+    );
+    let whole = enclosed_volume(&v, &t).unwrap();
+    assert!(
+        (whole - 10.0 * polygon).abs() / (10.0 * polygon) < 1e-5,
+        "{whole}"
+    );
+    // An oblique plane through a centreline: the ellipse's area grows as 1/cos.
+    let tilt = 30f64.to_radians();
+    let line = Axis::centreline(&[[-1.0, -tilt.tan(), 0.0], [1.0, tilt.tan(), 0.0]]).unwrap();
+    let (normal, point) = line.plane_at(1.0f64 / tilt.cos());
+    let cut = oramg::survey::section::cut(&v, &t, normal, point, 0.0).unwrap();
+    let want = polygon / tilt.cos();
+    assert!(
+        (cut.area_m2() - want).abs() / want < 1e-3,
+        "{}",
+        cut.area_m2()
+    );
+}
+
+#[test]
+fn the_closed_thesis_sphere_holds_its_volume() {
+    let rig = oramg_core::rig::Rig::thesis_default(16, 1024)
+        .unwrap()
+        .into_valid()
+        .unwrap();
+    let radius_m = 1.0;
+    let run = run_sphere(&rig, radius_m * 1000.0).unwrap();
+    let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
+    let c = close_mesh(v, t, &CloseConfig::default()).unwrap();
+    // Already closed: nothing to add.
+    assert_eq!(c.report.loops, 0);
+    let volume = enclosed_volume(&c.vertices, &c.triangles).unwrap();
+    // The exact polyhedral volume: tetrahedra about the origin, summed
+    // apart from the library's (about the mean vertex).
+    let polyhedral: f64 = t
+        .iter()
+        .map(|tri| {
+            let [a, b, d] = tri.map(|i| v[i as usize].map(f64::from));
+            (a[0] * (b[1] * d[2] - b[2] * d[1]) - a[1] * (b[0] * d[2] - b[2] * d[0])
+                + a[2] * (b[0] * d[1] - b[1] * d[0]))
+                / 6.0
+        })
+        .sum();
+    // Well inside the 0.1 % asked for: the two sums differ by rounding.
+    assert!((volume - polyhedral).abs() / polyhedral < 1e-9);
+    let ball = 4.0 / 3.0 * PI * radius_m.powi(3);
+    assert!((volume - ball).abs() / ball < 5e-3, "{volume} vs {ball}");
+    // Slabs add up to the whole.
+    let z = [0.0, 0.0, 1.0];
+    let lower = volume_between(v, t, z, -2.0, 0.25).unwrap();
+    let upper = volume_between(v, t, z, 0.25, 2.0).unwrap();
+    assert!((lower + upper - volume).abs() < 1e-9 * volume);
+    // A spherical cap of height h = 0.75: πh²(3r − h)/3.
+    let cap = PI * 0.75f64.powi(2) * (3.0 - 0.75) / 3.0;
+    assert!((upper - cap).abs() / cap < 5e-3, "{upper} vs {cap}");
+    assert!((signed_volume(v, t) - volume).abs() < 1e-12);
+}
+
+#[test]
+fn close_section_and_volume_through_the_binary() {
+    let dir = common::scratch("survey");
+    let ply = dir.join("cyl.ply");
+    let (v, mut t) = cylinder(1.0, -2.0, 2.0, 64, 9);
+    // Open it: drop four triangles of the side.
+    t.drain(10..14);
+    let file = std::fs::File::create(&ply).unwrap();
+    oramg::io::ply::write_ply(
+        file,
+        oramg::io::ply::PlyFormat::BinaryLittleEndian,
+        &v,
+        &t,
+        t.len(),
+        &oramg::io::ply::VertexExtras::default(),
+    )
+    .unwrap();
+    let p = ply.to_str().unwrap();
+    let (code, out, err) = common::oramg(&["stats", p]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("enclosed volume       none: the mesh is open"),
+        "{out}"
+    );
+    let (code, _, err) = common::oramg(&["volume", p]);
+    assert_eq!(code, 1);
+    assert!(err.contains("the mesh is open"), "{err}");
+
+    let closed = dir.join("closed.ply");
+    let c = closed.to_str().unwrap();
+    let (code, out, err) = common::oramg(&["close", p, "-o", c, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["holes_closed"], 1);
+    assert_eq!(j["caps_added"], 0);
+    assert_eq!(j["closed"], true);
+    let mesh = oramg::io::ply::read_ply_bytes(&std::fs::read(&closed).unwrap()).unwrap();
+    let synthetic = mesh.synthetic.unwrap();
+    assert_eq!(
+        synthetic.iter().filter(|&&s| s).count(),
+        j["synthetic_triangles"].as_u64().unwrap() as usize
+    );
+    assert!(synthetic[..t.len()].iter().all(|&s| !s));
+
+    let (code, out, err) = common::oramg(&[
+        "volume", c, "--axis", "x", "--from", "-1", "--to", "1", "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let polygon = 32.0 * (2.0 * PI / 64.0).sin();
+    let got = j["volume_m3"].as_f64().unwrap();
+    assert!((got - 2.0 * polygon).abs() < 1e-4, "{got}");
+
+    let sections_dir = dir.join("sections");
+    let (code, out, err) = common::oramg(&[
+        "section",
+        c,
+        "--every",
+        "0.5",
+        "--axis",
+        "x",
+        "-o",
+        sections_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("7 stations every 0.5 m"), "{out}");
+    let csv = std::fs::read_to_string(sections_dir.join("sections.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 7);
+    let dxf = std::fs::read_to_string(sections_dir.join("sections.dxf")).unwrap();
+    assert_eq!(dxf.matches("\nPOLYLINE\n").count(), 7);
+    // Every profile point once; the stations away from the filled hole
+    // are the 64-gon itself.
+    let points: Vec<usize> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(dxf.matches("\nVERTEX\n").count(), points.iter().sum::<usize>());
+    assert!(points[1..].iter().all(|&n| n == 64), "{points:?}");
+    assert!(dxf.ends_with("0\nEOF\n"));
+    let svgs = std::fs::read_dir(&sections_dir)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "svg")
+        })
+        .count();
+    assert_eq!(svgs, 7 + 1);
+    // A bad axis is a clear failure.
+    let (code, _, err) = common::oramg(&["section", c, "--every", "0.5", "--axis", "nowhere.csv"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("nowhere.csv"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
