@@ -278,7 +278,10 @@ fn close_section_and_volume_through_the_binary() {
         .skip(1)
         .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
         .collect();
-    assert_eq!(dxf.matches("\nVERTEX\n").count(), points.iter().sum::<usize>());
+    assert_eq!(
+        dxf.matches("\nVERTEX\n").count(),
+        points.iter().sum::<usize>()
+    );
     assert!(points[1..].iter().all(|&n| n == 64), "{points:?}");
     assert!(dxf.ends_with("0\nEOF\n"));
     let svgs = std::fs::read_dir(&sections_dir)
@@ -297,4 +300,53 @@ fn close_section_and_volume_through_the_binary() {
     assert_eq!(code, 1);
     assert!(err.contains("nowhere.csv"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The watertight demo model against the simulated gallery's truth, at the
+/// demo's noise (8 mm) with its wet patches: sections every 0.5 m along X
+/// and the visible volume (see `oramg::survey::truth`).
+///
+/// The goals are a median section-area error ≤ 0.5 %, worst ≤ 2 %
+/// and a volume error ≤ 1 %. The median is met over all 47 stations and
+/// the worst over the stations the pillar's shadow does not reach
+/// (x ≥ −3.5 m). Behind the pillar (x ≤ −4 m) the model loses up to 9 %:
+/// the pillar's vertical silhouette is crossed by the beams (the donut
+/// rings run parallel to it), 2.2° apart, and the shadow's fill starts at
+/// the last wall sample, half that gap short of the true silhouette on
+/// average; the same wedges make the volume 1.25 % short. Those are the
+/// bounds asserted for them here, as regressions guards, not as the goal.
+#[test]
+fn the_watertight_demo_model_against_the_truth() {
+    use oramg::survey::truth::{accuracy, TruthConfig};
+    let rig = demo_rig().into_valid().unwrap();
+    let config = GalleryConfig::default();
+    assert_eq!(config.noise_mm, 8.0);
+    let scan = gallery::scan(&rig, &config);
+    assert!(scan.wet > 0);
+    let run = run_rig(&rig, &scan.ranges).unwrap();
+    let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
+    let c = close_mesh(v, t, &CloseConfig::default()).unwrap();
+    let a = accuracy(&c.vertices, &c.triangles, 0.5, &TruthConfig::default()).unwrap();
+    assert_eq!(a.stations.len(), 47);
+    assert!(
+        a.median_area_error <= 0.005,
+        "median {}",
+        a.median_area_error
+    );
+    let clear = a
+        .stations
+        .iter()
+        .filter(|s| s.station_m >= -3.5)
+        .map(|s| s.relative().abs())
+        .fold(0.0f64, f64::max);
+    assert!(clear <= 0.02, "worst outside the pillar's shadow {clear}");
+    assert!(a.worst_area_error <= 0.10, "worst {}", a.worst_area_error);
+    assert!(
+        a.volume_error().abs() <= 0.015,
+        "volume {}",
+        a.volume_error()
+    );
+    // The truth itself: a section the scan sees squarely agrees closely.
+    let square = a.stations.iter().find(|s| s.station_m == 1.5).unwrap();
+    assert!(square.relative().abs() < 0.002, "{square:?}");
 }

@@ -89,6 +89,8 @@ struct DemoReport<'a> {
     timings_ms: DemoTimings,
     #[serde(skip_serializing_if = "Option::is_none")]
     watertight: Option<super::survey::WatertightReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    survey_accuracy: Option<super::survey::AccuracyReport>,
 }
 
 /// Runs `oramg demo`.
@@ -105,9 +107,10 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
     drop(working);
-    let t = Instant::now();
     let m = &run.mesh;
     let mut watertight = None;
+    let mut survey_accuracy = None;
+    let mut write_ms = 0.0;
     if a.watertight {
         let (closed, close_ms) = super::survey::close_timed(
             m.executor.vertices(),
@@ -115,6 +118,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             &a.close,
         )?;
         let first_seam = m.counts.triangles_coarse as usize;
+        let t = Instant::now();
         super::survey::write_closed(
             &a.output,
             PlyFormat::BinaryLittleEndian,
@@ -124,9 +128,24 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             Some(&run.reflectivity),
             None,
         )?;
+        write_ms = ms_since(t);
         watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+        let truth = oramg::survey::truth::TruthConfig {
+            base_cone_deg: config.base_cone_deg,
+            ..oramg::survey::truth::TruthConfig::default()
+        };
+        let what = "comparing the watertight model's sections and volume with the truth";
+        let working = Progress::spinner(what);
+        if !working.is_drawn() && !a.json {
+            working.note(&format!("{what} …"));
+        }
+        let accuracy =
+            oramg::survey::truth::accuracy(&closed.vertices, &closed.triangles, 0.5, &truth)
+                .context("the survey accuracy")?;
+        survey_accuracy = Some(super::survey::AccuracyReport::of(&accuracy));
     }
     if watertight.is_none() {
+        let t = Instant::now();
         let file = File::create(&a.output)
             .with_context(|| format!("cannot create {}", a.output.display()))?;
         write_ply(
@@ -141,8 +160,8 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             },
         )
         .with_context(|| format!("writing {}", a.output.display()))?;
+        write_ms = ms_since(t);
     }
-    let write_ms = ms_since(t);
     let (g, tm) = (run.truth, run.times);
     if a.json {
         let output = a.output.display().to_string();
@@ -174,6 +193,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 write: write_ms,
             },
             watertight,
+            survey_accuracy,
         });
     }
     writeln!(
@@ -212,6 +232,9 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     )?;
     if let Some(w) = &watertight {
         out.text(&w.line())?;
+    }
+    if let Some(acc) = &survey_accuracy {
+        out.text(&acc.lines())?;
     }
     writeln!(out, "wrote {}", a.output.display())?;
     Ok(())

@@ -210,13 +210,15 @@ impl Outgoing {
         for v in 0..vertices {
             start[v + 1] += start[v];
         }
-        let mut fill = start.clone();
+        // Filled from each row's end downwards, so `start` ends up as the
+        // rows' beginnings again without a second array.
         let mut targets = vec![0u32; triangles.len() * 3];
+        let mut end: Vec<u32> = start[1..].to_vec();
         for t in triangles {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                targets[fill[a as usize] as usize] = b;
-                fill[a as usize] += 1;
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                let slot = &mut end[a as usize];
+                *slot -= 1;
+                targets[*slot as usize] = b;
             }
         }
         Outgoing { start, targets }
@@ -235,7 +237,7 @@ impl Outgoing {
 
 /// Checks that `triangles` form an oriented 2-manifold with boundary and
 /// returns the directed edges without a twin (`a→b` of a triangle with no
-/// `b→a` anywhere), in triangle order, with the outgoing-edge table.
+/// `b→a` anywhere), by their first vertex, with the outgoing-edge table.
 fn boundary_edges(
     vertices: usize,
     triangles: &[[u32; 3]],
@@ -253,20 +255,16 @@ fn boundary_edges(
         }
     }
     let out = Outgoing::build(vertices, triangles);
-    // A directed edge twice: non-manifold or wound against its neighbour.
-    for v in 0..vertices as u32 {
-        let targets = out.of(v);
+    // One pass over the vertices: a directed edge twice is non-manifold or
+    // wound against its neighbour; one without its twin is a boundary edge.
+    let mut boundary = Vec::new();
+    for a in 0..vertices as u32 {
+        let targets = out.of(a);
         for (k, &b) in targets.iter().enumerate() {
             if targets[k + 1..].contains(&b) {
-                return Err(CloseError::NotManifold { from: v, to: b });
+                return Err(CloseError::NotManifold { from: a, to: b });
             }
-        }
-    }
-    let mut boundary = Vec::new();
-    for t in triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if !out.has(b, a) {
+            if !out.of(b).contains(&a) {
                 boundary.push((a, b));
             }
         }

@@ -6,4 +6,5 @@
 pub mod close;
 pub mod drawings;
 pub mod section;
+pub mod truth;
 pub mod volume;

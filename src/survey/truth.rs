@@ -1,0 +1,334 @@
+//! Ground truth for the survey deliverables on the simulated gallery: the
+//! true volume and section areas of what the sensor at the origin sees,
+//! and the watertight model's errors against them.
+//!
+//! **The region.** From the sensor at the origin, the visible region is
+//! star-shaped: `R = { t·ω : 0 ≤ t < r(ω) }` with `r(ω)` the distance to
+//! the true rock along direction `ω` ([`gallery::cast`]). Directions in
+//! the motor base's blind cone (`−ω_z > cos(cone)`) see nothing: `r = 0`
+//! there. That is the model's cap: the watertight model caps the blind
+//! cone by a fan from the sensor origin, which encloses no volume and no
+//! section area in those directions.
+//!
+//! **Volume** `= ⅓ ∫ r(ω)³ dω`. With `z = ω_z` and azimuth `φ`,
+//! `dω = dz dφ`, and the blind cone is exactly `z < −cos(cone)`; the
+//! integral is the midpoint rule on `n_z × n_φ` cells of
+//! `[−cos(cone), 1] × [0, 2π)`, one cast per cell. `r` jumps at occluding
+//! edges (the pillar, the side drift's corners), so the rule converges at
+//! first order there; [`visible_volume`]'s convergence is tabulated in the
+//! README (successive doublings agree to better than 1e-4 from 256 × 512
+//! on).
+//!
+//! **Sections.** A point `p` of the plane is in `R` when `p`'s direction is
+//! outside the blind cone and the segment from the sensor to `p` is free of
+//! rock. The area of `R ∩ plane` is integrated in polar coordinates about
+//! the foot point `c` of the sensor on the plane: along each of `n_ψ`
+//! in-plane rays from `c` (midpoint rule in `ψ`), the free-space intervals
+//! are found by sphere tracing the rock's distance field (entering and
+//! leaving rock, refined by bisection); inside each free interval, the
+//! visibility from the sensor is sampled every `step` metres and each
+//! change refined by bisection to 1e-5 m. The ray contributes
+//! `½ Σ (ρ_out² − ρ_in²)` over its visible intervals. A visible or hidden
+//! stretch shorter than `step` between two samples can be missed; halving
+//! `step` and doubling `n_ψ` changes the demo's station areas by less than
+//! 1e-4 (README).
+
+use crate::sim::gallery::{self, free_space_distance};
+use crate::survey::section::cut;
+
+type V3 = [f64; 3];
+
+fn add(a: V3, b: V3, s: f64) -> V3 {
+    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn norm(a: V3) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Resolution of the ground-truth integrals.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TruthConfig {
+    /// Half-angle of the motor base's blind cone, degrees.
+    pub base_cone_deg: f64,
+    /// Volume: cells in `z = cos(polar angle)`.
+    pub volume_z_cells: usize,
+    /// Volume: cells in azimuth.
+    pub volume_azimuth_cells: usize,
+    /// Sections: in-plane rays about the foot point.
+    pub section_rays: usize,
+    /// Sections: visibility sampling step along an in-plane ray, m.
+    pub section_step_m: f64,
+}
+
+impl Default for TruthConfig {
+    fn default() -> Self {
+        TruthConfig {
+            base_cone_deg: gallery::GalleryConfig::default().base_cone_deg,
+            volume_z_cells: 256,
+            volume_azimuth_cells: 512,
+            section_rays: 360,
+            section_step_m: 0.04,
+        }
+    }
+}
+
+/// `⅓ ∫ r(ω)³ dω` over the directions outside the blind cone, m³.
+pub fn visible_volume(config: &TruthConfig) -> f64 {
+    let z_lo = -config.base_cone_deg.to_radians().cos();
+    let (nz, nphi) = (config.volume_z_cells, config.volume_azimuth_cells);
+    let dz = (1.0 - z_lo) / nz as f64;
+    let dphi = std::f64::consts::TAU / nphi as f64;
+    let mut sum = 0.0;
+    for i in 0..nz {
+        let z = z_lo + (i as f64 + 0.5) * dz;
+        let s = (1.0 - z * z).max(0.0).sqrt();
+        let mut row = 0.0;
+        for j in 0..nphi {
+            let phi = (j as f64 + 0.5) * dphi;
+            let d = [s * phi.cos(), s * phi.sin(), z];
+            // The gallery is closed: every ray hits within 40 m.
+            let r = gallery::cast([0.0; 3], d).unwrap_or(0.0);
+            row += r * r * r;
+        }
+        sum += row;
+    }
+    sum * dz * dphi / 3.0
+}
+
+/// Whether the sensor at the origin sees the free-space point `p`: its
+/// direction is outside the blind cone and no rock lies before it.
+fn visible(p: V3, base_cos: f64) -> bool {
+    let len = norm(p);
+    if len == 0.0 {
+        return true;
+    }
+    let d = p.map(|c| c / len);
+    if -d[2] > base_cos {
+        return false;
+    }
+    // Sphere tracing towards p; a segment that comes closer to the rock
+    // than 1e-4 m counts as blocked (cast's own hit threshold).
+    let mut t = 0.0;
+    for _ in 0..1000 {
+        if t >= len {
+            return true;
+        }
+        let s = free_space_distance(add([0.0; 3], d, t));
+        if s < 1e-4 {
+            return false;
+        }
+        t += 0.7 * s;
+    }
+    false
+}
+
+/// Free-space intervals `[t0, t1)` along `o + t·d`, `t` in `[0, t_max]`.
+fn free_intervals(o: V3, d: V3, t_max: f64) -> Vec<(f64, f64)> {
+    let at = |t: f64| free_space_distance(add(o, d, t));
+    let refine = |mut lo: f64, mut hi: f64, free_at_lo: bool| {
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if (at(mid) > 0.0) == free_at_lo {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let mut out = Vec::new();
+    let mut t = 0.0;
+    let mut free = at(0.0) > 0.0;
+    let mut start = 0.0;
+    let mut guard = 0;
+    while t < t_max && guard < 100_000 {
+        guard += 1;
+        let s = at(t);
+        let step = (0.7 * s.abs()).max(1e-4);
+        let next = (t + step).min(t_max);
+        let next_free = at(next) > 0.0;
+        if next_free != free {
+            let edge = refine(t, next, free);
+            if free {
+                out.push((start, edge));
+            } else {
+                start = edge;
+            }
+            free = next_free;
+        }
+        if next >= t_max {
+            break;
+        }
+        t = next;
+    }
+    if free {
+        out.push((start, t_max));
+    }
+    out
+}
+
+/// Where the ray `o + t·d` leaves the box `[lo, hi]` (`o` inside).
+fn box_exit(o: V3, d: V3, lo: V3, hi: V3) -> f64 {
+    let mut t = f64::INFINITY;
+    for k in 0..3 {
+        if d[k] > 1e-12 {
+            t = t.min((hi[k] - o[k]) / d[k]);
+        } else if d[k] < -1e-12 {
+            t = t.min((lo[k] - o[k]) / d[k]);
+        }
+    }
+    t.max(0.0)
+}
+
+/// The gallery's free space lies in this box (walls, drift, roughness).
+const FREE_LO: V3 = [-12.01, -2.5, -1.45];
+const FREE_HI: V3 = [12.01, 10.01, 2.25];
+
+/// The area of the visible region cut by the plane `normal · x = offset`
+/// (`normal` a unit vector), m².
+pub fn visible_section_area(normal: V3, offset: f64, config: &TruthConfig) -> f64 {
+    let c = normal.map(|v| v * offset);
+    let (w, h) = crate::survey::section::plane_frame(normal);
+    let base_cos = config.base_cone_deg.to_radians().cos();
+    let n = config.section_rays;
+    let dpsi = std::f64::consts::TAU / n as f64;
+    let step = config.section_step_m;
+    let mut area = 0.0;
+    for k in 0..n {
+        let psi = (k as f64 + 0.5) * dpsi;
+        let e = add(w.map(|x| x * psi.cos()), h, psi.sin());
+        let inside_box = (0..3).all(|a| c[a] > FREE_LO[a] && c[a] < FREE_HI[a]);
+        if !inside_box {
+            continue;
+        }
+        let t_max = box_exit(c, e, FREE_LO, FREE_HI);
+        for (t0, t1) in free_intervals(c, e, t_max) {
+            // Visibility inside the free stretch: samples, then bisection.
+            let seen = |t: f64| visible(add(c, e, t), base_cos);
+            let samples = (((t1 - t0) / step).ceil() as usize).max(1);
+            let mut prev_t = t0 + 1e-9;
+            let mut prev = seen(prev_t);
+            let mut entered = if prev { Some(prev_t) } else { None };
+            for j in 1..=samples {
+                let t = if j == samples {
+                    t1 - 1e-9
+                } else {
+                    t0 + (t1 - t0) * j as f64 / samples as f64
+                };
+                let now = seen(t);
+                if now != prev {
+                    let (mut lo, mut hi) = (prev_t, t);
+                    while hi - lo > 1e-5 {
+                        let mid = 0.5 * (lo + hi);
+                        if seen(mid) == prev {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    let edge = 0.5 * (lo + hi);
+                    if now {
+                        entered = Some(edge);
+                    } else if let Some(a) = entered.take() {
+                        area += 0.5 * (edge * edge - a * a) * dpsi;
+                    }
+                }
+                prev = now;
+                prev_t = t;
+            }
+            if let Some(a) = entered {
+                area += 0.5 * (t1 * t1 - a * a) * dpsi;
+            }
+        }
+    }
+    area
+}
+
+/// One station's section area, model against truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StationError {
+    /// Station, m along X.
+    pub station_m: f64,
+    /// The watertight model's section area, m².
+    pub model_m2: f64,
+    /// The true visible section area, m².
+    pub truth_m2: f64,
+}
+
+impl StationError {
+    /// `(model − truth) / truth`.
+    pub fn relative(&self) -> f64 {
+        (self.model_m2 - self.truth_m2) / self.truth_m2
+    }
+}
+
+/// The watertight model's accuracy on the simulated gallery.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Accuracy {
+    /// Every station's areas.
+    pub stations: Vec<StationError>,
+    /// Median of `|relative error|` over the stations.
+    pub median_area_error: f64,
+    /// Largest `|relative error|`.
+    pub worst_area_error: f64,
+    /// Where the largest is, m.
+    pub worst_station_m: f64,
+    /// The model's enclosed volume, m³.
+    pub model_volume_m3: f64,
+    /// The true visible volume, m³.
+    pub truth_volume_m3: f64,
+}
+
+impl Accuracy {
+    /// `(model − truth) / truth` of the volume.
+    pub fn volume_error(&self) -> f64 {
+        (self.model_volume_m3 - self.truth_volume_m3) / self.truth_volume_m3
+    }
+}
+
+/// The stations compared: every `step` metres along X across the main
+/// drift, the end walls (±12 m) left out — a plane on a wall parallel to
+/// it has no well-defined section.
+pub fn stations(step: f64) -> Vec<f64> {
+    let n = (11.75 / step).floor() as i64;
+    (-n..=n).map(|k| k as f64 * step).collect()
+}
+
+/// Compares a closed model of the gallery (the demo's, in its world frame)
+/// with the truth at [`stations`]`(step)`.
+pub fn accuracy(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    step: f64,
+    config: &TruthConfig,
+) -> Result<Accuracy, crate::survey::section::SectionError> {
+    let model_volume_m3 = crate::survey::volume::enclosed_volume(vertices, triangles)?;
+    let x = [1.0, 0.0, 0.0];
+    let mut out = Vec::new();
+    for s in stations(step) {
+        let model = cut(vertices, triangles, x, [s, 0.0, 0.0], s)?;
+        out.push(StationError {
+            station_m: s,
+            model_m2: model.area_m2(),
+            truth_m2: visible_section_area(x, s, config),
+        });
+    }
+    let mut errors: Vec<f64> = out.iter().map(|e| e.relative().abs()).collect();
+    errors.sort_by(f64::total_cmp);
+    let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
+    let (worst_station_m, worst) = out
+        .iter()
+        .map(|e| (e.station_m, e.relative().abs()))
+        .fold((f64::NAN, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    Ok(Accuracy {
+        stations: out,
+        median_area_error: median,
+        worst_area_error: worst,
+        worst_station_m,
+        model_volume_m3,
+        truth_volume_m3: visible_volume(config),
+    })
+}
