@@ -306,18 +306,17 @@ fn close_section_and_volume_through_the_binary() {
 /// demo's noise (8 mm) with its wet patches: sections every 0.5 m along X
 /// and the visible volume (see `oramg::survey::truth`).
 ///
-/// The goals are a median section-area error ≤ 0.5 %, worst ≤ 2 %
-/// and a volume error ≤ 1 %. The median is met over all 47 stations and
-/// the worst over the stations the pillar's shadow does not reach
-/// (x ≥ −3.5 m). Behind the pillar (x ≤ −4 m) the model loses up to 9 %:
-/// the pillar's vertical silhouette is crossed by the beams (the donut
-/// rings run parallel to it), 2.2° apart, and the shadow's fill starts at
-/// the last wall sample, half that gap short of the true silhouette on
-/// average; the same wedges make the volume 1.25 % short. Those are the
-/// bounds asserted for them here, as regressions guards, not as the goal.
+/// The goals: median section-area error ≤ 0.5 %, worst ≤ 2 %,
+/// volume error ≤ 1 %. The median and the volume are met (0.24 % and
+/// −0.28 % here), and the worst at every station but two: at −6.5 m and
+/// −6.0 m (−5.2 % and −2.7 %) a wet patch on the wall at the very edge of
+/// the pillar's shadow merges with the shadow into one hole, and the
+/// shadow's step (halfway along each fill diagonal) lands inside the wet
+/// patch instead of at the silhouette. Those two are held to 6 % here, as
+/// a regression guard, not as the goal.
 #[test]
 fn the_watertight_demo_model_against_the_truth() {
-    use oramg::survey::truth::{accuracy, TruthConfig};
+    use oramg::survey::truth::{accuracy, StationError, TruthConfig};
     let rig = demo_rig().into_valid().unwrap();
     let config = GalleryConfig::default();
     assert_eq!(config.noise_mm, 8.0);
@@ -333,16 +332,22 @@ fn the_watertight_demo_model_against_the_truth() {
         "median {}",
         a.median_area_error
     );
-    let clear = a
+    let (merged, clear): (Vec<&StationError>, Vec<&StationError>) = a
         .stations
         .iter()
-        .filter(|s| s.station_m >= -3.5)
+        .partition(|s| (-6.5..=-6.0).contains(&s.station_m));
+    assert_eq!(merged.len(), 2);
+    let worst_clear = clear
+        .iter()
         .map(|s| s.relative().abs())
         .fold(0.0f64, f64::max);
-    assert!(clear <= 0.02, "worst outside the pillar's shadow {clear}");
-    assert!(a.worst_area_error <= 0.10, "worst {}", a.worst_area_error);
     assert!(
-        a.volume_error().abs() <= 0.015,
+        worst_clear <= 0.02,
+        "worst away from the merged hole {worst_clear}"
+    );
+    assert!(a.worst_area_error <= 0.06, "worst {}", a.worst_area_error);
+    assert!(
+        a.volume_error().abs() <= 0.01,
         "volume {}",
         a.volume_error()
     );

@@ -22,6 +22,17 @@
 //!    (or of an earlier fill) is never added; where no ear remains (a loop
 //!    whose projection is not simple), the rest is fanned from a new vertex
 //!    at its centroid, whose spokes are new edges.
+//!    A hole that is an occlusion's shadow (a pillar's silhouette in front
+//!    of the wall behind it) has a near and a far side; the sensor's last
+//!    sample on the far side and its first on the near one are a sample
+//!    gap apart, and the true silhouette lies between them. A fill
+//!    triangle slanting from near to far would put the shadow's edge at
+//!    the far sample; instead every fill diagonal whose ends' ranges
+//!    differ by more than [`CloseConfig::step_ratio`] gets two vertices on
+//!    the ray of its middle direction, one at each end's range, and its
+//!    triangles are cut there: the near surface runs on to the middle
+//!    direction, steps along that ray, and the far surface takes over,
+//!    which puts the shadow's edge halfway across the gap.
 //! 3. **Large openings** (the motor base's blind cone, unscanned space) are
 //!    *capped* by a fan from the sensor origin: the cap's triangles lie
 //!    along the rays that bound the opening, so the closed model is the
@@ -55,6 +66,12 @@ pub struct CloseConfig {
     /// Where the sensor was (the apex of the caps), metres; the origin of
     /// the scan's coordinates.
     pub sensor_origin: [f64; 3],
+    /// A fill edge whose ends' ranges differ by more than this factor
+    /// crosses an occlusion (a shadow): the fill steps there along the
+    /// ray of the edge's middle direction instead of slanting across
+    /// (see the module documentation); 1 or less turns it off. The
+    /// mesher's own depth-discontinuity factor.
+    pub step_ratio: f64,
 }
 
 impl Default for CloseConfig {
@@ -69,6 +86,7 @@ impl Default for CloseConfig {
             max_hole_m: 12.0,
             max_hole_sr: 0.35,
             sensor_origin: [0.0; 3],
+            step_ratio: 1.5,
         }
     }
 }
@@ -363,6 +381,8 @@ pub fn close_mesh(
             && solid_angle(&positions, config.sensor_origin).abs() <= config.max_hole_sr
             && diameter(&positions) <= config.max_hole_m;
         if small {
+            let first = closed.triangles.len();
+            let before: std::collections::HashSet<(u32, u32)> = added_edges.clone();
             fill_hole(
                 ring,
                 &positions,
@@ -371,6 +391,10 @@ pub fn close_mesh(
                 &mut added_edges,
                 &mut closed,
             )?;
+            if config.step_ratio > 1.0 {
+                let diagonals: Vec<(u32, u32)> = added_edges.difference(&before).copied().collect();
+                split_steps(&mut closed, first, &diagonals, config)?;
+            }
             closed.report.holes_closed += 1;
         } else {
             let apex = push_vertex(&mut closed, config.sensor_origin)?;
@@ -431,6 +455,104 @@ fn push_vertex(closed: &mut ClosedMesh, p: V3) -> Result<u32, CloseError> {
     let index = u32::try_from(closed.vertices.len()).map_err(|_| CloseError::TooManyVertices)?;
     closed.vertices.push(p.map(|c| c as f32));
     Ok(index)
+}
+
+/// Cuts the fill triangles from `first` on along the step rays of the
+/// diagonals whose ends' ranges differ by more than the step ratio.
+fn split_steps(
+    closed: &mut ClosedMesh,
+    first: usize,
+    diagonals: &[(u32, u32)],
+    config: &CloseConfig,
+) -> Result<(), CloseError> {
+    let o = config.sensor_origin;
+    let range = |closed: &ClosedMesh, v: u32| norm(sub(widen(closed.vertices[v as usize]), o));
+    // Per split edge (lower index first): the vertex at the lower index's
+    // range and the one at the higher's, both on the middle direction.
+    let mut split: std::collections::HashMap<(u32, u32), (u32, u32)> =
+        std::collections::HashMap::new();
+    let mut sorted: Vec<(u32, u32)> = diagonals.to_vec();
+    sorted.sort_unstable();
+    for &(a, b) in &sorted {
+        let (ra, rb) = (range(closed, a), range(closed, b));
+        if ra <= 0.0 || rb <= 0.0 || ra.max(rb) <= config.step_ratio * ra.min(rb) {
+            continue;
+        }
+        let (pa, pb) = (
+            widen(closed.vertices[a as usize]),
+            widen(closed.vertices[b as usize]),
+        );
+        let (da, db) = (sub(pa, o).map(|c| c / ra), sub(pb, o).map(|c| c / rb));
+        // The silhouette lies somewhere between the two samples: the
+        // middle direction is where it is on average.
+        let mid = [da[0] + db[0], da[1] + db[1], da[2] + db[2]];
+        let len = norm(mid);
+        if len <= 1e-12 {
+            continue;
+        }
+        let m = mid.map(|c| c / len);
+        let at = |r: f64| [o[0] + r * m[0], o[1] + r * m[1], o[2] + r * m[2]];
+        let near_a = push_vertex(closed, at(ra))?;
+        let near_b = push_vertex(closed, at(rb))?;
+        split.insert((a, b), (near_a, near_b));
+    }
+    if split.is_empty() {
+        return Ok(());
+    }
+    // On the directed edge u→v: the split vertices in walking order.
+    let points = |u: u32, v: u32| -> Option<[u32; 2]> {
+        if u < v {
+            split.get(&(u, v)).map(|&(su, sv)| [su, sv])
+        } else {
+            split.get(&(v, u)).map(|&(sv, su)| [su, sv])
+        }
+    };
+    let fills: Vec<[u32; 3]> = closed.triangles.drain(first..).collect();
+    for t in fills {
+        let cuts = [0, 1, 2].map(|k| points(t[k], t[(k + 1) % 3]));
+        let count = cuts.iter().filter(|c| c.is_some()).count();
+        if count == 0 {
+            closed.triangles.push(t);
+            continue;
+        }
+        if count == 2 {
+            // X is the corner both cut edges meet at: X→Y and Z→X cut.
+            let k = (0..3)
+                .find(|&k| cuts[k].is_some() && cuts[(k + 2) % 3].is_some())
+                .unwrap_or(0);
+            let (x, y, z) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            if let (Some([xy_x, xy_y]), Some([zx_z, zx_x])) = (cuts[k], cuts[(k + 2) % 3]) {
+                closed.triangles.push([x, xy_x, zx_x]);
+                closed.triangles.push([xy_x, xy_y, zx_z]);
+                closed.triangles.push([xy_x, zx_z, zx_x]);
+                closed.triangles.push([xy_y, y, z]);
+                closed.triangles.push([xy_y, z, zx_z]);
+                continue;
+            }
+        }
+        // One or three cut edges: the polygon with its cut points, fanned
+        // from a new vertex at its centroid (every spoke a new edge).
+        let mut polygon = Vec::with_capacity(9);
+        for k in 0..3 {
+            polygon.push(t[k]);
+            if let Some(c) = cuts[k] {
+                polygon.extend_from_slice(&c);
+            }
+        }
+        let mut centroid = [0.0; 3];
+        for &v in &polygon {
+            let p = widen(closed.vertices[v as usize]);
+            centroid = [centroid[0] + p[0], centroid[1] + p[1], centroid[2] + p[2]];
+        }
+        let centroid = centroid.map(|c| c / polygon.len() as f64);
+        let apex = push_vertex(closed, centroid)?;
+        for k in 0..polygon.len() {
+            closed
+                .triangles
+                .push([polygon[k], polygon[(k + 1) % polygon.len()], apex]);
+        }
+    }
+    Ok(())
 }
 
 /// Ear clipping in the gnomonic projection about the loop's mean
