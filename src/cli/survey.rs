@@ -57,6 +57,11 @@ pub struct CloseOpts {
     /// instead of filled
     #[arg(long, value_name = "SR", default_value_t = CloseConfig::default().max_hole_sr, value_parser = positive)]
     max_hole_sr: f64,
+    /// A fill edge whose ends' ranges differ by more than this factor
+    /// crosses a shadow: the fill steps along the ray halfway across
+    /// instead of slanting; 1 turns it off
+    #[arg(long, value_name = "F", default_value_t = CloseConfig::default().step_ratio, value_parser = positive)]
+    step_ratio: f64,
 }
 
 impl CloseOpts {
@@ -66,6 +71,7 @@ impl CloseOpts {
             max_hole_edges: self.max_hole_edges,
             max_hole_m: self.max_hole_m,
             max_hole_sr: self.max_hole_sr,
+            step_ratio: self.step_ratio,
             ..CloseConfig::default()
         }
     }
