@@ -709,6 +709,14 @@ mod tests {
         (v, t)
     }
 
+    /// Fills every hole: each face of the octahedron covers π/2 sr.
+    fn wide() -> CloseConfig {
+        CloseConfig {
+            max_hole_sr: 7.0,
+            ..CloseConfig::default()
+        }
+    }
+
     #[test]
     fn a_closed_mesh_is_left_as_it_is() {
         let (v, t) = octahedron();
@@ -722,7 +730,10 @@ mod tests {
     fn one_missing_face_is_filled_with_the_right_winding() {
         let (v, mut t) = octahedron();
         let removed = t.remove(0);
-        let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+        // By default a hole of π/2 sr is capped from the origin.
+        let capped = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+        assert_eq!(capped.report.caps_added, 1);
+        let c = close_mesh(&v, &t, &wide()).unwrap();
         assert_eq!(c.report.holes_closed, 1);
         assert_eq!(c.triangles.len(), 8);
         let got = c.triangles[7];
@@ -781,7 +792,7 @@ mod tests {
             .filter(|(k, _)| *k != 0 && *k != 2)
             .map(|(_, t)| *t)
             .collect();
-        let c = close_mesh(&v, &kept, &CloseConfig::default()).unwrap();
+        let c = close_mesh(&v, &kept, &wide()).unwrap();
         assert_eq!(c.report.loops, 2);
         let s = mesh_stats(&c.vertices, &c.triangles).unwrap();
         assert!(s.closed, "{s:?}");
