@@ -800,6 +800,72 @@ mod tests {
     }
 
     #[test]
+    fn a_shadow_is_filled_with_a_step_along_a_ray() {
+        // A range image over a small patch of directions: columns 0..=4 at
+        // 2 m, 5..=9 at 6 m, and a slit between columns 4 and 5 (a depth
+        // discontinuity, as the mesher leaves it).
+        let (cols, rows) = (10u32, 6u32);
+        let mut v = Vec::new();
+        for i in 0..cols {
+            for j in 0..rows {
+                let (az, el) = (
+                    (f64::from(i) * 1.0).to_radians(),
+                    (f64::from(j) * 1.0).to_radians(),
+                );
+                let r = if i <= 4 { 2.0 } else { 6.0 };
+                let d = [el.cos() * az.cos(), el.cos() * az.sin(), el.sin()];
+                v.push(d.map(|c| (r * c) as f32));
+            }
+        }
+        let at = |i: u32, j: u32| i * rows + j;
+        let mut t = Vec::new();
+        for i in 0..cols - 1 {
+            for j in 0..rows - 1 {
+                // The slit: the middle rows between columns 4 and 5 (the
+                // first and last row keep the two sides joined).
+                if i == 4 && j > 0 && j < rows - 2 {
+                    continue;
+                }
+                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        for step_ratio in [0.0, 1.5] {
+            let config = CloseConfig {
+                step_ratio,
+                ..CloseConfig::default()
+            };
+            let c = close_mesh(&v, &t, &config).unwrap();
+            let s = mesh_stats(&c.vertices, &c.triangles).unwrap();
+            assert!(s.closed, "{step_ratio}: {s:?}");
+            let added = &c.vertices[v.len()..];
+            // With the step: pairs of added vertices on one ray, at 2 m and
+            // 6 m, between the two columns' directions.
+            let on_rays = added
+                .iter()
+                .filter(|p| {
+                    let q = p.map(f64::from);
+                    let r = norm(q);
+                    let az = q[1].atan2(q[0]).to_degrees();
+                    (r - 2.0).abs() < 1e-5 && az > 0.0 && az < 9.0
+                })
+                .filter(|p| {
+                    let q = p.map(f64::from);
+                    let far = q.map(|c| c * 3.0);
+                    added
+                        .iter()
+                        .any(|w| norm(sub(w.map(f64::from), far)) < 1e-4)
+                })
+                .count();
+            if step_ratio > 1.0 {
+                assert!(on_rays > 0, "no step vertices");
+            } else {
+                assert_eq!(on_rays, 0);
+            }
+        }
+    }
+
+    #[test]
     fn bad_meshes_are_typed_errors() {
         let (v, mut t) = octahedron();
         t.push([0, 2, 4]);
