@@ -21,3 +21,4 @@ pub mod probe;
 pub mod rigs;
 pub mod scan;
 pub mod sim;
+pub mod survey;

@@ -61,6 +61,13 @@ pub struct DemoArgs {
     /// beat it
     #[arg(long, value_name = "FILE")]
     rig: Option<PathBuf>,
+    /// Close the mesh's holes, write the watertight model (faces gain a
+    /// `synthetic` flag) and compare its sections and volume with the
+    /// ground truth
+    #[arg(long)]
+    watertight: bool,
+    #[command(flatten)]
+    close: super::survey::CloseOpts,
 }
 
 /// The demo rig, or the rig file's rig, with the lever arm flag.
@@ -129,6 +136,10 @@ struct DemoReport<'a> {
     stats: StatsReport,
     output: &'a str,
     timings_ms: DemoTimings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    watertight: Option<super::survey::WatertightReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    survey_accuracy: Option<super::survey::AccuracyReport>,
 }
 
 /// Runs `oramg demo`.
@@ -152,23 +163,61 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let run =
         run_demo_on(rig, &config, args::engine(a.backend, a.gpu_memory)).context("the demo")?;
     drop(working);
-    let t = Instant::now();
-    let file =
-        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
     let m = &run.mesh;
-    write_ply(
-        BufWriter::new(file),
-        PlyFormat::BinaryLittleEndian,
-        m.executor.vertices(),
-        m.executor.triangles_out(),
-        m.counts.triangles_coarse as usize,
-        &VertexExtras {
-            reflectivity: Some(&run.reflectivity),
-            ids: None,
-        },
-    )
-    .with_context(|| format!("writing {}", a.output.display()))?;
-    let write_ms = ms_since(t);
+    let mut watertight = None;
+    let mut survey_accuracy = None;
+    let mut write_ms = 0.0;
+    if a.watertight {
+        let (closed, close_ms) = super::survey::close_timed(
+            m.executor.vertices(),
+            m.executor.triangles_out(),
+            &a.close,
+        )?;
+        let first_seam = m.counts.triangles_coarse as usize;
+        let t = Instant::now();
+        super::survey::write_closed(
+            &a.output,
+            PlyFormat::BinaryLittleEndian,
+            &closed,
+            &|k| k >= first_seam,
+            &|_| false,
+            Some(&run.reflectivity),
+            None,
+        )?;
+        write_ms = ms_since(t);
+        watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+        let truth = oramg::survey::truth::TruthConfig {
+            base_cone_deg: config.base_cone_deg,
+            ..oramg::survey::truth::TruthConfig::default()
+        };
+        let what = "comparing the watertight model's sections and volume with the truth";
+        let working = Progress::spinner(what);
+        if !working.is_drawn() && !a.json {
+            working.note(&format!("{what} …"));
+        }
+        let accuracy =
+            oramg::survey::truth::accuracy(&closed.vertices, &closed.triangles, 0.5, &truth)
+                .context("the survey accuracy")?;
+        survey_accuracy = Some(super::survey::AccuracyReport::of(&accuracy));
+    }
+    if watertight.is_none() {
+        let t = Instant::now();
+        let file = File::create(&a.output)
+            .with_context(|| format!("cannot create {}", a.output.display()))?;
+        write_ply(
+            BufWriter::new(file),
+            PlyFormat::BinaryLittleEndian,
+            m.executor.vertices(),
+            m.executor.triangles_out(),
+            m.counts.triangles_coarse as usize,
+            &VertexExtras {
+                reflectivity: Some(&run.reflectivity),
+                ids: None,
+            },
+        )
+        .with_context(|| format!("writing {}", a.output.display()))?;
+        write_ms = ms_since(t);
+    }
     let (g, tm) = (run.truth, run.times);
     if a.json {
         let output = a.output.display().to_string();
@@ -199,6 +248,8 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 compare: tm.compare_ms,
                 write: write_ms,
             },
+            watertight,
+            survey_accuracy,
         });
     }
     writeln!(
@@ -235,6 +286,12 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         tm.compare_ms,
         write_ms
     )?;
+    if let Some(w) = &watertight {
+        out.text(&w.line())?;
+    }
+    if let Some(acc) = &survey_accuracy {
+        out.text(&acc.lines())?;
+    }
     writeln!(out, "wrote {}", a.output.display())?;
     Ok(())
 }
