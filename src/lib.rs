@@ -11,6 +11,7 @@
 pub use oramg_core as core;
 pub use oramg_cpu_ref as cpu_ref;
 
+pub mod color;
 #[cfg(feature = "cuda")]
 pub mod gpu;
 pub mod io;

@@ -8,12 +8,14 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
+use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::sim::demo::{demo_rig, run_demo_on};
 use oramg::sim::gallery::GalleryConfig;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice};
+use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
@@ -25,14 +27,18 @@ use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
 /// and compares the mesh with the ground truth. Writes gallery.ply.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// The PLY file to write
+    /// The mesh file to write; its extension picks the format: .ply, .stl
+    /// (binary), .obj, .dxf (3DFACE) or .glb (glTF binary)
     #[arg(
         short = 'o',
         long = "output",
-        value_name = "FILE.ply",
+        value_name = "FILE",
         default_value = "gallery.ply"
     )]
     output: PathBuf,
+    /// Vertex colours to add (.ply, .obj and .glb)
+    #[arg(long, value_enum, value_name = "SCHEME")]
+    color: Option<ExportColor>,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -89,6 +95,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         seed: a.seed,
         ..GalleryConfig::default()
     };
+    let format = output_format(&a.output, a.color, &[])?;
     let what = "simulating the gallery (6 donuts × 16 beams × 1024 columns)";
     let working = Progress::spinner(what);
     if !working.is_drawn() && !a.json {
@@ -97,21 +104,52 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let run = run_demo_on(demo_rig(), &config, a.backend.into()).context("the demo")?;
     drop(working);
     let t = Instant::now();
-    let file =
-        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
     let m = &run.mesh;
-    write_ply(
-        BufWriter::new(file),
-        PlyFormat::BinaryLittleEndian,
-        m.executor.vertices(),
-        m.executor.triangles_out(),
-        m.counts.triangles_coarse as usize,
-        &VertexExtras {
-            reflectivity: Some(&run.reflectivity),
-            ids: None,
-        },
-    )
-    .with_context(|| format!("writing {}", a.output.display()))?;
+    let (vertices, triangles) = (m.executor.vertices(), m.executor.triangles_out());
+    let first_seam = m.counts.triangles_coarse as usize;
+    let colors = match a.color {
+        Some(c) => {
+            let donut = oramg::color::donut_of_vertices(m);
+            let sources = ColorSources {
+                donut: Some(&donut),
+                reflectivity: Some(&run.reflectivity),
+            };
+            Some(vertex_colors(
+                c,
+                vertices.len(),
+                triangles,
+                first_seam,
+                sources,
+                "the demo",
+            )?)
+        }
+        None => None,
+    };
+    if format == MeshFormat::Ply {
+        let file = File::create(&a.output)
+            .with_context(|| format!("cannot create {}", a.output.display()))?;
+        write_ply(
+            BufWriter::new(file),
+            PlyFormat::BinaryLittleEndian,
+            vertices,
+            triangles,
+            first_seam,
+            &VertexExtras {
+                reflectivity: Some(&run.reflectivity),
+                colors: colors.as_deref(),
+                ..VertexExtras::default()
+            },
+        )
+        .with_context(|| format!("writing {}", a.output.display()))?;
+    } else {
+        let mesh = ExportMesh {
+            vertices,
+            triangles,
+            first_seam,
+            vertex_colors: colors.as_deref(),
+        };
+        write_other(&a.output, format, &mesh)?;
+    }
     let write_ms = ms_since(t);
     let (g, tm) = (run.truth, run.times);
     if a.json {

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
+use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
@@ -17,6 +18,7 @@ use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice, MotorAngles};
+use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
@@ -46,17 +48,21 @@ pub struct MeshArgs {
     /// donuts as angles)
     #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
     motor_deg: Option<MotorAngles>,
-    /// The PLY file to write
+    /// The mesh file to write; its extension picks the format: .ply, .stl
+    /// (binary), .obj, .dxf (3DFACE) or .glb (glTF binary)
     #[arg(
         short = 'o',
         long = "output",
-        value_name = "FILE.ply",
+        value_name = "FILE",
         default_value = "mesh.ply"
     )]
     output: PathBuf,
     /// Write ASCII PLY instead of binary little-endian
     #[arg(long)]
     ascii: bool,
+    /// Vertex colours to add (.ply, .obj and .glb)
+    #[arg(long, value_enum, value_name = "SCHEME")]
+    color: Option<ExportColor>,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -187,6 +193,15 @@ struct MeshReport<'a> {
 /// Runs `oramg mesh`.
 pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let started = Instant::now();
+    let format = output_format(
+        &o.output,
+        o.color,
+        &[
+            ("--ascii", o.ascii),
+            ("--vertex-ids", o.vertex_ids),
+            ("--return both", o.return_choice == ReturnChoice::Both),
+        ],
+    )?;
     let text = std::fs::read_to_string(&o.metadata)
         .with_context(|| format!("cannot read metadata {}", o.metadata.display()))?;
     let info = SensorInfo::from_json(&text)
@@ -332,30 +347,61 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         }
     }
     let t = Instant::now();
-    let file =
-        File::create(&o.output).with_context(|| format!("cannot create {}", o.output.display()))?;
-    let format = if o.ascii {
-        PlyFormat::Ascii
-    } else {
-        PlyFormat::BinaryLittleEndian
+    let triangles = run.executor.triangles_out();
+    let first_seam = run.counts.triangles_coarse as usize;
+    let colors = match o.color {
+        Some(c) => {
+            let donut: Vec<u8> = ids.iter().map(|&(d, _, _)| d).collect();
+            let sources = ColorSources {
+                donut: Some(&donut),
+                reflectivity: Some(&vertex_reflectivity),
+            };
+            Some(vertex_colors(
+                c,
+                vertices.len(),
+                triangles,
+                first_seam,
+                sources,
+                "the recording",
+            )?)
+        }
+        None => None,
     };
-    let second = second_run.as_ref().map(|s| SecondReturnPly {
-        range_mm: &vertex_second_range,
-        points: s.executor.vertices(),
-    });
-    write_ply_with_second_return(
-        BufWriter::new(file),
-        format,
-        vertices,
-        run.executor.triangles_out(),
-        run.counts.triangles_coarse as usize,
-        &VertexExtras {
-            reflectivity: Some(&vertex_reflectivity),
-            ids: o.vertex_ids.then_some(&ids[..]),
-        },
-        second.as_ref(),
-    )
-    .with_context(|| format!("writing {}", o.output.display()))?;
+    if format == MeshFormat::Ply {
+        let file = File::create(&o.output)
+            .with_context(|| format!("cannot create {}", o.output.display()))?;
+        let ply_format = if o.ascii {
+            PlyFormat::Ascii
+        } else {
+            PlyFormat::BinaryLittleEndian
+        };
+        let second = second_run.as_ref().map(|s| SecondReturnPly {
+            range_mm: &vertex_second_range,
+            points: s.executor.vertices(),
+        });
+        write_ply_with_second_return(
+            BufWriter::new(file),
+            ply_format,
+            vertices,
+            triangles,
+            first_seam,
+            &VertexExtras {
+                reflectivity: Some(&vertex_reflectivity),
+                ids: o.vertex_ids.then_some(&ids[..]),
+                colors: colors.as_deref(),
+            },
+            second.as_ref(),
+        )
+        .with_context(|| format!("writing {}", o.output.display()))?;
+    } else {
+        let mesh = ExportMesh {
+            vertices,
+            triangles,
+            first_seam,
+            vertex_colors: colors.as_deref(),
+        };
+        write_other(&o.output, format, &mesh)?;
+    }
     let write_ms = ms_since(t);
 
     let a = scan.assembler;

@@ -10,6 +10,7 @@
 mod args;
 mod bench;
 mod demo;
+mod export;
 mod mesh;
 mod output;
 mod probe;

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
+use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::metadata::BeamTable;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::pipeline::run_sphere_on;
@@ -15,6 +16,7 @@ use oramg_core::rig::{Rig, ValidRig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
 use serde::Serialize;
 
 use super::args::{self, BackendChoice, Elevations};
+use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
 use super::output::Stdout;
 use super::report::{ms_since, CountsReport, StatsReport};
 
@@ -46,17 +48,21 @@ pub struct SphereArgs {
     /// Sphere radius, mm (above 0)
     #[arg(long, value_name = "F", default_value_t = 1000.0, value_parser = args::positive, allow_negative_numbers = true)]
     radius_mm: f64,
-    /// The PLY file to write
+    /// The mesh file to write; its extension picks the format: .ply, .stl
+    /// (binary), .obj, .dxf (3DFACE) or .glb (glTF binary)
     #[arg(
         short = 'o',
         long = "output",
-        value_name = "FILE.ply",
+        value_name = "FILE",
         default_value = "sphere.ply"
     )]
     output: PathBuf,
     /// Write ASCII PLY instead of binary little-endian
     #[arg(long)]
     ascii: bool,
+    /// Vertex colours to add (.ply, .obj and .glb)
+    #[arg(long, value_enum, value_name = "SCHEME")]
+    color: Option<ExportColor>,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -124,25 +130,59 @@ struct SphereReport<'a> {
 
 /// Runs `oramg sphere`.
 pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let format = output_format(&a.output, a.color, &[("--ascii", a.ascii)])?;
     let rig = sphere_rig(a)?;
     let run = run_sphere_on(&rig, a.radius_mm, a.backend.into()).context("meshing the sphere")?;
     let t = Instant::now();
-    let file =
-        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
-    let format = if a.ascii {
-        PlyFormat::Ascii
-    } else {
-        PlyFormat::BinaryLittleEndian
+    let (vertices, triangles) = (run.executor.vertices(), run.executor.triangles_out());
+    let first_seam = run.counts.triangles_coarse as usize;
+    let colors = match a.color {
+        Some(c) => {
+            let donut = oramg::color::donut_of_vertices(&run);
+            let sources = ColorSources {
+                donut: Some(&donut),
+                reflectivity: None,
+            };
+            Some(vertex_colors(
+                c,
+                vertices.len(),
+                triangles,
+                first_seam,
+                sources,
+                "the sphere",
+            )?)
+        }
+        None => None,
     };
-    write_ply(
-        BufWriter::new(file),
-        format,
-        run.executor.vertices(),
-        run.executor.triangles_out(),
-        run.counts.triangles_coarse as usize,
-        &VertexExtras::default(),
-    )
-    .with_context(|| format!("writing {}", a.output.display()))?;
+    if format == MeshFormat::Ply {
+        let file = File::create(&a.output)
+            .with_context(|| format!("cannot create {}", a.output.display()))?;
+        let ply_format = if a.ascii {
+            PlyFormat::Ascii
+        } else {
+            PlyFormat::BinaryLittleEndian
+        };
+        write_ply(
+            BufWriter::new(file),
+            ply_format,
+            vertices,
+            triangles,
+            first_seam,
+            &VertexExtras {
+                colors: colors.as_deref(),
+                ..VertexExtras::default()
+            },
+        )
+        .with_context(|| format!("writing {}", a.output.display()))?;
+    } else {
+        let mesh = ExportMesh {
+            vertices,
+            triangles,
+            first_seam,
+            vertex_colors: colors.as_deref(),
+        };
+        write_other(&a.output, format, &mesh)?;
+    }
     let write_ms = ms_since(t);
 
     let (c, s, tm) = (run.counts, run.stats, run.times);

@@ -25,6 +25,9 @@ pub struct VertexExtras<'a> {
     pub reflectivity: Option<&'a [u16]>,
     /// `uchar donut`, `ushort column`, `uchar beam`, one triple per vertex.
     pub ids: Option<&'a [(u8, u16, u8)]>,
+    /// `uchar red`, `uchar green`, `uchar blue`, one colour per vertex
+    /// (what viewers show as vertex colours).
+    pub colors: Option<&'a [[u8; 3]]>,
 }
 
 /// The second return of a dual-return recording, written beside the mesh
@@ -65,6 +68,7 @@ pub fn write_ply_with_second_return<W: Write>(
     let n = vertices.len();
     if extras.reflectivity.is_some_and(|r| r.len() != n)
         || extras.ids.is_some_and(|i| i.len() != n)
+        || extras.colors.is_some_and(|c| c.len() != n)
         || second.is_some_and(|s| s.range_mm.len() != n)
     {
         return Err(io::Error::new(
@@ -78,6 +82,9 @@ pub fn write_ply_with_second_return<W: Write>(
     }
     if extras.ids.is_some() {
         props.push_str("property uchar donut\nproperty ushort column\nproperty uchar beam\n");
+    }
+    if extras.colors.is_some() {
+        props.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
     }
     if second.is_some() {
         props.push_str("property uint second_range_mm\n");
@@ -118,6 +125,9 @@ pub fn write_ply_with_second_return<W: Write>(
                     buf.extend_from_slice(&c.to_le_bytes());
                     buf.push(b);
                 }
+                if let Some(colors) = extras.colors {
+                    buf.extend_from_slice(&colors[k]);
+                }
                 if let Some(s) = second {
                     buf.extend_from_slice(&s.range_mm[k].to_le_bytes());
                 }
@@ -152,6 +162,10 @@ pub fn write_ply_with_second_return<W: Write>(
                 if let Some(ids) = extras.ids {
                     let (d, c, b) = ids[k];
                     write!(out, " {d} {c} {b}")?;
+                }
+                if let Some(colors) = extras.colors {
+                    let [r, g, b] = colors[k];
+                    write!(out, " {r} {g} {b}")?;
                 }
                 if let Some(s) = second {
                     write!(out, " {}", s.range_mm[k])?;
@@ -309,6 +323,39 @@ pub struct PlyMesh {
     pub triangles: Vec<[u32; 3]>,
     /// Per triangle: whether it is a seam triangle, if the file says.
     pub seam: Option<Vec<bool>>,
+    /// The vertex element's other scalar properties (all but `x y z`), by
+    /// name, one value per vertex: `reflectivity`, `donut`, `red`, …
+    pub vertex_scalars: Vec<NamedValues>,
+    /// The face element's scalar properties (`seam`, `synthetic`, …), one
+    /// value per triangle.
+    pub face_scalars: Vec<NamedValues>,
+}
+
+/// One scalar property of a PLY element, a value per row.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NamedValues {
+    /// The property's name.
+    pub name: String,
+    /// Its value in each row.
+    pub values: Vec<f64>,
+}
+
+impl PlyMesh {
+    /// The values of vertex property `name`, if the file has it.
+    pub fn vertex_scalar(&self, name: &str) -> Option<&[f64]> {
+        self.vertex_scalars
+            .iter()
+            .find(|p| p.name == name)
+            .map(|p| &p.values[..])
+    }
+
+    /// The values of face property `name`, if the file has it.
+    pub fn face_scalar(&self, name: &str) -> Option<&[f64]> {
+        self.face_scalars
+            .iter()
+            .find(|p| p.name == name)
+            .map(|p| &p.values[..])
+    }
 }
 
 struct Body<'a, R: BufRead> {
@@ -541,6 +588,24 @@ pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
         if is_face && seam_property.is_some() {
             mesh.seam = Some(Vec::with_capacity(count));
         }
+        // Where each scalar property's values go: the list of this element's
+        // kept scalars (every one but the coordinates), in property order.
+        let mut kept: Vec<Option<usize>> = vec![None; element.properties.len()];
+        let mut scalars: Vec<NamedValues> = Vec::new();
+        if is_vertex || is_face {
+            for (k, p) in element.properties.iter().enumerate() {
+                if let Property::Scalar(name, _) = p {
+                    if is_vertex && xyz.contains(&Some(k)) {
+                        continue;
+                    }
+                    kept[k] = Some(scalars.len());
+                    scalars.push(NamedValues {
+                        name: name.clone(),
+                        values: Vec::with_capacity(count),
+                    });
+                }
+            }
+        }
         if is_vertex {
             mesh.vertices.reserve_exact(count);
         }
@@ -553,6 +618,9 @@ pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
                 match property {
                     Property::Scalar(_, ty) => {
                         let v = body.value(*ty)?;
+                        if let Some(slot) = kept[k] {
+                            scalars[slot].values.push(v);
+                        }
                         if is_face && seam_property == Some(k) {
                             if let Some(flags) = mesh.seam.as_mut() {
                                 flags.push(v != 0.0);
@@ -607,6 +675,11 @@ pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
             if is_vertex {
                 mesh.vertices.push(position);
             }
+        }
+        if is_vertex {
+            mesh.vertex_scalars = scalars;
+        } else if is_face {
+            mesh.face_scalars = scalars;
         }
     }
     // Elements may come in any order: the indices are checked once all
@@ -678,6 +751,7 @@ mod tests {
         let extras = VertexExtras {
             reflectivity: Some(&refl),
             ids: Some(&ids),
+            colors: None,
         };
         for format in [PlyFormat::BinaryLittleEndian, PlyFormat::Ascii] {
             let mut bytes = Vec::new();
@@ -691,7 +765,7 @@ mod tests {
         let mut bytes = Vec::new();
         let short = VertexExtras {
             reflectivity: Some(&refl[..2]),
-            ids: None,
+            ..VertexExtras::default()
         };
         assert!(write_ply(&mut bytes, PlyFormat::Ascii, &v, &t, 2, &short).is_err());
     }

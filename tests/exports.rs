@@ -1,0 +1,327 @@
+//! Export round trips: every format `-o` writes is read back by another
+//! crate than the one (or the code) that wrote it — STL by `nom_stl`, OBJ
+//! by `tobj`, DXF by `dxf`, GLB by `gltf` — and the vertex and triangle
+//! counts and every coordinate compared with the mesh. `.ci/run` reads the
+//! same files with Python's trimesh, ezdxf and laspy too
+//! (`scripts/check_exports.py`).
+
+mod common;
+
+use std::io::Cursor;
+
+use oramg::io::export::{write_mesh, ExportMesh, MeshFormat};
+use oramg::io::ply::read_ply_bytes;
+use oramg::pipeline::{run_sphere, MeshRun};
+use oramg_core::rig::Rig;
+
+/// The thesis sphere (16 × 1024 × 6): coarse and seam triangles, some
+/// vertices no triangle uses.
+fn sphere() -> MeshRun {
+    let rig = Rig::thesis_default(16, 1024).unwrap().into_valid().unwrap();
+    run_sphere(&rig, 1000.0).unwrap()
+}
+
+fn colors(n: usize) -> Vec<[u8; 3]> {
+    (0..n)
+        .map(|k| [(k % 251) as u8, (k / 7 % 256) as u8, (k * 13 % 256) as u8])
+        .collect()
+}
+
+fn export(mesh: &ExportMesh<'_>, format: MeshFormat) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    write_mesh(&mut bytes, format, mesh).unwrap();
+    bytes
+}
+
+/// Each triangle's corners in the mesh.
+fn corners(mesh: &ExportMesh<'_>) -> Vec<[[f32; 3]; 3]> {
+    mesh.triangles
+        .iter()
+        .map(|t| t.map(|i| mesh.vertices[i as usize]))
+        .collect()
+}
+
+#[test]
+fn stl_reads_back_with_nom_stl() {
+    let run = sphere();
+    let mesh = ExportMesh {
+        vertices: run.executor.vertices(),
+        triangles: run.executor.triangles_out(),
+        first_seam: run.counts.triangles_coarse as usize,
+        vertex_colors: None,
+    };
+    let bytes = export(&mesh, MeshFormat::Stl);
+    assert_eq!(bytes.len(), 84 + 50 * mesh.triangles.len());
+    let read = nom_stl::parse_stl(&mut Cursor::new(&bytes)).unwrap();
+    assert_eq!(read.triangles().len(), mesh.triangles.len());
+    for (k, (t, want)) in read.triangles().iter().zip(corners(&mesh)).enumerate() {
+        assert_eq!(t.vertices(), want, "triangle {k}");
+        // The normal follows the winding: it points away from the sphere's
+        // centre (the origin) for an outward-facing triangle.
+        let n = t.normal();
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        assert!((len - 1.0).abs() < 1e-5, "triangle {k}: |n| = {len}");
+    }
+    let unique: std::collections::HashSet<[u32; 3]> =
+        read.vertices().map(|v| v.map(f32::to_bits)).collect();
+    assert_eq!(unique.len(), run.stats.referenced_vertices);
+}
+
+#[test]
+fn obj_reads_back_with_tobj() {
+    let run = sphere();
+    let colors = colors(run.executor.vertices().len());
+    let mesh = ExportMesh {
+        vertices: run.executor.vertices(),
+        triangles: run.executor.triangles_out(),
+        first_seam: run.counts.triangles_coarse as usize,
+        vertex_colors: Some(&colors),
+    };
+    let bytes = export(&mesh, MeshFormat::Obj);
+    let options = tobj::LoadOptions {
+        single_index: true,
+        triangulate: false,
+        ..Default::default()
+    };
+    let (models, _) = tobj::load_obj_buf(&mut Cursor::new(&bytes), &options, |_| {
+        Ok(Default::default())
+    })
+    .unwrap();
+    let names: Vec<&str> = models.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["coarse", "seam"]);
+    let coarse = models[0].mesh.indices.len() / 3;
+    assert_eq!(coarse, mesh.first_seam);
+    let want = corners(&mesh);
+    let mut k = 0;
+    for model in &models {
+        let m = &model.mesh;
+        assert_eq!(m.vertex_color.len(), m.positions.len());
+        for t in m.indices.chunks(3) {
+            let got = [0, 1, 2].map(|c| {
+                let i = t[c] as usize * 3;
+                [m.positions[i], m.positions[i + 1], m.positions[i + 2]]
+            });
+            assert_eq!(got, want[k], "triangle {k}");
+            // Colours as written: byte / 255, read back to the same byte.
+            for c in 0..3 {
+                let i = t[c] as usize * 3;
+                let v = mesh.triangles[k][c] as usize;
+                let rgb = [0, 1, 2].map(|a| (m.vertex_color[i + a] * 255.0).round() as u8);
+                assert_eq!(rgb, colors[v], "triangle {k} corner {c}");
+            }
+            k += 1;
+        }
+    }
+    assert_eq!(k, mesh.triangles.len());
+}
+
+#[test]
+fn dxf_reads_back_with_the_dxf_crate() {
+    let run = sphere();
+    let mesh = ExportMesh {
+        vertices: run.executor.vertices(),
+        triangles: run.executor.triangles_out(),
+        first_seam: run.counts.triangles_coarse as usize,
+        vertex_colors: None,
+    };
+    let bytes = export(&mesh, MeshFormat::Dxf);
+    let drawing = dxf::Drawing::load(&mut Cursor::new(&bytes)).unwrap();
+    let layers: Vec<String> = drawing.layers().map(|l| l.name.clone()).collect();
+    assert!(layers.iter().any(|l| l == "MESH") && layers.iter().any(|l| l == "SEAM"));
+    let want = corners(&mesh);
+    let mut k = 0;
+    for e in drawing.entities() {
+        let dxf::entities::EntityType::Face3D(f) = &e.specific else {
+            panic!("an entity other than 3DFACE: {:?}", e.specific);
+        };
+        let p = |q: &dxf::Point| [q.x as f32, q.y as f32, q.z as f32];
+        let got = [p(&f.first_corner), p(&f.second_corner), p(&f.third_corner)];
+        assert_eq!(got, want[k], "triangle {k}");
+        assert_eq!(
+            p(&f.fourth_corner),
+            got[2],
+            "triangle {k}: the 4th corner repeats the 3rd"
+        );
+        let layer = if k >= mesh.first_seam { "SEAM" } else { "MESH" };
+        assert_eq!(e.common.layer, layer, "triangle {k}");
+        k += 1;
+    }
+    assert_eq!(k, mesh.triangles.len());
+}
+
+#[test]
+fn glb_reads_back_with_the_gltf_crate() {
+    let run = sphere();
+    let colors = colors(run.executor.vertices().len());
+    for with_colors in [false, true] {
+        let mesh = ExportMesh {
+            vertices: run.executor.vertices(),
+            triangles: run.executor.triangles_out(),
+            first_seam: run.counts.triangles_coarse as usize,
+            vertex_colors: with_colors.then_some(&colors[..]),
+        };
+        let bytes = export(&mesh, MeshFormat::Glb);
+        assert_eq!(bytes.len() % 4, 0);
+        let gltf = gltf::Gltf::from_slice(&bytes).unwrap();
+        let blob = gltf.blob.clone().expect("a BIN chunk");
+        let doc = &gltf.document;
+        assert_eq!(doc.meshes().count(), 1);
+        let node = doc.nodes().next().unwrap();
+        let (_, rotation, _) = node.transform().decomposed();
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert_eq!(rotation, [-h, 0.0, 0.0, h], "Z up turned into Y up");
+        let primitive = doc.meshes().next().unwrap().primitives().next().unwrap();
+        assert_eq!(primitive.mode(), gltf::mesh::Mode::Triangles);
+        let reader = primitive.reader(|_| Some(&blob[..]));
+        let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        assert_eq!(positions, mesh.vertices);
+        let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
+        let triangles: Vec<[u32; 3]> = indices.chunks(3).map(|t| [t[0], t[1], t[2]]).collect();
+        assert_eq!(triangles, mesh.triangles);
+        let read_colors: Option<Vec<[u8; 3]>> =
+            reader.read_colors(0).map(|c| c.into_rgb_u8().collect());
+        assert_eq!(read_colors.as_deref(), mesh.vertex_colors);
+        // The bounds glTF requires are the vertices' own.
+        let bounds = primitive.bounding_box();
+        for a in 0..3 {
+            let lo = mesh
+                .vertices
+                .iter()
+                .map(|v| v[a])
+                .fold(f32::INFINITY, f32::min);
+            let hi = mesh
+                .vertices
+                .iter()
+                .map(|v| v[a])
+                .fold(f32::NEG_INFINITY, f32::max);
+            assert_eq!((bounds.min[a], bounds.max[a]), (lo, hi));
+        }
+    }
+    // An empty mesh is still a valid file: no mesh, no scene.
+    let empty = ExportMesh {
+        vertices: &[],
+        triangles: &[],
+        first_seam: 0,
+        vertex_colors: None,
+    };
+    let gltf = gltf::Gltf::from_slice(&export(&empty, MeshFormat::Glb)).unwrap();
+    assert_eq!(gltf.document.meshes().count(), 0);
+    assert_eq!(gltf.document.scenes().count(), 0);
+}
+
+#[test]
+fn ply_colors_read_back() {
+    let run = sphere();
+    let colors = colors(run.executor.vertices().len());
+    let mesh = ExportMesh {
+        vertices: run.executor.vertices(),
+        triangles: run.executor.triangles_out(),
+        first_seam: run.counts.triangles_coarse as usize,
+        vertex_colors: Some(&colors),
+    };
+    let read = read_ply_bytes(&export(&mesh, MeshFormat::Ply)).unwrap();
+    assert_eq!(read.vertices, mesh.vertices);
+    assert_eq!(read.triangles, mesh.triangles);
+    for (a, name) in ["red", "green", "blue"].iter().enumerate() {
+        let got = read.vertex_scalar(name).unwrap();
+        assert!(
+            got.iter().zip(&colors).all(|(&g, c)| g == f64::from(c[a])),
+            "{name}"
+        );
+    }
+    let seam = read.face_scalar("seam").unwrap();
+    assert!(seam
+        .iter()
+        .enumerate()
+        .all(|(k, &s)| (s != 0.0) == (k >= mesh.first_seam)));
+}
+
+#[test]
+fn the_commands_write_every_format_and_refuse_what_does_not_fit() {
+    let dir = std::env::temp_dir().join(format!("oramg-exports-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |name: &str| dir.join(name).display().to_string();
+    let (code, _, err) = common::oramg(&["sphere", "-o", &path("s.ply")]);
+    assert_eq!(code, 0, "{err}");
+    let ply = read_ply_bytes(&std::fs::read(path("s.ply")).unwrap()).unwrap();
+    for ext in ["stl", "obj", "dxf", "glb"] {
+        let file = path(&format!("s.{ext}"));
+        let (code, out, err) = common::oramg(&["sphere", "-o", &file]);
+        assert_eq!(code, 0, "{ext}: {err}");
+        assert!(out.contains(&format!("wrote {file}")), "{out}");
+        assert!(std::fs::metadata(&file).unwrap().len() > 1000);
+    }
+    let stl = nom_stl::parse_stl(&mut Cursor::new(std::fs::read(path("s.stl")).unwrap())).unwrap();
+    assert_eq!(stl.triangles().len(), ply.triangles.len());
+    // --color: vertex colours in PLY, OBJ and GLB.
+    for scheme in ["donut", "seam"] {
+        let file = path(&format!("c-{scheme}.ply"));
+        let (code, _, err) = common::oramg(&["sphere", "--color", scheme, "-o", &file]);
+        assert_eq!(code, 0, "{err}");
+        let m = read_ply_bytes(&std::fs::read(&file).unwrap()).unwrap();
+        assert_eq!(m.vertices, ply.vertices);
+        let rgb = ["red", "green", "blue"].map(|c| m.vertex_scalar(c).unwrap());
+        let distinct: std::collections::BTreeSet<[u64; 3]> = (0..m.vertices.len())
+            .map(|k| rgb.map(|c| c[k] as u64))
+            .collect();
+        let want = if scheme == "donut" { 6 } else { 2 };
+        assert_eq!(distinct.len(), want, "{scheme}: {distinct:?}");
+    }
+    let glb = path("c.glb");
+    assert_eq!(
+        common::oramg(&["sphere", "--color", "donut", "-o", &glb]).0,
+        0
+    );
+    let g = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap();
+    let p = g
+        .document
+        .meshes()
+        .next()
+        .unwrap()
+        .primitives()
+        .next()
+        .unwrap();
+    assert!(p.get(&gltf::Semantic::Colors(0)).is_some());
+    // Refusals, before any work: exit 1 with a message naming the cause.
+    for (args, words) in [
+        (
+            vec!["sphere", "-o", "x.xyz"],
+            ".ply, .stl, .obj, .dxf, .glb",
+        ),
+        (
+            vec!["sphere", "-o", "noextension"],
+            ".ply, .stl, .obj, .dxf, .glb",
+        ),
+        (
+            vec!["sphere", "--ascii", "-o", "x.obj"],
+            "--ascii is written to PLY only",
+        ),
+        (
+            vec!["sphere", "--color", "seam", "-o", "x.stl"],
+            "--color needs a format with vertex colours",
+        ),
+        (
+            vec!["sphere", "--color", "reflectivity", "-o", "x.ply"],
+            "no reflectivity",
+        ),
+        (vec!["demo", "-o", "x.las"], ".ply, .stl, .obj, .dxf, .glb"),
+        (
+            vec![
+                "mesh",
+                "--metadata",
+                "m.json",
+                "--pcap",
+                "f.pcap",
+                "--vertex-ids",
+                "-o",
+                "x.glb",
+            ],
+            "--vertex-ids is written to PLY only",
+        ),
+    ] {
+        let (code, _, err) = common::oramg(&args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert!(err.contains(words), "{args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
