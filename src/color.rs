@@ -3,22 +3,6 @@
 //! triangles, and a blue → yellow ramp for scalar values (reflectivity,
 //! distance to the ground truth).
 
-/// What a mesh is coloured by.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ColorBy {
-    /// The donut (motor position) each vertex came from.
-    Donut,
-    /// Fine-mesh seam triangles against coarse ones.
-    Seam,
-    /// Triangles added to close the mesh (the PLY face property
-    /// `synthetic`) against scanned ones.
-    Synthetic,
-    /// The sensor's reflectivity at each vertex.
-    Reflectivity,
-    /// The distance to the simulated gallery's true surface (demo meshes).
-    Error,
-}
-
 /// Eight colours that stay apart for colour-blind readers (Okabe and
 /// Ito's palette); donut `k` takes colour `k mod 8`.
 const CATEGORICAL: [[u8; 3]; 8] = [

@@ -18,6 +18,7 @@ pub mod io;
 pub mod mesh;
 pub mod pipeline;
 pub mod probe;
+pub mod render;
 pub mod rigs;
 pub mod scan;
 pub mod sim;

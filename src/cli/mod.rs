@@ -15,6 +15,7 @@ mod mesh;
 mod output;
 mod probe;
 mod progress;
+mod render;
 mod report;
 mod sphere;
 mod stats;
@@ -40,6 +41,7 @@ Examples:
   oramg mesh --metadata M.json --pcap F.pcap a recording → mesh.ply
   oramg stats mesh.ply --json                statistics of a PLY file
   oramg probe --pcap F.pcap                  ports, packet sizes, profiles, frames
+  oramg render mesh.ply -o view.png          a headless picture of a mesh
   oramg help mesh                            every flag of one command
 
 Usage errors exit with 2, failures with 1."
@@ -58,6 +60,7 @@ enum Command {
     Bench(bench::BenchArgs),
     Stats(stats::StatsArgs),
     Probe(probe::ProbeArgs),
+    Render(render::RenderArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -81,6 +84,7 @@ pub fn main() -> ExitCode {
         Command::Bench(a) => bench::run(&a, &mut out),
         Command::Stats(a) => stats::run(&a, &mut out),
         Command::Probe(a) => probe::run(&a, &mut out),
+        Command::Render(a) => render::run(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {
