@@ -13,6 +13,7 @@ mod demo;
 mod export;
 mod mesh;
 mod output;
+mod points;
 mod probe;
 mod progress;
 mod render;
@@ -42,6 +43,7 @@ Examples:
   oramg stats mesh.ply --json                statistics of a PLY file
   oramg probe --pcap F.pcap                  ports, packet sizes, profiles, frames
   oramg render mesh.ply -o view.png          a headless picture of a mesh
+  oramg points --demo -o cloud.las           a scan's kept points as LAS 1.4
   oramg help mesh                            every flag of one command
 
 Usage errors exit with 2, failures with 1."
@@ -61,6 +63,7 @@ enum Command {
     Stats(stats::StatsArgs),
     Probe(probe::ProbeArgs),
     Render(render::RenderArgs),
+    Points(points::PointsArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -85,6 +88,7 @@ pub fn main() -> ExitCode {
         Command::Stats(a) => stats::run(&a, &mut out),
         Command::Probe(a) => probe::run(&a, &mut out),
         Command::Render(a) => render::run(&a, &mut out),
+        Command::Points(a) => points::run(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {

@@ -2,6 +2,7 @@
 //! recordings of UDP packets, and PLY meshes.
 
 pub mod export;
+pub mod las;
 pub mod metadata;
 pub mod pcap;
 pub mod ply;

@@ -1,0 +1,183 @@
+//! `oramg points`: the kept points of a scan (after overlap removal) as a
+//! LAS 1.4 point cloud.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+use clap::Args;
+use oramg::io::las::{scan_points, write_las};
+use oramg::io::metadata::SensorInfo;
+use oramg::io::pcap::UdpReader;
+use oramg::pipeline::{run_rig_on, MeshRun};
+use oramg::scan::{FrameAssembler, RangeFrame};
+use oramg::sim::demo::{demo_rig, run_demo_on};
+use oramg::sim::gallery::GalleryConfig;
+use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
+use serde::Serialize;
+
+use super::args::{self, BackendChoice};
+use super::output::Stdout;
+use super::progress::Progress;
+
+/// Writes the kept points of a scan as LAS 1.4.
+///
+/// The points that survive overlap removal and returned a range (the
+/// mesh's vertices) of a recording (--metadata and --pcap, consecutive
+/// complete frames as donuts, as `oramg mesh` takes them) or of the
+/// simulated gallery (--demo), as LAS 1.4 point format 6: reflectivity as
+/// intensity, donut, beam and column as extra bytes.
+#[derive(Debug, Args)]
+pub struct PointsArgs {
+    /// The sensor's metadata JSON (with --pcap)
+    #[arg(
+        long,
+        value_name = "M.json",
+        requires = "pcap",
+        conflicts_with = "demo"
+    )]
+    metadata: Option<PathBuf>,
+    /// The recording (with --metadata)
+    #[arg(long, value_name = "F.pcap", requires = "metadata")]
+    pcap: Option<PathBuf>,
+    /// The simulated gallery of `oramg demo` instead of a recording
+    #[arg(long, required_unless_present = "metadata")]
+    demo: bool,
+    /// Donuts to take from the recording, 1..=64 [default: every complete
+    /// frame]
+    #[arg(long, value_name = "N", value_parser = args::donuts)]
+    donuts: Option<u32>,
+    /// Motor step between donuts, degrees
+    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true)]
+    step_deg: f64,
+    /// The LAS file to write
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.las",
+        default_value = "points.las"
+    )]
+    output: PathBuf,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+    /// Where the frames are meshed (the overlap removal runs there too)
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    backend: BackendChoice,
+}
+
+#[derive(Serialize)]
+struct PointsReport<'a> {
+    points_total: u32,
+    points_removed: u32,
+    points_missing: u32,
+    points_out_of_range: u32,
+    points_written: usize,
+    output: &'a str,
+}
+
+/// A recording's complete frames meshed as donuts, with per-vertex
+/// reflectivity (the first return; `oramg mesh` has the other choices).
+fn recording(
+    metadata: &PathBuf,
+    pcap: &PathBuf,
+    a: &PointsArgs,
+) -> anyhow::Result<(MeshRun, Vec<u16>)> {
+    let text = std::fs::read_to_string(metadata)
+        .with_context(|| format!("cannot read metadata {}", metadata.display()))?;
+    let info = SensorInfo::from_json(&text)
+        .with_context(|| format!("reading metadata {}", metadata.display()))?;
+    let file = File::open(pcap).with_context(|| format!("cannot open {}", pcap.display()))?;
+    let mut reader = UdpReader::new(BufReader::new(file))
+        .with_context(|| format!("reading {}", pcap.display()))?;
+    let mut assembler = FrameAssembler::new(&info)
+        .with_context(|| format!("assembling the frames of {}", pcap.display()))?;
+    let working = Progress::spinner(&format!("reading {}", pcap.display()));
+    let mut complete = Vec::new();
+    while let Some(d) = reader
+        .next_datagram()
+        .with_context(|| format!("reading {}", pcap.display()))?
+    {
+        if let Some(f) = assembler.push(&d) {
+            if f.is_complete() {
+                complete.push(f);
+            }
+        }
+    }
+    let (last, _) = assembler.finish();
+    complete.extend(last.filter(RangeFrame::is_complete));
+    drop(working);
+    let donuts = a.donuts.map_or(complete.len(), |d| d as usize);
+    if donuts == 0 || complete.len() < donuts {
+        bail!(
+            "{} holds {} complete frame(s); {} donut(s) were asked for (`oramg mesh` and \
+             `oramg probe` say why frames are missing)",
+            pcap.display(),
+            complete.len(),
+            donuts.max(1)
+        );
+    }
+    let motor: Vec<f64> = (0..donuts).map(|k| k as f64 * a.step_deg).collect();
+    let rig = info
+        .rig(&motor)
+        .context("the rig of the metadata")?
+        .into_valid()
+        .context("the rig of the metadata")?;
+    let mut ranges = Vec::new();
+    let mut reflectivity = Vec::new();
+    for f in complete.iter().take(donuts) {
+        ranges.extend_from_slice(&f.ranges);
+        reflectivity.extend_from_slice(&f.reflectivity);
+    }
+    let run = run_rig_on(&rig, &ranges, a.backend.into()).context("meshing the frames")?;
+    let mut vertex_reflectivity = vec![0u16; run.executor.vertices().len()];
+    for (p, &v) in run.executor.vertex_of_point().iter().enumerate() {
+        if let Some(r) = vertex_reflectivity.get_mut(v as usize) {
+            *r = reflectivity[p];
+        }
+    }
+    Ok((run, vertex_reflectivity))
+}
+
+/// Runs `oramg points`.
+pub fn run(a: &PointsArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let (run, reflectivity) = match (&a.metadata, &a.pcap) {
+        (Some(m), Some(p)) => recording(m, p, a)?,
+        _ => {
+            let working = Progress::spinner("simulating the gallery");
+            let demo = run_demo_on(demo_rig(), &GalleryConfig::default(), a.backend.into())
+                .context("the demo")?;
+            drop(working);
+            (demo.mesh, demo.reflectivity)
+        }
+    };
+    let points = scan_points(&run, &reflectivity);
+    let file =
+        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
+    write_las(BufWriter::new(file), &points)
+        .with_context(|| format!("writing {}", a.output.display()))?;
+    let c = run.counts;
+    if a.json {
+        let output = a.output.display().to_string();
+        return out.json(&PointsReport {
+            points_total: c.points_total,
+            points_removed: c.points_removed,
+            points_missing: c.points_missing,
+            points_out_of_range: c.points_out_of_range,
+            points_written: points.len(),
+            output: &output,
+        });
+    }
+    writeln!(
+        out,
+        "points: {} total, {} removed as overlap, {} missing, {} out of range; {} written",
+        c.points_total,
+        c.points_removed,
+        c.points_missing,
+        c.points_out_of_range,
+        points.len()
+    )?;
+    writeln!(out, "wrote {}", a.output.display())?;
+    Ok(())
+}
