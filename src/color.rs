@@ -64,7 +64,7 @@ pub fn ramp_top(values: &[f64]) -> f64 {
 }
 
 /// Distance to the true surface that the error ramp's top stands for, m.
-pub const ERROR_RAMP_TOP_M: f64 = 0.05;
+pub const ERROR_RAMP_TOP_M: f64 = 0.02;
 
 /// Per-vertex colours of the donut of each vertex.
 pub fn donut_vertex_colors(donut_of_vertex: &[u8]) -> Vec<[u8; 3]> {

@@ -60,6 +60,9 @@ pub struct RenderOptions {
     pub cut_above: Option<f64>,
     /// Background colour.
     pub background: [u8; 3],
+    /// Draw every triangle's edges darker (about a pixel wide), to show
+    /// the mesh's structure in close-ups.
+    pub edges: bool,
 }
 
 impl Default for RenderOptions {
@@ -72,6 +75,7 @@ impl Default for RenderOptions {
             center: None,
             cut_above: None,
             background: [255, 255, 255],
+            edges: false,
         }
     }
 }
@@ -268,6 +272,17 @@ pub fn render(
         let max_x = s.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max);
         let min_y = s.iter().map(|v| v.1).fold(f64::INFINITY, f64::min);
         let max_y = s.iter().map(|v| v.1).fold(f64::NEG_INFINITY, f64::max);
+        // Pixel distance to the edge opposite corner i is w_i times the
+        // triangle's height over that edge, |area| / |edge|.
+        let edge_len = |a: (f64, f64, f64), b: (f64, f64, f64)| {
+            ((b.0 - a.0) * (b.0 - a.0) + (b.1 - a.1) * (b.1 - a.1)).sqrt()
+        };
+        let heights = [
+            area.abs() / edge_len(s[1], s[2]),
+            area.abs() / edge_len(s[2], s[0]),
+            area.abs() / edge_len(s[0], s[1]),
+        ];
+        let edge_color = color.map(|c| (f64::from(c) * 0.55).round() as u8);
         let x0 = (min_x - 0.5).ceil().max(0.0);
         let x1 = (max_x - 0.5).floor().min(f64::from(w) - 1.0);
         let y0 = (min_y - 0.5).ceil().max(0.0);
@@ -293,7 +308,12 @@ pub fn render(
                 let at = py * w as usize + px;
                 if z > depth[at] {
                     depth[at] = z;
-                    rgb[at * 3..at * 3 + 3].copy_from_slice(&color);
+                    let on_edge = options.edges
+                        && (w0 * heights[0] < 0.6
+                            || w1 * heights[1] < 0.6
+                            || w2 * heights[2] < 0.6);
+                    let c = if on_edge { edge_color } else { color };
+                    rgb[at * 3..at * 3 + 3].copy_from_slice(&c);
                 }
             }
         }

@@ -57,6 +57,20 @@ fn renders_are_sized_not_blank_and_deterministic() {
             20,
         ),
         (
+            vec![
+                "--color",
+                "seam",
+                "--edges",
+                "--zoom",
+                "4",
+                "--center",
+                "0.577,-0.577,0.577",
+            ],
+            (800, 600),
+            0.95,
+            20,
+        ),
+        (
             vec!["--color", "error", "--cut-above", "0", "--size", "300x300"],
             (300, 300),
             0.15,

@@ -56,6 +56,9 @@ pub struct RenderArgs {
     /// look into a gallery
     #[arg(long, value_name = "Z", allow_negative_numbers = true, value_parser = parse_finite)]
     cut_above: Option<f64>,
+    /// Draw the triangles' edges
+    #[arg(long)]
+    edges: bool,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -110,7 +113,7 @@ pub enum RenderColor {
     Synthetic,
     /// The `reflectivity` vertex property.
     Reflectivity,
-    /// Distance to the simulated gallery's true surface (0 to 5 cm).
+    /// Distance to the simulated gallery's true surface (0 to 2 cm).
     Error,
 }
 
@@ -265,6 +268,7 @@ pub fn run(a: &RenderArgs, out: &mut Stdout) -> anyhow::Result<()> {
         zoom: a.zoom,
         center: a.center,
         cut_above: a.cut_above,
+        edges: a.edges,
         ..RenderOptions::default()
     };
     let t = Instant::now();
