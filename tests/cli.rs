@@ -233,7 +233,7 @@ fn help_and_version_go_to_stdout() {
         "--donuts <N>",
         "--step-deg <F>",
         "--motor-deg <a,b,…>",
-        "-o, --output <FILE.ply>",
+        "-o, --output <FILE>",
         "--ascii",
         "--json",
         "--vertex-ids",

@@ -103,8 +103,8 @@ fn obj_reads_back_with_tobj() {
             });
             assert_eq!(got, want[k], "triangle {k}");
             // Colours as written: byte / 255, read back to the same byte.
-            for c in 0..3 {
-                let i = t[c] as usize * 3;
+            for (c, &corner) in t.iter().enumerate() {
+                let i = corner as usize * 3;
                 let v = mesh.triangles[k][c] as usize;
                 let rgb = [0, 1, 2].map(|a| (m.vertex_color[i + a] * 255.0).round() as u8);
                 assert_eq!(rgb, colors[v], "triangle {k} corner {c}");

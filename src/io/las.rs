@@ -88,10 +88,11 @@ fn extra_bytes_descriptors() -> Vec<u8> {
 /// buffer here, and every coordinate is checked against the scale first.
 pub fn write_las<W: Write>(mut out: W, points: &[ScanPoint]) -> Result<(), LasError> {
     let limit_m = f64::from(i32::MAX) * LAS_SCALE_M;
-    if let Some(point) = points
-        .iter()
-        .position(|p| p.xyz.iter().any(|c| !(f64::from(*c).abs() < limit_m)))
-    {
+    if let Some(point) = points.iter().position(|p| {
+        p.xyz
+            .iter()
+            .any(|c| !c.is_finite() || f64::from(*c).abs() >= limit_m)
+    }) {
         return Err(LasError::OutOfRange { point, limit_m });
     }
     let mut builder = las::Builder::from((1, 4));
