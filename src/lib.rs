@@ -11,6 +11,7 @@
 pub use oramg_core as core;
 pub use oramg_cpu_ref as cpu_ref;
 
+pub mod color;
 pub mod coverage;
 #[cfg(feature = "cuda")]
 pub mod gpu;
@@ -18,6 +19,7 @@ pub mod io;
 pub mod mesh;
 pub mod pipeline;
 pub mod probe;
+pub mod render;
 pub mod rigs;
 pub mod scan;
 pub mod sim;

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
+use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
@@ -18,6 +19,7 @@ use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice, GpuMemoryChoice, MotorAngles};
+use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
@@ -50,17 +52,21 @@ pub struct MeshArgs {
     /// donuts as angles)
     #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
     motor_deg: Option<MotorAngles>,
-    /// The PLY file to write
+    /// The mesh file to write; its extension picks the format: .ply, .stl
+    /// (binary), .obj, .dxf (3DFACE) or .glb (glTF binary)
     #[arg(
         short = 'o',
         long = "output",
-        value_name = "FILE.ply",
+        value_name = "FILE",
         default_value = "mesh.ply"
     )]
     output: PathBuf,
     /// Write ASCII PLY instead of binary little-endian
     #[arg(long)]
     ascii: bool,
+    /// Vertex colours to add (.ply, .obj and .glb)
+    #[arg(long, value_enum, value_name = "SCHEME")]
+    color: Option<ExportColor>,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -209,6 +215,23 @@ struct MeshReport<'a> {
 /// Runs `oramg mesh`.
 pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let started = Instant::now();
+    let format = output_format(
+        &o.output,
+        o.color,
+        &[
+            ("--ascii", o.ascii),
+            ("--vertex-ids", o.vertex_ids),
+            ("--return both", o.return_choice == ReturnChoice::Both),
+        ],
+    )?;
+    if o.watertight && format != MeshFormat::Ply {
+        bail!(
+            "--watertight writes a PLY file (its faces carry the synthetic flag): give -o FILE.ply"
+        );
+    }
+    if o.watertight && o.color.is_some() {
+        bail!("--color is not written with --watertight yet");
+    }
     let rig_file = rigargs::load(o.rig.as_ref())?;
     let metadata = o
         .metadata
@@ -379,7 +402,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             );
         }
     }
-    let format = if o.ascii {
+    let ply_format = if o.ascii {
         PlyFormat::Ascii
     } else {
         PlyFormat::BinaryLittleEndian
@@ -394,7 +417,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         let first_seam = run.counts.triangles_coarse as usize;
         super::survey::write_closed(
             &o.output,
-            format,
+            ply_format,
             &closed,
             &|k| k >= first_seam,
             &|_| false,
@@ -404,26 +427,57 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
     }
     let t = Instant::now();
-    let second = second_run.as_ref().map(|s| SecondReturnPly {
-        range_mm: &vertex_second_range,
-        points: s.executor.vertices(),
-    });
-    if watertight.is_none() {
+    let triangles = run.executor.triangles_out();
+    let first_seam = run.counts.triangles_coarse as usize;
+    let colors = match o.color {
+        Some(c) => {
+            let donut: Vec<u8> = ids.iter().map(|&(d, _, _)| d).collect();
+            let sources = ColorSources {
+                donut: Some(&donut),
+                reflectivity: Some(&vertex_reflectivity),
+            };
+            Some(vertex_colors(
+                c,
+                vertices.len(),
+                triangles,
+                first_seam,
+                sources,
+                "the recording",
+            )?)
+        }
+        None => None,
+    };
+    if watertight.is_some() {
+        // Written above, with its synthetic flags.
+    } else if format == MeshFormat::Ply {
         let file = File::create(&o.output)
             .with_context(|| format!("cannot create {}", o.output.display()))?;
+        let second = second_run.as_ref().map(|s| SecondReturnPly {
+            range_mm: &vertex_second_range,
+            points: s.executor.vertices(),
+        });
         write_ply_with_second_return(
             BufWriter::new(file),
-            format,
+            ply_format,
             vertices,
-            run.executor.triangles_out(),
-            run.counts.triangles_coarse as usize,
+            triangles,
+            first_seam,
             &VertexExtras {
                 reflectivity: Some(&vertex_reflectivity),
                 ids: o.vertex_ids.then_some(&ids[..]),
+                colors: colors.as_deref(),
             },
             second.as_ref(),
         )
         .with_context(|| format!("writing {}", o.output.display()))?;
+    } else {
+        let mesh = ExportMesh {
+            vertices,
+            triangles,
+            first_seam,
+            vertex_colors: colors.as_deref(),
+        };
+        write_other(&o.output, format, &mesh)?;
     }
     let write_ms = ms_since(t);
 

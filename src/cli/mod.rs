@@ -10,10 +10,13 @@
 mod args;
 mod bench;
 mod demo;
+mod export;
 mod mesh;
 mod output;
+mod points;
 mod probe;
 mod progress;
+mod render;
 mod report;
 mod rigargs;
 mod sphere;
@@ -44,6 +47,8 @@ Examples:
   oramg close gallery.ply -o closed.ply      a watertight model (holes closed, caps)
   oramg section closed.ply --every 0.5       cross-sections (CSV, SVG, DXF)
   oramg volume closed.ply --from 0 --to 5    volume between two stations
+  oramg render mesh.ply -o view.png          a headless picture of a mesh
+  oramg points --demo -o cloud.las           a scan's kept points as LAS 1.4
   oramg help mesh                            every flag of one command
 
 Usage errors exit with 2, failures with 1."
@@ -65,6 +70,8 @@ enum Command {
     Close(survey::CloseArgs),
     Section(survey::SectionArgs),
     Volume(survey::VolumeArgs),
+    Render(render::RenderArgs),
+    Points(points::PointsArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -91,6 +98,8 @@ pub fn main() -> ExitCode {
         Command::Close(a) => survey::run_close(&a, &mut out),
         Command::Section(a) => survey::run_section(&a, &mut out),
         Command::Volume(a) => survey::run_volume(&a, &mut out),
+        Command::Render(a) => render::run(&a, &mut out),
+        Command::Points(a) => points::run(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {

@@ -197,6 +197,7 @@ pub fn write_closed(
         &VertexExtras {
             reflectivity: pad_reflectivity.as_deref(),
             ids: pad_ids.as_deref(),
+            colors: None,
         },
     )
     .with_context(|| format!("writing {}", path.display()))
