@@ -15,6 +15,7 @@ pub use oramg_cpu_ref as cpu_ref;
 pub mod gpu;
 pub mod io;
 pub mod mesh;
+pub mod motor;
 pub mod pipeline;
 pub mod probe;
 pub mod rigs;

@@ -11,12 +11,14 @@ use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
+use oramg::motor::DonutStream;
 use oramg::pipeline::run_rig_on;
 use oramg::scan::{FrameAssembler, RangeFrame};
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice, MotorAngles};
+use super::motor_args::{MotorArgs, MotorChoice};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
@@ -86,6 +88,9 @@ pub struct MeshArgs {
     /// instead of meshing the complete frames before the damage
     #[arg(long)]
     strict: bool,
+    /// Motor synchronisation (which frame is donut k)
+    #[command(flatten)]
+    motor_sync: MotorArgs,
 }
 
 /// Which return `oramg mesh` meshes.
@@ -182,6 +187,8 @@ struct MeshReport<'a> {
     stats: StatsReport,
     output: &'a str,
     timings_ms: MeshTimings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    motor: Option<oramg::motor::MotorStats>,
 }
 
 /// Runs `oramg mesh`.
@@ -212,6 +219,26 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     let mut assembler = FrameAssembler::new(&info)
         .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
+    // With --motor, the donuts are picked from every frame by the motor's
+    // schedule or the sensor's gyro.
+    let mut synced = match o.motor_sync.choice(&info)? {
+        None => None,
+        Some(MotorChoice::External(_)) => {
+            bail!("--motor external is for `oramg live`: a recording has no motor controller")
+        }
+        Some(MotorChoice::Method(method)) => {
+            let angles = match (&o.motor_deg, o.donuts) {
+                (Some(MotorAngles(m)), _) => m.clone(),
+                (None, d) => (0..d.unwrap_or(oramg_core::rig::THESIS_DONUTS))
+                    .map(|k| f64::from(k) * o.step_deg)
+                    .collect(),
+            };
+            let schedule = o.motor_sync.schedule(&info, angles)?;
+            let imu_port = oramg::motor::imu_port_of_metadata(&text);
+            Some(DonutStream::new(&info, imu_port, method, schedule)?.with_scan_limit(1))
+        }
+    };
+    let mut donuts = Vec::new();
     let read_ms = ms_since(started);
     let reading = Progress::bar(file_bytes, &format!("reading {}", o.pcap.display()));
     let mut complete = Vec::new();
@@ -225,7 +252,9 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         read += t.elapsed();
         let Some(d) = next else { break };
         let t = Instant::now();
-        if let Some(f) = assembler.push(&d) {
+        if let Some(s) = synced.as_mut() {
+            donuts.extend(s.push(&d));
+        } else if let Some(f) = assembler.push(&d) {
             if f.is_complete() {
                 complete.push(f);
             }
@@ -233,8 +262,23 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         assemble += t.elapsed();
         reading.set(position.get(), file_bytes);
     }
-    let (last, scan) = assembler.finish();
-    complete.extend(last.filter(RangeFrame::is_complete));
+    let (scan, motor_stats) = match synced {
+        Some(s) => {
+            let (rest, scan, stats) = s.finish();
+            donuts.extend(rest);
+            for w in &stats.warnings {
+                eprintln!("oramg: warning: {w}");
+            }
+            (scan, Some(stats))
+        }
+        None => {
+            let (last, scan) = assembler.finish();
+            complete.extend(last.filter(RangeFrame::is_complete));
+            (scan, None)
+        }
+    };
+    let synced_angles: Vec<f64> = donuts.iter().map(|d| d.angle_deg).collect();
+    complete.extend(donuts.into_iter().map(|d| d.frame.frame));
     let pcap_stats = reader.stats();
     drop(reading);
     if o.strict && pcap_stats.is_damaged() {
@@ -248,6 +292,23 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let assemble_ms = assemble.as_secs_f64() * 1e3;
 
     let motor = match (&o.motor_deg, o.donuts) {
+        _ if motor_stats.is_some() => {
+            let expected = o.motor_deg.as_ref().map_or(
+                o.donuts.unwrap_or(oramg_core::rig::THESIS_DONUTS) as usize,
+                |m| m.0.len(),
+            );
+            if synced_angles.len() < expected {
+                bail!(
+                    "{} gave {} of {expected} donut(s) by --motor {}: {} missed, {} incomplete frame(s) skipped",
+                    o.pcap.display(),
+                    synced_angles.len(),
+                    o.motor_sync.motor.as_deref().unwrap_or_default().join(" "),
+                    motor_stats.as_ref().map_or(0, |m| m.donuts_missed),
+                    motor_stats.as_ref().map_or(0, |m| m.frames_incomplete_skipped)
+                );
+            }
+            synced_angles.clone()
+        }
         (Some(MotorAngles(m)), _) => m.clone(),
         (None, Some(d)) => (0..d).map(|k| f64::from(k) * o.step_deg).collect(),
         (None, None) => (0..complete.len().max(1))
@@ -408,6 +469,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 stats: run.times.stats_ms,
                 write: write_ms,
             },
+            motor: motor_stats,
         });
     }
     writeln!(
@@ -445,6 +507,20 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             out,
             "not taken on port {}: {} of another length, {} of another sensor",
             info.udp_port_lidar, scan.datagrams_wrong_size, scan.datagrams_other_sensor
+        )?;
+    }
+    if let Some(m) = &motor_stats {
+        writeln!(
+            out,
+            "motor: {} donut(s) of {} frame(s); {} not still, {} incomplete skipped, {} missed; {} IMU packets, angle mismatches {} (largest {:.3}°)",
+            m.donuts,
+            m.frames,
+            m.frames_not_still,
+            m.frames_incomplete_skipped,
+            m.donuts_missed,
+            m.imu_packets,
+            m.angle_mismatches,
+            m.max_angle_error_deg
         )?;
     }
     out.text(&counts_lines(&run.counts))?;

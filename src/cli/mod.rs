@@ -11,10 +11,12 @@ mod args;
 mod bench;
 mod demo;
 mod mesh;
+mod motor_args;
 mod output;
 mod probe;
 mod progress;
 mod report;
+mod simulate;
 mod sphere;
 mod stats;
 mod verify;
@@ -57,6 +59,7 @@ enum Command {
     Bench(bench::BenchArgs),
     Stats(stats::StatsArgs),
     Probe(probe::ProbeArgs),
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -80,6 +83,7 @@ pub fn main() -> ExitCode {
         Command::Bench(a) => bench::run(&a, &mut out),
         Command::Stats(a) => stats::run(&a, &mut out),
         Command::Probe(a) => probe::run(&a, &mut out),
+        Command::Simulate(a) => simulate::run(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {

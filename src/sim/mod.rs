@@ -5,4 +5,5 @@
 
 pub mod demo;
 pub mod faults;
+pub mod field;
 pub mod gallery;

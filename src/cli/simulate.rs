@@ -1,0 +1,157 @@
+//! `oramg simulate`: the simulated gallery as a whole field scan in one
+//! pcap (the sensor at its frame rate all the time, the motor turning
+//! between donuts, lidar and IMU packets) and its metadata.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+use clap::Args;
+use oramg::sim::field::{simulate, write_pcap, FieldConfig};
+use oramg::sim::gallery::GalleryConfig;
+use oramg_core::rig::{Rig, THESIS_MOTOR_STEP_DEG};
+use serde::Serialize;
+
+use super::args::{self, MotorAngles};
+use super::output::Stdout;
+
+/// Simulates a whole field scan as a pcap.
+///
+/// The demo's gallery scanned by a rig whose sensor streams at its frame
+/// rate while the motor turns between donuts: legacy lidar packets and
+/// 100 Hz IMU packets (the gyro showing the turns). The frames taken once
+/// settled are the demo's donuts for the same seed.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The recording to write
+    #[arg(long, value_name = "scan.pcap")]
+    pcap: PathBuf,
+    /// The metadata JSON to write
+    #[arg(long, value_name = "scan.json")]
+    metadata: PathBuf,
+    /// Beams, a power of two in 8..=128
+    #[arg(long, value_name = "N", default_value_t = 16, value_parser = args::beams)]
+    beams: u32,
+    /// Columns, a power of two in 256..=8192
+    #[arg(long, value_name = "N", default_value_t = 1024, value_parser = args::columns)]
+    columns: u32,
+    /// Frames per second
+    #[arg(long, value_name = "HZ", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100))]
+    frequency_hz: u32,
+    /// Donuts, --step-deg apart
+    #[arg(long, value_name = "N", default_value_t = 6, value_parser = args::donuts, conflicts_with = "motor_deg")]
+    donuts: u32,
+    /// Motor step between donuts, degrees
+    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
+    step_deg: f64,
+    /// The motor angle of each donut, degrees, comma-separated
+    #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
+    motor_deg: Option<MotorAngles>,
+    /// Motor turning speed, deg/s
+    #[arg(long, value_name = "F", default_value_t = oramg::motor::DEFAULT_SPEED_DEG_S, value_parser = args::positive)]
+    speed_deg_s: f64,
+    /// Settle time after each stop, s
+    #[arg(long, value_name = "F", default_value_t = oramg::motor::DEFAULT_SETTLE_S, value_parser = args::finite)]
+    settle_s: f64,
+    /// Dwell at each angle once settled, s
+    #[arg(long, value_name = "F", default_value_t = oramg::motor::DEFAULT_DWELL_S, value_parser = args::positive)]
+    dwell_s: f64,
+    /// A donut whose motor settles late: DONUT:SECONDS (repeatable)
+    #[arg(long, value_name = "K:S")]
+    late_settle: Vec<String>,
+    /// Range noise (standard deviation), mm, 0..=1000
+    #[arg(long, value_name = "F", default_value_t = GalleryConfig::default().noise_mm, value_parser = args::noise_mm)]
+    noise_mm: f64,
+    /// Seed of the noise
+    #[arg(long, value_name = "N", default_value_t = GalleryConfig::default().seed)]
+    seed: u64,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct SimulateReport<'a> {
+    frames: u32,
+    donut_frames: &'a [u32],
+    lidar_packets: u32,
+    imu_packets: u32,
+    duration_s: f64,
+    pcap: String,
+    metadata: String,
+}
+
+/// Runs `oramg simulate`.
+pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let angles: Vec<f64> = match &a.motor_deg {
+        Some(MotorAngles(m)) => m.clone(),
+        None => (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect(),
+    };
+    let mut rig =
+        Rig::thesis(a.beams, a.columns, angles.len() as u32, 0.0).context("the simulated rig")?;
+    rig.motor_deg.clear();
+    for &m in &angles {
+        let _ = rig.motor_deg.push(m);
+    }
+    // The demo's range window (it does not change the scan).
+    rig.min_range_mm = oramg::sim::demo::demo_rig().min_range_mm;
+    let mut cfg = FieldConfig::new(
+        GalleryConfig {
+            noise_mm: a.noise_mm,
+            seed: a.seed,
+            ..GalleryConfig::default()
+        },
+        rig,
+    );
+    cfg.frequency_hz = a.frequency_hz;
+    cfg.speed_deg_s = a.speed_deg_s;
+    cfg.settle_s = a.settle_s;
+    cfg.dwell_s = a.dwell_s;
+    cfg.extra_settle_s = vec![0.0; angles.len()];
+    for l in &a.late_settle {
+        let parsed = l
+            .split_once(':')
+            .and_then(|(k, s)| Some((k.parse::<usize>().ok()?, s.parse::<f64>().ok()?)));
+        match parsed {
+            Some((k, s)) if k < angles.len() && s.is_finite() && (0.0..=60.0).contains(&s) => {
+                cfg.extra_settle_s[k] = s
+            }
+            _ => bail!(
+                "--late-settle {l}: expected DONUT:SECONDS with DONUT below {} and 0..=60 s",
+                angles.len()
+            ),
+        }
+    }
+    let scan = simulate(&cfg).context("simulating the field scan")?;
+    std::fs::write(&a.metadata, &scan.metadata_json)
+        .with_context(|| format!("writing {}", a.metadata.display()))?;
+    let file =
+        File::create(&a.pcap).with_context(|| format!("cannot create {}", a.pcap.display()))?;
+    write_pcap(&scan.datagrams, BufWriter::new(file))
+        .with_context(|| format!("writing {}", a.pcap.display()))?;
+    let duration_s = f64::from(scan.frames) / f64::from(a.frequency_hz);
+    if a.json {
+        return out.json(&SimulateReport {
+            frames: scan.frames,
+            donut_frames: &scan.donut_frames,
+            lidar_packets: scan.lidar_packets,
+            imu_packets: scan.imu_packets,
+            duration_s,
+            pcap: a.pcap.display().to_string(),
+            metadata: a.metadata.display().to_string(),
+        });
+    }
+    writeln!(
+        out,
+        "field scan: {} frames ({duration_s:.1} s), donuts at frames {:?}; {} lidar packets, {} IMU packets",
+        scan.frames, scan.donut_frames, scan.lidar_packets, scan.imu_packets
+    )?;
+    writeln!(
+        out,
+        "wrote {} and {}",
+        a.pcap.display(),
+        a.metadata.display()
+    )?;
+    Ok(())
+}
