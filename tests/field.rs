@@ -1,0 +1,273 @@
+//! Field scans: the simulated multi-donut recording, motor synchronisation
+//! by gyro and by schedule (moves, a frame lost in the middle of a donut, a
+//! motor that settles late, a gyro that disagrees with the schedule), and
+//! `oramg mesh --motor imu` giving `oramg demo`'s mesh byte for byte.
+
+mod common;
+
+use oramg::io::metadata::SensorInfo;
+use oramg::motor::{
+    motor_axis_in_sensor_frame, Donut, DonutStream, ImuSync, MotorMethod, MotorStats,
+};
+use oramg::sim::field::{simulate, FieldConfig, FieldScan};
+use oramg::sim::gallery::{self, GalleryConfig};
+use oramg_core::rig::Mounting;
+
+/// A quicker motor than the default, so each scan has fewer frames.
+fn quick(mut cfg: FieldConfig) -> FieldConfig {
+    cfg.speed_deg_s = 120.0;
+    cfg.settle_s = 0.3;
+    cfg.dwell_s = 0.25;
+    cfg
+}
+
+fn small_gallery() -> GalleryConfig {
+    GalleryConfig {
+        seed: 77,
+        ..GalleryConfig::default()
+    }
+}
+
+/// A 16-beam, 512-column rig on 4 donuts 33.537° apart.
+fn small_rig() -> oramg_core::rig::Rig {
+    let mut rig =
+        oramg_core::rig::Rig::thesis(16, 512, 4, oramg_core::rig::THESIS_MOTOR_STEP_DEG).unwrap();
+    rig.min_range_mm = 300;
+    rig
+}
+
+fn sync(
+    scan: &FieldScan,
+    cfg: &FieldConfig,
+    method: MotorMethod,
+    angles: Vec<f64>,
+) -> (Vec<Donut>, MotorStats) {
+    let info = SensorInfo::from_json(&scan.metadata_json).unwrap();
+    let imu_port = oramg::motor::imu_port_of_metadata(&scan.metadata_json);
+    assert_eq!(imu_port, cfg.imu_port);
+    let schedule =
+        oramg::motor::MotorSchedule::new(angles, cfg.speed_deg_s, cfg.settle_s, cfg.dwell_s, 0.1)
+            .unwrap();
+    let mut s = DonutStream::new(&info, imu_port, method, schedule)
+        .unwrap()
+        .with_scan_limit(1);
+    let mut donuts = Vec::new();
+    for d in &scan.datagrams {
+        donuts.extend(s.push(d));
+    }
+    let (rest, _, stats) = s.finish();
+    donuts.extend(rest);
+    (donuts, stats)
+}
+
+fn imu() -> MotorMethod {
+    MotorMethod::Imu(ImuSync::with_axis(motor_axis_in_sensor_frame(
+        &Mounting::THESIS,
+    )))
+}
+
+/// The donut images the demo would mesh for this rig and gallery.
+fn true_donuts(cfg: &FieldConfig) -> Vec<Vec<u32>> {
+    let rig = cfg.rig.validate().unwrap();
+    let s = gallery::scan(&rig, &cfg.gallery);
+    let ppd = (rig.columns() * rig.beams()) as usize;
+    s.ranges.chunks(ppd).map(<[u32]>::to_vec).collect()
+}
+
+#[test]
+fn gyro_and_schedule_pick_the_settled_frames_and_frames_while_turning_exist() {
+    let cfg = quick(FieldConfig::new(small_gallery(), small_rig()));
+    let scan = simulate(&cfg).unwrap();
+    let angles = cfg.rig.motor_deg.to_vec();
+    let truth = true_donuts(&cfg);
+    // Frames while turning and settling exist: more frames than donuts.
+    assert!(scan.frames as usize > 3 * angles.len(), "{}", scan.frames);
+    assert_eq!(
+        scan.imu_packets as f64,
+        (f64::from(scan.frames) * 10.0).floor() + 1.0
+    );
+    for method in [imu(), MotorMethod::Schedule] {
+        let (donuts, stats) = sync(&scan, &cfg, method.clone(), angles.clone());
+        assert_eq!(donuts.len(), angles.len(), "{method:?} {stats:?}");
+        for (k, d) in donuts.iter().enumerate() {
+            assert_eq!(d.index as usize, k);
+            assert_eq!(d.angle_deg, angles[k]);
+            assert_eq!(
+                u32::from(d.frame.frame.frame_id),
+                scan.donut_frames[k],
+                "{method:?}"
+            );
+            assert_eq!(d.frame.frame.ranges, truth[k], "{method:?} donut {k}");
+        }
+        assert_eq!(
+            (stats.donuts_missed, stats.frames_incomplete_skipped),
+            (0, 0)
+        );
+        assert_eq!(stats.angle_mismatches, 0, "{:?}", stats.warnings);
+        if let MotorMethod::Imu(_) = method {
+            // The integrated gyro follows the turns within what sampling
+            // the start and stop of a 120°/s move at 100 Hz allows (up to
+            // 0.6° at each, three moves summed for the total).
+            assert!(stats.max_angle_error_deg < 1.5, "{stats:?}");
+            let g = donuts.last().unwrap().gyro_angle_deg.unwrap();
+            assert!((g - angles[3]).abs() < 3.6, "{g}");
+        }
+    }
+}
+
+#[test]
+fn a_frame_lost_in_the_middle_of_a_donut_gives_the_next_complete_frame_counted() {
+    let mut cfg = quick(FieldConfig::new(small_gallery(), small_rig()));
+    cfg.lost_packets = vec![(2, 11)];
+    let scan = simulate(&cfg).unwrap();
+    for method in [imu(), MotorMethod::Schedule] {
+        let (donuts, stats) = sync(&scan, &cfg, method.clone(), cfg.rig.motor_deg.to_vec());
+        assert_eq!(donuts.len(), 4, "{method:?}");
+        assert_eq!(
+            u32::from(donuts[2].frame.frame.frame_id),
+            scan.donut_frames[2] + 1,
+            "{method:?}"
+        );
+        assert_eq!(
+            u32::from(donuts[3].frame.frame.frame_id),
+            scan.donut_frames[3]
+        );
+        assert_eq!(stats.frames_incomplete_skipped, 1, "{method:?}");
+        assert!(stats
+            .warnings
+            .iter()
+            .any(|w| w.contains("donut 2") && w.contains("incomplete")));
+    }
+}
+
+#[test]
+fn a_motor_that_settles_late_is_followed_by_the_gyro_and_not_by_the_schedule() {
+    let mut cfg = quick(FieldConfig::new(small_gallery(), small_rig()));
+    cfg.extra_settle_s = vec![0.0, 0.0, 0.6, 0.0];
+    let scan = simulate(&cfg).unwrap();
+    let truth = true_donuts(&cfg);
+    let (donuts, stats) = sync(&scan, &cfg, imu(), cfg.rig.motor_deg.to_vec());
+    assert_eq!(donuts.len(), 4);
+    for (k, d) in donuts.iter().enumerate() {
+        assert_eq!(u32::from(d.frame.frame.frame_id), scan.donut_frames[k]);
+        assert_eq!(d.frame.frame.ranges, truth[k]);
+    }
+    assert_eq!((stats.donuts_missed, stats.angle_mismatches), (0, 0));
+    // The schedule expects donut 2 settled 0.6 s early: it takes a frame
+    // while the motor still rings.
+    let (donuts, _) = sync(
+        &scan,
+        &cfg,
+        MotorMethod::Schedule,
+        cfg.rig.motor_deg.to_vec(),
+    );
+    assert!(u32::from(donuts[2].frame.frame.frame_id) < scan.donut_frames[2]);
+    assert_ne!(donuts[2].frame.frame.ranges, truth[2]);
+}
+
+#[test]
+fn a_gyro_angle_off_the_schedule_is_warned_and_counted() {
+    let mut rig = small_rig();
+    rig.motor_deg.clear();
+    for a in [0.0, 40.0, 80.0] {
+        rig.motor_deg.push(a).unwrap();
+    }
+    let cfg = quick(FieldConfig::new(small_gallery(), rig));
+    let scan = simulate(&cfg).unwrap();
+    // The schedule claims 33.537° steps; the motor turned 40°.
+    let claimed = vec![0.0, 33.537, 67.074];
+    let (donuts, stats) = sync(&scan, &cfg, imu(), claimed.clone());
+    assert_eq!(donuts.len(), 3);
+    assert_eq!(stats.angle_mismatches, 2, "{stats:?}");
+    assert!((stats.max_angle_error_deg - 6.463).abs() < 1.5, "{stats:?}");
+    assert!(
+        stats.warnings[0].contains("donut 1"),
+        "{:?}",
+        stats.warnings
+    );
+    assert_eq!(donuts[1].angle_deg, 33.537);
+}
+
+#[test]
+fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
+    let dir = std::env::temp_dir().join(format!("oramg-field-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |n: &str| dir.join(n).display().to_string();
+    let motor = [
+        "--speed-deg-s",
+        "120",
+        "--settle-s",
+        "0.3",
+        "--dwell-s",
+        "0.25",
+    ];
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let mut args = vec!["simulate", "--seed", "5"];
+    args.extend(["--pcap", &pcap, "--metadata", &meta]);
+    args.extend(motor);
+    let (code, out, err) = common::oramg(&args);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("donuts at frames"), "{out}");
+    let demo = p("demo.ply");
+    let (code, _, err) = common::oramg(&["demo", "--seed", "5", "-o", &demo]);
+    assert_eq!(code, 0, "{err}");
+    let demo_bytes = std::fs::read(&demo).unwrap();
+    for method in ["imu", "schedule"] {
+        let ply = p(&format!("{method}.ply"));
+        let mut args = vec![
+            "mesh",
+            "--metadata",
+            &meta,
+            "--pcap",
+            &pcap,
+            "--motor",
+            method,
+            "--min-range-mm",
+            "300",
+            "-o",
+            &ply,
+            "--json",
+        ];
+        args.extend(motor);
+        let (code, out, err) = common::oramg(&args);
+        assert_eq!(code, 0, "{out}{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["motor"]["donuts"], 6, "{out}");
+        assert_eq!(v["motor"]["donuts_missed"], 0, "{out}");
+        assert!(
+            std::fs::read(&ply).unwrap() == demo_bytes,
+            "--motor {method}: the mesh differs from the demo's"
+        );
+    }
+    // Without synchronisation every complete frame is a donut: the frames
+    // while turning are in the recording.
+    let (code, _, err) = common::oramg(&[
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "--donuts",
+        "6",
+        "--min-range-mm",
+        "300",
+        "-o",
+        &p("plain.ply"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read(p("plain.ply")).unwrap() != demo_bytes);
+    // A motor controller cannot be asked about a recording.
+    let (code, _, err) = common::oramg(&[
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "--motor",
+        "external",
+        "127.0.0.1:1",
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("oramg live"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
