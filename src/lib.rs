@@ -14,6 +14,7 @@ pub use oramg_cpu_ref as cpu_ref;
 #[cfg(feature = "cuda")]
 pub mod gpu;
 pub mod io;
+pub mod live;
 pub mod mesh;
 pub mod motor;
 pub mod pipeline;

@@ -236,6 +236,8 @@ pub enum MotorMethod {
     Imu(ImuSync),
     /// At the schedule's fixed times.
     Schedule,
+    /// Every complete frame is the next donut (no motor information).
+    EveryCompleteFrame,
 }
 
 /// Parameters of [`MotorMethod::Imu`].
@@ -605,6 +607,14 @@ impl DonutSelector {
                 Vec::new()
             }
             MotorMethod::Schedule => self.decide_schedule(f),
+            MotorMethod::EveryCompleteFrame => {
+                if f.frame.is_complete() {
+                    vec![self.take(f, None, 0.0)]
+                } else {
+                    self.stats.frames_incomplete_skipped += 1;
+                    Vec::new()
+                }
+            }
         }
     }
 

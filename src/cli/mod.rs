@@ -10,11 +10,13 @@
 mod args;
 mod bench;
 mod demo;
+mod live;
 mod mesh;
 mod motor_args;
 mod output;
 mod probe;
 mod progress;
+mod replay;
 mod report;
 mod simulate;
 mod sphere;
@@ -60,6 +62,8 @@ enum Command {
     Stats(stats::StatsArgs),
     Probe(probe::ProbeArgs),
     Simulate(simulate::SimulateArgs),
+    Live(live::LiveArgs),
+    Replay(replay::ReplayArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -84,6 +88,8 @@ pub fn main() -> ExitCode {
         Command::Stats(a) => stats::run(&a, &mut out),
         Command::Probe(a) => probe::run(&a, &mut out),
         Command::Simulate(a) => simulate::run(&a, &mut out),
+        Command::Live(a) => live::run(&a, &mut out),
+        Command::Replay(a) => replay::run(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {

@@ -66,6 +66,12 @@ pub struct SimulateArgs {
     /// Seed of the noise
     #[arg(long, value_name = "N", default_value_t = GalleryConfig::default().seed)]
     seed: u64,
+    /// Lidar UDP port (in the recording and the metadata)
+    #[arg(long, value_name = "P", default_value_t = 7502, value_parser = clap::value_parser!(u16).range(1..))]
+    lidar_port: u16,
+    /// IMU UDP port (in the recording and the metadata)
+    #[arg(long, value_name = "P", default_value_t = oramg::motor::DEFAULT_IMU_PORT, value_parser = clap::value_parser!(u16).range(1..))]
+    imu_port: u16,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -105,6 +111,11 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
         rig,
     );
     cfg.frequency_hz = a.frequency_hz;
+    if a.lidar_port == a.imu_port {
+        bail!("--lidar-port and --imu-port must differ");
+    }
+    cfg.lidar_port = a.lidar_port;
+    cfg.imu_port = a.imu_port;
     cfg.speed_deg_s = a.speed_deg_s;
     cfg.settle_s = a.settle_s;
     cfg.dwell_s = a.dwell_s;

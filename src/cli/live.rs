@@ -1,0 +1,356 @@
+//! `oramg live`: a running sensor's UDP stream (lidar and IMU) received by
+//! threads into a bounded queue, frames assembled, donuts picked by the
+//! motor synchronisation, and every complete scan meshed and written
+//! (`scan-0001.ply`, …) with one JSON line of figures on stdout.
+
+use std::collections::VecDeque;
+use std::fs::File;
+use std::io::BufWriter;
+use std::net::IpAddr;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::Args;
+use oramg::io::metadata::SensorInfo;
+use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
+use oramg::live::{fetch_metadata, PacketLoss, UdpReceiver};
+use oramg::motor::{Donut, DonutStream, MotorMethod};
+use oramg::pipeline::run_rig_on;
+use oramg_core::packet::LidarPacket;
+use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
+use serde::Serialize;
+
+use super::args::{self, BackendChoice, MotorAngles};
+use super::motor_args::{MotorArgs, MotorChoice};
+use super::output::Stdout;
+
+/// Meshes a live sensor stream, one PLY per scan.
+///
+/// Receives the sensor's lidar and IMU UDP packets, picks the donuts
+/// (--motor), meshes every complete scan into DIR/scan-0001.ply, … and
+/// prints one JSON line of figures per scan. Ctrl-C finishes the scan in
+/// progress (a second Ctrl-C stops at once); files are always closed.
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["metadata", "sensor"])))]
+pub struct LiveArgs {
+    /// The sensor's metadata JSON
+    #[arg(long, value_name = "M.json")]
+    metadata: Option<PathBuf>,
+    /// The sensor: its metadata is fetched from
+    /// http://HOST[:PORT]/api/v1/sensor/metadata
+    #[arg(long, value_name = "HOST[:PORT]")]
+    sensor: Option<String>,
+    /// The address to listen on
+    #[arg(long, value_name = "ADDR", default_value = "0.0.0.0")]
+    listen: IpAddr,
+    /// Lidar UDP port [default: the metadata's]
+    #[arg(long, value_name = "P")]
+    lidar_port: Option<u16>,
+    /// IMU UDP port [default: the metadata's, else 7503]
+    #[arg(long, value_name = "P")]
+    imu_port: Option<u16>,
+    /// Folder for scan-0001.ply, …
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    output: PathBuf,
+    /// Stop after this many scans [default: until Ctrl-C]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    scans: Option<u32>,
+    /// Donuts per scan, --step-deg apart
+    #[arg(long, value_name = "N", default_value_t = oramg_core::rig::THESIS_DONUTS, value_parser = args::donuts, conflicts_with = "motor_deg")]
+    donuts: u32,
+    /// Motor step between donuts, degrees
+    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
+    step_deg: f64,
+    /// The motor angle of each donut, degrees, comma-separated
+    #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
+    motor_deg: Option<MotorAngles>,
+    /// Motor synchronisation
+    #[command(flatten)]
+    motor_sync: MotorArgs,
+    /// Ranges below this are out of range, mm [default: 1]
+    #[arg(long, value_name = "N", value_parser = args::range_mm)]
+    min_range_mm: Option<u32>,
+    /// Ranges above this are out of range, mm [default: 1048575]
+    #[arg(long, value_name = "N", value_parser = args::range_mm)]
+    max_range_mm: Option<u32>,
+    /// Where the scans are meshed
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    backend: BackendChoice,
+    /// Timeout of the sensor's HTTP API, s
+    #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = args::positive)]
+    http_timeout_s: f64,
+    /// Datagrams the queue between receiver and mesher holds
+    #[arg(long, value_name = "N", default_value_t = 8192)]
+    queue: usize,
+    /// Socket receive buffer to ask for, bytes
+    #[arg(long, value_name = "BYTES", default_value_t = 8 << 20)]
+    receive_buffer: usize,
+}
+
+#[derive(Serialize)]
+struct Latency {
+    mesh: f64,
+    disk: f64,
+}
+
+#[derive(Serialize)]
+struct ScanLine<'a> {
+    scan: u32,
+    ply: &'a str,
+    donuts: usize,
+    donut_frame_ids: Vec<u16>,
+    vertices: usize,
+    triangles: usize,
+    lidar_datagrams: u64,
+    imu_datagrams: u64,
+    queue_overflow_lidar: u64,
+    queue_overflow_imu: u64,
+    receive_errors: u64,
+    lidar_wrong_size: u64,
+    #[serde(flatten)]
+    loss: &'a PacketLoss,
+    frames: u64,
+    frames_not_still: u64,
+    frames_incomplete_skipped: u64,
+    donuts_missed: u64,
+    angle_mismatches: u64,
+    scans_incomplete: u64,
+    latency_ms: Latency,
+    plan_ms: f64,
+}
+
+/// Runs `oramg live`.
+pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    let timeout = Duration::from_secs_f64(a.http_timeout_s);
+    let (text, source) = match (&a.metadata, &a.sensor) {
+        (Some(m), _) => (
+            std::fs::read_to_string(m)
+                .with_context(|| format!("cannot read metadata {}", m.display()))?,
+            m.display().to_string(),
+        ),
+        (None, Some(host)) => (
+            fetch_metadata(host, timeout)
+                .with_context(|| format!("fetching the metadata of the sensor at {host}"))?,
+            format!("the sensor at {host}"),
+        ),
+        (None, None) => bail!("--metadata or --sensor is needed"),
+    };
+    let info =
+        SensorInfo::from_json(&text).with_context(|| format!("reading metadata from {source}"))?;
+    let lidar_port = a.lidar_port.unwrap_or(info.udp_port_lidar);
+    let imu_port = a
+        .imu_port
+        .unwrap_or_else(|| oramg::motor::imu_port_of_metadata(&text));
+    let mut info = info;
+    info.udp_port_lidar = lidar_port;
+    let angles: Vec<f64> = match &a.motor_deg {
+        Some(MotorAngles(m)) => m.clone(),
+        None => (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect(),
+    };
+    let method = match a.motor_sync.choice(&info)? {
+        None => MotorMethod::EveryCompleteFrame,
+        Some(MotorChoice::Method(m)) => m,
+        Some(MotorChoice::External(addr)) => {
+            bail!("--motor external {addr}: not in this build yet (use imu or schedule)")
+        }
+    };
+    let schedule = a.motor_sync.schedule(&info, angles.clone())?;
+    let mut stream = DonutStream::new(&info, imu_port, method, schedule)?;
+    if let Some(n) = a.scans {
+        stream = stream.with_scan_limit(n);
+    }
+    let mut rig = info.rig(&angles).context("the rig of the metadata")?;
+    if let Some(v) = a.min_range_mm {
+        rig.min_range_mm = v;
+    }
+    if let Some(v) = a.max_range_mm {
+        rig.max_range_mm = v;
+    }
+    let rig = rig.into_valid().context("the rig with the range limits")?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let format = info
+        .packet_format()
+        .context("the metadata's packet format")?;
+
+    let interrupts = Arc::new(AtomicU32::new(0));
+    {
+        let i = interrupts.clone();
+        // A second handler (a test harness's) is no reason to fail.
+        let _ = ctrlc::set_handler(move || {
+            i.fetch_add(1, Ordering::Relaxed);
+        });
+    }
+    let receiver = UdpReceiver::start(a.listen, lidar_port, imu_port, a.receive_buffer, a.queue)
+        .context("starting the receiver")?;
+    eprintln!(
+        "oramg: listening on {} (lidar) and {} (IMU); receive buffer asked {} bytes, got {} and {}",
+        receiver.lidar_addr,
+        receiver.imu_addr,
+        a.receive_buffer,
+        receiver.lidar_buffer_bytes,
+        receiver.imu_buffer_bytes
+    );
+    let counts = receiver.counts.clone();
+    let mut loss = PacketLoss::new(info.columns);
+    let mut lidar_wrong_size = 0u64;
+    // When the last packet of each recent frame arrived.
+    let mut last_packet: VecDeque<(u16, Instant)> = VecDeque::new();
+    let mut scan: Vec<Donut> = Vec::new();
+    let mut scans_done = 0u32;
+    let mut scans_incomplete = 0u64;
+    let ppd = (rig.columns() * rig.beams()) as usize;
+    let result: anyhow::Result<()> = (|| loop {
+        let stop_now = interrupts.load(Ordering::Relaxed) >= 2;
+        let stop_after_scan = interrupts.load(Ordering::Relaxed) >= 1;
+        if stop_now || (stop_after_scan && scan.is_empty()) || stream.is_done() {
+            return Ok(());
+        }
+        let r = match receiver.queue.recv_timeout(Duration::from_millis(100)) {
+            Ok(r) => r,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return Ok(()),
+        };
+        if r.datagram.dst_port == lidar_port {
+            match LidarPacket::new_checked(&r.datagram.payload, &format) {
+                Ok(p) => {
+                    let c = p.column(0);
+                    loss.observe(c.frame_id(), c.measurement_id());
+                    match last_packet.back_mut() {
+                        Some((f, t)) if *f == c.frame_id() => *t = r.at,
+                        _ => {
+                            last_packet.push_back((c.frame_id(), r.at));
+                            if last_packet.len() > 16 {
+                                last_packet.pop_front();
+                            }
+                        }
+                    }
+                }
+                Err(_) => lidar_wrong_size += 1,
+            }
+        }
+        for d in stream.push(&r.datagram) {
+            if d.index as usize != scan.len() || scan.first().is_some_and(|s| s.scan != d.scan) {
+                // A donut missed: the scan in progress cannot be meshed.
+                if !scan.is_empty() {
+                    scans_incomplete += 1;
+                    eprintln!(
+                        "oramg: warning: scan {} incomplete ({} of {} donuts), not meshed",
+                        scan[0].scan + 1,
+                        scan.len(),
+                        angles.len()
+                    );
+                }
+                scan.clear();
+                if d.index != 0 {
+                    continue;
+                }
+            }
+            scan.push(d);
+            if scan.len() < angles.len() {
+                continue;
+            }
+            // A whole scan: mesh it, write it, report it.
+            let last_frame = scan[scan.len() - 1].frame.frame.frame_id;
+            let since = last_packet
+                .iter()
+                .find(|(f, _)| *f == last_frame)
+                .map_or(r.at, |(_, t)| *t);
+            let mut ranges = Vec::with_capacity(ppd * scan.len());
+            let mut reflectivity = Vec::with_capacity(ppd * scan.len());
+            for d in &scan {
+                ranges.extend_from_slice(&d.frame.frame.ranges);
+                reflectivity.extend_from_slice(&d.frame.frame.reflectivity);
+            }
+            let run = run_rig_on(&rig, &ranges, a.backend.into()).context("meshing a scan")?;
+            let mesh_ms = since.elapsed().as_secs_f64() * 1e3;
+            let vertices = run.executor.vertices();
+            let mut vertex_reflectivity = vec![0u16; vertices.len()];
+            for (p, &v) in run.executor.vertex_of_point().iter().enumerate() {
+                if v != oramg_core::plan::NO_VERTEX {
+                    vertex_reflectivity[v as usize] = reflectivity[p];
+                }
+            }
+            scans_done += 1;
+            let path = a.output.join(format!("scan-{scans_done:04}.ply"));
+            let file =
+                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+            let mut w = BufWriter::new(file);
+            write_ply(
+                &mut w,
+                PlyFormat::BinaryLittleEndian,
+                vertices,
+                run.executor.triangles_out(),
+                run.counts.triangles_coarse as usize,
+                &VertexExtras {
+                    reflectivity: Some(&vertex_reflectivity),
+                    ids: None,
+                },
+            )
+            .with_context(|| format!("writing {}", path.display()))?;
+            let file = w
+                .into_inner()
+                .map_err(|e| e.into_error())
+                .with_context(|| format!("writing {}", path.display()))?;
+            file.sync_data()
+                .with_context(|| format!("writing {}", path.display()))?;
+            drop(file);
+            let disk_ms = since.elapsed().as_secs_f64() * 1e3;
+            let m = stream.motor_stats();
+            let ply = path.display().to_string();
+            out.json(&ScanLine {
+                scan: scans_done,
+                ply: &ply,
+                donuts: scan.len(),
+                donut_frame_ids: scan.iter().map(|d| d.frame.frame.frame_id).collect(),
+                vertices: vertices.len(),
+                triangles: run.executor.triangles_out().len(),
+                lidar_datagrams: counts.lidar.load(Ordering::Relaxed),
+                imu_datagrams: counts.imu.load(Ordering::Relaxed),
+                queue_overflow_lidar: counts.queue_overflow_lidar.load(Ordering::Relaxed),
+                queue_overflow_imu: counts.queue_overflow_imu.load(Ordering::Relaxed),
+                receive_errors: counts.receive_errors.load(Ordering::Relaxed),
+                lidar_wrong_size,
+                loss: &loss,
+                frames: m.frames,
+                frames_not_still: m.frames_not_still,
+                frames_incomplete_skipped: m.frames_incomplete_skipped,
+                donuts_missed: m.donuts_missed,
+                angle_mismatches: m.angle_mismatches,
+                scans_incomplete,
+                latency_ms: Latency {
+                    mesh: mesh_ms,
+                    disk: disk_ms,
+                },
+                plan_ms: run.times.plan_ms,
+            })?;
+            out.flush()?;
+            for w in &m.warnings {
+                eprintln!("oramg: warning: {w}");
+            }
+            scan.clear();
+        }
+    })();
+    let counts = receiver.stop();
+    if !scan.is_empty() {
+        eprintln!(
+            "oramg: stopped with scan {} in progress ({} of {} donuts), not meshed",
+            scan[0].scan + 1,
+            scan.len(),
+            angles.len()
+        );
+    }
+    eprintln!(
+        "oramg: {scans_done} scan(s) written; {} lidar and {} IMU datagrams, {} + {} dropped at the full queue, {} lidar packets lost ({} whole frames)",
+        counts.lidar.load(Ordering::Relaxed),
+        counts.imu.load(Ordering::Relaxed),
+        counts.queue_overflow_lidar.load(Ordering::Relaxed),
+        counts.queue_overflow_imu.load(Ordering::Relaxed),
+        loss.packets_lost,
+        loss.frames_lost
+    );
+    result
+}
