@@ -1,0 +1,221 @@
+//! Live input over loopback: a simulated scan replayed by `oramg replay`
+//! into `oramg live`, whose metadata comes from a tiny HTTP server standing
+//! in for the sensor, gives the same mesh as `oramg mesh` on the pcap; and
+//! a sensor that never answers is a clear, quick error.
+
+mod common;
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpListener, UdpSocket};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const MOTOR: [&str; 6] = [
+    "--speed-deg-s",
+    "120",
+    "--settle-s",
+    "0.3",
+    "--dwell-s",
+    "0.25",
+];
+
+fn free_udp_ports() -> (u16, u16) {
+    let a = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let b = UdpSocket::bind("127.0.0.1:0").unwrap();
+    (
+        a.local_addr().unwrap().port(),
+        b.local_addr().unwrap().port(),
+    )
+}
+
+/// Serves `body` to `GET /api/v1/sensor/metadata` (404 otherwise) for as
+/// many requests as come, on a thread; returns the port.
+fn serve_metadata(body: String) -> u16 {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        for stream in listener.incoming().take(8) {
+            let Ok(mut s) = stream else { continue };
+            let mut request = Vec::new();
+            let mut buf = [0u8; 1024];
+            while !request.windows(4).any(|w| w == b"\r\n\r\n") {
+                match s.read(&mut buf) {
+                    Ok(0) | Err(_) => break,
+                    Ok(n) => request.extend_from_slice(&buf[..n]),
+                }
+            }
+            let ok = request.starts_with(b"GET /api/v1/sensor/metadata ");
+            let (status, text) = if ok {
+                ("200 OK", body.as_str())
+            } else {
+                ("404 Not Found", "{}")
+            };
+            let _ = write!(
+                s,
+                "HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{text}",
+                text.len()
+            );
+        }
+    });
+    port
+}
+
+#[test]
+fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
+    let dir = std::env::temp_dir().join(format!("oramg-live-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (lidar, imu) = free_udp_ports();
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let (lp, ip) = (lidar.to_string(), imu.to_string());
+    let mut args = vec![
+        "simulate",
+        "--seed",
+        "9",
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &meta,
+        "--lidar-port",
+        &lp,
+        "--imu-port",
+        &ip,
+    ];
+    args.extend(MOTOR);
+    let (code, out, err) = common::oramg(&args);
+    assert_eq!(code, 0, "{out}{err}");
+    let http = serve_metadata(std::fs::read_to_string(&meta).unwrap());
+
+    let sensor = format!("127.0.0.1:{http}");
+    let live_dir = p("live");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args([
+            "live",
+            "--sensor",
+            &sensor,
+            "--listen",
+            "127.0.0.1",
+            "-o",
+            &live_dir,
+            "--motor",
+            "imu",
+            "--min-range-mm",
+            "300",
+            "--scans",
+            "1",
+        ])
+        .args(MOTOR)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    assert!(line.contains("listening on 127.0.0.1:"), "{line}");
+    assert!(line.contains(&format!(":{lidar} (lidar)")), "{line}");
+
+    let (code, out, err) = common::oramg(&[
+        "replay",
+        "--pcap",
+        &pcap,
+        "--to",
+        "127.0.0.1",
+        "--rate",
+        "4",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let sent: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(sent["by_port"][&lp], 47 * 64, "{out}");
+
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("oramg live did not finish its scan within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    let mut stdout = String::new();
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut stdout)
+        .unwrap();
+    assert!(status.success(), "{stdout}{rest}");
+    let report: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+    assert_eq!(report["scan"], 1);
+    assert_eq!(report["donuts"], 6);
+    assert_eq!(report["packets_lost"], 0, "{stdout}");
+    assert_eq!(report["queue_overflow_lidar"], 0, "{stdout}");
+    assert_eq!(report["lidar_datagrams"], 47 * 64, "{stdout}");
+    assert!(
+        report["latency_ms"]["disk"].as_f64().unwrap()
+            >= report["latency_ms"]["mesh"].as_f64().unwrap()
+    );
+
+    let ply = p("mesh.ply");
+    let mut args = vec![
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "--motor",
+        "imu",
+        "--min-range-mm",
+        "300",
+        "-o",
+        &ply,
+    ];
+    args.extend(MOTOR);
+    let (code, out, err) = common::oramg(&args);
+    assert_eq!(code, 0, "{out}{err}");
+    let live = std::fs::read(dir.join("live/scan-0001.ply")).unwrap();
+    assert!(
+        live == std::fs::read(&ply).unwrap(),
+        "the live mesh differs from oramg mesh's"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_sensor_that_never_answers_is_a_clear_error_within_the_timeout() {
+    // Accepts connections (the kernel does) and never answers.
+    let silent = TcpListener::bind("127.0.0.1:0").unwrap();
+    let sensor = format!("127.0.0.1:{}", silent.local_addr().unwrap().port());
+    let dir = std::env::temp_dir().join(format!("oramg-silent-{}", std::process::id()));
+    let out_dir = dir.display().to_string();
+    let t = Instant::now();
+    let (code, _, err) = common::oramg(&[
+        "live",
+        "--sensor",
+        &sensor,
+        "--http-timeout-s",
+        "1",
+        "-o",
+        &out_dir,
+    ]);
+    let took = t.elapsed();
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&format!("fetching the metadata of the sensor at {sensor}")),
+        "{err}"
+    );
+    assert!(err.contains("/api/v1/sensor/metadata"), "{err}");
+    assert!(err.contains("did not answer in time"), "{err}");
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    drop(silent);
+    // Nothing listens at all: refused at once, said so.
+    let (code, _, err) = common::oramg(&["live", "--sensor", &sensor, "-o", &out_dir]);
+    assert_eq!(code, 1);
+    assert!(err.contains("/api/v1/sensor/metadata"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
