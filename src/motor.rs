@@ -854,3 +854,289 @@ mod tests {
         assert_eq!(imu_port_of_metadata("{}"), 7503);
     }
 }
+
+/// A motor controller's announcement (`--motor external`): one text line,
+/// `settled <k> <deg>` (donut k of the scan is at `deg` degrees and still)
+/// or `moving`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MotorEvent {
+    /// The motor stands still at donut `k`'s angle.
+    Settled {
+        /// The donut of the scan, from 0.
+        k: u32,
+        /// Its angle, degrees.
+        deg: f64,
+    },
+    /// The motor turns.
+    Moving,
+}
+
+impl MotorEvent {
+    /// Parses one line (surrounding white space ignored).
+    pub fn parse(line: &str) -> Result<Self, MotorError> {
+        let bad = |why: &str| MotorError::Schedule {
+            field: "controller line",
+            why: format!("'{}': {why}", line.trim()),
+        };
+        let mut words = line.split_whitespace();
+        match (words.next(), words.next(), words.next(), words.next()) {
+            (Some("moving"), None, None, None) => Ok(MotorEvent::Moving),
+            (Some("settled"), Some(k), Some(deg), None) => {
+                let k = k
+                    .parse()
+                    .map_err(|_| bad("the donut is not a whole number"))?;
+                let deg: f64 = deg.parse().map_err(|_| bad("the angle is not a number"))?;
+                if !deg.is_finite() {
+                    return Err(bad("the angle is not finite"));
+                }
+                Ok(MotorEvent::Settled { k, deg })
+            }
+            _ => Err(bad("expected `settled <k> <deg>` or `moving`")),
+        }
+    }
+}
+
+/// Donuts from a motor controller's announcements: the first complete
+/// frame whose first packet arrived after `settled k` (and before the next
+/// `moving`) is donut k, at the announced angle. Times are the host's
+/// receive times, ns.
+#[derive(Debug, Default)]
+pub struct ExternalSync {
+    donuts_per_scan: u32,
+    /// The rest announced last: (k, deg, since ns, taken).
+    settled: Option<(u32, f64, u64, bool)>,
+    scan: u32,
+    stats: MotorStats,
+}
+
+impl ExternalSync {
+    /// A synchroniser for scans of `donuts_per_scan` donuts.
+    pub fn new(donuts_per_scan: u32) -> Self {
+        ExternalSync {
+            donuts_per_scan: donuts_per_scan.max(1),
+            ..ExternalSync::default()
+        }
+    }
+
+    /// Takes an announcement received at `at_ns`.
+    pub fn event(&mut self, e: MotorEvent, at_ns: u64) {
+        match e {
+            MotorEvent::Moving => {
+                if let Some((k, _, _, false)) = self.settled {
+                    self.stats.donuts_missed += 1;
+                    self.stats.warn(format!(
+                        "controller donut {k}: the motor moved on before a complete frame came"
+                    ));
+                }
+                self.settled = None;
+            }
+            MotorEvent::Settled { k, deg } => {
+                if k >= self.donuts_per_scan {
+                    self.stats.warn(format!(
+                        "controller announced donut {k}, but a scan has {} donuts: ignored",
+                        self.donuts_per_scan
+                    ));
+                    self.settled = None;
+                    return;
+                }
+                if k == 0 && self.stats.donuts > 0 {
+                    self.scan += 1;
+                }
+                self.settled = Some((k, deg, at_ns, false));
+            }
+        }
+    }
+
+    /// Takes a frame whose first packet arrived at `first_rx_ns`.
+    pub fn frame(&mut self, f: TimedFrame, first_rx_ns: u64) -> Option<Donut> {
+        self.stats.frames += 1;
+        let Some((k, deg, since, taken)) = self.settled else {
+            self.stats.frames_not_still += 1;
+            return None;
+        };
+        if taken || first_rx_ns < since {
+            self.stats.frames_not_still += 1;
+            return None;
+        }
+        if !f.frame.is_complete() {
+            self.stats.frames_incomplete_skipped += 1;
+            return None;
+        }
+        self.settled = Some((k, deg, since, true));
+        self.stats.donuts += 1;
+        Some(Donut {
+            scan: self.scan,
+            index: k,
+            angle_deg: deg,
+            frame: f,
+            gyro_angle_deg: None,
+        })
+    }
+
+    /// The counts so far.
+    pub fn stats(&self) -> &MotorStats {
+        &self.stats
+    }
+}
+
+/// A connection to a motor controller: TCP (`HOST:PORT` or
+/// `tcp://HOST:PORT`: oramg connects) or UDP (`udp://ADDR:PORT`: oramg
+/// listens; each datagram holds one or more lines). A reader thread sends
+/// every announcement with its receive time (ns since the epoch) into
+/// `events`; lines that do not parse are sent as errors.
+#[derive(Debug)]
+pub struct MotorLink {
+    /// The announcements, in arrival order.
+    pub events: std::sync::mpsc::Receiver<(Result<MotorEvent, MotorError>, u64)>,
+    /// The address connected to or listened on.
+    pub addr: std::net::SocketAddr,
+}
+
+fn epoch_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+impl MotorLink {
+    /// Connects (TCP) or binds (UDP) `addr`.
+    pub fn open(addr: &str) -> std::io::Result<Self> {
+        use std::io::BufRead;
+        use std::net::ToSocketAddrs;
+        let (tx, events) = std::sync::mpsc::channel();
+        if let Some(a) = addr.strip_prefix("udp://") {
+            let socket = std::net::UdpSocket::bind(a)?;
+            let local = socket.local_addr()?;
+            std::thread::spawn(move || {
+                let mut buf = [0u8; 2048];
+                while let Ok(n) = socket.recv(&mut buf) {
+                    let at = epoch_ns();
+                    for line in String::from_utf8_lossy(&buf[..n]).lines() {
+                        if !line.trim().is_empty()
+                            && tx.send((MotorEvent::parse(line), at)).is_err()
+                        {
+                            return;
+                        }
+                    }
+                }
+            });
+            return Ok(MotorLink {
+                events,
+                addr: local,
+            });
+        }
+        let a = addr.strip_prefix("tcp://").unwrap_or(addr);
+        let target = a.to_socket_addrs()?.next().ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::NotFound, format!("{a}: no address"))
+        })?;
+        let stream =
+            std::net::TcpStream::connect_timeout(&target, std::time::Duration::from_secs(5))?;
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stream).lines() {
+                let Ok(line) = line else { return };
+                if !line.trim().is_empty()
+                    && tx.send((MotorEvent::parse(&line), epoch_ns())).is_err()
+                {
+                    return;
+                }
+            }
+        });
+        Ok(MotorLink {
+            events,
+            addr: target,
+        })
+    }
+}
+
+#[cfg(test)]
+mod external_tests {
+    use super::*;
+
+    fn frame(id: u16, complete: bool) -> TimedFrame {
+        TimedFrame {
+            frame: RangeFrame {
+                frame_id: id,
+                ranges: vec![],
+                reflectivity: vec![],
+                columns_received: if complete { 4 } else { 3 },
+                columns_expected: 4,
+                second: None,
+            },
+            start_ns: 0,
+            end_ns: 0,
+        }
+    }
+
+    #[test]
+    fn controller_lines_parse_and_bad_ones_are_errors() {
+        assert_eq!(MotorEvent::parse(" moving\r"), Ok(MotorEvent::Moving));
+        assert_eq!(
+            MotorEvent::parse("settled 3 100.611"),
+            Ok(MotorEvent::Settled { k: 3, deg: 100.611 })
+        );
+        for bad in [
+            "settled",
+            "settled x 1",
+            "settled 1 nan",
+            "stop",
+            "moving now",
+        ] {
+            assert!(MotorEvent::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_first_complete_frame_after_settled_is_the_donut() {
+        let mut s = ExternalSync::new(2);
+        assert!(s.frame(frame(1, true), 100).is_none());
+        s.event(MotorEvent::Settled { k: 0, deg: 0.0 }, 150);
+        // Began before the announcement: not taken.
+        assert!(s.frame(frame(2, true), 140).is_none());
+        // Incomplete: counted, the next one taken.
+        assert!(s.frame(frame(3, false), 200).is_none());
+        let d = s.frame(frame(4, true), 300).unwrap();
+        assert_eq!((d.index, d.frame.frame.frame_id), (0, 4));
+        assert!(s.frame(frame(5, true), 400).is_none());
+        s.event(MotorEvent::Moving, 450);
+        s.event(MotorEvent::Settled { k: 1, deg: 40.0 }, 500);
+        // Moved on before a frame: missed.
+        s.event(MotorEvent::Moving, 550);
+        s.event(MotorEvent::Settled { k: 0, deg: 0.0 }, 600);
+        let d = s.frame(frame(9, true), 700).unwrap();
+        assert_eq!((d.scan, d.index), (1, 0));
+        let st = s.stats();
+        assert_eq!(
+            (st.donuts, st.donuts_missed, st.frames_incomplete_skipped),
+            (2, 1, 1)
+        );
+    }
+
+    #[test]
+    fn a_controller_over_tcp_and_udp_is_heard() {
+        use std::io::Write;
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let server = std::thread::spawn(move || {
+            let (mut s, _) = listener.accept().unwrap();
+            s.write_all(b"moving\nsettled 1 33.537\nnonsense\n")
+                .unwrap();
+        });
+        let link = MotorLink::open(&format!("tcp://{addr}")).unwrap();
+        server.join().unwrap();
+        let got: Vec<_> = link.events.iter().take(3).map(|(e, _)| e).collect();
+        assert_eq!(got[0], Ok(MotorEvent::Moving));
+        assert_eq!(got[1], Ok(MotorEvent::Settled { k: 1, deg: 33.537 }));
+        assert!(got[2].is_err());
+        let link = MotorLink::open("udp://127.0.0.1:0").unwrap();
+        let client = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        client.send_to(b"settled 0 0\nmoving\n", link.addr).unwrap();
+        let got: Vec<_> = link.events.iter().take(2).map(|(e, _)| e).collect();
+        assert_eq!(
+            got,
+            [
+                Ok(MotorEvent::Settled { k: 0, deg: 0.0 }),
+                Ok(MotorEvent::Moving)
+            ]
+        );
+    }
+}

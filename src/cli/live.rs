@@ -17,7 +17,7 @@ use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::live::{fetch_metadata, PacketLoss, UdpReceiver};
-use oramg::motor::{Donut, DonutStream, MotorMethod};
+use oramg::motor::{Donut, DonutStream, ExternalSync, MotorLink, MotorMethod};
 use oramg::pipeline::run_rig_on;
 use oramg_core::packet::LidarPacket;
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
@@ -85,6 +85,9 @@ pub struct LiveArgs {
     /// Datagrams the queue between receiver and mesher holds
     #[arg(long, value_name = "N", default_value_t = 8192)]
     queue: usize,
+    /// Stop when no datagram came for this long, s [default: never]
+    #[arg(long, value_name = "S", value_parser = args::positive)]
+    idle_s: Option<f64>,
     /// Socket receive buffer to ask for, bytes
     #[arg(long, value_name = "BYTES", default_value_t = 8 << 20)]
     receive_buffer: usize,
@@ -150,26 +153,41 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         Some(MotorAngles(m)) => m.clone(),
         None => (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect(),
     };
-    let method = match a.motor_sync.choice(&info)? {
-        None => MotorMethod::EveryCompleteFrame,
-        Some(MotorChoice::Method(m)) => m,
+    // With a motor controller, every complete frame goes to its
+    // announcements; otherwise the stream picks the donuts itself.
+    let (method, mut external) = match a.motor_sync.choice(&info)? {
+        None => (MotorMethod::EveryCompleteFrame, None),
+        Some(MotorChoice::Method(m)) => (m, None),
         Some(MotorChoice::External(addr)) => {
-            bail!("--motor external {addr}: not in this build yet (use imu or schedule)")
+            let link = MotorLink::open(&addr)
+                .with_context(|| format!("--motor external {addr}: cannot reach the controller"))?;
+            eprintln!("oramg: motor controller at {}", link.addr);
+            (
+                MotorMethod::EveryCompleteFrame,
+                Some((
+                    link,
+                    ExternalSync::new(angles.len() as u32),
+                    VecDeque::new(),
+                )),
+            )
         }
     };
     let schedule = a.motor_sync.schedule(&info, angles.clone())?;
     let mut stream = DonutStream::new(&info, imu_port, method, schedule)?;
-    if let Some(n) = a.scans {
+    if let (Some(n), None) = (a.scans, &external) {
         stream = stream.with_scan_limit(n);
     }
-    let mut rig = info.rig(&angles).context("the rig of the metadata")?;
-    if let Some(v) = a.min_range_mm {
-        rig.min_range_mm = v;
-    }
-    if let Some(v) = a.max_range_mm {
-        rig.max_range_mm = v;
-    }
-    let rig = rig.into_valid().context("the rig with the range limits")?;
+    let rig_of = |angles: &[f64]| -> anyhow::Result<oramg_core::rig::ValidRig> {
+        let mut rig = info.rig(angles).context("the rig of the metadata")?;
+        if let Some(v) = a.min_range_mm {
+            rig.min_range_mm = v;
+        }
+        if let Some(v) = a.max_range_mm {
+            rig.max_range_mm = v;
+        }
+        rig.into_valid().context("the rig with the range limits")
+    };
+    let rig = rig_of(&angles)?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
     let format = info
@@ -197,32 +215,52 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let counts = receiver.counts.clone();
     let mut loss = PacketLoss::new(info.columns);
     let mut lidar_wrong_size = 0u64;
-    // When the last packet of each recent frame arrived.
-    let mut last_packet: VecDeque<(u16, Instant)> = VecDeque::new();
+    // When the first and last packets of each recent frame arrived
+    // (Instant, and ns since the epoch for the controller's times).
+    let mut last_packet: VecDeque<(u16, Instant, u64, u64)> = VecDeque::new();
     let mut scan: Vec<Donut> = Vec::new();
     let mut scans_done = 0u32;
     let mut scans_incomplete = 0u64;
     let ppd = (rig.columns() * rig.beams()) as usize;
+    let mut warned = 0;
+    let mut last_datagram = Instant::now();
     let result: anyhow::Result<()> = (|| loop {
         let stop_now = interrupts.load(Ordering::Relaxed) >= 2;
         let stop_after_scan = interrupts.load(Ordering::Relaxed) >= 1;
-        if stop_now || (stop_after_scan && scan.is_empty()) || stream.is_done() {
+        let enough = a.scans.is_some_and(|n| scans_done >= n);
+        if stop_now || (stop_after_scan && scan.is_empty()) || enough {
             return Ok(());
         }
         let r = match receiver.queue.recv_timeout(Duration::from_millis(100)) {
             Ok(r) => r,
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if a.idle_s
+                    .is_some_and(|s| last_datagram.elapsed().as_secs_f64() > s)
+                {
+                    eprintln!(
+                        "oramg: no datagram for {} s: stopping",
+                        a.idle_s.unwrap_or(0.0)
+                    );
+                    return Ok(());
+                }
+                continue;
+            }
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return Ok(()),
         };
+        last_datagram = r.at;
         if r.datagram.dst_port == lidar_port {
             match LidarPacket::new_checked(&r.datagram.payload, &format) {
                 Ok(p) => {
                     let c = p.column(0);
                     loss.observe(c.frame_id(), c.measurement_id());
+                    let ns = r.datagram.timestamp_ns;
                     match last_packet.back_mut() {
-                        Some((f, t)) if *f == c.frame_id() => *t = r.at,
+                        Some((f, t, _, last_ns)) if *f == c.frame_id() => {
+                            *t = r.at;
+                            *last_ns = ns;
+                        }
                         _ => {
-                            last_packet.push_back((c.frame_id(), r.at));
+                            last_packet.push_back((c.frame_id(), r.at, ns, ns));
                             if last_packet.len() > 16 {
                                 last_packet.pop_front();
                             }
@@ -232,7 +270,31 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 Err(_) => lidar_wrong_size += 1,
             }
         }
-        for d in stream.push(&r.datagram) {
+        let mut decided = stream.push(&r.datagram);
+        if let Some((link, sync, pending)) = external.as_mut() {
+            while let Ok((e, at)) = link.events.try_recv() {
+                match e {
+                    Ok(e) => pending.push_back((e, at)),
+                    Err(e) => eprintln!("oramg: warning: motor controller: {e}"),
+                }
+            }
+            let frames = std::mem::take(&mut decided);
+            for d in frames {
+                let id = d.frame.frame.frame_id;
+                let (first, last) = last_packet
+                    .iter()
+                    .find(|p| p.0 == id)
+                    .map_or((0, 0), |p| (p.2, p.3));
+                // Announcements up to the frame's last packet decide it.
+                while pending.front().is_some_and(|&(_, at)| at <= last) {
+                    if let Some((e, at)) = pending.pop_front() {
+                        sync.event(e, at);
+                    }
+                }
+                decided.extend(sync.frame(d.frame, first));
+            }
+        }
+        for d in decided {
             if d.index as usize != scan.len() || scan.first().is_some_and(|s| s.scan != d.scan) {
                 // A donut missed: the scan in progress cannot be meshed.
                 if !scan.is_empty() {
@@ -257,15 +319,22 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             let last_frame = scan[scan.len() - 1].frame.frame.frame_id;
             let since = last_packet
                 .iter()
-                .find(|(f, _)| *f == last_frame)
-                .map_or(r.at, |(_, t)| *t);
+                .find(|p| p.0 == last_frame)
+                .map_or(r.at, |p| p.1);
             let mut ranges = Vec::with_capacity(ppd * scan.len());
             let mut reflectivity = Vec::with_capacity(ppd * scan.len());
             for d in &scan {
                 ranges.extend_from_slice(&d.frame.frame.ranges);
                 reflectivity.extend_from_slice(&d.frame.frame.reflectivity);
             }
-            let run = run_rig_on(&rig, &ranges, a.backend.into()).context("meshing a scan")?;
+            // The announced angles (the schedule's but with a controller).
+            let scan_angles: Vec<f64> = scan.iter().map(|d| d.angle_deg).collect();
+            let scan_rig = if scan_angles == angles {
+                rig.clone()
+            } else {
+                rig_of(&scan_angles)?
+            };
+            let run = run_rig_on(&scan_rig, &ranges, a.backend.into()).context("meshing a scan")?;
             let mesh_ms = since.elapsed().as_secs_f64() * 1e3;
             let vertices = run.executor.vertices();
             let mut vertex_reflectivity = vec![0u16; vertices.len()];
@@ -299,7 +368,10 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 .with_context(|| format!("writing {}", path.display()))?;
             drop(file);
             let disk_ms = since.elapsed().as_secs_f64() * 1e3;
-            let m = stream.motor_stats();
+            let m = match &external {
+                Some((_, sync, _)) => sync.stats(),
+                None => stream.motor_stats(),
+            };
             let ply = path.display().to_string();
             out.json(&ScanLine {
                 scan: scans_done,
@@ -328,9 +400,10 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 plan_ms: run.times.plan_ms,
             })?;
             out.flush()?;
-            for w in &m.warnings {
+            for w in m.warnings.iter().skip(warned) {
                 eprintln!("oramg: warning: {w}");
             }
+            warned = m.warnings.len();
             scan.clear();
         }
     })();
