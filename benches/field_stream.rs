@@ -34,9 +34,9 @@ fn run(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// One replay into a fresh `oramg live`: (lost packets + overflows, mesh
-/// ms, disk ms), or `None` when the scan did not complete.
-fn one(pcap: &str, meta: &str, out_dir: &str, rate: &str) -> Option<(u64, f64, f64)> {
+/// One replay into a fresh `oramg live`: lost packets + overflows (from
+/// its closing summary), and (mesh ms, disk ms) when the scan completed.
+fn one(pcap: &str, meta: &str, out_dir: &str, rate: &str) -> (u64, Option<(f64, f64)>) {
     let mut child = Command::new(OR)
         .args([
             "live",
@@ -73,7 +73,7 @@ fn one(pcap: &str, meta: &str, out_dir: &str, rate: &str) -> Option<(u64, f64, f
     while child.try_wait().unwrap().is_none() {
         if Instant::now() > deadline {
             let _ = child.kill();
-            return None;
+            return (0, None);
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -86,14 +86,36 @@ fn one(pcap: &str, meta: &str, out_dir: &str, rate: &str) -> Option<(u64, f64, f
         .unwrap();
     let mut rest = String::new();
     stderr.read_to_string(&mut rest).unwrap();
-    let v: serde_json::Value = serde_json::from_str(stdout.lines().next()?).ok()?;
-    let n = |k: &str| v[k].as_u64().unwrap_or(0);
-    let lost = n("packets_lost") + n("queue_overflow_lidar") + n("queue_overflow_imu");
-    Some((
-        lost,
-        v["latency_ms"]["mesh"].as_f64()?,
-        v["latency_ms"]["disk"].as_f64()?,
-    ))
+    // "… N + M dropped at the full queue, L lidar packets lost …"
+    let summary = rest.lines().last().unwrap_or("");
+    let number_before = |tag: &str| -> u64 {
+        summary
+            .split(tag)
+            .next()
+            .and_then(|head| head.split_whitespace().last())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0)
+    };
+    let overflow_lidar = summary
+        .split(" + ")
+        .next()
+        .and_then(|h| h.split_whitespace().last())
+        .and_then(|n| n.parse::<u64>().ok())
+        .unwrap_or(0);
+    let lost = number_before(" dropped at the full queue")
+        + overflow_lidar
+        + number_before(" lidar packets lost");
+    let latency = stdout
+        .lines()
+        .next()
+        .and_then(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .and_then(|v| {
+            Some((
+                v["latency_ms"]["mesh"].as_f64()?,
+                v["latency_ms"]["disk"].as_f64()?,
+            ))
+        });
+    (lost, latency)
 }
 
 fn quantile(v: &mut [f64], q: f64) -> f64 {
@@ -163,9 +185,10 @@ fn main() {
                     .join(format!("live-{beams}-{rate}-{k}"))
                     .display()
                     .to_string();
-                if let Some((l, m, d)) = one(&pcap, &meta, &out_dir, rate) {
+                let (l, latency) = one(&pcap, &meta, &out_dir, rate);
+                lost += l;
+                if let Some((m, d)) = latency {
                     complete += 1;
-                    lost += l;
                     mesh.push(m);
                     disk.push(d);
                 }

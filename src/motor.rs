@@ -293,6 +293,10 @@ pub struct Donut {
     pub gyro_angle_deg: Option<f64>,
 }
 
+/// Frames the IMU method holds while it waits for IMU samples past their
+/// end.
+pub const MAX_PENDING_FRAMES: usize = 16;
+
 /// Warnings kept one by one (later ones are only counted).
 pub const MAX_WARNINGS: usize = 64;
 
@@ -602,9 +606,18 @@ impl DonutSelector {
             return Vec::new();
         }
         match self.method {
-            MotorMethod::Imu(_) => {
+            MotorMethod::Imu(sync) => {
                 self.pending.push_back(f);
-                Vec::new()
+                // No IMU samples coming (a wrong port, a sensor without
+                // IMU stream): frames are decided on what there is rather
+                // than held without bound.
+                let mut out = Vec::new();
+                while self.pending.len() > MAX_PENDING_FRAMES {
+                    if let Some(f) = self.pending.pop_front() {
+                        out.extend(self.decide_imu(f, &sync));
+                    }
+                }
+                out
             }
             MotorMethod::Schedule => self.decide_schedule(f),
             MotorMethod::EveryCompleteFrame => {

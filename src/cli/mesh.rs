@@ -299,12 +299,16 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             );
             if synced_angles.len() < expected {
                 bail!(
-                    "{} gave {} of {expected} donut(s) by --motor {}: {} missed, {} incomplete frame(s) skipped",
+                    "{} gave {} of {expected} donut(s) by --motor {}: {} missed, {} incomplete frame(s) skipped, {} frame(s) of {} not still; {} IMU packet(s) on port {}",
                     o.pcap.display(),
                     synced_angles.len(),
                     o.motor_sync.motor.as_deref().unwrap_or_default().join(" "),
                     motor_stats.as_ref().map_or(0, |m| m.donuts_missed),
-                    motor_stats.as_ref().map_or(0, |m| m.frames_incomplete_skipped)
+                    motor_stats.as_ref().map_or(0, |m| m.frames_incomplete_skipped),
+                    motor_stats.as_ref().map_or(0, |m| m.frames_not_still),
+                    motor_stats.as_ref().map_or(0, |m| m.frames),
+                    motor_stats.as_ref().map_or(0, |m| m.imu_packets),
+                    oramg::motor::imu_port_of_metadata(&text)
                 );
             }
             synced_angles.clone()
