@@ -18,9 +18,10 @@ use oramg::io::metadata::SensorInfo;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::live::{fetch_metadata, PacketLoss, UdpReceiver};
 use oramg::motor::{Donut, DonutStream, ExternalSync, MotorLink, MotorMethod};
-use oramg::pipeline::run_rig_on;
+use oramg::pipeline::{run_frame, run_rig_on};
 use oramg_core::packet::LidarPacket;
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
+use oramg_cpu_ref::OwnedPlan;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice, MotorAngles};
@@ -188,6 +189,11 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         rig.into_valid().context("the rig with the range limits")
     };
     let rig = rig_of(&angles)?;
+    // The plan is built once, before the first packet: a scan at the
+    // schedule's angles is only executed.
+    let t = Instant::now();
+    let mut cached_plan = Some(OwnedPlan::build(&rig).context("building the plan")?);
+    let plan_ms = t.elapsed().as_secs_f64() * 1e3;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
     let format = info
@@ -329,12 +335,17 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             }
             // The announced angles (the schedule's but with a controller).
             let scan_angles: Vec<f64> = scan.iter().map(|d| d.angle_deg).collect();
-            let scan_rig = if scan_angles == angles {
-                rig.clone()
-            } else {
-                rig_of(&scan_angles)?
+            let run = match cached_plan.take() {
+                Some(plan) if scan_angles == angles => {
+                    run_frame(plan, &ranges, a.backend.into()).context("meshing a scan")?
+                }
+                other => {
+                    // Announced angles of their own: a plan for this scan.
+                    cached_plan = other;
+                    run_rig_on(&rig_of(&scan_angles)?, &ranges, a.backend.into())
+                        .context("meshing a scan")?
+                }
             };
-            let run = run_rig_on(&scan_rig, &ranges, a.backend.into()).context("meshing a scan")?;
             let mesh_ms = since.elapsed().as_secs_f64() * 1e3;
             let vertices = run.executor.vertices();
             let mut vertex_reflectivity = vec![0u16; vertices.len()];
@@ -397,7 +408,11 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     mesh: mesh_ms,
                     disk: disk_ms,
                 },
-                plan_ms: run.times.plan_ms,
+                plan_ms: if run.times.plan_ms > 0.0 {
+                    run.times.plan_ms
+                } else {
+                    plan_ms
+                },
             })?;
             out.flush()?;
             for w in m.warnings.iter().skip(warned) {
@@ -405,6 +420,9 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             }
             warned = m.warnings.len();
             scan.clear();
+            if scan_angles == angles {
+                cached_plan = Some(run.plan);
+            }
         }
     })();
     let counts = receiver.stop();
