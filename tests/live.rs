@@ -219,3 +219,55 @@ fn a_sensor_that_never_answers_is_a_clear_error_within_the_timeout() {
     assert!(err.contains("/api/v1/sensor/metadata"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
+    let (lidar, imu) = free_udp_ports();
+    let dir = std::env::temp_dir().join(format!("oramg-sigint-{}", std::process::id()));
+    let meta = dir.join("scan.json");
+    std::fs::create_dir_all(&dir).unwrap();
+    // Any legacy metadata will do: nothing is sent.
+    let text = format!(
+        r#"{{"beam_altitude_angles": [{a}], "beam_azimuth_angles": [{z}], "lidar_mode": "512x10", "udp_port_lidar": {lidar}, "udp_port_imu": {imu}}}"#,
+        a = (0..16)
+            .map(|b| (b - 8).to_string())
+            .collect::<Vec<_>>()
+            .join(","),
+        z = vec!["0"; 16].join(",")
+    );
+    std::fs::write(&meta, text).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args([
+            "live",
+            "--metadata",
+            meta.to_str().unwrap(),
+            "--listen",
+            "127.0.0.1",
+            "-o",
+        ])
+        .arg(dir.join("out"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    assert!(line.contains("listening on"), "{line}");
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let t = Instant::now();
+    let status = child.wait().unwrap();
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    assert!(status.success(), "{rest}");
+    assert!(t.elapsed() < Duration::from_secs(5));
+    assert!(
+        rest.contains("0 scan(s) written; 0 lidar and 0 IMU datagrams"),
+        "{rest}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
