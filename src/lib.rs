@@ -16,7 +16,9 @@ pub mod coverage;
 #[cfg(feature = "cuda")]
 pub mod gpu;
 pub mod io;
+pub mod live;
 pub mod mesh;
+pub mod motor;
 pub mod pipeline;
 pub mod probe;
 pub mod render;

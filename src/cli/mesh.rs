@@ -13,6 +13,7 @@ use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
 use oramg::io::rigfile::MotorSpec;
+use oramg::motor::DonutStream;
 use oramg::pipeline::run_rig_on;
 use oramg::scan::{FrameAssembler, RangeFrame};
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
@@ -20,6 +21,7 @@ use serde::Serialize;
 
 use super::args::{self, BackendChoice, GpuMemoryChoice, MotorAngles};
 use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
+use super::motor_args::{MotorArgs, MotorChoice};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
@@ -112,6 +114,9 @@ pub struct MeshArgs {
     watertight: bool,
     #[command(flatten)]
     close: super::survey::CloseOpts,
+    /// Motor synchronisation (which frame is donut k)
+    #[command(flatten)]
+    motor_sync: MotorArgs,
 }
 
 /// Which return `oramg mesh` meshes.
@@ -210,6 +215,8 @@ struct MeshReport<'a> {
     timings_ms: MeshTimings,
     #[serde(skip_serializing_if = "Option::is_none")]
     watertight: Option<super::survey::WatertightReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    motor: Option<oramg::motor::MotorStats>,
 }
 
 /// Runs `oramg mesh`.
@@ -263,6 +270,38 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     let mut assembler = FrameAssembler::new(&info)
         .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
+    // The flags beat the rig file: --motor-deg replaces its angles,
+    // --donuts its count and --step-deg its step.
+    let file_motor = rig_file.as_ref().and_then(|f| f.motor.clone());
+    let (file_step, file_count) = match &file_motor {
+        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
+        _ => (None, None),
+    };
+    let step_deg = o.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
+    // With --motor, the donuts are picked from every frame by the motor's
+    // schedule or the sensor's gyro.
+    let mut synced = match o.motor_sync.choice(&info)? {
+        None => None,
+        Some(MotorChoice::External(_)) => {
+            bail!("--motor external is for `oramg live`: a recording has no motor controller")
+        }
+        Some(MotorChoice::Method(method)) => {
+            let angles = match (&o.motor_deg, o.donuts.or(file_count)) {
+                (Some(MotorAngles(m)), _) => m.clone(),
+                (None, None) if o.step_deg.is_none() && file_motor.is_some() => file_motor
+                    .as_ref()
+                    .map(MotorSpec::angles_deg)
+                    .unwrap_or_default(),
+                (None, d) => (0..d.unwrap_or(oramg_core::rig::THESIS_DONUTS))
+                    .map(|k| f64::from(k) * step_deg)
+                    .collect(),
+            };
+            let schedule = o.motor_sync.schedule(&info, angles)?;
+            let imu_port = oramg::motor::imu_port_of_metadata(&text);
+            Some(DonutStream::new(&info, imu_port, method, schedule)?.with_scan_limit(1))
+        }
+    };
+    let mut donuts = Vec::new();
     let read_ms = ms_since(started);
     let reading = Progress::bar(file_bytes, &format!("reading {}", o.pcap.display()));
     let mut complete = Vec::new();
@@ -276,7 +315,9 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         read += t.elapsed();
         let Some(d) = next else { break };
         let t = Instant::now();
-        if let Some(f) = assembler.push(&d) {
+        if let Some(s) = synced.as_mut() {
+            donuts.extend(s.push(&d));
+        } else if let Some(f) = assembler.push(&d) {
             if f.is_complete() {
                 complete.push(f);
             }
@@ -284,8 +325,23 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         assemble += t.elapsed();
         reading.set(position.get(), file_bytes);
     }
-    let (last, scan) = assembler.finish();
-    complete.extend(last.filter(RangeFrame::is_complete));
+    let (scan, motor_stats) = match synced {
+        Some(s) => {
+            let (rest, scan, stats) = s.finish();
+            donuts.extend(rest);
+            for w in &stats.warnings {
+                eprintln!("oramg: warning: {w}");
+            }
+            (scan, Some(stats))
+        }
+        None => {
+            let (last, scan) = assembler.finish();
+            complete.extend(last.filter(RangeFrame::is_complete));
+            (scan, None)
+        }
+    };
+    let synced_angles: Vec<f64> = donuts.iter().map(|d| d.angle_deg).collect();
+    complete.extend(donuts.into_iter().map(|d| d.frame.frame));
     let pcap_stats = reader.stats();
     drop(reading);
     if o.strict && pcap_stats.is_damaged() {
@@ -298,15 +354,30 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let read_ms = read_ms + read.as_secs_f64() * 1e3;
     let assemble_ms = assemble.as_secs_f64() * 1e3;
 
-    // The flags beat the rig file: --motor-deg replaces its angles,
-    // --donuts its count and --step-deg its step.
-    let file_motor = rig_file.as_ref().and_then(|f| f.motor.clone());
-    let (file_step, file_count) = match &file_motor {
-        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
-        _ => (None, None),
-    };
-    let step_deg = o.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
     let motor = match (&o.motor_deg, o.donuts.or(file_count)) {
+        _ if motor_stats.is_some() => {
+            let expected = o.motor_deg.as_ref().map_or(
+                o.donuts
+                    .or(file_count)
+                    .unwrap_or(oramg_core::rig::THESIS_DONUTS) as usize,
+                |m| m.0.len(),
+            );
+            if synced_angles.len() < expected {
+                bail!(
+                    "{} gave {} of {expected} donut(s) by --motor {}: {} missed, {} incomplete frame(s) skipped, {} frame(s) of {} not still; {} IMU packet(s) on port {}",
+                    o.pcap.display(),
+                    synced_angles.len(),
+                    o.motor_sync.motor.as_deref().unwrap_or_default().join(" "),
+                    motor_stats.as_ref().map_or(0, |m| m.donuts_missed),
+                    motor_stats.as_ref().map_or(0, |m| m.frames_incomplete_skipped),
+                    motor_stats.as_ref().map_or(0, |m| m.frames_not_still),
+                    motor_stats.as_ref().map_or(0, |m| m.frames),
+                    motor_stats.as_ref().map_or(0, |m| m.imu_packets),
+                    oramg::motor::imu_port_of_metadata(&text)
+                );
+            }
+            synced_angles.clone()
+        }
         (Some(MotorAngles(m)), _) => m.clone(),
         (None, _) if o.donuts.is_none() && o.step_deg.is_none() && file_motor.is_some() => {
             file_motor
@@ -532,6 +603,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 write: write_ms,
             },
             watertight,
+            motor: motor_stats,
         });
     }
     writeln!(
@@ -569,6 +641,20 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             out,
             "not taken on port {}: {} of another length, {} of another sensor",
             info.udp_port_lidar, scan.datagrams_wrong_size, scan.datagrams_other_sensor
+        )?;
+    }
+    if let Some(m) = &motor_stats {
+        writeln!(
+            out,
+            "motor: {} donut(s) of {} frame(s); {} not still, {} incomplete skipped, {} missed; {} IMU packets, angle mismatches {} (largest {:.3}°)",
+            m.donuts,
+            m.frames,
+            m.frames_not_still,
+            m.frames_incomplete_skipped,
+            m.donuts_missed,
+            m.imu_packets,
+            m.angle_mismatches,
+            m.max_angle_error_deg
         )?;
     }
     out.text(&counts_lines(&run.counts))?;

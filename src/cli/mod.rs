@@ -11,14 +11,18 @@ mod args;
 mod bench;
 mod demo;
 mod export;
+mod live;
 mod mesh;
+mod motor_args;
 mod output;
 mod points;
 mod probe;
 mod progress;
 mod render;
+mod replay;
 mod report;
 mod rigargs;
+mod simulate;
 mod sphere;
 mod stats;
 mod survey;
@@ -72,6 +76,9 @@ enum Command {
     Volume(survey::VolumeArgs),
     Render(render::RenderArgs),
     Points(points::PointsArgs),
+    Simulate(simulate::SimulateArgs),
+    Live(live::LiveArgs),
+    Replay(replay::ReplayArgs),
 }
 
 /// Parses the arguments, runs the command and turns the outcome into the
@@ -100,6 +107,9 @@ pub fn main() -> ExitCode {
         Command::Volume(a) => survey::run_volume(&a, &mut out),
         Command::Render(a) => render::run(&a, &mut out),
         Command::Points(a) => points::run(&a, &mut out),
+        Command::Simulate(a) => simulate::run(&a, &mut out),
+        Command::Live(a) => live::run(&a, &mut out),
+        Command::Replay(a) => replay::run(&a, &mut out),
     }
     .and_then(|()| out.flush());
     match result {
