@@ -10,7 +10,7 @@ set -uo pipefail
 cd "$(dirname "$0")"
 seconds="${1:-20}"; shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(packets metadata pcap ply plan_frame c_api)
+[ ${#targets[@]} -gt 0 ] || targets=(packets metadata pcap ply plan_frame c_api live)
 [ -d corpus/pcap ] || ./seed.sh || exit 1
 cargo +nightly fuzz build -O || exit 1
 mkdir -p logs

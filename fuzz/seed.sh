@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 data="${1:-${ORAMG_DATA_DIR:-../../shared/data}}/ouster"
 [ -d "$data" ] || { echo "seed.sh: $data is absent (set ORAMG_DATA_DIR)"; exit 1; }
-mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api}
+mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api,live}
 for j in "$data"/*.json; do cp "$j" corpus/metadata/; done
 # Small recordings whole; the first 256 KiB of large ones (a reader must
 # take a cut file too).
@@ -41,4 +41,30 @@ cargo run -q --release --manifest-path ../Cargo.toml -- sphere --beams 16 --colu
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nproperty uchar seam\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 1\n' > corpus/ply/tiny.ply
 printf '\x01\x00\x00\x1f\x2c\x0d' > corpus/plan_frame/thesis16
 printf '\x01\x01\x01\x00\x1a\x0d\x00\x00' > corpus/c_api/thesis16
+# The live target: a simulated 16 × 512 scan's datagrams in order (lidar
+# on 7502, IMU on 7503), each as tag, length, payload (see
+# fuzz_targets/live.rs), cut to its first 256 KiB.
+sim=$(mktemp -d)
+if cargo run -q --release --manifest-path ../Cargo.toml -- simulate --beams 16 --columns 512 --donuts 3 \
+    --pcap "$sim/scan.pcap" --metadata "$sim/scan.json" >/dev/null 2>&1; then
+python3 - "$sim/scan.pcap" corpus/live/scan <<'PY'
+import struct, sys
+raw, out, at = open(sys.argv[1], "rb").read(), bytearray(), 24
+swap = "<" if raw[:4] in (b"\xd4\xc3\xb2\xa1", b"\x4d\x3c\xb2\xa1") else ">"
+while at + 16 <= len(raw) and len(out) < 262144:
+    incl = struct.unpack_from(swap + "I", raw, at + 8)[0]
+    rec = raw[at + 16: at + 16 + incl]
+    at += 16 + incl
+    if len(rec) > 42 and rec[12:14] == b"\x08\x00" and rec[23] == 17:
+        if struct.unpack_from(">H", rec, 20)[0] & 0x3FFF:
+            continue  # fragments: the target takes whole datagrams
+        port = struct.unpack_from(">H", rec, 36)[0]
+        payload = rec[42:]
+        tag = {7502: 0, 7503: 2}.get(port, 3)
+        out += bytes([tag]) + struct.pack("<H", len(payload)) + payload
+out += b"\xff\x00\x00settled 0 0.0\nmoving\nsettled 1 33.537\n"
+open(sys.argv[2], "wb").write(out)
+PY
+fi
+rm -rf "$sim"
 echo "seeded: $(for t in corpus/*; do printf '%s %s  ' "$(basename "$t")" "$(ls "$t" | wc -l)"; done)"

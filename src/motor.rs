@@ -297,6 +297,11 @@ pub struct Donut {
 /// end.
 pub const MAX_PENDING_FRAMES: usize = 16;
 
+/// Whole scans of the schedule a frame may come after the donut due (a
+/// sensor paused that long); a frame later than that has a broken
+/// timestamp and is not taken by [`MotorMethod::Schedule`].
+pub const MAX_SCANS_SKIPPED: f64 = 10_000.0;
+
 /// Warnings kept one by one (later ones are only counted).
 pub const MAX_WARNINGS: usize = 64;
 
@@ -320,6 +325,9 @@ pub struct MotorStats {
     pub imu_packets: u64,
     /// Datagrams on the IMU port of another size, not taken.
     pub imu_packets_bad: u64,
+    /// IMU packets whose gyro time does not advance (out of order or
+    /// repeated), not taken; taken + bad + out of order = IMU datagrams.
+    pub imu_packets_out_of_order: u64,
     /// Donuts whose integrated gyro step differs from the schedule's by
     /// more than the tolerance.
     pub angle_mismatches: u64,
@@ -415,19 +423,21 @@ impl DonutSelector {
             self.stats.imu_packets_bad += 1;
             return Vec::new();
         };
-        self.stats.imu_packets += 1;
         let MotorMethod::Imu(sync) = self.method else {
+            self.stats.imu_packets += 1;
             return Vec::new();
         };
         if self.is_done() {
+            self.stats.imu_packets += 1;
             return Vec::new();
         }
         let t = s.gyro_ts_ns;
         if self.history.back().is_some_and(|&(last, _, _)| t <= last) {
             // Out of order or repeated: the integral needs time to advance.
-            self.stats.imu_packets_bad += 1;
+            self.stats.imu_packets_out_of_order += 1;
             return Vec::new();
         }
+        self.stats.imu_packets += 1;
         // Frames that end before this sample are decided on the samples
         // before it.
         let mut out = Vec::new();
@@ -567,6 +577,32 @@ impl DonutSelector {
         let rel = |ns: u64| (ns.saturating_sub(t0)) as f64 * 1e-9;
         // The schedule repeats: scan s is shifted by s × its length.
         let period = self.timeline.last().map_or(0.0, |d| d.leave_s);
+        // Whole scans that passed before this frame are skipped at once
+        // (their donuts counted missed), not window by window: a frame
+        // whose timestamp jumped (a bit flip, a clock step) must not cost
+        // time in proportion to the jump. A jump past MAX_SCANS_SKIPPED
+        // scans is not believed: the frame is not taken.
+        if period > 0.0 {
+            let (scan, index) = ((self.next / n) as u32, (self.next % n) as usize);
+            let to = self.timeline[index].leave_s + f64::from(scan) * period;
+            let behind = ((rel(f.end_ns) - to) / period).floor();
+            if behind > MAX_SCANS_SKIPPED {
+                self.stats.frames_not_still += 1;
+                self.stats.warn(format!(
+                    "frame {}: its time is more than {MAX_SCANS_SKIPPED} scans past the schedule (a timestamp jump?): not taken",
+                    f.frame.frame_id
+                ));
+                return out;
+            }
+            if behind >= 1.0 {
+                let skipped = behind as u64 * n;
+                self.stats.donuts_missed += skipped;
+                self.stats.warn(format!(
+                    "scan {scan} donut {index}: {skipped} donut windows passed without a complete frame"
+                ));
+                self.next += skipped;
+            }
+        }
         loop {
             let (scan, index) = ((self.next / n) as u32, (self.next % n) as usize);
             let d = self.timeline[index];
@@ -1078,6 +1114,67 @@ mod external_tests {
             start_ns: 0,
             end_ns: 0,
         }
+    }
+
+    #[test]
+    fn each_imu_datagram_is_counted_once() {
+        // Found by the `live` fuzz target: a repeated gyro time was counted
+        // as taken and as bad.
+        let schedule = MotorSchedule::new(vec![0.0, 33.537], 90.0, 0.2, 0.3, 0.1).unwrap();
+        let method = MotorMethod::Imu(ImuSync::with_axis([0.0, 0.0, 1.0]));
+        let mut s = DonutSelector::new(method, schedule, 0.1);
+        let packet = |t: u64| {
+            ImuSample {
+                sys_ts_ns: t,
+                accel_ts_ns: t,
+                gyro_ts_ns: t,
+                accel_g: [0.0, 0.0, 1.0],
+                gyro_deg_s: [0.0; 3],
+            }
+            .encode()
+        };
+        for t in [10, 20, 20, 15, 30] {
+            let _ = s.push_imu(&packet(t));
+        }
+        let _ = s.push_imu(&[0u8; 7]);
+        let st = s.stats();
+        assert_eq!(
+            (
+                st.imu_packets,
+                st.imu_packets_out_of_order,
+                st.imu_packets_bad
+            ),
+            (3, 2, 1)
+        );
+    }
+
+    #[test]
+    fn a_timestamp_jump_costs_no_time_and_is_counted() {
+        // Found by the `live` fuzz target: a frame stamped centuries after
+        // the schedule walked every donut window in between (a hang).
+        let schedule = MotorSchedule::new(vec![0.0, 33.537, 67.074], 90.0, 0.2, 0.3, 0.1).unwrap();
+        let mut s = DonutSelector::new(MotorMethod::Schedule, schedule, 0.1);
+        let at = |ns: u64, id: u16| {
+            let mut f = frame(id, true);
+            (f.start_ns, f.end_ns) = (ns, ns + 99_000_000);
+            f
+        };
+        assert_eq!(s.push_frame(at(0, 1)).len(), 1);
+        let t = std::time::Instant::now();
+        assert!(s.push_frame(at(u64::MAX / 2, 2)).is_empty());
+        assert!(t.elapsed().as_secs() < 1);
+        assert_eq!(s.stats().frames_not_still, 1);
+        assert!(s
+            .stats()
+            .warnings
+            .iter()
+            .any(|w| w.contains("timestamp jump")));
+        // A believable pause (a few scans) skips whole scans at once, each
+        // of their donuts counted missed.
+        let period_ns = (s.timeline.last().unwrap().leave_s * 1e9) as u64;
+        let before = s.stats().donuts_missed;
+        let _ = s.push_frame(at(5 * period_ns + 1_000_000, 3));
+        assert!(s.stats().donuts_missed >= before + 12, "{:?}", s.stats());
     }
 
     #[test]
