@@ -26,8 +26,11 @@ mkdir -p "$work" "$img"
 "$ORAMG" render "$work/sphere.ply" --color seam --edges --zoom 12 --center 0.657,-0.497,0.577 \
   --size 700x450 -o "$img/sphere-seam-closeup.png" >/dev/null
 
-# A section plot of the gallery.
-# INTEGRATOR: fill in once `oramg section` is on main, e.g.
-#   "$ORAMG" section "$work/gallery-closed.ply" --every 0.5 -o "$work/sections" && cp … "$img/gallery-section.png"
+# A section plot of the gallery: the watertight model cut every 0.5 m
+# (SVG, as `oramg section` writes it): the station 2 m from the middle.
+"$ORAMG" demo --watertight -o "$work/gallery-closed.ply" >/dev/null
+rm -rf "$work/sections"
+"$ORAMG" section "$work/gallery-closed.ply" --every 0.5 -o "$work/sections" >/dev/null
+cp "$work/sections/station_0028_+2.000m.svg" "$img/gallery-section.svg"
 
 ls -l "$img"
