@@ -221,6 +221,52 @@ fn a_sensor_that_never_answers_is_a_clear_error_within_the_timeout() {
 }
 
 #[test]
+fn live_takes_its_sensor_from_a_rig_file_and_names_a_bad_field() {
+    let dir = std::env::temp_dir().join(format!("oramg-live-rig-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out_dir = dir.join("scans").display().to_string();
+    // The rig file's sensor is where the metadata comes from: a silent one
+    // is the same clear timeout as --sensor.
+    let silent = TcpListener::bind("127.0.0.1:0").unwrap();
+    let sensor = format!("127.0.0.1:{}", silent.local_addr().unwrap().port());
+    let rig = dir.join("rig.toml");
+    std::fs::write(
+        &rig,
+        format!("sensor = \"{sensor}\"\nlever_arm_mm = [50.0, 0.0, 0.0]\n[motor]\nstep_deg = 30.0\ncount = 4\n"),
+    )
+    .unwrap();
+    let rig_arg = rig.display().to_string();
+    let (code, _, err) = common::oramg(&[
+        "live",
+        "--rig",
+        &rig_arg,
+        "--http-timeout-s",
+        "1",
+        "-o",
+        &out_dir,
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&format!("fetching the metadata of the sensor at {sensor}")),
+        "{err}"
+    );
+    drop(silent);
+    // A bad field is named before anything is fetched or bound.
+    std::fs::write(
+        &rig,
+        "sensor = \"127.0.0.1:9\"\n[motor]\ncount = 0\nstep_deg = 1.0\n",
+    )
+    .unwrap();
+    let (code, _, err) = common::oramg(&["live", "--rig", &rig_arg, "-o", &out_dir]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("motor.count"), "{err}");
+    // Without --metadata, --sensor or --rig it is a usage error.
+    let (code, _, err) = common::oramg(&["live", "-o", &out_dir]);
+    assert_eq!(code, 2, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
     let (lidar, imu) = free_udp_ports();
     let dir = std::env::temp_dir().join(format!("oramg-sigint-{}", std::process::id()));

@@ -16,6 +16,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
+use oramg::io::rigfile::MotorSpec;
 use oramg::live::{fetch_metadata, PacketLoss, UdpReceiver};
 use oramg::motor::{Donut, DonutStream, ExternalSync, MotorLink, MotorMethod};
 use oramg::pipeline::{run_frame, run_rig_on};
@@ -35,7 +36,7 @@ use super::output::Stdout;
 /// prints one JSON line of figures per scan. Ctrl-C finishes the scan in
 /// progress (a second Ctrl-C stops at once); files are always closed.
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("source").required(true).args(["metadata", "sensor"])))]
+#[command(group(clap::ArgGroup::new("source").required(true).multiple(true).args(["metadata", "sensor", "rig"])))]
 pub struct LiveArgs {
     /// The sensor's metadata JSON
     #[arg(long, value_name = "M.json")]
@@ -59,12 +60,18 @@ pub struct LiveArgs {
     /// Stop after this many scans [default: until Ctrl-C]
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     scans: Option<u32>,
-    /// Donuts per scan, --step-deg apart
-    #[arg(long, value_name = "N", default_value_t = oramg_core::rig::THESIS_DONUTS, value_parser = args::donuts, conflicts_with = "motor_deg")]
-    donuts: u32,
-    /// Motor step between donuts, degrees
-    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
-    step_deg: f64,
+    /// Donuts per scan, --step-deg apart [default: 6, or the rig file's]
+    #[arg(long, value_name = "N", value_parser = args::donuts, conflicts_with = "motor_deg")]
+    donuts: Option<u32>,
+    /// Motor step between donuts, degrees [default: 33.537, or the rig
+    /// file's]
+    #[arg(long, value_name = "F", value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
+    step_deg: Option<f64>,
+    /// A rig calibration file (rig.toml): its metadata (or its `sensor`,
+    /// fetched over HTTP), mounting, lever arm, motor angles, range window
+    /// and the metadata's lidar_to_sensor_transform; the flags beat it
+    #[arg(long, value_name = "FILE")]
+    rig: Option<PathBuf>,
     /// The motor angle of each donut, degrees, comma-separated
     #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
     motor_deg: Option<MotorAngles>,
@@ -133,18 +140,26 @@ struct ScanLine<'a> {
 /// Runs `oramg live`.
 pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let timeout = Duration::from_secs_f64(a.http_timeout_s);
-    let (text, source) = match (&a.metadata, &a.sensor) {
-        (Some(m), _) => (
+    let rig_file = super::rigargs::load(a.rig.as_ref())?;
+    // Metadata: --metadata, else --sensor, else the rig file's metadata
+    // file, else its sensor.
+    let file_metadata = rig_file.as_ref().and_then(|f| f.metadata.clone());
+    let file_sensor = rig_file.as_ref().and_then(|f| f.sensor.clone());
+    let (text, source) = match (
+        a.metadata.as_ref().or(file_metadata.as_ref()),
+        a.sensor.as_ref().or(file_sensor.as_ref()),
+    ) {
+        (Some(m), _) if a.metadata.is_some() || a.sensor.is_none() => (
             std::fs::read_to_string(m)
                 .with_context(|| format!("cannot read metadata {}", m.display()))?,
             m.display().to_string(),
         ),
-        (None, Some(host)) => (
+        (_, Some(host)) => (
             fetch_metadata(host, timeout)
                 .with_context(|| format!("fetching the metadata of the sensor at {host}"))?,
             format!("the sensor at {host}"),
         ),
-        (None, None) => bail!("--metadata or --sensor is needed"),
+        _ => bail!("--metadata, --sensor or a rig file that names one of them is needed"),
     };
     let info =
         SensorInfo::from_json(&text).with_context(|| format!("reading metadata from {source}"))?;
@@ -154,9 +169,26 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         .unwrap_or_else(|| oramg::motor::imu_port_of_metadata(&text));
     let mut info = info;
     info.udp_port_lidar = lidar_port;
-    let angles: Vec<f64> = match &a.motor_deg {
-        Some(MotorAngles(m)) => m.clone(),
-        None => (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect(),
+    // The flags beat the rig file: --motor-deg its angles, --donuts its
+    // count, --step-deg its step.
+    let file_motor = rig_file.as_ref().and_then(|f| f.motor.clone());
+    let (file_step, file_count) = match &file_motor {
+        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
+        _ => (None, None),
+    };
+    let angles: Vec<f64> = match (&a.motor_deg, &file_motor) {
+        (Some(MotorAngles(m)), _) => m.clone(),
+        (None, Some(MotorSpec::Angles(m))) if a.donuts.is_none() && a.step_deg.is_none() => {
+            m.clone()
+        }
+        _ => {
+            let donuts = a
+                .donuts
+                .or(file_count)
+                .unwrap_or(oramg_core::rig::THESIS_DONUTS);
+            let step = a.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
+            (0..donuts).map(|k| f64::from(k) * step).collect()
+        }
     };
     // With a motor controller, every complete frame goes to its
     // announcements; otherwise the stream picks the donuts itself.
@@ -183,7 +215,12 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         stream = stream.with_scan_limit(n);
     }
     let rig_of = |angles: &[f64]| -> anyhow::Result<oramg_core::rig::ValidRig> {
-        let mut rig = info.rig(angles).context("the rig of the metadata")?;
+        let mut rig = match &rig_file {
+            Some(file) => file
+                .sensor_rig(&info, angles)
+                .context("the rig of the rig file")?,
+            None => info.rig(angles).context("the rig of the metadata")?,
+        };
         if let Some(v) = a.min_range_mm {
             rig.min_range_mm = v;
         }
