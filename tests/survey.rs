@@ -309,10 +309,10 @@ fn close_section_and_volume_through_the_binary() {
 /// The goals: median section-area error ≤ 0.5 %, worst ≤ 2 %,
 /// volume error ≤ 1 %. The median and the volume are met (0.24 % and
 /// −0.28 % here), and the worst at every station but two: at −6.5 m and
-/// −6.0 m (−5.2 % and −2.7 %) a wet patch on the wall at the very edge of
-/// the pillar's shadow merges with the shadow into one hole, and the
-/// shadow's step (halfway along each fill diagonal) lands inside the wet
-/// patch instead of at the silhouette. Those two are held to 6 % here, as
+/// −6.0 m (−5.2 % and −2.7 %) the ray grazing the pillar runs close to
+/// the wall, and the silhouette, known only to one beam spacing (2.2°),
+/// moves the section's edge by up to 0.13 m over its whole height (see the
+/// README's survey section). Those two are held to 6 % here, as
 /// a regression guard, not as the goal.
 #[test]
 fn the_watertight_demo_model_against_the_truth() {
@@ -332,18 +332,18 @@ fn the_watertight_demo_model_against_the_truth() {
         "median {}",
         a.median_area_error
     );
-    let (merged, clear): (Vec<&StationError>, Vec<&StationError>) = a
+    let (grazing, clear): (Vec<&StationError>, Vec<&StationError>) = a
         .stations
         .iter()
         .partition(|s| (-6.5..=-6.0).contains(&s.station_m));
-    assert_eq!(merged.len(), 2);
+    assert_eq!(grazing.len(), 2);
     let worst_clear = clear
         .iter()
         .map(|s| s.relative().abs())
         .fold(0.0f64, f64::max);
     assert!(
         worst_clear <= 0.02,
-        "worst away from the merged hole {worst_clear}"
+        "worst away from the grazing shadow {worst_clear}"
     );
     assert!(a.worst_area_error <= 0.06, "worst {}", a.worst_area_error);
     assert!(
