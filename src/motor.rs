@@ -297,6 +297,9 @@ pub struct Donut {
 /// end.
 pub const MAX_PENDING_FRAMES: usize = 16;
 
+/// IMU intervals the loss counter takes the period's median of.
+const IMU_INTERVALS: usize = 15;
+
 /// Whole scans of the schedule a frame may come after the donut due (a
 /// sensor paused that long); a frame later than that has a broken
 /// timestamp and is not taken by [`MotorMethod::Schedule`].
@@ -328,6 +331,12 @@ pub struct MotorStats {
     /// IMU packets whose gyro time does not advance (out of order or
     /// repeated), not taken; taken + bad + out of order = IMU datagrams.
     pub imu_packets_out_of_order: u64,
+    /// IMU packets never received, from gaps in the gyro times: IMU
+    /// packets carry no sequence number, so a gap of `g` times the IMU's
+    /// period (the median of the last 15 intervals, about 10 ms) counts
+    /// `round(g) − 1` packets lost once `g ≥ 1.5`. Counted by every method
+    /// (a loss in the first interval is not).
+    pub imu_packets_lost: u64,
     /// Donuts whose integrated gyro step differs from the schedule's by
     /// more than the tolerance.
     pub angle_mismatches: u64,
@@ -377,6 +386,9 @@ pub struct DonutSelector {
     previous_gyro: Option<(u64, f64)>,
     /// Scans after which frames are no longer looked at.
     scan_limit: Option<u32>,
+    /// The IMU loss counter's last gyro time and latest intervals, ns.
+    imu_last_ns: Option<u64>,
+    imu_intervals_ns: VecDeque<u64>,
     stats: MotorStats,
 }
 
@@ -396,6 +408,8 @@ impl DonutSelector {
             t0_ns: None,
             previous_gyro: None,
             scan_limit: None,
+            imu_last_ns: None,
+            imu_intervals_ns: VecDeque::with_capacity(IMU_INTERVALS),
             stats: MotorStats::default(),
         }
     }
@@ -417,12 +431,42 @@ impl DonutSelector {
         self.schedule.angles_deg.len() as u64
     }
 
+    /// Counts the IMU packets missing before one with gyro time `t`.
+    fn count_imu_gap(&mut self, t: u64) {
+        let Some(last) = self.imu_last_ns else {
+            self.imu_last_ns = Some(t);
+            return;
+        };
+        if t <= last {
+            return;
+        }
+        let dt = t - last;
+        self.imu_last_ns = Some(t);
+        // The period is the median of the last intervals: losses are rare
+        // and only lengthen intervals, jitter goes either way.
+        if !self.imu_intervals_ns.is_empty() {
+            let mut sorted: Vec<u64> = self.imu_intervals_ns.iter().copied().collect();
+            sorted.sort_unstable();
+            let period = sorted[sorted.len() / 2].max(1);
+            // A gap of 1.5 periods or more is a loss.
+            if 2 * dt >= 3 * period {
+                let periods = (dt + period / 2) / period;
+                self.stats.imu_packets_lost += periods.saturating_sub(1);
+            }
+        }
+        if self.imu_intervals_ns.len() == IMU_INTERVALS {
+            self.imu_intervals_ns.pop_front();
+        }
+        self.imu_intervals_ns.push_back(dt);
+    }
+
     /// Takes one IMU packet; returns the donuts it decided.
     pub fn push_imu(&mut self, payload: &[u8]) -> Vec<Donut> {
         let Ok(s) = ImuSample::parse(payload) else {
             self.stats.imu_packets_bad += 1;
             return Vec::new();
         };
+        self.count_imu_gap(s.gyro_ts_ns);
         let MotorMethod::Imu(sync) = self.method else {
             self.stats.imu_packets += 1;
             return Vec::new();
@@ -1146,6 +1190,39 @@ mod external_tests {
             ),
             (3, 2, 1)
         );
+    }
+
+    #[test]
+    fn lost_imu_packets_are_counted_from_gaps_in_the_gyro_times() {
+        let schedule = MotorSchedule::new(vec![0.0, 33.537], 90.0, 0.2, 0.3, 0.1).unwrap();
+        for method in [
+            MotorMethod::Imu(ImuSync::with_axis([0.0, 0.0, 1.0])),
+            MotorMethod::Schedule,
+        ] {
+            let mut s = DonutSelector::new(method.clone(), schedule.clone(), 0.1);
+            let packet = |t: u64| {
+                ImuSample {
+                    sys_ts_ns: t,
+                    accel_ts_ns: t,
+                    gyro_ts_ns: t,
+                    accel_g: [0.0, 0.0, 1.0],
+                    gyro_deg_s: [0.0; 3],
+                }
+                .encode()
+            };
+            // A 100 Hz stream with ±2 ms jitter (no loss), then one packet
+            // missing (20 ms), then three (40 ms), then a repeat (not a
+            // loss, not a gap).
+            let ms = 1_000_000u64;
+            let mut times = vec![0, 10 * ms, 22 * ms, 30 * ms, 41 * ms, 50 * ms];
+            times.extend([70 * ms, 80 * ms, 120 * ms, 120 * ms, 130 * ms]);
+            for t in times {
+                let _ = s.push_imu(&packet(t + 1_000 * ms));
+            }
+            let st = s.stats();
+            assert_eq!(st.imu_packets_lost, 1 + 3, "{method:?}");
+            assert_eq!(st.imu_packets + st.imu_packets_out_of_order, 11);
+        }
     }
 
     #[test]

@@ -156,6 +156,7 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
     assert_eq!(report["packets_lost"], 0, "{stdout}");
     assert_eq!(report["queue_overflow_lidar"], 0, "{stdout}");
     assert_eq!(report["lidar_datagrams"], 47 * 64, "{stdout}");
+    assert_eq!(report["imu_packets_lost"], 0, "{stdout}");
     assert!(
         report["latency_ms"]["disk"].as_f64().unwrap()
             >= report["latency_ms"]["mesh"].as_f64().unwrap()
@@ -314,6 +315,194 @@ fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
     assert!(
         rest.contains("0 scan(s) written; 0 lidar and 0 IMU datagrams"),
         "{rest}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--motor external`: the test is both the motor controller (a TCP server
+/// that `oramg live` connects to, announcing `settled <k> <deg>` before each
+/// donut's frame and `moving` after it, as the protocol in the README says)
+/// and the sensor (sending a simulated scan's datagrams, turning frames
+/// included). The donuts the announcements pick are the recording's still
+/// frames, so the live mesh equals `oramg mesh --motor imu` on the pcap;
+/// the frames taken while the motor turned are counted, not meshed.
+#[test]
+fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
+    let dir = std::env::temp_dir().join(format!("oramg-external-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (lidar, imu) = free_udp_ports();
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let (lp, ip) = (lidar.to_string(), imu.to_string());
+    let mut args = vec![
+        "simulate",
+        "--seed",
+        "9",
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &meta,
+        "--lidar-port",
+        &lp,
+        "--imu-port",
+        &ip,
+        "--json",
+    ];
+    args.extend(MOTOR);
+    let (code, out, err) = common::oramg(&args);
+    assert_eq!(code, 0, "{out}{err}");
+    let sim: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let donut_frames: Vec<u64> = sim["donut_frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_u64().unwrap())
+        .collect();
+    assert_eq!(donut_frames.len(), 6);
+    let frames = sim["frames"].as_u64().unwrap();
+    assert!(frames > 6 * 2, "the recording has turning frames: {out}");
+    let (datagrams, _) = oramg::io::pcap::parse_udp(&std::fs::read(&pcap).unwrap()).unwrap();
+
+    let controller = TcpListener::bind("127.0.0.1:0").unwrap();
+    let controller_addr = controller.local_addr().unwrap().to_string();
+    let live_dir = p("live");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args([
+            "live",
+            "--metadata",
+            &meta,
+            "--listen",
+            "127.0.0.1",
+            "-o",
+            &live_dir,
+            "--motor",
+            "external",
+            &controller_addr,
+            "--min-range-mm",
+            "300",
+            "--scans",
+            "1",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (mut link, _) = controller.accept().unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let (mut line, mut prelude) = (String::new(), String::new());
+    while !line.contains("listening on") {
+        line.clear();
+        assert!(
+            stderr.read_line(&mut line).unwrap() > 0,
+            "live ended early: {prelude}"
+        );
+        prelude.push_str(&line);
+    }
+    assert!(prelude.contains("motor controller at"), "{prelude}");
+
+    // The recording's order, one frame (64 lidar packets) at a time; an
+    // announcement and the datagrams around it are a few ms apart, so the
+    // receive times keep their order.
+    let sensor = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let gap = Duration::from_millis(15);
+    let mut lidar_sent = 0u64;
+    // Three IMU packets are lost on the way (two in a row and one alone):
+    // counted from the gaps in their gyro times.
+    let mut imu_seen = 0u64;
+    for d in &datagrams {
+        if d.dst_port == imu {
+            imu_seen += 1;
+            if [100, 101, 250].contains(&imu_seen) {
+                continue;
+            }
+        }
+        if d.dst_port == lidar {
+            let frame = lidar_sent / 64;
+            if lidar_sent % 64 == 0 {
+                if let Some(k) = donut_frames.iter().position(|&f| f == frame) {
+                    std::thread::sleep(gap);
+                    // The angle as the schedule computes it, written so that it
+                    // parses back to the same bits.
+                    writeln!(link, "settled {k} {}", k as f64 * 33.537).unwrap();
+                    std::thread::sleep(gap);
+                } else if frame > 0 && donut_frames.contains(&(frame - 1)) {
+                    std::thread::sleep(gap);
+                    writeln!(link, "moving").unwrap();
+                    std::thread::sleep(gap);
+                }
+                // A frame's worth of packets at a time: far below what
+                // the receiver sustains.
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            lidar_sent += 1;
+        }
+        sensor
+            .send_to(&d.payload, ("127.0.0.1", d.dst_port))
+            .unwrap();
+    }
+    assert_eq!(lidar_sent, frames * 64);
+
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("oramg live did not finish its scan within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    let mut stdout = String::new();
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut stdout)
+        .unwrap();
+    assert!(status.success(), "{stdout}{rest}");
+    let report: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+    assert_eq!(report["donuts"], 6, "{stdout}");
+    assert_eq!(report["packets_lost"], 0, "{stdout}");
+    let ids: Vec<u64> = report["donut_frame_ids"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_u64().unwrap())
+        .collect();
+    assert_eq!(ids.len(), 6, "{stdout}");
+    assert_eq!(report["imu_packets_lost"], 3, "{stdout}");
+    assert_eq!(report["imu_datagrams"], imu_seen - 3, "{stdout}");
+    // Every frame before the last donut's was seen; all but the donuts were
+    // taken while the motor turned (or before it settled).
+    assert!(
+        report["frames_not_still"].as_u64().unwrap() >= donut_frames[5] - 5,
+        "{stdout}"
+    );
+
+    let ply = p("mesh.ply");
+    let mut args = vec![
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "--motor",
+        "imu",
+        "--min-range-mm",
+        "300",
+        "-o",
+        &ply,
+    ];
+    args.extend(MOTOR);
+    let (code, out, err) = common::oramg(&args);
+    assert_eq!(code, 0, "{out}{err}");
+    let live = std::fs::read(dir.join("live/scan-0001.ply")).unwrap();
+    assert!(
+        live == std::fs::read(&ply).unwrap(),
+        "the mesh of the controller's donuts differs from oramg mesh's"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

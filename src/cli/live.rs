@@ -132,6 +132,12 @@ struct ScanLine<'a> {
     frames_incomplete_skipped: u64,
     donuts_missed: u64,
     angle_mismatches: u64,
+    /// IMU packets missing from the gyro times' gaps (IMU packets carry no
+    /// sequence number; see `MotorStats::imu_packets_lost`).
+    imu_packets_lost: u64,
+    /// IMU datagrams of the wrong size or whose gyro time went backwards.
+    imu_packets_bad: u64,
+    imu_packets_out_of_order: u64,
     scans_incomplete: u64,
     latency_ms: Latency,
     plan_ms: f64,
@@ -448,6 +454,9 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 frames_not_still: m.frames_not_still,
                 frames_incomplete_skipped: m.frames_incomplete_skipped,
                 donuts_missed: m.donuts_missed,
+                imu_packets_lost: stream.motor_stats().imu_packets_lost,
+                imu_packets_bad: stream.motor_stats().imu_packets_bad,
+                imu_packets_out_of_order: stream.motor_stats().imu_packets_out_of_order,
                 angle_mismatches: m.angle_mismatches,
                 scans_incomplete,
                 latency_ms: Latency {
@@ -481,13 +490,14 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         );
     }
     eprintln!(
-        "oramg: {scans_done} scan(s) written; {} lidar and {} IMU datagrams, {} + {} dropped at the full queue, {} lidar packets lost ({} whole frames)",
+        "oramg: {scans_done} scan(s) written; {} lidar and {} IMU datagrams, {} + {} dropped at the full queue, {} lidar packets lost ({} whole frames), {} IMU packets lost",
         counts.lidar.load(Ordering::Relaxed),
         counts.imu.load(Ordering::Relaxed),
         counts.queue_overflow_lidar.load(Ordering::Relaxed),
         counts.queue_overflow_imu.load(Ordering::Relaxed),
         loss.packets_lost,
-        loss.frames_lost
+        loss.frames_lost,
+        stream.motor_stats().imu_packets_lost
     );
     result
 }

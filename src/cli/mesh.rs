@@ -646,13 +646,14 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     if let Some(m) = &motor_stats {
         writeln!(
             out,
-            "motor: {} donut(s) of {} frame(s); {} not still, {} incomplete skipped, {} missed; {} IMU packets, angle mismatches {} (largest {:.3}°)",
+            "motor: {} donut(s) of {} frame(s); {} not still, {} incomplete skipped, {} missed; {} IMU packets ({} lost), angle mismatches {} (largest {:.3}°)",
             m.donuts,
             m.frames,
             m.frames_not_still,
             m.frames_incomplete_skipped,
             m.donuts_missed,
             m.imu_packets,
+            m.imu_packets_lost,
             m.angle_mismatches,
             m.max_angle_error_deg
         )?;
