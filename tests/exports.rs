@@ -48,6 +48,7 @@ fn stl_reads_back_with_nom_stl() {
         vertices: run.executor.vertices(),
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
+        first_synthetic: usize::MAX,
         vertex_colors: None,
     };
     let bytes = export(&mesh, MeshFormat::Stl);
@@ -75,6 +76,7 @@ fn obj_reads_back_with_tobj() {
         vertices: run.executor.vertices(),
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
+        first_synthetic: usize::MAX,
         vertex_colors: Some(&colors),
     };
     let bytes = export(&mesh, MeshFormat::Obj);
@@ -122,6 +124,7 @@ fn dxf_reads_back_with_the_dxf_crate() {
         vertices: run.executor.vertices(),
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
+        first_synthetic: usize::MAX,
         vertex_colors: None,
     };
     let bytes = export(&mesh, MeshFormat::Dxf);
@@ -158,6 +161,7 @@ fn glb_reads_back_with_the_gltf_crate() {
             vertices: run.executor.vertices(),
             triangles: run.executor.triangles_out(),
             first_seam: run.counts.triangles_coarse as usize,
+            first_synthetic: usize::MAX,
             vertex_colors: with_colors.then_some(&colors[..]),
         };
         let bytes = export(&mesh, MeshFormat::Glb);
@@ -202,6 +206,7 @@ fn glb_reads_back_with_the_gltf_crate() {
         vertices: &[],
         triangles: &[],
         first_seam: 0,
+        first_synthetic: usize::MAX,
         vertex_colors: None,
     };
     let gltf = gltf::Gltf::from_slice(&export(&empty, MeshFormat::Glb)).unwrap();
@@ -217,6 +222,7 @@ fn ply_colors_read_back() {
         vertices: run.executor.vertices(),
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
+        first_synthetic: usize::MAX,
         vertex_colors: Some(&colors),
     };
     let read = read_ply_bytes(&export(&mesh, MeshFormat::Ply)).unwrap();
@@ -324,4 +330,158 @@ fn the_commands_write_every_format_and_refuse_what_does_not_fit() {
         assert!(err.contains(words), "{args:?}: {err}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A closed model keeps its classes in every format `oramg close -o`
+/// writes: the demo scan's mesh (holes of every kind, seams) closed to
+/// PLY, OBJ, DXF, GLB and STL, each read back by its other reader; the
+/// synthetic triangles are PLY's `synthetic` faces, OBJ's group
+/// `synthetic`, DXF's layer `SYNTHETIC`, GLB's second primitive (material
+/// `synthetic`) and STL's last triangles, with the same corners.
+#[test]
+fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
+    use oramg::sim::demo::demo_rig;
+    use oramg::sim::gallery::{self, GalleryConfig};
+    let dir = common::scratch("closed-exports");
+    let rig = demo_rig().into_valid().unwrap();
+    let scan = gallery::scan(&rig, &GalleryConfig::default());
+    let run = oramg::pipeline::run_rig(&rig, &scan.ranges).unwrap();
+    let input = dir.join("scan.ply");
+    oramg::io::ply::write_ply(
+        std::fs::File::create(&input).unwrap(),
+        oramg::io::ply::PlyFormat::BinaryLittleEndian,
+        run.executor.vertices(),
+        run.executor.triangles_out(),
+        run.counts.triangles_coarse as usize,
+        &oramg::io::ply::VertexExtras::default(),
+    )
+    .unwrap();
+    let seams = run.counts.triangles_seam as usize;
+    let out = |ext: &str| dir.join(format!("closed.{ext}"));
+    let close = |ext: &str| {
+        let (code, stdout, err) = common::oramg(&[
+            "close",
+            input.to_str().unwrap(),
+            "-o",
+            out(ext).to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{ext}: {err}");
+        let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert_eq!(j["closed"], true, "{ext}: {stdout}");
+        j["synthetic_triangles"].as_u64().unwrap() as usize
+    };
+    let reported = close("ply");
+    let ply = read_ply_bytes(&std::fs::read(out("ply")).unwrap()).unwrap();
+    let flags = ply.synthetic.clone().unwrap();
+    let synthetic: Vec<[[f32; 3]; 3]> = ply
+        .triangles
+        .iter()
+        .zip(&flags)
+        .filter(|(_, &s)| s)
+        .map(|(t, _)| t.map(|i| ply.vertices[i as usize]))
+        .collect();
+    assert!(synthetic.len() > 1000, "{}", synthetic.len());
+    assert_eq!(synthetic.len(), reported);
+    let total = ply.triangles.len();
+    assert_eq!(
+        ply.seam.as_ref().unwrap().iter().filter(|&&s| s).count(),
+        seams
+    );
+
+    // OBJ (tobj): one model per group.
+    assert_eq!(close("obj"), reported);
+    let (models, _) = tobj::load_obj(
+        out("obj"),
+        &tobj::LoadOptions {
+            triangulate: false,
+            single_index: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let count = |name: &str| -> usize {
+        models
+            .iter()
+            .filter(|m| m.name == name)
+            .map(|m| m.mesh.indices.len() / 3)
+            .sum()
+    };
+    assert_eq!(count("synthetic"), synthetic.len());
+    assert_eq!(count("seam"), seams);
+    assert_eq!(count("coarse") + count("seam") + count("synthetic"), total);
+    let obj_synthetic: Vec<[[f32; 3]; 3]> = models
+        .iter()
+        .filter(|m| m.name == "synthetic")
+        .flat_map(|m| {
+            m.mesh.indices.chunks(3).map(|t| {
+                t.iter()
+                    .map(|&i| {
+                        let i = i as usize * 3;
+                        [
+                            m.mesh.positions[i],
+                            m.mesh.positions[i + 1],
+                            m.mesh.positions[i + 2],
+                        ]
+                    })
+                    .collect::<Vec<_>>()
+                    .try_into()
+                    .unwrap()
+            })
+        })
+        .collect();
+    assert_eq!(obj_synthetic, synthetic);
+
+    // DXF (dxf crate): the layer of each 3DFACE.
+    assert_eq!(close("dxf"), reported);
+    let drawing = dxf::Drawing::load_file(out("dxf")).unwrap();
+    let mut on_layer = std::collections::BTreeMap::<String, usize>::new();
+    let mut dxf_synthetic = Vec::new();
+    for e in drawing.entities() {
+        let dxf::entities::EntityType::Face3D(f) = &e.specific else {
+            panic!("an entity other than 3DFACE");
+        };
+        *on_layer.entry(e.common.layer.clone()).or_default() += 1;
+        if e.common.layer == "SYNTHETIC" {
+            let p = |q: &dxf::Point| [q.x as f32, q.y as f32, q.z as f32];
+            dxf_synthetic.push([p(&f.first_corner), p(&f.second_corner), p(&f.third_corner)]);
+        }
+    }
+    assert_eq!(on_layer["SYNTHETIC"], synthetic.len(), "{on_layer:?}");
+    assert_eq!(on_layer["SEAM"], seams);
+    assert_eq!(on_layer.values().sum::<usize>(), total);
+    assert_eq!(dxf_synthetic, synthetic);
+
+    // GLB (gltf crate): two primitives, the second the synthetic one.
+    assert_eq!(close("glb"), reported);
+    let gltf = gltf::Gltf::from_slice(&std::fs::read(out("glb")).unwrap()).unwrap();
+    let blob = gltf.blob.clone().unwrap();
+    let primitives: Vec<_> = gltf
+        .document
+        .meshes()
+        .next()
+        .unwrap()
+        .primitives()
+        .collect();
+    assert_eq!(primitives.len(), 2);
+    let names: Vec<Option<&str>> = primitives.iter().map(|p| p.material().name()).collect();
+    assert_eq!(names, [Some("scan"), Some("synthetic")]);
+    let corners_of = |p: &gltf::Primitive<'_>| -> Vec<[[f32; 3]; 3]> {
+        let r = p.reader(|_| Some(&blob[..]));
+        let v: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
+        let i: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
+        i.chunks(3)
+            .map(|t| [0, 1, 2].map(|c| v[t[c] as usize]))
+            .collect()
+    };
+    assert_eq!(corners_of(&primitives[0]).len() + synthetic.len(), total);
+    assert_eq!(corners_of(&primitives[1]), synthetic);
+
+    // STL (nom_stl): every triangle, the synthetic ones last.
+    assert_eq!(close("stl"), reported);
+    let stl = nom_stl::parse_stl(&mut Cursor::new(std::fs::read(out("stl")).unwrap())).unwrap();
+    let stl: Vec<[[f32; 3]; 3]> = stl.triangles().iter().map(|t| t.vertices()).collect();
+    assert_eq!(stl.len(), total);
+    assert_eq!(stl[total - synthetic.len()..], synthetic[..]);
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -324,8 +324,9 @@ fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
 /// donut's frame and `moving` after it, as the protocol in the README says)
 /// and the sensor (sending a simulated scan's datagrams, turning frames
 /// included). The donuts the announcements pick are the recording's still
-/// frames, so the live mesh equals `oramg mesh --motor imu` on the pcap;
-/// the frames taken while the motor turned are counted, not meshed.
+/// frames, so the live closed model (`--watertight`) equals `oramg mesh
+/// --motor imu --watertight` on the pcap; the frames taken while the motor
+/// turned are counted, not meshed.
 #[test]
 fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
     let dir = std::env::temp_dir().join(format!("oramg-external-{}", std::process::id()));
@@ -382,6 +383,7 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
             "300",
             "--scans",
             "1",
+            "--watertight",
         ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -474,6 +476,13 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
         .collect();
     assert_eq!(ids.len(), 6, "{stdout}");
     assert_eq!(report["imu_packets_lost"], 3, "{stdout}");
+    assert_eq!(report["watertight"]["closed"], true, "{stdout}");
+    assert!(
+        report["watertight"]["synthetic_triangles"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
     assert_eq!(report["imu_datagrams"], imu_seen - 3, "{stdout}");
     // Every frame before the last donut's was seen; all but the donuts were
     // taken while the motor turned (or before it settled).
@@ -493,6 +502,7 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
         "imu",
         "--min-range-mm",
         "300",
+        "--watertight",
         "-o",
         &ply,
     ];
@@ -502,7 +512,7 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
     let live = std::fs::read(dir.join("live/scan-0001.ply")).unwrap();
     assert!(
         live == std::fs::read(&ply).unwrap(),
-        "the mesh of the controller's donuts differs from oramg mesh's"
+        "the closed model of the controller's donuts differs from oramg mesh --watertight's"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

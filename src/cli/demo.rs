@@ -156,14 +156,6 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         ..GalleryConfig::default()
     };
     let format = output_format(&a.output, a.color, &[])?;
-    if a.watertight && format != MeshFormat::Ply {
-        anyhow::bail!(
-            "--watertight writes a PLY file (its faces carry the synthetic flag): give -o FILE.ply"
-        );
-    }
-    if a.watertight && a.color.is_some() {
-        anyhow::bail!("--color is not written with --watertight yet");
-    }
     let rig = rig_of(a)?;
     let what = format!(
         "simulating the gallery ({} donuts × {} beams × {} columns)",
@@ -183,13 +175,32 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let mut watertight = None;
     let mut survey_accuracy = None;
     let mut write_ms = 0.0;
+    let (vertices, triangles) = (m.executor.vertices(), m.executor.triangles_out());
+    let first_seam = m.counts.triangles_coarse as usize;
+    let colors = match a.color {
+        Some(c) => {
+            let donut = oramg::color::donut_of_vertices(m);
+            let sources = ColorSources {
+                donut: Some(&donut),
+                reflectivity: Some(&run.reflectivity),
+            };
+            Some(vertex_colors(
+                c,
+                vertices.len(),
+                triangles,
+                first_seam,
+                sources,
+                "the demo",
+            )?)
+        }
+        None => None,
+    };
     if a.watertight {
         let (closed, close_ms) = super::survey::close_timed(
             m.executor.vertices(),
             m.executor.triangles_out(),
             &a.close,
         )?;
-        let first_seam = m.counts.triangles_coarse as usize;
         let t = Instant::now();
         super::survey::write_closed(
             &a.output,
@@ -197,8 +208,11 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             &closed,
             &|k| k >= first_seam,
             &|_| false,
-            Some(&run.reflectivity),
-            None,
+            super::survey::ClosedExtras {
+                reflectivity: Some(&run.reflectivity),
+                ids: None,
+                colors: colors.as_deref(),
+            },
         )?;
         write_ms = ms_since(t);
         watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
@@ -218,26 +232,6 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     if watertight.is_none() {
         let t = Instant::now();
-        let (vertices, triangles) = (m.executor.vertices(), m.executor.triangles_out());
-        let first_seam = m.counts.triangles_coarse as usize;
-        let colors = match a.color {
-            Some(c) => {
-                let donut = oramg::color::donut_of_vertices(m);
-                let sources = ColorSources {
-                    donut: Some(&donut),
-                    reflectivity: Some(&run.reflectivity),
-                };
-                Some(vertex_colors(
-                    c,
-                    vertices.len(),
-                    triangles,
-                    first_seam,
-                    sources,
-                    "the demo",
-                )?)
-            }
-            None => None,
-        };
         if format == MeshFormat::Ply {
             let file = File::create(&a.output)
                 .with_context(|| format!("cannot create {}", a.output.display()))?;
@@ -259,6 +253,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 vertices,
                 triangles,
                 first_seam,
+                first_synthetic: usize::MAX,
                 vertex_colors: colors.as_deref(),
             };
             write_other(&a.output, format, &mesh)?;

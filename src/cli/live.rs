@@ -91,6 +91,13 @@ pub struct LiveArgs {
     /// default on an integrated GPU such as a Jetson's) or `device`
     #[arg(long, value_enum, default_value_t = GpuMemoryChoice::Auto)]
     gpu_memory: GpuMemoryChoice,
+    /// Close each scan's holes and write the watertight model instead of
+    /// the mesh (faces gain a `synthetic` flag; the JSON line gains the
+    /// closing report; see `oramg close`)
+    #[arg(long)]
+    watertight: bool,
+    #[command(flatten)]
+    close: super::survey::CloseOpts,
     /// Timeout of the sensor's HTTP API, s
     #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = args::positive)]
     http_timeout_s: f64,
@@ -139,6 +146,10 @@ struct ScanLine<'a> {
     imu_packets_bad: u64,
     imu_packets_out_of_order: u64,
     scans_incomplete: u64,
+    /// With `--watertight`: the closing report (the PLY is the closed
+    /// model).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    watertight: Option<super::survey::WatertightReport>,
     latency_ms: Latency,
     plan_ms: f64,
 }
@@ -408,28 +419,52 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             }
             scans_done += 1;
             let path = a.output.join(format!("scan-{scans_done:04}.ply"));
-            let file =
-                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-            let mut w = BufWriter::new(file);
-            write_ply(
-                &mut w,
-                PlyFormat::BinaryLittleEndian,
-                vertices,
-                run.executor.triangles_out(),
-                run.counts.triangles_coarse as usize,
-                &VertexExtras {
-                    reflectivity: Some(&vertex_reflectivity),
-                    ..VertexExtras::default()
-                },
-            )
-            .with_context(|| format!("writing {}", path.display()))?;
-            let file = w
-                .into_inner()
-                .map_err(|e| e.into_error())
+            let mut watertight = None;
+            if a.watertight {
+                // The closed model in place of the mesh, flushed to disk
+                // the same way before the latency is taken.
+                let (closed, close_ms) =
+                    super::survey::close_timed(vertices, run.executor.triangles_out(), &a.close)?;
+                let first_seam = run.counts.triangles_coarse as usize;
+                super::survey::write_closed(
+                    &path,
+                    PlyFormat::BinaryLittleEndian,
+                    &closed,
+                    &|k| k >= first_seam,
+                    &|_| false,
+                    super::survey::ClosedExtras {
+                        reflectivity: Some(&vertex_reflectivity),
+                        ..super::survey::ClosedExtras::default()
+                    },
+                )?;
+                File::open(&path)
+                    .and_then(|f| f.sync_all())
+                    .with_context(|| format!("writing {}", path.display()))?;
+                watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+            } else {
+                let file = File::create(&path)
+                    .with_context(|| format!("cannot create {}", path.display()))?;
+                let mut w = BufWriter::new(file);
+                write_ply(
+                    &mut w,
+                    PlyFormat::BinaryLittleEndian,
+                    vertices,
+                    run.executor.triangles_out(),
+                    run.counts.triangles_coarse as usize,
+                    &VertexExtras {
+                        reflectivity: Some(&vertex_reflectivity),
+                        ..VertexExtras::default()
+                    },
+                )
                 .with_context(|| format!("writing {}", path.display()))?;
-            file.sync_data()
-                .with_context(|| format!("writing {}", path.display()))?;
-            drop(file);
+                let file = w
+                    .into_inner()
+                    .map_err(|e| e.into_error())
+                    .with_context(|| format!("writing {}", path.display()))?;
+                file.sync_data()
+                    .with_context(|| format!("writing {}", path.display()))?;
+                drop(file);
+            }
             let disk_ms = since.elapsed().as_secs_f64() * 1e3;
             let m = match &external {
                 Some((_, sync, _)) => sync.stats(),
@@ -459,6 +494,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 imu_packets_out_of_order: stream.motor_stats().imu_packets_out_of_order,
                 angle_mismatches: m.angle_mismatches,
                 scans_incomplete,
+                watertight,
                 latency_ms: Latency {
                     mesh: mesh_ms,
                     disk: disk_ms,

@@ -231,14 +231,6 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             ("--return both", o.return_choice == ReturnChoice::Both),
         ],
     )?;
-    if o.watertight && format != MeshFormat::Ply {
-        bail!(
-            "--watertight writes a PLY file (its faces carry the synthetic flag): give -o FILE.ply"
-        );
-    }
-    if o.watertight && o.color.is_some() {
-        bail!("--color is not written with --watertight yet");
-    }
     let rig_file = rigargs::load(o.rig.as_ref())?;
     let metadata = o
         .metadata
@@ -478,26 +470,6 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     } else {
         PlyFormat::BinaryLittleEndian
     };
-    let mut watertight = None;
-    if o.watertight {
-        if o.return_choice == ReturnChoice::Both {
-            bail!("--watertight writes one surface; it does not take --return both");
-        }
-        let (closed, close_ms) =
-            super::survey::close_timed(vertices, run.executor.triangles_out(), &o.close)?;
-        let first_seam = run.counts.triangles_coarse as usize;
-        super::survey::write_closed(
-            &o.output,
-            ply_format,
-            &closed,
-            &|k| k >= first_seam,
-            &|_| false,
-            Some(&vertex_reflectivity),
-            o.vertex_ids.then_some(&ids[..]),
-        )?;
-        watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
-    }
-    let t = Instant::now();
     let triangles = run.executor.triangles_out();
     let first_seam = run.counts.triangles_coarse as usize;
     let colors = match o.color {
@@ -518,6 +490,29 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         }
         None => None,
     };
+    let mut watertight = None;
+    if o.watertight {
+        if o.return_choice == ReturnChoice::Both {
+            bail!("--watertight writes one surface; it does not take --return both");
+        }
+        let (closed, close_ms) =
+            super::survey::close_timed(vertices, run.executor.triangles_out(), &o.close)?;
+        let first_seam = run.counts.triangles_coarse as usize;
+        super::survey::write_closed(
+            &o.output,
+            ply_format,
+            &closed,
+            &|k| k >= first_seam,
+            &|_| false,
+            super::survey::ClosedExtras {
+                reflectivity: Some(&vertex_reflectivity),
+                ids: o.vertex_ids.then_some(&ids[..]),
+                colors: colors.as_deref(),
+            },
+        )?;
+        watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+    }
+    let t = Instant::now();
     if watertight.is_some() {
         // Written above, with its synthetic flags.
     } else if format == MeshFormat::Ply {
@@ -546,6 +541,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             vertices,
             triangles,
             first_seam,
+            first_synthetic: usize::MAX,
             vertex_colors: colors.as_deref(),
         };
         write_other(&o.output, format, &mesh)?;

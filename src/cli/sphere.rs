@@ -305,6 +305,7 @@ pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
             vertices,
             triangles,
             first_seam,
+            first_synthetic: usize::MAX,
             vertex_colors: colors.as_deref(),
         };
         write_other(&a.output, format, &mesh)?;

@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
+use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::ply::{read_ply, write_ply_flagged, FaceFlags, PlyFormat, PlyMesh, VertexExtras};
 use oramg::survey::close::{close_mesh, CloseConfig, CloseReport, ClosedMesh};
 use oramg::survey::section::Axis;
@@ -154,18 +155,35 @@ pub fn close_timed(
     Ok((closed, ms_since(t)))
 }
 
-/// Writes a closed mesh with `seam` and `synthetic` face flags (the added
-/// triangles, and those `was_synthetic` says were added before); `seam`
-/// and the vertex extras cover the input's triangles and vertices (the
-/// added ones are not seams and get zeros).
+/// Per-vertex extras of the input's vertices, for [`write_closed`] (the
+/// vertices hole closing added get zeros, and grey where colours are
+/// written).
+#[derive(Clone, Copy, Default)]
+pub struct ClosedExtras<'a> {
+    /// Reflectivity (PLY only).
+    pub reflectivity: Option<&'a [u16]>,
+    /// (donut, column, beam) (PLY only).
+    pub ids: Option<&'a [(u8, u16, u8)]>,
+    /// Vertex colours (`--color`).
+    pub colors: Option<&'a [[u8; 3]]>,
+}
+
+/// The colour of the vertices hole closing added, under `--color`.
+pub const SYNTHETIC_VERTEX_GREY: [u8; 3] = [128, 128, 128];
+
+/// Writes a closed mesh in the format of `path`'s extension, with `seam`
+/// and `synthetic` face flags (the added triangles, and those
+/// `was_synthetic` says were added before): PLY face properties, OBJ
+/// groups, DXF layers, a second GLB primitive; in STL the synthetic
+/// triangles are the file's last ones. `seam` and the extras cover the
+/// input's triangles and vertices (the added ones are not seams).
 pub fn write_closed(
     path: &Path,
     format: PlyFormat,
     closed: &ClosedMesh,
     seam: &dyn Fn(usize) -> bool,
     was_synthetic: &dyn Fn(usize) -> bool,
-    reflectivity: Option<&[u16]>,
-    ids: Option<&[(u8, u16, u8)]>,
+    extras: ClosedExtras<'_>,
 ) -> anyhow::Result<()> {
     let n = closed.vertices.len();
     let seam: Vec<bool> = (0..closed.triangles.len())
@@ -174,12 +192,43 @@ pub fn write_closed(
     let synthetic: Vec<bool> = (0..closed.triangles.len())
         .map(|k| k >= closed.first_synthetic || was_synthetic(k))
         .collect();
-    let pad_reflectivity = reflectivity.map(|r| {
+    let pad_colors = extras.colors.map(|c| {
+        let mut c = c.to_vec();
+        c.resize(n, SYNTHETIC_VERTEX_GREY);
+        c
+    });
+    let mesh_format = MeshFormat::from_path(path)?;
+    if mesh_format != MeshFormat::Ply {
+        // The other writers take the classes as index ranges: scanned,
+        // then seams, then synthetic (a stable reordering; the surface is
+        // the same).
+        let class = |k: usize| {
+            if synthetic[k] {
+                2u8
+            } else {
+                u8::from(seam[k])
+            }
+        };
+        let mut order: Vec<usize> = (0..closed.triangles.len()).collect();
+        order.sort_by_key(|&k| class(k));
+        let triangles: Vec<[u32; 3]> = order.iter().map(|&k| closed.triangles[k]).collect();
+        let first_seam = order.iter().take_while(|&&k| class(k) == 0).count();
+        let first_synthetic = order.iter().take_while(|&&k| class(k) < 2).count();
+        let mesh = ExportMesh {
+            vertices: &closed.vertices,
+            triangles: &triangles,
+            first_seam,
+            first_synthetic,
+            vertex_colors: pad_colors.as_deref(),
+        };
+        return super::export::write_other(path, mesh_format, &mesh);
+    }
+    let pad_reflectivity = extras.reflectivity.map(|r| {
         let mut r = r.to_vec();
         r.resize(n, 0);
         r
     });
-    let pad_ids = ids.map(|i| {
+    let pad_ids = extras.ids.map(|i| {
         let mut i = i.to_vec();
         i.resize(n, (0, 0, 0));
         i
@@ -197,7 +246,7 @@ pub fn write_closed(
         &VertexExtras {
             reflectivity: pad_reflectivity.as_deref(),
             ids: pad_ids.as_deref(),
-            colors: None,
+            colors: pad_colors.as_deref(),
         },
     )
     .with_context(|| format!("writing {}", path.display()))
@@ -213,14 +262,17 @@ fn read_mesh(path: &Path) -> anyhow::Result<PlyMesh> {
 /// Boundary loops up to the size limits are triangulated as the sensor
 /// (at the origin) saw them; larger openings (the motor base's blind cone,
 /// unscanned space) are capped by a fan from the sensor origin. Every added
-/// triangle is flagged by the `synthetic` face property of the PLY.
+/// triangle is flagged (see `-o`).
 #[derive(Debug, Args)]
 pub struct CloseArgs {
     /// The PLY mesh to close
     #[arg(value_name = "MESH.ply")]
     input: PathBuf,
-    /// The PLY file to write
-    #[arg(short = 'o', long = "output", value_name = "OUT.ply")]
+    /// The file to write; its extension picks the format: .ply (the
+    /// `synthetic` face property), .stl, .obj (group `synthetic`), .dxf
+    /// (layer `SYNTHETIC`) or .glb (a second primitive, material
+    /// `synthetic`)
+    #[arg(short = 'o', long = "output", value_name = "OUT")]
     output: PathBuf,
     /// Write ASCII PLY instead of binary little-endian
     #[arg(long)]
@@ -242,6 +294,7 @@ struct CloseFileReport<'a> {
 
 /// Runs `oramg close`.
 pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    super::export::output_format(&a.output, None, &[("--ascii", a.ascii)])?;
     let mesh = read_mesh(&a.input)?;
     let (closed, close_ms) = close_timed(&mesh.vertices, &mesh.triangles, &a.limits)
         .with_context(|| format!("the mesh of {}", a.input.display()))?;
@@ -260,8 +313,7 @@ pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         &closed,
         &seam,
         &was_synthetic,
-        None,
-        None,
+        ClosedExtras::default(),
     )?;
     let report = WatertightReport::of(&closed, close_ms);
     if a.json {

@@ -6,7 +6,8 @@
 //!
 //! One 3DFACE per triangle (its fourth corner repeats the third, as DXF
 //! marks a triangle), coarse triangles on layer `MESH`, seams on layer
-//! `SEAM`; metres, Z up.
+//! `SEAM`, a closed model's added triangles on layer `SYNTHETIC`; metres,
+//! Z up.
 
 use std::io::{self, BufWriter, Write};
 
@@ -16,6 +17,8 @@ use super::ExportMesh;
 pub const LAYER_MESH: &str = "MESH";
 /// Layer of the seam triangles.
 pub const LAYER_SEAM: &str = "SEAM";
+/// Layer of a closed model's added triangles (hole fills and caps).
+pub const LAYER_SYNTHETIC: &str = "SYNTHETIC";
 
 /// Writes `mesh` as DXF R12 with one 3DFACE per triangle.
 pub fn write_dxf<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
@@ -44,9 +47,10 @@ pub fn write_dxf<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
     pair(0, &"ENDTAB")?;
     pair(0, &"TABLE")?;
     pair(2, &"LAYER")?;
-    pair(70, &2)?;
-    // Coarse triangles white/black (ACI 7), seams red (ACI 1).
-    for (name, color) in [(LAYER_MESH, 7), (LAYER_SEAM, 1)] {
+    pair(70, &3)?;
+    // Coarse triangles white/black (ACI 7), seams red (ACI 1), synthetic
+    // ones orange (ACI 30).
+    for (name, color) in [(LAYER_MESH, 7), (LAYER_SEAM, 1), (LAYER_SYNTHETIC, 30)] {
         pair(0, &"LAYER")?;
         pair(2, &name)?;
         pair(70, &0)?;
@@ -62,7 +66,9 @@ pub fn write_dxf<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
         pair(0, &"3DFACE")?;
         pair(
             8,
-            &if mesh.is_seam(k) {
+            &if mesh.is_synthetic(k) {
+                LAYER_SYNTHETIC
+            } else if mesh.is_seam(k) {
                 LAYER_SEAM
             } else {
                 LAYER_MESH

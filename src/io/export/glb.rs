@@ -6,8 +6,10 @@
 //! One mesh of one triangle primitive: `POSITION` (`f32` VEC3, with the
 //! bounds glTF requires), `COLOR_0` where colours are given (normalised
 //! unsigned-byte VEC4, 4-byte aligned as vertex attributes must be) and
-//! `u32` indices; a double-sided matte material (a scan is an open surface
-//! seen from both sides). The node rotates the mesh's Z up into glTF's
+//! `u32` indices; a double-sided matte material `scan` (a scan is an open
+//! surface seen from both sides). A closed model's synthetic triangles
+//! (hole fills and caps) are a second primitive over the same vertices,
+//! material `synthetic` (orange), so a viewer shows what was not scanned. The node rotates the mesh's Z up into glTF's
 //! Y up; the vertex data are the mesh's own coordinates.
 
 use std::collections::BTreeMap;
@@ -137,49 +139,66 @@ pub fn write_glb<W: Write>(mut out: W, mesh: &ExportMesh<'_>) -> io::Result<()> 
             ));
             attributes.insert(Checked::Valid(json::mesh::Semantic::Colors(0)), colors);
         }
-        let at = bin.len();
-        for t in mesh.triangles {
-            for i in t {
-                bin.extend_from_slice(&i.to_le_bytes());
+        // The scanned triangles, then (where hole closing added some) the
+        // synthetic ones: one primitive each over the same vertices, the
+        // synthetic one with its own material, so a viewer tells them
+        // apart.
+        let split = mesh.first_synthetic.min(mesh.triangles.len());
+        let parts = [
+            (&mesh.triangles[..split], "scan", [1.0, 1.0, 1.0, 1.0]),
+            (&mesh.triangles[split..], "synthetic", [0.9, 0.45, 0.1, 1.0]),
+        ];
+        let mut primitives = Vec::with_capacity(2);
+        for (triangles, name, color) in parts {
+            if triangles.is_empty() {
+                continue;
             }
-        }
-        let v = view(
-            &mut root,
-            at,
-            bin.len() - at,
-            json::buffer::Target::ElementArrayBuffer,
-        );
-        let indices = root.push(accessor(
-            v,
-            mesh.triangles.len() * 3,
-            json::accessor::ComponentType::U32,
-            json::accessor::Type::Scalar,
-            false,
-            None,
-        ));
-        let material = root.push(json::Material {
-            double_sided: true,
-            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                metallic_factor: json::material::StrengthFactor(0.0),
-                roughness_factor: json::material::StrengthFactor(1.0),
+            let at = bin.len();
+            for t in triangles {
+                for i in t {
+                    bin.extend_from_slice(&i.to_le_bytes());
+                }
+            }
+            let v = view(
+                &mut root,
+                at,
+                bin.len() - at,
+                json::buffer::Target::ElementArrayBuffer,
+            );
+            let indices = root.push(accessor(
+                v,
+                triangles.len() * 3,
+                json::accessor::ComponentType::U32,
+                json::accessor::Type::Scalar,
+                false,
+                None,
+            ));
+            let material = root.push(json::Material {
+                name: Some(name.into()),
+                double_sided: true,
+                pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                    base_color_factor: json::material::PbrBaseColorFactor(color),
+                    metallic_factor: json::material::StrengthFactor(0.0),
+                    roughness_factor: json::material::StrengthFactor(1.0),
+                    ..Default::default()
+                },
                 ..Default::default()
-            },
-            ..Default::default()
-        });
-        let primitive = json::mesh::Primitive {
-            attributes,
-            extensions: Default::default(),
-            extras: Default::default(),
-            indices: Some(indices),
-            material: Some(material),
-            mode: Checked::Valid(json::mesh::Mode::Triangles),
-            targets: None,
-        };
+            });
+            primitives.push(json::mesh::Primitive {
+                attributes: attributes.clone(),
+                extensions: Default::default(),
+                extras: Default::default(),
+                indices: Some(indices),
+                material: Some(material),
+                mode: Checked::Valid(json::mesh::Mode::Triangles),
+                targets: None,
+            });
+        }
         let mesh_index = root.push(json::Mesh {
             extensions: Default::default(),
             extras: Default::default(),
             name: Some("oramg".into()),
-            primitives: vec![primitive],
+            primitives,
             weights: None,
         });
         root.push(json::Buffer {

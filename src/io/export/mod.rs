@@ -18,7 +18,7 @@ mod stl;
 use std::io::{self, Write};
 use std::path::Path;
 
-use crate::io::ply::{write_ply, PlyFormat, VertexExtras};
+use crate::io::ply::{write_ply, write_ply_flagged, FaceFlags, PlyFormat, VertexExtras};
 
 pub use dxf::write_dxf;
 pub use glb::write_glb;
@@ -110,6 +110,14 @@ pub struct ExportMesh<'a> {
     pub triangles: &'a [[u32; 3]],
     /// Index of the first seam triangle (`triangles.len()` for none).
     pub first_seam: usize,
+    /// Index of the first synthetic triangle, added by hole closing
+    /// (`usize::MAX` or `triangles.len()` for none); the seams end there.
+    /// PLY marks them by its `synthetic` face property, OBJ by the group
+    /// `synthetic`, DXF by the layer `SYNTHETIC`, GLB by the primitive's
+    /// `extras` (`oramg_first_synthetic`); binary STL has no per-face
+    /// field readers agree on, so there they are only the file's last
+    /// triangles.
+    pub first_synthetic: usize,
     /// One colour per vertex, where wanted.
     pub vertex_colors: Option<&'a [[u8; 3]]>,
 }
@@ -142,7 +150,17 @@ impl ExportMesh<'_> {
 
     /// Whether triangle `k` is a seam triangle.
     pub fn is_seam(&self, k: usize) -> bool {
-        k >= self.first_seam
+        k >= self.first_seam && !self.is_synthetic(k)
+    }
+
+    /// Whether triangle `k` was added by hole closing.
+    pub fn is_synthetic(&self, k: usize) -> bool {
+        k >= self.first_synthetic
+    }
+
+    /// Number of synthetic triangles.
+    pub fn synthetic_count(&self) -> usize {
+        self.triangles.len().saturating_sub(self.first_synthetic)
     }
 
     fn corners(&self, t: &[u32; 3]) -> [[f32; 3]; 3] {
@@ -159,6 +177,26 @@ pub fn write_mesh<W: Write>(
 ) -> Result<(), ExportError> {
     mesh.check()?;
     match format {
+        MeshFormat::Ply if mesh.synthetic_count() > 0 => {
+            let seam: Vec<bool> = (0..mesh.triangles.len()).map(|k| mesh.is_seam(k)).collect();
+            let synthetic: Vec<bool> = (0..mesh.triangles.len())
+                .map(|k| mesh.is_synthetic(k))
+                .collect();
+            write_ply_flagged(
+                out,
+                PlyFormat::BinaryLittleEndian,
+                mesh.vertices,
+                mesh.triangles,
+                &FaceFlags {
+                    seam: &seam,
+                    synthetic: &synthetic,
+                },
+                &VertexExtras {
+                    colors: mesh.vertex_colors,
+                    ..VertexExtras::default()
+                },
+            )?
+        }
         MeshFormat::Ply => write_ply(
             out,
             PlyFormat::BinaryLittleEndian,
@@ -235,6 +273,7 @@ mod tests {
                 vertices: &v,
                 triangles: &[[0, 1, 3]],
                 first_seam: 1,
+                first_synthetic: usize::MAX,
                 vertex_colors: None,
             };
             let mut out = Vec::new();

@@ -2,7 +2,8 @@
 //! crate writes it better): `v x y z` per vertex (`v x y z r g b` with
 //! colours, components in 0..=1, the extension MeshLab, Blender and
 //! CloudCompare read), `f a b c` per triangle (1-based), the coarse
-//! triangles in group `coarse` and the seams in group `seam`.
+//! triangles in group `coarse`, the seams in group `seam` and a closed
+//! model's added triangles in group `synthetic`.
 
 use std::io::{self, BufWriter, Write};
 
@@ -14,11 +15,14 @@ pub fn write_obj<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
     let mut out = BufWriter::new(out);
     writeln!(
         out,
-        "# oramg {}: {} vertices, {} triangles ({} seam), metres, Z up",
+        "# oramg {}: {} vertices, {} triangles ({} seam, {} synthetic), metres, Z up",
         env!("CARGO_PKG_VERSION"),
         mesh.vertices.len(),
         mesh.triangles.len(),
-        mesh.triangles.len().saturating_sub(mesh.first_seam)
+        (0..mesh.triangles.len())
+            .filter(|&k| mesh.is_seam(k))
+            .count(),
+        mesh.synthetic_count()
     )?;
     writeln!(out, "o oramg")?;
     for (k, v) in mesh.vertices.iter().enumerate() {
@@ -29,12 +33,18 @@ pub fn write_obj<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
         }
         writeln!(out)?;
     }
+    let mut group = "";
     for (k, t) in mesh.triangles.iter().enumerate() {
-        if k == 0 && !mesh.is_seam(0) {
-            writeln!(out, "g coarse")?;
-        }
-        if k == mesh.first_seam {
-            writeln!(out, "g seam")?;
+        let now = if mesh.is_synthetic(k) {
+            "synthetic"
+        } else if mesh.is_seam(k) {
+            "seam"
+        } else {
+            "coarse"
+        };
+        if now != group {
+            writeln!(out, "g {now}")?;
+            group = now;
         }
         writeln!(out, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1)?;
     }
