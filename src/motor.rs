@@ -300,6 +300,10 @@ pub const MAX_PENDING_FRAMES: usize = 16;
 /// IMU intervals the loss counter takes the period's median of.
 const IMU_INTERVALS: usize = 15;
 
+/// The longest gap in the IMU's gyro times counted as lost packets, in
+/// IMU periods (10 s at 100 Hz); a longer one is a clock jump.
+pub const MAX_IMU_GAP_PERIODS: u128 = 1000;
+
 /// Whole scans of the schedule a frame may come after the donut due (a
 /// sensor paused that long); a frame later than that has a broken
 /// timestamp and is not taken by [`MotorMethod::Schedule`].
@@ -337,6 +341,9 @@ pub struct MotorStats {
     /// `round(g) − 1` packets lost once `g ≥ 1.5`. Counted by every method
     /// (a loss in the first interval is not).
     pub imu_packets_lost: u64,
+    /// Gaps in the gyro times of more than [`MAX_IMU_GAP_PERIODS`] IMU
+    /// periods: the clock jumped (not counted as losses).
+    pub imu_time_jumps: u64,
     /// Donuts whose integrated gyro step differs from the schedule's by
     /// more than the tolerance.
     pub angle_mismatches: u64,
@@ -447,11 +454,18 @@ impl DonutSelector {
         if !self.imu_intervals_ns.is_empty() {
             let mut sorted: Vec<u64> = self.imu_intervals_ns.iter().copied().collect();
             sorted.sort_unstable();
-            let period = sorted[sorted.len() / 2].max(1);
-            // A gap of 1.5 periods or more is a loss.
+            let period = u128::from(sorted[sorted.len() / 2].max(1));
+            let dt = u128::from(dt);
+            // A gap of 1.5 periods or more is a loss; one longer than
+            // `MAX_IMU_GAP_PERIODS` is the clock jumping (a restart, a
+            // broken timestamp), counted apart rather than as losses.
             if 2 * dt >= 3 * period {
                 let periods = (dt + period / 2) / period;
-                self.stats.imu_packets_lost += periods.saturating_sub(1);
+                if periods > MAX_IMU_GAP_PERIODS {
+                    self.stats.imu_time_jumps += 1;
+                } else {
+                    self.stats.imu_packets_lost += (periods - 1) as u64;
+                }
             }
         }
         if self.imu_intervals_ns.len() == IMU_INTERVALS {
@@ -1216,12 +1230,16 @@ mod external_tests {
             let ms = 1_000_000u64;
             let mut times = vec![0, 10 * ms, 22 * ms, 30 * ms, 41 * ms, 50 * ms];
             times.extend([70 * ms, 80 * ms, 120 * ms, 120 * ms, 130 * ms]);
+            // Then the clock jumps by centuries: not a loss of 10^11
+            // packets, and no overflow.
+            times.push(u64::MAX - 2_000 * ms);
             for t in times {
                 let _ = s.push_imu(&packet(t + 1_000 * ms));
             }
             let st = s.stats();
             assert_eq!(st.imu_packets_lost, 1 + 3, "{method:?}");
-            assert_eq!(st.imu_packets + st.imu_packets_out_of_order, 11);
+            assert_eq!(st.imu_time_jumps, 1, "{method:?}");
+            assert_eq!(st.imu_packets + st.imu_packets_out_of_order, 12);
         }
     }
 

@@ -142,6 +142,8 @@ struct ScanLine<'a> {
     /// IMU packets missing from the gyro times' gaps (IMU packets carry no
     /// sequence number; see `MotorStats::imu_packets_lost`).
     imu_packets_lost: u64,
+    /// Gaps in the IMU's gyro times too long to be losses (clock jumps).
+    imu_time_jumps: u64,
     /// IMU datagrams of the wrong size or whose gyro time went backwards.
     imu_packets_bad: u64,
     imu_packets_out_of_order: u64,
@@ -490,6 +492,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 frames_incomplete_skipped: m.frames_incomplete_skipped,
                 donuts_missed: m.donuts_missed,
                 imu_packets_lost: stream.motor_stats().imu_packets_lost,
+                imu_time_jumps: stream.motor_stats().imu_time_jumps,
                 imu_packets_bad: stream.motor_stats().imu_packets_bad,
                 imu_packets_out_of_order: stream.motor_stats().imu_packets_out_of_order,
                 angle_mismatches: m.angle_mismatches,
