@@ -157,6 +157,14 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
     assert_eq!(report["queue_overflow_lidar"], 0, "{stdout}");
     assert_eq!(report["lidar_datagrams"], 47 * 64, "{stdout}");
     assert_eq!(report["imu_packets_lost"], 0, "{stdout}");
+    // The mesher's drops per reason, as `oramg mesh --json` gives them.
+    assert!(report["points_missing"].as_u64().unwrap() > 0, "{stdout}");
+    assert!(
+        report["triangles_dropped_missing_vertex"].as_u64().unwrap() > 0,
+        "{stdout}"
+    );
+    assert_eq!(report["triangles_total"], report["triangles"], "{stdout}");
+    assert_eq!(report["backend"], "cpu", "{stdout}");
     assert!(
         report["latency_ms"]["disk"].as_f64().unwrap()
             >= report["latency_ms"]["mesh"].as_f64().unwrap()

@@ -126,6 +126,11 @@ struct ScanLine<'a> {
     donut_frame_ids: Vec<u16>,
     vertices: usize,
     triangles: usize,
+    /// The mesher's counts: points kept, missing (no return), out of the
+    /// range window, overlap-removed; triangles per kind and dropped per
+    /// reason (as `oramg mesh --json` gives them).
+    #[serde(flatten)]
+    counts: super::report::CountsReport,
     lidar_datagrams: u64,
     imu_datagrams: u64,
     queue_overflow_lidar: u64,
@@ -480,6 +485,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 donut_frame_ids: scan.iter().map(|d| d.frame.frame.frame_id).collect(),
                 vertices: vertices.len(),
                 triangles: run.executor.triangles_out().len(),
+                counts: super::report::CountsReport::of(&run),
                 lidar_datagrams: counts.lidar.load(Ordering::Relaxed),
                 imu_datagrams: counts.imu.load(Ordering::Relaxed),
                 queue_overflow_lidar: counts.queue_overflow_lidar.load(Ordering::Relaxed),
