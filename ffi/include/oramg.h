@@ -255,6 +255,49 @@ typedef struct oramg_rig {
     const double *motor_deg;
 } oramg_rig;
 
+/** Largest lever-arm component, mm (oramg_mount::lever_arm_mm). */
+#define ORAMG_MAX_LEVER_ARM_MM 1000.0
+
+/**
+ * Where the sensor sits on the motor, for oramg_plan_bytes_mounted() and
+ * oramg_plan_begin_mounted() (oramg_plan_bytes() and oramg_plan_begin()
+ * take the thesis mounting without a lever arm). A struct of its own, so
+ * that oramg_rig keeps its layout; `struct_size` lets later versions
+ * append fields.
+ *
+ * Points are placed at `Rz(motor_deg[k]) * (lever_arm_mm + rotation * p)`
+ * for a point `p` of the sensor frame: the plan's origin table holds the
+ * lever arm, so it costs nothing per frame. Overlap removal and the seams
+ * stay direction-based about the motor axis; with a lever arm each earlier
+ * donut's band is widened by the parallax at `seam_parallax_range_mm`.
+ *
+ * Checked, in order (ORAMG_E_BAD_ARGUMENT for struct_size, ORAMG_E_RESERVED
+ * for reserved words, else ORAMG_E_INVALID_RIG; the message names the
+ * field, e.g. "mount.lever_arm_mm[2]: 1500 is not a finite number within
+ * ±1000"): struct_size == sizeof(oramg_mount); reserved[i] == 0; rotation
+ * all zeros (the thesis mounting) or a proper rotation (orthonormal,
+ * determinant +1, to 1e-9); every lever_arm_mm[i] finite and within
+ * ±ORAMG_MAX_LEVER_ARM_MM; seam_parallax_range_mm 0 (5000 mm) or in
+ * 1..ORAMG_MAX_RANGE_MM.
+ */
+typedef struct oramg_mount {
+    /** sizeof(oramg_mount). */
+    uint32_t struct_size;
+    /** Nearest range the seams are planned for with a lever arm, mm (from
+     *  it on no seam triangle folds over for the parallax); 0 for 5000. */
+    uint32_t seam_parallax_range_mm;
+    /** Reserved, set to 0 (checked: ORAMG_E_RESERVED). */
+    uint32_t reserved[2];
+    /** Rotation from the sensor frame into the motor frame, row-major
+     *  (motor = rotation * sensor); all zeros for the thesis mounting
+     *  (X -> -Z, Y -> Y, Z -> X: the sensor spins about the horizontal X
+     *  axis of the motor frame). */
+    double rotation[3][3];
+    /** The sensor frame's origin in the motor frame before the motor turns,
+     *  mm (x, y, z). */
+    double lever_arm_mm[3];
+} oramg_mount;
+
 /**
  * What one frame gave. The packet counters cover every
  * oramg_frame_push_packet() call with valid arguments since the frame was
@@ -399,6 +442,26 @@ oramg_status oramg_plan_bytes(const oramg_rig *rig, size_t *bytes);
  */
 oramg_status oramg_plan_begin(const oramg_rig *rig, void *memory, size_t bytes,
                               oramg_plan **plan);
+
+/**
+ * oramg_plan_bytes() for a rig mounted as `mount` says (see oramg_mount).
+ *
+ * Returns as oramg_plan_bytes(), and NULL (`mount`), ORAMG_E_BAD_ARGUMENT,
+ * ORAMG_E_RESERVED, ORAMG_E_INVALID_RIG for `mount`'s fields.
+ */
+oramg_status oramg_plan_bytes_mounted(const oramg_rig *rig, const oramg_mount *mount,
+                                      size_t *bytes);
+
+/**
+ * oramg_plan_begin() for a rig mounted as `mount` says (see oramg_mount):
+ * the plan's positions include the rotation and the lever arm. `mount` is
+ * copied.
+ *
+ * Returns as oramg_plan_begin(), and NULL (`mount`), ORAMG_E_BAD_ARGUMENT,
+ * ORAMG_E_RESERVED, ORAMG_E_INVALID_RIG for `mount`'s fields.
+ */
+oramg_status oramg_plan_begin_mounted(const oramg_rig *rig, const oramg_mount *mount,
+                                      void *memory, size_t bytes, oramg_plan **plan);
 
 /**
  * Bytes the fine mesh needs: `scratch_bytes` only during

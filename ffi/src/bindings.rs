@@ -45,6 +45,7 @@ pub const ORAMG_E_GPU: u32 = 1011;
 pub const ORAMG_E_RESERVED: u32 = 1012;
 pub const ORAMG_E_PANIC: u32 = 1099;
 pub const ORAMG_MESSAGE_BYTES: u32 = 256;
+pub const ORAMG_MAX_LEVER_ARM_MM: f64 = 1000.0;
 pub const ORAMG_GPU_MEMORY_AUTO: u32 = 0;
 pub const ORAMG_GPU_MEMORY_DEVICE: u32 = 1;
 pub const ORAMG_GPU_MEMORY_MAPPED: u32 = 2;
@@ -133,6 +134,36 @@ impl Default for oramg_rig {
         }
     }
 }
+#[doc = " Where the sensor sits on the motor, for oramg_plan_bytes_mounted() and\n oramg_plan_begin_mounted() (oramg_plan_bytes() and oramg_plan_begin()\n take the thesis mounting without a lever arm). A struct of its own, so\n that oramg_rig keeps its layout; `struct_size` lets later versions\n append fields.\n\n Points are placed at `Rz(motor_deg[k]) * (lever_arm_mm + rotation * p)`\n for a point `p` of the sensor frame: the plan's origin table holds the\n lever arm, so it costs nothing per frame. Overlap removal and the seams\n stay direction-based about the motor axis; with a lever arm each earlier\n donut's band is widened by the parallax at `seam_parallax_range_mm`.\n\n Checked, in order (ORAMG_E_BAD_ARGUMENT for struct_size, ORAMG_E_RESERVED\n for reserved words, else ORAMG_E_INVALID_RIG; the message names the\n field, e.g. \"mount.lever_arm_mm[2]: 1500 is not a finite number within\n ±1000\"): struct_size == sizeof(oramg_mount); reserved[i] == 0; rotation\n all zeros (the thesis mounting) or a proper rotation (orthonormal,\n determinant +1, to 1e-9); every lever_arm_mm[i] finite and within\n ±ORAMG_MAX_LEVER_ARM_MM; seam_parallax_range_mm 0 (5000 mm) or in\n 1..ORAMG_MAX_RANGE_MM."]
+#[repr(C)]
+#[derive(Debug, Default, Copy, Clone)]
+pub struct oramg_mount {
+    #[doc = " sizeof(oramg_mount)."]
+    pub struct_size: u32,
+    #[doc = " Nearest range the seams are planned for with a lever arm, mm (from\n  it on no seam triangle folds over for the parallax); 0 for 5000."]
+    pub seam_parallax_range_mm: u32,
+    #[doc = " Reserved, set to 0 (checked: ORAMG_E_RESERVED)."]
+    pub reserved: [u32; 2usize],
+    #[doc = " Rotation from the sensor frame into the motor frame, row-major\n  (motor = rotation * sensor); all zeros for the thesis mounting\n  (X -> -Z, Y -> Y, Z -> X: the sensor spins about the horizontal X\n  axis of the motor frame)."]
+    pub rotation: [[f64; 3usize]; 3usize],
+    #[doc = " The sensor frame's origin in the motor frame before the motor turns,\n  mm (x, y, z)."]
+    pub lever_arm_mm: [f64; 3usize],
+}
+#[allow(clippy::unnecessary_operation, clippy::identity_op)]
+const _: () = {
+    ["Size of oramg_mount"][::std::mem::size_of::<oramg_mount>() - 112usize];
+    ["Alignment of oramg_mount"][::std::mem::align_of::<oramg_mount>() - 8usize];
+    ["Offset of field: oramg_mount::struct_size"]
+        [::std::mem::offset_of!(oramg_mount, struct_size) - 0usize];
+    ["Offset of field: oramg_mount::seam_parallax_range_mm"]
+        [::std::mem::offset_of!(oramg_mount, seam_parallax_range_mm) - 4usize];
+    ["Offset of field: oramg_mount::reserved"]
+        [::std::mem::offset_of!(oramg_mount, reserved) - 8usize];
+    ["Offset of field: oramg_mount::rotation"]
+        [::std::mem::offset_of!(oramg_mount, rotation) - 16usize];
+    ["Offset of field: oramg_mount::lever_arm_mm"]
+        [::std::mem::offset_of!(oramg_mount, lever_arm_mm) - 88usize];
+};
 #[doc = " What one frame gave. The packet counters cover every\n oramg_frame_push_packet() call with valid arguments since the frame was\n initialised or reset, so nothing is lost silently: every such packet is\n taken, rejected or refused as another frame's\n (packets_taken + packets_rejected + packets_other_frame), and every\n column of a taken packet is placed or dropped\n (columns_placed + columns_dropped == ORAMG_COLUMNS_PER_PACKET *\n packets_taken)."]
 #[repr(C)]
 #[derive(Debug, Default, Copy, Clone)]
@@ -250,6 +281,24 @@ unsafe extern "C" {
     #[doc = " Validates `rig` and builds the first stage of its plan (directions,\n overlap removal, coarse mesh) into `memory` (ORAMG_ALIGN-aligned, at\n least oramg_plan_bytes() bytes; it holds the plan and must stay valid and\n unmoved while the plan is used). The rig's tables are copied: they may be\n freed as soon as this returns.\n\n Returns ORAMG_OK; NULL (`rig`, its required tables, `memory`, `plan`);\n ORAMG_E_RESERVED; ORAMG_E_INVALID_RIG; ORAMG_E_MISALIGNED (`memory`);\n ORAMG_E_BUFFER_TOO_SMALL (`bytes`; oramg_needed_size() gives the bytes).\n On failure `*plan` is untouched, and so is `memory`: it is written only\n after every check has passed (after ORAMG_E_PANIC its contents are\n unspecified)."]
     pub fn oramg_plan_begin(
         rig: *const oramg_rig,
+        memory: *mut ::std::os::raw::c_void,
+        bytes: usize,
+        plan: *mut *mut oramg_plan,
+    ) -> oramg_status;
+}
+unsafe extern "C" {
+    #[doc = " oramg_plan_bytes() for a rig mounted as `mount` says (see oramg_mount).\n\n Returns as oramg_plan_bytes(), and NULL (`mount`), ORAMG_E_BAD_ARGUMENT,\n ORAMG_E_RESERVED, ORAMG_E_INVALID_RIG for `mount`'s fields."]
+    pub fn oramg_plan_bytes_mounted(
+        rig: *const oramg_rig,
+        mount: *const oramg_mount,
+        bytes: *mut usize,
+    ) -> oramg_status;
+}
+unsafe extern "C" {
+    #[doc = " oramg_plan_begin() for a rig mounted as `mount` says (see oramg_mount):\n the plan's positions include the rotation and the lever arm. `mount` is\n copied.\n\n Returns as oramg_plan_begin(), and NULL (`mount`), ORAMG_E_BAD_ARGUMENT,\n ORAMG_E_RESERVED, ORAMG_E_INVALID_RIG for `mount`'s fields."]
+    pub fn oramg_plan_begin_mounted(
+        rig: *const oramg_rig,
+        mount: *const oramg_mount,
         memory: *mut ::std::os::raw::c_void,
         bytes: usize,
         plan: *mut *mut oramg_plan,

@@ -57,6 +57,7 @@ const _: () = {
     assert!(ORAMG_MAX_DONUTS as usize == MAX_DONUTS);
     assert!(ORAMG_MAX_RANGE_MM == MAX_RANGE_MM);
     assert!(ORAMG_COLUMNS_PER_PACKET as usize == COLUMNS_PER_PACKET);
+    assert!(ORAMG_MAX_LEVER_ARM_MM == oramg_core::rig::MAX_LEVER_ARM_MM);
 };
 const PLAN_MAGIC: u64 = 0x6F72_616D_6770_6C6E; // "oramgpln"
 const FRAME_MAGIC: u64 = 0x6F72_616D_6766_726D; // "oramgfrm"
@@ -328,6 +329,7 @@ pub unsafe extern "C" fn oramg_thesis_rig(
                     motor: &motor[..n],
                     beam_origin_offset_mm: 0.0,
                     max_seam_edge_deg: oramg_core::rig::DEFAULT_MAX_SEAM_EDGE_DEG,
+                    lever_arm_mm: [0.0; 3],
                 };
                 rig_fail(e, &fields)
             })?;
@@ -381,25 +383,27 @@ pub unsafe extern "C" fn oramg_plan_bytes(
     boundary("oramg_plan_bytes", || {
         non_null(bytes, "bytes")?;
         // SAFETY: forwarded contract.
-        let (rig, _) = unsafe { rig_from_c(rig)? };
+        let (rig, _) = unsafe { rig_from_c(rig, None)? };
         put(bytes, PlanLayout::new(plan_points(&rig)?).total, "bytes")
     })
 }
 
+/// `oramg_plan_begin` and `oramg_plan_begin_mounted`.
+///
 /// # Safety
 /// See `oramg.h`.
-#[no_mangle]
-pub unsafe extern "C" fn oramg_plan_begin(
+unsafe fn plan_begin(
     rig: *const oramg_rig,
+    mount: Option<*const oramg_mount>,
     memory: *mut std::ffi::c_void,
     bytes: usize,
     plan: *mut *mut oramg_plan,
-) -> oramg_status {
-    boundary("oramg_plan_begin", || {
+) -> Outcome {
+    {
         non_null(plan, "plan")?;
         // SAFETY: forwarded contract. The rig is copied: nothing keeps a
         // pointer to the caller's tables.
-        let (rig, format) = unsafe { rig_from_c(rig)? };
+        let (rig, format) = unsafe { rig_from_c(rig, mount)? };
         let points = plan_points(&rig)?;
         let layout = PlanLayout::new(points);
         let base = memory as *mut u8;
@@ -437,6 +441,53 @@ pub unsafe extern "C" fn oramg_plan_begin(
             });
         }
         put(plan, obj.cast(), "plan")
+    }
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_plan_begin(
+    rig: *const oramg_rig,
+    memory: *mut std::ffi::c_void,
+    bytes: usize,
+    plan: *mut *mut oramg_plan,
+) -> oramg_status {
+    // SAFETY: forwarded contract.
+    boundary("oramg_plan_begin", || unsafe {
+        plan_begin(rig, None, memory, bytes, plan)
+    })
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_plan_begin_mounted(
+    rig: *const oramg_rig,
+    mount: *const oramg_mount,
+    memory: *mut std::ffi::c_void,
+    bytes: usize,
+    plan: *mut *mut oramg_plan,
+) -> oramg_status {
+    // SAFETY: forwarded contract.
+    boundary("oramg_plan_begin_mounted", || unsafe {
+        plan_begin(rig, Some(mount), memory, bytes, plan)
+    })
+}
+
+/// # Safety
+/// See `oramg.h`.
+#[no_mangle]
+pub unsafe extern "C" fn oramg_plan_bytes_mounted(
+    rig: *const oramg_rig,
+    mount: *const oramg_mount,
+    bytes: *mut usize,
+) -> oramg_status {
+    boundary("oramg_plan_bytes_mounted", || {
+        non_null(bytes, "bytes")?;
+        // SAFETY: forwarded contract.
+        let (rig, _) = unsafe { rig_from_c(rig, Some(mount))? };
+        put(bytes, PlanLayout::new(plan_points(&rig)?).total, "bytes")
     })
 }
 
@@ -1212,6 +1263,7 @@ mod tests {
             motor: &[0.0, f64::NAN],
             beam_origin_offset_mm: -2.0,
             max_seam_edge_deg: 190.0,
+            lever_arm_mm: [0.0, 1500.0, 0.0],
         };
         let cases = [
             (RigError::BeamsNotPowerOfTwo { beams: 12 }, "rig.beams: 12 "),
@@ -1291,6 +1343,20 @@ mod tests {
             (
                 RigError::SeamEdgeLimitInvalid,
                 "rig.max_seam_edge_deg: 190 ",
+            ),
+            (
+                RigError::MountingNotRotation,
+                "mount.rotation: not a proper",
+            ),
+            (
+                RigError::LeverArmInvalid { axis: 1 },
+                "mount.lever_arm_mm[1]: 1500 is not a finite number within ±1000",
+            ),
+            (
+                RigError::ParallaxRangeInvalid {
+                    range_mm: MAX_RANGE_MM + 1,
+                },
+                "mount.seam_parallax_range_mm: 1048576 ",
             ),
         ];
         for (e, want) in cases {

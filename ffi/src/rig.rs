@@ -5,7 +5,8 @@
 use oramg_core::error::{AngleTable, RigError};
 use oramg_core::packet::{ChannelMap, PacketError, PacketFormat, Profile, COLUMNS_PER_PACKET};
 use oramg_core::rig::{
-    Rig, ValidRig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS,
+    Mounting, Rig, ValidRig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_RANGE_MM,
+    MIN_BEAMS, MIN_COLUMNS, MIN_RANGE_MM,
 };
 
 use crate::bindings::*;
@@ -22,6 +23,8 @@ pub(crate) struct RigFields<'a> {
     pub(crate) motor: &'a [f64],
     pub(crate) beam_origin_offset_mm: f64,
     pub(crate) max_seam_edge_deg: f64,
+    /// The mount's lever arm (for the messages).
+    pub(crate) lever_arm_mm: [f64; 3],
 }
 
 fn table_name(t: AngleTable) -> &'static str {
@@ -150,6 +153,21 @@ pub(crate) fn rig_fail(e: RigError, f: &RigFields<'_>) -> Fail {
             "{p}max_seam_edge_deg: {} is not inside (0, 180]",
             f.max_seam_edge_deg
         ),
+        RigError::MountingNotRotation => fail!(
+            s,
+            "mount.rotation: not a proper rotation (orthonormal with determinant +1, to 1e-9); \
+             all zeros for the thesis mounting"
+        ),
+        RigError::LeverArmInvalid { axis } => fail!(
+            s,
+            "mount.lever_arm_mm[{axis}]: {} is not a finite number within ±{MAX_LEVER_ARM_MM}",
+            f.lever_arm_mm.get(axis).copied().unwrap_or(f64::NAN)
+        ),
+        RigError::ParallaxRangeInvalid { range_mm } => fail!(
+            s,
+            "mount.seam_parallax_range_mm: {range_mm} is outside {MIN_RANGE_MM}..={MAX_RANGE_MM} \
+             (0 for the default)"
+        ),
         other => fail!(s, "rig: {other}"),
     }
 }
@@ -192,8 +210,42 @@ pub(crate) fn profile_of(value: u32) -> Option<Profile> {
     })
 }
 
-pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, PacketFormat), Fail> {
+pub(crate) unsafe fn rig_from_c(
+    r: *const oramg_rig,
+    mount: Option<*const oramg_mount>,
+) -> Result<(ValidRig, PacketFormat), Fail> {
     let r = non_null(r, "rig")?;
+    // The mount first: its size decides how much of it may be read.
+    let mount = match mount {
+        None => None,
+        Some(m) => {
+            let m = non_null(m, "mount")?;
+            // SAFETY: non-null and, per the contract, a readable
+            // oramg_mount; its first word is read alone before the rest so
+            // that a struct of another size is refused without reading past
+            // it.
+            let size = unsafe { m.cast::<u32>().read_unaligned() };
+            if size as usize != std::mem::size_of::<oramg_mount>() {
+                return Err(fail!(
+                    ORAMG_E_BAD_ARGUMENT,
+                    "mount.struct_size: {size} is not sizeof(oramg_mount) = {} (a header of \
+                     another version?)",
+                    std::mem::size_of::<oramg_mount>()
+                ));
+            }
+            // SAFETY: as above; the whole struct is there.
+            let m = unsafe { m.read_unaligned() };
+            for (i, &v) in m.reserved.iter().enumerate() {
+                if v != 0 {
+                    return Err(fail!(
+                        ORAMG_E_RESERVED,
+                        "mount.reserved[{i}]: {v} must be 0"
+                    ));
+                }
+            }
+            Some(m)
+        }
+    };
     // SAFETY: non-null and readable per the contract; read_unaligned
     // assumes no alignment.
     let r = unsafe { r.read_unaligned() };
@@ -216,6 +268,7 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, Packet
         motor: &[],
         beam_origin_offset_mm: r.beam_origin_offset_mm,
         max_seam_edge_deg: r.max_seam_edge_deg,
+        lever_arm_mm: mount.map_or([0.0; 3], |m| m.lever_arm_mm),
     };
     // The table lengths must be known before anything is read.
     if r.beams == 0 || r.beams as usize > MAX_BEAMS {
@@ -267,6 +320,15 @@ pub(crate) unsafe fn rig_from_c(r: *const oramg_rig) -> Result<(ValidRig, Packet
     rig.max_range_mm = r.max_range_mm;
     rig.max_range_ratio_permille = r.max_range_ratio_permille;
     rig.max_seam_edge_deg = r.max_seam_edge_deg;
+    if let Some(m) = mount {
+        if m.rotation.iter().flatten().any(|&v| v != 0.0) {
+            rig.mounting = Mounting { rows: m.rotation };
+        }
+        rig.lever_arm_mm = m.lever_arm_mm;
+        if m.seam_parallax_range_mm != 0 {
+            rig.seam_parallax_range_mm = m.seam_parallax_range_mm;
+        }
+    }
     let rig = rig.into_valid().map_err(|e| rig_fail(e, &fields))?;
     let pixels = if r.pixels_per_column == 0 {
         b

@@ -280,6 +280,30 @@ fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
     let rust_triangles: Vec<u32> = executor.triangles_out().iter().flatten().copied().collect();
     assert!(vertex_bytes == rust_vertices, "vertices differ");
     assert_eq!(words(triangle_bytes).collect::<Vec<_>>(), rust_triangles);
+
+    // oramg_plan_begin_mounted with a lever arm: the core's plan of the
+    // same rig with that lever arm meshes the same ranges to the same bytes.
+    let mut mounted_rig = Rig::thesis(beams, columns, donuts, 33.537).unwrap();
+    mounted_rig.lever_arm_mm = [50.0, -20.0, 10.0];
+    let mounted_plan = OwnedPlan::build(&mounted_rig.into_valid().unwrap()).unwrap();
+    let mut mounted = Executor::new(mounted_plan.header());
+    let counts = mounted.execute(&mounted_plan.view(), &ranges).unwrap();
+    let mounted_file = format!("{}.mounted", mesh_file.display());
+    let c = std::fs::read(&mounted_file).unwrap();
+    let c_counts: Vec<u32> = words(&c[..14 * 4]).collect();
+    assert_eq!(c_counts[4], counts.vertices);
+    let nv = counts.vertices as usize;
+    let (vertex_bytes, triangle_bytes) = c[14 * 4..].split_at(12 * nv);
+    let rust_vertices: Vec<u8> = mounted
+        .vertices()
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    assert!(vertex_bytes == rust_vertices, "mounted vertices differ");
+    let rust_triangles: Vec<u32> = mounted.triangles_out().iter().flatten().copied().collect();
+    assert_eq!(words(triangle_bytes).collect::<Vec<_>>(), rust_triangles);
+    let _ = std::fs::remove_file(mounted_file);
     let _ = std::fs::remove_file(mesh_file);
     let _ = std::fs::remove_file(exe);
 }

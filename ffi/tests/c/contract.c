@@ -25,6 +25,7 @@ _Static_assert((oramg_status)-1 > 0, "oramg_status is unsigned");
 _Static_assert(sizeof(ORAMG_OK) == 4 && sizeof(ORAMG_E_PANIC) == 4, "codes are 32-bit");
 _Static_assert(ORAMG_PROFILE_LEGACY == 0, "a zeroed rig reads legacy packets");
 _Static_assert(sizeof(((oramg_rig *)0)->reserved) == 8, "two reserved words");
+_Static_assert(sizeof(oramg_mount) == 112, "oramg_mount: 4 words, 9 + 3 doubles");
 
 #define BEAMS 16
 #define COLUMNS 256
@@ -127,15 +128,18 @@ typedef struct {
     oramg_frame *frame;
 } built;
 
-/* Builds a plan and a frame of `rig`, whose tables (heap_rig) are
- * scribbled over and freed as soon as oramg_plan_begin has returned. */
-static oramg_status build(const oramg_rig *rig, built *out) {
+/* Builds a plan and a frame of `rig` (mounted as `mount` says, unless
+ * NULL), whose tables (heap_rig) are scribbled over and freed as soon as
+ * oramg_plan_begin has returned. */
+static oramg_status build_mounted(const oramg_rig *rig, const oramg_mount *mount, built *out) {
     size_t bytes = 0, scratch_bytes = 0, seam_bytes = 0, frame_bytes = 0;
     memset(out, 0, sizeof *out);
-    oramg_status s = oramg_plan_bytes(rig, &bytes);
+    oramg_status s = mount ? oramg_plan_bytes_mounted(rig, mount, &bytes)
+                           : oramg_plan_bytes(rig, &bytes);
     if (s != ORAMG_OK) return s;
     out->plan_mem = aligned(bytes);
-    s = oramg_plan_begin(rig, out->plan_mem, bytes, &out->plan);
+    s = mount ? oramg_plan_begin_mounted(rig, mount, out->plan_mem, bytes, &out->plan)
+              : oramg_plan_begin(rig, out->plan_mem, bytes, &out->plan);
     double *elevation = (double *)rig->elevation_deg, *motor = (double *)rig->motor_deg;
     for (uint32_t b = 0; b < rig->beams; b++) elevation[b] = NAN;
     for (uint32_t d = 0; d < rig->donuts; d++) motor[d] = NAN;
@@ -151,6 +155,10 @@ static oramg_status build(const oramg_rig *rig, built *out) {
     if ((s = oramg_frame_bytes(out->plan, &frame_bytes)) != ORAMG_OK) return s;
     out->frame_mem = aligned(frame_bytes);
     return oramg_frame_init(out->plan, out->frame_mem, frame_bytes, &out->frame);
+}
+
+static oramg_status build(const oramg_rig *rig, built *out) {
+    return build_mounted(rig, NULL, out);
 }
 
 static void release(built *b) {
@@ -576,6 +584,87 @@ static void failed_plans(void) {
     free(mem);
 }
 
+/* oramg_mount: every field's check, a zero mount is the plain plan, and a
+ * lever arm's mesh is written to OUT.mounted for the Rust side to compare
+ * with the core's plan of the same rig. */
+static void mounts(const oramg_rig *good) {
+    oramg_mount m;
+    size_t bytes = 0, plain = 0;
+    expect(oramg_plan_bytes(good, &plain), ORAMG_OK, NULL, "plan bytes");
+    expect(oramg_plan_bytes_mounted(good, NULL, &bytes), ORAMG_E_NULL,
+           "oramg_plan_bytes_mounted: mount", "no mount");
+#define MOUNT_CASE(edit, status, text)                                  \
+    do {                                                                \
+        memset(&m, 0, sizeof m);                                        \
+        m.struct_size = sizeof m;                                       \
+        edit;                                                           \
+        expect(oramg_plan_bytes_mounted(good, &m, &bytes), status, text, \
+               "mount: " #edit);                                        \
+    } while (0)
+    MOUNT_CASE(m.struct_size = 8, ORAMG_E_BAD_ARGUMENT,
+               "mount.struct_size: 8 is not sizeof(oramg_mount)");
+    MOUNT_CASE(m.reserved[1] = 4, ORAMG_E_RESERVED, "mount.reserved[1]: 4 must be 0");
+    MOUNT_CASE(m.lever_arm_mm[2] = 1500.0, ORAMG_E_INVALID_RIG,
+               "mount.lever_arm_mm[2]: 1500 is not a finite number within");
+    MOUNT_CASE(m.lever_arm_mm[0] = NAN, ORAMG_E_INVALID_RIG, "mount.lever_arm_mm[0]: NaN");
+    MOUNT_CASE(m.rotation[0][0] = 2.0, ORAMG_E_INVALID_RIG, "mount.rotation: not a proper rotation");
+    MOUNT_CASE(m.seam_parallax_range_mm = ORAMG_MAX_RANGE_MM + 1, ORAMG_E_INVALID_RIG,
+               "mount.seam_parallax_range_mm: 1048576");
+    MOUNT_CASE((void)0, ORAMG_OK, NULL);
+    check(bytes == plain, "a mount needs no more plan memory");
+#undef MOUNT_CASE
+
+    double *elevation, *motor;
+    built plain_plan, zero, lever;
+    mesh a, b, c;
+    oramg_rig rig = heap_rig(&elevation, &motor);
+    expect(build(&rig, &plain_plan), ORAMG_OK, NULL, "plain plan");
+    memset(&m, 0, sizeof m);
+    m.struct_size = sizeof m;
+    rig = heap_rig(&elevation, &motor);
+    expect(build_mounted(&rig, &m, &zero), ORAMG_OK, NULL, "zero mount: thesis mounting, no lever arm");
+    /* The thesis mounting given as rows, with a lever arm. */
+    const double thesis[3][3] = {{0, 0, 1}, {0, 1, 0}, {-1, 0, 0}};
+    memcpy(m.rotation, thesis, sizeof thesis);
+    m.lever_arm_mm[0] = 50.0;
+    m.lever_arm_mm[1] = -20.0;
+    m.lever_arm_mm[2] = 10.0;
+    rig = heap_rig(&elevation, &motor);
+    expect(build_mounted(&rig, &m, &lever), ORAMG_OK, NULL, "lever arm (50, -20, 10) mm");
+    feed(&plain_plan, ORAMG_PROFILE_LEGACY);
+    feed(&zero, ORAMG_PROFILE_LEGACY);
+    feed(&lever, ORAMG_PROFILE_LEGACY);
+    expect(mesh_frame(&plain_plan, &a), ORAMG_OK, NULL, "plain mesh");
+    expect(mesh_frame(&zero, &b), ORAMG_OK, NULL, "zero-mount mesh");
+    expect(mesh_frame(&lever, &c), ORAMG_OK, NULL, "lever-arm mesh");
+    check(same_mesh(&a, &b), "a zero mount gives the plain plan's mesh, byte for byte");
+    check(c.counts.vertices > 1000 &&
+              memcmp(a.vertices, c.vertices, sizeof(float) * 3 * a.counts.vertices) != 0,
+          "the lever arm moves the vertices");
+    size_t n = strlen(out_path);
+    char *path = malloc(n + sizeof ".mounted");
+    memcpy(path, out_path, n);
+    memcpy(path + n, ".mounted", sizeof ".mounted");
+    FILE *out = fopen(path, "wb");
+    check(out != NULL, "the mounted output file opens");
+    if (out) {
+        uint32_t total = c.counts.triangles_coarse + c.counts.triangles_seam;
+        fwrite(&c.counts, sizeof c.counts, 1, out);
+        fwrite(c.vertices, sizeof(float) * 3, c.counts.vertices, out);
+        fwrite(c.triangles, sizeof(uint32_t) * 3, total, out);
+        fclose(out);
+    }
+    free(path);
+    mesh *all[3] = {&a, &b, &c};
+    for (int k = 0; k < 3; k++) {
+        free(all[k]->vertices);
+        free(all[k]->triangles);
+    }
+    release(&plain_plan);
+    release(&zero);
+    release(&lever);
+}
+
 int main(int argc, char **argv) {
     if (argc != 2) {
         printf("usage: contract OUT\n");
@@ -592,6 +681,7 @@ int main(int argc, char **argv) {
     rig_field_messages(&good);
     error_message_rules();
     profiles_and_counters();
+    mounts(&good);
     failed_plans();
     if (failures) {
         printf("contract: %d check(s) failed\n", failures);
