@@ -30,7 +30,7 @@ mod gpu;
 mod rig;
 
 use bindings::*;
-pub use bindings::{oramg_counts, oramg_rig, oramg_status};
+pub use bindings::{oramg_counts, oramg_mount, oramg_rig, oramg_status};
 pub use error::{oramg_error_message, oramg_needed_size, oramg_status_str};
 
 use error::{boundary, fail, Fail, Outcome};

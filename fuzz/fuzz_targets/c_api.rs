@@ -1,4 +1,5 @@
-//! The C API through its exported functions: the fuzzer chooses a rig,
+//! The C API through its exported functions: the fuzzer chooses a rig
+//! (mounted through an `oramg_mount`, some of the time),
 //! the sizes of every memory block (short, exact or long), and a sequence
 //! of calls (packets of any donut, length and content, range images,
 //! meshes with any capacities, resets, the plan begun again for another
@@ -136,9 +137,37 @@ fn plan(input: &mut Input<'_>, memory: Option<Block>) -> Option<Plan> {
         rig.min_range_mm = u32::from(input.u16());
         rig.max_range_mm = u32::from(input.u16()) << 4;
     }
+    // A mount, some of the time: a lever arm in and out of range, the
+    // thesis rotation as zeros or as rows or a matrix that is none, any
+    // parallax range, now and then the wrong struct size.
+    let mount = (input.byte() & 1 == 1).then(|| {
+        let mut m = oramg_mount {
+            struct_size: if input.byte() % 8 == 0 {
+                8
+            } else {
+                std::mem::size_of::<oramg_mount>() as u32
+            },
+            seam_parallax_range_mm: u32::from(input.u16()) << 5,
+            ..oramg_mount::default()
+        };
+        for a in 0..3 {
+            m.lever_arm_mm[a] = (f64::from(input.u16()) - 32768.0) / 16.0;
+        }
+        match input.byte() % 3 {
+            0 => {}
+            1 => m.rotation = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]],
+            _ => m.rotation[0][0] = f64::from(input.byte()),
+        }
+        m
+    });
     let mut bytes = 0usize;
-    // SAFETY: valid rig and out-pointer.
-    let s = unsafe { oramg_plan_bytes(&rig, &mut bytes) };
+    // SAFETY: valid rig, mount and out-pointer.
+    let s = unsafe {
+        match &mount {
+            Some(m) => oramg_plan_bytes_mounted(&rig, m, &mut bytes),
+            None => oramg_plan_bytes(&rig, &mut bytes),
+        }
+    };
     check_status(s, 0);
     if s != OK {
         return None;
@@ -150,12 +179,11 @@ fn plan(input: &mut Input<'_>, memory: Option<Block>) -> Option<Plan> {
     let mut plan: *mut c_void = std::ptr::null_mut();
     // SAFETY: memory holds at least `given` bytes.
     let s = unsafe {
-        oramg_plan_begin(
-            &rig,
-            memory.void(),
-            given,
-            (&mut plan as *mut *mut c_void).cast(),
-        )
+        let out = (&mut plan as *mut *mut c_void).cast();
+        match &mount {
+            Some(m) => oramg_plan_begin_mounted(&rig, m, memory.void(), given, out),
+            None => oramg_plan_begin(&rig, memory.void(), given, out),
+        }
     };
     check_status(s, given);
     if s != OK {
