@@ -1174,6 +1174,18 @@ mod external_tests {
         }
     }
 
+    /// A still IMU packet stamped `t` (every clock).
+    fn packet(t: u64) -> [u8; IMU_PACKET_BYTES] {
+        ImuSample {
+            sys_ts_ns: t,
+            accel_ts_ns: t,
+            gyro_ts_ns: t,
+            accel_g: [0.0, 0.0, 1.0],
+            gyro_deg_s: [0.0; 3],
+        }
+        .encode()
+    }
+
     #[test]
     fn each_imu_datagram_is_counted_once() {
         // Found by the `live` fuzz target: a repeated gyro time was counted
@@ -1181,16 +1193,6 @@ mod external_tests {
         let schedule = MotorSchedule::new(vec![0.0, 33.537], 90.0, 0.2, 0.3, 0.1).unwrap();
         let method = MotorMethod::Imu(ImuSync::with_axis([0.0, 0.0, 1.0]));
         let mut s = DonutSelector::new(method, schedule, 0.1);
-        let packet = |t: u64| {
-            ImuSample {
-                sys_ts_ns: t,
-                accel_ts_ns: t,
-                gyro_ts_ns: t,
-                accel_g: [0.0, 0.0, 1.0],
-                gyro_deg_s: [0.0; 3],
-            }
-            .encode()
-        };
         for t in [10, 20, 20, 15, 30] {
             let _ = s.push_imu(&packet(t));
         }
@@ -1214,16 +1216,6 @@ mod external_tests {
             MotorMethod::Schedule,
         ] {
             let mut s = DonutSelector::new(method.clone(), schedule.clone(), 0.1);
-            let packet = |t: u64| {
-                ImuSample {
-                    sys_ts_ns: t,
-                    accel_ts_ns: t,
-                    gyro_ts_ns: t,
-                    accel_g: [0.0, 0.0, 1.0],
-                    gyro_deg_s: [0.0; 3],
-                }
-                .encode()
-            };
             // A 100 Hz stream with ±2 ms jitter (no loss), then one packet
             // missing (20 ms), then three (40 ms), then a repeat (not a
             // loss, not a gap).

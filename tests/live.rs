@@ -60,10 +60,11 @@ fn serve_metadata(body: String) -> u16 {
     port
 }
 
-#[test]
-fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
-    let dir = std::env::temp_dir().join(format!("oramg-live-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+/// `oramg simulate` (seed 9, the test motor) into `dir`/scan.pcap and
+/// scan.json, its sensor on two free UDP ports; returns the ports and the
+/// simulator's JSON report.
+fn simulated_scan(dir: &std::path::Path) -> (u16, u16, serde_json::Value) {
+    std::fs::create_dir_all(dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
     let (lidar, imu) = free_udp_ports();
     let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
@@ -80,10 +81,75 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
         &lp,
         "--imu-port",
         &ip,
+        "--json",
     ];
     args.extend(MOTOR);
     let (code, out, err) = common::oramg(&args);
     assert_eq!(code, 0, "{out}{err}");
+    (lidar, imu, serde_json::from_str(&out).unwrap())
+}
+
+/// Waits (up to 60 s) for `oramg live --scans 1` to end, checks that it
+/// succeeded, and returns its stdout and the first scan's JSON line.
+fn finish_scan(
+    child: &mut std::process::Child,
+    stderr: &mut BufReader<std::process::ChildStderr>,
+) -> (String, serde_json::Value) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("oramg live did not finish its scan within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    let mut stdout = String::new();
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut stdout)
+        .unwrap();
+    assert!(status.success(), "{stdout}{rest}");
+    let report = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+    (stdout, report)
+}
+
+/// `oramg mesh --motor imu` (the simulated motor) of a recording into
+/// `ply`, with `extra` flags; returns the file's bytes.
+fn mesh_of_recording(meta: &str, pcap: &str, ply: &str, extra: &[&str]) -> Vec<u8> {
+    let mut args = vec![
+        "mesh",
+        "--metadata",
+        meta,
+        "--pcap",
+        pcap,
+        "--motor",
+        "imu",
+        "--min-range-mm",
+        "300",
+        "-o",
+        ply,
+    ];
+    args.extend(extra);
+    args.extend(MOTOR);
+    let (code, out, err) = common::oramg(&args);
+    assert_eq!(code, 0, "{out}{err}");
+    std::fs::read(ply).unwrap()
+}
+
+#[test]
+fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
+    let dir = std::env::temp_dir().join(format!("oramg-live-{}", std::process::id()));
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (lidar, _, _) = simulated_scan(&dir);
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let lp = lidar.to_string();
     let http = serve_metadata(std::fs::read_to_string(&meta).unwrap());
 
     let sensor = format!("127.0.0.1:{http}");
@@ -129,28 +195,7 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
     let sent: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(sent["by_port"][&lp], 47 * 64, "{out}");
 
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("oramg live did not finish its scan within 60 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let mut rest = String::new();
-    stderr.read_to_string(&mut rest).unwrap();
-    let mut stdout = String::new();
-    child
-        .stdout
-        .take()
-        .unwrap()
-        .read_to_string(&mut stdout)
-        .unwrap();
-    assert!(status.success(), "{stdout}{rest}");
-    let report: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+    let (stdout, report) = finish_scan(&mut child, &mut stderr);
     assert_eq!(report["scan"], 1);
     assert_eq!(report["donuts"], 6);
     assert_eq!(report["packets_lost"], 0, "{stdout}");
@@ -170,26 +215,9 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
             >= report["latency_ms"]["mesh"].as_f64().unwrap()
     );
 
-    let ply = p("mesh.ply");
-    let mut args = vec![
-        "mesh",
-        "--metadata",
-        &meta,
-        "--pcap",
-        &pcap,
-        "--motor",
-        "imu",
-        "--min-range-mm",
-        "300",
-        "-o",
-        &ply,
-    ];
-    args.extend(MOTOR);
-    let (code, out, err) = common::oramg(&args);
-    assert_eq!(code, 0, "{out}{err}");
     let live = std::fs::read(dir.join("live/scan-0001.ply")).unwrap();
     assert!(
-        live == std::fs::read(&ply).unwrap(),
+        live == mesh_of_recording(&meta, &pcap, &p("mesh.ply"), &[]),
         "the live mesh differs from oramg mesh's"
     );
     let _ = std::fs::remove_dir_all(&dir);
@@ -338,29 +366,9 @@ fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
 #[test]
 fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
     let dir = std::env::temp_dir().join(format!("oramg-external-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
-    let (lidar, imu) = free_udp_ports();
+    let (lidar, imu, sim) = simulated_scan(&dir);
     let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
-    let (lp, ip) = (lidar.to_string(), imu.to_string());
-    let mut args = vec![
-        "simulate",
-        "--seed",
-        "9",
-        "--pcap",
-        &pcap,
-        "--metadata",
-        &meta,
-        "--lidar-port",
-        &lp,
-        "--imu-port",
-        &ip,
-        "--json",
-    ];
-    args.extend(MOTOR);
-    let (code, out, err) = common::oramg(&args);
-    assert_eq!(code, 0, "{out}{err}");
-    let sim: serde_json::Value = serde_json::from_str(&out).unwrap();
     let donut_frames: Vec<u64> = sim["donut_frames"]
         .as_array()
         .unwrap()
@@ -369,7 +377,7 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
         .collect();
     assert_eq!(donut_frames.len(), 6);
     let frames = sim["frames"].as_u64().unwrap();
-    assert!(frames > 6 * 2, "the recording has turning frames: {out}");
+    assert!(frames > 6 * 2, "the recording has turning frames: {sim}");
     let (datagrams, _) = oramg::io::pcap::parse_udp(&std::fs::read(&pcap).unwrap()).unwrap();
 
     let controller = TcpListener::bind("127.0.0.1:0").unwrap();
@@ -452,28 +460,7 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
     }
     assert_eq!(lidar_sent, frames * 64);
 
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("oramg live did not finish its scan within 60 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let mut rest = String::new();
-    stderr.read_to_string(&mut rest).unwrap();
-    let mut stdout = String::new();
-    child
-        .stdout
-        .take()
-        .unwrap()
-        .read_to_string(&mut stdout)
-        .unwrap();
-    assert!(status.success(), "{stdout}{rest}");
-    let report: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+    let (stdout, report) = finish_scan(&mut child, &mut stderr);
     assert_eq!(report["donuts"], 6, "{stdout}");
     assert_eq!(report["packets_lost"], 0, "{stdout}");
     let ids: Vec<u64> = report["donut_frame_ids"]
@@ -499,27 +486,9 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
         "{stdout}"
     );
 
-    let ply = p("mesh.ply");
-    let mut args = vec![
-        "mesh",
-        "--metadata",
-        &meta,
-        "--pcap",
-        &pcap,
-        "--motor",
-        "imu",
-        "--min-range-mm",
-        "300",
-        "--watertight",
-        "-o",
-        &ply,
-    ];
-    args.extend(MOTOR);
-    let (code, out, err) = common::oramg(&args);
-    assert_eq!(code, 0, "{out}{err}");
     let live = std::fs::read(dir.join("live/scan-0001.ply")).unwrap();
     assert!(
-        live == std::fs::read(&ply).unwrap(),
+        live == mesh_of_recording(&meta, &pcap, &p("mesh.ply"), &["--watertight"]),
         "the closed model of the controller's donuts differs from oramg mesh --watertight's"
     );
     let _ = std::fs::remove_dir_all(&dir);

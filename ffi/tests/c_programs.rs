@@ -187,6 +187,25 @@ fn words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
         .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
 }
 
+/// The vertices and triangles of a mesh file `contract.c` wrote (after its
+/// 14 count words) are the Rust executor's, byte for byte.
+fn assert_same_mesh(c: &[u8], vertices: u32, executor: &Executor, what: &str) {
+    let (vertex_bytes, triangle_bytes) = c[14 * 4..].split_at(12 * vertices as usize);
+    let rust_vertices: Vec<u8> = executor
+        .vertices()
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    assert!(vertex_bytes == rust_vertices, "{what}: vertices differ");
+    let rust_triangles: Vec<u32> = executor.triangles_out().iter().flatten().copied().collect();
+    assert_eq!(
+        words(triangle_bytes).collect::<Vec<_>>(),
+        rust_triangles,
+        "{what}: triangles differ"
+    );
+}
+
 #[test]
 fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
     let exe = compile("tests/c/contract.c", false);
@@ -269,17 +288,7 @@ fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
     assert_eq!(columns_placed, placed);
     assert_eq!(columns_dropped, 16 * packets - placed);
     assert_eq!(columns_dropped, donuts * (columns / 64));
-    let nv = vertices as usize;
-    let (vertex_bytes, triangle_bytes) = c[14 * 4..].split_at(12 * nv);
-    let rust_vertices: Vec<u8> = executor
-        .vertices()
-        .iter()
-        .flatten()
-        .flat_map(|v| v.to_le_bytes())
-        .collect();
-    let rust_triangles: Vec<u32> = executor.triangles_out().iter().flatten().copied().collect();
-    assert!(vertex_bytes == rust_vertices, "vertices differ");
-    assert_eq!(words(triangle_bytes).collect::<Vec<_>>(), rust_triangles);
+    assert_same_mesh(&c, vertices, &executor, "plain");
 
     // oramg_plan_begin_mounted with a lever arm: the core's plan of the
     // same rig with that lever arm meshes the same ranges to the same bytes.
@@ -292,17 +301,7 @@ fn c_contract_holds_and_rng19_packets_from_c_mesh_as_the_rust_path() {
     let c = std::fs::read(&mounted_file).unwrap();
     let c_counts: Vec<u32> = words(&c[..14 * 4]).collect();
     assert_eq!(c_counts[4], counts.vertices);
-    let nv = counts.vertices as usize;
-    let (vertex_bytes, triangle_bytes) = c[14 * 4..].split_at(12 * nv);
-    let rust_vertices: Vec<u8> = mounted
-        .vertices()
-        .iter()
-        .flatten()
-        .flat_map(|v| v.to_le_bytes())
-        .collect();
-    assert!(vertex_bytes == rust_vertices, "mounted vertices differ");
-    let rust_triangles: Vec<u32> = mounted.triangles_out().iter().flatten().copied().collect();
-    assert_eq!(words(triangle_bytes).collect::<Vec<_>>(), rust_triangles);
+    assert_same_mesh(&c, counts.vertices, &mounted, "mounted");
     let _ = std::fs::remove_file(mounted_file);
     let _ = std::fs::remove_file(mesh_file);
     let _ = std::fs::remove_file(exe);

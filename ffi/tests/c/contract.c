@@ -183,6 +183,19 @@ static oramg_status mesh_frame(const built *b, mesh *m) {
                             m->max_triangles, &m->counts);
 }
 
+/* The counts, vertices and triangles of `m`, for the Rust side to read. */
+static void write_mesh(const char *path, const mesh *m) {
+    FILE *out = fopen(path, "wb");
+    check(out != NULL, "the mesh file opens");
+    if (out) {
+        uint32_t total = m->counts.triangles_coarse + m->counts.triangles_seam;
+        fwrite(&m->counts, sizeof m->counts, 1, out);
+        fwrite(m->vertices, sizeof(float) * 3, m->counts.vertices, out);
+        fwrite(m->triangles, sizeof(uint32_t) * 3, total, out);
+        fclose(out);
+    }
+}
+
 static int same_mesh(const mesh *a, const mesh *b) {
     uint32_t ta = a->counts.triangles_coarse + a->counts.triangles_seam;
     return memcmp(&a->counts, &b->counts, sizeof a->counts) == 0 &&
@@ -411,15 +424,7 @@ static void profiles_and_counters(void) {
            "have 3328",
            "a legacy packet into an RNG19 plan");
 
-    FILE *out = fopen(out_path, "wb");
-    check(out != NULL, "the output file opens");
-    if (out) {
-        uint32_t total = b.counts.triangles_coarse + b.counts.triangles_seam;
-        fwrite(&b.counts, sizeof b.counts, 1, out);
-        fwrite(b.vertices, sizeof(float) * 3, b.counts.vertices, out);
-        fwrite(b.triangles, sizeof(uint32_t) * 3, total, out);
-        fclose(out);
-    }
+    write_mesh(out_path, &b);
 
     /* The counters: every packet and every column accounted for. */
     oramg_counts c;
@@ -645,15 +650,7 @@ static void mounts(const oramg_rig *good) {
     char *path = malloc(n + sizeof ".mounted");
     memcpy(path, out_path, n);
     memcpy(path + n, ".mounted", sizeof ".mounted");
-    FILE *out = fopen(path, "wb");
-    check(out != NULL, "the mounted output file opens");
-    if (out) {
-        uint32_t total = c.counts.triangles_coarse + c.counts.triangles_seam;
-        fwrite(&c.counts, sizeof c.counts, 1, out);
-        fwrite(c.vertices, sizeof(float) * 3, c.counts.vertices, out);
-        fwrite(c.triangles, sizeof(uint32_t) * 3, total, out);
-        fclose(out);
-    }
+    write_mesh(path, &c);
     free(path);
     mesh *all[3] = {&a, &b, &c};
     for (int k = 0; k < 3; k++) {
