@@ -411,3 +411,54 @@ fn flags_beat_the_rig_file() {
     assert!(j["median_vertex_error_m"].as_f64().unwrap() < 0.016, "{j}");
     assert_eq!(j["triangles_over_edge_bound"].as_u64(), Some(0));
 }
+
+/// `oramg mesh --lidar-to-sensor` without a rig file applies the
+/// metadata's transform as a rig file naming only the metadata does (the
+/// same PLY bytes), which differs from the lidar-frame mesh; with a rig
+/// file that turns the transform off, the flag is a contradiction.
+#[test]
+fn the_lidar_to_sensor_flag_is_a_rig_file_of_the_metadata() {
+    let dir = scratch("lidar-to-sensor");
+    let data = ouster_data_dir();
+    let meta = data.join("OS-1-32-G_v2.1.1_1024x10.json");
+    let pcap = data.join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let (meta, pcap) = (meta.to_str().unwrap(), pcap.to_str().unwrap());
+    let out = |n: &str| dir.join(n).display().to_string();
+    let mesh = |extra: &[&str], ply: &str| {
+        let mut args = vec!["mesh", "--pcap", pcap, "-o", ply];
+        args.extend(extra);
+        let (code, _, err) = oramg(&args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        std::fs::read(ply).unwrap()
+    };
+    let lidar_frame = mesh(&["--metadata", meta], &out("lidar.ply"));
+    let flagged = mesh(&["--metadata", meta, "--lidar-to-sensor"], &out("flag.ply"));
+    let rig = dir.join("rig.toml");
+    std::fs::write(&rig, format!("metadata = {meta:?}\n")).unwrap();
+    let rig = rig.to_str().unwrap();
+    let from_file = mesh(&["--rig", rig], &out("file.ply"));
+    assert!(
+        flagged == from_file,
+        "--lidar-to-sensor differs from the rig file"
+    );
+    assert!(flagged != lidar_frame, "the transform changed nothing");
+    std::fs::write(
+        dir.join("off.toml"),
+        format!("metadata = {meta:?}\nlidar_to_sensor = false\n"),
+    )
+    .unwrap();
+    let off = dir.join("off.toml").display().to_string();
+    let (code, _, err) = oramg(&[
+        "mesh",
+        "--pcap",
+        pcap,
+        "--rig",
+        &off,
+        "--lidar-to-sensor",
+        "-o",
+        &out("x.ply"),
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--lidar-to-sensor contradicts"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

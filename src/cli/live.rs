@@ -72,6 +72,12 @@ pub struct LiveArgs {
     /// and the metadata's lidar_to_sensor_transform; the flags beat it
     #[arg(long, value_name = "FILE")]
     rig: Option<PathBuf>,
+    /// Apply the metadata's lidar_to_sensor_transform as the Ouster SDK
+    /// does (what a rig file does unless it says otherwise): the beams in
+    /// the sensor frame, whose origin is the base of the housing; the
+    /// transform's translation becomes part of the lever arm
+    #[arg(long)]
+    lidar_to_sensor: bool,
     /// The motor angle of each donut, degrees, comma-separated
     #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
     motor_deg: Option<MotorAngles>,
@@ -164,7 +170,7 @@ struct ScanLine<'a> {
 /// Runs `oramg live`.
 pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let timeout = Duration::from_secs_f64(a.http_timeout_s);
-    let rig_file = super::rigargs::load(a.rig.as_ref())?;
+    let rig_file = super::rigargs::load_with_transform(a.rig.as_ref(), a.lidar_to_sensor)?;
     // Metadata: --metadata, else --sensor, else the rig file's metadata
     // file, else its sensor.
     let file_metadata = rig_file.as_ref().and_then(|f| f.metadata.clone());

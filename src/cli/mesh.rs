@@ -108,6 +108,12 @@ pub struct MeshArgs {
     /// it
     #[arg(long, value_name = "FILE")]
     rig: Option<PathBuf>,
+    /// Apply the metadata's lidar_to_sensor_transform as the Ouster SDK
+    /// does (what a rig file does unless it says otherwise): the beams in
+    /// the sensor frame, whose origin is the base of the housing; the
+    /// transform's translation becomes part of the lever arm
+    #[arg(long)]
+    lidar_to_sensor: bool,
     /// Close the mesh's holes and write the watertight model (faces gain a
     /// `synthetic` flag; see `oramg close`)
     #[arg(long)]
@@ -231,7 +237,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             ("--return both", o.return_choice == ReturnChoice::Both),
         ],
     )?;
-    let rig_file = rigargs::load(o.rig.as_ref())?;
+    let rig_file = rigargs::load_with_transform(o.rig.as_ref(), o.lidar_to_sensor)?;
     let metadata = o
         .metadata
         .as_deref()

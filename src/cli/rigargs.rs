@@ -30,6 +30,28 @@ pub fn lever_arm(text: &str) -> Result<[f64; 3], String> {
     Ok(v)
 }
 
+/// Reads `--rig FILE` where given; without one, `--lidar-to-sensor` is a
+/// rig file with nothing in it (whose `lidar_to_sensor` is on by default),
+/// and with one it must agree with the file's `lidar_to_sensor`.
+pub fn load_with_transform(
+    path: Option<&PathBuf>,
+    lidar_to_sensor: bool,
+) -> anyhow::Result<Option<RigFile>> {
+    let file = load(path)?;
+    if !lidar_to_sensor {
+        return Ok(file);
+    }
+    match file {
+        Some(f) if !f.lidar_to_sensor => anyhow::bail!(
+            "--lidar-to-sensor contradicts the rig file's `lidar_to_sensor = false`: drop one"
+        ),
+        Some(f) => Ok(Some(f)),
+        None => Ok(Some(
+            RigFile::parse("", std::path::Path::new("")).context("an empty rig file")?,
+        )),
+    }
+}
+
 /// Reads `--rig FILE` where given.
 pub fn load(path: Option<&PathBuf>) -> anyhow::Result<Option<RigFile>> {
     path.map(|p: &PathBuf| {
