@@ -134,26 +134,12 @@ mod tests {
 
     /// An octahedron around `centre`, wound outward; `drop` faces left out.
     fn octahedron(centre: [f32; 3], drop: usize) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-        let v = [
-            [1.0, 0.0, 0.0],
-            [-1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, -1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [0.0, 0.0, -1.0],
-        ]
-        .map(|p: [f32; 3]| [p[0] + centre[0], p[1] + centre[1], p[2] + centre[2]]);
-        let faces = [
-            [0, 2, 4],
-            [2, 1, 4],
-            [1, 3, 4],
-            [3, 0, 4],
-            [2, 0, 5],
-            [1, 2, 5],
-            [3, 1, 5],
-            [0, 3, 5],
-        ];
-        (v.to_vec(), faces[drop..].to_vec())
+        let (v, t) = crate::mesh::test_octahedron();
+        let v = v
+            .into_iter()
+            .map(|p| [p[0] + centre[0], p[1] + centre[1], p[2] + centre[2]])
+            .collect();
+        (v, t[drop..].to_vec())
     }
 
     #[test]

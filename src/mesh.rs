@@ -405,32 +405,37 @@ impl<'a> MeshIndex<'a> {
     }
 }
 
+/// A unit octahedron, wound counter-clockwise from outside: the closed
+/// mesh the unit tests of the mesh, coverage and hole-closing stages start
+/// from.
+#[cfg(test)]
+pub(crate) fn test_octahedron() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let v = vec![
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let t = vec![
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    (v, t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A unit octahedron, wound counter-clockwise from outside.
-    fn octahedron() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-        let v = vec![
-            [1.0, 0.0, 0.0],
-            [-1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, -1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [0.0, 0.0, -1.0],
-        ];
-        let t = vec![
-            [0, 2, 4],
-            [2, 1, 4],
-            [1, 3, 4],
-            [3, 0, 4],
-            [2, 0, 5],
-            [1, 2, 5],
-            [3, 1, 5],
-            [0, 3, 5],
-        ];
-        (v, t)
-    }
+    use super::test_octahedron as octahedron;
 
     #[test]
     fn point_to_mesh_distance() {

@@ -249,13 +249,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             )
             .with_context(|| format!("writing {}", a.output.display()))?;
         } else {
-            let mesh = ExportMesh {
-                vertices,
-                triangles,
-                first_seam,
-                first_synthetic: usize::MAX,
-                vertex_colors: colors.as_deref(),
-            };
+            let mesh = ExportMesh::scanned(vertices, triangles, first_seam, colors.as_deref());
             write_other(&a.output, format, &mesh)?;
         }
         write_ms = ms_since(t);

@@ -543,13 +543,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         )
         .with_context(|| format!("writing {}", o.output.display()))?;
     } else {
-        let mesh = ExportMesh {
-            vertices,
-            triangles,
-            first_seam,
-            first_synthetic: usize::MAX,
-            vertex_colors: colors.as_deref(),
-        };
+        let mesh = ExportMesh::scanned(vertices, triangles, first_seam, colors.as_deref());
         write_other(&o.output, format, &mesh)?;
     }
     let write_ms = ms_since(t);

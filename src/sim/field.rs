@@ -143,22 +143,6 @@ const RING_PEAK_DEG_S: f64 = 4.0;
 /// Frequency of the settle vibration, Hz.
 const RING_HZ: f64 = 25.0;
 
-/// xorshift64* with Box–Muller (the IMU's noise).
-struct Noise(u64);
-
-impl Noise {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn gaussian(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
 /// The motor's angle (degrees) and rate about its axis (deg/s, settle
 /// vibration included) at `t` s.
 fn motor_at(timeline: &[DonutTimes], t: f64) -> (f64, f64) {
@@ -323,7 +307,7 @@ pub fn simulate(cfg: &FieldConfig) -> Result<FieldScan, FieldError> {
     // The IMU: the motor's rate about its axis, in the sensor frame, and
     // gravity (the motor frame's +Z) as acceleration.
     let axis = motor_axis_in_sensor_frame(&rig.rig().mounting);
-    let mut noise = Noise(cfg.gallery.seed ^ 0x1A0_5EED | 1);
+    let mut noise = super::gallery::Noise(cfg.gallery.seed ^ 0x1A0_5EED | 1);
     let imu_ns = (1e9 / cfg.imu_rate_hz).round() as u64;
     let end_ns = u64::from(frames) * period_ns;
     let mut imu_packets = 0;

@@ -114,8 +114,9 @@ pub fn cast(o: [f64; 3], d: [f64; 3]) -> Option<f64> {
     None
 }
 
-/// xorshift64* with Box–Muller: reproducible noise.
-struct Noise(u64);
+/// xorshift64* with Box–Muller: reproducible noise (the ranges' here, the
+/// IMU's in `sim::field`). The state must not be 0.
+pub(crate) struct Noise(pub(crate) u64);
 
 impl Noise {
     fn uniform(&mut self) -> f64 {
@@ -124,7 +125,8 @@ impl Noise {
         self.0 ^= self.0 >> 27;
         ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
-    fn gaussian(&mut self) -> f64 {
+    /// A standard normal sample.
+    pub(crate) fn gaussian(&mut self) -> f64 {
         let (u, v) = (self.uniform(), self.uniform());
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
     }

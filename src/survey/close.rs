@@ -188,27 +188,7 @@ impl ClosedMesh {
     }
 }
 
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
-fn widen(v: [f32; 3]) -> V3 {
-    v.map(f64::from)
-}
+use super::vec3::{cross, dot, norm, sub, widen, V3};
 
 /// Outgoing directed edges per vertex, compressed rows: `targets[start[v]
 /// .. start[v + 1]]` are the `b` of every triangle edge `v→b`.
@@ -686,28 +666,7 @@ mod tests {
     use super::*;
     use crate::mesh::mesh_stats;
 
-    /// A unit octahedron, wound counter-clockwise from outside.
-    fn octahedron() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-        let v = vec![
-            [1.0, 0.0, 0.0],
-            [-1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, -1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [0.0, 0.0, -1.0],
-        ];
-        let t = vec![
-            [0, 2, 4],
-            [2, 1, 4],
-            [1, 3, 4],
-            [3, 0, 4],
-            [2, 0, 5],
-            [1, 2, 5],
-            [3, 1, 5],
-            [0, 3, 5],
-        ];
-        (v, t)
-    }
+    use crate::mesh::test_octahedron as octahedron;
 
     /// Fills every hole: each face of the octahedron covers π/2 sr.
     fn wide() -> CloseConfig {

@@ -7,4 +7,5 @@ pub mod close;
 pub mod drawings;
 pub mod section;
 pub mod truth;
+mod vec3;
 pub mod volume;

@@ -27,34 +27,7 @@
 
 use crate::survey::volume::{check_closed, VolumeError};
 
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn add(a: V3, b: V3, s: f64) -> V3 {
-    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
-fn unit(a: V3) -> Option<V3> {
-    let n = norm(a);
-    (n > 0.0 && n.is_finite()).then(|| a.map(|c| c / n))
-}
-fn widen(v: [f32; 3]) -> V3 {
-    v.map(f64::from)
-}
+use super::vec3::{add, cross, dot, norm, sub, unit, widen, V3};
 
 /// Why sections could not be made.
 #[derive(Debug, thiserror::Error)]

@@ -36,17 +36,7 @@
 use crate::sim::gallery::{self, free_space_distance};
 use crate::survey::section::cut;
 
-type V3 = [f64; 3];
-
-fn add(a: V3, b: V3, s: f64) -> V3 {
-    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
+use super::vec3::{add, norm, V3};
 
 /// Resolution of the ground-truth integrals.
 #[derive(Clone, Copy, Debug, PartialEq)]

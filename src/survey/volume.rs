@@ -42,24 +42,7 @@ pub enum VolumeError {
     },
 }
 
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn widen(v: [f32; 3]) -> V3 {
-    v.map(f64::from)
-}
+use super::vec3::{cross, dot, sub, widen, V3};
 
 /// Checks that the mesh is closed (as `oramg stats` tells it).
 pub fn check_closed(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<(), VolumeError> {

@@ -122,7 +122,24 @@ pub struct ExportMesh<'a> {
     pub vertex_colors: Option<&'a [[u8; 3]]>,
 }
 
-impl ExportMesh<'_> {
+impl<'a> ExportMesh<'a> {
+    /// A mesher's output: coarse triangles, the seams from `first_seam`
+    /// on, nothing synthetic.
+    pub fn scanned(
+        vertices: &'a [[f32; 3]],
+        triangles: &'a [[u32; 3]],
+        first_seam: usize,
+        vertex_colors: Option<&'a [[u8; 3]]>,
+    ) -> Self {
+        ExportMesh {
+            vertices,
+            triangles,
+            first_seam,
+            first_synthetic: usize::MAX,
+            vertex_colors,
+        }
+    }
+
     /// Checks what every writer relies on: indices within the vertices,
     /// one colour per vertex.
     pub fn check(&self) -> Result<(), ExportError> {
