@@ -307,13 +307,13 @@ fn close_section_and_volume_through_the_binary() {
 /// and the visible volume (see `oramg::survey::truth`).
 ///
 /// The goals: median section-area error ≤ 0.5 %, worst ≤ 2 %,
-/// volume error ≤ 1 %. The median and the volume are met (0.24 % and
-/// −0.28 % here), and the worst at every station but two: at −6.5 m and
-/// −6.0 m (−5.2 % and −2.7 %) the ray grazing the pillar runs close to
-/// the wall, and the silhouette, known only to one beam spacing (2.2°),
-/// moves the section's edge by up to 0.13 m over its whole height (see the
-/// README's survey section). Those two are held to 6 % here, as
-/// a regression guard, not as the goal.
+/// volume error ≤ 1 %. The median and the volume are met (0.29 % and
+/// −0.17 % here), and the worst at every station but one: at −7.0 m
+/// (+2.2 %) the section crosses the pillar's shadow where the ray grazing
+/// the pillar meets the wall, and the silhouette, estimated from the
+/// pillar's profile to about 0.2°, moves the section's edge over its whole
+/// height (see the README's survey section). That station is held to 3 %
+/// here, as a regression guard, not as the goal.
 #[test]
 fn the_watertight_demo_model_against_the_truth() {
     use oramg::survey::truth::{accuracy, StationError, TruthConfig};
@@ -332,11 +332,9 @@ fn the_watertight_demo_model_against_the_truth() {
         "median {}",
         a.median_area_error
     );
-    let (grazing, clear): (Vec<&StationError>, Vec<&StationError>) = a
-        .stations
-        .iter()
-        .partition(|s| (-6.5..=-6.0).contains(&s.station_m));
-    assert_eq!(grazing.len(), 2);
+    let (grazing, clear): (Vec<&StationError>, Vec<&StationError>) =
+        a.stations.iter().partition(|s| s.station_m == -7.0);
+    assert_eq!(grazing.len(), 1);
     let worst_clear = clear
         .iter()
         .map(|s| s.relative().abs())
@@ -345,7 +343,7 @@ fn the_watertight_demo_model_against_the_truth() {
         worst_clear <= 0.02,
         "worst away from the grazing shadow {worst_clear}"
     );
-    assert!(a.worst_area_error <= 0.06, "worst {}", a.worst_area_error);
+    assert!(a.worst_area_error <= 0.03, "worst {}", a.worst_area_error);
     assert!(
         a.volume_error().abs() <= 0.01,
         "volume {}",

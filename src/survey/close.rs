@@ -18,7 +18,9 @@
 //!    their mean: the fill is a radial graph over the hole's directions, so
 //!    it neither folds nor crosses itself as seen from the sensor, and its
 //!    triangles are wound like the mesh's (each boundary edge is used once
-//!    in each direction). A diagonal that is already an edge of the mesh
+//!    in each direction). The ear with the shortest new diagonal goes
+//!    first, so a long thin hole is zipped across between samples seen side
+//!    by side. A diagonal that is already an edge of the mesh
 //!    (or of an earlier fill) is never added; where no ear remains (a loop
 //!    whose projection is not simple), the rest is fanned from a new vertex
 //!    at its centroid, whose spokes are new edges.
@@ -29,10 +31,15 @@
 //!    triangle slanting from near to far would put the shadow's edge at
 //!    the far sample; instead every fill diagonal whose ends' ranges
 //!    differ by more than [`CloseConfig::step_ratio`] gets two vertices on
-//!    the ray of its middle direction, one at each end's range, and its
-//!    triangles are cut there: the near surface runs on to the middle
-//!    direction, steps along that ray, and the far surface takes over,
-//!    which puts the shadow's edge halfway across the gap.
+//!    one ray between its ends, and its triangles are cut there: the near
+//!    surface runs on to that ray, steps along it, and the far surface
+//!    takes over. The ray is the silhouette estimated from the near
+//!    surface's profile (the osculating circle through the near sample and
+//!    the two behind it, and its tangent from the sensor; the median of the
+//!    estimates within [`SILHOUETTE_WINDOW_DEG`]), or the middle direction
+//!    where the profile is flat or concave (no contour within reach). The
+//!    far vertex continues the far surface along the line through the far
+//!    sample and the one beyond it.
 //! 3. **Large openings** (the motor base's blind cone, unscanned space) are
 //!    *capped* by a fan from the sensor origin: the cap's triangles lie
 //!    along the rays that bound the opening, so the closed model is the
@@ -68,7 +75,7 @@ pub struct CloseConfig {
     pub sensor_origin: [f64; 3],
     /// A fill edge whose ends' ranges differ by more than this factor
     /// crosses an occlusion (a shadow): the fill steps there along the
-    /// ray of the edge's middle direction instead of slanting across
+    /// ray of the estimated silhouette instead of slanting across
     /// (see the module documentation); 1 or less turns it off. The
     /// mesher's own depth-discontinuity factor.
     pub step_ratio: f64,
@@ -188,7 +195,7 @@ impl ClosedMesh {
     }
 }
 
-use super::vec3::{cross, dot, norm, sub, widen, V3};
+use super::vec3::{add, cross, dot, norm, sub, unit, widen, V3};
 
 /// Outgoing directed edges per vertex, compressed rows: `targets[start[v]
 /// .. start[v + 1]]` are the `b` of every triangle edge `v→b`.
@@ -373,7 +380,7 @@ pub fn close_mesh(
             )?;
             if config.step_ratio > 1.0 {
                 let diagonals: Vec<(u32, u32)> = added_edges.difference(&before).copied().collect();
-                split_steps(&mut closed, first, &diagonals, config)?;
+                split_steps(&mut closed, first, &diagonals, &out, vertices.len(), config)?;
             }
             closed.report.holes_closed += 1;
         } else {
@@ -437,12 +444,18 @@ fn push_vertex(closed: &mut ClosedMesh, p: V3) -> Result<u32, CloseError> {
     Ok(index)
 }
 
+/// Steps whose near samples lie within this angle of each other pool
+/// their silhouette estimates (a median: one estimate is noisy).
+pub const SILHOUETTE_WINDOW_DEG: f64 = 4.0;
+
 /// Cuts the fill triangles from `first` on along the step rays of the
 /// diagonals whose ends' ranges differ by more than the step ratio.
 fn split_steps(
     closed: &mut ClosedMesh,
     first: usize,
     diagonals: &[(u32, u32)],
+    out: &Outgoing,
+    scanned: usize,
     config: &CloseConfig,
 ) -> Result<(), CloseError> {
     let o = config.sensor_origin;
@@ -453,6 +466,22 @@ fn split_steps(
         std::collections::HashMap::new();
     let mut sorted: Vec<(u32, u32)> = diagonals.to_vec();
     sorted.sort_unstable();
+    // First every step with its own estimate of the silhouette (a
+    // direction), then each step's direction from the estimates along the
+    // contour around it.
+    struct Step {
+        a: u32,
+        b: u32,
+        near: u32,
+        far: u32,
+        ra: f64,
+        rb: f64,
+        d_near: V3,
+        across: V3,
+        gap: f64,
+        silhouette: Option<Option<V3>>,
+    }
+    let mut steps: Vec<Step> = Vec::new();
     for &(a, b) in &sorted {
         let (ra, rb) = (range(closed, a), range(closed, b));
         if ra <= 0.0 || rb <= 0.0 || ra.max(rb) <= config.step_ratio * ra.min(rb) {
@@ -463,18 +492,100 @@ fn split_steps(
             widen(closed.vertices[b as usize]),
         );
         let (da, db) = (sub(pa, o).map(|c| c / ra), sub(pb, o).map(|c| c / rb));
-        // The silhouette lies somewhere between the two samples: the
-        // middle direction is where it is on average.
-        let mid = [da[0] + db[0], da[1] + db[1], da[2] + db[2]];
-        let len = norm(mid);
-        if len <= 1e-12 {
+        let (near, far, d_near, d_far) = if ra <= rb {
+            (a, b, da, db)
+        } else {
+            (b, a, db, da)
+        };
+        let Some(across) = unit(add(d_far, d_near, -dot(d_far, d_near))) else {
             continue;
+        };
+        let gap = dot(d_far, across).atan2(dot(d_far, d_near));
+        let plane = StepPlane {
+            vertices: &closed.vertices,
+            out,
+            o,
+            d_near,
+            across,
+            lateral: cross(d_near, across),
+        };
+        // A direction, or `Some(None)`: the profile is flat or concave (no
+        // contour within reach); `None`: no profile to tell.
+        let silhouette = if (near as usize) < scanned {
+            silhouette_angle(&plane, near).map(|t| {
+                t.is_finite()
+                    .then(|| add(d_near.map(|c| c * t.cos()), across, t.sin()))
+            })
+        } else {
+            None
+        };
+        steps.push(Step {
+            a,
+            b,
+            near,
+            far,
+            ra,
+            rb,
+            d_near,
+            across,
+            gap,
+            silhouette,
+        });
+    }
+    let window = SILHOUETTE_WINDOW_DEG.to_radians().cos();
+    let mut angles: Vec<f64> = Vec::new();
+    for st in &steps {
+        // The silhouette lies somewhere between the two samples: the
+        // median of the contour's estimates near this step if most of them
+        // tell, else the middle direction (where it is on average).
+        angles.clear();
+        let mut neighbours = 0usize;
+        for other in &steps {
+            if dot(other.d_near, st.d_near) < window {
+                continue;
+            }
+            neighbours += 1;
+            // The tangent of the angle (a window of a few degrees about
+            // the near sample: the median of the tangents is the tangent
+            // of the median angle).
+            match other.silhouette {
+                Some(Some(d)) => angles.push(dot(d, st.across) / dot(d, st.d_near)),
+                Some(None) => angles.push(f64::INFINITY),
+                None => {}
+            }
         }
-        let m = mid.map(|c| c / len);
+        angles.sort_by(f64::total_cmp);
+        let median = angles.get(angles.len() / 2).copied().unwrap_or(f64::NAN);
+        let turn = if 2 * angles.len() > neighbours && median.is_finite() {
+            median.atan().clamp(0.02 * st.gap, 0.98 * st.gap)
+        } else {
+            0.5 * st.gap
+        };
+        let m = add(st.d_near.map(|c| c * turn.cos()), st.across, turn.sin());
         let at = |r: f64| [o[0] + r * m[0], o[1] + r * m[1], o[2] + r * m[2]];
-        let near_a = push_vertex(closed, at(ra))?;
-        let near_b = push_vertex(closed, at(rb))?;
-        split.insert((a, b), (near_a, near_b));
+        // The far surface runs on to the step ray as it ran before the gap.
+        let r_far = if (st.far as usize) < scanned {
+            StepPlane {
+                vertices: &closed.vertices,
+                out,
+                o,
+                d_near: st.d_near,
+                across: st.across,
+                lateral: cross(st.d_near, st.across),
+            }
+            .far_range(st.far, turn)
+        } else {
+            st.ra.max(st.rb)
+        };
+        let r_near = st.ra.min(st.rb);
+        let (r_a, r_b) = if st.a == st.near {
+            (r_near, r_far)
+        } else {
+            (r_far, r_near)
+        };
+        let near_a = push_vertex(closed, at(r_a))?;
+        let near_b = push_vertex(closed, at(r_b))?;
+        split.insert((st.a, st.b), (near_a, near_b));
     }
     if split.is_empty() {
         return Ok(());
@@ -533,6 +644,130 @@ fn split_steps(
         }
     }
     Ok(())
+}
+
+/// The plane of a step's two view rays (through the sensor, spanned by
+/// the near sample's direction and `across`, towards the far sample), and
+/// walks over the scanned mesh in it.
+struct StepPlane<'a> {
+    vertices: &'a [[f32; 3]],
+    out: &'a Outgoing,
+    o: V3,
+    d_near: V3,
+    across: V3,
+    lateral: V3,
+}
+
+impl StepPlane<'_> {
+    /// Where a vertex lies as seen from the sensor, in the gnomonic
+    /// projection about `d_near`: (towards `across`, sideways).
+    fn seen(&self, v: u32) -> (f64, f64) {
+        let p = sub(widen(self.vertices[v as usize]), self.o);
+        let x = dot(p, self.d_near);
+        (dot(p, self.across) / x, dot(p, self.lateral) / x)
+    }
+
+    /// A vertex projected onto the plane (along `lateral`: for a surface
+    /// that runs across the plane, such as a pillar standing upright in
+    /// a horizontal plane, the neighbouring rows' samples land on the same
+    /// profile).
+    fn point(&self, v: u32) -> [f64; 2] {
+        let p = sub(widen(self.vertices[v as usize]), self.o);
+        [dot(p, self.d_near), dot(p, self.across)]
+    }
+
+    /// The neighbour of `v` most nearly straight on from it in the
+    /// direction of the angle's sign `way` (−1: away from the gap on the
+    /// near side, +1 on the far side), within 37° of that line.
+    fn next(&self, v: u32, way: f64) -> Option<u32> {
+        let (a0, l0) = self.seen(v);
+        let mut best: Option<(f64, u32)> = None;
+        let mut consider = |q: u32| {
+            let (a, l) = self.seen(q);
+            let (da, dl) = ((a - a0) * way, l - l0);
+            let len = (da * da + dl * dl).sqrt();
+            if da > 0.0 && len > 0.0 {
+                let score = da / len;
+                if score > 0.8 && best.is_none_or(|(s, w)| score > s || (score == s && q < w)) {
+                    best = Some((score, q));
+                }
+            }
+        };
+        for &w in self.out.of(v) {
+            consider(w);
+            // A neighbour reached only by an edge into `v` (the open side
+            // of a boundary vertex's fan): the third corner of that
+            // triangle, an outgoing target of `w`.
+            for &x in self.out.of(w) {
+                if x != v && self.out.has(x, v) {
+                    consider(x);
+                }
+            }
+        }
+        best.map(|(_, q)| q)
+    }
+
+    /// The range at which the far surface, continued as the line through
+    /// `far` and the sample beyond it, meets the ray at angle `turn`; the
+    /// far sample's own range where that line tells nothing (no sample
+    /// beyond, or a line nearly along the ray). Within 0.8–1.5 × the far
+    /// sample's range: a wall seen at a grazing angle recedes fast, but
+    /// not without bound.
+    fn far_range(&self, far: u32, turn: f64) -> f64 {
+        let r_far = norm(sub(widen(self.vertices[far as usize]), self.o));
+        let Some(beyond) = self.next(far, 1.0) else {
+            return r_far;
+        };
+        let (p, q) = (self.point(far), self.point(beyond));
+        let e = [turn.cos(), turn.sin()];
+        // p + s·(q − p) = r·e, solved for r.
+        let d = [q[0] - p[0], q[1] - p[1]];
+        let det = d[0] * e[1] - d[1] * e[0];
+        if det.abs() < 1e-9 {
+            return r_far;
+        }
+        let r = (d[0] * p[1] - d[1] * p[0]) / det;
+        if r.is_finite() {
+            r.clamp(0.8 * r_far, 1.5 * r_far)
+        } else {
+            r_far
+        }
+    }
+}
+
+/// The angle from `d_near` towards `across` at which the near surface
+/// behind the sample `near` turns tangent to the view ray, if its profile
+/// tells: the scanned samples behind `near` (walking away from the gap along
+/// the mesh) and `near` itself, in the plane of `d_near` and `across`, fix a
+/// circle (the profile's osculating circle); where it curves away from the
+/// sensor (a convex occluder: a pillar, a rib, a boulder), its tangent from
+/// the sensor is the occluding contour. A flat or concave profile (a wall
+/// ending at a corner) tells nothing: `None`.
+fn silhouette_angle(plane: &StepPlane<'_>, near: u32) -> Option<f64> {
+    let first = plane.next(near, -1.0)?;
+    let second = plane.next(first, -1.0)?;
+    let point = |v: u32| plane.point(v);
+    let (p0, p1, p2) = (point(near), point(first), point(second));
+    // The circle through the three points.
+    let d = 2.0 * (p0[0] * (p1[1] - p2[1]) + p1[0] * (p2[1] - p0[1]) + p2[0] * (p0[1] - p1[1]));
+    if d.abs() < 1e-12 {
+        return Some(f64::INFINITY);
+    }
+    let s0 = p0[0] * p0[0] + p0[1] * p0[1];
+    let s1 = p1[0] * p1[0] + p1[1] * p1[1];
+    let s2 = p2[0] * p2[0] + p2[1] * p2[1];
+    let c = [
+        (s0 * (p1[1] - p2[1]) + s1 * (p2[1] - p0[1]) + s2 * (p0[1] - p1[1])) / d,
+        (s0 * (p2[0] - p1[0]) + s1 * (p0[0] - p2[0]) + s2 * (p1[0] - p0[0])) / d,
+    ];
+    let radius = ((p0[0] - c[0]).powi(2) + (p0[1] - c[1]).powi(2)).sqrt();
+    let centre = (c[0] * c[0] + c[1] * c[1]).sqrt();
+    // Convex towards the sensor: the centre lies beyond the samples, and
+    // the sensor outside the circle.
+    if !(centre > radius && centre * centre > s0 && centre * centre > s1 && centre * centre > s2) {
+        return Some(f64::INFINITY);
+    }
+    Some(c[1].atan2(c[0]) + (radius / centre).asin())
 }
 
 /// Ear clipping in the gnomonic projection about the loop's mean
@@ -599,43 +834,88 @@ fn fill_hole(
             twice_area += a[0] * b[1] - a[1] * b[0];
         }
         let sign = if twice_area >= 0.0 { 1.0 } else { -1.0 };
-        let mut cursor = 0usize;
-        while alive.len() > 3 {
-            let n = alive.len();
-            let mut clipped = false;
-            for step in 0..n {
-                let i = (cursor + step) % n;
-                let (ip, ic, inx) = (alive[(i + n - 1) % n], alive[i], alive[(i + 1) % n]);
-                let (a, b, c) = (q[ip], q[ic], q[inx]);
-                let o2 = orient(a, b, c) * sign;
-                if o2 <= 1e-14 {
-                    continue;
-                }
-                let (vp, vn) = (ring[ip], ring[inx]);
-                if out.edge(vp, vn) || added.contains(&key(vp, vn)) {
-                    continue;
-                }
-                let blocked = alive.iter().any(|&j| {
-                    if j == ip || j == ic || j == inx {
-                        return false;
-                    }
-                    let p = q[j];
-                    orient(a, b, p) * sign >= 0.0
-                        && orient(b, c, p) * sign >= 0.0
-                        && orient(c, a, p) * sign >= 0.0
-                });
-                if blocked {
-                    continue;
-                }
-                closed.triangles.push([vp, ring[ic], vn]);
-                added.insert(key(vp, vn));
-                alive.remove(i);
-                cursor = i % alive.len();
-                clipped = true;
+        // The ear with the shortest new diagonal (in the projection) is
+        // clipped first: a long thin hole (an occlusion's shadow, a missing
+        // column) is zipped across between its two sides, each diagonal
+        // joining samples the sensor saw side by side, instead of fanned
+        // from one corner along its whole length.
+        // The ring as a linked list; candidate ears in a heap by the squared
+        // length of their diagonal (non-negative, so its bits order like
+        // the value), ties by position; an ear's entry is stale once its
+        // neighbours changed (`version`).
+        let n = ring.len();
+        let mut prev: Vec<usize> = (0..n).map(|i| (i + n - 1) % n).collect();
+        let mut next: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
+        let mut live = vec![true; n];
+        let mut version = vec![0u32; n];
+        let mut remaining = n;
+        let diagonal = |i: usize, prev: &[usize], next: &[usize]| {
+            let (a, c) = (q[prev[i]], q[next[i]]);
+            ((a[0] - c[0]).powi(2) + (a[1] - c[1]).powi(2)).to_bits()
+        };
+        let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<(u64, usize, u32)>> = (0..n)
+            .map(|i| std::cmp::Reverse((diagonal(i, &prev, &next), i, 0)))
+            .collect();
+        let mut blocked_by: Vec<Vec<std::cmp::Reverse<(u64, usize, u32)>>> = vec![Vec::new(); n];
+        while remaining > 3 {
+            let Some(entry) = heap.pop() else {
                 break;
+            };
+            let std::cmp::Reverse((_, i, ver)) = entry;
+            if !live[i] || ver != version[i] {
+                continue;
             }
-            if !clipped {
-                break;
+            let (ip, inx) = (prev[i], next[i]);
+            let (a, b, c) = (q[ip], q[i], q[inx]);
+            let (vp, vn) = (ring[ip], ring[inx]);
+            // A reflex corner or an existing diagonal changes only with the
+            // ear's neighbours (a new entry then); a blocked ear may be
+            // freed when its blocker is clipped.
+            if orient(a, b, c) * sign <= 1e-14 || out.edge(vp, vn) || added.contains(&key(vp, vn)) {
+                continue;
+            }
+            let mut j = next[inx];
+            let mut blocker = None;
+            while j != ip {
+                let p = q[j];
+                if orient(a, b, p) * sign >= 0.0
+                    && orient(b, c, p) * sign >= 0.0
+                    && orient(c, a, p) * sign >= 0.0
+                {
+                    blocker = Some(j);
+                    break;
+                }
+                j = next[j];
+            }
+            if let Some(j) = blocker {
+                blocked_by[j].push(entry);
+                continue;
+            }
+            closed.triangles.push([vp, ring[i], vn]);
+            added.insert(key(vp, vn));
+            live[i] = false;
+            remaining -= 1;
+            next[ip] = inx;
+            prev[inx] = ip;
+            for k in [ip, inx] {
+                version[k] += 1;
+                heap.push(std::cmp::Reverse((
+                    diagonal(k, &prev, &next),
+                    k,
+                    version[k],
+                )));
+            }
+            heap.extend(blocked_by[i].drain(..));
+        }
+        alive = Vec::with_capacity(remaining);
+        if let Some(start) = (0..n).find(|&i| live[i]) {
+            let mut j = start;
+            loop {
+                alive.push(j);
+                j = next[j];
+                if j == start {
+                    break;
+                }
             }
         }
         if alive.len() == 3 {
@@ -822,6 +1102,98 @@ mod tests {
                 assert_eq!(on_rays, 0);
             }
         }
+    }
+
+    /// A pillar (a vertical cylinder, radius 0.5 m at 4 m) in front of a
+    /// wall seen at a grazing angle (the plane y = 1.5 m), sampled every 2°
+    /// in azimuth and 0.35° in elevation; the last pillar column at 6.6°,
+    /// the first wall column at 8.6°, the true silhouette at
+    /// asin(0.5 / 4) = 7.18°. The step must sit at the silhouette (the
+    /// middle, 7.6°, is 0.42° off) and the wall must run on to it (its
+    /// range there is 12.0 m; the first wall sample's is 10.0 m).
+    #[test]
+    fn a_pillar_shadow_steps_at_the_silhouette_and_the_wall_runs_on() {
+        let silhouette = (0.5f64 / 4.0).asin();
+        let columns: Vec<f64> = (0..10)
+            .map(|k| (-7.4 + 2.0 * f64::from(k)).to_radians())
+            .collect();
+        let rows = 9u32;
+        let mut v = Vec::new();
+        for &az in &columns {
+            for j in 0..rows {
+                let el = (f64::from(j) * 0.35 - 1.4).to_radians();
+                let d = [el.cos() * az.cos(), el.cos() * az.sin(), el.sin()];
+                // The ray against the cylinder (horizontal components only),
+                // else the wall.
+                let (hx, hy) = (d[0], d[1]);
+                let h2 = hx * hx + hy * hy;
+                let b = hx * 4.0;
+                let disc = b * b - h2 * (16.0 - 0.25);
+                let r = if disc >= 0.0 && az < silhouette {
+                    (b - disc.sqrt()) / h2
+                } else {
+                    1.5 / d[1]
+                };
+                v.push(d.map(|c| (r * c) as f32));
+            }
+        }
+        let at = |i: u32, j: u32| i * rows + j;
+        let slit = 7; // between column 7 (6.6°) and column 8 (8.6°)
+        let mut t = Vec::new();
+        for i in 0..columns.len() as u32 - 1 {
+            for j in 0..rows - 1 {
+                if i == slit && j > 0 && j < rows - 2 {
+                    continue;
+                }
+                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+        let s = mesh_stats(&c.vertices, &c.triangles).unwrap();
+        assert!(s.closed, "{s:?}");
+        // The step's vertex pairs: one near, one far, on the same ray.
+        let added: Vec<V3> = c.vertices[v.len()..]
+            .iter()
+            .map(|p| p.map(f64::from))
+            .collect();
+        let (mut near, mut far) = (0, 0);
+        for &p in &added {
+            let r = norm(p);
+            let az = p[1].atan2(p[0]);
+            if r >= 5.0 || az <= columns[7] || az >= columns[8] {
+                continue;
+            }
+            near += 1;
+            // The median of the pooled estimates, 0.14° short here (the
+            // rows' planes tilt against each other); the middle would be
+            // 0.42° off.
+            assert!(
+                (az - silhouette).abs().to_degrees() < 0.2,
+                "near step at {:.3}°, the silhouette is at {:.3}°",
+                az.to_degrees(),
+                silhouette.to_degrees()
+            );
+            let d = p.map(|x| x / r);
+            if let Some(q) = added
+                .iter()
+                .find(|q| norm(**q) > 5.0 && dot(q.map(|x| x / norm(**q)), d) > 1.0 - 1e-9)
+            {
+                far += 1;
+                let rq = norm(*q);
+                let wall = 1.5 / (q[1] / rq);
+                // Within 1 % (the first wall sample's own range, 10 m, is
+                // 17 % short of it).
+                assert!(
+                    (rq - wall).abs() < 0.01 * wall,
+                    "far step at {rq:.3} m, the wall at {wall:.3} m"
+                );
+            }
+        }
+        assert!(
+            near > 0 && near == far,
+            "{near} near and {far} far step vertices"
+        );
     }
 
     #[test]
