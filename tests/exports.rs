@@ -485,3 +485,109 @@ fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
     assert_eq!(stl[total - synthetic.len()..], synthetic[..]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every format written reads back into the survey commands: the closed
+/// demo model written as .ply, .stl, .obj, .dxf and .glb gives the same
+/// triangles (corner positions, in order), the same synthetic flags where
+/// the format carries them (the seams too in OBJ and DXF), the same
+/// volume, a closed `oramg stats` and a render; bad files are clear errors.
+#[test]
+fn every_format_reads_back_into_the_survey_commands() {
+    use oramg::io::export::MeshFormat;
+    use oramg::io::import::{read_mesh_bytes, read_mesh_file, ImportError};
+    use oramg::sim::demo::demo_rig;
+    use oramg::sim::gallery::{self, GalleryConfig};
+    let dir = common::scratch("import-formats");
+    let rig = demo_rig().into_valid().unwrap();
+    let scan = gallery::scan(&rig, &GalleryConfig::default());
+    let run = oramg::pipeline::run_rig(&rig, &scan.ranges).unwrap();
+    let input = dir.join("scan.ply");
+    oramg::io::ply::write_ply(
+        std::fs::File::create(&input).unwrap(),
+        oramg::io::ply::PlyFormat::BinaryLittleEndian,
+        run.executor.vertices(),
+        run.executor.triangles_out(),
+        run.counts.triangles_coarse as usize,
+        &oramg::io::ply::VertexExtras::default(),
+    )
+    .unwrap();
+    let out = |ext: &str| dir.join(format!("closed.{ext}"));
+    let run_json = |args: &[&str]| -> serde_json::Value {
+        let (code, stdout, err) = common::oramg(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        serde_json::from_str(&stdout).unwrap()
+    };
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    for ext in ["ply", "stl", "obj", "dxf", "glb"] {
+        run_json(&["close", &s(&input), "-o", &s(&out(ext)), "--json"]);
+    }
+    let ply = read_mesh_file(&out("ply")).unwrap();
+    let corners = |m: &oramg::io::ply::PlyMesh| -> Vec<[[f32; 3]; 3]> {
+        m.triangles
+            .iter()
+            .map(|t| t.map(|i| m.vertices[i as usize]))
+            .collect()
+    };
+    let want = corners(&ply);
+    let distinct: std::collections::HashSet<[u32; 3]> =
+        want.iter().flatten().map(|p| p.map(f32::to_bits)).collect();
+    let volume = |p: &std::path::Path| {
+        run_json(&["volume", &s(p), "--json"])["volume_m3"]
+            .as_f64()
+            .unwrap()
+    };
+    let ply_volume = volume(&out("ply"));
+    for ext in ["stl", "obj", "dxf", "glb"] {
+        let m = read_mesh_file(&out(ext)).unwrap();
+        assert_eq!(corners(&m), want, "{ext}: triangles");
+        assert_eq!(m.vertices.len(), distinct.len(), "{ext}: joined vertices");
+        match ext {
+            "stl" => assert!(m.synthetic.is_none() && m.seam.is_none()),
+            "glb" => assert_eq!(m.synthetic, ply.synthetic, "{ext}"),
+            _ => {
+                assert_eq!(m.synthetic, ply.synthetic, "{ext}");
+                assert_eq!(m.seam, ply.seam, "{ext}");
+            }
+        }
+        let v = volume(&out(ext));
+        assert!(
+            ((v - ply_volume) / ply_volume).abs() < 1e-9,
+            "{ext}: {v} against {ply_volume}"
+        );
+        let stats = run_json(&["stats", &s(&out(ext)), "--json"]);
+        assert_eq!(stats["closed"], true, "{ext}: {stats}");
+        let png = dir.join(format!("{ext}.png"));
+        let color = if ext == "stl" { "plain" } else { "synthetic" };
+        let (code, _, err) = common::oramg(&[
+            "render",
+            &s(&out(ext)),
+            "-o",
+            &s(&png),
+            "--color",
+            color,
+            "--size",
+            "64x48",
+        ]);
+        assert_eq!(code, 0, "{ext}: {err}");
+        assert!(std::fs::metadata(&png).unwrap().len() > 100);
+    }
+    // Bad input: an extension no reader knows, a cut-off GLB, an STL whose
+    // triangle count runs past its end.
+    let (code, _, err) = common::oramg(&["stats", &s(&dir.join("closed.xyz"))]);
+    assert_eq!(code, 1);
+    assert!(err.contains(".stl, .obj"), "{err}");
+    let glb = std::fs::read(out("glb")).unwrap();
+    let e = read_mesh_bytes(MeshFormat::Glb, &glb[..glb.len() / 2]).unwrap_err();
+    assert!(
+        matches!(e, ImportError::Invalid { format: "GLB", .. }),
+        "{e}"
+    );
+    let mut stl = std::fs::read(out("stl")).unwrap();
+    stl.truncate(84 + 50 * 3);
+    let e = read_mesh_bytes(MeshFormat::Stl, &stl).unwrap_err();
+    assert!(
+        matches!(e, ImportError::Invalid { format: "STL", .. }),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

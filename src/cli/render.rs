@@ -1,14 +1,15 @@
 //! `oramg render`: a PLY mesh drawn headlessly to a PNG.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Write as _};
+use std::io::{BufWriter, Write as _};
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use oramg::color;
-use oramg::io::ply::{read_ply, PlyMesh};
+use oramg::io::import::read_mesh_file;
+use oramg::io::ply::PlyMesh;
 use oramg::render::{render, RenderOptions, View};
 use serde::Serialize;
 
@@ -24,7 +25,8 @@ use super::report::ms_since;
 /// surface (error; for `oramg demo` meshes).
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// The mesh (PLY)
+    /// The mesh (.ply, .stl, .obj, .dxf or .glb, by extension; colours by
+    /// donut and reflectivity need PLY's vertex properties)
     #[arg(value_name = "MESH.ply")]
     mesh: PathBuf,
     /// The PNG to write
@@ -258,8 +260,7 @@ fn face_colors(mesh: &PlyMesh, choice: RenderColor, name: &str) -> anyhow::Resul
 pub fn run(a: &RenderArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let path = &a.mesh;
     let name = path.display().to_string();
-    let file = File::open(path).with_context(|| format!("cannot open {name}"))?;
-    let mesh = read_ply(BufReader::new(file)).with_context(|| format!("reading {name}"))?;
+    let mesh = read_mesh_file(path).with_context(|| format!("reading {name}"))?;
     let colors = face_colors(&mesh, a.color, &name).with_context(|| format!("colouring {name}"))?;
     let options = RenderOptions {
         width: a.size.0,

@@ -1,19 +1,17 @@
 //! `oramg stats`: the statistics of a PLY mesh.
 
-use std::fs::File;
-use std::io::BufReader;
 use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use oramg::io::ply::read_ply;
+use oramg::io::import::read_mesh_file;
 use oramg::mesh::mesh_stats;
 use serde::Serialize;
 
 use super::output::Stdout;
 use super::report::StatsReport;
 
-/// Prints the statistics of a PLY mesh.
+/// Prints the statistics of a mesh.
 ///
 /// Topology (edges, boundary and non-manifold edges, orientation
 /// conflicts, Euler characteristic), geometry (area, enclosed volume, solid
@@ -21,7 +19,8 @@ use super::report::StatsReport;
 /// seam triangles apart when the file flags them.
 #[derive(Debug, Args)]
 pub struct StatsArgs {
-    /// The PLY file (ASCII or binary little-endian)
+    /// The mesh: .ply (ASCII or binary little-endian), .stl, .obj, .dxf or
+    /// .glb, by extension
     #[arg(value_name = "FILE.ply")]
     file: PathBuf,
     /// Print one JSON object instead of text
@@ -39,9 +38,7 @@ struct FileStatsReport<'a> {
 /// Runs `oramg stats`.
 pub fn run(a: &StatsArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let path = &a.file;
-    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mesh =
-        read_ply(BufReader::new(file)).with_context(|| format!("reading {}", path.display()))?;
+    let mesh = read_mesh_file(path).with_context(|| format!("reading {}", path.display()))?;
     let mut s = mesh_stats(&mesh.vertices, &mesh.triangles)
         .with_context(|| format!("the mesh of {}", path.display()))?;
     if let Some(seam) = &mesh.seam {

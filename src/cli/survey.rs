@@ -4,14 +4,15 @@
 //! `oramg mesh` and `oramg demo` share.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
 use oramg::io::export::{ExportMesh, MeshFormat};
-use oramg::io::ply::{read_ply, write_ply_flagged, FaceFlags, PlyFormat, PlyMesh, VertexExtras};
+use oramg::io::import::read_mesh_file;
+use oramg::io::ply::{write_ply_flagged, FaceFlags, PlyFormat, PlyMesh, VertexExtras};
 use oramg::survey::close::{close_mesh, CloseConfig, CloseReport, ClosedMesh};
 use oramg::survey::section::Axis;
 use oramg::survey::volume::{enclosed_volume, volume_between};
@@ -253,8 +254,7 @@ pub fn write_closed(
 }
 
 fn read_mesh(path: &Path) -> anyhow::Result<PlyMesh> {
-    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    read_ply(BufReader::new(file)).with_context(|| format!("reading {}", path.display()))
+    read_mesh_file(path).with_context(|| format!("reading {}", path.display()))
 }
 
 /// Closes the holes of a mesh: a watertight model.
@@ -265,7 +265,7 @@ fn read_mesh(path: &Path) -> anyhow::Result<PlyMesh> {
 /// triangle is flagged (see `-o`).
 #[derive(Debug, Args)]
 pub struct CloseArgs {
-    /// The PLY mesh to close
+    /// The mesh to close (.ply, .stl, .obj, .dxf or .glb, by extension)
     #[arg(value_name = "MESH.ply")]
     input: PathBuf,
     /// The file to write; its extension picks the format: .ply (the
@@ -335,7 +335,7 @@ pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
 /// clipped by the two planes perpendicular to the axis.
 #[derive(Debug, Args)]
 pub struct VolumeArgs {
-    /// The closed PLY mesh (see `oramg close`)
+    /// The closed mesh (see `oramg close`; .ply, .stl, .obj, .dxf or .glb)
     #[arg(value_name = "MESH.ply")]
     input: PathBuf,
     /// First station, metres along the axis
@@ -464,7 +464,7 @@ pub fn resolve_axis(text: &str, vertices: &[[f32; 3]]) -> anyhow::Result<Axis> {
 /// coordinates, one layer per station).
 #[derive(Debug, Args)]
 pub struct SectionArgs {
-    /// The closed PLY mesh (see `oramg close`)
+    /// The closed mesh (see `oramg close`; .ply, .stl, .obj, .dxf or .glb)
     #[arg(value_name = "MESH.ply")]
     input: PathBuf,
     /// Distance between stations, metres

@@ -10,7 +10,7 @@
 //! GLB have one kind of triangle. Vertex colours go into PLY, OBJ (`v x y z
 //! r g b`) and GLB (`COLOR_0`); STL and DXF have no per-vertex colour.
 
-mod dxf;
+pub(crate) mod dxf;
 mod glb;
 mod obj;
 mod stl;
