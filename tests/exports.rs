@@ -332,17 +332,11 @@ fn the_commands_write_every_format_and_refuse_what_does_not_fit() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A closed model keeps its classes in every format `oramg close -o`
-/// writes: the demo scan's mesh (holes of every kind, seams) closed to
-/// PLY, OBJ, DXF, GLB and STL, each read back by its other reader; the
-/// synthetic triangles are PLY's `synthetic` faces, OBJ's group
-/// `synthetic`, DXF's layer `SYNTHETIC`, GLB's second primitive (material
-/// `synthetic`) and STL's last triangles, with the same corners.
-#[test]
-fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
+/// The demo gallery scan's mesh (holes of every kind, seams) as a binary
+/// PLY in `dir`, and its number of seam triangles.
+fn demo_scan_ply(dir: &std::path::Path) -> (std::path::PathBuf, usize) {
     use oramg::sim::demo::demo_rig;
     use oramg::sim::gallery::{self, GalleryConfig};
-    let dir = common::scratch("closed-exports");
     let rig = demo_rig().into_valid().unwrap();
     let scan = gallery::scan(&rig, &GalleryConfig::default());
     let run = oramg::pipeline::run_rig(&rig, &scan.ranges).unwrap();
@@ -356,7 +350,19 @@ fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
         &oramg::io::ply::VertexExtras::default(),
     )
     .unwrap();
-    let seams = run.counts.triangles_seam as usize;
+    (input, run.counts.triangles_seam as usize)
+}
+
+/// A closed model keeps its classes in every format `oramg close -o`
+/// writes: the demo scan's mesh (holes of every kind, seams) closed to
+/// PLY, OBJ, DXF, GLB and STL, each read back by its other reader; the
+/// synthetic triangles are PLY's `synthetic` faces, OBJ's group
+/// `synthetic`, DXF's layer `SYNTHETIC`, GLB's second primitive (material
+/// `synthetic`) and STL's last triangles, with the same corners.
+#[test]
+fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
+    let dir = common::scratch("closed-exports");
+    let (input, seams) = demo_scan_ply(&dir);
     let out = |ext: &str| dir.join(format!("closed.{ext}"));
     let close = |ext: &str| {
         let (code, stdout, err) = common::oramg(&[
@@ -495,22 +501,8 @@ fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
 fn every_format_reads_back_into_the_survey_commands() {
     use oramg::io::export::MeshFormat;
     use oramg::io::import::{read_mesh_bytes, read_mesh_file, ImportError};
-    use oramg::sim::demo::demo_rig;
-    use oramg::sim::gallery::{self, GalleryConfig};
     let dir = common::scratch("import-formats");
-    let rig = demo_rig().into_valid().unwrap();
-    let scan = gallery::scan(&rig, &GalleryConfig::default());
-    let run = oramg::pipeline::run_rig(&rig, &scan.ranges).unwrap();
-    let input = dir.join("scan.ply");
-    oramg::io::ply::write_ply(
-        std::fs::File::create(&input).unwrap(),
-        oramg::io::ply::PlyFormat::BinaryLittleEndian,
-        run.executor.vertices(),
-        run.executor.triangles_out(),
-        run.counts.triangles_coarse as usize,
-        &oramg::io::ply::VertexExtras::default(),
-    )
-    .unwrap();
+    let (input, _) = demo_scan_ply(&dir);
     let out = |ext: &str| dir.join(format!("closed.{ext}"));
     let run_json = |args: &[&str]| -> serde_json::Value {
         let (code, stdout, err) = common::oramg(args);
