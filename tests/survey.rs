@@ -306,17 +306,13 @@ fn close_section_and_volume_through_the_binary() {
 /// demo's noise (8 mm) with its wet patches: sections every 0.5 m along X
 /// and the visible volume (see `oramg::survey::truth`).
 ///
-/// The goals: median section-area error ≤ 0.5 %, worst ≤ 2 %,
-/// volume error ≤ 1 %. The median and the volume are met (0.29 % and
-/// −0.17 % here), and the worst at every station but one: at −7.0 m
-/// (+2.2 %) the section crosses the pillar's shadow where the ray grazing
-/// the pillar meets the wall, and the silhouette, estimated from the
-/// pillar's profile to about 0.2°, moves the section's edge over its whole
-/// height (see the README's survey section). That station is held to 3 %
-/// here, as a regression guard, not as the goal.
+/// The goals, asserted: median section-area error ≤ 0.5 %, worst
+/// ≤ 2 %, volume error ≤ 1 % (0.27 %, −1.24 % at −10.0 m and −0.20 % on
+/// this scan; the README tabulates other noise seeds, one of which reaches
+/// −2.02 % on the wall seen at a grazing angle at −10.5 m).
 #[test]
 fn the_watertight_demo_model_against_the_truth() {
-    use oramg::survey::truth::{accuracy, StationError, TruthConfig};
+    use oramg::survey::truth::{accuracy, TruthConfig};
     let rig = demo_rig().into_valid().unwrap();
     let config = GalleryConfig::default();
     assert_eq!(config.noise_mm, 8.0);
@@ -332,18 +328,7 @@ fn the_watertight_demo_model_against_the_truth() {
         "median {}",
         a.median_area_error
     );
-    let (grazing, clear): (Vec<&StationError>, Vec<&StationError>) =
-        a.stations.iter().partition(|s| s.station_m == -7.0);
-    assert_eq!(grazing.len(), 1);
-    let worst_clear = clear
-        .iter()
-        .map(|s| s.relative().abs())
-        .fold(0.0f64, f64::max);
-    assert!(
-        worst_clear <= 0.02,
-        "worst away from the grazing shadow {worst_clear}"
-    );
-    assert!(a.worst_area_error <= 0.03, "worst {}", a.worst_area_error);
+    assert!(a.worst_area_error <= 0.02, "worst {}", a.worst_area_error);
     assert!(
         a.volume_error().abs() <= 0.01,
         "volume {}",

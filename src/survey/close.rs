@@ -35,9 +35,11 @@
 //!    surface runs on to that ray, steps along it, and the far surface
 //!    takes over. The ray is the silhouette estimated from the near
 //!    surface's profile (the osculating circle through the near sample and
-//!    the two behind it, and its tangent from the sensor; the median of the
-//!    estimates within [`SILHOUETTE_WINDOW_DEG`]), or the middle direction
-//!    where the profile is flat or concave (no contour within reach). The
+//!    the two behind it, projected along the contour, and its tangent from
+//!    the sensor; the median of the estimates within
+//!    [`SILHOUETTE_WINDOW_DEG`]), or the middle direction where the profile
+//!    is flat or concave (no contour within reach) or puts the contour well
+//!    beyond the far sample (a flat face ending at a sharp corner). The
 //!    far vertex continues the far surface along the line through the far
 //!    sample and the one beyond it.
 //! 3. **Large openings** (the motor base's blind cone, unscanned space) are
@@ -556,10 +558,15 @@ fn split_steps(
         }
         angles.sort_by(f64::total_cmp);
         let median = angles.get(angles.len() / 2).copied().unwrap_or(f64::NAN);
-        let turn = if 2 * angles.len() > neighbours && median.is_finite() {
-            median.atan().clamp(0.02 * st.gap, 0.98 * st.gap)
-        } else {
-            0.5 * st.gap
+        // A contour beyond the far sample contradicts the far sample being
+        // seen: within a quarter of the gap that is noise, further on the
+        // profile tells nothing about this gap (a flat face ending at a
+        // sharp corner).
+        let turn = match median.atan() {
+            t if 2 * angles.len() > neighbours && t.is_finite() && t <= 1.25 * st.gap => {
+                t.clamp(0.02 * st.gap, 0.98 * st.gap)
+            }
+            _ => 0.5 * st.gap,
         };
         let m = add(st.d_near.map(|c| c * turn.cos()), st.across, turn.sin());
         let at = |r: f64| [o[0] + r * m[0], o[1] + r * m[1], o[2] + r * m[2]];
@@ -746,7 +753,37 @@ impl StepPlane<'_> {
 fn silhouette_angle(plane: &StepPlane<'_>, near: u32) -> Option<f64> {
     let first = plane.next(near, -1.0)?;
     let second = plane.next(first, -1.0)?;
-    let point = |v: u32| plane.point(v);
+    // The samples are projected onto the plane along the contour (the
+    // near side's boundary through `near`), so that samples of the rows
+    // above and below land on the profile the contour sweeps.
+    let position = |v: u32| sub(widen(plane.vertices[v as usize]), plane.o);
+    let out = plane.out;
+    let boundary: Vec<u32> = out
+        .of(near)
+        .iter()
+        .copied()
+        .filter(|&w| !out.has(w, near))
+        .chain(
+            out.of(near)
+                .iter()
+                .flat_map(|&w| out.of(w).iter().copied())
+                .filter(|&x| x != near && out.has(x, near) && !out.has(near, x)),
+        )
+        .collect();
+    let along = if boundary.len() == 2 {
+        unit(sub(position(boundary[1]), position(boundary[0])))
+            .filter(|t| dot(*t, plane.lateral).abs() > 0.5)
+    } else {
+        None
+    };
+    let point = |v: u32| {
+        let q = position(v);
+        let q = match along {
+            Some(t) => add(q, t, -dot(q, plane.lateral) / dot(t, plane.lateral)),
+            None => q,
+        };
+        [dot(q, plane.d_near), dot(q, plane.across)]
+    };
     let (p0, p1, p2) = (point(near), point(first), point(second));
     // The circle through the three points.
     let d = 2.0 * (p0[0] * (p1[1] - p2[1]) + p1[0] * (p2[1] - p0[1]) + p2[0] * (p0[1] - p1[1]));
