@@ -431,6 +431,28 @@ pub(crate) fn test_octahedron() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
     (v, t)
 }
 
+/// The box `[lo, hi]` (corner by corner), wound outwards: the closed mesh
+/// the unit tests of the volume and the section plots measure.
+#[cfg(test)]
+pub(crate) fn test_box(lo: [f32; 3], hi: [f32; 3]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let v: Vec<[f32; 3]> = (0..8)
+        .map(|k| [0, 1, 2].map(|a| if (k >> a) & 1 == 0 { lo[a] } else { hi[a] }))
+        .collect();
+    let quads = [
+        [0, 2, 3, 1], // z = lo, facing −z
+        [4, 5, 7, 6], // z = hi
+        [0, 1, 5, 4], // y = lo
+        [2, 6, 7, 3], // y = hi
+        [0, 4, 6, 2], // x = lo
+        [1, 3, 7, 5], // x = hi
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    (v, t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -255,17 +255,15 @@ fn close_section_and_volume_through_the_binary() {
     assert!((got - 2.0 * polygon).abs() < 1e-4, "{got}");
 
     let sections_dir = dir.join("sections");
-    let (code, out, err) = common::oramg(&[
-        "section",
-        c,
-        "--every",
-        "0.5",
-        "--axis",
-        "x",
-        "-o",
-        sections_dir.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{err}");
+    let section = |extra: &[&str]| -> String {
+        let mut args = vec!["section", c, "--every", "0.5", "--axis", "x"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", sections_dir.to_str().unwrap()]);
+        let (code, out, err) = common::oramg(&args);
+        assert_eq!(code, 0, "{err}");
+        out
+    };
+    let out = section(&[]);
     assert!(out.contains("7 stations every 0.5 m"), "{out}");
     let csv = std::fs::read_to_string(sections_dir.join("sections.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 7);
@@ -295,6 +293,26 @@ fn close_section_and_volume_through_the_binary() {
         })
         .count();
     assert_eq!(svgs, 7 + 1);
+    // --png: the same plots as PNG pictures, each a valid image.
+    let out = section(&["--png"]);
+    assert!(out.contains("7 station PNGs, overview.png"), "{out}");
+    let pngs: Vec<std::path::PathBuf> = std::fs::read_dir(&sections_dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    assert_eq!(pngs.len(), 7 + 1);
+    for p in &pngs {
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(p).unwrap()));
+        let reader = decoder.read_info().unwrap();
+        let info = reader.info();
+        assert!(
+            info.width > 100 && info.height > 100,
+            "{p:?}: {}×{}",
+            info.width,
+            info.height
+        );
+    }
     // A bad axis is a clear failure.
     let (code, _, err) = common::oramg(&["section", c, "--every", "0.5", "--axis", "nowhere.csv"]);
     assert_eq!(code, 1);

@@ -20,7 +20,7 @@ use serde::Serialize;
 
 use super::output::Stdout;
 use super::report::ms_since;
-use oramg::survey::drawings;
+use oramg::survey::{drawings, plots};
 
 /// A positive, finite number.
 fn positive(text: &str) -> Result<f64, String> {
@@ -461,7 +461,7 @@ pub fn resolve_axis(text: &str, vertices: &[[f32; 3]]) -> anyhow::Result<Axis> {
 /// closed profiles with area, perimeter, width and height, written as
 /// sections.csv (one row per station and profile), one SVG per station and
 /// overview.svg, and sections.dxf (closed 3D polylines in world
-/// coordinates, one layer per station).
+/// coordinates, one layer per station); with --png the plots as PNG too.
 #[derive(Debug, Args)]
 pub struct SectionArgs {
     /// The closed mesh (see `oramg close`; .ply, .stl, .obj, .dxf or .glb)
@@ -482,6 +482,11 @@ pub struct SectionArgs {
         default_value = "sections"
     )]
     output: PathBuf,
+    /// Also write each station's plot and the overview as PNG pictures
+    /// (station_NNNN_±S.png, overview.png; 100 pixels a metre, a grid
+    /// every metre, no text)
+    #[arg(long)]
+    png: bool,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -526,6 +531,20 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     write("overview.svg", drawings::overview_svg(&sections))?;
     write("sections.dxf", drawings::dxf(&sections))?;
+    if a.png {
+        let picture = |file: &str, image: oramg::render::Image| -> anyhow::Result<()> {
+            let path = a.output.join(file);
+            let f =
+                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+            image
+                .write_png(BufWriter::new(f))
+                .with_context(|| format!("writing {}", path.display()))
+        };
+        for (k, s) in sections.iter().enumerate() {
+            picture(&plots::station_file(k, s), plots::station_png(s))?;
+        }
+        picture("overview.png", plots::overview_png(&sections))?;
+    }
     let stations: Vec<StationReport> = sections
         .iter()
         .map(|s| {
@@ -565,9 +584,14 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     writeln!(
         out,
-        "wrote {}/sections.csv, {} station SVGs, overview.svg, sections.dxf",
+        "wrote {}/sections.csv, {} station SVGs, overview.svg, sections.dxf{}",
         a.output.display(),
-        stations.len()
+        stations.len(),
+        if a.png {
+            format!(", {} station PNGs, overview.png", stations.len())
+        } else {
+            String::new()
+        }
     )?;
     Ok(())
 }

@@ -48,7 +48,7 @@ pub fn station_file(k: usize, s: &Section) -> String {
 }
 
 /// Bounds of the profiles in the plane frame: `[min w, min h, max w, max h]`.
-fn bounds<'a>(profiles: impl Iterator<Item = &'a [[f64; 2]]>) -> [f64; 4] {
+pub(crate) fn bounds<'a>(profiles: impl Iterator<Item = &'a [[f64; 2]]>) -> [f64; 4] {
     let mut b = [
         f64::INFINITY,
         f64::INFINITY,
@@ -167,15 +167,7 @@ pub fn overview_svg(sections: &[Section]) -> String {
     let x0 = (b[0] - margin) * 1000.0;
     let width = (b[2] - b[0] + 2.0 * margin) * 1000.0;
     let top = (-b[1] + margin) * 1000.0 + 300.0;
-    let (s_lo, s_hi) = (
-        sections.first().map_or(0.0, |s| s.station_m),
-        sections.last().map_or(1.0, |s| s.station_m),
-    );
-    let a_max = sections
-        .iter()
-        .map(Section::area_m2)
-        .fold(0.0f64, f64::max)
-        .max(1e-9);
+    let (s_lo, s_hi, a_max) = area_chart_span(sections);
     let mut line = String::new();
     for (k, s) in sections.iter().enumerate() {
         let x = x0 + width * (s.station_m - s_lo) / (s_hi - s_lo).max(1e-9);
@@ -197,6 +189,20 @@ pub fn overview_svg(sections: &[Section]) -> String {
     );
     out.push_str("</svg>\n");
     out
+}
+
+/// The overview chart's extent: first and last station, largest area.
+pub(crate) fn area_chart_span(sections: &[Section]) -> (f64, f64, f64) {
+    let (s_lo, s_hi) = (
+        sections.first().map_or(0.0, |s| s.station_m),
+        sections.last().map_or(1.0, |s| s.station_m),
+    );
+    let a_max = sections
+        .iter()
+        .map(Section::area_m2)
+        .fold(0.0f64, f64::max)
+        .max(1e-9);
+    (s_lo, s_hi, a_max)
 }
 
 /// The profiles as closed 3D polylines in a minimal R12 DXF.

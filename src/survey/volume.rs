@@ -145,22 +145,7 @@ mod tests {
 
     /// The unit cube [0,1]³, wound outwards.
     fn cube() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-        let v: Vec<[f32; 3]> = (0..8)
-            .map(|k| [(k & 1) as f32, ((k >> 1) & 1) as f32, ((k >> 2) & 1) as f32])
-            .collect();
-        let quads = [
-            [0, 2, 3, 1], // z = 0, facing −z
-            [4, 5, 7, 6], // z = 1
-            [0, 1, 5, 4], // y = 0
-            [2, 6, 7, 3], // y = 1
-            [0, 4, 6, 2], // x = 0
-            [1, 3, 7, 5], // x = 1
-        ];
-        let t = quads
-            .iter()
-            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-            .collect();
-        (v, t)
+        crate::mesh::test_box([0.0; 3], [1.0; 3])
     }
 
     #[test]
