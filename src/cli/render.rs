@@ -27,7 +27,7 @@ use super::report::ms_since;
 pub struct RenderArgs {
     /// The mesh (.ply, .stl, .obj, .dxf or .glb, by extension; colours by
     /// donut and reflectivity need PLY's vertex properties)
-    #[arg(value_name = "MESH.ply")]
+    #[arg(value_name = "MESH")]
     mesh: PathBuf,
     /// The PNG to write
     #[arg(

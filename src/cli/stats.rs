@@ -21,7 +21,7 @@ use super::report::StatsReport;
 pub struct StatsArgs {
     /// The mesh: .ply (ASCII or binary little-endian), .stl, .obj, .dxf or
     /// .glb, by extension
-    #[arg(value_name = "FILE.ply")]
+    #[arg(value_name = "MESH")]
     file: PathBuf,
     /// Print one JSON object instead of text
     #[arg(long)]

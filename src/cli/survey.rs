@@ -266,7 +266,7 @@ fn read_mesh(path: &Path) -> anyhow::Result<PlyMesh> {
 #[derive(Debug, Args)]
 pub struct CloseArgs {
     /// The mesh to close (.ply, .stl, .obj, .dxf or .glb, by extension)
-    #[arg(value_name = "MESH.ply")]
+    #[arg(value_name = "MESH")]
     input: PathBuf,
     /// The file to write; its extension picks the format: .ply (the
     /// `synthetic` face property), .stl, .obj (group `synthetic`), .dxf
@@ -336,7 +336,7 @@ pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
 #[derive(Debug, Args)]
 pub struct VolumeArgs {
     /// The closed mesh (see `oramg close`; .ply, .stl, .obj, .dxf or .glb)
-    #[arg(value_name = "MESH.ply")]
+    #[arg(value_name = "MESH")]
     input: PathBuf,
     /// First station, metres along the axis
     #[arg(long, value_name = "S", value_parser = finite, allow_negative_numbers = true, requires = "to")]
@@ -465,7 +465,7 @@ pub fn resolve_axis(text: &str, vertices: &[[f32; 3]]) -> anyhow::Result<Axis> {
 #[derive(Debug, Args)]
 pub struct SectionArgs {
     /// The closed mesh (see `oramg close`; .ply, .stl, .obj, .dxf or .glb)
-    #[arg(value_name = "MESH.ply")]
+    #[arg(value_name = "MESH")]
     input: PathBuf,
     /// Distance between stations, metres
     #[arg(long, value_name = "M", value_parser = positive)]

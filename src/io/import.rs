@@ -32,11 +32,12 @@ pub enum ImportError {
     #[error(transparent)]
     Format(#[from] crate::io::export::ExportError),
     /// The file could not be opened or read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot open {path}")]
     Io {
         /// The path as given.
         path: String,
         /// The cause.
+        #[source]
         source: std::io::Error,
     },
     /// A PLY file that is not a valid mesh.
