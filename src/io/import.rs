@@ -73,22 +73,16 @@ pub fn read_mesh_file(path: &Path) -> Result<PlyMesh, ImportError> {
 
 /// Reads a mesh of `format` from `bytes`.
 pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, ImportError> {
-    let invalid = |format: &'static str| {
-        move |e: &dyn std::fmt::Display| ImportError::Invalid {
-            format,
-            reason: e.to_string(),
-        }
-    };
     let mut mesh = Welded::default();
     match format {
         MeshFormat::Ply => return Ok(crate::io::ply::read_ply_bytes(bytes)?),
         MeshFormat::Stl => {
             let stl = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
-                .map_err(|e| invalid("STL")(&e))?;
+                .map_err(|e| invalid("STL", e))?;
             for face in &stl.faces {
                 let corner = |k: usize| -> Result<[f32; 3], ImportError> {
                     let v = stl.vertices.get(face.vertices[k]).ok_or_else(|| {
-                        invalid("STL")(&"a triangle refers to a vertex that does not exist")
+                        invalid("STL", "a triangle refers to a vertex that does not exist")
                     })?;
                     Ok([v[0], v[1], v[2]])
                 };
@@ -105,7 +99,7 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
                 tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, |_| {
                     Ok(Default::default())
                 })
-                .map_err(|e| invalid("OBJ")(&e))?;
+                .map_err(|e| invalid("OBJ", e))?;
             for model in &models {
                 let kind = Kind::of_name(&model.name);
                 let m = &model.mesh;
@@ -114,7 +108,7 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
                     for (c, &i) in t.iter().enumerate() {
                         let i = i as usize * 3;
                         let p = m.positions.get(i..i + 3).ok_or_else(|| {
-                            invalid("OBJ")(&"a face refers to a vertex that does not exist")
+                            invalid("OBJ", "a face refers to a vertex that does not exist")
                         })?;
                         corners[c] = [p[0], p[1], p[2]];
                     }
@@ -124,7 +118,7 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
         }
         MeshFormat::Dxf => {
             let drawing = dxf::Drawing::load(&mut std::io::Cursor::new(bytes))
-                .map_err(|e| invalid("DXF")(&e))?;
+                .map_err(|e| invalid("DXF", e))?;
             for e in drawing.entities() {
                 let dxf::entities::EntityType::Face3D(f) = &e.specific else {
                     continue;
@@ -146,12 +140,12 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
             }
         }
         MeshFormat::Glb => {
-            let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| invalid("GLB")(&e))?;
+            let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| invalid("GLB", e))?;
             let blob = gltf.blob.as_deref();
             for m in gltf.document.meshes() {
                 for primitive in m.primitives() {
                     if primitive.mode() != gltf::mesh::Mode::Triangles {
-                        return Err(invalid("GLB")(&"a primitive that is not triangles"));
+                        return Err(invalid("GLB", "a primitive that is not triangles"));
                     }
                     let kind = Kind::of_name(primitive.material().name().unwrap_or(""));
                     let reader = primitive.reader(|buffer| match buffer.source() {
@@ -160,7 +154,7 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
                     });
                     let positions: Vec<[f32; 3]> = reader
                         .read_positions()
-                        .ok_or_else(|| invalid("GLB")(&"a primitive without positions"))?
+                        .ok_or_else(|| invalid("GLB", "a primitive without positions"))?
                         .collect();
                     let indices: Vec<u32> = match reader.read_indices() {
                         Some(i) => i.into_u32().collect(),
@@ -170,7 +164,7 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
                         let mut corners = [[0.0f32; 3]; 3];
                         for (c, &i) in t.iter().enumerate() {
                             corners[c] = *positions.get(i as usize).ok_or_else(|| {
-                                invalid("GLB")(&"an index past the primitive's positions")
+                                invalid("GLB", "an index past the primitive's positions")
                             })?;
                         }
                         mesh.push(corners, kind)?;
@@ -180,6 +174,13 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
         }
     }
     Ok(mesh.finish(format))
+}
+
+fn invalid(format: &'static str, reason: impl std::fmt::Display) -> ImportError {
+    ImportError::Invalid {
+        format,
+        reason: reason.to_string(),
+    }
 }
 
 /// What a triangle was, as far as the file tells.

@@ -240,6 +240,24 @@ impl Outgoing {
     fn edge(&self, a: u32, b: u32) -> bool {
         self.has(a, b) || self.has(b, a)
     }
+    /// Every vertex sharing a triangle edge with `v`: the targets of its
+    /// outgoing edges, and those reached only by an edge into `v` (the
+    /// open side of a boundary vertex's fan: the third corner of that
+    /// triangle, an outgoing target of one of `v`'s targets).
+    fn neighbours(&self, v: u32) -> impl Iterator<Item = u32> + '_ {
+        self.of(v).iter().copied().chain(
+            self.of(v)
+                .iter()
+                .flat_map(move |&w| self.of(w).iter().copied())
+                .filter(move |&x| x != v && self.has(x, v) && !self.has(v, x)),
+        )
+    }
+    /// The neighbours of `v` across a boundary edge (an edge without its
+    /// twin, in either direction).
+    fn boundary_neighbours(&self, v: u32) -> impl Iterator<Item = u32> + '_ {
+        self.neighbours(v)
+            .filter(move |&w| !(self.has(v, w) && self.has(w, v)))
+    }
 }
 
 /// Checks that `triangles` form an oriented 2-manifold with boundary and
@@ -503,14 +521,7 @@ fn split_steps(
             continue;
         };
         let gap = dot(d_far, across).atan2(dot(d_far, d_near));
-        let plane = StepPlane {
-            vertices: &closed.vertices,
-            out,
-            o,
-            d_near,
-            across,
-            lateral: cross(d_near, across),
-        };
+        let plane = StepPlane::new(&closed.vertices, out, o, d_near, across);
         // A direction, or `Some(None)`: the profile is flat or concave (no
         // contour within reach); `None`: no profile to tell.
         let silhouette = if (near as usize) < scanned {
@@ -572,15 +583,7 @@ fn split_steps(
         let at = |r: f64| [o[0] + r * m[0], o[1] + r * m[1], o[2] + r * m[2]];
         // The far surface runs on to the step ray as it ran before the gap.
         let r_far = if (st.far as usize) < scanned {
-            StepPlane {
-                vertices: &closed.vertices,
-                out,
-                o,
-                d_near: st.d_near,
-                across: st.across,
-                lateral: cross(st.d_near, st.across),
-            }
-            .far_range(st.far, turn)
+            StepPlane::new(&closed.vertices, out, o, st.d_near, st.across).far_range(st.far, turn)
         } else {
             st.ra.max(st.rb)
         };
@@ -665,11 +668,27 @@ struct StepPlane<'a> {
     lateral: V3,
 }
 
-impl StepPlane<'_> {
+impl<'a> StepPlane<'a> {
+    fn new(vertices: &'a [[f32; 3]], out: &'a Outgoing, o: V3, d_near: V3, across: V3) -> Self {
+        StepPlane {
+            vertices,
+            out,
+            o,
+            d_near,
+            across,
+            lateral: cross(d_near, across),
+        }
+    }
+
+    /// A vertex relative to the sensor.
+    fn position(&self, v: u32) -> V3 {
+        sub(widen(self.vertices[v as usize]), self.o)
+    }
+
     /// Where a vertex lies as seen from the sensor, in the gnomonic
     /// projection about `d_near`: (towards `across`, sideways).
     fn seen(&self, v: u32) -> (f64, f64) {
-        let p = sub(widen(self.vertices[v as usize]), self.o);
+        let p = self.position(v);
         let x = dot(p, self.d_near);
         (dot(p, self.across) / x, dot(p, self.lateral) / x)
     }
@@ -679,7 +698,7 @@ impl StepPlane<'_> {
     /// a horizontal plane, the neighbouring rows' samples land on the same
     /// profile).
     fn point(&self, v: u32) -> [f64; 2] {
-        let p = sub(widen(self.vertices[v as usize]), self.o);
+        let p = self.position(v);
         [dot(p, self.d_near), dot(p, self.across)]
     }
 
@@ -700,16 +719,8 @@ impl StepPlane<'_> {
                 }
             }
         };
-        for &w in self.out.of(v) {
-            consider(w);
-            // A neighbour reached only by an edge into `v` (the open side
-            // of a boundary vertex's fan): the third corner of that
-            // triangle, an outgoing target of `w`.
-            for &x in self.out.of(w) {
-                if x != v && self.out.has(x, v) {
-                    consider(x);
-                }
-            }
+        for q in self.out.neighbours(v) {
+            consider(q);
         }
         best.map(|(_, q)| q)
     }
@@ -721,7 +732,7 @@ impl StepPlane<'_> {
     /// sample's range: a wall seen at a grazing angle recedes fast, but
     /// not without bound.
     fn far_range(&self, far: u32, turn: f64) -> f64 {
-        let r_far = norm(sub(widen(self.vertices[far as usize]), self.o));
+        let r_far = norm(self.position(far));
         let Some(beyond) = self.next(far, 1.0) else {
             return r_far;
         };
@@ -749,35 +760,26 @@ impl StepPlane<'_> {
 /// circle (the profile's osculating circle); where it curves away from the
 /// sensor (a convex occluder: a pillar, a rib, a boulder), its tangent from
 /// the sensor is the occluding contour. A flat or concave profile (a wall
-/// ending at a corner) tells nothing: `None`.
+/// ending at a corner) puts no contour within reach: `Some(∞)`; `None`
+/// where the mesh has no two samples behind `near` to tell.
 fn silhouette_angle(plane: &StepPlane<'_>, near: u32) -> Option<f64> {
     let first = plane.next(near, -1.0)?;
     let second = plane.next(first, -1.0)?;
     // The samples are projected onto the plane along the contour (the
     // near side's boundary through `near`), so that samples of the rows
     // above and below land on the profile the contour sweeps.
-    let position = |v: u32| sub(widen(plane.vertices[v as usize]), plane.o);
-    let out = plane.out;
-    let boundary: Vec<u32> = out
-        .of(near)
-        .iter()
-        .copied()
-        .filter(|&w| !out.has(w, near))
-        .chain(
-            out.of(near)
-                .iter()
-                .flat_map(|&w| out.of(w).iter().copied())
-                .filter(|&x| x != near && out.has(x, near) && !out.has(near, x)),
-        )
-        .collect();
+    let boundary: Vec<u32> = plane.out.boundary_neighbours(near).collect();
     let along = if boundary.len() == 2 {
-        unit(sub(position(boundary[1]), position(boundary[0])))
-            .filter(|t| dot(*t, plane.lateral).abs() > 0.5)
+        unit(sub(
+            plane.position(boundary[1]),
+            plane.position(boundary[0]),
+        ))
+        .filter(|t| dot(*t, plane.lateral).abs() > 0.5)
     } else {
         None
     };
     let point = |v: u32| {
-        let q = position(v);
+        let q = plane.position(v);
         let q = match along {
             Some(t) => add(q, t, -dot(q, plane.lateral) / dot(t, plane.lateral)),
             None => q,

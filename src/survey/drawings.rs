@@ -44,7 +44,12 @@ pub fn csv(sections: &[Section]) -> String {
 
 /// The SVG file name of station `k`.
 pub fn station_file(k: usize, s: &Section) -> String {
-    format!("station_{k:04}_{:+.3}m.svg", s.station_m)
+    format!("{}.svg", station_stem(k, s))
+}
+
+/// Station `k`'s file name without its extension (its SVG and PNG plots).
+pub(crate) fn station_stem(k: usize, s: &Section) -> String {
+    format!("station_{k:04}_{:+.3}m", s.station_m)
 }
 
 /// Bounds of the profiles in the plane frame: `[min w, min h, max w, max h]`.

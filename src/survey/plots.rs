@@ -211,7 +211,7 @@ pub fn overview_png(sections: &[Section]) -> Image {
 
 /// The PNG file name of station `k` (the SVG's, `.png`).
 pub fn station_file(k: usize, s: &Section) -> String {
-    format!("station_{k:04}_{:+.3}m.png", s.station_m)
+    format!("{}.png", crate::survey::drawings::station_stem(k, s))
 }
 
 #[cfg(test)]
