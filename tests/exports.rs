@@ -581,5 +581,17 @@ fn every_format_reads_back_into_the_survey_commands() {
         matches!(e, ImportError::Invalid { format: "STL", .. }),
         "{e}"
     );
+    // An OBJ face past its vertices, a DXF cut off inside an entity.
+    let e = read_mesh_bytes(MeshFormat::Obj, b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap_err();
+    assert!(
+        matches!(e, ImportError::Invalid { format: "OBJ", .. }),
+        "{e}"
+    );
+    let e =
+        read_mesh_bytes(MeshFormat::Dxf, b"0\nSECTION\n2\nENTITIES\n0\n3DFACE\n10\n").unwrap_err();
+    assert!(
+        matches!(e, ImportError::Invalid { format: "DXF", .. }),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
