@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# Seeds fuzz/corpus/<target>/ from ../shared/data (the real recordings and
+# Seeds fuzz/corpus/<target>/ from ../tests/data/ouster (the real recordings and
 # metadata) and from files the repository's tools write; nothing is copied
-# into the repository. Usage: fuzz/seed.sh [DATA_DIR]
+# into the repository. Usage: fuzz/seed.sh [OUSTER_DATA_DIR]
 set -euo pipefail
 cd "$(dirname "$0")"
-data="${1:-${ORAMG_DATA_DIR:-../../shared/data}}/ouster"
-[ -d "$data" ] || { echo "seed.sh: $data is absent (set ORAMG_DATA_DIR)"; exit 1; }
+data="${1:-../tests/data/ouster}"
+[ -d "$data" ] || { echo "seed.sh: $data is absent"; exit 1; }
 mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api,live}
 for j in "$data"/*.json; do cp "$j" corpus/metadata/; done
 # Small recordings whole; the first 256 KiB of large ones (a reader must

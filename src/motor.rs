@@ -51,7 +51,7 @@ pub enum MotorError {
 }
 
 /// One legacy IMU packet (48 bytes, little-endian; see
-/// `shared/docs/ouster-format.md`).
+/// the Ouster sensor user manual's IMU data format).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImuSample {
     /// System timestamp, ns.

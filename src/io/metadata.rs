@@ -21,8 +21,8 @@ use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 use serde_json::{Map, Number, Value};
 
-/// The shared Ouster recordings (in `../shared/data/ouster`, see its
-/// `SOURCES.md`) that `oramg verify` and the tests mesh: pcap file, then
+/// The public Ouster recordings (in the repository's `tests/data/ouster`,
+/// see its `SOURCES.md`) that `oramg verify` and the tests mesh: pcap file, then
 /// its metadata file.
 pub const SHARED_RECORDINGS: [(&str, &str); 3] = [
     (

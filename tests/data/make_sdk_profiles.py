@@ -6,7 +6,7 @@ pixel the range, reflectivity, near-infrared and signal of each return
 with its XYZ.
 
 Run from the repository root with ouster-sdk installed:
-    python3 tests/data/make_sdk_profiles.py ../shared/data/ouster
+    python3 tests/data/make_sdk_profiles.py tests/data/ouster
 The recordings are read from the given folder and are not copied here; only
 the sampled expected values are kept.
 """
@@ -88,4 +88,4 @@ def main(folder):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "../shared/data/ouster")
+    main(sys.argv[1] if len(sys.argv) > 1 else "tests/data/ouster")

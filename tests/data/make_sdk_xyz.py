@@ -2,7 +2,7 @@
 recording, as the Ouster SDK (ouster-sdk on PyPI) computes them.
 
 Run from the repository root with ouster-sdk installed:
-    python3 tests/data/make_sdk_xyz.py ../shared/data/ouster
+    python3 tests/data/make_sdk_xyz.py tests/data/ouster
 The recordings are read from the given folder and are not copied here; only
 the sampled expected values are kept.
 """
@@ -42,4 +42,4 @@ def main(folder):
               open("tests/data/sdk_xyz.json", "w"), indent=0)
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "../shared/data/ouster")
+    main(sys.argv[1] if len(sys.argv) > 1 else "tests/data/ouster")
