@@ -1,12 +1,10 @@
 //! Damaged captures, IPv6, several sensors in one capture, SDK-written
 //! packets, and the diagnostics when no frame comes out: copies of the
-//! shared recordings (../shared/data/ouster, see its SOURCES.md) are
+//! shared recordings (tests/data/ouster, see its SOURCES.md) are
 //! damaged or rewritten here, read back through the streaming reader and
 //! through the `oramg` binary (`mesh`, `mesh --strict`, `probe`).
 
-mod common;
-
-use common::{oramg, ouster_data_dir, scratch};
+use crate::common::{oramg, ouster_data_dir, scratch};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::{read_udp, write_udp_pcap, Damage, Datagram};
 use oramg::scan::frames_from_datagrams;

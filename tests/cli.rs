@@ -3,9 +3,7 @@
 //! behaviour of a Unix tool (help, version, usage errors with exit code 2,
 //! a closed stdout).
 
-mod common;
-
-use common::{oramg, oramg_stdout_closed, ouster_data_dir, scratch};
+use crate::common::{oramg, oramg_stdout_closed, ouster_data_dir, scratch};
 use serde_json::Value;
 
 fn num(v: &Value, key: &str) -> f64 {
@@ -547,7 +545,7 @@ fn bad_rigs_and_files_are_clear_failures() {
 
 #[test]
 fn cpu_bench_prints_every_configuration() {
-    let (code, out, err) = common::oramg(&["bench", "--backend", "cpu", "--runs", "2", "--json"]);
+    let (code, out, err) = crate::common::oramg(&["bench", "--backend", "cpu", "--runs", "2", "--json"]);
     assert_eq!(code, 0, "{err}");
     let v = parse(&out);
     let rows = v.get("rows").and_then(Value::as_array).expect("rows");
@@ -563,6 +561,6 @@ fn cpu_bench_prints_every_configuration() {
     }
     // Progress on stderr, one line per configuration.
     assert_eq!(err.lines().filter(|l| l.starts_with("bench ")).count(), 9);
-    let (code, _, err) = common::oramg(&["bench", "--backend", "cpu", "--runs", "x"]);
+    let (code, _, err) = crate::common::oramg(&["bench", "--backend", "cpu", "--runs", "x"]);
     assert_eq!(code, 2, "{err}");
 }

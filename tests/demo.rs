@@ -1,9 +1,7 @@
 //! The simulated gallery end to end (simulate → legacy packets → assembly →
 //! plan → mesh) against its ground truth.
 
-mod common;
-
-use common::{oramg, scratch};
+use crate::common::{oramg, scratch};
 use oramg::sim::demo::run_demo;
 use oramg::sim::gallery::GalleryConfig;
 use serde_json::Value;
@@ -31,6 +29,34 @@ fn gallery_mesh_matches_the_ground_truth() {
     );
     // The pillar in front of the wall makes occlusion edges.
     assert!(c.triangles_dropped_discontinuity > 0);
+    // The demo is deterministic (seeded noise): its counts are exact.
+    assert_eq!((run.wet_rays, run.base_rays), (807, 15588));
+    assert_eq!(
+        (
+            c.points_removed,
+            c.points_missing,
+            c.points_out_of_range,
+            c.vertices
+        ),
+        (39181, 4772, 0, 54351)
+    );
+    assert_eq!(
+        (
+            c.triangles_coarse,
+            c.triangles_seam,
+            c.triangles_dropped_missing_vertex,
+            c.triangles_dropped_discontinuity
+        ),
+        (98817, 8845, 9979, 601)
+    );
+    // So are its error figures, to the last digits f64 arithmetic keeps
+    // (1e-12 m; 1e-12 of a ratio).
+    let near = |ours: f64, pinned: f64| (ours - pinned).abs() <= 1e-12;
+    assert!(near(g.median_vertex_error_m, 0.0036257867487564125), "{}", g.median_vertex_error_m);
+    assert!(near(g.p95_vertex_error_m, 0.012220051359181883), "{}", g.p95_vertex_error_m);
+    assert!(near(g.max_edge_per_range, 0.5012463849280812), "{}", g.max_edge_per_range);
+    assert!(near(g.completeness, 0.9818863879957127), "{}", g.completeness);
+    assert_eq!(g.completeness_samples, 18660);
     // Accuracy: median vertex error within twice the range noise.
     assert!(
         g.median_vertex_error_m <= 2.0 * config.noise_mm / 1000.0,

@@ -5,8 +5,6 @@
 //! same files with Python's trimesh, ezdxf and laspy too
 //! (`scripts/check_exports.py`).
 
-mod common;
-
 use std::io::Cursor;
 
 use oramg::io::export::{write_mesh, ExportMesh, MeshFormat};
@@ -244,15 +242,15 @@ fn ply_colors_read_back() {
 
 #[test]
 fn the_commands_write_every_format_and_refuse_what_does_not_fit() {
-    let dir = std::env::temp_dir().join(format!("oramg-exports-{}", std::process::id()));
+    let dir = crate::common::scratch("exports");
     std::fs::create_dir_all(&dir).unwrap();
     let path = |name: &str| dir.join(name).display().to_string();
-    let (code, _, err) = common::oramg(&["sphere", "-o", &path("s.ply")]);
+    let (code, _, err) = crate::common::oramg(&["sphere", "-o", &path("s.ply")]);
     assert_eq!(code, 0, "{err}");
     let ply = read_ply_bytes(&std::fs::read(path("s.ply")).unwrap()).unwrap();
     for ext in ["stl", "obj", "dxf", "glb"] {
         let file = path(&format!("s.{ext}"));
-        let (code, out, err) = common::oramg(&["sphere", "-o", &file]);
+        let (code, out, err) = crate::common::oramg(&["sphere", "-o", &file]);
         assert_eq!(code, 0, "{ext}: {err}");
         assert!(out.contains(&format!("wrote {file}")), "{out}");
         assert!(std::fs::metadata(&file).unwrap().len() > 1000);
@@ -262,7 +260,7 @@ fn the_commands_write_every_format_and_refuse_what_does_not_fit() {
     // --color: vertex colours in PLY, OBJ and GLB.
     for scheme in ["donut", "seam"] {
         let file = path(&format!("c-{scheme}.ply"));
-        let (code, _, err) = common::oramg(&["sphere", "--color", scheme, "-o", &file]);
+        let (code, _, err) = crate::common::oramg(&["sphere", "--color", scheme, "-o", &file]);
         assert_eq!(code, 0, "{err}");
         let m = read_ply_bytes(&std::fs::read(&file).unwrap()).unwrap();
         assert_eq!(m.vertices, ply.vertices);
@@ -275,7 +273,7 @@ fn the_commands_write_every_format_and_refuse_what_does_not_fit() {
     }
     let glb = path("c.glb");
     assert_eq!(
-        common::oramg(&["sphere", "--color", "donut", "-o", &glb]).0,
+        crate::common::oramg(&["sphere", "--color", "donut", "-o", &glb]).0,
         0
     );
     let g = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap();
@@ -325,7 +323,7 @@ fn the_commands_write_every_format_and_refuse_what_does_not_fit() {
             "--vertex-ids is written to PLY only",
         ),
     ] {
-        let (code, _, err) = common::oramg(&args);
+        let (code, _, err) = crate::common::oramg(&args);
         assert_eq!(code, 1, "{args:?}: {err}");
         assert!(err.contains(words), "{args:?}: {err}");
     }
@@ -361,11 +359,11 @@ fn demo_scan_ply(dir: &std::path::Path) -> (std::path::PathBuf, usize) {
 /// `synthetic`) and STL's last triangles, with the same corners.
 #[test]
 fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
-    let dir = common::scratch("closed-exports");
+    let dir = crate::common::scratch("closed-exports");
     let (input, seams) = demo_scan_ply(&dir);
     let out = |ext: &str| dir.join(format!("closed.{ext}"));
     let close = |ext: &str| {
-        let (code, stdout, err) = common::oramg(&[
+        let (code, stdout, err) = crate::common::oramg(&[
             "close",
             input.to_str().unwrap(),
             "-o",
@@ -501,11 +499,11 @@ fn a_closed_model_keeps_its_synthetic_triangles_in_every_format() {
 fn every_format_reads_back_into_the_survey_commands() {
     use oramg::io::export::MeshFormat;
     use oramg::io::import::{read_mesh_bytes, read_mesh_file, ImportError};
-    let dir = common::scratch("import-formats");
+    let dir = crate::common::scratch("import-formats");
     let (input, _) = demo_scan_ply(&dir);
     let out = |ext: &str| dir.join(format!("closed.{ext}"));
     let run_json = |args: &[&str]| -> serde_json::Value {
-        let (code, stdout, err) = common::oramg(args);
+        let (code, stdout, err) = crate::common::oramg(args);
         assert_eq!(code, 0, "{args:?}: {err}");
         serde_json::from_str(&stdout).unwrap()
     };
@@ -550,7 +548,7 @@ fn every_format_reads_back_into_the_survey_commands() {
         assert_eq!(stats["closed"], true, "{ext}: {stats}");
         let png = dir.join(format!("{ext}.png"));
         let color = if ext == "stl" { "plain" } else { "synthetic" };
-        let (code, _, err) = common::oramg(&[
+        let (code, _, err) = crate::common::oramg(&[
             "render",
             &s(&out(ext)),
             "-o",
@@ -565,7 +563,7 @@ fn every_format_reads_back_into_the_survey_commands() {
     }
     // Bad input: an extension no reader knows, a cut-off GLB, an STL whose
     // triangle count runs past its end.
-    let (code, _, err) = common::oramg(&["stats", &s(&dir.join("closed.xyz"))]);
+    let (code, _, err) = crate::common::oramg(&["stats", &s(&dir.join("closed.xyz"))]);
     assert_eq!(code, 1);
     assert!(err.contains(".stl, .obj"), "{err}");
     let glb = std::fs::read(out("glb")).unwrap();

@@ -3,8 +3,6 @@
 //! motor that settles late, a gyro that disagrees with the schedule), and
 //! `oramg mesh --motor imu` giving `oramg demo`'s mesh byte for byte.
 
-mod common;
-
 use oramg::io::metadata::SensorInfo;
 use oramg::motor::{
     motor_axis_in_sensor_frame, Donut, DonutStream, ImuSync, MotorMethod, MotorStats,
@@ -190,7 +188,7 @@ fn a_gyro_angle_off_the_schedule_is_warned_and_counted() {
 
 #[test]
 fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
-    let dir = std::env::temp_dir().join(format!("oramg-field-{}", std::process::id()));
+    let dir = crate::common::scratch("field");
     std::fs::create_dir_all(&dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
     let motor = [
@@ -205,11 +203,11 @@ fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
     let mut args = vec!["simulate", "--seed", "5"];
     args.extend(["--pcap", &pcap, "--metadata", &meta]);
     args.extend(motor);
-    let (code, out, err) = common::oramg(&args);
+    let (code, out, err) = crate::common::oramg(&args);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("donuts at frames"), "{out}");
     let demo = p("demo.ply");
-    let (code, _, err) = common::oramg(&["demo", "--seed", "5", "-o", &demo]);
+    let (code, _, err) = crate::common::oramg(&["demo", "--seed", "5", "-o", &demo]);
     assert_eq!(code, 0, "{err}");
     let demo_bytes = std::fs::read(&demo).unwrap();
     for method in ["imu", "schedule"] {
@@ -229,7 +227,7 @@ fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
             "--json",
         ];
         args.extend(motor);
-        let (code, out, err) = common::oramg(&args);
+        let (code, out, err) = crate::common::oramg(&args);
         assert_eq!(code, 0, "{out}{err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(v["motor"]["donuts"], 6, "{out}");
@@ -241,7 +239,7 @@ fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
     }
     // Without synchronisation every complete frame is a donut: the frames
     // while turning are in the recording.
-    let (code, _, err) = common::oramg(&[
+    let (code, _, err) = crate::common::oramg(&[
         "mesh",
         "--metadata",
         &meta,
@@ -257,7 +255,7 @@ fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
     assert_eq!(code, 0, "{err}");
     assert!(std::fs::read(p("plain.ply")).unwrap() != demo_bytes);
     // A motor controller cannot be asked about a recording.
-    let (code, _, err) = common::oramg(&[
+    let (code, _, err) = crate::common::oramg(&[
         "mesh",
         "--metadata",
         &meta,

@@ -4,25 +4,22 @@
 //! summing to 4π — on the thesis configurations, other donut counts, real
 //! Ouster beam tables and a seeded family of random rigs.
 
-mod common;
-
-use common::ouster_data_dir;
+use crate::common::ouster_data_dir;
 use oramg::io::metadata::BeamTable;
 use oramg::pipeline::{run_sphere, MeshRun};
 use oramg::rigs::{random_rig, Rng};
 use oramg_core::rig::Rig;
-use oramg_core::rig::THESIS_CONFIGS;
 
 const FOUR_PI: f64 = 4.0 * std::f64::consts::PI;
 
 /// Thesis Table 6 (fine-mesh triangles), beams-major like Table 7.
-const TABLE6_FINE: [u32; 9] = [
+pub(crate) const TABLE6_FINE: [u32; 9] = [
     10036, 19943, 39757, 10195, 20114, 39970, 10530, 20456, 40348,
 ];
 
 /// Every property of a closed sphere mesh; returns a description of the
 /// first one violated.
-fn check_closed(run: &MeshRun) -> Result<(), String> {
+pub(crate) fn check_closed(run: &MeshRun) -> Result<(), String> {
     let s = &run.stats;
     let kept = run.plan.header().points_kept() as usize;
     let checks: [(bool, &str); 10] = [
@@ -61,26 +58,6 @@ fn check_sound(run: &MeshRun) -> Result<(), String> {
         return Err(format!("unsound mesh: {s:?}"));
     }
     Ok(())
-}
-
-#[test]
-fn nine_thesis_configurations_close() {
-    for (i, &(beams, columns)) in THESIS_CONFIGS.iter().enumerate() {
-        let rig = Rig::thesis_default(beams, columns)
-            .and_then(Rig::into_valid)
-            .unwrap();
-        let run = run_sphere(&rig, 1000.0).unwrap();
-        let label = format!("{beams}x{columns}x6");
-        check_closed(&run).unwrap_or_else(|e| panic!("{label}: {e}"));
-        // Our seam count lands within 1 % of the thesis's fine-mesh count.
-        let fine = f64::from(run.counts.triangles_seam);
-        let thesis = f64::from(TABLE6_FINE[i]);
-        assert!(
-            (fine - thesis).abs() < 0.01 * thesis,
-            "{label}: {fine} vs {thesis}"
-        );
-        assert_eq!(run.counts.triangles_dropped_missing_vertex, 0, "{label}");
-    }
 }
 
 #[test]

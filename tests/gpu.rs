@@ -3,13 +3,11 @@
 //! reference on every verification case. Without the feature this file
 //! checks that the tool says plainly that CUDA is not built in.
 
-mod common;
-
 #[cfg(feature = "cuda")]
 #[test]
 fn gpu_output_is_byte_identical_to_the_cpu_reference() {
-    let data = common::ouster_data_dir();
-    let (code, out, err) = common::oramg(&[
+    let data = crate::common::ouster_data_dir();
+    let (code, out, err) = crate::common::oramg(&[
         "verify",
         "--backend",
         "cuda",
@@ -293,17 +291,17 @@ fn device_memory_exhaustion_is_a_typed_error_without_leaks() {
 #[cfg(not(feature = "cuda"))]
 #[test]
 fn without_cuda_the_backends_say_so() {
-    let dir = common::scratch("backend");
+    let dir = crate::common::scratch("backend");
     let ply = dir.join("s.ply");
     let ply = ply.to_str().unwrap();
-    let (code, _, err) = common::oramg(&["sphere", "--backend", "cuda", "-o", ply]);
+    let (code, _, err) = crate::common::oramg(&["sphere", "--backend", "cuda", "-o", ply]);
     assert_eq!(code, 1);
     assert!(err.contains("built without the CUDA backend"), "{err}");
-    let (code, out, err) = common::oramg(&["sphere", "--backend", "auto", "--json", "-o", ply]);
+    let (code, out, err) = crate::common::oramg(&["sphere", "--backend", "auto", "--json", "-o", ply]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("running on the CPU"), "{err}");
     assert!(out.contains("\"backend\":\"cpu\""), "{out}");
-    let (code, _, err) = common::oramg(&["sphere", "--backend", "tpu"]);
+    let (code, _, err) = crate::common::oramg(&["sphere", "--backend", "tpu"]);
     assert_eq!(code, 2);
     assert!(err.contains("[possible values: cpu, cuda, auto]"), "{err}");
 }
@@ -312,7 +310,7 @@ fn without_cuda_the_backends_say_so() {
 #[test]
 fn without_cuda_verify_and_bench_say_so() {
     for cmd in ["verify", "bench"] {
-        let (code, _, err) = common::oramg(&[cmd, "--backend", "cuda"]);
+        let (code, _, err) = crate::common::oramg(&[cmd, "--backend", "cuda"]);
         assert_eq!(code, 1, "{cmd}");
         assert!(
             err.contains("built without the CUDA backend"),

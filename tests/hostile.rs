@@ -2,11 +2,9 @@
 //! metadata, extreme packet formats and fragment floods give clear errors
 //! (or counts) quickly, never a panic, an abort or a runaway allocation.
 
-mod common;
-
 use std::time::{Duration, Instant};
 
-use common::{oramg, scratch};
+use crate::common::{oramg, scratch};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::{parse_udp, MAX_FRAGMENTS_PER_DATAGRAM, MAX_PENDING_DATAGRAMS};
 use oramg::io::ply::read_ply_bytes;
@@ -115,7 +113,7 @@ fn non_finite_vertex_coordinates_are_errors() {
 /// A real sensor's metadata with `lidar_mode` (or another field) replaced.
 fn metadata_with(from: &str, to: &str) -> String {
     let text =
-        std::fs::read_to_string(common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.json"))
+        std::fs::read_to_string(crate::common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.json"))
             .unwrap();
     assert!(text.contains(from), "the metadata lacks {from}");
     text.replacen(from, to, 1)
@@ -140,7 +138,7 @@ fn huge_lidar_modes_are_refused_before_anything_is_sized() {
     // A legacy-form sensor without pixel_shift_by_row: the default shift is
     // computed from the column count, which must be bounded first.
     let legacy = std::fs::read_to_string(
-        common::ouster_data_dir().join("1_13_os1-991937000062-16A0_legacy.json"),
+        crate::common::ouster_data_dir().join("1_13_os1-991937000062-16A0_legacy.json"),
     )
     .unwrap();
     let mode = legacy
@@ -158,7 +156,7 @@ fn huge_lidar_modes_are_refused_before_anything_is_sized() {
     let dir = scratch("huge-mode");
     let meta = dir.join("m.json");
     std::fs::write(&meta, metadata_with("\"1024x10\"", "\"100000000x10\"")).unwrap();
-    let pcap = common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let pcap = crate::common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.pcap");
     let started = Instant::now();
     let (code, _, err) = oramg(&[
         "mesh",

@@ -4,8 +4,6 @@
 //! seam parallax range (5 m) on; the gallery demo keeps its ground-truth
 //! figures with a 50 mm lever arm.
 
-mod common;
-
 use oramg::coverage::coverage_from;
 use oramg::pipeline::run_sphere;
 use oramg::sim::demo::{demo_rig, run_demo_on};

@@ -3,8 +3,6 @@
 //! in for the sensor, gives the same mesh as `oramg mesh` on the pcap; and
 //! a sensor that never answers is a clear, quick error.
 
-mod common;
-
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, UdpSocket};
 use std::process::{Command, Stdio};
@@ -84,7 +82,7 @@ fn simulated_scan(dir: &std::path::Path) -> (u16, u16, serde_json::Value) {
         "--json",
     ];
     args.extend(MOTOR);
-    let (code, out, err) = common::oramg(&args);
+    let (code, out, err) = crate::common::oramg(&args);
     assert_eq!(code, 0, "{out}{err}");
     (lidar, imu, serde_json::from_str(&out).unwrap())
 }
@@ -138,14 +136,14 @@ fn mesh_of_recording(meta: &str, pcap: &str, ply: &str, extra: &[&str]) -> Vec<u
     ];
     args.extend(extra);
     args.extend(MOTOR);
-    let (code, out, err) = common::oramg(&args);
+    let (code, out, err) = crate::common::oramg(&args);
     assert_eq!(code, 0, "{out}{err}");
     std::fs::read(ply).unwrap()
 }
 
 #[test]
 fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
-    let dir = std::env::temp_dir().join(format!("oramg-live-{}", std::process::id()));
+    let dir = crate::common::scratch("live");
     let p = |n: &str| dir.join(n).display().to_string();
     let (lidar, _, _) = simulated_scan(&dir);
     let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
@@ -181,7 +179,7 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
     assert!(line.contains("listening on 127.0.0.1:"), "{line}");
     assert!(line.contains(&format!(":{lidar} (lidar)")), "{line}");
 
-    let (code, out, err) = common::oramg(&[
+    let (code, out, err) = crate::common::oramg(&[
         "replay",
         "--pcap",
         &pcap,
@@ -228,10 +226,10 @@ fn a_sensor_that_never_answers_is_a_clear_error_within_the_timeout() {
     // Accepts connections (the kernel does) and never answers.
     let silent = TcpListener::bind("127.0.0.1:0").unwrap();
     let sensor = format!("127.0.0.1:{}", silent.local_addr().unwrap().port());
-    let dir = std::env::temp_dir().join(format!("oramg-silent-{}", std::process::id()));
+    let dir = crate::common::scratch("silent");
     let out_dir = dir.display().to_string();
     let t = Instant::now();
-    let (code, _, err) = common::oramg(&[
+    let (code, _, err) = crate::common::oramg(&[
         "live",
         "--sensor",
         &sensor,
@@ -251,7 +249,7 @@ fn a_sensor_that_never_answers_is_a_clear_error_within_the_timeout() {
     assert!(took < Duration::from_secs(5), "{took:?}");
     drop(silent);
     // Nothing listens at all: refused at once, said so.
-    let (code, _, err) = common::oramg(&["live", "--sensor", &sensor, "-o", &out_dir]);
+    let (code, _, err) = crate::common::oramg(&["live", "--sensor", &sensor, "-o", &out_dir]);
     assert_eq!(code, 1);
     assert!(err.contains("/api/v1/sensor/metadata"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -259,7 +257,7 @@ fn a_sensor_that_never_answers_is_a_clear_error_within_the_timeout() {
 
 #[test]
 fn live_takes_its_sensor_from_a_rig_file_and_names_a_bad_field() {
-    let dir = std::env::temp_dir().join(format!("oramg-live-rig-{}", std::process::id()));
+    let dir = crate::common::scratch("live-rig");
     std::fs::create_dir_all(&dir).unwrap();
     let out_dir = dir.join("scans").display().to_string();
     // The rig file's sensor is where the metadata comes from: a silent one
@@ -273,7 +271,7 @@ fn live_takes_its_sensor_from_a_rig_file_and_names_a_bad_field() {
     )
     .unwrap();
     let rig_arg = rig.display().to_string();
-    let (code, _, err) = common::oramg(&[
+    let (code, _, err) = crate::common::oramg(&[
         "live",
         "--rig",
         &rig_arg,
@@ -294,11 +292,11 @@ fn live_takes_its_sensor_from_a_rig_file_and_names_a_bad_field() {
         "sensor = \"127.0.0.1:9\"\n[motor]\ncount = 0\nstep_deg = 1.0\n",
     )
     .unwrap();
-    let (code, _, err) = common::oramg(&["live", "--rig", &rig_arg, "-o", &out_dir]);
+    let (code, _, err) = crate::common::oramg(&["live", "--rig", &rig_arg, "-o", &out_dir]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("motor.count"), "{err}");
     // Without --metadata, --sensor or --rig it is a usage error.
-    let (code, _, err) = common::oramg(&["live", "-o", &out_dir]);
+    let (code, _, err) = crate::common::oramg(&["live", "-o", &out_dir]);
     assert_eq!(code, 2, "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -306,7 +304,7 @@ fn live_takes_its_sensor_from_a_rig_file_and_names_a_bad_field() {
 #[test]
 fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
     let (lidar, imu) = free_udp_ports();
-    let dir = std::env::temp_dir().join(format!("oramg-sigint-{}", std::process::id()));
+    let dir = crate::common::scratch("sigint");
     let meta = dir.join("scan.json");
     std::fs::create_dir_all(&dir).unwrap();
     // Any legacy metadata will do: nothing is sent.
@@ -365,7 +363,7 @@ fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
 /// turned are counted, not meshed.
 #[test]
 fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
-    let dir = std::env::temp_dir().join(format!("oramg-external-{}", std::process::id()));
+    let dir = crate::common::scratch("external");
     let p = |n: &str| dir.join(n).display().to_string();
     let (lidar, imu, sim) = simulated_scan(&dir);
     let (pcap, meta) = (p("scan.pcap"), p("scan.json"));

@@ -1,10 +1,8 @@
-//! Real Ouster recordings and metadata (../shared/data/ouster): metadata in
+//! Real Ouster recordings and metadata (tests/data/ouster): metadata in
 //! both forms, packet assembly into complete frames, corrupted copies made
 //! here, and `oramg mesh` end to end.
 
-mod common;
-
-use common::{oramg, ouster_data_dir, scratch};
+use crate::common::{oramg, ouster_data_dir, scratch};
 use oramg::io::metadata::{SensorInfo, SHARED_RECORDINGS};
 use oramg::io::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::frames_from_datagrams;

@@ -4,8 +4,6 @@
 //! point against the vertices of the PLY `oramg mesh` / `oramg demo` write
 //! for the same scan. Uses the shared OS-1-32 recording.
 
-mod common;
-
 use oramg::io::ply::read_ply_bytes;
 
 struct Las {
@@ -89,7 +87,7 @@ fn check_header(las: &Las) {
 
 #[test]
 fn a_recording_s_kept_points_with_intensity_and_ids() {
-    let d = common::ouster_data_dir();
+    let d = crate::common::ouster_data_dir();
     let meta = d
         .join("OS-1-32-G_v2.1.1_1024x10.json")
         .display()
@@ -98,11 +96,11 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
         .join("OS-1-32-G_v2.1.1_1024x10.pcap")
         .display()
         .to_string();
-    let dir = std::env::temp_dir().join(format!("oramg-points-{}", std::process::id()));
+    let dir = crate::common::scratch("points");
     std::fs::create_dir_all(&dir).unwrap();
     let las_path = dir.join("cloud.las").display().to_string();
     let ply_path = dir.join("mesh.ply").display().to_string();
-    let (code, out, err) = common::oramg(&[
+    let (code, out, err) = crate::common::oramg(&[
         "points",
         "--metadata",
         &meta,
@@ -113,7 +111,7 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("written"), "{out}");
-    let (code, _, err) = common::oramg(&[
+    let (code, _, err) = crate::common::oramg(&[
         "mesh",
         "--metadata",
         &meta,
@@ -150,7 +148,7 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
         );
     }
     // Too many donuts asked for: an error, not an empty file.
-    let (code, _, err) = common::oramg(&[
+    let (code, _, err) = crate::common::oramg(&[
         "points",
         "--metadata",
         &meta,
@@ -168,11 +166,11 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
 
 #[test]
 fn the_demo_s_points_are_its_mesh_s_vertices_and_the_same_bytes_twice() {
-    let dir = std::env::temp_dir().join(format!("oramg-points-demo-{}", std::process::id()));
+    let dir = crate::common::scratch("points-demo");
     std::fs::create_dir_all(&dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
     for name in ["a.las", "b.las"] {
-        let (code, _, err) = common::oramg(&["points", "--demo", "-o", &p(name)]);
+        let (code, _, err) = crate::common::oramg(&["points", "--demo", "-o", &p(name)]);
         assert_eq!(code, 0, "{err}");
     }
     let bytes = std::fs::read(p("a.las")).unwrap();
@@ -180,7 +178,7 @@ fn the_demo_s_points_are_its_mesh_s_vertices_and_the_same_bytes_twice() {
         bytes == std::fs::read(p("b.las")).unwrap(),
         "two runs differ"
     );
-    assert_eq!(common::oramg(&["demo", "-o", &p("g.ply")]).0, 0);
+    assert_eq!(crate::common::oramg(&["demo", "-o", &p("g.ply")]).0, 0);
     let las = read_las(&bytes);
     check_header(&las);
     let ply = read_ply_bytes(&std::fs::read(p("g.ply")).unwrap()).unwrap();
@@ -194,6 +192,6 @@ fn the_demo_s_points_are_its_mesh_s_vertices_and_the_same_bytes_twice() {
         .zip(refl)
         .all(|(p, &r)| f64::from(p.1) == r));
     // Neither a recording nor --demo: a usage error.
-    assert_eq!(common::oramg(&["points", "-o", &p("c.las")]).0, 2);
+    assert_eq!(crate::common::oramg(&["points", "-o", &p("c.las")]).0, 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,15 +1,13 @@
 //! The lidar profiles beyond LEGACY on real recordings
-//! (../shared/data/ouster): low bandwidth (RNG15_RFL8_NIR8), dual return
+//! (tests/data/ouster): low bandwidth (RNG15_RFL8_NIR8), dual return
 //! (RNG19_RFL8_SIG16_NIR16_DUAL, FUSA_RNG15_RFL8_NIR8_DUAL), the fw 3.x
 //! packet CRC and an azimuth-windowed sensor, against what the Ouster SDK
 //! reads from them (tests/data/sdk_profiles.json, made by
 //! tests/data/make_sdk_profiles.py).
 
-mod common;
-
 use std::collections::HashMap;
 
-use common::{oramg, ouster_data_dir, scratch};
+use crate::common::{oramg, ouster_data_dir, scratch};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::{parse_udp, write_udp_pcap, Datagram};
 use oramg::scan::{frames_from_datagrams, RangeFrame};

@@ -1,4 +1,4 @@
-//! One real recording (../shared/data/ouster/OS-1-64_1024x10_fw20.pcap,
+//! One real recording (tests/data/ouster/OS-1-64_1024x10_fw20.pcap,
 //! classic little-endian microsecond pcap, Ethernet) re-encoded here, record
 //! by record, as pcapng (both byte orders, micro- and nanosecond ticks), as
 //! big-endian and nanosecond classic pcap, with 802.1Q VLAN tags, as Linux
@@ -7,9 +7,7 @@
 //! scratch directory and read back through the same streaming reader as
 //! `oramg mesh`.
 
-mod common;
-
-use common::{ouster_data_dir, scratch};
+use crate::common::{ouster_data_dir, scratch};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::{read_udp, Datagram, PcapStats};
 use oramg::scan::{frames_from_datagrams, RangeFrame};

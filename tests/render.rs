@@ -2,8 +2,6 @@
 //! of the pixels covered, several distinct colours), and the same mesh and
 //! options give the same bytes twice.
 
-mod common;
-
 use std::collections::HashSet;
 
 fn decode(path: &std::path::Path) -> (u32, u32, Vec<u8>) {
@@ -27,14 +25,14 @@ fn coverage(rgb: &[u8]) -> (f64, usize) {
 
 #[test]
 fn renders_are_sized_not_blank_and_deterministic() {
-    let dir = std::env::temp_dir().join(format!("oramg-render-{}", std::process::id()));
+    let dir = crate::common::scratch("render");
     std::fs::create_dir_all(&dir).unwrap();
     let p = |name: &str| dir.join(name);
     let s = |name: &str| p(name).display().to_string();
     let sphere = s("sphere.ply");
     let bad = s("bad.png");
     assert_eq!(
-        common::oramg(&["sphere", "--color", "donut", "-o", &sphere]).0,
+        crate::common::oramg(&["sphere", "--color", "donut", "-o", &sphere]).0,
         0
     );
     for (args, size, min_cover, min_colors) in [
@@ -82,7 +80,7 @@ fn renders_are_sized_not_blank_and_deterministic() {
             let out = s(&format!("view{run}.png"));
             let mut all = vec!["render", &sphere, "-o", &out];
             all.extend(args.iter().copied());
-            let (code, stdout, err) = common::oramg(&all);
+            let (code, stdout, err) = crate::common::oramg(&all);
             assert_eq!(code, 0, "{args:?}: {err}");
             assert!(stdout.contains("wrote"), "{stdout}");
             let bytes = std::fs::read(&out).unwrap();
@@ -98,7 +96,7 @@ fn renders_are_sized_not_blank_and_deterministic() {
         }
     }
     // Donut colours (auto: the file's own) show the six donuts.
-    let (code, _, err) = common::oramg(&["render", &s("sphere.ply"), "-o", &s("d.png"), "--json"]);
+    let (code, _, err) = crate::common::oramg(&["render", &s("sphere.ply"), "-o", &s("d.png"), "--json"]);
     assert_eq!(code, 0, "{err}");
     let (_, _, rgb) = decode(&p("d.png"));
     let hues: HashSet<[u8; 3]> = rgb
@@ -125,12 +123,12 @@ fn renders_are_sized_not_blank_and_deterministic() {
     ] {
         let mut all = vec!["render", &sphere, "-o", &bad];
         all.extend(args.iter().copied());
-        let (code, _, err) = common::oramg(&all);
+        let (code, _, err) = crate::common::oramg(&all);
         assert_ne!(code, 0, "{args:?}");
         assert!(err.contains(words), "{args:?}: {err}");
     }
     // A mesh without a synthetic property renders with none flagged.
-    let (code, _, err) = common::oramg(&[
+    let (code, _, err) = crate::common::oramg(&[
         "render",
         &s("sphere.ply"),
         "--color",

@@ -7,11 +7,9 @@
 //! `tests/data/make_sdk_xyz.py` with ouster-sdk 1.0.1 (`XYZLut(info)`:
 //! sensor-frame XYZ, the transform applied) from the shared recordings.
 
-mod common;
-
 use std::path::PathBuf;
 
-use common::{oramg, ouster_data_dir, scratch};
+use crate::common::{oramg, ouster_data_dir, scratch};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::rigfile::{MotorSpec, RigFile, RigFileError};
 use oramg_core::geometry::for_each_world_ray;
@@ -64,13 +62,13 @@ fn the_example_rig_file_loads() {
     assert_eq!(file.max_range_ratio_permille, Some(1500));
     assert!(file.lidar_to_sensor);
     assert_eq!(file.sensor.as_deref(), Some("os-122201000998.local"));
-    // The metadata path is relative to the rig file: the shared recordings'.
+    // The metadata path is relative to the rig file: the test recordings'.
     let meta = file.metadata.clone().unwrap();
     assert_eq!(
         meta,
-        repo().join("examples/../../shared/data/ouster/OS-1-32-G_v2.1.1_1024x10.json")
+        repo().join("examples/../tests/data/ouster/OS-1-32-G_v2.1.1_1024x10.json")
     );
-    // The same metadata, read where the tests keep the shared data.
+    // The same metadata, read where the tests keep the recordings.
     let info = SensorInfo::from_json(
         &std::fs::read_to_string(ouster_data_dir().join(meta.file_name().unwrap())).unwrap(),
     )
@@ -408,7 +406,14 @@ fn flags_beat_the_rig_file() {
         gallery.to_str().unwrap(),
     ]);
     assert_eq!(j["packets"].as_u64(), Some(4 * 64));
-    assert!(j["median_vertex_error_m"].as_f64().unwrap() < 0.016, "{j}");
+    // Deterministic (seeded noise): the figures are exact.
+    let median = j["median_vertex_error_m"].as_f64().unwrap();
+    assert!((median - 0.0036670401317018386).abs() <= 1e-12, "{j}");
+    assert_eq!(
+        (j["vertices"].as_u64(), j["triangles_total"].as_u64()),
+        (Some(45787), Some(88837)),
+        "{j}"
+    );
     assert_eq!(j["triangles_over_edge_bound"].as_u64(), Some(0));
 }
 

@@ -6,7 +6,7 @@
 //! assembly of the columns that survived, and so does its mesh; memory
 //! stays flat.
 //!
-//! Ignored by default (it is long): `cargo test --release --test soak --
+//! Ignored by default (it is long): `cargo test --release --test tests soak:: --
 //! --ignored`; `ORAMG_SOAK_FRAMES` (default 100000) and
 //! `ORAMG_SOAK_SECONDS` (a time bound, for CI) set its length.
 

@@ -2,8 +2,6 @@
 //! makes, sections of an analytic solid, the volume of the closed thesis
 //! sphere, and the commands through the binary.
 
-mod common;
-
 use oramg::mesh::mesh_stats;
 use oramg::pipeline::{run_rig, run_sphere};
 use oramg::sim::demo::demo_rig;
@@ -203,7 +201,7 @@ fn the_closed_thesis_sphere_holds_its_volume() {
 
 #[test]
 fn close_section_and_volume_through_the_binary() {
-    let dir = common::scratch("survey");
+    let dir = crate::common::scratch("survey");
     let ply = dir.join("cyl.ply");
     let (v, mut t) = cylinder(1.0, -2.0, 2.0, 64, 9);
     // Open it: drop four triangles of the side.
@@ -219,19 +217,19 @@ fn close_section_and_volume_through_the_binary() {
     )
     .unwrap();
     let p = ply.to_str().unwrap();
-    let (code, out, err) = common::oramg(&["stats", p]);
+    let (code, out, err) = crate::common::oramg(&["stats", p]);
     assert_eq!(code, 0, "{err}");
     assert!(
         out.contains("enclosed volume       none: the mesh is open"),
         "{out}"
     );
-    let (code, _, err) = common::oramg(&["volume", p]);
+    let (code, _, err) = crate::common::oramg(&["volume", p]);
     assert_eq!(code, 1);
     assert!(err.contains("the mesh is open"), "{err}");
 
     let closed = dir.join("closed.ply");
     let c = closed.to_str().unwrap();
-    let (code, out, err) = common::oramg(&["close", p, "-o", c, "--json"]);
+    let (code, out, err) = crate::common::oramg(&["close", p, "-o", c, "--json"]);
     assert_eq!(code, 0, "{err}");
     let j: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(j["holes_closed"], 1);
@@ -245,7 +243,7 @@ fn close_section_and_volume_through_the_binary() {
     );
     assert!(synthetic[..t.len()].iter().all(|&s| !s));
 
-    let (code, out, err) = common::oramg(&[
+    let (code, out, err) = crate::common::oramg(&[
         "volume", c, "--axis", "x", "--from", "-1", "--to", "1", "--json",
     ]);
     assert_eq!(code, 0, "{err}");
@@ -259,7 +257,7 @@ fn close_section_and_volume_through_the_binary() {
         let mut args = vec!["section", c, "--every", "0.5", "--axis", "x"];
         args.extend_from_slice(extra);
         args.extend_from_slice(&["-o", sections_dir.to_str().unwrap()]);
-        let (code, out, err) = common::oramg(&args);
+        let (code, out, err) = crate::common::oramg(&args);
         assert_eq!(code, 0, "{err}");
         out
     };
@@ -314,7 +312,7 @@ fn close_section_and_volume_through_the_binary() {
         );
     }
     // A bad axis is a clear failure.
-    let (code, _, err) = common::oramg(&["section", c, "--every", "0.5", "--axis", "nowhere.csv"]);
+    let (code, _, err) = crate::common::oramg(&["section", c, "--every", "0.5", "--axis", "nowhere.csv"]);
     assert_eq!(code, 1);
     assert!(err.contains("nowhere.csv"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();

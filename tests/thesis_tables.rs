@@ -7,8 +7,6 @@
 //! permuted: Table 7 repeats the same counts under the right labels, and
 //! there 16×1024's 108226 coarse + 10036 fine = 118262 = 2 × 59133 − 4.
 
-mod common;
-
 use oramg::pipeline::run_sphere;
 use oramg_core::rig::Rig;
 use oramg_core::rig::THESIS_CONFIGS;
@@ -31,12 +29,28 @@ const TABLE5_COARSE: [u32; 9] = [
     108226, 216579, 433259, 227227, 454736, 909716, 465430, 931400, 1863432,
 ];
 
+/// This implementation's own counts on the nine configurations, exact (the
+/// plan is deterministic): (beams, columns), points removed, points kept,
+/// coarse triangles, fine (seam) triangles. One triangle more or less
+/// anywhere fails the test.
+const OURS: [((u32, u32), u32, u32, u32, u32); 9] = [
+    ((16, 1024), 39181, 59123, 108214, 10028),
+    ((16, 2048), 78365, 118243, 216547, 19935),
+    ((16, 4096), 156725, 236491, 433227, 39751),
+    ((32, 1024), 77885, 118723, 227246, 10196),
+    ((32, 2048), 155757, 237459, 454793, 20121),
+    ((32, 4096), 311563, 474869, 909770, 39964),
+    ((64, 1024), 155265, 237951, 465370, 10528),
+    ((64, 2048), 310493, 475939, 931420, 20454),
+    ((64, 4096), 620953, 951911, 1863472, 40346),
+];
+
 fn within_half_percent(ours: u32, thesis: u32) -> bool {
     (f64::from(ours) - f64::from(thesis)).abs() <= 0.005 * f64::from(thesis)
 }
 
 #[test]
-fn nine_configurations_match_tables_4_and_5_and_are_clean() {
+fn nine_configurations_match_tables_4_5_and_6_exactly_ours_and_close() {
     for (i, &(beams, columns)) in THESIS_CONFIGS.iter().enumerate() {
         let rig = Rig::thesis_default(beams, columns)
             .and_then(Rig::into_valid)
@@ -49,6 +63,25 @@ fn nine_configurations_match_tables_4_and_5_and_are_clean() {
             .unwrap()
             .1;
         let label = format!("{beams}x{columns}x6");
+        // Exact: this implementation's counts.
+        let &(_, removed, kept, coarse, fine) = OURS
+            .iter()
+            .find(|(cfg, ..)| *cfg == (beams, columns))
+            .unwrap();
+        assert_eq!(
+            (
+                h.points_removed(),
+                h.points_kept(),
+                run.counts.triangles_coarse,
+                run.counts.triangles_seam
+            ),
+            (removed, kept, coarse, fine),
+            "{label}: removed, kept, coarse, fine"
+        );
+        // The closed sphere: triangles = 2 × kept points − 4.
+        assert_eq!(coarse + fine, 2 * kept - 4, "{label}");
+        // Against the thesis: within 0.5 % (its implementation differs in
+        // detail; see the module notes).
         assert!(
             within_half_percent(h.points_removed(), removed_thesis),
             "{label}: removed {} vs thesis {removed_thesis}",
@@ -60,6 +93,17 @@ fn nine_configurations_match_tables_4_and_5_and_are_clean() {
             run.counts.triangles_coarse,
             TABLE5_COARSE[i]
         );
+        // Our seam count lands within 1 % of the thesis's fine-mesh count.
+        let (fine, thesis) = (
+            f64::from(run.counts.triangles_seam),
+            f64::from(crate::fine_mesh::TABLE6_FINE[i]),
+        );
+        assert!(
+            (fine - thesis).abs() < 0.01 * thesis,
+            "{label}: {fine} vs {thesis}"
+        );
+        // Every property of a closed sphere (one sweep for both files).
+        crate::fine_mesh::check_closed(&run).unwrap_or_else(|e| panic!("{label}: {e}"));
         // Removal is about 39–40 % everywhere, as in the thesis.
         let pct = 100.0 * f64::from(h.points_removed()) / f64::from(h.shape().points());
         assert!((39.0..40.5).contains(&pct), "{label}: {pct}% removed");

@@ -3,17 +3,14 @@
 
 use std::path::PathBuf;
 
-/// Folder of the shared Ouster recordings: `$ORAMG_DATA_DIR/ouster` or
-/// `../shared/data/ouster` beside the repository. Panics with a plain
+/// Folder of the public Ouster recordings kept with the tests
+/// (`tests/data/ouster`, see its `SOURCES.md`). Panics with a plain
 /// message when absent: these tests never skip silently.
 pub fn ouster_data_dir() -> PathBuf {
-    let base = std::env::var_os("ORAMG_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
-    let dir = base.join("ouster");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/ouster");
     assert!(
         dir.is_dir(),
-        "the shared Ouster data is absent: expected {} (set ORAMG_DATA_DIR to the folder holding 'ouster/')",
+        "the Ouster test recordings are absent: expected {}",
         dir.display()
     );
     dir
@@ -57,10 +54,28 @@ pub fn oramg_stdout_closed(args: &[&str]) -> (i32, String) {
     (status.code().unwrap_or(-1), err)
 }
 
-/// A fresh scratch directory for one test.
+/// A fresh scratch directory for one test: named by the process, the
+/// caller's name and a number of its own, so that tests running in parallel
+/// in this one binary never share one.
 pub fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("oramg-test-{}-{name}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("oramg-test-{}-{n}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// Runs the `oramg` binary in `dir`, returning (exit code, stdout, stderr).
+pub fn oramg_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the oramg binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
