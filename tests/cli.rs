@@ -545,7 +545,8 @@ fn bad_rigs_and_files_are_clear_failures() {
 
 #[test]
 fn cpu_bench_prints_every_configuration() {
-    let (code, out, err) = crate::common::oramg(&["bench", "--backend", "cpu", "--runs", "2", "--json"]);
+    let (code, out, err) =
+        crate::common::oramg(&["bench", "--backend", "cpu", "--runs", "2", "--json"]);
     assert_eq!(code, 0, "{err}");
     let v = parse(&out);
     let rows = v.get("rows").and_then(Value::as_array).expect("rows");

@@ -52,10 +52,26 @@ fn gallery_mesh_matches_the_ground_truth() {
     // So are its error figures, to the last digits f64 arithmetic keeps
     // (1e-12 m; 1e-12 of a ratio).
     let near = |ours: f64, pinned: f64| (ours - pinned).abs() <= 1e-12;
-    assert!(near(g.median_vertex_error_m, 0.0036257867487564125), "{}", g.median_vertex_error_m);
-    assert!(near(g.p95_vertex_error_m, 0.012220051359181883), "{}", g.p95_vertex_error_m);
-    assert!(near(g.max_edge_per_range, 0.5012463849280812), "{}", g.max_edge_per_range);
-    assert!(near(g.completeness, 0.9818863879957127), "{}", g.completeness);
+    assert!(
+        near(g.median_vertex_error_m, 0.0036257867487564125),
+        "{}",
+        g.median_vertex_error_m
+    );
+    assert!(
+        near(g.p95_vertex_error_m, 0.012220051359181883),
+        "{}",
+        g.p95_vertex_error_m
+    );
+    assert!(
+        near(g.max_edge_per_range, 0.5012463849280812),
+        "{}",
+        g.max_edge_per_range
+    );
+    assert!(
+        near(g.completeness, 0.9818863879957127),
+        "{}",
+        g.completeness
+    );
     assert_eq!(g.completeness_samples, 18660);
     // Accuracy: median vertex error within twice the range noise.
     assert!(

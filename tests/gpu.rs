@@ -297,7 +297,8 @@ fn without_cuda_the_backends_say_so() {
     let (code, _, err) = crate::common::oramg(&["sphere", "--backend", "cuda", "-o", ply]);
     assert_eq!(code, 1);
     assert!(err.contains("built without the CUDA backend"), "{err}");
-    let (code, out, err) = crate::common::oramg(&["sphere", "--backend", "auto", "--json", "-o", ply]);
+    let (code, out, err) =
+        crate::common::oramg(&["sphere", "--backend", "auto", "--json", "-o", ply]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("running on the CPU"), "{err}");
     assert!(out.contains("\"backend\":\"cpu\""), "{out}");

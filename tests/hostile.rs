@@ -112,9 +112,10 @@ fn non_finite_vertex_coordinates_are_errors() {
 
 /// A real sensor's metadata with `lidar_mode` (or another field) replaced.
 fn metadata_with(from: &str, to: &str) -> String {
-    let text =
-        std::fs::read_to_string(crate::common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.json"))
-            .unwrap();
+    let text = std::fs::read_to_string(
+        crate::common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.json"),
+    )
+    .unwrap();
     assert!(text.contains(from), "the metadata lacks {from}");
     text.replacen(from, to, 1)
 }

@@ -69,7 +69,9 @@ fn readme_commands(text: &str) -> (Vec<Vec<String>>, bool) {
             } else if w.len() >= 4 && w[..4] == ["cargo", "run", "--release", "--"] {
                 commands.push(w[4..].to_vec());
             } else {
-                panic!("README ```sh line is neither `cargo run --release -- …` nor `cargo test`: {t}");
+                panic!(
+                    "README ```sh line is neither `cargo run --release -- …` nor `cargo test`: {t}"
+                );
             }
         } else if !in_other && t.starts_with("| `") {
             // | `name` | what it does | `oramg example …` |
@@ -175,7 +177,13 @@ fn the_command_parser_reads_blocks_and_the_table() {
     assert!(cargo_test);
     assert_eq!(
         commands,
-        vec![vec!["demo".to_string()], vec!["stats".into(), "a b.ply".into(), "--json".into()]]
+        vec![
+            vec!["demo".to_string()],
+            vec!["stats".into(), "a b.ply".into(), "--json".into()]
+        ]
     );
-    assert_eq!(relative_links("[a](docs/x.md#y) [b](https://e.org) [c](#z)"), ["docs/x.md"]);
+    assert_eq!(
+        relative_links("[a](docs/x.md#y) [b](https://e.org) [c](#z)"),
+        ["docs/x.md"]
+    );
 }

@@ -96,7 +96,8 @@ fn renders_are_sized_not_blank_and_deterministic() {
         }
     }
     // Donut colours (auto: the file's own) show the six donuts.
-    let (code, _, err) = crate::common::oramg(&["render", &s("sphere.ply"), "-o", &s("d.png"), "--json"]);
+    let (code, _, err) =
+        crate::common::oramg(&["render", &s("sphere.ply"), "-o", &s("d.png"), "--json"]);
     assert_eq!(code, 0, "{err}");
     let (_, _, rgb) = decode(&p("d.png"));
     let hues: HashSet<[u8; 3]> = rgb

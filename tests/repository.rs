@@ -60,7 +60,12 @@ fn build_and_test_files(dir: &Path, out: &mut Vec<PathBuf>) {
         let path = entry.unwrap().path();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         if path.is_dir() {
-            let skipped = matches!(name.as_str(), "target" | ".git" | "data" | "corpus" | "artifacts");
+            // Build outputs, recorded data, fuzz corpora and local hidden
+            // folders (an editor's, a device run's) are not the repository's
+            // build; `.ci` and `.cargo` are.
+            let hidden = name.starts_with('.') && name != ".ci" && name != ".cargo";
+            let skipped =
+                hidden || matches!(name.as_str(), "target" | "data" | "corpus" | "artifacts");
             if !skipped {
                 build_and_test_files(&path, out);
             }
@@ -78,7 +83,11 @@ fn build_and_test_files(dir: &Path, out: &mut Vec<PathBuf>) {
 fn no_build_script_test_or_ci_step_reads_outside_the_repository() {
     let mut files = Vec::new();
     build_and_test_files(&repo(), &mut files);
-    assert!(files.len() > 50, "the walk found the sources ({})", files.len());
+    assert!(
+        files.len() > 50,
+        "the walk found the sources ({})",
+        files.len()
+    );
     // This file names the patterns it looks for; it is the one exception.
     let this = repo().join("tests/repository.rs");
     let outside = ["../shared", "shared/data", "ORAMG_DATA_DIR", "/work/"];
@@ -93,7 +102,11 @@ fn no_build_script_test_or_ci_step_reads_outside_the_repository() {
             }
         }
     }
-    assert!(found.is_empty(), "paths outside the repository:\n{}", found.join("\n"));
+    assert!(
+        found.is_empty(),
+        "paths outside the repository:\n{}",
+        found.join("\n")
+    );
 }
 
 /// The `.rs` files under `dir`, recursively.
@@ -116,10 +129,25 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 fn every_layer_imports_only_the_layers_below_it() {
     // (folder, files left out, names it must not use)
     let rules: [(&str, &[&str], &[&str]); 5] = [
-        ("core/src", &[], &["oramg_cpu_ref", "oramg_cuda", "oramg_ffi", "oramg::", "std::", "alloc::"]),
+        (
+            "core/src",
+            &[],
+            &[
+                "oramg_cpu_ref",
+                "oramg_cuda",
+                "oramg_ffi",
+                "oramg::",
+                "std::",
+                "alloc::",
+            ],
+        ),
         ("cpu-ref/src", &[], &["oramg_cuda", "oramg_ffi", "oramg::"]),
         ("cuda/src", &[], &["oramg_cpu_ref", "oramg_ffi", "oramg::"]),
-        ("src", &["src/cli", "src/main.rs"], &["crate::cli", "oramg_ffi"]),
+        (
+            "src",
+            &["src/cli", "src/main.rs"],
+            &["crate::cli", "oramg_ffi"],
+        ),
         ("ffi/src", &[], &["oramg::"]),
     ];
     let mut found = Vec::new();
@@ -128,7 +156,11 @@ fn every_layer_imports_only_the_layers_below_it() {
         rust_files(&repo().join(dir), &mut files);
         assert!(!files.is_empty(), "{dir} has Rust files");
         for file in files {
-            let rel = file.strip_prefix(repo()).unwrap().to_string_lossy().into_owned();
+            let rel = file
+                .strip_prefix(repo())
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
             if left_out.iter().any(|l| rel.starts_with(l)) {
                 continue;
             }
@@ -148,5 +180,9 @@ fn every_layer_imports_only_the_layers_below_it() {
             }
         }
     }
-    assert!(found.is_empty(), "imports against the layer order:\n{}", found.join("\n"));
+    assert!(
+        found.is_empty(),
+        "imports against the layer order:\n{}",
+        found.join("\n")
+    );
 }

@@ -312,7 +312,8 @@ fn close_section_and_volume_through_the_binary() {
         );
     }
     // A bad axis is a clear failure.
-    let (code, _, err) = crate::common::oramg(&["section", c, "--every", "0.5", "--axis", "nowhere.csv"]);
+    let (code, _, err) =
+        crate::common::oramg(&["section", c, "--every", "0.5", "--axis", "nowhere.csv"]);
     assert_eq!(code, 1);
     assert!(err.contains("nowhere.csv"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
