@@ -109,6 +109,12 @@ fn gyro_and_schedule_pick_the_settled_frames_and_frames_while_turning_exist() {
             assert!(stats.max_angle_error_deg < 1.5, "{stats:?}");
             let g = donuts.last().unwrap().gyro_angle_deg.unwrap();
             assert!((g - angles[3]).abs() < 3.6, "{g}");
+            // The simulation is seeded: the figures are exact (to 1e-12°).
+            assert!(
+                (stats.max_angle_error_deg - 1.1221415017443235).abs() < 1e-12,
+                "{stats:?}"
+            );
+            assert!((g - 98.42665617972024).abs() < 1e-12, "{g}");
         }
     }
 }
@@ -177,7 +183,13 @@ fn a_gyro_angle_off_the_schedule_is_warned_and_counted() {
     let (donuts, stats) = sync(&scan, &cfg, imu(), claimed.clone());
     assert_eq!(donuts.len(), 3);
     assert_eq!(stats.angle_mismatches, 2, "{stats:?}");
+    // 40° − 33.537° = 6.463° for the motor's turn, plus what the gyro's
+    // sampling of the start and stop adds; seeded, so exact to 1e-12°.
     assert!((stats.max_angle_error_deg - 6.463).abs() < 1.5, "{stats:?}");
+    assert!(
+        (stats.max_angle_error_deg - 7.248358845337577).abs() < 1e-12,
+        "{stats:?}"
+    );
     assert!(
         stats.warnings[0].contains("donut 1"),
         "{:?}",
