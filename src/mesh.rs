@@ -109,62 +109,311 @@ pub fn min_angle_deg(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> f64 {
 
 /// Minimum-angle percentiles over a set of triangles.
 pub fn angle_quality(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> AngleQuality {
-    let mut mins: Vec<f64> = triangles
-        .iter()
-        .map(|t| {
-            min_angle_deg(
-                vertices[t[0] as usize],
-                vertices[t[1] as usize],
-                vertices[t[2] as usize],
-            )
-        })
-        .collect();
+    quality_of(
+        triangles
+            .iter()
+            .map(|t| triangle_min_angle(vertices, t))
+            .collect(),
+    )
+}
+
+fn triangle_min_angle(vertices: &[[f32; 3]], t: &[u32; 3]) -> f64 {
+    min_angle_deg(
+        vertices[t[0] as usize],
+        vertices[t[1] as usize],
+        vertices[t[2] as usize],
+    )
+}
+
+/// The 1st percentile and the median of a set of minimum angles: the
+/// elements a full sort would put at those ranks, found by selection
+/// (linear time; the same values as sorting, under the same total order).
+fn quality_of(mut mins: Vec<f64>) -> AngleQuality {
     if mins.is_empty() {
         return AngleQuality::default();
     }
-    mins.sort_unstable_by(f64::total_cmp);
-    let pick = |q: f64| mins[((mins.len() - 1) as f64 * q).round() as usize];
+    let rank = |q: f64| ((mins.len() - 1) as f64 * q).round() as usize;
+    let (p1, median) = (rank(0.01), rank(0.5));
+    // The median first; the 1st percentile then lies in the part below it.
+    let (below, &mut median_deg, _) = mins.select_nth_unstable_by(median, f64::total_cmp);
+    let p1_deg = if p1 == median {
+        median_deg
+    } else {
+        *below.select_nth_unstable_by(p1, f64::total_cmp).1
+    };
     AngleQuality {
         triangles: mins.len(),
-        p1_deg: pick(0.01),
-        median_deg: pick(0.5),
+        p1_deg,
+        median_deg,
     }
 }
 
-/// Computes all statistics of a mesh.
-pub fn mesh_stats(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<MeshStats, MeshError> {
-    for (triangle, t) in triangles.iter().enumerate() {
-        if let Some(&index) = t.iter().find(|&&i| i as usize >= vertices.len()) {
-            return Err(MeshError::IndexOutOfRange {
-                triangle,
-                index,
-                vertices: vertices.len(),
-            });
-        }
-    }
-    let mut s = MeshStats {
-        vertices: vertices.len(),
-        triangles: triangles.len(),
-        ..MeshStats::default()
-    };
+/// The combinatorial part of [`MeshStats`]: what the indices alone decide.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MeshTopology {
+    /// Vertices used by at least one triangle.
+    pub referenced_vertices: usize,
+    /// Distinct undirected edges.
+    pub edges: usize,
+    /// Edges used by exactly one triangle.
+    pub boundary_edges: usize,
+    /// Edges used by more than two triangles.
+    pub nonmanifold_edges: usize,
+    /// Edges used by two triangles in the same direction.
+    pub orientation_conflicts: usize,
+    /// Triangles that repeat another one's vertex set.
+    pub duplicate_triangles: usize,
+}
 
-    // Edges: (undirected key, forward flag), sorted so uses group together.
-    let mut edges: Vec<(u64, bool)> = Vec::with_capacity(triangles.len() * 3);
-    let mut referenced = vec![false; vertices.len()];
-    let mut sorted_sets: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
-    for t in triangles {
+/// The integer the topology works in: bucket positions, and edge uses
+/// packed so that sorting a bucket puts the uses of one edge side by side
+/// (the larger end above, the direction in the lowest bit).
+trait Word: Copy + Ord + Default + std::ops::AddAssign {
+    const ONE: Self;
+    /// One use of an edge, stored in the bucket of its smaller end: the
+    /// larger end and whether the triangle runs from the smaller end to the
+    /// larger.
+    fn edge_use(larger: u32, forward: bool) -> Self;
+    fn larger(self) -> u32;
+    fn forward(self) -> bool;
+    fn index(self) -> usize;
+}
+
+/// For meshes of at most 2³¹ vertices and 3T < 2³² edge uses, where a use
+/// and a position fit in 32 bits: half the memory of `u64`, and the
+/// scatter into the buckets is where the time goes.
+impl Word for u32 {
+    const ONE: Self = 1;
+    fn edge_use(larger: u32, forward: bool) -> Self {
+        (larger << 1) | u32::from(forward)
+    }
+    fn larger(self) -> u32 {
+        self >> 1
+    }
+    fn forward(self) -> bool {
+        self & 1 == 1
+    }
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// For any mesh.
+impl Word for u64 {
+    const ONE: Self = 1;
+    fn edge_use(larger: u32, forward: bool) -> Self {
+        (u64::from(larger) << 1) | u64::from(forward)
+    }
+    fn larger(self) -> u32 {
+        (self >> 1) as u32
+    }
+    fn forward(self) -> bool {
+        self & 1 == 1
+    }
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// The first triangle (in order) with an index past `vertex_count`, and its
+/// first such index: the error [`mesh_stats`] has always reported.
+fn check_indices(vertex_count: usize, triangle: usize, t: &[u32; 3]) -> Result<(), MeshError> {
+    match t.iter().find(|&&i| i as usize >= vertex_count) {
+        Some(&index) => Err(MeshError::IndexOutOfRange {
+            triangle,
+            index,
+            vertices: vertex_count,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Sorts one bucket. Buckets hold a vertex's few edge uses towards larger
+/// indices (six in a scan mesh: three edges, two uses each) or its vertex
+/// sets (about two), where an insertion sort beats the general sort's
+/// set-up; a high-valence vertex (a fan, a cap) gets the general sort.
+fn sort_bucket<T: Copy + Ord>(bucket: &mut [T]) {
+    if bucket.len() > 16 {
+        bucket.sort_unstable();
+        return;
+    }
+    for i in 1..bucket.len() {
+        let x = bucket[i];
+        let mut j = i;
+        while j > 0 && bucket[j - 1] > x {
+            bucket[j] = bucket[j - 1];
+            j -= 1;
+        }
+        bucket[j] = x;
+    }
+}
+
+/// Adds one bucket of edge uses (all edges from one smaller end) to `s`.
+fn count_edges<W: Word>(bucket: &mut [W], s: &mut MeshTopology) {
+    sort_bucket(bucket);
+    let mut i = 0;
+    while i < bucket.len() {
+        let larger = bucket[i].larger();
+        let (mut j, mut forward) = (i, 0usize);
+        while j < bucket.len() && bucket[j].larger() == larger {
+            forward += usize::from(bucket[j].forward());
+            j += 1;
+        }
+        s.edges += 1;
+        match j - i {
+            1 => s.boundary_edges += 1,
+            2 if forward != 1 => s.orientation_conflicts += 1,
+            2 => {}
+            _ => s.nonmanifold_edges += 1,
+        }
+        i = j;
+    }
+}
+
+/// Triangles in one bucket of vertex sets (all with one smallest index)
+/// that repeat another set of the bucket: all copies but one.
+fn count_repeats(bucket: &mut [u64]) -> usize {
+    sort_bucket(bucket);
+    bucket.windows(2).filter(|w| w[0] == w[1]).count()
+}
+
+/// The vertex set of a triangle, ascending.
+fn sorted3([a, b, c]: [u32; 3]) -> [u32; 3] {
+    let (a, b) = (a.min(b), a.max(b));
+    let (b, c) = (b.min(c), b.max(c));
+    let (a, b) = (a.min(b), a.max(b));
+    [a, b, c]
+}
+
+/// Edges, boundary and non-manifold edges, orientation conflicts,
+/// duplicate triangles and referenced vertices of a mesh with
+/// `vertex_count` vertices: the topology part of [`mesh_stats`] alone.
+///
+/// No comparison sort of all 3T edge uses: the uses are counted per
+/// smaller end, laid out bucket by bucket (a counting sort, two passes over
+/// the triangles) and each small bucket is sorted by the larger end; the
+/// vertex sets likewise, bucketed by their smallest index. Linear time
+/// and memory: 4 or 8 bytes per edge use, 8 per triangle, 17 per vertex.
+pub fn mesh_topology(
+    vertex_count: usize,
+    triangles: &[[u32; 3]],
+) -> Result<MeshTopology, MeshError> {
+    if vertex_count <= 1 << 31 && triangles.len().saturating_mul(3) <= u32::MAX as usize {
+        topology::<u32>(vertex_count, triangles)
+    } else {
+        topology::<u64>(vertex_count, triangles)
+    }
+}
+
+fn topology<W: Word>(
+    vertex_count: usize,
+    triangles: &[[u32; 3]],
+) -> Result<MeshTopology, MeshError> {
+    // Pass 1: check the indices (before any of them is used), mark the
+    // referenced vertices, count per vertex the edge uses it is the smaller
+    // end of and the vertex sets it is the smallest index of. The two
+    // counters side by side: a triangle's smallest index is the smaller
+    // end of two of its edges, one cache line for both.
+    let mut slot = vec![[W::default(); 2]; vertex_count];
+    let mut referenced = vec![false; vertex_count];
+    for (k, t) in triangles.iter().enumerate() {
+        check_indices(vertex_count, k, t)?;
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
             referenced[a as usize] = true;
             if a != b {
-                let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
-                edges.push((key, a < b));
+                slot[a.min(b) as usize][0] += W::ONE;
             }
         }
-        let mut set = *t;
-        set.sort_unstable();
-        sorted_sets.push(set);
+        slot[sorted3(*t)[0] as usize][1] += W::ONE;
+    }
+    // Each count becomes its bucket's start; the fill below advances it to
+    // the bucket's end, where the next bucket starts.
+    let mut total = [W::default(); 2];
+    for s in &mut slot {
+        let count = *s;
+        *s = total;
+        total[0] += count[0];
+        total[1] += count[1];
+    }
 
+    // Pass 2: lay the uses and the sets out bucket by bucket.
+    let mut uses = vec![W::default(); total[0].index()];
+    let mut sets = vec![0u64; triangles.len()];
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if a != b {
+                let at = &mut slot[a.min(b) as usize][0];
+                uses[at.index()] = W::edge_use(a.max(b), a < b);
+                *at += W::ONE;
+            }
+        }
+        let [lo, mid, hi] = sorted3(*t);
+        let at = &mut slot[lo as usize][1];
+        sets[at.index()] = (u64::from(mid) << 32) | u64::from(hi);
+        *at += W::ONE;
+    }
+
+    let mut s = MeshTopology {
+        referenced_vertices: referenced.iter().filter(|&&r| r).count(),
+        ..MeshTopology::default()
+    };
+    let mut start = [0usize; 2];
+    for end in &slot {
+        let end = end.map(W::index);
+        count_edges(&mut uses[start[0]..end[0]], &mut s);
+        s.duplicate_triangles += count_repeats(&mut sets[start[1]..end[1]]);
+        start = end;
+    }
+    Ok(s)
+}
+
+/// Computes all statistics of a mesh.
+pub fn mesh_stats(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<MeshStats, MeshError> {
+    stats_of(vertices, triangles, None::<fn(usize) -> bool>)
+}
+
+/// [`mesh_stats`] and [`MeshStats::with_kinds`] in one pass: each
+/// triangle's minimum angle is computed once and counted for the whole
+/// mesh and for its kind (`is_seam(k)`: triangle `k` is a seam triangle).
+pub fn mesh_stats_by_kind(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    is_seam: impl Fn(usize) -> bool,
+) -> Result<MeshStats, MeshError> {
+    stats_of(vertices, triangles, Some(is_seam))
+}
+
+fn stats_of(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    is_seam: Option<impl Fn(usize) -> bool>,
+) -> Result<MeshStats, MeshError> {
+    let topology = mesh_topology(vertices.len(), triangles)?;
+    let mut s = MeshStats {
+        vertices: vertices.len(),
+        referenced_vertices: topology.referenced_vertices,
+        triangles: triangles.len(),
+        edges: topology.edges,
+        boundary_edges: topology.boundary_edges,
+        nonmanifold_edges: topology.nonmanifold_edges,
+        orientation_conflicts: topology.orientation_conflicts,
+        duplicate_triangles: topology.duplicate_triangles,
+        ..MeshStats::default()
+    };
+    // Geometry: per-triangle sums in triangle order, so they stay the same
+    // to the last bit as long as the mesh does.
+    let mut mins = Vec::with_capacity(triangles.len());
+    let (mut coarse, mut seam) = (Vec::new(), Vec::new());
+    for (k, t) in triangles.iter().enumerate() {
+        let min = triangle_min_angle(vertices, t);
+        mins.push(min);
+        match &is_seam {
+            Some(is_seam) if is_seam(k) => seam.push(min),
+            Some(_) => coarse.push(min),
+            None => {}
+        }
         let (p0, p1, p2) = (
             widen(vertices[t[0] as usize]),
             widen(vertices[t[1] as usize]),
@@ -191,35 +440,16 @@ pub fn mesh_stats(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<MeshS
         let den = l0 * l1 * l2 + dot(p0, p1) * l2 + dot(p0, p2) * l1 + dot(p1, p2) * l0;
         s.solid_angle_sr += 2.0 * triple.atan2(den);
     }
-    edges.sort_unstable();
-    let mut i = 0;
-    while i < edges.len() {
-        let key = edges[i].0;
-        let mut j = i;
-        let mut forward = 0usize;
-        while j < edges.len() && edges[j].0 == key {
-            forward += usize::from(edges[j].1);
-            j += 1;
-        }
-        let uses = j - i;
-        s.edges += 1;
-        match uses {
-            1 => s.boundary_edges += 1,
-            2 if forward != 1 => s.orientation_conflicts += 1,
-            2 => {}
-            _ => s.nonmanifold_edges += 1,
-        }
-        i = j;
-    }
-    sorted_sets.sort_unstable();
-    s.duplicate_triangles = sorted_sets.windows(2).filter(|w| w[0] == w[1]).count();
-    s.referenced_vertices = referenced.iter().filter(|&&r| r).count();
     s.euler = s.referenced_vertices as i64 - s.edges as i64 + s.triangles as i64;
     s.closed = !triangles.is_empty()
         && s.boundary_edges == 0
         && s.nonmanifold_edges == 0
         && s.orientation_conflicts == 0;
-    s.min_angle = angle_quality(vertices, triangles);
+    s.min_angle = quality_of(mins);
+    if is_seam.is_some() {
+        s.min_angle_coarse = Some(quality_of(coarse));
+        s.min_angle_seam = Some(quality_of(seam));
+    }
     Ok(s)
 }
 
@@ -234,14 +464,15 @@ impl MeshStats {
     ) -> Self {
         let (mut coarse, mut seam) = (Vec::new(), Vec::new());
         for (k, t) in triangles.iter().enumerate() {
+            let min = triangle_min_angle(vertices, t);
             if is_seam(k) {
-                seam.push(*t);
+                seam.push(min);
             } else {
-                coarse.push(*t);
+                coarse.push(min);
             }
         }
-        self.min_angle_coarse = Some(angle_quality(vertices, &coarse));
-        self.min_angle_seam = Some(angle_quality(vertices, &seam));
+        self.min_angle_coarse = Some(quality_of(coarse));
+        self.min_angle_seam = Some(quality_of(seam));
         self
     }
 
@@ -458,6 +689,383 @@ mod tests {
     use super::*;
 
     use super::test_octahedron as octahedron;
+
+    use crate::rigs::Rng;
+
+    /// The implementation before the bucketed edges and the single `acos`
+    /// per triangle (a comparison sort of all 3T edge uses and of the
+    /// vertex sets, three `acos` per triangle, angles computed again by
+    /// `with_kinds`), kept verbatim: every field of the new one is compared
+    /// with it.
+    mod reference {
+        use super::super::{cross, dot, norm, sub, widen, AngleQuality, MeshError, MeshStats};
+
+        pub fn min_angle_deg(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> f64 {
+            let (a, b, c) = (widen(a), widen(b), widen(c));
+            let angle = |p: [f64; 3], q: [f64; 3], r: [f64; 3]| {
+                let (u, v) = (sub(q, p), sub(r, p));
+                let (nu, nv) = (norm(u), norm(v));
+                if nu == 0.0 || nv == 0.0 {
+                    return 0.0;
+                }
+                (dot(u, v) / (nu * nv)).clamp(-1.0, 1.0).acos().to_degrees()
+            };
+            angle(a, b, c).min(angle(b, c, a)).min(angle(c, a, b))
+        }
+
+        pub fn angle_quality(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> AngleQuality {
+            let mut mins: Vec<f64> = triangles
+                .iter()
+                .map(|t| {
+                    min_angle_deg(
+                        vertices[t[0] as usize],
+                        vertices[t[1] as usize],
+                        vertices[t[2] as usize],
+                    )
+                })
+                .collect();
+            if mins.is_empty() {
+                return AngleQuality::default();
+            }
+            mins.sort_unstable_by(f64::total_cmp);
+            let pick = |q: f64| mins[((mins.len() - 1) as f64 * q).round() as usize];
+            AngleQuality {
+                triangles: mins.len(),
+                p1_deg: pick(0.01),
+                median_deg: pick(0.5),
+            }
+        }
+
+        pub fn mesh_stats(
+            vertices: &[[f32; 3]],
+            triangles: &[[u32; 3]],
+        ) -> Result<MeshStats, MeshError> {
+            for (triangle, t) in triangles.iter().enumerate() {
+                if let Some(&index) = t.iter().find(|&&i| i as usize >= vertices.len()) {
+                    return Err(MeshError::IndexOutOfRange {
+                        triangle,
+                        index,
+                        vertices: vertices.len(),
+                    });
+                }
+            }
+            let mut s = MeshStats {
+                vertices: vertices.len(),
+                triangles: triangles.len(),
+                ..MeshStats::default()
+            };
+            let mut edges: Vec<(u64, bool)> = Vec::with_capacity(triangles.len() * 3);
+            let mut referenced = vec![false; vertices.len()];
+            let mut sorted_sets: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
+            for t in triangles {
+                for k in 0..3 {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    referenced[a as usize] = true;
+                    if a != b {
+                        let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+                        edges.push((key, a < b));
+                    }
+                }
+                let mut set = *t;
+                set.sort_unstable();
+                sorted_sets.push(set);
+
+                let (p0, p1, p2) = (
+                    widen(vertices[t[0] as usize]),
+                    widen(vertices[t[1] as usize]),
+                    widen(vertices[t[2] as usize]),
+                );
+                let n = cross(sub(p1, p0), sub(p2, p0));
+                let twice_area = norm(n);
+                if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || twice_area == 0.0 {
+                    s.degenerate_triangles += 1;
+                }
+                s.area_m2 += twice_area / 2.0;
+                let triple = dot(p0, cross(p1, p2));
+                s.volume_m3 += triple / 6.0;
+                let centroid = [
+                    (p0[0] + p1[0] + p2[0]) / 3.0,
+                    (p0[1] + p1[1] + p2[1]) / 3.0,
+                    (p0[2] + p1[2] + p2[2]) / 3.0,
+                ];
+                if dot(n, centroid) <= 0.0 {
+                    s.inward_triangles += 1;
+                }
+                let (l0, l1, l2) = (norm(p0), norm(p1), norm(p2));
+                let den = l0 * l1 * l2 + dot(p0, p1) * l2 + dot(p0, p2) * l1 + dot(p1, p2) * l0;
+                s.solid_angle_sr += 2.0 * triple.atan2(den);
+            }
+            edges.sort_unstable();
+            let mut i = 0;
+            while i < edges.len() {
+                let key = edges[i].0;
+                let mut j = i;
+                let mut forward = 0usize;
+                while j < edges.len() && edges[j].0 == key {
+                    forward += usize::from(edges[j].1);
+                    j += 1;
+                }
+                let uses = j - i;
+                s.edges += 1;
+                match uses {
+                    1 => s.boundary_edges += 1,
+                    2 if forward != 1 => s.orientation_conflicts += 1,
+                    2 => {}
+                    _ => s.nonmanifold_edges += 1,
+                }
+                i = j;
+            }
+            sorted_sets.sort_unstable();
+            s.duplicate_triangles = sorted_sets.windows(2).filter(|w| w[0] == w[1]).count();
+            s.referenced_vertices = referenced.iter().filter(|&&r| r).count();
+            s.euler = s.referenced_vertices as i64 - s.edges as i64 + s.triangles as i64;
+            s.closed = !triangles.is_empty()
+                && s.boundary_edges == 0
+                && s.nonmanifold_edges == 0
+                && s.orientation_conflicts == 0;
+            s.min_angle = angle_quality(vertices, triangles);
+            Ok(s)
+        }
+
+        pub fn with_kinds(
+            mut s: MeshStats,
+            vertices: &[[f32; 3]],
+            triangles: &[[u32; 3]],
+            is_seam: impl Fn(usize) -> bool,
+        ) -> MeshStats {
+            let (mut coarse, mut seam) = (Vec::new(), Vec::new());
+            for (k, t) in triangles.iter().enumerate() {
+                if is_seam(k) {
+                    seam.push(*t);
+                } else {
+                    coarse.push(*t);
+                }
+            }
+            s.min_angle_coarse = Some(angle_quality(vertices, &coarse));
+            s.min_angle_seam = Some(angle_quality(vertices, &seam));
+            s
+        }
+    }
+
+    /// Asserts two angle qualities equal, the degrees bit for bit.
+    fn assert_same_quality(new: Option<AngleQuality>, old: Option<AngleQuality>, what: &str) {
+        let bits = |q: Option<AngleQuality>| {
+            q.map(|q| (q.triangles, q.p1_deg.to_bits(), q.median_deg.to_bits()))
+        };
+        assert_eq!(bits(new), bits(old), "{what}: {new:?} vs {old:?}");
+    }
+
+    /// Asserts every field equal: the counts exactly, the sums and the
+    /// percentiles bit for bit (same formulas, same summation order).
+    fn assert_same(new: &MeshStats, old: &MeshStats, what: &str) {
+        let counts = |s: &MeshStats| {
+            [
+                s.vertices,
+                s.referenced_vertices,
+                s.triangles,
+                s.edges,
+                s.boundary_edges,
+                s.nonmanifold_edges,
+                s.orientation_conflicts,
+                s.degenerate_triangles,
+                s.duplicate_triangles,
+                s.inward_triangles,
+            ]
+        };
+        assert_eq!(counts(new), counts(old), "{what}: counts");
+        assert_eq!(
+            (new.euler, new.closed),
+            (old.euler, old.closed),
+            "{what}: euler, closed"
+        );
+        let sums = |s: &MeshStats| [s.area_m2, s.volume_m3, s.solid_angle_sr].map(f64::to_bits);
+        assert_eq!(sums(new), sums(old), "{what}: area, volume, solid angle");
+        assert_same_quality(Some(new.min_angle), Some(old.min_angle), what);
+        assert_same_quality(new.min_angle_coarse, old.min_angle_coarse, what);
+        assert_same_quality(new.min_angle_seam, old.min_angle_seam, what);
+    }
+
+    /// Compares the new statistics (plain, with kinds, by kind in one pass)
+    /// with the reference.
+    fn check_against_reference(v: &[[f32; 3]], t: &[[u32; 3]], seam_bits: u64, what: &str) {
+        let new = mesh_stats(v, t);
+        let old = reference::mesh_stats(v, t);
+        match (&new, &old) {
+            (Ok(new), Ok(old)) => assert_same(new, old, what),
+            _ => {
+                assert_eq!(new, old, "{what}: errors");
+                return;
+            }
+        }
+        let is_seam = |k: usize| (seam_bits >> (k % 64)) & 1 == 1;
+        let old = reference::with_kinds(old.unwrap(), v, t, is_seam);
+        let new = new.unwrap().with_kinds(v, t, is_seam);
+        assert_same(&new, &old, what);
+        let one_pass = mesh_stats_by_kind(v, t, is_seam).unwrap();
+        assert_same(&one_pass, &old, &format!("{what}, by kind in one pass"));
+    }
+
+    /// A random mesh with random indices into few vertices: duplicates
+    /// (rotated, reversed), degenerate triangles (repeated indices,
+    /// coincident and collinear points), non-manifold edges and neighbours
+    /// wound the same way.
+    fn random_mesh(rng: &mut Rng) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let nv = 1 + (rng.next_u64() % 60) as usize;
+        let lattice = rng.next_u64() % 3 == 0;
+        let mut v: Vec<[f32; 3]> = (0..nv)
+            .map(|_| {
+                [0, 1, 2].map(|_| {
+                    if lattice {
+                        // Exact ties: isosceles, right and equilateral-ish.
+                        (rng.next_u64() % 3) as f32 - 1.0
+                    } else {
+                        rng.uniform(-2.0, 2.0) as f32
+                    }
+                })
+            })
+            .collect();
+        if nv >= 4 {
+            v[1] = v[0]; // coincident
+            v[3] = [0, 1, 2].map(|a| 0.5 * (v[0][a] + v[2][a])); // collinear
+        }
+        let nt = (rng.next_u64() % 150) as usize;
+        let mut t: Vec<[u32; 3]> = Vec::with_capacity(nt);
+        let index = |rng: &mut Rng| (rng.next_u64() % nv as u64) as u32;
+        for _ in 0..nt {
+            let tri = match (rng.next_u64() % 8, t.last().copied()) {
+                (0, Some(p)) => [p[1], p[2], p[0]],       // duplicate, rotated
+                (1, Some(p)) => [p[0], p[2], p[1]],       // duplicate, reversed
+                (2, Some(p)) => [p[1], p[0], index(rng)], // neighbour, opposite wound
+                (3, Some(p)) => [p[0], p[1], index(rng)], // neighbour, same wound
+                (4, _) => {
+                    let a = index(rng);
+                    [a, a, index(rng)]
+                }
+                (5, _) => {
+                    let a = index(rng);
+                    [a, a, a]
+                }
+                _ => [index(rng), index(rng), index(rng)],
+            };
+            t.push(tri);
+        }
+        (v, t)
+    }
+
+    #[test]
+    fn random_meshes_match_the_reference() {
+        let mut rng = Rng(0x5EED_57A7);
+        // How often each defect occurred: the meshes must exercise them all.
+        let mut seen = [0usize; 6];
+        for case in 0..3000 {
+            let (v, t) = random_mesh(&mut rng);
+            let seam_bits = rng.next_u64();
+            check_against_reference(&v, &t, seam_bits, &format!("random mesh {case}"));
+            let s = reference::mesh_stats(&v, &t).unwrap();
+            for (n, k) in seen.iter_mut().zip([
+                s.boundary_edges,
+                s.nonmanifold_edges,
+                s.orientation_conflicts,
+                s.degenerate_triangles,
+                s.duplicate_triangles,
+                s.vertices - s.referenced_vertices,
+            ]) {
+                *n += usize::from(k > 0);
+            }
+        }
+        assert!(seen.iter().all(|&n| n > 100), "{seen:?}");
+    }
+
+    #[test]
+    fn topology_in_64_bits_matches_32() {
+        let mut rng = Rng(0x70_9010_6F);
+        for case in 0..1000 {
+            let (v, t) = random_mesh(&mut rng);
+            let narrow = topology::<u32>(v.len(), &t);
+            assert_eq!(topology::<u64>(v.len(), &t), narrow, "case {case}");
+            assert_eq!(mesh_topology(v.len(), &t), narrow, "case {case}");
+        }
+        // The largest index a 32-bit use holds, both directions.
+        let top = (1u32 << 31) - 1;
+        for forward in [false, true] {
+            let u = u32::edge_use(top, forward);
+            assert_eq!((u.larger(), u.forward()), (top, forward));
+            let u = u64::edge_use(u32::MAX, forward);
+            assert_eq!((u.larger(), u.forward()), (u32::MAX, forward));
+        }
+    }
+
+    /// The octahedron subdivided `levels` times and pushed onto the unit
+    /// sphere: closed, consistently wound, Euler characteristic 2.
+    fn sphere(levels: usize) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let (mut v, mut t) = octahedron();
+        for _ in 0..levels {
+            let mut midpoints = std::collections::BTreeMap::new();
+            let mut midpoint = |a: u32, b: u32, v: &mut Vec<[f32; 3]>| {
+                *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                    let m = [0, 1, 2].map(|k| 0.5 * (v[a as usize][k] + v[b as usize][k]));
+                    let l = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+                    v.push(m.map(|x| x / l));
+                    (v.len() - 1) as u32
+                })
+            };
+            t = t
+                .iter()
+                .flat_map(|&[a, b, c]| {
+                    let (ab, bc, ca) = (
+                        midpoint(a, b, &mut v),
+                        midpoint(b, c, &mut v),
+                        midpoint(c, a, &mut v),
+                    );
+                    [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+                })
+                .collect();
+        }
+        (v, t)
+    }
+
+    #[test]
+    fn closed_meshes_match_the_reference() {
+        let (v, t) = octahedron();
+        check_against_reference(&v, &t, 0b1010_0110, "octahedron");
+        for levels in 1..=4 {
+            let (v, t) = sphere(levels);
+            let s = mesh_stats(&v, &t).unwrap();
+            assert!(s.closed, "sphere {levels}");
+            assert_eq!(s.euler, 2, "sphere {levels}");
+            assert_eq!(s.triangles, 8 << (2 * levels));
+            check_against_reference(&v, &t, 0x0123_4567_89AB_CDEF, &format!("sphere {levels}"));
+        }
+        let (v, t) = test_box([-1.0, -2.0, -0.5], [3.0, 1.0, 2.5]);
+        check_against_reference(&v, &t, 0b1100, "box");
+    }
+
+    #[test]
+    fn empty_and_bad_meshes_match_the_reference() {
+        check_against_reference(&[], &[], 0, "empty");
+        let (v, _) = octahedron();
+        check_against_reference(&v, &[], 0, "no triangles");
+        let (v, mut t) = octahedron();
+        t.push([0, 1, 6]);
+        t.push([7, 1, 2]);
+        check_against_reference(&v, &t, 0, "out of range");
+        assert_eq!(
+            mesh_stats(&v, &t),
+            Err(MeshError::IndexOutOfRange {
+                triangle: 8,
+                index: 6,
+                vertices: 6
+            })
+        );
+        assert_eq!(
+            mesh_stats(&[], &[[0, 0, 0]]),
+            Err(MeshError::IndexOutOfRange {
+                triangle: 0,
+                index: 0,
+                vertices: 0
+            })
+        );
+    }
 
     #[test]
     fn point_to_mesh_distance() {

@@ -11,7 +11,7 @@ use oramg_core::sphere::synthetic_sphere_ranges;
 use oramg_core::{ExecuteError, PlanError, RigError};
 use oramg_cpu_ref::{Executor, FrameCounts, OwnedPlan};
 
-use crate::mesh::{mesh_stats, MeshError, MeshStats};
+use crate::mesh::{mesh_stats_by_kind, MeshError, MeshStats};
 
 /// Milliseconds spent in each stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -289,9 +289,8 @@ pub fn run_frame(
     };
     let t = Instant::now();
     let first_seam = counts.triangles_coarse as usize;
-    let stats = mesh_stats(mesh.vertices(), mesh.triangles_out())
-        .map_err(PipelineError::Mesh)?
-        .with_kinds(mesh.vertices(), mesh.triangles_out(), |k| k >= first_seam);
+    let stats = mesh_stats_by_kind(mesh.vertices(), mesh.triangles_out(), |k| k >= first_seam)
+        .map_err(PipelineError::Mesh)?;
     times.stats_ms = ms(t);
     let shape = plan.header().shape();
     let mut seams_by_donuts = [0usize; 3];

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use oramg::io::import::read_mesh_file;
-use oramg::mesh::mesh_stats;
+use oramg::mesh::{mesh_stats, mesh_stats_by_kind};
 use serde::Serialize;
 
 use super::output::Stdout;
@@ -39,11 +39,11 @@ struct FileStatsReport<'a> {
 pub fn run(a: &StatsArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let path = &a.file;
     let mesh = read_mesh_file(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut s = mesh_stats(&mesh.vertices, &mesh.triangles)
-        .with_context(|| format!("the mesh of {}", path.display()))?;
-    if let Some(seam) = &mesh.seam {
-        s = s.with_kinds(&mesh.vertices, &mesh.triangles, |k| seam[k]);
+    let s = match &mesh.seam {
+        Some(seam) => mesh_stats_by_kind(&mesh.vertices, &mesh.triangles, |k| seam[k]),
+        None => mesh_stats(&mesh.vertices, &mesh.triangles),
     }
+    .with_context(|| format!("the mesh of {}", path.display()))?;
     let name = path.display().to_string();
     if a.json {
         return out.json(&FileStatsReport {
