@@ -978,7 +978,7 @@ mod tests {
 
     #[test]
     fn topology_in_64_bits_matches_32() {
-        let mut rng = Rng(0x70_9010_6F);
+        let mut rng = Rng(0x7090_106F);
         for case in 0..1000 {
             let (v, t) = random_mesh(&mut rng);
             let narrow = topology::<u32>(v.len(), &t);

@@ -198,7 +198,12 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
     assert_eq!(report["donuts"], 6);
     assert_eq!(report["packets_lost"], 0, "{stdout}");
     assert_eq!(report["queue_overflow_lidar"], 0, "{stdout}");
-    assert_eq!(report["lidar_datagrams"], 47 * 64, "{stdout}");
+    // The scan's report is written when its last donut (frame 45) is
+    // finished, which is when frame 46's first packet arrives: how many of
+    // frame 46's other 63 packets are counted by then depends on how fast
+    // the scan is meshed, so only the range is fixed.
+    let received = report["lidar_datagrams"].as_u64().unwrap();
+    assert!((46 * 64 + 1..=47 * 64).contains(&received), "{stdout}");
     assert_eq!(report["imu_packets_lost"], 0, "{stdout}");
     // The mesher's drops per reason, as `oramg mesh --json` gives them.
     assert!(report["points_missing"].as_u64().unwrap() > 0, "{stdout}");

@@ -29,11 +29,15 @@ const TABLE5_COARSE: [u32; 9] = [
     108226, 216579, 433259, 227227, 454736, 909716, 465430, 931400, 1863432,
 ];
 
+/// (beams, columns), points removed, points kept, coarse triangles, fine
+/// triangles.
+type OurCounts = ((u32, u32), u32, u32, u32, u32);
+
 /// This implementation's own counts on the nine configurations, exact (the
 /// plan is deterministic): (beams, columns), points removed, points kept,
 /// coarse triangles, fine (seam) triangles. One triangle more or less
 /// anywhere fails the test.
-const OURS: [((u32, u32), u32, u32, u32, u32); 9] = [
+const OURS: [OurCounts; 9] = [
     ((16, 1024), 39181, 59123, 108214, 10028),
     ((16, 2048), 78365, 118243, 216547, 19935),
     ((16, 4096), 156725, 236491, 433227, 39751),

@@ -73,7 +73,17 @@ pub fn read_mesh_file(path: &Path) -> Result<PlyMesh, ImportError> {
 
 /// Reads a mesh of `format` from `bytes`.
 pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, ImportError> {
-    let mut mesh = Welded::default();
+    let label = match format {
+        MeshFormat::Ply => "PLY",
+        MeshFormat::Stl => "STL",
+        MeshFormat::Obj => "OBJ",
+        MeshFormat::Dxf => "DXF",
+        MeshFormat::Glb => "GLB",
+    };
+    let mut mesh = Welded {
+        format: label,
+        ..Welded::default()
+    };
     match format {
         MeshFormat::Ply => return Ok(crate::io::ply::read_ply_bytes(bytes)?),
         MeshFormat::Stl => {
@@ -123,13 +133,30 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
                 let dxf::entities::EntityType::Face3D(f) = &e.specific else {
                     continue;
                 };
-                let p = |q: &dxf::Point| [q.x as f32, q.y as f32, q.z as f32];
+                // DXF holds f64: a coordinate past the f32 range would
+                // silently become infinite.
+                let p = |q: &dxf::Point| -> Result<[f32; 3], ImportError> {
+                    let c = [q.x, q.y, q.z];
+                    match c
+                        .iter()
+                        .find(|x| !x.is_finite() || x.abs() > f64::from(f32::MAX))
+                    {
+                        Some(bad) => Err(invalid(
+                            "DXF",
+                            format!(
+                                "a 3DFACE corner coordinate ({bad:e}) is not a finite number \
+                                 within the 32-bit range (±3.4e38)"
+                            ),
+                        )),
+                        None => Ok(c.map(|x| x as f32)),
+                    }
+                };
                 let kind = Kind::of_name(&e.common.layer);
                 let (a, b, c, d) = (
-                    p(&f.first_corner),
-                    p(&f.second_corner),
-                    p(&f.third_corner),
-                    p(&f.fourth_corner),
+                    p(&f.first_corner)?,
+                    p(&f.second_corner)?,
+                    p(&f.third_corner)?,
+                    p(&f.fourth_corner)?,
                 );
                 mesh.push([a, b, c], kind)?;
                 // A quadrilateral 3DFACE (its fourth corner not repeating
@@ -140,40 +167,208 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
             }
         }
         MeshFormat::Glb => {
-            let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| invalid("GLB", e))?;
-            let blob = gltf.blob.as_deref();
-            for m in gltf.document.meshes() {
-                for primitive in m.primitives() {
-                    if primitive.mode() != gltf::mesh::Mode::Triangles {
-                        return Err(invalid("GLB", "a primitive that is not triangles"));
-                    }
-                    let kind = Kind::of_name(primitive.material().name().unwrap_or(""));
-                    let reader = primitive.reader(|buffer| match buffer.source() {
-                        gltf::buffer::Source::Bin => blob,
-                        gltf::buffer::Source::Uri(_) => None,
-                    });
-                    let positions: Vec<[f32; 3]> = reader
-                        .read_positions()
-                        .ok_or_else(|| invalid("GLB", "a primitive without positions"))?
-                        .collect();
-                    let indices: Vec<u32> = match reader.read_indices() {
-                        Some(i) => i.into_u32().collect(),
-                        None => (0..positions.len() as u32).collect(),
-                    };
-                    for t in indices.chunks_exact(3) {
-                        let mut corners = [[0.0f32; 3]; 3];
-                        for (c, &i) in t.iter().enumerate() {
-                            corners[c] = *positions.get(i as usize).ok_or_else(|| {
-                                invalid("GLB", "an index past the primitive's positions")
-                            })?;
-                        }
-                        mesh.push(corners, kind)?;
-                    }
-                }
-            }
+            glb::check_references(bytes)?;
+            // The glTF crates assert and index where they assume a
+            // validated file; what the checks above and in `read_glb` do
+            // not rule out still becomes a typed error, not an abort of
+            // the caller.
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                glb::read_glb(bytes, &mut mesh)
+            }))
+            .map_err(|_| invalid("GLB", "the glTF reader failed on this file"))??;
         }
     }
     Ok(mesh.finish(format))
+}
+
+/// GLB: the references checked before the `gltf` crate follows them, and
+/// the mesh read with it.
+mod glb {
+    use super::{invalid, ImportError, Kind, Welded};
+    use serde_json::Value;
+
+    /// At most this many elements per accessor for each byte of the file:
+    /// a real accessor's elements are stored in the file (12 bytes per
+    /// position), so this bounds what a small file can make the reader
+    /// allocate (a sparse accessor with no data and a count of 2^32 − 1
+    /// asked for 51 GB).
+    const ELEMENTS_PER_FILE_BYTE: u64 = 1;
+
+    fn bad(reason: impl std::fmt::Display) -> ImportError {
+        invalid("GLB", reason)
+    }
+
+    /// The JSON chunk of a GLB container, if it has one where the format
+    /// puts it (the `gltf` crate reports a malformed container itself).
+    fn json_chunk(bytes: &[u8]) -> Option<Value> {
+        let word = |at: usize| -> Option<u32> {
+            Some(u32::from_le_bytes(bytes.get(at..at + 4)?.try_into().ok()?))
+        };
+        const JSON: u32 = 0x4E4F_534A;
+        if bytes.get(0..4)? != b"glTF" || word(16)? != JSON {
+            return None;
+        }
+        let len = word(12)? as usize;
+        serde_json::from_slice(bytes.get(20..20usize.checked_add(len)?)?).ok()
+    }
+
+    /// Every index a primitive, an accessor or a buffer view holds is
+    /// within the list it indexes (the crate's validation indexes before
+    /// it checks), and no accessor claims more elements than the file
+    /// could hold.
+    pub(super) fn check_references(bytes: &[u8]) -> Result<(), ImportError> {
+        let Some(root) = json_chunk(bytes) else {
+            return Ok(());
+        };
+        let count = |name: &str| root.get(name).and_then(Value::as_array).map_or(0, Vec::len);
+        let (accessors, views, buffers, materials) = (
+            count("accessors"),
+            count("bufferViews"),
+            count("buffers"),
+            count("materials"),
+        );
+        let within = |v: Option<&Value>, len: usize, what: &str| -> Result<(), ImportError> {
+            match v {
+                None => Ok(()),
+                Some(v) => match v.as_u64().map(usize::try_from) {
+                    Some(Ok(i)) if i < len => Ok(()),
+                    _ => Err(bad(format!("{what} {v} refers past the {len} that exist"))),
+                },
+            }
+        };
+        let list = |name: &str| -> Vec<Value> {
+            root.get(name)
+                .and_then(Value::as_array)
+                .cloned()
+                .unwrap_or_default()
+        };
+        for mesh in list("meshes") {
+            let primitives = mesh.get("primitives").and_then(Value::as_array);
+            for p in primitives.into_iter().flatten() {
+                if let Some(attributes) = p.get("attributes").and_then(Value::as_object) {
+                    for (name, a) in attributes {
+                        within(Some(a), accessors, &format!("the {name} accessor"))?;
+                    }
+                }
+                within(p.get("indices"), accessors, "the indices accessor")?;
+                within(p.get("material"), materials, "the material")?;
+            }
+        }
+        let limit = (bytes.len() as u64).saturating_mul(ELEMENTS_PER_FILE_BYTE);
+        for (k, a) in list("accessors").iter().enumerate() {
+            within(
+                a.get("bufferView"),
+                views,
+                &format!("accessor {k}'s buffer view"),
+            )?;
+            let n = a.get("count").and_then(Value::as_u64).unwrap_or(0);
+            if n > limit {
+                return Err(bad(format!(
+                    "accessor {k} claims {n} elements, more than a file of {} bytes can hold",
+                    bytes.len()
+                )));
+            }
+            if let Some(sparse) = a.get("sparse") {
+                for part in ["indices", "values"] {
+                    let view = sparse.get(part).and_then(|x| x.get("bufferView"));
+                    within(
+                        view,
+                        views,
+                        &format!("accessor {k}'s sparse {part} buffer view"),
+                    )?;
+                }
+                let n = sparse.get("count").and_then(Value::as_u64).unwrap_or(0);
+                if n > limit {
+                    return Err(bad(format!(
+                        "accessor {k}'s sparse part claims {n} elements"
+                    )));
+                }
+            }
+        }
+        for (k, v) in list("bufferViews").iter().enumerate() {
+            within(
+                v.get("buffer"),
+                buffers,
+                &format!("buffer view {k}'s buffer"),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// What the accessor reader asserts: positions are three floats, indices
+    /// unsigned integers, and a strided view's stride holds one element.
+    fn check_accessor(
+        a: &gltf::Accessor<'_>,
+        what: &str,
+        allowed: &[gltf::accessor::DataType],
+        dimensions: gltf::accessor::Dimensions,
+    ) -> Result<(), ImportError> {
+        if !allowed.contains(&a.data_type()) || a.dimensions() != dimensions {
+            return Err(bad(format!(
+                "the {what} accessor holds {:?} {:?}, not {dimensions:?} of {allowed:?}",
+                a.dimensions(),
+                a.data_type()
+            )));
+        }
+        let element = a.size();
+        if let Some(stride) = a.view().and_then(|v| v.stride()) {
+            if stride < element {
+                return Err(bad(format!(
+                    "the {what} accessor's view has a stride of {stride} bytes, less than \
+                     one element ({element} bytes)"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn read_glb(bytes: &[u8], mesh: &mut Welded) -> Result<(), ImportError> {
+        use gltf::accessor::{DataType, Dimensions};
+        let gltf = gltf::Gltf::from_slice(bytes).map_err(bad)?;
+        let blob = gltf.blob.as_deref();
+        for m in gltf.document.meshes() {
+            for primitive in m.primitives() {
+                if primitive.mode() != gltf::mesh::Mode::Triangles {
+                    return Err(bad("a primitive that is not triangles"));
+                }
+                let kind = Kind::of_name(primitive.material().name().unwrap_or(""));
+                let positions = primitive
+                    .get(&gltf::Semantic::Positions)
+                    .ok_or_else(|| bad("a primitive without positions"))?;
+                check_accessor(&positions, "POSITION", &[DataType::F32], Dimensions::Vec3)?;
+                let indices = primitive.indices();
+                if let Some(i) = &indices {
+                    let unsigned = [DataType::U8, DataType::U16, DataType::U32];
+                    check_accessor(i, "indices", &unsigned, Dimensions::Scalar)?;
+                }
+                let reader = primitive.reader(|buffer| match buffer.source() {
+                    gltf::buffer::Source::Bin => blob,
+                    gltf::buffer::Source::Uri(_) => None,
+                });
+                let positions: Vec<[f32; 3]> = reader
+                    .read_positions()
+                    .ok_or_else(|| bad("the positions' data is not in the file"))?
+                    .collect();
+                // No indices accessor means "every three positions"; one the
+                // reader cannot read is an error, not that.
+                let indices: Vec<u32> = match (indices.is_some(), reader.read_indices()) {
+                    (_, Some(i)) => i.into_u32().collect(),
+                    (false, None) => (0..positions.len() as u32).collect(),
+                    (true, None) => return Err(bad("the indices' data is not in the file")),
+                };
+                for t in indices.chunks_exact(3) {
+                    let mut corners = [[0.0f32; 3]; 3];
+                    for (c, &i) in t.iter().enumerate() {
+                        corners[c] = *positions
+                            .get(i as usize)
+                            .ok_or_else(|| bad("an index past the primitive's positions"))?;
+                    }
+                    mesh.push(corners, kind)?;
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 fn invalid(format: &'static str, reason: impl std::fmt::Display) -> ImportError {
@@ -207,6 +402,8 @@ impl Kind {
 /// Triangles given by their corners, joined into an indexed mesh.
 #[derive(Default)]
 struct Welded {
+    /// The format, as the errors name it.
+    format: &'static str,
     vertices: Vec<[f32; 3]>,
     index: HashMap<[u32; 3], u32>,
     triangles: Vec<[u32; 3]>,
@@ -215,6 +412,17 @@ struct Welded {
 
 impl Welded {
     fn push(&mut self, corners: [[f32; 3]; 3], kind: Kind) -> Result<(), ImportError> {
+        // Only the PLY reader checked this before: a NaN corner made areas
+        // and volumes NaN and `close` wrote a model `stats` then refused.
+        if let Some(bad) = corners.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(invalid(
+                self.format,
+                format!(
+                    "triangle {} has a vertex coordinate that is not a finite number ({bad})",
+                    self.triangles.len()
+                ),
+            ));
+        }
         let mut t = [0u32; 3];
         for (c, p) in corners.iter().enumerate() {
             let key = p.map(f32::to_bits);
@@ -262,6 +470,208 @@ impl Welded {
             synthetic,
             vertex_scalars: Vec::new(),
             face_scalars,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A GLB container of `json` and a binary chunk of `bin`.
+    fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
+        let pad = |mut b: Vec<u8>, with: u8| {
+            while b.len() % 4 != 0 {
+                b.push(with);
+            }
+            b
+        };
+        let (json, bin) = (pad(json.as_bytes().to_vec(), b' '), pad(bin.to_vec(), 0));
+        let total = 12 + 8 + json.len() + 8 + bin.len();
+        let mut out = Vec::new();
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&json);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+        out
+    }
+
+    /// One triangle: three positions (36 bytes) and three u16 indices.
+    fn triangle_bin(x: f32) -> Vec<u8> {
+        let mut b = Vec::new();
+        for p in [[x, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+            for c in p {
+                b.extend_from_slice(&f32::to_le_bytes(c));
+            }
+        }
+        for i in [0u16, 1, 2] {
+            b.extend_from_slice(&i.to_le_bytes());
+        }
+        b
+    }
+
+    /// The glTF JSON of one triangle, with the parts a case changes.
+    fn triangle_json(position: &str, indices: &str, stride: &str) -> String {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"byteLength":42}}],
+            "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36{stride}}},
+                           {{"buffer":0,"byteOffset":36,"byteLength":6}}],
+            "accessors":[{position},{indices}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}]}}"#
+        )
+    }
+
+    const POSITIONS: &str = r#"{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",
+        "min":[0,0,0],"max":[1,1,0]}"#;
+    const INDICES: &str = r#"{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}"#;
+
+    fn read(bytes: &[u8]) -> Result<PlyMesh, ImportError> {
+        read_mesh_bytes(MeshFormat::Glb, bytes)
+    }
+
+    fn reason(e: ImportError) -> String {
+        match e {
+            ImportError::Invalid {
+                format: "GLB",
+                reason,
+            } => reason,
+            other => panic!("not a GLB error: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_hand_made_glb_reads() {
+        let m = read(&glb(
+            &triangle_json(POSITIONS, INDICES, ""),
+            &triangle_bin(0.0),
+        ))
+        .unwrap();
+        assert_eq!((m.vertices.len(), m.triangles.len()), (3, 1));
+    }
+
+    #[test]
+    fn hostile_glb_files_are_typed_errors() {
+        let bin = triangle_bin(0.0);
+        let cases = [
+            // The POSITION accessor index past the accessor list.
+            (
+                triangle_json(POSITIONS, INDICES, "").replace(r#""POSITION":0"#, r#""POSITION":7"#),
+                "POSITION accessor",
+            ),
+            // Float indices.
+            (
+                triangle_json(POSITIONS, &INDICES.replace("5123", "5126"), ""),
+                "indices accessor holds",
+            ),
+            // A positions view whose stride is shorter than a position.
+            (
+                triangle_json(POSITIONS, INDICES, r#","byteStride":4"#),
+                "stride of 4",
+            ),
+            // A sparse accessor with no data and 2^32 − 1 elements.
+            (
+                triangle_json(
+                    r#"{"componentType":5126,"count":4294967295,"type":"VEC3",
+                       "sparse":{"count":1,"indices":{"bufferView":1,"componentType":5123},
+                                 "values":{"bufferView":0}}}"#,
+                    INDICES,
+                    "",
+                ),
+                "claims 4294967295 elements",
+            ),
+            // Indices whose data lies in a buffer that is not in the file.
+            (
+                triangle_json(POSITIONS, INDICES, "")
+                    .replace(
+                        r#""buffers":[{"byteLength":42}]"#,
+                        r#""buffers":[{"byteLength":42},{"byteLength":6,"uri":"x.bin"}]"#,
+                    )
+                    .replace(
+                        r#"{"buffer":0,"byteOffset":36,"byteLength":6}"#,
+                        r#"{"buffer":1,"byteOffset":0,"byteLength":6}"#,
+                    ),
+                "indices' data is not in the file",
+            ),
+            // A buffer view of a buffer that does not exist.
+            (
+                triangle_json(POSITIONS, INDICES, "").replace(
+                    r#"{"buffer":0,"byteOffset":36"#,
+                    r#"{"buffer":3,"byteOffset":36"#,
+                ),
+                "buffer view 1's buffer",
+            ),
+        ];
+        for (json, expected) in cases {
+            let reason = reason(read(&glb(&json, &bin)).expect_err(expected));
+            assert!(reason.contains(expected), "{expected}: {reason}");
+        }
+    }
+
+    #[test]
+    fn non_finite_coordinates_are_refused_in_every_format() {
+        let nan = glb(
+            &triangle_json(POSITIONS, INDICES, ""),
+            &triangle_bin(f32::NAN),
+        );
+        assert!(reason(read(&nan).unwrap_err()).contains("not a finite number"));
+        let obj = b"v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+        // A binary STL (the ASCII reader refuses a non-finite number itself).
+        let mut stl = vec![0u8; 80];
+        stl.extend_from_slice(&1u32.to_le_bytes());
+        for c in [
+            0.0,
+            0.0,
+            1.0,
+            f32::NAN,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+        ] {
+            stl.extend_from_slice(&f32::to_le_bytes(c));
+        }
+        stl.extend_from_slice(&[0, 0]);
+        for (format, bytes) in [(MeshFormat::Obj, &obj[..]), (MeshFormat::Stl, &stl[..])] {
+            match read_mesh_bytes(format, bytes) {
+                Err(ImportError::Invalid { reason, .. }) => {
+                    assert!(
+                        reason.contains("not a finite number"),
+                        "{format:?}: {reason}"
+                    )
+                }
+                other => panic!("{format:?}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_dxf_coordinate_beyond_f32_is_refused() {
+        let face = |x: &str| {
+            format!(
+                "0\nSECTION\n2\nENTITIES\n0\n3DFACE\n8\n0\n10\n{x}\n20\n0\n30\n0\n\
+                 11\n1\n21\n0\n31\n0\n12\n0\n22\n1\n32\n0\n13\n0\n23\n1\n33\n0\n\
+                 0\nENDSEC\n0\nEOF\n"
+            )
+        };
+        let ok = read_mesh_bytes(MeshFormat::Dxf, face("0").as_bytes()).unwrap();
+        assert_eq!(ok.triangles.len(), 1);
+        match read_mesh_bytes(MeshFormat::Dxf, face("1e300").as_bytes()) {
+            Err(ImportError::Invalid {
+                format: "DXF",
+                reason,
+            }) => {
+                assert!(reason.contains("1e300"), "{reason}")
+            }
+            other => panic!("{other:?}"),
         }
     }
 }

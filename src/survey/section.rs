@@ -44,7 +44,10 @@ pub enum SectionError {
     #[error("the station step must be a finite number above 0, not {0}")]
     BadStep(f64),
     /// More stations than this would be made.
-    #[error("{0} stations is too many (at most 100000)")]
+    #[error(
+        "{0} stations is too many (at most 100000, with station numbers below 9e15): \
+         choose a larger --every"
+    )]
     TooManyStations(u64),
     /// A chain of segments did not close (the mesh is not a closed
     /// manifold after all).
@@ -491,12 +494,17 @@ pub fn sections(
     if !(lo.is_finite() && hi.is_finite()) {
         return Err(SectionError::Axis("the mesh has no vertices".into()));
     }
-    let first = (lo / step).floor() as i64 + 1;
-    let last = (hi / step).ceil() as i64 - 1;
-    let count = (last - first + 1).max(0) as u64;
-    if count > 100_000 {
-        return Err(SectionError::TooManyStations(count));
+    // Counted in f64 before any integer cast: a huge extent or a tiny step
+    // would saturate `as i64` and wrap the count (the loop would then run
+    // for ever). Below 2^53 the station numbers are exact integers.
+    let (first, last) = ((lo / step).floor() + 1.0, (hi / step).ceil() - 1.0);
+    let count = (last - first + 1.0).max(0.0);
+    if !(count <= 100_000.0 && first.abs() < 9.0e15 && last.abs() < 9.0e15) {
+        return Err(SectionError::TooManyStations(
+            count.min(u64::MAX as f64) as u64
+        ));
     }
+    let (first, last) = (first as i64, last as i64);
     let mut out = Vec::new();
     for k in first..=last {
         let s = k as f64 * step;
@@ -531,6 +539,36 @@ mod tests {
         assert!(direction[2].abs() < 1e-3);
         assert!(Axis::principal(&[]).is_err());
         assert!(Axis::principal(&[[1.0, 2.0, 3.0]; 4]).is_err());
+    }
+
+    #[test]
+    fn a_tiny_step_or_a_huge_model_is_refused_not_looped_over() {
+        let (v, t) = crate::mesh::test_box([0.0; 3], [1.0; 3]);
+        let x = Axis::coordinate(0);
+        for step in [1e-19, 1e-300, 5e-324, 1e-6] {
+            assert!(
+                matches!(
+                    sections(&v, &t, &x, step),
+                    Err(SectionError::TooManyStations(_))
+                ),
+                "{step}"
+            );
+        }
+        assert_eq!(sections(&v, &t, &x, 0.25).unwrap().len(), 3);
+        // A model spanning ±1e19 m (beyond i64) and one reaching 3.4e38 m.
+        for (lo, hi) in [(-1e19, 1e19), (0.0, 3.4e38)] {
+            let (v, t) = crate::mesh::test_box([lo; 3], [hi; 3]);
+            assert!(
+                matches!(
+                    sections(&v, &t, &x, 0.25),
+                    Err(SectionError::TooManyStations(_))
+                ),
+                "{lo}..{hi}"
+            );
+        }
+        // Far from the origin but few stations: still cut.
+        let (v, t) = crate::mesh::test_box([1e6, 0.0, 0.0], [1e6 + 1.0, 1.0, 1.0]);
+        assert_eq!(sections(&v, &t, &x, 0.5).unwrap().len(), 1);
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! not be built. The volume between two stations is the difference of two
 //! such half-space volumes.
 
-use crate::mesh::{mesh_stats, MeshError};
+use crate::mesh::{mesh_topology, MeshError};
 
 /// Why a volume could not be computed.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -46,8 +46,12 @@ use super::vec3::{cross, dot, sub, widen, V3};
 
 /// Checks that the mesh is closed (as `oramg stats` tells it).
 pub fn check_closed(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<(), VolumeError> {
-    let s = mesh_stats(vertices, triangles)?;
-    if s.closed {
+    let s = mesh_topology(vertices.len(), triangles)?;
+    let closed = !triangles.is_empty()
+        && s.boundary_edges == 0
+        && s.nonmanifold_edges == 0
+        && s.orientation_conflicts == 0;
+    if closed {
         Ok(())
     } else {
         Err(VolumeError::Open {
@@ -135,6 +139,19 @@ pub fn volume_between(
         return Err(VolumeError::BadStations { from, to });
     }
     check_closed(vertices, triangles)?;
+    // Planes beyond the model cut nothing: clamped to its extent along the
+    // normal, the two half-space sums are taken about points near the
+    // model, so far-off stations (±1e16 m) neither cancel to 0 nor
+    // overflow to NaN.
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vertices {
+        let d = dot(widen(*v), normal);
+        (lo, hi) = (lo.min(d), hi.max(d));
+    }
+    let (from, to) = (from.max(lo), to.min(hi));
+    if from >= to {
+        return Ok(0.0);
+    }
     Ok(volume_above(vertices, triangles, normal, from)
         - volume_above(vertices, triangles, normal, to))
 }
@@ -162,6 +179,13 @@ mod tests {
         ] {
             let got = volume_between(&v, &t, normal, from, to).unwrap();
             assert!((got - want).abs() < 1e-9, "{normal:?}: {got} vs {want}");
+        }
+        // Stations far beyond the model: the whole cube, not 0 or NaN.
+        for far in [1e16, 1e300, f64::MAX] {
+            let got = volume_between(&v, &t, [1.0, 0.0, 0.0], -far, far).unwrap();
+            assert!((got - 1.0).abs() < 1e-12, "±{far}: {got}");
+            let got = volume_between(&v, &t, [1.0, 0.0, 0.0], far / 2.0, far).unwrap();
+            assert_eq!(got, 0.0, "{far}");
         }
         assert!(matches!(
             volume_between(&v, &t, [1.0, 0.0, 0.0], 1.0, 0.0),
