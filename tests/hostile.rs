@@ -1,6 +1,7 @@
-//! Issue 16's hostile inputs, one regression test each: bad PLY files, bad
-//! metadata, extreme packet formats and fragment floods give clear errors
-//! (or counts) quickly, never a panic, an abort or a runaway allocation.
+//! Hostile inputs, one regression test each: bad PLY and other mesh files,
+//! bad metadata, extreme packet formats, fragment floods and absurd survey
+//! flags give clear errors (or counts) quickly, never a panic, an abort, a
+//! runaway loop or allocation, or a silent NaN.
 
 use std::time::{Duration, Instant};
 
@@ -316,4 +317,81 @@ fn faces_referring_to_missing_vertices_are_errors() {
         3 0 1 2\n0 0 0\n1 0 0\n0 1 0\n";
     let mesh = read_ply_bytes(faces_first.as_bytes()).unwrap();
     assert_eq!((mesh.vertices.len(), mesh.triangles.len()), (3, 1));
+}
+
+/// A closed model of a few cubic metres in OBJ (the synthetic sphere).
+fn closed_obj(dir: &std::path::Path) -> String {
+    let obj = dir.join("sphere.obj").to_str().unwrap().to_string();
+    let (code, _, err) = oramg(&["sphere", "--radius", "1.5", "-o", &obj]);
+    assert_eq!(code, 0, "{err}");
+    obj
+}
+
+#[test]
+fn absurd_station_steps_and_far_stations_are_refused_or_exact() {
+    let dir = scratch("hostile-stations");
+    let obj = closed_obj(&dir);
+    let sections = dir.join("sections").to_str().unwrap().to_string();
+    for every in ["1e-19", "1e-300", "5e-324"] {
+        let started = Instant::now();
+        let (code, _, err) = oramg(&[
+            "section", &obj, "--every", every, "--axis", "x", "-o", &sections,
+        ]);
+        assert_eq!(code, 1, "--every {every}: {err}");
+        assert!(err.contains("too many"), "--every {every}: {err}");
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "--every {every}"
+        );
+    }
+    let volume = |extra: &[&str]| -> f64 {
+        let mut args = vec!["volume", &obj, "--axis", "x", "--json"];
+        args.extend(extra);
+        let (code, out, err) = oramg(&args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["volume_m3"].as_f64().unwrap()
+    };
+    let whole = volume(&[]);
+    assert!(whole > 10.0, "{whole}");
+    for far in ["1e16", "1e300"] {
+        let minus = format!("-{far}");
+        let slab = volume(&["--from", &minus, "--to", far]);
+        assert!(
+            (slab - whole).abs() < 1e-9 * whole,
+            "±{far}: {slab} vs {whole}"
+        );
+    }
+    assert_eq!(volume(&["--from", "1e16", "--to", "2e16"]), 0.0);
+}
+
+#[test]
+fn a_non_finite_vertex_in_an_obj_is_an_error_not_nan() {
+    let dir = scratch("hostile-obj-nan");
+    let obj = dir.join("nan.obj");
+    std::fs::write(&obj, "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let (code, out, err) = oramg(&["stats", obj.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(err.contains("not a finite number"), "{err}");
+    assert!(!out.contains("NaN"), "{out}");
+}
+
+#[test]
+fn a_motor_angle_of_1e308_is_refused_at_once() {
+    let dir = scratch("hostile-motor");
+    let (pcap, meta) = (dir.join("s.pcap"), dir.join("s.json"));
+    let started = Instant::now();
+    let (code, _, err) = oramg(&[
+        "simulate",
+        "--pcap",
+        pcap.to_str().unwrap(),
+        "--metadata",
+        meta.to_str().unwrap(),
+        "--motor-deg",
+        "0,1e308",
+    ]);
+    assert_ne!(code, 0, "{err}");
+    assert!(err.contains("motor angle 1 is outside ±720°"), "{err}");
+    assert!(started.elapsed() < Duration::from_secs(10));
+    assert!(!pcap.exists());
 }

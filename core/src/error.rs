@@ -4,8 +4,8 @@
 use core::fmt;
 
 use crate::limits::{
-    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_RANGE_MM,
-    MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
+    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_MOTOR_DEG,
+    MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
 };
 
 /// Which per-beam or per-donut table a [`RigError`] is about.
@@ -77,6 +77,11 @@ pub enum RigError {
         /// Which table.
         table: AngleTable,
         /// Index of the bad entry.
+        index: usize,
+    },
+    /// A motor angle's magnitude exceeds [`MAX_MOTOR_DEG`].
+    MotorAngleOutOfRange {
+        /// Donut index.
         index: usize,
     },
     /// A beam elevation is not strictly inside (-90°, 90°).
@@ -166,6 +171,9 @@ impl fmt::Display for RigError {
             }
             RigError::NonFiniteAngle { table, index } => {
                 write!(f, "{table}: entry {index} is not a finite number")
+            }
+            RigError::MotorAngleOutOfRange { index } => {
+                write!(f, "motor angle {index} is outside ±{MAX_MOTOR_DEG}°")
             }
             RigError::ElevationOutOfRange { index } => {
                 write!(f, "beam elevation {index} is not inside (-90°, 90°)")

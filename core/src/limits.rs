@@ -25,6 +25,10 @@ pub const MAX_BEAM_ORIGIN_OFFSET_MM: f64 = 1000.0;
 /// Largest magnitude of each lever-arm component, mm (inclusive): a sensor
 /// bracket, not a boom.
 pub const MAX_LEVER_ARM_MM: f64 = 1000.0;
+/// Largest magnitude of a motor angle, degrees (inclusive): two turns
+/// either way. A rig turns less than one; the bound keeps a typo such as
+/// 1e308 from reaching the schedule and the simulator's move times.
+pub const MAX_MOTOR_DEG: f64 = 720.0;
 /// Smallest nonzero depth-discontinuity ratio, ‰ (0 turns the test off).
 pub const MIN_RANGE_RATIO_PERMILLE: u32 = 1000;
 

@@ -36,8 +36,8 @@ use heapless::Vec;
 use crate::error::{AngleTable, RigError};
 use crate::index::GridShape;
 pub use crate::limits::{
-    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_RANGE_MM,
-    MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
+    MAX_BEAMS, MAX_BEAM_ORIGIN_OFFSET_MM, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_MOTOR_DEG,
+    MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS, MIN_DONUTS, MIN_RANGE_MM, MIN_RANGE_RATIO_PERMILLE,
 };
 
 /// The thesis's 16 beam elevations (thesis Figure 18), degrees, top to bottom.
@@ -308,6 +308,9 @@ impl Rig {
                 return Err(RigError::NonFiniteAngle { table, index });
             }
         }
+        if let Some(index) = self.motor_deg.iter().position(|a| a.abs() > MAX_MOTOR_DEG) {
+            return Err(RigError::MotorAngleOutOfRange { index });
+        }
         if let Some(index) = self.elevation_deg.iter().position(|e| e.abs() >= 90.0) {
             return Err(RigError::ElevationOutOfRange { index });
         }
@@ -539,6 +542,14 @@ mod tests {
                 index: 2
             })
         );
+        let mut r = rig();
+        r.motor_deg[2] = 1e308;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::MotorAngleOutOfRange { index: 2 })
+        );
+        r.motor_deg[2] = -MAX_MOTOR_DEG;
+        assert!(r.validate().is_ok());
         let mut r = rig();
         r.motor_deg[1] = f64::NEG_INFINITY;
         assert_eq!(

@@ -1293,6 +1293,10 @@ mod tests {
                 "rig.motor_deg[1]: NaN ",
             ),
             (
+                RigError::MotorAngleOutOfRange { index: 1 },
+                "rig.motor_deg[1]: NaN is outside ±720 degrees",
+            ),
+            (
                 RigError::ElevationOutOfRange { index: 1 },
                 "rig.elevation_deg[1]: -91 ",
             ),

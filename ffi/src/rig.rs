@@ -5,8 +5,8 @@
 use oramg_core::error::{AngleTable, RigError};
 use oramg_core::packet::{ChannelMap, PacketError, PacketFormat, Profile, COLUMNS_PER_PACKET};
 use oramg_core::rig::{
-    Mounting, Rig, ValidRig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_RANGE_MM,
-    MIN_BEAMS, MIN_COLUMNS, MIN_RANGE_MM,
+    Mounting, Rig, ValidRig, MAX_BEAMS, MAX_COLUMNS, MAX_DONUTS, MAX_LEVER_ARM_MM, MAX_MOTOR_DEG,
+    MAX_RANGE_MM, MIN_BEAMS, MIN_COLUMNS, MIN_RANGE_MM,
 };
 
 use crate::bindings::*;
@@ -99,6 +99,11 @@ pub(crate) fn rig_fail(e: RigError, f: &RigFields<'_>) -> Fail {
                 entry(values, index)
             )
         }
+        RigError::MotorAngleOutOfRange { index } => fail!(
+            s,
+            "{p}motor_deg[{index}]: {} is outside ±{MAX_MOTOR_DEG} degrees",
+            entry(f.motor, index)
+        ),
         RigError::ElevationOutOfRange { index } => fail!(
             s,
             "{p}elevation_deg[{index}]: {} is not strictly inside (-90, 90)",
