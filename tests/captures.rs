@@ -527,8 +527,10 @@ fn damaged_and_rewritten_recordings_mesh_as_the_original() {
     }
     // The JSON report says what was lost.
     let pcap = f.path("garbage.pcap");
-    let (code, out, _) = mesh(&pcap, &meta, &f.path("j.ply"), &["--json"]);
+    let (code, out, err) = mesh(&pcap, &meta, &f.path("j.ply"), &["--json"]);
     assert_eq!(code, 0);
+    // ...and stderr says it too.
+    assert!(err.contains("recording damaged"), "{err}");
     let v: Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(v["pcap_damage"], "bad_record_header");
     assert_eq!(v["pcap_bytes_lost"], 300);

@@ -281,3 +281,39 @@ fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
     assert!(err.contains("oramg live"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_field_recording_meshed_without_motor_says_how_to_choose_donuts() {
+    let dir = crate::common::scratch("field-no-motor");
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    // Long dwells: more frames than a rig has donuts.
+    let (code, out, err) = crate::common::oramg(&[
+        "simulate",
+        "--seed",
+        "5",
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &meta,
+        "--dwell-s",
+        "1.5",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let (code, _, err) = crate::common::oramg(&[
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "-o",
+        &p("x.ply"),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("more than a rig's 64 donuts"), "{err}");
+    assert!(
+        err.contains("--motor imu") && err.contains("--donuts N"),
+        "{err}"
+    );
+    assert!(!std::path::Path::new(&p("x.ply")).exists());
+}

@@ -388,6 +388,17 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             .map(|k| k as f64 * step_deg)
             .collect(),
     };
+    if motor.len() > oramg_core::rig::MAX_DONUTS && o.donuts.is_none() && o.motor_deg.is_none() {
+        bail!(
+            "{} holds {} complete frames, more than a rig's {} donuts: a field recording \
+             (frames while the motor turns and settles as well as the donuts); choose the \
+             donut frames with --motor imu, --motor schedule or --motor external, or take \
+             the first N frames as donuts with --donuts N",
+            o.pcap.display(),
+            complete.len(),
+            oramg_core::rig::MAX_DONUTS
+        );
+    }
     if complete.len() < motor.len() {
         let mut why = scan.diagnose(&info);
         if pcap_stats.is_damaged() {
@@ -551,6 +562,12 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let a = scan.assembler;
     let damage_line = pcap_stats.is_damaged().then(|| damage_text(&pcap_stats));
     if o.json {
+        // The JSON report carries the damage as fields; a person (or a log)
+        // reading stderr is told too.
+        if let Some(lost) = &damage_line {
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr(), "oramg: recording damaged: {lost}");
+        }
         let output = o.output.display().to_string();
         return out.json(&MeshReport {
             sensor: info.prod_line.as_deref().unwrap_or("unknown"),
