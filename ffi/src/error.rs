@@ -106,10 +106,42 @@ thread_local! {
     static LAST_TEXT: Cell<Text> = const { Cell::new(Text::EMPTY) };
 }
 
+thread_local! {
+    /// How many boundary calls this thread is inside (a callback may
+    /// re-enter the API).
+    static INSIDE: Cell<u32> = const { Cell::new(0) };
+    /// Panics inside the boundary whose report the hook kept off stderr.
+    static SILENCED: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Keeps the report of a panic inside the boundary off the host program's
+/// stderr (its message reaches the caller through `oramg_error_message`);
+/// every other panic goes to the hook that was installed before. Installed
+/// once per process, on the first call through the boundary (one
+/// allocation, for the hook itself).
+fn silence_panics_inside_the_boundary() {
+    static INSTALL: std::sync::Once = std::sync::Once::new();
+    INSTALL.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let inside = INSIDE.try_with(Cell::get).unwrap_or(0) > 0;
+            if inside {
+                let _ = SILENCED.try_with(|n| n.set(n.get() + 1));
+            } else {
+                previous(info);
+            }
+        }));
+    });
+}
+
 /// Runs `f`, stopping any panic here (it becomes `ORAMG_E_PANIC` with the
-/// panic's message).
+/// panic's message, and prints nothing).
 fn guarded(f: impl FnOnce() -> Outcome) -> Outcome {
-    match catch_unwind(AssertUnwindSafe(f)) {
+    silence_panics_inside_the_boundary();
+    let _ = INSIDE.try_with(|n| n.set(n.get() + 1));
+    let result = catch_unwind(AssertUnwindSafe(f));
+    let _ = INSIDE.try_with(|n| n.set(n.get().saturating_sub(1)));
+    match result {
         Ok(outcome) => outcome,
         Err(payload) => {
             let what = payload
@@ -270,8 +302,13 @@ mod tests {
 
     #[test]
     fn a_panic_becomes_a_status_with_its_message() {
+        let silenced = SILENCED.with(Cell::get);
         let s = boundary("test_call", || panic!("boom {}", 7));
         assert_eq!(s, ORAMG_E_PANIC);
+        // The hook saw it and kept it off stderr; outside the boundary the
+        // thread is no longer marked.
+        assert_eq!(SILENCED.with(Cell::get), silenced + 1);
+        assert_eq!(INSIDE.with(Cell::get), 0);
         let text = message_of(ORAMG_E_PANIC);
         assert_eq!(
             text.as_str(),
