@@ -355,3 +355,37 @@ fn the_watertight_demo_model_against_the_truth() {
     let square = a.stations.iter().find(|s| s.station_m == 1.5).unwrap();
     assert!(square.relative().abs() < 0.002, "{square:?}");
 }
+
+#[test]
+fn close_keeps_what_the_vertices_carry_as_mesh_watertight_does() {
+    let dir = crate::common::scratch("close-extras");
+    let data = crate::common::ouster_data_dir();
+    let pcap = data.join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let meta = data.join("OS-1-32-G_v2.1.1_1024x10.json");
+    let (pcap, meta) = (pcap.to_str().unwrap(), meta.to_str().unwrap());
+    let p = |n: &str| dir.join(n).display().to_string();
+    for (name, extra) in [("plain", None), ("ids", Some("--vertex-ids"))] {
+        let (open, watertight, closed) = (
+            p(&format!("{name}-open.ply")),
+            p(&format!("{name}-watertight.ply")),
+            p(&format!("{name}-closed.ply")),
+        );
+        for (output, closing) in [(&open, None), (&watertight, Some("--watertight"))] {
+            let mut args = vec!["mesh", "--pcap", pcap, "--metadata", meta, "-o", output];
+            args.extend(extra.iter().chain(closing.iter()));
+            let (code, _, err) = crate::common::oramg(&args);
+            assert_eq!(code, 0, "{name}: {err}");
+        }
+        let (code, _, err) = crate::common::oramg(&["close", &open, "-o", &closed]);
+        assert_eq!(code, 0, "{name}: {err}");
+        // Reflectivity (and the ids) go through: the same bytes.
+        let bytes = std::fs::read(&closed).unwrap();
+        assert!(
+            bytes
+                .windows(29)
+                .any(|w| w == b"property ushort reflectivity\n"),
+            "{name}"
+        );
+        assert!(bytes == std::fs::read(&watertight).unwrap(), "{name}");
+    }
+}

@@ -253,6 +253,60 @@ pub fn write_closed(
     .with_context(|| format!("writing {}", path.display()))
 }
 
+/// The per-vertex properties of a mesh file that [`write_closed`] writes.
+struct InputExtras {
+    reflectivity: Option<Vec<u16>>,
+    ids: Option<Vec<(u8, u16, u8)>>,
+    colors: Option<Vec<[u8; 3]>>,
+}
+
+impl InputExtras {
+    fn of(mesh: &PlyMesh) -> Self {
+        let scalar = |name: &str| {
+            mesh.vertex_scalars
+                .iter()
+                .find(|s| s.name == name)
+                .map(|s| &s.values[..])
+        };
+        // The values were read as numbers of the file's type; the casts
+        // saturate a foreign file's out-of-range ones.
+        let reflectivity = scalar("reflectivity").map(|r| r.iter().map(|&v| v as u16).collect());
+        let ids = match (scalar("donut"), scalar("column"), scalar("beam")) {
+            (Some(d), Some(c), Some(b)) => Some(
+                d.iter()
+                    .zip(c)
+                    .zip(b)
+                    .map(|((&d, &c), &b)| (d as u8, c as u16, b as u8))
+                    .collect(),
+            ),
+            _ => None,
+        };
+        let colors = match (scalar("red"), scalar("green"), scalar("blue")) {
+            (Some(r), Some(g), Some(b)) => Some(
+                r.iter()
+                    .zip(g)
+                    .zip(b)
+                    .map(|((&r, &g), &b)| [r as u8, g as u8, b as u8])
+                    .collect(),
+            ),
+            _ => None,
+        };
+        InputExtras {
+            reflectivity,
+            ids,
+            colors,
+        }
+    }
+
+    fn borrowed(&self) -> ClosedExtras<'_> {
+        ClosedExtras {
+            reflectivity: self.reflectivity.as_deref(),
+            ids: self.ids.as_deref(),
+            colors: self.colors.as_deref(),
+        }
+    }
+}
+
 fn read_mesh(path: &Path) -> anyhow::Result<PlyMesh> {
     read_mesh_file(path).with_context(|| format!("reading {}", path.display()))
 }
@@ -307,13 +361,16 @@ pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
     // Triangles that were synthetic already (a model closed again) stay
     // flagged.
     let was_synthetic = |k: usize| mesh.synthetic.as_ref().is_some_and(|s| s[k]);
+    // What the input's vertices carry goes through, as `mesh --watertight`
+    // writes it: reflectivity, the (donut, column, beam) ids and colours.
+    let extras = InputExtras::of(&mesh);
     write_closed(
         &a.output,
         format,
         &closed,
         &seam,
         &was_synthetic,
-        ClosedExtras::default(),
+        extras.borrowed(),
     )?;
     let report = WatertightReport::of(&closed, close_ms);
     if a.json {
