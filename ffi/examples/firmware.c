@@ -124,6 +124,9 @@ int main(int argc, char **argv) {
     size_t packet_bytes = rng19 ? RNG19_BYTES : LEGACY_BYTES;
     printf("liboramg %u.%u.%u\n", oramg_version() >> 16, (oramg_version() >> 8) & 0xff,
            oramg_version() & 0xff);
+    /* A library built for another layout of the structs must not be
+     * called: the ABI number says so before anything else is. */
+    check(oramg_abi_version() == ORAMG_ABI_VERSION, "ABI matches the header");
     check(oramg_version() == ((ORAMG_VERSION_MAJOR << 16) | (ORAMG_VERSION_MINOR << 8) |
                               ORAMG_VERSION_PATCH), "version matches the header");
 

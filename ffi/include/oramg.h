@@ -58,6 +58,14 @@
 extern "C" {
 #endif
 
+/** The ABI of this header: the layout of every struct it declares and the
+ *  signature of every function. Raised on every change to either, so that
+ *  a program can tell a library built for another layout: check
+ *  oramg_abi_version() == ORAMG_ABI_VERSION once at start-up and call
+ *  nothing else if they differ. 2: oramg_rig with packet_profile and
+ *  reserved, oramg_counts with packets_taken and packets_other_frame. */
+#define ORAMG_ABI_VERSION 2u
+
 /** Version of this header (and of the library it belongs to). */
 #define ORAMG_VERSION_MAJOR 0
 #define ORAMG_VERSION_MINOR 1
@@ -363,6 +371,10 @@ typedef struct oramg_frame oramg_frame;
 
 /** The library version: (major << 16) | (minor << 8) | patch. */
 uint32_t oramg_version(void);
+
+/** The ABI the library was built with: the ORAMG_ABI_VERSION of its
+ *  header. Never fails. */
+uint32_t oramg_abi_version(void);
 
 /** A static, human-readable description of a status code (generic: for
  *  the details of the last failure, oramg_error_message()). Never NULL. */

@@ -5,6 +5,7 @@
 #![allow(non_camel_case_types, non_upper_case_globals, missing_docs, dead_code)]
 #![allow(clippy::all, clippy::undocumented_unsafe_blocks)]
 
+pub const ORAMG_ABI_VERSION: u32 = 2;
 pub const ORAMG_VERSION_MAJOR: u32 = 0;
 pub const ORAMG_VERSION_MINOR: u32 = 1;
 pub const ORAMG_VERSION_PATCH: u32 = 0;
@@ -243,6 +244,10 @@ pub struct oramg_frame {
 unsafe extern "C" {
     #[doc = " The library version: (major << 16) | (minor << 8) | patch."]
     pub fn oramg_version() -> u32;
+}
+unsafe extern "C" {
+    #[doc = " The ABI the library was built with: the ORAMG_ABI_VERSION of its\n  header. Never fails."]
+    pub fn oramg_abi_version() -> u32;
 }
 unsafe extern "C" {
     #[doc = " A static, human-readable description of a status code (generic: for\n  the details of the last failure, oramg_error_message()). Never NULL."]

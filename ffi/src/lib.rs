@@ -297,6 +297,12 @@ pub extern "C" fn oramg_version() -> u32 {
     (ORAMG_VERSION_MAJOR << 16) | (ORAMG_VERSION_MINOR << 8) | ORAMG_VERSION_PATCH
 }
 
+/// See `oramg.h`.
+#[no_mangle]
+pub extern "C" fn oramg_abi_version() -> u32 {
+    ORAMG_ABI_VERSION
+}
+
 /// # Safety
 /// See `oramg.h`.
 #[no_mangle]
@@ -1087,6 +1093,7 @@ pub unsafe extern "C" fn oramg_frame_reset(frame: *mut oramg_frame) -> oramg_sta
 const _: () = {
     type Status = oramg_status;
     let _: [unsafe extern "C" fn() -> u32; 2] = [bindings::oramg_version, oramg_version];
+    let _: [unsafe extern "C" fn() -> u32; 2] = [bindings::oramg_abi_version, oramg_abi_version];
     let _: [unsafe extern "C" fn(Status) -> *const std::ffi::c_char; 2] =
         [bindings::oramg_status_str, oramg_status_str];
     let _: [unsafe extern "C" fn() -> usize; 2] = [bindings::oramg_needed_size, oramg_needed_size];
@@ -1161,6 +1168,67 @@ const _: () = {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Size, alignment and each field's offset of a struct of the header.
+    macro_rules! layout {
+        ($t:ty; $($field:ident),+) => {
+            (
+                stringify!($t),
+                std::mem::size_of::<$t>(),
+                std::mem::align_of::<$t>(),
+                vec![$((stringify!($field), std::mem::offset_of!($t, $field))),+],
+            )
+        };
+    }
+
+    /// The layout this ABI version names. If this test fails, the header's
+    /// structs changed: raise `ORAMG_ABI_VERSION` in `oramg.h` (and say
+    /// what changed beside it), regenerate the bindings and record the new
+    /// layout here.
+    #[test]
+    fn the_abi_version_names_the_header_layout() {
+        type Layout = (&'static str, usize, usize, Vec<(&'static str, usize)>);
+        let layouts: Vec<Layout> = vec![
+            layout!(oramg_rig; beams, columns, donuts, packet_profile, pixels_per_column,
+                channel_offset, channel_stride, min_range_mm, max_range_mm,
+                max_range_ratio_permille, reserved, beam_origin_offset_mm, max_seam_edge_deg,
+                elevation_deg, azimuth_offset_deg, column_shift, motor_deg),
+            layout!(oramg_mount; struct_size, seam_parallax_range_mm, reserved, rotation,
+                lever_arm_mm),
+            layout!(oramg_counts; points_total, points_removed, points_missing,
+                points_out_of_range, vertices, triangles_coarse, triangles_seam,
+                triangles_dropped_missing_vertex, triangles_dropped_discontinuity,
+                packets_rejected, columns_placed, columns_dropped, packets_taken,
+                packets_other_frame),
+        ];
+        let fingerprint: Vec<String> = layouts
+            .iter()
+            .map(|(name, size, align, fields)| {
+                let fields: Vec<String> = fields.iter().map(|(f, o)| format!("{f}@{o}")).collect();
+                format!("{name} {size}/{align}: {}", fields.join(" "))
+            })
+            .collect();
+        let abi_2 = [
+            "oramg_rig 96/8: beams@0 columns@4 donuts@8 packet_profile@12 pixels_per_column@16 \
+             channel_offset@20 channel_stride@24 min_range_mm@28 max_range_mm@32 \
+             max_range_ratio_permille@36 reserved@40 beam_origin_offset_mm@48 \
+             max_seam_edge_deg@56 elevation_deg@64 azimuth_offset_deg@72 column_shift@80 \
+             motor_deg@88",
+            "oramg_mount 112/8: struct_size@0 seam_parallax_range_mm@4 reserved@8 \
+             rotation@16 lever_arm_mm@88",
+            "oramg_counts 56/4: points_total@0 points_removed@4 points_missing@8 \
+             points_out_of_range@12 vertices@16 triangles_coarse@20 triangles_seam@24 \
+             triangles_dropped_missing_vertex@28 triangles_dropped_discontinuity@32 \
+             packets_rejected@36 columns_placed@40 columns_dropped@44 packets_taken@48 \
+             packets_other_frame@52",
+        ];
+        assert_eq!(
+            (ORAMG_ABI_VERSION, fingerprint),
+            (2, abi_2.map(String::from).to_vec()),
+            "the header's layout changed: raise ORAMG_ABI_VERSION"
+        );
+        assert_eq!(oramg_abi_version(), ORAMG_ABI_VERSION);
+    }
     use oramg_core::error::{AngleTable, RigError};
     use oramg_core::packet::Profile;
     use oramg_core::rig::{MAX_BEAMS, MAX_COLUMNS, MIN_BEAMS, MIN_COLUMNS};
