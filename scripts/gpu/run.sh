@@ -5,7 +5,8 @@
 # example's GPU passes (legacy and RNG19 packets), sphere/demo/mesh outputs
 # compared byte for byte with the CPU's, and `oramg bench --backend cuda`.
 # Writes checks.txt and bench.txt into OUT (default DEST); exits 1 if a
-# check failed. Usage: scripts/gpu/run.sh [DEST]   (or DEST/run.sh DEST)
+# check failed; ORAMG_GPU_RANDOM sets the random rigs verified (200).
+# Usage: scripts/gpu/run.sh [DEST]   (or DEST/run.sh DEST)
 set -uo pipefail
 dest="${1:-.gpu}"
 out="${OUT:-$dest}"
@@ -23,7 +24,7 @@ check() {
 }
 data=tests/data/ouster
 rec="$data/OS-1-32-G_v2.1.1_1024x10"
-check "$dest/oramg" verify --backend cuda --random 200 --gpu-memory both --data "$data"
+check "$dest/oramg" verify --backend cuda --random "${ORAMG_GPU_RANDOM:-200}" --gpu-memory both --data "$data"
 check "$dest/tests" gpu:: --test-threads 1
 check "$dest/firmware-gpu" 3
 check "$dest/firmware-gpu" 3 rng19
