@@ -636,6 +636,215 @@ impl<'a> MeshIndex<'a> {
     }
 }
 
+/// The statistics as they were before the bucketed edges and the one pass
+/// over the angles (a comparison sort of all 3T edge uses and of the vertex
+/// sets, the angles computed again by `with_kinds`), kept verbatim: the
+/// tests compare every field of [`mesh_stats`] with it and `benches/stats`
+/// times both in one run. Not for use otherwise.
+#[doc(hidden)]
+pub mod reference {
+    use super::{cross, dot, norm, sub, widen, AngleQuality, MeshError, MeshStats};
+
+    /// The old [`super::min_angle_deg`].
+    pub fn min_angle_deg(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> f64 {
+        let (a, b, c) = (widen(a), widen(b), widen(c));
+        let angle = |p: [f64; 3], q: [f64; 3], r: [f64; 3]| {
+            let (u, v) = (sub(q, p), sub(r, p));
+            let (nu, nv) = (norm(u), norm(v));
+            if nu == 0.0 || nv == 0.0 {
+                return 0.0;
+            }
+            (dot(u, v) / (nu * nv)).clamp(-1.0, 1.0).acos().to_degrees()
+        };
+        angle(a, b, c).min(angle(b, c, a)).min(angle(c, a, b))
+    }
+
+    /// The old [`super::angle_quality`]: a sort of all minimum angles.
+    pub fn angle_quality(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> AngleQuality {
+        let mut mins: Vec<f64> = triangles
+            .iter()
+            .map(|t| {
+                min_angle_deg(
+                    vertices[t[0] as usize],
+                    vertices[t[1] as usize],
+                    vertices[t[2] as usize],
+                )
+            })
+            .collect();
+        if mins.is_empty() {
+            return AngleQuality::default();
+        }
+        mins.sort_unstable_by(f64::total_cmp);
+        let pick = |q: f64| mins[((mins.len() - 1) as f64 * q).round() as usize];
+        AngleQuality {
+            triangles: mins.len(),
+            p1_deg: pick(0.01),
+            median_deg: pick(0.5),
+        }
+    }
+
+    /// The old [`super::mesh_stats`].
+    pub fn mesh_stats(
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Result<MeshStats, MeshError> {
+        for (triangle, t) in triangles.iter().enumerate() {
+            if let Some(&index) = t.iter().find(|&&i| i as usize >= vertices.len()) {
+                return Err(MeshError::IndexOutOfRange {
+                    triangle,
+                    index,
+                    vertices: vertices.len(),
+                });
+            }
+        }
+        let mut s = MeshStats {
+            vertices: vertices.len(),
+            triangles: triangles.len(),
+            ..MeshStats::default()
+        };
+        let mut edges: Vec<(u64, bool)> = Vec::with_capacity(triangles.len() * 3);
+        let mut referenced = vec![false; vertices.len()];
+        let mut sorted_sets: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
+        for t in triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                referenced[a as usize] = true;
+                if a != b {
+                    let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+                    edges.push((key, a < b));
+                }
+            }
+            let mut set = *t;
+            set.sort_unstable();
+            sorted_sets.push(set);
+
+            let (p0, p1, p2) = (
+                widen(vertices[t[0] as usize]),
+                widen(vertices[t[1] as usize]),
+                widen(vertices[t[2] as usize]),
+            );
+            let n = cross(sub(p1, p0), sub(p2, p0));
+            let twice_area = norm(n);
+            if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || twice_area == 0.0 {
+                s.degenerate_triangles += 1;
+            }
+            s.area_m2 += twice_area / 2.0;
+            let triple = dot(p0, cross(p1, p2));
+            s.volume_m3 += triple / 6.0;
+            let centroid = [
+                (p0[0] + p1[0] + p2[0]) / 3.0,
+                (p0[1] + p1[1] + p2[1]) / 3.0,
+                (p0[2] + p1[2] + p2[2]) / 3.0,
+            ];
+            if dot(n, centroid) <= 0.0 {
+                s.inward_triangles += 1;
+            }
+            let (l0, l1, l2) = (norm(p0), norm(p1), norm(p2));
+            let den = l0 * l1 * l2 + dot(p0, p1) * l2 + dot(p0, p2) * l1 + dot(p1, p2) * l0;
+            s.solid_angle_sr += 2.0 * triple.atan2(den);
+        }
+        edges.sort_unstable();
+        let mut i = 0;
+        while i < edges.len() {
+            let key = edges[i].0;
+            let mut j = i;
+            let mut forward = 0usize;
+            while j < edges.len() && edges[j].0 == key {
+                forward += usize::from(edges[j].1);
+                j += 1;
+            }
+            let uses = j - i;
+            s.edges += 1;
+            match uses {
+                1 => s.boundary_edges += 1,
+                2 if forward != 1 => s.orientation_conflicts += 1,
+                2 => {}
+                _ => s.nonmanifold_edges += 1,
+            }
+            i = j;
+        }
+        sorted_sets.sort_unstable();
+        s.duplicate_triangles = sorted_sets.windows(2).filter(|w| w[0] == w[1]).count();
+        s.referenced_vertices = referenced.iter().filter(|&&r| r).count();
+        s.euler = s.referenced_vertices as i64 - s.edges as i64 + s.triangles as i64;
+        s.closed = !triangles.is_empty()
+            && s.boundary_edges == 0
+            && s.nonmanifold_edges == 0
+            && s.orientation_conflicts == 0;
+        s.min_angle = angle_quality(vertices, triangles);
+        Ok(s)
+    }
+
+    /// The topology part of [`mesh_stats`] alone (index check, edges,
+    /// duplicates, referenced vertices): the counterpart of
+    /// [`super::mesh_topology`] for the bench. Panics on a bad index.
+    pub fn topology(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> [usize; 6] {
+        for t in triangles {
+            assert!(t.iter().all(|&i| (i as usize) < vertices.len()));
+        }
+        let mut edges: Vec<(u64, bool)> = Vec::with_capacity(triangles.len() * 3);
+        let mut referenced = vec![false; vertices.len()];
+        let mut sorted_sets: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
+        for t in triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                referenced[a as usize] = true;
+                if a != b {
+                    let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+                    edges.push((key, a < b));
+                }
+            }
+            let mut set = *t;
+            set.sort_unstable();
+            sorted_sets.push(set);
+        }
+        edges.sort_unstable();
+        let [mut n, mut boundary, mut conflicts, mut nonmanifold] = [0usize; 4];
+        let mut i = 0;
+        while i < edges.len() {
+            let key = edges[i].0;
+            let mut j = i;
+            let mut forward = 0usize;
+            while j < edges.len() && edges[j].0 == key {
+                forward += usize::from(edges[j].1);
+                j += 1;
+            }
+            n += 1;
+            match j - i {
+                1 => boundary += 1,
+                2 if forward != 1 => conflicts += 1,
+                2 => {}
+                _ => nonmanifold += 1,
+            }
+            i = j;
+        }
+        sorted_sets.sort_unstable();
+        let duplicates = sorted_sets.windows(2).filter(|w| w[0] == w[1]).count();
+        let referenced = referenced.iter().filter(|&&r| r).count();
+        [n, boundary, nonmanifold, conflicts, duplicates, referenced]
+    }
+
+    /// The old [`MeshStats::with_kinds`]: the angles computed again.
+    pub fn with_kinds(
+        mut s: MeshStats,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        is_seam: impl Fn(usize) -> bool,
+    ) -> MeshStats {
+        let (mut coarse, mut seam) = (Vec::new(), Vec::new());
+        for (k, t) in triangles.iter().enumerate() {
+            if is_seam(k) {
+                seam.push(*t);
+            } else {
+                coarse.push(*t);
+            }
+        }
+        s.min_angle_coarse = Some(angle_quality(vertices, &coarse));
+        s.min_angle_seam = Some(angle_quality(vertices, &seam));
+        s
+    }
+}
+
 /// A unit octahedron, wound counter-clockwise from outside: the closed
 /// mesh the unit tests of the mesh, coverage and hole-closing stages start
 /// from.
@@ -691,161 +900,6 @@ mod tests {
     use super::test_octahedron as octahedron;
 
     use crate::rigs::Rng;
-
-    /// The implementation before the bucketed edges and the single `acos`
-    /// per triangle (a comparison sort of all 3T edge uses and of the
-    /// vertex sets, three `acos` per triangle, angles computed again by
-    /// `with_kinds`), kept verbatim: every field of the new one is compared
-    /// with it.
-    mod reference {
-        use super::super::{cross, dot, norm, sub, widen, AngleQuality, MeshError, MeshStats};
-
-        pub fn min_angle_deg(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> f64 {
-            let (a, b, c) = (widen(a), widen(b), widen(c));
-            let angle = |p: [f64; 3], q: [f64; 3], r: [f64; 3]| {
-                let (u, v) = (sub(q, p), sub(r, p));
-                let (nu, nv) = (norm(u), norm(v));
-                if nu == 0.0 || nv == 0.0 {
-                    return 0.0;
-                }
-                (dot(u, v) / (nu * nv)).clamp(-1.0, 1.0).acos().to_degrees()
-            };
-            angle(a, b, c).min(angle(b, c, a)).min(angle(c, a, b))
-        }
-
-        pub fn angle_quality(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> AngleQuality {
-            let mut mins: Vec<f64> = triangles
-                .iter()
-                .map(|t| {
-                    min_angle_deg(
-                        vertices[t[0] as usize],
-                        vertices[t[1] as usize],
-                        vertices[t[2] as usize],
-                    )
-                })
-                .collect();
-            if mins.is_empty() {
-                return AngleQuality::default();
-            }
-            mins.sort_unstable_by(f64::total_cmp);
-            let pick = |q: f64| mins[((mins.len() - 1) as f64 * q).round() as usize];
-            AngleQuality {
-                triangles: mins.len(),
-                p1_deg: pick(0.01),
-                median_deg: pick(0.5),
-            }
-        }
-
-        pub fn mesh_stats(
-            vertices: &[[f32; 3]],
-            triangles: &[[u32; 3]],
-        ) -> Result<MeshStats, MeshError> {
-            for (triangle, t) in triangles.iter().enumerate() {
-                if let Some(&index) = t.iter().find(|&&i| i as usize >= vertices.len()) {
-                    return Err(MeshError::IndexOutOfRange {
-                        triangle,
-                        index,
-                        vertices: vertices.len(),
-                    });
-                }
-            }
-            let mut s = MeshStats {
-                vertices: vertices.len(),
-                triangles: triangles.len(),
-                ..MeshStats::default()
-            };
-            let mut edges: Vec<(u64, bool)> = Vec::with_capacity(triangles.len() * 3);
-            let mut referenced = vec![false; vertices.len()];
-            let mut sorted_sets: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
-            for t in triangles {
-                for k in 0..3 {
-                    let (a, b) = (t[k], t[(k + 1) % 3]);
-                    referenced[a as usize] = true;
-                    if a != b {
-                        let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
-                        edges.push((key, a < b));
-                    }
-                }
-                let mut set = *t;
-                set.sort_unstable();
-                sorted_sets.push(set);
-
-                let (p0, p1, p2) = (
-                    widen(vertices[t[0] as usize]),
-                    widen(vertices[t[1] as usize]),
-                    widen(vertices[t[2] as usize]),
-                );
-                let n = cross(sub(p1, p0), sub(p2, p0));
-                let twice_area = norm(n);
-                if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || twice_area == 0.0 {
-                    s.degenerate_triangles += 1;
-                }
-                s.area_m2 += twice_area / 2.0;
-                let triple = dot(p0, cross(p1, p2));
-                s.volume_m3 += triple / 6.0;
-                let centroid = [
-                    (p0[0] + p1[0] + p2[0]) / 3.0,
-                    (p0[1] + p1[1] + p2[1]) / 3.0,
-                    (p0[2] + p1[2] + p2[2]) / 3.0,
-                ];
-                if dot(n, centroid) <= 0.0 {
-                    s.inward_triangles += 1;
-                }
-                let (l0, l1, l2) = (norm(p0), norm(p1), norm(p2));
-                let den = l0 * l1 * l2 + dot(p0, p1) * l2 + dot(p0, p2) * l1 + dot(p1, p2) * l0;
-                s.solid_angle_sr += 2.0 * triple.atan2(den);
-            }
-            edges.sort_unstable();
-            let mut i = 0;
-            while i < edges.len() {
-                let key = edges[i].0;
-                let mut j = i;
-                let mut forward = 0usize;
-                while j < edges.len() && edges[j].0 == key {
-                    forward += usize::from(edges[j].1);
-                    j += 1;
-                }
-                let uses = j - i;
-                s.edges += 1;
-                match uses {
-                    1 => s.boundary_edges += 1,
-                    2 if forward != 1 => s.orientation_conflicts += 1,
-                    2 => {}
-                    _ => s.nonmanifold_edges += 1,
-                }
-                i = j;
-            }
-            sorted_sets.sort_unstable();
-            s.duplicate_triangles = sorted_sets.windows(2).filter(|w| w[0] == w[1]).count();
-            s.referenced_vertices = referenced.iter().filter(|&&r| r).count();
-            s.euler = s.referenced_vertices as i64 - s.edges as i64 + s.triangles as i64;
-            s.closed = !triangles.is_empty()
-                && s.boundary_edges == 0
-                && s.nonmanifold_edges == 0
-                && s.orientation_conflicts == 0;
-            s.min_angle = angle_quality(vertices, triangles);
-            Ok(s)
-        }
-
-        pub fn with_kinds(
-            mut s: MeshStats,
-            vertices: &[[f32; 3]],
-            triangles: &[[u32; 3]],
-            is_seam: impl Fn(usize) -> bool,
-        ) -> MeshStats {
-            let (mut coarse, mut seam) = (Vec::new(), Vec::new());
-            for (k, t) in triangles.iter().enumerate() {
-                if is_seam(k) {
-                    seam.push(*t);
-                } else {
-                    coarse.push(*t);
-                }
-            }
-            s.min_angle_coarse = Some(angle_quality(vertices, &coarse));
-            s.min_angle_seam = Some(angle_quality(vertices, &seam));
-            s
-        }
-    }
 
     /// Asserts two angle qualities equal, the degrees bit for bit.
     fn assert_same_quality(new: Option<AngleQuality>, old: Option<AngleQuality>, what: &str) {

@@ -73,15 +73,8 @@ pub fn read_mesh_file(path: &Path) -> Result<PlyMesh, ImportError> {
 
 /// Reads a mesh of `format` from `bytes`.
 pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, ImportError> {
-    let label = match format {
-        MeshFormat::Ply => "PLY",
-        MeshFormat::Stl => "STL",
-        MeshFormat::Obj => "OBJ",
-        MeshFormat::Dxf => "DXF",
-        MeshFormat::Glb => "GLB",
-    };
     let mut mesh = Welded {
-        format: label,
+        format: format.name(),
         ..Welded::default()
     };
     match format {
@@ -198,18 +191,18 @@ mod glb {
         invalid("GLB", reason)
     }
 
-    /// The JSON chunk of a GLB container, if it has one where the format
-    /// puts it (the `gltf` crate reports a malformed container itself).
+    /// The JSON chunk of a GLB container (the `gltf` crate reports a
+    /// malformed container itself, in `read_glb`).
     fn json_chunk(bytes: &[u8]) -> Option<Value> {
-        let word = |at: usize| -> Option<u32> {
-            Some(u32::from_le_bytes(bytes.get(at..at + 4)?.try_into().ok()?))
-        };
-        const JSON: u32 = 0x4E4F_534A;
-        if bytes.get(0..4)? != b"glTF" || word(16)? != JSON {
-            return None;
-        }
-        let len = word(12)? as usize;
-        serde_json::from_slice(bytes.get(20..20usize.checked_add(len)?)?).ok()
+        let glb = gltf::Glb::from_slice(bytes).ok()?;
+        serde_json::from_slice(&glb.json).ok()
+    }
+
+    /// The array `name` of the glTF root (empty if absent).
+    fn list_of<'a>(root: &'a Value, name: &str) -> &'a [Value] {
+        root.get(name)
+            .and_then(Value::as_array)
+            .map_or(&[][..], Vec::as_slice)
     }
 
     /// Every index a primitive, an accessor or a buffer view holds is
@@ -220,12 +213,12 @@ mod glb {
         let Some(root) = json_chunk(bytes) else {
             return Ok(());
         };
-        let count = |name: &str| root.get(name).and_then(Value::as_array).map_or(0, Vec::len);
+        let list = |name: &str| list_of(&root, name);
         let (accessors, views, buffers, materials) = (
-            count("accessors"),
-            count("bufferViews"),
-            count("buffers"),
-            count("materials"),
+            list("accessors").len(),
+            list("bufferViews").len(),
+            list("buffers").len(),
+            list("materials").len(),
         );
         let within = |v: Option<&Value>, len: usize, what: &str| -> Result<(), ImportError> {
             match v {
@@ -235,12 +228,6 @@ mod glb {
                     _ => Err(bad(format!("{what} {v} refers past the {len} that exist"))),
                 },
             }
-        };
-        let list = |name: &str| -> Vec<Value> {
-            root.get(name)
-                .and_then(Value::as_array)
-                .cloned()
-                .unwrap_or_default()
         };
         for mesh in list("meshes") {
             let primitives = mesh.get("primitives").and_then(Value::as_array);
