@@ -291,6 +291,10 @@ pub struct Donut {
     /// The integrated gyro angle at the frame's middle, degrees (IMU
     /// method).
     pub gyro_angle_deg: Option<f64>,
+    /// Whether the gyro's turn since the previous donut differs from the
+    /// schedule's step by more than the tolerance (IMU method): a scan
+    /// with such a donut is not what the schedule says it is.
+    pub off_schedule: bool,
 }
 
 /// Frames the IMU method holds while it waits for IMU samples past their
@@ -349,6 +353,11 @@ pub struct MotorStats {
     pub angle_mismatches: u64,
     /// Largest difference of gyro and schedule steps, degrees.
     pub max_angle_error_deg: f64,
+    /// Scans given up because the gyro showed the return to the first
+    /// donut's angle before the scan's last donut (the stream started, or
+    /// the receiver restarted, in the middle of a scan): the rest after
+    /// the return is donut 0 of a new scan.
+    pub scans_restarted: u64,
     /// The first [`MAX_WARNINGS`] warnings.
     pub warnings: Vec<String>,
 }
@@ -430,8 +439,9 @@ impl DonutSelector {
 
     /// Whether the scan limit is reached.
     pub fn is_done(&self) -> bool {
-        self.scan_limit
-            .is_some_and(|s| self.next >= u64::from(s) * self.donuts_per_scan())
+        self.scan_limit.is_some_and(|s| {
+            self.next >= (u64::from(s) + self.stats.scans_restarted) * self.donuts_per_scan()
+        })
     }
 
     fn donuts_per_scan(&self) -> u64 {
@@ -563,22 +573,39 @@ impl DonutSelector {
     }
 
     fn take(&mut self, f: TimedFrame, gyro_angle: Option<f64>, tolerance: f64) -> Donut {
-        let (scan, index) = self.position();
-        let angle_deg = self.schedule.angles_deg[index as usize];
+        let (mut scan, mut index) = self.position();
+        let mut off_schedule = false;
         if let (Some(g), Some((_, pg))) = (gyro_angle, self.previous_gyro) {
             if index > 0 {
-                let expected = angle_deg - self.schedule.angles_deg[index as usize - 1];
-                let err = ((g - pg) - expected).abs();
-                self.stats.max_angle_error_deg = self.stats.max_angle_error_deg.max(err);
-                if err > tolerance {
-                    self.stats.angle_mismatches += 1;
+                let angles = &self.schedule.angles_deg;
+                let expected = angles[index as usize] - angles[index as usize - 1];
+                let turned = g - pg;
+                let err = (turned - expected).abs();
+                if err > tolerance && self.is_return(turned, tolerance) {
+                    // The motor went back to the first angle: the donuts
+                    // taken so far were the end of a scan whose start this
+                    // stream did not see. This rest starts a new scan.
+                    self.stats.scans_restarted += 1;
                     self.stats.warn(format!(
-                        "scan {scan} donut {index}: the gyro turned {:.3}° since the last donut, the schedule {expected:.3}°",
-                        g - pg
+                        "scan {scan} donut {index}: the gyro turned {turned:.3}° back to the first donut's angle (the stream began in the middle of a scan): scan {scan} is given up, scan {} starts here",
+                        scan + 1
                     ));
+                    let n = self.donuts_per_scan();
+                    self.next = (self.next / n + 1) * n;
+                    (scan, index) = self.position();
+                } else {
+                    self.stats.max_angle_error_deg = self.stats.max_angle_error_deg.max(err);
+                    if err > tolerance {
+                        off_schedule = true;
+                        self.stats.angle_mismatches += 1;
+                        self.stats.warn(format!(
+                            "scan {scan} donut {index}: the gyro turned {turned:.3}° since the last donut, the schedule {expected:.3}°"
+                        ));
+                    }
                 }
             }
         }
+        let angle_deg = self.schedule.angles_deg[index as usize];
         if let Some(g) = gyro_angle {
             self.previous_gyro = Some((f.start_ns, g));
         }
@@ -590,7 +617,23 @@ impl DonutSelector {
             angle_deg,
             frame: f,
             gyro_angle_deg: gyro_angle,
+            off_schedule,
         }
+    }
+
+    /// Whether a turn of `turned` degrees is the return from one of the
+    /// schedule's donuts after the first to the first one's angle (modulo
+    /// a whole turn), within `tolerance`. The donut the motor returned
+    /// from is not known (the stream may have begun anywhere), so every
+    /// one is tried. A schedule that turns on by whole turns (6 × 60°)
+    /// returns by a step like any other: a start in the middle of its scan
+    /// cannot be seen by the gyro.
+    fn is_return(&self, turned: f64, tolerance: f64) -> bool {
+        let angles = &self.schedule.angles_deg;
+        angles.iter().skip(1).any(|&a| {
+            let d = (turned - (angles[0] - a)).rem_euclid(360.0);
+            d.min(360.0 - d) <= tolerance
+        })
     }
 
     fn decide_imu(&mut self, f: TimedFrame, sync: &ImuSync) -> Option<Donut> {
@@ -1077,6 +1120,7 @@ impl ExternalSync {
             angle_deg: deg,
             frame: f,
             gyro_angle_deg: None,
+            off_schedule: false,
         })
     }
 

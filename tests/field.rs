@@ -196,6 +196,11 @@ fn a_gyro_angle_off_the_schedule_is_warned_and_counted() {
         stats.warnings
     );
     assert_eq!(donuts[1].angle_deg, 33.537);
+    assert_eq!(
+        donuts.iter().map(|d| d.off_schedule).collect::<Vec<_>>(),
+        [false, true, true]
+    );
+    assert_eq!(stats.scans_restarted, 0);
 }
 
 #[test]
@@ -316,4 +321,82 @@ fn a_field_recording_meshed_without_motor_says_how_to_choose_donuts() {
         "{err}"
     );
     assert!(!std::path::Path::new(&p("x.ply")).exists());
+}
+
+/// A recording of two scans (4 donuts each, the motor returning to 0°
+/// between them) received from the middle of the first one, as a
+/// receiver started or restarted mid-scan sees it.
+#[test]
+fn a_stream_that_begins_in_the_middle_of_a_scan_starts_at_the_return_to_the_first_donut() {
+    let mut rig = small_rig();
+    rig.motor_deg.clear();
+    let angles: Vec<f64> = rig_angles(4);
+    for a in angles.iter().chain(&angles) {
+        rig.motor_deg.push(*a).unwrap();
+    }
+    let cfg = quick(FieldConfig::new(small_gallery(), rig));
+    let scan = simulate(&cfg).unwrap();
+    assert_eq!(scan.donut_frames.len(), 8);
+    let info = SensorInfo::from_json(&scan.metadata_json).unwrap();
+    let format = info.packet_format().unwrap();
+    // The first datagram after the first scan's donut 1.
+    let start = scan
+        .datagrams
+        .iter()
+        .position(|d| {
+            oramg_core::packet::LidarPacket::new_checked(&d.payload, &format)
+                .is_ok_and(|p| u32::from(p.column(0).frame_id()) > scan.donut_frames[1])
+        })
+        .unwrap();
+    let schedule = oramg::motor::MotorSchedule::new(
+        angles.clone(),
+        cfg.speed_deg_s,
+        cfg.settle_s,
+        cfg.dwell_s,
+        0.1,
+    )
+    .unwrap();
+    let imu_port = oramg::motor::imu_port_of_metadata(&scan.metadata_json);
+    let mut s = DonutStream::new(&info, imu_port, imu(), schedule)
+        .unwrap()
+        .with_scan_limit(1);
+    let mut donuts = Vec::new();
+    for d in &scan.datagrams[start..] {
+        donuts.extend(s.push(d));
+    }
+    let (rest, _, stats) = s.finish();
+    donuts.extend(rest);
+    let frames = |scan_no: u32| -> Vec<u32> {
+        donuts
+            .iter()
+            .filter(|d| d.scan == scan_no)
+            .map(|d| u32::from(d.frame.frame.frame_id))
+            .collect()
+    };
+    // A still frame of donut 1's rest, then the first scan's donuts 2 and
+    // 3 were taken as donuts 0, 1 and 2; the return to 0° gave them up;
+    // the second scan is whole, from its donut 0.
+    assert_eq!(stats.scans_restarted, 1, "{stats:?}");
+    let first = frames(0);
+    assert_eq!(first[1..], scan.donut_frames[2..4], "{stats:?}");
+    assert!(first[0] > scan.donut_frames[1] && first[0] < scan.donut_frames[2]);
+    assert_eq!(frames(1), scan.donut_frames[4..8].to_vec(), "{stats:?}");
+    let second: Vec<&Donut> = donuts.iter().filter(|d| d.scan == 1).collect();
+    for (k, d) in second.iter().enumerate() {
+        assert_eq!((d.index as usize, d.angle_deg), (k, angles[k]));
+        assert!(!d.off_schedule, "{stats:?}");
+    }
+    assert_eq!(stats.angle_mismatches, 0, "{:?}", stats.warnings);
+    assert!(
+        stats.warnings.iter().any(|w| w.contains("given up")),
+        "{:?}",
+        stats.warnings
+    );
+}
+
+/// `n` angles 33.537° apart.
+fn rig_angles(n: u32) -> Vec<f64> {
+    (0..n)
+        .map(|k| f64::from(k) * oramg_core::rig::THESIS_MOTOR_STEP_DEG)
+        .collect()
 }

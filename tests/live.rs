@@ -496,3 +496,91 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A scan whose gyro turns contradict the schedule (the rig turned
+/// 33.537° steps, the run claims 30°) is refused, not written, and said —
+/// in the JSON-less summary and a warning — while `live` goes on; the
+/// same recording given to `oramg mesh` is an error unless
+/// `--accept-mismatch`.
+#[test]
+fn a_scan_off_the_schedule_is_refused_live_and_by_mesh_unless_accepted() {
+    let dir = crate::common::scratch("live-mismatch");
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (lidar, imu, _) = simulated_scan(&dir);
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let claimed = "0,30,60,90,120,150";
+    let live_dir = p("live");
+    let (lp, ip) = (lidar.to_string(), imu.to_string());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args([
+            "live",
+            "--metadata",
+            &meta,
+            "--listen",
+            "127.0.0.1",
+            "--lidar-port",
+            &lp,
+            "--imu-port",
+            &ip,
+            "-o",
+            &live_dir,
+            "--motor",
+            "imu",
+            "--motor-deg",
+            claimed,
+            "--idle-s",
+            "1",
+        ])
+        .args(MOTOR)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    assert!(line.contains("listening on"), "{line}");
+    let (code, out, err) = crate::common::oramg(&[
+        "replay",
+        "--pcap",
+        &pcap,
+        "--to",
+        "127.0.0.1",
+        "--max-speed",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let status = child.wait().unwrap();
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    assert!(status.success(), "{rest}");
+    assert!(rest.contains("scan 1 refused, not written"), "{rest}");
+    assert!(rest.contains("1 scan(s) refused"), "{rest}");
+    assert!(rest.contains("0 scan(s) written"), "{rest}");
+    assert!(!dir.join("live/scan-0001.ply").exists());
+
+    let mut args = vec![
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "--motor",
+        "imu",
+        "--motor-deg",
+        claimed,
+        "-o",
+    ];
+    let ply = p("mesh.ply");
+    args.push(&ply);
+    args.extend(MOTOR);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--accept-mismatch"), "{err}");
+    assert!(err.contains("donut(s) 1, 2, 3, 4, 5"), "{err}");
+    assert!(!dir.join("mesh.ply").exists());
+    args.push("--accept-mismatch");
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(dir.join("mesh.ply").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

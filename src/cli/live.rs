@@ -159,6 +159,12 @@ struct ScanLine<'a> {
     imu_packets_bad: u64,
     imu_packets_out_of_order: u64,
     scans_incomplete: u64,
+    /// Scans refused because the gyro contradicted the schedule (not
+    /// written; `--accept-mismatch` writes them).
+    scans_refused: u64,
+    /// Scans given up because the motor returned to the first donut
+    /// before their last one (the stream began in mid-scan).
+    scans_restarted: u64,
     /// With `--watertight`: the closing report (the PLY is the closed
     /// model).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -298,6 +304,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let mut scan: Vec<Donut> = Vec::new();
     let mut scans_done = 0u32;
     let mut scans_incomplete = 0u64;
+    let mut scans_refused = 0u64;
     let ppd = (rig.columns() * rig.beams()) as usize;
     let mut warned = 0;
     let mut last_datagram = Instant::now();
@@ -392,7 +399,21 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             if scan.len() < angles.len() {
                 continue;
             }
-            // A whole scan: mesh it, write it, report it.
+            // A whole scan: mesh it, write it, report it, unless the gyro
+            // says it is not at the schedule's angles.
+            if let Err(e) = a.motor_sync.check_on_schedule(&scan) {
+                scans_refused += 1;
+                eprintln!(
+                    "oramg: warning: scan {} refused, not written: {e:#}",
+                    scan[0].scan + 1
+                );
+                for w in stream.motor_stats().warnings.iter().skip(warned) {
+                    eprintln!("oramg: warning: {w}");
+                }
+                warned = stream.motor_stats().warnings.len();
+                scan.clear();
+                continue;
+            }
             let last_frame = scan[scan.len() - 1].frame.frame.frame_id;
             let since = last_packet
                 .iter()
@@ -509,6 +530,8 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 imu_packets_out_of_order: stream.motor_stats().imu_packets_out_of_order,
                 angle_mismatches: m.angle_mismatches,
                 scans_incomplete,
+                scans_refused,
+                scans_restarted: m.scans_restarted,
                 watertight,
                 latency_ms: Latency {
                     mesh: mesh_ms,
@@ -538,6 +561,11 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             scan[0].scan + 1,
             scan.len(),
             angles.len()
+        );
+    }
+    if scans_refused > 0 {
+        eprintln!(
+            "oramg: {scans_refused} scan(s) refused: the gyro contradicted the schedule (--accept-mismatch writes them)"
         );
     }
     eprintln!(

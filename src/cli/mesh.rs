@@ -338,6 +338,12 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             (scan, None)
         }
     };
+    // A scan given up (the recording began in mid-scan and the motor
+    // returned to the first donut): only the scan after it is meshed.
+    if let Some(last) = donuts.last().map(|d| d.scan) {
+        donuts.retain(|d| d.scan == last);
+    }
+    o.motor_sync.check_on_schedule(&donuts)?;
     let synced_angles: Vec<f64> = donuts.iter().map(|d| d.angle_deg).collect();
     complete.extend(donuts.into_iter().map(|d| d.frame.frame));
     let pcap_stats = reader.stats();

@@ -4,7 +4,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::motor::{
-    motor_axis_in_sensor_frame, ImuSync, MotorMethod, MotorSchedule, DEFAULT_DWELL_S,
+    motor_axis_in_sensor_frame, Donut, ImuSync, MotorMethod, MotorSchedule, DEFAULT_DWELL_S,
     DEFAULT_SETTLE_S, DEFAULT_SPEED_DEG_S,
 };
 
@@ -36,6 +36,12 @@ pub struct MotorArgs {
     /// warning, degrees (imu)
     #[arg(long, value_name = "F", default_value_t = 2.0, value_parser = args::positive)]
     pub angle_tolerance_deg: f64,
+    /// Mesh a scan even where the gyro's turn between two donuts differs
+    /// from the schedule's step by more than --angle-tolerance-deg (imu;
+    /// without it such a scan is refused: its donuts are not at the
+    /// angles the mesh would put them at)
+    #[arg(long)]
+    pub accept_mismatch: bool,
 }
 
 /// What `--motor` asked for.
@@ -68,6 +74,26 @@ impl MotorArgs {
                 words.join(" ")
             ),
         }))
+    }
+
+    /// Refuses a scan with donuts off the schedule (unless
+    /// `--accept-mismatch`): the message names them and the gyro's turns.
+    pub fn check_on_schedule(&self, donuts: &[Donut]) -> anyhow::Result<()> {
+        let off: Vec<String> = donuts
+            .iter()
+            .filter(|d| d.off_schedule)
+            .map(|d| d.index.to_string())
+            .collect();
+        if off.is_empty() || self.accept_mismatch {
+            return Ok(());
+        }
+        bail!(
+            "the gyro's turn into donut(s) {} differs from the schedule's step by more than {}° \
+             (see the warnings): the scan is not at the schedule's angles; check --motor-deg / \
+             --step-deg or the motor, or mesh it anyway with --accept-mismatch",
+            off.join(", "),
+            self.angle_tolerance_deg
+        )
     }
 
     /// The schedule of `angles` for `info`'s frame rate.
