@@ -852,6 +852,11 @@ impl TimedAssembler {
         }
     }
 
+    /// The frame counts so far (see [`FrameAssembler::stats`]).
+    pub fn stats(&self) -> &ScanStats {
+        self.assembler.stats()
+    }
+
     /// Ends the stream: the last frame and the counts.
     pub fn finish(self) -> (Option<TimedFrame>, ScanStats) {
         let current = self.current;
@@ -917,6 +922,11 @@ impl DonutStream {
     /// The motor counts so far.
     pub fn motor_stats(&self) -> &MotorStats {
         self.selector.stats()
+    }
+
+    /// The frame counts so far (see [`FrameAssembler::stats`]).
+    pub fn scan_stats(&self) -> &ScanStats {
+        self.frames.stats()
     }
 
     /// Ends the stream: the donuts still to decide, the frame counts and
@@ -1212,6 +1222,7 @@ mod external_tests {
                 columns_received: if complete { 4 } else { 3 },
                 columns_expected: 4,
                 second: None,
+                columns_off_mode: 0,
             },
             start_ns: 0,
             end_ns: 0,

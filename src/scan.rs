@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 
 use oramg_core::packet::{
     AssemblerBuffers, AssemblerError, AssemblerState, AssemblerStats, ColumnWindow, DonutAssembler,
-    LidarPacket, PacketFormat, Profile, Push, SecondReturnBuffers, PIXELS_PER_COLUMN,
+    LidarPacket, PacketFormat, Profile, Push, SecondReturnBuffers, MODE_CONTRADICTION_SHARE,
+    PIXELS_PER_COLUMN,
 };
 
 use crate::io::metadata::SensorInfo;
@@ -27,6 +28,9 @@ pub struct RangeFrame {
     pub columns_expected: u32,
     /// The second return `[column][beam]` of a dual-return profile.
     pub second: Option<SecondReturn>,
+    /// Columns whose measurement id is past the metadata's columns or
+    /// whose encoder count is not the one the metadata's mode gives it.
+    pub columns_off_mode: u32,
 }
 
 /// A frame's second-return image.
@@ -39,9 +43,20 @@ pub struct SecondReturn {
 }
 
 impl RangeFrame {
-    /// Whether every expected column arrived.
+    /// Whether every expected column arrived and the frame is of the
+    /// metadata's mode ([`RangeFrame::contradicts_mode`]).
     pub fn is_complete(&self) -> bool {
-        self.columns_received == self.columns_expected
+        self.columns_received == self.columns_expected && !self.contradicts_mode()
+    }
+
+    /// Whether more than 1 in [`MODE_CONTRADICTION_SHARE`] of the expected
+    /// columns is off the metadata's mode: the sensor streams another
+    /// `lidar_mode` in packets of the same size (a 2048-column stream read
+    /// with 1024-column metadata places half a turn as a whole one). Such
+    /// a frame is never complete, so never meshed.
+    pub fn contradicts_mode(&self) -> bool {
+        u64::from(self.columns_off_mode) * u64::from(MODE_CONTRADICTION_SHARE)
+            > u64::from(self.columns_expected)
     }
 }
 
@@ -96,6 +111,9 @@ pub struct ScanStats {
     pub frames: u32,
     /// Frames with every column.
     pub frames_complete: u32,
+    /// Frames refused because they contradict the metadata's mode
+    /// ([`RangeFrame::contradicts_mode`]), complete or not.
+    pub frames_off_mode: u32,
     /// UDP datagrams per destination port.
     pub datagrams_by_port: BTreeMap<u16, u64>,
     /// Lengths of the datagrams on the lidar port (all of them), with
@@ -224,6 +242,9 @@ impl ScanStats {
                 a.columns_bad_measurement_id, info.columns
             ));
         }
+        if self.frames_off_mode > 0 {
+            why.push(off_mode_text(self.frames_off_mode, info));
+        }
         if self.frames == 0 {
             why.push("no frame was seen: not one packet was taken".into());
         } else {
@@ -252,6 +273,17 @@ impl ScanStats {
         }
         why
     }
+}
+
+/// What `frames` frames refused for contradicting `info`'s mode mean.
+pub fn off_mode_text(frames: u32, info: &SensorInfo) -> String {
+    format!(
+        "{frames} frame(s) refused: more than 1 in {MODE_CONTRADICTION_SHARE} of their columns had a \
+         measurement_id not below the metadata's {} columns or an encoder count that mode does not \
+         give it — the sensor streams another lidar_mode than the metadata's {}x{} (in packets of \
+         the same size): use the metadata saved with this stream",
+        info.columns, info.columns, info.frequency_hz
+    )
 }
 
 /// Why a recording could not be turned into frames.
@@ -416,6 +448,7 @@ impl FrameAssembler {
             reflectivity: a.reflectivity().to_vec(),
             columns_received: a.columns_received(),
             columns_expected: a.columns_expected(),
+            columns_off_mode: a.columns_off_mode(),
             second: a
                 .second_ranges()
                 .zip(a.second_reflectivity())
@@ -437,6 +470,16 @@ impl FrameAssembler {
         if f.is_complete() {
             self.stats.frames_complete += 1;
         }
+        if f.contradicts_mode() {
+            self.stats.frames_off_mode += 1;
+        }
+    }
+
+    /// The counts so far (the assembler's own, in
+    /// [`ScanStats::assembler`], are filled in by
+    /// [`FrameAssembler::finish`]).
+    pub fn stats(&self) -> &ScanStats {
+        &self.stats
     }
 
     /// Ends the stream: the frame being assembled (if any packet of it

@@ -400,3 +400,64 @@ fn rig_angles(n: u32) -> Vec<f64> {
         .map(|k| f64::from(k) * oramg_core::rig::THESIS_MOTOR_STEP_DEG)
         .collect()
 }
+
+/// A 2048-column recording read with 1024-column metadata (packets of the
+/// same size) is refused by `oramg mesh` with the cause named, instead of
+/// half of every turn meshed as a whole one.
+#[test]
+fn a_recording_of_another_mode_is_refused_by_mesh_with_the_cause() {
+    let dir = crate::common::scratch("field-wrong-mode");
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let (code, out, err) = crate::common::oramg(&[
+        "simulate",
+        "--columns",
+        "2048",
+        "--donuts",
+        "2",
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &meta,
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
+    m["lidar_mode"] = "1024x10".into();
+    m["data_format"]["columns_per_frame"] = 1024.into();
+    let wrong = p("1024.json");
+    std::fs::write(&wrong, m.to_string()).unwrap();
+    let ply = p("scan.ply");
+    let (code, _, err) = crate::common::oramg(&[
+        "mesh",
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &wrong,
+        "--donuts",
+        "2",
+        "-o",
+        &ply,
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("0 complete frame(s)"), "{err}");
+    assert!(
+        err.contains("another lidar_mode than the metadata's 1024x10"),
+        "{err}"
+    );
+    assert!(!dir.join("scan.ply").exists());
+    // With its own metadata the same recording meshes.
+    let (code, _, err) = crate::common::oramg(&[
+        "mesh",
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &meta,
+        "--donuts",
+        "2",
+        "-o",
+        &ply,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -352,7 +352,7 @@ fn ctrl_c_stops_a_live_run_between_scans_and_says_what_it_got() {
     assert!(status.success(), "{rest}");
     assert!(t.elapsed() < Duration::from_secs(5));
     assert!(
-        rest.contains("0 scan(s) written; 0 lidar and 0 IMU datagrams"),
+        rest.contains("0 scan(s) written; 0 lidar datagrams (0 not the metadata's packet size, 0 frame(s) refused for another mode) and 0 IMU datagrams"),
         "{rest}"
     );
     let _ = std::fs::remove_dir_all(&dir);
@@ -546,7 +546,8 @@ fn a_scan_off_the_schedule_is_refused_live_and_by_mesh_unless_accepted() {
         &pcap,
         "--to",
         "127.0.0.1",
-        "--max-speed",
+        "--rate",
+        "4",
     ]);
     assert_eq!(code, 0, "{out}{err}");
     let status = child.wait().unwrap();
@@ -582,5 +583,114 @@ fn a_scan_off_the_schedule_is_refused_live_and_by_mesh_unless_accepted() {
     let (code, _, err) = crate::common::oramg(&args);
     assert_eq!(code, 0, "{err}");
     assert!(dir.join("mesh.ply").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A stream that does not fit the metadata is said while it runs, with
+/// its likely cause, and counted in the summary: a 16-beam, 1024-column
+/// stream read with metadata of 512 columns (packets of the same size:
+/// every frame refused for another mode) and of 32 beams (every datagram
+/// the wrong size). No scan is written either way.
+#[test]
+fn a_stream_of_another_mode_or_beam_count_is_warned_while_running_and_nothing_is_written() {
+    let dir = crate::common::scratch("live-wrong-mode");
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (lidar, imu, _) = simulated_scan(&dir);
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let original: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
+    let mut half = original.clone();
+    half["lidar_mode"] = "512x10".into();
+    half["data_format"]["columns_per_frame"] = 512.into();
+    let mut double = original.clone();
+    // 32 beams from +15° down to −16°, one every degree.
+    double["beam_altitude_angles"] = (0..32).map(|b| 15.0 - f64::from(b)).collect();
+    double["beam_azimuth_angles"] = vec![0.0; 32].into();
+    double["data_format"]["pixels_per_column"] = 32.into();
+    double["data_format"]["pixel_shift_by_row"] = vec![0; 32].into();
+    let cases = [
+        (
+            "512.json",
+            half,
+            "frame(s) refused: more than 1 in 64",
+            "another lidar_mode than the metadata's 512x10",
+        ),
+        (
+            "32.json",
+            double,
+            "lidar datagram(s) so far not taken",
+            "another profile or beam count",
+        ),
+    ];
+    for (name, metadata, warning, cause) in cases {
+        let m = p(name);
+        std::fs::write(&m, metadata.to_string()).unwrap();
+        let (lp, ip) = (lidar.to_string(), imu.to_string());
+        let out_dir = p(&format!("out-{name}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+            .args([
+                "live",
+                "--metadata",
+                &m,
+                "--listen",
+                "127.0.0.1",
+                "--lidar-port",
+                &lp,
+                "--imu-port",
+                &ip,
+                "-o",
+                &out_dir,
+                "--idle-s",
+                "1.5",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stderr = BufReader::new(child.stderr.take().unwrap());
+        let mut line = String::new();
+        stderr.read_line(&mut line).unwrap();
+        assert!(line.contains("listening on"), "{line}");
+        let (code, out, err) = crate::common::oramg(&[
+            "replay",
+            "--pcap",
+            &pcap,
+            "--to",
+            "127.0.0.1",
+            "--rate",
+            "2",
+        ]);
+        assert_eq!(code, 0, "{out}{err}");
+        let status = child.wait().unwrap();
+        let mut rest = String::new();
+        stderr.read_to_string(&mut rest).unwrap();
+        assert!(status.success(), "{rest}");
+        // Said while the stream ran: before the idle stop.
+        let said = rest
+            .find(warning)
+            .unwrap_or_else(|| panic!("{name}: {rest}"));
+        let idle = rest
+            .find("no datagram for")
+            .unwrap_or_else(|| panic!("{rest}"));
+        assert!(said < idle, "{name}: {rest}");
+        assert!(rest.contains(cause), "{name}: {rest}");
+        assert!(rest.contains("0 scan(s) written"), "{name}: {rest}");
+        let summary = rest
+            .lines()
+            .find(|l| l.contains("scan(s) written"))
+            .unwrap();
+        if name == "32.json" {
+            assert!(
+                summary.contains(&format!("({} not the metadata's packet size", 47 * 64)),
+                "{summary}"
+            );
+        } else {
+            assert!(
+                !summary.contains(" 0 frame(s) refused for another mode"),
+                "{summary}"
+            );
+        }
+        assert!(!dir.join(format!("out-{name}/scan-0001.ply")).exists());
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -992,6 +992,7 @@ pub struct AssemblerState {
     frame: Option<u16>,
     last_column: Option<u16>,
     columns_in_frame: u32,
+    columns_off_mode: u32,
     stats: AssemblerStats,
 }
 
@@ -1109,8 +1110,18 @@ pub struct DonutAssembler<'a> {
     frame: Option<u16>,
     last_column: Option<u16>,
     columns_in_frame: u32,
+    /// Columns of the current frame whose measurement id is past the
+    /// mode's columns or whose encoder count is not the mode's.
+    columns_off_mode: u32,
     stats: AssemblerStats,
 }
+
+/// A frame contradicts the metadata's mode (the sensor streams another
+/// `lidar_mode` in packets of the same size) when more than one in this
+/// many of its expected columns carries a measurement id past the mode's
+/// columns or an encoder count the mode does not give that column. Fewer
+/// are single damaged columns: they are dropped or placed as before.
+pub const MODE_CONTRADICTION_SHARE: u32 = 64;
 
 /// Why an assembler could not be set up.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -1212,6 +1223,7 @@ impl<'a> DonutAssembler<'a> {
         }
         self.last_column = None;
         self.columns_in_frame = 0;
+        self.columns_off_mode = 0;
     }
 
     /// Resumes an assembler over buffers it filled before, with the state
@@ -1243,6 +1255,7 @@ impl<'a> DonutAssembler<'a> {
             frame: state.frame,
             last_column: state.last_column,
             columns_in_frame: state.columns_in_frame,
+            columns_off_mode: state.columns_off_mode,
             stats: state.stats,
         })
     }
@@ -1313,6 +1326,7 @@ impl<'a> DonutAssembler<'a> {
             frame: self.frame,
             last_column: self.last_column,
             columns_in_frame: self.columns_in_frame,
+            columns_off_mode: self.columns_off_mode,
             stats: self.stats,
         }
     }
@@ -1339,9 +1353,25 @@ impl<'a> DonutAssembler<'a> {
     }
 
     /// Whether every column of the current frame arrived (every column
-    /// inside the column window, where there is one).
+    /// inside the column window, where there is one) and the frame does
+    /// not contradict the mode ([`DonutAssembler::contradicts_mode`]).
     pub fn is_complete(&self) -> bool {
-        self.columns_in_frame == self.columns_expected()
+        self.columns_in_frame == self.columns_expected() && !self.contradicts_mode()
+    }
+
+    /// Columns of the current frame whose measurement id is past the
+    /// mode's columns or whose encoder count is not the one the mode gives
+    /// their measurement id.
+    pub fn columns_off_mode(&self) -> u32 {
+        self.columns_off_mode
+    }
+
+    /// Whether the current frame is of another mode than the assembler's
+    /// (more than 1 in [`MODE_CONTRADICTION_SHARE`] of its expected
+    /// columns off the mode): such a frame is never complete.
+    pub fn contradicts_mode(&self) -> bool {
+        u64::from(self.columns_off_mode) * u64::from(MODE_CONTRADICTION_SHARE)
+            > u64::from(self.columns_expected())
     }
 
     /// The range image `[column][beam]`, mm (0 where nothing arrived).
@@ -1428,6 +1458,7 @@ impl<'a> DonutAssembler<'a> {
             let m = col.measurement_id();
             if u32::from(m) >= self.columns {
                 self.stats.columns_bad_measurement_id += 1;
+                self.columns_off_mode += 1;
                 continue;
             }
             let (word, bit) = received_bit(m);
@@ -1446,6 +1477,7 @@ impl<'a> DonutAssembler<'a> {
                     self.stats.columns_encoder_zero += 1;
                 } else if encoder != u32::from(m) * step {
                     self.stats.columns_encoder_mismatch += 1;
+                    self.columns_off_mode += 1;
                 }
             }
             self.received[word] |= bit;
@@ -1707,6 +1739,38 @@ mod tests {
         assert_eq!(s.frame_id_jumps, 0);
         // Encoder 352 ticks per column matches 256 columns.
         assert_eq!(s.columns_encoder_mismatch, 0);
+    }
+
+    /// A frame whose columns carry another mode's encoder counts (a
+    /// 512-column stream read as 256 columns, same packet size) is never
+    /// complete; a few damaged columns (at most 1 in 64) do not refuse it.
+    #[test]
+    fn a_frame_of_another_mode_is_never_complete() {
+        let (mut r, mut f, mut m) = ([0u32; 256 * 16], [0u16; 256 * 16], [0u32; 8]);
+        for off in [4u32, 5, 256] {
+            let mut a = assembler(&mut r, &mut f, &mut m);
+            let mut changed = 0;
+            for k in 0..16 {
+                let mut p = packet(9, 16 * k);
+                for c in 0..16 {
+                    let mid = 16 * k + c;
+                    if changed < off && mid != 0 {
+                        // 176 ticks per column: the 512-column encoder step.
+                        let at = c as usize * COLUMN + 12;
+                        p[at..at + 4].copy_from_slice(&(u32::from(mid) * 176).to_le_bytes());
+                        changed += 1;
+                    }
+                }
+                assert_eq!(a.push(&p), Push::Taken);
+            }
+            assert_eq!(a.columns_received(), 256);
+            assert_eq!(a.columns_off_mode(), off.min(255));
+            // 4 of 256 is 1 in 64: still the mode's frame.
+            assert_eq!(a.contradicts_mode(), off > 4, "{off}");
+            assert_eq!(a.is_complete(), off <= 4, "{off}");
+            a.start_frame();
+            assert_eq!(a.columns_off_mode(), 0);
+        }
     }
 
     #[test]

@@ -143,6 +143,8 @@ struct ScanLine<'a> {
     queue_overflow_imu: u64,
     receive_errors: u64,
     lidar_wrong_size: u64,
+    /// Frames refused for another mode than the metadata's.
+    frames_off_mode: u32,
     #[serde(flatten)]
     loss: &'a PacketLoss,
     frames: u64,
@@ -171,6 +173,67 @@ struct ScanLine<'a> {
     watertight: Option<super::survey::WatertightReport>,
     latency_ms: Latency,
     plan_ms: f64,
+}
+
+/// What the stream does wrong, said once a second while it goes on: lidar
+/// datagrams of another size than the metadata's packets (another profile
+/// or beam count) and frames of another mode (another `lidar_mode` in
+/// packets of the same size). Either way no scan comes; the user must hear
+/// why at once, not when `--idle-s` ends the run.
+struct StreamWarnings {
+    info: SensorInfo,
+    expected_bytes: usize,
+    said_at: Instant,
+    wrong_size: u64,
+    off_mode: u32,
+}
+
+impl StreamWarnings {
+    fn new(info: &SensorInfo) -> Self {
+        StreamWarnings {
+            info: info.clone(),
+            expected_bytes: info.packet_format().map_or(0, |f| f.packet_bytes()),
+            said_at: Instant::now(),
+            wrong_size: 0,
+            off_mode: 0,
+        }
+    }
+
+    fn every_second(&mut self, s: &oramg::scan::ScanStats) {
+        if self.said_at.elapsed() < Duration::from_secs(1) {
+            return;
+        }
+        self.said_at = Instant::now();
+        if s.datagrams_wrong_size > self.wrong_size {
+            self.wrong_size = s.datagrams_wrong_size;
+            let sizes: Vec<String> = s
+                .sizes_on_lidar_port
+                .iter()
+                .filter(|&(&len, _)| len != self.expected_bytes)
+                .map(|(&len, &n)| {
+                    format!(
+                        "{n} of {len} bytes ({})",
+                        oramg::scan::describe_formats(len)
+                    )
+                })
+                .collect();
+            eprintln!(
+                "oramg: warning: {} lidar datagram(s) so far not taken: not the {} bytes of the metadata's {} packets with {} pixels per column: {}; the sensor streams another profile or beam count than the metadata says (use its own metadata)",
+                s.datagrams_wrong_size,
+                self.expected_bytes,
+                self.info.profile,
+                self.info.pixels_per_column,
+                sizes.join(", ")
+            );
+        }
+        if s.frames_off_mode > self.off_mode {
+            self.off_mode = s.frames_off_mode;
+            eprintln!(
+                "oramg: warning: {}",
+                oramg::scan::off_mode_text(s.frames_off_mode, &self.info)
+            );
+        }
+    }
 }
 
 /// Runs `oramg live`.
@@ -308,6 +371,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let ppd = (rig.columns() * rig.beams()) as usize;
     let mut warned = 0;
     let mut last_datagram = Instant::now();
+    let mut stream_warnings = StreamWarnings::new(&info);
     let result: anyhow::Result<()> = (|| loop {
         let stop_now = interrupts.load(Ordering::Relaxed) >= 2;
         let stop_after_scan = interrupts.load(Ordering::Relaxed) >= 1;
@@ -315,6 +379,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         if stop_now || (stop_after_scan && scan.is_empty()) || enough {
             return Ok(());
         }
+        stream_warnings.every_second(stream.scan_stats());
         let r = match receiver.queue.recv_timeout(Duration::from_millis(100)) {
             Ok(r) => r,
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
@@ -519,6 +584,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 queue_overflow_imu: counts.queue_overflow_imu.load(Ordering::Relaxed),
                 receive_errors: counts.receive_errors.load(Ordering::Relaxed),
                 lidar_wrong_size,
+                frames_off_mode: stream.scan_stats().frames_off_mode,
                 loss: &loss,
                 frames: m.frames,
                 frames_not_still: m.frames_not_still,
@@ -568,9 +634,12 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             "oramg: {scans_refused} scan(s) refused: the gyro contradicted the schedule (--accept-mismatch writes them)"
         );
     }
+    let frames = stream.scan_stats();
     eprintln!(
-        "oramg: {scans_done} scan(s) written; {} lidar and {} IMU datagrams, {} + {} dropped at the full queue, {} lidar packets lost ({} whole frames), {} IMU packets lost",
+        "oramg: {scans_done} scan(s) written; {} lidar datagrams ({} not the metadata's packet size, {} frame(s) refused for another mode) and {} IMU datagrams, {} + {} dropped at the full queue, {} lidar packets lost ({} whole frames), {} IMU packets lost",
         counts.lidar.load(Ordering::Relaxed),
+        frames.datagrams_wrong_size,
+        frames.frames_off_mode,
         counts.imu.load(Ordering::Relaxed),
         counts.queue_overflow_lidar.load(Ordering::Relaxed),
         counts.queue_overflow_imu.load(Ordering::Relaxed),
