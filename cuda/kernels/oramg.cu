@@ -78,36 +78,66 @@ __device__ __forceinline__ void publish(unsigned long long *status, uint32_t til
 
 // The decoupled look-back: returns the sum of all items before `tile` in
 // the chain (tile 0 starts it) and publishes this tile's inclusive prefix.
-// Run by every thread of the block; thread 0 does the work.
+// Run by every thread of the block; the first warp does the work, reading
+// the status words of 32 predecessors at once (lane i: tile - 1 - i), so a
+// tile far down the chain looks back in chain / 32 rounds rather than one
+// round per predecessor (each round is a trip to L2: on a 58-tile frame the
+// one-word walk was most of a kernel's time). A round sums the values of
+// the lanes up to the nearest prefix; integer sums, so the result is the
+// same whatever the order.
 __device__ __forceinline__ uint32_t tile_offset(unsigned long long *status, uint32_t tile,
                                                 uint32_t epoch, uint32_t count, uint32_t *state) {
     __shared__ uint32_t offset;
-    if (threadIdx.x == 0) {
+    if (threadIdx.x < 32) {
+        uint32_t lane = threadIdx.x;
         uint32_t before = 0;
         if (tile == 0) {
-            publish(status, 0, epoch, FLAG_PREFIX, count);
+            if (lane == 0) publish(status, 0, epoch, FLAG_PREFIX, count);
         } else {
-            publish(status, tile, epoch, FLAG_AGGREGATE, count);
-            uint32_t j = tile - 1;
-            uint32_t polls = 0;
+            if (lane == 0) publish(status, tile, epoch, FLAG_AGGREGATE, count);
+            // The window's nearest predecessor; lanes past tile 0 read
+            // nothing (tile 0 always holds a prefix, so the round that
+            // reaches it ends the walk).
+            long long nearest = (long long)tile - 1;
             for (;;) {
-                unsigned long long w = *(volatile unsigned long long *)&status[j];
-                uint32_t hi = (uint32_t)(w >> 32);
-                if ((hi >> 2) != epoch || (hi & 3u) == 0) {  // not yet published
+                long long j = nearest - (long long)lane;
+                unsigned long long w = 0;
+                uint32_t hi = 0;
+                uint32_t polls = 0;
+                bool stalled = false;
+                for (;;) {
+                    bool ready = true;
+                    if (j >= 0) {
+                        w = *(volatile unsigned long long *)&status[j];
+                        hi = (uint32_t)(w >> 32);
+                        ready = (hi >> 2) == epoch && (hi & 3u) != 0;
+                    }
+                    if (__all_sync(0xFFFFFFFFu, ready)) break;
                     // Predecessors always publish; should one never do so,
                     // give up and flag it rather than hang the GPU.
-                    if (++polls < ORAMG_LOOKBACK_LIMIT) continue;
-                    atomicAdd(&state[ORAMG_STATE_STALLED], 1u);
+                    if (++polls >= ORAMG_LOOKBACK_LIMIT) {
+                        stalled = true;
+                        break;
+                    }
+                }
+                if (stalled) {
+                    if (lane == 0) atomicAdd(&state[ORAMG_STATE_STALLED], 1u);
                     break;
                 }
-                polls = 0;
-                before += (uint32_t)w;
-                if ((hi & 3u) == FLAG_PREFIX) break;
-                j--;  // tile 0 always publishes a prefix, so j stays >= 0
+                bool prefix = j < 0 || (hi & 3u) == FLAG_PREFIX;
+                uint32_t prefixes = __ballot_sync(0xFFFFFFFFu, prefix);
+                // Lanes up to the nearest prefix count (lane 0 is the
+                // nearest predecessor); all 32 when there is none yet.
+                uint32_t upto = prefixes ? (uint32_t)(__ffs(prefixes) - 1) : 31u;
+                uint32_t v = (j >= 0 && lane <= upto) ? (uint32_t)w : 0u;
+                for (uint32_t o = 16; o > 0; o >>= 1) v += __shfl_xor_sync(0xFFFFFFFFu, v, o);
+                before += v;
+                if (prefixes) break;
+                nearest -= 32;
             }
-            publish(status, tile, epoch, FLAG_PREFIX, before + count);
+            if (lane == 0) publish(status, tile, epoch, FLAG_PREFIX, before + count);
         }
-        offset = before;
+        if (lane == 0) offset = before;
     }
     __syncthreads();
     return offset;
