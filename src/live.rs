@@ -243,6 +243,11 @@ pub struct PacketLoss {
     /// Packets that came back in time (frame_id going backwards, or a
     /// measurement_id already passed): duplicates or reordering.
     pub packets_out_of_order: u64,
+    /// Packets of the first frame before the first one received: the
+    /// stream began in the middle of a frame (the receiver started late:
+    /// these were sent, but not to a listening socket). Not counted in
+    /// `packets_lost`.
+    pub packets_before_start: u64,
 }
 
 impl PacketLoss {
@@ -275,6 +280,8 @@ impl PacketLoss {
                 self.packets_out_of_order += 1;
                 return;
             }
+        } else {
+            self.packets_before_start = u64::from(i);
         }
         self.expected = Some((frame_id, i + 1));
     }
@@ -429,6 +436,7 @@ mod tests {
             l.observe(7, i * 16);
         }
         assert_eq!((l.packets_lost, l.frames_lost), (0, 0));
+        assert_eq!(l.packets_before_start, 0);
         // Frame 8: packets 0..=4, then 6.. (5 lost), then the last two of
         // frame 8 lost and frame 9 missing, frame 10 from packet 1.
         for i in (0..5).chain(6..30) {
@@ -444,5 +452,7 @@ mod tests {
         w.observe(u16::MAX, 240);
         w.observe(0, 0);
         assert_eq!(w.packets_lost, 0);
+        // That stream began at frame 65535's packet 15: 15 before it.
+        assert_eq!(w.packets_before_start, 15);
     }
 }

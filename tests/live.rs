@@ -694,3 +694,98 @@ fn a_stream_of_another_mode_or_beam_count_is_warned_while_running_and_nothing_is
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// docs/field-workflow.md's walkthrough, its first `sh` block run as
+/// written (`oramg` on the PATH, in an empty folder): the live scan is
+/// `oramg demo --seed 5`'s gallery byte for byte, and no packet went to a
+/// receiver not yet listening.
+#[test]
+fn the_field_walkthrough_runs_as_written_and_gives_the_demo_gallery() {
+    let doc = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/docs/field-workflow.md"
+    ))
+    .unwrap();
+    let start = doc.find("```sh\n").unwrap() + "```sh\n".len();
+    let block = &doc[start..start + doc[start..].find("```").unwrap()];
+    assert!(block.contains("--wait-for live.ready"), "{block}");
+    let dir = crate::common::scratch("walkthrough");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = std::path::Path::new(env!("CARGO_BIN_EXE_oramg"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap());
+    let mut child = Command::new("sh")
+        .args(["-e", "-c", block])
+        .current_dir(&dir)
+        .env("PATH", path)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the walkthrough did not end within 120 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stdout}{stderr}");
+    assert!(!stderr.contains("began in the middle"), "{stderr}");
+    let line: serde_json::Value = serde_json::from_str(
+        stdout
+            .lines()
+            .find(|l| l.starts_with('{'))
+            .unwrap_or_else(|| panic!("{stdout}")),
+    )
+    .unwrap();
+    assert_eq!(line["packets_before_start"], 0, "{stdout}");
+    assert_eq!(line["packets_lost"], 0, "{stdout}");
+    assert!(!dir.join("live.ready").exists());
+    let gallery = dir.join("gallery.ply").display().to_string();
+    let (code, _, err) = crate::common::oramg(&["demo", "--seed", "5", "-o", &gallery]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        std::fs::read(dir.join("scans/scan-0001.ply")).unwrap() == std::fs::read(&gallery).unwrap(),
+        "the walkthrough's scan differs from the demo's gallery"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `replay --wait-for` gives up with a clear error when the file never
+/// appears, having sent nothing.
+#[test]
+fn replay_waiting_for_a_receiver_that_never_starts_is_a_clear_error() {
+    let dir = crate::common::scratch("wait-for");
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("never.ready").display().to_string();
+    let pcap = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/ouster/OS-1-32-G_v2.1.1_1024x10.pcap"
+    );
+    let t = Instant::now();
+    let (code, out, err) = crate::common::oramg(&[
+        "replay",
+        "--pcap",
+        pcap,
+        "--to",
+        "127.0.0.1",
+        "--wait-for",
+        &missing,
+        "--wait-timeout-s",
+        "0.3",
+    ]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(err.contains("did not appear within 0.3 s"), "{err}");
+    assert!(err.contains("--ready-file"), "{err}");
+    assert!(out.is_empty(), "{out}");
+    assert!(t.elapsed() < Duration::from_secs(10));
+    let _ = std::fs::remove_dir_all(&dir);
+}

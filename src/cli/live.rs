@@ -113,6 +113,11 @@ pub struct LiveArgs {
     /// Stop when no datagram came for this long, s [default: never]
     #[arg(long, value_name = "S", value_parser = args::positive)]
     idle_s: Option<f64>,
+    /// Write this file once both sockets listen (removed at the start and
+    /// at the end): `oramg replay --wait-for FILE`, or a script, waits for
+    /// it so that nothing is sent before `live` can receive it
+    #[arg(long, value_name = "FILE")]
+    ready_file: Option<PathBuf>,
     /// Socket receive buffer to ask for, bytes
     #[arg(long, value_name = "BYTES", default_value_t = 8 << 20)]
     receive_buffer: usize,
@@ -348,8 +353,34 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             i.fetch_add(1, Ordering::Relaxed);
         });
     }
+    if let Some(ready) = &a.ready_file {
+        // A file left by an earlier run must not announce this one.
+        match std::fs::remove_file(ready) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(e).with_context(|| format!("removing {}", ready.display()));
+            }
+            _ => {}
+        }
+    }
     let receiver = UdpReceiver::start(a.listen, lidar_port, imu_port, a.receive_buffer, a.queue)
         .context("starting the receiver")?;
+    // Removes the ready file however the run ends.
+    struct Ready<'a>(Option<&'a PathBuf>);
+    impl Drop for Ready<'_> {
+        fn drop(&mut self) {
+            if let Some(p) = self.0 {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+    }
+    let _ready = Ready(a.ready_file.as_ref());
+    if let Some(ready) = &a.ready_file {
+        std::fs::write(
+            ready,
+            format!("{} {}\n", receiver.lidar_addr, receiver.imu_addr),
+        )
+        .with_context(|| format!("writing {}", ready.display()))?;
+    }
     eprintln!(
         "oramg: listening on {} (lidar) and {} (IMU); receive buffer asked {} bytes, got {} and {}",
         receiver.lidar_addr,
@@ -401,7 +432,15 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             match LidarPacket::new_checked(&r.datagram.payload, &format) {
                 Ok(p) => {
                     let c = p.column(0);
+                    let first = last_packet.is_empty();
                     loss.observe(c.frame_id(), c.measurement_id());
+                    if first && loss.packets_before_start > 0 {
+                        eprintln!(
+                            "oramg: warning: the stream began in the middle of frame {}: its first {} packet(s) were sent before this receiver listened (start `live` before the sensor streams, or `replay --wait-for` its --ready-file); that frame is incomplete",
+                            c.frame_id(),
+                            loss.packets_before_start
+                        );
+                    }
                     let ns = r.datagram.timestamp_ns;
                     match last_packet.back_mut() {
                         Some((f, t, _, last_ns)) if *f == c.frame_id() => {

@@ -4,6 +4,7 @@
 use std::fs::File;
 use std::io::BufReader;
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 use clap::Args;
@@ -31,6 +32,14 @@ pub struct ReplayArgs {
     /// Send as fast as possible
     #[arg(long)]
     max_speed: bool,
+    /// Wait until this file exists before sending (the file `oramg live
+    /// --ready-file` writes once it listens), so no datagram is sent to
+    /// a receiver not yet listening
+    #[arg(long, value_name = "FILE")]
+    wait_for: Option<PathBuf>,
+    /// How long --wait-for waits, s
+    #[arg(long, value_name = "S", default_value_t = 30.0, value_parser = args::positive, requires = "wait_for")]
+    wait_timeout_s: f64,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -39,6 +48,20 @@ pub struct ReplayArgs {
 /// Runs `oramg replay`.
 pub fn run(a: &ReplayArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let file = File::open(&a.pcap).with_context(|| format!("cannot open {}", a.pcap.display()))?;
+    if let Some(ready) = &a.wait_for {
+        let deadline = Instant::now() + Duration::from_secs_f64(a.wait_timeout_s);
+        while !ready.exists() {
+            if Instant::now() > deadline {
+                bail!(
+                    "{} did not appear within {} s (--wait-for): is `oramg live --ready-file {}` running?",
+                    ready.display(),
+                    a.wait_timeout_s,
+                    ready.display()
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
     let rate = (!a.max_speed).then_some(a.rate);
     let s = replay(BufReader::new(file), &a.to, rate)
         .with_context(|| format!("replaying {} to {}", a.pcap.display(), a.to))?;
