@@ -48,8 +48,24 @@ pub enum PipelineError {
     #[error(transparent)]
     Mesh(MeshError),
     /// The requested backend failed or is not built in.
+    #[error(transparent)]
+    Backend(BackendError),
+    /// Simulated packets could not be assembled (a bug if it happens).
+    #[error("demo packets: {0}")]
+    Packets(oramg_core::packet::AssemblerError),
+}
+
+/// Why the chosen backend could not mesh a frame.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BackendError {
+    /// CUDA was asked for in a build without it.
+    #[error("this oramg was built without the CUDA backend (rebuild with --features cuda)")]
+    CudaNotBuilt,
+    /// The CUDA backend failed (no GPU, a driver error, a fault).
+    #[cfg(feature = "cuda")]
     #[error("{0}")]
-    Backend(String),
+    Cuda(oramg_cuda::CudaError),
 }
 
 /// Which backend meshes a frame.
@@ -187,68 +203,172 @@ pub fn run_rig_on(
     Ok(run)
 }
 
-fn cpu_frame(
-    plan: &OwnedPlan,
-    ranges: &[u32],
-    times: &mut StageTimes,
-) -> Result<(FrameMesh, FrameCounts), PipelineError> {
-    let view = plan.view();
-    let mut executor = Executor::new(plan.header());
-    let t = Instant::now();
-    executor
-        .points(&view, ranges)
-        .map_err(PipelineError::Execute)?;
-    times.points_ms = ms(t);
-    let t = Instant::now();
-    let counts = executor
-        .triangles(&view, ranges)
-        .map_err(PipelineError::Execute)?;
-    times.triangles_ms = ms(t);
-    Ok((
-        FrameMesh {
-            vertices: executor.vertices().to_vec(),
-            triangles: executor.triangles_out().to_vec(),
-            vertex_of_point: executor.vertex_of_point().to_vec(),
-        },
-        counts,
-    ))
+/// One meshed frame, borrowed from the [`Mesher`] that made it (valid
+/// until its next frame).
+#[derive(Clone, Copy, Debug)]
+pub struct MeshedFrame<'a> {
+    /// Vertices, in point-id order.
+    pub vertices: &'a [[f32; 3]],
+    /// Triangles (coarse first, then seams).
+    pub triangles: &'a [[u32; 3]],
+    /// The vertex index of every point (`NO_VERTEX` for none).
+    pub vertex_of_point: &'a [u32],
+    /// Per-stage counts.
+    pub counts: FrameCounts,
+    /// Stage 1 (ranges → vertices), ms.
+    pub points_ms: f64,
+    /// Stage 2 (candidates → triangles), ms.
+    pub triangles_ms: f64,
+}
+
+/// What meshes frames of one plan: the CPU reference or CUDA, each with
+/// its buffers (and, for CUDA, the uploaded plan) made once and reused by
+/// every frame.
+enum FrameExecutor {
+    Cpu(Executor),
+    #[cfg(feature = "cuda")]
+    Cuda {
+        gpu: Box<oramg_cuda::CudaExecutor>,
+        /// The point → vertex map, downloaded after every frame.
+        vertex_of_point: Vec<u32>,
+    },
+}
+
+/// A plan and the executor that meshes its frames, made once (for CUDA:
+/// the context, the uploaded plan and the frame buffers) and used for
+/// every frame of that rig: `oramg live` keeps one for as long as the rig
+/// does not change. Meshing computes no statistics
+/// ([`crate::mesh::mesh_stats_by_kind`] is there when they are wanted).
+pub struct Mesher {
+    plan: OwnedPlan,
+    executor: FrameExecutor,
+}
+
+impl std::fmt::Debug for Mesher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mesher")
+            .field("backend", &self.backend())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Mesher {
+    /// The executor of `engine` for `plan`. [`Backend::Auto`] takes CUDA
+    /// where it can be set up and says on stderr when it falls back to
+    /// the CPU.
+    pub fn new(plan: OwnedPlan, engine: impl Into<Engine>) -> Result<Self, PipelineError> {
+        let Engine {
+            backend,
+            gpu_memory,
+        } = engine.into();
+        let executor = match backend {
+            Backend::Cpu => FrameExecutor::Cpu(Executor::new(plan.header())),
+            Backend::Cuda => gpu_executor(&plan, gpu_memory).map_err(PipelineError::Backend)?,
+            Backend::Auto => match gpu_executor(&plan, gpu_memory) {
+                Ok(e) => e,
+                Err(e) => {
+                    // A note only: a closed stderr is no reason to fail (or
+                    // to panic, as `eprintln!` would).
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "oramg: CUDA is not available ({e}); running on the CPU"
+                    );
+                    FrameExecutor::Cpu(Executor::new(plan.header()))
+                }
+            },
+        };
+        Ok(Mesher { plan, executor })
+    }
+
+    /// The plan.
+    pub fn plan(&self) -> &OwnedPlan {
+        &self.plan
+    }
+
+    /// Gives the plan back (to build another executor for it).
+    pub fn into_plan(self) -> OwnedPlan {
+        self.plan
+    }
+
+    /// The backend that meshes: `"cpu"` or `"cuda"`.
+    pub fn backend(&self) -> &'static str {
+        match self.executor {
+            FrameExecutor::Cpu(_) => "cpu",
+            #[cfg(feature = "cuda")]
+            FrameExecutor::Cuda { .. } => "cuda",
+        }
+    }
+
+    /// Meshes one frame of `ranges` (`[donut][column][beam]`, mm).
+    pub fn mesh(&mut self, ranges: &[u32]) -> Result<MeshedFrame<'_>, PipelineError> {
+        match &mut self.executor {
+            FrameExecutor::Cpu(executor) => {
+                let view = self.plan.view();
+                let t = Instant::now();
+                executor
+                    .points(&view, ranges)
+                    .map_err(PipelineError::Execute)?;
+                let points_ms = ms(t);
+                let t = Instant::now();
+                let counts = executor
+                    .triangles(&view, ranges)
+                    .map_err(PipelineError::Execute)?;
+                let triangles_ms = ms(t);
+                Ok(MeshedFrame {
+                    vertices: executor.vertices(),
+                    triangles: executor.triangles_out(),
+                    vertex_of_point: executor.vertex_of_point(),
+                    counts,
+                    points_ms,
+                    triangles_ms,
+                })
+            }
+            #[cfg(feature = "cuda")]
+            FrameExecutor::Cuda {
+                gpu,
+                vertex_of_point,
+            } => {
+                let cuda = |e| PipelineError::Backend(BackendError::Cuda(e));
+                let (counts, points_ms, triangles_ms) = {
+                    let g = gpu.execute_ref(ranges).map_err(cuda)?;
+                    (
+                        g.counts.frame_counts(
+                            self.plan.header(),
+                            g.vertices.len() as u32,
+                            g.triangles.len() as u32,
+                        ),
+                        f64::from(g.times.xyz_ms),
+                        f64::from(g.times.triangles_ms),
+                    )
+                };
+                gpu.vertex_of_point_into(vertex_of_point).map_err(cuda)?;
+                let (vertices, triangles) = gpu.last_mesh();
+                Ok(MeshedFrame {
+                    vertices,
+                    triangles,
+                    vertex_of_point,
+                    counts,
+                    points_ms,
+                    triangles_ms,
+                })
+            }
+        }
+    }
 }
 
 #[cfg(feature = "cuda")]
-fn gpu_frame(
-    plan: &OwnedPlan,
-    ranges: &[u32],
-    memory: GpuMemory,
-    times: &mut StageTimes,
-) -> Result<(FrameMesh, FrameCounts), String> {
-    let view = plan.view();
-    let h = plan.header();
-    let mut gpu =
-        oramg_cuda::CudaExecutor::with_memory(&view, memory).map_err(|e| e.to_string())?;
-    let g = gpu.execute(ranges).map_err(|e| e.to_string())?;
-    times.points_ms = f64::from(g.times.xyz_ms);
-    times.triangles_ms = f64::from(g.times.triangles_ms);
-    // The point → vertex map as the kernels wrote it.
-    let vertex_of_point = gpu.vertex_of_point().map_err(|e| e.to_string())?;
-    let counts = g.frame_counts(h);
-    Ok((
-        FrameMesh {
-            vertices: g.vertices,
-            triangles: g.triangles,
-            vertex_of_point,
-        },
-        counts,
-    ))
+fn gpu_executor(plan: &OwnedPlan, memory: GpuMemory) -> Result<FrameExecutor, BackendError> {
+    let gpu =
+        oramg_cuda::CudaExecutor::with_memory(&plan.view(), memory).map_err(BackendError::Cuda)?;
+    Ok(FrameExecutor::Cuda {
+        gpu: Box::new(gpu),
+        vertex_of_point: Vec::new(),
+    })
 }
 
 #[cfg(not(feature = "cuda"))]
-fn gpu_frame(
-    _plan: &OwnedPlan,
-    _ranges: &[u32],
-    _memory: GpuMemory,
-    _times: &mut StageTimes,
-) -> Result<(FrameMesh, FrameCounts), String> {
-    Err("this oramg was built without the CUDA backend (rebuild with --features cuda)".into())
+fn gpu_executor(_plan: &OwnedPlan, _memory: GpuMemory) -> Result<FrameExecutor, BackendError> {
+    Err(BackendError::CudaNotBuilt)
 }
 
 /// Meshes one frame of `ranges` with a built plan on `engine` (a
@@ -259,34 +379,22 @@ pub fn run_frame(
     engine: impl Into<Engine>,
 ) -> Result<MeshRun, PipelineError> {
     let mut times = StageTimes::default();
-    let Engine {
-        backend,
-        gpu_memory,
-    } = engine.into();
-    let (mesh, counts, used) = match backend {
-        Backend::Cpu => {
-            let (m, c) = cpu_frame(&plan, ranges, &mut times)?;
-            (m, c, "cpu")
-        }
-        Backend::Cuda => {
-            let (m, c) =
-                gpu_frame(&plan, ranges, gpu_memory, &mut times).map_err(PipelineError::Backend)?;
-            (m, c, "cuda")
-        }
-        Backend::Auto => match gpu_frame(&plan, ranges, gpu_memory, &mut times) {
-            Ok((m, c)) => (m, c, "cuda"),
-            Err(e) => {
-                // A note only: a closed stderr is no reason to fail (or to
-                // panic, as `eprintln!` would).
-                let _ = writeln!(
-                    std::io::stderr(),
-                    "oramg: CUDA is not available ({e}); running on the CPU"
-                );
-                let (m, c) = cpu_frame(&plan, ranges, &mut times)?;
-                (m, c, "cpu")
-            }
-        },
+    let mut mesher = Mesher::new(plan, engine)?;
+    let used = mesher.backend();
+    let (mesh, counts) = {
+        let f = mesher.mesh(ranges)?;
+        times.points_ms = f.points_ms;
+        times.triangles_ms = f.triangles_ms;
+        (
+            FrameMesh {
+                vertices: f.vertices.to_vec(),
+                triangles: f.triangles.to_vec(),
+                vertex_of_point: f.vertex_of_point.to_vec(),
+            },
+            f.counts,
+        )
     };
+    let plan = mesher.into_plan();
     let t = Instant::now();
     let first_seam = counts.triangles_coarse as usize;
     let stats = mesh_stats_by_kind(mesh.vertices(), mesh.triangles_out(), |k| k >= first_seam)

@@ -7,6 +7,7 @@ mod common;
 mod captures;
 mod cli;
 mod demo;
+mod executors;
 mod exports;
 mod field;
 mod fine_mesh;

@@ -487,6 +487,8 @@ pub struct CudaExecutor {
     /// The state words before the totals (counters and the ticket
     /// dispensers) at the end of the last frame; the counters only grow.
     counters_before: [u32; ORAMG_STATE_TOTALS as usize],
+    /// Vertices and triangles of the last frame downloaded.
+    last_mesh_len: (usize, usize),
     epoch: u32,
     /// Donuts submitted to the frame in flight; None when no frame is.
     submitted: Option<u32>,
@@ -617,6 +619,7 @@ impl CudaExecutor {
             point_tiles,
             slot_tiles,
             counters_before: [0; ORAMG_STATE_TOTALS as usize],
+            last_mesh_len: (0, 0),
             epoch: 0,
             submitted: None,
             streamed: false,
@@ -811,6 +814,7 @@ impl CudaExecutor {
                 last_donut_ms: 0.0,
             }
         };
+        self.last_mesh_len = (nv, nt);
         let (vertices, triangles) = self.io.host_mesh(nv, nt);
         Ok(GpuFrameRef {
             vertices,
@@ -948,6 +952,23 @@ impl CudaExecutor {
             + p
             + 12 * s.seams as usize
             + triangles * (12 + 12 + 12)
+    }
+
+    /// The vertices and triangles of the last frame meshed (those its
+    /// [`GpuFrameRef`] held), in host memory; empty before the first.
+    pub fn last_mesh(&self) -> (&[[f32; 3]], &[[u32; 3]]) {
+        let (nv, nt) = self.last_mesh_len;
+        self.io.host_mesh(nv, nt)
+    }
+
+    /// The point → vertex map of the last frame, downloaded into `out`
+    /// (resized to the plan's points; no allocation once it has them).
+    pub fn vertex_of_point_into(&self, out: &mut Vec<u32>) -> Result<(), CudaError> {
+        out.resize(self.shape.points as usize, 0);
+        self.vertex_of_point
+            .index(..out.len())
+            .copy_to(&mut out[..])
+            .at("downloading the vertex map")
     }
 
     /// The point → vertex map of the last frame, downloaded (for checks).

@@ -25,7 +25,7 @@ check() {
 data=tests/data/ouster
 rec="$data/OS-1-32-G_v2.1.1_1024x10"
 check "$dest/oramg" verify --backend cuda --random "${ORAMG_GPU_RANDOM:-200}" --gpu-memory both --data "$data"
-check "$dest/tests" gpu:: --test-threads 1
+check "$dest/tests" gpu:: executors:: --test-threads 1
 check "$dest/firmware-gpu" 3
 check "$dest/firmware-gpu" 3 rng19
 t=$(mktemp -d)

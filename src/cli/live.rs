@@ -19,7 +19,7 @@ use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
 use oramg::io::rigfile::MotorSpec;
 use oramg::live::{fetch_metadata, PacketLoss, UdpReceiver};
 use oramg::motor::{Donut, DonutStream, ExternalSync, MotorLink, MotorMethod};
-use oramg::pipeline::{run_frame, run_rig_on};
+use oramg::pipeline::Mesher;
 use oramg_core::packet::LidarPacket;
 use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use oramg_cpu_ref::OwnedPlan;
@@ -337,8 +337,13 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     // The plan is built once, before the first packet: a scan at the
     // schedule's angles is only executed.
     let t = Instant::now();
-    let mut cached_plan = Some(OwnedPlan::build(&rig).context("building the plan")?);
+    let plan = OwnedPlan::build(&rig).context("building the plan")?;
     let plan_ms = t.elapsed().as_secs_f64() * 1e3;
+    // The executor (for CUDA: the context, the uploaded plan, the frame
+    // buffers) is made once and meshes every scan at the schedule's
+    // angles; no statistics are computed per scan.
+    let mut mesher = Mesher::new(plan, args::engine(a.backend, a.gpu_memory))
+        .context("setting up the mesher")?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
     let format = info
@@ -399,6 +404,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let mut scans_done = 0u32;
     let mut scans_incomplete = 0u64;
     let mut scans_refused = 0u64;
+    let mut own_plan_ms = 0.0;
     let ppd = (rig.columns() * rig.beams()) as usize;
     let mut warned = 0;
     let mut last_datagram = Instant::now();
@@ -531,26 +537,27 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             }
             // The announced angles (the schedule's but with a controller).
             let scan_angles: Vec<f64> = scan.iter().map(|d| d.angle_deg).collect();
-            let run = match cached_plan.take() {
-                Some(plan) if scan_angles == angles => {
-                    run_frame(plan, &ranges, args::engine(a.backend, a.gpu_memory))
-                        .context("meshing a scan")?
-                }
-                other => {
-                    // Announced angles of their own: a plan for this scan.
-                    cached_plan = other;
-                    run_rig_on(
-                        &rig_of(&scan_angles)?,
-                        &ranges,
-                        args::engine(a.backend, a.gpu_memory),
-                    )
-                    .context("meshing a scan")?
-                }
+            // Announced angles of their own (a controller): a plan and an
+            // executor for this scan only.
+            let mut own = None;
+            let m = if scan_angles == angles {
+                &mut mesher
+            } else {
+                let t = Instant::now();
+                let plan = OwnedPlan::build(&rig_of(&scan_angles)?).context("building the plan")?;
+                own_plan_ms = t.elapsed().as_secs_f64() * 1e3;
+                own.insert(
+                    Mesher::new(plan, args::engine(a.backend, a.gpu_memory))
+                        .context("setting up the mesher")?,
+                )
             };
+            let backend = m.backend();
+            let header = m.plan().header().clone();
+            let run = m.mesh(&ranges).context("meshing a scan")?;
             let mesh_ms = since.elapsed().as_secs_f64() * 1e3;
-            let vertices = run.executor.vertices();
+            let vertices = run.vertices;
             let mut vertex_reflectivity = vec![0u16; vertices.len()];
-            for (p, &v) in run.executor.vertex_of_point().iter().enumerate() {
+            for (p, &v) in run.vertex_of_point.iter().enumerate() {
                 if v != oramg_core::plan::NO_VERTEX {
                     vertex_reflectivity[v as usize] = reflectivity[p];
                 }
@@ -562,7 +569,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 // The closed model in place of the mesh, flushed to disk
                 // the same way before the latency is taken.
                 let (closed, close_ms) =
-                    super::survey::close_timed(vertices, run.executor.triangles_out(), &a.close)?;
+                    super::survey::close_timed(vertices, run.triangles, &a.close)?;
                 let first_seam = run.counts.triangles_coarse as usize;
                 super::survey::write_closed(
                     &path,
@@ -587,7 +594,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     &mut w,
                     PlyFormat::BinaryLittleEndian,
                     vertices,
-                    run.executor.triangles_out(),
+                    run.triangles,
                     run.counts.triangles_coarse as usize,
                     &VertexExtras {
                         reflectivity: Some(&vertex_reflectivity),
@@ -615,8 +622,8 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 donuts: scan.len(),
                 donut_frame_ids: scan.iter().map(|d| d.frame.frame.frame_id).collect(),
                 vertices: vertices.len(),
-                triangles: run.executor.triangles_out().len(),
-                counts: super::report::CountsReport::of(&run),
+                triangles: run.triangles.len(),
+                counts: super::report::CountsReport::of_frame(run.counts, &header, backend),
                 lidar_datagrams: counts.lidar.load(Ordering::Relaxed),
                 imu_datagrams: counts.imu.load(Ordering::Relaxed),
                 queue_overflow_lidar: counts.queue_overflow_lidar.load(Ordering::Relaxed),
@@ -642,11 +649,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     mesh: mesh_ms,
                     disk: disk_ms,
                 },
-                plan_ms: if run.times.plan_ms > 0.0 {
-                    run.times.plan_ms
-                } else {
-                    plan_ms
-                },
+                plan_ms: if own.is_some() { own_plan_ms } else { plan_ms },
             })?;
             out.flush()?;
             for w in m.warnings.iter().skip(warned) {
@@ -654,9 +657,6 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             }
             warned = m.warnings.len();
             scan.clear();
-            if scan_angles == angles {
-                cached_plan = Some(run.plan);
-            }
         }
     })();
     let counts = receiver.stop();

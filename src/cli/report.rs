@@ -25,10 +25,17 @@ pub struct CountsReport {
 impl CountsReport {
     /// The counts of `run`.
     pub fn of(run: &MeshRun) -> Self {
-        let c = run.counts;
-        let h = run.plan.header();
+        Self::of_frame(run.counts, run.plan.header(), run.backend)
+    }
+
+    /// The counts `c` of a frame of the plan `h` meshed by `backend`.
+    pub fn of_frame(
+        c: oramg_cpu_ref::FrameCounts,
+        h: &oramg_core::PlanHeader,
+        backend: &'static str,
+    ) -> Self {
         CountsReport {
-            backend: run.backend,
+            backend,
             points_total: c.points_total,
             points_removed: c.points_removed,
             points_kept: h.points_kept(),

@@ -134,15 +134,15 @@ pub fn run_demo_on(
     let mut packets = stream.iter().peekable();
     // The gallery encodes packed legacy packets, one pixel per beam.
     let format = PacketFormat::packed(Profile::Legacy, beams as usize)
-        .map_err(|e| PipelineError::Backend(format!("demo packets: {e}")))?;
+        .map_err(|e| PipelineError::Packets(e.into()))?;
     for d in 0..rig.donuts() as usize {
         let buffers = AssemblerBuffers {
             ranges: &mut ranges[d * ppd..(d + 1) * ppd],
             reflectivity: &mut reflectivity[d * ppd..(d + 1) * ppd],
             received: &mut received,
         };
-        let mut a = DonutAssembler::new(buffers, columns, &format)
-            .map_err(|e| PipelineError::Backend(format!("demo packets: {e}")))?;
+        let mut a =
+            DonutAssembler::new(buffers, columns, &format).map_err(PipelineError::Packets)?;
         while let Some(p) = packets.peek() {
             if let Push::NewFrame { .. } = a.push(p) {
                 break;
