@@ -28,5 +28,5 @@ strip "$dest/oramg" "$dest/firmware-gpu" "$dest/tests" "$dest/oramg-test-bin"
 # The test binary finds the repository (its recordings, the `oramg` it
 # spawns) where it was built: the run recreates that path.
 echo "$PWD" >"$dest/built-in"
-cp scripts/gpu/run.sh "$dest/run.sh"
+cp scripts/gpu/run.sh scripts/gpu/live.sh "$dest/"
 ls -l "$dest"

@@ -38,6 +38,7 @@ done
 for f in sphere demo mesh; do
   for mem in device mapped; do check cmp "$t/$f-cpu.ply" "$t/$f-$mem.ply"; done
 done
+check bash "$dest/live.sh" "$dest"
 echo "=== bench"
 timeout 200 "$dest/oramg" bench --backend cuda --runs 300 | tee "$out/bench.txt"
 echo "overall: $([ $fail = 0 ] && echo PASS || echo FAIL)"
