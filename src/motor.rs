@@ -836,20 +836,26 @@ impl TimedAssembler {
         }
     }
 
-    /// Takes one datagram; returns the frame it finished, with its times.
-    pub fn push(&mut self, d: &Datagram) -> Option<TimedFrame> {
+    /// Takes one datagram; returns the frames it finished (the one it
+    /// completed, or the incomplete one it ended by beginning the next),
+    /// with their times.
+    pub fn push(&mut self, d: &Datagram) -> Vec<TimedFrame> {
         let times = self.times(d);
-        match self.assembler.push(d) {
-            Some(f) => {
-                let out = self.timed(f);
-                self.current = times;
-                Some(out)
+        let p = self.assembler.push_detailed(d);
+        let mut out = Vec::new();
+        if p.new_frame {
+            // The frame in progress ended before this datagram.
+            if let Some(f) = p.ended {
+                out.push(self.timed(f));
             }
-            None => {
-                self.current = Self::merge(self.current, times);
-                None
-            }
+            self.current = times;
+        } else {
+            self.current = Self::merge(self.current, times);
         }
+        if let Some(f) = p.completed {
+            out.push(self.timed(f));
+        }
+        out
     }
 
     /// The frame counts so far (see [`FrameAssembler::stats`]).
@@ -902,10 +908,11 @@ impl DonutStream {
         if d.dst_port == self.imu_port && d.dst_port != self.frames.lidar_port {
             return self.selector.push_imu(&d.payload);
         }
-        match self.frames.push(d) {
-            Some(f) => self.selector.push_frame(f),
-            None => Vec::new(),
+        let mut out = Vec::new();
+        for f in self.frames.push(d) {
+            out.extend(self.selector.push_frame(f));
         }
+        out
     }
 
     /// Stops after `scans` whole scans (see [`DonutSelector::with_scan_limit`]).

@@ -313,6 +313,24 @@ pub struct FrameAssembler {
     second_reflectivity: Vec<u16>,
     state: AssemblerState,
     stats: ScanStats,
+    /// The frame in progress was already given out, complete (its late
+    /// packets still go to it, as duplicates).
+    given_out: bool,
+    /// A frame [`FrameAssembler::push`] has still to give out (the second
+    /// of two one datagram finished).
+    pending: Option<RangeFrame>,
+}
+
+/// What one datagram did to the frames ([`FrameAssembler::push_detailed`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pushed {
+    /// The datagram began a new frame: the one in progress ended before it.
+    pub new_frame: bool,
+    /// The frame that ended before the datagram, if it had not been given
+    /// out already (an incomplete frame).
+    pub ended: Option<RangeFrame>,
+    /// The frame the datagram completed (its last column arrived).
+    pub completed: Option<RangeFrame>,
 }
 
 impl FrameAssembler {
@@ -337,6 +355,8 @@ impl FrameAssembler {
             second_reflectivity: vec![0u16; n2],
             state: AssemblerState::default(),
             stats: ScanStats::default(),
+            given_out: false,
+            pending: None,
         };
         // Checks the buffers, the format and the window once, and clears
         // the buffers.
@@ -371,11 +391,32 @@ impl FrameAssembler {
         Ok(a)
     }
 
-    /// Takes one datagram; returns the frame it finished, if it starts the
-    /// next one. Datagrams on other ports, of another length than the
-    /// metadata's packets, or whose packet header names another sensor
-    /// are counted and not taken; bad columns are counted by the assembler.
+    /// Takes one datagram; returns the frame it finished: the frame it
+    /// completed (its last column, or the column window's), or the
+    /// incomplete frame it ended by beginning the next one. Datagrams on
+    /// other ports, of another length than the metadata's packets, or whose
+    /// packet header names another sensor are counted and not taken; bad
+    /// columns are counted by the assembler. (Should one datagram finish
+    /// two frames — an incomplete one and a one-packet window — the second
+    /// comes with the next call or [`FrameAssembler::finish`].)
     pub fn push(&mut self, d: &Datagram) -> Option<RangeFrame> {
+        let p = self.push_detailed(d);
+        let mut frames = self
+            .pending
+            .take()
+            .into_iter()
+            .chain(p.ended)
+            .chain(p.completed);
+        let first = frames.next();
+        self.pending = frames.next();
+        first
+    }
+
+    /// [`FrameAssembler::push`], saying which frame is which and whether
+    /// the datagram began a new frame (for the frame times of
+    /// [`crate::motor::TimedAssembler`]).
+    pub fn push_detailed(&mut self, d: &Datagram) -> Pushed {
+        let none = Pushed::default();
         let len = d.payload.len();
         *self.stats.datagrams_by_port.entry(d.dst_port).or_default() += 1;
         if d.dst_port != self.lidar_port {
@@ -387,12 +428,12 @@ impl FrameAssembler {
                     .entry(d.dst_port)
                     .or_default() += 1;
             }
-            return None;
+            return none;
         }
         *self.stats.sizes_on_lidar_port.entry(len).or_default() += 1;
         let Ok(packet) = LidarPacket::new_checked(&d.payload, &self.format) else {
             self.stats.datagrams_wrong_size += 1;
-            return None;
+            return none;
         };
         let ids = packet.init_id().zip(packet.serial_number());
         if ids == Some((0, 0)) {
@@ -416,29 +457,43 @@ impl FrameAssembler {
                 } else if known < MAX_OTHER_SENSORS {
                     self.stats.other_sensors.insert(ids, 1);
                 }
-                return None;
+                return none;
             }
             if self.init_id.is_some_and(|id| id != init_id) {
                 self.stats.packets_init_id_mismatch += 1;
             }
         }
         let state = self.state;
+        let given_out = self.given_out;
         // The buffers and format were checked in `new`: resuming cannot fail.
         let Ok(mut a) = self.assembler(Some(state)) else {
-            return None;
+            return none;
         };
-        let mut finished = None;
+        let mut out = Pushed::default();
+        let mut now_given_out = given_out;
         if let Push::NewFrame { .. } = a.push(&d.payload) {
-            finished = Self::frame_of(&a);
+            out.new_frame = true;
+            if !given_out {
+                out.ended = Self::frame_of(&a);
+            }
             a.start_frame();
+            now_given_out = false;
             let _ = a.push(&d.payload);
+        }
+        // A frame is finished at its last column, not when the next one
+        // begins: it stays the frame in progress (later packets of it are
+        // duplicates) but is given out now.
+        if !now_given_out && a.is_complete() {
+            out.completed = Self::frame_of(&a);
+            now_given_out = true;
         }
         let state = a.state();
         self.state = state;
-        if let Some(f) = &finished {
+        self.given_out = now_given_out;
+        for f in out.ended.iter().chain(&out.completed) {
             self.count(f);
         }
-        finished
+        out
     }
 
     fn frame_of(a: &DonutAssembler<'_>) -> Option<RangeFrame> {
@@ -488,15 +543,25 @@ impl FrameAssembler {
         let state = self.state;
         let mut last = None;
         let mut assembler = AssemblerStats::default();
+        let given_out = self.given_out;
         if let Ok(a) = self.assembler(Some(state)) {
-            last = Self::frame_of(&a);
+            if !given_out {
+                last = Self::frame_of(&a);
+            }
             assembler = a.stats();
         }
         if let Some(f) = &last {
             self.count(f);
         }
         self.stats.assembler = assembler;
-        (last, self.stats)
+        // A frame still to give out comes before the last one.
+        match self.pending.take() {
+            Some(p) => {
+                debug_assert!(last.is_none(), "a pending frame is complete and given out");
+                (Some(p), self.stats)
+            }
+            None => (last, self.stats),
+        }
     }
 }
 

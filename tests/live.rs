@@ -198,12 +198,13 @@ fn a_replayed_scan_meshed_live_equals_the_recording_meshed() {
     assert_eq!(report["donuts"], 6);
     assert_eq!(report["packets_lost"], 0, "{stdout}");
     assert_eq!(report["queue_overflow_lidar"], 0, "{stdout}");
-    // The scan's report is written when its last donut (frame 45) is
-    // finished, which is when frame 46's first packet arrives: how many of
-    // frame 46's other 63 packets are counted by then depends on how fast
-    // the scan is meshed, so only the range is fixed.
+    // The scan's report is written once its last donut (frame 45) is
+    // complete (its last packet, the 2944th datagram) and decided (an IMU
+    // sample past its end): how many of frame 46's packets are counted by
+    // then depends on how fast the scan is meshed, so only the range is
+    // fixed.
     let received = report["lidar_datagrams"].as_u64().unwrap();
-    assert!((46 * 64 + 1..=47 * 64).contains(&received), "{stdout}");
+    assert!((46 * 64..=47 * 64).contains(&received), "{stdout}");
     assert_eq!(report["imu_packets_lost"], 0, "{stdout}");
     // The mesher's drops per reason, as `oramg mesh --json` gives them.
     assert!(report["points_missing"].as_u64().unwrap() > 0, "{stdout}");
@@ -430,6 +431,8 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
     // Three IMU packets are lost on the way (two in a row and one alone):
     // counted from the gaps in their gyro times.
     let mut imu_seen = 0u64;
+    // IMU packets sent by the time the last donut's frame is complete.
+    let mut imu_by_last_donut = None;
     for d in &datagrams {
         if d.dst_port == imu {
             imu_seen += 1;
@@ -456,6 +459,9 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
                 std::thread::sleep(Duration::from_millis(2));
             }
             lidar_sent += 1;
+            if lidar_sent == (donut_frames[5] + 1) * 64 {
+                imu_by_last_donut = Some(imu_seen - 3);
+            }
         }
         sensor
             .send_to(&d.payload, ("127.0.0.1", d.dst_port))
@@ -481,7 +487,16 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
             .unwrap()
             > 0
     );
-    assert_eq!(report["imu_datagrams"], imu_seen - 3, "{stdout}");
+    // The scan is reported once its last donut's frame is complete (its
+    // last packet): the IMU packets counted by then are those sent before
+    // it and, depending on how fast the scan is meshed, some sent after.
+    let imu_counted = report["imu_datagrams"].as_u64().unwrap();
+    let imu_by_last_donut = imu_by_last_donut.unwrap();
+    assert!(
+        (imu_by_last_donut.saturating_sub(2)..=imu_seen - 3).contains(&imu_counted),
+        "{imu_counted} not in {imu_by_last_donut}..={}: {stdout}",
+        imu_seen - 3
+    );
     // Every frame before the last donut's was seen; all but the donuts were
     // taken while the motor turned (or before it settled).
     assert!(

@@ -461,3 +461,35 @@ fn a_streamed_recording_gives_every_frame_it_holds() {
         assert_eq!(f.ranges, expected, "frame {d}");
     }
 }
+
+/// A frame is finished at its last column, not when the next frame's
+/// first packet arrives: the OS-1-64 recording's one frame comes out of
+/// the push of its 64th lidar packet; a late duplicate of a packet of it
+/// is counted as duplicate columns, not taken as a new frame; `finish`
+/// gives nothing more; and the frame is the one the batch reader gives.
+#[test]
+fn a_frame_is_finished_by_its_last_column() {
+    let (datagrams, _) = read_file(&ouster_data_dir().join(RECORDING));
+    let text = std::fs::read_to_string(ouster_data_dir().join(METADATA)).unwrap();
+    let info = SensorInfo::from_json(&text).unwrap();
+    let mut assembler = oramg::scan::FrameAssembler::new(&info).unwrap();
+    let lidar: Vec<&Datagram> = datagrams
+        .iter()
+        .filter(|d| d.dst_port == info.udp_port_lidar)
+        .collect();
+    assert_eq!(lidar.len(), 64);
+    let mut out = Vec::new();
+    for (k, d) in lidar.iter().enumerate() {
+        let f = assembler.push(d);
+        assert_eq!(f.is_some(), k == 63, "datagram {k}");
+        out.extend(f);
+    }
+    assert!(out[0].is_complete());
+    // A duplicate of the frame's first packet, late.
+    assert!(assembler.push(lidar[0]).is_none());
+    let (last, stats) = assembler.finish();
+    assert!(last.is_none());
+    assert_eq!((stats.frames, stats.frames_complete), (1, 1));
+    assert_eq!(stats.assembler.columns_duplicate, 16);
+    assert_eq!(out, frames(&datagrams));
+}
