@@ -23,6 +23,7 @@ pub mod pipeline;
 pub mod probe;
 pub mod render;
 pub mod rigs;
+pub mod rigspec;
 pub mod scan;
 pub mod sim;
 pub mod survey;

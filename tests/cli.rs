@@ -239,7 +239,7 @@ fn help_and_version_go_to_stdout() {
         "--min-range-mm <N>",
         "--max-range-mm <N>",
         "--backend <BACKEND>",
-        "[default: 33.537]",
+        "else 33.537]",
     ] {
         assert!(out.contains(flag), "mesh --help lacks {flag}: {out}");
     }

@@ -161,6 +161,40 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
     ]);
     assert_eq!(code, 1);
     assert!(err.contains("1 complete frame(s); 2 donut(s)"), "{err}");
+    // The rig flags `mesh` takes: a range window keeps the points inside
+    // it, as `mesh` keeps its vertices.
+    let near = dir.join("near.las").display().to_string();
+    let near_ply = dir.join("near.ply").display().to_string();
+    let window = ["--min-range-mm", "2000", "--max-range-mm", "20000"];
+    let mut args = vec!["points", "--metadata", &meta, "--pcap", &pcap, "-o", &near];
+    args.extend(window);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let mut args = vec![
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "-o",
+        &near_ply,
+    ];
+    args.extend(window);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let near = read_las(&std::fs::read(&near).unwrap());
+    let near_ply = read_ply_bytes(&std::fs::read(&near_ply).unwrap()).unwrap();
+    assert_eq!(near.points.len(), near_ply.vertices.len());
+    assert!(near.points.len() < las.points.len() && !near.points.is_empty());
+    for (xyz, _, _) in &near.points {
+        let r = (xyz[0] * xyz[0] + xyz[1] * xyz[1] + xyz[2] * xyz[2]).sqrt();
+        assert!((1.9..=20.1).contains(&r), "{xyz:?}");
+    }
+    // With --demo the rig flags mean nothing: refused, not ignored.
+    let (code, _, err) =
+        crate::common::oramg(&["points", "--demo", "--donuts", "2", "-o", &las_path]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("are for a recording"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -16,16 +16,14 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::metadata::SensorInfo;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
-use oramg::io::rigfile::MotorSpec;
 use oramg::live::{fetch_metadata, PacketLoss, UdpReceiver};
 use oramg::motor::{Donut, DonutStream, ExternalSync, MotorLink, MotorMethod};
 use oramg::pipeline::Mesher;
 use oramg_core::packet::LidarPacket;
-use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use oramg_cpu_ref::OwnedPlan;
 use serde::Serialize;
 
-use super::args::{self, BackendChoice, GpuMemoryChoice, MotorAngles};
+use super::args::{self, BackendChoice, GpuMemoryChoice};
 use super::motor_args::{MotorArgs, MotorChoice};
 use super::output::Stdout;
 
@@ -60,36 +58,9 @@ pub struct LiveArgs {
     /// Stop after this many scans [default: until Ctrl-C]
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     scans: Option<u32>,
-    /// Donuts per scan, --step-deg apart [default: 6, or the rig file's]
-    #[arg(long, value_name = "N", value_parser = args::donuts, conflicts_with = "motor_deg")]
-    donuts: Option<u32>,
-    /// Motor step between donuts, degrees [default: 33.537, or the rig
-    /// file's]
-    #[arg(long, value_name = "F", value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
-    step_deg: Option<f64>,
-    /// A rig calibration file (rig.toml): its metadata (or its `sensor`,
-    /// fetched over HTTP), mounting, lever arm, motor angles, range window
-    /// and the metadata's lidar_to_sensor_transform; the flags beat it
-    #[arg(long, value_name = "FILE")]
-    rig: Option<PathBuf>,
-    /// Apply the metadata's lidar_to_sensor_transform as the Ouster SDK
-    /// does (what a rig file does unless it says otherwise): the beams in
-    /// the sensor frame, whose origin is the base of the housing; the
-    /// transform's translation becomes part of the lever arm
-    #[arg(long)]
-    lidar_to_sensor: bool,
-    /// The motor angle of each donut, degrees, comma-separated
-    #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
-    motor_deg: Option<MotorAngles>,
     /// Motor synchronisation
     #[command(flatten)]
     motor_sync: MotorArgs,
-    /// Ranges below this are out of range, mm [default: 1]
-    #[arg(long, value_name = "N", value_parser = args::range_mm)]
-    min_range_mm: Option<u32>,
-    /// Ranges above this are out of range, mm [default: 1048575]
-    #[arg(long, value_name = "N", value_parser = args::range_mm)]
-    max_range_mm: Option<u32>,
     /// Where the scans are meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
@@ -121,6 +92,9 @@ pub struct LiveArgs {
     /// Socket receive buffer to ask for, bytes
     #[arg(long, value_name = "BYTES", default_value_t = 8 << 20)]
     receive_buffer: usize,
+    /// The rig
+    #[command(flatten)]
+    rig_args: super::rigargs::RigArgs,
 }
 
 #[derive(Serialize)]
@@ -244,11 +218,12 @@ impl StreamWarnings {
 /// Runs `oramg live`.
 pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let timeout = Duration::from_secs_f64(a.http_timeout_s);
-    let rig_file = super::rigargs::load_with_transform(a.rig.as_ref(), a.lidar_to_sensor)?;
+    let spec = a.rig_args.spec()?;
+    let rig_file = spec.file();
     // Metadata: --metadata, else --sensor, else the rig file's metadata
     // file, else its sensor.
-    let file_metadata = rig_file.as_ref().and_then(|f| f.metadata.clone());
-    let file_sensor = rig_file.as_ref().and_then(|f| f.sensor.clone());
+    let file_metadata = rig_file.and_then(|f| f.metadata.clone());
+    let file_sensor = rig_file.and_then(|f| f.sensor.clone());
     let (text, source) = match (
         a.metadata.as_ref().or(file_metadata.as_ref()),
         a.sensor.as_ref().or(file_sensor.as_ref()),
@@ -273,27 +248,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         .unwrap_or_else(|| oramg::motor::imu_port_of_metadata(&text));
     let mut info = info;
     info.udp_port_lidar = lidar_port;
-    // The flags beat the rig file: --motor-deg its angles, --donuts its
-    // count, --step-deg its step.
-    let file_motor = rig_file.as_ref().and_then(|f| f.motor.clone());
-    let (file_step, file_count) = match &file_motor {
-        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
-        _ => (None, None),
-    };
-    let angles: Vec<f64> = match (&a.motor_deg, &file_motor) {
-        (Some(MotorAngles(m)), _) => m.clone(),
-        (None, Some(MotorSpec::Angles(m))) if a.donuts.is_none() && a.step_deg.is_none() => {
-            m.clone()
-        }
-        _ => {
-            let donuts = a
-                .donuts
-                .or(file_count)
-                .unwrap_or(oramg_core::rig::THESIS_DONUTS);
-            let step = a.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
-            (0..donuts).map(|k| f64::from(k) * step).collect()
-        }
-    };
+    let angles = spec.angles(oramg_core::rig::THESIS_DONUTS as usize);
     // With a motor controller, every complete frame goes to its
     // announcements; otherwise the stream picks the donuts itself.
     let (method, mut external) = match a.motor_sync.choice(&info)? {
@@ -318,21 +273,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     if let (Some(n), None) = (a.scans, &external) {
         stream = stream.with_scan_limit(n);
     }
-    let rig_of = |angles: &[f64]| -> anyhow::Result<oramg_core::rig::ValidRig> {
-        let mut rig = match &rig_file {
-            Some(file) => file
-                .sensor_rig(&info, angles)
-                .context("the rig of the rig file")?,
-            None => info.rig(angles).context("the rig of the metadata")?,
-        };
-        if let Some(v) = a.min_range_mm {
-            rig.min_range_mm = v;
-        }
-        if let Some(v) = a.max_range_mm {
-            rig.max_range_mm = v;
-        }
-        rig.into_valid().context("the rig with the range limits")
-    };
+    let rig_of = |angles: &[f64]| spec.rig(&info, angles);
     let rig = rig_of(&angles)?;
     // The plan is built once, before the first packet: a scan at the
     // schedule's angles is only executed.

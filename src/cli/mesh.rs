@@ -12,20 +12,18 @@ use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::metadata::SensorInfo;
 use oramg::io::pcap::UdpReader;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
-use oramg::io::rigfile::MotorSpec;
 use oramg::motor::DonutStream;
 use oramg::pipeline::run_rig_on;
 use oramg::scan::{FrameAssembler, RangeFrame};
-use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
-use super::args::{self, BackendChoice, GpuMemoryChoice, MotorAngles};
+use super::args::{self, BackendChoice, GpuMemoryChoice};
 use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
 use super::motor_args::{MotorArgs, MotorChoice};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
-use super::rigargs;
+use super::rigargs::RigArgs;
 
 /// Meshes an Ouster recording.
 ///
@@ -42,18 +40,6 @@ pub struct MeshArgs {
     /// IPv6)
     #[arg(long, value_name = "F.pcap")]
     pcap: PathBuf,
-    /// Donuts to mesh, 1..=64, --step-deg apart [default: every complete
-    /// frame]
-    #[arg(long, value_name = "N", value_parser = args::donuts, conflicts_with = "motor_deg")]
-    donuts: Option<u32>,
-    /// Motor step between donuts, degrees (without the flag, a rig file's
-    /// step where it gives one) [default: 33.537]
-    #[arg(long, value_name = "F", value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
-    step_deg: Option<f64>,
-    /// The motor angle of each donut, degrees, comma-separated (as many
-    /// donuts as angles)
-    #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
-    motor_deg: Option<MotorAngles>,
     /// The mesh file to write; its extension picks the format: .ply, .stl
     /// (binary), .obj, .dxf (3DFACE) or .glb (glTF binary)
     #[arg(
@@ -75,16 +61,6 @@ pub struct MeshArgs {
     /// Add donut, column and beam to every vertex of the PLY
     #[arg(long)]
     vertex_ids: bool,
-    /// Drop triangles whose ranges differ by more than this factor; 0 turns
-    /// the test off [default: 1.5]
-    #[arg(long, value_name = "F", value_parser = args::range_ratio, allow_negative_numbers = true)]
-    max_range_ratio: Option<f64>,
-    /// Ranges below this are out of range, mm [default: 1]
-    #[arg(long, value_name = "N", value_parser = args::range_mm)]
-    min_range_mm: Option<u32>,
-    /// Ranges above this are out of range, mm [default: 1048575]
-    #[arg(long, value_name = "N", value_parser = args::range_mm)]
-    max_range_mm: Option<u32>,
     /// Where the frames are meshed
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
@@ -102,18 +78,6 @@ pub struct MeshArgs {
     /// instead of meshing the complete frames before the damage
     #[arg(long)]
     strict: bool,
-    /// A rig calibration file (rig.toml): sensor metadata, mounting, lever
-    /// arm, motor angles, range window, depth-discontinuity ratio, and the
-    /// metadata's lidar_to_sensor_transform applied; the flags above beat
-    /// it
-    #[arg(long, value_name = "FILE")]
-    rig: Option<PathBuf>,
-    /// Apply the metadata's lidar_to_sensor_transform as the Ouster SDK
-    /// does (what a rig file does unless it says otherwise): the beams in
-    /// the sensor frame, whose origin is the base of the housing; the
-    /// transform's translation becomes part of the lever arm
-    #[arg(long)]
-    lidar_to_sensor: bool,
     /// Close the mesh's holes and write the watertight model (faces gain a
     /// `synthetic` flag; see `oramg close`)
     #[arg(long)]
@@ -123,6 +87,9 @@ pub struct MeshArgs {
     /// Motor synchronisation (which frame is donut k)
     #[command(flatten)]
     motor_sync: MotorArgs,
+    /// The rig
+    #[command(flatten)]
+    rig_args: RigArgs,
 }
 
 /// Which return `oramg mesh` meshes.
@@ -237,11 +204,11 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             ("--return both", o.return_choice == ReturnChoice::Both),
         ],
     )?;
-    let rig_file = rigargs::load_with_transform(o.rig.as_ref(), o.lidar_to_sensor)?;
+    let spec = o.rig_args.spec()?;
     let metadata = o
         .metadata
         .as_deref()
-        .or_else(|| rig_file.as_ref().and_then(|f| f.metadata.as_deref()))
+        .or_else(|| spec.file().and_then(|f| f.metadata.as_deref()))
         .context("no metadata: give --metadata or a rig file that names one")?;
     let text = std::fs::read_to_string(metadata)
         .with_context(|| format!("cannot read metadata {}", metadata.display()))?;
@@ -268,14 +235,6 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     let mut assembler = FrameAssembler::new(&info)
         .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
-    // The flags beat the rig file: --motor-deg replaces its angles,
-    // --donuts its count and --step-deg its step.
-    let file_motor = rig_file.as_ref().and_then(|f| f.motor.clone());
-    let (file_step, file_count) = match &file_motor {
-        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
-        _ => (None, None),
-    };
-    let step_deg = o.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
     // With --motor, the donuts are picked from every frame by the motor's
     // schedule or the sensor's gyro.
     let mut synced = match o.motor_sync.choice(&info)? {
@@ -284,16 +243,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             bail!("--motor external is for `oramg live`: a recording has no motor controller")
         }
         Some(MotorChoice::Method(method)) => {
-            let angles = match (&o.motor_deg, o.donuts.or(file_count)) {
-                (Some(MotorAngles(m)), _) => m.clone(),
-                (None, None) if o.step_deg.is_none() && file_motor.is_some() => file_motor
-                    .as_ref()
-                    .map(MotorSpec::angles_deg)
-                    .unwrap_or_default(),
-                (None, d) => (0..d.unwrap_or(oramg_core::rig::THESIS_DONUTS))
-                    .map(|k| f64::from(k) * step_deg)
-                    .collect(),
-            };
+            let angles = spec.angles(oramg_core::rig::THESIS_DONUTS as usize);
             let schedule = o.motor_sync.schedule(&info, angles)?;
             let imu_port = oramg::motor::imu_port_of_metadata(&text);
             Some(DonutStream::new(&info, imu_port, method, schedule)?.with_scan_limit(1))
@@ -358,43 +308,31 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let read_ms = read_ms + read.as_secs_f64() * 1e3;
     let assemble_ms = assemble.as_secs_f64() * 1e3;
 
-    let motor = match (&o.motor_deg, o.donuts.or(file_count)) {
-        _ if motor_stats.is_some() => {
-            let expected = o.motor_deg.as_ref().map_or(
-                o.donuts
-                    .or(file_count)
-                    .unwrap_or(oramg_core::rig::THESIS_DONUTS) as usize,
-                |m| m.0.len(),
+    let motor = if motor_stats.is_some() {
+        let expected = spec
+            .fixed_count()
+            .unwrap_or(oramg_core::rig::THESIS_DONUTS as usize);
+        if synced_angles.len() < expected {
+            bail!(
+                "{} gave {} of {expected} donut(s) by --motor {}: {} missed, {} incomplete frame(s) skipped, {} frame(s) of {} not still; {} IMU packet(s) on port {}",
+                o.pcap.display(),
+                synced_angles.len(),
+                o.motor_sync.motor.as_deref().unwrap_or_default().join(" "),
+                motor_stats.as_ref().map_or(0, |m| m.donuts_missed),
+                motor_stats.as_ref().map_or(0, |m| m.frames_incomplete_skipped),
+                motor_stats.as_ref().map_or(0, |m| m.frames_not_still),
+                motor_stats.as_ref().map_or(0, |m| m.frames),
+                motor_stats.as_ref().map_or(0, |m| m.imu_packets),
+                oramg::motor::imu_port_of_metadata(&text)
             );
-            if synced_angles.len() < expected {
-                bail!(
-                    "{} gave {} of {expected} donut(s) by --motor {}: {} missed, {} incomplete frame(s) skipped, {} frame(s) of {} not still; {} IMU packet(s) on port {}",
-                    o.pcap.display(),
-                    synced_angles.len(),
-                    o.motor_sync.motor.as_deref().unwrap_or_default().join(" "),
-                    motor_stats.as_ref().map_or(0, |m| m.donuts_missed),
-                    motor_stats.as_ref().map_or(0, |m| m.frames_incomplete_skipped),
-                    motor_stats.as_ref().map_or(0, |m| m.frames_not_still),
-                    motor_stats.as_ref().map_or(0, |m| m.frames),
-                    motor_stats.as_ref().map_or(0, |m| m.imu_packets),
-                    oramg::motor::imu_port_of_metadata(&text)
-                );
-            }
-            synced_angles.clone()
         }
-        (Some(MotorAngles(m)), _) => m.clone(),
-        (None, _) if o.donuts.is_none() && o.step_deg.is_none() && file_motor.is_some() => {
-            file_motor
-                .as_ref()
-                .map(MotorSpec::angles_deg)
-                .unwrap_or_default()
-        }
-        (None, Some(d)) => (0..d).map(|k| f64::from(k) * step_deg).collect(),
-        (None, None) => (0..complete.len().max(1))
-            .map(|k| k as f64 * step_deg)
-            .collect(),
+        synced_angles.clone()
+    } else {
+        // Without a count from the flags or the rig file, every complete
+        // frame is a donut.
+        spec.angles(complete.len().max(1))
     };
-    if motor.len() > oramg_core::rig::MAX_DONUTS && o.donuts.is_none() && o.motor_deg.is_none() {
+    if motor.len() > oramg_core::rig::MAX_DONUTS && !spec.count_from_flags() {
         bail!(
             "{} holds {} complete frames, more than a rig's {} donuts: a field recording \
              (frames while the motor turns and settles as well as the donuts); choose the \
@@ -423,22 +361,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             motor.len()
         );
     }
-    let mut rig = match &rig_file {
-        Some(f) => f
-            .sensor_rig(&info, &motor)
-            .context("the rig of the rig file and the metadata")?,
-        None => info.rig(&motor).context("the rig of the metadata")?,
-    };
-    if let Some(r) = o.max_range_ratio {
-        rig.max_range_ratio_permille = (r * 1000.0).round() as u32;
-    }
-    if let Some(v) = o.min_range_mm {
-        rig.min_range_mm = v;
-    }
-    if let Some(v) = o.max_range_mm {
-        rig.max_range_mm = v;
-    }
-    let rig = rig.into_valid().context("the rig with the range limits")?;
+    let rig = spec.rig(&info, &motor)?;
     let ppd = info.columns as usize * info.beams() as usize;
     let mut ranges = Vec::with_capacity(ppd * motor.len());
     let mut reflectivity = Vec::with_capacity(ppd * motor.len());

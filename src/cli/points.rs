@@ -14,10 +14,9 @@ use oramg::pipeline::{run_rig_on, MeshRun};
 use oramg::scan::{FrameAssembler, RangeFrame};
 use oramg::sim::demo::{demo_rig, run_demo_on};
 use oramg::sim::gallery::GalleryConfig;
-use oramg_core::rig::THESIS_MOTOR_STEP_DEG;
 use serde::Serialize;
 
-use super::args::{self, BackendChoice};
+use super::args::BackendChoice;
 use super::output::Stdout;
 use super::progress::Progress;
 
@@ -44,13 +43,6 @@ pub struct PointsArgs {
     /// The simulated gallery of `oramg demo` instead of a recording
     #[arg(long, required_unless_present = "metadata")]
     demo: bool,
-    /// Donuts to take from the recording, 1..=64 [default: every complete
-    /// frame]
-    #[arg(long, value_name = "N", value_parser = args::donuts)]
-    donuts: Option<u32>,
-    /// Motor step between donuts, degrees
-    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true)]
-    step_deg: f64,
     /// The LAS file to write
     #[arg(
         short = 'o',
@@ -65,6 +57,9 @@ pub struct PointsArgs {
     /// Where the frames are meshed (the overlap removal runs there too)
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// The rig (of a recording; `--demo` has its own)
+    #[command(flatten)]
+    rig_args: super::rigargs::RigArgs,
 }
 
 #[derive(Serialize)]
@@ -108,7 +103,9 @@ fn recording(
     let (last, _) = assembler.finish();
     complete.extend(last.filter(RangeFrame::is_complete));
     drop(working);
-    let donuts = a.donuts.map_or(complete.len(), |d| d as usize);
+    let spec = a.rig_args.spec()?;
+    let motor = spec.angles(complete.len());
+    let donuts = motor.len();
     if donuts == 0 || complete.len() < donuts {
         bail!(
             "{} holds {} complete frame(s); {} donut(s) were asked for (`oramg mesh` and \
@@ -118,12 +115,7 @@ fn recording(
             donuts.max(1)
         );
     }
-    let motor: Vec<f64> = (0..donuts).map(|k| k as f64 * a.step_deg).collect();
-    let rig = info
-        .rig(&motor)
-        .context("the rig of the metadata")?
-        .into_valid()
-        .context("the rig of the metadata")?;
+    let rig = spec.rig(&info, &motor)?;
     let mut ranges = Vec::new();
     let mut reflectivity = Vec::new();
     for f in complete.iter().take(donuts) {
@@ -146,6 +138,13 @@ pub fn run(a: &PointsArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let (run, reflectivity) = match (&a.metadata, &a.pcap) {
         (Some(m), Some(p)) => recording(m, p, a)?,
         _ => {
+            if a.rig_args.any() {
+                bail!(
+                    "--demo scans the simulated gallery with the demo's own rig: the rig flags \
+                     (--donuts, --step-deg, --motor-deg, --rig, the range window, …) are for a \
+                     recording (--metadata and --pcap)"
+                );
+            }
             let working = Progress::spinner("simulating the gallery");
             let demo = run_demo_on(
                 demo_rig(),
