@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use oramg_core::packet::{
     AssemblerBuffers, AssemblerError, AssemblerState, AssemblerStats, ColumnWindow, DonutAssembler,
-    LidarPacket, PacketFormat, Profile, Push, SecondReturnBuffers, MODE_CONTRADICTION_SHARE,
-    PIXELS_PER_COLUMN,
+    LidarPacket, PacketFormat, Profile, Push, SecondReturnBuffers, SensorStatus,
+    MODE_CONTRADICTION_SHARE, PIXELS_PER_COLUMN,
 };
 
 use crate::io::metadata::SensorInfo;
@@ -114,6 +114,13 @@ pub struct ScanStats {
     /// Frames refused because they contradict the metadata's mode
     /// ([`RangeFrame::contradicts_mode`]), complete or not.
     pub frames_off_mode: u32,
+    /// Packets taken whose header says a thermal shutdown is imminent.
+    pub packets_thermal_shutdown: u64,
+    /// Packets taken whose header says the sensor limits its shots (lower
+    /// laser power: ranges shorter and fewer than normal).
+    pub packets_shot_limiting: u64,
+    /// The last abnormal status a packet header carried.
+    pub last_abnormal_status: Option<SensorStatus>,
     /// UDP datagrams per destination port.
     pub datagrams_by_port: BTreeMap<u16, u64>,
     /// Lengths of the datagrams on the lidar port (all of them), with
@@ -273,6 +280,26 @@ impl ScanStats {
         }
         why
     }
+}
+
+/// What the sensor's abnormal header status means, for a warning (`None`
+/// when every packet said normal).
+pub fn sensor_status_text(s: &ScanStats) -> Option<String> {
+    let last = s.last_abnormal_status?;
+    let mut parts = Vec::new();
+    if s.packets_thermal_shutdown > 0 {
+        parts.push(format!(
+            "{} packet(s) say a thermal shutdown is imminent (countdown {} s)",
+            s.packets_thermal_shutdown, last.countdown_thermal_shutdown
+        ));
+    }
+    if s.packets_shot_limiting > 0 {
+        parts.push(format!(
+            "{} packet(s) were sent while the sensor limits its shots (status {}; lower laser power: shorter and fewer ranges)",
+            s.packets_shot_limiting, last.shot_limiting
+        ));
+    }
+    Some(format!("the sensor is overheating: {}", parts.join("; ")))
 }
 
 /// What `frames` frames refused for contradicting `info`'s mode mean.
@@ -462,6 +489,11 @@ impl FrameAssembler {
             if self.init_id.is_some_and(|id| id != init_id) {
                 self.stats.packets_init_id_mismatch += 1;
             }
+        }
+        if let Some(status) = packet.sensor_status().filter(SensorStatus::is_abnormal) {
+            self.stats.packets_thermal_shutdown += u64::from(status.thermal_shutdown != 0);
+            self.stats.packets_shot_limiting += u64::from(status.shot_limiting != 0);
+            self.stats.last_abnormal_status = Some(status);
         }
         let state = self.state;
         let given_out = self.given_out;

@@ -544,3 +544,56 @@ fn every_layout_decodes_random_packets_as_the_sdk() {
         }
     }
 }
+
+/// The thermal and shot-limiting status of the fw 2.x/3.x packet header:
+/// a recording whose packets say shot limiting (and, in half of them, an
+/// imminent thermal shutdown) is meshed with a warning that says so and
+/// the counts in the JSON; the unmodified recording gives none.
+#[test]
+fn shot_limiting_and_thermal_shutdown_in_the_packet_header_are_reported() {
+    let (meta, pcap) = (
+        "OS-0-32-U1_v2.2.0_1024x10.json",
+        "OS-0-32-U1_v2.2.0_1024x10.pcap",
+    );
+    let i = info(meta);
+    let dir = scratch("profiles-status");
+    let ply = dir.join("m.ply");
+    let (code, v, err) = mesh_json(meta, pcap, &[], &ply);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(v["packets_shot_limiting"], 0, "{v}");
+    assert!(!err.contains("overheating"), "{err}");
+    let mut payloads: Vec<Vec<u8>> = datagrams(pcap)
+        .into_iter()
+        .filter(|d| d.dst_port == i.udp_port_lidar)
+        .map(|d| d.payload)
+        .collect();
+    let format = i.packet_format().unwrap();
+    let lidar = payloads.len();
+    for (k, p) in payloads.iter_mut().enumerate() {
+        p[17] = 7; // countdown_shot_limiting
+        p[19] = 0x30; // shot_limiting 3 (the high nibble)
+        if k % 2 == 0 {
+            p[16] = 12; // countdown_thermal_shutdown
+            p[18] = 0x01; // thermal_shutdown (the low nibble)
+        }
+        let s = LidarPacket::new_checked(p, &format)
+            .unwrap()
+            .sensor_status()
+            .unwrap();
+        assert_eq!((s.shot_limiting, s.countdown_shot_limiting), (3, 7));
+    }
+    let hot = dir.join("hot.pcap");
+    std::fs::write(&hot, write_udp_pcap(&payloads, i.udp_port_lidar, 9000)).unwrap();
+    let (code, v, err) = mesh_json(meta, hot.to_str().unwrap(), &[], &ply);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(v["packets_shot_limiting"], lidar as u64, "{v}");
+    assert_eq!(
+        v["packets_thermal_shutdown"],
+        lidar.div_ceil(2) as u64,
+        "{v}"
+    );
+    assert!(err.contains("the sensor is overheating"), "{err}");
+    assert!(err.contains("thermal shutdown is imminent"), "{err}");
+    assert!(err.contains("limits its shots (status 3"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -71,6 +71,28 @@ pub const FW2_HEADER_INIT_ID: ByteRange = ByteRange::at(4, 3);
 /// The sensor's serial number (40 bits) in the firmware 2.x packet header.
 pub const FW2_HEADER_PROD_SN: ByteRange = ByteRange::at(7, 5);
 
+/// The thermal and shot-limiting fields of a firmware 2.x/3.x packet
+/// header (bytes 16 to 19 in the standard and the FUSA header alike).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SensorStatus {
+    /// Seconds until a thermal shutdown (counting down from 30).
+    pub countdown_thermal_shutdown: u8,
+    /// Seconds until shot limiting begins (counting down from 30).
+    pub countdown_shot_limiting: u8,
+    /// 0: normal; otherwise a thermal shutdown is imminent (4 bits).
+    pub thermal_shutdown: u8,
+    /// 0: normal operation; otherwise the sensor limits its shots (lower
+    /// laser power: fewer and shorter returns) (4 bits).
+    pub shot_limiting: u8,
+}
+
+impl SensorStatus {
+    /// Whether anything is other than normal.
+    pub fn is_abnormal(&self) -> bool {
+        self.thermal_shutdown != 0 || self.shot_limiting != 0
+    }
+}
+
 /// Where a field lies: `len` bytes from `offset` within its block (the
 /// packet, a column or a pixel, as the field says).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -750,6 +772,22 @@ impl<'a> LidarPacket<'a> {
     /// The sensor's serial number, where the profile's header has one.
     pub fn serial_number(&self) -> Option<u64> {
         self.header_field(self.format.layout().serial_number)
+    }
+
+    /// The sensor's thermal and shot-limiting status in the packet header
+    /// (the firmware 2.x/3.x headers, standard and FUSA alike; `None` for
+    /// legacy packets, which have no header).
+    pub fn sensor_status(&self) -> Option<SensorStatus> {
+        if self.format.layout().packet_header.len < 20 {
+            return None;
+        }
+        let b = self.bytes;
+        Some(SensorStatus {
+            countdown_thermal_shutdown: b[16],
+            countdown_shot_limiting: b[17],
+            thermal_shutdown: b[18] & 0x0F,
+            shot_limiting: b[19] >> 4,
+        })
     }
 
     /// The CRC-64 the packet carries, where the profile's footer has one.

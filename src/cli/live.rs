@@ -124,6 +124,10 @@ struct ScanLine<'a> {
     lidar_wrong_size: u64,
     /// Frames refused for another mode than the metadata's.
     frames_off_mode: u32,
+    /// Packets whose header says a thermal shutdown is imminent.
+    packets_thermal_shutdown: u64,
+    /// Packets sent while the sensor limited its shots.
+    packets_shot_limiting: u64,
     #[serde(flatten)]
     loss: &'a PacketLoss,
     frames: u64,
@@ -165,6 +169,7 @@ struct StreamWarnings {
     said_at: Instant,
     wrong_size: u64,
     off_mode: u32,
+    abnormal: u64,
 }
 
 impl StreamWarnings {
@@ -175,6 +180,7 @@ impl StreamWarnings {
             said_at: Instant::now(),
             wrong_size: 0,
             off_mode: 0,
+            abnormal: 0,
         }
     }
 
@@ -204,6 +210,13 @@ impl StreamWarnings {
                 self.info.pixels_per_column,
                 sizes.join(", ")
             );
+        }
+        let abnormal = s.packets_thermal_shutdown + s.packets_shot_limiting;
+        if abnormal > self.abnormal {
+            self.abnormal = abnormal;
+            if let Some(w) = oramg::scan::sensor_status_text(s) {
+                eprintln!("oramg: warning: {w}");
+            }
         }
         if s.frames_off_mode > self.off_mode {
             self.off_mode = s.frames_off_mode;
@@ -572,6 +585,8 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 receive_errors: counts.receive_errors.load(Ordering::Relaxed),
                 lidar_wrong_size,
                 frames_off_mode: stream.scan_stats().frames_off_mode,
+                packets_thermal_shutdown: stream.scan_stats().packets_thermal_shutdown,
+                packets_shot_limiting: stream.scan_stats().packets_shot_limiting,
                 loss: &loss,
                 frames: m.frames,
                 frames_not_still: m.frames_not_still,

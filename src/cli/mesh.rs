@@ -165,6 +165,8 @@ struct MeshReport<'a> {
     datagrams_other_sensor: u64,
     packets_init_id_mismatch: u64,
     packets_without_ids: u64,
+    packets_thermal_shutdown: u64,
+    packets_shot_limiting: u64,
     packets: u32,
     packets_rejected: u32,
     columns_placed: u32,
@@ -288,6 +290,9 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             (scan, None)
         }
     };
+    if let Some(w) = oramg::scan::sensor_status_text(&scan) {
+        eprintln!("oramg: warning: {w}");
+    }
     // A scan given up (the recording began in mid-scan and the motor
     // returned to the first donut): only the scan after it is meshed.
     if let Some(last) = donuts.last().map(|d| d.scan) {
@@ -517,6 +522,8 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             datagrams_other_sensor: scan.datagrams_other_sensor,
             packets_init_id_mismatch: scan.packets_init_id_mismatch,
             packets_without_ids: scan.packets_without_ids,
+            packets_thermal_shutdown: scan.packets_thermal_shutdown,
+            packets_shot_limiting: scan.packets_shot_limiting,
             packets: a.packets,
             packets_rejected: a.packets_rejected,
             columns_placed: a.columns_placed,
