@@ -74,11 +74,21 @@ fn text_report(name: &str, inv: &Inventory) -> String {
             p.bytes_lost
         );
     }
-    if p.records_length_mismatch + p.truncated + p.fragments_dropped + p.malformed > 0 {
+    if p.records_length_mismatch
+        + p.truncated
+        + p.fragments_dropped
+        + p.malformed
+        + p.fragments_overlapping
+        > 0
+    {
         let _ = writeln!(
             s,
-            "records: {} with a length field that disagreed with their packet, {} cut by the snap length, {} malformed; {} fragment set(s) incomplete",
-            p.records_length_mismatch, p.truncated, p.malformed, p.fragments_dropped
+            "records: {} with a length field that disagreed with their packet, {} cut by the snap length, {} malformed; {} fragment set(s) incomplete, {} fragment(s) overlapping an earlier one (the later kept)",
+            p.records_length_mismatch,
+            p.truncated,
+            p.malformed,
+            p.fragments_dropped,
+            p.fragments_overlapping
         );
     }
     for port in &inv.ports {

@@ -136,6 +136,10 @@ pub struct PcapStats {
     /// Of [`PcapStats::fragments_dropped`], the sets given up because a
     /// reassembly limit was hit.
     pub fragments_over_limit: u64,
+    /// Fragments that covered bytes an earlier fragment of the same set had
+    /// given (a repeated fragment, or a stale one of a reused IP id): the
+    /// later bytes were kept. Counted, since the datagram may mix two.
+    pub fragments_overlapping: u64,
     /// Whether the file ended inside a record, or a record claimed more
     /// bytes than the file holds (that record and the rest are lost; the
     /// records before it are kept).
@@ -289,21 +293,23 @@ impl Partial {
         }
     }
 
-    /// Copies one fragment in; false when it contradicts the others (data
-    /// past the datagram's end).
-    fn add(&mut self, offset: usize, body: &[u8], last: bool) -> bool {
+    /// Copies one fragment in; `None` when it contradicts the others
+    /// (data past the datagram's end), else whether it overlapped bytes
+    /// already given.
+    fn add(&mut self, offset: usize, body: &[u8], last: bool) -> Option<bool> {
         let end = offset + body.len();
         if let Some(total) = self.total {
             if end > total || (last && end != total) {
-                return false;
+                return None;
             }
         }
         if last {
             if self.data.len() > end {
-                return false;
+                return None;
             }
             self.total = Some(end);
         }
+        let mut overlapped = false;
         if self.data.len() < end {
             self.data.resize(end, 0);
         }
@@ -317,10 +323,12 @@ impl Partial {
             if self.covered[word] & bit == 0 {
                 self.covered[word] |= bit;
                 self.blocks_covered += 1;
+            } else {
+                overlapped = true;
             }
         }
         self.fragments += 1;
-        true
+        Some(overlapped)
     }
 
     fn complete(&self) -> bool {
@@ -444,11 +452,14 @@ impl Reassembler {
         let Some(part) = self.pending.get_mut(&key) else {
             return None; // inserted just above
         };
-        if !part.add(offset, body, !more) {
-            // `add` changed nothing.
-            stats.malformed += 1;
-            self.drop_set(&key, stats, false);
-            return None;
+        match part.add(offset, body, !more) {
+            None => {
+                // `add` changed nothing.
+                stats.malformed += 1;
+                self.drop_set(&key, stats, false);
+                return None;
+            }
+            Some(overlapped) => stats.fragments_overlapping += u64::from(overlapped),
         }
         self.buffered_bytes += part.data.len() - held;
         if !part.complete() {
@@ -1274,6 +1285,32 @@ mod tests {
         assert!(got.is_empty());
         assert_eq!(stats.fragments_dropped, 1);
         assert_eq!(stats.fragments_over_limit, 0);
+    }
+
+    /// A fragment given twice (a repeat, or a stale fragment of a reused IP
+    /// id replaced by a newer one) is counted; the later bytes are kept.
+    #[test]
+    fn overlapping_fragments_are_counted_and_the_later_kept() {
+        let p = payloads();
+        let pcap = write_udp_pcap(&p[..1], 7502, 1500);
+        let recs = records(&pcap);
+        assert!(recs.len() > 2);
+        let mut stale = recs[0].clone();
+        // A byte of the first fragment's UDP payload, changed (the
+        // Ethernet and IPv4 headers and the UDP header come first).
+        let at = stale.len() - 1;
+        stale[at] ^= 0xFF;
+        let mut twice = pcap[..24].to_vec();
+        twice.extend_from_slice(&stale);
+        for r in &recs {
+            twice.extend_from_slice(r);
+        }
+        let (got, stats) = parse_udp(&twice).unwrap();
+        assert_eq!(stats.fragments_overlapping, 1);
+        assert_eq!((got.len(), stats.reassembled), (1, 1));
+        assert_eq!(got[0].payload, p[0], "the later fragment's bytes");
+        let (_, clean) = parse_udp(&pcap).unwrap();
+        assert_eq!(clean.fragments_overlapping, 0);
     }
 
     #[test]
