@@ -94,6 +94,10 @@ pub struct MetadataCheck {
     pub init_id: Option<u32>,
     /// Packets taken.
     pub packets: u32,
+    /// Packets refused because their CRC-64 did not match (firmware 3.x).
+    pub packets_bad_crc: u32,
+    /// What the refused packets mean (empty when none was).
+    pub crc: Option<String>,
     /// Datagrams on the lidar port of another length.
     pub datagrams_wrong_size: u64,
     /// Right-sized packets of another sensor.
@@ -331,6 +335,9 @@ fn check(info: &SensorInfo, scan: &ScanStats) -> MetadataCheck {
         prod_sn: info.prod_sn,
         init_id: info.init_id,
         packets: scan.assembler.packets,
+        packets_bad_crc: scan.assembler.packets_bad_crc,
+        crc: (scan.assembler.packets_bad_crc > 0)
+            .then(|| crate::scan::crc_text(scan.assembler.packets_bad_crc, info)),
         datagrams_wrong_size: scan.datagrams_wrong_size,
         datagrams_other_sensor: scan.datagrams_other_sensor,
         frames: scan.frames,

@@ -249,6 +249,9 @@ impl ScanStats {
                 a.columns_bad_measurement_id, info.columns
             ));
         }
+        if a.packets_bad_crc > 0 {
+            why.push(crc_text(a.packets_bad_crc, info));
+        }
         if self.frames_off_mode > 0 {
             why.push(off_mode_text(self.frames_off_mode, info));
         }
@@ -300,6 +303,16 @@ pub fn sensor_status_text(s: &ScanStats) -> Option<String> {
         ));
     }
     Some(format!("the sensor is overheating: {}", parts.join("; ")))
+}
+
+/// What `packets` packets refused for their CRC mean.
+pub fn crc_text(packets: u32, info: &SensorInfo) -> String {
+    let per_packet = info.packet_format().map_or(16, |f| f.columns_per_packet());
+    format!(
+        "{packets} packet(s) refused: their CRC-64 does not match their bytes (damaged on the way); \
+         their {} column(s) are missing from their frames",
+        u64::from(packets) * per_packet as u64
+    )
 }
 
 /// What `frames` frames refused for contradicting `info`'s mode mean.

@@ -268,6 +268,28 @@ fn the_packet_crc_is_checked_and_a_bad_one_drops_the_packet() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("0 complete frame(s)"), "{err}");
+    assert!(
+        err.contains("1 packet(s) refused: their CRC-64 does not match their bytes"),
+        "{err}"
+    );
+    assert!(err.contains("their 16 column(s) are missing"), "{err}");
+    // `probe` says it too, also where another frame is complete: a bad
+    // CRC in frame 255 (the last two packets) leaves frame 254 whole.
+    let mut d = good.clone();
+    d[33].payload[500] ^= 0x01;
+    let payloads: Vec<Vec<u8>> = d.iter().map(|d| d.payload.clone()).collect();
+    let late = dir.join("crc_late.pcap");
+    std::fs::write(&late, write_udp_pcap(&payloads, 7502, 9000)).unwrap();
+    let (code, out, err) = oramg(&[
+        "probe",
+        "--metadata",
+        ouster_data_dir().join("crc_test.json").to_str().unwrap(),
+        "--pcap",
+        late.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("1 of 2 frame(s) complete"), "{out}");
+    assert!(out.contains("- 1 packet(s) refused: their CRC-64"), "{out}");
 
     // Firmware 2.3 leaves 0xdeadbeef0000c0de where the CRC goes: not checked.
     let old = info("OS-0-128-U1_v2.3.0_1024x10.json");

@@ -158,6 +158,11 @@ fn text_report(name: &str, inv: &Inventory) -> String {
             "  {} packet(s) taken, {} of another length, {} of another sensor; {} of {} frame(s) complete",
             m.packets, m.datagrams_wrong_size, m.datagrams_other_sensor, m.frames_complete, m.frames
         );
+        // A refused packet is said even where a frame is complete (the
+        // diagnosis is only for when none is).
+        if let Some(crc) = m.crc.as_ref().filter(|_| m.frames_complete > 0) {
+            let _ = writeln!(s, "  - {crc}");
+        }
         for why in &m.diagnosis {
             let _ = writeln!(s, "  - {why}");
         }
