@@ -255,7 +255,12 @@ impl ScanStats {
         if self.frames_off_mode > 0 {
             why.push(off_mode_text(self.frames_off_mode, info));
         }
-        if self.frames == 0 {
+        if self.frames == 0 && a.packets > a.packets_rejected {
+            why.push(format!(
+                "no frame was seen: {} packet(s) were taken but not one of their columns was placed (see above)",
+                a.packets - a.packets_rejected
+            ));
+        } else if self.frames == 0 {
             why.push("no frame was seen: not one packet was taken".into());
         } else {
             let listed: Vec<String> = self

@@ -493,3 +493,44 @@ fn a_frame_is_finished_by_its_last_column() {
     assert_eq!(stats.assembler.columns_duplicate, 16);
     assert_eq!(out, frames(&datagrams));
 }
+
+/// Legacy packets as the Ouster SDK writes them when it saves a scan
+/// (status 0x1, its validity bit only, in every column) read as the
+/// sensor's own (status 0xFFFFFFFF): the same frame; a status of 0 in
+/// every column is still refused, and the diagnosis does not claim that
+/// no packet was taken.
+#[test]
+fn sdk_written_legacy_statuses_read_like_the_sensor_s() {
+    let (datagrams, _) = read_file(&ouster_data_dir().join(RECORDING));
+    let text = std::fs::read_to_string(ouster_data_dir().join(METADATA)).unwrap();
+    let info = SensorInfo::from_json(&text).unwrap();
+    let format = info.packet_format().unwrap();
+    let column = format.packet_bytes() / 16;
+    let with_status = |status: u32| -> Vec<Datagram> {
+        datagrams
+            .iter()
+            .map(|d| {
+                let mut d = d.clone();
+                if d.dst_port == info.udp_port_lidar {
+                    for c in 0..16 {
+                        let at = (c + 1) * column - 4;
+                        d.payload[at..at + 4].copy_from_slice(&status.to_le_bytes());
+                    }
+                }
+                d
+            })
+            .collect()
+    };
+    let original = frames(&datagrams);
+    assert_eq!(original.len(), 1);
+    assert_eq!(frames(&with_status(0x1)), original);
+    let (none, stats) = frames_from_datagrams(&info, &with_status(0), |_, _| {}).unwrap();
+    assert!(none.is_empty());
+    let why = stats.diagnose(&info).join("\n");
+    assert!(why.contains("dropped for their status"), "{why}");
+    assert!(
+        why.contains("64 packet(s) were taken but not one of their columns"),
+        "{why}"
+    );
+    assert!(!why.contains("not one packet was taken"), "{why}");
+}

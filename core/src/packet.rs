@@ -57,6 +57,10 @@ pub const PIXELS_PER_COLUMN: [usize; 4] = [16, 32, 64, 128];
 pub const PIXEL_BYTES: usize = 12;
 /// Status of a valid legacy column.
 pub const STATUS_VALID: u32 = 0xFFFF_FFFF;
+/// Status of a valid legacy column as the Ouster SDK writes it when it
+/// saves a scan as legacy packets (its validity bit only): read as valid,
+/// as the SDK reads it.
+pub const STATUS_VALID_SDK_WRITTEN: u32 = 0x0000_0001;
 /// The legacy range field's bits (mm): the rig's [`MAX_RANGE_MM`].
 pub const RANGE_MASK: u32 = MAX_RANGE_MM;
 /// The RNG19 range field's bits (mm).
@@ -887,7 +891,8 @@ impl Column<'_> {
     /// Whether the status marks the column valid.
     pub fn is_valid(&self) -> bool {
         let bits = self.format.layout().status_valid_bits;
-        self.status() & bits == bits
+        let status = self.status();
+        status & bits == bits || (bits == STATUS_VALID && status == STATUS_VALID_SDK_WRITTEN)
     }
     /// Pixels in the column.
     pub fn pixels(&self) -> usize {
