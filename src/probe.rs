@@ -9,7 +9,7 @@ use std::collections::btree_map::Entry;
 use std::collections::BTreeMap;
 use std::io::Read;
 
-use oramg_core::packet::{LidarPacket, PacketFormat};
+use oramg_core::packet::{LidarPacket, PacketFormat, Profile};
 use serde::Serialize;
 
 use crate::io::metadata::SensorInfo;
@@ -51,6 +51,12 @@ pub struct SizeInventory {
     /// The sensor ids in the packet headers (profiles other than legacy),
     /// at most [`MAX_OTHER_SENSORS`], with their counts.
     pub sensors: Vec<(SensorIds, u64)>,
+    /// Where the size fits the FUSA profile as well as a standard one
+    /// (whose header [`SizeInventory::sensors`] is read with): the same
+    /// packets' ids read with the FUSA header (init id at byte 1, serial
+    /// at byte 11). Without metadata nothing tells the two headers apart,
+    /// so both readings are given.
+    pub sensors_if_fusa: Vec<(SensorIds, u64)>,
     /// Frames the packets make, read as the first fitting format: the
     /// first [`MAX_FRAMES_LISTED`] in order.
     pub frames: Vec<FrameSeen>,
@@ -128,6 +134,9 @@ pub struct Inventory {
 /// Frames of one (port, size), read as one packet format.
 struct FrameTracker {
     format: PacketFormat,
+    /// The FUSA format of the same size, where the first fitting format
+    /// is another.
+    fusa: Option<PacketFormat>,
     frame: Option<u16>,
     /// One bit per measurement_id below [`MAX_TRACKED_COLUMNS`].
     received: Vec<u64>,
@@ -136,9 +145,10 @@ struct FrameTracker {
 }
 
 impl FrameTracker {
-    fn new(format: PacketFormat) -> Self {
+    fn new(format: PacketFormat, fusa: Option<PacketFormat>) -> Self {
         FrameTracker {
             format,
+            fusa,
             frame: None,
             received: vec![0; MAX_TRACKED_COLUMNS / 64],
             columns: 0,
@@ -151,12 +161,20 @@ impl FrameTracker {
         let Ok(packet) = LidarPacket::new_checked(payload, &format) else {
             return;
         };
-        if let (Some(init_id), Some(prod_sn)) = (packet.init_id(), packet.serial_number()) {
-            let ids = SensorIds { init_id, prod_sn };
-            if let Some(e) = inv.sensors.iter_mut().find(|(i, _)| *i == ids) {
-                e.1 += 1;
-            } else if inv.sensors.len() < MAX_OTHER_SENSORS {
-                inv.sensors.push((ids, 1));
+        let count = |list: &mut Vec<(SensorIds, u64)>, p: &LidarPacket<'_>| {
+            if let (Some(init_id), Some(prod_sn)) = (p.init_id(), p.serial_number()) {
+                let ids = SensorIds { init_id, prod_sn };
+                if let Some(e) = list.iter_mut().find(|(i, _)| *i == ids) {
+                    e.1 += 1;
+                } else if list.len() < MAX_OTHER_SENSORS {
+                    list.push((ids, 1));
+                }
+            }
+        };
+        count(&mut inv.sensors, &packet);
+        if let Some(fusa) = &self.fusa {
+            if let Ok(p) = LidarPacket::new_checked(payload, fusa) {
+                count(&mut inv.sensors_if_fusa, &p);
             }
         }
         let first = packet.column(0);
@@ -284,12 +302,17 @@ impl Prober {
         let tracker = match self.trackers.entry(key) {
             Entry::Occupied(e) => e.into_mut(),
             Entry::Vacant(v) => {
-                let format = lidar_formats_of_size(len)
-                    .into_iter()
-                    .next()
-                    .and_then(|(p, n)| PacketFormat::packed(p, n).ok());
+                let fits = lidar_formats_of_size(len);
+                let format = fits
+                    .first()
+                    .and_then(|&(p, n)| PacketFormat::packed(p, n).ok());
                 let Some(format) = format else { return };
-                v.insert(FrameTracker::new(format))
+                let fusa = fits
+                    .iter()
+                    .skip(1)
+                    .find(|(p, _)| *p == Profile::FusaRng15Rfl8Nir8Dual)
+                    .and_then(|&(p, n)| PacketFormat::packed(p, n).ok());
+                v.insert(FrameTracker::new(format, fusa))
             }
         };
         tracker.push(&d.payload, inv);

@@ -619,3 +619,21 @@ fn shot_limiting_and_thermal_shutdown_in_the_packet_header_are_reported() {
     assert!(err.contains("limits its shots (status 3"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `probe` without metadata cannot tell a FUSA header from a standard one
+/// of the same size: it gives both readings, and the FUSA one is the
+/// metadata's sensor (same_ports: a FUSA packet of serial 122247000785,
+/// init_id 390073, which the standard header reads as nonsense).
+#[test]
+fn probe_without_metadata_reads_a_fusa_sized_packet_both_ways() {
+    let pcap = ouster_data_dir().join("same_ports.pcap");
+    let (code, out, err) = oramg(&["probe", "--pcap", pcap.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("(FUSA header), serial 122247000785 init_id 390073: 1 packet(s)"),
+        "{out}"
+    );
+    assert!(out.contains("(read with the standard header)"), "{out}");
+    // A size no FUSA packet has (legacy) gets one reading only.
+    assert_eq!(out.matches("FUSA header").count(), 1, "{out}");
+}

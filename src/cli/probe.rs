@@ -96,10 +96,22 @@ fn text_report(name: &str, inv: &Inventory) -> String {
         for (len, size) in &port.sizes {
             let fits = describe_formats(*len);
             let _ = writeln!(s, "  {len} bytes × {}: {fits}", size.datagrams);
+            let either = if size.sensors_if_fusa.is_empty() {
+                ""
+            } else {
+                " (read with the standard header)"
+            };
             for (ids, n) in &size.sensors {
                 let _ = writeln!(
                     s,
-                    "    sensor serial {} init_id {}: {n} packet(s)",
+                    "    sensor serial {} init_id {}: {n} packet(s){either}",
+                    ids.prod_sn, ids.init_id
+                );
+            }
+            for (ids, n) in &size.sensors_if_fusa {
+                let _ = writeln!(
+                    s,
+                    "    or, if the sensor streams FUSA_RNG15_RFL8_NIR8_DUAL (FUSA header), serial {} init_id {}: {n} packet(s)",
                     ids.prod_sn, ids.init_id
                 );
             }
