@@ -651,6 +651,21 @@ mod tests {
         let mut r = rig();
         r.mounting.rows[0][0] = 2.0;
         assert_eq!(r.validate(), Err(RigError::MountingNotRotation));
+        // The order oramg.h documents for a mount: lever arm, parallax
+        // range, rotation (each fault reported only once those before it
+        // are right).
+        let mut r = rig();
+        r.mounting.rows[0][0] = 2.0;
+        r.seam_parallax_range_mm = 0;
+        r.lever_arm_mm[2] = 1500.0;
+        assert_eq!(r.validate(), Err(RigError::LeverArmInvalid { axis: 2 }));
+        r.lever_arm_mm[2] = 0.0;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::ParallaxRangeInvalid { range_mm: 0 })
+        );
+        r.seam_parallax_range_mm = DEFAULT_SEAM_PARALLAX_RANGE_MM;
+        assert_eq!(r.validate(), Err(RigError::MountingNotRotation));
         let mut r = rig();
         // A reflection is orthonormal but not a rotation.
         r.mounting = Mounting {

@@ -282,11 +282,11 @@ typedef struct oramg_rig {
  * Checked, in order (ORAMG_E_BAD_ARGUMENT for struct_size, ORAMG_E_RESERVED
  * for reserved words, else ORAMG_E_INVALID_RIG; the message names the
  * field, e.g. "mount.lever_arm_mm[2]: 1500 is not a finite number within
- * ±1000"): struct_size == sizeof(oramg_mount); reserved[i] == 0; rotation
+ * ±1000"): struct_size == sizeof(oramg_mount); reserved[i] == 0; every
+ * lever_arm_mm[i] finite and within ±ORAMG_MAX_LEVER_ARM_MM;
+ * seam_parallax_range_mm 0 (5000 mm) or in 1..ORAMG_MAX_RANGE_MM; rotation
  * all zeros (the thesis mounting) or a proper rotation (orthonormal,
- * determinant +1, to 1e-9); every lever_arm_mm[i] finite and within
- * ±ORAMG_MAX_LEVER_ARM_MM; seam_parallax_range_mm 0 (5000 mm) or in
- * 1..ORAMG_MAX_RANGE_MM.
+ * determinant +1, to 1e-9).
  */
 typedef struct oramg_mount {
     /** sizeof(oramg_mount). */
