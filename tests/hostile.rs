@@ -395,3 +395,26 @@ fn a_motor_angle_of_1e308_is_refused_at_once() {
     assert!(started.elapsed() < Duration::from_secs(10));
     assert!(!pcap.exists());
 }
+
+/// A text input given as an endless file (`/dev/zero` as metadata or rig
+/// file) is refused after 64 MiB, naming the limit, instead of reading
+/// until memory runs out.
+#[test]
+fn an_endless_metadata_or_rig_file_is_refused_at_the_text_limit() {
+    if !std::path::Path::new("/dev/zero").exists() {
+        panic!("this test needs /dev/zero (Linux and macOS have it)");
+    }
+    let pcap = crate::common::ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let pcap = pcap.to_str().unwrap();
+    for args in [
+        vec!["mesh", "--metadata", "/dev/zero", "--pcap", pcap],
+        vec!["probe", "--metadata", "/dev/zero", "--pcap", pcap],
+        vec!["mesh", "--rig", "/dev/zero", "--pcap", pcap],
+    ] {
+        let t = std::time::Instant::now();
+        let (code, _, err) = crate::common::oramg(&args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert!(err.contains("more than 64 MiB"), "{args:?}: {err}");
+        assert!(t.elapsed() < std::time::Duration::from_secs(20), "{args:?}");
+    }
+}

@@ -242,7 +242,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         a.sensor.as_ref().or(file_sensor.as_ref()),
     ) {
         (Some(m), _) if a.metadata.is_some() || a.sensor.is_none() => (
-            std::fs::read_to_string(m)
+            oramg::io::read_text(m)
                 .with_context(|| format!("cannot read metadata {}", m.display()))?,
             m.display().to_string(),
         ),

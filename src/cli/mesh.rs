@@ -214,7 +214,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         .as_deref()
         .or_else(|| spec.file().and_then(|f| f.metadata.as_deref()))
         .context("no metadata: give --metadata or a rig file that names one")?;
-    let text = std::fs::read_to_string(metadata)
+    let text = oramg::io::read_text(metadata)
         .with_context(|| format!("cannot read metadata {}", metadata.display()))?;
     let info = SensorInfo::from_json(&text)
         .with_context(|| format!("reading metadata {}", metadata.display()))?;

@@ -79,7 +79,7 @@ fn recording(
     pcap: &PathBuf,
     a: &PointsArgs,
 ) -> anyhow::Result<(MeshRun, Vec<u16>)> {
-    let text = std::fs::read_to_string(metadata)
+    let text = oramg::io::read_text(metadata)
         .with_context(|| format!("cannot read metadata {}", metadata.display()))?;
     let info = SensorInfo::from_json(&text)
         .with_context(|| format!("reading metadata {}", metadata.display()))?;

@@ -38,7 +38,7 @@ pub struct ProbeArgs {
 pub fn run(a: &ProbeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let info = match &a.metadata {
         Some(m) => {
-            let text = std::fs::read_to_string(m)
+            let text = oramg::io::read_text(m)
                 .with_context(|| format!("cannot read metadata {}", m.display()))?;
             Some(
                 SensorInfo::from_json(&text)

@@ -152,7 +152,7 @@ fn sensor_rig(a: &SphereArgs, file: Option<&RigFile>, motor: &[f64]) -> anyhow::
             return Ok(rig);
         }
     };
-    let text = std::fs::read_to_string(&path)
+    let text = oramg::io::read_text(&path)
         .with_context(|| format!("cannot read elevations {}", path.display()))?;
     let table = BeamTable::from_json(&text)
         .with_context(|| format!("reading elevations {}", path.display()))?;

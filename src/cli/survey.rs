@@ -482,7 +482,7 @@ pub fn resolve_axis(text: &str, vertices: &[[f32; 3]]) -> anyhow::Result<Axis> {
         "y" => Axis::coordinate(1),
         "z" => Axis::coordinate(2),
         path => {
-            let body = std::fs::read_to_string(path).with_context(|| {
+            let body = oramg::io::read_text(path).with_context(|| {
                 format!("--axis is neither auto, x, y, z nor a readable centreline CSV: {path}")
             })?;
             let mut points = Vec::new();

@@ -213,7 +213,7 @@ impl RigFile {
     /// Reads and checks `path`; a relative `metadata` path is taken
     /// relative to the folder `path` is in.
     pub fn load(path: &Path) -> Result<Self, RigFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| RigFileError::Io {
+        let text = crate::io::read_text(path).map_err(|source| RigFileError::Io {
             path: path.to_owned(),
             source,
         })?;
@@ -410,7 +410,7 @@ impl RigFile {
         let Some(path) = &self.metadata else {
             return Ok(None);
         };
-        let text = std::fs::read_to_string(path).map_err(|source| RigFileError::Io {
+        let text = crate::io::read_text(path).map_err(|source| RigFileError::Io {
             path: path.clone(),
             source,
         })?;
