@@ -31,14 +31,32 @@ pub struct RigFlags {
 #[non_exhaustive]
 pub enum RigSpecError {
     /// The rig file's calibration does not fit the metadata.
-    #[error("the rig of the rig file and the metadata: {0}")]
+    #[error("the rig of the rig file and the metadata")]
     File(#[source] RigFileError),
     /// The metadata's rig is not valid at these angles.
-    #[error("the rig of the metadata: {0}")]
+    #[error("the rig of the metadata")]
     Metadata(#[source] RigError),
     /// The rig with the flags' range window and ratio is not valid.
-    #[error("the rig with the range limits: {0}")]
+    #[error("the rig with the range limits")]
     Flags(#[source] RigError),
+    /// The lever arm is out of bounds only once the metadata's
+    /// lidar_to_sensor translation is added to the rig file's.
+    #[error(
+        "lever arm {axis}: the rig file's {file_mm} mm plus the metadata's lidar_to_sensor \
+         translation ({added_mm:.3} mm along {axis} in the motor frame) is {total_mm:.3} mm, \
+         outside ±{limit} mm (the limit holds for the sum)",
+        limit = oramg_core::rig::MAX_LEVER_ARM_MM
+    )]
+    LeverArmWithTransform {
+        /// `x`, `y` or `z`.
+        axis: char,
+        /// The rig file's component, mm.
+        file_mm: f64,
+        /// What the transform adds, mm.
+        added_mm: f64,
+        /// The sum, mm.
+        total_mm: f64,
+    },
 }
 
 /// The flags and the rig file of one run, applied in that order.
@@ -136,7 +154,20 @@ impl RigSpec {
         if let Some(v) = f.max_range_mm {
             rig.max_range_mm = v;
         }
-        rig.into_valid().map_err(RigSpecError::Flags)
+        let lever = rig.lever_arm_mm;
+        rig.into_valid().map_err(|e| match (e, &self.file) {
+            (RigError::LeverArmInvalid { axis }, Some(file))
+                if file.lidar_to_sensor && lever[axis] != file.lever_arm_mm[axis] =>
+            {
+                RigSpecError::LeverArmWithTransform {
+                    axis: ['x', 'y', 'z'][axis.min(2)],
+                    file_mm: file.lever_arm_mm[axis],
+                    added_mm: lever[axis] - file.lever_arm_mm[axis],
+                    total_mm: lever[axis],
+                }
+            }
+            (e, _) => RigSpecError::Flags(e),
+        })
     }
 }
 

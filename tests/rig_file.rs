@@ -467,3 +467,47 @@ fn the_lidar_to_sensor_flag_is_a_rig_file_of_the_metadata() {
     assert!(err.contains("--lidar-to-sensor contradicts"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A lever arm inside ±1000 mm in the rig file that leaves the bound only
+/// once the metadata's lidar_to_sensor translation is added says so,
+/// with both parts and the sum (OS-1-32: 36.18 mm along the motor
+/// frame's x for the thesis mounting).
+#[test]
+fn a_lever_arm_out_of_bounds_only_with_the_transform_says_why() {
+    let dir = scratch("rig-lever-sum");
+    std::fs::create_dir_all(&dir).unwrap();
+    let meta = ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.json");
+    let pcap = ouster_data_dir().join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let rig = dir.join("rig.toml");
+    let ply = dir.join("m.ply");
+    for (x, ok) in [(990.0, false), (960.0, true)] {
+        std::fs::write(
+            &rig,
+            format!(
+                "metadata = {:?}\nlever_arm_mm = [{x:.1}, 0.0, 0.0]\n",
+                meta.to_str().unwrap()
+            ),
+        )
+        .unwrap();
+        let (code, _, err) = oramg(&[
+            "mesh",
+            "--rig",
+            rig.to_str().unwrap(),
+            "--pcap",
+            pcap.to_str().unwrap(),
+            "-o",
+            ply.to_str().unwrap(),
+        ]);
+        if ok {
+            assert_eq!(code, 0, "{err}");
+        } else {
+            assert_eq!(code, 1, "{err}");
+            assert!(
+                err.contains("lever arm x: the rig file's 990 mm plus the metadata's lidar_to_sensor translation (36.180 mm"),
+                "{err}"
+            );
+            assert!(err.contains("is 1026.180 mm, outside ±1000 mm"), "{err}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
