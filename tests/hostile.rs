@@ -418,3 +418,31 @@ fn an_endless_metadata_or_rig_file_is_refused_at_the_text_limit() {
         assert!(t.elapsed() < std::time::Duration::from_secs(20), "{args:?}");
     }
 }
+
+/// `simulate` bounds the recording it builds in memory before any work: a
+/// motor of 1e-9 deg/s is refused at once, naming the limit, and nothing
+/// is written.
+#[test]
+fn a_simulation_past_the_memory_bound_is_refused_before_any_work() {
+    let dir = crate::common::scratch("sim-bound");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (pcap, meta) = (dir.join("s.pcap"), dir.join("s.json"));
+    let t = std::time::Instant::now();
+    let (code, _, err) = crate::common::oramg(&[
+        "simulate",
+        "--speed-deg-s",
+        "1e-9",
+        "--pcap",
+        pcap.to_str().unwrap(),
+        "--metadata",
+        meta.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("more than the 2 GiB the simulator holds"),
+        "{err}"
+    );
+    assert!(t.elapsed() < std::time::Duration::from_secs(10));
+    assert!(!pcap.exists() && !meta.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -47,6 +47,9 @@ pub enum FieldError {
     Write(String),
 }
 
+/// The most the simulated recording may hold (it is built in memory).
+pub const MAX_SIMULATED_BYTES: u64 = 2 << 30;
+
 /// What to simulate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FieldConfig {
@@ -194,6 +197,26 @@ pub fn simulate(cfg: &FieldConfig) -> Result<FieldScan, FieldError> {
         .map(|d| (d.settled_s / period - 1e-6).ceil().max(0.0) as u32)
         .collect();
     let last = timeline.last().map_or(0.0, |d| d.leave_s);
+    // The recording is built in memory: bound it before any work (a
+    // motor of 1e-9 deg/s would otherwise run for hours and abort).
+    let packet_bytes = oramg_core::packet::PacketFormat::packed(
+        oramg_core::packet::Profile::Legacy,
+        rig.beams() as usize,
+    )
+    .map_or(0, |f| f.packet_bytes()) as f64;
+    let packets_per_frame = f64::from(rig.columns() / 16);
+    let bytes = (last / period + 1.0) * packets_per_frame * (packet_bytes + 42.0);
+    if !(bytes.is_finite() && bytes <= MAX_SIMULATED_BYTES as f64) {
+        return Err(FieldError::Config {
+            field: "speed_deg_s, settle_s, dwell_s",
+            why: format!(
+                "the scan would last {:.3e} s, {:.3e} bytes of lidar packets, more than the {} GiB the simulator holds in memory: a faster motor, shorter settle and dwell times, or a smaller rig",
+                last,
+                bytes,
+                MAX_SIMULATED_BYTES >> 30
+            ),
+        });
+    }
     let frames =
         ((last / period + 1e-6).floor() as u32).max(donut_frames.last().map_or(0, |f| f + 1));
 
