@@ -124,6 +124,8 @@ struct ScanLine<'a> {
     lidar_wrong_size: u64,
     /// Frames refused for another mode than the metadata's.
     frames_off_mode: u32,
+    /// Right-sized packets of another sensor (serial), not taken.
+    datagrams_other_sensor: u64,
     /// Packets whose header says a thermal shutdown is imminent.
     packets_thermal_shutdown: u64,
     /// Packets sent while the sensor limited its shots.
@@ -585,6 +587,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 receive_errors: counts.receive_errors.load(Ordering::Relaxed),
                 lidar_wrong_size,
                 frames_off_mode: stream.scan_stats().frames_off_mode,
+                datagrams_other_sensor: stream.scan_stats().datagrams_other_sensor,
                 packets_thermal_shutdown: stream.scan_stats().packets_thermal_shutdown,
                 packets_shot_limiting: stream.scan_stats().packets_shot_limiting,
                 loss: &loss,
