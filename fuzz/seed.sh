@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 data="${1:-../tests/data/ouster}"
 [ -d "$data" ] || { echo "seed.sh: $data is absent"; exit 1; }
-mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api,live}
+mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api,live,mesh_import,survey}
 for j in "$data"/*.json; do cp "$j" corpus/metadata/; done
 # Small recordings whole; the first 256 KiB of large ones (a reader must
 # take a cut file too).
@@ -38,6 +38,26 @@ for pcap in sorted(data.glob("*.pcap")):
 PY
 cargo run -q --release --manifest-path ../Cargo.toml -- sphere --beams 16 --columns 256 -o corpus/ply/sphere.ply >/dev/null 2>&1 || true
 cargo run -q --release --manifest-path ../Cargo.toml -- sphere --beams 16 --columns 256 --ascii -o corpus/ply/sphere-ascii.ply >/dev/null 2>&1 || true
+# mesh_import: a small sphere in each format, prefixed with the format
+# byte the target reads (0 PLY, 1 STL, 2 OBJ, 3 DXF, 4 GLB).
+k=0
+for ext in ply stl obj dxf glb; do
+  if cargo run -q --release --manifest-path ../Cargo.toml -- sphere --beams 8 --columns 256 --donuts 2 \
+      -o "corpus/mesh_import/sphere.$ext" >/dev/null 2>&1; then
+    { printf "\\x0$k"; cat "corpus/mesh_import/sphere.$ext"; } > "corpus/mesh_import/$ext"
+    rm "corpus/mesh_import/sphere.$ext"
+  fi
+  k=$((k + 1))
+done
+# survey: step 0.25, from -1, to 1 (f64, little-endian), axis x, then the
+# sphere's PLY.
+if [ -f corpus/mesh_import/ply ]; then
+  python3 - corpus/mesh_import/ply corpus/survey/sphere <<'PY'
+import struct, sys
+ply = open(sys.argv[1], "rb").read()[1:]
+open(sys.argv[2], "wb").write(struct.pack("<ddd", 0.25, -1.0, 1.0) + b"\x00" + ply)
+PY
+fi
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nproperty uchar seam\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 1\n' > corpus/ply/tiny.ply
 printf '\x01\x00\x00\x1f\x2c\x0d' > corpus/plan_frame/thesis16
 printf '\x01\x01\x01\x00\x1a\x0d\x00\x00' > corpus/c_api/thesis16
