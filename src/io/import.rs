@@ -67,7 +67,7 @@ pub fn read_mesh_file(path: &Path) -> Result<PlyMesh, ImportError> {
         let file = File::open(path).map_err(io)?;
         return Ok(read_ply(BufReader::new(file))?);
     }
-    let bytes = std::fs::read(path).map_err(io)?;
+    let bytes = crate::io::read_bounded(path, crate::io::MAX_MESH_FILE_BYTES).map_err(io)?;
     read_mesh_bytes(format, &bytes)
 }
 

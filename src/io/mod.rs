@@ -37,6 +37,31 @@ pub fn read_text(path: impl AsRef<std::path::Path>) -> std::io::Result<String> {
     Ok(text)
 }
 
+/// The most a mesh file read whole (STL, OBJ, DXF, GLB) may hold: 2 GiB,
+/// some 40 million triangles of binary STL, 30 times the largest scan's
+/// mesh; a longer input (a link to `/dev/zero`) is refused, not read until
+/// memory runs out.
+pub const MAX_MESH_FILE_BYTES: u64 = 2 << 30;
+
+/// Reads `path` whole, at most `limit` bytes; a longer input is an
+/// `InvalidData` error naming the limit.
+pub fn read_bounded(path: impl AsRef<std::path::Path>, limit: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read as _;
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::new();
+    file.take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "more than {} MiB: past the limit for this kind of file",
+                limit >> 20
+            ),
+        ));
+    }
+    Ok(bytes)
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -52,6 +77,9 @@ mod tests {
             assert!(e.to_string().contains("more than 64 MiB"), "{e}");
         }
         assert!(super::read_text(dir.join("missing.json")).is_err());
+        assert_eq!(super::read_bounded(&small, 2).unwrap(), b"{}");
+        let e = super::read_bounded(&small, 1).unwrap_err();
+        assert!(e.to_string().contains("past the limit"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
