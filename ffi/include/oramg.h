@@ -447,7 +447,13 @@ oramg_status oramg_plan_bytes(const oramg_rig *rig, size_t *bytes);
  *
  * Returns ORAMG_OK; NULL (`rig`, its required tables, `memory`, `plan`);
  * ORAMG_E_RESERVED; ORAMG_E_INVALID_RIG; ORAMG_E_MISALIGNED (`memory`);
- * ORAMG_E_BUFFER_TOO_SMALL (`bytes`; oramg_needed_size() gives the bytes).
+ * ORAMG_E_BUFFER_TOO_SMALL (`bytes`; oramg_needed_size() gives the bytes);
+ * ORAMG_E_STATE if `memory` holds a plan that a call on another thread is
+ * using right now (a frame being meshed, a packet pushed, a GPU object
+ * made): beginning it again would rewrite the tables under that call, so
+ * it is refused — and while a begin rewrites the memory, calls on the plan
+ * there are refused with ORAMG_E_STATE. (Once it is begun again, frames
+ * and GPU objects of the old plan are refused: see oramg_frame_init.)
  * On failure `*plan` is untouched, and so is `memory`: it is written only
  * after every check has passed (after ORAMG_E_PANIC its contents are
  * unspecified).

@@ -105,11 +105,11 @@ mod backend {
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
         // SAFETY: the plan is alive per the contract.
-        let view = unsafe { plan_view(obj)? };
+        let view = unsafe { plan_view(&obj)? };
         let executor = CudaExecutor::with_memory(&view, memory).map_err(fail)?;
         let gpu = Box::new(GpuObject {
             magic: GPU_MAGIC,
-            plan: obj,
+            plan: obj.obj,
             plan_generation: obj.generation,
             executor,
             submitted: 0,

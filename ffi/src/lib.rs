@@ -74,6 +74,106 @@ fn new_plan_generation() -> u64 {
     NEXT_PLAN_GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
+/// The plans in use by a call on some thread, by the address of their
+/// memory: how many calls use each, or [`BEGINNING`] while
+/// `oramg_plan_begin` rewrites that memory. A re-begin of a plan's memory
+/// while another thread meshes with it (a caller's mistake) is refused
+/// with `ORAMG_E_STATE` instead of rewriting the tables under the mesher;
+/// a call on a plan whose memory is being begun again is refused the same
+/// way. A lock, not an atomic in the plan: `begin` may not read the memory
+/// it is given (it may never have been written).
+static PLANS_IN_USE: std::sync::Mutex<std::collections::BTreeMap<usize, u32>> =
+    std::sync::Mutex::new(std::collections::BTreeMap::new());
+
+/// [`PLANS_IN_USE`]'s mark of a plan memory being begun.
+const BEGINNING: u32 = u32::MAX;
+
+fn plans_in_use() -> std::sync::MutexGuard<'static, std::collections::BTreeMap<usize, u32>> {
+    // A panic caught at the boundary cannot leave the map inconsistent
+    // (each change is one insert or one decrement).
+    PLANS_IN_USE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// One call's use of the plan at `addr`, given back on drop.
+struct PlanUse {
+    addr: usize,
+}
+
+impl PlanUse {
+    fn take(addr: usize) -> Result<Self, Fail> {
+        let mut map = plans_in_use();
+        let n = map.entry(addr).or_insert(0);
+        if *n == BEGINNING || *n == BEGINNING - 1 {
+            return Err(fail!(
+                ORAMG_E_STATE,
+                "plan: its memory is being begun again on another thread (oramg_plan_begin): \
+                 a plan in use may not be begun again"
+            ));
+        }
+        *n += 1;
+        Ok(PlanUse { addr })
+    }
+}
+
+impl Drop for PlanUse {
+    fn drop(&mut self) {
+        let mut map = plans_in_use();
+        if let Some(n) = map.get_mut(&self.addr) {
+            *n -= 1;
+            if *n == 0 {
+                map.remove(&self.addr);
+            }
+        }
+    }
+}
+
+/// `oramg_plan_begin`'s hold on the memory at `addr`: refused while any
+/// call uses a plan there; released on drop.
+struct PlanBegin {
+    addr: usize,
+}
+
+impl PlanBegin {
+    fn take(addr: usize) -> Result<Self, Fail> {
+        let mut map = plans_in_use();
+        match map.get(&addr) {
+            None => {
+                map.insert(addr, BEGINNING);
+                Ok(PlanBegin { addr })
+            }
+            Some(&BEGINNING) => Err(fail!(
+                ORAMG_E_STATE,
+                "plan: this memory is being begun on another thread already"
+            )),
+            Some(&n) => Err(fail!(
+                ORAMG_E_STATE,
+                "plan: {n} call(s) on other threads are using the plan in this memory: a plan's \
+                 memory may be begun again only when no frame or GPU call uses it"
+            )),
+        }
+    }
+}
+
+impl Drop for PlanBegin {
+    fn drop(&mut self) {
+        plans_in_use().remove(&self.addr);
+    }
+}
+
+/// A checked plan with this call's use of it: the plan's memory is not
+/// begun again while this lives.
+struct PlanHandle<'a> {
+    obj: &'a PlanObject,
+    _use: PlanUse,
+}
+
+impl std::ops::Deref for PlanHandle<'_> {
+    type Target = PlanObject;
+    fn deref(&self) -> &PlanObject {
+        self.obj
+    }
+}
+
 /// A plan error met while building a plan whose rig was validated.
 fn plan_fail(e: PlanError) -> Fail {
     match e {
@@ -198,9 +298,11 @@ impl PlanLayout {
 /// # Safety
 /// `plan` must be null or a handle from `oramg_plan_begin` whose memory is
 /// alive and not used by another thread mutably.
-unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fail> {
+unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<PlanHandle<'a>, Fail> {
     let p = non_null(plan, "plan")? as *const PlanObject;
     handle_aligned(p.cast(), "plan", "oramg_plan")?;
+    // Taken before the memory is read: a begin on it waits for no reader.
+    let use_ = PlanUse::take(p as usize)?;
     // SAFETY: per the contract the handle points to a PlanObject we wrote.
     let obj = unsafe { &*p };
     if obj.magic != PLAN_MAGIC {
@@ -209,7 +311,7 @@ unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fai
             "plan: the memory at {p:p} holds no plan (not from oramg_plan_begin, or overwritten)"
         ));
     }
-    Ok(obj)
+    Ok(PlanHandle { obj, _use: use_ })
 }
 
 /// The finished plan behind a handle, checked (`ORAMG_E_STATE` if it is not
@@ -217,10 +319,10 @@ unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fai
 ///
 /// # Safety
 /// As [`plan_object`].
-unsafe fn finished_plan<'a>(plan: *const oramg_plan) -> Result<&'a PlanObject, Fail> {
+unsafe fn finished_plan<'a>(plan: *const oramg_plan) -> Result<PlanHandle<'a>, Fail> {
     // SAFETY: forwarded contract.
     let obj = unsafe { plan_object(plan)? };
-    check_finished(obj)?;
+    check_finished(&obj)?;
     Ok(obj)
 }
 
@@ -414,6 +516,8 @@ unsafe fn plan_begin(
         let layout = PlanLayout::new(points);
         let base = memory as *mut u8;
         block(base, bytes, layout.total, "memory", "bytes")?;
+        // No call may use a plan in this memory while it is rewritten.
+        let _begin = PlanBegin::take(base as usize)?;
         // Every check has passed: the block is written from here on.
         // SAFETY: the block is at least layout.total bytes, aligned; zeroing
         // makes every table byte initialised before slices are formed.
@@ -710,7 +814,7 @@ pub unsafe extern "C" fn oramg_frame_bytes(
         non_null(bytes, "bytes")?;
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
-        put(bytes, FrameLayout::new(obj).total, "bytes")
+        put(bytes, FrameLayout::new(&obj).total, "bytes")
     })
 }
 
@@ -727,7 +831,7 @@ pub unsafe extern "C" fn oramg_frame_init(
         non_null(frame, "frame")?;
         // SAFETY: forwarded contract.
         let obj = unsafe { finished_plan(plan)? };
-        let layout = FrameLayout::new(obj);
+        let layout = FrameLayout::new(&obj);
         let base = memory as *mut u8;
         block(base, bytes, layout.total, "memory", "bytes")?;
         // SAFETY: the block is large enough and aligned; zeroed, then the
@@ -736,7 +840,7 @@ pub unsafe extern "C" fn oramg_frame_init(
             std::ptr::write_bytes(base, 0, layout.total);
             (base as *mut FrameObject).write(FrameObject {
                 magic: FRAME_MAGIC,
-                plan: obj,
+                plan: obj.obj,
                 plan_generation: obj.generation,
                 bytes: layout.total,
                 states: [AssemblerState::default(); MAX_DONUTS],
@@ -751,6 +855,8 @@ pub unsafe extern "C" fn oramg_frame_init(
 struct FrameParts<'a> {
     obj: &'a mut FrameObject,
     plan: &'a PlanObject,
+    /// This call's use of the plan (see [`PLANS_IN_USE`]).
+    _plan_use: PlanUse,
     ranges: &'a mut [u32],
     reflectivity: &'a mut [u16],
     received: &'a mut [u32],
@@ -783,6 +889,10 @@ unsafe fn frame_parts<'a>(frame: *mut oramg_frame) -> Result<FrameParts<'a>, Fai
             obj.plan_generation
         ));
     }
+    let PlanHandle {
+        obj: plan,
+        _use: plan_use,
+    } = plan;
     let l = FrameLayout::new(plan);
     if l.total > obj.bytes {
         return Err(fail!(
@@ -808,6 +918,7 @@ unsafe fn frame_parts<'a>(frame: *mut oramg_frame) -> Result<FrameParts<'a>, Fai
             words: l.words,
             obj,
             plan,
+            _plan_use: plan_use,
         })
     }
 }
@@ -1168,6 +1279,82 @@ const _: () = {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The last error's message of this thread.
+    fn message(status: oramg_status) -> String {
+        let mut buf = vec![0u8; 512];
+        let mut n = 0usize;
+        // SAFETY: buf is 512 writable bytes, n writable.
+        unsafe { crate::error::oramg_error_message(status, buf.as_mut_ptr().cast(), 512, &mut n) };
+        String::from_utf8_lossy(&buf[..n.min(511)]).into_owned()
+    }
+
+    /// A plan's memory is not begun again while a call uses the plan in it
+    /// (here one held by this test, as a mesher on another thread holds
+    /// it), and a call is refused while the memory is being begun; once
+    /// the use ends the begin goes through.
+    #[test]
+    fn a_plan_in_use_is_not_begun_again() {
+        let (mut elevation, mut motor) = ([0.0f64; 16], [0.0f64; 2]);
+        let mut rig = std::mem::MaybeUninit::<oramg_rig>::zeroed();
+        let mut bytes = 0usize;
+        // SAFETY: tables of 16 and 2 values, writable outputs.
+        unsafe {
+            assert_eq!(
+                oramg_thesis_rig(
+                    16,
+                    256,
+                    2,
+                    33.537,
+                    elevation.as_mut_ptr(),
+                    motor.as_mut_ptr(),
+                    rig.as_mut_ptr()
+                ),
+                ORAMG_OK
+            );
+            assert_eq!(oramg_plan_bytes(rig.as_ptr(), &mut bytes), ORAMG_OK);
+        }
+        let words = bytes.div_ceil(ALIGN) * ALIGN / 8 + ALIGN / 8;
+        let mut memory = vec![0u64; words];
+        let at = memory.as_mut_ptr() as usize;
+        let base = (at.div_ceil(ALIGN) * ALIGN) as *mut std::ffi::c_void;
+        let mut plan: *mut oramg_plan = std::ptr::null_mut();
+        // SAFETY: `base` is aligned with `bytes` bytes after it in `memory`.
+        unsafe {
+            assert_eq!(
+                oramg_plan_begin(rig.as_ptr(), base, bytes, &mut plan),
+                ORAMG_OK
+            );
+            // A call in flight on the plan (another thread's frame mesh).
+            let Ok(in_use) = plan_object(plan) else {
+                panic!("the plan")
+            };
+            let mut again: *mut oramg_plan = std::ptr::null_mut();
+            let s = oramg_plan_begin(rig.as_ptr(), base, bytes, &mut again);
+            assert_eq!(s, ORAMG_E_STATE);
+            assert!(
+                message(s).contains("1 call(s) on other threads are using the plan"),
+                "{}",
+                message(s)
+            );
+            drop(in_use);
+            // While it is being begun, a call is refused.
+            let Ok(begin) = PlanBegin::take(base as usize) else {
+                panic!("the begin hold")
+            };
+            let e = plan_object(plan).err().unwrap();
+            assert_eq!(e.status, ORAMG_E_STATE);
+            drop(begin);
+            assert_eq!(
+                oramg_plan_begin(rig.as_ptr(), base, bytes, &mut again),
+                ORAMG_OK
+            );
+            assert!(plan_object(again).is_ok());
+        }
+        // Nothing is left in use.
+        assert!(!plans_in_use().contains_key(&(base as usize)));
+        drop(memory);
+    }
 
     /// Size, alignment and each field's offset of a struct of the header.
     macro_rules! layout {

@@ -335,5 +335,20 @@ fn c_two_threads_share_one_plan() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "threads failed:\n{text}");
     assert!(text.contains("threads: all checks passed"), "{text}");
+    // A third thread begins the plan's memory again while the two mesh (a
+    // caller's mistake): the begins are refused while a frame is meshed
+    // (ORAMG_E_STATE), frames of a plan begun again are refused, no
+    // ORAMG_OK mesh differs from the reference, nothing is printed from
+    // inside the boundary.
+    let out = Command::new(&exe).args(["40", "rebegin"]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "threads rebegin failed:\n{text}");
+    assert!(text.contains("threads: all checks passed"), "{text}");
+    assert!(text.contains("re-begins: "), "{text}");
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let _ = std::fs::remove_file(exe);
 }

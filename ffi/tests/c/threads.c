@@ -5,12 +5,19 @@
  * read-only, so no data race may be reported). Every mesh must equal the
  * one made before the threads started.
  *
- * Usage: threads [ROUNDS]. Prints "threads: all checks passed" at the end;
- * exits 1 on any failure.
+ * With "rebegin" as the second argument a third thread begins the plan's
+ * memory again and again while the two mesh (a caller's mistake): a begin
+ * while a frame is meshed must be refused (ORAMG_E_STATE), a frame whose
+ * plan was begun again must be refused too, and no ORAMG_OK mesh may
+ * differ from the reference.
+ *
+ * Usage: threads [ROUNDS] [rebegin]. Prints "threads: all checks passed"
+ * at the end; exits 1 on any failure.
  */
 #include "oramg.h"
 
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,6 +31,11 @@
 static const oramg_plan *plan;
 static uint32_t max_vertices, max_triangles;
 static unsigned rounds = 20;
+static int rebegin_mode;
+static oramg_rig the_rig;
+static void *plan_memory;
+static size_t plan_bytes;
+static atomic_int workers_done;
 
 static void *aligned(size_t bytes) {
     size_t rounded = (bytes + ORAMG_ALIGN - 1) / ORAMG_ALIGN * ORAMG_ALIGN;
@@ -86,6 +98,7 @@ static mesh reference;
 typedef struct {
     oramg_frame *frame;
     int failures;
+    int refused;
 } worker;
 
 static void *work(void *arg) {
@@ -94,15 +107,36 @@ static void *work(void *arg) {
     mesh_alloc(&m);
     for (unsigned r = 0; r < rounds; r++) {
         oramg_status s = one_frame(w->frame, 9, &m);
-        if (s != ORAMG_OK || !same(&m, &reference)) w->failures++;
+        if (rebegin_mode && s == ORAMG_E_STATE) {
+            w->refused++;
+        } else if (s != ORAMG_OK || !same(&m, &reference)) {
+            w->failures++;
+        }
     }
     free(m.vertices);
     free(m.triangles);
     return NULL;
 }
 
+typedef struct {
+    int begun, refused, other;
+} rebeginner;
+
+static void *rebegin(void *arg) {
+    rebeginner *r = arg;
+    while (!atomic_load(&workers_done)) {
+        oramg_plan *again = NULL;
+        oramg_status s = oramg_plan_begin(&the_rig, plan_memory, plan_bytes, &again);
+        if (s == ORAMG_OK) r->begun++;
+        else if (s == ORAMG_E_STATE) r->refused++;
+        else r->other++;
+    }
+    return NULL;
+}
+
 int main(int argc, char **argv) {
     if (argc > 1) rounds = (unsigned)strtoul(argv[1], NULL, 10);
+    rebegin_mode = argc > 2 && strcmp(argv[2], "rebegin") == 0;
     double elevation[BEAMS], motor[DONUTS];
     oramg_rig rig;
     size_t bytes = 0, scratch_bytes = 0, seam_bytes = 0, frame_bytes = 0;
@@ -139,13 +173,27 @@ int main(int argc, char **argv) {
         printf("FAILED: the reference mesh\n");
         return 1;
     }
-    pthread_t ta, tb;
+    the_rig = rig;
+    plan_memory = memory;
+    plan_bytes = bytes;
+    pthread_t ta, tb, tr;
+    rebeginner r = {0};
     pthread_create(&ta, NULL, work, &a);
     pthread_create(&tb, NULL, work, &b);
+    if (rebegin_mode) pthread_create(&tr, NULL, rebegin, &r);
     pthread_join(ta, NULL);
     pthread_join(tb, NULL);
+    atomic_store(&workers_done, 1);
+    if (rebegin_mode) pthread_join(tr, NULL);
     printf("%u rounds per thread, %u vertices per mesh; failures: %d and %d\n", rounds,
            reference.counts.vertices, a.failures, b.failures);
+    if (rebegin_mode) {
+        printf("re-begins: %d done, %d refused, %d other; frames refused: %d and %d\n",
+               r.begun, r.refused, r.other, a.refused, b.refused);
+        /* Each begin either done or refused (which one depends on where
+         * the meshers are), nothing else; no mesh differs (above). */
+        if (r.begun + r.refused == 0 || r.other != 0) a.failures++;
+    }
     free(reference.vertices);
     free(reference.triangles);
     free(memory_a);
