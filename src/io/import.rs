@@ -160,6 +160,7 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
             }
         }
         MeshFormat::Glb => {
+            glb::check_container(bytes)?;
             glb::check_references(bytes)?;
             // The glTF crates assert and index where they assume a
             // validated file; what the checks above and in `read_glb` do
@@ -189,6 +190,45 @@ mod glb {
 
     fn bad(reason: impl std::fmt::Display) -> ImportError {
         invalid("GLB", reason)
+    }
+
+    /// The GLB container's lengths, checked before the `gltf` crate reads
+    /// it: the crate subtracts the header's size from the header's length
+    /// field and the JSON chunk's from what follows, which overflows (a
+    /// panic where overflow checks are on) for lengths shorter than a
+    /// header; here they are typed errors. Input that is not a GLB
+    /// container (no `glTF` magic) is left to the crate to report.
+    pub(super) fn check_container(bytes: &[u8]) -> Result<(), ImportError> {
+        let word = |at: usize| {
+            bytes
+                .get(at..at + 4)
+                .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) as u64)
+        };
+        if bytes.get(..4) != Some(b"glTF".as_slice()) {
+            return Ok(());
+        }
+        let Some(length) = word(8) else {
+            return Err(bad("the file ends inside the 12-byte GLB header"));
+        };
+        if length < 12 {
+            return Err(bad(format!(
+                "the GLB header's length {length} is shorter than the 12-byte header"
+            )));
+        }
+        if length > bytes.len() as u64 {
+            return Err(bad(format!(
+                "the GLB header says {length} bytes, the file holds {}",
+                bytes.len()
+            )));
+        }
+        if let Some(chunk) = word(12) {
+            if 20 + chunk > length {
+                return Err(bad(format!(
+                    "the JSON chunk's length {chunk} runs past the container's {length} bytes"
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The JSON chunk of a GLB container (the `gltf` crate reports a
@@ -597,6 +637,25 @@ mod tests {
             let reason = reason(read(&glb(&json, &bin)).expect_err(expected));
             assert!(reason.contains(expected), "{expected}: {reason}");
         }
+        // Container lengths the glTF crate would subtract past zero (found
+        // by the mesh_import fuzz target: a header length below 12).
+        let good = glb(&triangle_json(POSITIONS, INDICES, ""), &bin);
+        let with = |at: usize, v: u32| {
+            let mut b = good.clone();
+            b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+            b
+        };
+        for (bytes, expected) in [
+            (with(8, 5), "shorter than the 12-byte header"),
+            (with(8, 0), "shorter than the 12-byte header"),
+            (with(8, u32::MAX), "the GLB header says 4294967295 bytes"),
+            (with(12, u32::MAX - 3), "the JSON chunk's length"),
+            (good[..10].to_vec(), "ends inside the 12-byte GLB header"),
+        ] {
+            let reason = reason(read(&bytes).expect_err(expected));
+            assert!(reason.contains(expected), "{expected}: {reason}");
+        }
+        assert!(read(&good).is_ok());
     }
 
     #[test]
