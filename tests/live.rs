@@ -512,6 +512,42 @@ fn a_motor_controller_over_tcp_picks_the_donuts_of_a_live_scan() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `oramg live --listen 127.0.0.1` with `live_args`, once it listens the
+/// recording `pcap` replayed into it at `rate`; waits for `live` to end
+/// (the caller gives it `--idle-s` or `--scans`) and returns its status
+/// and everything it wrote on stderr after the listening line.
+fn live_while_replaying(
+    live_args: &[&str],
+    pcap: &str,
+    rate: &str,
+) -> (std::process::ExitStatus, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+        .args(["live", "--listen", "127.0.0.1"])
+        .args(live_args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    assert!(line.contains("listening on"), "{line}");
+    let (code, out, err) = crate::common::oramg(&[
+        "replay",
+        "--pcap",
+        pcap,
+        "--to",
+        "127.0.0.1",
+        "--rate",
+        rate,
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let status = child.wait().unwrap();
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    (status, rest)
+}
+
 /// A scan whose gyro turns contradict the schedule (the rig turned
 /// 33.537° steps, the run claims 30°) is refused, not written, and said —
 /// in the JSON-less summary and a warning — while `live` goes on; the
@@ -526,48 +562,24 @@ fn a_scan_off_the_schedule_is_refused_live_and_by_mesh_unless_accepted() {
     let claimed = "0,30,60,90,120,150";
     let live_dir = p("live");
     let (lp, ip) = (lidar.to_string(), imu.to_string());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
-        .args([
-            "live",
-            "--metadata",
-            &meta,
-            "--listen",
-            "127.0.0.1",
-            "--lidar-port",
-            &lp,
-            "--imu-port",
-            &ip,
-            "-o",
-            &live_dir,
-            "--motor",
-            "imu",
-            "--motor-deg",
-            claimed,
-            "--idle-s",
-            "1",
-        ])
-        .args(MOTOR)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let mut line = String::new();
-    stderr.read_line(&mut line).unwrap();
-    assert!(line.contains("listening on"), "{line}");
-    let (code, out, err) = crate::common::oramg(&[
-        "replay",
-        "--pcap",
-        &pcap,
-        "--to",
-        "127.0.0.1",
-        "--rate",
-        "4",
-    ]);
-    assert_eq!(code, 0, "{out}{err}");
-    let status = child.wait().unwrap();
-    let mut rest = String::new();
-    stderr.read_to_string(&mut rest).unwrap();
+    let mut live = vec![
+        "--metadata",
+        &meta,
+        "--lidar-port",
+        &lp,
+        "--imu-port",
+        &ip,
+        "-o",
+        &live_dir,
+        "--motor",
+        "imu",
+        "--motor-deg",
+        claimed,
+        "--idle-s",
+        "1",
+    ];
+    live.extend(MOTOR);
+    let (status, rest) = live_while_replaying(&live, &pcap, "4");
     assert!(status.success(), "{rest}");
     assert!(rest.contains("scan 1 refused, not written"), "{rest}");
     assert!(rest.contains("1 scan(s) refused"), "{rest}");
@@ -642,43 +654,19 @@ fn a_stream_of_another_mode_or_beam_count_is_warned_while_running_and_nothing_is
         std::fs::write(&m, metadata.to_string()).unwrap();
         let (lp, ip) = (lidar.to_string(), imu.to_string());
         let out_dir = p(&format!("out-{name}"));
-        let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
-            .args([
-                "live",
-                "--metadata",
-                &m,
-                "--listen",
-                "127.0.0.1",
-                "--lidar-port",
-                &lp,
-                "--imu-port",
-                &ip,
-                "-o",
-                &out_dir,
-                "--idle-s",
-                "1.5",
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut stderr = BufReader::new(child.stderr.take().unwrap());
-        let mut line = String::new();
-        stderr.read_line(&mut line).unwrap();
-        assert!(line.contains("listening on"), "{line}");
-        let (code, out, err) = crate::common::oramg(&[
-            "replay",
-            "--pcap",
-            &pcap,
-            "--to",
-            "127.0.0.1",
-            "--rate",
-            "2",
-        ]);
-        assert_eq!(code, 0, "{out}{err}");
-        let status = child.wait().unwrap();
-        let mut rest = String::new();
-        stderr.read_to_string(&mut rest).unwrap();
+        let live = [
+            "--metadata",
+            &m,
+            "--lidar-port",
+            &lp,
+            "--imu-port",
+            &ip,
+            "-o",
+            &out_dir,
+            "--idle-s",
+            "1.5",
+        ];
+        let (status, rest) = live_while_replaying(&live, &pcap, "2");
         assert!(status.success(), "{rest}");
         // Said while the stream ran: before the idle stop.
         let said = rest
