@@ -341,6 +341,19 @@ pub fn cut(
     point: V3,
     station_m: f64,
 ) -> Result<Section, SectionError> {
+    cut_some(vertices, triangles.iter(), normal, point, station_m)
+}
+
+/// [`cut`] over some of a mesh's triangles, in the mesh's order: the
+/// triangles left out must be ones the plane does not cross, so the
+/// section is the same, bit for bit, as the whole mesh's.
+fn cut_some<'t>(
+    vertices: &[[f32; 3]],
+    triangles: impl Iterator<Item = &'t [u32; 3]>,
+    normal: V3,
+    point: V3,
+    station_m: f64,
+) -> Result<Section, SectionError> {
     let offset = dot(normal, point);
     let (width_dir, height_dir) = plane_frame(normal);
     let above = |v: u32| dot(normal, widen(vertices[v as usize])) - offset >= 0.0;
@@ -506,6 +519,63 @@ pub fn sections(
     }
     let (first, last) = (first as i64, last as i64);
     let mut out = Vec::new();
+    if let Axis::Straight { direction, .. } = axis {
+        // Every plane has the same normal: a sweep over the triangles
+        // sorted by their lowest corner hands each station only the
+        // triangles that can cross it, so the work follows the crossings
+        // (one far-off vertex no longer makes 10⁵ stations each test every
+        // triangle).
+        let heights: Vec<f64> = vertices
+            .iter()
+            .map(|v| dot(*direction, widen(*v)))
+            .collect();
+        // A NaN corner is never above a plane (see `cut`): it counts as −∞.
+        let height = |v: u32| {
+            let h = heights[v as usize];
+            if h.is_nan() {
+                f64::NEG_INFINITY
+            } else {
+                h
+            }
+        };
+        let span: Vec<(f64, f64)> = triangles
+            .iter()
+            .map(|t| {
+                let h = t.map(height);
+                (h[0].min(h[1]).min(h[2]), h[0].max(h[1]).max(h[2]))
+            })
+            .collect();
+        let mut by_low: Vec<u32> = (0..triangles.len() as u32).collect();
+        by_low.sort_by(|&a, &b| span[a as usize].0.total_cmp(&span[b as usize].0));
+        let mut next = 0;
+        let mut active: Vec<u32> = Vec::new();
+        let mut crossing: Vec<u32> = Vec::new();
+        for k in first..=last {
+            let s = k as f64 * step;
+            let (normal, point) = axis.plane_at(s);
+            let offset = dot(normal, point);
+            // The plane offsets rise with k up to rounding; the slack keeps
+            // the sweep a superset, the exact test below decides.
+            let slack = 1e-9 * (1.0 + offset.abs());
+            while next < by_low.len() && span[by_low[next] as usize].0 < offset + slack {
+                active.push(by_low[next]);
+                next += 1;
+            }
+            active.retain(|&t| span[t as usize].1 >= offset - slack);
+            crossing.clear();
+            crossing.extend(active.iter().copied().filter(|&t| {
+                let (low, high) = span[t as usize];
+                low < offset && high >= offset
+            }));
+            crossing.sort_unstable();
+            let subset = crossing.iter().map(|&t| &triangles[t as usize]);
+            let section = cut_some(vertices, subset, normal, point, s)?;
+            if !section.profiles.is_empty() {
+                out.push(section);
+            }
+        }
+        return Ok(out);
+    }
     for k in first..=last {
         let s = k as f64 * step;
         let (normal, point) = axis.plane_at(s);
@@ -569,6 +639,71 @@ mod tests {
         // Far from the origin but few stations: still cut.
         let (v, t) = crate::mesh::test_box([1e6, 0.0, 0.0], [1e6 + 1.0, 1.0, 1.0]);
         assert_eq!(sections(&v, &t, &x, 0.5).unwrap().len(), 1);
+    }
+
+    /// A closed latitude–longitude sphere of radius `r` about `c`, with
+    /// its north pole pulled out to `pole`.
+    fn spiked_sphere(c: V3, r: f64, pole: V3) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let (rings, around) = (12u32, 20u32);
+        let mut v = vec![pole.map(|x| x as f32)];
+        for i in 1..rings {
+            let lat = core::f64::consts::PI * f64::from(i) / f64::from(rings);
+            for j in 0..around {
+                let lon = 2.0 * core::f64::consts::PI * f64::from(j) / f64::from(around);
+                let d = [lat.sin() * lon.cos(), lat.sin() * lon.sin(), lat.cos()];
+                v.push(add(c, d, r).map(|x| x as f32));
+            }
+        }
+        v.push(add(c, [0.0, 0.0, -1.0], r).map(|x| x as f32));
+        let south = v.len() as u32 - 1;
+        let at = |i: u32, j: u32| 1 + (i - 1) * around + j % around;
+        let mut t = Vec::new();
+        for j in 0..around {
+            t.push([0, at(1, j), at(1, j + 1)]);
+            t.push([south, at(rings - 1, j + 1), at(rings - 1, j)]);
+            for i in 1..rings - 1 {
+                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        (v, t)
+    }
+
+    #[test]
+    fn the_sweep_gives_every_station_what_cutting_the_whole_mesh_gives() {
+        // One far vertex (the fuzzed input that took 10 s had one at
+        // 11.5 km): many stations, few crossings, and every station's
+        // section the same, bit for bit, as `cut` over all triangles.
+        let cases = [
+            (Axis::coordinate(0), 0.25, [300.0, 0.3, 0.9]),
+            (Axis::coordinate(2), 0.1, [0.2, 0.1, 40.0]),
+            (
+                Axis::Straight {
+                    direction: unit([1.0, 0.4, 0.2]).unwrap(),
+                    origin: [0.3, -0.7, 0.1],
+                    name: "tilted".into(),
+                },
+                0.05,
+                [80.0, 35.0, 14.0],
+            ),
+        ];
+        for (axis, step, pole) in cases {
+            let (v, t) = spiked_sphere([0.5, -0.25, 0.125], 1.5, pole);
+            crate::survey::volume::check_closed(&v, &t).unwrap();
+            let swept = sections(&v, &t, &axis, step).unwrap();
+            let (lo, hi) = axis.extent(&v);
+            let mut whole = Vec::new();
+            for k in ((lo / step).floor() as i64 + 1)..=((hi / step).ceil() as i64 - 1) {
+                let s = k as f64 * step;
+                let (normal, point) = axis.plane_at(s);
+                let section = cut(&v, &t, normal, point, s).unwrap();
+                if !section.profiles.is_empty() {
+                    whole.push(section);
+                }
+            }
+            assert!(whole.len() > 30, "{}", whole.len());
+            assert_eq!(swept, whole);
+        }
     }
 
     #[test]
