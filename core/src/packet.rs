@@ -738,6 +738,19 @@ fn field(b: &[u8], at: usize, len: usize) -> u64 {
     v
 }
 
+/// [`field`] for the widths the profiles use, one load each (the hot
+/// path's reads; other widths fall back to the byte loop).
+#[inline(always)]
+fn read_le(b: &[u8], r: ByteRange) -> u64 {
+    let at = r.offset;
+    match r.len {
+        1 => u64::from(b[at]),
+        2 => u64::from(u16::from_le_bytes([b[at], b[at + 1]])),
+        4 => u64::from(u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])),
+        _ => field(b, at, r.len),
+    }
+}
+
 /// A checked view of one lidar packet.
 #[derive(Clone, Copy, Debug)]
 pub struct LidarPacket<'a> {
@@ -900,6 +913,57 @@ impl Column<'_> {
     }
     fn pixel_field(&self, p: usize, r: ByteRange) -> u64 {
         field(self.bytes, self.format.pixel_offset(p) + r.offset, r.len)
+    }
+    /// One return of every beam of the format's channel map: beam `b`'s
+    /// range into `ranges[b]` and reflectivity into `reflectivity[b]`, the
+    /// values [`Column::range_mm`] and [`Column::reflectivity`] give for
+    /// pixel `channel_of_beam(b)`, with the layout looked up once per
+    /// column instead of per field (the assembler's inner loop).
+    fn return_into(&self, r: &ReturnLayout, ranges: &mut [u32], reflectivity: &mut [u16]) {
+        // The field widths as constants: each read is one load, not a loop
+        // over a run-time width (the profiles use these four pairs).
+        match (r.range.len, r.reflectivity.len) {
+            (4, 2) => self.return_of::<4, 2>(r, ranges, reflectivity),
+            (4, 1) => self.return_of::<4, 1>(r, ranges, reflectivity),
+            (3, 1) => self.return_of::<3, 1>(r, ranges, reflectivity),
+            (2, 1) => self.return_of::<2, 1>(r, ranges, reflectivity),
+            _ => self.return_of::<0, 0>(r, ranges, reflectivity),
+        }
+    }
+    /// [`Column::return_into`] with the range field `RANGE` bytes wide and
+    /// the reflectivity `REFL` bytes (0: read at the layout's width).
+    #[inline(always)]
+    fn return_of<const RANGE: usize, const REFL: usize>(
+        &self,
+        r: &ReturnLayout,
+        ranges: &mut [u32],
+        reflectivity: &mut [u16],
+    ) {
+        let f = self.format;
+        let l = f.layout();
+        let (header, pixel_bytes, mask) = (l.column_header.len, l.pixel_bytes, f.pixels - 1);
+        let (offset, stride) = (f.channels.offset, f.channels.stride);
+        let (range_at, refl_at) = (r.range.offset, r.reflectivity.offset);
+        for (b, (range, refl)) in ranges.iter_mut().zip(reflectivity.iter_mut()).enumerate() {
+            let at = header + pixel_bytes * ((offset + stride * b) & mask);
+            let pixel = &self.bytes[at..at + pixel_bytes];
+            let raw_range = if RANGE == 0 {
+                read_le(pixel, r.range) as u32
+            } else {
+                let mut w = [0u8; 4];
+                w[..RANGE].copy_from_slice(&pixel[range_at..range_at + RANGE]);
+                u32::from_le_bytes(w)
+            };
+            // Masked to at most 20 bits, shifted by at most 3: no overflow.
+            *range = (raw_range & r.range_mask) << r.range_shift;
+            *refl = if REFL == 0 {
+                read_le(pixel, r.reflectivity) as u16
+            } else {
+                let mut w = [0u8; 2];
+                w[..REFL].copy_from_slice(&pixel[refl_at..refl_at + REFL]);
+                u16::from_le_bytes(w)
+            };
+        }
     }
     fn return_range(&self, p: usize, r: &ReturnLayout) -> u32 {
         // Masked to at most 20 bits, shifted by at most 3: no overflow.
@@ -1527,17 +1591,24 @@ impl<'a> DonutAssembler<'a> {
             self.last_column = Some(m);
             self.columns_in_frame += 1;
             self.stats.columns_placed += 1;
-            let base = usize::from(m) * beams;
-            for b in 0..beams {
-                let p = format.channel_of_beam(b as u32);
-                self.ranges[base + b] = col.range_mm(p);
-                self.reflectivity[base + b] = col.reflectivity(p);
-            }
+            let cells = usize::from(m) * beams..(usize::from(m) + 1) * beams;
+            let layout = format.layout();
+            col.return_into(
+                &layout.first,
+                &mut self.ranges[cells.clone()],
+                &mut self.reflectivity[cells.clone()],
+            );
             if let Some(s) = &mut self.second {
-                for b in 0..beams {
-                    let p = format.channel_of_beam(b as u32);
-                    s.ranges[base + b] = col.second_range_mm(p).unwrap_or(0);
-                    s.reflectivity[base + b] = col.second_reflectivity(p).unwrap_or(0);
+                match &layout.second {
+                    Some(second) => col.return_into(
+                        second,
+                        &mut s.ranges[cells.clone()],
+                        &mut s.reflectivity[cells],
+                    ),
+                    None => {
+                        s.ranges[cells.clone()].fill(0);
+                        s.reflectivity[cells].fill(0);
+                    }
                 }
             }
         }
@@ -1548,6 +1619,60 @@ impl<'a> DonutAssembler<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_column_read_whole_gives_every_field_read_alone() {
+        // Every profile, every pixel count, packed and strided channel
+        // maps, pseudo-random bytes: the assembler's one-pass read of a
+        // column equals range_mm / reflectivity (and the second return's
+        // accessors) pixel by pixel.
+        let mut bytes = [0u8; 65536];
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for b in bytes.iter_mut() {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            *b = (x >> 24) as u8;
+        }
+        for profile in Profile::ALL {
+            for pixels in PIXELS_PER_COLUMN {
+                for (offset, stride) in [(0, 1), (1, 2), (3, 4)] {
+                    let channels = ChannelMap {
+                        beams: ((pixels - offset - 1) / stride + 1) as u32,
+                        offset,
+                        stride,
+                    };
+                    let Ok(f) = PacketFormat::new(profile, pixels, COLUMNS_PER_PACKET, channels)
+                    else {
+                        continue;
+                    };
+                    let b = f.beams() as usize;
+                    let packet = LidarPacket::new_checked(&bytes[..f.packet_bytes()], &f).unwrap();
+                    let returns = [Some(f.layout().first), f.layout().second];
+                    for col in packet.columns() {
+                        for (k, r) in returns.iter().enumerate() {
+                            let Some(r) = r else { continue };
+                            let (mut ranges, mut refl) = ([0u32; 128], [0u16; 128]);
+                            col.return_into(r, &mut ranges[..b], &mut refl[..b]);
+                            for beam in 0..b {
+                                let p = f.channel_of_beam(beam as u32);
+                                let (range, reflectivity) = if k == 0 {
+                                    (col.range_mm(p), col.reflectivity(p))
+                                } else {
+                                    (
+                                        col.second_range_mm(p).unwrap(),
+                                        col.second_reflectivity(p).unwrap(),
+                                    )
+                                };
+                                assert_eq!(ranges[beam], range, "{profile:?} {pixels} {beam}");
+                                assert_eq!(refl[beam], reflectivity, "{profile:?} {pixels} {beam}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
 
     const N: usize = 16;
     const SIZE: usize = LEGACY_LAYOUT.packet_bytes(N, COLUMNS_PER_PACKET);
