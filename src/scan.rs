@@ -364,6 +364,34 @@ pub struct FrameAssembler {
     /// A frame [`FrameAssembler::push`] has still to give out (the second
     /// of two one datagram finished).
     pending: Option<RangeFrame>,
+    /// Image buffers of frames given back ([`FrameAssembler::recycle`]):
+    /// a frame is given out by swapping its image for one of these, so
+    /// neither a copy nor (once frames come back) an allocation is made
+    /// per frame.
+    spare: Vec<FrameImage>,
+}
+
+/// The image buffers of one frame (second return empty when single).
+#[derive(Debug, Default)]
+struct FrameImage {
+    ranges: Vec<u32>,
+    reflectivity: Vec<u16>,
+    second_ranges: Vec<u32>,
+    second_reflectivity: Vec<u16>,
+}
+
+/// Spare frame images a [`FrameAssembler`] keeps at most (more given
+/// back are dropped): enough for the frames a consumer holds at once
+/// between donuts.
+pub const MAX_SPARE_FRAMES: usize = 4;
+
+/// What a frame is, read from the assembler before its image is taken.
+#[derive(Clone, Copy, Debug)]
+struct FrameFacts {
+    frame_id: u16,
+    columns_received: u32,
+    columns_expected: u32,
+    columns_off_mode: u32,
 }
 
 /// What one datagram did to the frames ([`FrameAssembler::push_detailed`]).
@@ -399,9 +427,14 @@ impl FrameAssembler {
             second_ranges: vec![0u32; n2],
             second_reflectivity: vec![0u16; n2],
             state: AssemblerState::default(),
-            stats: ScanStats::default(),
+            stats: ScanStats {
+                // Listed frames never reallocate while streaming.
+                frames_seen: Vec::with_capacity(MAX_FRAMES_LISTED),
+                ..ScanStats::default()
+            },
             given_out: false,
             pending: None,
+            spare: Vec::new(),
         };
         // Checks the buffers, the format and the window once, and clears
         // the buffers.
@@ -520,48 +553,106 @@ impl FrameAssembler {
             return none;
         };
         let mut out = Pushed::default();
-        let mut now_given_out = given_out;
         if let Push::NewFrame { .. } = a.push(&d.payload) {
             out.new_frame = true;
-            if !given_out {
-                out.ended = Self::frame_of(&a);
-            }
+            let ended = (!given_out).then(|| Self::facts_of(&a)).flatten();
+            let state = a.state();
+            // The ended frame's image is handed out (swapped for a spare),
+            // then the assembler starts the next frame over the spare.
+            out.ended = ended.map(|facts| self.give_out(facts));
+            let Ok(mut a) = self.assembler(Some(state)) else {
+                return out;
+            };
             a.start_frame();
-            now_given_out = false;
             let _ = a.push(&d.payload);
+            self.state = a.state();
+            self.given_out = false;
+        } else {
+            self.state = a.state();
         }
         // A frame is finished at its last column, not when the next one
         // begins: it stays the frame in progress (later packets of it are
-        // duplicates) but is given out now.
-        if !now_given_out && a.is_complete() {
-            out.completed = Self::frame_of(&a);
-            now_given_out = true;
+        // duplicates: their columns are skipped as received, so its image,
+        // swapped out here, is not read again before the next frame
+        // clears it) but is given out now.
+        if !self.given_out {
+            let state = self.state;
+            if let Ok(a) = self.assembler(Some(state)) {
+                if a.is_complete() {
+                    let facts = Self::facts_of(&a);
+                    out.completed = facts.map(|facts| self.give_out(facts));
+                    self.given_out = true;
+                }
+            }
         }
-        let state = a.state();
-        self.state = state;
-        self.given_out = now_given_out;
         for f in out.ended.iter().chain(&out.completed) {
             self.count(f);
         }
         out
     }
 
-    fn frame_of(a: &DonutAssembler<'_>) -> Option<RangeFrame> {
-        a.frame_id().map(|frame_id| RangeFrame {
+    fn facts_of(a: &DonutAssembler<'_>) -> Option<FrameFacts> {
+        a.frame_id().map(|frame_id| FrameFacts {
             frame_id,
-            ranges: a.ranges().to_vec(),
-            reflectivity: a.reflectivity().to_vec(),
             columns_received: a.columns_received(),
             columns_expected: a.columns_expected(),
             columns_off_mode: a.columns_off_mode(),
-            second: a
-                .second_ranges()
-                .zip(a.second_reflectivity())
-                .map(|(r, f)| SecondReturn {
-                    ranges: r.to_vec(),
-                    reflectivity: f.to_vec(),
-                }),
         })
+    }
+
+    /// The frame in the assembler's image, which is swapped for a spare
+    /// (made, zeroed, when none was given back). The assembler's image is
+    /// left with whatever the spare held: only a new frame's start, which
+    /// clears it, may follow.
+    fn give_out(&mut self, facts: FrameFacts) -> RangeFrame {
+        let mut image = self.spare.pop().unwrap_or_else(|| FrameImage {
+            ranges: vec![0; self.ranges.len()],
+            reflectivity: vec![0; self.reflectivity.len()],
+            second_ranges: vec![0; self.second_ranges.len()],
+            second_reflectivity: vec![0; self.second_reflectivity.len()],
+        });
+        std::mem::swap(&mut image.ranges, &mut self.ranges);
+        std::mem::swap(&mut image.reflectivity, &mut self.reflectivity);
+        std::mem::swap(&mut image.second_ranges, &mut self.second_ranges);
+        std::mem::swap(
+            &mut image.second_reflectivity,
+            &mut self.second_reflectivity,
+        );
+        let second = (!image.second_ranges.is_empty()).then(|| SecondReturn {
+            ranges: std::mem::take(&mut image.second_ranges),
+            reflectivity: std::mem::take(&mut image.second_reflectivity),
+        });
+        RangeFrame {
+            frame_id: facts.frame_id,
+            ranges: image.ranges,
+            reflectivity: image.reflectivity,
+            columns_received: facts.columns_received,
+            columns_expected: facts.columns_expected,
+            columns_off_mode: facts.columns_off_mode,
+            second,
+        }
+    }
+
+    /// Gives a frame's image back for a later frame (no allocation, no
+    /// copy per frame once frames come back). Frames of another size are
+    /// dropped, as are those past [`MAX_SPARE_FRAMES`].
+    pub fn recycle(&mut self, frame: RangeFrame) {
+        let (second_ranges, second_reflectivity) = match frame.second {
+            Some(s) => (s.ranges, s.reflectivity),
+            None => (Vec::new(), Vec::new()),
+        };
+        let fits = frame.ranges.len() == self.ranges.len()
+            && frame.reflectivity.len() == self.reflectivity.len()
+            && second_ranges.len() == self.second_ranges.len()
+            && second_reflectivity.len() == self.second_reflectivity.len();
+        if fits && self.spare.len() < MAX_SPARE_FRAMES {
+            self.spare.push(FrameImage {
+                ranges: frame.ranges,
+                reflectivity: frame.reflectivity,
+                second_ranges,
+                second_reflectivity,
+            });
+        }
     }
 
     fn count(&mut self, f: &RangeFrame) {
@@ -594,11 +685,15 @@ impl FrameAssembler {
         let mut last = None;
         let mut assembler = AssemblerStats::default();
         let given_out = self.given_out;
+        let mut facts = None;
         if let Ok(a) = self.assembler(Some(state)) {
             if !given_out {
-                last = Self::frame_of(&a);
+                facts = Self::facts_of(&a);
             }
             assembler = a.stats();
+        }
+        if let Some(facts) = facts {
+            last = Some(self.give_out(facts));
         }
         if let Some(f) = &last {
             self.count(f);
@@ -679,6 +774,54 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    #[test]
+    fn recycled_images_give_the_same_frames_and_no_new_buffers() {
+        // Frames 3..9, frame 5 missing its second packet, frame 7 ended by
+        // frame 8 after one packet: with every frame given back (its image
+        // scribbled over first) the frames are the same as without, the
+        // missing columns zero, and the images are the recycled ones.
+        let i = info();
+        let mut stream = Vec::new();
+        for f in 3u16..9 {
+            let mut packets = frame(&i, f, 7502);
+            match f {
+                5 => drop(packets.remove(1)),
+                7 => packets.truncate(1),
+                _ => {}
+            }
+            stream.extend(packets);
+        }
+        let mut plain = FrameAssembler::new(&i).unwrap();
+        let mut pooled = FrameAssembler::new(&i).unwrap();
+        let (mut expected, mut got) = (Vec::new(), Vec::new());
+        let mut reused = 0;
+        let mut given_back: Vec<*const u32> = Vec::new();
+        for d in &stream {
+            expected.extend(plain.push(d));
+            if let Some(mut f) = pooled.push(d) {
+                got.push(f.clone());
+                reused += usize::from(given_back.contains(&f.ranges.as_ptr()));
+                given_back.push(f.ranges.as_ptr());
+                f.ranges.fill(0xdead);
+                f.reflectivity.fill(0xbeef);
+                pooled.recycle(f);
+            }
+        }
+        // An image of another size is not taken.
+        let spares = pooled.spare.len();
+        let mut other = got[0].clone();
+        other.ranges.pop();
+        pooled.recycle(other);
+        assert_eq!(pooled.spare.len(), spares);
+        expected.extend(plain.finish().0);
+        got.extend(pooled.finish().0);
+        assert_eq!(got, expected);
+        assert_eq!(got.len(), 6);
+        assert!(!got[2].is_complete() && got[2].ranges[16 * 16..32 * 16].iter().all(|&r| r == 0));
+        // Two images alternate: every frame after the first two reuses one.
+        assert_eq!(reused, got.len() - 2, "{given_back:?}");
     }
 
     #[test]
