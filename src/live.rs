@@ -12,7 +12,7 @@ use std::io::Read;
 use std::net::{IpAddr, SocketAddr, ToSocketAddrs, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -102,7 +102,15 @@ pub struct UdpReceiver {
     pub imu_addr: SocketAddr,
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
+    pool: PayloadPool,
+    /// Buffers the pool keeps at most (the queue's capacity).
+    pool_max: usize,
 }
+
+/// Payload buffers given back by the consumer ([`UdpReceiver::recycle`])
+/// for the receiver threads to fill again: no allocation per datagram once
+/// the queue's worth of buffers is in circulation.
+type PayloadPool = Arc<Mutex<Vec<Vec<u8>>>>;
 
 fn bind(addr: SocketAddr, buffer_bytes: usize) -> Result<(UdpSocket, usize), LiveError> {
     use socket2::{Domain, Protocol, Socket, Type};
@@ -131,6 +139,7 @@ fn receive_loop(
     tx: SyncSender<Received>,
     counts: Arc<ReceiverCounts>,
     stop: Arc<AtomicBool>,
+    pool: PayloadPool,
 ) {
     let mut buf = vec![0u8; 65536];
     while !stop.load(Ordering::Relaxed) {
@@ -143,12 +152,19 @@ fn receive_loop(
                     (&counts.imu, &counts.queue_overflow_imu)
                 };
                 got.fetch_add(1, Ordering::Relaxed);
+                let mut payload = pool
+                    .lock()
+                    .ok()
+                    .and_then(|mut p| p.pop())
+                    .unwrap_or_default();
+                payload.clear();
+                payload.extend_from_slice(&buf[..n]);
                 let r = Received {
                     datagram: Datagram {
                         timestamp_ns: now_ns(),
                         src_port: from.port(),
                         dst_port: port,
-                        payload: buf[..n].to_vec(),
+                        payload,
                     },
                     at,
                 };
@@ -195,14 +211,15 @@ impl UdpReceiver {
         let (tx, queue) = sync_channel(queue_capacity.max(1));
         let counts = Arc::new(ReceiverCounts::default());
         let stop = Arc::new(AtomicBool::new(false));
+        let pool: PayloadPool = Arc::new(Mutex::new(Vec::new()));
         let mut threads = Vec::new();
         for (socket, port, is_lidar) in [
             (lidar, lidar_addr.port(), true),
             (imu, imu_addr.port(), false),
         ] {
-            let (tx, counts, stop) = (tx.clone(), counts.clone(), stop.clone());
+            let (tx, counts, stop, pool) = (tx.clone(), counts.clone(), stop.clone(), pool.clone());
             threads.push(std::thread::spawn(move || {
-                receive_loop(socket, port, is_lidar, tx, counts, stop)
+                receive_loop(socket, port, is_lidar, tx, counts, stop, pool)
             }));
         }
         Ok(UdpReceiver {
@@ -214,7 +231,19 @@ impl UdpReceiver {
             imu_addr,
             stop,
             threads,
+            pool,
+            pool_max: queue_capacity.max(1),
         })
+    }
+
+    /// Gives a received datagram's payload back for the receiver threads to
+    /// fill again (kept up to the queue's capacity; more are dropped).
+    pub fn recycle(&self, payload: Vec<u8>) {
+        if let Ok(mut pool) = self.pool.lock() {
+            if pool.len() < self.pool_max {
+                pool.push(payload);
+            }
+        }
     }
 
     /// Stops the threads and waits for them (at most one read time-out).

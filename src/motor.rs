@@ -405,6 +405,9 @@ pub struct DonutSelector {
     /// The IMU loss counter's last gyro time and latest intervals, ns.
     imu_last_ns: Option<u64>,
     imu_intervals_ns: VecDeque<u64>,
+    /// Frames looked at and not taken, for their images to be given back
+    /// to the assembler ([`DonutSelector::take_discarded`]).
+    discarded: Vec<RangeFrame>,
     stats: MotorStats,
 }
 
@@ -426,6 +429,7 @@ impl DonutSelector {
             scan_limit: None,
             imu_last_ns: None,
             imu_intervals_ns: VecDeque::with_capacity(IMU_INTERVALS),
+            discarded: Vec::new(),
             stats: MotorStats::default(),
         }
     }
@@ -462,9 +466,15 @@ impl DonutSelector {
         // The period is the median of the last intervals: losses are rare
         // and only lengthen intervals, jitter goes either way.
         if !self.imu_intervals_ns.is_empty() {
-            let mut sorted: Vec<u64> = self.imu_intervals_ns.iter().copied().collect();
+            // Sorted on the stack: no allocation per IMU packet.
+            let mut sorted = [0u64; IMU_INTERVALS];
+            let n = self.imu_intervals_ns.len().min(IMU_INTERVALS);
+            for (slot, &dt) in sorted.iter_mut().zip(&self.imu_intervals_ns) {
+                *slot = dt;
+            }
+            let sorted = &mut sorted[..n];
             sorted.sort_unstable();
-            let period = u128::from(sorted[sorted.len() / 2].max(1));
+            let period = u128::from(sorted[n / 2].max(1));
             let dt = u128::from(dt);
             // A gap of 1.5 periods or more is a loss; one longer than
             // `MAX_IMU_GAP_PERIODS` is the clock jumping (a restart, a
@@ -486,29 +496,36 @@ impl DonutSelector {
 
     /// Takes one IMU packet; returns the donuts it decided.
     pub fn push_imu(&mut self, payload: &[u8]) -> Vec<Donut> {
+        let mut out = Vec::new();
+        self.push_imu_into(payload, &mut out);
+        out
+    }
+
+    /// [`DonutSelector::push_imu`], the donuts appended to `out` (no
+    /// allocation when `out` has room).
+    pub fn push_imu_into(&mut self, payload: &[u8], out: &mut Vec<Donut>) {
         let Ok(s) = ImuSample::parse(payload) else {
             self.stats.imu_packets_bad += 1;
-            return Vec::new();
+            return;
         };
         self.count_imu_gap(s.gyro_ts_ns);
         let MotorMethod::Imu(sync) = self.method else {
             self.stats.imu_packets += 1;
-            return Vec::new();
+            return;
         };
         if self.is_done() {
             self.stats.imu_packets += 1;
-            return Vec::new();
+            return;
         }
         let t = s.gyro_ts_ns;
         if self.history.back().is_some_and(|&(last, _, _)| t <= last) {
             // Out of order or repeated: the integral needs time to advance.
             self.stats.imu_packets_out_of_order += 1;
-            return Vec::new();
+            return;
         }
         self.stats.imu_packets += 1;
         // Frames that end before this sample are decided on the samples
         // before it.
-        let mut out = Vec::new();
         while self.pending.front().is_some_and(|f| f.end_ns < t) {
             if let Some(f) = self.pending.pop_front() {
                 out.extend(self.decide_imu(f, &sync));
@@ -549,7 +566,6 @@ impl DonutSelector {
         while self.history.len() > 2 && self.history[1].0 < keep_from {
             self.history.pop_front();
         }
-        out
     }
 
     /// (scan, donut index) of the next donut.
@@ -638,6 +654,7 @@ impl DonutSelector {
 
     fn decide_imu(&mut self, f: TimedFrame, sync: &ImuSync) -> Option<Donut> {
         if self.is_done() {
+            self.discarded.push(f.frame);
             return None;
         }
         let hold_ns = (sync.hold_s * 1e9) as u64;
@@ -651,6 +668,7 @@ impl DonutSelector {
         let due = self.phase != Phase::Waiting;
         if !(quiet && due) {
             self.stats.frames_not_still += 1;
+            self.discarded.push(f.frame);
             return None;
         }
         if let Phase::Settled { frames } = &mut self.phase {
@@ -663,6 +681,7 @@ impl DonutSelector {
                 "scan {scan} donut {index}: frame {} incomplete ({} of {} columns), the next complete frame is taken",
                 f.frame.frame_id, f.frame.columns_received, f.frame.columns_expected
             ));
+            self.discarded.push(f.frame);
             return None;
         }
         let mid = f.start_ns + (f.end_ns - f.start_ns) / 2;
@@ -671,10 +690,9 @@ impl DonutSelector {
         Some(self.take(f, g, sync.tolerance_deg))
     }
 
-    fn decide_schedule(&mut self, f: TimedFrame) -> Vec<Donut> {
+    fn decide_schedule(&mut self, f: TimedFrame, out: &mut Vec<Donut>) {
         let t0 = *self.t0_ns.get_or_insert(f.start_ns);
         let n = self.donuts_per_scan();
-        let mut out = Vec::new();
         let rel = |ns: u64| (ns.saturating_sub(t0)) as f64 * 1e-9;
         // The schedule repeats: scan s is shifted by s × its length.
         let period = self.timeline.last().map_or(0.0, |d| d.leave_s);
@@ -693,7 +711,8 @@ impl DonutSelector {
                     "frame {}: its time is more than {MAX_SCANS_SKIPPED} scans past the schedule (a timestamp jump?): not taken",
                     f.frame.frame_id
                 ));
-                return out;
+                self.discarded.push(f.frame);
+                return;
             }
             if behind >= 1.0 {
                 let skipped = behind as u64 * n;
@@ -720,6 +739,7 @@ impl DonutSelector {
             }
             if rel(f.start_ns) + 1e-9 < from {
                 self.stats.frames_not_still += 1;
+                self.discarded.push(f.frame);
                 break;
             }
             if f.frame.is_complete() {
@@ -730,17 +750,26 @@ impl DonutSelector {
                     "scan {scan} donut {index}: frame {} incomplete, the next complete frame is taken",
                     f.frame.frame_id
                 ));
+                self.discarded.push(f.frame);
             }
             break;
         }
-        out
     }
 
     /// Takes one timed frame; returns the donuts decided.
     pub fn push_frame(&mut self, f: TimedFrame) -> Vec<Donut> {
+        let mut out = Vec::new();
+        self.push_frame_into(f, &mut out);
+        out
+    }
+
+    /// [`DonutSelector::push_frame`], the donuts appended to `out` (no
+    /// allocation when `out` has room).
+    pub fn push_frame_into(&mut self, f: TimedFrame, out: &mut Vec<Donut>) {
         self.stats.frames += 1;
         if self.is_done() {
-            return Vec::new();
+            self.discarded.push(f.frame);
+            return;
         }
         match self.method {
             MotorMethod::Imu(sync) => {
@@ -748,24 +777,28 @@ impl DonutSelector {
                 // No IMU samples coming (a wrong port, a sensor without
                 // IMU stream): frames are decided on what there is rather
                 // than held without bound.
-                let mut out = Vec::new();
                 while self.pending.len() > MAX_PENDING_FRAMES {
                     if let Some(f) = self.pending.pop_front() {
                         out.extend(self.decide_imu(f, &sync));
                     }
                 }
-                out
             }
-            MotorMethod::Schedule => self.decide_schedule(f),
+            MotorMethod::Schedule => self.decide_schedule(f, out),
             MotorMethod::EveryCompleteFrame => {
                 if f.frame.is_complete() {
-                    vec![self.take(f, None, 0.0)]
+                    out.push(self.take(f, None, 0.0));
                 } else {
                     self.stats.frames_incomplete_skipped += 1;
-                    Vec::new()
+                    self.discarded.push(f.frame);
                 }
             }
         }
+    }
+
+    /// The frames looked at and not taken since the last call (their
+    /// images can go back to the assembler: [`TimedAssembler::recycle`]).
+    pub fn take_discarded(&mut self) -> std::vec::Drain<'_, RangeFrame> {
+        self.discarded.drain(..)
     }
 
     /// Ends the stream: frames still waiting for IMU samples are decided on
@@ -777,6 +810,7 @@ impl DonutSelector {
                 out.extend(self.decide_imu(f, &sync));
             }
         }
+        self.discarded.clear();
         out
     }
 
@@ -840,22 +874,28 @@ impl TimedAssembler {
     /// completed, or the incomplete one it ended by beginning the next),
     /// with their times.
     pub fn push(&mut self, d: &Datagram) -> Vec<TimedFrame> {
+        self.push_frames(d).into_iter().flatten().collect()
+    }
+
+    /// [`TimedAssembler::push`] without allocating: the frame the datagram
+    /// ended, then the one it completed.
+    pub fn push_frames(&mut self, d: &Datagram) -> [Option<TimedFrame>; 2] {
         let times = self.times(d);
         let p = self.assembler.push_detailed(d);
-        let mut out = Vec::new();
+        let mut ended = None;
         if p.new_frame {
             // The frame in progress ended before this datagram.
-            if let Some(f) = p.ended {
-                out.push(self.timed(f));
-            }
+            ended = p.ended.map(|f| self.timed(f));
             self.current = times;
         } else {
             self.current = Self::merge(self.current, times);
         }
-        if let Some(f) = p.completed {
-            out.push(self.timed(f));
-        }
-        out
+        [ended, p.completed.map(|f| self.timed(f))]
+    }
+
+    /// Gives a frame's image back (see [`FrameAssembler::recycle`]).
+    pub fn recycle(&mut self, frame: RangeFrame) {
+        self.assembler.recycle(frame);
     }
 
     /// The frame counts so far (see [`FrameAssembler::stats`]).
@@ -905,14 +945,31 @@ impl DonutStream {
 
     /// Takes one datagram; returns the donuts decided.
     pub fn push(&mut self, d: &Datagram) -> Vec<Donut> {
-        if d.dst_port == self.imu_port && d.dst_port != self.frames.lidar_port {
-            return self.selector.push_imu(&d.payload);
-        }
         let mut out = Vec::new();
-        for f in self.frames.push(d) {
-            out.extend(self.selector.push_frame(f));
-        }
+        self.push_into(d, &mut out);
         out
+    }
+
+    /// [`DonutStream::push`], the donuts appended to `out`. The images of
+    /// frames not taken go back to the assembler; with `out` reused and
+    /// every donut given back ([`DonutStream::recycle`]) once used, the
+    /// stream allocates nothing per datagram in steady state.
+    pub fn push_into(&mut self, d: &Datagram, out: &mut Vec<Donut>) {
+        if d.dst_port == self.imu_port && d.dst_port != self.frames.lidar_port {
+            self.selector.push_imu_into(&d.payload, out);
+        } else {
+            for f in self.frames.push_frames(d).into_iter().flatten() {
+                self.selector.push_frame_into(f, out);
+            }
+        }
+        for f in self.selector.take_discarded() {
+            self.frames.recycle(f);
+        }
+    }
+
+    /// Gives a donut's frame image back once it is used (meshed, copied).
+    pub fn recycle(&mut self, donut: Donut) {
+        self.frames.recycle(donut.frame.frame);
     }
 
     /// Stops after `scans` whole scans (see [`DonutSelector::with_scan_limit`]).

@@ -69,3 +69,74 @@ fn executing_frames_allocates_nothing() {
     assert_eq!(allocations(), before, "frame execution allocated");
     assert!(total > 0);
 }
+
+/// Ten scans of a simulated field recording (OS1-16 512×10, six donuts
+/// each, the motor returning to 0° between scans) through the IMU donut
+/// stream as `live` and `mesh --motor imu` run it, every donut given back
+/// once used: after the first scan no datagram allocates (frame images
+/// are swapped and recycled, the IMU median is sorted on the stack, the
+/// donut list is reused).
+#[test]
+fn the_donut_stream_allocates_nothing_per_datagram_after_the_first_scan() {
+    use oramg::io::metadata::SensorInfo;
+    use oramg::motor::{
+        imu_port_of_metadata, motor_axis_in_sensor_frame, DonutStream, ImuSync, MotorMethod,
+        MotorSchedule,
+    };
+    use oramg::sim::field::{simulate, FieldConfig};
+    use oramg::sim::gallery::GalleryConfig;
+    use oramg_core::rig::{Mounting, THESIS_MOTOR_STEP_DEG};
+
+    const SCANS: usize = 10;
+    let angles: Vec<f64> = (0..6)
+        .map(|k| f64::from(k) * THESIS_MOTOR_STEP_DEG)
+        .collect();
+    let mut rig = Rig::thesis(16, 512, 6, THESIS_MOTOR_STEP_DEG).unwrap();
+    rig.min_range_mm = 300;
+    rig.motor_deg.clear();
+    for _ in 0..SCANS {
+        for &a in &angles {
+            rig.motor_deg.push(a).unwrap();
+        }
+    }
+    let gallery = GalleryConfig {
+        seed: 5,
+        ..GalleryConfig::default()
+    };
+    let mut cfg = FieldConfig::new(gallery, rig);
+    (cfg.speed_deg_s, cfg.settle_s, cfg.dwell_s) = (120.0, 0.3, 0.25);
+    let field = simulate(&cfg).unwrap();
+    let info = SensorInfo::from_json(&field.metadata_json).unwrap();
+    let schedule = MotorSchedule::new(angles, 120.0, 0.3, 0.25, 0.1).unwrap();
+    let imu = ImuSync::with_axis(motor_axis_in_sensor_frame(&Mounting::THESIS));
+    let imu_port = imu_port_of_metadata(&field.metadata_json);
+    let mut stream = DonutStream::new(&info, imu_port, MotorMethod::Imu(imu), schedule).unwrap();
+    let mut out = Vec::with_capacity(8);
+    let (mut allocated, mut datagrams) = ([0usize; SCANS], [0usize; SCANS]);
+    let mut donuts = [0usize; SCANS];
+    let mut taken = 0usize;
+    for d in &field.datagrams {
+        // Counted against the scan in progress.
+        let scan = (taken / 6).min(SCANS - 1);
+        let before = allocations();
+        stream.push_into(d, &mut out);
+        for donut in out.drain(..) {
+            assert!(donut.frame.frame.is_complete());
+            donuts[donut.scan as usize] += 1;
+            taken += 1;
+            stream.recycle(donut);
+        }
+        allocated[scan] += allocations() - before;
+        datagrams[scan] += 1;
+    }
+    let (rest, _, stats) = stream.finish();
+    assert!(rest.is_empty(), "{} donut(s) left", rest.len());
+    assert_eq!(donuts, [6; SCANS], "{:?}", stats.warnings);
+    assert!(datagrams.iter().all(|&n| n > 1000), "{datagrams:?}");
+    assert!(allocated[0] > 0, "the first scan makes the buffers");
+    assert_eq!(
+        allocated[1..],
+        [0; SCANS - 1],
+        "allocations per scan (datagrams per scan {datagrams:?})"
+    );
+}

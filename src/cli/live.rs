@@ -357,6 +357,8 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     // (Instant, and ns since the epoch for the controller's times).
     let mut last_packet: VecDeque<(u16, Instant, u64, u64)> = VecDeque::new();
     let mut scan: Vec<Donut> = Vec::new();
+    // The donuts one datagram decided (reused: no allocation per datagram).
+    let mut decided: Vec<Donut> = Vec::new();
     let mut scans_done = 0u32;
     let mut scans_incomplete = 0u64;
     let mut scans_refused = 0u64;
@@ -373,7 +375,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
             return Ok(());
         }
         stream_warnings.every_second(stream.scan_stats());
-        let r = match receiver.queue.recv_timeout(Duration::from_millis(100)) {
+        let mut r = match receiver.queue.recv_timeout(Duration::from_millis(100)) {
             Ok(r) => r,
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                 if a.idle_s
@@ -420,7 +422,10 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 Err(_) => lidar_wrong_size += 1,
             }
         }
-        let mut decided = stream.push(&r.datagram);
+        decided.clear();
+        stream.push_into(&r.datagram, &mut decided);
+        // The payload's buffer goes back to the receiver threads.
+        receiver.recycle(std::mem::take(&mut r.datagram.payload));
         if let Some((link, sync, pending)) = external.as_mut() {
             while let Ok((e, at)) = link.events.try_recv() {
                 match e {
@@ -444,7 +449,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 decided.extend(sync.frame(d.frame, first));
             }
         }
-        for d in decided {
+        for d in decided.drain(..) {
             if d.index as usize != scan.len() || scan.first().is_some_and(|s| s.scan != d.scan) {
                 // A donut missed: the scan in progress cannot be meshed.
                 if !scan.is_empty() {
@@ -456,7 +461,10 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                         angles.len()
                     );
                 }
-                scan.clear();
+                // Their images go back to the assembler.
+                for d in scan.drain(..) {
+                    stream.recycle(d);
+                }
                 if d.index != 0 {
                     continue;
                 }
@@ -477,7 +485,10 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     eprintln!("oramg: warning: {w}");
                 }
                 warned = stream.motor_stats().warnings.len();
-                scan.clear();
+                // Their images go back to the assembler.
+                for d in scan.drain(..) {
+                    stream.recycle(d);
+                }
                 continue;
             }
             let last_frame = scan[scan.len() - 1].frame.frame.frame_id;
@@ -615,7 +626,9 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 eprintln!("oramg: warning: {w}");
             }
             warned = m.warnings.len();
-            scan.clear();
+            for d in scan.drain(..) {
+                stream.recycle(d);
+            }
         }
     })();
     let counts = receiver.stop();
