@@ -73,7 +73,7 @@ pub struct DemoArgs {
     #[arg(long)]
     watertight: bool,
     #[command(flatten)]
-    close: super::survey::CloseOpts,
+    close: super::closing::CloseOpts,
 }
 
 /// The demo rig, or the rig file's rig, with the lever arm flag.
@@ -143,9 +143,9 @@ struct DemoReport<'a> {
     output: &'a str,
     timings_ms: DemoTimings,
     #[serde(skip_serializing_if = "Option::is_none")]
-    watertight: Option<super::survey::WatertightReport>,
+    watertight: Option<super::closing::WatertightReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    survey_accuracy: Option<super::survey::AccuracyReport>,
+    survey_accuracy: Option<super::report::AccuracyReport>,
 }
 
 /// Runs `oramg demo`.
@@ -196,26 +196,26 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         None => None,
     };
     if a.watertight {
-        let (closed, close_ms) = super::survey::close_timed(
+        let (closed, close_ms) = super::closing::close_timed(
             m.executor.vertices(),
             m.executor.triangles_out(),
             &a.close,
         )?;
         let t = Instant::now();
-        super::survey::write_closed(
+        super::closing::write_closed(
             &a.output,
             PlyFormat::BinaryLittleEndian,
             &closed,
             &|k| k >= first_seam,
             &|_| false,
-            super::survey::ClosedExtras {
+            super::closing::ClosedExtras {
                 reflectivity: Some(&run.reflectivity),
                 ids: None,
                 colors: colors.as_deref(),
             },
         )?;
         write_ms = ms_since(t);
-        watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+        watertight = Some(super::closing::WatertightReport::of(&closed, close_ms));
         let truth = oramg::survey::truth::TruthConfig {
             base_cone_deg: config.base_cone_deg,
             ..oramg::survey::truth::TruthConfig::default()
@@ -228,7 +228,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         let accuracy =
             oramg::survey::truth::accuracy(&closed.vertices, &closed.triangles, 0.5, &truth)
                 .context("the survey accuracy")?;
-        survey_accuracy = Some(super::survey::AccuracyReport::of(&accuracy));
+        survey_accuracy = Some(super::report::AccuracyReport::of(&accuracy));
     }
     if watertight.is_none() {
         let t = Instant::now();

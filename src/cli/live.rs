@@ -74,7 +74,7 @@ pub struct LiveArgs {
     #[arg(long)]
     watertight: bool,
     #[command(flatten)]
-    close: super::survey::CloseOpts,
+    close: super::closing::CloseOpts,
     /// Timeout of the sensor's HTTP API, s
     #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = args::positive)]
     http_timeout_s: f64,
@@ -155,7 +155,7 @@ struct ScanLine<'a> {
     /// With `--watertight`: the closing report (the PLY is the closed
     /// model).
     #[serde(skip_serializing_if = "Option::is_none")]
-    watertight: Option<super::survey::WatertightReport>,
+    watertight: Option<super::closing::WatertightReport>,
     latency_ms: Latency,
     plan_ms: f64,
 }
@@ -536,23 +536,23 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 // The closed model in place of the mesh, flushed to disk
                 // the same way before the latency is taken.
                 let (closed, close_ms) =
-                    super::survey::close_timed(vertices, run.triangles, &a.close)?;
+                    super::closing::close_timed(vertices, run.triangles, &a.close)?;
                 let first_seam = run.counts.triangles_coarse as usize;
-                super::survey::write_closed(
+                super::closing::write_closed(
                     &path,
                     PlyFormat::BinaryLittleEndian,
                     &closed,
                     &|k| k >= first_seam,
                     &|_| false,
-                    super::survey::ClosedExtras {
+                    super::closing::ClosedExtras {
                         reflectivity: Some(&vertex_reflectivity),
-                        ..super::survey::ClosedExtras::default()
+                        ..super::closing::ClosedExtras::default()
                     },
                 )?;
                 File::open(&path)
                     .and_then(|f| f.sync_all())
                     .with_context(|| format!("writing {}", path.display()))?;
-                watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+                watertight = Some(super::closing::WatertightReport::of(&closed, close_ms));
             } else {
                 let file = File::create(&path)
                     .with_context(|| format!("cannot create {}", path.display()))?;

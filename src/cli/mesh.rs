@@ -83,7 +83,7 @@ pub struct MeshArgs {
     #[arg(long)]
     watertight: bool,
     #[command(flatten)]
-    close: super::survey::CloseOpts,
+    close: super::closing::CloseOpts,
     /// Motor synchronisation (which frame is donut k)
     #[command(flatten)]
     motor_sync: MotorArgs,
@@ -191,7 +191,7 @@ struct MeshReport<'a> {
     output: &'a str,
     timings_ms: MeshTimings,
     #[serde(skip_serializing_if = "Option::is_none")]
-    watertight: Option<super::survey::WatertightReport>,
+    watertight: Option<super::closing::WatertightReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     motor: Option<oramg::motor::MotorStats>,
 }
@@ -449,21 +449,21 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             bail!("--watertight writes one surface; it does not take --return both");
         }
         let (closed, close_ms) =
-            super::survey::close_timed(vertices, run.executor.triangles_out(), &o.close)?;
+            super::closing::close_timed(vertices, run.executor.triangles_out(), &o.close)?;
         let first_seam = run.counts.triangles_coarse as usize;
-        super::survey::write_closed(
+        super::closing::write_closed(
             &o.output,
             ply_format,
             &closed,
             &|k| k >= first_seam,
             &|_| false,
-            super::survey::ClosedExtras {
+            super::closing::ClosedExtras {
                 reflectivity: Some(&vertex_reflectivity),
                 ids: o.vertex_ids.then_some(&ids[..]),
                 colors: colors.as_deref(),
             },
         )?;
-        watertight = Some(super::survey::WatertightReport::of(&closed, close_ms));
+        watertight = Some(super::closing::WatertightReport::of(&closed, close_ms));
     }
     let t = Instant::now();
     if watertight.is_some() {

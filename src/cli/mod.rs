@@ -9,6 +9,7 @@
 
 mod args;
 mod bench;
+mod closing;
 mod demo;
 mod export;
 mod live;

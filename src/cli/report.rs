@@ -138,3 +138,72 @@ pub fn counts_lines(c: &oramg_cpu_ref::FrameCounts) -> String {
 pub fn ms_since(t: std::time::Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
+
+/// One station of the accuracy report.
+#[derive(Debug, Serialize)]
+pub struct StationAccuracy {
+    station_m: f64,
+    model_m2: f64,
+    truth_m2: f64,
+    error: f64,
+}
+
+/// The watertight model against the simulated gallery's truth (`oramg demo
+/// --watertight`).
+#[derive(Debug, Serialize)]
+pub struct AccuracyReport {
+    section_step_m: f64,
+    median_area_error: f64,
+    worst_area_error: f64,
+    worst_station_m: f64,
+    model_volume_m3: f64,
+    truth_volume_m3: f64,
+    volume_error: f64,
+    stations: Vec<StationAccuracy>,
+}
+
+impl AccuracyReport {
+    /// The report of `a` (sections every 0.5 m along X).
+    pub fn of(a: &oramg::survey::truth::Accuracy) -> Self {
+        AccuracyReport {
+            section_step_m: 0.5,
+            median_area_error: a.median_area_error,
+            worst_area_error: a.worst_area_error,
+            worst_station_m: a.worst_station_m,
+            model_volume_m3: a.model_volume_m3,
+            truth_volume_m3: a.truth_volume_m3,
+            volume_error: a.volume_error(),
+            stations: a
+                .stations
+                .iter()
+                .map(|s| StationAccuracy {
+                    station_m: s.station_m,
+                    model_m2: s.model_m2,
+                    truth_m2: s.truth_m2,
+                    error: s.relative(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Text lines.
+    pub fn lines(&self) -> String {
+        let first = self.stations.first().map_or(0.0, |s| s.station_m);
+        let last = self.stations.last().map_or(0.0, |s| s.station_m);
+        format!(
+            "survey accuracy: sections every {} m along X ({} stations, {first} m to {last} m): \
+             median area error {:.2}%, worst {:+.2}% at {} m; volume {:.3} m³ vs true visible {:.3} m³ ({:+.2}%)\n",
+            self.section_step_m,
+            self.stations.len(),
+            self.median_area_error * 100.0,
+            self.stations
+                .iter()
+                .find(|s| s.station_m == self.worst_station_m)
+                .map_or(f64::NAN, |s| s.error * 100.0),
+            self.worst_station_m,
+            self.model_volume_m3,
+            self.truth_volume_m3,
+            self.volume_error * 100.0
+        )
+    }
+}

@@ -1,0 +1,228 @@
+//! The watertight option group and the closed model's writer, shared by
+//! the commands that close a mesh (`close`, `mesh --watertight`, `live
+//! --watertight`, `demo --watertight`).
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use oramg::io::export::{ExportMesh, MeshFormat};
+use oramg::io::ply::{write_ply_flagged, FaceFlags, PlyFormat, VertexExtras};
+use oramg::survey::close::{close_mesh, CloseConfig, CloseReport, ClosedMesh};
+use oramg::survey::volume::enclosed_volume;
+use serde::Serialize;
+
+use super::args::positive;
+use super::report::ms_since;
+
+/// The hole-closing limits (`oramg close`, `--watertight`).
+#[derive(Debug, Args)]
+pub struct CloseOpts {
+    /// Holes with more boundary edges than this are capped from the sensor
+    /// origin instead of filled
+    #[arg(long, value_name = "N", default_value_t = CloseConfig::default().max_hole_edges)]
+    max_hole_edges: usize,
+    /// Holes wider than this (metres) are capped instead of filled
+    #[arg(long, value_name = "M", default_value_t = CloseConfig::default().max_hole_m, value_parser = positive)]
+    max_hole_m: f64,
+    /// Holes covering more than this solid angle seen from the sensor
+    /// (steradians; the motor base's blind cone is 0.84) are capped
+    /// instead of filled
+    #[arg(long, value_name = "SR", default_value_t = CloseConfig::default().max_hole_sr, value_parser = positive)]
+    max_hole_sr: f64,
+    /// A fill edge whose ends' ranges differ by more than this factor
+    /// crosses a shadow: the fill steps along the ray halfway across
+    /// instead of slanting; 1 turns it off
+    #[arg(long, value_name = "F", default_value_t = CloseConfig::default().step_ratio, value_parser = positive)]
+    step_ratio: f64,
+}
+
+impl CloseOpts {
+    /// The limits as the library takes them.
+    pub fn config(&self) -> CloseConfig {
+        CloseConfig {
+            max_hole_edges: self.max_hole_edges,
+            max_hole_m: self.max_hole_m,
+            max_hole_sr: self.max_hole_sr,
+            step_ratio: self.step_ratio,
+            ..CloseConfig::default()
+        }
+    }
+}
+
+/// What closing did, for the JSON reports.
+#[derive(Debug, Serialize)]
+pub struct WatertightReport {
+    boundary_edges: usize,
+    loops: usize,
+    holes_closed: usize,
+    centroid_fans: usize,
+    caps_added: usize,
+    synthetic_triangles: usize,
+    synthetic_vertices: usize,
+    synthetic_area_m2: f64,
+    cap_area_m2: f64,
+    area_m2: f64,
+    synthetic_share: f64,
+    closed: bool,
+    volume_m3: f64,
+    close_ms: f64,
+}
+
+impl WatertightReport {
+    /// The report of a closed mesh (its closedness checked again, as
+    /// `oramg stats` checks it).
+    pub fn of(c: &ClosedMesh, close_ms: f64) -> Self {
+        let r: CloseReport = c.report;
+        let volume = enclosed_volume(&c.vertices, &c.triangles);
+        WatertightReport {
+            boundary_edges: r.boundary_edges,
+            loops: r.loops,
+            holes_closed: r.holes_closed,
+            centroid_fans: r.centroid_fans,
+            caps_added: r.caps_added,
+            synthetic_triangles: r.synthetic_triangles,
+            synthetic_vertices: r.synthetic_vertices,
+            synthetic_area_m2: r.synthetic_area_m2,
+            cap_area_m2: r.cap_area_m2,
+            area_m2: r.area_m2,
+            synthetic_share: r.synthetic_share(),
+            closed: volume.is_ok(),
+            volume_m3: volume.unwrap_or(f64::NAN),
+            close_ms,
+        }
+    }
+
+    /// One line of text.
+    pub fn line(&self) -> String {
+        format!(
+            "watertight: {} boundary edges in {} loops; {} holes closed ({} centroid fans), {} caps; \
+             {} synthetic triangles, {:.2} m² of {:.2} m² ({:.1}% synthetic, caps {:.2} m²); closed {}; \
+             volume {:.3} m³; {:.2} ms\n",
+            self.boundary_edges,
+            self.loops,
+            self.holes_closed,
+            self.centroid_fans,
+            self.caps_added,
+            self.synthetic_triangles,
+            self.synthetic_area_m2,
+            self.area_m2,
+            self.synthetic_share * 100.0,
+            self.cap_area_m2,
+            self.closed,
+            self.volume_m3,
+            self.close_ms
+        )
+    }
+}
+
+/// Closes a mesh and times it.
+pub fn close_timed(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    opts: &CloseOpts,
+) -> anyhow::Result<(ClosedMesh, f64)> {
+    let t = Instant::now();
+    let closed = close_mesh(vertices, triangles, &opts.config()).context("closing the mesh")?;
+    Ok((closed, ms_since(t)))
+}
+
+/// Per-vertex extras of the input's vertices, for [`write_closed`] (the
+/// vertices hole closing added get zeros, and grey where colours are
+/// written).
+#[derive(Clone, Copy, Default)]
+pub struct ClosedExtras<'a> {
+    /// Reflectivity (PLY only).
+    pub reflectivity: Option<&'a [u16]>,
+    /// (donut, column, beam) (PLY only).
+    pub ids: Option<&'a [(u8, u16, u8)]>,
+    /// Vertex colours (`--color`).
+    pub colors: Option<&'a [[u8; 3]]>,
+}
+
+/// The colour of the vertices hole closing added, under `--color`.
+pub const SYNTHETIC_VERTEX_GREY: [u8; 3] = [128, 128, 128];
+
+/// Writes a closed mesh in the format of `path`'s extension, with `seam`
+/// and `synthetic` face flags (the added triangles, and those
+/// `was_synthetic` says were added before): PLY face properties, OBJ
+/// groups, DXF layers, a second GLB primitive; in STL the synthetic
+/// triangles are the file's last ones. `seam` and the extras cover the
+/// input's triangles and vertices (the added ones are not seams).
+pub fn write_closed(
+    path: &Path,
+    format: PlyFormat,
+    closed: &ClosedMesh,
+    seam: &dyn Fn(usize) -> bool,
+    was_synthetic: &dyn Fn(usize) -> bool,
+    extras: ClosedExtras<'_>,
+) -> anyhow::Result<()> {
+    let n = closed.vertices.len();
+    let seam: Vec<bool> = (0..closed.triangles.len())
+        .map(|k| k < closed.first_synthetic && seam(k))
+        .collect();
+    let synthetic: Vec<bool> = (0..closed.triangles.len())
+        .map(|k| k >= closed.first_synthetic || was_synthetic(k))
+        .collect();
+    let pad_colors = extras.colors.map(|c| {
+        let mut c = c.to_vec();
+        c.resize(n, SYNTHETIC_VERTEX_GREY);
+        c
+    });
+    let mesh_format = MeshFormat::from_path(path)?;
+    if mesh_format != MeshFormat::Ply {
+        // The other writers take the classes as index ranges: scanned,
+        // then seams, then synthetic (a stable reordering; the surface is
+        // the same).
+        let class = |k: usize| {
+            if synthetic[k] {
+                2u8
+            } else {
+                u8::from(seam[k])
+            }
+        };
+        let mut order: Vec<usize> = (0..closed.triangles.len()).collect();
+        order.sort_by_key(|&k| class(k));
+        let triangles: Vec<[u32; 3]> = order.iter().map(|&k| closed.triangles[k]).collect();
+        let first_seam = order.iter().take_while(|&&k| class(k) == 0).count();
+        let first_synthetic = order.iter().take_while(|&&k| class(k) < 2).count();
+        let mesh = ExportMesh {
+            vertices: &closed.vertices,
+            triangles: &triangles,
+            first_seam,
+            first_synthetic,
+            vertex_colors: pad_colors.as_deref(),
+        };
+        return super::export::write_other(path, mesh_format, &mesh);
+    }
+    let pad_reflectivity = extras.reflectivity.map(|r| {
+        let mut r = r.to_vec();
+        r.resize(n, 0);
+        r
+    });
+    let pad_ids = extras.ids.map(|i| {
+        let mut i = i.to_vec();
+        i.resize(n, (0, 0, 0));
+        i
+    });
+    let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    write_ply_flagged(
+        BufWriter::new(file),
+        format,
+        &closed.vertices,
+        &closed.triangles,
+        &FaceFlags {
+            seam: &seam,
+            synthetic: &synthetic,
+        },
+        &VertexExtras {
+            reflectivity: pad_reflectivity.as_deref(),
+            ids: pad_ids.as_deref(),
+            colors: pad_colors.as_deref(),
+        },
+    )
+    .with_context(|| format!("writing {}", path.display()))
+}
