@@ -1,7 +1,8 @@
-//! Links oramg-core into a `#![no_std]` static library without an allocator,
-//! for the host and for bare metal (`thumbv7em-none-eabihf`, Cortex-M4F/M7):
-//! the whole start-up path of a firmware (rig, coarse plan, fine seams,
-//! packet format and assembler) in caller memory.
+//! Links oramg-core and oramg-cpu-ref (without its `alloc` feature) into a
+//! `#![no_std]` static library without an allocator, for the host and for
+//! bare metal (`thumbv7em-none-eabihf`, Cortex-M4F/M7): the whole path of a
+//! firmware (rig, coarse plan, fine seams, packet format and assembler, and
+//! meshing a frame) in caller memory.
 #![no_std]
 
 use core::panic::PanicInfo;
@@ -9,7 +10,10 @@ use oramg_core::cdt::{stack_needed, triangles_needed, CdtTriangle};
 use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
 use oramg_core::packet::{AssemblerBuffers, DonutAssembler, PacketFormat, Profile};
 use oramg_core::plan::{build_plan, PlanStorage};
+use oramg_core::frame::{FrameBuffers, FrameSizes};
+use oramg_core::plan::{PlanRef, NO_VERTEX};
 use oramg_core::rig::{Rig, THESIS_MOTOR_STEP_DEG};
+use oramg_core::sphere::synthetic_sphere_ranges;
 
 #[panic_handler]
 fn panic(_: &PanicInfo) -> ! {
@@ -18,14 +22,19 @@ fn panic(_: &PanicInfo) -> ! {
 
 const BEAMS: u32 = 8;
 const COLUMNS: u32 = 256;
-const DONUTS: u32 = 3;
+const DONUTS: u32 = 6;
 const POINTS: usize = (BEAMS * COLUMNS * DONUTS) as usize;
 /// Capacity of the fine stage's buffers: every point a gap point at most.
 const GAP: usize = POINTS;
 
-/// Builds the plan of an 8-beam, 256-column, 3-donut rig (coarse and fine
-/// stages) entirely in stack memory, then a packet assembler; returns the
-/// plan's seam triangles, or 0 on error (a buffer too small included).
+/// Seam triangles the fine stage may emit at most with these buffers.
+const SEAMS: usize = 2 * GAP + 12;
+
+/// Builds the plan of an 8-beam, 256-column, 6-donut rig (coarse and fine
+/// stages) entirely in stack memory, a packet assembler, and meshes the
+/// synthetic sphere with the CPU reference in caller buffers; returns the
+/// mesh's triangles when they close the sphere (2 × kept points − 4), else
+/// 0 (an error or a buffer too small included).
 #[no_mangle]
 pub extern "C" fn oramg_nostd_probe() -> u32 {
     let Ok(rig) =
@@ -49,10 +58,7 @@ pub extern "C" fn oramg_nostd_probe() -> u32 {
     // The fine stage: its buffers are sized after the coarse stage; here
     // they are carved out of fixed-capacity arrays.
     let sizes = SeamSizes::for_header(&header);
-    if sizes.gap_points > GAP
-        || sizes.boundary_edges > 2 * GAP
-        || sizes.seam_triangles > 2 * GAP + 12
-    {
+    if sizes.gap_points > GAP || sizes.boundary_edges > 2 * GAP || sizes.seam_triangles > SEAMS {
         return 0;
     }
     let mut gap_ids = [0u32; GAP];
@@ -64,7 +70,7 @@ pub extern "C" fn oramg_nostd_probe() -> u32 {
     let mut triangles = [CdtTriangle::default(); triangles_needed(GAP)];
     let mut vertex_triangle = [0u32; GAP + 3];
     let mut stack = [0u32; stack_needed(GAP)];
-    let mut seams = [[0u32; 3]; 2 * GAP + 12];
+    let mut seams = [[0u32; 3]; SEAMS];
     let storage = SeamStorage {
         gap_ids: &mut gap_ids[..sizes.gap_points],
         cap_ids: &mut cap_ids[..sizes.gap_points],
@@ -93,8 +99,36 @@ pub extern "C" fn oramg_nostd_probe() -> u32 {
         reflectivity: &mut reflectivity,
         received: &mut received,
     };
-    match DonutAssembler::new(buffers, COLUMNS, &format) {
-        Ok(_) => seam_triangles,
-        Err(_) => 0,
+    if DonutAssembler::new(buffers, COLUMNS, &format).is_err() {
+        return 0;
+    }
+    // A frame meshed by the CPU reference, in caller memory too.
+    let seams = &seams[..seam_triangles as usize];
+    let Ok(plan) = PlanRef::new(&header, &direction, &origin, &keep, &cells, seams) else {
+        return 0;
+    };
+    let mut ranges = [0u32; POINTS];
+    if synthetic_sphere_ranges(&rig, 1000.0, &mut ranges).is_err() {
+        return 0;
+    }
+    let frame = FrameSizes::for_plan(&header);
+    if frame.vertices > POINTS || frame.triangles > TRIANGLES {
+        return 0;
+    }
+    let mut vertex_of_point = [NO_VERTEX; POINTS];
+    let mut vertices = [[0f32; 3]; POINTS];
+    let mut triangles = [[0u32; 3]; TRIANGLES];
+    let mut out = FrameBuffers {
+        vertex_of_point: &mut vertex_of_point,
+        vertices: &mut vertices[..frame.vertices],
+        triangles: &mut triangles[..frame.triangles],
+    };
+    match oramg_cpu_ref::execute_into(&plan, &ranges, &mut out) {
+        Ok(c) if c.triangles() + 4 == 2 * c.vertices => c.triangles(),
+        _ => 0,
     }
 }
+
+/// Output triangles the probe's frame buffers hold: the coarse candidates
+/// (two per cell) and the seams.
+const TRIANGLES: usize = 2 * POINTS + SEAMS;
