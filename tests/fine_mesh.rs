@@ -97,20 +97,92 @@ fn real_os1_beam_tables_close() {
         assert_eq!(rig, info.rig(&motor).unwrap(), "{file}: one rig");
         let rig = rig.into_valid().unwrap();
         let run = run_sphere(&rig, 1000.0).unwrap_or_else(|e| panic!("{file}: {e}"));
-        let s = &run.stats;
-        assert!(
-            s.closed && s.boundary_edges == 0 && s.nonmanifold_edges == 0 && s.euler == 2,
-            "{file}: {s:?}"
-        );
-        println!(
-            "{file}: {} of {} triangles fold with the beam-origin offset",
-            s.inward_triangles, s.triangles
-        );
+        // With the beam-origin offset's parallax counted in overlap
+        // removal (at the default 5 m parallax range) nothing folds even at
+        // 1 m: 6 of 117 568 and 1 of 454 566 seam triangles did before.
+        check_closed(&run).unwrap_or_else(|e| panic!("{file} (its beam origins, 1 m): {e}"));
         let mut ideal = info.as_ref().clone();
         ideal.beam_origin_offset_mm = 0.0;
         let run = run_sphere(&ideal.rig(&motor).unwrap().into_valid().unwrap(), 1000.0).unwrap();
         check_closed(&run).unwrap_or_else(|e| panic!("{file} (ideal beam origin): {e}"));
     }
+}
+
+/// The synthetic sphere of every sensor's metadata in the test data, at
+/// the rig's seam parallax range (5 m: from there on the seams are planned
+/// to fold nowhere for the beam origins' parallax), at its own columns, 6
+/// donuts: closed and outward-facing wherever the seams bridge the donuts;
+/// where the plan dropped seam triangles past its edge limit (only a
+/// vertical field of view narrower than the motor step leaves such gaps)
+/// still outward-facing with no non-manifold edge; and a table whose beams
+/// look to one side of the spin plane (but for a sliver) refused with the
+/// typed error.
+#[test]
+fn every_sensor_metadata_sphere_is_outward_at_the_parallax_range() {
+    use oramg::pipeline::PipelineError;
+    use oramg_core::error::{PlanError, SeamError};
+    const STEP_DEG: f64 = 33.537;
+    let motor: Vec<f64> = (0..6).map(|k| f64::from(k) * STEP_DEG).collect();
+    let (mut closed, mut open, mut refused) = (Vec::new(), Vec::new(), Vec::new());
+    let mut files: Vec<_> = std::fs::read_dir(ouster_data_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    files.sort();
+    for path in &files {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let text = std::fs::read_to_string(path).unwrap();
+        let Ok(BeamTable::Sensor(info)) = BeamTable::from_json(&text) else {
+            panic!("{name}: every JSON file of the test data is sensor metadata");
+        };
+        let rig = info.rig(&motor).unwrap().into_valid().unwrap();
+        assert_eq!(rig.seam_parallax_range_mm(), 5000);
+        let elevations = &info.elevation_deg;
+        let (lo, hi) = elevations
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| {
+                (a.min(e), b.max(e))
+            });
+        let run = match run_sphere(&rig, 5000.0) {
+            Ok(run) => run,
+            Err(PipelineError::Plan(PlanError::Seam(SeamError::BandDoesNotStraddleSpinPlane))) => {
+                // (The caps' charts need the band to reach past the spin
+                // plane on both sides by more than a sliver.)
+                assert!(
+                    lo > -1.0 || hi < 1.0,
+                    "{name}: refused, elevations {lo}..{hi}"
+                );
+                refused.push(name);
+                continue;
+            }
+            Err(e) => panic!("{name}: {e}"),
+        };
+        let s = &run.stats;
+        assert_eq!(s.inward_triangles, 0, "{name}: {s:?}");
+        assert_eq!(
+            s.nonmanifold_edges + s.orientation_conflicts,
+            0,
+            "{name}: {s:?}"
+        );
+        // The fine mesh bridges gaps between the donuts up to its edge
+        // limit; a plan that had to drop longer seam triangles says so.
+        if run.plan.header().seams_dropped_long() == 0 {
+            check_closed(&run).unwrap_or_else(|e| panic!("{name}: {e}"));
+            closed.push(name);
+        } else {
+            assert!(s.boundary_edges > 0, "{name}: seams dropped but closed");
+            assert!(
+                hi - lo < STEP_DEG,
+                "{name}: {lo}..{hi}° left gaps wider than the seams"
+            );
+            open.push(name);
+        }
+    }
+    println!(
+        "closed: {closed:?}\nopen (field of view below the step): {open:?}\nrefused: {refused:?}"
+    );
+    assert!(closed.len() >= 10, "{closed:?}");
 }
 
 #[test]

@@ -303,9 +303,20 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
     // corners, so no seam triangle folds over (README, *Lever arm*).
     // (Computed per test rather than tabled: a table of every donut pair
     // would put 32 KiB on a firmware's stack.)
-    let parallax = levers
-        .as_ref()
-        .map(|l| (l, f64::from(rig.seam_parallax_range_mm())));
+    // Beam origins off the sensor centre give every ray its own origin
+    // too: two rays of different donuts that see one direction start up to
+    // twice the offset apart (each origin lies within the offset of its
+    // donut's sensor centre), on top of the lever arms' difference; the
+    // bands are widened for both (OS1-16 fw 1.14 metadata on the 1 m
+    // sphere: 6 folded seam triangles without it, none with it).
+    let offset_mm = rig.beam_origin_offset_mm().abs();
+    let zero_levers: Vec<DVec3, MAX_DONUTS> = rig.motor_deg().iter().map(|_| DVec3::ZERO).collect();
+    let parallax = (!centred).then(|| {
+        (
+            levers.as_ref().unwrap_or(&zero_levers),
+            f64::from(rig.seam_parallax_range_mm()),
+        )
+    });
     let mut points_kept = 0u32;
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -330,7 +341,7 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
                     }),
                     Some((l, range)) => axes[..d].iter().enumerate().any(|(k, a)| {
                         let s = world.dot(*a);
-                        let w = 2.0 * (l[d] - l[k]).length() / range;
+                        let w = 2.0 * ((l[d] - l[k]).length() + 2.0 * offset_mm) / range;
                         s >= band_lo - w && s <= band_hi + w
                     }),
                 };
@@ -528,6 +539,30 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn beam_origin_offsets_widen_the_bands_for_their_parallax() {
+        // Two donuts' rays that see one direction start up to twice the
+        // offset apart: overlap removal keeps a subset of the centred
+        // rig's points, donut 0 whole, and the widening shrinks with the
+        // seam parallax range.
+        let centred = small_rig();
+        let mut offset = centred.clone();
+        offset.beam_origin_offset_mm = 15.806;
+        let mut near = offset.clone();
+        near.seam_parallax_range_mm = 2000;
+        let (mut c, mut o, mut n) = (owned(), owned(), owned());
+        let hc = build(&centred, &mut c).unwrap();
+        let ho = build(&offset, &mut o).unwrap();
+        let hn = build(&near, &mut n).unwrap();
+        assert_eq!(c.direction, o.direction);
+        for (wider, narrower) in [(&o.keep, &c.keep), (&n.keep, &o.keep)] {
+            assert!(wider.iter().zip(narrower).all(|(&k, &kn)| k <= kn));
+        }
+        assert!(hn.points_kept() < ho.points_kept() && ho.points_kept() < hc.points_kept());
+        let ppd = hc.shape().points_per_donut() as usize;
+        assert_eq!(n.keep[..ppd], c.keep[..ppd], "donut 0 keeps everything");
     }
 
     #[test]

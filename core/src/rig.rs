@@ -27,8 +27,11 @@
 //! `R` on the pieces stay apart and every seam strip is wider than the
 //! parallax moves its corners, so no seam triangle folds over; nearer, the
 //! surface stays closed (the fine mesh joins the seams by the grid's
-//! topology) but seam triangles may fold. Without a lever arm nothing
-//! changes. `oramg sphere --lever-arm-mm` measures it (README, *The lever
+//! topology) but seam triangles may fold. Beam origins off the sensor
+//! centre (`beam_origin_offset_mm`, 15.8 mm on an OS1, 27.7 mm on an OS0)
+//! give the same parallax on a smaller scale — two donuts' rays that see
+//! one direction start up to twice the offset apart — and widen the bands
+//! by it too. With neither nothing changes. `oramg sphere --lever-arm-mm` measures it (README, *The lever
 //! arm and its parallax*).
 
 use heapless::Vec;
@@ -130,10 +133,12 @@ pub struct Rig {
     /// within ±[`MAX_LEVER_ARM_MM`]): where the sensor sits off the motor
     /// axis. 0 for the thesis's ideal rig. See the module documentation.
     pub lever_arm_mm: [f64; 3],
-    /// With a lever arm: the nearest range, mm, the seams are planned for
-    /// (from it on, no seam triangle folds over for the parallax); overlap
-    /// removal widens each earlier donut's band by twice the two donuts'
-    /// parallax at this range. Unused without a lever arm.
+    /// With a lever arm or beam-origin offsets: the nearest range, mm, the
+    /// seams are planned for (from it on, no seam triangle folds over for
+    /// the parallax); overlap removal widens each earlier donut's band by
+    /// twice the two donuts' parallax at this range (their lever arms'
+    /// difference plus twice the beam-origin offset). Unused when every
+    /// beam starts at the sensor centre on the motor axis.
     /// [`MIN_RANGE_MM`]..=[`MAX_RANGE_MM`].
     pub seam_parallax_range_mm: u32,
     /// Smallest valid range, mm (at least 1: 0 means "no return").
