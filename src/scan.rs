@@ -9,6 +9,10 @@ use oramg_core::packet::{
     MODE_CONTRADICTION_SHARE, PIXELS_PER_COLUMN,
 };
 
+use oramg_core::scan_frame::{
+    all_columns_received, ScanAssembler, ScanBuffers, ScanPushError, ScanState, ScanTotals,
+};
+
 use crate::io::metadata::SensorInfo;
 use crate::io::pcap::Datagram;
 
@@ -707,6 +711,112 @@ impl FrameAssembler {
             }
             None => (last, self.stats),
         }
+    }
+}
+
+/// One scan's frame assembled in place: each datagram's columns written
+/// straight into its donut's slice of the scan's range image, which a
+/// [`crate::pipeline::Mesher`] of the rig's plan then meshes as it is — no
+/// copy and no allocation per datagram or per scan. The path for a rig
+/// whose controller says which donut a packet belongs to (what the C API's
+/// frame object is, over the same core [`ScanAssembler`]); donuts picked
+/// from the stream by the gyro or a schedule go through
+/// [`crate::motor::DonutStream`] instead.
+#[derive(Debug)]
+pub struct ScanFrame {
+    ranges: Vec<u32>,
+    reflectivity: Vec<u16>,
+    received: Vec<u32>,
+    state: ScanState,
+    donuts: u32,
+    columns: u32,
+    format: PacketFormat,
+}
+
+impl ScanFrame {
+    /// An empty scan of `donuts` donuts of `info`'s sensor.
+    pub fn new(info: &SensorInfo, donuts: u32) -> Result<Self, ScanError> {
+        let format = info
+            .packet_format()
+            .map_err(|e| ScanError::Assembler(e.into()))?;
+        let (n, words) = ScanBuffers::sizes(donuts, info.columns, &format);
+        let mut scan = ScanFrame {
+            ranges: vec![0; n],
+            reflectivity: vec![0; n],
+            received: vec![0; words],
+            state: ScanState::default(),
+            donuts,
+            columns: info.columns,
+            format,
+        };
+        // Checks the sizes once (donuts in 1..=64, columns above 0).
+        scan.assembler().map_err(ScanError::Assembler)?;
+        Ok(scan)
+    }
+
+    fn assembler(&mut self) -> Result<ScanAssembler<'_>, AssemblerError> {
+        let buffers = ScanBuffers {
+            ranges: &mut self.ranges,
+            reflectivity: &mut self.reflectivity,
+            received: &mut self.received,
+        };
+        ScanAssembler::new(
+            buffers,
+            &mut self.state,
+            self.donuts,
+            self.columns,
+            &self.format,
+        )
+    }
+
+    /// Places one lidar packet (a datagram's payload) in donut `donut`.
+    pub fn push(&mut self, donut: u32, packet: &[u8]) -> Result<(), ScanPushError> {
+        let donuts = self.donuts;
+        // The sizes were checked in `new`.
+        let Ok(mut a) = self.assembler() else {
+            return Err(ScanPushError::NoSuchDonut { donut, donuts });
+        };
+        a.push(donut, packet)
+    }
+
+    /// Sets donut `donut`'s ranges (`columns × beams`, mm) as a whole.
+    pub fn set_ranges(&mut self, donut: u32, ranges: &[u32]) -> Result<(), ScanPushError> {
+        let donuts = self.donuts;
+        let Ok(mut a) = self.assembler() else {
+            return Err(ScanPushError::NoSuchDonut { donut, donuts });
+        };
+        a.set_ranges(donut, ranges)
+    }
+
+    /// Clears the scan for the next one (no allocation).
+    pub fn reset(&mut self) {
+        if let Ok(mut a) = self.assembler() {
+            a.reset();
+        }
+    }
+
+    /// Whether every donut has every column.
+    pub fn is_complete(&self) -> bool {
+        let words = self.received.len() / self.donuts.max(1) as usize;
+        self.received
+            .chunks(words.max(1))
+            .all(|w| all_columns_received(w, self.columns))
+    }
+
+    /// The counts since the last reset.
+    pub fn totals(&self) -> ScanTotals {
+        self.state.totals(self.donuts)
+    }
+
+    /// The scan's ranges `[donut][column][beam]`, mm: what the rig's plan
+    /// meshes.
+    pub fn ranges(&self) -> &[u32] {
+        &self.ranges
+    }
+
+    /// The reflectivities, in the ranges' order.
+    pub fn reflectivity(&self) -> &[u16] {
+        &self.reflectivity
     }
 }
 

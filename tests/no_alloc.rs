@@ -140,3 +140,78 @@ fn the_donut_stream_allocates_nothing_per_datagram_after_the_first_scan() {
         "allocations per scan (datagrams per scan {datagrams:?})"
     );
 }
+
+/// A scan assembled in place (the zero-copy path: each packet written into
+/// its donut's slice, the slices meshed as they are) allocates nothing per
+/// packet or per scan once made, and holds exactly the donuts the IMU
+/// donut stream picks from the same recording.
+#[test]
+fn a_scan_assembled_in_place_and_meshed_allocates_nothing() {
+    use oramg::io::metadata::SensorInfo;
+    use oramg::motor::{
+        imu_port_of_metadata, motor_axis_in_sensor_frame, DonutStream, ImuSync, MotorMethod,
+        MotorSchedule,
+    };
+    use oramg::pipeline::{Backend, Mesher};
+    use oramg::scan::ScanFrame;
+    use oramg::sim::field::{simulate, FieldConfig};
+    use oramg::sim::gallery::GalleryConfig;
+    use oramg_core::packet::LidarPacket;
+    use oramg_core::rig::{Mounting, THESIS_MOTOR_STEP_DEG};
+
+    let angles: Vec<f64> = (0..6).map(|k| f64::from(k) * THESIS_MOTOR_STEP_DEG).collect();
+    let mut rig = Rig::thesis(16, 512, 6, THESIS_MOTOR_STEP_DEG).unwrap();
+    rig.min_range_mm = 300;
+    let mut cfg = FieldConfig::new(GalleryConfig::default(), rig);
+    (cfg.speed_deg_s, cfg.settle_s, cfg.dwell_s) = (120.0, 0.3, 0.25);
+    let field = simulate(&cfg).unwrap();
+    let info = SensorInfo::from_json(&field.metadata_json).unwrap();
+    let format = info.packet_format().unwrap();
+    // The reference: the donuts the gyro picks, joined.
+    let schedule = MotorSchedule::new(angles.clone(), 120.0, 0.3, 0.25, 0.1).unwrap();
+    let imu = ImuSync::with_axis(motor_axis_in_sensor_frame(&Mounting::THESIS));
+    let imu_port = imu_port_of_metadata(&field.metadata_json);
+    let mut stream = DonutStream::new(&info, imu_port, MotorMethod::Imu(imu), schedule).unwrap();
+    let mut donuts = Vec::new();
+    for d in &field.datagrams {
+        donuts.extend(stream.push(d));
+    }
+    donuts.extend(stream.finish().0);
+    assert_eq!(donuts.len(), 6);
+    let joined: Vec<u32> = donuts
+        .iter()
+        .flat_map(|d| d.frame.frame.ranges.iter().copied())
+        .collect();
+    let donut_of_frame = |id: u16| donuts.iter().position(|d| d.frame.frame.frame_id == id);
+    // The controller's view: which frame is which donut, known up front.
+    let lidar: Vec<(u32, &[u8])> = field
+        .datagrams
+        .iter()
+        .filter(|d| d.dst_port == info.udp_port_lidar)
+        .filter_map(|d| {
+            let p = LidarPacket::new_checked(&d.payload, &format).ok()?;
+            Some((donut_of_frame(p.column(0).frame_id())? as u32, &d.payload[..]))
+        })
+        .collect();
+    assert_eq!(lidar.len(), 6 * 512 / 16);
+    let mut scan = ScanFrame::new(&info, 6).unwrap();
+    let plan = oramg_cpu_ref::OwnedPlan::build(&info.rig(&angles).unwrap().into_valid().unwrap())
+        .unwrap();
+    let mut mesher = Mesher::new(plan, Backend::Cpu).unwrap();
+    let mut triangles = Vec::new();
+    for round in 0..2 {
+        let before = allocations();
+        for &(donut, packet) in &lidar {
+            scan.push(donut, packet).unwrap();
+        }
+        let complete = scan.is_complete();
+        let n = mesher.mesh(scan.ranges()).unwrap().triangles.len();
+        assert_eq!(allocations(), before, "round {round}: the scan allocated");
+        assert!(complete, "round {round}");
+        assert_eq!(scan.ranges(), &joined[..], "round {round}");
+        assert_eq!(scan.totals().columns_placed, 6 * 512);
+        triangles.push(n);
+        scan.reset();
+    }
+    assert!(triangles[0] > 10_000 && triangles[0] == triangles[1], "{triangles:?}");
+}

@@ -43,6 +43,7 @@ pub mod limits;
 pub mod packet;
 pub mod plan;
 pub mod rig;
+pub mod scan_frame;
 pub mod sphere;
 
 pub use error::{ExecuteError, PlanError, RigError, SeamError};

@@ -43,7 +43,9 @@ pub extern "C" fn oramg_gpu_last_error() -> *const c_char {
 #[cfg(feature = "cuda")]
 mod backend {
     use super::*;
-    use crate::{c_counts, finished_plan, frame_parts, mesh_outputs, plan_view, PlanObject};
+    use crate::{
+        c_counts, finished_plan, frame_parts, mesh_outputs, plan_view, scan_of, PlanObject,
+    };
     use oramg_cuda::{CudaError, CudaExecutor};
 
     const GPU_MAGIC: u64 = 0x6F72_616D_6767_7075; // "oramggpu"
@@ -176,7 +178,7 @@ mod backend {
         // SAFETY: forwarded contract.
         let g = unsafe { object(gpu)? };
         // SAFETY: forwarded contract.
-        let f = unsafe { frame_parts(frame)? };
+        let mut f = unsafe { frame_parts(frame)? };
         if !std::ptr::eq(f.plan, g.plan) || f.plan.generation != g.plan_generation {
             return Err(fail!(
                 ORAMG_E_BAD_ARGUMENT,
@@ -198,7 +200,8 @@ mod backend {
         out_v[..nv].copy_from_slice(frame_out.vertices);
         out_t[..nt].copy_from_slice(frame_out.triangles);
         let c = frame_out.counts.frame_counts(h, nv as u32, nt as u32);
-        put(counts, c_counts(&f, &c), "counts")
+        let totals = scan_of(&mut f)?.totals();
+        put(counts, c_counts(&totals, &c), "counts")
     }
 
     pub unsafe fn memory_mode(

@@ -37,11 +37,10 @@ use error::{boundary, fail, Fail, Outcome};
 use oramg_core::cdt::CdtTriangle;
 use oramg_core::error::{ExecuteError, PlanError, SeamError};
 use oramg_core::fine::{build_seams, SeamSizes, SeamStorage};
-use oramg_core::packet::{
-    AssemblerBuffers, AssemblerState, DonutAssembler, PacketFormat, Push, COLUMNS_PER_PACKET,
-};
+use oramg_core::packet::{PacketFormat, COLUMNS_PER_PACKET};
 use oramg_core::plan::{build_plan, PlanHeader, PlanRef, PlanSizes, PlanStorage};
 use oramg_core::rig::{Rig, ValidRig, MAX_DONUTS, MAX_RANGE_MM};
+use oramg_core::scan_frame::{ScanAssembler, ScanBuffers, ScanPushError, ScanState, ScanTotals};
 use oramg_cpu_ref::{execute_into, FrameBuffers};
 use rig::{rig_fail, rig_from_c, RigFields};
 
@@ -769,10 +768,9 @@ struct FrameObject {
     /// Bytes of frame memory the frame was built in (a second guard: no
     /// array is ever formed past them).
     bytes: usize,
-    states: [AssemblerState; MAX_DONUTS],
-    /// Packets refused since the last reset because they belong to another
-    /// frame (the assembler does not count them: it hands them back).
-    packets_other_frame: u32,
+    /// The scan's donut assemblers between calls (the core's
+    /// [`ScanAssembler`] over this frame's arrays does the work).
+    scan: ScanState,
 }
 
 struct FrameLayout {
@@ -843,8 +841,7 @@ pub unsafe extern "C" fn oramg_frame_init(
                 plan: obj.obj,
                 plan_generation: obj.generation,
                 bytes: layout.total,
-                states: [AssemblerState::default(); MAX_DONUTS],
-                packets_other_frame: 0,
+                scan: ScanState::default(),
             });
         }
         put(frame, base.cast(), "frame")
@@ -861,7 +858,6 @@ struct FrameParts<'a> {
     reflectivity: &'a mut [u16],
     received: &'a mut [u32],
     vertex_of_point: &'a mut [u32],
-    words: usize,
 }
 
 /// # Safety
@@ -915,12 +911,29 @@ unsafe fn frame_parts<'a>(frame: *mut oramg_frame) -> Result<FrameParts<'a>, Fai
                 base.add(l.vertex_of_point).cast(),
                 points,
             ),
-            words: l.words,
             obj,
             plan,
             _plan_use: plan_use,
         })
     }
+}
+
+/// The core's scan assembler over a frame's arrays and state.
+fn scan_of<'b>(f: &'b mut FrameParts<'_>) -> Result<ScanAssembler<'b>, Fail> {
+    let rig = &f.plan.rig;
+    let buffers = ScanBuffers {
+        ranges: &mut *f.ranges,
+        reflectivity: &mut *f.reflectivity,
+        received: &mut *f.received,
+    };
+    ScanAssembler::new(
+        buffers,
+        &mut f.obj.scan,
+        rig.donuts(),
+        rig.columns(),
+        &f.plan.format,
+    )
+    .map_err(|e| fail!(ORAMG_E_STATE, "frame: its arrays do not fit its plan: {e}"))
 }
 
 /// `ORAMG_E_BAD_ARGUMENT` unless `donut` is a donut of `rig`.
@@ -946,7 +959,7 @@ pub unsafe extern "C" fn oramg_frame_push_packet(
 ) -> oramg_status {
     boundary("oramg_frame_push_packet", || {
         // SAFETY: forwarded contract.
-        let f = unsafe { frame_parts(frame)? };
+        let mut f = unsafe { frame_parts(frame)? };
         non_null(packet, "packet")?;
         let rig = &f.plan.rig;
         check_donut(rig, donut)?;
@@ -957,40 +970,25 @@ pub unsafe extern "C" fn oramg_frame_push_packet(
         // rejected unread, and the view stays a valid slice whatever
         // `bytes` says.
         let view = unsafe { std::slice::from_raw_parts(packet, bytes.min(expected + 1)) };
-        let d = donut as usize;
-        let ppd = (rig.columns() * rig.beams()) as usize;
-        let mut a = DonutAssembler::resume(
-            AssemblerBuffers {
-                ranges: &mut f.ranges[d * ppd..(d + 1) * ppd],
-                reflectivity: &mut f.reflectivity[d * ppd..(d + 1) * ppd],
-                received: &mut f.received[d * f.words..(d + 1) * f.words],
-            },
-            rig.columns(),
-            &fmt,
-            f.obj.states[d],
-        )
-        .map_err(|e| fail!(ORAMG_E_STATE, "frame: donut {donut} cannot be resumed: {e}"))?;
-        let result = match a.push(view) {
-            Push::Taken => Ok(()),
-            Push::Rejected(_) => Err(fail!(
+        match scan_of(&mut f)?.push(donut, view) {
+            Ok(()) => Ok(()),
+            Err(ScanPushError::Rejected(_)) => Err(fail!(
                 ORAMG_E_BAD_PACKET,
                 "bytes: {bytes}, but the plan's {} packets of {} pixels per column have \
                  {expected} (counted in packets_rejected)",
                 fmt.profile().name(),
                 fmt.pixels_per_column()
             )),
-            Push::NewFrame { finished, next } => {
-                f.obj.packets_other_frame = f.obj.packets_other_frame.saturating_add(1);
-                Err(fail!(
-                    ORAMG_E_STATE,
-                    "donut {donut}: packet of frame_id {next} while frame_id {finished} is \
-                     being assembled: not taken (counted in packets_other_frame); mesh or \
-                     reset the frame, then push it again"
-                ))
-            }
-        };
-        f.obj.states[d] = a.state();
-        result
+            Err(ScanPushError::OtherFrame {
+                assembling, packet, ..
+            }) => Err(fail!(
+                ORAMG_E_STATE,
+                "donut {donut}: packet of frame_id {packet} while frame_id {assembling} is \
+                 being assembled: not taken (counted in packets_other_frame); mesh or \
+                 reset the frame, then push it again"
+            )),
+            Err(e) => Err(fail!(ORAMG_E_STATE, "frame: donut {donut}: {e}")),
+        }
     })
 }
 
@@ -1005,44 +1003,29 @@ pub unsafe extern "C" fn oramg_frame_set_ranges(
 ) -> oramg_status {
     boundary("oramg_frame_set_ranges", || {
         // SAFETY: forwarded contract.
-        let f = unsafe { frame_parts(frame)? };
+        let mut f = unsafe { frame_parts(frame)? };
         non_null(ranges, "ranges")?;
         let rig = &f.plan.rig;
         check_donut(rig, donut)?;
-        let ppd = (rig.columns() * rig.beams()) as usize;
-        if count != ppd {
-            return Err(fail!(
-                ORAMG_E_BAD_ARGUMENT,
-                "count: {count}, but a donut has columns * beams = {ppd} ranges"
-            ));
-        }
-        // Checked whole before anything is copied: a failure leaves the
-        // frame unchanged.
-        for i in 0..count {
-            // SAFETY: `count` values long per the contract; read_unaligned
-            // assumes no alignment.
-            let r = unsafe { ranges.add(i).read_unaligned() };
-            if r > MAX_RANGE_MM {
-                return Err(fail!(
-                    ORAMG_E_BAD_RANGE,
-                    "ranges[{i}]: {r} exceeds {MAX_RANGE_MM} (the 20-bit range field; mask raw \
-                     words with 0xFFFFF)"
-                ));
-            }
-        }
-        let d = donut as usize;
-        let dst = &mut f.ranges[d * ppd..(d + 1) * ppd];
-        // SAFETY: `count` values on both sides; a byte copy assumes no
-        // alignment of the source, and `copy` allows overlap.
-        unsafe {
-            std::ptr::copy(
-                ranges.cast::<u8>(),
-                dst.as_mut_ptr().cast::<u8>(),
-                4 * count,
-            )
+        let read = |i: usize| {
+            // SAFETY: `count` values long per the contract (the core reads
+            // indices below the count it was given, which it checks against
+            // the donut's size first); read_unaligned assumes no alignment.
+            unsafe { ranges.add(i).read_unaligned() }
         };
-        f.received[d * f.words..(d + 1) * f.words].fill(u32::MAX);
-        Ok(())
+        match scan_of(&mut f)?.set_ranges_with(donut, count, read) {
+            Ok(()) => Ok(()),
+            Err(ScanPushError::WrongCount { got, expected }) => Err(fail!(
+                ORAMG_E_BAD_ARGUMENT,
+                "count: {got}, but a donut has columns * beams = {expected} ranges"
+            )),
+            Err(ScanPushError::RangeTooLarge { index, range }) => Err(fail!(
+                ORAMG_E_BAD_RANGE,
+                "ranges[{index}]: {range} exceeds {MAX_RANGE_MM} (the 20-bit range field; mask \
+                 raw words with 0xFFFFF)"
+            )),
+            Err(e) => Err(fail!(ORAMG_E_STATE, "frame: donut {donut}: {e}")),
+        }
     })
 }
 
@@ -1059,7 +1042,7 @@ pub unsafe extern "C" fn oramg_frame_mesh(
 ) -> oramg_status {
     boundary("oramg_frame_mesh", || {
         // SAFETY: forwarded contract.
-        let f = unsafe { frame_parts(frame)? };
+        let mut f = unsafe { frame_parts(frame)? };
         non_null(counts, "counts")?;
         // SAFETY: the plan is alive per the contract.
         let view = unsafe { plan_view(f.plan)? };
@@ -1083,7 +1066,8 @@ pub unsafe extern "C" fn oramg_frame_mesh(
             },
         )
         .map_err(execute_fail)?;
-        put(counts, c_counts(&f, &c), "counts")
+        let totals = scan_of(&mut f)?.totals();
+        put(counts, c_counts(&totals, &c), "counts")
     })
 }
 
@@ -1154,17 +1138,7 @@ unsafe fn mesh_outputs<'a>(
 /// statistics of the frame's donuts. Every column of a taken packet is
 /// placed or dropped, so the dropped ones are the rest of the taken
 /// packets' columns (whatever the reason the assembler skipped them).
-fn c_counts(f: &FrameParts<'_>, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts {
-    let (mut rejected, mut taken, mut placed, mut dropped) = (0u32, 0u32, 0u32, 0u32);
-    for s in f.obj.states.iter().take(f.plan.rig.donuts() as usize) {
-        let a = s.stats();
-        let donut_taken = a.packets.saturating_sub(a.packets_rejected);
-        let columns = donut_taken.saturating_mul(COLUMNS_PER_PACKET as u32);
-        rejected = rejected.saturating_add(a.packets_rejected);
-        taken = taken.saturating_add(donut_taken);
-        placed = placed.saturating_add(a.columns_placed);
-        dropped = dropped.saturating_add(columns.saturating_sub(a.columns_placed));
-    }
+fn c_counts(t: &ScanTotals, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts {
     oramg_counts {
         points_total: c.points_total,
         points_removed: c.points_removed,
@@ -1175,11 +1149,11 @@ fn c_counts(f: &FrameParts<'_>, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts 
         triangles_seam: c.triangles_seam,
         triangles_dropped_missing_vertex: c.triangles_dropped_missing_vertex,
         triangles_dropped_discontinuity: c.triangles_dropped_discontinuity,
-        packets_rejected: rejected,
-        columns_placed: placed,
-        columns_dropped: dropped,
-        packets_taken: taken,
-        packets_other_frame: f.obj.packets_other_frame,
+        packets_rejected: t.packets_rejected,
+        columns_placed: t.columns_placed,
+        columns_dropped: t.columns_dropped,
+        packets_taken: t.packets_taken,
+        packets_other_frame: t.packets_other_frame,
     }
 }
 
@@ -1189,12 +1163,8 @@ fn c_counts(f: &FrameParts<'_>, c: &oramg_cpu_ref::FrameCounts) -> oramg_counts 
 pub unsafe extern "C" fn oramg_frame_reset(frame: *mut oramg_frame) -> oramg_status {
     boundary("oramg_frame_reset", || {
         // SAFETY: forwarded contract.
-        let f = unsafe { frame_parts(frame)? };
-        f.ranges.fill(0);
-        f.reflectivity.fill(0);
-        f.received.fill(0);
-        f.obj.states = [AssemblerState::default(); MAX_DONUTS];
-        f.obj.packets_other_frame = 0;
+        let mut f = unsafe { frame_parts(frame)? };
+        scan_of(&mut f)?.reset();
         Ok(())
     })
 }
