@@ -13,7 +13,7 @@
 #                ctrlc. Inside the CLI a command module does not import
 #                another command's module: shared pieces live in the helper
 #                modules (args, closing, export, motor_args, output, progress,
-#                report, rigargs).
+#                recording, report, rigargs).
 #
 # Usage: scripts/check-layers.sh [ROOT] (default: the repository).
 set -uo pipefail
@@ -72,7 +72,7 @@ for m in $(sed -n 's/^pub mod \([a-z_]*\);/\1/p' src/lib.rs); do
   esac
 done
 
-helpers=(args closing export motor_args output progress report rigargs)
+helpers=(args closing export motor_args output progress recording report rigargs)
 commands=()
 for file in src/cli/*.rs; do
   m=$(basename "$file" .rs)

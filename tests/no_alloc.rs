@@ -159,7 +159,9 @@ fn a_scan_assembled_in_place_and_meshed_allocates_nothing() {
     use oramg_core::packet::LidarPacket;
     use oramg_core::rig::{Mounting, THESIS_MOTOR_STEP_DEG};
 
-    let angles: Vec<f64> = (0..6).map(|k| f64::from(k) * THESIS_MOTOR_STEP_DEG).collect();
+    let angles: Vec<f64> = (0..6)
+        .map(|k| f64::from(k) * THESIS_MOTOR_STEP_DEG)
+        .collect();
     let mut rig = Rig::thesis(16, 512, 6, THESIS_MOTOR_STEP_DEG).unwrap();
     rig.min_range_mm = 300;
     let mut cfg = FieldConfig::new(GalleryConfig::default(), rig);
@@ -190,13 +192,16 @@ fn a_scan_assembled_in_place_and_meshed_allocates_nothing() {
         .filter(|d| d.dst_port == info.udp_port_lidar)
         .filter_map(|d| {
             let p = LidarPacket::new_checked(&d.payload, &format).ok()?;
-            Some((donut_of_frame(p.column(0).frame_id())? as u32, &d.payload[..]))
+            Some((
+                donut_of_frame(p.column(0).frame_id())? as u32,
+                &d.payload[..],
+            ))
         })
         .collect();
     assert_eq!(lidar.len(), 6 * 512 / 16);
     let mut scan = ScanFrame::new(&info, 6).unwrap();
-    let plan = oramg_cpu_ref::OwnedPlan::build(&info.rig(&angles).unwrap().into_valid().unwrap())
-        .unwrap();
+    let plan =
+        oramg_cpu_ref::OwnedPlan::build(&info.rig(&angles).unwrap().into_valid().unwrap()).unwrap();
     let mut mesher = Mesher::new(plan, Backend::Cpu).unwrap();
     let mut triangles = Vec::new();
     for round in 0..2 {
@@ -213,5 +218,8 @@ fn a_scan_assembled_in_place_and_meshed_allocates_nothing() {
         triangles.push(n);
         scan.reset();
     }
-    assert!(triangles[0] > 10_000 && triangles[0] == triangles[1], "{triangles:?}");
+    assert!(
+        triangles[0] > 10_000 && triangles[0] == triangles[1],
+        "{triangles:?}"
+    );
 }

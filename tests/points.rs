@@ -160,7 +160,10 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
         &las_path,
     ]);
     assert_eq!(code, 1);
-    assert!(err.contains("1 complete frame(s); 2 donut(s)"), "{err}");
+    assert!(
+        err.contains("holds 1 complete frame(s) of 1") && err.contains("2 donut(s) were asked for"),
+        "{err}"
+    );
     // The rig flags `mesh` takes: a range window keeps the points inside
     // it, as `mesh` keeps its vertices.
     let near = dir.join("near.las").display().to_string();
@@ -195,6 +198,84 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
         crate::common::oramg(&["points", "--demo", "--donuts", "2", "-o", &las_path]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("are for a recording"), "{err}");
+    let (code, _, err) =
+        crate::common::oramg(&["points", "--demo", "--motor", "imu", "-o", &las_path]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("are for a recording"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A field recording (frames while the motor turns as well as the six
+/// donuts): `points --motor imu` takes the donuts `mesh --motor imu` takes
+/// (the same points as the mesh's vertices), and without `--motor` the
+/// first frames are not silently taken as donuts.
+#[test]
+fn points_of_a_field_recording_take_the_donuts_mesh_takes() {
+    let dir = crate::common::scratch("points-field");
+    let p = |f: &str| dir.join(f).display().to_string();
+    let motor = [
+        "--speed-deg-s",
+        "120",
+        "--settle-s",
+        "0.3",
+        "--dwell-s",
+        "0.25",
+    ];
+    let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
+    let mut args = vec![
+        "simulate",
+        "--beams",
+        "16",
+        "--columns",
+        "512",
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &meta,
+    ];
+    args.extend(motor);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let recording = ["--metadata", &meta, "--pcap", &pcap, "--motor", "imu"];
+    let (las_path, ply_path) = (p("scan.las"), p("scan.ply"));
+    let mut args = vec!["points", "-o", &las_path];
+    args.extend(recording);
+    args.extend(motor);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let mut args = vec!["mesh", "-o", &ply_path];
+    args.extend(recording);
+    args.extend(motor);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let las = read_las(&std::fs::read(&las_path).unwrap());
+    let ply = read_ply_bytes(&std::fs::read(&ply_path).unwrap()).unwrap();
+    assert_eq!(las.points.len(), ply.vertices.len());
+    assert!(las.points.len() > 20_000, "{}", las.points.len());
+    for (k, (xyz, _, _)) in las.points.iter().enumerate() {
+        let v = ply.vertices[k].map(f64::from);
+        assert!(
+            (0..3).all(|c| (xyz[c] - v[c]).abs() < 1e-3),
+            "point {k}: {xyz:?} vs {v:?}"
+        );
+    }
+    // `--donuts 6` without --motor: the first six complete frames, which
+    // a field recording's motor turned through — different points.
+    let other = p("first.las");
+    let (code, _, err) = crate::common::oramg(&[
+        "points",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "--donuts",
+        "6",
+        "-o",
+        &other,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let first = read_las(&std::fs::read(&other).unwrap());
+    assert_ne!(first.points.len(), las.points.len());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -2,7 +2,7 @@
 //! complete frames as the donuts.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter};
+use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -10,18 +10,17 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::metadata::SensorInfo;
-use oramg::io::pcap::UdpReader;
 use oramg::io::ply::{write_ply_with_second_return, PlyFormat, SecondReturnPly, VertexExtras};
-use oramg::motor::DonutStream;
 use oramg::pipeline::run_rig_on;
-use oramg::scan::{FrameAssembler, RangeFrame};
+use oramg::scan::RangeFrame;
 use serde::Serialize;
 
 use super::args::{self, BackendChoice, GpuMemoryChoice};
 use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
-use super::motor_args::{MotorArgs, MotorChoice};
+use super::motor_args::MotorArgs;
 use super::output::Stdout;
 use super::progress::Progress;
+use super::recording::{damage_text, donuts_of_recording, RecordingDonuts, RecordingInput};
 use super::report::{counts_lines, ms_since, CountsReport, StatsReport};
 use super::rigargs::RigArgs;
 
@@ -218,17 +217,6 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         .with_context(|| format!("cannot read metadata {}", metadata.display()))?;
     let info = SensorInfo::from_json(&text)
         .with_context(|| format!("reading metadata {}", metadata.display()))?;
-    let file = File::open(&o.pcap).with_context(|| format!("cannot open {}", o.pcap.display()))?;
-    let file_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
-    // The recording is streamed: datagrams go to the assembler as they are
-    // read, and only complete frames are kept.
-    let position = std::rc::Rc::new(std::cell::Cell::new(0u64));
-    let counted = CountingRead {
-        inner: BufReader::new(file),
-        position: position.clone(),
-    };
-    let mut reader =
-        UdpReader::new(counted).with_context(|| format!("reading {}", o.pcap.display()))?;
     if o.return_choice != ReturnChoice::First && !info.profile.is_dual() {
         bail!(
             "--return {:?} needs a dual-return profile; {} is {}",
@@ -237,137 +225,25 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             info.profile
         );
     }
-    let mut assembler = FrameAssembler::new(&info)
-        .with_context(|| format!("assembling the frames of {}", o.pcap.display()))?;
-    // With --motor, the donuts are picked from every frame by the motor's
-    // schedule or the sensor's gyro.
-    let mut synced = match o.motor_sync.choice(&info)? {
-        None => None,
-        Some(MotorChoice::External(_)) => {
-            bail!("--motor external is for `oramg live`: a recording has no motor controller")
-        }
-        Some(MotorChoice::Method(method)) => {
-            let angles = spec.angles(oramg_core::rig::THESIS_DONUTS as usize);
-            let schedule = o.motor_sync.schedule(&info, angles)?;
-            let imu_port = oramg::motor::imu_port_of_metadata(&text);
-            Some(DonutStream::new(&info, imu_port, method, schedule)?.with_scan_limit(1))
-        }
-    };
-    let mut donuts = Vec::new();
-    let read_ms = ms_since(started);
-    let reading = Progress::bar(file_bytes, &format!("reading {}", o.pcap.display()));
-    let mut complete = Vec::new();
-    let mut assemble = std::time::Duration::ZERO;
-    let mut read = std::time::Duration::ZERO;
-    loop {
-        let t = Instant::now();
-        let next = reader
-            .next_datagram()
-            .with_context(|| format!("reading {}", o.pcap.display()))?;
-        read += t.elapsed();
-        let Some(d) = next else { break };
-        let t = Instant::now();
-        if let Some(s) = synced.as_mut() {
-            donuts.extend(s.push(&d));
-        } else if let Some(f) = assembler.push(&d) {
-            if f.is_complete() {
-                complete.push(f);
-            }
-        }
-        assemble += t.elapsed();
-        reading.set(position.get(), file_bytes);
-    }
-    let (scan, motor_stats) = match synced {
-        Some(s) => {
-            let (rest, scan, stats) = s.finish();
-            donuts.extend(rest);
-            for w in &stats.warnings {
-                eprintln!("oramg: warning: {w}");
-            }
-            (scan, Some(stats))
-        }
-        None => {
-            let (last, scan) = assembler.finish();
-            complete.extend(last.filter(RangeFrame::is_complete));
-            (scan, None)
-        }
-    };
-    if let Some(w) = oramg::scan::sensor_status_text(&scan) {
-        eprintln!("oramg: warning: {w}");
-    }
-    // A scan given up (the recording began in mid-scan and the motor
-    // returned to the first donut): only the scan after it is meshed.
-    if let Some(last) = donuts.last().map(|d| d.scan) {
-        donuts.retain(|d| d.scan == last);
-    }
-    o.motor_sync.check_on_schedule(&donuts)?;
-    let synced_angles: Vec<f64> = donuts.iter().map(|d| d.angle_deg).collect();
-    complete.extend(donuts.into_iter().map(|d| d.frame.frame));
-    let pcap_stats = reader.stats();
-    drop(reading);
-    if o.strict && pcap_stats.is_damaged() {
-        bail!(
-            "{} is damaged and --strict refuses it: {}",
-            o.pcap.display(),
-            damage_text(&pcap_stats)
-        );
-    }
-    let read_ms = read_ms + read.as_secs_f64() * 1e3;
-    let assemble_ms = assemble.as_secs_f64() * 1e3;
-
-    let motor = if motor_stats.is_some() {
-        let expected = spec
-            .fixed_count()
-            .unwrap_or(oramg_core::rig::THESIS_DONUTS as usize);
-        if synced_angles.len() < expected {
-            bail!(
-                "{} gave {} of {expected} donut(s) by --motor {}: {} missed, {} incomplete frame(s) skipped, {} frame(s) of {} not still; {} IMU packet(s) on port {}",
-                o.pcap.display(),
-                synced_angles.len(),
-                o.motor_sync.motor.as_deref().unwrap_or_default().join(" "),
-                motor_stats.as_ref().map_or(0, |m| m.donuts_missed),
-                motor_stats.as_ref().map_or(0, |m| m.frames_incomplete_skipped),
-                motor_stats.as_ref().map_or(0, |m| m.frames_not_still),
-                motor_stats.as_ref().map_or(0, |m| m.frames),
-                motor_stats.as_ref().map_or(0, |m| m.imu_packets),
-                oramg::motor::imu_port_of_metadata(&text)
-            );
-        }
-        synced_angles.clone()
-    } else {
-        // Without a count from the flags or the rig file, every complete
-        // frame is a donut.
-        spec.angles(complete.len().max(1))
-    };
-    if motor.len() > oramg_core::rig::MAX_DONUTS && !spec.count_from_flags() {
-        bail!(
-            "{} holds {} complete frames, more than a rig's {} donuts: a field recording \
-             (frames while the motor turns and settles as well as the donuts); choose the \
-             donut frames with --motor imu, --motor schedule or --motor external, or take \
-             the first N frames as donuts with --donuts N",
-            o.pcap.display(),
-            complete.len(),
-            oramg_core::rig::MAX_DONUTS
-        );
-    }
-    if complete.len() < motor.len() {
-        let mut why = scan.diagnose(&info);
-        if pcap_stats.is_damaged() {
-            why.push(format!(
-                "the recording is damaged: {}",
-                damage_text(&pcap_stats)
-            ));
-        }
-        let why: String = why.iter().map(|w| format!("\n  - {w}")).collect();
-        bail!(
-            "{} holds {} complete frame(s) of {} ({} columns each); {} donut(s) were asked for{why}",
-            o.pcap.display(),
-            complete.len(),
-            scan.frames,
-            info.columns,
-            motor.len()
-        );
-    }
+    let RecordingDonuts {
+        frames: complete,
+        angles: motor,
+        scan,
+        motor: motor_stats,
+        pcap: pcap_stats,
+        read_ms,
+        assemble_ms,
+    } = donuts_of_recording(
+        RecordingInput {
+            pcap: &o.pcap,
+            info: &info,
+            metadata_text: &text,
+            motor: &o.motor_sync,
+            spec: &spec,
+            strict: o.strict,
+        },
+        started,
+    )?;
     let rig = spec.rig(&info, &motor)?;
     let ppd = info.columns as usize * info.beams() as usize;
     let mut ranges = Vec::with_capacity(ppd * motor.len());
@@ -618,44 +494,4 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     writeln!(out, "wrote {}", o.output.display())?;
     Ok(())
-}
-
-/// What was lost to damage, in words.
-fn damage_text(s: &oramg::io::pcap::PcapStats) -> String {
-    let mut parts = Vec::new();
-    if let Some(d) = s.damage {
-        parts.push(format!(
-            "{} at byte {}; the {} byte(s) from there to the end were not read (the records before are kept)",
-            d.describe(),
-            s.damage_offset.unwrap_or(0),
-            s.bytes_lost
-        ));
-    }
-    if s.records_length_mismatch > 0 {
-        parts.push(format!(
-            "{} record(s) whose length field disagreed with their packet (read to the packet's end)",
-            s.records_length_mismatch
-        ));
-    }
-    if s.truncated > 0 {
-        parts.push(format!(
-            "{} record(s) cut by the snap length (dropped)",
-            s.truncated
-        ));
-    }
-    parts.join("; ")
-}
-
-/// A reader that tells how many bytes were read, for the progress bar.
-struct CountingRead<R> {
-    inner: R,
-    position: std::rc::Rc<std::cell::Cell<u64>>,
-}
-
-impl<R: std::io::Read> std::io::Read for CountingRead<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        self.position.set(self.position.get() + n as u64);
-        Ok(n)
-    }
 }

@@ -19,6 +19,7 @@ mod output;
 mod points;
 mod probe;
 mod progress;
+mod recording;
 mod render;
 mod replay;
 mod report;

@@ -1,4 +1,5 @@
-//! The motor-synchronisation flags shared by `oramg mesh` and `oramg live`.
+//! The motor-synchronisation flags shared by `oramg mesh`, `oramg points`
+//! and `oramg live`.
 
 use anyhow::{bail, Context};
 use clap::Args;
@@ -105,5 +106,33 @@ impl MotorArgs {
             self.dwell_s,
             1.0 / f64::from(info.frequency_hz.max(1)),
         )?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every command that takes a sensor's frames as donuts (`mesh`,
+    /// `points`, `live`) takes every motor flag: the table is checked
+    /// against clap's own view of the commands and of [`super::MotorArgs`].
+    #[test]
+    fn every_command_that_picks_donuts_takes_every_motor_flag() {
+        use clap::{Args, CommandFactory};
+        let motor = super::MotorArgs::augment_args(clap::Command::new("motor"));
+        let flags: Vec<String> = motor
+            .get_arguments()
+            .filter_map(|a| a.get_long().map(|l| format!("--{l}")))
+            .collect();
+        assert!(flags.len() >= 7, "{flags:?}");
+        let cli = super::super::Cli::command();
+        for name in ["mesh", "points", "live"] {
+            let cmd = cli.find_subcommand(name).unwrap();
+            let longs: Vec<String> = cmd
+                .get_arguments()
+                .filter_map(|a| a.get_long().map(|l| format!("--{l}")))
+                .collect();
+            for flag in &flags {
+                assert!(longs.contains(flag), "oramg {name} lacks {flag}");
+            }
+        }
     }
 }

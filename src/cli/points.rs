@@ -2,16 +2,15 @@
 //! LAS 1.4 point cloud.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter};
+use std::io::BufWriter;
 use std::path::PathBuf;
+use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
 use oramg::io::las::{scan_points, write_las};
 use oramg::io::metadata::SensorInfo;
-use oramg::io::pcap::UdpReader;
 use oramg::pipeline::{run_rig_on, MeshRun};
-use oramg::scan::{FrameAssembler, RangeFrame};
 use oramg::sim::demo::{demo_rig, run_demo_on};
 use oramg::sim::gallery::GalleryConfig;
 use serde::Serialize;
@@ -19,12 +18,14 @@ use serde::Serialize;
 use super::args::BackendChoice;
 use super::output::Stdout;
 use super::progress::Progress;
+use super::recording::{donuts_of_recording, RecordingInput};
 
 /// Writes the kept points of a scan as LAS 1.4.
 ///
 /// The points that survive overlap removal and returned a range (the
-/// mesh's vertices) of a recording (--metadata and --pcap, consecutive
-/// complete frames as donuts, as `oramg mesh` takes them) or of the
+/// mesh's vertices) of a recording (--metadata and --pcap; its donuts
+/// chosen as `oramg mesh` chooses them: consecutive complete frames, or
+/// with --motor the frames the gyro or the schedule picks) or of the
 /// simulated gallery (--demo), as LAS 1.4 point format 6: reflectivity as
 /// intensity, donut, beam and column as extra bytes.
 #[derive(Debug, Args)]
@@ -57,6 +58,9 @@ pub struct PointsArgs {
     /// Where the frames are meshed (the overlap removal runs there too)
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Motor synchronisation (which frame of a recording is donut k)
+    #[command(flatten)]
+    motor_sync: super::motor_args::MotorArgs,
     /// The rig (of a recording; `--demo` has its own)
     #[command(flatten)]
     rig_args: super::rigargs::RigArgs,
@@ -72,8 +76,9 @@ struct PointsReport<'a> {
     output: &'a str,
 }
 
-/// A recording's complete frames meshed as donuts, with per-vertex
-/// reflectivity (the first return; `oramg mesh` has the other choices).
+/// A recording's donuts (consecutive complete frames, or those `--motor`
+/// picks, as `oramg mesh` takes them) meshed, with per-vertex reflectivity
+/// (the first return; `oramg mesh` has the other choices).
 fn recording(
     metadata: &PathBuf,
     pcap: &PathBuf,
@@ -83,38 +88,21 @@ fn recording(
         .with_context(|| format!("cannot read metadata {}", metadata.display()))?;
     let info = SensorInfo::from_json(&text)
         .with_context(|| format!("reading metadata {}", metadata.display()))?;
-    let file = File::open(pcap).with_context(|| format!("cannot open {}", pcap.display()))?;
-    let mut reader = UdpReader::new(BufReader::new(file))
-        .with_context(|| format!("reading {}", pcap.display()))?;
-    let mut assembler = FrameAssembler::new(&info)
-        .with_context(|| format!("assembling the frames of {}", pcap.display()))?;
-    let working = Progress::spinner(&format!("reading {}", pcap.display()));
-    let mut complete = Vec::new();
-    while let Some(d) = reader
-        .next_datagram()
-        .with_context(|| format!("reading {}", pcap.display()))?
-    {
-        if let Some(f) = assembler.push(&d) {
-            if f.is_complete() {
-                complete.push(f);
-            }
-        }
-    }
-    let (last, _) = assembler.finish();
-    complete.extend(last.filter(RangeFrame::is_complete));
-    drop(working);
     let spec = a.rig_args.spec()?;
-    let motor = spec.angles(complete.len());
+    let got = donuts_of_recording(
+        RecordingInput {
+            pcap,
+            info: &info,
+            metadata_text: &text,
+            motor: &a.motor_sync,
+            spec: &spec,
+            strict: false,
+        },
+        Instant::now(),
+    )?;
+    let motor = got.angles;
     let donuts = motor.len();
-    if donuts == 0 || complete.len() < donuts {
-        bail!(
-            "{} holds {} complete frame(s); {} donut(s) were asked for (`oramg mesh` and \
-             `oramg probe` say why frames are missing)",
-            pcap.display(),
-            complete.len(),
-            donuts.max(1)
-        );
-    }
+    let complete = got.frames;
     let rig = spec.rig(&info, &motor)?;
     let mut ranges = Vec::new();
     let mut reflectivity = Vec::new();
@@ -138,11 +126,11 @@ pub fn run(a: &PointsArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let (run, reflectivity) = match (&a.metadata, &a.pcap) {
         (Some(m), Some(p)) => recording(m, p, a)?,
         _ => {
-            if a.rig_args.any() {
+            if a.rig_args.any() || a.motor_sync.motor.is_some() {
                 bail!(
-                    "--demo scans the simulated gallery with the demo's own rig: the rig flags \
-                     (--donuts, --step-deg, --motor-deg, --rig, the range window, …) are for a \
-                     recording (--metadata and --pcap)"
+                    "--demo scans the simulated gallery with the demo's own rig: the rig and \
+                     motor flags (--donuts, --step-deg, --motor-deg, --rig, the range window, \
+                     --motor, …) are for a recording (--metadata and --pcap)"
                 );
             }
             let working = Progress::spinner("simulating the gallery");
