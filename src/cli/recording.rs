@@ -61,7 +61,7 @@ pub fn donuts_of_recording(
     i: RecordingInput<'_>,
     started: Instant,
 ) -> anyhow::Result<RecordingDonuts> {
-    let file = File::open(&i.pcap).with_context(|| format!("cannot open {}", i.pcap.display()))?;
+    let file = File::open(i.pcap).with_context(|| format!("cannot open {}", i.pcap.display()))?;
     let file_bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
     // The recording is streamed: datagrams go to the assembler as they are
     // read, and only complete frames are kept.
