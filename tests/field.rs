@@ -461,3 +461,59 @@ fn a_recording_of_another_mode_is_refused_by_mesh_with_the_cause() {
     assert_eq!(code, 0, "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `simulate` takes the synthetic rig flags `sphere` takes: a real beam
+/// table (OS1-16 fw 1.14, with its beam-origin offset) simulated, written
+/// into the recording's metadata, and meshed back by `mesh --motor imu`.
+#[test]
+fn a_simulated_scan_of_a_real_beam_table_meshes_back() {
+    let dir = crate::common::scratch("sim-elevations");
+    let p = |f: &str| dir.join(f).display().to_string();
+    let table =
+        crate::common::ouster_data_dir().join("1_14_beta_os1-991937000062-16A0_legacy.json");
+    let table = table.display().to_string();
+    let motor = [
+        "--speed-deg-s",
+        "120",
+        "--settle-s",
+        "0.3",
+        "--dwell-s",
+        "0.25",
+    ];
+    let (pcap, meta, ply) = (p("scan.pcap"), p("scan.json"), p("scan.ply"));
+    let mut args = vec![
+        "simulate",
+        "--elevations",
+        &table,
+        "--pcap",
+        &pcap,
+        "--metadata",
+        &meta,
+    ];
+    args.extend(motor);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let written = SensorInfo::from_json(&std::fs::read_to_string(&meta).unwrap()).unwrap();
+    let source = SensorInfo::from_json(&std::fs::read_to_string(&table).unwrap()).unwrap();
+    assert_eq!(written.elevation_deg, source.elevation_deg);
+    assert_eq!(written.beam_origin_offset_mm, source.beam_origin_offset_mm);
+    let mut args = vec![
+        "mesh",
+        "--metadata",
+        &meta,
+        "--pcap",
+        &pcap,
+        "--motor",
+        "imu",
+        "--json",
+        "-o",
+        &ply,
+    ];
+    args.extend(motor);
+    let (code, out, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(report["donuts"], 6, "{out}");
+    assert!(report["vertices"].as_u64().unwrap() > 40_000, "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -57,16 +57,11 @@ pub struct DemoArgs {
     /// default on an integrated GPU such as a Jetson's) or `device`
     #[arg(long, value_enum, default_value_t = GpuMemoryChoice::Auto)]
     gpu_memory: GpuMemoryChoice,
-    /// The sensor origin's place off the motor axis, mm: X (along the motor
-    /// frame's x axis) or X,Y,Z [default: 0, or the rig file's]
-    #[arg(long, value_name = "X[,Y,Z]", value_parser = rigargs::lever_arm, allow_hyphen_values = true)]
-    lever_arm_mm: Option<[f64; 3]>,
-    /// A rig calibration file (rig.toml): its sensor metadata (else the
-    /// thesis's OS1-16), mounting, lever arm, motor angles, range window
-    /// and depth-discontinuity ratio replace the demo rig's; the flags above
-    /// beat it
-    #[arg(long, value_name = "FILE")]
-    rig: Option<PathBuf>,
+    /// The rig [default: the demo's: the thesis's OS1-16 at 1024 columns on
+    /// 6 donuts 33.537° apart, ranges from 0.3 m; a rig file's range floor
+    /// replaces the 0.3 m]
+    #[command(flatten)]
+    rig_args: rigargs::SyntheticRigArgs,
     /// Close the mesh's holes, write the watertight model (faces gain a
     /// `synthetic` flag) and compare its sections and volume with the
     /// ground truth
@@ -76,37 +71,10 @@ pub struct DemoArgs {
     close: super::closing::CloseOpts,
 }
 
-/// The demo rig, or the rig file's rig, with the lever arm flag.
+/// The demo rig, or the one the rig flags and the rig file make, with the
+/// demo's range floor unless the rig file names one.
 fn rig_of(a: &DemoArgs) -> anyhow::Result<Rig> {
-    let mut rig = demo_rig();
-    if let Some(file) = rigargs::load(a.rig.as_ref())? {
-        let motor = file.motor_deg().unwrap_or_else(|| rig.motor_deg.to_vec());
-        rig = match file.sensor_info()? {
-            Some(info) => {
-                let mut r = file.sensor_rig(&info, &motor)?;
-                // The demo's own floor (the motor base is 0.3 m away)
-                // unless the file says otherwise.
-                if file.min_range_mm.is_none() {
-                    r.min_range_mm = rig.min_range_mm;
-                }
-                r
-            }
-            None => {
-                file.apply(&mut rig);
-                rig.motor_deg.clear();
-                for m in motor {
-                    if rig.motor_deg.push(m).is_err() {
-                        anyhow::bail!("more motor angles than a rig holds");
-                    }
-                }
-                rig
-            }
-        };
-    }
-    if let Some(l) = a.lever_arm_mm {
-        rig.lever_arm_mm = l;
-    }
-    Ok(rig)
+    a.rig_args.rig(Some(demo_rig().min_range_mm))
 }
 
 #[derive(Serialize)]

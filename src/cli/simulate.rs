@@ -10,11 +10,11 @@ use anyhow::{bail, Context};
 use clap::Args;
 use oramg::sim::field::{simulate, write_pcap, FieldConfig};
 use oramg::sim::gallery::GalleryConfig;
-use oramg_core::rig::{Rig, THESIS_MOTOR_STEP_DEG};
 use serde::Serialize;
 
-use super::args::{self, MotorAngles};
+use super::args;
 use super::output::Stdout;
+use super::rigargs;
 
 /// Simulates a whole field scan as a pcap.
 ///
@@ -30,24 +30,13 @@ pub struct SimulateArgs {
     /// The metadata JSON to write
     #[arg(long, value_name = "scan.json")]
     metadata: PathBuf,
-    /// Beams, a power of two in 8..=128
-    #[arg(long, value_name = "N", default_value_t = 16, value_parser = args::beams)]
-    beams: u32,
-    /// Columns, a power of two in 256..=8192
-    #[arg(long, value_name = "N", default_value_t = 1024, value_parser = args::columns)]
-    columns: u32,
     /// Frames per second
     #[arg(long, value_name = "HZ", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100))]
     frequency_hz: u32,
-    /// Donuts, --step-deg apart
-    #[arg(long, value_name = "N", default_value_t = 6, value_parser = args::donuts, conflicts_with = "motor_deg")]
-    donuts: u32,
-    /// Motor step between donuts, degrees
-    #[arg(long, value_name = "F", default_value_t = THESIS_MOTOR_STEP_DEG, value_parser = args::finite, allow_negative_numbers = true, conflicts_with = "motor_deg")]
-    step_deg: f64,
-    /// The motor angle of each donut, degrees, comma-separated
-    #[arg(long, value_name = "a,b,…", value_parser = args::motor_angles, allow_hyphen_values = true)]
-    motor_deg: Option<MotorAngles>,
+    /// The rig (the motor angles are the schedule the simulated motor
+    /// follows)
+    #[command(flatten)]
+    rig_args: rigargs::SyntheticRigArgs,
     /// Motor turning speed, deg/s
     #[arg(long, value_name = "F", default_value_t = oramg::motor::DEFAULT_SPEED_DEG_S, value_parser = args::positive)]
     speed_deg_s: f64,
@@ -90,18 +79,13 @@ struct SimulateReport<'a> {
 
 /// Runs `oramg simulate`.
 pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
-    let angles: Vec<f64> = match &a.motor_deg {
-        Some(MotorAngles(m)) => m.clone(),
-        None => (0..a.donuts).map(|k| f64::from(k) * a.step_deg).collect(),
-    };
-    let mut rig =
-        Rig::thesis(a.beams, a.columns, angles.len() as u32, 0.0).context("the simulated rig")?;
-    rig.motor_deg.clear();
-    for &m in &angles {
-        let _ = rig.motor_deg.push(m);
-    }
-    // The demo's range window (it does not change the scan).
-    rig.min_range_mm = oramg::sim::demo::demo_rig().min_range_mm;
+    // The demo's range window (it does not change the scan) unless the rig
+    // file names one.
+    let rig = a
+        .rig_args
+        .rig(Some(oramg::sim::demo::demo_rig().min_range_mm))
+        .context("the simulated rig")?;
+    let angles = rig.motor_deg.to_vec();
     let mut cfg = FieldConfig::new(
         GalleryConfig {
             noise_mm: a.noise_mm,

@@ -6,18 +6,16 @@ use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Args;
 use oramg::coverage::{coverage_from, Coverage};
 use oramg::io::export::{ExportMesh, MeshFormat};
-use oramg::io::metadata::BeamTable;
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
-use oramg::io::rigfile::{MotorSpec, RigFile};
 use oramg::pipeline::run_sphere_on;
-use oramg_core::rig::{Rig, ValidRig, THESIS_DONUTS, THESIS_MOTOR_STEP_DEG};
+use oramg_core::rig::{ValidRig, THESIS_MOTOR_STEP_DEG};
 use serde::Serialize;
 
-use super::args::{self, BackendChoice, Elevations, GpuMemoryChoice};
+use super::args::{self, BackendChoice, GpuMemoryChoice};
 use super::export::{output_format, vertex_colors, write_other, ColorSources, ExportColor};
 use super::output::Stdout;
 use super::report::{ms_since, CountsReport, StatsReport};
@@ -31,42 +29,17 @@ use super::rigargs;
 /// step, thesis elevations, radius 1000 mm.
 #[derive(Debug, Args)]
 pub struct SphereArgs {
-    /// Beams: a power of two in 8..=128 [default: 16, or as many as
-    /// --elevations lists]
-    #[arg(long, value_name = "N", value_parser = args::beams)]
-    beams: Option<u32>,
-    /// Columns per donut: a power of two in 256..=8192 [default: 1024, or
-    /// the rig file's sensor's]
-    #[arg(long, value_name = "N", value_parser = args::columns)]
-    columns: Option<u32>,
-    /// Donuts (motor positions), 1..=64 [default: 6, or the rig file's]
-    #[arg(long, value_name = "N", value_parser = args::donuts)]
-    donuts: Option<u32>,
-    /// Motor step between donuts, degrees [default: 33.537, or the rig
-    /// file's]
-    #[arg(long, value_name = "F", value_parser = args::finite, allow_negative_numbers = true)]
-    step_deg: Option<f64>,
-    /// Beam elevations: `thesis`, or a JSON file (an array of degrees, top
-    /// to bottom, or Ouster metadata with beam_altitude_angles) [default:
-    /// thesis, or the rig file's metadata]
-    #[arg(long, value_name = "thesis|FILE.json", value_parser = args::elevations)]
-    elevations: Option<Elevations>,
     /// Sphere radius, mm (above 0) [default: 1000]
     #[arg(long, value_name = "F", value_parser = args::positive, allow_negative_numbers = true, conflicts_with = "radius")]
     radius_mm: Option<f64>,
     /// Sphere radius, metres (above 0): --radius-mm in metres
     #[arg(long, value_name = "M", value_parser = args::positive, allow_negative_numbers = true)]
     radius: Option<f64>,
-    /// The sensor origin's place off the motor axis, mm: X (along the motor
-    /// frame's x axis) or X,Y,Z [default: 0, or the rig file's]. The
-    /// sphere is ray-cast from the true origins; the report adds the seam
-    /// gaps and overlaps seen from its centre
-    #[arg(long, value_name = "X[,Y,Z]", value_parser = rigargs::lever_arm, allow_hyphen_values = true)]
-    lever_arm_mm: Option<[f64; 3]>,
-    /// A rig calibration file (rig.toml): sensor metadata, mounting, lever
-    /// arm, motor angles, range window; the flags above beat it
-    #[arg(long, value_name = "FILE")]
-    rig: Option<PathBuf>,
+    /// The rig (with --lever-arm-mm the sphere is ray-cast from the true
+    /// origins and the report adds the seam gaps and overlaps seen from its
+    /// centre)
+    #[command(flatten)]
+    rig_args: rigargs::SyntheticRigArgs,
     /// The mesh file to write; its extension picks the format: .ply, .stl
     /// (binary), .obj, .dxf (3DFACE) or .glb (glTF binary)
     #[arg(
@@ -105,94 +78,12 @@ fn radius_mm(a: &SphereArgs) -> f64 {
 
 /// The rig of the sphere and its motor step (the first one, for a list).
 fn sphere_rig(a: &SphereArgs) -> anyhow::Result<(ValidRig, f64)> {
-    let file = rigargs::load(a.rig.as_ref())?;
-    let file_motor = file.as_ref().and_then(|f| f.motor.clone());
-    let (file_step, file_count) = match &file_motor {
-        Some(MotorSpec::Step { step_deg, count }) => (Some(*step_deg), Some(*count)),
-        _ => (None, None),
-    };
-    let motor: Vec<f64> = match (a.donuts, a.step_deg, &file_motor) {
-        (None, None, Some(spec)) => spec.angles_deg(),
-        (donuts, step, _) => {
-            let donuts = donuts.or(file_count).unwrap_or(THESIS_DONUTS);
-            let step = step.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG);
-            (0..donuts).map(|k| f64::from(k) * step).collect()
-        }
-    };
-    let mut rig = sensor_rig(a, file.as_ref(), &motor)?;
-    if let Some(l) = a.lever_arm_mm {
-        rig.lever_arm_mm = l;
-    }
-    let step = match motor.as_slice() {
+    let rig = a.rig_args.rig(None)?;
+    let step = match rig.motor_deg.as_slice() {
         [first, second, ..] => second - first,
-        _ => a.step_deg.or(file_step).unwrap_or(THESIS_MOTOR_STEP_DEG),
+        _ => a.rig_args.step_deg.unwrap_or(THESIS_MOTOR_STEP_DEG),
     };
     Ok((rig.into_valid().context("the sphere's rig")?, step))
-}
-
-/// The rig of the beams asked for (the thesis's, --elevations or the rig
-/// file's sensor) with the rig file's mounting, lever arm and ranges.
-fn sensor_rig(a: &SphereArgs, file: Option<&RigFile>, motor: &[f64]) -> anyhow::Result<Rig> {
-    let path = match (&a.elevations, file.and_then(|f| f.metadata.as_ref())) {
-        (Some(Elevations::File(path)), _) => path.clone(),
-        (None, Some(path)) => path.clone(),
-        (Some(Elevations::Thesis), _) | (None, None) => {
-            let (beams, columns) = (a.beams.unwrap_or(16), a.columns.unwrap_or(1024));
-            let mut rig =
-                Rig::thesis(beams, columns, motor.len() as u32, 0.0).context("the thesis rig")?;
-            // The same angles `Rig::thesis` computes from a step, or the
-            // rig file's list (at most MAX_DONUTS: checked above).
-            rig.motor_deg.clear();
-            for &m in motor {
-                let _ = rig.motor_deg.push(m);
-            }
-            if let Some(f) = file {
-                f.apply(&mut rig);
-            }
-            return Ok(rig);
-        }
-    };
-    let text = oramg::io::read_text(&path)
-        .with_context(|| format!("cannot read elevations {}", path.display()))?;
-    let table = BeamTable::from_json(&text)
-        .with_context(|| format!("reading elevations {}", path.display()))?;
-    let beams = table.beams();
-    if let Some(b) = a.beams {
-        if b as usize != beams {
-            bail!(
-                "--beams {b} but {} lists {beams} elevations",
-                path.display()
-            );
-        }
-    }
-    let columns = match (&table, a.columns) {
-        (_, Some(c)) => c,
-        // Without --elevations the sensor's own columns.
-        (BeamTable::Sensor(s), None) if a.elevations.is_none() => s.columns,
-        _ => 1024,
-    };
-    match (&table, file) {
-        (BeamTable::Sensor(s), Some(f)) => {
-            if s.columns != columns {
-                bail!(
-                    "{} has {} columns, not the {columns} asked for",
-                    path.display(),
-                    s.columns
-                );
-            }
-            f.sensor_rig(s, motor)
-                .with_context(|| format!("the rig of {}", path.display()))
-        }
-        _ => {
-            let mut rig = table
-                .rig(columns, motor)
-                .with_context(|| format!("the rig of {}", path.display()))?;
-            if let Some(f) = file {
-                f.apply(&mut rig);
-            }
-            Ok(rig)
-        }
-    }
 }
 
 #[derive(Serialize)]
@@ -309,7 +200,7 @@ pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let (c, s, tm) = (run.counts, run.stats, run.times);
     // The seam measure, where a lever arm was asked for (it casts a
     // million rays: not part of the plain sphere's report).
-    let seams = (a.lever_arm_mm.is_some() || rig.lever_arm_mm() != [0.0; 3]).then(|| {
+    let seams = (a.rig_args.lever_arm_mm.is_some() || rig.lever_arm_mm() != [0.0; 3]).then(|| {
         let cover = coverage_from(
             [0.0; 3],
             run.executor.vertices(),
