@@ -280,6 +280,45 @@ fn close_section_and_volume_through_the_binary() {
     );
     assert!(points[1..].iter().all(|&n| n == 64), "{points:?}");
     assert!(dxf.ends_with("0\nEOF\n"));
+    // Each station's trust: the outline through the filled hole is partly
+    // synthetic, the others all measured; a 64-gon's chords cut about
+    // 0.16 % from the circle, under the 2 % flag.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let (measured, bound, flagged) = (
+        column("measured_fraction"),
+        column("chord_error_bound"),
+        column("flagged"),
+    );
+    assert!(rows[0][measured] < 1.0, "{csv}");
+    assert!(rows[1..].iter().all(|r| r[measured] == 1.0), "{csv}");
+    let polygon = 32.0 * (2.0 * PI / 64.0).sin();
+    let loss = (PI - polygon) / polygon;
+    for r in &rows[1..] {
+        assert!(
+            (r[bound] - loss).abs() < 0.2 * loss,
+            "{} vs {loss}",
+            r[bound]
+        );
+        assert_eq!(r[flagged], 0.0);
+    }
+    let out = section(&["--max-station-error", "0.001", "--json"]);
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["stations_flagged"], 7, "{out}");
+    assert_eq!(j["stations"][3]["flagged"], true);
+    assert!(
+        j["stations"][3]["longest_measured_chord_m"]
+            .as_f64()
+            .unwrap()
+            > 0.09
+    );
+    let out = section(&["--max-station-error", "0.001"]);
+    assert!(out.contains("7 of 7 station(s) flagged"), "{out}");
     let svgs = std::fs::read_dir(&sections_dir)
         .unwrap()
         .filter(|e| {

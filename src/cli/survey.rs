@@ -11,7 +11,7 @@ use anyhow::Context;
 use clap::Args;
 use oramg::io::import::read_mesh_file;
 use oramg::io::ply::{PlyFormat, PlyMesh};
-use oramg::survey::section::Axis;
+use oramg::survey::section::{Axis, StationTrust};
 use oramg::survey::volume::{enclosed_volume, volume_between};
 use serde::Serialize;
 
@@ -311,6 +311,11 @@ pub struct SectionArgs {
     /// every metre, no text)
     #[arg(long)]
     png: bool,
+    /// Flag a station whose chord error bound (the area the outline's
+    /// chords can cut from a wall curved like the gallery, over its area)
+    /// exceeds this share
+    #[arg(long, value_name = "F", default_value_t = 0.02, value_parser = positive)]
+    max_station_error: f64,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -324,6 +329,9 @@ struct StationReport {
     perimeter_m: f64,
     width_m: f64,
     height_m: f64,
+    #[serde(flatten)]
+    trust: StationTrust,
+    flagged: bool,
 }
 
 #[derive(Serialize)]
@@ -331,6 +339,8 @@ struct SectionReport<'a> {
     file: &'a str,
     axis: String,
     every_m: f64,
+    max_station_error: f64,
+    stations_flagged: usize,
     output: &'a str,
     stations: Vec<StationReport>,
 }
@@ -349,7 +359,15 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
         let path = a.output.join(file);
         std::fs::write(&path, body).with_context(|| format!("writing {}", path.display()))
     };
-    write("sections.csv", drawings::csv(&sections))?;
+    let synthetic = mesh.synthetic.as_deref();
+    let trust: Vec<StationTrust> = sections
+        .iter()
+        .map(|s| s.trust(&mesh.vertices, &mesh.triangles, synthetic))
+        .collect();
+    write(
+        "sections.csv",
+        drawings::csv(&sections, &trust, a.max_station_error),
+    )?;
     for (k, s) in sections.iter().enumerate() {
         write(&drawings::station_file(k, s), drawings::station_svg(s))?;
     }
@@ -371,7 +389,8 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     let stations: Vec<StationReport> = sections
         .iter()
-        .map(|s| {
+        .zip(&trust)
+        .map(|(s, t)| {
             let (w, h) = s.extent_m();
             StationReport {
                 station_m: s.station_m,
@@ -380,14 +399,23 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 perimeter_m: s.perimeter_m(),
                 width_m: w,
                 height_m: h,
+                trust: *t,
+                flagged: !(t.chord_error_bound <= a.max_station_error),
             }
         })
+        .collect();
+    let flagged: Vec<String> = stations
+        .iter()
+        .filter(|s| s.flagged)
+        .map(|s| format!("{:.3}", s.station_m))
         .collect();
     if a.json {
         return out.json(&SectionReport {
             file: &name,
             axis: axis.describe(),
             every_m: a.every,
+            max_station_error: a.max_station_error,
+            stations_flagged: flagged.len(),
             output: &a.output.display().to_string(),
             stations,
         });
@@ -402,8 +430,27 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     for s in &stations {
         writeln!(
             out,
-            "  station {:9.3} m: {} profile(s), area {:.4} m², perimeter {:.3} m, width {:.3} m, height {:.3} m",
-            s.station_m, s.profiles, s.area_m2, s.perimeter_m, s.width_m, s.height_m
+            "  station {:9.3} m: {} profile(s), area {:.4} m² (±{:.2}%{}), perimeter {:.3} m ({:.0}% measured, longest chord {:.3} m), width {:.3} m, height {:.3} m",
+            s.station_m,
+            s.profiles,
+            s.area_m2,
+            s.trust.chord_error_bound * 100.0,
+            if s.flagged { ", FLAGGED" } else { "" },
+            s.perimeter_m,
+            s.trust.measured_fraction * 100.0,
+            s.trust.longest_measured_chord_m.max(s.trust.longest_synthetic_chord_m),
+            s.width_m,
+            s.height_m
+        )?;
+    }
+    if !flagged.is_empty() {
+        writeln!(
+            out,
+            "{} of {} station(s) flagged: their chord error bound exceeds {}% (samples too far apart, or synthetic outline, for the area to be trusted; see --max-station-error): {} m",
+            flagged.len(),
+            stations.len(),
+            a.max_station_error * 100.0,
+            flagged.join(", ")
         )?;
     }
     writeln!(

@@ -12,20 +12,36 @@
 
 use std::fmt::Write as _;
 
-use crate::survey::section::Section;
+use crate::survey::section::{Section, StationTrust};
 
-/// The CSV table: one row per station and profile.
-pub fn csv(sections: &[Section]) -> String {
+/// The CSV table: one row per station and profile, with the station's
+/// trust ([`Section::trust`], one per section; `flagged` 1 where its area
+/// chord error bound exceeds `max_error`).
+pub fn csv(sections: &[Section], trust: &[StationTrust], max_error: f64) -> String {
     let mut s = String::from(
         "station,station_m,profile,points,area_m2,perimeter_m,width_m,height_m,\
-         station_area_m2,station_perimeter_m,station_width_m,station_height_m\n",
+         station_area_m2,station_perimeter_m,station_width_m,station_height_m,\
+         measured_fraction,synthetic_m,longest_measured_chord_m,longest_synthetic_chord_m,\
+         chord_error_bound,flagged\n",
     );
     for (k, sec) in sections.iter().enumerate() {
         let (w, h) = sec.extent_m();
+        let t = trust.get(k);
+        let trust_columns = t.map_or(",,,,,".to_string(), |t| {
+            format!(
+                "{:.4},{:.4},{:.4},{:.4},{:.6},{}",
+                t.measured_fraction,
+                t.synthetic_m,
+                t.longest_measured_chord_m,
+                t.longest_synthetic_chord_m,
+                t.chord_error_bound,
+                u8::from(!(t.chord_error_bound <= max_error))
+            )
+        });
         for (j, p) in sec.profiles.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "{k},{:.4},{j},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+                "{k},{:.4},{j},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{trust_columns}",
                 sec.station_m,
                 p.points.len(),
                 p.area_m2,

@@ -276,6 +276,38 @@ pub struct Profile {
     pub width_m: f64,
     /// Extent along the plane's height direction, m.
     pub height_m: f64,
+    /// The mesh triangle each segment lies on: segment `i` runs from
+    /// `points[i]` to `points[i + 1]` (the last back to the first), on
+    /// triangle `triangles[i]` of the mesh that was cut.
+    pub triangles: Vec<u32>,
+}
+
+/// How far a station's figures can be trusted: how its outline was
+/// obtained and the area its chords can miss.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct StationTrust {
+    /// Share of the outline's length on measured (not synthetic)
+    /// triangles, 0..=1.
+    pub measured_fraction: f64,
+    /// Length of the outline on synthetic triangles (closed holes, caps),
+    /// m.
+    pub synthetic_m: f64,
+    /// The longest chord on measured triangles (the sample spacing along
+    /// the outline), m.
+    pub longest_measured_chord_m: f64,
+    /// The longest chord on synthetic triangles, m (0 without any).
+    pub longest_synthetic_chord_m: f64,
+    /// Bound on the relative area error the sampling allows: the area the
+    /// outline's chords can cut from a wall curved no tighter than the
+    /// profile's own equivalent circle (radius `R` = √(|area| / π)), over
+    /// the station's area — `Σ C³ / (12 R)` for chords of length `C` (a
+    /// chord: the span of the samples, its triangle's corners, along the
+    /// outline), exact for a circular tunnel. A straight wall seen at
+    /// grazing incidence is where it is large: one 2.7 m chord across a
+    /// 4 × 3 m gallery's corner gives 7 %. It does not cover range noise,
+    /// nor rock the scan did not see (the synthetic outline's chords are
+    /// in it as chords, whatever lies behind them).
+    pub chord_error_bound: f64,
 }
 
 /// The section at one station.
@@ -296,6 +328,77 @@ pub struct Section {
 }
 
 impl Section {
+    /// How far the station can be trusted (see [`StationTrust`]), for the
+    /// mesh it was cut from; `synthetic[t]`: triangle `t` is synthetic
+    /// (added when closing holes; `None`: every triangle measured).
+    pub fn trust(
+        &self,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        synthetic: Option<&[bool]>,
+    ) -> StationTrust {
+        let mut t = StationTrust {
+            measured_fraction: 0.0,
+            synthetic_m: 0.0,
+            longest_measured_chord_m: 0.0,
+            longest_synthetic_chord_m: 0.0,
+            chord_error_bound: 0.0,
+        };
+        let (mut measured_m, mut cut_m2) = (0.0, 0.0);
+        for p in &self.profiles {
+            let n = p.points.len();
+            // The wall's curvature is bounded by the profile's own: its
+            // equivalent circle's radius.
+            let radius = (p.area_m2.abs() / core::f64::consts::PI).sqrt();
+            for i in 0..n {
+                let step = sub(p.points[(i + 1) % n], p.points[i]);
+                let length = norm(step);
+                let Some(&tri) = p.triangles.get(i) else {
+                    continue;
+                };
+                // The samples the segment is drawn between are its
+                // triangle's corners: the chord is their span along it.
+                let chord = match (unit(step), triangles.get(tri as usize)) {
+                    (Some(d), Some(corners)) => {
+                        let along = corners
+                            .map(|k| vertices.get(k as usize).map_or(0.0, |v| dot(widen(*v), d)));
+                        let hi = along[0].max(along[1]).max(along[2]);
+                        let lo = along[0].min(along[1]).min(along[2]);
+                        (hi - lo).max(length)
+                    }
+                    _ => length,
+                };
+                let on_synthetic =
+                    synthetic.is_some_and(|f| f.get(tri as usize).copied().unwrap_or(false));
+                if on_synthetic {
+                    t.synthetic_m += length;
+                    t.longest_synthetic_chord_m = t.longest_synthetic_chord_m.max(chord);
+                } else {
+                    measured_m += length;
+                    t.longest_measured_chord_m = t.longest_measured_chord_m.max(chord);
+                }
+                // A chord of length C cuts C³ / (12 R) from a wall of
+                // radius R; this segment's share of it, by its length.
+                if radius > 0.0 {
+                    cut_m2 += length * chord * chord / (12.0 * radius);
+                }
+            }
+        }
+        let length = measured_m + t.synthetic_m;
+        t.measured_fraction = if length > 0.0 {
+            measured_m / length
+        } else {
+            0.0
+        };
+        let area = self.area_m2().abs();
+        t.chord_error_bound = if area > 0.0 {
+            cut_m2 / area
+        } else {
+            f64::INFINITY
+        };
+        t
+    }
+
     /// The section's area (sum of the profiles' signed areas), m².
     pub fn area_m2(&self) -> f64 {
         self.profiles.iter().map(|p| p.area_m2).sum()
@@ -341,7 +444,13 @@ pub fn cut(
     point: V3,
     station_m: f64,
 ) -> Result<Section, SectionError> {
-    cut_some(vertices, triangles.iter(), normal, point, station_m)
+    cut_some(
+        vertices,
+        (0u32..).zip(triangles.iter()),
+        normal,
+        point,
+        station_m,
+    )
 }
 
 /// [`cut`] over some of a mesh's triangles, in the mesh's order: the
@@ -349,7 +458,7 @@ pub fn cut(
 /// section is the same, bit for bit, as the whole mesh's.
 fn cut_some<'t>(
     vertices: &[[f32; 3]],
-    triangles: impl Iterator<Item = &'t [u32; 3]>,
+    triangles: impl Iterator<Item = (u32, &'t [u32; 3])>,
     normal: V3,
     point: V3,
     station_m: f64,
@@ -374,8 +483,8 @@ fn cut_some<'t>(
     };
     let key = |a: u32, b: u32| (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
     // Segments: (start edge, end edge); start = the edge crossed downwards.
-    let mut segments: Vec<(u64, u64, u32, u32, u32, u32)> = Vec::new();
-    for t in triangles {
+    let mut segments: Vec<(u64, u64, u32, u32, u32, u32, u32)> = Vec::new();
+    for (index, t) in triangles {
         let up = t.map(above);
         if up[0] == up[1] && up[1] == up[2] {
             continue;
@@ -390,7 +499,7 @@ fn cut_some<'t>(
             }
         }
         if let (Some(d), Some(u)) = (down_edge, up_edge) {
-            segments.push((key(d.0, d.1), key(u.0, u.1), d.0, d.1, u.0, u.1));
+            segments.push((key(d.0, d.1), key(u.0, u.1), d.0, d.1, u.0, u.1, index));
         }
     }
     let mut by_start: std::collections::HashMap<u64, usize> =
@@ -407,15 +516,20 @@ fn cut_some<'t>(
             continue;
         }
         let mut points = Vec::new();
+        let mut on = Vec::new();
         let mut k = first;
         loop {
             used[k] = true;
             let s = segments[k];
             // A plane through a vertex meets it from every edge below it:
-            // the same point, kept once.
+            // the same point, kept once (the segment leaving it lies on
+            // the last of those triangles).
             let q = crossing(s.2, s.3);
             if points.last() != Some(&q) {
                 points.push(q);
+                on.push(s.6);
+            } else if let Some(t) = on.last_mut() {
+                *t = s.6;
             }
             let Some(&next) = by_start.get(&s.1) else {
                 return Err(SectionError::Broken(station_m));
@@ -429,7 +543,10 @@ fn cut_some<'t>(
             k = next;
         }
         while points.len() > 1 && points.first() == points.last() {
+            // The chain's last point is its first: the segment leaving it
+            // is the first one's.
             points.pop();
+            on.pop();
         }
         if points.len() < 3 {
             continue; // a plane touching the model at a point or an edge
@@ -462,6 +579,7 @@ fn cut_some<'t>(
             perimeter_m: perimeter,
             width_m: hi[0] - lo[0],
             height_m: hi[1] - lo[1],
+            triangles: on,
         });
     }
     // Outer boundaries (positive area) come out positive with this frame
@@ -473,6 +591,12 @@ fn cut_some<'t>(
             p.area_m2 = -p.area_m2;
             p.points.reverse();
             p.points_2d.reverse();
+            // Segment i now runs from old point n-1-i to n-2-i: the old
+            // segment n-2-i (the closing one last).
+            p.triangles.reverse();
+            if !p.triangles.is_empty() {
+                p.triangles.rotate_left(1);
+            }
         }
     }
     profiles.sort_by(|a, b| {
@@ -568,7 +692,7 @@ pub fn sections(
                 low < offset && high >= offset
             }));
             crossing.sort_unstable();
-            let subset = crossing.iter().map(|&t| &triangles[t as usize]);
+            let subset = crossing.iter().map(|&t| (t, &triangles[t as usize]));
             let section = cut_some(vertices, subset, normal, point, s)?;
             if !section.profiles.is_empty() {
                 out.push(section);
@@ -703,6 +827,83 @@ mod tests {
             }
             assert!(whole.len() > 30, "{}", whole.len());
             assert_eq!(swept, whole);
+        }
+    }
+
+    /// A closed tube along x of `n` sides, circumradius `r`, from x = 0 to
+    /// x = 1, capped by fans.
+    fn tube(n: u32, r: f64) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let mut v = Vec::new();
+        for x in [0.0f64, 1.0] {
+            for k in 0..n {
+                let a = 2.0 * core::f64::consts::PI * f64::from(k) / f64::from(n);
+                v.push([x as f32, (r * a.cos()) as f32, (r * a.sin()) as f32]);
+            }
+        }
+        v.push([0.0, 0.0, 0.0]);
+        v.push([1.0, 0.0, 0.0]);
+        let (c0, c1) = (2 * n, 2 * n + 1);
+        let mut t = Vec::new();
+        for k in 0..n {
+            let (a, b) = (k, (k + 1) % n);
+            t.push([a, b, n + b]);
+            t.push([a, n + b, n + a]);
+            t.push([c0, b, a]);
+            t.push([c1, n + a, n + b]);
+        }
+        (v, t)
+    }
+
+    #[test]
+    fn a_station_s_trust_bounds_its_chords_and_counts_synthetic_outline() {
+        // A 12-sided tube of circumradius 2 m: each chord cuts a segment
+        // from the circle; the bound is the sum of those segments for the
+        // polygon's equivalent circle, close to the true loss.
+        let (v, t) = tube(12, 2.0);
+        let s = cut(&v, &t, [1.0, 0.0, 0.0], [0.5, 0.0, 0.0], 0.5).unwrap();
+        let trust = s.trust(&v, &t, None);
+        let circle = core::f64::consts::PI * 4.0;
+        let loss = (circle - s.area_m2()) / s.area_m2();
+        assert!(
+            trust.chord_error_bound >= 0.9 * loss && trust.chord_error_bound <= 1.3 * loss,
+            "{trust:?} vs {loss}"
+        );
+        assert_eq!(trust.measured_fraction, 1.0);
+        let chord = 2.0 * 2.0 * (core::f64::consts::PI / 12.0).sin();
+        assert!(
+            (trust.longest_measured_chord_m - chord).abs() < 1e-5,
+            "{trust:?}"
+        );
+        // Finer sampling: the bound falls as the chord's cube over the
+        // count (by about 27 / 3 = 9 from 12 to 36 sides).
+        let (v36, t36) = tube(36, 2.0);
+        let fine = cut(&v36, &t36, [1.0, 0.0, 0.0], [0.5, 0.0, 0.0], 0.5)
+            .unwrap()
+            .trust(&v36, &t36, None);
+        let ratio = trust.chord_error_bound / fine.chord_error_bound;
+        assert!((8.0..10.0).contains(&ratio), "{ratio}");
+        // The side triangles of one half synthetic: half the outline.
+        let synthetic: Vec<bool> = t
+            .iter()
+            .map(|tri| {
+                tri.iter().all(|&k| k < 24 && (k % 12) <= 6) && tri.iter().any(|&k| k % 12 < 6)
+            })
+            .collect();
+        let half = s.trust(&v, &t, Some(&synthetic));
+        assert!((half.measured_fraction - 0.5).abs() < 1e-9, "{half:?}");
+        assert!((half.synthetic_m - 6.0 * chord).abs() < 1e-5, "{half:?}");
+        assert!(
+            (half.longest_synthetic_chord_m - chord).abs() < 1e-5,
+            "{half:?}"
+        );
+        assert_eq!(half.chord_error_bound, trust.chord_error_bound);
+        // Every segment has its triangle, one the plane crosses.
+        for p in &s.profiles {
+            assert_eq!(p.triangles.len(), p.points.len());
+            for &tri in &p.triangles {
+                let xs = t[tri as usize].map(|k| v[k as usize][0]);
+                assert!(xs.iter().any(|&x| x < 0.5) && xs.iter().any(|&x| x > 0.5));
+            }
         }
     }
 
