@@ -400,7 +400,7 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 width_m: w,
                 height_m: h,
                 trust: *t,
-                flagged: !(t.chord_error_bound <= a.max_station_error),
+                flagged: t.is_flagged(a.max_station_error),
             }
         })
         .collect();

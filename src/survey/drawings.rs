@@ -35,7 +35,7 @@ pub fn csv(sections: &[Section], trust: &[StationTrust], max_error: f64) -> Stri
                 t.longest_measured_chord_m,
                 t.longest_synthetic_chord_m,
                 t.chord_error_bound,
-                u8::from(!(t.chord_error_bound <= max_error))
+                u8::from(t.is_flagged(max_error))
             )
         });
         for (j, p) in sec.profiles.iter().enumerate() {

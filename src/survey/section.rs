@@ -310,6 +310,17 @@ pub struct StationTrust {
     pub chord_error_bound: f64,
 }
 
+impl StationTrust {
+    /// Whether the chord error bound exceeds `max_error` (or is not a
+    /// number: a station without area).
+    pub fn is_flagged(&self, max_error: f64) -> bool {
+        !matches!(
+            self.chord_error_bound.partial_cmp(&max_error),
+            Some(core::cmp::Ordering::Less | core::cmp::Ordering::Equal)
+        )
+    }
+}
+
 /// The section at one station.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Section {
