@@ -208,14 +208,7 @@ fn mesh_with_motor_sync_on_a_simulated_scan_is_the_demo_mesh_byte_for_byte() {
     let dir = crate::common::scratch("field");
     std::fs::create_dir_all(&dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
-    let motor = [
-        "--speed-deg-s",
-        "120",
-        "--settle-s",
-        "0.3",
-        "--dwell-s",
-        "0.25",
-    ];
+    let motor = crate::common::QUICK_MOTOR;
     let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
     let mut args = vec!["simulate", "--seed", "5"];
     args.extend(["--pcap", &pcap, "--metadata", &meta]);
@@ -472,14 +465,7 @@ fn a_simulated_scan_of_a_real_beam_table_meshes_back() {
     let table =
         crate::common::ouster_data_dir().join("1_14_beta_os1-991937000062-16A0_legacy.json");
     let table = table.display().to_string();
-    let motor = [
-        "--speed-deg-s",
-        "120",
-        "--settle-s",
-        "0.3",
-        "--dwell-s",
-        "0.25",
-    ];
+    let motor = crate::common::QUICK_MOTOR;
     let (pcap, meta, ply) = (p("scan.pcap"), p("scan.json"), p("scan.ply"));
     let mut args = vec![
         "simulate",

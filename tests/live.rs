@@ -8,14 +8,7 @@ use std::net::{TcpListener, UdpSocket};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const MOTOR: [&str; 6] = [
-    "--speed-deg-s",
-    "120",
-    "--settle-s",
-    "0.3",
-    "--dwell-s",
-    "0.25",
-];
+use crate::common::QUICK_MOTOR as MOTOR;
 
 fn free_udp_ports() -> (u16, u16) {
     let a = UdpSocket::bind("127.0.0.1:0").unwrap();

@@ -213,14 +213,7 @@ fn a_recording_s_kept_points_with_intensity_and_ids() {
 fn points_of_a_field_recording_take_the_donuts_mesh_takes() {
     let dir = crate::common::scratch("points-field");
     let p = |f: &str| dir.join(f).display().to_string();
-    let motor = [
-        "--speed-deg-s",
-        "120",
-        "--settle-s",
-        "0.3",
-        "--dwell-s",
-        "0.25",
-    ];
+    let motor = crate::common::QUICK_MOTOR;
     let (pcap, meta) = (p("scan.pcap"), p("scan.json"));
     let mut args = vec![
         "simulate",

@@ -79,3 +79,14 @@ pub fn oramg_in(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// A quick simulated motor (120°/s, 0.3 s settle, 0.25 s dwell): the flags
+/// `simulate`, `mesh`, `points`, `live` and `replay` take alike in tests.
+pub const QUICK_MOTOR: [&str; 6] = [
+    "--speed-deg-s",
+    "120",
+    "--settle-s",
+    "0.3",
+    "--dwell-s",
+    "0.25",
+];
