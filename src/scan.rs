@@ -557,6 +557,9 @@ impl FrameAssembler {
             return none;
         };
         let mut out = Pushed::default();
+        // The frame the datagram completed, read before the assembler's
+        // borrow ends (no second resume per datagram).
+        let completed;
         if let Push::NewFrame { .. } = a.push(&d.payload) {
             out.new_frame = true;
             let ended = (!given_out).then(|| Self::facts_of(&a)).flatten();
@@ -569,9 +572,13 @@ impl FrameAssembler {
             };
             a.start_frame();
             let _ = a.push(&d.payload);
+            completed = a.is_complete().then(|| Self::facts_of(&a)).flatten();
             self.state = a.state();
             self.given_out = false;
         } else {
+            completed = (!given_out && a.is_complete())
+                .then(|| Self::facts_of(&a))
+                .flatten();
             self.state = a.state();
         }
         // A frame is finished at its last column, not when the next one
@@ -579,15 +586,9 @@ impl FrameAssembler {
         // duplicates: their columns are skipped as received, so its image,
         // swapped out here, is not read again before the next frame
         // clears it) but is given out now.
-        if !self.given_out {
-            let state = self.state;
-            if let Ok(a) = self.assembler(Some(state)) {
-                if a.is_complete() {
-                    let facts = Self::facts_of(&a);
-                    out.completed = facts.map(|facts| self.give_out(facts));
-                    self.given_out = true;
-                }
-            }
+        if let Some(facts) = completed {
+            out.completed = Some(self.give_out(facts));
+            self.given_out = true;
         }
         for f in out.ended.iter().chain(&out.completed) {
             self.count(f);
