@@ -193,6 +193,58 @@ fn mapped_memory_meshes_like_device_memory_and_the_cpu() {
 
 #[cfg(feature = "cuda")]
 #[test]
+fn one_launch_and_two_launches_mesh_alike_as_frames_grow_and_shrink() {
+    use oramg_cpu_ref::{Executor, OwnedPlan};
+    use oramg_cuda::{CudaExecutor, GpuMemory};
+    let rig = oramg_core::rig::Rig::thesis_default(16, 1024)
+        .and_then(oramg_core::rig::Rig::into_valid)
+        .unwrap();
+    let plan = OwnedPlan::build(&rig).unwrap();
+    let view = plan.view();
+    let mut full = vec![0; plan.header().shape().points() as usize];
+    oramg_core::sphere::synthetic_sphere_ranges(&rig, 1000.0, &mut full).unwrap();
+    // A frame with most ranges missing, then the full one, then a small one
+    // again: the mesh a frame downloads with its counts (the last frame's
+    // size) is too small, then too large.
+    let sparse: Vec<u32> = full
+        .iter()
+        .enumerate()
+        .map(|(i, &r)| if i % 7 < 5 { 0 } else { r })
+        .collect();
+    let frames = [&sparse, &full, &full, &sparse, &full];
+    let mut cpu = Executor::new(plan.header());
+    for memory in [GpuMemory::Device, GpuMemory::Mapped] {
+        let mut gpu = CudaExecutor::with_memory(&view, memory).unwrap();
+        assert!(gpu.frame_blocks() > 0, "this GPU holds the frame grid");
+        for one in [true, false] {
+            assert_eq!(gpu.set_one_launch(one), one);
+            for (i, ranges) in frames.iter().enumerate() {
+                let c = cpu.execute(&view, ranges).unwrap();
+                let g = gpu.execute(ranges).unwrap();
+                let how = format!("{memory:?}, one launch {one}, frame {i}");
+                assert_eq!(g.vertices, cpu.vertices(), "{how}");
+                assert_eq!(g.triangles, cpu.triangles_out(), "{how}");
+                assert_eq!(g.frame_counts(plan.header()), c, "{how}");
+                assert_eq!(
+                    gpu.vertex_of_point().unwrap(),
+                    cpu.vertex_of_point(),
+                    "{how}"
+                );
+                assert_eq!(g.times.one_launch, one, "{how}");
+                // The full frame after the sparse one needs a second trip;
+                // a repeated or smaller frame does not.
+                let grew =
+                    i > 0 && std::ptr::eq(frames[i - 1], &sparse) && std::ptr::eq(*ranges, &full);
+                if memory == GpuMemory::Device && i > 0 {
+                    assert_eq!(g.times.one_round_trip, !grew, "{how}");
+                }
+            }
+        }
+    }
+}
+
+#[cfg(feature = "cuda")]
+#[test]
 fn a_stalled_look_back_is_a_typed_error_and_the_executor_recovers() {
     use oramg_cpu_ref::{Executor, OwnedPlan};
     use oramg_cuda::{CudaError, CudaExecutor, GpuMemory};

@@ -162,18 +162,19 @@ __device__ __forceinline__ void count(uint32_t *state, uint32_t which, bool even
     if (threadIdx.x == 0 && n != 0) atomicAdd(&state[which], n);
 }
 
-// Vertices of the kept points of tiles [first_tile, first_tile + gridDim.x):
-// classify the range, compact the valid ones in kept order (= point order),
-// compute XYZ, write the point → vertex map. Also counts the ranges wider
-// than 20 bits among points [range_begin, range_end), which the host turns
-// into an error as the CPU reference does.
-extern "C" __global__ void oramg_points(const uint32_t *ranges, const uint32_t *kept_point,
-                                        const float *direction, const float *origin,
-                                        const OramgTile *tiles, OramgFrameShape s,
-                                        uint32_t first_tile, uint32_t epoch, uint32_t range_begin,
-                                        uint32_t range_end, unsigned long long *status,
-                                        uint32_t *state, uint32_t *vertex_of_point, float *vertices) {
-    uint32_t tile = take_tile(&state[ORAMG_STATE_POINT_TICKET], first_tile);
+// Point tile `tile`: classify the kept points' ranges, compact the valid
+// ones in kept order (= point order), compute XYZ, write the point → vertex
+// map. Also counts the ranges wider than 20 bits among points
+// [range_begin, range_end) that fall to this tile, the `wide_slot`-th of
+// `wide_slots` tiles sharing that check (the host turns the count into an
+// error as the CPU reference does).
+__device__ __forceinline__ void point_tile(const uint32_t *ranges, const uint32_t *kept_point,
+                                           const float *direction, const float *origin,
+                                           const OramgTile *tiles, const OramgFrameShape &s,
+                                           uint32_t tile, uint32_t wide_slot, uint32_t wide_slots,
+                                           uint32_t epoch, uint32_t range_begin, uint32_t range_end,
+                                           unsigned long long *status, uint32_t *state,
+                                           uint32_t *vertex_of_point, float *vertices) {
     OramgTile t = tiles[tile];
     uint32_t k = t.begin + threadIdx.x;
     bool live = k < t.end;
@@ -184,8 +185,8 @@ extern "C" __global__ void oramg_points(const uint32_t *ranges, const uint32_t *
     uint32_t valid = live && !missing && !outside ? 1u : 0u;
 
     bool wide = false;
-    uint32_t stride = gridDim.x * ORAMG_BLOCK;
-    for (uint32_t i = range_begin + (tile - first_tile) * ORAMG_BLOCK + threadIdx.x; i < range_end; i += stride)
+    uint32_t stride = wide_slots * ORAMG_BLOCK;
+    for (uint32_t i = range_begin + wide_slot * ORAMG_BLOCK + threadIdx.x; i < range_end; i += stride)
         wide |= ranges[i] > RANGE_FIELD;
     count(state, ORAMG_STATE_TOO_WIDE, wide);
     count(state, ORAMG_STATE_MISSING, missing);
@@ -203,6 +204,19 @@ extern "C" __global__ void oramg_points(const uint32_t *ranges, const uint32_t *
         float o = s.has_origins ? origin[3 * k + a] : 0.0f;
         vertices[3 * v + a] = __fadd_rn(__fmul_rn(rf, direction[3 * k + a]), o);
     }
+}
+
+// Vertices of the kept points of tiles [first_tile, first_tile + gridDim.x)
+// (see point_tile), one tile per block.
+extern "C" __global__ void oramg_points(const uint32_t *ranges, const uint32_t *kept_point,
+                                        const float *direction, const float *origin,
+                                        const OramgTile *tiles, OramgFrameShape s,
+                                        uint32_t first_tile, uint32_t epoch, uint32_t range_begin,
+                                        uint32_t range_end, unsigned long long *status,
+                                        uint32_t *state, uint32_t *vertex_of_point, float *vertices) {
+    uint32_t tile = take_tile(&state[ORAMG_STATE_POINT_TICKET], first_tile);
+    point_tile(ranges, kept_point, direction, origin, tiles, s, tile, tile - first_tile, gridDim.x,
+               epoch, range_begin, range_end, status, state, vertex_of_point, vertices);
 }
 
 __device__ __forceinline__ bool discontinuous(uint32_t r0, uint32_t r1, uint32_t r2, uint32_t ratio) {
@@ -244,17 +258,18 @@ __device__ __forceinline__ bool candidate(const OramgFrameShape &s, const uint8_
     return true;
 }
 
-// Triangles of the candidate slots of tiles [first_tile, first_tile +
-// gridDim.x): a candidate is emitted, remapped to vertex indices, when its
-// three points have vertices and it spans no depth discontinuity;
-// compacted in slot order.
-extern "C" __global__ void oramg_triangles(const uint8_t *cells, const uint32_t *unshift,
-                                           const uint32_t *seams, const uint32_t *vertex_of_point,
-                                           const uint32_t *ranges, const OramgTile *tiles,
-                                           OramgFrameShape s, uint32_t first_tile, uint32_t epoch,
-                                           unsigned long long *status, uint32_t *state,
-                                           uint32_t *triangles) {
-    uint32_t tile = take_tile(&state[ORAMG_STATE_TRIANGLE_TICKET], first_tile);
+// Slot tile `tile`: a candidate is emitted, remapped to vertex indices,
+// when its three points have vertices and it spans no depth discontinuity;
+// compacted in slot order. `L2_ONLY`: the vertex map was written by other
+// blocks of this launch (the fused kernel), so it is read past the SM's L1,
+// which is not coherent with them.
+template <bool L2_ONLY>
+__device__ __forceinline__ void triangle_tile(const uint8_t *cells, const uint32_t *unshift,
+                                              const uint32_t *seams, const uint32_t *vertex_of_point,
+                                              const uint32_t *ranges, const OramgTile *tiles,
+                                              const OramgFrameShape &s, uint32_t tile, uint32_t epoch,
+                                              unsigned long long *status, uint32_t *state,
+                                              uint32_t *triangles) {
     OramgTile t = tiles[tile];
     uint32_t c = t.begin + threadIdx.x;
     uint32_t tri[3];
@@ -262,9 +277,8 @@ extern "C" __global__ void oramg_triangles(const uint8_t *cells, const uint32_t 
     uint32_t valid = 0;
     bool dropped = false;
     if (c < t.end && candidate(s, cells, unshift, seams, c, tri)) {
-        vtx[0] = vertex_of_point[tri[0]];
-        vtx[1] = vertex_of_point[tri[1]];
-        vtx[2] = vertex_of_point[tri[2]];
+        for (int k = 0; k < 3; k++)
+            vtx[k] = L2_ONLY ? __ldcg(&vertex_of_point[tri[k]]) : vertex_of_point[tri[k]];
         if (vtx[0] != ORAMG_NO_VERTEX && vtx[1] != ORAMG_NO_VERTEX && vtx[2] != ORAMG_NO_VERTEX) {
             dropped = discontinuous(ranges[tri[0]], ranges[tri[1]], ranges[tri[2]], s.max_range_ratio_permille);
             valid = dropped ? 0u : 1u;
@@ -274,4 +288,83 @@ extern "C" __global__ void oramg_triangles(const uint8_t *cells, const uint32_t 
     uint32_t o = compacted_index(valid, status, tile, t, epoch, state);
     if (!valid) return;
     for (int k = 0; k < 3; k++) triangles[3 * o + k] = vtx[k];
+}
+
+// Triangles of the candidate slots of tiles [first_tile, first_tile +
+// gridDim.x) (see triangle_tile), one tile per block.
+extern "C" __global__ void oramg_triangles(const uint8_t *cells, const uint32_t *unshift,
+                                           const uint32_t *seams, const uint32_t *vertex_of_point,
+                                           const uint32_t *ranges, const OramgTile *tiles,
+                                           OramgFrameShape s, uint32_t first_tile, uint32_t epoch,
+                                           unsigned long long *status, uint32_t *state,
+                                           uint32_t *triangles) {
+    uint32_t tile = take_tile(&state[ORAMG_STATE_TRIANGLE_TICKET], first_tile);
+    triangle_tile<false>(cells, unshift, seams, vertex_of_point, ranges, tiles, s, tile, epoch,
+                         status, state, triangles);
+}
+
+// The next tile of a persistent block's chain from dispenser `ticket`, the
+// same for every thread of the block (tiles past the chain's end mean the
+// chain is done).
+__device__ __forceinline__ uint32_t next_tile(uint32_t *ticket) {
+    __shared__ uint32_t next;
+    __syncthreads();  // every thread has read the previous tile
+    if (threadIdx.x == 0) next = atomicAdd(ticket, 1u);
+    __syncthreads();
+    return next;
+}
+
+// A whole frame in one launch (small frames are bound by launch and
+// look-back latency, not memory traffic): `gridDim.x` persistent blocks,
+// all resident at once (the host sizes the grid from the occupancy), take
+// the point tiles in chain order, then wait at a grid barrier until every
+// point tile has written its vertex-map entries, then take the slot tiles.
+// The same tile bodies, chains and look-backs as oramg_points over all
+// point tiles followed by oramg_triangles over all slot tiles, so the same
+// bytes. The block that leaves last resets the dispensers for the next
+// frame; a barrier that waits too long counts as a stalled look-back.
+extern "C" __global__ void __launch_bounds__(ORAMG_BLOCK)
+    oramg_frame(const uint32_t *ranges, const uint32_t *kept_point, const float *direction,
+                const float *origin, const OramgTile *point_tiles, const uint8_t *cells,
+                const uint32_t *unshift, const uint32_t *seams, const OramgTile *slot_tiles,
+                OramgFrameShape s, uint32_t point_tile_count, uint32_t slot_tile_count,
+                uint32_t epoch, unsigned long long *point_status,
+                unsigned long long *slot_status, uint32_t *state, uint32_t *vertex_of_point,
+                float *vertices, uint32_t *triangles) {
+    for (;;) {
+        uint32_t tile = next_tile(&state[ORAMG_STATE_FRAME_POINT_TICKET]);
+        if (tile >= point_tile_count) break;
+        point_tile(ranges, kept_point, direction, origin, point_tiles, s, tile, tile,
+                   point_tile_count, epoch, 0, s.points, point_status, state, vertex_of_point,
+                   vertices);
+        // Every thread's vertex-map and vertex writes are visible before
+        // the tile counts as done.
+        __threadfence();
+        __syncthreads();
+        if (threadIdx.x == 0) atomicAdd(&state[ORAMG_STATE_FRAME_POINTS_DONE], 1u);
+    }
+    if (threadIdx.x == 0) {
+        uint32_t polls = 0;
+        while (*(volatile uint32_t *)&state[ORAMG_STATE_FRAME_POINTS_DONE] < point_tile_count) {
+            if (++polls >= ORAMG_LOOKBACK_LIMIT) {
+                atomicAdd(&state[ORAMG_STATE_STALLED], 1u);
+                break;
+            }
+        }
+        __threadfence();
+    }
+    for (;;) {
+        uint32_t tile = next_tile(&state[ORAMG_STATE_FRAME_SLOT_TICKET]);
+        if (tile >= slot_tile_count) break;
+        triangle_tile<true>(cells, unshift, seams, vertex_of_point, ranges, slot_tiles, s, tile,
+                            epoch, slot_status, state, triangles);
+    }
+    __syncthreads();
+    if (threadIdx.x == 0 && atomicAdd(&state[ORAMG_STATE_FRAME_EXITS], 1u) == gridDim.x - 1) {
+        // Every other block has left: nothing reads these any more.
+        atomicExch(&state[ORAMG_STATE_FRAME_POINT_TICKET], 0u);
+        atomicExch(&state[ORAMG_STATE_FRAME_SLOT_TICKET], 0u);
+        atomicExch(&state[ORAMG_STATE_FRAME_POINTS_DONE], 0u);
+        atomicExch(&state[ORAMG_STATE_FRAME_EXITS], 0u);
+    }
 }

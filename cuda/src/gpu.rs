@@ -1,6 +1,8 @@
 //! The cust host side: device buffers sized once from the plan, one stream,
-//! two kernels per frame (or two per donut when streaming), CUDA events
-//! around every stage, and nothing allocated or cleared per frame.
+//! one fused kernel per whole frame (or two, points then triangles, where
+//! the GPU cannot hold its persistent grid; two per donut when streaming),
+//! CUDA events around every stage, and nothing allocated or cleared per
+//! frame.
 
 use std::fmt;
 
@@ -156,9 +158,12 @@ impl<T> Step<T> for cust::error::CudaResult<T> {
 pub struct DeviceTimes {
     /// Ranges host → device (the whole frame; 0 when streamed by donut).
     pub upload_ms: f32,
-    /// Point kernel: range tests, XYZ and vertex compaction (fused).
+    /// Point kernel: range tests, XYZ and vertex compaction (fused). With
+    /// the one-launch frame kernel ([`DeviceTimes::one_launch`]) the whole
+    /// resident frame, points and triangles.
     pub xyz_ms: f32,
-    /// Triangle kernel: candidate validity and triangle compaction (fused).
+    /// Triangle kernel: candidate validity and triangle compaction (fused);
+    /// 0 with the one-launch frame kernel (its time is in `xyz_ms`).
     pub triangles_ms: f32,
     /// Counts, vertices and triangles device → host.
     pub download_ms: f32,
@@ -167,6 +172,13 @@ pub struct DeviceTimes {
     /// Streamed frames: from the start of the last donut's upload to the
     /// mesh being complete on the device (0 for whole frames).
     pub last_donut_ms: f32,
+    /// Whether the whole frame ran as one launch (the fused frame kernel)
+    /// rather than a point launch and a triangle launch.
+    pub one_launch: bool,
+    /// Whether the mesh came down in one round trip: the counts and the
+    /// mesh sized as the previous frame's, copied together; false when the
+    /// frame's mesh was larger and the rest had to follow the counts.
+    pub one_round_trip: bool,
 }
 
 /// Counts of one frame as the GPU produced them.
@@ -204,6 +216,37 @@ impl GpuCounts {
         );
         counts
     }
+}
+
+/// Copy bandwidths measured on the executor's GPU, GB/s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CopyBandwidth {
+    /// Pinned host memory → device.
+    pub host_to_device_gbps: f64,
+    /// Device → pinned host memory.
+    pub device_to_host_gbps: f64,
+    /// Device → device, bytes read plus bytes written.
+    pub device_to_device_gbps: f64,
+}
+
+impl CopyBandwidth {
+    /// The copy floor of a frame, ms: `bytes_in` up and `bytes_out` down
+    /// at the measured bandwidths, nothing overlapped, no latency.
+    pub fn floor_ms(&self, bytes_in: usize, bytes_out: usize) -> f64 {
+        let at = |bytes: usize, gbps: f64| bytes as f64 / 1e6 / gbps.max(1e-9);
+        at(bytes_in, self.host_to_device_gbps) + at(bytes_out, self.device_to_host_gbps)
+    }
+}
+
+/// What the GPU reports of itself (for the benchmark's estimates).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct DeviceFigures {
+    /// Streaming multiprocessors.
+    pub multiprocessors: u32,
+    /// Peak SM clock, kHz.
+    pub clock_khz: u32,
+    /// Compute capability, major and minor.
+    pub compute_capability: (u32, u32),
 }
 
 /// A meshed frame, borrowed from the executor's pinned host buffers (no
@@ -417,6 +460,17 @@ impl FrameIo {
     /// Queues the download of the first `nv` vertices and `nt` triangles
     /// (nothing to do when mapped: the kernels wrote them to the host).
     fn download(&mut self, nv: usize, nt: usize, stream: &Stream) -> Result<(), CudaError> {
+        self.download_range(0..nv, 0..nt, stream)
+    }
+
+    /// Queues the download of vertices `v` and triangles `t` (empty ranges
+    /// copy nothing; nothing at all when mapped).
+    fn download_range(
+        &mut self,
+        v: std::ops::Range<usize>,
+        t: std::ops::Range<usize>,
+        stream: &Stream,
+    ) -> Result<(), CudaError> {
         if let FrameIo::Device {
             vertices,
             triangles,
@@ -428,16 +482,16 @@ impl FrameIo {
             // SAFETY: pinned destinations, read after the stream's event
             // that follows these copies has completed.
             unsafe {
-                if nv > 0 {
+                if !v.is_empty() {
                     vertices
-                        .index(..nv)
-                        .async_copy_to(&mut host_vertices[..nv], stream)
+                        .index(v.clone())
+                        .async_copy_to(&mut host_vertices[v], stream)
                         .at("downloading vertices")?;
                 }
-                if nt > 0 {
+                if !t.is_empty() {
                     triangles
-                        .index(..nt)
-                        .async_copy_to(&mut host_triangles[..nt], stream)
+                        .index(t.clone())
+                        .async_copy_to(&mut host_triangles[t], stream)
                         .at("downloading triangles")?;
                 }
             }
@@ -489,13 +543,26 @@ pub struct CudaExecutor {
     counters_before: [u32; ORAMG_STATE_TOTALS as usize],
     /// Vertices and triangles of the last frame downloaded.
     last_mesh_len: (usize, usize),
+    /// Blocks of the fused frame kernel: as many as the GPU holds resident
+    /// at once (its grid barrier needs them all running), at most the
+    /// longer chain's tiles; 0 where it does not fit (two launches then).
+    frame_blocks: u32,
+    /// Whether whole frames use the fused frame kernel (see
+    /// [`CudaExecutor::set_one_launch`]).
+    one_launch: bool,
+    /// Whether the mesh is copied down with the counts, sized as the last
+    /// frame's (see [`CudaExecutor::set_one_round_trip`]).
+    one_round_trip: bool,
     epoch: u32,
     /// Donuts submitted to the frame in flight; None when no frame is.
     submitted: Option<u32>,
     streamed: bool,
+    /// Whether the frame in flight was launched as one fused kernel.
+    launched_one: bool,
     events: Events,
     device_bytes: usize,
     device_name: String,
+    figures: DeviceFigures,
     // Last: fields drop in order, and everything above lives in this context.
     _context: Context,
 }
@@ -591,6 +658,30 @@ impl CudaExecutor {
         let kept = kept_point.len();
         let max_tri = h.max_triangles() as usize;
 
+        // The fused kernel's persistent grid: what the occupancy calculator
+        // says stays resident, on every SM.
+        let sms = device
+            .get_attribute(DeviceAttribute::MultiprocessorCount)
+            .at("asking for the multiprocessor count")?;
+        let per_sm = module
+            .get_function("oramg_frame")
+            .at("finding the frame kernel")?
+            .max_active_blocks_per_multiprocessor(ORAMG_BLOCK.into(), 0)
+            .at("asking for the frame kernel's occupancy")?;
+        let longest_chain = point_tiles.tiles.len().max(slot_tiles.tiles.len()) as u32;
+        let frame_blocks = (per_sm * u32::try_from(sms).unwrap_or(0)).min(longest_chain);
+        let attribute = |a: DeviceAttribute| -> Result<u32, CudaError> {
+            let v = device.get_attribute(a).at("asking for the GPU's figures")?;
+            Ok(u32::try_from(v).unwrap_or(0))
+        };
+        let figures = DeviceFigures {
+            multiprocessors: attribute(DeviceAttribute::MultiprocessorCount)?,
+            clock_khz: attribute(DeviceAttribute::ClockRate)?,
+            compute_capability: (
+                attribute(DeviceAttribute::ComputeCapabilityMajor)?,
+                attribute(DeviceAttribute::ComputeCapabilityMinor)?,
+            ),
+        };
         let mut a = Allocator(0);
         let mut vertex_of_point = a.zeroed::<u32>(p, "allocating the vertex map")?;
         // Removed points never get a vertex; the kernels never write them.
@@ -620,9 +711,13 @@ impl CudaExecutor {
             slot_tiles,
             counters_before: [0; ORAMG_STATE_TOTALS as usize],
             last_mesh_len: (0, 0),
+            frame_blocks,
+            one_launch: frame_blocks > 0,
+            one_round_trip: true,
             epoch: 0,
             submitted: None,
             streamed: false,
+            launched_one: false,
             events: Events {
                 start: Event::new(EventFlags::DEFAULT).at("creating events")?,
                 uploaded: Event::new(EventFlags::DEFAULT).at("creating events")?,
@@ -636,6 +731,7 @@ impl CudaExecutor {
             stream,
             _context: context,
             device_name,
+            figures,
         };
         Ok(executor)
     }
@@ -643,6 +739,11 @@ impl CudaExecutor {
     /// The GPU's name.
     pub fn device_name(&self) -> &str {
         &self.device_name
+    }
+
+    /// The GPU's multiprocessors, clock and compute capability.
+    pub fn device_figures(&self) -> DeviceFigures {
+        self.figures
     }
 
     /// Where frames live: [`GpuMemory::Device`] or [`GpuMemory::Mapped`]
@@ -654,6 +755,32 @@ impl CudaExecutor {
     /// Whether the GPU shares its memory with the CPU (a Jetson).
     pub fn integrated(&self) -> bool {
         self.integrated
+    }
+
+    /// Whether whole frames run as one launch of the fused frame kernel
+    /// (the default where the GPU holds its persistent grid) or as a point
+    /// launch and a triangle launch. The same bytes either way; `bench` and
+    /// `verify` run both. Asking for one launch where the GPU cannot hold
+    /// the grid keeps two. Returns what frames will use.
+    pub fn set_one_launch(&mut self, one_launch: bool) -> bool {
+        self.one_launch = one_launch && self.frame_blocks > 0;
+        self.one_launch
+    }
+
+    /// Whether the mesh comes down with the counts, sized as the last
+    /// frame's mesh (the default: one round trip when this frame's is no
+    /// larger, a second copy of the rest when it is), or only after the
+    /// counts are read (always two round trips; for the benchmark's
+    /// before/after). The same bytes either way.
+    #[doc(hidden)]
+    pub fn set_one_round_trip(&mut self, one_round_trip: bool) {
+        self.one_round_trip = one_round_trip;
+    }
+
+    /// Blocks of the fused frame kernel's persistent grid (0 where the GPU
+    /// cannot hold it).
+    pub fn frame_blocks(&self) -> u32 {
+        self.frame_blocks
     }
 
     /// The host buffer of the next frame's ranges (`[donut][column][beam]`,
@@ -769,12 +896,31 @@ impl CudaExecutor {
                 donuts: self.shape.donuts,
             });
         }
-        self.read_state()?;
+        // The counts and a mesh the size of the last frame's come down
+        // together: one round trip when this frame's is no larger.
+        let (guess_nv, guess_nt) = if self.one_round_trip {
+            self.last_mesh_len
+        } else {
+            (0, 0)
+        };
+        self.queue_state_copy()?;
+        self.io.download(guess_nv, guess_nt, &self.stream)?;
+        self.stream.synchronize().at("running the kernels")?;
         self.submitted = None;
         let now = self.counters();
         let before = std::mem::replace(&mut self.counters_before, now);
         let delta = |i: u32| now[i as usize].wrapping_sub(before[i as usize]);
+        if delta(ORAMG_STATE_STALLED) > 0 || delta(ORAMG_STATE_TOO_WIDE) > 0 {
+            // The host buffers now hold part of this refused frame, not the
+            // last frame's mesh.
+            self.last_mesh_len = (0, 0);
+        }
         if delta(ORAMG_STATE_STALLED) > 0 {
+            if self.launched_one && !self.streamed {
+                // A persistent grid the GPU did not hold resident (another
+                // client on the GPU?): later frames take two launches.
+                self.one_launch = false;
+            }
             return Err(CudaError::Stalled {
                 tiles: delta(ORAMG_STATE_STALLED),
             });
@@ -793,7 +939,10 @@ impl CudaExecutor {
         let coarse = total(2 * donuts - 1);
         let nt = total(2 * donuts) as usize;
         let stream = &self.stream;
-        self.io.download(nv, nt, stream)?;
+        let one_round_trip = nv <= guess_nv && nt <= guess_nt;
+        if !one_round_trip {
+            self.io.download_range(guess_nv..nv, guess_nt..nt, stream)?;
+        }
         let ev = &self.events;
         ev.downloaded.record(stream).at("recording an event")?;
         ev.downloaded.synchronize().at("downloading the mesh")?;
@@ -802,7 +951,20 @@ impl CudaExecutor {
             DeviceTimes {
                 download_ms: ms(&ev.triangles, &ev.downloaded),
                 last_donut_ms: ms(&ev.last_start, &ev.triangles),
+                one_round_trip,
                 ..DeviceTimes::default()
+            }
+        } else if self.launched_one {
+            let resident_ms = ms(&ev.uploaded, &ev.triangles);
+            DeviceTimes {
+                upload_ms: ms(&ev.start, &ev.uploaded),
+                xyz_ms: resident_ms,
+                triangles_ms: 0.0,
+                download_ms: ms(&ev.triangles, &ev.downloaded),
+                resident_ms,
+                last_donut_ms: 0.0,
+                one_launch: true,
+                one_round_trip,
             }
         } else {
             DeviceTimes {
@@ -812,6 +974,8 @@ impl CudaExecutor {
                 download_ms: ms(&ev.triangles, &ev.downloaded),
                 resident_ms: ms(&ev.uploaded, &ev.triangles),
                 last_donut_ms: 0.0,
+                one_launch: false,
+                one_round_trip,
             }
         };
         self.last_mesh_len = (nv, nt);
@@ -903,37 +1067,43 @@ impl CudaExecutor {
         self.stream.synchronize().at("waiting for the GPU")
     }
 
-    /// Measured copy bandwidths, GB/s: host (pinned) → device and device →
-    /// device (counting bytes read plus bytes written), over `bytes`-sized
-    /// copies, best of five. For the benchmark's bandwidth fractions.
-    pub fn copy_bandwidth_gbps(&self, bytes: usize) -> Result<(f64, f64), CudaError> {
+    /// Measured copy bandwidths over `bytes`-sized copies, best of five.
+    /// For the benchmark's bandwidth fractions and copy floors.
+    pub fn copy_bandwidth(&self, bytes: usize) -> Result<CopyBandwidth, CudaError> {
         let n = (bytes / 4).max(1);
-        let host = LockedBuffer::new(&0u32, n).at("pinning a bandwidth buffer")?;
+        let mut host = LockedBuffer::new(&0u32, n).at("pinning a bandwidth buffer")?;
         let mut a = DeviceBuffer::<u32>::zeroed(n).at("allocating a bandwidth buffer")?;
         let b = DeviceBuffer::<u32>::zeroed(n).at("allocating a bandwidth buffer")?;
         let (e0, e1) = (&self.events.start, &self.events.uploaded);
-        let (mut h2d, mut d2d) = (f64::MAX, f64::MAX);
+        let time = |copy: &mut dyn FnMut() -> Result<(), CudaError>| -> Result<f64, CudaError> {
+            e0.record(&self.stream).at("recording an event")?;
+            copy()?;
+            e1.record(&self.stream).at("recording an event")?;
+            e1.synchronize().at("timing a copy")?;
+            Ok(f64::from(e1.elapsed_time_f32(e0).at("timing a copy")?))
+        };
+        let (mut h2d, mut d2h, mut d2d) = (f64::MAX, f64::MAX, f64::MAX);
         for _ in 0..5 {
-            e0.record(&self.stream).at("recording an event")?;
-            // SAFETY: pinned source that outlives the synchronisation below.
-            unsafe {
-                a.async_copy_from(&*host, &self.stream)
-                    .at("timing a copy")?;
-            }
-            e1.record(&self.stream).at("recording an event")?;
-            e1.synchronize().at("timing a copy")?;
-            h2d = h2d.min(f64::from(e1.elapsed_time_f32(e0).at("timing a copy")?));
-            e0.record(&self.stream).at("recording an event")?;
-            // SAFETY: both buffers outlive the synchronisation below.
-            unsafe {
-                a.async_copy_from(&b, &self.stream).at("timing a copy")?;
-            }
-            e1.record(&self.stream).at("recording an event")?;
-            e1.synchronize().at("timing a copy")?;
-            d2d = d2d.min(f64::from(e1.elapsed_time_f32(e0).at("timing a copy")?));
+            h2d = h2d.min(time(&mut || {
+                // SAFETY: pinned source and a device buffer that outlive
+                // the synchronisation in `time`.
+                unsafe { a.async_copy_from(&*host, &self.stream) }.at("timing a copy")
+            })?);
+            d2h = d2h.min(time(&mut || {
+                // SAFETY: as above, the other way.
+                unsafe { b.async_copy_to(&mut *host, &self.stream) }.at("timing a copy")
+            })?);
+            d2d = d2d.min(time(&mut || {
+                // SAFETY: two device buffers that outlive the synchronisation.
+                unsafe { a.async_copy_from(&b, &self.stream) }.at("timing a copy")
+            })?);
         }
         let gb = (4 * n) as f64 / 1e9;
-        Ok((gb / (h2d / 1e3), 2.0 * gb / (d2d / 1e3)))
+        Ok(CopyBandwidth {
+            host_to_device_gbps: gb / (h2d / 1e3),
+            device_to_host_gbps: gb / (d2h / 1e3),
+            device_to_device_gbps: 2.0 * gb / (d2d / 1e3),
+        })
     }
 
     /// Bytes a frame's kernels must move at least (estimate for bandwidth
@@ -955,7 +1125,8 @@ impl CudaExecutor {
     }
 
     /// The vertices and triangles of the last frame meshed (those its
-    /// [`GpuFrameRef`] held), in host memory; empty before the first.
+    /// [`GpuFrameRef`] held), in host memory; empty before the first and
+    /// after a frame refused with an error.
     pub fn last_mesh(&self) -> (&[[f32; 3]], &[[u32; 3]]) {
         let (nv, nt) = self.last_mesh_len;
         self.io.host_mesh(nv, nt)
@@ -982,6 +1153,15 @@ impl CudaExecutor {
     }
 
     fn launch_resident(&mut self) -> Result<(), CudaError> {
+        self.launched_one = self.one_launch;
+        if self.one_launch {
+            self.launch_frame()?;
+            return self
+                .events
+                .triangles
+                .record(&self.stream)
+                .at("recording an event");
+        }
         let points = (0, self.shape.points);
         self.launch_points(0, *self.point_tiles.first.last().unwrap_or(&0), points)?;
         self.events
@@ -1019,6 +1199,29 @@ impl CudaExecutor {
         }
     }
 
+    fn launch_frame(&self) -> Result<(), CudaError> {
+        let (module, stream, s) = (&self.module, &self.stream, self.shape);
+        let point_tiles = self.point_tiles.tiles.len() as u32;
+        let slot_tiles = self.slot_tiles.tiles.len() as u32;
+        let blocks = self.frame_blocks;
+        // SAFETY: the buffers of launch_points and launch_triangles, over
+        // all their tiles; `blocks` never exceeds what the GPU holds
+        // resident (the grid barrier's condition).
+        unsafe {
+            launch!(module.oramg_frame<<<blocks, ORAMG_BLOCK, 0, stream>>>(
+                self.io.ranges_ptr(), self.kept_point.as_device_ptr(),
+                self.direction.as_device_ptr(), self.origin.as_device_ptr(),
+                self.point_tile_table.as_device_ptr(), self.cells.as_device_ptr(),
+                self.unshift.as_device_ptr(), self.seams.as_device_ptr(),
+                self.slot_tile_table.as_device_ptr(), s, point_tiles, slot_tiles, self.epoch,
+                self.point_status.as_device_ptr(), self.slot_status.as_device_ptr(),
+                self.state.as_device_ptr(), self.vertex_of_point.as_device_ptr(),
+                self.io.vertices_ptr(), self.io.triangles_ptr()
+            ))
+            .at("launching the frame kernel")
+        }
+    }
+
     fn launch_triangles(&self, first: u32, end: u32) -> Result<(), CudaError> {
         let (module, stream, s) = (&self.module, &self.stream, self.shape);
         let blocks = end - first;
@@ -1036,14 +1239,19 @@ impl CudaExecutor {
         }
     }
 
-    /// Copies the state words to the host and waits for them.
-    fn read_state(&mut self) -> Result<(), CudaError> {
-        // SAFETY: pinned destination, read after the synchronisation.
+    /// Queues the copy of the state words to the host.
+    fn queue_state_copy(&mut self) -> Result<(), CudaError> {
+        // SAFETY: pinned destination, read after a synchronisation.
         unsafe {
             self.state
                 .async_copy_to(&mut *self.host_state, &self.stream)
-                .at("reading counts")?;
+                .at("reading counts")
         }
+    }
+
+    /// Copies the state words to the host and waits for them.
+    fn read_state(&mut self) -> Result<(), CudaError> {
+        self.queue_state_copy()?;
         self.stream.synchronize().at("running the kernels")
     }
 

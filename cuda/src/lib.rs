@@ -29,7 +29,10 @@ mod tiles;
 #[doc(hidden)]
 pub use fault::DeviceMemoryHog;
 #[cfg(feature = "cuda")]
-pub use gpu::{CudaError, CudaExecutor, DeviceTimes, GpuCounts, GpuFrame, GpuFrameRef};
+pub use gpu::{
+    CopyBandwidth, CudaError, CudaExecutor, DeviceFigures, DeviceTimes, GpuCounts, GpuFrame,
+    GpuFrameRef,
+};
 
 /// Where a frame's ranges, vertices and triangles live while the kernels
 /// run. Both modes give byte-identical meshes; they differ in who moves the

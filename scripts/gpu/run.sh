@@ -40,6 +40,6 @@ for f in sphere demo mesh; do
 done
 check bash "$dest/live.sh" "$dest"
 echo "=== bench"
-timeout 200 "$dest/oramg" bench --backend cuda --runs 300 | tee "$out/bench.txt"
+timeout 420 "$dest/oramg" bench --backend cuda --runs 300 | tee "$out/bench.txt"
 echo "overall: $([ $fail = 0 ] && echo PASS || echo FAIL)"
 exit $fail

@@ -63,6 +63,96 @@ fn bandwidth_estimate_ms(bytes: usize, gbps: f64) -> f64 {
     bytes as f64 / (gbps * 1e9) * 1e3
 }
 
+/// A GPU as the frame-time estimate sees it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+struct GpuModel {
+    /// CUDA cores (multiprocessors × cores per multiprocessor).
+    cores: u32,
+    /// SM clock, MHz.
+    clock_mhz: f64,
+    /// DRAM bandwidth, GB/s (peak, or measured device → device).
+    dram_gbps: f64,
+}
+
+/// The thesis's Jetson Nano: one Maxwell SM of 128 cores at 921.6 MHz,
+/// 25.6 GB/s (thesis §4.1; NVIDIA's module data sheet).
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+const JETSON_NANO: GpuModel = GpuModel {
+    cores: 128,
+    clock_mhz: 921.6,
+    dram_gbps: JETSON_NANO_GBPS,
+};
+
+/// CUDA cores per multiprocessor of compute capability `cc` (NVIDIA's
+/// programming guide, "arithmetic instructions" throughput table).
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+fn cores_per_multiprocessor(cc: (u32, u32)) -> u32 {
+    match cc {
+        (3, _) => 192,
+        (6, 0) | (7, _) | (8, 0) => 64,
+        _ => 128,
+    }
+}
+
+/// Frame times measured on one GPU, fitted as `latency + bytes × slope`
+/// (least squares over the configurations): the latency is what a frame
+/// costs however small (launch, look-back chain), the slope's inverse the
+/// bandwidth the kernels reach. `None` with fewer than two distinct sizes.
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+fn fit_latency_and_slope(samples: &[(usize, f64)]) -> Option<(f64, f64)> {
+    let n = samples.len() as f64;
+    let mx = samples.iter().map(|s| s.0 as f64).sum::<f64>() / n;
+    let my = samples.iter().map(|s| s.1).sum::<f64>() / n;
+    let sxx: f64 = samples.iter().map(|s| (s.0 as f64 - mx).powi(2)).sum();
+    let sxy: f64 = samples.iter().map(|s| (s.0 as f64 - mx) * (s.1 - my)).sum();
+    if samples.len() < 2 || sxx <= 0.0 {
+        return None;
+    }
+    let slope = sxy / sxx;
+    Some(((my - slope * mx).max(0.0), slope.max(0.0)))
+}
+
+/// The estimated frame time, ms, on `target` of a frame that took
+/// `measured_ms` and moves `bytes` on `here`, given the fit
+/// `(latency_ms, slope_ms_per_byte)` over `here`'s frames:
+///
+/// `latency × f_here / f_target + max(bytes / (η × B_target),
+/// (measured − latency) × (N_here × f_here) / (N_target × f_target))`
+///
+/// with η = (1 / slope) / B_here the share of its DRAM bandwidth the
+/// kernels reach here, N the CUDA cores and f the clocks: the latency
+/// scales with the clock; the rest is bound either by memory (the same
+/// share of the target's bandwidth) or by arithmetic throughput (the
+/// measured size-dependent time scaled by cores × clock), whichever is
+/// slower. An estimate, not a measurement.
+// Used by the GPU table (feature `cuda`) and the tests.
+#[cfg_attr(not(feature = "cuda"), allow(dead_code))]
+fn estimate_frame_ms(
+    here: &GpuModel,
+    target: &GpuModel,
+    (latency_ms, slope_ms_per_byte): (f64, f64),
+    measured_ms: f64,
+    bytes: usize,
+) -> f64 {
+    let clock = here.clock_mhz / target.clock_mhz;
+    let throughput =
+        (f64::from(here.cores) * here.clock_mhz) / (f64::from(target.cores) * target.clock_mhz);
+    let reached_gbps = if slope_ms_per_byte > 0.0 {
+        1.0 / slope_ms_per_byte / 1e6
+    } else {
+        here.dram_gbps
+    };
+    let share = (reached_gbps / here.dram_gbps).clamp(1e-6, 1.0);
+    let memory = bandwidth_estimate_ms(bytes, share * target.dram_gbps);
+    let arithmetic = (measured_ms - latency_ms).max(0.0) * throughput;
+    latency_ms * clock + memory.max(arithmetic)
+}
+
 /// The median of `v` (the upper one for even lengths); 0 when empty.
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
@@ -231,7 +321,8 @@ mod gpu {
     use serde::Serialize;
 
     use super::{
-        bandwidth_estimate_ms, median, ms_since, Progress, Stdout, JETSON_NANO_GBPS, RTX2070_GBPS,
+        bandwidth_estimate_ms, cores_per_multiprocessor, estimate_frame_ms, fit_latency_and_slope,
+        median, ms_since, GpuModel, Progress, Stdout, JETSON_NANO, JETSON_NANO_GBPS, RTX2070_GBPS,
         THESIS_NANO_16X1024_MS, THESIS_RTX2070_MS,
     };
 
@@ -242,15 +333,38 @@ mod gpu {
         columns: u32,
         /// Median device times of whole frames.
         upload_ms: f64,
+        /// The point kernel of a two-launch frame.
         xyz_ms: f64,
+        /// The triangle kernel of a two-launch frame.
         triangles_ms: f64,
         download_ms: f64,
+        /// Ranges resident → mesh resident, as frames run by default (one
+        /// launch of the fused frame kernel where the GPU holds its grid).
         resident_ms: f64,
+        /// The same as a point launch and a triangle launch.
+        resident_two_launches_ms: f64,
+        /// Whether `resident_ms` is the one-launch kernel.
+        one_launch: bool,
+        /// Blocks of the fused kernel's persistent grid.
+        frame_blocks: u32,
         /// Median latency of streamed frames from the start of the last
         /// donut's upload to the mesh complete on the device.
         last_donut_ms: f64,
-        /// Median wall time of a whole frame (upload to download).
+        /// Median wall time of a whole frame, ranges in the executor's
+        /// pinned staging buffer (where the acquisition path writes them)
+        /// → mesh in pinned host memory: upload, kernels, download.
         end_to_end_ms: f64,
+        /// The same from ranges in an ordinary slice (`execute_ref`: a host
+        /// copy into the staging buffer first).
+        end_to_end_copy_in_ms: f64,
+        /// `end_to_end_ms` with the mesh copied only after the counts are
+        /// read (two round trips), in two launches: the executor as it was.
+        end_to_end_counts_first_ms: f64,
+        /// Ranges up and the mesh down at the measured copy bandwidths.
+        copy_floor_ms: f64,
+        /// Share of frames whose counts and mesh came down in one round
+        /// trip.
+        one_round_trip_share: f64,
         /// Median CPU-reference frame time.
         cpu_ms: f64,
         thesis_rtx2070_ms: f64,
@@ -260,8 +374,12 @@ mod gpu {
         /// basis).
         frame_bytes: usize,
         /// Estimate, not a measurement: `frame_bytes` at the Jetson Nano's
-        /// 25.6 GB/s.
+        /// 25.6 GB/s (a lower bound).
         estimate_jetson_nano_ms: f64,
+        /// Estimate, not a measurement: this GPU's resident time carried to
+        /// the Jetson Nano by `estimate_frame_ms` (latency × clock ratio +
+        /// the slower of memory and arithmetic).
+        estimate_jetson_nano_scaled_ms: f64,
         /// The thesis's Jetson Nano frame (Table 8; 16×1024 only).
         thesis_jetson_nano_ms: Option<f64>,
         /// Estimate, not a measurement: `frame_bytes` at the RTX 2070's
@@ -351,8 +469,17 @@ mod gpu {
         device: String,
         /// Pinned host → device copy bandwidth, GB/s.
         host_to_device_gbps: f64,
+        /// Device → pinned host copy bandwidth, GB/s.
+        device_to_host_gbps: f64,
         /// Device → device (bytes read plus written), GB/s.
         device_to_device_gbps: f64,
+        /// This GPU as the Jetson estimate models it.
+        model: Option<GpuModel>,
+        /// The fit of resident time over bytes moved: latency, ms.
+        fit_latency_ms: f64,
+        /// The fit's slope, ms per byte (its inverse: the bandwidth the
+        /// kernels reach).
+        fit_ms_per_byte: f64,
         rows: Vec<GpuBenchRow>,
     }
 
@@ -364,9 +491,14 @@ mod gpu {
         let mut report = GpuBenchReport {
             device: String::new(),
             host_to_device_gbps: 0.0,
+            device_to_host_gbps: 0.0,
             device_to_device_gbps: 0.0,
+            model: None,
+            fit_latency_ms: 0.0,
+            fit_ms_per_byte: 0.0,
             rows: Vec::new(),
         };
+        let mut bandwidth = oramg_cuda::CopyBandwidth::default();
         for ((b, c), thesis) in THESIS_CONFIGS.into_iter().zip(THESIS_RTX2070_MS) {
             let config = || format!("{b}×{c}×6");
             let rig = Rig::thesis_default(b, c)
@@ -379,24 +511,57 @@ mod gpu {
             let mut gpu = CudaExecutor::new(&view).with_context(config)?;
             if report.device.is_empty() {
                 report.device = gpu.device_name().to_owned();
-                let (h2d, d2d) = gpu
-                    .copy_bandwidth_gbps(64 << 20)
+                bandwidth = gpu
+                    .copy_bandwidth(64 << 20)
                     .context("measuring the copy bandwidth")?;
-                report.host_to_device_gbps = h2d;
-                report.device_to_device_gbps = d2d;
+                report.host_to_device_gbps = bandwidth.host_to_device_gbps;
+                report.device_to_host_gbps = bandwidth.device_to_host_gbps;
+                report.device_to_device_gbps = bandwidth.device_to_device_gbps;
+                let f = gpu.device_figures();
+                report.model = Some(GpuModel {
+                    cores: f.multiprocessors * cores_per_multiprocessor(f.compute_capability),
+                    clock_mhz: f64::from(f.clock_khz) / 1e3,
+                    dram_gbps: bandwidth.device_to_device_gbps,
+                });
             }
-            let (nv, nt) = {
-                let f = gpu.execute_ref(&ranges).with_context(config)?; // warm-up
-                (f.vertices.len(), f.triangles.len())
+            // Whole frames, two launches then one (the default), in one
+            // run on one card.
+            let mut whole = |one: bool| -> anyhow::Result<(Vec<DeviceTimes>, Vec<f64>)> {
+                gpu.set_one_launch(one);
+                gpu.execute_ref(&ranges).with_context(config)?; // warm-up
+                let (mut times, mut wall) = (Vec::new(), Vec::new());
+                for _ in 0..runs {
+                    let t = Instant::now();
+                    let f = gpu.execute_ref(&ranges).with_context(config)?;
+                    wall.push(ms_since(t));
+                    times.push(f.times);
+                }
+                Ok((times, wall))
             };
-            let mut samples: Vec<DeviceTimes> = Vec::new();
-            let mut wall = Vec::new();
-            for _ in 0..runs {
-                let t = Instant::now();
-                let f = gpu.execute_ref(&ranges).with_context(config)?;
-                wall.push(ms_since(t));
-                samples.push(f.times);
-            }
+            let (two, _) = whole(false)?;
+            let (samples, wall_copy_in) = whole(true)?;
+            let (nv, nt) = {
+                let (v, t) = gpu.last_mesh();
+                (v.len(), t.len())
+            };
+            // From the staging buffer, as the acquisition path fills it.
+            gpu.staged_ranges_mut()
+                .with_context(config)?
+                .copy_from_slice(&ranges);
+            let mut staged = |one: bool| -> anyhow::Result<(Vec<f64>, usize)> {
+                gpu.set_one_launch(one);
+                gpu.set_one_round_trip(one);
+                let (mut wall, mut round_trips) = (Vec::new(), 0usize);
+                for _ in 0..runs {
+                    let t = Instant::now();
+                    let f = gpu.execute_staged().with_context(config)?;
+                    wall.push(ms_since(t));
+                    round_trips += usize::from(f.times.one_round_trip);
+                }
+                Ok((wall, round_trips))
+            };
+            let (wall_counts_first, _) = staged(false)?;
+            let (wall, round_trips) = staged(true)?;
             let ppd = gpu.points_per_donut() as usize;
             let donuts = gpu.donuts() as usize;
             let mut last = Vec::new();
@@ -412,7 +577,7 @@ mod gpu {
                 let f = gpu.finish_frame().with_context(config)?;
                 last.push(f64::from(f.times.last_donut_ms));
             }
-            let m = |f: fn(&DeviceTimes) -> f32| {
+            let m = |samples: &[DeviceTimes], f: fn(&DeviceTimes) -> f32| {
                 median(samples.iter().map(|s| f64::from(f(s))).collect()) as f32
             };
             let mut cpu = Executor::new(plan.header());
@@ -424,6 +589,8 @@ mod gpu {
             }
             let frame_bytes = gpu.frame_bytes(nv, nt);
             let device_bytes = gpu.device_bytes();
+            let frame_blocks = gpu.frame_blocks();
+            let one_launch = samples.iter().all(|s| s.one_launch);
             // One executor (and context) at a time.
             drop(gpu);
             let columns = c;
@@ -440,23 +607,31 @@ mod gpu {
             };
             let copied = e2e(GpuMemory::Device)?;
             let mapped = e2e(GpuMemory::Mapped)?;
-            let (upload, resident) = (m(|s| s.upload_ms), m(|s| s.resident_ms));
+            let (upload, resident) = (m(&samples, |s| s.upload_ms), m(&samples, |s| s.resident_ms));
             let gbps = |bytes: usize, ms: f32| bytes as f64 / 1e9 / (f64::from(ms).max(1e-6) / 1e3);
             report.rows.push(GpuBenchRow {
                 beams: b,
                 columns: c,
                 upload_ms: f64::from(upload),
-                xyz_ms: f64::from(m(|s| s.xyz_ms)),
-                triangles_ms: f64::from(m(|s| s.triangles_ms)),
-                download_ms: f64::from(m(|s| s.download_ms)),
+                xyz_ms: f64::from(m(&two, |s| s.xyz_ms)),
+                triangles_ms: f64::from(m(&two, |s| s.triangles_ms)),
+                download_ms: f64::from(m(&samples, |s| s.download_ms)),
                 resident_ms: f64::from(resident),
+                resident_two_launches_ms: f64::from(m(&two, |s| s.resident_ms)),
+                one_launch,
+                frame_blocks,
                 last_donut_ms: median(last),
                 end_to_end_ms: median(wall),
+                end_to_end_copy_in_ms: median(wall_copy_in),
+                end_to_end_counts_first_ms: median(wall_counts_first),
+                copy_floor_ms: bandwidth.floor_ms(4 * ranges.len(), 12 * (nv + nt)),
+                one_round_trip_share: round_trips as f64 / runs.max(1) as f64,
                 cpu_ms: median(cpu_ms),
                 thesis_rtx2070_ms: thesis,
                 device_bytes,
                 frame_bytes,
                 estimate_jetson_nano_ms: bandwidth_estimate_ms(frame_bytes, JETSON_NANO_GBPS),
+                estimate_jetson_nano_scaled_ms: 0.0,
                 thesis_jetson_nano_ms: ((b, c) == (16, 1024)).then_some(THESIS_NANO_16X1024_MS),
                 estimate_rtx2070_ms: bandwidth_estimate_ms(frame_bytes, RTX2070_GBPS),
                 upload_bandwidth_fraction: gbps(4 * ranges.len(), upload)
@@ -471,6 +646,18 @@ mod gpu {
             });
             progress.step();
         }
+        let fit_samples: Vec<(usize, f64)> = report
+            .rows
+            .iter()
+            .map(|r| (r.frame_bytes, r.resident_ms))
+            .collect();
+        if let (Some(fit), Some(model)) = (fit_latency_and_slope(&fit_samples), report.model) {
+            (report.fit_latency_ms, report.fit_ms_per_byte) = fit;
+            for r in &mut report.rows {
+                r.estimate_jetson_nano_scaled_ms =
+                    estimate_frame_ms(&model, &JETSON_NANO, fit, r.resident_ms, r.frame_bytes);
+            }
+        }
         Ok(report)
     }
 
@@ -483,42 +670,70 @@ mod gpu {
         writeln!(
             out,
             "device: {}; medians of {runs} frames; times in ms; measured copy bandwidth \
-             {:.1} GB/s host→device (pinned), {:.0} GB/s device→device (read + write)",
-            report.device, report.host_to_device_gbps, report.device_to_device_gbps
+             {:.1} GB/s host→device, {:.1} GB/s device→host (pinned), {:.0} GB/s \
+             device→device (read + write)",
+            report.device,
+            report.host_to_device_gbps,
+            report.device_to_host_gbps,
+            report.device_to_device_gbps
         )?;
         writeln!(
             out,
-            "XYZ and triangles are fused kernels (test, scan, compaction); resident frame = both."
+            "resident frame = ranges on the GPU → mesh on the GPU: one launch of the fused frame \
+             kernel (blocks = its persistent grid), beside the two launches (XYZ, triangles); end \
+             to end = ranges in the pinned staging buffer → mesh in pinned host memory (wall), \
+             beside the same with the mesh copied after the counts in two launches (as before \
+             the fused kernel) and from an ordinary slice (copy in); floor = ranges up and mesh down at \
+             the measured copy bandwidths."
         )?;
         writeln!(
             out,
-            "| config | upload | XYZ | triangles | download | resident frame | last donut → mesh | end to end | CPU ref | thesis RTX 2070 | speed-up (resident) | upload % BW | resident % BW | device MiB |"
+            "| config | upload | resident frame (one launch) | blocks | two launches | XYZ | triangles | download | last donut → mesh | end to end | end to end (counts first, two launches) | end to end (copy in) | copy floor | end to end ÷ floor | CPU ref | thesis RTX 2070 | thesis ÷ resident | thesis ÷ end to end | upload % BW | resident % BW | device MiB |"
         )?;
         writeln!(
             out,
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         )?;
         for r in &report.rows {
             writeln!(
                 out,
-                "| {}×{}×6 | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.0}× | {:.0} % | {:.0} % | {:.1} |",
+                "| {}×{}×6 | {:.4} | {:.4}{} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} | {:.3} | {:.3} | {:.0}× | {:.1}× | {:.0} % | {:.0} % | {:.1} |",
                 r.beams,
                 r.columns,
                 r.upload_ms,
+                r.resident_ms,
+                if r.one_launch { "" } else { " (two launches)" },
+                r.frame_blocks,
+                r.resident_two_launches_ms,
                 r.xyz_ms,
                 r.triangles_ms,
                 r.download_ms,
-                r.resident_ms,
                 r.last_donut_ms,
                 r.end_to_end_ms,
+                r.end_to_end_counts_first_ms,
+                r.end_to_end_copy_in_ms,
+                r.copy_floor_ms,
+                r.end_to_end_ms / r.copy_floor_ms.max(1e-9),
                 r.cpu_ms,
                 r.thesis_rtx2070_ms,
                 r.thesis_rtx2070_ms / r.resident_ms.max(1e-6),
+                r.thesis_rtx2070_ms / r.end_to_end_ms.max(1e-6),
                 100.0 * r.upload_bandwidth_fraction,
                 100.0 * r.resident_bandwidth_fraction,
                 r.device_bytes as f64 / (1 << 20) as f64
             )?;
         }
+        let one_trip = report
+            .rows
+            .iter()
+            .map(|r| r.one_round_trip_share)
+            .fold(1.0, f64::min);
+        writeln!(
+            out,
+            "counts and mesh in one round trip: {:.0} % of staged frames or more in every \
+             configuration",
+            100.0 * one_trip
+        )?;
         writeln!(out)?;
         writeln!(
             out,
@@ -550,27 +765,39 @@ mod gpu {
         writeln!(out)?;
         writeln!(
             out,
-            "ESTIMATES, not measurements (no Jetson Nano or RTX 2070 here): the bytes the kernels \
-             move per resident frame at each device's peak DRAM bandwidth ({JETSON_NANO_GBPS} GB/s, \
-             {RTX2070_GBPS} GB/s), a lower bound without launch or latency costs; beside the \
-             thesis's measured times (Jetson Nano: Table 8, field test, 16×1024 only)."
+            "ESTIMATES, not measurements (no Jetson Nano or RTX 2070 here). Bandwidth bound: the \
+             bytes the kernels move per resident frame at each device's peak DRAM bandwidth \
+             ({JETSON_NANO_GBPS} GB/s, {RTX2070_GBPS} GB/s), without launch, latency or \
+             compute costs. Scaled: this GPU's resident times fitted as latency + bytes × slope \
+             (latency {:.4} ms, {:.0} GB/s reached), carried to the Nano (128 cores, 921.6 MHz) \
+             as latency × clock ratio + the slower of memory (the same share of its bandwidth) \
+             and arithmetic (the size-dependent time × cores·clock ratio); docs/cuda.md gives \
+             the formula. Beside the thesis's measured times (Jetson Nano: Table 8, field test, \
+             16×1024 only).",
+            report.fit_latency_ms,
+            if report.fit_ms_per_byte > 0.0 {
+                1.0 / report.fit_ms_per_byte / 1e6
+            } else {
+                0.0
+            }
         )?;
         writeln!(
             out,
-            "| config | MB moved per frame | estimate Jetson Nano | thesis Jetson Nano | estimate RTX 2070 | thesis RTX 2070 (Table 7) |"
+            "| config | MB moved per frame | bandwidth bound Jetson Nano | scaled estimate Jetson Nano | thesis Jetson Nano | bandwidth bound RTX 2070 | thesis RTX 2070 (Table 7) |"
         )?;
-        writeln!(out, "|---|---|---|---|---|---|")?;
+        writeln!(out, "|---|---|---|---|---|---|---|")?;
         for r in &report.rows {
             let thesis_nano = r
                 .thesis_jetson_nano_ms
                 .map_or_else(|| "–".to_owned(), |ms| format!("{ms:.3}"));
             writeln!(
                 out,
-                "| {}×{}×6 | {:.1} | {:.3} (est.) | {thesis_nano} | {:.4} (est.) | {:.3} |",
+                "| {}×{}×6 | {:.1} | {:.3} (est.) | {:.3} (est.) | {thesis_nano} | {:.4} (est.) | {:.3} |",
                 r.beams,
                 r.columns,
                 r.frame_bytes as f64 / 1e6,
                 r.estimate_jetson_nano_ms,
+                r.estimate_jetson_nano_scaled_ms,
                 r.estimate_rtx2070_ms,
                 r.thesis_rtx2070_ms
             )?;
@@ -588,6 +815,46 @@ mod tests {
         assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
         assert_eq!(median(Vec::new()), 0.0);
+    }
+
+    #[test]
+    fn the_latency_and_slope_fit_recovers_a_line() {
+        let line = |bytes: usize| 0.01 + bytes as f64 * 2e-9;
+        let samples: Vec<(usize, f64)> = [1_000_000, 3_000_000, 8_000_000, 20_000_000]
+            .iter()
+            .map(|&b| (b, line(b)))
+            .collect();
+        let (latency, slope) = fit_latency_and_slope(&samples).unwrap();
+        assert!((latency - 0.01).abs() < 1e-12, "{latency}");
+        assert!((slope - 2e-9).abs() < 1e-18, "{slope}");
+        assert_eq!(fit_latency_and_slope(&samples[..1]), None);
+        assert_eq!(fit_latency_and_slope(&[(5, 1.0), (5, 2.0)]), None);
+    }
+
+    #[test]
+    fn the_scaled_estimate_follows_its_formula() {
+        let here = GpuModel {
+            cores: 16_896,
+            clock_mhz: 1980.0,
+            dram_gbps: 3000.0,
+        };
+        // Kernels reach 1000 GB/s here (a third of the bandwidth); 10 µs
+        // of latency.
+        let fit = (0.01, 1.0 / 1000.0 / 1e6);
+        let bytes = 4_000_000;
+        let measured = 0.01 + bytes as f64 / 1000.0 / 1e6;
+        let est = estimate_frame_ms(&here, &JETSON_NANO, fit, measured, bytes);
+        let latency = 0.01 * 1980.0 / 921.6;
+        let memory = bytes as f64 / (25.6e9 / 3.0) * 1e3;
+        let arithmetic = (measured - 0.01) * (16_896.0 * 1980.0) / (128.0 * 921.6);
+        assert!(arithmetic > memory, "this example is bound by arithmetic");
+        assert!((est - (latency + arithmetic)).abs() < 1e-12, "{est}");
+        // The same GPU as target: the measurement back.
+        let same = estimate_frame_ms(&here, &here, fit, measured, bytes);
+        assert!((same - measured).abs() < 1e-12, "{same} vs {measured}");
+        assert_eq!(cores_per_multiprocessor((5, 3)), 128);
+        assert_eq!(cores_per_multiprocessor((7, 5)), 64);
+        assert_eq!(cores_per_multiprocessor((9, 0)), 128);
     }
 
     #[test]

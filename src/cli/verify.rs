@@ -120,8 +120,9 @@ mod gpu {
     }
 
     /// Runs one frame on both backends and compares: the GPU meshes it
-    /// twice on one executor, as a whole frame and streamed donut by donut,
-    /// and both must equal the CPU reference byte for byte (vertices,
+    /// three times on one executor, as a whole frame in one launch (the
+    /// fused frame kernel), as a whole frame in two launches and streamed
+    /// donut by donut, and each must equal the CPU reference byte for byte (vertices,
     /// triangles, the point → vertex map and the counts).
     fn verify_frame(case: &str, rig: &ValidRig, ranges: &[u32], modes: &[GpuMemory]) -> Verdict {
         let fail = |detail: String| Verdict {
@@ -146,13 +147,21 @@ mod gpu {
                 Err(e) => return fail(format!("{} memory: {e}", memory.name())),
             };
             let memory = gpu.memory().name();
-            for streamed in [false, true] {
-                let how = if streamed { "streamed" } else { "whole frame" };
-                let how = format!("{memory} memory, {how}");
-                let run = if streamed {
-                    stream_frame(&mut gpu, ranges).map(|f| f.to_owned_frame())
-                } else {
-                    gpu.execute(ranges)
+            for way in [
+                "whole frame, one launch",
+                "whole frame, two launches",
+                "streamed",
+            ] {
+                let how = format!("{memory} memory, {way}");
+                let run = match way {
+                    "streamed" => stream_frame(&mut gpu, ranges).map(|f| f.to_owned_frame()),
+                    _ => {
+                        let one = way.ends_with("one launch");
+                        if gpu.set_one_launch(one) != one {
+                            problems.push(format!("{how}: the GPU cannot hold the frame grid"));
+                        }
+                        gpu.execute(ranges)
+                    }
                 };
                 let g = match run {
                     Ok(g) => g,
@@ -194,7 +203,8 @@ mod gpu {
             pass: problems.is_empty(),
             detail: if problems.is_empty() {
                 format!(
-                    "{} vertices, {} triangles byte-identical (whole and streamed; {} memory)",
+                    "{} vertices, {} triangles byte-identical (whole in one and two launches, \
+                     streamed; {} memory)",
                     cpu.vertices().len(),
                     cpu.triangles_out().len(),
                     memories.join(" and ")
