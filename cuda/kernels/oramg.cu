@@ -180,6 +180,16 @@ __device__ __forceinline__ void point_tile(const uint32_t *ranges, const uint32_
     bool live = k < t.end;
     uint32_t id = live ? kept_point[k] : 0u;
     uint32_t r = live ? ranges[id] : 0u;
+    // The direction and origin do not depend on the range: loaded now,
+    // they arrive while the range does and the scan runs (each dependent
+    // trip to memory is a good part of a small frame's time).
+    float dir[3] = {0.0f, 0.0f, 0.0f}, org[3] = {0.0f, 0.0f, 0.0f};
+    if (live) {
+        for (int a = 0; a < 3; a++) {
+            dir[a] = direction[3 * k + a];
+            org[a] = s.has_origins ? origin[3 * k + a] : 0.0f;
+        }
+    }
     bool missing = live && r == 0;
     bool outside = live && r != 0 && (r < s.min_range_mm || r > s.max_range_mm);
     uint32_t valid = live && !missing && !outside ? 1u : 0u;
@@ -200,10 +210,7 @@ __device__ __forceinline__ void point_tile(const uint32_t *ranges, const uint32_
     }
     vertex_of_point[id] = v;
     float rf = (float)r;  // exact: at most 20 bits
-    for (int a = 0; a < 3; a++) {
-        float o = s.has_origins ? origin[3 * k + a] : 0.0f;
-        vertices[3 * v + a] = __fadd_rn(__fmul_rn(rf, direction[3 * k + a]), o);
-    }
+    for (int a = 0; a < 3; a++) vertices[3 * v + a] = __fadd_rn(__fmul_rn(rf, dir[a]), org[a]);
 }
 
 // Vertices of the kept points of tiles [first_tile, first_tile + gridDim.x)
@@ -258,34 +265,56 @@ __device__ __forceinline__ bool candidate(const OramgFrameShape &s, const uint8_
     return true;
 }
 
-// Slot tile `tile`: a candidate is emitted, remapped to vertex indices,
-// when its three points have vertices and it spans no depth discontinuity;
-// compacted in slot order. `L2_ONLY`: the vertex map was written by other
-// blocks of this launch (the fused kernel), so it is read past the SM's L1,
-// which is not coherent with them.
+// A slot tile's candidate for this thread (plan data only, nothing of the
+// frame): the tile, whether the slot holds a candidate, its point ids.
+struct SlotCandidate {
+    OramgTile t;
+    bool has;
+    uint32_t tri[3];
+};
+
+__device__ __forceinline__ SlotCandidate slot_candidate(const uint8_t *cells,
+                                                        const uint32_t *unshift,
+                                                        const uint32_t *seams,
+                                                        const OramgTile *tiles,
+                                                        const OramgFrameShape &s, uint32_t tile) {
+    SlotCandidate sc;
+    sc.t = tiles[tile];
+    uint32_t c = sc.t.begin + threadIdx.x;
+    sc.has = c < sc.t.end && candidate(s, cells, unshift, seams, c, sc.tri);
+    return sc;
+}
+
+// Slot tile `tile` with its candidate `sc`: a candidate is emitted,
+// remapped to vertex indices, when its three points have vertices and it
+// spans no depth discontinuity; compacted in slot order. The corners'
+// ranges are loaded with their vertex-map entries (one trip to memory,
+// not two). `L2_ONLY`: the vertex map was written by other blocks of this
+// launch (the fused kernel), so it is read past the SM's L1, which is not
+// coherent with them.
 template <bool L2_ONLY>
-__device__ __forceinline__ void triangle_tile(const uint8_t *cells, const uint32_t *unshift,
-                                              const uint32_t *seams, const uint32_t *vertex_of_point,
-                                              const uint32_t *ranges, const OramgTile *tiles,
-                                              const OramgFrameShape &s, uint32_t tile, uint32_t epoch,
+__device__ __forceinline__ void triangle_tile(const SlotCandidate &sc,
+                                              const uint32_t *vertex_of_point,
+                                              const uint32_t *ranges, const OramgFrameShape &s,
+                                              uint32_t tile, uint32_t epoch,
                                               unsigned long long *status, uint32_t *state,
                                               uint32_t *triangles) {
-    OramgTile t = tiles[tile];
-    uint32_t c = t.begin + threadIdx.x;
-    uint32_t tri[3];
     uint32_t vtx[3] = {0, 0, 0};
+    uint32_t r[3] = {0, 0, 0};
     uint32_t valid = 0;
     bool dropped = false;
-    if (c < t.end && candidate(s, cells, unshift, seams, c, tri)) {
-        for (int k = 0; k < 3; k++)
-            vtx[k] = L2_ONLY ? __ldcg(&vertex_of_point[tri[k]]) : vertex_of_point[tri[k]];
+    if (sc.has) {
+        for (int k = 0; k < 3; k++) {
+            vtx[k] = L2_ONLY ? __ldcg(&vertex_of_point[sc.tri[k]]) : vertex_of_point[sc.tri[k]];
+            r[k] = ranges[sc.tri[k]];
+        }
         if (vtx[0] != ORAMG_NO_VERTEX && vtx[1] != ORAMG_NO_VERTEX && vtx[2] != ORAMG_NO_VERTEX) {
-            dropped = discontinuous(ranges[tri[0]], ranges[tri[1]], ranges[tri[2]], s.max_range_ratio_permille);
+            dropped = discontinuous(r[0], r[1], r[2], s.max_range_ratio_permille);
             valid = dropped ? 0u : 1u;
         }
     }
     count(state, ORAMG_STATE_DISCONTINUOUS, dropped);
-    uint32_t o = compacted_index(valid, status, tile, t, epoch, state);
+    uint32_t o = compacted_index(valid, status, tile, sc.t, epoch, state);
     if (!valid) return;
     for (int k = 0; k < 3; k++) triangles[3 * o + k] = vtx[k];
 }
@@ -299,30 +328,25 @@ extern "C" __global__ void oramg_triangles(const uint8_t *cells, const uint32_t 
                                            unsigned long long *status, uint32_t *state,
                                            uint32_t *triangles) {
     uint32_t tile = take_tile(&state[ORAMG_STATE_TRIANGLE_TICKET], first_tile);
-    triangle_tile<false>(cells, unshift, seams, vertex_of_point, ranges, tiles, s, tile, epoch,
-                         status, state, triangles);
-}
-
-// The next tile of a persistent block's chain from dispenser `ticket`, the
-// same for every thread of the block (tiles past the chain's end mean the
-// chain is done).
-__device__ __forceinline__ uint32_t next_tile(uint32_t *ticket) {
-    __shared__ uint32_t next;
-    __syncthreads();  // every thread has read the previous tile
-    if (threadIdx.x == 0) next = atomicAdd(ticket, 1u);
-    __syncthreads();
-    return next;
+    SlotCandidate sc = slot_candidate(cells, unshift, seams, tiles, s, tile);
+    triangle_tile<false>(sc, vertex_of_point, ranges, s, tile, epoch, status, state, triangles);
 }
 
 // A whole frame in one launch (small frames are bound by launch and
-// look-back latency, not memory traffic): `gridDim.x` persistent blocks,
-// all resident at once (the host sizes the grid from the occupancy), take
-// the point tiles in chain order, then wait at a grid barrier until every
-// point tile has written its vertex-map entries, then take the slot tiles.
-// The same tile bodies, chains and look-backs as oramg_points over all
-// point tiles followed by oramg_triangles over all slot tiles, so the same
-// bytes. The block that leaves last resets the dispensers for the next
-// frame; a barrier that waits too long counts as a stalled look-back.
+// memory latency, not traffic): `gridDim.x` persistent blocks, all
+// resident at once (the host sizes the grid from the occupancy), block b
+// taking tiles b, b + gridDim.x, … of the point chain, then meeting at a
+// grid barrier until every point tile has written its vertex-map entries,
+// then the same of the slot chain. A tile's look-back waits only on lower
+// tiles, each held by a resident block that reaches it after its own lower
+// tiles, so the static order cannot deadlock (the two-launch kernels need
+// their ticket dispensers because their blocks need not all be resident).
+// Each block fetches its first slot candidate (plan data) before the
+// barrier, while other blocks finish their points. The same tile bodies,
+// chains and look-backs as oramg_points over all point tiles followed by
+// oramg_triangles over all slot tiles, so the same bytes. The block that
+// leaves last resets the barrier for the next frame; a barrier that waits
+// too long counts as a stalled look-back.
 extern "C" __global__ void __launch_bounds__(ORAMG_BLOCK)
     oramg_frame(const uint32_t *ranges, const uint32_t *kept_point, const float *direction,
                 const float *origin, const OramgTile *point_tiles, const uint8_t *cells,
@@ -331,9 +355,7 @@ extern "C" __global__ void __launch_bounds__(ORAMG_BLOCK)
                 uint32_t epoch, unsigned long long *point_status,
                 unsigned long long *slot_status, uint32_t *state, uint32_t *vertex_of_point,
                 float *vertices, uint32_t *triangles) {
-    for (;;) {
-        uint32_t tile = next_tile(&state[ORAMG_STATE_FRAME_POINT_TICKET]);
-        if (tile >= point_tile_count) break;
+    for (uint32_t tile = blockIdx.x; tile < point_tile_count; tile += gridDim.x) {
         point_tile(ranges, kept_point, direction, origin, point_tiles, s, tile, tile,
                    point_tile_count, epoch, 0, s.points, point_status, state, vertex_of_point,
                    vertices);
@@ -343,6 +365,9 @@ extern "C" __global__ void __launch_bounds__(ORAMG_BLOCK)
         __syncthreads();
         if (threadIdx.x == 0) atomicAdd(&state[ORAMG_STATE_FRAME_POINTS_DONE], 1u);
     }
+    uint32_t tile = blockIdx.x;
+    SlotCandidate sc;
+    if (tile < slot_tile_count) sc = slot_candidate(cells, unshift, seams, slot_tiles, s, tile);
     if (threadIdx.x == 0) {
         uint32_t polls = 0;
         while (*(volatile uint32_t *)&state[ORAMG_STATE_FRAME_POINTS_DONE] < point_tile_count) {
@@ -353,17 +378,15 @@ extern "C" __global__ void __launch_bounds__(ORAMG_BLOCK)
         }
         __threadfence();
     }
-    for (;;) {
-        uint32_t tile = next_tile(&state[ORAMG_STATE_FRAME_SLOT_TICKET]);
-        if (tile >= slot_tile_count) break;
-        triangle_tile<true>(cells, unshift, seams, vertex_of_point, ranges, slot_tiles, s, tile,
-                            epoch, slot_status, state, triangles);
-    }
     __syncthreads();
+    for (; tile < slot_tile_count; tile += gridDim.x) {
+        if (tile != blockIdx.x) sc = slot_candidate(cells, unshift, seams, slot_tiles, s, tile);
+        triangle_tile<true>(sc, vertex_of_point, ranges, s, tile, epoch, slot_status, state,
+                            triangles);
+        __syncthreads();  // the shared words of the scan are free again
+    }
     if (threadIdx.x == 0 && atomicAdd(&state[ORAMG_STATE_FRAME_EXITS], 1u) == gridDim.x - 1) {
         // Every other block has left: nothing reads these any more.
-        atomicExch(&state[ORAMG_STATE_FRAME_POINT_TICKET], 0u);
-        atomicExch(&state[ORAMG_STATE_FRAME_SLOT_TICKET], 0u);
         atomicExch(&state[ORAMG_STATE_FRAME_POINTS_DONE], 0u);
         atomicExch(&state[ORAMG_STATE_FRAME_EXITS], 0u);
     }

@@ -75,17 +75,13 @@ typedef struct OramgTile {
 /** Counter: look-backs that gave up waiting for a predecessor tile (never
  *  expected; the host then reports an error instead of hanging). */
 #define ORAMG_STATE_STALLED 6
-/** Ticket dispenser of the fused frame kernel's point tiles (back to 0
- *  after each launch, as are the next three). */
-#define ORAMG_STATE_FRAME_POINT_TICKET 7
-/** Ticket dispenser of the fused frame kernel's slot tiles. */
-#define ORAMG_STATE_FRAME_SLOT_TICKET 8
-/** Point tiles of the fused frame kernel done (its grid barrier). */
-#define ORAMG_STATE_FRAME_POINTS_DONE 9
+/** Point tiles of the fused frame kernel done (its grid barrier; back to
+ *  0 after each launch, as is the next). */
+#define ORAMG_STATE_FRAME_POINTS_DONE 7
 /** Blocks of the fused frame kernel that have left. */
-#define ORAMG_STATE_FRAME_EXITS 10
+#define ORAMG_STATE_FRAME_EXITS 8
 /** First running total: one per point segment, then one per slot segment. */
-#define ORAMG_STATE_TOTALS 11
+#define ORAMG_STATE_TOTALS 9
 /** Polls of a predecessor's status word before a look-back gives up. */
 #define ORAMG_LOOKBACK_LIMIT (1u << 22)
 

@@ -14,11 +14,9 @@ pub const ORAMG_STATE_DISCONTINUOUS: u32 = 3;
 pub const ORAMG_STATE_POINT_TICKET: u32 = 4;
 pub const ORAMG_STATE_TRIANGLE_TICKET: u32 = 5;
 pub const ORAMG_STATE_STALLED: u32 = 6;
-pub const ORAMG_STATE_FRAME_POINT_TICKET: u32 = 7;
-pub const ORAMG_STATE_FRAME_SLOT_TICKET: u32 = 8;
-pub const ORAMG_STATE_FRAME_POINTS_DONE: u32 = 9;
-pub const ORAMG_STATE_FRAME_EXITS: u32 = 10;
-pub const ORAMG_STATE_TOTALS: u32 = 11;
+pub const ORAMG_STATE_FRAME_POINTS_DONE: u32 = 7;
+pub const ORAMG_STATE_FRAME_EXITS: u32 = 8;
+pub const ORAMG_STATE_TOTALS: u32 = 9;
 pub const ORAMG_LOOKBACK_LIMIT: u32 = 4194304;
 #[doc = " Everything a kernel needs to know about the plan besides its tables."]
 #[repr(C)]
