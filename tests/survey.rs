@@ -428,3 +428,73 @@ fn close_keeps_what_the_vertices_carry_as_mesh_watertight_does() {
         assert!(bytes == std::fs::read(&watertight).unwrap(), "{name}");
     }
 }
+
+/// The open drift (the demo's main drift running on out of the sensor's
+/// reach both ways, thesis beam table, 8 mm noise): its two ends are
+/// spanned across at their rims, not fanned from the sensor, so sections
+/// hold out to 12 m. The goals over the stations within 12 m,
+/// asserted: median ≤ 0.5 %, worst ≤ 2 % over the unflagged stations,
+/// every station off by more than 2 % flagged, volume between the first
+/// and last station ≤ 1 %. The old capping (`span_ends: false`) is the
+/// other side: sections cut short by −14 % at 10 m.
+#[test]
+fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
+    use oramg::survey::section::cut;
+    use oramg::survey::truth::{accuracy, TruthConfig};
+    let rig = demo_rig().into_valid().unwrap();
+    let config = GalleryConfig {
+        scene: gallery::Scene::OpenDrift,
+        ..GalleryConfig::default()
+    };
+    let scan = gallery::scan(&rig, &config);
+    let run = run_rig(&rig, &scan.ranges).unwrap();
+    let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
+    let truth = TruthConfig {
+        scene: gallery::Scene::OpenDrift,
+        ..TruthConfig::default()
+    };
+    let c = close_mesh(v, t, &CloseConfig::default()).unwrap();
+    assert_eq!(c.report.ends_spanned, 2, "{:?}", c.report);
+    assert_eq!(
+        c.report.caps_added, 1,
+        "only the blind cone: {:?}",
+        c.report
+    );
+    assert!(mesh_stats(&c.vertices, &c.triangles).unwrap().closed);
+    let a = accuracy(&c.vertices, &c.triangles, 0.5, &truth).unwrap();
+    assert_eq!(a.stations.len(), 49);
+    assert!(
+        a.median_area_error <= 0.005,
+        "median {}",
+        a.median_area_error
+    );
+    assert!(
+        a.volume_error().abs() <= 0.01,
+        "volume {}",
+        a.volume_error()
+    );
+    let flags = c.synthetic_flags();
+    let mut unflagged_worst = 0.0f64;
+    for e in &a.stations {
+        let s = e.station_m;
+        let section = cut(&c.vertices, &c.triangles, [1.0, 0.0, 0.0], [s, 0.0, 0.0], s).unwrap();
+        let trust = section.trust(&c.vertices, &c.triangles, Some(&flags));
+        let error = e.relative().abs();
+        if trust.is_flagged(0.02) {
+            continue;
+        }
+        assert!(error <= 0.02, "station {s}: {error} unflagged ({trust:?})");
+        unflagged_worst = unflagged_worst.max(error);
+    }
+    assert!(unflagged_worst > 0.0);
+    // Capped from the sensor as before: the sections are cut short.
+    let capped = CloseConfig {
+        span_ends: false,
+        ..CloseConfig::default()
+    };
+    let old = close_mesh(v, t, &capped).unwrap();
+    assert_eq!((old.report.ends_spanned, old.report.caps_added), (0, 3));
+    let b = accuracy(&old.vertices, &old.triangles, 0.5, &truth).unwrap();
+    let at_10 = b.stations.iter().find(|e| e.station_m == 10.0).unwrap();
+    assert!(at_10.relative() < -0.10, "{at_10:?}");
+}

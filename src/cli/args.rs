@@ -27,6 +27,27 @@ impl From<BackendChoice> for Backend {
     }
 }
 
+/// What the simulator scans (`--scene`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum SceneChoice {
+    /// The demo gallery: main drift, side drift, pillar, end walls at
+    /// ±12 m, wet patches
+    #[default]
+    Demo,
+    /// The demo's main drift running on out of the sensor's reach both
+    /// ways (no end wall, side drift, pillar or wet patch)
+    OpenDrift,
+}
+
+impl From<SceneChoice> for oramg::sim::gallery::Scene {
+    fn from(s: SceneChoice) -> Self {
+        match s {
+            SceneChoice::Demo => oramg::sim::gallery::Scene::Demo,
+            SceneChoice::OpenDrift => oramg::sim::gallery::Scene::OpenDrift,
+        }
+    }
+}
+
 /// Where a CUDA frame's ranges and mesh live (`--gpu-memory`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum GpuMemoryChoice {

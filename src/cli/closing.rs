@@ -38,6 +38,12 @@ pub struct CloseOpts {
     /// instead of slanting; 1 turns it off
     #[arg(long, value_name = "F", default_value_t = CloseConfig::default().step_ratio, value_parser = positive)]
     step_ratio: f64,
+    /// Cap gallery ends (openings too wide for a hole that subtend no more
+    /// than --max-hole-sr: a drift running on out of the scan's reach) by
+    /// a fan from the sensor, as large openings are, instead of spanning
+    /// them across at their rim (which keeps the sections out to the rim)
+    #[arg(long)]
+    cap_ends: bool,
 }
 
 impl CloseOpts {
@@ -48,6 +54,7 @@ impl CloseOpts {
             max_hole_m: self.max_hole_m,
             max_hole_sr: self.max_hole_sr,
             step_ratio: self.step_ratio,
+            span_ends: !self.cap_ends,
             ..CloseConfig::default()
         }
     }
@@ -61,6 +68,8 @@ pub struct WatertightReport {
     holes_closed: usize,
     centroid_fans: usize,
     caps_added: usize,
+    ends_spanned: usize,
+    end_area_m2: f64,
     synthetic_triangles: usize,
     synthetic_vertices: usize,
     synthetic_area_m2: f64,
@@ -84,6 +93,8 @@ impl WatertightReport {
             holes_closed: r.holes_closed,
             centroid_fans: r.centroid_fans,
             caps_added: r.caps_added,
+            ends_spanned: r.ends_spanned,
+            end_area_m2: r.end_area_m2,
             synthetic_triangles: r.synthetic_triangles,
             synthetic_vertices: r.synthetic_vertices,
             synthetic_area_m2: r.synthetic_area_m2,
@@ -99,7 +110,8 @@ impl WatertightReport {
     /// One line of text.
     pub fn line(&self) -> String {
         format!(
-            "watertight: {} boundary edges in {} loops; {} holes closed ({} centroid fans), {} caps; \
+            "watertight: {} boundary edges in {} loops; {} holes closed ({} centroid fans), {} caps, \
+             {} gallery ends spanned ({:.2} m²); \
              {} synthetic triangles, {:.2} m² of {:.2} m² ({:.1}% synthetic, caps {:.2} m²); closed {}; \
              volume {:.3} m³; {:.2} ms\n",
             self.boundary_edges,
@@ -107,6 +119,8 @@ impl WatertightReport {
             self.holes_closed,
             self.centroid_fans,
             self.caps_added,
+            self.ends_spanned,
+            self.end_area_m2,
             self.synthetic_triangles,
             self.synthetic_area_m2,
             self.area_m2,

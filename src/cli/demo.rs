@@ -45,6 +45,9 @@ pub struct DemoArgs {
     #[arg(long)]
     json: bool,
     /// Range noise (standard deviation), mm, 0..=1000
+    /// What is scanned
+    #[arg(long, value_enum, value_name = "SCENE", default_value_t = args::SceneChoice::Demo)]
+    scene: args::SceneChoice,
     #[arg(long, value_name = "F", default_value_t = GalleryConfig::default().noise_mm, value_parser = args::noise_mm, allow_negative_numbers = true)]
     noise_mm: f64,
     /// Seed of the noise
@@ -119,6 +122,7 @@ struct DemoReport<'a> {
 /// Runs `oramg demo`.
 pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let config = GalleryConfig {
+        scene: a.scene.into(),
         noise_mm: a.noise_mm,
         seed: a.seed,
         ..GalleryConfig::default()
@@ -185,6 +189,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         write_ms = ms_since(t);
         watertight = Some(super::closing::WatertightReport::of(&closed, close_ms));
         let truth = oramg::survey::truth::TruthConfig {
+            scene: config.scene,
             base_cone_deg: config.base_cone_deg,
             ..oramg::survey::truth::TruthConfig::default()
         };

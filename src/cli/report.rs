@@ -159,6 +159,9 @@ pub struct AccuracyReport {
     model_volume_m3: f64,
     truth_volume_m3: f64,
     volume_error: f64,
+    /// Whether the volumes are between the first and last station rather
+    /// than the whole model's and visible region's.
+    volume_between_stations: bool,
     stations: Vec<StationAccuracy>,
 }
 
@@ -173,6 +176,7 @@ impl AccuracyReport {
             model_volume_m3: a.model_volume_m3,
             truth_volume_m3: a.truth_volume_m3,
             volume_error: a.volume_error(),
+            volume_between_stations: a.volume_between_stations,
             stations: a
                 .stations
                 .iter()
@@ -192,7 +196,7 @@ impl AccuracyReport {
         let last = self.stations.last().map_or(0.0, |s| s.station_m);
         format!(
             "survey accuracy: sections every {} m along X ({} stations, {first} m to {last} m): \
-             median area error {:.2}%, worst {:+.2}% at {} m; volume {:.3} m³ vs true visible {:.3} m³ ({:+.2}%)\n",
+             median area error {:.2}%, worst {:+.2}% at {} m; volume{} {:.3} m³ vs true visible {:.3} m³ ({:+.2}%)\n",
             self.section_step_m,
             self.stations.len(),
             self.median_area_error * 100.0,
@@ -201,6 +205,11 @@ impl AccuracyReport {
                 .find(|s| s.station_m == self.worst_station_m)
                 .map_or(f64::NAN, |s| s.error * 100.0),
             self.worst_station_m,
+            if self.volume_between_stations {
+                format!(" between {first} m and {last} m")
+            } else {
+                String::new()
+            },
             self.model_volume_m3,
             self.truth_volume_m3,
             self.volume_error * 100.0

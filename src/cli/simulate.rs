@@ -50,6 +50,9 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "K:S")]
     late_settle: Vec<String>,
     /// Range noise (standard deviation), mm, 0..=1000
+    /// What is scanned
+    #[arg(long, value_enum, value_name = "SCENE", default_value_t = args::SceneChoice::Demo)]
+    scene: args::SceneChoice,
     #[arg(long, value_name = "F", default_value_t = GalleryConfig::default().noise_mm, value_parser = args::noise_mm)]
     noise_mm: f64,
     /// Seed of the noise
@@ -88,6 +91,7 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let angles = rig.motor_deg.to_vec();
     let mut cfg = FieldConfig::new(
         GalleryConfig {
+            scene: a.scene.into(),
             noise_mm: a.noise_mm,
             seed: a.seed,
             ..GalleryConfig::default()

@@ -196,7 +196,7 @@ fn compare(run: &MeshRun, config: &GalleryConfig, bound: f64) -> GroundTruth {
     let widen = |v: [f32; 3]| v.map(f64::from);
     let mut errors: Vec<f64> = vertices
         .iter()
-        .map(|&v| gallery::distance_to_surface(widen(v)))
+        .map(|&v| config.scene.distance_to_surface(widen(v)))
         .collect();
     errors.sort_unstable_by(f64::total_cmp);
     let mut truth = GroundTruth {
@@ -239,7 +239,7 @@ fn compare(run: &MeshRun, config: &GalleryConfig, bound: f64) -> GroundTruth {
         if -d[2] > base_cos {
             continue;
         }
-        let Some(t) = gallery::cast([0.0; 3], d) else {
+        let Some(t) = config.scene.cast([0.0; 3], d) else {
             continue;
         };
         seen += 1;

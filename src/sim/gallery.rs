@@ -3,17 +3,125 @@
 //! `oramg demo` and of the end-to-end tests.
 //!
 //! The scene (world frame, Z up, lidar origin at the motor axis, 1.3 m above
-//! the floor): a main drift along X (4 m wide, walls and floor rough), a
-//! side drift branching off along +Y, a pillar, and the end walls. Wet
-//! patches on the walls return nothing, and the motor base blocks a cone
-//! straight down. Ranges get Gaussian noise and are rounded to mm.
+//! the floor), [`Scene::Demo`]: a main drift along X (4 m wide, walls and
+//! floor rough), a side drift branching off along +Y, a pillar, and the end
+//! walls. Wet patches on the walls return nothing, and the motor base
+//! blocks a cone straight down. Ranges get Gaussian noise and are rounded
+//! to mm. [`Scene::OpenDrift`] is the main drift alone with no end within
+//! the sensor's reach: its two openings are gallery ends, not holes.
 
 use oramg_core::packet::{Profile, COLUMNS_PER_PACKET, STATUS_VALID};
 use oramg_core::rig::ValidRig;
 
+/// What the simulated rig scans.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Scene {
+    /// The demo gallery: main drift, side drift, pillar, end walls at
+    /// ±12 m, wet patches.
+    #[default]
+    Demo,
+    /// The demo's main drift (the same rough walls, floor and ceiling)
+    /// running on past the sensor's reach both ways: no end wall, no side
+    /// drift, no pillar, no wet patches.
+    OpenDrift,
+}
+
+impl Scene {
+    /// Signed distance to the rock, positive in free space (approximately
+    /// Euclidean: the roughness is gentle).
+    pub fn free_space_distance(self, p: [f64; 3]) -> f64 {
+        let [x, y, z] = p;
+        let floor = -1.3 + 0.05 * rough(x, y, 0.4);
+        let ceiling = 2.1 + 0.06 * rough(x, y, 1.7) - 0.15 * (y / 2.0) * (y / 2.0);
+        let half_width = 2.0 + 0.08 * rough(x, z, 2.9);
+        let drift_section = (half_width - y.abs()).min(z - floor).min(ceiling - z);
+        if self == Scene::OpenDrift {
+            return drift_section;
+        }
+        let main = drift_section.min(12.0 - x.abs());
+        let drift_half = 1.5 + 0.06 * rough(y, z, 4.1);
+        let drift_ceiling = 1.9 + 0.05 * rough(x, y, 5.3);
+        let drift = (drift_half - (x - 4.0).abs())
+            .min(z - floor)
+            .min(drift_ceiling - z)
+            .min(10.0 - y)
+            .min(y + 1.0);
+        let pillar = ((x + 4.0).powi(2) + (y - 0.6).powi(2)).sqrt() - 0.5;
+        main.max(drift).min(pillar)
+    }
+
+    /// Distance from `p` to the rock surface (first-order: SDF over its
+    /// gradient's length).
+    pub fn distance_to_surface(self, p: [f64; 3]) -> f64 {
+        let h = 1e-4;
+        let d = self.free_space_distance(p);
+        let g = [0, 1, 2].map(|a| {
+            let mut q = p;
+            q[a] += h;
+            (self.free_space_distance(q) - d) / h
+        });
+        let n = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        (d / n.max(1e-6)).abs()
+    }
+
+    /// Casts a ray from `o` along unit `d`; the distance to the first hit,
+    /// if any within [`MAX_RANGE_M`].
+    pub fn cast(self, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
+        let at = |t: f64| [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
+        let mut t = 0.0;
+        for _ in 0..400 {
+            let s = self.free_space_distance(at(t));
+            if s < 1e-4 {
+                // Refine by bisection between the last two steps.
+                let (mut lo, mut hi) = ((t - 0.5).max(0.0), t);
+                if self.free_space_distance(at(lo)) <= 0.0 {
+                    return Some(t);
+                }
+                for _ in 0..40 {
+                    let mid = 0.5 * (lo + hi);
+                    if self.free_space_distance(at(mid)) > 0.0 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                return Some(0.5 * (lo + hi));
+            }
+            t += (0.7 * s).max(1e-4);
+            if t > MAX_RANGE_M {
+                return None;
+            }
+        }
+        None
+    }
+
+    /// The wet patches (centre, radius), metres: hits within return nothing.
+    fn wet_patches(self) -> &'static [([f64; 3], f64)] {
+        match self {
+            Scene::Demo => &WET,
+            Scene::OpenDrift => &[],
+        }
+    }
+
+    /// The scene's name as `simulate --scene` spells it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Scene::Demo => "demo",
+            Scene::OpenDrift => "open-drift",
+        }
+    }
+}
+
+/// How far the simulated sensor sees, m: a ray that hits nothing closer
+/// returns nothing.
+pub const MAX_RANGE_M: f64 = 40.0;
+
 /// Parameters of the simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GalleryConfig {
+    /// What is scanned.
+    pub scene: Scene,
     /// Range noise standard deviation, mm.
     pub noise_mm: f64,
     /// Seed of the noise.
@@ -25,6 +133,7 @@ pub struct GalleryConfig {
 impl Default for GalleryConfig {
     fn default() -> Self {
         GalleryConfig {
+            scene: Scene::Demo,
             noise_mm: 8.0,
             seed: 2026,
             base_cone_deg: 30.0,
@@ -47,71 +156,19 @@ fn rough(a: f64, b: f64, phase: f64) -> f64 {
         + 0.2 * (7.7 * a + 5.1 * b + 3.0 * phase).sin()
 }
 
-/// Signed distance to the rock, positive in free space (approximately
-/// Euclidean: the roughness is gentle).
+/// [`Scene::free_space_distance`] of the demo gallery.
 pub fn free_space_distance(p: [f64; 3]) -> f64 {
-    let [x, y, z] = p;
-    let floor = -1.3 + 0.05 * rough(x, y, 0.4);
-    let ceiling = 2.1 + 0.06 * rough(x, y, 1.7) - 0.15 * (y / 2.0) * (y / 2.0);
-    let half_width = 2.0 + 0.08 * rough(x, z, 2.9);
-    let main = (half_width - y.abs())
-        .min(z - floor)
-        .min(ceiling - z)
-        .min(12.0 - x.abs());
-    let drift_half = 1.5 + 0.06 * rough(y, z, 4.1);
-    let drift_ceiling = 1.9 + 0.05 * rough(x, y, 5.3);
-    let drift = (drift_half - (x - 4.0).abs())
-        .min(z - floor)
-        .min(drift_ceiling - z)
-        .min(10.0 - y)
-        .min(y + 1.0);
-    let pillar = ((x + 4.0).powi(2) + (y - 0.6).powi(2)).sqrt() - 0.5;
-    main.max(drift).min(pillar)
+    Scene::Demo.free_space_distance(p)
 }
 
-/// Distance from `p` to the rock surface (first-order: SDF over its
-/// gradient's length).
+/// [`Scene::distance_to_surface`] of the demo gallery.
 pub fn distance_to_surface(p: [f64; 3]) -> f64 {
-    let h = 1e-4;
-    let d = free_space_distance(p);
-    let g = [0, 1, 2].map(|a| {
-        let mut q = p;
-        q[a] += h;
-        (free_space_distance(q) - d) / h
-    });
-    let n = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-    (d / n.max(1e-6)).abs()
+    Scene::Demo.distance_to_surface(p)
 }
 
-/// Casts a ray from `o` along unit `d`; the distance to the first hit, if
-/// any within 40 m.
+/// [`Scene::cast`] in the demo gallery.
 pub fn cast(o: [f64; 3], d: [f64; 3]) -> Option<f64> {
-    let at = |t: f64| [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
-    let mut t = 0.0;
-    for _ in 0..400 {
-        let s = free_space_distance(at(t));
-        if s < 1e-4 {
-            // Refine by bisection between the last two steps.
-            let (mut lo, mut hi) = ((t - 0.5).max(0.0), t);
-            if free_space_distance(at(lo)) <= 0.0 {
-                return Some(t);
-            }
-            for _ in 0..40 {
-                let mid = 0.5 * (lo + hi);
-                if free_space_distance(at(mid)) > 0.0 {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            return Some(0.5 * (lo + hi));
-        }
-        t += (0.7 * s).max(1e-4);
-        if t > 40.0 {
-            return None;
-        }
-    }
-    None
+    Scene::Demo.cast(o, d)
 }
 
 /// xorshift64* with Box–Muller: reproducible noise (the ranges' here, the
@@ -169,11 +226,11 @@ pub fn scan(rig: &ValidRig, config: &GalleryConfig) -> GalleryScan {
         }
         // Ouster's model: xyz = range · dir + origin, origin in mm.
         let o = origin_mm.map(|v| v / 1000.0);
-        let Some(t) = cast(o, dir) else {
+        let Some(t) = config.scene.cast(o, dir) else {
             continue;
         };
         let hit = [o[0] + t * dir[0], o[1] + t * dir[1], o[2] + t * dir[2]];
-        if WET.iter().any(|(c, r)| {
+        if config.scene.wet_patches().iter().any(|(c, r)| {
             (hit[0] - c[0]).powi(2) + (hit[1] - c[1]).powi(2) + (hit[2] - c[2]).powi(2) < r * r
         }) {
             out.wet += 1;

@@ -42,7 +42,19 @@
 //!    beyond the far sample (a flat face ending at a sharp corner). The
 //!    far vertex continues the far surface along the line through the far
 //!    sample and the one beyond it.
-//! 3. **Large openings** (the motor base's blind cone, unscanned space) are
+//! 3. **Gallery ends.** An opening that subtends no more than
+//!    [`CloseConfig::max_hole_sr`] from the sensor but is too wide or too
+//!    long for a hole is a drift running on beyond what the sensor saw (its
+//!    rim ragged at the reach of the scan along floor, walls and roof): it
+//!    is *spanned across* at its rim by the same triangulation as a small
+//!    hole (without the shadow steps), never fanned from the sensor —
+//!    a fan from the sensor would cut the gallery's cross-sections short
+//!    all the way out to the rim. Where [`CloseConfig::span_ends`] is off,
+//!    ends are capped as large openings are (the earlier behaviour).
+//!    Sections beyond the last station the scan saw all round cross the
+//!    span; their trust says so ([`crate::survey::section::Section::trust`]).
+//! 4. **Large openings** (the motor base's blind cone, unscanned space
+//!    around the sensor) are
 //!    *capped* by a fan from the sensor origin: the cap's triangles lie
 //!    along the rays that bound the opening, so the closed model is the
 //!    region seen from the sensor with nothing claimed in the directions it
@@ -81,7 +93,15 @@ pub struct CloseConfig {
     /// (see the module documentation); 1 or less turns it off. The
     /// mesher's own depth-discontinuity factor.
     pub step_ratio: f64,
+    /// Whether openings too wide for a hole but subtending no more than
+    /// `max_hole_sr` (gallery ends) are spanned across at their rim rather
+    /// than capped from the sensor; see the module documentation.
+    pub span_ends: bool,
 }
+
+/// Ends with more edges than this are capped (spanning them costs the
+/// square of their length).
+pub const MAX_END_EDGES: usize = 8192;
 
 impl Default for CloseConfig {
     /// 1024 edges, 12 m and 0.35 sr (a cone of 19° half-angle): every wet
@@ -96,6 +116,7 @@ impl Default for CloseConfig {
             max_hole_sr: 0.35,
             sensor_origin: [0.0; 3],
             step_ratio: 1.5,
+            span_ends: true,
         }
     }
 }
@@ -152,6 +173,11 @@ pub struct CloseReport {
     pub centroid_fans: usize,
     /// Loops capped by a fan from the sensor origin.
     pub caps_added: usize,
+    /// Gallery ends spanned across at their rim (counted apart from
+    /// `holes_closed`).
+    pub ends_spanned: usize,
+    /// Area of the triangles spanning ends, m².
+    pub end_area_m2: f64,
     /// Triangles added (all flagged synthetic).
     pub synthetic_triangles: usize,
     /// Vertices added (centroids and cap apexes).
@@ -384,10 +410,35 @@ pub fn close_mesh(
     let mut added_edges: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
     for ring in &loops {
         let positions: Vec<V3> = ring.iter().map(|&v| widen(vertices[v as usize])).collect();
+        let narrow = solid_angle(&positions, config.sensor_origin).abs() <= config.max_hole_sr;
         let small = ring.len() <= config.max_hole_edges
-            && solid_angle(&positions, config.sensor_origin).abs() <= config.max_hole_sr
+            && narrow
             && diameter(&positions) <= config.max_hole_m;
-        if small {
+        // An end is seen from the sensor as a narrow cone: every rim
+        // direction within 60° of the rim's mean direction (a loop in a
+        // plane through the sensor has a solid angle of 0 by the formula
+        // but is no end).
+        let end = !small
+            && narrow
+            && config.span_ends
+            && ring.len() <= MAX_END_EDGES
+            && within_cone(&positions, config.sensor_origin, 0.5);
+        if end {
+            let first = closed.triangles.len();
+            fill_hole(
+                ring,
+                &positions,
+                config,
+                &out,
+                &mut added_edges,
+                &mut closed,
+            )?;
+            closed.report.ends_spanned += 1;
+            for t in &closed.triangles[first..] {
+                let p = t.map(|i| widen(closed.vertices[i as usize]));
+                closed.report.end_area_m2 += norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0;
+            }
+        } else if small {
             let first = closed.triangles.len();
             let before: std::collections::HashSet<(u32, u32)> = added_edges.clone();
             fill_hole(
@@ -427,6 +478,23 @@ pub fn close_mesh(
         }
     }
     Ok(closed)
+}
+
+/// Whether every point's direction from `o` is within the angle whose
+/// cosine is `min_cos` of the points' mean direction.
+fn within_cone(p: &[V3], o: V3, min_cos: f64) -> bool {
+    let dirs: Vec<V3> = p.iter().filter_map(|&q| unit(sub(q, o))).collect();
+    if dirs.len() != p.len() {
+        return false;
+    }
+    let mut mean = [0.0; 3];
+    for d in &dirs {
+        mean = add(mean, *d, 1.0);
+    }
+    let Some(axis) = unit(mean) else {
+        return false;
+    };
+    dirs.iter().all(|d| dot(*d, axis) >= min_cos)
 }
 
 /// Largest distance between two points (exact: the loops measured are

@@ -33,7 +33,7 @@
 //! `step` and doubling `n_ψ` changes the demo's station areas by less than
 //! 1e-4 (README).
 
-use crate::sim::gallery::{self, free_space_distance};
+use crate::sim::gallery::{self, Scene};
 use crate::survey::section::cut;
 
 use super::vec3::{add, norm, V3};
@@ -41,6 +41,8 @@ use super::vec3::{add, norm, V3};
 /// Resolution of the ground-truth integrals.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TruthConfig {
+    /// The scene whose truth this is.
+    pub scene: Scene,
     /// Half-angle of the motor base's blind cone, degrees.
     pub base_cone_deg: f64,
     /// Volume: cells in `z = cos(polar angle)`.
@@ -56,6 +58,7 @@ pub struct TruthConfig {
 impl Default for TruthConfig {
     fn default() -> Self {
         TruthConfig {
+            scene: Scene::Demo,
             base_cone_deg: gallery::GalleryConfig::default().base_cone_deg,
             volume_z_cells: 256,
             volume_azimuth_cells: 512,
@@ -80,7 +83,7 @@ pub fn visible_volume(config: &TruthConfig) -> f64 {
             let phi = (j as f64 + 0.5) * dphi;
             let d = [s * phi.cos(), s * phi.sin(), z];
             // The gallery is closed: every ray hits within 40 m.
-            let r = gallery::cast([0.0; 3], d).unwrap_or(0.0);
+            let r = config.scene.cast([0.0; 3], d).unwrap_or(0.0);
             row += r * r * r;
         }
         sum += row;
@@ -90,7 +93,7 @@ pub fn visible_volume(config: &TruthConfig) -> f64 {
 
 /// Whether the sensor at the origin sees the free-space point `p`: its
 /// direction is outside the blind cone and no rock lies before it.
-fn visible(p: V3, base_cos: f64) -> bool {
+fn visible(scene: Scene, p: V3, base_cos: f64) -> bool {
     let len = norm(p);
     if len == 0.0 {
         return true;
@@ -106,7 +109,7 @@ fn visible(p: V3, base_cos: f64) -> bool {
         if t >= len {
             return true;
         }
-        let s = free_space_distance(add([0.0; 3], d, t));
+        let s = scene.free_space_distance(add([0.0; 3], d, t));
         if s < 1e-4 {
             return false;
         }
@@ -116,8 +119,8 @@ fn visible(p: V3, base_cos: f64) -> bool {
 }
 
 /// Free-space intervals `[t0, t1)` along `o + t·d`, `t` in `[0, t_max]`.
-fn free_intervals(o: V3, d: V3, t_max: f64) -> Vec<(f64, f64)> {
-    let at = |t: f64| free_space_distance(add(o, d, t));
+fn free_intervals(scene: Scene, o: V3, d: V3, t_max: f64) -> Vec<(f64, f64)> {
+    let at = |t: f64| scene.free_space_distance(add(o, d, t));
     let refine = |mut lo: f64, mut hi: f64, free_at_lo: bool| {
         for _ in 0..40 {
             let mid = 0.5 * (lo + hi);
@@ -173,9 +176,17 @@ fn box_exit(o: V3, d: V3, lo: V3, hi: V3) -> f64 {
     t.max(0.0)
 }
 
-/// The gallery's free space lies in this box (walls, drift, roughness).
-const FREE_LO: V3 = [-12.01, -2.5, -1.45];
-const FREE_HI: V3 = [12.01, 10.01, 2.25];
+/// The box the scene's free space lies in (walls, drifts, roughness); the
+/// open drift's up to the sensor's reach.
+fn free_box(scene: Scene) -> (V3, V3) {
+    match scene {
+        Scene::OpenDrift => (
+            [-gallery::MAX_RANGE_M, -2.5, -1.45],
+            [gallery::MAX_RANGE_M, 2.5, 2.25],
+        ),
+        _ => ([-12.01, -2.5, -1.45], [12.01, 10.01, 2.25]),
+    }
+}
 
 /// The area of the visible region cut by the plane `normal · x = offset`
 /// (`normal` a unit vector), m².
@@ -190,14 +201,15 @@ pub fn visible_section_area(normal: V3, offset: f64, config: &TruthConfig) -> f6
     for k in 0..n {
         let psi = (k as f64 + 0.5) * dpsi;
         let e = add(w.map(|x| x * psi.cos()), h, psi.sin());
-        let inside_box = (0..3).all(|a| c[a] > FREE_LO[a] && c[a] < FREE_HI[a]);
+        let (lo, hi) = free_box(config.scene);
+        let inside_box = (0..3).all(|a| c[a] > lo[a] && c[a] < hi[a]);
         if !inside_box {
             continue;
         }
-        let t_max = box_exit(c, e, FREE_LO, FREE_HI);
-        for (t0, t1) in free_intervals(c, e, t_max) {
+        let t_max = box_exit(c, e, lo, hi);
+        for (t0, t1) in free_intervals(config.scene, c, e, t_max) {
             // Visibility inside the free stretch: samples, then bisection.
-            let seen = |t: f64| visible(add(c, e, t), base_cos);
+            let seen = |t: f64| visible(config.scene, add(c, e, t), base_cos);
             let samples = (((t1 - t0) / step).ceil() as usize).max(1);
             let mut prev_t = t0 + 1e-9;
             let mut prev = seen(prev_t);
@@ -270,6 +282,9 @@ pub struct Accuracy {
     pub model_volume_m3: f64,
     /// The true visible volume, m³.
     pub truth_volume_m3: f64,
+    /// Whether both volumes are between the first and the last station
+    /// (the open drift) rather than the whole model's and region's.
+    pub volume_between_stations: bool,
 }
 
 impl Accuracy {
@@ -283,22 +298,42 @@ impl Accuracy {
 /// drift, the end walls (±12 m) left out — a plane on a wall parallel to
 /// it has no well-defined section.
 pub fn stations(step: f64) -> Vec<f64> {
-    let n = (11.75 / step).floor() as i64;
+    stations_of(Scene::Demo, step)
+}
+
+/// How far along X from the sensor the open drift's figures are compared,
+/// m: where a 16-beam station sees the drift well (docs/survey.md gives
+/// the stations beyond).
+pub const OPEN_DRIFT_REACH_M: f64 = 12.0;
+
+/// [`stations`] of `scene`: the demo's between its end walls, the open
+/// drift's within [`OPEN_DRIFT_REACH_M`].
+pub fn stations_of(scene: Scene, step: f64) -> Vec<f64> {
+    let reach = match scene {
+        Scene::OpenDrift => OPEN_DRIFT_REACH_M,
+        _ => 11.75,
+    };
+    let n = (reach / step + 1e-9).floor() as i64;
     (-n..=n).map(|k| k as f64 * step).collect()
 }
 
-/// Compares a closed model of the gallery (the demo's, in its world frame)
-/// with the truth at [`stations`]`(step)`.
+/// Compares a closed model of the scene (in its world frame) with the
+/// truth at [`stations_of`]`(scene, step)`. The volume is the whole
+/// model's against the visible region's for the demo gallery; for the
+/// open drift, whose visible region runs on out of reach, the model's
+/// between the first and last stations against the truth's sections
+/// integrated between them (the trapezoid rule over the stations).
 pub fn accuracy(
     vertices: &[[f32; 3]],
     triangles: &[[u32; 3]],
     step: f64,
     config: &TruthConfig,
 ) -> Result<Accuracy, crate::survey::section::SectionError> {
-    let model_volume_m3 = crate::survey::volume::enclosed_volume(vertices, triangles)?;
+    let closed_volume = crate::survey::volume::enclosed_volume(vertices, triangles)?;
     let x = [1.0, 0.0, 0.0];
     let mut out = Vec::new();
-    for s in stations(step) {
+    let at = stations_of(config.scene, step);
+    for &s in &at {
         let model = cut(vertices, triangles, x, [s, 0.0, 0.0], s)?;
         out.push(StationError {
             station_m: s,
@@ -313,12 +348,25 @@ pub fn accuracy(
         .iter()
         .map(|e| (e.station_m, e.relative().abs()))
         .fold((f64::NAN, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    let volume_between_stations = config.scene == Scene::OpenDrift;
+    let (model_volume_m3, truth_volume_m3) = match (config.scene, at.first(), at.last()) {
+        (Scene::OpenDrift, Some(&from), Some(&to)) => {
+            let model = crate::survey::volume::volume_between(vertices, triangles, x, from, to)?;
+            let truth: f64 = out
+                .windows(2)
+                .map(|w| 0.5 * (w[0].truth_m2 + w[1].truth_m2) * (w[1].station_m - w[0].station_m))
+                .sum();
+            (model, truth)
+        }
+        _ => (closed_volume, visible_volume(config)),
+    };
     Ok(Accuracy {
         stations: out,
         median_area_error: median,
         worst_area_error: worst,
         worst_station_m,
         model_volume_m3,
-        truth_volume_m3: visible_volume(config),
+        truth_volume_m3,
+        volume_between_stations,
     })
 }
