@@ -377,7 +377,15 @@ fn the_watertight_demo_model_against_the_truth() {
     let run = run_rig(&rig, &scan.ranges).unwrap();
     let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
     let c = close_mesh(v, t, &CloseConfig::default()).unwrap();
-    let a = accuracy(&c.vertices, &c.triangles, 0.5, &TruthConfig::default()).unwrap();
+    let flags = c.synthetic_flags();
+    let a = accuracy(
+        &c.vertices,
+        &c.triangles,
+        Some(&flags),
+        0.5,
+        &TruthConfig::default(),
+    )
+    .unwrap();
     assert_eq!(a.stations.len(), 47);
     assert!(
         a.median_area_error <= 0.005,
@@ -439,7 +447,6 @@ fn close_keeps_what_the_vertices_carry_as_mesh_watertight_does() {
 /// other side: sections cut short by −14 % at 10 m.
 #[test]
 fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
-    use oramg::survey::section::cut;
     use oramg::survey::truth::{accuracy, TruthConfig};
     let rig = demo_rig().into_valid().unwrap();
     let config = GalleryConfig {
@@ -461,7 +468,8 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
         c.report
     );
     assert!(mesh_stats(&c.vertices, &c.triangles).unwrap().closed);
-    let a = accuracy(&c.vertices, &c.triangles, 0.5, &truth).unwrap();
+    let flags = c.synthetic_flags();
+    let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
     assert_eq!(a.stations.len(), 49);
     assert!(
         a.median_area_error <= 0.005,
@@ -473,20 +481,13 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
         "volume {}",
         a.volume_error()
     );
-    let flags = c.synthetic_flags();
-    let mut unflagged_worst = 0.0f64;
-    for e in &a.stations {
-        let s = e.station_m;
-        let section = cut(&c.vertices, &c.triangles, [1.0, 0.0, 0.0], [s, 0.0, 0.0], s).unwrap();
-        let trust = section.trust(&c.vertices, &c.triangles, Some(&flags));
-        let error = e.relative().abs();
-        if trust.is_flagged(0.02) {
-            continue;
-        }
-        assert!(error <= 0.02, "station {s}: {error} unflagged ({trust:?})");
-        unflagged_worst = unflagged_worst.max(error);
-    }
-    assert!(unflagged_worst > 0.0);
+    let (at, worst) = a.worst_unflagged(0.02);
+    assert!(
+        worst > 0.0 && worst <= 0.02,
+        "worst unflagged {worst} at {at}"
+    );
+    assert_eq!(a.missed(0.02), 0);
+    assert!(a.flagged(0.02) <= 2, "{}", a.flagged(0.02));
     // Capped from the sensor as before: the sections are cut short.
     let capped = CloseConfig {
         span_ends: false,
@@ -494,7 +495,69 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
     };
     let old = close_mesh(v, t, &capped).unwrap();
     assert_eq!((old.report.ends_spanned, old.report.caps_added), (0, 3));
-    let b = accuracy(&old.vertices, &old.triangles, 0.5, &truth).unwrap();
+    let b = accuracy(&old.vertices, &old.triangles, None, 0.5, &truth).unwrap();
     let at_10 = b.stations.iter().find(|e| e.station_m == 10.0).unwrap();
     assert!(at_10.relative() < -0.10, "{at_10:?}");
+}
+
+/// The flat-walled gallery and the circular tunnel (thesis beam table,
+/// 8 mm noise) against their visible truth: median ≤ 0.5 %, volume ≤ 1 %,
+/// and every station at least 1 m from an end wall within 2 % or flagged.
+/// The stations 0.5 m before an end wall are off by −2.7 % (gallery) and
+/// −3.6 % (tunnel) and the chord bound does not flag them: the triangles
+/// there bridge the side wall and the end wall, a chord along the gallery
+/// that the bound (chords across the section) does not see. Asserted as
+/// found, so that a bound that learns it shows here.
+#[test]
+fn the_flat_gallery_and_the_tunnel_against_their_truth() {
+    use oramg::survey::truth::{accuracy, TruthConfig};
+    let rig = demo_rig().into_valid().unwrap();
+    for (scene, worst_near_end) in [
+        (gallery::Scene::FlatGallery, (-0.032, -0.022)),
+        (gallery::Scene::Tunnel, (-0.042, -0.030)),
+    ] {
+        let config = GalleryConfig {
+            scene,
+            ..GalleryConfig::default()
+        };
+        let scan = gallery::scan(&rig, &config);
+        let run = run_rig(&rig, &scan.ranges).unwrap();
+        let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
+        let c = close_mesh(v, t, &CloseConfig::default()).unwrap();
+        assert_eq!(c.report.caps_added, 1, "{scene:?}: the blind cone");
+        let truth = TruthConfig {
+            scene,
+            ..TruthConfig::default()
+        };
+        let flags = c.synthetic_flags();
+        let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+        assert_eq!(a.stations.len(), 47);
+        assert!(
+            a.median_area_error <= 0.005,
+            "{scene:?}: median {}",
+            a.median_area_error
+        );
+        assert!(
+            a.volume_error().abs() <= 0.01,
+            "{scene:?}: volume {}",
+            a.volume_error()
+        );
+        for s in &a.stations {
+            let e = s.relative();
+            if s.station_m.abs() <= 11.0 {
+                assert!(
+                    e.abs() <= 0.02 || s.trust.is_flagged(0.02),
+                    "{scene:?} at {}: {e} unflagged",
+                    s.station_m
+                );
+            }
+        }
+        let near_end = a.stations.iter().find(|s| s.station_m == -11.5).unwrap();
+        let e = near_end.relative();
+        assert!(
+            e > worst_near_end.0 && e < worst_near_end.1 && !near_end.trust.is_flagged(0.02),
+            "{scene:?}: {e} ({:?})",
+            near_end.trust
+        );
+    }
 }

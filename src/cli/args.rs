@@ -37,6 +37,11 @@ pub enum SceneChoice {
     /// The demo's main drift running on out of the sensor's reach both
     /// ways (no end wall, side drift, pillar or wet patch)
     OpenDrift,
+    /// A straight gallery of flat smooth walls, 4 × 3 m, end walls at
+    /// ±12 m
+    FlatGallery,
+    /// A circular tunnel of 2 m radius, end walls at ±12 m
+    Tunnel,
 }
 
 impl From<SceneChoice> for oramg::sim::gallery::Scene {
@@ -44,6 +49,8 @@ impl From<SceneChoice> for oramg::sim::gallery::Scene {
         match s {
             SceneChoice::Demo => oramg::sim::gallery::Scene::Demo,
             SceneChoice::OpenDrift => oramg::sim::gallery::Scene::OpenDrift,
+            SceneChoice::FlatGallery => oramg::sim::gallery::Scene::FlatGallery,
+            SceneChoice::Tunnel => oramg::sim::gallery::Scene::Tunnel,
         }
     }
 }

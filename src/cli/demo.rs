@@ -198,9 +198,14 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         if !working.is_drawn() && !a.json {
             working.note(&format!("{what} …"));
         }
-        let accuracy =
-            oramg::survey::truth::accuracy(&closed.vertices, &closed.triangles, 0.5, &truth)
-                .context("the survey accuracy")?;
+        let accuracy = oramg::survey::truth::accuracy(
+            &closed.vertices,
+            &closed.triangles,
+            Some(&closed.synthetic_flags()),
+            0.5,
+            &truth,
+        )
+        .context("the survey accuracy")?;
         survey_accuracy = Some(super::report::AccuracyReport::of(&accuracy));
     }
     if watertight.is_none() {

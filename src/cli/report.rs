@@ -146,6 +146,9 @@ pub struct StationAccuracy {
     model_m2: f64,
     truth_m2: f64,
     error: f64,
+    chord_error_bound: f64,
+    measured_fraction: f64,
+    flagged: bool,
 }
 
 /// The watertight model against the simulated gallery's truth (`oramg demo
@@ -162,12 +165,23 @@ pub struct AccuracyReport {
     /// Whether the volumes are between the first and last station rather
     /// than the whole model's and visible region's.
     volume_between_stations: bool,
+    /// The trust threshold the flags below use.
+    max_station_error: f64,
+    /// Stations whose chord error bound exceeds it.
+    flagged_stations: usize,
+    /// The largest |error| over the unflagged stations, and where.
+    worst_unflagged_error: f64,
+    worst_unflagged_station_m: f64,
+    /// Stations off by more than the threshold that are not flagged.
+    missed_stations: usize,
     stations: Vec<StationAccuracy>,
 }
 
 impl AccuracyReport {
-    /// The report of `a` (sections every 0.5 m along X).
+    /// The report of `a` (sections every 0.5 m along X), stations flagged
+    /// at the default `--max-station-error`.
     pub fn of(a: &oramg::survey::truth::Accuracy) -> Self {
+        const MAX: f64 = oramg::survey::section::DEFAULT_MAX_STATION_ERROR;
         AccuracyReport {
             section_step_m: 0.5,
             median_area_error: a.median_area_error,
@@ -177,6 +191,11 @@ impl AccuracyReport {
             truth_volume_m3: a.truth_volume_m3,
             volume_error: a.volume_error(),
             volume_between_stations: a.volume_between_stations,
+            max_station_error: MAX,
+            flagged_stations: a.flagged(MAX),
+            worst_unflagged_error: a.worst_unflagged(MAX).1,
+            worst_unflagged_station_m: a.worst_unflagged(MAX).0,
+            missed_stations: a.missed(MAX),
             stations: a
                 .stations
                 .iter()
@@ -185,6 +204,9 @@ impl AccuracyReport {
                     model_m2: s.model_m2,
                     truth_m2: s.truth_m2,
                     error: s.relative(),
+                    chord_error_bound: s.trust.chord_error_bound,
+                    measured_fraction: s.trust.measured_fraction,
+                    flagged: s.trust.is_flagged(MAX),
                 })
                 .collect(),
         }
@@ -196,7 +218,9 @@ impl AccuracyReport {
         let last = self.stations.last().map_or(0.0, |s| s.station_m);
         format!(
             "survey accuracy: sections every {} m along X ({} stations, {first} m to {last} m): \
-             median area error {:.2}%, worst {:+.2}% at {} m; volume{} {:.3} m³ vs true visible {:.3} m³ ({:+.2}%)\n",
+             median area error {:.2}%, worst {:+.2}% at {} m; volume{} {:.3} m³ vs true visible {:.3} m³ ({:+.2}%)\n\
+             survey trust: {} station(s) flagged (chord error bound over {}%); worst unflagged {:.2}% at {} m; \
+             {} station(s) off by more than {}% not flagged\n",
             self.section_step_m,
             self.stations.len(),
             self.median_area_error * 100.0,
@@ -212,7 +236,13 @@ impl AccuracyReport {
             },
             self.model_volume_m3,
             self.truth_volume_m3,
-            self.volume_error * 100.0
+            self.volume_error * 100.0,
+            self.flagged_stations,
+            self.max_station_error * 100.0,
+            self.worst_unflagged_error * 100.0,
+            self.worst_unflagged_station_m,
+            self.missed_stations,
+            self.max_station_error * 100.0
         )
     }
 }

@@ -81,9 +81,10 @@ fn read_mesh(path: &Path) -> anyhow::Result<PlyMesh> {
 /// Closes the holes of a mesh: a watertight model.
 ///
 /// Boundary loops up to the size limits are triangulated as the sensor
-/// (at the origin) saw them; larger openings (the motor base's blind cone,
-/// unscanned space) are capped by a fan from the sensor origin. Every added
-/// triangle is flagged (see `-o`).
+/// (at the origin) saw them; gallery ends (too wide for a hole, narrow as
+/// seen from the sensor) are spanned across at their rim; larger openings
+/// (the motor base's blind cone, unscanned space) are capped by a fan from
+/// the sensor origin. Every added triangle is flagged (see `-o`).
 #[derive(Debug, Args)]
 pub struct CloseArgs {
     /// The mesh to close (.ply, .stl, .obj, .dxf or .glb, by extension)
@@ -314,7 +315,7 @@ pub struct SectionArgs {
     /// Flag a station whose chord error bound (the area the outline's
     /// chords can cut from a wall curved like the gallery, over its area)
     /// exceeds this share
-    #[arg(long, value_name = "F", default_value_t = 0.02, value_parser = positive)]
+    #[arg(long, value_name = "F", default_value_t = oramg::survey::section::DEFAULT_MAX_STATION_ERROR, value_parser = positive)]
     max_station_error: f64,
     /// Print one JSON object instead of text
     #[arg(long)]

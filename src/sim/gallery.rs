@@ -25,6 +25,13 @@ pub enum Scene {
     /// running on past the sensor's reach both ways: no end wall, no side
     /// drift, no pillar, no wet patches.
     OpenDrift,
+    /// A straight gallery of flat, smooth walls, 4 m wide and 3 m high
+    /// (floor 1.3 m below the sensor), end walls at ±12 m: its walls are
+    /// seen at grazing angles far along, where chords cut the corners.
+    FlatGallery,
+    /// A circular tunnel of 2 m radius (its axis 0.2 m above the sensor),
+    /// end walls at ±12 m.
+    Tunnel,
 }
 
 impl Scene {
@@ -32,6 +39,19 @@ impl Scene {
     /// Euclidean: the roughness is gentle).
     pub fn free_space_distance(self, p: [f64; 3]) -> f64 {
         let [x, y, z] = p;
+        match self {
+            Scene::FlatGallery => {
+                return (2.0 - y.abs())
+                    .min(z + 1.3)
+                    .min(1.7 - z)
+                    .min(12.0 - x.abs());
+            }
+            Scene::Tunnel => {
+                let r = (y * y + (z - 0.2) * (z - 0.2)).sqrt();
+                return (2.0 - r).min(12.0 - x.abs());
+            }
+            Scene::Demo | Scene::OpenDrift => {}
+        }
         let floor = -1.3 + 0.05 * rough(x, y, 0.4);
         let ceiling = 2.1 + 0.06 * rough(x, y, 1.7) - 0.15 * (y / 2.0) * (y / 2.0);
         let half_width = 2.0 + 0.08 * rough(x, z, 2.9);
@@ -100,7 +120,7 @@ impl Scene {
     fn wet_patches(self) -> &'static [([f64; 3], f64)] {
         match self {
             Scene::Demo => &WET,
-            Scene::OpenDrift => &[],
+            _ => &[],
         }
     }
 
@@ -109,6 +129,8 @@ impl Scene {
         match self {
             Scene::Demo => "demo",
             Scene::OpenDrift => "open-drift",
+            Scene::FlatGallery => "flat-gallery",
+            Scene::Tunnel => "tunnel",
         }
     }
 }

@@ -282,6 +282,10 @@ pub struct Profile {
     pub triangles: Vec<u32>,
 }
 
+/// The chord error bound above which a station is flagged by default
+/// (`section --max-station-error`, the demo's accuracy report): 2 %.
+pub const DEFAULT_MAX_STATION_ERROR: f64 = 0.02;
+
 /// How far a station's figures can be trusted: how its outline was
 /// obtained and the area its chords can miss.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]

@@ -184,6 +184,7 @@ fn free_box(scene: Scene) -> (V3, V3) {
             [-gallery::MAX_RANGE_M, -2.5, -1.45],
             [gallery::MAX_RANGE_M, 2.5, 2.25],
         ),
+        Scene::FlatGallery | Scene::Tunnel => ([-12.01, -2.01, -1.81], [12.01, 2.01, 2.21]),
         _ => ([-12.01, -2.5, -1.45], [12.01, 10.01, 2.25]),
     }
 }
@@ -258,6 +259,9 @@ pub struct StationError {
     pub model_m2: f64,
     /// The true visible section area, m².
     pub truth_m2: f64,
+    /// How the model's section was obtained (its measured share, chords
+    /// and their error bound; see [`crate::survey::section::Section::trust`]).
+    pub trust: crate::survey::section::StationTrust,
 }
 
 impl StationError {
@@ -288,6 +292,33 @@ pub struct Accuracy {
 }
 
 impl Accuracy {
+    /// Stations whose trust flags them at `max_error`.
+    pub fn flagged(&self, max_error: f64) -> usize {
+        self.stations
+            .iter()
+            .filter(|s| s.trust.is_flagged(max_error))
+            .count()
+    }
+
+    /// The largest `|relative error|` over the stations not flagged at
+    /// `max_error`, and where (NaN where every station is flagged).
+    pub fn worst_unflagged(&self, max_error: f64) -> (f64, f64) {
+        self.stations
+            .iter()
+            .filter(|s| !s.trust.is_flagged(max_error))
+            .map(|s| (s.station_m, s.relative().abs()))
+            .fold((f64::NAN, 0.0), |a, b| if b.1 > a.1 { b } else { a })
+    }
+
+    /// Stations off by more than `max_error` that their trust does not
+    /// flag: what the bound missed.
+    pub fn missed(&self, max_error: f64) -> usize {
+        self.stations
+            .iter()
+            .filter(|s| s.relative().abs() > max_error && !s.trust.is_flagged(max_error))
+            .count()
+    }
+
     /// `(model − truth) / truth` of the volume.
     pub fn volume_error(&self) -> f64 {
         (self.model_volume_m3 - self.truth_volume_m3) / self.truth_volume_m3
@@ -318,7 +349,8 @@ pub fn stations_of(scene: Scene, step: f64) -> Vec<f64> {
 }
 
 /// Compares a closed model of the scene (in its world frame) with the
-/// truth at [`stations_of`]`(scene, step)`. The volume is the whole
+/// truth at [`stations_of`]`(scene, step)`; `synthetic[t]` (if given)
+/// says triangle `t` was added by closing, for each station's trust. The volume is the whole
 /// model's against the visible region's for the demo gallery; for the
 /// open drift, whose visible region runs on out of reach, the model's
 /// between the first and last stations against the truth's sections
@@ -326,6 +358,7 @@ pub fn stations_of(scene: Scene, step: f64) -> Vec<f64> {
 pub fn accuracy(
     vertices: &[[f32; 3]],
     triangles: &[[u32; 3]],
+    synthetic: Option<&[bool]>,
     step: f64,
     config: &TruthConfig,
 ) -> Result<Accuracy, crate::survey::section::SectionError> {
@@ -339,6 +372,7 @@ pub fn accuracy(
             station_m: s,
             model_m2: model.area_m2(),
             truth_m2: visible_section_area(x, s, config),
+            trust: model.trust(vertices, triangles, synthetic),
         });
     }
     let mut errors: Vec<f64> = out.iter().map(|e| e.relative().abs()).collect();
