@@ -487,7 +487,7 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
         "worst unflagged {worst} at {at}"
     );
     assert_eq!(a.missed(0.02), 0);
-    assert!(a.flagged(0.02) <= 2, "{}", a.flagged(0.02));
+    assert!(a.flagged(0.02) <= 4, "{}", a.flagged(0.02));
     // Capped from the sensor as before: the sections are cut short.
     let capped = CloseConfig {
         span_ends: false,
@@ -501,21 +501,18 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
 }
 
 /// The flat-walled gallery and the circular tunnel (thesis beam table,
-/// 8 mm noise) against their visible truth: median ≤ 0.5 %, volume ≤ 1 %,
-/// and every station at least 1 m from an end wall within 2 % or flagged.
-/// The stations 0.5 m before an end wall are off by −2.7 % (gallery) and
-/// −3.6 % (tunnel) and the chord bound does not flag them: the triangles
-/// there bridge the side wall and the end wall, a chord along the gallery
-/// that the bound (chords across the section) does not see. Asserted as
-/// found, so that a bound that learns it shows here.
+/// 8 mm noise) against their visible truth, the goals: median
+/// ≤ 0.5 %, volume ≤ 1 %, worst ≤ 2 % over the unflagged stations and
+/// every station off by more than 2 % flagged. The stations 0.5 m before
+/// an end wall are off by −2.7 % (gallery) and −3.6 % (tunnel): the
+/// triangles there bridge the side wall and the end wall, a chord along
+/// the gallery that only the crease term of the bound sees (without it
+/// they went unflagged).
 #[test]
 fn the_flat_gallery_and_the_tunnel_against_their_truth() {
     use oramg::survey::truth::{accuracy, TruthConfig};
     let rig = demo_rig().into_valid().unwrap();
-    for (scene, worst_near_end) in [
-        (gallery::Scene::FlatGallery, (-0.032, -0.022)),
-        (gallery::Scene::Tunnel, (-0.042, -0.030)),
-    ] {
+    for scene in [gallery::Scene::FlatGallery, gallery::Scene::Tunnel] {
         let config = GalleryConfig {
             scene,
             ..GalleryConfig::default()
@@ -542,22 +539,16 @@ fn the_flat_gallery_and_the_tunnel_against_their_truth() {
             "{scene:?}: volume {}",
             a.volume_error()
         );
-        for s in &a.stations {
-            let e = s.relative();
-            if s.station_m.abs() <= 11.0 {
-                assert!(
-                    e.abs() <= 0.02 || s.trust.is_flagged(0.02),
-                    "{scene:?} at {}: {e} unflagged",
-                    s.station_m
-                );
-            }
-        }
-        let near_end = a.stations.iter().find(|s| s.station_m == -11.5).unwrap();
-        let e = near_end.relative();
+        assert_eq!(a.missed(0.02), 0, "{scene:?}");
+        let (at, worst) = a.worst_unflagged(0.02);
+        assert!(worst <= 0.02, "{scene:?}: {worst} at {at}");
         assert!(
-            e > worst_near_end.0 && e < worst_near_end.1 && !near_end.trust.is_flagged(0.02),
-            "{scene:?}: {e} ({:?})",
-            near_end.trust
+            a.flagged(0.02) <= 12,
+            "{scene:?}: {} flagged",
+            a.flagged(0.02)
         );
+        let near_end = a.stations.iter().find(|s| s.station_m == -11.5).unwrap();
+        assert!(near_end.relative() < -0.02, "{scene:?}: {near_end:?}");
+        assert!(near_end.trust.is_flagged(0.02), "{scene:?}: {near_end:?}");
     }
 }

@@ -361,9 +361,10 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
         std::fs::write(&path, body).with_context(|| format!("writing {}", path.display()))
     };
     let synthetic = mesh.synthetic.as_deref();
+    let normals = oramg::survey::section::vertex_normals(&mesh.vertices, &mesh.triangles);
     let trust: Vec<StationTrust> = sections
         .iter()
-        .map(|s| s.trust(&mesh.vertices, &mesh.triangles, synthetic))
+        .map(|s| s.trust_with(&mesh.vertices, &mesh.triangles, synthetic, &normals))
         .collect();
     write(
         "sections.csv",

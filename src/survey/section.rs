@@ -308,9 +308,13 @@ pub struct StationTrust {
     /// chord: the span of the samples, its triangle's corners, along the
     /// outline), exact for a circular tunnel. A straight wall seen at
     /// grazing incidence is where it is large: one 2.7 m chord across a
-    /// 4 × 3 m gallery's corner gives 7 %. It does not cover range noise,
-    /// nor rock the scan did not see (the synthetic outline's chords are
-    /// in it as chords, whatever lies behind them).
+    /// 4 × 3 m gallery's corner gives 7 %. Where a crease runs through a
+    /// crossed triangle across the gallery (an end wall's corner: its
+    /// corners' normals more than [`CREASE_DEG`] apart), the segment counts
+    /// the area the surface can stand off the triangle there instead, if
+    /// larger (see `crease_depth_m`). It does not cover range noise, nor
+    /// rock the scan did not see (the synthetic outline's chords are in it
+    /// as chords, whatever lies behind them).
     pub chord_error_bound: f64,
 }
 
@@ -342,6 +346,101 @@ pub struct Section {
     pub profiles: Vec<Profile>,
 }
 
+/// Corners whose normals differ by more than this (degrees) put a crease
+/// inside their triangle (a wall meeting an end wall, a floor meeting a
+/// wall), not the curvature a rock wall or a tunnel has between samples.
+pub const CREASE_DEG: f64 = 20.0;
+
+/// Each vertex's normal: the sum of the cross products (twice the area
+/// times the unit normal) of the triangles at it, not normalised; zero for
+/// a vertex no triangle uses. Computed once per mesh for
+/// [`Section::trust_with`].
+pub fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<V3> {
+    let mut normals = vec![[0.0; 3]; vertices.len()];
+    for t in triangles {
+        let Some(p) = t
+            .iter()
+            .map(|&v| vertices.get(v as usize).map(|q| widen(*q)))
+            .collect::<Option<Vec<V3>>>()
+        else {
+            continue;
+        };
+        let n = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        for &v in t {
+            let sum = &mut normals[v as usize];
+            *sum = [sum[0] + n[0], sum[1] + n[1], sum[2] + n[2]];
+        }
+    }
+    normals
+}
+
+/// How far the surface can stand off triangle `tri` where a crease runs
+/// through it: its corners' normals more than [`CREASE_DEG`] apart (by
+/// `φ`, the largest angle between two of them), the sampled surface on
+/// either side of the crease may turn by `φ` over the triangle, so it can
+/// lie up to `L sin(φ / 2) / 2` off its plane (`L` the triangle's reach
+/// across the crease, which runs along the cross product of the two
+/// normals: a floor meeting a wall along the gallery is crossed by the
+/// section's own short chords, an end wall by the long ones along the
+/// gallery), times the sine of the angle between the crease and the
+/// section's normal (a crease along the gallery is the in-plane chords'
+/// business); 0 where the corners agree. Multiplied by the outline's length on the
+/// triangle, it is the area a chord across the crease can miss, whichever
+/// way it runs (across the section, or along the gallery towards an end
+/// wall, which the in-plane chords do not see).
+fn crease_depth_m(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    normals: &[V3],
+    tri: u32,
+    section_normal: V3,
+) -> f64 {
+    let Some(corners) = triangles.get(tri as usize) else {
+        return 0.0;
+    };
+    let n: Vec<V3> = corners
+        .iter()
+        .filter_map(|&v| normals.get(v as usize).copied().and_then(unit))
+        .collect();
+    if n.len() != 3 {
+        return 0.0;
+    }
+    let pairs = [(0, 1), (1, 2), (0, 2)];
+    let (a, b) = pairs
+        .into_iter()
+        .min_by(|x, y| dot(n[x.0], n[x.1]).total_cmp(&dot(n[y.0], n[y.1])))
+        .unwrap_or((0, 1));
+    let min_cos = dot(n[a], n[b]);
+    if min_cos >= CREASE_DEG.to_radians().cos() {
+        return 0.0;
+    }
+    let phi = min_cos.clamp(-1.0, 1.0).acos();
+    let p: Vec<V3> = corners
+        .iter()
+        .filter_map(|&v| vertices.get(v as usize).map(|q| widen(*q)))
+        .collect();
+    if p.len() != 3 {
+        return 0.0;
+    }
+    // The crease runs along both normals' planes; what matters is how far
+    // the triangle reaches across it.
+    let Some(along) = unit(cross(n[a], n[b])) else {
+        return 0.0;
+    };
+    let across = |u: V3, v: V3| {
+        let d = sub(u, v);
+        norm(sub(d, along.map(|c| c * dot(d, along))))
+    };
+    let reach = across(p[0], p[1])
+        .max(across(p[1], p[2]))
+        .max(across(p[0], p[2]));
+    // A crease running along the section's normal is crossed by chords in
+    // the section's plane, which the curvature term covers; what runs
+    // across the gallery (an end wall's corner) counts in full.
+    let off_axis = norm(cross(along, section_normal));
+    reach * (phi / 2.0).sin() / 2.0 * off_axis
+}
+
 impl Section {
     /// How far the station can be trusted (see [`StationTrust`]), for the
     /// mesh it was cut from; `synthetic[t]`: triangle `t` is synthetic
@@ -351,6 +450,23 @@ impl Section {
         vertices: &[[f32; 3]],
         triangles: &[[u32; 3]],
         synthetic: Option<&[bool]>,
+    ) -> StationTrust {
+        self.trust_with(
+            vertices,
+            triangles,
+            synthetic,
+            &vertex_normals(vertices, triangles),
+        )
+    }
+
+    /// [`Section::trust`] with the mesh's [`vertex_normals`] computed once
+    /// for every station.
+    pub fn trust_with(
+        &self,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        synthetic: Option<&[bool]>,
+        normals: &[V3],
     ) -> StationTrust {
         let mut t = StationTrust {
             measured_fraction: 0.0,
@@ -394,9 +510,13 @@ impl Section {
                 }
                 // A chord of length C cuts C³ / (12 R) from a wall of
                 // radius R; this segment's share of it, by its length.
-                if radius > 0.0 {
-                    cut_m2 += length * chord * chord / (12.0 * radius);
-                }
+                let curved = if radius > 0.0 {
+                    length * chord * chord / (12.0 * radius)
+                } else {
+                    0.0
+                };
+                let crease = crease_depth_m(vertices, triangles, normals, tri, self.normal);
+                cut_m2 += curved.max(length * crease);
             }
         }
         let length = measured_m + t.synthetic_m;
@@ -846,27 +966,71 @@ mod tests {
     }
 
     /// A closed tube along x of `n` sides, circumradius `r`, from x = 0 to
-    /// x = 1, capped by fans.
+    /// x = 4 with a ring of vertices every metre, capped by fans.
     fn tube(n: u32, r: f64) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        const RINGS: u32 = 5;
         let mut v = Vec::new();
-        for x in [0.0f64, 1.0] {
+        for x in 0..RINGS {
             for k in 0..n {
                 let a = 2.0 * core::f64::consts::PI * f64::from(k) / f64::from(n);
                 v.push([x as f32, (r * a.cos()) as f32, (r * a.sin()) as f32]);
             }
         }
         v.push([0.0, 0.0, 0.0]);
-        v.push([1.0, 0.0, 0.0]);
-        let (c0, c1) = (2 * n, 2 * n + 1);
+        v.push([(RINGS - 1) as f32, 0.0, 0.0]);
+        let (c0, c1) = (RINGS * n, RINGS * n + 1);
+        let last = (RINGS - 1) * n;
         let mut t = Vec::new();
         for k in 0..n {
             let (a, b) = (k, (k + 1) % n);
-            t.push([a, b, n + b]);
-            t.push([a, n + b, n + a]);
+            for ring in 0..RINGS - 1 {
+                let (lo, hi) = (ring * n, (ring + 1) * n);
+                t.push([lo + a, lo + b, hi + b]);
+                t.push([lo + a, hi + b, hi + a]);
+            }
             t.push([c0, b, a]);
-            t.push([c1, n + a, n + b]);
+            t.push([c1, last + a, last + b]);
         }
         (v, t)
+    }
+
+    #[test]
+    fn a_crease_across_the_gallery_counts_one_along_it_does_not() {
+        // 2.5 m into the tube, the side triangles' corners see only the
+        // sides: the polygon's own corners run along the axis (the
+        // curvature term's business), so the crease term adds nothing.
+        let (v, t) = tube(12, 2.0);
+        let mid = cut(&v, &t, [1.0, 0.0, 0.0], [2.5, 0.0, 0.0], 2.5).unwrap();
+        let along = mid.trust(&v, &t, None);
+        // 0.5 m from the cap at x = 4, the corners on the last ring see the
+        // cap too: a crease across the axis, the bound grows.
+        let near = cut(&v, &t, [1.0, 0.0, 0.0], [3.5, 0.0, 0.0], 3.5).unwrap();
+        let across = near.trust(&v, &t, None);
+        assert!((mid.area_m2() - near.area_m2()).abs() < 1e-9);
+        assert!(
+            across.chord_error_bound > 2.0 * along.chord_error_bound,
+            "{across:?} vs {along:?}"
+        );
+        // The term itself: a triangle whose corners' normals are 90° apart
+        // across the axis, reach 1 m across the crease.
+        let corners = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let mut normals = vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]];
+        let tri = [[0u32, 1, 2]];
+        // The crease runs along z: across an x-normal section in full,
+        // along a z-normal one not at all.
+        let full = crease_depth_m(&corners, &tri, &normals, 0, [1.0, 0.0, 0.0]);
+        let expected = 2f64.sqrt() * (core::f64::consts::FRAC_PI_4).sin() / 2.0;
+        assert!((full - expected).abs() < 1e-9, "{full} vs {expected}");
+        assert_eq!(
+            crease_depth_m(&corners, &tri, &normals, 0, [0.0, 0.0, 1.0]),
+            0.0
+        );
+        // Corners 10° apart: no crease.
+        normals[1] = [1.0, 10f64.to_radians().tan(), 0.0];
+        assert_eq!(
+            crease_depth_m(&corners, &tri, &normals, 0, [1.0, 0.0, 0.0]),
+            0.0
+        );
     }
 
     #[test]
@@ -875,7 +1039,7 @@ mod tests {
         // from the circle; the bound is the sum of those segments for the
         // polygon's equivalent circle, close to the true loss.
         let (v, t) = tube(12, 2.0);
-        let s = cut(&v, &t, [1.0, 0.0, 0.0], [0.5, 0.0, 0.0], 0.5).unwrap();
+        let s = cut(&v, &t, [1.0, 0.0, 0.0], [2.5, 0.0, 0.0], 2.5).unwrap();
         let trust = s.trust(&v, &t, None);
         let circle = core::f64::consts::PI * 4.0;
         let loss = (circle - s.area_m2()) / s.area_m2();
@@ -892,7 +1056,7 @@ mod tests {
         // Finer sampling: the bound falls as the chord's cube over the
         // count (by about 27 / 3 = 9 from 12 to 36 sides).
         let (v36, t36) = tube(36, 2.0);
-        let fine = cut(&v36, &t36, [1.0, 0.0, 0.0], [0.5, 0.0, 0.0], 0.5)
+        let fine = cut(&v36, &t36, [1.0, 0.0, 0.0], [2.5, 0.0, 0.0], 2.5)
             .unwrap()
             .trust(&v36, &t36, None);
         let ratio = trust.chord_error_bound / fine.chord_error_bound;
@@ -901,7 +1065,8 @@ mod tests {
         let synthetic: Vec<bool> = t
             .iter()
             .map(|tri| {
-                tri.iter().all(|&k| k < 24 && (k % 12) <= 6) && tri.iter().any(|&k| k % 12 < 6)
+                tri.iter().all(|&k| (24..48).contains(&k) && (k % 12) <= 6)
+                    && tri.iter().any(|&k| k % 12 < 6)
             })
             .collect();
         let half = s.trust(&v, &t, Some(&synthetic));
@@ -917,7 +1082,7 @@ mod tests {
             assert_eq!(p.triangles.len(), p.points.len());
             for &tri in &p.triangles {
                 let xs = t[tri as usize].map(|k| v[k as usize][0]);
-                assert!(xs.iter().any(|&x| x < 0.5) && xs.iter().any(|&x| x > 0.5));
+                assert!(xs.iter().any(|&x| x < 2.5) && xs.iter().any(|&x| x > 2.5));
             }
         }
     }

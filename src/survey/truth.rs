@@ -366,13 +366,14 @@ pub fn accuracy(
     let x = [1.0, 0.0, 0.0];
     let mut out = Vec::new();
     let at = stations_of(config.scene, step);
+    let normals = crate::survey::section::vertex_normals(vertices, triangles);
     for &s in &at {
         let model = cut(vertices, triangles, x, [s, 0.0, 0.0], s)?;
         out.push(StationError {
             station_m: s,
             model_m2: model.area_m2(),
             truth_m2: visible_section_area(x, s, config),
-            trust: model.trust(vertices, triangles, synthetic),
+            trust: model.trust_with(vertices, triangles, synthetic, &normals),
         });
     }
     let mut errors: Vec<f64> = out.iter().map(|e| e.relative().abs()).collect();
