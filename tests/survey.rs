@@ -437,6 +437,22 @@ fn close_keeps_what_the_vertices_carry_as_mesh_watertight_does() {
     }
 }
 
+/// A scene scanned by the demo rig (thesis beam table, 8 mm noise) and
+/// meshed: its vertices and triangles.
+fn scene_mesh(scene: gallery::Scene) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let rig = demo_rig().into_valid().unwrap();
+    let config = GalleryConfig {
+        scene,
+        ..GalleryConfig::default()
+    };
+    let scan = gallery::scan(&rig, &config);
+    let run = run_rig(&rig, &scan.ranges).unwrap();
+    (
+        run.executor.vertices().to_vec(),
+        run.executor.triangles_out().to_vec(),
+    )
+}
+
 /// The open drift (the demo's main drift running on out of the sensor's
 /// reach both ways, thesis beam table, 8 mm noise): its two ends are
 /// spanned across at their rims, not fanned from the sensor, so sections
@@ -448,14 +464,8 @@ fn close_keeps_what_the_vertices_carry_as_mesh_watertight_does() {
 #[test]
 fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
     use oramg::survey::truth::{accuracy, TruthConfig};
-    let rig = demo_rig().into_valid().unwrap();
-    let config = GalleryConfig {
-        scene: gallery::Scene::OpenDrift,
-        ..GalleryConfig::default()
-    };
-    let scan = gallery::scan(&rig, &config);
-    let run = run_rig(&rig, &scan.ranges).unwrap();
-    let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
+    let (v, t) = scene_mesh(gallery::Scene::OpenDrift);
+    let (v, t) = (&v[..], &t[..]);
     let truth = TruthConfig {
         scene: gallery::Scene::OpenDrift,
         ..TruthConfig::default()
@@ -511,16 +521,9 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
 #[test]
 fn the_flat_gallery_and_the_tunnel_against_their_truth() {
     use oramg::survey::truth::{accuracy, TruthConfig};
-    let rig = demo_rig().into_valid().unwrap();
     for scene in [gallery::Scene::FlatGallery, gallery::Scene::Tunnel] {
-        let config = GalleryConfig {
-            scene,
-            ..GalleryConfig::default()
-        };
-        let scan = gallery::scan(&rig, &config);
-        let run = run_rig(&rig, &scan.ranges).unwrap();
-        let (v, t) = (run.executor.vertices(), run.executor.triangles_out());
-        let c = close_mesh(v, t, &CloseConfig::default()).unwrap();
+        let (v, t) = scene_mesh(scene);
+        let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
         assert_eq!(c.report.caps_added, 1, "{scene:?}: the blind cone");
         let truth = TruthConfig {
             scene,

@@ -994,7 +994,8 @@ impl CudaExecutor {
     }
 
     /// Meshes one whole frame of `ranges` (`[donut][column][beam]`, mm):
-    /// one upload, one point launch, one triangle launch, one download.
+    /// one upload, one launch (the fused frame kernel, or a point and a
+    /// triangle launch where the GPU cannot hold its grid), one download.
     pub fn execute_ref(&mut self, ranges: &[u32]) -> Result<GpuFrameRef<'_>, CudaError> {
         let p = self.shape.points as usize;
         if ranges.len() != p {

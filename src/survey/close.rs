@@ -423,22 +423,7 @@ pub fn close_mesh(
             && config.span_ends
             && ring.len() <= MAX_END_EDGES
             && within_cone(&positions, config.sensor_origin, 0.5);
-        if end {
-            let first = closed.triangles.len();
-            fill_hole(
-                ring,
-                &positions,
-                config,
-                &out,
-                &mut added_edges,
-                &mut closed,
-            )?;
-            closed.report.ends_spanned += 1;
-            for t in &closed.triangles[first..] {
-                let p = t.map(|i| widen(closed.vertices[i as usize]));
-                closed.report.end_area_m2 += norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0;
-            }
-        } else if small {
+        if end || small {
             let first = closed.triangles.len();
             let before: std::collections::HashSet<(u32, u32)> = added_edges.clone();
             fill_hole(
@@ -449,11 +434,21 @@ pub fn close_mesh(
                 &mut added_edges,
                 &mut closed,
             )?;
-            if config.step_ratio > 1.0 {
-                let diagonals: Vec<(u32, u32)> = added_edges.difference(&before).copied().collect();
-                split_steps(&mut closed, first, &diagonals, &out, vertices.len(), config)?;
+            if end {
+                closed.report.ends_spanned += 1;
+                for t in &closed.triangles[first..] {
+                    let p = t.map(|i| widen(closed.vertices[i as usize]));
+                    closed.report.end_area_m2 +=
+                        norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0;
+                }
+            } else {
+                if config.step_ratio > 1.0 {
+                    let diagonals: Vec<(u32, u32)> =
+                        added_edges.difference(&before).copied().collect();
+                    split_steps(&mut closed, first, &diagonals, &out, vertices.len(), config)?;
+                }
+                closed.report.holes_closed += 1;
             }
-            closed.report.holes_closed += 1;
         } else {
             let apex = push_vertex(&mut closed, config.sensor_origin)?;
             for k in 0..ring.len() {
