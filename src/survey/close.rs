@@ -101,7 +101,7 @@ pub struct CloseConfig {
 
 /// Ends with more edges than this are capped (spanning them costs the
 /// square of their length).
-pub const MAX_END_EDGES: usize = 8192;
+pub const MAX_END_EDGES: usize = 2048;
 
 impl Default for CloseConfig {
     /// 1024 edges, 12 m and 0.35 sr (a cone of 19° half-angle): every wet
