@@ -557,8 +557,6 @@ pub struct CudaExecutor {
     /// Donuts submitted to the frame in flight; None when no frame is.
     submitted: Option<u32>,
     streamed: bool,
-    /// Whether the frame in flight was launched as one fused kernel.
-    launched_one: bool,
     events: Events,
     device_bytes: usize,
     device_name: String,
@@ -658,18 +656,6 @@ impl CudaExecutor {
         let kept = kept_point.len();
         let max_tri = h.max_triangles() as usize;
 
-        // The fused kernel's persistent grid: what the occupancy calculator
-        // says stays resident, on every SM.
-        let sms = device
-            .get_attribute(DeviceAttribute::MultiprocessorCount)
-            .at("asking for the multiprocessor count")?;
-        let per_sm = module
-            .get_function("oramg_frame")
-            .at("finding the frame kernel")?
-            .max_active_blocks_per_multiprocessor(ORAMG_BLOCK.into(), 0)
-            .at("asking for the frame kernel's occupancy")?;
-        let longest_chain = point_tiles.tiles.len().max(slot_tiles.tiles.len()) as u32;
-        let frame_blocks = (per_sm * u32::try_from(sms).unwrap_or(0)).min(longest_chain);
         let attribute = |a: DeviceAttribute| -> Result<u32, CudaError> {
             let v = device.get_attribute(a).at("asking for the GPU's figures")?;
             Ok(u32::try_from(v).unwrap_or(0))
@@ -682,6 +668,15 @@ impl CudaExecutor {
                 attribute(DeviceAttribute::ComputeCapabilityMinor)?,
             ),
         };
+        // The fused kernel's persistent grid: what the occupancy calculator
+        // says stays resident, on every SM.
+        let per_sm = module
+            .get_function("oramg_frame")
+            .at("finding the frame kernel")?
+            .max_active_blocks_per_multiprocessor(ORAMG_BLOCK.into(), 0)
+            .at("asking for the frame kernel's occupancy")?;
+        let longest_chain = point_tiles.tiles.len().max(slot_tiles.tiles.len()) as u32;
+        let frame_blocks = (per_sm * figures.multiprocessors).min(longest_chain);
         let mut a = Allocator(0);
         let mut vertex_of_point = a.zeroed::<u32>(p, "allocating the vertex map")?;
         // Removed points never get a vertex; the kernels never write them.
@@ -717,7 +712,6 @@ impl CudaExecutor {
             epoch: 0,
             submitted: None,
             streamed: false,
-            launched_one: false,
             events: Events {
                 start: Event::new(EventFlags::DEFAULT).at("creating events")?,
                 uploaded: Event::new(EventFlags::DEFAULT).at("creating events")?,
@@ -910,13 +904,16 @@ impl CudaExecutor {
         let now = self.counters();
         let before = std::mem::replace(&mut self.counters_before, now);
         let delta = |i: u32| now[i as usize].wrapping_sub(before[i as usize]);
+        // A whole frame ran as the fused kernel (one_launch does not change
+        // while a frame is in flight).
+        let launched_one = self.one_launch && !self.streamed;
         if delta(ORAMG_STATE_STALLED) > 0 || delta(ORAMG_STATE_TOO_WIDE) > 0 {
             // The host buffers now hold part of this refused frame, not the
             // last frame's mesh.
             self.last_mesh_len = (0, 0);
         }
         if delta(ORAMG_STATE_STALLED) > 0 {
-            if self.launched_one && !self.streamed {
+            if launched_one {
                 // A persistent grid the GPU did not hold resident (another
                 // client on the GPU?): later frames take two launches.
                 self.one_launch = false;
@@ -954,27 +951,21 @@ impl CudaExecutor {
                 one_round_trip,
                 ..DeviceTimes::default()
             }
-        } else if self.launched_one {
-            let resident_ms = ms(&ev.uploaded, &ev.triangles);
-            DeviceTimes {
-                upload_ms: ms(&ev.start, &ev.uploaded),
-                xyz_ms: resident_ms,
-                triangles_ms: 0.0,
-                download_ms: ms(&ev.triangles, &ev.downloaded),
-                resident_ms,
-                last_donut_ms: 0.0,
-                one_launch: true,
-                one_round_trip,
-            }
         } else {
+            // One launch has no point event between the two halves.
+            let split = if launched_one {
+                &ev.triangles
+            } else {
+                &ev.points
+            };
             DeviceTimes {
                 upload_ms: ms(&ev.start, &ev.uploaded),
-                xyz_ms: ms(&ev.uploaded, &ev.points),
-                triangles_ms: ms(&ev.points, &ev.triangles),
+                xyz_ms: ms(&ev.uploaded, split),
+                triangles_ms: ms(split, &ev.triangles),
                 download_ms: ms(&ev.triangles, &ev.downloaded),
                 resident_ms: ms(&ev.uploaded, &ev.triangles),
                 last_donut_ms: 0.0,
-                one_launch: false,
+                one_launch: launched_one,
                 one_round_trip,
             }
         };
@@ -1154,7 +1145,6 @@ impl CudaExecutor {
     }
 
     fn launch_resident(&mut self) -> Result<(), CudaError> {
-        self.launched_one = self.one_launch;
         if self.one_launch {
             self.launch_frame()?;
             return self

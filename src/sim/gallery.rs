@@ -123,16 +123,6 @@ impl Scene {
             _ => &[],
         }
     }
-
-    /// The scene's name as `simulate --scene` spells it.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Scene::Demo => "demo",
-            Scene::OpenDrift => "open-drift",
-            Scene::FlatGallery => "flat-gallery",
-            Scene::Tunnel => "tunnel",
-        }
-    }
 }
 
 /// How far the simulated sensor sees, m: a ray that hits nothing closer

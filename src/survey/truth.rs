@@ -325,20 +325,15 @@ impl Accuracy {
     }
 }
 
-/// The stations compared: every `step` metres along X across the main
-/// drift, the end walls (±12 m) left out — a plane on a wall parallel to
-/// it has no well-defined section.
-pub fn stations(step: f64) -> Vec<f64> {
-    stations_of(Scene::Demo, step)
-}
-
 /// How far along X from the sensor the open drift's figures are compared,
 /// m: where a 16-beam station sees the drift well (docs/survey.md gives
 /// the stations beyond).
 pub const OPEN_DRIFT_REACH_M: f64 = 12.0;
 
-/// [`stations`] of `scene`: the demo's between its end walls, the open
-/// drift's within [`OPEN_DRIFT_REACH_M`].
+/// The stations compared, every `step` metres along X: the demo's (and
+/// the other closed scenes') between the end walls at ±12 m, which are left
+/// out (a plane on a wall parallel to it has no well-defined section); the
+/// open drift's within [`OPEN_DRIFT_REACH_M`].
 pub fn stations_of(scene: Scene, step: f64) -> Vec<f64> {
     let reach = match scene {
         Scene::OpenDrift => OPEN_DRIFT_REACH_M,
