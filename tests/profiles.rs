@@ -545,14 +545,9 @@ fn every_layout_decodes_random_packets_as_the_sdk() {
             let col = v.column(c);
             let at = format!("{profile} pixel {p} column {c}");
             assert_eq!(Some(u64::from(col.range_mm(p))), n("range"), "{at}");
-            // Legacy reflectivity keeps the 16 bits firmware 1.x fills; the
-            // SDK decodes the low 8.
+            // Legacy included: the random bytes fill the whole u16 word at
+            // +4, as firmware 1.x does, and the SDK decodes its low 8 bits.
             let refl = u64::from(col.reflectivity(p));
-            let refl = if profile == Profile::Legacy {
-                refl & 0xFF
-            } else {
-                refl
-            };
             assert_eq!(Some(refl), n("reflectivity"), "{at}");
             assert_eq!(col.ambient(p).map(u64::from), n("near_ir"), "{at}");
             assert_eq!(col.signal(p).map(u64::from), n("signal"), "{at}");

@@ -10,7 +10,8 @@
 //! Legacy packet (no header or footer): 16 column blocks, each a 16-byte
 //! header (timestamp u64 ns, measurement_id u16, frame_id u16,
 //! encoder_count u32; little-endian), `N` pixels of 12 bytes (range u32 with
-//! 20 valid bits, reflectivity u16, signal u16, ambient u16, 2 unused) and a
+//! 20 valid bits, reflectivity u8 (the low byte of
+//! a u16 word, as the SDK reads it), signal u16, ambient u16, 2 unused) and a
 //! 4-byte status (`0xFFFF_FFFF` = valid). `N` is 16, 32, 64 or 128.
 //!
 //! Profile `RNG19_RFL8_SIG16_NIR16` (firmware 2.x and later): a 32-byte
@@ -214,7 +215,10 @@ const LEGACY_LAYOUT: ProfileLayout = ProfileLayout {
         range: ByteRange::at(0, 4),
         range_mask: RANGE_MASK,
         range_shift: 0,
-        reflectivity: ByteRange::at(4, 2),
+        // The low byte of the 16-bit word at +4, as the SDK decodes every
+        // legacy packet: fw 2.x leaves the high byte zero, fw 1.x fills it
+        // with bits that are not the calibrated reflectivity.
+        reflectivity: ByteRange::at(4, 1),
         signal: Some(ByteRange::at(6, 2)),
     },
     second: None,
@@ -1701,6 +1705,20 @@ mod tests {
             b[st..st + 4].copy_from_slice(&STATUS_VALID.to_le_bytes());
         }
         b
+    }
+
+    #[test]
+    fn legacy_reflectivity_is_the_low_byte_as_the_sdk_reads_it() {
+        // fw 1.x fills the whole u16 word at +4 (11704 = 0x2DB8 on a real
+        // unit); the SDK's legacy table reads 8 bits at bit 32: 184.
+        let mut b = packet(5, 0);
+        let px = 16 + 12 * 3;
+        b[px + 4..px + 6].copy_from_slice(&11704u16.to_le_bytes());
+        let f = legacy(N);
+        let view = LidarPacket::new_checked(&b[..], &f).unwrap();
+        let col = view.column(0);
+        assert_eq!(col.reflectivity(3), 184);
+        assert_eq!(col.reflectivity(2), 9);
     }
 
     #[test]

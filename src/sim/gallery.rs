@@ -253,7 +253,7 @@ pub fn scan(rig: &ValidRig, config: &GalleryConfig) -> GalleryScan {
         out.true_ranges_mm[p] = range_mm;
         out.ranges[p] = noisy.clamp(1.0, 1_048_575.0) as u32;
         let shade = 60.0 + 40.0 * rough(hit[0], hit[1] + hit[2], 0.9) + 5.0 * noise.gaussian();
-        out.reflectivity[p] = shade.clamp(0.0, 65535.0) as u16;
+        out.reflectivity[p] = shade.clamp(0.0, 255.0) as u16;
     }
     out
 }
