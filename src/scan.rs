@@ -136,6 +136,12 @@ pub struct ScanStats {
     /// The ids in the headers of right-sized packets that differ from the
     /// metadata's (at most [`MAX_OTHER_SENSORS`]), with their counts.
     pub other_sensors: BTreeMap<SensorIds, u64>,
+    /// For each entry of [`ScanStats::other_sensors`] whose size another
+    /// header family shares (FUSA and the standard header place the ids
+    /// differently), the profile of that family and the ids its header
+    /// gives: a foreign-looking serial can be the reading of the wrong
+    /// header.
+    pub other_sensors_other_header: BTreeMap<SensorIds, (Profile, SensorIds)>,
     /// The first [`MAX_FRAMES_LISTED`] frames in order, with their columns.
     pub frames_seen: Vec<FrameSeen>,
 }
@@ -156,6 +162,22 @@ pub fn lidar_formats_of_size(len: usize) -> Vec<(Profile, usize)> {
 
 /// Bytes of an Ouster IMU packet (every firmware).
 pub const IMU_PACKET_BYTES: usize = 48;
+
+/// The format of `format`'s packet size whose header is of the other
+/// family (the FUSA header for a standard profile, a standard one for
+/// FUSA); `None` for legacy packets, which carry no ids, and sizes only
+/// one family has.
+fn other_header_format(format: &PacketFormat) -> Option<PacketFormat> {
+    let fusa = |p: Profile| p == Profile::FusaRng15Rfl8Nir8Dual;
+    let own = format.profile();
+    if own == Profile::Legacy {
+        return None;
+    }
+    lidar_formats_of_size(format.packet_bytes())
+        .into_iter()
+        .find(|&(p, _)| p != Profile::Legacy && fusa(p) != fusa(own))
+        .and_then(|(p, n)| PacketFormat::packed(p, n).ok())
+}
 
 /// The lidar formats a datagram length fits, in words.
 pub fn describe_formats(len: usize) -> String {
@@ -225,13 +247,27 @@ impl ScanStats {
             ));
         }
         for (ids, n) in &self.other_sensors {
-            why.push(format!(
+            let mut line = format!(
                 "{n} packet(s) from sensor serial {} (init_id {}), but the metadata is of serial {} (init_id {}): metadata from another sensor",
                 ids.prod_sn,
                 ids.init_id,
                 info.prod_sn.map_or("not given".into(), |s| s.to_string()),
                 info.init_id.map_or("not given".into(), |s| s.to_string()),
-            ));
+            );
+            if let Some((profile, alt)) = self.other_sensors_other_header.get(ids) {
+                let own = info.prod_sn == Some(alt.prod_sn);
+                line.push_str(&format!(
+                    " — or, read with the {profile} header of the same size, serial {} (init_id {}){}",
+                    alt.prod_sn,
+                    alt.init_id,
+                    if own {
+                        ": the metadata's own sensor, streaming another profile than the metadata says"
+                    } else {
+                        ""
+                    }
+                ));
+            }
+            why.push(line);
         }
         if self.packets_init_id_mismatch > 0 {
             why.push(format!(
@@ -349,6 +385,10 @@ pub enum ScanError {
 #[derive(Debug)]
 pub struct FrameAssembler {
     format: PacketFormat,
+    /// The format of the same packet size in the other header family
+    /// (FUSA for a standard profile and the reverse), to read a foreign
+    /// packet's ids both ways.
+    other_header: Option<PacketFormat>,
     columns: u32,
     lidar_port: u16,
     window: Option<ColumnWindow>,
@@ -418,8 +458,10 @@ impl FrameAssembler {
             .map_err(|e| ScanError::Assembler(e.into()))?;
         let (n, words) = AssemblerBuffers::sizes(info.columns, &format);
         let n2 = if format.profile().is_dual() { n } else { 0 };
+        let other_header = other_header_format(&format);
         let mut a = FrameAssembler {
             format,
+            other_header,
             columns: info.columns,
             lidar_port: info.udp_port_lidar,
             window: info.column_window,
@@ -538,6 +580,14 @@ impl FrameAssembler {
                     *n += 1;
                 } else if known < MAX_OTHER_SENSORS {
                     self.stats.other_sensors.insert(ids, 1);
+                    let alt = self.other_header.as_ref().and_then(|f| {
+                        let p = LidarPacket::new_checked(&d.payload, f).ok()?;
+                        let (init_id, prod_sn) = p.init_id().zip(p.serial_number())?;
+                        Some((f.profile(), SensorIds { init_id, prod_sn }))
+                    });
+                    if let Some(alt) = alt {
+                        self.stats.other_sensors_other_header.insert(ids, alt);
+                    }
                 }
                 return none;
             }
@@ -933,6 +983,73 @@ mod tests {
         assert!(!got[2].is_complete() && got[2].ranges[16 * 16..32 * 16].iter().all(|&r| r == 0));
         // Two images alternate: every frame after the first two reuses one.
         assert_eq!(reused, got.len() - 2, "{given_back:?}");
+    }
+
+    #[test]
+    fn a_fusa_sensor_read_with_a_standard_header_is_named_both_ways() {
+        // The FUSA header places init_id at byte 1 and the serial at 11;
+        // read with the standard header of the same size they are another
+        // serial. The diagnosis gives both readings and recognises the
+        // metadata's own sensor in the FUSA one.
+        let fusa = PacketFormat::packed(Profile::FusaRng15Rfl8Nir8Dual, 16).unwrap();
+        let other = other_header_format(&fusa).unwrap();
+        assert_ne!(other.profile(), Profile::FusaRng15Rfl8Nir8Dual);
+        assert_eq!(other.packet_bytes(), fusa.packet_bytes());
+        // The metadata: a standard profile of the same size and 16 pixels.
+        let (profile, _) = lidar_formats_of_size(fusa.packet_bytes())
+            .into_iter()
+            .find(|&(p, n)| n == 16 && p != Profile::FusaRng15Rfl8Nir8Dual)
+            .unwrap();
+        let standard = PacketFormat::packed(profile, 16).unwrap();
+        assert_eq!(
+            other_header_format(&standard).map(|f| f.profile()),
+            Some(Profile::FusaRng15Rfl8Nir8Dual)
+        );
+        let legacy = PacketFormat::packed(Profile::Legacy, 16).unwrap();
+        assert_eq!(other_header_format(&legacy), None);
+        let mut i = info();
+        i.profile = standard.profile();
+        let serial = 122_247_000_785u64;
+        i.prod_sn = Some(serial);
+        let mut b = vec![0u8; fusa.packet_bytes()];
+        b[1..4].copy_from_slice(&390_076u32.to_le_bytes()[..3]);
+        b[11..16].copy_from_slice(&serial.to_le_bytes()[..5]);
+        let d = Datagram {
+            timestamp_ns: 0,
+            src_port: 7502,
+            dst_port: i.udp_port_lidar,
+            payload: b,
+        };
+        let mut a = FrameAssembler::new(&i).unwrap();
+        assert_eq!(a.push(&d), None);
+        let stats = a.stats().clone();
+        assert_eq!(stats.other_sensors.len(), 1, "{stats:?}");
+        let (&ids, &n) = stats.other_sensors.iter().next().unwrap();
+        assert_eq!(n, 1);
+        assert_ne!(ids.prod_sn, serial);
+        let fusa_ids = SensorIds {
+            init_id: 390_076,
+            prod_sn: serial,
+        };
+        assert_eq!(
+            stats.other_sensors_other_header.get(&ids),
+            Some(&(Profile::FusaRng15Rfl8Nir8Dual, fusa_ids))
+        );
+        let why = stats.diagnose(&i).join("\n");
+        assert!(
+            why.contains("serial 122247000785 (init_id 390076)"),
+            "{why}"
+        );
+        assert!(why.contains("the metadata's own sensor"), "{why}");
+        // A foreign sensor in either reading is not called the metadata's.
+        i.prod_sn = Some(serial + 1);
+        let mut a = FrameAssembler::new(&i).unwrap();
+        a.push(&d);
+        let why = a.stats().diagnose(&i).join("\n");
+        assert!(
+            why.contains("serial 122247000785") && !why.contains("own sensor"),
+            "{why}"
+        );
     }
 
     #[test]
