@@ -503,3 +503,67 @@ fn a_simulated_scan_of_a_real_beam_table_meshes_back() {
     assert!(report["vertices"].as_u64().unwrap() > 40_000, "{out}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_streamed_recording_is_the_one_in_memory_made_frame_by_frame() {
+    use oramg::sim::field::{simulate_into, write_pcap, FieldError, PcapSink};
+    let mut cfg = quick(FieldConfig::new(small_gallery(), small_rig()));
+    cfg.lost_packets = vec![(1, 3)];
+    let scan = simulate(&cfg).unwrap();
+    // The sink gets the same datagrams in the same order; the progress is
+    // told each frame, and each frame's datagrams have reached the sink by
+    // then (none is held back to the end).
+    let mut got = Vec::new();
+    let mut sunk_at_progress = Vec::new();
+    let got_ref = std::cell::RefCell::new(&mut got);
+    let summary = simulate_into(
+        &cfg,
+        &mut |d| {
+            got_ref.borrow_mut().push(d);
+            Ok(())
+        },
+        &mut |done, all| sunk_at_progress.push((done, all, got_ref.borrow().len())),
+    )
+    .unwrap();
+    assert_eq!(got, scan.datagrams);
+    assert_eq!(summary.frames, scan.frames);
+    assert_eq!(summary.donut_frames, scan.donut_frames);
+    assert_eq!(
+        (summary.lidar_packets, summary.imu_packets),
+        (scan.lidar_packets, scan.imu_packets)
+    );
+    let bytes: usize = got.iter().map(|d| d.payload.len()).sum();
+    assert_eq!(summary.payload_bytes, bytes as u64);
+    assert_eq!(sunk_at_progress.len(), scan.frames as usize);
+    let per_frame = (cfg.rig.columns / 16) as usize;
+    for (k, &(done, all, sunk)) in sunk_at_progress.iter().enumerate() {
+        assert_eq!((done, all), (k as u32 + 1, scan.frames));
+        // Every lidar packet of the frames done (one was lost) is out.
+        assert!(sunk >= (k + 1) * per_frame - 1, "frame {k}: {sunk} sunk");
+    }
+    // Streamed into a pcap, the file is write_pcap's of the whole scan.
+    let mut whole = Vec::new();
+    write_pcap(&scan.datagrams, &mut whole).unwrap();
+    let mut streamed = Vec::new();
+    let mut sink = PcapSink::new(&mut streamed).unwrap();
+    simulate_into(&cfg, &mut |d| sink.write(&d), &mut |_, _| {}).unwrap();
+    sink.finish().unwrap();
+    assert_eq!(streamed, whole);
+    // A sink that fails ends the simulation with its error.
+    let mut taken = 0;
+    let err = simulate_into(
+        &cfg,
+        &mut |_| {
+            taken += 1;
+            if taken == 10 {
+                Err(FieldError::Write("disk full".into()))
+            } else {
+                Ok(())
+            }
+        },
+        &mut |_, _| {},
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("disk full"), "{err}");
+    assert_eq!(taken, 10);
+}

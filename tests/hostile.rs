@@ -419,9 +419,9 @@ fn an_endless_metadata_or_rig_file_is_refused_at_the_text_limit() {
     }
 }
 
-/// `simulate` bounds the recording it builds in memory before any work: a
+/// `simulate` bounds the recording it streams to disk before any work: a
 /// motor of 1e-9 deg/s is refused at once, naming the limit, and nothing
-/// is written.
+/// is left on disk.
 #[test]
 fn a_simulation_past_the_memory_bound_is_refused_before_any_work() {
     let dir = crate::common::scratch("sim-bound");
@@ -439,7 +439,7 @@ fn a_simulation_past_the_memory_bound_is_refused_before_any_work() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(
-        err.contains("more than the 2 GiB the simulator holds"),
+        err.contains("more than the 64 GiB a simulated recording may hold"),
         "{err}"
     );
     assert!(t.elapsed() < std::time::Duration::from_secs(10));

@@ -8,12 +8,13 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use clap::Args;
-use oramg::sim::field::{simulate, write_pcap, FieldConfig};
+use oramg::sim::field::{simulate_into, FieldConfig, PcapSink};
 use oramg::sim::gallery::GalleryConfig;
 use serde::Serialize;
 
 use super::args;
 use super::output::Stdout;
+use super::progress::Progress;
 use super::rigargs;
 
 /// Simulates a whole field scan as a pcap.
@@ -122,13 +123,30 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
             ),
         }
     }
-    let scan = simulate(&cfg).context("simulating the field scan")?;
-    std::fs::write(&a.metadata, &scan.metadata_json)
-        .with_context(|| format!("writing {}", a.metadata.display()))?;
+    // The recording is streamed to the file as it is made (only a batch
+    // of frames is held); a scan that fails part-way leaves no pcap.
     let file =
         File::create(&a.pcap).with_context(|| format!("cannot create {}", a.pcap.display()))?;
-    write_pcap(&scan.datagrams, BufWriter::new(file))
+    let mut pcap = PcapSink::new(BufWriter::new(file))
         .with_context(|| format!("writing {}", a.pcap.display()))?;
+    let bar = Progress::bar(0, "simulating frames");
+    let streamed = simulate_into(&cfg, &mut |d| pcap.write(&d), &mut |done, all| {
+        bar.set(u64::from(done), u64::from(all))
+    })
+    .and_then(|scan| pcap.finish().map(|()| scan));
+    drop(bar);
+    let scan = match streamed {
+        Ok(scan) => scan,
+        Err(e) => {
+            let _ = std::fs::remove_file(&a.pcap);
+            return Err(anyhow::Error::new(e).context(format!(
+                "simulating the field scan into {}",
+                a.pcap.display()
+            )));
+        }
+    };
+    std::fs::write(&a.metadata, &scan.metadata_json)
+        .with_context(|| format!("writing {}", a.metadata.display()))?;
     let duration_s = f64::from(scan.frames) / f64::from(a.frequency_hz);
     if a.json {
         return out.json(&SimulateReport {

@@ -47,7 +47,7 @@ pub enum FieldError {
     Write(String),
 }
 
-/// The most the simulated recording may hold (it is built in memory).
+/// The most a recording [`simulate`] builds in memory may hold.
 pub const MAX_SIMULATED_BYTES: u64 = 2 << 30;
 
 /// What to simulate.
@@ -113,7 +113,7 @@ impl FieldConfig {
     }
 }
 
-/// A simulated field scan.
+/// A simulated field scan held in memory ([`simulate`]).
 #[derive(Clone, Debug)]
 pub struct FieldScan {
     /// Every UDP datagram in send order; `timestamp_ns` is the capture
@@ -132,6 +132,31 @@ pub struct FieldScan {
     /// The motor's actual timeline (extra settle times included).
     pub timeline: Vec<DonutTimes>,
 }
+
+/// What a streamed field scan was ([`simulate_into`]): the
+/// [`FieldScan`] without its datagrams, which went to the sink.
+#[derive(Clone, Debug)]
+pub struct FieldSummary {
+    /// The sensor's metadata (legacy flat JSON).
+    pub metadata_json: String,
+    /// The frame (counted from 0) of every donut.
+    pub donut_frames: Vec<u32>,
+    /// Frames in the recording.
+    pub frames: u32,
+    /// Lidar packets sent.
+    pub lidar_packets: u32,
+    /// IMU packets sent.
+    pub imu_packets: u32,
+    /// Bytes of lidar and IMU payload sent.
+    pub payload_bytes: u64,
+    /// The motor's actual timeline (extra settle times included).
+    pub timeline: Vec<DonutTimes>,
+}
+
+/// The most a streamed recording ([`simulate_into`]) may hold: it goes to
+/// disk, and what is held in memory is one batch of frames and the
+/// donuts, but a motor of 1e-9 deg/s would still write for days.
+pub const MAX_STREAMED_BYTES: u64 = 64 << 30;
 
 /// The sensor clock at the first frame, ns.
 const SENSOR_T0_NS: u64 = 10_000_000_000;
@@ -173,8 +198,107 @@ fn motor_at(timeline: &[DonutTimes], t: f64) -> (f64, f64) {
     (angle, 0.0)
 }
 
-/// Simulates the scan.
+/// Simulates the scan into memory (at most [`MAX_SIMULATED_BYTES`]; see
+/// [`simulate_into`] for recordings of any size).
 pub fn simulate(cfg: &FieldConfig) -> Result<FieldScan, FieldError> {
+    let mut datagrams = Vec::new();
+    let s = simulate_bounded(
+        cfg,
+        MAX_SIMULATED_BYTES,
+        "the simulator holds in memory",
+        &mut |d| {
+            datagrams.push(d);
+            Ok(())
+        },
+        &mut |_, _| {},
+    )?;
+    Ok(FieldScan {
+        datagrams,
+        metadata_json: s.metadata_json,
+        donut_frames: s.donut_frames,
+        frames: s.frames,
+        lidar_packets: s.lidar_packets,
+        imu_packets: s.imu_packets,
+        timeline: s.timeline,
+    })
+}
+
+/// Simulates the scan, giving each datagram to `sink` in send order as it
+/// is made (the same datagrams [`simulate`] returns): only the donuts and
+/// one batch of frames are held, so a recording of any rig reaches disk
+/// as it is made, up to [`MAX_STREAMED_BYTES`]. `progress` is told the
+/// frames done and the frames in all after each frame. An error of the
+/// sink ends the simulation with it.
+pub fn simulate_into(
+    cfg: &FieldConfig,
+    sink: &mut dyn FnMut(Datagram) -> Result<(), FieldError>,
+    progress: &mut dyn FnMut(u32, u32),
+) -> Result<FieldSummary, FieldError> {
+    simulate_bounded(
+        cfg,
+        MAX_STREAMED_BYTES,
+        "a simulated recording may hold",
+        sink,
+        progress,
+    )
+}
+
+/// The IMU stream: the motor's rate about its axis, in the sensor frame,
+/// and gravity (the motor frame's +Z) as acceleration, one sample every
+/// `step_ns` from the first frame to `end_ns`.
+struct ImuStream<'a> {
+    timeline: &'a [DonutTimes],
+    axis: [f64; 3],
+    noise: gallery::Noise,
+    step_ns: u64,
+    end_ns: u64,
+    t_ns: u64,
+    port: u16,
+}
+
+impl ImuStream<'_> {
+    /// The capture time of the next sample, if any is left.
+    fn next_time(&self) -> Option<u64> {
+        (self.t_ns <= self.end_ns).then_some(CAPTURE_T0_NS + self.t_ns)
+    }
+
+    /// The next sample's datagram.
+    fn take(&mut self) -> Datagram {
+        let t_ns = self.t_ns;
+        let (_, rate) = motor_at(self.timeline, t_ns as f64 * 1e-9);
+        let gyro = self
+            .axis
+            .map(|a| (a * rate + GYRO_NOISE_DEG_S * self.noise.gaussian()) as f32);
+        let accel = self
+            .axis
+            .map(|a| (a + 0.001 * self.noise.gaussian()) as f32);
+        let ts = SENSOR_T0_NS + t_ns;
+        let s = ImuSample {
+            sys_ts_ns: ts,
+            accel_ts_ns: ts,
+            gyro_ts_ns: ts,
+            accel_g: accel,
+            gyro_deg_s: gyro,
+        };
+        self.t_ns += self.step_ns;
+        Datagram {
+            timestamp_ns: CAPTURE_T0_NS + t_ns,
+            src_port: self.port,
+            dst_port: self.port,
+            payload: s.encode().to_vec(),
+        }
+    }
+}
+
+/// [`simulate_into`] with the byte bound `limit` (`holder` says what
+/// bounds it, for the message).
+fn simulate_bounded(
+    cfg: &FieldConfig,
+    limit: u64,
+    holder: &str,
+    sink: &mut dyn FnMut(Datagram) -> Result<(), FieldError>,
+    progress: &mut dyn FnMut(u32, u32),
+) -> Result<FieldSummary, FieldError> {
     if !(1..=100).contains(&cfg.frequency_hz) {
         return Err(FieldError::Config {
             field: "frequency_hz",
@@ -197,8 +321,8 @@ pub fn simulate(cfg: &FieldConfig) -> Result<FieldScan, FieldError> {
         .map(|d| (d.settled_s / period - 1e-6).ceil().max(0.0) as u32)
         .collect();
     let last = timeline.last().map_or(0.0, |d| d.leave_s);
-    // The recording is built in memory: bound it before any work (a
-    // motor of 1e-9 deg/s would otherwise run for hours and abort).
+    // Bound the recording before any work (a motor of 1e-9 deg/s would
+    // otherwise run for hours).
     let packet_bytes = oramg_core::packet::PacketFormat::packed(
         oramg_core::packet::Profile::Legacy,
         rig.beams() as usize,
@@ -206,35 +330,34 @@ pub fn simulate(cfg: &FieldConfig) -> Result<FieldScan, FieldError> {
     .map_or(0, |f| f.packet_bytes()) as f64;
     let packets_per_frame = f64::from(rig.columns() / 16);
     let bytes = (last / period + 1.0) * packets_per_frame * (packet_bytes + 42.0);
-    if !(bytes.is_finite() && bytes <= MAX_SIMULATED_BYTES as f64) {
+    if !(bytes.is_finite() && bytes <= limit as f64) {
         return Err(FieldError::Config {
             field: "speed_deg_s, settle_s, dwell_s",
             why: format!(
-                "the scan would last {:.3e} s, {:.3e} bytes of lidar packets, more than the {} GiB the simulator holds in memory: a faster motor, shorter settle and dwell times, or a smaller rig",
+                "the scan would last {:.3e} s, {:.3e} bytes of lidar packets, more than the {} GiB {holder}: a faster motor, shorter settle and dwell times, or a smaller rig",
                 last,
                 bytes,
-                MAX_SIMULATED_BYTES >> 30
+                limit >> 30
             ),
         });
     }
     let frames =
         ((last / period + 1e-6).floor() as u32).max(donut_frames.last().map_or(0, |f| f + 1));
+    let metadata_json = metadata_json(cfg)?;
 
     // The donuts: the demo's scan of the rig, untouched.
     let donuts = gallery::scan(&rig, &cfg.gallery);
     let (columns, beams) = (rig.columns(), rig.beams());
     let ppd = (columns * beams) as usize;
-    // Every other frame at the motor angle of its middle, 64 a rig.
+    // Every other frame at the motor angle of its middle, in chunks of
+    // FRAMES_PER_CAST with a seed each, so the frames do not depend on how
+    // many threads cast them nor on how many chunks are held at once.
     let others: Vec<u32> = (0..frames).filter(|f| !donut_frames.contains(f)).collect();
-    let mut other_images = vec![(Vec::new(), Vec::new()); frames as usize];
     let chunks: Vec<&[u32]> = others.chunks(FRAMES_PER_CAST).collect();
-    // The chunks are ray cast on every core; each has its own seed, so the
-    // result does not depend on how many threads there are.
-    let next = std::sync::atomic::AtomicUsize::new(0);
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(chunks.len().max(1));
-    let cast = |chunk_no: usize| -> Result<(usize, gallery::GalleryScan), FieldError> {
+    let cast = |chunk_no: usize| -> Result<gallery::GalleryScan, FieldError> {
         let mut r = cfg.rig.clone();
         r.motor_deg.clear();
         for &f in chunks[chunk_no] {
@@ -246,126 +369,138 @@ pub fn simulate(cfg: &FieldConfig) -> Result<FieldScan, FieldError> {
             seed: cfg.gallery.seed ^ (0x5EED_0000_0000 + chunk_no as u64),
             ..cfg.gallery
         };
-        Ok((chunk_no, gallery::scan(&r, &g)))
+        Ok(gallery::scan(&r, &g))
     };
-    let scans: Vec<Result<(usize, gallery::GalleryScan), FieldError>> = std::thread::scope(|s| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                s.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        if k >= chunks.len() {
-                            break done;
-                        }
-                        done.push(cast(k));
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().unwrap_or_default())
-            .collect()
-    });
-    for result in scans {
-        let (chunk_no, s) = result?;
-        for (i, &f) in chunks[chunk_no].iter().enumerate() {
-            other_images[f as usize] = (
-                s.ranges[i * ppd..(i + 1) * ppd].to_vec(),
-                s.reflectivity[i * ppd..(i + 1) * ppd].to_vec(),
-            );
-        }
-    }
-    if other_images
-        .iter()
-        .enumerate()
-        .any(|(f, (r, _))| r.is_empty() && !donut_frames.contains(&(f as u32)))
-    {
-        return Err(FieldError::Config {
-            field: "frames",
-            why: "a ray-casting thread failed".into(),
-        });
-    }
 
-    let mut datagrams = Vec::new();
-    let mut lidar_packets = 0;
+    let mut imu = ImuStream {
+        timeline: &timeline,
+        axis: motor_axis_in_sensor_frame(&rig.rig().mounting),
+        noise: gallery::Noise(cfg.gallery.seed ^ 0x1A0_5EED | 1),
+        step_ns: (1e9 / cfg.imu_rate_hz).round() as u64,
+        end_ns: u64::from(frames) * period_ns,
+        t_ns: 0,
+        port: cfg.imu_port,
+    };
+    let (mut lidar_packets, mut imu_packets, mut payload_bytes) = (0u32, 0u32, 0u64);
+    // Send order is by time; a lidar packet goes before an IMU packet of
+    // the same time.
+    let mut send = |d: Datagram, imu: &mut ImuStream| -> Result<(), FieldError> {
+        while imu.next_time().is_some_and(|t| t < d.timestamp_ns) {
+            let i = imu.take();
+            imu_packets += 1;
+            payload_bytes += i.payload.len() as u64;
+            sink(i)?;
+        }
+        lidar_packets += 1;
+        payload_bytes += d.payload.len() as u64;
+        sink(d)
+    };
     let column_ns = period_ns / u64::from(columns);
-    for f in 0..frames {
-        let donut = donut_frames.iter().position(|&d| d == f);
-        let (r, fl) = match donut {
-            Some(k) => (
-                &donuts.ranges[k * ppd..(k + 1) * ppd],
-                &donuts.reflectivity[k * ppd..(k + 1) * ppd],
-            ),
-            None => {
-                let (r, fl) = &other_images[f as usize];
-                (&r[..], &fl[..])
+    let mut emit_frame =
+        |f: u32, r: &[u32], fl: &[u16], imu: &mut ImuStream| -> Result<(), FieldError> {
+            let donut = donut_frames.iter().position(|&d| d == f);
+            let packets = gallery::encode_packets(r, fl, columns, beams, f as u16);
+            let column_bytes = packets.first().map_or(0, |p| p.len() / 16);
+            for (n, mut p) in packets.into_iter().enumerate() {
+                let lost = donut.is_some_and(|k| cfg.lost_packets.contains(&(k as u32, n as u32)));
+                let mut last_ts = 0;
+                for c in 0..16 {
+                    let m = (n * 16 + c) as u64;
+                    let ts = SENSOR_T0_NS + u64::from(f) * period_ns + m * column_ns;
+                    p[c * column_bytes..c * column_bytes + 8].copy_from_slice(&ts.to_le_bytes());
+                    last_ts = ts;
+                }
+                if lost {
+                    continue;
+                }
+                send(
+                    Datagram {
+                        timestamp_ns: CAPTURE_T0_NS + (last_ts - SENSOR_T0_NS),
+                        src_port: cfg.lidar_port,
+                        dst_port: cfg.lidar_port,
+                        payload: p,
+                    },
+                    imu,
+                )?;
             }
+            Ok(())
         };
-        let packets = gallery::encode_packets(r, fl, columns, beams, f as u16);
-        let column_bytes = packets.first().map_or(0, |p| p.len() / 16);
-        for (n, mut p) in packets.into_iter().enumerate() {
-            let lost = donut.is_some_and(|k| cfg.lost_packets.contains(&(k as u32, n as u32)));
-            let mut last_ts = 0;
-            for c in 0..16 {
-                let m = (n * 16 + c) as u64;
-                let ts = SENSOR_T0_NS + u64::from(f) * period_ns + m * column_ns;
-                p[c * column_bytes..c * column_bytes + 8].copy_from_slice(&ts.to_le_bytes());
-                last_ts = ts;
-            }
-            if lost {
-                continue;
-            }
-            lidar_packets += 1;
-            datagrams.push(Datagram {
-                timestamp_ns: CAPTURE_T0_NS + (last_ts - SENSOR_T0_NS),
-                src_port: cfg.lidar_port,
-                dst_port: cfg.lidar_port,
-                payload: p,
-            });
-        }
-    }
 
-    // The IMU: the motor's rate about its axis, in the sensor frame, and
-    // gravity (the motor frame's +Z) as acceleration.
-    let axis = motor_axis_in_sensor_frame(&rig.rig().mounting);
-    let mut noise = super::gallery::Noise(cfg.gallery.seed ^ 0x1A0_5EED | 1);
-    let imu_ns = (1e9 / cfg.imu_rate_hz).round() as u64;
-    let end_ns = u64::from(frames) * period_ns;
-    let mut imu_packets = 0;
-    let mut t_ns = 0;
-    while t_ns <= end_ns {
-        let (_, rate) = motor_at(&timeline, t_ns as f64 * 1e-9);
-        let gyro = axis.map(|a| (a * rate + GYRO_NOISE_DEG_S * noise.gaussian()) as f32);
-        let accel = axis.map(|a| (a + 0.001 * noise.gaussian()) as f32);
-        let ts = SENSOR_T0_NS + t_ns;
-        let s = ImuSample {
-            sys_ts_ns: ts,
-            accel_ts_ns: ts,
-            gyro_ts_ns: ts,
-            accel_g: accel,
-            gyro_deg_s: gyro,
-        };
-        datagrams.push(Datagram {
-            timestamp_ns: CAPTURE_T0_NS + t_ns,
-            src_port: cfg.imu_port,
-            dst_port: cfg.imu_port,
-            payload: s.encode().to_vec(),
+    let mut next_frame = 0u32;
+    let mut group_start = 0;
+    loop {
+        // One batch: `threads` chunks cast at once.
+        let group_end = (group_start + threads).min(chunks.len());
+        let casts: Vec<Result<gallery::GalleryScan, FieldError>> = std::thread::scope(|s| {
+            let cast = &cast;
+            let workers: Vec<_> = (group_start..group_end)
+                .map(|k| s.spawn(move || cast(k)))
+                .collect();
+            workers
+                .into_iter()
+                .map(|w| {
+                    w.join().unwrap_or_else(|_| {
+                        Err(FieldError::Config {
+                            field: "frames",
+                            why: "a ray-casting thread failed".into(),
+                        })
+                    })
+                })
+                .collect()
         });
-        imu_packets += 1;
-        t_ns += imu_ns;
+        let mut scans = Vec::with_capacity(casts.len());
+        for c in casts {
+            scans.push(c?);
+        }
+        // The batch's frames in order: (chunk in the batch, index in it).
+        let mut cast_frames =
+            (0..scans.len()).flat_map(|j| (0..chunks[group_start + j].len()).map(move |i| (j, i)));
+        // Every frame before the next batch's first.
+        let until = chunks.get(group_end).map_or(frames, |c| c[0]);
+        while next_frame < until {
+            let f = next_frame;
+            if let Some(k) = donut_frames.iter().position(|&d| d == f) {
+                emit_frame(
+                    f,
+                    &donuts.ranges[k * ppd..(k + 1) * ppd],
+                    &donuts.reflectivity[k * ppd..(k + 1) * ppd],
+                    &mut imu,
+                )?;
+            } else {
+                let (j, i) = cast_frames.next().ok_or_else(|| FieldError::Config {
+                    field: "frames",
+                    why: format!("frame {f} was not ray cast"),
+                })?;
+                debug_assert_eq!(chunks[group_start + j][i], f);
+                let scan = &scans[j];
+                emit_frame(
+                    f,
+                    &scan.ranges[i * ppd..(i + 1) * ppd],
+                    &scan.reflectivity[i * ppd..(i + 1) * ppd],
+                    &mut imu,
+                )?;
+            }
+            next_frame += 1;
+            progress(next_frame, frames);
+        }
+        if group_end >= chunks.len() {
+            break;
+        }
+        group_start = group_end;
     }
-    // Send order: by time (stable: a lidar packet before an IMU packet of
-    // the same time).
-    datagrams.sort_by_key(|d| d.timestamp_ns);
-    Ok(FieldScan {
-        datagrams,
-        metadata_json: metadata_json(cfg)?,
+    while imu.next_time().is_some() {
+        let i = imu.take();
+        imu_packets += 1;
+        payload_bytes += i.payload.len() as u64;
+        sink(i)?;
+    }
+    Ok(FieldSummary {
+        metadata_json,
         donut_frames,
         frames,
         lidar_packets,
         imu_packets,
+        payload_bytes,
         timeline,
     })
 }
@@ -398,21 +533,42 @@ pub fn metadata_json(cfg: &FieldConfig) -> Result<String, FieldError> {
     serde_json::to_string_pretty(&v).map_err(|e| FieldError::Write(e.to_string()))
 }
 
-/// Writes `datagrams` as a classic pcap (nanosecond timestamps, Ethernet,
-/// IPv4, UDP from the sensor at 10.5.5.87 to 10.5.5.1; one IP packet per
-/// datagram, as a host with jumbo frames captures them).
+/// Writes `datagrams` as a classic pcap (see [`PcapSink`]).
 pub fn write_pcap<W: Write>(datagrams: &[Datagram], out: W) -> Result<(), FieldError> {
-    use pcap_file::pcap::{PcapHeader, PcapPacket, PcapWriter};
-    let header = PcapHeader {
-        ts_resolution: pcap_file::TsResolution::NanoSecond,
-        endianness: pcap_file::Endianness::Little,
-        ..PcapHeader::default()
-    };
-    let w = |e: pcap_file::PcapError| FieldError::Write(e.to_string());
-    let mut writer = PcapWriter::with_header(out, header).map_err(w)?;
-    let mut frame = Vec::new();
+    let mut sink = PcapSink::new(out)?;
     for d in datagrams {
-        frame.clear();
+        sink.write(d)?;
+    }
+    sink.finish()
+}
+
+/// A classic pcap written one datagram at a time (nanosecond timestamps,
+/// Ethernet, IPv4, UDP from the sensor at 10.5.5.87 to 10.5.5.1; one IP
+/// packet per datagram, as a host with jumbo frames captures them).
+pub struct PcapSink<W: Write> {
+    writer: pcap_file::pcap::PcapWriter<W>,
+    frame: Vec<u8>,
+}
+
+impl<W: Write> PcapSink<W> {
+    /// A pcap on `out`, its file header written.
+    pub fn new(out: W) -> Result<Self, FieldError> {
+        use pcap_file::pcap::{PcapHeader, PcapWriter};
+        let header = PcapHeader {
+            ts_resolution: pcap_file::TsResolution::NanoSecond,
+            endianness: pcap_file::Endianness::Little,
+            ..PcapHeader::default()
+        };
+        let writer = PcapWriter::with_header(out, header).map_err(pcap_error)?;
+        Ok(PcapSink {
+            writer,
+            frame: Vec::new(),
+        })
+    }
+
+    /// Writes one datagram.
+    pub fn write(&mut self, d: &Datagram) -> Result<(), FieldError> {
+        self.frame.clear();
         let builder = etherparse::PacketBuilder::ethernet2(
             [0xbc, 0x0f, 0xa7, 0x00, 0x00, 0x01],
             [0x02, 0x00, 0x00, 0x00, 0x00, 0x01],
@@ -420,14 +576,26 @@ pub fn write_pcap<W: Write>(datagrams: &[Datagram], out: W) -> Result<(), FieldE
         .ipv4([10, 5, 5, 87], [10, 5, 5, 1], 64)
         .udp(d.src_port, d.dst_port);
         builder
-            .write(&mut frame, &d.payload)
+            .write(&mut self.frame, &d.payload)
             .map_err(|e| FieldError::Write(e.to_string()))?;
-        let packet = PcapPacket::new(
+        let packet = pcap_file::pcap::PcapPacket::new(
             Duration::from_nanos(d.timestamp_ns),
-            frame.len() as u32,
-            &frame,
+            self.frame.len() as u32,
+            &self.frame,
         );
-        writer.write_packet(&packet).map_err(w)?;
+        self.writer.write_packet(&packet).map_err(pcap_error)?;
+        Ok(())
     }
-    Ok(())
+
+    /// Flushes the output (a buffered writer's last bytes, and its error).
+    pub fn finish(self) -> Result<(), FieldError> {
+        self.writer
+            .into_writer()
+            .flush()
+            .map_err(|e| FieldError::Write(e.to_string()))
+    }
+}
+
+fn pcap_error(e: pcap_file::PcapError) -> FieldError {
+    FieldError::Write(e.to_string())
 }
