@@ -83,6 +83,14 @@ impl Default for RenderOptions {
 /// Largest image side, pixels.
 pub const MAX_SIDE: u32 = 8192;
 
+/// The most pixel tests a render may take: the sum over the triangles in
+/// view of their bounding boxes on the image, counted before drawing. A
+/// scan's mesh at the default size takes a few ten million; a file of
+/// millions of triangles each spanning the image (a hostile OBJ rendered
+/// for over a minute) is refused at once. About ten seconds of drawing on
+/// one core of a small machine.
+pub const MAX_PIXEL_TESTS: f64 = 2.0e9;
+
 /// Why a render failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -91,6 +99,20 @@ pub enum RenderError {
     /// positive finite number.
     #[error("{0}")]
     Options(String),
+    /// The view would take more than [`MAX_PIXEL_TESTS`] to draw.
+    #[error(
+        "drawing the {triangles} triangles in view would take {tests:.2e} pixel tests, more \
+         than the {limit:.1e} a render may take (MAX_PIXEL_TESTS): a smaller image, or a mesh \
+         of fewer large triangles"
+    )]
+    TooMuchWork {
+        /// Triangles in view.
+        triangles: usize,
+        /// The pixel tests they need (their bounding boxes' area).
+        tests: f64,
+        /// The limit.
+        limit: f64,
+    },
     /// A triangle refers to a missing vertex, or the colours do not match
     /// the triangles.
     #[error("{0}")]
@@ -248,6 +270,32 @@ pub fn render(
             f64::from(h) / 2.0 - (y - cy) * scale,
         )
     };
+    // The drawing's cost, bounded before any pixel is drawn.
+    let pixel_box = |k: usize| {
+        let s = triangles[k].map(|i| {
+            let (x, y, _) = project(vertices[i as usize]);
+            to_pixel(x, y)
+        });
+        // The box's extent on one axis, clipped to the image's `side`.
+        let span = |v: [f64; 3], side: u32| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+            let hi = v
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max)
+                .min(f64::from(side));
+            (hi - lo + 1.0).max(0.0)
+        };
+        span(s.map(|p| p.0), w) * span(s.map(|p| p.1), h)
+    };
+    let tests: f64 = drawn.iter().map(|&k| pixel_box(k)).sum();
+    if !(tests <= MAX_PIXEL_TESTS) {
+        return Err(RenderError::TooMuchWork {
+            triangles: drawn.len(),
+            tests,
+            limit: MAX_PIXEL_TESTS,
+        });
+    }
     for &k in &drawn {
         let t = triangles[k];
         let p = t.map(|i| vertices[i as usize].map(f64::from));
@@ -430,5 +478,28 @@ mod tests {
         // Nothing to draw is a blank image, not an error.
         let blank = render(&[], &[], &[], &o).unwrap();
         assert_eq!(blank.covered, 0);
+        // Triangles each spanning the image: a few are drawn, thousands
+        // are refused before any pixel is.
+        // (Seen edge-on from no axis; each fills the image's tighter side,
+        // so its box covers well over 1000 pixels.)
+        let big = [[0.0f32, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 1.0]];
+        let n = (MAX_PIXEL_TESTS / 1000.0) as usize;
+        let many = vec![[0u32, 1, 2]; n];
+        let colours = vec![[9u8; 3]; n];
+        match render(&big, &many, &colours, &o) {
+            Err(RenderError::TooMuchWork {
+                triangles, tests, ..
+            }) => {
+                assert_eq!(triangles, n);
+                assert!(tests > MAX_PIXEL_TESTS);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(
+            render(&big, &many[..10], &colours[..10], &o)
+                .unwrap()
+                .covered
+                > 0
+        );
     }
 }

@@ -54,6 +54,50 @@ pub enum ImportError {
     /// More distinct vertices than 32-bit indices can address.
     #[error("the mesh has more than 2^32 vertices")]
     TooManyVertices,
+    /// More triangles than [`MAX_IMPORTED_TRIANGLES`].
+    #[error(
+        "the {format} file holds {triangles} triangles or more, more than the {limit} an imported \
+         mesh may have (MAX_IMPORTED_TRIANGLES; the largest scan meshes to about 6.3 million); \
+         PLY files have no such limit"
+    )]
+    TooManyTriangles {
+        /// The format, as its extension.
+        format: &'static str,
+        /// The triangles counted (or at least that many).
+        triangles: u64,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// The most triangles an STL, OBJ, DXF or GLB file may give: these
+/// formats' readers hold several times the file in memory (an 80 MB OBJ
+/// of 10^7 faces took 1.2 GB), so the count is bounded, before the
+/// reader runs where the file says it (OBJ faces, binary STL's count) and
+/// as triangles come otherwise. An OS1-128 at 4096 columns meshes to about
+/// 6.3 million triangles; PLY, the tool's own format, is bounded by the
+/// file's size only.
+pub const MAX_IMPORTED_TRIANGLES: usize = 1 << 24;
+
+/// The triangles an OBJ's faces make once fanned (a face of `n` corners
+/// gives `n − 2`), counted from the bytes without parsing them, stopping
+/// once past `limit`.
+fn obj_triangles(bytes: &[u8], limit: u64) -> u64 {
+    let mut n = 0u64;
+    for line in bytes.split(|&b| b == b'\n') {
+        let line = line.trim_ascii_start();
+        if line.len() > 1 && line[0] == b'f' && line[1].is_ascii_whitespace() {
+            let corners = line[1..]
+                .split(|b| b.is_ascii_whitespace())
+                .filter(|t| !t.is_empty())
+                .count() as u64;
+            n += corners.saturating_sub(2);
+            if n > limit {
+                break;
+            }
+        }
+    }
+    n
 }
 
 /// Reads the mesh at `path`, its format chosen by the extension.
@@ -80,6 +124,18 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
     match format {
         MeshFormat::Ply => return Ok(crate::io::ply::read_ply_bytes(bytes)?),
         MeshFormat::Stl => {
+            // A binary STL says how many triangles it holds (50 bytes each
+            // after an 84-byte header).
+            if let Some(count) = bytes.get(80..84) {
+                let count = u64::from(u32::from_le_bytes([count[0], count[1], count[2], count[3]]));
+                if 84 + 50 * count == bytes.len() as u64 && count > MAX_IMPORTED_TRIANGLES as u64 {
+                    return Err(ImportError::TooManyTriangles {
+                        format: "STL",
+                        triangles: count,
+                        limit: MAX_IMPORTED_TRIANGLES,
+                    });
+                }
+            }
             let stl = stl_io::read_stl(&mut std::io::Cursor::new(bytes))
                 .map_err(|e| invalid("STL", e))?;
             for face in &stl.faces {
@@ -93,6 +149,15 @@ pub fn read_mesh_bytes(format: MeshFormat, bytes: &[u8]) -> Result<PlyMesh, Impo
             }
         }
         MeshFormat::Obj => {
+            let limit = MAX_IMPORTED_TRIANGLES as u64;
+            let triangles = obj_triangles(bytes, limit);
+            if triangles > limit {
+                return Err(ImportError::TooManyTriangles {
+                    format: "OBJ",
+                    triangles,
+                    limit: MAX_IMPORTED_TRIANGLES,
+                });
+            }
             let options = tobj::LoadOptions {
                 single_index: true,
                 triangulate: true,
@@ -450,6 +515,13 @@ impl Welded {
                 ),
             ));
         }
+        if self.triangles.len() >= MAX_IMPORTED_TRIANGLES {
+            return Err(ImportError::TooManyTriangles {
+                format: self.format,
+                triangles: self.triangles.len() as u64 + 1,
+                limit: MAX_IMPORTED_TRIANGLES,
+            });
+        }
         let mut t = [0u32; 3];
         for (c, p) in corners.iter().enumerate() {
             let key = p.map(f32::to_bits);
@@ -504,6 +576,37 @@ impl Welded {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn obj_faces_are_counted_before_the_reader_runs() {
+        let obj =
+            b"v 0 0 0\nf 1 2 3\nf 1 2 3 4\n  f\t1/1 2/2 3/3 4/4 5/5\nvt 0 0\n# f 1 2 3\nff 1 2 3\n";
+        assert_eq!(obj_triangles(obj, u64::MAX), 6);
+        // One face of more corners than the limit's triangles: refused
+        // from the count, naming the limit.
+        let mut big = b"v 0 0 0\nf".to_vec();
+        big.extend(b" 1".repeat(MAX_IMPORTED_TRIANGLES + 3));
+        big.push(b'\n');
+        match read_mesh_bytes(MeshFormat::Obj, &big) {
+            Err(e @ ImportError::TooManyTriangles { .. }) => {
+                let m = e.to_string();
+                assert!(
+                    m.contains("MAX_IMPORTED_TRIANGLES") && m.contains("OBJ"),
+                    "{m}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        // A binary STL's count is read from its header.
+        let n = MAX_IMPORTED_TRIANGLES as u32 + 1;
+        // (Zeroed pages, untouched: the reader refuses before reading.)
+        let mut stl = vec![0u8; 84 + 50 * n as usize];
+        stl[80..84].copy_from_slice(&n.to_le_bytes());
+        assert!(matches!(
+            read_mesh_bytes(MeshFormat::Stl, &stl),
+            Err(ImportError::TooManyTriangles { triangles, .. }) if triangles == u64::from(n)
+        ));
+    }
 
     /// A GLB container of `json` and a binary chunk of `bin`.
     fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
