@@ -555,3 +555,110 @@ fn the_flat_gallery_and_the_tunnel_against_their_truth() {
         assert!(near_end.trust.is_flagged(0.02), "{scene:?}: {near_end:?}");
     }
 }
+
+/// What the scan cannot see, said (issue 24): the closed model's estimate
+/// of the rock it leaves out covers what the visible region leaves out of
+/// the excavation (closed-form rock volumes), without claiming occluders
+/// where there are none. The room with a pillar hides about 19.5 m³
+/// behind the pillar; the estimate pairs the pillar's silhouettes and
+/// finds about as much, and the visible goals hold there too.
+#[test]
+fn the_unseen_rock_is_estimated_behind_occluders_holes_and_caps() {
+    use oramg::survey::truth::{accuracy, TruthConfig};
+    for scene in [
+        gallery::Scene::PillarRoom,
+        gallery::Scene::FlatGallery,
+        gallery::Scene::Tunnel,
+    ] {
+        let (v, t) = scene_mesh(scene);
+        let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+        let truth = TruthConfig {
+            scene,
+            ..TruthConfig::default()
+        };
+        let flags = c.synthetic_flags();
+        let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+        let rock = scene.rock_volume_m3().unwrap();
+        assert_eq!(a.rock_volume_m3, Some(rock));
+        // What the visible region leaves out of the excavation.
+        let hidden = rock - a.truth_volume_m3;
+        let r = &c.report;
+        let estimate = r.unseen_volume_bound_m3();
+        assert!(
+            estimate >= hidden && estimate <= 1.5 * hidden,
+            "{scene:?}: estimate {estimate} for {hidden} hidden: {r:?}"
+        );
+        assert!(
+            a.volume_error().abs() <= 0.01,
+            "{scene:?}: {}",
+            a.volume_error()
+        );
+        assert!(a.median_area_error <= 0.005, "{scene:?}");
+        assert_eq!(a.missed(0.02), 0, "{scene:?}");
+        let occluded = r.occluded_volume_m3.unwrap();
+        if scene == gallery::Scene::PillarRoom {
+            assert!(hidden > 15.0, "{hidden}");
+            assert!(
+                (occluded - (hidden - r.cap_volume_bound_m3)).abs() < 0.25 * hidden,
+                "behind the pillar: {occluded} of {hidden}: {r:?}"
+            );
+            assert!(r.silhouette_steps > 100, "{r:?}");
+            // Against the rock the model is short by the pillar's shadow.
+            assert!(a.rock_volume_error().unwrap() < -0.07);
+        } else {
+            assert_eq!(occluded, 0.0, "{scene:?}: no occluder: {r:?}");
+            assert!(r.cap_volume_bound_m3 > 0.0, "{scene:?}: the blind cone");
+        }
+    }
+}
+
+/// The flat gallery turned 30° against the rig: the principal axis of the
+/// closed model finds the gallery's axis (within 0.5°), and its sections
+/// along that axis meet the goals against the truth along the same axis.
+#[test]
+fn a_gallery_turned_against_the_rig_is_sectioned_along_its_own_axis() {
+    use oramg::survey::truth::{accuracy, TruthConfig};
+    let scene = gallery::Scene::TurnedGallery;
+    let (v, t) = scene_mesh(scene);
+    let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+    let Axis::Straight { direction, .. } = Axis::principal(&c.vertices).unwrap() else {
+        panic!("a straight axis")
+    };
+    let truth_axis = scene.axis();
+    let cos: f64 = (0..3).map(|k| direction[k] * truth_axis[k]).sum();
+    assert!(cos.abs() > 0.5f64.to_radians().cos(), "{direction:?}");
+    let truth = TruthConfig {
+        scene,
+        axis: Some(direction),
+        ..TruthConfig::default()
+    };
+    let flags = c.synthetic_flags();
+    let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+    assert_eq!(a.stations.len(), 47);
+    assert!(
+        a.median_area_error <= 0.005,
+        "median {}",
+        a.median_area_error
+    );
+    assert!(
+        a.volume_error().abs() <= 0.01,
+        "volume {}",
+        a.volume_error()
+    );
+    assert_eq!(a.missed(0.02), 0);
+    let (at, worst) = a.worst_unflagged(0.02);
+    assert!(worst <= 0.02, "{worst} at {at}");
+    // Along X instead (the rig's axis) the sections are oblique: 1/cos 30°
+    // too large in the middle of the gallery.
+    let along_x = TruthConfig {
+        axis: Some([1.0, 0.0, 0.0]),
+        ..truth
+    };
+    let x = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &along_x).unwrap();
+    let middle = x.stations.iter().find(|s| s.station_m == 0.0).unwrap();
+    assert_eq!(a.stations[23].station_m, 0.0);
+    assert!(
+        (middle.model_m2 / a.stations[23].model_m2 - 1.0 / 30f64.to_radians().cos()).abs() < 0.02,
+        "{middle:?}"
+    );
+}

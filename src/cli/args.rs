@@ -42,6 +42,10 @@ pub enum SceneChoice {
     FlatGallery,
     /// A circular tunnel of 2 m radius, end walls at ±12 m
     Tunnel,
+    /// A 10 × 8 × 3 m room with a round pillar 2 m ahead of the sensor
+    PillarRoom,
+    /// The flat gallery turned 30° about the vertical
+    TurnedGallery,
 }
 
 impl From<SceneChoice> for oramg::sim::gallery::Scene {
@@ -51,6 +55,8 @@ impl From<SceneChoice> for oramg::sim::gallery::Scene {
             SceneChoice::OpenDrift => oramg::sim::gallery::Scene::OpenDrift,
             SceneChoice::FlatGallery => oramg::sim::gallery::Scene::FlatGallery,
             SceneChoice::Tunnel => oramg::sim::gallery::Scene::Tunnel,
+            SceneChoice::PillarRoom => oramg::sim::gallery::Scene::PillarRoom,
+            SceneChoice::TurnedGallery => oramg::sim::gallery::Scene::TurnedGallery,
         }
     }
 }

@@ -74,6 +74,11 @@ pub struct WatertightReport {
     synthetic_vertices: usize,
     synthetic_area_m2: f64,
     cap_area_m2: f64,
+    shadow_volume_bound_m3: f64,
+    cap_volume_bound_m3: f64,
+    silhouette_steps: usize,
+    occluded_volume_m3: Option<f64>,
+    unseen_volume_bound_m3: f64,
     area_m2: f64,
     synthetic_share: f64,
     closed: bool,
@@ -99,6 +104,11 @@ impl WatertightReport {
             synthetic_vertices: r.synthetic_vertices,
             synthetic_area_m2: r.synthetic_area_m2,
             cap_area_m2: r.cap_area_m2,
+            shadow_volume_bound_m3: r.shadow_volume_bound_m3,
+            cap_volume_bound_m3: r.cap_volume_bound_m3,
+            silhouette_steps: r.silhouette_steps,
+            occluded_volume_m3: r.occluded_volume_m3,
+            unseen_volume_bound_m3: r.unseen_volume_bound_m3(),
             area_m2: r.area_m2,
             synthetic_share: r.synthetic_share(),
             closed: volume.is_ok(),
@@ -113,7 +123,8 @@ impl WatertightReport {
             "watertight: {} boundary edges in {} loops; {} holes closed ({} centroid fans), {} caps, \
              {} gallery ends spanned ({:.2} m²); \
              {} synthetic triangles, {:.2} m² of {:.2} m² ({:.1}% synthetic, caps {:.2} m²); closed {}; \
-             volume {:.3} m³; {:.2} ms\n",
+             volume {:.3} m³ as seen, about {:.3} m³ more rock unseen (behind occluders {}, \
+             filled holes {:.3}, caps {:.3}; ends not bounded); {:.2} ms\n",
             self.boundary_edges,
             self.loops,
             self.holes_closed,
@@ -128,6 +139,13 @@ impl WatertightReport {
             self.cap_area_m2,
             self.closed,
             self.volume_m3,
+            self.unseen_volume_bound_m3,
+            self.occluded_volume_m3.map_or_else(
+                || format!("not estimated: over {} silhouette steps", oramg::survey::close::MAX_SILHOUETTES),
+                |v| format!("{v:.3}")
+            ),
+            self.shadow_volume_bound_m3,
+            self.cap_volume_bound_m3,
             self.close_ms
         )
     }

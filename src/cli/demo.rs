@@ -206,7 +206,10 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             &truth,
         )
         .context("the survey accuracy")?;
-        survey_accuracy = Some(super::report::AccuracyReport::of(&accuracy));
+        survey_accuracy = Some(super::report::AccuracyReport::of(
+            &accuracy,
+            closed.report.unseen_volume_bound_m3(),
+        ));
     }
     if watertight.is_none() {
         let t = Instant::now();

@@ -165,6 +165,15 @@ pub struct AccuracyReport {
     /// Whether the volumes are between the first and last station rather
     /// than the whole model's and visible region's.
     volume_between_stations: bool,
+    /// The axis the stations are measured along.
+    axis: [f64; 3],
+    /// The whole excavation's volume (seen or not), where the scene has
+    /// it in closed form, and the model's error against it.
+    rock_volume_m3: Option<f64>,
+    rock_volume_error: Option<f64>,
+    /// The watertight model's estimate of the rock it leaves out behind
+    /// its synthetic surface (shadows and caps), m³.
+    unseen_volume_bound_m3: f64,
     /// The trust threshold the flags below use.
     max_station_error: f64,
     /// Stations whose chord error bound exceeds it.
@@ -178,9 +187,10 @@ pub struct AccuracyReport {
 }
 
 impl AccuracyReport {
-    /// The report of `a` (sections every 0.5 m along X), stations flagged
-    /// at the default `--max-station-error`.
-    pub fn of(a: &oramg::survey::truth::Accuracy) -> Self {
+    /// The report of `a` (sections every 0.5 m along its axis), stations
+    /// flagged at the default `--max-station-error`, with the closed
+    /// model's `unseen_volume_bound_m3`.
+    pub fn of(a: &oramg::survey::truth::Accuracy, unseen_volume_bound_m3: f64) -> Self {
         const MAX: f64 = oramg::survey::section::DEFAULT_MAX_STATION_ERROR;
         AccuracyReport {
             section_step_m: 0.5,
@@ -191,6 +201,10 @@ impl AccuracyReport {
             truth_volume_m3: a.truth_volume_m3,
             volume_error: a.volume_error(),
             volume_between_stations: a.volume_between_stations,
+            axis: a.axis,
+            rock_volume_m3: a.rock_volume_m3,
+            rock_volume_error: a.rock_volume_error(),
+            unseen_volume_bound_m3,
             max_station_error: MAX,
             flagged_stations: a.flagged(MAX),
             worst_unflagged_error: a.worst_unflagged(MAX).1,
@@ -216,11 +230,25 @@ impl AccuracyReport {
     pub fn lines(&self) -> String {
         let first = self.stations.first().map_or(0.0, |s| s.station_m);
         let last = self.stations.last().map_or(0.0, |s| s.station_m);
+        let axis = match self.axis {
+            [x, y, z] if (x - 1.0).abs() < 1e-12 && y == 0.0 && z == 0.0 => "X".to_string(),
+            [x, y, z] => format!("({x:.4}, {y:.4}, {z:.4})"),
+        };
+        let rock = match (self.rock_volume_m3, self.rock_volume_error) {
+            (Some(r), Some(e)) => format!(
+                "\nsurvey rock: the excavation holds {r:.3} m³: the model is {:+.2}% of it; \
+                 the model's estimate of unseen rock is {:.3} m³ ({:.3} m³ left out in truth)",
+                e * 100.0,
+                self.unseen_volume_bound_m3,
+                r - self.model_volume_m3
+            ),
+            _ => String::new(),
+        };
         format!(
-            "survey accuracy: sections every {} m along X ({} stations, {first} m to {last} m): \
+            "survey accuracy: sections every {} m along {axis} ({} stations, {first} m to {last} m): \
              median area error {:.2}%, worst {:+.2}% at {} m; volume{} {:.3} m³ vs true visible {:.3} m³ ({:+.2}%)\n\
              survey trust: {} station(s) flagged (chord error bound over {}%); worst unflagged {:.2}% at {} m; \
-             {} station(s) off by more than {}% not flagged\n",
+             {} station(s) off by more than {}% not flagged{rock}\n",
             self.section_step_m,
             self.stations.len(),
             self.median_area_error * 100.0,

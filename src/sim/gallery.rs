@@ -32,7 +32,20 @@ pub enum Scene {
     /// A circular tunnel of 2 m radius (its axis 0.2 m above the sensor),
     /// end walls at ±12 m.
     Tunnel,
+    /// A room of flat walls, 10 × 8 m and 3 m high (floor 1.3 m below the
+    /// sensor), with a round pillar of 0.6 m radius 2 m ahead of the
+    /// sensor: the wall behind the pillar is in its shadow.
+    PillarRoom,
+    /// [`Scene::FlatGallery`] turned 30° about the vertical through the
+    /// sensor: its axis is (cos 30°, sin 30°, 0), not a coordinate axis.
+    TurnedGallery,
 }
+
+/// The angle [`Scene::TurnedGallery`] is turned by, degrees.
+pub const TURNED_GALLERY_DEG: f64 = 30.0;
+
+/// The pillar of [`Scene::PillarRoom`]: its axis's (x, y) and radius, m.
+pub const PILLAR_ROOM_PILLAR: ([f64; 2], f64) = ([2.0, 0.5], 0.6);
 
 impl Scene {
     /// Signed distance to the rock, positive in free space (approximately
@@ -49,6 +62,22 @@ impl Scene {
             Scene::Tunnel => {
                 let r = (y * y + (z - 0.2) * (z - 0.2)).sqrt();
                 return (2.0 - r).min(12.0 - x.abs());
+            }
+            Scene::PillarRoom => {
+                let ([px, py], radius) = PILLAR_ROOM_PILLAR;
+                let pillar = ((x - px).powi(2) + (y - py).powi(2)).sqrt() - radius;
+                return (5.0 - x.abs())
+                    .min(4.0 - y.abs())
+                    .min(z + 1.3)
+                    .min(1.7 - z)
+                    .min(pillar);
+            }
+            Scene::TurnedGallery => {
+                // The flat gallery in its own frame: p turned back.
+                let (sin, cos) = TURNED_GALLERY_DEG.to_radians().sin_cos();
+                let along = cos * x + sin * y;
+                let across = -sin * x + cos * y;
+                return Scene::FlatGallery.free_space_distance([along, across, z]);
             }
             Scene::Demo | Scene::OpenDrift => {}
         }
@@ -114,6 +143,34 @@ impl Scene {
             }
         }
         None
+    }
+
+    /// The gallery's axis as built (unit, horizontal): stations are
+    /// measured along it.
+    pub fn axis(self) -> [f64; 3] {
+        match self {
+            Scene::TurnedGallery => {
+                let (sin, cos) = TURNED_GALLERY_DEG.to_radians().sin_cos();
+                [cos, sin, 0.0]
+            }
+            _ => [1.0, 0.0, 0.0],
+        }
+    }
+
+    /// The volume of the whole excavation (the rock's void), m³, in
+    /// closed form where the scene has one (flat walls, circles); `None`
+    /// for the rough galleries and the open drift, which has no end.
+    pub fn rock_volume_m3(self) -> Option<f64> {
+        use std::f64::consts::PI;
+        match self {
+            Scene::FlatGallery | Scene::TurnedGallery => Some(24.0 * 4.0 * 3.0),
+            Scene::Tunnel => Some(PI * 2.0 * 2.0 * 24.0),
+            Scene::PillarRoom => {
+                let (_, r) = PILLAR_ROOM_PILLAR;
+                Some(10.0 * 8.0 * 3.0 - PI * r * r * 3.0)
+            }
+            Scene::Demo | Scene::OpenDrift => None,
+        }
     }
 
     /// The wet patches (centre, radius), metres: hits within return nothing.

@@ -188,9 +188,43 @@ pub struct CloseReport {
     pub area_m2: f64,
     /// Area of the added triangles in caps alone, m².
     pub cap_area_m2: f64,
+    /// The rock the closed model may leave out behind its filled holes
+    /// (shadows behind obstacles), m³: see [`CloseReport::unseen_volume_bound_m3`].
+    pub shadow_volume_bound_m3: f64,
+    /// The same behind its caps (the motor base's blind cone, unscanned
+    /// space around the sensor), m³.
+    pub cap_volume_bound_m3: f64,
+    /// Shadow steps made (silhouettes of occluders, see the module
+    /// documentation).
+    pub silhouette_steps: usize,
+    /// The rock hidden behind occluders (a pillar's shadow), m³, estimated
+    /// from the silhouette steps: see [`occluded_volume`]. `None` where
+    /// there were more than [`MAX_SILHOUETTES`] steps to pair.
+    pub occluded_volume_m3: Option<f64>,
 }
 
 impl CloseReport {
+    /// How much rock volume the closed model may leave out where the scan
+    /// saw nothing, m³: the model is the region *seen* from the sensor,
+    /// closed by synthetic surface (filled holes, caps); behind each such
+    /// patch the rock can lie farther than the patch. Each patch's bound is
+    /// the part of its cone from the sensor (the directions it covers) out
+    /// to its rim's farthest sample, less what the model already encloses
+    /// in those directions: `Σ (Ω_t R³ / 3 − V_t)` over the patch's
+    /// triangles (`Ω_t` the triangle's signed solid angle, `V_t` its
+    /// signed tetrahedron with the sensor; a cap has `V = 0` and the
+    /// rim's solid angle). It assumes the rock behind a patch is no
+    /// farther than the surface seen around it (a shadow on the wall
+    /// behind an obstacle, the floor under the base): an estimate, not a
+    /// guarantee. Gallery ends spanned across are not in it: a drift runs
+    /// on beyond them without bound (volumes are taken between stations
+    /// there).
+    pub fn unseen_volume_bound_m3(&self) -> f64 {
+        self.shadow_volume_bound_m3
+            + self.cap_volume_bound_m3
+            + self.occluded_volume_m3.unwrap_or(0.0)
+    }
+
     /// The synthetic share of the closed model's area, 0..=1.
     pub fn synthetic_share(&self) -> f64 {
         if self.area_m2 > 0.0 {
@@ -408,6 +442,7 @@ pub fn close_mesh(
         },
     };
     let mut added_edges: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
+    let mut silhouettes: Vec<Silhouette> = Vec::new();
     for ring in &loops {
         let positions: Vec<V3> = ring.iter().map(|&v| widen(vertices[v as usize])).collect();
         let narrow = solid_angle(&positions, config.sensor_origin).abs() <= config.max_hole_sr;
@@ -445,9 +480,29 @@ pub fn close_mesh(
                 if config.step_ratio > 1.0 {
                     let diagonals: Vec<(u32, u32)> =
                         added_edges.difference(&before).copied().collect();
-                    split_steps(&mut closed, first, &diagonals, &out, vertices.len(), config)?;
+                    split_steps(
+                        &mut closed,
+                        first,
+                        &diagonals,
+                        &out,
+                        vertices.len(),
+                        config,
+                        &mut silhouettes,
+                    )?;
                 }
                 closed.report.holes_closed += 1;
+                let o = config.sensor_origin;
+                let reach = farthest(&positions, o);
+                closed.report.shadow_volume_bound_m3 += closed.triangles[first..]
+                    .iter()
+                    .map(|t| {
+                        let p = t.map(|i| sub(widen(closed.vertices[i as usize]), o));
+                        let omega = solid_angle(&p, [0.0; 3]);
+                        let tetra = dot(p[0], cross(p[1], p[2])) / 6.0;
+                        omega * reach.powi(3) / 3.0 - tetra
+                    })
+                    .sum::<f64>()
+                    .max(0.0);
             }
         } else {
             let apex = push_vertex(&mut closed, config.sensor_origin)?;
@@ -459,9 +514,14 @@ pub fn close_mesh(
                 closed.report.cap_area_m2 += norm(cross(sub(pa, o), sub(pb, o))) / 2.0;
             }
             closed.report.caps_added += 1;
+            let o = config.sensor_origin;
+            closed.report.cap_volume_bound_m3 +=
+                solid_angle(&positions, o).abs() * farthest(&positions, o).powi(3) / 3.0;
         }
     }
     let r = &mut closed.report;
+    r.silhouette_steps = silhouettes.len();
+    r.occluded_volume_m3 = occluded_volume(&silhouettes);
     r.synthetic_triangles = closed.triangles.len() - closed.first_synthetic;
     r.synthetic_vertices = closed.vertices.len() - vertices.len();
     for (k, t) in closed.triangles.iter().enumerate() {
@@ -521,6 +581,97 @@ fn solid_angle(p: &[V3], o: V3) -> f64 {
     sum
 }
 
+/// Where a near surface (an occluder) gives way to a far one: a shadow
+/// step's ray, the unit tangent on the sphere of directions pointing from
+/// the occluder to the far side, and the two ranges on the ray.
+#[derive(Clone, Copy, Debug)]
+struct Silhouette {
+    direction: V3,
+    across: V3,
+    near_m: f64,
+    far_m: f64,
+}
+
+/// Silhouette steps [`occluded_volume`] pairs at most (it compares every
+/// two: a scan of more is not estimated).
+pub const MAX_SILHOUETTES: usize = 20_000;
+
+/// Off-arc tolerance when pairing silhouettes, degrees.
+const PAIR_TOLERANCE_DEG: f64 = 1.5;
+/// The widest occluder paired across, degrees.
+const MAX_OCCLUDER_DEG: f64 = 120.0;
+/// The widest strip one silhouette step stands for, degrees.
+const MAX_STRIP_DEG: f64 = 2.0;
+
+/// The rock hidden behind occluders, m³ (an estimate). An occluder seen
+/// from the sensor is bounded by silhouettes: a step where the far
+/// surface gives way to the near one, and across the occluder one where
+/// the near gives way to the far again. Each step is paired with the
+/// first step along the great circle into the occluder (within
+/// [`PAIR_TOLERANCE_DEG`] of it, at most [`MAX_OCCLUDER_DEG`] on) whose far
+/// side faces onwards (where the occluder ends); between the two, the hidden region per steradian is
+/// `(r_far³ − r_near³) / 3` (the mean of the two ends'), over an arc of
+/// the angle between them and a strip as wide as the step's spacing from
+/// its nearest step of the same side (at most [`MAX_STRIP_DEG`]). Both ends
+/// of a pair find each other, so each strip counts half. It assumes the
+/// far surface runs on behind the occluder between the ranges seen at its
+/// two silhouettes, and the occluder's own range between its silhouettes'
+/// near ranges.
+fn occluded_volume(steps: &[Silhouette]) -> Option<f64> {
+    if steps.len() > MAX_SILHOUETTES {
+        return None;
+    }
+    let tolerance = PAIR_TOLERANCE_DEG.to_radians().sin();
+    let (max_arc, max_strip) = (MAX_OCCLUDER_DEG.to_radians(), MAX_STRIP_DEG.to_radians());
+    let hidden = |s: &Silhouette| (s.far_m.powi(3) - s.near_m.powi(3)).max(0.0) / 3.0;
+    let mut total = 0.0;
+    for (i, s) in steps.iter().enumerate() {
+        let into = s.across.map(|c| -c);
+        let normal = cross(s.direction, into);
+        let mut partner: Option<(f64, usize)> = None;
+        let mut spacing = f64::INFINITY;
+        for (j, t) in steps.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            if dot(t.across, s.across) > 0.5 {
+                // The same side of an occluder: the nearest is the spacing
+                // along the silhouette.
+                spacing = spacing.min(dot(t.direction, s.direction).clamp(-1.0, 1.0).acos());
+                continue;
+            }
+            let theta = dot(t.direction, into).atan2(dot(t.direction, s.direction));
+            if theta <= 0.0 || theta > max_arc || dot(t.direction, normal).abs() > tolerance {
+                continue;
+            }
+            // The arc's tangent at t, onwards: t must be where the
+            // occluder ends, its far side facing onwards.
+            let onwards = sub(
+                into.map(|c| c * theta.cos()),
+                s.direction.map(|c| c * theta.sin()),
+            );
+            if dot(t.across, onwards) < 0.5 {
+                continue;
+            }
+            if partner.is_none_or(|(best, _)| theta < best) {
+                partner = Some((theta, j));
+            }
+        }
+        if let Some((theta, j)) = partner {
+            let strip = spacing.min(max_strip);
+            if strip.is_finite() {
+                total += 0.5 * theta * strip * 0.5 * (hidden(s) + hidden(&steps[j]));
+            }
+        }
+    }
+    Some(total)
+}
+
+/// The largest distance from `o` to a point of `p`.
+fn farthest(p: &[V3], o: V3) -> f64 {
+    p.iter().map(|&q| norm(sub(q, o))).fold(0.0, f64::max)
+}
+
 fn push_vertex(closed: &mut ClosedMesh, p: V3) -> Result<u32, CloseError> {
     let index = u32::try_from(closed.vertices.len()).map_err(|_| CloseError::TooManyVertices)?;
     closed.vertices.push(p.map(|c| c as f32));
@@ -540,6 +691,7 @@ fn split_steps(
     out: &Outgoing,
     scanned: usize,
     config: &CloseConfig,
+    silhouettes: &mut Vec<Silhouette>,
 ) -> Result<(), CloseError> {
     let o = config.sensor_origin;
     let range = |closed: &ClosedMesh, v: u32| norm(sub(widen(closed.vertices[v as usize]), o));
@@ -659,6 +811,18 @@ fn split_steps(
         let near_a = push_vertex(closed, at(r_a))?;
         let near_b = push_vertex(closed, at(r_b))?;
         split.insert((st.a, st.b), (near_a, near_b));
+        let across = unit(sub(
+            st.across.map(|c| c * turn.cos()),
+            st.d_near.map(|c| c * turn.sin()),
+        ));
+        if let Some(across) = across {
+            silhouettes.push(Silhouette {
+                direction: m,
+                across,
+                near_m: r_near,
+                far_m: r_far,
+            });
+        }
     }
     if split.is_empty() {
         return Ok(());

@@ -43,6 +43,11 @@ use super::vec3::{add, norm, V3};
 pub struct TruthConfig {
     /// The scene whose truth this is.
     pub scene: Scene,
+    /// The axis stations are measured along (unit); `None`: the scene's
+    /// own ([`Scene::axis`]). A survey that found its axis from the model
+    /// ([`crate::survey::section::Axis::principal`]) is compared along
+    /// that one.
+    pub axis: Option<V3>,
     /// Half-angle of the motor base's blind cone, degrees.
     pub base_cone_deg: f64,
     /// Volume: cells in `z = cos(polar angle)`.
@@ -59,6 +64,7 @@ impl Default for TruthConfig {
     fn default() -> Self {
         TruthConfig {
             scene: Scene::Demo,
+            axis: None,
             base_cone_deg: gallery::GalleryConfig::default().base_cone_deg,
             volume_z_cells: 256,
             volume_azimuth_cells: 512,
@@ -185,6 +191,9 @@ fn free_box(scene: Scene) -> (V3, V3) {
             [gallery::MAX_RANGE_M, 2.5, 2.25],
         ),
         Scene::FlatGallery | Scene::Tunnel => ([-12.01, -2.01, -1.81], [12.01, 2.01, 2.21]),
+        Scene::PillarRoom => ([-5.01, -4.01, -1.31], [5.01, 4.01, 1.71]),
+        // The turned gallery's footprint: 24 × 4 m turned 30°.
+        Scene::TurnedGallery => ([-11.5, -7.8, -1.31], [11.5, 7.8, 1.71]),
         _ => ([-12.01, -2.5, -1.45], [12.01, 10.01, 2.25]),
     }
 }
@@ -289,6 +298,12 @@ pub struct Accuracy {
     /// Whether both volumes are between the first and the last station
     /// (the open drift) rather than the whole model's and region's.
     pub volume_between_stations: bool,
+    /// The axis the stations were measured along (unit).
+    pub axis: V3,
+    /// The whole excavation's volume where the scene has it in closed
+    /// form ([`Scene::rock_volume_m3`]), m³: what the rock holds, seen or
+    /// not.
+    pub rock_volume_m3: Option<f64>,
 }
 
 impl Accuracy {
@@ -323,6 +338,15 @@ impl Accuracy {
     pub fn volume_error(&self) -> f64 {
         (self.model_volume_m3 - self.truth_volume_m3) / self.truth_volume_m3
     }
+
+    /// The model's volume against the rock's (relative), where the scene
+    /// has a rock volume and the volumes are the whole model's.
+    pub fn rock_volume_error(&self) -> Option<f64> {
+        let rock = self
+            .rock_volume_m3
+            .filter(|_| !self.volume_between_stations)?;
+        Some((self.model_volume_m3 - rock) / rock)
+    }
 }
 
 /// How far along X from the sensor the open drift's figures are compared,
@@ -337,6 +361,7 @@ pub const OPEN_DRIFT_REACH_M: f64 = 12.0;
 pub fn stations_of(scene: Scene, step: f64) -> Vec<f64> {
     let reach = match scene {
         Scene::OpenDrift => OPEN_DRIFT_REACH_M,
+        Scene::PillarRoom => 4.75,
         _ => 11.75,
     };
     let n = (reach / step + 1e-9).floor() as i64;
@@ -358,12 +383,12 @@ pub fn accuracy(
     config: &TruthConfig,
 ) -> Result<Accuracy, crate::survey::section::SectionError> {
     let closed_volume = crate::survey::volume::enclosed_volume(vertices, triangles)?;
-    let x = [1.0, 0.0, 0.0];
+    let x = config.axis.unwrap_or(config.scene.axis());
     let mut out = Vec::new();
     let at = stations_of(config.scene, step);
     let normals = crate::survey::section::vertex_normals(vertices, triangles);
     for &s in &at {
-        let model = cut(vertices, triangles, x, [s, 0.0, 0.0], s)?;
+        let model = cut(vertices, triangles, x, x.map(|c| c * s), s)?;
         out.push(StationError {
             station_m: s,
             model_m2: model.area_m2(),
@@ -398,5 +423,7 @@ pub fn accuracy(
         model_volume_m3,
         truth_volume_m3,
         volume_between_stations,
+        axis: x,
+        rock_volume_m3: config.scene.rock_volume_m3(),
     })
 }
