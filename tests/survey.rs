@@ -401,6 +401,24 @@ fn the_watertight_demo_model_against_the_truth() {
     // The truth itself: a section the scan sees squarely agrees closely.
     let square = a.stations.iter().find(|s| s.station_m == 1.5).unwrap();
     assert!(square.relative().abs() < 0.002, "{square:?}");
+    // Against the rock (the midpoint rule over the distance field) the
+    // model is far short: most of the side drift is out of sight. The
+    // model's unseen-rock estimate says part of it (the pillar's shadow,
+    // the wet patches, the blind cone), never more than is left out.
+    let rock = a.rock_volume_m3.unwrap();
+    assert!((rock - 395.7).abs() < 1.0, "{rock}");
+    let left_out = rock - a.truth_volume_m3;
+    let estimate = c.report.unseen_volume_bound_m3();
+    assert!(
+        estimate > 0.25 * left_out && estimate < left_out,
+        "{estimate} of {left_out}: {:?}",
+        c.report
+    );
+    assert!(
+        c.report.occluded_volume_m3.unwrap() > 10.0,
+        "{:?}",
+        c.report
+    );
 }
 
 #[test]

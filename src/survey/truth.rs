@@ -97,6 +97,38 @@ pub fn visible_volume(config: &TruthConfig) -> f64 {
     sum * dz * dphi / 3.0
 }
 
+/// Grid cell of [`rock_volume`]'s quadrature, m.
+pub const ROCK_CELL_M: f64 = 0.05;
+
+/// The volume of the whole excavation (seen or not), m³: the scene's
+/// closed form ([`Scene::rock_volume_m3`]) where it has one, else (the
+/// demo's rough gallery) the midpoint rule on a grid of
+/// [`ROCK_CELL_M`] cubes over the scene's bounds, counting the cells whose
+/// centre is in free space (its distance field, not the mesh); `None` for
+/// the open drift, which has no end.
+pub fn rock_volume(scene: Scene) -> Option<f64> {
+    if let Some(v) = scene.rock_volume_m3() {
+        return Some(v);
+    }
+    if scene == Scene::OpenDrift {
+        return None;
+    }
+    let (lo, hi) = free_box(scene);
+    let cells = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / ROCK_CELL_M).ceil() as usize);
+    let mut free = 0u64;
+    for i in 0..cells[0] {
+        let x = lo[0] + (i as f64 + 0.5) * ROCK_CELL_M;
+        for j in 0..cells[1] {
+            let y = lo[1] + (j as f64 + 0.5) * ROCK_CELL_M;
+            for k in 0..cells[2] {
+                let z = lo[2] + (k as f64 + 0.5) * ROCK_CELL_M;
+                free += u64::from(scene.free_space_distance([x, y, z]) > 0.0);
+            }
+        }
+    }
+    Some(free as f64 * ROCK_CELL_M.powi(3))
+}
+
 /// Whether the sensor at the origin sees the free-space point `p`: its
 /// direction is outside the blind cone and no rock lies before it.
 fn visible(scene: Scene, p: V3, base_cos: f64) -> bool {
@@ -300,9 +332,8 @@ pub struct Accuracy {
     pub volume_between_stations: bool,
     /// The axis the stations were measured along (unit).
     pub axis: V3,
-    /// The whole excavation's volume where the scene has it in closed
-    /// form ([`Scene::rock_volume_m3`]), m³: what the rock holds, seen or
-    /// not.
+    /// The whole excavation's volume ([`rock_volume`]), m³: what the
+    /// rock holds, seen or not.
     pub rock_volume_m3: Option<f64>,
 }
 
@@ -424,6 +455,6 @@ pub fn accuracy(
         truth_volume_m3,
         volume_between_stations,
         axis: x,
-        rock_volume_m3: config.scene.rock_volume_m3(),
+        rock_volume_m3: rock_volume(config.scene),
     })
 }
