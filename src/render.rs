@@ -289,7 +289,7 @@ pub fn render(
         span(s.map(|p| p.0), w) * span(s.map(|p| p.1), h)
     };
     let tests: f64 = drawn.iter().map(|&k| pixel_box(k)).sum();
-    if !(tests <= MAX_PIXEL_TESTS) {
+    if tests.is_nan() || tests > MAX_PIXEL_TESTS {
         return Err(RenderError::TooMuchWork {
             triangles: drawn.len(),
             tests,
