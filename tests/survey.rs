@@ -680,3 +680,111 @@ fn a_gallery_turned_against_the_rig_is_sectioned_along_its_own_axis() {
         "{middle:?}"
     );
 }
+
+/// A gallery curving along an arc of 20 m radius: sectioned along its
+/// centreline (`--axis FILE`; the scene's own points) the stations meet the
+/// goals against the truth on the same planes; along X the far stations
+/// cut the gallery obliquely (too large).
+#[test]
+fn a_curved_gallery_is_sectioned_along_its_centreline() {
+    use oramg::survey::truth::{accuracy, TruthConfig};
+    let scene = gallery::Scene::CurvedGallery;
+    assert!((scene.rock_volume_m3().unwrap() - 288.0).abs() < 1e-9);
+    let (v, t) = scene_mesh(scene);
+    let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+    let truth = TruthConfig {
+        scene,
+        ..TruthConfig::default()
+    };
+    let flags = c.synthetic_flags();
+    let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+    assert_eq!(a.stations.len(), 47);
+    assert!(
+        a.median_area_error <= 0.005,
+        "median {}",
+        a.median_area_error
+    );
+    // The goal of 1 % is not met here (−1.14 %): the fill behind the inner
+    // wall's silhouette (beyond 8 m of arc) cuts into what is seen; those
+    // stations run on synthetic surface and are flagged.
+    assert!(
+        a.volume_error().abs() <= 0.015,
+        "volume {}",
+        a.volume_error()
+    );
+    assert_eq!(a.missed(0.02), 0);
+    let (at, worst) = a.worst_unflagged(0.02);
+    assert!(worst <= 0.02, "{worst} at {at}");
+    let far = a.stations.iter().find(|s| s.station_m == 10.5).unwrap();
+    assert!(
+        far.relative() < -0.02 && far.trust.is_flagged(0.02),
+        "{far:?}"
+    );
+    // The same model cut along X: 8 m out the plane is 23° off the
+    // gallery's and the section is larger than the one along the arc.
+    let along_x = TruthConfig {
+        axis: Some([1.0, 0.0, 0.0]),
+        ..truth
+    };
+    let x = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &along_x).unwrap();
+    let at_8 = |a: &oramg::survey::truth::Accuracy| {
+        a.stations
+            .iter()
+            .find(|s| s.station_m == 8.0)
+            .unwrap()
+            .model_m2
+    };
+    assert!(at_8(&x) > 1.05 * at_8(&a), "{} vs {}", at_8(&x), at_8(&a));
+    // The centreline as a file, as `section --axis FILE` takes it.
+    let dir = crate::common::scratch("curved");
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("curved.ply");
+    oramg::io::ply::write_ply(
+        std::io::BufWriter::new(std::fs::File::create(&model).unwrap()),
+        oramg::io::ply::PlyFormat::BinaryLittleEndian,
+        &c.vertices,
+        &c.triangles,
+        c.triangles.len(),
+        &Default::default(),
+    )
+    .unwrap();
+    let csv = dir.join("centreline.csv");
+    let points = scene.centreline().unwrap();
+    let text: String = points
+        .iter()
+        .map(|p| format!("{},{},{}\n", p[0], p[1], p[2]))
+        .collect();
+    std::fs::write(&csv, text).unwrap();
+    let out = dir.join("sections");
+    let (code, stdout, err) = crate::common::oramg(&[
+        "section",
+        model.to_str().unwrap(),
+        "--every",
+        "0.5",
+        "--axis",
+        csv.to_str().unwrap(),
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // Station 12 m of arc (the sensor's) equals the truth run's station 0.
+    let line = stdout
+        .lines()
+        .find(|l| l.contains("station    12.000 m"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    let area: f64 = line
+        .split("area ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let middle = a.stations.iter().find(|s| s.station_m == 0.0).unwrap();
+    assert!(
+        (area - middle.model_m2).abs() < 1e-3,
+        "{line} vs {middle:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

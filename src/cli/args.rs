@@ -46,6 +46,8 @@ pub enum SceneChoice {
     PillarRoom,
     /// The flat gallery turned 30° about the vertical
     TurnedGallery,
+    /// The flat gallery's section along an arc of 20 m radius
+    CurvedGallery,
 }
 
 impl From<SceneChoice> for oramg::sim::gallery::Scene {
@@ -57,6 +59,7 @@ impl From<SceneChoice> for oramg::sim::gallery::Scene {
             SceneChoice::Tunnel => oramg::sim::gallery::Scene::Tunnel,
             SceneChoice::PillarRoom => oramg::sim::gallery::Scene::PillarRoom,
             SceneChoice::TurnedGallery => oramg::sim::gallery::Scene::TurnedGallery,
+            SceneChoice::CurvedGallery => oramg::sim::gallery::Scene::CurvedGallery,
         }
     }
 }

@@ -39,7 +39,17 @@ pub enum Scene {
     /// [`Scene::FlatGallery`] turned 30° about the vertical through the
     /// sensor: its axis is (cos 30°, sin 30°, 0), not a coordinate axis.
     TurnedGallery,
+    /// A gallery of the flat gallery's section (4 m wide, 3 m high) curving
+    /// left along an arc of [`CURVED_GALLERY_RADIUS_M`] about the vertical
+    /// through (0, R, 0), the sensor on its centreline heading +X, end walls
+    /// at ±12 m of arc: sections belong along its centreline.
+    CurvedGallery,
 }
+
+/// The radius of [`Scene::CurvedGallery`]'s centreline, m.
+pub const CURVED_GALLERY_RADIUS_M: f64 = 20.0;
+/// Half the arc length of [`Scene::CurvedGallery`]'s centreline, m.
+pub const CURVED_GALLERY_HALF_ARC_M: f64 = 12.0;
 
 /// The angle [`Scene::TurnedGallery`] is turned by, degrees.
 pub const TURNED_GALLERY_DEG: f64 = 30.0;
@@ -78,6 +88,19 @@ impl Scene {
                 let along = cos * x + sin * y;
                 let across = -sin * x + cos * y;
                 return Scene::FlatGallery.free_space_distance([along, across, z]);
+            }
+            Scene::CurvedGallery => {
+                let r = CURVED_GALLERY_RADIUS_M;
+                let (dx, dy) = (x, y - r);
+                let rho = (dx * dx + dy * dy).sqrt();
+                // The angle about the centre from the sensor's side.
+                let phi = dx.atan2(-dy);
+                let half = CURVED_GALLERY_HALF_ARC_M / r;
+                let to_end = rho * (half - phi.abs()).min(std::f64::consts::FRAC_PI_2).sin();
+                return (2.0 - (rho - r).abs())
+                    .min(z + 1.3)
+                    .min(1.7 - z)
+                    .min(to_end);
             }
             Scene::Demo | Scene::OpenDrift => {}
         }
@@ -157,6 +180,25 @@ impl Scene {
         }
     }
 
+    /// The centreline of a curved gallery, end wall to end wall, at the
+    /// sensor's height, a point every 0.25 m of arc; `None` for straight
+    /// ones (their axis is [`Scene::axis`]).
+    pub fn centreline(self) -> Option<Vec<[f64; 3]>> {
+        if self != Scene::CurvedGallery {
+            return None;
+        }
+        let (r, half) = (CURVED_GALLERY_RADIUS_M, CURVED_GALLERY_HALF_ARC_M);
+        let n = (2.0 * half / 0.25).round() as usize;
+        Some(
+            (0..=n)
+                .map(|k| {
+                    let phi = (-half + 2.0 * half * k as f64 / n as f64) / r;
+                    [r * phi.sin(), r - r * phi.cos(), 0.0]
+                })
+                .collect(),
+        )
+    }
+
     /// The volume of the whole excavation (the rock's void), m³, in
     /// closed form where the scene has one (flat walls, circles); `None`
     /// for the rough galleries and the open drift, which has no end.
@@ -164,6 +206,12 @@ impl Scene {
         use std::f64::consts::PI;
         match self {
             Scene::FlatGallery | Scene::TurnedGallery => Some(24.0 * 4.0 * 3.0),
+            Scene::CurvedGallery => {
+                // An annular sector of 2·half-arc / R radians, 3 m high.
+                let r = CURVED_GALLERY_RADIUS_M;
+                let angle = 2.0 * CURVED_GALLERY_HALF_ARC_M / r;
+                Some(angle * ((r + 2.0).powi(2) - (r - 2.0).powi(2)) / 2.0 * 3.0)
+            }
             Scene::Tunnel => Some(PI * 2.0 * 2.0 * 24.0),
             Scene::PillarRoom => {
                 let (_, r) = PILLAR_ROOM_PILLAR;

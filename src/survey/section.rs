@@ -312,9 +312,12 @@ pub struct StationTrust {
     /// crossed triangle across the gallery (an end wall's corner: its
     /// corners' normals more than [`CREASE_DEG`] apart), the segment counts
     /// the area the surface can stand off the triangle there instead, if
-    /// larger (see `crease_depth_m`). It does not cover range noise, nor
-    /// rock the scan did not see (the synthetic outline's chords are in it
-    /// as chords, whatever lies behind them).
+    /// larger (see `crease_depth_m`). On synthetic triangles (closed holes,
+    /// caps, spanned ends) nothing was measured: such a segment counts its
+    /// length times its chord, the outline as far off as the fill is wide
+    /// (a fill behind a curved gallery's inner wall cut the seen section
+    /// by 5 % unflagged while counted as a chord). It does not cover range
+    /// noise, nor rock the scan did not see.
     pub chord_error_bound: f64,
 }
 
@@ -516,7 +519,11 @@ impl Section {
                     0.0
                 };
                 let crease = crease_depth_m(vertices, triangles, normals, tri, self.normal);
-                cut_m2 += curved.max(length * crease);
+                // Where the outline runs on synthetic surface nothing was
+                // measured: the rock (or the edge of what is seen) can lie
+                // anywhere across the fill, as far as its chord is long.
+                let unseen = if on_synthetic { length * chord } else { 0.0 };
+                cut_m2 += curved.max(length * crease).max(unseen);
             }
         }
         let length = measured_m + t.synthetic_m;
@@ -1076,7 +1083,15 @@ mod tests {
             (half.longest_synthetic_chord_m - chord).abs() < 1e-5,
             "{half:?}"
         );
-        assert_eq!(half.chord_error_bound, trust.chord_error_bound);
+        // The measured half keeps its chords' share; on the synthetic half
+        // the outline can be off by as much as each chord is long.
+        let area = s.area_m2();
+        let expected = (trust.chord_error_bound * area / 2.0 + 6.0 * chord * chord) / area;
+        assert!(
+            (half.chord_error_bound - expected).abs() < 1e-6 * expected,
+            "{half:?} vs {expected}"
+        );
+        assert!(half.chord_error_bound > 5.0 * trust.chord_error_bound, "{half:?}");
         // Every segment has its triangle, one the plane crosses.
         for p in &s.profiles {
             assert_eq!(p.triangles.len(), p.points.len());

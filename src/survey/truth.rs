@@ -36,7 +36,7 @@
 use crate::sim::gallery::{self, Scene};
 use crate::survey::section::cut;
 
-use super::vec3::{add, norm, V3};
+use super::vec3::{add, dot, norm, V3};
 
 /// Resolution of the ground-truth integrals.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -226,6 +226,9 @@ fn free_box(scene: Scene) -> (V3, V3) {
         Scene::PillarRoom => ([-5.01, -4.01, -1.31], [5.01, 4.01, 1.71]),
         // The turned gallery's footprint: 24 × 4 m turned 30°.
         Scene::TurnedGallery => ([-11.5, -7.8, -1.31], [11.5, 7.8, 1.71]),
+        // The arc's footprint: x within ±R sin(0.6) + 2, y from −2 to the
+        // outer wall's rise at the ends.
+        Scene::CurvedGallery => ([-13.5, -2.01, -1.31], [13.5, 6.5, 1.71]),
         _ => ([-12.01, -2.5, -1.45], [12.01, 10.01, 2.25]),
     }
 }
@@ -415,15 +418,27 @@ pub fn accuracy(
 ) -> Result<Accuracy, crate::survey::section::SectionError> {
     let closed_volume = crate::survey::volume::enclosed_volume(vertices, triangles)?;
     let x = config.axis.unwrap_or(config.scene.axis());
+    // A curved gallery's stations run along its centreline (arc length
+    // from its first point, at −half the arc): the plane at station s is
+    // the centreline's at s + half.
+    let centreline = match (config.axis, config.scene.centreline()) {
+        (None, Some(points)) => Some(crate::survey::section::Axis::centreline(&points)?),
+        _ => None,
+    };
+    let plane = |s: f64| match &centreline {
+        Some(axis) => axis.plane_at(s + gallery::CURVED_GALLERY_HALF_ARC_M),
+        None => (x, x.map(|c| c * s)),
+    };
     let mut out = Vec::new();
     let at = stations_of(config.scene, step);
     let normals = crate::survey::section::vertex_normals(vertices, triangles);
     for &s in &at {
-        let model = cut(vertices, triangles, x, x.map(|c| c * s), s)?;
+        let (normal, point) = plane(s);
+        let model = cut(vertices, triangles, normal, point, s)?;
         out.push(StationError {
             station_m: s,
             model_m2: model.area_m2(),
-            truth_m2: visible_section_area(x, s, config),
+            truth_m2: visible_section_area(normal, dot(normal, point), config),
             trust: model.trust_with(vertices, triangles, synthetic, &normals),
         });
     }
@@ -454,7 +469,7 @@ pub fn accuracy(
         model_volume_m3,
         truth_volume_m3,
         volume_between_stations,
-        axis: x,
+        axis: plane(0.0).0,
         rock_volume_m3: rock_volume(config.scene),
     })
 }
