@@ -594,7 +594,7 @@ struct Silhouette {
 
 /// Silhouette steps [`occluded_volume`] pairs at most (it compares every
 /// two: a scan of more is not estimated).
-pub const MAX_SILHOUETTES: usize = 20_000;
+pub const MAX_SILHOUETTES: usize = 5_000;
 
 /// Off-arc tolerance when pairing silhouettes, degrees.
 const PAIR_TOLERANCE_DEG: f64 = 1.5;
