@@ -140,14 +140,31 @@ fn human_output_names_the_counts() {
     assert!(out.contains("wrote"), "{out}");
 }
 
+/// The synthetic sphere of every beam table in the test data (with its
+/// sensor's 12.163 mm beam-origin offset, the rig `mesh --metadata`
+/// builds) is a closed, outward-oriented surface: no folded triangle. The
+/// seams are triangulated where the points lie at the sphere's default
+/// radius; on the directions alone the beams' offset folded 1 to 7 seam
+/// slivers per sphere (OS-0-128, the 512-column recordings). (The OS-2's
+/// 22° field of view, narrower than the motor step, leaves gaps no seam
+/// bridges: `tests/fine_mesh.rs` checks it outward, not closed.)
 #[test]
 fn real_beam_tables_mesh_cleanly() {
     let data = ouster_data_dir();
     let dir = scratch("real");
-    for (file, beams) in [
-        ("2_1_2_os1-991913000010-64_legacy.json", 64.0),
-        ("1_14_beta_os1-991937000062-16A0_legacy.json", 16.0),
-        ("2_1_2_os1-991913000010-64.json", 64.0),
+    for (file, beams, columns) in [
+        ("2_1_2_os1-991913000010-64_legacy.json", 64.0, "1024"),
+        ("1_14_beta_os1-991937000062-16A0_legacy.json", 16.0, "1024"),
+        ("1_12_os1-991937000062-16A0_legacy.json", 16.0, "1024"),
+        ("2_1_2_os1-991913000010-64.json", 64.0, "1024"),
+        ("OS-0-128-U1_v2.3.0_1024x10.json", 128.0, "1024"),
+        ("OS-0-32-U1_v2.2.0_1024x10.json", 32.0, "1024"),
+        ("OS-1-32-G_v2.1.1_1024x10.json", 32.0, "1024"),
+        ("OS-1-64_sensor_config_reduced.json", 64.0, "1024"),
+        ("meta.json", 16.0, "1024"),
+        ("same_ports.1.json", 128.0, "1024"),
+        ("crc_test.json", 128.0, "512"),
+        ("windowed_frame1_0.json", 128.0, "512"),
     ] {
         let ply = dir.join("r.ply");
         let meta = data.join(file);
@@ -156,6 +173,8 @@ fn real_beam_tables_mesh_cleanly() {
             "--json",
             "--elevations",
             meta.to_str().unwrap(),
+            "--columns",
+            columns,
             "-o",
             ply.to_str().unwrap(),
         ]);
@@ -164,23 +183,20 @@ fn real_beam_tables_mesh_cleanly() {
         assert_eq!(num(&v, "beams"), beams, "{file}");
         assert_eq!(num(&v, "nonmanifold_edges"), 0.0, "{file}");
         assert_eq!(num(&v, "orientation_conflicts"), 0.0, "{file}");
-        // The metadata's rig has the sensor's 12.163 mm beam-origin offset
-        // (the same rig `mesh --metadata` builds): beams do not start at the
-        // sphere's centre, and a few polar slivers fold (1 or 6 here; 0 with
-        // an ideal beam origin, see tests/fine_mesh.rs).
-        let inward = num(&v, "inward_triangles");
-        assert!(
-            inward <= 1e-4 * num(&v, "triangles_total"),
-            "{file}: {inward} inward"
-        );
+        assert_eq!(num(&v, "inward_triangles"), 0.0, "{file}");
         assert_eq!(v.get("closed"), Some(&Value::Bool(true)), "{file}");
         assert_eq!(
             num(&v, "triangles_total"),
             2.0 * num(&v, "points_kept") - 4.0,
             "{file}"
         );
+        // The OS1's 33° band overlaps its neighbours as the thesis's does
+        // (other sensors' bands are wider or narrower).
         let pct = num(&v, "points_removed") / num(&v, "points_total");
-        assert!((0.35..0.45).contains(&pct), "{file}: removed {pct}");
+        assert!(
+            !file.contains("os1-99") || (0.35..0.45).contains(&pct),
+            "{file}: removed {pct}"
+        );
     }
 }
 

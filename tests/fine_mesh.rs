@@ -74,11 +74,10 @@ fn seven_and_eight_donuts_close() {
 }
 
 /// The rigs of real sensors, built by the one metadata reader as `sphere
-/// --elevations` and `mesh --metadata` build them: closed, and with the
-/// ideal sensor's beam origin (offset 0) fold-free too. With the real
-/// offset (12.163 mm on these OS1 units) the beams do not start at the
-/// sphere's centre, a few polar slivers fold, and the inward count is
-/// what remains (reported, not required to be 0).
+/// --elevations` and `mesh --metadata` build them: closed and fold-free,
+/// with their real beam-origin offset (12.163 mm on these OS1 units: the
+/// beams do not start at the sphere's centre) and with the ideal sensor's
+/// (offset 0). `tests/cli.rs` checks every beam table in the test data.
 #[test]
 fn real_os1_beam_tables_close() {
     let data = ouster_data_dir();
@@ -98,8 +97,11 @@ fn real_os1_beam_tables_close() {
         let rig = rig.into_valid().unwrap();
         let run = run_sphere(&rig, 1000.0).unwrap_or_else(|e| panic!("{file}: {e}"));
         // With the beam-origin offset's parallax counted in overlap
-        // removal (at the default 5 m parallax range) nothing folds even at
-        // 1 m: 6 of 117 568 and 1 of 454 566 seam triangles did before.
+        // removal (at the default 5 m parallax range) and the seams
+        // triangulated where the points lie at 1 m, nothing folds: 6 of
+        // 117 568 and 1 of 454 566 seam triangles did before the first,
+        // 1–7 per sphere on the OS-0-128 and 512-column tables before the
+        // second.
         check_closed(&run).unwrap_or_else(|e| panic!("{file} (its beam origins, 1 m): {e}"));
         let mut ideal = info.as_ref().clone();
         ideal.beam_origin_offset_mm = 0.0;
@@ -316,6 +318,7 @@ fn fine_mesh_errors_are_typed() {
         &rig,
         &mut header,
         &direction,
+        &origin,
         &mut keep,
         &cells,
         SeamStorage {

@@ -300,13 +300,36 @@ fn unit(d: [f32; 3]) -> DVec3 {
     DVec3::new(f64::from(d[0]), f64::from(d[1]), f64::from(d[2])).normalize()
 }
 
+/// Where point `id` lies at `range_mm` (the rig's
+/// [`ValidRig::seam_chart_range_mm`]), as a direction from the motor
+/// frame's origin: its ray's direction where the ray starts at the origin
+/// (no beam-origin offset, no lever arm: exactly the direction, bit for bit
+/// as before), else the direction of the point the ray reaches. Rays that
+/// start off the centre (the sensor's 12 mm beam-origin ring) land up to
+/// 0.7° from their direction at 1 m, and seams triangulated on the
+/// directions folded there (a few slivers per sphere).
+fn seen_direction(direction: &[[f32; 3]], origin: &[[f32; 3]], id: u32, range_mm: f64) -> DVec3 {
+    let d = direction[id as usize];
+    match origin.get(id as usize) {
+        Some(o) if *o != [0.0; 3] => {
+            let f = |k: usize| f64::from(d[k]) * range_mm + f64::from(o[k]);
+            DVec3::new(f(0), f(1), f(2)).normalize()
+        }
+        _ => unit(d),
+    }
+}
+
 /// Builds the seam candidates of a plan into `storage.seams` and records
-/// their count in `header`. `direction`, `keep` and `cells` are the plan's
-/// tables from [`crate::plan::build_plan`]; `keep` is restored on return.
+/// their count in `header`. `direction`, `origin`, `keep` and `cells` are
+/// the plan's tables from [`crate::plan::build_plan`]; `keep` is restored on
+/// return. The gaps are triangulated where the points lie at the rig's
+/// seam chart range (`origin` + range · `direction`).
+#[allow(clippy::too_many_arguments)]
 pub fn build_seams(
     rig: &ValidRig,
     header: &mut PlanHeader,
     direction: &[[f32; 3]],
+    origin: &[[f32; 3]],
     keep: &mut [u8],
     cells: &[u8],
     storage: SeamStorage<'_>,
@@ -344,7 +367,8 @@ pub fn build_seams(
     }
     let axis0 = donut_rotations(rig)[0] * DVec3::Z;
     let mid = (libm::sin(e_min.to_radians()) + libm::sin(e_max.to_radians())) / 2.0;
-    let north = |id: u32| unit(direction[id as usize]).dot(axis0) > mid;
+    let range_mm = f64::from(rig.seam_chart_range_mm());
+    let north = |id: u32| seen_direction(direction, origin, id, range_mm).dot(axis0) > mid;
 
     // Gap points (with their cap) and boundary edges; the marks are cleared
     // at once.
@@ -400,7 +424,7 @@ pub fn build_seams(
             continue;
         }
         written += triangulate_cap(
-            direction,
+            (direction, origin, range_mm),
             axis0 * sign,
             &cap_ids[lo..hi],
             lo as u32,
@@ -426,7 +450,7 @@ pub fn build_seams(
 /// used, shifted by `lo`).
 #[allow(clippy::too_many_arguments)]
 fn triangulate_cap(
-    direction: &[[f32; 3]],
+    (direction, origin, range_mm): (&[[f32; 3]], &[[f32; 3]], f64),
     centre: DVec3,
     ids: &[u32],
     lo: u32,
@@ -453,7 +477,7 @@ fn triangulate_cap(
     // Gnomonic coordinates, then the scale that fills the integer range.
     let mut extent = 0.0f64;
     for (k, &id) in ids.iter().enumerate() {
-        let d = unit(direction[id as usize]);
+        let d = seen_direction(direction, origin, id, range_mm);
         let h = d.dot(centre);
         if h < 0.01 {
             return Err(SeamError::BandDoesNotStraddleSpinPlane);
@@ -545,7 +569,7 @@ fn triangulate_cap(
             written += 1;
             continue;
         }
-        let d = tri.map(|v| unit(direction[v as usize]));
+        let d = tri.map(|v| seen_direction(direction, origin, v, range_mm));
         if d[0].dot(d[1]) < min_cos || d[1].dot(d[2]) < min_cos || d[2].dot(d[0]) < min_cos {
             *dropped += 1;
             continue;

@@ -141,6 +141,13 @@ pub struct Rig {
     /// beam starts at the sensor centre on the motor axis.
     /// [`MIN_RANGE_MM`]..=[`MAX_RANGE_MM`].
     pub seam_parallax_range_mm: u32,
+    /// With a lever arm or beam-origin offsets: the range, mm, at which
+    /// the seams' gaps are triangulated (where the points lie there, not
+    /// along their rays' directions); 0: the seam parallax range. The
+    /// synthetic sphere plans for its own radius, so its seams never fold
+    /// (a real sensor's 12 mm beam-origin ring put points up to 0.7° off
+    /// their directions at 1 m). 0 or [`MIN_RANGE_MM`]..=[`MAX_RANGE_MM`].
+    pub seam_chart_range_mm: u32,
     /// Smallest valid range, mm (at least 1: 0 means "no return").
     pub min_range_mm: u32,
     /// Largest valid range, mm (at most [`MAX_RANGE_MM`]).
@@ -209,6 +216,7 @@ impl Rig {
             beam_origin_offset_mm: 0.0,
             lever_arm_mm: [0.0; 3],
             seam_parallax_range_mm: DEFAULT_SEAM_PARALLAX_RANGE_MM,
+            seam_chart_range_mm: 0,
             min_range_mm: MIN_RANGE_MM,
             max_range_mm: MAX_RANGE_MM,
             max_range_ratio_permille: DEFAULT_MAX_RANGE_RATIO_PERMILLE,
@@ -355,6 +363,11 @@ impl Rig {
                 range_mm: self.seam_parallax_range_mm,
             });
         }
+        if self.seam_chart_range_mm > MAX_RANGE_MM {
+            return Err(RigError::ParallaxRangeInvalid {
+                range_mm: self.seam_chart_range_mm,
+            });
+        }
         if self.min_range_mm < MIN_RANGE_MM
             || self.min_range_mm > self.max_range_mm
             || self.max_range_mm > MAX_RANGE_MM
@@ -439,6 +452,14 @@ impl ValidRig {
     /// The nearest range the seams are planned for with a lever arm, mm.
     pub fn seam_parallax_range_mm(&self) -> u32 {
         self.rig.seam_parallax_range_mm
+    }
+    /// The range the seams' gaps are triangulated at, mm
+    /// ([`Rig::seam_chart_range_mm`], its 0 resolved).
+    pub fn seam_chart_range_mm(&self) -> u32 {
+        match self.rig.seam_chart_range_mm {
+            0 => self.rig.seam_parallax_range_mm,
+            r => r,
+        }
     }
     /// Smallest valid range, mm.
     pub fn min_range_mm(&self) -> u32 {
@@ -650,6 +671,20 @@ mod tests {
                 Err(RigError::ParallaxRangeInvalid { range_mm: bad })
             );
         }
+        // The seam chart range: 0 is the parallax range, past 20 bits an
+        // error.
+        let mut r = rig();
+        r.seam_parallax_range_mm = 4000;
+        assert_eq!(r.clone().validate().unwrap().seam_chart_range_mm(), 4000);
+        r.seam_chart_range_mm = 1000;
+        assert_eq!(r.clone().validate().unwrap().seam_chart_range_mm(), 1000);
+        r.seam_chart_range_mm = MAX_RANGE_MM + 1;
+        assert_eq!(
+            r.validate(),
+            Err(RigError::ParallaxRangeInvalid {
+                range_mm: MAX_RANGE_MM + 1
+            })
+        );
         let mut r = rig();
         r.lever_arm_mm = [-MAX_LEVER_ARM_MM, 50.0, MAX_LEVER_ARM_MM];
         assert_eq!(r.validate().unwrap().lever_arm_mm(), r.lever_arm_mm);

@@ -49,6 +49,7 @@ impl OwnedPlan {
             rig,
             &mut header,
             &direction,
+            &origin,
             &mut keep,
             &cell_triangles,
             SeamStorage {

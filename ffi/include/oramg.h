@@ -275,9 +275,10 @@ typedef struct oramg_rig {
  *
  * Points are placed at `Rz(motor_deg[k]) * (lever_arm_mm + rotation * p)`
  * for a point `p` of the sensor frame: the plan's origin table holds the
- * lever arm, so it costs nothing per frame. Overlap removal and the seams
- * stay direction-based about the motor axis; with a lever arm each earlier
- * donut's band is widened by the parallax at `seam_parallax_range_mm`.
+ * lever arm, so it costs nothing per frame. Overlap removal stays
+ * direction-based about the motor axis; with a lever arm each earlier
+ * donut's band is widened by the parallax at `seam_parallax_range_mm`, and
+ * the seams are triangulated where the points lie at that range.
  *
  * Checked, in order (ORAMG_E_BAD_ARGUMENT for struct_size, ORAMG_E_RESERVED
  * for reserved words, else ORAMG_E_INVALID_RIG; the message names the

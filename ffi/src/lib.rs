@@ -705,9 +705,17 @@ pub unsafe extern "C" fn oramg_plan_finish(
         // SAFETY: the plan tables live in the plan block, which is not
         // shared while it is being finished (the header's rules); `o` covers
         // only the object before them.
-        let (direction, _, keep, cells) = unsafe { plan_tables(obj.cast(), o.points) };
-        let n = build_seams(&o.rig, &mut o.header, direction, keep, cells, storage)
-            .map_err(plan_fail)?;
+        let (direction, origin, keep, cells) = unsafe { plan_tables(obj.cast(), o.points) };
+        let n = build_seams(
+            &o.rig,
+            &mut o.header,
+            direction,
+            origin,
+            keep,
+            cells,
+            storage,
+        )
+        .map_err(plan_fail)?;
         o.seams = seam_ptr;
         o.seams_len = n as usize;
         o.stage = Stage::Finished;

@@ -78,7 +78,12 @@ fn radius_mm(a: &SphereArgs) -> f64 {
 
 /// The rig of the sphere and its motor step (the first one, for a list).
 fn sphere_rig(a: &SphereArgs) -> anyhow::Result<(ValidRig, f64)> {
-    let rig = a.rig_args.rig(None)?;
+    let mut rig = a.rig_args.rig(None)?;
+    // The seams are triangulated where the sphere's points lie, so the
+    // sphere of any rig is closed and outward (a real beam table's 12 mm
+    // beam-origin ring folded seam slivers at 1 m when charted at 5 m).
+    rig.seam_chart_range_mm =
+        (radius_mm(a).round() as u32).clamp(1, oramg_core::limits::MAX_RANGE_MM);
     let step = match rig.motor_deg.as_slice() {
         [first, second, ..] => second - first,
         _ => a.rig_args.step_deg.unwrap_or(THESIS_MOTOR_STEP_DEG),

@@ -1091,7 +1091,10 @@ mod tests {
             (half.chord_error_bound - expected).abs() < 1e-6 * expected,
             "{half:?} vs {expected}"
         );
-        assert!(half.chord_error_bound > 5.0 * trust.chord_error_bound, "{half:?}");
+        assert!(
+            half.chord_error_bound > 5.0 * trust.chord_error_bound,
+            "{half:?}"
+        );
         // Every segment has its triangle, one the plane crosses.
         for p in &s.profiles {
             assert_eq!(p.triangles.len(), p.points.len());

@@ -83,7 +83,8 @@ pub extern "C" fn oramg_nostd_probe() -> u32 {
         stack: &mut stack[..sizes.stack],
         seams: &mut seams[..sizes.seam_triangles],
     };
-    let Ok(seam_triangles) = build_seams(&rig, &mut header, &direction, &mut keep, &cells, storage)
+    let Ok(seam_triangles) =
+        build_seams(&rig, &mut header, &direction, &origin, &mut keep, &cells, storage)
     else {
         return 0;
     };
