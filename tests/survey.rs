@@ -266,18 +266,42 @@ fn close_section_and_volume_through_the_binary() {
     let csv = std::fs::read_to_string(sections_dir.join("sections.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 7);
     let dxf = std::fs::read_to_string(sections_dir.join("sections.dxf")).unwrap();
-    assert_eq!(dxf.matches("\nPOLYLINE\n").count(), 7);
-    // Every profile point once; the stations away from the filled hole
-    // are the 64-gon itself.
+    // Seven closed profiles, and the first station's stretch through the
+    // filled hole again, open, on its synthetic layer.
+    assert_eq!(dxf.matches("\nPOLYLINE\n").count(), 8);
+    assert_eq!(dxf.matches("\n70\n9\n").count(), 7);
+    let synthetic_vertices = dxf.matches("\nVERTEX\n8\nS0000_SYNTHETIC\n").count();
+    assert!(synthetic_vertices >= 2, "{dxf}");
+    assert!(!dxf.contains("S0001_SYNTHETIC"));
+    // Every profile point once on the station layers; the stations away
+    // from the filled hole are the 64-gon itself.
     let points: Vec<usize> = csv
         .lines()
         .skip(1)
         .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
         .collect();
     assert_eq!(
-        dxf.matches("\nVERTEX\n").count(),
+        dxf.matches("\nVERTEX\n").count() - synthetic_vertices,
         points.iter().sum::<usize>()
     );
+    // The plots: the synthetic stretch dashed on the first station's only,
+    // with its trust.
+    let svg = |k: usize| {
+        let name = std::fs::read_dir(&sections_dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .find(|n| n.starts_with(&format!("station_{k:04}_")) && n.ends_with(".svg"))
+            .unwrap();
+        std::fs::read_to_string(sections_dir.join(name)).unwrap()
+    };
+    assert_eq!(
+        svg(0).matches("class=\"synthetic\"").count(),
+        1,
+        "{}",
+        svg(0)
+    );
+    assert!(svg(1).contains("100% of the outline measured") && !svg(1).contains("synthetic\""));
+    assert!(svg(0).contains("of the outline measured (synthetic dashed)"));
     assert!(points[1..].iter().all(|&n| n == 64), "{points:?}");
     assert!(dxf.ends_with("0\nEOF\n"));
     // Each station's trust: the outline through the filled hole is partly
@@ -455,6 +479,25 @@ fn close_keeps_what_the_vertices_carry_as_mesh_watertight_does() {
     }
 }
 
+/// The issue's goals on `a`: median section error ≤ 0.5 %, volume within
+/// `volume` of the visible region's, no station off by more than 2 %
+/// unflagged, the worst unflagged within 2 %.
+fn assert_survey_goals(a: &oramg::survey::truth::Accuracy, what: &str, volume: f64) {
+    assert!(
+        a.median_area_error <= 0.005,
+        "{what}: median {}",
+        a.median_area_error
+    );
+    assert!(
+        a.volume_error().abs() <= volume,
+        "{what}: volume {}",
+        a.volume_error()
+    );
+    assert_eq!(a.missed(0.02), 0, "{what}");
+    let (at, worst) = a.worst_unflagged(0.02);
+    assert!(worst <= 0.02, "{what}: {worst} at {at}");
+}
+
 /// A scene scanned by the demo rig (thesis beam table, 8 mm noise) and
 /// meshed: its vertices and triangles.
 fn scene_mesh(scene: gallery::Scene) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
@@ -550,19 +593,7 @@ fn the_flat_gallery_and_the_tunnel_against_their_truth() {
         let flags = c.synthetic_flags();
         let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
         assert_eq!(a.stations.len(), 47);
-        assert!(
-            a.median_area_error <= 0.005,
-            "{scene:?}: median {}",
-            a.median_area_error
-        );
-        assert!(
-            a.volume_error().abs() <= 0.01,
-            "{scene:?}: volume {}",
-            a.volume_error()
-        );
-        assert_eq!(a.missed(0.02), 0, "{scene:?}");
-        let (at, worst) = a.worst_unflagged(0.02);
-        assert!(worst <= 0.02, "{scene:?}: {worst} at {at}");
+        assert_survey_goals(&a, &format!("{scene:?}"), 0.01);
         assert!(
             a.flagged(0.02) <= 12,
             "{scene:?}: {} flagged",
@@ -606,13 +637,7 @@ fn the_unseen_rock_is_estimated_behind_occluders_holes_and_caps() {
             estimate >= hidden && estimate <= 1.5 * hidden,
             "{scene:?}: estimate {estimate} for {hidden} hidden: {r:?}"
         );
-        assert!(
-            a.volume_error().abs() <= 0.01,
-            "{scene:?}: {}",
-            a.volume_error()
-        );
-        assert!(a.median_area_error <= 0.005, "{scene:?}");
-        assert_eq!(a.missed(0.02), 0, "{scene:?}");
+        assert_survey_goals(&a, &format!("{scene:?}"), 0.01);
         let occluded = r.occluded_volume_m3.unwrap();
         if scene == gallery::Scene::PillarRoom {
             assert!(hidden > 15.0, "{hidden}");
@@ -653,19 +678,7 @@ fn a_gallery_turned_against_the_rig_is_sectioned_along_its_own_axis() {
     let flags = c.synthetic_flags();
     let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
     assert_eq!(a.stations.len(), 47);
-    assert!(
-        a.median_area_error <= 0.005,
-        "median {}",
-        a.median_area_error
-    );
-    assert!(
-        a.volume_error().abs() <= 0.01,
-        "volume {}",
-        a.volume_error()
-    );
-    assert_eq!(a.missed(0.02), 0);
-    let (at, worst) = a.worst_unflagged(0.02);
-    assert!(worst <= 0.02, "{worst} at {at}");
+    assert_survey_goals(&a, "turned", 0.01);
     // Along X instead (the rig's axis) the sections are oblique: 1/cos 30°
     // too large in the middle of the gallery.
     let along_x = TruthConfig {
@@ -699,22 +712,10 @@ fn a_curved_gallery_is_sectioned_along_its_centreline() {
     let flags = c.synthetic_flags();
     let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
     assert_eq!(a.stations.len(), 47);
-    assert!(
-        a.median_area_error <= 0.005,
-        "median {}",
-        a.median_area_error
-    );
-    // The goal of 1 % is not met here (−1.14 %): the fill behind the inner
-    // wall's silhouette (beyond 8 m of arc) cuts into what is seen; those
-    // stations run on synthetic surface and are flagged.
-    assert!(
-        a.volume_error().abs() <= 0.015,
-        "volume {}",
-        a.volume_error()
-    );
-    assert_eq!(a.missed(0.02), 0);
-    let (at, worst) = a.worst_unflagged(0.02);
-    assert!(worst <= 0.02, "{worst} at {at}");
+    // The volume goal of 1 % is not met here (−1.14 %): the fill behind the
+    // inner wall's silhouette (beyond 8 m of arc) cuts into what is seen;
+    // those stations run on synthetic surface and are flagged.
+    assert_survey_goals(&a, "curved", 0.015);
     let far = a.stations.iter().find(|s| s.station_m == 10.5).unwrap();
     assert!(
         far.relative() < -0.02 && far.trust.is_flagged(0.02),

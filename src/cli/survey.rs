@@ -371,10 +371,13 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
         drawings::csv(&sections, &trust, a.max_station_error),
     )?;
     for (k, s) in sections.iter().enumerate() {
-        write(&drawings::station_file(k, s), drawings::station_svg(s))?;
+        write(
+            &drawings::station_file(k, s),
+            drawings::station_svg(s, synthetic, &trust[k], a.max_station_error),
+        )?;
     }
     write("overview.svg", drawings::overview_svg(&sections))?;
-    write("sections.dxf", drawings::dxf(&sections))?;
+    write("sections.dxf", drawings::dxf(&sections, synthetic))?;
     if a.png {
         let picture = |file: &str, image: oramg::render::Image| -> anyhow::Result<()> {
             let path = a.output.join(file);
@@ -385,7 +388,7 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 .with_context(|| format!("writing {}", path.display()))
         };
         for (k, s) in sections.iter().enumerate() {
-            picture(&plots::station_file(k, s), plots::station_png(s))?;
+            picture(&plots::station_file(k, s), plots::station_png(s, synthetic))?;
         }
         picture("overview.png", plots::overview_png(&sections))?;
     }

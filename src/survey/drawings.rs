@@ -12,7 +12,8 @@
 
 use std::fmt::Write as _;
 
-use crate::survey::section::{Section, StationTrust};
+use crate::survey::section::{Profile, Section, StationTrust};
+use crate::survey::vec3::V3;
 
 /// The CSV table: one row per station and profile, with the station's
 /// trust ([`Section::trust`], one per section; `flagged` 1 where its area
@@ -120,11 +121,57 @@ fn svg_open(b: [f64; 4], margin_m: f64, extra_h_mm: f64) -> String {
     )
 }
 
-/// One station's plot (scale 1:20 on paper; width right, height up).
-pub fn station_svg(s: &Section) -> String {
+/// The stretches of `p`'s outline on synthetic triangles
+/// (`synthetic[t]`: triangle `t` was added when closing): runs of
+/// consecutive segments, each as the indices of its points in order (a
+/// profile wholly synthetic: every point and the first again).
+pub fn synthetic_run_indices(p: &Profile, synthetic: &[bool]) -> Vec<Vec<usize>> {
+    let n = p.points.len();
+    let on = |i: usize| {
+        p.triangles
+            .get(i)
+            .is_some_and(|&t| synthetic.get(t as usize).copied().unwrap_or(false))
+    };
+    // Start after a measured segment so a run across the wrap is one run.
+    let Some(start) = (0..n).find(|&i| !on(i)) else {
+        return if n == 0 {
+            Vec::new()
+        } else {
+            vec![(0..=n).map(|i| i % n).collect()]
+        };
+    };
+    let mut runs = Vec::new();
+    let mut run: Vec<usize> = Vec::new();
+    for k in 1..=n {
+        let i = (start + k) % n;
+        if on(i) {
+            if run.is_empty() {
+                run.push(i);
+            }
+            run.push((i + 1) % n);
+        } else if !run.is_empty() {
+            runs.push(std::mem::take(&mut run));
+        }
+    }
+    if !run.is_empty() {
+        runs.push(run);
+    }
+    runs
+}
+
+/// One station's plot (scale 1:20 on paper; width right, height up): the
+/// section filled, its outline on synthetic surface (closed holes, caps)
+/// dashed in orange, and a line of its trust (`trust`, flagged above
+/// `max_error`).
+pub fn station_svg(
+    s: &Section,
+    synthetic: Option<&[bool]>,
+    trust: &StationTrust,
+    max_error: f64,
+) -> String {
     let b = bounds(s.profiles.iter().map(|p| &p.points_2d[..]));
     let margin = 0.3;
-    let mut out = svg_open(b, margin, 400.0);
+    let mut out = svg_open(b, margin, 600.0);
     let _ = writeln!(
         out,
         "<g fill-rule=\"evenodd\"><path d=\"{}\" fill=\"#d8e4f0\" stroke=\"#1f4e79\" stroke-width=\"15\"/></g>",
@@ -134,6 +181,30 @@ pub fn station_svg(s: &Section) -> String {
             .collect::<Vec<_>>()
             .join(" ")
     );
+    if let Some(flags) = synthetic {
+        for p in &s.profiles {
+            for run in synthetic_run_indices(p, flags) {
+                let d: String = run
+                    .iter()
+                    .map(|&i| p.points_2d[i])
+                    .enumerate()
+                    .map(|(k, q)| {
+                        format!(
+                            "{}{:.1},{:.1}",
+                            if k == 0 { "M" } else { " L" },
+                            q[0] * 1000.0,
+                            -q[1] * 1000.0
+                        )
+                    })
+                    .collect();
+                let _ = writeln!(
+                    out,
+                    "<path class=\"synthetic\" d=\"{d}\" fill=\"none\" stroke=\"#e07000\" \
+                     stroke-width=\"30\" stroke-dasharray=\"80,50\"/>"
+                );
+            }
+        }
+    }
     // The plane's origin (on the axis) as a cross.
     let _ = writeln!(
         out,
@@ -141,16 +212,29 @@ pub fn station_svg(s: &Section) -> String {
     );
     let (w, h) = s.extent_m();
     let text_y = (-b[1] + margin) * 1000.0 + 250.0;
+    let x = (b[0] - margin) * 1000.0 + 50.0;
     let _ = writeln!(
         out,
-        "<text x=\"{:.1}\" y=\"{text_y:.1}\" font-family=\"sans-serif\" font-size=\"160\">\
+        "<text x=\"{x:.1}\" y=\"{text_y:.1}\" font-family=\"sans-serif\" font-size=\"160\">\
          station {:.3} m: area {:.3} m², perimeter {:.3} m, width {:.3} m, height {:.3} m</text>",
-        (b[0] - margin) * 1000.0 + 50.0,
         s.station_m,
         s.area_m2(),
         s.perimeter_m(),
         w,
         h
+    );
+    let _ = writeln!(
+        out,
+        "<text x=\"{x:.1}\" y=\"{:.1}\" font-family=\"sans-serif\" font-size=\"160\">\
+         {:.0}% of the outline measured (synthetic dashed), chord error bound ±{:.2}%{}</text>",
+        text_y + 220.0,
+        trust.measured_fraction * 100.0,
+        trust.chord_error_bound * 100.0,
+        if trust.is_flagged(max_error) {
+            ", FLAGGED"
+        } else {
+            ""
+        }
     );
     out.push_str("</svg>\n");
     out
@@ -226,17 +310,20 @@ pub(crate) fn area_chart_span(sections: &[Section]) -> (f64, f64, f64) {
     (s_lo, s_hi, a_max)
 }
 
-/// The profiles as closed 3D polylines in a minimal R12 DXF.
-pub fn dxf(sections: &[Section]) -> String {
+/// The profiles as closed 3D polylines in a minimal R12 DXF, a layer per
+/// station (`S0000`, …); where the outline runs on synthetic surface
+/// (`synthetic[t]`: triangle `t` added when closing) those stretches are
+/// drawn again as open polylines on the station's `S0000_SYNTHETIC` layer.
+pub fn dxf(sections: &[Section], synthetic: Option<&[bool]>) -> String {
     let mut s = String::from("0\nSECTION\n2\nENTITIES\n");
-    for (k, sec) in sections.iter().enumerate() {
-        let layer = format!("S{k:04}");
-        for p in &sec.profiles {
+    let polyline =
+        |s: &mut String, layer: &str, points: &mut dyn Iterator<Item = V3>, closed: bool| {
+            let flags = if closed { 9 } else { 8 };
             let _ = write!(
                 s,
-                "0\nPOLYLINE\n8\n{layer}\n66\n1\n10\n0.0\n20\n0.0\n30\n0.0\n70\n9\n"
+                "0\nPOLYLINE\n8\n{layer}\n66\n1\n10\n0.0\n20\n0.0\n30\n0.0\n70\n{flags}\n"
             );
-            for q in &p.points {
+            for q in points {
                 let _ = write!(
                     s,
                     "0\nVERTEX\n8\n{layer}\n10\n{:.6}\n20\n{:.6}\n30\n{:.6}\n70\n32\n",
@@ -244,8 +331,72 @@ pub fn dxf(sections: &[Section]) -> String {
                 );
             }
             let _ = write!(s, "0\nSEQEND\n8\n{layer}\n");
+        };
+    for (k, sec) in sections.iter().enumerate() {
+        let layer = format!("S{k:04}");
+        for p in &sec.profiles {
+            polyline(&mut s, &layer, &mut p.points.iter().copied(), true);
+            let Some(flags) = synthetic else { continue };
+            let synthetic_layer = format!("{layer}_SYNTHETIC");
+            // The 3D points of each run: the runs are of the 2D points, the
+            // same indices.
+            for run in synthetic_run_indices(p, flags) {
+                polyline(
+                    &mut s,
+                    &synthetic_layer,
+                    &mut run.iter().map(|&i| p.points[i]),
+                    false,
+                );
+            }
         }
     }
     s.push_str("0\nENDSEC\n0\nEOF\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hexagon() -> Profile {
+        let points_2d: Vec<[f64; 2]> = (0..6)
+            .map(|k| {
+                let a = f64::from(k) * std::f64::consts::PI / 3.0;
+                [a.cos(), a.sin()]
+            })
+            .collect();
+        Profile {
+            points: points_2d.iter().map(|p| [p[0], p[1], 0.0]).collect(),
+            points_2d,
+            area_m2: 2.598,
+            perimeter_m: 6.0,
+            width_m: 2.0,
+            height_m: 1.732,
+            triangles: vec![10, 11, 12, 13, 14, 15],
+        }
+    }
+
+    #[test]
+    fn synthetic_stretches_are_runs_of_segments_across_the_wrap() {
+        let p = hexagon();
+        let mut flags = vec![false; 16];
+        assert!(synthetic_run_indices(&p, &flags).is_empty());
+        // Segments 4, 5 and 0 (on triangles 14, 15, 10): one run through
+        // points 4, 5, 0, 1; segment 2 alone: points 2, 3.
+        for t in [14, 15, 10, 12] {
+            flags[t] = true;
+        }
+        assert_eq!(
+            synthetic_run_indices(&p, &flags),
+            vec![vec![2, 3], vec![4, 5, 0, 1]]
+        );
+        // Wholly synthetic: every point and back to the first.
+        let all = vec![true; 16];
+        assert_eq!(
+            synthetic_run_indices(&p, &all),
+            vec![vec![0, 1, 2, 3, 4, 5, 0]]
+        );
+        // A flag list too short for the mesh counts as measured.
+        assert!(synthetic_run_indices(&p, &[true; 3]).is_empty());
+    }
 }

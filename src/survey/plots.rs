@@ -11,7 +11,7 @@
 //! axis (its frame spans the stations and zero to the largest area).
 
 use crate::render::{Image, MAX_SIDE};
-use crate::survey::drawings::{area_chart_span, bounds};
+use crate::survey::drawings::{area_chart_span, bounds, synthetic_run_indices};
 use crate::survey::section::Section;
 
 /// Scale of the plots.
@@ -23,6 +23,8 @@ const GRID: [u8; 3] = [225, 225, 225];
 const FILL: [u8; 3] = [216, 228, 240];
 const OUTLINE: [u8; 3] = [31, 78, 121];
 const ORIGIN: [u8; 3] = [170, 0, 0];
+/// The outline where it runs on synthetic surface (closed holes, caps).
+const SYNTHETIC: [u8; 3] = [224, 112, 0];
 
 /// A canvas over plane coordinates `[min w, min h, max w, max h]` (metres)
 /// with `extra` rows below for a chart.
@@ -149,8 +151,10 @@ impl Canvas {
 }
 
 /// One station's plot; `covered` counts the filled pixels (the section's
-/// area in pixels, [`PIXELS_PER_M`]² a square metre).
-pub fn station_png(s: &Section) -> Image {
+/// area in pixels, [`PIXELS_PER_M`]² a square metre). The outline on
+/// synthetic surface (`synthetic[t]`: triangle `t` added when closing) is
+/// drawn in orange, thicker.
+pub fn station_png(s: &Section, synthetic: Option<&[bool]>) -> Image {
     let profiles: Vec<&[[f64; 2]]> = s.profiles.iter().map(|p| &p.points_2d[..]).collect();
     let mut canvas = Canvas::new(bounds(profiles.iter().copied()), 0);
     let rows = canvas.image.height;
@@ -158,6 +162,16 @@ pub fn station_png(s: &Section) -> Image {
     canvas.image.covered = canvas.fill(&profiles, FILL);
     for p in &profiles {
         canvas.outline(p, 2, OUTLINE);
+    }
+    if let Some(flags) = synthetic {
+        for p in &s.profiles {
+            for run in synthetic_run_indices(p, flags) {
+                for w in run.windows(2) {
+                    let (a, b) = (canvas.at(p.points_2d[w[0]]), canvas.at(p.points_2d[w[1]]));
+                    canvas.line(a, b, 4, SYNTHETIC);
+                }
+            }
+        }
     }
     let o = canvas.at([0.0, 0.0]);
     canvas.line([o[0] - 10.0, o[1]], [o[0] + 10.0, o[1]], 2, ORIGIN);
@@ -229,7 +243,7 @@ mod tests {
         let (v, t) = box_mesh();
         let s = cut(&v, &t, [1.0, 0.0, 0.0], [0.0; 3], 0.0).unwrap();
         assert!((s.area_m2() - 12.0).abs() < 1e-9, "{}", s.area_m2());
-        let img = station_png(&s);
+        let img = station_png(&s, None);
         // 4 m × 3 m plus 0.3 m of margin each side, 100 px a metre.
         assert_eq!((img.width, img.height), (460, 360));
         // The filled pixels are the area (to the outline's pixels).
@@ -245,7 +259,7 @@ mod tests {
         assert!(count(BACKGROUND) > 0 && count(GRID) > 0);
         let (mut a, mut b) = (Vec::new(), Vec::new());
         img.write_png(&mut a).unwrap();
-        station_png(&s).write_png(&mut b).unwrap();
+        station_png(&s, None).write_png(&mut b).unwrap();
         assert_eq!(a, b);
     }
 
