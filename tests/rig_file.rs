@@ -260,7 +260,17 @@ fn flags_beat_the_rig_file() {
         a.extend_from_slice(extra);
         json_of(&a)
     };
-    // The file's motor and lever arm.
+    // The file's motor and lever arm. (The 20 mm arm moves the points at
+    // the 1 m radius further than overlap removal allows for at its 5 m
+    // parallax range: the seams are charted there instead, and it is said.)
+    let mut args = base.to_vec();
+    args.extend_from_slice(&["--rig", rig]);
+    let (code, _, err) = oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("charted at the seam parallax range, 5000 mm"),
+        "{err}"
+    );
     let j = with(&["--rig", rig]);
     assert_eq!(
         (j["donuts"].as_u64(), j["step_deg"].as_f64()),
@@ -406,12 +416,15 @@ fn flags_beat_the_rig_file() {
         gallery.to_str().unwrap(),
     ]);
     assert_eq!(j["packets"].as_u64(), Some(4 * 64));
-    // Deterministic (seeded noise): the figures are exact.
+    // Deterministic (seeded noise): the figures are exact (88 837
+    // triangles with the seams charted on the rays' directions; charted
+    // where the points lie at the 5 m parallax range, 8 more seam
+    // triangles).
     let median = j["median_vertex_error_m"].as_f64().unwrap();
     assert!((median - 0.0036670401317018386).abs() <= 1e-12, "{j}");
     assert_eq!(
         (j["vertices"].as_u64(), j["triangles_total"].as_u64()),
-        (Some(45787), Some(88837)),
+        (Some(45787), Some(88845)),
         "{j}"
     );
     assert_eq!(j["triangles_over_edge_bound"].as_u64(), Some(0));

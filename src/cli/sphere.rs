@@ -11,7 +11,8 @@ use clap::Args;
 use oramg::coverage::{coverage_from, Coverage};
 use oramg::io::export::{ExportMesh, MeshFormat};
 use oramg::io::ply::{write_ply, PlyFormat, VertexExtras};
-use oramg::pipeline::run_sphere_on;
+use oramg::pipeline::{run_sphere_on, PipelineError};
+use oramg_core::error::PlanError;
 use oramg_core::rig::{ValidRig, THESIS_MOTOR_STEP_DEG};
 use serde::Serialize;
 
@@ -77,13 +78,17 @@ fn radius_mm(a: &SphereArgs) -> f64 {
 }
 
 /// The rig of the sphere and its motor step (the first one, for a list).
-fn sphere_rig(a: &SphereArgs) -> anyhow::Result<(ValidRig, f64)> {
+/// The sphere's rig; `at_radius`: its seams charted at the sphere's radius
+/// (else at the seam parallax range, as for a scan).
+fn sphere_rig(a: &SphereArgs, at_radius: bool) -> anyhow::Result<(ValidRig, f64)> {
     let mut rig = a.rig_args.rig(None)?;
     // The seams are triangulated where the sphere's points lie, so the
-    // sphere of any rig is closed and outward (a real beam table's 12 mm
+    // sphere of a real beam table is closed and outward (its 12 mm
     // beam-origin ring folded seam slivers at 1 m when charted at 5 m).
-    rig.seam_chart_range_mm =
-        (radius_mm(a).round() as u32).clamp(1, oramg_core::limits::MAX_RANGE_MM);
+    if at_radius {
+        rig.seam_chart_range_mm =
+            (radius_mm(a).round() as u32).clamp(1, oramg_core::limits::MAX_RANGE_MM);
+    }
     let step = match rig.motor_deg.as_slice() {
         [first, second, ..] => second - first,
         _ => a.rig_args.step_deg.unwrap_or(THESIS_MOTOR_STEP_DEG),
@@ -151,10 +156,27 @@ impl SeamReport {
 /// Runs `oramg sphere`.
 pub fn run(a: &SphereArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let format = output_format(&a.output, a.color, &[("--ascii", a.ascii)])?;
-    let (rig, step_deg) = sphere_rig(a)?;
+    let (rig, step_deg) = sphere_rig(a, true)?;
     let radius_mm = radius_mm(a);
-    let run = run_sphere_on(&rig, radius_mm, args::engine(a.backend, a.gpu_memory))
-        .context("meshing the sphere")?;
+    let engine = || args::engine(a.backend, a.gpu_memory);
+    let run = match run_sphere_on(&rig, radius_mm, engine()) {
+        // A lever arm moves the points at the radius further than overlap
+        // removal (at the parallax range) allows for: two donuts' coarse
+        // edges can cross there, so the seams are charted as for a scan.
+        Err(PipelineError::Plan(PlanError::Seam(e)))
+            if rig.seam_chart_range_mm() != rig.seam_parallax_range_mm() =>
+        {
+            super::progress::note(&format!(
+                "oramg: the seams cannot be charted at the sphere's radius ({e}): charted at the \
+                 seam parallax range, {} mm, as for a scan",
+                rig.seam_parallax_range_mm()
+            ));
+            let (rig, _) = sphere_rig(a, false)?;
+            run_sphere_on(&rig, radius_mm, engine())
+        }
+        other => other,
+    }
+    .context("meshing the sphere")?;
     let t = Instant::now();
     let (vertices, triangles) = (run.executor.vertices(), run.executor.triangles_out());
     let first_seam = run.counts.triangles_coarse as usize;
