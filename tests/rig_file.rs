@@ -520,6 +520,21 @@ fn a_lever_arm_out_of_bounds_only_with_the_transform_says_why() {
                 "{err}"
             );
             assert!(err.contains("is 1026.180 mm, outside ±1000 mm"), "{err}");
+            // The synthetic commands (sphere, demo, simulate) say it too.
+            let (code, _, err) = oramg(&[
+                "sphere",
+                "--rig",
+                rig.to_str().unwrap(),
+                "-o",
+                ply.to_str().unwrap(),
+            ]);
+            assert_eq!(code, 1, "{err}");
+            assert!(
+                err.contains(
+                    "the rig file's 990 mm plus the metadata's lidar_to_sensor translation"
+                ),
+                "{err}"
+            );
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -148,6 +148,22 @@ impl SyntheticRigArgs {
         let mut rig = self.sensor_rig(file.as_ref(), &motor)?;
         if let Some(l) = self.lever_arm_mm {
             rig.lever_arm_mm = l;
+        } else if let Some(f) = file.as_ref().filter(|f| f.lidar_to_sensor) {
+            // The metadata's lidar-to-sensor translation was added to the
+            // file's lever arm: a sum past the limit names both parts (as
+            // `mesh --rig` does), not only the sum.
+            for axis in 0..3 {
+                let (total, own) = (rig.lever_arm_mm[axis], f.lever_arm_mm[axis]);
+                if !(total.abs() <= MAX_LEVER_ARM_MM) && own.abs() <= MAX_LEVER_ARM_MM {
+                    return Err(oramg::rigspec::RigSpecError::LeverArmWithTransform {
+                        axis: ['x', 'y', 'z'][axis],
+                        file_mm: own,
+                        added_mm: total - own,
+                        total_mm: total,
+                    })
+                    .context("the rig");
+                }
+            }
         }
         if let Some(floor) = min_range_mm {
             if file.as_ref().is_none_or(|f| f.min_range_mm.is_none()) {
