@@ -154,7 +154,9 @@ impl SyntheticRigArgs {
             // `mesh --rig` does), not only the sum.
             for axis in 0..3 {
                 let (total, own) = (rig.lever_arm_mm[axis], f.lever_arm_mm[axis]);
-                if !(total.abs() <= MAX_LEVER_ARM_MM) && own.abs() <= MAX_LEVER_ARM_MM {
+                if (total.is_nan() || total.abs() > MAX_LEVER_ARM_MM)
+                    && own.abs() <= MAX_LEVER_ARM_MM
+                {
                     return Err(oramg::rigspec::RigSpecError::LeverArmWithTransform {
                         axis: ['x', 'y', 'z'][axis],
                         file_mm: own,
