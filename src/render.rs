@@ -270,12 +270,18 @@ pub fn render(
             f64::from(h) / 2.0 - (y - cy) * scale,
         )
     };
+    // Every vertex on the image once: (pixel x, pixel y, depth).
+    let screen: Vec<(f64, f64, f64)> = vertices
+        .iter()
+        .map(|&v| {
+            let (x, y, z) = project(v);
+            let (px, py) = to_pixel(x, y);
+            (px, py, z)
+        })
+        .collect();
     // The drawing's cost, bounded before any pixel is drawn.
     let pixel_box = |k: usize| {
-        let s = triangles[k].map(|i| {
-            let (x, y, _) = project(vertices[i as usize]);
-            to_pixel(x, y)
-        });
+        let s = triangles[k].map(|i| screen[i as usize]);
         // The box's extent on one axis, clipped to the image's `side`.
         let span = |v: [f64; 3], side: u32| {
             let lo = v.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
@@ -307,11 +313,7 @@ pub fn render(
         let shade = 0.3 + 0.7 * dot(normal, light).abs();
         let base = face_colors[k];
         let color = base.map(|c| (f64::from(c) * shade).round().min(255.0) as u8);
-        let s = t.map(|i| {
-            let (x, y, z) = project(vertices[i as usize]);
-            let (px, py) = to_pixel(x, y);
-            (px, py, z)
-        });
+        let s = t.map(|i| screen[i as usize]);
         let area = (s[1].0 - s[0].0) * (s[2].1 - s[0].1) - (s[2].0 - s[0].0) * (s[1].1 - s[0].1);
         if area == 0.0 || !area.is_finite() {
             continue;

@@ -172,7 +172,7 @@ pub struct AccuracyReport {
     rock_volume_m3: Option<f64>,
     rock_volume_error: Option<f64>,
     /// The watertight model's estimate of the rock it leaves out behind
-    /// its synthetic surface (shadows and caps), m³.
+    /// occluders, filled holes and caps, m³.
     unseen_volume_bound_m3: f64,
     /// The trust threshold the flags below use.
     max_station_error: f64,

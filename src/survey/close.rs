@@ -206,8 +206,11 @@ pub struct CloseReport {
 impl CloseReport {
     /// How much rock volume the closed model may leave out where the scan
     /// saw nothing, m³: the model is the region *seen* from the sensor,
-    /// closed by synthetic surface (filled holes, caps); behind each such
-    /// patch the rock can lie farther than the patch. Each patch's bound is
+    /// closed by synthetic surface (filled holes, caps), and occluders hide
+    /// what lies behind them. The occluders' part is
+    /// [`CloseReport::occluded_volume_m3`] (0 where not estimated); behind
+    /// each synthetic patch the rock can lie farther than the patch: its
+    /// bound is
     /// the part of its cone from the sensor (the directions it covers) out
     /// to its rim's farthest sample, less what the model already encloses
     /// in those directions: `Σ (Ω_t R³ / 3 − V_t)` over the patch's
