@@ -632,7 +632,8 @@ fn occluded_volume(steps: &[Silhouette]) -> Option<f64> {
         let into = s.across.map(|c| -c);
         let normal = cross(s.direction, into);
         let mut partner: Option<(f64, usize)> = None;
-        let mut spacing = f64::INFINITY;
+        // The nearest step on the same side, as the cosine of its angle.
+        let mut nearest_cos = f64::NEG_INFINITY;
         for (j, t) in steps.iter().enumerate() {
             if j == i {
                 continue;
@@ -640,7 +641,7 @@ fn occluded_volume(steps: &[Silhouette]) -> Option<f64> {
             if dot(t.across, s.across) > 0.5 {
                 // The same side of an occluder: the nearest is the spacing
                 // along the silhouette.
-                spacing = spacing.min(dot(t.direction, s.direction).clamp(-1.0, 1.0).acos());
+                nearest_cos = nearest_cos.max(dot(t.direction, s.direction));
                 continue;
             }
             let theta = dot(t.direction, into).atan2(dot(t.direction, s.direction));
@@ -661,6 +662,12 @@ fn occluded_volume(steps: &[Silhouette]) -> Option<f64> {
             }
         }
         if let Some((theta, j)) = partner {
+            // No step on the same side: no spacing, no strip.
+            let spacing = if nearest_cos.is_finite() {
+                nearest_cos.clamp(-1.0, 1.0).acos()
+            } else {
+                f64::INFINITY
+            };
             let strip = spacing.min(max_strip);
             if strip.is_finite() {
                 total += 0.5 * theta * strip * 0.5 * (hidden(s) + hidden(&steps[j]));
