@@ -47,6 +47,7 @@ fn stl_reads_back_with_nom_stl() {
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
         first_synthetic: usize::MAX,
+        first_gallery_end: usize::MAX,
         vertex_colors: None,
     };
     let bytes = export(&mesh, MeshFormat::Stl);
@@ -75,6 +76,7 @@ fn obj_reads_back_with_tobj() {
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
         first_synthetic: usize::MAX,
+        first_gallery_end: usize::MAX,
         vertex_colors: Some(&colors),
     };
     let bytes = export(&mesh, MeshFormat::Obj);
@@ -123,6 +125,7 @@ fn dxf_reads_back_with_the_dxf_crate() {
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
         first_synthetic: usize::MAX,
+        first_gallery_end: usize::MAX,
         vertex_colors: None,
     };
     let bytes = export(&mesh, MeshFormat::Dxf);
@@ -160,6 +163,7 @@ fn glb_reads_back_with_the_gltf_crate() {
             triangles: run.executor.triangles_out(),
             first_seam: run.counts.triangles_coarse as usize,
             first_synthetic: usize::MAX,
+            first_gallery_end: usize::MAX,
             vertex_colors: with_colors.then_some(&colors[..]),
         };
         let bytes = export(&mesh, MeshFormat::Glb);
@@ -205,6 +209,7 @@ fn glb_reads_back_with_the_gltf_crate() {
         triangles: &[],
         first_seam: 0,
         first_synthetic: usize::MAX,
+        first_gallery_end: usize::MAX,
         vertex_colors: None,
     };
     let gltf = gltf::Gltf::from_slice(&export(&empty, MeshFormat::Glb)).unwrap();
@@ -221,6 +226,7 @@ fn ply_colors_read_back() {
         triangles: run.executor.triangles_out(),
         first_seam: run.counts.triangles_coarse as usize,
         first_synthetic: usize::MAX,
+        first_gallery_end: usize::MAX,
         vertex_colors: Some(&colors),
     };
     let read = read_ply_bytes(&export(&mesh, MeshFormat::Ply)).unwrap();

@@ -199,6 +199,119 @@ fn the_closed_thesis_sphere_holds_its_volume() {
     assert!((signed_volume(v, t) - volume).abs() < 1e-12);
 }
 
+/// A tube open at both ends (64 sides, 2 m radius, ±20 m, its end rims
+/// cut obliquely, ±0.8 m) seen from its middle: `close --max-hole-m 3`
+/// spans both ends; the stations that cross a span (from ±19.5 m on) are not fully
+/// seen, so `section` reports −19 m to 19 m fully seen and `volume`
+/// measures between them (the 64-gon's area × 38 m) unless `--whole` (×
+/// 40 m, the oblique ends' mean) — from PLY and OBJ alike; STL cannot
+/// carry the spans and is measured whole.
+#[test]
+fn an_open_tube_is_measured_between_its_fully_seen_stations() {
+    let dir = crate::common::scratch("survey-tube");
+    let sides = 64;
+    let (mut v, mut t) = cylinder(2.0, -20.0, 20.0, sides, 21);
+    t.truncate(20 * 2 * sides as usize);
+    let last = v.len() - 2 - sides as usize;
+    for k in 0..sides as usize {
+        v[k][0] -= 0.4 * v[k][1];
+        v[last + k][0] += 0.4 * v[last + k][1];
+    }
+    let tube = dir.join("tube.ply");
+    oramg::io::ply::write_ply(
+        std::fs::File::create(&tube).unwrap(),
+        oramg::io::ply::PlyFormat::BinaryLittleEndian,
+        &v,
+        &t,
+        t.len(),
+        &oramg::io::ply::VertexExtras::default(),
+    )
+    .unwrap();
+    let polygon = f64::from(sides) / 2.0 * 4.0 * (2.0 * PI / f64::from(sides)).sin();
+    let json = |args: &[&str]| -> serde_json::Value {
+        let (code, out, err) = crate::common::oramg(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let near = |got: &serde_json::Value, want: f64| {
+        let got = got.as_f64().unwrap();
+        assert!((got - want).abs() < 1e-3 * want, "{got} vs {want}");
+    };
+    let closed = dir.join("closed.ply");
+    let (p, c) = (tube.to_str().unwrap(), closed.to_str().unwrap());
+    let j = json(&["close", p, "-o", c, "--max-hole-m", "3", "--json"]);
+    assert_eq!(j["ends_spanned"], 2, "{j}");
+    assert_eq!(
+        (
+            j["fully_seen"]["from_m"].as_f64(),
+            j["fully_seen"]["to_m"].as_f64()
+        ),
+        (Some(-19.0), Some(19.0)),
+        "{j}"
+    );
+    near(&j["fully_seen_volume_m3"], 38.0 * polygon);
+    near(&j["volume_m3"], 40.0 * polygon);
+    for (file, spans) in [
+        ("closed.ply", true),
+        ("closed.obj", true),
+        ("closed.stl", false),
+    ] {
+        let path = dir.join(file);
+        let f = path.to_str().unwrap();
+        if file != "closed.ply" {
+            json(&["close", p, "-o", f, "--max-hole-m", "3", "--json"]);
+        }
+        let j = json(&["volume", f, "--json"]);
+        if spans {
+            near(&j["volume_m3"], 38.0 * polygon);
+            near(&j["whole_m3"], 40.0 * polygon);
+            assert_eq!(j["fully_seen"]["end_before"], true, "{j}");
+            assert_eq!(j["fully_seen"]["end_after"], true, "{j}");
+        } else {
+            near(&j["volume_m3"], 40.0 * polygon);
+            assert!(j.get("fully_seen").is_none(), "{j}");
+        }
+        near(
+            &json(&["volume", f, "--whole", "--json"])["volume_m3"],
+            40.0 * polygon,
+        );
+    }
+    let (code, out, err) = crate::common::oramg(&["volume", c]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("between the fully seen stations -19 m and 19 m"),
+        "{out}"
+    );
+    let sections_dir = dir.join("sections");
+    let (code, out, err) = crate::common::oramg(&[
+        "section",
+        c,
+        "--every",
+        "0.5",
+        "--axis",
+        "x",
+        "-o",
+        sections_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("fully seen: 77 of 83 station(s), -19 m to 19 m"),
+        "{out}"
+    );
+    let csv = std::fs::read_to_string(sections_dir.join("sections.csv")).unwrap();
+    let seen: Vec<(String, String)> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[1].to_string(), f[f.len() - 1].to_string())
+        })
+        .collect();
+    assert_eq!(seen.iter().filter(|s| s.1 == "0").count(), 6, "{csv}");
+    assert!(seen.iter().any(|s| s.0 == "19.5000" && s.1 == "0"), "{csv}");
+    assert!(seen.iter().any(|s| s.0 == "19.0000" && s.1 == "1"), "{csv}");
+}
+
 #[test]
 fn close_section_and_volume_through_the_binary() {
     let dir = crate::common::scratch("survey");
@@ -406,6 +519,7 @@ fn the_watertight_demo_model_against_the_truth() {
         &c.vertices,
         &c.triangles,
         Some(&flags),
+        Some(&c.gallery_end_flags()),
         0.5,
         &TruthConfig::default(),
     )
@@ -540,7 +654,16 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
     );
     assert!(mesh_stats(&c.vertices, &c.triangles).unwrap().closed);
     let flags = c.synthetic_flags();
-    let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+    let ends = c.gallery_end_flags();
+    let a = accuracy(
+        &c.vertices,
+        &c.triangles,
+        Some(&flags),
+        Some(&ends),
+        0.5,
+        &truth,
+    )
+    .unwrap();
     assert_eq!(a.stations.len(), 49);
     assert!(
         a.median_area_error <= 0.005,
@@ -559,6 +682,12 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
     );
     assert_eq!(a.missed(0.02), 0);
     assert!(a.flagged(0.02) <= 4, "{}", a.flagged(0.02));
+    // The compared stations (±12 m) are all fully seen, so the volume is
+    // between the first and last of them, as for a drift.
+    let seen = a.fully_seen.expect("a fully seen stretch");
+    assert_eq!((seen.first, seen.last), (0, 48), "{seen:?}");
+    assert!(!seen.is_bounded() && a.volume_between_stations);
+    fully_seen_stations_of_the_open_drift(&c, &truth);
     // Capped from the sensor as before: the sections are cut short.
     let capped = CloseConfig {
         span_ends: false,
@@ -566,9 +695,131 @@ fn an_open_drift_is_spanned_at_its_ends_not_fanned_from_the_sensor() {
     };
     let old = close_mesh(v, t, &capped).unwrap();
     assert_eq!((old.report.ends_spanned, old.report.caps_added), (0, 3));
-    let b = accuracy(&old.vertices, &old.triangles, None, 0.5, &truth).unwrap();
+    let b = accuracy(&old.vertices, &old.triangles, None, None, 0.5, &truth).unwrap();
     let at_10 = b.stations.iter().find(|e| e.station_m == 10.0).unwrap();
     assert!(at_10.relative() < -0.10, "{at_10:?}");
+}
+
+/// The open drift's fully seen stations along its axis, beyond the ±12 m
+/// compared: a stretch about the scanner that stops at both gallery ends
+/// (the stations beyond it cross their spans), its volume the model's
+/// between its two stations and within 1 % of the visible truth there
+/// (the goal); and the gallery-end triangles survive every format
+/// that can carry them, so `oramg volume` finds the same stretch in a
+/// file (STL cannot say, and gives the whole model).
+fn fully_seen_stations_of_the_open_drift(
+    c: &ClosedMesh,
+    truth: &oramg::survey::truth::TruthConfig,
+) {
+    use oramg::io::export::{write_mesh, ExportMesh, MeshFormat};
+    use oramg::io::import::read_mesh_bytes;
+    use oramg::survey::section::{fully_seen, fully_seen_volume};
+    use oramg::survey::truth::visible_section_area;
+    let (flags, ends) = (c.synthetic_flags(), c.gallery_end_flags());
+    let x = Axis::coordinate(0);
+    let (seen, volume) = fully_seen_volume(
+        &c.vertices,
+        &c.triangles,
+        (Some(&flags), Some(&ends)),
+        &x,
+        0.5,
+        [0.0; 3],
+    )
+    .unwrap()
+    .expect("a stretch stopping at the gallery ends");
+    assert!(seen.end_before && seen.end_after, "{seen:?}");
+    assert!(
+        (-30.0..=-13.0).contains(&seen.from_m) && (13.0..=30.0).contains(&seen.to_m),
+        "{seen:?}"
+    );
+    let all = sections(&c.vertices, &c.triangles, &x, 0.5).unwrap();
+    let trust: Vec<_> = all
+        .iter()
+        .map(|s| s.trust(&c.vertices, &c.triangles, Some(&flags), Some(&ends)))
+        .collect();
+    assert_eq!(fully_seen(&all, &trust, [0.0; 3]), Some(seen));
+    // Just beyond the stretch, both ways, a station crosses a span.
+    assert!(trust[seen.first - 1].gallery_end_m > 0.0 && !trust[seen.first - 1].is_fully_seen());
+    assert!(trust[seen.last + 1].gallery_end_m > 0.0);
+    assert!(trust[seen.first..=seen.last]
+        .iter()
+        .all(|t| t.is_fully_seen()));
+    let between = volume_between(
+        &c.vertices,
+        &c.triangles,
+        [1.0, 0.0, 0.0],
+        seen.from_m,
+        seen.to_m,
+    )
+    .unwrap();
+    assert!(
+        (volume - between).abs() <= 1e-9 * between,
+        "{volume} vs {between}"
+    );
+    let whole = enclosed_volume(&c.vertices, &c.triangles).unwrap();
+    assert!(volume < 0.8 * whole, "{volume} of {whole}");
+    let stations: Vec<f64> = (seen.first..=seen.last).map(|k| all[k].station_m).collect();
+    let areas: Vec<f64> = stations
+        .iter()
+        .map(|&s| visible_section_area([1.0, 0.0, 0.0], s, truth))
+        .collect();
+    let visible: f64 = (1..stations.len())
+        .map(|k| 0.5 * (areas[k - 1] + areas[k]) * (stations[k] - stations[k - 1]))
+        .sum();
+    let error = volume / visible - 1.0;
+    assert!(
+        error.abs() <= 0.01,
+        "{volume} vs visible {visible}: {error}"
+    );
+    // Written and read back: the spans are still spans.
+    let mesh = ExportMesh {
+        vertices: &c.vertices,
+        triangles: &c.triangles,
+        first_seam: c.first_synthetic,
+        first_synthetic: c.first_synthetic,
+        first_gallery_end: c.first_gallery_end,
+        vertex_colors: None,
+    };
+    let spans = c.triangles.len() - c.first_gallery_end;
+    assert!(spans > 0);
+    for format in [
+        MeshFormat::Ply,
+        MeshFormat::Obj,
+        MeshFormat::Dxf,
+        MeshFormat::Glb,
+        MeshFormat::Stl,
+    ] {
+        let mut bytes = Vec::new();
+        write_mesh(&mut bytes, format, &mesh).unwrap();
+        let back = read_mesh_bytes(format, &bytes).unwrap();
+        let found = fully_seen_volume(
+            &back.vertices,
+            &back.triangles,
+            (back.synthetic.as_deref(), back.gallery_end.as_deref()),
+            &x,
+            0.5,
+            [0.0; 3],
+        )
+        .unwrap();
+        if format == MeshFormat::Stl {
+            assert_eq!(back.gallery_end, None);
+            assert_eq!(found, None);
+            continue;
+        }
+        let back_ends = back.gallery_end.as_ref().unwrap();
+        assert_eq!(
+            back_ends.iter().filter(|&&e| e).count(),
+            spans,
+            "{format:?}"
+        );
+        let (back_seen, back_volume) = found.unwrap();
+        assert_eq!(
+            (back_seen.from_m, back_seen.to_m),
+            (seen.from_m, seen.to_m),
+            "{format:?}"
+        );
+        assert!((back_volume - volume).abs() <= 1e-6 * volume, "{format:?}");
+    }
 }
 
 /// The flat-walled gallery and the circular tunnel (thesis beam table,
@@ -591,7 +842,16 @@ fn the_flat_gallery_and_the_tunnel_against_their_truth() {
             ..TruthConfig::default()
         };
         let flags = c.synthetic_flags();
-        let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+        let ends = c.gallery_end_flags();
+        let a = accuracy(
+            &c.vertices,
+            &c.triangles,
+            Some(&flags),
+            Some(&ends),
+            0.5,
+            &truth,
+        )
+        .unwrap();
         assert_eq!(a.stations.len(), 47);
         assert_survey_goals(&a, &format!("{scene:?}"), 0.01);
         assert!(
@@ -626,7 +886,16 @@ fn the_unseen_rock_is_estimated_behind_occluders_holes_and_caps() {
             ..TruthConfig::default()
         };
         let flags = c.synthetic_flags();
-        let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+        let ends = c.gallery_end_flags();
+        let a = accuracy(
+            &c.vertices,
+            &c.triangles,
+            Some(&flags),
+            Some(&ends),
+            0.5,
+            &truth,
+        )
+        .unwrap();
         let rock = scene.rock_volume_m3().unwrap();
         assert_eq!(a.rock_volume_m3, Some(rock));
         // What the visible region leaves out of the excavation.
@@ -676,7 +945,16 @@ fn a_gallery_turned_against_the_rig_is_sectioned_along_its_own_axis() {
         ..TruthConfig::default()
     };
     let flags = c.synthetic_flags();
-    let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+    let ends = c.gallery_end_flags();
+    let a = accuracy(
+        &c.vertices,
+        &c.triangles,
+        Some(&flags),
+        Some(&ends),
+        0.5,
+        &truth,
+    )
+    .unwrap();
     assert_eq!(a.stations.len(), 47);
     assert_survey_goals(&a, "turned", 0.01);
     // Along X instead (the rig's axis) the sections are oblique: 1/cos 30°
@@ -685,7 +963,15 @@ fn a_gallery_turned_against_the_rig_is_sectioned_along_its_own_axis() {
         axis: Some([1.0, 0.0, 0.0]),
         ..truth
     };
-    let x = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &along_x).unwrap();
+    let x = accuracy(
+        &c.vertices,
+        &c.triangles,
+        Some(&flags),
+        Some(&ends),
+        0.5,
+        &along_x,
+    )
+    .unwrap();
     let middle = x.stations.iter().find(|s| s.station_m == 0.0).unwrap();
     assert_eq!(a.stations[23].station_m, 0.0);
     assert!(
@@ -710,7 +996,16 @@ fn a_curved_gallery_is_sectioned_along_its_centreline() {
         ..TruthConfig::default()
     };
     let flags = c.synthetic_flags();
-    let a = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &truth).unwrap();
+    let ends = c.gallery_end_flags();
+    let a = accuracy(
+        &c.vertices,
+        &c.triangles,
+        Some(&flags),
+        Some(&ends),
+        0.5,
+        &truth,
+    )
+    .unwrap();
     assert_eq!(a.stations.len(), 47);
     // The volume goal of 1 % is not met here (−1.14 %): the fill behind the
     // inner wall's silhouette (beyond 8 m of arc) cuts into what is seen;
@@ -727,7 +1022,15 @@ fn a_curved_gallery_is_sectioned_along_its_centreline() {
         axis: Some([1.0, 0.0, 0.0]),
         ..truth
     };
-    let x = accuracy(&c.vertices, &c.triangles, Some(&flags), 0.5, &along_x).unwrap();
+    let x = accuracy(
+        &c.vertices,
+        &c.triangles,
+        Some(&flags),
+        Some(&ends),
+        0.5,
+        &along_x,
+    )
+    .unwrap();
     let at_8 = |a: &oramg::survey::truth::Accuracy| {
         a.stations
             .iter()

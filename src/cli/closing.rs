@@ -10,8 +10,11 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use oramg::io::export::{ExportMesh, MeshFormat};
-use oramg::io::ply::{write_ply_flagged, FaceFlags, PlyFormat, VertexExtras};
+use oramg::io::ply::{
+    write_ply_flagged, FaceFlags, PlyFormat, VertexExtras, SYNTHETIC_GALLERY_END,
+};
 use oramg::survey::close::{close_mesh, CloseConfig, CloseReport, ClosedMesh};
+use oramg::survey::section::{fully_seen_volume, Axis, FullySeen};
 use oramg::survey::volume::enclosed_volume;
 use serde::Serialize;
 
@@ -83,6 +86,13 @@ pub struct WatertightReport {
     synthetic_share: f64,
     closed: bool,
     volume_m3: f64,
+    /// Where gallery ends were spanned: the stations seen all round about
+    /// the scanner, every 0.5 m along the model's principal axis.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fully_seen: Option<FullySeen>,
+    /// And the volume between them, m³ (the figure for a drift).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fully_seen_volume_m3: Option<f64>,
     close_ms: f64,
 }
 
@@ -92,6 +102,25 @@ impl WatertightReport {
     pub fn of(c: &ClosedMesh, close_ms: f64) -> Self {
         let r: CloseReport = c.report;
         let volume = enclosed_volume(&c.vertices, &c.triangles);
+        // A drift's figure is between its fully seen stations: found along
+        // the principal axis every 0.5 m (as `oramg volume` does by
+        // default); a model it cannot section is reported whole.
+        let stretch = if r.ends_spanned > 0 && volume.is_ok() {
+            Axis::principal(&c.vertices).ok().and_then(|axis| {
+                fully_seen_volume(
+                    &c.vertices,
+                    &c.triangles,
+                    (Some(&c.synthetic_flags()), Some(&c.gallery_end_flags())),
+                    &axis,
+                    0.5,
+                    [0.0; 3],
+                )
+                .ok()
+                .flatten()
+            })
+        } else {
+            None
+        };
         WatertightReport {
             boundary_edges: r.boundary_edges,
             loops: r.loops,
@@ -113,6 +142,8 @@ impl WatertightReport {
             synthetic_share: r.synthetic_share(),
             closed: volume.is_ok(),
             volume_m3: volume.unwrap_or(f64::NAN),
+            fully_seen: stretch.map(|s| s.0),
+            fully_seen_volume_m3: stretch.map(|s| s.1),
             close_ms,
         }
     }
@@ -123,7 +154,7 @@ impl WatertightReport {
             "watertight: {} boundary edges in {} loops; {} holes closed ({} centroid fans), {} caps, \
              {} gallery ends spanned ({:.2} m²); \
              {} synthetic triangles, {:.2} m² of {:.2} m² ({:.1}% synthetic, caps {:.2} m²); closed {}; \
-             volume {:.3} m³ as seen, about {:.3} m³ more rock unseen (behind occluders {}, \
+             volume {:.3} m³ as seen{}, about {:.3} m³ more rock unseen (behind occluders {}, \
              filled holes {:.3}, caps {:.3}; ends not bounded); {:.2} ms\n",
             self.boundary_edges,
             self.loops,
@@ -139,6 +170,14 @@ impl WatertightReport {
             self.cap_area_m2,
             self.closed,
             self.volume_m3,
+            match (self.fully_seen, self.fully_seen_volume_m3) {
+                (Some(f), Some(v)) => format!(
+                    " ({v:.3} m³ between the fully seen stations {} m and {} m along the \
+                     principal axis; beyond them the gallery ends' spans)",
+                    f.from_m, f.to_m
+                ),
+                _ => String::new(),
+            },
             self.unseen_volume_bound_m3,
             self.occluded_volume_m3.map_or_else(
                 || format!("not estimated: over {} silhouette steps", oramg::survey::close::MAX_SILHOUETTES),
@@ -180,24 +219,35 @@ pub const SYNTHETIC_VERTEX_GREY: [u8; 3] = [128, 128, 128];
 
 /// Writes a closed mesh in the format of `path`'s extension, with `seam`
 /// and `synthetic` face flags (the added triangles, and those
-/// `was_synthetic` says were added before): PLY face properties, OBJ
-/// groups, DXF layers, a second GLB primitive; in STL the synthetic
-/// triangles are the file's last ones. `seam` and the extras cover the
+/// `was_added` says were added before: 1, or [`SYNTHETIC_GALLERY_END`]
+/// across a gallery end, as PLY's `synthetic` property; 0 measured): PLY
+/// face properties, OBJ groups, DXF layers, GLB primitives; in STL the
+/// synthetic triangles are the file's last ones. `seam` and the extras cover the
 /// input's triangles and vertices (the added ones are not seams).
 pub fn write_closed(
     path: &Path,
     format: PlyFormat,
     closed: &ClosedMesh,
     seam: &dyn Fn(usize) -> bool,
-    was_synthetic: &dyn Fn(usize) -> bool,
+    was_added: &dyn Fn(usize) -> u8,
     extras: ClosedExtras<'_>,
 ) -> anyhow::Result<()> {
     let n = closed.vertices.len();
+    let input = |k: usize| {
+        if k < closed.first_synthetic {
+            was_added(k)
+        } else {
+            0
+        }
+    };
     let seam: Vec<bool> = (0..closed.triangles.len())
         .map(|k| k < closed.first_synthetic && seam(k))
         .collect();
     let synthetic: Vec<bool> = (0..closed.triangles.len())
-        .map(|k| k >= closed.first_synthetic || was_synthetic(k))
+        .map(|k| k >= closed.first_synthetic || input(k) != 0)
+        .collect();
+    let gallery_end: Vec<bool> = (0..closed.triangles.len())
+        .map(|k| k >= closed.first_gallery_end || input(k) == SYNTHETIC_GALLERY_END)
         .collect();
     let pad_colors = extras.colors.map(|c| {
         let mut c = c.to_vec();
@@ -207,10 +257,12 @@ pub fn write_closed(
     let mesh_format = MeshFormat::from_path(path)?;
     if mesh_format != MeshFormat::Ply {
         // The other writers take the classes as index ranges: scanned,
-        // then seams, then synthetic (a stable reordering; the surface is
-        // the same).
+        // then seams, then synthetic, then gallery ends (a stable
+        // reordering; the surface is the same).
         let class = |k: usize| {
-            if synthetic[k] {
+            if gallery_end[k] {
+                3u8
+            } else if synthetic[k] {
                 2u8
             } else {
                 u8::from(seam[k])
@@ -221,11 +273,13 @@ pub fn write_closed(
         let triangles: Vec<[u32; 3]> = order.iter().map(|&k| closed.triangles[k]).collect();
         let first_seam = order.iter().take_while(|&&k| class(k) == 0).count();
         let first_synthetic = order.iter().take_while(|&&k| class(k) < 2).count();
+        let first_gallery_end = order.iter().take_while(|&&k| class(k) < 3).count();
         let mesh = ExportMesh {
             vertices: &closed.vertices,
             triangles: &triangles,
             first_seam,
             first_synthetic,
+            first_gallery_end,
             vertex_colors: pad_colors.as_deref(),
         };
         return super::export::write_other(path, mesh_format, &mesh);
@@ -249,6 +303,7 @@ pub fn write_closed(
         &FaceFlags {
             seam: &seam,
             synthetic: &synthetic,
+            gallery_end: &gallery_end,
         },
         &VertexExtras {
             reflectivity: pad_reflectivity.as_deref(),

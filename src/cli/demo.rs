@@ -179,7 +179,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             PlyFormat::BinaryLittleEndian,
             &closed,
             &|k| k >= first_seam,
-            &|_| false,
+            &|_| 0,
             super::closing::ClosedExtras {
                 reflectivity: Some(&run.reflectivity),
                 ids: None,
@@ -202,6 +202,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
             &closed.vertices,
             &closed.triangles,
             Some(&closed.synthetic_flags()),
+            Some(&closed.gallery_end_flags()),
             0.5,
             &truth,
         )

@@ -543,7 +543,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     PlyFormat::BinaryLittleEndian,
                     &closed,
                     &|k| k >= first_seam,
-                    &|_| false,
+                    &|_| 0,
                     super::closing::ClosedExtras {
                         reflectivity: Some(&vertex_reflectivity),
                         ..super::closing::ClosedExtras::default()

@@ -332,7 +332,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             ply_format,
             &closed,
             &|k| k >= first_seam,
-            &|_| false,
+            &|_| 0,
             super::closing::ClosedExtras {
                 reflectivity: Some(&vertex_reflectivity),
                 ids: o.vertex_ids.then_some(&ids[..]),

@@ -11,7 +11,7 @@ use anyhow::Context;
 use clap::Args;
 use oramg::io::import::read_mesh_file;
 use oramg::io::ply::{PlyFormat, PlyMesh};
-use oramg::survey::section::{Axis, StationTrust};
+use oramg::survey::section::{Axis, FullySeen, StationTrust};
 use oramg::survey::volume::{enclosed_volume, volume_between};
 use serde::Serialize;
 
@@ -127,8 +127,14 @@ pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
     };
     let seam = |k: usize| mesh.seam.as_ref().is_some_and(|s| s[k]);
     // Triangles that were synthetic already (a model closed again) stay
-    // flagged.
-    let was_synthetic = |k: usize| mesh.synthetic.as_ref().is_some_and(|s| s[k]);
+    // flagged, gallery ends as such.
+    let was_added = |k: usize| {
+        if mesh.gallery_end.as_ref().is_some_and(|s| s[k]) {
+            oramg::io::ply::SYNTHETIC_GALLERY_END
+        } else {
+            u8::from(mesh.synthetic.as_ref().is_some_and(|s| s[k]))
+        }
+    };
     // What the input's vertices carry goes through, as `mesh --watertight`
     // writes it: reflectivity, the (donut, column, beam) ids and colours.
     let extras = InputExtras::of(&mesh);
@@ -137,7 +143,7 @@ pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         format,
         &closed,
         &seam,
-        &was_synthetic,
+        &was_added,
         extras.borrowed(),
     )?;
     let report = WatertightReport::of(&closed, close_ms);
@@ -157,7 +163,10 @@ pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
 ///
 /// Stations are distances along the section axis (`--axis`, as `oramg
 /// section` takes it); the volume between them is the closed model
-/// clipped by the two planes perpendicular to the axis.
+/// clipped by the two planes perpendicular to the axis. A model whose
+/// gallery ends were spanned (`oramg close`: a drift running on beyond the
+/// scan) is measured between its fully seen stations (those `oramg
+/// section` reports, every --every metres) unless --whole.
 #[derive(Debug, Args)]
 pub struct VolumeArgs {
     /// The closed mesh (see `oramg close`; .ply, .stl, .obj, .dxf or .glb)
@@ -170,8 +179,17 @@ pub struct VolumeArgs {
     #[arg(long, value_name = "S", value_parser = finite, allow_negative_numbers = true, requires = "from")]
     to: Option<f64>,
     /// The station axis: auto (principal axis of the vertices), x, y, z
+    /// (or, for the fully seen stretch, a centreline CSV)
     #[arg(long, value_name = "AXIS", default_value = "auto")]
     axis: String,
+    /// The whole model's volume even where gallery ends were spanned
+    /// (the spans are a drift's rim, not rock: the default measures
+    /// between the fully seen stations there)
+    #[arg(long, conflicts_with_all = ["from", "to"])]
+    whole: bool,
+    /// Station spacing for finding the fully seen stations, metres
+    #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = positive)]
+    every: f64,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -187,6 +205,12 @@ struct VolumeReport<'a> {
     to_m: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     axis: Option<String>,
+    /// Where the volume is between the fully seen stations: they.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fully_seen: Option<FullySeen>,
+    /// Then also the whole model's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    whole_m3: Option<f64>,
 }
 
 /// Runs `oramg volume`.
@@ -223,21 +247,58 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
             None,
         ),
     };
+    let spans_ends = mesh.gallery_end.as_ref().is_some_and(|e| e.contains(&true));
+    let stretch = if range.is_none() && spans_ends && !a.whole {
+        let axis = resolve_axis(&a.axis, &mesh.vertices)?;
+        let flags = (mesh.synthetic.as_deref(), mesh.gallery_end.as_deref());
+        let found = oramg::survey::section::fully_seen_volume(
+            &mesh.vertices,
+            &mesh.triangles,
+            flags,
+            &axis,
+            a.every,
+            [0.0; 3],
+        )
+        .with_context(|| format!("the volume of {name} between its fully seen stations"))?;
+        found.map(|(seen, within)| (seen, within, axis.describe()))
+    } else {
+        None
+    };
     if a.json {
         return out.json(&VolumeReport {
             file: &name,
-            volume_m3: volume,
+            volume_m3: stretch.as_ref().map_or(volume, |s| s.1),
             from_m: range.as_ref().map(|r| r.0),
             to_m: range.as_ref().map(|r| r.1),
-            axis: range.as_ref().map(|r| r.2.clone()),
+            axis: range
+                .as_ref()
+                .map(|r| r.2.clone())
+                .or(stretch.as_ref().map(|s| s.2.clone())),
+            fully_seen: stretch.as_ref().map(|s| s.0),
+            whole_m3: stretch.as_ref().map(|_| volume),
         });
     }
-    match range {
-        Some((from, to, axis)) => writeln!(
+    match (range, stretch) {
+        (Some((from, to, axis)), _) => writeln!(
             out,
             "{name}: {volume:.6} m³ between stations {from} m and {to} m along {axis}"
         ),
-        None => writeln!(out, "{name}: enclosed volume {volume:.6} m³"),
+        (None, Some((seen, within, axis))) => writeln!(
+            out,
+            "{name}: {within:.6} m³ between the fully seen stations {} m and {} m along {axis} \
+             ({} of the model's {volume:.6} m³ lie beyond, up to the gallery ends spanned at \
+             their rim; --whole for the whole model)",
+            seen.from_m,
+            seen.to_m,
+            format_args!("{:.6} m³", volume - within)
+        ),
+        (None, None) if spans_ends && !a.whole => writeln!(
+            out,
+            "{name}: enclosed volume {volume:.6} m³ (it spans gallery ends, but no stretch of \
+             fully seen stations every {} m stops at one: the whole model)",
+            a.every
+        ),
+        (None, None) => writeln!(out, "{name}: enclosed volume {volume:.6} m³"),
     }
 }
 
@@ -333,6 +394,7 @@ struct StationReport {
     #[serde(flatten)]
     trust: StationTrust,
     flagged: bool,
+    fully_seen: bool,
 }
 
 #[derive(Serialize)]
@@ -342,8 +404,37 @@ struct SectionReport<'a> {
     every_m: f64,
     max_station_error: f64,
     stations_flagged: usize,
+    /// The stations seen all round about the scanner.
+    fully_seen: Option<FullySeen>,
     output: &'a str,
     stations: Vec<StationReport>,
+}
+
+/// The text line saying which stations are fully seen.
+fn fully_seen_line(f: Option<&FullySeen>, stations: usize) -> String {
+    let Some(f) = f else {
+        return format!("fully seen: none of the {stations} station(s) (every outline crosses a gallery end, or none has one)");
+    };
+    let side = |end: bool| {
+        if end {
+            "a gallery end spanned beyond it"
+        } else {
+            "the model's end beyond it"
+        }
+    };
+    format!(
+        "fully seen: {} of {stations} station(s), {} m to {} m ({} before, {} after){}",
+        f.last - f.first + 1,
+        f.from_m,
+        f.to_m,
+        side(f.end_before),
+        side(f.end_after),
+        if f.is_bounded() {
+            "; `oramg volume` measures between them unless --whole"
+        } else {
+            ""
+        }
+    )
 }
 
 /// Runs `oramg section`.
@@ -361,11 +452,22 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
         std::fs::write(&path, body).with_context(|| format!("writing {}", path.display()))
     };
     let synthetic = mesh.synthetic.as_deref();
+    let gallery_end = mesh.gallery_end.as_deref();
     let normals = oramg::survey::section::vertex_normals(&mesh.vertices, &mesh.triangles);
     let trust: Vec<StationTrust> = sections
         .iter()
-        .map(|s| s.trust_with(&mesh.vertices, &mesh.triangles, synthetic, &normals))
+        .map(|s| {
+            s.trust_with(
+                &mesh.vertices,
+                &mesh.triangles,
+                synthetic,
+                gallery_end,
+                &normals,
+            )
+        })
         .collect();
+    // The scanner stands at the model's origin (as `close` takes it).
+    let fully_seen = oramg::survey::section::fully_seen(&sections, &trust, [0.0; 3]);
     write(
         "sections.csv",
         drawings::csv(&sections, &trust, a.max_station_error),
@@ -406,6 +508,7 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 height_m: h,
                 trust: *t,
                 flagged: t.is_flagged(a.max_station_error),
+                fully_seen: t.is_fully_seen(),
             }
         })
         .collect();
@@ -421,6 +524,7 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
             every_m: a.every,
             max_station_error: a.max_station_error,
             stations_flagged: flagged.len(),
+            fully_seen,
             output: &a.output.display().to_string(),
             stations,
         });
@@ -458,6 +562,11 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
             flagged.join(", ")
         )?;
     }
+    writeln!(
+        out,
+        "{}",
+        fully_seen_line(fully_seen.as_ref(), stations.len())
+    )?;
     writeln!(
         out,
         "wrote {}/sections.csv, {} station SVGs, overview.svg, sections.dxf{}",

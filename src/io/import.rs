@@ -6,8 +6,9 @@
 //! others are read with well-kept crates (STL: `stl_io`; OBJ: `tobj`; DXF:
 //! `dxf`; GLB: `gltf`) and give positions and triangles; the triangle kinds
 //! come back from where the writers put them: the OBJ groups `seam` and
-//! `synthetic`, the DXF layers `SEAM` and `SYNTHETIC`, the GLB material
-//! `synthetic` (STL has no per-face field, so it gives neither).
+//! `synthetic` (and `gallery_end`), the DXF layers `SEAM` and `SYNTHETIC`
+//! (and `GALLERY_END`), the GLB materials `synthetic` and `gallery_end`
+//! (STL has no per-face field, so it gives none).
 //!
 //! STL, OBJ (per group), DXF and GLB (per primitive) do not share one vertex
 //! list across the whole mesh, so corners at the same position are joined
@@ -21,7 +22,8 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
 
-use crate::io::export::{dxf::LAYER_SEAM, dxf::LAYER_SYNTHETIC, MeshFormat};
+use crate::io::export::{dxf::LAYER_SEAM, dxf::LAYER_SYNTHETIC, MeshFormat, GROUP_GALLERY_END};
+use crate::io::ply::SYNTHETIC_GALLERY_END;
 use crate::io::ply::{read_ply, NamedValues, PlyError, PlyMesh};
 
 /// Why a mesh file could not be read.
@@ -476,6 +478,8 @@ enum Kind {
     Plain,
     Seam,
     Synthetic,
+    /// Synthetic, spanning a gallery end.
+    GalleryEnd,
 }
 
 impl Kind {
@@ -483,6 +487,8 @@ impl Kind {
     fn of_name(name: &str) -> Kind {
         if name.eq_ignore_ascii_case(LAYER_SYNTHETIC) {
             Kind::Synthetic
+        } else if name.eq_ignore_ascii_case(GROUP_GALLERY_END) {
+            Kind::GalleryEnd
         } else if name.eq_ignore_ascii_case(LAYER_SEAM) {
             Kind::Seam
         } else {
@@ -552,21 +558,41 @@ impl Welded {
         };
         let flags = |k: Kind| -> Vec<bool> { self.kinds.iter().map(|&x| x == k).collect() };
         let seam = seam.then(|| flags(Kind::Seam));
-        let synthetic = synthetic.then(|| flags(Kind::Synthetic));
+        let gallery_end = synthetic.then(|| flags(Kind::GalleryEnd));
+        let synthetic = synthetic.then(|| {
+            self.kinds
+                .iter()
+                .map(|&x| matches!(x, Kind::Synthetic | Kind::GalleryEnd))
+                .collect::<Vec<bool>>()
+        });
         let mut face_scalars = Vec::new();
-        for (name, f) in [("seam", &seam), ("synthetic", &synthetic)] {
-            if let Some(f) = f {
-                face_scalars.push(NamedValues {
-                    name: name.to_string(),
-                    values: f.iter().map(|&b| f64::from(u8::from(b))).collect(),
-                });
-            }
+        if let Some(f) = &seam {
+            face_scalars.push(NamedValues {
+                name: "seam".to_string(),
+                values: f.iter().map(|&b| f64::from(u8::from(b))).collect(),
+            });
+        }
+        if synthetic.is_some() {
+            // As PLY writes it: 1 added, 2 added across a gallery end.
+            face_scalars.push(NamedValues {
+                name: "synthetic".to_string(),
+                values: self
+                    .kinds
+                    .iter()
+                    .map(|k| match k {
+                        Kind::Synthetic => 1.0,
+                        Kind::GalleryEnd => f64::from(SYNTHETIC_GALLERY_END),
+                        _ => 0.0,
+                    })
+                    .collect(),
+            });
         }
         PlyMesh {
             vertices: self.vertices,
             triangles: self.triangles,
             seam,
             synthetic,
+            gallery_end,
             vertex_scalars: Vec::new(),
             face_scalars,
         }

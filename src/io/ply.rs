@@ -79,14 +79,22 @@ pub fn write_ply_with_second_return<W: Write>(
 }
 
 /// Per-face flags of a watertight model: `uchar seam` and `uchar synthetic`
-/// (1 for a triangle added when closing holes), one each per triangle.
+/// (1 for a triangle added when closing holes, 2 for one of those that
+/// spans a gallery end), one each per triangle.
 #[derive(Clone, Copy, Debug)]
 pub struct FaceFlags<'a> {
     /// Seam (fine-mesh) triangles.
     pub seam: &'a [bool],
     /// Triangles added when closing the mesh.
     pub synthetic: &'a [bool],
+    /// Of those, the ones spanning a gallery end (a drift running on
+    /// beyond the scan, closed across its rim).
+    pub gallery_end: &'a [bool],
 }
+
+/// The `synthetic` face property's value of a triangle spanning a gallery
+/// end (1: any other added triangle, 0: measured).
+pub const SYNTHETIC_GALLERY_END: u8 = 2;
 
 /// Writes a triangle mesh as PLY with per-face `seam` and `synthetic`
 /// flags (after `uchar seam`, a `uchar synthetic` face property).
@@ -98,19 +106,34 @@ pub fn write_ply_flagged<W: Write>(
     faces: &FaceFlags<'_>,
     extras: &VertexExtras<'_>,
 ) -> io::Result<()> {
-    if faces.seam.len() != triangles.len() || faces.synthetic.len() != triangles.len() {
+    if faces.seam.len() != triangles.len()
+        || faces.synthetic.len() != triangles.len()
+        || faces.gallery_end.len() != triangles.len()
+    {
         return Err(io::Error::new(
             io::ErrorKind::InvalidInput,
             "face flags must have one entry per triangle",
         ));
     }
+    let codes: Vec<u8> = faces
+        .synthetic
+        .iter()
+        .zip(faces.gallery_end)
+        .map(|(&s, &e)| {
+            if e {
+                SYNTHETIC_GALLERY_END
+            } else {
+                u8::from(s)
+            }
+        })
+        .collect();
     write_ply_impl(
         out,
         format,
         vertices,
         triangles,
         &|k| faces.seam[k],
-        Some(faces.synthetic),
+        Some(&codes),
         extras,
         None,
     )
@@ -123,7 +146,7 @@ fn write_ply_impl<W: Write>(
     vertices: &[[f32; 3]],
     triangles: &[[u32; 3]],
     is_seam: &dyn Fn(usize) -> bool,
-    synthetic: Option<&[bool]>,
+    synthetic: Option<&[u8]>,
     extras: &VertexExtras<'_>,
     second: Option<&SecondReturnPly<'_>>,
 ) -> io::Result<()> {
@@ -209,7 +232,7 @@ fn write_ply_impl<W: Write>(
                 }
                 buf.push(u8::from(is_seam(k)));
                 if let Some(s) = synthetic {
-                    buf.push(u8::from(s[k]));
+                    buf.push(s[k]);
                 }
             }
             out.write_all(&buf)?;
@@ -245,14 +268,7 @@ fn write_ply_impl<W: Write>(
             for (k, t) in triangles.iter().enumerate() {
                 let seam = u8::from(is_seam(k));
                 match synthetic {
-                    Some(s) => writeln!(
-                        out,
-                        "3 {} {} {} {seam} {}",
-                        t[0],
-                        t[1],
-                        t[2],
-                        u8::from(s[k])
-                    )?,
+                    Some(s) => writeln!(out, "3 {} {} {} {seam} {}", t[0], t[1], t[2], s[k])?,
                     None => writeln!(out, "3 {} {} {} {seam}", t[0], t[1], t[2])?,
                 }
             }
@@ -406,6 +422,10 @@ pub struct PlyMesh {
     /// Per triangle: whether it was added when closing holes (the
     /// `synthetic` face property), if the file says.
     pub synthetic: Option<Vec<bool>>,
+    /// Per triangle: whether it spans a gallery end (`synthetic` 2 in
+    /// PLY; the OBJ group, DXF layer or GLB material `gallery_end`), where
+    /// the file can say (wherever it says `synthetic`).
+    pub gallery_end: Option<Vec<bool>>,
     /// The vertex element's other scalar properties (all but `x y z`), by
     /// name, one value per vertex: `reflectivity`, `donut`, `red`, …
     pub vertex_scalars: Vec<NamedValues>,
@@ -677,6 +697,7 @@ pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
             .position(|p| matches!(p, Property::Scalar(n, _) if n == "synthetic"));
         if is_face && synthetic_property.is_some() {
             mesh.synthetic = Some(Vec::with_capacity(count));
+            mesh.gallery_end = Some(Vec::with_capacity(count));
         }
         // Where each scalar property's values go: the list of this element's
         // kept scalars (every one but the coordinates), in property order.
@@ -719,6 +740,9 @@ pub fn read_ply<R: BufRead + Seek>(mut input: R) -> Result<PlyMesh, PlyError> {
                         if is_face && synthetic_property == Some(k) {
                             if let Some(flags) = mesh.synthetic.as_mut() {
                                 flags.push(v != 0.0);
+                            }
+                            if let Some(flags) = mesh.gallery_end.as_mut() {
+                                flags.push(v == f64::from(SYNTHETIC_GALLERY_END));
                             }
                         }
                         if is_vertex {
@@ -841,25 +865,36 @@ mod tests {
     #[test]
     fn synthetic_flags_round_trip() {
         let (v, t) = sample();
-        let faces = FaceFlags {
-            seam: &[true, false],
-            synthetic: &[false, true],
-        };
-        for format in [PlyFormat::BinaryLittleEndian, PlyFormat::Ascii] {
-            let mut bytes = Vec::new();
-            write_ply_flagged(&mut bytes, format, &v, &t, &faces, &VertexExtras::default())
-                .unwrap();
-            let text = String::from_utf8_lossy(&bytes);
-            assert!(text.contains("property uchar seam\nproperty uchar synthetic\nend_header"));
-            let mesh = read_ply_bytes(&bytes).unwrap();
-            assert_eq!(mesh.vertices, v);
-            assert_eq!(mesh.triangles, t);
-            assert_eq!(mesh.seam, Some(vec![true, false]));
-            assert_eq!(mesh.synthetic, Some(vec![false, true]));
+        for end in [false, true] {
+            let faces = FaceFlags {
+                seam: &[true, false],
+                synthetic: &[false, true],
+                gallery_end: &[false, end],
+            };
+            for format in [PlyFormat::BinaryLittleEndian, PlyFormat::Ascii] {
+                let mut bytes = Vec::new();
+                write_ply_flagged(&mut bytes, format, &v, &t, &faces, &VertexExtras::default())
+                    .unwrap();
+                let text = String::from_utf8_lossy(&bytes);
+                assert!(text.contains("property uchar seam\nproperty uchar synthetic\nend_header"));
+                if format == PlyFormat::Ascii {
+                    // The second triangle's flags: not a seam, added (2
+                    // across a gallery end).
+                    let code = if end { "0 2\n" } else { "0 1\n" };
+                    assert!(text.ends_with(code), "{text}");
+                }
+                let mesh = read_ply_bytes(&bytes).unwrap();
+                assert_eq!(mesh.vertices, v);
+                assert_eq!(mesh.triangles, t);
+                assert_eq!(mesh.seam, Some(vec![true, false]));
+                assert_eq!(mesh.synthetic, Some(vec![false, true]));
+                assert_eq!(mesh.gallery_end, Some(vec![false, end]));
+            }
         }
         let short = FaceFlags {
             seam: &[true],
             synthetic: &[false, true],
+            gallery_end: &[false, false],
         };
         let mut bytes = Vec::new();
         assert!(write_ply_flagged(

@@ -247,6 +247,11 @@ pub struct ClosedMesh {
     pub triangles: Vec<[u32; 3]>,
     /// Triangles from this index on are synthetic.
     pub first_synthetic: usize,
+    /// Triangles from this index on (at least `first_synthetic`) span
+    /// gallery ends: a drift running on beyond what the scan reached,
+    /// closed across its rim. A station whose outline crosses them is not
+    /// fully seen.
+    pub first_gallery_end: usize,
     /// What closing did.
     pub report: CloseReport,
 }
@@ -256,6 +261,14 @@ impl ClosedMesh {
     pub fn synthetic_flags(&self) -> Vec<bool> {
         (0..self.triangles.len())
             .map(|k| k >= self.first_synthetic)
+            .collect()
+    }
+
+    /// Per triangle: whether it spans a gallery end (see
+    /// [`ClosedMesh::first_gallery_end`]).
+    pub fn gallery_end_flags(&self) -> Vec<bool> {
+        (0..self.triangles.len())
+            .map(|k| k >= self.first_gallery_end)
             .collect()
     }
 }
@@ -438,6 +451,7 @@ pub fn close_mesh(
         vertices: vertices.to_vec(),
         triangles: triangles.to_vec(),
         first_synthetic: triangles.len(),
+        first_gallery_end: triangles.len(),
         report: CloseReport {
             boundary_edges: boundary.len(),
             loops: loops.len(),
@@ -446,6 +460,9 @@ pub fn close_mesh(
     };
     let mut added_edges: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
     let mut silhouettes: Vec<Silhouette> = Vec::new();
+    // The triangles spanning gallery ends, moved behind the other added
+    // ones at the end (the surface is the same; the order marks them).
+    let mut end_triangles: Vec<[u32; 3]> = Vec::new();
     for ring in &loops {
         let positions: Vec<V3> = ring.iter().map(|&v| widen(vertices[v as usize])).collect();
         let narrow = solid_angle(&positions, config.sensor_origin).abs() <= config.max_hole_sr;
@@ -479,6 +496,7 @@ pub fn close_mesh(
                     closed.report.end_area_m2 +=
                         norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0;
                 }
+                end_triangles.extend(closed.triangles.drain(first..));
             } else {
                 if config.step_ratio > 1.0 {
                     let diagonals: Vec<(u32, u32)> =
@@ -522,6 +540,8 @@ pub fn close_mesh(
                 solid_angle(&positions, o).abs() * farthest(&positions, o).powi(3) / 3.0;
         }
     }
+    closed.first_gallery_end = closed.triangles.len();
+    closed.triangles.extend(end_triangles);
     let r = &mut closed.report;
     r.silhouette_steps = silhouettes.len();
     r.occluded_volume_m3 = occluded_volume(&silhouettes);

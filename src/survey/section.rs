@@ -301,6 +301,10 @@ pub struct StationTrust {
     pub longest_measured_chord_m: f64,
     /// The longest chord on synthetic triangles, m (0 without any).
     pub longest_synthetic_chord_m: f64,
+    /// Length of the outline on triangles spanning a gallery end (part of
+    /// `synthetic_m`), m: where it is not 0 the station lies beyond what
+    /// the scan saw all round (see [`StationTrust::is_fully_seen`]).
+    pub gallery_end_m: f64,
     /// Bound on the relative area error the sampling allows: the area the
     /// outline's chords can cut from a wall curved no tighter than the
     /// profile's own equivalent circle (radius `R` = √(|area| / π)), over
@@ -322,6 +326,14 @@ pub struct StationTrust {
 }
 
 impl StationTrust {
+    /// Whether the station was seen all round: its outline runs on
+    /// measured surface, or on fills and caps between measured surface,
+    /// but nowhere across a gallery end (a drift running on beyond the
+    /// scan, spanned at its rim), and it has an outline.
+    pub fn is_fully_seen(&self) -> bool {
+        self.gallery_end_m == 0.0 && self.measured_fraction > 0.0
+    }
+
     /// Whether the chord error bound exceeds `max_error` (or is not a
     /// number: a station without area).
     pub fn is_flagged(&self, max_error: f64) -> bool {
@@ -447,17 +459,21 @@ fn crease_depth_m(
 impl Section {
     /// How far the station can be trusted (see [`StationTrust`]), for the
     /// mesh it was cut from; `synthetic[t]`: triangle `t` is synthetic
-    /// (added when closing holes; `None`: every triangle measured).
+    /// (added when closing holes; `None`: every triangle measured);
+    /// `gallery_end[t]`: triangle `t` spans a gallery end (`None`: none
+    /// does).
     pub fn trust(
         &self,
         vertices: &[[f32; 3]],
         triangles: &[[u32; 3]],
         synthetic: Option<&[bool]>,
+        gallery_end: Option<&[bool]>,
     ) -> StationTrust {
         self.trust_with(
             vertices,
             triangles,
             synthetic,
+            gallery_end,
             &vertex_normals(vertices, triangles),
         )
     }
@@ -469,13 +485,18 @@ impl Section {
         vertices: &[[f32; 3]],
         triangles: &[[u32; 3]],
         synthetic: Option<&[bool]>,
+        gallery_end: Option<&[bool]>,
         normals: &[V3],
     ) -> StationTrust {
+        let flag = |f: Option<&[bool]>, tri: u32| {
+            f.is_some_and(|f| f.get(tri as usize).copied().unwrap_or(false))
+        };
         let mut t = StationTrust {
             measured_fraction: 0.0,
             synthetic_m: 0.0,
             longest_measured_chord_m: 0.0,
             longest_synthetic_chord_m: 0.0,
+            gallery_end_m: 0.0,
             chord_error_bound: 0.0,
         };
         let (mut measured_m, mut cut_m2) = (0.0, 0.0);
@@ -502,8 +523,11 @@ impl Section {
                     }
                     _ => length,
                 };
-                let on_synthetic =
-                    synthetic.is_some_and(|f| f.get(tri as usize).copied().unwrap_or(false));
+                let on_end = flag(gallery_end, tri);
+                let on_synthetic = on_end || flag(synthetic, tri);
+                if on_end {
+                    t.gallery_end_m += length;
+                }
                 if on_synthetic {
                     t.synthetic_m += length;
                     t.longest_synthetic_chord_m = t.longest_synthetic_chord_m.max(chord);
@@ -754,6 +778,111 @@ fn cut_some<'t>(
         height_dir,
         profiles,
     })
+}
+
+/// The stretch of stations seen all round about the sensor (see
+/// [`StationTrust::is_fully_seen`]): from the fully seen station nearest
+/// the sensor, on along the axis both ways while the stations stay fully
+/// seen.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct FullySeen {
+    /// Index of its first station in the sections.
+    pub first: usize,
+    /// Index of its last station.
+    pub last: usize,
+    /// Its first station, metres along the axis.
+    pub from_m: f64,
+    /// Its last station, metres along the axis.
+    pub to_m: f64,
+    /// Whether a station before the first crosses a gallery end (else the
+    /// stretch runs to the model's own end there: an end wall, or the
+    /// last station the model reaches).
+    pub end_before: bool,
+    /// Whether a station after the last crosses a gallery end.
+    pub end_after: bool,
+}
+
+impl FullySeen {
+    /// Whether the stretch stops short of the model at a gallery end on
+    /// either side: volumes are then taken between its stations.
+    pub fn is_bounded(&self) -> bool {
+        self.end_before || self.end_after
+    }
+
+    /// The planes beyond which the model is not fully seen: for each side
+    /// that stops at a gallery end, `(normal, offset)` with the unseen part
+    /// on `normal · x >= offset` (see [`crate::survey::volume::volume_within`]).
+    pub fn cuts(&self, sections: &[Section]) -> Vec<(V3, f64)> {
+        let mut cuts = Vec::with_capacity(2);
+        if let (true, Some(s)) = (self.end_before, sections.get(self.first)) {
+            let n = s.normal.map(|c| -c);
+            cuts.push((n, dot(n, s.point)));
+        }
+        if let (true, Some(s)) = (self.end_after, sections.get(self.last)) {
+            cuts.push((s.normal, dot(s.normal, s.point)));
+        }
+        cuts
+    }
+}
+
+/// The stations seen all round about `sensor` (see [`FullySeen`]), or
+/// `None` where no station is fully seen. `trust[k]` is station `k`'s.
+pub fn fully_seen(sections: &[Section], trust: &[StationTrust], sensor: V3) -> Option<FullySeen> {
+    let n = sections.len().min(trust.len());
+    let seen = |k: usize| trust[k].is_fully_seen();
+    let start = (0..n).filter(|&k| seen(k)).min_by(|&a, &b| {
+        let off = |k: usize| dot(sections[k].normal, sub(sensor, sections[k].point)).abs();
+        off(a).total_cmp(&off(b))
+    })?;
+    let (mut first, mut last) = (start, start);
+    while first > 0 && seen(first - 1) {
+        first -= 1;
+    }
+    while last + 1 < n && seen(last + 1) {
+        last += 1;
+    }
+    let crosses_end = |k: usize| trust[k].gallery_end_m > 0.0;
+    Some(FullySeen {
+        first,
+        last,
+        from_m: sections[first].station_m,
+        to_m: sections[last].station_m,
+        end_before: (0..first).any(crosses_end),
+        end_after: (last + 1..n).any(crosses_end),
+    })
+}
+
+/// The volume of a closed model between its fully seen stations, where
+/// it spans gallery ends: the stations every `step` metres along `axis`,
+/// each's trust from the `synthetic` and `gallery_end` flags, the stretch
+/// about `sensor` ([`fully_seen`]), and the model cut at the stretch's
+/// ends where a gallery end lies beyond them
+/// ([`crate::survey::volume::volume_within`]). `None` where no station
+/// crosses a gallery end (the whole model is the figure) or none is fully
+/// seen.
+pub fn fully_seen_volume(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    flags: (Option<&[bool]>, Option<&[bool]>),
+    axis: &Axis,
+    step: f64,
+    sensor: V3,
+) -> Result<Option<(FullySeen, f64)>, SectionError> {
+    let (synthetic, gallery_end) = flags;
+    if !gallery_end.is_some_and(|e| e.contains(&true)) {
+        return Ok(None);
+    }
+    let cut = sections(vertices, triangles, axis, step)?;
+    let normals = vertex_normals(vertices, triangles);
+    let trust: Vec<StationTrust> = cut
+        .iter()
+        .map(|s| s.trust_with(vertices, triangles, synthetic, gallery_end, &normals))
+        .collect();
+    let Some(seen) = fully_seen(&cut, &trust, sensor).filter(FullySeen::is_bounded) else {
+        return Ok(None);
+    };
+    let volume = crate::survey::volume::volume_within(vertices, triangles, &seen.cuts(&cut))?;
+    Ok(Some((seen, volume)))
 }
 
 /// Sections every `step` metres along `axis`, at the multiples of `step`
@@ -1008,11 +1137,11 @@ mod tests {
         // curvature term's business), so the crease term adds nothing.
         let (v, t) = tube(12, 2.0);
         let mid = cut(&v, &t, [1.0, 0.0, 0.0], [2.5, 0.0, 0.0], 2.5).unwrap();
-        let along = mid.trust(&v, &t, None);
+        let along = mid.trust(&v, &t, None, None);
         // 0.5 m from the cap at x = 4, the corners on the last ring see the
         // cap too: a crease across the axis, the bound grows.
         let near = cut(&v, &t, [1.0, 0.0, 0.0], [3.5, 0.0, 0.0], 3.5).unwrap();
-        let across = near.trust(&v, &t, None);
+        let across = near.trust(&v, &t, None, None);
         assert!((mid.area_m2() - near.area_m2()).abs() < 1e-9);
         assert!(
             across.chord_error_bound > 2.0 * along.chord_error_bound,
@@ -1047,7 +1176,7 @@ mod tests {
         // polygon's equivalent circle, close to the true loss.
         let (v, t) = tube(12, 2.0);
         let s = cut(&v, &t, [1.0, 0.0, 0.0], [2.5, 0.0, 0.0], 2.5).unwrap();
-        let trust = s.trust(&v, &t, None);
+        let trust = s.trust(&v, &t, None, None);
         let circle = core::f64::consts::PI * 4.0;
         let loss = (circle - s.area_m2()) / s.area_m2();
         assert!(
@@ -1065,7 +1194,7 @@ mod tests {
         let (v36, t36) = tube(36, 2.0);
         let fine = cut(&v36, &t36, [1.0, 0.0, 0.0], [2.5, 0.0, 0.0], 2.5)
             .unwrap()
-            .trust(&v36, &t36, None);
+            .trust(&v36, &t36, None, None);
         let ratio = trust.chord_error_bound / fine.chord_error_bound;
         assert!((8.0..10.0).contains(&ratio), "{ratio}");
         // The side triangles of one half synthetic: half the outline.
@@ -1076,7 +1205,7 @@ mod tests {
                     && tri.iter().any(|&k| k % 12 < 6)
             })
             .collect();
-        let half = s.trust(&v, &t, Some(&synthetic));
+        let half = s.trust(&v, &t, Some(&synthetic), None);
         assert!((half.measured_fraction - 0.5).abs() < 1e-9, "{half:?}");
         assert!((half.synthetic_m - 6.0 * chord).abs() < 1e-5, "{half:?}");
         assert!(

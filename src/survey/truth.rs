@@ -330,14 +330,17 @@ pub struct Accuracy {
     pub model_volume_m3: f64,
     /// The true visible volume, m³.
     pub truth_volume_m3: f64,
-    /// Whether both volumes are between the first and the last station
-    /// (the open drift) rather than the whole model's and region's.
+    /// Whether both volumes are between two stations (the open drift's
+    /// first and last; the fully seen ones where a gallery end cuts the
+    /// compared stations short) rather than the whole model's and region's.
     pub volume_between_stations: bool,
     /// The axis the stations were measured along (unit).
     pub axis: V3,
     /// The whole excavation's volume ([`rock_volume`]), m³: what the
     /// rock holds, seen or not.
     pub rock_volume_m3: Option<f64>,
+    /// The compared stations seen all round about the sensor.
+    pub fully_seen: Option<crate::survey::section::FullySeen>,
 }
 
 impl Accuracy {
@@ -404,15 +407,19 @@ pub fn stations_of(scene: Scene, step: f64) -> Vec<f64> {
 
 /// Compares a closed model of the scene (in its world frame) with the
 /// truth at [`stations_of`]`(scene, step)`; `synthetic[t]` (if given)
-/// says triangle `t` was added by closing, for each station's trust. The volume is the whole
+/// says triangle `t` was added by closing, `gallery_end[t]` that it spans
+/// a gallery end, for each station's trust. The volume is the whole
 /// model's against the visible region's for the demo gallery; for the
-/// open drift, whose visible region runs on out of reach, the model's
-/// between the first and last stations against the truth's sections
-/// integrated between them (the trapezoid rule over the stations).
+/// open drift, whose visible region runs on out of reach, and wherever
+/// the stations fully seen stop short of the compared ones at a gallery
+/// end, the model's between the first and last stations (fully seen)
+/// against the truth's sections integrated between them (the trapezoid
+/// rule over the stations).
 pub fn accuracy(
     vertices: &[[f32; 3]],
     triangles: &[[u32; 3]],
     synthetic: Option<&[bool]>,
+    gallery_end: Option<&[bool]>,
     step: f64,
     config: &TruthConfig,
 ) -> Result<Accuracy, crate::survey::section::SectionError> {
@@ -432,6 +439,7 @@ pub fn accuracy(
     let mut out = Vec::new();
     let at = stations_of(config.scene, step);
     let normals = crate::survey::section::vertex_normals(vertices, triangles);
+    let mut cuts = Vec::with_capacity(at.len());
     for &s in &at {
         let (normal, point) = plane(s);
         let model = cut(vertices, triangles, normal, point, s)?;
@@ -439,9 +447,12 @@ pub fn accuracy(
             station_m: s,
             model_m2: model.area_m2(),
             truth_m2: visible_section_area(normal, dot(normal, point), config),
-            trust: model.trust_with(vertices, triangles, synthetic, &normals),
+            trust: model.trust_with(vertices, triangles, synthetic, gallery_end, &normals),
         });
+        cuts.push(model);
     }
+    let trust: Vec<_> = out.iter().map(|e| e.trust).collect();
+    let fully_seen = crate::survey::section::fully_seen(&cuts, &trust, [0.0; 3]);
     let mut errors: Vec<f64> = out.iter().map(|e| e.relative().abs()).collect();
     errors.sort_by(f64::total_cmp);
     let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
@@ -449,17 +460,27 @@ pub fn accuracy(
         .iter()
         .map(|e| (e.station_m, e.relative().abs()))
         .fold((f64::NAN, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-    let volume_between_stations = config.scene == Scene::OpenDrift;
-    let (model_volume_m3, truth_volume_m3) = match (config.scene, at.first(), at.last()) {
-        (Scene::OpenDrift, Some(&from), Some(&to)) => {
-            let model = crate::survey::volume::volume_between(vertices, triangles, x, from, to)?;
-            let truth: f64 = out
+    let stretch = match fully_seen {
+        Some(f) if f.is_bounded() => Some((f.first, f.last)),
+        _ if config.scene == Scene::OpenDrift && !at.is_empty() => Some((0, at.len() - 1)),
+        _ => None,
+    };
+    let volume_between_stations = stretch.is_some();
+    let (model_volume_m3, truth_volume_m3) = match stretch {
+        Some((first, last)) => {
+            let (a, b) = (&cuts[first], &cuts[last]);
+            let ends = [
+                (a.normal.map(|c| -c), -dot(a.normal, a.point)),
+                (b.normal, dot(b.normal, b.point)),
+            ];
+            let model = crate::survey::volume::volume_within(vertices, triangles, &ends)?;
+            let truth: f64 = out[first..=last]
                 .windows(2)
                 .map(|w| 0.5 * (w[0].truth_m2 + w[1].truth_m2) * (w[1].station_m - w[0].station_m))
                 .sum();
             (model, truth)
         }
-        _ => (closed_volume, visible_volume(config)),
+        None => (closed_volume, visible_volume(config)),
     };
     Ok(Accuracy {
         stations: out,
@@ -471,5 +492,6 @@ pub fn accuracy(
         volume_between_stations,
         axis: plane(0.0).0,
         rock_volume_m3: rock_volume(config.scene),
+        fully_seen,
     })
 }

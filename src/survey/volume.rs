@@ -40,6 +40,9 @@ pub enum VolumeError {
         /// Last station.
         to: f64,
     },
+    /// A cutting plane of [`volume_within`] is not finite.
+    #[error("a cutting plane's normal and offset must be finite numbers")]
+    BadCut,
 }
 
 use super::vec3::{cross, dot, sub, widen, V3};
@@ -154,6 +157,29 @@ pub fn volume_between(
     }
     Ok(volume_above(vertices, triangles, normal, from)
         - volume_above(vertices, triangles, normal, to))
+}
+
+/// The volume of a closed mesh less what lies beyond each of `cuts`:
+/// `(normal, offset)` removes the part on `normal · x >= offset` (`normal`
+/// a unit vector), m³. The removed parts must not overlap (two cuts at
+/// the two ends of a gallery, as [`crate::survey::section::FullySeen::cuts`]
+/// gives them): for two parallel planes it is [`volume_between`]; for the
+/// end planes of a centreline's stretch, which are not parallel, it is the
+/// model between them as long as they do not meet inside it.
+pub fn volume_within(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    cuts: &[(V3, f64)],
+) -> Result<f64, VolumeError> {
+    let whole = enclosed_volume(vertices, triangles)?;
+    let mut kept = whole;
+    for &(normal, offset) in cuts {
+        if !offset.is_finite() || normal.iter().any(|c| !c.is_finite()) {
+            return Err(VolumeError::BadCut);
+        }
+        kept -= volume_above(vertices, triangles, normal, offset);
+    }
+    Ok(kept)
 }
 
 #[cfg(test)]

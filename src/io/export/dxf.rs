@@ -19,6 +19,8 @@ pub const LAYER_MESH: &str = "MESH";
 pub const LAYER_SEAM: &str = "SEAM";
 /// Layer of a closed model's added triangles (hole fills and caps).
 pub const LAYER_SYNTHETIC: &str = "SYNTHETIC";
+/// Layer of a closed model's added triangles that span a gallery end.
+pub const LAYER_GALLERY_END: &str = "GALLERY_END";
 
 /// Writes `mesh` as DXF R12 with one 3DFACE per triangle.
 pub fn write_dxf<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
@@ -47,10 +49,15 @@ pub fn write_dxf<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
     pair(0, &"ENDTAB")?;
     pair(0, &"TABLE")?;
     pair(2, &"LAYER")?;
-    pair(70, &3)?;
+    pair(70, &4)?;
     // Coarse triangles white/black (ACI 7), seams red (ACI 1), synthetic
-    // ones orange (ACI 30).
-    for (name, color) in [(LAYER_MESH, 7), (LAYER_SEAM, 1), (LAYER_SYNTHETIC, 30)] {
+    // ones orange (ACI 30), gallery ends grey (ACI 8).
+    for (name, color) in [
+        (LAYER_MESH, 7),
+        (LAYER_SEAM, 1),
+        (LAYER_SYNTHETIC, 30),
+        (LAYER_GALLERY_END, 8),
+    ] {
         pair(0, &"LAYER")?;
         pair(2, &name)?;
         pair(70, &0)?;
@@ -66,7 +73,9 @@ pub fn write_dxf<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
         pair(0, &"3DFACE")?;
         pair(
             8,
-            &if mesh.is_synthetic(k) {
+            &if mesh.is_gallery_end(k) {
+                LAYER_GALLERY_END
+            } else if mesh.is_synthetic(k) {
                 LAYER_SYNTHETIC
             } else if mesh.is_seam(k) {
                 LAYER_SEAM

@@ -144,11 +144,21 @@ pub fn write_glb<W: Write>(mut out: W, mesh: &ExportMesh<'_>) -> io::Result<()> 
         // synthetic one with its own material, so a viewer tells them
         // apart.
         let split = mesh.first_synthetic.min(mesh.triangles.len());
+        let end = mesh.first_gallery_end.clamp(split, mesh.triangles.len());
         let parts = [
             (&mesh.triangles[..split], "scan", [1.0, 1.0, 1.0, 1.0]),
-            (&mesh.triangles[split..], "synthetic", [0.9, 0.45, 0.1, 1.0]),
+            (
+                &mesh.triangles[split..end],
+                "synthetic",
+                [0.9, 0.45, 0.1, 1.0],
+            ),
+            (
+                &mesh.triangles[end..],
+                super::GROUP_GALLERY_END,
+                [0.5, 0.5, 0.5, 1.0],
+            ),
         ];
-        let mut primitives = Vec::with_capacity(2);
+        let mut primitives = Vec::with_capacity(3);
         for (triangles, name, color) in parts {
             if triangles.is_empty() {
                 continue;

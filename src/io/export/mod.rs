@@ -101,6 +101,10 @@ impl MeshFormat {
     }
 }
 
+/// The group (OBJ) and material (GLB) of a closed model's triangles
+/// spanning a gallery end (DXF: the layer `GALLERY_END`).
+pub const GROUP_GALLERY_END: &str = "gallery_end";
+
 /// A triangle mesh to export.
 #[derive(Clone, Copy, Debug)]
 pub struct ExportMesh<'a> {
@@ -118,6 +122,12 @@ pub struct ExportMesh<'a> {
     /// field readers agree on, so there they are only the file's last
     /// triangles.
     pub first_synthetic: usize,
+    /// Index of the first synthetic triangle that spans a gallery end (at
+    /// least `first_synthetic`; `usize::MAX` or `triangles.len()` for
+    /// none). PLY gives them `synthetic` 2, OBJ the group `gallery_end`,
+    /// DXF the layer `GALLERY_END`, GLB the material `gallery_end`; binary
+    /// STL nothing.
+    pub first_gallery_end: usize,
     /// One colour per vertex, where wanted.
     pub vertex_colors: Option<&'a [[u8; 3]]>,
 }
@@ -136,6 +146,7 @@ impl<'a> ExportMesh<'a> {
             triangles,
             first_seam,
             first_synthetic: usize::MAX,
+            first_gallery_end: usize::MAX,
             vertex_colors,
         }
     }
@@ -175,6 +186,12 @@ impl<'a> ExportMesh<'a> {
         k >= self.first_synthetic
     }
 
+    /// Whether triangle `k` spans a gallery end (added by hole closing
+    /// across a drift running on beyond the scan).
+    pub fn is_gallery_end(&self, k: usize) -> bool {
+        k >= self.first_gallery_end.max(self.first_synthetic)
+    }
+
     /// Number of synthetic triangles.
     pub fn synthetic_count(&self) -> usize {
         self.triangles.len().saturating_sub(self.first_synthetic)
@@ -199,6 +216,9 @@ pub fn write_mesh<W: Write>(
             let synthetic: Vec<bool> = (0..mesh.triangles.len())
                 .map(|k| mesh.is_synthetic(k))
                 .collect();
+            let gallery_end: Vec<bool> = (0..mesh.triangles.len())
+                .map(|k| mesh.is_gallery_end(k))
+                .collect();
             write_ply_flagged(
                 out,
                 PlyFormat::BinaryLittleEndian,
@@ -207,6 +227,7 @@ pub fn write_mesh<W: Write>(
                 &FaceFlags {
                     seam: &seam,
                     synthetic: &synthetic,
+                    gallery_end: &gallery_end,
                 },
                 &VertexExtras {
                     colors: mesh.vertex_colors,
@@ -291,6 +312,7 @@ mod tests {
                 triangles: &[[0, 1, 3]],
                 first_seam: 1,
                 first_synthetic: usize::MAX,
+                first_gallery_end: usize::MAX,
                 vertex_colors: None,
             };
             let mut out = Vec::new();

@@ -3,11 +3,12 @@
 //! colours, components in 0..=1, the extension MeshLab, Blender and
 //! CloudCompare read), `f a b c` per triangle (1-based), the coarse
 //! triangles in group `coarse`, the seams in group `seam` and a closed
-//! model's added triangles in group `synthetic`.
+//! model's added triangles in group `synthetic` (those spanning a gallery
+//! end in group `gallery_end`).
 
 use std::io::{self, BufWriter, Write};
 
-use super::ExportMesh;
+use super::{ExportMesh, GROUP_GALLERY_END};
 
 /// Writes `mesh` as OBJ. Coordinates print as the shortest decimal that
 /// reads back to the same `f32`.
@@ -35,7 +36,9 @@ pub fn write_obj<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
     }
     let mut group = "";
     for (k, t) in mesh.triangles.iter().enumerate() {
-        let now = if mesh.is_synthetic(k) {
+        let now = if mesh.is_gallery_end(k) {
+            GROUP_GALLERY_END
+        } else if mesh.is_synthetic(k) {
             "synthetic"
         } else if mesh.is_seam(k) {
             "seam"
