@@ -980,6 +980,54 @@ fn a_gallery_turned_against_the_rig_is_sectioned_along_its_own_axis() {
     );
 }
 
+/// `--axis fit` on the curved gallery: the fitted centreline lies on the
+/// gallery's arc (within 0.25 m of its 20 m radius between the end
+/// walls: 5 cm in the middle, 0.2 m beside the end wall behind the inner
+/// wall's shadow), and the sections along it meet the goals against the truth on
+/// the same planes (median ≤ 0.5 %, worst unflagged ≤ 2 %, every station
+/// off by more than 2 % flagged).
+fn fitted_centreline_of_the_curved_gallery(
+    c: &ClosedMesh,
+    truth: &oramg::survey::truth::TruthConfig,
+) {
+    use oramg::survey::truth::visible_section_area;
+    let fitted = Axis::fitted(&c.vertices, &c.triangles).unwrap();
+    let Axis::Centreline { points } = &fitted else {
+        panic!("{fitted:?}")
+    };
+    let r = gallery::CURVED_GALLERY_RADIUS_M;
+    let inside: Vec<&[f64; 3]> = points[1..points.len() - 1].iter().collect();
+    assert!(inside.len() >= 15, "{points:?}");
+    let worst = inside
+        .iter()
+        .map(|p| (p[0].hypot(p[1] - r) - r).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 0.25, "{worst}: {points:?}");
+    let flags = c.synthetic_flags();
+    let cuts = sections(&c.vertices, &c.triangles, &fitted, 0.5).unwrap();
+    let mut errors = Vec::new();
+    for s in &cuts {
+        let t = s.trust(&c.vertices, &c.triangles, Some(&flags), None);
+        let want = visible_section_area(
+            s.normal,
+            s.normal[0] * s.point[0] + s.normal[1] * s.point[1] + s.normal[2] * s.point[2],
+            truth,
+        );
+        let e = s.area_m2() / want - 1.0;
+        assert!(
+            e.abs() <= 0.02 || t.is_flagged(0.02),
+            "station {} off by {e}, unflagged",
+            s.station_m
+        );
+        errors.push((e.abs(), t.is_flagged(0.02)));
+    }
+    assert!(cuts.len() >= 40, "{}", cuts.len());
+    let mut all: Vec<f64> = errors.iter().map(|e| e.0).collect();
+    all.sort_by(f64::total_cmp);
+    let median = all[all.len() / 2];
+    assert!(median <= 0.005, "median {median}");
+}
+
 /// A gallery curving along an arc of 20 m radius: sectioned along its
 /// centreline (`--axis FILE`; the scene's own points) the stations meet the
 /// goals against the truth on the same planes; along X the far stations
@@ -1039,6 +1087,7 @@ fn a_curved_gallery_is_sectioned_along_its_centreline() {
             .model_m2
     };
     assert!(at_8(&x) > 1.05 * at_8(&a), "{} vs {}", at_8(&x), at_8(&a));
+    fitted_centreline_of_the_curved_gallery(&c, &truth);
     // The centreline as a file, as `section --axis FILE` takes it.
     let dir = crate::common::scratch("curved");
     std::fs::create_dir_all(&dir).unwrap();
@@ -1089,6 +1138,23 @@ fn a_curved_gallery_is_sectioned_along_its_centreline() {
     assert!(
         (area - middle.model_m2).abs() < 1e-3,
         "{line} vs {middle:?}"
+    );
+    // Fitted by the binary: the same line as the library's.
+    let (code, stdout, err) = crate::common::oramg(&[
+        "section",
+        model.to_str().unwrap(),
+        "--every",
+        "0.5",
+        "--axis",
+        "fit",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let fitted = Axis::fitted(&c.vertices, &c.triangles).unwrap();
+    assert!(
+        stdout.contains(&format!("along {}", fitted.describe())),
+        "{stdout}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

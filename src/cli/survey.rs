@@ -179,7 +179,7 @@ pub struct VolumeArgs {
     #[arg(long, value_name = "S", value_parser = finite, allow_negative_numbers = true, requires = "from")]
     to: Option<f64>,
     /// The station axis: auto (principal axis of the vertices), x, y, z
-    /// (or, for the fully seen stretch, a centreline CSV)
+    /// (or, for the fully seen stretch, fit or a centreline CSV)
     #[arg(long, value_name = "AXIS", default_value = "auto")]
     axis: String,
     /// The whole model's volume even where gallery ends were spanned
@@ -219,7 +219,7 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let name = a.input.display().to_string();
     let (volume, range) = match (a.from, a.to) {
         (Some(from), Some(to)) => {
-            let axis = resolve_axis(&a.axis, &mesh.vertices)?;
+            let axis = resolve_axis(&a.axis, &mesh)?;
             let Axis::Straight {
                 direction, origin, ..
             } = &axis
@@ -249,7 +249,7 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     };
     let spans_ends = mesh.gallery_end.as_ref().is_some_and(|e| e.contains(&true));
     let stretch = if range.is_none() && spans_ends && !a.whole {
-        let axis = resolve_axis(&a.axis, &mesh.vertices)?;
+        let axis = resolve_axis(&a.axis, &mesh)?;
         let flags = (mesh.synthetic.as_deref(), mesh.gallery_end.as_deref());
         let found = oramg::survey::section::fully_seen_volume(
             &mesh.vertices,
@@ -302,17 +302,22 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
 }
 
-/// `--axis`: auto, x, y, z, or a centreline CSV (`x,y,z` per line; a
-/// header line and `#` comments are skipped).
-pub fn resolve_axis(text: &str, vertices: &[[f32; 3]]) -> anyhow::Result<Axis> {
+/// `--axis`: auto, fit (a centreline fitted to the model's sections), x,
+/// y, z, or a centreline CSV (`x,y,z` per line; a header line and `#`
+/// comments are skipped).
+pub fn resolve_axis(text: &str, mesh: &PlyMesh) -> anyhow::Result<Axis> {
+    let vertices = &mesh.vertices[..];
     Ok(match text {
         "auto" => Axis::principal(vertices).context("the principal axis")?,
+        "fit" => Axis::fitted(vertices, &mesh.triangles).context("fitting a centreline")?,
         "x" => Axis::coordinate(0),
         "y" => Axis::coordinate(1),
         "z" => Axis::coordinate(2),
         path => {
             let body = oramg::io::read_text(path).with_context(|| {
-                format!("--axis is neither auto, x, y, z nor a readable centreline CSV: {path}")
+                format!(
+                    "--axis is neither auto, fit, x, y, z nor a readable centreline CSV: {path}"
+                )
             })?;
             let mut points = Vec::new();
             for (n, line) in body.lines().enumerate() {
@@ -356,8 +361,9 @@ pub struct SectionArgs {
     /// Distance between stations, metres
     #[arg(long, value_name = "M", value_parser = positive)]
     every: f64,
-    /// The station axis: auto (principal axis of the vertices), x, y, z, or
-    /// a centreline CSV of x,y,z points
+    /// The station axis: auto (principal axis of the vertices), fit (a
+    /// centreline fitted to the model's sections: a curved gallery), x, y,
+    /// z, or a centreline CSV of x,y,z points
     #[arg(long, value_name = "AXIS", default_value = "auto")]
     axis: String,
     /// The folder to write the CSV, SVG and DXF files into
@@ -441,7 +447,7 @@ fn fully_seen_line(f: Option<&FullySeen>, stations: usize) -> String {
 pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let mesh = read_mesh(&a.input)?;
     let name = a.input.display().to_string();
-    let axis = resolve_axis(&a.axis, &mesh.vertices)?;
+    let axis = resolve_axis(&a.axis, &mesh)?;
     let sections =
         oramg::survey::section::sections(&mesh.vertices, &mesh.triangles, &axis, a.every)
             .with_context(|| format!("the sections of {name}"))?;

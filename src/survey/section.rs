@@ -151,6 +151,86 @@ impl Axis {
         Ok(Axis::Centreline { points: kept })
     }
 
+    /// A centreline fitted to a closed model of a gallery (`--axis fit`):
+    /// stations every [`FIT_STEP_M`] along the principal axis, each's
+    /// profile's area centroid (the largest profile first; then the one
+    /// nearest the line), the first and last dropped (end walls cut at a
+    /// grazing angle), a moving average over [`FIT_WINDOW`] of them, the
+    /// ends run on by a step along their tangents; then again along that
+    /// line, [`FIT_ROUNDS`] times, so the planes end up perpendicular to
+    /// the gallery. For a curved gallery; a side drift or a chamber pulls
+    /// the line towards itself where it opens (the principal axis, `auto`,
+    /// is the better choice for a straight drift with branches).
+    pub fn fitted(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<Axis, SectionError> {
+        let mut axis = Axis::principal(vertices)?;
+        for round in 0..FIT_ROUNDS {
+            let cuts = sections(vertices, triangles, &axis, FIT_STEP_M)?;
+            let mut centres: Vec<V3> = cuts
+                .iter()
+                .filter_map(|s| {
+                    let centroid = |p: &Profile| {
+                        let c = area_centroid(&p.points_2d)?;
+                        Some(add(add(s.point, s.width_dir, c[0]), s.height_dir, c[1]))
+                    };
+                    if round == 0 {
+                        s.profiles
+                            .iter()
+                            .max_by(|a, b| a.area_m2.total_cmp(&b.area_m2))
+                            .and_then(centroid)
+                    } else {
+                        s.profiles
+                            .iter()
+                            .filter(|p| p.area_m2 > 0.0)
+                            .filter_map(centroid)
+                            .min_by(|a, b| {
+                                norm(sub(*a, s.point)).total_cmp(&norm(sub(*b, s.point)))
+                            })
+                    }
+                })
+                .collect();
+            if centres.len() < 2 + 3 {
+                return Err(SectionError::Axis(format!(
+                    "a centreline needs at least 5 stations {FIT_STEP_M} m apart to fit; the model gives {}",
+                    centres.len()
+                )));
+            }
+            centres = centres[1..centres.len() - 1].to_vec();
+            let half = FIT_WINDOW / 2;
+            let mut line: Vec<V3> = (0..centres.len())
+                .map(|k| {
+                    // Symmetric about k (narrower at the ends), so the
+                    // ends are not pulled inwards.
+                    let w = half.min(k).min(centres.len() - 1 - k);
+                    let (a, b) = (k - w, k + w);
+                    let mut sum = [0.0; 3];
+                    for c in &centres[a..=b] {
+                        sum = add(sum, *c, 1.0);
+                    }
+                    sum.map(|c| c / (b - a + 1) as f64)
+                })
+                .collect();
+            let n = line.len();
+            // Run on along the end tangents past the model's farthest
+            // vertex that way, so the next round's stations cover it all.
+            let beyond = |end: V3, d: V3| {
+                vertices
+                    .iter()
+                    .map(|v| dot(sub(widen(*v), end), d))
+                    .fold(0.0, f64::max)
+            };
+            if let (Some(d0), Some(d1)) = (
+                unit(sub(line[0], line[1])),
+                unit(sub(line[n - 1], line[n - 2])),
+            ) {
+                let (first, last) = (line[0], line[n - 1]);
+                line.insert(0, add(first, d0, beyond(first, d0) + FIT_STEP_M));
+                line.push(add(last, d1, beyond(last, d1) + FIT_STEP_M));
+            }
+            axis = Axis::centreline(&line)?;
+        }
+        Ok(axis)
+    }
+
     /// The station range the vertices cover: `(first, last)` metres.
     fn extent(&self, vertices: &[[f32; 3]]) -> (f64, f64) {
         match self {
@@ -213,6 +293,29 @@ impl Axis {
             ),
         }
     }
+}
+
+/// Station spacing of [`Axis::fitted`], m.
+pub const FIT_STEP_M: f64 = 1.0;
+/// Stations averaged into each point of [`Axis::fitted`]'s line.
+pub const FIT_WINDOW: usize = 5;
+/// Fitting rounds of [`Axis::fitted`] (the first along the principal axis).
+pub const FIT_ROUNDS: usize = 3;
+
+/// The area centroid of a closed polygon, `None` where it has no area.
+fn area_centroid(p: &[[f64; 2]]) -> Option<[f64; 2]> {
+    let (mut a, mut cx, mut cy) = (0.0, 0.0, 0.0);
+    for k in 0..p.len() {
+        let (u, v) = (p[k], p[(k + 1) % p.len()]);
+        let w = u[0] * v[1] - v[0] * u[1];
+        a += w;
+        cx += (u[0] + v[0]) * w;
+        cy += (u[1] + v[1]) * w;
+    }
+    if a.abs() <= f64::MIN_POSITIVE || !a.is_finite() {
+        return None;
+    }
+    Some([cx / (3.0 * a), cy / (3.0 * a)])
 }
 
 fn polyline_length(points: &[V3]) -> f64 {
@@ -985,6 +1088,28 @@ pub fn sections(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_fitted_centreline_needs_a_gallery_and_follows_a_straight_one() {
+        // A 1 m cube gives no five stations a metre apart.
+        let (v, t) = crate::mesh::test_box([0.0; 3], [1.0; 3]);
+        let err = Axis::fitted(&v, &t).unwrap_err();
+        assert!(err.to_string().contains("at least 5 stations"), "{err}");
+        // A straight 20 × 4 × 3 m box: the line runs along its middle.
+        let (v, t) = crate::mesh::test_box([-10.0, -2.0, -1.0], [10.0, 2.0, 2.0]);
+        let Axis::Centreline { points } = Axis::fitted(&v, &t).unwrap() else {
+            panic!("a centreline")
+        };
+        for p in &points {
+            assert!(p[1].abs() < 1e-6 && (p[2] - 0.5).abs() < 1e-6, "{p:?}");
+        }
+        assert!(points[0][0] < -10.0 && points[points.len() - 1][0] > 10.0);
+        assert_eq!(
+            area_centroid(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]),
+            Some([1.0, 0.5])
+        );
+        assert_eq!(area_centroid(&[[0.0, 0.0], [1.0, 1.0]]), None);
+    }
 
     #[test]
     fn jacobi_finds_the_long_axis() {
