@@ -304,7 +304,7 @@ fn an_open_tube_is_measured_between_its_fully_seen_stations() {
         .skip(1)
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f[1].to_string(), f[f.len() - 1].to_string())
+            (f[1].to_string(), f[f.len() - 2].to_string())
         })
         .collect();
     assert_eq!(seen.iter().filter(|s| s.1 == "0").count(), 6, "{csv}");
@@ -500,9 +500,10 @@ fn close_section_and_volume_through_the_binary() {
 /// and the visible volume (see `oramg::survey::truth`).
 ///
 /// The goals, asserted: median section-area error ≤ 0.5 %, worst
-/// ≤ 2 %, volume error ≤ 1 % (0.27 %, −1.24 % at −10.0 m and −0.20 % on
-/// this scan; the README tabulates other noise seeds, one of which reaches
-/// −2.02 % on the wall seen at a grazing angle at −10.5 m).
+/// ≤ 2 %, volume error ≤ 1 % (0.16 %, +1.28 % at −7.0 m and −0.20 % on
+/// this scan, corners reconstructed; docs/survey.md tabulates other noise
+/// seeds, one of which reaches −1.89 % on the wall seen at a grazing angle
+/// at −10.5 m).
 #[test]
 fn the_watertight_demo_model_against_the_truth() {
     use oramg::survey::truth::{accuracy, TruthConfig};
@@ -826,10 +827,11 @@ fn fully_seen_stations_of_the_open_drift(
 /// 8 mm noise) against their visible truth, the goals: median
 /// ≤ 0.5 %, volume ≤ 1 %, worst ≤ 2 % over the unflagged stations and
 /// every station off by more than 2 % flagged. The stations 0.5 m before
-/// an end wall are off by −2.7 % (gallery) and −3.6 % (tunnel): the
-/// triangles there bridge the side wall and the end wall, a chord along
-/// the gallery that only the crease term of the bound sees (without it
-/// they went unflagged).
+/// an end wall, as cut, are off by −2.7 % (gallery) and −3.6 % (tunnel):
+/// the triangles there bridge the side wall and the end wall, a chord
+/// along the gallery that only the crease term of the bound sees (without
+/// it they went unflagged); with their corners reconstructed onto the two
+/// walls (the default) they are within 2 %.
 #[test]
 fn the_flat_gallery_and_the_tunnel_against_their_truth() {
     use oramg::survey::truth::{accuracy, TruthConfig};
@@ -859,9 +861,40 @@ fn the_flat_gallery_and_the_tunnel_against_their_truth() {
             "{scene:?}: {} flagged",
             a.flagged(0.02)
         );
+        // 0.5 m before the end wall: as cut, the chords from the side wall
+        // to the end wall cut the corner (−2.7 %, −3.6 %); reconstructed
+        // onto the two walls (the default), within 2 %, and still flagged
+        // (the bound is the sampling's).
+        let as_cut = TruthConfig {
+            corners: false,
+            ..truth
+        };
+        let chords = accuracy(
+            &c.vertices,
+            &c.triangles,
+            Some(&flags),
+            Some(&ends),
+            0.5,
+            &as_cut,
+        )
+        .unwrap();
+        let near_cut = chords
+            .stations
+            .iter()
+            .find(|s| s.station_m == -11.5)
+            .unwrap();
+        assert!(near_cut.relative() < -0.02, "{scene:?}: {near_cut:?}");
+        assert!(near_cut.trust.is_flagged(0.02), "{scene:?}: {near_cut:?}");
+        assert_eq!(near_cut.trust.corners_m2, 0.0);
         let near_end = a.stations.iter().find(|s| s.station_m == -11.5).unwrap();
-        assert!(near_end.relative() < -0.02, "{scene:?}: {near_end:?}");
+        assert!(
+            near_end.relative().abs() <= 0.02
+                && near_end.relative().abs() < 0.75 * near_cut.relative().abs(),
+            "{scene:?}: {near_end:?} vs {near_cut:?}"
+        );
+        assert!(near_end.trust.corners_m2 > 0.0, "{scene:?}: {near_end:?}");
         assert!(near_end.trust.is_flagged(0.02), "{scene:?}: {near_end:?}");
+        assert!(a.median_area_error <= chords.median_area_error, "{scene:?}");
     }
 }
 

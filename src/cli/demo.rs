@@ -70,6 +70,10 @@ pub struct DemoArgs {
     /// ground truth
     #[arg(long)]
     watertight: bool,
+    /// With --watertight: compare the sections as cut, their corners
+    /// where walls meet left as chords (see `oramg section --no-corners`)
+    #[arg(long, requires = "watertight")]
+    no_corners: bool,
     #[command(flatten)]
     close: super::closing::CloseOpts,
 }
@@ -191,6 +195,7 @@ pub fn run(a: &DemoArgs, out: &mut Stdout) -> anyhow::Result<()> {
         let truth = oramg::survey::truth::TruthConfig {
             scene: config.scene,
             base_cone_deg: config.base_cone_deg,
+            corners: !a.no_corners,
             ..oramg::survey::truth::TruthConfig::default()
         };
         let what = "comparing the watertight model's sections and volume with the truth";

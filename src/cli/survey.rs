@@ -384,6 +384,12 @@ pub struct SectionArgs {
     /// exceeds this share
     #[arg(long, value_name = "F", default_value_t = oramg::survey::section::DEFAULT_MAX_STATION_ERROR, value_parser = positive)]
     max_station_error: f64,
+    /// Leave the corners where walls meet as the chords between their
+    /// samples cut them (by default the outline is moved out onto the two
+    /// walls there: a side wall meeting an end wall, a floor meeting a
+    /// wall; each station's corners_m2 says how much area that added)
+    #[arg(long)]
+    no_corners: bool,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -448,9 +454,27 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let mesh = read_mesh(&a.input)?;
     let name = a.input.display().to_string();
     let axis = resolve_axis(&a.axis, &mesh)?;
-    let sections =
-        oramg::survey::section::sections(&mesh.vertices, &mesh.triangles, &axis, a.every)
-            .with_context(|| format!("the sections of {name}"))?;
+    let cut = oramg::survey::section::sections(&mesh.vertices, &mesh.triangles, &axis, a.every)
+        .with_context(|| format!("the sections of {name}"))?;
+    let normals = oramg::survey::section::vertex_normals(&mesh.vertices, &mesh.triangles);
+    // Where walls meet, the outline is moved from the chords out onto them
+    // (unless --no-corners); each station says how much area that added.
+    let sections: Vec<oramg::survey::section::Section> = if a.no_corners {
+        cut.clone()
+    } else {
+        let walls = oramg::survey::corners::wall_normals(&mesh.vertices, &mesh.triangles, &normals);
+        cut.iter()
+            .map(|s| {
+                oramg::survey::corners::reconstruct(
+                    s,
+                    &mesh.vertices,
+                    &mesh.triangles,
+                    &normals,
+                    &walls,
+                )
+            })
+            .collect()
+    };
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
     let write = |file: &str, body: String| -> anyhow::Result<()> {
@@ -459,17 +483,19 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     };
     let synthetic = mesh.synthetic.as_deref();
     let gallery_end = mesh.gallery_end.as_deref();
-    let normals = oramg::survey::section::vertex_normals(&mesh.vertices, &mesh.triangles);
     let trust: Vec<StationTrust> = sections
         .iter()
-        .map(|s| {
-            s.trust_with(
+        .zip(&cut)
+        .map(|(s, chords)| {
+            let mut t = s.trust_with(
                 &mesh.vertices,
                 &mesh.triangles,
                 synthetic,
                 gallery_end,
                 &normals,
-            )
+            );
+            t.corners_m2 = s.area_m2() - chords.area_m2();
+            t
         })
         .collect();
     // The scanner stands at the model's origin (as `close` takes it).

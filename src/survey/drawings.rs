@@ -23,14 +23,14 @@ pub fn csv(sections: &[Section], trust: &[StationTrust], max_error: f64) -> Stri
         "station,station_m,profile,points,area_m2,perimeter_m,width_m,height_m,\
          station_area_m2,station_perimeter_m,station_width_m,station_height_m,\
          measured_fraction,synthetic_m,longest_measured_chord_m,longest_synthetic_chord_m,\
-         chord_error_bound,flagged,gallery_end_m,fully_seen\n",
+         chord_error_bound,flagged,gallery_end_m,fully_seen,corners_m2\n",
     );
     for (k, sec) in sections.iter().enumerate() {
         let (w, h) = sec.extent_m();
         let t = trust.get(k);
-        let trust_columns = t.map_or(",,,,,,,".to_string(), |t| {
+        let trust_columns = t.map_or(",,,,,,,,".to_string(), |t| {
             format!(
-                "{:.4},{:.4},{:.4},{:.4},{:.6},{},{:.4},{}",
+                "{:.4},{:.4},{:.4},{:.4},{:.6},{},{:.4},{},{:.6}",
                 t.measured_fraction,
                 t.synthetic_m,
                 t.longest_measured_chord_m,
@@ -38,7 +38,8 @@ pub fn csv(sections: &[Section], trust: &[StationTrust], max_error: f64) -> Stri
                 t.chord_error_bound,
                 u8::from(t.is_flagged(max_error)),
                 t.gallery_end_m,
-                u8::from(t.is_fully_seen())
+                u8::from(t.is_fully_seen()),
+                t.corners_m2
             )
         });
         for (j, p) in sec.profiles.iter().enumerate() {

@@ -385,6 +385,55 @@ pub struct Profile {
     pub triangles: Vec<u32>,
 }
 
+impl Profile {
+    /// A profile through `points` (closed), segment `i` on triangle
+    /// `triangles[i]`, measured in the plane frame at `origin`.
+    fn in_frame(points: Vec<V3>, triangles: Vec<u32>, origin: V3, frame: (V3, V3)) -> Profile {
+        let (width_dir, height_dir) = frame;
+        let points_2d: Vec<[f64; 2]> = points
+            .iter()
+            .map(|p| {
+                let d = sub(*p, origin);
+                [dot(d, width_dir), dot(d, height_dir)]
+            })
+            .collect();
+        let n = points.len();
+        let mut twice_area = 0.0;
+        let mut perimeter = 0.0;
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for i in 0..n {
+            let (a, b) = (points_2d[i], points_2d[(i + 1) % n]);
+            twice_area += a[0] * b[1] - a[1] * b[0];
+            perimeter += norm(sub(points[(i + 1) % n], points[i]));
+            for c in 0..2 {
+                lo[c] = lo[c].min(a[c]);
+                hi[c] = hi[c].max(a[c]);
+            }
+        }
+        Profile {
+            points,
+            points_2d,
+            area_m2: twice_area / 2.0,
+            perimeter_m: perimeter,
+            width_m: hi[0] - lo[0],
+            height_m: hi[1] - lo[1],
+            triangles,
+        }
+    }
+
+    /// A profile through `points` in `section`'s plane frame (its areas
+    /// signed as the section's: outer boundaries positive).
+    pub(crate) fn measured(points: Vec<V3>, triangles: Vec<u32>, section: &Section) -> Profile {
+        Profile::in_frame(
+            points,
+            triangles,
+            section.point,
+            (section.width_dir, section.height_dir),
+        )
+    }
+}
+
 /// The chord error bound above which a station is flagged by default
 /// (`section --max-station-error`, the demo's accuracy report): 2 %.
 pub const DEFAULT_MAX_STATION_ERROR: f64 = 0.02;
@@ -408,6 +457,10 @@ pub struct StationTrust {
     /// `synthetic_m`), m: where it is not 0 the station lies beyond what
     /// the scan saw all round (see [`StationTrust::is_fully_seen`]).
     pub gallery_end_m: f64,
+    /// Area the section gained where its corners were reconstructed
+    /// ([`crate::survey::corners`]: the outline moved from the chords out
+    /// onto the walls that meet there), m²; 0 where none was (or as cut).
+    pub corners_m2: f64,
     /// Bound on the relative area error the sampling allows: the area the
     /// outline's chords can cut from a wall curved no tighter than the
     /// profile's own equivalent circle (radius `R` = √(|area| / π)), over
@@ -600,6 +653,7 @@ impl Section {
             longest_measured_chord_m: 0.0,
             longest_synthetic_chord_m: 0.0,
             gallery_end_m: 0.0,
+            corners_m2: 0.0,
             chord_error_bound: 0.0,
         };
         let (mut measured_m, mut cut_m2) = (0.0, 0.0);
@@ -820,36 +874,12 @@ fn cut_some<'t>(
         if points.len() < 3 {
             continue; // a plane touching the model at a point or an edge
         }
-        let points_2d: Vec<[f64; 2]> = points
-            .iter()
-            .map(|p| {
-                let d = sub(*p, point);
-                [dot(d, width_dir), dot(d, height_dir)]
-            })
-            .collect();
-        let n = points.len();
-        let mut twice_area = 0.0;
-        let mut perimeter = 0.0;
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        for i in 0..n {
-            let (a, b) = (points_2d[i], points_2d[(i + 1) % n]);
-            twice_area += a[0] * b[1] - a[1] * b[0];
-            perimeter += norm(sub(points[(i + 1) % n], points[i]));
-            for c in 0..2 {
-                lo[c] = lo[c].min(a[c]);
-                hi[c] = hi[c].max(a[c]);
-            }
-        }
-        profiles.push(Profile {
+        profiles.push(Profile::in_frame(
             points,
-            points_2d,
-            area_m2: twice_area / 2.0,
-            perimeter_m: perimeter,
-            width_m: hi[0] - lo[0],
-            height_m: hi[1] - lo[1],
-            triangles: on,
-        });
+            on,
+            point,
+            (width_dir, height_dir),
+        ));
     }
     // Outer boundaries (positive area) come out positive with this frame
     // for an outward-wound model; a model wound inwards gives negative

@@ -58,6 +58,10 @@ pub struct TruthConfig {
     pub section_rays: usize,
     /// Sections: visibility sampling step along an in-plane ray, m.
     pub section_step_m: f64,
+    /// Whether the model's sections have their corners reconstructed
+    /// ([`crate::survey::corners`]) before they are compared (default:
+    /// yes, as `oramg section` cuts them).
+    pub corners: bool,
 }
 
 impl Default for TruthConfig {
@@ -70,6 +74,7 @@ impl Default for TruthConfig {
             volume_azimuth_cells: 512,
             section_rays: 360,
             section_step_m: 0.04,
+            corners: true,
         }
     }
 }
@@ -440,14 +445,24 @@ pub fn accuracy(
     let at = stations_of(config.scene, step);
     let normals = crate::survey::section::vertex_normals(vertices, triangles);
     let mut cuts = Vec::with_capacity(at.len());
+    let walls = config
+        .corners
+        .then(|| crate::survey::corners::wall_normals(vertices, triangles, &normals));
     for &s in &at {
         let (normal, point) = plane(s);
-        let model = cut(vertices, triangles, normal, point, s)?;
+        let mut model = cut(vertices, triangles, normal, point, s)?;
+        let chords_m2 = model.area_m2();
+        if let Some(walls) = &walls {
+            model =
+                crate::survey::corners::reconstruct(&model, vertices, triangles, &normals, walls);
+        }
+        let mut trust = model.trust_with(vertices, triangles, synthetic, gallery_end, &normals);
+        trust.corners_m2 = model.area_m2() - chords_m2;
         out.push(StationError {
             station_m: s,
             model_m2: model.area_m2(),
             truth_m2: visible_section_area(normal, dot(normal, point), config),
-            trust: model.trust_with(vertices, triangles, synthetic, gallery_end, &normals),
+            trust,
         });
         cuts.push(model);
     }
