@@ -27,3 +27,4 @@ pub mod rigspec;
 pub mod scan;
 pub mod sim;
 pub mod survey;
+pub mod traverse;

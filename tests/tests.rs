@@ -27,3 +27,4 @@ mod rig_file;
 mod soak;
 mod survey;
 mod thesis_tables;
+mod traverse;

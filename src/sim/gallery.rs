@@ -324,6 +324,83 @@ pub struct GalleryScan {
 /// Scans the gallery with `rig` (its mounting and motor angles place each
 /// beam; its ray model is Ouster's, beam-origin offset included).
 pub fn scan(rig: &ValidRig, config: &GalleryConfig) -> GalleryScan {
+    scan_from(rig, config, &StationPose::default())
+}
+
+/// Where a station's rig stands in the scene: the rotation taking the
+/// rig's frame into the scene's (its columns are the rig's x, y, z axes in
+/// the scene) and the rig's origin, metres. The default is the scene's own
+/// frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StationPose {
+    /// Rotation from the rig's frame into the scene's (row-major).
+    pub rotation: [[f64; 3]; 3],
+    /// The rig's origin in the scene, m.
+    pub translation: [f64; 3],
+}
+
+impl Default for StationPose {
+    fn default() -> Self {
+        StationPose {
+            rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            translation: [0.0; 3],
+        }
+    }
+}
+
+impl StationPose {
+    /// A pose from yaw (about the scene's z), then pitch (about y) and
+    /// roll (about x), degrees, at `translation`.
+    pub fn from_yaw_pitch_roll(
+        yaw_deg: f64,
+        pitch_deg: f64,
+        roll_deg: f64,
+        translation: [f64; 3],
+    ) -> Self {
+        let (y, p, r) = (
+            yaw_deg.to_radians(),
+            pitch_deg.to_radians(),
+            roll_deg.to_radians(),
+        );
+        let (cy, sy, cp, sp, cr, sr) = (y.cos(), y.sin(), p.cos(), p.sin(), r.cos(), r.sin());
+        // R = Rz(yaw) · Ry(pitch) · Rx(roll).
+        StationPose {
+            rotation: [
+                [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                [-sp, cp * sr, cp * cr],
+            ],
+            translation,
+        }
+    }
+
+    /// A point of the rig's frame in the scene.
+    pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
+        let r = &self.rotation;
+        let t = self.translation;
+        [
+            r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + t[0],
+            r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + t[1],
+            r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2] + t[2],
+        ]
+    }
+
+    /// A direction of the rig's frame in the scene.
+    pub fn rotate(&self, d: [f64; 3]) -> [f64; 3] {
+        let r = &self.rotation;
+        [
+            r[0][0] * d[0] + r[0][1] * d[1] + r[0][2] * d[2],
+            r[1][0] * d[0] + r[1][1] * d[1] + r[1][2] * d[2],
+            r[2][0] * d[0] + r[2][1] * d[1] + r[2][2] * d[2],
+        ]
+    }
+}
+
+/// [`scan`] from a station standing at `pose` in the scene (a traverse's
+/// stations): every ray leaves the rig's frame through the pose, the
+/// ranges are the rig's own. The motor base's blind cone stays the rig's
+/// (about its own down).
+pub fn scan_from(rig: &ValidRig, config: &GalleryConfig, pose: &StationPose) -> GalleryScan {
     let n = rig.shape().points() as usize;
     let mut rays = vec![([0.0; 3], [0.0; 3]); n];
     oramg_core::geometry::for_each_world_ray(rig, |id, d, o| rays[id as usize] = (d, o));
@@ -342,7 +419,8 @@ pub fn scan(rig: &ValidRig, config: &GalleryConfig) -> GalleryScan {
             continue;
         }
         // Ouster's model: xyz = range · dir + origin, origin in mm.
-        let o = origin_mm.map(|v| v / 1000.0);
+        let o = pose.apply(origin_mm.map(|v| v / 1000.0));
+        let dir = pose.rotate(dir);
         let Some(t) = config.scene.cast(o, dir) else {
             continue;
         };

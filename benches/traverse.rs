@@ -1,0 +1,83 @@
+//! Registration of one pair of stations (issue 25): two demo-gallery
+//! stations (16 beams × 1024 columns × 6 donuts each, the second 4 m on
+//! with 10° of yaw), target built and source thinned once, then one
+//! `register` from the spacing-and-gravity guess, single-threaded. Goal:
+//! at most 1 s on one core of the developers' machine.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use oramg::pipeline::run_rig;
+use oramg::sim::demo::demo_rig;
+use oramg::sim::gallery::{scan_from, GalleryConfig, StationPose};
+use oramg::traverse::register::{register, thin, RegisterConfig, Target};
+
+fn isometry(p: &StationPose) -> Isometry3<f64> {
+    let r = p.rotation;
+    let m = Matrix3::new(
+        r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+    );
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(p.translation)),
+        UnitQuaternion::from_matrix(&m),
+    )
+}
+
+fn pair(c: &mut Criterion) {
+    let rig = demo_rig().into_valid().expect("the demo rig is valid");
+    let mesh = |pose: &StationPose, seed: u64| {
+        let config = GalleryConfig {
+            seed,
+            ..GalleryConfig::default()
+        };
+        let frame = scan_from(&rig, &config, pose);
+        let run = run_rig(&rig, &frame.ranges).expect("the demo scan meshes");
+        (
+            run.executor.vertices().to_vec(),
+            run.executor.triangles_out().to_vec(),
+        )
+    };
+    let b_pose = StationPose::from_yaw_pitch_roll(10.0, 1.0, -0.5, [4.0, 0.3, 0.05]);
+    let (va, ta) = mesh(&StationPose::default(), 1);
+    let (vb, _) = mesh(&b_pose, 2);
+    let config = RegisterConfig::default();
+    let target = Target::from_mesh(&va, &ta);
+    let source = thin(&vb, config.sample_m);
+    let guess = isometry(&StationPose::from_yaw_pitch_roll(
+        0.0,
+        1.0,
+        -0.5,
+        [4.0, 0.0, 0.0],
+    ));
+    let once = register(&source, &target, &guess, &config).expect("registers");
+    let error = isometry(&b_pose).inverse() * once.pose;
+    eprintln!(
+        "pair: {} source points, {} target vertices, {} iterations, error {:.2} mm / {:.4}°",
+        source.len(),
+        target.len(),
+        once.iterations,
+        error.translation.vector.norm() * 1e3,
+        error.rotation.angle().to_degrees()
+    );
+    let mut g = c.benchmark_group("traverse");
+    g.sample_size(10);
+    g.bench_function("register_demo_pair_16x1024x6", |b| {
+        b.iter(|| register(&source, &target, &guess, &config).expect("registers"))
+    });
+    g.bench_function("target_and_thinning_16x1024x6", |b| {
+        b.iter(|| {
+            (
+                Target::from_mesh(&va, &ta).len(),
+                thin(&vb, config.sample_m).len(),
+            )
+        })
+    });
+    g.finish();
+}
+
+// The macros expand to undocumented public items.
+mod group {
+    #![allow(missing_docs)]
+    use super::*;
+    criterion_group!(benches, pair);
+}
+criterion_main!(group::benches);

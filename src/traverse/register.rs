@@ -1,0 +1,381 @@
+//! Registration of one station's scan onto another's: point-to-plane ICP.
+//!
+//! **Target.** The fixed station's mesh vertices with their normals (the
+//! area-weighted sum of the triangles at each vertex), in a k-d tree
+//! (`kiddo`).
+//!
+//! **Source.** The moving station's vertices thinned to one per cube of
+//! [`RegisterConfig::sample_m`] (the first met, so the same scan gives the
+//! same sample).
+//!
+//! **Iteration.** Each source point, moved by the current pose, is paired
+//! with its nearest target vertex within [`RegisterConfig::start_distance_m`];
+//! the residual is the distance to the target's tangent plane there,
+//! `n · (T p − q)`, and the pair is kept where it is within the pairing
+//! distance (shrinking from the start distance to
+//! [`RegisterConfig::final_distance_m`]). A small rotation `ω` about
+//! the sample's centroid and a translation `τ` are solved from the normal
+//! equations `H δ = −g` (Gauss–Newton, `nalgebra`), the rotation part
+//! scaled by the sample's radius `L` so that both parts are in metres.
+//!
+//! **Degeneracy.** `H / pairs` (scaled) is the information per pair: its
+//! eigenvalues say how well each direction of motion is fixed by the
+//! surface. A direction whose eigenvalue is below
+//! [`RegisterConfig::degenerate_ratio`] of the largest is *degenerate* — a
+//! straight tunnel without features does not fix the translation along its
+//! axis (nor, if it is round, the rotation about it) — and the update is
+//! solved in the other directions only, so along a degenerate one the pose
+//! stays where the initial guess put it (the surveyor's spacing, a
+//! total-station position). The result names those directions.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use nalgebra::{
+    Isometry3, Matrix6, Point3, SymmetricEigen, Translation3, UnitQuaternion, Vector3, Vector6,
+};
+
+/// How a registration runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RegisterConfig {
+    /// Iterations at most.
+    pub max_iterations: usize,
+    /// Nearest-vertex reach and pairing distance of the first iteration,
+    /// m (the initial guess's error it can take up).
+    pub start_distance_m: f64,
+    /// Pairing distance (from the tangent plane) it shrinks to, m.
+    pub final_distance_m: f64,
+    /// Source thinning: one point per cube of this side, m.
+    pub sample_m: f64,
+    /// Converged when an update moves the sample by less than this, m.
+    pub tolerance_m: f64,
+    /// A direction whose information is below this share of the largest
+    /// is degenerate.
+    pub degenerate_ratio: f64,
+}
+
+impl Default for RegisterConfig {
+    fn default() -> Self {
+        RegisterConfig {
+            max_iterations: 60,
+            start_distance_m: 1.0,
+            final_distance_m: 0.05,
+            sample_m: 0.15,
+            tolerance_m: 1e-5,
+            degenerate_ratio: 0.01,
+        }
+    }
+}
+
+/// Why a registration could not run.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum RegisterError {
+    /// Too few target vertices with a normal, or source points.
+    #[error(
+        "too few points to register: {moving} source and {target} target (at least {min} each)"
+    )]
+    TooFewPoints {
+        /// Source points after thinning.
+        moving: usize,
+        /// Target vertices with a normal.
+        target: usize,
+        /// The least either needs.
+        min: usize,
+    },
+    /// Fewer pairs than unknowns within the pairing distance: the initial
+    /// guess is too far off, or the scans do not overlap.
+    #[error(
+        "only {pairs} source point(s) lie within {distance_m} m of the target at iteration {iteration}: \
+         the initial guess is too far off or the stations do not overlap"
+    )]
+    NoOverlap {
+        /// Pairs found.
+        pairs: usize,
+        /// The pairing distance then, m.
+        distance_m: f64,
+        /// The iteration.
+        iteration: usize,
+    },
+    /// A configuration value is not a positive finite number.
+    #[error("registration setting {0} must be a positive finite number")]
+    BadConfig(&'static str),
+}
+
+/// The fixed station: vertices with normals, and their k-d tree.
+pub struct Target {
+    points: Vec<[f64; 3]>,
+    normals: Vec<Vector3<f64>>,
+    tree: ImmutableKdTree<f64, 3>,
+}
+
+impl Target {
+    /// From a station's mesh: each vertex with the area-weighted normal of
+    /// its triangles (vertices no triangle uses are left out).
+    pub fn from_mesh(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Target {
+        let mut sum = vec![Vector3::zeros(); vertices.len()];
+        let at = |i: u32| {
+            vertices
+                .get(i as usize)
+                .map(|v| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
+        };
+        for t in triangles {
+            let (Some(a), Some(b), Some(c)) = (at(t[0]), at(t[1]), at(t[2])) else {
+                continue;
+            };
+            let n = (b - a).cross(&(c - a));
+            for &i in t {
+                sum[i as usize] += n;
+            }
+        }
+        let mut points = Vec::new();
+        let mut normals = Vec::new();
+        for (v, n) in vertices.iter().zip(&sum) {
+            let length = n.norm();
+            if length > 0.0 && length.is_finite() {
+                points.push(v.map(f64::from));
+                normals.push(n / length);
+            }
+        }
+        Target::from_points(points, normals)
+    }
+
+    /// From points and their unit normals.
+    pub fn from_points(points: Vec<[f64; 3]>, normals: Vec<Vector3<f64>>) -> Target {
+        let tree = ImmutableKdTree::new_from_slice(&points);
+        Target {
+            points,
+            normals,
+            tree,
+        }
+    }
+
+    /// Vertices held.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+}
+
+/// The points of `vertices` thinned to one per cube of side `spacing_m`
+/// (the first met in each), in f64.
+pub fn thin(vertices: &[[f32; 3]], spacing_m: f64) -> Vec<[f64; 3]> {
+    let mut seen = std::collections::HashSet::new();
+    let mut out = Vec::new();
+    for v in vertices {
+        let p = v.map(f64::from);
+        if p.iter().any(|c| !c.is_finite()) {
+            continue;
+        }
+        let cell = p.map(|c| (c / spacing_m).floor() as i64);
+        if seen.insert(cell) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// A registration's outcome: the source station's pose in the target's
+/// frame and how well it is known.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Registration {
+    /// Source frame → target frame.
+    pub pose: Isometry3<f64>,
+    /// RMS point-to-plane residual of the last pairs, m.
+    pub rmse_m: f64,
+    /// Pairs in the last iteration.
+    pub pairs: usize,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Whether the updates fell below the tolerance at the final pairing
+    /// distance.
+    pub converged: bool,
+    /// The information per pair along each eigen-direction, ascending
+    /// (rotation scaled by the sample's radius: both in m⁻²·m²).
+    pub information: [f64; 6],
+    /// The degenerate directions (unit 6-vectors: rotation ×
+    /// radius, then translation; see the module documentation), held at
+    /// the initial guess.
+    pub degenerate: Vec<[f64; 6]>,
+    /// The sample's radius the rotation was scaled by, m.
+    pub radius_m: f64,
+    /// Standard deviations of the well-fixed part: rotation about x, y, z
+    /// (degrees) and translation along x, y, z (m), from the residuals'
+    /// variance and the normal equations (0 along a degenerate direction:
+    /// not estimated).
+    pub sigma: [f64; 6],
+}
+
+impl Registration {
+    /// Whether some direction of motion was not fixed by the geometry.
+    pub fn is_degenerate(&self) -> bool {
+        !self.degenerate.is_empty()
+    }
+
+    /// Whether a degenerate direction runs mostly along the translation
+    /// `axis` (unit): the traverse's spacing must fix it.
+    pub fn is_degenerate_along(&self, axis: [f64; 3]) -> bool {
+        self.degenerate.iter().any(|d| {
+            let along = d[3] * axis[0] + d[4] * axis[1] + d[5] * axis[2];
+            along.abs() > 0.7
+        })
+    }
+}
+
+/// Registers the `source` points (a station's, in its own frame) onto
+/// `target` from `initial` (source → target), see the module
+/// documentation.
+pub fn register(
+    source: &[[f64; 3]],
+    target: &Target,
+    initial: &Isometry3<f64>,
+    config: &RegisterConfig,
+) -> Result<Registration, RegisterError> {
+    for (name, v) in [
+        ("start_distance_m", config.start_distance_m),
+        ("final_distance_m", config.final_distance_m),
+        ("sample_m", config.sample_m),
+        ("tolerance_m", config.tolerance_m),
+        ("degenerate_ratio", config.degenerate_ratio),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(RegisterError::BadConfig(name));
+        }
+    }
+    const MIN_POINTS: usize = 12;
+    if source.len() < MIN_POINTS || target.len() < MIN_POINTS {
+        return Err(RegisterError::TooFewPoints {
+            moving: source.len(),
+            target: target.len(),
+            min: MIN_POINTS,
+        });
+    }
+    let centroid = source
+        .iter()
+        .fold(Vector3::zeros(), |s, p| s + Vector3::from(*p))
+        / source.len() as f64;
+    let radius = (source
+        .iter()
+        .map(|p| (Vector3::from(*p) - centroid).norm_squared())
+        .sum::<f64>()
+        / source.len() as f64)
+        .sqrt()
+        .max(1e-3);
+    let scale = Vector6::new(1.0 / radius, 1.0 / radius, 1.0 / radius, 1.0, 1.0, 1.0);
+    let mut pose = *initial;
+    let mut distance = config.start_distance_m.max(config.final_distance_m);
+    let mut out = Registration {
+        pose,
+        rmse_m: f64::NAN,
+        pairs: 0,
+        iterations: 0,
+        converged: false,
+        information: [0.0; 6],
+        degenerate: Vec::new(),
+        radius_m: radius,
+        sigma: [0.0; 6],
+    };
+    for iteration in 0..config.max_iterations {
+        let c = pose * Point3::from(centroid);
+        let mut h = Matrix6::<f64>::zeros();
+        let mut g = Vector6::<f64>::zeros();
+        let (mut pairs, mut squares) = (0usize, 0.0);
+        // Paired with the nearest vertex within the start distance (the
+        // samples of a far wall lie decimetres apart), kept where the
+        // point lies within the current distance of its tangent plane.
+        let reach = config.start_distance_m * config.start_distance_m;
+        for p in source {
+            let x = pose * Point3::from(*p);
+            let nearest = target
+                .tree
+                .nearest_one::<SquaredEuclidean>(&[x.x, x.y, x.z]);
+            if nearest.distance > reach {
+                continue;
+            }
+            let k = nearest.item as usize;
+            let q = Vector3::from(target.points[k]);
+            let n = target.normals[k];
+            let r = n.dot(&(x.coords - q));
+            if r.abs() > distance {
+                continue;
+            }
+            let arm = (x - c).cross(&n);
+            let j = Vector6::new(arm.x, arm.y, arm.z, n.x, n.y, n.z).component_mul(&scale);
+            h += j * j.transpose();
+            g += j * r;
+            pairs += 1;
+            squares += r * r;
+        }
+        if pairs < MIN_POINTS {
+            return Err(RegisterError::NoOverlap {
+                pairs,
+                distance_m: distance,
+                iteration,
+            });
+        }
+        let information = h / pairs as f64;
+        let eigen = SymmetricEigen::new(information);
+        let largest = eigen.eigenvalues.max();
+        let mut step = Vector6::<f64>::zeros();
+        let mut degenerate = Vec::new();
+        let mut sigma2 = Vector6::<f64>::zeros();
+        let variance = squares / (pairs.saturating_sub(6).max(1)) as f64;
+        for i in 0..6 {
+            let lambda = eigen.eigenvalues[i];
+            let v = eigen.eigenvectors.column(i).into_owned();
+            if lambda < config.degenerate_ratio * largest || lambda <= 0.0 {
+                degenerate.push([v[0], v[1], v[2], v[3], v[4], v[5]]);
+                continue;
+            }
+            // Solved in the well-fixed directions only: `g / pairs` over the
+            // information per pair.
+            step -= v * (v.dot(&g) / pairs as f64 / lambda);
+            // Covariance of the scaled unknowns: σ² Σ v vᵀ / (λ · pairs).
+            for k in 0..6 {
+                sigma2[k] += v[k] * v[k] * variance / (lambda * pairs as f64);
+            }
+        }
+        let delta = step.component_mul(&scale);
+        let omega = Vector3::new(delta[0], delta[1], delta[2]);
+        let tau = Vector3::new(delta[3], delta[4], delta[5]);
+        let rotation = UnitQuaternion::from_scaled_axis(omega);
+        let shift = c.coords - rotation * c.coords + tau;
+        pose = Isometry3::from_parts(Translation3::from(shift), rotation) * pose;
+        let mut values = [0.0; 6];
+        for (i, v) in values.iter_mut().enumerate() {
+            *v = eigen.eigenvalues[i];
+        }
+        values.sort_by(f64::total_cmp);
+        let moved = omega.norm() * radius + tau.norm();
+        out = Registration {
+            pose,
+            rmse_m: (squares / pairs as f64).sqrt(),
+            pairs,
+            iterations: iteration + 1,
+            converged: false,
+            information: values,
+            degenerate,
+            radius_m: radius,
+            sigma: [
+                (sigma2[0].sqrt() * scale[0]).to_degrees(),
+                (sigma2[1].sqrt() * scale[1]).to_degrees(),
+                (sigma2[2].sqrt() * scale[2]).to_degrees(),
+                sigma2[3].sqrt(),
+                sigma2[4].sqrt(),
+                sigma2[5].sqrt(),
+            ],
+        };
+        let at_final = distance <= config.final_distance_m;
+        if moved < config.tolerance_m && at_final {
+            out.converged = true;
+            break;
+        }
+        // Shrink the pairing distance once the pose settles at this one.
+        if moved < 10.0 * config.tolerance_m || iteration >= 4 {
+            distance = (distance * 0.7).max(config.final_distance_m);
+        }
+    }
+    Ok(out)
+}
