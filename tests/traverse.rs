@@ -166,3 +166,128 @@ fn registration_refuses_bad_input() {
         "{err}"
     );
 }
+
+/// `oramg traverse` over three demo stations 4 m apart, each with its own
+/// yaw (−6° to 8°), offsets and tilts: from the spacing alone it places
+/// the second and third in the first's frame within 1 cm and 0.05° per
+/// station, says every pair converged and none degenerate, and writes the
+/// three meshes joined.
+#[test]
+fn oramg_traverse_places_three_demo_stations() {
+    let dir = crate::common::scratch("traverse");
+    let poses = [
+        StationPose::from_yaw_pitch_roll(0.0, 0.0, 0.0, [-4.0, 0.0, 0.0]),
+        StationPose::from_yaw_pitch_roll(8.0, 0.5, -0.3, [0.0, 0.2, 0.0]),
+        StationPose::from_yaw_pitch_roll(-6.0, -0.4, 0.6, [4.0, -0.1, 0.02]),
+    ];
+    let mut files = Vec::new();
+    let mut total = 0;
+    for (k, pose) in poses.iter().enumerate() {
+        let (v, t) = station(gallery::Scene::Demo, pose, 3 + k as u64);
+        total += v.len();
+        let path = dir.join(format!("s{k}.ply"));
+        oramg::io::ply::write_ply(
+            std::io::BufWriter::new(std::fs::File::create(&path).unwrap()),
+            oramg::io::ply::PlyFormat::BinaryLittleEndian,
+            &v,
+            &t,
+            t.len(),
+            &Default::default(),
+        )
+        .unwrap();
+        files.push(path.display().to_string());
+    }
+    let joined = dir.join("all.ply").display().to_string();
+    let report = dir.join("traverse.json").display().to_string();
+    let mut args = vec!["traverse"];
+    args.extend(files.iter().map(String::as_str));
+    args.extend([
+        "--spacing",
+        "4",
+        "-o",
+        &joined,
+        "--report",
+        &report,
+        "--json",
+    ]);
+    let (code, out, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for k in 0..3 {
+        for c in 0..3 {
+            let at = |v: &serde_json::Value| v["stations"][k]["position_m"][c].as_f64().unwrap();
+            assert_eq!(at(&written), at(&j), "station {k}");
+        }
+    }
+    assert_eq!(j["vertices"].as_u64().unwrap() as usize, total);
+    let first = isometry(&poses[0]);
+    for k in 1..3 {
+        let s = &j["stations"][k];
+        let truth = first.inverse() * isometry(&poses[k]);
+        let p: Vec<f64> = s["position_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let dt = (Vector3::new(p[0], p[1], p[2]) - truth.translation.vector).norm();
+        let rpy: Vec<f64> = s["roll_pitch_yaw_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let got = UnitQuaternion::from_euler_angles(
+            rpy[0].to_radians(),
+            rpy[1].to_radians(),
+            rpy[2].to_radians(),
+        );
+        let da = (truth.rotation.inverse() * got).angle().to_degrees();
+        assert!(dt <= 0.01 && da <= 0.05, "station {k}: {dt} m, {da}°: {s}");
+        assert_eq!(s["pair"]["converged"], true, "{s}");
+        assert_eq!(s["pair"]["spacing_held"], false, "{s}");
+        assert!(
+            s["pair"]["degenerate"].as_array().unwrap().is_empty(),
+            "{s}"
+        );
+    }
+    let mesh = oramg::io::ply::read_ply_bytes(&std::fs::read(&joined).unwrap()).unwrap();
+    assert_eq!(mesh.vertices.len(), total);
+    // Bad input: one station is fine, a missing file is named.
+    let (code, _, err) =
+        crate::common::oramg(&["traverse", "nope.ply", "--spacing", "4", "-o", &joined]);
+    assert_eq!(code, 1);
+    assert!(err.contains("nope.ply"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The chain's bad input gets typed errors.
+#[test]
+fn a_chain_refuses_bad_input() {
+    use oramg::traverse::{chain, ChainConfig, Station, TraverseError};
+    assert_eq!(
+        chain(&[], &ChainConfig::default()),
+        Err(TraverseError::NoStations)
+    );
+    let v = [[0.0f32, 0.0, 0.0]; 3];
+    let t = [[0u32, 1, 2]];
+    let one = [Station {
+        vertices: &v,
+        triangles: &t,
+    }];
+    let bad = ChainConfig {
+        spacing_m: f64::INFINITY,
+        ..ChainConfig::default()
+    };
+    assert_eq!(
+        chain(&one, &bad),
+        Err(TraverseError::BadSpacing(f64::INFINITY))
+    );
+    // All in one point: no axis to start from.
+    assert_eq!(
+        chain(&one, &ChainConfig::default()),
+        Err(TraverseError::NoAxis(0))
+    );
+}

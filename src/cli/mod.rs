@@ -28,6 +28,7 @@ mod simulate;
 mod sphere;
 mod stats;
 mod survey;
+mod traverse;
 mod verify;
 
 use std::io::Write;
@@ -53,6 +54,7 @@ Examples:
   oramg close gallery.ply -o closed.ply      a watertight model (holes closed, caps)
   oramg section closed.ply --every 0.5       cross-sections (CSV, SVG, DXF)
   oramg volume closed.ply --from 0 --to 5    volume between two stations
+  oramg traverse s0.ply s1.ply --spacing 8 -o all.ply   stations placed and joined
   oramg render mesh.ply -o view.png          a headless picture of a mesh
   oramg points --demo -o cloud.las           a scan's kept points as LAS 1.4
   oramg help mesh                            every flag of one command
@@ -76,6 +78,7 @@ enum Command {
     Close(survey::CloseArgs),
     Section(survey::SectionArgs),
     Volume(survey::VolumeArgs),
+    Traverse(traverse::TraverseArgs),
     Render(render::RenderArgs),
     Points(points::PointsArgs),
     Simulate(simulate::SimulateArgs),
@@ -107,6 +110,7 @@ pub fn main() -> ExitCode {
         Command::Close(a) => survey::run_close(&a, &mut out),
         Command::Section(a) => survey::run_section(&a, &mut out),
         Command::Volume(a) => survey::run_volume(&a, &mut out),
+        Command::Traverse(a) => traverse::run(&a, &mut out),
         Command::Render(a) => render::run(&a, &mut out),
         Command::Points(a) => points::run(&a, &mut out),
         Command::Simulate(a) => simulate::run(&a, &mut out),
