@@ -5,21 +5,14 @@
 //! at most 1 s on one core of the developers' machine.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Isometry3;
 use oramg::pipeline::run_rig;
 use oramg::sim::demo::demo_rig;
 use oramg::sim::gallery::{scan_from, GalleryConfig, StationPose};
 use oramg::traverse::register::{register, thin, RegisterConfig, Target};
 
 fn isometry(p: &StationPose) -> Isometry3<f64> {
-    let r = p.rotation;
-    let m = Matrix3::new(
-        r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
-    );
-    Isometry3::from_parts(
-        Translation3::from(Vector3::from(p.translation)),
-        UnitQuaternion::from_matrix(&m),
-    )
+    p.isometry()
 }
 
 fn pair(c: &mut Criterion) {

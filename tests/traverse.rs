@@ -25,12 +25,7 @@ fn station(scene: gallery::Scene, pose: &StationPose, seed: u64) -> (Vec<[f32; 3
 }
 
 fn isometry(p: &StationPose) -> Isometry3<f64> {
-    let r = p.rotation;
-    let m = nalgebra::Matrix3::new(
-        r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
-    );
-    let rotation = UnitQuaternion::from_matrix(&m);
-    Isometry3::from_parts(Translation3::from(Vector3::from(p.translation)), rotation)
+    p.isometry()
 }
 
 /// The pose error: translation (m) and rotation angle (degrees).

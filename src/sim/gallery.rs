@@ -374,6 +374,19 @@ impl StationPose {
         }
     }
 
+    /// The same pose as a rigid transform (rig frame → scene), as the
+    /// traverse's registration gives poses.
+    pub fn isometry(&self) -> nalgebra::Isometry3<f64> {
+        let r = self.rotation;
+        let m = nalgebra::Matrix3::new(
+            r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+        );
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::from(nalgebra::Vector3::from(self.translation)),
+            nalgebra::UnitQuaternion::from_matrix(&m),
+        )
+    }
+
     /// A point of the rig's frame in the scene.
     pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
         let r = &self.rotation;
