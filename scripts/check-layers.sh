@@ -7,7 +7,7 @@
 #   engine      oramg::{pipeline, mesh, rigs, gpu}: core, executors
 #   io          oramg::io: + engine
 #   acquisition oramg::{scan, motor, live, probe, rigspec}: + io
-#   products    oramg::{survey, render, color, coverage, sim}: + acquisition
+#   products    oramg::{survey, traverse, render, color, coverage, sim}: + acquisition
 #   cli         src/main.rs, src/cli: anything; the library never imports it
 #                and no library module depends on clap, anyhow, indicatif or
 #                ctrlc. Inside the CLI a command module does not import
@@ -47,7 +47,7 @@ lib_files() { # the library modules of one layer
 engine=(pipeline mesh rigs gpu)
 io=(io)
 acquisition=(scan motor live probe rigspec)
-products=(survey render color coverage sim)
+products=(survey traverse render color coverage sim)
 alt() { local IFS='|'; echo "$*"; }
 
 mapfile -t f < <(lib_files "${engine[@]}")
