@@ -613,6 +613,18 @@ fn crease_depth_m(
 }
 
 impl Section {
+    /// The half-space beyond this station, after it along the axis or
+    /// before it, as `(normal, offset)`: the part on `normal · x >=
+    /// offset` (a cut of [`crate::survey::volume::volume_within`]).
+    pub fn beyond(&self, after: bool) -> (V3, f64) {
+        let n = if after {
+            self.normal
+        } else {
+            self.normal.map(|c| -c)
+        };
+        (n, dot(n, self.point))
+    }
+
     /// How far the station can be trusted (see [`StationTrust`]), for the
     /// mesh it was cut from; `synthetic[t]`: triangle `t` is synthetic
     /// (added when closing holes; `None`: every triangle measured);
@@ -948,11 +960,10 @@ impl FullySeen {
     pub fn cuts(&self, sections: &[Section]) -> Vec<(V3, f64)> {
         let mut cuts = Vec::with_capacity(2);
         if let (true, Some(s)) = (self.end_before, sections.get(self.first)) {
-            let n = s.normal.map(|c| -c);
-            cuts.push((n, dot(n, s.point)));
+            cuts.push(s.beyond(false));
         }
         if let (true, Some(s)) = (self.end_after, sections.get(self.last)) {
-            cuts.push((s.normal, dot(s.normal, s.point)));
+            cuts.push(s.beyond(true));
         }
         cuts
     }

@@ -483,11 +483,7 @@ pub fn accuracy(
     let volume_between_stations = stretch.is_some();
     let (model_volume_m3, truth_volume_m3) = match stretch {
         Some((first, last)) => {
-            let (a, b) = (&cuts[first], &cuts[last]);
-            let ends = [
-                (a.normal.map(|c| -c), -dot(a.normal, a.point)),
-                (b.normal, dot(b.normal, b.point)),
-            ];
+            let ends = [cuts[first].beyond(false), cuts[last].beyond(true)];
             let model = crate::survey::volume::volume_within(vertices, triangles, &ends)?;
             let truth: f64 = out[first..=last]
                 .windows(2)

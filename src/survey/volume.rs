@@ -217,6 +217,19 @@ mod tests {
             volume_between(&v, &t, [1.0, 0.0, 0.0], 1.0, 0.0),
             Err(VolumeError::BadStations { .. })
         ));
+        // Two cuts at the ends of a slab: the slab's volume; a cut that is
+        // not a number is refused.
+        let x = [1.0, 0.0, 0.0];
+        let within = volume_within(&v, &t, &[([-1.0, 0.0, 0.0], -0.25), (x, 0.75)]).unwrap();
+        assert!((within - 0.5).abs() < 1e-12, "{within}");
+        assert_eq!(
+            volume_within(&v, &t, &[]).unwrap(),
+            enclosed_volume(&v, &t).unwrap()
+        );
+        assert!(matches!(
+            volume_within(&v, &t, &[(x, f64::NAN)]),
+            Err(VolumeError::BadCut)
+        ));
         let open: Vec<[u32; 3]> = t[1..].to_vec();
         assert!(matches!(
             enclosed_volume(&v, &open),
