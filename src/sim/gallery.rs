@@ -44,6 +44,11 @@ pub enum Scene {
     /// through (0, R, 0), the sensor on its centreline heading +X, end walls
     /// at ±12 m of arc: sections belong along its centreline.
     CurvedGallery,
+    /// A drift of 111 m for traverses ([`crate::sim::traverse`]): straight
+    /// for 50 m along +X, a bend of 40° to the left, straight on for 40 m,
+    /// its section varying along it, rough walls, a 1 % grade, a side
+    /// drift to −Y at 30 m, end walls at both ends.
+    LongDrift,
 }
 
 /// The radius of [`Scene::CurvedGallery`]'s centreline, m.
@@ -102,6 +107,7 @@ impl Scene {
                     .min(1.7 - z)
                     .min(to_end);
             }
+            Scene::LongDrift => return crate::sim::traverse::free_space_distance(p),
             Scene::Demo | Scene::OpenDrift => {}
         }
         let floor = -1.3 + 0.05 * rough(x, y, 0.4);
@@ -217,7 +223,7 @@ impl Scene {
                 let (_, r) = PILLAR_ROOM_PILLAR;
                 Some(10.0 * 8.0 * 3.0 - PI * r * r * 3.0)
             }
-            Scene::Demo | Scene::OpenDrift => None,
+            Scene::Demo | Scene::OpenDrift | Scene::LongDrift => None,
         }
     }
 
@@ -267,7 +273,7 @@ const WET: [([f64; 3], f64); 5] = [
     ([4.0, 7.0, 0.0], 0.6),
 ];
 
-fn rough(a: f64, b: f64, phase: f64) -> f64 {
+pub(crate) fn rough(a: f64, b: f64, phase: f64) -> f64 {
     0.5 * (1.3 * a + 0.7 * b + phase).sin()
         + 0.3 * (3.1 * a - 2.3 * b + 2.0 * phase).sin()
         + 0.2 * (7.7 * a + 5.1 * b + 3.0 * phase).sin()
@@ -293,7 +299,8 @@ pub fn cast(o: [f64; 3], d: [f64; 3]) -> Option<f64> {
 pub(crate) struct Noise(pub(crate) u64);
 
 impl Noise {
-    fn uniform(&mut self) -> f64 {
+    /// A uniform sample in (0, 1).
+    pub(crate) fn uniform(&mut self) -> f64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;

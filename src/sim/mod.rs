@@ -7,3 +7,4 @@ pub mod demo;
 pub mod faults;
 pub mod field;
 pub mod gallery;
+pub mod traverse;

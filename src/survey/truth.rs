@@ -118,6 +118,9 @@ pub fn rock_volume(scene: Scene) -> Option<f64> {
     if scene == Scene::OpenDrift {
         return None;
     }
+    if scene == Scene::LongDrift {
+        return Some(crate::sim::traverse::excavation_volume_m3(ROCK_CELL_M));
+    }
     let (lo, hi) = free_box(scene);
     let cells = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / ROCK_CELL_M).ceil() as usize);
     let mut free = 0u64;
@@ -162,7 +165,7 @@ fn visible(scene: Scene, p: V3, base_cos: f64) -> bool {
 }
 
 /// Free-space intervals `[t0, t1)` along `o + t·d`, `t` in `[0, t_max]`.
-fn free_intervals(scene: Scene, o: V3, d: V3, t_max: f64) -> Vec<(f64, f64)> {
+pub(crate) fn free_intervals(scene: Scene, o: V3, d: V3, t_max: f64) -> Vec<(f64, f64)> {
     let at = |t: f64| scene.free_space_distance(add(o, d, t));
     let refine = |mut lo: f64, mut hi: f64, free_at_lo: bool| {
         for _ in 0..40 {
@@ -234,6 +237,7 @@ fn free_box(scene: Scene) -> (V3, V3) {
         // The arc's footprint: x within ±R sin(0.6) + 2, y from −2 to the
         // outer wall's rise at the ends.
         Scene::CurvedGallery => ([-13.5, -2.01, -1.31], [13.5, 6.5, 1.71]),
+        Scene::LongDrift => crate::sim::traverse::free_box(),
         _ => ([-12.01, -2.5, -1.45], [12.01, 10.01, 2.25]),
     }
 }

@@ -9,7 +9,7 @@
 pub mod register;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use register::{register, thin, RegisterConfig, RegisterError, Registration, Target};
+use register::{register_sliding, thin, RegisterConfig, RegisterError, Registration, Target};
 
 /// One station's mesh, in its own frame.
 #[derive(Clone, Copy, Debug)]
@@ -106,6 +106,144 @@ fn horizontal_axis(vertices: &[[f32; 3]]) -> Option<f64> {
     Some(angle)
 }
 
+/// Half the width of the band about the traced line whose vertices
+/// place its next point, m (wider than a gallery's half-width, narrower
+/// than a side drift's reach into it).
+pub const TRACE_HALF_WIDTH_M: f64 = 3.2;
+/// The traced line's step, m.
+pub const TRACE_STEP_M: f64 = 1.0;
+/// A traced point's heading is the chord between the points this many
+/// steps either side.
+const CHORD_STEPS: usize = 3;
+
+/// Traces a gallery through a station's `vertices` (its own frame) from
+/// the horizontal point `from` heading at the angle `heading` (radians
+/// about z) for `distance` metres: every [`TRACE_STEP_M`] the line steps on
+/// and is moved across to the middle between the walls there (the 5th and
+/// 95th percentiles of the vertices' offsets across it within a slab a
+/// step thick and [`TRACE_HALF_WIDTH_M`] either side), its heading turning
+/// halfway towards the step just made. Where a slab holds too few vertices
+/// the line runs straight on. The end point and the heading there.
+pub fn trace(
+    vertices: &[[f32; 3]],
+    from: [f64; 2],
+    heading: f64,
+    distance: f64,
+) -> ([f64; 2], f64) {
+    let path = trace_path(vertices, from, heading, distance);
+    path[path.len() - 1]
+}
+
+/// [`trace`]'s line: the start and every point it steps to, each with
+/// its heading.
+pub fn trace_path(
+    vertices: &[[f32; 3]],
+    from: [f64; 2],
+    heading: f64,
+    distance: f64,
+) -> Vec<([f64; 2], f64)> {
+    let mut p = from;
+    let mut angle = heading;
+    let mut gone = 0.0;
+    let mut across: Vec<f64> = Vec::new();
+    let mut path = vec![(p, angle)];
+    while gone < distance - 1e-9 {
+        let step = TRACE_STEP_M.min(distance - gone);
+        gone += step;
+        let (c, s) = (angle.cos(), angle.sin());
+        let ahead = [p[0] + step * c, p[1] + step * s];
+        across.clear();
+        for v in vertices {
+            let (dx, dy) = (f64::from(v[0]) - ahead[0], f64::from(v[1]) - ahead[1]);
+            let along = dx * c + dy * s;
+            let side = -dx * s + dy * c;
+            if along.abs() <= 0.5 * TRACE_STEP_M && side.abs() <= TRACE_HALF_WIDTH_M {
+                across.push(side);
+            }
+        }
+        let mut next = ahead;
+        if across.len() >= 20 {
+            across.sort_by(f64::total_cmp);
+            let at = |q: f64| across[((across.len() - 1) as f64 * q).round() as usize];
+            let middle = 0.5 * (at(0.05) + at(0.95));
+            next = [ahead[0] - middle * s, ahead[1] + middle * c];
+        }
+        let made = (next[1] - p[1]).atan2(next[0] - p[0]);
+        let mut turn = made - angle;
+        while turn > core::f64::consts::PI {
+            turn -= core::f64::consts::TAU;
+        }
+        while turn <= -core::f64::consts::PI {
+            turn += core::f64::consts::TAU;
+        }
+        angle += 0.5 * turn;
+        p = next;
+        path.push((p, angle));
+    }
+    // The heading the line steps with lags a bend; each point's heading is
+    // the chord between the points CHORD_STEPS either side (nearer the
+    // ends, as far as the line goes), centred on it in a bend and long
+    // enough that the walls' roughness barely turns it.
+    let n = path.len();
+    if n >= 2 {
+        let chord = |a: usize, b: usize| {
+            let (p, q) = (path[a].0, path[b].0);
+            (q[1] - p[1]).atan2(q[0] - p[0])
+        };
+        let headings: Vec<f64> = (0..n)
+            .map(|k| chord(k.saturating_sub(CHORD_STEPS), (k + CHORD_STEPS).min(n - 1)))
+            .collect();
+        for (point, h) in path.iter_mut().zip(headings) {
+            point.1 = h;
+        }
+    }
+    path
+}
+
+/// The pose `u` metres along a traced line (its points [`TRACE_STEP_M`]
+/// apart; interpolated, run on straight past either end): at the line,
+/// heading along it.
+fn along_path(path: &[([f64; 2], f64)], u: f64) -> Isometry3<f64> {
+    let last = path.len() - 1;
+    let k = ((u / TRACE_STEP_M).floor().max(0.0) as usize).min(last.saturating_sub(1));
+    let (p, a) = if last == 0 {
+        path[0]
+    } else {
+        let (p0, a0) = path[k];
+        let (p1, a1) = path[k + 1];
+        let f = u / TRACE_STEP_M - k as f64;
+        let (dx, dy) = (p1[0] - p0[0], p1[1] - p0[1]);
+        // Beyond the ends the line runs on straight (f outside [0, 1]).
+        let turn = if (0.0..=1.0).contains(&f) {
+            f * (a1 - a0)
+        } else {
+            0.0
+        };
+        ([p0[0] + f * dx, p0[1] + f * dy], a0 + turn)
+    };
+    Isometry3::from_parts(
+        Translation3::new(p[0], p[1], 0.0),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, a),
+    )
+}
+
+/// How far either way [`local_heading`] traces, m.
+pub const LOCAL_HEADING_M: f64 = 4.0;
+
+/// A station's heading where it stands: the direction between the
+/// gallery traced [`LOCAL_HEADING_M`] back and forth from its origin along
+/// its horizontal principal axis `axis` (radians).
+fn local_heading(vertices: &[[f32; 3]], axis: f64) -> f64 {
+    let (ahead, _) = trace(vertices, [0.0, 0.0], axis, LOCAL_HEADING_M);
+    let (behind, _) = trace(
+        vertices,
+        [0.0, 0.0],
+        axis + core::f64::consts::PI,
+        LOCAL_HEADING_M,
+    );
+    (ahead[1] - behind[1]).atan2(ahead[0] - behind[0])
+}
+
 /// Places each station in the first one's frame: station `k` registered
 /// onto station `k − 1` from the guess the traverse gives — yaw turning
 /// its horizontal principal axis onto the previous one's (the nearer of
@@ -132,20 +270,41 @@ pub fn chain(stations: &[Station<'_>], config: &ChainConfig) -> Result<Vec<Place
         guess: Isometry3::identity(),
         pair: None,
     }];
+    // Each station's own heading where it stands (the gallery traced a
+    // few metres either way from its principal axis), as an angle of its
+    // frame; its sign is settled by the traverse's direction below.
+    let local: Vec<f64> = stations
+        .iter()
+        .zip(&axes)
+        .map(|(s, &a)| local_heading(s.vertices, a))
+        .collect();
     // The direction of travel in the first station's frame.
-    let first = axes[0];
+    let first = local[0];
     let mut heading = Vector3::new(first.cos(), first.sin(), 0.0) * config.spacing_m.signum();
     let mut previous = Target::from_mesh(stations[0].vertices, stations[0].triangles);
     for k in 1..stations.len() {
         let prev_pose = placed[k - 1].pose;
-        // The previous station's axis, as a direction of its own frame,
-        // signed the way the traverse runs.
-        let a = axes[k - 1];
-        let mut along = Vector3::new(a.cos(), a.sin(), 0.0);
-        if (prev_pose.rotation * along).dot(&heading) < 0.0 {
-            along = -along;
+        // The previous station's heading, signed the way the traverse
+        // runs, then the gallery traced along it for the spacing.
+        let mut a = local[k - 1];
+        if (prev_pose.rotation * Vector3::new(a.cos(), a.sin(), 0.0)).dot(&heading) < 0.0 {
+            a += core::f64::consts::PI;
         }
-        let mut yaw = axes[k - 1] - axes[k];
+        let spacing = config.spacing_m.abs();
+        let path = trace_path(
+            stations[k - 1].vertices,
+            [0.0, 0.0],
+            a,
+            spacing + config.register.axial_search_m + TRACE_STEP_M,
+        );
+        let here = along_path(&path, spacing);
+        let (at, there) = (
+            [here.translation.vector.x, here.translation.vector.y],
+            here.rotation.euler_angles().2,
+        );
+        // Slid along the traced gallery where the walls leave it free.
+        let slide = |offset: f64| along_path(&path, spacing + offset) * here.inverse();
+        let mut yaw = there - local[k];
         while yaw > core::f64::consts::FRAC_PI_2 {
             yaw -= core::f64::consts::PI;
         }
@@ -153,11 +312,11 @@ pub fn chain(stations: &[Station<'_>], config: &ChainConfig) -> Result<Vec<Place
             yaw += core::f64::consts::PI;
         }
         let guess = Isometry3::from_parts(
-            Translation3::from(along * config.spacing_m.abs()),
+            Translation3::new(at[0], at[1], 0.0),
             UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
         );
         let source = thin(stations[k].vertices, config.register.sample_m);
-        let pair = register(&source, &previous, &guess, &config.register)
+        let pair = register_sliding(&source, &previous, &guess, &config.register, Some(&slide))
             .map_err(|source| TraverseError::Register { station: k, source })?;
         let pose = prev_pose * pair.pose;
         let step = pose.translation.vector - prev_pose.translation.vector;

@@ -50,7 +50,26 @@ pub struct RegisterConfig {
     /// A direction whose information is below this share of the largest
     /// is degenerate.
     pub degenerate_ratio: f64,
+    /// Along a degenerate translation, how far either way the surface's
+    /// texture is searched for a fit ([`axial_search`]), m (0: not
+    /// searched; the guess holds).
+    pub axial_search_m: f64,
+    /// The search's step, m.
+    pub axial_step_m: f64,
+    /// A fit found by the search must score better than every offset
+    /// more than [`AXIAL_APART_M`] from it by this share of its own score
+    /// (else the texture does not single it out and the guess holds).
+    pub axial_contrast: f64,
+    /// Once the texture fixed a degenerate translation, the weaker
+    /// directions are solved down to this share of the largest
+    /// information.
+    pub texture_ratio: f64,
 }
+
+/// Short registrations of [`axial_search`] that settled this far from
+/// the best one compete with it, m (nearer ones are the same fit, less
+/// well placed).
+pub const AXIAL_APART_M: f64 = 0.4;
 
 impl Default for RegisterConfig {
     fn default() -> Self {
@@ -61,6 +80,10 @@ impl Default for RegisterConfig {
             sample_m: 0.15,
             tolerance_m: 1e-5,
             degenerate_ratio: 0.01,
+            axial_search_m: 3.0,
+            axial_step_m: 0.25,
+            axial_contrast: 0.25,
+            texture_ratio: 1e-4,
         }
     }
 }
@@ -206,6 +229,29 @@ pub struct Registration {
     /// variance and the normal equations (0 along a degenerate direction:
     /// not estimated).
     pub sigma: [f64; 6],
+    /// Where the first pass left a translation degenerate and the axial
+    /// search found the surface's texture singling out one offset: the
+    /// search (the offset taken, m, and the contrast), after which the
+    /// weaker directions were solved too (down to
+    /// [`RegisterConfig::texture_ratio`]); `None` where nothing was
+    /// degenerate, or the texture did not fix it (the guess holds).
+    pub texture: Option<AxialFit>,
+    /// The information of the last pairs about the pose's right
+    /// perturbation `pose · (R(ω), τ)` in the source frame (`ω` then
+    /// `τ`), per m² of residual variance: `Σ jⱼ jⱼᵀ / σ²`, the pose graph's
+    /// weight for this pair (not scaled by any effective number of
+    /// independent pairs).
+    pub information_matrix: Matrix6<f64>,
+}
+
+/// What [`axial_search`] found along a degenerate translation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxialFit {
+    /// The offset taken along the slide, m.
+    pub offset_m: f64,
+    /// How much worse the best competing offset scored, as a share of the
+    /// best score.
+    pub contrast: f64,
 }
 
 impl Registration {
@@ -226,12 +272,31 @@ impl Registration {
 
 /// Registers the `source` points (a station's, in its own frame) onto
 /// `target` from `initial` (source → target), see the module
-/// documentation.
+/// documentation; a translation left degenerate is searched for the
+/// surface's texture straight along it ([`axial_search`]).
 pub fn register(
     source: &[[f64; 3]],
     target: &Target,
     initial: &Isometry3<f64>,
     config: &RegisterConfig,
+) -> Result<Registration, RegisterError> {
+    register_sliding(source, target, initial, config, None)
+}
+
+/// A slide along a gallery: the motion (in the target's frame) that
+/// carries a pose `offset` metres on along it (straight along a direction,
+/// or along a traced centreline round a bend).
+pub type Slide<'a> = &'a dyn Fn(f64) -> Isometry3<f64>;
+
+/// [`register`] with the search along `slide` where a direction is left
+/// degenerate (a bend's slide turns as it goes; `None`: straight along
+/// the degenerate translation, if one is).
+pub fn register_sliding(
+    source: &[[f64; 3]],
+    target: &Target,
+    initial: &Isometry3<f64>,
+    config: &RegisterConfig,
+    slide: Option<Slide<'_>>,
 ) -> Result<Registration, RegisterError> {
     for (name, v) in [
         ("start_distance_m", config.start_distance_m),
@@ -239,12 +304,17 @@ pub fn register(
         ("sample_m", config.sample_m),
         ("tolerance_m", config.tolerance_m),
         ("degenerate_ratio", config.degenerate_ratio),
+        ("axial_step_m", config.axial_step_m),
+        ("axial_contrast", config.axial_contrast),
+        ("texture_ratio", config.texture_ratio),
     ] {
         if !(v.is_finite() && v > 0.0) {
             return Err(RegisterError::BadConfig(name));
         }
     }
-    const MIN_POINTS: usize = 12;
+    if !(config.axial_search_m.is_finite() && config.axial_search_m >= 0.0) {
+        return Err(RegisterError::BadConfig("axial_search_m"));
+    }
     if source.len() < MIN_POINTS || target.len() < MIN_POINTS {
         return Err(RegisterError::TooFewPoints {
             moving: source.len(),
@@ -252,6 +322,142 @@ pub fn register(
             min: MIN_POINTS,
         });
     }
+    let first = iterate(source, target, initial, config, config.degenerate_ratio)?;
+    if first.degenerate.is_empty() || config.axial_search_m <= 0.0 {
+        return Ok(first);
+    }
+    let straight;
+    let slide: Slide<'_> = match (slide, degenerate_translation(&first)) {
+        (Some(s), _) => s,
+        (None, Some(axis)) => {
+            straight = move |offset: f64| {
+                Isometry3::translation(axis[0] * offset, axis[1] * offset, axis[2] * offset)
+            };
+            &straight
+        }
+        (None, None) => return Ok(first),
+    };
+    let Some((fit, shifted)) = axial_search(source, target, &first.pose, slide, config) else {
+        return Ok(first);
+    };
+    let mut second = iterate(source, target, &shifted, config, config.texture_ratio)?;
+    second.texture = Some(fit);
+    Ok(second)
+}
+
+/// Least source points (and pairs) a registration needs.
+const MIN_POINTS: usize = 12;
+
+/// The translation part of a degenerate direction that runs mostly along
+/// a translation (unit, the target's frame).
+fn degenerate_translation(r: &Registration) -> Option<[f64; 3]> {
+    r.degenerate.iter().find_map(|d| {
+        let t = Vector3::new(d[3], d[4], d[5]);
+        (t.norm() > 0.7).then(|| {
+            let u = t.normalize();
+            [u.x, u.y, u.z]
+        })
+    })
+}
+
+/// The surface's texture searched along a degenerate direction: from
+/// `pose` moved by `slide` at offsets every
+/// [`RegisterConfig::axial_step_m`] within ±[`RegisterConfig::axial_search_m`],
+/// a short registration of every fourth source point (at most
+/// [`SEARCH_ITERATIONS`], pairing from 0.5 m down to 0.1 m, the
+/// degenerate direction held) settles the other directions, and each
+/// offset is scored by the sum of truncated squared point-to-plane
+/// residuals there (at most the final pairing distance squared, for a
+/// point with no target vertex within 0.5 m too). The best offset is taken
+/// where every registration that settled more than [`AXIAL_APART_M`] from
+/// its pose scores worse by
+/// [`RegisterConfig::axial_contrast`] of its score (a round, featureless
+/// tunnel scores alike everywhere: `None`); the pose its short
+/// registration reached comes with it.
+pub fn axial_search(
+    source: &[[f64; 3]],
+    target: &Target,
+    pose: &Isometry3<f64>,
+    slide: Slide<'_>,
+    config: &RegisterConfig,
+) -> Option<(AxialFit, Isometry3<f64>)> {
+    let cap = config.final_distance_m * config.final_distance_m;
+    let reach = 0.25;
+    let sample: Vec<[f64; 3]> = source.iter().step_by(4).copied().collect();
+    if sample.len() < MIN_POINTS {
+        return None;
+    }
+    let short = RegisterConfig {
+        max_iterations: SEARCH_ITERATIONS,
+        start_distance_m: 0.5,
+        final_distance_m: 0.1,
+        ..*config
+    };
+    let score = |at: &Isometry3<f64>| -> f64 {
+        sample
+            .iter()
+            .map(|p| {
+                let x = at * Point3::from(*p);
+                let nearest = target
+                    .tree
+                    .nearest_one::<SquaredEuclidean>(&[x.x, x.y, x.z]);
+                if nearest.distance > reach {
+                    return cap;
+                }
+                let k = nearest.item as usize;
+                let r = target.normals[k].dot(&(x.coords - Vector3::from(target.points[k])));
+                (r * r).min(cap)
+            })
+            .sum()
+    };
+    let steps = (config.axial_search_m / config.axial_step_m).floor() as i64;
+    if steps < 1 {
+        return None;
+    }
+    let tried: Vec<(f64, f64, Isometry3<f64>)> = (-steps..=steps)
+        .filter_map(|k| {
+            let offset = k as f64 * config.axial_step_m;
+            let start = slide(offset) * pose;
+            let settled = iterate(&sample, target, &start, &short, config.degenerate_ratio)
+                .map(|r| r.pose)
+                .unwrap_or(start);
+            Some((offset, score(&settled), settled))
+        })
+        .collect();
+    let (best, low, at) = tried.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied()?;
+    // The rivals are the short registrations that settled elsewhere (two
+    // starts may settle at the same pose where the surface pulls them).
+    let rival = tried
+        .iter()
+        .filter(|(_, _, p)| (p.translation.vector - at.translation.vector).norm() > AXIAL_APART_M)
+        .map(|&(_, s, _)| s)
+        .fold(f64::INFINITY, f64::min);
+    let contrast = if low > 0.0 {
+        (rival - low) / low
+    } else {
+        f64::INFINITY
+    };
+    (contrast >= config.axial_contrast).then_some((
+        AxialFit {
+            offset_m: best,
+            contrast,
+        },
+        at,
+    ))
+}
+
+/// Iterations of each of [`axial_search`]'s short registrations.
+pub const SEARCH_ITERATIONS: usize = 12;
+
+/// Gauss–Newton iterations from `initial`, directions below `ratio` of the
+/// largest information held (see the module documentation).
+fn iterate(
+    source: &[[f64; 3]],
+    target: &Target,
+    initial: &Isometry3<f64>,
+    config: &RegisterConfig,
+    ratio: f64,
+) -> Result<Registration, RegisterError> {
     let centroid = source
         .iter()
         .fold(Vector3::zeros(), |s, p| s + Vector3::from(*p))
@@ -276,11 +482,16 @@ pub fn register(
         degenerate: Vec::new(),
         radius_m: radius,
         sigma: [0.0; 6],
+        texture: None,
+        information_matrix: Matrix6::zeros(),
     };
     for iteration in 0..config.max_iterations {
         let c = pose * Point3::from(centroid);
         let mut h = Matrix6::<f64>::zeros();
         let mut g = Vector6::<f64>::zeros();
+        // The same pairs' Jacobian for a right perturbation in the source
+        // frame (the pose graph's parameters): `[p × Rᵀn, Rᵀn]`.
+        let mut right = Matrix6::<f64>::zeros();
         let (mut pairs, mut squares) = (0usize, 0.0);
         // Paired with the nearest vertex within the start distance (the
         // samples of a far wall lie decimetres apart), kept where the
@@ -305,6 +516,10 @@ pub fn register(
             let j = Vector6::new(arm.x, arm.y, arm.z, n.x, n.y, n.z).component_mul(&scale);
             h += j * j.transpose();
             g += j * r;
+            let m = pose.rotation.inverse() * n;
+            let lever = Vector3::from(*p).cross(&m);
+            let jr = Vector6::new(lever.x, lever.y, lever.z, m.x, m.y, m.z);
+            right += jr * jr.transpose();
             pairs += 1;
             squares += r * r;
         }
@@ -325,7 +540,7 @@ pub fn register(
         for i in 0..6 {
             let lambda = eigen.eigenvalues[i];
             let v = eigen.eigenvectors.column(i).into_owned();
-            if lambda < config.degenerate_ratio * largest || lambda <= 0.0 {
+            if lambda < ratio * largest || lambda <= 0.0 {
                 degenerate.push([v[0], v[1], v[2], v[3], v[4], v[5]]);
                 continue;
             }
@@ -366,6 +581,8 @@ pub fn register(
                 sigma2[4].sqrt(),
                 sigma2[5].sqrt(),
             ],
+            texture: None,
+            information_matrix: right / variance.max(1e-12),
         };
         let at_final = distance <= config.final_distance_m;
         if moved < config.tolerance_m && at_final {
