@@ -127,6 +127,15 @@ pub fn free_box() -> ([f64; 3], [f64; 3]) {
 /// all, the others in cells of `cell_m` each counting the free share
 /// `½ + d / cell` (clamped) of its centre's distance `d`.
 pub fn excavation_volume_m3(cell_m: f64) -> f64 {
+    excavation_volume_where(cell_m, &|_| true)
+}
+
+/// [`excavation_volume_m3`] of the part where `inside` holds (tested at
+/// each cell's centre; a block is counted whole only where it holds at
+/// all eight corners and the centre, and left out where it holds at none
+/// of them: `inside` should be an intersection of half-spaces, a slab),
+/// m³.
+pub fn excavation_volume_where(cell_m: f64, inside: &dyn Fn([f64; 3]) -> bool) -> f64 {
     let (lo, hi) = free_box();
     let block = 0.8;
     let cells = (block / cell_m).round().max(1.0) as usize;
@@ -144,7 +153,19 @@ pub fn excavation_volume_m3(cell_m: f64) -> f64 {
                 ];
                 let centre = corner.map(|c| c + block / 2.0);
                 let d = free_space_distance(centre);
-                if d > 1.2 * half_diagonal {
+                let corners_inside = (0..8).all(|m| {
+                    inside([0, 1, 2].map(|a| corner[a] + block * f64::from((m >> a) & 1)))
+                }) && inside(centre);
+                // Neither the corners nor the centre inside: the block is
+                // left out (for the half-spaces of a slab, a block whose
+                // corners are all beyond one plane is wholly beyond it).
+                let corners_outside = !(0..8).any(|m| {
+                    inside([0, 1, 2].map(|a| corner[a] + block * f64::from((m >> a) & 1)))
+                }) && !inside(centre);
+                if corners_outside {
+                    continue;
+                }
+                if d > 1.2 * half_diagonal && corners_inside {
                     volume += block * block * block;
                     continue;
                 }
@@ -160,11 +181,97 @@ pub fn excavation_volume_m3(cell_m: f64) -> f64 {
                                 corner[1] + (b as f64 + 0.5) * cell,
                                 corner[2] + (c as f64 + 0.5) * cell,
                             ];
-                            free += (0.5 + free_space_distance(p) / cell).clamp(0.0, 1.0);
+                            if inside(p) {
+                                free += (0.5 + free_space_distance(p) / cell).clamp(0.0, 1.0);
+                            }
                         }
                     }
                 }
                 volume += free * cell * cell * cell;
+            }
+        }
+    }
+    volume
+}
+
+/// Whether a station at `pose` sees the free-space point `p` of the long
+/// drift: within [`gallery::MAX_RANGE_M`], outside the motor base's blind
+/// cone of `base_cone_deg` about the rig's own down, and no rock between
+/// (sphere tracing; a point within 0.15 m of where the trace stops counts
+/// as reached, so cells at the walls are seen from where their surface is).
+pub fn seen_from(pose: &StationPose, base_cone_deg: f64, p: [f64; 3]) -> bool {
+    let o = pose.translation;
+    let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if len > gallery::MAX_RANGE_M {
+        return false;
+    }
+    if len < 1e-9 {
+        return true;
+    }
+    let u = d.map(|c| c / len);
+    // The rig's down in the scene is −(its z axis): the rotation's third
+    // column.
+    let r = &pose.rotation;
+    let down = [-r[0][2], -r[1][2], -r[2][2]];
+    if u[0] * down[0] + u[1] * down[1] + u[2] * down[2] > base_cone_deg.to_radians().cos() {
+        return false;
+    }
+    let mut t = 0.0;
+    for _ in 0..2000 {
+        if len - t < 0.15 {
+            return true;
+        }
+        let s = free_space_distance([o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]]);
+        if s < 1e-3 {
+            return false;
+        }
+        t += 0.9 * s;
+    }
+    false
+}
+
+/// The part of the long drift's free space that some station sees
+/// ([`seen_from`]) and where `inside` holds, m³: cells of `cell_m`, each
+/// counting its centre's free share (as [`excavation_volume_where`]) where
+/// a station sees the centre (the nearest stations tried first).
+pub fn visible_volume_m3(
+    stations: &[StationPose],
+    base_cone_deg: f64,
+    cell_m: f64,
+    inside: &dyn Fn([f64; 3]) -> bool,
+) -> f64 {
+    let (lo, hi) = free_box();
+    let counts = [0, 1, 2].map(|a| ((hi[a] - lo[a]) / cell_m).ceil() as usize);
+    let mut volume = 0.0;
+    let mut order: Vec<usize> = (0..stations.len()).collect();
+    for i in 0..counts[0] {
+        let x = lo[0] + (i as f64 + 0.5) * cell_m;
+        for j in 0..counts[1] {
+            let y = lo[1] + (j as f64 + 0.5) * cell_m;
+            // A column far from the free space is skipped whole.
+            if free_space_distance([x, y, 0.5 * (lo[2] + hi[2])]) < -(hi[2] - lo[2]) {
+                continue;
+            }
+            order.sort_by(|&a, &b| {
+                let d = |k: usize| {
+                    let t = stations[k].translation;
+                    (t[0] - x).powi(2) + (t[1] - y).powi(2)
+                };
+                d(a).total_cmp(&d(b))
+            });
+            for k in 0..counts[2] {
+                let p = [x, y, lo[2] + (k as f64 + 0.5) * cell_m];
+                let share = (0.5 + free_space_distance(p) / cell_m).clamp(0.0, 1.0);
+                if share <= 0.0 || !inside(p) {
+                    continue;
+                }
+                if order
+                    .iter()
+                    .any(|&s| seen_from(&stations[s], base_cone_deg, p))
+                {
+                    volume += share * cell_m * cell_m * cell_m;
+                }
             }
         }
     }

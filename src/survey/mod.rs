@@ -11,5 +11,5 @@ pub mod drawings;
 pub mod plots;
 pub mod section;
 pub mod truth;
-mod vec3;
+pub(crate) mod vec3;
 pub mod volume;

@@ -182,6 +182,98 @@ pub fn volume_within(
     Ok(kept)
 }
 
+/// The volume of a closed mesh between two planes that need not be
+/// parallel: the part on `lower.0 · x >= lower.1` and on `upper.0 · x <=
+/// upper.1` (unit normals; `None`: unbounded that way), m³ — a slab of a
+/// traverse between the planes square to its centreline. Where the two
+/// planes meet, what lies beyond both of them (a wedge) is counted back
+/// once ([`volume_within`] would take it away twice).
+pub fn volume_in_slab(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    lower: Option<(V3, f64)>,
+    upper: Option<(V3, f64)>,
+) -> Result<f64, VolumeError> {
+    let below = lower.map(|(n, o)| (n.map(|c| -c), -o));
+    let cuts: Vec<(V3, f64)> = below.into_iter().chain(upper).collect();
+    let mut kept = volume_within(vertices, triangles, &cuts)?;
+    if let [a, b] = cuts[..] {
+        kept += volume_beyond_both(vertices, triangles, a, b);
+    }
+    Ok(kept)
+}
+
+/// The volume of a closed mesh on `a.0 · x >= a.1` and on `b.0 · x >= b.1`
+/// together, m³: each triangle clipped to both half-spaces, tetrahedra to
+/// a point on both planes (so their caps add nothing). 0 where no vertex
+/// lies beyond both (parallel planes bounding a slab, or a wedge the
+/// model does not reach).
+fn volume_beyond_both(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    a: (V3, f64),
+    b: (V3, f64),
+) -> f64 {
+    let beyond = |p: V3| dot(p, a.0) >= a.1 && dot(p, b.0) >= b.1;
+    if !vertices.iter().any(|v| beyond(widen(*v))) {
+        return 0.0;
+    }
+    let line = cross(a.0, b.0);
+    let ll = dot(line, line);
+    if ll < 1e-18 {
+        // Parallel planes: the half-spaces nest, the inner one is the
+        // region beyond both.
+        let (n, o) = if dot(a.0, b.0) > 0.0 {
+            if a.1 * dot(a.0, b.0) >= b.1 {
+                a
+            } else {
+                b
+            }
+        } else {
+            return 0.0;
+        };
+        return volume_above(vertices, triangles, n, o);
+    }
+    // The point of both planes nearest the origin of the line's
+    // parametrisation: p = (o_a (n_b × l) + o_b (l × n_a)) / |l|².
+    let origin = {
+        let p = cross(b.0, line).map(|c| c * a.1);
+        let q = cross(line, a.0).map(|c| c * b.1);
+        [0, 1, 2].map(|k| (p[k] + q[k]) / ll)
+    };
+    let planes = [a, b];
+    let mut sum = 0.0;
+    for t in triangles {
+        let mut poly: Vec<V3> = t
+            .iter()
+            .map(|&i| sub(widen(vertices[i as usize]), origin))
+            .collect();
+        for (n, o) in planes {
+            let o = o - dot(n, origin);
+            let mut next = Vec::with_capacity(poly.len() + 1);
+            for k in 0..poly.len() {
+                let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+                let (dp, dq) = (dot(p, n) - o, dot(q, n) - o);
+                if dp >= 0.0 {
+                    next.push(p);
+                }
+                if (dp >= 0.0) != (dq >= 0.0) {
+                    let s = dp / (dp - dq);
+                    next.push([0, 1, 2].map(|c| p[c] + s * (q[c] - p[c])));
+                }
+            }
+            poly = next;
+            if poly.len() < 3 {
+                break;
+            }
+        }
+        for k in 1..poly.len().saturating_sub(1) {
+            sum += dot(poly[0], cross(poly[k], poly[k + 1])) / 6.0;
+        }
+    }
+    sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -189,6 +281,27 @@ mod tests {
     /// The unit cube [0,1]³, wound outwards.
     fn cube() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
         crate::mesh::test_box([0.0; 3], [1.0; 3])
+    }
+
+    /// The unit cube between two planes that meet: the exact prism, with
+    /// the wedge beyond both counted once.
+    #[test]
+    fn a_slab_between_planes_that_meet() {
+        let (v, t) = cube();
+        let s = 0.5f64.sqrt();
+        // x >= 0.25, and below the plane through (0.75, 0) turned 45°
+        // about z: x + y <= 0.75 + 0 → the part x ≥ 0.25, x + y ≤ 0.75.
+        let lower = ([1.0, 0.0, 0.0], 0.25);
+        let upper = ([s, s, 0.0], 0.75 * s);
+        let got = volume_in_slab(&v, &t, Some(lower), Some(upper)).unwrap();
+        // The triangle 0.25 ≤ x, y ≥ 0, x + y ≤ 0.75: legs 0.5 → area 0.125.
+        assert!((got - 0.125).abs() < 1e-9, "{got}");
+        // Parallel planes: a plain slab; one side only: a half-space.
+        let got = volume_in_slab(&v, &t, Some(lower), Some(([1.0, 0.0, 0.0], 0.5))).unwrap();
+        assert!((got - 0.25).abs() < 1e-9, "{got}");
+        let got = volume_in_slab(&v, &t, None, Some(([1.0, 0.0, 0.0], 0.5))).unwrap();
+        assert!((got - 0.5).abs() < 1e-9, "{got}");
+        assert!((volume_in_slab(&v, &t, None, None).unwrap() - 1.0).abs() < 1e-12);
     }
 
     #[test]

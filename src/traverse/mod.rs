@@ -6,6 +6,8 @@
 //! conditioning and held at the initial guess; and a chain of stations
 //! placed pair by pair ([`chain`], `oramg traverse`).
 
+pub mod graph;
+pub mod model;
 pub mod register;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -59,12 +61,18 @@ pub enum TraverseError {
     /// No station given.
     #[error("a traverse needs at least one station")]
     NoStations,
+    /// A traverse setting is out of range.
+    #[error("traverse setting {0} must be a positive finite number")]
+    BadSetting(&'static str),
     /// The spacing is not a finite number.
     #[error("the station spacing must be a finite number of metres, not {0}")]
     BadSpacing(f64),
     /// A station has no horizontal extent to find its axis from.
     #[error("station {0} has no vertices spread horizontally: no gallery axis to start from")]
     NoAxis(usize),
+    /// The pose graph could not be solved.
+    #[error("the pose graph: {0}")]
+    Graph(#[from] graph::GraphError),
     /// A pair did not register.
     #[error("station {station} onto station {}: {source}", station - 1)]
     Register {
@@ -331,4 +339,184 @@ pub fn chain(stations: &[Station<'_>], config: &ChainConfig) -> Result<Vec<Place
         previous = Target::from_mesh(stations[k].vertices, stations[k].triangles);
     }
     Ok(placed)
+}
+
+/// How [`solve`] places a traverse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraverseConfig {
+    /// The chain of consecutive pairs.
+    pub chain: ChainConfig,
+    /// Stations not consecutive are registered too where the chain puts
+    /// them within this distance of each other, m (0: consecutive pairs
+    /// only).
+    pub overlap_m: f64,
+    /// A non-consecutive pair is kept as an edge when it converged, has
+    /// at least this many pairs and a residual no more than
+    /// [`TraverseConfig::extra_rmse_factor`] times the consecutive pairs'
+    /// median.
+    pub extra_min_pairs: usize,
+    /// See [`TraverseConfig::extra_min_pairs`].
+    pub extra_rmse_factor: f64,
+    /// The share of a registration's information the graph trusts: its
+    /// residuals are correlated over the surface (the same rock seen by
+    /// neighbouring points), so they do not count as independent.
+    pub information_share: f64,
+    /// The trust in the guess along a direction the walls leave free
+    /// (the spacing), m (its rotation's: [`TraverseConfig::guess_sigma_deg`]).
+    pub guess_sigma_m: f64,
+    /// See [`TraverseConfig::guess_sigma_m`], degrees.
+    pub guess_sigma_deg: f64,
+}
+
+impl Default for TraverseConfig {
+    fn default() -> Self {
+        TraverseConfig {
+            chain: ChainConfig::default(),
+            overlap_m: 25.0,
+            extra_min_pairs: 1000,
+            extra_rmse_factor: 1.5,
+            information_share: 0.01,
+            guess_sigma_m: 0.5,
+            guess_sigma_deg: 2.0,
+        }
+    }
+}
+
+/// A registered pair of the traverse: an edge of its pose graph.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pair {
+    /// The fixed station.
+    pub from: usize,
+    /// The station registered onto it.
+    pub to: usize,
+    /// The registration (`to` in `from`'s frame).
+    pub registration: Registration,
+    /// Whether it is an edge of the graph (a non-consecutive pair that
+    /// did not register well enough is reported, not used).
+    pub used: bool,
+}
+
+/// A traverse placed: the chain, the pairs and the optimised graph.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solution {
+    /// The chain of consecutive pairs ([`chain`]): the graph's start.
+    pub chained: Vec<Placed>,
+    /// Every pair registered: the consecutive ones, then the others.
+    pub pairs: Vec<Pair>,
+    /// The optimised poses (station 0's frame) and their covariances.
+    pub graph: graph::Solved,
+}
+
+impl Solution {
+    /// Station `k`'s standard deviations: position along x, y, z (m) and
+    /// yaw (degrees), in station 0's frame.
+    pub fn sigma(&self, k: usize) -> ([f64; 3], f64) {
+        let c = &self.graph.covariance[k];
+        let r = self.graph.poses[k].rotation.to_rotation_matrix();
+        // The right perturbation's translation is in the station's frame.
+        let t = r.matrix() * c.fixed_view::<3, 3>(3, 3) * r.matrix().transpose();
+        let w = r.matrix() * c.fixed_view::<3, 3>(0, 0) * r.matrix().transpose();
+        (
+            [t[(0, 0)].sqrt(), t[(1, 1)].sqrt(), t[(2, 2)].sqrt()],
+            w[(2, 2)].sqrt().to_degrees(),
+        )
+    }
+}
+
+/// The graph's weight for a registration: its information scaled by
+/// `share`, plus the guess's trust along every direction (which only
+/// counts where the walls fix nothing).
+fn edge_information(r: &Registration, config: &TraverseConfig) -> nalgebra::Matrix6<f64> {
+    let prior_t = 1.0 / (config.guess_sigma_m * config.guess_sigma_m);
+    let prior_r = 1.0 / config.guess_sigma_deg.to_radians().powi(2);
+    let mut info = r.information_matrix * config.information_share;
+    for k in 0..3 {
+        info[(k, k)] += prior_r;
+        info[(k + 3, k + 3)] += prior_t;
+    }
+    info
+}
+
+/// Places a traverse: the chain of consecutive pairs ([`chain`]), then
+/// every two stations not consecutive that the chain puts within
+/// [`TraverseConfig::overlap_m`] registered from the chain's relative
+/// pose (a station two on, the start seen again at a loop's end), and the
+/// pose graph of all the pairs optimised ([`graph::optimise`]).
+pub fn solve(stations: &[Station<'_>], config: &TraverseConfig) -> Result<Solution, TraverseError> {
+    if !(config.overlap_m.is_finite() && config.overlap_m >= 0.0) {
+        return Err(TraverseError::BadSetting("overlap_m"));
+    }
+    for (name, v) in [
+        ("information_share", config.information_share),
+        ("guess_sigma_m", config.guess_sigma_m),
+        ("guess_sigma_deg", config.guess_sigma_deg),
+        ("extra_rmse_factor", config.extra_rmse_factor),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(TraverseError::BadSetting(name));
+        }
+    }
+    let chained = chain(stations, &config.chain)?;
+    let mut pairs: Vec<Pair> = chained
+        .iter()
+        .enumerate()
+        .filter_map(|(k, p)| {
+            p.pair.clone().map(|registration| Pair {
+                from: k - 1,
+                to: k,
+                registration,
+                used: true,
+            })
+        })
+        .collect();
+    let mut rmse: Vec<f64> = pairs.iter().map(|p| p.registration.rmse_m).collect();
+    rmse.sort_by(f64::total_cmp);
+    let median_rmse = rmse.get(rmse.len() / 2).copied().unwrap_or(f64::INFINITY);
+    let n = stations.len();
+    let mut targets: Vec<Option<Target>> = (0..n).map(|_| None).collect();
+    for i in 0..n {
+        for j in i + 2..n {
+            let relative = chained[i].pose.inverse() * chained[j].pose;
+            if relative.translation.vector.norm() > config.overlap_m {
+                continue;
+            }
+            let target = targets[i].get_or_insert_with(|| {
+                Target::from_mesh(stations[i].vertices, stations[i].triangles)
+            });
+            let source = thin(stations[j].vertices, config.chain.register.sample_m);
+            let Ok(registration) =
+                register::register(&source, target, &relative, &config.chain.register)
+            else {
+                continue;
+            };
+            let used = registration.converged
+                && registration.pairs >= config.extra_min_pairs
+                && registration.rmse_m <= config.extra_rmse_factor * median_rmse
+                && (registration.pose.translation.vector - relative.translation.vector).norm()
+                    < 0.5;
+            pairs.push(Pair {
+                from: i,
+                to: j,
+                registration,
+                used,
+            });
+        }
+    }
+    let edges: Vec<graph::Edge> = pairs
+        .iter()
+        .filter(|p| p.used)
+        .map(|p| graph::Edge {
+            from: p.from,
+            to: p.to,
+            measured: p.registration.pose,
+            information: edge_information(&p.registration, config),
+        })
+        .collect();
+    let initial: Vec<Isometry3<f64>> = chained.iter().map(|p| p.pose).collect();
+    let graph = graph::optimise(&initial, &edges)?;
+    Ok(Solution {
+        chained,
+        pairs,
+        graph,
+    })
 }
