@@ -286,3 +286,158 @@ fn a_chain_refuses_bad_input() {
         Err(TraverseError::NoAxis(0))
     );
 }
+
+/// Scans every station of a simulated long-drift traverse with `rig`
+/// (8 mm noise, each station its own noise), meshed in its own frame.
+fn traverse_stations(
+    rig: &oramg_core::rig::ValidRig,
+    stations: &[oramg::sim::traverse::SimStation],
+) -> Vec<(Vec<[f32; 3]>, Vec<[u32; 3]>)> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut out: Vec<Option<(Vec<[f32; 3]>, Vec<[u32; 3]>)>> = vec![None; stations.len()];
+    let done = std::sync::Mutex::new(&mut out);
+    std::thread::scope(|scope| {
+        for _ in 0..2 {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(s) = stations.get(k) else { break };
+                let config = oramg::sim::traverse::station_gallery(8.0, 11, k);
+                let scan = gallery::scan_from(rig, &config, &s.pose);
+                let run = run_rig(rig, &scan.ranges).unwrap();
+                let mesh = (
+                    run.executor.vertices().to_vec(),
+                    run.executor.triangles_out().to_vec(),
+                );
+                done.lock().unwrap()[k] = Some(mesh);
+            });
+        }
+    });
+    out.into_iter().map(Option::unwrap).collect()
+}
+
+/// The goals on a simulated traverse of the long drift (111 m,
+/// a 40° bend, a side drift, a varying section; stations 8–12 m apart,
+/// yaw ±15°, tilts ±1.5°, offsets ±0.3 m) from the spacing guess (10 m)
+/// alone: consecutive pairs within 1 cm and 0.05° (median), the last
+/// station within 10 cm of where it is, the joined model's volume within
+/// 1 % of what the stations see, the sections' areas within 0.5 % of the
+/// excavation's (median), and a pose uncertainty that grows along the
+/// traverse.
+fn a_simulated_traverse_meets_the_goals(rig: oramg_core::rig::ValidRig, table: &str) {
+    use oramg::sim::traverse as sim;
+    use oramg::traverse::{model, solve, Station, TraverseConfig};
+    let stations = sim::stations(&sim::TraverseSimConfig::default());
+    assert!(stations.len() >= 10);
+    let meshes = traverse_stations(&rig, &stations);
+    let st: Vec<Station<'_>> = meshes
+        .iter()
+        .map(|(v, t)| Station {
+            vertices: v,
+            triangles: t,
+        })
+        .collect();
+    let solution = solve(&st, &TraverseConfig::default()).unwrap();
+    let truth = |k: usize| stations[0].pose.isometry().inverse() * stations[k].pose.isometry();
+    let mut translation: Vec<f64> = Vec::new();
+    let mut rotation: Vec<f64> = Vec::new();
+    for p in solution.pairs.iter().filter(|p| p.to == p.from + 1) {
+        let want = stations[p.from].pose.isometry().inverse() * stations[p.to].pose.isometry();
+        let (dt, da) = error(&p.registration.pose, &want);
+        translation.push(dt);
+        rotation.push(da);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mt, mr) = (median(&mut translation), median(&mut rotation));
+    assert!(
+        mt <= 0.01 && mr <= 0.05,
+        "{table}: pairs {translation:?} m, {rotation:?}°"
+    );
+    // Some pairs needed the walls' texture along the gallery, and some
+    // non-consecutive pairs joined the graph.
+    assert!(solution
+        .pairs
+        .iter()
+        .any(|p| p.registration.texture.is_some()));
+    assert!(solution.pairs.iter().any(|p| p.to > p.from + 1 && p.used));
+    let last = stations.len() - 1;
+    // The traverse's length: its legs added up.
+    let travelled: f64 = (1..stations.len())
+        .map(|k| (truth(k).translation.vector - truth(k - 1).translation.vector).norm())
+        .sum();
+    assert!(travelled >= 100.0, "{travelled}");
+    let (end, _) = error(&solution.graph.poses[last], &truth(last));
+    assert!(end <= 0.10, "{table}: the last station {end} m off");
+    let (sigma_first, _) = solution.sigma(1);
+    let (sigma_last, _) = solution.sigma(last);
+    let size = |s: [f64; 3]| (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+    assert!(
+        size(sigma_last) > 2.0 * size(sigma_first) && size(sigma_last) > 0.2 * end,
+        "{table}: σ {sigma_first:?} → {sigma_last:?}, off {end}"
+    );
+    // The model, in station 0's frame; the truth in the drift's.
+    let joined = model::build(&st, &solution.graph.poses, &model::ModelConfig::default()).unwrap();
+    let world = stations[0].pose.isometry();
+    let poses: Vec<StationPose> = stations.iter().map(|s| s.pose).collect();
+    let seen = sim::visible_volume_m3(&poses, GalleryConfig::default().base_cone_deg, 0.2, &|_| {
+        true
+    });
+    let volume_error = joined.volume_m3() / seen - 1.0;
+    assert!(
+        volume_error.abs() <= 0.01,
+        "{table}: volume {} against {seen} m³",
+        joined.volume_m3()
+    );
+    let mut errors: Vec<f64> = joined
+        .sections
+        .iter()
+        .step_by(2)
+        .map(|s| {
+            let n = world.rotation * Vector3::from(s.section.normal);
+            let p = world * nalgebra::Point3::from(s.section.point);
+            let truth = sim::section_area_m2([n.x, n.y, n.z], [p.x, p.y, p.z], 16.0);
+            (s.section.area_m2() / truth - 1.0).abs()
+        })
+        .collect();
+    assert!(errors.len() > 100, "{}", errors.len());
+    let section_median = median(&mut errors);
+    assert!(
+        section_median <= 0.005,
+        "{table}: sections' median {section_median}"
+    );
+    // Every station owns a slab; the joined model carries each one's
+    // triangles.
+    assert_eq!(joined.slabs.len(), stations.len());
+    for k in 0..stations.len() as u32 {
+        assert!(joined.triangle_station.contains(&k));
+    }
+    eprintln!(
+        "{table}: pairs median {:.2} mm {:.4}°, worst {:.2} mm {:.4}°; end {:.1} mm over {travelled:.1} m; volume {:+.2} %; sections median {:.3} %",
+        mt * 1e3,
+        mr,
+        translation.last().unwrap() * 1e3,
+        rotation.last().unwrap(),
+        end * 1e3,
+        volume_error * 100.0,
+        section_median * 100.0
+    );
+}
+
+#[test]
+fn a_simulated_traverse_with_the_thesis_table_meets_the_goals() {
+    a_simulated_traverse_meets_the_goals(demo_rig().into_valid().unwrap(), "thesis");
+}
+
+#[test]
+fn a_simulated_traverse_with_a_real_os1_16_table_meets_the_goals() {
+    let text = std::fs::read_to_string(
+        crate::common::ouster_data_dir().join("1_14_beta_os1-991937000062-16A0_legacy.json"),
+    )
+    .unwrap();
+    let info = oramg::io::metadata::SensorInfo::from_json(&text).unwrap();
+    let mut rig = info.rig(&demo_rig().motor_deg).unwrap();
+    rig.min_range_mm = demo_rig().min_range_mm;
+    a_simulated_traverse_meets_the_goals(rig.into_valid().unwrap(), "OS-1-16");
+}

@@ -317,13 +317,13 @@ pub struct TraverseSimConfig {
 }
 
 impl Default for TraverseSimConfig {
-    /// Stations 8–12 m apart from 5 m to at least 5 m before the far end,
+    /// Stations 8–12 m apart from 3 m to at least 3 m before the far end,
     /// yaw ±15°, tilts ±1.5°, offsets ±0.3 m across (±0.05 m up).
     fn default() -> Self {
         TraverseSimConfig {
-            first_m: 5.0,
+            first_m: 3.0,
             spacing_m: (8.0, 12.0),
-            last_clearance_m: 5.0,
+            last_clearance_m: 3.0,
             yaw_deg: 15.0,
             tilt_deg: 1.5,
             offset_m: 0.3,

@@ -30,6 +30,11 @@ use crate::survey::volume::{volume_in_slab, VolumeError};
 
 use super::Station;
 
+/// Holes subtending up to this solid angle are filled in a traverse's
+/// station models (the default closing caps those beyond 0.35 sr from the
+/// sensor): the motor base's blind cone of 30° half-angle, 0.84 sr.
+pub const BLIND_CONE_FILL_SR: f64 = 1.0;
+
 /// How the joined model is made.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModelConfig {
@@ -50,7 +55,14 @@ impl Default for ModelConfig {
             step_m: 0.5,
             run_on_m: 20.0,
             smoothing_rounds: 4,
-            close: CloseConfig::default(),
+            // The floor under a station (the motor base's blind cone,
+            // 0.84 sr) is seen by its neighbours: filled across, not
+            // capped from the sensor (which would cut a cone out of every
+            // slab's floor).
+            close: CloseConfig {
+                max_hole_sr: BLIND_CONE_FILL_SR,
+                ..CloseConfig::default()
+            },
         }
     }
 }

@@ -229,12 +229,13 @@ pub struct Registration {
     /// variance and the normal equations (0 along a degenerate direction:
     /// not estimated).
     pub sigma: [f64; 6],
-    /// Where the first pass left a translation degenerate and the axial
-    /// search found the surface's texture singling out one offset: the
-    /// search (the offset taken, m, and the contrast), after which the
-    /// weaker directions were solved too (down to
-    /// [`RegisterConfig::texture_ratio`]); `None` where nothing was
-    /// degenerate, or the texture did not fix it (the guess holds).
+    /// Where the search along the gallery ([`axial_search`]) moved the
+    /// first pass's pose — the first pass left a direction degenerate, or
+    /// settled elsewhere than the best fit — the search (the offset taken,
+    /// m, and the contrast); after a degenerate first pass the weaker
+    /// directions were solved too (down to
+    /// [`RegisterConfig::texture_ratio`]). `None` where the first pass
+    /// stood, or the texture singled out no offset (the guess holds).
     pub texture: Option<AxialFit>,
     /// The information of the last pairs about the pose's right
     /// perturbation `pose · (R(ω), τ)` in the source frame (`ω` then
@@ -288,9 +289,12 @@ pub fn register(
 /// or along a traced centreline round a bend).
 pub type Slide<'a> = &'a dyn Fn(f64) -> Isometry3<f64>;
 
-/// [`register`] with the search along `slide` where a direction is left
-/// degenerate (a bend's slide turns as it goes; `None`: straight along
-/// the degenerate translation, if one is).
+/// [`register`] with the search along `slide` (a bend's slide turns as
+/// it goes), run after every first pass: where it finds a better fit
+/// elsewhere along the gallery, or the first pass left a direction
+/// degenerate, the registration runs again from the fit it found (the
+/// weaker directions solved too where the first pass was degenerate).
+/// `None`: searched straight along a degenerate translation, if one is.
 pub fn register_sliding(
     source: &[[f64; 3]],
     target: &Target,
@@ -323,9 +327,13 @@ pub fn register_sliding(
         });
     }
     let first = iterate(source, target, initial, config, config.degenerate_ratio)?;
-    if first.degenerate.is_empty() || config.axial_search_m <= 0.0 {
+    if config.axial_search_m <= 0.0 {
         return Ok(first);
     }
+    // Along a gallery the walls may leave the slide nearly free: with a
+    // slide given, it is always searched (a bend can pull a first pass
+    // metres off without any direction falling below the ratio); without
+    // one, straight along a degenerate translation.
     let straight;
     let slide: Slide<'_> = match (slide, degenerate_translation(&first)) {
         (Some(s), _) => s,
@@ -340,7 +348,17 @@ pub fn register_sliding(
     let Some((fit, shifted)) = axial_search(source, target, &first.pose, slide, config) else {
         return Ok(first);
     };
-    let mut second = iterate(source, target, &shifted, config, config.texture_ratio)?;
+    let moved = (shifted.translation.vector - first.pose.translation.vector).norm();
+    if first.degenerate.is_empty() && moved <= AXIAL_APART_M {
+        // The first pass was already at the best fit.
+        return Ok(first);
+    }
+    let ratio = if first.degenerate.is_empty() {
+        config.degenerate_ratio
+    } else {
+        config.texture_ratio
+    };
+    let mut second = iterate(source, target, &shifted, config, ratio)?;
     second.texture = Some(fit);
     Ok(second)
 }
@@ -369,8 +387,9 @@ fn degenerate_translation(r: &Registration) -> Option<[f64; 3]> {
 /// offset is scored by the sum of truncated squared point-to-plane
 /// residuals there (at most the final pairing distance squared, for a
 /// point with no target vertex within 0.5 m too). The best offset is taken
-/// where every registration that settled more than [`AXIAL_APART_M`] from
-/// its pose scores worse by
+/// where every other basin — an offset scoring no worse than its
+/// neighbours, whose registration settled more than [`AXIAL_APART_M`]
+/// from the best one's — scores worse by
 /// [`RegisterConfig::axial_contrast`] of its score (a round, featureless
 /// tunnel scores alike everywhere: `None`); the pose its short
 /// registration reached comes with it.
@@ -425,12 +444,18 @@ pub fn axial_search(
         })
         .collect();
     let (best, low, at) = tried.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied()?;
-    // The rivals are the short registrations that settled elsewhere (two
-    // starts may settle at the same pose where the surface pulls them).
-    let rival = tried
-        .iter()
-        .filter(|(_, _, p)| (p.translation.vector - at.translation.vector).norm() > AXIAL_APART_M)
-        .map(|&(_, s, _)| s)
+    // The rivals are the other basins: offsets scoring no worse than their
+    // neighbours whose short registrations settled elsewhere (two starts
+    // may settle at the same pose where the surface pulls them, and a
+    // start beside the best one that settled part-way is not a rival).
+    let local_minimum = |i: usize| {
+        let s = tried[i].1;
+        (i == 0 || s <= tried[i - 1].1) && (i + 1 == tried.len() || s <= tried[i + 1].1)
+    };
+    let rival = (0..tried.len())
+        .filter(|&i| local_minimum(i))
+        .filter(|&i| (tried[i].2.translation.vector - at.translation.vector).norm() > AXIAL_APART_M)
+        .map(|i| tried[i].1)
         .fold(f64::INFINITY, f64::min);
     let contrast = if low > 0.0 {
         (rival - low) / low
