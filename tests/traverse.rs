@@ -166,7 +166,7 @@ fn registration_refuses_bad_input() {
 /// yaw (−6° to 8°), offsets and tilts: from the spacing alone it places
 /// the second and third in the first's frame within 1 cm and 0.05° per
 /// station, says every pair converged and none degenerate, and writes the
-/// three meshes joined.
+/// three stations' slabs joined.
 #[test]
 fn oramg_traverse_places_three_demo_stations() {
     let dir = crate::common::scratch("traverse");
@@ -216,7 +216,17 @@ fn oramg_traverse_places_three_demo_stations() {
             assert_eq!(at(&written), at(&j), "station {k}");
         }
     }
-    assert_eq!(j["vertices"].as_u64().unwrap() as usize, total);
+    // The joined model: each station's closed model cut to its slab.
+    let written_vertices = j["vertices"].as_u64().unwrap() as usize;
+    assert!(
+        written_vertices > total / 3 && written_vertices < total,
+        "{written_vertices} of {total}"
+    );
+    assert!(
+        j["volume_m3"].as_f64().unwrap() > 100.0,
+        "{}",
+        j["volume_m3"]
+    );
     let first = isometry(&poses[0]);
     for k in 1..3 {
         let s = &j["stations"][k];
@@ -249,7 +259,7 @@ fn oramg_traverse_places_three_demo_stations() {
         );
     }
     let mesh = oramg::io::ply::read_ply_bytes(&std::fs::read(&joined).unwrap()).unwrap();
-    assert_eq!(mesh.vertices.len(), total);
+    assert_eq!(mesh.vertices.len(), written_vertices);
     // Bad input: one station is fine, a missing file is named.
     let (code, _, err) =
         crate::common::oramg(&["traverse", "nope.ply", "--spacing", "4", "-o", &joined]);
@@ -287,14 +297,17 @@ fn a_chain_refuses_bad_input() {
     );
 }
 
+/// A station's mesh in its own frame.
+type Mesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
 /// Scans every station of a simulated long-drift traverse with `rig`
 /// (8 mm noise, each station its own noise), meshed in its own frame.
 fn traverse_stations(
     rig: &oramg_core::rig::ValidRig,
     stations: &[oramg::sim::traverse::SimStation],
-) -> Vec<(Vec<[f32; 3]>, Vec<[u32; 3]>)> {
+) -> Vec<Mesh> {
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut out: Vec<Option<(Vec<[f32; 3]>, Vec<[u32; 3]>)>> = vec![None; stations.len()];
+    let mut out: Vec<Option<Mesh>> = vec![None; stations.len()];
     let done = std::sync::Mutex::new(&mut out);
     std::thread::scope(|scope| {
         for _ in 0..2 {
@@ -440,4 +453,118 @@ fn a_simulated_traverse_with_a_real_os1_16_table_meets_the_goals() {
     let mut rig = info.rig(&demo_rig().motor_deg).unwrap();
     rig.min_range_mm = demo_rig().min_range_mm;
     a_simulated_traverse_meets_the_goals(rig.into_valid().unwrap(), "OS-1-16");
+}
+
+/// `oramg simulate --traverse` writes a traverse's station recordings,
+/// their metadata, the truth and total-station positions; `oramg
+/// traverse` over the recordings places them (within 2 cm of the truth
+/// with --positions, in the positions' frame), reports every pair, the
+/// stations' uncertainty, the slabs' volumes and the sections, and refuses
+/// bad input with the file named.
+#[test]
+fn oramg_traverse_over_simulated_recordings() {
+    let dir = crate::common::scratch("traverse-sim");
+    let d = dir.display().to_string();
+    let (code, out, err) =
+        crate::common::oramg(&["simulate", "--traverse", &d, "--stations", "3", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let truth: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(truth["stations"].as_array().unwrap().len(), 3);
+    let seen = truth["visible_volume_m3"].as_f64().unwrap();
+    assert!(seen > 100.0 && seen < truth["excavation_volume_m3"].as_f64().unwrap());
+    let file = |f: &str| dir.join(f).display().to_string();
+    let pcaps: Vec<String> = (0..3)
+        .map(|k| file(&format!("station_{k:02}.pcap")))
+        .collect();
+    let (metadata, positions) = (file("metadata.json"), file("positions.csv"));
+    let (model, report, sections) = (file("model.ply"), file("report.json"), file("sections.csv"));
+    let mut args: Vec<&str> = vec!["traverse"];
+    args.extend(pcaps.iter().map(String::as_str));
+    args.extend([
+        "--metadata",
+        &metadata,
+        "--positions",
+        &positions,
+        "-o",
+        &model,
+        "--report",
+        &report,
+        "--sections",
+        &sections,
+        "--json",
+    ]);
+    let (code, out, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in 0..3 {
+        let s = &j["stations"][k];
+        let want = &truth["stations"][k]["position_m"];
+        let off: f64 = (0..3)
+            .map(|c| (s["position_m"][c].as_f64().unwrap() - want[c].as_f64().unwrap()).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(off < 0.02, "station {k}: {off} m off: {s}");
+        assert!(s["position_residual_m"].as_f64().unwrap() < 0.02, "{s}");
+        assert!(s["slab_volume_m3"].as_f64().unwrap() > 50.0, "{s}");
+        if k > 0 {
+            assert_eq!(s["pair"]["converged"], true, "{s}");
+            assert!(s["sigma_position_m"][0].as_f64().unwrap() > 0.0, "{s}");
+        }
+    }
+    // Station 0 onto 2 overlaps too: three pairs in all.
+    assert_eq!(j["pairs"].as_array().unwrap().len(), 3, "{}", j["pairs"]);
+    // The slabs' volumes add up to the model's, near what the stations see
+    // of the drift (the three stations see less than the whole).
+    let sum: f64 = (0..3)
+        .map(|k| j["stations"][k]["slab_volume_m3"].as_f64().unwrap())
+        .sum();
+    assert!((sum - j["volume_m3"].as_f64().unwrap()).abs() < 1e-6);
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(written["volume_m3"], j["volume_m3"]);
+    let csv = std::fs::read_to_string(&sections).unwrap();
+    assert!(csv.starts_with("chainage_m,station,area_m2"), "{csv}");
+    assert_eq!(
+        csv.lines().count() - 1,
+        j["sections"].as_array().unwrap().len()
+    );
+    let areas: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let mut sorted = areas.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    assert!((11.0..17.0).contains(&median), "{median} m²");
+    let mesh = oramg::io::ply::read_ply_bytes(&std::fs::read(&model).unwrap()).unwrap();
+    assert_eq!(mesh.vertices.len() as u64, j["vertices"].as_u64().unwrap());
+    // Bad input: a recording without metadata, positions for the wrong
+    // number of stations, a position line that is not three numbers.
+    let (code, _, err) = crate::common::oramg(&["traverse", &pcaps[0], &pcaps[1], "-o", &model]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("--metadata") && err.contains("station_00.pcap"),
+        "{err}"
+    );
+    let mut args: Vec<&str> = vec!["traverse", &pcaps[0], &pcaps[1]];
+    args.extend([
+        "--metadata",
+        &metadata,
+        "--positions",
+        &positions,
+        "-o",
+        &model,
+    ]);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 1);
+    assert!(err.contains("3 position(s) for 2 station(s)"), "{err}");
+    let bad = file("bad.csv");
+    std::fs::write(&bad, "x,y,z\n1,2,3\n4,five,6\n").unwrap();
+    let mut args: Vec<&str> = vec!["traverse", &pcaps[0], &pcaps[1]];
+    args.extend(["--metadata", &metadata, "--positions", &bad, "-o", &model]);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 1);
+    assert!(err.contains("line 3"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

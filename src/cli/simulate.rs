@@ -26,11 +26,25 @@ use super::rigargs;
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
     /// The recording to write
-    #[arg(long, value_name = "scan.pcap")]
-    pcap: PathBuf,
+    #[arg(long, value_name = "scan.pcap", required_unless_present = "traverse")]
+    pcap: Option<PathBuf>,
     /// The metadata JSON to write
-    #[arg(long, value_name = "scan.json")]
-    metadata: PathBuf,
+    #[arg(long, value_name = "scan.json", required_unless_present = "traverse")]
+    metadata: Option<PathBuf>,
+    /// Simulate a traverse of the long drift instead (111 m, a bend, a
+    /// side drift; stations 8–12 m apart, each with its own yaw, tilts and
+    /// offset) into this directory: one recording per station
+    /// (station_NN.pcap, its donut frames), their metadata.json, the true
+    /// poses (truth.json) and total-station positions (positions.csv, 3 mm
+    /// noise) for `oramg traverse`
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["pcap", "metadata", "late_settle"])]
+    traverse: Option<PathBuf>,
+    /// With --traverse: at most this many stations, from the start
+    #[arg(long, value_name = "N", requires = "traverse", value_parser = clap::value_parser!(u32).range(1..))]
+    stations: Option<u32>,
+    /// With --traverse: the seed of the stations' placement
+    #[arg(long, value_name = "N", requires = "traverse", default_value_t = oramg::sim::traverse::TraverseSimConfig::default().seed)]
+    placement_seed: u64,
     /// Frames per second
     #[arg(long, value_name = "HZ", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100))]
     frequency_hz: u32,
@@ -89,6 +103,12 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
         .rig_args
         .rig(Some(oramg::sim::demo::demo_rig().min_range_mm))
         .context("the simulated rig")?;
+    if let Some(dir) = &a.traverse {
+        return traverse(a, rig, dir, out);
+    }
+    let (Some(pcap_path), Some(metadata_path)) = (&a.pcap, &a.metadata) else {
+        bail!("--pcap and --metadata name the recording to write");
+    };
     let angles = rig.motor_deg.to_vec();
     let mut cfg = FieldConfig::new(
         GalleryConfig {
@@ -125,10 +145,10 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     // The recording is streamed to the file as it is made (only a batch
     // of frames is held); a scan that fails part-way leaves no pcap.
-    let file =
-        File::create(&a.pcap).with_context(|| format!("cannot create {}", a.pcap.display()))?;
+    let file = File::create(pcap_path)
+        .with_context(|| format!("cannot create {}", pcap_path.display()))?;
     let mut pcap = PcapSink::new(BufWriter::new(file))
-        .with_context(|| format!("writing {}", a.pcap.display()))?;
+        .with_context(|| format!("writing {}", pcap_path.display()))?;
     let bar = Progress::bar(0, "simulating frames");
     let streamed = simulate_into(&cfg, &mut |d| pcap.write(&d), &mut |done, all| {
         bar.set(u64::from(done), u64::from(all))
@@ -138,15 +158,15 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let scan = match streamed {
         Ok(scan) => scan,
         Err(e) => {
-            let _ = std::fs::remove_file(&a.pcap);
+            let _ = std::fs::remove_file(pcap_path);
             return Err(anyhow::Error::new(e).context(format!(
                 "simulating the field scan into {}",
-                a.pcap.display()
+                pcap_path.display()
             )));
         }
     };
-    std::fs::write(&a.metadata, &scan.metadata_json)
-        .with_context(|| format!("writing {}", a.metadata.display()))?;
+    std::fs::write(metadata_path, &scan.metadata_json)
+        .with_context(|| format!("writing {}", metadata_path.display()))?;
     let duration_s = f64::from(scan.frames) / f64::from(a.frequency_hz);
     if a.json {
         return out.json(&SimulateReport {
@@ -155,8 +175,8 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
             lidar_packets: scan.lidar_packets,
             imu_packets: scan.imu_packets,
             duration_s,
-            pcap: a.pcap.display().to_string(),
-            metadata: a.metadata.display().to_string(),
+            pcap: pcap_path.display().to_string(),
+            metadata: metadata_path.display().to_string(),
         });
     }
     writeln!(
@@ -167,8 +187,148 @@ pub fn run(a: &SimulateArgs, out: &mut Stdout) -> anyhow::Result<()> {
     writeln!(
         out,
         "wrote {} and {}",
-        a.pcap.display(),
-        a.metadata.display()
+        pcap_path.display(),
+        metadata_path.display()
+    )?;
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct TruthStation {
+    file: String,
+    chainage_m: f64,
+    yaw_off_gallery_deg: f64,
+    position_m: [f64; 3],
+    /// Rig frame → the drift's, row-major.
+    rotation: [[f64; 3]; 3],
+    roll_pitch_yaw_deg: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct TraverseTruth {
+    scene: &'static str,
+    centreline_length_m: f64,
+    noise_mm: f64,
+    excavation_volume_m3: f64,
+    /// What some station sees of it.
+    visible_volume_m3: f64,
+    stations: Vec<TruthStation>,
+}
+
+/// `simulate --traverse DIR`: the long drift's stations as recordings.
+fn traverse(
+    a: &SimulateArgs,
+    rig: oramg_core::rig::Rig,
+    dir: &std::path::Path,
+    out: &mut Stdout,
+) -> anyhow::Result<()> {
+    use oramg::sim::traverse as sim;
+    let scene: oramg::sim::gallery::Scene = a.scene.into();
+    if scene != oramg::sim::gallery::Scene::Demo && scene != oramg::sim::gallery::Scene::LongDrift {
+        bail!("--traverse scans the long drift; --scene does not apply");
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut stations = sim::stations(&sim::TraverseSimConfig {
+        seed: a.placement_seed,
+        ..sim::TraverseSimConfig::default()
+    });
+    if let Some(n) = a.stations {
+        stations.truncate(n as usize);
+    }
+    let mut field = FieldConfig::new(GalleryConfig::default(), rig.clone());
+    field.frequency_hz = a.frequency_hz;
+    field.lidar_port = a.lidar_port;
+    field.imu_port = a.imu_port;
+    if a.lidar_port == a.imu_port {
+        bail!("--lidar-port and --imu-port must differ");
+    }
+    let metadata = oramg::sim::field::metadata_json(&field).context("the metadata")?;
+    std::fs::write(dir.join("metadata.json"), metadata)
+        .with_context(|| format!("writing {}", dir.join("metadata.json").display()))?;
+    let valid = rig.into_valid().context("the simulated rig")?;
+    let bar = Progress::bar(stations.len() as u64, "scanning stations");
+    let mut files = Vec::with_capacity(stations.len());
+    for (k, s) in stations.iter().enumerate() {
+        let config = sim::station_gallery(a.noise_mm, a.seed, k);
+        let scan = oramg::sim::gallery::scan_from(&valid, &config, &s.pose);
+        let datagrams = sim::station_datagrams(&valid, &scan, a.lidar_port);
+        let name = format!("station_{k:02}.pcap");
+        let path = dir.join(&name);
+        let file =
+            File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        oramg::sim::field::write_pcap(&datagrams, BufWriter::new(file))
+            .with_context(|| format!("writing {}", path.display()))?;
+        files.push(name);
+        bar.set(k as u64 + 1, stations.len() as u64);
+    }
+    drop(bar);
+    // Total-station positions: the truth with 3 mm of noise per axis.
+    let mut positions = String::from("x,y,z\n");
+    let mut noise = oramg::rigs::Rng(a.placement_seed ^ 0x7074 | 1);
+    for s in &stations {
+        let t = s.pose.translation;
+        let jitter = |n: &mut oramg::rigs::Rng| {
+            let (u, v) = (n.uniform(1e-12, 1.0), n.uniform(0.0, 1.0));
+            0.003 * (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let p = [
+            t[0] + jitter(&mut noise),
+            t[1] + jitter(&mut noise),
+            t[2] + jitter(&mut noise),
+        ];
+        positions.push_str(&format!("{:.4},{:.4},{:.4}\n", p[0], p[1], p[2]));
+    }
+    std::fs::write(dir.join("positions.csv"), positions)
+        .with_context(|| format!("writing {}", dir.join("positions.csv").display()))?;
+    let working = Progress::spinner("integrating the truth");
+    let poses: Vec<_> = stations.iter().map(|s| s.pose).collect();
+    let truth = TraverseTruth {
+        scene: "long-drift",
+        centreline_length_m: sim::length_m(),
+        noise_mm: a.noise_mm,
+        excavation_volume_m3: sim::excavation_volume_m3(0.1),
+        visible_volume_m3: sim::visible_volume_m3(
+            &poses,
+            GalleryConfig::default().base_cone_deg,
+            0.2,
+            &|_| true,
+        ),
+        stations: stations
+            .iter()
+            .zip(&files)
+            .map(|(s, f)| {
+                let (roll, pitch, yaw) = s.pose.isometry().rotation.euler_angles();
+                TruthStation {
+                    file: f.clone(),
+                    chainage_m: s.chainage_m,
+                    yaw_off_gallery_deg: s.yaw_off_deg,
+                    position_m: s.pose.translation,
+                    rotation: s.pose.rotation,
+                    roll_pitch_yaw_deg: [roll.to_degrees(), pitch.to_degrees(), yaw.to_degrees()],
+                }
+            })
+            .collect(),
+    };
+    drop(working);
+    let body = serde_json::to_string_pretty(&truth).context("the truth")?;
+    std::fs::write(dir.join("truth.json"), body)
+        .with_context(|| format!("writing {}", dir.join("truth.json").display()))?;
+    if a.json {
+        return out.json(&truth);
+    }
+    writeln!(
+        out,
+        "traverse: {} stations along {:.1} m of the long drift ({:.1} m³ seen of {:.1} m³)",
+        truth.stations.len(),
+        truth.centreline_length_m,
+        truth.visible_volume_m3,
+        truth.excavation_volume_m3
+    )?;
+    writeln!(
+        out,
+        "wrote {}: station_00.pcap … station_{:02}.pcap, metadata.json, truth.json, positions.csv",
+        dir.display(),
+        truth.stations.len().saturating_sub(1)
     )?;
     Ok(())
 }

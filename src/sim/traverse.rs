@@ -381,6 +381,42 @@ pub fn station_gallery(noise_mm: f64, seed: u64, k: usize) -> GalleryConfig {
     }
 }
 
+/// A station's scan as a recording: its donuts' frames one after the
+/// other (legacy packets, 10 frames a second, frame ids from 1), each
+/// packet a datagram to `lidar_port` — what `oramg mesh` meshes with the
+/// rig's motor angles (no `--motor`).
+pub fn station_datagrams(
+    rig: &oramg_core::rig::ValidRig,
+    scan: &gallery::GalleryScan,
+    lidar_port: u16,
+) -> Vec<crate::io::pcap::Datagram> {
+    let (columns, beams) = (rig.columns(), rig.beams());
+    let per_donut = (columns * beams) as usize;
+    let mut out = Vec::new();
+    // 2026-12-24 00:00 UTC, in ns.
+    let start_ns: u64 = 1_798_070_400_000_000_000;
+    for d in 0..rig.donuts() as usize {
+        let span = d * per_donut..(d + 1) * per_donut;
+        let packets = gallery::encode_packets(
+            &scan.ranges[span.clone()],
+            &scan.reflectivity[span],
+            columns,
+            beams,
+            1 + d as u16,
+        );
+        let count = packets.len().max(1) as u64;
+        for (i, payload) in packets.into_iter().enumerate() {
+            out.push(crate::io::pcap::Datagram {
+                timestamp_ns: start_ns + d as u64 * 100_000_000 + i as u64 * 100_000_000 / count,
+                src_port: lidar_port,
+                dst_port: lidar_port,
+                payload,
+            });
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

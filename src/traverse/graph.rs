@@ -203,9 +203,9 @@ pub fn optimise(initial: &[Isometry3<f64>], edges: &[Edge]) -> Result<Solved, Gr
             return Err(GraphError::Singular);
         };
         let step = chol.solve(&(-gradient));
-        for k in 1..n {
+        for (k, pose) in poses.iter_mut().enumerate().skip(1) {
             let d = Vector6::from_iterator(step.rows(6 * (k - 1), 6).iter().copied());
-            poses[k] *= exp(&d);
+            *pose *= exp(&d);
         }
         if step.amax() < 1e-10 {
             break;

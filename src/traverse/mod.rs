@@ -61,6 +61,14 @@ pub enum TraverseError {
     /// No station given.
     #[error("a traverse needs at least one station")]
     NoStations,
+    /// The per-pair spacings do not match the stations.
+    #[error("{given} spacing(s) for {pairs} pair(s) of stations")]
+    Spacings {
+        /// Spacings given.
+        given: usize,
+        /// Consecutive pairs.
+        pairs: usize,
+    },
     /// A traverse setting is out of range.
     #[error("traverse setting {0} must be a positive finite number")]
     BadSetting(&'static str),
@@ -262,11 +270,34 @@ fn local_heading(vertices: &[[f32; 3]], axis: f64) -> f64 {
 /// degenerate direction (a featureless straight stretch) a pair keeps the
 /// guess's spacing, and says so in its registration.
 pub fn chain(stations: &[Station<'_>], config: &ChainConfig) -> Result<Vec<Placed>, TraverseError> {
+    chain_spaced(stations, config, None)
+}
+
+/// [`chain`] with each pair's own spacing (`spacings[k − 1]`: station
+/// `k − 1` to `k`, m, as total-station positions give them) instead of
+/// [`ChainConfig::spacing_m`] (whose sign still says which way the
+/// traverse runs).
+pub fn chain_spaced(
+    stations: &[Station<'_>],
+    config: &ChainConfig,
+    spacings: Option<&[f64]>,
+) -> Result<Vec<Placed>, TraverseError> {
     if stations.is_empty() {
         return Err(TraverseError::NoStations);
     }
     if !config.spacing_m.is_finite() {
         return Err(TraverseError::BadSpacing(config.spacing_m));
+    }
+    if let Some(s) = spacings {
+        if s.len() + 1 != stations.len() {
+            return Err(TraverseError::Spacings {
+                given: s.len(),
+                pairs: stations.len() - 1,
+            });
+        }
+        if let Some(&bad) = s.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(TraverseError::BadSpacing(bad));
+        }
     }
     let axes: Vec<f64> = stations
         .iter()
@@ -298,7 +329,7 @@ pub fn chain(stations: &[Station<'_>], config: &ChainConfig) -> Result<Vec<Place
         if (prev_pose.rotation * Vector3::new(a.cos(), a.sin(), 0.0)).dot(&heading) < 0.0 {
             a += core::f64::consts::PI;
         }
-        let spacing = config.spacing_m.abs();
+        let spacing = spacings.map_or(config.spacing_m.abs(), |s| s[k - 1]);
         let path = trace_path(
             stations[k - 1].vertices,
             [0.0, 0.0],
@@ -443,6 +474,15 @@ fn edge_information(r: &Registration, config: &TraverseConfig) -> nalgebra::Matr
 /// pose (a station two on, the start seen again at a loop's end), and the
 /// pose graph of all the pairs optimised ([`graph::optimise`]).
 pub fn solve(stations: &[Station<'_>], config: &TraverseConfig) -> Result<Solution, TraverseError> {
+    solve_spaced(stations, config, None)
+}
+
+/// [`solve`] with each pair's own spacing (see [`chain_spaced`]).
+pub fn solve_spaced(
+    stations: &[Station<'_>],
+    config: &TraverseConfig,
+    spacings: Option<&[f64]>,
+) -> Result<Solution, TraverseError> {
     if !(config.overlap_m.is_finite() && config.overlap_m >= 0.0) {
         return Err(TraverseError::BadSetting("overlap_m"));
     }
@@ -456,7 +496,7 @@ pub fn solve(stations: &[Station<'_>], config: &TraverseConfig) -> Result<Soluti
             return Err(TraverseError::BadSetting(name));
         }
     }
-    let chained = chain(stations, &config.chain)?;
+    let chained = chain_spaced(stations, &config.chain, spacings)?;
     let mut pairs: Vec<Pair> = chained
         .iter()
         .enumerate()
@@ -519,4 +559,148 @@ pub fn solve(stations: &[Station<'_>], config: &TraverseConfig) -> Result<Soluti
         pairs,
         graph,
     })
+}
+
+/// The rigid motion that best takes `from` onto `to` (least squares,
+/// Kabsch): where the points spread over a plane (a traverse with a bend)
+/// the whole rotation, else (a straight traverse: the roll about its line
+/// is not fixed by points on it) the least rotation turning the first-to-
+/// last direction onto theirs; for two points, [`fit_level`]. With each
+/// point's residual, m.
+pub fn fit_rigid(from: &[[f64; 3]], to: &[[f64; 3]]) -> Option<(Isometry3<f64>, Vec<f64>)> {
+    let n = from.len();
+    if n < 3 || to.len() != n {
+        return fit_level(from, to);
+    }
+    let mean = |p: &[[f64; 3]]| {
+        p.iter()
+            .fold(Vector3::zeros(), |s, q| s + Vector3::from(*q))
+            / n as f64
+    };
+    let (ma, mb) = (mean(from), mean(to));
+    let mut h = nalgebra::Matrix3::<f64>::zeros();
+    for (a, b) in from.iter().zip(to) {
+        h += (Vector3::from(*a) - ma) * (Vector3::from(*b) - mb).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return fit_level(from, to);
+    };
+    let mut values = svd.singular_values;
+    values.as_mut_slice().sort_by(|a, b| b.total_cmp(a));
+    // Collinear (within 1 m² of spread across the line): the line turned
+    // onto the line by the least rotation (the roll about it is not
+    // fixed: it stays as the traverse's frame has it).
+    if values[1] < 1.0 {
+        let direction = |p: &[[f64; 3]]| {
+            let d = Vector3::from(p[n - 1]) - Vector3::from(p[0]);
+            (d.norm() > 1e-9).then(|| d.normalize())
+        };
+        let (Some(da), Some(db)) = (direction(from), direction(to)) else {
+            return fit_level(from, to);
+        };
+        let rotation = UnitQuaternion::rotation_between(&da, &db)
+            .unwrap_or_else(|| UnitQuaternion::from_euler_angles(0.0, 0.0, core::f64::consts::PI));
+        let shift = mb - rotation * ma;
+        let motion = Isometry3::from_parts(Translation3::from(shift), rotation);
+        let residuals = from
+            .iter()
+            .zip(to)
+            .map(|(a, b)| (motion * nalgebra::Point3::from(*a) - nalgebra::Point3::from(*b)).norm())
+            .collect();
+        return Some((motion, residuals));
+    }
+    let mut d = nalgebra::Matrix3::<f64>::identity();
+    if (v_t.transpose() * u.transpose()).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    let r = v_t.transpose() * d * u.transpose();
+    let rotation = UnitQuaternion::from_matrix(&r);
+    let shift = mb - rotation * ma;
+    let motion = Isometry3::from_parts(Translation3::from(shift), rotation);
+    let residuals = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| (motion * nalgebra::Point3::from(*a) - nalgebra::Point3::from(*b)).norm())
+        .collect();
+    Some((motion, residuals))
+}
+
+/// The level rigid motion (a turn about z, then a shift) that best takes
+/// `from` onto `to` (least squares; total-station positions are level, as
+/// the stations' frames are once gravity levels them): the rotation and
+/// the residual of each point, m. `None` for fewer than two points or
+/// points that do not spread horizontally.
+pub fn fit_level(from: &[[f64; 3]], to: &[[f64; 3]]) -> Option<(Isometry3<f64>, Vec<f64>)> {
+    let n = from.len();
+    if n < 2 || to.len() != n {
+        return None;
+    }
+    let mean = |p: &[[f64; 3]]| {
+        p.iter()
+            .fold(Vector3::zeros(), |s, q| s + Vector3::from(*q))
+            / n as f64
+    };
+    let (ma, mb) = (mean(from), mean(to));
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for (a, b) in from.iter().zip(to) {
+        let (a, b) = (Vector3::from(*a) - ma, Vector3::from(*b) - mb);
+        sxx += a.x * b.x + a.y * b.y;
+        sxy += a.x * b.y - a.y * b.x;
+    }
+    if sxx.hypot(sxy).is_nan() || sxx.hypot(sxy) <= 1e-9 {
+        return None;
+    }
+    let yaw = sxy.atan2(sxx);
+    let rotation = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+    let shift = mb - rotation * ma;
+    let motion = Isometry3::from_parts(Translation3::from(shift), rotation);
+    let residuals = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| (motion * nalgebra::Point3::from(*a) - nalgebra::Point3::from(*b)).norm())
+        .collect();
+    Some((motion, residuals))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bent traverse moved by a known rigid motion is fitted back; a
+    /// straight one keeps its roll and gets its line's direction.
+    #[test]
+    fn positions_fit_the_traverse() {
+        let motion = Isometry3::from_parts(
+            Translation3::new(100.0, -20.0, 3.0),
+            UnitQuaternion::from_euler_angles(0.02, -0.01, 0.7),
+        );
+        let bent: Vec<[f64; 3]> = (0..6)
+            .map(|k| {
+                let s = 10.0 * k as f64;
+                [s, 0.004 * s * s, 0.01 * s]
+            })
+            .collect();
+        let moved: Vec<[f64; 3]> = bent
+            .iter()
+            .map(|p| {
+                let q = motion * nalgebra::Point3::from(*p);
+                [q.x, q.y, q.z]
+            })
+            .collect();
+        let (got, residuals) = fit_rigid(&bent, &moved).unwrap();
+        assert!(residuals.iter().all(|r| *r < 1e-9), "{residuals:?}");
+        assert!((got.rotation.angle_to(&motion.rotation)) < 1e-9);
+        let straight: Vec<[f64; 3]> = (0..4).map(|k| [10.0 * k as f64, 0.0, 0.0]).collect();
+        let (sin, cos) = 0.05f64.sin_cos();
+        let tilted: Vec<[f64; 3]> = straight
+            .iter()
+            .map(|p| [0.0, cos * p[0], sin * p[0]])
+            .collect();
+        let (_, residuals) = fit_rigid(&straight, &tilted).unwrap();
+        assert!(residuals.iter().all(|r| *r < 1e-9), "{residuals:?}");
+        let (_, residuals) = fit_level(&straight, &tilted).unwrap();
+        assert!(residuals.iter().any(|r| *r > 0.1), "{residuals:?}");
+        assert!(fit_rigid(&straight[..1], &tilted[..1]).is_none());
+    }
 }

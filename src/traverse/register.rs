@@ -78,7 +78,7 @@ impl Default for RegisterConfig {
             start_distance_m: 1.0,
             final_distance_m: 0.05,
             sample_m: 0.15,
-            tolerance_m: 1e-5,
+            tolerance_m: 1e-4,
             degenerate_ratio: 0.01,
             axial_search_m: 3.0,
             axial_step_m: 0.25,
@@ -434,13 +434,13 @@ pub fn axial_search(
         return None;
     }
     let tried: Vec<(f64, f64, Isometry3<f64>)> = (-steps..=steps)
-        .filter_map(|k| {
+        .map(|k| {
             let offset = k as f64 * config.axial_step_m;
             let start = slide(offset) * pose;
             let settled = iterate(&sample, target, &start, &short, config.degenerate_ratio)
                 .map(|r| r.pose)
                 .unwrap_or(start);
-            Some((offset, score(&settled), settled))
+            (offset, score(&settled), settled)
         })
         .collect();
     let (best, low, at) = tried.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied()?;
