@@ -1,8 +1,10 @@
 //! Registration of one pair of stations (issue 25): two demo-gallery
 //! stations (16 beams × 1024 columns × 6 donuts each, the second 4 m on
 //! with 10° of yaw), target built and source thinned once, then one
-//! `register` from the spacing-and-gravity guess, single-threaded. Goal:
-//! at most 1 s on one core of the developers' machine.
+//! `register` from the spacing-and-gravity guess, single-threaded; and a
+//! pair of the simulated long drift in its bend placed by `chain` (the
+//! slide along the gallery searched). Goal: at most 1 s per pair on one
+//! core of the developers' machine.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Isometry3;
@@ -10,6 +12,7 @@ use oramg::pipeline::run_rig;
 use oramg::sim::demo::demo_rig;
 use oramg::sim::gallery::{scan_from, GalleryConfig, StationPose};
 use oramg::traverse::register::{register, thin, RegisterConfig, Target};
+use oramg::traverse::{chain, ChainConfig, Station};
 
 fn isometry(p: &StationPose) -> Isometry3<f64> {
     p.isometry()
@@ -63,6 +66,46 @@ fn pair(c: &mut Criterion) {
                 thin(&vb, config.sample_m).len(),
             )
         })
+    });
+    // A pair of the simulated long drift in its bend (stations 4 and 5 of
+    // the default traverse, 8–9 m apart against the 10 m guess): the
+    // gallery traced from the first, the slide along it searched (25 short
+    // registrations), the second pass; the target and thinning included.
+    let stations = oramg::sim::traverse::stations(&Default::default());
+    let long: Vec<(Vec<[f32; 3]>, Vec<[u32; 3]>)> = [4usize, 5]
+        .iter()
+        .map(|&k| {
+            let config = oramg::sim::traverse::station_gallery(8.0, 11, k);
+            let frame = scan_from(&rig, &config, &stations[k].pose);
+            let run = run_rig(&rig, &frame.ranges).expect("the station meshes");
+            (
+                run.executor.vertices().to_vec(),
+                run.executor.triangles_out().to_vec(),
+            )
+        })
+        .collect();
+    let pair: Vec<Station<'_>> = long
+        .iter()
+        .map(|(v, t)| Station {
+            vertices: v,
+            triangles: t,
+        })
+        .collect();
+    let chained = chain(&pair, &ChainConfig::default()).expect("the pair registers");
+    let truth = stations[4].pose.isometry().inverse() * stations[5].pose.isometry();
+    let error = truth.inverse() * chained[1].pose;
+    eprintln!(
+        "long-drift pair: slid {:?} m, error {:.2} mm / {:.4}°",
+        chained[1]
+            .pair
+            .as_ref()
+            .and_then(|p| p.texture)
+            .map(|t| t.offset_m),
+        error.translation.vector.norm() * 1e3,
+        error.rotation.angle().to_degrees()
+    );
+    g.bench_function("chain_long_drift_bend_pair_16x1024x6", |b| {
+        b.iter(|| chain(&pair, &ChainConfig::default()).expect("the pair registers"))
     });
     g.finish();
 }

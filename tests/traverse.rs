@@ -128,6 +128,19 @@ fn a_featureless_tunnel_is_degenerate_along_its_axis() {
     // Rotation about the axis is not fixed by a round tunnel either:
     // it stays at the guess's (0).
     assert!(roll.to_degrees().abs() < 0.01, "{roll}");
+    // With the spacing right (a surveyor's tape, --spacing), the pair
+    // registers within the goals: 1 cm and 0.05°.
+    let guess = Isometry3::from_parts(
+        Translation3::new(5.0, 0.1, 0.0),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, 1f64.to_radians()),
+    );
+    let r = register(&source, &target, &guess, &RegisterConfig::default()).unwrap();
+    assert!(
+        r.is_degenerate_along([1.0, 0.0, 0.0]) && r.texture.is_none(),
+        "{r:?}"
+    );
+    let (dt, da) = error(&r.pose, &truth);
+    assert!(dt <= 0.01 && da <= 0.05, "{dt} m, {da}°");
 }
 
 /// Bad input gets a typed error, not a panic.
