@@ -785,3 +785,122 @@ fn replay_waiting_for_a_receiver_that_never_starts_is_a_clear_error() {
     assert!(t.elapsed() < Duration::from_secs(10));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `oramg live --traverse DIR` appends each scan as the next station:
+/// two simulated stations of the long drift replayed into two runs (the
+/// second picks up the first's station from DIR), each scan's JSON line
+/// with the traverse, the second's pair registered, the joined model and
+/// its report written and the station placed within 2 cm of the truth.
+#[test]
+fn live_traverse_appends_each_scan_as_the_next_station() {
+    let dir = crate::common::scratch("live-traverse");
+    let d = |f: &str| dir.join(f).display().to_string();
+    let (lidar, imu) = free_udp_ports();
+    let (lidar_s, imu_s) = (lidar.to_string(), imu.to_string());
+    let sim = d("sim");
+    let (code, out, err) = crate::common::oramg(&[
+        "simulate",
+        "--traverse",
+        &sim,
+        "--stations",
+        "2",
+        "--lidar-port",
+        &lidar_s,
+        "--imu-port",
+        &imu_s,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let truth: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let meta = dir.join("sim/metadata.json").display().to_string();
+    let traverse = d("traverse");
+    let mut lines = Vec::new();
+    for k in 0..2 {
+        let pcap = dir
+            .join(format!("sim/station_{k:02}.pcap"))
+            .display()
+            .to_string();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_oramg"))
+            .args([
+                "live",
+                "--listen",
+                "127.0.0.1",
+                "--metadata",
+                &meta,
+                "--scans",
+                "1",
+            ])
+            .args([
+                "-o",
+                &d("scans"),
+                "--traverse",
+                &traverse,
+                "--traverse-spacing",
+                "10",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stderr = BufReader::new(child.stderr.take().unwrap());
+        let mut line = String::new();
+        stderr.read_line(&mut line).unwrap();
+        assert!(line.contains("listening on"), "{line}");
+        let (code, out, err) = crate::common::oramg(&[
+            "replay",
+            "--pcap",
+            &pcap,
+            "--to",
+            "127.0.0.1",
+            "--rate",
+            "2",
+        ]);
+        assert_eq!(code, 0, "{out}{err}");
+        let output = child.wait_with_output().unwrap();
+        let mut rest = String::new();
+        stderr.read_to_string(&mut rest).unwrap();
+        assert!(output.status.success(), "{rest}");
+        let stdout = String::from_utf8(output.stdout).unwrap();
+        let first = stdout.lines().next().unwrap_or_default().to_string();
+        lines.push(serde_json::from_str::<serde_json::Value>(&first).unwrap());
+    }
+    assert_eq!(lines[0]["traverse"]["station"], 0, "{}", lines[0]);
+    assert_eq!(lines[0]["traverse"]["stations"], 1);
+    let t = &lines[1]["traverse"];
+    assert_eq!(t["station"], 1, "{}", lines[1]);
+    assert_eq!(t["stations"], 2);
+    assert_eq!(t["pair"]["converged"], true, "{t}");
+    assert!(t["volume_m3"].as_f64().unwrap() > 100.0, "{t}");
+    // Station 1 where it stands relative to station 0.
+    let pose = |k: usize| {
+        let s = &truth["stations"][k];
+        let r: Vec<f64> = (0..9)
+            .map(|i| s["rotation"][i / 3][i % 3].as_f64().unwrap())
+            .collect();
+        let p: Vec<f64> = (0..3)
+            .map(|i| s["position_m"][i].as_f64().unwrap())
+            .collect();
+        (
+            nalgebra::Matrix3::from_row_slice(&r),
+            nalgebra::Vector3::new(p[0], p[1], p[2]),
+        )
+    };
+    let ((r0, p0), (_, p1)) = (pose(0), pose(1));
+    let want = r0.transpose() * (p1 - p0);
+    let got: Vec<f64> = (0..3)
+        .map(|i| t["position_m"][i].as_f64().unwrap())
+        .collect();
+    let off = (nalgebra::Vector3::new(got[0], got[1], got[2]) - want).norm();
+    assert!(off < 0.02, "{off} m: {t}");
+    assert!(dir.join("traverse/station-0001.ply").exists());
+    assert!(dir.join("traverse/station-0002.ply").exists());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("traverse/traverse.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["stations"].as_array().unwrap().len(), 2);
+    assert_eq!(report["volume_m3"], t["volume_m3"]);
+    assert!(
+        dir.join("traverse/traverse.ply").exists() && dir.join("traverse/sections.csv").exists()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

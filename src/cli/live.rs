@@ -75,6 +75,17 @@ pub struct LiveArgs {
     watertight: bool,
     #[command(flatten)]
     close: super::closing::CloseOpts,
+    /// Also append each scan to a traverse in DIR as its next station: the
+    /// station's mesh kept there (station-NNNN.ply; stations already there,
+    /// from an earlier run, come first), the traverse registered again and
+    /// written (traverse.ply, traverse.json, sections.csv, as `oramg
+    /// traverse` writes them); each scan's JSON line gains the traverse:
+    /// the new pair's quality, the station's position and σ, the volume
+    #[arg(long, value_name = "DIR")]
+    traverse: Option<PathBuf>,
+    /// With --traverse: the stations' spacing along the gallery, m
+    #[arg(long, value_name = "M", default_value_t = 10.0, requires = "traverse", allow_negative_numbers = true, value_parser = args::finite)]
+    traverse_spacing: f64,
     /// Timeout of the sensor's HTTP API, s
     #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = args::positive)]
     http_timeout_s: f64,
@@ -156,6 +167,9 @@ struct ScanLine<'a> {
     /// model).
     #[serde(skip_serializing_if = "Option::is_none")]
     watertight: Option<super::closing::WatertightReport>,
+    /// With `--traverse`: the traverse with this scan appended.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    traverse: Option<super::traverse::LiveTraverseLine>,
     latency_ms: Latency,
     plan_ms: f64,
 }
@@ -302,6 +316,13 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         .context("setting up the mesher")?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let mut traverse = match &a.traverse {
+        Some(dir) => Some(super::traverse::LiveTraverse::open(
+            dir,
+            a.traverse_spacing,
+        )?),
+        None => None,
+    };
     let format = info
         .packet_format()
         .context("the metadata's packet format")?;
@@ -578,6 +599,13 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 drop(file);
             }
             let disk_ms = since.elapsed().as_secs_f64() * 1e3;
+            let placed = match traverse.as_mut() {
+                Some(t) => Some(t.append(vertices, run.triangles)?),
+                None => None,
+            };
+            if let Some(e) = placed.as_ref().and_then(|p| p.error_text()) {
+                eprintln!("oramg: warning: scan {scans_done} not added to the traverse: {e}");
+            }
             let m = match &external {
                 Some((_, sync, _)) => sync.stats(),
                 None => stream.motor_stats(),
@@ -615,6 +643,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 scans_refused,
                 scans_restarted: m.scans_restarted,
                 watertight,
+                traverse: placed,
                 latency_ms: Latency {
                     mesh: mesh_ms,
                     disk: disk_ms,

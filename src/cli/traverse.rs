@@ -15,7 +15,7 @@ use oramg::io::import::read_mesh_file;
 use oramg::io::metadata::SensorInfo;
 use oramg::pipeline::run_rig;
 use oramg::traverse::model::{build, ModelConfig};
-use oramg::traverse::{fit_rigid, solve_spaced, ChainConfig, Station, TraverseConfig};
+use oramg::traverse::{fit_rigid, solve_cached, ChainConfig, PairCache, Station, TraverseConfig};
 use serde::Serialize;
 
 use super::args::{finite, positive};
@@ -88,8 +88,9 @@ pub struct TraverseArgs {
     rig_args: super::rigargs::RigArgs,
 }
 
+/// A station of the report.
 #[derive(Serialize)]
-struct StationReport {
+pub struct StationReport {
     file: String,
     /// The station's origin in the model's frame, m.
     position_m: [f64; 3],
@@ -111,8 +112,9 @@ struct StationReport {
     pair: Option<PairReport>,
 }
 
+/// A pair of the report.
 #[derive(Serialize)]
-struct PairReport {
+pub struct PairReport {
     from: usize,
     to: usize,
     /// Whether the pose graph uses it.
@@ -135,8 +137,9 @@ struct PairReport {
     sigma: [f64; 6],
 }
 
+/// A section of the report.
 #[derive(Serialize)]
-struct SectionRow {
+pub struct SectionRow {
     chainage_m: f64,
     station: usize,
     area_m2: f64,
@@ -148,8 +151,9 @@ struct SectionRow {
     fully_seen: bool,
 }
 
+/// What `oramg traverse` reports.
 #[derive(Serialize)]
-struct TraverseReport {
+pub struct TraverseReport {
     spacing_m: Option<f64>,
     positions: Option<String>,
     output: String,
@@ -169,8 +173,9 @@ struct TraverseReport {
     timings_ms: Timings,
 }
 
+/// The time each step took.
 #[derive(Serialize, Default)]
-struct Timings {
+pub struct Timings {
     meshing: f64,
     registration: f64,
     model: f64,
@@ -207,7 +212,7 @@ fn read_positions(path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
 }
 
 /// A station's mesh: vertices and triangles in its own frame.
-type StationMesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+pub type StationMesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
 
 /// One station's mesh: a mesh file, or a recording meshed.
 fn station_mesh(
@@ -254,44 +259,40 @@ fn station_mesh(
     ))
 }
 
-/// Runs `oramg traverse`.
-pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
-    let format = MeshFormat::from_path(&a.output)?;
-    let started = Instant::now();
-    let mut timings = Timings::default();
-    let sensor = match &a.metadata {
-        Some(m) => {
-            let text = oramg::io::read_text(m)
-                .with_context(|| format!("cannot read metadata {}", m.display()))?;
-            let info = SensorInfo::from_json(&text)
-                .with_context(|| format!("reading metadata {}", m.display()))?;
-            Some((info, text))
-        }
-        None => None,
+/// Where and how a traverse is placed and written.
+pub struct TraverseOutput<'a> {
+    /// The joined model.
+    pub output: &'a Path,
+    /// The JSON report, if wanted.
+    pub report: Option<&'a Path>,
+    /// The sections' CSV, if wanted.
+    pub sections: Option<&'a Path>,
+    /// Section spacing, m.
+    pub step: f64,
+    /// The stations' spacing, m (without positions).
+    pub spacing: f64,
+    /// Overlapping pairs within this distance, m.
+    pub overlap_m: f64,
+    /// Total-station positions: the file's name and the positions.
+    pub positions: Option<(&'a Path, &'a [[f64; 3]])>,
+}
+
+/// Places the stations (`meshes[k]`, read from `files[k]`), joins their
+/// slabs and writes the model, the report and the sections; the pairs
+/// already in `cache` are reused and the new ones kept there.
+pub fn place_and_write(
+    meshes: &[StationMesh],
+    files: &[String],
+    o: &TraverseOutput<'_>,
+    cache: &mut PairCache,
+    meshing_ms: f64,
+) -> anyhow::Result<TraverseReport> {
+    let format = MeshFormat::from_path(o.output)?;
+    let mut timings = Timings {
+        meshing: meshing_ms,
+        ..Timings::default()
     };
-    let positions = match &a.positions {
-        Some(p) => {
-            let v = read_positions(p)?;
-            if v.len() != a.stations.len() {
-                bail!(
-                    "{} gives {} position(s) for {} station(s)",
-                    p.display(),
-                    v.len(),
-                    a.stations.len()
-                );
-            }
-            Some(v)
-        }
-        None => None,
-    };
-    let bar = Progress::bar(a.stations.len() as u64, "meshing stations");
-    let mut meshes = Vec::with_capacity(a.stations.len());
-    for (k, p) in a.stations.iter().enumerate() {
-        meshes.push(station_mesh(p, a, sensor.as_ref())?);
-        bar.set(k as u64 + 1, a.stations.len() as u64);
-    }
-    drop(bar);
-    timings.meshing = super::report::ms_since(started);
+    let positions = o.positions.map(|(_, p)| p.to_vec());
     let stations: Vec<Station<'_>> = meshes
         .iter()
         .map(|(v, t)| Station {
@@ -309,16 +310,16 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
     });
     let config = TraverseConfig {
         chain: ChainConfig {
-            spacing_m: a.spacing,
+            spacing_m: o.spacing,
             ..ChainConfig::default()
         },
-        overlap_m: a.overlap_m,
+        overlap_m: o.overlap_m,
         ..TraverseConfig::default()
     };
     let t = Instant::now();
     let working = Progress::spinner("registering the stations");
-    let solution =
-        solve_spaced(&stations, &config, spacings.as_deref()).context("placing the stations")?;
+    let solution = solve_cached(&stations, &config, spacings.as_deref(), cache)
+        .context("placing the stations")?;
     drop(working);
     timings.registration = super::report::ms_since(t);
     // With positions, the model goes into their frame.
@@ -343,7 +344,7 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         &stations,
         &poses,
         &ModelConfig {
-            step_m: a.step,
+            step_m: o.step,
             ..ModelConfig::default()
         },
     )
@@ -359,9 +360,9 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         vertex_colors: None,
     };
     let file =
-        File::create(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
+        File::create(o.output).with_context(|| format!("cannot create {}", o.output.display()))?;
     write_mesh(BufWriter::new(file), format, &mesh)
-        .with_context(|| format!("writing {}", a.output.display()))?;
+        .with_context(|| format!("writing {}", o.output.display()))?;
     let pair_report = |p: &oramg::traverse::Pair| {
         let r = &p.registration;
         // The gallery's direction: the step from one station to the other.
@@ -413,9 +414,9 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         _ => 0.0,
     };
     let report = TraverseReport {
-        spacing_m: positions.is_none().then_some(a.spacing),
-        positions: a.positions.as_ref().map(|p| p.display().to_string()),
-        output: a.output.display().to_string(),
+        spacing_m: positions.is_none().then_some(o.spacing),
+        positions: o.positions.map(|(p, _)| p.display().to_string()),
+        output: o.output.display().to_string(),
         vertices: model.vertices.len(),
         triangles: model.triangles.len(),
         synthetic_triangles: model.triangles.len() - model.first_synthetic,
@@ -423,8 +424,7 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         traverse_length_m: length,
         graph_cost_before: solution.graph.cost_before,
         graph_cost_after: solution.graph.cost_after,
-        stations: a
-            .stations
+        stations: files
             .iter()
             .enumerate()
             .map(|(k, f)| {
@@ -434,7 +434,7 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
                 let (sigma_position_m, sigma_yaw_deg) = solution.sigma(k);
                 let slab = &model.slabs[k];
                 StationReport {
-                    file: f.display().to_string(),
+                    file: f.clone(),
                     position_m: [t.x, t.y, t.z],
                     roll_pitch_yaw_deg: [roll.to_degrees(), pitch.to_degrees(), yaw.to_degrees()],
                     sigma_position_m,
@@ -462,11 +462,11 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         sections,
         timings_ms: timings,
     };
-    if let Some(path) = &a.report {
+    if let Some(path) = o.report {
         let body = serde_json::to_string_pretty(&report).context("the traverse report")?;
         std::fs::write(path, body).with_context(|| format!("writing {}", path.display()))?;
     }
-    if let Some(path) = &a.sections {
+    if let Some(path) = o.sections {
         let mut csv = String::from(
             "chainage_m,station,area_m2,perimeter_m,width_m,height_m,measured_fraction,chord_error_bound,fully_seen\n",
         );
@@ -486,6 +486,62 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         }
         std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
     }
+    Ok(report)
+}
+
+/// Runs `oramg traverse`.
+pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
+    // The format is checked before any station is meshed.
+    MeshFormat::from_path(&a.output)?;
+    let started = Instant::now();
+    let sensor = match &a.metadata {
+        Some(m) => {
+            let text = oramg::io::read_text(m)
+                .with_context(|| format!("cannot read metadata {}", m.display()))?;
+            let info = SensorInfo::from_json(&text)
+                .with_context(|| format!("reading metadata {}", m.display()))?;
+            Some((info, text))
+        }
+        None => None,
+    };
+    let positions = match &a.positions {
+        Some(p) => {
+            let v = read_positions(p)?;
+            if v.len() != a.stations.len() {
+                bail!(
+                    "{} gives {} position(s) for {} station(s)",
+                    p.display(),
+                    v.len(),
+                    a.stations.len()
+                );
+            }
+            Some(v)
+        }
+        None => None,
+    };
+    let bar = Progress::bar(a.stations.len() as u64, "meshing stations");
+    let mut meshes = Vec::with_capacity(a.stations.len());
+    for (k, p) in a.stations.iter().enumerate() {
+        meshes.push(station_mesh(p, a, sensor.as_ref())?);
+        bar.set(k as u64 + 1, a.stations.len() as u64);
+    }
+    drop(bar);
+    let files: Vec<String> = a.stations.iter().map(|p| p.display().to_string()).collect();
+    let report = place_and_write(
+        &meshes,
+        &files,
+        &TraverseOutput {
+            output: &a.output,
+            report: a.report.as_deref(),
+            sections: a.sections.as_deref(),
+            step: a.step,
+            spacing: a.spacing,
+            overlap_m: a.overlap_m,
+            positions: a.positions.as_deref().zip(positions.as_deref()),
+        },
+        &mut PairCache::default(),
+        super::report::ms_since(started),
+    )?;
     if a.json {
         return out.json(&report);
     }
@@ -559,4 +615,167 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         report.output, report.vertices, report.triangles, report.synthetic_triangles
     )?;
     Ok(())
+}
+
+/// `oramg live --traverse DIR`: each scan appended as the next station.
+pub struct LiveTraverse {
+    dir: PathBuf,
+    spacing: f64,
+    meshes: Vec<StationMesh>,
+    files: Vec<String>,
+    cache: PairCache,
+}
+
+/// What a scan's JSON line says of the traverse.
+#[derive(Serialize)]
+pub struct LiveTraverseLine {
+    /// The station this scan became (0 the first), if it was placed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    station: Option<usize>,
+    /// Stations in the traverse.
+    stations: usize,
+    /// Its registration onto the previous station.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pair: Option<PairReport>,
+    /// Its position in station 0's frame and its σ, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    position_m: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sigma_position_m: Option<[f64; 3]>,
+    /// The joined model's volume, m³.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    volume_m3: Option<f64>,
+    /// The joined model.
+    model: String,
+    /// Why the scan was not placed (it is kept aside, not in the traverse).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    /// Placing and writing, ms.
+    ms: f64,
+}
+
+impl LiveTraverseLine {
+    /// Why the scan was not placed, if it was not.
+    pub fn error_text(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+}
+
+impl LiveTraverse {
+    /// Opens the traverse in `dir`: the stations already there
+    /// (`station-NNNN.ply`, in name order) come first.
+    pub fn open(dir: &Path, spacing: f64) -> anyhow::Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
+            .with_context(|| format!("cannot read {}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
+                    n.starts_with("station-") && n.ends_with(".ply") && !n.contains(".rejected")
+                })
+            })
+            .collect();
+        names.sort();
+        let mut meshes = Vec::with_capacity(names.len());
+        let mut files = Vec::with_capacity(names.len());
+        for p in names {
+            let m = read_mesh_file(&p).with_context(|| format!("reading {}", p.display()))?;
+            meshes.push((m.vertices, m.triangles));
+            files.push(p.display().to_string());
+        }
+        Ok(LiveTraverse {
+            dir: dir.to_path_buf(),
+            spacing,
+            meshes,
+            files,
+            cache: PairCache::default(),
+        })
+    }
+
+    /// Appends a scan as the next station: its mesh written as
+    /// `station-NNNN.ply`, the traverse placed again and written
+    /// (`traverse.ply`, `traverse.json`, `sections.csv`). A scan that does
+    /// not place (no overlap with the previous station) is kept as
+    /// `station-NNNN.rejected.ply`, left out, and said in the line.
+    pub fn append(
+        &mut self,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+    ) -> anyhow::Result<LiveTraverseLine> {
+        let started = Instant::now();
+        let k = self.meshes.len();
+        let path = self.dir.join(format!("station-{:04}.ply", k + 1));
+        let write = |p: &Path| -> anyhow::Result<()> {
+            let file = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+            oramg::io::ply::write_ply(
+                BufWriter::new(file),
+                oramg::io::ply::PlyFormat::BinaryLittleEndian,
+                vertices,
+                triangles,
+                triangles.len(),
+                &Default::default(),
+            )
+            .with_context(|| format!("writing {}", p.display()))
+        };
+        write(&path)?;
+        self.meshes.push((vertices.to_vec(), triangles.to_vec()));
+        self.files.push(path.display().to_string());
+        let (model, report, sections) = (
+            self.dir.join("traverse.ply"),
+            self.dir.join("traverse.json"),
+            self.dir.join("sections.csv"),
+        );
+        let placed = place_and_write(
+            &self.meshes,
+            &self.files,
+            &TraverseOutput {
+                output: &model,
+                report: Some(&report),
+                sections: Some(&sections),
+                step: 0.5,
+                spacing: self.spacing,
+                overlap_m: TraverseConfig::default().overlap_m,
+                positions: None,
+            },
+            &mut self.cache,
+            0.0,
+        );
+        let ms = super::report::ms_since(started);
+        match placed {
+            Ok(r) => {
+                let s = &r.stations[k];
+                Ok(LiveTraverseLine {
+                    station: Some(k),
+                    stations: r.stations.len(),
+                    pair: r.pairs.into_iter().find(|p| p.to == k && p.from + 1 == k),
+                    position_m: Some(s.position_m),
+                    sigma_position_m: Some(s.sigma_position_m),
+                    volume_m3: Some(r.volume_m3),
+                    model: model.display().to_string(),
+                    error: None,
+                    ms,
+                })
+            }
+            Err(e) => {
+                self.meshes.pop();
+                self.files.pop();
+                // Its pairs would be reused for the next station there.
+                self.cache = PairCache::default();
+                let aside = self.dir.join(format!("station-{:04}.rejected.ply", k + 1));
+                std::fs::rename(&path, &aside)
+                    .with_context(|| format!("moving {} aside", path.display()))?;
+                Ok(LiveTraverseLine {
+                    station: None,
+                    stations: self.meshes.len(),
+                    pair: None,
+                    position_m: None,
+                    sigma_position_m: None,
+                    volume_m3: None,
+                    model: model.display().to_string(),
+                    error: Some(format!("{e:#}; kept aside as {}", aside.display())),
+                    ms,
+                })
+            }
+        }
+    }
 }

@@ -282,6 +282,40 @@ pub fn chain_spaced(
     config: &ChainConfig,
     spacings: Option<&[f64]>,
 ) -> Result<Vec<Placed>, TraverseError> {
+    chain_cached(stations, config, spacings, &mut PairCache::default())
+}
+
+/// The registrations of a traverse already made, kept for when stations
+/// are appended (`oramg live --traverse`): a pair depends only on its two
+/// stations and the stations before them, so appending reuses them and
+/// gives what solving the whole traverse again would.
+#[derive(Clone, Debug, Default)]
+pub struct PairCache {
+    /// Station `k` onto `k − 1`: the guess and the registration.
+    consecutive: std::collections::HashMap<usize, (Isometry3<f64>, Registration)>,
+    /// Station `j` onto `i` (not consecutive); `None`: it did not register.
+    overlapping: std::collections::HashMap<(usize, usize), Option<Registration>>,
+}
+
+impl PairCache {
+    /// Registrations held.
+    pub fn len(&self) -> usize {
+        self.consecutive.len() + self.overlapping.len()
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// [`chain_spaced`] reusing (and filling) `cache`.
+fn chain_cached(
+    stations: &[Station<'_>],
+    config: &ChainConfig,
+    spacings: Option<&[f64]>,
+    cache: &mut PairCache,
+) -> Result<Vec<Placed>, TraverseError> {
     if stations.is_empty() {
         return Err(TraverseError::NoStations);
     }
@@ -320,9 +354,21 @@ pub fn chain_spaced(
     // The direction of travel in the first station's frame.
     let first = local[0];
     let mut heading = Vector3::new(first.cos(), first.sin(), 0.0) * config.spacing_m.signum();
-    let mut previous = Target::from_mesh(stations[0].vertices, stations[0].triangles);
     for k in 1..stations.len() {
         let prev_pose = placed[k - 1].pose;
+        if let Some((guess, pair)) = cache.consecutive.get(&k) {
+            let pose = prev_pose * pair.pose;
+            let step = pose.translation.vector - prev_pose.translation.vector;
+            if step.norm() > 0.0 {
+                heading = step.normalize();
+            }
+            placed.push(Placed {
+                pose,
+                guess: *guess,
+                pair: Some(pair.clone()),
+            });
+            continue;
+        }
         // The previous station's heading, signed the way the traverse
         // runs, then the gallery traced along it for the spacing.
         let mut a = local[k - 1];
@@ -355,8 +401,10 @@ pub fn chain_spaced(
             UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
         );
         let source = thin(stations[k].vertices, config.register.sample_m);
+        let previous = Target::from_mesh(stations[k - 1].vertices, stations[k - 1].triangles);
         let pair = register_sliding(&source, &previous, &guess, &config.register, Some(&slide))
             .map_err(|source| TraverseError::Register { station: k, source })?;
+        cache.consecutive.insert(k, (guess, pair.clone()));
         let pose = prev_pose * pair.pose;
         let step = pose.translation.vector - prev_pose.translation.vector;
         if step.norm() > 0.0 {
@@ -367,7 +415,6 @@ pub fn chain_spaced(
             guess,
             pair: Some(pair),
         });
-        previous = Target::from_mesh(stations[k].vertices, stations[k].triangles);
     }
     Ok(placed)
 }
@@ -483,6 +530,18 @@ pub fn solve_spaced(
     config: &TraverseConfig,
     spacings: Option<&[f64]>,
 ) -> Result<Solution, TraverseError> {
+    solve_cached(stations, config, spacings, &mut PairCache::default())
+}
+
+/// [`solve_spaced`] reusing the registrations in `cache` (of the same
+/// stations, settings and spacings, fewer of them: a traverse appended
+/// to) and keeping the new ones there.
+pub fn solve_cached(
+    stations: &[Station<'_>],
+    config: &TraverseConfig,
+    spacings: Option<&[f64]>,
+    cache: &mut PairCache,
+) -> Result<Solution, TraverseError> {
     if !(config.overlap_m.is_finite() && config.overlap_m >= 0.0) {
         return Err(TraverseError::BadSetting("overlap_m"));
     }
@@ -496,7 +555,7 @@ pub fn solve_spaced(
             return Err(TraverseError::BadSetting(name));
         }
     }
-    let chained = chain_spaced(stations, &config.chain, spacings)?;
+    let chained = chain_cached(stations, &config.chain, spacings, cache)?;
     let mut pairs: Vec<Pair> = chained
         .iter()
         .enumerate()
@@ -520,13 +579,20 @@ pub fn solve_spaced(
             if relative.translation.vector.norm() > config.overlap_m {
                 continue;
             }
-            let target = targets[i].get_or_insert_with(|| {
-                Target::from_mesh(stations[i].vertices, stations[i].triangles)
-            });
-            let source = thin(stations[j].vertices, config.chain.register.sample_m);
-            let Ok(registration) =
-                register::register(&source, target, &relative, &config.chain.register)
-            else {
+            let registered = match cache.overlapping.get(&(i, j)) {
+                Some(r) => r.clone(),
+                None => {
+                    let target = targets[i].get_or_insert_with(|| {
+                        Target::from_mesh(stations[i].vertices, stations[i].triangles)
+                    });
+                    let source = thin(stations[j].vertices, config.chain.register.sample_m);
+                    let r =
+                        register::register(&source, target, &relative, &config.chain.register).ok();
+                    cache.overlapping.insert((i, j), r.clone());
+                    r
+                }
+            };
+            let Some(registration) = registered else {
                 continue;
             };
             let used = registration.converged
