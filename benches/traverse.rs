@@ -72,7 +72,8 @@ fn pair(c: &mut Criterion) {
     // gallery traced from the first, the slide along it searched (25 short
     // registrations), the second pass; the target and thinning included.
     let stations = oramg::sim::traverse::stations(&Default::default());
-    let long: Vec<(Vec<[f32; 3]>, Vec<[u32; 3]>)> = [4usize, 5]
+    type Mesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+    let long: Vec<Mesh> = [4usize, 5]
         .iter()
         .map(|&k| {
             let config = oramg::sim::traverse::station_gallery(8.0, 11, k);
