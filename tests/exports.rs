@@ -49,6 +49,7 @@ fn stl_reads_back_with_nom_stl() {
         first_synthetic: usize::MAX,
         first_gallery_end: usize::MAX,
         vertex_colors: None,
+        station: None,
     };
     let bytes = export(&mesh, MeshFormat::Stl);
     assert_eq!(bytes.len(), 84 + 50 * mesh.triangles.len());
@@ -78,6 +79,7 @@ fn obj_reads_back_with_tobj() {
         first_synthetic: usize::MAX,
         first_gallery_end: usize::MAX,
         vertex_colors: Some(&colors),
+        station: None,
     };
     let bytes = export(&mesh, MeshFormat::Obj);
     let options = tobj::LoadOptions {
@@ -127,6 +129,7 @@ fn dxf_reads_back_with_the_dxf_crate() {
         first_synthetic: usize::MAX,
         first_gallery_end: usize::MAX,
         vertex_colors: None,
+        station: None,
     };
     let bytes = export(&mesh, MeshFormat::Dxf);
     let drawing = dxf::Drawing::load(&mut Cursor::new(&bytes)).unwrap();
@@ -165,6 +168,7 @@ fn glb_reads_back_with_the_gltf_crate() {
             first_synthetic: usize::MAX,
             first_gallery_end: usize::MAX,
             vertex_colors: with_colors.then_some(&colors[..]),
+            station: None,
         };
         let bytes = export(&mesh, MeshFormat::Glb);
         assert_eq!(bytes.len() % 4, 0);
@@ -211,6 +215,7 @@ fn glb_reads_back_with_the_gltf_crate() {
         first_synthetic: usize::MAX,
         first_gallery_end: usize::MAX,
         vertex_colors: None,
+        station: None,
     };
     let gltf = gltf::Gltf::from_slice(&export(&empty, MeshFormat::Glb)).unwrap();
     assert_eq!(gltf.document.meshes().count(), 0);
@@ -228,6 +233,7 @@ fn ply_colors_read_back() {
         first_synthetic: usize::MAX,
         first_gallery_end: usize::MAX,
         vertex_colors: Some(&colors),
+        station: None,
     };
     let read = read_ply_bytes(&export(&mesh, MeshFormat::Ply)).unwrap();
     assert_eq!(read.vertices, mesh.vertices);
@@ -598,4 +604,83 @@ fn every_format_reads_back_into_the_survey_commands() {
         "{e}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A joined traverse model's stations go into the files: PLY's face
+/// property `station`, OBJ's groups and DXF's layers `station_K` (and
+/// `station_K_synthetic`, `station_K_gallery_end` for the added
+/// triangles), and the added triangles are still known as such when the
+/// files are read back.
+#[test]
+fn traverse_stations_are_groups_and_layers() {
+    let run = sphere();
+    let triangles = run.executor.triangles_out();
+    let n = triangles.len();
+    // Three "stations" in bands; the last hundred triangles added, the
+    // last ten of those across a gallery end.
+    let station: Vec<u32> = (0..n).map(|k| (3 * k / n) as u32).collect();
+    let mesh = ExportMesh {
+        vertices: run.executor.vertices(),
+        triangles,
+        first_seam: n - 100,
+        first_synthetic: n - 100,
+        first_gallery_end: n - 10,
+        vertex_colors: None,
+        station: Some(&station),
+    };
+    let ply = read_ply_bytes(&export(&mesh, MeshFormat::Ply)).unwrap();
+    let got: Vec<u32> = ply
+        .face_scalar("station")
+        .unwrap()
+        .iter()
+        .map(|&v| v as u32)
+        .collect();
+    assert_eq!(got, station);
+    assert_eq!(
+        ply.synthetic
+            .as_ref()
+            .unwrap()
+            .iter()
+            .filter(|&&s| s)
+            .count(),
+        100
+    );
+    assert_eq!(
+        ply.gallery_end
+            .as_ref()
+            .unwrap()
+            .iter()
+            .filter(|&&s| s)
+            .count(),
+        10
+    );
+    let obj = export(&mesh, MeshFormat::Obj);
+    let text = String::from_utf8(obj.clone()).unwrap();
+    for group in [
+        "g station_0\n",
+        "g station_1\n",
+        "g station_2\n",
+        "g station_2_synthetic\n",
+        "g station_2_gallery_end\n",
+    ] {
+        assert!(text.contains(group), "{group}");
+    }
+    let dxf = export(&mesh, MeshFormat::Dxf);
+    let text = String::from_utf8(dxf.clone()).unwrap();
+    assert!(text.contains("\nSTATION_1\n") && text.contains("\nSTATION_2_GALLERY_END\n"));
+    for (format, bytes) in [(MeshFormat::Obj, obj), (MeshFormat::Dxf, dxf)] {
+        let back = oramg::io::import::read_mesh_bytes(format, &bytes).unwrap();
+        assert_eq!(back.triangles.len(), n, "{format:?}");
+        let count =
+            |f: &Option<Vec<bool>>| f.as_ref().map_or(0, |f| f.iter().filter(|&&s| s).count());
+        assert_eq!(count(&back.synthetic), 100, "{format:?}");
+        assert_eq!(count(&back.gallery_end), 10, "{format:?}");
+    }
+    // A station list of the wrong length is refused.
+    let short = ExportMesh {
+        station: Some(&station[1..]),
+        ..mesh
+    };
+    let err = write_mesh(Vec::new(), MeshFormat::Ply, &short).unwrap_err();
+    assert!(err.to_string().contains("station numbers"), "{err}");
 }

@@ -780,6 +780,7 @@ fn fully_seen_stations_of_the_open_drift(
         first_synthetic: c.first_synthetic,
         first_gallery_end: c.first_gallery_end,
         vertex_colors: None,
+        station: None,
     };
     let spans = c.triangles.len() - c.first_gallery_end;
     assert!(spans > 0);

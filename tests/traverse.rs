@@ -552,6 +552,9 @@ fn oramg_traverse_over_simulated_recordings() {
     assert!((11.0..17.0).contains(&median), "{median} m²");
     let mesh = oramg::io::ply::read_ply_bytes(&std::fs::read(&model).unwrap()).unwrap();
     assert_eq!(mesh.vertices.len() as u64, j["vertices"].as_u64().unwrap());
+    // Each triangle says its station; every station has some.
+    let station = mesh.face_scalar("station").unwrap();
+    assert!((0..3).all(|k| station.contains(&f64::from(k))), "stations");
     // Bad input: a recording without metadata, positions for the wrong
     // number of stations, a position line that is not three numbers.
     let (code, _, err) = crate::common::oramg(&["traverse", &pcaps[0], &pcaps[1], "-o", &model]);

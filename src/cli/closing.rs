@@ -281,6 +281,7 @@ pub fn write_closed(
             first_synthetic,
             first_gallery_end,
             vertex_colors: pad_colors.as_deref(),
+            station: None,
         };
         return super::export::write_other(path, mesh_format, &mesh);
     }
@@ -304,6 +305,7 @@ pub fn write_closed(
             seam: &seam,
             synthetic: &synthetic,
             gallery_end: &gallery_end,
+            station: None,
         },
         &VertexExtras {
             reflectivity: pad_reflectivity.as_deref(),

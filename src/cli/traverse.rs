@@ -358,6 +358,7 @@ pub fn place_and_write(
         first_synthetic: model.first_synthetic,
         first_gallery_end: model.first_gallery_end,
         vertex_colors: None,
+        station: Some(&model.triangle_station),
     };
     let file =
         File::create(o.output).with_context(|| format!("cannot create {}", o.output.display()))?;

@@ -484,10 +484,16 @@ enum Kind {
 
 impl Kind {
     /// From an OBJ group, a DXF layer or a GLB material name.
+    /// A traverse's station groups (`station_K_synthetic`, …) carry the
+    /// kind after the station.
     fn of_name(name: &str) -> Kind {
-        if name.eq_ignore_ascii_case(LAYER_SYNTHETIC) {
+        let lower = name.to_ascii_lowercase();
+        let kind = |k: &str| {
+            lower == k || lower.ends_with(&format!("_{k}")) && lower.starts_with("station_")
+        };
+        if name.eq_ignore_ascii_case(LAYER_SYNTHETIC) || kind("synthetic") {
             Kind::Synthetic
-        } else if name.eq_ignore_ascii_case(GROUP_GALLERY_END) {
+        } else if name.eq_ignore_ascii_case(GROUP_GALLERY_END) || kind(GROUP_GALLERY_END) {
             Kind::GalleryEnd
         } else if name.eq_ignore_ascii_case(LAYER_SEAM) {
             Kind::Seam

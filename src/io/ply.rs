@@ -75,6 +75,7 @@ pub fn write_ply_with_second_return<W: Write>(
         None,
         extras,
         second,
+        None,
     )
 }
 
@@ -90,6 +91,9 @@ pub struct FaceFlags<'a> {
     /// Of those, the ones spanning a gallery end (a drift running on
     /// beyond the scan, closed across its rim).
     pub gallery_end: &'a [bool],
+    /// Each triangle's traverse station, if any (a `uint station` face
+    /// property after `synthetic`).
+    pub station: Option<&'a [u32]>,
 }
 
 /// The `synthetic` face property's value of a triangle spanning a gallery
@@ -109,6 +113,7 @@ pub fn write_ply_flagged<W: Write>(
     if faces.seam.len() != triangles.len()
         || faces.synthetic.len() != triangles.len()
         || faces.gallery_end.len() != triangles.len()
+        || faces.station.is_some_and(|s| s.len() != triangles.len())
     {
         return Err(io::Error::new(
             io::ErrorKind::InvalidInput,
@@ -136,6 +141,7 @@ pub fn write_ply_flagged<W: Write>(
         Some(&codes),
         extras,
         None,
+        faces.station,
     )
 }
 
@@ -149,6 +155,7 @@ fn write_ply_impl<W: Write>(
     synthetic: Option<&[u8]>,
     extras: &VertexExtras<'_>,
     second: Option<&SecondReturnPly<'_>>,
+    station: Option<&[u32]>,
 ) -> io::Result<()> {
     let n = vertices.len();
     if extras.reflectivity.is_some_and(|r| r.len() != n)
@@ -181,11 +188,14 @@ fn write_ply_impl<W: Write>(
         ),
         None => String::new(),
     };
-    let synthetic_property = if synthetic.is_some() {
-        "property uchar synthetic\n"
+    let mut synthetic_property = if synthetic.is_some() {
+        "property uchar synthetic\n".to_string()
     } else {
-        ""
+        String::new()
     };
+    if station.is_some() {
+        synthetic_property.push_str("property uint station\n");
+    }
     let name = match format {
         PlyFormat::BinaryLittleEndian => "binary_little_endian",
         PlyFormat::Ascii => "ascii",
@@ -234,6 +244,9 @@ fn write_ply_impl<W: Write>(
                 if let Some(s) = synthetic {
                     buf.push(s[k]);
                 }
+                if let Some(s) = station {
+                    buf.extend_from_slice(&s[k].to_le_bytes());
+                }
             }
             out.write_all(&buf)?;
             if let Some(s) = second {
@@ -267,10 +280,14 @@ fn write_ply_impl<W: Write>(
             }
             for (k, t) in triangles.iter().enumerate() {
                 let seam = u8::from(is_seam(k));
-                match synthetic {
-                    Some(s) => writeln!(out, "3 {} {} {} {seam} {}", t[0], t[1], t[2], s[k])?,
-                    None => writeln!(out, "3 {} {} {} {seam}", t[0], t[1], t[2])?,
+                write!(out, "3 {} {} {} {seam}", t[0], t[1], t[2])?;
+                if let Some(s) = synthetic {
+                    write!(out, " {}", s[k])?;
                 }
+                if let Some(s) = station {
+                    write!(out, " {}", s[k])?;
+                }
+                writeln!(out)?;
             }
             if let Some(s) = second {
                 for v in s.points {
@@ -870,6 +887,7 @@ mod tests {
                 seam: &[true, false],
                 synthetic: &[false, true],
                 gallery_end: &[false, end],
+                station: None,
             };
             for format in [PlyFormat::BinaryLittleEndian, PlyFormat::Ascii] {
                 let mut bytes = Vec::new();
@@ -895,6 +913,7 @@ mod tests {
             seam: &[true],
             synthetic: &[false, true],
             gallery_end: &[false, false],
+            station: None,
         };
         let mut bytes = Vec::new();
         assert!(write_ply_flagged(

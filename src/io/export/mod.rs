@@ -130,6 +130,12 @@ pub struct ExportMesh<'a> {
     pub first_gallery_end: usize,
     /// One colour per vertex, where wanted.
     pub vertex_colors: Option<&'a [[u8; 3]]>,
+    /// The traverse station each triangle comes from (a joined traverse
+    /// model, `oramg traverse`), where wanted: PLY's face property
+    /// `station`, OBJ's groups `station_K` (`station_K_synthetic`,
+    /// `station_K_gallery_end`), DXF's layers `STATION_K` (`…_SYNTHETIC`,
+    /// `…_GALLERY_END`); STL and GLB have none.
+    pub station: Option<&'a [u32]>,
 }
 
 impl<'a> ExportMesh<'a> {
@@ -148,6 +154,7 @@ impl<'a> ExportMesh<'a> {
             first_synthetic: usize::MAX,
             first_gallery_end: usize::MAX,
             vertex_colors,
+            station: None,
         }
     }
 
@@ -160,6 +167,15 @@ impl<'a> ExportMesh<'a> {
                 return Err(ExportError::Invalid(format!(
                     "{} vertex colours for {n} vertices",
                     c.len()
+                )));
+            }
+        }
+        if let Some(s) = self.station {
+            if s.len() != self.triangles.len() {
+                return Err(ExportError::Invalid(format!(
+                    "{} station numbers for {} triangles",
+                    s.len(),
+                    self.triangles.len()
                 )));
             }
         }
@@ -192,6 +208,26 @@ impl<'a> ExportMesh<'a> {
         k >= self.first_gallery_end.max(self.first_synthetic)
     }
 
+    /// The name of triangle `k`'s group (OBJ; DXF upper-cases it): its
+    /// kind (`coarse`, `seam`, `synthetic`, `gallery_end`), or with
+    /// stations `station_K` and the kind after it where it is added.
+    pub fn group_name(&self, k: usize) -> String {
+        let kind = if self.is_gallery_end(k) {
+            GROUP_GALLERY_END
+        } else if self.is_synthetic(k) {
+            "synthetic"
+        } else if self.is_seam(k) {
+            "seam"
+        } else {
+            "coarse"
+        };
+        match self.station.and_then(|s| s.get(k)) {
+            Some(n) if kind == "coarse" || kind == "seam" => format!("station_{n}"),
+            Some(n) => format!("station_{n}_{kind}"),
+            None => kind.to_string(),
+        }
+    }
+
     /// Number of synthetic triangles.
     pub fn synthetic_count(&self) -> usize {
         self.triangles.len().saturating_sub(self.first_synthetic)
@@ -211,7 +247,7 @@ pub fn write_mesh<W: Write>(
 ) -> Result<(), ExportError> {
     mesh.check()?;
     match format {
-        MeshFormat::Ply if mesh.synthetic_count() > 0 => {
+        MeshFormat::Ply if mesh.synthetic_count() > 0 || mesh.station.is_some() => {
             let seam: Vec<bool> = (0..mesh.triangles.len()).map(|k| mesh.is_seam(k)).collect();
             let synthetic: Vec<bool> = (0..mesh.triangles.len())
                 .map(|k| mesh.is_synthetic(k))
@@ -228,6 +264,7 @@ pub fn write_mesh<W: Write>(
                     seam: &seam,
                     synthetic: &synthetic,
                     gallery_end: &gallery_end,
+                    station: mesh.station,
                 },
                 &VertexExtras {
                     colors: mesh.vertex_colors,
@@ -314,6 +351,7 @@ mod tests {
                 first_synthetic: usize::MAX,
                 first_gallery_end: usize::MAX,
                 vertex_colors: None,
+                station: None,
             };
             let mut out = Vec::new();
             assert!(matches!(
@@ -323,6 +361,7 @@ mod tests {
             let mesh = ExportMesh {
                 triangles: &[[0, 1, 2]],
                 vertex_colors: Some(&colors),
+                station: None,
                 ..mesh
             };
             assert!(matches!(

@@ -4,11 +4,12 @@
 //! CloudCompare read), `f a b c` per triangle (1-based), the coarse
 //! triangles in group `coarse`, the seams in group `seam` and a closed
 //! model's added triangles in group `synthetic` (those spanning a gallery
-//! end in group `gallery_end`).
+//! end in group `gallery_end`); a traverse's stations in groups
+//! `station_K` (`station_K_synthetic`, `station_K_gallery_end`).
 
 use std::io::{self, BufWriter, Write};
 
-use super::{ExportMesh, GROUP_GALLERY_END};
+use super::ExportMesh;
 
 /// Writes `mesh` as OBJ. Coordinates print as the shortest decimal that
 /// reads back to the same `f32`.
@@ -34,17 +35,9 @@ pub fn write_obj<W: Write>(out: W, mesh: &ExportMesh<'_>) -> io::Result<()> {
         }
         writeln!(out)?;
     }
-    let mut group = "";
+    let mut group = String::new();
     for (k, t) in mesh.triangles.iter().enumerate() {
-        let now = if mesh.is_gallery_end(k) {
-            GROUP_GALLERY_END
-        } else if mesh.is_synthetic(k) {
-            "synthetic"
-        } else if mesh.is_seam(k) {
-            "seam"
-        } else {
-            "coarse"
-        };
+        let now = mesh.group_name(k);
         if now != group {
             writeln!(out, "g {now}")?;
             group = now;
