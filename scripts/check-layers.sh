@@ -72,7 +72,7 @@ for m in $(sed -n 's/^pub mod \([a-z_]*\);/\1/p' src/lib.rs); do
   esac
 done
 
-helpers=(args closing export motor_args output progress recording report rigargs)
+helpers=(args closing export motor_args output progress recording report rigargs traversing)
 commands=()
 for file in src/cli/*.rs; do
   m=$(basename "$file" .rs)

@@ -169,7 +169,7 @@ struct ScanLine<'a> {
     watertight: Option<super::closing::WatertightReport>,
     /// With `--traverse`: the traverse with this scan appended.
     #[serde(skip_serializing_if = "Option::is_none")]
-    traverse: Option<super::traverse::LiveTraverseLine>,
+    traverse: Option<super::traversing::LiveTraverseLine>,
     latency_ms: Latency,
     plan_ms: f64,
 }
@@ -317,7 +317,7 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
     let mut traverse = match &a.traverse {
-        Some(dir) => Some(super::traverse::LiveTraverse::open(
+        Some(dir) => Some(super::traversing::LiveTraverse::open(
             dir,
             a.traverse_spacing,
         )?),

@@ -29,6 +29,7 @@ mod sphere;
 mod stats;
 mod survey;
 mod traverse;
+mod traversing;
 mod verify;
 
 use std::io::Write;

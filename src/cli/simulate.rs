@@ -246,12 +246,42 @@ fn traverse(
     std::fs::write(dir.join("metadata.json"), metadata)
         .with_context(|| format!("writing {}", dir.join("metadata.json").display()))?;
     let valid = rig.into_valid().context("the simulated rig")?;
+    // The stations are scanned on every core (each its own noise seed, so
+    // the recordings do not depend on the order), then written in order.
     let bar = Progress::bar(stations.len() as u64, "scanning stations");
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(stations.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let (send, receive) = std::sync::mpsc::channel();
+    let mut scanned: Vec<Option<Vec<oramg::io::pcap::Datagram>>> = vec![None; stations.len()];
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            let send = send.clone();
+            let (next, stations, valid) = (&next, &stations, &valid);
+            scope.spawn(move || loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(s) = stations.get(k) else { break };
+                let config = sim::station_gallery(a.noise_mm, a.seed, k);
+                let scan = oramg::sim::gallery::scan_from(valid, &config, &s.pose);
+                if send
+                    .send((k, sim::station_datagrams(valid, &scan, a.lidar_port)))
+                    .is_err()
+                {
+                    break;
+                }
+            });
+        }
+        drop(send);
+        for (done, (k, datagrams)) in receive.iter().enumerate() {
+            scanned[k] = Some(datagrams);
+            bar.set(done as u64 + 1, stations.len() as u64);
+        }
+    });
+    drop(bar);
     let mut files = Vec::with_capacity(stations.len());
-    for (k, s) in stations.iter().enumerate() {
-        let config = sim::station_gallery(a.noise_mm, a.seed, k);
-        let scan = oramg::sim::gallery::scan_from(&valid, &config, &s.pose);
-        let datagrams = sim::station_datagrams(&valid, &scan, a.lidar_port);
+    for (k, datagrams) in scanned.into_iter().enumerate() {
+        let datagrams = datagrams.context("a station's scan did not finish")?;
         let name = format!("station_{k:02}.pcap");
         let path = dir.join(&name);
         let file =
@@ -259,9 +289,7 @@ fn traverse(
         oramg::sim::field::write_pcap(&datagrams, BufWriter::new(file))
             .with_context(|| format!("writing {}", path.display()))?;
         files.push(name);
-        bar.set(k as u64 + 1, stations.len() as u64);
     }
-    drop(bar);
     // Total-station positions: the truth with 3 mm of noise per axis.
     let mut positions = String::from("x,y,z\n");
     let mut noise = oramg::rigs::Rng(a.placement_seed ^ 0x7074 | 1);

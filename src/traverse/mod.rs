@@ -627,6 +627,15 @@ pub fn solve_cached(
     })
 }
 
+/// How far each point of `from`, moved by `motion`, lies from its point of
+/// `to`, m.
+fn residuals(motion: &Isometry3<f64>, from: &[[f64; 3]], to: &[[f64; 3]]) -> Vec<f64> {
+    from.iter()
+        .zip(to)
+        .map(|(a, b)| (motion * nalgebra::Point3::from(*a) - nalgebra::Point3::from(*b)).norm())
+        .collect()
+}
+
 /// The rigid motion that best takes `from` onto `to` (least squares,
 /// Kabsch): where the points spread over a plane (a traverse with a bend)
 /// the whole rotation, else (a straight traverse: the roll about its line
@@ -669,12 +678,7 @@ pub fn fit_rigid(from: &[[f64; 3]], to: &[[f64; 3]]) -> Option<(Isometry3<f64>, 
             .unwrap_or_else(|| UnitQuaternion::from_euler_angles(0.0, 0.0, core::f64::consts::PI));
         let shift = mb - rotation * ma;
         let motion = Isometry3::from_parts(Translation3::from(shift), rotation);
-        let residuals = from
-            .iter()
-            .zip(to)
-            .map(|(a, b)| (motion * nalgebra::Point3::from(*a) - nalgebra::Point3::from(*b)).norm())
-            .collect();
-        return Some((motion, residuals));
+        return Some((motion, residuals(&motion, from, to)));
     }
     let mut d = nalgebra::Matrix3::<f64>::identity();
     if (v_t.transpose() * u.transpose()).determinant() < 0.0 {
@@ -684,12 +688,7 @@ pub fn fit_rigid(from: &[[f64; 3]], to: &[[f64; 3]]) -> Option<(Isometry3<f64>, 
     let rotation = UnitQuaternion::from_matrix(&r);
     let shift = mb - rotation * ma;
     let motion = Isometry3::from_parts(Translation3::from(shift), rotation);
-    let residuals = from
-        .iter()
-        .zip(to)
-        .map(|(a, b)| (motion * nalgebra::Point3::from(*a) - nalgebra::Point3::from(*b)).norm())
-        .collect();
-    Some((motion, residuals))
+    Some((motion, residuals(&motion, from, to)))
 }
 
 /// The level rigid motion (a turn about z, then a shift) that best takes
@@ -721,12 +720,7 @@ pub fn fit_level(from: &[[f64; 3]], to: &[[f64; 3]]) -> Option<(Isometry3<f64>, 
     let rotation = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
     let shift = mb - rotation * ma;
     let motion = Isometry3::from_parts(Translation3::from(shift), rotation);
-    let residuals = from
-        .iter()
-        .zip(to)
-        .map(|(a, b)| (motion * nalgebra::Point3::from(*a) - nalgebra::Point3::from(*b)).norm())
-        .collect();
-    Some((motion, residuals))
+    Some((motion, residuals(&motion, from, to)))
 }
 
 #[cfg(test)]
