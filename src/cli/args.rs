@@ -48,9 +48,6 @@ pub enum SceneChoice {
     TurnedGallery,
     /// The flat gallery's section along an arc of 20 m radius
     CurvedGallery,
-    /// A 111 m drift with a bend, a side drift and a varying section (for
-    /// traverses; one station sees part of it)
-    LongDrift,
 }
 
 impl From<SceneChoice> for oramg::sim::gallery::Scene {
@@ -63,7 +60,6 @@ impl From<SceneChoice> for oramg::sim::gallery::Scene {
             SceneChoice::PillarRoom => oramg::sim::gallery::Scene::PillarRoom,
             SceneChoice::TurnedGallery => oramg::sim::gallery::Scene::TurnedGallery,
             SceneChoice::CurvedGallery => oramg::sim::gallery::Scene::CurvedGallery,
-            SceneChoice::LongDrift => oramg::sim::gallery::Scene::LongDrift,
         }
     }
 }

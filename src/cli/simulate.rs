@@ -223,9 +223,8 @@ fn traverse(
     out: &mut Stdout,
 ) -> anyhow::Result<()> {
     use oramg::sim::traverse as sim;
-    let scene: oramg::sim::gallery::Scene = a.scene.into();
-    if scene != oramg::sim::gallery::Scene::Demo && scene != oramg::sim::gallery::Scene::LongDrift {
-        bail!("--traverse scans the long drift; --scene does not apply");
+    if a.scene != args::SceneChoice::Demo {
+        bail!("--traverse scans its own scene, the long drift: --scene does not apply");
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut stations = sim::stations(&sim::TraverseSimConfig {

@@ -272,7 +272,10 @@ pub fn build(
         })?
     };
     let Axis::Centreline { points } = &line else {
-        unreachable!("traverse_line makes a centreline");
+        return Err(ModelError::Section {
+            chainage_m: 0.0,
+            source: SectionError::Axis("a traverse's line must be a centreline".into()),
+        });
     };
     let length: f64 = points.windows(2).map(|w| norm(sub(w[1], w[0]))).sum();
     let chainage: Vec<f64> = positions.iter().map(|p| chainage_of(points, *p)).collect();
