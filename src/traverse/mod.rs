@@ -356,55 +356,16 @@ fn chain_cached(
     let mut heading = Vector3::new(first.cos(), first.sin(), 0.0) * config.spacing_m.signum();
     for k in 1..stations.len() {
         let prev_pose = placed[k - 1].pose;
-        if let Some((guess, pair)) = cache.consecutive.get(&k) {
-            let pose = prev_pose * pair.pose;
-            let step = pose.translation.vector - prev_pose.translation.vector;
-            if step.norm() > 0.0 {
-                heading = step.normalize();
+        let (guess, pair) = match cache.consecutive.get(&k) {
+            Some(hit) => hit.clone(),
+            None => {
+                let spacing = spacings.map_or(config.spacing_m.abs(), |s| s[k - 1]);
+                let next =
+                    register_next(stations, k, &prev_pose, &heading, &local, spacing, config)?;
+                cache.consecutive.insert(k, next.clone());
+                next
             }
-            placed.push(Placed {
-                pose,
-                guess: *guess,
-                pair: Some(pair.clone()),
-            });
-            continue;
-        }
-        // The previous station's heading, signed the way the traverse
-        // runs, then the gallery traced along it for the spacing.
-        let mut a = local[k - 1];
-        if (prev_pose.rotation * Vector3::new(a.cos(), a.sin(), 0.0)).dot(&heading) < 0.0 {
-            a += core::f64::consts::PI;
-        }
-        let spacing = spacings.map_or(config.spacing_m.abs(), |s| s[k - 1]);
-        let path = trace_path(
-            stations[k - 1].vertices,
-            [0.0, 0.0],
-            a,
-            spacing + config.register.axial_search_m + TRACE_STEP_M,
-        );
-        let here = along_path(&path, spacing);
-        let (at, there) = (
-            [here.translation.vector.x, here.translation.vector.y],
-            here.rotation.euler_angles().2,
-        );
-        // Slid along the traced gallery where the walls leave it free.
-        let slide = |offset: f64| along_path(&path, spacing + offset) * here.inverse();
-        let mut yaw = there - local[k];
-        while yaw > core::f64::consts::FRAC_PI_2 {
-            yaw -= core::f64::consts::PI;
-        }
-        while yaw <= -core::f64::consts::FRAC_PI_2 {
-            yaw += core::f64::consts::PI;
-        }
-        let guess = Isometry3::from_parts(
-            Translation3::new(at[0], at[1], 0.0),
-            UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
-        );
-        let source = thin(stations[k].vertices, config.register.sample_m);
-        let previous = Target::from_mesh(stations[k - 1].vertices, stations[k - 1].triangles);
-        let pair = register_sliding(&source, &previous, &guess, &config.register, Some(&slide))
-            .map_err(|source| TraverseError::Register { station: k, source })?;
-        cache.consecutive.insert(k, (guess, pair.clone()));
+        };
         let pose = prev_pose * pair.pose;
         let step = pose.translation.vector - prev_pose.translation.vector;
         if step.norm() > 0.0 {
@@ -417,6 +378,55 @@ fn chain_cached(
         });
     }
     Ok(placed)
+}
+
+/// Station `k` registered onto `k − 1` (at `prev_pose`, the traverse
+/// heading `heading` so far) from the guess the traced gallery gives for
+/// `spacing` (see [`chain`]): the guess and the registration.
+fn register_next(
+    stations: &[Station<'_>],
+    k: usize,
+    prev_pose: &Isometry3<f64>,
+    heading: &Vector3<f64>,
+    local: &[f64],
+    spacing: f64,
+    config: &ChainConfig,
+) -> Result<(Isometry3<f64>, Registration), TraverseError> {
+    // The previous station's heading, signed the way the traverse
+    // runs, then the gallery traced along it for the spacing.
+    let mut a = local[k - 1];
+    if (prev_pose.rotation * Vector3::new(a.cos(), a.sin(), 0.0)).dot(heading) < 0.0 {
+        a += core::f64::consts::PI;
+    }
+    let path = trace_path(
+        stations[k - 1].vertices,
+        [0.0, 0.0],
+        a,
+        spacing + config.register.axial_search_m + TRACE_STEP_M,
+    );
+    let here = along_path(&path, spacing);
+    let (at, there) = (
+        [here.translation.vector.x, here.translation.vector.y],
+        here.rotation.euler_angles().2,
+    );
+    // Slid along the traced gallery where the walls leave it free.
+    let slide = |offset: f64| along_path(&path, spacing + offset) * here.inverse();
+    let mut yaw = there - local[k];
+    while yaw > core::f64::consts::FRAC_PI_2 {
+        yaw -= core::f64::consts::PI;
+    }
+    while yaw <= -core::f64::consts::FRAC_PI_2 {
+        yaw += core::f64::consts::PI;
+    }
+    let guess = Isometry3::from_parts(
+        Translation3::new(at[0], at[1], 0.0),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+    );
+    let source = thin(stations[k].vertices, config.register.sample_m);
+    let previous = Target::from_mesh(stations[k - 1].vertices, stations[k - 1].triangles);
+    let pair = register_sliding(&source, &previous, &guess, &config.register, Some(&slide))
+        .map_err(|source| TraverseError::Register { station: k, source })?;
+    Ok((guess, pair))
 }
 
 /// How [`solve`] places a traverse.
