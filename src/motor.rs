@@ -1287,6 +1287,8 @@ mod external_tests {
                 columns_expected: 4,
                 second: None,
                 columns_off_mode: 0,
+                column_span: None,
+                timing_off_mode: false,
             },
             start_ns: 0,
             end_ns: 0,

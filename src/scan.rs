@@ -35,6 +35,12 @@ pub struct RangeFrame {
     /// Columns whose measurement id is past the metadata's columns or
     /// whose encoder count is not the one the metadata's mode gives it.
     pub columns_off_mode: u32,
+    /// The time between the frame's lowest and highest measurement ids
+    /// placed, (ns, columns) (see [`DonutAssembler::column_span`]).
+    pub column_span: Option<(u64, u32)>,
+    /// Whether the frame's columns come at another pace than the
+    /// metadata's mode gives ([`DonutAssembler::timing_contradicts_mode`]).
+    pub timing_off_mode: bool,
 }
 
 /// A frame's second-return image.
@@ -54,13 +60,27 @@ impl RangeFrame {
     }
 
     /// Whether more than 1 in [`MODE_CONTRADICTION_SHARE`] of the expected
-    /// columns is off the metadata's mode: the sensor streams another
+    /// columns is off the metadata's mode, or the columns' timestamps are
+    /// ([`RangeFrame::timing_off_mode`]): the sensor streams another
     /// `lidar_mode` in packets of the same size (a 2048-column stream read
     /// with 1024-column metadata places half a turn as a whole one). Such
     /// a frame is never complete, so never meshed.
     pub fn contradicts_mode(&self) -> bool {
+        self.columns_contradict_mode() || self.timing_off_mode
+    }
+
+    /// Whether more than 1 in [`MODE_CONTRADICTION_SHARE`] of the expected
+    /// columns had a measurement id or encoder count off the mode.
+    pub fn columns_contradict_mode(&self) -> bool {
         u64::from(self.columns_off_mode) * u64::from(MODE_CONTRADICTION_SHARE)
             > u64::from(self.columns_expected)
+    }
+
+    /// The time from one column to the next, ns, measured over the frame
+    /// ([`RangeFrame::column_span`]).
+    pub fn column_period_ns(&self) -> Option<f64> {
+        self.column_span
+            .map(|(ns, columns)| ns as f64 / f64::from(columns))
     }
 }
 
@@ -118,6 +138,15 @@ pub struct ScanStats {
     /// Frames refused because they contradict the metadata's mode
     /// ([`RangeFrame::contradicts_mode`]), complete or not.
     pub frames_off_mode: u32,
+    /// Of those, the frames refused for their columns' timing
+    /// ([`RangeFrame::timing_off_mode`]).
+    pub frames_off_timing: u32,
+    /// Of those, the frames refused for their columns' measurement ids or
+    /// encoder counts ([`RangeFrame::columns_contradict_mode`]).
+    pub frames_off_columns: u32,
+    /// The column span of the last frame refused for its timing, (ns,
+    /// columns) ([`RangeFrame::column_span`]).
+    pub off_timing_span: Option<(u64, u32)>,
     /// Packets taken whose header says a thermal shutdown is imminent.
     pub packets_thermal_shutdown: u64,
     /// Packets taken whose header says the sensor limits its shots (lower
@@ -293,7 +322,7 @@ impl ScanStats {
             why.push(crc_text(a.packets_bad_crc, info));
         }
         if self.frames_off_mode > 0 {
-            why.push(off_mode_text(self.frames_off_mode, info));
+            why.push(off_mode_text(self, info));
         }
         if self.frames == 0 && a.packets > a.packets_rejected {
             why.push(format!(
@@ -360,15 +389,69 @@ pub fn crc_text(packets: u32, info: &SensorInfo) -> String {
     )
 }
 
-/// What `frames` frames refused for contradicting `info`'s mode mean.
-pub fn off_mode_text(frames: u32, info: &SensorInfo) -> String {
+/// What the frames `s` counts as refused for contradicting `info`'s mode
+/// mean, naming the mode the stream's own measurement ids and column
+/// timing give where they tell it.
+pub fn off_mode_text(s: &ScanStats, info: &SensorInfo) -> String {
+    let own = format!("{}x{}", info.columns, info.frequency_hz);
+    let mut reasons = Vec::new();
+    if s.frames_off_columns > 0 {
+        reasons.push(format!(
+            "more than 1 in {MODE_CONTRADICTION_SHARE} of their columns had a measurement_id not \
+             below the metadata's {} columns or an encoder count that mode does not give it",
+            info.columns
+        ));
+    }
+    let column_ns = s
+        .off_timing_span
+        .map(|(ns, columns)| ns as f64 / f64::from(columns.max(1)));
+    if let (true, Some(ns)) = (s.frames_off_timing > 0, column_ns) {
+        let expected = 1e9 / f64::from(info.frequency_hz.max(1)) / f64::from(info.columns.max(1));
+        reasons.push(format!(
+            "their columns came {:.1} µs apart where {own} gives {:.1} µs",
+            ns / 1e3,
+            expected / 1e3
+        ));
+    }
+    let highest = u32::from(s.assembler.highest_measurement_id);
+    let stream = stream_mode(highest, column_ns, info);
+    let stream = match stream {
+        Some(mode) if mode != own => format!("the stream is {mode}, not the metadata's {own}"),
+        _ => format!(
+            "the sensor streams another lidar_mode than the metadata's {own} (measurement ids up to {highest})"
+        ),
+    };
     format!(
-        "{frames} frame(s) refused: more than 1 in {MODE_CONTRADICTION_SHARE} of their columns had a \
-         measurement_id not below the metadata's {} columns or an encoder count that mode does not \
-         give it — the sensor streams another lidar_mode than the metadata's {}x{} (in packets of \
-         the same size): use the metadata saved with this stream",
-        info.columns, info.columns, info.frequency_hz
+        "{} frame(s) refused: {} — {stream} (in packets of the same size): use the metadata saved \
+         with this stream",
+        s.frames_off_mode,
+        reasons.join("; and ")
     )
+}
+
+/// The lidar mode (`COLUMNSxHZ`) a stream whose measurement ids reach
+/// `highest` and whose columns come `column_ns` apart is in, where one
+/// Ouster mode fits both (the columns: the fewest of 512…4096 above
+/// `highest`; the rate from the column period where measured, else the
+/// metadata's).
+fn stream_mode(highest: u32, column_ns: Option<f64>, info: &SensorInfo) -> Option<String> {
+    let columns = [512u32, 1024, 2048, 4096]
+        .into_iter()
+        .find(|&c| highest < c)?;
+    let hz = match column_ns {
+        Some(ns) if ns > 0.0 => {
+            let hz = 1e9 / (ns * f64::from(columns));
+            [5u32, 10, 20]
+                .into_iter()
+                .find(|&f| (hz / f64::from(f) - 1.0).abs() < 0.25)?
+        }
+        _ => info.frequency_hz,
+    };
+    let known = matches!(
+        (columns, hz),
+        (512, 10 | 20) | (1024, 10 | 20) | (2048, 10) | (4096, 5)
+    );
+    known.then(|| format!("{columns}x{hz}"))
 }
 
 /// Why a recording could not be turned into frames.
@@ -392,6 +475,9 @@ pub struct FrameAssembler {
     columns: u32,
     lidar_port: u16,
     window: Option<ColumnWindow>,
+    /// The metadata mode's frame period, ns: each frame's column
+    /// timestamps are checked against it.
+    frame_period_ns: Option<u32>,
     prod_sn: Option<u64>,
     init_id: Option<u32>,
     ranges: Vec<u32>,
@@ -436,6 +522,8 @@ struct FrameFacts {
     columns_received: u32,
     columns_expected: u32,
     columns_off_mode: u32,
+    column_span: Option<(u64, u32)>,
+    timing_off_mode: bool,
 }
 
 /// What one datagram did to the frames ([`FrameAssembler::push_detailed`]).
@@ -465,6 +553,7 @@ impl FrameAssembler {
             columns: info.columns,
             lidar_port: info.udp_port_lidar,
             window: info.column_window,
+            frame_period_ns: (info.frequency_hz > 0).then(|| 1_000_000_000 / info.frequency_hz),
             prod_sn: info.prod_sn,
             init_id: info.init_id,
             ranges: vec![0u32; n],
@@ -511,6 +600,9 @@ impl FrameAssembler {
         }
         if let Some(w) = self.window {
             a = a.with_column_window(w)?;
+        }
+        if let Some(period) = self.frame_period_ns {
+            a = a.with_frame_period_ns(period)?;
         }
         Ok(a)
     }
@@ -643,6 +735,9 @@ impl FrameAssembler {
         for f in out.ended.iter().chain(&out.completed) {
             self.count(f);
         }
+        // The assembler's counts kept current (the mode's diagnosis while
+        // a stream runs reads the highest measurement id).
+        self.stats.assembler = self.state.stats();
         out
     }
 
@@ -652,6 +747,8 @@ impl FrameAssembler {
             columns_received: a.columns_received(),
             columns_expected: a.columns_expected(),
             columns_off_mode: a.columns_off_mode(),
+            column_span: a.column_span(),
+            timing_off_mode: a.timing_contradicts_mode(),
         })
     }
 
@@ -684,6 +781,8 @@ impl FrameAssembler {
             columns_received: facts.columns_received,
             columns_expected: facts.columns_expected,
             columns_off_mode: facts.columns_off_mode,
+            column_span: facts.column_span,
+            timing_off_mode: facts.timing_off_mode,
             second,
         }
     }
@@ -724,11 +823,17 @@ impl FrameAssembler {
         if f.contradicts_mode() {
             self.stats.frames_off_mode += 1;
         }
+        if f.columns_contradict_mode() {
+            self.stats.frames_off_columns += 1;
+        }
+        if f.timing_off_mode {
+            self.stats.frames_off_timing += 1;
+            self.stats.off_timing_span = f.column_span;
+        }
     }
 
     /// The counts so far (the assembler's own, in
-    /// [`ScanStats::assembler`], are filled in by
-    /// [`FrameAssembler::finish`]).
+    /// [`ScanStats::assembler`], as of the last datagram taken).
     pub fn stats(&self) -> &ScanStats {
         &self.stats
     }

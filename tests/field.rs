@@ -434,10 +434,14 @@ fn a_recording_of_another_mode_is_refused_by_mesh_with_the_cause() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("0 complete frame(s)"), "{err}");
+    // Both modes named: the columns' measurement ids and encoder counts,
+    // and their timing, say which.
     assert!(
-        err.contains("another lidar_mode than the metadata's 1024x10"),
+        err.contains("the stream is 2048x10, not the metadata's 1024x10"),
         "{err}"
     );
+    assert!(err.contains("their columns came 48.8 µs apart"), "{err}");
+    assert!(err.contains("more than 1 in 64 of their columns"), "{err}");
     assert!(!dir.join("scan.ply").exists());
     // With its own metadata the same recording meshes.
     let (code, _, err) = crate::common::oramg(&[

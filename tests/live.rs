@@ -633,7 +633,7 @@ fn a_stream_of_another_mode_or_beam_count_is_warned_while_running_and_nothing_is
             "512.json",
             half,
             "frame(s) refused: more than 1 in 64",
-            "another lidar_mode than the metadata's 512x10",
+            "the stream is 1024x10, not the metadata's 512x10",
         ),
         (
             "32.json",

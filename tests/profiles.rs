@@ -588,7 +588,9 @@ fn shot_limiting_and_thermal_shutdown_in_the_packet_header_are_reported() {
     let lidar = payloads.len();
     for (k, p) in payloads.iter_mut().enumerate() {
         p[17] = 7; // countdown_shot_limiting
-        p[19] = 0x30; // shot_limiting 3 (the high nibble)
+                   // shot_limiting 3 in the low nibble, as the Ouster SDK 1.0.1 reads
+                   // it (REDUCTION_10_20); the high nibble is reserved and ignored.
+        p[19] = 0xA3;
         if k % 2 == 0 {
             p[16] = 12; // countdown_thermal_shutdown
             p[18] = 0x01; // thermal_shutdown (the low nibble)
@@ -599,6 +601,14 @@ fn shot_limiting_and_thermal_shutdown_in_the_packet_header_are_reported() {
             .unwrap();
         assert_eq!((s.shot_limiting, s.countdown_shot_limiting), (3, 7));
     }
+    // The reserved high nibble alone is normal operation.
+    let mut reserved = payloads[0].clone();
+    reserved[19] = 0x30;
+    let s = LidarPacket::new_checked(&reserved, &format)
+        .unwrap()
+        .sensor_status()
+        .unwrap();
+    assert_eq!(s.shot_limiting, 0);
     let hot = dir.join("hot.pcap");
     std::fs::write(&hot, write_udp_pcap(&payloads, i.udp_port_lidar, 9000)).unwrap();
     let (code, v, err) = mesh_json(meta, hot.to_str().unwrap(), &[], &ply);

@@ -807,7 +807,9 @@ impl<'a> LidarPacket<'a> {
             countdown_thermal_shutdown: b[16],
             countdown_shot_limiting: b[17],
             thermal_shutdown: b[18] & 0x0F,
-            shot_limiting: b[19] >> 4,
+            // The low nibble, as the Ouster SDK reads it (its high
+            // nibble is reserved).
+            shot_limiting: b[19] & 0x0F,
         })
     }
 
@@ -1094,6 +1096,15 @@ pub struct AssemblerStats {
     /// not (packets written by the Ouster SDK, firmware without an encoder
     /// field): placed by measurement_id, as every column is.
     pub columns_encoder_zero: u32,
+    /// Columns placed although their frame_id is 0 while the packet's
+    /// first column carries the frame's, tolerated as packets written by
+    /// the Ouster SDK are: every column after the first has frame_id 0 and
+    /// this column's measurement_id follows the first's in step.
+    pub columns_frame_id_tolerated: u32,
+    /// The highest measurement_id a column of a taken packet carried
+    /// (placed or not): past the metadata's columns, it tells the
+    /// stream's own column count.
+    pub highest_measurement_id: u16,
 }
 
 /// The progress of a [`DonutAssembler`] besides its buffers, so that one
@@ -1104,8 +1115,51 @@ pub struct AssemblerState {
     last_column: Option<u16>,
     columns_in_frame: u32,
     columns_off_mode: u32,
+    timing: FrameTiming,
     stats: AssemblerStats,
 }
+
+/// The timestamps of the lowest and highest measurement ids placed in the
+/// current frame: how far apart the sensor's columns are in time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct FrameTiming {
+    /// (measurement id, timestamp ns) of the lowest id placed.
+    low: Option<(u16, u64)>,
+    /// (measurement id, timestamp ns) of the highest id placed.
+    high: Option<(u16, u64)>,
+}
+
+impl FrameTiming {
+    fn place(&mut self, m: u16, t: u64) {
+        if self.low.is_none_or(|(lm, _)| m < lm) {
+            self.low = Some((m, t));
+        }
+        if self.high.is_none_or(|(hm, _)| m > hm) {
+            self.high = Some((m, t));
+        }
+    }
+
+    /// (ns, columns) between the lowest and highest id placed, where they
+    /// are at least [`MIN_TIMED_COLUMNS`] apart and their timestamps rise
+    /// (timestamps all 0, or going back, tell nothing).
+    fn span(&self) -> Option<(u64, u32)> {
+        let ((lm, lt), (hm, ht)) = (self.low?, self.high?);
+        let columns = u32::from(hm - lm);
+        (columns >= MIN_TIMED_COLUMNS && ht > lt).then_some((ht - lt, columns))
+    }
+}
+
+/// Columns between the lowest and highest measurement id of a frame
+/// below which its timestamps are not compared with the mode's column
+/// period (too few to tell a mode from the jitter of a clock).
+pub const MIN_TIMED_COLUMNS: u32 = 32;
+
+/// A frame's columns are off the mode's timing when they come more than
+/// this many quarters of the mode's column period apart, or less than
+/// the inverse: `3/4 ≤ measured / expected ≤ 4/3` fits. Lidar modes'
+/// column periods differ by factors of 2 (1024×10 vs 2048×10 or 1024×20),
+/// so the band catches a mode mismatch and no clock's jitter.
+pub const TIMING_TOLERANCE_QUARTERS: u64 = 3;
 
 impl AssemblerState {
     /// The counts accumulated so far.
@@ -1224,6 +1278,10 @@ pub struct DonutAssembler<'a> {
     /// Columns of the current frame whose measurement id is past the
     /// mode's columns or whose encoder count is not the mode's.
     columns_off_mode: u32,
+    /// The mode's frame period in ns (`1e9 / frequency`), where the frame's
+    /// column timestamps are to be checked against it.
+    frame_period_ns: Option<u32>,
+    timing: FrameTiming,
     stats: AssemblerStats,
 }
 
@@ -1246,6 +1304,8 @@ pub enum AssemblerError {
     /// A second-return image was given for a profile without one, or its
     /// buffers do not match `columns × beams`.
     SecondReturn,
+    /// A frame period of 0 ns was given to check the columns' timing by.
+    FramePeriod,
     /// The column window reaches past the frame's columns.
     ColumnWindow {
         /// First column of the window.
@@ -1273,6 +1333,7 @@ impl fmt::Display for AssemblerError {
             AssemblerError::SecondReturn => f.write_str(
                 "second-return buffers need a dual-return profile and columns × beams entries",
             ),
+            AssemblerError::FramePeriod => f.write_str("a frame period must be above 0 ns"),
             AssemblerError::ColumnWindow {
                 first,
                 last,
@@ -1335,6 +1396,7 @@ impl<'a> DonutAssembler<'a> {
         self.last_column = None;
         self.columns_in_frame = 0;
         self.columns_off_mode = 0;
+        self.timing = FrameTiming::default();
     }
 
     /// Resumes an assembler over buffers it filled before, with the state
@@ -1367,6 +1429,8 @@ impl<'a> DonutAssembler<'a> {
             last_column: state.last_column,
             columns_in_frame: state.columns_in_frame,
             columns_off_mode: state.columns_off_mode,
+            frame_period_ns: None,
+            timing: state.timing,
             stats: state.stats,
         })
     }
@@ -1411,6 +1475,44 @@ impl<'a> DonutAssembler<'a> {
         Ok(self)
     }
 
+    /// Checks each frame's column timestamps against a frame period of
+    /// `period_ns` (the metadata mode's `1e9 / frequency`): a frame whose
+    /// columns come at another pace ([`DonutAssembler::timing_contradicts_mode`])
+    /// is of another lidar mode, never complete. What catches a profile
+    /// without encoder counts streaming more columns per turn (its first
+    /// `columns` measurement ids complete a frame before the ids past them
+    /// arrive) or another frame rate. `period_ns` 0 is refused.
+    pub fn with_frame_period_ns(mut self, period_ns: u32) -> Result<Self, AssemblerError> {
+        if period_ns == 0 {
+            return Err(AssemblerError::FramePeriod);
+        }
+        self.frame_period_ns = Some(period_ns);
+        Ok(self)
+    }
+
+    /// The measured time between the current frame's lowest and highest
+    /// measurement ids placed: (ns, columns), where they are at least
+    /// [`MIN_TIMED_COLUMNS`] apart and their timestamps rise.
+    pub fn column_span(&self) -> Option<(u64, u32)> {
+        self.timing.span()
+    }
+
+    /// Whether the current frame's columns come at another pace than the
+    /// mode's (outside `3/4…4/3` of `period / columns`; only with
+    /// [`DonutAssembler::with_frame_period_ns`] and a
+    /// [`DonutAssembler::column_span`]).
+    pub fn timing_contradicts_mode(&self) -> bool {
+        let (Some(period), Some((ns, columns))) = (self.frame_period_ns, self.timing.span()) else {
+            return false;
+        };
+        // measured / expected = ns · self.columns / (columns · period).
+        let measured = u128::from(ns) * u128::from(self.columns);
+        let expected = u128::from(columns) * u128::from(period);
+        let q = u128::from(TIMING_TOLERANCE_QUARTERS);
+        let four = q + 1;
+        measured * four < expected * q || measured * q > expected * four
+    }
+
     /// The column window, if any.
     pub fn column_window(&self) -> Option<ColumnWindow> {
         self.window
@@ -1438,6 +1540,7 @@ impl<'a> DonutAssembler<'a> {
             last_column: self.last_column,
             columns_in_frame: self.columns_in_frame,
             columns_off_mode: self.columns_off_mode,
+            timing: self.timing,
             stats: self.stats,
         }
     }
@@ -1479,10 +1582,13 @@ impl<'a> DonutAssembler<'a> {
 
     /// Whether the current frame is of another mode than the assembler's
     /// (more than 1 in [`MODE_CONTRADICTION_SHARE`] of its expected
-    /// columns off the mode): such a frame is never complete.
+    /// columns off the mode, or its columns' timing off the mode's:
+    /// [`DonutAssembler::timing_contradicts_mode`]): such a frame is never
+    /// complete.
     pub fn contradicts_mode(&self) -> bool {
         u64::from(self.columns_off_mode) * u64::from(MODE_CONTRADICTION_SHARE)
             > u64::from(self.columns_expected())
+            || self.timing_contradicts_mode()
     }
 
     /// The range image `[column][beam]`, mm (0 where nothing arrived).
@@ -1540,6 +1646,10 @@ impl<'a> DonutAssembler<'a> {
         // The SDK's pattern: a valid first column, every other status 0.
         let status_in_first_only =
             first.is_valid() && packet.columns().skip(1).all(|c| c.status() == 0);
+        // The SDK's other pattern: the frame_id in the first column only.
+        let frame_in_first_only = first.is_valid()
+            && first.frame_id() != 0
+            && packet.columns().skip(1).all(|c| c.frame_id() == 0);
         for (i, col) in packet.columns().enumerate() {
             if let Some(w) = self.window {
                 if !w.contains(col.measurement_id()) {
@@ -1557,6 +1667,11 @@ impl<'a> DonutAssembler<'a> {
                 self.stats.columns_status_tolerated += 1;
                 frame_id = first.frame_id();
             }
+            if frame_in_first_only && frame_id == 0 && tolerated_status(&first, &col, i) {
+                // Written with the first column's frame_id: its frame.
+                self.stats.columns_frame_id_tolerated += 1;
+                frame_id = first.frame_id();
+            }
             if self.frame.is_none() {
                 self.frame = Some(frame_id);
             }
@@ -1567,6 +1682,7 @@ impl<'a> DonutAssembler<'a> {
                 continue;
             }
             let m = col.measurement_id();
+            self.stats.highest_measurement_id = self.stats.highest_measurement_id.max(m);
             if u32::from(m) >= self.columns {
                 self.stats.columns_bad_measurement_id += 1;
                 self.columns_off_mode += 1;
@@ -1593,6 +1709,7 @@ impl<'a> DonutAssembler<'a> {
             }
             self.received[word] |= bit;
             self.last_column = Some(m);
+            self.timing.place(m, col.timestamp_ns());
             self.columns_in_frame += 1;
             self.stats.columns_placed += 1;
             let cells = usize::from(m) * beams..(usize::from(m) + 1) * beams;

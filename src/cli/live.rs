@@ -238,7 +238,7 @@ impl StreamWarnings {
             self.off_mode = s.frames_off_mode;
             eprintln!(
                 "oramg: warning: {}",
-                oramg::scan::off_mode_text(s.frames_off_mode, &self.info)
+                oramg::scan::off_mode_text(s, &self.info)
             );
         }
     }

@@ -1,0 +1,219 @@
+//! Streams that do not fit their metadata, in every profile: packets made
+//! here for each of the 13 lidar profiles as a sensor in one mode sends
+//! them (measurement ids, column timestamps, encoder counts where the
+//! profile has them, CRC where it carries one), read with metadata of
+//! another mode. Every such stream must be refused with a message naming
+//! both modes, and the same packets read with their own mode must give
+//! complete frames. Also the Ouster SDK's way of writing packets (the
+//! frame_id in the first column only, status 0x1).
+
+use oramg::io::metadata::SensorInfo;
+use oramg::io::pcap::Datagram;
+use oramg::scan::{frames_from_datagrams, ScanStats};
+use oramg_core::packet::{crc64, FieldPlace, PacketFormat, Profile};
+
+use crate::common::ouster_data_dir;
+
+/// Writes `v`'s low `len` bytes little-endian at `at`.
+fn put(bytes: &mut [u8], at: usize, len: usize, v: u64) {
+    for (k, b) in bytes[at..at + len].iter_mut().enumerate() {
+        *b = (v >> (8 * k)) as u8;
+    }
+}
+
+/// Writes a column-level field of column `i`.
+fn put_place(p: &mut [u8], format: &PacketFormat, i: usize, place: FieldPlace, v: u64) {
+    match place {
+        FieldPlace::PacketHeader(r) => put(p, r.offset, r.len, v),
+        FieldPlace::ColumnHeader(r) => put(p, format.column_offset(i) + r.offset, r.len, v),
+        FieldPlace::ColumnFooter(r) => put(
+            p,
+            format.column_offset(i) + format.column_footer_offset() + r.offset,
+            r.len,
+            v,
+        ),
+    }
+}
+
+/// How the packets are written.
+#[derive(Clone, Copy, PartialEq)]
+enum Writer {
+    /// As a sensor sends them.
+    Sensor,
+    /// As the Ouster SDK's `pcap.record` writes its own frames: the
+    /// frame_id in the first column only (where columns carry it), every
+    /// status 0x1, encoder counts 0.
+    Sdk,
+}
+
+/// `frames` frames of a `columns`×`hz` sensor streaming `format`'s packets
+/// on `port`: columns `1e9 / (hz · columns)` ns apart, a return of
+/// 2000 + m mm in every pixel.
+fn stream(
+    format: &PacketFormat,
+    columns: u32,
+    hz: u32,
+    frames: u16,
+    port: u16,
+    writer: Writer,
+) -> Vec<Datagram> {
+    let layout = format.layout();
+    let per_packet = format.columns_per_packet();
+    let column_ns = 1_000_000_000 / u64::from(hz * columns);
+    let ticks = 90_112 / u64::from(columns);
+    let mut out = Vec::new();
+    let mut t = 1_700_000_000_000_000_000u64;
+    for f in 0..frames {
+        let frame_id = 100 + f;
+        for k in 0..columns as usize / per_packet {
+            let mut p = vec![0u8; format.packet_bytes()];
+            if layout.packet_header.len > 0 {
+                put(&mut p, 0, 2, 1); // packet type: lidar
+            }
+            for i in 0..per_packet {
+                let m = (k * per_packet + i) as u64;
+                let at = format.column_offset(i);
+                put(
+                    &mut p,
+                    at + layout.timestamp.offset,
+                    layout.timestamp.len,
+                    t,
+                );
+                t += column_ns;
+                let mid = layout.measurement_id;
+                put(&mut p, at + mid.offset, mid.len, m);
+                if let Some(e) = layout.encoder_count {
+                    let encoder = if writer == Writer::Sdk { 0 } else { m * ticks };
+                    put(&mut p, at + e.offset, e.len, encoder);
+                }
+                let frame = match (writer, layout.frame_id) {
+                    (Writer::Sdk, FieldPlace::PacketHeader(_)) | (Writer::Sensor, _) => frame_id,
+                    (Writer::Sdk, _) if i == 0 => frame_id,
+                    (Writer::Sdk, _) => 0,
+                };
+                put_place(&mut p, format, i, layout.frame_id, u64::from(frame));
+                let status = match writer {
+                    Writer::Sensor => u64::from(layout.status_valid_bits),
+                    Writer::Sdk => 1,
+                };
+                put_place(&mut p, format, i, layout.status, status);
+                for px in 0..format.pixels_per_column() {
+                    let r = layout.first.range;
+                    let units = (2000 + m) >> layout.first.range_shift;
+                    put(
+                        &mut p,
+                        at + format.pixel_offset(px) + r.offset,
+                        r.len,
+                        units,
+                    );
+                }
+            }
+            if let Some(crc) = layout.crc {
+                let footer = p.len() - layout.packet_footer_bytes + crc.offset;
+                let sum = crc64(&p[..footer]);
+                put(&mut p, footer, crc.len, sum);
+            }
+            out.push(Datagram {
+                timestamp_ns: t / 1000 * 1000,
+                src_port: 7502,
+                dst_port: port,
+                payload: p,
+            });
+        }
+    }
+    out
+}
+
+/// Metadata of a 16-beam sensor in `profile` (16 pixels per column) and
+/// the mode `columns`×`hz`.
+fn info(profile: Profile, columns: u32, hz: u32) -> SensorInfo {
+    let text = std::fs::read_to_string(
+        ouster_data_dir().join("1_14_beta_os1-991937000062-16A0_legacy.json"),
+    )
+    .unwrap();
+    let mut i = SensorInfo::from_json(&text).unwrap();
+    i.profile = profile;
+    i.pixels_per_column = 16;
+    i.channel_offset = 0;
+    i.channel_stride = 1;
+    i.columns = columns;
+    i.frequency_hz = hz;
+    i.pixel_shift_by_row = vec![0; 16];
+    i.column_window = None;
+    i.check_crc = profile.layout().crc.is_some();
+    i
+}
+
+fn read(info: &SensorInfo, d: &[Datagram]) -> (usize, ScanStats) {
+    let (frames, stats) = frames_from_datagrams(info, d, |_, _| {}).unwrap();
+    (frames.iter().filter(|f| f.is_complete()).count(), stats)
+}
+
+/// Every profile × a stream of another mode: 2048×10 and 512×10 packets
+/// read as 1024×10, 1024×10 read as 1024×20 and the reverse. Each is
+/// refused (no complete frame) with a reason naming the stream's mode and
+/// the metadata's; each stream read with its own mode gives its frames.
+#[test]
+fn every_profile_refuses_a_stream_of_another_mode_naming_both() {
+    let cases = [
+        ((2048, 10), (1024, 10)),
+        ((512, 10), (1024, 10)),
+        ((1024, 10), (1024, 20)),
+        ((1024, 20), (1024, 10)),
+        ((1024, 10), (512, 10)),
+    ];
+    for profile in Profile::ALL {
+        for ((sc, sh), (mc, mh)) in cases {
+            let own = info(profile, sc, sh);
+            let format = own.packet_format().unwrap();
+            let d = stream(&format, sc, sh, 3, own.udp_port_lidar, Writer::Sensor);
+            let (complete, _) = read(&own, &d);
+            assert_eq!(complete, 3, "{profile} {sc}x{sh} read as itself");
+
+            let meta = info(profile, mc, mh);
+            let (complete, stats) = read(&meta, &d);
+            let case = format!("{profile}: a {sc}x{sh} stream read as {mc}x{mh}");
+            assert_eq!(complete, 0, "{case}");
+            assert!(stats.frames_off_mode > 0, "{case}: {stats:?}");
+            let why = stats.diagnose(&meta).join("\n");
+            assert!(
+                why.contains(&format!(
+                    "the stream is {sc}x{sh}, not the metadata's {mc}x{mh}"
+                )),
+                "{case}:\n{why}"
+            );
+        }
+    }
+}
+
+/// What the Ouster SDK writes when it records its own frames: the
+/// frame_id in column 0 only, every status 0x1, encoder counts 0. Three
+/// complete frames are read from it in every profile, the tolerated
+/// columns counted; nothing is dropped.
+#[test]
+fn sdk_written_packets_give_their_complete_frames_in_every_profile() {
+    for profile in Profile::ALL {
+        let i = info(profile, 1024, 10);
+        let format = i.packet_format().unwrap();
+        let d = stream(&format, 1024, 10, 3, i.udp_port_lidar, Writer::Sdk);
+        let (frames, stats) = frames_from_datagrams(&i, &d, |_, _| {}).unwrap();
+        assert_eq!(frames.len(), 3, "{profile}");
+        assert!(
+            frames.iter().all(|f| f.is_complete()),
+            "{profile}: {stats:?}"
+        );
+        assert_eq!(frames[1].frame_id, 101);
+        let shift = profile.layout().first.range_shift;
+        assert_eq!(
+            frames[2].ranges[17 * 16 + 3],
+            2017 >> shift << shift,
+            "{profile}"
+        );
+        let a = &stats.assembler;
+        assert_eq!(a.columns_other_frame, 0, "{profile}");
+        assert_eq!(a.columns_placed, 3 * 1024, "{profile}");
+        let in_columns = !matches!(profile.layout().frame_id, FieldPlace::PacketHeader(_));
+        let tolerated = if in_columns { 3 * 1024 - 3 * 64 } else { 0 };
+        assert_eq!(a.columns_frame_id_tolerated, tolerated, "{profile}");
+    }
+}
