@@ -25,6 +25,8 @@ mod render;
 mod repository;
 mod rig_file;
 mod soak;
+mod streams;
 mod survey;
 mod thesis_tables;
 mod traverse;
+mod traverse_family;

@@ -230,11 +230,16 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     None => String::new(),
                 },
                 if p.spacing_held {
-                    ", DEGENERATE along the gallery: the spacing holds it"
+                    ", DEGENERATE along the gallery: the spacing holds it".to_string()
                 } else if !p.degenerate.is_empty() && p.texture_offset_m.is_none() {
-                    ", a degenerate direction held at the guess"
+                    ", a degenerate direction held at the guess".to_string()
+                } else if p.uncertain {
+                    format!(
+                        ", UNCERTAIN: σ {:.0} mm (the walls fix it weakly)",
+                        p.sigma_translation_m * 1e3
+                    )
                 } else {
-                    ""
+                    String::new()
                 }
             ),
         };

@@ -65,6 +65,12 @@ pub struct PairReport {
     pub texture_offset_m: Option<f64>,
     /// Standard deviations: rotation (degrees), translation (m).
     pub sigma: [f64; 6],
+    /// The pair's largest σ along a translation, the residuals'
+    /// correlation counted, m.
+    pub sigma_translation_m: f64,
+    /// Whether the pair cannot promise its pose (degenerate, or its σ
+    /// above 2 cm / 3).
+    pub uncertain: bool,
 }
 
 /// A section of the report.
@@ -245,6 +251,8 @@ pub fn place_and_write(
             spacing_held: r.texture.is_none() && r.is_degenerate_along(along),
             texture_offset_m: r.texture.map(|t| t.offset_m),
             sigma: r.sigma,
+            sigma_translation_m: r.translation_sigma_m(),
+            uncertain: r.is_uncertain(),
         }
     };
     let sections: Vec<SectionRow> = model

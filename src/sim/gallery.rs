@@ -49,6 +49,9 @@ pub enum Scene {
     /// its section varying along it, rough walls, a 1 % grade, a side
     /// drift to −Y at 30 m, end walls at both ends.
     LongDrift,
+    /// A gallery of the seeded family ([`crate::sim::family`]): its
+    /// section, bend, roughness, features and end walls drawn from a seed.
+    Family(crate::sim::family::FamilyGallery),
 }
 
 /// The radius of [`Scene::CurvedGallery`]'s centreline, m.
@@ -108,6 +111,7 @@ impl Scene {
                     .min(to_end);
             }
             Scene::LongDrift => return crate::sim::traverse::free_space_distance(p),
+            Scene::Family(g) => return g.free_space_distance(p),
             Scene::Demo | Scene::OpenDrift => {}
         }
         let floor = -1.3 + 0.05 * rough(x, y, 0.4);
@@ -223,7 +227,7 @@ impl Scene {
                 let (_, r) = PILLAR_ROOM_PILLAR;
                 Some(10.0 * 8.0 * 3.0 - PI * r * r * 3.0)
             }
-            Scene::Demo | Scene::OpenDrift | Scene::LongDrift => None,
+            Scene::Demo | Scene::OpenDrift | Scene::LongDrift | Scene::Family(_) => None,
         }
     }
 

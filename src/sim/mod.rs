@@ -4,6 +4,7 @@
 //! hostile and damaged input for the reliability tests ([`faults`]).
 
 pub mod demo;
+pub mod family;
 pub mod faults;
 pub mod field;
 pub mod gallery;

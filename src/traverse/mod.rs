@@ -518,6 +518,17 @@ fn edge_information(r: &Registration, config: &TraverseConfig) -> nalgebra::Matr
     let prior_t = 1.0 / (config.guess_sigma_m * config.guess_sigma_m);
     let prior_r = 1.0 / config.guess_sigma_deg.to_radians().powi(2);
     let mut info = r.information_matrix * config.information_share;
+    if let Some(d) = r.slide_flat {
+        // Along a flat slide the surface told nothing, whatever its
+        // eigenvalues: only the guess's trust counts there (the
+        // information's translation part projected off the slide, in the
+        // source frame the perturbation is in).
+        let d = (r.pose.rotation.inverse() * Vector3::new(d[0], d[1], d[2])).normalize();
+        let mut q = nalgebra::Matrix6::<f64>::identity();
+        let off = nalgebra::Matrix3::<f64>::identity() - d * d.transpose();
+        q.fixed_view_mut::<3, 3>(3, 3).copy_from(&off);
+        info = q * info * q;
+    }
     for k in 0..3 {
         info[(k, k)] += prior_r;
         info[(k + 3, k + 3)] += prior_t;

@@ -237,6 +237,14 @@ pub struct Registration {
     /// [`RegisterConfig::texture_ratio`]). `None` where the first pass
     /// stood, or the texture singled out no offset (the guess holds).
     pub texture: Option<AxialFit>,
+    /// Where the search along the gallery found no offset singled out —
+    /// its cost flat within the contrast, or lowest at the search's limit
+    /// (never a fit) — the slide's direction (unit, target frame): the
+    /// surface does not fix the pose along it, the guess (the spacing, a
+    /// position) holds there and the pair is degenerate along it
+    /// ([`Registration::is_degenerate`]), whatever the information's
+    /// eigenvalues say.
+    pub slide_flat: Option<[f64; 3]>,
     /// The information of the last pairs about the pose's right
     /// perturbation `pose · (R(ω), τ)` in the source frame (`ω` then
     /// `τ`), per m² of residual variance: `Σ jⱼ jⱼᵀ / σ²`, the pose graph's
@@ -255,16 +263,51 @@ pub struct AxialFit {
     pub contrast: f64,
 }
 
+/// A registration's residuals are correlated over the surface (the same
+/// rock seen by neighbouring points), so its normal equations' σ is this
+/// many times too small: the pair's σ is [`Registration::sigma`] times it.
+/// Set on the family's tuning seeds ([`crate::sim::family::TUNING_SEEDS`]:
+/// a weakly fixed pair 6.4 cm off at a normal-equation σ of 2.05 mm, where
+/// 10 — the pose graph's `TraverseConfig::information_share` of 0.01 —
+/// would not have covered it at 3σ).
+pub const CORRELATED_SIGMA_FACTOR: f64 = 15.0;
+
+/// A pair whose σ along some translation ([`Registration::translation_sigma_m`])
+/// exceeds this cannot promise the 2 cm goal at 3σ: it is *uncertain*
+/// ([`Registration::is_uncertain`]), m.
+pub const UNCERTAIN_SIGMA_M: f64 = 0.02 / 3.0;
+
 impl Registration {
-    /// Whether some direction of motion was not fixed by the geometry.
-    pub fn is_degenerate(&self) -> bool {
-        !self.degenerate.is_empty()
+    /// The pair's largest σ along a translation, m: the normal
+    /// equations' ([`Registration::sigma`]) times
+    /// [`CORRELATED_SIGMA_FACTOR`] (a degenerate direction's is the
+    /// guess's, which the pose graph carries).
+    pub fn translation_sigma_m(&self) -> f64 {
+        self.sigma[3..].iter().fold(0.0, |m: f64, s| m.max(*s)) * CORRELATED_SIGMA_FACTOR
     }
 
-    /// Whether a degenerate direction runs mostly along the translation
-    /// `axis` (unit): the traverse's spacing must fix it.
+    /// Whether the pair cannot promise its pose: degenerate
+    /// ([`Registration::is_degenerate`]) or its σ above
+    /// [`UNCERTAIN_SIGMA_M`] (walls that fix the slide only weakly: a
+    /// smooth bend, a smooth gallery's faint texture).
+    pub fn is_uncertain(&self) -> bool {
+        self.is_degenerate() || self.translation_sigma_m() > UNCERTAIN_SIGMA_M
+    }
+
+    /// Whether some direction of motion was not fixed by the geometry
+    /// (an eigen-direction below the ratio, or a flat slide:
+    /// [`Registration::slide_flat`]).
+    pub fn is_degenerate(&self) -> bool {
+        !self.degenerate.is_empty() || self.slide_flat.is_some()
+    }
+
+    /// Whether a degenerate direction (or a flat slide) runs mostly along
+    /// the translation `axis` (unit): the traverse's spacing must fix it.
     pub fn is_degenerate_along(&self, axis: [f64; 3]) -> bool {
-        self.degenerate.iter().any(|d| {
+        let flat = self
+            .slide_flat
+            .is_some_and(|d| (d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2]).abs() > 0.7);
+        flat || self.degenerate.iter().any(|d| {
             let along = d[3] * axis[0] + d[4] * axis[1] + d[5] * axis[2];
             along.abs() > 0.7
         })
@@ -345,8 +388,24 @@ pub fn register_sliding(
         }
         (None, None) => return Ok(first),
     };
-    let Some((fit, shifted)) = axial_search(source, target, &first.pose, slide, config) else {
-        return Ok(first);
+    let (fit, shifted) = match axial_search(source, target, &first.pose, slide, config) {
+        SlideSearch::Fit(fit, shifted) => (fit, shifted),
+        SlideSearch::NotSearched => return Ok(first),
+        SlideSearch::Flat | SlideSearch::AtLimit => {
+            // Nothing along the slide singles out a place: the guess holds
+            // along it (the first pass's drift along it taken back) and the
+            // pair says it is degenerate there.
+            let d = slide(1.0).translation.vector - slide(0.0).translation.vector;
+            if d.norm() < 1e-9 {
+                return Ok(first);
+            }
+            let d = d.normalize();
+            let mut held = first;
+            let drift = held.pose.translation.vector - initial.translation.vector;
+            held.pose.translation.vector -= d * drift.dot(&d);
+            held.slide_flat = Some([d.x, d.y, d.z]);
+            return Ok(held);
+        }
     };
     let moved = (shifted.translation.vector - first.pose.translation.vector).norm();
     if first.degenerate.is_empty() && moved <= AXIAL_APART_M {
@@ -378,33 +437,102 @@ fn degenerate_translation(r: &Registration) -> Option<[f64; 3]> {
     })
 }
 
-/// The surface's texture searched along a degenerate direction: from
-/// `pose` moved by `slide` at offsets every
-/// [`RegisterConfig::axial_step_m`] within ±[`RegisterConfig::axial_search_m`],
-/// a short registration of every fourth source point (at most
-/// [`SEARCH_ITERATIONS`], pairing from 0.5 m down to 0.1 m, the
-/// degenerate direction held) settles the other directions, and each
-/// offset is scored by the sum of truncated squared point-to-plane
-/// residuals there (at most the final pairing distance squared, for a
-/// point with no target vertex within 0.5 m too). The best offset is taken
-/// where every other basin — an offset scoring no worse than its
-/// neighbours, whose registration settled more than [`AXIAL_APART_M`]
-/// from the best one's — scores worse by
-/// [`RegisterConfig::axial_contrast`] of its score (a round, featureless
-/// tunnel scores alike everywhere: `None`); the pose its short
-/// registration reached comes with it.
+/// What [`axial_search`] found along the slide.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SlideSearch {
+    /// One offset scores better than every other basin by the contrast:
+    /// the fit and the pose its short registration reached.
+    Fit(AxialFit, Isometry3<f64>),
+    /// No offset is singled out: the cost is flat along the slide within
+    /// the contrast (a featureless gallery).
+    Flat,
+    /// The cost is lowest at the search's first or last offset: the fit,
+    /// if any, lies beyond it — never taken as one.
+    AtLimit,
+    /// Not searched (no step fits the search, or too few points).
+    NotSearched,
+}
+
+/// Where a station sees rock, direction by direction: the nearest range
+/// among its points in each cell of 1° of azimuth by 1° of elevation
+/// about its own origin (its sensor). A point of another station nearer
+/// than that (by a margin) lies in space this station saw through — the
+/// two cannot both be right there.
+struct SeenRanges {
+    nearest: Vec<f32>,
+}
+
+/// Cells of [`SeenRanges`] per degree, and their counts.
+const SEEN_AZIMUTH_CELLS: usize = 360;
+const SEEN_ELEVATION_CELLS: usize = 180;
+
+impl SeenRanges {
+    fn cell(p: &[f64; 3]) -> Option<(usize, f64)> {
+        let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        if !(r.is_finite() && r > 0.5) {
+            return None;
+        }
+        let az = p[1].atan2(p[0]).to_degrees() + 180.0;
+        let el = (p[2] / r).clamp(-1.0, 1.0).asin().to_degrees() + 90.0;
+        let a = (az.floor() as usize).min(SEEN_AZIMUTH_CELLS - 1);
+        let e = (el.floor() as usize).min(SEEN_ELEVATION_CELLS - 1);
+        Some((e * SEEN_AZIMUTH_CELLS + a, r))
+    }
+
+    fn new<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> SeenRanges {
+        let mut nearest = vec![f32::INFINITY; SEEN_AZIMUTH_CELLS * SEEN_ELEVATION_CELLS];
+        for p in points {
+            if let Some((c, r)) = Self::cell(p) {
+                nearest[c] = nearest[c].min(r as f32);
+            }
+        }
+        SeenRanges { nearest }
+    }
+
+    /// Whether `p` (in this station's frame) lies in front of everything
+    /// this station saw in its direction, by more than 0.3 m + 5 % of its
+    /// range.
+    fn sees_through(&self, p: &[f64; 3]) -> bool {
+        Self::cell(p).is_some_and(|(c, r)| {
+            let seen = f64::from(self.nearest[c]);
+            seen.is_finite() && r < seen - (0.3 + 0.05 * r)
+        })
+    }
+}
+
+/// The surface's texture searched along the gallery: from `pose` moved by
+/// `slide` at offsets every [`RegisterConfig::axial_step_m`] within
+/// ±[`RegisterConfig::axial_search_m`], a short registration of every
+/// fourth source point (at most [`SEARCH_ITERATIONS`], pairing from 0.5 m
+/// down to 0.1 m, the degenerate direction held) settles the other
+/// directions, and each offset is scored by a cost no size of overlap
+/// biases: the **mean** over the points that tell something — a sample
+/// point within 0.25 m of a target vertex (its truncated squared
+/// point-to-plane residual, at most the final pairing distance squared),
+/// or a point either station saw through (a sample point in front of the
+/// rock the target station saw in its direction, or a target vertex in
+/// front of the rock the moving station saw: charged the cap). A point
+/// neither station's view says anything about is not counted, so sliding
+/// towards the fixed station (more points over its mesh) does not lower
+/// the cost; an end wall or a niche met at the wrong place is seen
+/// through and raises it. The best offset is taken where every other
+/// basin — an offset scoring no worse than its neighbours, whose
+/// registration settled more than [`AXIAL_APART_M`] from the best one's —
+/// scores worse by [`RegisterConfig::axial_contrast`] of its score; a
+/// cost lowest at the search's limit is [`SlideSearch::AtLimit`], one
+/// without such a basin [`SlideSearch::Flat`].
 pub fn axial_search(
     source: &[[f64; 3]],
     target: &Target,
     pose: &Isometry3<f64>,
     slide: Slide<'_>,
     config: &RegisterConfig,
-) -> Option<(AxialFit, Isometry3<f64>)> {
+) -> SlideSearch {
     let cap = config.final_distance_m * config.final_distance_m;
-    let reach = 0.25;
+    let reach = 0.25 * 0.25;
     let sample: Vec<[f64; 3]> = source.iter().step_by(4).copied().collect();
     if sample.len() < MIN_POINTS {
-        return None;
+        return SlideSearch::NotSearched;
     }
     let short = RegisterConfig {
         max_iterations: SEARCH_ITERATIONS,
@@ -412,26 +540,48 @@ pub fn axial_search(
         final_distance_m: 0.1,
         ..*config
     };
+    let target_seen = SeenRanges::new(target.points.iter());
+    let source_seen = SeenRanges::new(source.iter());
+    let target_sample: Vec<[f64; 3]> = target
+        .points
+        .iter()
+        .step_by((target.points.len() / sample.len().max(1)).max(1))
+        .copied()
+        .collect();
     let score = |at: &Isometry3<f64>| -> f64 {
-        sample
-            .iter()
-            .map(|p| {
-                let x = at * Point3::from(*p);
-                let nearest = target
-                    .tree
-                    .nearest_one::<SquaredEuclidean>(&[x.x, x.y, x.z]);
-                if nearest.distance > reach {
-                    return cap;
-                }
+        let (mut sum, mut counted) = (0.0, 0usize);
+        for p in &sample {
+            let x = at * Point3::from(*p);
+            let nearest = target
+                .tree
+                .nearest_one::<SquaredEuclidean>(&[x.x, x.y, x.z]);
+            if nearest.distance <= reach {
                 let k = nearest.item as usize;
                 let r = target.normals[k].dot(&(x.coords - Vector3::from(target.points[k])));
-                (r * r).min(cap)
-            })
-            .sum()
+                sum += (r * r).min(cap);
+                counted += 1;
+            } else if target_seen.sees_through(&[x.x, x.y, x.z]) {
+                sum += cap;
+                counted += 1;
+            }
+        }
+        let back = at.inverse();
+        for q in &target_sample {
+            let y = back * Point3::from(*q);
+            if source_seen.sees_through(&[y.x, y.y, y.z]) {
+                sum += cap;
+                counted += 1;
+            }
+        }
+        if counted < MIN_POINTS {
+            f64::INFINITY
+        } else {
+            sum / counted as f64
+        }
     };
     let steps = (config.axial_search_m / config.axial_step_m).floor() as i64;
     if steps < 1 {
-        return None;
+        return SlideSearch::NotSearched;
     }
     let tried: Vec<(f64, f64, Isometry3<f64>)> = (-steps..=steps)
         .map(|k| {
@@ -443,7 +593,19 @@ pub fn axial_search(
             (offset, score(&settled), settled)
         })
         .collect();
-    let (best, low, at) = tried.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied()?;
+    let Some((index, &(best, low, at))) = tried
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+    else {
+        return SlideSearch::NotSearched;
+    };
+    if !low.is_finite() {
+        return SlideSearch::Flat;
+    }
+    if index == 0 || index + 1 == tried.len() {
+        return SlideSearch::AtLimit;
+    }
     // The rivals are the other basins: offsets scoring no worse than their
     // neighbours whose short registrations settled elsewhere (two starts
     // may settle at the same pose where the surface pulls them, and a
@@ -462,13 +624,17 @@ pub fn axial_search(
     } else {
         f64::INFINITY
     };
-    (contrast >= config.axial_contrast).then_some((
-        AxialFit {
-            offset_m: best,
-            contrast,
-        },
-        at,
-    ))
+    if contrast >= config.axial_contrast {
+        SlideSearch::Fit(
+            AxialFit {
+                offset_m: best,
+                contrast,
+            },
+            at,
+        )
+    } else {
+        SlideSearch::Flat
+    }
 }
 
 /// Iterations of each of [`axial_search`]'s short registrations.
@@ -508,6 +674,7 @@ fn iterate(
         radius_m: radius,
         sigma: [0.0; 6],
         texture: None,
+        slide_flat: None,
         information_matrix: Matrix6::zeros(),
     };
     for iteration in 0..config.max_iterations {
@@ -607,6 +774,7 @@ fn iterate(
                 sigma2[5].sqrt(),
             ],
             texture: None,
+            slide_flat: None,
             information_matrix: right / variance.max(1e-12),
         };
         let at_final = distance <= config.final_distance_m;

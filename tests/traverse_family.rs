@@ -1,0 +1,225 @@
+//! Traverses of galleries the registration was not tuned on (issue 33):
+//! a plain featureless box, and galleries of the seeded family
+//! ([`oramg::sim::family`], the seeds reported, [`REPORTED_SEEDS`], kept
+//! apart from the tuning ones). A pair is right (within 2 cm / 0.1° of the
+//! truth) or says it cannot be (degenerate), and then its error lies
+//! within 3σ of the guess's trust; never a slide to the search's limit.
+
+use nalgebra::Isometry3;
+use oramg::pipeline::run_rig;
+use oramg::sim::family::{FamilyGallery, REPORTED_SEEDS};
+use oramg::sim::gallery::{self, GalleryConfig, StationPose};
+use oramg::sim::traverse::SimStation;
+use oramg::traverse::{solve_spaced, Station, TraverseConfig};
+use oramg_core::rig::ValidRig;
+
+type Mesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
+/// Each station of `gallery` scanned (8 mm noise, its own seed) and
+/// meshed in its own frame, on both cores.
+fn scan_stations(rig: &ValidRig, gallery: FamilyGallery, stations: &[SimStation]) -> Vec<Mesh> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut out: Vec<Option<Mesh>> = vec![None; stations.len()];
+    let done = std::sync::Mutex::new(&mut out);
+    std::thread::scope(|scope| {
+        for _ in 0..2 {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(s) = stations.get(k) else { break };
+                let config = GalleryConfig {
+                    scene: gallery.scene(),
+                    noise_mm: 8.0,
+                    seed: gallery
+                        .seed
+                        .wrapping_mul(31)
+                        .wrapping_add(1000 * k as u64 + 1),
+                    ..GalleryConfig::default()
+                };
+                let scan = gallery::scan_from(rig, &config, &s.pose);
+                let run = run_rig(rig, &scan.ranges).unwrap();
+                let mesh = (
+                    run.executor.vertices().to_vec(),
+                    run.executor.triangles_out().to_vec(),
+                );
+                done.lock().unwrap()[k] = Some(mesh);
+            });
+        }
+    });
+    out.into_iter().map(Option::unwrap).collect()
+}
+
+/// The pose error: translation (m) and rotation (degrees).
+fn error(got: &Isometry3<f64>, want: &Isometry3<f64>) -> (f64, f64) {
+    let d = want.inverse() * got;
+    (d.translation.vector.norm(), d.rotation.angle().to_degrees())
+}
+
+/// What one pair came to.
+#[derive(Debug)]
+struct PairOutcome {
+    from: usize,
+    translation_m: f64,
+    rotation_deg: f64,
+    degenerate: bool,
+    uncertain: bool,
+    sigma_m: f64,
+}
+
+/// A traverse of `gallery`'s `stations` placed from per-pair spacings
+/// (the truth's chainage steps plus a tape's error of ±0.2 m), every
+/// consecutive pair's outcome.
+fn traverse(rig: &ValidRig, gallery: FamilyGallery, stations: &[SimStation]) -> Vec<PairOutcome> {
+    let meshes = scan_stations(rig, gallery, stations);
+    let st: Vec<Station<'_>> = meshes
+        .iter()
+        .map(|(v, t)| Station {
+            vertices: v,
+            triangles: t,
+        })
+        .collect();
+    let spacings: Vec<f64> = stations
+        .windows(2)
+        .enumerate()
+        .map(|(k, w)| {
+            let a = w[0].pose.translation;
+            let b = w[1].pose.translation;
+            let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            d + if k % 2 == 0 { 0.2 } else { -0.15 }
+        })
+        .collect();
+    let config = TraverseConfig {
+        overlap_m: 0.0,
+        ..TraverseConfig::default()
+    };
+    let solution = solve_spaced(&st, &config, Some(&spacings)).unwrap();
+    solution
+        .pairs
+        .iter()
+        .filter(|p| p.to == p.from + 1)
+        .map(|p| {
+            let want = stations[p.from].pose.isometry().inverse() * stations[p.to].pose.isometry();
+            let (t, r) = error(&p.registration.pose, &want);
+            PairOutcome {
+                from: p.from,
+                translation_m: t,
+                rotation_deg: r,
+                degenerate: p.registration.is_degenerate(),
+                uncertain: p.registration.is_uncertain(),
+                sigma_m: if p.registration.is_degenerate() {
+                    GUESS_SIGMA_M
+                } else {
+                    p.registration.translation_sigma_m()
+                },
+            }
+        })
+        .collect()
+}
+
+/// The guess's trust along a degenerate direction, m (the graph's
+/// `guess_sigma_m`).
+const GUESS_SIGMA_M: f64 = 0.5;
+
+/// The guess's trust in rotation along a degenerate direction, degrees
+/// (the graph's `guess_sigma_deg`).
+const GUESS_SIGMA_DEG: f64 = 2.0;
+
+/// Checks the issue's rule on each pair: right (2 cm, 0.1°), or uncertain
+/// (degenerate, or a σ above 2 cm / 3) with its error within 3σ.
+fn assert_right_or_uncertain(what: &str, pairs: &[PairOutcome]) {
+    for p in pairs {
+        let right = p.translation_m <= 0.02 && p.rotation_deg <= 0.1;
+        let rotation_3sigma = if p.degenerate {
+            3.0 * GUESS_SIGMA_DEG
+        } else {
+            0.3
+        };
+        let uncertain =
+            p.uncertain && p.translation_m <= 3.0 * p.sigma_m && p.rotation_deg <= rotation_3sigma;
+        assert!(
+            right || uncertain,
+            "{what}: pair {}>{}: {p:?}",
+            p.from,
+            p.from + 1
+        );
+    }
+}
+
+/// The issue's plain box (4 × 3 m, smooth, no feature, no end wall in
+/// reach), stations exactly 10 m apart with no yaw, offset or tilt: the
+/// guess is exact, the walls fix nothing along the gallery. Every pair is
+/// degenerate along it and stays at the spacing (within 5 cm), never slid
+/// to the search's limit.
+#[test]
+fn a_plain_box_is_degenerate_along_its_axis_and_keeps_the_spacing() {
+    let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
+    let g = FamilyGallery::plain_box(4.0, 3.0, 400.0, false);
+    let stations: Vec<SimStation> = (0..4)
+        .map(|k| SimStation {
+            pose: StationPose::from_yaw_pitch_roll(
+                0.0,
+                0.0,
+                0.0,
+                [150.0 + 10.0 * k as f64, 0.0, 0.0],
+            ),
+            chainage_m: 150.0 + 10.0 * k as f64,
+            yaw_off_deg: 0.0,
+        })
+        .collect();
+    let meshes = scan_stations(&rig, g, &stations);
+    let st: Vec<Station<'_>> = meshes
+        .iter()
+        .map(|(v, t)| Station {
+            vertices: v,
+            triangles: t,
+        })
+        .collect();
+    let config = TraverseConfig {
+        overlap_m: 0.0,
+        ..TraverseConfig::default()
+    };
+    let solution = solve_spaced(&st, &config, Some(&[10.0, 10.0, 10.0])).unwrap();
+    for p in &solution.pairs {
+        let r = &p.registration;
+        assert!(
+            r.is_degenerate_along([1.0, 0.0, 0.0]),
+            "pair {}: {r:?}",
+            p.from
+        );
+        assert!(r.texture.is_none(), "pair {}: slid {:?}", p.from, r.texture);
+        let x = r.pose.translation.vector.x;
+        assert!((x - 10.0).abs() < 0.05, "pair {}: {x} m", p.from);
+    }
+    // The end station where the spacings put it, its σ along the gallery
+    // the guesses' (not centimetres).
+    let last = solution.graph.poses[3].translation.vector;
+    assert!((last.x - 30.0).abs() < 0.15, "{last:?}");
+    let (sigma, _) = solution.sigma(3);
+    assert!(sigma[0] >= 0.5, "{sigma:?}");
+}
+
+/// The same box with the family's station placement (yaw ±15°, offsets,
+/// tilts; 6–12 m apart): right or uncertain, pair by pair.
+#[test]
+fn a_plain_box_with_placed_stations_is_right_or_uncertain() {
+    let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
+    let mut g = FamilyGallery::plain_box(4.0, 3.0, 60.0, true);
+    g.seed = 1001;
+    let stations = g.stations();
+    assert!(stations.len() >= 4);
+    let pairs = traverse(&rig, g, &stations);
+    assert_right_or_uncertain("box with end walls", &pairs);
+}
+
+/// A few galleries of the reported seeds (section, bend, features and
+/// end walls drawn from them): right or uncertain, pair by pair.
+#[test]
+fn galleries_of_reported_seeds_are_right_or_uncertain() {
+    let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
+    for seed in REPORTED_SEEDS.take(4) {
+        let g = FamilyGallery::from_seed(seed);
+        let mut stations = g.stations();
+        stations.truncate(4);
+        let pairs = traverse(&rig, g, &stations);
+        assert_right_or_uncertain(&format!("seed {seed} {g:?}"), &pairs);
+    }
+}
