@@ -610,7 +610,8 @@ fn a_scan_off_the_schedule_is_refused_live_and_by_mesh_unless_accepted() {
 /// its likely cause, and counted in the summary: a 16-beam, 1024-column
 /// stream read with metadata of 512 columns (packets of the same size:
 /// every frame refused for another mode) and of 32 beams (every datagram
-/// the wrong size). No scan is written either way.
+/// the wrong size). No scan is written either way, and `--scans 1` exits
+/// 1 for it.
 #[test]
 fn a_stream_of_another_mode_or_beam_count_is_warned_while_running_and_nothing_is_written() {
     let dir = crate::common::scratch("live-wrong-mode");
@@ -658,9 +659,16 @@ fn a_stream_of_another_mode_or_beam_count_is_warned_while_running_and_nothing_is
             &out_dir,
             "--idle-s",
             "1.5",
+            "--scans",
+            "1",
         ];
         let (status, rest) = live_while_replaying(&live, &pcap, "2");
-        assert!(status.success(), "{rest}");
+        // Fewer scans than asked for: a failure a script can see.
+        assert_eq!(status.code(), Some(1), "{rest}");
+        assert!(
+            rest.contains("0 of the 1 scan(s) asked for (--scans) were written"),
+            "{rest}"
+        );
         // Said while the stream ran: before the idle stop.
         let said = rest
             .find(warning)

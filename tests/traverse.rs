@@ -303,6 +303,15 @@ fn a_chain_refuses_bad_input() {
         chain(&one, &bad),
         Err(TraverseError::BadSpacing(f64::INFINITY))
     );
+    // Zero, and past any sensor's reach (issue 35: 1e9 traced a gallery of
+    // a billion steps), refused before any work.
+    for spacing in [0.0, 1e9, -1e308, oramg::traverse::MAX_SPACING_M + 1.0] {
+        let bad = ChainConfig {
+            spacing_m: spacing,
+            ..ChainConfig::default()
+        };
+        assert_eq!(chain(&one, &bad), Err(TraverseError::BadSpacing(spacing)));
+    }
     // All in one point: no axis to start from.
     assert_eq!(
         chain(&one, &ChainConfig::default()),

@@ -223,3 +223,72 @@ fn galleries_of_reported_seeds_are_right_or_uncertain() {
         assert_right_or_uncertain(&format!("seed {seed} {g:?}"), &pairs);
     }
 }
+
+/// The table of docs/traverse.md: every reported seed (the first
+/// `ORAMG_FAMILY_SEEDS` of them, default all 50), at most 5 stations
+/// each, a row per gallery: its shape, the pairs right, uncertain and
+/// covering their error, and the worst of each. `--ignored`: minutes.
+#[test]
+#[ignore]
+fn family_table() {
+    let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
+    let n: usize = std::env::var("ORAMG_FAMILY_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(50);
+    println!("| seed | section | w × h m | bend | walls | features | ends | pairs | right | uncertain, covered | wrong | worst right mm | worst uncertain m (3σ) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let (mut all, mut wrong_all) = (0, 0);
+    for seed in REPORTED_SEEDS.take(n) {
+        let g = FamilyGallery::from_seed(seed);
+        let mut stations = g.stations();
+        stations.truncate(5);
+        let pairs = traverse(&rig, g, &stations);
+        let (mut right, mut covered, mut wrong) = (0, 0, 0);
+        let (mut worst_right, mut worst_unc, mut worst_unc_3s) = (0.0f64, 0.0f64, 0.0f64);
+        for p in &pairs {
+            let rotation_3sigma = if p.degenerate {
+                3.0 * GUESS_SIGMA_DEG
+            } else {
+                0.3
+            };
+            if p.translation_m <= 0.02 && p.rotation_deg <= 0.1 {
+                right += 1;
+                worst_right = worst_right.max(p.translation_m);
+            } else if p.uncertain
+                && p.translation_m <= 3.0 * p.sigma_m
+                && p.rotation_deg <= rotation_3sigma
+            {
+                covered += 1;
+                if p.translation_m > worst_unc {
+                    worst_unc = p.translation_m;
+                    worst_unc_3s = 3.0 * p.sigma_m;
+                }
+            } else {
+                wrong += 1;
+            }
+        }
+        all += pairs.len();
+        wrong_all += wrong;
+        let features = match (g.niche.is_some(), g.pillar.is_some()) {
+            (true, true) => "niche, pillar",
+            (true, false) => "niche",
+            (false, true) => "pillar",
+            (false, false) => "none",
+        };
+        println!(
+            "| {seed} | {:?} | {:.1} × {:.1} | {:.0}° | {} | {features} | {} | {} | {right} | {covered} | {wrong} | {:.1} | {:.3} ({:.3}) |",
+            g.shape,
+            f64::from(g.width_mm) / 1000.0,
+            f64::from(g.height_mm) / 1000.0,
+            f64::from(g.bend_mdeg) / 1000.0,
+            if g.rough_mm > 0 { "rough" } else { "smooth" },
+            if g.end_walls { "end walls" } else { "open" },
+            pairs.len(),
+            worst_right * 1e3,
+            worst_unc,
+            worst_unc_3s,
+        );
+    }
+    println!("\n{all} pairs, {wrong_all} wrong");
+}

@@ -687,5 +687,15 @@ pub fn run(a: &LiveArgs, out: &mut Stdout) -> anyhow::Result<()> {
         loss.frames_lost,
         stream.motor_stats().imu_packets_lost
     );
+    // A script asked for `--scans N` must be able to tell that fewer came:
+    // the run stopped (idle, Ctrl-C, the stream's end) before they were
+    // written.
+    if let (Ok(()), Some(n)) = (&result, a.scans) {
+        if scans_done < n {
+            anyhow::bail!(
+                "{scans_done} of the {n} scan(s) asked for (--scans) were written (see the warnings above)"
+            );
+        }
+    }
     result
 }

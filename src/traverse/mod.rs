@@ -22,6 +22,12 @@ pub struct Station<'a> {
     pub triangles: &'a [[u32; 3]],
 }
 
+/// The longest spacing between consecutive stations a traverse takes, m:
+/// no Ouster sensor sees that far (the OS2 reaches 240 m on bright rock;
+/// an underground OS1 rarely 60 m), so two stations further apart cannot
+/// overlap — and the gallery is traced for the spacing's length.
+pub const MAX_SPACING_M: f64 = 250.0;
+
 /// How [`chain`] places the stations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ChainConfig {
@@ -72,8 +78,9 @@ pub enum TraverseError {
     /// A traverse setting is out of range.
     #[error("traverse setting {0} must be a positive finite number")]
     BadSetting(&'static str),
-    /// The spacing is not a finite number.
-    #[error("the station spacing must be a finite number of metres, not {0}")]
+    /// The spacing is not a finite number of metres within
+    /// ±[`MAX_SPACING_M`], nor 0.
+    #[error("the station spacing must be a finite, non-zero number of metres within ±250 (no sensor sees further), not {0}")]
     BadSpacing(f64),
     /// A station has no horizontal extent to find its axis from.
     #[error("station {0} has no vertices spread horizontally: no gallery axis to start from")]
@@ -319,7 +326,10 @@ fn chain_cached(
     if stations.is_empty() {
         return Err(TraverseError::NoStations);
     }
-    if !config.spacing_m.is_finite() {
+    // Checked before any work: a spacing past the sensor's reach cannot
+    // overlap, and the gallery is traced for that length.
+    let allowed = |v: f64| v.is_finite() && v.abs() > 0.0 && v.abs() <= MAX_SPACING_M;
+    if !allowed(config.spacing_m) {
         return Err(TraverseError::BadSpacing(config.spacing_m));
     }
     if let Some(s) = spacings {
@@ -329,7 +339,7 @@ fn chain_cached(
                 pairs: stations.len() - 1,
             });
         }
-        if let Some(&bad) = s.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        if let Some(&bad) = s.iter().find(|v| !(allowed(**v) && **v > 0.0)) {
             return Err(TraverseError::BadSpacing(bad));
         }
     }
