@@ -68,7 +68,11 @@ struct PairOutcome {
 /// A traverse of `gallery`'s `stations` placed from per-pair spacings
 /// (the truth's chainage steps plus a tape's error of ±0.2 m), every
 /// consecutive pair's outcome.
-fn traverse(rig: &ValidRig, gallery: FamilyGallery, stations: &[SimStation]) -> Vec<PairOutcome> {
+fn traverse(
+    rig: &ValidRig,
+    gallery: FamilyGallery,
+    stations: &[SimStation],
+) -> Result<Vec<PairOutcome>, oramg::traverse::TraverseError> {
     let meshes = scan_stations(rig, gallery, stations);
     let st: Vec<Station<'_>> = meshes
         .iter()
@@ -91,8 +95,8 @@ fn traverse(rig: &ValidRig, gallery: FamilyGallery, stations: &[SimStation]) -> 
         overlap_m: 0.0,
         ..TraverseConfig::default()
     };
-    let solution = solve_spaced(&st, &config, Some(&spacings)).unwrap();
-    solution
+    let solution = solve_spaced(&st, &config, Some(&spacings))?;
+    Ok(solution
         .pairs
         .iter()
         .filter(|p| p.to == p.from + 1)
@@ -112,7 +116,7 @@ fn traverse(rig: &ValidRig, gallery: FamilyGallery, stations: &[SimStation]) -> 
                 },
             }
         })
-        .collect()
+        .collect())
 }
 
 /// The guess's trust along a degenerate direction, m (the graph's
@@ -206,7 +210,7 @@ fn a_plain_box_with_placed_stations_is_right_or_uncertain() {
     g.seed = 1001;
     let stations = g.stations();
     assert!(stations.len() >= 4);
-    let pairs = traverse(&rig, g, &stations);
+    let pairs = traverse(&rig, g, &stations).unwrap();
     assert_right_or_uncertain("box with end walls", &pairs);
 }
 
@@ -219,7 +223,7 @@ fn galleries_of_reported_seeds_are_right_or_uncertain() {
         let g = FamilyGallery::from_seed(seed);
         let mut stations = g.stations();
         stations.truncate(4);
-        let pairs = traverse(&rig, g, &stations);
+        let pairs = traverse(&rig, g, &stations).unwrap();
         assert_right_or_uncertain(&format!("seed {seed} {g:?}"), &pairs);
     }
 }
@@ -238,12 +242,19 @@ fn family_table() {
         .unwrap_or(50);
     println!("| seed | section | w × h m | bend | walls | features | ends | pairs | right | uncertain, covered | wrong | worst right mm | worst uncertain m (3σ) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let (mut all, mut wrong_all) = (0, 0);
+    let (mut all, mut wrong_all, mut refused) = (0, 0, 0);
     for seed in REPORTED_SEEDS.take(n) {
         let g = FamilyGallery::from_seed(seed);
         let mut stations = g.stations();
         stations.truncate(5);
-        let pairs = traverse(&rig, g, &stations);
+        let pairs = match traverse(&rig, g, &stations) {
+            Ok(pairs) => pairs,
+            Err(e) => {
+                refused += 1;
+                println!("| {seed} | {:?} | refused: {e} |", g.shape);
+                continue;
+            }
+        };
         let (mut right, mut covered, mut wrong) = (0, 0, 0);
         let (mut worst_right, mut worst_unc, mut worst_unc_3s) = (0.0f64, 0.0f64, 0.0f64);
         for p in &pairs {
@@ -290,5 +301,5 @@ fn family_table() {
             worst_unc_3s,
         );
     }
-    println!("\n{all} pairs, {wrong_all} wrong");
+    println!("\n{all} pairs, {wrong_all} wrong; {refused} traverse(s) refused");
 }

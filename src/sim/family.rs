@@ -98,10 +98,19 @@ pub const TUNING_SEEDS: std::ops::Range<u64> = 1..20;
 /// The seeds reported (never tuned on).
 pub const REPORTED_SEEDS: std::ops::Range<u64> = 1000..1050;
 
+/// SplitMix64's finaliser: consecutive seeds give unrelated generator
+/// states (the generator's first draws of nearby states are alike).
+fn mixed(seed: u64) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 impl FamilyGallery {
     /// The gallery of `seed`.
     pub fn from_seed(seed: u64) -> FamilyGallery {
-        let mut noise = Noise(seed.wrapping_mul(0xD1B5_4A32_D192_ED03) | 1);
+        let mut noise = Noise(mixed(seed) | 1);
         let mut u = || noise.uniform();
         let shape = match (u() * 4.0) as u32 {
             0 => SectionShape::Box,
@@ -310,9 +319,11 @@ impl FamilyGallery {
     /// The stations a surveyor scans it from: the first at 3 m, then
     /// 6–12 m apart while at least 3 m before the end, each with its yaw
     /// off the heading (±15°), tilts (±1.5°), an offset across (±0.5 m,
-    /// within the section) and up (±0.05 m). Drawn from the gallery's seed.
+    /// within the section) and up (±0.05 m); a station that would stand
+    /// within 0.5 m of rock (a pillar) stands on the centreline, or a metre
+    /// on. Drawn from the gallery's seed.
     pub fn stations(&self) -> Vec<SimStation> {
-        let mut noise = Noise(self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x5DEE_CE66 | 1);
+        let mut noise = Noise(mixed(self.seed ^ 0x5DEE_CE66) | 1);
         let mut uniform = |half: f64| half * (2.0 * noise.uniform() - 1.0);
         let across_max = (f64::from(self.width_mm) / 2000.0 - 1.0).clamp(0.0, 0.5);
         let mut out = Vec::new();
@@ -325,7 +336,16 @@ impl FamilyGallery {
             let across = uniform(across_max);
             let up = uniform(0.05);
             let left = [-heading[1], heading[0]];
-            let position = [p[0] + across * left[0], p[1] + across * left[1], p[2] + up];
+            let mut position = [p[0] + across * left[0], p[1] + across * left[1], p[2] + up];
+            if self.free_space_distance(position) < 0.5 {
+                // Beside a pillar or a narrow section's wall: on the
+                // centreline, or a metre on.
+                position = p;
+                if self.free_space_distance(position) < 0.5 {
+                    s += 1.0;
+                    continue;
+                }
+            }
             out.push(SimStation {
                 pose: StationPose::from_yaw_pitch_roll(yaw, pitch, roll, position),
                 chainage_m: s,
@@ -366,7 +386,8 @@ mod tests {
             }
             for w in stations.windows(2) {
                 let gap = w[1].chainage_m - w[0].chainage_m;
-                assert!((6.0..=12.0).contains(&gap), "{gap}");
+                // 6–12 m, and a metre or two more where a pillar moved one.
+                assert!((6.0..=14.0).contains(&gap), "{gap}");
             }
         }
         assert_eq!(shapes.len(), 4, "{shapes:?}");
