@@ -581,3 +581,60 @@ fn cpu_bench_prints_every_configuration() {
     let (code, _, err) = crate::common::oramg(&["bench", "--backend", "cpu", "--runs", "x"]);
     assert_eq!(code, 2, "{err}");
 }
+
+/// `stats` text and JSON agree on open and closed (issue 33): an open
+/// mesh has no volume in either (JSON `null`), a closed one its volume in
+/// both; `close` refuses a mesh without triangles (issue 35: it printed
+/// "volume NaN m³" and exited 0).
+#[test]
+fn stats_gives_a_volume_only_for_a_closed_mesh_and_close_refuses_an_empty_one() {
+    let dir = scratch("stats-open-closed");
+    let ply = |name: &str, triangles: &[[u32; 3]]| {
+        let v = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        let mut text = format!(
+            "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+            triangles.len()
+        );
+        for p in v {
+            text += &format!("{} {} {}\n", p[0], p[1], p[2]);
+        }
+        for t in triangles {
+            text += &format!("3 {} {} {}\n", t[0], t[1], t[2]);
+        }
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path.display().to_string()
+    };
+    let tetra = ply("tetra.ply", &[[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]);
+    let open = ply("open.ply", &[[0, 2, 1], [0, 1, 3]]);
+    let empty = ply("empty.ply", &[]);
+    let json = |f: &str| -> serde_json::Value {
+        let (code, out, err) = oramg(&["stats", f, "--json"]);
+        assert_eq!(code, 0, "{err}");
+        parse(&out)
+    };
+    let closed = json(&tetra);
+    assert_eq!(closed["closed"], true);
+    assert!(
+        (closed["volume_m3"].as_f64().unwrap() - 1.0 / 6.0).abs() < 1e-6,
+        "{closed}"
+    );
+    let (_, text, _) = oramg(&["stats", &tetra]);
+    assert!(text.contains("0.166667 m³"), "{text}");
+    let v = json(&open);
+    assert_eq!(v["closed"], false);
+    assert!(v["volume_m3"].is_null(), "{v}");
+    let (_, text, _) = oramg(&["stats", &open]);
+    assert!(text.contains("none: the mesh is open"), "{text}");
+    let out = dir.join("closed.ply").display().to_string();
+    let (code, _, err) = oramg(&["close", &empty, "-o", &out]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("holds no triangle"), "{err}");
+    assert!(!err.contains("NaN"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

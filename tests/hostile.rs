@@ -446,3 +446,37 @@ fn a_simulation_past_the_memory_bound_is_refused_before_any_work() {
     assert!(!pcap.exists() && !meta.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The traverse's numeric flags and files are bounded before any work
+/// (issue 35): a spacing of 0, 1e9 or −1e308 (1e9 traced a gallery of a
+/// billion steps and aborted at 3.25 GB), a section step of 1e-9 (hung
+/// counting sections), `--positions /dev/zero` (read 2.1 GB) — each an
+/// error in well under a second, on a 12-vertex mesh given twice.
+#[test]
+fn traverse_flags_and_files_are_bounded_before_any_work() {
+    let dir = scratch("hostile-traverse");
+    let obj = closed_obj(&dir);
+    let out = dir.join("model.ply").display().to_string();
+    let cases: [(&[&str], &str); 6] = [
+        (&["--spacing", "0"], "non-zero number of metres within"),
+        (&["--spacing", "1e9"], "non-zero number of metres within"),
+        (&["--spacing", "-1e308"], "non-zero number of metres within"),
+        (&["--step", "1e-9"], "from 0.01 to 100"),
+        (&["--step", "1e-4"], "from 0.01 to 100"),
+        (&["--positions", "/dev/zero"], "more than 64 MiB"),
+    ];
+    for (flags, needle) in cases {
+        let started = Instant::now();
+        let mut args = vec!["traverse", &obj, &obj, "-o", &out];
+        args.extend_from_slice(flags);
+        let (code, _, err) = oramg(&args);
+        assert!(code == 1 || code == 2, "{flags:?}: {code} {err}");
+        assert!(err.contains(needle), "{flags:?}: {err}");
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "{flags:?}: {:?}",
+            started.elapsed()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -159,6 +159,30 @@ pub fn positive(text: &str) -> Result<f64, String> {
     Ok(v)
 }
 
+/// A traverse's station spacing: finite, non-zero, within ±250 m
+/// (`oramg::traverse::MAX_SPACING_M`: no sensor sees further, and the
+/// gallery is traced for its length).
+pub fn spacing(text: &str) -> Result<f64, String> {
+    let v = number(text)?;
+    let most = oramg::traverse::MAX_SPACING_M;
+    if !(v.is_finite() && v != 0.0 && v.abs() <= most) {
+        return Err(format!(
+            "must be a non-zero number of metres within ±{most}"
+        ));
+    }
+    Ok(v)
+}
+
+/// A section step along a traverse: 0.01 m to 100 m (finer would cut
+/// sections closer than the scan's own point spacing).
+pub fn section_step(text: &str) -> Result<f64, String> {
+    let v = number(text)?;
+    if !(v.is_finite() && (0.01..=100.0).contains(&v)) {
+        return Err("must be a number of metres from 0.01 to 100".into());
+    }
+    Ok(v)
+}
+
 /// `--noise-mm`: 0 to 1000 mm.
 pub fn noise_mm(text: &str) -> Result<f64, String> {
     let v = number(text)?;

@@ -154,7 +154,7 @@ impl WatertightReport {
             "watertight: {} boundary edges in {} loops; {} holes closed ({} centroid fans), {} caps, \
              {} gallery ends spanned ({:.2} m²); \
              {} synthetic triangles, {:.2} m² of {:.2} m² ({:.1}% synthetic, caps {:.2} m²); closed {}; \
-             volume {:.3} m³ as seen{}, about {:.3} m³ more rock unseen (behind occluders {}, \
+             volume {} as seen{}, about {:.3} m³ more rock unseen (behind occluders {}, \
              filled holes {:.3}, caps {:.3}; ends not bounded); {:.2} ms\n",
             self.boundary_edges,
             self.loops,
@@ -169,7 +169,11 @@ impl WatertightReport {
             self.synthetic_share * 100.0,
             self.cap_area_m2,
             self.closed,
-            self.volume_m3,
+            if self.closed && self.volume_m3.is_finite() {
+                format!("{:.3} m³", self.volume_m3)
+            } else {
+                "none (not closed)".to_string()
+            },
             match (self.fully_seen, self.fully_seen_volume_m3) {
                 (Some(f), Some(v)) => format!(
                     " ({v:.3} m³ between the fully seen stations {} m and {} m along the \

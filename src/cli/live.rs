@@ -84,7 +84,7 @@ pub struct LiveArgs {
     #[arg(long, value_name = "DIR")]
     traverse: Option<PathBuf>,
     /// With --traverse: the stations' spacing along the gallery, m
-    #[arg(long, value_name = "M", default_value_t = 10.0, requires = "traverse", allow_negative_numbers = true, value_parser = args::finite)]
+    #[arg(long, value_name = "M", default_value_t = 10.0, requires = "traverse", allow_negative_numbers = true, value_parser = args::spacing)]
     traverse_spacing: f64,
     /// Timeout of the sensor's HTTP API, s
     #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = args::positive)]

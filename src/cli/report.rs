@@ -68,7 +68,10 @@ pub struct StatsReport {
     euler: i64,
     closed: bool,
     area_m2: f64,
-    volume_m3: f64,
+    /// The enclosed volume, only for a closed mesh (`null` for an open
+    /// one, as the text says "none": its divergence sum depends on the
+    /// origin).
+    volume_m3: Option<f64>,
     solid_angle_sr: f64,
     min_angle_p1_deg: f64,
     min_angle_median_deg: f64,
@@ -102,7 +105,7 @@ impl From<&MeshStats> for StatsReport {
             euler: s.euler,
             closed: s.closed,
             area_m2: s.area_m2,
-            volume_m3: s.volume_m3,
+            volume_m3: s.closed.then_some(s.volume_m3),
             solid_angle_sr: s.solid_angle_sr,
             min_angle_p1_deg: s.min_angle.p1_deg,
             min_angle_median_deg: s.min_angle.median_deg,

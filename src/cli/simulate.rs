@@ -64,10 +64,10 @@ pub struct SimulateArgs {
     /// A donut whose motor settles late: DONUT:SECONDS (repeatable)
     #[arg(long, value_name = "K:S")]
     late_settle: Vec<String>,
-    /// Range noise (standard deviation), mm, 0..=1000
     /// What is scanned
     #[arg(long, value_enum, value_name = "SCENE", default_value_t = args::SceneChoice::Demo)]
     scene: args::SceneChoice,
+    /// Range noise (standard deviation), mm, 0..=1000
     #[arg(long, value_name = "F", default_value_t = GalleryConfig::default().noise_mm, value_parser = args::noise_mm)]
     noise_mm: f64,
     /// Seed of the noise

@@ -118,6 +118,12 @@ struct CloseFileReport<'a> {
 pub fn run_close(a: &CloseArgs, out: &mut Stdout) -> anyhow::Result<()> {
     super::export::output_format(&a.output, None, &[("--ascii", a.ascii)])?;
     let mesh = read_mesh(&a.input)?;
+    if mesh.triangles.is_empty() {
+        anyhow::bail!(
+            "{} holds no triangle: there is no surface to close",
+            a.input.display()
+        );
+    }
     let (closed, close_ms) = close_timed(&mesh.vertices, &mesh.triangles, &a.limits)
         .with_context(|| format!("the mesh of {}", a.input.display()))?;
     let format = if a.ascii {

@@ -13,7 +13,7 @@ use oramg::io::metadata::SensorInfo;
 use oramg::pipeline::run_rig;
 use oramg::traverse::PairCache;
 
-use super::args::{finite, positive};
+use super::args::finite;
 use super::output::Stdout;
 use super::progress::Progress;
 use super::recording::{donuts_of_recording, RecordingInput};
@@ -52,7 +52,7 @@ pub struct TraverseArgs {
     /// The spacing between consecutive stations along the gallery, metres
     /// (negative: the traverse runs against the first station's principal
     /// axis)
-    #[arg(long, value_name = "M", value_parser = finite, allow_negative_numbers = true, default_value_t = 10.0, conflicts_with = "positions")]
+    #[arg(long, value_name = "M", value_parser = super::args::spacing, allow_negative_numbers = true, default_value_t = 10.0, conflicts_with = "positions")]
     spacing: f64,
     /// Each station's position (total station), one `x,y,z` line per
     /// station in traverse order (a header line is skipped): the pairs'
@@ -64,8 +64,8 @@ pub struct TraverseArgs {
     /// registered too (0: consecutive pairs only), m
     #[arg(long, value_name = "M", default_value_t = 25.0, value_parser = finite)]
     overlap_m: f64,
-    /// Section spacing along the traverse, m
-    #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = positive)]
+    /// Section spacing along the traverse, m (0.01 to 100)
+    #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = super::args::section_step)]
     step: f64,
     /// Also write the report (poses, pairs, slabs, sections) as JSON here
     #[arg(long, value_name = "FILE")]
@@ -86,8 +86,9 @@ pub struct TraverseArgs {
 
 /// Reads `x,y,z` lines (a first line that does not parse is a header).
 fn read_positions(path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
+    // Bounded: `/dev/zero` or a recording named by mistake fails at once.
     let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        oramg::io::read_text(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut out = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();

@@ -67,6 +67,9 @@ impl Default for ModelConfig {
     }
 }
 
+/// The most sections a model cuts (as `oramg section` allows).
+pub const MAX_SECTIONS: usize = 100_000;
+
 /// Why the model could not be made.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -82,6 +85,15 @@ pub enum ModelError {
     /// A setting is out of range.
     #[error("model setting {0} must be a positive finite number")]
     BadSetting(&'static str),
+    /// The section step gives more than [`MAX_SECTIONS`] sections over the
+    /// traverse's line.
+    #[error("sections every {step_m} m over the traverse's {length_m:.1} m would be more than 100000: use a larger step")]
+    TooManySections {
+        /// The line's length, m.
+        length_m: f64,
+        /// The step asked for, m.
+        step_m: f64,
+    },
     /// A station's mesh could not be closed.
     #[error("closing station {station}'s mesh: {source}")]
     Close {
@@ -278,6 +290,15 @@ pub fn build(
         });
     };
     let length: f64 = points.windows(2).map(|w| norm(sub(w[1], w[0]))).sum();
+    // Bounded before any station is closed: as `oramg section` bounds its
+    // stations.
+    let sections = length / config.step_m;
+    if !(sections.is_finite() && sections <= MAX_SECTIONS as f64) {
+        return Err(ModelError::TooManySections {
+            length_m: length,
+            step_m: config.step_m,
+        });
+    }
     let chainage: Vec<f64> = positions.iter().map(|p| chainage_of(points, *p)).collect();
     let n = stations.len();
     let bounds: Vec<f64> = (0..n.saturating_sub(1))
