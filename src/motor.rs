@@ -1289,6 +1289,8 @@ mod external_tests {
                 columns_off_mode: 0,
                 column_span: None,
                 timing_off_mode: false,
+                unused_channel_returns: 0,
+                channels_off_mode: false,
             },
             start_ns: 0,
             end_ns: 0,

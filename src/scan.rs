@@ -41,6 +41,14 @@ pub struct RangeFrame {
     /// Whether the frame's columns come at another pace than the
     /// metadata's mode gives ([`DonutAssembler::timing_contradicts_mode`]).
     pub timing_off_mode: bool,
+    /// Returns in the packets' pixels the metadata's channel map leaves
+    /// unused (an old OS1-16 table of 64 entries, every 4th used): a
+    /// sensor of more beams than the metadata's.
+    pub unused_channel_returns: u32,
+    /// Whether those are more than 1 in [`MODE_CONTRADICTION_SHARE`] of
+    /// the frame's used pixels: the frame is another sensor's, never
+    /// complete.
+    pub channels_off_mode: bool,
 }
 
 /// A frame's second-return image.
@@ -66,7 +74,7 @@ impl RangeFrame {
     /// with 1024-column metadata places half a turn as a whole one). Such
     /// a frame is never complete, so never meshed.
     pub fn contradicts_mode(&self) -> bool {
-        self.columns_contradict_mode() || self.timing_off_mode
+        self.columns_contradict_mode() || self.timing_off_mode || self.channels_off_mode
     }
 
     /// Whether more than 1 in [`MODE_CONTRADICTION_SHARE`] of the expected
@@ -144,6 +152,9 @@ pub struct ScanStats {
     /// Of those, the frames refused for their columns' measurement ids or
     /// encoder counts ([`RangeFrame::columns_contradict_mode`]).
     pub frames_off_columns: u32,
+    /// Of those, the frames refused for returns in the channels the
+    /// metadata leaves unused ([`RangeFrame::channels_off_mode`]).
+    pub frames_off_channels: u32,
     /// The column span of the last frame refused for its timing, (ns,
     /// columns) ([`RangeFrame::column_span`]).
     pub off_timing_span: Option<(u64, u32)>,
@@ -413,6 +424,21 @@ pub fn off_mode_text(s: &ScanStats, info: &SensorInfo) -> String {
             expected / 1e3
         ));
     }
+    if s.frames_off_channels > 0 {
+        reasons.push(format!(
+            "their packets carry returns in the {} of {} channels the metadata's table leaves \
+             empty (an old OS1-16 table lists 64 and uses every 4th): a sensor of more beams",
+            info.pixels_per_column.saturating_sub(info.beams() as usize),
+            info.pixels_per_column
+        ));
+        if s.frames_off_columns == 0 && s.frames_off_timing == 0 {
+            return format!(
+                "{} frame(s) refused: {} — use the metadata saved with this stream",
+                s.frames_off_mode,
+                reasons.join("; and ")
+            );
+        }
+    }
     let highest = u32::from(s.assembler.highest_measurement_id);
     let stream = stream_mode(highest, column_ns, info);
     let stream = match stream {
@@ -488,6 +514,9 @@ pub struct FrameAssembler {
     second_reflectivity: Vec<u16>,
     state: AssemblerState,
     stats: ScanStats,
+    /// Returns off the channel map in the frame in progress
+    /// ([`RangeFrame::unused_channel_returns`]).
+    frame_unused_returns: u32,
     /// The frame in progress was already given out, complete (its late
     /// packets still go to it, as duplicates).
     given_out: bool,
@@ -524,6 +553,8 @@ struct FrameFacts {
     columns_off_mode: u32,
     column_span: Option<(u64, u32)>,
     timing_off_mode: bool,
+    unused_channel_returns: u32,
+    channels_off_mode: bool,
 }
 
 /// What one datagram did to the frames ([`FrameAssembler::push_detailed`]).
@@ -567,6 +598,7 @@ impl FrameAssembler {
                 frames_seen: Vec::with_capacity(MAX_FRAMES_LISTED),
                 ..ScanStats::default()
             },
+            frame_unused_returns: 0,
             given_out: false,
             pending: None,
             spare: Vec::new(),
@@ -692,6 +724,8 @@ impl FrameAssembler {
             self.stats.packets_shot_limiting += u64::from(status.shot_limiting != 0);
             self.stats.last_abnormal_status = Some(status);
         }
+        let unused = self.unused_channel_returns(&packet);
+        let prior_unused = self.frame_unused_returns;
         let state = self.state;
         let given_out = self.given_out;
         // The buffers and format were checked in `new`: resuming cannot fail.
@@ -704,7 +738,9 @@ impl FrameAssembler {
         let completed;
         if let Push::NewFrame { .. } = a.push(&d.payload) {
             out.new_frame = true;
-            let ended = (!given_out).then(|| Self::facts_of(&a)).flatten();
+            let ended = (!given_out)
+                .then(|| Self::facts_of(&a, prior_unused))
+                .flatten();
             let state = a.state();
             // The ended frame's image is handed out (swapped for a spare),
             // then the assembler starts the next frame over the spare.
@@ -714,14 +750,20 @@ impl FrameAssembler {
             };
             a.start_frame();
             let _ = a.push(&d.payload);
-            completed = a.is_complete().then(|| Self::facts_of(&a)).flatten();
-            self.state = a.state();
-            self.given_out = false;
-        } else {
-            completed = (!given_out && a.is_complete())
-                .then(|| Self::facts_of(&a))
+            completed = a
+                .is_complete()
+                .then(|| Self::facts_of(&a, unused))
                 .flatten();
             self.state = a.state();
+            self.frame_unused_returns = unused;
+            self.given_out = false;
+        } else {
+            let unused = prior_unused.saturating_add(unused);
+            completed = (!given_out && a.is_complete())
+                .then(|| Self::facts_of(&a, unused))
+                .flatten();
+            self.state = a.state();
+            self.frame_unused_returns = unused;
         }
         // A frame is finished at its last column, not when the next one
         // begins: it stays the frame in progress (later packets of it are
@@ -741,7 +783,8 @@ impl FrameAssembler {
         out
     }
 
-    fn facts_of(a: &DonutAssembler<'_>) -> Option<FrameFacts> {
+    fn facts_of(a: &DonutAssembler<'_>, unused_channel_returns: u32) -> Option<FrameFacts> {
+        let used = u64::from(a.columns_expected()) * u64::from(a.format().beams());
         a.frame_id().map(|frame_id| FrameFacts {
             frame_id,
             columns_received: a.columns_received(),
@@ -749,7 +792,35 @@ impl FrameAssembler {
             columns_off_mode: a.columns_off_mode(),
             column_span: a.column_span(),
             timing_off_mode: a.timing_contradicts_mode(),
+            unused_channel_returns,
+            channels_off_mode: u64::from(unused_channel_returns)
+                * u64::from(MODE_CONTRADICTION_SHARE)
+                > used,
         })
+    }
+
+    /// Returns in `packet`'s pixels off the channel map (none where the
+    /// map takes every pixel).
+    fn unused_channel_returns(&self, packet: &LidarPacket<'_>) -> u32 {
+        let map = self.format.channels();
+        if map.stride <= 1
+            && map.offset == 0
+            && map.beams as usize == self.format.pixels_per_column()
+        {
+            return 0;
+        }
+        let used = |p: usize| {
+            p >= map.offset
+                && (p - map.offset) % map.stride.max(1) == 0
+                && (p - map.offset) / map.stride.max(1) < map.beams as usize
+        };
+        let mut n = 0u32;
+        for col in packet.columns().filter(|c| c.is_valid()) {
+            for p in (0..col.pixels()).filter(|&p| !used(p)) {
+                n += u32::from(col.range_mm(p) != 0);
+            }
+        }
+        n
     }
 
     /// The frame in the assembler's image, which is swapped for a spare
@@ -783,6 +854,8 @@ impl FrameAssembler {
             columns_off_mode: facts.columns_off_mode,
             column_span: facts.column_span,
             timing_off_mode: facts.timing_off_mode,
+            unused_channel_returns: facts.unused_channel_returns,
+            channels_off_mode: facts.channels_off_mode,
             second,
         }
     }
@@ -826,6 +899,9 @@ impl FrameAssembler {
         if f.columns_contradict_mode() {
             self.stats.frames_off_columns += 1;
         }
+        if f.channels_off_mode {
+            self.stats.frames_off_channels += 1;
+        }
         if f.timing_off_mode {
             self.stats.frames_off_timing += 1;
             self.stats.off_timing_span = f.column_span;
@@ -846,9 +922,10 @@ impl FrameAssembler {
         let mut assembler = AssemblerStats::default();
         let given_out = self.given_out;
         let mut facts = None;
+        let unused = self.frame_unused_returns;
         if let Ok(a) = self.assembler(Some(state)) {
             if !given_out {
-                facts = Self::facts_of(&a);
+                facts = Self::facts_of(&a, unused);
             }
             assembler = a.stats();
         }

@@ -217,3 +217,47 @@ fn sdk_written_packets_give_their_complete_frames_in_every_profile() {
         assert_eq!(a.columns_frame_id_tolerated, tolerated, "{profile}");
     }
 }
+
+/// Old OS1-16 metadata (fw 1.12, 1.13: 64 angle entries, every 4th
+/// used) on a 64-beam sensor's stream: the returns in the 48 channels an
+/// OS1-16 leaves empty say it is another sensor, and the frame is refused
+/// (it meshed 16 of 64 beams silently); the same packets with those
+/// channels emptied — what an OS1-16 sends — give their complete frame.
+#[test]
+fn an_os1_16_table_on_a_64_beam_stream_is_refused() {
+    let bytes = std::fs::read(ouster_data_dir().join("OS-1-64_1024x10_fw20.pcap")).unwrap();
+    let (mut d, _) = oramg::io::pcap::parse_udp(&bytes).unwrap();
+    for json in [
+        "1_12_os1-991937000062-16A0_legacy.json",
+        "1_13_os1-991937000062-16A0_legacy.json",
+    ] {
+        let text = std::fs::read_to_string(ouster_data_dir().join(json)).unwrap();
+        let i = SensorInfo::from_json(&text).unwrap();
+        assert_eq!((i.beams(), i.pixels_per_column), (16, 64), "{json}");
+        let (complete, stats) = read(&i, &d);
+        assert_eq!(complete, 0, "{json}");
+        assert_eq!(stats.frames_off_channels, 1, "{json}");
+        let why = stats.diagnose(&i).join("\n");
+        assert!(
+            why.contains("returns in the 48 of 64 channels the metadata's table leaves empty"),
+            "{json}: {why}"
+        );
+    }
+    // Emptied as an OS1-16 sends them: every channel but 3, 7, …, 63.
+    let text =
+        std::fs::read_to_string(ouster_data_dir().join("1_13_os1-991937000062-16A0_legacy.json"))
+            .unwrap();
+    let i = SensorInfo::from_json(&text).unwrap();
+    let format = i.packet_format().unwrap();
+    for g in d.iter_mut().filter(|g| g.dst_port == i.udp_port_lidar) {
+        for c in 0..format.columns_per_packet() {
+            for p in (0..64).filter(|p| p % 4 != 3) {
+                let at = format.column_offset(c) + format.pixel_offset(p);
+                g.payload[at..at + 4].fill(0);
+            }
+        }
+    }
+    let (complete, stats) = read(&i, &d);
+    assert_eq!(complete, 1, "{stats:?}");
+    assert_eq!(stats.frames_off_channels, 0);
+}
