@@ -290,6 +290,26 @@ fn the_packet_crc_is_checked_and_a_bad_one_drops_the_packet() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("1 of 2 frame(s) complete"), "{out}");
     assert!(out.contains("- 1 packet(s) refused: their CRC-64"), "{out}");
+    // And `mesh`, which meshes frame 254: the packet refused for its CRC
+    // is not counted as taken, and the rejection says why (issue 35).
+    let (code, out, err) = oramg(&[
+        "mesh",
+        "--metadata",
+        ouster_data_dir().join("crc_test.json").to_str().unwrap(),
+        "--pcap",
+        late.to_str().unwrap(),
+        "-o",
+        dir.join("late.ply").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("packets: 33 taken, 1 rejected (1 for their CRC-64, 0 for their length)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("packets refused: 1 packet(s) refused: their CRC-64"),
+        "{out}"
+    );
 
     // Firmware 2.3 leaves 0xdeadbeef0000c0de where the CRC goes: not checked.
     let old = info("OS-0-128-U1_v2.3.0_1024x10.json");

@@ -261,3 +261,56 @@ fn an_os1_16_table_on_a_64_beam_stream_is_refused() {
     assert_eq!(complete, 1, "{stats:?}");
     assert_eq!(stats.frames_off_channels, 0);
 }
+
+/// A refused frame beside complete ones is said by `oramg mesh` with its
+/// cause, not only counted (issue 35: "1 rejected" without a reason): a
+/// 1024x10 legacy recording whose middle frame's columns come at 20 Hz's
+/// pace is meshed from the complete frame and names the refused one.
+#[test]
+fn mesh_names_a_refused_frame_beside_a_complete_one() {
+    let i = info(Profile::Legacy, 1024, 10);
+    let format = i.packet_format().unwrap();
+    let mut d = stream(&format, 1024, 10, 1, i.udp_port_lidar, Writer::Sensor);
+    let mut fast = stream(&format, 1024, 20, 1, i.udp_port_lidar, Writer::Sensor);
+    let mut last = stream(&format, 1024, 10, 1, i.udp_port_lidar, Writer::Sensor);
+    let layout = format.layout();
+    for (frames, id) in [(&mut fast, 101u64), (&mut last, 102)] {
+        for g in frames.iter_mut() {
+            for c in 0..format.columns_per_packet() {
+                put_place(&mut g.payload, &format, c, layout.frame_id, id);
+            }
+        }
+    }
+    d.extend(fast);
+    d.extend(last);
+    let dir = crate::common::scratch("streams-refused-beside");
+    let pcap = dir.join("s.pcap");
+    let payloads: Vec<Vec<u8>> = d.iter().map(|g| g.payload.clone()).collect();
+    std::fs::write(
+        &pcap,
+        oramg::io::pcap::write_udp_pcap(&payloads, i.udp_port_lidar, 7502),
+    )
+    .unwrap();
+    let meta = dir.join("m.json");
+    let text = std::fs::read_to_string(
+        ouster_data_dir().join("1_14_beta_os1-991937000062-16A0_legacy.json"),
+    )
+    .unwrap();
+    std::fs::write(&meta, text).unwrap();
+    let (code, out, err) = crate::common::oramg(&[
+        "mesh",
+        "--metadata",
+        meta.to_str().unwrap(),
+        "--pcap",
+        pcap.to_str().unwrap(),
+        "-o",
+        dir.join("m.ply").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("frames refused: 1 frame(s) refused: their columns came 48.8 µs apart where 1024x10 gives 97.7 µs"), "{out}");
+    assert!(
+        out.contains("the stream is 1024x20, not the metadata's 1024x10"),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -168,7 +168,10 @@ struct MeshReport<'a> {
     packets_without_ids: u64,
     packets_thermal_shutdown: u64,
     packets_shot_limiting: u64,
+    /// Packets of the right size offered to the assembler.
     packets: u32,
+    /// Of those, the ones taken (`packets − packets_rejected`).
+    packets_taken: u32,
     packets_rejected: u32,
     columns_placed: u32,
     columns_bad_status: u32,
@@ -405,6 +408,7 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
             packets_thermal_shutdown: scan.packets_thermal_shutdown,
             packets_shot_limiting: scan.packets_shot_limiting,
             packets: a.packets,
+            packets_taken: a.packets - a.packets_rejected,
             packets_rejected: a.packets_rejected,
             columns_placed: a.columns_placed,
             columns_bad_status: a.columns_bad_status,
@@ -445,11 +449,22 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
         scan.frames,
         rig.donuts()
     )?;
+    // Taken and rejected apart (a packet refused for its CRC is offered,
+    // not taken), each rejection with its reason.
+    let rejected = if a.packets_rejected == 0 {
+        "0 rejected".to_string()
+    } else {
+        format!(
+            "{} rejected ({} for their CRC-64, {} for their length)",
+            a.packets_rejected,
+            a.packets_bad_crc,
+            a.packets_rejected - a.packets_bad_crc
+        )
+    };
     writeln!(
         out,
-        "packets: {} taken, {} rejected; columns: {} placed, {} bad status, {} bad id, {} duplicate",
-        a.packets,
-        a.packets_rejected,
+        "packets: {} taken, {rejected}; columns: {} placed, {} bad status, {} bad id, {} duplicate",
+        a.packets - a.packets_rejected,
         a.columns_placed,
         a.columns_bad_status,
         a.columns_bad_measurement_id,
@@ -464,6 +479,22 @@ pub fn run(o: &MeshArgs, out: &mut Stdout) -> anyhow::Result<()> {
     }
     if let Some(lost) = &damage_line {
         writeln!(out, "recording damaged: {lost}")?;
+    }
+    // Frames refused beside the complete ones are said with their cause,
+    // not only counted.
+    if scan.frames_off_mode > 0 {
+        writeln!(
+            out,
+            "frames refused: {}",
+            oramg::scan::off_mode_text(&scan, &info)
+        )?;
+    }
+    if a.packets_bad_crc > 0 {
+        writeln!(
+            out,
+            "packets refused: {}",
+            oramg::scan::crc_text(a.packets_bad_crc, &info)
+        )?;
     }
     if scan.datagrams_wrong_size + scan.datagrams_other_sensor > 0 {
         writeln!(
