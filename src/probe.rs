@@ -62,6 +62,12 @@ pub struct SizeInventory {
     pub frames: Vec<FrameSeen>,
     /// Frames seen in all.
     pub frames_total: u64,
+    /// Where the size fits the FUSA profile too ([`SizeInventory::sensors_if_fusa`]):
+    /// the frames read with the FUSA header (its 32-bit frame_id at byte
+    /// 12), the first [`MAX_FRAMES_LISTED`].
+    pub frames_if_fusa: Vec<FrameSeen>,
+    /// Frames seen in all with the FUSA header.
+    pub frames_total_if_fusa: u64,
     /// One more than the largest measurement_id seen.
     pub columns_seen: u32,
     /// The smallest lidar mode that holds every measurement_id seen.
@@ -131,65 +137,46 @@ pub struct Inventory {
     pub metadata: Option<MetadataCheck>,
 }
 
-/// Frames of one (port, size), read as one packet format.
-struct FrameTracker {
+/// The frames of one packet format: each frame's columns, by frame_id.
+struct FrameCounter {
     format: PacketFormat,
-    /// The FUSA format of the same size, where the first fitting format
-    /// is another.
-    fusa: Option<PacketFormat>,
     frame: Option<u16>,
     /// One bit per measurement_id below [`MAX_TRACKED_COLUMNS`].
     received: Vec<u64>,
     columns: u32,
     max_column: Option<u16>,
+    /// One more than the largest measurement_id of a finished frame.
+    columns_seen: u32,
 }
 
-impl FrameTracker {
-    fn new(format: PacketFormat, fusa: Option<PacketFormat>) -> Self {
-        FrameTracker {
+impl FrameCounter {
+    fn new(format: PacketFormat) -> Self {
+        FrameCounter {
             format,
-            fusa,
             frame: None,
             received: vec![0; MAX_TRACKED_COLUMNS / 64],
             columns: 0,
             max_column: None,
+            columns_seen: 0,
         }
     }
 
-    fn push(&mut self, payload: &[u8], inv: &mut SizeInventory) {
+    /// Takes a packet; the frame it ended, if it began another.
+    fn push(&mut self, payload: &[u8]) -> Option<FrameSeen> {
         let format = self.format;
-        let Ok(packet) = LidarPacket::new_checked(payload, &format) else {
-            return;
-        };
-        let count = |list: &mut Vec<(SensorIds, u64)>, p: &LidarPacket<'_>| {
-            if let (Some(init_id), Some(prod_sn)) = (p.init_id(), p.serial_number()) {
-                let ids = SensorIds { init_id, prod_sn };
-                if let Some(e) = list.iter_mut().find(|(i, _)| *i == ids) {
-                    e.1 += 1;
-                } else if list.len() < MAX_OTHER_SENSORS {
-                    list.push((ids, 1));
-                }
-            }
-        };
-        count(&mut inv.sensors, &packet);
-        if let Some(fusa) = &self.fusa {
-            if let Ok(p) = LidarPacket::new_checked(payload, fusa) {
-                count(&mut inv.sensors_if_fusa, &p);
-            }
-        }
+        let packet = LidarPacket::new_checked(payload, &format).ok()?;
         let first = packet.column(0);
         // Packets as the SDK writes them carry the status in column 0 only.
         let first_only = first.is_valid() && packet.columns().skip(1).all(|c| c.status() == 0);
-        let Some(frame_id) = packet
+        let frame_id = packet
             .columns()
             .find(|c| c.is_valid())
-            .map(|c| c.frame_id())
-        else {
-            return;
+            .map(|c| c.frame_id())?;
+        let ended = if self.frame.is_some_and(|f| f != frame_id) {
+            self.finish()
+        } else {
+            None
         };
-        if self.frame.is_some_and(|f| f != frame_id) {
-            self.finish(inv);
-        }
         self.frame = Some(frame_id);
         for col in packet.columns() {
             if !(col.is_valid() || first_only) {
@@ -206,25 +193,96 @@ impl FrameTracker {
                 self.max_column = Some(self.max_column.map_or(m, |x| x.max(m)));
             }
         }
+        ended
     }
 
-    fn finish(&mut self, inv: &mut SizeInventory) {
-        let Some(frame_id) = self.frame.take() else {
-            return;
+    /// Ends the frame in progress.
+    fn finish(&mut self) -> Option<FrameSeen> {
+        let frame_id = self.frame.take()?;
+        let seen = FrameSeen {
+            frame_id,
+            columns_received: self.columns,
         };
-        inv.frames_total += 1;
-        if inv.frames.len() < MAX_FRAMES_LISTED {
-            inv.frames.push(FrameSeen {
-                frame_id,
-                columns_received: self.columns,
-            });
-        }
         if let Some(m) = self.max_column {
-            inv.columns_seen = inv.columns_seen.max(u32::from(m) + 1);
+            self.columns_seen = self.columns_seen.max(u32::from(m) + 1);
         }
         self.received.fill(0);
         self.columns = 0;
         self.max_column = None;
+        Some(seen)
+    }
+}
+
+/// Adds a finished frame to a listing (the first [`MAX_FRAMES_LISTED`]).
+fn list_frame(frames: &mut Vec<FrameSeen>, total: &mut u64, f: Option<FrameSeen>) {
+    if let Some(f) = f {
+        *total += 1;
+        if frames.len() < MAX_FRAMES_LISTED {
+            frames.push(f);
+        }
+    }
+}
+
+/// Frames of one (port, size), read as one packet format (and, where the
+/// size fits the FUSA profile too, as it).
+struct FrameTracker {
+    standard: FrameCounter,
+    /// The FUSA format of the same size, where the first fitting format
+    /// is another.
+    fusa: Option<FrameCounter>,
+}
+
+impl FrameTracker {
+    fn new(format: PacketFormat, fusa: Option<PacketFormat>) -> Self {
+        FrameTracker {
+            standard: FrameCounter::new(format),
+            fusa: fusa.map(FrameCounter::new),
+        }
+    }
+
+    fn push(&mut self, payload: &[u8], inv: &mut SizeInventory) {
+        let count = |list: &mut Vec<(SensorIds, u64)>, p: &LidarPacket<'_>| {
+            if let (Some(init_id), Some(prod_sn)) = (p.init_id(), p.serial_number()) {
+                let ids = SensorIds { init_id, prod_sn };
+                if let Some(e) = list.iter_mut().find(|(i, _)| *i == ids) {
+                    e.1 += 1;
+                } else if list.len() < MAX_OTHER_SENSORS {
+                    list.push((ids, 1));
+                }
+            }
+        };
+        let format = self.standard.format;
+        if let Ok(p) = LidarPacket::new_checked(payload, &format) {
+            count(&mut inv.sensors, &p);
+        }
+        if let Some(fusa) = &mut self.fusa {
+            let format = fusa.format;
+            if let Ok(p) = LidarPacket::new_checked(payload, &format) {
+                count(&mut inv.sensors_if_fusa, &p);
+            }
+            let ended = fusa.push(payload);
+            list_frame(
+                &mut inv.frames_if_fusa,
+                &mut inv.frames_total_if_fusa,
+                ended,
+            );
+        }
+        let ended = self.standard.push(payload);
+        list_frame(&mut inv.frames, &mut inv.frames_total, ended);
+    }
+
+    fn finish(&mut self, inv: &mut SizeInventory) {
+        let ended = self.standard.finish();
+        list_frame(&mut inv.frames, &mut inv.frames_total, ended);
+        inv.columns_seen = inv.columns_seen.max(self.standard.columns_seen);
+        if let Some(fusa) = &mut self.fusa {
+            let ended = fusa.finish();
+            list_frame(
+                &mut inv.frames_if_fusa,
+                &mut inv.frames_total_if_fusa,
+                ended,
+            );
+        }
     }
 }
 

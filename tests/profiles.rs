@@ -646,7 +646,7 @@ fn shot_limiting_and_thermal_shutdown_in_the_packet_header_are_reported() {
 }
 
 /// `probe` without metadata cannot tell a FUSA header from a standard one
-/// of the same size: it gives both readings, and the FUSA one is the
+/// of the same size: it gives both readings (ids and frames), and the FUSA one is the
 /// metadata's sensor (same_ports: a FUSA packet of serial 122247000785,
 /// init_id 390073, which the standard header reads as nonsense).
 #[test]
@@ -659,6 +659,14 @@ fn probe_without_metadata_reads_a_fusa_sized_packet_both_ways() {
         "{out}"
     );
     assert!(out.contains("(read with the standard header)"), "{out}");
-    // A size no FUSA packet has (legacy) gets one reading only.
-    assert_eq!(out.matches("FUSA header").count(), 1, "{out}");
+    // The frame list both ways too (issue 35: it gave the standard reading
+    // only): 1542 is the frame_id the Ouster SDK 1.0.1 reads from this
+    // packet with its FUSA metadata (same_ports.1.json).
+    assert!(
+        out.contains("or, read with the FUSA header, 1 frame(s) (frame_id: columns) 1542: 16"),
+        "{out}"
+    );
+    // A size no FUSA packet has (legacy) gets one reading only: the
+    // FUSA-sized packet's two lines (ids, frames) are all.
+    assert_eq!(out.matches("FUSA header").count(), 2, "{out}");
 }

@@ -134,6 +134,28 @@ fn text_report(name: &str, inv: &Inventory) -> String {
                         String::new()
                     }
                 );
+                if size.frames_total_if_fusa > 0 {
+                    let listed: Vec<String> = size
+                        .frames_if_fusa
+                        .iter()
+                        .take(8)
+                        .map(|f| format!("{}: {}", f.frame_id, f.columns_received))
+                        .collect();
+                    let more = size
+                        .frames_total_if_fusa
+                        .saturating_sub(listed.len() as u64);
+                    let _ = writeln!(
+                        s,
+                        "    or, read with the FUSA header, {} frame(s) (frame_id: columns) {}{}",
+                        size.frames_total_if_fusa,
+                        listed.join(", "),
+                        if more > 0 {
+                            format!(", … {more} more")
+                        } else {
+                            String::new()
+                        }
+                    );
+                }
                 if let Some(c) = size.columns_per_frame_guess {
                     let _ = writeln!(
                         s,
