@@ -199,6 +199,11 @@ fn a_plain_box_is_degenerate_along_its_axis_and_keeps_the_spacing() {
     assert!((last.x - 30.0).abs() < 0.15, "{last:?}");
     let (sigma, _) = solution.sigma(3);
     assert!(sigma[0] >= 0.5, "{sigma:?}");
+    // Each station after the first says so.
+    for k in 1..4 {
+        let (trust, why) = oramg::traverse::station_trust(&solution, k, None, 0.01);
+        assert_eq!(trust, oramg::traverse::StationTrust::Degenerate, "{why:?}");
+    }
 }
 
 /// The same box with the family's station placement (yaw ±15°, offsets,
@@ -302,4 +307,118 @@ fn family_table() {
         );
     }
     println!("\n{all} pairs, {wrong_all} wrong; {refused} traverse(s) refused");
+}
+
+/// The box's stations through `oramg traverse` (as PLY meshes, from the
+/// spacing): each station after the first is `degenerate` in the text, the
+/// JSON and the sections CSV (whose sections from those slabs are
+/// flagged), and `--strict` exits 1 after writing everything. With
+/// positions one of which is 4 m aside, the traverse is refused unless
+/// `--accept-residuals`, and then that station is `inconsistent`.
+#[test]
+fn oramg_traverse_names_untrusted_stations_and_strict_fails() {
+    use oramg::io::export::{write_mesh, ExportMesh, MeshFormat};
+    let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
+    let g = FamilyGallery::plain_box(4.0, 3.0, 400.0, false);
+    let stations: Vec<SimStation> = (0..3)
+        .map(|k| SimStation {
+            pose: StationPose::from_yaw_pitch_roll(
+                0.0,
+                0.0,
+                0.0,
+                [150.0 + 10.0 * k as f64, 0.0, 0.0],
+            ),
+            chainage_m: 150.0 + 10.0 * k as f64,
+            yaw_off_deg: 0.0,
+        })
+        .collect();
+    let meshes = scan_stations(&rig, g, &stations);
+    let dir = crate::common::scratch("traverse-trust");
+    let mut files = Vec::new();
+    for (k, (v, t)) in meshes.iter().enumerate() {
+        let path = dir.join(format!("s{k}.ply"));
+        let mesh = ExportMesh {
+            vertices: v,
+            triangles: t,
+            first_seam: t.len(),
+            first_synthetic: t.len(),
+            first_gallery_end: t.len(),
+            vertex_colors: None,
+            station: None,
+        };
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        write_mesh(file, MeshFormat::from_path(&path).unwrap(), &mesh).unwrap();
+        files.push(path.display().to_string());
+    }
+    let s = |p: std::path::PathBuf| p.display().to_string();
+    let (model, csv) = (s(dir.join("model.ply")), s(dir.join("sections.csv")));
+    let mut args: Vec<&str> = vec!["traverse"];
+    args.extend(files.iter().map(String::as_str));
+    args.extend([
+        "-o",
+        &model,
+        "--sections",
+        &csv,
+        "--overlap-m",
+        "0",
+        "--strict",
+    ]);
+    let (code, out, err) = crate::common::oramg(&args);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        err.contains(
+            "--strict: 2 of 3 station(s) not trusted: station 1 degenerate, station 2 degenerate"
+        ),
+        "{err}"
+    );
+    assert!(
+        out.contains("station 1 (")
+            && out.contains("): DEGENERATE (its pair onto station 0 is degenerate"),
+        "{out}"
+    );
+    assert!(out.contains("2 of 3 station(s) not trusted"), "{out}");
+    let table = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        table.lines().next().unwrap().ends_with(",station_trust"),
+        "{table}"
+    );
+    assert!(table.lines().any(|l| l.ends_with(",degenerate")), "{table}");
+    assert!(
+        table.lines().skip(1).any(|l| l.ends_with(",trusted")),
+        "{table}"
+    );
+    // Positions, the last 4 m aside (where the walls fix the stations:
+    // the traverse cannot bend there): refused, then accepted and named.
+    let positions = s(dir.join("positions.csv"));
+    std::fs::write(&positions, "x,y,z\n150,0,0\n160,0,0\n170,4,0\n").unwrap();
+    let mut args: Vec<&str> = vec!["traverse"];
+    args.extend(files.iter().map(String::as_str));
+    args.extend([
+        "-o",
+        &model,
+        "--overlap-m",
+        "0",
+        "--positions",
+        &positions,
+        "--json",
+    ]);
+    let (code, _, err) = crate::common::oramg(&args);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("lie more than 0.5 m from their given positions"),
+        "{err}"
+    );
+    args.push("--accept-residuals");
+    let (code, out, err) = crate::common::oramg(&args);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let trusts: Vec<&str> = v["stations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["trust"].as_str().unwrap())
+        .collect();
+    assert!(trusts.contains(&"inconsistent"), "{trusts:?}");
+    assert_eq!(v["stations_untrusted"], 3, "{trusts:?}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -13,7 +13,7 @@ use oramg::io::metadata::SensorInfo;
 use oramg::pipeline::run_rig;
 use oramg::traverse::PairCache;
 
-use super::args::finite;
+use super::args::{finite, positive as positive_m};
 use super::output::Stdout;
 use super::progress::Progress;
 use super::recording::{donuts_of_recording, RecordingInput};
@@ -64,6 +64,18 @@ pub struct TraverseArgs {
     /// registered too (0: consecutive pairs only), m
     #[arg(long, value_name = "M", default_value_t = 25.0, value_parser = finite)]
     overlap_m: f64,
+    /// The positions' standard deviation, m: a station more than 3σ from
+    /// its position is `inconsistent`
+    #[arg(long, value_name = "M", default_value_t = super::traversing::DEFAULT_POSITION_SIGMA_M, value_parser = positive_m, requires = "positions")]
+    position_sigma_m: f64,
+    /// Write the model even where a station lies more than 0.5 m from its
+    /// given position (else refused)
+    #[arg(long, requires = "positions")]
+    accept_residuals: bool,
+    /// Exit with 1 (after writing everything) when a station is not
+    /// trusted: degenerate, uncertain or inconsistent
+    #[arg(long)]
+    strict: bool,
     /// Section spacing along the traverse, m (0.01 to 100)
     #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = super::args::section_step)]
     step: f64,
@@ -140,7 +152,7 @@ fn station_mesh(
             metadata_text: text,
             motor: &a.motor_sync,
             spec: &spec,
-            strict: false,
+            strict: a.strict,
         },
         Instant::now(),
     )
@@ -206,12 +218,36 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
             spacing: a.spacing,
             overlap_m: a.overlap_m,
             positions: a.positions.as_deref().zip(positions.as_deref()),
+            position_sigma_m: a.position_sigma_m,
+            accept_residuals: a.accept_residuals,
         },
         &mut PairCache::default(),
         super::report::ms_since(started),
     )?;
+    // With --strict a station that is not trusted fails the run, after
+    // everything is written (the model and reports are still the best
+    // there is, and say why).
+    let strict_failure = || -> anyhow::Result<()> {
+        if a.strict && report.stations_untrusted > 0 {
+            bail!(
+                "--strict: {} of {} station(s) not trusted: {}",
+                report.stations_untrusted,
+                report.stations.len(),
+                report
+                    .stations
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| !s.trust.is_trusted())
+                    .map(|(k, s)| format!("station {k} {}", s.trust.name()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        Ok(())
+    };
     if a.json {
-        return out.json(&report);
+        out.json(&report)?;
+        return strict_failure();
     }
     for (k, s) in report.stations.iter().enumerate() {
         let [x, y, z] = s.position_m;
@@ -246,8 +282,14 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
         };
         writeln!(
             out,
-            "station {k} ({}): at ({x:.3}, {y:.3}, {z:.3}) m ±({:.0}, {:.0}, {:.0}) mm, yaw {yaw:.3}° ±{:.3}° (roll {roll:.3}°, pitch {pitch:.3}°){}; chainage {:.2} m, slab {:.1} m³; {pair}",
+            "station {k} ({}): {}{}; at ({x:.3}, {y:.3}, {z:.3}) m ±({:.0}, {:.0}, {:.0}) mm, yaw {yaw:.3}° ±{:.3}° (roll {roll:.3}°, pitch {pitch:.3}°){}; chainage {:.2} m, slab {:.1} m³; {pair}",
             s.file,
+            s.trust.name().to_uppercase(),
+            if s.trust_reasons.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", s.trust_reasons.join("; "))
+            },
             sx * 1e3,
             sy * 1e3,
             sz * 1e3,
@@ -274,18 +316,20 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
     )?;
     writeln!(
         out,
-        "volume {:.2} m³ along {:.1} m of traverse; {} sections every {} m, {} flagged (bound over {:.0} % or not fully seen)",
+        "volume {:.2} m³ along {:.1} m of traverse; {} sections every {} m, {} flagged (bound over {:.0} %, not fully seen, or from an untrusted station's slab); {} of {} station(s) not trusted",
         report.volume_m3,
         report.traverse_length_m,
         report.sections.len(),
         a.step,
         report.sections_flagged,
-        FLAG_BOUND * 100.0
+        FLAG_BOUND * 100.0,
+        report.stations_untrusted,
+        report.stations.len()
     )?;
     writeln!(
         out,
         "wrote {} ({} vertices, {} triangles, {} synthetic; each station's closed model cut to its slab)",
         report.output, report.vertices, report.triangles, report.synthetic_triangles
     )?;
-    Ok(())
+    strict_failure()
 }

@@ -33,6 +33,10 @@ pub struct StationReport {
     /// Distance to its given position, m (with --positions).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub position_residual_m: Option<f64>,
+    /// How far its pose can be trusted (`oramg::traverse::station_trust`).
+    pub trust: oramg::traverse::StationTrust,
+    /// Why it is not trusted (empty when it is).
+    pub trust_reasons: Vec<String>,
     pub chainage_m: f64,
     pub slab_from_m: f64,
     pub slab_to_m: f64,
@@ -85,6 +89,10 @@ pub struct SectionRow {
     pub measured_fraction: f64,
     pub chord_error_bound: f64,
     pub fully_seen: bool,
+    /// The trust of the station whose slab it is cut from: a section of
+    /// an untrusted station's slab is flagged (its place along the
+    /// traverse rests on a guess or is contradicted).
+    pub station_trust: oramg::traverse::StationTrust,
 }
 
 /// What `oramg traverse` reports.
@@ -102,7 +110,10 @@ pub struct TraverseReport {
     pub graph_cost_after: f64,
     pub stations: Vec<StationReport>,
     pub pairs: Vec<PairReport>,
-    /// Sections off by more than 2 % by their own bound.
+    /// Stations not trusted (`trust` other than `trusted`).
+    pub stations_untrusted: usize,
+    /// Sections off by more than 2 % by their own bound, not fully seen,
+    /// or cut from an untrusted station's slab.
     pub sections_flagged: usize,
     pub sections: Vec<SectionRow>,
     /// The time each step took, ms.
@@ -139,7 +150,21 @@ pub struct TraverseOutput<'a> {
     pub overlap_m: f64,
     /// Total-station positions: the file's name and the positions.
     pub positions: Option<(&'a Path, &'a [[f64; 3]])>,
+    /// The positions' σ, m: a station more than 3σ from its position is
+    /// inconsistent.
+    pub position_sigma_m: f64,
+    /// Write the model even where a station lies more than
+    /// [`MAX_POSITION_RESIDUAL_M`] from its given position.
+    pub accept_residuals: bool,
 }
+
+/// The total-station positions' σ unless said otherwise, m.
+pub const DEFAULT_POSITION_SIGMA_M: f64 = 0.01;
+
+/// A station this far from its given position is refused (unless
+/// `--accept-residuals`): a wrong positions file, or a pair placed
+/// metres off, m.
+pub const MAX_POSITION_RESIDUAL_M: f64 = 0.5;
 
 /// Places the stations (`meshes[k]`, read from `files[k]`), joins their
 /// slabs and writes the model, the report and the sections; the pairs
@@ -202,6 +227,33 @@ pub fn place_and_write(
             residuals = Some(r);
         }
     }
+    if let Some(r) = &residuals {
+        let far: Vec<String> = r
+            .iter()
+            .enumerate()
+            .filter(|(_, &v)| v > MAX_POSITION_RESIDUAL_M)
+            .map(|(k, v)| format!("station {k} ({}) {v:.2} m", files[k]))
+            .collect();
+        if !far.is_empty() && !o.accept_residuals {
+            anyhow::bail!(
+                "{} station(s) lie more than {MAX_POSITION_RESIDUAL_M} m from their given positions \
+                 after the fit: {} — the positions file does not fit the traverse, or a pair is \
+                 metres off (--accept-residuals writes the model anyway)",
+                far.len(),
+                far.join(", ")
+            );
+        }
+    }
+    let trusts: Vec<(oramg::traverse::StationTrust, Vec<String>)> = (0..files.len())
+        .map(|k| {
+            oramg::traverse::station_trust(
+                &solution,
+                k,
+                residuals.as_ref().map(|r| r[k]),
+                o.position_sigma_m,
+            )
+        })
+        .collect();
     let t = Instant::now();
     let working = Progress::spinner("joining the slabs");
     let model = build(
@@ -270,6 +322,7 @@ pub fn place_and_write(
                 measured_fraction: s.trust.measured_fraction,
                 chord_error_bound: s.trust.chord_error_bound,
                 fully_seen: s.trust.is_fully_seen(),
+                station_trust: trusts[s.station].0,
             }
         })
         .collect();
@@ -307,6 +360,8 @@ pub fn place_and_write(
                     sigma_position_m,
                     sigma_yaw_deg,
                     position_residual_m: residuals.as_ref().map(|r| r[k]),
+                    trust: trusts[k].0,
+                    trust_reasons: trusts[k].1.clone(),
                     chainage_m: slab.chainage_m,
                     slab_from_m: slab.from_m,
                     slab_to_m: slab.to_m,
@@ -320,10 +375,14 @@ pub fn place_and_write(
             })
             .collect(),
         pairs: solution.pairs.iter().map(pair_report).collect(),
+        stations_untrusted: trusts.iter().filter(|t| !t.0.is_trusted()).count(),
         sections_flagged: sections
             .iter()
             .filter(|s| {
-                s.chord_error_bound.is_nan() || s.chord_error_bound > FLAG_BOUND || !s.fully_seen
+                s.chord_error_bound.is_nan()
+                    || s.chord_error_bound > FLAG_BOUND
+                    || !s.fully_seen
+                    || !s.station_trust.is_trusted()
             })
             .count(),
         sections,
@@ -335,11 +394,11 @@ pub fn place_and_write(
     }
     if let Some(path) = o.sections {
         let mut csv = String::from(
-            "chainage_m,station,area_m2,perimeter_m,width_m,height_m,measured_fraction,chord_error_bound,fully_seen\n",
+            "chainage_m,station,area_m2,perimeter_m,width_m,height_m,measured_fraction,chord_error_bound,fully_seen,station_trust\n",
         );
         for s in &report.sections {
             csv.push_str(&format!(
-                "{:.3},{},{:.4},{:.4},{:.3},{:.3},{:.4},{:.5},{}\n",
+                "{:.3},{},{:.4},{:.4},{:.3},{:.3},{:.4},{:.5},{},{}\n",
                 s.chainage_m,
                 s.station,
                 s.area_m2,
@@ -348,7 +407,8 @@ pub fn place_and_write(
                 s.height_m,
                 s.measured_fraction,
                 s.chord_error_bound,
-                s.fully_seen
+                s.fully_seen,
+                s.station_trust.name()
             ));
         }
         std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
@@ -475,6 +535,8 @@ impl LiveTraverse {
                 spacing: self.spacing,
                 overlap_m: TraverseConfig::default().overlap_m,
                 positions: None,
+                position_sigma_m: DEFAULT_POSITION_SIGMA_M,
+                accept_residuals: false,
             },
             &mut self.cache,
             0.0,

@@ -521,6 +521,93 @@ impl Solution {
     }
 }
 
+/// How far a station's pose can be trusted, from what placed it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+#[non_exhaustive]
+pub enum StationTrust {
+    /// Its pair registered within the goals' σ and nothing contradicts it.
+    Trusted,
+    /// Its pair's σ exceeds [`register::UNCERTAIN_SIGMA_M`]: the walls fix
+    /// it only weakly.
+    Uncertain,
+    /// Its pair is degenerate: along some direction (the gallery's axis,
+    /// a round tunnel's roll) it stands where the guess put it.
+    Degenerate,
+    /// Something contradicts its pose: its given position lies more than
+    /// 3σ from where the traverse put it.
+    Inconsistent,
+}
+
+impl StationTrust {
+    /// Whether it is [`StationTrust::Trusted`].
+    pub fn is_trusted(self) -> bool {
+        self == StationTrust::Trusted
+    }
+
+    /// Its name, as the report and the sections CSV write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            StationTrust::Trusted => "trusted",
+            StationTrust::Uncertain => "uncertain",
+            StationTrust::Degenerate => "degenerate",
+            StationTrust::Inconsistent => "inconsistent",
+        }
+    }
+}
+
+/// Station `k`'s trust in `solution`, with the reasons (empty when
+/// trusted): its registration onto station `k − 1` (degenerate,
+/// uncertain) and, where it was given one, its position's `residual_m`
+/// against `position_sigma_m` (beyond 3σ: inconsistent, whatever else).
+pub fn station_trust(
+    solution: &Solution,
+    k: usize,
+    residual_m: Option<f64>,
+    position_sigma_m: f64,
+) -> (StationTrust, Vec<String>) {
+    let mut trust = StationTrust::Trusted;
+    let mut why = Vec::new();
+    let pair = solution
+        .pairs
+        .iter()
+        .find(|p| p.to == k && p.from + 1 == k)
+        .map(|p| &p.registration);
+    if let Some(r) = pair {
+        if r.is_degenerate() {
+            trust = StationTrust::Degenerate;
+            why.push(format!(
+                "its pair onto station {} is degenerate: held at the guess along {}",
+                k - 1,
+                if r.slide_flat.is_some() {
+                    "the gallery (the walls fix no place along it)"
+                } else {
+                    "a direction the walls leave free"
+                }
+            ));
+        } else if r.is_uncertain() {
+            trust = StationTrust::Uncertain;
+            why.push(format!(
+                "its pair onto station {} has a σ of {:.0} mm (above {:.0} mm: the walls fix it weakly)",
+                k - 1,
+                r.translation_sigma_m() * 1e3,
+                register::UNCERTAIN_SIGMA_M * 1e3
+            ));
+        }
+    }
+    if let Some(res) = residual_m {
+        if res > 3.0 * position_sigma_m {
+            trust = StationTrust::Inconsistent;
+            why.push(format!(
+                "its given position is {:.0} mm from where the traverse put it (more than 3σ = {:.0} mm)",
+                res * 1e3,
+                3.0 * position_sigma_m * 1e3
+            ));
+        }
+    }
+    (trust, why)
+}
+
 /// The graph's weight for a registration: its information scaled by
 /// `share`, plus the guess's trust along every direction (which only
 /// counts where the walls fix nothing).
