@@ -564,6 +564,28 @@ fn oramg_traverse_over_simulated_recordings() {
     // Each triangle says its station; every station has some.
     let station = mesh.face_scalar("station").unwrap();
     assert!((0..3).all(|k| station.contains(&f64::from(k))), "stations");
+    // One closed model (issue 33: the slabs were side by side, open at
+    // their seams): `stats` says closed, `volume` measures it without
+    // `close` to the report's figure, `section` cuts it.
+    let (code, out, err) = crate::common::oramg(&["stats", &model, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let stats: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(stats["closed"], true, "{stats}");
+    assert_eq!(stats["boundary_edges"], 0, "{stats}");
+    let (code, out, err) = crate::common::oramg(&["volume", &model, "--whole", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (measured, reported) = (
+        v["volume_m3"].as_f64().unwrap(),
+        j["volume_m3"].as_f64().unwrap(),
+    );
+    assert!(
+        (measured - reported).abs() < 1e-3 * reported,
+        "volume {measured} m³, report {reported} m³"
+    );
+    let cuts = file("cuts");
+    let (code, _, err) = crate::common::oramg(&["section", &model, "--every", "2", "-o", &cuts]);
+    assert_eq!(code, 0, "{err}");
     // Bad input: a recording without metadata, positions for the wrong
     // number of stations, a position line that is not three numbers.
     let (code, _, err) = crate::common::oramg(&["traverse", &pcaps[0], &pcaps[1], "-o", &model]);

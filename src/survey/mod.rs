@@ -5,6 +5,7 @@
 //! accuracy against the simulated gallery's ground truth ([`truth`]); their
 //! drawings ([`drawings`]: CSV, SVG, DXF) and PNG plots ([`plots`]).
 
+pub mod clip;
 pub mod close;
 pub mod corners;
 pub mod drawings;

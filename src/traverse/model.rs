@@ -14,8 +14,12 @@
 //! own frame ([`crate::survey::close::close_mesh`], gallery ends spanned)
 //! and placed by its pose; its slab's volume is that closed model's between
 //! the slab's planes ([`crate::survey::volume::volume_in_slab`]), its
-//! sections are cut from it, and its triangles whose centroid lies in the
-//! slab make its part of the joined model.
+//! sections are cut from it, and that closed model clipped to the slab's
+//! planes and capped there ([`crate::survey::clip::clip_closed`]) is its
+//! part of the joined model: every slab a closed solid, so the model is
+//! closed and `oramg volume` / `oramg section` measure it as it is (the
+//! caps of two neighbours lie in the same plane, facing each other; they
+//! are marked synthetic).
 //!
 //! **Sections** every [`ModelConfig::step_m`] of chainage, square to the
 //! line, each from the model of the station whose slab it lies in, with
@@ -23,6 +27,7 @@
 
 use nalgebra::{Isometry3, Point3};
 
+use crate::survey::clip::{clip_closed, Clipped};
 use crate::survey::close::{close_mesh, CloseConfig, CloseError, ClosedMesh};
 use crate::survey::section::{cut, vertex_normals, Axis, Section, SectionError, StationTrust};
 use crate::survey::vec3::{add, dot, norm, sub, unit, V3};
@@ -375,48 +380,45 @@ pub fn build(
             trust,
         });
     }
-    // The joined model: each slab's triangles by their centroid.
+    // The joined model: each slab's closed model clipped to the slab's two
+    // planes and capped there (`survey::clip`), so every slab is a closed
+    // solid of its own and the model is closed: its volume is the slabs'.
     let mut vertices = Vec::new();
     let mut parts: [Vec<([u32; 3], u32)>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     for (k, slab) in slabs.iter().enumerate() {
         let c = &slab.closed;
-        let base = vertices.len() as u32;
         let lower = slab.from_m.is_finite().then(|| plane(slab.from_m));
         let upper = slab.to_m.is_finite().then(|| plane(slab.to_m));
-        let mut used = vec![u32::MAX; c.vertices.len()];
-        let mut kept = 0u32;
-        for (t, tri) in c.triangles.iter().enumerate() {
-            let centroid = tri.iter().fold([0.0; 3], |s, &i| {
-                add(s, c.vertices[i as usize].map(f64::from), 1.0 / 3.0)
-            });
-            let inside = lower.is_none_or(|(nl, ol)| dot(nl, centroid) >= ol)
-                && upper.is_none_or(|(nu, ou)| dot(nu, centroid) < ou);
-            if !inside {
-                continue;
-            }
-            let mapped = tri.map(|i| {
-                if used[i as usize] == u32::MAX {
-                    used[i as usize] = base + kept;
-                    kept += 1;
-                }
-                used[i as usize]
-            });
-            let kind = if t >= c.first_gallery_end {
-                2
-            } else if t >= c.first_synthetic {
-                1
-            } else {
-                0
+        let mut piece = Clipped {
+            vertices: c.vertices.clone(),
+            triangles: c.triangles.clone(),
+            origin: (0..c.triangles.len() as u32).map(Some).collect(),
+        };
+        for (normal, offset) in lower
+            .into_iter()
+            .chain(upper.map(|(n, o)| (n.map(|x| -x), -o)))
+        {
+            let cut = clip_closed(&piece.vertices, &piece.triangles, normal, offset);
+            // Origins through both cuts: back to the station's triangles.
+            let origin = cut
+                .origin
+                .iter()
+                .map(|o| o.and_then(|t| piece.origin[t as usize]))
+                .collect();
+            piece = Clipped { origin, ..cut };
+        }
+        let base = vertices.len() as u32;
+        for (tri, origin) in piece.triangles.iter().zip(&piece.origin) {
+            let kind = match origin {
+                // A cap where the slab was cut: synthetic surface.
+                None => 1,
+                Some(t) if *t as usize >= c.first_gallery_end => 2,
+                Some(t) if *t as usize >= c.first_synthetic => 1,
+                Some(_) => 0,
             };
-            parts[kind].push((mapped, k as u32));
+            parts[kind].push((tri.map(|i| base + i), k as u32));
         }
-        let mut placed = vec![[0.0f32; 3]; kept as usize];
-        for (i, &u) in used.iter().enumerate() {
-            if u != u32::MAX {
-                placed[(u - base) as usize] = c.vertices[i];
-            }
-        }
-        vertices.extend(placed);
+        vertices.extend(piece.vertices);
     }
     let first_synthetic = parts[0].len();
     let first_gallery_end = first_synthetic + parts[1].len();
