@@ -16,7 +16,11 @@
  *      each donut, then oramg_frame_mesh() into the caller's vertex and
  *      triangle arrays (sizes from oramg_mesh_limits()); oramg_frame_reset()
  *      starts the next frame. No call allocates, so frames run in a loop
- *      without touching the heap.
+ *      without touching the heap — on any number of threads: the plans in
+ *      use are kept in a fixed table of 128 (a call that would be the
+ *      129th plan in use at once gets ORAMG_E_STATE). Plan memories must not
+ *      overlap: a begin on memory that overlaps a plan in use (anywhere in
+ *      it) is refused with ORAMG_E_STATE.
  *
  * Errors: every function that can fail returns an oramg_status (a
  * uint32_t); ORAMG_OK is 0, errors are numbered from 1001 so they never
@@ -57,6 +61,15 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* A program that defines ORAMG_ABI_VERSION itself before this header (the
+ * ABI it was written for) does not compile against a header of another
+ * ABI: its structs' layouts differ (a version-1 program's oramg_rig is 8
+ * bytes shorter than oramg_thesis_rig writes). */
+#if defined(ORAMG_ABI_VERSION) && ORAMG_ABI_VERSION != 2u
+#error "oramg.h: this program was written for another ORAMG_ABI_VERSION than this header's (2): the structs' layouts differ"
+#endif
+#undef ORAMG_ABI_VERSION
 
 /** The ABI of this header: the layout of every struct it declares and the
  *  signature of every function. Raised on every change to either, so that

@@ -73,24 +73,67 @@ fn new_plan_generation() -> u64 {
     NEXT_PLAN_GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
-/// The plans in use by a call on some thread, by the address of their
-/// memory: how many calls use each, or [`BEGINNING`] while
-/// `oramg_plan_begin` rewrites that memory. A re-begin of a plan's memory
-/// while another thread meshes with it (a caller's mistake) is refused
-/// with `ORAMG_E_STATE` instead of rewriting the tables under the mesher;
-/// a call on a plan whose memory is being begun again is refused the same
-/// way. A lock, not an atomic in the plan: `begin` may not read the memory
-/// it is given (it may never have been written).
-static PLANS_IN_USE: std::sync::Mutex<std::collections::BTreeMap<usize, u32>> =
-    std::sync::Mutex::new(std::collections::BTreeMap::new());
+/// The plan memories in use by a call on some thread, and those being
+/// begun: a fixed table (no allocation, whatever the number of plans and
+/// threads: the header's promise), each slot the byte range of a plan's
+/// memory and how many calls use it, or [`BEGINNING`] while
+/// `oramg_plan_begin` rewrites that memory. A begin whose memory overlaps
+/// any of them (the same plan, or one 16 bytes into it) is refused with
+/// `ORAMG_E_STATE` instead of rewriting tables under a mesher; a call on
+/// a plan whose memory a begin is rewriting is refused the same way. A
+/// lock, not an atomic in the plan: `begin` may not read the memory it is
+/// given (it may never have been written).
+static PLANS_IN_USE: std::sync::Mutex<[PlanSlot; MAX_PLANS_IN_USE]> =
+    std::sync::Mutex::new([PlanSlot::FREE; MAX_PLANS_IN_USE]);
+
+/// Plans in use (or being begun) at once, across threads; one more is
+/// refused with `ORAMG_E_STATE` (see `oramg.h`).
+pub const MAX_PLANS_IN_USE: usize = 128;
+
+/// One plan memory in use: bytes `start..end`, and its users.
+#[derive(Clone, Copy)]
+struct PlanSlot {
+    start: usize,
+    end: usize,
+    /// Calls using it, [`BEGINNING`], or 0: the slot is free.
+    users: u32,
+}
+
+impl PlanSlot {
+    const FREE: PlanSlot = PlanSlot {
+        start: 0,
+        end: 0,
+        users: 0,
+    };
+
+    fn overlaps(&self, start: usize, end: usize) -> bool {
+        self.users != 0 && self.start < end && start < self.end
+    }
+}
 
 /// [`PLANS_IN_USE`]'s mark of a plan memory being begun.
 const BEGINNING: u32 = u32::MAX;
 
-fn plans_in_use() -> std::sync::MutexGuard<'static, std::collections::BTreeMap<usize, u32>> {
-    // A panic caught at the boundary cannot leave the map inconsistent
-    // (each change is one insert or one decrement).
+fn plans_in_use() -> std::sync::MutexGuard<'static, [PlanSlot; MAX_PLANS_IN_USE]> {
+    // A panic caught at the boundary cannot leave the table inconsistent
+    // (each change is one slot's write).
     PLANS_IN_USE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Whether some call uses, or a begin rewrites, the plan at `addr` (tests).
+#[cfg(test)]
+fn plan_in_use(addr: usize) -> bool {
+    plans_in_use()
+        .iter()
+        .any(|s| s.users != 0 && s.start == addr)
+}
+
+fn too_many_plans() -> Fail {
+    fail!(
+        ORAMG_E_STATE,
+        "plan: {MAX_PLANS_IN_USE} plans are in use at once already (by calls on other threads, \
+         or being begun): no more can be used until one call returns"
+    )
 }
 
 /// One call's use of the plan at `addr`, given back on drop.
@@ -99,63 +142,137 @@ struct PlanUse {
 }
 
 impl PlanUse {
-    fn take(addr: usize) -> Result<Self, Fail> {
-        let mut map = plans_in_use();
-        let n = map.entry(addr).or_insert(0);
-        if *n == BEGINNING || *n == BEGINNING - 1 {
+    /// Takes a use of the plan whose memory begins at `addr`, its object
+    /// (`header` bytes) the part to be read first.
+    fn take(addr: usize, header: usize) -> Result<Self, Fail> {
+        let mut table = plans_in_use();
+        let end = addr.saturating_add(header);
+        if table
+            .iter()
+            .any(|s| s.users == BEGINNING && s.overlaps(addr, end))
+        {
             return Err(fail!(
                 ORAMG_E_STATE,
                 "plan: its memory is being begun again on another thread (oramg_plan_begin): \
                  a plan in use may not be begun again"
             ));
         }
-        *n += 1;
+        if let Some(s) = table
+            .iter_mut()
+            .find(|s| s.users != 0 && s.users != BEGINNING && s.start == addr)
+        {
+            if s.users == BEGINNING - 1 {
+                return Err(too_many_plans());
+            }
+            s.users += 1;
+            s.end = s.end.max(end);
+            return Ok(PlanUse { addr });
+        }
+        let Some(s) = table.iter_mut().find(|s| s.users == 0) else {
+            return Err(too_many_plans());
+        };
+        *s = PlanSlot {
+            start: addr,
+            end,
+            users: 1,
+        };
         Ok(PlanUse { addr })
+    }
+
+    /// Extends the use to the plan's whole memory (`bytes` from its
+    /// start), known once its object is read; refused where a begin
+    /// already rewrites part of it (begun after the object was taken).
+    fn cover(&self, bytes: usize) -> Outcome {
+        let mut table = plans_in_use();
+        let end = self.addr.saturating_add(bytes);
+        if table
+            .iter()
+            .any(|s| s.users == BEGINNING && s.overlaps(self.addr, end))
+        {
+            return Err(fail!(
+                ORAMG_E_STATE,
+                "plan: part of its memory is being begun as another plan on another thread \
+                 (oramg_plan_begin): plan memories may not overlap"
+            ));
+        }
+        if let Some(s) = table
+            .iter_mut()
+            .find(|s| s.users != 0 && s.users != BEGINNING && s.start == self.addr)
+        {
+            s.end = s.end.max(end);
+        }
+        Ok(())
     }
 }
 
 impl Drop for PlanUse {
     fn drop(&mut self) {
-        let mut map = plans_in_use();
-        if let Some(n) = map.get_mut(&self.addr) {
-            *n -= 1;
-            if *n == 0 {
-                map.remove(&self.addr);
+        let mut table = plans_in_use();
+        if let Some(s) = table
+            .iter_mut()
+            .find(|s| s.users != 0 && s.users != BEGINNING && s.start == self.addr)
+        {
+            s.users -= 1;
+            if s.users == 0 {
+                *s = PlanSlot::FREE;
             }
         }
     }
 }
 
-/// `oramg_plan_begin`'s hold on the memory at `addr`: refused while any
-/// call uses a plan there; released on drop.
+/// `oramg_plan_begin`'s hold on the memory `addr..addr + bytes`: refused
+/// while any call uses a plan whose memory overlaps it, or another begin
+/// writes there; released on drop.
 struct PlanBegin {
     addr: usize,
 }
 
 impl PlanBegin {
-    fn take(addr: usize) -> Result<Self, Fail> {
-        let mut map = plans_in_use();
-        match map.get(&addr) {
-            None => {
-                map.insert(addr, BEGINNING);
-                Ok(PlanBegin { addr })
-            }
-            Some(&BEGINNING) => Err(fail!(
-                ORAMG_E_STATE,
-                "plan: this memory is being begun on another thread already"
-            )),
-            Some(&n) => Err(fail!(
-                ORAMG_E_STATE,
-                "plan: {n} call(s) on other threads are using the plan in this memory: a plan's \
-                 memory may be begun again only when no frame or GPU call uses it"
-            )),
+    fn take(addr: usize, bytes: usize) -> Result<Self, Fail> {
+        let mut table = plans_in_use();
+        let end = addr.saturating_add(bytes.max(1));
+        if let Some(s) = table.iter().find(|s| s.overlaps(addr, end)) {
+            return Err(if s.users == BEGINNING {
+                fail!(
+                    ORAMG_E_STATE,
+                    "plan: this memory is being begun on another thread already"
+                )
+            } else {
+                fail!(
+                    ORAMG_E_STATE,
+                    "plan: {} call(s) on other threads are using the plan in memory that \
+                     overlaps this one{}: a plan's memory may be begun again only when no frame or \
+                     GPU call uses it",
+                    s.users,
+                    if s.start == addr {
+                        String::new()
+                    } else {
+                        format!(" ({} bytes from its start)", addr.abs_diff(s.start))
+                    }
+                )
+            });
         }
+        let Some(s) = table.iter_mut().find(|s| s.users == 0) else {
+            return Err(too_many_plans());
+        };
+        *s = PlanSlot {
+            start: addr,
+            end,
+            users: BEGINNING,
+        };
+        Ok(PlanBegin { addr })
     }
 }
 
 impl Drop for PlanBegin {
     fn drop(&mut self) {
-        plans_in_use().remove(&self.addr);
+        let mut table = plans_in_use();
+        if let Some(s) = table
+            .iter_mut()
+            .find(|s| s.users == BEGINNING && s.start == self.addr)
+        {
+            *s = PlanSlot::FREE;
+        }
     }
 }
 
@@ -301,7 +418,7 @@ unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<PlanHandle<'a>, Fai
     let p = non_null(plan, "plan")? as *const PlanObject;
     handle_aligned(p.cast(), "plan", "oramg_plan")?;
     // Taken before the memory is read: a begin on it waits for no reader.
-    let use_ = PlanUse::take(p as usize)?;
+    let use_ = PlanUse::take(p as usize, size_of::<PlanObject>())?;
     // SAFETY: per the contract the handle points to a PlanObject we wrote.
     let obj = unsafe { &*p };
     if obj.magic != PLAN_MAGIC {
@@ -310,6 +427,8 @@ unsafe fn plan_object<'a>(plan: *const oramg_plan) -> Result<PlanHandle<'a>, Fai
             "plan: the memory at {p:p} holds no plan (not from oramg_plan_begin, or overwritten)"
         ));
     }
+    // Its tables too, before any is read.
+    use_.cover(PlanLayout::new(obj.points).total)?;
     Ok(PlanHandle { obj, _use: use_ })
 }
 
@@ -516,7 +635,7 @@ unsafe fn plan_begin(
         let base = memory as *mut u8;
         block(base, bytes, layout.total, "memory", "bytes")?;
         // No call may use a plan in this memory while it is rewritten.
-        let _begin = PlanBegin::take(base as usize)?;
+        let _begin = PlanBegin::take(base as usize, layout.total)?;
         // Every check has passed: the block is written from here on.
         // SAFETY: the block is at least layout.total bytes, aligned; zeroing
         // makes every table byte initialised before slices are formed.
@@ -1267,6 +1386,106 @@ mod tests {
         String::from_utf8_lossy(&buf[..n.min(511)]).into_owned()
     }
 
+    /// A counting allocator for this crate's tests: allocations on this
+    /// thread (the const thread-local never allocates itself).
+    struct Counting;
+
+    thread_local! {
+        static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    }
+
+    // SAFETY: defers every call to the system allocator unchanged.
+    unsafe impl std::alloc::GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+            ALLOCATIONS.with(|c| c.set(c.get() + 1));
+            // SAFETY: same contract as our caller's.
+            unsafe { std::alloc::System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+            // SAFETY: same contract as our caller's.
+            unsafe { std::alloc::System.dealloc(ptr, layout) }
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, n: usize) -> *mut u8 {
+            ALLOCATIONS.with(|c| c.set(c.get() + 1));
+            // SAFETY: same contract as our caller's.
+            unsafe { std::alloc::System.realloc(ptr, layout, n) }
+        }
+    }
+
+    #[global_allocator]
+    static GLOBAL: Counting = Counting;
+
+    /// A begin whose memory overlaps a plan in use — 16 bytes into it, or
+    /// ending inside its tables — is refused (issue 35: the lock matched
+    /// exact addresses, and the mesher then panicked on rewritten
+    /// tables); 64 plans in use at once take no allocation (the table is
+    /// fixed), and one past [`MAX_PLANS_IN_USE`] is refused.
+    #[test]
+    fn overlapping_begins_are_refused_and_plans_in_use_allocate_nothing() {
+        let (mut elevation, mut motor) = ([0.0f64; 16], [0.0f64; 2]);
+        let mut rig = std::mem::MaybeUninit::<oramg_rig>::zeroed();
+        let mut bytes = 0usize;
+        // SAFETY: tables of 16 and 2 values, writable outputs; the rig
+        // points into them, and they outlive it.
+        unsafe {
+            assert_eq!(
+                oramg_thesis_rig(
+                    16,
+                    256,
+                    2,
+                    33.537,
+                    elevation.as_mut_ptr(),
+                    motor.as_mut_ptr(),
+                    rig.as_mut_ptr()
+                ),
+                ORAMG_OK
+            );
+            assert_eq!(oramg_plan_bytes(rig.as_ptr(), &mut bytes), ORAMG_OK);
+        }
+        let stride = bytes.div_ceil(ALIGN) * ALIGN;
+        let plans = MAX_PLANS_IN_USE + 1;
+        let words = (stride * (plans + 2)).div_ceil(8) + ALIGN / 8;
+        let mut memory = vec![0u64; words];
+        let at = memory.as_mut_ptr() as usize;
+        let base = at.div_ceil(ALIGN) * ALIGN;
+        let mut handles = Vec::with_capacity(plans);
+        // SAFETY: every block is aligned with `bytes` bytes in `memory`.
+        unsafe {
+            for k in 0..plans {
+                let mut plan: *mut oramg_plan = std::ptr::null_mut();
+                let block = (base + k * stride) as *mut std::ffi::c_void;
+                assert_eq!(
+                    oramg_plan_begin(rig.as_ptr(), block, bytes, &mut plan),
+                    ORAMG_OK
+                );
+                handles.push(plan);
+            }
+            let first = plan_object(handles[0]).ok().unwrap();
+            for offset in [16usize, ALIGN, bytes / 2 / ALIGN * ALIGN] {
+                let mut again: *mut oramg_plan = std::ptr::null_mut();
+                let block = (base + offset) as *mut std::ffi::c_void;
+                let s = oramg_plan_begin(rig.as_ptr(), block, bytes, &mut again);
+                assert_eq!(s, ORAMG_E_STATE, "offset {offset}");
+                assert!(message(s).contains("overlaps this one"), "{}", message(s));
+            }
+            drop(first);
+            // MAX_PLANS_IN_USE in use at once: no allocation; one more refused.
+            let mut uses: Vec<PlanHandle<'_>> = Vec::with_capacity(MAX_PLANS_IN_USE);
+            let before = ALLOCATIONS.with(std::cell::Cell::get);
+            for &p in &handles[..MAX_PLANS_IN_USE] {
+                uses.push(plan_object(p).ok().unwrap());
+            }
+            let after = ALLOCATIONS.with(std::cell::Cell::get);
+            let e = plan_object(handles[MAX_PLANS_IN_USE]).err().unwrap();
+            assert_eq!(e.status, ORAMG_E_STATE);
+            drop(uses);
+            assert!(plan_object(handles[MAX_PLANS_IN_USE]).is_ok());
+            assert_eq!(after, before, "taking the uses allocated");
+        }
+        assert!(!plan_in_use(base));
+        drop(memory);
+    }
+
     /// A plan's memory is not begun again while a call uses the plan in it
     /// (here one held by this test, as a mesher on another thread holds
     /// it), and a call is refused while the memory is being begun; once
@@ -1317,7 +1536,7 @@ mod tests {
             );
             drop(in_use);
             // While it is being begun, a call is refused.
-            let Ok(begin) = PlanBegin::take(base as usize) else {
+            let Ok(begin) = PlanBegin::take(base as usize, bytes) else {
                 panic!("the begin hold")
             };
             let e = plan_object(plan).err().unwrap();
@@ -1330,7 +1549,7 @@ mod tests {
             assert!(plan_object(again).is_ok());
         }
         // Nothing is left in use.
-        assert!(!plans_in_use().contains_key(&(base as usize)));
+        assert!(!plan_in_use(base as usize));
         drop(memory);
     }
 

@@ -133,6 +133,54 @@ fn c_firmware_meshes_a_closed_sphere_and_exercises_every_error() {
     let _ = std::fs::remove_file(exe);
 }
 
+/// A program written for another ABI (it defines `ORAMG_ABI_VERSION 1u`
+/// before the header, as the header invites) does not compile (issue 35:
+/// it got a redefinition warning only); one that names this header's ABI
+/// does.
+#[test]
+fn a_program_of_another_abi_does_not_compile() {
+    let dir = std::env::temp_dir().join(format!("oramg-ffi-abi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let header = Path::new(env!("CARGO_MANIFEST_DIR")).join("include");
+    let version = std::fs::read_to_string(header.join("oramg.h"))
+        .unwrap()
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("#define ORAMG_ABI_VERSION ")
+                .map(str::to_string)
+        })
+        .unwrap();
+    for (abi, compiles) in [("1u", false), (version.as_str(), true)] {
+        let source = dir.join("abi.c");
+        std::fs::write(
+            &source,
+            format!(
+                "#define ORAMG_ABI_VERSION {abi}\n#include \"oramg.h\"\nint main(void) {{ return oramg_abi_version() == ORAMG_ABI_VERSION ? 0 : 1; }}\n"
+            ),
+        )
+        .unwrap();
+        let compiler = cc::Build::new()
+            .cargo_metadata(false)
+            .target(env!("ORAMG_FFI_TARGET"))
+            .host(env!("ORAMG_FFI_HOST"))
+            .opt_level(0)
+            .get_compiler();
+        let out = compiler
+            .to_command()
+            .args(["-std=c11", "-Wall", "-Werror", "-fsyntax-only", "-I"])
+            .arg(&header)
+            .arg(&source)
+            .output()
+            .expect("the C compiler runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.success(), compiles, "ABI {abi}: {err}");
+        if !compiles {
+            assert!(err.contains("another ORAMG_ABI_VERSION"), "{err}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn cpp_includes_the_header_twice_and_calls_it() {
     let exe = compile("examples/include_twice.cpp", true);
