@@ -60,9 +60,9 @@ struct PairOutcome {
     from: usize,
     translation_m: f64,
     rotation_deg: f64,
-    degenerate: bool,
     uncertain: bool,
     sigma_m: f64,
+    sigma_deg: f64,
 }
 
 /// A traverse of `gallery`'s `stations` placed from per-pair spacings
@@ -72,7 +72,7 @@ fn traverse(
     rig: &ValidRig,
     gallery: FamilyGallery,
     stations: &[SimStation],
-) -> Result<Vec<PairOutcome>, oramg::traverse::TraverseError> {
+) -> Result<Outcome, oramg::traverse::TraverseError> {
     let meshes = scan_stations(rig, gallery, stations);
     let st: Vec<Station<'_>> = meshes
         .iter()
@@ -96,7 +96,12 @@ fn traverse(
         ..TraverseConfig::default()
     };
     let solution = solve_spaced(&st, &config, Some(&spacings))?;
-    Ok(solution
+    let last = stations.len() - 1;
+    let truth = stations[0].pose.isometry().inverse() * stations[last].pose.isometry();
+    let (end_m, _) = error(&solution.graph.poses[last], &truth);
+    let (sigma, _) = solution.sigma(last);
+    let end_sigma_m = (sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]).sqrt();
+    let pairs = solution
         .pairs
         .iter()
         .filter(|p| p.to == p.from + 1)
@@ -107,16 +112,34 @@ fn traverse(
                 from: p.from,
                 translation_m: t,
                 rotation_deg: r,
-                degenerate: p.registration.is_degenerate(),
                 uncertain: p.registration.is_uncertain(),
                 sigma_m: if p.registration.is_degenerate() {
                     GUESS_SIGMA_M
                 } else {
                     p.registration.translation_sigma_m()
                 },
+                sigma_deg: if p.registration.is_degenerate() {
+                    GUESS_SIGMA_DEG
+                } else {
+                    p.registration.rotation_sigma_deg()
+                },
             }
         })
-        .collect())
+        .collect();
+    Ok(Outcome {
+        pairs,
+        end_m,
+        end_sigma_m,
+    })
+}
+
+/// A traverse's pairs and its last station's error against its σ.
+struct Outcome {
+    pairs: Vec<PairOutcome>,
+    /// The last station's distance from its true place, m.
+    end_m: f64,
+    /// Its position's σ from the pose graph (the three axes together), m.
+    end_sigma_m: f64,
 }
 
 /// The guess's trust along a degenerate direction, m (the graph's
@@ -128,17 +151,15 @@ const GUESS_SIGMA_M: f64 = 0.5;
 const GUESS_SIGMA_DEG: f64 = 2.0;
 
 /// Checks the rule on each pair: right (2 cm, 0.1°), or uncertain
-/// (degenerate, or a σ above 2 cm / 3) with its error within 3σ.
+/// (degenerate, or a σ above 2 cm / 3 or 0.1° / 3) with its error within
+/// 3σ in translation and rotation (or within the goal there).
 fn assert_right_or_uncertain(what: &str, pairs: &[PairOutcome]) {
     for p in pairs {
         let right = p.translation_m <= 0.02 && p.rotation_deg <= 0.1;
-        let rotation_3sigma = if p.degenerate {
-            3.0 * GUESS_SIGMA_DEG
-        } else {
-            0.3
-        };
-        let uncertain =
-            p.uncertain && p.translation_m <= 3.0 * p.sigma_m && p.rotation_deg <= rotation_3sigma;
+        let rotation_3sigma = (3.0 * p.sigma_deg).max(0.1);
+        let uncertain = p.uncertain
+            && p.translation_m <= (3.0 * p.sigma_m).max(0.02)
+            && p.rotation_deg <= rotation_3sigma;
         assert!(
             right || uncertain,
             "{what}: pair {}>{}: {p:?}",
@@ -215,7 +236,7 @@ fn a_plain_box_with_placed_stations_is_right_or_uncertain() {
     g.seed = 1001;
     let stations = g.stations();
     assert!(stations.len() >= 4);
-    let pairs = traverse(&rig, g, &stations).unwrap();
+    let pairs = traverse(&rig, g, &stations).unwrap().pairs;
     assert_right_or_uncertain("box with end walls", &pairs);
 }
 
@@ -228,7 +249,15 @@ fn galleries_of_reported_seeds_are_right_or_uncertain() {
         let g = FamilyGallery::from_seed(seed);
         let mut stations = g.stations();
         stations.truncate(4);
-        let pairs = traverse(&rig, g, &stations).unwrap();
+        let got = traverse(&rig, g, &stations).unwrap();
+        // The end station within its 3σ, or within the 2 cm goal.
+        assert!(
+            got.end_m <= (3.0 * got.end_sigma_m).max(0.02),
+            "seed {seed}: end {} m, σ {} m",
+            got.end_m,
+            got.end_sigma_m
+        );
+        let pairs = got.pairs;
         assert_right_or_uncertain(&format!("seed {seed} {g:?}"), &pairs);
     }
 }
@@ -245,34 +274,33 @@ fn family_table() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(50);
-    println!("| seed | section | w × h m | bend | walls | features | ends | pairs | right | uncertain, covered | wrong | worst right mm | worst uncertain m (3σ) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let (mut all, mut wrong_all, mut refused) = (0, 0, 0);
+    println!("| seed | section | w × h m | bend | walls | features | ends | pairs | right | uncertain, covered | wrong | worst right mm | worst uncertain m (3σ) | end m (3σ) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let (mut all, mut wrong_all, mut refused, mut ends_outside) = (0, 0, 0, 0);
     for seed in REPORTED_SEEDS.take(n) {
         let g = FamilyGallery::from_seed(seed);
         let mut stations = g.stations();
         stations.truncate(5);
-        let pairs = match traverse(&rig, g, &stations) {
-            Ok(pairs) => pairs,
+        let got = match traverse(&rig, g, &stations) {
+            Ok(got) => got,
             Err(e) => {
                 refused += 1;
                 println!("| {seed} | {:?} | refused: {e} |", g.shape);
                 continue;
             }
         };
+        let pairs = &got.pairs;
+        let end_ok = got.end_m <= (3.0 * got.end_sigma_m).max(0.02);
+        ends_outside += usize::from(!end_ok);
         let (mut right, mut covered, mut wrong) = (0, 0, 0);
         let (mut worst_right, mut worst_unc, mut worst_unc_3s) = (0.0f64, 0.0f64, 0.0f64);
-        for p in &pairs {
-            let rotation_3sigma = if p.degenerate {
-                3.0 * GUESS_SIGMA_DEG
-            } else {
-                0.3
-            };
+        for p in pairs {
+            let rotation_3sigma = (3.0 * p.sigma_deg).max(0.1);
             if p.translation_m <= 0.02 && p.rotation_deg <= 0.1 {
                 right += 1;
                 worst_right = worst_right.max(p.translation_m);
             } else if p.uncertain
-                && p.translation_m <= 3.0 * p.sigma_m
+                && p.translation_m <= (3.0 * p.sigma_m).max(0.02)
                 && p.rotation_deg <= rotation_3sigma
             {
                 covered += 1;
@@ -293,7 +321,7 @@ fn family_table() {
             (false, false) => "none",
         };
         println!(
-            "| {seed} | {:?} | {:.1} × {:.1} | {:.0}° | {} | {features} | {} | {} | {right} | {covered} | {wrong} | {:.1} | {:.3} ({:.3}) |",
+            "| {seed} | {:?} | {:.1} × {:.1} | {:.0}° | {} | {features} | {} | {} | {right} | {covered} | {wrong} | {:.1} | {:.3} ({:.3}) | {:.3} ({:.3}){} |",
             g.shape,
             f64::from(g.width_mm) / 1000.0,
             f64::from(g.height_mm) / 1000.0,
@@ -304,9 +332,14 @@ fn family_table() {
             worst_right * 1e3,
             worst_unc,
             worst_unc_3s,
+            got.end_m,
+            3.0 * got.end_sigma_m,
+            if end_ok { "" } else { " OUTSIDE" },
         );
     }
-    println!("\n{all} pairs, {wrong_all} wrong; {refused} traverse(s) refused");
+    println!(
+        "\n{all} pairs, {wrong_all} wrong; {refused} traverse(s) refused; {ends_outside} end station(s) outside their 3σ"
+    );
 }
 
 /// The box's stations through `oramg traverse` (as PLY meshes, from the

@@ -277,6 +277,10 @@ pub const CORRELATED_SIGMA_FACTOR: f64 = 15.0;
 /// ([`Registration::is_uncertain`]), m.
 pub const UNCERTAIN_SIGMA_M: f64 = 0.02 / 3.0;
 
+/// A pair whose σ about some axis ([`Registration::rotation_sigma_deg`])
+/// exceeds this cannot promise the 0.1° goal at 3σ, degrees.
+pub const UNCERTAIN_SIGMA_DEG: f64 = 0.1 / 3.0;
+
 impl Registration {
     /// The pair's largest σ along a translation, m: the normal
     /// equations' ([`Registration::sigma`]) times
@@ -286,12 +290,22 @@ impl Registration {
         self.sigma[3..].iter().fold(0.0, |m: f64, s| m.max(*s)) * CORRELATED_SIGMA_FACTOR
     }
 
+    /// The pair's largest σ about an axis, degrees: the normal equations'
+    /// times [`CORRELATED_SIGMA_FACTOR`].
+    pub fn rotation_sigma_deg(&self) -> f64 {
+        self.sigma[..3].iter().fold(0.0, |m: f64, s| m.max(*s)) * CORRELATED_SIGMA_FACTOR
+    }
+
     /// Whether the pair cannot promise its pose: degenerate
-    /// ([`Registration::is_degenerate`]) or its σ above
+    /// ([`Registration::is_degenerate`]), its translation σ above
     /// [`UNCERTAIN_SIGMA_M`] (walls that fix the slide only weakly: a
-    /// smooth bend, a smooth gallery's faint texture).
+    /// smooth bend, a smooth gallery's faint texture) or its rotation σ
+    /// above [`UNCERTAIN_SIGMA_DEG`] (a round tunnel's roll, fixed only by
+    /// its roughness).
     pub fn is_uncertain(&self) -> bool {
-        self.is_degenerate() || self.translation_sigma_m() > UNCERTAIN_SIGMA_M
+        self.is_degenerate()
+            || self.translation_sigma_m() > UNCERTAIN_SIGMA_M
+            || self.rotation_sigma_deg() > UNCERTAIN_SIGMA_DEG
     }
 
     /// Whether some direction of motion was not fixed by the geometry
