@@ -670,3 +670,36 @@ fn probe_without_metadata_reads_a_fusa_sized_packet_both_ways() {
     // FUSA-sized packet's two lines (ids, frames) are all.
     assert_eq!(out.matches("FUSA header").count(), 2, "{out}");
 }
+
+/// `probe` is an inventory and exits 0 for a recording and metadata that
+/// do not belong together (issue 35: decide, and document); `--check`
+/// exits 1 for them, after the report, and 0 for a pair that does.
+#[test]
+fn probe_check_fails_for_metadata_that_makes_no_complete_frame() {
+    let data = ouster_data_dir();
+    let pcap = data.join("OS-1-32-G_v2.1.1_1024x10.pcap");
+    let s = |f: &str| data.join(f).display().to_string();
+    let (pcap, right, wrong) = (
+        pcap.display().to_string(),
+        s("OS-1-32-G_v2.1.1_1024x10.json"),
+        s("OS-0-128-U1_v2.3.0_1024x10.json"),
+    );
+    let (code, out, _) = oramg(&["probe", "--pcap", &pcap, "--metadata", &wrong]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("0 of"), "{out}");
+    let (code, out, err) = oramg(&["probe", "--pcap", &pcap, "--metadata", &wrong, "--check"]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        out.contains("metadata: port"),
+        "the report comes first: {out}"
+    );
+    assert!(
+        err.contains("--check:") && err.contains("no complete frame"),
+        "{err}"
+    );
+    let (code, _, err) = oramg(&["probe", "--pcap", &pcap, "--metadata", &right, "--check"]);
+    assert_eq!(code, 0, "{err}");
+    // --check needs metadata to check.
+    let (code, _, _) = oramg(&["probe", "--pcap", &pcap, "--check"]);
+    assert_eq!(code, 2);
+}

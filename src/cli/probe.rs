@@ -20,7 +20,9 @@ use super::output::Stdout;
 /// packet headers, frames and how complete each is.
 ///
 /// With --metadata, also how that metadata reads the recording and, when
-/// no frame is complete, why.
+/// no frame is complete, why. `probe` is an inventory: it exits 0 whatever
+/// it finds; with --check it exits 1 when the metadata makes no complete
+/// frame of the recording (they do not belong together).
 #[derive(Debug, Args)]
 pub struct ProbeArgs {
     /// The recording (pcap or pcapng)
@@ -29,6 +31,10 @@ pub struct ProbeArgs {
     /// Sensor metadata JSON to check the recording against
     #[arg(long, value_name = "M.json")]
     metadata: Option<PathBuf>,
+    /// Exit with 1 when the metadata makes no complete frame of the
+    /// recording (after the report)
+    #[arg(long, requires = "metadata")]
+    check: bool,
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
@@ -51,9 +57,21 @@ pub fn run(a: &ProbeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let inv = probe(BufReader::new(file), info.as_ref())
         .with_context(|| format!("reading {}", a.pcap.display()))?;
     if a.json {
-        return out.json(&inv);
+        out.json(&inv)?;
+    } else {
+        out.text(&text_report(&a.pcap.display().to_string(), &inv))?;
     }
-    out.text(&text_report(&a.pcap.display().to_string(), &inv))
+    if let (true, Some(m)) = (a.check, &inv.metadata) {
+        if m.frames_complete == 0 {
+            anyhow::bail!(
+                "--check: {} makes no complete frame of {} ({} frame(s) seen): they do not belong together (see the report)",
+                a.metadata.as_deref().map_or_else(String::new, |p| p.display().to_string()),
+                a.pcap.display(),
+                m.frames
+            );
+        }
+    }
+    Ok(())
 }
 
 fn text_report(name: &str, inv: &Inventory) -> String {
