@@ -480,3 +480,56 @@ fn traverse_flags_and_files_are_bounded_before_any_work() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A flat box (no height: every section has no area) is sectioned with
+/// its stations flagged and the bound said to be undefined, not printed
+/// as "±inf%" (issue 35).
+#[test]
+fn a_section_without_area_says_so_instead_of_inf() {
+    let dir = scratch("hostile-flat-section");
+    let v = [[0.0, 0.0], [0.0, 1.0], [2.0, 0.0], [2.0, 1.0]];
+    // The box's 12 triangles with its top pressed onto its bottom.
+    let mut text = String::from(
+        "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\nelement face 12\nproperty list uchar int vertex_indices\nend_header\n",
+    );
+    for [x, y] in v {
+        text += &format!("{x} {y} 0\n{x} {y} 0\n");
+    }
+    // Vertex 2k is (v[k], bottom), 2k + 1 (v[k], top).
+    for t in [
+        [0, 1, 3],
+        [0, 3, 2],
+        [4, 6, 7],
+        [4, 7, 5],
+        [0, 4, 5],
+        [0, 5, 1],
+        [2, 3, 7],
+        [2, 7, 6],
+        [0, 2, 6],
+        [0, 6, 4],
+        [1, 5, 7],
+        [1, 7, 3],
+    ] {
+        text += &format!("3 {} {} {}\n", t[0], t[1], t[2]);
+    }
+    let ply = dir.join("flat.ply");
+    std::fs::write(&ply, text).unwrap();
+    let out = dir.join("out").display().to_string();
+    let (code, stdout, err) = oramg(&[
+        "section",
+        ply.to_str().unwrap(),
+        "--axis",
+        "x",
+        "--every",
+        "1",
+        "-o",
+        &out,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!stdout.contains("inf"), "{stdout}");
+    assert!(
+        stdout.contains("no area: bound undefined, FLAGGED"),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

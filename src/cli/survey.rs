@@ -577,11 +577,17 @@ pub fn run_section(a: &SectionArgs, out: &mut Stdout) -> anyhow::Result<()> {
     for s in &stations {
         writeln!(
             out,
-            "  station {:9.3} m: {} profile(s), area {:.4} m² (±{:.2}%{}), perimeter {:.3} m ({:.0}% measured, longest chord {:.3} m), width {:.3} m, height {:.3} m",
+            "  station {:9.3} m: {} profile(s), area {:.4} m² ({}{}), perimeter {:.3} m ({:.0}% measured, longest chord {:.3} m), width {:.3} m, height {:.3} m",
             s.station_m,
             s.profiles,
             s.area_m2,
-            s.trust.chord_error_bound * 100.0,
+            // A station with no area (a flat cut, a face in the plane) has
+            // no relative bound: said, not printed as ±inf%.
+            if s.trust.chord_error_bound.is_finite() {
+                format!("±{:.2}%", s.trust.chord_error_bound * 100.0)
+            } else {
+                "no area: bound undefined".to_string()
+            },
             if s.flagged { ", FLAGGED" } else { "" },
             s.perimeter_m,
             s.trust.measured_fraction * 100.0,
