@@ -263,13 +263,35 @@ fn galleries_of_reported_seeds_are_right_or_uncertain() {
 }
 
 /// The table of docs/traverse.md: every reported seed (the first
-/// `ORAMG_FAMILY_SEEDS` of them, default all 50), at most 5 stations
+/// `ORAMG_FAMILY_SEEDS` of them, default all 50; the beam table
+/// `ORAMG_FAMILY_TABLE`), at most 5 stations
 /// each, a row per gallery: its shape, the pairs right, uncertain and
 /// covering their error, and the worst of each. `--ignored`: minutes.
 #[test]
 #[ignore]
 fn family_table() {
-    let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
+    // ORAMG_FAMILY_TABLE: thesis (the default), os1-16 (fw 1.14 table) or
+    // os1-64 (fw 2.1.2 table), each with the thesis's motor angles.
+    let table = std::env::var("ORAMG_FAMILY_TABLE").unwrap_or_else(|_| "thesis".into());
+    let demo = oramg::sim::demo::demo_rig();
+    let rig = match table.as_str() {
+        "thesis" => demo.into_valid().unwrap(),
+        "os1-16" | "os1-64" => {
+            let file = if table == "os1-16" {
+                "1_14_beta_os1-991937000062-16A0_legacy.json"
+            } else {
+                "2_1_2_os1-991913000010-64_legacy.json"
+            };
+            let text =
+                std::fs::read_to_string(crate::common::ouster_data_dir().join(file)).unwrap();
+            let info = oramg::io::metadata::SensorInfo::from_json(&text).unwrap();
+            let mut rig = info.rig(&demo.motor_deg).unwrap();
+            rig.min_range_mm = demo.min_range_mm;
+            rig.into_valid().unwrap()
+        }
+        other => panic!("ORAMG_FAMILY_TABLE {other}: thesis, os1-16 or os1-64"),
+    };
+    println!("beam table: {table}");
     let n: usize = std::env::var("ORAMG_FAMILY_SEEDS")
         .ok()
         .and_then(|v| v.parse().ok())
