@@ -263,8 +263,8 @@ fn galleries_of_reported_seeds_are_right_or_uncertain() {
 }
 
 /// The table of docs/traverse.md: every reported seed (the first
-/// `ORAMG_FAMILY_SEEDS` of them, default all 50; the beam table
-/// `ORAMG_FAMILY_TABLE`), at most 5 stations
+/// `ORAMG_FAMILY_SEEDS` of them after skipping `ORAMG_FAMILY_SKIP`,
+/// default all 50; the beam table `ORAMG_FAMILY_TABLE`), at most 5 stations
 /// each, a row per gallery: its shape, the pairs right, uncertain and
 /// covering their error, and the worst of each. `--ignored`: minutes.
 #[test]
@@ -299,7 +299,11 @@ fn family_table() {
     println!("| seed | section | w × h m | bend | walls | features | ends | pairs | right | uncertain, covered | wrong | worst right mm | worst uncertain m (3σ) | end m (3σ) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (mut all, mut wrong_all, mut refused, mut ends_outside) = (0, 0, 0, 0);
-    for seed in REPORTED_SEEDS.take(n) {
+    let skip: usize = std::env::var("ORAMG_FAMILY_SKIP")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    for seed in REPORTED_SEEDS.skip(skip).take(n) {
         let g = FamilyGallery::from_seed(seed);
         let mut stations = g.stations();
         stations.truncate(5);
@@ -332,6 +336,7 @@ fn family_table() {
                 }
             } else {
                 wrong += 1;
+                println!("  seed {seed}: pair {}>{} wrong: {p:?}", p.from, p.from + 1);
             }
         }
         all += pairs.len();
