@@ -345,7 +345,11 @@ type FragmentKey = ([u8; 16], [u8; 16], u8, u32);
 /// limits).
 #[derive(Default)]
 struct Reassembler {
-    pending: HashMap<FragmentKey, Partial>,
+    /// Keyed with FxHash: at most [`MAX_PENDING_DATAGRAMS`] sets are
+    /// pending, so colliding keys a hostile capture could craft cost at
+    /// most a chain of that many, and SipHash's per-lookup cost (several
+    /// lookups per fragment) was most of a fragment's time.
+    pending: HashMap<FragmentKey, Partial, rustc_hash::FxBuildHasher>,
     /// The sets in the order they began, for eviction oldest first in
     /// constant time. Entries of sets that completed or were dropped stay
     /// until they reach the front or the queue is compacted (their
