@@ -1144,7 +1144,8 @@ impl FrameTiming {
     /// (timestamps all 0, or going back, tell nothing).
     fn span(&self) -> Option<(u64, u32)> {
         let ((lm, lt), (hm, ht)) = (self.low?, self.high?);
-        let columns = u32::from(hm - lm);
+        // A state resumed from elsewhere may hold any pair: no overflow.
+        let columns = u32::from(hm.saturating_sub(lm));
         (columns >= MIN_TIMED_COLUMNS && ht > lt).then_some((ht - lt, columns))
     }
 }
