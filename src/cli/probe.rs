@@ -74,6 +74,26 @@ pub fn run(a: &ProbeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `N frame(s) (frame_id: columns) a: n, …` for the first 8 of `frames`
+/// (`total` in all).
+fn frame_list(frames: &[oramg::scan::FrameSeen], total: u64) -> String {
+    let listed: Vec<String> = frames
+        .iter()
+        .take(8)
+        .map(|f| format!("{}: {}", f.frame_id, f.columns_received))
+        .collect();
+    let more = total.saturating_sub(listed.len() as u64);
+    format!(
+        "{total} frame(s) (frame_id: columns) {}{}",
+        listed.join(", "),
+        if more > 0 {
+            format!(", … {more} more")
+        } else {
+            String::new()
+        }
+    )
+}
+
 fn text_report(name: &str, inv: &Inventory) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -134,44 +154,12 @@ fn text_report(name: &str, inv: &Inventory) -> String {
                 );
             }
             if size.frames_total > 0 {
-                let listed: Vec<String> = size
-                    .frames
-                    .iter()
-                    .take(8)
-                    .map(|f| format!("{}: {}", f.frame_id, f.columns_received))
-                    .collect();
-                let more = size.frames_total.saturating_sub(listed.len() as u64);
-                let _ = writeln!(
-                    s,
-                    "    {} frame(s) (frame_id: columns) {}{}",
-                    size.frames_total,
-                    listed.join(", "),
-                    if more > 0 {
-                        format!(", … {more} more")
-                    } else {
-                        String::new()
-                    }
-                );
+                let _ = writeln!(s, "    {}", frame_list(&size.frames, size.frames_total));
                 if size.frames_total_if_fusa > 0 {
-                    let listed: Vec<String> = size
-                        .frames_if_fusa
-                        .iter()
-                        .take(8)
-                        .map(|f| format!("{}: {}", f.frame_id, f.columns_received))
-                        .collect();
-                    let more = size
-                        .frames_total_if_fusa
-                        .saturating_sub(listed.len() as u64);
                     let _ = writeln!(
                         s,
-                        "    or, read with the FUSA header, {} frame(s) (frame_id: columns) {}{}",
-                        size.frames_total_if_fusa,
-                        listed.join(", "),
-                        if more > 0 {
-                            format!(", … {more} more")
-                        } else {
-                            String::new()
-                        }
+                        "    or, read with the FUSA header, {}",
+                        frame_list(&size.frames_if_fusa, size.frames_total_if_fusa)
                     );
                 }
                 if let Some(c) = size.columns_per_frame_guess {
