@@ -1145,8 +1145,11 @@ impl FrameTiming {
     fn span(&self) -> Option<(u64, u32)> {
         let ((lm, lt), (hm, ht)) = (self.low?, self.high?);
         // A state resumed from elsewhere may hold any pair: no overflow.
+        // (`then_some` would evaluate its argument even where the
+        // timestamps go back: the difference is checked, not assumed.)
         let columns = u32::from(hm.saturating_sub(lm));
-        (columns >= MIN_TIMED_COLUMNS && ht > lt).then_some((ht - lt, columns))
+        let ns = ht.checked_sub(lt).filter(|&ns| ns > 0)?;
+        (columns >= MIN_TIMED_COLUMNS).then_some((ns, columns))
     }
 }
 
@@ -2481,6 +2484,42 @@ mod tests {
                 last: 256,
                 columns: 256
             }
+        );
+    }
+
+    #[test]
+    fn a_frame_timing_of_any_resumed_pair_gives_a_span_or_none_never_a_panic() {
+        // The fuzzed live stream found a state (resumed from the C API)
+        // with the low id above the high one and the timestamps going
+        // back: the span must refuse it, not subtract past zero.
+        let pairs = [
+            (0u16, 0u64),
+            (5, 10),
+            (1000, 1),
+            (u16::MAX, u64::MAX),
+            (40, 0),
+        ];
+        for low in pairs {
+            for high in pairs {
+                let t = FrameTiming {
+                    low: Some(low),
+                    high: Some(high),
+                };
+                if let Some((ns, columns)) = t.span() {
+                    assert!(ns > 0 && high.1 > low.1);
+                    assert!(columns >= MIN_TIMED_COLUMNS && high.0 > low.0);
+                }
+            }
+        }
+        let mut t = FrameTiming::default();
+        t.place(10, 1_000);
+        t.place(10 + MIN_TIMED_COLUMNS as u16, 1_000 + 32 * 24_414);
+        assert_eq!(t.span(), Some((32 * 24_414, MIN_TIMED_COLUMNS)));
+        t.place(1, 2_000_000);
+        assert_eq!(
+            t.span(),
+            None,
+            "the lowest id's timestamp is after the highest's"
         );
     }
 }
