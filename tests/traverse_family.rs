@@ -173,7 +173,7 @@ fn assert_right_or_uncertain(what: &str, pairs: &[PairOutcome]) {
 /// reach), stations exactly 10 m apart with no yaw, offset or tilt: the
 /// guess is exact, the walls fix nothing along the gallery. Every pair is
 /// degenerate along it and stays at the spacing (within 5 cm), never slid
-/// to the search's limit.
+/// to the search's limit. With positions, they place it.
 #[test]
 fn a_plain_box_is_degenerate_along_its_axis_and_keeps_the_spacing() {
     let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
@@ -224,6 +224,37 @@ fn a_plain_box_is_degenerate_along_its_axis_and_keeps_the_spacing() {
     for k in 1..4 {
         let (trust, why) = oramg::traverse::station_trust(&solution, k, None, 0.01);
         assert_eq!(trust, oramg::traverse::StationTrust::Degenerate, "{why:?}");
+    }
+    // Total-station positions (the truth 3 mm off per axis, in a frame of
+    // their own) are constraints of the graph: along the gallery, where
+    // the pairs fix nothing, they place every station (within 2 cm, σ
+    // about theirs), and the stations are trusted.
+    let world = Isometry3::from_parts(
+        nalgebra::Translation3::new(1000.0, 2000.0, 50.0),
+        nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.6),
+    );
+    let jitter = [0.003, -0.002, 0.001, -0.003];
+    let positions: Vec<[f64; 3]> = (0..4)
+        .map(|k| {
+            let p = world * nalgebra::Point3::new(10.0 * k as f64 + jitter[k], jitter[3 - k], 0.0);
+            [p.x, p.y, p.z]
+        })
+        .collect();
+    let c = oramg::traverse::constrain(&solution, &config, &positions, 0.01).unwrap();
+    for k in 0..4 {
+        let want = world * Isometry3::translation(10.0 * k as f64, 0.0, 0.0);
+        let (off_m, off_deg) = error(&c.poses[k], &want);
+        assert!(
+            off_m < 0.02 && off_deg < 0.1,
+            "station {k}: {off_m} m, {off_deg}°"
+        );
+        assert!(c.residuals_m[k] < 0.02, "station {k}: {:?}", c.residuals_m);
+        let (sigma, _) = c.solution.sigma_in(k, &c.frame);
+        let along = sigma.iter().fold(0.0f64, |a, &s| a.max(s));
+        assert!(along < 0.02, "station {k}: σ {sigma:?}");
+        let (trust, why) =
+            oramg::traverse::station_trust(&c.solution, k, Some(c.residuals_m[k]), 0.01);
+        assert_eq!(trust, oramg::traverse::StationTrust::Trusted, "{why:?}");
     }
 }
 
@@ -303,7 +334,14 @@ fn family_table() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(0);
-    for seed in REPORTED_SEEDS.skip(skip).take(n) {
+    // ORAMG_FAMILY_FIRST: the first seed (default the reported seeds'
+    // first; the tuning seeds start at 1).
+    let first: u64 = std::env::var("ORAMG_FAMILY_FIRST")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(REPORTED_SEEDS.start);
+    println!("seeds from {first}");
+    for seed in (first..).skip(skip).take(n) {
         let g = FamilyGallery::from_seed(seed);
         let mut stations = g.stations();
         stations.truncate(5);

@@ -13,7 +13,7 @@ use nalgebra::Isometry3;
 use oramg::io::export::{write_mesh, ExportMesh, MeshFormat};
 use oramg::io::import::read_mesh_file;
 use oramg::traverse::model::{build, ModelConfig};
-use oramg::traverse::{fit_rigid, solve_cached, ChainConfig, PairCache, Station, TraverseConfig};
+use oramg::traverse::{constrain, solve_cached, ChainConfig, PairCache, Station, TraverseConfig};
 use serde::Serialize;
 
 use super::progress::Progress;
@@ -211,22 +211,19 @@ pub fn place_and_write(
         .context("placing the stations")?;
     drop(working);
     timings.registration = super::report::ms_since(t);
-    // With positions, the model goes into their frame.
-    let mut poses: Vec<Isometry3<f64>> = solution.graph.poses.clone();
-    let mut residuals: Option<Vec<f64>> = None;
-    if let Some(given) = &positions {
-        let placed: Vec<[f64; 3]> = poses
-            .iter()
-            .map(|p| {
-                let t = p.translation.vector;
-                [t.x, t.y, t.z]
-            })
-            .collect();
-        if let Some((motion, r)) = fit_rigid(&placed, given) {
-            poses = poses.iter().map(|p| motion * p).collect();
-            residuals = Some(r);
+    // With positions, the graph is held to them and the model goes into
+    // their frame.
+    let (solution, poses, residuals, frame) = match &positions {
+        Some(given) => {
+            let c = constrain(&solution, &config, given, o.position_sigma_m)
+                .context("holding the traverse to the positions")?;
+            (c.solution, c.poses, Some(c.residuals_m), c.frame)
         }
-    }
+        None => {
+            let poses = solution.graph.poses.clone();
+            (solution, poses, None, Isometry3::identity())
+        }
+    };
     if let Some(r) = &residuals {
         let far: Vec<String> = r
             .iter()
@@ -351,7 +348,7 @@ pub fn place_and_write(
                 let p = &poses[k];
                 let t = p.translation.vector;
                 let (roll, pitch, yaw) = p.rotation.euler_angles();
-                let (sigma_position_m, sigma_yaw_deg) = solution.sigma(k);
+                let (sigma_position_m, sigma_yaw_deg) = solution.sigma_in(k, &frame);
                 let slab = &model.slabs[k];
                 StationReport {
                     file: f.clone(),

@@ -13,7 +13,7 @@
 //! pose is its block of the inverse of the normal matrix at the optimum.
 
 use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6,
+    DMatrix, DVector, Isometry3, Matrix3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6,
 };
 
 /// One relative pose between two stations.
@@ -28,6 +28,20 @@ pub struct Edge {
     /// The information about a right perturbation of `measured`
     /// (`ω` then `τ`), positive definite.
     pub information: Matrix6<f64>,
+}
+
+/// A station's position given from outside the traverse (a total
+/// station's, mapped into the first station's frame): a constraint on
+/// that pose's translation alone. Its error at pose `X` is `t(X) − p`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PositionPrior {
+    /// The station it places.
+    pub station: usize,
+    /// Where it stands, in the first station's frame, m.
+    pub position: Vector3<f64>,
+    /// The information about that position (`1/σ²` on the diagonal for
+    /// independent axes), positive semi-definite.
+    pub information: Matrix3<f64>,
 }
 
 /// Why a graph could not be solved.
@@ -52,6 +66,17 @@ pub enum GraphError {
     /// Some station is joined to the first by no edge: nothing places it.
     #[error("station {0} is joined to station 0 by no chain of edges")]
     Unconnected(usize),
+    /// A position prior names a station that is not in the graph, or
+    /// holds a value that is not finite.
+    #[error("position prior {prior} (station {station}) is outside the graph of {stations} or not finite")]
+    BadPrior {
+        /// The prior's index.
+        prior: usize,
+        /// Its station.
+        station: usize,
+        /// Stations in the graph.
+        stations: usize,
+    },
     /// The normal equations have no unique solution.
     #[error("the pose graph's normal equations are singular: some direction is fixed by no edge")]
     Singular,
@@ -73,6 +98,8 @@ pub struct Solved {
     pub iterations: usize,
     /// Each edge's error at the optimum (`ω` in rad, `τ` in m).
     pub residuals: Vec<Vector6<f64>>,
+    /// Each position prior's error at the optimum, m.
+    pub prior_residuals: Vec<Vector3<f64>>,
 }
 
 /// The exponential of a right perturbation `(ω, τ)`: `p ↦ R(ω) p + τ`.
@@ -94,14 +121,26 @@ fn error(edge: &Edge, xi: &Isometry3<f64>, xj: &Isometry3<f64>) -> Vector6<f64> 
     log(&(edge.measured.inverse() * xi.inverse() * xj))
 }
 
-fn cost(edges: &[Edge], poses: &[Isometry3<f64>]) -> f64 {
-    edges
+fn prior_error(prior: &PositionPrior, x: &Isometry3<f64>) -> Vector3<f64> {
+    x.translation.vector - prior.position
+}
+
+fn cost(edges: &[Edge], priors: &[PositionPrior], poses: &[Isometry3<f64>]) -> f64 {
+    let edges: f64 = edges
         .iter()
         .map(|e| {
             let r = error(e, &poses[e.from], &poses[e.to]);
             (r.transpose() * e.information * r)[0]
         })
-        .sum()
+        .sum();
+    let priors: f64 = priors
+        .iter()
+        .map(|p| {
+            let r = prior_error(p, &poses[p.station]);
+            (r.transpose() * p.information * r)[0]
+        })
+        .sum();
+    edges + priors
 }
 
 /// Gauss–Newton iterations at most.
@@ -110,7 +149,31 @@ pub const MAX_ITERATIONS: usize = 30;
 /// Optimises the poses from `initial` (each station's frame → the first
 /// one's; the first is held) over `edges`.
 pub fn optimise(initial: &[Isometry3<f64>], edges: &[Edge]) -> Result<Solved, GraphError> {
+    optimise_with(initial, edges, &[])
+}
+
+/// [`optimise`] with position priors besides the edges (a prior on the
+/// first station, held, only adds to the cost).
+pub fn optimise_with(
+    initial: &[Isometry3<f64>],
+    edges: &[Edge],
+    priors: &[PositionPrior],
+) -> Result<Solved, GraphError> {
     let n = initial.len();
+    for (k, p) in priors.iter().enumerate() {
+        let finite = p
+            .position
+            .iter()
+            .chain(p.information.iter())
+            .all(|v| v.is_finite());
+        if p.station >= n || !finite {
+            return Err(GraphError::BadPrior {
+                prior: k,
+                station: p.station,
+                stations: n,
+            });
+        }
+    }
     for (k, e) in edges.iter().enumerate() {
         if e.from >= n || e.to >= n || e.from == e.to {
             return Err(GraphError::BadEdge {
@@ -148,7 +211,7 @@ pub fn optimise(initial: &[Isometry3<f64>], edges: &[Edge]) -> Result<Solved, Gr
         return Err(GraphError::Unconnected(k));
     }
     let mut poses = initial.to_vec();
-    let cost_before = cost(edges, &poses);
+    let cost_before = cost(edges, priors, &poses);
     let unknowns = 6 * n.saturating_sub(1);
     let mut iterations = 0;
     let mut hessian = DMatrix::<f64>::zeros(unknowns, unknowns);
@@ -196,6 +259,21 @@ pub fn optimise(initial: &[Isometry3<f64>], edges: &[Edge]) -> Result<Solved, Gr
                 }
             }
         }
+        // A prior's error `t − p` moves with a right perturbation's
+        // translation turned into the first station's frame: J = [0 R].
+        for p in priors.iter().filter(|p| p.station > 0) {
+            let r = prior_error(p, &poses[p.station]);
+            let rot = *poses[p.station].rotation.to_rotation_matrix().matrix();
+            let at = 6 * (p.station - 1) + 3;
+            let g = rot.transpose() * p.information * r;
+            let h = rot.transpose() * p.information * rot;
+            for i in 0..3 {
+                gradient[at + i] += g[i];
+                for k in 0..3 {
+                    hessian[(at + i, at + k)] += h[(i, k)];
+                }
+            }
+        }
         if unknowns == 0 {
             break;
         }
@@ -227,8 +305,13 @@ pub fn optimise(initial: &[Isometry3<f64>], edges: &[Edge]) -> Result<Solved, Gr
         .iter()
         .map(|e| error(e, &poses[e.from], &poses[e.to]))
         .collect();
+    let prior_residuals = priors
+        .iter()
+        .map(|p| prior_error(p, &poses[p.station]))
+        .collect();
     Ok(Solved {
-        cost_after: cost(edges, &poses),
+        cost_after: cost(edges, priors, &poses),
+        prior_residuals,
         poses,
         covariance,
         cost_before,
@@ -301,6 +384,74 @@ mod tests {
         let sigma =
             |k: usize| closed.covariance[k][(3, 3)].sqrt() + closed.covariance[k][(4, 4)].sqrt();
         assert!(sigma(2) > sigma(1) && sigma(2) > sigma(4) && sigma(1) > 0.0);
+    }
+
+    /// A straight chain whose edges fix nothing along it (the plain
+    /// box's degenerate pairs: a weak 0.5 m trust along x) and each leg
+    /// measured 0.3 m long: the positions (1 cm) pull every station onto
+    /// its place and the σ along x falls to about theirs; where the edges
+    /// are firm, a position 0.5 m off stands out in its residual.
+    #[test]
+    fn position_priors_fix_what_the_edges_leave_free() {
+        let along = 1.0 / (0.5f64 * 0.5);
+        let info = Matrix6::from_diagonal(&Vector6::new(1e6, 1e6, 1e6, along, 1e6, 1e6));
+        let measured = pose(10.3, 0.0, 0.0);
+        let edges: Vec<Edge> = (0..4)
+            .map(|k| Edge {
+                from: k,
+                to: k + 1,
+                measured,
+                information: info,
+            })
+            .collect();
+        let chained: Vec<Isometry3<f64>> =
+            (0..5).map(|k| pose(10.3 * k as f64, 0.0, 0.0)).collect();
+        let free = optimise(&chained, &edges).unwrap();
+        assert!((free.poses[4].translation.x - 41.2).abs() < 1e-6);
+        let prior = |k: usize, x: f64| PositionPrior {
+            station: k,
+            position: Vector3::new(x, 0.0, 0.0),
+            information: Matrix3::identity() * 1e4,
+        };
+        let priors: Vec<PositionPrior> = (1..5).map(|k| prior(k, 10.0 * k as f64)).collect();
+        let fixed = optimise_with(&chained, &edges, &priors).unwrap();
+        for k in 1..5 {
+            let x = fixed.poses[k].translation.x;
+            assert!((x - 10.0 * k as f64).abs() < 0.01, "station {k} at {x}");
+            let sigma = fixed.covariance[k][(3, 3)].sqrt();
+            assert!(sigma < 0.011 && sigma < free.covariance[k][(3, 3)].sqrt() / 10.0);
+        }
+        assert!(fixed.prior_residuals.iter().all(|r| r.norm() < 0.01));
+        // Where the edges do fix the legs (10 m each), a wrong position
+        // cannot pull its station: its residual says so.
+        let firm: Vec<Edge> = edges
+            .iter()
+            .map(|e| Edge {
+                measured: pose(10.0, 0.0, 0.0),
+                information: Matrix6::identity() * 1e6,
+                ..e.clone()
+            })
+            .collect();
+        let mut wrong = priors.clone();
+        wrong[2].position.x += 0.5;
+        let off = optimise_with(&chained, &firm, &wrong).unwrap();
+        let worst = (0..4)
+            .max_by(|&a, &b| {
+                off.prior_residuals[a]
+                    .norm()
+                    .total_cmp(&off.prior_residuals[b].norm())
+            })
+            .unwrap();
+        assert_eq!(worst, 2);
+        assert!(off.prior_residuals[2].norm() > 0.2);
+        assert!(matches!(
+            optimise_with(&chained, &edges, &[prior(7, 0.0)]),
+            Err(GraphError::BadPrior {
+                prior: 0,
+                station: 7,
+                ..
+            })
+        ));
     }
 
     #[test]

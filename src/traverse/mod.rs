@@ -85,6 +85,15 @@ pub enum TraverseError {
     /// A station has no horizontal extent to find its axis from.
     #[error("station {0} has no vertices spread horizontally: no gallery axis to start from")]
     NoAxis(usize),
+    /// The given positions do not match the stations (one per station,
+    /// finite, spread enough to fit a frame to).
+    #[error("{given} position(s) for {stations} station(s): one finite position per station, at least two apart, is needed")]
+    Positions {
+        /// Positions given.
+        given: usize,
+        /// Stations placed.
+        stations: usize,
+    },
     /// The pose graph could not be solved.
     #[error("the pose graph: {0}")]
     Graph(#[from] graph::GraphError),
@@ -509,8 +518,14 @@ impl Solution {
     /// Station `k`'s standard deviations: position along x, y, z (m) and
     /// yaw (degrees), in station 0's frame.
     pub fn sigma(&self, k: usize) -> ([f64; 3], f64) {
+        self.sigma_in(k, &Isometry3::identity())
+    }
+
+    /// [`Solution::sigma`] in the frame `frame` takes station 0's into
+    /// (the positions' frame of [`Constrained::frame`]).
+    pub fn sigma_in(&self, k: usize, frame: &Isometry3<f64>) -> ([f64; 3], f64) {
         let c = &self.graph.covariance[k];
-        let r = self.graph.poses[k].rotation.to_rotation_matrix();
+        let r = (frame.rotation * self.graph.poses[k].rotation).to_rotation_matrix();
         // The right perturbation's translation is in the station's frame.
         let t = r.matrix() * c.fixed_view::<3, 3>(3, 3) * r.matrix().transpose();
         let w = r.matrix() * c.fixed_view::<3, 3>(0, 0) * r.matrix().transpose();
@@ -557,9 +572,10 @@ impl StationTrust {
 }
 
 /// Station `k`'s trust in `solution`, with the reasons (empty when
-/// trusted): its registration onto station `k − 1` (degenerate,
-/// uncertain) and, where it was given one, its position's `residual_m`
-/// against `position_sigma_m` (beyond 3σ: inconsistent, whatever else).
+/// trusted): without a position, its registration onto station `k − 1`
+/// (degenerate, uncertain); where it was given one (and the solution
+/// [`constrain`]ed to it), its position's `residual_m` against
+/// `position_sigma_m` (beyond 3σ: inconsistent).
 pub fn station_trust(
     solution: &Solution,
     k: usize,
@@ -573,7 +589,10 @@ pub fn station_trust(
         .iter()
         .find(|p| p.to == k && p.from + 1 == k)
         .map(|p| &p.registration);
-    if let Some(r) = pair {
+    // With a position given, the positions place the station along
+    // whatever its pair leaves free (see [`constrain`]): only its
+    // residual can make it untrusted.
+    if let Some(r) = pair.filter(|_| residual_m.is_none()) {
         if r.is_degenerate() {
             trust = StationTrust::Degenerate;
             why.push(format!(
@@ -742,6 +761,112 @@ pub fn solve_cached(
         chained,
         pairs,
         graph,
+    })
+}
+
+/// A traverse held to given positions ([`constrain`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Constrained {
+    /// The solution with its graph optimised again with the positions as
+    /// priors (poses and covariances still in station 0's frame).
+    pub solution: Solution,
+    /// Station 0's frame → the positions' frame (the rigid fit of the
+    /// constrained poses onto the positions, see [`fit_rigid`]).
+    pub frame: Isometry3<f64>,
+    /// Each station's pose in the positions' frame.
+    pub poses: Vec<Isometry3<f64>>,
+    /// Each station's distance from its given position, m.
+    pub residuals_m: Vec<f64>,
+}
+
+/// Rounds of [`constrain`]: fit the frame, optimise with the priors, fit
+/// again (the frame moves by millimetres after the first).
+const CONSTRAIN_ROUNDS: usize = 3;
+
+/// Holds `solution` to each station's given `positions` (a total
+/// station's, in its own frame, σ `sigma_m` per axis): the frame is
+/// fitted rigidly onto them ([`fit_rigid`]), each position mapped into
+/// station 0's frame becomes a prior of the pose graph
+/// ([`graph::PositionPrior`]) beside its pairs (rebuilt from
+/// `solution.pairs` with `config`'s weights), the graph is optimised
+/// again and the frame fitted again. A pair degenerate along the gallery
+/// is then placed by the positions there, not by its spacing; a position
+/// the pairs contradict keeps a residual of its size.
+pub fn constrain(
+    solution: &Solution,
+    config: &TraverseConfig,
+    positions: &[[f64; 3]],
+    sigma_m: f64,
+) -> Result<Constrained, TraverseError> {
+    let n = solution.graph.poses.len();
+    if positions.len() != n {
+        return Err(TraverseError::Positions {
+            given: positions.len(),
+            stations: n,
+        });
+    }
+    if !(sigma_m.is_finite() && sigma_m > 0.0) {
+        return Err(TraverseError::BadSetting("position sigma"));
+    }
+    if positions.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(TraverseError::Positions {
+            given: positions.len(),
+            stations: n,
+        });
+    }
+    let edges: Vec<graph::Edge> = solution
+        .pairs
+        .iter()
+        .filter(|p| p.used)
+        .map(|p| graph::Edge {
+            from: p.from,
+            to: p.to,
+            measured: p.registration.pose,
+            information: edge_information(&p.registration, config),
+        })
+        .collect();
+    let translations = |poses: &[Isometry3<f64>]| -> Vec<[f64; 3]> {
+        poses
+            .iter()
+            .map(|p| {
+                let t = p.translation.vector;
+                [t.x, t.y, t.z]
+            })
+            .collect()
+    };
+    let fit = |poses: &[Isometry3<f64>]| {
+        fit_rigid(&translations(poses), positions).ok_or(TraverseError::Positions {
+            given: positions.len(),
+            stations: n,
+        })
+    };
+    let mut graph = solution.graph.clone();
+    let (mut frame, mut residuals_m) = fit(&graph.poses)?;
+    let information = nalgebra::Matrix3::identity() / (sigma_m * sigma_m);
+    for _ in 0..CONSTRAIN_ROUNDS {
+        let back = frame.inverse();
+        let priors: Vec<graph::PositionPrior> = positions
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(k, p)| graph::PositionPrior {
+                station: k,
+                position: (back * nalgebra::Point3::from(*p)).coords,
+                information,
+            })
+            .collect();
+        graph = graph::optimise_with(&graph.poses, &edges, &priors)?;
+        (frame, residuals_m) = fit(&graph.poses)?;
+    }
+    let poses = graph.poses.iter().map(|p| frame * p).collect();
+    Ok(Constrained {
+        solution: Solution {
+            graph,
+            ..solution.clone()
+        },
+        frame,
+        poses,
+        residuals_m,
     })
 }
 
