@@ -73,6 +73,17 @@ fn traverse(
     gallery: FamilyGallery,
     stations: &[SimStation],
 ) -> Result<Outcome, oramg::traverse::TraverseError> {
+    traverse_measured(rig, gallery, stations, false)
+}
+
+/// [`traverse`], and with `with_volume` the welded model's volume against
+/// the visible truth.
+fn traverse_measured(
+    rig: &ValidRig,
+    gallery: FamilyGallery,
+    stations: &[SimStation],
+    with_volume: bool,
+) -> Result<Outcome, oramg::traverse::TraverseError> {
     let meshes = scan_stations(rig, gallery, stations);
     let st: Vec<Station<'_>> = meshes
         .iter()
@@ -96,6 +107,57 @@ fn traverse(
         ..TraverseConfig::default()
     };
     let solution = solve_spaced(&st, &config, Some(&spacings))?;
+    let trusted = (0..stations.len()).all(|k| {
+        oramg::traverse::station_trust(&solution, k, None, 0.01)
+            .0
+            .is_trusted()
+    });
+    // The welded model against what the stations see (the goal holds
+    // where every station is trusted; the others are shown too), between
+    // the first and the last station's planes square to the gallery —
+    // beyond them an open gallery's far ends are each one station's view
+    // at the edge of its range. Only the table asks: it costs seconds.
+    let volume_error = with_volume
+        .then(|| {
+            let model = oramg::traverse::model::build(
+                &st,
+                &solution.graph.poses,
+                &oramg::traverse::model::ModelConfig::default(),
+            )
+            .ok()?;
+            let plane = |s: &SimStation| {
+                let t = s.pose.translation;
+                let (c, _) = gallery.chainage_of(t[0], t[1]);
+                let (p, n) = gallery.centreline_at(c);
+                (n, n[0] * p[0] + n[1] * p[1] + n[2] * p[2])
+            };
+            let (lower, upper) = (plane(&stations[0]), plane(&stations[stations.len() - 1]));
+            let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            let inside = |x: [f64; 3]| dot(lower.0, x) >= lower.1 && dot(upper.0, x) <= upper.1;
+            let poses: Vec<StationPose> = stations.iter().map(|s| s.pose).collect();
+            let seen = gallery.visible_volume_m3(
+                &poses,
+                GalleryConfig::default().base_cone_deg,
+                0.2,
+                &inside,
+            );
+            // The planes in station 0's frame (the model's).
+            let to_model = stations[0].pose.isometry().inverse();
+            let moved = |(n, o): ([f64; 3], f64)| {
+                let m = to_model.rotation * nalgebra::Vector3::from(n);
+                let t = stations[0].pose.translation;
+                ([m.x, m.y, m.z], o - dot(n, t))
+            };
+            let measured = oramg::survey::volume::volume_in_slab(
+                &model.vertices,
+                &model.triangles,
+                Some(moved(lower)),
+                Some(moved(upper)),
+            )
+            .ok()?;
+            Some(measured / seen - 1.0)
+        })
+        .flatten();
     let last = stations.len() - 1;
     let truth = stations[0].pose.isometry().inverse() * stations[last].pose.isometry();
     let (end_m, _) = error(&solution.graph.poses[last], &truth);
@@ -130,6 +192,8 @@ fn traverse(
         pairs,
         end_m,
         end_sigma_m,
+        volume_error,
+        trusted,
     })
 }
 
@@ -140,6 +204,11 @@ struct Outcome {
     end_m: f64,
     /// Its position's σ from the pose graph (the three axes together), m.
     end_sigma_m: f64,
+    /// The welded model's volume against the visible truth's, relative
+    /// (when asked for).
+    volume_error: Option<f64>,
+    /// Whether every station is trusted.
+    trusted: bool,
 }
 
 /// The guess's trust along a degenerate direction, m (the graph's
@@ -271,6 +340,28 @@ fn a_plain_box_with_placed_stations_is_right_or_uncertain() {
     assert_right_or_uncertain("box with end walls", &pairs);
 }
 
+/// Tuning seed 10 (a rough arch with a pillar): its second pair's walls
+/// fit best 0.65 m from the truth, and the truth's basin scores within
+/// the sure contrast of it. The pair cannot tell them apart: it says so
+/// (uncertain, its σ along the gallery the rivals' distance) and its
+/// error lies within 3σ; the first pair's fit is sure and right.
+#[test]
+fn a_rival_basin_along_the_gallery_makes_the_pair_uncertain() {
+    let rig = oramg::sim::demo::demo_rig().into_valid().unwrap();
+    let g = FamilyGallery::from_seed(10);
+    let mut stations = g.stations();
+    stations.truncate(3);
+    let got = traverse(&rig, g, &stations).unwrap();
+    let (sure, rival) = (&got.pairs[0], &got.pairs[1]);
+    assert!(
+        sure.translation_m <= 0.02 && sure.rotation_deg <= 0.1 && !sure.uncertain,
+        "{sure:?}"
+    );
+    assert!(rival.uncertain && rival.sigma_m > 0.3, "{rival:?}");
+    assert!(rival.translation_m <= 3.0 * rival.sigma_m, "{rival:?}");
+    assert!(got.end_m <= 3.0 * got.end_sigma_m);
+}
+
 /// A few galleries of the reported seeds (section, bend, features and
 /// end walls drawn from them): right or uncertain, pair by pair.
 #[test]
@@ -327,8 +418,9 @@ fn family_table() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(50);
-    println!("| seed | section | w × h m | bend | walls | features | ends | pairs | right | uncertain, covered | wrong | worst right mm | worst uncertain m (3σ) | end m (3σ) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| seed | section | w × h m | bend | walls | features | ends | pairs | right | uncertain, covered | wrong | worst right mm | worst uncertain m (3σ) | end m (3σ) | volume vs visible |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let (mut volumes, mut all_volumes): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
     let (mut all, mut wrong_all, mut refused, mut ends_outside) = (0, 0, 0, 0);
     let skip: usize = std::env::var("ORAMG_FAMILY_SKIP")
         .ok()
@@ -345,7 +437,7 @@ fn family_table() {
         let g = FamilyGallery::from_seed(seed);
         let mut stations = g.stations();
         stations.truncate(5);
-        let got = match traverse(&rig, g, &stations) {
+        let got = match traverse_measured(&rig, g, &stations, true) {
             Ok(got) => got,
             Err(e) => {
                 refused += 1;
@@ -386,7 +478,7 @@ fn family_table() {
             (false, false) => "none",
         };
         println!(
-            "| {seed} | {:?} | {:.1} × {:.1} | {:.0}° | {} | {features} | {} | {} | {right} | {covered} | {wrong} | {:.1} | {:.3} ({:.3}) | {:.3} ({:.3}){} |",
+            "| {seed} | {:?} | {:.1} × {:.1} | {:.0}° | {} | {features} | {} | {} | {right} | {covered} | {wrong} | {:.1} | {:.3} ({:.3}) | {:.3} ({:.3}){} | {} |",
             g.shape,
             f64::from(g.width_mm) / 1000.0,
             f64::from(g.height_mm) / 1000.0,
@@ -400,11 +492,33 @@ fn family_table() {
             got.end_m,
             3.0 * got.end_sigma_m,
             if end_ok { "" } else { " OUTSIDE" },
+            got.volume_error.map_or("—".to_string(), |e| format!(
+                "{:+.2} %{}",
+                100.0 * e,
+                if got.trusted { " (all trusted)" } else { "" }
+            )),
         );
+        if got.trusted {
+            volumes.extend(got.volume_error);
+        }
+        all_volumes.extend(got.volume_error);
     }
     println!(
         "\n{all} pairs, {wrong_all} wrong; {refused} traverse(s) refused; {ends_outside} end station(s) outside their 3σ"
     );
+    for (what, v) in [
+        ("with every station trusted", &mut volumes),
+        ("in all", &mut all_volumes),
+    ] {
+        let worst = v.iter().fold(0.0f64, |a, &e| a.max(e.abs()));
+        v.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
+        println!(
+            "{} traverse(s) {what}: welded volume vs visible truth median |{:.2}| %, worst {:.2} %",
+            v.len(),
+            100.0 * v.get(v.len() / 2).copied().unwrap_or(f64::NAN).abs(),
+            100.0 * worst
+        );
+    }
 }
 
 /// The box's stations through `oramg traverse` (as PLY meshes, from the

@@ -270,6 +270,10 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     ", DEGENERATE along the gallery: the spacing holds it".to_string()
                 } else if !p.degenerate.is_empty() && p.texture_offset_m.is_none() {
                     ", a degenerate direction held at the guess".to_string()
+                } else if let Some(apart) = p.slide_ambiguity_m {
+                    format!(
+                        ", UNCERTAIN: another fit {apart:.2} m along the gallery scores nearly as well"
+                    )
                 } else if p.uncertain {
                     format!(
                         ", UNCERTAIN: σ {:.0} mm (the walls fix it weakly)",

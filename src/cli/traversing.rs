@@ -67,6 +67,10 @@ pub struct PairReport {
     /// Where the search along the gallery moved the pose: its offset, m.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub texture_offset_m: Option<f64>,
+    /// Where another fit along the gallery scored nearly as well: its
+    /// distance from the one taken, m (the pair's σ along the gallery).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slide_ambiguity_m: Option<f64>,
     /// Standard deviations: rotation (degrees), translation (m).
     pub sigma: [f64; 6],
     /// The pair's largest σ along a translation, the residuals'
@@ -299,6 +303,7 @@ pub fn place_and_write(
             degenerate: r.degenerate.clone(),
             spacing_held: r.texture.is_none() && r.is_degenerate_along(along),
             texture_offset_m: r.texture.map(|t| t.offset_m),
+            slide_ambiguity_m: r.slide_ambiguity.map(|(_, m)| m),
             sigma: r.sigma,
             sigma_translation_m: r.translation_sigma_m(),
             uncertain: r.is_uncertain(),

@@ -356,6 +356,67 @@ impl FamilyGallery {
         out
     }
 
+    /// The part of its free space some station at `stations` sees (within
+    /// the sensor's range, outside the base's blind cone of
+    /// `base_cone_deg`, no rock between) where `inside` holds, in cells of
+    /// `cell_m`, m³: what a traverse's model of those stations should hold
+    /// there (see [`crate::sim::traverse::visible_volume_in`]).
+    pub fn visible_volume_m3(
+        &self,
+        stations: &[StationPose],
+        base_cone_deg: f64,
+        cell_m: f64,
+        inside: &dyn Fn([f64; 3]) -> bool,
+    ) -> f64 {
+        if stations.is_empty() {
+            return 0.0;
+        }
+        // The box: the centreline from the sensor's range before the
+        // first station to its range past the last (within the end walls
+        // where there are some), the widest reach of the section, a niche
+        // and the roughness aside.
+        let chainage: Vec<f64> = stations
+            .iter()
+            .map(|s| self.chainage_of(s.translation[0], s.translation[1]).0)
+            .collect();
+        let reach = super::gallery::MAX_RANGE_M;
+        let (mut from, mut to) = (
+            chainage.iter().copied().fold(f64::INFINITY, f64::min) - reach,
+            chainage.iter().copied().fold(f64::NEG_INFINITY, f64::max) + reach,
+        );
+        if self.end_walls {
+            from = from.max(0.0);
+            to = to.min(self.length_m());
+        }
+        let aside = f64::from(self.width_mm) / 2000.0
+            + self.niche.map_or(0.0, |n| f64::from(n.depth_mm) / 1000.0)
+            + f64::from(self.rough_mm) / 1000.0
+            + 0.5;
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        let steps = ((to - from) / 0.5).ceil().max(1.0) as usize;
+        for k in 0..=steps {
+            let (p, _) = self.centreline_at(from + (to - from) * k as f64 / steps as f64);
+            for a in 0..2 {
+                lo[a] = lo[a].min(p[a] - aside);
+                hi[a] = hi[a].max(p[a] + aside);
+            }
+        }
+        let floor = f64::from(self.floor_mm) / 1000.0;
+        // (A horseshoe's crown stands at 1.05 of its width.)
+        let top = 1.1 * f64::from(self.height_mm.max(self.width_mm)) / 1000.0;
+        let rough = f64::from(self.rough_mm) / 1000.0;
+        lo[2] = -floor - rough - 0.5;
+        hi[2] = -floor + top + rough + 0.5;
+        super::traverse::visible_volume_in(
+            &|p| self.free_space_distance(p),
+            (lo, hi),
+            stations,
+            base_cone_deg,
+            cell_m,
+            inside,
+        )
+    }
+
     /// The scene to scan it with.
     pub fn scene(self) -> Scene {
         Scene::Family(self)

@@ -200,6 +200,17 @@ pub fn excavation_volume_where(cell_m: f64, inside: &dyn Fn([f64; 3]) -> bool) -
 /// (sphere tracing; a point within 0.15 m of where the trace stops counts
 /// as reached, so cells at the walls are seen from where their surface is).
 pub fn seen_from(pose: &StationPose, base_cone_deg: f64, p: [f64; 3]) -> bool {
+    seen_in(&free_space_distance, pose, base_cone_deg, p)
+}
+
+/// [`seen_from`] in any scene whose free space is `free` (its signed
+/// distance to the rock, positive in free space).
+pub fn seen_in(
+    free: &dyn Fn([f64; 3]) -> f64,
+    pose: &StationPose,
+    base_cone_deg: f64,
+    p: [f64; 3],
+) -> bool {
     let o = pose.translation;
     let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
     let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -222,7 +233,7 @@ pub fn seen_from(pose: &StationPose, base_cone_deg: f64, p: [f64; 3]) -> bool {
         if len - t < 0.15 {
             return true;
         }
-        let s = free_space_distance([o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]]);
+        let s = free([o[0] + t * u[0], o[1] + t * u[1], o[2] + t * u[2]]);
         if s < 1e-3 {
             return false;
         }
@@ -241,7 +252,26 @@ pub fn visible_volume_m3(
     cell_m: f64,
     inside: &dyn Fn([f64; 3]) -> bool,
 ) -> f64 {
-    let (lo, hi) = free_box();
+    visible_volume_in(
+        &free_space_distance,
+        free_box(),
+        stations,
+        base_cone_deg,
+        cell_m,
+        inside,
+    )
+}
+
+/// [`visible_volume_m3`] in any scene: its free space `free` (signed
+/// distance, positive in free space) within the box `(lo, hi)`, m³.
+pub fn visible_volume_in(
+    free: &dyn Fn([f64; 3]) -> f64,
+    (lo, hi): ([f64; 3], [f64; 3]),
+    stations: &[StationPose],
+    base_cone_deg: f64,
+    cell_m: f64,
+    inside: &dyn Fn([f64; 3]) -> bool,
+) -> f64 {
     let counts = [0, 1, 2].map(|a| ((hi[a] - lo[a]) / cell_m).ceil() as usize);
     let mut volume = 0.0;
     let mut order: Vec<usize> = (0..stations.len()).collect();
@@ -250,7 +280,7 @@ pub fn visible_volume_m3(
         for j in 0..counts[1] {
             let y = lo[1] + (j as f64 + 0.5) * cell_m;
             // A column far from the free space is skipped whole.
-            if free_space_distance([x, y, 0.5 * (lo[2] + hi[2])]) < -(hi[2] - lo[2]) {
+            if free([x, y, 0.5 * (lo[2] + hi[2])]) < -(hi[2] - lo[2]) {
                 continue;
             }
             order.sort_by(|&a, &b| {
@@ -262,13 +292,13 @@ pub fn visible_volume_m3(
             });
             for k in 0..counts[2] {
                 let p = [x, y, lo[2] + (k as f64 + 0.5) * cell_m];
-                let share = (0.5 + free_space_distance(p) / cell_m).clamp(0.0, 1.0);
+                let share = (0.5 + free(p) / cell_m).clamp(0.0, 1.0);
                 if share <= 0.0 || !inside(p) {
                     continue;
                 }
                 if order
                     .iter()
-                    .any(|&s| seen_from(&stations[s], base_cone_deg, p))
+                    .any(|&s| seen_in(free, &stations[s], base_cone_deg, p))
                 {
                     volume += share * cell_m * cell_m * cell_m;
                 }

@@ -604,6 +604,13 @@ pub fn station_trust(
                     "a direction the walls leave free"
                 }
             ));
+        } else if let Some((_, apart)) = r.slide_ambiguity {
+            trust = StationTrust::Uncertain;
+            why.push(format!(
+                "its pair onto station {} fits along the gallery where another place {apart:.2} m away \
+                 scores nearly as well (the walls cannot tell them apart surely)",
+                k - 1
+            ));
         } else if r.is_uncertain() {
             trust = StationTrust::Uncertain;
             why.push(format!(
@@ -644,6 +651,18 @@ fn edge_information(r: &Registration, config: &TraverseConfig) -> nalgebra::Matr
         let off = nalgebra::Matrix3::<f64>::identity() - d * d.transpose();
         q.fixed_view_mut::<3, 3>(3, 3).copy_from(&off);
         info = q * info * q;
+    }
+    if let Some((d, sigma)) = r.slide_ambiguity {
+        // A rival basin along the slide: the surface's information there
+        // is taken off and the ambiguity's σ put in its place.
+        let d = (r.pose.rotation.inverse() * Vector3::new(d[0], d[1], d[2])).normalize();
+        let mut q = nalgebra::Matrix6::<f64>::identity();
+        let off = nalgebra::Matrix3::<f64>::identity() - d * d.transpose();
+        q.fixed_view_mut::<3, 3>(3, 3).copy_from(&off);
+        info = q * info * q;
+        let along = d * d.transpose() / (sigma * sigma);
+        let mut t = info.fixed_view_mut::<3, 3>(3, 3);
+        t += along;
     }
     for k in 0..3 {
         info[(k, k)] += prior_r;

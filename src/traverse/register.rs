@@ -245,6 +245,12 @@ pub struct Registration {
     /// ([`Registration::is_degenerate`]), whatever the information's
     /// eigenvalues say.
     pub slide_flat: Option<[f64; 3]>,
+    /// Where the search along the gallery took a fit but another basin
+    /// scored within [`AXIAL_SURE_CONTRAST`] of it: the slide's direction
+    /// (unit, target frame) and the σ along it, m — the farthest such
+    /// rival's distance from the fit (the surface cannot tell them apart
+    /// surely: the pair is uncertain along the slide by that much).
+    pub slide_ambiguity: Option<([f64; 3], f64)>,
     /// The information of the last pairs about the pose's right
     /// perturbation `pose · (R(ω), τ)` in the source frame (`ω` then
     /// `τ`), per m² of residual variance: `Σ jⱼ jⱼᵀ / σ²`, the pose graph's
@@ -261,7 +267,19 @@ pub struct AxialFit {
     /// How much worse the best competing offset scored, as a share of the
     /// best score.
     pub contrast: f64,
+    /// The farthest competing basin scoring within
+    /// [`AXIAL_SURE_CONTRAST`] of the best: its distance from the fit, m
+    /// (0 where none does).
+    pub ambiguity_m: f64,
 }
+
+/// A fit along the slide is sure where every other basin scores worse by
+/// this share of the best score; one within it leaves the slide uncertain
+/// by its distance ([`Registration::slide_ambiguity`]). Set on the
+/// family's tuning seeds (seed 10: a rough arch with a pillar, whose
+/// wrong basin 0.65 m on scored 0.32 better than the truth's; the sure
+/// fits of the tuning seeds and the long drift score well above 1).
+pub const AXIAL_SURE_CONTRAST: f64 = 1.0;
 
 /// A registration's residuals are correlated over the surface (the same
 /// rock seen by neighbouring points), so its normal equations' σ is this
@@ -284,10 +302,13 @@ pub const UNCERTAIN_SIGMA_DEG: f64 = 0.1 / 3.0;
 impl Registration {
     /// The pair's largest σ along a translation, m: the normal
     /// equations' ([`Registration::sigma`]) times
-    /// [`CORRELATED_SIGMA_FACTOR`] (a degenerate direction's is the
-    /// guess's, which the pose graph carries).
+    /// [`CORRELATED_SIGMA_FACTOR`], or the slide's ambiguity
+    /// ([`Registration::slide_ambiguity`]) where larger (a degenerate
+    /// direction's is the guess's, which the pose graph carries).
     pub fn translation_sigma_m(&self) -> f64 {
-        self.sigma[3..].iter().fold(0.0, |m: f64, s| m.max(*s)) * CORRELATED_SIGMA_FACTOR
+        let surface =
+            self.sigma[3..].iter().fold(0.0, |m: f64, s| m.max(*s)) * CORRELATED_SIGMA_FACTOR;
+        surface.max(self.slide_ambiguity.map_or(0.0, |(_, s)| s))
     }
 
     /// The pair's largest σ about an axis, degrees: the normal equations'
@@ -421,9 +442,16 @@ pub fn register_sliding(
             return Ok(held);
         }
     };
+    let along = slide(1.0).translation.vector - slide(0.0).translation.vector;
+    let ambiguity = (fit.ambiguity_m > 0.0 && along.norm() > 1e-9).then(|| {
+        let d = along.normalize();
+        ([d.x, d.y, d.z], fit.ambiguity_m)
+    });
     let moved = (shifted.translation.vector - first.pose.translation.vector).norm();
     if first.degenerate.is_empty() && moved <= AXIAL_APART_M {
         // The first pass was already at the best fit.
+        let mut first = first;
+        first.slide_ambiguity = ambiguity;
         return Ok(first);
     }
     let ratio = if first.degenerate.is_empty() {
@@ -433,6 +461,7 @@ pub fn register_sliding(
     };
     let mut second = iterate(source, target, &shifted, config, ratio)?;
     second.texture = Some(fit);
+    second.slide_ambiguity = ambiguity;
     Ok(second)
 }
 
@@ -529,7 +558,10 @@ impl SeenRanges {
 /// neither station's view says anything about is not counted, so sliding
 /// towards the fixed station (more points over its mesh) does not lower
 /// the cost; an end wall or a niche met at the wrong place is seen
-/// through and raises it. The best offset is taken where every other
+/// through and raises it. The scan's quality falls with range, so even a
+/// wall that fixes nothing scores better nearer the stations: the cost's
+/// ramp along the slide (its Theil–Sen slope) is taken off before the
+/// basins are compared. The best offset is taken where every other
 /// basin — an offset scoring no worse than its neighbours, whose
 /// registration settled more than [`AXIAL_APART_M`] from the best one's —
 /// scores worse by [`RegisterConfig::axial_contrast`] of its score; a
@@ -607,6 +639,30 @@ pub fn axial_search(
             (offset, score(&settled), settled)
         })
         .collect();
+    if !tried.iter().any(|t| t.1.is_finite()) {
+        return SlideSearch::Flat;
+    }
+    // The scan's quality falls with range: sliding towards either station
+    // brings the overlap nearer both, and on a wall that fixes nothing
+    // the cost still ramps along the slide. The ramp (Theil–Sen: the
+    // median of the pairwise slopes, which a basin a few offsets wide
+    // does not move) is taken off; a fit is a basin below it.
+    let mut slopes: Vec<f64> = Vec::with_capacity(tried.len() * tried.len() / 2);
+    for (i, a) in tried.iter().enumerate() {
+        for b in tried[i + 1..]
+            .iter()
+            .filter(|b| b.1.is_finite() && a.1.is_finite())
+        {
+            slopes.push((b.1 - a.1) / (b.0 - a.0));
+        }
+    }
+    slopes.sort_by(f64::total_cmp);
+    let ramp = slopes.get(slopes.len() / 2).copied().unwrap_or(0.0);
+    let raw_low = tried.iter().map(|t| t.1).fold(f64::INFINITY, f64::min);
+    let tried: Vec<(f64, f64, Isometry3<f64>)> = tried
+        .into_iter()
+        .map(|(offset, score, at)| (offset, score - ramp * offset, at))
+        .collect();
     let Some((index, &(best, low, at))) = tried
         .iter()
         .enumerate()
@@ -614,9 +670,6 @@ pub fn axial_search(
     else {
         return SlideSearch::NotSearched;
     };
-    if !low.is_finite() {
-        return SlideSearch::Flat;
-    }
     if index == 0 || index + 1 == tried.len() {
         return SlideSearch::AtLimit;
     }
@@ -628,13 +681,25 @@ pub fn axial_search(
         let s = tried[i].1;
         (i == 0 || s <= tried[i - 1].1) && (i + 1 == tried.len() || s <= tried[i + 1].1)
     };
-    let rival = (0..tried.len())
+    let rivals: Vec<(f64, f64)> = (0..tried.len())
         .filter(|&i| local_minimum(i))
-        .filter(|&i| (tried[i].2.translation.vector - at.translation.vector).norm() > AXIAL_APART_M)
-        .map(|i| tried[i].1)
-        .fold(f64::INFINITY, f64::min);
-    let contrast = if low > 0.0 {
-        (rival - low) / low
+        .map(|i| {
+            let apart = (tried[i].2.translation.vector - at.translation.vector).norm();
+            (tried[i].1, apart)
+        })
+        .filter(|&(_, apart)| apart > AXIAL_APART_M)
+        .collect();
+    let rival = rivals.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
+    let ambiguity_m = rivals
+        .iter()
+        .filter(|r| raw_low > 0.0 && (r.0 - low) / raw_low < AXIAL_SURE_CONTRAST)
+        .map(|r| r.1)
+        .fold(0.0, f64::max);
+    // The contrast is the rival's excess over the best, detrended, as a
+    // share of the lowest score itself (the ramp's offsets are not a
+    // scale).
+    let contrast = if raw_low > 0.0 {
+        (rival - low) / raw_low
     } else {
         f64::INFINITY
     };
@@ -643,6 +708,7 @@ pub fn axial_search(
             AxialFit {
                 offset_m: best,
                 contrast,
+                ambiguity_m,
             },
             at,
         )
@@ -689,6 +755,7 @@ fn iterate(
         sigma: [0.0; 6],
         texture: None,
         slide_flat: None,
+        slide_ambiguity: None,
         information_matrix: Matrix6::zeros(),
     };
     for iteration in 0..config.max_iterations {
@@ -789,6 +856,7 @@ fn iterate(
             ],
             texture: None,
             slide_flat: None,
+            slide_ambiguity: None,
             information_matrix: right / variance.max(1e-12),
         };
         let at_final = distance <= config.final_distance_m;
