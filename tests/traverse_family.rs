@@ -469,6 +469,11 @@ fn family_table() {
                 println!("  seed {seed}: pair {}>{} wrong: {p:?}", p.from, p.from + 1);
             }
         }
+        if std::env::var_os("ORAMG_FAMILY_DEBUG").is_some() {
+            for p in pairs {
+                println!("  debug {seed}: {p:?}");
+            }
+        }
         all += pairs.len();
         wrong_all += wrong;
         let features = match (g.niche.is_some(), g.pillar.is_some()) {
