@@ -127,6 +127,9 @@ int main(int argc, char **argv) {
     /* A library built for another layout of the structs must not be
      * called: the ABI number says so before anything else is. */
     check(oramg_abi_version() == ORAMG_ABI_VERSION, "ABI matches the header");
+    /* ...and the library checks it too: until oramg_init declares the
+     * header's ABI every other call is refused (ORAMG_E_ABI). */
+    check(oramg_init(ORAMG_ABI_VERSION) == ORAMG_OK, "ABI declared");
     check(oramg_version() == ((ORAMG_VERSION_MAJOR << 16) | (ORAMG_VERSION_MINOR << 8) |
                               ORAMG_VERSION_PATCH), "version matches the header");
 

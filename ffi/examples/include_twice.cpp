@@ -9,6 +9,10 @@
 int main() {
     double elevation[16], motor[6];
     oramg_rig rig;
+    if (oramg_init(ORAMG_ABI_VERSION) != ORAMG_OK) {
+        std::printf("FAILED: init\n");
+        return 1;
+    }
     if (oramg_thesis_rig(16, 1024, 6, 33.537, elevation, motor, &rig) != ORAMG_OK) {
         std::printf("FAILED: thesis rig\n");
         return 1;

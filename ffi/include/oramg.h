@@ -22,6 +22,12 @@
  *      overlap: a begin on memory that overlaps a plan in use (anywhere in
  *      it) is refused with ORAMG_E_STATE.
  *
+ * Start-up: call oramg_init(ORAMG_ABI_VERSION) once before anything else.
+ * The library checks there that the program was compiled against a header
+ * of its own ABI; until it has (and for ever after another ABI was
+ * declared) every call but the version, status and message queries is
+ * refused with ORAMG_E_ABI and writes nothing.
+ *
  * Errors: every function that can fail returns an oramg_status (a
  * uint32_t); ORAMG_OK is 0, errors are numbered from 1001 so they never
  * collide with errno values. Each function's comment lists the statuses it
@@ -66,18 +72,20 @@ extern "C" {
  * ABI it was written for) does not compile against a header of another
  * ABI: its structs' layouts differ (a version-1 program's oramg_rig is 8
  * bytes shorter than oramg_thesis_rig writes). */
-#if defined(ORAMG_ABI_VERSION) && ORAMG_ABI_VERSION != 2u
-#error "oramg.h: this program was written for another ORAMG_ABI_VERSION than this header's (2): the structs' layouts differ"
+#if defined(ORAMG_ABI_VERSION) && ORAMG_ABI_VERSION != 3u
+#error "oramg.h: this program was written for another ORAMG_ABI_VERSION than this header's (3): the structs' layouts differ"
 #endif
 #undef ORAMG_ABI_VERSION
 
 /** The ABI of this header: the layout of every struct it declares and the
  *  signature of every function. Raised on every change to either, so that
- *  a program can tell a library built for another layout: check
- *  oramg_abi_version() == ORAMG_ABI_VERSION once at start-up and call
- *  nothing else if they differ. 2: oramg_rig with packet_profile and
- *  reserved, oramg_counts with packets_taken and packets_other_frame. */
-#define ORAMG_ABI_VERSION 2u
+ *  a library built for another layout refuses the program:
+ *  oramg_init(ORAMG_ABI_VERSION) at start-up declares it, and a program
+ *  that does not call it (as every program of an earlier ABI) is refused
+ *  at its first call. 2: oramg_rig with packet_profile and reserved,
+ *  oramg_counts with packets_taken and packets_other_frame. 3: oramg_init
+ *  required. */
+#define ORAMG_ABI_VERSION 3u
 
 /** Version of this header (and of the library it belongs to). */
 #define ORAMG_VERSION_MAJOR 0
@@ -198,6 +206,10 @@ typedef uint32_t oramg_status;
 /** A field marked "reserved, set to 0" is not 0 (e.g. a caller built for
  *  a newer header); oramg_error_message() names it. */
 #define ORAMG_E_RESERVED 1012u
+/** oramg_init(ORAMG_ABI_VERSION) has not been called, or a program
+ *  declared another ABI than the library's: the structs' layouts may
+ *  differ, so nothing is read or written (see oramg_init). */
+#define ORAMG_E_ABI 1013u
 /** The library panicked (a bug: please report it, with the message from
  *  oramg_error_message()). The objects the call was given are then in an
  *  unspecified state; nothing else was changed. */
@@ -389,6 +401,24 @@ uint32_t oramg_version(void);
 /** The ABI the library was built with: the ORAMG_ABI_VERSION of its
  *  header. Never fails. */
 uint32_t oramg_abi_version(void);
+
+/**
+ * Declares the ABI the program was compiled for: pass ORAMG_ABI_VERSION.
+ * Call it once at start-up, before any other call (again from any thread
+ * is harmless). Until it has returned ORAMG_OK, every call except
+ * oramg_version(), oramg_abi_version(), oramg_init(), oramg_status_str(),
+ * oramg_error_message() and oramg_needed_size() returns ORAMG_E_ABI and
+ * writes nothing — so a program built for another layout (one of an
+ * earlier ABI never calls it) cannot have the library write past its
+ * structs.
+ *
+ * Returns ORAMG_OK when `abi_version` is the library's; ORAMG_E_ABI
+ * otherwise (the message names both versions), and from then on every
+ * call of the process is refused with ORAMG_E_ABI, even after a later
+ * oramg_init() with the right version: a part of the program was compiled
+ * against another header. Allocates nothing; thread-safe.
+ */
+oramg_status oramg_init(uint32_t abi_version);
 
 /** A static, human-readable description of a status code (generic: for
  *  the details of the last failure, oramg_error_message()). Never NULL. */

@@ -5,7 +5,7 @@
 #![allow(non_camel_case_types, non_upper_case_globals, missing_docs, dead_code)]
 #![allow(clippy::all, clippy::undocumented_unsafe_blocks)]
 
-pub const ORAMG_ABI_VERSION: u32 = 2;
+pub const ORAMG_ABI_VERSION: u32 = 3;
 pub const ORAMG_VERSION_MAJOR: u32 = 0;
 pub const ORAMG_VERSION_MINOR: u32 = 1;
 pub const ORAMG_VERSION_PATCH: u32 = 0;
@@ -44,6 +44,7 @@ pub const ORAMG_E_FINE_MESH: u32 = 1009;
 pub const ORAMG_E_GPU_UNAVAILABLE: u32 = 1010;
 pub const ORAMG_E_GPU: u32 = 1011;
 pub const ORAMG_E_RESERVED: u32 = 1012;
+pub const ORAMG_E_ABI: u32 = 1013;
 pub const ORAMG_E_PANIC: u32 = 1099;
 pub const ORAMG_MESSAGE_BYTES: u32 = 256;
 pub const ORAMG_MAX_LEVER_ARM_MM: f64 = 1000.0;
@@ -248,6 +249,10 @@ unsafe extern "C" {
 unsafe extern "C" {
     #[doc = " The ABI the library was built with: the ORAMG_ABI_VERSION of its\n  header. Never fails."]
     pub fn oramg_abi_version() -> u32;
+}
+unsafe extern "C" {
+    #[doc = " Declares the ABI the program was compiled for: pass ORAMG_ABI_VERSION.\n Call it once at start-up, before any other call (again from any thread\n is harmless). Until it has returned ORAMG_OK, every call except\n oramg_version(), oramg_abi_version(), oramg_init(), oramg_status_str(),\n oramg_error_message() and oramg_needed_size() returns ORAMG_E_ABI and\n writes nothing — so a program built for another layout (one of an\n earlier ABI never calls it) cannot have the library write past its\n structs.\n\n Returns ORAMG_OK when `abi_version` is the library's; ORAMG_E_ABI\n otherwise (the message names both versions), and from then on every\n call of the process is refused with ORAMG_E_ABI, even after a later\n oramg_init() with the right version: a part of the program was compiled\n against another header. Allocates nothing; thread-safe."]
+    pub fn oramg_init(abi_version: u32) -> oramg_status;
 }
 unsafe extern "C" {
     #[doc = " A static, human-readable description of a status code (generic: for\n  the details of the last failure, oramg_error_message()). Never NULL."]

@@ -11,6 +11,7 @@ use std::cell::Cell;
 use std::ffi::{c_char, CStr};
 use std::fmt::{self, Write as _};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU32, Ordering};
 
 use crate::bindings::*;
 
@@ -157,12 +158,84 @@ fn guarded(f: impl FnOnce() -> Outcome) -> Outcome {
     }
 }
 
-/// The one boundary every export that returns a status goes through: runs
-/// `f`, stops any panic, records the outcome as this thread's last call of
-/// `function` (for `oramg_error_message` and `oramg_needed_size`) and
-/// returns its status.
+/// What [`DECLARED_ABI`] holds before `oramg_init`.
+const ABI_UNDECLARED: u32 = 0;
+/// What [`DECLARED_ABI`] holds once a program declared another ABI.
+const ABI_MISMATCHED: u32 = u32::MAX;
+
+/// The ABI the program declared with `oramg_init`: [`ABI_UNDECLARED`]
+/// until then, the library's own once declared, [`ABI_MISMATCHED`] for
+/// ever once another was (a part of the program was compiled against
+/// another header, so no later declaration makes its structs safe).
+static DECLARED_ABI: AtomicU32 = AtomicU32::new(ABI_UNDECLARED);
+/// The first other ABI a program declared, for the refusals' text.
+static FOREIGN_ABI: AtomicU32 = AtomicU32::new(0);
+
+/// `oramg_init`: the program declares the ABI it was compiled for.
+fn declare_abi(abi_version: u32) -> Outcome {
+    if abi_version == ORAMG_ABI_VERSION {
+        // The library's own ABI: declared, unless another was before.
+        let _ = DECLARED_ABI.compare_exchange(
+            ABI_UNDECLARED,
+            ORAMG_ABI_VERSION,
+            Ordering::AcqRel,
+            Ordering::Acquire,
+        );
+        return abi_declared();
+    }
+    let _ = FOREIGN_ABI.compare_exchange(0, abi_version, Ordering::AcqRel, Ordering::Acquire);
+    DECLARED_ABI.store(ABI_MISMATCHED, Ordering::Release);
+    Err(fail!(
+        ORAMG_E_ABI,
+        "the program was compiled for ABI {abi_version}, this library is ABI {ORAMG_ABI_VERSION}: \
+         the structs' layouts differ; every call is refused from now on"
+    ))
+}
+
+/// Whether the program declared this library's ABI (see `oramg_init`).
+fn abi_declared() -> Outcome {
+    match DECLARED_ABI.load(Ordering::Acquire) {
+        ORAMG_ABI_VERSION => Ok(()),
+        ABI_UNDECLARED => Err(fail!(
+            ORAMG_E_ABI,
+            "oramg_init(ORAMG_ABI_VERSION) was not called: this library (ABI \
+             {ORAMG_ABI_VERSION}) cannot tell whether the program's structs have its layout \
+             (a program of an earlier ABI never calls it)"
+        )),
+        _ => Err(fail!(
+            ORAMG_E_ABI,
+            "a part of this program declared ABI {} to oramg_init, this library is ABI \
+             {ORAMG_ABI_VERSION}: every call is refused",
+            FOREIGN_ABI.load(Ordering::Acquire)
+        )),
+    }
+}
+
+/// See `oramg.h`.
+#[no_mangle]
+pub extern "C" fn oramg_init(abi_version: u32) -> oramg_status {
+    record("oramg_init", guarded(|| declare_abi(abi_version)))
+}
+
+/// The one boundary every export that returns a status goes through:
+/// refuses the call until the program declared this library's ABI
+/// (`oramg_init`), runs `f`, stops any panic, records the outcome as this
+/// thread's last call of `function` (for `oramg_error_message` and
+/// `oramg_needed_size`) and returns its status.
 pub(crate) fn boundary(function: &'static str, f: impl FnOnce() -> Outcome) -> oramg_status {
-    match guarded(f) {
+    record(
+        function,
+        guarded(|| {
+            abi_declared()?;
+            f()
+        }),
+    )
+}
+
+/// Records `outcome` as this thread's last call of `function` and returns
+/// its status.
+fn record(function: &'static str, outcome: Outcome) -> oramg_status {
+    match outcome {
         Ok(()) => {
             // Gone only while the thread is torn down: nothing to record.
             let _ = LAST_STATUS.try_with(|s| s.set(ORAMG_OK));
@@ -205,6 +278,7 @@ fn generic(s: oramg_status) -> Option<&'static CStr> {
         ORAMG_E_GPU_UNAVAILABLE => c"built without the CUDA backend",
         ORAMG_E_GPU => c"a CUDA call failed (see oramg_error_message)",
         ORAMG_E_RESERVED => c"a reserved field is not 0",
+        ORAMG_E_ABI => c"oramg_init(ORAMG_ABI_VERSION) not called, or another ABI declared",
         ORAMG_E_PANIC => c"internal panic (a bug; please report)",
         _ => return None,
     })
@@ -302,6 +376,7 @@ mod tests {
 
     #[test]
     fn a_panic_becomes_a_status_with_its_message() {
+        assert_eq!(oramg_init(ORAMG_ABI_VERSION), ORAMG_OK);
         let silenced = SILENCED.with(Cell::get);
         let s = boundary("test_call", || panic!("boom {}", 7));
         assert_eq!(s, ORAMG_E_PANIC);

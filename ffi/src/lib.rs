@@ -31,7 +31,7 @@ mod rig;
 
 use bindings::*;
 pub use bindings::{oramg_counts, oramg_mount, oramg_rig, oramg_status};
-pub use error::{oramg_error_message, oramg_needed_size, oramg_status_str};
+pub use error::{oramg_error_message, oramg_init, oramg_needed_size, oramg_status_str};
 
 use error::{boundary, fail, Fail, Outcome};
 use oramg_core::cdt::CdtTriangle;
@@ -237,18 +237,22 @@ impl PlanBegin {
                     ORAMG_E_STATE,
                     "plan: this memory is being begun on another thread already"
                 )
+            } else if s.start == addr {
+                fail!(
+                    ORAMG_E_STATE,
+                    "plan: {} call(s) on other threads are using the plan in this memory: a \
+                     plan's memory may be begun again only when no frame or GPU call uses it",
+                    s.users
+                )
             } else {
+                // No String here: a refusal allocates nothing either.
                 fail!(
                     ORAMG_E_STATE,
                     "plan: {} call(s) on other threads are using the plan in memory that \
-                     overlaps this one{}: a plan's memory may be begun again only when no frame or \
-                     GPU call uses it",
+                     overlaps this one ({} bytes from its start): a plan's memory may be begun \
+                     again only when no frame or GPU call uses it",
                     s.users,
-                    if s.start == addr {
-                        String::new()
-                    } else {
-                        format!(" ({} bytes from its start)", addr.abs_diff(s.start))
-                    }
+                    addr.abs_diff(s.start)
                 )
             });
         }
@@ -1302,6 +1306,7 @@ const _: () = {
     type Status = oramg_status;
     let _: [unsafe extern "C" fn() -> u32; 2] = [bindings::oramg_version, oramg_version];
     let _: [unsafe extern "C" fn() -> u32; 2] = [bindings::oramg_abi_version, oramg_abi_version];
+    let _: [unsafe extern "C" fn(u32) -> Status; 2] = [bindings::oramg_init, oramg_init];
     let _: [unsafe extern "C" fn(Status) -> *const std::ffi::c_char; 2] =
         [bindings::oramg_status_str, oramg_status_str];
     let _: [unsafe extern "C" fn() -> usize; 2] = [bindings::oramg_needed_size, oramg_needed_size];
@@ -1377,6 +1382,13 @@ const _: () = {
 mod tests {
     use super::*;
 
+    /// Declares this library's ABI, as a program does at start-up (never
+    /// another here: that refuses every later call of the process, which
+    /// `tests/c/abi.c` shows in a process of its own).
+    fn declare_abi() {
+        assert_eq!(oramg_init(ORAMG_ABI_VERSION), ORAMG_OK);
+    }
+
     /// The last error's message of this thread.
     fn message(status: oramg_status) -> String {
         let mut buf = vec![0u8; 512];
@@ -1422,6 +1434,7 @@ mod tests {
     /// fixed), and one past [`MAX_PLANS_IN_USE`] is refused.
     #[test]
     fn overlapping_begins_are_refused_and_plans_in_use_allocate_nothing() {
+        declare_abi();
         let (mut elevation, mut motor) = ([0.0f64; 16], [0.0f64; 2]);
         let mut rig = std::mem::MaybeUninit::<oramg_rig>::zeroed();
         let mut bytes = 0usize;
@@ -1492,6 +1505,7 @@ mod tests {
     /// the use ends the begin goes through.
     #[test]
     fn a_plan_in_use_is_not_begun_again() {
+        declare_abi();
         let (mut elevation, mut motor) = ([0.0f64; 16], [0.0f64; 2]);
         let mut rig = std::mem::MaybeUninit::<oramg_rig>::zeroed();
         let mut bytes = 0usize;
@@ -1571,6 +1585,7 @@ mod tests {
     /// layout here.
     #[test]
     fn the_abi_version_names_the_header_layout() {
+        declare_abi();
         type Layout = (&'static str, usize, usize, Vec<(&'static str, usize)>);
         let layouts: Vec<Layout> = vec![
             layout!(oramg_rig; beams, columns, donuts, packet_profile, pixels_per_column,
@@ -1592,7 +1607,8 @@ mod tests {
                 format!("{name} {size}/{align}: {}", fields.join(" "))
             })
             .collect();
-        let abi_2 = [
+        // ABI 3 has ABI 2's layout; it made oramg_init required.
+        let abi_3 = [
             "oramg_rig 96/8: beams@0 columns@4 donuts@8 packet_profile@12 pixels_per_column@16 \
              channel_offset@20 channel_stride@24 min_range_mm@28 max_range_mm@32 \
              max_range_ratio_permille@36 reserved@40 beam_origin_offset_mm@48 \
@@ -1608,7 +1624,7 @@ mod tests {
         ];
         assert_eq!(
             (ORAMG_ABI_VERSION, fingerprint),
-            (2, abi_2.map(String::from).to_vec()),
+            (3, abi_3.map(String::from).to_vec()),
             "the header's layout changed: raise ORAMG_ABI_VERSION"
         );
         assert_eq!(oramg_abi_version(), ORAMG_ABI_VERSION);
@@ -1619,6 +1635,7 @@ mod tests {
 
     #[test]
     fn header_grid_limits_are_the_cores() {
+        declare_abi();
         assert_eq!(ORAMG_MIN_BEAMS as usize, MIN_BEAMS);
         assert_eq!(ORAMG_MAX_BEAMS as usize, MAX_BEAMS);
         assert_eq!(ORAMG_MIN_COLUMNS, MIN_COLUMNS);
@@ -1636,6 +1653,7 @@ mod tests {
 
     #[test]
     fn header_packet_lengths_are_the_cores() {
+        declare_abi();
         for pixels in [16usize, 32, 64, 128] {
             // The formulas the header states for each profile.
             assert_eq!(
@@ -1707,6 +1725,7 @@ mod tests {
 
     #[test]
     fn every_rig_error_names_its_c_field() {
+        declare_abi();
         let elevation = [10.0, -91.0];
         let fields = RigFields {
             prefix: "rig.",

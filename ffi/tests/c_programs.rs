@@ -400,3 +400,39 @@ fn c_two_threads_share_one_plan() {
     );
     let _ = std::fs::remove_file(exe);
 }
+
+/// A program that has not declared its ABI (as every program of an
+/// earlier ABI) is refused at its first call with `ORAMG_E_ABI` and
+/// nothing is written past its struct; one that declared another ABI
+/// refuses every later call (issue 35).
+#[test]
+fn c_an_undeclared_or_other_abi_is_refused_by_the_library() {
+    let exe = compile("tests/c/abi.c", false);
+    let out = Command::new(&exe).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "abi failed:\n{text}");
+    assert!(text.contains("abi: all checks passed"), "{text}");
+    assert!(!text.contains("FAILED"), "{text}");
+    let _ = std::fs::remove_file(exe);
+}
+
+/// 64 plans in use on 64 threads take no allocation inside any call
+/// (counted by a replaced malloc), every mesh equal; a begin 16 bytes into
+/// a plan a mesh call is using is refused (issue 35).
+#[test]
+fn c_64_plans_on_64_threads_allocate_nothing_and_overlaps_are_refused() {
+    let exe = compile("tests/c/plans64.c", false);
+    let out = Command::new(&exe).arg("20").output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "plans64 failed:\n{text}");
+    assert!(text.contains("plans64: all checks passed"), "{text}");
+    assert!(
+        text.contains("64 threads x 20 frames: 1280 meshes equal the reference, 0 failures, 0 allocations inside oramg calls"),
+        "{text}"
+    );
+    assert!(
+        text.contains("overlapping begin: refused while the plan was in use"),
+        "{text}"
+    );
+    let _ = std::fs::remove_file(exe);
+}

@@ -224,6 +224,9 @@ fn plan(input: &mut Input<'_>, memory: Option<Block>) -> Option<Plan> {
 }
 
 fuzz_target!(|data: &[u8]| {
+    // The ABI declared as every program does first (idempotent); this
+    // target is built with the library, so its ABI is the library's.
+    assert_eq!(oramg_init(oramg_abi_version()), 0);
     let mut input = Input(data);
     let Some(mut p) = plan(&mut input, None) else {
         return;

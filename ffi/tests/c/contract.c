@@ -668,6 +668,10 @@ int main(int argc, char **argv) {
         return 2;
     }
     out_path = argv[1];
+    if (oramg_init(ORAMG_ABI_VERSION) != ORAMG_OK) {
+        printf("FAILED: oramg_init\n");
+        return 1;
+    }
     double elevation[BEAMS], motor[DONUTS];
     oramg_rig good;
     expect(oramg_thesis_rig(BEAMS, COLUMNS, DONUTS, 33.537, elevation, motor, &good), ORAMG_OK, NULL,

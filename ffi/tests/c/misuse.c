@@ -236,6 +236,10 @@ static void truthful_sizes(void) {
 }
 
 int main(void) {
+    if (oramg_init(ORAMG_ABI_VERSION) != ORAMG_OK) {
+        printf("misuse: oramg_init FAILED\n");
+        return 1;
+    }
     stale_frames();
     truthful_sizes();
     if (failures) {

@@ -141,6 +141,10 @@ int main(int argc, char **argv) {
     oramg_rig rig;
     size_t bytes = 0, scratch_bytes = 0, seam_bytes = 0, frame_bytes = 0;
     oramg_plan *p = NULL;
+    if (oramg_init(ORAMG_ABI_VERSION) != ORAMG_OK) {
+        printf("threads: oramg_init FAILED\n");
+        return 1;
+    }
     if (oramg_thesis_rig(BEAMS, COLUMNS, DONUTS, 33.537, elevation, motor, &rig) ||
         oramg_plan_bytes(&rig, &bytes)) {
         printf("FAILED: rig\n");
