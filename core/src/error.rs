@@ -278,6 +278,20 @@ pub enum PlanError {
     },
     /// The fine mesh could not be built.
     Seam(SeamError),
+    /// Overlap removal, its bands widened for the parallax of the lever
+    /// arm and the beam-origin offset at the seam parallax range, removes
+    /// every point of a donut: the parallax range is too near for that
+    /// lever arm (or the lever arm is not in millimetres).
+    ParallaxRemovesDonut {
+        /// The first donut left without a point.
+        donut: u32,
+        /// The widest band widening of its points, in degrees.
+        widening_deg: f64,
+        /// The lever arm's length, in mm.
+        lever_arm_mm: f64,
+        /// The rig's seam parallax range, in mm.
+        range_mm: u32,
+    },
 }
 
 impl From<SeamError> for PlanError {
@@ -290,6 +304,19 @@ impl fmt::Display for PlanError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             PlanError::Seam(e) => e.fmt(f),
+            PlanError::ParallaxRemovesDonut {
+                donut,
+                widening_deg,
+                lever_arm_mm,
+                range_mm,
+            } => write!(
+                f,
+                "the lever arm ({lever_arm_mm:.0} mm) seen at the seam parallax range \
+                 ({range_mm} mm) widens the overlap bands by up to {widening_deg:.1}°, which \
+                 removes every point of donut {donut}: raise the seam parallax range (the \
+                 parallax is lever arm / range) or check the lever arm (millimetres, the \
+                 sensor origin in the motor frame)"
+            ),
             PlanError::BufferLength {
                 buffer,
                 needed,

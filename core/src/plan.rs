@@ -318,6 +318,9 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
         )
     });
     let mut points_kept = 0u32;
+    // Points each donut keeps, and its widest band widening (rad).
+    let mut kept_in_donut = [0u32; MAX_DONUTS];
+    let mut widest = [0.0f64; MAX_DONUTS];
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
         for b in 0..shape.beams() {
@@ -342,12 +345,29 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
                     Some((l, range)) => axes[..d].iter().enumerate().any(|(k, a)| {
                         let s = world.dot(*a);
                         let w = 2.0 * ((l[d] - l[k]).length() + 2.0 * offset_mm) / range;
+                        widest[d] = widest[d].max(w);
                         s >= band_lo - w && s <= band_hi + w
                     }),
                 };
                 storage.keep[id] = u8::from(!redundant);
                 points_kept += u32::from(!redundant);
+                kept_in_donut[d] += u32::from(!redundant);
             }
+        }
+    }
+
+    // Without parallax every donut keeps its band; a widening that leaves
+    // a donut nothing is a rig whose parallax range is far too near for
+    // its lever arm (a 1 m arm at 1 mm: the plan finished with one donut
+    // and failed later, blaming the elevations).
+    if parallax.is_some() {
+        if let Some(d) = (0..shape.donuts() as usize).find(|&d| kept_in_donut[d] == 0) {
+            return Err(PlanError::ParallaxRemovesDonut {
+                donut: d as u32,
+                widening_deg: widest[d].to_degrees(),
+                lever_arm_mm: DVec3::from_array(rig.lever_arm_mm()).length(),
+                range_mm: rig.seam_parallax_range_mm(),
+            });
         }
     }
 
@@ -563,6 +583,39 @@ mod tests {
         assert!(hn.points_kept() < ho.points_kept() && ho.points_kept() < hc.points_kept());
         let ppd = hc.shape().points_per_donut() as usize;
         assert_eq!(n.keep[..ppd], c.keep[..ppd], "donut 0 keeps everything");
+    }
+
+    /// A parallax range far too near for the lever arm widens the bands
+    /// until donuts keep nothing: refused, naming the donut, the arm and
+    /// the range (it built, and the fine mesh failed later blaming the
+    /// elevations); the same arm from 20 m, and 50 mm from 5 m, build.
+    #[test]
+    fn a_parallax_that_removes_a_donut_is_refused() {
+        let mut rig = small_rig();
+        rig.lever_arm_mm = [1000.0, 0.0, 0.0];
+        rig.seam_parallax_range_mm = 1;
+        let mut storage = owned();
+        match build(&rig, &mut storage) {
+            Err(PlanError::ParallaxRemovesDonut {
+                donut,
+                lever_arm_mm,
+                range_mm,
+                widening_deg,
+            }) => {
+                assert_eq!((donut, lever_arm_mm, range_mm), (1, 1000.0, 1));
+                assert!(widening_deg > 90.0, "{widening_deg}");
+            }
+            other => panic!("{other:?}"),
+        }
+        for (lever, range) in [(1000.0, 20_000), (50.0, 5000)] {
+            rig.lever_arm_mm = [lever, 0.0, 0.0];
+            rig.seam_parallax_range_mm = range;
+            let mut storage = owned();
+            assert!(
+                build(&rig, &mut storage).is_ok(),
+                "{lever} mm at {range} mm"
+            );
+        }
     }
 
     #[test]

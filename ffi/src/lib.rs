@@ -310,6 +310,13 @@ fn plan_fail(e: PlanError) -> Fail {
         }
         PlanError::Seam(e) => fail!(ORAMG_E_FINE_MESH, "{e}"),
         PlanError::BufferLength { needed, .. } => Fail::too_small(needed, format_args!("{e}")),
+        // The mount's lever arm and parallax range do not fit together:
+        // refused at begin, naming them (it failed at finish, blaming the
+        // elevations).
+        PlanError::ParallaxRemovesDonut { .. } => fail!(
+            ORAMG_E_INVALID_RIG,
+            "mount.lever_arm_mm and mount.seam_parallax_range_mm: {e}"
+        ),
         other => fail!(ORAMG_E_STATE, "{other}"),
     }
 }

@@ -636,6 +636,21 @@ static void mounts(const oramg_rig *good) {
     m.lever_arm_mm[2] = 10.0;
     rig = heap_rig(&elevation, &motor);
     expect(build_mounted(&rig, &m, &lever), ORAMG_OK, NULL, "lever arm (50, -20, 10) mm");
+    /* A parallax range far too near for its lever arm (1 mm for 1 m):
+     * refused at begin, naming both (it was taken there and failed at
+     * finish, blaming the beam elevations). */
+    oramg_mount near = m;
+    near.lever_arm_mm[0] = 1000.0;
+    near.lever_arm_mm[1] = 0.0;
+    near.lever_arm_mm[2] = 0.0;
+    near.seam_parallax_range_mm = 1;
+    built refused;
+    rig = heap_rig(&elevation, &motor);
+    expect(build_mounted(&rig, &near, &refused), ORAMG_E_INVALID_RIG,
+           "oramg_plan_begin_mounted: mount.lever_arm_mm and mount.seam_parallax_range_mm: the "
+           "lever arm (1000 mm) seen at the seam parallax range (1 mm)",
+           "a 1 m lever arm at a 1 mm parallax range");
+    release(&refused);
     feed(&plain_plan, ORAMG_PROFILE_LEGACY);
     feed(&zero, ORAMG_PROFILE_LEGACY);
     feed(&lever, ORAMG_PROFILE_LEGACY);
