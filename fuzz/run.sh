@@ -10,8 +10,8 @@ set -uo pipefail
 cd "$(dirname "$0")"
 seconds="${1:-20}"; shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(packets metadata pcap ply plan_frame c_api live mesh_import survey)
-[ -d corpus/survey ] || ./seed.sh || exit 1
+[ ${#targets[@]} -gt 0 ] || targets=(packets metadata pcap ply plan_frame c_api live mesh_import survey traverse)
+[ -d corpus/traverse ] || ./seed.sh || exit 1
 cargo +nightly fuzz build -O || exit 1
 mkdir -p logs
 # libFuzzer runs on one core: ORAMG_FUZZ_JOBS targets (default: one per

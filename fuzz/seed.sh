@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 data="${1:-../tests/data/ouster}"
 [ -d "$data" ] || { echo "seed.sh: $data is absent"; exit 1; }
-mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api,live,mesh_import,survey}
+mkdir -p corpus/{packets,metadata,pcap,ply,plan_frame,c_api,live,mesh_import,survey,traverse}
 for j in "$data"/*.json; do cp "$j" corpus/metadata/; done
 # Small recordings whole; the first 256 KiB of large ones (a reader must
 # take a cut file too).
@@ -88,3 +88,19 @@ PY
 fi
 rm -rf "$sim"
 echo "seeded: $(for t in corpus/*; do printf '%s %s  ' "$(basename "$t")" "$(ls "$t" | wc -l)"; done)"
+# traverse: spacing 10, step 0.5, σ 0.003 (f64, little-endian), the
+# positions text's length (u16), two positions 10 m apart, then a closed
+# 20 × 4 × 3 m box gallery as an ASCII PLY (used for both stations).
+python3 - corpus/traverse/box <<'PY'
+import struct, sys
+positions = b"x,y,z\n0,0,0\n10,0,0\n"
+lo, hi = (-10.0, -2.0, 0.0), (10.0, 2.0, 3.0)
+v = [(x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1),
+         (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+ply = "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
+ply += "element face 12\nproperty list uchar int vertex_indices\nend_header\n"
+ply += "".join(f"{x} {y} {z}\n" for x, y, z in v) + "".join(f"3 {a} {b} {c}\n" for a, b, c in faces)
+head = struct.pack("<dddH", 10.0, 0.5, 0.003, len(positions))
+open(sys.argv[1], "wb").write(head + positions + ply.encode())
+PY

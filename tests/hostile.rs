@@ -450,20 +450,30 @@ fn a_simulation_past_the_memory_bound_is_refused_before_any_work() {
 /// The traverse's numeric flags and files are bounded before any work
 /// (issue 35): a spacing of 0, 1e9 or −1e308 (1e9 traced a gallery of a
 /// billion steps and aborted at 3.25 GB), a section step of 1e-9 (hung
-/// counting sections), `--positions /dev/zero` (read 2.1 GB) — each an
+/// counting sections), `--positions /dev/zero` (read 2.1 GB), positions
+/// stacked vertically (their frame was silently not applied) — each an
 /// error in well under a second, on a 12-vertex mesh given twice.
 #[test]
 fn traverse_flags_and_files_are_bounded_before_any_work() {
     let dir = scratch("hostile-traverse");
     let obj = closed_obj(&dir);
     let out = dir.join("model.ply").display().to_string();
-    let cases: [(&[&str], &str); 6] = [
+    // Positions stacked vertically: the level stations get no frame from
+    // them (it was silently not applied).
+    let vertical = dir.join("vertical.csv");
+    std::fs::write(&vertical, "x,y,z\n0,0,0\n0,0,10\n").unwrap();
+    let vertical = vertical.display().to_string();
+    let cases: [(&[&str], &str); 7] = [
         (&["--spacing", "0"], "non-zero number of metres within"),
         (&["--spacing", "1e9"], "non-zero number of metres within"),
         (&["--spacing", "-1e308"], "non-zero number of metres within"),
         (&["--step", "1e-9"], "from 0.01 to 100"),
         (&["--step", "1e-4"], "from 0.01 to 100"),
         (&["--positions", "/dev/zero"], "more than 64 MiB"),
+        (
+            &["--positions", &vertical],
+            "spread 0.000 m horizontally and 10.000 m vertically",
+        ),
     ];
     for (flags, needle) in cases {
         let started = Instant::now();
@@ -532,4 +542,57 @@ fn a_section_without_area_says_so_instead_of_inf() {
         "{stdout}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A centreline is bounded before the work (issue 35): one that zigzags
+/// across a 200 000-triangle tube (3 000 points, 6 km of arc) is refused
+/// at once, naming the stations and the triangles (an 81 KB zigzag aborted
+/// at 3.58 GB); a straight 50 km centreline through a 10 m tube costs
+/// only the stations that meet the model (it tested every triangle at
+/// every one of them) and cuts what `--axis x` cuts.
+#[test]
+fn a_centreline_is_bounded_before_any_work() {
+    use oramg::survey::section::{sections, Axis, SectionError};
+    let (v, t) = crate::survey::cylinder(1.5, 0.0, 60.0, 400, 250);
+    assert!(t.len() >= 200_000);
+    let zigzag: Vec<[f64; 3]> = (0..3000)
+        .map(|k| {
+            [
+                0.02 * f64::from(k),
+                if k % 2 == 0 { -1.0 } else { 1.0 },
+                0.0,
+            ]
+        })
+        .collect();
+    let started = Instant::now();
+    let err = sections(&v, &t, &Axis::centreline(&zigzag).unwrap(), 0.5).unwrap_err();
+    assert!(
+        matches!(err, SectionError::TooMuchWork { stations, triangles }
+            if stations > 10_000 && triangles == t.len() as u64),
+        "{err}"
+    );
+    assert!(err.to_string().contains("zigzags"), "{err}");
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        started.elapsed()
+    );
+
+    let (v, t) = crate::survey::cylinder(1.5, 0.0, 10.0, 64, 21);
+    let line = [[-25_000.0, 0.0, 0.0], [25_000.0, 0.0, 0.0]];
+    let started = Instant::now();
+    let along = sections(&v, &t, &Axis::centreline(&line).unwrap(), 0.5).unwrap();
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        started.elapsed()
+    );
+    let straight = sections(&v, &t, &Axis::coordinate(0), 0.5).unwrap();
+    let at: Vec<f64> = along.iter().map(|a| a.station_m - 25_000.0).collect();
+    assert_eq!(along.len(), straight.len(), "{at:?}");
+    assert_eq!(along.len(), 19);
+    for (a, s) in along.iter().zip(&straight) {
+        assert!((a.station_m - 25_000.0 - s.station_m).abs() < 1e-9);
+        assert!((a.area_m2() - s.area_m2()).abs() < 1e-9 * s.area_m2());
+    }
 }

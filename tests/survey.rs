@@ -81,7 +81,13 @@ fn every_kind_of_demo_hole_closes_to_an_oriented_manifold() {
 
 /// A closed cylinder of radius `r` along X from `x0` to `x1`: `sides`
 /// facets around, `rings` rings, wound outwards.
-fn cylinder(r: f64, x0: f64, x1: f64, sides: u32, rings: u32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+pub(crate) fn cylinder(
+    r: f64,
+    x0: f64,
+    x1: f64,
+    sides: u32,
+    rings: u32,
+) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
     let mut v = Vec::new();
     for i in 0..rings {
         let x = x0 + (x1 - x0) * f64::from(i) / f64::from(rings - 1);

@@ -101,27 +101,7 @@ fn read_positions(path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
     // Bounded: `/dev/zero` or a recording named by mistake fails at once.
     let text =
         oramg::io::read_text(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut out = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let values: Result<Vec<f64>, _> =
-            line.split(',').map(|v| v.trim().parse::<f64>()).collect();
-        match values {
-            Ok(v) if v.len() == 3 && v.iter().all(|c| c.is_finite()) => {
-                out.push([v[0], v[1], v[2]])
-            }
-            _ if n == 0 && out.is_empty() => continue,
-            _ => bail!(
-                "{} line {}: expected x,y,z (three finite numbers), got '{line}'",
-                path.display(),
-                n + 1
-            ),
-        }
-    }
-    Ok(out)
+    oramg::traverse::parse_positions(&text).with_context(|| format!("{}", path.display()))
 }
 
 /// One station's mesh: a mesh file, or a recording meshed.
@@ -195,6 +175,10 @@ pub fn run(a: &TraverseArgs, out: &mut Stdout) -> anyhow::Result<()> {
                     a.stations.len()
                 );
             }
+            // Before any station is meshed: a vertical file, or positions
+            // too far apart, fail at once.
+            oramg::traverse::check_positions(&v, a.stations.len())
+                .with_context(|| format!("the positions in {}", p.display()))?;
             Some(v)
         }
         None => None,

@@ -49,6 +49,34 @@ pub enum SectionError {
          choose a larger --every"
     )]
     TooManyStations(u64),
+    /// A centreline's stations would test more triangles than
+    /// [`MAX_CENTRELINE_TESTS`] (each plane of a centreline is tested
+    /// against every triangle; a straight axis sweeps instead).
+    #[error(
+        "{stations} stations of the centreline meet the model, each tested against its \
+         {triangles} triangles: more than {MAX_CENTRELINE_TESTS:.0e} tests (a centreline \
+         that zigzags, or a step too small); choose a larger --every, a smoother centreline \
+         or a straight axis"
+    )]
+    TooMuchWork {
+        /// Stations whose plane meets the model's bounding box.
+        stations: u64,
+        /// Triangles of the model.
+        triangles: u64,
+    },
+    /// The sections would hold more profile points than
+    /// [`MAX_SECTION_POINTS`].
+    #[error(
+        "the sections reached {points} profile points by station {station_m} m (at most \
+         {MAX_SECTION_POINTS}: a centreline that zigzags through the model cuts it again and \
+         again); choose a larger --every or a smoother centreline"
+    )]
+    TooLarge {
+        /// Profile points when the limit was passed.
+        points: usize,
+        /// The station that passed it.
+        station_m: f64,
+    },
     /// A chain of segments did not close (the mesh is not a closed
     /// manifold after all).
     #[error("a section profile at station {0} m does not close")]
@@ -1029,9 +1057,68 @@ pub fn fully_seen_volume(
     Ok(Some((seen, volume)))
 }
 
+/// Most triangle tests the stations of a centreline may take: stations
+/// whose plane meets the model's bounding box × the model's triangles,
+/// checked before any work (about 5 s on one core of the developers'
+/// VM). A straight axis sweeps, so its work follows the crossings.
+pub const MAX_CENTRELINE_TESTS: f64 = 2.0e9;
+
+/// Most profile points all stations' sections may hold together (40 bytes
+/// each: about 400 MB), checked as they are cut.
+pub const MAX_SECTION_POINTS: usize = 10_000_000;
+
+/// Whether the plane `normal · x = offset` passes through the box
+/// `lo..hi`: corners strictly on both sides (a plane on the model's very
+/// end cuts nothing, as a straight axis leaves out its end stations).
+fn plane_meets_box(normal: V3, offset: f64, lo: V3, hi: V3) -> bool {
+    let (mut below, mut above) = (false, false);
+    for k in 0..8 {
+        let corner = [0, 1, 2].map(|a| if k >> a & 1 == 0 { lo[a] } else { hi[a] });
+        let h = dot(normal, corner) - offset;
+        below |= h < 0.0;
+        above |= h > 0.0;
+    }
+    below && above
+}
+
+/// A centreline's planes at rising stations, each found from the last
+/// (not by walking the polyline from its start: a long centreline's
+/// stations cost its points each).
+struct CentrelineWalk<'a> {
+    points: &'a [V3],
+    /// The segment the last station was on, and its start's arc length.
+    segment: usize,
+    start_m: f64,
+}
+
+impl CentrelineWalk<'_> {
+    /// The plane at `s` (no less than the last): as [`Axis::plane_at`].
+    fn plane_at(&mut self, s: f64) -> (V3, V3) {
+        let s = s.max(0.0);
+        while self.segment + 2 < self.points.len() {
+            let len = norm(sub(
+                self.points[self.segment + 1],
+                self.points[self.segment],
+            ));
+            if s - self.start_m <= len {
+                break;
+            }
+            self.start_m += len;
+            self.segment += 1;
+        }
+        let (a, b) = (self.points[self.segment], self.points[self.segment + 1]);
+        let seg = sub(b, a);
+        let len = norm(seg);
+        let d = seg.map(|c| c / len);
+        (d, add(a, d, s - self.start_m))
+    }
+}
+
 /// Sections every `step` metres along `axis`, at the multiples of `step`
 /// within the stations the model spans (a station on the model's very end
-/// cuts nothing and is left out).
+/// cuts nothing and is left out). Bounded before the work: at most 100 000
+/// stations, and a centreline's at most [`MAX_CENTRELINE_TESTS`] triangle
+/// tests; and as it goes: at most [`MAX_SECTION_POINTS`] profile points.
 pub fn sections(
     vertices: &[[f32; 3]],
     triangles: &[[u32; 3]],
@@ -1089,6 +1176,7 @@ pub fn sections(
         let mut next = 0;
         let mut active: Vec<u32> = Vec::new();
         let mut crossing: Vec<u32> = Vec::new();
+        let mut held = 0usize;
         for k in first..=last {
             let s = k as f64 * step;
             let (normal, point) = axis.plane_at(s);
@@ -1109,16 +1197,70 @@ pub fn sections(
             crossing.sort_unstable();
             let subset = crossing.iter().map(|&t| (t, &triangles[t as usize]));
             let section = cut_some(vertices, subset, normal, point, s)?;
+            held += section
+                .profiles
+                .iter()
+                .map(|p| p.points.len())
+                .sum::<usize>();
+            if held > MAX_SECTION_POINTS {
+                return Err(SectionError::TooLarge {
+                    points: held,
+                    station_m: s,
+                });
+            }
             if !section.profiles.is_empty() {
                 out.push(section);
             }
         }
         return Ok(out);
     }
-    for k in first..=last {
-        let s = k as f64 * step;
-        let (normal, point) = axis.plane_at(s);
+    let Axis::Centreline { points } = axis else {
+        unreachable!("a straight axis returned above")
+    };
+    // The model's box: a plane that misses it cuts nothing, so a station
+    // far along a long centreline costs eight corner tests, not a pass
+    // over the triangles (a 50 km line tested every triangle at every
+    // station). The work left is bounded before it starts.
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for v in vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(f64::from(v[k]));
+            hi[k] = hi[k].max(f64::from(v[k]));
+        }
+    }
+    let mut walk = CentrelineWalk {
+        points,
+        segment: 0,
+        start_m: 0.0,
+    };
+    let planes: Vec<(f64, V3, V3)> = (first..=last)
+        .filter_map(|k| {
+            let s = k as f64 * step;
+            let (normal, point) = walk.plane_at(s);
+            plane_meets_box(normal, dot(normal, point), lo, hi).then_some((s, normal, point))
+        })
+        .collect();
+    let tests = planes.len() as f64 * triangles.len() as f64;
+    if tests > MAX_CENTRELINE_TESTS {
+        return Err(SectionError::TooMuchWork {
+            stations: planes.len() as u64,
+            triangles: triangles.len() as u64,
+        });
+    }
+    let mut held = 0usize;
+    for (s, normal, point) in planes {
         let section = cut(vertices, triangles, normal, point, s)?;
+        held += section
+            .profiles
+            .iter()
+            .map(|p| p.points.len())
+            .sum::<usize>();
+        if held > MAX_SECTION_POINTS {
+            return Err(SectionError::TooLarge {
+                points: held,
+                station_m: s,
+            });
+        }
         if !section.profiles.is_empty() {
             out.push(section);
         }

@@ -94,6 +94,29 @@ pub enum TraverseError {
         /// Stations placed.
         stations: usize,
     },
+    /// A line of a positions text is not three finite numbers.
+    #[error("line {line}: expected x,y,z (three finite numbers), got '{text}'")]
+    PositionsLine {
+        /// The line's number, from 1.
+        line: usize,
+        /// The line (cut to 80 characters).
+        text: String,
+    },
+    /// The given positions do not spread horizontally (a vertical line,
+    /// or all in one place seen from above): the stations are level, so
+    /// their positions must say where they stand on the horizontal.
+    #[error(
+        "the positions spread {horizontal_m:.3} m horizontally and {vertical_m:.3} m vertically: \
+         the traverse's stations are level, so their positions must spread at least \
+         {MIN_POSITION_SPREAD_M} m horizontally to place them (a vertical positions file, or its \
+         columns in another order than x,y,z?)"
+    )]
+    PositionsNotLevel {
+        /// The positions' largest horizontal distance from the first, m.
+        horizontal_m: f64,
+        /// Their largest vertical distance from the first, m.
+        vertical_m: f64,
+    },
     /// The pose graph could not be solved.
     #[error("the pose graph: {0}")]
     Graph(#[from] graph::GraphError),
@@ -798,6 +821,74 @@ pub struct Constrained {
     pub residuals_m: Vec<f64>,
 }
 
+/// Reads total-station positions: one `x,y,z` line per station (metres),
+/// blank lines and `#` comments skipped, a first line that is not three
+/// numbers taken as a header.
+pub fn parse_positions(text: &str) -> Result<Vec<[f64; 3]>, TraverseError> {
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let mut values = line.split(',').map(|v| v.trim().parse::<f64>());
+        match (values.next(), values.next(), values.next(), values.next()) {
+            (Some(Ok(x)), Some(Ok(y)), Some(Ok(z)), None)
+                if x.is_finite() && y.is_finite() && z.is_finite() =>
+            {
+                out.push([x, y, z])
+            }
+            _ if n == 0 && out.is_empty() => continue,
+            _ => {
+                return Err(TraverseError::PositionsLine {
+                    line: n + 1,
+                    text: line.chars().take(80).collect(),
+                })
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The least horizontal spread of the positions [`constrain`] takes, m.
+pub const MIN_POSITION_SPREAD_M: f64 = 0.5;
+
+/// Checks `positions` for [`constrain`] before any work: one per station
+/// (`stations`), finite, consecutive ones non-zero and at most
+/// [`MAX_SPACING_M`] apart (their distances become the spacings), spread
+/// at least [`MIN_POSITION_SPREAD_M`] horizontally (a vertical file would
+/// give the level traverse no frame: it was silently not applied).
+pub fn check_positions(positions: &[[f64; 3]], stations: usize) -> Result<(), TraverseError> {
+    let wrong = TraverseError::Positions {
+        given: positions.len(),
+        stations,
+    };
+    if positions.len() != stations || positions.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(wrong);
+    }
+    for w in positions.windows(2) {
+        let d = Vector3::from(w[1]) - Vector3::from(w[0]);
+        if !(d.norm() > 0.0 && d.norm() <= MAX_SPACING_M) {
+            return Err(TraverseError::BadSpacing(d.norm()));
+        }
+    }
+    let Some(first) = positions.first() else {
+        return Err(wrong);
+    };
+    let (mut horizontal_m, mut vertical_m) = (0.0f64, 0.0f64);
+    for p in positions {
+        horizontal_m = horizontal_m.max((p[0] - first[0]).hypot(p[1] - first[1]));
+        vertical_m = vertical_m.max((p[2] - first[2]).abs());
+    }
+    if stations > 1 && horizontal_m < MIN_POSITION_SPREAD_M {
+        return Err(TraverseError::PositionsNotLevel {
+            horizontal_m,
+            vertical_m,
+        });
+    }
+    Ok(())
+}
+
 /// Rounds of [`constrain`]: fit the frame, optimise with the priors, fit
 /// again (the frame moves by millimetres after the first).
 const CONSTRAIN_ROUNDS: usize = 3;
@@ -818,20 +909,9 @@ pub fn constrain(
     sigma_m: f64,
 ) -> Result<Constrained, TraverseError> {
     let n = solution.graph.poses.len();
-    if positions.len() != n {
-        return Err(TraverseError::Positions {
-            given: positions.len(),
-            stations: n,
-        });
-    }
+    check_positions(positions, n)?;
     if !(sigma_m.is_finite() && sigma_m > 0.0) {
         return Err(TraverseError::BadSetting("position sigma"));
-    }
-    if positions.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(TraverseError::Positions {
-            given: positions.len(),
-            stations: n,
-        });
     }
     let edges: Vec<graph::Edge> = solution
         .pairs
