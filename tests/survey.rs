@@ -370,6 +370,25 @@ fn close_section_and_volume_through_the_binary() {
     let polygon = 32.0 * (2.0 * PI / 64.0).sin();
     let got = j["volume_m3"].as_f64().unwrap();
     assert!((got - 2.0 * polygon).abs() < 1e-4, "{got}");
+    // A cylinder has no corner the chords cut: the reconstruction adds
+    // nothing; --no-corners leaves the figure out.
+    let with = j["volume_with_corners_m3"].as_f64().unwrap();
+    assert!((with - got).abs() < 1e-6, "{j}");
+    let (code, out, err) = crate::common::oramg(&[
+        "volume",
+        c,
+        "--axis",
+        "x",
+        "--from",
+        "-1",
+        "--to",
+        "1",
+        "--json",
+        "--no-corners",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(j.get("corners_m3").is_none(), "{j}");
 
     let sections_dir = dir.join("sections");
     let section = |extra: &[&str]| -> String {
@@ -1197,4 +1216,63 @@ fn a_curved_gallery_is_sectioned_along_its_centreline() {
         "{stdout}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `volume` and `section` measure the same solid (issue 35): between the
+/// outermost compared stations the model's volume plus what the corner
+/// reconstruction adds equals its reconstructed sections integrated every
+/// 0.1 m within 0.1 % on the flat gallery, the tunnel and the demo gallery
+/// (0.000 %, 0.003 %, 0.042 %; the demo's features need the finer step:
+/// every 0.5 m it is 0.44 % off); and over the whole model the corners
+/// bring the volume nearer the visible rock (−0.49 → −0.25 %, −0.53 →
+/// −0.21 %, −0.20 → +0.03 %).
+#[test]
+fn volume_with_its_corners_is_what_the_sections_integrate_to() {
+    use oramg::survey::corners::{corner_volume, reconstruct, wall_normals};
+    use oramg::survey::section::{sections, vertex_normals, Axis};
+    use oramg::survey::truth::{visible_volume, TruthConfig};
+    use oramg::survey::volume::{enclosed_volume, volume_between};
+    for scene in [
+        gallery::Scene::FlatGallery,
+        gallery::Scene::Tunnel,
+        gallery::Scene::Demo,
+    ] {
+        let (v, t) = scene_mesh(scene);
+        let c = close_mesh(&v, &t, &CloseConfig::default()).unwrap();
+        let axis = Axis::coordinate(0);
+        let (from, to) = (-11.5, 11.5);
+        let between = volume_between(&c.vertices, &c.triangles, [1.0, 0.0, 0.0], from, to).unwrap()
+            + corner_volume(&c.vertices, &c.triangles, &axis, Some((from, to))).unwrap();
+        let normals = vertex_normals(&c.vertices, &c.triangles);
+        let walls = wall_normals(&c.vertices, &c.triangles, &normals);
+        let areas: Vec<(f64, f64)> = sections(&c.vertices, &c.triangles, &axis, 0.1)
+            .unwrap()
+            .iter()
+            .filter(|s| s.station_m >= from - 1e-9 && s.station_m <= to + 1e-9)
+            .map(|s| {
+                let moved = reconstruct(s, &c.vertices, &c.triangles, &normals, &walls);
+                (s.station_m, moved.area_m2())
+            })
+            .collect();
+        assert_eq!(areas.len(), 231, "{scene:?}");
+        let integrated: f64 = areas
+            .windows(2)
+            .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+            .sum();
+        let apart = integrated / between - 1.0;
+        assert!(apart.abs() < 0.001, "{scene:?}: {between} vs {integrated}");
+
+        let truth = visible_volume(&TruthConfig {
+            scene,
+            ..TruthConfig::default()
+        });
+        let plain = enclosed_volume(&c.vertices, &c.triangles).unwrap();
+        let corners = corner_volume(&c.vertices, &c.triangles, &axis, None).unwrap();
+        let (before, after) = (plain / truth - 1.0, (plain + corners) / truth - 1.0);
+        assert!(corners > 0.0, "{scene:?}");
+        assert!(
+            after.abs() < 0.6 * before.abs() && after.abs() < 0.0025,
+            "{scene:?}: {before} → {after}"
+        );
+    }
 }

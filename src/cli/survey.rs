@@ -199,12 +199,23 @@ pub struct VolumeArgs {
     /// Print one JSON object instead of text
     #[arg(long)]
     json: bool,
+    /// Leave out the corner reconstruction's volume (the chords across
+    /// the corners where walls meet, as `section --no-corners`)
+    #[arg(long)]
+    no_corners: bool,
 }
 
 #[derive(Serialize)]
 struct VolumeReport<'a> {
     file: &'a str,
     volume_m3: f64,
+    /// What the corner reconstruction adds (as `section` moves the
+    /// outlines onto the walls), m³; absent with --no-corners.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    corners_m3: Option<f64>,
+    /// `volume_m3 + corners_m3`: what the sections integrate to.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    volume_with_corners_m3: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     from_m: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -270,10 +281,29 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     } else {
         None
     };
+    // The corners' volume over the figure's stations: what `section`'s
+    // reconstructed outlines add, so that both measure the same solid.
+    let corners = if a.no_corners {
+        None
+    } else {
+        let axis = resolve_axis(&a.axis, &mesh)?;
+        let within = match (&range, &stretch) {
+            (Some((from, to, _)), _) => Some((*from, *to)),
+            (None, Some((seen, _, _))) => Some((seen.from_m, seen.to_m)),
+            (None, None) => None,
+        };
+        Some(
+            oramg::survey::corners::corner_volume(&mesh.vertices, &mesh.triangles, &axis, within)
+                .with_context(|| format!("the corners' volume of {name}"))?,
+        )
+    };
+    let figure = stretch.as_ref().map_or(volume, |s| s.1);
     if a.json {
         return out.json(&VolumeReport {
             file: &name,
-            volume_m3: stretch.as_ref().map_or(volume, |s| s.1),
+            volume_m3: figure,
+            corners_m3: corners,
+            volume_with_corners_m3: corners.map(|c| figure + c),
             from_m: range.as_ref().map(|r| r.0),
             to_m: range.as_ref().map(|r| r.1),
             axis: range
@@ -305,7 +335,16 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
             a.every
         ),
         (None, None) => writeln!(out, "{name}: enclosed volume {volume:.6} m³"),
+    }?;
+    if let Some(c) = corners {
+        writeln!(
+            out,
+            "{name}: {:.6} m³ with the corners reconstructed onto the walls ({c:+.6} m³, as \
+             `section` measures the outlines; --no-corners leaves them out)",
+            figure + c
+        )?;
     }
+    Ok(())
 }
 
 /// `--axis`: auto, fit (a centreline fitted to the model's sections), x,

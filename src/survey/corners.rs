@@ -124,6 +124,59 @@ pub fn reconstruct(
     out
 }
 
+/// Most stations [`corner_volume`] samples: over a longer model its
+/// spacing grows past [`CORNER_STEP_M`].
+pub const MAX_CORNER_STATIONS: f64 = 20_000.0;
+
+/// Spacing of [`corner_volume`]'s stations, m (finer than a section's
+/// 0.5 m: the corners an end wall makes with the side walls lie within
+/// half a metre of it).
+pub const CORNER_STEP_M: f64 = 0.1;
+
+/// The volume the corner reconstruction adds to a closed model along
+/// `axis` between stations `from..to` (the model's whole extent where
+/// `None`), m³: each station's area added by [`reconstruct`] integrated
+/// along the axis (trapezoids between stations [`CORNER_STEP_M`] apart,
+/// the added area held from the outermost station to the model's end,
+/// where no plane cuts it). With it, `volume` measures what `section`'s
+/// reconstructed outlines integrate to (the chords across a side wall's
+/// corner with an end wall left out ~4.5 % of the half metre before it).
+pub fn corner_volume(
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    axis: &super::section::Axis,
+    range: Option<(f64, f64)>,
+) -> Result<f64, super::section::SectionError> {
+    let (lo, hi) = axis.extent(vertices);
+    let (lo, hi) = match range {
+        Some((a, b)) => (lo.max(a.min(b)), hi.min(a.max(b))),
+        None => (lo, hi),
+    };
+    if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
+        return Ok(0.0);
+    }
+    let step = CORNER_STEP_M.max((hi - lo) / MAX_CORNER_STATIONS);
+    let normals = super::section::vertex_normals(vertices, triangles);
+    let walls = wall_normals(vertices, triangles, &normals);
+    let stations = super::section::sections(vertices, triangles, axis, step)?;
+    let added: Vec<(f64, f64)> = stations
+        .iter()
+        .filter(|s| s.station_m > lo && s.station_m < hi)
+        .map(|s| {
+            let moved = reconstruct(s, vertices, triangles, &normals, &walls);
+            (s.station_m, moved.area_m2() - s.area_m2())
+        })
+        .collect();
+    let (Some(first), Some(last)) = (added.first(), added.last()) else {
+        return Ok(0.0);
+    };
+    let between: f64 = added
+        .windows(2)
+        .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+        .sum();
+    Ok(between + first.1 * (first.0 - lo) + last.1 * (hi - last.0))
+}
+
 /// The wall plane a point was moved onto: `(vertex, normal)`.
 type Landing = Option<(u32, V3)>;
 

@@ -260,7 +260,7 @@ impl Axis {
     }
 
     /// The station range the vertices cover: `(first, last)` metres.
-    fn extent(&self, vertices: &[[f32; 3]]) -> (f64, f64) {
+    pub fn extent(&self, vertices: &[[f32; 3]]) -> (f64, f64) {
         match self {
             Axis::Straight {
                 direction, origin, ..
