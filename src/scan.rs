@@ -155,6 +155,11 @@ pub struct ScanStats {
     /// Of those, the frames refused for returns in the channels the
     /// metadata leaves unused ([`RangeFrame::channels_off_mode`]).
     pub frames_off_channels: u32,
+    /// Valid columns from outside the metadata's column window by more
+    /// than a packet's columns (a windowed sensor's packets straddle its
+    /// window's ends by less): the sensor sends a wider window than the
+    /// metadata says ([`window_text`]).
+    pub columns_far_outside_window: u64,
     /// The column span of the last frame refused for its timing, (ns,
     /// columns) ([`RangeFrame::column_span`]).
     pub off_timing_span: Option<(u64, u32)>,
@@ -368,6 +373,27 @@ impl ScanStats {
         }
         why
     }
+}
+
+/// What columns from far outside the metadata's column window mean: the
+/// sensor sends a wider azimuth window than the metadata says, so the
+/// frames hold only part of what it sent (`None` where fewer than 1 in
+/// [`MODE_CONTRADICTION_SHARE`] of the columns placed came from there:
+/// stray measurement ids). A recording is refused for it, a live stream
+/// warned.
+pub fn window_text(s: &ScanStats, info: &SensorInfo) -> Option<String> {
+    let w = info.column_window?;
+    let placed = u64::from(s.assembler.columns_placed);
+    if s.columns_far_outside_window * u64::from(MODE_CONTRADICTION_SHARE) <= placed.max(1) {
+        return None;
+    }
+    Some(format!(
+        "{} valid column(s) came from outside the metadata's column window {}..={} (more than a \
+         packet past its ends; {placed} placed inside it): the sensor sends a wider azimuth \
+         window than the metadata says, so its frames would hold only part of each turn — use \
+         the metadata saved with this stream",
+        s.columns_far_outside_window, w.first, w.last
+    ))
 }
 
 /// What the sensor's abnormal header status means, for a warning (`None`
@@ -723,6 +749,14 @@ impl FrameAssembler {
             self.stats.packets_thermal_shutdown += u64::from(status.thermal_shutdown != 0);
             self.stats.packets_shot_limiting += u64::from(status.shot_limiting != 0);
             self.stats.last_abnormal_status = Some(status);
+        }
+        if let Some(w) = self.window {
+            let reach = self.format.columns_per_packet() as u32;
+            let columns = self.columns;
+            self.stats.columns_far_outside_window += packet
+                .columns()
+                .filter(|c| c.is_valid() && w.distance(c.measurement_id(), columns) > reach)
+                .count() as u64;
         }
         let unused = self.unused_channel_returns(&packet);
         let prior_unused = self.frame_unused_returns;

@@ -314,3 +314,105 @@ fn mesh_names_a_refused_frame_beside_a_complete_one() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A window mismatch, both ways, in every profile (issue 35): metadata
+/// of a 0..=511 window on a sensor sending the whole turn is told by the
+/// valid columns far outside the window (they were dropped and only
+/// counted: half of each turn meshed without a word) — `window_text`
+/// names it and a recording is refused; the real windowed recording
+/// (window 1..=256 of 512, its packets straddling the window's ends by
+/// 15 columns) is not. A windowed stream read with metadata of the whole
+/// turn never completes a frame, each "512 of 1024".
+#[test]
+fn a_column_window_of_another_width_is_told_both_ways() {
+    use oramg::scan::window_text;
+    use oramg_core::packet::ColumnWindow;
+    for profile in Profile::ALL {
+        let full = info(profile, 1024, 10);
+        let format = full.packet_format().unwrap();
+        let d = stream(&format, 1024, 10, 3, full.udp_port_lidar, Writer::Sensor);
+        let mut windowed = full.clone();
+        windowed.column_window = Some(ColumnWindow {
+            first: 0,
+            last: 511,
+        });
+        let (complete, stats) = read(&windowed, &d);
+        assert_eq!(complete, 3, "{profile}: the window's columns complete");
+        let why = window_text(&stats, &windowed).unwrap_or_default();
+        assert!(
+            why.contains("outside the metadata's column window 0..=511")
+                && why.contains("wider azimuth window"),
+            "{profile}: {why}"
+        );
+        assert_eq!(window_text(&read(&full, &d).1, &full), None, "{profile}");
+
+        let per = format.columns_per_packet();
+        let half: Vec<Datagram> = d
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| (k * per) % 1024 < 512)
+            .map(|(_, x)| x.clone())
+            .collect();
+        let (complete, stats) = read(&full, &half);
+        assert_eq!(complete, 0, "{profile}");
+        let why = stats.diagnose(&full).join("\n");
+        assert!(why.contains("100 (512 of 1024)"), "{profile}: {why}");
+    }
+    let text =
+        std::fs::read_to_string(ouster_data_dir().join("windowed_frame1_0.json")).unwrap();
+    let own = SensorInfo::from_json(&text).unwrap();
+    let bytes = std::fs::read(ouster_data_dir().join("windowed_frame1.pcap")).unwrap();
+    let (d, _) = oramg::io::pcap::parse_udp(&bytes).unwrap();
+    let (complete, stats) = read(&own, &d);
+    assert_eq!(complete, 1);
+    assert!(stats.assembler.columns_outside_window > 0);
+    assert_eq!(window_text(&stats, &own), None, "{stats:?}");
+}
+
+/// `mesh` refuses a recording whose sensor sends a wider window than its
+/// metadata's (issue 35: half of each turn was meshed, exit 0), naming
+/// the window; the same recording with metadata of the whole turn meshes.
+#[test]
+fn mesh_refuses_a_stream_wider_than_the_metadata_window() {
+    let i = info(Profile::Legacy, 1024, 10);
+    let format = i.packet_format().unwrap();
+    let d = stream(&format, 1024, 10, 6, i.udp_port_lidar, Writer::Sensor);
+    let dir = crate::common::scratch("streams-wider-window");
+    let pcap = dir.join("s.pcap");
+    let payloads: Vec<Vec<u8>> = d.iter().map(|g| g.payload.clone()).collect();
+    std::fs::write(
+        &pcap,
+        oramg::io::pcap::write_udp_pcap(&payloads, i.udp_port_lidar, 7502),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(
+        ouster_data_dir().join("1_14_beta_os1-991937000062-16A0_legacy.json"),
+    )
+    .unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let whole = dir.join("whole.json");
+    std::fs::write(&whole, json.to_string()).unwrap();
+    json["data_format"]["column_window"] = serde_json::json!([0, 511]);
+    let half = dir.join("half.json");
+    std::fs::write(&half, json.to_string()).unwrap();
+    let mesh = |meta: &std::path::Path| {
+        crate::common::oramg(&[
+            "mesh",
+            "--metadata",
+            meta.to_str().unwrap(),
+            "--pcap",
+            pcap.to_str().unwrap(),
+            "-o",
+            dir.join("m.ply").to_str().unwrap(),
+        ])
+    };
+    let (code, _, err) = mesh(&half);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("outside the metadata's column window 0..=511"),
+        "{err}"
+    );
+    let (code, _, err) = mesh(&whole);
+    assert_eq!(code, 0, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

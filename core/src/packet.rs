@@ -1236,6 +1236,18 @@ impl ColumnWindow {
         }
     }
 
+    /// How many columns column `m` lies outside the window of a
+    /// `columns`-column frame, the shorter way round (0 inside it).
+    pub fn distance(&self, m: u16, columns: u32) -> u32 {
+        if self.contains(m) || columns == 0 {
+            return 0;
+        }
+        let (m, first, last) = (u32::from(m), u32::from(self.first), u32::from(self.last));
+        let before = (first + columns - m % columns) % columns;
+        let after = (m % columns + columns - last) % columns;
+        before.min(after)
+    }
+
     /// Columns inside the window of a `columns`-column frame (both ends
     /// below `columns`).
     pub fn len(&self, columns: u32) -> u32 {

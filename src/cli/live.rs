@@ -186,6 +186,8 @@ struct StreamWarnings {
     wrong_size: u64,
     off_mode: u32,
     abnormal: u64,
+    /// Whether the wider window was said (once: it does not change).
+    window_said: bool,
 }
 
 impl StreamWarnings {
@@ -197,6 +199,7 @@ impl StreamWarnings {
             wrong_size: 0,
             off_mode: 0,
             abnormal: 0,
+            window_said: false,
         }
     }
 
@@ -240,6 +243,12 @@ impl StreamWarnings {
                 "oramg: warning: {}",
                 oramg::scan::off_mode_text(s, &self.info)
             );
+        }
+        if !self.window_said {
+            if let Some(w) = oramg::scan::window_text(s, &self.info) {
+                self.window_said = true;
+                eprintln!("oramg: warning: {w}");
+            }
         }
     }
 }

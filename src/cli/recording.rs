@@ -130,6 +130,11 @@ pub fn donuts_of_recording(
     if let Some(w) = oramg::scan::sensor_status_text(&scan) {
         eprintln!("oramg: warning: {w}");
     }
+    // A wider window than the metadata's: each frame would be meshed from
+    // part of what the sensor sent (its other columns dropped, counted).
+    if let Some(w) = oramg::scan::window_text(&scan, i.info) {
+        bail!("{} refused: {w}", i.pcap.display());
+    }
     // A scan given up (the recording began in mid-scan and the motor
     // returned to the first donut): only the scan after it is meshed.
     if let Some(last) = donuts.last().map(|d| d.scan) {
