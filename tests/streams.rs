@@ -358,8 +358,7 @@ fn a_column_window_of_another_width_is_told_both_ways() {
         let why = stats.diagnose(&full).join("\n");
         assert!(why.contains("100 (512 of 1024)"), "{profile}: {why}");
     }
-    let text =
-        std::fs::read_to_string(ouster_data_dir().join("windowed_frame1_0.json")).unwrap();
+    let text = std::fs::read_to_string(ouster_data_dir().join("windowed_frame1_0.json")).unwrap();
     let own = SensorInfo::from_json(&text).unwrap();
     let bytes = std::fs::read(ouster_data_dir().join("windowed_frame1.pcap")).unwrap();
     let (d, _) = oramg::io::pcap::parse_udp(&bytes).unwrap();
