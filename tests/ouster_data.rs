@@ -592,3 +592,68 @@ fn both_commands_refuse_the_same_invalid_metadata() {
         }
     }
 }
+
+/// The OS-0-128 recording's inward faces (issue 35: 25, unchanged since
+/// an earlier round — folds, or real surfaces seen from behind?): each
+/// is a coarse cell of the lowest beams (120–127, looking 40° and more
+/// down) on surfaces 0.45–0.75 m away met at grazing incidence (the
+/// normal within 0.6° of square to the line of sight). Seen from the
+/// motor axis they face away; seen from their beams' own origins —
+/// 27.7 mm off the axis on an OS0 — every one faces the sensor. So they
+/// are neither folds nor surfaces seen from behind: the beam-origin
+/// offset's parallax on near, grazing surfaces, which the stats judge
+/// from the axis.
+#[test]
+fn the_os0_inward_faces_face_their_beams_origins() {
+    use oramg::pipeline::run_rig;
+    let i = info("OS-0-128-U1_v2.3.0_1024x10.json");
+    let (frames, _) =
+        frames_from_datagrams(&i, &datagrams("OS-0-128-U1_v2.3.0_1024x10.pcap"), |_, _| {})
+            .unwrap();
+    let frame = frames.iter().find(|f| f.is_complete()).unwrap();
+    let rig = i.rig(&[0.0]).unwrap().into_valid().unwrap();
+    let run = run_rig(&rig, &frame.ranges).unwrap();
+    let origin = run.plan.view().origin;
+    let mut point_of = vec![u32::MAX; run.executor.vertices().len()];
+    for (p, &v) in run.executor.vertex_of_point().iter().enumerate() {
+        if let Some(slot) = point_of.get_mut(v as usize) {
+            *slot = p as u32;
+        }
+    }
+    let v = run.executor.vertices();
+    let at = |k: u32| v[k as usize].map(f64::from);
+    let (mut from_axis, mut from_origins, mut coarse) = (0, 0, 0);
+    let coarse_count = run.counts.triangles_coarse as usize;
+    for (n, t) in run.executor.triangles_out().iter().enumerate() {
+        let [a, b, c] = t.map(at);
+        let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let normal = [
+            e1[1] * e2[2] - e1[2] * e2[1],
+            e1[2] * e2[0] - e1[0] * e2[2],
+            e1[0] * e2[1] - e1[1] * e2[0],
+        ];
+        let centroid = [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0);
+        let facing = |eye: [f64; 3]| {
+            (0..3)
+                .map(|k| normal[k] * (centroid[k] - eye[k]))
+                .sum::<f64>()
+                > 0.0
+        };
+        if facing([0.0; 3]) {
+            continue;
+        }
+        from_axis += 1;
+        coarse += usize::from(n < coarse_count);
+        let eye = [0, 1, 2].map(|k| {
+            t.iter()
+                .map(|&vx| f64::from(origin[point_of[vx as usize] as usize][k]))
+                .sum::<f64>()
+                / 3.0
+        });
+        from_origins += usize::from(!facing(eye));
+    }
+    assert_eq!(from_axis, 25, "the count the mesh stats give");
+    assert_eq!(coarse, 25, "all in the coarse mesh");
+    assert_eq!(from_origins, 0, "each faces its beams' origins");
+}

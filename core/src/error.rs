@@ -280,11 +280,14 @@ pub enum PlanError {
     Seam(SeamError),
     /// Overlap removal, its bands widened for the parallax of the lever
     /// arm and the beam-origin offset at the seam parallax range, removes
-    /// every point of a donut: the parallax range is too near for that
-    /// lever arm (or the lever arm is not in millimetres).
-    ParallaxRemovesDonut {
-        /// The first donut left without a point.
-        donut: u32,
+    /// more than half of what it would keep unwidened: the parallax range
+    /// is too near for that lever arm (or the lever arm is not in
+    /// millimetres).
+    ParallaxRemovesPoints {
+        /// Points kept.
+        kept: u32,
+        /// Points it would keep without the widening.
+        unwidened: u32,
         /// The widest band widening of its points, in degrees.
         widening_deg: f64,
         /// The lever arm's length, in mm.
@@ -304,8 +307,9 @@ impl fmt::Display for PlanError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             PlanError::Seam(e) => e.fmt(f),
-            PlanError::ParallaxRemovesDonut {
-                donut,
+            PlanError::ParallaxRemovesPoints {
+                kept,
+                unwidened,
                 widening_deg,
                 lever_arm_mm,
                 range_mm,
@@ -313,9 +317,9 @@ impl fmt::Display for PlanError {
                 f,
                 "the lever arm ({lever_arm_mm:.0} mm) seen at the seam parallax range \
                  ({range_mm} mm) widens the overlap bands by up to {widening_deg:.1}°, which \
-                 removes every point of donut {donut}: raise the seam parallax range (the \
-                 parallax is lever arm / range) or check the lever arm (millimetres, the \
-                 sensor origin in the motor frame)"
+                 leaves {kept} of the {unwidened} points overlap removal keeps: raise the seam \
+                 parallax range (the parallax is lever arm / range) or check the lever arm \
+                 (millimetres, the sensor origin in the motor frame)"
             ),
             PlanError::BufferLength {
                 buffer,

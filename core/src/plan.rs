@@ -318,8 +318,9 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
         )
     });
     let mut points_kept = 0u32;
-    // Points each donut keeps, and its widest band widening (rad).
-    let mut kept_in_donut = [0u32; MAX_DONUTS];
+    // Points each donut would keep without the parallax widening, and its
+    // widest band widening (rad).
+    let mut kept_unwidened = [0u32; MAX_DONUTS];
     let mut widest = [0.0f64; MAX_DONUTS];
     for c in 0..shape.columns() {
         let column_trig = model.column_trig(c);
@@ -351,24 +352,34 @@ pub fn build_plan(rig: &ValidRig, storage: PlanStorage<'_>) -> Result<PlanHeader
                 };
                 storage.keep[id] = u8::from(!redundant);
                 points_kept += u32::from(!redundant);
-                kept_in_donut[d] += u32::from(!redundant);
+                if parallax.is_some() {
+                    let plain = redundant
+                        && axes[..d].iter().any(|a| {
+                            let s = world.dot(*a);
+                            s >= band_lo && s <= band_hi
+                        });
+                    kept_unwidened[d] += u32::from(!plain);
+                }
             }
         }
     }
 
-    // Without parallax every donut keeps its band; a widening that leaves
-    // a donut nothing is a rig whose parallax range is far too near for
-    // its lever arm (a 1 m arm at 1 mm: the plan finished with one donut
-    // and failed later, blaming the elevations).
-    if parallax.is_some() {
-        if let Some(d) = (0..shape.donuts() as usize).find(|&d| kept_in_donut[d] == 0) {
-            return Err(PlanError::ParallaxRemovesDonut {
-                donut: d as u32,
-                widening_deg: widest[d].to_degrees(),
-                lever_arm_mm: DVec3::from_array(rig.lever_arm_mm()).length(),
-                range_mm: rig.seam_parallax_range_mm(),
-            });
-        }
+    // Without parallax every donut keeps its band. A widening that takes
+    // more than half of what overlap removal would keep is a parallax
+    // range far too near for the lever arm (a 1 m arm at 1 mm kept donut
+    // 0 alone, and the fine mesh failed later blaming the elevations).
+    // A donut whose ring repeats an earlier one's (180°, 360°) keeps next
+    // to nothing either way: not this.
+    let unwidened: u32 = kept_unwidened[..shape.donuts() as usize].iter().sum();
+    if parallax.is_some() && u64::from(points_kept) * 2 < u64::from(unwidened) {
+        let widest_deg = widest.iter().fold(0.0f64, |a, &w| a.max(w)).to_degrees();
+        return Err(PlanError::ParallaxRemovesPoints {
+            kept: points_kept,
+            unwidened,
+            widening_deg: widest_deg,
+            lever_arm_mm: DVec3::from_array(rig.lever_arm_mm()).length(),
+            range_mm: rig.seam_parallax_range_mm(),
+        });
     }
 
     let mut header = PlanHeader {
@@ -586,8 +597,7 @@ mod tests {
     }
 
     /// A parallax range far too near for the lever arm widens the bands
-    /// until donuts keep nothing: refused, naming the donut, the arm and
-    /// the range (it built, and the fine mesh failed later blaming the
+    /// until donuts keep nothing: refused, naming the arm and the range (it built, and the fine mesh failed later blaming the
     /// elevations); the same arm from 20 m, and 50 mm from 5 m, build.
     #[test]
     fn a_parallax_that_removes_a_donut_is_refused() {
@@ -596,17 +606,30 @@ mod tests {
         rig.seam_parallax_range_mm = 1;
         let mut storage = owned();
         match build(&rig, &mut storage) {
-            Err(PlanError::ParallaxRemovesDonut {
-                donut,
+            Err(PlanError::ParallaxRemovesPoints {
+                kept,
+                unwidened,
                 lever_arm_mm,
                 range_mm,
                 widening_deg,
             }) => {
-                assert_eq!((donut, lever_arm_mm, range_mm), (1, 1000.0, 1));
-                assert!(widening_deg > 90.0, "{widening_deg}");
+                assert_eq!((lever_arm_mm, range_mm), (1000.0, 1));
+                assert_eq!(kept, 8 * 256, "donut 0 alone");
+                assert!(
+                    unwidened > 2 * kept && widening_deg > 90.0,
+                    "{widening_deg}"
+                );
             }
             other => panic!("{other:?}"),
         }
+        // A donut whose ring repeats an earlier one's (motor 360° = 0°)
+        // keeps nothing with or without the widening: not the parallax's
+        // doing, so not this refusal.
+        let mut repeated = Rig::thesis(8, 256, 3, 180.0).unwrap();
+        repeated.lever_arm_mm = [50.0, 0.0, 0.0];
+        let mut storage = owned();
+        let built = build(&repeated, &mut storage);
+        assert!(built.is_ok(), "{built:?}");
         for (lever, range) in [(1000.0, 20_000), (50.0, 5000)] {
             rig.lever_arm_mm = [lever, 0.0, 0.0];
             rig.seam_parallax_range_mm = range;

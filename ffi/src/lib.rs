@@ -313,7 +313,7 @@ fn plan_fail(e: PlanError) -> Fail {
         // The mount's lever arm and parallax range do not fit together:
         // refused at begin, naming them (it failed at finish, blaming the
         // elevations).
-        PlanError::ParallaxRemovesDonut { .. } => fail!(
+        PlanError::ParallaxRemovesPoints { .. } => fail!(
             ORAMG_E_INVALID_RIG,
             "mount.lever_arm_mm and mount.seam_parallax_range_mm: {e}"
         ),
