@@ -234,9 +234,17 @@ struct VolumeReport<'a> {
 pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let mesh = read_mesh(&a.input)?;
     let name = a.input.display().to_string();
+    // Resolved once, where a figure needs it (`fit` fits a centreline).
+    let mut resolved: Option<Axis> = None;
+    let mut axis_of = |mesh: &PlyMesh| -> anyhow::Result<Axis> {
+        if resolved.is_none() {
+            resolved = Some(resolve_axis(&a.axis, mesh)?);
+        }
+        Ok(resolved.clone().expect("resolved above"))
+    };
     let (volume, range) = match (a.from, a.to) {
         (Some(from), Some(to)) => {
-            let axis = resolve_axis(&a.axis, &mesh)?;
+            let axis = axis_of(&mesh)?;
             let Axis::Straight {
                 direction, origin, ..
             } = &axis
@@ -266,7 +274,7 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     };
     let spans_ends = mesh.gallery_end.as_ref().is_some_and(|e| e.contains(&true));
     let stretch = if range.is_none() && spans_ends && !a.whole {
-        let axis = resolve_axis(&a.axis, &mesh)?;
+        let axis = axis_of(&mesh)?;
         let flags = (mesh.synthetic.as_deref(), mesh.gallery_end.as_deref());
         let found = oramg::survey::section::fully_seen_volume(
             &mesh.vertices,
@@ -286,7 +294,7 @@ pub fn run_volume(a: &VolumeArgs, out: &mut Stdout) -> anyhow::Result<()> {
     let corners = if a.no_corners {
         None
     } else {
-        let axis = resolve_axis(&a.axis, &mesh)?;
+        let axis = axis_of(&mesh)?;
         let within = match (&range, &stretch) {
             (Some((from, to, _)), _) => Some((*from, *to)),
             (None, Some((seen, _, _))) => Some((seen.from_m, seen.to_m)),

@@ -1114,6 +1114,30 @@ impl CentrelineWalk<'_> {
     }
 }
 
+/// Adds `section` to `out` where it has profiles, counting its points in
+/// `held`: past [`MAX_SECTION_POINTS`] the sections are refused.
+fn keep_section(
+    out: &mut Vec<Section>,
+    held: &mut usize,
+    section: Section,
+) -> Result<(), SectionError> {
+    *held += section
+        .profiles
+        .iter()
+        .map(|p| p.points.len())
+        .sum::<usize>();
+    if *held > MAX_SECTION_POINTS {
+        return Err(SectionError::TooLarge {
+            points: *held,
+            station_m: section.station_m,
+        });
+    }
+    if !section.profiles.is_empty() {
+        out.push(section);
+    }
+    Ok(())
+}
+
 /// Sections every `step` metres along `axis`, at the multiples of `step`
 /// within the stations the model spans (a station on the model's very end
 /// cuts nothing and is left out). Bounded before the work: at most 100 000
@@ -1197,20 +1221,7 @@ pub fn sections(
             crossing.sort_unstable();
             let subset = crossing.iter().map(|&t| (t, &triangles[t as usize]));
             let section = cut_some(vertices, subset, normal, point, s)?;
-            held += section
-                .profiles
-                .iter()
-                .map(|p| p.points.len())
-                .sum::<usize>();
-            if held > MAX_SECTION_POINTS {
-                return Err(SectionError::TooLarge {
-                    points: held,
-                    station_m: s,
-                });
-            }
-            if !section.profiles.is_empty() {
-                out.push(section);
-            }
+            keep_section(&mut out, &mut held, section)?;
         }
         return Ok(out);
     }
@@ -1250,20 +1261,7 @@ pub fn sections(
     let mut held = 0usize;
     for (s, normal, point) in planes {
         let section = cut(vertices, triangles, normal, point, s)?;
-        held += section
-            .profiles
-            .iter()
-            .map(|p| p.points.len())
-            .sum::<usize>();
-        if held > MAX_SECTION_POINTS {
-            return Err(SectionError::TooLarge {
-                points: held,
-                station_m: s,
-            });
-        }
-        if !section.profiles.is_empty() {
-            out.push(section);
-        }
+        keep_section(&mut out, &mut held, section)?;
     }
     Ok(out)
 }
